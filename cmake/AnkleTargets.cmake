@@ -1,0 +1,79 @@
+# Helpers that give every target the project's warnings, and that build unit
+# tests (and the libraries under them) a second time with ASan+UBSan in the
+# same build tree, so one ctest run covers both.
+
+add_library(ankle_warnings INTERFACE)
+target_compile_options(ankle_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wunused
+  -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2 -Werror)
+
+add_library(ankle_asan_flags INTERFACE)
+target_compile_options(ankle_asan_flags INTERFACE
+  -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -O1)
+target_link_options(ankle_asan_flags INTERFACE -fsanitize=address,undefined)
+
+if(ANKLE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  set(ANKLE_SANITIZER_TESTS OFF CACHE BOOL "" FORCE)
+endif()
+
+# Maps a dependency list to its _asan variants where one exists.
+function(_ankle_asan_deps out)
+  set(result)
+  foreach(dep IN LISTS ARGN)
+    if(TARGET ${dep}_asan)
+      list(APPEND result ${dep}_asan)
+    else()
+      list(APPEND result ${dep})
+    endif()
+  endforeach()
+  set(${out} ${result} PARENT_SCOPE)
+endfunction()
+
+# ankle_library(name SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# Public headers live in <dir>/include.
+function(ankle_library name)
+  cmake_parse_arguments(A "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  set(variants ${name})
+  if(ANKLE_SANITIZER_TESTS)
+    list(APPEND variants ${name}_asan)
+  endif()
+  foreach(v IN LISTS variants)
+    add_library(${v} STATIC ${A_SOURCES})
+    target_include_directories(${v} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    if(v STREQUAL name)
+      target_link_libraries(${v} PUBLIC ${A_PUBLIC_DEPS} PRIVATE ${A_PRIVATE_DEPS} ankle_warnings)
+    else()
+      _ankle_asan_deps(pub ${A_PUBLIC_DEPS})
+      _ankle_asan_deps(priv ${A_PRIVATE_DEPS})
+      target_link_libraries(${v} PUBLIC ${pub} ankle_asan_flags PRIVATE ${priv} ankle_warnings)
+    endif()
+  endforeach()
+endfunction()
+
+# ankle_unit_test(name SOURCES ... DEPS ... [LABELS ...] [NO_ASAN])
+# Registers each GoogleTest case with ctest; also an ASan+UBSan twin labelled 'asan'.
+function(ankle_unit_test name)
+  cmake_parse_arguments(A "NO_ASAN" "" "SOURCES;DEPS;LABELS;DEFINITIONS" ${ARGN})
+  set(variants ${name})
+  if(ANKLE_SANITIZER_TESTS AND NOT A_NO_ASAN)
+    list(APPEND variants ${name}_asan)
+  endif()
+  foreach(v IN LISTS variants)
+    add_executable(${v} ${A_SOURCES})
+    set_target_properties(${v} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    target_compile_definitions(${v} PRIVATE ${A_DEFINITIONS})
+    target_include_directories(${v} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+    set(labels ${A_LABELS})
+    if(v STREQUAL name)
+      target_link_libraries(${v} PRIVATE ${A_DEPS} GTest::gtest GTest::gtest_main ankle_warnings)
+    else()
+      _ankle_asan_deps(deps ${A_DEPS})
+      target_link_libraries(${v} PRIVATE ${deps} ankle_asan_flags GTest::gtest GTest::gtest_main ankle_warnings)
+      list(APPEND labels asan)
+    endif()
+    gtest_discover_tests(${v} TEST_PREFIX "${v}." DISCOVERY_MODE PRE_TEST
+      PROPERTIES LABELS "${labels}" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  endforeach()
+endfunction()

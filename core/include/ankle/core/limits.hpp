@@ -1,0 +1,70 @@
+// Named device limits and the reachability check of a pose (SPEC §2): every ROM direction
+// and every leg's stroke is checked, and each violation is reported by its name.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "ankle/core/geometry.hpp"
+
+namespace ankle::core {
+
+/// Every limit a pose or a plan can violate. The names are part of the API.
+enum class Limit : std::uint8_t {
+  plantarflexion,
+  dorsiflexion,
+  inversion,
+  eversion,
+  adduction,
+  abduction,
+  stroke_leg1,
+  stroke_leg2,
+  stroke_leg3,
+  angular_speed,
+  angular_acceleration,
+};
+
+inline constexpr std::size_t kLimitCount = 11;
+
+[[nodiscard]] std::string_view to_string(Limit limit) noexcept;
+[[nodiscard]] std::optional<Limit> limit_from_string(std::string_view name) noexcept;
+
+/// What a limit is measured in, so the API edge converts SI to mm or degrees.
+enum class LimitUnit : std::uint8_t { angle_rad, length_m, speed_rad_s, accel_rad_s2 };
+[[nodiscard]] LimitUnit unit_of(Limit limit) noexcept;
+
+/// One violated limit. `value` and `max` are magnitudes in the limit's own direction
+/// (SI), so a violation always reads "value > max".
+struct Violation {
+  Limit limit = Limit::plantarflexion;
+  double value = 0.0;
+  double max = 0.0;
+};
+
+/// A fixed-capacity list of violations (no allocation; every limit at most once).
+class Violations {
+ public:
+  void add(Limit limit, double value, double max) noexcept {
+    if (count_ < items_.size()) items_[count_++] = {limit, value, max};
+  }
+  [[nodiscard]] bool empty() const noexcept { return count_ == 0; }
+  [[nodiscard]] std::size_t size() const noexcept { return count_; }
+  [[nodiscard]] const Violation& operator[](std::size_t i) const noexcept { return items_[i]; }
+  [[nodiscard]] const Violation* begin() const noexcept { return items_.data(); }
+  [[nodiscard]] const Violation* end() const noexcept { return items_.data() + count_; }
+  [[nodiscard]] bool contains(Limit limit) const noexcept;
+
+ private:
+  std::array<Violation, kLimitCount> items_{};
+  std::size_t count_ = 0;
+};
+
+/// ROM per direction for the pose (α, β, γ) in rad and stroke per leg for the
+/// displacements from home in m. A pose is reachable when the result is empty.
+[[nodiscard]] Violations check_pose(const RomLimits& rom, const StrokeLimits& stroke,
+                                    const Vec3& pose_rad, const Vec3& displacement_m) noexcept;
+
+}  // namespace ankle::core

@@ -1,0 +1,98 @@
+#include "ankle/core/geometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "ankle/core/units.hpp"
+
+namespace ankle::core {
+
+double RomLimits::positive_rad(int axis) const noexcept {
+  switch (axis) {
+    case 0:
+      return plantarflexion_rad;
+    case 1:
+      return inversion_rad;
+    default:
+      return adduction_rad;
+  }
+}
+
+double RomLimits::negative_rad(int axis) const noexcept {
+  switch (axis) {
+    case 0:
+      return dorsiflexion_rad;
+    case 1:
+      return eversion_rad;
+    default:
+      return abduction_rad;
+  }
+}
+
+RomLimits RomLimits::narrowed_by(const RomLimits& other) const noexcept {
+  return {std::min(plantarflexion_rad, other.plantarflexion_rad),
+          std::min(dorsiflexion_rad, other.dorsiflexion_rad),
+          std::min(inversion_rad, other.inversion_rad),
+          std::min(eversion_rad, other.eversion_rad),
+          std::min(adduction_rad, other.adduction_rad),
+          std::min(abduction_rad, other.abduction_rad)};
+}
+
+RomLimits default_rom_limits() {
+  return {deg_to_rad(28.0), deg_to_rad(28.0), deg_to_rad(20.0),
+          deg_to_rad(15.0), deg_to_rad(30.0), deg_to_rad(35.0)};
+}
+
+Geometry Geometry::from_radii(double base_radius_m, double platform_radius_m,
+                              double platform_twist_rad, double s_joint_height_m) {
+  Geometry g;
+  for (int i = 0; i < kLegCount; ++i) {
+    const double a = deg_to_rad(120.0 * i);
+    g.base_joints_m[i] = Vec3(base_radius_m * std::cos(a), base_radius_m * std::sin(a), 0.0);
+    g.platform_joints_m[i] = Vec3(platform_radius_m * std::cos(a + platform_twist_rad),
+                                  platform_radius_m * std::sin(a + platform_twist_rad), 0.0);
+  }
+  g.s_joint_center_m = Vec3(0.0, 0.0, s_joint_height_m);
+  g.ankle_center_platform_m = Vec3(0.0, -0.045, 0.075);
+  g.stroke = StrokeLimits{};
+  g.rom = default_rom_limits();
+  return g;
+}
+
+Geometry Geometry::paper_default() {
+  return from_radii(0.200, 0.160, deg_to_rad(-60.0), 0.353);
+}
+
+void validate(const Geometry& g) {
+  auto fail = [](const std::string& field, const std::string& why) {
+    throw std::invalid_argument(field + ": " + why);
+  };
+  for (int i = 0; i < kLegCount; ++i) {
+    const std::string leg = "[" + std::to_string(i + 1) + "]";
+    if (!g.base_joints_m[i].allFinite()) fail("base_joints" + leg, "not a finite point");
+    if (!g.platform_joints_m[i].allFinite()) fail("platform_joints" + leg, "not a finite point");
+    for (int j = 0; j < i; ++j) {
+      if ((g.base_joints_m[i] - g.base_joints_m[j]).norm() < 1e-6)
+        fail("base_joints" + leg, "coincides with joint " + std::to_string(j + 1));
+      if ((g.platform_joints_m[i] - g.platform_joints_m[j]).norm() < 1e-6)
+        fail("platform_joints" + leg, "coincides with joint " + std::to_string(j + 1));
+    }
+  }
+  if (!g.s_joint_center_m.allFinite() || !(g.s_joint_center_m.z() > 0.0))
+    fail("s_joint_center", "must lie above the base plane (z > 0)");
+  if (!g.ankle_center_platform_m.allFinite()) fail("ankle_center", "not a finite point");
+  if (!(g.stroke.min_m < 0.0 && g.stroke.max_m > 0.0))
+    fail("stroke", "home must lie inside the stroke (min < 0 < max)");
+  const double rom[] = {g.rom.plantarflexion_rad, g.rom.dorsiflexion_rad, g.rom.inversion_rad,
+                        g.rom.eversion_rad,       g.rom.adduction_rad,    g.rom.abduction_rad};
+  const char* names[] = {"plantarflexion", "dorsiflexion", "inversion",
+                         "eversion",       "adduction",    "abduction"};
+  for (int k = 0; k < 6; ++k) {
+    if (!(rom[k] > 0.0 && rom[k] < kPi / 2))
+      fail(std::string("rom.") + names[k], "must be in (0, 90) deg");
+  }
+}
+
+}  // namespace ankle::core

@@ -1,0 +1,19 @@
+# Test support shared by the suites: allocation counting and child processes.
+add_library(ankle_test_process STATIC support/process.cpp)
+target_include_directories(ankle_test_process PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ankle_test_process PRIVATE ankle_warnings)
+
+add_test(NAME format.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format.sh
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(format.clang_format PROPERTIES LABELS "format")
+
+add_subdirectory(core)
+add_subdirectory(config)
+add_subdirectory(tools)
+
+# The benchmarks must keep running; their figures are recorded in bench/README.md, not
+# asserted here (a timed unit test would be flaky on a shared 2-core machine).
+if(TARGET ankle-bench)
+  add_test(NAME bench.smoke COMMAND ankle-bench --benchmark_min_time=0.001)
+  set_tests_properties(bench.smoke PROPERTIES LABELS "bench")
+endif()

@@ -1,0 +1,2 @@
+# tools: command-line programs for planning and commissioning.
+add_subdirectory(ankle_plan)
