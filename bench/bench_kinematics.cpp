@@ -15,7 +15,8 @@ std::array<Pose, 64> poses() {
   std::mt19937_64 rng(42);
   std::uniform_real_distribution<double> u(-0.3, 0.3);
   std::array<Pose, 64> out;
-  for (auto& p : out) p = Pose(u(rng), 0.5 * u(rng), u(rng));
+  for (auto& p : out)
+    p = Pose(u(rng), 0.5 * u(rng), u(rng));
   return out;
 }
 
@@ -45,7 +46,8 @@ void kinematics_fk(benchmark::State& state) {
   const Kinematics kin(Geometry::paper_default());
   std::array<Vec3, 64> targets;
   const auto ps = poses();
-  for (std::size_t k = 0; k < 64; ++k) targets[k] = kin.inverse(ps[k]).displacement_m;
+  for (std::size_t k = 0; k < 64; ++k)
+    targets[k] = kin.inverse(ps[k]).displacement_m;
   std::size_t i = 0;
   int iterations = 0;
   for (auto _ : state) {

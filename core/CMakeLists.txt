@@ -2,7 +2,12 @@
 # standard library only, no I/O.
 ankle_library(ankle_core
   SOURCES
+    src/drive_fit.cpp
     src/geometry.cpp
     src/kinematics.cpp
     src/limits.cpp
+    src/metrics.cpp
+    src/motion_series.cpp
+    src/plan.cpp
+    src/profile.cpp
   PUBLIC_DEPS Eigen3::Eigen)
