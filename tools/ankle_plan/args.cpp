@@ -21,6 +21,15 @@ double parse_number(std::string_view text, std::string_view option) {
   return value;
 }
 
+int parse_integer(std::string_view text, std::string_view option) {
+  int value = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc{} || end != text.data() + text.size()) {
+    throw UsageError(std::string(option) + ": '" + std::string(text) + "' is not a whole number");
+  }
+  return value;
+}
+
 core::Vec3 parse_triple(std::string_view text, std::string_view option) {
   core::Vec3 out;
   std::size_t start = 0;

@@ -19,6 +19,9 @@ class UsageError : public std::runtime_error {
 /// A finite number, the whole of `text`.
 double parse_number(std::string_view text, std::string_view option);
 
+/// A whole number, the whole of `text`.
+int parse_integer(std::string_view text, std::string_view option);
+
 /// Exactly three finite numbers separated by commas: "A,B,G".
 core::Vec3 parse_triple(std::string_view text, std::string_view option);
 

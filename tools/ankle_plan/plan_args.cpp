@@ -61,9 +61,9 @@ core::PlanSpec PlanArgs::spec() const {
     throw UsageError("--ramp-s is required for the " + std::string(core::to_string(s.profile)) +
                      " profile");
   }
-  if (cycles != 0) s.cycles = cycles;
+  if (!cycles.empty()) s.cycles = parse_integer(cycles, "--cycles");
   if (!hold_s.empty()) s.hold_s = parse_number(hold_s, "--hold-s");
-  if (warmup_cycles >= 0) s.warmup_cycles = warmup_cycles;
+  if (!warmup_cycles.empty()) s.warmup_cycles = parse_integer(warmup_cycles, "--warmup-cycles");
   if (!warmup_start_fraction.empty())
     s.warmup_start_fraction = parse_number(warmup_start_fraction, "--warmup-start");
   return s;

@@ -12,8 +12,7 @@ namespace ankle::tools {
 struct PlanArgs {
   std::string preset, profile, motion;
   std::string amplitude_deg, amplitude_neg_deg, omega_max_deg_s, ramp_s, hold_s;
-  std::string warmup_start_fraction;
-  int cycles = 0, warmup_cycles = -1;
+  std::string warmup_start_fraction, cycles, warmup_cycles;
 
   void add_to(CLI::App& app);
   /// The plan spec; throws UsageError naming the missing or bad option.
