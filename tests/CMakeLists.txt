@@ -9,6 +9,7 @@ set_tests_properties(format.clang_format PROPERTIES LABELS "format")
 
 add_subdirectory(core)
 add_subdirectory(config)
+add_subdirectory(drivers)
 add_subdirectory(tools)
 
 # The benchmarks must keep running; their figures are recorded in bench/README.md, not

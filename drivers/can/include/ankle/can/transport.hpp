@@ -1,0 +1,59 @@
+// One frame interface for every CAN transport (SPEC §5): SocketCAN on real hardware, and an
+// in-process bus for the tests and the embedded simulator. Chosen by a URI-like string:
+// `socketcan:can0`, `inproc:NAME` (`udp:127.0.0.1:PORT` is the next step of the CAN issue).
+// send/receive are noexcept and report through std::error_code; opening throws with context.
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <system_error>
+
+#include "ankle/can/frame.hpp"
+
+namespace ankle::can {
+
+enum class TransportError {
+  timeout = 1,  ///< no frame within the receive timeout
+  closed,       ///< the other side or the bus is gone
+  queue_full,   ///< a receiver's queue overflowed: the frame is lost for that receiver
+  invalid_frame,
+};
+[[nodiscard]] const std::error_category& transport_category() noexcept;
+[[nodiscard]] std::error_code make_error_code(TransportError e) noexcept;
+
+class Transport {
+ public:
+  virtual ~Transport() = default;
+  [[nodiscard]] virtual std::error_code send(const Frame& frame) noexcept = 0;
+  /// Waits up to `timeout` (0: poll) for a frame sent by another node.
+  [[nodiscard]] virtual std::error_code receive(Frame& frame,
+                                                std::chrono::microseconds timeout) noexcept = 0;
+  /// The URI it was opened with, for logs and errors.
+  [[nodiscard]] virtual const std::string& uri() const noexcept = 0;
+};
+
+/// A transport that could not be opened; the message names the URI and the cause.
+class TransportOpenError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Opens `socketcan:IFACE` or `inproc:NAME`; throws TransportOpenError.
+[[nodiscard]] std::unique_ptr<Transport> open_transport(std::string_view uri);
+
+/// CAN controller states reported by SocketCAN error frames.
+enum class BusState { error_warning, error_passive, bus_off, restarted, error_active };
+[[nodiscard]] std::string_view to_string(BusState s) noexcept;
+
+/// The bus-state event an error frame carries, if any (controller state, bus-off,
+/// restarted; other error classes such as protocol or ACK errors give nullopt).
+[[nodiscard]] std::optional<BusState> decode_bus_state(const Frame& error_frame) noexcept;
+
+}  // namespace ankle::can
+
+template <>
+struct std::is_error_code_enum<ankle::can::TransportError> : std::true_type {};

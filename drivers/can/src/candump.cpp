@@ -1,0 +1,89 @@
+#include "ankle/can/candump.hpp"
+
+#include <charconv>
+#include <cstdio>
+
+namespace ankle::can {
+namespace {
+
+constexpr char kHex[] = "0123456789ABCDEF";
+
+int hex_value(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  return -1;
+}
+
+}  // namespace
+
+std::string format_candump(double timestamp_s, std::string_view interface, const Frame& frame) {
+  char stamp[32];
+  std::snprintf(stamp, sizeof stamp, "(%.6f) ", timestamp_s);
+  std::string line = stamp;
+  line.append(interface);
+  line.push_back(' ');
+  const bool eight = frame.extended || frame.error;
+  const std::uint32_t id = frame.error ? (frame.id | 0x20000000U) : frame.id;
+  for (int shift = eight ? 28 : 8; shift >= 0; shift -= 4)
+    line.push_back(kHex[(id >> shift) & 0xF]);
+  line.push_back('#');
+  if (frame.remote) {
+    line.push_back('R');
+    return line;
+  }
+  for (std::uint8_t i = 0; i < frame.dlc && i < 8; ++i) {
+    line.push_back(kHex[frame.data[i] >> 4]);
+    line.push_back(kHex[frame.data[i] & 0xF]);
+  }
+  return line;
+}
+
+std::optional<CandumpRecord> parse_candump(std::string_view line) {
+  while (!line.empty() && (line.back() == '\n' || line.back() == '\r'))
+    line.remove_suffix(1);
+  if (line.size() < 4 || line.front() != '(') return std::nullopt;
+  const std::size_t close = line.find(") ");
+  if (close == std::string_view::npos) return std::nullopt;
+  CandumpRecord r;
+  const std::string_view stamp = line.substr(1, close - 1);
+  const auto [end, ec] = std::from_chars(stamp.data(), stamp.data() + stamp.size(), r.timestamp_s);
+  if (ec != std::errc{} || end != stamp.data() + stamp.size()) return std::nullopt;
+  const std::string_view rest = line.substr(close + 2);
+  const std::size_t space = rest.find(' ');
+  if (space == std::string_view::npos || space == 0) return std::nullopt;
+  r.interface = std::string(rest.substr(0, space));
+  const std::string_view frame = rest.substr(space + 1);
+  const std::size_t hash = frame.find('#');
+  if (hash != 3 && hash != 8) return std::nullopt;
+  std::uint32_t id = 0;
+  for (std::size_t i = 0; i < hash; ++i) {
+    const int v = hex_value(frame[i]);
+    if (v < 0) return std::nullopt;
+    id = (id << 4) | static_cast<std::uint32_t>(v);
+  }
+  Frame& f = r.frame;
+  if (hash == 8) {
+    f.error = (id & 0x20000000U) != 0;
+    f.extended = !f.error;
+    f.id = id & kExtendedIdMask;
+  } else {
+    if (id > kStandardIdMask) return std::nullopt;
+    f.id = id;
+  }
+  const std::string_view payload = frame.substr(hash + 1);
+  if (payload == "R" || (payload.size() == 2 && payload[0] == 'R')) {
+    f.remote = true;
+    return r;
+  }
+  if (payload.size() % 2 != 0 || payload.size() > 16) return std::nullopt;
+  f.dlc = static_cast<std::uint8_t>(payload.size() / 2);
+  for (std::size_t i = 0; i < f.dlc; ++i) {
+    const int hi = hex_value(payload[2 * i]), lo = hex_value(payload[2 * i + 1]);
+    if (hi < 0 || lo < 0) return std::nullopt;
+    f.data[i] = static_cast<std::uint8_t>(hi << 4 | lo);
+  }
+  return r;
+}
+
+}  // namespace ankle::can

@@ -1,0 +1,106 @@
+#include "socketcan.hpp"
+
+#include <linux/can.h>
+#include <linux/can/error.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <string>
+#include <vector>
+
+namespace ankle::can {
+namespace {
+
+class SocketCanTransport final : public Transport {
+ public:
+  SocketCanTransport(int fd, std::string uri) : fd_(fd), uri_(std::move(uri)) {}
+  ~SocketCanTransport() override { ::close(fd_); }
+
+  std::error_code send(const Frame& frame) noexcept override {
+    if (frame.dlc > 8) return TransportError::invalid_frame;
+    std::uint8_t wire[kWireSize];
+    encode_wire(frame, std::span<std::uint8_t, kWireSize>(wire));
+    // struct can_frame has the same layout as the wire format on little-endian hosts; copy
+    // through the struct so the kernel sees host byte order everywhere.
+    can_frame cf{};
+    cf.can_id = static_cast<canid_t>(wire[0] | wire[1] << 8 | wire[2] << 16 |
+                                     static_cast<std::uint32_t>(wire[3]) << 24);
+    cf.len = frame.dlc;
+    std::memcpy(cf.data, frame.data.data(), 8);
+    const ssize_t n = ::write(fd_, &cf, sizeof cf);
+    if (n == static_cast<ssize_t>(sizeof cf)) return {};
+    return {n < 0 ? errno : EIO, std::generic_category()};
+  }
+
+  std::error_code receive(Frame& frame, std::chrono::microseconds timeout) noexcept override {
+    pollfd p{fd_, POLLIN, 0};
+    const int ms = static_cast<int>((timeout.count() + 999) / 1000);
+    const int r = ::poll(&p, 1, ms);
+    if (r == 0) return TransportError::timeout;
+    if (r < 0) return {errno, std::generic_category()};
+    can_frame cf{};
+    const ssize_t n = ::read(fd_, &cf, sizeof cf);
+    if (n != static_cast<ssize_t>(sizeof cf)) return {n < 0 ? errno : EIO, std::generic_category()};
+    std::uint8_t wire[kWireSize] = {};
+    for (int i = 0; i < 4; ++i)
+      wire[i] = static_cast<std::uint8_t>(cf.can_id >> (8 * i));
+    wire[4] = cf.len;
+    std::memcpy(wire + 8, cf.data, 8);
+    return decode_wire(wire, frame) ? std::error_code{} : TransportError::invalid_frame;
+  }
+
+  const std::string& uri() const noexcept override { return uri_; }
+
+ private:
+  int fd_;
+  std::string uri_;
+};
+
+[[noreturn]] void fail(std::string_view uri, const std::string& what, int err, int fd = -1) {
+  if (fd >= 0) ::close(fd);
+  std::string message = std::string(uri) + ": " + what + ": " + std::strerror(err);
+  if (err == EAFNOSUPPORT)
+    message += " (this kernel has no CAN support; use inproc:NAME or the simulated device)";
+  throw TransportOpenError(message);
+}
+
+}  // namespace
+
+std::unique_ptr<Transport> open_socketcan(std::string_view uri, std::string_view interface,
+                                          std::span<const CanFilter> filters) {
+  if (interface.size() >= IFNAMSIZ)
+    throw TransportOpenError(std::string(uri) + ": interface name too long");
+  const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
+  if (fd < 0) fail(uri, "cannot open a CAN socket", errno);
+
+  if (!filters.empty()) {
+    std::vector<can_filter> f;
+    for (const CanFilter& c : filters)
+      f.push_back({c.id, c.mask});
+    if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, f.data(),
+                     static_cast<socklen_t>(f.size() * sizeof(can_filter))) < 0)
+      fail(uri, "cannot set receive filters", errno, fd);
+  }
+  // Controller problems, bus-off and restarts arrive as error frames (decode_bus_state).
+  const can_err_mask_t errors =
+      CAN_ERR_CRTL | CAN_ERR_BUSOFF | CAN_ERR_RESTARTED | CAN_ERR_BUSERROR;
+  if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &errors, sizeof errors) < 0)
+    fail(uri, "cannot enable error frames", errno, fd);
+
+  const std::string name(interface);
+  const unsigned index = ::if_nametoindex(name.c_str());
+  if (index == 0) fail(uri, "no CAN interface '" + name + "'", errno, fd);
+  sockaddr_can address{};
+  address.can_family = AF_CAN;
+  address.can_ifindex = static_cast<int>(index);
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) < 0)
+    fail(uri, "cannot bind to '" + name + "'", errno, fd);
+  return std::make_unique<SocketCanTransport>(fd, std::string(uri));
+}
+
+}  // namespace ankle::can
