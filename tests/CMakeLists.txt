@@ -6,6 +6,9 @@ target_link_libraries(ankle_test_process PRIVATE ankle_warnings)
 add_test(NAME format.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format.sh
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(format.clang_format PROPERTIES LABELS "format")
+add_test(NAME lint.clang_tidy COMMAND ${PROJECT_SOURCE_DIR}/scripts/tidy.sh
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(lint.clang_tidy PROPERTIES LABELS "lint" TIMEOUT 1200)
 
 add_subdirectory(core)
 add_subdirectory(config)

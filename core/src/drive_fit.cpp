@@ -73,7 +73,8 @@ DriveFit fit_drive_functions(const Plan& plan, const Kinematics& kinematics,
                                 std::to_string(plan.duration_s()) + "] s");
   const double span = fit.t_end_s - fit.t_begin_s;
   const double h = span / segments;
-  const int terms = degree + 1;
+  const Eigen::Index terms = degree + 1;
+  const Eigen::Index segment_count = segments;
   const auto samples = static_cast<std::size_t>(std::floor(span * options.fit_rate_hz)) + 1;
   if (h * options.fit_rate_hz < terms)
     throw std::invalid_argument("segments: too many for the span at the fit rate (" +
@@ -90,13 +91,13 @@ DriveFit fit_drive_functions(const Plan& plan, const Kinematics& kinematics,
   }
 
   // Design matrix in local coordinates: block-diagonal, one block per segment.
-  const Eigen::Index unknowns = segments * terms;
+  const Eigen::Index unknowns = segment_count * terms;
   Eigen::MatrixXd a = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(samples), unknowns);
   for (std::size_t k = 0; k < samples; ++k) {
     const std::size_t s = segment_of(times[k], fit.t_begin_s, h, segments);
     const double u = (times[k] - (fit.t_begin_s + static_cast<double>(s) * h)) / h;
     double power = 1.0;
-    for (int j = 0; j < terms; ++j, power *= u)
+    for (Eigen::Index j = 0; j < terms; ++j, power *= u)
       a(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(s) * terms + j) = power;
   }
 
@@ -104,9 +105,9 @@ DriveFit fit_drive_functions(const Plan& plan, const Kinematics& kinematics,
   // constrained least squares is solved in the null space of the constraints.
   Eigen::MatrixXd basis = Eigen::MatrixXd::Identity(unknowns, unknowns);
   if (options.continuity == Continuity::c1 && segments > 1) {
-    Eigen::MatrixXd c = Eigen::MatrixXd::Zero(2 * (segments - 1), unknowns);
-    for (int s = 0; s + 1 < segments; ++s) {
-      for (int j = 0; j < terms; ++j) {
+    Eigen::MatrixXd c = Eigen::MatrixXd::Zero(2 * (segment_count - 1), unknowns);
+    for (Eigen::Index s = 0; s + 1 < segment_count; ++s) {
+      for (Eigen::Index j = 0; j < terms; ++j) {
         c(2 * s, s * terms + j) = 1.0;
         c(2 * s + 1, s * terms + j) = j / h;
       }
@@ -122,10 +123,10 @@ DriveFit fit_drive_functions(const Plan& plan, const Kinematics& kinematics,
   for (int leg = 0; leg < kLegCount; ++leg) {
     const Eigen::VectorXd x = basis * solver.solve(targets.col(leg));
     ActuatorFit& out = fit.actuators[leg];
-    for (int s = 0; s < segments; ++s) {
+    for (Eigen::Index s = 0; s < segment_count; ++s) {
       PolySegment seg;
-      seg.t0_s = fit.t_begin_s + s * h;
-      seg.t1_s = s + 1 == segments ? fit.t_end_s : seg.t0_s + h;
+      seg.t0_s = fit.t_begin_s + static_cast<double>(s) * h;
+      seg.t1_s = s + 1 == segment_count ? fit.t_end_s : seg.t0_s + h;
       seg.local.assign(x.data() + s * terms, x.data() + (s + 1) * terms);
       seg.coeffs = to_global(seg.local, seg.t0_s, h);
       out.segments.push_back(std::move(seg));

@@ -190,9 +190,7 @@ int run_fit(const Options& o) {
   return kExitOk;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"ankle-plan: kinematics and training planning for the 3-UPRU/S ankle robot"};
   app.require_subcommand(1);
   Options o;
@@ -267,6 +265,17 @@ int main(int argc, char** argv) {
     // Bad numbers, plans, geometry files, unreachable FK inputs: one line, exit 2.
     std::cerr << "ankle-plan: error: " << e.what() << '\n';
     return kExitUsage;
+  }
+  return kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {  // set-up of the parser itself; nothing else escapes run
+    std::cerr << "ankle-plan: error: " << e.what() << '\n';
   }
   return kExitUsage;
 }

@@ -29,8 +29,8 @@ class Category final : public std::error_category {
 }  // namespace
 
 const std::error_category& transport_category() noexcept {
-  static const Category category;
-  return category;
+  static const Category kCategory;
+  return kCategory;
 }
 
 std::error_code make_error_code(TransportError e) noexcept {
