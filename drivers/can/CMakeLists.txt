@@ -7,4 +7,5 @@ ankle_library(ankle_can
     src/inproc_bus.cpp
     src/socketcan.cpp
     src/transport.cpp
+    src/udp_bus.cpp
   PUBLIC_DEPS Threads::Threads)

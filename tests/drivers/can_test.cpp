@@ -3,6 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
 #include <thread>
 
 #include "ankle/can/bus_load.hpp"
@@ -241,6 +245,105 @@ TEST(Transport, BadUrisAreRefusedWithTheUri) {
           << e.what();
     }
   }
+}
+
+}  // namespace
+}  // namespace ankle::can
+
+namespace ankle::can {
+namespace {
+
+// Each test process gets its own port range so parallel ctest runs do not meet.
+int test_port(int offset) {
+  return 20000 + (::getpid() % 2000) * 16 + offset;
+}
+
+TEST(UdpBus, EveryOtherNodeSeesEveryFrame) {
+  const std::string uri = "udp:127.0.0.1:" + std::to_string(test_port(0));
+  auto a = open_transport(uri);
+  auto b = open_transport(uri);
+  auto c = open_transport(uri);
+  const Frame f = data_frame(0x281, {0x10, 0x27, 0, 0, 0, 0});
+  ASSERT_FALSE(a->send(f));
+  Frame got;
+  ASSERT_FALSE(b->receive(got, 1s));
+  EXPECT_EQ(got, f);
+  ASSERT_FALSE(c->receive(got, 1s));
+  EXPECT_EQ(got, f);
+  EXPECT_EQ(a->receive(got, 10ms), TransportError::timeout);
+  ASSERT_FALSE(c->send(data_frame(0x701, {0x05})));
+  ASSERT_FALSE(a->receive(got, 1s));
+  EXPECT_EQ(got.id, 0x701u);
+}
+
+TEST(UdpBus, NodesCanLeaveAndRejoin) {
+  const std::string uri = "udp:127.0.0.1:" + std::to_string(test_port(8));
+  auto master = open_transport(uri);
+  { auto sim = open_transport(uri); }  // a node that leaves
+  auto sim = open_transport(uri);      // and comes back in the freed slot
+  ASSERT_FALSE(master->send(data_frame(0x000, {0x01, 0x00})));
+  Frame got;
+  ASSERT_FALSE(sim->receive(got, 1s));
+  EXPECT_EQ(got.id, 0u);
+}
+
+TEST(UdpBus, RefusesOffLoopbackAndFullBuses) {
+  EXPECT_THROW((void)open_transport("udp:10.0.0.1:4000"), TransportOpenError);
+  EXPECT_THROW((void)open_transport("udp:127.0.0.1:0"), TransportOpenError);
+  EXPECT_THROW((void)open_transport("udp:127.0.0.1:x"), TransportOpenError);
+  EXPECT_THROW((void)open_transport("udp:localhost"), TransportOpenError);
+  const std::string uri = "udp:127.0.0.1:" + std::to_string(test_port(0) + 1000);
+  std::vector<std::unique_ptr<Transport>> nodes;
+  for (int i = 0; i < 8; ++i)
+    nodes.push_back(open_transport(uri));
+  try {
+    (void)open_transport(uri);
+    FAIL();
+  } catch (const TransportOpenError& e) {
+    EXPECT_NE(std::string(e.what()).find("slots"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Trace, TracingTransportWritesACandumpLogThatReadsBack) {
+  const std::string path = testing::TempDir() + "/trace_test.log";
+  auto writer = std::make_shared<CandumpWriter>(path);
+  double now = 1700000000.0;
+  auto clock = [&now] { return now; };
+  TracingTransport a(open_transport("inproc:trace"), writer, clock);
+  auto b = open_transport("inproc:trace");
+  const Frame sync = make_frame(0x080, {});
+  const Frame tpdo = data_frame(0x181, {0x27, 0x00, 0xE8, 0x03, 0x00, 0x00});
+  ASSERT_FALSE(a.send(sync));
+  now += 0.000250;
+  ASSERT_FALSE(b->send(tpdo));
+  Frame got;
+  ASSERT_FALSE(a.receive(got, 100ms));
+  writer->flush();
+  const auto records = read_candump_file(path);
+  ASSERT_EQ(records.size(), 2u);
+  EXPECT_EQ(records[0].frame, sync);
+  EXPECT_EQ(records[1].frame, tpdo);
+  EXPECT_NEAR(records[1].timestamp_s - records[0].timestamp_s, 0.000250, 2e-6);
+  std::ifstream in(path);
+  std::string first;
+  std::getline(in, first);
+  EXPECT_EQ(first, "(1700000000.000000) can0 080#");
+  std::remove(path.c_str());
+}
+
+TEST(Trace, BadLinesAreNamed) {
+  const std::string path = testing::TempDir() + "/trace_bad.log";
+  {
+    std::ofstream out(path);
+    out << "(1.0) can0 080#\nnot a frame\n";
+  }
+  try {
+    (void)read_candump_file(path);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(":2: not a candump record"), std::string::npos);
+  }
+  std::remove(path.c_str());
 }
 
 }  // namespace

@@ -1,7 +1,11 @@
 #include "ankle/can/candump.hpp"
 
+#include <cerrno>
 #include <charconv>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
 
 namespace ankle::can {
 namespace {
@@ -84,6 +88,71 @@ std::optional<CandumpRecord> parse_candump(std::string_view line) {
     f.data[i] = static_cast<std::uint8_t>(hi << 4 | lo);
   }
   return r;
+}
+
+CandumpWriter::CandumpWriter(const std::filesystem::path& path, std::string interface)
+    : file_(std::fopen(path.c_str(), "w")), interface_(std::move(interface)) {
+  if (file_ == nullptr)
+    throw std::runtime_error(path.string() +
+                             ": cannot write the CAN trace: " + std::strerror(errno));
+}
+
+CandumpWriter::~CandumpWriter() {
+  std::fclose(file_);
+}
+
+void CandumpWriter::write(double timestamp_s, const Frame& frame) {
+  const std::string line = format_candump(timestamp_s, interface_, frame);
+  std::fputs(line.c_str(), file_);
+  std::fputc('\n', file_);
+}
+
+void CandumpWriter::flush() {
+  std::fflush(file_);
+}
+
+std::vector<CandumpRecord> read_candump_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path.string() + ": cannot open");
+  std::vector<CandumpRecord> records;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (line.empty()) continue;
+    auto r = parse_candump(line);
+    if (!r)
+      throw std::runtime_error(path.string() + ":" + std::to_string(number) +
+                               ": not a candump record");
+    records.push_back(std::move(*r));
+  }
+  return records;
+}
+
+TracingTransport::TracingTransport(std::unique_ptr<Transport> inner,
+                                   std::shared_ptr<CandumpWriter> writer,
+                                   std::function<double()> clock)
+    : inner_(std::move(inner)), writer_(std::move(writer)), clock_(std::move(clock)) {}
+
+std::error_code TracingTransport::send(const Frame& frame) noexcept {
+  const std::error_code ec = inner_->send(frame);
+  if (!ec || ec == TransportError::queue_full) {
+    try {
+      writer_->write(clock_(), frame);
+    } catch (...) {  // a full disk must not stop the bus
+    }
+  }
+  return ec;
+}
+
+std::error_code TracingTransport::receive(Frame& frame,
+                                          std::chrono::microseconds timeout) noexcept {
+  const std::error_code ec = inner_->receive(frame, timeout);
+  if (!ec) {
+    try {
+      writer_->write(clock_(), frame);
+    } catch (...) {
+    }
+  }
+  return ec;
 }
 
 }  // namespace ankle::can

@@ -4,6 +4,7 @@
 
 #include "inproc_bus.hpp"
 #include "socketcan.hpp"
+#include "udp_bus.hpp"
 
 namespace ankle::can {
 namespace {
@@ -42,11 +43,13 @@ std::unique_ptr<Transport> open_transport(std::string_view uri) {
   const std::string_view scheme = uri.substr(0, colon);
   const std::string_view rest = colon == std::string_view::npos ? "" : uri.substr(colon + 1);
   if (rest.empty())
-    throw TransportOpenError("'" + std::string(uri) + "': expected socketcan:IFACE or inproc:NAME");
+    throw TransportOpenError("'" + std::string(uri) +
+                             "': expected socketcan:IFACE, udp:127.0.0.1:PORT or inproc:NAME");
   if (scheme == "socketcan") return open_socketcan(uri, rest);
   if (scheme == "inproc") return InprocBus::named(rest)->connect(std::string(uri));
+  if (scheme == "udp") return open_udp_bus(uri, rest);
   throw TransportOpenError("'" + std::string(uri) + "': unknown transport '" + std::string(scheme) +
-                           "' (socketcan, inproc)");
+                           "' (socketcan, udp, inproc)");
 }
 
 std::string_view to_string(BusState s) noexcept {

@@ -3,11 +3,17 @@
 // never for the control loop.
 #pragma once
 
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "ankle/can/frame.hpp"
+#include "ankle/can/transport.hpp"
 
 namespace ankle::can {
 
@@ -24,5 +30,40 @@ struct CandumpRecord {
 
 /// Parses one log line; nullopt when it is not a classic-CAN candump record.
 [[nodiscard]] std::optional<CandumpRecord> parse_candump(std::string_view line);
+
+/// Appends candump lines to a file through a stdio buffer. Throws std::runtime_error when the
+/// file cannot be opened. Not for the control loop (it may block on the disk).
+class CandumpWriter {
+ public:
+  explicit CandumpWriter(const std::filesystem::path& path, std::string interface = "can0");
+  ~CandumpWriter();
+  CandumpWriter(const CandumpWriter&) = delete;
+  CandumpWriter& operator=(const CandumpWriter&) = delete;
+  void write(double timestamp_s, const Frame& frame);
+  void flush();
+
+ private:
+  std::FILE* file_;
+  std::string interface_;
+};
+
+/// Every record of a candump log; throws std::runtime_error naming the first bad line.
+[[nodiscard]] std::vector<CandumpRecord> read_candump_file(const std::filesystem::path& path);
+
+/// A transport that traces every frame it sends and receives (the whole bus, as candump
+/// sees it) with the time `clock` gives, in seconds.
+class TracingTransport final : public Transport {
+ public:
+  TracingTransport(std::unique_ptr<Transport> inner, std::shared_ptr<CandumpWriter> writer,
+                   std::function<double()> clock);
+  std::error_code send(const Frame& frame) noexcept override;
+  std::error_code receive(Frame& frame, std::chrono::microseconds timeout) noexcept override;
+  const std::string& uri() const noexcept override { return inner_->uri(); }
+
+ private:
+  std::unique_ptr<Transport> inner_;
+  std::shared_ptr<CandumpWriter> writer_;
+  std::function<double()> clock_;
+};
 
 }  // namespace ankle::can

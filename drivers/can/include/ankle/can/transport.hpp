@@ -1,6 +1,6 @@
 // One frame interface for every CAN transport (SPEC §5): SocketCAN on real hardware, and an
 // in-process bus for the tests and the embedded simulator. Chosen by a URI-like string:
-// `socketcan:can0`, `inproc:NAME` (`udp:127.0.0.1:PORT` is the next step of the CAN issue).
+// `socketcan:can0`, `udp:127.0.0.1:PORT` (between processes), `inproc:NAME`.
 // send/receive are noexcept and report through std::error_code; opening throws with context.
 #pragma once
 
@@ -42,7 +42,7 @@ class TransportOpenError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Opens `socketcan:IFACE` or `inproc:NAME`; throws TransportOpenError.
+/// Opens `socketcan:IFACE`, `udp:127.0.0.1:PORT` or `inproc:NAME`; throws TransportOpenError.
 [[nodiscard]] std::unique_ptr<Transport> open_transport(std::string_view uri);
 
 /// CAN controller states reported by SocketCAN error frames.
