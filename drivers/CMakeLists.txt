@@ -1,2 +1,4 @@
-# drivers: CAN transports (and, next, the CANopen master, CiA 402/401 devices, simulator).
+# drivers: CAN transports, the CANopen master and device profiles, the simulated device.
 add_subdirectory(can)
+add_subdirectory(canopen)
+add_subdirectory(sim)

@@ -1,0 +1,10 @@
+# ankle_canopen: CiA 301 services (NMT, SDO, SYNC, heartbeat, EMCY), the CiA 402 power state
+# machine and the master that boots and cycles the robot's nodes.
+ankle_library(ankle_canopen
+  SOURCES
+    src/cia402.cpp
+    src/master.cpp
+    src/sdo.cpp
+    src/sdo_client.cpp
+    src/services.cpp
+  PUBLIC_DEPS ankle_can)

@@ -1,0 +1,52 @@
+// CiA 402 power state machine (SPEC §5): statusword decoding and controlword commands for the
+// master, and the device-side transitions the simulated drives follow.
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+
+namespace ankle::canopen {
+
+inline constexpr std::uint16_t kIndexControlword = 0x6040, kIndexStatusword = 0x6041,
+                               kIndexModesOfOperation = 0x6060, kIndexTargetPosition = 0x607A,
+                               kIndexPositionActual = 0x6064, kIndexVelocityActual = 0x606C,
+                               kIndexLoadCellForce = 0x2100;
+inline constexpr std::int8_t kModeCyclicSynchronousPosition = 8;
+
+namespace controlword {
+inline constexpr std::uint16_t shutdown = 0x06;
+inline constexpr std::uint16_t switch_on = 0x07;
+inline constexpr std::uint16_t enable_operation = 0x0F;
+inline constexpr std::uint16_t disable_voltage = 0x00;
+inline constexpr std::uint16_t quick_stop = 0x02;
+inline constexpr std::uint16_t fault_reset = 0x80;  ///< acts on the rising edge
+}  // namespace controlword
+
+enum class PowerState : std::uint8_t {
+  not_ready_to_switch_on,
+  switch_on_disabled,
+  ready_to_switch_on,
+  switched_on,
+  operation_enabled,
+  quick_stop_active,
+  fault_reaction_active,
+  fault,
+};
+[[nodiscard]] std::string_view to_string(PowerState s) noexcept;
+
+/// The state a statusword reports (CiA 402 masks 0x4F / 0x6F).
+[[nodiscard]] PowerState decode_statusword(std::uint16_t statusword) noexcept;
+/// The state bits of a statusword (voltage-enabled and remote bits set as a drive does).
+[[nodiscard]] std::uint16_t statusword_of(PowerState s) noexcept;
+
+/// Device side: the state after a controlword, given the previous controlword (for the
+/// fault-reset edge). A fault stays until reset and only then goes to switch-on-disabled.
+[[nodiscard]] PowerState next_power_state(PowerState s, std::uint16_t controlword,
+                                          std::uint16_t previous_controlword) noexcept;
+
+/// Master side: the controlword that moves a drive one step toward operation enabled; in
+/// fault it alternates 0 and fault_reset so that every second cycle is a rising edge.
+[[nodiscard]] std::uint16_t controlword_towards_enabled(
+    PowerState s, std::uint16_t previous_controlword) noexcept;
+
+}  // namespace ankle::canopen

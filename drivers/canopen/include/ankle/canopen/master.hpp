@@ -1,0 +1,133 @@
+// CANopen master for the ankle robot (SPEC §5): boots three CiA 402 drives and the CiA 401
+// strap/stop I/O node (NMT, identity check, heartbeat producer, PDO mapping, CSP mode, start),
+// then runs the cyclic exchange: RPDOs and SYNC out, TPDOs in, heartbeat consumer, EMCY and
+// bus-state events. boot() is configuration code and throws; everything cyclic is noexcept
+// and allocation-free.
+#pragma once
+
+#include <array>
+#include <chrono>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+#include "ankle/can/transport.hpp"
+#include "ankle/canopen/sdo_client.hpp"
+#include "ankle/canopen/services.hpp"
+
+namespace ankle::canopen {
+
+inline constexpr int kDriveCount = 3;
+
+struct MasterConfig {
+  std::array<std::uint8_t, kDriveCount> drive_nodes{1, 2, 3};
+  std::uint8_t io_node = 10;
+  double cycle_hz = 500.0;
+  std::uint16_t heartbeat_producer_ms = 100;
+  double heartbeat_timeout_factor = 3.0;  ///< consumer time = factor × producer time
+  std::chrono::milliseconds boot_timeout{2000};
+  SdoClientOptions sdo;
+  double bitrate_bps = 1e6;
+  double max_bus_load = 0.8;
+};
+
+/// Boot failed: which node, which step, which object (empty when no object is involved).
+class BootError : public std::runtime_error {
+ public:
+  BootError(std::uint8_t node, std::string step, std::string object, const std::string& why);
+  [[nodiscard]] std::uint8_t node() const noexcept { return node_; }
+  [[nodiscard]] const std::string& step() const noexcept { return step_; }
+  [[nodiscard]] const std::string& object() const noexcept { return object_; }
+
+ private:
+  std::uint8_t node_;
+  std::string step_, object_;
+};
+
+enum class EventKind : std::uint8_t {
+  boot_up,         ///< a node sent boot-up outside boot(): it rebooted
+  heartbeat_lost,  ///< no heartbeat within the consumer time
+  heartbeat_restored,
+  nmt_state,  ///< heartbeat reports a state other than operational
+  emcy,
+  bus_state,  ///< error frame: error passive, bus-off, restarted, ...
+};
+[[nodiscard]] std::string_view to_string(EventKind k) noexcept;
+
+struct MasterEvent {
+  EventKind kind = EventKind::boot_up;
+  std::uint8_t node = 0;
+  double t_s = 0.0;
+  Emcy emcy;                                        ///< for EventKind::emcy
+  NmtState nmt = NmtState::operational;             ///< for EventKind::nmt_state
+  can::BusState bus = can::BusState::error_active;  ///< for EventKind::bus_state
+};
+
+struct DriveFeedback {
+  std::uint16_t statusword = 0;
+  std::int32_t position_um = 0;
+  std::int16_t force_decinewton = 0;  ///< 0.1 N
+  std::int32_t velocity_um_s = 0;
+  std::uint64_t tpdo1_count = 0, tpdo2_count = 0;
+  double last_tpdo1_s = 0.0;
+};
+
+struct IoFeedback {
+  bool strap_closed = false;
+  bool stop_pressed = false;
+  std::uint64_t count = 0;
+};
+
+class Master {
+ public:
+  /// Throws can::BusLoadError when the PDO set's worst-case load exceeds max_bus_load.
+  Master(can::Transport& bus, MasterConfig config);
+
+  /// Boots every node from power-on to NMT operational; throws BootError.
+  void boot();
+
+  // --- cyclic: noexcept, no allocation ---
+  /// Receives every pending frame and checks heartbeat deadlines.
+  void poll(double now_s) noexcept;
+  void handle(const can::Frame& frame, double now_s) noexcept;
+  void set_drive_command(int drive, std::uint16_t controlword, std::int32_t target_um) noexcept;
+  void set_buckle_powered(bool powered) noexcept { buckle_powered_ = powered; }
+  /// RPDO1 of every drive and of the I/O node, then SYNC.
+  void send_cycle() noexcept;
+  void send_nmt(NmtCommand command, std::uint8_t node) noexcept;
+
+  [[nodiscard]] const DriveFeedback& drive(int i) const noexcept {
+    return drives_[static_cast<std::size_t>(i)];
+  }
+  [[nodiscard]] const IoFeedback& io() const noexcept { return io_; }
+  [[nodiscard]] const MasterConfig& config() const noexcept { return config_; }
+  /// Oldest event first; false when none. Events beyond the ring's capacity are counted.
+  bool pop_event(MasterEvent& event) noexcept;
+  [[nodiscard]] std::uint64_t dropped_events() const noexcept { return dropped_events_; }
+  [[nodiscard]] std::uint64_t frames_received() const noexcept { return frames_received_; }
+
+ private:
+  void boot_node(std::uint8_t node, bool is_drive);
+  void push(const MasterEvent& e) noexcept;
+  int drive_index(std::uint8_t node) const noexcept;
+  int slot_of(std::uint8_t node) const noexcept;  ///< heartbeat slot: drives 0..2, I/O 3
+
+  can::Transport& bus_;
+  MasterConfig config_;
+  bool booting_ = false;
+  std::array<DriveFeedback, kDriveCount> drives_{};
+  std::array<std::uint16_t, kDriveCount> controlwords_{};
+  std::array<std::int32_t, kDriveCount> targets_{};
+  IoFeedback io_;
+  bool buckle_powered_ = true;
+  std::array<double, kDriveCount + 1> last_heartbeat_s_{};
+  std::array<bool, kDriveCount + 1> heartbeat_lost_{};
+  std::array<NmtState, kDriveCount + 1> nmt_state_{};
+  std::array<bool, kDriveCount + 1> booted_{};
+  static constexpr std::size_t kEventCapacity = 256;
+  std::array<MasterEvent, kEventCapacity> events_{};
+  std::size_t event_head_ = 0, event_count_ = 0;
+  std::uint64_t dropped_events_ = 0, frames_received_ = 0;
+};
+
+}  // namespace ankle::canopen

@@ -1,0 +1,50 @@
+// CiA 301 NMT, SYNC, heartbeat and EMCY framing (SPEC §5): fixed identifiers and payloads.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "ankle/can/frame.hpp"
+
+namespace ankle::canopen {
+
+inline constexpr std::uint32_t kNmtId = 0x000;
+inline constexpr std::uint32_t kSyncId = 0x080;
+inline constexpr std::uint32_t kEmcyBase = 0x080;
+inline constexpr std::uint32_t kHeartbeatBase = 0x700;
+inline constexpr std::uint32_t kTpdo1Base = 0x180, kRpdo1Base = 0x200, kTpdo2Base = 0x280;
+
+enum class NmtCommand : std::uint8_t {
+  start = 0x01,
+  stop = 0x02,
+  enter_pre_operational = 0x80,
+  reset_node = 0x81,
+  reset_communication = 0x82,
+};
+
+enum class NmtState : std::uint8_t {
+  boot_up = 0x00,
+  stopped = 0x04,
+  operational = 0x05,
+  pre_operational = 0x7F,
+};
+[[nodiscard]] std::string_view to_string(NmtState s) noexcept;
+
+/// NMT command to one node, or to all with node 0.
+[[nodiscard]] can::Frame nmt_frame(NmtCommand command, std::uint8_t node) noexcept;
+[[nodiscard]] can::Frame sync_frame() noexcept;
+/// Heartbeat (or boot-up, with NmtState::boot_up) of a node.
+[[nodiscard]] can::Frame heartbeat_frame(std::uint8_t node, NmtState state) noexcept;
+
+struct Emcy {
+  std::uint16_t error_code = 0;     ///< e.g. 0x2310 over-current, 0x0000 error reset
+  std::uint8_t error_register = 0;  ///< object 0x1001
+  std::array<std::uint8_t, 5> manufacturer{};
+};
+[[nodiscard]] can::Frame emcy_frame(std::uint8_t node, const Emcy& emcy) noexcept;
+/// The EMCY of a frame on 0x081..0x0FF with 8 bytes; nullopt otherwise.
+[[nodiscard]] std::optional<Emcy> decode_emcy(const can::Frame& frame) noexcept;
+
+}  // namespace ankle::canopen

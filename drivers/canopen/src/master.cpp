@@ -1,0 +1,321 @@
+#include "ankle/canopen/master.hpp"
+
+#include <thread>
+
+#include "ankle/can/bus_load.hpp"
+#include "ankle/canopen/cia402.hpp"
+
+namespace ankle::canopen {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr std::uint32_t kDeviceTypeDrive = 0x0192;  // CiA 402 in the low word of 0x1000
+constexpr std::uint32_t kDeviceTypeIo = 0x0191;     // CiA 401
+constexpr std::uint32_t kPdoDisabled = 0x80000000U;
+
+std::uint32_t mapping(std::uint16_t index, std::uint8_t sub, std::uint8_t bits) {
+  return static_cast<std::uint32_t>(index) << 16 | static_cast<std::uint32_t>(sub) << 8 | bits;
+}
+
+struct PdoSpec {
+  std::uint16_t comm_index;  // 0x1400 + n (RPDO) or 0x1800 + n (TPDO)
+  std::uint32_t cob_id;
+  std::initializer_list<std::uint32_t> entries;
+};
+
+}  // namespace
+
+BootError::BootError(std::uint8_t node, std::string step, std::string object,
+                     const std::string& why)
+    : std::runtime_error("node " + std::to_string(node) + ": boot step '" + step + "'" +
+                         (object.empty() ? "" : " (object " + object + ")") + ": " + why),
+      node_(node),
+      step_(std::move(step)),
+      object_(std::move(object)) {}
+
+std::string_view to_string(EventKind k) noexcept {
+  switch (k) {
+    case EventKind::boot_up:
+      return "boot_up";
+    case EventKind::heartbeat_lost:
+      return "heartbeat_lost";
+    case EventKind::heartbeat_restored:
+      return "heartbeat_restored";
+    case EventKind::nmt_state:
+      return "nmt_state";
+    case EventKind::emcy:
+      return "emcy";
+    case EventKind::bus_state:
+      return "bus_state";
+  }
+  return "unknown";
+}
+
+Master::Master(can::Transport& bus, MasterConfig config) : bus_(bus), config_(config) {
+  const auto frames = can::cia402_csp_frame_set(kDriveCount, true, config_.cycle_hz,
+                                                1000.0 / config_.heartbeat_producer_ms);
+  can::require_bus_load_within(frames, config_.bitrate_bps, config_.max_bus_load);
+  nmt_state_.fill(NmtState::pre_operational);
+}
+
+int Master::drive_index(std::uint8_t node) const noexcept {
+  for (int i = 0; i < kDriveCount; ++i)
+    if (config_.drive_nodes[static_cast<std::size_t>(i)] == node) return i;
+  return -1;
+}
+
+int Master::slot_of(std::uint8_t node) const noexcept {
+  if (node == config_.io_node) return kDriveCount;
+  return drive_index(node);
+}
+
+void Master::boot() {
+  booting_ = true;
+  struct Reset {
+    bool& flag;
+    ~Reset() { flag = false; }
+  } reset{booting_};
+  for (const std::uint8_t node : config_.drive_nodes)
+    boot_node(node, true);
+  boot_node(config_.io_node, false);
+  const double now = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+  last_heartbeat_s_.fill(now);
+}
+
+void Master::boot_node(std::uint8_t node, bool is_drive) {
+  const int slot = slot_of(node);
+  booted_[static_cast<std::size_t>(slot)] = false;
+  // Every frame seen while booting still updates the master's view (heartbeats, EMCY).
+  auto now_s = [] {
+    return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+  };
+  SdoClient sdo(bus_, config_.sdo, [this, &now_s](const can::Frame& f) { handle(f, now_s()); });
+
+  // 1. Reset communication and wait for the boot-up message.
+  send_nmt(NmtCommand::reset_communication, node);
+  const auto deadline = Clock::now() + config_.boot_timeout;
+  can::Frame f;
+  while (!booted_[static_cast<std::size_t>(slot)]) {
+    const auto left =
+        std::chrono::duration_cast<std::chrono::microseconds>(deadline - Clock::now());
+    if (left.count() <= 0)
+      throw BootError(
+          node, "boot-up", "",
+          "no boot-up message within " + std::to_string(config_.boot_timeout.count()) + " ms");
+    if (bus_.receive(f, left)) continue;
+    handle(f, now_s());
+  }
+
+  auto step = [&](const char* name, auto&& action) {
+    try {
+      action();
+    } catch (const SdoError& e) {
+      throw BootError(node, name, to_string(e.address()), e.code().message());
+    }
+  };
+  // 2. Identity: the profile in the low word of the device type.
+  step("identify", [&] {
+    const auto type = sdo.read<std::uint32_t>(node, {0x1000, 0});
+    const std::uint32_t expected = is_drive ? kDeviceTypeDrive : kDeviceTypeIo;
+    if ((type & 0xFFFF) != expected)
+      throw BootError(node, "identify", "0x1000:00",
+                      "device type " + std::to_string(type & 0xFFFF) + ", expected CiA " +
+                          std::to_string(expected == kDeviceTypeDrive ? 402 : 401));
+  });
+  // 3. Heartbeat producer.
+  step("heartbeat", [&] {
+    sdo.write<std::uint16_t>(node, {0x1017, 0}, config_.heartbeat_producer_ms);
+  });
+
+  // 4. PDOs (SPEC §5), transmission type 1 (every SYNC). Disable, map, enable.
+  auto map_pdo = [&](const PdoSpec& p) {
+    const auto map_index = static_cast<std::uint16_t>(p.comm_index + 0x200);
+    sdo.write<std::uint32_t>(node, {p.comm_index, 1}, p.cob_id | kPdoDisabled);
+    sdo.write<std::uint8_t>(node, {map_index, 0}, 0);
+    std::uint8_t sub = 1;
+    for (const std::uint32_t entry : p.entries)
+      sdo.write<std::uint32_t>(node, {map_index, sub++}, entry);
+    sdo.write<std::uint8_t>(node, {map_index, 0}, static_cast<std::uint8_t>(p.entries.size()));
+    sdo.write<std::uint8_t>(node, {p.comm_index, 2}, 1);
+    sdo.write<std::uint32_t>(node, {p.comm_index, 1}, p.cob_id);
+  };
+  step("pdo-mapping", [&] {
+    if (is_drive) {
+      map_pdo({0x1400,
+               kRpdo1Base + node,
+               {mapping(kIndexControlword, 0, 16), mapping(kIndexTargetPosition, 0, 32)}});
+      map_pdo({0x1800,
+               kTpdo1Base + node,
+               {mapping(kIndexStatusword, 0, 16), mapping(kIndexPositionActual, 0, 32)}});
+      map_pdo({0x1801,
+               kTpdo2Base + node,
+               {mapping(kIndexLoadCellForce, 0, 16), mapping(kIndexVelocityActual, 0, 32)}});
+    } else {
+      map_pdo({0x1400, kRpdo1Base + node, {mapping(0x6200, 1, 8)}});
+      map_pdo({0x1800, kTpdo1Base + node, {mapping(0x6000, 1, 8)}});
+    }
+  });
+  if (is_drive) {
+    step("mode", [&] {
+      sdo.write<std::int8_t>(node, {kIndexModesOfOperation, 0}, kModeCyclicSynchronousPosition);
+      sdo.write<std::uint32_t>(node, {0x1006, 0},
+                               static_cast<std::uint32_t>(1e6 / config_.cycle_hz));
+    });
+  }
+  // 5. Start and wait for an operational heartbeat.
+  send_nmt(NmtCommand::start, node);
+  const auto started = Clock::now() + config_.boot_timeout;
+  nmt_state_[static_cast<std::size_t>(slot)] = NmtState::pre_operational;
+  while (nmt_state_[static_cast<std::size_t>(slot)] != NmtState::operational) {
+    const auto left = std::chrono::duration_cast<std::chrono::microseconds>(started - Clock::now());
+    if (left.count() <= 0)
+      throw BootError(node, "start", "", "no operational heartbeat after NMT start");
+    if (bus_.receive(f, left)) continue;
+    handle(f, now_s());
+  }
+}
+
+void Master::push(const MasterEvent& e) noexcept {
+  if (event_count_ == kEventCapacity) {
+    ++dropped_events_;
+    return;
+  }
+  events_[(event_head_ + event_count_) % kEventCapacity] = e;
+  ++event_count_;
+}
+
+bool Master::pop_event(MasterEvent& e) noexcept {
+  if (event_count_ == 0) return false;
+  e = events_[event_head_];
+  event_head_ = (event_head_ + 1) % kEventCapacity;
+  --event_count_;
+  return true;
+}
+
+void Master::poll(double now_s) noexcept {
+  can::Frame f;
+  while (!bus_.receive(f, std::chrono::microseconds(0)))
+    handle(f, now_s);
+  const double timeout = config_.heartbeat_timeout_factor * config_.heartbeat_producer_ms * 1e-3;
+  for (std::size_t slot = 0; slot <= kDriveCount; ++slot) {
+    if (heartbeat_lost_[slot] || now_s - last_heartbeat_s_[slot] <= timeout) continue;
+    heartbeat_lost_[slot] = true;
+    MasterEvent e;
+    e.kind = EventKind::heartbeat_lost;
+    e.node = slot < kDriveCount ? config_.drive_nodes[slot] : config_.io_node;
+    e.t_s = now_s;
+    push(e);
+  }
+}
+
+void Master::handle(const can::Frame& f, double now_s) noexcept {
+  ++frames_received_;
+  MasterEvent e;
+  e.t_s = now_s;
+  if (f.error) {
+    if (const auto state = can::decode_bus_state(f)) {
+      e.kind = EventKind::bus_state;
+      e.bus = *state;
+      push(e);
+    }
+    return;
+  }
+  if (f.extended || f.remote) return;
+  const auto node = static_cast<std::uint8_t>(f.id & 0x7F);
+  const std::uint32_t function = f.id & 0x780;
+  if (function == kHeartbeatBase && f.dlc >= 1) {
+    const int slot = slot_of(node);
+    if (slot < 0) return;
+    const auto s = static_cast<std::size_t>(slot);
+    const auto state = static_cast<NmtState>(f.data[0] & 0x7F);
+    last_heartbeat_s_[s] = now_s;
+    if (heartbeat_lost_[s]) {
+      heartbeat_lost_[s] = false;
+      e.kind = EventKind::heartbeat_restored;
+      e.node = node;
+      push(e);
+    }
+    if (state == NmtState::boot_up) {
+      booted_[s] = true;
+      if (!booting_) {  // a boot-up in operation: the node rebooted and lost its configuration
+        e.kind = EventKind::boot_up;
+        e.node = node;
+        push(e);
+      }
+    } else if (state != nmt_state_[s] && !booting_ && state != NmtState::operational) {
+      e.kind = EventKind::nmt_state;
+      e.node = node;
+      e.nmt = state;
+      push(e);
+    }
+    nmt_state_[s] = state;
+    return;
+  }
+  if (function == kEmcyBase && node != 0) {
+    if (const auto emcy = decode_emcy(f)) {
+      e.kind = EventKind::emcy;
+      e.node = node;
+      e.emcy = *emcy;
+      push(e);
+    }
+    return;
+  }
+  if (function == kTpdo1Base && f.dlc >= 1 && node == config_.io_node) {
+    io_.strap_closed = (f.data[0] & 0x01) != 0;
+    io_.stop_pressed = (f.data[0] & 0x02) != 0;
+    ++io_.count;
+    return;
+  }
+  const int d = drive_index(node);
+  if (d < 0 || f.dlc < 6) return;
+  DriveFeedback& fb = drives_[static_cast<std::size_t>(d)];
+  if (function == kTpdo1Base) {
+    fb.statusword = static_cast<std::uint16_t>(f.data[0] | f.data[1] << 8);
+    fb.position_um =
+        static_cast<std::int32_t>(static_cast<std::uint32_t>(f.data[2]) | f.data[3] << 8 |
+                                  f.data[4] << 16 | static_cast<std::uint32_t>(f.data[5]) << 24);
+    ++fb.tpdo1_count;
+    fb.last_tpdo1_s = now_s;
+  } else if (function == kTpdo2Base) {
+    fb.force_decinewton = static_cast<std::int16_t>(f.data[0] | f.data[1] << 8);
+    fb.velocity_um_s =
+        static_cast<std::int32_t>(static_cast<std::uint32_t>(f.data[2]) | f.data[3] << 8 |
+                                  f.data[4] << 16 | static_cast<std::uint32_t>(f.data[5]) << 24);
+    ++fb.tpdo2_count;
+  }
+}
+
+void Master::set_drive_command(int drive, std::uint16_t controlword,
+                               std::int32_t target_um) noexcept {
+  if (drive < 0 || drive >= kDriveCount) return;
+  controlwords_[static_cast<std::size_t>(drive)] = controlword;
+  targets_[static_cast<std::size_t>(drive)] = target_um;
+}
+
+void Master::send_cycle() noexcept {
+  for (int i = 0; i < kDriveCount; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    can::Frame f;
+    f.id = kRpdo1Base + config_.drive_nodes[s];
+    f.dlc = 6;
+    f.data[0] = static_cast<std::uint8_t>(controlwords_[s]);
+    f.data[1] = static_cast<std::uint8_t>(controlwords_[s] >> 8);
+    const auto t = static_cast<std::uint32_t>(targets_[s]);
+    for (int k = 0; k < 4; ++k)
+      f.data[static_cast<std::size_t>(2 + k)] = static_cast<std::uint8_t>(t >> (8 * k));
+    (void)bus_.send(f);
+  }
+  can::Frame io;
+  io.id = kRpdo1Base + config_.io_node;
+  io.dlc = 1;
+  io.data[0] = buckle_powered_ ? 1 : 0;
+  (void)bus_.send(io);
+  (void)bus_.send(sync_frame());
+}
+
+void Master::send_nmt(NmtCommand command, std::uint8_t node) noexcept {
+  (void)bus_.send(nmt_frame(command, node));
+}
+
+}  // namespace ankle::canopen

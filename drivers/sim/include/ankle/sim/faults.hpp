@@ -1,0 +1,48 @@
+// Faults the simulated device can inject (SPEC §5), by their SPEC names, written
+// KIND[:NODE]@SECONDS on every command line and API (e.g. `load-spike:2@1.5`).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace ankle::sim {
+
+enum class FaultKind : std::uint8_t {
+  drive_fault,
+  heartbeat_loss,
+  node_reboot,
+  bus_off,
+  frame_drop,
+  frame_delay,
+  load_spike,
+  load_stuck,
+  load_noise,
+  encoder_jump,
+  spasm,
+  stop_button,
+  strap_open,
+};
+inline constexpr std::size_t kFaultKindCount = 13;
+
+[[nodiscard]] std::string_view to_string(FaultKind k) noexcept;
+[[nodiscard]] std::optional<FaultKind> fault_from_string(std::string_view name) noexcept;
+/// Whether the fault names a node (drives 1..3, or the I/O node for stop-button/strap-open).
+[[nodiscard]] bool takes_node(FaultKind k) noexcept;
+
+struct FaultSpec {
+  FaultKind kind = FaultKind::drive_fault;
+  std::uint8_t node = 1;  ///< 1..3 for drives; ignored where the fault has no node
+  double at_s = 0.0;
+  friend bool operator==(const FaultSpec&, const FaultSpec&) = default;
+};
+
+/// Parses KIND[:NODE]@SECONDS; throws std::invalid_argument with a message naming the part
+/// that is wrong and listing the valid kinds.
+[[nodiscard]] FaultSpec parse_fault(std::string_view text);
+[[nodiscard]] std::string to_string(const FaultSpec& f);
+
+}  // namespace ankle::sim

@@ -1,0 +1,67 @@
+// A node's object dictionary for the simulated device: typed entries with access rights, so
+// SDO transfers succeed and abort exactly as they would on hardware.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <span>
+#include <system_error>
+#include <vector>
+
+#include "ankle/canopen/sdo.hpp"
+
+namespace ankle::sim {
+
+using canopen::ObjectAddress;
+
+class ObjectDictionary {
+ public:
+  enum class Access : std::uint8_t { read_only, read_write, write_only };
+
+  /// Adds an entry of fixed size (that of `initial`) or, with `variable`, any size.
+  void add(ObjectAddress a, Access access, std::vector<std::uint8_t> initial, bool variable = false,
+           bool mappable = false);
+  template <typename T>
+  void add_value(ObjectAddress a, Access access, T value, bool mappable = false) {
+    std::vector<std::uint8_t> bytes(sizeof(T));
+    std::memcpy(bytes.data(), &value, sizeof(T));  // little-endian hosts, as CANopen
+    add(a, access, std::move(bytes), false, mappable);
+  }
+
+  /// SDO access: abort codes as std::error_code (no object, no subindex, access, length).
+  [[nodiscard]] std::error_code read(ObjectAddress a, std::vector<std::uint8_t>& out) const;
+  [[nodiscard]] std::error_code write(ObjectAddress a, std::span<const std::uint8_t> data);
+
+  /// Device-internal access, ignoring access rights.
+  template <typename T>
+  [[nodiscard]] T get(ObjectAddress a) const {
+    T v{};
+    const auto* e = find(a);
+    if (e != nullptr) std::memcpy(&v, e->value.data(), std::min(sizeof(T), e->value.size()));
+    return v;
+  }
+  template <typename T>
+  void set(ObjectAddress a, T v) {
+    if (auto* e = find(a)) std::memcpy(e->value.data(), &v, std::min(sizeof(T), e->value.size()));
+  }
+  /// Size in bits of a mappable entry; 0 when it does not exist or cannot be mapped.
+  [[nodiscard]] int mappable_bits(ObjectAddress a) const;
+  [[nodiscard]] std::uint8_t* data(ObjectAddress a);
+
+ private:
+  struct Entry {
+    Access access;
+    std::vector<std::uint8_t> value;
+    bool variable;
+    bool mappable;
+  };
+  static std::uint32_t key(ObjectAddress a) {
+    return static_cast<std::uint32_t>(a.index) << 8 | a.subindex;
+  }
+  const Entry* find(ObjectAddress a) const;
+  Entry* find(ObjectAddress a);
+  std::map<std::uint32_t, Entry> entries_;
+};
+
+}  // namespace ankle::sim

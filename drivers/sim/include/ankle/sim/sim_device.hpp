@@ -1,0 +1,91 @@
+// The simulated ankle robot (SPEC §5–6): three CiA 402 drives with servo models, the CiA 401
+// strap/stop I/O node, the mechanism (FK from the drives' positions), the patient's passive
+// ankle and gravity seen by the load cells through the Jacobian, and injectable faults. It
+// answers on the bus like hardware; time advances only through advance_to() and SYNC, so a
+// run with the same seed and inputs is the same run.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "ankle/can/frame.hpp"
+#include "ankle/canopen/cia402.hpp"
+#include "ankle/core/kinematics.hpp"
+#include "ankle/sim/faults.hpp"
+#include "ankle/sim/servo_model.hpp"
+
+namespace ankle::sim {
+
+struct PatientParameters {
+  double stiffness_nm_rad = 25.0;  ///< passive ankle stiffness near neutral
+  double damping_nms_rad = 0.5;
+  double mass_kg = 4.0;                  ///< foot and platform, at the virtual ankle centre
+  double rom_margin_rad = 0.0872664626;  ///< stiffness rises steeply within 5° of the ROM ends
+  core::RomLimits rom = core::default_rom_limits();
+};
+
+struct SimConfig {
+  core::Geometry geometry = core::Geometry::paper_default();
+  std::array<std::uint8_t, 3> drive_nodes{1, 2, 3};
+  std::uint8_t io_node = 10;
+  ServoParameters servo;
+  PatientParameters patient;
+  std::uint64_t seed = 1;
+  double quick_stop_decel_m_s2 = 0.5;
+};
+
+class SimDrive;
+class SimIoNode;
+
+class SimDevice {
+ public:
+  explicit SimDevice(SimConfig config = {});
+  ~SimDevice();
+
+  /// Power-on of every node: boot-up messages.
+  void power_on(std::vector<can::Frame>& out);
+  /// One frame from the bus.
+  void handle(const can::Frame& frame, std::vector<can::Frame>& out);
+  /// Advances device time: heartbeats and faults due by then.
+  void advance_to(double now_s, std::vector<can::Frame>& out);
+  /// Schedules a fault at its time (device seconds since power-on).
+  void inject(const FaultSpec& fault);
+
+  // Observation, for tests and the simulator's own log.
+  [[nodiscard]] double time_s() const noexcept { return now_s_; }
+  [[nodiscard]] double leg_displacement_m(int leg) const noexcept;
+  [[nodiscard]] double leg_force_n(int leg) const noexcept {
+    return forces_n_[static_cast<std::size_t>(leg)];
+  }
+  [[nodiscard]] const core::Pose& pose() const noexcept { return pose_; }
+  [[nodiscard]] canopen::PowerState drive_state(int leg) const noexcept;
+  [[nodiscard]] bool buckle_powered() const noexcept;
+  [[nodiscard]] std::uint64_t sync_count() const noexcept { return syncs_; }
+
+ private:
+  void on_sync(std::vector<can::Frame>& out);
+  void apply(const FaultSpec& f, std::vector<can::Frame>& out);
+  void update_mechanism(double dt_s);
+
+  SimConfig config_;
+  core::Kinematics kinematics_;
+  std::array<std::unique_ptr<SimDrive>, 3> drives_;
+  std::unique_ptr<SimIoNode> io_;
+  std::vector<FaultSpec> pending_;
+  std::mt19937_64 rng_;
+  double now_s_ = 0.0;
+  std::uint64_t syncs_ = 0;
+  core::Pose pose_ = core::Pose::Zero();
+  core::Pose previous_pose_ = core::Pose::Zero();
+  std::array<double, 3> forces_n_{};
+  // Fault effects.
+  double bus_off_until_s_ = -1.0;
+  double spasm_since_s_ = -1.0;
+  double spasm_direction_ = 0.0;
+  int spasm_axis_ = 0;
+};
+
+}  // namespace ankle::sim

@@ -1,0 +1,55 @@
+#include "ankle/sim/sim_runner.hpp"
+
+#include <chrono>
+#include <vector>
+
+namespace ankle::sim {
+
+SimRunner::SimRunner(std::unique_ptr<SimDevice> device, std::unique_ptr<can::Transport> bus)
+    : device_(std::move(device)), bus_(std::move(bus)), thread_([this] { run(); }) {}
+
+SimRunner::~SimRunner() {
+  stop();
+}
+
+void SimRunner::stop() {
+  running_ = false;
+  if (thread_.joinable()) thread_.join();
+}
+
+void SimRunner::inject(const FaultSpec& fault) {
+  const std::lock_guard lock(mutex_);
+  device_->inject(fault);
+}
+
+void SimRunner::inspect(const std::function<void(const SimDevice&)>& f) {
+  const std::lock_guard lock(mutex_);
+  f(*device_);
+}
+
+void SimRunner::run() {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  std::vector<can::Frame> out;
+  out.reserve(64);
+  auto flush = [&] {
+    for (const can::Frame& f : out)
+      (void)bus_->send(f);
+    out.clear();
+  };
+  {
+    const std::lock_guard lock(mutex_);
+    device_->power_on(out);
+  }
+  flush();
+  can::Frame frame;
+  while (running_) {
+    const std::error_code ec = bus_->receive(frame, std::chrono::microseconds(1000));
+    const std::lock_guard lock(mutex_);
+    device_->advance_to(std::chrono::duration<double>(Clock::now() - start).count(), out);
+    if (!ec) device_->handle(frame, out);
+    flush();
+  }
+}
+
+}  // namespace ankle::sim
