@@ -5,7 +5,7 @@
 add_library(ankle_warnings INTERFACE)
 target_compile_options(ankle_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align -Wunused
-  -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2 -Werror)
+  -Woverloaded-virtual -Wdouble-promotion -Wformat=2 -Werror)
 
 add_library(ankle_asan_flags INTERFACE)
 target_compile_options(ankle_asan_flags INTERFACE

@@ -1,2 +1,3 @@
-# tools: command-line programs for planning and commissioning.
+# tools: command-line programs for planning, simulation and commissioning.
 add_subdirectory(ankle_plan)
+add_subdirectory(ankle_sim)

@@ -380,3 +380,63 @@ TEST_F(FaultTest, StopButtonAndStrapOpenArriveFromTheIoNode) {
 
 }  // namespace
 }  // namespace ankle
+
+#include "support/alloc_counter.hpp"
+#include "support/process.hpp"
+
+namespace ankle {
+namespace {
+
+TEST(AnkleSimProcess, JoinsAUdpBusAsTheWholeDevice) {
+  const std::string uri = unique_bus("udp", 1000);
+  test::ChildProcess sim(ANKLE_SIM_BIN, {"--bus", uri, "--inject", "stop-button@1.0"});
+  std::this_thread::sleep_for(200ms);  // let it bind its slot and send its boot-ups
+  auto bus = can::open_transport(uri);
+  canopen::Master master(*bus, {});
+  master.boot();  // resets every node: the boot-ups it waits for come from the other process
+  std::array<std::uint16_t, 3> cw{};
+  bool enabled = false, stop_seen = false;
+  auto next = Clock::now();
+  for (int k = 0; k < 750 && !(enabled && stop_seen); ++k) {
+    master.poll(seconds_now());
+    enabled = true;
+    for (int i = 0; i < 3; ++i) {
+      const auto s = canopen::decode_statusword(master.drive(i).statusword);
+      enabled = enabled && s == PowerState::operation_enabled;
+      cw[static_cast<std::size_t>(i)] =
+          canopen::controlword_towards_enabled(s, cw[static_cast<std::size_t>(i)]);
+      master.set_drive_command(i, cw[static_cast<std::size_t>(i)], master.drive(i).position_um);
+    }
+    stop_seen = stop_seen || master.io().stop_pressed;
+    master.send_cycle();
+    next += 2ms;
+    std::this_thread::sleep_until(next);
+  }
+  EXPECT_TRUE(enabled);
+  EXPECT_TRUE(stop_seen);  // the fault given on its command line
+  EXPECT_EQ(sim.terminate(), 0);
+}
+
+TEST(CanopenMaster, CyclicPathDoesNotAllocate) {
+  Robot robot(unique_bus("inproc"));
+  robot.boot();
+  robot.run(50);
+  ASSERT_TRUE(robot.all_enabled());
+  canopen::Master& m = robot.master();
+  MasterEvent e;
+  const test::AllocationScope scope;
+  for (int k = 0; k < 200; ++k) {
+    m.poll(seconds_now());
+    while (m.pop_event(e)) {
+    }
+    for (int i = 0; i < 3; ++i)
+      m.set_drive_command(i, canopen::controlword::enable_operation, m.drive(i).position_um);
+    m.send_cycle();
+    std::this_thread::sleep_for(1ms);
+  }
+  EXPECT_EQ(scope.allocations(), 0u);  // this thread's allocations: the simulator runs in its own
+  EXPECT_GT(m.drive(0).tpdo1_count, 100u);
+}
+
+}  // namespace
+}  // namespace ankle

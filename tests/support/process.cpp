@@ -87,3 +87,47 @@ ProcessResult run_process(const std::string& program, const std::vector<std::str
 }
 
 }  // namespace ankle::test
+
+#include <signal.h>
+
+#include <chrono>
+#include <thread>
+
+namespace ankle::test {
+
+ChildProcess::ChildProcess(const std::string& program, const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  argv.push_back(const_cast<char*>(program.c_str()));
+  for (const auto& a : args)
+    argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, program.c_str(), nullptr, nullptr, argv.data(), environ);
+  if (rc != 0) throw std::system_error(rc, std::generic_category(), "posix_spawn " + program);
+  pid_ = pid;
+}
+
+int ChildProcess::terminate() {
+  if (pid_ <= 0) return status_;
+  ::kill(pid_, SIGTERM);
+  int status = 0;
+  for (int i = 0; i < 200; ++i) {  // up to 2 s, then SIGKILL
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = -1;
+      status_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      return status_;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ::kill(pid_, SIGKILL);
+  waitpid(pid_, &status, 0);
+  pid_ = -1;
+  status_ = 128 + SIGKILL;
+  return status_;
+}
+
+ChildProcess::~ChildProcess() {
+  terminate();
+}
+
+}  // namespace ankle::test

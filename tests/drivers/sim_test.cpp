@@ -1,0 +1,142 @@
+// The simulated device's models: servo tracking lag and ringing at its natural frequency,
+// determinism with a seed, and the fault syntax of SPEC §5.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "ankle/canopen/cia402.hpp"
+#include "ankle/canopen/sdo.hpp"
+#include "ankle/canopen/services.hpp"
+#include "ankle/sim/faults.hpp"
+#include "ankle/sim/servo_model.hpp"
+#include "ankle/sim/sim_device.hpp"
+
+namespace ankle::sim {
+namespace {
+
+TEST(ServoModel, TracksARampWithTheSecondOrderLag) {
+  ServoModel servo;
+  const double v = 0.01, dt = 0.002;  // 10 mm/s
+  double t = 0.0;
+  for (int k = 0; k < 2500; ++k, t += dt)
+    servo.step(v * t, dt);
+  // Steady-state lag of a 2nd-order loop to a ramp: 2ζ/ω_n · v.
+  const double wn = 2 * std::numbers::pi * 3.0;
+  EXPECT_NEAR(v * (t - dt) - servo.position_m(), 2 * 0.15 / wn * v, 2e-5);
+  EXPECT_NEAR(servo.velocity_m_s(), v, 1e-4);
+}
+
+TEST(ServoModel, AnAccelerationStepRingsAtTheNaturalFrequency) {
+  // Target: at rest, then a constant-speed ramp (a step in acceleration) as the trapezoid has.
+  ServoModel servo;
+  const double dt = 0.002, v = 0.01;
+  std::vector<double> error;
+  double t = 0.0;
+  for (int k = 0; k < 1500; ++k, t += dt) {
+    servo.step(v * t, dt);
+    error.push_back(servo.velocity_m_s() - v);
+  }
+  // Zero crossings of the speed error: half periods of the damped oscillation.
+  std::vector<double> crossings;
+  for (std::size_t k = 1; k < error.size(); ++k)
+    if ((error[k - 1] < 0) != (error[k] < 0)) crossings.push_back(k * dt);
+  ASSERT_GE(crossings.size(), 6u);
+  const double period = 2 * (crossings[5] - crossings[1]) / 4;
+  const double expected = 1.0 / (3.0 * std::sqrt(1 - 0.15 * 0.15));
+  EXPECT_NEAR(period, expected, 0.01);
+  // And it rings: the first overshoot is large, as with ζ = 0.15.
+  double overshoot = 0;
+  for (double e : error)
+    overshoot = std::max(overshoot, e);
+  EXPECT_GT(overshoot, 0.5 * v);
+}
+
+// Drives the device directly (no bus, no threads): boot messages ignored, PDO config by SDO is
+// skipped by talking to the objects through frames the master would send.
+std::vector<double> forces_with_noise(std::uint64_t seed) {
+  SimConfig c;
+  c.seed = seed;
+  SimDevice d(c);
+  std::vector<can::Frame> out;
+  d.power_on(out);
+  d.handle(canopen::nmt_frame(canopen::NmtCommand::start, 0), out);
+  d.inject({FaultKind::load_noise, 1, 0.0});
+  std::vector<double> forces;
+  for (int k = 0; k < 50; ++k) {
+    d.advance_to(k * 0.002, out);
+    d.handle(canopen::sync_frame(), out);
+    forces.push_back(d.leg_force_n(0));
+  }
+  return forces;
+}
+
+TEST(SimDevice, DeterministicWithASeed) {
+  // The physical force is noise-free; compare what the load cell reports through its TPDO2.
+  auto reported = [](std::uint64_t seed) {
+    SimConfig c;
+    c.seed = seed;
+    SimDevice d(c);
+    std::vector<can::Frame> out;
+    d.power_on(out);
+    // Map TPDO2 of drive 1 to the force object and start.
+    auto sdo = [&](std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
+      std::uint8_t bytes[4] = {
+          static_cast<std::uint8_t>(value), static_cast<std::uint8_t>(value >> 8),
+          static_cast<std::uint8_t>(value >> 16), static_cast<std::uint8_t>(value >> 24)};
+      d.handle(canopen::sdo_download_expedited(1, {index, sub}, std::span(bytes, size)), out);
+    };
+    sdo(0x1A01, 1, 0x21000010, 4);
+    sdo(0x1A01, 0, 1, 1);
+    sdo(0x1801, 1, 0x281, 4);
+    d.handle(canopen::nmt_frame(canopen::NmtCommand::start, 0), out);
+    d.inject({FaultKind::load_noise, 1, 0.0});
+    std::vector<int> values;
+    for (int k = 0; k < 50; ++k) {
+      out.clear();
+      d.advance_to(k * 0.002, out);
+      d.handle(canopen::sync_frame(), out);
+      for (const auto& f : out)
+        if (f.id == 0x281) values.push_back(static_cast<std::int16_t>(f.data[0] | f.data[1] << 8));
+    }
+    return values;
+  };
+  const auto a = reported(7), b = reported(7), c = reported(8);
+  ASSERT_EQ(a.size(), 50u);
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, c);
+  EXPECT_EQ(forces_with_noise(7), forces_with_noise(8));  // the physics itself has no noise
+}
+
+TEST(Faults, ParsesTheSpecSyntax) {
+  EXPECT_EQ(parse_fault("load-spike:2@1.5"), (FaultSpec{FaultKind::load_spike, 2, 1.5}));
+  EXPECT_EQ(parse_fault("drive-fault@3"),
+            (FaultSpec{FaultKind::drive_fault, 1, 3.0}));  // node defaults to 1
+  EXPECT_EQ(parse_fault("strap-open@0"), (FaultSpec{FaultKind::strap_open, 1, 0.0}));
+  for (std::size_t k = 0; k < kFaultKindCount; ++k) {
+    const auto kind = static_cast<FaultKind>(k);
+    EXPECT_EQ(fault_from_string(to_string(kind)), kind);
+    const FaultSpec f{kind, 3, 2.25};
+    EXPECT_EQ(parse_fault(to_string(f)).kind, kind);
+  }
+}
+
+TEST(Faults, BadSpecsNameWhatIsWrong) {
+  auto message = [](const char* text) {
+    try {
+      (void)parse_fault(text);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("load-spike:2").find("KIND[:NODE]@SECONDS"), std::string::npos);
+  EXPECT_NE(message("spike@1").find("unknown kind 'spike'"), std::string::npos);
+  EXPECT_NE(message("spike@1").find("load-spike"), std::string::npos);  // lists the kinds
+  EXPECT_NE(message("load-spike:4@1").find("node must be 1, 2 or 3"), std::string::npos);
+  EXPECT_NE(message("bus-off:2@1").find("takes no node"), std::string::npos);
+  EXPECT_NE(message("load-spike:1@soon").find("not a time"), std::string::npos);
+  EXPECT_NE(message("load-spike:1@-1").find("not a time"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ankle::sim
