@@ -10,6 +10,14 @@ add_test(NAME lint.clang_tidy COMMAND ${PROJECT_SOURCE_DIR}/scripts/tidy.sh
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(lint.clang_tidy PROPERTIES LABELS "lint" TIMEOUT 1200)
 
+# Fuzzing the bus and trace decoders (clang's libFuzzer), bounded to 30 s.
+find_program(ANKLE_CLANGXX clang++)
+if(ANKLE_CLANGXX)
+  add_test(NAME fuzz.decoders COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(fuzz.decoders PROPERTIES LABELS "fuzz" TIMEOUT 300 ENVIRONMENT "FUZZ_SECONDS=30")
+endif()
+
 add_subdirectory(core)
 add_subdirectory(config)
 add_subdirectory(drivers)

@@ -112,9 +112,10 @@ TEST(Candump, ReadsBackWhatItWrites) {
 }
 
 TEST(Candump, RejectsOtherLines) {
-  for (const char* line : {"", "181#00", "(1.0) can0", "(x) can0 181#00", "(1.0) can0 1811#00",
-                           "(1.0) can0 181#0", "(1.0) can0 181#GG", "(1.0) can0 981#00",
-                           "(1.0) can0 181#000000000000000000", "(1.0) can0 181##00"}) {
+  for (const char* line :
+       {"", "181#00", "(1.0) can0", "(x) can0 181#00", "(1.0) can0 1811#00", "(1.0) can0 181#0",
+        "(1.0) can0 181#GG", "(1.0) can0 981#00", "(1.0) can0 181#000000000000000000",
+        "(1.0) can0 181##00", "(-1.0) can0 181#00", "(1e300) can0 181#00", "(nan) can0 181#00"}) {
     EXPECT_FALSE(parse_candump(line).has_value()) << line;
   }
 }
@@ -285,6 +286,22 @@ TEST(UdpBus, NodesCanLeaveAndRejoin) {
   Frame got;
   ASSERT_FALSE(sim->receive(got, 1s));
   EXPECT_EQ(got.id, 0u);
+}
+
+TEST(UdpBus, ANodeJoiningARunningBusGetsTheFrames) {
+  const std::string uri = "udp:127.0.0.1:" + std::to_string(test_port(0) + 500);
+  auto a = open_transport(uri);
+  auto b = open_transport(uri);
+  Frame got;
+  ASSERT_FALSE(b->send(data_frame(0x701, {0x05})));
+  ASSERT_FALSE(a->receive(got, 1s));                          // a now sends to b only
+  auto late = open_transport(uri);                            // announces itself to every slot
+  EXPECT_EQ(a->receive(got, 20ms), TransportError::timeout);  // a learns of it (hello, no frame)
+  ASSERT_FALSE(a->send(data_frame(0x080, {})));
+  ASSERT_FALSE(late->receive(got, 1s));
+  EXPECT_EQ(got.id, 0x080u);
+  ASSERT_FALSE(b->receive(got, 1s));
+  EXPECT_EQ(got.id, 0x080u);
 }
 
 TEST(UdpBus, RefusesOffLoopbackAndFullBuses) {

@@ -53,6 +53,8 @@ std::optional<CandumpRecord> parse_candump(std::string_view line) {
   const std::string_view stamp = line.substr(1, close - 1);
   const auto [end, ec] = std::from_chars(stamp.data(), stamp.data() + stamp.size(), r.timestamp_s);
   if (ec != std::errc{} || end != stamp.data() + stamp.size()) return std::nullopt;
+  // Seconds since the epoch (or since start): nothing before 0 or beyond the year 5000.
+  if (!(r.timestamp_s >= 0.0 && r.timestamp_s < 1e11)) return std::nullopt;
   const std::string_view rest = line.substr(close + 2);
   const std::size_t space = rest.find(' ');
   if (space == std::string_view::npos || space == 0) return std::nullopt;

@@ -1,8 +1,9 @@
 // UDP loopback bus: SocketCAN `struct can_frame` bytes in UDP datagrams on 127.0.0.1, for
 // processes on one machine (the simulator in one, the daemon in another). `udp:HOST:PORT`
-// occupies ports PORT .. PORT+kUdpBusSlots−1: each node binds the first free one and sends
-// every frame to all the others, so every node sees every frame but its own, as on a real
-// bus, and nodes may leave and rejoin (a simulator restart) without a hub to lose.
+// occupies ports PORT .. PORT+kUdpBusSlots−1: each node binds the first free one, announces
+// itself, and sends every frame to the nodes it has heard from, so every node sees every
+// frame but its own, as on a real bus, and nodes may leave and rejoin (a simulator restart)
+// without a hub to lose.
 #pragma once
 
 #include <cstdint>
