@@ -29,7 +29,9 @@ void run(benchmark::State& state, const std::string& uri) {
   state.SetItemsProcessed(state.iterations());
 }
 
-void can_inproc(benchmark::State& state) { run(state, "inproc:bench"); }
+void can_inproc(benchmark::State& state) {
+  run(state, "inproc:bench");
+}
 BENCHMARK(can_inproc)->Name("can/inproc_frames");
 
 void can_udp(benchmark::State& state) {

@@ -142,8 +142,8 @@ TEST_P(OverBothBuses, PdoRoundTripMovesTheDriveAndReportsIt) {
   EXPECT_LT(std::abs(robot.master().drive(0).force_decinewton), 1500);
 }
 
-TEST(CanopenSdo, SegmentedTransfersAndAborts) {
-  Robot robot(unique_bus("inproc"));
+TEST_P(OverBothBuses, SdoSegmentedTransfersAndAborts) {
+  Robot robot(unique_bus(GetParam()));
   robot.boot();
   canopen::SdoClient sdo(robot.bus());
   std::vector<std::uint8_t> name;
@@ -417,6 +417,45 @@ TEST(AnkleSimProcess, JoinsAUdpBusAsTheWholeDevice) {
   EXPECT_EQ(sim.terminate(), 0);
 }
 
+TEST(Cia402Drive, QuickStopBringsTheDriveToRestAndDisablesIt) {
+  Robot robot(unique_bus("inproc"));
+  robot.boot();
+  robot.run(50);
+  ASSERT_TRUE(robot.all_enabled());
+  // Moving at 20 mm/s, then quick stop on every drive.
+  robot.run(100, [](int i, int k) { return i == 0 ? k * 40 : 0; });
+  canopen::Master& m = robot.master();
+  auto next = Clock::now();
+  bool saw_quick_stop = false;
+  for (int k = 0; k < 200; ++k) {
+    m.poll(seconds_now());
+    for (int i = 0; i < 3; ++i)
+      m.set_drive_command(i, canopen::controlword::kQuickStop, m.drive(i).position_um);
+    saw_quick_stop = saw_quick_stop || canopen::decode_statusword(m.drive(0).statusword) ==
+                                           PowerState::quick_stop_active;
+    m.send_cycle();
+    next += 2ms;
+    std::this_thread::sleep_until(next);
+  }
+  EXPECT_TRUE(saw_quick_stop);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(canopen::decode_statusword(m.drive(i).statusword), PowerState::switch_on_disabled)
+        << i;
+    EXPECT_EQ(m.drive(i).velocity_um_s, 0) << i;
+  }
+}
+
+TEST(Cia401Io, TheMasterPowersAndReleasesTheBuckle) {
+  Robot robot(unique_bus("inproc"));
+  robot.boot();
+  robot.master().set_buckle_powered(true);
+  robot.run(10);
+  robot.sim().inspect([](const sim::SimDevice& d) { EXPECT_TRUE(d.buckle_powered()); });
+  robot.master().set_buckle_powered(false);
+  robot.run(3);
+  robot.sim().inspect([](const sim::SimDevice& d) { EXPECT_FALSE(d.buckle_powered()); });
+}
+
 TEST(CanopenMaster, CyclicPathDoesNotAllocate) {
   Robot robot(unique_bus("inproc"));
   robot.boot();
@@ -430,7 +469,7 @@ TEST(CanopenMaster, CyclicPathDoesNotAllocate) {
     while (m.pop_event(e)) {
     }
     for (int i = 0; i < 3; ++i)
-      m.set_drive_command(i, canopen::controlword::enable_operation, m.drive(i).position_um);
+      m.set_drive_command(i, canopen::controlword::kEnableOperation, m.drive(i).position_um);
     m.send_cycle();
     std::this_thread::sleep_for(1ms);
   }

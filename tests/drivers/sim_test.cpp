@@ -28,22 +28,30 @@ TEST(ServoModel, TracksARampWithTheSecondOrderLag) {
 
 TEST(ServoModel, AnAccelerationStepRingsAtTheNaturalFrequency) {
   // Target: at rest, then a constant-speed ramp (a step in acceleration) as the trapezoid has.
+  // Measured as the master would: speed from the 1 µm encoder position, differentiated.
   ServoModel servo;
   const double dt = 0.002, v = 0.01;
   std::vector<double> error;
-  double t = 0.0;
+  double t = 0.0, previous_um = 0.0;
   for (int k = 0; k < 1500; ++k, t += dt) {
     servo.step(v * t, dt);
-    error.push_back(servo.velocity_m_s() - v);
+    const double position_um = std::round(servo.position_m() * 1e6);
+    if (k > 0) error.push_back((position_um - previous_um) * 1e-6 / dt - v);
+    previous_um = position_um;
   }
-  // Zero crossings of the speed error: half periods of the damped oscillation.
+  // Zero crossings of the speed error (half periods of the damped oscillation), counted with
+  // a 0.5 mm/s hysteresis so the encoder's 1 µm steps do not add crossings of their own.
   std::vector<double> crossings;
-  for (std::size_t k = 1; k < error.size(); ++k)
-    if ((error[k - 1] < 0) != (error[k] < 0)) crossings.push_back(k * dt);
+  int sign = 0;
+  for (std::size_t k = 0; k < error.size(); ++k) {
+    const int now = error[k] > 5e-4 ? 1 : error[k] < -5e-4 ? -1 : 0;
+    if (now != 0 && sign != 0 && now != sign) crossings.push_back(k * dt);
+    if (now != 0) sign = now;
+  }
   ASSERT_GE(crossings.size(), 6u);
   const double period = 2 * (crossings[5] - crossings[1]) / 4;
   const double expected = 1.0 / (3.0 * std::sqrt(1 - 0.15 * 0.15));
-  EXPECT_NEAR(period, expected, 0.01);
+  EXPECT_NEAR(period, expected, 0.02);
   // And it rings: the first overshoot is large, as with ζ = 0.15.
   double overshoot = 0;
   for (double e : error)

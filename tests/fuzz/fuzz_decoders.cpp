@@ -41,7 +41,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     can::Frame sdo;
     sdo.id = 0x581;
     sdo.dlc = 8;
-    for (std::size_t i = 0; i < 8; ++i) sdo.data[i] = data[i];
+    for (std::size_t i = 0; i < 8; ++i)
+      sdo.data[i] = data[i];
     const auto request = canopen::decode_sdo_request(sdo);
     const auto response = canopen::decode_sdo_response(sdo);
     check(request.length <= 7 && response.length <= 7);
@@ -51,7 +52,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // candump log lines (what the trace reader parses).
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   if (const auto record = can::parse_candump(text)) {
-    const auto again = can::parse_candump(can::format_candump(record->timestamp_s, record->interface, record->frame));
+    const auto again = can::parse_candump(
+        can::format_candump(record->timestamp_s, record->interface, record->frame));
     check(again.has_value() && again->frame == record->frame);
   }
   return 0;

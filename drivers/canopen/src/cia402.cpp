@@ -104,20 +104,20 @@ PowerState next_power_state(PowerState s, std::uint16_t cw, std::uint16_t previo
 std::uint16_t controlword_towards_enabled(PowerState s, std::uint16_t previous) noexcept {
   switch (s) {
     case PowerState::fault:
-      return (previous & controlword::fault_reset) ? 0 : controlword::fault_reset;
+      return (previous & controlword::kFaultReset) ? 0 : controlword::kFaultReset;
     case PowerState::not_ready_to_switch_on:
     case PowerState::fault_reaction_active:
     case PowerState::quick_stop_active:
-      return controlword::disable_voltage;
+      return controlword::kDisableVoltage;
     case PowerState::switch_on_disabled:
-      return controlword::shutdown;
+      return controlword::kShutdown;
     case PowerState::ready_to_switch_on:
-      return controlword::switch_on;
+      return controlword::kSwitchOn;
     case PowerState::switched_on:
     case PowerState::operation_enabled:
-      return controlword::enable_operation;
+      return controlword::kEnableOperation;
   }
-  return controlword::disable_voltage;
+  return controlword::kDisableVoltage;
 }
 
 }  // namespace ankle::canopen

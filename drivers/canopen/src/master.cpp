@@ -19,8 +19,8 @@ std::uint32_t mapping(std::uint16_t index, std::uint8_t sub, std::uint8_t bits) 
 }
 
 struct PdoSpec {
-  std::uint16_t comm_index;  // 0x1400 + n (RPDO) or 0x1800 + n (TPDO)
-  std::uint32_t cob_id;
+  std::uint16_t comm_index = 0;  // 0x1400 + n (RPDO) or 0x1800 + n (TPDO)
+  std::uint32_t cob_id = 0;
   std::initializer_list<std::uint32_t> entries;
 };
 
@@ -302,8 +302,8 @@ void Master::send_cycle() noexcept {
     f.data[0] = static_cast<std::uint8_t>(controlwords_[s]);
     f.data[1] = static_cast<std::uint8_t>(controlwords_[s] >> 8);
     const auto t = static_cast<std::uint32_t>(targets_[s]);
-    for (int k = 0; k < 4; ++k)
-      f.data[static_cast<std::size_t>(2 + k)] = static_cast<std::uint8_t>(t >> (8 * k));
+    for (std::size_t k = 0; k < 4; ++k)
+      f.data[2 + k] = static_cast<std::uint8_t>(t >> (8 * k));
     (void)bus_.send(f);
   }
   can::Frame io;

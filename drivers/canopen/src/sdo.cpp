@@ -71,14 +71,14 @@ can::Frame frame8(std::uint32_t id, std::uint8_t command, ObjectAddress a) noexc
 }
 
 void put_u32(can::Frame& f, std::uint32_t v) noexcept {
-  for (int i = 0; i < 4; ++i)
-    f.data[static_cast<std::size_t>(4 + i)] = static_cast<std::uint8_t>(v >> (8 * i));
+  for (std::size_t i = 0; i < 4; ++i)
+    f.data[4 + i] = static_cast<std::uint8_t>(v >> (8 * i));
 }
 
 std::uint32_t get_u32(const can::Frame& f) noexcept {
   std::uint32_t v = 0;
-  for (int i = 0; i < 4; ++i)
-    v |= static_cast<std::uint32_t>(f.data[static_cast<std::size_t>(4 + i)]) << (8 * i);
+  for (std::size_t i = 0; i < 4; ++i)
+    v |= static_cast<std::uint32_t>(f.data[4 + i]) << (8 * i);
   return v;
 }
 

@@ -14,12 +14,12 @@ inline constexpr std::uint16_t kIndexControlword = 0x6040, kIndexStatusword = 0x
 inline constexpr std::int8_t kModeCyclicSynchronousPosition = 8;
 
 namespace controlword {
-inline constexpr std::uint16_t shutdown = 0x06;
-inline constexpr std::uint16_t switch_on = 0x07;
-inline constexpr std::uint16_t enable_operation = 0x0F;
-inline constexpr std::uint16_t disable_voltage = 0x00;
-inline constexpr std::uint16_t quick_stop = 0x02;
-inline constexpr std::uint16_t fault_reset = 0x80;  ///< acts on the rising edge
+inline constexpr std::uint16_t kShutdown = 0x06;
+inline constexpr std::uint16_t kSwitchOn = 0x07;
+inline constexpr std::uint16_t kEnableOperation = 0x0F;
+inline constexpr std::uint16_t kDisableVoltage = 0x00;
+inline constexpr std::uint16_t kQuickStop = 0x02;
+inline constexpr std::uint16_t kFaultReset = 0x80;  ///< acts on the rising edge
 }  // namespace controlword
 
 enum class PowerState : std::uint8_t {

@@ -51,10 +51,10 @@ class ObjectDictionary {
 
  private:
   struct Entry {
-    Access access;
+    Access access = Access::read_only;
     std::vector<std::uint8_t> value;
-    bool variable;
-    bool mappable;
+    bool variable = false;
+    bool mappable = false;
   };
   static std::uint32_t key(ObjectAddress a) {
     return static_cast<std::uint32_t>(a.index) << 8 | a.subindex;
