@@ -26,6 +26,7 @@ find_package(Threads REQUIRED)
 
 # Inner modules first: a module may only use what is already defined above it.
 add_subdirectory(core)
+add_subdirectory(safety)
 add_subdirectory(drivers)
 add_subdirectory(server)
 add_subdirectory(tools)

@@ -20,6 +20,7 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(config)
+add_subdirectory(safety)
 add_subdirectory(drivers)
 add_subdirectory(tools)
 

@@ -1,0 +1,154 @@
+// The independent safety supervisor (SPEC §6). It sees the raw measurements of every control
+// cycle, decides on its own whether a hazard is present, and says what the loop must do in
+// that same cycle: quick stop, release the buckle, reverse to neutral, pause. Faults latch;
+// reset is refused while any latched hazard is still present. Each event records time, kind,
+// measured value, limit and action. check() is noexcept and allocation-free.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "ankle/core/geometry.hpp"
+
+namespace ankle::safety {
+
+enum class Hazard : std::uint8_t {
+  force_over_limit,
+  force_fluctuation,
+  load_reversal,
+  rom_exceeded,
+  stroke_exceeded,
+  speed_exceeded,
+  acceleration_exceeded,
+  tracking_error,
+  drive_fault,
+  emcy,
+  heartbeat_loss,
+  node_reboot,
+  bus_off,
+  stop_button,
+  strap_opened,
+  deadman,
+  restart,  ///< the daemon (re)started: drives stay disabled until reset and re-homed
+};
+inline constexpr std::size_t kHazardCount = 17;
+[[nodiscard]] std::string_view to_string(Hazard h) noexcept;
+
+/// What the loop must do; stronger actions include the weaker ones' stop.
+enum class Action : std::uint8_t {
+  none,
+  pause,                      ///< decelerate within T_1 and hold (dead-man)
+  reverse_to_neutral,         ///< load reversal: back to neutral, then pause
+  quick_stop,                 ///< all drives quick stop; latched fault
+  quick_stop_release_buckle,  ///< and the buckle released; latched fault
+};
+[[nodiscard]] std::string_view to_string(Action a) noexcept;
+
+/// Device limits (SPEC §6 defaults). A patient's limits may only lower them: narrowed_by().
+struct SafetyLimits {
+  double force_n = 300.0;
+  double fluctuation_std_n = 30.0;
+  double fluctuation_window_s = 0.050;
+  double force_rate_n_s = 3000.0;
+  double reversal_n = 200.0;
+  double tracking_error_m = 0.003;
+  double angular_speed_rad_s = 0.5235987755982988;   ///< 30 °/s
+  double angular_accel_rad_s2 = 1.0471975511965976;  ///< 60 °/s²
+  double deadman_s = 2.0;
+  core::RomLimits rom = core::default_rom_limits();
+  core::StrokeLimits stroke;
+
+  /// The tighter of the two for every limit; a wider patient value is ignored.
+  [[nodiscard]] SafetyLimits narrowed_by(const SafetyLimits& patient) const noexcept;
+};
+
+/// Everything the supervisor looks at in one cycle, straight from the drives and the master.
+struct Measurements {
+  double t_s = 0.0;
+  std::array<double, 3> force_n{};
+  core::Vec3 actual_displacement_m = core::Vec3::Zero();
+  core::Vec3 commanded_displacement_m = core::Vec3::Zero();
+  core::Vec3 commanded_leg_velocity_m_s = core::Vec3::Zero();  ///< the direction of motion
+  core::Vec3 measured_pose = core::Vec3::Zero();
+  core::Vec3 commanded_pose = core::Vec3::Zero();
+  core::Vec3 measured_rate_rad_s = core::Vec3::Zero();
+  core::Vec3 commanded_rate_rad_s = core::Vec3::Zero();
+  core::Vec3 commanded_accel_rad_s2 = core::Vec3::Zero();
+  bool in_motion = false;  ///< a plan is running: motion limits and tracking apply
+  std::array<bool, 3> drive_fault{};
+  std::array<bool, 4> heartbeat_lost{};  ///< drives 1–3, I/O node
+  bool emcy = false;                     ///< an EMCY arrived this cycle
+  std::uint8_t emcy_node = 0;
+  bool node_rebooted = false;  ///< a boot-up arrived this cycle
+  std::uint8_t rebooted_node = 0;
+  bool bus_off = false;  ///< the controller is bus-off now
+  bool stop_pressed = false;
+  bool strap_closed = true;
+  bool controlling_client = false;  ///< a tablet holds control
+  double last_keepalive_s = 0.0;
+};
+
+struct SafetyEvent {
+  double t_s = 0.0;
+  Hazard kind = Hazard::restart;
+  double value = 0.0;  ///< SI: N, N/s, m, rad, rad/s, rad/s², s; the node for CANopen events
+  double limit = 0.0;
+  Action action = Action::none;
+  std::int8_t leg = -1;  ///< 0..2 where one leg revealed it
+};
+
+struct Verdict {
+  Action action = Action::none;
+  bool latched = false;  ///< a fault is latched: drives must stay stopped until reset
+};
+
+enum class ResetResult : std::uint8_t { ok, hazard_present, nothing_to_reset };
+
+class Supervisor {
+ public:
+  /// Starts latched with Hazard::restart (SPEC §6: after a daemon start the drives stay
+  /// disabled until a person resets and re-homes). `cycle_s` sizes the fluctuation window.
+  Supervisor(const SafetyLimits& limits, double cycle_s);
+
+  [[nodiscard]] Verdict check(const Measurements& m) noexcept;
+  /// Clears the latch when no latched hazard is present in `m`.
+  [[nodiscard]] ResetResult reset(const Measurements& m) noexcept;
+
+  [[nodiscard]] bool latched() const noexcept { return latched_mask_ != 0; }
+  [[nodiscard]] bool is_latched(Hazard h) const noexcept {
+    return (latched_mask_ >> static_cast<unsigned>(h)) & 1U;
+  }
+  [[nodiscard]] const SafetyLimits& limits() const noexcept { return limits_; }
+  /// Oldest first; false when none. The ring holds 128 events; more are counted as dropped.
+  bool pop_event(SafetyEvent& e) noexcept;
+  [[nodiscard]] std::uint64_t dropped_events() const noexcept { return dropped_; }
+
+ private:
+  static constexpr std::size_t kWindowCapacity = 256;
+  struct ForceWindow {
+    std::array<double, kWindowCapacity> samples{};
+    std::size_t head = 0, count = 0;
+    double sum = 0.0, sum_sq = 0.0;
+    double last = 0.0, last_t = 0.0;
+    bool has_last = false;
+  };
+  void raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit, Action a,
+             int leg = -1) noexcept;
+  /// Whether the hazard's condition holds in these measurements (for reset).
+  [[nodiscard]] bool present(Hazard h, const Measurements& m) const noexcept;
+
+  SafetyLimits limits_;
+  std::size_t window_samples_;
+  std::array<ForceWindow, 3> windows_{};
+  std::uint32_t latched_mask_ = 0;
+  std::uint32_t active_mask_ = 0;    ///< hazards present this cycle
+  std::uint32_t previous_mask_ = 0;  ///< and last cycle: an event is logged at onset only
+  static constexpr std::size_t kEventCapacity = 128;
+  std::array<SafetyEvent, kEventCapacity> events_{};
+  std::size_t event_head_ = 0, event_count_ = 0;
+  std::uint64_t dropped_ = 0;
+};
+
+}  // namespace ankle::safety

@@ -1,0 +1,266 @@
+#include "ankle/safety/supervisor.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "ankle/core/limits.hpp"
+
+namespace ankle::safety {
+namespace {
+
+constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over_limit",
+                                                                     "force_fluctuation",
+                                                                     "load_reversal",
+                                                                     "rom_exceeded",
+                                                                     "stroke_exceeded",
+                                                                     "speed_exceeded",
+                                                                     "acceleration_exceeded",
+                                                                     "tracking_error",
+                                                                     "drive_fault",
+                                                                     "emcy",
+                                                                     "heartbeat_loss",
+                                                                     "node_reboot",
+                                                                     "bus_off",
+                                                                     "stop_button",
+                                                                     "strap_opened",
+                                                                     "deadman",
+                                                                     "restart"};
+
+constexpr std::uint32_t bit(Hazard h) {
+  return 1U << static_cast<unsigned>(h);
+}
+
+bool latches(Action a) {
+  return a == Action::quick_stop || a == Action::quick_stop_release_buckle;
+}
+
+// Leg velocities below this are "not moving" for the load-reversal direction test.
+constexpr double kMovingLegSpeedMS = 1e-4;
+
+}  // namespace
+
+std::string_view to_string(Hazard h) noexcept {
+  return kHazardNames[static_cast<std::size_t>(h)];
+}
+
+std::string_view to_string(Action a) noexcept {
+  switch (a) {
+    case Action::none:
+      return "none";
+    case Action::pause:
+      return "pause";
+    case Action::reverse_to_neutral:
+      return "reverse_to_neutral";
+    case Action::quick_stop:
+      return "quick_stop";
+    case Action::quick_stop_release_buckle:
+      return "quick_stop_release_buckle";
+  }
+  return "unknown";
+}
+
+SafetyLimits SafetyLimits::narrowed_by(const SafetyLimits& p) const noexcept {
+  SafetyLimits r = *this;
+  r.force_n = std::min(force_n, p.force_n);
+  r.fluctuation_std_n = std::min(fluctuation_std_n, p.fluctuation_std_n);
+  r.force_rate_n_s = std::min(force_rate_n_s, p.force_rate_n_s);
+  r.reversal_n = std::min(reversal_n, p.reversal_n);
+  r.tracking_error_m = std::min(tracking_error_m, p.tracking_error_m);
+  r.angular_speed_rad_s = std::min(angular_speed_rad_s, p.angular_speed_rad_s);
+  r.angular_accel_rad_s2 = std::min(angular_accel_rad_s2, p.angular_accel_rad_s2);
+  r.deadman_s = std::min(deadman_s, p.deadman_s);
+  r.rom = rom.narrowed_by(p.rom);
+  r.stroke = {std::max(stroke.min_m, p.stroke.min_m), std::min(stroke.max_m, p.stroke.max_m)};
+  return r;
+}
+
+Supervisor::Supervisor(const SafetyLimits& limits, double cycle_s)
+    : limits_(limits),
+      window_samples_(std::clamp<std::size_t>(
+          static_cast<std::size_t>(std::lround(limits.fluctuation_window_s / cycle_s)), 2,
+          kWindowCapacity)) {
+  latched_mask_ = bit(Hazard::restart);
+  events_[0] = {0.0, Hazard::restart, 0.0, 0.0, Action::quick_stop, -1};
+  event_count_ = 1;
+}
+
+void Supervisor::raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit,
+                       Action a, int leg) noexcept {
+  const std::uint32_t b = bit(h);
+  if (latches(a)) latched_mask_ |= b;
+  v.action = std::max(v.action, a);
+  if (((previous_mask_ | active_mask_) & b) == 0) {  // one event per onset, not per cycle
+    if (event_count_ == kEventCapacity) {
+      ++dropped_;
+    } else {
+      events_[(event_head_ + event_count_) % kEventCapacity] = {
+          m.t_s, h, value, limit, a, static_cast<std::int8_t>(leg)};
+      ++event_count_;
+    }
+  }
+  active_mask_ |= b;
+}
+
+Verdict Supervisor::check(const Measurements& m) noexcept {
+  Verdict v;
+  previous_mask_ = active_mask_;
+  active_mask_ = 0;
+
+  // Forces: limit, fluctuation (window std and rate), load reversal.
+  for (int i = 0; i < 3; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    const double f = m.force_n[s];
+    if (!(std::abs(f) <= limits_.force_n))  // NaN fails closed
+      raise(v, m, Hazard::force_over_limit, std::abs(f), limits_.force_n,
+            Action::quick_stop_release_buckle, i);
+    ForceWindow& w = windows_[s];
+    if (w.has_last && m.t_s > w.last_t) {
+      const double rate = std::abs(f - w.last) / (m.t_s - w.last_t);
+      if (rate > limits_.force_rate_n_s)
+        raise(v, m, Hazard::force_fluctuation, rate, limits_.force_rate_n_s,
+              Action::quick_stop_release_buckle, i);
+    }
+    w.last = f;
+    w.last_t = m.t_s;
+    w.has_last = true;
+    if (w.count == window_samples_) {
+      const double old = w.samples[w.head];
+      w.sum -= old;
+      w.sum_sq -= old * old;
+    } else {
+      ++w.count;
+    }
+    w.samples[w.head] = f;
+    w.head = (w.head + 1) % window_samples_;
+    w.sum += f;
+    w.sum_sq += f * f;
+    if (w.count == window_samples_) {
+      const double n = static_cast<double>(w.count);
+      const double sd = std::sqrt(std::max(0.0, w.sum_sq / n - (w.sum / n) * (w.sum / n)));
+      if (sd > limits_.fluctuation_std_n)
+        raise(v, m, Hazard::force_fluctuation, sd, limits_.fluctuation_std_n,
+              Action::quick_stop_release_buckle, i);
+    }
+    const double leg_speed = m.commanded_leg_velocity_m_s[i];
+    if (m.in_motion && std::abs(leg_speed) > kMovingLegSpeedMS) {
+      const double against = std::copysign(1.0, leg_speed) * f;
+      if (against > limits_.reversal_n)
+        raise(v, m, Hazard::load_reversal, against, limits_.reversal_n, Action::reverse_to_neutral,
+              i);
+    }
+  }
+
+  // ROM and stroke: measured always, commanded while moving.
+  auto check_geometry = [&](const core::Vec3& pose, const core::Vec3& displacement) {
+    for (const core::Violation& x :
+         core::check_pose(limits_.rom, limits_.stroke, pose, displacement)) {
+      const bool stroke = core::unit_of(x.limit) == core::LimitUnit::length_m;
+      const int leg =
+          stroke ? static_cast<int>(x.limit) - static_cast<int>(core::Limit::stroke_leg1) : -1;
+      raise(v, m, stroke ? Hazard::stroke_exceeded : Hazard::rom_exceeded, x.value, x.max,
+            Action::quick_stop, leg);
+    }
+  };
+  check_geometry(m.measured_pose, m.actual_displacement_m);
+  if (m.in_motion) {
+    check_geometry(m.commanded_pose, m.commanded_displacement_m);
+    const double speed = std::max(m.measured_rate_rad_s.cwiseAbs().maxCoeff(),
+                                  m.commanded_rate_rad_s.cwiseAbs().maxCoeff());
+    if (!(speed <= limits_.angular_speed_rad_s))
+      raise(v, m, Hazard::speed_exceeded, speed, limits_.angular_speed_rad_s, Action::quick_stop);
+    const double accel = m.commanded_accel_rad_s2.cwiseAbs().maxCoeff();
+    if (!(accel <= limits_.angular_accel_rad_s2))
+      raise(v, m, Hazard::acceleration_exceeded, accel, limits_.angular_accel_rad_s2,
+            Action::quick_stop);
+    for (int i = 0; i < 3; ++i) {
+      const double e = std::abs(m.commanded_displacement_m[i] - m.actual_displacement_m[i]);
+      if (!(e <= limits_.tracking_error_m))
+        raise(v, m, Hazard::tracking_error, e, limits_.tracking_error_m, Action::quick_stop, i);
+    }
+  }
+
+  // CANopen services and the I/O node.
+  for (int i = 0; i < 3; ++i)
+    if (m.drive_fault[static_cast<std::size_t>(i)])
+      raise(v, m, Hazard::drive_fault, i + 1, 0, Action::quick_stop_release_buckle, i);
+  if (m.emcy) raise(v, m, Hazard::emcy, m.emcy_node, 0, Action::quick_stop_release_buckle);
+  for (std::size_t i = 0; i < 4; ++i)
+    if (m.heartbeat_lost[i])
+      raise(v, m, Hazard::heartbeat_loss, static_cast<double>(i + 1), 0,
+            Action::quick_stop_release_buckle, i < 3 ? static_cast<int>(i) : -1);
+  if (m.node_rebooted)
+    raise(v, m, Hazard::node_reboot, m.rebooted_node, 0, Action::quick_stop_release_buckle);
+  if (m.bus_off) raise(v, m, Hazard::bus_off, 1, 0, Action::quick_stop_release_buckle);
+  if (m.stop_pressed) raise(v, m, Hazard::stop_button, 1, 0, Action::quick_stop_release_buckle);
+  if (!m.strap_closed) raise(v, m, Hazard::strap_opened, 0, 1, Action::quick_stop);
+
+  // Dead-man: the controlling tablet went quiet during motion.
+  if (m.in_motion && m.controlling_client && m.t_s - m.last_keepalive_s > limits_.deadman_s)
+    raise(v, m, Hazard::deadman, m.t_s - m.last_keepalive_s, limits_.deadman_s, Action::pause);
+
+  v.latched = latched();
+  return v;
+}
+
+bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
+  switch (h) {
+    case Hazard::force_over_limit:
+      return std::any_of(m.force_n.begin(), m.force_n.end(),
+                         [this](double f) { return !(std::abs(f) <= limits_.force_n); });
+    case Hazard::force_fluctuation:
+      for (const ForceWindow& w : windows_) {
+        if (w.count < 2) continue;
+        const double n = static_cast<double>(w.count);
+        if (std::sqrt(std::max(0.0, w.sum_sq / n - (w.sum / n) * (w.sum / n))) >
+            limits_.fluctuation_std_n)
+          return true;
+      }
+      return false;
+    case Hazard::rom_exceeded:
+    case Hazard::stroke_exceeded:
+      return !core::check_pose(limits_.rom, limits_.stroke, m.measured_pose,
+                               m.actual_displacement_m)
+                  .empty();
+    case Hazard::speed_exceeded:
+      return !(m.measured_rate_rad_s.cwiseAbs().maxCoeff() <= limits_.angular_speed_rad_s);
+    case Hazard::drive_fault:
+    case Hazard::emcy:
+      return std::any_of(m.drive_fault.begin(), m.drive_fault.end(), [](bool b) { return b; });
+    case Hazard::heartbeat_loss:
+      return std::any_of(m.heartbeat_lost.begin(), m.heartbeat_lost.end(),
+                         [](bool b) { return b; });
+    case Hazard::bus_off:
+      return m.bus_off;
+    case Hazard::stop_button:
+      return m.stop_pressed;
+    case Hazard::strap_opened:
+      return !m.strap_closed;
+    default:
+      return false;  // events that are over once they happened; restart is cleared by reset
+  }
+}
+
+ResetResult Supervisor::reset(const Measurements& m) noexcept {
+  if (latched_mask_ == 0) return ResetResult::nothing_to_reset;
+  for (std::size_t h = 0; h < kHazardCount; ++h) {
+    if ((latched_mask_ >> h) & 1U) {
+      if (present(static_cast<Hazard>(h), m)) return ResetResult::hazard_present;
+    }
+  }
+  latched_mask_ = 0;
+  active_mask_ = previous_mask_ = 0;
+  for (ForceWindow& w : windows_)
+    w = ForceWindow{};
+  return ResetResult::ok;
+}
+
+bool Supervisor::pop_event(SafetyEvent& e) noexcept {
+  if (event_count_ == 0) return false;
+  e = events_[event_head_];
+  event_head_ = (event_head_ + 1) % kEventCapacity;
+  --event_count_;
+  return true;
+}
+
+}  // namespace ankle::safety

@@ -1,0 +1,303 @@
+// Every row of the SPEC §6 safety table, on the supervisor alone: detection in the cycle that
+// reveals the hazard, the action, latching, reset only with the hazard gone, event contents.
+#include "ankle/safety/supervisor.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "ankle/core/units.hpp"
+#include "support/alloc_counter.hpp"
+
+namespace ankle::safety {
+namespace {
+
+constexpr double kCycle = 0.002;
+
+// A supervisor past its start-up latch, and calm measurements to start from.
+class SupervisorTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(sup_.latched());
+    ASSERT_TRUE(sup_.is_latched(Hazard::restart));
+    ASSERT_EQ(sup_.reset(calm()), ResetResult::ok);
+    SafetyEvent e;
+    while (sup_.pop_event(e)) {
+    }
+  }
+  Measurements calm() {
+    Measurements m;
+    m.t_s = t_;
+    m.force_n = {80, -60, 20};
+    m.strap_closed = true;
+    return m;
+  }
+  // Steps `cycles` cycles of `m` (time advancing) and returns the last verdict.
+  Verdict run(Measurements m, int cycles = 1) {
+    Verdict v;
+    for (int k = 0; k < cycles; ++k) {
+      t_ += kCycle;
+      m.t_s = t_;
+      v = sup_.check(m);
+    }
+    return v;
+  }
+  // Moves the forces of `m` to `target` at 1000 N/s (a real load changes smoothly: slower
+  // than the 3000 N/s rate limit, and with a window std of ~14 N, under 30 N); returns the
+  // first verdict that asks for an action, or the last one.
+  Verdict ramp(Measurements m, std::array<double, 3> target) {
+    std::array<double, 3> f = m.force_n;
+    Verdict v;
+    for (int k = 0; k < 10000; ++k) {
+      bool done = true;
+      for (std::size_t i = 0; i < 3; ++i) {
+        const double step = std::clamp(target[i] - f[i], -2.0, 2.0);
+        f[i] += step;
+        done = done && f[i] == target[i];
+      }
+      m.force_n = f;
+      v = run(m);
+      if (v.action != Action::none || done) return v;
+    }
+    return v;
+  }
+  SafetyEvent only_event() {
+    SafetyEvent e, extra;
+    EXPECT_TRUE(sup_.pop_event(e));
+    EXPECT_FALSE(sup_.pop_event(extra)) << "second event " << to_string(extra.kind);
+    return e;
+  }
+  Supervisor sup_{SafetyLimits{}, kCycle};
+  double t_ = 10.0;
+};
+
+TEST_F(SupervisorTest, CalmMeasurementsNeedNothing) {
+  const Verdict v = run(calm(), 100);
+  EXPECT_EQ(v.action, Action::none);
+  EXPECT_FALSE(v.latched);
+  SafetyEvent e;
+  EXPECT_FALSE(sup_.pop_event(e));
+}
+
+TEST_F(SupervisorTest, ForceOverLimitStopsAndReleasesInTheSameCycle) {
+  run(calm(), 30);
+  Measurements m = calm();
+  const Verdict v = ramp(m, {80, -320, 20});
+  EXPECT_EQ(v.action, Action::quick_stop_release_buckle);
+  EXPECT_TRUE(v.latched);
+  const SafetyEvent e = only_event();
+  EXPECT_EQ(e.kind, Hazard::force_over_limit);
+  EXPECT_NEAR(e.value, 302, 1e-9);  // the first cycle over the limit
+  EXPECT_DOUBLE_EQ(e.limit, 300);
+  EXPECT_EQ(e.leg, 1);
+  EXPECT_NEAR(e.t_s, t_, 1e-12);  // logged in the cycle that revealed it
+  m.force_n = {80, -320, 20};
+  EXPECT_EQ(sup_.reset(m), ResetResult::hazard_present);  // still over the limit
+  EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
+}
+
+TEST_F(SupervisorTest, ForceFluctuationByWindowStdAndByRate) {
+  run(calm(), 30);
+  Measurements m = calm();
+  for (int k = 0; k < 25; ++k) {  // ±40 N around 100 N, alternating slowly enough for the rate
+    m.force_n[0] = 100 + ((k / 5) % 2 ? 40.0 : -40.0) * 0.999;
+    const Verdict v = run(m);
+    if (v.action != Action::none) break;
+  }
+  EXPECT_TRUE(sup_.is_latched(Hazard::force_fluctuation));
+  SafetyEvent e;
+  ASSERT_TRUE(sup_.pop_event(e));
+  EXPECT_EQ(e.kind, Hazard::force_fluctuation);
+  EXPECT_EQ(e.action, Action::quick_stop_release_buckle);
+  // A slip: 10 N in one 2 ms cycle is 5000 N/s > 3000 N/s.
+  Supervisor fresh(SafetyLimits{}, kCycle);
+  (void)fresh.reset(calm());
+  Measurements a = calm();
+  a.t_s = 1.0;
+  (void)fresh.check(a);
+  a.t_s += kCycle;
+  a.force_n[2] += 10;
+  EXPECT_EQ(fresh.check(a).action, Action::quick_stop_release_buckle);
+}
+
+TEST_F(SupervisorTest, LoadReversalReversesToNeutralWithoutLatching) {
+  Measurements m = calm();
+  m.in_motion = true;
+  m.commanded_leg_velocity_m_s = {0.01, -0.01, 0};
+  EXPECT_EQ(ramp(m, {150, -150, 0}).action, Action::none);  // under the reversal limit
+  m.force_n = {150, -150, 0};
+  const Verdict v = ramp(m, {150, -230, 0});  // leg 2 retracts against rising resistance
+  EXPECT_EQ(v.action, Action::reverse_to_neutral);
+  EXPECT_FALSE(v.latched);
+  const SafetyEvent e = only_event();
+  EXPECT_EQ(e.kind, Hazard::load_reversal);
+  EXPECT_EQ(e.leg, 1);
+  EXPECT_NEAR(e.value, 202, 1e-9);
+  // The same force with the motion is no reversal.
+  m.force_n = {150, -204, 0};
+  m.commanded_leg_velocity_m_s = {0.01, 0.01, 0};
+  EXPECT_EQ(run(m).action, Action::none);
+}
+
+TEST_F(SupervisorTest, RomStrokeSpeedAccelerationAndTracking) {
+  Measurements m = calm();
+  m.in_motion = true;
+  m.commanded_pose = {core::deg_to_rad(29), 0, 0};  // commanded beyond plantarflexion
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_TRUE(sup_.is_latched(Hazard::rom_exceeded));
+  EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
+
+  m = calm();
+  m.measured_pose = {0, 0, core::deg_to_rad(-36)};  // measured beyond abduction, even at rest
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_EQ(sup_.reset(m), ResetResult::hazard_present);
+  EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
+
+  m = calm();
+  m.actual_displacement_m = {0, 0.101, 0};
+  m.commanded_displacement_m = m.actual_displacement_m;
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_TRUE(sup_.is_latched(Hazard::stroke_exceeded));
+  EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
+
+  m = calm();
+  m.in_motion = true;
+  m.measured_rate_rad_s = {0, core::deg_to_rad(31), 0};
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_TRUE(sup_.is_latched(Hazard::speed_exceeded));
+  EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
+
+  m = calm();
+  m.in_motion = true;
+  m.commanded_accel_rad_s2 = {core::deg_to_rad(61), 0, 0};
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_TRUE(sup_.is_latched(Hazard::acceleration_exceeded));
+  EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
+
+  m = calm();
+  m.in_motion = true;
+  m.commanded_displacement_m = {0.020, 0, 0};
+  m.actual_displacement_m = {0.0165, 0, 0};  // 3.5 mm behind
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  SafetyEvent e;
+  bool tracking = false;
+  while (sup_.pop_event(e))
+    tracking = tracking || (e.kind == Hazard::tracking_error && e.leg == 0);
+  EXPECT_TRUE(tracking);
+  EXPECT_TRUE(sup_.is_latched(Hazard::tracking_error));
+}
+
+TEST_F(SupervisorTest, CanopenHazardsStopReleaseAndLatch) {
+  struct Case {
+    Hazard hazard;
+    void (*set)(Measurements&);
+    bool persists;  // the condition itself stays until it is cleared
+  };
+  const Case cases[] = {
+      {Hazard::drive_fault, [](Measurements& m) { m.drive_fault[2] = true; }, true},
+      {Hazard::emcy, [](Measurements& m) { m.emcy = true, m.emcy_node = 2; }, false},
+      {Hazard::heartbeat_loss, [](Measurements& m) { m.heartbeat_lost[0] = true; }, true},
+      {Hazard::node_reboot, [](Measurements& m) { m.node_rebooted = true, m.rebooted_node = 1; },
+       false},
+      {Hazard::bus_off, [](Measurements& m) { m.bus_off = true; }, true},
+      {Hazard::stop_button, [](Measurements& m) { m.stop_pressed = true; }, true},
+  };
+  for (const Case& c : cases) {
+    Measurements m = calm();
+    c.set(m);
+    const Verdict v = run(m);
+    EXPECT_EQ(v.action, Action::quick_stop_release_buckle) << to_string(c.hazard);
+    EXPECT_TRUE(sup_.is_latched(c.hazard)) << to_string(c.hazard);
+    const SafetyEvent e = only_event();
+    EXPECT_EQ(e.kind, c.hazard);
+    if (c.persists) {
+      EXPECT_EQ(sup_.reset(m), ResetResult::hazard_present) << to_string(c.hazard);
+    }
+    run(calm());  // the latch holds after the condition is gone...
+    EXPECT_TRUE(sup_.latched()) << to_string(c.hazard);
+    EXPECT_EQ(sup_.reset(calm()), ResetResult::ok) << to_string(c.hazard);  // ...until reset
+  }
+}
+
+TEST_F(SupervisorTest, StrapOpenedStopsWithoutReleasingTheBuckle) {
+  Measurements m = calm();
+  m.strap_closed = false;
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_EQ(only_event().kind, Hazard::strap_opened);
+  EXPECT_EQ(sup_.reset(m), ResetResult::hazard_present);
+  EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
+}
+
+TEST_F(SupervisorTest, DeadmanPausesAfterTwoSecondsWithoutKeepalive) {
+  Measurements m = calm();
+  m.in_motion = true;
+  m.controlling_client = true;
+  m.last_keepalive_s = t_;
+  EXPECT_EQ(run(m, 950).action, Action::none);  // 1.9 s
+  EXPECT_EQ(run(m, 60).action, Action::pause);  // past 2 s
+  EXPECT_FALSE(sup_.latched());
+  const SafetyEvent e = only_event();
+  EXPECT_EQ(e.kind, Hazard::deadman);
+  EXPECT_GT(e.value, 2.0);
+  m.controlling_client = false;  // nobody in control: no dead-man
+  EXPECT_EQ(run(m).action, Action::none);
+}
+
+TEST_F(SupervisorTest, OneEventPerOnsetAndNanFailsClosed) {
+  Measurements m = calm();
+  for (double f = 80; f <= 400; f += 2) {  // through the limit and beyond, smoothly
+    m.force_n[0] = f;
+    run(m);
+  }
+  run(m, 50);  // and held there
+  EXPECT_EQ(only_event().kind, Hazard::force_over_limit);
+  m.force_n[0] = std::nan("");
+  Supervisor fresh(SafetyLimits{}, kCycle);
+  (void)fresh.reset(calm());
+  EXPECT_EQ(fresh.check(m).action, Action::quick_stop_release_buckle);
+}
+
+TEST(Supervisor, StartsLatchedUntilAPersonResets) {
+  Supervisor sup(SafetyLimits{}, kCycle);
+  Measurements calm;
+  const Verdict v = sup.check(calm);
+  EXPECT_TRUE(v.latched);
+  SafetyEvent e;
+  ASSERT_TRUE(sup.pop_event(e));
+  EXPECT_EQ(e.kind, Hazard::restart);
+  EXPECT_EQ(sup.reset(calm), ResetResult::ok);
+  EXPECT_EQ(sup.reset(calm), ResetResult::nothing_to_reset);
+}
+
+TEST(Supervisor, PatientLimitsOnlyNarrow) {
+  SafetyLimits patient;
+  patient.force_n = 150;
+  patient.reversal_n = 500;  // wider than the device: ignored
+  patient.rom.plantarflexion_rad = core::deg_to_rad(10);
+  const SafetyLimits r = SafetyLimits{}.narrowed_by(patient);
+  EXPECT_EQ(r.force_n, 150);
+  EXPECT_EQ(r.reversal_n, 200);
+  EXPECT_NEAR(r.rom.plantarflexion_rad, core::deg_to_rad(10), 1e-15);
+  EXPECT_NEAR(r.rom.dorsiflexion_rad, core::deg_to_rad(28), 1e-15);
+}
+
+TEST(Supervisor, CheckDoesNotAllocate) {
+  Supervisor sup(SafetyLimits{}, kCycle);
+  Measurements m;
+  m.in_motion = true;
+  m.commanded_leg_velocity_m_s = {0.01, 0, 0};
+  const test::AllocationScope scope;
+  for (int k = 0; k < 1000; ++k) {
+    m.t_s = k * kCycle;
+    m.force_n = {100.0 + k % 7, -50, 400.0 * (k % 100 == 0)};
+    (void)sup.check(m);
+    SafetyEvent e;
+    while (sup.pop_event(e)) {
+    }
+  }
+  EXPECT_EQ(scope.allocations(), 0u);
+}
+
+}  // namespace
+}  // namespace ankle::safety
