@@ -21,6 +21,7 @@ endif()
 add_subdirectory(core)
 add_subdirectory(config)
 add_subdirectory(safety)
+add_subdirectory(rt)
 add_subdirectory(drivers)
 add_subdirectory(tools)
 

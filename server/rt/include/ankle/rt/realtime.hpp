@@ -1,0 +1,60 @@
+// Real-time thread helpers for the control loop (SPEC §6): SCHED_FIFO and mlockall that
+// report what they could not do instead of failing, a periodic timer on CLOCK_MONOTONIC with
+// clock_nanosleep(TIMER_ABSTIME), and jitter statistics kept in a fixed histogram.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <ctime>
+#include <string>
+
+namespace ankle::rt {
+
+struct RealtimeReport {
+  bool sched_fifo = false;
+  int priority = 0;
+  std::string sched_error;  ///< why SCHED_FIFO was not set (empty when it was)
+  bool memory_locked = false;
+  std::string lock_error;
+};
+
+/// Tries SCHED_FIFO at `priority` for the calling thread and, when asked, mlockall of current
+/// and future pages. Never throws; not permitted is a report, not an error. Set-up code only.
+RealtimeReport configure_realtime_thread(int priority, bool lock_memory);
+
+/// Wakes at t0 + k·period on CLOCK_MONOTONIC. wait() is noexcept and allocation-free.
+class PeriodicTimer {
+ public:
+  explicit PeriodicTimer(std::int64_t period_ns) noexcept : period_ns_(period_ns) {}
+  /// Sets t0 = now.
+  void start() noexcept;
+  struct Tick {
+    std::int64_t lateness_ns = 0;  ///< how late this wake-up was
+    bool overrun = false;          ///< a whole period or more was missed (the schedule skips ahead)
+  };
+  [[nodiscard]] Tick wait() noexcept;
+  [[nodiscard]] std::int64_t period_ns() const noexcept { return period_ns_; }
+
+ private:
+  std::int64_t period_ns_;
+  timespec next_{};
+};
+
+/// Period jitter histogram: 1 µs bins up to 10 ms, plus worst value and overrun count.
+class JitterStats {
+ public:
+  void add(std::int64_t lateness_ns, bool overrun) noexcept;
+  /// p in [0, 1]: the lateness below which that share of samples lies (µs, bin resolution).
+  [[nodiscard]] double percentile_us(double p) const noexcept;
+  [[nodiscard]] double worst_us() const noexcept { return static_cast<double>(worst_ns_) / 1000.0; }
+  [[nodiscard]] std::uint64_t overruns() const noexcept { return overruns_; }
+  [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
+
+ private:
+  static constexpr std::size_t kBins = 10000;
+  std::array<std::uint32_t, kBins + 1> bins_{};  // last bin: ≥ 10 ms
+  std::uint64_t count_ = 0, overruns_ = 0;
+  std::int64_t worst_ns_ = 0;
+};
+
+}  // namespace ankle::rt

@@ -1,0 +1,86 @@
+#include "ankle/rt/realtime.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+
+namespace ankle::rt {
+namespace {
+constexpr std::int64_t kNsPerS = 1'000'000'000;
+
+void add_ns(timespec& t, std::int64_t ns) noexcept {
+  t.tv_nsec += ns;
+  while (t.tv_nsec >= kNsPerS) {
+    t.tv_nsec -= kNsPerS;
+    ++t.tv_sec;
+  }
+}
+std::int64_t diff_ns(const timespec& a, const timespec& b) noexcept {
+  return (a.tv_sec - b.tv_sec) * kNsPerS + (a.tv_nsec - b.tv_nsec);
+}
+}  // namespace
+
+RealtimeReport configure_realtime_thread(int priority, bool lock_memory) {
+  RealtimeReport r;
+  r.priority =
+      std::clamp(priority, sched_get_priority_min(SCHED_FIFO), sched_get_priority_max(SCHED_FIFO));
+  sched_param param{};
+  param.sched_priority = r.priority;
+  const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param);
+  r.sched_fifo = rc == 0;
+  if (rc != 0) r.sched_error = std::string("SCHED_FIFO not set: ") + std::strerror(rc);
+  if (lock_memory) {
+    r.memory_locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+    if (!r.memory_locked) r.lock_error = std::string("mlockall failed: ") + std::strerror(errno);
+  }
+  return r;
+}
+
+void PeriodicTimer::start() noexcept {
+  clock_gettime(CLOCK_MONOTONIC, &next_);
+}
+
+PeriodicTimer::Tick PeriodicTimer::wait() noexcept {
+  add_ns(next_, period_ns_);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next_, nullptr) == EINTR) {
+  }
+  timespec now{};
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  Tick tick;
+  tick.lateness_ns = std::max<std::int64_t>(0, diff_ns(now, next_));
+  if (tick.lateness_ns >= period_ns_) {
+    // Missed whole periods: skip them rather than firing a burst of catch-up cycles.
+    tick.overrun = true;
+    const std::int64_t missed = tick.lateness_ns / period_ns_;
+    add_ns(next_, missed * period_ns_);
+  }
+  return tick;
+}
+
+void JitterStats::add(std::int64_t lateness_ns, bool overrun) noexcept {
+  const auto bin = static_cast<std::size_t>(std::clamp<std::int64_t>(lateness_ns / 1000, 0, kBins));
+  ++bins_[bin];
+  ++count_;
+  if (overrun) ++overruns_;
+  worst_ns_ = std::max(worst_ns_, lateness_ns);
+}
+
+double JitterStats::percentile_us(double p) const noexcept {
+  if (count_ == 0) return 0.0;
+  const auto rank =
+      static_cast<std::uint64_t>(std::ceil(std::clamp(p, 0.0, 1.0) * static_cast<double>(count_)));
+  std::uint64_t seen = 0;
+  for (std::size_t b = 0; b <= kBins; ++b) {
+    seen += bins_[b];
+    if (seen >= std::max<std::uint64_t>(rank, 1))
+      return static_cast<double>(b + 1);  // upper edge of the bin
+  }
+  return static_cast<double>(kBins);
+}
+
+}  // namespace ankle::rt

@@ -1,0 +1,129 @@
+// The real-time building blocks: SPSC ring semantics and a two-thread stress run, the
+// periodic timer's schedule, jitter percentiles, and the SCHED_FIFO/mlockall report.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdint>
+#include <thread>
+
+#include "ankle/rt/realtime.hpp"
+#include "ankle/rt/spsc_ring.hpp"
+#include "support/alloc_counter.hpp"
+
+namespace ankle::rt {
+namespace {
+
+struct Sample {
+  std::uint64_t seq;
+  double value;
+};
+
+TEST(SpscRing, FifoUntilFullThenRefuses) {
+  SpscRing<Sample, 8> ring;
+  Sample s{};
+  EXPECT_FALSE(ring.try_pop(s));
+  for (std::uint64_t i = 0; i < 8; ++i)
+    EXPECT_TRUE(ring.try_push({i, 0.5 * i}));
+  EXPECT_FALSE(ring.try_push({99, 0}));
+  EXPECT_EQ(ring.size(), 8u);
+  for (std::uint64_t i = 0; i < 8; ++i) {
+    ASSERT_TRUE(ring.try_pop(s));
+    EXPECT_EQ(s.seq, i);
+  }
+  EXPECT_FALSE(ring.try_pop(s));
+  EXPECT_TRUE(ring.try_push({100, 0}));  // wraps around
+  ASSERT_TRUE(ring.try_pop(s));
+  EXPECT_EQ(s.seq, 100u);
+}
+
+TEST(SpscRing, TwoThreadsLoseNothingAndKeepOrder) {
+  SpscRing<Sample, 1024> ring;
+  constexpr std::uint64_t kCount = 2'000'000;  // bounded: about a second at worst
+  std::thread producer([&] {
+    for (std::uint64_t i = 0; i < kCount;) {
+      if (ring.try_push({i, static_cast<double>(i)})) ++i;
+    }
+  });
+  std::uint64_t expected = 0;
+  bool ordered = true;
+  Sample s{};
+  while (expected < kCount) {
+    if (!ring.try_pop(s)) continue;
+    ordered = ordered && s.seq == expected && s.value == static_cast<double>(expected);
+    ++expected;
+  }
+  producer.join();
+  EXPECT_TRUE(ordered);
+  EXPECT_EQ(ring.size(), 0u);
+}
+
+TEST(SpscRing, PushAndPopDoNotAllocate) {
+  SpscRing<Sample, 64> ring;
+  Sample s{};
+  const test::AllocationScope scope;
+  for (std::uint64_t i = 0; i < 10000; ++i) {
+    (void)ring.try_push({i, 0});
+    (void)ring.try_pop(s);
+  }
+  EXPECT_EQ(scope.allocations(), 0u);
+}
+
+TEST(PeriodicTimer, KeepsAnAbsoluteSchedule) {
+  PeriodicTimer timer(2'000'000);  // 2 ms
+  JitterStats stats;
+  const auto t0 = std::chrono::steady_clock::now();
+  timer.start();
+  for (int k = 0; k < 100; ++k) {
+    const auto tick = timer.wait();
+    stats.add(tick.lateness_ns, tick.overrun);
+  }
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Absolute deadlines: the schedule does not drift by the work or the wake-up latency.
+  EXPECT_GE(elapsed, 0.199);
+  EXPECT_LT(elapsed, 0.3);
+  EXPECT_EQ(stats.count(), 100u);
+}
+
+TEST(PeriodicTimer, AnOverrunSkipsAheadInsteadOfBursting) {
+  PeriodicTimer timer(1'000'000);
+  timer.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));  // miss several periods
+  const auto late = timer.wait();
+  EXPECT_TRUE(late.overrun);
+  // Catching up with a burst would return the next few waits at once; skipping ahead makes
+  // each of the next ten waits a full period (a loaded machine only makes this longer).
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < 10; ++k)
+    (void)timer.wait();
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::microseconds(9500));
+}
+
+TEST(JitterStats, PercentilesFromTheHistogram) {
+  JitterStats s;
+  for (int i = 0; i < 990; ++i)
+    s.add(10'500, false);  // 10.5 µs
+  for (int i = 0; i < 9; ++i)
+    s.add(200'000, false);  // 200 µs
+  s.add(3'000'000, true);   // one 3 ms overrun
+  EXPECT_DOUBLE_EQ(s.percentile_us(0.5), 11.0);
+  EXPECT_DOUBLE_EQ(s.percentile_us(0.99), 11.0);
+  EXPECT_DOUBLE_EQ(s.percentile_us(0.999), 201.0);
+  EXPECT_DOUBLE_EQ(s.worst_us(), 3000.0);
+  EXPECT_EQ(s.overruns(), 1u);
+  EXPECT_EQ(s.count(), 1000u);
+}
+
+TEST(Realtime, ReportsInsteadOfFailing) {
+  // As root SCHED_FIFO may be granted; in a restricted container it is refused. Both are fine,
+  // but the report must say which, and why when refused.
+  RealtimeReport r;
+  std::thread t([&] { r = configure_realtime_thread(80, false); });
+  t.join();
+  EXPECT_EQ(r.priority, 80);
+  EXPECT_EQ(r.sched_fifo, r.sched_error.empty()) << r.sched_error;
+  EXPECT_FALSE(r.memory_locked);  // not asked for
+}
+
+}  // namespace
+}  // namespace ankle::rt
