@@ -1,4 +1,4 @@
-#include "socketcan.hpp"
+#include "ankle/can/socketcan.hpp"
 
 #include <linux/can.h>
 #include <linux/can/error.h>

@@ -3,7 +3,7 @@
 #include <linux/can/error.h>
 
 #include "inproc_bus.hpp"
-#include "socketcan.hpp"
+#include "ankle/can/socketcan.hpp"
 #include "udp_bus.hpp"
 
 namespace ankle::can {

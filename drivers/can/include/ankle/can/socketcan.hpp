@@ -1,4 +1,5 @@
 // SocketCAN raw transport (AF_CAN, CAN_RAW) with receive filters and error frames enabled.
+// open_transport("socketcan:IFACE") opens it without filters; call this to give some.
 #pragma once
 
 #include <memory>
