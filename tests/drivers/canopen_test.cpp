@@ -479,3 +479,61 @@ TEST(CanopenMaster, CyclicPathDoesNotAllocate) {
 
 }  // namespace
 }  // namespace ankle
+
+namespace ankle {
+namespace {
+
+// Boots in real time, then runs 4 s of simulated time synchronously: the same every time.
+std::vector<std::int32_t> fast_run(std::uint64_t seed) {
+  const std::string uri = unique_bus("inproc");
+  sim::SimConfig config;
+  config.seed = seed;
+  auto runner = std::make_unique<sim::SimRunner>(std::make_unique<sim::SimDevice>(config),
+                                                 can::open_transport(uri));
+  auto bus = can::open_transport(uri);
+  canopen::Master master(*bus, {});
+  master.boot();
+  auto [device, device_bus] = runner->release();
+  sim::SimStepper stepper(std::move(device), std::move(device_bus));
+  double t = stepper.device().time_s();
+  stepper.device().inject({sim::FaultKind::load_noise, 1, t + 1.0});
+  master.restart_heartbeat_watch(t);
+  std::array<std::uint16_t, 3> cw{};
+  std::vector<std::int32_t> trace;
+  for (int k = 0; k < 2000; ++k) {
+    t += 0.002;
+    master.poll(t);
+    for (int i = 0; i < 3; ++i) {
+      const auto s = canopen::decode_statusword(master.drive(i).statusword);
+      cw[static_cast<std::size_t>(i)] =
+          canopen::controlword_towards_enabled(s, cw[static_cast<std::size_t>(i)]);
+      const std::int32_t target = s == PowerState::operation_enabled
+                                      ? static_cast<std::int32_t>(5000 * std::sin(k * 0.004))
+                                      : master.drive(i).position_um;
+      master.set_drive_command(i, cw[static_cast<std::size_t>(i)], target);
+    }
+    master.send_cycle();
+    stepper.step(t);
+    trace.push_back(master.drive(0).position_um);
+    trace.push_back(master.drive(0).force_decinewton);
+  }
+  MasterEvent e;
+  while (master.pop_event(e))
+    EXPECT_NE(e.kind, EventKind::heartbeat_lost);
+  return trace;
+}
+
+TEST(SimStepper, SimulatedTimeRunsAreRepeatableAndFasterThanRealTime) {
+  const auto t0 = Clock::now();
+  const auto a = fast_run(11);
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  const auto b = fast_run(11);
+  const auto c = fast_run(12);
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, c);       // the seed changes the load-cell noise
+  EXPECT_LT(wall, 4.0);  // 4 s of device time, boot included, in less wall time
+  EXPECT_GT(*std::max_element(a.begin(), a.end()), 4000);  // it moved (positions in µm)
+}
+
+}  // namespace
+}  // namespace ankle

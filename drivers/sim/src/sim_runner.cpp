@@ -17,6 +17,26 @@ void SimRunner::stop() {
   if (thread_.joinable()) thread_.join();
 }
 
+std::pair<std::unique_ptr<SimDevice>, std::unique_ptr<can::Transport>> SimRunner::release() {
+  stop();
+  return {std::move(device_), std::move(bus_)};
+}
+
+SimStepper::SimStepper(std::unique_ptr<SimDevice> device, std::unique_ptr<can::Transport> bus)
+    : device_(std::move(device)), bus_(std::move(bus)) {
+  out_.reserve(64);
+}
+
+void SimStepper::step(double now_s) {
+  can::Frame frame;
+  device_->advance_to(now_s, out_);
+  while (!bus_->receive(frame, std::chrono::microseconds(0)))
+    device_->handle(frame, out_);
+  for (const can::Frame& f : out_)
+    (void)bus_->send(f);
+  out_.clear();
+}
+
 void SimRunner::inject(const FaultSpec& fault) {
   const std::lock_guard lock(mutex_);
   device_->inject(fault);

@@ -83,8 +83,12 @@ class Master {
   /// Throws can::BusLoadError when the PDO set's worst-case load exceeds max_bus_load.
   Master(can::Transport& bus, MasterConfig config);
 
-  /// Boots every node from power-on to NMT operational; throws BootError.
+  /// Boots every node from power-on to NMT operational; throws BootError. The heartbeat
+  /// consumer then counts from the steady clock's now (see restart_heartbeat_watch).
   void boot();
+  /// Restarts every heartbeat deadline from `now_s`, for callers on another time base (a
+  /// simulated clock).
+  void restart_heartbeat_watch(double now_s) noexcept { last_heartbeat_s_.fill(now_s); }
 
   // --- cyclic: noexcept, no allocation ---
   /// Receives every pending frame and checks heartbeat deadlines.

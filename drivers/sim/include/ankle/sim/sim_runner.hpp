@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include "ankle/can/transport.hpp"
 #include "ankle/sim/sim_device.hpp"
@@ -26,6 +27,8 @@ class SimRunner {
   /// Runs `f` on the device while the runner is paused (thread-safe).
   void inspect(const std::function<void(const SimDevice&)>& f);
   void stop();
+  /// Stops the thread and hands back the device and its bus (e.g. to a SimStepper).
+  std::pair<std::unique_ptr<SimDevice>, std::unique_ptr<can::Transport>> release();
 
  private:
   void run();
@@ -34,6 +37,22 @@ class SimRunner {
   std::mutex mutex_;
   std::atomic<bool> running_{true};
   std::thread thread_;
+};
+
+/// Steps a SimDevice synchronously from the caller's thread on simulated time, for runs that
+/// go as fast as the CPU allows and are the same every time. step(now) delivers every frame
+/// waiting on the bus, advances the device to `now`, and sends its answers, so the master's
+/// next poll() sees them.
+class SimStepper {
+ public:
+  SimStepper(std::unique_ptr<SimDevice> device, std::unique_ptr<can::Transport> bus);
+  void step(double now_s);
+  [[nodiscard]] SimDevice& device() noexcept { return *device_; }
+
+ private:
+  std::unique_ptr<SimDevice> device_;
+  std::unique_ptr<can::Transport> bus_;
+  std::vector<can::Frame> out_;
 };
 
 }  // namespace ankle::sim
