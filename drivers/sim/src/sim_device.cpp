@@ -5,6 +5,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "ankle/sim/sim_node.hpp"
 
@@ -23,10 +24,7 @@ constexpr double kGravity = 9.81;
 class SimDrive final : public SimNode {
  public:
   SimDrive(std::uint8_t id, const ServoParameters& servo, double quick_stop_decel)
-      : SimNode(id, kDeviceTypeDrive,
-                id == 1   ? "ankle-sim drive 1"
-                : id == 2 ? "ankle-sim drive 2"
-                          : "ankle-sim drive 3"),
+      : SimNode(id, kDeviceTypeDrive, "ankle-sim drive " + std::to_string(id)),
         servo_(servo),
         quick_stop_decel_(quick_stop_decel) {}
 

@@ -10,8 +10,8 @@ using canopen::SdoAbort;
 using canopen::SdoMessage;
 using Access = ObjectDictionary::Access;
 
-SimNode::SimNode(std::uint8_t id, std::uint32_t device_type, const char* name)
-    : id_(id), device_type_(device_type), name_(name) {}
+SimNode::SimNode(std::uint8_t id, std::uint32_t device_type, std::string name)
+    : id_(id), device_type_(device_type), name_(std::move(name)) {}
 
 void SimNode::add_pdo_objects(int rpdos, int tpdos) {
   auto add = [this](std::uint16_t comm, std::uint32_t cob_id) {
@@ -35,8 +35,7 @@ void SimNode::power_on(std::vector<can::Frame>& out) {
   od_.add_value<std::uint32_t>({0x1000, 0}, Access::read_only, device_type_);
   od_.add_value<std::uint8_t>({0x1001, 0}, Access::read_only, 0);
   od_.add_value<std::uint32_t>({0x1006, 0}, Access::read_write, 2000);
-  const std::size_t name_length = std::strlen(name_);
-  od_.add({0x1008, 0}, Access::read_only, std::vector<std::uint8_t>(name_, name_ + name_length));
+  od_.add({0x1008, 0}, Access::read_only, std::vector<std::uint8_t>(name_.begin(), name_.end()));
   od_.add_value<std::uint16_t>({0x1017, 0}, Access::read_write, 0);
   od_.add_value<std::uint8_t>({0x1018, 0}, Access::read_only, 1);
   od_.add_value<std::uint32_t>({0x1018, 1}, Access::read_only, 0x00A4C1E0);  // vendor id

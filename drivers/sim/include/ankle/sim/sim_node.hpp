@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "ankle/can/frame.hpp"
@@ -14,7 +15,7 @@ namespace ankle::sim {
 
 class SimNode {
  public:
-  SimNode(std::uint8_t id, std::uint32_t device_type, const char* name);
+  SimNode(std::uint8_t id, std::uint32_t device_type, std::string name);
   virtual ~SimNode() = default;
 
   [[nodiscard]] std::uint8_t id() const noexcept { return id_; }
@@ -47,7 +48,7 @@ class SimNode {
 
   std::uint8_t id_;
   std::uint32_t device_type_;
-  const char* name_;
+  std::string name_;  ///< 0x1008 device name
   ObjectDictionary od_;
   canopen::NmtState nmt_ = canopen::NmtState::boot_up;
   double next_heartbeat_s_ = 0.0;
