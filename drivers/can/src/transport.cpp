@@ -2,8 +2,8 @@
 
 #include <linux/can/error.h>
 
-#include "inproc_bus.hpp"
 #include "ankle/can/socketcan.hpp"
+#include "inproc_bus.hpp"
 #include "udp_bus.hpp"
 
 namespace ankle::can {
