@@ -3,3 +3,4 @@
 add_subdirectory(config)
 add_subdirectory(json)
 add_subdirectory(rt)
+add_subdirectory(control)

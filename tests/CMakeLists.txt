@@ -22,6 +22,7 @@ add_subdirectory(core)
 add_subdirectory(config)
 add_subdirectory(safety)
 add_subdirectory(rt)
+add_subdirectory(control)
 add_subdirectory(drivers)
 add_subdirectory(tools)
 

@@ -110,11 +110,15 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   // Forces: limit, fluctuation (window std and rate), load reversal.
   for (int i = 0; i < 3; ++i) {
     const auto s = static_cast<std::size_t>(i);
+    ForceWindow& w = windows_[s];
+    if (!m.force_valid[s]) {
+      w = ForceWindow{};
+      continue;
+    }
     const double f = m.force_n[s];
     if (!(std::abs(f) <= limits_.force_n))  // NaN fails closed
       raise(v, m, Hazard::force_over_limit, std::abs(f), limits_.force_n,
             Action::quick_stop_release_buckle, i);
-    ForceWindow& w = windows_[s];
     if (w.has_last && m.t_s > w.last_t) {
       const double rate = std::abs(f - w.last) / (m.t_s - w.last_t);
       if (rate > limits_.force_rate_n_s)

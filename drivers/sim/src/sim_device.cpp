@@ -50,6 +50,14 @@ class SimDrive final : public SimNode {
     if (!silent) out.push_back(canopen::emcy_frame(id(), {code, 0x03, {id(), 0, 0, 0, 0}}));
   }
 
+  /// The load cell's reading at this SYNC, as the TPDO that follows will carry it.
+  void set_force(double n) {
+    force_n = n;
+    od().set<std::int16_t>(
+        {canopen::kIndexLoadCellForce, 0},
+        static_cast<std::int16_t>(std::clamp(std::lround(n * 10), -32768L, 32767L)));
+  }
+
   void reboot(std::vector<can::Frame>& out) {
     const double x = servo_.position_m();
     power_on(out);
@@ -261,7 +269,7 @@ void SimDevice::update_mechanism(double dt_s) {
     if (now_s_ < drive.spike_until_s) reported += 400.0;
     if (drive.noise_sigma_n > 0.0) reported += drive.noise_sigma_n * unit_noise(rng_);
     if (drive.stuck) reported = drive.stuck_n;
-    drive.force_n = reported;
+    drive.set_force(reported);
   }
 }
 

@@ -68,6 +68,9 @@ struct SafetyLimits {
 struct Measurements {
   double t_s = 0.0;
   std::array<double, 3> force_n{};
+  /// False while a leg has no load-cell reading yet (before its first TPDO2): its force is not
+  /// checked, and its fluctuation window starts with the first real reading.
+  std::array<bool, 3> force_valid{true, true, true};
   core::Vec3 actual_displacement_m = core::Vec3::Zero();
   core::Vec3 commanded_displacement_m = core::Vec3::Zero();
   core::Vec3 commanded_leg_velocity_m_s = core::Vec3::Zero();  ///< the direction of motion

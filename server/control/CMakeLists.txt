@@ -1,0 +1,5 @@
+# ankle_control: the control loop's per-cycle logic between the CANopen master and the safety
+# supervisor.
+ankle_library(ankle_control
+  SOURCES src/device_guard.cpp
+  PUBLIC_DEPS ankle_canopen ankle_safety ankle_core)

@@ -1,0 +1,62 @@
+// The bridge between the CANopen master and the safety supervisor, run once per control
+// cycle after Master::poll(): it turns drive feedback, I/O inputs and the master's events into
+// safety::Measurements, asks the supervisor, and applies the verdict to the outputs of the
+// same cycle (quick stop of every drive, buckle release), so the reaction leaves with the
+// next send_cycle(). noexcept and allocation-free.
+#pragma once
+
+#include <array>
+#include <cstddef>
+
+#include "ankle/canopen/master.hpp"
+#include "ankle/core/kinematics.hpp"
+#include "ankle/safety/supervisor.hpp"
+
+namespace ankle::control {
+
+/// What the loop commanded this cycle (from the plan and the IK).
+struct Commanded {
+  core::Vec3 displacement_m = core::Vec3::Zero();
+  core::Vec3 leg_velocity_m_s = core::Vec3::Zero();
+  core::Pose pose = core::Pose::Zero();
+  core::Vec3 rate_rad_s = core::Vec3::Zero();
+  core::Vec3 accel_rad_s2 = core::Vec3::Zero();
+  bool in_motion = false;
+};
+
+class DeviceGuard {
+ public:
+  DeviceGuard(const core::Kinematics& kinematics, safety::Supervisor& supervisor) noexcept
+      : kinematics_(kinematics), supervisor_(supervisor) {}
+
+  /// Drains the master's events, builds the measurements, checks them, and when the verdict
+  /// stops the device, overrides the drive commands (quick stop) and, where the hazard calls
+  /// for it, the buckle. Returns the verdict for the session logic.
+  safety::Verdict step(canopen::Master& master, double t_s, const Commanded& commanded,
+                       bool controlling_client, double last_keepalive_s) noexcept;
+
+  [[nodiscard]] const safety::Measurements& measurements() const noexcept { return m_; }
+  /// The master's events seen in the last step (for the event log), oldest first.
+  [[nodiscard]] std::size_t event_count() const noexcept { return event_count_; }
+  [[nodiscard]] const canopen::MasterEvent& event(std::size_t i) const noexcept {
+    return events_[i];
+  }
+  /// True once a hazard asked for the buckle to be released, until reset_buckle().
+  [[nodiscard]] bool buckle_released() const noexcept { return buckle_released_; }
+  void reset_buckle() noexcept { buckle_released_ = false; }
+
+ private:
+  const core::Kinematics& kinematics_;
+  safety::Supervisor& supervisor_;
+  safety::Measurements m_;
+  core::Pose previous_pose_ = core::Pose::Zero();
+  double previous_t_s_ = -1.0;
+  std::array<bool, 4> heartbeat_lost_{};
+  bool bus_off_ = false;
+  static constexpr std::size_t kEventsPerCycle = 32;
+  std::array<canopen::MasterEvent, kEventsPerCycle> events_{};
+  std::size_t event_count_ = 0;
+  bool buckle_released_ = false;
+};
+
+}  // namespace ankle::control

@@ -1,0 +1,96 @@
+#include "ankle/control/device_guard.hpp"
+
+#include "ankle/canopen/cia402.hpp"
+
+namespace ankle::control {
+
+using canopen::EventKind;
+
+safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Commanded& c,
+                                  bool controlling_client, double last_keepalive_s) noexcept {
+  safety::Measurements& m = m_;
+  m.t_s = t_s;
+  m.emcy = false;
+  m.node_rebooted = false;
+  event_count_ = 0;
+  canopen::MasterEvent e;
+  while (master.pop_event(e)) {
+    if (event_count_ < kEventsPerCycle) events_[event_count_++] = e;
+    const int slot = e.node == master.config().io_node ? 3 : [&] {
+      for (int i = 0; i < canopen::kDriveCount; ++i)
+        if (master.config().drive_nodes[static_cast<std::size_t>(i)] == e.node) return i;
+      return -1;
+    }();
+    switch (e.kind) {
+      case EventKind::emcy:
+        m.emcy = true;
+        m.emcy_node = e.node;
+        break;
+      case EventKind::boot_up:
+        m.node_rebooted = true;
+        m.rebooted_node = e.node;
+        break;
+      case EventKind::heartbeat_lost:
+        if (slot >= 0) heartbeat_lost_[static_cast<std::size_t>(slot)] = true;
+        break;
+      case EventKind::heartbeat_restored:
+        if (slot >= 0) heartbeat_lost_[static_cast<std::size_t>(slot)] = false;
+        break;
+      case EventKind::bus_state:
+        if (e.bus == can::BusState::bus_off) bus_off_ = true;
+        if (e.bus == can::BusState::restarted || e.bus == can::BusState::error_active)
+          bus_off_ = false;
+        break;
+      case EventKind::nmt_state:
+        break;
+    }
+  }
+  m.heartbeat_lost = heartbeat_lost_;
+  m.bus_off = bus_off_;
+
+  core::Vec3 actual;
+  for (int i = 0; i < canopen::kDriveCount; ++i) {
+    const canopen::DriveFeedback& fb = master.drive(i);
+    const auto s = static_cast<std::size_t>(i);
+    m.force_n[s] = fb.force_decinewton * 0.1;
+    m.force_valid[s] = fb.tpdo2_count > 0;
+    actual[i] = fb.position_um * 1e-6;
+    m.drive_fault[s] =
+        canopen::decode_statusword(fb.statusword) == canopen::PowerState::fault ||
+        canopen::decode_statusword(fb.statusword) == canopen::PowerState::fault_reaction_active;
+  }
+  m.actual_displacement_m = actual;
+  core::FkOptions options;
+  options.initial_guess = previous_pose_;
+  const core::FkResult fk = kinematics_.forward(actual, options);
+  if (fk.ok()) {
+    m.measured_rate_rad_s = previous_t_s_ >= 0.0 && t_s > previous_t_s_
+                                ? core::Vec3((fk.pose - previous_pose_) / (t_s - previous_t_s_))
+                                : core::Vec3::Zero();
+    m.measured_pose = fk.pose;
+    previous_pose_ = fk.pose;
+  }
+  previous_t_s_ = t_s;
+  m.commanded_displacement_m = c.displacement_m;
+  m.commanded_leg_velocity_m_s = c.leg_velocity_m_s;
+  m.commanded_pose = c.pose;
+  m.commanded_rate_rad_s = c.rate_rad_s;
+  m.commanded_accel_rad_s2 = c.accel_rad_s2;
+  m.in_motion = c.in_motion;
+  m.strap_closed = master.io().strap_closed;
+  m.stop_pressed = master.io().stop_pressed;
+  m.controlling_client = controlling_client;
+  m.last_keepalive_s = last_keepalive_s;
+
+  const safety::Verdict v = supervisor_.check(m);
+  if (v.action == safety::Action::quick_stop_release_buckle) buckle_released_ = true;
+  if (v.latched || v.action == safety::Action::quick_stop ||
+      v.action == safety::Action::quick_stop_release_buckle) {
+    for (int i = 0; i < canopen::kDriveCount; ++i)
+      master.set_drive_command(i, canopen::controlword::kQuickStop, master.drive(i).position_um);
+  }
+  master.set_buckle_powered(!buckle_released_);
+  return v;
+}
+
+}  // namespace ankle::control
