@@ -91,12 +91,13 @@ TEST(PeriodicTimer, AnOverrunSkipsAheadInsteadOfBursting) {
   std::this_thread::sleep_for(std::chrono::milliseconds(5));  // miss several periods
   const auto late = timer.wait();
   EXPECT_TRUE(late.overrun);
-  // Catching up with a burst would return the next few waits at once; skipping ahead makes
-  // each of the next ten waits a full period (a loaded machine only makes this longer).
+  // Catching up with a burst would return the next few waits at once (ten waits in about
+  // 5 ms); skipping ahead makes them span at least nine full periods, the first being partial
+  // (a loaded machine only makes this longer).
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < 10; ++k)
     (void)timer.wait();
-  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::microseconds(9500));
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::microseconds(8500));
 }
 
 TEST(JitterStats, PercentilesFromTheHistogram) {
