@@ -75,6 +75,11 @@ SafetyLimits SafetyLimits::narrowed_by(const SafetyLimits& p) const noexcept {
   return r;
 }
 
+double Supervisor::ForceWindow::std_n() const noexcept {
+  const double n = static_cast<double>(count);
+  return std::sqrt(std::max(0.0, sum_sq / n - (sum / n) * (sum / n)));
+}
+
 Supervisor::Supervisor(const SafetyLimits& limits, double cycle_s)
     : limits_(limits),
       window_samples_(std::clamp<std::size_t>(
@@ -140,8 +145,7 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     w.sum += f;
     w.sum_sq += f * f;
     if (w.count == window_samples_) {
-      const double n = static_cast<double>(w.count);
-      const double sd = std::sqrt(std::max(0.0, w.sum_sq / n - (w.sum / n) * (w.sum / n)));
+      const double sd = w.std_n();
       if (sd > limits_.fluctuation_std_n)
         raise(v, m, Hazard::force_fluctuation, sd, limits_.fluctuation_std_n,
               Action::quick_stop_release_buckle, i);
@@ -213,14 +217,9 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
       return std::any_of(m.force_n.begin(), m.force_n.end(),
                          [this](double f) { return !(std::abs(f) <= limits_.force_n); });
     case Hazard::force_fluctuation:
-      for (const ForceWindow& w : windows_) {
-        if (w.count < 2) continue;
-        const double n = static_cast<double>(w.count);
-        if (std::sqrt(std::max(0.0, w.sum_sq / n - (w.sum / n) * (w.sum / n))) >
-            limits_.fluctuation_std_n)
-          return true;
-      }
-      return false;
+      return std::any_of(windows_.begin(), windows_.end(), [this](const ForceWindow& w) {
+        return w.count >= 2 && w.std_n() > limits_.fluctuation_std_n;
+      });
     case Hazard::rom_exceeded:
     case Hazard::stroke_exceeded:
       return !core::check_pose(limits_.rom, limits_.stroke, m.measured_pose,

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "ankle/can/little_endian.hpp"
+
 namespace ankle::can {
 namespace {
 // SocketCAN flag bits of can_id (linux/can.h), spelled out so this file needs no kernel
@@ -24,8 +26,7 @@ void encode_wire(const Frame& frame, std::span<std::uint8_t, kWireSize> out) noe
   if (frame.extended) id |= kEffFlag;
   if (frame.remote) id |= kRtrFlag;
   if (frame.error) id = (frame.id & kExtendedIdMask) | kErrFlag;
-  for (int i = 0; i < 4; ++i)
-    out[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(id >> (8 * i));
+  put_le(out.data(), id);
   out[4] = std::min<std::uint8_t>(frame.dlc, 8);
   out[5] = out[6] = out[7] = 0;
   std::copy(frame.data.begin(), frame.data.end(), out.begin() + 8);
@@ -33,9 +34,7 @@ void encode_wire(const Frame& frame, std::span<std::uint8_t, kWireSize> out) noe
 
 bool decode_wire(std::span<const std::uint8_t> bytes, Frame& frame) noexcept {
   if (bytes.size() != kWireSize) return false;
-  std::uint32_t raw = 0;
-  for (int i = 0; i < 4; ++i)
-    raw |= static_cast<std::uint32_t>(bytes[static_cast<std::size_t>(i)]) << (8 * i);
+  const auto raw = get_le<std::uint32_t>(bytes.data());
   const std::uint8_t dlc = bytes[4];
   if (dlc > 8) return false;
   Frame f;

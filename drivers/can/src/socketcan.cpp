@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "ankle/can/little_endian.hpp"
+
 namespace ankle::can {
 namespace {
 
@@ -28,8 +30,7 @@ class SocketCanTransport final : public Transport {
     // struct can_frame has the same layout as the wire format on little-endian hosts; copy
     // through the struct so the kernel sees host byte order everywhere.
     can_frame cf{};
-    cf.can_id = static_cast<canid_t>(wire[0] | wire[1] << 8 | wire[2] << 16 |
-                                     static_cast<std::uint32_t>(wire[3]) << 24);
+    cf.can_id = get_le<canid_t>(wire);
     cf.len = frame.dlc;
     std::memcpy(cf.data, frame.data.data(), 8);
     const ssize_t n = ::write(fd_, &cf, sizeof cf);
@@ -47,8 +48,7 @@ class SocketCanTransport final : public Transport {
     const ssize_t n = ::read(fd_, &cf, sizeof cf);
     if (n != static_cast<ssize_t>(sizeof cf)) return {n < 0 ? errno : EIO, std::generic_category()};
     std::uint8_t wire[kWireSize] = {};
-    for (int i = 0; i < 4; ++i)
-      wire[i] = static_cast<std::uint8_t>(cf.can_id >> (8 * i));
+    put_le(wire, cf.can_id);
     wire[4] = cf.len;
     std::memcpy(wire + 8, cf.data, 8);
     return decode_wire(wire, frame) ? std::error_code{} : TransportError::invalid_frame;

@@ -3,6 +3,7 @@
 #include <thread>
 
 #include "ankle/can/bus_load.hpp"
+#include "ankle/can/little_endian.hpp"
 #include "ankle/canopen/cia402.hpp"
 
 namespace ankle::canopen {
@@ -271,17 +272,13 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
   if (d < 0 || f.dlc < 6) return;
   DriveFeedback& fb = drives_[static_cast<std::size_t>(d)];
   if (function == kTpdo1Base) {
-    fb.statusword = static_cast<std::uint16_t>(f.data[0] | f.data[1] << 8);
-    fb.position_um =
-        static_cast<std::int32_t>(static_cast<std::uint32_t>(f.data[2]) | f.data[3] << 8 |
-                                  f.data[4] << 16 | static_cast<std::uint32_t>(f.data[5]) << 24);
+    fb.statusword = can::get_le<std::uint16_t>(f.data.data());
+    fb.position_um = can::get_le<std::int32_t>(f.data.data() + 2);
     ++fb.tpdo1_count;
     fb.last_tpdo1_s = now_s;
   } else if (function == kTpdo2Base) {
-    fb.force_decinewton = static_cast<std::int16_t>(f.data[0] | f.data[1] << 8);
-    fb.velocity_um_s =
-        static_cast<std::int32_t>(static_cast<std::uint32_t>(f.data[2]) | f.data[3] << 8 |
-                                  f.data[4] << 16 | static_cast<std::uint32_t>(f.data[5]) << 24);
+    fb.force_decinewton = can::get_le<std::int16_t>(f.data.data());
+    fb.velocity_um_s = can::get_le<std::int32_t>(f.data.data() + 2);
     ++fb.tpdo2_count;
   }
 }
@@ -299,11 +296,8 @@ void Master::send_cycle() noexcept {
     can::Frame f;
     f.id = kRpdo1Base + config_.drive_nodes[s];
     f.dlc = 6;
-    f.data[0] = static_cast<std::uint8_t>(controlwords_[s]);
-    f.data[1] = static_cast<std::uint8_t>(controlwords_[s] >> 8);
-    const auto t = static_cast<std::uint32_t>(targets_[s]);
-    for (std::size_t k = 0; k < 4; ++k)
-      f.data[2 + k] = static_cast<std::uint8_t>(t >> (8 * k));
+    can::put_le(f.data.data(), controlwords_[s]);
+    can::put_le(f.data.data() + 2, targets_[s]);
     (void)bus_.send(f);
   }
   can::Frame io;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "ankle/can/little_endian.hpp"
+
 namespace ankle::canopen {
 namespace {
 
@@ -71,15 +73,11 @@ can::Frame frame8(std::uint32_t id, std::uint8_t command, ObjectAddress a) noexc
 }
 
 void put_u32(can::Frame& f, std::uint32_t v) noexcept {
-  for (std::size_t i = 0; i < 4; ++i)
-    f.data[4 + i] = static_cast<std::uint8_t>(v >> (8 * i));
+  can::put_le(f.data.data() + 4, v);
 }
 
 std::uint32_t get_u32(const can::Frame& f) noexcept {
-  std::uint32_t v = 0;
-  for (std::size_t i = 0; i < 4; ++i)
-    v |= static_cast<std::uint32_t>(f.data[4 + i]) << (8 * i);
-  return v;
+  return can::get_le<std::uint32_t>(f.data.data() + 4);
 }
 
 ObjectAddress address_of(const can::Frame& f) noexcept {

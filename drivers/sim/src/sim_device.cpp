@@ -130,9 +130,7 @@ class SimDrive final : public SimNode {
     od().set<std::int32_t>({canopen::kIndexPositionActual, 0}, actual_um());
     od().set<std::int32_t>({canopen::kIndexVelocityActual, 0},
                            static_cast<std::int32_t>(std::lround(servo_.velocity_m_s() * 1e6)));
-    od().set<std::int16_t>(
-        {canopen::kIndexLoadCellForce, 0},
-        static_cast<std::int16_t>(std::clamp(std::lround(force_n * 10), -32768L, 32767L)));
+    set_force(force_n);
   }
 
   ServoModel servo_;

@@ -16,11 +16,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   canopen::MasterEvent e;
   while (master.pop_event(e)) {
     if (event_count_ < kEventsPerCycle) events_[event_count_++] = e;
-    const int slot = e.node == master.config().io_node ? 3 : [&] {
-      for (int i = 0; i < canopen::kDriveCount; ++i)
-        if (master.config().drive_nodes[static_cast<std::size_t>(i)] == e.node) return i;
-      return -1;
-    }();
+    const int slot = master.slot_of(e.node);
     switch (e.kind) {
       case EventKind::emcy:
         m.emcy = true;

@@ -136,6 +136,7 @@ class Supervisor {
     double sum = 0.0, sum_sq = 0.0;
     double last = 0.0, last_t = 0.0;
     bool has_last = false;
+    [[nodiscard]] double std_n() const noexcept;
   };
   void raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit, Action a,
              int leg = -1) noexcept;

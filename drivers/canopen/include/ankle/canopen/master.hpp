@@ -109,12 +109,13 @@ class Master {
   bool pop_event(MasterEvent& event) noexcept;
   [[nodiscard]] std::uint64_t dropped_events() const noexcept { return dropped_events_; }
   [[nodiscard]] std::uint64_t frames_received() const noexcept { return frames_received_; }
+  /// Index of a node: drives 0..2 in config order, the I/O node 3; −1 for other nodes.
+  [[nodiscard]] int slot_of(std::uint8_t node) const noexcept;
 
  private:
   void boot_node(std::uint8_t node, bool is_drive);
   void push(const MasterEvent& e) noexcept;
   int drive_index(std::uint8_t node) const noexcept;
-  int slot_of(std::uint8_t node) const noexcept;  ///< heartbeat slot: drives 0..2, I/O 3
 
   can::Transport& bus_;
   MasterConfig config_;

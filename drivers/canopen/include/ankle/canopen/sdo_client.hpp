@@ -12,6 +12,7 @@
 #include <system_error>
 #include <vector>
 
+#include "ankle/can/little_endian.hpp"
 #include "ankle/can/transport.hpp"
 #include "ankle/canopen/sdo.hpp"
 
@@ -49,8 +50,7 @@ class SdoClient {
   template <typename T>
   void write(std::uint8_t node, ObjectAddress a, T value) {
     std::uint8_t bytes[sizeof(T)];
-    for (std::size_t i = 0; i < sizeof(T); ++i)
-      bytes[i] = static_cast<std::uint8_t>(static_cast<std::uint64_t>(value) >> (8 * i));
+    can::put_le(bytes, value);
     if (const auto ec = download(node, a, bytes)) throw SdoError(node, a, "download", ec);
   }
   template <typename T>
@@ -58,10 +58,7 @@ class SdoClient {
     std::vector<std::uint8_t> bytes;
     if (const auto ec = upload(node, a, bytes)) throw SdoError(node, a, "upload", ec);
     if (bytes.size() != sizeof(T)) throw SdoError(node, a, "upload", SdoAbort::length_mismatch);
-    std::uint64_t v = 0;
-    for (std::size_t i = 0; i < sizeof(T); ++i)
-      v |= static_cast<std::uint64_t>(bytes[i]) << (8 * i);
-    return static_cast<T>(v);
+    return can::get_le<T>(bytes.data());
   }
 
  private:
