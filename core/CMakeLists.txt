@@ -10,4 +10,5 @@ ankle_library(ankle_core
     src/motion_series.cpp
     src/plan.cpp
     src/profile.cpp
+    src/transfer.cpp
   PUBLIC_DEPS Eigen3::Eigen)

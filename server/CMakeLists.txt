@@ -1,6 +1,8 @@
-# server: the daemon's configuration, the JSON edge of the API, the real-time helpers (and,
-# later, the control loop, REST, WebSocket, persistence).
+# server: the daemon `ankled` and its parts: configuration, command-line helpers, the
+# real-time helpers, the control loop, the JSON edge of the API.
+add_subdirectory(cli)
 add_subdirectory(config)
-add_subdirectory(json)
 add_subdirectory(rt)
 add_subdirectory(control)
+add_subdirectory(json)
+add_subdirectory(daemon)

@@ -200,11 +200,16 @@ Metrics compute_metrics(const MotionSeries& motion, const Plan& plan, const Kine
   // Smoothness per excursion that lies within the motion's time span.
   const double t_end = motion.time(n - 1);
   for (const PlannedExcursion& e : plan.excursions()) {
-    // An excursion counts when the motion covers it to within one sample at either end.
-    if (e.t0_s < motion.t0_s - motion.dt_s || e.t1_s() > t_end + motion.dt_s) continue;
-    const auto k0 = static_cast<std::size_t>(std::llround((e.t0_s - motion.t0_s) / motion.dt_s));
-    const auto k1 = std::min(
-        n - 1, static_cast<std::size_t>(std::llround((e.t1_s() - motion.t0_s) / motion.dt_s)));
+    // An excursion counts when the motion covers it to within one sample at either end (and
+    // a rounding error: measured sample times are sums of loop periods).
+    const double slack = motion.dt_s * 1.01;
+    if (e.t0_s < motion.t0_s - slack || e.t1_s() > t_end + slack) continue;
+    auto index_of = [&](double t) {
+      return static_cast<std::size_t>(std::clamp<long long>(
+          std::llround((t - motion.t0_s) / motion.dt_s), 0, static_cast<long long>(n - 1)));
+    };
+    const std::size_t k0 = index_of(e.t0_s);
+    const std::size_t k1 = index_of(e.t1_s());
     if (k1 <= k0 + 8) continue;
     std::vector<double> speed(k1 - k0 + 1);
     for (std::size_t k = k0; k <= k1; ++k)

@@ -123,12 +123,21 @@ Plan::Plan(const PlanSpec& spec) : spec_(spec) {
   }
 }
 
-MotionState Plan::sample(double t_s) const noexcept {
-  const double t = std::clamp(t_s, 0.0, duration_s_);
+const PlannedExcursion& Plan::excursion_at(double t_s) const noexcept {
   // Last excursion starting at or before t.
-  auto it = std::upper_bound(excursions_.begin(), excursions_.end(), t,
+  auto it = std::upper_bound(excursions_.begin(), excursions_.end(), t_s,
                              [](double v, const PlannedExcursion& e) { return v < e.t0_s; });
   if (it != excursions_.begin()) --it;
+  return *it;
+}
+
+int Plan::cycle_at(double t_s) const noexcept {
+  return excursion_at(std::clamp(t_s, 0.0, duration_s_)).cycle;
+}
+
+MotionState Plan::sample(double t_s) const noexcept {
+  const double t = std::clamp(t_s, 0.0, duration_s_);
+  const PlannedExcursion* it = &excursion_at(t);
   const MotionState m = it->shape.evaluate(t - it->t0_s);
   return {it->sign * m.angle, it->sign * m.omega, it->sign * m.accel, it->sign * m.jerk};
 }

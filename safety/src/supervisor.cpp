@@ -25,7 +25,10 @@ constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over
                                                                      "stop_button",
                                                                      "strap_opened",
                                                                      "deadman",
-                                                                     "restart"};
+                                                                     "restart",
+                                                                     "feedback_timeout",
+                                                                     "load_cell_stuck",
+                                                                     "estop"};
 
 constexpr std::uint32_t bit(Hazard h) {
   return 1U << static_cast<unsigned>(h);
@@ -42,6 +45,63 @@ constexpr double kMovingLegSpeedMS = 1e-4;
 
 std::string_view to_string(Hazard h) noexcept {
   return kHazardNames[static_cast<std::size_t>(h)];
+}
+
+std::string_view unit_of(Quantity q) noexcept {
+  switch (q) {
+    case Quantity::force_n:
+      return "N";
+    case Quantity::force_rate_n_s:
+      return "N/s";
+    case Quantity::length_m:
+      return "m";
+    case Quantity::angle_rad:
+      return "rad";
+    case Quantity::speed_rad_s:
+      return "rad/s";
+    case Quantity::accel_rad_s2:
+      return "rad/s^2";
+    case Quantity::time_s:
+      return "s";
+    case Quantity::none:
+    case Quantity::node:
+      break;
+  }
+  return "";
+}
+
+Quantity quantity_of(Hazard h) noexcept {
+  switch (h) {
+    case Hazard::force_over_limit:
+    case Hazard::force_fluctuation:  // the window's standard deviation; the rate is N/s
+    case Hazard::load_reversal:
+      return Quantity::force_n;
+    case Hazard::rom_exceeded:
+      return Quantity::angle_rad;
+    case Hazard::stroke_exceeded:
+    case Hazard::tracking_error:
+    case Hazard::load_cell_stuck:
+      return Quantity::length_m;
+    case Hazard::speed_exceeded:
+      return Quantity::speed_rad_s;
+    case Hazard::acceleration_exceeded:
+      return Quantity::accel_rad_s2;
+    case Hazard::drive_fault:
+    case Hazard::emcy:
+    case Hazard::heartbeat_loss:
+    case Hazard::node_reboot:
+      return Quantity::node;
+    case Hazard::deadman:
+    case Hazard::feedback_timeout:
+      return Quantity::time_s;
+    case Hazard::bus_off:
+    case Hazard::stop_button:
+    case Hazard::strap_opened:
+    case Hazard::restart:
+    case Hazard::estop:
+      break;
+  }
+  return Quantity::none;
 }
 
 std::string_view to_string(Action a) noexcept {
@@ -70,6 +130,7 @@ SafetyLimits SafetyLimits::narrowed_by(const SafetyLimits& p) const noexcept {
   r.angular_speed_rad_s = std::min(angular_speed_rad_s, p.angular_speed_rad_s);
   r.angular_accel_rad_s2 = std::min(angular_accel_rad_s2, p.angular_accel_rad_s2);
   r.deadman_s = std::min(deadman_s, p.deadman_s);
+  r.feedback_timeout_s = std::min(feedback_timeout_s, p.feedback_timeout_s);
   r.rom = rom.narrowed_by(p.rom);
   r.stroke = {std::max(stroke.min_m, p.stroke.min_m), std::min(stroke.max_m, p.stroke.max_m)};
   return r;
@@ -81,13 +142,19 @@ double Supervisor::ForceWindow::std_n() const noexcept {
 }
 
 Supervisor::Supervisor(const SafetyLimits& limits, double cycle_s)
-    : limits_(limits),
+    : device_limits_(limits),
+      limits_(limits),
       window_samples_(std::clamp<std::size_t>(
           static_cast<std::size_t>(std::lround(limits.fluctuation_window_s / cycle_s)), 2,
-          kWindowCapacity)) {
+          kWindowCapacity)),
+      cycle_s_(cycle_s) {
   latched_mask_ = bit(Hazard::restart);
   events_[0] = {0.0, Hazard::restart, 0.0, 0.0, Action::quick_stop, -1};
   event_count_ = 1;
+}
+
+void Supervisor::apply_patient_limits(const SafetyLimits& patient) noexcept {
+  limits_ = device_limits_.narrowed_by(patient);
 }
 
 void Supervisor::raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit,
@@ -99,8 +166,11 @@ void Supervisor::raise(Verdict& v, const Measurements& m, Hazard h, double value
     if (event_count_ == kEventCapacity) {
       ++dropped_;
     } else {
+      const Quantity q = h == Hazard::force_fluctuation && limit == limits_.force_rate_n_s
+                             ? Quantity::force_rate_n_s
+                             : quantity_of(h);
       events_[(event_head_ + event_count_) % kEventCapacity] = {
-          m.t_s, h, value, limit, a, static_cast<std::int8_t>(leg)};
+          m.t_s, h, value, limit, a, static_cast<std::int8_t>(leg), q};
       ++event_count_;
     }
   }
@@ -149,6 +219,20 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
       if (sd > limits_.fluctuation_std_n)
         raise(v, m, Hazard::force_fluctuation, sd, limits_.fluctuation_std_n,
               Action::quick_stop_release_buckle, i);
+    }
+    StuckWatch& st = stuck_[s];
+    const double x = m.actual_displacement_m[i];
+    if (!st.has_value || f != st.value) {
+      st = {f, m.t_s, x, x, true, false};
+    } else {
+      st.min_m = std::min(st.min_m, x);
+      st.max_m = std::max(st.max_m, x);
+      if (m.t_s - st.since_t >= limits_.stuck_window_s &&
+          st.max_m - st.min_m >= limits_.stuck_motion_m) {
+        st.stuck = true;
+        raise(v, m, Hazard::load_cell_stuck, st.max_m - st.min_m, limits_.stuck_motion_m,
+              Action::quick_stop, i);
+      }
     }
     const double leg_speed = m.commanded_leg_velocity_m_s[i];
     if (m.in_motion && std::abs(leg_speed) > kMovingLegSpeedMS) {
@@ -200,6 +284,14 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   if (m.node_rebooted)
     raise(v, m, Hazard::node_reboot, m.rebooted_node, 0, Action::quick_stop_release_buckle);
   if (m.bus_off) raise(v, m, Hazard::bus_off, 1, 0, Action::quick_stop_release_buckle);
+  for (int i = 0; i < 3; ++i) {
+    const double missed_s =
+        static_cast<double>(m.feedback_missed_cycles[static_cast<std::size_t>(i)]) * cycle_s_;
+    if (missed_s > limits_.feedback_timeout_s)
+      raise(v, m, Hazard::feedback_timeout, missed_s, limits_.feedback_timeout_s,
+            Action::quick_stop_release_buckle, i);
+  }
+  if (m.estop) raise(v, m, Hazard::estop, 1, 0, Action::quick_stop);
   if (m.stop_pressed) raise(v, m, Hazard::stop_button, 1, 0, Action::quick_stop_release_buckle);
   if (!m.strap_closed) raise(v, m, Hazard::strap_opened, 0, 1, Action::quick_stop);
 
@@ -239,6 +331,13 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
       return m.stop_pressed;
     case Hazard::strap_opened:
       return !m.strap_closed;
+    case Hazard::feedback_timeout:
+      return std::any_of(m.feedback_missed_cycles.begin(), m.feedback_missed_cycles.end(),
+                         [this](std::uint32_t n) {
+                           return static_cast<double>(n) * cycle_s_ > limits_.feedback_timeout_s;
+                         });
+    case Hazard::load_cell_stuck:
+      return std::any_of(stuck_.begin(), stuck_.end(), [](const StuckWatch& w) { return w.stuck; });
     default:
       return false;  // events that are over once they happened; restart is cleared by reset
   }
@@ -255,6 +354,8 @@ ResetResult Supervisor::reset(const Measurements& m) noexcept {
   active_mask_ = previous_mask_ = 0;
   for (ForceWindow& w : windows_)
     w = ForceWindow{};
+  for (StuckWatch& w : stuck_)
+    w = StuckWatch{};
   return ResetResult::ok;
 }
 

@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "ankle/cli/args.hpp"
+#include "ankle/cli/plan_args.hpp"
 #include "ankle/config/geometry_toml.hpp"
 #include "ankle/core/drive_fit.hpp"
 #include "ankle/core/kinematics.hpp"
@@ -14,8 +16,6 @@
 #include "ankle/core/metrics.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/json/core_json.hpp"
-#include "args.hpp"
-#include "plan_args.hpp"
 #include "samples_csv.hpp"
 
 namespace {
@@ -36,8 +36,8 @@ void print(const nlohmann::json& doc) {
 
 double positive(const std::string& text, const char* option, double fallback) {
   if (text.empty()) return fallback;
-  const double v = tools::parse_number(text, option);
-  if (!(v > 0.0)) throw tools::UsageError(std::string(option) + ": must be positive");
+  const double v = cli::parse_number(text, option);
+  if (!(v > 0.0)) throw cli::UsageError(std::string(option) + ": must be positive");
   return v;
 }
 
@@ -46,7 +46,7 @@ struct Options {
   // ik / fk
   std::string pose_text, displacement_text;
   // plans
-  tools::PlanArgs plan;
+  cli::PlanArgs plan;
   std::string rate_hz, format = "json", samples_path, band;
   // fit
   int segments = 6, degree = 2;
@@ -54,7 +54,7 @@ struct Options {
 };
 
 int run_ik(const Options& o) {
-  const core::Pose pose = tools::parse_triple(o.pose_text, "--pose-deg") * core::deg_to_rad(1.0);
+  const core::Pose pose = cli::parse_triple(o.pose_text, "--pose-deg") * core::deg_to_rad(1.0);
   const core::Kinematics kinematics(load_geometry(o.geometry_path));
   const core::IkSolution ik = kinematics.inverse(pose);
   const core::Violations violations = core::check_pose(
@@ -64,13 +64,13 @@ int run_ik(const Options& o) {
 }
 
 int run_fk(const Options& o) {
-  const core::Vec3 d = tools::parse_triple(o.displacement_text, "--displacement-mm") * 1e-3;
+  const core::Vec3 d = cli::parse_triple(o.displacement_text, "--displacement-mm") * 1e-3;
   const core::Kinematics kinematics(load_geometry(o.geometry_path));
   const core::FkResult fk = kinematics.forward(d);
   if (!fk.ok()) {
-    throw tools::UsageError("--displacement-mm: no pose reaches these displacements (" +
-                            std::string(core::to_string(fk.status)) + " after " +
-                            std::to_string(fk.iterations) + " iterations)");
+    throw cli::UsageError("--displacement-mm: no pose reaches these displacements (" +
+                          std::string(core::to_string(fk.status)) + " after " +
+                          std::to_string(fk.iterations) + " iterations)");
   }
   print(json::fk_result(fk));
   return kExitOk;
@@ -84,7 +84,7 @@ core::Plan make_plan(const Options& o) {
     std::string option = "--" + e.field();
     for (char& c : option)
       c = c == '_' ? '-' : c;
-    throw tools::UsageError(option + std::string(e.what()).substr(e.field().size()));
+    throw cli::UsageError(option + std::string(e.what()).substr(e.field().size()));
   }
 }
 
@@ -99,7 +99,7 @@ int run_trajectory(const Options& o) {
   const core::Kinematics kinematics(load_geometry(o.geometry_path));
   const core::Plan plan = make_plan(o);
   const double rate = positive(o.rate_hz, "--rate-hz", 100.0);
-  if (rate > 10000.0) throw tools::UsageError("--rate-hz: at most 10000");
+  if (rate > 10000.0) throw cli::UsageError("--rate-hz: at most 10000");
   const auto violations = core::check_plan(plan, kinematics, kinematics.geometry().rom);
   if (o.format == "csv") {
     for (const auto& w : plan.warnings())
@@ -136,14 +136,13 @@ int run_metrics(const Options& o) {
   const core::Plan plan = make_plan(o);
   core::MetricsOptions mo;
   mo.band = positive(o.band, "--band", 0.05);
-  if (mo.band >= 1.0) throw tools::UsageError("--band: must be below 1");
+  if (mo.band >= 1.0) throw cli::UsageError("--band: must be below 1");
   core::MotionSeries motion;
   if (!o.samples_path.empty()) {
-    if (!o.rate_hz.empty()) throw tools::UsageError("--rate-hz: the samples set their own rate");
+    if (!o.rate_hz.empty()) throw cli::UsageError("--rate-hz: the samples set their own rate");
     const tools::MeasuredAngle measured = tools::read_samples_csv(o.samples_path);
     if (measured.rate_hz <= 20.0)
-      throw tools::UsageError(
-          "--samples: need more than 20 samples per second for the 10 Hz filter");
+      throw cli::UsageError("--samples: need more than 20 samples per second for the 10 Hz filter");
     motion = core::from_measured_angle(measured.angle_rad, measured.t0_s, measured.rate_hz);
   } else {
     motion = core::sample_plan(plan, positive(o.rate_hz, "--rate-hz", 1000.0));
@@ -170,7 +169,7 @@ int run_fit(const Options& o) {
   } else if (o.continuity == "none") {
     fo.continuity = core::Continuity::none;
   } else {
-    throw tools::UsageError("--continuity: expected c1 or none, got '" + o.continuity + "'");
+    throw cli::UsageError("--continuity: expected c1 or none, got '" + o.continuity + "'");
   }
   if (o.span == "excursion") {
     fo.t_end_s = plan.excursions().front().t1_s();
@@ -180,12 +179,12 @@ int run_fit(const Options& o) {
   } else if (o.span == "plan") {
     fo.t_end_s = plan.duration_s();
   } else {
-    throw tools::UsageError("--span: expected excursion, cycle or plan, got '" + o.span + "'");
+    throw cli::UsageError("--span: expected excursion, cycle or plan, got '" + o.span + "'");
   }
   try {
     print(json::drive_fit(core::fit_drive_functions(plan, kinematics, fo), fo));
   } catch (const std::invalid_argument& e) {
-    throw tools::UsageError(std::string("--") + e.what());
+    throw cli::UsageError(std::string("--") + e.what());
   }
   return kExitOk;
 }

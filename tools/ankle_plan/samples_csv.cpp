@@ -4,10 +4,13 @@
 #include <fstream>
 #include <sstream>
 
+#include "ankle/cli/args.hpp"
 #include "ankle/core/units.hpp"
-#include "args.hpp"
 
 namespace ankle::tools {
+
+using cli::parse_number;
+using cli::UsageError;
 namespace {
 std::vector<std::string> split(const std::string& line) {
   std::vector<std::string> out;

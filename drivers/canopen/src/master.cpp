@@ -275,6 +275,7 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
     fb.statusword = can::get_le<std::uint16_t>(f.data.data());
     fb.position_um = can::get_le<std::int32_t>(f.data.data() + 2);
     ++fb.tpdo1_count;
+    ++fb.tpdo1_since_sync;
     fb.last_tpdo1_s = now_s;
   } else if (function == kTpdo2Base) {
     fb.force_decinewton = can::get_le<std::int16_t>(f.data.data());
@@ -293,6 +294,9 @@ void Master::set_drive_command(int drive, std::uint16_t controlword,
 void Master::send_cycle() noexcept {
   for (int i = 0; i < kDriveCount; ++i) {
     const auto s = static_cast<std::size_t>(i);
+    DriveFeedback& fb = drives_[s];
+    if (fb.tpdo1_count > 0) fb.missed_cycles = fb.tpdo1_since_sync == 0 ? fb.missed_cycles + 1 : 0;
+    fb.tpdo1_since_sync = 0;
     can::Frame f;
     f.id = kRpdo1Base + config_.drive_nodes[s];
     f.dlc = 6;

@@ -5,6 +5,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <string>
 
 #include "ankle/sim/sim_node.hpp"
@@ -18,6 +19,8 @@ namespace {
 constexpr std::uint32_t kDeviceTypeDrive = 0x00020192;  // CiA 402, servo
 constexpr std::uint32_t kDeviceTypeIo = 0x00000191;     // CiA 401
 constexpr double kGravity = 9.81;
+// frame-delay holds a drive's TPDOs back this long (a congested or faulty bus), for 100 ms.
+constexpr double kFrameDelayS = 0.025;
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
@@ -38,7 +41,7 @@ class SimDrive final : public SimNode {
   double noise_sigma_n = 0.0;
   double drop_until_s = -1.0, delay_until_s = -1.0;
   double now_s = 0.0;
-  std::vector<can::Frame> delayed;
+  std::deque<std::pair<double, can::Frame>> delayed;  ///< (due time, frame)
 
   [[nodiscard]] double position_m() const noexcept { return servo_.position_m(); }
   [[nodiscard]] double velocity_m_s() const noexcept { return servo_.velocity_m_s(); }
@@ -84,15 +87,19 @@ class SimDrive final : public SimNode {
     // Synchronous TPDOs sample the state at SYNC.
     std::vector<can::Frame> tpdos;
     emit_tpdos(tpdos);
-    if (now_s < drop_until_s) {
-      tpdos.clear();
-    } else if (now_s < delay_until_s) {
-      std::swap(tpdos, delayed);  // last cycle's frames go out now, this cycle's wait
-    } else if (!delayed.empty()) {
-      tpdos.insert(tpdos.begin(), delayed.begin(), delayed.end());
-      delayed.clear();
+    if (now_s < drop_until_s) tpdos.clear();
+    // Delayed frames keep their order; when the delay ends, whatever waits goes out first.
+    const bool delaying = now_s < delay_until_s;
+    while (!delayed.empty() && (!delaying || delayed.front().first <= now_s)) {
+      out.push_back(delayed.front().second);
+      delayed.pop_front();
     }
-    out.insert(out.end(), tpdos.begin(), tpdos.end());
+    if (delaying) {
+      for (const can::Frame& f : tpdos)
+        delayed.emplace_back(now_s + kFrameDelayS, f);
+    } else {
+      out.insert(out.end(), tpdos.begin(), tpdos.end());
+    }
 
     // Synchronous RPDO data takes effect at SYNC.
     const auto cw = od().get<std::uint16_t>({canopen::kIndexControlword, 0});
@@ -238,7 +245,9 @@ void SimDevice::update_mechanism(double dt_s) {
     const double end = q >= 0 ? p.rom.positive_rad(axis) : p.rom.negative_rad(axis);
     const double into_margin =
         std::max(0.0, std::abs(q) - (end - p.rom_margin_rad)) / p.rom_margin_rad;
-    const double stiffness = p.stiffness_nm_rad * (1.0 + 20.0 * into_margin * into_margin);
+    // Four times as stiff at the ROM end: the paper preset (2.2° short of the default end)
+    // then loads the legs with well under 150 N (SPEC §6).
+    const double stiffness = p.stiffness_nm_rad * (1.0 + 3.0 * into_margin * into_margin);
     torque[axis] = -stiffness * q - p.damping_nms_rad * rate[axis];
   }
   const double h = 1e-6;

@@ -51,6 +51,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
     m.force_n[s] = fb.force_decinewton * 0.1;
     m.force_valid[s] = fb.tpdo2_count > 0;
     actual[i] = fb.position_um * 1e-6;
+    m.feedback_missed_cycles[s] = fb.missed_cycles;
     m.drive_fault[s] =
         canopen::decode_statusword(fb.statusword) == canopen::PowerState::fault ||
         canopen::decode_statusword(fb.statusword) == canopen::PowerState::fault_reaction_active;
@@ -73,6 +74,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   m.commanded_rate_rad_s = c.rate_rad_s;
   m.commanded_accel_rad_s2 = c.accel_rad_s2;
   m.in_motion = c.in_motion;
+  m.estop = c.estop;
   m.strap_closed = master.io().strap_closed;
   m.stop_pressed = master.io().stop_pressed;
   m.controlling_client = controlling_client;

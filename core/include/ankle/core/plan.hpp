@@ -84,6 +84,9 @@ class Plan {
   /// Signed angle on the plan's axis and its derivatives at plan time t (clamped to the
   /// plan). noexcept, allocation-free: O(log n) over the excursions.
   [[nodiscard]] MotionState sample(double t_s) const noexcept;
+  /// The cycle (repetition, 0-based) that plan time t belongs to: holds belong to the cycle
+  /// of the excursion before them. noexcept, allocation-free.
+  [[nodiscard]] int cycle_at(double t_s) const noexcept;
   /// The full pose for an angle on the plan's axis.
   [[nodiscard]] Pose pose(double angle_rad) const noexcept {
     Pose p = Pose::Zero();
@@ -92,6 +95,7 @@ class Plan {
   }
 
  private:
+  [[nodiscard]] const PlannedExcursion& excursion_at(double t_s) const noexcept;
   PlanSpec spec_;
   std::vector<PlannedExcursion> excursions_;
   std::vector<std::string> warnings_;

@@ -31,9 +31,12 @@ enum class Hazard : std::uint8_t {
   stop_button,
   strap_opened,
   deadman,
-  restart,  ///< the daemon (re)started: drives stay disabled until reset and re-homed
+  restart,           ///< the daemon (re)started: drives stay disabled until reset and re-homed
+  feedback_timeout,  ///< a drive's TPDO1 missed for longer than the limit (frames dropped/late)
+  load_cell_stuck,   ///< a load cell reads the same value while its leg moves
+  estop,             ///< the emergency stop of the API (therapist)
 };
-inline constexpr std::size_t kHazardCount = 17;
+inline constexpr std::size_t kHazardCount = 20;
 [[nodiscard]] std::string_view to_string(Hazard h) noexcept;
 
 /// What the loop must do; stronger actions include the weaker ones' stop.
@@ -57,6 +60,12 @@ struct SafetyLimits {
   double angular_speed_rad_s = 0.5235987755982988;   ///< 30 °/s
   double angular_accel_rad_s2 = 1.0471975511965976;  ///< 60 °/s²
   double deadman_s = 2.0;
+  /// Feedback (TPDO1) missing for longer than this is a fault: dropped or delayed frames.
+  double feedback_timeout_s = 0.010;
+  /// A load cell whose reading does not change at all for this long while its leg moves at
+  /// least stuck_motion_m is stuck: the force supervision would be blind.
+  double stuck_window_s = 0.25;
+  double stuck_motion_m = 0.002;
   core::RomLimits rom = core::default_rom_limits();
   core::StrokeLimits stroke;
 
@@ -82,7 +91,9 @@ struct Measurements {
   bool in_motion = false;  ///< a plan is running: motion limits and tracking apply
   std::array<bool, 3> drive_fault{};
   std::array<bool, 4> heartbeat_lost{};  ///< drives 1–3, I/O node
-  bool emcy = false;                     ///< an EMCY arrived this cycle
+  /// Consecutive SYNC cycles in which a drive sent no TPDO1 (0 while it answers every SYNC).
+  std::array<std::uint32_t, 3> feedback_missed_cycles{};
+  bool emcy = false;  ///< an EMCY arrived this cycle
   std::uint8_t emcy_node = 0;
   bool node_rebooted = false;  ///< a boot-up arrived this cycle
   std::uint8_t rebooted_node = 0;
@@ -91,7 +102,23 @@ struct Measurements {
   bool strap_closed = true;
   bool controlling_client = false;  ///< a tablet holds control
   double last_keepalive_s = 0.0;
+  bool estop = false;  ///< the API's emergency stop was pressed this cycle
 };
+
+/// What an event's value and limit measure (SI).
+enum class Quantity : std::uint8_t {
+  none,
+  force_n,
+  force_rate_n_s,
+  length_m,
+  angle_rad,
+  speed_rad_s,
+  accel_rad_s2,
+  time_s,
+  node,  ///< a CANopen node id
+};
+[[nodiscard]] std::string_view unit_of(Quantity q) noexcept;  ///< SI symbol, "" for none/node
+[[nodiscard]] Quantity quantity_of(Hazard h) noexcept;
 
 struct SafetyEvent {
   double t_s = 0.0;
@@ -100,6 +127,7 @@ struct SafetyEvent {
   double limit = 0.0;
   Action action = Action::none;
   std::int8_t leg = -1;  ///< 0..2 where one leg revealed it
+  Quantity quantity = Quantity::none;
 };
 
 struct Verdict {
@@ -120,10 +148,16 @@ class Supervisor {
   [[nodiscard]] ResetResult reset(const Measurements& m) noexcept;
 
   [[nodiscard]] bool latched() const noexcept { return latched_mask_ != 0; }
+  /// Bit i set: Hazard(i) is latched.
+  [[nodiscard]] std::uint32_t latched_mask() const noexcept { return latched_mask_; }
   [[nodiscard]] bool is_latched(Hazard h) const noexcept {
     return (latched_mask_ >> static_cast<unsigned>(h)) & 1U;
   }
+  /// The limits in force: the device's, narrowed by the patient's from now on (a session
+  /// start). A patient can never widen a device limit.
+  void apply_patient_limits(const SafetyLimits& patient) noexcept;
   [[nodiscard]] const SafetyLimits& limits() const noexcept { return limits_; }
+  [[nodiscard]] const SafetyLimits& device_limits() const noexcept { return device_limits_; }
   /// Oldest first; false when none. The ring holds 128 events; more are counted as dropped.
   bool pop_event(SafetyEvent& e) noexcept;
   [[nodiscard]] std::uint64_t dropped_events() const noexcept { return dropped_; }
@@ -138,14 +172,22 @@ class Supervisor {
     bool has_last = false;
     [[nodiscard]] double std_n() const noexcept;
   };
+  struct StuckWatch {
+    double value = 0.0, since_t = 0.0, min_m = 0.0, max_m = 0.0;
+    bool has_value = false;
+    bool stuck = false;  ///< present until the reading changes
+  };
   void raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit, Action a,
              int leg = -1) noexcept;
   /// Whether the hazard's condition holds in these measurements (for reset).
   [[nodiscard]] bool present(Hazard h, const Measurements& m) const noexcept;
 
+  SafetyLimits device_limits_;
   SafetyLimits limits_;
   std::size_t window_samples_;
+  double cycle_s_;
   std::array<ForceWindow, 3> windows_{};
+  std::array<StuckWatch, 3> stuck_{};
   std::uint32_t latched_mask_ = 0;
   std::uint32_t active_mask_ = 0;    ///< hazards present this cycle
   std::uint32_t previous_mask_ = 0;  ///< and last cycle: an event is logged at onset only

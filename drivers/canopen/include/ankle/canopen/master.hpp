@@ -70,6 +70,10 @@ struct DriveFeedback {
   std::int32_t velocity_um_s = 0;
   std::uint64_t tpdo1_count = 0, tpdo2_count = 0;
   double last_tpdo1_s = 0.0;
+  /// Consecutive SYNC cycles without a TPDO1 from this drive, counted once it has sent one:
+  /// dropped or delayed frames (updated by send_cycle()).
+  std::uint32_t missed_cycles = 0;
+  std::uint32_t tpdo1_since_sync = 0;
 };
 
 struct IoFeedback {

@@ -1,10 +1,10 @@
-#include "args.hpp"
+#include "ankle/cli/args.hpp"
 
 #include <charconv>
 #include <cmath>
 #include <string>
 
-namespace ankle::tools {
+namespace ankle::cli {
 
 double parse_number(std::string_view text, std::string_view option) {
   double value = 0.0;
@@ -47,4 +47,4 @@ core::Vec3 parse_triple(std::string_view text, std::string_view option) {
   return out;
 }
 
-}  // namespace ankle::tools
+}  // namespace ankle::cli

@@ -1,5 +1,6 @@
-// The plan options shared by `trajectory`, `metrics` and `fit`: a preset, explicit values,
-// or a preset with some values overridden (e.g. `--preset paper --profile trapezoid`).
+// The plan options shared by `ankle-plan trajectory/metrics/fit` and `ankled run`: a preset,
+// explicit values, or a preset with some values overridden (`--preset paper --profile
+// trapezoid`).
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -7,7 +8,7 @@
 
 #include "ankle/core/plan.hpp"
 
-namespace ankle::tools {
+namespace ankle::cli {
 
 struct PlanArgs {
   std::string preset, profile, motion;
@@ -19,4 +20,4 @@ struct PlanArgs {
   [[nodiscard]] core::PlanSpec spec() const;
 };
 
-}  // namespace ankle::tools
+}  // namespace ankle::cli

@@ -8,7 +8,7 @@
 
 #include "ankle/core/geometry.hpp"
 
-namespace ankle::tools {
+namespace ankle::cli {
 
 /// Bad command-line input; main prints what() on one line and exits 2.
 class UsageError : public std::runtime_error {
@@ -25,4 +25,4 @@ int parse_integer(std::string_view text, std::string_view option);
 /// Exactly three finite numbers separated by commas: "A,B,G".
 core::Vec3 parse_triple(std::string_view text, std::string_view option);
 
-}  // namespace ankle::tools
+}  // namespace ankle::cli

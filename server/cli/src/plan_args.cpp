@@ -1,9 +1,9 @@
-#include "plan_args.hpp"
+#include "ankle/cli/plan_args.hpp"
 
+#include "ankle/cli/args.hpp"
 #include "ankle/core/units.hpp"
-#include "args.hpp"
 
-namespace ankle::tools {
+namespace ankle::cli {
 
 void PlanArgs::add_to(CLI::App& app) {
   std::string presets;
@@ -69,4 +69,4 @@ core::PlanSpec PlanArgs::spec() const {
   return s;
 }
 
-}  // namespace ankle::tools
+}  // namespace ankle::cli

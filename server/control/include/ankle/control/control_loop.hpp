@@ -1,0 +1,65 @@
+// The real-time driver of SessionEngine (SPEC §6): a dedicated thread woken on
+// CLOCK_MONOTONIC with clock_nanosleep(TIMER_ABSTIME) at the configured rate, optionally
+// SCHED_FIFO and mlockall (reported, not fatal, when not permitted), with wake-up jitter,
+// worst cycle time and overrun statistics published to other threads once a second.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <ctime>
+#include <functional>
+#include <thread>
+
+#include "ankle/control/session_engine.hpp"
+#include "ankle/rt/realtime.hpp"
+
+namespace ankle::control {
+
+struct LoopOptions {
+  double rate_hz = 500.0;  ///< 100–1000 Hz (SPEC §6)
+  bool try_sched_fifo = true;
+  int priority = 80;
+  bool lock_memory = false;  ///< mlockall: the daemon turns it on; sanitizer builds cannot
+};
+
+struct LoopStats {
+  double rate_hz = 0.0;
+  std::uint64_t cycles = 0;
+  std::uint64_t overruns = 0;
+  double jitter_p50_us = 0.0, jitter_p99_us = 0.0, jitter_p999_us = 0.0, jitter_max_us = 0.0;
+  double cycle_max_us = 0.0;  ///< the longest time one cycle took to compute
+};
+
+class ControlLoop {
+ public:
+  /// Throws std::invalid_argument for a rate outside 100–1000 Hz.
+  ControlLoop(SessionEngine& engine, const LoopOptions& options);
+  ~ControlLoop();
+  ControlLoop(const ControlLoop&) = delete;
+  ControlLoop& operator=(const ControlLoop&) = delete;
+
+  /// Starts the thread and returns what real-time set-up it got. `after_cycle`, when set,
+  /// runs in the loop thread after every cycle (tests: allocation accounting).
+  rt::RealtimeReport start(std::function<void()> after_cycle = {});
+  void stop() noexcept;
+  [[nodiscard]] bool running() const noexcept { return running_.load(); }
+
+  /// Loop time now (s since start), in the clock the engine's cycles use: for keep-alives.
+  [[nodiscard]] double now_s() const noexcept;
+  /// Any thread: refreshed once a second and when the loop stops.
+  [[nodiscard]] LoopStats stats() const noexcept;
+
+ private:
+  void run(std::function<void()> after_cycle);
+  void publish_stats(const rt::JitterStats& jitter) noexcept;
+
+  SessionEngine& engine_;
+  LoopOptions options_;
+  std::atomic<bool> running_{false};
+  std::thread thread_;
+  timespec epoch_{};
+  std::atomic<std::uint64_t> cycles_{0}, overruns_{0};
+  std::atomic<double> p50_{0}, p99_{0}, p999_{0}, max_{0}, cycle_max_{0};
+};
+
+}  // namespace ankle::control

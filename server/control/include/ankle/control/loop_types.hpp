@@ -1,0 +1,106 @@
+// What crosses the real-time boundary of the control loop (SPEC §6): commands in, telemetry
+// samples and events out, all trivially copyable so they travel through the SPSC rings
+// without allocation or locks.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string_view>
+
+#include "ankle/safety/supervisor.hpp"
+
+namespace ankle::core {
+class Plan;
+}
+
+namespace ankle::control {
+
+/// idle → homing → ready → running ⇄ paused → completed | stopped | aborted (SPEC §6).
+/// `stopping` is the return to neutral after a stop; `aborted` is a latched safety fault.
+enum class SessionState : std::uint8_t {
+  idle,       ///< drives disabled
+  homing,     ///< enabling the drives, then moving to the neutral pose
+  ready,      ///< at neutral, drives enabled, a plan may start
+  running,    ///< following the plan
+  paused,     ///< decelerating to rest within T_1, or holding
+  stopping,   ///< returning to neutral after a stop
+  completed,  ///< the plan ran to its end (at neutral, drives enabled)
+  stopped,    ///< stopped early, back at neutral
+  aborted,    ///< a safety fault latched: quick stop, drives disabled until reset
+};
+[[nodiscard]] std::string_view to_string(SessionState s) noexcept;
+/// Whether a session in this state has ended.
+[[nodiscard]] constexpr bool is_terminal(SessionState s) noexcept {
+  return s == SessionState::completed || s == SessionState::stopped || s == SessionState::aborted;
+}
+
+enum class CommandKind : std::uint8_t {
+  load,     ///< take a plan (and the patient's limits) for the next session
+  home,     ///< enable the drives and move to neutral
+  start,    ///< run the loaded plan from the start
+  pause,    ///< decelerate within T_1 and hold
+  resume,   ///< continue the plan
+  stop,     ///< return to neutral and end the session
+  reset,    ///< clear a latched fault once the hazard is gone (drives stay disabled)
+  disable,  ///< drives disabled, back to idle
+};
+[[nodiscard]] std::string_view to_string(CommandKind k) noexcept;
+
+struct Command {
+  CommandKind kind = CommandKind::pause;
+  std::uint64_t id = 0;  ///< echoed in the acknowledgement
+  /// For load: owned by the non-real-time side, which keeps it alive until the loop reports
+  /// a later plan generation in its telemetry.
+  const core::Plan* plan = nullptr;
+  std::uint64_t plan_generation = 0;
+  std::uint64_t session_id = 0;
+  safety::SafetyLimits patient_limits;  ///< for load: narrows the device limits
+};
+
+enum class Rejection : std::uint8_t {
+  none,
+  wrong_state,     ///< the command does not apply in the current state
+  latched,         ///< a safety fault is latched: reset first
+  hazard_present,  ///< reset refused while the hazard persists
+  no_plan,         ///< start without a loaded plan
+};
+[[nodiscard]] std::string_view to_string(Rejection r) noexcept;
+
+enum class EventKind : std::uint8_t { command_ack, state_changed, safety };
+
+struct LoopEvent {
+  EventKind kind = EventKind::state_changed;
+  double t_s = 0.0;
+  std::uint64_t session_id = 0;
+  // command_ack
+  std::uint64_t command_id = 0;
+  CommandKind command = CommandKind::pause;
+  Rejection rejection = Rejection::none;
+  // state_changed (and the state after an ack)
+  SessionState from = SessionState::idle, to = SessionState::idle;
+  // safety
+  safety::SafetyEvent safety;
+};
+
+/// One control cycle, as measured and commanded. Angles in rad, lengths in m, forces in N.
+struct TelemetrySample {
+  std::uint64_t cycle = 0;
+  double t_s = 0.0;       ///< loop time
+  double plan_t_s = 0.0;  ///< time along the plan (stands still while paused)
+  std::uint64_t session_id = 0;
+  std::uint64_t plan_generation = 0;
+  SessionState state = SessionState::idle;
+  int repetition = -1;  ///< the plan cycle being run, -1 outside a plan
+  bool warmup = false;
+  double speed_scale = 0.0;  ///< 1 on the plan, ramping to 0 during a pause
+  std::array<double, 3> planned_pose_rad{}, planned_rate_rad_s{}, planned_accel_rad_s2{};
+  std::array<double, 3> measured_pose_rad{}, measured_rate_rad_s{};
+  std::array<double, 3> commanded_displacement_m{}, actual_displacement_m{};
+  std::array<double, 3> force_n{};
+  std::array<std::uint16_t, 3> statusword{};
+  bool strap_closed = false, stop_pressed = false, buckle_powered = false;
+  bool latched = false;
+  std::uint32_t latched_hazards = 0;  ///< bit i: safety::Hazard(i) latched
+};
+
+}  // namespace ankle::control

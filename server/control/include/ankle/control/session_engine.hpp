@@ -1,0 +1,126 @@
+// The control loop's per-cycle logic (SPEC §6): commands in, master poll, the session state
+// machine (homing, plan with warm-up and holds, pause within T_1, resume, return to neutral),
+// IK, CiA 402 enabling with the target latched to the actual position, the safety check
+// through DeviceGuard, RPDOs and SYNC out, telemetry and events out. cycle() is noexcept and
+// allocation-free; the non-real-time side talks to it only through lock-free rings and atomics.
+// Who calls cycle() decides the clock: ControlLoop (real time) or a simulated-time driver.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+
+#include "ankle/canopen/master.hpp"
+#include "ankle/control/device_guard.hpp"
+#include "ankle/control/loop_types.hpp"
+#include "ankle/core/kinematics.hpp"
+#include "ankle/core/plan.hpp"
+#include "ankle/core/transfer.hpp"
+#include "ankle/rt/spsc_ring.hpp"
+#include "ankle/safety/supervisor.hpp"
+
+namespace ankle::control {
+
+struct EngineConfig {
+  double cycle_s = 0.002;
+  core::TransferLimits transfer;  ///< homing, return to neutral, rejoining a plan
+  double enable_timeout_s = 1.0;  ///< homing gives up when the drives do not enable
+  double min_pause_ramp_s = 0.2;  ///< pause/resume ramp: T_1, but never shorter than this
+};
+
+class SessionEngine {
+ public:
+  SessionEngine(canopen::Master& master, const core::Kinematics& kinematics,
+                safety::Supervisor& supervisor, const EngineConfig& config) noexcept;
+
+  /// One control cycle at loop time t (s, increasing). Real-time safe.
+  void cycle(double t_s) noexcept;
+
+  // --- Non-real-time side. submit() has one producer: callers serialise among themselves.
+  /// False when the command ring is full (the caller reports it; nothing is queued).
+  [[nodiscard]] bool submit(const Command& command) noexcept;
+  /// Emergency stop: never queued behind commands, taken at the start of the next cycle.
+  /// Any thread.
+  void request_estop() noexcept { estop_requested_.store(true, std::memory_order_release); }
+  /// The controlling tablet's keep-alive, in loop time (feeds the dead-man).
+  void keepalive(double t_s) noexcept { keepalive_s_.store(t_s, std::memory_order_release); }
+  void set_controlling_client(bool present) noexcept {
+    controlling_.store(present, std::memory_order_release);
+  }
+  [[nodiscard]] bool pop_telemetry(TelemetrySample& s) noexcept { return telemetry_.try_pop(s); }
+  [[nodiscard]] bool pop_event(LoopEvent& e) noexcept { return events_.try_pop(e); }
+  [[nodiscard]] std::uint64_t dropped_telemetry() const noexcept {
+    return dropped_telemetry_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] std::uint64_t dropped_events() const noexcept {
+    return dropped_events_.load(std::memory_order_relaxed);
+  }
+
+  // --- Loop thread only (or after it stopped).
+  [[nodiscard]] SessionState state() const noexcept { return state_; }
+  [[nodiscard]] const DeviceGuard& guard() const noexcept { return guard_; }
+  [[nodiscard]] std::uint64_t cycles() const noexcept { return cycle_count_; }
+
+  static constexpr std::size_t kTelemetryCapacity = 4096;
+  static constexpr std::size_t kEventCapacity = 1024;
+  static constexpr std::size_t kCommandCapacity = 64;
+
+ private:
+  enum class Phase : std::uint8_t { hold, enabling, plan, transfer };
+  enum class AfterTransfer : std::uint8_t { ready, stopped, paused_off_plan, rejoin_plan };
+
+  void handle(const Command& c, double t_s) noexcept;
+  void ack(const Command& c, Rejection r, double t_s) noexcept;
+  void set_state(SessionState s, double t_s) noexcept;
+  void push_event(const LoopEvent& e) noexcept;
+  void begin_transfer(const core::Pose& target, AfterTransfer after, double t_s) noexcept;
+  void begin_ramp(double to, double t_s) noexcept;
+  void advance(double t_s) noexcept;
+  void drive_outputs(bool enabled_states) noexcept;
+  void react(const safety::Verdict& v, double t_s) noexcept;
+  void publish(double t_s) noexcept;
+  [[nodiscard]] bool all_enabled() const noexcept;
+  [[nodiscard]] double ramp_s() const noexcept;
+
+  canopen::Master& master_;
+  const core::Kinematics& kinematics_;
+  safety::Supervisor& supervisor_;
+  EngineConfig config_;
+  DeviceGuard guard_;
+
+  rt::SpscRing<Command, kCommandCapacity> commands_;
+  rt::SpscRing<TelemetrySample, kTelemetryCapacity> telemetry_;
+  rt::SpscRing<LoopEvent, kEventCapacity> events_;
+  std::atomic<bool> estop_requested_{false};
+  std::atomic<double> keepalive_s_{0.0};
+  std::atomic<bool> controlling_{false};
+  std::atomic<std::uint64_t> dropped_telemetry_{0}, dropped_events_{0};
+
+  SessionState state_ = SessionState::idle;
+  Phase phase_ = Phase::hold;
+  const core::Plan* plan_ = nullptr;
+  bool plan_fresh_ = false;  ///< loaded and not yet run
+  std::uint64_t plan_generation_ = 0, session_id_ = 0;
+  double last_t_s_ = 0.0;
+  bool has_last_t_ = false;
+  std::uint64_t cycle_count_ = 0;
+
+  // Along the plan: plan time advances at speed_scale; pause/resume ramp the scale.
+  double tau_s_ = 0.0;
+  double scale_ = 0.0, scale_rate_ = 0.0;
+  double ramp_from_ = 0.0, ramp_to_ = 0.0, ramp_t0_s_ = 0.0, ramp_len_s_ = 0.0;
+  bool ramping_ = false;
+  int repetition_ = -1;
+
+  core::Transfer transfer_;
+  double transfer_t0_s_ = 0.0;
+  AfterTransfer after_transfer_ = AfterTransfer::ready;
+  bool off_plan_ = false;  ///< paused away from the plan's pose (after a load reversal)
+  bool reversing_ = false;
+  double enable_deadline_s_ = 0.0;
+
+  core::TransferState setpoint_;  ///< pose, rate and acceleration commanded this cycle
+  Commanded commanded_;
+  std::array<std::uint16_t, canopen::kDriveCount> controlwords_{};
+};
+
+}  // namespace ankle::control

@@ -1,0 +1,418 @@
+#include "ankle/control/session_engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "ankle/canopen/cia402.hpp"
+#include "ankle/core/units.hpp"
+
+namespace ankle::control {
+namespace {
+
+constexpr std::array<std::string_view, 9> kStateNames = {
+    "idle", "homing", "ready", "running", "paused", "stopping", "completed", "stopped", "aborted"};
+constexpr std::array<std::string_view, 8> kCommandNames = {"load",   "home", "start", "pause",
+                                                           "resume", "stop", "reset", "disable"};
+constexpr std::array<std::string_view, 5> kRejectionNames = {"none", "wrong_state", "latched",
+                                                             "hazard_present", "no_plan"};
+
+bool stops(safety::Action a) {
+  return a == safety::Action::quick_stop || a == safety::Action::quick_stop_release_buckle;
+}
+
+std::array<double, 3> to_array(const core::Vec3& v) {
+  return {v[0], v[1], v[2]};
+}
+
+}  // namespace
+
+std::string_view to_string(SessionState s) noexcept {
+  return kStateNames[static_cast<std::size_t>(s)];
+}
+std::string_view to_string(CommandKind k) noexcept {
+  return kCommandNames[static_cast<std::size_t>(k)];
+}
+std::string_view to_string(Rejection r) noexcept {
+  return kRejectionNames[static_cast<std::size_t>(r)];
+}
+
+SessionEngine::SessionEngine(canopen::Master& master, const core::Kinematics& kinematics,
+                             safety::Supervisor& supervisor, const EngineConfig& config) noexcept
+    : master_(master),
+      kinematics_(kinematics),
+      supervisor_(supervisor),
+      config_(config),
+      guard_(kinematics, supervisor) {}
+
+bool SessionEngine::submit(const Command& command) noexcept {
+  return commands_.try_push(command);
+}
+
+void SessionEngine::push_event(const LoopEvent& e) noexcept {
+  if (!events_.try_push(e)) dropped_events_.fetch_add(1, std::memory_order_relaxed);
+}
+
+void SessionEngine::set_state(SessionState s, double t_s) noexcept {
+  if (s == state_) return;
+  LoopEvent e;
+  e.kind = EventKind::state_changed;
+  e.t_s = t_s;
+  e.session_id = session_id_;
+  e.from = state_;
+  e.to = s;
+  state_ = s;
+  push_event(e);
+}
+
+void SessionEngine::ack(const Command& c, Rejection r, double t_s) noexcept {
+  LoopEvent e;
+  e.kind = EventKind::command_ack;
+  e.t_s = t_s;
+  e.session_id = session_id_;
+  e.command_id = c.id;
+  e.command = c.kind;
+  e.rejection = r;
+  e.from = e.to = state_;
+  push_event(e);
+}
+
+double SessionEngine::ramp_s() const noexcept {
+  const double t1 = plan_ != nullptr ? plan_->spec().ramp_s : 0.0;
+  return std::max(config_.min_pause_ramp_s, t1);
+}
+
+void SessionEngine::begin_ramp(double to, double t_s) noexcept {
+  ramp_from_ = scale_;
+  ramp_to_ = to;
+  ramp_t0_s_ = t_s;
+  // The time the cosine ramp takes is T_1 for a full 0↔1 change, less for a partial one.
+  ramp_len_s_ = std::max(config_.cycle_s, ramp_s() * std::abs(to - scale_));
+  ramping_ = true;
+  phase_ = Phase::plan;
+}
+
+void SessionEngine::begin_transfer(const core::Pose& target, AfterTransfer after,
+                                   double t_s) noexcept {
+  transfer_ = core::Transfer::plan(setpoint_, target, config_.transfer);
+  transfer_t0_s_ = t_s;
+  after_transfer_ = after;
+  phase_ = Phase::transfer;
+  ramping_ = false;
+  scale_ = scale_rate_ = 0.0;
+}
+
+bool SessionEngine::all_enabled() const noexcept {
+  for (int i = 0; i < canopen::kDriveCount; ++i)
+    if (canopen::decode_statusword(master_.drive(i).statusword) !=
+        canopen::PowerState::operation_enabled)
+      return false;
+  return true;
+}
+
+void SessionEngine::handle(const Command& c, double t_s) noexcept {
+  const bool latched = supervisor_.latched();
+  const bool at_rest_enabled = state_ == SessionState::ready || state_ == SessionState::completed ||
+                               state_ == SessionState::stopped;
+  Rejection r = Rejection::none;
+  switch (c.kind) {
+    case CommandKind::load:
+      if (latched) {
+        r = Rejection::latched;
+      } else if (!(at_rest_enabled || state_ == SessionState::idle)) {
+        r = Rejection::wrong_state;
+      } else {
+        plan_ = c.plan;
+        plan_generation_ = c.plan_generation;
+        session_id_ = c.session_id;
+        plan_fresh_ = plan_ != nullptr;
+        tau_s_ = 0.0;
+        repetition_ = -1;
+        supervisor_.apply_patient_limits(c.patient_limits);
+        if (at_rest_enabled) set_state(SessionState::ready, t_s);
+      }
+      break;
+    case CommandKind::home:
+      if (latched) {
+        r = Rejection::latched;
+      } else if (!(at_rest_enabled || state_ == SessionState::idle)) {
+        r = Rejection::wrong_state;
+      } else {
+        phase_ = Phase::enabling;
+        enable_deadline_s_ = t_s + config_.enable_timeout_s;
+        set_state(SessionState::homing, t_s);
+      }
+      break;
+    case CommandKind::start:
+      if (latched) {
+        r = Rejection::latched;
+      } else if (state_ != SessionState::ready) {
+        r = Rejection::wrong_state;
+      } else if (plan_ == nullptr || !plan_fresh_) {
+        r = Rejection::no_plan;
+      } else {
+        plan_fresh_ = false;
+        tau_s_ = 0.0;
+        scale_ = 1.0;  // the plan itself starts and ends at rest
+        scale_rate_ = 0.0;
+        ramping_ = false;
+        off_plan_ = reversing_ = false;
+        phase_ = Phase::plan;
+        repetition_ = plan_->cycle_at(0.0);
+        set_state(SessionState::running, t_s);
+      }
+      break;
+    case CommandKind::pause:
+      if (state_ != SessionState::running) {
+        r = Rejection::wrong_state;
+      } else {
+        if (phase_ == Phase::plan) begin_ramp(0.0, t_s);
+        set_state(SessionState::paused, t_s);
+      }
+      break;
+    case CommandKind::resume:
+      if (latched) {
+        r = Rejection::latched;
+      } else if (state_ != SessionState::paused || reversing_) {
+        r = Rejection::wrong_state;
+      } else if (off_plan_) {
+        begin_transfer(plan_->pose(plan_->sample(tau_s_).angle), AfterTransfer::rejoin_plan, t_s);
+        set_state(SessionState::running, t_s);
+      } else {
+        begin_ramp(1.0, t_s);
+        set_state(SessionState::running, t_s);
+      }
+      break;
+    case CommandKind::stop:
+      if (!(state_ == SessionState::running || state_ == SessionState::paused ||
+            state_ == SessionState::homing)) {
+        r = Rejection::wrong_state;
+      } else if (state_ == SessionState::homing && phase_ == Phase::enabling) {
+        set_state(SessionState::idle, t_s);
+      } else {
+        begin_transfer(core::Pose::Zero(), AfterTransfer::stopped, t_s);
+        set_state(SessionState::stopping, t_s);
+      }
+      break;
+    case CommandKind::reset:
+      switch (supervisor_.reset(guard_.measurements())) {
+        case safety::ResetResult::ok:
+          guard_.reset_buckle();
+          set_state(SessionState::idle, t_s);
+          break;
+        case safety::ResetResult::hazard_present:
+          r = Rejection::hazard_present;
+          break;
+        case safety::ResetResult::nothing_to_reset:
+          r = Rejection::wrong_state;
+          break;
+      }
+      break;
+    case CommandKind::disable:
+      if (!(at_rest_enabled || state_ == SessionState::idle)) {
+        r = Rejection::wrong_state;
+      } else {
+        set_state(SessionState::idle, t_s);
+      }
+      break;
+  }
+  ack(c, r, t_s);
+}
+
+void SessionEngine::advance(double t_s) noexcept {
+  const double dt = has_last_t_ ? std::max(0.0, t_s - last_t_s_) : 0.0;
+  const safety::Measurements& m = guard_.measurements();
+  switch (phase_) {
+    case Phase::hold:
+      setpoint_.rate_rad_s.setZero();
+      setpoint_.accel_rad_s2.setZero();
+      break;
+    case Phase::enabling:
+      // Follow the measured pose until every drive is enabled, so the move starts from it.
+      setpoint_ = {m.measured_pose, core::Vec3::Zero(), core::Vec3::Zero()};
+      if (all_enabled()) {
+        begin_transfer(core::Pose::Zero(), AfterTransfer::ready, t_s);
+      } else if (t_s > enable_deadline_s_) {
+        phase_ = Phase::hold;
+        set_state(SessionState::idle, t_s);  // the drives refused: nothing moved
+      }
+      break;
+    case Phase::transfer: {
+      const double u = t_s - transfer_t0_s_;
+      setpoint_ = transfer_.sample(u);
+      if (u >= transfer_.duration_s()) {
+        setpoint_.rate_rad_s.setZero();
+        setpoint_.accel_rad_s2.setZero();
+        phase_ = Phase::hold;
+        switch (after_transfer_) {
+          case AfterTransfer::ready:
+            set_state(SessionState::ready, t_s);
+            break;
+          case AfterTransfer::stopped:
+            set_state(SessionState::stopped, t_s);
+            break;
+          case AfterTransfer::paused_off_plan:
+            off_plan_ = true;
+            reversing_ = false;
+            set_state(SessionState::paused, t_s);
+            break;
+          case AfterTransfer::rejoin_plan:
+            off_plan_ = false;
+            scale_ = 0.0;
+            phase_ = Phase::plan;
+            if (state_ == SessionState::running) begin_ramp(1.0, t_s);  // not if paused on the way
+            break;
+        }
+      }
+      break;
+    }
+    case Phase::plan: {
+      if (ramping_) {
+        const double u = std::clamp((t_s - ramp_t0_s_) / ramp_len_s_, 0.0, 1.0);
+        const double d = ramp_to_ - ramp_from_;
+        scale_ = ramp_from_ + d * (1.0 - std::cos(core::kPi * u)) / 2.0;
+        scale_rate_ = u < 1.0 ? d * core::kPi / (2.0 * ramp_len_s_) * std::sin(core::kPi * u) : 0.0;
+        if (u >= 1.0) ramping_ = false;
+      } else {
+        scale_rate_ = 0.0;
+      }
+      tau_s_ = std::min(plan_->duration_s(), tau_s_ + scale_ * dt);
+      const core::MotionState ms = plan_->sample(tau_s_);
+      const int axis = plan_->axis();
+      setpoint_.pose = plan_->pose(ms.angle);
+      setpoint_.rate_rad_s.setZero();
+      setpoint_.accel_rad_s2.setZero();
+      setpoint_.rate_rad_s[axis] = scale_ * ms.omega;
+      setpoint_.accel_rad_s2[axis] = scale_ * scale_ * ms.accel + scale_rate_ * ms.omega;
+      const int rep = plan_->cycle_at(tau_s_);
+      const bool finished = tau_s_ >= plan_->duration_s();
+      repetition_ = finished ? -1 : rep;
+      if (finished) {
+        phase_ = Phase::hold;
+        set_state(SessionState::completed, t_s);
+      } else if (!ramping_ && scale_ == 0.0) {
+        phase_ = Phase::hold;  // paused at rest on the plan
+      }
+      break;
+    }
+  }
+}
+
+void SessionEngine::drive_outputs(bool enabled_states) noexcept {
+  for (int i = 0; i < canopen::kDriveCount; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    const canopen::DriveFeedback& fb = master_.drive(i);
+    const canopen::PowerState ps = canopen::decode_statusword(fb.statusword);
+    controlwords_[s] = enabled_states ? canopen::controlword_towards_enabled(ps, controlwords_[s])
+                                      : canopen::controlword::kDisableVoltage;
+    // Until a drive is enabled, and while the setpoint is not yet being followed, the target
+    // is latched to the actual position: enabling never makes it jump.
+    const bool follow = ps == canopen::PowerState::operation_enabled && phase_ != Phase::enabling;
+    const std::int32_t target =
+        follow ? static_cast<std::int32_t>(std::lround(commanded_.displacement_m[i] * 1e6))
+               : fb.position_um;
+    master_.set_drive_command(i, controlwords_[s], target);
+  }
+}
+
+void SessionEngine::react(const safety::Verdict& v, double t_s) noexcept {
+  if (v.latched || stops(v.action)) {
+    if (state_ != SessionState::idle && state_ != SessionState::aborted) {
+      phase_ = Phase::hold;
+      ramping_ = false;
+      set_state(SessionState::aborted, t_s);
+    }
+    // Hold the setpoint where the mechanism is, so nothing jumps after a reset.
+    setpoint_ = {guard_.measurements().measured_pose, core::Vec3::Zero(), core::Vec3::Zero()};
+    return;
+  }
+  const bool on_plan =
+      (state_ == SessionState::running || state_ == SessionState::paused) && plan_ != nullptr;
+  if (v.action == safety::Action::reverse_to_neutral && on_plan && !reversing_) {
+    reversing_ = true;
+    begin_transfer(core::Pose::Zero(), AfterTransfer::paused_off_plan, t_s);
+    set_state(SessionState::paused, t_s);
+  } else if (v.action == safety::Action::pause && state_ == SessionState::running &&
+             phase_ == Phase::plan && !(ramping_ && ramp_to_ == 0.0)) {
+    begin_ramp(0.0, t_s);
+    set_state(SessionState::paused, t_s);
+  }
+}
+
+void SessionEngine::publish(double t_s) noexcept {
+  const safety::Measurements& m = guard_.measurements();
+  TelemetrySample s;
+  s.cycle = cycle_count_;
+  s.t_s = t_s;
+  s.plan_t_s = tau_s_;
+  s.session_id = session_id_;
+  s.plan_generation = plan_generation_;
+  s.state = state_;
+  const bool on_plan = state_ == SessionState::running || state_ == SessionState::paused;
+  s.repetition = on_plan ? repetition_ : -1;
+  s.warmup = plan_ != nullptr && s.repetition >= 0 && s.repetition < plan_->spec().warmup_cycles;
+  s.speed_scale = scale_;
+  s.planned_pose_rad = to_array(setpoint_.pose);
+  s.planned_rate_rad_s = to_array(setpoint_.rate_rad_s);
+  s.planned_accel_rad_s2 = to_array(setpoint_.accel_rad_s2);
+  s.measured_pose_rad = to_array(m.measured_pose);
+  s.measured_rate_rad_s = to_array(m.measured_rate_rad_s);
+  s.commanded_displacement_m = to_array(commanded_.displacement_m);
+  s.actual_displacement_m = to_array(m.actual_displacement_m);
+  s.force_n = m.force_n;
+  for (int i = 0; i < canopen::kDriveCount; ++i)
+    s.statusword[static_cast<std::size_t>(i)] = master_.drive(i).statusword;
+  s.strap_closed = m.strap_closed;
+  s.stop_pressed = m.stop_pressed;
+  s.buckle_powered = !guard_.buckle_released();
+  s.latched = supervisor_.latched();
+  s.latched_hazards = supervisor_.latched_mask();
+  if (!telemetry_.try_push(s)) dropped_telemetry_.fetch_add(1, std::memory_order_relaxed);
+}
+
+void SessionEngine::cycle(double t_s) noexcept {
+  master_.poll(t_s);
+  Command c;
+  while (commands_.try_pop(c))
+    handle(c, t_s);
+  const bool estop = estop_requested_.exchange(false, std::memory_order_acq_rel);
+
+  advance(t_s);
+  const bool enabled_states = state_ != SessionState::idle && state_ != SessionState::aborted;
+  const bool in_motion = state_ == SessionState::running || state_ == SessionState::paused ||
+                         state_ == SessionState::stopping ||
+                         (state_ == SessionState::homing && phase_ != Phase::enabling);
+  core::Mat3 jacobian;
+  const core::IkSolution ik = kinematics_.inverse(setpoint_.pose, jacobian);
+  commanded_.displacement_m = ik.displacement_m;
+  commanded_.leg_velocity_m_s = jacobian * setpoint_.rate_rad_s;
+  commanded_.pose = setpoint_.pose;
+  commanded_.rate_rad_s = setpoint_.rate_rad_s;
+  commanded_.accel_rad_s2 = setpoint_.accel_rad_s2;
+  commanded_.in_motion = in_motion;
+  commanded_.estop = estop;
+  drive_outputs(enabled_states);
+
+  // The guard overrides the drive commands (quick stop) and the buckle in this same cycle.
+  const safety::Verdict v =
+      guard_.step(master_, t_s, commanded_, controlling_.load(std::memory_order_acquire),
+                  keepalive_s_.load(std::memory_order_acquire));
+  react(v, t_s);
+  master_.send_cycle();
+
+  safety::SafetyEvent se;
+  while (supervisor_.pop_event(se)) {
+    LoopEvent e;
+    e.kind = EventKind::safety;
+    e.t_s = se.t_s;
+    e.session_id = session_id_;
+    e.safety = se;
+    e.from = e.to = state_;
+    push_event(e);
+  }
+  publish(t_s);
+  last_t_s_ = t_s;
+  has_last_t_ = true;
+  ++cycle_count_;
+}
+
+}  // namespace ankle::control

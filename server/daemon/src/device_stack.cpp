@@ -1,0 +1,68 @@
+#include "device_stack.hpp"
+
+#include <unistd.h>
+
+namespace ankle::daemon {
+
+DeviceStack::DeviceStack(const DeviceOptions& o)
+    : simulated_(o.can_uri.empty()),
+      rate_hz_(o.rate_hz),
+      kinematics_(o.geometry),
+      supervisor_(o.limits, 1.0 / o.rate_hz) {
+  std::string uri = o.can_uri;
+  if (simulated_) {
+    // One bus per process: two daemons on one machine never share a simulated robot.
+    uri = "inproc:ankled-" + std::to_string(::getpid());
+    sim::SimConfig config = o.sim;
+    config.geometry = o.geometry;
+    runner_ = std::make_unique<sim::SimRunner>(std::make_unique<sim::SimDevice>(config),
+                                               can::open_transport(uri));
+  }
+  bus_ = can::open_transport(uri);
+  if (!o.can_log_path.empty()) {
+    trace_ = std::make_shared<can::CandumpWriter>(o.can_log_path);
+    bus_ = std::make_unique<can::TracingTransport>(
+        std::move(bus_), trace_, [this] { return trace_time_s_.load(std::memory_order_relaxed); });
+  }
+  canopen::MasterConfig mc;
+  mc.cycle_hz = o.rate_hz;
+  master_ = std::make_unique<canopen::Master>(*bus_, mc);
+  master_->boot();
+  control::EngineConfig ec;
+  ec.cycle_s = 1.0 / o.rate_hz;
+  engine_ = std::make_unique<control::SessionEngine>(*master_, kinematics_, supervisor_, ec);
+}
+
+DeviceStack::~DeviceStack() {
+  if (runner_) runner_->stop();
+  flush_trace();
+}
+
+double DeviceStack::use_simulated_time() {
+  if (!simulated_) throw std::logic_error("simulated time needs the simulated device");
+  auto [device, bus] = runner_->release();
+  runner_.reset();
+  stepper_ = std::make_unique<sim::SimStepper>(std::move(device), std::move(bus));
+  const double now = stepper_->device().time_s();
+  master_->restart_heartbeat_watch(now);
+  return now;
+}
+
+void DeviceStack::inject_after(sim::FaultSpec fault, double after_s) {
+  if (!simulated_) throw std::logic_error("faults can only be injected into the simulated device");
+  if (stepper_) {
+    fault.at_s = stepper_->device().time_s() + after_s;
+    stepper_->device().inject(fault);
+  } else {
+    double now = 0.0;
+    runner_->inspect([&now](const sim::SimDevice& d) { now = d.time_s(); });
+    fault.at_s = now + after_s;
+    runner_->inject(fault);
+  }
+}
+
+void DeviceStack::flush_trace() {
+  if (trace_) trace_->flush();
+}
+
+}  // namespace ankle::daemon

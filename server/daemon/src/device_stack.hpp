@@ -1,0 +1,68 @@
+// Everything between the bus and the session engine, built once at start-up: the bus (the
+// configured CAN interface, or an in-process bus with the simulated device on it), an
+// optional candump trace, the booted CANopen master, the kinematics, the safety supervisor
+// and the session engine. Start-up code: throws with context (BootError, TransportOpenError).
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include "ankle/can/candump.hpp"
+#include "ankle/canopen/master.hpp"
+#include "ankle/control/session_engine.hpp"
+#include "ankle/core/kinematics.hpp"
+#include "ankle/safety/supervisor.hpp"
+#include "ankle/sim/faults.hpp"
+#include "ankle/sim/sim_runner.hpp"
+
+namespace ankle::daemon {
+
+struct DeviceOptions {
+  std::string can_uri;  ///< empty: the simulated device on an in-process bus
+  sim::SimConfig sim;
+  std::string can_log_path;  ///< candump trace of every frame the master sends and receives
+  double rate_hz = 500.0;
+  core::Geometry geometry = core::Geometry::paper_default();
+  safety::SafetyLimits limits;
+};
+
+class DeviceStack {
+ public:
+  explicit DeviceStack(const DeviceOptions& options);
+  ~DeviceStack();
+  DeviceStack(const DeviceStack&) = delete;
+  DeviceStack& operator=(const DeviceStack&) = delete;
+
+  [[nodiscard]] bool simulated() const noexcept { return simulated_; }
+  /// The simulator from now on runs on simulated time, stepped by step_simulation() from the
+  /// loop's thread after each cycle (`--fast`). Returns the simulated time now.
+  double use_simulated_time();
+  void step_simulation(double t_s) { stepper_->step(t_s); }
+  /// Schedules a simulated fault `after_s` from now (real or simulated time alike).
+  void inject_after(sim::FaultSpec fault, double after_s);
+  /// The time the candump trace stamps frames with (set by the loop's driver).
+  void set_trace_time(double t_s) noexcept { trace_time_s_.store(t_s, std::memory_order_relaxed); }
+  void flush_trace();
+
+  [[nodiscard]] canopen::Master& master() noexcept { return *master_; }
+  [[nodiscard]] const core::Kinematics& kinematics() const noexcept { return kinematics_; }
+  [[nodiscard]] safety::Supervisor& supervisor() noexcept { return supervisor_; }
+  [[nodiscard]] control::SessionEngine& engine() noexcept { return *engine_; }
+  [[nodiscard]] double rate_hz() const noexcept { return rate_hz_; }
+
+ private:
+  bool simulated_;
+  double rate_hz_;
+  core::Kinematics kinematics_;
+  safety::Supervisor supervisor_;
+  std::atomic<double> trace_time_s_{0.0};
+  std::shared_ptr<can::CandumpWriter> trace_;
+  std::unique_ptr<sim::SimRunner> runner_;
+  std::unique_ptr<sim::SimStepper> stepper_;
+  std::unique_ptr<can::Transport> bus_;
+  std::unique_ptr<canopen::Master> master_;
+  std::unique_ptr<control::SessionEngine> engine_;
+};
+
+}  // namespace ankle::daemon

@@ -1,0 +1,327 @@
+#include "run_command.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <thread>
+
+#include "ankle/cli/args.hpp"
+#include "ankle/config/geometry_toml.hpp"
+#include "ankle/control/control_loop.hpp"
+#include "ankle/control/session_recorder.hpp"
+#include "ankle/core/metrics.hpp"
+#include "ankle/core/motion_series.hpp"
+#include "ankle/core/units.hpp"
+#include "ankle/json/control_json.hpp"
+#include "ankle/json/core_json.hpp"
+#include "device_stack.hpp"
+
+namespace ankle::daemon {
+namespace {
+
+using control::SessionState;
+
+/// The columns the telemetry CSV keeps for each cycle (the ring's samples are larger).
+struct Row {
+  double t_s;
+  double angle_rad;
+  std::array<double, 3> displacement_m, force_n;
+  SessionState state;
+};
+
+/// What the consumer side of the rings keeps of a session: everything `ankled run` reports.
+class Collector {
+ public:
+  Collector(const core::Plan& plan, const core::Kinematics& kinematics, double rate_hz)
+      : recorder_(plan, kinematics, rate_hz), axis_(static_cast<std::size_t>(plan.axis())) {}
+
+  void drain(control::SessionEngine& engine) {
+    control::TelemetrySample s;
+    while (engine.pop_telemetry(s)) {
+      state_ = s.state;
+      if (s.session_id != kSessionId) continue;
+      if (s.state == SessionState::running && !recording_ && start_t_s_ < 0.0) {
+        recording_ = true;
+        start_t_s_ = s.t_s;
+      }
+      if (recording_) {
+        (void)recorder_.add(s);
+        rows_.push_back(
+            {s.t_s, s.measured_pose_rad[axis_], s.actual_displacement_m, s.force_n, s.state});
+      }
+      if (control::is_terminal(s.state)) recording_ = false;
+    }
+    control::LoopEvent e;
+    while (engine.pop_event(e)) {
+      if (e.kind == control::EventKind::safety) {
+        safety_.push_back(e.safety);
+      } else if (e.kind == control::EventKind::command_ack &&
+                 e.rejection != control::Rejection::none) {
+        rejections_.push_back(std::string(control::to_string(e.command)) + ": " +
+                              std::string(control::to_string(e.rejection)));
+      }
+    }
+  }
+
+  /// The safety events from the session's start on (not the start-up latch before it).
+  [[nodiscard]] std::vector<safety::SafetyEvent> session_events() const {
+    std::vector<safety::SafetyEvent> out;
+    for (const auto& e : safety_)
+      if (start_t_s_ >= 0.0 && e.t_s >= start_t_s_) out.push_back(e);
+    return out;
+  }
+
+  static constexpr std::uint64_t kSessionId = 1;
+  SessionState state_ = SessionState::idle;
+  control::SessionRecorder recorder_;
+  std::vector<Row> rows_;
+  std::vector<safety::SafetyEvent> safety_;
+  std::vector<std::string> rejections_;
+
+ private:
+  std::size_t axis_;
+  bool recording_ = false;
+  double start_t_s_ = -1.0;
+};
+
+void write_telemetry_csv(const std::string& path, const std::vector<Row>& rows, double rate_hz) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("--telemetry-csv: cannot write '" + path + "'");
+  out << "t_s,angle_deg,omega_deg_s,accel_deg_s2,jerk_deg_s3,d1_mm,d2_mm,d3_mm,f1_n,f2_n,f3_n,"
+         "state\n";
+  if (rows.empty()) return;
+  std::vector<double> angle;
+  angle.reserve(rows.size());
+  for (const Row& r : rows)
+    angle.push_back(r.angle_rad);
+  // The measured angle's derivatives the way the metrics take them (SPEC §3).
+  core::MotionSeries m;
+  if (angle.size() >= 8) m = core::from_measured_angle(angle, rows.front().t_s, rate_hz, 10.0);
+  constexpr double kDeg = 180.0 / core::kPi;
+  char line[320];
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const Row& r = rows[k];
+    const bool has = k < m.size();
+    std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g,%.9g,%.6f,%.6f,%.6f,%.3f,%.3f,%.3f,%s\n",
+                  r.t_s, r.angle_rad * kDeg, has ? m.omega[k] * kDeg : 0.0,
+                  has ? m.accel[k] * kDeg : 0.0, has ? m.jerk[k] * kDeg : 0.0,
+                  r.displacement_m[0] * 1e3, r.displacement_m[1] * 1e3, r.displacement_m[2] * 1e3,
+                  r.force_n[0], r.force_n[1], r.force_n[2],
+                  std::string(control::to_string(r.state)).c_str());
+    out << line;
+  }
+  if (!out) throw std::runtime_error("--telemetry-csv: writing '" + path + "' failed");
+}
+
+/// Drives the engine: on simulated time in this thread (`--fast`), or by the real-time loop.
+class Driver {
+ public:
+  Driver(DeviceStack& device, bool fast) : device_(device), fast_(fast) {
+    if (fast_) {
+      t_s_ = device_.use_simulated_time();
+    } else {
+      control::LoopOptions lo;
+      lo.rate_hz = device.rate_hz();
+      loop_ = std::make_unique<control::ControlLoop>(device.engine(), lo);
+      report_ = loop_->start();
+    }
+  }
+  ~Driver() {
+    if (loop_) loop_->stop();
+  }
+  Driver(const Driver&) = delete;
+  Driver& operator=(const Driver&) = delete;
+
+  /// Runs about `seconds` of loop time, draining the rings as it goes.
+  void run_for(double seconds, Collector& collector) {
+    if (fast_) {
+      const double dt = 1.0 / device_.rate_hz();
+      const auto n = static_cast<long>(std::ceil(seconds / dt));
+      for (long k = 0; k < n; ++k) {
+        t_s_ += dt;
+        device_.set_trace_time(t_s_);
+        device_.engine().cycle(t_s_);
+        device_.step_simulation(t_s_);
+        if (k % 64 == 0) collector.drain(device_.engine());
+      }
+    } else {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+      while (std::chrono::steady_clock::now() < until) {
+        device_.set_trace_time(loop_->now_s());
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        collector.drain(device_.engine());
+      }
+    }
+    collector.drain(device_.engine());
+  }
+
+  [[nodiscard]] nlohmann::json loop_json() const {
+    if (fast_) {
+      control::LoopStats s;
+      s.rate_hz = device_.rate_hz();
+      s.cycles = device_.engine().cycles();
+      nlohmann::json j = json::loop_stats(s);
+      j["clock"] = "simulated";
+      return j;
+    }
+    nlohmann::json j = json::loop_stats(loop_->stats());
+    j["clock"] = "monotonic";
+    j["sched_fifo"] = report_.sched_fifo;
+    if (!report_.sched_fifo) j["sched_error"] = report_.sched_error;
+    return j;
+  }
+  void stop() {
+    if (loop_) loop_->stop();
+  }
+
+ private:
+  DeviceStack& device_;
+  bool fast_;
+  double t_s_ = 0.0;
+  std::unique_ptr<control::ControlLoop> loop_;
+  rt::RealtimeReport report_;
+};
+
+bool submit(control::SessionEngine& engine, control::CommandKind kind, const core::Plan* plan,
+            const safety::SafetyLimits& limits) {
+  static std::uint64_t next_id = 1;
+  control::Command c;
+  c.kind = kind;
+  c.id = next_id++;
+  c.plan = plan;
+  c.plan_generation = 1;
+  c.session_id = Collector::kSessionId;
+  c.patient_limits = limits;
+  return engine.submit(c);
+}
+
+}  // namespace
+
+void RunOptions::add_to(CLI::App& app) {
+  plan.add_to(app);
+  app.add_option("--can", can_uri,
+                 "CAN bus of real hardware (socketcan:can0, udp:127.0.0.1:PORT); default: the "
+                 "simulated device");
+  app.add_flag("--sim", sim, "run on the built-in simulated device (the default)");
+  app.add_option("--seed", seed, "simulator random seed (default 1)");
+  app.add_flag("--fast", fast,
+               "run the same loop on simulated time, as fast as the CPU allows (simulator only)");
+  app.add_option("--inject", injects,
+                 "simulated fault KIND[:NODE]@SECONDS after the session starts, repeatable");
+  app.add_option("--can-log", can_log, "write the bus traffic as a candump log");
+  app.add_option("--telemetry-csv", telemetry_csv, "write the measured motion as CSV");
+  app.add_option("--geometry", geometry_path, "geometry TOML (default: the paper's prototype)");
+  app.add_option("--rate-hz", rate_hz, "control loop rate, 100..1000 Hz (default 500)");
+  app.add_option("--timeout-s", timeout_s,
+                 "give up after this much loop time (default: plan duration + 30 s)");
+}
+
+int run_session(const RunOptions& o) {
+  if (!o.can_uri.empty() && o.sim) throw cli::UsageError("--sim and --can exclude each other");
+  if (!o.can_uri.empty() && (o.fast || !o.injects.empty()))
+    throw cli::UsageError("--fast and --inject need the simulated device");
+  if (!(o.rate_hz >= 100.0 && o.rate_hz <= 1000.0))
+    throw cli::UsageError("--rate-hz: must lie in 100..1000");
+  DeviceOptions d;
+  d.can_uri = o.can_uri;
+  d.sim.seed = o.seed;
+  d.can_log_path = o.can_log;
+  d.rate_hz = o.rate_hz;
+  if (!o.geometry_path.empty()) d.geometry = config::load_geometry_file(o.geometry_path);
+  std::vector<sim::FaultSpec> faults;
+  for (const auto& text : o.injects) {
+    try {
+      faults.push_back(sim::parse_fault(text));
+    } catch (const std::invalid_argument& e) {
+      throw cli::UsageError(std::string("--inject: ") + e.what());
+    }
+  }
+  std::unique_ptr<core::Plan> plan;
+  try {
+    plan = std::make_unique<core::Plan>(o.plan.spec());
+  } catch (const core::PlanError& e) {
+    std::string option = "--" + e.field();
+    for (char& c : option)
+      c = c == '_' ? '-' : c;
+    throw cli::UsageError(option + std::string(e.what()).substr(e.field().size()));
+  }
+  const core::Kinematics kinematics(d.geometry);
+  const auto violations =
+      core::check_plan(*plan, kinematics, d.limits.rom,
+                       {d.limits.angular_speed_rad_s, d.limits.angular_accel_rad_s2});
+  if (!violations.empty()) {
+    // SPEC §6: a plan out of limits is refused before anything moves.
+    nlohmann::json refused = {{"state", "refused"},
+                              {"violations", json::timed_violations(violations)}};
+    std::cout << refused.dump(2) << '\n';
+    return kExitUsage;
+  }
+
+  DeviceStack device(d);
+  Driver driver(device, o.fast);
+  control::SessionEngine& engine = device.engine();
+  Collector collector(*plan, device.kinematics(), o.rate_hz);
+  // Running the command is the operator's explicit act: it resets the start-up latch and homes,
+  // once the I/O node has reported the strap.
+  driver.run_for(0.1, collector);
+  (void)submit(engine, control::CommandKind::reset, nullptr, d.limits);
+  (void)submit(engine, control::CommandKind::load, plan.get(), d.limits);
+  (void)submit(engine, control::CommandKind::home, nullptr, d.limits);
+  for (int k = 0; k < 200 && collector.state_ != SessionState::ready; ++k)
+    driver.run_for(0.05, collector);
+  if (collector.state_ != SessionState::ready) {
+    std::cerr << "ankled: error: homing did not reach the neutral pose (state "
+              << control::to_string(collector.state_) << ")\n";
+    for (const auto& r : collector.rejections_)
+      std::cerr << "ankled: rejected " << r << '\n';
+    return kExitSafety;
+  }
+  for (const auto& f : faults)
+    device.inject_after(f, f.at_s);
+  (void)submit(engine, control::CommandKind::start, nullptr, d.limits);
+  const double limit_s = o.timeout_s > 0 ? o.timeout_s : plan->duration_s() + 30.0;
+  double elapsed = 0.0;
+  bool safety_pause = false;
+  while (elapsed < limit_s) {
+    driver.run_for(0.1, collector);
+    elapsed += 0.1;
+    if (control::is_terminal(collector.state_)) break;
+    // Headless, nobody can resume a pause the supervisor asked for: end the session there.
+    if (collector.state_ == SessionState::paused && !safety_pause) {
+      safety_pause = true;
+      driver.run_for(0.5, collector);
+      (void)submit(engine, control::CommandKind::stop, nullptr, d.limits);
+    }
+  }
+  driver.run_for(0.05, collector);  // the reaction's frames reach the trace
+  driver.stop();
+  device.flush_trace();
+
+  const SessionState final_state = collector.state_;
+  nlohmann::json reps = nlohmann::json::array();
+  for (const auto& r : collector.recorder_.repetitions())
+    reps.push_back(json::repetition(r));
+  nlohmann::json events = nlohmann::json::array();
+  for (const auto& e : collector.session_events())
+    events.push_back(json::safety_event(e));
+  nlohmann::json summary = {
+      {"state", std::string(control::to_string(final_state))},
+      {"cycles_done", static_cast<int>(collector.recorder_.repetitions().size())},
+      {"cycles_planned", plan->spec().cycles},
+      {"repetitions", reps},
+      {"safety_events", events},
+      {"loop", driver.loop_json()},
+      {"max_tracking_error_mm", collector.recorder_.max_tracking_error_mm()},
+      {"plan", json::plan_spec(plan->spec())},
+      {"device", device.simulated() ? "simulated" : "hardware"}};
+  if (!collector.rejections_.empty()) summary["rejected_commands"] = collector.rejections_;
+  if (elapsed >= limit_s && !control::is_terminal(final_state)) summary["timed_out"] = true;
+  if (!o.telemetry_csv.empty()) write_telemetry_csv(o.telemetry_csv, collector.rows_, o.rate_hz);
+  std::cout << summary.dump(2) << '\n';
+  if (final_state == SessionState::completed) return kExitCompleted;
+  return kExitSafety;
+}
+
+}  // namespace ankle::daemon
