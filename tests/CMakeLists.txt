@@ -2,6 +2,9 @@
 add_library(ankle_test_process STATIC support/process.cpp)
 target_include_directories(ankle_test_process PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ankle_test_process PRIVATE ankle_warnings)
+# The booted master with the simulator on simulated time (sources compiled into each test,
+# so the sanitizer twins get sanitized copies).
+set(ANKLE_SIM_RIG_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/support/sim_rig.cpp)
 
 add_test(NAME format.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format.sh
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})

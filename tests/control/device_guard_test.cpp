@@ -15,7 +15,7 @@
 
 #include "ankle/can/candump.hpp"
 #include "ankle/canopen/cia402.hpp"
-#include "ankle/sim/sim_runner.hpp"
+#include "support/sim_rig.hpp"
 
 namespace ankle::control {
 namespace {
@@ -32,28 +32,17 @@ class Reaction : public ::testing::TestWithParam<Case> {};
 
 TEST_P(Reaction, QuickStopAndReleaseFollowTheRevealingFrameWithinOneCycle) {
   static int run = 0;
-  const std::string uri = "inproc:guard-" + std::to_string(run++);
   // ctest runs each case in its own process, in parallel: the pid keeps the traces apart.
   const std::string trace_path = testing::TempDir() + "/guard_" + std::to_string(::getpid()) + "_" +
-                                 std::to_string(run) + ".log";
-  double t = 0.0;
-  auto runner = std::make_unique<sim::SimRunner>(std::make_unique<sim::SimDevice>(),
-                                                 can::open_transport(uri));
-  auto writer = std::make_shared<can::CandumpWriter>(trace_path);
-  can::TracingTransport bus(can::open_transport(uri), writer, [&t] { return t; });
-  canopen::Master master(bus, {});
-  master.boot();
-  auto [device, device_bus] = runner->release();
-  sim::SimStepper stepper(std::move(device), std::move(device_bus));
-  t = stepper.device().time_s();
-  master.restart_heartbeat_watch(t);
-
+                                 std::to_string(run++) + ".log";
+  test::SimRig rig(trace_path);
+  canopen::Master& master = rig.master();
   const core::Kinematics kinematics(core::Geometry::paper_default());
   safety::Supervisor supervisor(safety::SafetyLimits{}, kCycle);
   DeviceGuard guard(kinematics, supervisor);
   std::array<std::uint16_t, 3> cw{};
   auto cycle = [&] {
-    t += kCycle;
+    const double t = rig.advance(kCycle);
     master.poll(t);
     for (int i = 0; i < 3; ++i) {
       const auto s = canopen::decode_statusword(master.drive(i).statusword);
@@ -66,7 +55,7 @@ TEST_P(Reaction, QuickStopAndReleaseFollowTheRevealingFrameWithinOneCycle) {
       c.displacement_m[i] = master.drive(i).position_um * 1e-6;
     const safety::Verdict v = guard.step(master, t, c, false, 0.0);
     master.send_cycle();
-    stepper.step(t);
+    rig.step_device();
     return v;
   };
   // Start-up: latched until reset (drives held in quick stop), then enabled.
@@ -88,16 +77,16 @@ TEST_P(Reaction, QuickStopAndReleaseFollowTheRevealingFrameWithinOneCycle) {
           << safety::to_string(early.kind);
   }
   sim::FaultSpec f = sim::parse_fault(GetParam().fault);
-  f.at_s = stepper.device().time_s();
-  const double injected = t;
-  stepper.device().inject(f);
+  f.at_s = rig.device().time_s();
+  const double injected = rig.now_s();
+  rig.device().inject(f);
   bool stopped = false;
   for (int k = 0; k < 100 && !stopped; ++k)
     stopped = cycle().latched;
   for (int k = 0; k < 5; ++k)
     cycle();
   ASSERT_TRUE(stopped) << GetParam().fault;
-  writer->flush();
+  rig.flush_trace();
 
   std::optional<double> revealed, quick_stop, released;
   std::optional<bool> buckle_before;  // the last buckle frame before the fault

@@ -295,7 +295,9 @@ int run_session(const RunOptions& o) {
       (void)submit(engine, control::CommandKind::stop, nullptr, d.limits);
     }
   }
-  driver.run_for(0.05, collector);  // the reaction's frames reach the trace
+  // Keep the device in the safe state a moment longer: the reaction reaches the trace, and
+  // slower detectors (heartbeat consumer) log their events too.
+  driver.run_for(collector.state_ == SessionState::aborted ? 0.5 : 0.05, collector);
   driver.stop();
   device.flush_trace();
 

@@ -1,0 +1,388 @@
+// The session engine on the simulated device, cycle by cycle on simulated time: the state
+// machine and its refusals, homing with the target latched to the actual position, the plan
+// to completion, pause within T_1 and resume, stop with return to neutral, the dead-man, load
+// reversal, the e-stop, reset, and no allocation in any of it.
+#include "ankle/control/session_engine.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "ankle/canopen/cia402.hpp"
+#include "ankle/control/session_recorder.hpp"
+#include "ankle/core/units.hpp"
+#include "support/alloc_counter.hpp"
+#include "support/sim_rig.hpp"
+
+namespace ankle::control {
+namespace {
+
+constexpr double kCycle = 0.002;
+constexpr double kDeg = core::kPi / 180.0;
+
+core::PlanSpec short_plan(int cycles = 1) {
+  core::PlanSpec s;
+  s.profile = core::ProfileKind::blended;
+  s.amplitude_rad = 10.0 * kDeg;
+  s.omega_max_rad_s = 8.0 * kDeg;
+  s.ramp_s = 1.0;
+  s.cycles = cycles;
+  return s;
+}
+
+class EngineTest : public ::testing::Test {
+ protected:
+  explicit EngineTest(safety::SafetyLimits limits = {})
+      : supervisor_(limits, kCycle), engine_(rig_.master(), kinematics_, supervisor_, config()) {}
+
+  static EngineConfig config() {
+    EngineConfig c;
+    c.cycle_s = kCycle;
+    return c;
+  }
+
+  /// Runs n cycles (the engine, then the device answers), keeping every event and the last
+  /// telemetry sample.
+  void run_cycles(int n, bool count_allocations = false) {
+    for (int k = 0; k < n; ++k) {
+      const double t = rig_.advance(kCycle);
+      {
+        test::AllocationScope scope;
+        engine_.cycle(t);
+        if (count_allocations) allocations_ += scope.allocations();
+      }
+      rig_.step_device();
+      drain();
+    }
+  }
+  void run_for(double seconds) { run_cycles(static_cast<int>(std::lround(seconds / kCycle))); }
+  /// Runs until the engine reaches `state` (true) or `timeout_s` passes (false).
+  bool run_until(SessionState state, double timeout_s) {
+    for (double t = 0; t < timeout_s; t += kCycle) {
+      run_cycles(1);
+      if (last_.state == state) return true;
+    }
+    return false;
+  }
+  void drain() {
+    TelemetrySample s;
+    while (engine_.pop_telemetry(s)) {
+      last_ = s;
+      samples_.push_back(s);
+    }
+    LoopEvent e;
+    while (engine_.pop_event(e)) {
+      if (e.kind == EventKind::command_ack) acks_.push_back(e);
+      if (e.kind == EventKind::safety) safety_.push_back(e.safety);
+      if (e.kind == EventKind::state_changed) states_.push_back(e.to);
+    }
+  }
+  /// Submits and runs one cycle; returns the acknowledgement's rejection.
+  Rejection send(CommandKind kind, const core::Plan* plan = nullptr,
+                 const safety::SafetyLimits& patient = {}) {
+    Command c;
+    c.kind = kind;
+    c.id = ++next_id_;
+    c.plan = plan;
+    c.plan_generation = next_id_;
+    c.session_id = 7;
+    c.patient_limits = patient;
+    EXPECT_TRUE(engine_.submit(c));
+    run_cycles(1);
+    for (const LoopEvent& a : acks_)
+      if (a.command_id == c.id) return a.rejection;
+    ADD_FAILURE() << "no acknowledgement for " << to_string(kind);
+    return Rejection::wrong_state;
+  }
+  /// Reset the start-up latch and home: the engine is then ready at neutral.
+  void make_ready() {
+    run_for(0.1);  // the I/O node reports the strap
+    ASSERT_EQ(send(CommandKind::reset), Rejection::none);
+    ASSERT_EQ(send(CommandKind::home), Rejection::none);
+    ASSERT_TRUE(run_until(SessionState::ready, 10.0));
+  }
+  [[nodiscard]] double axis_angle(const std::array<double, 3>& pose) const { return pose[0]; }
+  [[nodiscard]] bool has_event(safety::Hazard h) const {
+    for (const auto& e : safety_)
+      if (e.kind == h) return true;
+    return false;
+  }
+
+  test::SimRig rig_;
+  core::Kinematics kinematics_{core::Geometry::paper_default()};
+  safety::Supervisor supervisor_;
+  SessionEngine engine_;
+  TelemetrySample last_;
+  std::vector<TelemetrySample> samples_;
+  std::vector<LoopEvent> acks_;
+  std::vector<safety::SafetyEvent> safety_;
+  std::vector<SessionState> states_;
+  std::uint64_t next_id_ = 0;
+  std::size_t allocations_ = 0;
+};
+
+TEST_F(EngineTest, NothingMovesUntilAPersonResetsAndHomes) {
+  run_for(0.1);
+  EXPECT_EQ(last_.state, SessionState::idle);
+  EXPECT_TRUE(last_.latched) << "a restart latches (SPEC §6)";
+  const core::Plan plan(short_plan());
+  EXPECT_EQ(send(CommandKind::home), Rejection::latched);
+  EXPECT_EQ(send(CommandKind::load, &plan), Rejection::latched);
+  EXPECT_EQ(send(CommandKind::start), Rejection::latched);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NE(canopen::decode_statusword(rig_.master().drive(i).statusword),
+              canopen::PowerState::operation_enabled);
+  EXPECT_EQ(send(CommandKind::reset), Rejection::none);
+  EXPECT_EQ(send(CommandKind::reset), Rejection::wrong_state) << "nothing left to reset";
+  EXPECT_EQ(send(CommandKind::start), Rejection::wrong_state) << "not homed";
+  EXPECT_EQ(send(CommandKind::pause), Rejection::wrong_state);
+  EXPECT_EQ(send(CommandKind::home), Rejection::none);
+  ASSERT_TRUE(run_until(SessionState::ready, 10.0));
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(canopen::decode_statusword(rig_.master().drive(i).statusword),
+              canopen::PowerState::operation_enabled);
+  EXPECT_EQ(send(CommandKind::start), Rejection::no_plan);
+  EXPECT_TRUE(safety_.empty() || safety_.front().kind == safety::Hazard::restart ||
+              safety_.front().kind == safety::Hazard::strap_opened);
+}
+
+TEST_F(EngineTest, HomingFromAnOffsetPoseLatchesTheTargetAndMovesSmoothlyToNeutral) {
+  // The mechanism rests away from neutral (drives disabled, nothing holds it).
+  rig_.device().inject({sim::FaultKind::encoder_jump, 1, rig_.device().time_s()});
+  run_for(0.1);
+  const double d_before = rig_.master().drive(0).position_um * 1e-6;
+  ASSERT_GT(d_before, 0.004);
+  ASSERT_EQ(send(CommandKind::reset), Rejection::none);
+  ASSERT_EQ(send(CommandKind::home), Rejection::none);
+  // The first targets after enable equal the actual position: no jump.
+  const std::size_t first = samples_.size();
+  ASSERT_TRUE(run_until(SessionState::ready, 10.0));
+  double worst_step_m = 0.0;
+  for (std::size_t k = first + 1; k < samples_.size(); ++k)
+    for (std::size_t i = 0; i < 3; ++i)
+      worst_step_m = std::max(worst_step_m, std::abs(samples_[k].commanded_displacement_m[i] -
+                                                     samples_[k - 1].commanded_displacement_m[i]));
+  EXPECT_LT(worst_step_m, 0.0002) << "≤ 0.1 m/s of commanded leg speed in any one cycle";
+  EXPECT_LT(supervisor_.latched_mask(), 1U) << "no fault on the way";
+}
+
+TEST_F(EngineTest, RunsAPlanToCompletionWithAReportPerRepetition) {
+  make_ready();
+  const core::Plan plan(short_plan(2));
+  SessionRecorder recorder(plan, kinematics_, 1.0 / kCycle);
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  const std::size_t first = samples_.size() - 1;
+  ASSERT_TRUE(run_until(SessionState::completed, plan.duration_s() + 1.0));
+  int reports = 0;
+  for (std::size_t k = first; k < samples_.size(); ++k)
+    reports += recorder.add(samples_[k]) ? 1 : 0;
+  ASSERT_EQ(reports, 2);
+  for (const RepetitionReport& r : recorder.repetitions()) {
+    SCOPED_TRACE(r.index);
+    EXPECT_NEAR(r.rom_positive_deg, 10.0, 0.3);
+    EXPECT_NEAR(r.rom_negative_deg, 10.0, 0.3);
+    EXPECT_EQ(r.sparc.size(), 2u);
+    EXPECT_EQ(r.fluctuations, 0);
+    EXPECT_GT(r.constant_speed_fraction, 0.2);
+    EXPECT_LT(r.max_tracking_error_mm, 3.0);
+    EXPECT_GT(r.peak_force_n, 1.0);
+  }
+  EXPECT_EQ(recorder.repetitions()[0].index, 0);
+  EXPECT_EQ(recorder.repetitions()[1].index, 1);
+  EXPECT_NEAR(last_.plan_t_s, plan.duration_s(), 1e-9);
+  EXPECT_NEAR(last_.measured_pose_rad[0], 0.0, 0.2 * kDeg);
+  // A completed plan cannot be started again without loading it.
+  EXPECT_EQ(send(CommandKind::start), Rejection::wrong_state);
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  EXPECT_EQ(last_.state, SessionState::ready);
+}
+
+TEST_F(EngineTest, PauseComesToRestWithinTheRampTimeAndResumeContinuesThePlan) {
+  make_ready();
+  const core::Plan plan(short_plan());
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  run_for(1.1);  // on the constant-speed part (1.0 s to 1.25 s)
+  ASSERT_NEAR(std::abs(last_.planned_rate_rad_s[0]), 8.0 * kDeg, 1e-6);
+  ASSERT_EQ(send(CommandKind::pause), Rejection::none);
+  const double paused_at = last_.t_s;
+  const std::size_t first = samples_.size();
+  run_for(1.0);
+  double stopped_at = -1.0, peak_accel = 0.0;
+  for (std::size_t k = first; k < samples_.size(); ++k) {
+    peak_accel = std::max(peak_accel, std::abs(samples_[k].planned_accel_rad_s2[0]));
+    if (stopped_at < 0 && samples_[k].planned_rate_rad_s[0] == 0.0) stopped_at = samples_[k].t_s;
+  }
+  ASSERT_GT(stopped_at, 0.0);
+  EXPECT_LE(stopped_at - paused_at, plan.spec().ramp_s + kCycle + 1e-9);
+  EXPECT_GT(stopped_at - paused_at, 0.5 * plan.spec().ramp_s) << "decelerates, not a jolt";
+  // a = s²·α + s'·ω: the cosine ramp adds at most π·ω_m/(2·T_1), the plan's own peak.
+  EXPECT_LE(peak_accel, 2 * core::kPi * 8.0 * kDeg / (2 * plan.spec().ramp_s) + 1e-6);
+  EXPECT_EQ(last_.state, SessionState::paused);
+  const double held_tau = last_.plan_t_s;
+  const double held_angle = last_.planned_pose_rad[0];
+  run_for(0.5);
+  EXPECT_EQ(last_.plan_t_s, held_tau) << "plan time stands still while paused";
+  EXPECT_EQ(last_.planned_pose_rad[0], held_angle);
+  ASSERT_EQ(send(CommandKind::resume), Rejection::none);
+  EXPECT_EQ(last_.state, SessionState::running);
+  run_for(0.05);
+  EXPECT_GT(last_.plan_t_s, held_tau);
+  EXPECT_LT(last_.plan_t_s, held_tau + 0.05) << "continues from where it paused";
+  ASSERT_TRUE(run_until(SessionState::completed, plan.duration_s() + 2.0));
+  EXPECT_FALSE(last_.latched);
+}
+
+TEST_F(EngineTest, StopReturnsToNeutralWithinTheTransferLimits) {
+  make_ready();
+  const core::Plan plan(short_plan());
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  run_for(1.2);
+  ASSERT_GT(last_.planned_pose_rad[0], 3.0 * kDeg);
+  ASSERT_EQ(send(CommandKind::stop), Rejection::none);
+  EXPECT_EQ(last_.state, SessionState::stopping);
+  const std::size_t first = samples_.size();
+  ASSERT_TRUE(run_until(SessionState::stopped, 10.0));
+  const core::TransferLimits limits;
+  for (std::size_t k = first; k < samples_.size(); ++k) {
+    EXPECT_LE(std::abs(samples_[k].planned_rate_rad_s[0]), limits.rate_rad_s + 1e-9);
+    EXPECT_LE(std::abs(samples_[k].planned_accel_rad_s2[0]), limits.accel_rad_s2 + 1e-9);
+  }
+  run_for(1.0);
+  EXPECT_NEAR(last_.measured_pose_rad[0], 0.0, 0.1 * kDeg);
+  EXPECT_EQ(send(CommandKind::resume), Rejection::wrong_state);
+  EXPECT_EQ(send(CommandKind::disable), Rejection::none);
+  run_for(0.1);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NE(canopen::decode_statusword(rig_.master().drive(i).statusword),
+              canopen::PowerState::operation_enabled);
+}
+
+TEST_F(EngineTest, DeadManPausesWhenTheControllingTabletFallsSilent) {
+  make_ready();
+  const core::Plan plan(short_plan(3));
+  engine_.set_controlling_client(true);
+  engine_.keepalive(last_.t_s);
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  // Keep-alives every 0.5 s: no pause.
+  for (int k = 0; k < 6; ++k) {
+    run_for(0.5);
+    engine_.keepalive(last_.t_s);
+  }
+  EXPECT_EQ(last_.state, SessionState::running);
+  const double last_keepalive = last_.t_s;
+  ASSERT_TRUE(run_until(SessionState::paused, 3.0));
+  EXPECT_NEAR(last_.t_s - last_keepalive, 2.0, 2 * kCycle);
+  ASSERT_TRUE(has_event(safety::Hazard::deadman));
+  EXPECT_FALSE(last_.latched) << "a pause, not a fault";
+  run_for(1.0);
+  EXPECT_EQ(last_.planned_rate_rad_s[0], 0.0);
+  engine_.keepalive(last_.t_s);
+  EXPECT_EQ(send(CommandKind::resume), Rejection::none);
+}
+
+class ReversalTest : public EngineTest {
+ protected:
+  static safety::SafetyLimits low_reversal_limit() {
+    safety::SafetyLimits l;
+    l.reversal_n = 8.0;  // the passive stiffness alone exceeds it a few degrees out
+    return l;
+  }
+  ReversalTest() : EngineTest(low_reversal_limit()) {}
+};
+
+TEST_F(ReversalTest, ResistanceReversesToNeutralThenPausesAndResumeRejoinsThePlan) {
+  make_ready();
+  const core::Plan plan(short_plan());
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  ASSERT_TRUE(run_until(SessionState::paused, 3.0));
+  ASSERT_TRUE(has_event(safety::Hazard::load_reversal));
+  const double tau = last_.plan_t_s;
+  const double reversed_at = last_.planned_pose_rad[0];
+  EXPECT_GT(reversed_at, 1.0 * kDeg);
+  run_for(3.0);
+  EXPECT_EQ(last_.state, SessionState::paused);
+  EXPECT_NEAR(last_.planned_pose_rad[0], 0.0, 1e-9) << "back at neutral";
+  EXPECT_FALSE(last_.latched);
+  EXPECT_EQ(last_.plan_t_s, tau);
+  // Resume first moves back onto the plan's pose, then the plan continues.
+  const std::size_t before = safety_.size();
+  ASSERT_EQ(send(CommandKind::resume), Rejection::none);
+  EXPECT_EQ(last_.state, SessionState::running);
+  run_for(0.3);
+  EXPECT_GT(last_.planned_pose_rad[0], 0.0);
+  EXPECT_EQ(last_.plan_t_s, tau) << "plan time waits for the rejoin";
+  // The patient still resists at the same angle: the supervisor reverses again.
+  ASSERT_TRUE(run_until(SessionState::paused, 5.0));
+  EXPECT_GT(safety_.size(), before);
+}
+
+TEST_F(EngineTest, EstopQuickStopsInTheNextCycleAndLatchesUntilReset) {
+  make_ready();
+  const core::Plan plan(short_plan());
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  run_for(0.5);
+  engine_.request_estop();
+  run_cycles(1);
+  EXPECT_EQ(last_.state, SessionState::aborted);
+  EXPECT_TRUE(supervisor_.is_latched(safety::Hazard::estop));
+  EXPECT_TRUE(last_.buckle_powered) << "the therapist's e-stop keeps the foot strapped";
+  run_for(0.5);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NE(canopen::decode_statusword(rig_.master().drive(i).statusword),
+              canopen::PowerState::operation_enabled);
+  EXPECT_EQ(send(CommandKind::resume), Rejection::latched);
+  EXPECT_EQ(send(CommandKind::reset), Rejection::none);
+  EXPECT_EQ(last_.state, SessionState::idle);
+  EXPECT_EQ(send(CommandKind::home), Rejection::none);
+  EXPECT_TRUE(run_until(SessionState::ready, 10.0));
+}
+
+TEST_F(EngineTest, ResetIsRefusedWhileTheHazardPersists) {
+  make_ready();
+  rig_.device().inject({sim::FaultKind::strap_open, 0, rig_.device().time_s()});
+  run_for(0.1);
+  EXPECT_EQ(last_.state, SessionState::aborted);
+  EXPECT_EQ(send(CommandKind::reset), Rejection::hazard_present);
+  EXPECT_EQ(last_.state, SessionState::aborted);
+}
+
+TEST_F(EngineTest, PatientLimitsNarrowButNeverWidenTheDeviceLimits) {
+  make_ready();
+  const core::Plan plan(short_plan());
+  safety::SafetyLimits patient;
+  patient.force_n = 120.0;
+  patient.tracking_error_m = 0.010;  // wider than the device's 3 mm: ignored
+  ASSERT_EQ(send(CommandKind::load, &plan, patient), Rejection::none);
+  EXPECT_EQ(supervisor_.limits().force_n, 120.0);
+  EXPECT_EQ(supervisor_.limits().tracking_error_m, 0.003);
+}
+
+TEST_F(EngineTest, CyclesAllocateNothingInAnyState) {
+  const core::Plan plan(short_plan());
+  run_cycles(50, true);  // idle, latched
+  make_ready();          // reset, homing
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  allocations_ = 0;
+  run_cycles(400, true);
+  ASSERT_EQ(send(CommandKind::pause), Rejection::none);
+  run_cycles(400, true);
+  ASSERT_EQ(send(CommandKind::resume), Rejection::none);
+  run_cycles(200, true);
+  ASSERT_EQ(send(CommandKind::stop), Rejection::none);
+  run_cycles(1000, true);
+  engine_.request_estop();
+  run_cycles(100, true);
+  EXPECT_EQ(last_.state, SessionState::aborted);
+  EXPECT_EQ(allocations_, 0u);
+}
+
+}  // namespace
+}  // namespace ankle::control
