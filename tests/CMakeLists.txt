@@ -28,6 +28,7 @@ add_subdirectory(rt)
 add_subdirectory(control)
 add_subdirectory(drivers)
 add_subdirectory(tools)
+add_subdirectory(daemon)
 
 # The benchmarks must keep running; their figures are recorded in bench/README.md, not
 # asserted here (a timed unit test would be flaky on a shared 2-core machine).

@@ -1,0 +1,316 @@
+// `ankled run` as a black box (SPEC §6, issue 5): every injectable fault ends the session in
+// the safe state with the right event, and the CAN trace shows the quick-stop controlwords and,
+// where the table says so, the buckle release within one cycle of the revealing frame; the
+// paper's blended-vs-trapezoid comparison on the simulated device; the summary, the telemetry
+// CSV, exit codes and bad input.
+#include <linux/can/error.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+
+#include "ankle/can/candump.hpp"
+#include "support/process.hpp"
+
+namespace {
+
+using nlohmann::json;
+
+constexpr double kCycle = 0.002;
+constexpr double kFeedbackTimeout = 0.010;
+
+std::string temp_path(const std::string& name) {
+  static int n = 0;
+  return testing::TempDir() + "/ankled_" + std::to_string(::getpid()) + "_" + std::to_string(n++) +
+         "_" + name;
+}
+
+struct RunResult {
+  int exit_code;
+  json summary;
+  std::string err;
+};
+
+RunResult ankled_run(std::vector<std::string> args) {
+  args.insert(args.begin(), "run");
+  const auto r = ankle::test::run_process(ANKLED_BIN, args);
+  RunResult out{r.exit_code, json(), r.err};
+  if (!r.out.empty() && r.out[0] == '{') out.summary = json::parse(r.out);
+  return out;
+}
+
+bool is_quick_stop(const ankle::can::Frame& f) {
+  return f.id >= 0x201 && f.id <= 0x203 && f.dlc == 6 && f.data[0] == 0x02 && f.data[1] == 0;
+}
+bool is_release(const ankle::can::Frame& f) {
+  return f.id == 0x20A && f.dlc == 1 && (f.data[0] & 1) == 0;
+}
+
+struct FaultCase {
+  const char* fault;
+  const char* hazard;  ///< the event that must be logged
+  /// The frame that reveals the hazard; null: a time-out (no frame), see `silent_node`.
+  std::function<bool(const ankle::can::Frame&)> reveals;
+  bool releases_buckle;
+  int silent_node = 0;  ///< for time-outs: the drive whose TPDO1s stop
+  int unseen_node = 0;  ///< a drive whose final state the trace cannot show (silent, rebooted)
+};
+
+class FaultRun : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(FaultRun, EndsSafeWithTheEventAndReactsWithinOneCycle) {
+  const FaultCase& c = GetParam();
+  const std::string trace = temp_path("trace.log");
+  constexpr double kInjectAfter = 3.0;  // on the way out, at constant speed
+  const RunResult r =
+      ankled_run({"--preset", "paper", "--fast", "--inject",
+                  std::string(c.fault) + "@" + std::to_string(kInjectAfter), "--can-log", trace});
+  ASSERT_EQ(r.exit_code, 3) << r.err;
+  const json& s = r.summary;
+  EXPECT_EQ(s["state"], "aborted");
+  std::optional<double> event_t;
+  for (const json& e : s["safety_events"])
+    if (e["kind"] == c.hazard && !event_t) event_t = e["t_s"].get<double>();
+  ASSERT_TRUE(event_t.has_value()) << c.hazard << " not logged: " << s["safety_events"].dump();
+  // The first event is this fault's reaction (load-spike also trips fluctuation and reversal
+  // in the same cycle; a silent node trips the feedback time-out before the heartbeat one).
+  const json& first = s["safety_events"][0];
+  EXPECT_TRUE(first["action"] == "quick_stop" || first["action"] == "quick_stop_release_buckle")
+      << first.dump();
+
+  const auto records = ankle::can::read_candump_file(trace);
+  ASSERT_FALSE(records.empty());
+  std::optional<double> revealed, last_tpdo, quick_stop, released;
+  std::optional<bool> buckle_before;
+  const double fault_t = first["t_s"].get<double>() - 1.0;  // well before the reaction
+  for (const auto& rec : records) {
+    const ankle::can::Frame& f = rec.frame;
+    const double t = rec.timestamp_s;
+    if (t < fault_t) {
+      if (f.id == 0x20A && f.dlc == 1) buckle_before = (f.data[0] & 1) != 0;
+      continue;
+    }
+    if (!quick_stop && c.silent_node != 0 && f.id == 0x180u + c.silent_node) last_tpdo = t;
+    if (!revealed && c.reveals && c.reveals(f)) revealed = t;
+    if (!quick_stop && is_quick_stop(f) && t >= fault_t + 0.5) quick_stop = t;
+    if (!released && is_release(f) && t >= fault_t + 0.5) released = t;
+  }
+  ASSERT_EQ(buckle_before, std::optional<bool>(true)) << "the buckle held the strap before";
+  ASSERT_TRUE(quick_stop.has_value()) << "no quick-stop controlword in the trace";
+  if (!c.reveals && c.silent_node == 0) {
+    // Revealed by a frame the supervisor judges over a window (the trace and the event share
+    // the loop's clock): the frame of the cycle the event names.
+    revealed = *event_t;
+  }
+  if (revealed) {
+    ASSERT_TRUE(revealed.has_value()) << "no revealing frame in the trace";
+    EXPECT_GE(*quick_stop, *revealed - 1e-6);  // candump keeps microseconds
+    EXPECT_LE(*quick_stop - *revealed, kCycle + 1e-6);
+  } else {
+    ASSERT_TRUE(last_tpdo.has_value());
+    // Missing for more than the time-out: detected in the cycle after, stopped in that cycle.
+    EXPECT_LE(*quick_stop - *last_tpdo, kFeedbackTimeout + 2 * kCycle + 1e-6);
+  }
+  if (c.releases_buckle) {
+    ASSERT_TRUE(released.has_value()) << "no buckle release";
+    EXPECT_LE(*released - *quick_stop, 1e-6) << "released in the same cycle as the stop";
+  } else {
+    EXPECT_FALSE(released.has_value()) << "the buckle stays powered";
+  }
+  // Safe state at the end: every drive commanded to quick stop, none enabled.
+  std::array<std::uint16_t, 3> last_status{};
+  std::array<std::uint8_t, 3> last_cw{};
+  for (const auto& rec : records) {
+    const auto& f = rec.frame;
+    if (f.id >= 0x181 && f.id <= 0x183 && f.dlc == 6)
+      last_status[f.id - 0x181] = static_cast<std::uint16_t>(f.data[0] | f.data[1] << 8);
+    if (f.id >= 0x201 && f.id <= 0x203 && f.dlc == 6) last_cw[f.id - 0x201] = f.data[0];
+  }
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(last_cw[i], 0x02) << "drive " << i + 1;
+    if (static_cast<int>(i) + 1 == c.unseen_node) continue;
+    EXPECT_NE(last_status[i] & 0x6F, 0x27) << "drive " << i + 1 << " still operation enabled";
+  }
+  std::remove(trace.c_str());
+}
+
+std::int16_t force_of(const ankle::can::Frame& f) {
+  return static_cast<std::int16_t>(f.data[0] | f.data[1] << 8);
+}
+
+/// The first TPDO1 of `id` whose position differs from the one before by more than 3 mm.
+std::function<bool(const ankle::can::Frame&)> position_jump_of(std::uint32_t id) {
+  auto previous = std::make_shared<std::optional<std::int32_t>>();
+  return [id, previous](const ankle::can::Frame& f) {
+    if (f.id != id || f.dlc != 6) return false;
+    std::int32_t p = 0;
+    std::memcpy(&p, f.data.data() + 2, 4);  // little-endian on this machine and on the bus
+    const bool jumped = previous->has_value() && std::abs(p - **previous) > 3000;
+    *previous = p;
+    return jumped;
+  };
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EveryFault, FaultRun,
+    ::testing::Values(
+        FaultCase{"drive-fault:2", "drive_fault",
+                  [](const ankle::can::Frame& f) { return f.id == 0x082 && f.dlc == 8; }, true},
+        FaultCase{"heartbeat-loss:2", "heartbeat_loss", nullptr, true, 2, 2},
+        FaultCase{"node-reboot:3", "node_reboot",
+                  [](const ankle::can::Frame& f) {
+                    return f.id == 0x703 && f.dlc == 1 && f.data[0] == 0;
+                  },
+                  true, 0, 3},
+        FaultCase{"bus-off", "bus_off",
+                  [](const ankle::can::Frame& f) { return f.error && (f.id & CAN_ERR_BUSOFF); },
+                  true},
+        FaultCase{"frame-drop:2", "feedback_timeout", nullptr, true, 2},
+        FaultCase{"frame-delay:1", "feedback_timeout", nullptr, true, 1},
+        FaultCase{"load-spike:1", "force_over_limit",
+                  [](const ankle::can::Frame& f) {
+                    return f.id == 0x281 && std::abs(force_of(f)) > 3000;
+                  },
+                  true},
+        // A frozen reading is revealed by the TPDO2 that repeats it once the leg has moved
+        // far enough: the check is the supervisor's own; here, the reaction follows the event.
+        FaultCase{"load-stuck:2", "load_cell_stuck", nullptr, false, 0},
+        FaultCase{"load-noise:3", "force_fluctuation", nullptr, true, 0},
+        FaultCase{"encoder-jump:2", "tracking_error", position_jump_of(0x182), false},
+        FaultCase{"stop-button", "stop_button",
+                  [](const ankle::can::Frame& f) { return f.id == 0x18A && (f.data[0] & 2); },
+                  true},
+        FaultCase{"strap-open", "strap_opened",
+                  [](const ankle::can::Frame& f) { return f.id == 0x18A && !(f.data[0] & 1); },
+                  false}),
+    [](const ::testing::TestParamInfo<FaultCase>& p) {
+      std::string name = p.param.fault;
+      for (char& ch : name)
+        ch = std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
+      return name;
+    });
+
+TEST(AnkledRun, SpasmReversesToNeutralAndTheSessionEndsSafe) {
+  const RunResult r = ankled_run({"--preset", "paper", "--fast", "--inject", "spasm@3"});
+  ASSERT_EQ(r.exit_code, 3) << r.err;
+  const json& events = r.summary["safety_events"];
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events[0]["kind"], "load_reversal");
+  EXPECT_EQ(events[0]["action"], "reverse_to_neutral");
+  EXPECT_GE(events[0]["value"].get<double>(), events[0]["limit"].get<double>());
+  const std::string state = r.summary["state"];
+  EXPECT_TRUE(state == "aborted" || state == "stopped") << state;
+}
+
+TEST(AnkledRun, PaperPresetCompletesWithMetricsPerRepetitionAndATelemetryCsv) {
+  const std::string csv = temp_path("telemetry.csv");
+  const RunResult r =
+      ankled_run({"--preset", "paper", "--cycles", "2", "--fast", "--telemetry-csv", csv});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json& s = r.summary;
+  EXPECT_EQ(s["state"], "completed");
+  EXPECT_EQ(s["cycles_done"], 2);
+  EXPECT_TRUE(s["safety_events"].empty()) << s["safety_events"].dump();
+  ASSERT_EQ(s["repetitions"].size(), 2u);
+  for (const json& rep : s["repetitions"]) {
+    EXPECT_NEAR(rep["rom_positive_deg"].get<double>(), 25.78, 0.2);
+    EXPECT_NEAR(rep["rom_negative_deg"].get<double>(), 25.78, 0.2);
+    EXPECT_LT(rep["peak_force_n"].get<double>(), 150.0) << "SPEC §6: well under 150 N";
+    EXPECT_GT(rep["peak_force_n"].get<double>(), 10.0);
+    EXPECT_EQ(rep["sparc"].size(), 2u);
+    EXPECT_EQ(rep["ldlj"].size(), 2u);
+    EXPECT_LT(rep["max_tracking_error_mm"].get<double>(), 3.0);
+  }
+  EXPECT_LT(s["max_tracking_error_mm"].get<double>(), 3.0);
+  EXPECT_EQ(s["loop"]["rate_hz"], 500.0);
+  EXPECT_EQ(s["loop"]["clock"], "simulated");
+  EXPECT_EQ(s["loop"]["overruns"], 0);
+
+  std::ifstream in(csv);
+  std::string header, line, last;
+  std::getline(in, header);
+  EXPECT_EQ(header,
+            "t_s,angle_deg,omega_deg_s,accel_deg_s2,jerk_deg_s3,d1_mm,d2_mm,d3_mm,f1_n,f2_n,f3_n,"
+            "state");
+  std::size_t rows = 0;
+  double max_angle = 0.0, max_omega = 0.0;
+  while (std::getline(in, line)) {
+    ++rows;
+    last = line;
+    std::stringstream ss(line);
+    std::string field;
+    std::vector<std::string> f;
+    while (std::getline(ss, field, ','))
+      f.push_back(field);
+    ASSERT_EQ(f.size(), 12u) << line;
+    max_angle = std::max(max_angle, std::abs(std::stod(f[1])));
+    max_omega = std::max(max_omega, std::abs(std::stod(f[2])));
+  }
+  EXPECT_GT(rows, 2u * 28u * 500u - 100u);
+  EXPECT_NEAR(max_angle, 25.78, 0.2);
+  EXPECT_NEAR(max_omega, 5.157, 0.1) << "measured ω_m";
+  EXPECT_NE(last.find(",completed"), std::string::npos) << last;
+  std::remove(csv.c_str());
+}
+
+TEST(AnkledRun, BlendedBeatsTrapezoidOnTheSimulatedDeviceAsInThePaper) {
+  auto run = [](const char* profile) {
+    const RunResult r = ankled_run({"--preset", "paper", "--profile", profile, "--fast"});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return r.summary["repetitions"].at(0);
+  };
+  const json blended = run("blended");
+  const json trapezoid = run("trapezoid");
+  const double cs_b = blended["constant_speed_fraction"];
+  const double cs_t = trapezoid["constant_speed_fraction"];
+  // SPEC §3: ideal 0.5106 vs 0.4571 (+11.7 %); the compliant device keeps the ordering.
+  EXPECT_GT(cs_b, cs_t * 1.08);
+  EXPECT_NEAR(cs_b, 0.5106, 0.01);
+  EXPECT_NEAR(cs_t, 0.4571, 0.01);
+  // The trapezoid's jerk makes the 3 Hz servo ring: several fluctuations; blended none.
+  EXPECT_EQ(blended["fluctuations"], 0);
+  EXPECT_GE(trapezoid["fluctuations"].get<int>(), 3);
+}
+
+TEST(AnkledRun, RealTimeLoopRunsAShortSession) {
+  const RunResult r =
+      ankled_run({"--profile", "blended", "--motion", "plantarflexion_dorsiflexion",
+                  "--amplitude-deg", "4", "--omega-max-deg-s", "8", "--ramp-s", "0.5"});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.summary.dump();
+  const json& loop = r.summary["loop"];
+  EXPECT_EQ(loop["clock"], "monotonic");
+  EXPECT_GT(loop["cycles"].get<int>(), 500);  // homing + ~2 s of plan at 500 Hz
+  EXPECT_GE(loop["jitter_max_us"].get<double>(), loop["jitter_p99_us"].get<double>());
+  EXPECT_EQ(r.summary["cycles_done"], 1);
+}
+
+TEST(AnkledRun, RefusesAPlanOutOfTheDeviceLimitsBeforeAnythingMoves) {
+  const RunResult r = ankled_run({"--preset", "table1-x", "--fast"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.summary["state"], "refused");
+  ASSERT_FALSE(r.summary["violations"].empty());
+}
+
+TEST(AnkledRun, BadInputIsAClearErrorWithExitCode2) {
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"--preset", "paper", "--inject", "meltdown@1"},
+        std::vector<std::string>{"--preset", "paper", "--inject", "bus-off:2@1"},
+        std::vector<std::string>{"--preset", "nope"},
+        std::vector<std::string>{"--preset", "paper", "--ramp-s", "nan"},
+        std::vector<std::string>{"--preset", "paper", "--rate-hz", "5000"},
+        std::vector<std::string>{"--preset", "paper", "--can", "udp:127.0.0.1:1", "--fast"}}) {
+    const RunResult r = ankled_run(args);
+    EXPECT_EQ(r.exit_code, 2) << args[args.size() - 1];
+    EXPECT_NE(r.err.find("ankled: error:"), std::string::npos) << r.err;
+  }
+}
+
+}  // namespace
