@@ -2,3 +2,9 @@
 # Benchmark names start with their module: kinematics/..., planning/..., ...
 add_executable(ankle-bench bench_can.cpp bench_kinematics.cpp bench_planning.cpp)
 target_link_libraries(ankle-bench PRIVATE ankle_core ankle_can benchmark::benchmark benchmark::benchmark_main ankle_warnings)
+
+# ankle-loop-bench: the control loop's jitter under load (a driver, not Google Benchmark:
+# it measures one long run of the real thread). Figures in bench/README.md.
+add_executable(ankle-loop-bench loop_jitter.cpp)
+target_link_libraries(ankle-loop-bench PRIVATE ankle_device ankle_json CLI11::CLI11
+                                               ankle_warnings)

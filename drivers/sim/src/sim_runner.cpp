@@ -1,5 +1,8 @@
 #include "ankle/sim/sim_runner.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <chrono>
 #include <vector>
 
@@ -40,6 +43,12 @@ void SimStepper::step(double now_s) {
 void SimRunner::inject(const FaultSpec& fault) {
   const std::lock_guard lock(mutex_);
   device_->inject(fault);
+}
+
+bool SimRunner::set_realtime_priority(int priority) noexcept {
+  sched_param param{};
+  param.sched_priority = priority;
+  return pthread_setschedparam(thread_.native_handle(), SCHED_FIFO, &param) == 0;
 }
 
 void SimRunner::inspect(const std::function<void(const SimDevice&)>& f) {

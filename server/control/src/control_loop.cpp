@@ -28,7 +28,7 @@ ControlLoop::~ControlLoop() {
   stop();
 }
 
-rt::RealtimeReport ControlLoop::start(std::function<void()> after_cycle) {
+rt::RealtimeReport ControlLoop::start(AfterCycle after_cycle) {
   if (running_.exchange(true)) throw std::logic_error("control loop already running");
   auto report = std::make_shared<std::promise<rt::RealtimeReport>>();
   std::future<rt::RealtimeReport> ready = report->get_future();
@@ -77,7 +77,7 @@ LoopStats ControlLoop::stats() const noexcept {
   return s;
 }
 
-void ControlLoop::run(std::function<void()> after_cycle) {
+void ControlLoop::run(AfterCycle after_cycle) {
   // 40 kB of histogram: on the heap once, before the first cycle.
   auto jitter = std::make_unique<rt::JitterStats>();
   const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / options_.rate_hz));
@@ -92,9 +92,10 @@ void ControlLoop::run(std::function<void()> after_cycle) {
     jitter->add(tick.lateness_ns, tick.overrun);
     const std::int64_t begin = now_ns();
     // The engine sees the scheduled time: plan samples stay evenly spaced despite jitter.
-    engine_.cycle(static_cast<double>(begin - tick.lateness_ns - t0) * 1e-9);
-    if (after_cycle) after_cycle();
-    const std::int64_t took = now_ns() - begin;
+    const double t_s = static_cast<double>(begin - tick.lateness_ns - t0) * 1e-9;
+    engine_.cycle(t_s);
+    const std::int64_t took = now_ns() - begin;  // the loop's own work, not the hook's
+    if (after_cycle) after_cycle(t_s);
     if (took > worst_cycle_ns) {
       worst_cycle_ns = took;
       cycle_max_.store(static_cast<double>(took) / 1000.0, std::memory_order_relaxed);

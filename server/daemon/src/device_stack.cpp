@@ -1,4 +1,4 @@
-#include "device_stack.hpp"
+#include "ankle/daemon/device_stack.hpp"
 
 #include <unistd.h>
 
@@ -22,10 +22,11 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
   if (!o.can_log_path.empty()) {
     trace_ = std::make_shared<can::CandumpWriter>(o.can_log_path);
     bus_ = std::make_unique<can::TracingTransport>(
-        std::move(bus_), trace_, [this] { return trace_time_s_.load(std::memory_order_relaxed); });
+        std::move(bus_), trace_, [this] { return trace_clock_ ? trace_clock_() : 0.0; });
   }
   canopen::MasterConfig mc;
   mc.cycle_hz = o.rate_hz;
+  mc.max_bus_load = o.max_bus_load;
   master_ = std::make_unique<canopen::Master>(*bus_, mc);
   master_->boot();
   control::EngineConfig ec;
@@ -38,7 +39,7 @@ DeviceStack::~DeviceStack() {
   flush_trace();
 }
 
-double DeviceStack::use_simulated_time() {
+double DeviceStack::use_stepped_simulator() {
   if (!simulated_) throw std::logic_error("simulated time needs the simulated device");
   auto [device, bus] = runner_->release();
   runner_.reset();
@@ -48,9 +49,22 @@ double DeviceStack::use_simulated_time() {
   return now;
 }
 
+void DeviceStack::step_simulation(double t_s) {
+  // The simulator's own lock, shared only with inject_after(); never waited for here: a
+  // cycle that finds it taken leaves the device's answer to the next one.
+  const std::unique_lock lock(sim_mutex_, std::try_to_lock);
+  if (!lock.owns_lock()) return;
+  if (!clock_tied_) {
+    device_minus_loop_s_ = stepper_->device().time_s() - t_s;
+    clock_tied_ = true;
+  }
+  stepper_->step(t_s + device_minus_loop_s_);
+}
+
 void DeviceStack::inject_after(sim::FaultSpec fault, double after_s) {
   if (!simulated_) throw std::logic_error("faults can only be injected into the simulated device");
   if (stepper_) {
+    const std::lock_guard lock(sim_mutex_);
     fault.at_s = stepper_->device().time_s() + after_s;
     stepper_->device().inject(fault);
   } else {

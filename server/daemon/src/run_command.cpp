@@ -14,9 +14,9 @@
 #include "ankle/core/metrics.hpp"
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
+#include "ankle/daemon/device_stack.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
-#include "device_stack.hpp"
 
 namespace ankle::daemon {
 namespace {
@@ -120,12 +120,19 @@ class Driver {
  public:
   Driver(DeviceStack& device, bool fast) : device_(device), fast_(fast) {
     if (fast_) {
-      t_s_ = device_.use_simulated_time();
+      t_s_ = device_.use_stepped_simulator();
+      device_.set_trace_clock([this] { return t_s_; });
     } else {
       control::LoopOptions lo;
       lo.rate_hz = device.rate_hz();
       loop_ = std::make_unique<control::ControlLoop>(device.engine(), lo);
-      report_ = loop_->start();
+      device_.set_trace_clock([this] { return loop_->now_s(); });
+      control::ControlLoop::AfterCycle hook;
+      if (device_.simulated()) {
+        (void)device_.use_stepped_simulator();
+        hook = [this](double t_s) { device_.step_simulation(t_s); };
+      }
+      report_ = loop_->start(std::move(hook));
     }
   }
   ~Driver() {
@@ -141,7 +148,6 @@ class Driver {
       const auto n = static_cast<long>(std::ceil(seconds / dt));
       for (long k = 0; k < n; ++k) {
         t_s_ += dt;
-        device_.set_trace_time(t_s_);
         device_.engine().cycle(t_s_);
         device_.step_simulation(t_s_);
         if (k % 64 == 0) collector.drain(device_.engine());
@@ -149,7 +155,6 @@ class Driver {
     } else {
       const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
       while (std::chrono::steady_clock::now() < until) {
-        device_.set_trace_time(loop_->now_s());
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
         collector.drain(device_.engine());
       }

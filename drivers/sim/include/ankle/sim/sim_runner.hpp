@@ -27,6 +27,10 @@ class SimRunner {
   /// Runs `f` on the device while the runner is paused (thread-safe).
   void inspect(const std::function<void(const SimDevice&)>& f);
   void stop();
+  /// Runs the simulator's thread SCHED_FIFO at `priority` (below the control loop's), so a
+  /// loaded machine cannot starve the simulated drives of their SYNC answers. False when not
+  /// permitted (the thread then keeps the default policy).
+  bool set_realtime_priority(int priority) noexcept;
   /// Stops the thread and hands back the device and its bus (e.g. to a SimStepper).
   std::pair<std::unique_ptr<SimDevice>, std::unique_ptr<can::Transport>> release();
 

@@ -38,9 +38,12 @@ class ControlLoop {
   ControlLoop(const ControlLoop&) = delete;
   ControlLoop& operator=(const ControlLoop&) = delete;
 
-  /// Starts the thread and returns what real-time set-up it got. `after_cycle`, when set,
-  /// runs in the loop thread after every cycle (tests: allocation accounting).
-  rt::RealtimeReport start(std::function<void()> after_cycle = {});
+  /// Runs in the loop thread after every cycle, with that cycle's loop time: the simulated
+  /// device answers there (it stands in for hardware that answers in parallel), and tests
+  /// count allocations there.
+  using AfterCycle = std::function<void(double t_s)>;
+  /// Starts the thread and returns what real-time set-up it got.
+  rt::RealtimeReport start(AfterCycle after_cycle = {});
   void stop() noexcept;
   [[nodiscard]] bool running() const noexcept { return running_.load(); }
 
@@ -50,7 +53,7 @@ class ControlLoop {
   [[nodiscard]] LoopStats stats() const noexcept;
 
  private:
-  void run(std::function<void()> after_cycle);
+  void run(AfterCycle after_cycle);
   void publish_stats(const rt::JitterStats& jitter) noexcept;
 
   SessionEngine& engine_;

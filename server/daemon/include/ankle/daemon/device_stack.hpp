@@ -2,10 +2,17 @@
 // configured CAN interface, or an in-process bus with the simulated device on it), an
 // optional candump trace, the booted CANopen master, the kinematics, the safety supervisor
 // and the session engine. Start-up code: throws with context (BootError, TransportOpenError).
+//
+// The simulated device boots in its own thread like hardware, then is handed to whoever
+// drives the loop and stepped right after each cycle: by the caller on simulated time
+// (`--fast`), or by the real-time loop's after-cycle hook. Stepping it in the loop's thread
+// keeps its answers in step with the SYNCs even when the machine stalls a thread (a shared
+// 2-core VM does), as hardware answering in parallel would.
 #pragma once
 
-#include <atomic>
+#include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include "ankle/can/candump.hpp"
@@ -23,6 +30,7 @@ struct DeviceOptions {
   sim::SimConfig sim;
   std::string can_log_path;  ///< candump trace of every frame the master sends and receives
   double rate_hz = 500.0;
+  double max_bus_load = 0.8;  ///< refused above this share of the bus (SPEC §5)
   core::Geometry geometry = core::Geometry::paper_default();
   safety::SafetyLimits limits;
 };
@@ -35,14 +43,16 @@ class DeviceStack {
   DeviceStack& operator=(const DeviceStack&) = delete;
 
   [[nodiscard]] bool simulated() const noexcept { return simulated_; }
-  /// The simulator from now on runs on simulated time, stepped by step_simulation() from the
-  /// loop's thread after each cycle (`--fast`). Returns the simulated time now.
-  double use_simulated_time();
-  void step_simulation(double t_s) { stepper_->step(t_s); }
+  /// From now on the simulator is stepped by step_simulation() from the loop's thread after
+  /// each cycle. Returns the simulated device's time now.
+  double use_stepped_simulator();
+  /// Lets the simulated device answer this cycle. `t_s` in the loop's clock: the first call
+  /// ties that clock to the device's.
+  void step_simulation(double t_s);
   /// Schedules a simulated fault `after_s` from now (real or simulated time alike).
   void inject_after(sim::FaultSpec fault, double after_s);
-  /// The time the candump trace stamps frames with (set by the loop's driver).
-  void set_trace_time(double t_s) noexcept { trace_time_s_.store(t_s, std::memory_order_relaxed); }
+  /// The time the candump trace stamps frames with: the loop's clock (set before it starts).
+  void set_trace_clock(std::function<double()> clock) { trace_clock_ = std::move(clock); }
   void flush_trace();
 
   [[nodiscard]] canopen::Master& master() noexcept { return *master_; }
@@ -56,7 +66,10 @@ class DeviceStack {
   double rate_hz_;
   core::Kinematics kinematics_;
   safety::Supervisor supervisor_;
-  std::atomic<double> trace_time_s_{0.0};
+  std::function<double()> trace_clock_;
+  std::mutex sim_mutex_;
+  bool clock_tied_ = false;
+  double device_minus_loop_s_ = 0.0;
   std::shared_ptr<can::CandumpWriter> trace_;
   std::unique_ptr<sim::SimRunner> runner_;
   std::unique_ptr<sim::SimStepper> stepper_;

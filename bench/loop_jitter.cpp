@@ -1,0 +1,114 @@
+// ankle-loop-bench: the control loop's timing under load (issue 5's loop benchmark). Runs
+// the real ControlLoop at the given rate for the given time against the in-process simulated
+// device (stepped after each cycle in the loop's thread, as in ankled), with a session of the
+// paper preset in motion, while busy threads load the other core(s); prints one JSON object:
+// wake-up jitter p50/p99/p99.9/max, overruns, worst cycle time (the loop's own work) and
+// whether SCHED_FIFO and mlockall took effect.
+//   ankle-loop-bench [--rate-hz 500] [--seconds 60] [--load-threads 1]
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <vector>
+
+#include "ankle/control/control_loop.hpp"
+#include "ankle/core/plan.hpp"
+#include "ankle/daemon/device_stack.hpp"
+#include "ankle/json/control_json.hpp"
+
+namespace {
+
+void drain(ankle::control::SessionEngine& engine, ankle::control::SessionState& state,
+           nlohmann::json& events) {
+  ankle::control::TelemetrySample s;
+  while (engine.pop_telemetry(s))
+    state = s.state;
+  ankle::control::LoopEvent e;
+  while (engine.pop_event(e))
+    if (e.kind == ankle::control::EventKind::safety &&
+        e.safety.kind != ankle::safety::Hazard::restart)
+      events.push_back(ankle::json::safety_event(e.safety));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace ankle;
+  CLI::App app{"ankle-loop-bench: control-loop jitter against the simulated device under load"};
+  double rate_hz = 500.0, seconds = 60.0;
+  int load_threads = 1;
+  app.add_option("--rate-hz", rate_hz, "loop rate, 100..1000 Hz (default 500)");
+  app.add_option("--seconds", seconds, "how long to measure (default 60)");
+  app.add_option("--load-threads", load_threads, "busy threads loading the CPU (default 1)");
+  CLI11_PARSE(app, argc, argv);
+
+  daemon::DeviceOptions options;
+  options.rate_hz = rate_hz;
+  // The in-process bus has no bit rate; on a real 1 Mbit/s bus 1 kHz is refused (SPEC §5).
+  options.max_bus_load = 10.0;
+  daemon::DeviceStack device(options);
+  control::SessionEngine& engine = device.engine();
+  core::PlanSpec spec = *core::preset("paper");
+  spec.cycles = 100;  // still in motion when the measurement ends
+  const core::Plan plan(spec);
+
+  control::LoopOptions lo;
+  lo.rate_hz = rate_hz;
+  lo.lock_memory = true;
+  control::ControlLoop loop(engine, lo);
+  (void)device.use_stepped_simulator();
+  const rt::RealtimeReport report =
+      loop.start([&device](double t_s) { device.step_simulation(t_s); });
+  std::uint64_t id = 0;
+  auto send = [&](control::CommandKind k, const core::Plan* p = nullptr) {
+    control::Command c;
+    c.kind = k;
+    c.id = ++id;
+    c.plan = p;
+    c.session_id = 1;
+    return engine.submit(c);
+  };
+  control::SessionState state = control::SessionState::idle;
+  nlohmann::json events = nlohmann::json::array();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  (void)send(control::CommandKind::reset);
+  (void)send(control::CommandKind::load, &plan);
+  (void)send(control::CommandKind::home);
+  for (int k = 0; k < 500 && state != control::SessionState::ready; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    drain(engine, state, events);
+  }
+  (void)send(control::CommandKind::start);
+
+  std::atomic<bool> loading{true};
+  std::vector<std::thread> load;
+  for (int i = 0; i < load_threads; ++i)
+    load.emplace_back([&loading] {
+      volatile double x = 1.0;
+      while (loading.load(std::memory_order_relaxed))
+        x = x * 1.0000001 + 1e-9;
+    });
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    drain(engine, state, events);
+  }
+  loading = false;
+  for (auto& t : load)
+    t.join();
+  loop.stop();
+  drain(engine, state, events);
+  const control::LoopStats s = loop.stats();
+  nlohmann::json out = json::loop_stats(s);
+  out["seconds"] = seconds;
+  out["load_threads"] = load_threads;
+  out["session_state"] = std::string(control::to_string(state));
+  out["safety_events"] = events;
+  out["sched_fifo"] = report.sched_fifo;
+  out["memory_locked"] = report.memory_locked;
+  if (!report.sched_fifo) out["sched_error"] = report.sched_error;
+  std::cout << out.dump() << '\n';
+  return state == control::SessionState::running ? 0 : 1;
+}
