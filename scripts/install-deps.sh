@@ -8,7 +8,8 @@ packages=(
   libeigen3-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang clang-format clang-tidy libclang-rt-14-dev
-  python3
+  libboost-dev libsqlite3-dev sqlite3 libsodium-dev libssl-dev libsystemd-dev
+  python3 python3-pytest python3-requests python3-websocket iproute2 util-linux wrk
 )
 
 missing=()

@@ -1,8 +1,26 @@
 # ankle_device: the device stack (bus or simulator, master boot, supervisor, session engine),
-# shared by ankled and the loop benchmark. ankled: the daemon and its subcommands.
+# shared by ankled and the loop benchmark. ankled: the daemon, its HTTP/WebSocket API and
+# subcommands. Boost.Beast is compiled in http_server.cpp only.
 ankle_library(ankle_device
   SOURCES src/device_stack.cpp
   PUBLIC_DEPS ankle_control ankle_sim)
-add_executable(ankled src/main.cpp src/run_command.cpp)
-target_link_libraries(ankled PRIVATE ankle_device ankle_cli ankle_config ankle_json CLI11::CLI11
-                                     ankle_warnings)
+
+find_package(Boost 1.74 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(SODIUM_D REQUIRED IMPORTED_TARGET libsodium)
+
+set(ANKLE_OPENAPI_FILE ${PROJECT_SOURCE_DIR}/docs/openapi.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ANKLE_OPENAPI_FILE})
+file(READ ${ANKLE_OPENAPI_FILE} ANKLE_OPENAPI_JSON)
+configure_file(src/openapi.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp @ONLY)
+
+add_executable(ankled
+  src/main.cpp src/run_command.cpp src/serve_command.cpp src/device_service.cpp src/api.cpp
+  src/http_server.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp)
+target_include_directories(ankled PRIVATE src include)
+target_compile_definitions(ankled PRIVATE ANKLE_WEB_DIR="${PROJECT_SOURCE_DIR}/web"
+                                          ANKLE_VERSION="${PROJECT_VERSION}")
+target_link_libraries(ankled PRIVATE ankle_device ankle_cli ankle_config ankle_json ankle_store
+                                     Boost::headers PkgConfig::SYSTEMD PkgConfig::SODIUM_D
+                                     CLI11::CLI11 ankle_warnings)

@@ -57,6 +57,7 @@ Master::Master(can::Transport& bus, MasterConfig config) : bus_(bus), config_(co
   const auto frames = can::cia402_csp_frame_set(kDriveCount, true, config_.cycle_hz,
                                                 1000.0 / config_.heartbeat_producer_ms);
   can::require_bus_load_within(frames, config_.bitrate_bps, config_.max_bus_load);
+  bus_load_ = can::worst_case_bus_load(frames, config_.bitrate_bps).fraction;
   nmt_state_.fill(NmtState::pre_operational);
 }
 

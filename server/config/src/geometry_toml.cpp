@@ -1,4 +1,5 @@
 #include "ankle/config/geometry_toml.hpp"
+#include "ankle/config/daemon_config.hpp"
 
 #include <toml++/toml.h>
 #include <cmath>
@@ -85,6 +86,47 @@ class Reader {
     return true;
   }
 
+  bool string(const std::string& key, std::string& out) const {
+    const toml::node* node = root_.at_path(key).node();
+    if (node == nullptr) return false;
+    if (!node->is_string()) fail(node, key, "expected a string");
+    out = *node->value<std::string>();
+    return true;
+  }
+
+  bool boolean(const std::string& key, bool& out) const {
+    const toml::node* node = root_.at_path(key).node();
+    if (node == nullptr) return false;
+    if (!node->is_boolean()) fail(node, key, "expected true or false");
+    out = *node->value<bool>();
+    return true;
+  }
+
+  bool strings(const std::string& key, std::vector<std::string>& out) const {
+    const toml::node* node = root_.at_path(key).node();
+    if (node == nullptr) return false;
+    const toml::array* a = node->as_array();
+    if (a == nullptr) fail(node, key, "expected an array of strings");
+    out.clear();
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const toml::node& e = *a->get(i);
+      if (!e.is_string()) fail(&e, key + "[" + std::to_string(i) + "]", "expected a string");
+      out.push_back(*e.value<std::string>());
+    }
+    return true;
+  }
+
+  /// A number within [lo, hi].
+  bool bounded(const std::string& key, double& out, double lo, double hi) const {
+    if (!number(key, out)) return false;
+    if (out < lo || out > hi) {
+      std::ostringstream m;
+      m << "must lie in " << lo << ".." << hi;
+      fail(node(key), key, m.str());
+    }
+    return true;
+  }
+
   const toml::node* node(const std::string& key) const { return root_.at_path(key).node(); }
 
  private:
@@ -94,7 +136,6 @@ class Reader {
 
 core::Geometry read(const toml::table& root, std::string_view source) {
   const Reader r(root, source);
-  r.only("", {"geometry", "limits"});
   r.only("geometry",
          {"base_radius_mm", "platform_radius_mm", "platform_twist_deg", "s_joint_height_mm",
           "base_joints_mm", "platform_joints_mm", "s_joint_center_mm", "ankle_center_mm"});
@@ -167,6 +208,7 @@ core::Geometry parse_geometry(std::string_view toml_text, std::string_view sourc
         << e.description();
     throw ConfigError(out.str());
   }
+  Reader(root, source).only("", {"geometry", "limits"});
   return read(root, source);
 }
 
@@ -176,6 +218,110 @@ core::Geometry load_geometry_file(const std::filesystem::path& path) {
   std::ostringstream text;
   text << in.rdbuf();
   return parse_geometry(text.str(), path.string());
+}
+
+DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view source) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream out;
+    out << source << ':' << e.source().begin.line << ':' << e.source().begin.column << ": "
+        << e.description();
+    throw ConfigError(out.str());
+  }
+  const Reader r(root, source);
+  r.only("", {"server", "device", "loop", "safety", "geometry", "limits"});
+  r.only("server", {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins",
+                    "max_connections"});
+  r.only("device", {"can", "rate_hz", "sim_seed"});
+  r.only("loop", {"sched_fifo", "priority", "lock_memory"});
+  r.only("safety",
+         {"force_n", "fluctuation_std_n", "force_rate_n_s", "reversal_n", "tracking_error_mm",
+          "angular_speed_deg_s", "angular_accel_deg_s2", "deadman_s", "feedback_timeout_ms"});
+  DaemonConfig c;
+  c.geometry = read(root, source);
+  r.string("server.listen", c.listen);
+  if (c.listen.rfind(':') == std::string::npos)
+    r.fail(r.node("server.listen"), "server.listen", "expected HOST:PORT");
+  r.string("server.data_dir", c.data_dir);
+  r.string("server.web_dir", c.web_dir);
+  r.bounded("server.token_lifetime_s", c.token_lifetime_s, 60.0, 30.0 * 86400.0);
+  r.strings("server.allowed_origins", c.allowed_origins);
+  double max_conn = c.max_connections;
+  if (r.bounded("server.max_connections", max_conn, 1, 10000))
+    c.max_connections = static_cast<int>(max_conn);
+  r.string("device.can", c.can);
+  r.bounded("device.rate_hz", c.rate_hz, 100.0, 1000.0);
+  double seed = 1;
+  if (r.bounded("device.sim_seed", seed, 0, 4294967295.0))
+    c.sim_seed = static_cast<std::uint64_t>(seed);
+  r.boolean("loop.sched_fifo", c.sched_fifo);
+  double prio = c.priority;
+  if (r.bounded("loop.priority", prio, 1, 99)) c.priority = static_cast<int>(prio);
+  r.boolean("loop.lock_memory", c.lock_memory);
+  safety::SafetyLimits& l = c.limits;
+  r.bounded("safety.force_n", l.force_n, 1.0, 5000.0);
+  r.bounded("safety.fluctuation_std_n", l.fluctuation_std_n, 0.1, 1000.0);
+  r.bounded("safety.force_rate_n_s", l.force_rate_n_s, 1.0, 1e6);
+  r.bounded("safety.reversal_n", l.reversal_n, 1.0, 5000.0);
+  double mm = l.tracking_error_m * 1e3;
+  if (r.bounded("safety.tracking_error_mm", mm, 0.1, 50.0)) l.tracking_error_m = mm * 1e-3;
+  double deg = core::rad_to_deg(l.angular_speed_rad_s);
+  if (r.bounded("safety.angular_speed_deg_s", deg, 0.1, 180.0))
+    l.angular_speed_rad_s = core::deg_to_rad(deg);
+  deg = core::rad_to_deg(l.angular_accel_rad_s2);
+  if (r.bounded("safety.angular_accel_deg_s2", deg, 0.1, 1000.0))
+    l.angular_accel_rad_s2 = core::deg_to_rad(deg);
+  r.bounded("safety.deadman_s", l.deadman_s, 0.2, 30.0);
+  double ms = l.feedback_timeout_s * 1e3;
+  if (r.bounded("safety.feedback_timeout_ms", ms, 1.0, 1000.0)) l.feedback_timeout_s = ms * 1e-3;
+  l.rom = c.geometry.rom;
+  l.stroke = c.geometry.stroke;
+  return c;
+}
+
+DaemonConfig load_daemon_config(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path.string() + ": cannot open file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_daemon_config(text.str(), path.string());
+}
+
+std::string default_daemon_config_toml() {
+  return R"(# ankled configuration. Units are in the key names.
+
+[server]
+listen = "127.0.0.1:8080"     # HOST:PORT of the HTTP/WebSocket endpoint
+data_dir = ""                 # "": $XDG_STATE_HOME/ankled (or ~/.local/state/ankled)
+web_dir = ""                  # "": the tablet UI of this build
+token_lifetime_s = 43200      # API tokens expire after 12 h
+allowed_origins = []          # WebSocket origins besides the page's own
+max_connections = 128
+
+[device]
+can = ""                      # "": the built-in simulated device; "socketcan:can0" for hardware
+rate_hz = 500                 # control loop, 100..1000
+sim_seed = 1                  # simulator noise seed
+
+[loop]
+sched_fifo = true             # try SCHED_FIFO (reported, not fatal, when not permitted)
+priority = 80
+lock_memory = true            # mlockall
+
+[safety]                      # device limits (SPEC 6); a patient's limits can only lower them
+force_n = 300.0
+fluctuation_std_n = 30.0      # over a 50 ms window
+force_rate_n_s = 3000.0
+reversal_n = 200.0
+tracking_error_mm = 3.0
+angular_speed_deg_s = 30.0
+angular_accel_deg_s2 = 60.0
+deadman_s = 2.0
+feedback_timeout_ms = 10.0
+
+)" + default_geometry_toml();
 }
 
 std::string default_geometry_toml() {

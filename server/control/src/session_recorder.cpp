@@ -54,6 +54,15 @@ bool SessionRecorder::add(const TelemetrySample& s) {
   }
   if (current_ < 0) return completed;
   const double angle = s.measured_pose_rad[static_cast<std::size_t>(plan_.axis())];
+  if (!angle_.empty()) {
+    // The real-time loop skips periods it overran: fill them in, so the series stays evenly
+    // spaced for the filter and the spectral metrics.
+    const auto missing = std::lround((s.t_s - building_.t_end_s) * rate_hz_) - 1;
+    const double last = angle_.back();
+    for (long k = 1; k <= std::min(missing, 1000L); ++k)
+      angle_.push_back(last +
+                       (angle - last) * static_cast<double>(k) / static_cast<double>(missing + 1));
+  }
   angle_.push_back(angle);
   building_.t_end_s = s.t_s;
   building_.paused = building_.paused || s.state == SessionState::paused;

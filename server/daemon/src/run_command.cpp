@@ -11,6 +11,7 @@
 #include "ankle/config/geometry_toml.hpp"
 #include "ankle/control/control_loop.hpp"
 #include "ankle/control/session_recorder.hpp"
+#include "ankle/control/telemetry_csv.hpp"
 #include "ankle/core/metrics.hpp"
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
@@ -22,14 +23,6 @@ namespace ankle::daemon {
 namespace {
 
 using control::SessionState;
-
-/// The columns the telemetry CSV keeps for each cycle (the ring's samples are larger).
-struct Row {
-  double t_s;
-  double angle_rad;
-  std::array<double, 3> displacement_m, force_n;
-  SessionState state;
-};
 
 /// What the consumer side of the rings keeps of a session: everything `ankled run` reports.
 class Collector {
@@ -48,8 +41,8 @@ class Collector {
       }
       if (recording_) {
         (void)recorder_.add(s);
-        rows_.push_back(
-            {s.t_s, s.measured_pose_rad[axis_], s.actual_displacement_m, s.force_n, s.state});
+        rows_.push_back({s.t_s, s.measured_pose_rad[axis_], s.actual_displacement_m, s.force_n,
+                         std::string(control::to_string(s.state))});
       }
       if (control::is_terminal(s.state)) recording_ = false;
     }
@@ -76,7 +69,7 @@ class Collector {
   static constexpr std::uint64_t kSessionId = 1;
   SessionState state_ = SessionState::idle;
   control::SessionRecorder recorder_;
-  std::vector<Row> rows_;
+  std::vector<control::CsvRow> rows_;
   std::vector<safety::SafetyEvent> safety_;
   std::vector<std::string> rejections_;
 
@@ -86,32 +79,11 @@ class Collector {
   double start_t_s_ = -1.0;
 };
 
-void write_telemetry_csv(const std::string& path, const std::vector<Row>& rows, double rate_hz) {
+void write_telemetry_csv(const std::string& path, const std::vector<control::CsvRow>& rows,
+                         double rate_hz) {
   std::ofstream out(path);
   if (!out) throw std::runtime_error("--telemetry-csv: cannot write '" + path + "'");
-  out << "t_s,angle_deg,omega_deg_s,accel_deg_s2,jerk_deg_s3,d1_mm,d2_mm,d3_mm,f1_n,f2_n,f3_n,"
-         "state\n";
-  if (rows.empty()) return;
-  std::vector<double> angle;
-  angle.reserve(rows.size());
-  for (const Row& r : rows)
-    angle.push_back(r.angle_rad);
-  // The measured angle's derivatives the way the metrics take them (SPEC §3).
-  core::MotionSeries m;
-  if (angle.size() >= 8) m = core::from_measured_angle(angle, rows.front().t_s, rate_hz, 10.0);
-  constexpr double kDeg = 180.0 / core::kPi;
-  char line[320];
-  for (std::size_t k = 0; k < rows.size(); ++k) {
-    const Row& r = rows[k];
-    const bool has = k < m.size();
-    std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g,%.9g,%.6f,%.6f,%.6f,%.3f,%.3f,%.3f,%s\n",
-                  r.t_s, r.angle_rad * kDeg, has ? m.omega[k] * kDeg : 0.0,
-                  has ? m.accel[k] * kDeg : 0.0, has ? m.jerk[k] * kDeg : 0.0,
-                  r.displacement_m[0] * 1e3, r.displacement_m[1] * 1e3, r.displacement_m[2] * 1e3,
-                  r.force_n[0], r.force_n[1], r.force_n[2],
-                  std::string(control::to_string(r.state)).c_str());
-    out << line;
-  }
+  out << control::telemetry_csv(rows, rate_hz);
   if (!out) throw std::runtime_error("--telemetry-csv: writing '" + path + "' failed");
 }
 

@@ -115,6 +115,8 @@ class Master {
   [[nodiscard]] std::uint64_t frames_received() const noexcept { return frames_received_; }
   /// Index of a node: drives 0..2 in config order, the I/O node 3; −1 for other nodes.
   [[nodiscard]] int slot_of(std::uint8_t node) const noexcept;
+  /// Worst-case share of the bus the configured PDO set takes (checked at construction).
+  [[nodiscard]] double bus_load() const noexcept { return bus_load_; }
 
  private:
   void boot_node(std::uint8_t node, bool is_drive);
@@ -137,6 +139,7 @@ class Master {
   std::array<MasterEvent, kEventCapacity> events_{};
   std::size_t event_head_ = 0, event_count_ = 0;
   std::uint64_t dropped_events_ = 0, frames_received_ = 0;
+  double bus_load_ = 0.0;
 };
 
 }  // namespace ankle::canopen

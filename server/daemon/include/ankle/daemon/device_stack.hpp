@@ -60,6 +60,7 @@ class DeviceStack {
   [[nodiscard]] safety::Supervisor& supervisor() noexcept { return supervisor_; }
   [[nodiscard]] control::SessionEngine& engine() noexcept { return *engine_; }
   [[nodiscard]] double rate_hz() const noexcept { return rate_hz_; }
+  [[nodiscard]] double bus_load() const noexcept { return master_->bus_load(); }
 
  private:
   bool simulated_;

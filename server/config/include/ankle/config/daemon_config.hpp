@@ -1,0 +1,44 @@
+// The daemon's configuration file (TOML): [server], [device], [loop] and [safety], plus the
+// mechanism's [geometry] and [limits] (geometry_toml.hpp). Units in the key names; every
+// error names file:line:col and the key; unknown keys are refused.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "ankle/core/geometry.hpp"
+#include "ankle/safety/supervisor.hpp"
+
+namespace ankle::config {
+
+struct DaemonConfig {
+  core::Geometry geometry = core::Geometry::paper_default();
+  // [server]
+  std::string listen = "127.0.0.1:8080";
+  std::string data_dir;  ///< empty: $XDG_STATE_HOME/ankled or ~/.local/state/ankled
+  std::string web_dir;   ///< empty: the web/ directory this build was made from
+  double token_lifetime_s = 12 * 3600.0;
+  std::vector<std::string> allowed_origins;
+  int max_connections = 128;
+  // [device]
+  std::string can;  ///< empty: the built-in simulated device
+  double rate_hz = 500.0;
+  std::uint64_t sim_seed = 1;
+  // [loop]
+  bool sched_fifo = true;
+  int priority = 80;
+  bool lock_memory = true;
+  // [safety]: the device limits; a patient's may only lower them.
+  safety::SafetyLimits limits;
+};
+
+[[nodiscard]] DaemonConfig parse_daemon_config(std::string_view toml_text,
+                                               std::string_view source = "<string>");
+[[nodiscard]] DaemonConfig load_daemon_config(const std::filesystem::path& path);
+/// The whole default configuration, commented (`ankled --print-default-config`).
+[[nodiscard]] std::string default_daemon_config_toml();
+
+}  // namespace ankle::config

@@ -1,0 +1,63 @@
+// REST /api/v1 and the WebSocket JSON-RPC endpoint (SPEC §7, docs/api.md): routing, roles,
+// validation with the field named, login rate limits, single-use WebSocket tickets, static
+// files from web/. Works on plain HttpRequest/HttpResponse values; Beast stays in
+// http_server.cpp.
+#pragma once
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "ankle/daemon/device_service.hpp"
+#include "ankle/daemon/http_server.hpp"
+#include "ankle/store/store.hpp"
+
+namespace ankle::daemon {
+
+struct ApiOptions {
+  std::string web_dir;
+  double token_lifetime_s = 12 * 3600.0;
+  double ticket_lifetime_s = 30.0;
+  std::vector<std::string> allowed_origins;  ///< besides the page's own origin
+  int login_failures_per_minute = 5;
+};
+
+class Api {
+ public:
+  Api(DeviceService& device, store::Store& store, ApiOptions options);
+  ~Api();
+  Api(const Api&) = delete;
+  Api& operator=(const Api&) = delete;
+
+  HttpResponse handle(const HttpRequest& request);
+  std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websocket(
+      const HttpRequest& request);
+  /// Joined into GET /metrics.
+  void set_http_metrics(std::function<std::string()> f) { http_metrics_ = std::move(f); }
+
+ private:
+  class WsHub;
+  struct Auth;
+  HttpResponse route(const HttpRequest& r);
+  HttpResponse serve_static(const HttpRequest& r);
+
+  DeviceService& device_;
+  store::Store& store_;
+  ApiOptions options_;
+  std::shared_ptr<WsHub> hub_;
+  std::function<std::string()> http_metrics_;
+
+  std::mutex mutex_;
+  struct Ticket {
+    store::User user;
+    std::chrono::steady_clock::time_point expires;
+  };
+  std::map<std::string, Ticket> tickets_;
+  std::map<std::string, std::vector<std::chrono::steady_clock::time_point>> login_failures_;
+};
+
+}  // namespace ankle::daemon

@@ -1,0 +1,119 @@
+// The daemon's non-real-time side of the control loop: it owns the device stack and the
+// real-time loop, and a hub thread that drains the loop's rings every 10 ms. The hub keeps
+// the latest device snapshot, tracks the running session (state, per-repetition reports,
+// safety events and a 50 Hz telemetry recording into the store), and hands notifications to
+// subscribers (the WebSocket hub). Commands go in through the ring and are acknowledged by
+// the loop; the e-stop bypasses the ring. The loop never waits on anything here.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "ankle/control/control_loop.hpp"
+#include "ankle/control/session_recorder.hpp"
+#include "ankle/daemon/device_stack.hpp"
+#include "ankle/store/store.hpp"
+
+namespace ankle::daemon {
+
+struct CommandResult {
+  bool accepted = false;
+  control::Rejection rejection = control::Rejection::none;
+  bool timed_out = false;  ///< the loop did not answer in time (should never happen)
+  control::SessionState state = control::SessionState::idle;
+};
+
+class DeviceService {
+ public:
+  DeviceService(const DeviceOptions& device, const control::LoopOptions& loop, store::Store& store);
+  ~DeviceService();
+  DeviceService(const DeviceService&) = delete;
+  DeviceService& operator=(const DeviceService&) = delete;
+
+  /// GET /device: always answers, from the latest telemetry.
+  [[nodiscard]] nlohmann::json device_json() const;
+  [[nodiscard]] bool simulated() const noexcept { return stack_->simulated(); }
+  [[nodiscard]] const core::Kinematics& kinematics() const noexcept { return stack_->kinematics(); }
+  [[nodiscard]] const safety::SafetyLimits& device_limits() const noexcept { return limits_; }
+
+  /// Sends a command and waits (≤ 1 s) for the loop's acknowledgement.
+  CommandResult command(control::CommandKind kind);
+  void estop() noexcept { stack_->engine().request_estop(); }
+
+  /// Loads `plan` for stored session `session_id` (with the patient's limits) and starts it.
+  CommandResult start_session(std::int64_t session_id, std::unique_ptr<core::Plan> plan,
+                              const safety::SafetyLimits& patient_limits);
+  /// The stored session the loop is running now, if any.
+  [[nodiscard]] std::optional<std::int64_t> active_session() const;
+
+  /// The controlling tablet's keep-alive (feeds the dead-man).
+  void keepalive() noexcept;
+  void set_controlling_client(bool present) noexcept;
+
+  using Listener = std::function<void(const std::string& topic, const nlohmann::json& params)>;
+  /// Topics: "telemetry" (≤ 100 Hz), "session", "safety". Called from the hub thread.
+  int subscribe(Listener listener);
+  void unsubscribe(int id);
+
+  /// Prometheus text for the loop and the device.
+  [[nodiscard]] std::string metrics_text() const;
+
+ private:
+  void hub();
+  void on_sample(const control::TelemetrySample& s);
+  void on_event(const control::LoopEvent& e);
+  void finish_session(control::SessionState final_state);
+  void publish(const std::string& topic, const nlohmann::json& params);
+  CommandResult submit_and_wait(control::Command c);
+
+  store::Store& store_;
+  safety::SafetyLimits limits_;
+  std::unique_ptr<DeviceStack> stack_;
+  std::unique_ptr<control::ControlLoop> loop_;
+  rt::RealtimeReport realtime_;
+
+  std::atomic<bool> running_{true};
+  std::thread hub_thread_;
+
+  mutable std::mutex mutex_;  // everything below; never taken by the loop
+  std::condition_variable acked_;
+  std::map<std::uint64_t, control::LoopEvent> acks_;
+  std::uint64_t next_command_id_ = 1;
+  std::mutex submit_mutex_;  // the command ring has one producer
+  control::TelemetrySample latest_;
+  bool has_latest_ = false;
+  nlohmann::json recent_faults_ = nlohmann::json::array();
+
+  struct ActiveSession {
+    std::int64_t id = 0;
+    std::unique_ptr<core::Plan> plan;
+    std::unique_ptr<control::SessionRecorder> recorder;
+    std::vector<store::TelemetryRow> pending;
+    double started_t_s = -1.0;
+    double last_recorded_t_s = -1.0;
+    control::SessionState state = control::SessionState::ready;
+    int cycle = 0;
+  };
+  std::optional<ActiveSession> active_;
+  /// Plans the loop may still point at (a command's plan stays alive until replaced twice).
+  std::vector<std::unique_ptr<core::Plan>> retired_plans_;
+  std::uint64_t plan_generation_ = 0;
+
+  /// Notifications made under the lock, published by the hub after it lets go.
+  std::vector<std::pair<std::string, nlohmann::json>> outbox_;
+  std::map<int, Listener> listeners_;
+  int next_listener_ = 1;
+  double last_telemetry_publish_t_s_ = -1.0;
+  std::uint64_t sessions_started_ = 0;
+};
+
+}  // namespace ankle::daemon

@@ -1,0 +1,356 @@
+#include "ankle/daemon/device_service.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "ankle/canopen/cia402.hpp"
+#include "ankle/core/units.hpp"
+#include "ankle/json/control_json.hpp"
+
+namespace ankle::daemon {
+namespace {
+
+using control::SessionState;
+constexpr double kRecordHz = 50.0;
+constexpr double kPublishHz = 100.0;
+
+nlohmann::json deg3(const std::array<double, 3>& v) {
+  return {core::rad_to_deg(v[0]), core::rad_to_deg(v[1]), core::rad_to_deg(v[2])};
+}
+nlohmann::json mm3(const std::array<double, 3>& v) {
+  return {v[0] * 1e3, v[1] * 1e3, v[2] * 1e3};
+}
+
+nlohmann::json latched_names(std::uint32_t mask) {
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t h = 0; h < safety::kHazardCount; ++h)
+    if ((mask >> h) & 1U)
+      out.push_back(std::string(safety::to_string(static_cast<safety::Hazard>(h))));
+  return out;
+}
+
+/// The session's state as stored: the engine's, except that the engine's "ready" after a
+/// load is the session's "created".
+std::string stored_state(SessionState s) {
+  return std::string(control::to_string(s));
+}
+
+}  // namespace
+
+DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOptions& loop,
+                             store::Store& store)
+    : store_(store), limits_(device.limits), stack_(std::make_unique<DeviceStack>(device)) {
+  loop_ = std::make_unique<control::ControlLoop>(stack_->engine(), loop);
+  control::ControlLoop::AfterCycle hook;
+  if (stack_->simulated()) {
+    (void)stack_->use_stepped_simulator();
+    hook = [this](double t_s) { stack_->step_simulation(t_s); };
+  }
+  stack_->set_trace_clock([this] { return loop_->now_s(); });
+  realtime_ = loop_->start(std::move(hook));
+  hub_thread_ = std::thread([this] { hub(); });
+}
+
+DeviceService::~DeviceService() {
+  running_ = false;
+  if (hub_thread_.joinable()) hub_thread_.join();
+  loop_->stop();
+}
+
+void DeviceService::keepalive() noexcept {
+  stack_->engine().keepalive(loop_->now_s());
+}
+
+void DeviceService::set_controlling_client(bool present) noexcept {
+  if (present) keepalive();
+  stack_->engine().set_controlling_client(present);
+}
+
+int DeviceService::subscribe(Listener listener) {
+  const std::lock_guard lock(mutex_);
+  const int id = next_listener_++;
+  listeners_[id] = std::move(listener);
+  return id;
+}
+
+void DeviceService::unsubscribe(int id) {
+  const std::lock_guard lock(mutex_);
+  listeners_.erase(id);
+}
+
+void DeviceService::publish(const std::string& topic, const nlohmann::json& params) {
+  std::vector<Listener> targets;
+  {
+    const std::lock_guard lock(mutex_);
+    for (const auto& [id, l] : listeners_)
+      targets.push_back(l);
+  }
+  for (const auto& l : targets)
+    l(topic, params);
+}
+
+CommandResult DeviceService::submit_and_wait(control::Command c) {
+  std::unique_lock lock(mutex_);
+  c.id = next_command_id_++;
+  {
+    const std::lock_guard submit(submit_mutex_);
+    if (!stack_->engine().submit(c))
+      return {false, control::Rejection::wrong_state, true, latest_.state};
+  }
+  const bool answered =
+      acked_.wait_for(lock, std::chrono::seconds(1), [&] { return acks_.count(c.id) != 0; });
+  if (!answered) return {false, control::Rejection::none, true, latest_.state};
+  const control::LoopEvent e = acks_[c.id];
+  acks_.erase(c.id);
+  return {e.rejection == control::Rejection::none, e.rejection, false, e.to};
+}
+
+CommandResult DeviceService::command(control::CommandKind kind) {
+  control::Command c;
+  c.kind = kind;
+  return submit_and_wait(c);
+}
+
+std::optional<std::int64_t> DeviceService::active_session() const {
+  const std::lock_guard lock(mutex_);
+  if (!active_) return std::nullopt;
+  return active_->id;
+}
+
+CommandResult DeviceService::start_session(std::int64_t session_id,
+                                           std::unique_ptr<core::Plan> plan,
+                                           const safety::SafetyLimits& patient_limits) {
+  {
+    const std::lock_guard lock(mutex_);
+    if (active_) return {false, control::Rejection::wrong_state, false, latest_.state};
+  }
+  control::Command load;
+  load.kind = control::CommandKind::load;
+  load.plan = plan.get();
+  load.session_id = static_cast<std::uint64_t>(session_id);
+  load.patient_limits = patient_limits;
+  {
+    const std::lock_guard lock(mutex_);
+    load.plan_generation = ++plan_generation_;
+  }
+  const CommandResult loaded = submit_and_wait(load);
+  if (!loaded.accepted) {
+    // The loop refused it and never points at it; keep it anyway until the next load (the
+    // refusal is in hand, but a plan is small and this keeps the rule simple).
+    const std::lock_guard lock(mutex_);
+    retired_plans_.push_back(std::move(plan));
+    return loaded;
+  }
+  if (loaded.state != SessionState::ready) {
+    const std::lock_guard lock(mutex_);
+    retired_plans_.push_back(std::move(plan));
+    return {false, control::Rejection::wrong_state, false, loaded.state};
+  }
+  {
+    const std::lock_guard lock(mutex_);
+    ActiveSession a;
+    a.id = session_id;
+    a.recorder =
+        std::make_unique<control::SessionRecorder>(*plan, stack_->kinematics(), stack_->rate_hz());
+    a.plan = std::move(plan);
+    active_ = std::move(a);
+    // The loop points at no plan older than the one before this.
+    if (retired_plans_.size() > 2)
+      retired_plans_.erase(retired_plans_.begin(), retired_plans_.end() - 2);
+  }
+  const CommandResult started = command(control::CommandKind::start);
+  if (!started.accepted) {
+    const std::lock_guard lock(mutex_);
+    retired_plans_.push_back(std::move(active_->plan));
+    active_.reset();
+    return started;
+  }
+  {
+    const std::lock_guard lock(mutex_);
+    ++sessions_started_;
+  }
+  store_.set_session_state(session_id, "running", 0.0, 0);
+  return started;
+}
+
+nlohmann::json DeviceService::device_json() const {
+  const std::lock_guard lock(mutex_);
+  const control::TelemetrySample& s = latest_;
+  nlohmann::json drives = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i)
+    drives.push_back({{"node", i + 1},
+                      {"state", std::string(canopen::to_string(canopen::decode_statusword(
+                                    s.statusword[static_cast<std::size_t>(i)])))}});
+  nlohmann::json j = {
+      {"state", std::string(control::to_string(s.state))},
+      {"mode", stack_->simulated() ? "simulated" : "hardware"},
+      {"pose_deg", deg3(s.measured_pose_rad)},
+      {"displacement_mm", mm3(s.actual_displacement_m)},
+      {"force_n", s.force_n},
+      {"strap_closed", s.strap_closed},
+      {"buckle_powered", s.buckle_powered},
+      {"stop_pressed", s.stop_pressed},
+      {"drives", drives},
+      {"faults", latched_names(s.latched_hazards)},
+      {"latched", s.latched},
+      {"t_s", s.t_s},
+      {"session_id", active_ ? nlohmann::json(active_->id) : nlohmann::json(nullptr)},
+      {"live", has_latest_ && loop_->now_s() - s.t_s < 0.5}};
+  return j;
+}
+
+void DeviceService::on_sample(const control::TelemetrySample& s) {
+  // Under mutex_.
+  latest_ = s;
+  has_latest_ = true;
+  if (!active_ || s.session_id != static_cast<std::uint64_t>(active_->id)) return;
+  ActiveSession& a = *active_;
+  if (a.started_t_s < 0.0 && s.state == SessionState::running) a.started_t_s = s.t_s;
+  if (a.started_t_s < 0.0) return;
+  if (a.recorder->add(s)) {
+    const control::RepetitionReport& r = a.recorder->last_repetition();
+    a.cycle = r.index + 1;
+    const nlohmann::json report = json::repetition(r);
+    const std::int64_t id = a.id;
+    store_.add_repetition(id, r.index, report);
+    outbox_.emplace_back(
+        "session", nlohmann::json{{"id", id}, {"event", "repetition"}, {"repetition", report}});
+  }
+  if (a.last_recorded_t_s < 0.0 || s.t_s - a.last_recorded_t_s >= 1.0 / kRecordHz - 1e-6) {
+    a.last_recorded_t_s = s.t_s;
+    store::TelemetryRow row;
+    row.t_s = s.t_s - a.started_t_s;
+    const auto axis = static_cast<std::size_t>(a.plan->axis());
+    row.planned_deg = core::rad_to_deg(s.planned_pose_rad[axis]);
+    row.measured_deg = core::rad_to_deg(s.measured_pose_rad[axis]);
+    for (std::size_t i = 0; i < 3; ++i) {
+      row.d_mm[i] = s.actual_displacement_m[i] * 1e3;
+      row.f_n[i] = s.force_n[i];
+    }
+    row.state = std::string(control::to_string(s.state));
+    a.pending.push_back(std::move(row));
+  }
+  if (s.state != a.state) {
+    a.state = s.state;
+    const double elapsed = s.t_s - a.started_t_s;
+    store_.set_session_state(a.id, stored_state(s.state), elapsed, a.cycle);
+    outbox_.emplace_back(
+        "session",
+        nlohmann::json{
+            {"id", a.id},
+            {"event", "state"},
+            {"state", stored_state(s.state)},
+            {"progress",
+             {{"cycle", a.cycle}, {"cycles", a.plan->spec().cycles}, {"elapsed_s", elapsed}}}});
+    if (control::is_terminal(s.state)) finish_session(s.state);
+  }
+}
+
+void DeviceService::finish_session(SessionState /*final_state*/) {
+  // Under mutex_.
+  ActiveSession& a = *active_;
+  store_.add_telemetry(a.id, a.pending);
+  a.pending.clear();
+  retired_plans_.push_back(std::move(a.plan));
+  active_.reset();
+}
+
+void DeviceService::on_event(const control::LoopEvent& e) {
+  // Under mutex_.
+  if (e.kind == control::EventKind::command_ack) {
+    acks_[e.command_id] = e;
+    acked_.notify_all();
+  } else if (e.kind == control::EventKind::safety) {
+    nlohmann::json ev = json::safety_event(e.safety);
+    std::optional<std::int64_t> session;
+    if (active_) session = active_->id;
+    ev["session_id"] = session ? nlohmann::json(*session) : nlohmann::json(nullptr);
+    store_.add_safety_event(session, ev);
+    outbox_.emplace_back("safety", ev);
+  }
+}
+
+void DeviceService::hub() {
+  double last_flush = 0.0;
+  while (running_) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::optional<control::TelemetrySample> newest;
+    std::vector<std::pair<std::string, nlohmann::json>> outbox;
+    {
+      std::unique_lock lock(mutex_);
+      control::TelemetrySample s;
+      while (stack_->engine().pop_telemetry(s)) {
+        on_sample(s);
+        newest = s;
+      }
+      control::LoopEvent e;
+      while (stack_->engine().pop_event(e))
+        on_event(e);
+      const double now = loop_->now_s();
+      if (active_ && now - last_flush >= 1.0) {
+        store_.add_telemetry(active_->id, active_->pending);
+        active_->pending.clear();
+        last_flush = now;
+      }
+      outbox.swap(outbox_);
+    }
+    // Listeners run without the lock: they may call back (device_json()).
+    for (const auto& [topic, params] : outbox)
+      publish(topic, params);
+    if (newest && newest->t_s - last_telemetry_publish_t_s_ >= 1.0 / kPublishHz - 1e-6) {
+      last_telemetry_publish_t_s_ = newest->t_s;
+      const control::TelemetrySample& s = *newest;
+      publish("telemetry", {{"t_s", s.t_s},
+                            {"state", std::string(control::to_string(s.state))},
+                            {"session_id", s.session_id},
+                            {"plan_t_s", s.plan_t_s},
+                            {"repetition", s.repetition},
+                            {"planned_pose_deg", deg3(s.planned_pose_rad)},
+                            {"measured_pose_deg", deg3(s.measured_pose_rad)},
+                            {"planned_rate_deg_s", deg3(s.planned_rate_rad_s)},
+                            {"measured_rate_deg_s", deg3(s.measured_rate_rad_s)},
+                            {"commanded_mm", mm3(s.commanded_displacement_m)},
+                            {"displacement_mm", mm3(s.actual_displacement_m)},
+                            {"force_n", s.force_n},
+                            {"strap_closed", s.strap_closed},
+                            {"buckle_powered", s.buckle_powered},
+                            {"latched", s.latched},
+                            {"faults", latched_names(s.latched_hazards)}});
+    }
+  }
+}
+
+std::string DeviceService::metrics_text() const {
+  const control::LoopStats st = loop_->stats();
+  std::string out;
+  auto gauge = [&out](const char* name, const char* help, double v) {
+    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " gauge\n" + name +
+           " " + std::to_string(v) + "\n";
+  };
+  auto counter = [&out](const char* name, const char* help, double v) {
+    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " counter\n" + name +
+           " " + std::to_string(v) + "\n";
+  };
+  gauge("ankled_loop_rate_hz", "Control loop rate.", st.rate_hz);
+  counter("ankled_loop_cycles_total", "Control loop cycles run.", static_cast<double>(st.cycles));
+  counter("ankled_loop_overruns_total", "Wake-ups late by a whole period or more.",
+          static_cast<double>(st.overruns));
+  gauge("ankled_loop_jitter_p50_us", "Median wake-up lateness.", st.jitter_p50_us);
+  gauge("ankled_loop_jitter_p99_us", "99th percentile wake-up lateness.", st.jitter_p99_us);
+  gauge("ankled_loop_jitter_max_us", "Worst wake-up lateness.", st.jitter_max_us);
+  gauge("ankled_loop_cycle_max_us", "Longest cycle computation.", st.cycle_max_us);
+  gauge("ankled_loop_sched_fifo", "1 when the loop runs SCHED_FIFO.", realtime_.sched_fifo ? 1 : 0);
+  counter("ankled_can_frames_received_total", "CAN frames the master received.",
+          static_cast<double>(stack_->master().frames_received()));
+  counter("ankled_telemetry_dropped_total", "Telemetry samples the full ring refused.",
+          static_cast<double>(stack_->engine().dropped_telemetry()));
+  gauge("ankled_bus_load_ratio", "Worst-case CAN bus load of the PDO configuration.",
+        stack_->bus_load());
+  const std::lock_guard lock(mutex_);
+  counter("ankled_sessions_started_total", "Sessions started since the daemon started.",
+          static_cast<double>(sessions_started_));
+  gauge("ankled_session_active", "1 while a session runs.", active_ ? 1 : 0);
+  return out;
+}
+
+}  // namespace ankle::daemon

@@ -1,0 +1,149 @@
+#include "serve_command.hpp"
+
+#include <systemd/sd-daemon.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <thread>
+
+#include "ankle/config/daemon_config.hpp"
+#include "ankle/daemon/api.hpp"
+#include "ankle/daemon/device_service.hpp"
+#include "ankle/daemon/http_server.hpp"
+#include "ankle/store/store.hpp"
+
+namespace ankle::daemon {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) {
+  g_stop = true;
+}
+
+config::DaemonConfig load_config(const std::string& path) {
+  return path.empty() ? config::DaemonConfig{} : config::load_daemon_config(path);
+}
+
+}  // namespace
+
+std::string resolve_data_dir(const std::string& configured) {
+  std::filesystem::path dir = configured;
+  if (dir.empty()) {
+    const char* state = std::getenv("XDG_STATE_HOME");
+    const char* home = std::getenv("HOME");
+    if (state != nullptr && *state != '\0') {
+      dir = std::filesystem::path(state) / "ankled";
+    } else if (home != nullptr && *home != '\0') {
+      dir = std::filesystem::path(home) / ".local" / "state" / "ankled";
+    } else {
+      dir = "/var/lib/ankled";
+    }
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("data directory '" + dir.string() + "': " + ec.message());
+  return dir.string();
+}
+
+int serve(const ServeOptions& o) {
+  config::DaemonConfig c = load_config(o.config_path);
+  if (!o.listen.empty()) c.listen = o.listen;
+  if (!o.data_dir.empty()) c.data_dir = o.data_dir;
+  if (!o.web_dir.empty()) c.web_dir = o.web_dir;
+  if (o.simulate) c.can.clear();
+  if (c.web_dir.empty()) c.web_dir = ANKLE_WEB_DIR;
+  const auto colon = c.listen.rfind(':');
+  if (colon == std::string::npos) throw std::runtime_error("--listen: expected HOST:PORT");
+  ServerOptions so;
+  so.host = c.listen.substr(0, colon);
+  try {
+    const int port = std::stoi(c.listen.substr(colon + 1));
+    if (port < 0 || port > 65535) throw std::out_of_range("port");
+    so.port = static_cast<std::uint16_t>(port);
+  } catch (const std::exception&) {
+    throw std::runtime_error("--listen: bad port in '" + c.listen + "'");
+  }
+  so.max_connections = c.max_connections;
+
+  const std::string data_dir = resolve_data_dir(c.data_dir);
+  store::Store db((std::filesystem::path(data_dir) / "ankled.db").string());
+  const int interrupted = db.mark_interrupted();
+  if (interrupted > 0)
+    std::cerr << "ankled: " << interrupted
+              << " session(s) were interrupted by the last shutdown; marked interrupted\n";
+
+  DeviceOptions d;
+  d.can_uri = c.can;
+  d.sim.seed = c.sim_seed;
+  d.rate_hz = c.rate_hz;
+  d.geometry = c.geometry;
+  d.limits = c.limits;
+  control::LoopOptions lo;
+  lo.rate_hz = c.rate_hz;
+  lo.try_sched_fifo = c.sched_fifo;
+  lo.priority = c.priority;
+  lo.lock_memory = c.lock_memory;
+
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGPIPE, SIG_IGN);
+  DeviceService device(d, lo, db);
+  ApiOptions ao;
+  ao.web_dir = c.web_dir;
+  ao.token_lifetime_s = c.token_lifetime_s;
+  ao.allowed_origins = c.allowed_origins;
+  Api api(device, db, ao);
+  HttpServer server(
+      so, [&api](const HttpRequest& r) { return api.handle(r); },
+      [&api](const HttpRequest& r) { return api.accept_websocket(r); });
+  api.set_http_metrics([&server] { return server.metrics_text(); });
+
+  const std::string url = "http://" + so.host + ":" + std::to_string(server.port()) + "/";
+  std::cerr << "ankled: " << (device.simulated() ? "simulated device" : "device on " + c.can)
+            << ", data in " << data_dir << '\n';
+  if (db.user_count() == 0)
+    std::cerr << "ankled: no users yet: create the first admin with\n"
+              << "  echo 'PASSWORD' | ankled user add NAME --role admin --password-stdin"
+              << (o.data_dir.empty() ? "" : " --data-dir " + o.data_dir) << '\n';
+  std::cerr << "ankled: drives stay disabled until a therapist resets and homes (SPEC 6)\n";
+  std::cout << "ankled: tablet UI at " << url << std::endl;
+
+  (void)sd_notify(0, "READY=1");
+  std::uint64_t watchdog_usec = 0;
+  const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
+  auto last_ping = std::chrono::steady_clock::now();
+  while (!g_stop) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    // The watchdog is fed only while the control loop answers (its telemetry is live).
+    if (watchdog && std::chrono::steady_clock::now() - last_ping >
+                        std::chrono::microseconds(watchdog_usec / 2)) {
+      if (device.device_json().value("live", false)) (void)sd_notify(0, "WATCHDOG=1");
+      last_ping = std::chrono::steady_clock::now();
+    }
+  }
+  (void)sd_notify(0, "STOPPING=1");
+  std::cerr << "ankled: stopping\n";
+  server.stop();
+  return 0;
+}
+
+int user_add(const UserAddOptions& o) {
+  const auto role = store::role_from_string(o.role);
+  if (!role) throw std::runtime_error("--role: expected therapist, observer or admin");
+  if (!o.password_stdin)
+    throw std::runtime_error("give the password on stdin with --password-stdin");
+  std::string password;
+  std::getline(std::cin, password);
+  config::DaemonConfig c = load_config(o.config_path);
+  if (!o.data_dir.empty()) c.data_dir = o.data_dir;
+  store::Store db((std::filesystem::path(resolve_data_dir(c.data_dir)) / "ankled.db").string());
+  const store::User u = db.add_user(o.name, *role, password);
+  std::cout << "ankled: user '" << u.name << "' (" << store::to_string(u.role) << ") added\n";
+  return 0;
+}
+
+}  // namespace ankle::daemon

@@ -1,0 +1,8 @@
+# ankle_store: SQLite persistence (WAL, migrations) and password/token hashing (libsodium).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+ankle_library(ankle_store
+  SOURCES src/store.cpp
+  PUBLIC_DEPS nlohmann_json::nlohmann_json
+  PRIVATE_DEPS PkgConfig::SQLITE3 PkgConfig::SODIUM)

@@ -1,0 +1,107 @@
+// The daemon's persistence (SPEC §7): one SQLite database in WAL mode with versioned schema
+// migrations: users (argon2id password hashes), API tokens (stored hashed, expiring),
+// patients, saved plans, sessions, per-repetition reports, safety events and telemetry
+// recordings. Documents (plans, limits, reports, events) are stored as the API's JSON.
+// Thread-safe (one connection, serialised); never used from the control loop.
+#pragma once
+
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+struct sqlite3;
+
+namespace ankle::store {
+
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class Role : std::uint8_t { observer, therapist, admin };
+[[nodiscard]] std::string_view to_string(Role r) noexcept;
+[[nodiscard]] std::optional<Role> role_from_string(std::string_view s) noexcept;
+
+struct User {
+  std::int64_t id = 0;
+  std::string name;
+  Role role = Role::observer;
+};
+
+struct IssuedToken {
+  std::string token;        ///< shown once; only its hash is stored
+  double expires_at = 0.0;  ///< Unix time (s)
+};
+
+struct TelemetryRow {
+  double t_s = 0.0;
+  double planned_deg = 0.0, measured_deg = 0.0;
+  double d_mm[3]{}, f_n[3]{};
+  std::string state;
+};
+
+class Store {
+ public:
+  /// Opens (creating) the database at `path` and migrates it to the current schema.
+  explicit Store(const std::string& path);
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  [[nodiscard]] int schema_version();
+  /// PRAGMA integrity_check == "ok".
+  [[nodiscard]] bool integrity_ok();
+
+  // Users and tokens.
+  /// Throws StoreError when the name is taken or the password is shorter than 8 characters.
+  User add_user(const std::string& name, Role role, const std::string& password);
+  [[nodiscard]] std::int64_t user_count();
+  /// The user when the password matches (constant-time verify), else nothing.
+  [[nodiscard]] std::optional<User> check_password(const std::string& name,
+                                                   const std::string& password);
+  IssuedToken issue_token(const User& user, double lifetime_s);
+  [[nodiscard]] std::optional<User> user_for_token(const std::string& token);
+  void revoke_token(const std::string& token);
+
+  // Patients: the API's JSON document, with "id" assigned here.
+  nlohmann::json add_patient(const nlohmann::json& patient);
+  [[nodiscard]] std::optional<nlohmann::json> patient(std::int64_t id);
+  [[nodiscard]] nlohmann::json patients();
+  /// Replaces the stored document (the caller merges); nothing when the id is unknown.
+  std::optional<nlohmann::json> update_patient(std::int64_t id, const nlohmann::json& patient);
+
+  // Saved plans per patient.
+  nlohmann::json add_plan(std::int64_t patient_id, const nlohmann::json& plan);
+  [[nodiscard]] nlohmann::json plans(std::int64_t patient_id);
+
+  // Sessions.
+  nlohmann::json add_session(std::int64_t patient_id, const nlohmann::json& plan);
+  [[nodiscard]] std::optional<nlohmann::json> session(std::int64_t id);
+  /// Newest first; all patients when patient_id is empty.
+  [[nodiscard]] nlohmann::json sessions(std::optional<std::int64_t> patient_id);
+  void set_session_state(std::int64_t id, const std::string& state, double elapsed_s, int cycle);
+  void add_repetition(std::int64_t session_id, int index, const nlohmann::json& report);
+  void add_safety_event(std::optional<std::int64_t> session_id, const nlohmann::json& event);
+  [[nodiscard]] nlohmann::json safety_events(std::optional<std::int64_t> session_id,
+                                             int limit = 100);
+  /// One transaction per batch.
+  void add_telemetry(std::int64_t session_id, const std::vector<TelemetryRow>& rows);
+  [[nodiscard]] std::vector<TelemetryRow> telemetry(std::int64_t session_id);
+  /// Start-up after a crash: sessions left in a live state are marked "interrupted".
+  /// Returns how many.
+  int mark_interrupted();
+
+ private:
+  void exec(const char* sql);
+  void migrate();
+  std::mutex mutex_;
+  sqlite3* db_ = nullptr;
+  std::string path_;
+};
+
+}  // namespace ankle::store
