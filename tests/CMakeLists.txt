@@ -30,6 +30,14 @@ add_subdirectory(drivers)
 add_subdirectory(tools)
 add_subdirectory(daemon)
 
+# REST/WebSocket black-box tests (pytest, Debian's python3-requests and python3-websocket)
+# against real ankled processes, inside a private loopback-only network namespace.
+add_test(NAME api.pytest
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          ${PROJECT_SOURCE_DIR}/tests/api)
+set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 600
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+
 # The benchmarks must keep running; their figures are recorded in bench/README.md, not
 # asserted here (a timed unit test would be flaky on a shared 2-core machine).
 if(TARGET ankle-bench)

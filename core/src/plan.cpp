@@ -116,6 +116,19 @@ Plan::Plan(const PlanSpec& spec) : spec_(spec) {
     }
   }
   duration_s_ = t;
+  // Peaks for the loop's pause and resume ramps, sampled at 2000 points per excursion. Every
+  // excursion shares ω_m and T_1; only the warm-up widens: the warm-up's and the last two
+  // cover every shape without sampling a 10 000-cycle plan in full.
+  const std::size_t distinct = 2 * static_cast<std::size_t>(std::max(0, spec.warmup_cycles) + 1);
+  for (std::size_t i = 0; i < excursions_.size(); ++i) {
+    if (i >= distinct && i + 2 < excursions_.size()) continue;
+    const Excursion& e = excursions_[i].shape;
+    for (int k = 0; k <= 2000; ++k) {
+      const MotionState m = e.evaluate(e.duration_s() * k / 2000.0);
+      peak_omega_rad_s_ = std::max(peak_omega_rad_s_, std::abs(m.omega));
+      peak_accel_rad_s2_ = std::max(peak_accel_rad_s2_, std::abs(m.accel));
+    }
+  }
   if (spec.profile == ProfileKind::sine) {
     warnings_.push_back(
         "sine_not_at_rest: the sine profile starts and ends at peak speed (paper condition (1) "

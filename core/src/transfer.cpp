@@ -3,76 +3,62 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ankle/core/units.hpp"
+
 namespace ankle::core {
-namespace {
-constexpr int kPeakSamples = 64;
-constexpr double kMaxDurationS = 60.0;
-constexpr double kGrowth = 1.15;
-}  // namespace
 
 void Transfer::fit(const TransferState& start, double duration_s) noexcept {
-  duration_s_ = duration_s;
-  const double t = duration_s;
-  for (int a = 0; a < 3; ++a) {
-    // Quintic with p(0), v(0), a(0) from the start and p(T) = target, v(T) = a(T) = 0.
-    const double h = target_[a] - start.pose[a];
-    const double v0 = start.rate_rad_s[a];
-    const double a0 = start.accel_rad_s2[a];
-    auto& c = c_[static_cast<std::size_t>(a)];
-    c[0] = start.pose[a];
-    c[1] = v0;
-    c[2] = a0 / 2.0;
-    c[3] = (20.0 * h - 12.0 * v0 * t - 3.0 * a0 * t * t) / (2.0 * t * t * t);
-    c[4] = (-30.0 * h + 16.0 * v0 * t + 3.0 * a0 * t * t) / (2.0 * t * t * t * t);
-    c[5] = (12.0 * h - 6.0 * v0 * t - a0 * t * t) / (2.0 * t * t * t * t * t);
-  }
+  (void)start;
+  quintic_s_ = duration_s;
+  duration_s_ = brake_s_ + duration_s;
 }
 
 TransferState Transfer::sample(double t_s) const noexcept {
   TransferState s;
-  if (duration_s_ <= 0.0) {
+  const double t = std::clamp(t_s, 0.0, duration_s_);
+  if (t < brake_s_) {
+    // Braking: v = v0·(1 + cos(πt/T_b))/2, from the start's speed to rest.
+    const double w = kPi / brake_s_;
+    s.pose = start_pose_ + v0_ * 0.5 * (t + std::sin(w * t) / w);
+    s.rate_rad_s = v0_ * 0.5 * (1.0 + std::cos(w * t));
+    s.accel_rad_s2 = -v0_ * 0.5 * w * std::sin(w * t);
+    return s;
+  }
+  if (quintic_s_ <= 0.0) {
     s.pose = target_;
     return s;
   }
-  const double t = std::clamp(t_s, 0.0, duration_s_);
-  for (int a = 0; a < 3; ++a) {
-    const auto& c = c_[static_cast<std::size_t>(a)];
-    s.pose[a] = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
-    s.rate_rad_s[a] = c[1] + t * (2 * c[2] + t * (3 * c[3] + t * (4 * c[4] + t * 5 * c[5])));
-    s.accel_rad_s2[a] = 2 * c[2] + t * (6 * c[3] + t * (12 * c[4] + t * 20 * c[5]));
-  }
+  // Rest to rest: minimum jerk, p = p_b + h·(10u³ − 15u⁴ + 6u⁵), u = τ/T.
+  const double u = (t - brake_s_) / quintic_s_;
+  const Vec3 h = target_ - braked_pose_;
+  const double shape = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
+  const double dshape = 30.0 * u * u * (1.0 + u * (-2.0 + u)) / quintic_s_;
+  const double ddshape = 60.0 * u * (1.0 + u * (-3.0 + 2.0 * u)) / (quintic_s_ * quintic_s_);
+  s.pose = braked_pose_ + h * shape;
+  s.rate_rad_s = h * dshape;
+  s.accel_rad_s2 = h * ddshape;
   return s;
-}
-
-void Transfer::peaks(double& rate, double& accel) const noexcept {
-  rate = accel = 0.0;
-  for (int k = 0; k <= kPeakSamples; ++k) {
-    const TransferState s = sample(duration_s_ * k / kPeakSamples);
-    rate = std::max(rate, s.rate_rad_s.cwiseAbs().maxCoeff());
-    accel = std::max(accel, s.accel_rad_s2.cwiseAbs().maxCoeff());
-  }
 }
 
 Transfer Transfer::plan(const TransferState& start, const Pose& target,
                         const TransferLimits& limits) noexcept {
   Transfer tr;
   tr.target_ = target;
-  const double distance = (target - start.pose).cwiseAbs().maxCoeff();
-  // Minimum-jerk peaks: speed 1.875·h/T, acceleration 5.7735·h/T².
-  double duration = std::max({limits.min_duration_s, 1.875 * distance / limits.rate_rad_s,
-                              std::sqrt(5.7735 * distance / limits.accel_rad_s2)});
-  for (;;) {
-    tr.fit(start, duration);
-    double rate = 0.0, accel = 0.0;
-    tr.peaks(rate, accel);
-    // A start already beyond a bound cannot be helped: the move must not make it worse.
-    const double rate_bound =
-        std::max(limits.rate_rad_s, start.rate_rad_s.cwiseAbs().maxCoeff() * (1.0 + 1e-9));
-    const double accel_bound =
-        std::max(limits.accel_rad_s2, start.accel_rad_s2.cwiseAbs().maxCoeff() * (1.0 + 1e-9));
-    if ((rate <= rate_bound && accel <= accel_bound) || duration >= kMaxDurationS) break;
-    duration = std::min(kMaxDurationS, duration * kGrowth);
-  }
+  tr.start_pose_ = start.pose;
+  tr.v0_ = start.rate_rad_s;
+  // First come to rest from the start's speed within the acceleration bound (a moving start
+  // must never be carried further by a polynomial that only bends back later), then move
+  // rest to rest. The start's acceleration is not continued: braking begins at once.
+  const double v = tr.v0_.cwiseAbs().maxCoeff();
+  tr.brake_s_ = v > 0.0 ? std::max(0.05, kPi * v / (2.0 * limits.accel_rad_s2)) : 0.0;
+  tr.braked_pose_ = start.pose + tr.v0_ * (tr.brake_s_ / 2.0);
+  const double distance = (target - tr.braked_pose_).cwiseAbs().maxCoeff();
+  // Minimum-jerk peaks: speed 1.875·h/T, acceleration (10/√3)·h/T².
+  const double duration =
+      distance > 0.0 ? std::max({limits.min_duration_s, 1.875 * distance / limits.rate_rad_s,
+                                 std::sqrt(10.0 / std::sqrt(3.0) * distance / limits.accel_rad_s2)})
+                     : (v > 0.0 ? 0.0 : limits.min_duration_s);
+  tr.fit(start, duration);
   return tr;
 }
 

@@ -386,3 +386,41 @@ TEST_F(EngineTest, CyclesAllocateNothingInAnyState) {
 
 }  // namespace
 }  // namespace ankle::control
+
+namespace ankle::control {
+namespace {
+
+// Found by the REST tests: a pause on a plan that accelerates near the limit added the
+// ramp's s'·ω to the plan's own acceleration and tripped acceleration_exceeded.
+TEST_F(EngineTest, RepeatedPauseResumeAndStopStayWithinTheLimits) {
+  make_ready();
+  core::PlanSpec spec = short_plan(20);
+  spec.amplitude_rad = 5.0 * kDeg;
+  spec.omega_max_rad_s = 10.0 * kDeg;
+  spec.ramp_s = 0.3;
+  const core::Plan plan(spec);
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  for (int trial = 0; trial < 40; ++trial) {
+    run_for(0.37 + 0.013 * trial);
+    for (const auto& e : safety_)
+      ASSERT_TRUE(e.kind == safety::Hazard::restart || e.kind == safety::Hazard::strap_opened)
+          << safety::to_string(e.kind) << " " << e.value << " at trial " << trial << " t " << e.t_s;
+    ASSERT_EQ(send(CommandKind::pause), Rejection::none) << to_string(last_.state);
+    run_for(0.6);
+    ASSERT_EQ(send(CommandKind::resume), Rejection::none);
+    run_cycles(trial % 7);
+    if (trial % 5 == 4) {
+      ASSERT_EQ(send(CommandKind::stop), Rejection::none);
+      ASSERT_TRUE(run_until(SessionState::stopped, 10.0));
+      ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+      ASSERT_EQ(send(CommandKind::start), Rejection::none);
+    }
+    for (const auto& e : safety_)
+      ASSERT_TRUE(e.kind == safety::Hazard::restart || e.kind == safety::Hazard::strap_opened)
+          << safety::to_string(e.kind) << " " << e.value << " at trial " << trial;
+  }
+}
+
+}  // namespace
+}  // namespace ankle::control

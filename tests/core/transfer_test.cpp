@@ -20,7 +20,8 @@ TEST(Transfer, StartsWhereAskedAndEndsAtRestOnTheTarget) {
   const TransferState s0 = t.sample(0.0);
   EXPECT_LT((s0.pose - start.pose).norm(), 1e-12);
   EXPECT_LT((s0.rate_rad_s - start.rate_rad_s).norm(), 1e-12);
-  EXPECT_LT((s0.accel_rad_s2 - start.accel_rad_s2).norm(), 1e-12);
+  // Braking starts at once: the start's acceleration is not continued.
+  EXPECT_LT(s0.accel_rad_s2.norm(), 1e-12);
   const TransferState end = t.sample(t.duration_s());
   EXPECT_LT(end.pose.norm(), 1e-12);
   EXPECT_LT(end.rate_rad_s.norm(), 1e-12);
@@ -43,12 +44,31 @@ TEST(Transfer, RandomStartsStayWithinTheBounds) {
     ASSERT_LT(t.duration_s(), 60.0);
     for (int i = 0; i <= 1000; ++i) {
       const TransferState s = t.sample(t.duration_s() * i / 1000.0);
-      // Peaks are searched on 64 samples; between them a quintic overshoots a little.
-      ASSERT_LE(s.rate_rad_s.cwiseAbs().maxCoeff(), limits.rate_rad_s * 1.02) << k;
-      ASSERT_LE(s.accel_rad_s2.cwiseAbs().maxCoeff(), limits.accel_rad_s2 * 1.02) << k;
+      ASSERT_LE(s.rate_rad_s.cwiseAbs().maxCoeff(), limits.rate_rad_s * (1 + 1e-9)) << k;
+      ASSERT_LE(s.accel_rad_s2.cwiseAbs().maxCoeff(), limits.accel_rad_s2 * (1 + 1e-9)) << k;
     }
     EXPECT_LT((t.sample(t.duration_s()).pose - target).norm(), 1e-12);
   }
+}
+
+TEST(Transfer, AFastStartIsBrakedNotCarriedAway) {
+  // Moving away from the target at the speed limit (the case that once ran off to 30 °/s).
+  TransferState start;
+  start.pose = Pose(-0.02, 0.0, 0.0);
+  start.rate_rad_s = Vec3(-0.17, 0.0, 0.0);
+  start.accel_rad_s2 = Vec3(-0.3, 0.0, 0.0);
+  const TransferLimits limits;
+  const Transfer t = Transfer::plan(start, Pose::Zero(), limits);
+  double farthest = 0.0;
+  for (int i = 0; i <= 1000; ++i) {
+    const TransferState s = t.sample(t.duration_s() * i / 1000.0);
+    farthest = std::min(farthest, s.pose[0]);
+    ASSERT_LE(std::abs(s.rate_rad_s[0]), 0.17 + 1e-12);
+    ASSERT_LE(std::abs(s.accel_rad_s2[0]), limits.accel_rad_s2 + 1e-12);
+  }
+  // Braking from 0.17 rad/s at ≤ 0.35 rad/s² takes ≤ 0.1 rad beyond the start.
+  EXPECT_GT(farthest, -0.02 - 0.17 * 0.17 * 3.1416 / (4 * limits.accel_rad_s2) - 1e-9);
+  EXPECT_LT(t.duration_s(), 5.0);
 }
 
 TEST(Transfer, AZeroMoveIsImmediate) {

@@ -1,5 +1,7 @@
 #include "ankle/control/device_guard.hpp"
 
+#include <algorithm>
+
 #include "ankle/canopen/cia402.hpp"
 
 namespace ankle::control {
@@ -61,13 +63,18 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   options.initial_guess = previous_pose_;
   const core::FkResult fk = kinematics_.forward(actual, options);
   if (fk.ok()) {
-    m.measured_rate_rad_s = previous_t_s_ >= 0.0 && t_s > previous_t_s_
-                                ? core::Vec3((fk.pose - previous_pose_) / (t_s - previous_t_s_))
+    // Measured speed over the last kRateWindow good readings (10 ms at 500 Hz): a single late
+    // or doubled feedback frame must not look like a jump in speed; a real jump still does.
+    const Reading& oldest = reading_count_ < kRateWindow ? readings_[0] : readings_[reading_next_];
+    m.measured_rate_rad_s = reading_count_ > 0 && t_s > oldest.t_s
+                                ? core::Vec3((fk.pose - oldest.pose) / (t_s - oldest.t_s))
                                 : core::Vec3::Zero();
     m.measured_pose = fk.pose;
     previous_pose_ = fk.pose;
+    readings_[reading_next_] = {fk.pose, t_s};
+    reading_next_ = (reading_next_ + 1) % kRateWindow;
+    reading_count_ = std::min(reading_count_ + 1, kRateWindow);
   }
-  previous_t_s_ = t_s;
   m.commanded_displacement_m = c.displacement_m;
   m.commanded_leg_velocity_m_s = c.leg_velocity_m_s;
   m.commanded_pose = c.pose;

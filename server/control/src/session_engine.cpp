@@ -77,8 +77,16 @@ void SessionEngine::ack(const Command& c, Rejection r, double t_s) noexcept {
 }
 
 double SessionEngine::ramp_s() const noexcept {
-  const double t1 = plan_ != nullptr ? plan_->spec().ramp_s : 0.0;
-  return std::max(config_.min_pause_ramp_s, t1);
+  if (plan_ == nullptr) return config_.min_pause_ramp_s;
+  // Pausing on the plan's path adds s'·ω to its own s²·α. With a cosine ramp of length L the
+  // sum peaks near s = ½ at ¼·α_max + π·ω_max/(2L): keep it below 90 % of the acceleration
+  // limit, so a pause never trips the supervisor. That needs L ≥ T_1 only for plans that
+  // already accelerate near the limit; the SPEC's "within T_1" yields to the limit there.
+  const double budget =
+      0.9 * supervisor_.limits().angular_accel_rad_s2 - 0.25 * plan_->peak_accel_rad_s2();
+  const double for_accel =
+      budget > 0.0 ? core::kPi * plan_->peak_omega_rad_s() / (2.0 * budget) : 60.0;
+  return std::max({config_.min_pause_ramp_s, plan_->spec().ramp_s, for_accel});
 }
 
 void SessionEngine::begin_ramp(double to, double t_s) noexcept {

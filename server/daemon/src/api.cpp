@@ -483,19 +483,24 @@ HttpResponse Api::route(const HttpRequest& r) {
     const auto now = std::chrono::steady_clock::now();
     {
       const std::lock_guard lock(mutex_);
-      for (const std::string& key : {r.remote, "user:" + name}) {
+      // Per user name, and (four times as many) per address: guessing one account and
+      // spraying many both stop; one clumsy user does not lock out the ward's tablets.
+      const std::pair<std::string, int> keys[] = {
+          {"user:" + name, options_.login_failures_per_minute},
+          {"addr:" + r.remote, 4 * options_.login_failures_per_minute}};
+      for (const auto& [key, limit] : keys) {
         auto& f = login_failures_[key];
         f.erase(std::remove_if(f.begin(), f.end(),
                                [&](auto t) { return now - t > std::chrono::minutes(1); }),
                 f.end());
-        if (static_cast<int>(f.size()) >= options_.login_failures_per_minute)
+        if (static_cast<int>(f.size()) >= limit)
           fail(429, "too_many_attempts", "too many failed logins: wait a minute");
       }
     }
     const auto user = store_.check_password(name, password);
     if (!user) {
       const std::lock_guard lock(mutex_);
-      login_failures_[r.remote].push_back(now);
+      login_failures_["addr:" + r.remote].push_back(now);
       login_failures_["user:" + name].push_back(now);
       std::cerr << "ankled: login failed for a user from " << r.remote << '\n';
       fail(401, "bad_credentials", "wrong user name or password");

@@ -262,8 +262,9 @@ void DeviceService::on_event(const control::LoopEvent& e) {
     acked_.notify_all();
   } else if (e.kind == control::EventKind::safety) {
     nlohmann::json ev = json::safety_event(e.safety);
+    // The session the loop had loaded when it happened (0: none).
     std::optional<std::int64_t> session;
-    if (active_) session = active_->id;
+    if (e.session_id != 0) session = static_cast<std::int64_t>(e.session_id);
     ev["session_id"] = session ? nlohmann::json(*session) : nlohmann::json(nullptr);
     store_.add_safety_event(session, ev);
     outbox_.emplace_back("safety", ev);
@@ -278,14 +279,16 @@ void DeviceService::hub() {
     std::vector<std::pair<std::string, nlohmann::json>> outbox;
     {
       std::unique_lock lock(mutex_);
+      // Events first: a cycle pushes its events before its sample, so a fault is logged
+      // before the sample that ends the session.
+      control::LoopEvent e;
+      while (stack_->engine().pop_event(e))
+        on_event(e);
       control::TelemetrySample s;
       while (stack_->engine().pop_telemetry(s)) {
         on_sample(s);
         newest = s;
       }
-      control::LoopEvent e;
-      while (stack_->engine().pop_event(e))
-        on_event(e);
       const double now = loop_->now_s();
       if (active_ && now - last_flush >= 1.0) {
         store_.add_telemetry(active_->id, active_->pending);

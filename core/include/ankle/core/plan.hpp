@@ -84,6 +84,9 @@ class Plan {
   /// Signed angle on the plan's axis and its derivatives at plan time t (clamped to the
   /// plan). noexcept, allocation-free: O(log n) over the excursions.
   [[nodiscard]] MotionState sample(double t_s) const noexcept;
+  /// Largest |ω| and |α| along the plan (computed when it is built).
+  [[nodiscard]] double peak_omega_rad_s() const noexcept { return peak_omega_rad_s_; }
+  [[nodiscard]] double peak_accel_rad_s2() const noexcept { return peak_accel_rad_s2_; }
   /// The cycle (repetition, 0-based) that plan time t belongs to: holds belong to the cycle
   /// of the excursion before them. noexcept, allocation-free.
   [[nodiscard]] int cycle_at(double t_s) const noexcept;
@@ -100,6 +103,7 @@ class Plan {
   std::vector<PlannedExcursion> excursions_;
   std::vector<std::string> warnings_;
   double duration_s_ = 0.0;
+  double peak_omega_rad_s_ = 0.0, peak_accel_rad_s2_ = 0.0;
 };
 
 /// A plan sample with the actuator commands: what the control loop needs per cycle.

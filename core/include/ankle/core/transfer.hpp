@@ -1,10 +1,9 @@
-// A point-to-point move of the pose, from a possibly moving start (pose, rate, acceleration)
-// to rest at a target: one quintic per axis over a common duration, chosen so the move stays
-// within speed and acceleration bounds. The control loop homes, returns to neutral and
-// rejoins a plan with it. Planned and sampled noexcept and allocation-free.
+// A point-to-point move of the pose, from a possibly moving start to rest at a target: first
+// a cosine brake from the start's speed to rest within the acceleration bound, then a
+// minimum-jerk move (quintic, rest to rest) whose duration keeps speed and acceleration
+// within bounds exactly. The control loop homes, returns to neutral and rejoins a plan with
+// it. Planned and sampled noexcept and allocation-free.
 #pragma once
-
-#include <array>
 
 #include "ankle/core/kinematics.hpp"
 
@@ -26,8 +25,8 @@ class Transfer {
  public:
   /// At rest at the origin, zero duration.
   Transfer() = default;
-  /// From `start` to rest at `target`. The duration grows from the minimum-jerk estimate
-  /// until every sampled speed and acceleration lies within `limits` (or a 60 s cap).
+  /// From `start` to rest at `target`. Speeds never exceed max(limit, the start's speed);
+  /// accelerations stay within the limit (the start's own acceleration is not continued).
   [[nodiscard]] static Transfer plan(const TransferState& start, const Pose& target,
                                      const TransferLimits& limits) noexcept;
 
@@ -38,11 +37,9 @@ class Transfer {
 
  private:
   void fit(const TransferState& start, double duration_s) noexcept;
-  /// Largest |rate| and |accel| over the move, sampled.
-  void peaks(double& rate, double& accel) const noexcept;
-  std::array<std::array<double, 6>, 3> c_{};  // per axis, ascending powers of t
-  double duration_s_ = 0.0;
-  Pose target_ = Pose::Zero();
+  double brake_s_ = 0.0, quintic_s_ = 0.0, duration_s_ = 0.0;
+  Pose start_pose_ = Pose::Zero(), braked_pose_ = Pose::Zero(), target_ = Pose::Zero();
+  Vec3 v0_ = Vec3::Zero();
 };
 
 }  // namespace ankle::core

@@ -51,7 +51,13 @@ class DeviceGuard {
   safety::Supervisor& supervisor_;
   safety::Measurements m_;
   core::Pose previous_pose_ = core::Pose::Zero();
-  double previous_t_s_ = -1.0;
+  struct Reading {
+    core::Pose pose = core::Pose::Zero();
+    double t_s = 0.0;
+  };
+  static constexpr std::size_t kRateWindow = 5;
+  std::array<Reading, kRateWindow> readings_{};
+  std::size_t reading_next_ = 0, reading_count_ = 0;
   std::array<bool, 4> heartbeat_lost_{};
   bool bus_off_ = false;
   static constexpr std::size_t kEventsPerCycle = 32;

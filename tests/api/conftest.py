@@ -1,0 +1,174 @@
+"""Black-box tests of a real `ankled` on 127.0.0.1 (issue 6). Each server the tests need is
+started here, on a free port with its own data directory; run inside a private network
+namespace by scripts/netns.sh (SPEC §8)."""
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+
+import pytest
+import requests
+
+ANKLED = os.environ.get("ANKLED_BIN", os.path.join(os.path.dirname(__file__), "../../build/bin/ankled"))
+PASSWORDS = {"admin": "admin-pass-1", "therapist": "therapist-pass-1", "observer": "observer-pass-1"}
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    def __init__(self, data_dir=None, extra=()):
+        self.data_dir = data_dir or tempfile.mkdtemp(prefix="ankled-test-")
+        self.port = None
+        self.proc = None
+        self.extra = list(extra)
+
+    @property
+    def base(self):
+        return f"http://127.0.0.1:{self.port}/api/v1"
+
+    def add_users(self):
+        for role, password in PASSWORDS.items():
+            r = subprocess.run([ANKLED, "user", "add", role, "--role", role, "--password-stdin",
+                                "--data-dir", self.data_dir], input=password + "\n",
+                               capture_output=True, text=True, timeout=30)
+            assert r.returncode == 0, r.stderr
+
+    def start(self):
+        self.port = free_port()
+        self.log = open(os.path.join(self.data_dir, "ankled.log"), "a")
+        self.proc = subprocess.Popen([ANKLED, "--data-dir", self.data_dir, "--listen",
+                                      f"127.0.0.1:{self.port}", *self.extra],
+                                     stdout=subprocess.PIPE, stderr=self.log, text=True)
+        line = self.proc.stdout.readline()
+        assert "tablet UI at http://127.0.0.1:" in line, line
+        deadline = time.time() + 20
+        while time.time() < deadline:
+            try:
+                if requests.get(self.base + "/health", timeout=1).status_code == 200:
+                    return self
+            except requests.ConnectionError:
+                time.sleep(0.05)
+        raise RuntimeError("ankled did not answer")
+
+    def stop(self, sig=signal.SIGTERM):
+        if self.proc and self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            self.proc.wait(timeout=20)
+        if self.proc and self.proc.stdout:
+            self.proc.stdout.close()
+        self.proc = None
+
+    def login(self, role):
+        r = requests.post(self.base + "/auth/login",
+                          json={"username": role, "password": PASSWORDS[role]}, timeout=10)
+        assert r.status_code == 200, r.text
+        return Client(self, r.json()["token"])
+
+
+class Client:
+    def __init__(self, server, token):
+        self.server = server
+        self.token = token
+        self.s = requests.Session()
+        self.s.headers["Authorization"] = "Bearer " + token
+
+    def get(self, path, **kw):
+        return self.s.get(self.server.base + path, timeout=20, **kw)
+
+    def post(self, path, body=None, **kw):
+        return self.s.post(self.server.base + path, json=body, timeout=20, **kw)
+
+    def patch(self, path, body=None, **kw):
+        return self.s.patch(self.server.base + path, json=body, timeout=20, **kw)
+
+    def device(self):
+        r = self.get("/device")
+        assert r.status_code == 200
+        return r.json()
+
+    def wait_device(self, state, timeout=15):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            d = self.device()
+            if d["state"] == state:
+                return d
+            time.sleep(0.05)
+        raise AssertionError(f"device never reached {state}: {self.device()}")
+
+    def wait_session(self, sid, states, timeout=30):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            s = self.get(f"/sessions/{sid}").json()
+            if s["state"] in states:
+                return s
+            time.sleep(0.05)
+        raise AssertionError(f"session {sid} never reached {states}: {self.get(f'/sessions/{sid}').json()}")
+
+    def make_ready(self):
+        d = self.device()
+        if d["state"] == "ready":
+            return
+        if d["latched"]:
+            r = self.post("/device/reset")
+            assert r.status_code == 200, r.text
+        r = self.post("/device/home")
+        assert r.status_code == 200, r.text
+        self.wait_device("ready")
+
+
+SHORT_PLAN = {"profile": "blended", "motion": "plantarflexion_dorsiflexion", "amplitude_deg": 5.0,
+              "omega_max_deg_s": 10.0, "ramp_s": 0.3, "cycles": 1}
+
+
+@pytest.fixture(scope="module")
+def server():
+    s = Server()
+    s.add_users()
+    s.start()
+    yield s
+    s.stop()
+    shutil.rmtree(s.data_dir, ignore_errors=True)
+
+
+@pytest.fixture
+def fresh_server():
+    s = Server()
+    s.add_users()
+    s.start()
+    yield s
+    s.stop()
+    shutil.rmtree(s.data_dir, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def therapist(server):
+    return server.login("therapist")
+
+
+@pytest.fixture(scope="module")
+def observer(server):
+    return server.login("observer")
+
+
+@pytest.fixture(scope="module")
+def admin(server):
+    return server.login("admin")
+
+
+_patients = [0]
+
+
+def new_patient(client, **extra):
+    _patients[0] += 1
+    body = {"pseudonym": f"P-{os.getpid()}-{_patients[0]}", "display_name": "Test"}
+    body.update(extra)
+    r = client.post("/patients", body)
+    assert r.status_code == 201, r.text
+    return r.json()
