@@ -41,7 +41,7 @@ rt::RealtimeReport ControlLoop::start(AfterCycle after_cycle) {
       if (!options_.try_sched_fifo) r.sched_error = "not requested";
     }
     report->set_value(r);
-    run(std::move(after));
+    run(after);
   });
   return ready.get();
 }
@@ -77,7 +77,7 @@ LoopStats ControlLoop::stats() const noexcept {
   return s;
 }
 
-void ControlLoop::run(AfterCycle after_cycle) {
+void ControlLoop::run(const AfterCycle& after_cycle) {
   // 40 kB of histogram: on the heap once, before the first cycle.
   auto jitter = std::make_unique<rt::JitterStats>();
   const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / options_.rate_hz));

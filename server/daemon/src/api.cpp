@@ -143,14 +143,14 @@ core::Plan build_plan(const core::PlanSpec& spec) {
 }
 
 const std::vector<std::pair<const char*, double core::RomLimits::*>>& rom_fields() {
-  static const std::vector<std::pair<const char*, double core::RomLimits::*>> f = {
+  static const std::vector<std::pair<const char*, double core::RomLimits::*>> kFields = {
       {"plantarflexion", &core::RomLimits::plantarflexion_rad},
       {"dorsiflexion", &core::RomLimits::dorsiflexion_rad},
       {"inversion", &core::RomLimits::inversion_rad},
       {"eversion", &core::RomLimits::eversion_rad},
       {"adduction", &core::RomLimits::adduction_rad},
       {"abduction", &core::RomLimits::abduction_rad}};
-  return f;
+  return kFields;
 }
 
 /// Validates a patient document against the device limits (a patient may only narrow them)

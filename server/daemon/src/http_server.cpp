@@ -123,9 +123,9 @@ class WsSession : public WsConnection, public std::enable_shared_from_this<WsSes
       : ws_(std::move(socket)), handler_(std::move(handler)), counters_(counters) {}
   ~WsSession() override { --counters_.connections; }
 
-  void run(http::request<http::string_body> req) {
+  void run(const http::request<http::string_body>& req) {
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
-    ws_.read_message_max(64 * 1024);
+    ws_.read_message_max(std::size_t{64} * 1024);
     ws_.async_accept(req, beast::bind_front_handler(&WsSession::on_accept, shared_from_this()));
   }
 
@@ -267,7 +267,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
                      false);
       upgraded_ = true;  // the connection now counts as the WebSocket's
       std::make_shared<WsSession>(stream_.release_socket(), std::move(handler), counters_)
-          ->run(std::move(req));
+          ->run(req);
       return;
     }
     HttpResponse res;
@@ -389,7 +389,7 @@ void HttpServer::stop() {
   impl_->threads.clear();
 }
 
-std::uint16_t HttpServer::port() const noexcept {
+std::uint16_t HttpServer::port() const {
   beast::error_code ec;
   const auto ep = impl_->acceptor.local_endpoint(ec);
   return ec ? 0 : ep.port();

@@ -53,7 +53,7 @@ class ControlLoop {
   [[nodiscard]] LoopStats stats() const noexcept;
 
  private:
-  void run(AfterCycle after_cycle);
+  void run(const AfterCycle& after_cycle);
   void publish_stats(const rt::JitterStats& jitter) noexcept;
 
   SessionEngine& engine_;

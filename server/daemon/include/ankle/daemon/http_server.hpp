@@ -75,7 +75,7 @@ class HttpServer {
   HttpServer(const HttpServer&) = delete;
   HttpServer& operator=(const HttpServer&) = delete;
 
-  [[nodiscard]] std::uint16_t port() const noexcept;
+  [[nodiscard]] std::uint16_t port() const;
   /// Requests served, by status class, for the metrics.
   [[nodiscard]] std::string metrics_text() const;
   void stop();
