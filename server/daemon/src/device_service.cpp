@@ -303,7 +303,13 @@ void DeviceService::hub() {
     if (newest && newest->t_s - last_telemetry_publish_t_s_ >= 1.0 / kPublishHz - 1e-6) {
       last_telemetry_publish_t_s_ = newest->t_s;
       const control::TelemetrySample& s = *newest;
+      // The sample's time on the wall clock, so a client on this machine can measure latency.
+      const double sample_unix_s =
+          std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+              .count() -
+          (loop_->now_s() - s.t_s);
       publish("telemetry", {{"t_s", s.t_s},
+                            {"sample_unix_s", sample_unix_s},
                             {"state", std::string(control::to_string(s.state))},
                             {"session_id", s.session_id},
                             {"plan_t_s", s.plan_t_s},

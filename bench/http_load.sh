@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# HTTP and WebSocket load against a real ankled while a session runs (issue 6 benchmarks),
+# bounded in time, loopback only, inside a private network namespace:
+#   - wrk on GET /api/v1/device for 10 s (2 threads, 32 connections), and the control loop's
+#     overruns before and after;
+#   - 10 WebSocket clients subscribed to telemetry at 50 Hz for 10 s: sample-to-client latency.
+#   bench/http_load.sh            (after scripts/build.sh; needs wrk, python3-websocket)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ "${ANKLE_IN_NETNS:-}" != 1 ]; then
+  exec env ANKLE_IN_NETNS=1 scripts/netns.sh "$0" "$@"
+fi
+data=$(mktemp -d)
+trap 'kill $pid 2>/dev/null || true; rm -rf "$data"' EXIT
+echo 'bench-pass-1' | build/bin/ankled user add bench --role therapist --password-stdin --data-dir "$data" >/dev/null
+build/bin/ankled --data-dir "$data" --listen 127.0.0.1:18181 >"$data/out" 2>"$data/err" &
+pid=$!
+A=http://127.0.0.1:18181/api/v1
+for _ in $(seq 100); do curl -sf $A/health >/dev/null && break; sleep 0.1; done
+T=$(curl -sf -X POST $A/auth/login -d '{"username":"bench","password":"bench-pass-1"}' | python3 -c 'import sys,json;print(json.load(sys.stdin)["token"])')
+H="Authorization: Bearer $T"
+curl -sf -X POST -H "$H" $A/device/reset >/dev/null
+curl -sf -X POST -H "$H" $A/device/home >/dev/null
+sleep 2
+curl -sf -X POST -H "$H" $A/patients -d '{"pseudonym":"BENCH"}' >/dev/null
+curl -sf -X POST -H "$H" $A/sessions -d '{"patient_id":1,"plan":{"profile":"blended","amplitude_deg":25.78,"omega_max_deg_s":5.16,"ramp_s":2,"cycles":3}}' >/dev/null
+curl -sf -X POST -H "$H" $A/sessions/1/start >/dev/null
+overruns() { curl -sf -H "$H" $A/metrics | awk '/^ankled_loop_overruns_total/ {print $2}'; }
+before=$(overruns)
+wrk -t2 -c32 -d10s --latency -H "$H" $A/device | sed -n '1,20p'
+after=$(overruns)
+echo "control-loop overruns during the wrk run: $before -> $after"
+echo "session state: $(curl -sf -H "$H" $A/sessions/1 | python3 -c 'import sys,json;print(json.load(sys.stdin)["state"])')"
+python3 bench/ws_latency.py 127.0.0.1:18181 "$T" 10 50 10
+before=$after
+after=$(overruns)
+echo "control-loop overruns during the WebSocket run: $before -> $after"

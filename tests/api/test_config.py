@@ -1,0 +1,57 @@
+"""ankled's configuration and accounts from the command line: the default config parses and
+round-trips, bad files are refused naming file, position and key, and the first start says
+how to create an admin."""
+import os
+import subprocess
+import tempfile
+import tomllib
+
+from conftest import ANKLED, Server
+
+
+def run(*args, input_=None):
+    return subprocess.run([ANKLED, *args], capture_output=True, text=True, input=input_, timeout=30)
+
+
+def test_the_default_config_is_valid_toml_and_accepted(tmp_path):
+    r = run("--print-default-config")
+    assert r.returncode == 0
+    doc = tomllib.loads(r.stdout)
+    assert doc["server"]["listen"] == "127.0.0.1:8080"
+    assert doc["safety"]["force_n"] == 300.0 and doc["device"]["rate_hz"] == 500
+    cfg = tmp_path / "ankled.toml"
+    cfg.write_text(r.stdout.replace('listen = "127.0.0.1:8080"', 'listen = "127.0.0.1:0"'))
+    s = Server(data_dir=str(tmp_path), extra=["--config", str(cfg)])
+    s.start()  # port 0 from the file is overridden by the test's --listen
+    s.stop()
+
+
+def test_bad_config_files_name_file_line_and_key(tmp_path):
+    cases = {
+        "[server]\nbogus = 1\n": "server.bogus: unknown key",
+        "[device]\nrate_hz = 5000\n": "device.rate_hz: must lie in 100..1000",
+        "[safety]\nforce_n = \"heavy\"\n": "safety.force_n: expected a number",
+        "[server\n": "",
+    }
+    for text, message in cases.items():
+        cfg = tmp_path / "bad.toml"
+        cfg.write_text(text)
+        r = run("--config", str(cfg), "--data-dir", str(tmp_path))
+        assert r.returncode == 2, (text, r.stderr)
+        assert str(cfg) + ":" in r.stderr and message in r.stderr, r.stderr
+
+
+def test_first_start_says_how_to_add_an_admin_and_user_add_checks_input(tmp_path):
+    s = Server(data_dir=str(tmp_path))
+    s.start()
+    s.stop()
+    log = open(os.path.join(str(tmp_path), "ankled.log")).read()
+    assert "no users yet" in log and "--role admin --password-stdin" in log
+    r = run("user", "add", "x", "--role", "king", "--password-stdin", "--data-dir", str(tmp_path), input_="12345678\n")
+    assert r.returncode != 0 and "--role" in r.stderr
+    r = run("user", "add", "x", "--role", "admin", "--password-stdin", "--data-dir", str(tmp_path), input_="short\n")
+    assert r.returncode != 0 and "at least 8" in r.stderr
+    r = run("user", "add", "x", "--role", "admin", "--password-stdin", "--data-dir", str(tmp_path), input_="long-enough\n")
+    assert r.returncode == 0
+    r = run("user", "add", "x", "--role", "admin", "--password-stdin", "--data-dir", str(tmp_path), input_="long-enough\n")
+    assert r.returncode != 0 and "exists" in r.stderr
