@@ -17,7 +17,7 @@ build/bin/ankled --data-dir "$data" --listen 127.0.0.1:18181 >"$data/out" 2>"$da
 pid=$!
 A=http://127.0.0.1:18181/api/v1
 for _ in $(seq 100); do curl -sf $A/health >/dev/null && break; sleep 0.1; done
-T=$(curl -sf -X POST $A/auth/login -d '{"username":"bench","password":"bench-pass-1"}' | python3 -c 'import sys,json;print(json.load(sys.stdin)["token"])')
+T=$(curl -sf -X POST $A/auth/login -d '{"username":"bench","password":"bench-pass-1"}' | /usr/bin/python3 -c 'import sys,json;print(json.load(sys.stdin)["token"])')
 H="Authorization: Bearer $T"
 curl -sf -X POST -H "$H" $A/device/reset >/dev/null
 curl -sf -X POST -H "$H" $A/device/home >/dev/null
@@ -30,8 +30,8 @@ before=$(overruns)
 wrk -t2 -c32 -d10s --latency -H "$H" $A/device | sed -n '1,20p'
 after=$(overruns)
 echo "control-loop overruns during the wrk run: $before -> $after"
-echo "session state: $(curl -sf -H "$H" $A/sessions/1 | python3 -c 'import sys,json;print(json.load(sys.stdin)["state"])')"
-python3 bench/ws_latency.py 127.0.0.1:18181 "$T" 10 50 10
+echo "session state: $(curl -sf -H "$H" $A/sessions/1 | /usr/bin/python3 -c 'import sys,json;print(json.load(sys.stdin)["state"])')"
+/usr/bin/python3 bench/ws_latency.py 127.0.0.1:18181 "$T" 10 50 10
 before=$after
 after=$(overruns)
 echo "control-loop overruns during the WebSocket run: $before -> $after"

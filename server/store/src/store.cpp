@@ -291,18 +291,30 @@ IssuedToken Store::issue_token(const User& user, double lifetime_s) {
 std::optional<User> Store::user_for_token(const std::string& token) {
   if (token.empty() || token.size() > 256) return std::nullopt;
   const auto h = token_hash(token);
+  const std::string key(reinterpret_cast<const char*>(h.data()), h.size());
+  const double now = unix_now();
   const std::lock_guard lock(mutex_);
+  // Every API request checks its token: answer from memory (keyed by the hash, never the
+  // token) until it expires or this process revokes it.
+  if (const auto it = token_cache_.find(key); it != token_cache_.end()) {
+    if (it->second.expires_at > now) return it->second.user;
+    token_cache_.erase(it);
+  }
   Statement q(db_,
-              "SELECT u.id, u.name, u.role FROM tokens t JOIN users u ON u.id = t.user_id "
+              "SELECT u.id, u.name, u.role, t.expires_at FROM tokens t JOIN users u ON u.id = t.user_id "
               "WHERE t.hash = ? AND t.expires_at > ?");
-  q.bind_blob(1, h.data(), h.size()).bind(2, unix_now());
+  q.bind_blob(1, h.data(), h.size()).bind(2, now);
   if (!q.step()) return std::nullopt;
-  return User{q.integer(0), q.text(1), role_from_string(q.text(2)).value_or(Role::observer)};
+  const User u{q.integer(0), q.text(1), role_from_string(q.text(2)).value_or(Role::observer)};
+  if (token_cache_.size() > 10000) token_cache_.clear();
+  token_cache_[key] = {u, q.real(3)};
+  return u;
 }
 
 void Store::revoke_token(const std::string& token) {
   const auto h = token_hash(token);
   const std::lock_guard lock(mutex_);
+  token_cache_.erase(std::string(reinterpret_cast<const char*>(h.data()), h.size()));
   Statement del(db_, "DELETE FROM tokens WHERE hash = ?");
   del.bind_blob(1, h.data(), h.size()).run();
 }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
@@ -100,6 +101,11 @@ class Store {
   void exec(const char* sql);
   void migrate();
   std::mutex mutex_;
+  struct CachedToken {
+    User user;
+    double expires_at = 0.0;
+  };
+  std::map<std::string, CachedToken> token_cache_;  ///< by token hash
   sqlite3* db_ = nullptr;
   std::string path_;
 };
