@@ -261,6 +261,23 @@ TEST(AnkledRun, PaperPresetCompletesWithMetricsPerRepetitionAndATelemetryCsv) {
   std::remove(csv.c_str());
 }
 
+TEST(AnkledRun, WarmUpAndHoldsComeFromThePlan) {
+  const RunResult r = ankled_run(
+      {"--preset", "paper", "--cycles", "3", "--warmup-cycles", "1", "--hold-s", "1", "--fast"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json& reps = r.summary["repetitions"];
+  ASSERT_EQ(reps.size(), 3u);
+  // Warm-up starts at half the amplitude; holds add 1 s at each end of both excursions.
+  EXPECT_TRUE(reps[0]["warmup"].get<bool>());
+  EXPECT_NEAR(reps[0]["rom_positive_deg"].get<double>(), 25.78 / 2, 0.2);
+  for (std::size_t i = 1; i < 3; ++i) {
+    EXPECT_FALSE(reps[i]["warmup"].get<bool>());
+    EXPECT_NEAR(reps[i]["rom_positive_deg"].get<double>(), 25.78, 0.2);
+    const double length = reps[i]["t_end_s"].get<double>() - reps[i]["t_start_s"].get<double>();
+    EXPECT_NEAR(length, 28.0 + 2.0, 0.01);
+  }
+}
+
 TEST(AnkledRun, BlendedBeatsTrapezoidOnTheSimulatedDeviceAsInThePaper) {
   auto run = [](const char* profile) {
     const RunResult r = ankled_run({"--preset", "paper", "--profile", profile, "--fast"});

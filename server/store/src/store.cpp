@@ -300,9 +300,10 @@ std::optional<User> Store::user_for_token(const std::string& token) {
     if (it->second.expires_at > now) return it->second.user;
     token_cache_.erase(it);
   }
-  Statement q(db_,
-              "SELECT u.id, u.name, u.role, t.expires_at FROM tokens t JOIN users u ON u.id = t.user_id "
-              "WHERE t.hash = ? AND t.expires_at > ?");
+  Statement q(
+      db_,
+      "SELECT u.id, u.name, u.role, t.expires_at FROM tokens t JOIN users u ON u.id = t.user_id "
+      "WHERE t.hash = ? AND t.expires_at > ?");
   q.bind_blob(1, h.data(), h.size()).bind(2, now);
   if (!q.step()) return std::nullopt;
   const User u{q.integer(0), q.text(1), role_from_string(q.text(2)).value_or(Role::observer)};
