@@ -7,12 +7,6 @@
 
 namespace ankle::core {
 
-void Transfer::fit(const TransferState& start, double duration_s) noexcept {
-  (void)start;
-  quintic_s_ = duration_s;
-  duration_s_ = brake_s_ + duration_s;
-}
-
 TransferState Transfer::sample(double t_s) const noexcept {
   TransferState s;
   const double t = std::clamp(t_s, 0.0, duration_s_);
@@ -58,7 +52,8 @@ Transfer Transfer::plan(const TransferState& start, const Pose& target,
       distance > 0.0 ? std::max({limits.min_duration_s, 1.875 * distance / limits.rate_rad_s,
                                  std::sqrt(10.0 / std::sqrt(3.0) * distance / limits.accel_rad_s2)})
                      : (v > 0.0 ? 0.0 : limits.min_duration_s);
-  tr.fit(start, duration);
+  tr.quintic_s_ = duration;
+  tr.duration_s_ = tr.brake_s_ + duration;
   return tr;
 }
 

@@ -29,12 +29,6 @@ nlohmann::json latched_names(std::uint32_t mask) {
   return out;
 }
 
-/// The session's state as stored: the engine's, except that the engine's "ready" after a
-/// load is the session's "created".
-std::string stored_state(SessionState s) {
-  return std::string(control::to_string(s));
-}
-
 }  // namespace
 
 DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOptions& loop,
@@ -233,20 +227,20 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
   if (s.state != a.state) {
     a.state = s.state;
     const double elapsed = s.t_s - a.started_t_s;
-    store_.set_session_state(a.id, stored_state(s.state), elapsed, a.cycle);
+    store_.set_session_state(a.id, std::string(control::to_string(s.state)), elapsed, a.cycle);
     outbox_.emplace_back(
         "session",
         nlohmann::json{
             {"id", a.id},
             {"event", "state"},
-            {"state", stored_state(s.state)},
+            {"state", std::string(control::to_string(s.state))},
             {"progress",
              {{"cycle", a.cycle}, {"cycles", a.plan->spec().cycles}, {"elapsed_s", elapsed}}}});
-    if (control::is_terminal(s.state)) finish_session(s.state);
+    if (control::is_terminal(s.state)) finish_session();
   }
 }
 
-void DeviceService::finish_session(SessionState /*final_state*/) {
+void DeviceService::finish_session() {
   // Under mutex_.
   ActiveSession& a = *active_;
   store_.add_telemetry(a.id, a.pending);

@@ -36,7 +36,6 @@ class Transfer {
   [[nodiscard]] const Pose& target() const noexcept { return target_; }
 
  private:
-  void fit(const TransferState& start, double duration_s) noexcept;
   double brake_s_ = 0.0, quintic_s_ = 0.0, duration_s_ = 0.0;
   Pose start_pose_ = Pose::Zero(), braked_pose_ = Pose::Zero(), target_ = Pose::Zero();
   Vec3 v0_ = Vec3::Zero();

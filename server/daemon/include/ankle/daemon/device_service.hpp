@@ -71,7 +71,7 @@ class DeviceService {
   void hub();
   void on_sample(const control::TelemetrySample& s);
   void on_event(const control::LoopEvent& e);
-  void finish_session(control::SessionState final_state);
+  void finish_session();
   void publish(const std::string& topic, const nlohmann::json& params);
   CommandResult submit_and_wait(control::Command c);
 
