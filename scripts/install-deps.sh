@@ -9,8 +9,15 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang clang-format clang-tidy libclang-rt-14-dev
   libboost-dev libsqlite3-dev sqlite3 libsodium-dev libssl-dev libsystemd-dev
-  python3 python3-pytest python3-requests python3-websocket iproute2 util-linux wrk
+  libfastrtps-dev libfastcdr-dev fastddsgen
+  chromium
+  python3 python3-pytest python3-requests python3-websocket iproute2 util-linux wrk openssl
 )
+# Node.js may come from elsewhere (e.g. NodeSource, whose nodejs conflicts with
+# Debian's npm): take Debian's only when no npm is on the PATH.
+if ! command -v npm >/dev/null 2>&1; then
+  packages+=(nodejs npm)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

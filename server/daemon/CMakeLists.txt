@@ -9,6 +9,7 @@ find_package(Boost 1.74 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(SODIUM_D REQUIRED IMPORTED_TARGET libsodium)
+find_package(OpenSSL REQUIRED)
 
 set(ANKLE_OPENAPI_FILE ${PROJECT_SOURCE_DIR}/docs/openapi.json)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ANKLE_OPENAPI_FILE})
@@ -23,4 +24,4 @@ target_compile_definitions(ankled PRIVATE ANKLE_WEB_DIR="${PROJECT_SOURCE_DIR}/w
                                           ANKLE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ankled PRIVATE ankle_device ankle_cli ankle_config ankle_json ankle_store
                                      Boost::headers PkgConfig::SYSTEMD PkgConfig::SODIUM_D
-                                     CLI11::CLI11 ankle_warnings)
+                                     OpenSSL::SSL CLI11::CLI11 ankle_warnings)

@@ -23,15 +23,17 @@ def free_port():
 
 
 class Server:
-    def __init__(self, data_dir=None, extra=()):
+    def __init__(self, data_dir=None, extra=(), scheme="http", verify=True):
         self.data_dir = data_dir or tempfile.mkdtemp(prefix="ankled-test-")
         self.port = None
         self.proc = None
         self.extra = list(extra)
+        self.scheme = scheme
+        self.verify = verify  # for https: the CA file the client trusts
 
     @property
     def base(self):
-        return f"http://127.0.0.1:{self.port}/api/v1"
+        return f"{self.scheme}://127.0.0.1:{self.port}/api/v1"
 
     def add_users(self):
         for role, password in PASSWORDS.items():
@@ -47,11 +49,11 @@ class Server:
                                       f"127.0.0.1:{self.port}", *self.extra],
                                      stdout=subprocess.PIPE, stderr=self.log, text=True)
         line = self.proc.stdout.readline()
-        assert "tablet UI at http://127.0.0.1:" in line, line
+        assert f"tablet UI at {self.scheme}://127.0.0.1:" in line, line
         deadline = time.time() + 20
         while time.time() < deadline:
             try:
-                if requests.get(self.base + "/health", timeout=1).status_code == 200:
+                if requests.get(self.base + "/health", timeout=1, verify=self.verify).status_code == 200:
                     return self
             except requests.ConnectionError:
                 time.sleep(0.05)
@@ -67,7 +69,8 @@ class Server:
 
     def login(self, role):
         r = requests.post(self.base + "/auth/login",
-                          json={"username": role, "password": PASSWORDS[role]}, timeout=10)
+                          json={"username": role, "password": PASSWORDS[role]}, timeout=10,
+                          verify=self.verify)
         assert r.status_code == 200, r.text
         return Client(self, r.json()["token"])
 
@@ -77,6 +80,8 @@ class Client:
         self.server = server
         self.token = token
         self.s = requests.Session()
+        self.s.trust_env = False  # else REQUESTS_CA_BUNDLE would override verify
+        self.s.verify = server.verify
         self.s.headers["Authorization"] = "Bearer " + token
 
     def get(self, path, **kw):

@@ -233,7 +233,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   const Reader r(root, source);
   r.only("", {"server", "device", "loop", "safety", "geometry", "limits"});
   r.only("server", {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins",
-                    "max_connections"});
+                    "max_connections", "tls_cert_file", "tls_key_file"});
   r.only("device", {"can", "rate_hz", "sim_seed"});
   r.only("loop", {"sched_fifo", "priority", "lock_memory"});
   r.only("safety",
@@ -251,6 +251,13 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   double max_conn = c.max_connections;
   if (r.bounded("server.max_connections", max_conn, 1, 10000))
     c.max_connections = static_cast<int>(max_conn);
+  r.string("server.tls_cert_file", c.tls_cert_file);
+  r.string("server.tls_key_file", c.tls_key_file);
+  if (c.tls_cert_file.empty() != c.tls_key_file.empty()) {
+    const char* missing = c.tls_cert_file.empty() ? "server.tls_cert_file" : "server.tls_key_file";
+    const char* given = c.tls_cert_file.empty() ? "server.tls_key_file" : "server.tls_cert_file";
+    r.fail(r.node(given), missing, "TLS needs both a certificate and a key file");
+  }
   r.string("device.can", c.can);
   r.bounded("device.rate_hz", c.rate_hz, 100.0, 1000.0);
   double seed = 1;
@@ -299,6 +306,8 @@ web_dir = ""                  # "": the tablet UI of this build
 token_lifetime_s = 43200      # API tokens expire after 12 h
 allowed_origins = []          # WebSocket origins besides the page's own
 max_connections = 128
+tls_cert_file = ""            # PEM certificate chain; with tls_key_file: HTTPS/WSS only
+tls_key_file = ""             # PEM private key (keep it readable by ankled only)
 
 [device]
 can = ""                      # "": the built-in simulated device; "socketcan:can0" for hardware

@@ -7,10 +7,12 @@
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
 #include <deque>
 #include <iostream>
 #include <thread>
+#include <type_traits>
 
 namespace ankle::daemon {
 namespace {
@@ -20,6 +22,10 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
+using TlsStream = beast::ssl_stream<beast::tcp_stream>;
+
+template <class Stream>
+constexpr bool kIsTls = std::is_same_v<Stream, TlsStream>;
 
 struct Counters {
   std::atomic<std::uint64_t> by_class[6]{};  // 1xx..5xx; [0] unused
@@ -31,7 +37,7 @@ void fail(beast::error_code ec, const char* what) {
   // Client-side ends are routine; log only what an operator could act on.
   if (ec == net::error::operation_aborted || ec == websocket::error::closed ||
       ec == beast::error::timeout || ec == net::error::eof || ec == net::error::connection_reset ||
-      ec == http::error::end_of_stream)
+      ec == http::error::end_of_stream || ec == net::ssl::error::stream_truncated)
     return;
   std::cerr << "ankled: http: " << what << ": " << ec.message() << '\n';
 }
@@ -117,13 +123,19 @@ HttpResponse error_response(unsigned status, const char* code, const char* messa
           {}};
 }
 
-class WsSession : public WsConnection, public std::enable_shared_from_this<WsSession> {
+/// One WebSocket connection over Stream (plain TCP or TLS), on its own strand.
+template <class Stream>
+class WsSession : public WsConnection, public std::enable_shared_from_this<WsSession<Stream>> {
+  using std::enable_shared_from_this<WsSession<Stream>>::shared_from_this;
+
  public:
-  WsSession(tcp::socket&& socket, std::shared_ptr<WsHandler> handler, Counters& counters)
-      : ws_(std::move(socket)), handler_(std::move(handler)), counters_(counters) {}
+  WsSession(Stream&& stream, std::shared_ptr<WsHandler> handler, Counters& counters)
+      : ws_(std::move(stream)), handler_(std::move(handler)), counters_(counters) {}
   ~WsSession() override { --counters_.connections; }
 
   void run(const http::request<http::string_body>& req) {
+    // The WebSocket's own timeouts take over from the HTTP ones.
+    beast::get_lowest_layer(ws_).expires_never();
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.read_message_max(std::size_t{64} * 1024);
     ws_.async_accept(req, beast::bind_front_handler(&WsSession::on_accept, shared_from_this()));
@@ -191,7 +203,7 @@ class WsSession : public WsConnection, public std::enable_shared_from_this<WsSes
     if (!queue_.empty() && !closed_) write_next();
   }
 
-  websocket::stream<beast::tcp_stream> ws_;
+  websocket::stream<Stream> ws_;
   beast::flat_buffer buffer_;
   std::shared_ptr<WsHandler> handler_;
   Counters& counters_;
@@ -199,18 +211,23 @@ class WsSession : public WsConnection, public std::enable_shared_from_this<WsSes
   bool closed_ = false;
 };
 
-class HttpSession : public std::enable_shared_from_this<HttpSession> {
+/// One HTTP connection over Stream (plain TCP or TLS), on its own strand.
+template <class Stream>
+class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
+  using std::enable_shared_from_this<HttpSession<Stream>>::shared_from_this;
+
  public:
-  HttpSession(tcp::socket&& socket, const ServerOptions& options,
-              const HttpServer::Handler& handler, const HttpServer::WsAccept& ws_accept,
-              Counters& counters)
-      : stream_(std::move(socket)),
+  /// `args` are the socket, and for TLS the SSL context after it.
+  template <class... Args>
+  HttpSession(const ServerOptions& options, const HttpServer::Handler& handler,
+              const HttpServer::WsAccept& ws_accept, Counters& counters, Args&&... args)
+      : stream_(std::forward<Args>(args)...),
         options_(options),
         handler_(handler),
         ws_accept_(ws_accept),
         counters_(counters) {
     beast::error_code ec;
-    const auto ep = stream_.socket().remote_endpoint(ec);
+    const auto ep = beast::get_lowest_layer(stream_).socket().remote_endpoint(ec);
     remote_ = ec ? std::string("?") : ep.address().to_string();
   }
   ~HttpSession() {
@@ -219,22 +236,37 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
   void run() {
     net::dispatch(stream_.get_executor(),
-                  beast::bind_front_handler(&HttpSession::do_read, shared_from_this()));
+                  beast::bind_front_handler(&HttpSession::start, shared_from_this()));
   }
 
  private:
+  void start() {
+    if constexpr (kIsTls<Stream>) {
+      beast::get_lowest_layer(stream_).expires_after(options_.header_timeout);
+      stream_.async_handshake(
+          net::ssl::stream_base::server,
+          beast::bind_front_handler(&HttpSession::on_handshake, shared_from_this()));
+    } else {
+      do_read();
+    }
+  }
+  void on_handshake(beast::error_code ec) {
+    if (ec) return fail(ec, "tls handshake");
+    do_read();
+  }
   void do_read() {
     parser_.emplace();
     parser_->body_limit(options_.body_limit_bytes);
     parser_->header_limit(16 * 1024);
-    stream_.expires_after(first_ ? options_.header_timeout : options_.idle_timeout);
+    beast::get_lowest_layer(stream_).expires_after(first_ ? options_.header_timeout
+                                                          : options_.idle_timeout);
     http::async_read_header(stream_, buffer_, *parser_,
                             beast::bind_front_handler(&HttpSession::on_header, shared_from_this()));
   }
   void on_header(beast::error_code ec, std::size_t) {
     if (ec) return on_error(ec);
     first_ = false;
-    stream_.expires_after(options_.request_timeout);
+    beast::get_lowest_layer(stream_).expires_after(options_.request_timeout);
     http::async_read(stream_, buffer_, *parser_,
                      beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
   }
@@ -266,7 +298,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
         return reply(refusal ? *refusal : error_response(404, "not_found", "no such endpoint"),
                      false);
       upgraded_ = true;  // the connection now counts as the WebSocket's
-      std::make_shared<WsSession>(stream_.release_socket(), std::move(handler), counters_)
+      std::make_shared<WsSession<Stream>>(std::move(stream_), std::move(handler), counters_)
           ->run(req);
       return;
     }
@@ -297,11 +329,16 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     do_read();
   }
   void do_close() {
-    beast::error_code ec;
-    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    if constexpr (kIsTls<Stream>) {
+      beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(5));
+      stream_.async_shutdown([self = shared_from_this()](beast::error_code) {});
+    } else {
+      beast::error_code ec;
+      stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    }
   }
 
-  beast::tcp_stream stream_;
+  Stream stream_;
   beast::flat_buffer buffer_;
   const ServerOptions& options_;
   const HttpServer::Handler& handler_;
@@ -319,7 +356,25 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
 struct HttpServer::Impl {
   Impl(const ServerOptions& o, Handler h, WsAccept w)
-      : options(o), handler(std::move(h)), ws_accept(std::move(w)), ioc(o.threads), acceptor(ioc) {}
+      : options(o), handler(std::move(h)), ws_accept(std::move(w)), ioc(o.threads), acceptor(ioc) {
+    if (!options.tls_cert_file.empty() || !options.tls_key_file.empty()) load_tls();
+  }
+
+  /// TLS 1.2 or newer only; errors name the file, since a wrong path is the usual cause.
+  void load_tls() {
+    if (options.tls_cert_file.empty() || options.tls_key_file.empty())
+      throw std::runtime_error("TLS needs both a certificate and a key file");
+    tls.emplace(net::ssl::context::tls_server);
+    tls->set_options(net::ssl::context::default_workarounds | net::ssl::context::no_sslv2 |
+                     net::ssl::context::no_sslv3 | net::ssl::context::no_tlsv1 |
+                     net::ssl::context::no_tlsv1_1 | net::ssl::context::single_dh_use);
+    beast::error_code ec;
+    tls->use_certificate_chain_file(options.tls_cert_file, ec);
+    if (ec)
+      throw std::runtime_error("TLS certificate '" + options.tls_cert_file + "': " + ec.message());
+    tls->use_private_key_file(options.tls_key_file, net::ssl::context::pem, ec);
+    if (ec) throw std::runtime_error("TLS key '" + options.tls_key_file + "': " + ec.message());
+  }
 
   void listen() {
     beast::error_code ec;
@@ -353,8 +408,14 @@ struct HttpServer::Impl {
         socket.shutdown(tcp::socket::shutdown_both, ignored);
       } else {
         ++counters.connections;
-        std::make_shared<HttpSession>(std::move(socket), options, handler, ws_accept, counters)
-            ->run();
+        if (tls)
+          std::make_shared<HttpSession<TlsStream>>(options, handler, ws_accept, counters,
+                                                   std::move(socket), *tls)
+              ->run();
+        else
+          std::make_shared<HttpSession<beast::tcp_stream>>(options, handler, ws_accept, counters,
+                                                           std::move(socket))
+              ->run();
       }
       do_accept();
     });
@@ -365,6 +426,7 @@ struct HttpServer::Impl {
   WsAccept ws_accept;
   net::io_context ioc;
   tcp::acceptor acceptor;
+  std::optional<net::ssl::context> tls;
   Counters counters;
   std::vector<std::thread> threads;
 };
@@ -387,6 +449,10 @@ void HttpServer::stop() {
   for (auto& t : impl_->threads)
     t.join();
   impl_->threads.clear();
+}
+
+bool HttpServer::tls() const {
+  return impl_->tls.has_value();
 }
 
 std::uint16_t HttpServer::port() const {

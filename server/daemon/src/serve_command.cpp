@@ -68,6 +68,8 @@ int serve(const ServeOptions& o) {
     throw std::runtime_error("--listen: bad port in '" + c.listen + "'");
   }
   so.max_connections = c.max_connections;
+  so.tls_cert_file = c.tls_cert_file;
+  so.tls_key_file = c.tls_key_file;
 
   const std::string data_dir = resolve_data_dir(c.data_dir);
   store::Store db((std::filesystem::path(data_dir) / "ankled.db").string());
@@ -102,7 +104,8 @@ int serve(const ServeOptions& o) {
       [&api](const HttpRequest& r) { return api.accept_websocket(r); });
   api.set_http_metrics([&server] { return server.metrics_text(); });
 
-  const std::string url = "http://" + so.host + ":" + std::to_string(server.port()) + "/";
+  const std::string url = std::string(server.tls() ? "https://" : "http://") + so.host + ":" +
+                          std::to_string(server.port()) + "/";
   std::cerr << "ankled: " << (device.simulated() ? "simulated device" : "device on " + c.can)
             << ", data in " << data_dir << '\n';
   if (db.user_count() == 0)

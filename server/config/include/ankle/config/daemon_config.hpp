@@ -23,6 +23,7 @@ struct DaemonConfig {
   double token_lifetime_s = 12 * 3600.0;
   std::vector<std::string> allowed_origins;
   int max_connections = 128;
+  std::string tls_cert_file, tls_key_file;  ///< both set: HTTPS and WSS only
   // [device]
   std::string can;  ///< empty: the built-in simulated device
   double rate_hz = 500.0;

@@ -1,8 +1,8 @@
 // HTTP/1.1 and WebSocket on one port (Boost.Beast, SPEC §7), after Beast's async server
-// examples: a strand per connection, timeouts on every read, a body limit (413), a header
-// limit, a connection limit (503), keep-alive. Requests and WebSocket messages are handed to
-// the API as plain values (no Beast types leave this file's implementation), so the API and
-// its tests do not compile Beast.
+// examples: a strand per connection, optional TLS (OpenSSL), timeouts on every read, a body limit
+// (413), a header limit, a connection limit (503), keep-alive. Requests and WebSocket messages are
+// handed to the API as plain values (no Beast types leave this file's implementation), so the API
+// and its tests do not compile Beast.
 #pragma once
 
 #include <chrono>
@@ -60,6 +60,8 @@ struct ServerOptions {
   std::chrono::seconds idle_timeout{60};
   int max_connections = 128;
   int threads = 2;
+  /// Both set: HTTPS and WSS only (TLS 1.2+), from PEM files; both empty: plain HTTP.
+  std::string tls_cert_file, tls_key_file;
 };
 
 class HttpServer {
@@ -76,6 +78,7 @@ class HttpServer {
   HttpServer& operator=(const HttpServer&) = delete;
 
   [[nodiscard]] std::uint16_t port() const;
+  [[nodiscard]] bool tls() const;
   /// Requests served, by status class, for the metrics.
   [[nodiscard]] std::string metrics_text() const;
   void stop();
