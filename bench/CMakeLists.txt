@@ -8,3 +8,10 @@ target_link_libraries(ankle-bench PRIVATE ankle_core ankle_can benchmark::benchm
 add_executable(ankle-loop-bench loop_jitter.cpp)
 target_link_libraries(ankle-loop-bench PRIVATE ankle_device ankle_json CLI11::CLI11
                                                ankle_warnings)
+
+# ankle-ws-latency: telemetry latency from sample to WebSocket client (a driver, used by
+# bench/http_load.sh). Beast is compiled here and in the daemon's http_server.cpp only.
+find_package(Boost 1.74 REQUIRED)
+add_executable(ankle-ws-latency ws_latency.cpp)
+target_link_libraries(ankle-ws-latency PRIVATE Boost::headers nlohmann_json::nlohmann_json
+                                               CLI11::CLI11 ankle_warnings)

@@ -3,8 +3,10 @@
 # bounded in time, loopback only, inside a private network namespace:
 #   - wrk on GET /api/v1/device for 10 s (2 threads, 32 connections), and the control loop's
 #     overruns before and after;
-#   - 10 WebSocket clients subscribed to telemetry at 50 Hz for 10 s: sample-to-client latency.
-#   bench/http_load.sh            (after scripts/build.sh; needs wrk, python3-websocket)
+#   - 10 WebSocket clients subscribed to telemetry at 50 Hz for 10 s: sample-to-client latency
+#     (build/bin/ankle-ws-latency, a C++ client), and the overruns during it;
+#   - first, the overruns in 10 s with no load, as the machine's baseline.
+#   bench/http_load.sh            (after scripts/build.sh; needs wrk)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${ANKLE_IN_NETNS:-}" != 1 ]; then
@@ -26,12 +28,19 @@ curl -sf -X POST -H "$H" $A/patients -d '{"pseudonym":"BENCH"}' >/dev/null
 curl -sf -X POST -H "$H" $A/sessions -d '{"patient_id":1,"plan":{"profile":"blended","amplitude_deg":25.78,"omega_max_deg_s":5.16,"ramp_s":2,"cycles":3}}' >/dev/null
 curl -sf -X POST -H "$H" $A/sessions/1/start >/dev/null
 overruns() { curl -sf -H "$H" $A/metrics | awk '/^ankled_loop_overruns_total/ {print $2}'; }
+# The machine's own baseline: overruns in 10 s of the same session with no client load. On a
+# VM the host's scheduling alone can make some; a load is judged against this figure.
+sleep 1
+before=$(overruns)
+sleep 10
+after=$(overruns)
+echo "control-loop overruns in 10 s without load (baseline): $before -> $after"
 before=$(overruns)
 wrk -t2 -c32 -d10s --latency -H "$H" $A/device | sed -n '1,20p'
 after=$(overruns)
 echo "control-loop overruns during the wrk run: $before -> $after"
 echo "session state: $(curl -sf -H "$H" $A/sessions/1 | /usr/bin/python3 -c 'import sys,json;print(json.load(sys.stdin)["state"])')"
-/usr/bin/python3 bench/ws_latency.py 127.0.0.1:18181 "$T" 10 50 10
+build/bin/ankle-ws-latency --address 127.0.0.1:18181 --token "$T" --clients 10 --rate-hz 50 --seconds 10
 before=$after
 after=$(overruns)
 echo "control-loop overruns during the WebSocket run: $before -> $after"

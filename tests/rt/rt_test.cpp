@@ -1,6 +1,9 @@
 // The real-time building blocks: SPSC ring semantics and a two-thread stress run, the
 // periodic timer's schedule, jitter percentiles, and the SCHED_FIFO/mlockall report.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sched.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cstdint>
@@ -124,6 +127,40 @@ TEST(Realtime, ReportsInsteadOfFailing) {
   EXPECT_EQ(r.priority, 80);
   EXPECT_EQ(r.sched_fifo, r.sched_error.empty()) << r.sched_error;
   EXPECT_FALSE(r.memory_locked);  // not asked for
+  EXPECT_EQ(r.cpu, -1);           // not asked for
+}
+
+TEST(Realtime, WakeupLatencyIsHeldOrSaysWhyNot) {
+  const CpuWakeupLatency held(0);
+  EXPECT_EQ(held.held(), held.error().empty()) << held.error();
+  if (held.held()) {
+    // While held, the kernel reports the request in the same device.
+    const int fd = ::open("/dev/cpu_dma_latency", O_RDONLY | O_CLOEXEC);
+    ASSERT_GE(fd, 0);
+    std::int32_t value = -1;
+    EXPECT_EQ(::read(fd, &value, sizeof(value)), static_cast<ssize_t>(sizeof(value)));
+    ::close(fd);
+    EXPECT_EQ(value, 0);
+  }
+}
+
+TEST(Realtime, PinsTheThreadToTheCpuAskedFor) {
+  const int last_cpu = static_cast<int>(std::thread::hardware_concurrency()) - 1;
+  RealtimeReport r;
+  int ran_on = -2;
+  std::thread t([&] {
+    r = configure_realtime_thread(0, false, last_cpu);
+    ran_on = sched_getcpu();
+  });
+  t.join();
+  ASSERT_TRUE(r.affinity_error.empty()) << r.affinity_error;
+  EXPECT_EQ(r.cpu, last_cpu);
+  EXPECT_EQ(ran_on, last_cpu);
+  // A CPU that does not exist is a report, not a crash.
+  std::thread bad([&] { r = configure_realtime_thread(0, false, 4096); });
+  bad.join();
+  EXPECT_EQ(r.cpu, -1);
+  EXPECT_FALSE(r.affinity_error.empty());
 }
 
 }  // namespace

@@ -235,7 +235,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   r.only("server", {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins",
                     "max_connections", "tls_cert_file", "tls_key_file"});
   r.only("device", {"can", "rate_hz", "sim_seed"});
-  r.only("loop", {"sched_fifo", "priority", "lock_memory"});
+  r.only("loop", {"sched_fifo", "priority", "lock_memory", "cpu", "cpu_wakeup_latency_us"});
   r.only("safety",
          {"force_n", "fluctuation_std_n", "force_rate_n_s", "reversal_n", "tracking_error_mm",
           "angular_speed_deg_s", "angular_accel_deg_s2", "deadman_s", "feedback_timeout_ms"});
@@ -267,6 +267,11 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   double prio = c.priority;
   if (r.bounded("loop.priority", prio, 1, 99)) c.priority = static_cast<int>(prio);
   r.boolean("loop.lock_memory", c.lock_memory);
+  double cpu = c.cpu;
+  if (r.bounded("loop.cpu", cpu, -1, 1023)) c.cpu = static_cast<int>(cpu);
+  double wakeup = c.cpu_wakeup_latency_us;
+  if (r.bounded("loop.cpu_wakeup_latency_us", wakeup, -1, 10000))
+    c.cpu_wakeup_latency_us = static_cast<int>(wakeup);
   safety::SafetyLimits& l = c.limits;
   r.bounded("safety.force_n", l.force_n, 1.0, 5000.0);
   r.bounded("safety.fluctuation_std_n", l.fluctuation_std_n, 0.1, 1000.0);
@@ -318,6 +323,8 @@ sim_seed = 1                  # simulator noise seed
 sched_fifo = true             # try SCHED_FIFO (reported, not fatal, when not permitted)
 priority = 80
 lock_memory = true            # mlockall
+cpu = -1                      # pin the loop to this CPU (-1: any); keep it off the network's
+cpu_wakeup_latency_us = 0     # PM QoS: no idle state slower to leave (-1: leave it to the OS)
 
 [safety]                      # device limits (SPEC 6); a patient's limits can only lower them
 force_n = 300.0

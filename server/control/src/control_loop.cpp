@@ -35,9 +35,9 @@ rt::RealtimeReport ControlLoop::start(AfterCycle after_cycle) {
   clock_gettime(CLOCK_MONOTONIC, &epoch_);
   thread_ = std::thread([this, report, after = std::move(after_cycle)]() mutable {
     rt::RealtimeReport r;
-    if (options_.try_sched_fifo || options_.lock_memory) {
+    if (options_.try_sched_fifo || options_.lock_memory || options_.cpu >= 0) {
       r = rt::configure_realtime_thread(options_.try_sched_fifo ? options_.priority : 0,
-                                        options_.lock_memory);
+                                        options_.lock_memory, options_.cpu);
       if (!options_.try_sched_fifo) r.sched_error = "not requested";
     }
     report->set_value(r);

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <iostream>
 
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/units.hpp"
@@ -42,6 +43,8 @@ DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOpt
   }
   stack_->set_trace_clock([this] { return loop_->now_s(); });
   realtime_ = loop_->start(std::move(hook));
+  if (!realtime_.affinity_error.empty())
+    std::cerr << "ankled: control loop not pinned: " << realtime_.affinity_error << '\n';
   hub_thread_ = std::thread([this] { hub(); });
 }
 
@@ -268,7 +271,8 @@ void DeviceService::on_event(const control::LoopEvent& e) {
 void DeviceService::hub() {
   double last_flush = 0.0;
   while (running_) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    // The hub's period bounds how stale a published sample can be (the telemetry latency).
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
     std::optional<control::TelemetrySample> newest;
     std::vector<std::pair<std::string, nlohmann::json>> outbox;
     {

@@ -408,6 +408,9 @@ struct HttpServer::Impl {
         socket.shutdown(tcp::socket::shutdown_both, ignored);
       } else {
         ++counters.connections;
+        // Small telemetry frames must not wait for the peer's delayed ACK (Nagle: up to 40 ms).
+        beast::error_code ignored;
+        socket.set_option(tcp::no_delay(true), ignored);
         if (tls)
           std::make_shared<HttpSession<TlsStream>>(options, handler, ws_accept, counters,
                                                    std::move(socket), *tls)

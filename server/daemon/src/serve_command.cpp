@@ -8,12 +8,14 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <thread>
 
 #include "ankle/config/daemon_config.hpp"
 #include "ankle/daemon/api.hpp"
 #include "ankle/daemon/device_service.hpp"
 #include "ankle/daemon/http_server.hpp"
+#include "ankle/rt/realtime.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon {
@@ -89,10 +91,17 @@ int serve(const ServeOptions& o) {
   lo.try_sched_fifo = c.sched_fifo;
   lo.priority = c.priority;
   lo.lock_memory = c.lock_memory;
+  lo.cpu = c.cpu;
 
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::signal(SIGPIPE, SIG_IGN);
+  std::optional<rt::CpuWakeupLatency> wakeup_latency;
+  if (c.cpu_wakeup_latency_us >= 0) {
+    wakeup_latency.emplace(c.cpu_wakeup_latency_us);
+    if (!wakeup_latency->held())
+      std::cerr << "ankled: CPU wake-up latency not limited: " << wakeup_latency->error() << '\n';
+  }
   DeviceService device(d, lo, db);
   ApiOptions ao;
   ao.web_dir = c.web_dir;

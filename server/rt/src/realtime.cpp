@@ -1,13 +1,16 @@
 #include "ankle/rt/realtime.hpp"
 
+#include <fcntl.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <string>
 
 namespace ankle::rt {
 namespace {
@@ -25,8 +28,22 @@ std::int64_t diff_ns(const timespec& a, const timespec& b) noexcept {
 }
 }  // namespace
 
-RealtimeReport configure_realtime_thread(int priority, bool lock_memory) {
+std::string pin_thread_to_cpu(int cpu) {
+  if (cpu < 0 || cpu >= CPU_SETSIZE) return "no such CPU: " + std::to_string(cpu);
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  const int rc = pthread_setaffinity_np(pthread_self(), sizeof(set), &set);
+  if (rc != 0) return "CPU " + std::to_string(cpu) + " not set: " + std::strerror(rc);
+  return {};
+}
+
+RealtimeReport configure_realtime_thread(int priority, bool lock_memory, int cpu) {
   RealtimeReport r;
+  if (cpu >= 0) {
+    r.affinity_error = pin_thread_to_cpu(cpu);
+    if (r.affinity_error.empty()) r.cpu = cpu;
+  }
   r.priority =
       std::clamp(priority, sched_get_priority_min(SCHED_FIFO), sched_get_priority_max(SCHED_FIFO));
   sched_param param{};
@@ -39,6 +56,24 @@ RealtimeReport configure_realtime_thread(int priority, bool lock_memory) {
     if (!r.memory_locked) r.lock_error = std::string("mlockall failed: ") + std::strerror(errno);
   }
   return r;
+}
+
+CpuWakeupLatency::CpuWakeupLatency(int max_us) noexcept {
+  fd_ = ::open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
+  if (fd_ < 0) {
+    error_ = std::string("/dev/cpu_dma_latency: ") + std::strerror(errno);
+    return;
+  }
+  const std::int32_t value = std::max(0, max_us);
+  if (::write(fd_, &value, sizeof(value)) != static_cast<ssize_t>(sizeof(value))) {
+    error_ = std::string("/dev/cpu_dma_latency: ") + std::strerror(errno);
+    ::close(fd_);
+    fd_ = -1;
+  }
+}
+
+CpuWakeupLatency::~CpuWakeupLatency() {
+  if (fd_ >= 0) ::close(fd_);  // the kernel drops the request with the descriptor
 }
 
 void PeriodicTimer::start() noexcept {

@@ -32,6 +32,8 @@ struct DaemonConfig {
   bool sched_fifo = true;
   int priority = 80;
   bool lock_memory = true;
+  int cpu = -1;                   ///< pin the loop thread to this CPU (-1: not pinned)
+  int cpu_wakeup_latency_us = 0;  ///< PM QoS limit on idle-state exit latency (-1: none asked)
   // [safety]: the device limits; a patient's may only lower them.
   safety::SafetyLimits limits;
 };

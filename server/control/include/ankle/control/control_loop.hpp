@@ -20,6 +20,7 @@ struct LoopOptions {
   bool try_sched_fifo = true;
   int priority = 80;
   bool lock_memory = false;  ///< mlockall: the daemon turns it on; sanitizer builds cannot
+  int cpu = -1;              ///< pin the loop thread to this CPU (-1: let the kernel choose)
 };
 
 struct LoopStats {

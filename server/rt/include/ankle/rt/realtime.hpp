@@ -16,11 +16,34 @@ struct RealtimeReport {
   std::string sched_error;  ///< why SCHED_FIFO was not set (empty when it was)
   bool memory_locked = false;
   std::string lock_error;
+  int cpu = -1;  ///< the CPU the thread is pinned to (-1: not pinned)
+  std::string affinity_error;
 };
 
-/// Tries SCHED_FIFO at `priority` for the calling thread and, when asked, mlockall of current
-/// and future pages. Never throws; not permitted is a report, not an error. Set-up code only.
-RealtimeReport configure_realtime_thread(int priority, bool lock_memory);
+/// Pins the calling thread to one CPU. Empty on success, else why not. Set-up code only.
+std::string pin_thread_to_cpu(int cpu);
+
+/// Tries SCHED_FIFO at `priority` for the calling thread, when asked mlockall of current and
+/// future pages, and when cpu >= 0 pins the thread to that CPU (keep it off the CPUs that
+/// serve the network). Never throws; not permitted is a report, not an error. Set-up code only.
+RealtimeReport configure_realtime_thread(int priority, bool lock_memory, int cpu = -1);
+
+/// Asks the kernel's PM QoS (/dev/cpu_dma_latency) to keep CPUs out of idle states slower to
+/// leave than `max_us`, as cyclictest does: deep C-states add their exit latency to every
+/// wake-up of the loop. Held while the object lives; error() says why not when it could not.
+class CpuWakeupLatency {
+ public:
+  explicit CpuWakeupLatency(int max_us) noexcept;
+  ~CpuWakeupLatency();
+  CpuWakeupLatency(const CpuWakeupLatency&) = delete;
+  CpuWakeupLatency& operator=(const CpuWakeupLatency&) = delete;
+  [[nodiscard]] bool held() const noexcept { return fd_ >= 0; }
+  [[nodiscard]] const std::string& error() const noexcept { return error_; }
+
+ private:
+  int fd_ = -1;
+  std::string error_;
+};
 
 /// Wakes at t0 + k·period on CLOCK_MONOTONIC. wait() is noexcept and allocation-free.
 class PeriodicTimer {
