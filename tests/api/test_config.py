@@ -4,6 +4,7 @@ how to create an admin."""
 import os
 import subprocess
 import tempfile
+import time
 import tomllib
 
 from conftest import ANKLED, Server
@@ -55,3 +56,31 @@ def test_first_start_says_how_to_add_an_admin_and_user_add_checks_input(tmp_path
     assert r.returncode == 0
     r = run("user", "add", "x", "--role", "admin", "--password-stdin", "--data-dir", str(tmp_path), input_="long-enough\n")
     assert r.returncode != 0 and "exists" in r.stderr
+
+
+def test_the_connection_limit_answers_503_and_recovers(tmp_path):
+    import socket
+    import requests
+    cfg = tmp_path / "limit.toml"
+    cfg.write_text("[server]\nmax_connections = 4\n")
+    s = Server(data_dir=str(tmp_path), extra=["--config", str(cfg)])
+    s.add_users()
+    s.start()
+    try:
+        held = [socket.create_connection(("127.0.0.1", s.port), timeout=5) for _ in range(4)]
+        time.sleep(0.3)  # let the server accept all four
+        r = requests.get(s.base + "/health", timeout=5)
+        assert r.status_code == 503
+        assert r.json()["error"]["code"] == "too_many_connections"
+        for sock in held:
+            sock.close()
+        deadline = time.time() + 10
+        while requests.get(s.base + "/health", timeout=5).status_code != 200:
+            assert time.time() < deadline, "the server never recovered from the limit"
+            time.sleep(0.1)
+        metrics = s.login("admin").get("/metrics").text
+        refused = [line for line in metrics.splitlines()
+                   if line.startswith("ankled_http_connections_refused_total ")]
+        assert refused and int(refused[0].split()[1]) >= 1, refused
+    finally:
+        s.stop()

@@ -475,6 +475,11 @@ std::string HttpServer::metrics_text() const {
       "# HELP ankled_http_connections Open HTTP and WebSocket connections.\n"
       "# TYPE ankled_http_connections gauge\nankled_http_connections " +
       std::to_string(impl_->counters.connections.load()) + "\n";
+  out +=
+      "# HELP ankled_http_connections_refused_total Connections refused at the limit (503).\n"
+      "# TYPE ankled_http_connections_refused_total "
+      "counter\nankled_http_connections_refused_total " +
+      std::to_string(impl_->counters.refused.load()) + "\n";
   return out;
 }
 
