@@ -18,10 +18,10 @@ configure_file(src/openapi.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp @ONLY)
 
 add_executable(ankled
   src/main.cpp src/run_command.cpp src/serve_command.cpp src/device_service.cpp src/api.cpp
-  src/http_server.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp)
+  src/http_server.cpp src/dds_setup.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp)
 target_include_directories(ankled PRIVATE src include)
 target_compile_definitions(ankled PRIVATE ANKLE_WEB_DIR="${PROJECT_SOURCE_DIR}/web"
                                           ANKLE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(ankled PRIVATE ankle_device ankle_cli ankle_config ankle_json ankle_store
+target_link_libraries(ankled PRIVATE ankle_device ankle_cli ankle_config ankle_json ankle_store ankle_dds
                                      Boost::headers PkgConfig::SYSTEMD PkgConfig::SODIUM_D
                                      OpenSSL::SSL CLI11::CLI11 ankle_warnings)

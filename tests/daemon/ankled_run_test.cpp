@@ -40,7 +40,8 @@ struct RunResult {
 };
 
 RunResult ankled_run(std::vector<std::string> args) {
-  args.insert(args.begin(), "run");
+  // DDS of `ankled run` is tested in a private network namespace (tests/api/test_dds.py).
+  args.insert(args.begin(), {"run", "--no-dds"});
   const auto r = ankle::test::run_process(ANKLED_BIN, args);
   RunResult out{r.exit_code, json(), r.err};
   if (!r.out.empty() && r.out[0] == '{') out.summary = json::parse(r.out);

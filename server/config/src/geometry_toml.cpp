@@ -231,10 +231,11 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
     throw ConfigError(out.str());
   }
   const Reader r(root, source);
-  r.only("", {"server", "device", "loop", "safety", "geometry", "limits"});
+  r.only("", {"server", "device", "loop", "dds", "safety", "geometry", "limits"});
   r.only("server", {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins",
                     "max_connections", "tls_cert_file", "tls_key_file"});
-  r.only("device", {"can", "rate_hz", "sim_seed"});
+  r.only("device", {"id", "can", "rate_hz", "sim_seed"});
+  r.only("dds", {"enabled", "domain_id", "profile_file", "participant_profile"});
   r.only("loop", {"sched_fifo", "priority", "lock_memory", "cpu", "cpu_wakeup_latency_us"});
   r.only("safety",
          {"force_n", "fluctuation_std_n", "force_rate_n_s", "reversal_n", "tracking_error_mm",
@@ -258,7 +259,13 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
     const char* given = c.tls_cert_file.empty() ? "server.tls_key_file" : "server.tls_cert_file";
     r.fail(r.node(given), missing, "TLS needs both a certificate and a key file");
   }
+  r.string("device.id", c.device_id);
   r.string("device.can", c.can);
+  r.boolean("dds.enabled", c.dds_enabled);
+  double domain = c.dds_domain_id;
+  if (r.bounded("dds.domain_id", domain, 0, 232)) c.dds_domain_id = static_cast<int>(domain);
+  r.string("dds.profile_file", c.dds_profile_file);
+  r.string("dds.participant_profile", c.dds_participant_profile);
   r.bounded("device.rate_hz", c.rate_hz, 100.0, 1000.0);
   double seed = 1;
   if (r.bounded("device.sim_seed", seed, 0, 4294967295.0))
@@ -315,6 +322,7 @@ tls_cert_file = ""            # PEM certificate chain; with tls_key_file: HTTPS/
 tls_key_file = ""             # PEM private key (keep it readable by ankled only)
 
 [device]
+id = ""                       # "": ankle-<host name>; names the device on DDS
 can = ""                      # "": the built-in simulated device; "socketcan:can0" for hardware
 rate_hz = 500                 # control loop, 100..1000
 sim_seed = 1                  # simulator noise seed
@@ -325,6 +333,12 @@ priority = 80
 lock_memory = true            # mlockall
 cpu = -1                      # pin the loop to this CPU (-1: any); keep it off the network's
 cpu_wakeup_latency_us = 0     # PM QoS: no idle state slower to leave (-1: leave it to the OS)
+
+[dds]                         # topics for hospital systems (docs/dds.md)
+enabled = true
+domain_id = 0
+profile_file = ""             # "": idl/ankle_dds_profiles.xml of this build
+participant_profile = ""      # "": ankle_loopback on the simulated device, else ankle_network
 
 [safety]                      # device limits (SPEC 6); a patient's limits can only lower them
 force_n = 300.0

@@ -727,9 +727,9 @@ HttpResponse Api::route(const HttpRequest& r) {
              "the session is " + (*s)["state"].get<std::string>() + ": create a new one");
       const core::PlanSpec spec = plan_from_json((*s)["plan"]);
       const auto patient = store_.patient((*s)["patient_id"].get<std::int64_t>());
-      const CommandResult res =
-          device_.start_session(id, std::make_unique<core::Plan>(spec),
-                                patient_limits(*patient, device_.device_limits()));
+      const CommandResult res = device_.start_session(
+          id, std::make_unique<core::Plan>(spec), patient_limits(*patient, device_.device_limits()),
+          (*patient)["pseudonym"].get<std::string>());
       if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
       return json_response(200, *store_.session(id));
     }

@@ -15,21 +15,6 @@ using control::SessionState;
 constexpr double kRecordHz = 50.0;
 constexpr double kPublishHz = 100.0;
 
-nlohmann::json deg3(const std::array<double, 3>& v) {
-  return {core::rad_to_deg(v[0]), core::rad_to_deg(v[1]), core::rad_to_deg(v[2])};
-}
-nlohmann::json mm3(const std::array<double, 3>& v) {
-  return {v[0] * 1e3, v[1] * 1e3, v[2] * 1e3};
-}
-
-nlohmann::json latched_names(std::uint32_t mask) {
-  nlohmann::json out = nlohmann::json::array();
-  for (std::size_t h = 0; h < safety::kHazardCount; ++h)
-    if ((mask >> h) & 1U)
-      out.push_back(std::string(safety::to_string(static_cast<safety::Hazard>(h))));
-  return out;
-}
-
 }  // namespace
 
 DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOptions& loop,
@@ -116,7 +101,8 @@ std::optional<std::int64_t> DeviceService::active_session() const {
 
 CommandResult DeviceService::start_session(std::int64_t session_id,
                                            std::unique_ptr<core::Plan> plan,
-                                           const safety::SafetyLimits& patient_limits) {
+                                           const safety::SafetyLimits& patient_limits,
+                                           const std::string& patient_pseudonym) {
   {
     const std::lock_guard lock(mutex_);
     if (active_) return {false, control::Rejection::wrong_state, false, latest_.state};
@@ -147,6 +133,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
     const std::lock_guard lock(mutex_);
     ActiveSession a;
     a.id = session_id;
+    a.patient_pseudonym = patient_pseudonym;
     a.recorder =
         std::make_unique<control::SessionRecorder>(*plan, stack_->kinematics(), stack_->rate_hz());
     a.plan = std::move(plan);
@@ -181,14 +168,14 @@ nlohmann::json DeviceService::device_json() const {
   nlohmann::json j = {
       {"state", std::string(control::to_string(s.state))},
       {"mode", stack_->simulated() ? "simulated" : "hardware"},
-      {"pose_deg", deg3(s.measured_pose_rad)},
-      {"displacement_mm", mm3(s.actual_displacement_m)},
+      {"pose_deg", json::degrees(s.measured_pose_rad)},
+      {"displacement_mm", json::millimetres(s.actual_displacement_m)},
       {"force_n", s.force_n},
       {"strap_closed", s.strap_closed},
       {"buckle_powered", s.buckle_powered},
       {"stop_pressed", s.stop_pressed},
       {"drives", drives},
-      {"faults", latched_names(s.latched_hazards)},
+      {"faults", json::hazard_names(s.latched_hazards)},
       {"latched", s.latched},
       {"t_s", s.t_s},
       {"session_id", active_ ? nlohmann::json(active_->id) : nlohmann::json(nullptr)},
@@ -207,11 +194,8 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
   if (a.recorder->add(s)) {
     const control::RepetitionReport& r = a.recorder->last_repetition();
     a.cycle = r.index + 1;
-    const nlohmann::json report = json::repetition(r);
-    const std::int64_t id = a.id;
-    store_.add_repetition(id, r.index, report);
-    outbox_.emplace_back(
-        "session", nlohmann::json{{"id", id}, {"event", "repetition"}, {"repetition", report}});
+    store_.add_repetition(a.id, r.index, json::repetition(r));
+    outbox_.emplace_back("session", json::repetition_event(a.id, a.patient_pseudonym, r));
   }
   if (a.last_recorded_t_s < 0.0 || s.t_s - a.last_recorded_t_s >= 1.0 / kRecordHz - 1e-6) {
     a.last_recorded_t_s = s.t_s;
@@ -231,14 +215,9 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
     a.state = s.state;
     const double elapsed = s.t_s - a.started_t_s;
     store_.set_session_state(a.id, std::string(control::to_string(s.state)), elapsed, a.cycle);
-    outbox_.emplace_back(
-        "session",
-        nlohmann::json{
-            {"id", a.id},
-            {"event", "state"},
-            {"state", std::string(control::to_string(s.state))},
-            {"progress",
-             {{"cycle", a.cycle}, {"cycles", a.plan->spec().cycles}, {"elapsed_s", elapsed}}}});
+    outbox_.emplace_back("session",
+                         json::session_state_event(a.id, a.patient_pseudonym, s.state, a.cycle,
+                                                   a.plan->spec().cycles, elapsed));
     if (control::is_terminal(s.state)) finish_session();
   }
 }
@@ -248,6 +227,12 @@ void DeviceService::finish_session() {
   ActiveSession& a = *active_;
   store_.add_telemetry(a.id, a.pending);
   a.pending.clear();
+  const double elapsed = a.started_t_s < 0.0 ? 0.0 : latest_.t_s - a.started_t_s;
+  outbox_.emplace_back(
+      "session", json::summary_event(
+                     a.id, a.patient_pseudonym,
+                     json::session_summary(control::to_string(a.state), a.plan->spec(),
+                                           a.recorder->repetitions(), elapsed, a.safety_events)));
   retired_plans_.push_back(std::move(a.plan));
   active_.reset();
 }
@@ -263,6 +248,7 @@ void DeviceService::on_event(const control::LoopEvent& e) {
     std::optional<std::int64_t> session;
     if (e.session_id != 0) session = static_cast<std::int64_t>(e.session_id);
     ev["session_id"] = session ? nlohmann::json(*session) : nlohmann::json(nullptr);
+    if (active_ && session && active_->id == *session) ++active_->safety_events;
     store_.add_safety_event(session, ev);
     outbox_.emplace_back("safety", ev);
   }
@@ -306,23 +292,7 @@ void DeviceService::hub() {
           std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
               .count() -
           (loop_->now_s() - s.t_s);
-      publish("telemetry", {{"t_s", s.t_s},
-                            {"sample_unix_s", sample_unix_s},
-                            {"state", std::string(control::to_string(s.state))},
-                            {"session_id", s.session_id},
-                            {"plan_t_s", s.plan_t_s},
-                            {"repetition", s.repetition},
-                            {"planned_pose_deg", deg3(s.planned_pose_rad)},
-                            {"measured_pose_deg", deg3(s.measured_pose_rad)},
-                            {"planned_rate_deg_s", deg3(s.planned_rate_rad_s)},
-                            {"measured_rate_deg_s", deg3(s.measured_rate_rad_s)},
-                            {"commanded_mm", mm3(s.commanded_displacement_m)},
-                            {"displacement_mm", mm3(s.actual_displacement_m)},
-                            {"force_n", s.force_n},
-                            {"strap_closed", s.strap_closed},
-                            {"buckle_powered", s.buckle_powered},
-                            {"latched", s.latched},
-                            {"faults", latched_names(s.latched_hazards)}});
+      publish("telemetry", json::telemetry(s, sample_unix_s));
     }
   }
 }

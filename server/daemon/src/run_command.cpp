@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <thread>
 
@@ -18,6 +19,7 @@
 #include "ankle/daemon/device_stack.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
+#include "dds_setup.hpp"
 
 namespace ankle::daemon {
 namespace {
@@ -27,8 +29,16 @@ using control::SessionState;
 /// What the consumer side of the rings keeps of a session: everything `ankled run` reports.
 class Collector {
  public:
-  Collector(const core::Plan& plan, const core::Kinematics& kinematics, double rate_hz)
-      : recorder_(plan, kinematics, rate_hz), axis_(static_cast<std::size_t>(plan.axis())) {}
+  /// `notify` (may be empty) gets the notifications the daemon's hub would publish: the same
+  /// topics and JSON, so DDS carries the same samples as from the server.
+  using Notify = std::function<void(const std::string& topic, const nlohmann::json& params)>;
+  Collector(const core::Plan& plan, const core::Kinematics& kinematics, double rate_hz,
+            std::string patient_pseudonym, Notify notify)
+      : recorder_(plan, kinematics, rate_hz),
+        plan_(plan),
+        axis_(static_cast<std::size_t>(plan.axis())),
+        pseudonym_(std::move(patient_pseudonym)),
+        notify_(std::move(notify)) {}
 
   void drain(control::SessionEngine& engine) {
     control::TelemetrySample s;
@@ -40,16 +50,24 @@ class Collector {
         start_t_s_ = s.t_s;
       }
       if (recording_) {
-        (void)recorder_.add(s);
+        if (recorder_.add(s) && notify_)
+          notify_("session",
+                  json::repetition_event(kSessionId, pseudonym_, recorder_.last_repetition()));
         rows_.push_back({s.t_s, s.measured_pose_rad[axis_], s.actual_displacement_m, s.force_n,
                          std::string(control::to_string(s.state))});
       }
       if (control::is_terminal(s.state)) recording_ = false;
+      if (notify_) publish(s);
     }
     control::LoopEvent e;
     while (engine.pop_event(e)) {
       if (e.kind == control::EventKind::safety) {
         safety_.push_back(e.safety);
+        if (notify_) {
+          nlohmann::json ev = json::safety_event(e.safety);
+          ev["session_id"] = e.session_id;
+          notify_("safety", ev);
+        }
       } else if (e.kind == control::EventKind::command_ack &&
                  e.rejection != control::Rejection::none) {
         rejections_.push_back(std::string(control::to_string(e.command)) + ": " +
@@ -66,6 +84,16 @@ class Collector {
     return out;
   }
 
+  /// The session's summary notification, once it has ended.
+  void finish() {
+    if (!notify_ || start_t_s_ < 0.0) return;
+    notify_("session", json::summary_event(
+                           kSessionId, pseudonym_,
+                           json::session_summary(control::to_string(state_), plan_.spec(),
+                                                 recorder_.repetitions(), last_t_s_ - start_t_s_,
+                                                 static_cast<int>(session_events().size()))));
+  }
+
   static constexpr std::uint64_t kSessionId = 1;
   SessionState state_ = SessionState::idle;
   control::SessionRecorder recorder_;
@@ -74,9 +102,31 @@ class Collector {
   std::vector<std::string> rejections_;
 
  private:
+  /// State changes, and telemetry at the daemon's 100 Hz.
+  void publish(const control::TelemetrySample& s) {
+    last_t_s_ = s.t_s;
+    if (s.state != published_state_ && start_t_s_ >= 0.0) {
+      published_state_ = s.state;
+      const int done = static_cast<int>(recorder_.repetitions().size());
+      notify_("session", json::session_state_event(kSessionId, pseudonym_, s.state, done,
+                                                   plan_.spec().cycles, s.t_s - start_t_s_));
+    }
+    if (s.t_s - last_telemetry_t_s_ >= 0.01 - 1e-9) {
+      last_telemetry_t_s_ = s.t_s;
+      const double now_unix_s =
+          std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+              .count();
+      notify_("telemetry", json::telemetry(s, now_unix_s));
+    }
+  }
+
+  const core::Plan& plan_;
   std::size_t axis_;
+  std::string pseudonym_;
+  Notify notify_;
   bool recording_ = false;
-  double start_t_s_ = -1.0;
+  double start_t_s_ = -1.0, last_t_s_ = 0.0, last_telemetry_t_s_ = -1.0;
+  SessionState published_state_ = SessionState::ready;
 };
 
 void write_telemetry_csv(const std::string& path, const std::vector<control::CsvRow>& rows,
@@ -191,6 +241,17 @@ void RunOptions::add_to(CLI::App& app) {
   app.add_option("--telemetry-csv", telemetry_csv, "write the measured motion as CSV");
   app.add_option("--geometry", geometry_path, "geometry TOML (default: the paper's prototype)");
   app.add_option("--rate-hz", rate_hz, "control loop rate, 100..1000 Hz (default 500)");
+  app.add_option("--patient", patient,
+                 "the patient's pseudonymous id, for the DDS reports (default: none)");
+  app.add_flag("--no-dds", no_dds, "publish nothing on DDS");
+  app.add_option("--dds-domain", dds_domain, "DDS domain id (default 0)")
+      ->check(CLI::Range(0, 232));
+  app.add_option("--dds-profile", dds_profile,
+                 "Fast DDS XML profile file (default: the one shipped in idl/)");
+  app.add_option("--dds-participant-profile", dds_participant_profile,
+                 "participant profile (default: ankle_loopback on the simulated device, else "
+                 "ankle_network)");
+  app.add_option("--device-id", device_id, "the device's DDS id (default: ankle-HOSTNAME)");
   app.add_option("--timeout-s", timeout_s,
                  "give up after this much loop time (default: plan duration + 30 s)");
 }
@@ -236,10 +297,23 @@ int run_session(const RunOptions& o) {
     return kExitUsage;
   }
 
+  DdsSetup dds_setup;
+  dds_setup.enabled = !o.no_dds;
+  dds_setup.domain_id = o.dds_domain;
+  dds_setup.profile_file = o.dds_profile;
+  dds_setup.participant_profile = o.dds_participant_profile;
+  dds_setup.device_id = o.device_id;
+  const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, o.can_uri.empty(), o.can_uri);
+  Collector::Notify notify;
+  if (dds)
+    notify = [p = dds.get()](const std::string& topic, const nlohmann::json& params) {
+      p->notify(topic, params);
+    };
+
   DeviceStack device(d);
   Driver driver(device, o.fast);
   control::SessionEngine& engine = device.engine();
-  Collector collector(*plan, device.kinematics(), o.rate_hz);
+  Collector collector(*plan, device.kinematics(), o.rate_hz, o.patient, notify);
   // Running the command is the operator's explicit act: it resets the start-up latch and homes,
   // once the I/O node has reported the strap.
   driver.run_for(0.1, collector);
@@ -277,6 +351,9 @@ int run_session(const RunOptions& o) {
   driver.run_for(collector.state_ == SessionState::aborted ? 0.5 : 0.05, collector);
   driver.stop();
   device.flush_trace();
+  collector.finish();
+  // Subscribers get the summary before the process goes.
+  if (dds) dds->flush(std::chrono::milliseconds(3000));
 
   const SessionState final_state = collector.state_;
   nlohmann::json reps = nlohmann::json::array();

@@ -21,6 +21,10 @@ struct RunOptions {
   std::string can_log, telemetry_csv, geometry_path;
   double rate_hz = 500.0;
   double timeout_s = 0.0;  ///< 0: the plan's duration plus margins
+  std::string patient;     ///< pseudonymous id for the DDS reports
+  bool no_dds = false;
+  int dds_domain = 0;
+  std::string dds_profile, dds_participant_profile, device_id;
 
   void add_to(CLI::App& app);
 };

@@ -17,6 +17,7 @@
 #include "ankle/daemon/http_server.hpp"
 #include "ankle/rt/realtime.hpp"
 #include "ankle/store/store.hpp"
+#include "dds_setup.hpp"
 
 namespace ankle::daemon {
 namespace {
@@ -102,7 +103,19 @@ int serve(const ServeOptions& o) {
     if (!wakeup_latency->held())
       std::cerr << "ankled: CPU wake-up latency not limited: " << wakeup_latency->error() << '\n';
   }
+  DdsSetup dds_setup;
+  dds_setup.enabled = c.dds_enabled;
+  dds_setup.domain_id = c.dds_domain_id;
+  dds_setup.profile_file = c.dds_profile_file;
+  dds_setup.participant_profile = c.dds_participant_profile;
+  dds_setup.device_id = c.device_id;
+  // Made before the device and so destroyed after it: the hub feeds it to the end.
+  const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, c.can.empty(), c.can);
   DeviceService device(d, lo, db);
+  if (dds)
+    (void)device.subscribe([p = dds.get()](const std::string& topic, const nlohmann::json& params) {
+      p->notify(topic, params);
+    });
   ApiOptions ao;
   ao.web_dir = c.web_dir;
   ao.token_lifetime_s = c.token_lifetime_s;
@@ -111,7 +124,20 @@ int serve(const ServeOptions& o) {
   HttpServer server(
       so, [&api](const HttpRequest& r) { return api.handle(r); },
       [&api](const HttpRequest& r) { return api.accept_websocket(r); });
-  api.set_http_metrics([&server] { return server.metrics_text(); });
+  api.set_http_metrics([&server, &dds] {
+    std::string text = server.metrics_text();
+    if (dds) {
+      const dds::PublisherStats st = dds->stats();
+      text +=
+          "# HELP ankled_dds_samples_written_total DDS samples written.\n"
+          "# TYPE ankled_dds_samples_written_total counter\nankled_dds_samples_written_total " +
+          std::to_string(st.samples_written) +
+          "\n# HELP ankled_dds_dropped_total Telemetry notifications DDS had no room for.\n"
+          "# TYPE ankled_dds_dropped_total counter\nankled_dds_dropped_total " +
+          std::to_string(st.notifications_dropped) + "\n";
+    }
+    return text;
+  });
 
   const std::string url = std::string(server.tls() ? "https://" : "http://") + so.host + ":" +
                           std::to_string(server.port()) + "/";
@@ -140,6 +166,7 @@ int serve(const ServeOptions& o) {
   (void)sd_notify(0, "STOPPING=1");
   std::cerr << "ankled: stopping\n";
   server.stop();
+  if (dds) dds->flush(std::chrono::milliseconds(1000));
   return 0;
 }
 

@@ -1,5 +1,8 @@
 #include "ankle/json/control_json.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include "ankle/core/units.hpp"
 
 namespace ankle::json {
@@ -50,6 +53,113 @@ nlohmann::json repetition(const control::RepetitionReport& r) {
           {"sparc", r.sparc},
           {"ldlj", r.ldlj},
           {"max_tracking_error_mm", r.max_tracking_error_mm}};
+}
+
+nlohmann::json degrees(const std::array<double, 3>& rad) {
+  return {core::rad_to_deg(rad[0]), core::rad_to_deg(rad[1]), core::rad_to_deg(rad[2])};
+}
+nlohmann::json millimetres(const std::array<double, 3>& m) {
+  return {m[0] * 1e3, m[1] * 1e3, m[2] * 1e3};
+}
+
+nlohmann::json hazard_names(std::uint32_t mask) {
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t h = 0; h < safety::kHazardCount; ++h)
+    if ((mask >> h) & 1U)
+      out.push_back(std::string(safety::to_string(static_cast<safety::Hazard>(h))));
+  return out;
+}
+
+nlohmann::json telemetry(const control::TelemetrySample& s, double sample_unix_s) {
+  return {{"t_s", s.t_s},
+          {"sample_unix_s", sample_unix_s},
+          {"state", std::string(control::to_string(s.state))},
+          {"session_id", s.session_id},
+          {"plan_t_s", s.plan_t_s},
+          {"repetition", s.repetition},
+          {"planned_pose_deg", degrees(s.planned_pose_rad)},
+          {"measured_pose_deg", degrees(s.measured_pose_rad)},
+          {"planned_rate_deg_s", degrees(s.planned_rate_rad_s)},
+          {"measured_rate_deg_s", degrees(s.measured_rate_rad_s)},
+          {"commanded_mm", millimetres(s.commanded_displacement_m)},
+          {"displacement_mm", millimetres(s.actual_displacement_m)},
+          {"force_n", s.force_n},
+          {"strap_closed", s.strap_closed},
+          {"buckle_powered", s.buckle_powered},
+          {"latched", s.latched},
+          {"faults", hazard_names(s.latched_hazards)}};
+}
+
+nlohmann::json session_state_event(std::int64_t session_id, const std::string& patient_pseudonym,
+                                   control::SessionState state, int cycle, int cycles,
+                                   double elapsed_s) {
+  return {{"id", session_id},
+          {"patient_pseudonym", patient_pseudonym},
+          {"event", "state"},
+          {"state", std::string(control::to_string(state))},
+          {"progress", {{"cycle", cycle}, {"cycles", cycles}, {"elapsed_s", elapsed_s}}}};
+}
+
+nlohmann::json repetition_event(std::int64_t session_id, const std::string& patient_pseudonym,
+                                const control::RepetitionReport& r) {
+  return {{"id", session_id},
+          {"patient_pseudonym", patient_pseudonym},
+          {"event", "repetition"},
+          {"repetition", repetition(r)}};
+}
+
+nlohmann::json summary_event(std::int64_t session_id, const std::string& patient_pseudonym,
+                             const nlohmann::json& summary) {
+  return {{"id", session_id},
+          {"patient_pseudonym", patient_pseudonym},
+          {"event", "summary"},
+          {"summary", summary}};
+}
+
+nlohmann::json session_summary(std::string_view outcome, const core::PlanSpec& plan,
+                               const std::vector<control::RepetitionReport>& repetitions,
+                               double duration_s, int safety_events) {
+  double rom_pos = 0.0, rom_neg = 0.0, peak_force = 0.0, tracking = 0.0;
+  double csf_sum = 0.0, sparc_sum = 0.0;
+  int csf_n = 0, sparc_n = 0, fluctuations = 0;
+  const bool any_after_warmup =
+      std::any_of(repetitions.begin(), repetitions.end(), [](const auto& r) { return !r.warmup; });
+  for (const control::RepetitionReport& r : repetitions) {
+    rom_pos = std::max(rom_pos, r.rom_positive_deg);
+    rom_neg = std::max(rom_neg, r.rom_negative_deg);
+    peak_force = std::max(peak_force, r.peak_force_n);
+    tracking = std::max(tracking, r.max_tracking_error_mm);
+    fluctuations += r.fluctuations;
+    if (r.warmup && any_after_warmup) continue;
+    csf_sum += r.constant_speed_fraction;
+    ++csf_n;
+    for (const double v : r.sparc) {
+      if (!std::isfinite(v)) continue;
+      sparc_sum += v;
+      ++sparc_n;
+    }
+  }
+  const auto mean = [](double sum, int n) {
+    return n > 0 ? nlohmann::json(sum / n) : nlohmann::json(nullptr);
+  };
+  return {
+      {"outcome", std::string(outcome)},
+      {"profile", std::string(core::to_string(plan.profile))},
+      {"motion", std::string(core::to_string(plan.motion))},
+      {"amplitude_deg", core::rad_to_deg(plan.amplitude_rad)},
+      {"amplitude_neg_deg", core::rad_to_deg(plan.amplitude_neg_rad.value_or(plan.amplitude_rad))},
+      {"omega_max_deg_s", core::rad_to_deg(plan.omega_max_rad_s)},
+      {"cycles_planned", plan.cycles},
+      {"repetitions", static_cast<int>(repetitions.size())},
+      {"duration_s", duration_s},
+      {"rom_positive_deg", rom_pos},
+      {"rom_negative_deg", rom_neg},
+      {"peak_force_n", peak_force},
+      {"mean_constant_speed_fraction", mean(csf_sum, csf_n)},
+      {"mean_sparc", mean(sparc_sum, sparc_n)},
+      {"fluctuations", fluctuations},
+      {"max_tracking_error_mm", tracking},
+      {"safety_events", safety_events}};
 }
 
 nlohmann::json loop_stats(const control::LoopStats& s) {

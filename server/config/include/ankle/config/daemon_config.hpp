@@ -1,4 +1,4 @@
-// The daemon's configuration file (TOML): [server], [device], [loop] and [safety], plus the
+// The daemon's configuration file (TOML): [server], [device], [loop], [dds] and [safety], plus the
 // mechanism's [geometry] and [limits] (geometry_toml.hpp). Units in the key names; every
 // error names file:line:col and the key; unknown keys are refused.
 #pragma once
@@ -25,7 +25,8 @@ struct DaemonConfig {
   int max_connections = 128;
   std::string tls_cert_file, tls_key_file;  ///< both set: HTTPS and WSS only
   // [device]
-  std::string can;  ///< empty: the built-in simulated device
+  std::string device_id;  ///< empty: "ankle-" + the host name
+  std::string can;        ///< empty: the built-in simulated device
   double rate_hz = 500.0;
   std::uint64_t sim_seed = 1;
   // [loop]
@@ -34,6 +35,11 @@ struct DaemonConfig {
   bool lock_memory = true;
   int cpu = -1;                   ///< pin the loop thread to this CPU (-1: not pinned)
   int cpu_wakeup_latency_us = 0;  ///< PM QoS limit on idle-state exit latency (-1: none asked)
+  // [dds]
+  bool dds_enabled = true;
+  int dds_domain_id = 0;
+  std::string dds_profile_file;         ///< empty: the profile file shipped in idl/
+  std::string dds_participant_profile;  ///< empty: ankle_loopback simulated, else ankle_network
   // [safety]: the device limits; a patient's may only lower them.
   safety::SafetyLimits limits;
 };

@@ -50,8 +50,10 @@ class DeviceService {
   void estop() noexcept { stack_->engine().request_estop(); }
 
   /// Loads `plan` for stored session `session_id` (with the patient's limits) and starts it.
+  /// The patient appears in notifications only by `patient_pseudonym`.
   CommandResult start_session(std::int64_t session_id, std::unique_ptr<core::Plan> plan,
-                              const safety::SafetyLimits& patient_limits);
+                              const safety::SafetyLimits& patient_limits,
+                              const std::string& patient_pseudonym);
   /// The stored session the loop is running now, if any.
   [[nodiscard]] std::optional<std::int64_t> active_session() const;
 
@@ -60,7 +62,8 @@ class DeviceService {
   void set_controlling_client(bool present) noexcept;
 
   using Listener = std::function<void(const std::string& topic, const nlohmann::json& params)>;
-  /// Topics: "telemetry" (≤ 100 Hz), "session", "safety". Called from the hub thread.
+  /// Topics: "telemetry" (≤ 100 Hz), "session" ({"event":"state"|"repetition"|"summary"}),
+  /// "safety". Called from the hub thread; a listener must not block (queue instead).
   int subscribe(Listener listener);
   void unsubscribe(int id);
 
@@ -95,6 +98,7 @@ class DeviceService {
 
   struct ActiveSession {
     std::int64_t id = 0;
+    std::string patient_pseudonym;
     std::unique_ptr<core::Plan> plan;
     std::unique_ptr<control::SessionRecorder> recorder;
     std::vector<store::TelemetryRow> pending;
@@ -102,6 +106,7 @@ class DeviceService {
     double last_recorded_t_s = -1.0;
     control::SessionState state = control::SessionState::ready;
     int cycle = 0;
+    int safety_events = 0;
   };
   std::optional<ActiveSession> active_;
   /// Plans the loop may still point at (a command's plan stays alive until replaced twice).

@@ -7,6 +7,7 @@
 
 #include "ankle/control/control_loop.hpp"
 #include "ankle/control/session_recorder.hpp"
+#include "ankle/core/plan.hpp"
 #include "ankle/safety/supervisor.hpp"
 
 namespace ankle::json {
@@ -16,5 +17,36 @@ namespace ankle::json {
 nlohmann::json safety_event(const safety::SafetyEvent& e);
 nlohmann::json repetition(const control::RepetitionReport& r);
 nlohmann::json loop_stats(const control::LoopStats& s);
+
+/// Radians to degrees and metres to millimetres, per element.
+nlohmann::json degrees(const std::array<double, 3>& rad);
+nlohmann::json millimetres(const std::array<double, 3>& m);
+
+/// The names of the hazards set in a latched mask.
+nlohmann::json hazard_names(std::uint32_t mask);
+
+/// A telemetry sample as the WebSocket "telemetry" notification and DDS Telemetry carry it:
+/// degrees, millimetres, newtons; `sample_unix_s` is the sample's time on the wall clock.
+nlohmann::json telemetry(const control::TelemetrySample& s, double sample_unix_s);
+
+/// The "session" notifications (WebSocket and DDS): a state change, a finished repetition,
+/// and the summary when the session ends. The patient appears only by pseudonym.
+nlohmann::json session_state_event(std::int64_t session_id, const std::string& patient_pseudonym,
+                                   control::SessionState state, int cycle, int cycles,
+                                   double elapsed_s);
+nlohmann::json repetition_event(std::int64_t session_id, const std::string& patient_pseudonym,
+                                const control::RepetitionReport& r);
+nlohmann::json summary_event(std::int64_t session_id, const std::string& patient_pseudonym,
+                             const nlohmann::json& summary);
+
+/// What a finished session achieved, over its repetitions (DDS SessionSummary, docs/dds.md):
+/// {"outcome","profile","motion","amplitude_deg","amplitude_neg_deg","omega_max_deg_s",
+///  "cycles_planned","repetitions","duration_s","rom_positive_deg","rom_negative_deg",
+///  "peak_force_n","mean_constant_speed_fraction","mean_sparc","fluctuations",
+///  "max_tracking_error_mm","safety_events"}. Means are over the repetitions after warm-up
+/// (all of them when every one was warm-up); the largest values over all.
+nlohmann::json session_summary(std::string_view outcome, const core::PlanSpec& plan,
+                               const std::vector<control::RepetitionReport>& repetitions,
+                               double duration_s, int safety_events);
 
 }  // namespace ankle::json

@@ -1,0 +1,38 @@
+#include "dds_setup.hpp"
+
+#include <unistd.h>
+
+#include <iostream>
+
+namespace ankle::daemon {
+
+namespace {
+std::string host_name() {
+  char name[256] = {};
+  if (gethostname(name, sizeof(name) - 1) != 0 || name[0] == '\0') return "unknown";
+  return name;
+}
+}  // namespace
+
+std::unique_ptr<dds::DdsPublisher> start_dds(const DdsSetup& setup, bool simulated,
+                                             const std::string& can_uri) {
+  if (!setup.enabled) return nullptr;
+  dds::DdsOptions o;
+  o.domain_id = setup.domain_id;
+  o.profile_file = setup.profile_file;
+  // SPEC §8: a simulated device keeps DDS on the machine unless told otherwise.
+  o.participant_profile = !setup.participant_profile.empty() ? setup.participant_profile
+                          : simulated                        ? "ankle_loopback"
+                                                             : "ankle_network";
+  dds::DeviceIdentity id;
+  id.device_id = setup.device_id.empty() ? "ankle-" + host_name() : setup.device_id;
+  id.software_version = ANKLE_VERSION;
+  id.mode = simulated ? "simulated" : "hardware";
+  id.can_interface = can_uri;
+  auto publisher = std::make_unique<dds::DdsPublisher>(o, id);
+  std::cerr << "ankled: DDS on domain " << o.domain_id << " (" << o.participant_profile
+            << "), device id " << id.device_id << '\n';
+  return publisher;
+}
+
+}  // namespace ankle::daemon

@@ -1,0 +1,30 @@
+# ankle_dds: the DDS edge for hospital systems (SPEC §8). The types are generated from
+# idl/ankle_rehab.idl by fastddsgen at build time, into the build tree (nothing generated is
+# committed), and compiled in a library of their own without the project's warnings, since
+# the generated code is not ours. Only ankle_dds's sources include Fast DDS headers.
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+
+set(ANKLE_IDL ${PROJECT_SOURCE_DIR}/idl/ankle_rehab.idl)
+set(gen ${CMAKE_CURRENT_BINARY_DIR}/generated)
+set(gen_files ${gen}/ankle_rehab.cxx ${gen}/ankle_rehab.h ${gen}/ankle_rehabPubSubTypes.cxx
+              ${gen}/ankle_rehabPubSubTypes.h)
+add_custom_command(
+  OUTPUT ${gen_files}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${gen}
+  COMMAND ${FASTDDSGEN} -replace -d ${gen} ${ANKLE_IDL} > ${gen}/fastddsgen.log
+  DEPENDS ${ANKLE_IDL}
+  COMMENT "fastddsgen: idl/ankle_rehab.idl"
+  VERBATIM)
+add_library(ankle_dds_types STATIC ${gen}/ankle_rehab.cxx ${gen}/ankle_rehabPubSubTypes.cxx)
+target_include_directories(ankle_dds_types SYSTEM PUBLIC ${gen})
+target_link_libraries(ankle_dds_types PUBLIC fastrtps fastcdr)
+
+add_library(ankle_dds STATIC src/participant.cpp src/publisher.cpp src/subscriber.cpp)
+target_include_directories(ankle_dds PUBLIC include PRIVATE src)
+target_compile_definitions(ankle_dds PRIVATE
+  ANKLE_DDS_PROFILE_FILE="${PROJECT_SOURCE_DIR}/idl/ankle_dds_profiles.xml")
+target_link_libraries(ankle_dds PUBLIC nlohmann_json::nlohmann_json
+                                PRIVATE ankle_dds_types ankle_warnings Threads::Threads)
+

@@ -1,0 +1,90 @@
+// DDS for hospital systems (SPEC §8, docs/dds.md): the device's topics published by a
+// thread of their own, fed with the same JSON notifications the WebSocket gets, and a
+// subscriber that hands every sample to a callback as JSON (ankle-dds-logger, the tests).
+// No Fast DDS type appears here: only ankle_dds's own sources compile Fast DDS.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace ankle::dds {
+
+/// The topic names, which equal the qualified IDL type names ("ankle_rehab.DeviceState").
+[[nodiscard]] const std::vector<std::string>& topic_names();
+
+/// The profile file shipped in idl/ (its loopback and network participant profiles).
+[[nodiscard]] std::string shipped_profile_file();
+
+struct DdsOptions {
+  int domain_id = 0;
+  /// Fast DDS XML profiles to load; empty: shipped_profile_file(). The file named by
+  /// FASTRTPS_DEFAULT_PROFILES_FILE is loaded by Fast DDS itself, before this one.
+  std::string profile_file;
+  /// Participant profile in that file: "ankle_loopback" (127.0.0.1 only) or "ankle_network".
+  std::string participant_profile = "ankle_loopback";
+};
+
+struct DeviceIdentity {
+  std::string device_id, model = "3-UPRU/S ankle rehabilitation robot", software_version;
+  std::string mode = "simulated";  ///< "simulated" or "hardware"
+  std::string can_interface;
+};
+
+struct PublisherStats {
+  std::uint64_t samples_written = 0;
+  std::uint64_t notifications_dropped = 0;  ///< telemetry dropped when the queue was full
+  std::uint64_t write_errors = 0;
+};
+
+/// Publishes DeviceIdentity once, then what notify() is given: "telemetry" (batched into
+/// Telemetry, and DeviceState on every change of state, faults, strap or buckle), "session"
+/// ({"event":"state"|"repetition"|"summary",...}: SessionState, RepetitionReport,
+/// SessionSummary) and "safety" (SafetyEvent), plus a Heartbeat twice a second.
+/// notify() only queues: a slow or absent subscriber never holds up the caller.
+class DdsPublisher {
+ public:
+  /// Throws std::runtime_error naming the profile file, profile or domain when DDS cannot
+  /// start.
+  DdsPublisher(const DdsOptions& options, DeviceIdentity identity);
+  ~DdsPublisher();
+  DdsPublisher(const DdsPublisher&) = delete;
+  DdsPublisher& operator=(const DdsPublisher&) = delete;
+
+  /// Thread-safe, never blocks on DDS. Telemetry is dropped first when the queue is full.
+  void notify(const std::string& topic, const nlohmann::json& params);
+  /// Waits (bounded) until everything queued is written and reliable readers acknowledged it:
+  /// before a short-lived process exits.
+  void flush(std::chrono::milliseconds timeout);
+  [[nodiscard]] PublisherStats stats() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Subscribes to topics of a domain; every valid sample goes to on_sample as JSON, from Fast
+/// DDS's threads (one call at a time). A Heartbeat writer's liveliness changes go to
+/// on_sample too, as {"liveliness":{"alive_count":..,"not_alive_count":..}} on that topic.
+class DdsSubscriber {
+ public:
+  using OnSample = std::function<void(const std::string& topic, const nlohmann::json& sample)>;
+  /// `topics` empty: all. Throws std::invalid_argument for an unknown topic name and
+  /// std::runtime_error when DDS cannot start.
+  DdsSubscriber(const DdsOptions& options, const std::vector<std::string>& topics,
+                OnSample on_sample);
+  ~DdsSubscriber();
+  DdsSubscriber(const DdsSubscriber&) = delete;
+  DdsSubscriber& operator=(const DdsSubscriber&) = delete;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace ankle::dds

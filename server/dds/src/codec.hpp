@@ -1,0 +1,240 @@
+// JSON <-> generated IDL types. Each type's fields are listed once (visit()), and that list
+// serves both directions, so the logger's output and the publisher's input cannot drift from
+// each other or from the IDL. Also the single list of topics (for_each_topic).
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "ankle_rehab.h"
+#include "ankle_rehabPubSubTypes.h"
+
+namespace ankle::dds {
+
+template <class M, class T>
+concept Is = std::is_same_v<std::remove_const_t<M>, T>;
+
+template <Is<ankle_rehab::DeviceIdentity> M, class V>
+void visit(M& m, V&& v) {
+  v("device_id", m.device_id());
+  v("model", m.model());
+  v("software_version", m.software_version());
+  v("mode", m.mode());
+  v("can_interface", m.can_interface());
+  v("started_unix_s", m.started_unix_s());
+}
+
+template <Is<ankle_rehab::DeviceState> M, class V>
+void visit(M& m, V&& v) {
+  v("device_id", m.device_id());
+  v("stamp_unix_s", m.stamp_unix_s());
+  v("state", m.state());
+  v("latched", m.latched());
+  v("faults", m.faults());
+  v("strap_closed", m.strap_closed());
+  v("buckle_powered", m.buckle_powered());
+  v("pose_deg", m.pose_deg());
+}
+
+template <Is<ankle_rehab::SessionState> M, class V>
+void visit(M& m, V&& v) {
+  v("device_id", m.device_id());
+  v("session_id", m.session_id());
+  v("patient_pseudonym", m.patient_pseudonym());
+  v("stamp_unix_s", m.stamp_unix_s());
+  v("state", m.state());
+  v("cycle", m.cycle());
+  v("cycles", m.cycles());
+  v("elapsed_s", m.elapsed_s());
+}
+
+template <Is<ankle_rehab::TelemetrySample> M, class V>
+void visit(M& m, V&& v) {
+  v("t_s", m.t_s());
+  v("sample_unix_s", m.sample_unix_s());
+  v("planned_pose_deg", m.planned_pose_deg());
+  v("measured_pose_deg", m.measured_pose_deg());
+  v("planned_rate_deg_s", m.planned_rate_deg_s());
+  v("measured_rate_deg_s", m.measured_rate_deg_s());
+  v("displacement_mm", m.displacement_mm());
+  v("force_n", m.force_n());
+}
+
+template <Is<ankle_rehab::Telemetry> M, class V>
+void visit(M& m, V&& v) {
+  v("device_id", m.device_id());
+  v("session_id", m.session_id());
+  v("batch_seq", m.batch_seq());
+  v("state", m.state());
+  v("samples", m.samples());
+}
+
+template <Is<ankle_rehab::RepetitionReport> M, class V>
+void visit(M& m, V&& v) {
+  v("device_id", m.device_id());
+  v("session_id", m.session_id());
+  v("patient_pseudonym", m.patient_pseudonym());
+  v("index", m.index());
+  v("warmup", m.warmup());
+  v("paused", m.paused());
+  v("rom_positive_deg", m.rom_positive_deg());
+  v("rom_negative_deg", m.rom_negative_deg());
+  v("peak_force_n", m.peak_force_n());
+  v("constant_speed_fraction", m.constant_speed_fraction());
+  v("fluctuations", m.fluctuations());
+  v("sparc", m.sparc());
+  v("ldlj", m.ldlj());
+  v("max_tracking_error_mm", m.max_tracking_error_mm());
+  v("duration_s", m.duration_s());
+}
+
+template <Is<ankle_rehab::SessionSummary> M, class V>
+void visit(M& m, V&& v) {
+  v("device_id", m.device_id());
+  v("session_id", m.session_id());
+  v("patient_pseudonym", m.patient_pseudonym());
+  v("outcome", m.outcome());
+  v("profile", m.profile());
+  v("motion", m.motion());
+  v("amplitude_deg", m.amplitude_deg());
+  v("amplitude_neg_deg", m.amplitude_neg_deg());
+  v("omega_max_deg_s", m.omega_max_deg_s());
+  v("cycles_planned", m.cycles_planned());
+  v("repetitions", m.repetitions());
+  v("duration_s", m.duration_s());
+  v("rom_positive_deg", m.rom_positive_deg());
+  v("rom_negative_deg", m.rom_negative_deg());
+  v("peak_force_n", m.peak_force_n());
+  v("mean_constant_speed_fraction", m.mean_constant_speed_fraction());
+  v("mean_sparc", m.mean_sparc());
+  v("fluctuations", m.fluctuations());
+  v("max_tracking_error_mm", m.max_tracking_error_mm());
+  v("safety_events", m.safety_events());
+}
+
+template <Is<ankle_rehab::SafetyEvent> M, class V>
+void visit(M& m, V&& v) {
+  v("device_id", m.device_id());
+  v("session_id", m.session_id());
+  v("stamp_unix_s", m.stamp_unix_s());
+  v("t_s", m.t_s());
+  v("kind", m.kind());
+  v("action", m.action());
+  v("leg", m.leg());
+  v("value", m.value());
+  v("limit", m.limit());
+  v("unit", m.unit());
+}
+
+template <Is<ankle_rehab::Heartbeat> M, class V>
+void visit(M& m, V&& v) {
+  v("device_id", m.device_id());
+  v("seq", m.seq());
+  v("uptime_s", m.uptime_s());
+  v("state", m.state());
+  v("loop_live", m.loop_live());
+}
+
+/// Calls f.template operator()<Type, PubSubType>(topic_name) for every topic.
+template <class F>
+void for_each_topic(F&& f) {
+  f.template operator()<ankle_rehab::DeviceIdentity, ankle_rehab::DeviceIdentityPubSubType>(
+      "ankle_rehab.DeviceIdentity");
+  f.template operator()<ankle_rehab::DeviceState, ankle_rehab::DeviceStatePubSubType>(
+      "ankle_rehab.DeviceState");
+  f.template operator()<ankle_rehab::SessionState, ankle_rehab::SessionStatePubSubType>(
+      "ankle_rehab.SessionState");
+  f.template operator()<ankle_rehab::Telemetry, ankle_rehab::TelemetryPubSubType>(
+      "ankle_rehab.Telemetry");
+  f.template operator()<ankle_rehab::RepetitionReport, ankle_rehab::RepetitionReportPubSubType>(
+      "ankle_rehab.RepetitionReport");
+  f.template operator()<ankle_rehab::SessionSummary, ankle_rehab::SessionSummaryPubSubType>(
+      "ankle_rehab.SessionSummary");
+  f.template operator()<ankle_rehab::SafetyEvent, ankle_rehab::SafetyEventPubSubType>(
+      "ankle_rehab.SafetyEvent");
+  f.template operator()<ankle_rehab::Heartbeat, ankle_rehab::HeartbeatPubSubType>(
+      "ankle_rehab.Heartbeat");
+}
+
+namespace detail {
+struct Probe {
+  template <class T>
+  void operator()(const char*, T&) const {}
+};
+template <class T>
+concept Visitable = requires(T& t) {
+  visit(t, Probe{});
+};
+/// A sequence of IDL structs (not of numbers or strings).
+template <class T>
+concept VisitableSequence = requires {
+  typename T::value_type;
+}
+&&Visitable<typename T::value_type>;
+}  // namespace detail
+
+template <detail::Visitable T>
+nlohmann::json to_json(const T& m);
+
+template <class T>
+nlohmann::json encode(const T& value) {
+  if constexpr (detail::Visitable<T>) {
+    return to_json(value);
+  } else if constexpr (detail::VisitableSequence<T>) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& e : value)
+      a.push_back(to_json(e));
+    return a;
+  } else {
+    return value;
+  }
+}
+
+template <detail::Visitable T>
+nlohmann::json to_json(const T& m) {
+  nlohmann::json j = nlohmann::json::object();
+  visit(m, [&j](const char* key, const auto& value) { j[key] = encode(value); });
+  return j;
+}
+
+/// Fields absent from `j` keep their defaults; a field of the wrong type throws
+/// nlohmann::json::exception naming it.
+template <detail::Visitable T>
+void from_json(const nlohmann::json& j, T& m);
+
+template <class T>
+void decode(const nlohmann::json& j, T& value) {
+  if constexpr (detail::Visitable<T>) {
+    from_json(j, value);
+  } else if constexpr (detail::VisitableSequence<T>) {
+    value.clear();
+    for (const auto& e : j) {
+      value.emplace_back();
+      from_json(e, value.back());
+    }
+  } else if constexpr (std::is_same_v<T, std::array<double, 3>>) {
+    // null (a JSON encoding of NaN) stays NaN rather than failing the whole sample.
+    for (std::size_t i = 0; i < 3 && i < j.size(); ++i)
+      value[i] = j[i].is_null() ? std::nan("") : j[i].get<double>();
+  } else if constexpr (std::is_floating_point_v<T>) {
+    value = j.is_null() ? std::nan("") : j.get<T>();
+  } else if constexpr (std::is_arithmetic_v<T>) {
+    value = j.is_null() ? T{} : j.get<T>();  // e.g. a safety event with no single leg: 0
+  } else {
+    value = j.get<T>();
+  }
+}
+
+template <detail::Visitable T>
+void from_json(const nlohmann::json& j, T& m) {
+  visit(m, [&j](const char* key, auto& value) {
+    const auto it = j.find(key);
+    if (it != j.end()) decode(*it, value);
+  });
+}
+
+}  // namespace ankle::dds

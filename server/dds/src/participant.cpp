@@ -1,0 +1,88 @@
+#include "participant.hpp"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <filesystem>
+#include <mutex>
+#include <stdexcept>
+
+#include "codec.hpp"
+
+namespace ankle::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+
+const std::vector<std::string>& topic_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for_each_topic([&n]<class T, class P>(const char* topic) { n.emplace_back(topic); });
+    return n;
+  }();
+  return names;
+}
+
+std::string shipped_profile_file() {
+  return ANKLE_DDS_PROFILE_FILE;
+}
+
+namespace {
+
+/// Loads each profile file once per process (the factory is process-wide).
+void load_profiles(const std::string& file) {
+  static std::mutex mutex;
+  static std::vector<std::string> loaded;
+  const std::lock_guard lock(mutex);
+  if (std::find(loaded.begin(), loaded.end(), file) != loaded.end()) return;
+  if (!std::filesystem::exists(file))
+    throw std::runtime_error("DDS profile file '" + file + "' does not exist");
+  if (fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(file) !=
+      ReturnCode_t::RETCODE_OK)
+    throw std::runtime_error("DDS profile file '" + file + "' could not be loaded (see above)");
+  loaded.push_back(file);
+}
+
+}  // namespace
+
+Participant::Participant(const DdsOptions& options, const std::string& name) {
+  const std::string file =
+      options.profile_file.empty() ? shipped_profile_file() : options.profile_file;
+  load_profiles(file);
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos qos;
+  if (factory->get_participant_qos_from_profile(options.participant_profile, qos) !=
+      ReturnCode_t::RETCODE_OK)
+    throw std::runtime_error("DDS participant profile '" + options.participant_profile +
+                             "' is not in '" + file + "'");
+  qos.name(name);
+  if (options.domain_id < 0 || options.domain_id > 232)
+    throw std::runtime_error("DDS domain " + std::to_string(options.domain_id) +
+                             " is outside 0..232");
+  participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id), qos);
+  if (participant_ == nullptr)
+    throw std::runtime_error("DDS participant on domain " + std::to_string(options.domain_id) +
+                             " with profile '" + options.participant_profile +
+                             "' could not be created");
+  for_each_topic([this]<class T, class P>(const char* topic) {
+    fdds::TypeSupport type(new P());
+    (void)type.register_type(participant_);
+    fdds::Topic* t =
+        participant_->create_topic(topic, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    if (t == nullptr) throw std::runtime_error(std::string("DDS topic ") + topic + " not created");
+    topics_[topic] = t;
+  });
+}
+
+Participant::~Participant() {
+  if (participant_ == nullptr) return;
+  (void)participant_->delete_contained_entities();
+  (void)fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic& Participant::topic(const std::string& name) {
+  const auto it = topics_.find(name);
+  if (it == topics_.end()) throw std::invalid_argument("no DDS topic '" + name + "'");
+  return *it->second;
+}
+
+}  // namespace ankle::dds

@@ -1,0 +1,94 @@
+#include <fastdds/dds/core/status/LivelinessChangedStatus.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+
+#include "ankle/dds/dds.hpp"
+#include "codec.hpp"
+#include "participant.hpp"
+
+namespace ankle::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+
+namespace {
+
+/// Takes every sample of one topic and hands it on as JSON, one call at a time across topics.
+template <class T>
+class JsonListener final : public fdds::DataReaderListener {
+ public:
+  JsonListener(std::string topic, const DdsSubscriber::OnSample& on_sample, std::mutex& mutex)
+      : topic_(std::move(topic)), on_sample_(on_sample), mutex_(mutex) {}
+
+  void on_data_available(fdds::DataReader* reader) override {
+    T sample;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;  // an instance disposed or unregistered
+      const nlohmann::json j = to_json(sample);
+      const std::lock_guard lock(mutex_);
+      on_sample_(topic_, j);
+    }
+  }
+
+  void on_liveliness_changed(fdds::DataReader*,
+                             const fdds::LivelinessChangedStatus& status) override {
+    const nlohmann::json j = {
+        {"liveliness",
+         {{"alive_count", status.alive_count}, {"not_alive_count", status.not_alive_count}}}};
+    const std::lock_guard lock(mutex_);
+    on_sample_(topic_, j);
+  }
+
+ private:
+  std::string topic_;
+  const DdsSubscriber::OnSample& on_sample_;
+  std::mutex& mutex_;
+};
+
+}  // namespace
+
+struct DdsSubscriber::Impl {
+  Impl(const DdsOptions& options, const std::vector<std::string>& wanted, OnSample callback)
+      : on_sample(std::move(callback)), participant(options, "ankle-dds-subscriber") {
+    for (const std::string& t : wanted)
+      if (std::find(topic_names().begin(), topic_names().end(), t) == topic_names().end())
+        throw std::invalid_argument("no DDS topic '" + t + "'");
+    subscriber = participant.get().create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    if (subscriber == nullptr) throw std::runtime_error("DDS subscriber could not be created");
+    for_each_topic([&]<class T, class P>(const char* topic) {
+      if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), topic) == wanted.end()) return;
+      auto listener = std::make_unique<JsonListener<T>>(topic, on_sample, mutex);
+      fdds::DataReader* r = subscriber->create_datareader_with_profile(
+          &participant.topic(topic), topic, listener.get(), fdds::StatusMask::all());
+      if (r == nullptr)
+        throw std::runtime_error(std::string("DDS data_reader profile '") + topic +
+                                 "' is missing from the profile file, or invalid");
+      listeners.push_back(std::move(listener));
+    });
+  }
+
+  ~Impl() {
+    // Readers go before their listeners.
+    (void)participant.get().delete_contained_entities();
+  }
+
+  OnSample on_sample;
+  std::mutex mutex;
+  std::vector<std::unique_ptr<fdds::DataReaderListener>> listeners;
+  Participant participant;
+  fdds::Subscriber* subscriber = nullptr;
+};
+
+DdsSubscriber::DdsSubscriber(const DdsOptions& options, const std::vector<std::string>& topics,
+                             OnSample on_sample)
+    : impl_(std::make_unique<Impl>(options, topics, std::move(on_sample))) {}
+
+DdsSubscriber::~DdsSubscriber() = default;
+
+}  // namespace ankle::dds
