@@ -15,3 +15,8 @@ find_package(Boost 1.74 REQUIRED)
 add_executable(ankle-ws-latency ws_latency.cpp)
 target_link_libraries(ankle-ws-latency PRIVATE Boost::headers nlohmann_json::nlohmann_json
                                                CLI11::CLI11 ankle_warnings)
+
+# ankle-dds-latency: DDS telemetry publish-to-receive latency on the loopback profile (a
+# driver; run in a private network namespace, figures in bench/README.md).
+add_executable(ankle-dds-latency dds_latency.cpp)
+target_link_libraries(ankle-dds-latency PRIVATE ankle_dds CLI11::CLI11 ankle_warnings)

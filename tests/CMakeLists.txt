@@ -30,8 +30,9 @@ add_subdirectory(drivers)
 add_subdirectory(tools)
 add_subdirectory(daemon)
 
-# REST/WebSocket black-box tests (pytest, Debian's python3-requests and python3-websocket)
-# against real ankled processes, inside a private loopback-only network namespace.
+# Black-box tests (pytest, Debian's python3-requests and python3-websocket) of real ankled and
+# ankle-dds-logger processes: REST, WebSocket, TLS, recovery, configuration and DDS, inside a
+# private loopback-only network namespace (SPEC §8).
 add_test(NAME api.pytest
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           ${PROJECT_SOURCE_DIR}/tests/api)
@@ -43,6 +44,11 @@ set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 600
 if(TARGET ankle-bench)
   add_test(NAME bench.smoke COMMAND ankle-bench --benchmark_min_time=0.001)
   set_tests_properties(bench.smoke PROPERTIES LABELS "bench")
+endif()
+if(TARGET ankle-dds-latency)
+  add_test(NAME bench.dds_latency_smoke
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh $<TARGET_FILE:ankle-dds-latency> --seconds 1)
+  set_tests_properties(bench.dds_latency_smoke PROPERTIES LABELS "bench")
 endif()
 if(TARGET ankle-loop-bench)
   add_test(NAME bench.loop_smoke COMMAND ankle-loop-bench --seconds 1)

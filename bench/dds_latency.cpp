@@ -1,0 +1,118 @@
+// ankle-dds-latency: telemetry publish-to-receive latency over DDS on the loopback profile.
+// A child process subscribes to ankle_rehab.Telemetry; the parent feeds the real publisher
+// (ankle::dds::DdsPublisher) with telemetry notifications at the daemon's 100 Hz, each stamped
+// with the wall clock. A batch is written when its newest sample arrives, so the latency of a
+// batch is its arrival minus the newest sample's stamp: the publisher thread's hand-over,
+// serialisation, UDP on 127.0.0.1 and delivery. Run it in a private network namespace
+// (bench/README.md): ANKLE_IN_NETNS=1 scripts/netns.sh build/bin/ankle-dds-latency
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <iostream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <vector>
+
+#include "CLI/CLI.hpp"
+#include "ankle/dds/dds.hpp"
+
+namespace {
+
+double unix_now_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+int subscribe(const ankle::dds::DdsOptions& options, double seconds, int write_fd) {
+  std::mutex mutex;
+  std::vector<double> latencies_s;
+  latencies_s.reserve(100000);
+  {
+    const ankle::dds::DdsSubscriber sub(
+        options, {"ankle_rehab.Telemetry"}, [&](const std::string&, const nlohmann::json& batch) {
+          const double arrived = unix_now_s();
+          const auto& samples = batch.at("samples");
+          if (samples.empty()) return;
+          const std::lock_guard lock(mutex);
+          latencies_s.push_back(arrived - samples.back().at("sample_unix_s").get<double>());
+        });
+    const char ready = 'r';
+    (void)!write(write_fd, &ready, 1);
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds + 2.0));
+  }
+  std::sort(latencies_s.begin(), latencies_s.end());
+  const auto pct_ms = [&](double p) {
+    if (latencies_s.empty()) return 0.0;
+    const auto i = std::min(latencies_s.size() - 1,
+                            static_cast<std::size_t>(p * static_cast<double>(latencies_s.size())));
+    return latencies_s[i] * 1e3;
+  };
+  std::cout << nlohmann::json{{"batches_received", latencies_s.size()},
+                              {"latency_p50_ms", pct_ms(0.5)},
+                              {"latency_p99_ms", pct_ms(0.99)},
+                              {"latency_max_ms",
+                               latencies_s.empty() ? 0.0 : latencies_s.back() * 1e3}}
+                   .dump()
+            << std::endl;
+  return latencies_s.empty() ? 1 : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app("ankle-dds-latency: DDS telemetry publish-to-receive latency on loopback");
+  ankle::dds::DdsOptions options;
+  options.domain_id = 150;
+  double seconds = 10.0, rate_hz = 100.0;
+  app.add_option("--seconds", seconds, "how long to publish")->check(CLI::Range(1.0, 600.0));
+  app.add_option("--rate-hz", rate_hz, "telemetry notifications a second")
+      ->check(CLI::Range(1.0, 1000.0));
+  app.add_option("--domain", options.domain_id, "DDS domain id")->check(CLI::Range(0, 232));
+  CLI11_PARSE(app, argc, argv);
+
+  int pipe_fds[2];
+  if (pipe(pipe_fds) != 0) return 1;
+  const pid_t child = fork();
+  if (child < 0) return 1;
+  if (child == 0) {
+    close(pipe_fds[0]);
+    _exit(subscribe(options, seconds, pipe_fds[1]));
+  }
+  close(pipe_fds[1]);
+  char ready = 0;
+  if (read(pipe_fds[0], &ready, 1) != 1) {
+    std::cerr << "ankle-dds-latency: the subscriber did not start\n";
+    return 1;
+  }
+  {
+    ankle::dds::DeviceIdentity id;
+    id.device_id = "latency-bench";
+    ankle::dds::DdsPublisher pub(options, id);
+    std::this_thread::sleep_for(std::chrono::seconds(1));  // discovery
+    const auto period = std::chrono::duration<double>(1.0 / rate_hz);
+    auto next = std::chrono::steady_clock::now();
+    const auto n = static_cast<long>(seconds * rate_hz);
+    nlohmann::json sample = {{"t_s", 0.0},
+                             {"state", "running"},
+                             {"session_id", 1},
+                             {"planned_pose_deg", {0.0, 0.0, 0.0}},
+                             {"measured_pose_deg", {0.0, 0.0, 0.0}},
+                             {"planned_rate_deg_s", {0.0, 0.0, 0.0}},
+                             {"measured_rate_deg_s", {0.0, 0.0, 0.0}},
+                             {"displacement_mm", {0.0, 0.0, 0.0}},
+                             {"force_n", {0.0, 0.0, 0.0}}};
+    for (long k = 0; k < n; ++k) {
+      next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
+      std::this_thread::sleep_until(next);
+      sample["t_s"] = static_cast<double>(k) / rate_hz;
+      sample["sample_unix_s"] = unix_now_s();
+      pub.notify("telemetry", sample);
+    }
+    pub.flush(std::chrono::milliseconds(1000));
+  }
+  int status = 0;
+  waitpid(child, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+}

@@ -1,0 +1,227 @@
+"""DDS (issue 7, SPEC §8): a real ankled and real ankle-dds-logger processes on the loopback
+profile, inside the private network namespace the suite runs in. Each test uses a domain of
+its own, so that no other test's daemon shows up in its logs."""
+import itertools
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from conftest import ANKLED, SHORT_PLAN, Server, new_patient
+
+LOGGER = os.path.join(os.path.dirname(ANKLED), "ankle-dds-logger")
+_domains = itertools.count(40 + os.getpid() % 50)
+
+
+class Logger:
+    """An ankle-dds-logger process writing to a file; lines() reads what it has so far."""
+
+    def __init__(self, domain, path, *extra):
+        self.path = path
+        self.proc = subprocess.Popen([LOGGER, "--domain", str(domain), "--out", str(path), *extra],
+                                     stderr=subprocess.PIPE, text=True)
+        line = self.proc.stderr.readline()
+        assert "listening on domain" in line, line
+
+    def lines(self):
+        if not os.path.exists(self.path):
+            return []
+        with open(self.path) as f:
+            return [json.loads(line) for line in f if line.strip()]
+
+    def samples(self, topic):
+        return [d["sample"] for d in self.lines() if d["topic"] == topic and "sample" in d]
+
+    def wait_for(self, predicate, what, timeout=20):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if predicate(self):
+                return
+            time.sleep(0.05)
+        raise AssertionError(f"the logger never saw {what}; it has {len(self.lines())} lines")
+
+    def stop(self, sig=signal.SIGTERM):
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            self.proc.wait(timeout=10)
+        self.proc.stderr.close()
+
+
+@pytest.fixture
+def dds_server(tmp_path):
+    domain = next(_domains)
+    cfg = tmp_path / "dds.toml"
+    cfg.write_text(f'[device]\nid = "robot-{domain}"\n[dds]\ndomain_id = {domain}\n')
+    s = Server(data_dir=str(tmp_path / "data"), extra=["--config", str(cfg)])
+    os.makedirs(s.data_dir, exist_ok=True)
+    s.add_users()
+    s.start()
+    s.domain = domain
+    s.device_id = f"robot-{domain}"
+    yield s
+    s.stop()
+
+
+def run_session(therapist, plan, wait_states=("completed",)):
+    therapist.make_ready()
+    patient = new_patient(therapist)
+    r = therapist.post("/sessions", {"patient_id": patient["id"], "plan": plan})
+    assert r.status_code == 201, r.text
+    sid = r.json()["id"]
+    assert therapist.post(f"/sessions/{sid}/start").status_code == 200
+    return patient, sid
+
+
+SUMMARY_FIELDS = {"device_id", "session_id", "patient_pseudonym", "outcome", "profile", "motion",
+                  "amplitude_deg", "amplitude_neg_deg", "omega_max_deg_s", "cycles_planned",
+                  "repetitions", "duration_s", "rom_positive_deg", "rom_negative_deg",
+                  "peak_force_n", "mean_constant_speed_fraction", "mean_sparc", "fluctuations",
+                  "max_tracking_error_mm", "safety_events"}
+
+
+def test_a_session_reaches_the_logger_complete_and_in_order(dds_server, tmp_path):
+    log = Logger(dds_server.domain, tmp_path / "log.jsonl")
+    try:
+        log.wait_for(lambda l: l.samples("ankle_rehab.DeviceIdentity"), "the device identity")
+        identity = log.samples("ankle_rehab.DeviceIdentity")[0]
+        assert identity["device_id"] == dds_server.device_id and identity["mode"] == "simulated"
+        therapist = dds_server.login("therapist")
+        patient, sid = run_session(therapist, dict(SHORT_PLAN, cycles=3))
+        session = therapist.wait_session(sid, ("completed",), timeout=60)
+        log.wait_for(lambda l: l.samples("ankle_rehab.SessionSummary"), "the session summary")
+
+        states = [s for s in log.samples("ankle_rehab.SessionState") if s["session_id"] == sid]
+        assert [s["state"] for s in states][0] == "running"
+        assert states[-1]["state"] == "completed" and states[-1]["cycle"] == 3
+        assert all(s["patient_pseudonym"] == patient["pseudonym"] for s in states)
+        stamps = [s["stamp_unix_s"] for s in states]
+        assert stamps == sorted(stamps)
+
+        reports = [r for r in log.samples("ankle_rehab.RepetitionReport") if r["session_id"] == sid]
+        assert [r["index"] for r in reports] == [0, 1, 2]
+        for dds_rep, rest_rep in zip(reports, session["repetitions"]):
+            assert dds_rep["rom_positive_deg"] == pytest.approx(rest_rep["rom_positive_deg"])
+            assert dds_rep["peak_force_n"] == pytest.approx(rest_rep["peak_force_n"])
+            assert dds_rep["sparc"] == pytest.approx(rest_rep["sparc"])
+            assert dds_rep["duration_s"] > 0
+
+        summary = log.samples("ankle_rehab.SessionSummary")[-1]
+        assert set(summary) == SUMMARY_FIELDS
+        assert summary["session_id"] == sid and summary["outcome"] == "completed"
+        assert summary["repetitions"] == 3 and summary["cycles_planned"] == 3
+        assert summary["patient_pseudonym"] == patient["pseudonym"]
+        assert summary["rom_positive_deg"] == pytest.approx(
+            max(r["rom_positive_deg"] for r in session["repetitions"]))
+        assert summary["safety_events"] == 0
+
+        batches = log.samples("ankle_rehab.Telemetry")
+        assert batches and all(1 <= len(b["samples"]) <= 64 for b in batches)
+        running = [b for b in batches if b["session_id"] == sid and b["state"] == "running"]
+        assert running, "no telemetry batch of the running session"
+        assert len(running[0]["samples"][0]["force_n"]) == 3
+        assert [b["batch_seq"] for b in batches] == sorted(b["batch_seq"] for b in batches)
+
+        log.wait_for(lambda l: len(l.samples("ankle_rehab.Heartbeat")) >= 2, "two heartbeats")
+        beats = log.samples("ankle_rehab.Heartbeat")
+        assert beats[-1]["seq"] > beats[0]["seq"] and beats[-1]["loop_live"]
+        assert {d["state"] for d in log.samples("ankle_rehab.DeviceState")} >= {"running", "completed"}
+    finally:
+        log.stop()
+
+
+def test_a_late_joiner_gets_the_last_session_state_and_summary(dds_server, tmp_path):
+    therapist = dds_server.login("therapist")
+    patient, sid = run_session(therapist, SHORT_PLAN)
+    therapist.wait_session(sid, ("completed",), timeout=60)
+    time.sleep(0.5)  # the hub and the publisher have passed the end on
+    late = Logger(dds_server.domain, tmp_path / "late.jsonl")
+    try:
+        late.wait_for(lambda l: l.samples("ankle_rehab.SessionSummary"), "the summary")
+        late.wait_for(lambda l: l.samples("ankle_rehab.SessionState"), "the session state")
+        assert late.samples("ankle_rehab.SessionSummary")[-1]["session_id"] == sid
+        state = [s for s in late.samples("ankle_rehab.SessionState") if s["session_id"] == sid]
+        assert state[-1]["state"] == "completed"
+        late.wait_for(lambda l: l.samples("ankle_rehab.DeviceState"), "the device state")
+        assert late.samples("ankle_rehab.DeviceState")[-1]["state"] == "completed"
+        assert [r["index"] for r in late.samples("ankle_rehab.RepetitionReport")
+                if r["session_id"] == sid] == [0]
+    finally:
+        late.stop()
+
+
+def test_killing_the_subscriber_mid_session_does_not_disturb_it(dds_server, tmp_path):
+    therapist = dds_server.login("therapist")
+    admin = dds_server.login("admin")
+    log = Logger(dds_server.domain, tmp_path / "killed.jsonl")
+    patient, sid = run_session(therapist, dict(SHORT_PLAN, cycles=3))
+    log.wait_for(lambda l: l.samples("ankle_rehab.RepetitionReport"), "a first report", timeout=60)
+    log.stop(signal.SIGKILL)
+    session = therapist.wait_session(sid, ("completed", "aborted", "stopped"), timeout=60)
+    assert session["state"] == "completed"
+    assert len(session["repetitions"]) == 3 and session["events"] == []
+    metrics = admin.get("/metrics").text
+    values = {line.split()[0]: float(line.split()[1]) for line in metrics.splitlines()
+              if line and not line.startswith("#")}
+    assert values["ankled_dds_dropped_total"] == 0
+    assert values["ankled_dds_samples_written_total"] > 0
+
+
+def test_safety_events_and_the_latched_state_arrive(dds_server, tmp_path):
+    therapist = dds_server.login("therapist")
+    log = Logger(dds_server.domain, tmp_path / "safety.jsonl",
+                 "--topics", "ankle_rehab.SafetyEvent,ankle_rehab.DeviceState")
+    try:
+        patient, sid = run_session(therapist, dict(SHORT_PLAN, cycles=3))
+        therapist.wait_session(sid, ("running",))
+        time.sleep(0.5)
+        assert therapist.post("/device/estop").status_code == 200
+        therapist.wait_session(sid, ("aborted",))
+        log.wait_for(lambda l: any(e["kind"] == "estop" for e in l.samples("ankle_rehab.SafetyEvent")),
+                     "the e-stop event")
+        event = [e for e in log.samples("ankle_rehab.SafetyEvent") if e["kind"] == "estop"][-1]
+        assert event["session_id"] == sid and event["action"] == "quick_stop"
+        assert event["device_id"] == dds_server.device_id
+        log.wait_for(lambda l: any(d["latched"] and "estop" in d["faults"]
+                                   for d in l.samples("ankle_rehab.DeviceState")), "the latch")
+        assert {d["topic"] for d in log.lines()} <= {"ankle_rehab.SafetyEvent",
+                                                     "ankle_rehab.DeviceState"}
+    finally:
+        log.stop()
+
+
+def test_ankled_run_publishes_the_same_topics(tmp_path):
+    domain = next(_domains)
+    log = Logger(domain, tmp_path / "run.jsonl")
+    try:
+        r = subprocess.run([ANKLED, "run", "--preset", "paper", "--cycles", "2", "--fast",
+                            "--dds-domain", str(domain), "--patient", "P-RUN", "--device-id",
+                            "bench-robot"], capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        log.wait_for(lambda l: l.samples("ankle_rehab.SessionSummary"), "the summary")
+        summary = log.samples("ankle_rehab.SessionSummary")[-1]
+        assert set(summary) == SUMMARY_FIELDS
+        assert summary["outcome"] == "completed" and summary["repetitions"] == 2
+        assert summary["patient_pseudonym"] == "P-RUN" and summary["device_id"] == "bench-robot"
+        run_summary = json.loads(r.stdout)
+        reports = log.samples("ankle_rehab.RepetitionReport")
+        assert [x["index"] for x in reports] == [0, 1]
+        assert reports[1]["constant_speed_fraction"] == pytest.approx(
+            run_summary["repetitions"][1]["constant_speed_fraction"])
+        assert [s["state"] for s in log.samples("ankle_rehab.SessionState")][-1] == "completed"
+    finally:
+        log.stop()
+
+
+def test_the_logger_refuses_unknown_topics_and_profiles(tmp_path):
+    r = subprocess.run([LOGGER, "--topics", "ankle_rehab.Nothing", "--seconds", "1"],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "ankle_rehab.Nothing" in r.stderr
+    r = subprocess.run([LOGGER, "--profile", str(tmp_path / "none.xml"), "--seconds", "1"],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 1 and "none.xml" in r.stderr
+    r = subprocess.run([LOGGER, "--participant-profile", "bogus", "--seconds", "1"],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 1 and "bogus" in r.stderr
