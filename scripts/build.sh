@@ -2,6 +2,7 @@
 # Configures and builds the one build tree (build/), using ccache when present.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+scripts/install-web-deps.sh
 
 generator=()
 command -v ninja >/dev/null && generator=(-G Ninja)

@@ -39,6 +39,13 @@ add_test(NAME api.pytest
 set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 600
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 
+# The tablet UI in Debian's chromium, driven by playwright-core (npm, package-lock.json)
+# against a real ankled; screenshots at both tablet sizes land in build/screenshots.
+add_test(NAME web.playwright
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/ui_test.mjs)
+set_tests_properties(web.playwright PROPERTIES LABELS "integration;web" TIMEOUT 600
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+
 # The benchmarks must keep running; their figures are recorded in bench/README.md, not
 # asserted here (a timed unit test would be flaky on a shared 2-core machine).
 if(TARGET ankle-bench)

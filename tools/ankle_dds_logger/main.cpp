@@ -19,9 +19,8 @@ std::atomic<bool> g_stop{false};
 void on_signal(int) {
   g_stop = true;
 }
-}  // namespace
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app("ankle-dds-logger: the ankle robot's DDS topics as JSON lines");
   ankle::dds::DdsOptions options;
   std::string topics_csv, out_path;
@@ -87,4 +86,14 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::cerr << "ankle-dds-logger: error: " << e.what() << '\n';
+    return 1;
+  }
 }

@@ -14,12 +14,12 @@ namespace ankle::dds {
 namespace fdds = eprosima::fastdds::dds;
 
 const std::vector<std::string>& topic_names() {
-  static const std::vector<std::string> names = [] {
+  static const std::vector<std::string> kNames = [] {
     std::vector<std::string> n;
     for_each_topic([&n]<class T, class P>(const char* topic) { n.emplace_back(topic); });
     return n;
   }();
-  return names;
+  return kNames;
 }
 
 std::string shipped_profile_file() {

@@ -1,0 +1,54 @@
+// REST client of /api/v1: the token from the login is kept for this tab only
+// (sessionStorage), errors become ApiError with the server's code, message and field.
+export class ApiError extends Error {
+  constructor(status, body) {
+    const e = (body && body.error) || {};
+    super(e.message || `HTTP ${status}`);
+    this.status = status;
+    this.code = e.code || "http_error";
+    this.field = e.field;
+    this.violations = e.violations;
+  }
+}
+
+const base = "/api/v1";
+
+export const auth = {
+  get token() { return sessionStorage.getItem("ankle.token"); },
+  get role() { return sessionStorage.getItem("ankle.role"); },
+  get user() { return sessionStorage.getItem("ankle.user"); },
+  set(token, role, user) {
+    sessionStorage.setItem("ankle.token", token);
+    sessionStorage.setItem("ankle.role", role);
+    sessionStorage.setItem("ankle.user", user);
+  },
+  clear() { sessionStorage.clear(); },
+};
+
+export async function call(method, path, body) {
+  const headers = {};
+  if (auth.token) headers.Authorization = `Bearer ${auth.token}`;
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  const res = await fetch(base + path, {
+    method, headers, body: body === undefined ? undefined : JSON.stringify(body),
+  });
+  const type = res.headers.get("Content-Type") || "";
+  const data = type.startsWith("application/json") ? await res.json() : await res.text();
+  if (!res.ok) throw new ApiError(res.status, data);
+  return data;
+}
+
+export const get = (path) => call("GET", path);
+export const post = (path, body) => call("POST", path, body ?? {});
+
+/// A file from the API (the bearer token rules out a plain link): saved under `name`.
+export async function download(path, name) {
+  const res = await fetch(base + path, { headers: { Authorization: `Bearer ${auth.token}` } });
+  if (!res.ok) throw new ApiError(res.status, await res.json().catch(() => ({})));
+  const url = URL.createObjectURL(await res.blob());
+  const a = document.createElement("a");
+  a.href = url;
+  a.download = name;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(url), 1000);
+}

@@ -1,0 +1,98 @@
+// uPlot charts: the plan preview, the live plots (a rolling window, redrawn at most ten
+// times a second) and the progress chart. Horizontal limit lines (ROM, force) are drawn by a
+// hook, so that they stay visible whatever the data.
+const COLORS = ["#0b5cad", "#b3001b", "#17733a", "#a35a00", "#6a3d9a"];
+
+function limitLines(getLimits) {
+  return {
+    hooks: {
+      draw: [(u) => {
+        const ctx = u.ctx;
+        ctx.save();
+        ctx.setLineDash([8, 6]);
+        ctx.lineWidth = 2;
+        for (const { value, label, color } of getLimits()) {
+          const y = u.valToPos(value, "y", true);
+          if (!Number.isFinite(y)) continue;
+          ctx.strokeStyle = color || "#b3001b";
+          ctx.beginPath();
+          ctx.moveTo(u.bbox.left, y);
+          ctx.lineTo(u.bbox.left + u.bbox.width, y);
+          ctx.stroke();
+          ctx.fillStyle = ctx.strokeStyle;
+          ctx.font = `${Math.round(12 * devicePixelRatio)}px system-ui`;
+          ctx.textAlign = "right";
+          ctx.fillText(label, u.bbox.left + u.bbox.width - 6, y - 6);
+        }
+        ctx.restore();
+      }],
+    },
+  };
+}
+
+export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s", range }) {
+  const width = () => Math.max(280, el.clientWidth || 600);
+  const opts = {
+    width: width(),
+    height: 220,
+    legend: { show: true },
+    cursor: { drag: { x: false, y: false } },
+    scales: {
+      x: { time: false },
+      // The limit lines stay in view: a plot that hides the patient's limits would mislead.
+      y: { range: range || ((u, lo, hi) => {
+        const values = limits().map((l) => l.value).filter(Number.isFinite);
+        const a = Math.min(lo ?? 0, ...values), b = Math.max(hi ?? 0, ...values);
+        const pad = (b - a) * 0.08 || 1;
+        return [a - pad, b + pad];
+      }) },
+    },
+    axes: [{ label: xLabel }, { label: yLabel }],
+    series: [{ label: "t" }, ...series.map((s, i) => ({
+      label: s.label, stroke: s.color || COLORS[i % COLORS.length], width: 2, dash: s.dash,
+      points: { show: false },
+    }))],
+    plugins: [limitLines(limits)],
+  };
+  const empty = [[], ...series.map(() => [])];
+  const chart = new uPlot(opts, empty, el);
+  new ResizeObserver(() => chart.setSize({ width: width(), height: 220 })).observe(el);
+  return chart;
+}
+
+/// A live chart over the last `windowS` seconds of loop time.
+export class LiveChart {
+  constructor(el, spec, windowS = 20) {
+    this.el = el;
+    this.chart = makeChart(el, spec);
+    this.windowS = windowS;
+    this.cols = [[], ...spec.series.map(() => [])];
+    this.dirty = false;
+    this.points = 0;
+    setInterval(() => this.flush(), 100);
+  }
+
+  push(t, values) {
+    const last = this.cols[0].length ? this.cols[0][this.cols[0].length - 1] : -Infinity;
+    if (t < last) this.clear();  // the daemon restarted: its loop time began again
+    this.cols[0].push(t);
+    values.forEach((v, i) => this.cols[i + 1].push(v));
+    while (this.cols[0].length && this.cols[0][0] < t - this.windowS)
+      this.cols.forEach((c) => c.shift());
+    this.points++;
+    this.dirty = true;
+  }
+
+  clear() {
+    this.cols.forEach((c) => (c.length = 0));
+    this.dirty = true;
+  }
+
+  flush() {
+    if (!this.dirty) return;
+    this.dirty = false;
+    this.chart.setData(this.cols);
+  }
+
+  setStale(stale) { this.el.classList.toggle("stale", stale); }
+}
