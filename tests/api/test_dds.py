@@ -225,3 +225,22 @@ def test_the_logger_refuses_unknown_topics_and_profiles(tmp_path):
     r = subprocess.run([LOGGER, "--participant-profile", "bogus", "--seconds", "1"],
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 1 and "bogus" in r.stderr
+
+
+def test_dds_can_be_turned_off(tmp_path):
+    domain = next(_domains)
+    cfg = tmp_path / "off.toml"
+    cfg.write_text(f"[dds]\nenabled = false\ndomain_id = {domain}\n")
+    log = Logger(domain, tmp_path / "off.jsonl")
+    s = Server(data_dir=str(tmp_path / "data"), extra=["--config", str(cfg)])
+    os.makedirs(s.data_dir, exist_ok=True)
+    s.add_users()
+    s.start()
+    try:
+        time.sleep(2.0)  # discovery and the first heartbeats would have come by now
+        assert log.lines() == []
+        with open(os.path.join(s.data_dir, "ankled.log")) as f:
+            assert "DDS on domain" not in f.read()
+    finally:
+        s.stop()
+        log.stop()

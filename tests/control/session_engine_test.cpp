@@ -422,5 +422,31 @@ TEST_F(EngineTest, RepeatedPauseResumeAndStopStayWithinTheLimits) {
   }
 }
 
+// Found by the browser tests: a pause right after the start, while the plan itself still
+// ramps up, and a resume before the pause had come to rest, tripped acceleration_exceeded on
+// the measured motion (61.7 °/s² against 60).
+TEST_F(EngineTest, PauseAndResumeDuringTheFirstRampStayWithinTheLimits) {
+  make_ready();
+  core::PlanSpec spec = short_plan(3);
+  spec.amplitude_rad = 5.0 * kDeg;
+  spec.omega_max_rad_s = 10.0 * kDeg;
+  spec.ramp_s = 0.3;
+  const core::Plan plan(spec);
+  for (int trial = 0; trial < 12; ++trial) {
+    ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none) << to_string(last_.state);
+    ASSERT_EQ(send(CommandKind::start), Rejection::none);
+    run_for(0.02 * trial);
+    ASSERT_EQ(send(CommandKind::pause), Rejection::none) << to_string(last_.state);
+    run_for(0.05 + 0.03 * trial);
+    ASSERT_EQ(send(CommandKind::resume), Rejection::none);
+    run_for(0.5);
+    for (const auto& e : safety_)
+      ASSERT_TRUE(e.kind == safety::Hazard::restart || e.kind == safety::Hazard::strap_opened)
+          << safety::to_string(e.kind) << " " << e.value << " at trial " << trial << " t " << e.t_s;
+    ASSERT_EQ(send(CommandKind::stop), Rejection::none);
+    ASSERT_TRUE(run_until(SessionState::stopped, 10.0));
+  }
+}
+
 }  // namespace
 }  // namespace ankle::control

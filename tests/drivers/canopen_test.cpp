@@ -193,8 +193,12 @@ TEST(CanopenSync, GoesOutAtTheConfiguredRate) {
   const auto t0 = Clock::now();
   robot.run(500);
   const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
-  robot.sim().inspect([&](const sim::SimDevice& d) { after = d.sync_count(); });
-  EXPECT_EQ(after - before, 500u);  // every SYNC reached the device
+  // The simulator runs in its own thread: the last frame may still be on its way to it.
+  for (int k = 0; k < 50 && after - before < 500u; ++k) {
+    robot.sim().inspect([&](const sim::SimDevice& d) { after = d.sync_count(); });
+    if (after - before < 500u) std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_EQ(after - before, 500u);  // every SYNC reached the device, none twice
   EXPECT_NEAR(elapsed, 1.0, 0.15);  // 500 of them in one second: 500 Hz
 }
 

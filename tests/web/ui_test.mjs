@@ -182,17 +182,23 @@ test("a full short session with the live plot receiving data", async () => {
   assert((await text("#drives")).includes("drive 1"), "the drives are not shown");
 });
 
-test("e-stop during motion shows the safety banner and resets", async () => {
+test("pause, resume, then an e-stop during motion shows the safety banner and resets", async () => {
   await page.locator('.tab[data-tab="plan"]').click();
   await page.locator('#plan-form [name="cycles"]').fill("3");
   await newSessionAndHome();
   await page.locator("#btn-start").click();
   await waitText("#session-label", /running/);
+  await page.locator("#btn-pause").click();
+  await waitText("#session-label", /paused/);
+  assert(await page.locator("#btn-resume").isEnabled(), "resume is not offered while paused");
+  await page.locator("#btn-resume").click();
+  await waitText("#session-label", /running/);
   await page.waitForTimeout(700);
   await page.locator("#estop").click();
   const banner = page.locator('[data-testid="safety-banner"][data-kind="alarm"]');
   await banner.first().waitFor({ state: "visible" });
-  assert((await banner.first().innerText()).includes("Emergency stop"), "the banner does not say what happened");
+  const banners = await page.locator("#banners").innerText();
+  assert(banners.includes("Emergency stop pressed"), `the banner does not say what happened: ${banners}`);
   await waitText("#device-state", /FAULT: estop/);
   await waitText("#session-label", /aborted/);
   await shoot("estop");

@@ -477,8 +477,8 @@ async function loadHistory() {
   });
   if (!progressChart)
     progressChart = makeChart($("#chart-progress"), {
-      xLabel: "session", yLabel: "ROM (°) / SPARC",
-      series: [{ label: "best ROM + (°)" }, { label: "mean SPARC", color: "#6a3d9a" }],
+      xLabel: "session (oldest first)", yLabel: "ROM (°) / SPARC", xIncrs: [1, 2, 5, 10, 20],
+      series: [{ label: "best ROM + (°)", points: true }, { label: "mean SPARC", color: "#6a3d9a", points: true }],
     });
   progressChart.setData([x, rom, sparc]);
   $("#chart-progress").dataset.sessions = String(done.length);

@@ -30,7 +30,7 @@ function limitLines(getLimits) {
   };
 }
 
-export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s", range }) {
+export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s", range, xIncrs }) {
   const width = () => Math.max(280, el.clientWidth || 600);
   const opts = {
     width: width(),
@@ -47,10 +47,10 @@ export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s",
         return [a - pad, b + pad];
       }) },
     },
-    axes: [{ label: xLabel }, { label: yLabel }],
+    axes: [xIncrs ? { label: xLabel, incrs: xIncrs } : { label: xLabel }, { label: yLabel }],
     series: [{ label: "t" }, ...series.map((s, i) => ({
       label: s.label, stroke: s.color || COLORS[i % COLORS.length], width: 2, dash: s.dash,
-      points: { show: false },
+      points: { show: !!s.points, size: 9 },
     }))],
     plugins: [limitLines(limits)],
   };

@@ -76,25 +76,50 @@ void SessionEngine::ack(const Command& c, Rejection r, double t_s) noexcept {
   push_event(e);
 }
 
-double SessionEngine::ramp_s() const noexcept {
-  if (plan_ == nullptr) return config_.min_pause_ramp_s;
-  // Pausing on the plan's path adds s'·ω to its own s²·α. With a cosine ramp of length L the
-  // sum peaks near s = ½ at ¼·α_max + π·ω_max/(2L): keep it below 90 % of the acceleration
-  // limit, so a pause never trips the supervisor. That needs L ≥ T_1 only for plans that
-  // already accelerate near the limit; the SPEC's "within T_1" yields to the limit there.
-  const double budget =
-      0.9 * supervisor_.limits().angular_accel_rad_s2 - 0.25 * plan_->peak_accel_rad_s2();
-  const double for_accel =
-      budget > 0.0 ? core::kPi * plan_->peak_omega_rad_s() / (2.0 * budget) : 60.0;
-  return std::max({config_.min_pause_ramp_s, plan_->spec().ramp_s, for_accel});
+namespace {
+
+/// The largest |θ''| a pause or resume ramp of length L can command on a plan with peak
+/// speed ω and peak acceleration α: the plan time advances at rate s, so the motion's
+/// acceleration is s²·θ'' + s'·θ'. A cosine ramp from any s₀ to 1 over L (to 0 mirrors
+/// it) has s = s₀ + (1 − s₀)(1 − cos φ)/2 and s' = (1 − s₀)·π/(2L)·sin φ; the worst case is
+/// taken over a grid of s₀ and φ, with θ'' and θ' at their peaks together (conservative).
+double worst_ramp_accel(double alpha, double omega, double len_s) noexcept {
+  double worst = 0.0;
+  for (int i = 0; i <= 20; ++i) {
+    const double s0 = i / 20.0;
+    for (int k = 0; k <= 40; ++k) {
+      const double phi = core::kPi * k / 40.0;
+      const double s = s0 + (1.0 - s0) * (1.0 - std::cos(phi)) / 2.0;
+      const double s_rate = (1.0 - s0) * core::kPi / (2.0 * len_s) * std::sin(phi);
+      worst = std::max(worst, s * s * alpha + s_rate * omega);
+    }
+  }
+  return worst;
+}
+
+}  // namespace
+
+double SessionEngine::pause_ramp_for(const core::Plan* plan) const noexcept {
+  if (plan == nullptr) return config_.min_pause_ramp_s;
+  // Within T_1 where the acceleration limit allows (SPEC §6), longer only where pausing or
+  // resuming would break it: 80 % of the limit, leaving room for the servo's tracking, or
+  // hardly more than the plan's own peak for a plan already above that.
+  const double budget = std::max(0.8 * supervisor_.limits().angular_accel_rad_s2,
+                                 1.02 * plan->peak_accel_rad_s2());
+  double len = std::max(config_.min_pause_ramp_s, plan->spec().ramp_s);
+  while (len < kMaxPauseRampS &&
+         worst_ramp_accel(plan->peak_accel_rad_s2(), plan->peak_omega_rad_s(), len) > budget)
+    len *= 1.2;
+  return std::min(len, kMaxPauseRampS);
 }
 
 void SessionEngine::begin_ramp(double to, double t_s) noexcept {
   ramp_from_ = scale_;
   ramp_to_ = to;
   ramp_t0_s_ = t_s;
-  // The time the cosine ramp takes is T_1 for a full 0↔1 change, less for a partial one.
-  ramp_len_s_ = std::max(config_.cycle_s, ramp_s() * std::abs(to - scale_));
+  // The same length for a partial change as for a full one: a shorter ramp would command
+  // the full ramp's s' on a faster plan time, and so more acceleration (worst_ramp_accel).
+  ramp_len_s_ = std::max(config_.cycle_s, pause_ramp_s_);
   ramping_ = true;
   phase_ = Phase::plan;
 }
@@ -130,6 +155,7 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
         r = Rejection::wrong_state;
       } else {
         plan_ = c.plan;
+        pause_ramp_s_ = pause_ramp_for(plan_);
         plan_generation_ = c.plan_generation;
         session_id_ = c.session_id;
         plan_fresh_ = plan_ != nullptr;

@@ -79,7 +79,9 @@ class SessionEngine {
   void react(const safety::Verdict& v, double t_s) noexcept;
   void publish(double t_s) noexcept;
   [[nodiscard]] bool all_enabled() const noexcept;
-  [[nodiscard]] double ramp_s() const noexcept;
+  /// The pause/resume ramp length for a plan (computed when it is loaded).
+  [[nodiscard]] double pause_ramp_for(const core::Plan* plan) const noexcept;
+  static constexpr double kMaxPauseRampS = 10.0;
 
   canopen::Master& master_;
   const core::Kinematics& kinematics_;
@@ -98,7 +100,8 @@ class SessionEngine {
   SessionState state_ = SessionState::idle;
   Phase phase_ = Phase::hold;
   const core::Plan* plan_ = nullptr;
-  bool plan_fresh_ = false;  ///< loaded and not yet run
+  double pause_ramp_s_ = 0.0;  ///< pause_ramp_for(plan_)
+  bool plan_fresh_ = false;    ///< loaded and not yet run
   std::uint64_t plan_generation_ = 0, session_id_ = 0;
   double last_t_s_ = 0.0;
   bool has_last_t_ = false;
