@@ -184,11 +184,15 @@ def test_a_session_runs_through_rest_with_pause_resume_and_its_record(server, th
     time.sleep(0.8)
     r = therapist.post(f"/sessions/{sid}/pause")
     assert r.status_code == 200 and r.json()["state"] == "paused"
-    time.sleep(0.6)
-    d1 = therapist.device()
-    time.sleep(0.3)
-    d2 = therapist.device()
-    assert abs(d1["pose_deg"][0] - d2["pose_deg"][0]) < 0.05, "held while paused"
+    # The pause ramp is T_1 or, for a plan near the acceleration limit like this one, longer
+    # (SessionEngine::pause_ramp_for): it must come to rest and hold well within 4 s.
+    deadline, held = time.time() + 4.0, False
+    while time.time() < deadline and not held:
+        d1 = therapist.device()
+        time.sleep(0.3)
+        d2 = therapist.device()
+        held = abs(d1["pose_deg"][0] - d2["pose_deg"][0]) < 0.05
+    assert held, "not held while paused"
     assert therapist.post(f"/sessions/{sid}/resume").status_code == 200
     s = therapist.wait_session(sid, {"completed"}, timeout=30)
     assert s["progress"]["cycle"] == 2 and s["progress"]["cycles"] == 2
