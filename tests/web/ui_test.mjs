@@ -154,6 +154,13 @@ test("plan preview reacts to input", async () => {
   await form.locator('[name="cycles"]').fill("1");
   await page.waitForFunction((b) => document.querySelector("#preview-metrics").innerText === b, before);
   assert(await page.locator("#create-session").isEnabled(), "a plan within the limits cannot be used");
+  // Saved for the patient, then reused: the form takes the saved values back.
+  await page.locator("#save-plan").click();
+  await page.waitForFunction(() => document.querySelectorAll("#saved-plans option").length === 2);
+  await form.locator('[name="omega_max_deg_s"]').fill("7");
+  await page.locator("#saved-plans").selectOption("0");
+  assert(await form.locator('[name="omega_max_deg_s"]').inputValue() === "10", "the saved plan was not loaded");
+  await waitText("#preview-violations", /Within every limit/);
   await shoot("plan");
 });
 

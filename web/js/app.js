@@ -56,7 +56,10 @@ function showView(name) {
 function showTab(name) {
   for (const b of document.querySelectorAll(".tab")) b.setAttribute("aria-selected", String(b.dataset.tab === name));
   for (const p of document.querySelectorAll(".tab-panel")) p.hidden = p.id !== `tab-${name}`;
-  if (name === "plan") schedulePreview();
+  if (name === "plan") {
+    schedulePreview();
+    loadSavedPlans().catch(() => {});
+  }
   if (name === "history") loadHistory();
 }
 
@@ -138,6 +141,40 @@ function planFromForm() {
 }
 
 let previewChart = null, previewLimits = [], previewTimer = null, previewSeq = 0;
+let savedPlans = [];
+async function loadSavedPlans() {
+  const select = $("#saved-plans");
+  select.replaceChildren(new Option("— build a new plan —", ""));
+  savedPlans = state.patient ? await get(`/patients/${state.patient.id}/plans`) : [];
+  savedPlans.forEach((p, i) => {
+    const q = p.plan;
+    const when = new Date(p.created_at * 1000).toISOString().slice(0, 16).replace("T", " ");
+    select.appendChild(new Option(`${when} · ${q.profile} ${q.amplitude_deg}° @ ${q.omega_max_deg_s}°/s × ${q.cycles}`, String(i)));
+  });
+}
+
+$("#saved-plans").addEventListener("change", (ev) => {
+  const saved = savedPlans[Number(ev.target.value)];
+  if (!saved || ev.target.value === "") return;
+  const form = $("#plan-form");
+  for (const [k, v] of Object.entries(saved.plan)) {
+    const field = form.elements.namedItem(k);
+    if (field) field.value = String(v);
+  }
+  schedulePreview();
+});
+
+$("#save-plan").addEventListener("click", async () => {
+  if (!state.patient) return;
+  try {
+    await post(`/patients/${state.patient.id}/plans`, { plan: planFromForm() });
+    await loadSavedPlans();
+    $("#saved-plans").value = "0";  // newest first
+  } catch (e) {
+    renderViolations(e.violations || [], e.violations ? null : e);
+  }
+});
+
 function schedulePreview() {
   clearTimeout(previewTimer);
   previewTimer = setTimeout(runPreview, 250);
@@ -218,6 +255,7 @@ function renderViolations(violations, error) {
     ul.appendChild(li);
   }
   $("#create-session").disabled = !!error || violations.length > 0 || !state.patient;
+  $("#save-plan").disabled = $("#create-session").disabled;
 }
 
 $("#create-session").addEventListener("click", async () => {

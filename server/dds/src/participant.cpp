@@ -63,6 +63,15 @@ Participant::Participant(const DdsOptions& options, const std::string& name) {
     throw std::runtime_error("DDS participant on domain " + std::to_string(options.domain_id) +
                              " with profile '" + options.participant_profile +
                              "' could not be created");
+  try {
+    create_topics();
+  } catch (...) {
+    release();  // the destructor does not run for a constructor that throws
+    throw;
+  }
+}
+
+void Participant::create_topics() {
   for_each_topic([this]<class T, class P>(const char* topic) {
     fdds::TypeSupport type(new P());
     (void)type.register_type(participant_);
@@ -74,9 +83,15 @@ Participant::Participant(const DdsOptions& options, const std::string& name) {
 }
 
 Participant::~Participant() {
+  release();
+}
+
+void Participant::release() noexcept {
   if (participant_ == nullptr) return;
   (void)participant_->delete_contained_entities();
   (void)fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  participant_ = nullptr;
+  topics_.clear();
 }
 
 fdds::Topic& Participant::topic(const std::string& name) {

@@ -24,6 +24,8 @@ class Participant {
   [[nodiscard]] eprosima::fastdds::dds::Topic& topic(const std::string& name);
 
  private:
+  void create_topics();
+  void release() noexcept;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
 };
