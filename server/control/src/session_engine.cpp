@@ -104,8 +104,8 @@ double SessionEngine::pause_ramp_for(const core::Plan* plan) const noexcept {
   // Within T_1 where the acceleration limit allows (SPEC §6), longer only where pausing or
   // resuming would break it: 80 % of the limit, leaving room for the servo's tracking, or
   // hardly more than the plan's own peak for a plan already above that.
-  const double budget = std::max(0.8 * supervisor_.limits().angular_accel_rad_s2,
-                                 1.02 * plan->peak_accel_rad_s2());
+  const double budget =
+      std::max(0.8 * supervisor_.limits().angular_accel_rad_s2, 1.02 * plan->peak_accel_rad_s2());
   double len = std::max(config_.min_pause_ramp_s, plan->spec().ramp_s);
   while (len < kMaxPauseRampS &&
          worst_ramp_accel(plan->peak_accel_rad_s2(), plan->peak_omega_rad_s(), len) > budget)
