@@ -18,6 +18,7 @@
 
 #include "CLI/CLI.hpp"
 #include "ankle/dds/dds.hpp"
+#include "latency_summary.hpp"
 
 namespace {
 
@@ -42,21 +43,11 @@ int subscribe(const ankle::dds::DdsOptions& options, double seconds, int write_f
     (void)!write(write_fd, &ready, 1);
     std::this_thread::sleep_for(std::chrono::duration<double>(seconds + 2.0));
   }
-  std::sort(latencies_s.begin(), latencies_s.end());
-  const auto pct_ms = [&](double p) {
-    if (latencies_s.empty()) return 0.0;
-    const auto i = std::min(latencies_s.size() - 1,
-                            static_cast<std::size_t>(p * static_cast<double>(latencies_s.size())));
-    return latencies_s[i] * 1e3;
-  };
-  std::cout << nlohmann::json{{"batches_received", latencies_s.size()},
-                              {"latency_p50_ms", pct_ms(0.5)},
-                              {"latency_p99_ms", pct_ms(0.99)},
-                              {"latency_max_ms",
-                               latencies_s.empty() ? 0.0 : latencies_s.back() * 1e3}}
-                   .dump()
-            << std::endl;
-  return latencies_s.empty() ? 1 : 0;
+  const bool none = latencies_s.empty();
+  nlohmann::json out = {{"batches_received", latencies_s.size()}};
+  out.update(ankle::bench::latency_summary_ms(std::move(latencies_s)));
+  std::cout << out.dump() << std::endl;
+  return none ? 1 : 0;
 }
 
 }  // namespace

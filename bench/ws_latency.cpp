@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "CLI/CLI.hpp"
+#include "latency_summary.hpp"
 
 namespace {
 
@@ -128,22 +129,13 @@ int main(int argc, char** argv) {
     std::cerr << "ankle-ws-latency: no telemetry arrived\n";
     return 1;
   }
-  std::sort(all.begin(), all.end());
-  const auto pct_ms = [&all](double p) {
-    const auto i =
-        std::min(all.size() - 1, static_cast<std::size_t>(p * static_cast<double>(all.size())));
-    return all[i] * 1e3;
-  };
-  std::cout << nlohmann::json{{"clients", clients},
-                              {"rate_hz", rate_hz},
-                              {"seconds", seconds},
-                              {"samples", all.size()},
-                              {"samples_per_client_min", fewest},
-                              {"samples_per_client_max", most},
-                              {"latency_p50_ms", pct_ms(0.5)},
-                              {"latency_p99_ms", pct_ms(0.99)},
-                              {"latency_max_ms", all.back() * 1e3}}
-                   .dump()
-            << '\n';
+  nlohmann::json out = {{"clients", clients},
+                        {"rate_hz", rate_hz},
+                        {"seconds", seconds},
+                        {"samples", all.size()},
+                        {"samples_per_client_min", fewest},
+                        {"samples_per_client_max", most}};
+  out.update(ankle::bench::latency_summary_ms(std::move(all)));
+  std::cout << out.dump() << '\n';
   return 0;
 }

@@ -15,6 +15,26 @@ const ROM_OF = {  // positive and negative direction of each motion
   adduction_abduction: ["adduction", "abduction"],
 };
 
+const mean = (values) => (values.length ? values.reduce((a, b) => a + b, 0) / values.length : null);
+const meanText = (values) => (values.length ? mean(values).toFixed(2) : "—");
+
+/// A table row of text cells.
+function tableRow(values) {
+  const tr = document.createElement("tr");
+  for (const v of values) {
+    const td = document.createElement("td");
+    td.textContent = v;
+    tr.appendChild(td);
+  }
+  return tr;
+}
+
+function setProgress(cycle, cycles, elapsedS) {
+  $("#progress-text").textContent =
+    `cycle ${cycle} of ${cycles}` + (elapsedS === undefined ? "" : ` · ${elapsedS.toFixed(0)} s`);
+  $("#progress-bar").style.width = `${Math.min(100, (100 * cycle) / Math.max(1, cycles))}%`;
+}
+
 // What happened and what to do next, per hazard (safety/README.md).
 const HAZARD_HELP = {
   estop: ["Emergency stop pressed on a tablet", "Check the patient. When safe, press Reset & home."],
@@ -223,7 +243,7 @@ function renderPreview(r, plan) {
     ["Peak acceleration", `${m.peak_accel_deg_s2.toFixed(1)} °/s²`],
     ["Peak jerk", `${m.peak_jerk_deg_s3.toFixed(1)} °/s³`],
     ["Fluctuations", String(m.fluctuations)],
-    ["SPARC", m.sparc.length ? (m.sparc.reduce((a, b) => a + b, 0) / m.sparc.length).toFixed(2) : "—"],
+    ["SPARC", meanText(m.sparc)],
     ["Largest actuator stroke", `${Math.max(...r.samples.displacement_mm.flat().map(Math.abs)).toFixed(1)} mm`],
   ];
   const dl = $("#preview-metrics");
@@ -319,20 +339,12 @@ function onSessionEvent(e) {
   if (e.id !== state.sessionId) return;
   if (e.event === "state") {
     state.sessionState = e.state;
-    const p = e.progress;
-    $("#progress-text").textContent = `cycle ${p.cycle} of ${p.cycles} · ${p.elapsed_s.toFixed(0)} s`;
-    $("#progress-bar").style.width = `${Math.min(100, (100 * p.cycle) / Math.max(1, p.cycles))}%`;
+    setProgress(e.progress.cycle, e.progress.cycles, e.progress.elapsed_s);
   } else if (e.event === "repetition") {
     const r = e.repetition;
-    const tr = document.createElement("tr");
-    for (const v of [r.index + 1, r.rom_positive_deg.toFixed(1), r.rom_negative_deg.toFixed(1), r.peak_force_n.toFixed(0),
-      r.sparc.length ? (r.sparc.reduce((a, b) => a + b, 0) / r.sparc.length).toFixed(2) : "—"]) {
-      const td = document.createElement("td"); td.textContent = v; tr.appendChild(td);
-    }
-    repsBody.appendChild(tr);
-    const p = { cycle: r.index + 1, cycles: state.cycles };
-    $("#progress-text").textContent = `cycle ${p.cycle} of ${p.cycles}`;
-    $("#progress-bar").style.width = `${Math.min(100, (100 * p.cycle) / Math.max(1, p.cycles))}%`;
+    repsBody.appendChild(tableRow([r.index + 1, r.rom_positive_deg.toFixed(1), r.rom_negative_deg.toFixed(1),
+      r.peak_force_n.toFixed(0), meanText(r.sparc)]));
+    setProgress(r.index + 1, state.cycles);
   }
   renderRun();
 }
@@ -481,13 +493,10 @@ async function loadHistory() {
   rows.replaceChildren();
   const done = [];
   for (const s of sessions) {
-    const tr = document.createElement("tr");
-    tr.dataset.session = s.id;
     const plan = s.plan;
-    for (const v of [s.id, s.state, `${s.progress.cycle}/${s.progress.cycles}`,
-      `${plan.profile} ${plan.amplitude_deg}° @ ${plan.omega_max_deg_s}°/s`]) {
-      const td = document.createElement("td"); td.textContent = v; tr.appendChild(td);
-    }
+    const tr = tableRow([s.id, s.state, `${s.progress.cycle}/${s.progress.cycles}`,
+      `${plan.profile} ${plan.amplitude_deg}° @ ${plan.omega_max_deg_s}°/s`]);
+    tr.dataset.session = s.id;
     const td = document.createElement("td");
     const b = document.createElement("button");
     b.className = "btn"; b.textContent = "CSV";
@@ -509,10 +518,7 @@ async function loadHistory() {
   done.reverse();
   const x = done.map((_, i) => i + 1);
   const rom = done.map((s) => Math.max(...s.repetitions.map((r) => r.rom_positive_deg)));
-  const sparc = done.map((s) => {
-    const v = s.repetitions.flatMap((r) => r.sparc);
-    return v.length ? v.reduce((a, b) => a + b, 0) / v.length : null;
-  });
+  const sparc = done.map((s) => mean(s.repetitions.flatMap((r) => r.sparc)));
   if (!progressChart)
     progressChart = makeChart($("#chart-progress"), {
       xLabel: "session (oldest first)", yLabel: "ROM (°) / SPARC", xIncrs: [1, 2, 5, 10, 20],
@@ -528,15 +534,9 @@ async function showSession(id) {
   $("#history-detail-title").textContent = `Session ${id}: ${s.state}, ${s.repetitions.length} repetitions`;
   const body = $("#history-reps");
   body.replaceChildren();
-  for (const r of s.repetitions) {
-    const tr = document.createElement("tr");
-    for (const v of [r.index + 1, r.rom_positive_deg.toFixed(1), r.rom_negative_deg.toFixed(1), r.peak_force_n.toFixed(0),
-      `${(r.constant_speed_fraction * 100).toFixed(0)} %`,
-      r.sparc.length ? (r.sparc.reduce((a, b) => a + b, 0) / r.sparc.length).toFixed(2) : "—"]) {
-      const td = document.createElement("td"); td.textContent = v; tr.appendChild(td);
-    }
-    body.appendChild(tr);
-  }
+  for (const r of s.repetitions)
+    body.appendChild(tableRow([r.index + 1, r.rom_positive_deg.toFixed(1), r.rom_negative_deg.toFixed(1),
+      r.peak_force_n.toFixed(0), `${(r.constant_speed_fraction * 100).toFixed(0)} %`, meanText(r.sparc)]));
 }
 
 // Drive states are not in the telemetry: read them while the link is up.

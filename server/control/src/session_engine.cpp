@@ -1,6 +1,7 @@
 #include "ankle/control/session_engine.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "ankle/canopen/cia402.hpp"
@@ -78,22 +79,36 @@ void SessionEngine::ack(const Command& c, Rejection r, double t_s) noexcept {
 
 namespace {
 
-/// The largest |θ''| a pause or resume ramp of length L can command on a plan with peak
-/// speed ω and peak acceleration α: the plan time advances at rate s, so the motion's
-/// acceleration is s²·θ'' + s'·θ'. A cosine ramp from any s₀ to 1 over L (to 0 mirrors
-/// it) has s = s₀ + (1 − s₀)(1 − cos φ)/2 and s' = (1 − s₀)·π/(2L)·sin φ; the worst case is
-/// taken over a grid of s₀ and φ, with θ'' and θ' at their peaks together (conservative).
-double worst_ramp_accel(double alpha, double omega, double len_s) noexcept {
-  double worst = 0.0;
-  for (int i = 0; i <= 20; ++i) {
-    const double s0 = i / 20.0;
-    for (int k = 0; k <= 40; ++k) {
-      const double phi = core::kPi * k / 40.0;
-      const double s = s0 + (1.0 - s0) * (1.0 - std::cos(phi)) / 2.0;
-      const double s_rate = (1.0 - s0) * core::kPi / (2.0 * len_s) * std::sin(phi);
-      worst = std::max(worst, s * s * alpha + s_rate * omega);
+/// s² and s'·L of a cosine ramp from s₀ to 1 (to 0 mirrors it), on a grid of s₀ and of the
+/// ramp's phase φ: s = s₀ + (1 − s₀)(1 − cos φ)/2, s' = (1 − s₀)·π/(2L)·sin φ. Filled once at
+/// start-up, so that sizing a ramp at plan load costs the loop no trigonometry.
+struct RampGrid {
+  static constexpr int kStarts = 21, kPhases = 41;
+  std::array<double, kStarts * kPhases> s_squared{}, rate_times_len{};
+  RampGrid() noexcept {
+    for (int i = 0; i < kStarts; ++i) {
+      const double s0 = i / (kStarts - 1.0);
+      for (int k = 0; k < kPhases; ++k) {
+        const double phi = core::kPi * k / (kPhases - 1.0);
+        const double s = s0 + (1.0 - s0) * (1.0 - std::cos(phi)) / 2.0;
+        const auto n = static_cast<std::size_t>(i * kPhases + k);
+        s_squared[n] = s * s;
+        rate_times_len[n] = (1.0 - s0) * core::kPi / 2.0 * std::sin(phi);
+      }
     }
   }
+};
+const RampGrid kRampGrid;
+
+/// The largest |θ''| a pause or resume ramp of length L can command on a plan with peak
+/// speed ω and peak acceleration α: the plan time advances at rate s, so the motion's
+/// acceleration is s²·θ'' + s'·θ'. The worst case over the grid, with θ'' and θ' at their
+/// peaks together (conservative).
+double worst_ramp_accel(double alpha, double omega, double len_s) noexcept {
+  double worst = 0.0;
+  for (std::size_t n = 0; n < kRampGrid.s_squared.size(); ++n)
+    worst = std::max(worst,
+                     kRampGrid.s_squared[n] * alpha + kRampGrid.rate_times_len[n] / len_s * omega);
   return worst;
 }
 
