@@ -83,15 +83,15 @@ namespace {
 /// ramp's phase φ: s = s₀ + (1 − s₀)(1 − cos φ)/2, s' = (1 − s₀)·π/(2L)·sin φ. Filled once at
 /// start-up, so that sizing a ramp at plan load costs the loop no trigonometry.
 struct RampGrid {
-  static constexpr int kStarts = 21, kPhases = 41;
+  static constexpr std::size_t kStarts = 21, kPhases = 41;
   std::array<double, kStarts * kPhases> s_squared{}, rate_times_len{};
   RampGrid() noexcept {
-    for (int i = 0; i < kStarts; ++i) {
-      const double s0 = i / (kStarts - 1.0);
-      for (int k = 0; k < kPhases; ++k) {
-        const double phi = core::kPi * k / (kPhases - 1.0);
+    for (std::size_t i = 0; i < kStarts; ++i) {
+      const double s0 = static_cast<double>(i) / (kStarts - 1.0);
+      for (std::size_t k = 0; k < kPhases; ++k) {
+        const double phi = core::kPi * static_cast<double>(k) / (kPhases - 1.0);
         const double s = s0 + (1.0 - s0) * (1.0 - std::cos(phi)) / 2.0;
-        const auto n = static_cast<std::size_t>(i * kPhases + k);
+        const std::size_t n = i * kPhases + k;
         s_squared[n] = s * s;
         rate_times_len[n] = (1.0 - s0) * core::kPi / 2.0 * std::sin(phi);
       }
