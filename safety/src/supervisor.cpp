@@ -243,10 +243,25 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     }
   }
 
-  // ROM and stroke: measured always, commanded while moving.
+  // ROM and stroke: measured always, commanded while moving. While recovering from a latched
+  // ROM hazard the bound is where the foot was at the reset, and follows it inwards only.
+  if (recovering_) {
+    core::RomLimits ratchet = limits_.rom;
+    bool outside = false;
+    for (const core::Violation& x :
+         core::check_pose(limits_.rom, limits_.stroke, m.measured_pose, m.actual_displacement_m)) {
+      if (core::unit_of(x.limit) != core::LimitUnit::angle_rad) continue;
+      rom_bound(ratchet, x.limit) =
+          std::min(rom_bound(recovery_rom_, x.limit), x.value + kRecoveryToleranceRad);
+      outside = true;
+    }
+    recovery_rom_ = ratchet;
+    recovering_ = outside;
+  }
+  const core::RomLimits& rom_in_force = recovering_ ? recovery_rom_ : limits_.rom;
   auto check_geometry = [&](const core::Vec3& pose, const core::Vec3& displacement) {
     for (const core::Violation& x :
-         core::check_pose(limits_.rom, limits_.stroke, pose, displacement)) {
+         core::check_pose(rom_in_force, limits_.stroke, pose, displacement)) {
       const bool stroke = core::unit_of(x.limit) == core::LimitUnit::length_m;
       const int leg =
           stroke ? static_cast<int>(x.limit) - static_cast<int>(core::Limit::stroke_leg1) : -1;
@@ -259,8 +274,12 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     check_geometry(m.commanded_pose, m.commanded_displacement_m);
     const double speed = std::max(m.measured_rate_rad_s.cwiseAbs().maxCoeff(),
                                   m.commanded_rate_rad_s.cwiseAbs().maxCoeff());
-    if (!(speed <= limits_.angular_speed_rad_s))
-      raise(v, m, Hazard::speed_exceeded, speed, limits_.angular_speed_rad_s, Action::quick_stop);
+    // The way back from beyond a ROM limit is supervised at low speed.
+    const double speed_limit = recovering_
+                                   ? std::min(limits_.angular_speed_rad_s, kRecoverySpeedRadS)
+                                   : limits_.angular_speed_rad_s;
+    if (!(speed <= speed_limit))
+      raise(v, m, Hazard::speed_exceeded, speed, speed_limit, Action::quick_stop);
     const double accel = m.commanded_accel_rad_s2.cwiseAbs().maxCoeff();
     if (!(accel <= limits_.angular_accel_rad_s2))
       raise(v, m, Hazard::acceleration_exceeded, accel, limits_.angular_accel_rad_s2,
@@ -295,8 +314,8 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   if (m.stop_pressed) raise(v, m, Hazard::stop_button, 1, 0, Action::quick_stop_release_buckle);
   if (!m.strap_closed) raise(v, m, Hazard::strap_opened, 0, 1, Action::quick_stop);
 
-  // Dead-man: the controlling tablet went quiet during motion.
-  if (m.in_motion && m.controlling_client && m.t_s - m.last_keepalive_s > limits_.deadman_s)
+  // Dead-man: no keep-alive from the controlling client during a session's motion.
+  if (m.in_motion && m.deadman_armed && m.t_s - m.last_keepalive_s > limits_.deadman_s)
     raise(v, m, Hazard::deadman, m.t_s - m.last_keepalive_s, limits_.deadman_s, Action::pause);
 
   v.latched = latched();
@@ -343,13 +362,47 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
   }
 }
 
+double& Supervisor::rom_bound(core::RomLimits& rom, core::Limit l) noexcept {
+  switch (l) {
+    case core::Limit::plantarflexion:
+      return rom.plantarflexion_rad;
+    case core::Limit::dorsiflexion:
+      return rom.dorsiflexion_rad;
+    case core::Limit::inversion:
+      return rom.inversion_rad;
+    case core::Limit::eversion:
+      return rom.eversion_rad;
+    case core::Limit::adduction:
+      return rom.adduction_rad;
+    default:
+      return rom.abduction_rad;
+  }
+}
+
 ResetResult Supervisor::reset(const Measurements& m) noexcept {
   if (latched_mask_ == 0) return ResetResult::nothing_to_reset;
+  // A foot resting just beyond a ROM limit (the servo's overshoot at a peak) would otherwise
+  // keep the fault for ever: the only way out, back to neutral, reduces the violation. Such a
+  // reset is allowed when nothing but ROM is violated, by at most kMaxRecoverableRad, and the
+  // move back is supervised (bound ratcheting inwards, low speed).
+  const core::Violations now =
+      core::check_pose(limits_.rom, limits_.stroke, m.measured_pose, m.actual_displacement_m);
+  const bool recoverable =
+      !now.empty() && std::all_of(now.begin(), now.end(), [](const core::Violation& x) {
+        return core::unit_of(x.limit) == core::LimitUnit::angle_rad &&
+               x.value - x.max <= kMaxRecoverableRad;
+      });
   for (std::size_t h = 0; h < kHazardCount; ++h) {
     if ((latched_mask_ >> h) & 1U) {
-      if (present(static_cast<Hazard>(h), m)) return ResetResult::hazard_present;
+      const auto hazard = static_cast<Hazard>(h);
+      if (hazard == Hazard::rom_exceeded && recoverable) continue;
+      if (present(hazard, m)) return ResetResult::hazard_present;
     }
   }
+  recovering_ = recoverable;
+  recovery_rom_ = limits_.rom;
+  for (const core::Violation& x : now)
+    rom_bound(recovery_rom_, x.limit) = x.value + kRecoveryToleranceRad;
   latched_mask_ = 0;
   active_mask_ = previous_mask_ = 0;
   for (ForceWindow& w : windows_)

@@ -107,9 +107,15 @@ class Client:
             time.sleep(0.05)
         raise AssertionError(f"device never reached {state}: {self.device()}")
 
-    def wait_session(self, sid, states, timeout=30):
+    def keepalive(self):
+        """Feeds the session's dead-man, as the controlling tablet would (therapists only)."""
+        return self.post("/device/keepalive")
+
+    def wait_session(self, sid, states, timeout=30, keepalive=True):
         deadline = time.time() + timeout
         while time.time() < deadline:
+            if keepalive:
+                self.keepalive()
             s = self.get(f"/sessions/{sid}").json()
             if s["state"] in states:
                 return s

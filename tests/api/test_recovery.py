@@ -16,6 +16,7 @@ def test_kill_9_mid_session_leaves_a_consistent_record_and_a_safe_device(fresh_s
     assert c.post(f"/sessions/{sid}/start").status_code == 200
     deadline = time.time() + 30
     while time.time() < deadline and len(c.get(f"/sessions/{sid}").json()["repetitions"]) < 2:
+        c.keepalive()
         time.sleep(0.1)
     done = len(c.get(f"/sessions/{sid}").json()["repetitions"])
     assert done >= 2

@@ -264,7 +264,7 @@ TEST_F(EngineTest, StopReturnsToNeutralWithinTheTransferLimits) {
 TEST_F(EngineTest, DeadManPausesWhenTheControllingTabletFallsSilent) {
   make_ready();
   const core::Plan plan(short_plan(3));
-  engine_.set_controlling_client(true);
+  engine_.arm_deadman(true);
   engine_.keepalive(last_.t_s);
   ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
   ASSERT_EQ(send(CommandKind::start), Rejection::none);

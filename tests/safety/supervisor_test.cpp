@@ -149,7 +149,7 @@ TEST_F(SupervisorTest, RomStrokeSpeedAccelerationAndTracking) {
   EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
 
   m = calm();
-  m.measured_pose = {0, 0, core::deg_to_rad(-36)};  // measured beyond abduction, even at rest
+  m.measured_pose = {0, 0, core::deg_to_rad(-45)};  // measured far beyond abduction, at rest
   EXPECT_EQ(run(m).action, Action::quick_stop);
   EXPECT_EQ(sup_.reset(m), ResetResult::hazard_present);
   EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
@@ -229,10 +229,57 @@ TEST_F(SupervisorTest, StrapOpenedStopsWithoutReleasingTheBuckle) {
   EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
 }
 
+// Issue 13 finding 5: a foot resting just beyond a ROM limit after a peak kept the fault for
+// ever. A reset is allowed; the way back is supervised: inwards only, at low speed.
+TEST_F(SupervisorTest, LatchedRomJustBeyondTheLimitResetsIntoASupervisedWayBack) {
+  Measurements m = calm();
+  const double limit = sup_.limits().rom.plantarflexion_rad;
+  m.measured_pose = {limit + core::deg_to_rad(0.005), 0, 0};
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  ASSERT_TRUE(sup_.is_latched(Hazard::rom_exceeded));
+  ASSERT_EQ(sup_.reset(m), ResetResult::ok);
+  EXPECT_TRUE(sup_.recovering());
+  // Back towards neutral at 9 deg/s: no hazard, and the bound follows the foot inwards.
+  m.in_motion = true;
+  m.measured_rate_rad_s = {core::deg_to_rad(-9), 0, 0};
+  m.commanded_rate_rad_s = m.measured_rate_rad_s;
+  for (int i = 0; i < 10; ++i) {
+    m.measured_pose[0] -= core::deg_to_rad(0.018);
+    m.commanded_pose = m.measured_pose;
+    EXPECT_EQ(run(m).action, Action::none) << i;
+  }
+  EXPECT_FALSE(sup_.recovering()) << "back within the limit: an ordinary check again";
+  EXPECT_FALSE(sup_.latched());
+
+  // Outwards again during a recovery: the ratcheted bound trips it.
+  m = calm();
+  m.measured_pose = {limit + core::deg_to_rad(2.0), 0, 0};
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  ASSERT_EQ(sup_.reset(m), ResetResult::ok);
+  m.measured_pose[0] -= core::deg_to_rad(1.0);  // inwards by 1 deg
+  EXPECT_EQ(run(m).action, Action::none);
+  m.measured_pose[0] += core::deg_to_rad(0.5);  // out again, beyond the tolerance
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_TRUE(sup_.is_latched(Hazard::rom_exceeded));
+
+  // Too fast on the way back.
+  ASSERT_EQ(sup_.reset(m), ResetResult::ok);
+  m.in_motion = true;
+  m.measured_rate_rad_s = {core::deg_to_rad(-20), 0, 0};
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_TRUE(sup_.is_latched(Hazard::speed_exceeded));
+
+  // Far beyond, or a stroke limit: no reset.
+  m = calm();
+  m.measured_pose = {limit + core::deg_to_rad(6.0), 0, 0};
+  (void)run(m);
+  EXPECT_EQ(sup_.reset(m), ResetResult::hazard_present);
+}
+
 TEST_F(SupervisorTest, DeadmanPausesAfterTwoSecondsWithoutKeepalive) {
   Measurements m = calm();
   m.in_motion = true;
-  m.controlling_client = true;
+  m.deadman_armed = true;
   m.last_keepalive_s = t_;
   EXPECT_EQ(run(m, 950).action, Action::none);  // 1.9 s
   EXPECT_EQ(run(m, 60).action, Action::pause);  // past 2 s
@@ -240,7 +287,7 @@ TEST_F(SupervisorTest, DeadmanPausesAfterTwoSecondsWithoutKeepalive) {
   const SafetyEvent e = only_event();
   EXPECT_EQ(e.kind, Hazard::deadman);
   EXPECT_GT(e.value, 2.0);
-  m.controlling_client = false;  // nobody in control: no dead-man
+  m.deadman_armed = false;  // not armed: no dead-man
   EXPECT_EQ(run(m).action, Action::none);
 }
 

@@ -237,9 +237,9 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   r.only("device", {"id", "can", "rate_hz", "sim_seed"});
   r.only("dds", {"enabled", "domain_id", "profile_file", "participant_profile"});
   r.only("loop", {"sched_fifo", "priority", "lock_memory", "cpu", "cpu_wakeup_latency_us"});
-  r.only("safety",
-         {"force_n", "fluctuation_std_n", "force_rate_n_s", "reversal_n", "tracking_error_mm",
-          "angular_speed_deg_s", "angular_accel_deg_s2", "deadman_s", "feedback_timeout_ms"});
+  r.only("safety", {"force_n", "fluctuation_std_n", "force_rate_n_s", "reversal_n",
+                    "tracking_error_mm", "angular_speed_deg_s", "angular_accel_deg_s2", "deadman_s",
+                    "feedback_timeout_ms", "plan_margin_deg", "max_session_s"});
   DaemonConfig c;
   c.geometry = read(root, source);
   r.string("server.listen", c.listen);
@@ -295,6 +295,8 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   r.bounded("safety.deadman_s", l.deadman_s, 0.2, 30.0);
   double ms = l.feedback_timeout_s * 1e3;
   if (r.bounded("safety.feedback_timeout_ms", ms, 1.0, 1000.0)) l.feedback_timeout_s = ms * 1e-3;
+  r.bounded("safety.plan_margin_deg", c.plan_margin_deg, 0.0, 5.0);
+  r.bounded("safety.max_session_s", c.max_session_s, 10.0, 8 * 3600.0);
   l.rom = c.geometry.rom;
   l.stroke = c.geometry.stroke;
   return c;
@@ -350,6 +352,8 @@ angular_speed_deg_s = 30.0
 angular_accel_deg_s2 = 60.0
 deadman_s = 2.0
 feedback_timeout_ms = 10.0
+plan_margin_deg = 0.5         # a plan must stay this far inside every ROM limit
+max_session_s = 7200.0        # longest plan a session (or a preview) may have
 
 )" + default_geometry_toml();
 }

@@ -9,7 +9,7 @@ namespace ankle::control {
 using canopen::EventKind;
 
 safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Commanded& c,
-                                  bool controlling_client, double last_keepalive_s) noexcept {
+                                  bool deadman_armed, double last_keepalive_s) noexcept {
   safety::Measurements& m = m_;
   m.t_s = t_s;
   m.emcy = false;
@@ -84,7 +84,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   m.estop = c.estop;
   m.strap_closed = master.io().strap_closed;
   m.stop_pressed = master.io().stop_pressed;
-  m.controlling_client = controlling_client;
+  m.deadman_armed = deadman_armed;
   m.last_keepalive_s = last_keepalive_s;
 
   const safety::Verdict v = supervisor_.check(m);

@@ -442,9 +442,12 @@ void SessionEngine::cycle(double t_s) noexcept {
   drive_outputs(enabled_states);
 
   // The guard overrides the drive commands (quick stop) and the buckle in this same cycle.
+  // The dead-man watches a running plan only: what it would do (pause) is under way or done
+  // in every other state, and homing or stopping moves towards neutral, the safe direction.
+  const bool watched =
+      state_ == SessionState::running && deadman_armed_.load(std::memory_order_acquire);
   const safety::Verdict v =
-      guard_.step(master_, t_s, commanded_, controlling_.load(std::memory_order_acquire),
-                  keepalive_s_.load(std::memory_order_acquire));
+      guard_.step(master_, t_s, commanded_, watched, keepalive_s_.load(std::memory_order_acquire));
   react(v, t_s);
   master_.send_cycle();
 

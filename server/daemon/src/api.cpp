@@ -15,6 +15,7 @@
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/json/core_json.hpp"
+#include "ankle/json/json_input.hpp"
 #include "openapi.hpp"
 
 namespace ankle::daemon {
@@ -48,10 +49,41 @@ HttpResponse error(const ApiError& e) {
 
 json parse_body(const HttpRequest& r) {
   if (r.body.empty()) fail(400, "bad_json", "the request needs a JSON body");
-  json j = json::parse(r.body, nullptr, false);
-  if (j.is_discarded()) fail(400, "bad_json", "the body is not valid JSON");
-  if (!j.is_object()) fail(400, "bad_json", "the body must be a JSON object");
-  return j;
+  ankle::json::ParsedInput in = ankle::json::parse_input(r.body);
+  switch (in.error) {
+    case ankle::json::InputError::none:
+      break;
+    case ankle::json::InputError::too_large:
+      fail(413, "too_large", "the body is too large");
+    case ankle::json::InputError::too_deep:
+      fail(400, "too_deep", "the body nests arrays or objects too deeply");
+    case ankle::json::InputError::malformed:
+      fail(400, "bad_json", "the body is not valid JSON");
+  }
+  if (!in.value.is_object()) fail(400, "bad_json", "the body must be a JSON object");
+  return std::move(in.value);
+}
+
+/// A value for a key=value log line: quoted, with control characters, quotes and
+/// backslashes escaped, so that no user-controlled text can forge a line.
+std::string log_value(std::string_view v) {
+  std::string out = "\"";
+  for (const char c : v.substr(0, 256)) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (u < 0x20 || u == 0x7f) {
+      static const char* kHex = "0123456789abcdef";
+      out += "\\x";
+      out += kHex[u >> 4];
+      out += kHex[u & 0xf];
+    } else {
+      out += c;
+    }
+  }
+  out += '"';
+  return out;
 }
 
 // --- Field validation: wrong type → 400 naming the field; out of range → 422.
@@ -126,20 +158,53 @@ core::PlanSpec plan_from_json(const json& p) {
     s.amplitude_neg_rad = core::deg_to_rad(number(p, "amplitude_neg_deg", 0.0, 90.0, true));
   s.omega_max_rad_s = core::deg_to_rad(number(p, "omega_max_deg_s", 0.0, 1000.0, true));
   s.ramp_s = number(p, "ramp_s", 0.0, 600.0, true);
-  s.cycles = integer(p, "cycles", 1, 10000, false, 1);
+  s.cycles = integer(p, "cycles", 1, 1000, false, 1);
   s.hold_s = number(p, "hold_s", 0.0, 600.0, false, 0.0);
-  s.warmup_cycles = integer(p, "warmup_cycles", 0, 10000, false, 0);
+  s.warmup_cycles = integer(p, "warmup_cycles", 0, 1000, false, 0);
   if (p.contains("warmup_start_fraction"))
     s.warmup_start_fraction = number(p, "warmup_start_fraction", 0.0, 1.0, true);
   return s;
 }
 
-core::Plan build_plan(const core::PlanSpec& spec) {
+/// The plan of `spec`, refused (422) when it is invalid or longer than `max_session_s`: the
+/// length bounds every later sampling, metric and recording.
+core::Plan build_plan(const core::PlanSpec& spec, double max_session_s) {
   try {
-    return core::Plan(spec);
+    core::Plan plan(spec);
+    if (plan.duration_s() > max_session_s) {
+      std::ostringstream m;
+      m << "the plan lasts " << std::lround(plan.duration_s()) << " s, longer than the "
+        << std::lround(max_session_s) << " s a session may have";
+      fail(422, "plan_too_long", m.str(), "cycles");
+    }
+    return plan;
   } catch (const core::PlanError& e) {
     fail(422, "invalid_plan", e.what(), e.field());
   }
+}
+
+/// The plan against the limits narrowed by the planning margin: the run-time check has
+/// none, so a plan right at a limit would trip it on the servo's overshoot.
+std::vector<core::TimedViolation> plan_violations(const core::Plan& plan,
+                                                  const core::Kinematics& kin,
+                                                  const safety::SafetyLimits& limits,
+                                                  double margin_deg) {
+  core::RomLimits rom = limits.rom;
+  const double margin = core::deg_to_rad(margin_deg);
+  for (double* v : {&rom.plantarflexion_rad, &rom.dorsiflexion_rad, &rom.inversion_rad,
+                    &rom.eversion_rad, &rom.adduction_rad, &rom.abduction_rad})
+    *v = std::max(0.0, *v - margin);
+  return core::check_plan(plan, kin, rom,
+                          {limits.angular_speed_rad_s, limits.angular_accel_rad_s2});
+}
+
+HttpResponse out_of_limits(const std::vector<core::TimedViolation>& violations) {
+  json e = {{"error",
+             {{"code", "plan_out_of_limits"},
+              {"message", "the plan leaves the patient's or the device's limits"},
+              {"field", "plan"},
+              {"violations", ankle::json::timed_violations(violations)}}}};
+  return json_response(422, e);
 }
 
 const std::vector<std::pair<const char*, double core::RomLimits::*>>& rom_fields() {
@@ -277,6 +342,11 @@ class Api::WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> 
     clients_[c.get()] = {c, client};
   }
 
+  void pause_active_session() {
+    if (const auto active = device_.active_session())
+      (void)device_.session_command(*active, control::CommandKind::pause);  // refused: not moving
+  }
+
   void on_close(const std::shared_ptr<WsConnection>& c) override {
     const std::lock_guard lock(mutex_);
     // The controlling tablet vanishing is what the dead-man is for: the loop keeps expecting
@@ -286,8 +356,10 @@ class Api::WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> 
   }
 
   void on_message(const std::shared_ptr<WsConnection>& c, const std::string& text) override {
-    const json msg = json::parse(text, nullptr, false);
-    if (msg.is_discarded() || !msg.is_object())
+    const ankle::json::ParsedInput in =
+        ankle::json::parse_input(text, {64 * 1024, ankle::json::InputLimits{}.max_depth});
+    const json& msg = in.value;
+    if (in.error != ankle::json::InputError::none || !msg.is_object())
       return reply_error(c, nullptr, -32700, "parse error");
     const json id = msg.contains("id") ? msg["id"] : json(nullptr);
     if (msg.value("jsonrpc", "") != "2.0" || !msg.contains("method") || !msg["method"].is_string())
@@ -322,6 +394,7 @@ class Api::WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> 
     }
     if (method == "keepalive") {
       const bool controlling = controller_ == c.get();
+      if (controlling) controller_keepalive_s_ = device_.now_s();
       lock.unlock();
       if (controlling) device_.keepalive();
       return reply(c, id, {{"controlling", controlling}});
@@ -329,18 +402,35 @@ class Api::WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> 
     if (method == "take_control") {
       if (client.user.role == Role::observer)
         return reply_error(c, id, -32003, "observers cannot control the device", lock);
-      if (controller_ != nullptr && controller_ != c.get())
+      // A controller silent for the dead-man time has lost control (its session paused):
+      // another tablet may take over instead of waiting for it to disconnect.
+      const bool quiet =
+          device_.now_s() - controller_keepalive_s_ > device_.device_limits().deadman_s;
+      if (controller_ != nullptr && controller_ != c.get() && !quiet)
         return reply_error(c, id, -32004, "another tablet controls the device", lock);
+      std::shared_ptr<WsConnection> previous;
+      if (controller_ != nullptr && controller_ != c.get()) {
+        const auto old = clients_.find(controller_);
+        if (old != clients_.end()) previous = old->second.first;
+      }
       controller_ = c.get();
+      controller_keepalive_s_ = device_.now_s();
       lock.unlock();
-      device_.set_controlling_client(true);
+      device_.keepalive();
+      if (previous)
+        previous->send(json{{"jsonrpc", "2.0"},
+                            {"method", "control_lost"},
+                            {"params", {{"reason", "another tablet took control"}}}}
+                           .dump(),
+                       false);
       return reply(c, id, {{"controlling", true}});
     }
     if (method == "release_control") {
       const bool was = controller_ == c.get();
       if (was) controller_ = nullptr;
       lock.unlock();
-      if (was) device_.set_controlling_client(false);
+      // Letting go while the robot moves is not a way to disarm the dead-man: it pauses.
+      if (was) pause_active_session();
       return reply(c, id, {{"controlling", false}});
     }
     if (method == "ping") {
@@ -396,6 +486,7 @@ class Api::WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> 
   std::mutex mutex_;
   std::map<WsConnection*, std::pair<std::shared_ptr<WsConnection>, Client>> clients_;
   WsConnection* controller_ = nullptr;
+  double controller_keepalive_s_ = -1e9;  ///< loop time of the controller's last keep-alive
 };
 
 // ---------------------------------------------------------------------------------------
@@ -416,13 +507,54 @@ struct Api::Auth {
 };
 
 HttpResponse Api::handle(const HttpRequest& r) {
+  const bool api = r.path.rfind("/api/", 0) == 0 || r.path == "/api";
+  AuditContext ctx;
+  HttpResponse res;
+  std::string outcome;
   try {
-    if (r.path.rfind("/api/", 0) == 0 || r.path == "/api") return route(r);
-    return serve_static(r);
+    res = api ? route(r, ctx) : serve_static(r);
   } catch (const ApiError& e) {
-    return error(e);
+    res = error(e);
+    outcome = e.code;
   } catch (const store::StoreError& e) {
-    return error({409, "conflict", e.what(), {}});
+    res = error({409, "conflict", e.what(), {}});
+    outcome = "conflict";
+  } catch (const std::bad_alloc&) {
+    res = error({503, "out_of_memory", "the request needed more memory than is available", {}});
+    outcome = "out_of_memory";
+  } catch (const std::exception& e) {
+    std::cerr << "ankled: event=request_failed path=" << log_value(r.path)
+              << " error=" << log_value(e.what()) << '\n';
+    res = error({500, "internal", "the request failed", {}});
+    outcome = "internal";
+  }
+  if (api && r.method != "GET" && r.method != "HEAD" && !ctx.quiet) audit(r, ctx, res, outcome);
+  return res;
+}
+
+void Api::audit(const HttpRequest& r, const AuditContext& ctx, const HttpResponse& res,
+                const std::string& outcome) noexcept {
+  try {
+    // The action is the route with its ids as {id}; the target is those ids.
+    std::string action = r.method + " ", target;
+    for (const std::string& part : split_path(r.path)) {
+      const bool id =
+          !part.empty() && part.size() <= 18 && std::all_of(part.begin(), part.end(), ::isdigit);
+      action += "/" + (id ? std::string("{id}") : part.substr(0, 64));
+      if (id) target += (target.empty() ? "" : ",") + part;
+    }
+    store::AuditEntry e;
+    e.username = ctx.username;
+    e.address = r.remote;
+    e.action = action.substr(0, 200);
+    e.target = target;
+    e.outcome = std::to_string(res.status) + (outcome.empty() ? "" : " " + outcome);
+    e.detail = ctx.detail.substr(0, 2000);
+    store_.add_audit(e);
+  } catch (const std::exception& e) {
+    // The action has happened either way; a lost audit line is reported, not fatal.
+    std::cerr << "ankled: event=audit_write_failed path=" << log_value(r.path)
+              << " error=" << log_value(e.what()) << '\n';
   }
 }
 
@@ -450,7 +582,7 @@ HttpResponse Api::serve_static(const HttpRequest& r) {
   return res;
 }
 
-HttpResponse Api::route(const HttpRequest& r) {
+HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
   const std::vector<std::string> parts = split_path(r.path);
   if (parts.size() < 2 || parts[0] != "api" || parts[1] != "v1")
     fail(404, "not_found", "no such endpoint");
@@ -480,30 +612,46 @@ HttpResponse Api::route(const HttpRequest& r) {
     const json body = parse_body(r);
     const std::string name = text(body, "username", 64, true);
     const std::string password = text(body, "password", 1024, true);
+    ctx.username = name;
     const auto now = std::chrono::steady_clock::now();
+    // Failures count per (user, address): a stranger guessing from elsewhere cannot lock a
+    // ward's tablet out of its account. Past the allowance each further failure doubles the
+    // wait (1 s, 2 s, ... up to 5 min), and a success clears the count.
+    const std::string key = name + '\n' + r.remote;
     {
       const std::lock_guard lock(mutex_);
-      // Per user name, and (four times as many) per address: guessing one account and
-      // spraying many both stop; one clumsy user does not lock out the ward's tablets.
-      const std::pair<std::string, int> keys[] = {
-          {"user:" + name, options_.login_failures_per_minute},
-          {"addr:" + r.remote, 4 * options_.login_failures_per_minute}};
-      for (const auto& [key, limit] : keys) {
-        auto& f = login_failures_[key];
-        f.erase(std::remove_if(f.begin(), f.end(),
-                               [&](auto t) { return now - t > std::chrono::minutes(1); }),
-                f.end());
-        if (static_cast<int>(f.size()) >= limit)
-          fail(429, "too_many_attempts", "too many failed logins: wait a minute");
+      const auto it = login_failures_.find(key);
+      if (it != login_failures_.end() && now < it->second.blocked_until) {
+        const auto wait_s =
+            std::chrono::duration_cast<std::chrono::seconds>(it->second.blocked_until - now)
+                .count() +
+            1;
+        fail(429, "too_many_attempts",
+             "too many failed logins from this address: wait " + std::to_string(wait_s) + " s");
       }
     }
     const auto user = store_.check_password(name, password);
     if (!user) {
-      const std::lock_guard lock(mutex_);
-      login_failures_["addr:" + r.remote].push_back(now);
-      login_failures_["user:" + name].push_back(now);
-      std::cerr << "ankled: login failed for a user from " << r.remote << '\n';
+      {
+        const std::lock_guard lock(mutex_);
+        if (login_failures_.size() > 10000) login_failures_.clear();  // bounded memory
+        LoginFailures& f = login_failures_[key];
+        if (now - f.last > std::chrono::minutes(15)) f.count = 0;
+        f.last = now;
+        ++f.count;
+        const int over = f.count - options_.login_failures_per_minute;
+        if (over >= 0)
+          f.blocked_until =
+              now + std::min<std::chrono::seconds>(std::chrono::seconds(1LL << std::min(over, 9)),
+                                                   std::chrono::minutes(5));
+      }
+      std::cerr << "ankled: event=login_failed user=" << log_value(name)
+                << " address=" << log_value(r.remote) << '\n';
       fail(401, "bad_credentials", "wrong user name or password");
+    }
+    {
+      const std::lock_guard lock(mutex_);
+      login_failures_.erase(key);
     }
     const store::IssuedToken t = store_.issue_token(*user, options_.token_lifetime_s);
     return json_response(200, {{"token", t.token},
@@ -518,6 +666,7 @@ HttpResponse Api::route(const HttpRequest& r) {
   const std::string token = r.authorization.substr(prefix.size());
   const auto user = store_.user_for_token(token);
   if (!user) fail(401, "unauthorized", "invalid or expired token");
+  ctx.username = user->name;
   auto need = [&](Role role) {
     const bool ok = role == Role::observer || user->role == Role::admin ||
                     (role == Role::therapist && user->role == Role::therapist);
@@ -532,6 +681,10 @@ HttpResponse Api::route(const HttpRequest& r) {
   if (is({"auth", "logout"})) {
     method("POST");
     store_.revoke_token(token);
+    // Its WebSocket tickets die with it.
+    const std::lock_guard lock(mutex_);
+    for (auto it = tickets_.begin(); it != tickets_.end();)
+      it = it->second.token == token ? tickets_.erase(it) : std::next(it);
     return json_response(200, {{"ok", true}});
   }
   if (is({"auth", "ws-ticket"})) {
@@ -541,13 +694,72 @@ HttpResponse Api::route(const HttpRequest& r) {
     const auto now = std::chrono::steady_clock::now();
     for (auto it = tickets_.begin(); it != tickets_.end();)
       it = it->second.expires < now ? tickets_.erase(it) : std::next(it);
-    tickets_[ticket] = {*user, now + std::chrono::milliseconds(
-                                         static_cast<int>(options_.ticket_lifetime_s * 1000))};
+    if (tickets_.size() >= 1000) fail(429, "too_many_tickets", "too many unused tickets");
+    tickets_[ticket] = {
+        *user, token,
+        now + std::chrono::milliseconds(static_cast<int>(options_.ticket_lifetime_s * 1000))};
     return json_response(200, {{"ticket", ticket}, {"expires_in_s", options_.ticket_lifetime_s}});
   }
   if (is({"device"})) {
     method("GET");
     return json_response(200, device_.device_json());
+  }
+  if (is({"device", "keepalive"})) {
+    // For clients without a WebSocket (automation): feeds the dead-man like the tablet's
+    // keep-alive. Not audited: it comes twice a second.
+    method("POST");
+    need(Role::therapist);
+    ctx.quiet = true;
+    device_.keepalive();
+    return json_response(200, {{"ok", true}});
+  }
+  if (is({"audit"}) || is({"audit.csv"})) {
+    method("GET");
+    need(Role::admin);
+    int limit = 200;
+    std::int64_t before = 0;
+    if (r.query.count("limit") != 0) {
+      const std::string& l = r.query.at("limit");
+      if (l.empty() || l.size() > 5 || !std::all_of(l.begin(), l.end(), ::isdigit) ||
+          std::stoi(l) < 1 || std::stoi(l) > 10000)
+        fail(422, "out_of_range", "limit must lie in 1..10000", "limit");
+      limit = std::stoi(l);
+    }
+    if (r.query.count("before") != 0) before = id_of(r.query.at("before"), "audit entry");
+    const auto entries = store_.audit(limit, before);
+    if (p[0] == "audit.csv") {
+      auto csv_field = [](const std::string& v) {
+        std::string out = "\"";
+        for (const char c : v)
+          out += c == '"' ? std::string("\"\"") : std::string(1, c);
+        // A leading =, +, - or @ would be a formula to a spreadsheet.
+        if (!v.empty() && std::string("=+-@").find(v[0]) != std::string::npos) out.insert(1, "'");
+        return out + "\"";
+      };
+      std::string csv = "id,at_unix_s,username,address,action,target,outcome,detail\n";
+      for (const store::AuditEntry& e : entries) {
+        std::ostringstream line;
+        line.precision(3);
+        line << std::fixed << e.id << ',' << e.at << ',' << csv_field(e.username) << ','
+             << csv_field(e.address) << ',' << csv_field(e.action) << ',' << csv_field(e.target)
+             << ',' << csv_field(e.outcome) << ',' << csv_field(e.detail) << '\n';
+        csv += line.str();
+      }
+      HttpResponse res{200, "text/csv; charset=utf-8", csv, {}};
+      res.headers.emplace_back("Content-Disposition", "attachment; filename=\"audit.csv\"");
+      return res;
+    }
+    json out = json::array();
+    for (const store::AuditEntry& e : entries)
+      out.push_back({{"id", e.id},
+                     {"at", e.at},
+                     {"username", e.username},
+                     {"address", e.address},
+                     {"action", e.action},
+                     {"target", e.target},
+                     {"outcome", e.outcome},
+                     {"detail", e.detail}});
+    return json_response(200, out);
   }
   if (is({"device", "estop"})) {
     method("POST");
@@ -581,6 +793,10 @@ HttpResponse Api::route(const HttpRequest& r) {
       const std::string password = text(body, "password", 1024, true);
       if (password.size() < 8)
         fail(422, "out_of_range", "password needs at least 8 characters", "password");
+      if (!store::valid_user_name(name))
+        fail(422, "out_of_range", "username must be 1-64 letters, digits, '_', '-', '.' or '@'",
+             "username");
+      ctx.detail = "user " + name + " as " + std::string(store::to_string(*role));
       const store::User u = store_.add_user(name, *role, password);
       return json_response(
           201,
@@ -602,6 +818,15 @@ HttpResponse Api::route(const HttpRequest& r) {
     if (m == "GET") return json_response(200, *existing);
     method("PATCH");
     need(Role::therapist);
+    // The loop took the patient's limits when the session started: a change now would not
+    // reach the supervisor, so it waits until the session has ended.
+    if (const auto active = device_.active_session()) {
+      const auto running = store_.session(*active);
+      if (running && (*running)["patient_id"] == id)
+        fail(409, "session_active",
+             "the patient's session " + std::to_string(*active) +
+                 " is running: stop it before changing the limits");
+    }
     json merged = *existing;
     const json body = parse_body(r);
     for (auto it = body.begin(); it != body.end(); ++it) {
@@ -612,7 +837,15 @@ HttpResponse Api::route(const HttpRequest& r) {
         merged[it.key()] = *it;
       }
     }
-    auto updated = store_.update_patient(id, normalise_patient(merged, device_.device_limits()));
+    const json normalised = normalise_patient(merged, device_.device_limits());
+    ctx.detail = json{{"before",
+                       {{"rom_limits_deg", (*existing)["rom_limits_deg"]},
+                        {"force_limit_n", (*existing)["force_limit_n"]}}},
+                      {"after",
+                       {{"rom_limits_deg", normalised["rom_limits_deg"]},
+                        {"force_limit_n", normalised["force_limit_n"]}}}}
+                     .dump();
+    auto updated = store_.update_patient(id, normalised);
     if (!updated) fail(404, "not_found", "no such patient");
     return json_response(200, *updated);
   }
@@ -624,14 +857,14 @@ HttpResponse Api::route(const HttpRequest& r) {
     need(Role::therapist);
     const json body = parse_body(r);
     const core::PlanSpec spec = plan_from_json(body.contains("plan") ? body["plan"] : body);
-    (void)build_plan(spec);
+    (void)build_plan(spec, options_.max_session_s);
     return json_response(201, store_.add_plan(id, plan_json(spec)));
   }
   if (is({"plans", "preview"})) {
     method("POST");
     const json body = parse_body(r);
     const core::PlanSpec spec = plan_from_json(body.contains("plan") ? body["plan"] : body);
-    const core::Plan plan = build_plan(spec);
+    const core::Plan plan = build_plan(spec, options_.max_session_s);
     safety::SafetyLimits limits = device_.device_limits();
     if (body.contains("patient_id")) {
       if (!body["patient_id"].is_number_integer())
@@ -640,11 +873,8 @@ HttpResponse Api::route(const HttpRequest& r) {
       if (!patient) fail(404, "not_found", "no such patient");
       limits = patient_limits(*patient, limits);
     }
-    if (plan.duration_s() > 3600.0)
-      fail(422, "out_of_range", "a preview covers at most one hour", "cycles");
     const core::Kinematics& kin = device_.kinematics();
-    const auto violations = core::check_plan(
-        plan, kin, limits.rom, {limits.angular_speed_rad_s, limits.angular_accel_rad_s2});
+    const auto violations = plan_violations(plan, kin, limits, options_.plan_margin_deg);
     const core::Metrics metrics = core::compute_metrics(core::sample_plan(plan, 500.0), plan, kin);
     const double rate = std::clamp(2000.0 / std::max(plan.duration_s(), 1e-3), 1.0, 100.0);
     json warnings = json::array();
@@ -676,19 +906,11 @@ HttpResponse Api::route(const HttpRequest& r) {
     if (!patient) fail(404, "not_found", "no such patient");
     if (!body.contains("plan")) fail(422, "missing_field", "plan is required", "plan");
     const core::PlanSpec spec = plan_from_json(body["plan"]);
-    const core::Plan plan = build_plan(spec);
+    const core::Plan plan = build_plan(spec, options_.max_session_s);
     const safety::SafetyLimits limits = patient_limits(*patient, device_.device_limits());
     const auto violations =
-        core::check_plan(plan, device_.kinematics(), limits.rom,
-                         {limits.angular_speed_rad_s, limits.angular_accel_rad_s2});
-    if (!violations.empty()) {
-      json e = {{"error",
-                 {{"code", "plan_out_of_limits"},
-                  {"message", "the plan leaves the patient's or the device's limits"},
-                  {"field", "plan"},
-                  {"violations", ankle::json::timed_violations(violations)}}}};
-      return json_response(422, e);
-    }
+        plan_violations(plan, device_.kinematics(), limits, options_.plan_margin_deg);
+    if (!violations.empty()) return out_of_limits(violations);
     return json_response(201, store_.add_session(patient_id, plan_json(spec)));
   }
   if (is({"sessions", "*"}) || is({"sessions", "*", "telemetry.csv"})) {
@@ -727,21 +949,30 @@ HttpResponse Api::route(const HttpRequest& r) {
              "the session is " + (*s)["state"].get<std::string>() + ": create a new one");
       const core::PlanSpec spec = plan_from_json((*s)["plan"]);
       const auto patient = store_.patient((*s)["patient_id"].get<std::int64_t>());
-      const CommandResult res = device_.start_session(
-          id, std::make_unique<core::Plan>(spec), patient_limits(*patient, device_.device_limits()),
-          (*patient)["pseudonym"].get<std::string>());
+      if (!patient) fail(404, "not_found", "the session's patient is gone");
+      // The patient's limits may have been lowered since the session was created.
+      auto plan = std::make_unique<core::Plan>(build_plan(spec, options_.max_session_s));
+      const safety::SafetyLimits limits = patient_limits(*patient, device_.device_limits());
+      const auto violations =
+          plan_violations(*plan, device_.kinematics(), limits, options_.plan_margin_deg);
+      if (!violations.empty()) return out_of_limits(violations);
+      const CommandResult res = device_.start_session(id, std::move(plan), limits,
+                                                      (*patient)["pseudonym"].get<std::string>());
       if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
-      return json_response(200, *store_.session(id));
+      auto started = *store_.session(id);
+      started["state"] = std::string(control::to_string(res.state));
+      return json_response(200, started);
     }
     const control::CommandKind kind = action == "pause"    ? control::CommandKind::pause
                                       : action == "resume" ? control::CommandKind::resume
                                       : action == "stop"   ? control::CommandKind::stop
                                                            : control::CommandKind::load;
     if (kind == control::CommandKind::load) fail(404, "not_found", "no such action");
-    if (device_.active_session() != id)
+    const CommandResult res = device_.session_command(id, kind);
+    if (!res.accepted && !res.timed_out && device_.active_session() != id)
       fail(409, "wrong_state",
-           "the session is " + (*s)["state"].get<std::string>() + ", not running");
-    const CommandResult res = device_.command(kind);
+           "the session is " + store_.session(id)->value("state", std::string("unknown")) +
+               ", not active");
     if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
     auto updated = *store_.session(id);
     updated["state"] = std::string(control::to_string(res.state));
@@ -762,6 +993,7 @@ std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> Api::accept_w
   const auto it = r.query.find("ticket");
   if (it == r.query.end()) return {error({401, "unauthorized", "missing ticket", {}}), nullptr};
   store::User user;
+  std::string token;
   {
     const std::lock_guard lock(mutex_);
     const auto t = tickets_.find(it->second);
@@ -770,8 +1002,13 @@ std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> Api::accept_w
       return {error({401, "unauthorized", "invalid or expired ticket", {}}), nullptr};
     }
     user = t->second.user;
+    token = t->second.token;
     tickets_.erase(t);  // single use
   }
+  // A ticket is worth no more than the token it came from (logged out, expired: refused).
+  if (!store_.user_for_token(token))
+    return {error({401, "unauthorized", "the ticket's token has expired or was revoked", {}}),
+            nullptr};
   /// One per connection: who it is, for the hub.
   class Connection final : public WsHandler {
    public:

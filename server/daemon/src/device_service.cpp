@@ -27,6 +27,8 @@ DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOpt
     hook = [this](double t_s) { stack_->step_simulation(t_s); };
   }
   stack_->set_trace_clock([this] { return loop_->now_s(); });
+  // Every session the daemon runs has a dead-man, whether or not a tablet holds control.
+  stack_->engine().arm_deadman(true);
   realtime_ = loop_->start(std::move(hook));
   if (!realtime_.affinity_error.empty())
     std::cerr << "ankled: control loop not pinned: " << realtime_.affinity_error << '\n';
@@ -43,9 +45,8 @@ void DeviceService::keepalive() noexcept {
   stack_->engine().keepalive(loop_->now_s());
 }
 
-void DeviceService::set_controlling_client(bool present) noexcept {
-  if (present) keepalive();
-  stack_->engine().set_controlling_client(present);
+double DeviceService::now_s() const noexcept {
+  return loop_->now_s();
 }
 
 int DeviceService::subscribe(Listener listener) {
@@ -93,6 +94,18 @@ CommandResult DeviceService::command(control::CommandKind kind) {
   return submit_and_wait(c);
 }
 
+CommandResult DeviceService::session_command(std::int64_t session_id, control::CommandKind kind) {
+  const std::lock_guard serial(session_mutex_);
+  {
+    const std::lock_guard lock(mutex_);
+    if (!active_ || active_->id != session_id)
+      return {false, control::Rejection::wrong_state, false, latest_.state};
+  }
+  // A resume is a sign of life from the therapist: the dead-man counts from it.
+  if (kind == control::CommandKind::resume) keepalive();
+  return command(kind);
+}
+
 std::optional<std::int64_t> DeviceService::active_session() const {
   const std::lock_guard lock(mutex_);
   if (!active_) return std::nullopt;
@@ -100,13 +113,13 @@ std::optional<std::int64_t> DeviceService::active_session() const {
 }
 
 CommandResult DeviceService::start_session(std::int64_t session_id,
-                                           std::unique_ptr<core::Plan> plan,
+                                           std::unique_ptr<core::Plan> plan_in,
                                            const safety::SafetyLimits& patient_limits,
                                            const std::string& patient_pseudonym) {
-  {
-    const std::lock_guard lock(mutex_);
-    if (active_) return {false, control::Rejection::wrong_state, false, latest_.state};
-  }
+  // One start at a time, and no pause/stop in between: the loser of two simultaneous starts
+  // finds the winner's session active and is refused before it touches the loop.
+  const std::lock_guard serial(session_mutex_);
+  const std::shared_ptr<const core::Plan> plan(std::move(plan_in));
   control::Command load;
   load.kind = control::CommandKind::load;
   load.plan = plan.get();
@@ -114,21 +127,25 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
   load.patient_limits = patient_limits;
   {
     const std::lock_guard lock(mutex_);
+    if (active_) return {false, control::Rejection::wrong_state, false, latest_.state};
     load.plan_generation = ++plan_generation_;
   }
   const CommandResult loaded = submit_and_wait(load);
-  if (!loaded.accepted) {
-    // The loop refused it and never points at it; keep it anyway until the next load (the
-    // refusal is in hand, but a plan is small and this keeps the rule simple).
+  if (loaded.timed_out) {
+    // The loop may take the load later: keep the plan alive for as long as the daemon runs.
     const std::lock_guard lock(mutex_);
-    retired_plans_.push_back(std::move(plan));
+    loaded_plan_ = plan;
+    abandoned_plans_.push_back(plan);
     return loaded;
   }
-  if (loaded.state != SessionState::ready) {
+  if (!loaded.accepted) return loaded;  // refused: the loop still points at its old plan
+  {
     const std::lock_guard lock(mutex_);
-    retired_plans_.push_back(std::move(plan));
-    return {false, control::Rejection::wrong_state, false, loaded.state};
+    // The loop acknowledged the load, so it no longer points at the previous plan.
+    loaded_plan_ = plan;
   }
+  if (loaded.state != SessionState::ready)
+    return {false, control::Rejection::wrong_state, false, loaded.state};
   {
     const std::lock_guard lock(mutex_);
     ActiveSession a;
@@ -136,24 +153,21 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
     a.patient_pseudonym = patient_pseudonym;
     a.recorder =
         std::make_unique<control::SessionRecorder>(*plan, stack_->kinematics(), stack_->rate_hz());
-    a.plan = std::move(plan);
+    a.plan = plan;
     active_ = std::move(a);
-    // The loop points at no plan older than the one before this.
-    if (retired_plans_.size() > 2)
-      retired_plans_.erase(retired_plans_.begin(), retired_plans_.end() - 2);
   }
+  keepalive();  // the dead-man counts from the start
   const CommandResult started = command(control::CommandKind::start);
   if (!started.accepted) {
     const std::lock_guard lock(mutex_);
-    retired_plans_.push_back(std::move(active_->plan));
-    active_.reset();
+    // Refused (an e-stop may have won the race): the session never ran and stays "created".
+    // Unanswered, the loop may still start it: it stays active, so that stop reaches it.
+    if (!started.timed_out && active_ && active_->id == session_id && !active_->started)
+      active_.reset();
     return started;
   }
-  {
-    const std::lock_guard lock(mutex_);
-    ++sessions_started_;
-  }
-  store_.set_session_state(session_id, "running", 0.0, 0);
+  const std::lock_guard lock(mutex_);
+  ++sessions_started_;
   return started;
 }
 
@@ -189,12 +203,16 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
   has_latest_ = true;
   if (!active_ || s.session_id != static_cast<std::uint64_t>(active_->id)) return;
   ActiveSession& a = *active_;
-  if (a.started_t_s < 0.0 && s.state == SessionState::running) a.started_t_s = s.t_s;
-  if (a.started_t_s < 0.0) return;
+  // From the start's acknowledgement on (the loop pushes it before that cycle's sample).
+  if (!a.started) return;
   if (a.recorder->add(s)) {
     const control::RepetitionReport& r = a.recorder->last_repetition();
     a.cycle = r.index + 1;
-    store_.add_repetition(a.id, r.index, json::repetition(r));
+    store_write("repetition", [&] { store_.add_repetition(a.id, r.index, json::repetition(r)); });
+    store_write("progress", [&] {
+      store_.set_session_state(a.id, std::string(control::to_string(a.state)),
+                               s.t_s - a.started_t_s, a.cycle);
+    });
     outbox_.emplace_back("session", json::repetition_event(a.id, a.patient_pseudonym, r));
   }
   if (a.last_recorded_t_s < 0.0 || s.t_s - a.last_recorded_t_s >= 1.0 / kRecordHz - 1e-6) {
@@ -214,7 +232,9 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
   if (s.state != a.state) {
     a.state = s.state;
     const double elapsed = s.t_s - a.started_t_s;
-    store_.set_session_state(a.id, std::string(control::to_string(s.state)), elapsed, a.cycle);
+    store_write("session state", [&] {
+      store_.set_session_state(a.id, std::string(control::to_string(s.state)), elapsed, a.cycle);
+    });
     outbox_.emplace_back("session",
                          json::session_state_event(a.id, a.patient_pseudonym, s.state, a.cycle,
                                                    a.plan->spec().cycles, elapsed));
@@ -225,7 +245,7 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
 void DeviceService::finish_session() {
   // Under mutex_.
   ActiveSession& a = *active_;
-  store_.add_telemetry(a.id, a.pending);
+  store_write("telemetry", [&] { store_.add_telemetry(a.id, a.pending); });
   a.pending.clear();
   const double elapsed = a.started_t_s < 0.0 ? 0.0 : latest_.t_s - a.started_t_s;
   outbox_.emplace_back(
@@ -233,13 +253,17 @@ void DeviceService::finish_session() {
                      a.id, a.patient_pseudonym,
                      json::session_summary(control::to_string(a.state), a.plan->spec(),
                                            a.recorder->repetitions(), elapsed, a.safety_events)));
-  retired_plans_.push_back(std::move(a.plan));
-  active_.reset();
+  active_.reset();  // loaded_plan_ keeps the plan alive while the loop points at it
 }
 
 void DeviceService::on_event(const control::LoopEvent& e) {
   // Under mutex_.
   if (e.kind == control::EventKind::command_ack) {
+    if (e.command == control::CommandKind::start && e.rejection == control::Rejection::none &&
+        active_ && e.session_id == static_cast<std::uint64_t>(active_->id)) {
+      active_->started = true;
+      active_->started_t_s = e.t_s;
+    }
     acks_[e.command_id] = e;
     acked_.notify_all();
   } else if (e.kind == control::EventKind::safety) {
@@ -249,8 +273,40 @@ void DeviceService::on_event(const control::LoopEvent& e) {
     if (e.session_id != 0) session = static_cast<std::int64_t>(e.session_id);
     ev["session_id"] = session ? nlohmann::json(*session) : nlohmann::json(nullptr);
     if (active_ && session && active_->id == *session) ++active_->safety_events;
-    store_.add_safety_event(session, ev);
+    store_write("safety event", [&] { store_.add_safety_event(session, ev); });
     outbox_.emplace_back("safety", ev);
+  }
+}
+
+template <typename Write>
+void DeviceService::store_write(const char* what, Write&& write) noexcept {
+  // Under mutex_. Storage is not safety: a full disk or a broken database must not stop the
+  // control loop or the session. The write is lost, counted, and the therapist warned.
+  try {
+    write();
+  } catch (const std::exception& e) {
+    ++store_failures_;
+    const double now = loop_->now_s();
+    if (now - last_store_warning_t_s_ < 10.0) return;  // one warning per 10 s, not per sample
+    last_store_warning_t_s_ = now;
+    std::cerr << "ankled: event=store_write_failed what=\"" << what
+              << "\" failures=" << store_failures_ << '\n';
+    try {
+      outbox_.emplace_back(
+          "safety",
+          nlohmann::json{{"kind", "storage_failed"},
+                         {"action", "none"},
+                         {"warning", true},
+                         {"t_s", now},
+                         {"session_id", active_ ? nlohmann::json(active_->id) : nlohmann::json()},
+                         {"message", std::string("the ") + what +
+                                         " could not be saved: the recording is incomplete "
+                                         "(failed writes: " +
+                                         std::to_string(store_failures_) + ")"}});
+    } catch (...) {  // out of memory while reporting: the count above still tells
+    }
+  } catch (...) {
+    ++store_failures_;
   }
 }
 
@@ -275,8 +331,8 @@ void DeviceService::hub() {
       }
       const double now = loop_->now_s();
       if (active_ && now - last_flush >= 1.0) {
-        store_.add_telemetry(active_->id, active_->pending);
-        active_->pending.clear();
+        store_write("telemetry", [&] { store_.add_telemetry(active_->id, active_->pending); });
+        active_->pending.clear();  // dropped on failure: control goes on without the recording
         last_flush = now;
       }
       outbox.swap(outbox_);
@@ -327,6 +383,9 @@ std::string DeviceService::metrics_text() const {
   counter("ankled_sessions_started_total", "Sessions started since the daemon started.",
           static_cast<double>(sessions_started_));
   gauge("ankled_session_active", "1 while a session runs.", active_ ? 1 : 0);
+  counter("ankled_store_failures_total",
+          "Store writes that failed (data dropped, control went on).",
+          static_cast<double>(store_failures_));
   return out;
 }
 

@@ -120,6 +120,8 @@ int serve(const ServeOptions& o) {
   ao.web_dir = c.web_dir;
   ao.token_lifetime_s = c.token_lifetime_s;
   ao.allowed_origins = c.allowed_origins;
+  ao.plan_margin_deg = c.plan_margin_deg;
+  ao.max_session_s = c.max_session_s;
   Api api(device, db, ao);
   HttpServer server(
       so, [&api](const HttpRequest& r) { return api.handle(r); },

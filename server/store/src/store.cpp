@@ -1,10 +1,20 @@
 #include "ankle/store/store.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include <sodium.h>
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <chrono>
+#include <limits>
 
 namespace ankle::store {
 namespace {
@@ -14,7 +24,7 @@ double unix_now() {
 }
 
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-constexpr std::array<const char*, 1> kMigrations = {R"sql(
+constexpr std::array<const char*, 2> kMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -63,6 +73,21 @@ CREATE TABLE telemetry(
   f1_n REAL, f2_n REAL, f3_n REAL,
   state TEXT);
 CREATE INDEX telemetry_by_session ON telemetry(session_id, t_s);
+)sql",
+                                                    R"sql(
+CREATE TABLE audit(
+  id INTEGER PRIMARY KEY,
+  at REAL NOT NULL,
+  username TEXT NOT NULL,
+  address TEXT NOT NULL,
+  action TEXT NOT NULL,
+  target TEXT NOT NULL,
+  outcome TEXT NOT NULL,
+  detail TEXT NOT NULL DEFAULT '');
+CREATE TRIGGER audit_append_only_update BEFORE UPDATE ON audit
+  BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END;
+CREATE TRIGGER audit_append_only_delete BEFORE DELETE ON audit
+  BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END;
 )sql"};
 
 /// One prepared statement; binds by position from 1, steps, finalises.
@@ -157,6 +182,18 @@ std::optional<Role> role_from_string(std::string_view s) noexcept {
 
 Store::Store(const std::string& path) : path_(path) {
   if (sodium_init() < 0) throw StoreError("libsodium could not be initialised");
+  // Password hashes and patient data: owner-only. SQLite gives its WAL and shared-memory
+  // files the main file's mode, so creating that one 0600 covers all three.
+  if (path != ":memory:" && path.rfind("file:", 0) != 0) {
+    const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+    if (fd < 0) throw StoreError("cannot open database '" + path + "': " + std::strerror(errno));
+    const bool tightened = ::fchmod(fd, 0600) == 0;
+    ::close(fd);
+    if (!tightened)
+      throw StoreError("cannot make database '" + path + "' owner-only: " + std::strerror(errno));
+    for (const char* suffix : {"-wal", "-shm"})
+      (void)::chmod((path + suffix).c_str(), 0600);  // left by an older ankled, if any
+  }
   if (sqlite3_open_v2(path.c_str(), &db_,
                       SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
                       nullptr) != SQLITE_OK) {
@@ -187,6 +224,12 @@ void Store::exec(const char* sql) {
   }
 }
 
+void Store::rollback() noexcept {
+  // SQLite may already have rolled back by itself (SQLITE_FULL, SQLITE_IOERR): a second
+  // ROLLBACK would fail, and throwing from here would end the process mid-session.
+  if (sqlite3_get_autocommit(db_) == 0) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+}
+
 void Store::migrate() {
   const std::lock_guard lock(mutex_);
   exec("CREATE TABLE IF NOT EXISTS schema_version(version INTEGER NOT NULL)");
@@ -210,7 +253,7 @@ void Store::migrate() {
       u.bind(1, static_cast<std::int64_t>(v + 1)).run();
       exec("COMMIT");
     } catch (...) {
-      exec("ROLLBACK");
+      rollback();
       throw;
     }
   }
@@ -228,8 +271,17 @@ bool Store::integrity_ok() {
   return q.step() && q.text(0) == "ok";
 }
 
+bool valid_user_name(std::string_view name) noexcept {
+  if (name.empty() || name.size() > 64) return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '-' || c == '.' ||
+           c == '@';
+  });
+}
+
 User Store::add_user(const std::string& name, Role role, const std::string& password) {
-  if (name.empty() || name.size() > 64) throw StoreError("user name must have 1 to 64 characters");
+  if (!valid_user_name(name))
+    throw StoreError("user name must be 1 to 64 letters, digits, '_', '-', '.' or '@'");
   if (password.size() < 8) throw StoreError("password must have at least 8 characters");
   char hash[crypto_pwhash_STRBYTES];
   if (crypto_pwhash_str(hash, password.data(), password.size(), crypto_pwhash_OPSLIMIT_INTERACTIVE,
@@ -261,16 +313,76 @@ std::optional<User> Store::check_password(const std::string& name, const std::st
   {
     const std::lock_guard lock(mutex_);
     Statement q(db_, "SELECT id, role, password_hash FROM users WHERE name = ?");
-    if (!q.bind(1, name).step()) return std::nullopt;
-    u.id = q.integer(0);
-    u.name = name;
-    u.role = role_from_string(q.text(1)).value_or(Role::observer);
-    hash = q.text(2);
+    if (q.bind(1, name).step()) {
+      u.id = q.integer(0);
+      u.name = name;
+      u.role = role_from_string(q.text(1)).value_or(Role::observer);
+      hash = q.text(2);
+    }
+  }
+  if (hash.empty()) {
+    // An unknown user costs the same verification as a known one: the answer's timing does
+    // not tell which user names exist.
+    const int never_matches =
+        crypto_pwhash_str_verify(dummy_hash().c_str(), password.data(), password.size());
+    static_cast<void>(never_matches);
+    return std::nullopt;
   }
   // Verified outside the lock: argon2id takes tens of milliseconds by design.
   if (crypto_pwhash_str_verify(hash.c_str(), password.data(), password.size()) != 0)
     return std::nullopt;
   return u;
+}
+
+const std::string& Store::dummy_hash() {
+  std::call_once(dummy_once_, [this] {
+    std::array<unsigned char, 16> raw{};
+    randombytes_buf(raw.data(), raw.size());
+    char hash[crypto_pwhash_STRBYTES];
+    if (crypto_pwhash_str(hash, reinterpret_cast<const char*>(raw.data()), raw.size(),
+                          crypto_pwhash_OPSLIMIT_INTERACTIVE,
+                          crypto_pwhash_MEMLIMIT_INTERACTIVE) == 0)
+      dummy_hash_ = hash;
+  });
+  return dummy_hash_;
+}
+
+void Store::add_audit(const AuditEntry& e) {
+  const std::lock_guard lock(mutex_);
+  Statement ins(db_,
+                "INSERT INTO audit(at, username, address, action, target, outcome, detail) "
+                "VALUES(?,?,?,?,?,?,?)");
+  ins.bind(1, e.at > 0.0 ? e.at : unix_now())
+      .bind(2, e.username)
+      .bind(3, e.address)
+      .bind(4, e.action)
+      .bind(5, e.target)
+      .bind(6, e.outcome)
+      .bind(7, e.detail)
+      .run();
+}
+
+std::vector<AuditEntry> Store::audit(int limit, std::int64_t before_id) {
+  const std::lock_guard lock(mutex_);
+  Statement q(db_,
+              "SELECT id, at, username, address, action, target, outcome, detail FROM audit "
+              "WHERE id < ? ORDER BY id DESC LIMIT ?");
+  q.bind(1, before_id > 0 ? before_id : std::numeric_limits<std::int64_t>::max())
+      .bind(2, static_cast<std::int64_t>(limit));
+  std::vector<AuditEntry> out;
+  while (q.step()) {
+    AuditEntry e;
+    e.id = q.integer(0);
+    e.at = q.real(1);
+    e.username = q.text(2);
+    e.address = q.text(3);
+    e.action = q.text(4);
+    e.target = q.text(5);
+    e.outcome = q.text(6);
+    e.detail = q.text(7);
+    out.push_back(std::move(e));
+  }
+  return out;
 }
 
 IssuedToken Store::issue_token(const User& user, double lifetime_s) {
@@ -535,7 +647,7 @@ void Store::add_telemetry(std::int64_t session_id, const std::vector<TelemetryRo
     }
     exec("COMMIT");
   } catch (...) {
-    exec("ROLLBACK");
+    rollback();
     throw;
   }
 }

@@ -11,6 +11,8 @@
 #include <string_view>
 
 #include "ankle/core/geometry.hpp"
+#include "ankle/core/limits.hpp"
+#include "ankle/core/units.hpp"
 
 namespace ankle::safety {
 
@@ -100,7 +102,7 @@ struct Measurements {
   bool bus_off = false;  ///< the controller is bus-off now
   bool stop_pressed = false;
   bool strap_closed = true;
-  bool controlling_client = false;  ///< a tablet holds control
+  bool deadman_armed = false;  ///< a session moves and the dead-man watches it
   double last_keepalive_s = 0.0;
   bool estop = false;  ///< the API's emergency stop was pressed this cycle
 };
@@ -144,8 +146,17 @@ class Supervisor {
   Supervisor(const SafetyLimits& limits, double cycle_s);
 
   [[nodiscard]] Verdict check(const Measurements& m) noexcept;
-  /// Clears the latch when no latched hazard is present in `m`.
+  /// Clears the latch when no latched hazard is present in `m`, or when the only one present
+  /// is a ROM limit exceeded by at most kMaxRecoverableRad: then the way back to neutral is
+  /// supervised (recovering()): the ROM bound is the pose at the reset plus a tolerance and
+  /// only ever moves inwards, and the speed limit is kRecoverySpeedRadS, until the foot is
+  /// back within the limits.
   [[nodiscard]] ResetResult reset(const Measurements& m) noexcept;
+  [[nodiscard]] bool recovering() const noexcept { return recovering_; }
+
+  static constexpr double kMaxRecoverableRad = core::deg_to_rad(5.0);
+  static constexpr double kRecoveryToleranceRad = core::deg_to_rad(0.25);
+  static constexpr double kRecoverySpeedRadS = core::deg_to_rad(12.0);
 
   [[nodiscard]] bool latched() const noexcept { return latched_mask_ != 0; }
   /// Bit i set: Hazard(i) is latched.
@@ -182,8 +193,12 @@ class Supervisor {
   /// Whether the hazard's condition holds in these measurements (for reset).
   [[nodiscard]] bool present(Hazard h, const Measurements& m) const noexcept;
 
+  static double& rom_bound(core::RomLimits& rom, core::Limit l) noexcept;
+
   SafetyLimits device_limits_;
   SafetyLimits limits_;
+  bool recovering_ = false;
+  core::RomLimits recovery_rom_{};
   std::size_t window_samples_;
   double cycle_s_;
   std::array<ForceWindow, 3> windows_{};

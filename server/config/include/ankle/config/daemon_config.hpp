@@ -42,6 +42,10 @@ struct DaemonConfig {
   std::string dds_participant_profile;  ///< empty: ankle_loopback simulated, else ankle_network
   // [safety]: the device limits; a patient's may only lower them.
   safety::SafetyLimits limits;
+  /// A plan must stay this far inside every ROM limit (the run-time check has none), so a
+  /// plan at the limit does not trip it on the servo's overshoot.
+  double plan_margin_deg = 0.5;
+  double max_session_s = 2 * 3600.0;  ///< longest plan a session or a preview may have
 };
 
 [[nodiscard]] DaemonConfig parse_daemon_config(std::string_view toml_text,

@@ -34,7 +34,7 @@ class DeviceGuard {
   /// stops the device, overrides the drive commands (quick stop) and, where the hazard calls
   /// for it, the buckle. Returns the verdict for the session logic.
   safety::Verdict step(canopen::Master& master, double t_s, const Commanded& commanded,
-                       bool controlling_client, double last_keepalive_s) noexcept;
+                       bool deadman_armed, double last_keepalive_s) noexcept;
 
   [[nodiscard]] const safety::Measurements& measurements() const noexcept { return m_; }
   /// The master's events seen in the last step (for the event log), oldest first.

@@ -41,11 +41,12 @@ class SessionEngine {
   /// Emergency stop: never queued behind commands, taken at the start of the next cycle.
   /// Any thread.
   void request_estop() noexcept { estop_requested_.store(true, std::memory_order_release); }
-  /// The controlling tablet's keep-alive, in loop time (feeds the dead-man).
+  /// The controlling client's keep-alive, in loop time (feeds the dead-man).
   void keepalive(double t_s) noexcept { keepalive_s_.store(t_s, std::memory_order_release); }
-  void set_controlling_client(bool present) noexcept {
-    controlling_.store(present, std::memory_order_release);
-  }
+  /// Armed, the dead-man pauses a running session when no keep-alive came for the dead-man
+  /// time. The daemon arms it for good: every session has
+  /// one, whether or not a tablet holds control.
+  void arm_deadman(bool armed) noexcept { deadman_armed_.store(armed, std::memory_order_release); }
   [[nodiscard]] bool pop_telemetry(TelemetrySample& s) noexcept { return telemetry_.try_pop(s); }
   [[nodiscard]] bool pop_event(LoopEvent& e) noexcept { return events_.try_pop(e); }
   [[nodiscard]] std::uint64_t dropped_telemetry() const noexcept {
@@ -94,7 +95,7 @@ class SessionEngine {
   rt::SpscRing<LoopEvent, kEventCapacity> events_;
   std::atomic<bool> estop_requested_{false};
   std::atomic<double> keepalive_s_{0.0};
-  std::atomic<bool> controlling_{false};
+  std::atomic<bool> deadman_armed_{false};
   std::atomic<std::uint64_t> dropped_telemetry_{0}, dropped_events_{0};
 
   SessionState state_ = SessionState::idle;

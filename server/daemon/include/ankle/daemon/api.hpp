@@ -23,7 +23,9 @@ struct ApiOptions {
   double token_lifetime_s = 12 * 3600.0;
   double ticket_lifetime_s = 30.0;
   std::vector<std::string> allowed_origins;  ///< besides the page's own origin
-  int login_failures_per_minute = 5;
+  int login_failures_per_minute = 5;         ///< per (user, address), then back-off doubles
+  double plan_margin_deg = 0.5;              ///< plans stay this far inside every ROM limit
+  double max_session_s = 2 * 3600.0;         ///< longest plan a session or a preview may have
 };
 
 class Api {
@@ -42,7 +44,15 @@ class Api {
  private:
   class WsHub;
   struct Auth;
-  HttpResponse route(const HttpRequest& r);
+  /// What the audit log records of a request, filled in by the route.
+  struct AuditContext {
+    std::string username;  ///< the authenticated user, or the name a login tried
+    std::string detail;
+    bool quiet = false;  ///< not audited (keep-alives)
+  };
+  HttpResponse route(const HttpRequest& r, AuditContext& ctx);
+  void audit(const HttpRequest& r, const AuditContext& ctx, const HttpResponse& res,
+             const std::string& outcome) noexcept;
   HttpResponse serve_static(const HttpRequest& r);
 
   DeviceService& device_;
@@ -54,10 +64,15 @@ class Api {
   std::mutex mutex_;
   struct Ticket {
     store::User user;
+    std::string token;  ///< the token it was issued for: it dies with it
     std::chrono::steady_clock::time_point expires;
   };
   std::map<std::string, Ticket> tickets_;
-  std::map<std::string, std::vector<std::chrono::steady_clock::time_point>> login_failures_;
+  struct LoginFailures {
+    int count = 0;
+    std::chrono::steady_clock::time_point last, blocked_until;
+  };
+  std::map<std::string, LoginFailures> login_failures_;  ///< by user name and address
 };
 
 }  // namespace ankle::daemon

@@ -1,9 +1,15 @@
 // The daemon's non-real-time side of the control loop: it owns the device stack and the
-// real-time loop, and a hub thread that drains the loop's rings every 10 ms. The hub keeps
+// real-time loop, and a hub thread that drains the loop's rings every 2 ms. The hub keeps
 // the latest device snapshot, tracks the running session (state, per-repetition reports,
 // safety events and a 50 Hz telemetry recording into the store), and hands notifications to
 // subscribers (the WebSocket hub). Commands go in through the ring and are acknowledged by
 // the loop; the e-stop bypasses the ring. The loop never waits on anything here.
+//
+// This is the one owner of "the active session": starting, pausing, resuming and stopping a
+// session are serialised here, so exactly one start wins, every motion the loop runs belongs
+// to the session that stop reaches, and the plan the loop points at lives until a later load
+// has been acknowledged. A failing store never stops control: the write is dropped, counted
+// and reported as a warning.
 #pragma once
 
 #include <atomic>
@@ -45,8 +51,12 @@ class DeviceService {
   [[nodiscard]] const core::Kinematics& kinematics() const noexcept { return stack_->kinematics(); }
   [[nodiscard]] const safety::SafetyLimits& device_limits() const noexcept { return limits_; }
 
-  /// Sends a command and waits (≤ 1 s) for the loop's acknowledgement.
+  /// Sends a device command (home, reset, disable) and waits (≤ 1 s) for the loop's
+  /// acknowledgement.
   CommandResult command(control::CommandKind kind);
+  /// Pause, resume or stop of stored session `session_id`: wrong_state unless it is the
+  /// active session. Serialised with start_session().
+  CommandResult session_command(std::int64_t session_id, control::CommandKind kind);
   void estop() noexcept { stack_->engine().request_estop(); }
 
   /// Loads `plan` for stored session `session_id` (with the patient's limits) and starts it.
@@ -57,9 +67,10 @@ class DeviceService {
   /// The stored session the loop is running now, if any.
   [[nodiscard]] std::optional<std::int64_t> active_session() const;
 
-  /// The controlling tablet's keep-alive (feeds the dead-man).
+  /// The controlling client's keep-alive (feeds the dead-man, armed in every session).
   void keepalive() noexcept;
-  void set_controlling_client(bool present) noexcept;
+  /// Loop time (s), for callers that measure the dead-man time themselves.
+  [[nodiscard]] double now_s() const noexcept;
 
   using Listener = std::function<void(const std::string& topic, const nlohmann::json& params)>;
   /// Topics: "telemetry" (≤ 100 Hz), "session" ({"event":"state"|"repetition"|"summary"}),
@@ -77,6 +88,9 @@ class DeviceService {
   void finish_session();
   void publish(const std::string& topic, const nlohmann::json& params);
   CommandResult submit_and_wait(control::Command c);
+  /// A store write from the hub: a failure is counted and reported, never thrown.
+  template <typename Write>
+  void store_write(const char* what, Write&& write) noexcept;
 
   store::Store& store_;
   safety::SafetyLimits limits_;
@@ -91,7 +105,8 @@ class DeviceService {
   std::condition_variable acked_;
   std::map<std::uint64_t, control::LoopEvent> acks_;
   std::uint64_t next_command_id_ = 1;
-  std::mutex submit_mutex_;  // the command ring has one producer
+  std::mutex submit_mutex_;   // the command ring has one producer
+  std::mutex session_mutex_;  // start/pause/resume/stop of sessions, one at a time
   control::TelemetrySample latest_;
   bool has_latest_ = false;
   nlohmann::json recent_faults_ = nlohmann::json::array();
@@ -99,8 +114,9 @@ class DeviceService {
   struct ActiveSession {
     std::int64_t id = 0;
     std::string patient_pseudonym;
-    std::unique_ptr<core::Plan> plan;
+    std::shared_ptr<const core::Plan> plan;
     std::unique_ptr<control::SessionRecorder> recorder;
+    bool started = false;  ///< the loop acknowledged its start (set by the hub)
     std::vector<store::TelemetryRow> pending;
     double started_t_s = -1.0;
     double last_recorded_t_s = -1.0;
@@ -109,9 +125,13 @@ class DeviceService {
     int safety_events = 0;
   };
   std::optional<ActiveSession> active_;
-  /// Plans the loop may still point at (a command's plan stays alive until replaced twice).
-  std::vector<std::unique_ptr<core::Plan>> retired_plans_;
+  /// The plan the loop points at: replaced only once a later load has been acknowledged.
+  std::shared_ptr<const core::Plan> loaded_plan_;
+  /// Plans of loads the loop never answered: it may still take them, so they live on.
+  std::vector<std::shared_ptr<const core::Plan>> abandoned_plans_;
   std::uint64_t plan_generation_ = 0;
+  std::uint64_t store_failures_ = 0;
+  double last_store_warning_t_s_ = -1e9;
 
   /// Notifications made under the lock, published by the hub after it lets go.
   std::vector<std::pair<std::string, nlohmann::json>> outbox_;

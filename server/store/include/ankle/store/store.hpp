@@ -46,6 +46,21 @@ struct TelemetryRow {
   std::string state;
 };
 
+/// One line of the append-only audit log: who did what, from where, with what outcome.
+struct AuditEntry {
+  std::int64_t id = 0;
+  double at = 0.0;       ///< Unix time (s); 0: now
+  std::string username;  ///< "" for an unauthenticated request
+  std::string address;
+  std::string action;   ///< e.g. "session.start", "login", "patient.update"
+  std::string target;   ///< e.g. "session/12"
+  std::string outcome;  ///< "ok" or the error code
+  std::string detail;
+};
+
+/// 1-64 letters, digits, '_', '-', '.' or '@': nothing that could forge a log line.
+[[nodiscard]] bool valid_user_name(std::string_view name) noexcept;
+
 class Store {
  public:
   /// Opens (creating) the database at `path` and migrates it to the current schema.
@@ -93,12 +108,21 @@ class Store {
   /// One transaction per batch.
   void add_telemetry(std::int64_t session_id, const std::vector<TelemetryRow>& rows);
   [[nodiscard]] std::vector<TelemetryRow> telemetry(std::int64_t session_id);
+  // Audit log (append-only: the schema refuses updates and deletes).
+  void add_audit(const AuditEntry& entry);
+  /// Newest first, at most `limit`, older than `before_id` when it is positive.
+  [[nodiscard]] std::vector<AuditEntry> audit(int limit, std::int64_t before_id = 0);
+
   /// Start-up after a crash: sessions left in a live state are marked "interrupted".
   /// Returns how many.
   int mark_interrupted();
 
  private:
   void exec(const char* sql);
+  void rollback() noexcept;
+  const std::string& dummy_hash();
+  std::once_flag dummy_once_;
+  std::string dummy_hash_;
   void migrate();
   std::mutex mutex_;
   struct CachedToken {

@@ -1,0 +1,32 @@
+// Untrusted JSON in (REST bodies, WebSocket messages): bounded before it is parsed, so that no
+// request can exhaust the stack or the heap. Depth is checked by a linear scan of the bytes,
+// without recursion, before nlohmann's parser builds anything.
+#pragma once
+
+#include <cstddef>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+namespace ankle::json {
+
+struct InputLimits {
+  std::size_t max_bytes = 1 << 20;
+  int max_depth = 32;  ///< nested arrays and objects; the API's documents need 4
+};
+
+enum class InputError { none, too_large, too_deep, malformed };
+
+struct ParsedInput {
+  nlohmann::json value;  ///< discarded unless error == none
+  InputError error = InputError::none;
+};
+
+/// The deepest nesting of arrays and objects in `text` (strings and escapes skipped); stops
+/// counting once past `stop_at`.
+[[nodiscard]] int nesting_depth(std::string_view text, int stop_at) noexcept;
+
+/// Parses `text` when it is within `limits`; never throws.
+[[nodiscard]] ParsedInput parse_input(std::string_view text, const InputLimits& limits = {});
+
+}  // namespace ankle::json

@@ -1,0 +1,58 @@
+#include "ankle/json/json_input.hpp"
+
+namespace ankle::json {
+
+int nesting_depth(std::string_view text, int stop_at) noexcept {
+  int depth = 0, deepest = 0;
+  bool in_string = false, escaped = false;
+  for (const char c : text) {
+    if (in_string) {
+      if (escaped) {
+        escaped = false;
+      } else if (c == '\\') {
+        escaped = true;
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    switch (c) {
+      case '"':
+        in_string = true;
+        break;
+      case '[':
+      case '{':
+        if (++depth > deepest) deepest = depth;
+        if (deepest > stop_at) return deepest;
+        break;
+      case ']':
+      case '}':
+        if (depth > 0) --depth;
+        break;
+      default:
+        break;
+    }
+  }
+  return deepest;
+}
+
+ParsedInput parse_input(std::string_view text, const InputLimits& limits) {
+  ParsedInput out;
+  if (text.size() > limits.max_bytes) {
+    out.error = InputError::too_large;
+    return out;
+  }
+  if (nesting_depth(text, limits.max_depth) > limits.max_depth) {
+    out.error = InputError::too_deep;
+    return out;
+  }
+  try {
+    out.value = nlohmann::json::parse(text, nullptr, false);
+  } catch (const std::exception&) {  // bad_alloc: refuse the input, keep the daemon
+    out.value = nlohmann::json(nlohmann::json::value_t::discarded);
+  }
+  if (out.value.is_discarded()) out.error = InputError::malformed;
+  return out;
+}
+
+}  // namespace ankle::json
