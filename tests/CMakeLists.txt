@@ -35,8 +35,15 @@ add_subdirectory(daemon)
 # private loopback-only network namespace (SPEC §8).
 add_test(NAME api.pytest
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
-          ${PROJECT_SOURCE_DIR}/tests/api)
+          --ignore-glob=*adversarial* ${PROJECT_SOURCE_DIR}/tests/api)
 set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 600
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+# The adversarial suite (issue 13): races, bombs, limits, dead-man gaps, a full disk (a tmpfs in
+# ankled's own mount namespace), 50 kill -9 at random moments, accounts and the audit log.
+add_test(NAME adversarial.api
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial.py)
+set_tests_properties(adversarial.api PROPERTIES LABELS "integration;adversarial" TIMEOUT 900
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 
 # The tablet UI in Debian's chromium, driven by playwright-core (npm, package-lock.json)

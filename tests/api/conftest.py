@@ -9,8 +9,11 @@ import subprocess
 import tempfile
 import time
 
+import json
+
 import pytest
 import requests
+import websocket
 
 ANKLED = os.environ.get("ANKLED_BIN", os.path.join(os.path.dirname(__file__), "../../build/bin/ankled"))
 PASSWORDS = {"admin": "admin-pass-1", "therapist": "therapist-pass-1", "observer": "observer-pass-1"}
@@ -23,7 +26,8 @@ def free_port():
 
 
 class Server:
-    def __init__(self, data_dir=None, extra=(), scheme="http", verify=True):
+    def __init__(self, data_dir=None, extra=(), scheme="http", verify=True, prefix=()):
+        self.prefix = list(prefix)  # e.g. a private mount namespace around ankled
         self.data_dir = data_dir or tempfile.mkdtemp(prefix="ankled-test-")
         self.port = None
         self.proc = None
@@ -45,7 +49,7 @@ class Server:
     def start(self):
         self.port = free_port()
         self.log = open(os.path.join(self.data_dir, "ankled.log"), "a")
-        self.proc = subprocess.Popen([ANKLED, "--data-dir", self.data_dir, "--listen",
+        self.proc = subprocess.Popen([*self.prefix, ANKLED, "--data-dir", self.data_dir, "--listen",
                                       f"127.0.0.1:{self.port}", *self.extra],
                                      stdout=subprocess.PIPE, stderr=self.log, text=True)
         line = self.proc.stdout.readline()
@@ -183,3 +187,22 @@ def new_patient(client, **extra):
     r = client.post("/patients", body)
     assert r.status_code == 201, r.text
     return r.json()
+
+
+def ticket(client):
+    r = client.post("/auth/ws-ticket")
+    assert r.status_code == 200
+    return r.json()["ticket"]
+
+
+def connect(server, client, **kw):
+    url = f"ws://127.0.0.1:{server.port}/api/v1/ws?ticket={ticket(client)}"
+    return websocket.create_connection(url, timeout=10, **kw)
+
+
+def call(ws, method, params=None, id_=1):
+    ws.send(json.dumps({"jsonrpc": "2.0", "id": id_, "method": method, "params": params or {}}))
+    while True:
+        msg = json.loads(ws.recv())
+        if msg.get("id") == id_:
+            return msg

@@ -6,26 +6,7 @@ import time
 import pytest
 import websocket
 
-from conftest import SHORT_PLAN, new_patient
-
-
-def ticket(client):
-    r = client.post("/auth/ws-ticket")
-    assert r.status_code == 200
-    return r.json()["ticket"]
-
-
-def connect(server, client, **kw):
-    url = f"ws://127.0.0.1:{server.port}/api/v1/ws?ticket={ticket(client)}"
-    return websocket.create_connection(url, timeout=10, **kw)
-
-
-def call(ws, method, params=None, id_=1):
-    ws.send(json.dumps({"jsonrpc": "2.0", "id": id_, "method": method, "params": params or {}}))
-    while True:
-        msg = json.loads(ws.recv())
-        if msg.get("id") == id_:
-            return msg
+from conftest import SHORT_PLAN, call, connect, new_patient, ticket
 
 
 def test_tickets_are_single_use_and_origins_checked(server, observer):
