@@ -80,7 +80,10 @@ function showTab(name) {
     schedulePreview();
     loadSavedPlans().catch(() => {});
   }
-  if (name === "history") loadHistory();
+  if (name === "history") {
+    loadHistory();
+    loadAudit().catch(() => {});
+  }
 }
 
 function showError(el, err) {
@@ -476,6 +479,10 @@ function showHazard(kind, event) {
 }
 
 function onSafety(e) {
+  if (e.warning) {  // e.g. the recording could not be saved: control goes on
+    banner("info", "Recording incomplete", e.message || e.kind);
+    return;
+  }
   if (e.action === "pause" || e.action === "reverse_to_neutral") {
     const [what, todo] = HAZARD_HELP[e.kind] || [e.kind, ""];
     banner("info", what, todo);
@@ -527,6 +534,20 @@ async function loadHistory() {
   progressChart.setData([x, rom, sparc]);
   $("#chart-progress").dataset.sessions = String(done.length);
 }
+
+async function loadAudit() {
+  const card = $("#audit-card");
+  card.hidden = auth.role !== "admin";
+  if (card.hidden) return;
+  const entries = await get("/audit?limit=50");
+  const rows = $("#audit-rows");
+  rows.replaceChildren();
+  for (const e of entries)
+    rows.appendChild(tableRow([new Date(e.at * 1000).toLocaleString(), e.username || "—", e.address,
+      e.action.replace("/api/v1", ""), e.target, e.outcome]));
+}
+$("#btn-audit-csv").addEventListener("click", () =>
+  download("/audit.csv", "audit.csv").catch((e) => banner("info", "No CSV", e.message)));
 
 async function showSession(id) {
   const s = await get(`/sessions/${id}`);

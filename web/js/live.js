@@ -97,7 +97,11 @@ export class Live {
   }
 
   keepalive() {
-    if (this.ws && this.ws.readyState === WebSocket.OPEN && this.wantControl())
-      this.request("keepalive").catch(() => {});
+    if (!(this.ws && this.ws.readyState === WebSocket.OPEN && this.wantControl())) return;
+    // Not (or no longer) in control: ask again. The daemon hands control over once the
+    // controlling tablet has been silent for the dead-man time.
+    this.request("keepalive")
+      .then((r) => { if (!r.controlling) this.takeControl(); })
+      .catch(() => {});
   }
 }
