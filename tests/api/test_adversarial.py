@@ -478,3 +478,17 @@ def test_fifty_kill_9_at_random_moments_leave_a_sound_database(fresh_server):
         assert state in (("interrupted", "completed", "aborted") if started else ("created",)), (k, state)
         d = c.device()
         assert d["state"] == "idle" and "restart" in d["faults"], d
+
+
+def test_a_session_records_who_started_it_and_when(server, therapist):
+    settle(therapist)
+    p = new_patient(therapist)
+    t0 = time.time()
+    sid = therapist.post("/sessions", {"patient_id": p["id"], "plan": SHORT_PLAN}).json()["id"]
+    assert therapist.get(f"/sessions/{sid}").json()["started_at"] is None
+    assert therapist.post(f"/sessions/{sid}/start").status_code == 200
+    s = therapist.wait_session(sid, {"completed"})
+    assert s["started_by"] == "therapist"
+    assert t0 - 1 < s["started_at"] < s["ended_at"] < time.time() + 1
+    listed = [x for x in therapist.get(f"/sessions?patient_id={p['id']}").json() if x["id"] == sid][0]
+    assert listed["started_by"] == "therapist" and listed["ended_at"] == s["ended_at"]

@@ -115,7 +115,8 @@ std::optional<std::int64_t> DeviceService::active_session() const {
 CommandResult DeviceService::start_session(std::int64_t session_id,
                                            std::unique_ptr<core::Plan> plan_in,
                                            const safety::SafetyLimits& patient_limits,
-                                           const std::string& patient_pseudonym) {
+                                           const std::string& patient_pseudonym,
+                                           const std::string& started_by) {
   // One start at a time, and no pause/stop in between: the loser of two simultaneous starts
   // finds the winner's session active and is refused before it touches the loop.
   const std::lock_guard serial(session_mutex_);
@@ -151,6 +152,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
     ActiveSession a;
     a.id = session_id;
     a.patient_pseudonym = patient_pseudonym;
+    a.started_by = started_by;
     a.recorder =
         std::make_unique<control::SessionRecorder>(*plan, stack_->kinematics(), stack_->rate_hz());
     a.plan = plan;
@@ -263,6 +265,8 @@ void DeviceService::on_event(const control::LoopEvent& e) {
         active_ && e.session_id == static_cast<std::uint64_t>(active_->id)) {
       active_->started = true;
       active_->started_t_s = e.t_s;
+      store_write("session start",
+                  [&] { store_.set_session_started(active_->id, active_->started_by); });
     }
     acks_[e.command_id] = e;
     acked_.notify_all();

@@ -88,6 +88,9 @@ CREATE TRIGGER audit_append_only_update BEFORE UPDATE ON audit
   BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END;
 CREATE TRIGGER audit_append_only_delete BEFORE DELETE ON audit
   BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END;
+ALTER TABLE sessions ADD COLUMN started_by TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN started_at REAL;
+ALTER TABLE sessions ADD COLUMN ended_at REAL;
 )sql"};
 
 /// One prepared statement; binds by position from 1, steps, finalises.
@@ -135,6 +138,9 @@ class Statement {
   }
   [[nodiscard]] std::int64_t integer(int col) const { return sqlite3_column_int64(stmt_, col); }
   [[nodiscard]] double real(int col) const { return sqlite3_column_double(stmt_, col); }
+  [[nodiscard]] bool is_null(int col) const {
+    return sqlite3_column_type(stmt_, col) == SQLITE_NULL;
+  }
   [[nodiscard]] std::string text(int col) const {
     const auto* p = sqlite3_column_text(stmt_, col);
     return p != nullptr ? std::string(reinterpret_cast<const char*>(p)) : std::string();
@@ -529,8 +535,8 @@ std::optional<nlohmann::json> Store::session(std::int64_t id) {
   nlohmann::json s;
   {
     Statement q(db_,
-                "SELECT patient_id, plan, state, cycle, elapsed_s, created_at, updated_at "
-                "FROM sessions WHERE id = ?");
+                "SELECT patient_id, plan, state, cycle, elapsed_s, created_at, updated_at, "
+                "started_by, started_at, ended_at FROM sessions WHERE id = ?");
     if (!q.bind(1, id).step()) return std::nullopt;
     const nlohmann::json plan = parse_doc(q.text(1));
     s = {{"id", id},
@@ -540,7 +546,10 @@ std::optional<nlohmann::json> Store::session(std::int64_t id) {
          {"progress",
           {{"cycle", q.integer(3)}, {"cycles", plan.value("cycles", 1)}, {"elapsed_s", q.real(4)}}},
          {"created_at", q.real(5)},
-         {"updated_at", q.real(6)}};
+         {"updated_at", q.real(6)},
+         {"started_by", q.text(7)},
+         {"started_at", q.is_null(8) ? nlohmann::json() : nlohmann::json(q.real(8))},
+         {"ended_at", q.is_null(9) ? nlohmann::json() : nlohmann::json(q.real(9))}};
   }
   nlohmann::json reps = nlohmann::json::array();
   {
@@ -563,9 +572,11 @@ std::optional<nlohmann::json> Store::session(std::int64_t id) {
 
 nlohmann::json Store::sessions(std::optional<std::int64_t> patient_id) {
   const std::lock_guard lock(mutex_);
-  Statement q(db_, patient_id ? "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at "
+  Statement q(db_, patient_id ? "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
+                                "started_by, started_at, ended_at "
                                 "FROM sessions WHERE patient_id = ? ORDER BY id DESC"
-                              : "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at "
+                              : "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
+                                "started_by, started_at, ended_at "
                                 "FROM sessions ORDER BY id DESC");
   if (patient_id) q.bind(1, *patient_id);
   nlohmann::json out = nlohmann::json::array();
@@ -578,22 +589,34 @@ nlohmann::json Store::sessions(std::optional<std::int64_t> patient_id) {
          {"state", q.text(3)},
          {"progress",
           {{"cycle", q.integer(4)}, {"cycles", plan.value("cycles", 1)}, {"elapsed_s", q.real(5)}}},
-         {"created_at", q.real(6)}});
+         {"created_at", q.real(6)},
+         {"started_by", q.text(7)},
+         {"started_at", q.is_null(8) ? nlohmann::json() : nlohmann::json(q.real(8))},
+         {"ended_at", q.is_null(9) ? nlohmann::json() : nlohmann::json(q.real(9))}});
   }
   return out;
+}
+
+void Store::set_session_started(std::int64_t id, const std::string& started_by) {
+  const std::lock_guard lock(mutex_);
+  Statement up(db_, "UPDATE sessions SET started_by = ?, started_at = ? WHERE id = ?");
+  up.bind(1, started_by).bind(2, unix_now()).bind(3, id).run();
 }
 
 void Store::set_session_state(std::int64_t id, const std::string& state, double elapsed_s,
                               int cycle) {
   const std::lock_guard lock(mutex_);
-  Statement up(
-      db_, "UPDATE sessions SET state = ?, elapsed_s = ?, cycle = ?, updated_at = ? WHERE id = ?");
-  up.bind(1, state)
-      .bind(2, elapsed_s)
-      .bind(3, static_cast<std::int64_t>(cycle))
-      .bind(4, unix_now())
-      .bind(5, id)
-      .run();
+  const bool ended =
+      state == "completed" || state == "stopped" || state == "aborted" || state == "interrupted";
+  Statement up(db_,
+               ended ? "UPDATE sessions SET state = ?, elapsed_s = ?, cycle = ?, updated_at = ?, "
+                       "ended_at = ? WHERE id = ?"
+                     : "UPDATE sessions SET state = ?, elapsed_s = ?, cycle = ?, updated_at = ? "
+                       "WHERE id = ?");
+  const double now = unix_now();
+  up.bind(1, state).bind(2, elapsed_s).bind(3, static_cast<std::int64_t>(cycle)).bind(4, now);
+  if (ended) up.bind(5, now);
+  up.bind(ended ? 6 : 5, id).run();
 }
 
 void Store::add_repetition(std::int64_t session_id, int index, const nlohmann::json& report) {
@@ -677,7 +700,7 @@ std::vector<TelemetryRow> Store::telemetry(std::int64_t session_id) {
 int Store::mark_interrupted() {
   const std::lock_guard lock(mutex_);
   Statement up(db_,
-               "UPDATE sessions SET state = 'interrupted', updated_at = ? "
+               "UPDATE sessions SET state = 'interrupted', updated_at = ?1, ended_at = ?1 "
                "WHERE state IN ('homing','ready','running','paused','stopping')");
   up.bind(1, unix_now()).run();
   return sqlite3_changes(db_);

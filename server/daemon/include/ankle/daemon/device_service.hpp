@@ -59,11 +59,12 @@ class DeviceService {
   CommandResult session_command(std::int64_t session_id, control::CommandKind kind);
   void estop() noexcept { stack_->engine().request_estop(); }
 
-  /// Loads `plan` for stored session `session_id` (with the patient's limits) and starts it.
-  /// The patient appears in notifications only by `patient_pseudonym`.
+  /// Loads `plan` for stored session `session_id` (with the patient's limits) and starts it,
+  /// recording `started_by` (the user) with the start. The patient appears in notifications
+  /// only by `patient_pseudonym`.
   CommandResult start_session(std::int64_t session_id, std::unique_ptr<core::Plan> plan,
                               const safety::SafetyLimits& patient_limits,
-                              const std::string& patient_pseudonym);
+                              const std::string& patient_pseudonym, const std::string& started_by);
   /// The stored session the loop is running now, if any.
   [[nodiscard]] std::optional<std::int64_t> active_session() const;
 
@@ -114,6 +115,7 @@ class DeviceService {
   struct ActiveSession {
     std::int64_t id = 0;
     std::string patient_pseudonym;
+    std::string started_by;  ///< the user who started it
     std::shared_ptr<const core::Plan> plan;
     std::unique_ptr<control::SessionRecorder> recorder;
     bool started = false;  ///< the loop acknowledged its start (set by the hub)
