@@ -9,6 +9,8 @@ set(ANKLE_SIM_RIG_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/support/sim_rig.cpp)
 add_test(NAME format.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format.sh
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(format.clang_format PROPERTIES LABELS "format")
+# The sources changed since the last whole-tree pass (.ci/tidy-clean-at); `scripts/tidy.sh --all`
+# checks everything and moves that baseline.
 add_test(NAME lint.clang_tidy COMMAND ${PROJECT_SOURCE_DIR}/scripts/tidy.sh
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(lint.clang_tidy PROPERTIES LABELS "lint" TIMEOUT 1200)
@@ -29,6 +31,7 @@ add_subdirectory(control)
 add_subdirectory(drivers)
 add_subdirectory(tools)
 add_subdirectory(daemon)
+add_subdirectory(json)
 
 # Black-box tests (pytest, Debian's python3-requests and python3-websocket) of real ankled and
 # ankle-dds-logger processes: REST, WebSocket, TLS, recovery, configuration and DDS, inside a

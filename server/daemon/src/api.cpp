@@ -49,8 +49,8 @@ HttpResponse error(const ApiError& e) {
 
 json parse_body(const HttpRequest& r) {
   if (r.body.empty()) fail(400, "bad_json", "the request needs a JSON body");
-  ankle::json::ParsedInput in = ankle::json::parse_input(r.body);
-  switch (in.error) {
+  json value;
+  switch (ankle::json::parse_input(r.body, value)) {
     case ankle::json::InputError::none:
       break;
     case ankle::json::InputError::too_large:
@@ -60,8 +60,8 @@ json parse_body(const HttpRequest& r) {
     case ankle::json::InputError::malformed:
       fail(400, "bad_json", "the body is not valid JSON");
   }
-  if (!in.value.is_object()) fail(400, "bad_json", "the body must be a JSON object");
-  return std::move(in.value);
+  if (!value.is_object()) fail(400, "bad_json", "the body must be a JSON object");
+  return value;
 }
 
 /// A value for a key=value log line: quoted, with control characters, quotes and
@@ -74,10 +74,10 @@ std::string log_value(std::string_view v) {
       out += '\\';
       out += c;
     } else if (u < 0x20 || u == 0x7f) {
-      static const char* kHex = "0123456789abcdef";
+      constexpr std::string_view hex_digits = "0123456789abcdef";
       out += "\\x";
-      out += kHex[u >> 4];
-      out += kHex[u & 0xf];
+      out += hex_digits[u >> 4];
+      out += hex_digits[u & 0xf];
     } else {
       out += c;
     }
@@ -356,10 +356,11 @@ class Api::WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> 
   }
 
   void on_message(const std::shared_ptr<WsConnection>& c, const std::string& text) override {
-    const ankle::json::ParsedInput in =
-        ankle::json::parse_input(text, {64 * 1024, ankle::json::InputLimits{}.max_depth});
-    const json& msg = in.value;
-    if (in.error != ankle::json::InputError::none || !msg.is_object())
+    json msg;
+    const ankle::json::InputLimits limits{std::size_t{64} * 1024,
+                                          ankle::json::InputLimits{}.max_depth};
+    if (ankle::json::parse_input(text, msg, limits) != ankle::json::InputError::none ||
+        !msg.is_object())
       return reply_error(c, nullptr, -32700, "parse error");
     const json id = msg.contains("id") ? msg["id"] : json(nullptr);
     if (msg.value("jsonrpc", "") != "2.0" || !msg.contains("method") || !msg["method"].is_string())

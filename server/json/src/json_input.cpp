@@ -36,23 +36,17 @@ int nesting_depth(std::string_view text, int stop_at) noexcept {
   return deepest;
 }
 
-ParsedInput parse_input(std::string_view text, const InputLimits& limits) {
-  ParsedInput out;
-  if (text.size() > limits.max_bytes) {
-    out.error = InputError::too_large;
-    return out;
-  }
-  if (nesting_depth(text, limits.max_depth) > limits.max_depth) {
-    out.error = InputError::too_deep;
-    return out;
-  }
+InputError parse_input(std::string_view text, nlohmann::json& out,
+                       const InputLimits& limits) noexcept {
+  out = nlohmann::json(nlohmann::json::value_t::discarded);
+  if (text.size() > limits.max_bytes) return InputError::too_large;
+  if (nesting_depth(text, limits.max_depth) > limits.max_depth) return InputError::too_deep;
   try {
-    out.value = nlohmann::json::parse(text, nullptr, false);
-  } catch (const std::exception&) {  // bad_alloc: refuse the input, keep the daemon
-    out.value = nlohmann::json(nlohmann::json::value_t::discarded);
+    out = nlohmann::json::parse(text, nullptr, false);
+  } catch (...) {  // bad_alloc: refuse the input, keep the daemon
+    out = nlohmann::json(nlohmann::json::value_t::discarded);
   }
-  if (out.value.is_discarded()) out.error = InputError::malformed;
-  return out;
+  return out.is_discarded() ? InputError::malformed : InputError::none;
 }
 
 }  // namespace ankle::json

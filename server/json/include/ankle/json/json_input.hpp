@@ -17,16 +17,13 @@ struct InputLimits {
 
 enum class InputError { none, too_large, too_deep, malformed };
 
-struct ParsedInput {
-  nlohmann::json value;  ///< discarded unless error == none
-  InputError error = InputError::none;
-};
-
 /// The deepest nesting of arrays and objects in `text` (strings and escapes skipped); stops
 /// counting once past `stop_at`.
 [[nodiscard]] int nesting_depth(std::string_view text, int stop_at) noexcept;
 
-/// Parses `text` when it is within `limits`; never throws.
-[[nodiscard]] ParsedInput parse_input(std::string_view text, const InputLimits& limits = {});
+/// Parses `text` into `out` when it is within `limits`; never throws. `out` is discarded
+/// unless the result is InputError::none.
+[[nodiscard]] InputError parse_input(std::string_view text, nlohmann::json& out,
+                                     const InputLimits& limits = {}) noexcept;
 
 }  // namespace ankle::json

@@ -1,0 +1,4 @@
+ankle_unit_test(test_json
+  SOURCES json_input_test.cpp
+  DEPS ankle_json
+  LABELS unit)
