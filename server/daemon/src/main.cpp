@@ -10,6 +10,7 @@
 #include "ankle/cli/args.hpp"
 #include "ankle/config/daemon_config.hpp"
 #include "ankle/config/geometry_toml.hpp"
+#include "ankle/rt/realtime.hpp"
 #include "ankle/store/store.hpp"
 #include "run_command.hpp"
 #include "serve_command.hpp"
@@ -62,6 +63,11 @@ int dispatch(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Before any thread exists (see set_default_thread_stack: locked memory per thread).
+  if (const std::string e =
+          ankle::rt::set_default_thread_stack(ankle::rt::kDefaultThreadStackBytes);
+      !e.empty())
+    std::cerr << "ankled: " << e << '\n';
   try {
     return dispatch(argc, argv);
   } catch (const ankle::cli::UsageError& e) {

@@ -38,6 +38,17 @@ std::string pin_thread_to_cpu(int cpu) {
   return {};
 }
 
+std::string set_default_thread_stack(std::size_t bytes) {
+  pthread_attr_t attr;
+  if (const int rc = pthread_attr_init(&attr); rc != 0)
+    return std::string("thread attributes: ") + std::strerror(rc);
+  int rc = pthread_attr_setstacksize(&attr, bytes);
+  if (rc == 0) rc = pthread_setattr_default_np(&attr);
+  pthread_attr_destroy(&attr);
+  if (rc != 0) return std::string("default thread stack not set: ") + std::strerror(rc);
+  return {};
+}
+
 RealtimeReport configure_realtime_thread(int priority, bool lock_memory, int cpu) {
   RealtimeReport r;
   if (cpu >= 0) {

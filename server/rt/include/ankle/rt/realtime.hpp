@@ -23,6 +23,13 @@ struct RealtimeReport {
 /// Pins the calling thread to one CPU. Empty on success, else why not. Set-up code only.
 std::string pin_thread_to_cpu(int cpu);
 
+/// The stack size of every thread created from now on without its own attributes (std::thread,
+/// Asio, Fast DDS). mlockall(MCL_FUTURE) locks and faults in each new thread's whole stack, so
+/// glibc's 8 MiB default costs 8 MiB of RAM per thread; the loop's stack is prefaulted the
+/// same way. Call first thing in main(). Returns an error text, empty on success.
+[[nodiscard]] std::string set_default_thread_stack(std::size_t bytes);
+inline constexpr std::size_t kDefaultThreadStackBytes = std::size_t{512} * 1024;
+
 /// Tries SCHED_FIFO at `priority` for the calling thread, when asked mlockall of current and
 /// future pages, and when cpu >= 0 pins the thread to that CPU (keep it off the CPUs that
 /// serve the network). Never throws; not permitted is a report, not an error. Set-up code only.
