@@ -28,7 +28,9 @@ constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over
                                                                      "restart",
                                                                      "feedback_timeout",
                                                                      "load_cell_stuck",
-                                                                     "estop"};
+                                                                     "estop",
+                                                                     "master_loss",
+                                                                     "node_not_operational"};
 
 constexpr std::uint32_t bit(Hazard h) {
   return 1U << static_cast<unsigned>(h);
@@ -90,6 +92,8 @@ Quantity quantity_of(Hazard h) noexcept {
     case Hazard::emcy:
     case Hazard::heartbeat_loss:
     case Hazard::node_reboot:
+    case Hazard::master_loss:
+    case Hazard::node_not_operational:
       return Quantity::node;
     case Hazard::deadman:
     case Hazard::feedback_timeout:
@@ -284,6 +288,12 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   if (m.node_rebooted)
     raise(v, m, Hazard::node_reboot, m.rebooted_node, 0, Action::quick_stop_release_buckle);
   if (m.bus_off) raise(v, m, Hazard::bus_off, 1, 0, Action::quick_stop_release_buckle);
+  if (m.master_lost)
+    raise(v, m, Hazard::master_loss, m.master_lost_node, 0, Action::quick_stop_release_buckle);
+  for (std::size_t i = 0; i < 4; ++i)
+    if (!m.node_operational[i])
+      raise(v, m, Hazard::node_not_operational, m.node_ids[i], 0,
+            Action::quick_stop_release_buckle, i < 3 ? static_cast<int>(i) : -1);
   for (int i = 0; i < 3; ++i) {
     const double missed_s =
         static_cast<double>(m.feedback_missed_cycles[static_cast<std::size_t>(i)]) * cycle_s_;
@@ -327,6 +337,10 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
                          [](bool b) { return b; });
     case Hazard::bus_off:
       return m.bus_off;
+    case Hazard::master_loss:  // over once every node is operational again
+    case Hazard::node_not_operational:
+      return std::any_of(m.node_operational.begin(), m.node_operational.end(),
+                         [](bool b) { return !b; });
     case Hazard::stop_button:
       return m.stop_pressed;
     case Hazard::strap_opened:

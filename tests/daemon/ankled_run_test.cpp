@@ -12,9 +12,11 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "ankle/can/candump.hpp"
@@ -53,6 +55,11 @@ bool is_quick_stop(const ankle::can::Frame& f) {
 }
 bool is_release(const ankle::can::Frame& f) {
   return f.id == 0x20A && f.dlc == 1 && (f.data[0] & 1) == 0;
+}
+/// EMCY 0x8130 (heartbeat error) from drive 1–3 or the I/O node 10.
+bool is_master_loss_emcy(const ankle::can::Frame& f) {
+  return (f.id == 0x081 || f.id == 0x082 || f.id == 0x083 || f.id == 0x08A) && f.dlc == 8 &&
+         f.data[0] == 0x30 && f.data[1] == 0x81;
 }
 
 struct FaultCase {
@@ -133,6 +140,10 @@ TEST_P(FaultRun, EndsSafeWithTheEventAndReactsWithinOneCycle) {
     const auto& f = rec.frame;
     if (f.id >= 0x181 && f.id <= 0x183 && f.dlc == 6)
       last_status[f.id - 0x181] = static_cast<std::uint16_t>(f.data[0] | f.data[1] << 8);
+    // A drive that lost the master (bus off too long, master-loss) reports the statusword
+    // after its own reaction in its EMCY 0x8130: pre-operational, it sends no TPDO after it.
+    if (is_master_loss_emcy(f) && f.id != 0x08A)
+      last_status[f.id - 0x081] = static_cast<std::uint16_t>(f.data[3] | f.data[4] << 8);
     if (f.id >= 0x201 && f.id <= 0x203 && f.dlc == 6) last_cw[f.id - 0x201] = f.data[0];
   }
   for (std::size_t i = 0; i < 3; ++i) {
@@ -191,13 +202,71 @@ INSTANTIATE_TEST_SUITE_P(
                   true},
         FaultCase{"strap-open", "strap_opened",
                   [](const ankle::can::Frame& f) { return f.id == 0x18A && !(f.data[0] & 1); },
-                  false}),
+                  false},
+        // The nodes hear nothing from the master: their TPDOs stop at once (no SYNC reaches
+        // them), and 150 ms after the last heartbeat they heard they protect themselves.
+        FaultCase{"master-loss", "master_loss", nullptr, true, 1}),
     [](const ::testing::TestParamInfo<FaultCase>& p) {
       std::string name = p.param.fault;
       for (char& ch : name)
         ch = std::isalnum(static_cast<unsigned char>(ch)) ? ch : '_';
       return name;
     });
+
+// The master's frames stop reaching the nodes mid-motion (a cut cable): the master sees its
+// feedback stop and quick-stops, which the nodes cannot hear; they protect themselves 150 ms
+// after the last heartbeat they heard, and report it with EMCY 0x8130 and their heartbeats.
+TEST(AnkledRun, MasterLossTheNodesProtectThemselvesAndTheMasterLatchesIt) {
+  const std::string trace = temp_path("master_loss.log");
+  const RunResult r = ankled_run(
+      {"--preset", "paper", "--fast", "--inject", "master-loss@3", "--can-log", trace});
+  ASSERT_EQ(r.exit_code, 3) << r.err;
+  std::set<std::string> kinds;
+  for (const json& e : r.summary["safety_events"])
+    kinds.insert(e["kind"].get<std::string>());
+  EXPECT_EQ(r.summary["safety_events"][0]["kind"], "feedback_timeout");
+  EXPECT_TRUE(kinds.count("master_loss")) << r.summary["safety_events"].dump();
+  EXPECT_TRUE(kinds.count("node_not_operational")) << r.summary["safety_events"].dump();
+
+  const auto records = ankle::can::read_candump_file(trace);
+  std::optional<double> last_tpdo;
+  std::map<std::uint32_t, ankle::can::CandumpRecord> emcy;  // the first per node
+  std::map<std::uint32_t, std::uint8_t> heartbeat_after;    // each node's last NMT state
+  for (const auto& rec : records) {
+    const auto& f = rec.frame;
+    if (is_master_loss_emcy(f) && !emcy.count(f.id)) emcy.emplace(f.id, rec);
+    if (emcy.empty() && f.id >= 0x181 && f.id <= 0x183) last_tpdo = rec.timestamp_s;
+    if (!emcy.empty() && (f.id == 0x701 || f.id == 0x702 || f.id == 0x703 || f.id == 0x70A))
+      heartbeat_after[f.id] = f.data[0];
+  }
+  ASSERT_TRUE(last_tpdo.has_value());
+  ASSERT_EQ(emcy.size(), 4u) << "EMCY 0x8130 from drives 1-3 and the I/O node";
+  // The last heartbeat the nodes heard went out in a cycle before the one of the last
+  // answered SYNC's TPDO.
+  std::optional<double> last_heard;
+  for (const auto& rec : records)
+    if (rec.frame.id == 0x77F && rec.timestamp_s < *last_tpdo - kCycle / 2)
+      last_heard = rec.timestamp_s;
+  ASSERT_TRUE(last_heard.has_value()) << "no master heartbeat in the trace";
+  for (const auto& [id, rec] : emcy) {
+    const double after = rec.timestamp_s - *last_heard;
+    // 150 ms, plus a cycle of the consumer's granularity and one for the frame to reach the
+    // master's next poll (this trace is the master's).
+    EXPECT_GE(after, 0.150 - 1e-6) << std::hex << id;
+    EXPECT_LE(after, 0.150 + 2 * kCycle + 1e-6) << std::hex << id;
+    EXPECT_EQ(rec.frame.data[2] & 0x10, 0x10) << "error register: communication";
+    if (id == 0x08A) {
+      EXPECT_EQ(rec.frame.data[3] & 1, 0) << "the I/O node dropped the buckle output";
+    } else {
+      const int sw = rec.frame.data[3] | rec.frame.data[4] << 8;
+      EXPECT_EQ(sw & 0x6F, 0x07) << "drive " << (id - 0x80) << " quick-stopping";
+    }
+  }
+  for (const auto& [id, state] : heartbeat_after)
+    EXPECT_EQ(state, 0x7F) << std::hex << id << " pre-operational";
+  EXPECT_EQ(heartbeat_after.size(), 4u);
+  std::remove(trace.c_str());
+}
 
 TEST(AnkledRun, SpasmReversesToNeutralAndTheSessionEndsSafe) {
   const RunResult r = ankled_run({"--preset", "paper", "--fast", "--inject", "spasm@3"});

@@ -1,14 +1,20 @@
 // ankle-sim: the simulated ankle robot as a process on a loopback CAN bus, so a daemon in
 // another process drives it exactly as it would drive the hardware.
-//   ankle-sim --bus udp:127.0.0.1:47000 [--seed S] [--inject KIND[:NODE]@SECONDS]... [--duration-s
-//   T]
+//   ankle-sim --bus udp:127.0.0.1:47000 [--seed S] [--inject KIND[:NODE]@SECONDS]...
+//             [--can-log FILE] [--rt-priority P] [--duration-s T]
+// Every reaction a node makes of its own (the master's heartbeat lost, a quick stop, the
+// buckle released, EMCY, NMT change) is printed on stdout as one line:
+//   ankle-sim: 1700000000.123456 +12.345 s node 1: quick stop (0x6007 = 3): ramping down ...
+// with the wall-clock time the --can-log trace also uses, and the device's time since start.
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <iostream>
 #include <thread>
 
+#include "ankle/can/candump.hpp"
 #include "ankle/sim/sim_runner.hpp"
 
 namespace {
@@ -17,15 +23,29 @@ void on_signal(int) {
   g_stop = true;
 }
 
+double wall_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"ankle-sim: the simulated ankle robot (3 CiA 402 drives, CiA 401 I/O) on a CAN bus"};
   std::string bus = "udp:127.0.0.1:47000";
   std::uint64_t seed = 1;
   std::vector<std::string> injects;
   double duration_s = 0.0;
+  std::string can_log;
+  int rt_priority = 70;
   app.add_option("--bus", bus, "udp:127.0.0.1:PORT, socketcan:IFACE (default udp:127.0.0.1:47000)");
   app.add_option("--seed", seed, "random seed (load-cell noise)");
   app.add_option("--inject", injects, "fault KIND[:NODE]@SECONDS after start, repeatable");
+  app.add_option("--can-log", can_log,
+                 "write every frame the simulator sends and receives as a candump log "
+                 "(wall-clock time stamps)");
+  app.add_option("--rt-priority", rt_priority,
+                 "SCHED_FIFO priority of the simulator's thread, below the control loop's 80 "
+                 "(0: normal scheduling; default 70)")
+      ->check(CLI::Range(0, 99));
   app.add_option("--duration-s", duration_s,
                  "exit after this many seconds (default: until signalled)");
   try {
@@ -44,6 +64,13 @@ int run(int argc, char** argv) {
     for (const auto& text : injects)
       faults.push_back(ankle::sim::parse_fault(text));
     transport = ankle::can::open_transport(bus);
+    if (!can_log.empty()) {
+      // The bus as the simulator sees it, flushed every 50 ms so it can be followed live.
+      auto writer = std::make_shared<ankle::can::CandumpWriter>(can_log);
+      writer->set_flush_period(0.05);
+      transport = std::make_unique<ankle::can::TracingTransport>(std::move(transport),
+                                                                 std::move(writer), wall_s);
+    }
   } catch (const std::exception& e) {
     std::cerr << "ankle-sim: error: " << e.what() << '\n';
     return 2;
@@ -52,6 +79,14 @@ int run(int argc, char** argv) {
   std::signal(SIGTERM, on_signal);
   ankle::sim::SimRunner runner(std::make_unique<ankle::sim::SimDevice>(config),
                                std::move(transport));
+  runner.set_reaction_sink([](const ankle::sim::SimReaction& r) {
+    // In the simulator's thread, at the moment of the reaction.
+    std::printf("ankle-sim: %.6f +%.3f s node %u: %s\n", wall_s(), r.t_s, r.node, r.what.c_str());
+    std::fflush(stdout);
+  });
+  if (rt_priority > 0 && !runner.set_realtime_priority(rt_priority))
+    std::cerr << "ankle-sim: SCHED_FIFO not permitted; the simulator runs with normal "
+                 "scheduling\n";
   for (const auto& f : faults)
     runner.inject(f);
   std::cerr << "ankle-sim: on " << bus << " (drives 1-3, I/O node 10), seed " << seed << ", "

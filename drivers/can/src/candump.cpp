@@ -107,6 +107,10 @@ void CandumpWriter::write(double timestamp_s, const Frame& frame) {
   const std::string line = format_candump(timestamp_s, interface_, frame);
   std::fputs(line.c_str(), file_);
   std::fputc('\n', file_);
+  if (flush_period_s_ > 0.0 && timestamp_s - flushed_at_s_ >= flush_period_s_) {
+    std::fflush(file_);
+    flushed_at_s_ = timestamp_s;
+  }
 }
 
 void CandumpWriter::flush() {

@@ -4,6 +4,7 @@
 
 #include "ankle/can/bus_load.hpp"
 #include "ankle/can/little_endian.hpp"
+#include "ankle/canopen/cia401.hpp"
 #include "ankle/canopen/cia402.hpp"
 
 namespace ankle::canopen {
@@ -35,6 +36,13 @@ BootError::BootError(std::uint8_t node, std::string step, std::string object,
       step_(std::move(step)),
       object_(std::move(object)) {}
 
+BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address,
+                     std::error_code ec)
+    : BootError(node, std::move(step), to_string(address), ec.message()) {
+  address_ = address;
+  if (ec.category() == sdo_category()) abort_code_ = static_cast<std::uint32_t>(ec.value());
+}
+
 std::string_view to_string(EventKind k) noexcept {
   switch (k) {
     case EventKind::boot_up:
@@ -49,13 +57,17 @@ std::string_view to_string(EventKind k) noexcept {
       return "emcy";
     case EventKind::bus_state:
       return "bus_state";
+    case EventKind::logged_error:
+      return "logged_error";
   }
   return "unknown";
 }
 
 Master::Master(can::Transport& bus, MasterConfig config) : bus_(bus), config_(config) {
-  const auto frames = can::cia402_csp_frame_set(kDriveCount, true, config_.cycle_hz,
-                                                1000.0 / config_.heartbeat_producer_ms);
+  auto frames = can::cia402_csp_frame_set(kDriveCount, true, config_.cycle_hz,
+                                          1000.0 / config_.heartbeat_producer_ms);
+  if (config_.master_heartbeat_ms > 0)
+    frames.push_back({"heartbeat master", 1, 1000.0 / config_.master_heartbeat_ms});
   can::require_bus_load_within(frames, config_.bitrate_bps, config_.max_bus_load);
   bus_load_ = can::worst_case_bus_load(frames, config_.bitrate_bps).fraction;
   nmt_state_.fill(NmtState::pre_operational);
@@ -72,17 +84,49 @@ int Master::slot_of(std::uint8_t node) const noexcept {
   return drive_index(node);
 }
 
+std::uint8_t Master::node_of(int slot) const noexcept {
+  if (slot >= 0 && slot < kDriveCount) return config_.drive_nodes[static_cast<std::size_t>(slot)];
+  return config_.io_node;
+}
+
 void Master::boot() {
   booting_ = true;
   struct Reset {
     bool& flag;
     ~Reset() { flag = false; }
   } reset{booting_};
+  rebooted_.fill(false);
+  // First what the nodes still report from before this master (a previous one that died or
+  // stalled left them protecting themselves): resetting them below would erase it.
+  for (const std::uint8_t node : config_.drive_nodes)
+    survey(node);
+  survey(config_.io_node);
   for (const std::uint8_t node : config_.drive_nodes)
     boot_node(node, true);
   boot_node(config_.io_node, false);
   const double now = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
   last_heartbeat_s_.fill(now);
+}
+
+void Master::survey(std::uint8_t node) {
+  // One attempt each: a node that is not there yet (or at all) is the boot-up step's to find.
+  SdoClientOptions once = config_.sdo;
+  once.retries = 0;
+  SdoClient sdo(bus_, once, [this](const can::Frame& f) {
+    handle(f, std::chrono::duration<double>(Clock::now().time_since_epoch()).count());
+  });
+  std::vector<std::uint8_t> bytes;
+  if (sdo.upload(node, {kIndexErrorRegister, 0}, bytes) || bytes.size() != 1 || bytes[0] == 0)
+    return;
+  MasterEvent e;
+  e.kind = EventKind::logged_error;
+  e.node = node;
+  e.t_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+  e.emcy.error_register = bytes[0];
+  // The newest entry of the error history: the error code in its low 16 bits.
+  if (!sdo.upload(node, {kIndexErrorHistory, 1}, bytes) && bytes.size() == 4)
+    e.emcy.error_code = can::get_le<std::uint16_t>(bytes.data());
+  push(e);
 }
 
 void Master::boot_node(std::uint8_t node, bool is_drive) {
@@ -113,7 +157,7 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
     try {
       action();
     } catch (const SdoError& e) {
-      throw BootError(node, name, to_string(e.address()), e.code().message());
+      throw BootError(node, name, e.address(), e.code());
     }
   };
   // 2. Identity: the profile in the low word of the device type.
@@ -127,7 +171,7 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
   });
   // 3. Heartbeat producer.
   step("heartbeat", [&] {
-    sdo.write<std::uint16_t>(node, {0x1017, 0}, config_.heartbeat_producer_ms);
+    sdo.write<std::uint16_t>(node, {kIndexProducerHeartbeat, 0}, config_.heartbeat_producer_ms);
   });
 
   // 4. PDOs (SPEC §5), transmission type 1 (every SYNC). Disable, map, enable.
@@ -154,8 +198,8 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
                kTpdo2Base + node,
                {mapping(kIndexLoadCellForce, 0, 16), mapping(kIndexVelocityActual, 0, 32)}});
     } else {
-      map_pdo({0x1400, kRpdo1Base + node, {mapping(0x6200, 1, 8)}});
-      map_pdo({0x1800, kTpdo1Base + node, {mapping(0x6000, 1, 8)}});
+      map_pdo({0x1400, kRpdo1Base + node, {mapping(kIndexDigitalOutputs, 1, 8)}});
+      map_pdo({0x1800, kTpdo1Base + node, {mapping(kIndexDigitalInputs, 1, 8)}});
     }
   });
   if (is_drive) {
@@ -165,7 +209,34 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
                                static_cast<std::uint32_t>(1e6 / config_.cycle_hz));
     });
   }
-  // 5. Start and wait for an operational heartbeat.
+  // 5. The node watches the master and protects itself when it is gone (SPEC §5): the
+  // master's heartbeat consumed, a communication error takes it to pre-operational, drives
+  // quick-stop to switch on disabled, the I/O node releases the buckle.
+  if (config_.master_heartbeat_ms > 0) {
+    step("master-heartbeat", [&] {
+      sdo.write<std::uint32_t>(node, {kIndexConsumerHeartbeat, 1},
+                               consumer_heartbeat_entry(config_.master_node,
+                                                        config_.master_heartbeat_consumer_ms));
+    });
+  }
+  step("error-behaviour", [&] {
+    sdo.write<std::uint8_t>(node, {kIndexErrorBehaviour, 1},
+                            static_cast<std::uint8_t>(ErrorBehaviour::pre_operational));
+  });
+  if (is_drive) {
+    step("loss-reaction", [&] {
+      sdo.write<std::int16_t>(node, {kIndexAbortConnectionOption, 0},
+                              static_cast<std::int16_t>(AbortConnectionOption::quick_stop));
+      sdo.write<std::int16_t>(node, {kIndexQuickStopOption, 0},
+                              static_cast<std::int16_t>(QuickStopOption::quick_stop_ramp));
+    });
+  } else {
+    step("error-outputs", [&] {
+      sdo.write<std::uint8_t>(node, {kIndexErrorModeOutputs, 1}, io_bit::kBuckle);
+      sdo.write<std::uint8_t>(node, {kIndexErrorValueOutputs, 1}, 0);  // buckle released
+    });
+  }
+  // 6. Start and wait for an operational heartbeat.
   send_nmt(NmtCommand::start, node);
   const auto started = Clock::now() + config_.boot_timeout;
   nmt_state_[static_cast<std::size_t>(slot)] = NmtState::pre_operational;
@@ -205,10 +276,24 @@ void Master::poll(double now_s) noexcept {
     heartbeat_lost_[slot] = true;
     MasterEvent e;
     e.kind = EventKind::heartbeat_lost;
-    e.node = slot < kDriveCount ? config_.drive_nodes[slot] : config_.io_node;
+    e.node = node_of(static_cast<int>(slot));
     e.t_s = now_s;
     push(e);
   }
+  produce_heartbeat(now_s);
+}
+
+void Master::produce_heartbeat(double now_s) noexcept {
+  if (config_.master_heartbeat_ms == 0) return;
+  if (heartbeat_started_ && now_s < next_heartbeat_s_) return;
+  (void)bus_.send(heartbeat_frame(config_.master_node, NmtState::operational));
+  ++heartbeats_sent_;
+  const double period = config_.master_heartbeat_ms * 1e-3;
+  // Keep to the period's grid; after a stall (the loop stood still) start afresh from now.
+  next_heartbeat_s_ = heartbeat_started_ && now_s - next_heartbeat_s_ < period
+                          ? next_heartbeat_s_ + period
+                          : now_s + period;
+  heartbeat_started_ = true;
 }
 
 void Master::handle(const can::Frame& f, double now_s) noexcept {
@@ -241,6 +326,7 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
     if (state == NmtState::boot_up) {
       booted_[s] = true;
       if (!booting_) {  // a boot-up in operation: the node rebooted and lost its configuration
+        rebooted_[s] = true;
         e.kind = EventKind::boot_up;
         e.node = node;
         push(e);
@@ -264,8 +350,8 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
     return;
   }
   if (function == kTpdo1Base && f.dlc >= 1 && node == config_.io_node) {
-    io_.strap_closed = (f.data[0] & 0x01) != 0;
-    io_.stop_pressed = (f.data[0] & 0x02) != 0;
+    io_.strap_closed = (f.data[0] & io_bit::kStrapClosed) != 0;
+    io_.stop_pressed = (f.data[0] & io_bit::kStopPressed) != 0;
     ++io_.count;
     return;
   }
@@ -308,7 +394,7 @@ void Master::send_cycle() noexcept {
   can::Frame io;
   io.id = kRpdo1Base + config_.io_node;
   io.dlc = 1;
-  io.data[0] = buckle_powered_ ? 1 : 0;
+  io.data[0] = buckle_powered_ ? io_bit::kBuckle : 0;
   (void)bus_.send(io);
   (void)bus_.send(sync_frame());
 }

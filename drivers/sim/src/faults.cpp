@@ -11,7 +11,7 @@ namespace {
 constexpr std::array<std::string_view, kFaultKindCount> kNames = {
     "drive-fault", "heartbeat-loss", "node-reboot", "bus-off",    "frame-drop",
     "frame-delay", "load-spike",     "load-stuck",  "load-noise", "encoder-jump",
-    "spasm",       "stop-button",    "strap-open"};
+    "spasm",       "stop-button",    "strap-open",  "master-loss"};
 
 std::string kinds() {
   std::string s;
@@ -37,6 +37,7 @@ bool takes_node(FaultKind k) noexcept {
     case FaultKind::spasm:
     case FaultKind::stop_button:
     case FaultKind::strap_open:
+    case FaultKind::master_loss:
       return false;
     default:
       return true;

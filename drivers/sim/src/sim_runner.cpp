@@ -51,6 +51,11 @@ bool SimRunner::set_realtime_priority(int priority) noexcept {
   return pthread_setschedparam(thread_.native_handle(), SCHED_FIFO, &param) == 0;
 }
 
+void SimRunner::set_reaction_sink(const ReactionSink& sink) {
+  const std::lock_guard lock(mutex_);
+  device_->set_reaction_sink(sink);
+}
+
 void SimRunner::inspect(const std::function<void(const SimDevice&)>& f) {
   const std::lock_guard lock(mutex_);
   f(*device_);

@@ -14,6 +14,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   m.t_s = t_s;
   m.emcy = false;
   m.node_rebooted = false;
+  m.master_lost = false;
   event_count_ = 0;
   canopen::MasterEvent e;
   while (master.pop_event(e)) {
@@ -21,8 +22,26 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
     const int slot = master.slot_of(e.node);
     switch (e.kind) {
       case EventKind::emcy:
+        if (e.emcy.error_code == canopen::emcy_code::kErrorReset) break;  // its errors cleared
+        if (e.emcy.error_code == canopen::emcy_code::kHeartbeatError) {
+          // The node lost this master's heartbeat and protected itself.
+          if (!m.master_lost) m.master_lost_node = e.node;
+          m.master_lost = true;
+          break;
+        }
         m.emcy = true;
         m.emcy_node = e.node;
+        break;
+      case EventKind::logged_error:  // still there from before this master started
+        if (e.emcy.error_code == canopen::emcy_code::kHeartbeatError ||
+            (e.emcy.error_code == 0 &&
+             (e.emcy.error_register & canopen::error_register::kCommunication))) {
+          if (!m.master_lost) m.master_lost_node = e.node;
+          m.master_lost = true;
+        } else {
+          m.emcy = true;
+          m.emcy_node = e.node;
+        }
         break;
       case EventKind::boot_up:
         m.node_rebooted = true;
@@ -45,6 +64,11 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   }
   m.heartbeat_lost = heartbeat_lost_;
   m.bus_off = bus_off_;
+  for (int slot = 0; slot <= canopen::kDriveCount; ++slot) {
+    const auto s = static_cast<std::size_t>(slot);
+    m.node_operational[s] = master.nmt_state(slot) == canopen::NmtState::operational;
+    m.node_ids[s] = master.node_of(slot);
+  }
 
   core::Vec3 actual;
   for (int i = 0; i < canopen::kDriveCount; ++i) {

@@ -242,20 +242,34 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
         set_state(SessionState::stopping, t_s);
       }
       break;
-    case CommandKind::reset:
-      switch (supervisor_.reset(guard_.measurements())) {
-        case safety::ResetResult::ok:
-          guard_.reset_buckle();
-          set_state(SessionState::idle, t_s);
-          break;
-        case safety::ResetResult::hazard_present:
-          r = Rejection::hazard_present;
-          break;
-        case safety::ResetResult::nothing_to_reset:
-          r = Rejection::wrong_state;
-          break;
+    case CommandKind::reset: {
+      if (reset_pending_ || !latched) {
+        r = Rejection::wrong_state;
+        break;
       }
+      // Nodes that left operational by themselves (they lost the master and protected
+      // themselves) are started again; one that rebooted lost its configuration, and only a
+      // new boot (a daemon restart) may start it.
+      bool started = false;
+      for (int slot = 0; slot <= canopen::kDriveCount && r == Rejection::none; ++slot) {
+        if (master_.nmt_state(slot) == canopen::NmtState::operational) continue;
+        if (master_.needs_configuration(slot)) {
+          r = Rejection::hazard_present;
+        } else {
+          master_.send_nmt(canopen::NmtCommand::start, master_.node_of(slot));
+          started = true;
+        }
+      }
+      if (r != Rejection::none) break;
+      if (started) {
+        reset_pending_ = true;
+        pending_reset_ = c;
+        reset_deadline_s_ = t_s + kReestablishS;
+        return;  // acknowledged by continue_reset()
+      }
+      r = finish_reset(t_s);
       break;
+    }
     case CommandKind::disable:
       if (!(at_rest_enabled || state_ == SessionState::idle)) {
         r = Rejection::wrong_state;
@@ -265,6 +279,34 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
       break;
   }
   ack(c, r, t_s);
+}
+
+Rejection SessionEngine::finish_reset(double t_s) noexcept {
+  switch (supervisor_.reset(guard_.measurements())) {
+    case safety::ResetResult::ok:
+      guard_.reset_buckle();
+      set_state(SessionState::idle, t_s);
+      return Rejection::none;
+    case safety::ResetResult::hazard_present:
+      return Rejection::hazard_present;
+    case safety::ResetResult::nothing_to_reset:
+      break;
+  }
+  return Rejection::wrong_state;
+}
+
+void SessionEngine::continue_reset(double t_s) noexcept {
+  bool ready = true;
+  for (int slot = 0; slot <= canopen::kDriveCount; ++slot)
+    ready = ready && master_.nmt_state(slot) == canopen::NmtState::operational;
+  for (int i = 0; i < canopen::kDriveCount; ++i)
+    ready = ready && master_.drive(i).missed_cycles == 0;
+  // The measurements lag a cycle behind the nodes: retry until the deadline.
+  const Rejection r = ready ? finish_reset(t_s) : Rejection::hazard_present;
+  if (r == Rejection::none || t_s >= reset_deadline_s_) {
+    reset_pending_ = false;
+    ack(pending_reset_, r, t_s);
+  }
 }
 
 void SessionEngine::advance(double t_s) noexcept {
@@ -423,6 +465,7 @@ void SessionEngine::cycle(double t_s) noexcept {
   Command c;
   while (commands_.try_pop(c))
     handle(c, t_s);
+  if (reset_pending_) continue_reset(t_s);
   const bool estop = estop_requested_.exchange(false, std::memory_order_acq_rel);
 
   advance(t_s);

@@ -35,8 +35,15 @@ enum class Hazard : std::uint8_t {
   feedback_timeout,  ///< a drive's TPDO1 missed for longer than the limit (frames dropped/late)
   load_cell_stuck,   ///< a load cell reads the same value while its leg moves
   estop,             ///< the emergency stop of the API (therapist)
+  /// A node reports it lost the master's heartbeat (EMCY 0x8130, or still in its error
+  /// register and history at start-up): the master died, stalled or was cut off, and the
+  /// node has protected itself (SPEC §5).
+  master_loss,
+  /// A node's heartbeat says it left operational by itself: it ignores the master's PDOs
+  /// (drive commands, the buckle) until it is started again.
+  node_not_operational,
 };
-inline constexpr std::size_t kHazardCount = 20;
+inline constexpr std::size_t kHazardCount = 22;
 [[nodiscard]] std::string_view to_string(Hazard h) noexcept;
 
 /// What the loop must do; stronger actions include the weaker ones' stop.
@@ -98,6 +105,13 @@ struct Measurements {
   bool node_rebooted = false;  ///< a boot-up arrived this cycle
   std::uint8_t rebooted_node = 0;
   bool bus_off = false;  ///< the controller is bus-off now
+  /// A node reported this cycle that it lost the master's heartbeat (EMCY 0x8130), or was
+  /// found so at start-up.
+  bool master_lost = false;
+  std::uint8_t master_lost_node = 0;
+  /// Per node (drives 1–3, I/O node), whether its last heartbeat said operational.
+  std::array<bool, 4> node_operational{true, true, true, true};
+  std::array<std::uint8_t, 4> node_ids{1, 2, 3, 10};
   bool stop_pressed = false;
   bool strap_closed = true;
   bool controlling_client = false;  ///< a tablet holds control

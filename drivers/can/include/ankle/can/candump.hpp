@@ -41,10 +41,15 @@ class CandumpWriter {
   CandumpWriter& operator=(const CandumpWriter&) = delete;
   void write(double timestamp_s, const Frame& frame);
   void flush();
+  /// From now on write() also flushes once the timestamps have moved on by `period_s` since
+  /// the last flush, so a reader can follow the trace while it grows (0: only on flush()).
+  void set_flush_period(double period_s) noexcept { flush_period_s_ = period_s; }
 
  private:
   std::FILE* file_;
   std::string interface_;
+  double flush_period_s_ = 0.0;
+  double flushed_at_s_ = 0.0;
 };
 
 /// Every record of a candump log; throws std::runtime_error naming the first bad line.

@@ -1,15 +1,18 @@
 // CANopen master for the ankle robot (SPEC §5): boots three CiA 402 drives and the CiA 401
-// strap/stop I/O node (NMT, identity check, heartbeat producer, PDO mapping, CSP mode, start),
-// then runs the cyclic exchange: RPDOs and SYNC out, TPDOs in, heartbeat consumer, EMCY and
-// bus-state events. boot() is configuration code and throws; everything cyclic is noexcept
-// and allocation-free.
+// strap/stop I/O node (errors left from before, NMT, identity check, heartbeat producer, PDO
+// mapping, CSP mode, each node's watch on the master's heartbeat and its reaction to losing
+// it, start), then runs the cyclic exchange: RPDOs and SYNC out, TPDOs in, the master's own
+// heartbeat out, heartbeat consumer, EMCY and bus-state events. boot() is configuration code
+// and throws; everything cyclic is noexcept and allocation-free.
 #pragma once
 
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 
 #include "ankle/can/transport.hpp"
 #include "ankle/canopen/sdo_client.hpp"
@@ -29,19 +32,35 @@ struct MasterConfig {
   SdoClientOptions sdo;
   double bitrate_bps = 1e6;
   double max_bus_load = 0.8;
+  /// The master's own node id and heartbeat period (SPEC §5). It is produced from poll(), so
+  /// from the control loop's own thread: a stalled loop is a silent master. 0: none.
+  std::uint8_t master_node = 0x7F;
+  std::uint16_t master_heartbeat_ms = 50;
+  /// Every node's consumer time for it (0x1016:01), after which the node protects itself.
+  std::uint16_t master_heartbeat_consumer_ms = 150;
 };
 
-/// Boot failed: which node, which step, which object (empty when no object is involved).
+/// Boot failed: which node, which step, which object (empty when no object is involved) and,
+/// when the node refused an SDO transfer (or never answered it), the abort code.
 class BootError : public std::runtime_error {
  public:
   BootError(std::uint8_t node, std::string step, std::string object, const std::string& why);
+  /// An SDO transfer of `address` failed with `ec` (an SDO abort code or a transport error).
+  BootError(std::uint8_t node, std::string step, ObjectAddress address, std::error_code ec);
   [[nodiscard]] std::uint8_t node() const noexcept { return node_; }
   [[nodiscard]] const std::string& step() const noexcept { return step_; }
   [[nodiscard]] const std::string& object() const noexcept { return object_; }
+  /// The object of a failed SDO transfer.
+  [[nodiscard]] std::optional<ObjectAddress> address() const noexcept { return address_; }
+  /// The CiA 301 abort code of a refused transfer (the node's, or the client's 0x05040000 on
+  /// a time-out); 0 when the failure was not an SDO abort.
+  [[nodiscard]] std::uint32_t abort_code() const noexcept { return abort_code_; }
 
  private:
   std::uint8_t node_;
   std::string step_, object_;
+  std::optional<ObjectAddress> address_;
+  std::uint32_t abort_code_ = 0;
 };
 
 enum class EventKind : std::uint8_t {
@@ -51,6 +70,10 @@ enum class EventKind : std::uint8_t {
   nmt_state,  ///< heartbeat reports a state other than operational
   emcy,
   bus_state,  ///< error frame: error passive, bus-off, restarted, ...
+  /// Found at boot, before the node was reset: an error the node still has from before this
+  /// master started (0x1001 non-zero; `emcy` holds the register and the newest entry of
+  /// 0x1003, e.g. 0x8130 when it lost the previous master's heartbeat).
+  logged_error,
 };
 [[nodiscard]] std::string_view to_string(EventKind k) noexcept;
 
@@ -58,7 +81,7 @@ struct MasterEvent {
   EventKind kind = EventKind::boot_up;
   std::uint8_t node = 0;
   double t_s = 0.0;
-  Emcy emcy;                                        ///< for EventKind::emcy
+  Emcy emcy;  ///< for EventKind::emcy and logged_error
   NmtState nmt = NmtState::operational;             ///< for EventKind::nmt_state
   can::BusState bus = can::BusState::error_active;  ///< for EventKind::bus_state
 };
@@ -88,14 +111,16 @@ class Master {
   Master(can::Transport& bus, MasterConfig config);
 
   /// Boots every node from power-on to NMT operational; throws BootError. The heartbeat
-  /// consumer then counts from the steady clock's now (see restart_heartbeat_watch).
+  /// consumer then counts from the steady clock's now (see restart_heartbeat_watch). The
+  /// nodes watch the master's heartbeat from its first one on, i.e. from the first poll().
   void boot();
   /// Restarts every heartbeat deadline from `now_s`, for callers on another time base (a
   /// simulated clock).
   void restart_heartbeat_watch(double now_s) noexcept { last_heartbeat_s_.fill(now_s); }
 
   // --- cyclic: noexcept, no allocation ---
-  /// Receives every pending frame and checks heartbeat deadlines.
+  /// Receives every pending frame, checks heartbeat deadlines, and sends the master's own
+  /// heartbeat when it is due (every master_heartbeat_ms; after a stall, at once).
   void poll(double now_s) noexcept;
   void handle(const can::Frame& frame, double now_s) noexcept;
   void set_drive_command(int drive, std::uint16_t controlword, std::int32_t target_um) noexcept;
@@ -108,6 +133,18 @@ class Master {
     return drives_[static_cast<std::size_t>(i)];
   }
   [[nodiscard]] const IoFeedback& io() const noexcept { return io_; }
+  /// A node's NMT state as its last heartbeat reported it (slot as in slot_of).
+  [[nodiscard]] NmtState nmt_state(int slot) const noexcept {
+    return nmt_state_[static_cast<std::size_t>(slot)];
+  }
+  /// True once a node sent a boot-up after boot(): it lost its configuration (PDOs, its watch
+  /// on the master) and only a new boot() may start it again.
+  [[nodiscard]] bool needs_configuration(int slot) const noexcept {
+    return rebooted_[static_cast<std::size_t>(slot)];
+  }
+  /// The node id of a slot (drives 0..2, the I/O node 3).
+  [[nodiscard]] std::uint8_t node_of(int slot) const noexcept;
+  [[nodiscard]] std::uint64_t heartbeats_sent() const noexcept { return heartbeats_sent_; }
   [[nodiscard]] const MasterConfig& config() const noexcept { return config_; }
   /// Oldest event first; false when none. Events beyond the ring's capacity are counted.
   bool pop_event(MasterEvent& event) noexcept;
@@ -120,6 +157,9 @@ class Master {
 
  private:
   void boot_node(std::uint8_t node, bool is_drive);
+  /// Reads what a node still reports from before (0x1001, 0x1003:01); logged_error event.
+  void survey(std::uint8_t node);
+  void produce_heartbeat(double now_s) noexcept;
   void push(const MasterEvent& e) noexcept;
   int drive_index(std::uint8_t node) const noexcept;
 
@@ -135,6 +175,10 @@ class Master {
   std::array<bool, kDriveCount + 1> heartbeat_lost_{};
   std::array<NmtState, kDriveCount + 1> nmt_state_{};
   std::array<bool, kDriveCount + 1> booted_{};
+  std::array<bool, kDriveCount + 1> rebooted_{};
+  bool heartbeat_started_ = false;
+  double next_heartbeat_s_ = 0.0;
+  std::uint64_t heartbeats_sent_ = 0;
   static constexpr std::size_t kEventCapacity = 256;
   std::array<MasterEvent, kEventCapacity> events_{};
   std::size_t event_head_ = 0, event_count_ = 0;

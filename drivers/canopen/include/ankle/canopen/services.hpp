@@ -1,4 +1,6 @@
-// CiA 301 NMT, SYNC, heartbeat and EMCY framing (SPEC §5): fixed identifiers and payloads.
+// CiA 301 NMT, SYNC, heartbeat and EMCY framing (SPEC §5): fixed identifiers and payloads, and
+// the communication objects by which a node watches its master (heartbeat consumer, error
+// behaviour, error register and history).
 #pragma once
 
 #include <array>
@@ -15,6 +17,39 @@ inline constexpr std::uint32_t kSyncId = 0x080;
 inline constexpr std::uint32_t kEmcyBase = 0x080;
 inline constexpr std::uint32_t kHeartbeatBase = 0x700;
 inline constexpr std::uint32_t kTpdo1Base = 0x180, kRpdo1Base = 0x200, kTpdo2Base = 0x280;
+
+inline constexpr std::uint16_t kIndexErrorRegister = 0x1001;   ///< u8, bits below
+inline constexpr std::uint16_t kIndexErrorHistory = 0x1003;    ///< :00 count, :01 newest (u32)
+inline constexpr std::uint16_t kIndexProducerHeartbeat = 0x1017;  ///< u16, ms
+inline constexpr std::uint16_t kIndexConsumerHeartbeat = 0x1016;  ///< :01 u32, see below
+inline constexpr std::uint16_t kIndexErrorBehaviour = 0x1029;  ///< :01 communication error, u8
+
+/// 0x1016:0n: the node id to watch in bits 16..22 and its consumer time (ms) in bits 0..15;
+/// a time of 0 (or node 0) disables the entry.
+[[nodiscard]] constexpr std::uint32_t consumer_heartbeat_entry(std::uint8_t node,
+                                                               std::uint16_t time_ms) noexcept {
+  return static_cast<std::uint32_t>(node & 0x7F) << 16 | time_ms;
+}
+
+/// 0x1029:01 values: what a node does on a communication error (e.g. its master's heartbeat
+/// lost).
+enum class ErrorBehaviour : std::uint8_t {
+  pre_operational = 0,  ///< change to pre-operational (if operational)
+  no_change = 1,
+  stopped = 2,
+};
+
+namespace error_register {
+inline constexpr std::uint8_t kGeneric = 0x01;
+inline constexpr std::uint8_t kCurrent = 0x02;
+inline constexpr std::uint8_t kCommunication = 0x10;
+}  // namespace error_register
+
+namespace emcy_code {
+inline constexpr std::uint16_t kErrorReset = 0x0000;      ///< "no error": a node's errors cleared
+inline constexpr std::uint16_t kHeartbeatError = 0x8130;  ///< life guard or heartbeat error
+inline constexpr std::uint16_t kOverCurrent = 0x2310;     ///< continuous over-current
+}  // namespace emcy_code
 
 enum class NmtCommand : std::uint8_t {
   start = 0x01,

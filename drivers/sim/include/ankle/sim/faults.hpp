@@ -25,8 +25,9 @@ enum class FaultKind : std::uint8_t {
   spasm,
   stop_button,
   strap_open,
+  master_loss,  ///< the master's frames stop reaching the nodes (a cut cable) for 1 s
 };
-inline constexpr std::size_t kFaultKindCount = 13;
+inline constexpr std::size_t kFaultKindCount = 14;
 
 [[nodiscard]] std::string_view to_string(FaultKind k) noexcept;
 [[nodiscard]] std::optional<FaultKind> fault_from_string(std::string_view name) noexcept;

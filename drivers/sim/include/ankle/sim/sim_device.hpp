@@ -16,6 +16,7 @@
 #include "ankle/core/kinematics.hpp"
 #include "ankle/sim/faults.hpp"
 #include "ankle/sim/servo_model.hpp"
+#include "ankle/sim/sim_node.hpp"
 
 namespace ankle::sim {
 
@@ -35,10 +36,15 @@ struct SimConfig {
   PatientParameters patient;
   std::uint64_t seed = 1;
   double quick_stop_decel_m_s2 = 0.5;
+  /// SDO downloads a node refuses (a node without that object), for the boot's refusal path.
+  std::vector<RefusedWrite> refused_writes;
 };
 
 class SimDrive;
 class SimIoNode;
+
+/// How long `master-loss` keeps the master's frames from reaching the nodes.
+inline constexpr double kMasterLossS = 1.0;
 
 class SimDevice {
  public:
@@ -53,6 +59,9 @@ class SimDevice {
   void advance_to(double now_s, std::vector<can::Frame>& out);
   /// Schedules a fault at its time (device seconds since power-on).
   void inject(const FaultSpec& fault);
+  /// Gets every reaction of a node of its own (the master's heartbeat lost, a quick stop, the
+  /// buckle released ...), in the device's thread.
+  void set_reaction_sink(const ReactionSink& sink);
 
   // Observation, for tests and the simulator's own log.
   [[nodiscard]] double time_s() const noexcept { return now_s_; }
@@ -64,8 +73,14 @@ class SimDevice {
   [[nodiscard]] canopen::PowerState drive_state(int leg) const noexcept;
   [[nodiscard]] bool buckle_powered() const noexcept;
   [[nodiscard]] std::uint64_t sync_count() const noexcept { return syncs_; }
+  /// Nodes by slot: drives 0..2, the I/O node 3.
+  [[nodiscard]] canopen::NmtState nmt_state(int slot) const noexcept;
+  [[nodiscard]] std::uint8_t error_register(int slot) const noexcept;
+  /// Whether every node watches the master's heartbeat now (0x1016 set and armed).
+  [[nodiscard]] bool watching_master() const noexcept;
 
  private:
+  [[nodiscard]] std::array<SimNode*, 4> nodes() const noexcept;
   void on_sync(std::vector<can::Frame>& out);
   void apply(const FaultSpec& f, std::vector<can::Frame>& out);
   void update_mechanism(double dt_s);
@@ -83,6 +98,10 @@ class SimDevice {
   std::array<double, 3> forces_n_{};
   // Fault effects.
   double bus_off_until_s_ = -1.0;
+  double master_cut_until_s_ = -1.0;
+  std::vector<can::Frame> lost_, held_;  ///< sent while the bus was off; EMCYs kept for after
+  double last_mechanism_s_ = 0.0;
+  ReactionSink sink_;
   double spasm_since_s_ = -1.0;
   double spasm_direction_ = 0.0;
   int spasm_axis_ = 0;

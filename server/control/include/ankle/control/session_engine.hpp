@@ -69,6 +69,11 @@ class SessionEngine {
   enum class AfterTransfer : std::uint8_t { ready, stopped, paused_off_plan, rejoin_plan };
 
   void handle(const Command& c, double t_s) noexcept;
+  /// Clears the latch when the hazards are gone (the reset's last step).
+  Rejection finish_reset(double t_s) noexcept;
+  /// A reset that started nodes again waits for them to report operational and to answer
+  /// SYNC, then finishes (or is refused at its deadline).
+  void continue_reset(double t_s) noexcept;
   void ack(const Command& c, Rejection r, double t_s) noexcept;
   void set_state(SessionState s, double t_s) noexcept;
   void push_event(const LoopEvent& e) noexcept;
@@ -120,6 +125,12 @@ class SessionEngine {
   bool off_plan_ = false;  ///< paused away from the plan's pose (after a load reversal)
   bool reversing_ = false;
   double enable_deadline_s_ = 0.0;
+
+  bool reset_pending_ = false;
+  Command pending_reset_;
+  double reset_deadline_s_ = 0.0;
+  /// How long a reset waits for nodes it started again (their heartbeats come every 100 ms).
+  static constexpr double kReestablishS = 0.5;
 
   core::TransferState setpoint_;  ///< pose, rate and acceleration commanded this cycle
   Commanded commanded_;
