@@ -70,6 +70,7 @@ TEST_F(LoopTest, KeepsItsRateAllocatesNothingAndCarriesASessionThroughTheRings) 
   send(CommandKind::home);
   SessionState state = SessionState::idle;
   std::size_t samples = 0;
+  std::string hazards;  // the safety events, to say why when it did not get ready
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (state != SessionState::ready && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -83,9 +84,12 @@ TEST_F(LoopTest, KeepsItsRateAllocatesNothingAndCarriesASessionThroughTheRings) 
       if (e.kind == EventKind::command_ack) {
         EXPECT_EQ(e.rejection, Rejection::none);
       }
+      if (e.kind == EventKind::safety)
+        hazards += std::string(safety::to_string(e.safety.kind)) + "@" +
+                   std::to_string(e.safety.t_s) + " ";
     }
   }
-  EXPECT_EQ(state, SessionState::ready);
+  EXPECT_EQ(state, SessionState::ready) << hazards;
   const auto t0 = std::chrono::steady_clock::now();
   const double loop_t0 = loop.now_s();
   std::this_thread::sleep_for(std::chrono::milliseconds(1100));

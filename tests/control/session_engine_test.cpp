@@ -95,6 +95,20 @@ class EngineTest : public ::testing::Test {
     ADD_FAILURE() << "no acknowledgement for " << to_string(kind);
     return Rejection::wrong_state;
   }
+  /// Submits and runs until the acknowledgement (a reset may wait for nodes to start).
+  Rejection send_and_wait(CommandKind kind, double timeout_s) {
+    Command c;
+    c.kind = kind;
+    c.id = ++next_id_;
+    EXPECT_TRUE(engine_.submit(c));
+    for (double t = 0; t < timeout_s; t += kCycle) {
+      run_cycles(1);
+      for (const LoopEvent& a : acks_)
+        if (a.command_id == c.id) return a.rejection;
+    }
+    ADD_FAILURE() << "no acknowledgement for " << to_string(kind) << " in " << timeout_s << " s";
+    return Rejection::wrong_state;
+  }
   /// Reset the start-up latch and home: the engine is then ready at neutral.
   void make_ready() {
     run_for(0.1);  // the I/O node reports the strap
@@ -446,6 +460,79 @@ TEST_F(EngineTest, PauseAndResumeDuringTheFirstRampStayWithinTheLimits) {
     ASSERT_EQ(send(CommandKind::stop), Rejection::none);
     ASSERT_TRUE(run_until(SessionState::stopped, 10.0));
   }
+}
+
+// The master's frames stop reaching the nodes mid-plan (sim fault master-loss: a cut cable for
+// 1 s). The nodes protect themselves and say so; the engine latches master_loss, refuses
+// motion, and its reset starts the nodes again (NMT start) once they can hear it, after
+// which homing and a new plan work.
+TEST_F(EngineTest, MasterLossLatchesAndTheResetStartsTheNodesAgain) {
+  make_ready();
+  const core::Plan plan(short_plan(2));
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  run_for(1.5);
+  const double cut_s = rig_.device().time_s();
+  rig_.device().inject({sim::FaultKind::master_loss, 0, cut_s});
+  ASSERT_TRUE(run_until(SessionState::aborted, 0.1));
+  run_for(0.3);  // the nodes' watch on the master times out and they report it
+  EXPECT_TRUE(has_event(safety::Hazard::master_loss));
+  EXPECT_TRUE(has_event(safety::Hazard::node_not_operational));
+  EXPECT_TRUE(supervisor_.is_latched(safety::Hazard::master_loss));
+  for (int slot = 0; slot < 4; ++slot) {
+    EXPECT_EQ(rig_.device().nmt_state(slot), canopen::NmtState::pre_operational) << slot;
+    EXPECT_EQ(rig_.master().nmt_state(slot), canopen::NmtState::pre_operational) << slot;
+  }
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(rig_.device().drive_state(i), canopen::PowerState::switch_on_disabled) << i;
+  EXPECT_FALSE(rig_.device().buckle_powered());
+  EXPECT_EQ(send(CommandKind::home), Rejection::latched);
+  EXPECT_EQ(send(CommandKind::load, &plan), Rejection::latched);
+
+  // While the nodes cannot hear the master, the reset cannot start them: refused at its
+  // deadline, and nothing changed.
+  EXPECT_EQ(send_and_wait(CommandKind::reset, 1.0), Rejection::hazard_present);
+  EXPECT_TRUE(supervisor_.latched());
+  while (rig_.device().time_s() < cut_s + sim::kMasterLossS + 0.05)
+    run_cycles(1);
+  // The cable is back: the nodes hear the heartbeat again (communication error cleared,
+  // EMCY 0x0000, which is no hazard) but stay pre-operational and disabled until the reset.
+  run_for(0.3);
+  for (int slot = 0; slot < 4; ++slot) {
+    EXPECT_EQ(rig_.device().nmt_state(slot), canopen::NmtState::pre_operational) << slot;
+    EXPECT_EQ(rig_.device().error_register(slot), 0) << slot;
+  }
+  EXPECT_TRUE(rig_.device().watching_master());
+  const std::size_t events_before = safety_.size();
+  EXPECT_EQ(send_and_wait(CommandKind::reset, 1.0), Rejection::none);
+  EXPECT_FALSE(supervisor_.latched());
+  for (int slot = 0; slot < 4; ++slot)
+    EXPECT_EQ(rig_.device().nmt_state(slot), canopen::NmtState::operational) << slot;
+  EXPECT_EQ(last_.state, SessionState::idle);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(rig_.device().drive_state(i), canopen::PowerState::switch_on_disabled)
+        << "a reset enables nothing";
+  ASSERT_EQ(send(CommandKind::home), Rejection::none);
+  ASSERT_TRUE(run_until(SessionState::ready, 10.0));
+  EXPECT_TRUE(rig_.device().buckle_powered());
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  ASSERT_TRUE(run_until(SessionState::completed, plan.duration_s() + 1.0));
+  for (std::size_t k = events_before; k < safety_.size(); ++k)
+    ADD_FAILURE() << "after the reset: " << safety::to_string(safety_[k].kind);
+}
+
+// A node that rebooted lost its configuration (its PDOs, its watch on the master): the reset
+// must not start it, only a new boot may.
+TEST_F(EngineTest, AResetDoesNotStartANodeThatRebooted) {
+  make_ready();
+  rig_.device().inject({sim::FaultKind::node_reboot, 2, rig_.device().time_s()});
+  ASSERT_TRUE(run_until(SessionState::aborted, 0.1));
+  run_for(0.3);
+  EXPECT_TRUE(rig_.master().needs_configuration(1));
+  EXPECT_EQ(send(CommandKind::reset), Rejection::hazard_present);
+  EXPECT_EQ(rig_.device().nmt_state(1), canopen::NmtState::pre_operational);
+  EXPECT_TRUE(supervisor_.latched());
 }
 
 }  // namespace

@@ -39,10 +39,11 @@ std::string unique_bus(const char* scheme, int offset = 0) {
 // A booted robot: the simulator on one endpoint, the master on another, and a 500 Hz cycle.
 class Robot {
  public:
-  explicit Robot(const std::string& uri, canopen::MasterConfig config = {})
+  explicit Robot(const std::string& uri, canopen::MasterConfig config = {},
+                 sim::SimConfig sim_config = {})
       : sim_bus_(can::open_transport(uri)),
         master_bus_(can::open_transport(uri)),
-        runner_(std::make_unique<sim::SimDevice>(), std::move(sim_bus_)),
+        runner_(std::make_unique<sim::SimDevice>(std::move(sim_config)), std::move(sim_bus_)),
         master_(*master_bus_, config) {}
 
   canopen::Master& master() { return master_; }
@@ -226,6 +227,150 @@ TEST(CanopenBoot, NamesTheNodeAndStepThatFailed) {
     EXPECT_EQ(e.step(), "identify");
     EXPECT_EQ(e.object(), "0x1000:00");
   }
+}
+
+TEST(CanopenBoot, ConfiguresEveryNodesWatchOnTheMaster) {
+  Robot robot(unique_bus("inproc"));
+  robot.boot();
+  canopen::SdoClient sdo(robot.bus());
+  for (const std::uint8_t node : {1, 2, 3, 10}) {
+    SCOPED_TRACE(static_cast<int>(node));
+    EXPECT_EQ(sdo.read<std::uint32_t>(node, {0x1016, 1}), 0x007F0096u) << "node 0x7F, 150 ms";
+    EXPECT_EQ(sdo.read<std::uint8_t>(node, {0x1029, 1}), 0u) << "error: pre-operational";
+    EXPECT_EQ(sdo.read<std::uint16_t>(node, {0x1017, 0}), 100u);
+  }
+  for (const std::uint8_t node : {1, 2, 3}) {
+    EXPECT_EQ(sdo.read<std::int16_t>(node, {0x6007, 0}), 3) << "abort connection: quick stop";
+    EXPECT_EQ(sdo.read<std::int16_t>(node, {0x605A, 0}), 2) << "quick stop: to disabled";
+  }
+  EXPECT_EQ(sdo.read<std::uint8_t>(10, {0x6206, 1}), 1u) << "buckle output takes its error value";
+  EXPECT_EQ(sdo.read<std::uint8_t>(10, {0x6207, 1}), 0u) << "which is released";
+  EXPECT_EQ(robot.find(EventKind::logged_error), nullptr) << "fresh nodes report nothing old";
+}
+
+TEST(CanopenBoot, ANodeThatRefusesAnObjectFailsTheBootNamingNodeObjectAndAbortCode) {
+  struct Case {
+    std::uint8_t node;
+    canopen::ObjectAddress address;
+    std::uint32_t abort_code;
+    const char* step;
+  };
+  for (const Case& c : {Case{2, {0x6007, 0}, 0x06090030, "loss-reaction"},
+                        Case{3, {0x605A, 0}, 0x06020000, "loss-reaction"},
+                        Case{10, {0x6206, 1}, 0x06090011, "error-outputs"},
+                        Case{10, {0x6207, 1}, 0x06090030, "error-outputs"},
+                        Case{1, {0x1016, 1}, 0x06040047, "master-heartbeat"},
+                        Case{10, {0x1029, 1}, 0x06020000, "error-behaviour"}}) {
+    SCOPED_TRACE(canopen::to_string(c.address));
+    sim::SimConfig refusing;
+    refusing.refused_writes.push_back({c.node, c.address, c.abort_code});
+    Robot robot(unique_bus("inproc"), {}, refusing);
+    try {
+      robot.boot();
+      ADD_FAILURE() << "booted";
+    } catch (const canopen::BootError& e) {
+      EXPECT_EQ(e.node(), c.node);
+      EXPECT_EQ(e.step(), c.step);
+      ASSERT_TRUE(e.address().has_value());
+      EXPECT_EQ(*e.address(), c.address);
+      EXPECT_EQ(e.object(), canopen::to_string(c.address));
+      EXPECT_EQ(e.abort_code(), c.abort_code);
+      char abort[32];
+      std::snprintf(abort, sizeof abort, "(abort 0x%08X)", c.abort_code);
+      const std::string what = e.what();
+      EXPECT_NE(what.find("node " + std::to_string(c.node) + ": boot step '" + c.step +
+                          "' (object " + canopen::to_string(c.address) + ")"),
+                std::string::npos)
+          << what;
+      EXPECT_NE(what.find(abort), std::string::npos) << what;
+    }
+  }
+}
+
+TEST(CanopenMaster, ProducesItsHeartbeatEvery50msFromItsCycle) {
+  const std::string uri = unique_bus("inproc");
+  Robot robot(uri);
+  robot.boot();
+  auto listener = can::open_transport(uri);  // a third node on the bus, as candump
+  robot.run(250);                            // 0.5 s of 2 ms cycles (fits its queue)
+  std::size_t seen = 0;
+  can::Frame f;
+  while (!listener->receive(f, 0us))
+    if (f.id == 0x77F) {
+      EXPECT_EQ(f.dlc, 1);
+      EXPECT_EQ(f.data[0], 0x05) << "operational";
+      ++seen;
+    }
+  EXPECT_EQ(robot.master().heartbeats_sent(), seen);
+  EXPECT_NEAR(static_cast<double>(seen), 10.0, 1.0);
+  // Poll without cycling: no heartbeat is due before 50 ms have passed.
+  const auto sent = robot.master().heartbeats_sent();
+  robot.master().poll(seconds_now());
+  robot.master().poll(seconds_now());
+  EXPECT_LE(robot.master().heartbeats_sent(), sent + 1);
+}
+
+TEST(CanopenMaster, HeartbeatKeepsItsPeriodAndRestartsAfterAStall) {
+  auto bus = can::open_transport(unique_bus("inproc"));
+  canopen::Master m(*bus, {});
+  std::vector<double> sent_at;
+  for (int k = 0; k < 100; ++k) {  // 200 ms of 2 ms cycles on a made-up clock
+    const auto before = m.heartbeats_sent();
+    m.poll(10.0 + k * 0.002);
+    if (m.heartbeats_sent() != before) sent_at.push_back(10.0 + k * 0.002);
+  }
+  ASSERT_EQ(sent_at.size(), 4u);
+  for (std::size_t i = 1; i < sent_at.size(); ++i)
+    EXPECT_NEAR(sent_at[i] - sent_at[i - 1], 0.050, 1e-9);
+  // A stall of 1 s: one heartbeat at once on the first cycle after it, then 50 ms again.
+  const auto before = m.heartbeats_sent();
+  m.poll(11.2);
+  EXPECT_EQ(m.heartbeats_sent(), before + 1);
+  m.poll(11.202);
+  m.poll(11.249);
+  EXPECT_EQ(m.heartbeats_sent(), before + 1);
+  m.poll(11.250);
+  EXPECT_EQ(m.heartbeats_sent(), before + 2);
+}
+
+// The loop stalls (kill -STOP) for 300 ms: every node protects itself and says so; a master
+// that boots afterwards (a restarted daemon) finds it in the nodes before resetting them.
+TEST(CanopenMaster, AStalledMasterIsLostByEveryNodeAndARestartFindsItInTheirErrors) {
+  const std::string uri = unique_bus("inproc");
+  Robot robot(uri);
+  robot.boot();
+  robot.run(100, [](int i, int k) { return i == 0 ? k * 40 : 0; });  // drive 1 at 20 mm/s
+  ASSERT_TRUE(robot.all_enabled());
+  std::this_thread::sleep_for(300ms);  // nothing from the master: no heartbeat, no SYNC
+  robot.run(50);
+  for (const std::uint8_t node : {1, 2, 3, 10}) {
+    const MasterEvent* e = nullptr;
+    for (const auto& ev : robot.events)
+      if (ev.kind == EventKind::emcy && ev.node == node && ev.emcy.error_code == 0x8130) e = &ev;
+    ASSERT_NE(e, nullptr) << "EMCY 0x8130 from node " << int(node);
+    EXPECT_EQ(e->emcy.error_register, 0x11);
+    EXPECT_EQ(robot.master().nmt_state(robot.master().slot_of(node)),
+              canopen::NmtState::pre_operational);
+  }
+  robot.sim().inspect([](const sim::SimDevice& d) {
+    for (int i = 0; i < 3; ++i)
+      EXPECT_EQ(d.drive_state(i), PowerState::switch_on_disabled) << i;
+    EXPECT_FALSE(d.buckle_powered());
+  });
+  // A new master on the same bus (the daemon restarted): its boot reads what the nodes kept.
+  auto bus = can::open_transport(uri);
+  std::this_thread::sleep_for(300ms);  // the first master has fallen silent again
+  canopen::Master restarted(*bus, {});
+  restarted.boot();
+  int found = 0;
+  MasterEvent e;
+  while (restarted.pop_event(e)) {
+    if (e.kind != EventKind::logged_error) continue;
+    ++found;
+    EXPECT_EQ(e.emcy.error_code, 0x8130) << int(e.node);
+    EXPECT_EQ(e.emcy.error_register & 0x10, 0x10) << int(e.node);
+  }
+  EXPECT_EQ(found, 4);
 }
 
 TEST(CanopenBusLoad, RefusesAConfigurationOverEightyPercent) {

@@ -285,7 +285,9 @@ void Master::poll(double now_s) noexcept {
 
 void Master::produce_heartbeat(double now_s) noexcept {
   if (config_.master_heartbeat_ms == 0) return;
-  if (heartbeat_started_ && now_s < next_heartbeat_s_) return;
+  // A microsecond of slack: a cycle scheduled exactly on the period must not slip a cycle
+  // to rounding.
+  if (heartbeat_started_ && now_s + 1e-6 < next_heartbeat_s_) return;
   (void)bus_.send(heartbeat_frame(config_.master_node, NmtState::operational));
   ++heartbeats_sent_;
   const double period = config_.master_heartbeat_ms * 1e-3;

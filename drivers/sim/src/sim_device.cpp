@@ -465,6 +465,12 @@ void SimDevice::update_mechanism(double dt_s) {
   }
 }
 
+void SimDevice::set_clock(double now_s) noexcept {
+  now_s_ = now_s;
+  for (SimNode* node : nodes())
+    node->set_clock(now_s);
+}
+
 void SimDevice::advance_to(double now_s, std::vector<can::Frame>& out) {
   now_s_ = now_s;
   // Faults due now, in time order.

@@ -78,10 +78,17 @@ void SimRunner::run() {
   flush();
   can::Frame frame;
   while (running_) {
-    const std::error_code ec = bus_->receive(frame, std::chrono::microseconds(1000));
+    std::error_code ec = bus_->receive(frame, std::chrono::microseconds(1000));
     const std::lock_guard lock(mutex_);
-    device_->advance_to(std::chrono::duration<double>(Clock::now() - start).count(), out);
-    if (!ec) device_->handle(frame, out);
+    const double now = std::chrono::duration<double>(Clock::now() - start).count();
+    // Everything that waited is taken in first, as received now: a thread kept off the CPU
+    // for a while must not see its master's heartbeat as missing while it sits in the queue.
+    device_->set_clock(now);
+    while (!ec) {
+      device_->handle(frame, out);
+      ec = bus_->receive(frame, std::chrono::microseconds(0));
+    }
+    device_->advance_to(now, out);
     flush();
   }
 }

@@ -55,8 +55,12 @@ class SimDevice {
   void power_on(std::vector<can::Frame>& out);
   /// One frame from the bus.
   void handle(const can::Frame& frame, std::vector<can::Frame>& out);
-  /// Advances device time: heartbeats and faults due by then.
+  /// Advances device time: heartbeats, faults and time-outs due by then.
   void advance_to(double now_s, std::vector<can::Frame>& out);
+  /// Sets the device's clock without running its timers, so frames handled next count as
+  /// received now (a node's controller takes them in as they come, whatever its firmware is
+  /// busy with); advance_to(now_s) follows.
+  void set_clock(double now_s) noexcept;
   /// Schedules a fault at its time (device seconds since power-on).
   void inject(const FaultSpec& fault);
   /// Gets every reaction of a node of its own (the master's heartbeat lost, a quick stop, the

@@ -51,6 +51,9 @@ class SimNode {
   void handle(const can::Frame& frame, std::vector<can::Frame>& out);
   /// Heartbeats due by `now_s`, and the watch on the master's heartbeat.
   void advance_to(double now_s, std::vector<can::Frame>& out);
+  /// Sets the node's clock without running its timers: frames handled next were received
+  /// at `now_s`.
+  void set_clock(double now_s) noexcept { now_s_ = now_s; }
 
   void set_reaction_sink(ReactionSink sink) { sink_ = std::move(sink); }
   void refuse_write(const RefusedWrite& r) { refused_.push_back(r); }
