@@ -30,14 +30,15 @@ add_subdirectory(drivers)
 add_subdirectory(tools)
 add_subdirectory(daemon)
 
-# Black-box tests (pytest, Debian's python3-requests and python3-websocket) of real ankled and
-# ankle-dds-logger processes: REST, WebSocket, TLS, recovery, configuration and DDS, inside a
-# private loopback-only network namespace (SPEC §8).
+# Black-box tests (pytest, Debian's python3-requests and python3-websocket) of real ankled,
+# ankle-sim and ankle-dds-logger processes: REST, WebSocket, TLS, recovery, configuration, DDS
+# and the nodes' reaction to a lost master, inside a private loopback-only network namespace
+# (SPEC §8).
 add_test(NAME api.pytest
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           ${PROJECT_SOURCE_DIR}/tests/api)
-set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 600
-  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 900
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
 
 # The tablet UI in Debian's chromium, driven by playwright-core (npm, package-lock.json)
 # against a real ankled; screenshots at both tablet sizes land in build/screenshots.

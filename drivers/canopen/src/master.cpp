@@ -15,6 +15,7 @@ using Clock = std::chrono::steady_clock;
 constexpr std::uint32_t kDeviceTypeDrive = 0x0192;  // CiA 402 in the low word of 0x1000
 constexpr std::uint32_t kDeviceTypeIo = 0x0191;     // CiA 401
 constexpr std::uint32_t kPdoDisabled = 0x80000000U;
+constexpr double kStatusPollS = 0.1;
 
 std::uint32_t mapping(std::uint16_t index, std::uint8_t sub, std::uint8_t bits) {
   return static_cast<std::uint32_t>(index) << 16 | static_cast<std::uint32_t>(sub) << 8 | bits;
@@ -281,6 +282,18 @@ void Master::poll(double now_s) noexcept {
     push(e);
   }
   produce_heartbeat(now_s);
+  for (int i = 0; i < kDriveCount; ++i)
+    poll_statusword(i, now_s);
+}
+
+void Master::poll_statusword(int drive, double now_s) noexcept {
+  const auto s = static_cast<std::size_t>(drive);
+  const NmtState state = nmt_state_[s];
+  if (booting_ || state == NmtState::operational || state == NmtState::stopped ||
+      heartbeat_lost_[s] || now_s < next_status_poll_s_[s])
+    return;
+  next_status_poll_s_[s] = now_s + kStatusPollS;
+  (void)bus_.send(sdo_upload_initiate(config_.drive_nodes[s], {kIndexStatusword, 0}));
 }
 
 void Master::produce_heartbeat(double now_s) noexcept {
@@ -358,8 +371,18 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
     return;
   }
   const int d = drive_index(node);
-  if (d < 0 || f.dlc < 6) return;
+  if (d < 0) return;
   DriveFeedback& fb = drives_[static_cast<std::size_t>(d)];
+  if (f.id == kSdoResponseBase + node) {  // the answer to poll_statusword()
+    const SdoMessage m = decode_sdo_response(f);
+    if (m.kind == SdoMessage::Kind::upload_expedited && m.address == ObjectAddress{kIndexStatusword, 0} &&
+        m.length >= 2) {
+      fb.statusword = can::get_le<std::uint16_t>(m.data.data());
+      ++fb.sdo_status_count;
+    }
+    return;
+  }
+  if (f.dlc < 6) return;
   if (function == kTpdo1Base) {
     fb.statusword = can::get_le<std::uint16_t>(f.data.data());
     fb.position_um = can::get_le<std::int32_t>(f.data.data() + 2);

@@ -161,10 +161,14 @@ nlohmann::json DeviceService::device_json() const {
   const std::lock_guard lock(mutex_);
   const control::TelemetrySample& s = latest_;
   nlohmann::json drives = nlohmann::json::array();
+  auto nmt = [&s](std::size_t slot) {
+    return std::string(canopen::to_string(static_cast<canopen::NmtState>(s.nmt_state[slot])));
+  };
   for (int i = 0; i < 3; ++i)
     drives.push_back({{"node", i + 1},
                       {"state", std::string(canopen::to_string(canopen::decode_statusword(
-                                    s.statusword[static_cast<std::size_t>(i)])))}});
+                                    s.statusword[static_cast<std::size_t>(i)])))},
+                      {"nmt", nmt(static_cast<std::size_t>(i))}});
   nlohmann::json j = {
       {"state", std::string(control::to_string(s.state))},
       {"mode", stack_->simulated() ? "simulated" : "hardware"},
@@ -175,6 +179,7 @@ nlohmann::json DeviceService::device_json() const {
       {"buckle_powered", s.buckle_powered},
       {"stop_pressed", s.stop_pressed},
       {"drives", drives},
+      {"io_nmt", nmt(3)},
       {"faults", json::hazard_names(s.latched_hazards)},
       {"latched", s.latched},
       {"t_s", s.t_s},

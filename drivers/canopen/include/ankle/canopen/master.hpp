@@ -97,6 +97,8 @@ struct DriveFeedback {
   /// dropped or delayed frames (updated by send_cycle()).
   std::uint32_t missed_cycles = 0;
   std::uint32_t tpdo1_since_sync = 0;
+  /// Statuswords read by SDO while the drive is not operational (no TPDO then tells it).
+  std::uint64_t sdo_status_count = 0;
 };
 
 struct IoFeedback {
@@ -160,6 +162,9 @@ class Master {
   /// Reads what a node still reports from before (0x1001, 0x1003:01); logged_error event.
   void survey(std::uint8_t node);
   void produce_heartbeat(double now_s) noexcept;
+  /// A drive that is not operational sends no TPDO1: its statusword is read by expedited
+  /// SDO instead (SDO works in pre-operational), one request per 100 ms, answered in handle().
+  void poll_statusword(int drive, double now_s) noexcept;
   void push(const MasterEvent& e) noexcept;
   int drive_index(std::uint8_t node) const noexcept;
 
@@ -176,6 +181,7 @@ class Master {
   std::array<NmtState, kDriveCount + 1> nmt_state_{};
   std::array<bool, kDriveCount + 1> booted_{};
   std::array<bool, kDriveCount + 1> rebooted_{};
+  std::array<double, kDriveCount> next_status_poll_s_{};
   bool heartbeat_started_ = false;
   double next_heartbeat_s_ = 0.0;
   std::uint64_t heartbeats_sent_ = 0;

@@ -98,6 +98,8 @@ struct TelemetrySample {
   std::array<double, 3> commanded_displacement_m{}, actual_displacement_m{};
   std::array<double, 3> force_n{};
   std::array<std::uint16_t, 3> statusword{};
+  /// Each node's NMT state (drives 1–3, the I/O node) as its heartbeat said: CiA 301 values.
+  std::array<std::uint8_t, 4> nmt_state{};
   bool strap_closed = false, stop_pressed = false, buckle_powered = false;
   bool latched = false;
   std::uint32_t latched_hazards = 0;  ///< bit i: safety::Hazard(i) latched
