@@ -18,8 +18,9 @@ def test_kill_9_mid_session_leaves_a_consistent_record_and_a_safe_device(fresh_s
     while time.time() < deadline and len(c.get(f"/sessions/{sid}").json()["repetitions"]) < 2:
         c.keepalive()
         time.sleep(0.1)
-    done = len(c.get(f"/sessions/{sid}").json()["repetitions"])
-    assert done >= 2
+    s = c.get(f"/sessions/{sid}").json()
+    done = len(s["repetitions"])
+    assert done >= 2, (s, c.device())
     fresh_server.proc.send_signal(signal.SIGKILL)
     fresh_server.proc.wait(timeout=10)
     fresh_server.proc.stdout.close()
