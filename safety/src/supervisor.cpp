@@ -28,7 +28,8 @@ constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over
                                                                      "restart",
                                                                      "feedback_timeout",
                                                                      "load_cell_stuck",
-                                                                     "estop"};
+                                                                     "estop",
+                                                                     "can_error"};
 
 constexpr std::uint32_t bit(Hazard h) {
   return 1U << static_cast<unsigned>(h);
@@ -95,6 +96,7 @@ Quantity quantity_of(Hazard h) noexcept {
     case Hazard::feedback_timeout:
       return Quantity::time_s;
     case Hazard::bus_off:
+    case Hazard::can_error:  // the value is the error number, not a quantity
     case Hazard::stop_button:
     case Hazard::strap_opened:
     case Hazard::restart:
@@ -284,6 +286,9 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   if (m.node_rebooted)
     raise(v, m, Hazard::node_reboot, m.rebooted_node, 0, Action::quick_stop_release_buckle);
   if (m.bus_off) raise(v, m, Hazard::bus_off, 1, 0, Action::quick_stop_release_buckle);
+  // The master's frames may not reach the drives now: its own stop may not either, and the
+  // nodes' heartbeat consumers stop them; the latch keeps the master from moving them again.
+  if (m.can_error) raise(v, m, Hazard::can_error, m.can_errno, 0, Action::quick_stop_release_buckle);
   for (int i = 0; i < 3; ++i) {
     const double missed_s =
         static_cast<double>(m.feedback_missed_cycles[static_cast<std::size_t>(i)]) * cycle_s_;
@@ -327,6 +332,8 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
                          [](bool b) { return b; });
     case Hazard::bus_off:
       return m.bus_off;
+    case Hazard::can_error:
+      return m.can_error;
     case Hazard::stop_button:
       return m.stop_pressed;
     case Hazard::strap_opened:

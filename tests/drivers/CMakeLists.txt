@@ -15,3 +15,7 @@ ankle_unit_test(test_sim
   SOURCES sim_test.cpp
   DEPS ankle_sim
   LABELS unit)
+ankle_unit_test(test_master_transport
+  SOURCES master_transport_test.cpp
+  DEPS ankle_canopen ankle_sim
+  LABELS integration)

@@ -5,6 +5,7 @@
 
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <fstream>
 #include <thread>
@@ -361,6 +362,69 @@ TEST(Trace, BadLinesAreNamed) {
     EXPECT_NE(std::string(e.what()).find(":2: not a candump record"), std::string::npos);
   }
   std::remove(path.c_str());
+}
+
+TEST(Filters, PassStandardDataFramesOfTheirIdsOnly) {
+  const CanFilter filters[] = {{0x181, kStandardIdMask}, {0x700, 0x780}};
+  EXPECT_TRUE(accepts(filters, data_frame(0x181, {1})));
+  EXPECT_TRUE(accepts(filters, data_frame(0x70A, {5})));  // the masked-off node bits
+  EXPECT_FALSE(accepts(filters, data_frame(0x182, {1})));
+  EXPECT_FALSE(accepts(filters, data_frame(0x185, {1})));
+  Frame ext = data_frame(0x181, {1});  // a 29-bit id whose low bits look like a TPDO
+  ext.extended = true;
+  ext.id = 0x12340181;
+  EXPECT_FALSE(accepts(filters, ext));
+  ext.id = 0x181;
+  EXPECT_FALSE(accepts(filters, ext));
+  Frame rtr = data_frame(0x181, {});
+  rtr.remote = true;
+  EXPECT_FALSE(accepts(filters, rtr));
+  EXPECT_TRUE(accepts({}, ext));  // no filters: everything
+}
+
+TEST(Filters, ApplyOnTheLoopbackTransportsAsTheKernelDoes) {
+  const CanFilter filters[] = {{0x181, kStandardIdMask}};
+  auto master = open_transport("inproc:filtered", filters);
+  auto other = open_transport("inproc:filtered");
+  Frame ext = data_frame(0x181, {9});
+  ext.extended = true;
+  Frame err;
+  err.error = true;
+  err.id = CAN_ERR_BUSOFF;
+  err.dlc = 8;
+  for (const Frame& f : {data_frame(0x185, {1}), ext, data_frame(0x181, {2}), err,
+                         data_frame(0x7E5, {3}), data_frame(0x181, {4})})
+    ASSERT_FALSE(other->send(f));
+  Frame got;
+  ASSERT_FALSE(master->receive(got, 100ms));
+  EXPECT_EQ(got, data_frame(0x181, {2}));
+  ASSERT_FALSE(master->receive(got, 100ms));  // error frames are not filtered away
+  EXPECT_EQ(got, err);
+  ASSERT_FALSE(master->receive(got, 0us));
+  EXPECT_EQ(got, data_frame(0x181, {4}));
+  EXPECT_EQ(master->receive(got, 0us), TransportError::timeout);
+  // A receive with a timeout waits for an accepted frame, not for the first frame.
+  std::thread late([&other] {
+    std::this_thread::sleep_for(20ms);
+    (void)other->send(data_frame(0x185, {5}));
+    std::this_thread::sleep_for(20ms);
+    (void)other->send(data_frame(0x181, {6}));
+  });
+  EXPECT_FALSE(master->receive(got, 2s));
+  EXPECT_EQ(got, data_frame(0x181, {6}));
+  late.join();
+}
+
+TEST(Transport, LinkFailuresAreTheTransportsOwnErrors) {
+  EXPECT_TRUE(is_link_failure({ENETDOWN, std::generic_category()}));
+  EXPECT_TRUE(is_link_failure({ENOBUFS, std::generic_category()}));
+  EXPECT_TRUE(is_link_failure({ENODEV, std::system_category()}));
+  EXPECT_TRUE(is_link_failure(TransportError::closed));
+  EXPECT_FALSE(is_link_failure({}));
+  EXPECT_FALSE(is_link_failure(TransportError::timeout));
+  EXPECT_FALSE(is_link_failure(TransportError::invalid_frame));
+  EXPECT_FALSE(is_link_failure(TransportError::queue_full));  // one frame lost, not the link
+  EXPECT_FALSE(is_link_failure({EINTR, std::generic_category()}));
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 
 #include "ankle/core/units.hpp"
@@ -201,6 +202,8 @@ TEST_F(SupervisorTest, CanopenHazardsStopReleaseAndLatch) {
       {Hazard::node_reboot, [](Measurements& m) { m.node_rebooted = true, m.rebooted_node = 1; },
        false},
       {Hazard::bus_off, [](Measurements& m) { m.bus_off = true; }, true},
+      {Hazard::can_error, [](Measurements& m) { m.can_error = true, m.can_errno = ENETDOWN; },
+       true},
       {Hazard::stop_button, [](Measurements& m) { m.stop_pressed = true; }, true},
   };
   for (const Case& c : cases) {
@@ -218,6 +221,19 @@ TEST_F(SupervisorTest, CanopenHazardsStopReleaseAndLatch) {
     EXPECT_TRUE(sup_.latched()) << to_string(c.hazard);
     EXPECT_EQ(sup_.reset(calm()), ResetResult::ok) << to_string(c.hazard);  // ...until reset
   }
+}
+
+TEST_F(SupervisorTest, CanErrorNamesTheErrorNumber) {
+  Measurements m = calm();
+  m.can_error = true;
+  m.can_errno = ENETDOWN;
+  EXPECT_EQ(run(m).action, Action::quick_stop_release_buckle);
+  const SafetyEvent e = only_event();
+  EXPECT_EQ(e.kind, Hazard::can_error);
+  EXPECT_EQ(e.value, ENETDOWN);
+  EXPECT_EQ(run(m, 10).action, Action::quick_stop_release_buckle);
+  SafetyEvent again;
+  EXPECT_FALSE(sup_.pop_event(again));  // one event while the link stays down
 }
 
 TEST_F(SupervisorTest, StrapOpenedStopsWithoutReleasingTheBuckle) {

@@ -53,6 +53,7 @@ const HAZARD_HELP = {
   heartbeat_loss: ["A drive stopped answering", "Check the cables and power of the drives."],
   node_reboot: ["A drive restarted", "Reset & home."],
   bus_off: ["The CAN bus failed", "Check the CAN cable and termination."],
+  can_error: ["The robot's CAN interface failed", "The drives stopped on their own. Call service to check the CAN interface and cable."],
   deadman: ["The controlling tablet went quiet", "Keep this page open while a session runs, then resume."],
   restart: ["The robot restarted", "Reset & home before the next session."],
   feedback_timeout: ["The drives' feedback stopped arriving", "Check the CAN connection, then Reset & home."],

@@ -18,6 +18,8 @@
 namespace ankle::can {
 namespace {
 
+using Clock = std::chrono::steady_clock;
+
 class SocketCanTransport final : public Transport {
  public:
   SocketCanTransport(int fd, std::string uri) : fd_(fd), uri_(std::move(uri)) {}
@@ -33,25 +35,40 @@ class SocketCanTransport final : public Transport {
     cf.can_id = get_le<canid_t>(wire);
     cf.len = frame.dlc;
     std::memcpy(cf.data, frame.data.data(), 8);
-    const ssize_t n = ::write(fd_, &cf, sizeof cf);
+    // Never blocks (the control loop sends): a full socket buffer or transmit queue is an
+    // error now (EAGAIN, ENOBUFS), as is a down interface (ENETDOWN).
+    const ssize_t n = ::send(fd_, &cf, sizeof cf, MSG_DONTWAIT);
     if (n == static_cast<ssize_t>(sizeof cf)) return {};
     return {n < 0 ? errno : EIO, std::generic_category()};
   }
 
   std::error_code receive(Frame& frame, std::chrono::microseconds timeout) noexcept override {
-    pollfd p{fd_, POLLIN, 0};
-    const int ms = static_cast<int>((timeout.count() + 999) / 1000);
-    const int r = ::poll(&p, 1, ms);
-    if (r == 0) return TransportError::timeout;
-    if (r < 0) return {errno, std::generic_category()};
-    can_frame cf{};
-    const ssize_t n = ::read(fd_, &cf, sizeof cf);
-    if (n != static_cast<ssize_t>(sizeof cf)) return {n < 0 ? errno : EIO, std::generic_category()};
-    std::uint8_t wire[kWireSize] = {};
-    put_le(wire, cf.can_id);
-    wire[4] = cf.len;
-    std::memcpy(wire + 8, cf.data, 8);
-    return decode_wire(wire, frame) ? std::error_code{} : TransportError::invalid_frame;
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      const auto left = std::chrono::duration_cast<std::chrono::microseconds>(deadline - Clock::now());
+      pollfd p{fd_, POLLIN, 0};
+      const int r =
+          ::poll(&p, 1, left.count() <= 0 ? 0 : static_cast<int>((left.count() + 999) / 1000));
+      if (r == 0) return TransportError::timeout;
+      if (r < 0) {
+        if (errno == EINTR) continue;
+        return {errno, std::generic_category()};
+      }
+      // POLLERR too: the read returns the socket's pending error (ENETDOWN when the
+      // interface went down) once, then the socket waits for frames again.
+      can_frame cf{};
+      const ssize_t n = ::recv(fd_, &cf, sizeof cf, MSG_DONTWAIT);
+      if (n < 0) {
+        if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) continue;
+        return {errno, std::generic_category()};
+      }
+      if (n != static_cast<ssize_t>(sizeof cf)) return TransportError::invalid_frame;
+      std::uint8_t wire[kWireSize] = {};
+      put_le(wire, cf.can_id);
+      wire[4] = cf.len;
+      std::memcpy(wire + 8, cf.data, 8);
+      return decode_wire(wire, frame) ? std::error_code{} : TransportError::invalid_frame;
+    }
   }
 
   const std::string& uri() const noexcept override { return uri_; }
@@ -79,14 +96,16 @@ std::unique_ptr<Transport> open_socketcan(std::string_view uri, std::string_view
   if (fd < 0) fail(uri, "cannot open a CAN socket", errno);
 
   if (!filters.empty()) {
+    // The flags in the mask make a filter match standard data frames only (CanFilter).
     std::vector<can_filter> f;
     for (const CanFilter& c : filters)
-      f.push_back({c.id, c.mask});
+      f.push_back({c.id & CAN_SFF_MASK, (c.mask & CAN_SFF_MASK) | CAN_EFF_FLAG | CAN_RTR_FLAG});
     if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, f.data(),
                      static_cast<socklen_t>(f.size() * sizeof(can_filter))) < 0)
       fail(uri, "cannot set receive filters", errno, fd);
   }
-  // Controller problems, bus-off and restarts arrive as error frames (decode_bus_state).
+  // Controller problems, bus-off and restarts arrive as error frames (decode_bus_state),
+  // whatever the data filters say.
   const can_err_mask_t errors =
       CAN_ERR_CRTL | CAN_ERR_BUSOFF | CAN_ERR_RESTARTED | CAN_ERR_BUSERROR;
   if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &errors, sizeof errors) < 0)

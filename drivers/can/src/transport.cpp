@@ -2,6 +2,10 @@
 
 #include <linux/can/error.h>
 
+#include <algorithm>
+#include <cerrno>
+#include <vector>
+
 #include "ankle/can/socketcan.hpp"
 #include "inproc_bus.hpp"
 #include "udp_bus.hpp"
@@ -27,7 +31,47 @@ class Category final : public std::error_category {
   }
 };
 
+using Clock = std::chrono::steady_clock;
+
+// Receive filters applied in software, for the transports that carry every frame (UDP,
+// in-process): what SocketCAN's kernel filter does, so that the code above sees the same
+// frames on every transport and the tests run with the filters the hardware gets.
+class FilteredTransport final : public Transport {
+ public:
+  FilteredTransport(std::unique_ptr<Transport> inner, std::span<const CanFilter> filters)
+      : inner_(std::move(inner)), filters_(filters.begin(), filters.end()) {}
+  std::error_code send(const Frame& frame) noexcept override { return inner_->send(frame); }
+  std::error_code receive(Frame& frame, std::chrono::microseconds timeout) noexcept override {
+    const auto deadline = Clock::now() + timeout;
+    for (;;) {
+      const auto left =
+          std::chrono::duration_cast<std::chrono::microseconds>(deadline - Clock::now());
+      const std::error_code ec = inner_->receive(frame, std::max(left, left.zero()));
+      if (ec || frame.error || accepts(filters_, frame)) return ec;
+    }
+  }
+  const std::string& uri() const noexcept override { return inner_->uri(); }
+
+ private:
+  std::unique_ptr<Transport> inner_;
+  std::vector<CanFilter> filters_;
+};
+
 }  // namespace
+
+bool accepts(std::span<const CanFilter> filters, const Frame& frame) noexcept {
+  if (filters.empty()) return true;
+  if (frame.extended || frame.remote || frame.error) return false;
+  for (const CanFilter& f : filters)
+    if ((frame.id & f.mask & kStandardIdMask) == (f.id & f.mask & kStandardIdMask)) return true;
+  return false;
+}
+
+bool is_link_failure(std::error_code ec) noexcept {
+  if (!ec) return false;
+  if (ec.category() == transport_category()) return ec == TransportError::closed;
+  return ec.value() != EINTR;
+}
 
 const std::error_category& transport_category() noexcept {
   static const Category kCategory;
@@ -38,16 +82,20 @@ std::error_code make_error_code(TransportError e) noexcept {
   return {static_cast<int>(e), transport_category()};
 }
 
-std::unique_ptr<Transport> open_transport(std::string_view uri) {
+std::unique_ptr<Transport> open_transport(std::string_view uri,
+                                          std::span<const CanFilter> receive_filters) {
   const std::size_t colon = uri.find(':');
   const std::string_view scheme = uri.substr(0, colon);
   const std::string_view rest = colon == std::string_view::npos ? "" : uri.substr(colon + 1);
   if (rest.empty())
     throw TransportOpenError("'" + std::string(uri) +
                              "': expected socketcan:IFACE, udp:127.0.0.1:PORT or inproc:NAME");
-  if (scheme == "socketcan") return open_socketcan(uri, rest);
-  if (scheme == "inproc") return InprocBus::named(rest)->connect(std::string(uri));
-  if (scheme == "udp") return open_udp_bus(uri, rest);
+  if (scheme == "socketcan") return open_socketcan(uri, rest, receive_filters);
+  std::unique_ptr<Transport> t;
+  if (scheme == "inproc") t = InprocBus::named(rest)->connect(std::string(uri));
+  if (scheme == "udp") t = open_udp_bus(uri, rest);
+  if (t && receive_filters.empty()) return t;
+  if (t) return std::make_unique<FilteredTransport>(std::move(t), receive_filters);
   throw TransportOpenError("'" + std::string(uri) + "': unknown transport '" + std::string(scheme) +
                            "' (socketcan, udp, inproc)");
 }

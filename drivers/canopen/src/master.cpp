@@ -5,6 +5,7 @@
 #include "ankle/can/bus_load.hpp"
 #include "ankle/can/little_endian.hpp"
 #include "ankle/canopen/cia402.hpp"
+#include "ankle/canopen/sdo.hpp"
 
 namespace ankle::canopen {
 namespace {
@@ -26,6 +27,19 @@ struct PdoSpec {
 };
 
 }  // namespace
+
+std::vector<can::CanFilter> receive_filters(const MasterConfig& config) {
+  std::vector<can::CanFilter> f;
+  auto add = [&f](std::uint32_t id) { f.push_back({id, can::kStandardIdMask}); };
+  for (const std::uint8_t node : config.drive_nodes) {
+    for (const std::uint32_t base :
+         {kEmcyBase, kTpdo1Base, kTpdo2Base, kSdoResponseBase, kHeartbeatBase})
+      add(base + node);
+  }
+  for (const std::uint32_t base : {kEmcyBase, kTpdo1Base, kSdoResponseBase, kHeartbeatBase})
+    add(base + config.io_node);
+  return f;
+}
 
 BootError::BootError(std::uint8_t node, std::string step, std::string object,
                      const std::string& why)
@@ -49,6 +63,10 @@ std::string_view to_string(EventKind k) noexcept {
       return "emcy";
     case EventKind::bus_state:
       return "bus_state";
+    case EventKind::transport_error:
+      return "transport_error";
+    case EventKind::transport_restored:
+      return "transport_restored";
   }
   return "unknown";
 }
@@ -195,10 +213,26 @@ bool Master::pop_event(MasterEvent& e) noexcept {
   return true;
 }
 
+void Master::note(std::error_code ec, bool sending) noexcept {
+  if (!can::is_link_failure(ec)) return;
+  ++(sending ? health_.send_errors : health_.receive_errors);
+  health_.last_error = ec;
+  cycle_failed_ = true;
+}
+
 void Master::poll(double now_s) noexcept {
   can::Frame f;
-  while (!bus_.receive(f, std::chrono::microseconds(0)))
+  for (;;) {
+    const std::error_code ec = bus_.receive(f, std::chrono::microseconds(0));
+    if (ec == can::TransportError::timeout) break;
+    if (ec == can::TransportError::invalid_frame) continue;
+    if (ec) {
+      note(ec, false);
+      break;
+    }
     handle(f, now_s);
+  }
+  last_poll_s_ = now_s;
   const double timeout = config_.heartbeat_timeout_factor * config_.heartbeat_producer_ms * 1e-3;
   for (std::size_t slot = 0; slot <= kDriveCount; ++slot) {
     if (heartbeat_lost_[slot] || now_s - last_heartbeat_s_[slot] <= timeout) continue;
@@ -303,18 +337,28 @@ void Master::send_cycle() noexcept {
     f.dlc = 6;
     can::put_le(f.data.data(), controlwords_[s]);
     can::put_le(f.data.data() + 2, targets_[s]);
-    (void)bus_.send(f);
+    note(bus_.send(f), true);
   }
   can::Frame io;
   io.id = kRpdo1Base + config_.io_node;
   io.dlc = 1;
   io.data[0] = buckle_powered_ ? 1 : 0;
-  (void)bus_.send(io);
-  (void)bus_.send(sync_frame());
+  note(bus_.send(io), true);
+  note(bus_.send(sync_frame()), true);
+  // One event per change, so a link that stays down is one fault, not one per cycle.
+  if (cycle_failed_ != health_.failing) {
+    health_.failing = cycle_failed_;
+    MasterEvent e;
+    e.kind = cycle_failed_ ? EventKind::transport_error : EventKind::transport_restored;
+    e.t_s = last_poll_s_;
+    e.error = health_.last_error;
+    push(e);
+  }
+  cycle_failed_ = false;
 }
 
 void Master::send_nmt(NmtCommand command, std::uint8_t node) noexcept {
-  (void)bus_.send(nmt_frame(command, node));
+  note(bus_.send(nmt_frame(command, node)), true);
 }
 
 }  // namespace ankle::canopen

@@ -39,12 +39,21 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
         if (e.bus == can::BusState::restarted || e.bus == can::BusState::error_active)
           bus_off_ = false;
         break;
+      case EventKind::transport_error:
+        can_error_ = true;
+        can_errno_ = e.error.value();
+        break;
+      case EventKind::transport_restored:
+        can_error_ = false;
+        break;
       case EventKind::nmt_state:
         break;
     }
   }
   m.heartbeat_lost = heartbeat_lost_;
   m.bus_off = bus_off_;
+  m.can_error = can_error_;
+  m.can_errno = can_errno_;
 
   core::Vec3 actual;
   for (int i = 0; i < canopen::kDriveCount; ++i) {

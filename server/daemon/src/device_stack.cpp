@@ -9,6 +9,9 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
       rate_hz_(o.rate_hz),
       kinematics_(o.geometry),
       supervisor_(o.limits, 1.0 / o.rate_hz) {
+  canopen::MasterConfig mc;
+  mc.cycle_hz = o.rate_hz;
+  mc.max_bus_load = o.max_bus_load;
   std::string uri = o.can_uri;
   if (simulated_) {
     // One bus per process: two daemons on one machine never share a simulated robot.
@@ -18,15 +21,13 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
     runner_ = std::make_unique<sim::SimRunner>(std::make_unique<sim::SimDevice>(config),
                                                can::open_transport(uri));
   }
-  bus_ = can::open_transport(uri);
+  // Only the frames the master consumes reach it: on SocketCAN the kernel drops the rest.
+  bus_ = can::open_transport(uri, canopen::receive_filters(mc));
   if (!o.can_log_path.empty()) {
     trace_ = std::make_shared<can::CandumpWriter>(o.can_log_path);
     bus_ = std::make_unique<can::TracingTransport>(
         std::move(bus_), trace_, [this] { return trace_clock_ ? trace_clock_() : 0.0; });
   }
-  canopen::MasterConfig mc;
-  mc.cycle_hz = o.rate_hz;
-  mc.max_bus_load = o.max_bus_load;
   master_ = std::make_unique<canopen::Master>(*bus_, mc);
   master_->boot();
   control::EngineConfig ec;

@@ -211,6 +211,19 @@ class Driver {
   rt::RealtimeReport report_;
 };
 
+/// What the master's transport did: frames it took in (after the receive filters) and the
+/// link failures it met, with the last one's message.
+nlohmann::json bus_json(DeviceStack& device) {
+  const canopen::Master& m = device.master();
+  const canopen::TransportHealth& h = m.transport_health();
+  nlohmann::json j = {{"frames_received", m.frames_received()},
+                      {"send_errors", h.send_errors},
+                      {"receive_errors", h.receive_errors},
+                      {"bus_load", device.bus_load()}};
+  if (h.last_error) j["last_error"] = h.last_error.message();
+  return j;
+}
+
 bool submit(control::SessionEngine& engine, control::CommandKind kind, const core::Plan* plan,
             const safety::SafetyLimits& limits) {
   static std::uint64_t next_id = 1;
@@ -241,6 +254,9 @@ void RunOptions::add_to(CLI::App& app) {
   app.add_option("--telemetry-csv", telemetry_csv, "write the measured motion as CSV");
   app.add_option("--geometry", geometry_path, "geometry TOML (default: the paper's prototype)");
   app.add_option("--rate-hz", rate_hz, "control loop rate, 100..1000 Hz (default 500)");
+  app.add_option("--feedback-timeout-ms", feedback_timeout_ms,
+                 "a drive's feedback may be missing this long before the session stops, "
+                 "1..1000 ms (default 10, as [safety] feedback_timeout_ms)");
   app.add_option("--patient", patient,
                  "the patient's pseudonymous id, for the DDS reports (default: none)");
   app.add_flag("--no-dds", no_dds, "publish nothing on DDS");
@@ -262,7 +278,11 @@ int run_session(const RunOptions& o) {
     throw cli::UsageError("--fast and --inject need the simulated device");
   if (!(o.rate_hz >= 100.0 && o.rate_hz <= 1000.0))
     throw cli::UsageError("--rate-hz: must lie in 100..1000");
+  if (o.feedback_timeout_ms != 0.0 &&
+      !(o.feedback_timeout_ms >= 1.0 && o.feedback_timeout_ms <= 1000.0))
+    throw cli::UsageError("--feedback-timeout-ms: must lie in 1..1000");
   DeviceOptions d;
+  if (o.feedback_timeout_ms != 0.0) d.limits.feedback_timeout_s = o.feedback_timeout_ms * 1e-3;
   d.can_uri = o.can_uri;
   d.sim.seed = o.seed;
   d.can_log_path = o.can_log;
@@ -351,6 +371,10 @@ int run_session(const RunOptions& o) {
   driver.run_for(collector.state_ == SessionState::aborted ? 0.5 : 0.05, collector);
   driver.stop();
   device.flush_trace();
+  if (const auto& h = device.master().transport_health(); h.last_error)
+    std::cerr << "ankled: CAN transport " << o.can_uri << ": " << h.send_errors
+              << " send and " << h.receive_errors << " receive error(s), the last: "
+              << h.last_error.message() << '\n';
   collector.finish();
   // Subscribers get the summary before the process goes.
   if (dds) dds->flush(std::chrono::milliseconds(3000));
@@ -371,7 +395,8 @@ int run_session(const RunOptions& o) {
       {"loop", driver.loop_json()},
       {"max_tracking_error_mm", collector.recorder_.max_tracking_error_mm()},
       {"plan", json::plan_spec(plan->spec())},
-      {"device", device.simulated() ? "simulated" : "hardware"}};
+      {"device", device.simulated() ? "simulated" : "hardware"},
+      {"bus", bus_json(device)}};
   if (!collector.rejections_.empty()) summary["rejected_commands"] = collector.rejections_;
   if (elapsed >= limit_s && !control::is_terminal(final_state)) summary["timed_out"] = true;
   if (!o.telemetry_csv.empty()) write_telemetry_csv(o.telemetry_csv, collector.rows_, o.rate_hz);

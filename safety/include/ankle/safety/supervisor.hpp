@@ -35,8 +35,9 @@ enum class Hazard : std::uint8_t {
   feedback_timeout,  ///< a drive's TPDO1 missed for longer than the limit (frames dropped/late)
   load_cell_stuck,   ///< a load cell reads the same value while its leg moves
   estop,             ///< the emergency stop of the API (therapist)
+  can_error,  ///< the CAN transport fails (interface down or gone, transmit queue full)
 };
-inline constexpr std::size_t kHazardCount = 20;
+inline constexpr std::size_t kHazardCount = 21;
 [[nodiscard]] std::string_view to_string(Hazard h) noexcept;
 
 /// What the loop must do; stronger actions include the weaker ones' stop.
@@ -98,6 +99,8 @@ struct Measurements {
   bool node_rebooted = false;  ///< a boot-up arrived this cycle
   std::uint8_t rebooted_node = 0;
   bool bus_off = false;  ///< the controller is bus-off now
+  bool can_error = false;  ///< the CAN transport fails now (sends or receives return errors)
+  int can_errno = 0;       ///< its error number (ENETDOWN, ENOBUFS, ...)
   bool stop_pressed = false;
   bool strap_closed = true;
   bool controlling_client = false;  ///< a tablet holds control

@@ -1,5 +1,7 @@
-// SocketCAN raw transport (AF_CAN, CAN_RAW) with receive filters and error frames enabled.
-// open_transport("socketcan:IFACE") opens it without filters; call this to give some.
+// SocketCAN raw transport (AF_CAN, CAN_RAW): receive filters in the kernel (CAN_RAW_FILTER),
+// error frames enabled (controller state, bus-off, restarted), sends that never block (the
+// control loop calls them), and the errno of a failed send or receive reported as it is
+// (ENETDOWN when the interface goes down, ENOBUFS when its transmit queue is full).
 #pragma once
 
 #include <memory>
@@ -10,13 +12,9 @@
 
 namespace ankle::can {
 
-struct CanFilter {
-  std::uint32_t id = 0;
-  std::uint32_t mask = 0;  ///< 0 accepts everything
-};
-
-/// Opens a raw CAN socket bound to `interface` (e.g. "can0"). Throws TransportOpenError with
-/// the cause when the kernel has no CAN support or the interface does not exist.
+/// Opens a raw CAN socket bound to `interface` (e.g. "can0"); no filters: every data frame.
+/// Throws TransportOpenError with the cause when the kernel has no CAN support or the
+/// interface does not exist.
 std::unique_ptr<Transport> open_socketcan(std::string_view uri, std::string_view interface,
                                           std::span<const CanFilter> filters = {});
 

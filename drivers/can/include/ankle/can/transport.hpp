@@ -7,6 +7,7 @@
 #include <chrono>
 #include <memory>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -36,6 +37,23 @@ class Transport {
   [[nodiscard]] virtual const std::string& uri() const noexcept = 0;
 };
 
+/// A receive filter on standard (11-bit) data frames, as SocketCAN applies it: a frame passes
+/// when `frame.id & mask == id & mask`. Extended, remote and error frames never match a
+/// filter (error frames have their own switch), so a node on an 11-bit CANopen network does
+/// not mistake a 29-bit frame whose low bits look like one of its COB-IDs for it.
+struct CanFilter {
+  std::uint32_t id = 0;
+  std::uint32_t mask = kStandardIdMask;
+};
+
+/// True when `frame` passes `filters` (an empty set passes every frame).
+[[nodiscard]] bool accepts(std::span<const CanFilter> filters, const Frame& frame) noexcept;
+
+/// True when an error from send() or receive() means the transport itself fails: the
+/// interface is down or gone, its transmit queue is full (nobody acknowledges), the socket
+/// broke, the bus closed. Not a timeout, not one invalid frame, not a lost frame.
+[[nodiscard]] bool is_link_failure(std::error_code ec) noexcept;
+
 /// A transport that could not be opened; the message names the URI and the cause.
 class TransportOpenError : public std::runtime_error {
  public:
@@ -43,7 +61,11 @@ class TransportOpenError : public std::runtime_error {
 };
 
 /// Opens `socketcan:IFACE`, `udp:127.0.0.1:PORT` or `inproc:NAME`; throws TransportOpenError.
-[[nodiscard]] std::unique_ptr<Transport> open_transport(std::string_view uri);
+/// With `receive_filters`, receive() gives only the data frames they pass, and error frames:
+/// the kernel filters on SocketCAN (CAN_RAW_FILTER), the transport itself on the others, so
+/// every transport delivers the same frames.
+[[nodiscard]] std::unique_ptr<Transport> open_transport(
+    std::string_view uri, std::span<const CanFilter> receive_filters = {});
 
 /// CAN controller states reported by SocketCAN error frames.
 enum class BusState { error_warning, error_passive, bus_off, restarted, error_active };

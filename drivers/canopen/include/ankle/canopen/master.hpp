@@ -10,6 +10,8 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <system_error>
+#include <vector>
 
 #include "ankle/can/transport.hpp"
 #include "ankle/canopen/sdo_client.hpp"
@@ -31,6 +33,10 @@ struct MasterConfig {
   double max_bus_load = 0.8;
 };
 
+/// The frames the master consumes, as receive filters for its transport: EMCY, TPDO1, SDO
+/// response and heartbeat of every node, TPDO2 of the drives (error frames come anyway).
+[[nodiscard]] std::vector<can::CanFilter> receive_filters(const MasterConfig& config);
+
 /// Boot failed: which node, which step, which object (empty when no object is involved).
 class BootError : public std::runtime_error {
  public:
@@ -51,6 +57,8 @@ enum class EventKind : std::uint8_t {
   nmt_state,  ///< heartbeat reports a state other than operational
   emcy,
   bus_state,  ///< error frame: error passive, bus-off, restarted, ...
+  transport_error,     ///< sending or receiving failed (can::is_link_failure): the onset
+  transport_restored,  ///< frames go out again after a transport_error
 };
 [[nodiscard]] std::string_view to_string(EventKind k) noexcept;
 
@@ -61,6 +69,14 @@ struct MasterEvent {
   Emcy emcy;                                        ///< for EventKind::emcy
   NmtState nmt = NmtState::operational;             ///< for EventKind::nmt_state
   can::BusState bus = can::BusState::error_active;  ///< for EventKind::bus_state
+  std::error_code error;                            ///< for EventKind::transport_error
+};
+
+/// How the transport has fared: failed sends and receives (can::is_link_failure) since boot.
+struct TransportHealth {
+  std::uint64_t send_errors = 0, receive_errors = 0;
+  std::error_code last_error;
+  bool failing = false;  ///< the last cycle had a failure (cleared by a cycle without one)
 };
 
 struct DriveFeedback {
@@ -113,6 +129,7 @@ class Master {
   bool pop_event(MasterEvent& event) noexcept;
   [[nodiscard]] std::uint64_t dropped_events() const noexcept { return dropped_events_; }
   [[nodiscard]] std::uint64_t frames_received() const noexcept { return frames_received_; }
+  [[nodiscard]] const TransportHealth& transport_health() const noexcept { return health_; }
   /// Index of a node: drives 0..2 in config order, the I/O node 3; −1 for other nodes.
   [[nodiscard]] int slot_of(std::uint8_t node) const noexcept;
   /// Worst-case share of the bus the configured PDO set takes (checked at construction).
@@ -121,6 +138,7 @@ class Master {
  private:
   void boot_node(std::uint8_t node, bool is_drive);
   void push(const MasterEvent& e) noexcept;
+  void note(std::error_code ec, bool sending) noexcept;
   int drive_index(std::uint8_t node) const noexcept;
 
   can::Transport& bus_;
@@ -140,6 +158,9 @@ class Master {
   std::size_t event_head_ = 0, event_count_ = 0;
   std::uint64_t dropped_events_ = 0, frames_received_ = 0;
   double bus_load_ = 0.0;
+  TransportHealth health_;
+  bool cycle_failed_ = false;  ///< a link failure since the last send_cycle()
+  double last_poll_s_ = 0.0;
 };
 
 }  // namespace ankle::canopen

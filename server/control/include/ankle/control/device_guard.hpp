@@ -60,6 +60,8 @@ class DeviceGuard {
   std::size_t reading_next_ = 0, reading_count_ = 0;
   std::array<bool, 4> heartbeat_lost_{};
   bool bus_off_ = false;
+  bool can_error_ = false;
+  int can_errno_ = 0;
   static constexpr std::size_t kEventsPerCycle = 32;
   std::array<canopen::MasterEvent, kEventsPerCycle> events_{};
   std::size_t event_count_ = 0;

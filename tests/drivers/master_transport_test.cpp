@@ -1,0 +1,172 @@
+// The master's side of the transport as SocketCAN needs it: its receive filters pass every
+// frame the device sends it (booted and cycling behind them, on both loopback buses), and a
+// failing transport (ENETDOWN from send or receive) becomes one transport_error event with
+// the error, counted in TransportHealth, and transport_restored once frames go out again.
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <thread>
+
+#include "ankle/can/transport.hpp"
+#include "ankle/canopen/cia402.hpp"
+#include "ankle/canopen/master.hpp"
+#include "ankle/canopen/sdo.hpp"
+#include "ankle/canopen/services.hpp"
+#include "ankle/sim/sim_runner.hpp"
+
+namespace ankle {
+namespace {
+
+using namespace std::chrono_literals;
+using canopen::EventKind;
+using Clock = std::chrono::steady_clock;
+
+double seconds_now() {
+  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+}
+
+/// Frames the master itself sends (NMT, SYNC, RPDOs, SDO requests): not the device's.
+bool from_master(const can::Frame& f) {
+  const std::uint32_t function = f.id & 0x780;
+  return f.id == canopen::kNmtId || f.id == canopen::kSyncId ||
+         function == canopen::kRpdo1Base || function == canopen::kSdoRequestBase ||
+         f.id == canopen::kHeartbeatBase + 0x7F;
+}
+
+class FilteredBoot : public ::testing::TestWithParam<const char*> {};
+INSTANTIATE_TEST_SUITE_P(Transports, FilteredBoot, ::testing::Values("inproc", "udp"));
+
+TEST_P(FilteredBoot, FiltersPassEveryFrameTheDeviceSendsAndTheMasterRunsBehindThem) {
+  const std::string uri = std::string(GetParam()) == "udp"
+                              ? "udp:127.0.0.1:" + std::to_string(36000 + (::getpid() % 500) * 8)
+                              : "inproc:master-transport-" + std::to_string(::getpid());
+  const canopen::MasterConfig config;
+  const auto filters = canopen::receive_filters(config);
+  auto spy = can::open_transport(uri);  // sees the whole bus, unfiltered
+  auto master_bus = can::open_transport(uri, filters);
+  sim::SimRunner sim(std::make_unique<sim::SimDevice>(), can::open_transport(uri));
+  canopen::Master master(*master_bus, config);
+  master.boot();
+
+  std::array<std::uint16_t, canopen::kDriveCount> controlword{};
+  auto next = Clock::now();
+  for (int k = 0; k < 300; ++k) {
+    master.poll(seconds_now());
+    for (int i = 0; i < canopen::kDriveCount; ++i) {
+      const auto& fb = master.drive(i);
+      const auto s = static_cast<std::size_t>(i);
+      controlword[s] =
+          canopen::controlword_towards_enabled(canopen::decode_statusword(fb.statusword),
+                                               controlword[s]);
+      master.set_drive_command(i, controlword[s], fb.position_um);
+    }
+    master.send_cycle();
+    next += 2ms;
+    std::this_thread::sleep_until(next);
+  }
+  for (int i = 0; i < canopen::kDriveCount; ++i) {
+    EXPECT_EQ(canopen::decode_statusword(master.drive(i).statusword),
+              canopen::PowerState::operation_enabled)
+        << i;
+    EXPECT_GT(master.drive(i).tpdo2_count, 200u) << i;
+  }
+  EXPECT_GT(master.io().count, 200u);
+  EXPECT_FALSE(master.transport_health().failing);
+
+  sim.stop();
+  // Everything the device put on the bus passes the filters: a COB-ID missing from them
+  // would be a frame the hardware path never delivers. (The spy never sends, so on the UDP
+  // bus nobody addresses it: the in-process bus shows the frames.)
+  if (std::string(GetParam()) != "inproc") return;
+  can::Frame f;
+  std::size_t device_frames = 0;
+  while (!spy->receive(f, 0us)) {
+    if (f.error || from_master(f)) continue;
+    ++device_frames;
+    EXPECT_TRUE(can::accepts(filters, f)) << "COB-ID 0x" << std::hex << f.id;
+  }
+  EXPECT_GT(device_frames, 1000u);
+}
+
+// A transport whose sends and receives fail while `down` is set, as SocketCAN's do once the
+// interface is down (ENETDOWN).
+class LinkDownTransport final : public can::Transport {
+ public:
+  std::error_code send(const can::Frame&) noexcept override {
+    if (down) return {ENETDOWN, std::generic_category()};
+    ++sent;
+    return {};
+  }
+  std::error_code receive(can::Frame&, std::chrono::microseconds) noexcept override {
+    if (receive_error.exchange(false)) return {ENETDOWN, std::generic_category()};
+    return can::TransportError::timeout;
+  }
+  const std::string& uri() const noexcept override { return uri_; }
+  std::atomic<bool> down{false}, receive_error{false};
+  int sent = 0;
+
+ private:
+  std::string uri_ = "test:link";
+};
+
+/// The transport events among the master's (no node answers here: heartbeats are lost too).
+std::vector<canopen::MasterEvent> drain(canopen::Master& m) {
+  std::vector<canopen::MasterEvent> out;
+  canopen::MasterEvent e;
+  while (m.pop_event(e))
+    if (e.kind == EventKind::transport_error || e.kind == EventKind::transport_restored)
+      out.push_back(e);
+  return out;
+}
+
+TEST(MasterTransport, ALinkThatGoesDownIsOneEventWithItsErrorUntilItComesBack) {
+  LinkDownTransport bus;
+  canopen::Master master(bus, {});
+  master.poll(1.0);
+  master.send_cycle();
+  EXPECT_EQ(bus.sent, 5);  // three drive RPDOs, the I/O RPDO, SYNC
+  EXPECT_TRUE(drain(master).empty());
+
+  bus.down = true;
+  for (int k = 0; k < 10; ++k) {
+    master.poll(2.0 + k * 0.002);
+    master.send_cycle();
+  }
+  auto events = drain(master);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].kind, EventKind::transport_error);
+  EXPECT_EQ(events[0].error, std::error_code(ENETDOWN, std::generic_category()));
+  EXPECT_DOUBLE_EQ(events[0].t_s, 2.0);
+  const canopen::TransportHealth& h = master.transport_health();
+  EXPECT_TRUE(h.failing);
+  EXPECT_EQ(h.send_errors, 50u);
+  EXPECT_EQ(h.last_error.value(), ENETDOWN);
+
+  bus.down = false;
+  master.poll(3.0);
+  master.send_cycle();
+  events = drain(master);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].kind, EventKind::transport_restored);
+  EXPECT_FALSE(master.transport_health().failing);
+}
+
+TEST(MasterTransport, AReceiveErrorIsReportedToo) {
+  LinkDownTransport bus;
+  canopen::Master master(bus, {});
+  bus.receive_error = true;
+  master.poll(1.0);  // the pending socket error arrives once, as SocketCAN delivers it
+  master.send_cycle();
+  const auto events = drain(master);
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events[0].kind, EventKind::transport_error);
+  EXPECT_EQ(master.transport_health().receive_errors, 1u);
+  EXPECT_EQ(master.transport_health().send_errors, 0u);
+}
+
+}  // namespace
+}  // namespace ankle
