@@ -1,0 +1,349 @@
+#!/usr/bin/env python3
+"""Checks what the qemu guest of scripts/vcan-test.sh left in its 9p share.
+
+The evidence is can-utils' `candump -L vcan0` (a recorder nobody here wrote) and the reports of
+the programs under test. The expectations come from SPEC §5 (COB-IDs, the boot's SDO writes,
+transmission type 1, heartbeat periods), written out here rather than taken from the code.
+Prints what it measured; exits 1 naming every failed check.
+"""
+import argparse
+import json
+import re
+import statistics
+import sys
+from pathlib import Path
+
+DRIVES = (1, 2, 3)
+IO_NODE = 10
+NODES = DRIVES + (IO_NODE,)
+SYNC = 0x080
+HEARTBEAT_MS = 100  # 0x1017 of every node (SPEC §5)
+CONSUMER_MS = 3 * HEARTBEAT_MS
+ENETDOWN = 100
+MARK = 0x7F0  # guest.sh marks moments in the trace with a frame on this unused id
+
+failures = []
+
+
+def check(ok, what):
+    print(("  ok    " if ok else "  FAIL  ") + what)
+    if not ok:
+        failures.append(what)
+    return ok
+
+
+LINE = re.compile(r"^\((\d+\.\d+)\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#(R|[0-9A-F]*)$")
+
+
+class Frame:
+    __slots__ = ("t", "id", "ext", "rtr", "data")
+
+    def __init__(self, t, cob, ext, rtr, data):
+        self.t, self.id, self.ext, self.rtr, self.data = t, cob, ext, rtr, data
+
+    def std(self, cob=None):
+        return not self.ext and not self.rtr and (cob is None or self.id == cob)
+
+
+def read_candump(path):
+    frames = []
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        m = LINE.match(line)
+        if not m:
+            raise SystemExit(f"{path}:{n}: not a candump -L line: {line!r}")
+        ext = len(m.group(3)) == 8
+        rtr = m.group(4) == "R"
+        data = b"" if rtr else bytes.fromhex(m.group(4))
+        frames.append(Frame(float(m.group(1)), int(m.group(3), 16), ext, rtr, data))
+    # candump writes frames in the order its socket got them; two frames that entered the
+    # stack on different CPUs (a request and its answer) can arrive swapped by microseconds.
+    # The kernel's receive timestamps give the order on the bus.
+    frames.sort(key=lambda f: f.t)
+    return frames
+
+
+def u32(x):
+    return x.to_bytes(4, "little")
+
+
+def pdo(comm, cob, entries):
+    """The SDO writes that map one PDO (SPEC §5): disable, clear, map, count, type 1, enable."""
+    mapping = comm + 0x200
+    w = [(comm, 1, u32(cob | 0x80000000)), (mapping, 0, b"\x00")]
+    w += [(mapping, i + 1, u32(e)) for i, e in enumerate(entries)]
+    w += [(mapping, 0, bytes([len(entries)])), (comm, 2, b"\x01"), (comm, 1, u32(cob))]
+    return w
+
+
+def expected_sdo(node, rate_hz):
+    """(index, sub, data or None for an upload) in boot order."""
+    seq = [(0x1000, 0, None), (0x1017, 0, HEARTBEAT_MS.to_bytes(2, "little"))]
+    if node in DRIVES:
+        seq += pdo(0x1400, 0x200 + node, [0x60400010, 0x607A0020])
+        seq += pdo(0x1800, 0x180 + node, [0x60410010, 0x60640020])
+        seq += pdo(0x1801, 0x280 + node, [0x21000010, 0x606C0020])
+        seq += [(0x6060, 0, b"\x08"), (0x1006, 0, u32(round(1e6 / rate_hz)))]
+    else:
+        seq += pdo(0x1400, 0x200 + node, [0x62000108])
+        seq += pdo(0x1800, 0x180 + node, [0x60000108])
+    return seq
+
+
+def check_boot(frames, rate_hz):
+    """NMT reset, boot-up, the SDO sequence (each answered before the next), NMT start and an
+    operational heartbeat, node after node."""
+    i = 0
+    bad = []
+    for node in NODES:
+        def find(pred, start):
+            for k in range(start, len(frames)):
+                if pred(frames[k]):
+                    return k
+            return None
+        k = find(lambda f: f.std(0x000) and f.data == bytes([0x82, node]), i)
+        if k is None:
+            bad.append(f"node {node}: no NMT reset communication")
+            break
+        k = find(lambda f: f.std(0x700 + node) and f.data == b"\x00", k + 1)
+        if k is None:
+            bad.append(f"node {node}: no boot-up after the reset")
+            break
+        requests = []
+        j = k + 1
+        while j < len(frames):
+            f = frames[j]
+            if f.std(0x000) and f.data == bytes([0x01, node]):
+                break
+            if f.std(0x600 + node):
+                r = find(lambda g: g.std(0x580 + node), j + 1)
+                nxt = find(lambda g: g.std(0x600 + node), j + 1)
+                if r is None or (nxt is not None and nxt < r):
+                    bad.append(f"node {node}: SDO request {f.data.hex()} not answered before the next")
+                elif r is not None and frames[r].data[0] == 0x80:
+                    bad.append(f"node {node}: SDO abort {frames[r].data.hex()}")
+                requests.append(f.data)
+            j += 1
+        got = []
+        for d in requests:
+            index, sub = int.from_bytes(d[1:3], "little"), d[3]
+            if d[0] == 0x40:
+                got.append((index, sub, None))
+            else:
+                size = 4 - ((d[0] >> 2) & 3)
+                got.append((index, sub, bytes(d[4:4 + size])))
+        want = expected_sdo(node, rate_hz)
+        if got != want:
+            bad.append(f"node {node}: SDO sequence {fmt_sdo(got)} != SPEC {fmt_sdo(want)}")
+        if j >= len(frames):
+            bad.append(f"node {node}: no NMT start")
+            break
+        k = find(lambda f: f.std(0x700 + node) and f.data == b"\x05", j + 1)
+        if k is None:
+            bad.append(f"node {node}: no operational heartbeat after NMT start")
+            break
+        print(f"        node {node}: {len(got)} SDO transfers as SPEC §5, operational at "
+              f"{frames[k].t - frames[0].t:.2f} s")
+        i = k
+    check(not bad, "boot: NMT, boot-up, SDO sequence, start, for nodes 1, 2, 3, 10"
+          + ("" if not bad else ": " + "; ".join(bad[:4])))
+    return i
+
+
+def fmt_sdo(seq):
+    return "[" + ", ".join(f"{i:04X}:{s}" + ("" if d is None else "=" + d.hex()) for i, s, d in seq) + "]"
+
+
+def pct(values, q):
+    v = sorted(values)
+    return v[min(len(v) - 1, int(q * len(v)))]
+
+
+def check_cyclic(frames, rate_hz, label, loop_cycles=None):
+    """SYNC rate; per SYNC one RPDO1 to each node before it and one TPDO1 (and TPDO2 from the
+    drives) answering it; the nodes' heartbeats."""
+    syncs = [k for k, f in enumerate(frames) if f.std(SYNC) and not f.data]
+    if not check(len(syncs) > 2 * rate_hz, f"{label}: {len(syncs)} SYNCs (over 2 s of cycles)"):
+        return
+    t = [frames[k].t for k in syncs]
+    gaps = [b - a for a, b in zip(t, t[1:])]
+    period = 1.0 / rate_hz
+    rate = (len(t) - 1) / (t[-1] - t[0])
+    median = statistics.median(gaps)
+    print(f"        SYNC interval median {median * 1e3:.2f} ms, p1 {pct(gaps, 0.01) * 1e3:.2f}, "
+          f"p99 {pct(gaps, 0.99) * 1e3:.2f}, max {max(gaps) * 1e3:.1f} ms; mean rate {rate:.1f} Hz")
+    check(abs(median - period) < 0.1 * period,
+          f"{label}: median SYNC interval {median * 1e3:.2f} ms within 10 % of {period * 1e3:.0f} ms")
+    # A wake-up later than a whole period skips the cycles it missed (the loop never bursts to
+    # catch up): under emulation the mean rate falls below the nominal one, never above it.
+    check(0.7 * rate_hz <= rate <= 1.01 * rate_hz,
+          f"{label}: mean SYNC rate {rate:.1f} Hz within 70..101 % of {rate_hz:g} Hz")
+    if loop_cycles is not None:
+        check(len(syncs) == loop_cycles,
+              f"{label}: one SYNC on the bus per loop cycle ({len(syncs)} for {loop_cycles} cycles)")
+
+    # The master sends each node's RPDO1, then SYNC, every cycle.
+    rpdo_bad = 0
+    for a, b in zip(syncs, syncs[1:]):
+        ids = [f.id for f in frames[a + 1:b] if f.std() and 0x200 < f.id <= 0x20A]
+        if sorted(ids) != sorted(0x200 + n for n in NODES):
+            rpdo_bad += 1
+    check(rpdo_bad == 0, f"{label}: one RPDO1 to each node before every SYNC ({rpdo_bad} cycles without)")
+
+    # Each SYNC is answered once by each TPDO (transmission type 1), in order, after it.
+    first, last_t = syncs[0], frames[syncs[-1]].t
+    for cob_base, nodes, name in ((0x180, NODES, "TPDO1"), (0x280, DRIVES, "TPDO2")):
+        for n in nodes:
+            answers = [f.t for f in frames[first:] if f.std(cob_base + n)]
+            lags = [a - s for a, s in zip(answers, t)]
+            ok = len(answers) == len(t) and all(x >= 0 for x in lags)
+            detail = ""
+            if lags:
+                detail = f", lag median {statistics.median(lags) * 1e3:.2f} ms, max {max(lags) * 1e3:.1f} ms"
+            check(ok, f"{label}: node {n} {name} once per SYNC, after it "
+                      f"({len(answers)} for {len(t)} SYNCs{detail})")
+
+    # Heartbeats of every node while cycling, at the producer period (SPEC §5: 100 ms).
+    t0, t1 = frames[first].t, last_t
+    for n in NODES:
+        beats = [f.t for f in frames if f.std(0x700 + n) and f.data == b"\x05" and t0 <= f.t <= t1]
+        if not check(len(beats) >= 3, f"{label}: node {n} heartbeats while cycling ({len(beats)})"):
+            continue
+        g = [b - a for a, b in zip(beats, beats[1:])]
+        med = statistics.median(g) * 1e3
+        check(abs(med - HEARTBEAT_MS) < 0.15 * HEARTBEAT_MS and max(g) * 1e3 < CONSUMER_MS,
+              f"{label}: node {n} heartbeat every {med:.0f} ms (max {max(g) * 1e3:.0f} ms < {CONSUMER_MS} ms)")
+
+
+def master_ids():
+    ids = set()
+    for n in NODES:
+        ids |= {0x080 + n, 0x180 + n, 0x580 + n, 0x700 + n}
+    ids |= {0x280 + n for n in DRIVES}
+    return ids
+
+
+def load_run(d):
+    rc = int((d / "run.rc").read_text().strip())
+    try:
+        summary = json.loads((d / "run.json").read_text())
+    except (OSError, ValueError) as e:
+        check(False, f"{d.name}: ankled run printed a JSON summary ({e}; stderr: {(d / 'run.err').read_text()[-300:]})")
+        return rc, None
+    return rc, summary
+
+
+def session_run(d, rate_hz, flood=False):
+    print(f"[{d.name}]")
+    rc, s = load_run(d)
+    frames = read_candump(d / "candump.log")
+    if s is None:
+        return
+    check(rc == 0 and s["state"] == "completed",
+          f"{d.name}: session completed, exit 0 (state {s['state']}, exit {rc}, events "
+          f"{[e['kind'] for e in s['safety_events']]})")
+    check(not s["safety_events"], f"{d.name}: no safety event")
+    loop = s["loop"]
+    print(f"        loop: {loop['cycles']} cycles at {loop['rate_hz']:g} Hz, {loop['overruns']} overruns, "
+          f"jitter p99 {loop['jitter_p99_us']:.0f} us, worst cycle {loop['cycle_max_us']:.0f} us, "
+          f"SCHED_FIFO {loop.get('sched_fifo')}; max tracking error {s['max_tracking_error_mm']:.2f} mm")
+    check(loop.get("sched_fifo") is True, f"{d.name}: the loop ran SCHED_FIFO in the guest")
+    check(s["device"] == "hardware", f"{d.name}: ankled drove the bus as hardware")
+    check_boot(frames, rate_hz)
+    check_cyclic(frames, rate_hz, d.name, loop["cycles"])
+    relevant = sum(1 for f in frames if f.std() and f.id in master_ids())
+    received = s["bus"]["frames_received"]
+    others = len(frames) - relevant
+    print(f"        trace: {len(frames)} frames, {relevant} for the master; it received {received}")
+    check(0.9 * relevant <= received <= relevant,
+          f"{d.name}: the master received only frames addressed to it ({received} of {relevant})")
+    if flood:
+        ext = sum(1 for f in frames if f.ext)
+        foreign = sum(1 for f in frames if f.std(0x185) or f.std(0x705))
+        check(ext > 1000 and foreign > 1000,
+              f"{d.name}: the flood was on the bus ({ext} 29-bit frames, {foreign} of node 5; {others} not for the master)")
+
+
+def linkdown(d, rate_hz):
+    print(f"[{d.name}]")
+    rc, s = load_run(d)
+    frames = read_candump(d / "candump.log")
+    marks = [f.t for f in frames if f.std(MARK) and f.data == b"\x01"]
+    if not check(len(marks) == 1, f"{d.name}: the moment the link went down is marked in the trace"):
+        return
+    down_at = marks[0]
+    err = (d / "run.err").read_text()
+    if s is None:
+        return
+    events = s["safety_events"]
+    check(rc == 3 and s["state"] == "aborted",
+          f"{d.name}: session aborted, exit 3 (state {s['state']}, exit {rc})")
+    check(bool(events) and events[0]["kind"] == "can_error" and events[0]["value"] == ENETDOWN
+          and events[0]["action"] == "quick_stop_release_buckle",
+          f"{d.name}: first event can_error, value ENETDOWN, quick stop and release "
+          f"({[(e['kind'], e['value']) for e in events[:3]]})")
+    bus = s["bus"]
+    check(bus["send_errors"] > 0 and bus.get("last_error") == "Network is down",
+          f"{d.name}: the transport reported {bus['send_errors']} send errors, last '{bus.get('last_error')}'")
+    check("Network is down" in err, f"{d.name}: ankled said so on stderr")
+    ticks = int((d / "cpu.txt").read_text().split("=")[1])
+    check(ticks < 24, f"{d.name}: ankled used {ticks * 10} ms of CPU in the 400 ms after the link went down (< 60 %: no spinning)")
+    times = dict(line.split() for line in (d / "time.txt").read_text().splitlines() if line[:4] in ("real", "user", "sys "))
+    print(f"        ankled: real {times.get('real')} s, user {times.get('user')} s, sys {times.get('sys')} s")
+    before = [f for f in frames if f.t < down_at]
+    after = [f for f in frames if f.t > down_at + 0.05]
+    moving = {f.data[2:6] for f in before if f.std(0x201) and f.data[:2] == b"\x0f\x00"}
+    check(len(moving) > 20, f"{d.name}: the drives were moving when the link went down ({len(moving)} targets)")
+    check(not after, f"{d.name}: nothing on the bus after it went down ({len(after)} frames)")
+
+
+def daemon(d, rate_hz):
+    print(f"[{d.name}]")
+    frames = read_candump(d / "candump.log")
+    session = json.loads((d / "session.json").read_text())
+    check((d / "start.status").read_text().strip() == "200", f"{d.name}: POST /sessions/ID/start answered 200")
+    check(session["state"] == "completed" and not session["events"],
+          f"{d.name}: the REST session completed without events (state {session['state']}, "
+          f"{[e['kind'] for e in session['events']]})")
+    check((d / "daemon.alive").exists(), f"{d.name}: the daemon was still running after the session")
+    metrics = (d / "metrics.txt").read_text()
+    m = re.search(r"^ankled_can_transport_errors_total (\S+)$", metrics, re.M)
+    check(m is not None and float(m.group(1)) == 0, f"{d.name}: /metrics: no CAN transport error")
+    m = re.search(r"^ankled_can_frames_received_total (\S+)$", metrics, re.M)
+    relevant = sum(1 for f in frames if f.std() and f.id in master_ids())
+    check(m is not None and 0.9 * relevant <= float(m.group(1)) <= relevant,
+          f"{d.name}: /metrics: the master received {m.group(1) if m else '?'} of the {relevant} frames for it")
+    check_boot(frames, rate_hz)
+    check_cyclic(frames, rate_hz, d.name)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", required=True, type=Path)
+    ap.add_argument("--rate-hz", type=float, required=True)
+    ap.add_argument("--scenarios", required=True)
+    a = ap.parse_args()
+    env = dict(line.split("=", 1) for line in (a.out / "env.txt").read_text().splitlines())
+    print(f"guest: kernel {env['kernel']}, {env['cpus']} CPUs, clocksource {env['clocksource']}, "
+          f"/init at {env['init_uptime_s']} s")
+    check(env["cpus"] == "2", "guest: 2 CPUs")
+    for name in a.scenarios.split():
+        d = a.out / name
+        if name == "session":
+            session_run(d, a.rate_hz)
+        elif name == "flood":
+            session_run(d, a.rate_hz, flood=True)
+        elif name == "linkdown":
+            linkdown(d, a.rate_hz)
+        elif name == "daemon":
+            daemon(d, a.rate_hz)
+        else:
+            check(False, f"unknown scenario {name}")
+    if failures:
+        print(f"check_vcan: {len(failures)} check(s) failed")
+        return 1
+    print("check_vcan: all checks passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
