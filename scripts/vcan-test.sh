@@ -24,6 +24,10 @@ FEEDBACK_TIMEOUT_MS=60
 # from after the stall against cycle times from before it), and the speed limit (30 deg/s)
 # must not be the one that gives way.
 OMEGA_DEG_S=5
+# The emulator gets the host's CPU when it asks for it: on a busy host, a vCPU thread that
+# waits for its turn stalls the whole guest (the other vCPU waits for it too) for tens to
+# hundreds of milliseconds. The guest idles most of the time, so this costs others little.
+QEMU_NICE=-15
 
 fail() {
   echo "vcan-test: FAIL: $*" >&2
@@ -153,7 +157,7 @@ rm -rf "$out"
 mkdir -p "$out"
 say "booting under qemu (TCG, 2 CPUs), scenarios: $scenarios"
 qemu_rc=0
-timeout --kill-after=5 "$guest_timeout_s" qemu-system-x86_64 \
+timeout --kill-after=5 "$guest_timeout_s" nice -n "$QEMU_NICE" qemu-system-x86_64 \
   -accel tcg,thread=multi -cpu max -smp 2 -m 1024 \
   -nodefaults -no-user-config -display none -monitor none -no-reboot \
   -serial "file:$out/console.log" \

@@ -46,6 +46,13 @@ add_test(NAME web.playwright
 set_tests_properties(web.playwright PROPERTIES LABELS "integration;web" TIMEOUT 600
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
+# The SocketCAN path on a real Linux CAN stack: Debian's kernel under qemu (TCG), vcan0, the
+# host-built ankled and ankle-sim, can-utils' candump as the recorder (scripts/vcan-test.sh,
+# docs/can.md). Fails, never skips, when qemu or the kernel package cannot be had. Alone on the
+# machine: its timing is emulated, and other tests would take the CPU the guest needs.
+add_test(NAME vcan.qemu COMMAND ${PROJECT_SOURCE_DIR}/scripts/vcan-test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(vcan.qemu PROPERTIES LABELS "vcan" TIMEOUT 180 RUN_SERIAL TRUE)
+
 # The benchmarks must keep running; their figures are recorded in bench/README.md, not
 # asserted here (a timed unit test would be flaky on a shared 2-core machine).
 if(TARGET ankle-bench)

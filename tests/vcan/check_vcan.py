@@ -158,9 +158,10 @@ def pct(values, q):
     return v[min(len(v) - 1, int(q * len(v)))]
 
 
-def check_cyclic(frames, rate_hz, label, loop_cycles=None):
+def check_cyclic(frames, rate_hz, label, loop_cycles=None, cut=False):
     """SYNC rate; per SYNC one RPDO1 to each node before it and one TPDO1 (and TPDO2 from the
-    drives) answering it; the nodes' heartbeats."""
+    drives) answering it; the nodes' heartbeats. `cut`: the trace ends in the middle of the
+    traffic (the last SYNCs' answers may lie beyond it)."""
     syncs = [k for k, f in enumerate(frames) if f.std(SYNC) and not f.data]
     if not check(len(syncs) > 2 * rate_hz, f"{label}: {len(syncs)} SYNCs (over 2 s of cycles)"):
         return
@@ -195,7 +196,8 @@ def check_cyclic(frames, rate_hz, label, loop_cycles=None):
         for n in nodes:
             answers = [f.t for f in frames[first:] if f.std(cob_base + n)]
             lags = [a - s for a, s in zip(answers, t)]
-            ok = len(answers) == len(t) and all(x >= 0 for x in lags)
+            count_ok = len(answers) == len(t) or (cut and 0 <= len(t) - len(answers) <= 2)
+            ok = count_ok and all(x >= 0 for x in lags)
             detail = ""
             if lags:
                 detail = f", lag median {statistics.median(lags) * 1e3:.2f} ms, max {max(lags) * 1e3:.1f} ms"
@@ -212,6 +214,17 @@ def check_cyclic(frames, rate_hz, label, loop_cycles=None):
         med = statistics.median(g) * 1e3
         check(abs(med - HEARTBEAT_MS) < 0.15 * HEARTBEAT_MS and max(g) * 1e3 < CONSUMER_MS,
               f"{label}: node {n} heartbeat every {med:.0f} ms (max {max(g) * 1e3:.0f} ms < {CONSUMER_MS} ms)")
+
+
+def check_silence(frames, down_mark, up_mark, label):
+    """The bus is silent from shortly after the mark sent just before `ip link set vcan0 down`
+    (the command itself takes a while under emulation) until the mark sent once it is up."""
+    during = [f.t for f in frames if down_mark < f.t < up_mark]
+    last = max(during, default=down_mark)
+    check(last - down_mark < 0.5 and up_mark - last > 0.5,
+          f"{label}: the bus went silent {(last - down_mark) * 1e3:.0f} ms after the mark and stayed "
+          f"so for {up_mark - last:.2f} s until the link came up")
+    return last
 
 
 def master_ids():
@@ -267,10 +280,10 @@ def linkdown(d, rate_hz):
     print(f"[{d.name}]")
     rc, s = load_run(d)
     frames = read_candump(d / "candump.log")
-    marks = [f.t for f in frames if f.std(MARK) and f.data == b"\x01"]
-    if not check(len(marks) == 1, f"{d.name}: the moment the link went down is marked in the trace"):
+    marks = {f.data[0]: f.t for f in frames if f.std(MARK)}
+    if not check(1 in marks and 3 in marks, f"{d.name}: the link's down and up are marked in the trace"):
         return
-    down_at = marks[0]
+    down_at = marks[1]
     err = (d / "run.err").read_text()
     if s is None:
         return
@@ -290,10 +303,9 @@ def linkdown(d, rate_hz):
     times = dict(line.split() for line in (d / "time.txt").read_text().splitlines() if line[:4] in ("real", "user", "sys "))
     print(f"        ankled: real {times.get('real')} s, user {times.get('user')} s, sys {times.get('sys')} s")
     before = [f for f in frames if f.t < down_at]
-    after = [f for f in frames if f.t > down_at + 0.05]
     moving = {f.data[2:6] for f in before if f.std(0x201) and f.data[:2] == b"\x0f\x00"}
     check(len(moving) > 20, f"{d.name}: the drives were moving when the link went down ({len(moving)} targets)")
-    check(not after, f"{d.name}: nothing on the bus after it went down ({len(after)} frames)")
+    check_silence(frames, marks[1], marks[3], d.name)
 
 
 def daemon(d, rate_hz):
@@ -308,12 +320,40 @@ def daemon(d, rate_hz):
     metrics = (d / "metrics.txt").read_text()
     m = re.search(r"^ankled_can_transport_errors_total (\S+)$", metrics, re.M)
     check(m is not None and float(m.group(1)) == 0, f"{d.name}: /metrics: no CAN transport error")
+    marks = {f.data[0]: f.t for f in frames if f.std(MARK)}
+    if not check(all(k in marks for k in (2, 3, 4, 5)), f"{d.name}: moments marked in the trace"):
+        return
+    # /metrics was read between marks 4 and 5.
     m = re.search(r"^ankled_can_frames_received_total (\S+)$", metrics, re.M)
-    relevant = sum(1 for f in frames if f.std() and f.id in master_ids())
-    check(m is not None and 0.9 * relevant <= float(m.group(1)) <= relevant,
-          f"{d.name}: /metrics: the master received {m.group(1) if m else '?'} of the {relevant} frames for it")
+    before = sum(1 for f in frames if f.std() and f.id in master_ids() and f.t < marks[4])
+    upto = sum(1 for f in frames if f.std() and f.id in master_ids() and f.t < marks[5])
+    check(m is not None and 0.9 * before <= float(m.group(1)) <= upto,
+          f"{d.name}: /metrics: the master received {m.group(1) if m else '?'} of the {before}..{upto} frames for it")
     check_boot(frames, rate_hz)
-    check_cyclic(frames, rate_hz, d.name)
+    check_cyclic([f for f in frames if f.t < marks[2]], rate_hz, d.name, cut=True)
+
+    # The link went down during a second session.
+    s2 = json.loads((d / "session2.json").read_text())
+    events = s2["events"]
+    check(s2["state"] == "aborted" and bool(events) and events[0]["kind"] == "can_error"
+          and events[0]["value"] == ENETDOWN,
+          f"{d.name}: link down: the session aborted, first event can_error ENETDOWN "
+          f"(state {s2['state']}, {[(e['kind'], e['value']) for e in events[:3]]})")
+    ticks = int((d / "cpu.txt").read_text().split("=")[1])
+    ticks_up = int((d / "cpu_up.txt").read_text().split("=")[1])
+    # One spinning thread alone would take a whole vCPU: 100 ticks a second.
+    check(ticks < 70, f"{d.name}: link down: the daemon used {ticks * 10} ms of CPU in 1 s "
+                      f"({ticks_up * 10} ms in the second before, link up): no spinning")
+    check('"status":"ok"' in (d / "health_down.json").read_text().replace(" ", ""),
+          f"{d.name}: link down: /health still answers")
+    device_down = json.loads((d / "device_down.json").read_text())
+    check("can_error" in device_down["faults"] and device_down["latched"],
+          f"{d.name}: link down: GET /device shows the latched can_error ({device_down['faults']})")
+    check((d / "reset_down.status").read_text().strip() == "409",
+          f"{d.name}: link down: reset refused (409) while the link is down")
+    check((d / "reset_up.status").read_text().strip() == "200",
+          f"{d.name}: link up again: reset accepted ({(d / 'reset_up.json').read_text()[:200]})")
+    check_silence(frames, marks[2], marks[3], d.name)
 
 
 def main():
@@ -326,18 +366,16 @@ def main():
     print(f"guest: kernel {env['kernel']}, {env['cpus']} CPUs, clocksource {env['clocksource']}, "
           f"/init at {env['init_uptime_s']} s")
     check(env["cpus"] == "2", "guest: 2 CPUs")
+    checks = {"session": session_run, "flood": lambda d, r: session_run(d, r, flood=True),
+              "linkdown": linkdown, "daemon": daemon}
     for name in a.scenarios.split():
-        d = a.out / name
-        if name == "session":
-            session_run(d, a.rate_hz)
-        elif name == "flood":
-            session_run(d, a.rate_hz, flood=True)
-        elif name == "linkdown":
-            linkdown(d, a.rate_hz)
-        elif name == "daemon":
-            daemon(d, a.rate_hz)
-        else:
+        if name not in checks:
             check(False, f"unknown scenario {name}")
+            continue
+        try:
+            checks[name](a.out / name, a.rate_hz)
+        except (OSError, ValueError, KeyError, IndexError) as e:  # a file the guest did not write
+            check(False, f"{name}: {type(e).__name__}: {e}")
     if failures:
         print(f"check_vcan: {len(failures)} check(s) failed")
         return 1

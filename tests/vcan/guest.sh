@@ -15,10 +15,12 @@ mount -t tmpfs tmp /run
 mount -t tmpfs tmp /tmp
 mount -t tmpfs shm /dev/shm
 
+NAME=
 say() { echo "guest: $(cut -d' ' -f1 /proc/uptime) $*"; }
 die() {
   say "FAIL: $*"
   echo "$*" >>/out/guest-errors 2>/dev/null
+  [ -n "$NAME" ] && cp "$DIR"/* "/out/$NAME/" 2>/dev/null
   sync
   poweroff -f
 }
@@ -168,6 +170,7 @@ scenario_linkdown() {
   wait $RUNNER
   echo $? >"$DIR/run.rc"
   ip link set vcan0 up
+  mark 3
   stop $SIM $CANDUMP
   finish
 }
@@ -243,7 +246,49 @@ EOF
     grep -qE '"state":"(completed|aborted|stopped)"' "$DIR/session.json" && break
     sleep 0.1
   done
+  mark 4
   api GET /metrics >"$DIR/metrics.txt"
+  mark 5
+  say "daemon: session $SID $(sed -n 's/.*"state":"\([a-z]*\)".*/\1/p' "$DIR/session.json")"
+
+  # The link goes down in the middle of a second session: the session aborts with the
+  # transport's error, the daemon keeps serving without spinning, reset is refused while the
+  # link is down and accepted once it is back.
+  api POST /sessions "{\"patient_id\":$PID,\"plan\":{\"profile\":\"blended\",\"motion\":\"plantarflexion_dorsiflexion\",\"amplitude_deg\":5,\"omega_max_deg_s\":$OMEGA_DEG_S,\"ramp_s\":0.5,\"cycles\":3}}" >"$DIR/created2.json"
+  SID2=$(sed -n 's/.*"id":\([0-9]*\).*/\1/p' "$DIR/created2.json")
+  api GET /device >"$DIR/device_before2.json"
+  api POST "/sessions/$SID2/start" >"$DIR/start2.json"
+  cat "$DIR/status" >"$DIR/start2.status"
+  wait_motion 60 || die "daemon: the second session never moved"
+  t0=$(cpu_ticks $DAEMON)
+  sleep 1
+  t1=$(cpu_ticks $DAEMON)
+  echo "cpu_ticks_in_1s=$((t1 - t0))" >"$DIR/cpu_up.txt"
+  t0=$(cpu_ticks $DAEMON)
+  mark 2
+  ip link set vcan0 down
+  sleep 1
+  t1=$(cpu_ticks $DAEMON)
+  echo "cpu_ticks_in_1s=$((t1 - t0))" >"$DIR/cpu.txt"
+  for _ in $(seq 100); do
+    api GET "/sessions/$SID2" >"$DIR/session2.json"
+    grep -qE '"state":"(completed|aborted|stopped)"' "$DIR/session2.json" && break
+    sleep 0.1
+  done
+  curl -sf "$A/health" >"$DIR/health_down.json"
+  api GET /device >"$DIR/device_down.json"
+  api POST /device/reset >"$DIR/reset_down.json"
+  cat "$DIR/status" >"$DIR/reset_down.status"
+  ip link set vcan0 up
+  mark 3
+  for _ in $(seq 50); do
+    api POST /device/reset >"$DIR/reset_up.json"
+    cat "$DIR/status" >"$DIR/reset_up.status"
+    [ "$(cat "$DIR/status")" = 200 ] && break
+    sleep 0.2
+  done
+  api GET /device >"$DIR/device_up.json"
+  say "daemon: link down and up, reset $(cat "$DIR/reset_down.status") then $(cat "$DIR/reset_up.status")"
   kill -0 $DAEMON 2>/dev/null && echo alive >"$DIR/daemon.alive"
   stop $DAEMON
   wait $DAEMON 2>/dev/null
