@@ -29,6 +29,8 @@ constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over
                                                                      "feedback_timeout",
                                                                      "load_cell_stuck",
                                                                      "estop",
+                                                                     "master_loss",
+                                                                     "node_not_operational",
                                                                      "can_error"};
 
 constexpr std::uint32_t bit(Hazard h) {
@@ -91,6 +93,8 @@ Quantity quantity_of(Hazard h) noexcept {
     case Hazard::emcy:
     case Hazard::heartbeat_loss:
     case Hazard::node_reboot:
+    case Hazard::master_loss:
+    case Hazard::node_not_operational:
       return Quantity::node;
     case Hazard::deadman:
     case Hazard::feedback_timeout:
@@ -289,6 +293,12 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   // The master's frames may not reach the drives now: its own stop may not either, and the
   // nodes' heartbeat consumers stop them; the latch keeps the master from moving them again.
   if (m.can_error) raise(v, m, Hazard::can_error, m.can_errno, 0, Action::quick_stop_release_buckle);
+  if (m.master_lost)
+    raise(v, m, Hazard::master_loss, m.master_lost_node, 0, Action::quick_stop_release_buckle);
+  for (std::size_t i = 0; i < 4; ++i)
+    if (!m.node_operational[i])
+      raise(v, m, Hazard::node_not_operational, m.node_ids[i], 0,
+            Action::quick_stop_release_buckle, i < 3 ? static_cast<int>(i) : -1);
   for (int i = 0; i < 3; ++i) {
     const double missed_s =
         static_cast<double>(m.feedback_missed_cycles[static_cast<std::size_t>(i)]) * cycle_s_;
@@ -334,6 +344,10 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
       return m.bus_off;
     case Hazard::can_error:
       return m.can_error;
+    case Hazard::master_loss:  // over once every node is operational again
+    case Hazard::node_not_operational:
+      return std::any_of(m.node_operational.begin(), m.node_operational.end(),
+                         [](bool b) { return !b; });
     case Hazard::stop_button:
       return m.stop_pressed;
     case Hazard::strap_opened:

@@ -96,9 +96,13 @@ TEST_P(FilteredBoot, FiltersPassEveryFrameTheDeviceSendsAndTheMasterRunsBehindTh
 // interface is down (ENETDOWN).
 class LinkDownTransport final : public can::Transport {
  public:
-  std::error_code send(const can::Frame&) noexcept override {
-    if (down) return {ENETDOWN, std::generic_category()};
-    ++sent;
+  std::error_code send(const can::Frame& f) noexcept override {
+    const bool heartbeat = (f.id & 0x780) == canopen::kHeartbeatBase;  // the master's own
+    if (down) {
+      ++(heartbeat ? failed_heartbeats : failed);
+      return {ENETDOWN, std::generic_category()};
+    }
+    if (!heartbeat) ++sent;
     return {};
   }
   std::error_code receive(can::Frame&, std::chrono::microseconds) noexcept override {
@@ -107,7 +111,7 @@ class LinkDownTransport final : public can::Transport {
   }
   const std::string& uri() const noexcept override { return uri_; }
   std::atomic<bool> down{false}, receive_error{false};
-  int sent = 0;
+  int sent = 0, failed = 0, failed_heartbeats = 0;
 
  private:
   std::string uri_ = "test:link";
@@ -128,7 +132,7 @@ TEST(MasterTransport, ALinkThatGoesDownIsOneEventWithItsErrorUntilItComesBack) {
   canopen::Master master(bus, {});
   master.poll(1.0);
   master.send_cycle();
-  EXPECT_EQ(bus.sent, 5);  // three drive RPDOs, the I/O RPDO, SYNC
+  EXPECT_EQ(bus.sent, 5);  // three drive RPDOs, the I/O RPDO, SYNC (and the heartbeat)
   EXPECT_TRUE(drain(master).empty());
 
   bus.down = true;
@@ -143,7 +147,8 @@ TEST(MasterTransport, ALinkThatGoesDownIsOneEventWithItsErrorUntilItComesBack) {
   EXPECT_DOUBLE_EQ(events[0].t_s, 2.0);
   const canopen::TransportHealth& h = master.transport_health();
   EXPECT_TRUE(h.failing);
-  EXPECT_EQ(h.send_errors, 50u);
+  EXPECT_EQ(bus.failed, 50);  // every RPDO and SYNC of the ten cycles
+  EXPECT_EQ(h.send_errors, static_cast<std::uint64_t>(bus.failed + bus.failed_heartbeats));
   EXPECT_EQ(h.last_error.value(), ENETDOWN);
 
   bus.down = false;
