@@ -6,20 +6,24 @@
 # and checks can-utils' candump traces and the programs' reports on the host
 # (tests/vcan/check_vcan.py). Fails, never skips, when something it needs is missing.
 #   scripts/vcan-test.sh [BUILD_DIR]        (default: build)
-# Environment: VCAN_SCENARIOS (default "session flood linkdown daemon"), VCAN_TIMEOUT_S (150).
+# Environment: VCAN_SCENARIOS (default "session flood masterloss linkdown daemon"), VCAN_TIMEOUT_S (150).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 build=$(cd "${1:-$repo/build}" && pwd)
 work=$build/vcan
-scenarios=${VCAN_SCENARIOS:-session flood linkdown daemon}
+scenarios=${VCAN_SCENARIOS:-session flood masterloss linkdown daemon}
 guest_timeout_s=${VCAN_TIMEOUT_S:-150}
 
 # Settings of the emulated run (docs/can.md says why): TCG runs the guest several times
-# slower than the host and stalls it for tens of milliseconds when the host is busy, so the
-# loop runs at 100 Hz (the lowest the daemon allows) and a drive's feedback may be missing
-# for 60 ms (6 cycles) before the session stops; the defaults (500 Hz, 10 ms) are untouched.
+# slower than the host, and on a busy host it stalls one vCPU for up to ~120 ms (measured:
+# the simulator's TPDOs up to 116 ms after their SYNC), so the loop runs at 100 Hz (the lowest
+# the daemon allows) and a drive's feedback may be missing for 200 ms (20 cycles) before the
+# session stops. The defaults (500 Hz, 10 ms) are untouched.
 RATE_HZ=100
-FEEDBACK_TIMEOUT_MS=60
+FEEDBACK_TIMEOUT_MS=200
+# For the same reason the nodes wait 300 ms (6 of the master's heartbeat periods) instead of
+# 150 ms for the master's heartbeat before they protect themselves.
+MASTER_CONSUMER_MS=300
 # The sessions' plan peaks at 5 deg/s: a guest stall makes the measured speed jump (positions
 # from after the stall against cycle times from before it), and the speed limit (30 deg/s)
 # must not be the one that gives way.
@@ -133,6 +137,7 @@ cat >"$guest/etc/vcan/settings" <<EOF
 RATE_HZ=$RATE_HZ
 FEEDBACK_TIMEOUT_MS=$FEEDBACK_TIMEOUT_MS
 OMEGA_DEG_S=$OMEGA_DEG_S
+MASTER_CONSUMER_MS=$MASTER_CONSUMER_MS
 SCENARIOS="$scenarios"
 EOF
 programs=("$build/bin/ankled" "$build/bin/ankle-sim" "$(command -v candump)" "$(command -v cangen)" "$(command -v cansend)"
@@ -162,7 +167,7 @@ timeout --kill-after=5 "$guest_timeout_s" nice -n "$QEMU_NICE" qemu-system-x86_6
   -nodefaults -no-user-config -display none -monitor none -no-reboot \
   -serial "file:$out/console.log" \
   -kernel "$kernel/vmlinux" -initrd "$work/initramfs.cpio" \
-  -append "console=ttyS0 quiet panic=-1 tsc=reliable" \
+  -append "console=ttyS0 quiet panic=-1 tsc=reliable ${VCAN_APPEND:-}" \
   -virtfs "local,path=$out,mount_tag=out,security_model=none,id=out" || qemu_rc=$?
 booted=$(date +%s.%N)
 grep '^guest:' "$out/console.log" || true
@@ -175,5 +180,6 @@ fi
 say "guest ran $(awk -v a="$started" -v b="$booted" 'BEGIN{printf "%.1f", b - a}') s since the start"
 
 # --- checks on the host ----------------------------------------------------------------------
-python3 "$repo/tests/vcan/check_vcan.py" --out "$out" --rate-hz $RATE_HZ --scenarios "$scenarios"
+python3 "$repo/tests/vcan/check_vcan.py" --out "$out" --rate-hz $RATE_HZ \
+  --master-consumer-ms $MASTER_CONSUMER_MS --scenarios "$scenarios"
 say "PASS in $(awk -v a="$started" -v b="$(date +%s.%N)" 'BEGIN{printf "%.1f", b - a}') s"

@@ -393,6 +393,9 @@ TEST(AnkledRun, BadInputIsAClearErrorWithExitCode2) {
         std::vector<std::string>{"--preset", "nope"},
         std::vector<std::string>{"--preset", "paper", "--ramp-s", "nan"},
         std::vector<std::string>{"--preset", "paper", "--rate-hz", "5000"},
+        std::vector<std::string>{"--preset", "paper", "--feedback-timeout-ms", "0.5"},
+        std::vector<std::string>{"--preset", "paper", "--feedback-timeout-ms", "5000"},
+        std::vector<std::string>{"--preset", "paper", "--master-heartbeat-consumer-ms", "60"},
         std::vector<std::string>{"--preset", "paper", "--can", "udp:127.0.0.1:1", "--fast"}}) {
     const RunResult r = ankled_run(args);
     EXPECT_EQ(r.exit_code, 2) << args[args.size() - 1];

@@ -20,6 +20,10 @@ SYNC = 0x080
 HEARTBEAT_MS = 100  # 0x1017 of every node (SPEC §5)
 CONSUMER_MS = 3 * HEARTBEAT_MS
 ENETDOWN = 100
+MASTER_NODE = 0x7F
+MASTER_HEARTBEAT_MS = 50
+MASTER_CONSUMER_MS = 150  # SPEC §5; the emulated run sets its own (--master-consumer-ms)
+EMCY_HEARTBEAT = 0x8130
 MARK = 0x7F0  # guest.sh marks moments in the trace with a frame on this unused id
 
 failures = []
@@ -75,6 +79,10 @@ def pdo(comm, cob, entries):
     return w
 
 
+def i16(x):
+    return x.to_bytes(2, "little", signed=True)
+
+
 def expected_sdo(node, rate_hz):
     """(index, sub, data or None for an upload) in boot order."""
     seq = [(0x1000, 0, None), (0x1017, 0, HEARTBEAT_MS.to_bytes(2, "little"))]
@@ -86,6 +94,14 @@ def expected_sdo(node, rate_hz):
     else:
         seq += pdo(0x1400, 0x200 + node, [0x62000108])
         seq += pdo(0x1800, 0x180 + node, [0x60000108])
+    # The node consumes the master's heartbeat and protects itself without it: 0x1016:01 =
+    # node 0x7F, 150 ms; communication error -> pre-operational; drives quick-stop (0x6007 = 3,
+    # 0x605A = 2), the I/O node's buckle output takes its error value 0 (released).
+    seq += [(0x1016, 1, u32(MASTER_NODE << 16 | MASTER_CONSUMER_MS)), (0x1029, 1, b"\x00")]
+    if node in DRIVES:
+        seq += [(0x6007, 0, i16(3)), (0x605A, 0, i16(2))]
+    else:
+        seq += [(0x6206, 1, b"\x01"), (0x6207, 1, b"\x00")]
     return seq
 
 
@@ -94,6 +110,17 @@ def check_boot(frames, rate_hz):
     operational heartbeat, node after node."""
     i = 0
     bad = []
+    # First, before any reset, the master asks each node for what it kept from before this
+    # master (error register 0x1001, and 0x1003:01 when it is not 0).
+    first_reset = next((k for k, f in enumerate(frames) if f.std(0x000) and f.data[:1] == b"\x82"), None)
+    if first_reset is None:
+        check(False, "boot: an NMT reset communication")
+        return 0
+    for node in NODES:
+        asked = [f.data for f in frames[:first_reset] if f.std(0x600 + node)]
+        answered = [f.data for f in frames[:first_reset] if f.std(0x580 + node)]
+        if not asked or asked[0][:4] != bytes([0x40, 0x01, 0x10, 0x00]) or not answered:
+            bad.append(f"node {node}: no answered upload of 0x1001 before the resets")
     for node in NODES:
         def find(pred, start):
             for k in range(start, len(frames)):
@@ -204,8 +231,16 @@ def check_cyclic(frames, rate_hz, label, loop_cycles=None, cut=False):
             check(ok, f"{label}: node {n} {name} once per SYNC, after it "
                       f"({len(answers)} for {len(t)} SYNCs{detail})")
 
-    # Heartbeats of every node while cycling, at the producer period (SPEC §5: 100 ms).
+    # The master's heartbeat, from the loop (SPEC §5: 50 ms); a gap of the consumer time
+    # would have stopped the nodes.
     t0, t1 = frames[first].t, last_t
+    beats = [f.t for f in frames if f.std(0x700 + MASTER_NODE) and f.data == b"\x05" and t0 <= f.t <= t1]
+    if check(len(beats) >= 3, f"{label}: the master's heartbeat 0x77F while cycling ({len(beats)})"):
+        g = [b - a for a, b in zip(beats, beats[1:])]
+        med = statistics.median(g) * 1e3
+        check(abs(med - MASTER_HEARTBEAT_MS) < 0.15 * MASTER_HEARTBEAT_MS and max(g) * 1e3 < MASTER_CONSUMER_MS,
+              f"{label}: master heartbeat every {med:.0f} ms (max {max(g) * 1e3:.0f} ms < {MASTER_CONSUMER_MS} ms)")
+    # Heartbeats of every node while cycling, at the producer period (SPEC §5: 100 ms).
     for n in NODES:
         beats = [f.t for f in frames if f.std(0x700 + n) and f.data == b"\x05" and t0 <= f.t <= t1]
         if not check(len(beats) >= 3, f"{label}: node {n} heartbeats while cycling ({len(beats)})"):
@@ -274,6 +309,63 @@ def session_run(d, rate_hz, flood=False):
         foreign = sum(1 for f in frames if f.std(0x185) or f.std(0x705))
         check(ext > 1000 and foreign > 1000,
               f"{d.name}: the flood was on the bus ({ext} 29-bit frames, {foreign} of node 5; {others} not for the master)")
+
+
+def masterloss(d, rate_hz):
+    """kill -9 of ankled mid-motion: within the consumer time (SPEC: 150 ms) plus one SYNC period of
+    the master's last heartbeat, every node reports EMCY 0x8130 (communication in its error
+    register) with the drives quick-stopping and the buckle output off, then goes
+    pre-operational (SPEC §5)."""
+    print(f"[{d.name}]")
+    frames = read_candump(d / "candump.log")
+    marks = {f.data[0]: f.t for f in frames if f.std(MARK)}
+    if not check(1 in marks, f"{d.name}: the kill is marked in the trace"):
+        return
+    rc = int((d / "run.rc").read_text().strip())
+    check(rc == 137, f"{d.name}: ankled was killed by SIGKILL (exit {rc})")
+    kill = marks[1]
+    moving = {f.data[2:6] for f in frames if f.t < kill and f.std(0x201) and f.data[:2] == b"\x0f\x00"}
+    check(len(moving) > 20, f"{d.name}: the drives were moving when ankled was killed ({len(moving)} targets)")
+    beats = [f.t for f in frames if f.std(0x700 + MASTER_NODE)]
+    if not check(bool(beats), f"{d.name}: the master's heartbeat is in the trace"):
+        return
+    last = beats[-1]
+    syncs = [f.t for f in frames if f.std(SYNC) and not f.data]
+    check(last - kill < 0.5 and (not syncs or syncs[-1] - kill < 0.5),
+          f"{d.name}: the master went silent {(max(last, syncs[-1] if syncs else last) - kill) * 1e3:.0f} ms after the kill's mark")
+    period_ms = 1e3 / rate_hz
+    reactions = []
+    for n in NODES:
+        emcy = [f for f in frames if f.std(0x080 + n) and len(f.data) == 8 and f.t > last
+                and int.from_bytes(f.data[:2], "little") == EMCY_HEARTBEAT]
+        if not check(len(emcy) == 1, f"{d.name}: node {n} sent one EMCY 0x8130 after the master's last heartbeat"):
+            continue
+        e = emcy[0]
+        after_ms = (e.t - last) * 1e3
+        reactions.append(e.t - kill)
+        # The emulated node runs late when the emulator stalls it: its own heartbeats (due
+        # every 100 ms) around the reaction show by how much, and that much is allowed on top.
+        hb = [f.t for f in frames if f.std(0x700 + n) and last - 0.5 <= f.t <= e.t + 0.5]
+        late_ms = max([(b - a) * 1e3 - HEARTBEAT_MS for a, b in zip(hb, hb[1:])] + [0.0])
+        check(late_ms < 150, f"{d.name}: node {n}'s own heartbeats ran at most {late_ms:.0f} ms late "
+                             f"around its reaction (emulator stalls under 150 ms)")
+        check(MASTER_CONSUMER_MS <= after_ms <= MASTER_CONSUMER_MS + period_ms + late_ms,
+              f"{d.name}: node {n} reacted {after_ms:.1f} ms after the last 0x77F (consumer time "
+              f"{MASTER_CONSUMER_MS} ms + one SYNC period {period_ms:.0f} ms + its lateness {late_ms:.0f} ms)")
+        check(e.data[2] & 0x10 != 0, f"{d.name}: node {n} error register 0x{e.data[2]:02X} has communication (bit 4)")
+        if n in DRIVES:
+            sw = e.data[3] | e.data[4] << 8
+            check(sw & 0x6F == 0x07, f"{d.name}: drive {n} quick-stopping (statusword 0x{sw:04X})")
+        else:
+            check(e.data[3] & 1 == 0, f"{d.name}: the I/O node's buckle output is off (outputs 0x{e.data[3]:02X})")
+        states = [f.data[0] for f in frames if f.std(0x700 + n) and f.t > e.t]
+        check(bool(states) and all(s == 0x7F for s in states),
+              f"{d.name}: node {n} pre-operational after it ({len(states)} heartbeats)")
+    if reactions:
+        print(f"        kill -> every node's EMCY 0x8130: {max(reactions) * 1e3:.0f} ms "
+              f"(first {min(reactions) * 1e3:.0f} ms); last 0x77F {(last - kill) * 1e3:.0f} ms after the kill's mark")
+    lines = [line for line in (d / "sim.out").read_text().splitlines() if "lost" in line]
+    check(len(lines) >= len(NODES), f"{d.name}: ankle-sim printed each node's reaction ({len(lines)} lines)")
 
 
 def linkdown(d, rate_hz):
@@ -357,17 +449,20 @@ def daemon(d, rate_hz):
 
 
 def main():
+    global MASTER_CONSUMER_MS
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", required=True, type=Path)
     ap.add_argument("--rate-hz", type=float, required=True)
     ap.add_argument("--scenarios", required=True)
+    ap.add_argument("--master-consumer-ms", type=int, default=150)
     a = ap.parse_args()
+    MASTER_CONSUMER_MS = a.master_consumer_ms
     env = dict(line.split("=", 1) for line in (a.out / "env.txt").read_text().splitlines())
     print(f"guest: kernel {env['kernel']}, {env['cpus']} CPUs, clocksource {env['clocksource']}, "
           f"/init at {env['init_uptime_s']} s")
     check(env["cpus"] == "2", "guest: 2 CPUs")
     checks = {"session": session_run, "flood": lambda d, r: session_run(d, r, flood=True),
-              "linkdown": linkdown, "daemon": daemon}
+              "masterloss": masterloss, "linkdown": linkdown, "daemon": daemon}
     for name in a.scenarios.split():
         if name not in checks:
             check(False, f"unknown scenario {name}")

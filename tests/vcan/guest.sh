@@ -45,14 +45,18 @@ grep -q vcan0 /proc/net/dev || die "no vcan0"
 # Real-time threads may use the whole CPU in the guest (the loop sleeps every cycle anyway).
 echo -1 >/proc/sys/kernel/sched_rt_runtime_us
 
-SIM_PRIO=70   # the simulated device answers as hardware would, beside the loop (80)
-RUN="ankled run --can socketcan:vcan0 --no-dds --rate-hz $RATE_HZ --feedback-timeout-ms $FEEDBACK_TIMEOUT_MS"
+# The simulated device answers as hardware would, beside the loop: on its own CPU, below the
+# loop's priority (80). ankled, candump and the shell share the other CPU.
+SIM_PRIO=70
+SIM_CPU=1
+HOST_CPU=0
+RUN="taskset -c $HOST_CPU ankled run --can socketcan:vcan0 --no-dds --rate-hz $RATE_HZ --feedback-timeout-ms $FEEDBACK_TIMEOUT_MS --master-heartbeat-consumer-ms $MASTER_CONSUMER_MS"
 PLAN="--profile blended --motion plantarflexion_dorsiflexion --amplitude-deg 5 --omega-max-deg-s $OMEGA_DEG_S --ramp-s 0.5"
 
 # candump -L of vcan0 into $1/candump.log (in RAM; copied out at the end). -D: keep logging
 # when the interface goes down. Returns once its socket is bound.
 start_candump() {
-  candump -L -D -r 4194304 vcan0 >"$1/candump.log" 2>"$1/candump.err" &
+  taskset -c $HOST_CPU candump -L -D -r 4194304 vcan0 >"$1/candump.log" 2>"$1/candump.err" &
   CANDUMP=$!
   for _ in $(seq 50); do
     ls -l /proc/$CANDUMP/fd 2>/dev/null | grep -q socket && return 0
@@ -62,7 +66,7 @@ start_candump() {
 }
 
 start_sim() {
-  chrt -f $SIM_PRIO ankle-sim --bus socketcan:vcan0 "$@" >"$DIR/sim.out" 2>"$DIR/sim.err" &
+  taskset -c $SIM_CPU chrt -f $SIM_PRIO ankle-sim --bus socketcan:vcan0 "$@" >"$DIR/sim.out" 2>"$DIR/sim.err" &
   SIM=$!
   for _ in $(seq 100); do
     grep -q "ankle-sim: on" "$DIR/sim.err" 2>/dev/null && return 0
@@ -150,7 +154,26 @@ scenario_flood() {
   finish
 }
 
-# 3. The interface goes down in the middle of the motion: the session must abort with the
+# 3. The master dies mid-motion (kill -9): the nodes must protect themselves on their own.
+scenario_masterloss() {
+  begin masterloss
+  start_candump "$DIR"
+  start_sim
+  $RUN $PLAN --cycles 3 >"$DIR/run.json" 2>"$DIR/run.err" &
+  RUNNER=$!
+  wait_motion 60 || die "masterloss: the session never moved"
+  mark 1
+  kill -9 $RUNNER
+  say "masterloss: killed"
+  wait $RUNNER
+  echo $? >"$DIR/run.rc"
+  say "masterloss: reaped"
+  sleep 1  # the nodes' reactions, 150 ms after the last heartbeat they heard
+  stop $SIM $CANDUMP
+  finish
+}
+
+# 4. The interface goes down in the middle of the motion: the session must abort with the
 # transport's error, and ankled must neither spin nor crash.
 scenario_linkdown() {
   begin linkdown
@@ -175,7 +198,7 @@ scenario_linkdown() {
   finish
 }
 
-# 4. The daemon with [device] can = "socketcan:vcan0": a session from the REST API.
+# 5. The daemon with [device] can = "socketcan:vcan0": a session from the REST API.
 scenario_daemon() {
   begin daemon
   mkdir -p "$DIR/data"
@@ -187,6 +210,7 @@ data_dir = "$DIR/data"
 [device]
 can = "socketcan:vcan0"
 rate_hz = $RATE_HZ
+master_heartbeat_consumer_ms = $MASTER_CONSUMER_MS
 
 [loop]
 sched_fifo = true
@@ -205,7 +229,7 @@ EOF
   say "daemon: user added"
   start_candump "$DIR"
   start_sim
-  ankled --config "$DIR/ankled.toml" >"$DIR/daemon.out" 2>"$DIR/daemon.err" &
+  taskset -c $HOST_CPU ankled --config "$DIR/ankled.toml" >"$DIR/daemon.out" 2>"$DIR/daemon.err" &
   DAEMON=$!
   A=http://127.0.0.1:8080/api/v1
   ok=0

@@ -234,7 +234,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   r.only("", {"server", "device", "loop", "dds", "safety", "geometry", "limits"});
   r.only("server", {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins",
                     "max_connections", "tls_cert_file", "tls_key_file"});
-  r.only("device", {"id", "can", "rate_hz", "sim_seed"});
+  r.only("device", {"id", "can", "rate_hz", "sim_seed", "master_heartbeat_consumer_ms"});
   r.only("dds", {"enabled", "domain_id", "profile_file", "participant_profile"});
   r.only("loop", {"sched_fifo", "priority", "lock_memory", "cpu", "cpu_wakeup_latency_us"});
   r.only("safety",
@@ -267,6 +267,9 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   r.string("dds.profile_file", c.dds_profile_file);
   r.string("dds.participant_profile", c.dds_participant_profile);
   r.bounded("device.rate_hz", c.rate_hz, 100.0, 1000.0);
+  double consumer_ms = c.master_heartbeat_consumer_ms;
+  if (r.bounded("device.master_heartbeat_consumer_ms", consumer_ms, 100, 2000))
+    c.master_heartbeat_consumer_ms = static_cast<int>(consumer_ms);
   double seed = 1;
   if (r.bounded("device.sim_seed", seed, 0, 4294967295.0))
     c.sim_seed = static_cast<std::uint64_t>(seed);
@@ -326,6 +329,8 @@ id = ""                       # "": ankle-<host name>; names the device on DDS
 can = ""                      # "": the built-in simulated device; "socketcan:can0" for hardware
 rate_hz = 500                 # control loop, 100..1000
 sim_seed = 1                  # simulator noise seed
+master_heartbeat_consumer_ms = 150  # the nodes stop by themselves this long after the master's
+                              # last heartbeat (it sends one every 50 ms), 100..2000
 
 [loop]
 sched_fifo = true             # try SCHED_FIFO (reported, not fatal, when not permitted)

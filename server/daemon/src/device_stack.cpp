@@ -12,6 +12,7 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
   canopen::MasterConfig mc;
   mc.cycle_hz = o.rate_hz;
   mc.max_bus_load = o.max_bus_load;
+  mc.master_heartbeat_consumer_ms = static_cast<std::uint16_t>(o.master_heartbeat_consumer_ms);
   std::string uri = o.can_uri;
   if (simulated_) {
     // One bus per process: two daemons on one machine never share a simulated robot.

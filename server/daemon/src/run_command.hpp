@@ -21,6 +21,7 @@ struct RunOptions {
   std::string can_log, telemetry_csv, geometry_path;
   double rate_hz = 500.0;
   double feedback_timeout_ms = 0.0;  ///< 0: the device default (SafetyLimits)
+  int master_heartbeat_consumer_ms = 150;
   double timeout_s = 0.0;  ///< 0: the plan's duration plus margins
   std::string patient;     ///< pseudonymous id for the DDS reports
   bool no_dds = false;

@@ -85,6 +85,7 @@ int serve(const ServeOptions& o) {
   d.can_uri = c.can;
   d.sim.seed = c.sim_seed;
   d.rate_hz = c.rate_hz;
+  d.master_heartbeat_consumer_ms = c.master_heartbeat_consumer_ms;
   d.geometry = c.geometry;
   d.limits = c.limits;
   control::LoopOptions lo;
