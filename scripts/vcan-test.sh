@@ -75,7 +75,7 @@ if [ ! -f "$kernel/ready" ]; then
       fail "apt-get download linux-image-amd64 failed (no package lists? run apt-get update): $(tail -3 apt.log)"
     meta=$(ls linux-image-amd64_*.deb)
     # The metapackage depends on the versioned image package, which holds the kernel.
-    image=$(dpkg-deb -f "$meta" Depends | tr ',|' '\n\n' | sed -n 's/^ *\(linux-image-[0-9][^ ]*\).*/\1/p' | head -1)
+    image=$(dpkg-deb -f "$meta" Depends | sed 's/[,|]/\n/g' | sed -n 's/^ *\(linux-image-[0-9][^ ]*\).*/\1/p' | head -1)
     [ -n "$image" ] || fail "$meta names no linux-image package in Depends"
     timeout 300 apt-get download "$image" >>apt.log 2>&1 ||
       fail "apt-get download $image failed: $(tail -3 apt.log)"

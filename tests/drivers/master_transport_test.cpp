@@ -32,9 +32,8 @@ double seconds_now() {
 /// Frames the master itself sends (NMT, SYNC, RPDOs, SDO requests): not the device's.
 bool from_master(const can::Frame& f) {
   const std::uint32_t function = f.id & 0x780;
-  return f.id == canopen::kNmtId || f.id == canopen::kSyncId ||
-         function == canopen::kRpdo1Base || function == canopen::kSdoRequestBase ||
-         f.id == canopen::kHeartbeatBase + 0x7F;
+  return f.id == canopen::kNmtId || f.id == canopen::kSyncId || function == canopen::kRpdo1Base ||
+         function == canopen::kSdoRequestBase || f.id == canopen::kHeartbeatBase + 0x7F;
 }
 
 class FilteredBoot : public ::testing::TestWithParam<const char*> {};
@@ -59,9 +58,8 @@ TEST_P(FilteredBoot, FiltersPassEveryFrameTheDeviceSendsAndTheMasterRunsBehindTh
     for (int i = 0; i < canopen::kDriveCount; ++i) {
       const auto& fb = master.drive(i);
       const auto s = static_cast<std::size_t>(i);
-      controlword[s] =
-          canopen::controlword_towards_enabled(canopen::decode_statusword(fb.statusword),
-                                               controlword[s]);
+      controlword[s] = canopen::controlword_towards_enabled(
+          canopen::decode_statusword(fb.statusword), controlword[s]);
       master.set_drive_command(i, controlword[s], fb.position_um);
     }
     master.send_cycle();

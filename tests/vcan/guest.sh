@@ -66,7 +66,7 @@ start_candump() {
 }
 
 start_sim() {
-  taskset -c $SIM_CPU chrt -f $SIM_PRIO ankle-sim --bus socketcan:vcan0 "$@" >"$DIR/sim.out" 2>"$DIR/sim.err" &
+  taskset -c $SIM_CPU chrt -f $SIM_PRIO ankle-sim --bus socketcan:vcan0 >"$DIR/sim.out" 2>"$DIR/sim.err" &
   SIM=$!
   for _ in $(seq 100); do
     grep -q "ankle-sim: on" "$DIR/sim.err" 2>/dev/null && return 0

@@ -45,7 +45,8 @@ class SocketCanTransport final : public Transport {
   std::error_code receive(Frame& frame, std::chrono::microseconds timeout) noexcept override {
     const auto deadline = Clock::now() + timeout;
     for (;;) {
-      const auto left = std::chrono::duration_cast<std::chrono::microseconds>(deadline - Clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::microseconds>(deadline - Clock::now());
       pollfd p{fd_, POLLIN, 0};
       const int r =
           ::poll(&p, 1, left.count() <= 0 ? 0 : static_cast<int>((left.count() + 999) / 1000));

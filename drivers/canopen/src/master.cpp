@@ -50,8 +50,7 @@ BootError::BootError(std::uint8_t node, std::string step, std::string object,
       step_(std::move(step)),
       object_(std::move(object)) {}
 
-BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address,
-                     std::error_code ec)
+BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address, std::error_code ec)
     : BootError(node, std::move(step), to_string(address), ec.message()) {
   address_ = address;
   if (ec.category() == sdo_category()) abort_code_ = static_cast<std::uint32_t>(ec.value());
@@ -232,9 +231,9 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
   // quick-stop to switch on disabled, the I/O node releases the buckle.
   if (config_.master_heartbeat_ms > 0) {
     step("master-heartbeat", [&] {
-      sdo.write<std::uint32_t>(node, {kIndexConsumerHeartbeat, 1},
-                               consumer_heartbeat_entry(config_.master_node,
-                                                        config_.master_heartbeat_consumer_ms));
+      sdo.write<std::uint32_t>(
+          node, {kIndexConsumerHeartbeat, 1},
+          consumer_heartbeat_entry(config_.master_node, config_.master_heartbeat_consumer_ms));
     });
   }
   step("error-behaviour", [&] {

@@ -378,9 +378,9 @@ int run_session(const RunOptions& o) {
   driver.stop();
   device.flush_trace();
   if (const auto& h = device.master().transport_health(); h.last_error)
-    std::cerr << "ankled: CAN transport " << o.can_uri << ": " << h.send_errors
-              << " send and " << h.receive_errors << " receive error(s), the last: "
-              << h.last_error.message() << '\n';
+    std::cerr << "ankled: CAN transport " << o.can_uri << ": " << h.send_errors << " send and "
+              << h.receive_errors << " receive error(s), the last: " << h.last_error.message()
+              << '\n';
   collector.finish();
   // Subscribers get the summary before the process goes.
   if (dds) dds->flush(std::chrono::milliseconds(3000));

@@ -105,7 +105,7 @@ struct Measurements {
   std::uint8_t emcy_node = 0;
   bool node_rebooted = false;  ///< a boot-up arrived this cycle
   std::uint8_t rebooted_node = 0;
-  bool bus_off = false;  ///< the controller is bus-off now
+  bool bus_off = false;    ///< the controller is bus-off now
   bool can_error = false;  ///< the CAN transport fails now (sends or receives return errors)
   int can_errno = 0;       ///< its error number (ENETDOWN, ENOBUFS, ...)
   /// A node reported this cycle that it lost the master's heartbeat (EMCY 0x8130), or was
