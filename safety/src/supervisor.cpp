@@ -30,7 +30,8 @@ constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over
                                                                      "load_cell_stuck",
                                                                      "estop",
                                                                      "master_loss",
-                                                                     "node_not_operational"};
+                                                                     "node_not_operational",
+                                                                     "can_error"};
 
 constexpr std::uint32_t bit(Hazard h) {
   return 1U << static_cast<unsigned>(h);
@@ -99,6 +100,7 @@ Quantity quantity_of(Hazard h) noexcept {
     case Hazard::feedback_timeout:
       return Quantity::time_s;
     case Hazard::bus_off:
+    case Hazard::can_error:  // the value is the error number, not a quantity
     case Hazard::stop_button:
     case Hazard::strap_opened:
     case Hazard::restart:
@@ -307,12 +309,16 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   if (m.node_rebooted)
     raise(v, m, Hazard::node_reboot, m.rebooted_node, 0, Action::quick_stop_release_buckle);
   if (m.bus_off) raise(v, m, Hazard::bus_off, 1, 0, Action::quick_stop_release_buckle);
+  // The master's frames may not reach the drives now: its own stop may not either, and the
+  // nodes' heartbeat consumers stop them; the latch keeps the master from moving them again.
+  if (m.can_error)
+    raise(v, m, Hazard::can_error, m.can_errno, 0, Action::quick_stop_release_buckle);
   if (m.master_lost)
     raise(v, m, Hazard::master_loss, m.master_lost_node, 0, Action::quick_stop_release_buckle);
   for (std::size_t i = 0; i < 4; ++i)
     if (!m.node_operational[i])
-      raise(v, m, Hazard::node_not_operational, m.node_ids[i], 0,
-            Action::quick_stop_release_buckle, i < 3 ? static_cast<int>(i) : -1);
+      raise(v, m, Hazard::node_not_operational, m.node_ids[i], 0, Action::quick_stop_release_buckle,
+            i < 3 ? static_cast<int>(i) : -1);
   for (int i = 0; i < 3; ++i) {
     const double missed_s =
         static_cast<double>(m.feedback_missed_cycles[static_cast<std::size_t>(i)]) * cycle_s_;
@@ -356,6 +362,8 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
                          [](bool b) { return b; });
     case Hazard::bus_off:
       return m.bus_off;
+    case Hazard::can_error:
+      return m.can_error;
     case Hazard::master_loss:  // over once every node is operational again
     case Hazard::node_not_operational:
       return std::any_of(m.node_operational.begin(), m.node_operational.end(),

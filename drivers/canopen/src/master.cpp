@@ -6,6 +6,7 @@
 #include "ankle/can/little_endian.hpp"
 #include "ankle/canopen/cia401.hpp"
 #include "ankle/canopen/cia402.hpp"
+#include "ankle/canopen/sdo.hpp"
 
 namespace ankle::canopen {
 namespace {
@@ -29,6 +30,19 @@ struct PdoSpec {
 
 }  // namespace
 
+std::vector<can::CanFilter> receive_filters(const MasterConfig& config) {
+  std::vector<can::CanFilter> f;
+  auto add = [&f](std::uint32_t id) { f.push_back({id, can::kStandardIdMask}); };
+  for (const std::uint8_t node : config.drive_nodes) {
+    for (const std::uint32_t base :
+         {kEmcyBase, kTpdo1Base, kTpdo2Base, kSdoResponseBase, kHeartbeatBase})
+      add(base + node);
+  }
+  for (const std::uint32_t base : {kEmcyBase, kTpdo1Base, kSdoResponseBase, kHeartbeatBase})
+    add(base + config.io_node);
+  return f;
+}
+
 BootError::BootError(std::uint8_t node, std::string step, std::string object,
                      const std::string& why)
     : std::runtime_error("node " + std::to_string(node) + ": boot step '" + step + "'" +
@@ -37,8 +51,7 @@ BootError::BootError(std::uint8_t node, std::string step, std::string object,
       step_(std::move(step)),
       object_(std::move(object)) {}
 
-BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address,
-                     std::error_code ec)
+BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address, std::error_code ec)
     : BootError(node, std::move(step), to_string(address), ec.message()) {
   address_ = address;
   if (ec.category() == sdo_category()) abort_code_ = static_cast<std::uint32_t>(ec.value());
@@ -60,6 +73,10 @@ std::string_view to_string(EventKind k) noexcept {
       return "bus_state";
     case EventKind::logged_error:
       return "logged_error";
+    case EventKind::transport_error:
+      return "transport_error";
+    case EventKind::transport_restored:
+      return "transport_restored";
   }
   return "unknown";
 }
@@ -215,9 +232,9 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
   // quick-stop to switch on disabled, the I/O node releases the buckle.
   if (config_.master_heartbeat_ms > 0) {
     step("master-heartbeat", [&] {
-      sdo.write<std::uint32_t>(node, {kIndexConsumerHeartbeat, 1},
-                               consumer_heartbeat_entry(config_.master_node,
-                                                        config_.master_heartbeat_consumer_ms));
+      sdo.write<std::uint32_t>(
+          node, {kIndexConsumerHeartbeat, 1},
+          consumer_heartbeat_entry(config_.master_node, config_.master_heartbeat_consumer_ms));
     });
   }
   step("error-behaviour", [&] {
@@ -267,10 +284,26 @@ bool Master::pop_event(MasterEvent& e) noexcept {
   return true;
 }
 
+void Master::note(std::error_code ec, bool sending) noexcept {
+  if (!can::is_link_failure(ec)) return;
+  ++(sending ? health_.send_errors : health_.receive_errors);
+  health_.last_error = ec;
+  cycle_failed_ = true;
+}
+
 void Master::poll(double now_s) noexcept {
   can::Frame f;
-  while (!bus_.receive(f, std::chrono::microseconds(0)))
+  for (;;) {
+    const std::error_code ec = bus_.receive(f, std::chrono::microseconds(0));
+    if (ec == can::TransportError::timeout) break;
+    if (ec == can::TransportError::invalid_frame) continue;
+    if (ec) {
+      note(ec, false);
+      break;
+    }
     handle(f, now_s);
+  }
+  last_poll_s_ = now_s;
   const double timeout = config_.heartbeat_timeout_factor * config_.heartbeat_producer_ms * 1e-3;
   for (std::size_t slot = 0; slot <= kDriveCount; ++slot) {
     if (heartbeat_lost_[slot] || now_s - last_heartbeat_s_[slot] <= timeout) continue;
@@ -301,7 +334,7 @@ void Master::produce_heartbeat(double now_s) noexcept {
   // A microsecond of slack: a cycle scheduled exactly on the period must not slip a cycle
   // to rounding.
   if (heartbeat_started_ && now_s + 1e-6 < next_heartbeat_s_) return;
-  (void)bus_.send(heartbeat_frame(config_.master_node, NmtState::operational));
+  note(bus_.send(heartbeat_frame(config_.master_node, NmtState::operational)), true);
   ++heartbeats_sent_;
   const double period = config_.master_heartbeat_ms * 1e-3;
   // Keep to the period's grid; after a stall (the loop stood still) start afresh from now.
@@ -414,18 +447,28 @@ void Master::send_cycle() noexcept {
     f.dlc = 6;
     can::put_le(f.data.data(), controlwords_[s]);
     can::put_le(f.data.data() + 2, targets_[s]);
-    (void)bus_.send(f);
+    note(bus_.send(f), true);
   }
   can::Frame io;
   io.id = kRpdo1Base + config_.io_node;
   io.dlc = 1;
   io.data[0] = buckle_powered_ ? io_bit::kBuckle : 0;
-  (void)bus_.send(io);
-  (void)bus_.send(sync_frame());
+  note(bus_.send(io), true);
+  note(bus_.send(sync_frame()), true);
+  // One event per change, so a link that stays down is one fault, not one per cycle.
+  if (cycle_failed_ != health_.failing) {
+    health_.failing = cycle_failed_;
+    MasterEvent e;
+    e.kind = cycle_failed_ ? EventKind::transport_error : EventKind::transport_restored;
+    e.t_s = last_poll_s_;
+    e.error = health_.last_error;
+    push(e);
+  }
+  cycle_failed_ = false;
 }
 
 void Master::send_nmt(NmtCommand command, std::uint8_t node) noexcept {
-  (void)bus_.send(nmt_frame(command, node));
+  note(bus_.send(nmt_frame(command, node)), true);
 }
 
 }  // namespace ankle::canopen

@@ -58,12 +58,21 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
         if (e.bus == can::BusState::restarted || e.bus == can::BusState::error_active)
           bus_off_ = false;
         break;
+      case EventKind::transport_error:
+        can_error_ = true;
+        can_errno_ = e.error.value();
+        break;
+      case EventKind::transport_restored:
+        can_error_ = false;
+        break;
       case EventKind::nmt_state:
         break;
     }
   }
   m.heartbeat_lost = heartbeat_lost_;
   m.bus_off = bus_off_;
+  m.can_error = can_error_;
+  m.can_errno = can_errno_;
   for (int slot = 0; slot <= canopen::kDriveCount; ++slot) {
     const auto s = static_cast<std::size_t>(slot);
     m.node_operational[s] = master.nmt_state(slot) == canopen::NmtState::operational;

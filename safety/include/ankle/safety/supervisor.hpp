@@ -44,8 +44,9 @@ enum class Hazard : std::uint8_t {
   /// A node's heartbeat says it left operational by itself: it ignores the master's PDOs
   /// (drive commands, the buckle) until it is started again.
   node_not_operational,
+  can_error,  ///< the CAN transport fails (interface down or gone, transmit queue full)
 };
-inline constexpr std::size_t kHazardCount = 22;
+inline constexpr std::size_t kHazardCount = 23;
 [[nodiscard]] std::string_view to_string(Hazard h) noexcept;
 
 /// What the loop must do; stronger actions include the weaker ones' stop.
@@ -106,7 +107,9 @@ struct Measurements {
   std::uint8_t emcy_node = 0;
   bool node_rebooted = false;  ///< a boot-up arrived this cycle
   std::uint8_t rebooted_node = 0;
-  bool bus_off = false;  ///< the controller is bus-off now
+  bool bus_off = false;    ///< the controller is bus-off now
+  bool can_error = false;  ///< the CAN transport fails now (sends or receives return errors)
+  int can_errno = 0;       ///< its error number (ENETDOWN, ENOBUFS, ...)
   /// A node reported this cycle that it lost the master's heartbeat (EMCY 0x8130), or was
   /// found so at start-up.
   bool master_lost = false;

@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <string>
 #include <system_error>
+#include <vector>
 
 #include "ankle/can/transport.hpp"
 #include "ankle/canopen/sdo_client.hpp"
@@ -39,6 +40,10 @@ struct MasterConfig {
   /// Every node's consumer time for it (0x1016:01), after which the node protects itself.
   std::uint16_t master_heartbeat_consumer_ms = 150;
 };
+
+/// The frames the master consumes, as receive filters for its transport: EMCY, TPDO1, SDO
+/// response and heartbeat of every node, TPDO2 of the drives (error frames come anyway).
+[[nodiscard]] std::vector<can::CanFilter> receive_filters(const MasterConfig& config);
 
 /// Boot failed: which node, which step, which object (empty when no object is involved) and,
 /// when the node refused an SDO transfer (or never answered it), the abort code.
@@ -74,6 +79,8 @@ enum class EventKind : std::uint8_t {
   /// master started (0x1001 non-zero; `emcy` holds the register and the newest entry of
   /// 0x1003, e.g. 0x8130 when it lost the previous master's heartbeat).
   logged_error,
+  transport_error,     ///< sending or receiving failed (can::is_link_failure): the onset
+  transport_restored,  ///< frames go out again after a transport_error
 };
 [[nodiscard]] std::string_view to_string(EventKind k) noexcept;
 
@@ -81,9 +88,17 @@ struct MasterEvent {
   EventKind kind = EventKind::boot_up;
   std::uint8_t node = 0;
   double t_s = 0.0;
-  Emcy emcy;  ///< for EventKind::emcy and logged_error
+  Emcy emcy;                                        ///< for EventKind::emcy and logged_error
   NmtState nmt = NmtState::operational;             ///< for EventKind::nmt_state
   can::BusState bus = can::BusState::error_active;  ///< for EventKind::bus_state
+  std::error_code error;                            ///< for EventKind::transport_error
+};
+
+/// How the transport has fared: failed sends and receives (can::is_link_failure) since boot.
+struct TransportHealth {
+  std::uint64_t send_errors = 0, receive_errors = 0;
+  std::error_code last_error;
+  bool failing = false;  ///< the last cycle had a failure (cleared by a cycle without one)
 };
 
 struct DriveFeedback {
@@ -152,6 +167,7 @@ class Master {
   bool pop_event(MasterEvent& event) noexcept;
   [[nodiscard]] std::uint64_t dropped_events() const noexcept { return dropped_events_; }
   [[nodiscard]] std::uint64_t frames_received() const noexcept { return frames_received_; }
+  [[nodiscard]] const TransportHealth& transport_health() const noexcept { return health_; }
   /// Index of a node: drives 0..2 in config order, the I/O node 3; −1 for other nodes.
   [[nodiscard]] int slot_of(std::uint8_t node) const noexcept;
   /// Worst-case share of the bus the configured PDO set takes (checked at construction).
@@ -166,6 +182,7 @@ class Master {
   /// SDO instead (SDO works in pre-operational), one request per 100 ms, answered in handle().
   void poll_statusword(int drive, double now_s) noexcept;
   void push(const MasterEvent& e) noexcept;
+  void note(std::error_code ec, bool sending) noexcept;
   int drive_index(std::uint8_t node) const noexcept;
 
   can::Transport& bus_;
@@ -190,6 +207,9 @@ class Master {
   std::size_t event_head_ = 0, event_count_ = 0;
   std::uint64_t dropped_events_ = 0, frames_received_ = 0;
   double bus_load_ = 0.0;
+  TransportHealth health_;
+  bool cycle_failed_ = false;  ///< a link failure since the last send_cycle()
+  double last_poll_s_ = 0.0;
 };
 
 }  // namespace ankle::canopen

@@ -1,0 +1,482 @@
+#!/usr/bin/env python3
+"""Checks what the qemu guest of scripts/vcan-test.sh left in its 9p share.
+
+The evidence is can-utils' `candump -L vcan0` (a recorder nobody here wrote) and the reports of
+the programs under test. The expectations come from SPEC §5 (COB-IDs, the boot's SDO writes,
+transmission type 1, heartbeat periods), written out here rather than taken from the code.
+Prints what it measured; exits 1 naming every failed check.
+"""
+import argparse
+import json
+import re
+import statistics
+import sys
+from pathlib import Path
+
+DRIVES = (1, 2, 3)
+IO_NODE = 10
+NODES = DRIVES + (IO_NODE,)
+SYNC = 0x080
+HEARTBEAT_MS = 100  # 0x1017 of every node (SPEC §5)
+CONSUMER_MS = 3 * HEARTBEAT_MS
+ENETDOWN = 100
+MASTER_NODE = 0x7F
+MASTER_HEARTBEAT_MS = 50
+MASTER_CONSUMER_MS = 150  # SPEC §5; the emulated run sets its own (--master-consumer-ms)
+EMCY_HEARTBEAT = 0x8130
+MARK = 0x7F0  # guest.sh marks moments in the trace with a frame on this unused id
+
+failures = []
+
+
+def check(ok, what):
+    print(("  ok    " if ok else "  FAIL  ") + what)
+    if not ok:
+        failures.append(what)
+    return ok
+
+
+LINE = re.compile(r"^\((\d+\.\d+)\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#(R|[0-9A-F]*)$")
+
+
+class Frame:
+    __slots__ = ("t", "id", "ext", "rtr", "data")
+
+    def __init__(self, t, cob, ext, rtr, data):
+        self.t, self.id, self.ext, self.rtr, self.data = t, cob, ext, rtr, data
+
+    def std(self, cob=None):
+        return not self.ext and not self.rtr and (cob is None or self.id == cob)
+
+
+def read_candump(path):
+    frames = []
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        m = LINE.match(line)
+        if not m:
+            raise SystemExit(f"{path}:{n}: not a candump -L line: {line!r}")
+        ext = len(m.group(3)) == 8
+        rtr = m.group(4) == "R"
+        data = b"" if rtr else bytes.fromhex(m.group(4))
+        frames.append(Frame(float(m.group(1)), int(m.group(3), 16), ext, rtr, data))
+    # candump writes frames in the order its socket got them; two frames that entered the
+    # stack on different CPUs (a request and its answer) can arrive swapped by microseconds.
+    # The kernel's receive timestamps give the order on the bus.
+    frames.sort(key=lambda f: f.t)
+    return frames
+
+
+def u32(x):
+    return x.to_bytes(4, "little")
+
+
+def pdo(comm, cob, entries):
+    """The SDO writes that map one PDO (SPEC §5): disable, clear, map, count, type 1, enable."""
+    mapping = comm + 0x200
+    w = [(comm, 1, u32(cob | 0x80000000)), (mapping, 0, b"\x00")]
+    w += [(mapping, i + 1, u32(e)) for i, e in enumerate(entries)]
+    w += [(mapping, 0, bytes([len(entries)])), (comm, 2, b"\x01"), (comm, 1, u32(cob))]
+    return w
+
+
+def i16(x):
+    return x.to_bytes(2, "little", signed=True)
+
+
+def expected_sdo(node, rate_hz):
+    """(index, sub, data or None for an upload) in boot order."""
+    seq = [(0x1000, 0, None), (0x1017, 0, HEARTBEAT_MS.to_bytes(2, "little"))]
+    if node in DRIVES:
+        seq += pdo(0x1400, 0x200 + node, [0x60400010, 0x607A0020])
+        seq += pdo(0x1800, 0x180 + node, [0x60410010, 0x60640020])
+        seq += pdo(0x1801, 0x280 + node, [0x21000010, 0x606C0020])
+        seq += [(0x6060, 0, b"\x08"), (0x1006, 0, u32(round(1e6 / rate_hz)))]
+    else:
+        seq += pdo(0x1400, 0x200 + node, [0x62000108])
+        seq += pdo(0x1800, 0x180 + node, [0x60000108])
+    # The node consumes the master's heartbeat and protects itself without it: 0x1016:01 =
+    # node 0x7F, 150 ms; communication error -> pre-operational; drives quick-stop (0x6007 = 3,
+    # 0x605A = 2), the I/O node's buckle output takes its error value 0 (released).
+    seq += [(0x1016, 1, u32(MASTER_NODE << 16 | MASTER_CONSUMER_MS)), (0x1029, 1, b"\x00")]
+    if node in DRIVES:
+        seq += [(0x6007, 0, i16(3)), (0x605A, 0, i16(2))]
+    else:
+        seq += [(0x6206, 1, b"\x01"), (0x6207, 1, b"\x00")]
+    return seq
+
+
+def check_boot(frames, rate_hz):
+    """NMT reset, boot-up, the SDO sequence (each answered before the next), NMT start and an
+    operational heartbeat, node after node."""
+    i = 0
+    bad = []
+    # First, before any reset, the master asks each node for what it kept from before this
+    # master (error register 0x1001, and 0x1003:01 when it is not 0).
+    first_reset = next((k for k, f in enumerate(frames) if f.std(0x000) and f.data[:1] == b"\x82"), None)
+    if first_reset is None:
+        check(False, "boot: an NMT reset communication")
+        return 0
+    for node in NODES:
+        asked = [f.data for f in frames[:first_reset] if f.std(0x600 + node)]
+        answered = [f.data for f in frames[:first_reset] if f.std(0x580 + node)]
+        if not asked or asked[0][:4] != bytes([0x40, 0x01, 0x10, 0x00]) or not answered:
+            bad.append(f"node {node}: no answered upload of 0x1001 before the resets")
+    for node in NODES:
+        def find(pred, start):
+            for k in range(start, len(frames)):
+                if pred(frames[k]):
+                    return k
+            return None
+        k = find(lambda f: f.std(0x000) and f.data == bytes([0x82, node]), i)
+        if k is None:
+            bad.append(f"node {node}: no NMT reset communication")
+            break
+        k = find(lambda f: f.std(0x700 + node) and f.data == b"\x00", k + 1)
+        if k is None:
+            bad.append(f"node {node}: no boot-up after the reset")
+            break
+        requests = []
+        j = k + 1
+        while j < len(frames):
+            f = frames[j]
+            if f.std(0x000) and f.data == bytes([0x01, node]):
+                break
+            if f.std(0x600 + node):
+                r = find(lambda g: g.std(0x580 + node), j + 1)
+                nxt = find(lambda g: g.std(0x600 + node), j + 1)
+                if r is None or (nxt is not None and nxt < r):
+                    bad.append(f"node {node}: SDO request {f.data.hex()} not answered before the next")
+                elif r is not None and frames[r].data[0] == 0x80:
+                    bad.append(f"node {node}: SDO abort {frames[r].data.hex()}")
+                requests.append(f.data)
+            j += 1
+        got = []
+        for d in requests:
+            index, sub = int.from_bytes(d[1:3], "little"), d[3]
+            if d[0] == 0x40:
+                got.append((index, sub, None))
+            else:
+                size = 4 - ((d[0] >> 2) & 3)
+                got.append((index, sub, bytes(d[4:4 + size])))
+        want = expected_sdo(node, rate_hz)
+        if got != want:
+            bad.append(f"node {node}: SDO sequence {fmt_sdo(got)} != SPEC {fmt_sdo(want)}")
+        if j >= len(frames):
+            bad.append(f"node {node}: no NMT start")
+            break
+        k = find(lambda f: f.std(0x700 + node) and f.data == b"\x05", j + 1)
+        if k is None:
+            bad.append(f"node {node}: no operational heartbeat after NMT start")
+            break
+        print(f"        node {node}: {len(got)} SDO transfers as SPEC §5, operational at "
+              f"{frames[k].t - frames[0].t:.2f} s")
+        i = k
+    check(not bad, "boot: NMT, boot-up, SDO sequence, start, for nodes 1, 2, 3, 10"
+          + ("" if not bad else ": " + "; ".join(bad[:4])))
+    return i
+
+
+def fmt_sdo(seq):
+    return "[" + ", ".join(f"{i:04X}:{s}" + ("" if d is None else "=" + d.hex()) for i, s, d in seq) + "]"
+
+
+def pct(values, q):
+    v = sorted(values)
+    return v[min(len(v) - 1, int(q * len(v)))]
+
+
+def check_cyclic(frames, rate_hz, label, loop_cycles=None, cut=False):
+    """SYNC rate; per SYNC one RPDO1 to each node before it and one TPDO1 (and TPDO2 from the
+    drives) answering it; the nodes' heartbeats. `cut`: the trace ends in the middle of the
+    traffic (the last SYNCs' answers may lie beyond it)."""
+    syncs = [k for k, f in enumerate(frames) if f.std(SYNC) and not f.data]
+    if not check(len(syncs) > 2 * rate_hz, f"{label}: {len(syncs)} SYNCs (over 2 s of cycles)"):
+        return
+    t = [frames[k].t for k in syncs]
+    gaps = [b - a for a, b in zip(t, t[1:])]
+    period = 1.0 / rate_hz
+    rate = (len(t) - 1) / (t[-1] - t[0])
+    median = statistics.median(gaps)
+    print(f"        SYNC interval median {median * 1e3:.2f} ms, p1 {pct(gaps, 0.01) * 1e3:.2f}, "
+          f"p99 {pct(gaps, 0.99) * 1e3:.2f}, max {max(gaps) * 1e3:.1f} ms; mean rate {rate:.1f} Hz")
+    check(abs(median - period) < 0.1 * period,
+          f"{label}: median SYNC interval {median * 1e3:.2f} ms within 10 % of {period * 1e3:.0f} ms")
+    # A wake-up later than a whole period skips the cycles it missed (the loop never bursts to
+    # catch up): under emulation the mean rate falls below the nominal one, never above it.
+    check(0.7 * rate_hz <= rate <= 1.01 * rate_hz,
+          f"{label}: mean SYNC rate {rate:.1f} Hz within 70..101 % of {rate_hz:g} Hz")
+    if loop_cycles is not None:
+        check(len(syncs) == loop_cycles,
+              f"{label}: one SYNC on the bus per loop cycle ({len(syncs)} for {loop_cycles} cycles)")
+
+    # The master sends each node's RPDO1, then SYNC, every cycle.
+    rpdo_bad = 0
+    for a, b in zip(syncs, syncs[1:]):
+        ids = [f.id for f in frames[a + 1:b] if f.std() and 0x200 < f.id <= 0x20A]
+        if sorted(ids) != sorted(0x200 + n for n in NODES):
+            rpdo_bad += 1
+    check(rpdo_bad == 0, f"{label}: one RPDO1 to each node before every SYNC ({rpdo_bad} cycles without)")
+
+    # Each SYNC is answered once by each TPDO (transmission type 1), in order, after it.
+    first, last_t = syncs[0], frames[syncs[-1]].t
+    for cob_base, nodes, name in ((0x180, NODES, "TPDO1"), (0x280, DRIVES, "TPDO2")):
+        for n in nodes:
+            answers = [f.t for f in frames[first:] if f.std(cob_base + n)]
+            lags = [a - s for a, s in zip(answers, t)]
+            count_ok = len(answers) == len(t) or (cut and 0 <= len(t) - len(answers) <= 2)
+            ok = count_ok and all(x >= 0 for x in lags)
+            detail = ""
+            if lags:
+                detail = f", lag median {statistics.median(lags) * 1e3:.2f} ms, max {max(lags) * 1e3:.1f} ms"
+            check(ok, f"{label}: node {n} {name} once per SYNC, after it "
+                      f"({len(answers)} for {len(t)} SYNCs{detail})")
+
+    # The master's heartbeat, from the loop (SPEC §5: 50 ms); a gap of the consumer time
+    # would have stopped the nodes.
+    t0, t1 = frames[first].t, last_t
+    beats = [f.t for f in frames if f.std(0x700 + MASTER_NODE) and f.data == b"\x05" and t0 <= f.t <= t1]
+    if check(len(beats) >= 3, f"{label}: the master's heartbeat 0x77F while cycling ({len(beats)})"):
+        g = [b - a for a, b in zip(beats, beats[1:])]
+        med = statistics.median(g) * 1e3
+        check(abs(med - MASTER_HEARTBEAT_MS) < 0.15 * MASTER_HEARTBEAT_MS and max(g) * 1e3 < MASTER_CONSUMER_MS,
+              f"{label}: master heartbeat every {med:.0f} ms (max {max(g) * 1e3:.0f} ms < {MASTER_CONSUMER_MS} ms)")
+    # Heartbeats of every node while cycling, at the producer period (SPEC §5: 100 ms).
+    for n in NODES:
+        beats = [f.t for f in frames if f.std(0x700 + n) and f.data == b"\x05" and t0 <= f.t <= t1]
+        if not check(len(beats) >= 3, f"{label}: node {n} heartbeats while cycling ({len(beats)})"):
+            continue
+        g = [b - a for a, b in zip(beats, beats[1:])]
+        med = statistics.median(g) * 1e3
+        check(abs(med - HEARTBEAT_MS) < 0.15 * HEARTBEAT_MS and max(g) * 1e3 < CONSUMER_MS,
+              f"{label}: node {n} heartbeat every {med:.0f} ms (max {max(g) * 1e3:.0f} ms < {CONSUMER_MS} ms)")
+
+
+def check_silence(frames, down_mark, up_mark, label):
+    """The bus is silent from shortly after the mark sent just before `ip link set vcan0 down`
+    (the command itself takes a while under emulation) until the mark sent once it is up."""
+    during = [f.t for f in frames if down_mark < f.t < up_mark]
+    last = max(during, default=down_mark)
+    check(last - down_mark < 0.5 and up_mark - last > 0.5,
+          f"{label}: the bus went silent {(last - down_mark) * 1e3:.0f} ms after the mark and stayed "
+          f"so for {up_mark - last:.2f} s until the link came up")
+    return last
+
+
+def master_ids():
+    ids = set()
+    for n in NODES:
+        ids |= {0x080 + n, 0x180 + n, 0x580 + n, 0x700 + n}
+    ids |= {0x280 + n for n in DRIVES}
+    return ids
+
+
+def load_run(d):
+    rc = int((d / "run.rc").read_text().strip())
+    try:
+        summary = json.loads((d / "run.json").read_text())
+    except (OSError, ValueError) as e:
+        check(False, f"{d.name}: ankled run printed a JSON summary ({e}; stderr: {(d / 'run.err').read_text()[-300:]})")
+        return rc, None
+    return rc, summary
+
+
+def session_run(d, rate_hz, flood=False):
+    print(f"[{d.name}]")
+    rc, s = load_run(d)
+    frames = read_candump(d / "candump.log")
+    if s is None:
+        return
+    check(rc == 0 and s["state"] == "completed",
+          f"{d.name}: session completed, exit 0 (state {s['state']}, exit {rc}, events "
+          f"{[e['kind'] for e in s['safety_events']]})")
+    check(not s["safety_events"], f"{d.name}: no safety event")
+    loop = s["loop"]
+    print(f"        loop: {loop['cycles']} cycles at {loop['rate_hz']:g} Hz, {loop['overruns']} overruns, "
+          f"jitter p99 {loop['jitter_p99_us']:.0f} us, worst cycle {loop['cycle_max_us']:.0f} us, "
+          f"SCHED_FIFO {loop.get('sched_fifo')}; max tracking error {s['max_tracking_error_mm']:.2f} mm")
+    check(loop.get("sched_fifo") is True, f"{d.name}: the loop ran SCHED_FIFO in the guest")
+    check(s["device"] == "hardware", f"{d.name}: ankled drove the bus as hardware")
+    check_boot(frames, rate_hz)
+    check_cyclic(frames, rate_hz, d.name, loop["cycles"])
+    relevant = sum(1 for f in frames if f.std() and f.id in master_ids())
+    received = s["bus"]["frames_received"]
+    others = len(frames) - relevant
+    print(f"        trace: {len(frames)} frames, {relevant} for the master; it received {received}")
+    check(0.9 * relevant <= received <= relevant,
+          f"{d.name}: the master received only frames addressed to it ({received} of {relevant})")
+    if flood:
+        ext = sum(1 for f in frames if f.ext)
+        foreign = sum(1 for f in frames if f.std(0x185) or f.std(0x705))
+        check(ext > 1000 and foreign > 1000,
+              f"{d.name}: the flood was on the bus ({ext} 29-bit frames, {foreign} of node 5; {others} not for the master)")
+
+
+def masterloss(d, rate_hz):
+    """kill -9 of ankled mid-motion: within the consumer time (SPEC: 150 ms) plus one SYNC period of
+    the master's last heartbeat, every node reports EMCY 0x8130 (communication in its error
+    register) with the drives quick-stopping and the buckle output off, then goes
+    pre-operational (SPEC §5)."""
+    print(f"[{d.name}]")
+    frames = read_candump(d / "candump.log")
+    marks = {f.data[0]: f.t for f in frames if f.std(MARK)}
+    if not check(1 in marks, f"{d.name}: the kill is marked in the trace"):
+        return
+    rc = int((d / "run.rc").read_text().strip())
+    check(rc == 137, f"{d.name}: ankled was killed by SIGKILL (exit {rc})")
+    kill = marks[1]
+    moving = {f.data[2:6] for f in frames if f.t < kill and f.std(0x201) and f.data[:2] == b"\x0f\x00"}
+    check(len(moving) > 20, f"{d.name}: the drives were moving when ankled was killed ({len(moving)} targets)")
+    beats = [f.t for f in frames if f.std(0x700 + MASTER_NODE)]
+    if not check(bool(beats), f"{d.name}: the master's heartbeat is in the trace"):
+        return
+    last = beats[-1]
+    syncs = [f.t for f in frames if f.std(SYNC) and not f.data]
+    check(last - kill < 0.5 and (not syncs or syncs[-1] - kill < 0.5),
+          f"{d.name}: the master went silent {(max(last, syncs[-1] if syncs else last) - kill) * 1e3:.0f} ms after the kill's mark")
+    period_ms = 1e3 / rate_hz
+    reactions = []
+    for n in NODES:
+        emcy = [f for f in frames if f.std(0x080 + n) and len(f.data) == 8 and f.t > last
+                and int.from_bytes(f.data[:2], "little") == EMCY_HEARTBEAT]
+        if not check(len(emcy) == 1, f"{d.name}: node {n} sent one EMCY 0x8130 after the master's last heartbeat"):
+            continue
+        e = emcy[0]
+        after_ms = (e.t - last) * 1e3
+        reactions.append(e.t - kill)
+        # The emulated node runs late when the emulator stalls it: its own heartbeats (due
+        # every 100 ms) around the reaction show by how much, and that much is allowed on top.
+        hb = [f.t for f in frames if f.std(0x700 + n) and last - 0.5 <= f.t <= e.t + 0.5]
+        late_ms = max([(b - a) * 1e3 - HEARTBEAT_MS for a, b in zip(hb, hb[1:])] + [0.0])
+        check(late_ms < 150, f"{d.name}: node {n}'s own heartbeats ran at most {late_ms:.0f} ms late "
+                             f"around its reaction (emulator stalls under 150 ms)")
+        check(MASTER_CONSUMER_MS <= after_ms <= MASTER_CONSUMER_MS + period_ms + late_ms,
+              f"{d.name}: node {n} reacted {after_ms:.1f} ms after the last 0x77F (consumer time "
+              f"{MASTER_CONSUMER_MS} ms + one SYNC period {period_ms:.0f} ms + its lateness {late_ms:.0f} ms)")
+        check(e.data[2] & 0x10 != 0, f"{d.name}: node {n} error register 0x{e.data[2]:02X} has communication (bit 4)")
+        if n in DRIVES:
+            sw = e.data[3] | e.data[4] << 8
+            check(sw & 0x6F == 0x07, f"{d.name}: drive {n} quick-stopping (statusword 0x{sw:04X})")
+        else:
+            check(e.data[3] & 1 == 0, f"{d.name}: the I/O node's buckle output is off (outputs 0x{e.data[3]:02X})")
+        states = [f.data[0] for f in frames if f.std(0x700 + n) and f.t > e.t]
+        check(bool(states) and all(s == 0x7F for s in states),
+              f"{d.name}: node {n} pre-operational after it ({len(states)} heartbeats)")
+    if reactions:
+        print(f"        kill -> every node's EMCY 0x8130: {max(reactions) * 1e3:.0f} ms "
+              f"(first {min(reactions) * 1e3:.0f} ms); last 0x77F {(last - kill) * 1e3:.0f} ms after the kill's mark")
+    lines = [line for line in (d / "sim.out").read_text().splitlines() if "lost" in line]
+    check(len(lines) >= len(NODES), f"{d.name}: ankle-sim printed each node's reaction ({len(lines)} lines)")
+
+
+def linkdown(d, rate_hz):
+    print(f"[{d.name}]")
+    rc, s = load_run(d)
+    frames = read_candump(d / "candump.log")
+    marks = {f.data[0]: f.t for f in frames if f.std(MARK)}
+    if not check(1 in marks and 3 in marks, f"{d.name}: the link's down and up are marked in the trace"):
+        return
+    down_at = marks[1]
+    err = (d / "run.err").read_text()
+    if s is None:
+        return
+    events = s["safety_events"]
+    check(rc == 3 and s["state"] == "aborted",
+          f"{d.name}: session aborted, exit 3 (state {s['state']}, exit {rc})")
+    check(bool(events) and events[0]["kind"] == "can_error" and events[0]["value"] == ENETDOWN
+          and events[0]["action"] == "quick_stop_release_buckle",
+          f"{d.name}: first event can_error, value ENETDOWN, quick stop and release "
+          f"({[(e['kind'], e['value']) for e in events[:3]]})")
+    bus = s["bus"]
+    check(bus["send_errors"] > 0 and bus.get("last_error") == "Network is down",
+          f"{d.name}: the transport reported {bus['send_errors']} send errors, last '{bus.get('last_error')}'")
+    check("Network is down" in err, f"{d.name}: ankled said so on stderr")
+    ticks = int((d / "cpu.txt").read_text().split("=")[1])
+    check(ticks < 24, f"{d.name}: ankled used {ticks * 10} ms of CPU in the 400 ms after the link went down (< 60 %: no spinning)")
+    times = dict(line.split() for line in (d / "time.txt").read_text().splitlines() if line[:4] in ("real", "user", "sys "))
+    print(f"        ankled: real {times.get('real')} s, user {times.get('user')} s, sys {times.get('sys')} s")
+    before = [f for f in frames if f.t < down_at]
+    moving = {f.data[2:6] for f in before if f.std(0x201) and f.data[:2] == b"\x0f\x00"}
+    check(len(moving) > 20, f"{d.name}: the drives were moving when the link went down ({len(moving)} targets)")
+    check_silence(frames, marks[1], marks[3], d.name)
+
+
+def daemon(d, rate_hz):
+    print(f"[{d.name}]")
+    frames = read_candump(d / "candump.log")
+    session = json.loads((d / "session.json").read_text())
+    check((d / "start.status").read_text().strip() == "200", f"{d.name}: POST /sessions/ID/start answered 200")
+    check(session["state"] == "completed" and not session["events"],
+          f"{d.name}: the REST session completed without events (state {session['state']}, "
+          f"{[e['kind'] for e in session['events']]})")
+    check((d / "daemon.alive").exists(), f"{d.name}: the daemon was still running after the session")
+    metrics = (d / "metrics.txt").read_text()
+    m = re.search(r"^ankled_can_transport_errors_total (\S+)$", metrics, re.M)
+    check(m is not None and float(m.group(1)) == 0, f"{d.name}: /metrics: no CAN transport error")
+    marks = {f.data[0]: f.t for f in frames if f.std(MARK)}
+    if not check(all(k in marks for k in (2, 3, 4, 5)), f"{d.name}: moments marked in the trace"):
+        return
+    # /metrics was read between marks 4 and 5.
+    m = re.search(r"^ankled_can_frames_received_total (\S+)$", metrics, re.M)
+    before = sum(1 for f in frames if f.std() and f.id in master_ids() and f.t < marks[4])
+    upto = sum(1 for f in frames if f.std() and f.id in master_ids() and f.t < marks[5])
+    check(m is not None and 0.9 * before <= float(m.group(1)) <= upto,
+          f"{d.name}: /metrics: the master received {m.group(1) if m else '?'} of the {before}..{upto} frames for it")
+    check_boot(frames, rate_hz)
+    check_cyclic([f for f in frames if f.t < marks[2]], rate_hz, d.name, cut=True)
+
+    # The link went down during a second session.
+    s2 = json.loads((d / "session2.json").read_text())
+    events = s2["events"]
+    check(s2["state"] == "aborted" and bool(events) and events[0]["kind"] == "can_error"
+          and events[0]["value"] == ENETDOWN,
+          f"{d.name}: link down: the session aborted, first event can_error ENETDOWN "
+          f"(state {s2['state']}, {[(e['kind'], e['value']) for e in events[:3]]})")
+    ticks = int((d / "cpu.txt").read_text().split("=")[1])
+    ticks_up = int((d / "cpu_up.txt").read_text().split("=")[1])
+    # One spinning thread alone would take a whole vCPU: 100 ticks a second.
+    check(ticks < 70, f"{d.name}: link down: the daemon used {ticks * 10} ms of CPU in 1 s "
+                      f"({ticks_up * 10} ms in the second before, link up): no spinning")
+    check('"status":"ok"' in (d / "health_down.json").read_text().replace(" ", ""),
+          f"{d.name}: link down: /health still answers")
+    device_down = json.loads((d / "device_down.json").read_text())
+    check("can_error" in device_down["faults"] and device_down["latched"],
+          f"{d.name}: link down: GET /device shows the latched can_error ({device_down['faults']})")
+    check((d / "reset_down.status").read_text().strip() == "409",
+          f"{d.name}: link down: reset refused (409) while the link is down")
+    check((d / "reset_up.status").read_text().strip() == "200",
+          f"{d.name}: link up again: reset accepted ({(d / 'reset_up.json').read_text()[:200]})")
+    check_silence(frames, marks[2], marks[3], d.name)
+
+
+def main():
+    global MASTER_CONSUMER_MS
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", required=True, type=Path)
+    ap.add_argument("--rate-hz", type=float, required=True)
+    ap.add_argument("--scenarios", required=True)
+    ap.add_argument("--master-consumer-ms", type=int, default=150)
+    a = ap.parse_args()
+    MASTER_CONSUMER_MS = a.master_consumer_ms
+    env = dict(line.split("=", 1) for line in (a.out / "env.txt").read_text().splitlines())
+    print(f"guest: kernel {env['kernel']}, {env['cpus']} CPUs, clocksource {env['clocksource']}, "
+          f"/init at {env['init_uptime_s']} s")
+    check(env["cpus"] == "2", "guest: 2 CPUs")
+    checks = {"session": session_run, "flood": lambda d, r: session_run(d, r, flood=True),
+              "masterloss": masterloss, "linkdown": linkdown, "daemon": daemon}
+    for name in a.scenarios.split():
+        if name not in checks:
+            check(False, f"unknown scenario {name}")
+            continue
+        try:
+            checks[name](a.out / name, a.rate_hz)
+        except (OSError, ValueError, KeyError, IndexError) as e:  # a file the guest did not write
+            check(False, f"{name}: {type(e).__name__}: {e}")
+    if failures:
+        print(f"check_vcan: {len(failures)} check(s) failed")
+        return 1
+    print("check_vcan: all checks passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
