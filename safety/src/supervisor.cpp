@@ -292,8 +292,8 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     raise(v, m, Hazard::master_loss, m.master_lost_node, 0, Action::quick_stop_release_buckle);
   for (std::size_t i = 0; i < 4; ++i)
     if (!m.node_operational[i])
-      raise(v, m, Hazard::node_not_operational, m.node_ids[i], 0,
-            Action::quick_stop_release_buckle, i < 3 ? static_cast<int>(i) : -1);
+      raise(v, m, Hazard::node_not_operational, m.node_ids[i], 0, Action::quick_stop_release_buckle,
+            i < 3 ? static_cast<int>(i) : -1);
   for (int i = 0; i < 3; ++i) {
     const double missed_s =
         static_cast<double>(m.feedback_missed_cycles[static_cast<std::size_t>(i)]) * cycle_s_;

@@ -503,6 +503,7 @@ TEST_F(EngineTest, MasterLossLatchesAndTheResetStartsTheNodesAgain) {
     EXPECT_EQ(rig_.device().error_register(slot), 0) << slot;
   }
   EXPECT_TRUE(rig_.device().watching_master());
+  EXPECT_FALSE(has_event(safety::Hazard::emcy)) << "EMCY 0x8130 and 0x0000 are no other hazard";
   const std::size_t events_before = safety_.size();
   EXPECT_EQ(send_and_wait(CommandKind::reset, 1.0), Rejection::none);
   EXPECT_FALSE(supervisor_.latched());

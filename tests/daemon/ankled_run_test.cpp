@@ -218,8 +218,8 @@ INSTANTIATE_TEST_SUITE_P(
 // after the last heartbeat they heard, and report it with EMCY 0x8130 and their heartbeats.
 TEST(AnkledRun, MasterLossTheNodesProtectThemselvesAndTheMasterLatchesIt) {
   const std::string trace = temp_path("master_loss.log");
-  const RunResult r = ankled_run(
-      {"--preset", "paper", "--fast", "--inject", "master-loss@3", "--can-log", trace});
+  const RunResult r =
+      ankled_run({"--preset", "paper", "--fast", "--inject", "master-loss@3", "--can-log", trace});
   ASSERT_EQ(r.exit_code, 3) << r.err;
   std::set<std::string> kinds;
   for (const json& e : r.summary["safety_events"])

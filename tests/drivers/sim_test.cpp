@@ -221,7 +221,8 @@ class Bench {
       std::memcpy(f.data.data() + 2, &target_um[i], 4);
       handle(f);
     }
-    handle(can::make_frame(0x20A, std::array<std::uint8_t, 1>{buckle ? std::uint8_t{1} : std::uint8_t{0}}));
+    handle(can::make_frame(
+        0x20A, std::array<std::uint8_t, 1>{buckle ? std::uint8_t{1} : std::uint8_t{0}}));
     handle(canopen::sync_frame());
   }
   /// Enables every drive and moves drive 1 at `speed_mm_s` for `seconds`.
@@ -443,24 +444,73 @@ TEST_P(SimWatchObjects, TheReactionIsTheOneTheObjectsSay) {
   EXPECT_EQ(b.sent(0x081).size(), 1u) << "the EMCY in every case";
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Options, SimWatchObjects,
-    ::testing::Values(
-        ObjectCase{"disable_voltage", 1, {0x6007, 0}, 2, 2, PowerState::switch_on_disabled,
-                   NmtState::pre_operational, false, "switch on disabled (0x6007 = 2)"},
-        ObjectCase{"fault", 1, {0x6007, 0}, 1, 2, PowerState::fault, NmtState::pre_operational,
-                   false, "then fault (0x6007 = 1)"},
-        ObjectCase{"no_action", 1, {0x6007, 0}, 0, 2, PowerState::operation_enabled,
-                   NmtState::pre_operational, false, "no reaction (0x6007 = 0)"},
-        ObjectCase{"quick_stop_hold", 1, {0x605A, 0}, 6, 2, PowerState::quick_stop_active,
-                   NmtState::pre_operational, false, "holds in quick stop active"},
-        ObjectCase{"stay_operational", 1, {0x1029, 1}, 1, 1, PowerState::switch_on_disabled,
-                   NmtState::operational, false, "at rest"},
-        ObjectCase{"stopped", 1, {0x1029, 1}, 2, 1, PowerState::switch_on_disabled,
-                   NmtState::stopped, false, "NMT stopped"},
-        ObjectCase{"outputs_kept", 10, {0x6206, 1}, 0, 1, PowerState::switch_on_disabled,
-                   NmtState::pre_operational, true, "buckle stays powered"}),
-    [](const ::testing::TestParamInfo<ObjectCase>& p) { return std::string(p.param.name); });
+INSTANTIATE_TEST_SUITE_P(Options, SimWatchObjects,
+                         ::testing::Values(ObjectCase{"disable_voltage",
+                                                      1,
+                                                      {0x6007, 0},
+                                                      2,
+                                                      2,
+                                                      PowerState::switch_on_disabled,
+                                                      NmtState::pre_operational,
+                                                      false,
+                                                      "switch on disabled (0x6007 = 2)"},
+                                           ObjectCase{"fault",
+                                                      1,
+                                                      {0x6007, 0},
+                                                      1,
+                                                      2,
+                                                      PowerState::fault,
+                                                      NmtState::pre_operational,
+                                                      false,
+                                                      "then fault (0x6007 = 1)"},
+                                           ObjectCase{"no_action",
+                                                      1,
+                                                      {0x6007, 0},
+                                                      0,
+                                                      2,
+                                                      PowerState::operation_enabled,
+                                                      NmtState::pre_operational,
+                                                      false,
+                                                      "no reaction (0x6007 = 0)"},
+                                           ObjectCase{"quick_stop_hold",
+                                                      1,
+                                                      {0x605A, 0},
+                                                      6,
+                                                      2,
+                                                      PowerState::quick_stop_active,
+                                                      NmtState::pre_operational,
+                                                      false,
+                                                      "holds in quick stop active"},
+                                           ObjectCase{"stay_operational",
+                                                      1,
+                                                      {0x1029, 1},
+                                                      1,
+                                                      1,
+                                                      PowerState::switch_on_disabled,
+                                                      NmtState::operational,
+                                                      false,
+                                                      "at rest"},
+                                           ObjectCase{"stopped",
+                                                      1,
+                                                      {0x1029, 1},
+                                                      2,
+                                                      1,
+                                                      PowerState::switch_on_disabled,
+                                                      NmtState::stopped,
+                                                      false,
+                                                      "NMT stopped"},
+                                           ObjectCase{"outputs_kept",
+                                                      10,
+                                                      {0x6206, 1},
+                                                      0,
+                                                      1,
+                                                      PowerState::switch_on_disabled,
+                                                      NmtState::pre_operational,
+                                                      true,
+                                                      "buckle stays powered"}),
+                         [](const ::testing::TestParamInfo<ObjectCase>& p) {
+                           return std::string(p.param.name);
+                         });
 
 }  // namespace
 }  // namespace ankle::sim

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "ankle/core/units.hpp"
 #include "support/alloc_counter.hpp"
@@ -202,6 +203,9 @@ TEST_F(SupervisorTest, CanopenHazardsStopReleaseAndLatch) {
        false},
       {Hazard::bus_off, [](Measurements& m) { m.bus_off = true; }, true},
       {Hazard::stop_button, [](Measurements& m) { m.stop_pressed = true; }, true},
+      {Hazard::master_loss, [](Measurements& m) { m.master_lost = true, m.master_lost_node = 3; },
+       false},
+      {Hazard::node_not_operational, [](Measurements& m) { m.node_operational[3] = false; }, true},
   };
   for (const Case& c : cases) {
     Measurements m = calm();
@@ -218,6 +222,36 @@ TEST_F(SupervisorTest, CanopenHazardsStopReleaseAndLatch) {
     EXPECT_TRUE(sup_.latched()) << to_string(c.hazard);
     EXPECT_EQ(sup_.reset(calm()), ResetResult::ok) << to_string(c.hazard);  // ...until reset
   }
+}
+
+// A node that lost the master has protected itself and sits pre-operational: the latch
+// cannot be reset until every node is operational again (the engine's reset starts them).
+TEST_F(SupervisorTest, MasterLossNamesTheNodeAndHoldsUntilEveryNodeIsOperational) {
+  Measurements m = calm();
+  m.master_lost = true;
+  m.master_lost_node = 10;
+  m.node_operational = {true, false, true, false};
+  m.node_ids = {1, 2, 3, 10};
+  EXPECT_EQ(run(m).action, Action::quick_stop_release_buckle);
+  SafetyEvent e;
+  std::vector<SafetyEvent> events;
+  while (sup_.pop_event(e))
+    events.push_back(e);
+  ASSERT_EQ(events.size(), 2u);
+  EXPECT_EQ(events[0].kind, Hazard::master_loss);
+  EXPECT_EQ(events[0].value, 10.0);
+  EXPECT_EQ(events[0].quantity, Quantity::node);
+  EXPECT_EQ(events[1].kind, Hazard::node_not_operational);
+  EXPECT_EQ(events[1].value, 2.0) << "the first node not operational";
+  EXPECT_EQ(events[1].leg, 1);
+  m.master_lost = false;  // the EMCY was a one-off; the nodes' state is not
+  run(m);
+  EXPECT_EQ(sup_.reset(m), ResetResult::hazard_present);
+  m.node_operational = {true, true, true, true};
+  run(m);
+  EXPECT_EQ(sup_.reset(m), ResetResult::ok);
+  EXPECT_EQ(to_string(Hazard::master_loss), "master_loss");
+  EXPECT_EQ(to_string(Hazard::node_not_operational), "node_not_operational");
 }
 
 TEST_F(SupervisorTest, StrapOpenedStopsWithoutReleasingTheBuckle) {

@@ -24,8 +24,7 @@ void on_signal(int) {
 }
 
 double wall_s() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
 int run(int argc, char** argv) {

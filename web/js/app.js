@@ -55,6 +55,8 @@ const HAZARD_HELP = {
   bus_off: ["The CAN bus failed", "Check the CAN cable and termination."],
   deadman: ["The controlling tablet went quiet", "Keep this page open while a session runs, then resume."],
   restart: ["The robot restarted", "Reset & home before the next session."],
+  master_loss: ["The drives lost contact with the controller and stopped by themselves; the strap was released", "Check the patient. Reset & home before the next session."],
+  node_not_operational: ["A drive or the strap unit stopped taking commands", "Reset & home; call service if it repeats."],
   feedback_timeout: ["The drives' feedback stopped arriving", "Check the CAN connection, then Reset & home."],
   load_cell_stuck: ["A load cell stopped changing", "Call service: the force sensor may be faulty."],
   encoder_jump: ["A position reading jumped", "Call service: the encoder may be faulty."],

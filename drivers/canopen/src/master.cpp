@@ -37,8 +37,7 @@ BootError::BootError(std::uint8_t node, std::string step, std::string object,
       step_(std::move(step)),
       object_(std::move(object)) {}
 
-BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address,
-                     std::error_code ec)
+BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address, std::error_code ec)
     : BootError(node, std::move(step), to_string(address), ec.message()) {
   address_ = address;
   if (ec.category() == sdo_category()) abort_code_ = static_cast<std::uint32_t>(ec.value());
@@ -215,9 +214,9 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
   // quick-stop to switch on disabled, the I/O node releases the buckle.
   if (config_.master_heartbeat_ms > 0) {
     step("master-heartbeat", [&] {
-      sdo.write<std::uint32_t>(node, {kIndexConsumerHeartbeat, 1},
-                               consumer_heartbeat_entry(config_.master_node,
-                                                        config_.master_heartbeat_consumer_ms));
+      sdo.write<std::uint32_t>(
+          node, {kIndexConsumerHeartbeat, 1},
+          consumer_heartbeat_entry(config_.master_node, config_.master_heartbeat_consumer_ms));
     });
   }
   step("error-behaviour", [&] {
@@ -375,8 +374,8 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
   DriveFeedback& fb = drives_[static_cast<std::size_t>(d)];
   if (f.id == kSdoResponseBase + node) {  // the answer to poll_statusword()
     const SdoMessage m = decode_sdo_response(f);
-    if (m.kind == SdoMessage::Kind::upload_expedited && m.address == ObjectAddress{kIndexStatusword, 0} &&
-        m.length >= 2) {
+    if (m.kind == SdoMessage::Kind::upload_expedited &&
+        m.address == ObjectAddress{kIndexStatusword, 0} && m.length >= 2) {
       fb.statusword = can::get_le<std::uint16_t>(m.data.data());
       ++fb.sdo_status_count;
     }

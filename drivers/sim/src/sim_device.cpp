@@ -51,8 +51,7 @@ class SimDrive final : public SimNode {
   void fault(std::vector<can::Frame>& out, std::uint16_t code) {
     state = PowerState::fault;
     publish();
-    raise_error(out, code, error_register::kGeneric | error_register::kCurrent,
-                {id(), 0, 0, 0, 0});
+    raise_error(out, code, error_register::kGeneric | error_register::kCurrent, {id(), 0, 0, 0, 0});
   }
 
   /// The load cell's reading at this SYNC, as the TPDO that follows will carry it.
@@ -156,7 +155,8 @@ class SimDrive final : public SimNode {
     const auto option = static_cast<AbortConnectionOption>(
         od().get<std::int16_t>({canopen::kIndexAbortConnectionOption, 0}));
     const bool enabled = state == PowerState::operation_enabled;
-    const bool powered = state == PowerState::ready_to_switch_on || state == PowerState::switched_on;
+    const bool powered =
+        state == PowerState::ready_to_switch_on || state == PowerState::switched_on;
     switch (option) {
       case AbortConnectionOption::quick_stop:
         if (enabled) {
@@ -245,8 +245,8 @@ class SimDrive final : public SimNode {
       state = PowerState::fault;
       report("at rest" + after + ": fault");
     } else if (holds_in_quick_stop()) {
-      report("at rest" + after + ": holds in quick stop active (0x605A = " +
-             std::to_string(quick_stop_option()) + ")");
+      report("at rest" + after +
+             ": holds in quick stop active (0x605A = " + std::to_string(quick_stop_option()) + ")");
     } else {
       state = PowerState::switch_on_disabled;
       report("at rest" + after + ": switch on disabled");
@@ -280,8 +280,8 @@ class SimIoNode final : public SimNode {
   bool strap_closed = true;
   double stop_until_s = -1.0;
   [[nodiscard]] bool buckle_powered() const {
-    return (od().get<std::uint8_t>({canopen::kIndexDigitalOutputs, 1}) & canopen::io_bit::kBuckle) !=
-           0;
+    return (od().get<std::uint8_t>({canopen::kIndexDigitalOutputs, 1}) &
+            canopen::io_bit::kBuckle) != 0;
   }
 
  protected:
@@ -312,8 +312,8 @@ class SimIoNode final : public SimNode {
     const auto before = od().get<std::uint8_t>({canopen::kIndexDigitalOutputs, 1});
     const auto after = static_cast<std::uint8_t>((before & ~mode) | (value & mode));
     od().set<std::uint8_t>({canopen::kIndexDigitalOutputs, 1}, after);
-    const std::string objects = " (0x6206:01 = " + std::to_string(mode) +
-                                ", 0x6207:01 = " + std::to_string(value) + ")";
+    const std::string objects =
+        " (0x6206:01 = " + std::to_string(mode) + ", 0x6207:01 = " + std::to_string(value) + ")";
     if ((before & canopen::io_bit::kBuckle) && !(after & canopen::io_bit::kBuckle))
       report("buckle released: outputs to their error values" + objects);
     else if (after & canopen::io_bit::kBuckle)
@@ -385,7 +385,7 @@ std::uint8_t SimDevice::error_register(int slot) const noexcept {
 }
 
 void SimDevice::handle(const can::Frame& frame, std::vector<can::Frame>& out) {
-  if (now_s_ < bus_off_until_s_) return;  // the bus is down: nothing gets through
+  if (now_s_ < bus_off_until_s_) return;     // the bus is down: nothing gets through
   if (now_s_ < master_cut_until_s_) return;  // master-loss: nothing of the master's arrives
   if (frame.id == canopen::kSyncId && !frame.extended && !frame.remote && !frame.error) {
     on_sync(out);
@@ -571,8 +571,9 @@ void SimDevice::apply(const FaultSpec& f, std::vector<can::Frame>& out) {
     case FaultKind::master_loss:
       master_cut_until_s_ = now_s_ + kMasterLossS;
       if (sink_)
-        sink_({now_s_, 0, "master-loss: the nodes hear nothing from the master for " +
-                              std::to_string(kMasterLossS) + " s"});
+        sink_({now_s_, 0,
+               "master-loss: the nodes hear nothing from the master for " +
+                   std::to_string(kMasterLossS) + " s"});
       break;
   }
 }

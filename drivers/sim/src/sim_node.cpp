@@ -128,8 +128,7 @@ void SimNode::clear_error(std::vector<can::Frame>& out, std::uint8_t register_bi
 void SimNode::watch_master(const can::Frame& f, std::vector<can::Frame>& out) {
   const std::uint32_t entry = od_.get<std::uint32_t>({canopen::kIndexConsumerHeartbeat, 1});
   const auto master = static_cast<std::uint8_t>((entry >> 16) & 0x7F);
-  if (master == 0 || (entry & 0xFFFF) == 0 || f.id != canopen::kHeartbeatBase + master ||
-      f.dlc < 1)
+  if (master == 0 || (entry & 0xFFFF) == 0 || f.id != canopen::kHeartbeatBase + master || f.dlc < 1)
     return;
   master_heard_s_ = now_s_;
   if (watching_) return;

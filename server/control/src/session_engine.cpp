@@ -453,7 +453,8 @@ void SessionEngine::publish(double t_s) noexcept {
   for (int i = 0; i < canopen::kDriveCount; ++i)
     s.statusword[static_cast<std::size_t>(i)] = master_.drive(i).statusword;
   for (int slot = 0; slot <= canopen::kDriveCount; ++slot)
-    s.nmt_state[static_cast<std::size_t>(slot)] = static_cast<std::uint8_t>(master_.nmt_state(slot));
+    s.nmt_state[static_cast<std::size_t>(slot)] =
+        static_cast<std::uint8_t>(master_.nmt_state(slot));
   s.strap_closed = m.strap_closed;
   s.stop_pressed = m.stop_pressed;
   s.buckle_powered = !guard_.buckle_released();

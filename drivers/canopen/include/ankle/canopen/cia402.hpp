@@ -17,18 +17,18 @@ inline constexpr std::int8_t kModeCyclicSynchronousPosition = 8;
 inline constexpr std::uint16_t kIndexAbortConnectionOption = 0x6007;
 enum class AbortConnectionOption : std::int16_t {
   no_action = 0,
-  fault = 1,           ///< fault reaction (stop), then fault
+  fault = 1,            ///< fault reaction (stop), then fault
   disable_voltage = 2,  ///< switch on disabled at once
   quick_stop = 3,       ///< quick stop (0x605A), from operation enabled
 };
 /// How a quick stop ends: i16.
 inline constexpr std::uint16_t kIndexQuickStopOption = 0x605A;
 enum class QuickStopOption : std::int16_t {
-  disable = 0,                 ///< switch on disabled at once
-  slow_down_ramp = 1,          ///< ramp, then switch on disabled
-  quick_stop_ramp = 2,         ///< quick stop ramp, then switch on disabled (SPEC §5)
-  slow_down_ramp_hold = 5,     ///< ramp, then stay in quick stop active
-  quick_stop_ramp_hold = 6,    ///< quick stop ramp, then stay in quick stop active
+  disable = 0,               ///< switch on disabled at once
+  slow_down_ramp = 1,        ///< ramp, then switch on disabled
+  quick_stop_ramp = 2,       ///< quick stop ramp, then switch on disabled (SPEC §5)
+  slow_down_ramp_hold = 5,   ///< ramp, then stay in quick stop active
+  quick_stop_ramp_hold = 6,  ///< quick stop ramp, then stay in quick stop active
 };
 
 namespace controlword {

@@ -81,7 +81,7 @@ struct MasterEvent {
   EventKind kind = EventKind::boot_up;
   std::uint8_t node = 0;
   double t_s = 0.0;
-  Emcy emcy;  ///< for EventKind::emcy and logged_error
+  Emcy emcy;                                        ///< for EventKind::emcy and logged_error
   NmtState nmt = NmtState::operational;             ///< for EventKind::nmt_state
   can::BusState bus = can::BusState::error_active;  ///< for EventKind::bus_state
 };

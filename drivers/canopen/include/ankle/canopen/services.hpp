@@ -18,11 +18,11 @@ inline constexpr std::uint32_t kEmcyBase = 0x080;
 inline constexpr std::uint32_t kHeartbeatBase = 0x700;
 inline constexpr std::uint32_t kTpdo1Base = 0x180, kRpdo1Base = 0x200, kTpdo2Base = 0x280;
 
-inline constexpr std::uint16_t kIndexErrorRegister = 0x1001;   ///< u8, bits below
-inline constexpr std::uint16_t kIndexErrorHistory = 0x1003;    ///< :00 count, :01 newest (u32)
+inline constexpr std::uint16_t kIndexErrorRegister = 0x1001;      ///< u8, bits below
+inline constexpr std::uint16_t kIndexErrorHistory = 0x1003;       ///< :00 count, :01 newest (u32)
 inline constexpr std::uint16_t kIndexProducerHeartbeat = 0x1017;  ///< u16, ms
 inline constexpr std::uint16_t kIndexConsumerHeartbeat = 0x1016;  ///< :01 u32, see below
-inline constexpr std::uint16_t kIndexErrorBehaviour = 0x1029;  ///< :01 communication error, u8
+inline constexpr std::uint16_t kIndexErrorBehaviour = 0x1029;     ///< :01 communication error, u8
 
 /// 0x1016:0n: the node id to watch in bits 16..22 and its consumer time (ms) in bits 0..15;
 /// a time of 0 (or node 0) disables the entry.
