@@ -55,7 +55,7 @@ class Server:
             try:
                 if requests.get(self.base + "/health", timeout=1, verify=self.verify).status_code == 200:
                     return self
-            except requests.ConnectionError:
+            except (requests.ConnectionError, requests.Timeout):  # still starting, or a busy machine
                 time.sleep(0.05)
         raise RuntimeError("ankled did not answer")
 

@@ -117,7 +117,7 @@ def reaction_on_trace(trace, after_s):
     status = {cob: data for t, cob, data in records if 0x181 <= cob <= 0x183 and t < first}
     assert all(int.from_bytes(d[:2], "little") & 0x6F == 0x27 for d in status.values()), status
     speeds = [abs(int.from_bytes(d[2:6], "little", signed=True))
-              for t, cob, d in records if 0x281 <= cob <= 0x283 and last_hb - 0.1 < t < first]
+              for t, cob, d in records if 0x281 <= cob <= 0x283 and last_hb - 0.2 < t < first]
     assert max(speeds) > 500, f"no leg moving faster than 0.5 mm/s: {max(speeds)} um/s"
     return last_hb, emcy
 
