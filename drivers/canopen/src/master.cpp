@@ -408,8 +408,8 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
   DriveFeedback& fb = drives_[static_cast<std::size_t>(d)];
   if (f.id == kSdoResponseBase + node) {  // the answer to poll_statusword()
     const SdoMessage m = decode_sdo_response(f);
-    if (m.kind == SdoMessage::Kind::upload_expedited && m.address == ObjectAddress{kIndexStatusword, 0} &&
-        m.length >= 2) {
+    if (m.kind == SdoMessage::Kind::upload_expedited &&
+        m.address == ObjectAddress{kIndexStatusword, 0} && m.length >= 2) {
       fb.statusword = can::get_le<std::uint16_t>(m.data.data());
       ++fb.sdo_status_count;
     }
