@@ -24,6 +24,10 @@ MASTER_NODE = 0x7F
 MASTER_HEARTBEAT_MS = 50
 MASTER_CONSUMER_MS = 150  # SPEC §5; the emulated run sets its own (--master-consumer-ms)
 EMCY_HEARTBEAT = 0x8130
+# The emulated node wakes late when the emulator stalls its vCPU (its reaction lines show the
+# decision 0-25 ms after the deadline on a host at load 10, and its frames a few ms later):
+# allowed on top of the SPEC's bound, or the lateness its own heartbeats show, if larger.
+EMULATION_LATENESS_MS = 50
 MARK = 0x7F0  # guest.sh marks moments in the trace with a frame on this unused id
 
 failures = []
@@ -251,15 +255,17 @@ def check_cyclic(frames, rate_hz, label, loop_cycles=None, cut=False):
               f"{label}: node {n} heartbeat every {med:.0f} ms (max {max(g) * 1e3:.0f} ms < {CONSUMER_MS} ms)")
 
 
-def check_silence(frames, down_mark, up_mark, label):
-    """The bus is silent from shortly after the mark sent just before `ip link set vcan0 down`
-    (the command itself takes a while under emulation) until the mark sent once it is up."""
-    during = [f.t for f in frames if down_mark < f.t < up_mark]
-    last = max(during, default=down_mark)
-    check(last - down_mark < 0.5 and up_mark - last > 0.5,
-          f"{label}: the bus went silent {(last - down_mark) * 1e3:.0f} ms after the mark and stayed "
-          f"so for {up_mark - last:.2f} s until the link came up")
-    return last
+def check_silence(frames, down_mark, up_mark, label, at_least_s):
+    """Between the mark sent just before `ip link set vcan0 down` and the one sent once it is
+    up again, the bus is silent for at least `at_least_s` (what the guest waited with the link
+    down): nothing can be sent on a down interface. (Both commands take a while under
+    emulation, so frames may still come right after the first mark and right before the
+    second.)"""
+    t = [down_mark] + [f.t for f in frames if down_mark < f.t < up_mark] + [up_mark]
+    gap, start = max((b - a, a) for a, b in zip(t, t[1:]))
+    check(gap >= at_least_s,
+          f"{label}: the bus was silent for {gap:.2f} s from {(start - down_mark) * 1e3:.0f} ms after "
+          f"the mark (at least {at_least_s} s)")
 
 
 def master_ids():
@@ -347,11 +353,14 @@ def masterloss(d, rate_hz):
         # every 100 ms) around the reaction show by how much, and that much is allowed on top.
         hb = [f.t for f in frames if f.std(0x700 + n) and last - 0.5 <= f.t <= e.t + 0.5]
         late_ms = max([(b - a) * 1e3 - HEARTBEAT_MS for a, b in zip(hb, hb[1:])] + [0.0])
+        allowance = max(EMULATION_LATENESS_MS, late_ms)
         check(late_ms < 150, f"{d.name}: node {n}'s own heartbeats ran at most {late_ms:.0f} ms late "
                              f"around its reaction (emulator stalls under 150 ms)")
-        check(MASTER_CONSUMER_MS <= after_ms <= MASTER_CONSUMER_MS + period_ms + late_ms,
+        check(MASTER_CONSUMER_MS <= after_ms <= MASTER_CONSUMER_MS + period_ms + allowance,
               f"{d.name}: node {n} reacted {after_ms:.1f} ms after the last 0x77F (consumer time "
-              f"{MASTER_CONSUMER_MS} ms + one SYNC period {period_ms:.0f} ms + its lateness {late_ms:.0f} ms)")
+              f"{MASTER_CONSUMER_MS} ms + one SYNC period {period_ms:.0f} ms; "
+              f"{after_ms - MASTER_CONSUMER_MS - period_ms:+.1f} ms beyond that, emulation allowance "
+              f"{allowance:.0f} ms)")
         check(e.data[2] & 0x10 != 0, f"{d.name}: node {n} error register 0x{e.data[2]:02X} has communication (bit 4)")
         if n in DRIVES:
             sw = e.data[3] | e.data[4] << 8
@@ -390,14 +399,18 @@ def linkdown(d, rate_hz):
     check(bus["send_errors"] > 0 and bus.get("last_error") == "Network is down",
           f"{d.name}: the transport reported {bus['send_errors']} send errors, last '{bus.get('last_error')}'")
     check("Network is down" in err, f"{d.name}: ankled said so on stderr")
-    ticks = int((d / "cpu.txt").read_text().split("=")[1])
-    check(ticks < 24, f"{d.name}: ankled used {ticks * 10} ms of CPU in the 400 ms after the link went down (< 60 %: no spinning)")
+    cpu = (d / "cpu.txt").read_text()
+    ticks = int(cpu.splitlines()[0].split("=")[1])
+    # One spinning thread alone would take the whole vCPU: 30 ticks in 0.3 s.
+    check("exited" not in cpu and ticks < 20,
+          f"{d.name}: ankled used {ticks * 10} ms of CPU in 300 ms with the link down (no spinning)"
+          + (" (it had exited before the end of the window)" if "exited" in cpu else ""))
     times = dict(line.split() for line in (d / "time.txt").read_text().splitlines() if line[:4] in ("real", "user", "sys "))
     print(f"        ankled: real {times.get('real')} s, user {times.get('user')} s, sys {times.get('sys')} s")
     before = [f for f in frames if f.t < down_at]
     moving = {f.data[2:6] for f in before if f.std(0x201) and f.data[:2] == b"\x0f\x00"}
     check(len(moving) > 20, f"{d.name}: the drives were moving when the link went down ({len(moving)} targets)")
-    check_silence(frames, marks[1], marks[3], d.name)
+    check_silence(frames, marks[1], marks[3], d.name, 0.3)
 
 
 def daemon(d, rate_hz):
@@ -445,7 +458,7 @@ def daemon(d, rate_hz):
           f"{d.name}: link down: reset refused (409) while the link is down")
     check((d / "reset_up.status").read_text().strip() == "200",
           f"{d.name}: link up again: reset accepted ({(d / 'reset_up.json').read_text()[:200]})")
-    check_silence(frames, marks[2], marks[3], d.name)
+    check_silence(frames, marks[2], marks[3], d.name, 0.9)
 
 
 def main():

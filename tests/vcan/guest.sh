@@ -184,12 +184,14 @@ scenario_linkdown() {
   wait_motion 60 || die "linkdown: the session never moved"
   ANKLED=$(pidof ankled)
   [ -n "$ANKLED" ] || die "linkdown: no ankled process"
-  t0=$(cpu_ticks "$ANKLED")
   mark 1
   ip link set vcan0 down
-  sleep 0.4
+  # ankled goes on for 0.5 s after the abort: its CPU over 0.3 s of that, link down.
+  t0=$(cpu_ticks "$ANKLED")
+  sleep 0.3
   t1=$(cpu_ticks "$ANKLED")
-  echo "cpu_ticks_in_0.4s=$((t1 - t0))" >"$DIR/cpu.txt"
+  echo "cpu_ticks_in_0.3s=$((${t1:-0} - ${t0:-0}))" >"$DIR/cpu.txt"
+  [ -n "$t1" ] || echo "exited" >>"$DIR/cpu.txt"
   wait $RUNNER
   echo $? >"$DIR/run.rc"
   ip link set vcan0 up
@@ -291,6 +293,7 @@ EOF
   t0=$(cpu_ticks $DAEMON)
   mark 2
   ip link set vcan0 down
+  t0=$(cpu_ticks $DAEMON)
   sleep 1
   t1=$(cpu_ticks $DAEMON)
   echo "cpu_ticks_in_1s=$((t1 - t0))" >"$DIR/cpu.txt"
