@@ -12,7 +12,7 @@ packages=(
   libfastrtps-dev libfastcdr-dev fastddsgen
   chromium
   python3 python3-pytest python3-requests python3-websocket iproute2 util-linux wrk openssl
-  qemu-system-x86 busybox-static can-utils curl  # the SocketCAN test in a qemu guest (docs/can.md)
+  qemu-system-x86 busybox-static can-utils  # the SocketCAN test in a qemu guest (docs/can.md)
 )
 # Node.js may come from elsewhere (e.g. NodeSource, whose nodejs conflicts with
 # Debian's npm): take Debian's only when no npm is on the PATH.

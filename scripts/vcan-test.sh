@@ -6,13 +6,13 @@
 # and checks can-utils' candump traces and the programs' reports on the host
 # (tests/vcan/check_vcan.py). Fails, never skips, when something it needs is missing.
 #   scripts/vcan-test.sh [BUILD_DIR]        (default: build)
-# Environment: VCAN_SCENARIOS (default "session flood masterloss linkdown daemon"), VCAN_TIMEOUT_S (150).
+# Environment: VCAN_SCENARIOS (default "session flood masterloss linkdown daemon"), VCAN_TIMEOUT_S (160).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 build=$(cd "${1:-$repo/build}" && pwd)
 work=$build/vcan
 scenarios=${VCAN_SCENARIOS:-session flood masterloss linkdown daemon}
-guest_timeout_s=${VCAN_TIMEOUT_S:-150}
+guest_timeout_s=${VCAN_TIMEOUT_S:-160}
 
 # Settings of the emulated run (docs/can.md says why): TCG runs the guest several times
 # slower than the host, and on a busy host it stalls one vCPU for up to ~120 ms (measured:
@@ -48,7 +48,6 @@ need qemu-system-x86_64 "package qemu-system-x86"
 need candump "package can-utils"
 need cangen "package can-utils"
 need cansend "package can-utils"
-need curl "package curl"
 need chrt "package util-linux"
 need apt-get "Debian's apt"
 need dpkg-deb "Debian's dpkg"
@@ -141,7 +140,7 @@ MASTER_CONSUMER_MS=$MASTER_CONSUMER_MS
 SCENARIOS="$scenarios"
 EOF
 programs=("$build/bin/ankled" "$build/bin/ankle-sim" "$(command -v candump)" "$(command -v cangen)" "$(command -v cansend)"
-  "$(command -v curl)" "$(command -v chrt)")
+  "$(command -v chrt)")
 for p in "${programs[@]}"; do
   strip -o "$guest/usr/local/bin/$(basename "$p")" "$p"
   # Every library at the path the dynamic loader looks for it.

@@ -236,19 +236,26 @@ EOF
   A=http://127.0.0.1:8080/api/v1
   ok=0
   for _ in $(seq 300); do
-    curl -sf "$A/health" >/dev/null 2>&1 && ok=1 && break
+    wget -q -O /dev/null "$A/health" 2>/dev/null && ok=1 && break
     kill -0 $DAEMON 2>/dev/null || break
     sleep 0.1
   done
   [ $ok = 1 ] || die "daemon: no /health: $(cat "$DIR/daemon.err")"
   say "daemon: serving"
+  # busybox wget: no program to load per request (curl's libraries cost ~0.1 s a call here).
   api() {  # api METHOD PATH [BODY]: the response body; the status code in $DIR/status
-    curl -s -o "$DIR/body" -w '%{http_code}' -X "$1" -H "Authorization: Bearer $TOKEN" \
-      -H 'Content-Type: application/json' ${3:+-d "$3"} "$A$2" >"$DIR/status"
+    : >"$DIR/body"
+    if [ "$1" = POST ]; then
+      wget -q -S -O "$DIR/body" --header "Authorization: Bearer $TOKEN" \
+        --header 'Content-Type: application/json' --post-data "${3:-}" "$A$2" 2>"$DIR/headers"
+    else
+      wget -q -S -O "$DIR/body" --header "Authorization: Bearer $TOKEN" "$A$2" 2>"$DIR/headers"
+    fi
+    sed -n 's/^ *HTTP\/1\.[01] \([0-9]*\).*/\1/p' "$DIR/headers" | tail -1 >"$DIR/status"
     cat "$DIR/body"
   }
-  TOKEN=$(curl -s -X POST -H 'Content-Type: application/json' \
-    -d '{"username":"admin","password":"vcan-test-password"}' "$A/auth/login" |
+  TOKEN=
+  TOKEN=$(api POST /auth/login '{"username":"admin","password":"vcan-test-password"}' |
     sed -n 's/.*"token":"\([^"]*\)".*/\1/p')
   [ -n "$TOKEN" ] || die "daemon: login failed"
   say "daemon: logged in"
@@ -302,7 +309,7 @@ EOF
     grep -qE '"state":"(completed|aborted|stopped)"' "$DIR/session2.json" && break
     sleep 0.1
   done
-  curl -sf "$A/health" >"$DIR/health_down.json"
+  wget -q -O "$DIR/health_down.json" "$A/health"
   api GET /device >"$DIR/device_down.json"
   api POST /device/reset >"$DIR/reset_down.json"
   cat "$DIR/status" >"$DIR/reset_down.status"
