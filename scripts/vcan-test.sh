@@ -24,10 +24,12 @@ FEEDBACK_TIMEOUT_MS=200
 # For the same reason the nodes wait 300 ms (6 of the master's heartbeat periods) instead of
 # 150 ms for the master's heartbeat before they protect themselves.
 MASTER_CONSUMER_MS=300
-# The sessions' plan peaks at 5 deg/s: a guest stall makes the measured speed jump (positions
-# from after the stall against cycle times from before it), and the speed limit (30 deg/s)
-# must not be the one that gives way.
-OMEGA_DEG_S=5
+# The sessions' plan (3 deg, peak 3 deg/s) is gentle: a guest stall makes the measured speed
+# jump (positions from after the stall against cycle times from before it) and the drives'
+# positions stale (tracking error), and neither limit (30 deg/s, 3 mm) must be the one that
+# gives way.
+AMPLITUDE_DEG=3
+OMEGA_DEG_S=3
 # The emulator gets the host's CPU when it asks for it: on a busy host, a vCPU thread that
 # waits for its turn stalls the whole guest (the other vCPU waits for it too) for tens to
 # hundreds of milliseconds. The guest idles most of the time, so this costs others little.
@@ -136,6 +138,7 @@ cat >"$guest/etc/vcan/settings" <<EOF
 RATE_HZ=$RATE_HZ
 FEEDBACK_TIMEOUT_MS=$FEEDBACK_TIMEOUT_MS
 OMEGA_DEG_S=$OMEGA_DEG_S
+AMPLITUDE_DEG=$AMPLITUDE_DEG
 MASTER_CONSUMER_MS=$MASTER_CONSUMER_MS
 SCENARIOS="$scenarios"
 EOF

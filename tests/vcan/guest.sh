@@ -51,7 +51,7 @@ SIM_PRIO=70
 SIM_CPU=1
 HOST_CPU=0
 RUN="taskset -c $HOST_CPU ankled run --can socketcan:vcan0 --no-dds --rate-hz $RATE_HZ --feedback-timeout-ms $FEEDBACK_TIMEOUT_MS --master-heartbeat-consumer-ms $MASTER_CONSUMER_MS"
-PLAN="--profile blended --motion plantarflexion_dorsiflexion --amplitude-deg 5 --omega-max-deg-s $OMEGA_DEG_S --ramp-s 0.5"
+PLAN="--profile blended --motion plantarflexion_dorsiflexion --amplitude-deg $AMPLITUDE_DEG --omega-max-deg-s $OMEGA_DEG_S --ramp-s 0.5"
 
 # candump -L of vcan0 into $1/candump.log (in RAM; copied out at the end). -D: keep logging
 # when the interface goes down. Returns once its socket is bound.
@@ -268,7 +268,7 @@ EOF
   done
   api POST /patients '{"pseudonym":"VCAN-1"}' >"$DIR/patient.json"
   PID=$(sed -n 's/.*"id":\([0-9]*\).*/\1/p' "$DIR/patient.json")
-  api POST /sessions "{\"patient_id\":$PID,\"plan\":{\"profile\":\"blended\",\"motion\":\"plantarflexion_dorsiflexion\",\"amplitude_deg\":5,\"omega_max_deg_s\":$OMEGA_DEG_S,\"ramp_s\":0.5,\"cycles\":1}}" >"$DIR/created.json"
+  api POST /sessions "{\"patient_id\":$PID,\"plan\":{\"profile\":\"blended\",\"motion\":\"plantarflexion_dorsiflexion\",\"amplitude_deg\":$AMPLITUDE_DEG,\"omega_max_deg_s\":$OMEGA_DEG_S,\"ramp_s\":0.5,\"cycles\":1}}" >"$DIR/created.json"
   SID=$(sed -n 's/^{"id":\([0-9]*\).*/\1/p' "$DIR/created.json")
   [ -n "$SID" ] || SID=$(sed -n 's/.*"id":\([0-9]*\).*/\1/p' "$DIR/created.json")
   say "daemon: homed, starting session $SID"
@@ -287,9 +287,19 @@ EOF
   # The link goes down in the middle of a second session: the session aborts with the
   # transport's error, the daemon keeps serving without spinning, reset is refused while the
   # link is down and accepted once it is back.
-  api POST /sessions "{\"patient_id\":$PID,\"plan\":{\"profile\":\"blended\",\"motion\":\"plantarflexion_dorsiflexion\",\"amplitude_deg\":5,\"omega_max_deg_s\":$OMEGA_DEG_S,\"ramp_s\":0.5,\"cycles\":3}}" >"$DIR/created2.json"
+  api POST /sessions "{\"patient_id\":$PID,\"plan\":{\"profile\":\"blended\",\"motion\":\"plantarflexion_dorsiflexion\",\"amplitude_deg\":$AMPLITUDE_DEG,\"omega_max_deg_s\":$OMEGA_DEG_S,\"ramp_s\":0.5,\"cycles\":3}}" >"$DIR/created2.json"
   SID2=$(sed -n 's/.*"id":\([0-9]*\).*/\1/p' "$DIR/created2.json")
   api GET /device >"$DIR/device_before2.json"
+  if grep -q '"latched":true' "$DIR/device_before2.json"; then
+    # Session 1 failed (the check says so); reset and home as a therapist would, so that the
+    # link-down part still runs.
+    api POST /device/reset >/dev/null
+    api POST /device/home >/dev/null
+    for _ in $(seq 300); do
+      api GET /device | grep -q '"state":"ready"' && break
+      sleep 0.1
+    done
+  fi
   api POST "/sessions/$SID2/start" >"$DIR/start2.json"
   cat "$DIR/status" >"$DIR/start2.status"
   wait_motion 60 || die "daemon: the second session never moved"
