@@ -399,12 +399,12 @@ def linkdown(d, rate_hz):
     check(bus["send_errors"] > 0 and bus.get("last_error") == "Network is down",
           f"{d.name}: the transport reported {bus['send_errors']} send errors, last '{bus.get('last_error')}'")
     check("Network is down" in err, f"{d.name}: ankled said so on stderr")
-    cpu = (d / "cpu.txt").read_text()
-    ticks = int(cpu.splitlines()[0].split("=")[1])
-    # One spinning thread alone would take the whole vCPU: 30 ticks in 0.3 s.
-    check("exited" not in cpu and ticks < 20,
-          f"{d.name}: ankled used {ticks * 10} ms of CPU in 300 ms with the link down (no spinning)"
-          + (" (it had exited before the end of the window)" if "exited" in cpu else ""))
+    cpu = dict(kv.split("=") for kv in (d / "cpu.txt").read_text().split())
+    ticks, window = int(cpu["cpu_ticks"]), int(cpu["window_cs"])
+    # One spinning thread alone would take the whole vCPU: as many ticks as the window has.
+    check(window >= 10 and ticks < 0.6 * window,
+          f"{d.name}: ankled used {ticks * 10} ms of CPU in {window * 10} ms with the link down, "
+          f"until it exited (at least 100 ms watched; no spinning)")
     times = dict(line.split() for line in (d / "time.txt").read_text().splitlines() if line[:4] in ("real", "user", "sys "))
     print(f"        ankled: real {times.get('real')} s, user {times.get('user')} s, sys {times.get('sys')} s")
     before = [f for f in frames if f.t < down_at]

@@ -107,6 +107,15 @@ mark() {
   cansend vcan0 "7F0#0$1" || die "cansend failed"
 }
 
+proc_sample() {  # PID: S_STATE and S_TICKS (utime + stime, 1/100 s) from its stat; 1 when gone
+  read -r line <"/proc/$1/stat" 2>/dev/null || return 1
+  # shellcheck disable=SC2086
+  set -- $line
+  S_STATE=$3
+  shift 13
+  S_TICKS=$(($1 + $2))
+}
+
 cpu_ticks() {  # utime + stime of a process, in clock ticks (USER_HZ = 100)
   awk '{ print $14 + $15 }' "/proc/$1/stat" 2>/dev/null
 }
@@ -186,12 +195,21 @@ scenario_linkdown() {
   [ -n "$ANKLED" ] || die "linkdown: no ankled process"
   mark 1
   ip link set vcan0 down
-  # ankled goes on for 0.5 s after the abort: its CPU over 0.3 s of that, link down.
-  t0=$(cpu_ticks "$ANKLED")
-  sleep 0.3
-  t1=$(cpu_ticks "$ANKLED")
-  echo "cpu_ticks_in_0.3s=$((${t1:-0} - ${t0:-0}))" >"$DIR/cpu.txt"
-  [ -n "$t1" ] || echo "exited" >>"$DIR/cpu.txt"
+  # ankled goes on for 0.5 s after the abort: its CPU over up to 0.3 s of that, link down,
+  # sampled with shell builtins only, until it exits (starting a program here takes a while).
+  proc_sample "$ANKLED" || die "linkdown: ankled exited before the link was down"
+  read -r u0 _ </proc/uptime
+  t0=$S_TICKS
+  t1=$t0
+  u1=$u0
+  for _ in 1 2 3 4 5 6; do
+    sleep 0.05
+    proc_sample "$ANKLED" || break
+    [ "$S_STATE" = Z ] && break
+    t1=$S_TICKS
+    read -r u1 _ </proc/uptime
+  done
+  echo "cpu_ticks=$((t1 - t0)) window_cs=$((${u1%.*}${u1#*.} - ${u0%.*}${u0#*.}))" >"$DIR/cpu.txt"
   wait $RUNNER
   echo $? >"$DIR/run.rc"
   ip link set vcan0 up
