@@ -6,13 +6,13 @@
 # and checks can-utils' candump traces and the programs' reports on the host
 # (tests/vcan/check_vcan.py). Fails, never skips, when something it needs is missing.
 #   scripts/vcan-test.sh [BUILD_DIR]        (default: build)
-# Environment: VCAN_SCENARIOS (default "session flood masterloss linkdown daemon"), VCAN_TIMEOUT_S (150).
+# Environment: VCAN_SCENARIOS (default "session flood masterloss linkdown daemon"), VCAN_TIMEOUT_S (160).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 build=$(cd "${1:-$repo/build}" && pwd)
 work=$build/vcan
 scenarios=${VCAN_SCENARIOS:-session flood masterloss linkdown daemon}
-guest_timeout_s=${VCAN_TIMEOUT_S:-150}
+guest_timeout_s=${VCAN_TIMEOUT_S:-160}
 
 # Settings of the emulated run (docs/can.md says why): TCG runs the guest several times
 # slower than the host, and on a busy host it stalls one vCPU for up to ~120 ms (measured:
@@ -24,10 +24,12 @@ FEEDBACK_TIMEOUT_MS=200
 # For the same reason the nodes wait 300 ms (6 of the master's heartbeat periods) instead of
 # 150 ms for the master's heartbeat before they protect themselves.
 MASTER_CONSUMER_MS=300
-# The sessions' plan peaks at 5 deg/s: a guest stall makes the measured speed jump (positions
-# from after the stall against cycle times from before it), and the speed limit (30 deg/s)
-# must not be the one that gives way.
-OMEGA_DEG_S=5
+# The sessions' plan (3 deg, peak 3 deg/s) is gentle: a guest stall makes the measured speed
+# jump (positions from after the stall against cycle times from before it) and the drives'
+# positions stale (tracking error), and neither limit (30 deg/s, 3 mm) must be the one that
+# gives way.
+AMPLITUDE_DEG=3
+OMEGA_DEG_S=3
 # The emulator gets the host's CPU when it asks for it: on a busy host, a vCPU thread that
 # waits for its turn stalls the whole guest (the other vCPU waits for it too) for tens to
 # hundreds of milliseconds. The guest idles most of the time, so this costs others little.
@@ -48,7 +50,6 @@ need qemu-system-x86_64 "package qemu-system-x86"
 need candump "package can-utils"
 need cangen "package can-utils"
 need cansend "package can-utils"
-need curl "package curl"
 need chrt "package util-linux"
 need apt-get "Debian's apt"
 need dpkg-deb "Debian's dpkg"
@@ -137,11 +138,12 @@ cat >"$guest/etc/vcan/settings" <<EOF
 RATE_HZ=$RATE_HZ
 FEEDBACK_TIMEOUT_MS=$FEEDBACK_TIMEOUT_MS
 OMEGA_DEG_S=$OMEGA_DEG_S
+AMPLITUDE_DEG=$AMPLITUDE_DEG
 MASTER_CONSUMER_MS=$MASTER_CONSUMER_MS
 SCENARIOS="$scenarios"
 EOF
 programs=("$build/bin/ankled" "$build/bin/ankle-sim" "$(command -v candump)" "$(command -v cangen)" "$(command -v cansend)"
-  "$(command -v curl)" "$(command -v chrt)")
+  "$(command -v chrt)")
 for p in "${programs[@]}"; do
   strip -o "$guest/usr/local/bin/$(basename "$p")" "$p"
   # Every library at the path the dynamic loader looks for it.

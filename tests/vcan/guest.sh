@@ -51,7 +51,7 @@ SIM_PRIO=70
 SIM_CPU=1
 HOST_CPU=0
 RUN="taskset -c $HOST_CPU ankled run --can socketcan:vcan0 --no-dds --rate-hz $RATE_HZ --feedback-timeout-ms $FEEDBACK_TIMEOUT_MS --master-heartbeat-consumer-ms $MASTER_CONSUMER_MS"
-PLAN="--profile blended --motion plantarflexion_dorsiflexion --amplitude-deg 5 --omega-max-deg-s $OMEGA_DEG_S --ramp-s 0.5"
+PLAN="--profile blended --motion plantarflexion_dorsiflexion --amplitude-deg $AMPLITUDE_DEG --omega-max-deg-s $OMEGA_DEG_S --ramp-s 0.5"
 
 # candump -L of vcan0 into $1/candump.log (in RAM; copied out at the end). -D: keep logging
 # when the interface goes down. Returns once its socket is bound.
@@ -105,6 +105,15 @@ wait_motion() {
 # sub-second time): 7F0#NN.
 mark() {
   cansend vcan0 "7F0#0$1" || die "cansend failed"
+}
+
+proc_sample() {  # PID: S_STATE and S_TICKS (utime + stime, 1/100 s) from its stat; 1 when gone
+  read -r line <"/proc/$1/stat" 2>/dev/null || return 1
+  # shellcheck disable=SC2086
+  set -- $line
+  S_STATE=$3
+  shift 13
+  S_TICKS=$(($1 + $2))
 }
 
 cpu_ticks() {  # utime + stime of a process, in clock ticks (USER_HZ = 100)
@@ -184,12 +193,23 @@ scenario_linkdown() {
   wait_motion 60 || die "linkdown: the session never moved"
   ANKLED=$(pidof ankled)
   [ -n "$ANKLED" ] || die "linkdown: no ankled process"
-  t0=$(cpu_ticks "$ANKLED")
   mark 1
   ip link set vcan0 down
-  sleep 0.4
-  t1=$(cpu_ticks "$ANKLED")
-  echo "cpu_ticks_in_0.4s=$((t1 - t0))" >"$DIR/cpu.txt"
+  # ankled goes on for 0.5 s after the abort: its CPU over up to 0.3 s of that, link down,
+  # sampled with shell builtins only, until it exits (starting a program here takes a while).
+  proc_sample "$ANKLED" || die "linkdown: ankled exited before the link was down"
+  read -r u0 _ </proc/uptime
+  t0=$S_TICKS
+  t1=$t0
+  u1=$u0
+  for _ in 1 2 3 4 5 6; do
+    sleep 0.05
+    proc_sample "$ANKLED" || break
+    [ "$S_STATE" = Z ] && break
+    t1=$S_TICKS
+    read -r u1 _ </proc/uptime
+  done
+  echo "cpu_ticks=$((t1 - t0)) window_cs=$((${u1%.*}${u1#*.} - ${u0%.*}${u0#*.}))" >"$DIR/cpu.txt"
   wait $RUNNER
   echo $? >"$DIR/run.rc"
   ip link set vcan0 up
@@ -234,19 +254,26 @@ EOF
   A=http://127.0.0.1:8080/api/v1
   ok=0
   for _ in $(seq 300); do
-    curl -sf "$A/health" >/dev/null 2>&1 && ok=1 && break
+    wget -q -O /dev/null "$A/health" 2>/dev/null && ok=1 && break
     kill -0 $DAEMON 2>/dev/null || break
     sleep 0.1
   done
   [ $ok = 1 ] || die "daemon: no /health: $(cat "$DIR/daemon.err")"
   say "daemon: serving"
+  # busybox wget: no program to load per request (curl's libraries cost ~0.1 s a call here).
   api() {  # api METHOD PATH [BODY]: the response body; the status code in $DIR/status
-    curl -s -o "$DIR/body" -w '%{http_code}' -X "$1" -H "Authorization: Bearer $TOKEN" \
-      -H 'Content-Type: application/json' ${3:+-d "$3"} "$A$2" >"$DIR/status"
+    : >"$DIR/body"
+    if [ "$1" = POST ]; then
+      wget -q -S -O "$DIR/body" --header "Authorization: Bearer $TOKEN" \
+        --header 'Content-Type: application/json' --post-data "${3:-}" "$A$2" 2>"$DIR/headers"
+    else
+      wget -q -S -O "$DIR/body" --header "Authorization: Bearer $TOKEN" "$A$2" 2>"$DIR/headers"
+    fi
+    sed -n 's/^ *HTTP\/1\.[01] \([0-9]*\).*/\1/p' "$DIR/headers" | tail -1 >"$DIR/status"
     cat "$DIR/body"
   }
-  TOKEN=$(curl -s -X POST -H 'Content-Type: application/json' \
-    -d '{"username":"admin","password":"vcan-test-password"}' "$A/auth/login" |
+  TOKEN=
+  TOKEN=$(api POST /auth/login '{"username":"admin","password":"vcan-test-password"}' |
     sed -n 's/.*"token":"\([^"]*\)".*/\1/p')
   [ -n "$TOKEN" ] || die "daemon: login failed"
   say "daemon: logged in"
@@ -259,7 +286,7 @@ EOF
   done
   api POST /patients '{"pseudonym":"VCAN-1"}' >"$DIR/patient.json"
   PID=$(sed -n 's/.*"id":\([0-9]*\).*/\1/p' "$DIR/patient.json")
-  api POST /sessions "{\"patient_id\":$PID,\"plan\":{\"profile\":\"blended\",\"motion\":\"plantarflexion_dorsiflexion\",\"amplitude_deg\":5,\"omega_max_deg_s\":$OMEGA_DEG_S,\"ramp_s\":0.5,\"cycles\":1}}" >"$DIR/created.json"
+  api POST /sessions "{\"patient_id\":$PID,\"plan\":{\"profile\":\"blended\",\"motion\":\"plantarflexion_dorsiflexion\",\"amplitude_deg\":$AMPLITUDE_DEG,\"omega_max_deg_s\":$OMEGA_DEG_S,\"ramp_s\":0.5,\"cycles\":1}}" >"$DIR/created.json"
   SID=$(sed -n 's/^{"id":\([0-9]*\).*/\1/p' "$DIR/created.json")
   [ -n "$SID" ] || SID=$(sed -n 's/.*"id":\([0-9]*\).*/\1/p' "$DIR/created.json")
   say "daemon: homed, starting session $SID"
@@ -278,9 +305,19 @@ EOF
   # The link goes down in the middle of a second session: the session aborts with the
   # transport's error, the daemon keeps serving without spinning, reset is refused while the
   # link is down and accepted once it is back.
-  api POST /sessions "{\"patient_id\":$PID,\"plan\":{\"profile\":\"blended\",\"motion\":\"plantarflexion_dorsiflexion\",\"amplitude_deg\":5,\"omega_max_deg_s\":$OMEGA_DEG_S,\"ramp_s\":0.5,\"cycles\":3}}" >"$DIR/created2.json"
+  api POST /sessions "{\"patient_id\":$PID,\"plan\":{\"profile\":\"blended\",\"motion\":\"plantarflexion_dorsiflexion\",\"amplitude_deg\":$AMPLITUDE_DEG,\"omega_max_deg_s\":$OMEGA_DEG_S,\"ramp_s\":0.5,\"cycles\":3}}" >"$DIR/created2.json"
   SID2=$(sed -n 's/.*"id":\([0-9]*\).*/\1/p' "$DIR/created2.json")
   api GET /device >"$DIR/device_before2.json"
+  if grep -q '"latched":true' "$DIR/device_before2.json"; then
+    # Session 1 failed (the check says so); reset and home as a therapist would, so that the
+    # link-down part still runs.
+    api POST /device/reset >/dev/null
+    api POST /device/home >/dev/null
+    for _ in $(seq 300); do
+      api GET /device | grep -q '"state":"ready"' && break
+      sleep 0.1
+    done
+  fi
   api POST "/sessions/$SID2/start" >"$DIR/start2.json"
   cat "$DIR/status" >"$DIR/start2.status"
   wait_motion 60 || die "daemon: the second session never moved"
@@ -291,6 +328,7 @@ EOF
   t0=$(cpu_ticks $DAEMON)
   mark 2
   ip link set vcan0 down
+  t0=$(cpu_ticks $DAEMON)
   sleep 1
   t1=$(cpu_ticks $DAEMON)
   echo "cpu_ticks_in_1s=$((t1 - t0))" >"$DIR/cpu.txt"
@@ -299,7 +337,7 @@ EOF
     grep -qE '"state":"(completed|aborted|stopped)"' "$DIR/session2.json" && break
     sleep 0.1
   done
-  curl -sf "$A/health" >"$DIR/health_down.json"
+  wget -q -O "$DIR/health_down.json" "$A/health"
   api GET /device >"$DIR/device_down.json"
   api POST /device/reset >"$DIR/reset_down.json"
   cat "$DIR/status" >"$DIR/reset_down.status"
