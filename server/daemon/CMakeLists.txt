@@ -16,12 +16,20 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ANKLE_OPENAPI_F
 file(READ ${ANKLE_OPENAPI_FILE} ANKLE_OPENAPI_JSON)
 configure_file(src/openapi.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp @ONLY)
 
+# The REST/WebSocket API on plain request values, the device service and the log: what the
+# daemon serves, without Beast, so that the HTTP fuzzer (tests/fuzz) links it alone.
+add_library(ankle_api STATIC
+  src/api.cpp src/device_service.cpp src/log.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp)
+target_include_directories(ankle_api PUBLIC include PRIVATE src)
+target_compile_definitions(ankle_api PRIVATE ANKLE_VERSION="${PROJECT_VERSION}")
+target_link_libraries(ankle_api PUBLIC ankle_device ankle_json ankle_store
+                                PRIVATE PkgConfig::SODIUM_D ankle_warnings)
+
 add_executable(ankled
-  src/main.cpp src/run_command.cpp src/serve_command.cpp src/device_service.cpp src/api.cpp
-  src/http_server.cpp src/dds_setup.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp)
+  src/main.cpp src/run_command.cpp src/serve_command.cpp src/http_server.cpp src/dds_setup.cpp)
 target_include_directories(ankled PRIVATE src include)
 target_compile_definitions(ankled PRIVATE ANKLE_WEB_DIR="${PROJECT_SOURCE_DIR}/web"
                                           ANKLE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(ankled PRIVATE ankle_device ankle_cli ankle_config ankle_json ankle_store ankle_dds
-                                     Boost::headers PkgConfig::SYSTEMD PkgConfig::SODIUM_D
+target_link_libraries(ankled PRIVATE ankle_api ankle_device ankle_cli ankle_config ankle_json ankle_store
+                                     ankle_dds Boost::headers PkgConfig::SYSTEMD PkgConfig::SODIUM_D
                                      OpenSSL::SSL CLI11::CLI11 ankle_warnings)

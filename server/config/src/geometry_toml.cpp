@@ -232,8 +232,10 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   }
   const Reader r(root, source);
   r.only("", {"server", "device", "loop", "dds", "safety", "geometry", "limits"});
-  r.only("server", {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins",
-                    "max_connections", "tls_cert_file", "tls_key_file"});
+  r.only("server",
+         {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins", "max_connections",
+          "reserved_connections", "max_connections_per_address", "header_timeout_s",
+          "idle_timeout_s", "heavy_workers", "heavy_queue", "tls_cert_file", "tls_key_file"});
   r.only("device", {"id", "can", "rate_hz", "sim_seed"});
   r.only("dds", {"enabled", "domain_id", "profile_file", "participant_profile"});
   r.only("loop", {"sched_fifo", "priority", "lock_memory", "cpu", "cpu_wakeup_latency_us"});
@@ -249,9 +251,17 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   r.string("server.web_dir", c.web_dir);
   r.bounded("server.token_lifetime_s", c.token_lifetime_s, 60.0, 30.0 * 86400.0);
   r.strings("server.allowed_origins", c.allowed_origins);
-  double max_conn = c.max_connections;
-  if (r.bounded("server.max_connections", max_conn, 1, 10000))
-    c.max_connections = static_cast<int>(max_conn);
+  const auto whole = [&r](const char* key, int& out, int lo, int hi) {
+    double v = out;
+    if (r.bounded(key, v, lo, hi)) out = static_cast<int>(v);
+  };
+  whole("server.max_connections", c.max_connections, 1, 10000);
+  whole("server.reserved_connections", c.reserved_connections, 0, 1000);
+  whole("server.max_connections_per_address", c.max_connections_per_address, 1, 10000);
+  whole("server.header_timeout_s", c.header_timeout_s, 1, 60);
+  whole("server.idle_timeout_s", c.idle_timeout_s, 1, 3600);
+  whole("server.heavy_workers", c.heavy_workers, 1, 64);
+  whole("server.heavy_queue", c.heavy_queue, 0, 1000);
   r.string("server.tls_cert_file", c.tls_cert_file);
   r.string("server.tls_key_file", c.tls_key_file);
   if (c.tls_cert_file.empty() != c.tls_key_file.empty()) {
@@ -318,6 +328,12 @@ web_dir = ""                  # "": the tablet UI of this build
 token_lifetime_s = 43200      # API tokens expire after 12 h
 allowed_origins = []          # WebSocket origins besides the page's own
 max_connections = 128
+reserved_connections = 16     # beyond max_connections: only the e-stop and valid tokens
+max_connections_per_address = 32
+header_timeout_s = 5          # accept to the last header byte of the first request
+idle_timeout_s = 30           # between requests on a keep-alive connection
+heavy_workers = 2             # threads for previews, plan checks, CSV exports, metrics
+heavy_queue = 4               # heavy requests waiting beyond those; more: 503
 tls_cert_file = ""            # PEM certificate chain; with tls_key_file: HTTPS/WSS only
 tls_key_file = ""             # PEM private key (keep it readable by ankled only)
 

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 #include <regex>
 #include <sstream>
 
@@ -14,6 +13,7 @@
 #include "ankle/core/metrics.hpp"
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
+#include "ankle/daemon/log.hpp"
 #include "ankle/json/core_json.hpp"
 #include "openapi.hpp"
 
@@ -410,6 +410,37 @@ Api::Api(DeviceService& device, store::Store& store, ApiOptions options)
 
 Api::~Api() = default;
 
+Lane Api::lane(const HttpRequest& r) {
+  // The same dispatch as handle() and route(), so that no spelling of a heavy route runs light.
+  if (r.path.rfind("/api/", 0) != 0) return Lane::light;
+  const std::vector<std::string> parts = split_path(r.path);
+  if (parts.size() < 3 || parts[0] != "api" || parts[1] != "v1") return Lane::light;
+  const std::vector<std::string> p(parts.begin() + 2, parts.end());
+  const std::string& m = r.method;
+  if (m == "POST" && p == std::vector<std::string>{"device", "estop"}) return Lane::io;
+  const bool heavy =
+      (m == "POST" && p == std::vector<std::string>{"plans", "preview"}) ||
+      (m == "POST" && p == std::vector<std::string>{"sessions"}) ||
+      (m == "POST" && p.size() == 3 && p[0] == "patients" && p[2] == "plans") ||
+      (m == "GET" && p.size() == 3 && p[0] == "sessions" && p[2] == "telemetry.csv") ||
+      (m == "GET" && p == std::vector<std::string>{"metrics"});
+  return heavy ? Lane::heavy : Lane::light;
+}
+
+bool Api::authenticated(const HttpRequest& r) {
+  const std::string prefix = "Bearer ";
+  if (r.authorization.rfind(prefix, 0) != 0) return false;
+  return store_.user_for_token(r.authorization.substr(prefix.size())).has_value();
+}
+
+std::string Api::estop_user(const HttpRequest& r) {
+  const std::string prefix = "Bearer ";
+  if (r.authorization.empty()) return "-";
+  if (r.authorization.rfind(prefix, 0) != 0) return "?";
+  const auto user = store_.cached_user_for_token(r.authorization.substr(prefix.size()));
+  return user ? user->name : "?";
+}
+
 struct Api::Auth {
   store::User user;
   std::string token;
@@ -430,18 +461,26 @@ HttpResponse Api::serve_static(const HttpRequest& r) {
   if (r.method != "GET" && r.method != "HEAD")
     fail(405, "method_not_allowed", "static files are read-only");
   std::string rel = r.path == "/" ? "index.html" : r.path.substr(1);
-  // No way out of web/: no parent segments, no NUL, no backslash, nothing absolute.
+  // No way out of web/: no parent segments, no NUL, no backslash, no control character,
+  // nothing absolute. Any file-system error (a name too long, say) is a missing file too.
   const std::filesystem::path p(rel);
-  if (rel.find('\0') != std::string::npos || rel.find('\\') != std::string::npos || p.is_absolute())
-    fail(404, "not_found", "no such file");
+  const bool odd = std::any_of(rel.begin(), rel.end(), [](char c) {
+    return c == '\\' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
+  });
+  if (odd || p.is_absolute()) fail(404, "not_found", "no such file");
   for (const auto& part : p)
-    if (part == ".." || part == ".") fail(404, "not_found", "no such file");
-  const std::filesystem::path root = std::filesystem::weakly_canonical(options_.web_dir);
-  const std::filesystem::path full = std::filesystem::weakly_canonical(root / p);
+    if (part == ".." || part == "." || part.native().size() > 255)
+      fail(404, "not_found", "no such file");
+  std::error_code ec;
+  const std::filesystem::path root = std::filesystem::weakly_canonical(options_.web_dir, ec);
+  if (ec) fail(404, "not_found", "no such file");
+  const std::filesystem::path full = std::filesystem::weakly_canonical(root / p, ec);
+  if (ec) fail(404, "not_found", "no such file");
   const std::string full_s = full.string(), root_s = root.string() + "/";
-  if (full_s.rfind(root_s, 0) != 0 || !std::filesystem::is_regular_file(full))
+  if (full_s.rfind(root_s, 0) != 0 || !std::filesystem::is_regular_file(full, ec) || ec)
     fail(404, "not_found", "no such file");
   std::ifstream in(full, std::ios::binary);
+  if (!in) fail(404, "not_found", "no such file");
   std::ostringstream body;
   body << in.rdbuf();
   HttpResponse res{200, content_type_of(full), body.str(), {}};
@@ -502,7 +541,7 @@ HttpResponse Api::route(const HttpRequest& r) {
       const std::lock_guard lock(mutex_);
       login_failures_["addr:" + r.remote].push_back(now);
       login_failures_["user:" + name].push_back(now);
-      std::cerr << "ankled: login failed for a user from " << r.remote << '\n';
+      log::warn("login_failed", {{"remote", r.remote}});
       fail(401, "bad_credentials", "wrong user name or password");
     }
     const store::IssuedToken t = store_.issue_token(*user, options_.token_lifetime_s);
@@ -510,6 +549,17 @@ HttpResponse Api::route(const HttpRequest& r) {
                                {"role", std::string(store::to_string(user->role))},
                                {"username", user->name},
                                {"expires_at", t.expires_at}});
+  }
+
+  // --- The emergency stop: no token needed (stopping is always safe; an expired tablet must
+  // still stop), never queued (an atomic the loop reads at the start of its next cycle). It
+  // runs on an I/O thread (Lane::io): nothing here may wait for a lock, so the user is named
+  // only when the store answers at once (docs/security.md).
+  if (is({"device", "estop"})) {
+    if (m != "POST") fail(405, "method_not_allowed", "POST only");
+    device_.estop();
+    log::warn("estop", {{"remote", r.remote}, {"user", estop_user(r)}});
+    return json_response(200, {{"ok", true}});
   }
 
   // --- Everything else needs a token.
@@ -548,12 +598,6 @@ HttpResponse Api::route(const HttpRequest& r) {
   if (is({"device"})) {
     method("GET");
     return json_response(200, device_.device_json());
-  }
-  if (is({"device", "estop"})) {
-    method("POST");
-    device_.estop();  // never queued: an atomic the loop reads at the start of its next cycle
-    std::cerr << "ankled: emergency stop by " << user->name << '\n';
-    return json_response(200, {{"ok", true}});
   }
   if (is({"device", "reset"}) || is({"device", "home"}) || is({"device", "disable"})) {
     method("POST");

@@ -2,7 +2,7 @@
 
 #include <unistd.h>
 
-#include <iostream>
+#include "ankle/daemon/log.hpp"
 
 namespace ankle::daemon {
 
@@ -30,8 +30,10 @@ std::unique_ptr<dds::DdsPublisher> start_dds(const DdsSetup& setup, bool simulat
   id.mode = simulated ? "simulated" : "hardware";
   id.can_interface = can_uri;
   auto publisher = std::make_unique<dds::DdsPublisher>(o, id);
-  std::cerr << "ankled: DDS on domain " << o.domain_id << " (" << o.participant_profile
-            << "), device id " << id.device_id << '\n';
+  log::info("dds", {{"msg", "DDS on domain " + std::to_string(o.domain_id)},
+                    {"domain_id", o.domain_id},
+                    {"profile", o.participant_profile},
+                    {"device_id", id.device_id}});
   return publisher;
 }
 

@@ -2,10 +2,10 @@
 
 #include <chrono>
 #include <cmath>
-#include <iostream>
 
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/units.hpp"
+#include "ankle/daemon/log.hpp"
 #include "ankle/json/control_json.hpp"
 
 namespace ankle::daemon {
@@ -29,7 +29,7 @@ DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOpt
   stack_->set_trace_clock([this] { return loop_->now_s(); });
   realtime_ = loop_->start(std::move(hook));
   if (!realtime_.affinity_error.empty())
-    std::cerr << "ankled: control loop not pinned: " << realtime_.affinity_error << '\n';
+    log::warn("loop_not_pinned", {{"error", realtime_.affinity_error}});
   hub_thread_ = std::thread([this] { hub(); });
 }
 

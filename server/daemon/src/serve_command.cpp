@@ -15,6 +15,7 @@
 #include "ankle/daemon/api.hpp"
 #include "ankle/daemon/device_service.hpp"
 #include "ankle/daemon/http_server.hpp"
+#include "ankle/daemon/log.hpp"
 #include "ankle/rt/realtime.hpp"
 #include "ankle/store/store.hpp"
 #include "dds_setup.hpp"
@@ -71,15 +72,19 @@ int serve(const ServeOptions& o) {
     throw std::runtime_error("--listen: bad port in '" + c.listen + "'");
   }
   so.max_connections = c.max_connections;
+  so.reserved_connections = c.reserved_connections;
+  so.max_connections_per_address = c.max_connections_per_address;
+  so.header_timeout = std::chrono::seconds(c.header_timeout_s);
+  so.idle_timeout = std::chrono::seconds(c.idle_timeout_s);
+  so.heavy_workers = c.heavy_workers;
+  so.heavy_queue = static_cast<std::size_t>(c.heavy_queue);
   so.tls_cert_file = c.tls_cert_file;
   so.tls_key_file = c.tls_key_file;
 
   const std::string data_dir = resolve_data_dir(c.data_dir);
   store::Store db((std::filesystem::path(data_dir) / "ankled.db").string());
   const int interrupted = db.mark_interrupted();
-  if (interrupted > 0)
-    std::cerr << "ankled: " << interrupted
-              << " session(s) were interrupted by the last shutdown; marked interrupted\n";
+  if (interrupted > 0) log::warn("sessions_interrupted", {{"count", interrupted}});
 
   DeviceOptions d;
   d.can_uri = c.can;
@@ -101,7 +106,7 @@ int serve(const ServeOptions& o) {
   if (c.cpu_wakeup_latency_us >= 0) {
     wakeup_latency.emplace(c.cpu_wakeup_latency_us);
     if (!wakeup_latency->held())
-      std::cerr << "ankled: CPU wake-up latency not limited: " << wakeup_latency->error() << '\n';
+      log::warn("cpu_wakeup_latency_not_limited", {{"error", wakeup_latency->error()}});
   }
   DdsSetup dds_setup;
   dds_setup.enabled = c.dds_enabled;
@@ -121,9 +126,12 @@ int serve(const ServeOptions& o) {
   ao.token_lifetime_s = c.token_lifetime_s;
   ao.allowed_origins = c.allowed_origins;
   Api api(device, db, ao);
-  HttpServer server(
-      so, [&api](const HttpRequest& r) { return api.handle(r); },
-      [&api](const HttpRequest& r) { return api.accept_websocket(r); });
+  HttpApp app;
+  app.handle = [&api](const HttpRequest& r) { return api.handle(r); };
+  app.lane = &Api::lane;
+  app.authenticated = [&api](const HttpRequest& r) { return api.authenticated(r); };
+  app.ws_accept = [&api](const HttpRequest& r) { return api.accept_websocket(r); };
+  HttpServer server(so, std::move(app));
   api.set_http_metrics([&server, &dds] {
     std::string text = server.metrics_text();
     if (dds) {
@@ -141,13 +149,18 @@ int serve(const ServeOptions& o) {
 
   const std::string url = std::string(server.tls() ? "https://" : "http://") + so.host + ":" +
                           std::to_string(server.port()) + "/";
-  std::cerr << "ankled: " << (device.simulated() ? "simulated device" : "device on " + c.can)
-            << ", data in " << data_dir << '\n';
+  log::info(
+      "started",
+      {{"device", device.simulated() ? "simulated" : c.can}, {"data_dir", data_dir}, {"url", url}});
   if (db.user_count() == 0)
-    std::cerr << "ankled: no users yet: create the first admin with\n"
-              << "  echo 'PASSWORD' | ankled user add NAME --role admin --password-stdin"
-              << (o.data_dir.empty() ? "" : " --data-dir " + o.data_dir) << '\n';
-  std::cerr << "ankled: drives stay disabled until a therapist resets and homes (SPEC 6)\n";
+    log::warn("no_users",
+              {{"msg",
+                "no users yet: create the first admin with: echo 'PASSWORD' | ankled user "
+                "add NAME --role admin --password-stdin" +
+                    (o.data_dir.empty() ? "" : " --data-dir " + o.data_dir)}});
+  log::info("drives_disabled", {{"msg",
+                                 "drives stay disabled until a therapist resets and "
+                                 "homes (SPEC 6)"}});
   std::cout << "ankled: tablet UI at " << url << std::endl;
 
   (void)sd_notify(0, "READY=1");
@@ -164,7 +177,7 @@ int serve(const ServeOptions& o) {
     }
   }
   (void)sd_notify(0, "STOPPING=1");
-  std::cerr << "ankled: stopping\n";
+  log::info("stopping");
   server.stop();
   if (dds) dds->flush(std::chrono::milliseconds(1000));
   return 0;

@@ -312,6 +312,18 @@ std::optional<User> Store::user_for_token(const std::string& token) {
   return u;
 }
 
+std::optional<User> Store::cached_user_for_token(const std::string& token) {
+  if (token.empty() || token.size() > 256) return std::nullopt;
+  const auto h = token_hash(token);
+  const std::string key(reinterpret_cast<const char*>(h.data()), h.size());
+  const double now = unix_now();
+  const std::unique_lock lock(mutex_, std::try_to_lock);
+  if (!lock.owns_lock()) return std::nullopt;
+  const auto it = token_cache_.find(key);
+  if (it == token_cache_.end() || it->second.expires_at <= now) return std::nullopt;
+  return it->second.user;
+}
+
 void Store::revoke_token(const std::string& token) {
   const auto h = token_hash(token);
   const std::lock_guard lock(mutex_);

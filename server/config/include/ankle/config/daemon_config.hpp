@@ -23,6 +23,12 @@ struct DaemonConfig {
   double token_lifetime_s = 12 * 3600.0;
   std::vector<std::string> allowed_origins;
   int max_connections = 128;
+  int reserved_connections = 16;  ///< beyond max_connections: the e-stop and valid tokens only
+  int max_connections_per_address = 32;
+  int header_timeout_s = 5;  ///< accept to the first request's last header byte
+  int idle_timeout_s = 30;   ///< between requests on a keep-alive connection
+  int heavy_workers = 2;     ///< threads for plan builds, previews, CSV exports, metrics
+  int heavy_queue = 4;       ///< heavy requests waiting beyond those (503 past it)
   std::string tls_cert_file, tls_key_file;  ///< both set: HTTPS and WSS only
   // [device]
   std::string device_id;  ///< empty: "ankle-" + the host name

@@ -34,6 +34,12 @@ class Api {
   Api& operator=(const Api&) = delete;
 
   HttpResponse handle(const HttpRequest& request);
+  /// Where the server runs a request (http_server.hpp): the e-stop on the I/O thread, plan
+  /// builds and checks, previews, CSV exports and metrics on the heavy pool, the rest on the
+  /// light pool. From the method and path alone; never blocks.
+  [[nodiscard]] static Lane lane(const HttpRequest& request);
+  /// Whether the request carries a valid token (it may then use a reserved connection slot).
+  [[nodiscard]] bool authenticated(const HttpRequest& request);
   std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websocket(
       const HttpRequest& request);
   /// Joined into GET /metrics.
@@ -44,6 +50,9 @@ class Api {
   struct Auth;
   HttpResponse route(const HttpRequest& r);
   HttpResponse serve_static(const HttpRequest& r);
+  /// Who sent an e-stop, for the log, without waiting: "-" without a token, "?" when the token
+  /// is not known from memory (invalid, expired, or the store busy).
+  std::string estop_user(const HttpRequest& r);
 
   DeviceService& device_;
   store::Store& store_;

@@ -1,8 +1,19 @@
 // HTTP/1.1 and WebSocket on one port (Boost.Beast, SPEC §7), after Beast's async server
-// examples: a strand per connection, optional TLS (OpenSSL), timeouts on every read, a body limit
-// (413), a header limit, a connection limit (503), keep-alive. Requests and WebSocket messages are
-// handed to the API as plain values (no Beast types leave this file's implementation), so the API
-// and its tests do not compile Beast.
+// examples: a strand per connection, optional TLS (OpenSSL), keep-alive, a body limit (413), a
+// header limit (431), a target limit (414), exactly one Host (400).
+//
+// The I/O threads only read, parse and write: they must always be free for an emergency stop
+// (docs/security.md). The application sorts each request into a lane: the e-stop runs on the
+// I/O thread at once; everything else runs on one of two worker pools with bounded queues (503
+// with Retry-After when full): a light pool for store reads and writes, and a heavy pool, at a
+// lower CPU priority, for plan builds, previews, CSV and metrics. WebSocket messages go to the
+// light pool too, one at a time per connection.
+//
+// Connections: a general limit, a small reserve beyond it for requests that turn out to be the
+// e-stop or to carry a valid token, a per-address limit, a total header deadline and an idle
+// deadline; at the hard limit the connection that has waited longest for a request header
+// (slowloris) is closed to make room. Requests and WebSocket messages are handed to the
+// application as plain values: no Beast types leave http_server.cpp.
 #pragma once
 
 #include <chrono>
@@ -23,7 +34,7 @@ struct HttpRequest {
   std::map<std::string, std::string> query;
   std::string authorization, origin, host;
   std::string body;
-  std::string remote;  ///< peer address, for rate limits
+  std::string remote;  ///< peer address, for rate limits and the log
 };
 
 struct HttpResponse {
@@ -31,6 +42,13 @@ struct HttpResponse {
   std::string content_type = "application/json";
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;
+};
+
+/// Where a request is handled; the application decides from the method and path alone.
+enum class Lane {
+  io,     ///< on the I/O thread, at once: only what never blocks nor waits for a lock (e-stop)
+  light,  ///< the light worker pool: store reads and writes, device commands, static files
+  heavy,  ///< the heavy worker pool: plan builds and checks, previews, CSV exports, metrics
 };
 
 /// A WebSocket connection as the API sees it. send() is thread-safe and never blocks: it
@@ -42,6 +60,7 @@ class WsConnection {
   virtual void close() = 0;
 };
 
+/// Called on a light worker, one call at a time per connection, in order.
 class WsHandler {
  public:
   virtual ~WsHandler() = default;
@@ -55,31 +74,53 @@ struct ServerOptions {
   std::string host = "127.0.0.1";
   std::uint16_t port = 8080;  ///< 0: any free port (see HttpServer::port())
   std::size_t body_limit_bytes = 1 << 20;
-  std::chrono::seconds header_timeout{10};
+  std::size_t target_limit_bytes = 4096;  ///< longer request targets: 414
+  /// From the connection's accept to its first request's last header byte (slowloris).
+  std::chrono::seconds header_timeout{5};
+  /// For a request's body, and for writing its response.
   std::chrono::seconds request_timeout{30};
-  std::chrono::seconds idle_timeout{60};
+  /// Between requests on a keep-alive connection, up to the next request's last header byte.
+  std::chrono::seconds idle_timeout{30};
   int max_connections = 128;
-  int threads = 2;
+  /// Beyond max_connections: only for the e-stop and requests with a valid token.
+  int reserved_connections = 16;
+  int max_connections_per_address = 32;
+  int threads = 2;  ///< I/O threads
+  int light_workers = 2;
+  std::size_t light_queue = 64;  ///< waiting requests beyond the running ones
+  int heavy_workers = 2;
+  std::size_t heavy_queue = 4;
   /// Both set: HTTPS and WSS only (TLS 1.2+), from PEM files; both empty: plain HTTP.
   std::string tls_cert_file, tls_key_file;
 };
 
+/// What the server asks of the application.
+struct HttpApp {
+  std::function<HttpResponse(const HttpRequest&)> handle;
+  /// Called on an I/O thread: must not block. Empty: every request is light.
+  std::function<Lane(const HttpRequest&)> lane;
+  /// Whether a request carries a valid token (so it may use a reserved slot); called on a
+  /// worker. Empty: none does.
+  std::function<bool(const HttpRequest&)> authenticated;
+  /// For an upgrade request (on a light worker): a refusal (sent as HTTP), or the handler for
+  /// the new connection.
+  std::function<std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>>(
+      const HttpRequest&)>
+      ws_accept;
+};
+
 class HttpServer {
  public:
-  using Handler = std::function<HttpResponse(const HttpRequest&)>;
-  /// For an upgrade request: a refusal (sent as HTTP), or the handler for the new connection.
-  using WsAccept = std::function<std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>>(
-      const HttpRequest&)>;
-
   /// Binds (throws std::runtime_error naming the address when it cannot) and starts serving.
-  HttpServer(const ServerOptions& options, Handler handler, WsAccept ws_accept);
+  HttpServer(const ServerOptions& options, HttpApp app);
   ~HttpServer();
   HttpServer(const HttpServer&) = delete;
   HttpServer& operator=(const HttpServer&) = delete;
 
   [[nodiscard]] std::uint16_t port() const;
   [[nodiscard]] bool tls() const;
-  /// Requests served, by status class, for the metrics.
+  /// Requests served by status class, connections, refusals and the worker pools, for the
+  /// metrics.
   [[nodiscard]] std::string metrics_text() const;
   void stop();
 

@@ -67,6 +67,10 @@ class Store {
                                                    const std::string& password);
   IssuedToken issue_token(const User& user, double lifetime_s);
   [[nodiscard]] std::optional<User> user_for_token(const std::string& token);
+  /// user_for_token from memory only, and only when no other call holds the store: for the
+  /// e-stop's log line, which must not wait (docs/security.md). Nothing when the token is
+  /// unknown, not cached, or the store is busy.
+  [[nodiscard]] std::optional<User> cached_user_for_token(const std::string& token);
   void revoke_token(const std::string& token);
 
   // Patients: the API's JSON document, with "id" assigned here.

@@ -1,0 +1,435 @@
+"""Adversarial black-box tests of ankled's HTTP layer (issue 13): the e-stop never waits
+(finding 3: e-stop to latched within 50 ms under slowloris, a flood, heavy previews and heavy
+plan checks; connection reserve, per-address limit, header deadline, bounded heavy queue; no
+token needed), no forged log lines and no 500 from static files (finding 9), exactly one Host
+(finding 11). Every load is bounded in connections and time; the loads run in their own
+processes (load_gen.py) so that they do not slow the measuring one."""
+import json
+import os
+import re
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+import requests
+import websocket
+
+from conftest import Server, new_patient
+
+LOAD_GEN = os.path.join(os.path.dirname(os.path.abspath(__file__)), "load_gen.py")
+ESTOP_BUDGET_S = 0.050
+TRIALS = 5
+# A 600 s hold at each end of the motion: a 20-minute plan per cycle.
+HOLD_PLAN = {"profile": "blended", "motion": "plantarflexion_dorsiflexion", "amplitude_deg": 10.0,
+             "omega_max_deg_s": 10.0, "ramp_s": 0.5, "cycles": 1, "hold_s": 600.0}
+
+
+def raw(port, data, source="127.0.0.1", timeout=5.0):
+    """Sends `data` on a new connection from `source`; returns (status or None, whole reply)."""
+    with socket.socket() as s:
+        s.settimeout(timeout)
+        s.bind((source, 0))
+        s.connect(("127.0.0.1", port))
+        s.sendall(data)
+        reply = b""
+        try:
+            while True:
+                chunk = s.recv(65536)
+                if not chunk:
+                    break
+                reply += chunk
+                if b"\r\n\r\n" in reply:
+                    head, _, body = reply.partition(b"\r\n\r\n")
+                    m = re.search(rb"content-length:\s*(\d+)", head, re.I)
+                    if m and len(body) >= int(m.group(1)):
+                        break
+        except (socket.timeout, ConnectionResetError):
+            pass
+    m = re.match(rb"HTTP/1\.[01] (\d{3})", reply)
+    return (int(m.group(1)) if m else None), reply
+
+
+def estop_request(token=None):
+    auth = f"Authorization: Bearer {token}\r\n" if token else ""
+    return (f"POST /api/v1/device/estop HTTP/1.1\r\nHost: 127.0.0.1\r\n{auth}"
+            "Content-Length: 0\r\nConnection: close\r\n\r\n").encode()
+
+
+class LatchWatch:
+    """A WebSocket on the safety and telemetry topics: the moment the device reports latched."""
+
+    def __init__(self, server, client):
+        ticket = client.post("/auth/ws-ticket").json()["ticket"]
+        self.ws = websocket.create_connection(
+            f"ws://127.0.0.1:{server.port}/api/v1/ws?ticket={ticket}", timeout=10)
+        self.ws.send(json.dumps({"jsonrpc": "2.0", "id": 1, "method": "subscribe",
+                                 "params": {"topics": ["safety", "telemetry"], "rate_hz": 100}}))
+        self.cond = threading.Condition()
+        self.latched_at = None
+        self.latched = False
+        self.running = True
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
+
+    def _read(self):
+        while self.running:
+            try:
+                msg = json.loads(self.ws.recv())
+            except Exception:  # closed at the end
+                return
+            now = time.monotonic()
+            p = msg.get("params") or {}
+            latched = (msg.get("method") == "safety" and p.get("kind") == "estop") or \
+                (msg.get("method") == "telemetry" and p.get("latched") is True)
+            if msg.get("method") == "telemetry":
+                with self.cond:
+                    self.latched = p.get("latched") is True
+            if latched:
+                with self.cond:
+                    if self.latched_at is None:
+                        self.latched_at = now
+                    self.cond.notify_all()
+
+    def arm(self):
+        with self.cond:
+            self.latched_at = None
+
+    def wait(self, timeout):
+        with self.cond:
+            self.cond.wait_for(lambda: self.latched_at is not None, timeout)
+            return self.latched_at
+
+    def close(self):
+        self.running = False
+        self.ws.close()
+
+
+def unlatch(therapist, watch, deadline_s=20):
+    """Resets the e-stop (retrying while the server sheds load) until the device is unlatched."""
+    deadline = time.time() + deadline_s
+    while time.time() < deadline:
+        try:
+            d = therapist.get("/device")
+            if d.status_code == 200 and not d.json()["latched"]:
+                time.sleep(0.05)  # let telemetry catch up, so the next latch is a new one
+                return
+            if d.status_code == 200:
+                therapist.post("/device/reset")
+        except requests.RequestException:
+            pass
+        time.sleep(0.02)
+    raise AssertionError("the e-stop could not be reset")
+
+
+def measure_estops(server, therapist, watch, token, trials=TRIALS, while_=lambda: True):
+    """E-stop on a new connection, `trials` times: [(response_s, latched_s)], stopping early
+    when `while_()` turns false (the load ended)."""
+    out = []
+    for _ in range(trials):
+        if not while_():
+            break
+        unlatch(therapist, watch)
+        watch.arm()
+        t0 = time.monotonic()
+        status, reply = raw(server.port, estop_request(token))
+        t_response = time.monotonic() - t0
+        assert status == 200, reply[:300]
+        latched = watch.wait(2.0)
+        assert latched is not None, "the device never reported the e-stop"
+        out.append((t_response, latched - t0))
+    return out
+
+
+def assert_fast(results, what):
+    assert results, f"{what}: no e-stop was measured under load"
+    worst = max(l for _, l in results)
+    print(f"{what}: e-stop response {[round(r * 1000, 1) for r, _ in results]} ms, "
+          f"latched {[round(l * 1000, 1) for _, l in results]} ms")
+    assert worst < ESTOP_BUDGET_S, f"{what}: e-stop to latched took {worst * 1000:.1f} ms"
+
+
+class Load:
+    """load_gen.py in its own process."""
+
+    def __init__(self, *args):
+        self.proc = subprocess.Popen([sys.executable, LOAD_GEN, *args], stdout=subprocess.PIPE,
+                                     text=True)
+
+    def result(self):
+        out, _ = self.proc.communicate(timeout=90)
+        assert self.proc.returncode == 0
+        return json.loads(out.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="module")
+def srv():
+    s = Server()
+    s.add_users()
+    s.start()
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="module")
+def people(srv):
+    return {role: srv.login(role) for role in ("therapist", "observer", "admin")}
+
+
+@pytest.fixture
+def watch(srv, people):
+    w = LatchWatch(srv, people["observer"])
+    yield w
+    w.close()
+    unlatch(people["therapist"], w)
+
+
+def metric(client, name):
+    for line in client.get("/metrics").text.splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    raise AssertionError(name + " missing")
+
+
+# --- Finding 3: the e-stop never waits -----------------------------------------------------
+
+@pytest.mark.parametrize("spread", [False, True], ids=["one_address", "many_addresses"])
+def test_estop_latches_within_50_ms_under_200_slowloris_connections(srv, people, watch, spread):
+    therapist, observer = people["therapist"], people["observer"]
+    evicted_before = metric(observer, "ankled_http_connections_evicted_total")
+    load = Load("slowloris", "--port", str(srv.port), "--connections", "200", "--seconds", "6",
+                *(["--spread"] if spread else ["--source", "127.0.0.2"]))
+    time.sleep(2.0)  # all 200 opened and dripping
+    results = measure_estops(srv, therapist, watch, observer.token)
+    # Authenticated clients get in too.
+    assert therapist.get("/device").status_code == 200
+    stats = load.result()
+    assert stats["opened"] >= 200, stats
+    if spread:
+        # 200 addresses fill every slot: room was made by closing the oldest slow ones.
+        assert metric(observer, "ankled_http_connections_evicted_total") > evicted_before
+    else:
+        # One address gets max_connections_per_address slots; the rest are refused at once.
+        assert stats["refused_503"] > 0, stats
+    assert_fast(results, "slowloris " + ("200 addresses" if spread else "one address"))
+
+
+def test_estop_latches_within_50_ms_under_a_flood_of_requests(srv, people, watch):
+    load = Load("flood", "--port", str(srv.port), "--threads", "24", "--seconds", "5")
+    time.sleep(1.0)
+    results = measure_estops(srv, people["therapist"], watch, people["observer"].token)
+    stats = load.result()
+    assert stats["responses"] > 1000, stats  # the flood was real
+    assert_fast(results, f"flood ({stats['responses']} responses)")
+
+
+def post_long(client, path, body):
+    return client.s.post(client.server.base + path, json=body, timeout=120)
+
+
+def run_concurrently(n, fn):
+    """n threads running fn(); returns (threads, results list, in-flight counter function)."""
+    results, lock = [], threading.Lock()
+
+    def body():
+        r = fn()
+        with lock:
+            results.append(r)
+
+    threads = [threading.Thread(target=body, daemon=True) for _ in range(n)]
+    for t in threads:
+        t.start()
+    return threads, results, lambda: sum(t.is_alive() for t in threads)
+
+
+def test_estop_latches_within_50_ms_during_two_long_previews(srv, people, watch):
+    observer = people["observer"]
+    threads, results, in_flight = run_concurrently(
+        2, lambda: post_long(observer, "/plans/preview", HOLD_PLAN))
+    time.sleep(0.3)
+    assert in_flight() == 2, "the previews ended before the e-stop: no load"
+    results_estop = measure_estops(srv, people["therapist"], watch, observer.token,
+                                   while_=lambda: in_flight() == 2)
+    for t in threads:
+        t.join(timeout=120)
+    assert [r.status_code for r in results] == [200, 200], [r.text[:200] for r in results]
+    assert_fast(results_estop, "two 600 s-hold previews")
+
+
+def test_estop_latches_within_50_ms_during_two_heavy_session_plan_checks(srv, people, watch):
+    therapist = people["therapist"]
+    patient = new_patient(therapist)
+    # cycles: 30 is a 10-hour plan; where plans are bounded (2 h), the longest one allowed.
+    for cycles in (30, 5):
+        plan = dict(HOLD_PLAN, cycles=cycles)
+        threads, results, in_flight = run_concurrently(
+            2, lambda: post_long(therapist, "/sessions",
+                              {"patient_id": patient["id"], "plan": plan}))
+        time.sleep(0.3)
+        if in_flight() == 2:
+            break
+        for t in threads:
+            t.join()
+        assert all(r.status_code == 422 for r in results), [r.text[:200] for r in results]
+    assert in_flight() == 2, "the plan checks ended before the e-stop: no load"
+    results_estop = measure_estops(srv, therapist, watch, people["observer"].token,
+                                   while_=lambda: in_flight() == 2)
+    for t in threads:
+        t.join(timeout=120)
+    assert [r.status_code for r in results] == [201, 201], [r.text[:200] for r in results]
+    assert_fast(results_estop, f"two POST /sessions with cycles: {cycles}")
+
+
+def test_estop_needs_no_token_and_logs_the_address_and_the_user(srv, people, watch):
+    therapist, observer = people["therapist"], people["observer"]
+    for token, user in [(None, "-"), (observer.token, "observer"), ("f" * 64, "?")]:
+        unlatch(therapist, watch)
+        watch.arm()
+        status, reply = raw(srv.port, estop_request(token), source="127.0.0.5")
+        assert status == 200, reply
+        assert watch.wait(2.0) is not None
+        assert therapist.device()["latched"]
+        time.sleep(0.05)
+        log = open(os.path.join(srv.data_dir, "ankled.log")).read()
+        assert re.search(rf"level=warn event=estop remote=127\.0\.0\.5 user={re.escape(user)}\n",
+                         log), log[-2000:]
+    # Only POST stops.
+    r = requests.get(srv.base + "/device/estop", timeout=5)
+    assert r.status_code == 405
+
+
+def server_with(tmp_path, text):
+    cfg = tmp_path / "http.toml"
+    cfg.write_text("[server]\n" + text)
+    s = Server(data_dir=str(tmp_path / "data"), extra=["--config", str(cfg)])
+    os.makedirs(s.data_dir, exist_ok=True)
+    s.add_users()
+    return s.start()
+
+
+def test_reserved_slots_serve_only_the_estop_and_tokens_and_slow_connections_make_room(tmp_path):
+    s = server_with(tmp_path, "max_connections = 4\nreserved_connections = 2\n"
+                              "max_connections_per_address = 100\n")
+    try:
+        observer = s.login("observer")
+        # Four idle connections fill the general slots.
+        held = [socket.create_connection(("127.0.0.1", s.port), timeout=5) for _ in range(4)]
+        time.sleep(0.3)
+        status, reply = raw(s.port, b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n")
+        assert status == 503 and b"too_many_connections" in reply, reply
+        status, _ = raw(s.port, f"GET /api/v1/device HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer "
+                                f"{observer.token}\r\nConnection: close\r\n\r\n".encode())
+        assert status == 200
+        status, _ = raw(s.port, estop_request())
+        assert status == 200
+        # Two more idle ones fill the reserve too: a new connection closes the oldest idle one.
+        held += [socket.create_connection(("127.0.0.1", s.port), timeout=5) for _ in range(2)]
+        time.sleep(0.3)
+        status, _ = raw(s.port, estop_request())
+        assert status == 200
+        held[0].settimeout(2)
+        assert held[0].recv(100) == b"", "the longest-waiting connection was not closed"
+        for h in held:
+            h.close()
+    finally:
+        s.stop()
+
+
+def test_per_address_connection_limit(tmp_path):
+    s = server_with(tmp_path, "max_connections_per_address = 3\n")
+    try:
+        held = []
+        for _ in range(3):
+            c = socket.socket()
+            c.bind(("127.0.0.3", 0))
+            c.connect(("127.0.0.1", s.port))
+            held.append(c)
+        time.sleep(0.2)
+        status, reply = raw(s.port, b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n",
+                            source="127.0.0.3")
+        assert status == 503 and b"per_address_limit" in reply, reply
+        status, _ = raw(s.port, b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+        assert status == 200  # other addresses are not affected
+        for c in held:
+            c.close()
+    finally:
+        s.stop()
+
+
+def test_a_slow_header_is_cut_at_the_header_deadline(tmp_path):
+    s = server_with(tmp_path, "header_timeout_s = 2\n")
+    try:
+        with socket.create_connection(("127.0.0.1", s.port), timeout=5) as c:
+            t0 = time.monotonic()
+            c.sendall(b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n")
+            closed = False
+            while time.monotonic() - t0 < 6:
+                try:
+                    c.sendall(b"X-Slow: a\r\n")  # one line every 0.2 s keeps a per-read timer happy
+                except OSError:
+                    closed = True
+                    break
+                c.settimeout(0.2)
+                try:
+                    if c.recv(100) == b"":
+                        closed = True
+                        break
+                except socket.timeout:
+                    pass
+            elapsed = time.monotonic() - t0
+        assert closed and elapsed < 3.0, f"a header still open after {elapsed:.1f} s"
+    finally:
+        s.stop()
+
+
+def test_the_heavy_queue_is_bounded_and_answers_503_with_retry_after(tmp_path):
+    s = server_with(tmp_path, "heavy_workers = 1\nheavy_queue = 1\n")
+    try:
+        observer = s.login("observer")
+        threads, results, in_flight = run_concurrently(
+            4, lambda: post_long(observer, "/plans/preview", HOLD_PLAN))
+        for t in threads:
+            t.join(timeout=120)
+        codes = sorted(r.status_code for r in results)
+        assert codes.count(200) >= 2 and codes.count(503) >= 1, codes
+        busy = [r for r in results if r.status_code == 503][0]
+        assert busy.headers["Retry-After"] == "1" and busy.json()["error"]["code"] == "busy"
+        # Light routes were not in that queue.
+        assert observer.get("/device").status_code == 200
+    finally:
+        s.stop()
+
+
+# --- Finding 9: no forged log lines, no 500 from static files ----------------------------
+
+STRUCTURED = re.compile(r'^ts=\S+ level=(info|warn|error) event=[a-z_]+( [a-z_]+=("([^"\\]|\\.)*"|[^ "=\\]+))*$')
+
+
+def test_a_path_cannot_forge_a_log_line_nor_cause_a_500(srv):
+    target = "/%0aankled:%20emergency%20stop%20by%20admin%0a" + "b" * 300
+    status, reply = raw(srv.port, f"GET {target} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+    assert status == 404, reply[:300]
+    for odd in ["/" + "a" * 300, "/%00", "/%ff%fe", "/a/%2e%2e/%2e%2e/etc/passwd", "/%7f",
+                "/" + "a/" * 100 + "x" * 250, "/..%2f..%2fetc/passwd", "/web/../../x"]:
+        status, reply = raw(srv.port, f"GET {odd} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+        assert status in (400, 404), (odd, reply[:200])
+    status, _ = raw(srv.port, f"GET /{'b' * 5000} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+    assert status == 414
+    time.sleep(0.1)
+    lines = open(os.path.join(srv.data_dir, "ankled.log")).read().splitlines()
+    assert not any(l.startswith("ankled: emergency stop") for l in lines)
+    assert lines and all(STRUCTURED.match(l) for l in lines), \
+        [l for l in lines if not STRUCTURED.match(l)][:5]
+
+
+# --- Finding 11 (part): exactly one Host ---------------------------------------------------
+
+def test_requests_need_exactly_one_host_header(srv):
+    health = "GET /api/v1/health HTTP/{v}\r\n{h}Connection: close\r\n\r\n"
+    assert raw(srv.port, health.format(v="1.1", h="").encode())[0] == 400
+    assert raw(srv.port, health.format(v="1.1", h="Host: a\r\nHost: b\r\n").encode())[0] == 400
+    assert raw(srv.port, health.format(v="1.0", h="Host: a\r\nHost: a\r\n").encode())[0] == 400
+    assert raw(srv.port, health.format(v="1.1", h="Host: a\r\n").encode())[0] == 200
+    assert raw(srv.port, health.format(v="1.0", h="").encode())[0] == 200  # optional before 1.1
