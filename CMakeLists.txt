@@ -15,6 +15,7 @@ option(ANKLE_SANITIZE "Build the whole tree with ASan+UBSan" OFF)
 option(ANKLE_SANITIZER_TESTS "Also build the unit tests (and the libraries they test) with ASan+UBSan, label 'asan'" ON)
 option(ANKLE_BUILD_TESTS "Build the tests" ON)
 option(ANKLE_BUILD_BENCH "Build ankle-bench (Google Benchmark)" ON)
+option(ANKLE_FUZZ "Build the HTTP fuzzer (clang with -fsanitize=fuzzer-no-link; scripts/fuzz-http.sh)" OFF)
 
 include(cmake/AnkleTargets.cmake)
 
@@ -34,6 +35,10 @@ add_subdirectory(tools)
 if(ANKLE_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+
+if(ANKLE_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 if(ANKLE_BUILD_TESTS)

@@ -35,8 +35,17 @@ add_subdirectory(daemon)
 # private loopback-only network namespace (SPEC §8).
 add_test(NAME api.pytest
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          --ignore=${PROJECT_SOURCE_DIR}/tests/api/test_adversarial_http.py
           ${PROJECT_SOURCE_DIR}/tests/api)
 set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 600
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+
+# The HTTP layer attacked (issue 13): e-stop latency under slowloris, a flood and heavy work,
+# connection limits and deadlines, log forging, Host headers. Loads bounded in count and time.
+add_test(NAME adversarial.http
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          -s ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial_http.py)
+set_tests_properties(adversarial.http PROPERTIES LABELS "integration;adversarial" TIMEOUT 600
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 
 # The tablet UI in Debian's chromium, driven by playwright-core (npm, package-lock.json)

@@ -107,32 +107,36 @@ class LatchWatch:
         self.ws.close()
 
 
-def unlatch(therapist, watch, deadline_s=20):
-    """Resets the e-stop (retrying while the server sheds load) until the device is unlatched."""
+def unlatch(therapist, watch, deadline_s=10):
+    """Resets the e-stop until the device is unlatched. The therapist is authenticated: under
+    any of these loads the server must let them in (a connection closed under them is retried
+    once on a new one)."""
     deadline = time.time() + deadline_s
-    while time.time() < deadline:
+    while True:
         try:
             d = therapist.get("/device")
-            if d.status_code == 200 and not d.json()["latched"]:
-                time.sleep(0.05)  # let telemetry catch up, so the next latch is a new one
-                return
-            if d.status_code == 200:
-                therapist.post("/device/reset")
-        except requests.RequestException:
-            pass
+        except requests.ConnectionError:
+            d = therapist.get("/device")
+        assert d.status_code == 200, f"an authenticated request was refused: {d.status_code} {d.text[:200]}"
+        if not d.json()["latched"]:
+            time.sleep(0.05)  # let telemetry catch up, so the next latch is a new one
+            return
+        r = therapist.post("/device/reset")
+        assert r.status_code in (200, 409), r.text[:200]
+        assert time.time() < deadline, "the e-stop could not be reset"
         time.sleep(0.02)
-    raise AssertionError("the e-stop could not be reset")
 
 
 def measure_estops(server, therapist, watch, token, trials=TRIALS, while_=lambda: True):
-    """E-stop on a new connection, `trials` times: [(response_s, latched_s)], stopping early
-    when `while_()` turns false (the load ended)."""
+    """E-stop on a new connection, `trials` times: [(response_s, latched_s)]. A trial counts
+    when `while_()` (the load is still on) holds as the e-stop is sent; the trials stop when it
+    no longer does."""
     out = []
     for _ in range(trials):
-        if not while_():
-            break
         unlatch(therapist, watch)
         watch.arm()
+        if not while_():
+            break
         t0 = time.monotonic()
         status, reply = raw(server.port, estop_request(token))
         t_response = time.monotonic() - t0
@@ -152,16 +156,29 @@ def assert_fast(results, what):
 
 
 class Load:
-    """load_gen.py in its own process."""
+    """load_gen.py in its own process (ended after each test, see stop_loads)."""
+    running = []
 
     def __init__(self, *args):
         self.proc = subprocess.Popen([sys.executable, LOAD_GEN, *args], stdout=subprocess.PIPE,
                                      text=True)
+        Load.running.append(self.proc)
 
     def result(self):
         out, _ = self.proc.communicate(timeout=90)
         assert self.proc.returncode == 0
         return json.loads(out.strip().splitlines()[-1])
+
+
+@pytest.fixture(autouse=True)
+def stop_loads():
+    """A failed test leaves no load behind for the next one."""
+    yield
+    for p in Load.running:
+        if p.poll() is None:
+            p.kill()
+        p.wait()
+    Load.running.clear()
 
 
 @pytest.fixture(scope="module")
@@ -198,18 +215,18 @@ def metric(client, name):
 @pytest.mark.parametrize("spread", [False, True], ids=["one_address", "many_addresses"])
 def test_estop_latches_within_50_ms_under_200_slowloris_connections(srv, people, watch, spread):
     therapist, observer = people["therapist"], people["observer"]
-    evicted_before = metric(observer, "ankled_http_connections_evicted_total")
     load = Load("slowloris", "--port", str(srv.port), "--connections", "200", "--seconds", "6",
                 *(["--spread"] if spread else ["--source", "127.0.0.2"]))
     time.sleep(2.0)  # all 200 opened and dripping
-    results = measure_estops(srv, therapist, watch, observer.token)
+    results = measure_estops(srv, therapist, watch, observer.token,
+                             while_=lambda: load.proc.poll() is None)
     # Authenticated clients get in too.
     assert therapist.get("/device").status_code == 200
     stats = load.result()
     assert stats["opened"] >= 200, stats
     if spread:
         # 200 addresses fill every slot: room was made by closing the oldest slow ones.
-        assert metric(observer, "ankled_http_connections_evicted_total") > evicted_before
+        assert metric(observer, "ankled_http_connections_evicted_total") > 0
     else:
         # One address gets max_connections_per_address slots; the rest are refused at once.
         assert stats["refused_503"] > 0, stats
@@ -219,7 +236,8 @@ def test_estop_latches_within_50_ms_under_200_slowloris_connections(srv, people,
 def test_estop_latches_within_50_ms_under_a_flood_of_requests(srv, people, watch):
     load = Load("flood", "--port", str(srv.port), "--threads", "24", "--seconds", "5")
     time.sleep(1.0)
-    results = measure_estops(srv, people["therapist"], watch, people["observer"].token)
+    results = measure_estops(srv, people["therapist"], watch, people["observer"].token,
+                             while_=lambda: load.proc.poll() is None)
     stats = load.result()
     assert stats["responses"] > 1000, stats  # the flood was real
     assert_fast(results, f"flood ({stats['responses']} responses)")

@@ -460,6 +460,7 @@ HttpResponse Api::handle(const HttpRequest& r) {
 HttpResponse Api::serve_static(const HttpRequest& r) {
   if (r.method != "GET" && r.method != "HEAD")
     fail(405, "method_not_allowed", "static files are read-only");
+  if (r.path.empty() || r.path[0] != '/') fail(404, "not_found", "no such file");
   std::string rel = r.path == "/" ? "index.html" : r.path.substr(1);
   // No way out of web/: no parent segments, no NUL, no backslash, no control character,
   // nothing absolute. Any file-system error (a name too long, say) is a missing file too.

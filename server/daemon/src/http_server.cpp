@@ -16,7 +16,9 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
+#include <cerrno>
 #include <condition_variable>
+#include <cstring>
 #include <deque>
 #include <iterator>
 #include <mutex>
@@ -807,8 +809,13 @@ HttpServer::HttpServer(const ServerOptions& options, HttpApp app)
   impl_->listen();
   impl_->do_accept();
   for (int i = 0; i < std::max(1, options.threads); ++i)
-    impl_->threads.emplace_back([this] {
+    impl_->threads.emplace_back([this, first = i == 0] {
       (void)pthread_setname_np(pthread_self(), "ankled-io");
+      const int nice_value = impl_->options.io_nice;
+      if (nice_value != 0 &&
+          setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), nice_value) != 0 && first)
+        log::warn("io_priority_not_raised",
+                  {{"nice", nice_value}, {"error", std::strerror(errno)}});
       impl_->ioc.run();
     });
 }

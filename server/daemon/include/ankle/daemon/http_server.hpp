@@ -86,6 +86,10 @@ struct ServerOptions {
   int reserved_connections = 16;
   int max_connections_per_address = 32;
   int threads = 2;  ///< I/O threads
+  /// The I/O threads' nice value: above every other thread of the machine but the control
+  /// loop, so that the e-stop is read at once on a busy machine (needs CAP_SYS_NICE, which
+  /// the systemd unit grants; without it they run at 0 and the start-up log says so).
+  int io_nice = -10;
   int light_workers = 2;
   std::size_t light_queue = 64;  ///< waiting requests beyond the running ones
   int heavy_workers = 2;
