@@ -19,6 +19,11 @@ if(ANKLE_CLANGXX)
   add_test(NAME fuzz.decoders COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(fuzz.decoders PROPERTIES LABELS "fuzz" TIMEOUT 300 ENVIRONMENT "FUZZ_SECONDS=30")
+  # The HTTP request path (router, tokens, JSON bodies, store, static files), 30 s; the first
+  # run configures and builds its own clang tree (build/fuzz-http), hence the long timeout.
+  add_test(NAME fuzz.http COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz-http.sh
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(fuzz.http PROPERTIES LABELS "fuzz" TIMEOUT 1800 ENVIRONMENT "FUZZ_SECONDS=30")
 endif()
 
 add_subdirectory(core)
