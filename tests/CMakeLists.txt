@@ -9,6 +9,8 @@ set(ANKLE_SIM_RIG_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/support/sim_rig.cpp)
 add_test(NAME format.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format.sh
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(format.clang_format PROPERTIES LABELS "format")
+# The sources changed since the last whole-tree pass (.ci/tidy-clean-at); `scripts/tidy.sh --all`
+# checks everything and moves that baseline.
 add_test(NAME lint.clang_tidy COMMAND ${PROJECT_SOURCE_DIR}/scripts/tidy.sh
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(lint.clang_tidy PROPERTIES LABELS "lint" TIMEOUT 1200)
@@ -34,15 +36,22 @@ add_subdirectory(control)
 add_subdirectory(drivers)
 add_subdirectory(tools)
 add_subdirectory(daemon)
+add_subdirectory(json)
 
 # Black-box tests (pytest, Debian's python3-requests and python3-websocket) of real ankled and
 # ankle-dds-logger processes: REST, WebSocket, TLS, recovery, configuration and DDS, inside a
 # private loopback-only network namespace (SPEC §8).
 add_test(NAME api.pytest
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
-          --ignore=${PROJECT_SOURCE_DIR}/tests/api/test_adversarial_http.py
-          ${PROJECT_SOURCE_DIR}/tests/api)
+          --ignore-glob=*adversarial* ${PROJECT_SOURCE_DIR}/tests/api)
 set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 600
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+# The adversarial suite (issue 13): races, bombs, limits, dead-man gaps, a full disk (a tmpfs in
+# ankled's own mount namespace), 50 kill -9 at random moments, accounts and the audit log.
+add_test(NAME adversarial.api
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial.py)
+set_tests_properties(adversarial.api PROPERTIES LABELS "integration;adversarial" TIMEOUT 900
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 
 # The HTTP layer attacked (issue 13): e-stop latency under slowloris, a flood and heavy work,

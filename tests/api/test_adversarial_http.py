@@ -316,6 +316,16 @@ def test_estop_needs_no_token_and_logs_the_address_and_the_user(srv, people, wat
     # Only POST stops.
     r = requests.get(srv.base + "/device/estop", timeout=5)
     assert r.status_code == 405
+    # The audit log has them too, written after the answer: the user named where a token was.
+    deadline = time.time() + 5
+    while True:
+        entries = [e for e in people["admin"].get("/audit").json()
+                   if e["action"] == "POST /api/v1/device/estop" and e["address"] == "127.0.0.5"]
+        if len(entries) >= 3 or time.time() > deadline:
+            break
+        time.sleep(0.1)
+    assert sorted(e["username"] for e in entries[:3]) == ["-", "?", "observer"], entries[:3]
+    assert all(e["outcome"] == "200" for e in entries[:3])
 
 
 def server_with(tmp_path, text):

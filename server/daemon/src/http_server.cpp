@@ -288,6 +288,7 @@ class Slot {
 struct Counters {
   std::atomic<std::uint64_t> by_class[6]{};  // 1xx..5xx; [0] unused
   std::atomic<std::uint64_t> refused{0};
+  std::atomic<std::uint64_t> followups_dropped{0};  ///< HttpResponse::after not run
 };
 
 /// What every session shares: the server's options, application, registry and pools.
@@ -597,16 +598,25 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
     if (websocket::is_upgrade(*req)) return upgrade(std::move(req), std::move(*request));
     Lane lane = Lane::light;
     if (shared_.app.lane) lane = shared_.app.lane(*request);
-    if (lane == Lane::io) return reply(handle(*request), keep_alive_);
+    if (lane == Lane::io) {
+      HttpResponse res = handle(*request);
+      if (res.after && !shared_.light.try_post(std::move(res.after))) {
+        ++shared_.counters.followups_dropped;
+        log::warn("followup_dropped", {{"method", request->method}, {"path", request->path}});
+      }
+      return reply(res, keep_alive_);
+    }
     WorkerPool& pool = lane == Lane::heavy ? shared_.heavy : shared_.light;
     const bool queued = pool.try_post([self = shared_from_this(), request = std::move(*request)] {
       // A reserved slot serves the e-stop (above) and requests with a valid token only.
       const bool allowed = !self->reserve_ || (self->shared_.app.authenticated &&
                                                self->shared_.app.authenticated(request));
       HttpResponse res = allowed ? self->handle(request) : connection_limit_response();
+      std::function<void()> after = std::move(res.after);
       net::post(self->stream_.get_executor(), [self, allowed, res = std::move(res)] {
         self->reply(res, allowed && self->keep_alive_);
       });
+      if (after) after();
     });
     if (!queued) reply(busy_response(), keep_alive_);
   }
@@ -863,6 +873,10 @@ std::string HttpServer::metrics_text() const {
          "Connections refused at the connection or per-address limit, or in a reserved slot "
          "(503).",
          std::to_string(i.counters.refused.load()));
+  metric("ankled_http_followups_dropped_total", "counter",
+         "Work after an answer (the e-stop's audit entry) dropped because the light queue was "
+         "full.",
+         std::to_string(i.counters.followups_dropped.load()));
   metric("ankled_http_connections_evicted_total", "counter",
          "Connections closed while waiting for a request header, to make room.",
          std::to_string(i.registry.evicted()));

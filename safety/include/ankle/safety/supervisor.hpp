@@ -11,6 +11,8 @@
 #include <string_view>
 
 #include "ankle/core/geometry.hpp"
+#include "ankle/core/limits.hpp"
+#include "ankle/core/units.hpp"
 
 namespace ankle::safety {
 
@@ -35,8 +37,15 @@ enum class Hazard : std::uint8_t {
   feedback_timeout,  ///< a drive's TPDO1 missed for longer than the limit (frames dropped/late)
   load_cell_stuck,   ///< a load cell reads the same value while its leg moves
   estop,             ///< the emergency stop of the API (therapist)
+  /// A node reports it lost the master's heartbeat (EMCY 0x8130, or still in its error
+  /// register and history at start-up): the master died, stalled or was cut off, and the
+  /// node has protected itself (SPEC §5).
+  master_loss,
+  /// A node's heartbeat says it left operational by itself: it ignores the master's PDOs
+  /// (drive commands, the buckle) until it is started again.
+  node_not_operational,
 };
-inline constexpr std::size_t kHazardCount = 20;
+inline constexpr std::size_t kHazardCount = 22;
 [[nodiscard]] std::string_view to_string(Hazard h) noexcept;
 
 /// What the loop must do; stronger actions include the weaker ones' stop.
@@ -98,9 +107,16 @@ struct Measurements {
   bool node_rebooted = false;  ///< a boot-up arrived this cycle
   std::uint8_t rebooted_node = 0;
   bool bus_off = false;  ///< the controller is bus-off now
+  /// A node reported this cycle that it lost the master's heartbeat (EMCY 0x8130), or was
+  /// found so at start-up.
+  bool master_lost = false;
+  std::uint8_t master_lost_node = 0;
+  /// Per node (drives 1–3, I/O node), whether its last heartbeat said operational.
+  std::array<bool, 4> node_operational{true, true, true, true};
+  std::array<std::uint8_t, 4> node_ids{1, 2, 3, 10};
   bool stop_pressed = false;
   bool strap_closed = true;
-  bool controlling_client = false;  ///< a tablet holds control
+  bool deadman_armed = false;  ///< a session moves and the dead-man watches it
   double last_keepalive_s = 0.0;
   bool estop = false;  ///< the API's emergency stop was pressed this cycle
 };
@@ -144,8 +160,17 @@ class Supervisor {
   Supervisor(const SafetyLimits& limits, double cycle_s);
 
   [[nodiscard]] Verdict check(const Measurements& m) noexcept;
-  /// Clears the latch when no latched hazard is present in `m`.
+  /// Clears the latch when no latched hazard is present in `m`, or when the only one present
+  /// is a ROM limit exceeded by at most kMaxRecoverableRad: then the way back to neutral is
+  /// supervised (recovering()): the ROM bound is the pose at the reset plus a tolerance and
+  /// only ever moves inwards, and the speed limit is kRecoverySpeedRadS, until the foot is
+  /// back within the limits.
   [[nodiscard]] ResetResult reset(const Measurements& m) noexcept;
+  [[nodiscard]] bool recovering() const noexcept { return recovering_; }
+
+  static constexpr double kMaxRecoverableRad = core::deg_to_rad(5.0);
+  static constexpr double kRecoveryToleranceRad = core::deg_to_rad(0.25);
+  static constexpr double kRecoverySpeedRadS = core::deg_to_rad(12.0);
 
   [[nodiscard]] bool latched() const noexcept { return latched_mask_ != 0; }
   /// Bit i set: Hazard(i) is latched.
@@ -182,8 +207,12 @@ class Supervisor {
   /// Whether the hazard's condition holds in these measurements (for reset).
   [[nodiscard]] bool present(Hazard h, const Measurements& m) const noexcept;
 
+  static double& rom_bound(core::RomLimits& rom, core::Limit l) noexcept;
+
   SafetyLimits device_limits_;
   SafetyLimits limits_;
+  bool recovering_ = false;
+  core::RomLimits recovery_rom_{};
   std::size_t window_samples_;
   double cycle_s_;
   std::array<ForceWindow, 3> windows_{};

@@ -41,11 +41,12 @@ class SessionEngine {
   /// Emergency stop: never queued behind commands, taken at the start of the next cycle.
   /// Any thread.
   void request_estop() noexcept { estop_requested_.store(true, std::memory_order_release); }
-  /// The controlling tablet's keep-alive, in loop time (feeds the dead-man).
+  /// The controlling client's keep-alive, in loop time (feeds the dead-man).
   void keepalive(double t_s) noexcept { keepalive_s_.store(t_s, std::memory_order_release); }
-  void set_controlling_client(bool present) noexcept {
-    controlling_.store(present, std::memory_order_release);
-  }
+  /// Armed, the dead-man pauses a running session when no keep-alive came for the dead-man
+  /// time. The daemon arms it for good: every session has
+  /// one, whether or not a tablet holds control.
+  void arm_deadman(bool armed) noexcept { deadman_armed_.store(armed, std::memory_order_release); }
   [[nodiscard]] bool pop_telemetry(TelemetrySample& s) noexcept { return telemetry_.try_pop(s); }
   [[nodiscard]] bool pop_event(LoopEvent& e) noexcept { return events_.try_pop(e); }
   [[nodiscard]] std::uint64_t dropped_telemetry() const noexcept {
@@ -69,6 +70,11 @@ class SessionEngine {
   enum class AfterTransfer : std::uint8_t { ready, stopped, paused_off_plan, rejoin_plan };
 
   void handle(const Command& c, double t_s) noexcept;
+  /// Clears the latch when the hazards are gone (the reset's last step).
+  Rejection finish_reset(double t_s) noexcept;
+  /// A reset that started nodes again waits for them to report operational and to answer
+  /// SYNC, then finishes (or is refused at its deadline).
+  void continue_reset(double t_s) noexcept;
   void ack(const Command& c, Rejection r, double t_s) noexcept;
   void set_state(SessionState s, double t_s) noexcept;
   void push_event(const LoopEvent& e) noexcept;
@@ -94,7 +100,7 @@ class SessionEngine {
   rt::SpscRing<LoopEvent, kEventCapacity> events_;
   std::atomic<bool> estop_requested_{false};
   std::atomic<double> keepalive_s_{0.0};
-  std::atomic<bool> controlling_{false};
+  std::atomic<bool> deadman_armed_{false};
   std::atomic<std::uint64_t> dropped_telemetry_{0}, dropped_events_{0};
 
   SessionState state_ = SessionState::idle;
@@ -120,6 +126,12 @@ class SessionEngine {
   bool off_plan_ = false;  ///< paused away from the plan's pose (after a load reversal)
   bool reversing_ = false;
   double enable_deadline_s_ = 0.0;
+
+  bool reset_pending_ = false;
+  Command pending_reset_;
+  double reset_deadline_s_ = 0.0;
+  /// How long a reset waits for nodes it started again (their heartbeats come every 100 ms).
+  static constexpr double kReestablishS = 0.5;
 
   core::TransferState setpoint_;  ///< pose, rate and acceleration commanded this cycle
   Commanded commanded_;

@@ -42,6 +42,10 @@ struct HttpResponse {
   std::string content_type = "application/json";
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;
+  /// Work that follows the answer and may wait for a lock (the e-stop's audit entry): run on
+  /// a light worker once the answer is on its way; dropped and counted when the light
+  /// queue is full.
+  std::function<void()> after = {};
 };
 
 /// Where a request is handled; the application decides from the method and path alone.
