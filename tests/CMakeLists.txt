@@ -21,6 +21,11 @@ if(ANKLE_CLANGXX)
   add_test(NAME fuzz.decoders COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(fuzz.decoders PROPERTIES LABELS "fuzz" TIMEOUT 300 ENVIRONMENT "FUZZ_SECONDS=30")
+  # The HTTP request path (router, tokens, JSON bodies, store, static files), 30 s; the first
+  # run configures and builds its own clang tree (build/fuzz-http), hence the long timeout.
+  add_test(NAME fuzz.http COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz-http.sh
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(fuzz.http PROPERTIES LABELS "fuzz" TIMEOUT 1800 ENVIRONMENT "FUZZ_SECONDS=30")
 endif()
 
 add_subdirectory(core)
@@ -48,6 +53,14 @@ add_test(NAME adversarial.api
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial.py)
 set_tests_properties(adversarial.api PROPERTIES LABELS "integration;adversarial" TIMEOUT 900
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+
+# The HTTP layer attacked (issue 13): e-stop latency under slowloris, a flood and heavy work,
+# connection limits and deadlines, log forging, Host headers. Loads bounded in count and time.
+add_test(NAME adversarial.http
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          -s ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial_http.py)
+set_tests_properties(adversarial.http PROPERTIES LABELS "integration;adversarial" TIMEOUT 600
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 
 # The tablet UI in Debian's chromium, driven by playwright-core (npm, package-lock.json)

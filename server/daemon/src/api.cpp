@@ -6,7 +6,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 #include <regex>
 #include <sstream>
 
@@ -14,6 +13,7 @@
 #include "ankle/core/metrics.hpp"
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
+#include "ankle/daemon/log.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/json/json_input.hpp"
 #include "openapi.hpp"
@@ -62,28 +62,6 @@ json parse_body(const HttpRequest& r) {
   }
   if (!value.is_object()) fail(400, "bad_json", "the body must be a JSON object");
   return value;
-}
-
-/// A value for a key=value log line: quoted, with control characters, quotes and
-/// backslashes escaped, so that no user-controlled text can forge a line.
-std::string log_value(std::string_view v) {
-  std::string out = "\"";
-  for (const char c : v.substr(0, 256)) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (u < 0x20 || u == 0x7f) {
-      constexpr std::string_view hex_digits = "0123456789abcdef";
-      out += "\\x";
-      out += hex_digits[u >> 4];
-      out += hex_digits[u & 0xf];
-    } else {
-      out += c;
-    }
-  }
-  out += '"';
-  return out;
 }
 
 // --- Field validation: wrong type → 400 naming the field; out of range → 422.
@@ -289,6 +267,13 @@ std::string random_hex(std::size_t bytes) {
   sodium_bin2hex(hex.data(), hex.size(), raw.data(), raw.size());
   hex.pop_back();
   return hex;
+}
+
+/// The token of an `Authorization: Bearer` header; empty without one.
+std::string bearer_token(const HttpRequest& r) {
+  const std::string prefix = "Bearer ";
+  return r.authorization.rfind(prefix, 0) == 0 ? r.authorization.substr(prefix.size())
+                                               : std::string();
 }
 
 std::string content_type_of(const std::filesystem::path& p) {
@@ -502,6 +487,35 @@ Api::Api(DeviceService& device, store::Store& store, ApiOptions options)
 
 Api::~Api() = default;
 
+Lane Api::lane(const HttpRequest& r) {
+  // The same dispatch as handle() and route(), so that no spelling of a heavy route runs light.
+  if (r.path.rfind("/api/", 0) != 0) return Lane::light;
+  const std::vector<std::string> parts = split_path(r.path);
+  if (parts.size() < 3 || parts[0] != "api" || parts[1] != "v1") return Lane::light;
+  const std::vector<std::string> p(parts.begin() + 2, parts.end());
+  const std::string& m = r.method;
+  if (m == "POST" && p == std::vector<std::string>{"device", "estop"}) return Lane::io;
+  const bool heavy =
+      (m == "POST" && p == std::vector<std::string>{"plans", "preview"}) ||
+      (m == "POST" && p == std::vector<std::string>{"sessions"}) ||
+      (m == "POST" && p.size() == 3 && p[0] == "patients" && p[2] == "plans") ||
+      (m == "GET" && p.size() == 3 && p[0] == "sessions" && p[2] == "telemetry.csv") ||
+      (m == "GET" && p == std::vector<std::string>{"metrics"}) ||
+      (m == "GET" && p == std::vector<std::string>{"audit.csv"});
+  return heavy ? Lane::heavy : Lane::light;
+}
+
+bool Api::authenticated(const HttpRequest& r) {
+  const std::string token = bearer_token(r);
+  return !token.empty() && store_.user_for_token(token).has_value();
+}
+
+std::string Api::estop_user(const HttpRequest& r) {
+  if (r.authorization.empty()) return "-";
+  const auto user = store_.cached_user_for_token(bearer_token(r));
+  return user ? user->name : "?";
+}
+
 struct Api::Auth {
   store::User user;
   std::string token;
@@ -524,12 +538,24 @@ HttpResponse Api::handle(const HttpRequest& r) {
     res = error({503, "out_of_memory", "the request needed more memory than is available", {}});
     outcome = "out_of_memory";
   } catch (const std::exception& e) {
-    std::cerr << "ankled: event=request_failed path=" << log_value(r.path)
-              << " error=" << log_value(e.what()) << '\n';
+    log::error("request_failed", {{"method", r.method}, {"path", r.path}, {"error", e.what()}});
     res = error({500, "internal", "the request failed", {}});
     outcome = "internal";
   }
-  if (api && r.method != "GET" && r.method != "HEAD" && !ctx.quiet) audit(r, ctx, res, outcome);
+  if (api && r.method != "GET" && r.method != "HEAD" && !ctx.quiet) {
+    if (ctx.deferred) {
+      // The e-stop's entry, written by a light worker once the answer is out (HttpResponse::
+      // after); there the user may be looked up even when the token cache could not say.
+      const HttpResponse status_only{res.status, {}, {}, {}};
+      res.after = [this, r, ctx, status_only, outcome]() mutable {
+        if (ctx.username == "?")
+          if (const auto user = store_.user_for_token(bearer_token(r))) ctx.username = user->name;
+        audit(r, ctx, status_only, outcome);
+      };
+    } else {
+      audit(r, ctx, res, outcome);
+    }
+  }
   return res;
 }
 
@@ -554,27 +580,35 @@ void Api::audit(const HttpRequest& r, const AuditContext& ctx, const HttpRespons
     store_.add_audit(e);
   } catch (const std::exception& e) {
     // The action has happened either way; a lost audit line is reported, not fatal.
-    std::cerr << "ankled: event=audit_write_failed path=" << log_value(r.path)
-              << " error=" << log_value(e.what()) << '\n';
+    log::error("audit_write_failed", {{"path", r.path}, {"error", e.what()}});
   }
 }
 
 HttpResponse Api::serve_static(const HttpRequest& r) {
   if (r.method != "GET" && r.method != "HEAD")
     fail(405, "method_not_allowed", "static files are read-only");
+  if (r.path.empty() || r.path[0] != '/') fail(404, "not_found", "no such file");
   std::string rel = r.path == "/" ? "index.html" : r.path.substr(1);
-  // No way out of web/: no parent segments, no NUL, no backslash, nothing absolute.
+  // No way out of web/: no parent segments, no NUL, no backslash, no control character,
+  // nothing absolute. Any file-system error (a name too long, say) is a missing file too.
   const std::filesystem::path p(rel);
-  if (rel.find('\0') != std::string::npos || rel.find('\\') != std::string::npos || p.is_absolute())
-    fail(404, "not_found", "no such file");
+  const bool odd = std::any_of(rel.begin(), rel.end(), [](char c) {
+    return c == '\\' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
+  });
+  if (odd || p.is_absolute()) fail(404, "not_found", "no such file");
   for (const auto& part : p)
-    if (part == ".." || part == ".") fail(404, "not_found", "no such file");
-  const std::filesystem::path root = std::filesystem::weakly_canonical(options_.web_dir);
-  const std::filesystem::path full = std::filesystem::weakly_canonical(root / p);
+    if (part == ".." || part == "." || part.native().size() > 255)
+      fail(404, "not_found", "no such file");
+  std::error_code ec;
+  const std::filesystem::path root = std::filesystem::weakly_canonical(options_.web_dir, ec);
+  if (ec) fail(404, "not_found", "no such file");
+  const std::filesystem::path full = std::filesystem::weakly_canonical(root / p, ec);
+  if (ec) fail(404, "not_found", "no such file");
   const std::string full_s = full.string(), root_s = root.string() + "/";
-  if (full_s.rfind(root_s, 0) != 0 || !std::filesystem::is_regular_file(full))
+  if (full_s.rfind(root_s, 0) != 0 || !std::filesystem::is_regular_file(full, ec) || ec)
     fail(404, "not_found", "no such file");
   std::ifstream in(full, std::ios::binary);
+  if (!in) fail(404, "not_found", "no such file");
   std::ostringstream body;
   body << in.rdbuf();
   HttpResponse res{200, content_type_of(full), body.str(), {}};
@@ -646,8 +680,7 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
               now + std::min<std::chrono::seconds>(std::chrono::seconds(1LL << std::min(over, 9)),
                                                    std::chrono::minutes(5));
       }
-      std::cerr << "ankled: event=login_failed user=" << log_value(name)
-                << " address=" << log_value(r.remote) << '\n';
+      log::warn("login_failed", {{"user", name}, {"remote", r.remote}});
       fail(401, "bad_credentials", "wrong user name or password");
     }
     {
@@ -659,6 +692,19 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
                                {"role", std::string(store::to_string(user->role))},
                                {"username", user->name},
                                {"expires_at", t.expires_at}});
+  }
+
+  // --- The emergency stop: no token needed (stopping is always safe; an expired tablet must
+  // still stop), never queued (an atomic the loop reads at the start of its next cycle). It
+  // runs on an I/O thread (Lane::io): nothing here may wait for a lock, so the user is named
+  // only when the store answers at once (docs/security.md).
+  if (is({"device", "estop"})) {
+    if (m != "POST") fail(405, "method_not_allowed", "POST only");
+    device_.estop();
+    ctx.username = estop_user(r);
+    ctx.deferred = true;
+    log::warn("estop", {{"remote", r.remote}, {"user", ctx.username}});
+    return json_response(200, {{"ok", true}});
   }
 
   // --- Everything else needs a token.
@@ -761,12 +807,6 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
                      {"outcome", e.outcome},
                      {"detail", e.detail}});
     return json_response(200, out);
-  }
-  if (is({"device", "estop"})) {
-    method("POST");
-    device_.estop();  // never queued: an atomic the loop reads at the start of its next cycle
-    std::cerr << "ankled: emergency stop by " << user->name << '\n';
-    return json_response(200, {{"ok", true}});
   }
   if (is({"device", "reset"}) || is({"device", "home"}) || is({"device", "disable"})) {
     method("POST");

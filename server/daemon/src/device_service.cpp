@@ -2,10 +2,10 @@
 
 #include <chrono>
 #include <cmath>
-#include <iostream>
 
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/units.hpp"
+#include "ankle/daemon/log.hpp"
 #include "ankle/json/control_json.hpp"
 
 namespace ankle::daemon {
@@ -31,7 +31,7 @@ DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOpt
   stack_->engine().arm_deadman(true);
   realtime_ = loop_->start(std::move(hook));
   if (!realtime_.affinity_error.empty())
-    std::cerr << "ankled: control loop not pinned: " << realtime_.affinity_error << '\n';
+    log::warn("loop_not_pinned", {{"error", realtime_.affinity_error}});
   hub_thread_ = std::thread([this] { hub(); });
 }
 
@@ -298,8 +298,7 @@ void DeviceService::store_write(const char* what, Write&& write) noexcept {
     const double now = loop_->now_s();
     if (now - last_store_warning_t_s_ < 10.0) return;  // one warning per 10 s, not per sample
     last_store_warning_t_s_ = now;
-    std::cerr << "ankled: event=store_write_failed what=\"" << what
-              << "\" failures=" << store_failures_ << '\n';
+    log::warn("store_write_failed", {{"what", what}, {"failures", store_failures_}});
     try {
       outbox_.emplace_back(
           "safety",
