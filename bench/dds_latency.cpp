@@ -1,5 +1,5 @@
 // ankle-dds-latency: telemetry publish-to-receive latency over DDS on the loopback profile.
-// A child process subscribes to ankle_rehab.Telemetry; the parent feeds the real publisher
+// A child process subscribes to ankle_rehab_Telemetry; the parent feeds the real publisher
 // (ankle::dds::DdsPublisher) with telemetry notifications at the daemon's 100 Hz, each stamped
 // with the wall clock. A batch is written when its newest sample arrives, so the latency of a
 // batch is its arrival minus the newest sample's stamp: the publisher thread's hand-over,
@@ -32,7 +32,7 @@ int subscribe(const ankle::dds::DdsOptions& options, double seconds, int write_f
   latencies_s.reserve(100000);
   {
     const ankle::dds::DdsSubscriber sub(
-        options, {"ankle_rehab.Telemetry"}, [&](const std::string&, const nlohmann::json& batch) {
+        options, {"ankle_rehab_Telemetry"}, [&](const std::string&, const nlohmann::json& batch) {
           const double arrived = unix_now_s();
           const auto& samples = batch.at("samples");
           if (samples.empty()) return;

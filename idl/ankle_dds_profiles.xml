@@ -43,14 +43,14 @@
     </participant>
 
     <!-- State-like topics: late joiners get the current value. -->
-    <data_writer profile_name="ankle_rehab.DeviceIdentity">
+    <data_writer profile_name="ankle_rehab_DeviceIdentity">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_writer>
-    <data_reader profile_name="ankle_rehab.DeviceIdentity">
+    <data_reader profile_name="ankle_rehab_DeviceIdentity">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -58,14 +58,14 @@
       </qos>
     </data_reader>
 
-    <data_writer profile_name="ankle_rehab.DeviceState">
+    <data_writer profile_name="ankle_rehab_DeviceState">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_writer>
-    <data_reader profile_name="ankle_rehab.DeviceState">
+    <data_reader profile_name="ankle_rehab_DeviceState">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -73,7 +73,7 @@
       </qos>
     </data_reader>
 
-    <data_writer profile_name="ankle_rehab.SessionState">
+    <data_writer profile_name="ankle_rehab_SessionState">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -81,7 +81,7 @@
       </qos>
     </data_writer>
     <!-- A reader keeps every change it has not taken yet, so no transition is overwritten. -->
-    <data_reader profile_name="ankle_rehab.SessionState">
+    <data_reader profile_name="ankle_rehab_SessionState">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -90,14 +90,14 @@
     </data_reader>
 
     <!-- Telemetry: the newest matters, a lost batch is not resent. -->
-    <data_writer profile_name="ankle_rehab.Telemetry">
+    <data_writer profile_name="ankle_rehab_Telemetry">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos></topic>
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_writer>
-    <data_reader profile_name="ankle_rehab.Telemetry">
+    <data_reader profile_name="ankle_rehab_Telemetry">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos></topic>
       <qos>
         <reliability><kind>BEST_EFFORT</kind></reliability>
@@ -106,14 +106,14 @@
     </data_reader>
 
     <!-- Reports and events: what hospitals log, kept for late joiners. -->
-    <data_writer profile_name="ankle_rehab.RepetitionReport">
+    <data_writer profile_name="ankle_rehab_RepetitionReport">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>512</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_writer>
-    <data_reader profile_name="ankle_rehab.RepetitionReport">
+    <data_reader profile_name="ankle_rehab_RepetitionReport">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>512</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -121,14 +121,14 @@
       </qos>
     </data_reader>
 
-    <data_writer profile_name="ankle_rehab.SessionSummary">
+    <data_writer profile_name="ankle_rehab_SessionSummary">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_writer>
-    <data_reader profile_name="ankle_rehab.SessionSummary">
+    <data_reader profile_name="ankle_rehab_SessionSummary">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -136,14 +136,14 @@
       </qos>
     </data_reader>
 
-    <data_writer profile_name="ankle_rehab.SafetyEvent">
+    <data_writer profile_name="ankle_rehab_SafetyEvent">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>256</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_writer>
-    <data_reader profile_name="ankle_rehab.SafetyEvent">
+    <data_reader profile_name="ankle_rehab_SafetyEvent">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>256</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -152,7 +152,7 @@
     </data_reader>
 
     <!-- Heartbeat: writing it asserts liveliness; a reader is told when 1.5 s pass without. -->
-    <data_writer profile_name="ankle_rehab.Heartbeat">
+    <data_writer profile_name="ankle_rehab_Heartbeat">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
@@ -163,7 +163,7 @@
         </liveliness>
       </qos>
     </data_writer>
-    <data_reader profile_name="ankle_rehab.Heartbeat">
+    <data_reader profile_name="ankle_rehab_Heartbeat">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>

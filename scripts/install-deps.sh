@@ -10,8 +10,9 @@ packages=(
   clang clang-format clang-tidy libclang-rt-14-dev
   libboost-dev libsqlite3-dev sqlite3 libsodium-dev libssl-dev libsystemd-dev
   libfastrtps-dev libfastcdr-dev fastddsgen
+  cyclonedds-dev cyclonedds-tools
   chromium
-  python3 python3-pytest python3-requests python3-websocket iproute2 util-linux wrk openssl
+  python3 python3-pytest python3-requests python3-websocket python3-jsonschema iproute2 util-linux wrk openssl
 )
 # Node.js may come from elsewhere (e.g. NodeSource, whose nodejs conflicts with
 # Debian's npm): take Debian's only when no npm is on the PATH.

@@ -29,6 +29,7 @@ add_subdirectory(control)
 add_subdirectory(drivers)
 add_subdirectory(tools)
 add_subdirectory(daemon)
+add_subdirectory(interop)
 
 # Black-box tests (pytest, Debian's python3-requests and python3-websocket) of real ankled and
 # ankle-dds-logger processes: REST, WebSocket, TLS, recovery, configuration and DDS, inside a

@@ -4,6 +4,7 @@ its own, so that no other test's daemon shows up in its logs."""
 import itertools
 import json
 import os
+import pwd
 import signal
 import subprocess
 import time
@@ -17,12 +18,13 @@ _domains = itertools.count(40 + os.getpid() % 50)
 
 
 class Logger:
-    """An ankle-dds-logger process writing to a file; lines() reads what it has so far."""
+    """An ankle-dds-logger process (or another subscriber that writes the same JSON lines, as
+    tests/interop's Cyclone DDS one does) writing to a file; lines() reads what it has so far."""
 
-    def __init__(self, domain, path, *extra):
+    def __init__(self, domain, path, *extra, binary=LOGGER, env=None):
         self.path = path
-        self.proc = subprocess.Popen([LOGGER, "--domain", str(domain), "--out", str(path), *extra],
-                                     stderr=subprocess.PIPE, text=True)
+        self.proc = subprocess.Popen([binary, "--domain", str(domain), "--out", str(path), *extra],
+                                     stderr=subprocess.PIPE, text=True, env=env)
         line = self.proc.stderr.readline()
         assert "listening on domain" in line, line
 
@@ -79,28 +81,29 @@ SUMMARY_FIELDS = {"device_id", "session_id", "patient_pseudonym", "outcome", "pr
                   "amplitude_deg", "amplitude_neg_deg", "omega_max_deg_s", "cycles_planned",
                   "repetitions", "duration_s", "rom_positive_deg", "rom_negative_deg",
                   "peak_force_n", "mean_constant_speed_fraction", "mean_sparc", "fluctuations",
-                  "max_tracking_error_mm", "safety_events"}
+                  "max_tracking_error_mm", "safety_events", "started_unix_s", "ended_unix_s",
+                  "started_by", "ramp_s", "hold_s", "warmup_cycles", "planned_duration_s"}
 
 
 def test_a_session_reaches_the_logger_complete_and_in_order(dds_server, tmp_path):
     log = Logger(dds_server.domain, tmp_path / "log.jsonl")
     try:
-        log.wait_for(lambda l: l.samples("ankle_rehab.DeviceIdentity"), "the device identity")
-        identity = log.samples("ankle_rehab.DeviceIdentity")[0]
+        log.wait_for(lambda l: l.samples("ankle_rehab_DeviceIdentity"), "the device identity")
+        identity = log.samples("ankle_rehab_DeviceIdentity")[0]
         assert identity["device_id"] == dds_server.device_id and identity["mode"] == "simulated"
         therapist = dds_server.login("therapist")
         patient, sid = run_session(therapist, dict(SHORT_PLAN, cycles=3))
         session = therapist.wait_session(sid, ("completed",), timeout=60)
-        log.wait_for(lambda l: l.samples("ankle_rehab.SessionSummary"), "the session summary")
+        log.wait_for(lambda l: l.samples("ankle_rehab_SessionSummary"), "the session summary")
 
-        states = [s for s in log.samples("ankle_rehab.SessionState") if s["session_id"] == sid]
+        states = [s for s in log.samples("ankle_rehab_SessionState") if s["session_id"] == sid]
         assert [s["state"] for s in states][0] == "running"
         assert states[-1]["state"] == "completed" and states[-1]["cycle"] == 3
         assert all(s["patient_pseudonym"] == patient["pseudonym"] for s in states)
         stamps = [s["stamp_unix_s"] for s in states]
         assert stamps == sorted(stamps)
 
-        reports = [r for r in log.samples("ankle_rehab.RepetitionReport") if r["session_id"] == sid]
+        reports = [r for r in log.samples("ankle_rehab_RepetitionReport") if r["session_id"] == sid]
         assert [r["index"] for r in reports] == [0, 1, 2]
         for dds_rep, rest_rep in zip(reports, session["repetitions"]):
             assert dds_rep["rom_positive_deg"] == pytest.approx(rest_rep["rom_positive_deg"])
@@ -108,7 +111,7 @@ def test_a_session_reaches_the_logger_complete_and_in_order(dds_server, tmp_path
             assert dds_rep["sparc"] == pytest.approx(rest_rep["sparc"])
             assert dds_rep["duration_s"] > 0
 
-        summary = log.samples("ankle_rehab.SessionSummary")[-1]
+        summary = log.samples("ankle_rehab_SessionSummary")[-1]
         assert set(summary) == SUMMARY_FIELDS
         assert summary["session_id"] == sid and summary["outcome"] == "completed"
         assert summary["repetitions"] == 3 and summary["cycles_planned"] == 3
@@ -116,18 +119,32 @@ def test_a_session_reaches_the_logger_complete_and_in_order(dds_server, tmp_path
         assert summary["rom_positive_deg"] == pytest.approx(
             max(r["rom_positive_deg"] for r in session["repetitions"]))
         assert summary["safety_events"] == 0
+        # When and by whom, as REST stored it: a logger that joins late can tell.
+        assert summary["started_by"] == "therapist" == session["started_by"]
+        assert summary["started_unix_s"] == pytest.approx(session["started_at"], abs=1e-6)
+        assert summary["ended_unix_s"] == pytest.approx(session["ended_at"], abs=1e-6)
+        assert summary["started_unix_s"] < summary["ended_unix_s"] <= time.time()
+        assert summary["ramp_s"] == SHORT_PLAN["ramp_s"] and summary["warmup_cycles"] == 0
+        assert summary["planned_duration_s"] > 0
+        for dds_rep, rest_rep in zip(reports, session["repetitions"]):
+            assert dds_rep["ended_unix_s"] == pytest.approx(rest_rep["ended_unix_s"], abs=1e-6)
+            assert dds_rep["session_started_unix_s"] == summary["started_unix_s"]
+            assert dds_rep["started_by"] == "therapist"
+            assert dds_rep["amplitude_deg"] == pytest.approx(SHORT_PLAN["amplitude_deg"])
+        ends = [r["ended_unix_s"] for r in reports]
+        assert summary["started_unix_s"] < ends[0] < ends[1] < ends[2] <= summary["ended_unix_s"]
 
-        batches = log.samples("ankle_rehab.Telemetry")
+        batches = log.samples("ankle_rehab_Telemetry")
         assert batches and all(1 <= len(b["samples"]) <= 64 for b in batches)
         running = [b for b in batches if b["session_id"] == sid and b["state"] == "running"]
         assert running, "no telemetry batch of the running session"
         assert len(running[0]["samples"][0]["force_n"]) == 3
         assert [b["batch_seq"] for b in batches] == sorted(b["batch_seq"] for b in batches)
 
-        log.wait_for(lambda l: len(l.samples("ankle_rehab.Heartbeat")) >= 2, "two heartbeats")
-        beats = log.samples("ankle_rehab.Heartbeat")
+        log.wait_for(lambda l: len(l.samples("ankle_rehab_Heartbeat")) >= 2, "two heartbeats")
+        beats = log.samples("ankle_rehab_Heartbeat")
         assert beats[-1]["seq"] > beats[0]["seq"] and beats[-1]["loop_live"]
-        assert {d["state"] for d in log.samples("ankle_rehab.DeviceState")} >= {"running", "completed"}
+        assert {d["state"] for d in log.samples("ankle_rehab_DeviceState")} >= {"running", "completed"}
     finally:
         log.stop()
 
@@ -139,14 +156,14 @@ def test_a_late_joiner_gets_the_last_session_state_and_summary(dds_server, tmp_p
     time.sleep(0.5)  # the hub and the publisher have passed the end on
     late = Logger(dds_server.domain, tmp_path / "late.jsonl")
     try:
-        late.wait_for(lambda l: l.samples("ankle_rehab.SessionSummary"), "the summary")
-        late.wait_for(lambda l: l.samples("ankle_rehab.SessionState"), "the session state")
-        assert late.samples("ankle_rehab.SessionSummary")[-1]["session_id"] == sid
-        state = [s for s in late.samples("ankle_rehab.SessionState") if s["session_id"] == sid]
+        late.wait_for(lambda l: l.samples("ankle_rehab_SessionSummary"), "the summary")
+        late.wait_for(lambda l: l.samples("ankle_rehab_SessionState"), "the session state")
+        assert late.samples("ankle_rehab_SessionSummary")[-1]["session_id"] == sid
+        state = [s for s in late.samples("ankle_rehab_SessionState") if s["session_id"] == sid]
         assert state[-1]["state"] == "completed"
-        late.wait_for(lambda l: l.samples("ankle_rehab.DeviceState"), "the device state")
-        assert late.samples("ankle_rehab.DeviceState")[-1]["state"] == "completed"
-        assert [r["index"] for r in late.samples("ankle_rehab.RepetitionReport")
+        late.wait_for(lambda l: l.samples("ankle_rehab_DeviceState"), "the device state")
+        assert late.samples("ankle_rehab_DeviceState")[-1]["state"] == "completed"
+        assert [r["index"] for r in late.samples("ankle_rehab_RepetitionReport")
                 if r["session_id"] == sid] == [0]
     finally:
         late.stop()
@@ -157,7 +174,9 @@ def test_killing_the_subscriber_mid_session_does_not_disturb_it(dds_server, tmp_
     admin = dds_server.login("admin")
     log = Logger(dds_server.domain, tmp_path / "killed.jsonl")
     patient, sid = run_session(therapist, dict(SHORT_PLAN, cycles=3))
-    log.wait_for(lambda l: l.samples("ankle_rehab.RepetitionReport"), "a first report", timeout=60)
+    # Keep-alives while waiting: the dead-man pauses a session that hears nothing for 2 s.
+    log.wait_for(lambda l: therapist.keepalive() and l.samples("ankle_rehab_RepetitionReport"),
+                 "a first report", timeout=60)
     log.stop(signal.SIGKILL)
     session = therapist.wait_session(sid, ("completed", "aborted", "stopped"), timeout=60)
     assert session["state"] == "completed"
@@ -172,22 +191,22 @@ def test_killing_the_subscriber_mid_session_does_not_disturb_it(dds_server, tmp_
 def test_safety_events_and_the_latched_state_arrive(dds_server, tmp_path):
     therapist = dds_server.login("therapist")
     log = Logger(dds_server.domain, tmp_path / "safety.jsonl",
-                 "--topics", "ankle_rehab.SafetyEvent,ankle_rehab.DeviceState")
+                 "--topics", "ankle_rehab_SafetyEvent,ankle_rehab_DeviceState")
     try:
         patient, sid = run_session(therapist, dict(SHORT_PLAN, cycles=3))
         therapist.wait_session(sid, ("running",))
         time.sleep(0.5)
         assert therapist.post("/device/estop").status_code == 200
         therapist.wait_session(sid, ("aborted",))
-        log.wait_for(lambda l: any(e["kind"] == "estop" for e in l.samples("ankle_rehab.SafetyEvent")),
+        log.wait_for(lambda l: any(e["kind"] == "estop" for e in l.samples("ankle_rehab_SafetyEvent")),
                      "the e-stop event")
-        event = [e for e in log.samples("ankle_rehab.SafetyEvent") if e["kind"] == "estop"][-1]
+        event = [e for e in log.samples("ankle_rehab_SafetyEvent") if e["kind"] == "estop"][-1]
         assert event["session_id"] == sid and event["action"] == "quick_stop"
         assert event["device_id"] == dds_server.device_id
         log.wait_for(lambda l: any(d["latched"] and "estop" in d["faults"]
-                                   for d in l.samples("ankle_rehab.DeviceState")), "the latch")
-        assert {d["topic"] for d in log.lines()} <= {"ankle_rehab.SafetyEvent",
-                                                     "ankle_rehab.DeviceState"}
+                                   for d in l.samples("ankle_rehab_DeviceState")), "the latch")
+        assert {d["topic"] for d in log.lines()} <= {"ankle_rehab_SafetyEvent",
+                                                     "ankle_rehab_DeviceState"}
     finally:
         log.stop()
 
@@ -200,25 +219,27 @@ def test_ankled_run_publishes_the_same_topics(tmp_path):
                             "--dds-domain", str(domain), "--patient", "P-RUN", "--device-id",
                             "bench-robot"], capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stderr
-        log.wait_for(lambda l: l.samples("ankle_rehab.SessionSummary"), "the summary")
-        summary = log.samples("ankle_rehab.SessionSummary")[-1]
+        log.wait_for(lambda l: l.samples("ankle_rehab_SessionSummary"), "the summary")
+        summary = log.samples("ankle_rehab_SessionSummary")[-1]
         assert set(summary) == SUMMARY_FIELDS
         assert summary["outcome"] == "completed" and summary["repetitions"] == 2
         assert summary["patient_pseudonym"] == "P-RUN" and summary["device_id"] == "bench-robot"
+        assert summary["started_by"] == pwd.getpwuid(os.geteuid()).pw_name
+        assert 0 < summary["started_unix_s"] < summary["ended_unix_s"] <= time.time()
         run_summary = json.loads(r.stdout)
-        reports = log.samples("ankle_rehab.RepetitionReport")
+        reports = log.samples("ankle_rehab_RepetitionReport")
         assert [x["index"] for x in reports] == [0, 1]
         assert reports[1]["constant_speed_fraction"] == pytest.approx(
             run_summary["repetitions"][1]["constant_speed_fraction"])
-        assert [s["state"] for s in log.samples("ankle_rehab.SessionState")][-1] == "completed"
+        assert [s["state"] for s in log.samples("ankle_rehab_SessionState")][-1] == "completed"
     finally:
         log.stop()
 
 
 def test_the_logger_refuses_unknown_topics_and_profiles(tmp_path):
-    r = subprocess.run([LOGGER, "--topics", "ankle_rehab.Nothing", "--seconds", "1"],
+    r = subprocess.run([LOGGER, "--topics", "ankle_rehab_Nothing", "--seconds", "1"],
                        capture_output=True, text=True, timeout=30)
-    assert r.returncode == 2 and "ankle_rehab.Nothing" in r.stderr
+    assert r.returncode == 2 and "ankle_rehab_Nothing" in r.stderr
     r = subprocess.run([LOGGER, "--profile", str(tmp_path / "none.xml"), "--seconds", "1"],
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 1 and "none.xml" in r.stderr

@@ -1,7 +1,8 @@
 // ankle-dds-logger: subscribes to the ankle_rehab topics of a DDS domain and writes one JSON
-// object per line, {"topic":"ankle_rehab.SessionSummary","sample":{..}}, to stdout or a
+// object per line, {"topic":"ankle_rehab_SessionSummary","sample":{..}}, to stdout or a
 // file, as a hospital's logging system would. Heartbeat liveliness changes are written as
-// {"topic":"ankle_rehab.Heartbeat","liveliness":{..}}.
+// {"topic":"ankle_rehab_Heartbeat","liveliness":{..}}. The topics' former dotted names
+// ("ankle_rehab.SessionSummary") are still taken by --topics, so that existing scripts work.
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -36,7 +37,7 @@ int run(int argc, char** argv) {
                  "or ankle_network");
   app.add_option("--topics", topics_csv,
                  "comma-separated topics to log (default: all), e.g. "
-                 "ankle_rehab.SessionSummary,ankle_rehab.RepetitionReport");
+                 "ankle_rehab_SessionSummary,ankle_rehab_RepetitionReport");
   app.add_option("--out", out_path, "append to this file instead of stdout");
   app.add_option("--count", max_lines, "exit after this many lines (default: run until a signal)");
   app.add_option("--seconds", seconds, "exit after this long (default: run until a signal)")
@@ -45,8 +46,16 @@ int run(int argc, char** argv) {
 
   std::vector<std::string> topics;
   std::stringstream list(topics_csv);
-  for (std::string t; std::getline(list, t, ',');)
-    if (!t.empty()) topics.push_back(t);
+  for (std::string t; std::getline(list, t, ',');) {
+    if (t.empty()) continue;
+    const std::string legacy = "ankle_rehab.";
+    if (t.rfind(legacy, 0) == 0) {
+      const std::string renamed = "ankle_rehab_" + t.substr(legacy.size());
+      std::cerr << "ankle-dds-logger: topic '" << t << "' is now named '" << renamed << "'\n";
+      t = renamed;
+    }
+    topics.push_back(t);
+  }
 
   std::ofstream file;
   if (!out_path.empty()) {

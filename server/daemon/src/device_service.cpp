@@ -210,12 +210,14 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
   if (a.recorder->add(s)) {
     const control::RepetitionReport& r = a.recorder->last_repetition();
     a.cycle = r.index + 1;
-    store_write("repetition", [&] { store_.add_repetition(a.id, r.index, json::repetition(r)); });
+    const nlohmann::json report = json::repetition(r, unix_at(r.t_end_s));
+    store_write("repetition", [&] { store_.add_repetition(a.id, r.index, report); });
     store_write("progress", [&] {
       store_.set_session_state(a.id, std::string(control::to_string(a.state)),
                                s.t_s - a.started_t_s, a.cycle);
     });
-    outbox_.emplace_back("session", json::repetition_event(a.id, a.patient_pseudonym, r));
+    outbox_.emplace_back("session",
+                         json::repetition_event(session_context(), a.plan->spec(), report));
   }
   if (a.last_recorded_t_s < 0.0 || s.t_s - a.last_recorded_t_s >= 1.0 / kRecordHz - 1e-6) {
     a.last_recorded_t_s = s.t_s;
@@ -234,27 +236,46 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
   if (s.state != a.state) {
     a.state = s.state;
     const double elapsed = s.t_s - a.started_t_s;
+    const double at_unix_s = unix_at(s.t_s);
     store_write("session state", [&] {
-      store_.set_session_state(a.id, std::string(control::to_string(s.state)), elapsed, a.cycle);
+      store_.set_session_state(a.id, std::string(control::to_string(s.state)), elapsed, a.cycle,
+                               at_unix_s);
     });
     outbox_.emplace_back("session",
                          json::session_state_event(a.id, a.patient_pseudonym, s.state, a.cycle,
                                                    a.plan->spec().cycles, elapsed));
-    if (control::is_terminal(s.state)) finish_session();
+    if (control::is_terminal(s.state)) finish_session(at_unix_s);
   }
 }
 
-void DeviceService::finish_session() {
+double DeviceService::unix_at(double loop_t_s) const noexcept {
+  const double unix_now_s =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  return unix_now_s - (loop_->now_s() - loop_t_s);
+}
+
+json::SessionContext DeviceService::session_context() const {
+  // Under mutex_, with a session active.
+  json::SessionContext c;
+  c.id = active_->id;
+  c.patient_pseudonym = active_->patient_pseudonym;
+  c.started_by = active_->started_by;
+  c.started_unix_s = active_->started_unix_s;
+  return c;
+}
+
+void DeviceService::finish_session(double ended_unix_s) {
   // Under mutex_.
   ActiveSession& a = *active_;
   store_write("telemetry", [&] { store_.add_telemetry(a.id, a.pending); });
   a.pending.clear();
   const double elapsed = a.started_t_s < 0.0 ? 0.0 : latest_.t_s - a.started_t_s;
+  const json::SessionContext session = session_context();
   outbox_.emplace_back(
-      "session", json::summary_event(
-                     a.id, a.patient_pseudonym,
-                     json::session_summary(control::to_string(a.state), a.plan->spec(),
-                                           a.recorder->repetitions(), elapsed, a.safety_events)));
+      "session",
+      json::summary_event(session, json::session_summary(control::to_string(a.state), *a.plan,
+                                                         a.recorder->repetitions(), elapsed,
+                                                         a.safety_events, session, ended_unix_s)));
   active_.reset();  // loaded_plan_ keeps the plan alive while the loop points at it
 }
 
@@ -265,8 +286,10 @@ void DeviceService::on_event(const control::LoopEvent& e) {
         active_ && e.session_id == static_cast<std::uint64_t>(active_->id)) {
       active_->started = true;
       active_->started_t_s = e.t_s;
-      store_write("session start",
-                  [&] { store_.set_session_started(active_->id, active_->started_by); });
+      active_->started_unix_s = unix_at(e.t_s);
+      store_write("session start", [&] {
+        store_.set_session_started(active_->id, active_->started_by, active_->started_unix_s);
+      });
     }
     acks_[e.command_id] = e;
     acked_.notify_all();
@@ -348,11 +371,7 @@ void DeviceService::hub() {
       last_telemetry_publish_t_s_ = newest->t_s;
       const control::TelemetrySample& s = *newest;
       // The sample's time on the wall clock, so a client on this machine can measure latency.
-      const double sample_unix_s =
-          std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
-              .count() -
-          (loop_->now_s() - s.t_s);
-      publish("telemetry", json::telemetry(s, sample_unix_s));
+      publish("telemetry", json::telemetry(s, unix_at(s.t_s)));
     }
   }
 }

@@ -8,6 +8,9 @@
 #include <iostream>
 #include <thread>
 
+#include <pwd.h>
+#include <unistd.h>
+
 #include "ankle/cli/args.hpp"
 #include "ankle/config/geometry_toml.hpp"
 #include "ankle/control/control_loop.hpp"
@@ -26,6 +29,17 @@ namespace {
 
 using control::SessionState;
 
+double unix_now_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+/// The user running the command: who "started" the session in its DDS reports.
+std::string login_name() {
+  if (const passwd* pw = getpwuid(geteuid()); pw != nullptr && pw->pw_name != nullptr)
+    return pw->pw_name;
+  return "";
+}
+
 /// What the consumer side of the rings keeps of a session: everything `ankled run` reports.
 class Collector {
  public:
@@ -37,8 +51,11 @@ class Collector {
       : recorder_(plan, kinematics, rate_hz),
         plan_(plan),
         axis_(static_cast<std::size_t>(plan.axis())),
-        pseudonym_(std::move(patient_pseudonym)),
-        notify_(std::move(notify)) {}
+        notify_(std::move(notify)) {
+    session_.id = kSessionId;
+    session_.patient_pseudonym = std::move(patient_pseudonym);
+    session_.started_by = login_name();
+  }
 
   void drain(control::SessionEngine& engine) {
     control::TelemetrySample s;
@@ -48,11 +65,13 @@ class Collector {
       if (s.state == SessionState::running && !recording_ && start_t_s_ < 0.0) {
         recording_ = true;
         start_t_s_ = s.t_s;
+        session_.started_unix_s = unix_now_s();
       }
       if (recording_) {
         if (recorder_.add(s) && notify_)
-          notify_("session",
-                  json::repetition_event(kSessionId, pseudonym_, recorder_.last_repetition()));
+          notify_("session", json::repetition_event(
+                                 session_, plan_.spec(),
+                                 json::repetition(recorder_.last_repetition(), unix_now_s())));
         rows_.push_back({s.t_s, s.measured_pose_rad[axis_], s.actual_displacement_m, s.force_n,
                          std::string(control::to_string(s.state))});
       }
@@ -87,11 +106,12 @@ class Collector {
   /// The session's summary notification, once it has ended.
   void finish() {
     if (!notify_ || start_t_s_ < 0.0) return;
-    notify_("session", json::summary_event(
-                           kSessionId, pseudonym_,
-                           json::session_summary(control::to_string(state_), plan_.spec(),
-                                                 recorder_.repetitions(), last_t_s_ - start_t_s_,
-                                                 static_cast<int>(session_events().size()))));
+    notify_("session",
+            json::summary_event(
+                session_, json::session_summary(control::to_string(state_), plan_,
+                                                recorder_.repetitions(), last_t_s_ - start_t_s_,
+                                                static_cast<int>(session_events().size()), session_,
+                                                unix_now_s())));
   }
 
   static constexpr std::uint64_t kSessionId = 1;
@@ -108,21 +128,18 @@ class Collector {
     if (s.state != published_state_ && start_t_s_ >= 0.0) {
       published_state_ = s.state;
       const int done = static_cast<int>(recorder_.repetitions().size());
-      notify_("session", json::session_state_event(kSessionId, pseudonym_, s.state, done,
-                                                   plan_.spec().cycles, s.t_s - start_t_s_));
+      notify_("session", json::session_state_event(kSessionId, session_.patient_pseudonym, s.state,
+                                                   done, plan_.spec().cycles, s.t_s - start_t_s_));
     }
     if (s.t_s - last_telemetry_t_s_ >= 0.01 - 1e-9) {
       last_telemetry_t_s_ = s.t_s;
-      const double now_unix_s =
-          std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
-              .count();
-      notify_("telemetry", json::telemetry(s, now_unix_s));
+      notify_("telemetry", json::telemetry(s, unix_now_s()));
     }
   }
 
   const core::Plan& plan_;
   std::size_t axis_;
-  std::string pseudonym_;
+  json::SessionContext session_;
   Notify notify_;
   bool recording_ = false;
   double start_t_s_ = -1.0, last_t_s_ = 0.0, last_telemetry_t_s_ = -1.0;

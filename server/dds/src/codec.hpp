@@ -90,6 +90,14 @@ void visit(M& m, V&& v) {
   v("ldlj", m.ldlj());
   v("max_tracking_error_mm", m.max_tracking_error_mm());
   v("duration_s", m.duration_s());
+  v("ended_unix_s", m.ended_unix_s());
+  v("session_started_unix_s", m.session_started_unix_s());
+  v("started_by", m.started_by());
+  v("profile", m.profile());
+  v("motion", m.motion());
+  v("amplitude_deg", m.amplitude_deg());
+  v("amplitude_neg_deg", m.amplitude_neg_deg());
+  v("omega_max_deg_s", m.omega_max_deg_s());
 }
 
 template <Is<ankle_rehab::SessionSummary> M, class V>
@@ -114,6 +122,13 @@ void visit(M& m, V&& v) {
   v("fluctuations", m.fluctuations());
   v("max_tracking_error_mm", m.max_tracking_error_mm());
   v("safety_events", m.safety_events());
+  v("started_unix_s", m.started_unix_s());
+  v("ended_unix_s", m.ended_unix_s());
+  v("started_by", m.started_by());
+  v("ramp_s", m.ramp_s());
+  v("hold_s", m.hold_s());
+  v("warmup_cycles", m.warmup_cycles());
+  v("planned_duration_s", m.planned_duration_s());
 }
 
 template <Is<ankle_rehab::SafetyEvent> M, class V>
@@ -143,21 +158,21 @@ void visit(M& m, V&& v) {
 template <class F>
 void for_each_topic(F&& f) {
   f.template operator()<ankle_rehab::DeviceIdentity, ankle_rehab::DeviceIdentityPubSubType>(
-      "ankle_rehab.DeviceIdentity");
+      "ankle_rehab_DeviceIdentity");
   f.template operator()<ankle_rehab::DeviceState, ankle_rehab::DeviceStatePubSubType>(
-      "ankle_rehab.DeviceState");
+      "ankle_rehab_DeviceState");
   f.template operator()<ankle_rehab::SessionState, ankle_rehab::SessionStatePubSubType>(
-      "ankle_rehab.SessionState");
+      "ankle_rehab_SessionState");
   f.template operator()<ankle_rehab::Telemetry, ankle_rehab::TelemetryPubSubType>(
-      "ankle_rehab.Telemetry");
+      "ankle_rehab_Telemetry");
   f.template operator()<ankle_rehab::RepetitionReport, ankle_rehab::RepetitionReportPubSubType>(
-      "ankle_rehab.RepetitionReport");
+      "ankle_rehab_RepetitionReport");
   f.template operator()<ankle_rehab::SessionSummary, ankle_rehab::SessionSummaryPubSubType>(
-      "ankle_rehab.SessionSummary");
+      "ankle_rehab_SessionSummary");
   f.template operator()<ankle_rehab::SafetyEvent, ankle_rehab::SafetyEventPubSubType>(
-      "ankle_rehab.SafetyEvent");
+      "ankle_rehab_SafetyEvent");
   f.template operator()<ankle_rehab::Heartbeat, ankle_rehab::HeartbeatPubSubType>(
-      "ankle_rehab.Heartbeat");
+      "ankle_rehab_Heartbeat");
 }
 
 namespace detail {

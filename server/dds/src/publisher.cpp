@@ -52,7 +52,7 @@ struct DdsPublisher::Impl {
     identity_sample.mode(identity.mode);
     identity_sample.can_interface(identity.can_interface);
     identity_sample.started_unix_s(started_unix_s);
-    write("ankle_rehab.DeviceIdentity", identity_sample);
+    write("ankle_rehab_DeviceIdentity", identity_sample);
     thread = std::thread([this] { run(); });
   }
 
@@ -127,23 +127,26 @@ struct DdsPublisher::Impl {
       s.cycle(progress.value("cycle", 0));
       s.cycles(progress.value("cycles", 0));
       s.elapsed_s(progress.value("elapsed_s", 0.0));
-      write("ankle_rehab.SessionState", s);
+      write("ankle_rehab_SessionState", s);
     } else if (event == "repetition") {
       ankle_rehab::RepetitionReport r;
       const auto& rep = j.at("repetition");
       from_json(rep, r);
+      from_json(j.at("plan"), r);  // profile, motion, amplitudes, top speed
       r.device_id(identity.device_id);
       r.session_id(session);
       r.patient_pseudonym(pseudonym);
+      r.started_by(j.value("started_by", ""));
+      r.session_started_unix_s(j.value("started_unix_s", 0.0));
       r.duration_s(rep.value("t_end_s", 0.0) - rep.value("t_start_s", 0.0));
-      write("ankle_rehab.RepetitionReport", r);
+      write("ankle_rehab_RepetitionReport", r);
     } else if (event == "summary") {
       ankle_rehab::SessionSummary s;
       from_json(j.at("summary"), s);
       s.device_id(identity.device_id);
       s.session_id(session);
       s.patient_pseudonym(pseudonym);
-      write("ankle_rehab.SessionSummary", s);
+      write("ankle_rehab_SessionSummary", s);
     }
   }
 
@@ -179,14 +182,14 @@ struct DdsPublisher::Impl {
       d.stamp_unix_s(unix_now_s());
       device_state = d;
       have_device_state = true;
-      write("ankle_rehab.DeviceState", d);
+      write("ankle_rehab_DeviceState", d);
     }
   }
 
   void write_batch() {
     batch.device_id(identity.device_id);
     batch.batch_seq(++batch_seq);
-    write("ankle_rehab.Telemetry", batch);
+    write("ankle_rehab_Telemetry", batch);
     batch.samples().clear();
   }
 
@@ -195,7 +198,7 @@ struct DdsPublisher::Impl {
     from_json(j, e);
     e.device_id(identity.device_id);
     e.stamp_unix_s(unix_now_s());
-    write("ankle_rehab.SafetyEvent", e);
+    write("ankle_rehab_SafetyEvent", e);
   }
 
   void heartbeat(double now) {
@@ -205,7 +208,7 @@ struct DdsPublisher::Impl {
     h.uptime_s(now - started_unix_s);
     h.state(have_device_state ? device_state.state() : std::string("starting"));
     h.loop_live(last_telemetry_unix_s > 0.0 && now - last_telemetry_unix_s < 0.5);
-    write("ankle_rehab.Heartbeat", h);
+    write("ankle_rehab_Heartbeat", h);
   }
 
   /// Keeps the reports of the last kSessionsKept sessions for late joiners; older instances
@@ -219,15 +222,15 @@ struct DdsPublisher::Impl {
     ankle_rehab::SessionState s;
     s.device_id(identity.device_id);
     s.session_id(old);
-    (void)writers.at("ankle_rehab.SessionState")->unregister_instance(&s, fdds::HANDLE_NIL);
+    (void)writers.at("ankle_rehab_SessionState")->unregister_instance(&s, fdds::HANDLE_NIL);
     ankle_rehab::RepetitionReport r;
     r.device_id(identity.device_id);
     r.session_id(old);
-    (void)writers.at("ankle_rehab.RepetitionReport")->unregister_instance(&r, fdds::HANDLE_NIL);
+    (void)writers.at("ankle_rehab_RepetitionReport")->unregister_instance(&r, fdds::HANDLE_NIL);
     ankle_rehab::SessionSummary m;
     m.device_id(identity.device_id);
     m.session_id(old);
-    (void)writers.at("ankle_rehab.SessionSummary")->unregister_instance(&m, fdds::HANDLE_NIL);
+    (void)writers.at("ankle_rehab_SessionSummary")->unregister_instance(&m, fdds::HANDLE_NIL);
   }
 
   DeviceIdentity identity;
@@ -290,7 +293,7 @@ void DdsPublisher::flush(std::chrono::milliseconds timeout) {
     impl_->drained.wait_until(lock, deadline, [&] { return impl_->processed >= target; });
   }
   for (auto& [name, writer] : impl_->writers) {
-    if (name == "ankle_rehab.Telemetry") continue;  // best effort: nothing to acknowledge
+    if (name == "ankle_rehab_Telemetry") continue;  // best effort: nothing to acknowledge
     const auto left = std::chrono::duration_cast<std::chrono::nanoseconds>(
         deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) break;

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "ankle/core/units.hpp"
+#include "ankle/json/core_json.hpp"
 
 namespace ankle::json {
 
@@ -55,6 +56,12 @@ nlohmann::json repetition(const control::RepetitionReport& r) {
           {"max_tracking_error_mm", r.max_tracking_error_mm}};
 }
 
+nlohmann::json repetition(const control::RepetitionReport& r, double ended_unix_s) {
+  nlohmann::json j = repetition(r);
+  j["ended_unix_s"] = ended_unix_s;
+  return j;
+}
+
 nlohmann::json degrees(const std::array<double, 3>& rad) {
   return {core::rad_to_deg(rad[0]), core::rad_to_deg(rad[1]), core::rad_to_deg(rad[2])};
 }
@@ -100,25 +107,29 @@ nlohmann::json session_state_event(std::int64_t session_id, const std::string& p
           {"progress", {{"cycle", cycle}, {"cycles", cycles}, {"elapsed_s", elapsed_s}}}};
 }
 
-nlohmann::json repetition_event(std::int64_t session_id, const std::string& patient_pseudonym,
-                                const control::RepetitionReport& r) {
-  return {{"id", session_id},
-          {"patient_pseudonym", patient_pseudonym},
+nlohmann::json repetition_event(const SessionContext& session, const core::PlanSpec& plan,
+                                const nlohmann::json& repetition) {
+  return {{"id", session.id},
+          {"patient_pseudonym", session.patient_pseudonym},
+          {"started_by", session.started_by},
+          {"started_unix_s", session.started_unix_s},
           {"event", "repetition"},
-          {"repetition", repetition(r)}};
+          {"plan", plan_spec(plan)},
+          {"repetition", repetition}};
 }
 
-nlohmann::json summary_event(std::int64_t session_id, const std::string& patient_pseudonym,
-                             const nlohmann::json& summary) {
-  return {{"id", session_id},
-          {"patient_pseudonym", patient_pseudonym},
+nlohmann::json summary_event(const SessionContext& session, const nlohmann::json& summary) {
+  return {{"id", session.id},
+          {"patient_pseudonym", session.patient_pseudonym},
           {"event", "summary"},
           {"summary", summary}};
 }
 
-nlohmann::json session_summary(std::string_view outcome, const core::PlanSpec& plan,
+nlohmann::json session_summary(std::string_view outcome, const core::Plan& planned,
                                const std::vector<control::RepetitionReport>& repetitions,
-                               double duration_s, int safety_events) {
+                               double duration_s, int safety_events, const SessionContext& session,
+                               double ended_unix_s) {
+  const core::PlanSpec& plan = planned.spec();
   double rom_pos = 0.0, rom_neg = 0.0, peak_force = 0.0, tracking = 0.0;
   double csf_sum = 0.0, sparc_sum = 0.0;
   int csf_n = 0, sparc_n = 0, fluctuations = 0;
@@ -159,7 +170,14 @@ nlohmann::json session_summary(std::string_view outcome, const core::PlanSpec& p
       {"mean_sparc", mean(sparc_sum, sparc_n)},
       {"fluctuations", fluctuations},
       {"max_tracking_error_mm", tracking},
-      {"safety_events", safety_events}};
+      {"safety_events", safety_events},
+      {"started_unix_s", session.started_unix_s},
+      {"ended_unix_s", ended_unix_s},
+      {"started_by", session.started_by},
+      {"ramp_s", plan.ramp_s},
+      {"hold_s", plan.hold_s},
+      {"warmup_cycles", plan.warmup_cycles},
+      {"planned_duration_s", planned.duration_s()}};
 }
 
 nlohmann::json loop_stats(const control::LoopStats& s) {

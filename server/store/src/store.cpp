@@ -597,14 +597,15 @@ nlohmann::json Store::sessions(std::optional<std::int64_t> patient_id) {
   return out;
 }
 
-void Store::set_session_started(std::int64_t id, const std::string& started_by) {
+void Store::set_session_started(std::int64_t id, const std::string& started_by,
+                                double started_unix_s) {
   const std::lock_guard lock(mutex_);
   Statement up(db_, "UPDATE sessions SET started_by = ?, started_at = ? WHERE id = ?");
-  up.bind(1, started_by).bind(2, unix_now()).bind(3, id).run();
+  up.bind(1, started_by).bind(2, started_unix_s).bind(3, id).run();
 }
 
 void Store::set_session_state(std::int64_t id, const std::string& state, double elapsed_s,
-                              int cycle) {
+                              int cycle, std::optional<double> at_unix_s) {
   const std::lock_guard lock(mutex_);
   const bool ended =
       state == "completed" || state == "stopped" || state == "aborted" || state == "interrupted";
@@ -613,7 +614,7 @@ void Store::set_session_state(std::int64_t id, const std::string& state, double 
                        "ended_at = ? WHERE id = ?"
                      : "UPDATE sessions SET state = ?, elapsed_s = ?, cycle = ?, updated_at = ? "
                        "WHERE id = ?");
-  const double now = unix_now();
+  const double now = at_unix_s.value_or(unix_now());
   up.bind(1, state).bind(2, elapsed_s).bind(3, static_cast<std::int64_t>(cycle)).bind(4, now);
   if (ended) up.bind(5, now);
   up.bind(ended ? 6 : 5, id).run();

@@ -27,6 +27,7 @@
 #include "ankle/control/control_loop.hpp"
 #include "ankle/control/session_recorder.hpp"
 #include "ankle/daemon/device_stack.hpp"
+#include "ankle/json/control_json.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon {
@@ -86,7 +87,11 @@ class DeviceService {
   void hub();
   void on_sample(const control::TelemetrySample& s);
   void on_event(const control::LoopEvent& e);
-  void finish_session();
+  void finish_session(double ended_unix_s);
+  /// The wall-clock time of a loop time: how hospitals' logs and REST tell when it happened.
+  [[nodiscard]] double unix_at(double loop_t_s) const noexcept;
+  /// The active session's context for its notifications.
+  [[nodiscard]] json::SessionContext session_context() const;
   void publish(const std::string& topic, const nlohmann::json& params);
   CommandResult submit_and_wait(control::Command c);
   /// A store write from the hub: a failure is counted and reported, never thrown.
@@ -121,6 +126,7 @@ class DeviceService {
     bool started = false;  ///< the loop acknowledged its start (set by the hub)
     std::vector<store::TelemetryRow> pending;
     double started_t_s = -1.0;
+    double started_unix_s = 0.0;  ///< the start's wall-clock time (REST started_at, DDS)
     double last_recorded_t_s = -1.0;
     control::SessionState state = control::SessionState::ready;
     int cycle = 0;

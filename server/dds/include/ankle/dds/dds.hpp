@@ -15,7 +15,8 @@
 
 namespace ankle::dds {
 
-/// The topic names, which equal the qualified IDL type names ("ankle_rehab.DeviceState").
+/// The topic names: the qualified IDL type names with "::" as "_" ("ankle_rehab_DeviceState"),
+/// valid for every DDS vendor (the DDS grammar allows letters, digits and "_" only).
 [[nodiscard]] const std::vector<std::string>& topic_names();
 
 /// The profile file shipped in idl/ (its loopback and network participant profiles).

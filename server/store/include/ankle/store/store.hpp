@@ -100,10 +100,12 @@ class Store {
   [[nodiscard]] std::optional<nlohmann::json> session(std::int64_t id);
   /// Newest first; all patients when patient_id is empty.
   [[nodiscard]] nlohmann::json sessions(std::optional<std::int64_t> patient_id);
-  /// A terminal state ("completed", "stopped", "aborted", "interrupted") also sets ended_at.
-  void set_session_state(std::int64_t id, const std::string& state, double elapsed_s, int cycle);
-  /// Who started the session, and when (now).
-  void set_session_started(std::int64_t id, const std::string& started_by);
+  /// A terminal state ("completed", "stopped", "aborted", "interrupted") also sets ended_at:
+  /// `at_unix_s` when given (the time the loop changed state), else now.
+  void set_session_state(std::int64_t id, const std::string& state, double elapsed_s, int cycle,
+                         std::optional<double> at_unix_s = std::nullopt);
+  /// Who started the session, and when (Unix s).
+  void set_session_started(std::int64_t id, const std::string& started_by, double started_unix_s);
   void add_repetition(std::int64_t session_id, int index, const nlohmann::json& report);
   void add_safety_event(std::optional<std::int64_t> session_id, const nlohmann::json& event);
   [[nodiscard]] nlohmann::json safety_events(std::optional<std::int64_t> session_id,

@@ -1,0 +1,25 @@
+# Interoperability with another DDS vendor (issue 17, SPEC §8): a subscriber written against
+# Eclipse Cyclone DDS (Debian's cyclonedds-dev 0.10), its C types generated from the same
+# idl/ankle_rehab.idl by Cyclone's idlc at build time, against a real ankled (Fast DDS) in a
+# private network namespace. The generated code is Cyclone's, compiled without our warnings.
+enable_language(C)
+find_package(CycloneDDS 0.10 REQUIRED)
+
+idlc_generate(TARGET ankle_cyclone_types FILES ${PROJECT_SOURCE_DIR}/idl/ankle_rehab.idl)
+add_executable(ankle-cyclone-subscriber cyclone_subscriber.c)
+set_target_properties(ankle-cyclone-subscriber PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON
+  RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+target_compile_options(ankle-cyclone-subscriber PRIVATE
+  -Wall -Wextra -Wpedantic -Wshadow -Wformat=2 -Wdouble-promotion -Werror)
+target_link_libraries(ankle-cyclone-subscriber PRIVATE ankle_cyclone_types CycloneDDS::ddsc m)
+
+# The Fast DDS side on the loopback-only profile and on the network profile (multicast
+# discovery, on the namespace's multicast-enabled loopback).
+foreach(profile loopback network)
+  add_test(NAME interop.cyclone_${profile}
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+            ${CMAKE_CURRENT_SOURCE_DIR}/test_cyclone.py)
+  set_tests_properties(interop.cyclone_${profile} PROPERTIES LABELS "integration;interop"
+    TIMEOUT 300
+    ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;CYCLONE_SUBSCRIBER=$<TARGET_FILE:ankle-cyclone-subscriber>;ANKLE_DDS_PROFILE=ankle_${profile}")
+endforeach()
