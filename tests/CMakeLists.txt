@@ -36,9 +36,31 @@ add_subdirectory(interop)
 # private loopback-only network namespace (SPEC §8).
 add_test(NAME api.pytest
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
-          --ignore-glob=*adversarial* ${PROJECT_SOURCE_DIR}/tests/api)
+          --ignore-glob=*adversarial* --ignore-glob=*test_contract* --ignore-glob=*client_example*
+          ${PROJECT_SOURCE_DIR}/tests/api)
 set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 600
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+# The REST contract (issue 17): every route, status and field the suite meets checked against
+# docs/openapi.json, every WebSocket message against docs/ws-schema.json (tests/api/contract.py
+# does it for every response of api.pytest and adversarial.api too; this suite also checks the
+# documents themselves and that each documented operation is met), and the docs/api.md client
+# example run as it is written.
+add_test(NAME api.contract
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          ${PROJECT_SOURCE_DIR}/tests/api/test_contract.py)
+set_tests_properties(api.contract PROPERTIES LABELS "integration;api" TIMEOUT 600
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+add_test(NAME api.client_example
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          ${PROJECT_SOURCE_DIR}/tests/api/test_client_example.py)
+set_tests_properties(api.client_example PROPERTIES LABELS "integration;api" TIMEOUT 300
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+# Redocly's linter (npm, package-lock.json; redocly.yaml): zero errors and zero warnings.
+add_test(NAME api.openapi_lint
+  COMMAND npx --no-install redocly lint docs/openapi.json --format=summary
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(api.openapi_lint PROPERTIES LABELS "api;lint" TIMEOUT 300
+  FAIL_REGULAR_EXPRESSION "You have [0-9]+ warning")
 # The adversarial suite (issue 13): races, bombs, limits, dead-man gaps, a full disk (a tmpfs in
 # ankled's own mount namespace), 50 kill -9 at random moments, accounts and the audit log.
 add_test(NAME adversarial.api

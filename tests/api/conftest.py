@@ -15,6 +15,12 @@ import pytest
 import requests
 import websocket
 
+import contract
+
+# Every HTTP response and WebSocket message of every test is checked against docs/openapi.json
+# and docs/ws-schema.json (tests/api/contract.py).
+contract.install()
+
 ANKLED = os.environ.get("ANKLED_BIN", os.path.join(os.path.dirname(__file__), "../../build/bin/ankled"))
 PASSWORDS = {"admin": "admin-pass-1", "therapist": "therapist-pass-1", "observer": "observer-pass-1"}
 
@@ -140,6 +146,17 @@ class Client:
 
 SHORT_PLAN = {"profile": "blended", "motion": "plantarflexion_dorsiflexion", "amplitude_deg": 5.0,
               "omega_max_deg_s": 10.0, "ramp_s": 0.3, "cycles": 1}
+
+
+@pytest.fixture(autouse=True)
+def _contract_checked():
+    """Fails a test whose contract violations were swallowed (by a thread, or a broad except)."""
+    del contract.violations[:]
+    yield
+    found = list(contract.violations)
+    del contract.violations[:]
+    if found:
+        pytest.fail("contract violations (docs/openapi.json, docs/ws-schema.json):\n" + "\n".join(found[:20]))
 
 
 @pytest.fixture(scope="module")

@@ -22,12 +22,13 @@ def test_every_openapi_path_is_served_and_every_served_path_is_documented(server
         "/device/estop", "/device/reset", "/device/home", "/device/disable", "/metrics", "/users",
         "/patients", "/patients/{id}", "/patients/{id}/plans", "/plans/preview", "/sessions",
         "/sessions/{id}", "/sessions/{id}/telemetry.csv", "/sessions/{id}/start",
-        "/sessions/{id}/pause", "/sessions/{id}/resume", "/sessions/{id}/stop", "/ws"}
+        "/sessions/{id}/pause", "/sessions/{id}/resume", "/sessions/{id}/stop", "/ws",
+        "/device/keepalive", "/audit", "/audit.csv"}
     assert set(doc["paths"]) == served
     for path, ops in doc["paths"].items():
         if path in ("/ws", "/device/estop", "/auth/logout"):
             continue  # upgrade only; e-stop and logout have their own tests
-        for method in ops:
+        for method in set(ops) - {"parameters"}:
             url = server.base + path.replace("{id}", "999999")
             r = admin.s.request(method.upper(), url, json={}, timeout=10)
             # A missing resource may be 404, but never "no such endpoint".

@@ -700,6 +700,7 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
         now + std::chrono::milliseconds(static_cast<int>(options_.ticket_lifetime_s * 1000))};
     return json_response(200, {{"ticket", ticket}, {"expires_in_s", options_.ticket_lifetime_s}});
   }
+  if (is({"ws"})) fail(426, "upgrade_required", "/api/v1/ws takes WebSocket upgrades only");
   if (is({"device"})) {
     method("GET");
     return json_response(200, device_.device_json());
@@ -911,7 +912,9 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
     const auto violations =
         plan_violations(plan, device_.kinematics(), limits, options_.plan_margin_deg);
     if (!violations.empty()) return out_of_limits(violations);
-    return json_response(201, store_.add_session(patient_id, plan_json(spec)));
+    // Answered as GET /sessions/{id} would: one representation of a session.
+    const json created = store_.add_session(patient_id, plan_json(spec));
+    return json_response(201, store_.session(created.at("id").get<std::int64_t>()).value());
   }
   if (is({"sessions", "*"}) || is({"sessions", "*", "telemetry.csv"})) {
     method("GET");
