@@ -607,6 +607,7 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
     if (m != "GET") fail(405, "method_not_allowed", "GET only");
     return {200, "application/json", std::string(kOpenApiJson), {}};
   }
+  if (is({"ws"})) fail(426, "upgrade_required", "/api/v1/ws takes WebSocket upgrades only");
   if (is({"auth", "login"})) {
     if (m != "POST") fail(405, "method_not_allowed", "POST only");
     const json body = parse_body(r);
@@ -700,7 +701,6 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
         now + std::chrono::milliseconds(static_cast<int>(options_.ticket_lifetime_s * 1000))};
     return json_response(200, {{"ticket", ticket}, {"expires_in_s", options_.ticket_lifetime_s}});
   }
-  if (is({"ws"})) fail(426, "upgrade_required", "/api/v1/ws takes WebSocket upgrades only");
   if (is({"device"})) {
     method("GET");
     return json_response(200, device_.device_json());

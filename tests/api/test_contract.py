@@ -1,0 +1,271 @@
+"""The REST and WebSocket contract (issue 17, ctest api.contract). conftest's hooks check every
+response of every test against docs/openapi.json and docs/ws-schema.json (contract.py); this
+suite checks the documents themselves, shows that the checker fails what it must, and drives
+every documented operation and WebSocket method against a real ankled, so that each is met
+at least once (the last test counts them)."""
+import json
+import time
+
+import jsonschema
+import pytest
+import requests
+
+import contract
+from conftest import SHORT_PLAN, Server, call, connect, new_patient
+
+OPS = [(method, path, op) for path, item in contract.OPENAPI["paths"].items()
+       for method, op in item.items() if method in contract.HTTP_METHODS]
+
+
+# --- The documents.
+
+def test_every_operation_is_described_for_a_client_generator():
+    ids = [op["operationId"] for _, _, op in OPS]
+    assert len(ids) == len(set(ids)) and len(ids) == len(OPS)
+    tags = {t["name"] for t in contract.OPENAPI["tags"]}
+    for method, path, op in OPS:
+        where = f"{method.upper()} {path}"
+        assert op["summary"] and set(op["tags"]) <= tags, where
+        assert "security" in op, where
+        for requirement in op["security"]:
+            for scopes in requirement.values():
+                assert set(scopes) <= {"observer", "therapist", "admin"}, where
+        statuses = set(op["responses"])
+        assert any(s.startswith("4") for s in statuses), where
+        assert statuses & {"200", "201", "101"}, where
+        if op["security"] and {} not in op["security"]:
+            assert "401" in statuses, where
+        if "requestBody" in op:
+            assert {"400", "413"} <= statuses, where
+        for status, response in op["responses"].items():
+            response = contract._resolve(response)
+            assert response["description"], (where, status)
+            if status[0] in "45":
+                schema = response["content"]["application/json"]["schema"]
+                assert schema.get("$ref") == "#/components/schemas/Error" or \
+                    schema["allOf"][0] == {"$ref": "#/components/schemas/Error"}, (where, status)
+            for media in response.get("content", {}).values():
+                if "example" in media and "schema" in media:
+                    errors = list(contract.validator(media["schema"], f"example {where} {status}")
+                                  .iter_errors(media["example"]))
+                    assert not errors, (where, status, errors[0].message)
+
+
+def test_the_documents_are_valid_json_schema():
+    jsonschema.Draft202012Validator.check_schema(contract.WS_SCHEMA)
+    for name, schema in contract.OPENAPI["components"]["schemas"].items():
+        jsonschema.Draft202012Validator.check_schema(schema)
+    assert contract.OPENAPI["openapi"] == "3.1.0"
+
+
+def test_the_server_serves_the_document_of_this_build(server):
+    r = requests.get(server.base + "/openapi.json", timeout=10)
+    assert r.status_code == 200 and r.json() == contract.OPENAPI
+
+
+# --- The checker fails what it must (so that a passing suite means something).
+
+def problems_of(method, path, status, body, ctype="application/json"):
+    raw = body if isinstance(body, bytes) else json.dumps(body).encode()
+    return contract.check_http(method, "http://127.0.0.1:1/api/v1" + path, status,
+                               {"Content-Type": ctype}, raw)
+
+
+def test_the_checker_refuses_undocumented_statuses_members_and_media_types():
+    assert problems_of("GET", "/health", 200, {"status": "ok", "version": "1"}) == []
+    extra = problems_of("GET", "/health", 200, {"status": "ok", "version": "1", "uptime_s": 3})
+    assert extra and "uptime_s" in extra[0]
+    assert "not documented" in problems_of("GET", "/device", 418, {"error": {"code": "x", "message": ""}})[0]
+    assert "media type" in problems_of("GET", "/health", 200, b"<html></html>", "text/html")[0]
+    assert problems_of("GET", "/nothing/here", 200, {})
+    assert problems_of("GET", "/nothing/here", 404, {"error": {"code": "not_found", "message": "no"}}) == []
+    # A code the route does not give for that status, and an error without its message.
+    assert problems_of("POST", "/device/reset", 409, {"error": {"code": "forbidden", "message": "m"}})
+    assert problems_of("POST", "/device/reset", 409, {"error": {"code": "wrong_state"}})
+    assert problems_of("POST", "/device/reset", 409, {"error": {"code": "wrong_state", "message": "m"}}) == []
+    # A documented route that the server does not have.
+    gone = problems_of("GET", "/sessions/1", 404, {"error": {"code": "not_found", "message": "no such endpoint"}})
+    assert gone and "no such endpoint" in gone[0]
+    # A method the path does not list may only be refused.
+    assert problems_of("DELETE", "/patients/3", 405, {"error": {"code": "method_not_allowed", "message": "m"}}) == []
+    assert problems_of("DELETE", "/patients/3", 200, {"ok": True})
+
+
+def test_the_checker_refuses_bad_websocket_messages():
+    pending = {"1": "ping", "2": "subscribe"}
+    assert contract.check_ws(json.dumps({"jsonrpc": "2.0", "id": 1, "result": "pong"}), pending) == []
+    assert contract.check_ws(json.dumps({"jsonrpc": "2.0", "id": 1, "result": "ping!"}), pending)
+    assert contract.check_ws(json.dumps({"jsonrpc": "2.0", "id": 2, "result": {"topics": []}}), pending)
+    assert contract.check_ws(json.dumps({"jsonrpc": "2.0", "id": 9, "result": "pong"}), pending)
+    assert contract.check_ws("not json", pending)
+    note = {"jsonrpc": "2.0", "method": "safety", "params": {
+        "t_s": 1.0, "kind": "estop", "value": 0, "limit": 0, "unit": "", "action": "quick_stop", "leg": None,
+        "session_id": 3, "seq": 4}}
+    assert contract.check_ws(json.dumps(note), pending) == []
+    del note["params"]["seq"]
+    assert contract.check_ws(json.dumps(note), pending)
+    note["params"].update(seq=4, colour="red")
+    assert contract.check_ws(json.dumps(note), pending)
+
+
+def test_a_violation_fails_the_request_that_met_it(server, monkeypatch):
+    doc = json.loads(json.dumps(contract.OPENAPI))
+    health = doc["paths"]["/health"]["get"]["responses"]["200"]["content"]["application/json"]
+    health["schema"] = {"type": "object", "required": ["uptime_s"]}
+    monkeypatch.setattr(contract, "OPENAPI", doc)
+    monkeypatch.setattr(contract, "_validators", {})
+    with pytest.raises(contract.ContractError, match="uptime_s"):
+        requests.get(server.base + "/health", timeout=10)
+    del contract.violations[:]  # seen and expected: not this test's failure
+
+
+# --- Every operation, its success and its characteristic errors, against a real server.
+
+def test_auth_and_system_routes(server):
+    assert requests.get(server.base + "/health", timeout=10).status_code == 200
+    r = requests.post(server.base + "/auth/login", json={"username": "admin"}, timeout=10)
+    assert r.status_code == 422 and r.json()["error"]["field"] == "password"
+    r = requests.post(server.base + "/auth/login", data="{", timeout=10)
+    assert r.status_code == 400 and r.json()["error"]["code"] == "bad_json"
+    admin = server.login("admin")
+    assert admin.get("/metrics").status_code == 200
+    r = admin.post("/auth/ws-ticket")
+    assert r.status_code == 200 and r.json()["expires_in_s"] > 0
+    other = server.login("observer")
+    assert other.post("/auth/logout").status_code == 200
+    assert other.get("/device").status_code == 401
+    r = requests.get(server.base + "/ws", timeout=10)
+    assert r.status_code == 426 and r.json()["error"]["code"] == "upgrade_required"
+    r = requests.get(server.base + "/ws?ticket=nope", headers={"Connection": "Upgrade", "Upgrade": "websocket",
+                                                               "Sec-WebSocket-Version": "13",
+                                                               "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ=="},
+                     timeout=10)
+    assert r.status_code == 401
+
+
+def test_login_back_off_is_documented(fresh_server):
+    codes = [requests.post(fresh_server.base + "/auth/login", json={"username": "admin", "password": "wrong"},
+                           timeout=20).status_code for _ in range(7)]
+    assert set(codes) == {401, 429}
+
+
+def test_users_and_the_audit_log(server, admin, therapist):
+    name = f"u{int(time.time() * 1000) % 10**9}"
+    r = admin.post("/users", {"username": name, "role": "observer", "password": "long enough"})
+    assert r.status_code == 201 and r.json()["username"] == name
+    assert admin.post("/users", {"username": name, "role": "observer", "password": "long enough"}).status_code == 409
+    assert admin.post("/users", {"username": name + "x", "role": "boss", "password": "long enough"}).status_code == 422
+    assert therapist.post("/users", {"username": "t", "role": "observer", "password": "long enough"}).status_code == 403
+    entries = admin.get("/audit", params={"limit": 5})
+    assert entries.status_code == 200 and 1 <= len(entries.json()) <= 5
+    older = admin.get("/audit", params={"before": entries.json()[0]["id"], "limit": 1})
+    assert older.status_code == 200 and older.json()[0]["id"] < entries.json()[0]["id"]
+    assert admin.get("/audit", params={"limit": 0}).status_code == 422
+    assert admin.get("/audit", params={"before": "x"}).status_code == 404
+    csv = admin.get("/audit.csv")
+    assert csv.status_code == 200 and csv.text.startswith("id,at_unix_s,")
+    assert therapist.get("/audit.csv").status_code == 403
+
+
+def test_patients_plans_and_preview(server, therapist, observer):
+    p = new_patient(therapist, rom_limits_deg={"plantarflexion": 20})
+    assert therapist.post("/patients", {"pseudonym": p["pseudonym"]}).status_code == 409
+    assert therapist.post("/patients", {"pseudonym": "P bad"}).status_code == 422
+    assert therapist.post("/patients", {"pseudonym": 7}).status_code == 400
+    assert observer.get("/patients").status_code == 200
+    assert observer.get(f"/patients/{p['id']}").status_code == 200
+    assert observer.get("/patients/999999").status_code == 404
+    r = therapist.patch(f"/patients/{p['id']}", {"rom_limits_deg": {"dorsiflexion": 10}})
+    assert r.status_code == 200 and r.json()["rom_limits_deg"]["dorsiflexion"] == 10
+    assert therapist.patch(f"/patients/{p['id']}", {"rom_limits_deg": {"sideways": 1}}).status_code == 422
+    assert observer.patch(f"/patients/{p['id']}", {"display_name": "x"}).status_code == 403
+    r = therapist.post(f"/patients/{p['id']}/plans", {"plan": SHORT_PLAN})
+    assert r.status_code == 201
+    assert observer.get(f"/patients/{p['id']}/plans").json()[0]["id"] == r.json()["id"]
+    assert therapist.post(f"/patients/{p['id']}/plans", dict(SHORT_PLAN, cycles=1000, ramp_s=600)).status_code == 422
+    r = observer.post("/plans/preview", {"plan": SHORT_PLAN, "patient_id": p["id"]})
+    assert r.status_code == 200 and len(r.json()["samples"]["t_s"]) <= 2000
+    assert observer.post("/plans/preview", {"plan": SHORT_PLAN, "patient_id": 999999}).status_code == 404
+    deep = "[" * 200 + "]" * 200
+    r = therapist.s.post(server.base + "/plans/preview", data=deep, timeout=10)
+    assert r.status_code == 400 and r.json()["error"]["code"] == "too_deep"
+    r = therapist.s.post(server.base + "/plans/preview", data=b'{"a":"' + b"x" * 1_100_000 + b'"}', timeout=10)
+    assert r.status_code == 413
+
+
+def test_a_session_end_to_end_with_the_websocket(server, therapist, observer):
+    therapist.make_ready()
+    p = new_patient(therapist, rom_limits_deg={"plantarflexion": 3})
+    r = therapist.post("/sessions", {"patient_id": p["id"], "plan": SHORT_PLAN})
+    assert r.status_code == 422 and r.json()["error"]["code"] == "plan_out_of_limits"
+    assert r.json()["error"]["violations"]
+    p = new_patient(therapist)
+    r = therapist.post("/sessions", {"patient_id": p["id"], "plan": dict(SHORT_PLAN, cycles=3)})
+    assert r.status_code == 201 and r.json()["state"] == "created" and r.json()["repetitions"] == []
+    sid = r.json()["id"]
+    assert therapist.post("/sessions/999999/start").status_code == 404
+    assert therapist.post(f"/sessions/{sid}/pause").status_code == 409
+
+    ws = connect(server, therapist)
+    try:
+        assert call(ws, "ping")["result"] == "pong"
+        assert call(ws, "subscribe", {"topics": ["telemetry", "session", "safety"], "rate_hz": 20}, 2)["result"]
+        assert call(ws, "take_control", id_=3)["result"] == {"controlling": True}
+        r = therapist.post(f"/sessions/{sid}/start")
+        assert r.status_code == 200 and r.json()["started_by"] == "therapist"
+        assert therapist.post(f"/sessions/{sid}/start").status_code == 409
+        r = therapist.patch(f"/patients/{p['id']}", {"force_limit_n": 50})
+        assert r.status_code == 409 and r.json()["error"]["code"] == "session_active"
+        assert therapist.keepalive().status_code == 200
+        assert observer.keepalive().status_code == 403
+        therapist.wait_session(sid, ("running",))
+        assert call(ws, "keepalive", id_=4)["result"]["controlling"] is True
+        assert therapist.post(f"/sessions/{sid}/pause").status_code == 200
+        therapist.wait_session(sid, ("paused",))
+        assert therapist.post(f"/sessions/{sid}/resume").status_code == 200
+        assert therapist.post(f"/sessions/{sid}/stop").status_code == 200
+        done = therapist.wait_session(sid, ("stopped", "completed"))
+        assert done["started_at"] < done["ended_at"]
+        # Every message so far went through the checker; read what is left until the summary.
+        deadline = time.time() + 20
+        events = set()
+        while "summary" not in events and time.time() < deadline:
+            msg = json.loads(ws.recv())
+            if msg.get("method") == "session":
+                events.add(msg["params"]["event"])
+        assert {"state", "summary"} <= events
+        assert call(ws, "release_control", id_=5)["result"] == {"controlling": False}
+        assert call(ws, "nope", id_=6)["error"]["code"] == -32601
+    finally:
+        ws.close()
+    assert observer.get(f"/sessions/{sid}").status_code == 200
+    assert observer.get("/sessions", params={"patient_id": p["id"]}).json()[0]["id"] == sid
+    assert observer.get("/sessions", params={"patient_id": "x"}).status_code == 404
+    csv = observer.get(f"/sessions/{sid}/telemetry.csv")
+    assert csv.status_code == 200 and csv.text.count("\n") > 10
+    assert observer.get("/sessions/999999/telemetry.csv").status_code == 404
+
+
+def test_device_routes_and_the_e_stop(server, therapist, observer):
+    assert observer.get("/device").status_code == 200
+    assert observer.post("/device/reset").status_code == 403
+    assert observer.post("/device/estop").status_code == 200
+    deadline = time.time() + 5
+    while not therapist.device()["latched"] and time.time() < deadline:
+        time.sleep(0.05)
+    assert "estop" in therapist.device()["faults"]
+    assert therapist.post("/device/home").status_code == 409  # latched
+    assert therapist.post("/device/reset").status_code == 200
+    assert therapist.post("/device/disable").status_code in (200, 409)
+    therapist.make_ready()
+    assert therapist.post("/device/disable").status_code == 200
+
+
+def test_every_documented_operation_was_met():
+    """Last in this file: what the tests above met, operation by operation."""
+    met = {(m, path) for m, path, _ in contract.seen}
+    missing = [f"{m.upper()} {path}" for m, path, _ in OPS if (m, path) not in met]
+    assert not missing, missing
+    successes = {(m, path) for m, path, status in contract.seen if status[0] in "23"}
+    unmet = [f"{m.upper()} {path}" for m, path, _ in OPS if (m, path) not in successes and path != "/ws"]
+    assert not unmet, unmet
