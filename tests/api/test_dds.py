@@ -5,6 +5,7 @@ import itertools
 import json
 import os
 import pwd
+import shlex
 import signal
 import subprocess
 import time
@@ -85,6 +86,25 @@ SUMMARY_FIELDS = {"device_id", "session_id", "patient_pseudonym", "outcome", "pr
                   "started_by", "ramp_s", "hold_s", "warmup_cycles", "planned_duration_s"}
 
 
+def check_progress_query(log_path, pseudonym, summary):
+    """docs/dds.md's progress query, run as written there on a real logger's file."""
+    with open(os.path.join(os.path.dirname(__file__), "..", "..", "docs", "dds.md")) as f:
+        section = f.read().split("### A patient's progress over weeks", 1)[1]
+    block = section.split("```sh\n", 1)[1].split("\n```", 1)[0]
+    first, rest = block.split("\n", 1)
+    assert first.startswith("LOG=") and "PATIENT=" in first
+    script = f"LOG={shlex.quote(str(log_path))} PATIENT={shlex.quote(pseudonym)}\n" + rest
+    r = subprocess.run(["bash", "-euo", "pipefail", "-c", script], capture_output=True, text=True,
+                       timeout=30)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert len(lines) == 2, lines  # one session, then one week
+    when = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(int(summary["started_unix_s"])))
+    assert lines[0].startswith(f'"{when}","therapist","plantarflexion_dorsiflexion",5,"completed",3,')
+    week = time.strftime("%G-W%V", time.gmtime(summary["ended_unix_s"]))
+    assert lines[1].startswith(f'"{week}",3,')
+
+
 def test_a_session_reaches_the_logger_complete_and_in_order(dds_server, tmp_path):
     log = Logger(dds_server.domain, tmp_path / "log.jsonl")
     try:
@@ -133,6 +153,7 @@ def test_a_session_reaches_the_logger_complete_and_in_order(dds_server, tmp_path
             assert dds_rep["amplitude_deg"] == pytest.approx(SHORT_PLAN["amplitude_deg"])
         ends = [r["ended_unix_s"] for r in reports]
         assert summary["started_unix_s"] < ends[0] < ends[1] < ends[2] <= summary["ended_unix_s"]
+        check_progress_query(log.path, patient["pseudonym"], summary)
 
         batches = log.samples("ankle_rehab_Telemetry")
         assert batches and all(1 <= len(b["samples"]) <= 64 for b in batches)
