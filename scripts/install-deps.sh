@@ -12,7 +12,7 @@ packages=(
   libfastrtps-dev libfastcdr-dev fastddsgen
   cyclonedds-dev cyclonedds-tools
   chromium
-  python3 python3-pytest python3-requests python3-websocket python3-jsonschema iproute2 util-linux wrk openssl
+  python3 python3-pytest python3-requests python3-websocket python3-jsonschema jq iproute2 util-linux wrk openssl
 )
 # Node.js may come from elsewhere (e.g. NodeSource, whose nodejs conflicts with
 # Debian's npm): take Debian's only when no npm is on the PATH.

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the npm packages pinned by package-lock.json (uPlot for the tablet UI's charts,
-# playwright-core for the browser tests) and copies the browser code into web/vendor/, which
-# is not committed. No build step: web/ is served as it is. Idempotent.
+# playwright-core for the browser tests, @redocly/cli for the OpenAPI lint) and copies the
+# browser code into web/vendor/, which is not committed. No build step: web/ is served as it is. Idempotent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v npm >/dev/null || { echo "install-web-deps: npm is missing (scripts/install-deps.sh)" >&2; exit 1; }
