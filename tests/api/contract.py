@@ -224,8 +224,8 @@ def install():
             msg = json.loads(payload)
             if isinstance(msg, dict) and "id" in msg and isinstance(msg.get("method"), str):
                 self.__dict__.setdefault("_contract_pending", {})[json.dumps(msg["id"])] = msg["method"]
-        except (TypeError, ValueError):
-            pass  # a test sending something that is not JSON on purpose
+        except (TypeError, ValueError, RecursionError):
+            pass  # a test sending something that is not JSON (or a nesting bomb) on purpose
         return ws_send(self, payload, *args, **kwargs)
 
     def checked_ws_recv(self, *args, **kwargs):
