@@ -61,7 +61,32 @@ def validator(schema, key):
         return v
 
 
+def _compact(value):
+    """The instance with each long list of numbers cut to what decides it: its first elements,
+    its smallest and largest number, and the first element of every other JSON type in it.
+    A type, minimum or maximum constraint on the items holds for the list exactly when it holds
+    for these (the schemas put no other constraint on long lists), and a 2000-sample preview
+    is checked in milliseconds instead of a second."""
+    if isinstance(value, dict):
+        return {k: _compact(v) for k, v in value.items()}
+    if not isinstance(value, list):
+        return value
+    if len(value) <= 64:
+        return [_compact(v) for v in value]
+    numbers = [v for v in value if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    if len(numbers) < len(value) - 8:
+        return [_compact(v) for v in value]  # not mostly numbers: checked whole
+    kept = value[:8] + ([min(numbers), max(numbers)] if numbers else [])
+    kinds = {type(v) for v in kept}
+    for v in value[8:]:
+        if type(v) not in kinds:
+            kept.append(v)
+            kinds.add(type(v))
+    return kept  # (an error's index is then one of the cut list)
+
+
 def _check(schema, key, instance, where):
+    instance = _compact(instance)
     errors = sorted(validator(schema, key).iter_errors(instance), key=lambda e: list(e.absolute_path))
     if not errors:
         return []

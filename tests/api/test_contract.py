@@ -86,6 +86,23 @@ def test_the_checker_refuses_undocumented_statuses_members_and_media_types():
     # A documented route that the server does not have.
     gone = problems_of("GET", "/sessions/1", 404, {"error": {"code": "not_found", "message": "no such endpoint"}})
     assert gone and "no such endpoint" in gone[0]
+    # A long column is checked whole: a null or a string deep inside it is found.
+    column = [0.1 * i for i in range(2000)]
+    preview = {"plan": {**SHORT_PLAN, "amplitude_neg_deg": 5.0, "hold_s": 0.0, "warmup_cycles": 0,
+                        "warmup_start_fraction": 0.5},
+               "duration_s": 3.0, "rate_hz": 100.0,
+               "samples": {"t_s": column, "angle_deg": column, "omega_deg_s": column, "accel_deg_s2": column,
+                           "jerk_deg_s3": column, "displacement_mm": [column] * 3,
+                           "ankle_center_mm": [column] * 3},
+               "metrics": {"duration_s": 1.0, "constant_speed_fraction": 0.5, "peak_accel_deg_s2": 1.0,
+                           "peak_jerk_deg_s3": 1.0, "fluctuations": 0, "sparc": [-1.0], "ldlj": [-2.0],
+                           "ankle_misalignment_mm": 0.1},
+               "violations": [], "warnings": []}
+    assert problems_of("POST", "/plans/preview", 200, preview) == []
+    for bad in (None, "x", True):
+        broken = json.loads(json.dumps(preview))
+        broken["samples"]["jerk_deg_s3"][1500] = bad
+        assert problems_of("POST", "/plans/preview", 200, broken), bad
     # A method the path does not list may only be refused.
     assert problems_of("DELETE", "/patients/3", 405, {"error": {"code": "method_not_allowed", "message": "m"}}) == []
     assert problems_of("DELETE", "/patients/3", 200, {"ok": True})
