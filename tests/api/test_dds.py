@@ -257,6 +257,13 @@ def test_ankled_run_publishes_the_same_topics(tmp_path):
         log.stop()
 
 
+def test_the_logger_takes_the_former_dotted_topic_names(tmp_path):
+    r = subprocess.run([LOGGER, "--topics", "ankle_rehab.SessionSummary,ankle_rehab_Heartbeat",
+                        "--seconds", "1"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0, r.stderr
+    assert "'ankle_rehab.SessionSummary' is now named 'ankle_rehab_SessionSummary'" in r.stderr
+
+
 def test_the_logger_refuses_unknown_topics_and_profiles(tmp_path):
     r = subprocess.run([LOGGER, "--topics", "ankle_rehab_Nothing", "--seconds", "1"],
                        capture_output=True, text=True, timeout=30)
