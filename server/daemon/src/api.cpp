@@ -642,6 +642,7 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
     if (m != "GET") fail(405, "method_not_allowed", "GET only");
     return {200, "application/json", std::string(kOpenApiJson), {}};
   }
+  if (is({"ws"})) fail(426, "upgrade_required", "/api/v1/ws takes WebSocket upgrades only");
   if (is({"auth", "login"})) {
     if (m != "POST") fail(405, "method_not_allowed", "POST only");
     const json body = parse_body(r);
@@ -952,7 +953,9 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
     const auto violations =
         plan_violations(plan, device_.kinematics(), limits, options_.plan_margin_deg);
     if (!violations.empty()) return out_of_limits(violations);
-    return json_response(201, store_.add_session(patient_id, plan_json(spec)));
+    // Answered as GET /sessions/{id} would: one representation of a session.
+    const json created = store_.add_session(patient_id, plan_json(spec));
+    return json_response(201, store_.session(created.at("id").get<std::int64_t>()).value());
   }
   if (is({"sessions", "*"}) || is({"sessions", "*", "telemetry.csv"})) {
     method("GET");
