@@ -311,8 +311,9 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
             Action::quick_stop_release_buckle, i);
   }
   if (m.estop) raise(v, m, Hazard::estop, 1, 0, Action::quick_stop);
-  if (m.stop_pressed) raise(v, m, Hazard::stop_button, 1, 0, Action::quick_stop_release_buckle);
-  if (!m.strap_closed) raise(v, m, Hazard::strap_opened, 0, 1, Action::quick_stop);
+  if (m.io_known && m.stop_pressed)
+    raise(v, m, Hazard::stop_button, 1, 0, Action::quick_stop_release_buckle);
+  if (m.io_known && !m.strap_closed) raise(v, m, Hazard::strap_opened, 0, 1, Action::quick_stop);
 
   // Dead-man: no keep-alive from the controlling client during a session's motion.
   if (m.in_motion && m.deadman_armed && m.t_s - m.last_keepalive_s > limits_.deadman_s)
@@ -347,9 +348,11 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
     case Hazard::bus_off:
       return m.bus_off;
     case Hazard::stop_button:
-      return m.stop_pressed;
+      return !m.io_known || m.stop_pressed;
     case Hazard::strap_opened:
-      return !m.strap_closed;
+      return !m.io_known || !m.strap_closed;
+    case Hazard::restart:
+      return !m.io_known;  // cleared by reset, once the I/O node has reported its inputs
     case Hazard::feedback_timeout:
       return std::any_of(m.feedback_missed_cycles.begin(), m.feedback_missed_cycles.end(),
                          [this](std::uint32_t n) {

@@ -69,12 +69,11 @@ TEST_P(Reaction, QuickStopAndReleaseFollowTheRevealingFrameWithinOneCycle) {
               canopen::PowerState::operation_enabled);
 
   {
-    // Start-up: only the restart latch, and the strap until the I/O node first reports it.
+    // Start-up: only the restart latch; the strap is unknown (not open) until the I/O node
+    // first reports it (issue 16: a false "strap open" alarm at every start).
     safety::SafetyEvent early;
     while (supervisor.pop_event(early))
-      EXPECT_TRUE(early.kind == safety::Hazard::restart ||
-                  early.kind == safety::Hazard::strap_opened)
-          << safety::to_string(early.kind);
+      EXPECT_EQ(early.kind, safety::Hazard::restart) << safety::to_string(early.kind);
   }
   sim::FaultSpec f = sim::parse_fault(GetParam().fault);
   f.at_s = rig.device().time_s();

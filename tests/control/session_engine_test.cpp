@@ -143,8 +143,10 @@ TEST_F(EngineTest, NothingMovesUntilAPersonResetsAndHomes) {
     EXPECT_EQ(canopen::decode_statusword(rig_.master().drive(i).statusword),
               canopen::PowerState::operation_enabled);
   EXPECT_EQ(send(CommandKind::start), Rejection::no_plan);
-  EXPECT_TRUE(safety_.empty() || safety_.front().kind == safety::Hazard::restart ||
-              safety_.front().kind == safety::Hazard::strap_opened);
+  // Issue 16: the strap input is unknown, not "open", until the I/O node first reports it, so
+  // a start-up logs the restart latch and nothing else.
+  ASSERT_EQ(safety_.size(), 1U);
+  EXPECT_EQ(safety_.front().kind, safety::Hazard::restart);
 }
 
 TEST_F(EngineTest, HomingFromAnOffsetPoseLatchesTheTargetAndMovesSmoothlyToNeutral) {
@@ -404,7 +406,7 @@ TEST_F(EngineTest, RepeatedPauseResumeAndStopStayWithinTheLimits) {
   for (int trial = 0; trial < 40; ++trial) {
     run_for(0.37 + 0.013 * trial);
     for (const auto& e : safety_)
-      ASSERT_TRUE(e.kind == safety::Hazard::restart || e.kind == safety::Hazard::strap_opened)
+      ASSERT_TRUE(e.kind == safety::Hazard::restart)
           << safety::to_string(e.kind) << " " << e.value << " at trial " << trial << " t " << e.t_s;
     ASSERT_EQ(send(CommandKind::pause), Rejection::none) << to_string(last_.state);
     run_for(0.6);
@@ -417,7 +419,7 @@ TEST_F(EngineTest, RepeatedPauseResumeAndStopStayWithinTheLimits) {
       ASSERT_EQ(send(CommandKind::start), Rejection::none);
     }
     for (const auto& e : safety_)
-      ASSERT_TRUE(e.kind == safety::Hazard::restart || e.kind == safety::Hazard::strap_opened)
+      ASSERT_TRUE(e.kind == safety::Hazard::restart)
           << safety::to_string(e.kind) << " " << e.value << " at trial " << trial;
   }
 }
@@ -441,7 +443,7 @@ TEST_F(EngineTest, PauseAndResumeDuringTheFirstRampStayWithinTheLimits) {
     ASSERT_EQ(send(CommandKind::resume), Rejection::none);
     run_for(0.5);
     for (const auto& e : safety_)
-      ASSERT_TRUE(e.kind == safety::Hazard::restart || e.kind == safety::Hazard::strap_opened)
+      ASSERT_TRUE(e.kind == safety::Hazard::restart)
           << safety::to_string(e.kind) << " " << e.value << " at trial " << trial << " t " << e.t_s;
     ASSERT_EQ(send(CommandKind::stop), Rejection::none);
     ASSERT_TRUE(run_until(SessionState::stopped, 10.0));

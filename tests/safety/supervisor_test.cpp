@@ -317,6 +317,37 @@ TEST(Supervisor, StartsLatchedUntilAPersonResets) {
   EXPECT_EQ(sup.reset(calm), ResetResult::nothing_to_reset);
 }
 
+// Issue 16: before the I/O node's first TPDO the strap and stop inputs are unknown. Reading
+// them as "open" raised a false strap alarm at every start; unknown raises nothing, and the
+// start-up latch holds (reset refused) until the inputs are known, so nothing moves blind.
+TEST(Supervisor, UnknownInputsRaiseNoAlarmAndHoldTheStartUpLatch) {
+  Supervisor sup(SafetyLimits{}, kCycle);
+  Measurements unknown;
+  unknown.io_known = false;
+  unknown.strap_closed = false;  // what the master holds before any TPDO
+  for (int k = 0; k < 50; ++k) {
+    unknown.t_s = k * kCycle;
+    const Verdict v = sup.check(unknown);
+    EXPECT_TRUE(v.latched);
+  }
+  EXPECT_EQ(sup.latched_mask(), 1U << static_cast<unsigned>(Hazard::restart))
+      << "only the start-up latch, no strap or stop-button fault";
+  SafetyEvent e;
+  ASSERT_TRUE(sup.pop_event(e));
+  EXPECT_EQ(e.kind, Hazard::restart);
+  EXPECT_FALSE(sup.pop_event(e)) << "no other event: " << to_string(e.kind);
+  EXPECT_EQ(sup.reset(unknown), ResetResult::hazard_present) << "inputs nobody has read";
+  Measurements known = unknown;
+  known.io_known = true;
+  known.strap_closed = true;
+  EXPECT_EQ(sup.check(known).action, Action::none);
+  EXPECT_EQ(sup.reset(known), ResetResult::ok);
+  // Known and open is the real hazard again.
+  known.strap_closed = false;
+  EXPECT_EQ(sup.check(known).action, Action::quick_stop);
+  EXPECT_TRUE(sup.is_latched(Hazard::strap_opened));
+}
+
 TEST(Supervisor, PatientLimitsOnlyNarrow) {
   SafetyLimits patient;
   patient.force_n = 150;

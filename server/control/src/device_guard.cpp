@@ -84,6 +84,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   m.estop = c.estop;
   m.strap_closed = master.io().strap_closed;
   m.stop_pressed = master.io().stop_pressed;
+  m.io_known = master.io().count > 0;  // nothing read yet is unknown, not "open"
   m.deadman_armed = deadman_armed;
   m.last_keepalive_s = last_keepalive_s;
 

@@ -412,6 +412,7 @@ void SessionEngine::publish(double t_s) noexcept {
     s.statusword[static_cast<std::size_t>(i)] = master_.drive(i).statusword;
   s.strap_closed = m.strap_closed;
   s.stop_pressed = m.stop_pressed;
+  s.io_known = m.io_known;
   s.buckle_powered = !guard_.buckle_released();
   s.latched = supervisor_.latched();
   s.latched_hazards = supervisor_.latched_mask();

@@ -85,6 +85,7 @@ nlohmann::json telemetry(const control::TelemetrySample& s, double sample_unix_s
           {"displacement_mm", millimetres(s.actual_displacement_m)},
           {"force_n", s.force_n},
           {"strap_closed", s.strap_closed},
+          {"io_known", s.io_known},
           {"buckle_powered", s.buckle_powered},
           {"latched", s.latched},
           {"faults", hazard_names(s.latched_hazards)}};

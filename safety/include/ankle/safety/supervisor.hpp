@@ -102,6 +102,10 @@ struct Measurements {
   bool bus_off = false;  ///< the controller is bus-off now
   bool stop_pressed = false;
   bool strap_closed = true;
+  /// False until the I/O node's first TPDO: the strap and stop inputs are then unknown, not
+  /// "open" or "released". Unknown inputs raise no hazard, but the start-up latch (restart)
+  /// cannot be reset until they are known, so nothing moves on inputs nobody has read.
+  bool io_known = true;
   bool deadman_armed = false;  ///< a session moves and the dead-man watches it
   double last_keepalive_s = 0.0;
   bool estop = false;  ///< the API's emergency stop was pressed this cycle

@@ -99,6 +99,7 @@ struct TelemetrySample {
   std::array<double, 3> force_n{};
   std::array<std::uint16_t, 3> statusword{};
   bool strap_closed = false, stop_pressed = false, buckle_powered = false;
+  bool io_known = false;  ///< the I/O node has reported its inputs (strap, stop button)
   bool latched = false;
   std::uint32_t latched_hazards = 0;  ///< bit i: safety::Hazard(i) latched
 };
