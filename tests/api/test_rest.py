@@ -19,7 +19,7 @@ def test_every_openapi_path_is_served_and_every_served_path_is_documented(server
     assert doc["openapi"].startswith("3.")
     served = {
         "/health", "/openapi.json", "/auth/login", "/auth/logout", "/auth/ws-ticket", "/device",
-        "/device/estop", "/device/reset", "/device/home", "/device/disable", "/metrics", "/users",
+        "/device/limits", "/device/estop", "/device/reset", "/device/home", "/device/disable", "/metrics", "/users",
         "/patients", "/patients/{id}", "/patients/{id}/plans", "/plans/preview", "/sessions",
         "/sessions/{id}", "/sessions/{id}/telemetry.csv", "/sessions/{id}/start",
         "/sessions/{id}/pause", "/sessions/{id}/resume", "/sessions/{id}/stop", "/ws"}

@@ -1,11 +1,15 @@
-// Browser tests of the tablet UI (issue 8): playwright-core drives Debian's chromium against a
-// real ankled on the simulated device, started here on 127.0.0.1 with a fresh data directory.
-// Run inside a private network namespace by ctest (scripts/netns.sh). Screenshots at both
-// tablet sizes go to $SCREENSHOT_DIR. No console error is allowed in any test; the only
-// exception is the browser's own report of refused connections while the reconnect test has
-// the daemon stopped on purpose. Ends with "N passed, N failed".
+// Browser tests of the tablet UI (issues 8 and 16): playwright-core drives Debian's chromium
+// against a real ankled on the simulated device, started here on 127.0.0.1 with a fresh data
+// directory. Run inside a private network namespace by ctest (scripts/netns.sh). Each
+// numbered problem of issue 16 has a test that fails on the behaviour seen there; every test
+// takes screenshots at both tablet sizes into $SCREENSHOT_DIR. No console error is allowed in
+// any test; the only exception is the browser's own report of refused connections while the
+// reconnect test has the daemon stopped on purpose. Ends with "N passed, N failed".
+//
+// "e-stop while logged out" passes only with an ankled whose POST /device/estop takes no
+// token (branch http); until then it fails on the 401 it gets.
 import { spawn, spawnSync } from "node:child_process";
-import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
+import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import net from "node:net";
 import os from "node:os";
 import path from "node:path";
@@ -17,6 +21,7 @@ const ANKLED = process.env.ANKLED_BIN || path.join(root, "build/bin/ankled");
 const SHOTS = process.env.SCREENSHOT_DIR || path.join(root, "build/screenshots");
 const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
 const PASSWORD = "therapist-pass-1";
+const ONLY = process.env.UI_TEST_ONLY ? new RegExp(process.env.UI_TEST_ONLY) : null;
 mkdirSync(SHOTS, { recursive: true });
 
 function freePort() {
@@ -61,12 +66,32 @@ class Daemon {
 }
 
 const dataDir = mkdtempSync(path.join(os.tmpdir(), "ankle-ui-"));
-const add = spawnSync(ANKLED, ["user", "add", "therapist", "--role", "therapist", "--password-stdin", "--data-dir", dataDir],
-  { input: `${PASSWORD}\n` });
-if (add.status !== 0) throw new Error(`user add failed: ${add.stderr}`);
+for (const user of ["therapist", "colleague"]) {
+  const add = spawnSync(ANKLED, ["user", "add", user, "--role", "therapist", "--password-stdin", "--data-dir", dataDir],
+    { input: `${PASSWORD}\n` });
+  if (add.status !== 0) throw new Error(`user add failed: ${add.stderr}`);
+}
 const daemon = new Daemon(dataDir, await freePort());
 await daemon.start();
 const url = `http://127.0.0.1:${daemon.port}/`;
+const API = `http://127.0.0.1:${daemon.port}/api/v1`;
+
+/// REST from the test itself (set-up and checks), as the therapist.
+const rest = {
+  token: null,
+  async login() {
+    const r = await fetch(`${API}/auth/login`, { method: "POST", body: JSON.stringify({ username: "therapist", password: PASSWORD }) });
+    this.token = (await r.json()).token;
+  },
+  async call(method, p, body) {
+    const r = await fetch(API + p, { method, headers: { Authorization: `Bearer ${this.token}` }, body: body ? JSON.stringify(body) : undefined });
+    const type = r.headers.get("Content-Type") || "";
+    return { status: r.status, body: type.startsWith("application/json") ? await r.json() : await r.text() };
+  },
+  get(p) { return this.call("GET", p); },
+  post(p, b = {}) { return this.call("POST", p, b); },
+};
+await rest.login();
 
 // A fresh profile per run; launchPersistentContext is how Playwright takes --user-data-dir.
 const profileDir = mkdtempSync(path.join(os.tmpdir(), "ankle-chromium-"));
@@ -78,168 +103,371 @@ const context = await chromium.launchPersistentContext(profileDir, {
   viewport: { width: 1280, height: 800 },
   acceptDownloads: true,
 });
-const page = context.pages()[0] ?? await context.newPage();
 const consoleErrors = [];
 let expectRefused = false;  // set only while the reconnect test has stopped the daemon
-page.on("console", (m) => {
-  if (m.type() !== "error") return;
-  const text = m.text();
-  if (expectRefused && /ERR_CONNECTION_REFUSED|WebSocket connection to .* failed/.test(text)) return;
-  consoleErrors.push(text);
-});
-page.on("pageerror", (e) => consoleErrors.push(`page error: ${e.message}`));
-page.setDefaultTimeout(20000);
-
-const text = (sel) => page.locator(sel).innerText();
-async function waitText(sel, re, timeout = 30000) {
-  await page.waitForFunction(([s, src]) => new RegExp(src).test(document.querySelector(s)?.innerText ?? ""),
-    [sel, re.source], { timeout });
+function watch(p) {
+  p.on("console", (m) => {
+    if (m.type() !== "error") return;
+    const text = m.text();
+    if (expectRefused && /ERR_CONNECTION_REFUSED|WebSocket connection to .* failed/.test(text)) return;
+    consoleErrors.push(text);
+  });
+  p.on("pageerror", (e) => consoleErrors.push(`page error: ${e.message}`));
+  p.setDefaultTimeout(20000);
+  return p;
 }
-async function shoot(name) {
+let page = watch(context.pages()[0] ?? await context.newPage());
+
+const text = (sel, p = page) => p.locator(sel).innerText();
+async function waitText(sel, re, timeout = 30000, p = page) {
+  await p.waitForFunction(([s, src, flags]) => new RegExp(src, flags).test(document.querySelector(s)?.innerText ?? ""),
+    [sel, re.source, re.flags], { timeout });
+}
+async function shoot(name, p = page) {
   for (const [w, h] of [[1280, 800], [800, 1280]]) {
-    await page.setViewportSize({ width: w, height: h });
-    await page.waitForTimeout(300);
-    await page.screenshot({ path: path.join(SHOTS, `${name}-${w}x${h}.png`), fullPage: false });
+    await p.setViewportSize({ width: w, height: h });
+    await p.waitForTimeout(350);
+    await p.screenshot({ path: path.join(SHOTS, `${name}-${w}x${h}.png`), fullPage: false });
   }
-  await page.setViewportSize({ width: 1280, height: 800 });
+  await p.setViewportSize({ width: 1280, height: 800 });
 }
 function assert(cond, message) { if (!cond) throw new Error(message); }
+const tab = (name, p = page) => p.locator(`.tab[data-tab="${name}"]`).click();
+const alarms = (p = page) => p.locator('#banners [data-kind="alarm"]');
+async function deviceState() { return (await rest.get("/device")).body; }
+async function waitDevice(pred, what, timeout = 20000) {
+  const end = Date.now() + timeout;
+  while (Date.now() < end) {
+    const d = await deviceState();
+    if (pred(d)) return d;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  throw new Error(`the device never got ${what}: ${JSON.stringify(await deviceState())}`);
+}
+async function login(p = page, user = "therapist") {
+  await p.goto(url);
+  await p.locator("#login-user").fill(user);
+  await p.locator("#login-pass").fill(PASSWORD);
+  await p.locator("#login-form button[type=submit]").click();
+  await p.locator("#app-view").waitFor({ state: "visible" });
+  await waitText("#conn", /live/, 30000, p);
+}
+async function confirm(p = page, ok = true) {
+  const d = p.locator("#confirm");
+  await d.waitFor({ state: "visible" });
+  const words = await d.innerText();
+  await p.locator(ok ? '[data-testid="confirm-ok"]' : '[data-testid="confirm-cancel"]').click();
+  await d.waitFor({ state: "hidden" });
+  return words;
+}
+async function choose(pseudonym, p = page) {
+  await tab("patients", p);
+  await p.locator("#patient-list .patient-pick", { hasText: pseudonym }).click();
+  await waitText("#current-patient", new RegExp(pseudonym), 10000, p);
+}
+/// The plan form's fields; `length` in repetitions unless `unit` says minutes.
+async function fillPlan(values, p = page) {
+  for (const [k, v] of Object.entries(values)) {
+    const f = p.locator(`#plan-form [name="${k}"]`);
+    if ((await f.evaluate((e) => e.tagName)) === "SELECT") await f.selectOption(String(v));
+    else await f.fill(String(v));
+  }
+}
+const SHORT = { amplitude_deg: 5, amplitude_neg_deg: 5, omega_max_deg_s: 10, ramp_s: 0.3, length: 1 };
+async function useShortPlan(values = {}, p = page) {
+  await tab("plan", p);
+  await fillPlan({ ...SHORT, ...values }, p);
+  await waitText("#preview-violations", /Within every limit/, 30000, p);
+  await p.locator("#create-session").click();
+  await waitText("#session-label", /Session \d+/, 10000, p);
+}
+async function homeIfNeeded(p = page) {
+  if (await p.locator("#btn-home").isEnabled()) {
+    await p.locator("#btn-home").click();
+    await confirm(p, true);
+  }
+  await waitText("#device-state", /^Ready$|^Finished$|^Stopped$/, 20000, p);
+}
 
-const PATIENT = `P-UI-${process.pid}`;
+const P1 = `P-UI-${process.pid}`, P2 = `P-NARROW-${process.pid}`;
 const tests = [];
 const test = (name, fn) => tests.push({ name, fn });
 
-test("login", async () => {
+test("issue 16.1: a start-up shows no false alarm, only a calm 'Robot started'", async () => {
   await page.goto(url);
-  await page.locator("#login-user").fill("therapist");
-  await page.locator("#login-pass").fill(PASSWORD);
   await shoot("login");
-  await page.locator("#login-form button[type=submit]").click();
-  await page.locator("#app-view").waitFor({ state: "visible" });
-  assert((await text("#who")).includes("therapist"), "the user is not shown");
-  await waitText("#conn", /live/);
+  await login();
+  const d = await waitDevice((x) => x.io_known === true, "the I/O node's report");
+  assert(JSON.stringify(d.faults) === '["restart"]', `a fresh start latches more than the restart: ${d.faults}`);
+  await waitText("#strap", /strap closed/);
+  await page.locator('#banners [data-key="restart"]').waitFor();
+  assert(await alarms().count() === 0, `a red alarm at start-up: ${await text("#banners")}`);
+  const notice = await text('#banners [data-key="restart"]');
+  assert(/Robot started/.test(notice) && /check the patient, then Reset & home/i.test(notice), notice);
+  assert(!/strap is open|strap opened|FAULT/i.test(await text(".top")), `alarm words at start-up: ${await text(".top")}`);
+  assert(/needs Reset & home/.test(await text("#device-state")), await text("#device-state"));
+  await shoot("startup");
 });
 
-test("patient creation", async () => {
-  await page.locator('.tab[data-tab="patients"]').click();
+test("patients: create, search, sort, edit limits, the last session in the list", async () => {
+  await tab("patients");
   const form = page.locator("#patient-form");
-  await form.locator('[name="pseudonym"]').fill(PATIENT);
-  await form.locator('[name="display_name"]').fill("UI test");
-  await form.locator('[name="plantarflexion"]').fill("20");
-  await form.locator('[name="dorsiflexion"]').fill("18");
-  await form.locator('[name="force_limit_n"]').fill("150");
+  for (const [code, pf, df] of [[P1, 20, 18], [P2, 12, 6]]) {
+    await form.locator('[name="pseudonym"]').fill(code);
+    await form.locator('[name="display_name"]').fill(code === P1 ? "UI test" : "Narrow range");
+    await form.locator('[name="plantarflexion"]').fill(String(pf));
+    await form.locator('[name="dorsiflexion"]').fill(String(df));
+    await form.locator('[name="force_limit_n"]').fill("150");
+    await form.locator("button[type=submit]").click();
+    await waitText("#current-patient", new RegExp(`${code}.*plantarflexion ${pf}°, dorsiflexion ${df}°.*150 N`));
+    await tab("patients");
+  }
+  assert(/Patient code/.test(await text("#patient-form")) && !/Pseudonym/.test(await text("#patient-form")), "the form says Pseudonym");
+  await page.locator("#patient-search").fill("narrow");
+  await page.waitForFunction(() => document.querySelectorAll("#patient-list .patient-pick").length === 1);
+  assert((await text("#patient-list")).includes(P2), "search by name does not find the patient");
+  await page.locator("#patient-search").fill("");
+  await page.locator("#patient-sort").selectOption("code");
+  const order = await page.locator("#patient-list .patient-pick strong").allInnerTexts();
+  assert(order.indexOf(`${P2} · Narrow range`) < order.indexOf(`${P1} · UI test`), `not sorted by code: ${order}`);
+  // Edit the limits (PATCH): the dorsiflexion of P2 becomes 10°.
+  await page.locator(".patient-row", { hasText: P2 }).locator('[data-testid="edit-patient"]').click();
+  await waitText("#patient-form-title", /Edit patient/);
+  await form.locator('[name="dorsiflexion"]').fill("10");
   await form.locator("button[type=submit]").click();
-  await waitText("#current-patient", new RegExp(`${PATIENT}.*PF 20° DF 18°.*150 N`));
-  await page.locator('.tab[data-tab="patients"]').click();
-  assert((await text("#patient-list")).includes(PATIENT), "the new patient is not in the list");
+  await waitText("#current-patient", new RegExp(`${P2}.*dorsiflexion 10°`));
+  assert((await rest.get("/patients")).body.find((p) => p.pseudonym === P2).rom_limits_deg.dorsiflexion === 10, "PATCH did not store");
+  await tab("patients");
+  assert(/No session yet/.test(await text("#patient-list")), "the list does not say there was no session");
   await shoot("patients");
 });
 
-test("plan preview reacts to input", async () => {
-  await page.locator('.tab[data-tab="plan"]').click();
-  const form = page.locator("#plan-form");
-  await form.locator('[name="amplitude_deg"]').fill("30");
-  await waitText("#preview-violations", /plantarflexion: 30\.0 over the limit 20\.0/);
-  assert(await page.locator("#create-session").isDisabled(), "a plan over the limits can be used");
-  await form.locator('[name="amplitude_deg"]').fill("5");
-  await form.locator('[name="amplitude_neg_deg"]').fill("5");
-  await form.locator('[name="omega_max_deg_s"]').fill("10");
-  await form.locator('[name="ramp_s"]').fill("0.3");
-  await form.locator('[name="cycles"]').fill("1");
+test("issue 16.6: plan defaults fit the patient; clinical labels; errors in words next to the field", async () => {
+  await choose(P2);  // plantarflexion 12°, dorsiflexion 10°
   await waitText("#preview-violations", /Within every limit/);
-  const before = await text("#preview-metrics");
-  await form.locator('[name="cycles"]').fill("2");
-  await page.waitForFunction((b) => document.querySelector("#preview-metrics").innerText !== b, before);
-  assert(/Duration\s+\S+ s/.test(await text("#preview-metrics")), "no duration in the metrics");
-  await form.locator('[name="cycles"]').fill("1");
-  await page.waitForFunction((b) => document.querySelector("#preview-metrics").innerText === b, before);
-  assert(await page.locator("#create-session").isEnabled(), "a plan within the limits cannot be used");
-  // Saved for the patient, then reused: the form takes the saved values back.
-  await page.locator("#save-plan").click();
-  await page.waitForFunction(() => document.querySelectorAll("#saved-plans option").length === 2);
-  await form.locator('[name="omega_max_deg_s"]').fill("7");
-  await page.locator("#saved-plans").selectOption("0");
-  assert(await form.locator('[name="omega_max_deg_s"]').inputValue() === "10", "the saved plan was not loaded");
+  const pos = Number(await page.locator('#plan-form [name="amplitude_deg"]').inputValue());
+  const neg = Number(await page.locator('#plan-form [name="amplitude_neg_deg"]').inputValue());
+  assert(pos <= 11.5 && neg <= 9.5 && pos > 0 && neg > 0, `defaults break the limits: ${pos}/${neg}`);
+  assert(await page.locator("#create-session").isEnabled(), "the default plan cannot be used");
+  const labels = await text("#plan-form");
+  assert(/Plantarflexion \(°\)/.test(labels) && /Dorsiflexion \(°\)/.test(labels), `amplitudes not labelled by direction: ${labels}`);
+  assert(!/Ramp|Amplitude/.test(labels), "engineering labels in the plan form");
+  // A ramp too long for the excursion: in words, next to the field, with the allowed range.
+  await fillPlan({ amplitude_deg: 8, amplitude_neg_deg: 8, omega_max_deg_s: 4, ramp_s: 2.5 });
+  await waitText('[data-error-for="ramp_s"]', /Time to full speed must be 0\.1 to 2 s/);
+  assert(!/ramp_s|T_e|T_1/.test(await text("#plan-form")), `engineering words: ${await text('[data-error-for="ramp_s"]')}`);
+  await page.waitForFunction(() => document.querySelector("#preview-metrics").children.length === 0);
+  assert(await page.locator("#preview-chart.empty").count() === 1, "the preview keeps the last valid curve above an error");
+  assert(await page.locator("#create-session").isDisabled(), "an invalid plan can be used");
+  await shoot("plan-error-ramp");
+  // The device's speed maximum, not 0..1000.
+  await fillPlan({ ramp_s: 1, omega_max_deg_s: 40 });
+  await waitText('[data-error-for="omega_max_deg_s"]', /0\.5 to 30 °\/s/);
+  // An empty field is an error, not 0; 2.5 repetitions is an error, not 3.
+  await fillPlan({ omega_max_deg_s: 4, amplitude_deg: "" });
+  await waitText('[data-error-for="amplitude_deg"]', /enter a value/);
+  await fillPlan({ amplitude_deg: 8, length: 2.5 });
+  await waitText('[data-error-for="length"]', /whole number of repetitions/);
+  await page.waitForFunction(() => document.querySelector("#preview-chart").classList.contains("empty"));
+  // Over this patient's limit: the range says why.
+  await fillPlan({ length: 3, amplitude_neg_deg: 11 });
+  await waitText('[data-error-for="amplitude_neg_deg"]', /Dorsiflexion must be 0 to 9\.5°.*limit is 10°/);
+  await shoot("plan-error-limit");
+  // Length in minutes: whole repetitions, said so.
+  await fillPlan({ amplitude_neg_deg: 8, length_unit: "minutes", length: 1 });
+  await waitText('[data-range-for="length"]', /\d+ repetitions?, .*whole repetitions that fit in 1 min/);
+  await waitText("#preview-violations", /Within every limit/);
+  // Another motion relabels the directions and takes defaults that fit them.
+  await fillPlan({ motion: "inversion_eversion" });
+  await waitText("#label-pos", /Inversion/);
+  await waitText("#label-neg", /Eversion/);
   await waitText("#preview-violations", /Within every limit/);
   await shoot("plan");
 });
 
-async function newSessionAndHome() {
-  await page.locator('.tab[data-tab="plan"]').click();
-  await waitText("#preview-violations", /Within every limit/);
-  await page.locator("#create-session").click();
-  await waitText("#session-label", /Session \d+: created/);
+test("issue 16.7: Reset & home asks first and says how it moves; live angle, time left, the session's time axis; Run again", async () => {
+  await choose(P1);
+  await useShortPlan({ length: 2 });
   await page.locator("#btn-home").click();
-  await waitText("#device-state", /^ready$/);
-}
-
-test("a full short session with the live plot receiving data", async () => {
-  await newSessionAndHome();
-  const pointsBefore = await page.evaluate(() => window.ankleUi.livePoints());
+  const words = await confirm(page, false);
+  assert(/moves the foot/.test(words) && /°\/s/.test(words) && /neutral/.test(words), `the warning: ${words}`);
+  await page.waitForTimeout(500);
+  assert((await deviceState()).state === "idle", "Cancel still moved the robot");
+  await page.locator("#btn-home").click();
+  await confirm(page, true);
+  await waitText("#device-state", /^Ready$/);
+  assert(await page.locator("#btn-start").isEnabled(), "Start is not offered once ready");
   await page.locator("#btn-start").click();
-  await waitText("#session-label", /running/);
+  await waitText("#session-state", /^Running$/);
+  await waitText("#progress-text", /Repetition 1 of 2 · 0:0\d done · \d+:\d\d left/);
+  await waitText("#angle-now", /^(plantarflexion|dorsiflexion) \d+\.\d°$|^neutral/);
   await page.waitForTimeout(1500);
+  const x0 = await page.evaluate(() => window.ankleUi.firstX());
+  assert(x0 >= -0.5 && x0 < 5, `the time axis is not the session's own: it starts at ${x0} s`);
   await shoot("run-live");
-  await waitText("#session-label", /completed/, 60000);
-  const points = await page.evaluate(() => window.ankleUi.livePoints());
-  assert(points - pointsBefore > 50, `the live plot received only ${points - pointsBefore} samples`);
+  await waitText("#session-state", /Completed/, 60000);
+  await waitText("#progress-text", /All 2 repetitions done/);
+  assert((await page.locator("#live-reps tbody tr").count()) === 2, "the repetitions are not listed");
   assert(Number(await page.locator("#mechanism").getAttribute("data-frames")) > 50, "the mechanism drawing never moved");
-  assert((await page.locator("#live-reps tbody tr").count()) === 1, "the repetition is not listed");
-  assert((await text("#progress-text")).includes("cycle 1 of 1"), "the progress is wrong");
-  assert((await text("#drives")).includes("drive 1"), "the drives are not shown");
-});
-
-test("pause, resume, then an e-stop during motion shows the safety banner and resets", async () => {
-  await page.locator('.tab[data-tab="plan"]').click();
-  await page.locator('#plan-form [name="cycles"]').fill("3");
-  await newSessionAndHome();
+  await page.locator("#btn-again").waitFor();
+  await shoot("run-completed");
+  const before = await text("#session-label");
+  await page.locator("#btn-again").click();
+  await page.waitForFunction((b) => document.querySelector("#session-label").innerText !== b, before);
+  await waitText("#session-state", /Prepared, not started/);
+  assert(await page.locator("#btn-start").isEnabled(), "Run again does not lead to Start");
   await page.locator("#btn-start").click();
-  await waitText("#session-label", /running/);
-  await page.locator("#btn-pause").click();
-  await waitText("#session-label", /paused/);
-  assert(await page.locator("#btn-resume").isEnabled(), "resume is not offered while paused");
-  await page.locator("#btn-resume").click();
-  await waitText("#session-label", /running/);
-  await page.waitForTimeout(700);
+  await waitText("#session-state", /^Running$/);
+  await page.locator("#btn-stop").click();
+  await waitText("#session-state", /Stopped by therapist/, 20000);
+});
+
+test("issue 16.4: the Run tab shows the running session, not what the therapist browses", async () => {
+  await choose(P1);
+  await useShortPlan({ length: 20 });
+  await homeIfNeeded();
+  await page.locator("#btn-start").click();
+  await waitText("#session-state", /^Running$/);
+  const label = await text("#session-label");
+  // Browse: another patient, another motion on the Plan tab.
+  await choose(P2);
+  await fillPlan({ motion: "inversion_eversion" });
+  await tab("run");
+  assert(await text("#session-label") === label, `the run relabelled: ${await text("#session-label")}`);
+  const info = await page.evaluate(() => window.ankleUi.runInfo());
+  assert(info.patient === P1 && info.motion === "plantarflexion_dorsiflexion", JSON.stringify(info));
+  assert(info.limits.join() === "20,-18", `the live plot shows the browsed patient's limits: ${info.limits}`);
+  await page.waitForTimeout(1200);
+  const angle = await text("#angle-now");
+  assert(/plantarflexion|dorsiflexion|neutral/.test(angle) && !/inversion|eversion/.test(angle), `angle readout: ${angle}`);
+  const spread = await page.evaluate(() => window.ankleUi.angleSpread());
+  assert(spread > 1, `the live angle plot is flat (${spread}°) while the robot moves`);
+  assert(/Plantarflexion reached/.test(await text("#live-reps")), "repetition columns not in the run's directions");
+  await shoot("run-while-browsing");
+  await page.locator("#btn-stop").click();
+  await waitText("#session-state", /Stopped/, 20000);
+});
+
+test("issue 16.3: a reload, a new login and a second tablet find the running session", async () => {
+  await choose(P1);
+  await useShortPlan({ length: 20, amplitude_deg: 6 });
+  await homeIfNeeded();
+  await page.locator("#btn-start").click();
+  await waitText("#session-state", /^Running$/);
+  const label = await text("#session-label");
+  await page.reload();
+  await page.locator("#app-view").waitFor({ state: "visible" });
+  await waitText("#session-label", new RegExp(label.replace(/[.*+?^${}()|[\]\\]/g, "\\$&")));
+  await waitText("#session-state", /^Running$/);
+  assert(await page.locator("#btn-pause").isEnabled() && await page.locator("#btn-stop").isEnabled(), "no Pause/Stop after a reload");
+  await shoot("run-after-reload");
+  // A second tablet, another therapist: finds it, may stop it; the first keeps control.
+  const second = watch(await context.newPage());
+  await login(second, "colleague");
+  await waitText("#session-label", new RegExp(`Session \\d+ · ${P1}`), 15000, second);
+  await waitText("#control-line", /Another tablet controls/, 10000, second);
+  assert(await second.locator("#btn-take").isVisible(), "no Take control on the second tablet");
+  assert(await second.locator("#btn-stop").isEnabled(), "the second tablet cannot stop");
+  await shoot("second-tablet", second);
+  // The first tablet goes away: the dead-man pauses, the second takes over and resumes.
+  await page.close();
+  await waitText("#session-state", /^Paused$/, 15000, second);
+  await waitText("#control-line", /This tablet controls/, 15000, second);
+  await second.locator("#btn-resume").click();
+  await waitText("#session-state", /^Running$/, 10000, second);
+  await second.locator("#btn-stop").click();
+  await waitText("#session-state", /Stopped by colleague/, 20000, second);
+  page = second;
+});
+
+test("issue 16.2: logging out during motion asks, then pauses; Log out is away from the e-stop", async () => {
+  await choose(P1);
+  await useShortPlan({ length: 20 });
+  await homeIfNeeded();
+  await page.locator("#btn-start").click();
+  await waitText("#session-state", /^Running$/);
+  const out = await page.locator("#logout").boundingBox(), stop = await page.locator("#estop").boundingBox();
+  assert(stop.x - (out.x + out.width) > 150, `Log out sits next to the e-stop (${stop.x - out.x - out.width} px)`);
+  await page.locator("#logout").click();
+  const words = await confirm(page, false);
+  assert(/pauses/.test(words), words);
+  assert((await deviceState()).state === "running", "Cancel paused the session");
+  await page.locator("#logout").click();
+  await confirm(page, true);
+  await page.locator("#login-view").waitFor({ state: "visible" });
+  await waitDevice((d) => d.state === "paused", "paused by the logout", 5000);
+  assert(await page.locator("#estop").isVisible(), "no e-stop on the login screen");
+  await shoot("logged-out-paused");
+  await rest.post(`/sessions/${(await deviceState()).session_id}/stop`);
+  await waitDevice((d) => d.state === "stopped", "stopped");
+});
+
+test("issue 16.2: the e-stop on the login screen stops a moving robot (needs the token-free e-stop)", async () => {
+  // Logged out: a session runs, started and kept alive over REST (another tablet).
+  await page.goto(url);
+  await page.locator("#login-view").waitFor({ state: "visible" });
+  const patient = (await rest.get("/patients")).body.find((p) => p.pseudonym === P1);
+  const s = (await rest.post("/sessions", { patient_id: patient.id, plan: { profile: "blended", amplitude_deg: 5, omega_max_deg_s: 10, ramp_s: 0.3, cycles: 20 } })).body;
+  const keep = setInterval(() => rest.post("/device/keepalive").catch(() => {}), 400);
+  try {
+    if ((await deviceState()).latched) await rest.post("/device/reset");
+    const d = await deviceState();
+    if (!["ready", "completed", "stopped"].includes(d.state)) {
+      await rest.post("/device/home");
+      await waitDevice((x) => x.state === "ready", "ready");
+    }
+    assert((await rest.post(`/sessions/${s.id}/start`)).status === 200, "could not start");
+    await waitDevice((x) => x.state === "running", "running");
+    const t0 = Date.now();
+    await page.locator("#estop").click();
+    const stopped = await waitDevice((x) => x.state === "aborted" && x.faults.includes("estop"), "an e-stop", 3000);
+    assert(Date.now() - t0 < 1500, `the e-stop took ${Date.now() - t0} ms`);
+    assert(stopped.faults.includes("estop"), JSON.stringify(stopped));
+    assert(await page.locator("#banners", { hasText: "did not reach" }).count() === 0, "the page reports a failed e-stop");
+    await shoot("estop-logged-out");
+  } finally {
+    clearInterval(keep);
+  }
+});
+
+test("issue 16.5: alarms stay pinned in view and cannot be dismissed; offline greys the state and the controls", async () => {
+  await login();
+  await choose(P1);
+  await useShortPlan({ length: 20 });
+  await homeIfNeeded();
+  await page.locator("#btn-start").click();
+  await waitText("#session-state", /^Running$/);
   await page.locator("#estop").click();
-  const banner = page.locator('[data-testid="safety-banner"][data-kind="alarm"]');
-  await banner.first().waitFor({ state: "visible" });
-  const banners = await page.locator("#banners").innerText();
-  assert(banners.includes("Emergency stop pressed"), `the banner does not say what happened: ${banners}`);
-  await waitText("#device-state", /FAULT: estop/);
-  await waitText("#session-label", /aborted/);
+  await alarms().first().waitFor();
+  assert(/Emergency stop pressed/.test(await text("#banners")), await text("#banners"));
+  await waitText("#device-state", /SAFETY STOP/);
+  await waitText("#session-state", /Safety stop: Emergency stop pressed/);
+  assert(await alarms().first().locator('[data-testid="banner-dismiss"]').count() === 0, "an active alarm can be dismissed");
+  await page.setViewportSize({ width: 800, height: 1280 });
+  await page.evaluate(() => window.scrollTo(0, document.body.scrollHeight));
+  await page.waitForTimeout(300);
+  const box = await alarms().first().boundingBox();
+  assert(box && box.y >= 0 && box.y + box.height <= 1280, `the alarm scrolled away: ${JSON.stringify(box)}`);
+  await page.screenshot({ path: path.join(SHOTS, "alarm-scrolled-800x1280.png") });
+  await page.setViewportSize({ width: 1280, height: 800 });
+  await page.evaluate(() => window.scrollTo(0, 0));
   await shoot("estop");
-  await banner.first().locator('[data-testid="banner-reset"]').click();
-  await waitText("#device-state", /^ready$/);
-  await page.waitForFunction(() => !document.querySelector('[data-testid="safety-banner"][data-kind="alarm"]'));
-});
-
-test("history shows the finished session", async () => {
-  await page.locator('.tab[data-tab="history"]').click();
-  await page.waitForFunction(() => document.querySelectorAll("#history-rows tr").length >= 2);
-  const rows = await text("#history-rows");
-  assert(/completed/.test(rows) && /aborted/.test(rows), `history rows: ${rows}`);
-  await page.locator("#history-rows tr", { hasText: "completed" }).first().click();
-  await waitText("#history-detail-title", /completed, 1 repetitions/);
-  assert((await page.locator("#history-reps tr").count()) === 1, "the repetition is missing");
-  assert(Number(await page.locator("#chart-progress").getAttribute("data-sessions")) >= 1, "no progress point");
-  const [download] = await Promise.all([
-    page.waitForEvent("download"),
-    page.locator("#history-rows tr", { hasText: "completed" }).first().locator("button").click(),
-  ]);
-  const csvPath = path.join(SHOTS, "session.csv");
-  await download.saveAs(csvPath);
-  const csv = (await import("node:fs")).readFileSync(csvPath, "utf8");
-  assert(csv.split("\n").length > 10, "the CSV is nearly empty");
-  await shoot("history");
-});
-
-test("reconnects after an ankled restart and marks stale data", async () => {
-  await page.locator('.tab[data-tab="run"]').click();
-  await waitText("#conn", /live/);
+  await alarms().first().locator('[data-testid="banner-reset"]').click();
+  await confirm(page, true);
+  await waitText("#device-state", /^Ready$/);
+  await page.waitForFunction(() => !document.querySelector('#banners [data-kind="alarm"]'));
+  // ankled down during a session: no "running", no Pause/Stop, a banner that stays.
+  await useShortPlan({ length: 20 });
+  await page.locator("#btn-start").click();
+  await waitText("#session-state", /^Running$/);
   expectRefused = true;
   await daemon.stop();
   await waitText("#conn", /offline/, 10000);
+  await waitText("#device-state", /robot state unknown/);
+  assert(await page.locator("#btn-pause").isDisabled() && await page.locator("#btn-stop").isDisabled(), "Pause/Stop enabled while offline");
+  const link = page.locator('#banners [data-kind="link"]');
+  await link.waitFor();
+  assert(await link.locator('[data-testid="banner-dismiss"]').count() === 0, "the offline banner can be dismissed");
   await waitText("[data-live]", /NOT LIVE/);
   assert(await page.locator("#chart-angle.stale").count() === 1, "a frozen plot is still shown as live");
   await shoot("offline");
@@ -251,19 +479,106 @@ test("reconnects after an ankled restart and marks stale data", async () => {
   await page.waitForTimeout(1000);
   assert(await page.evaluate(() => window.ankleUi.livePoints()) > before, "no data after the reconnect");
   assert(await page.locator("#chart-angle.stale").count() === 0, "the plot stays marked stale");
+  await waitText("#session-state", /Interrupted/, 10000);
+  await page.locator('#banners [data-key="restart"]').waitFor();
+  assert(await alarms().count() === 0, `a red alarm after the restart: ${await text("#banners")}`);
+});
+
+test("issue 16.8: history with dates, length, therapist, outcome and reason, pain and notes; charts by date; CSV header; printable report", async () => {
+  // Notes and pain on the Run tab, for a completed session.
+  await choose(P1);
+  await useShortPlan({ length: 1 });
+  await page.locator('[data-testid="pain-before"]').selectOption("4");
+  await page.locator('[data-testid="notes"]').fill("Tolerated well");
+  await page.locator('[data-testid="save-notes"]').click();
+  await waitText("#notes-saved", /Saved/);
+  await homeIfNeeded();
+  await page.locator("#btn-start").click();
+  await waitText("#session-state", /Completed/, 60000);
+  await page.locator('[data-testid="pain-after"]').selectOption("2");
+  await page.locator('[data-testid="save-notes"]').click();
+  await waitText("#notes-saved", /Saved/);
+  await tab("history");
+  await page.waitForFunction(() => document.querySelectorAll("#history-rows tr").length >= 5);
+  const rows = await text("#history-rows");
+  assert(/\d{4}-\d\d-\d\d \d\d:\d\d/.test(rows), "no dates");
+  assert(/therapist/.test(rows) && /colleague/.test(rows), "no therapist");
+  assert(/Completed/.test(rows) && /Stopped by therapist/.test(rows) && /Safety stop: Emergency stop pressed/.test(rows) &&
+    /Interrupted/.test(rows), `outcomes: ${rows}`);
+  assert(/4 → 2/.test(rows) && /Tolerated well/.test(rows), "pain and notes are not in the history");
+  assert(/\d+ s|\d+ min/.test(rows), "no session lengths");
+  // Charts by date, both directions.
+  const n = Number(await page.locator("#chart-progress").getAttribute("data-sessions"));
+  assert(n >= 3, `progress points: ${n}`);
+  const data = await page.evaluate(() => window.ankleUi.progressData());
+  assert(data.x.every((v) => v > 1.6e9), `the x axis is not dates: ${data.x}`);
+  assert(data.pos.every((v) => v > 0) && data.neg.every((v) => v < 0), `not both directions: ${JSON.stringify(data)}`);
+  assert(Number(await page.locator("#chart-smooth").getAttribute("data-sessions")) === n, "no smoothness chart");
+  // The last session in the patient list.
+  await tab("patients");
+  assert(/Last session \d{4}-\d\d-\d\d \d\d:\d\d: Completed/.test(await text(".patient-row:has-text('UI test')")), await text("#patient-list"));
+  await tab("history");
+  await page.locator("#history-rows tr", { hasText: "Tolerated well" }).click();
+  await waitText("#history-detail-title", /Completed · 1 repetition/);
+  await shoot("history");
+  // The CSV names patient, session, date, plan and units in its first lines.
+  const [download] = await Promise.all([
+    page.waitForEvent("download"),
+    page.locator("#history-rows tr", { hasText: "Tolerated well" }).locator('[data-testid="csv"]').click(),
+  ]);
+  const csvPath = path.join(SHOTS, "session.csv");
+  await download.saveAs(csvPath);
+  const lines = readFileSync(csvPath, "utf8").split("\n");
+  assert(lines[0] === `# patient,"${P1}"` && /^# session,\d+$/.test(lines[1]), lines.slice(0, 3).join(" | "));
+  assert(/^# started,"\d{4}-\d\d-\d\d \d\d:\d\d"/.test(lines[2]) && /^# plan,/.test(lines[3]) && /^# units,.*degrees/.test(lines[5]), lines.slice(0, 6).join(" | "));
+  assert(lines.length > 20 && /^t_s,/.test(lines[6]), "no data after the header");
+  // The printable report: Chromium's print to PDF, and the print layout itself.
+  const count = await page.evaluate(() => window.ankleUi.prepareReport());
+  assert(count >= 5, `report rows: ${count}`);
+  const pdf = await page.pdf({ format: "A4", printBackground: true });
+  writeFileSync(path.join(SHOTS, "report.pdf"), pdf);
+  const head = pdf.subarray(0, 5).toString("latin1");
+  const pages = (pdf.toString("latin1").match(/\/Type\s*\/Page[^s]/g) || []).length;
+  assert(head === "%PDF-" && pages >= 1 && pdf.length > 20000, `not a report PDF: ${head} ${pages} pages ${pdf.length} bytes`);
+  await page.emulateMedia({ media: "print" });
+  assert(await page.locator(".top").isHidden() && await page.locator("#app-view").isHidden(), "the screen UI is printed");
+  assert(await page.locator("#report").isVisible(), "the report is not printed");
+  const report = await text("#report");
+  assert(report.includes(P1) && /Tolerated well/.test(report) && /Safety stop/.test(report), report.slice(0, 300));
+  assert(await page.locator("#report img").count() === 2, "the charts are not in the report");
+  await page.screenshot({ path: path.join(SHOTS, "report-print-1280x800.png"), fullPage: true });
+  await page.emulateMedia({ media: "screen" });
+});
+
+test("issue 16.9: clinical words; engineering detail only behind Details", async () => {
+  const jargon = /Pseudonym|\bRamp\b|Constant-speed fraction|Peak jerk|SPARC|Leg force|switch on disabled|went quiet|drive \d:/;
+  for (const t of ["patients", "plan", "run", "history"]) {
+    await tab(t);
+    await page.waitForTimeout(400);
+    const words = await page.locator("body").innerText();
+    const hit = words.match(jargon);
+    assert(!hit, `${t}: "${hit?.[0]}" without Details`);
+  }
+  await page.locator("#details-toggle").click();
+  await tab("run");
+  await waitText("#drives", /drive 1/);
+  await tab("plan");
+  await waitText("#preview-metrics", /SPARC/);
+  await shoot("details");
+  await page.locator("#details-toggle").click();
 });
 
 test("touch targets are at least 44 px at both sizes", async () => {
   for (const [w, h] of [[1280, 800], [800, 1280]]) {
     await page.setViewportSize({ width: w, height: h });
-    for (const tab of ["patients", "plan", "run", "history"]) {
-      await page.locator(`.tab[data-tab="${tab}"]`).click();
-      const small = await page.evaluate(() => [...document.querySelectorAll("button, input, select")]
+    for (const t of ["patients", "plan", "run", "history"]) {
+      await tab(t);
+      const small = await page.evaluate(() => [...document.querySelectorAll("button, input, select, textarea")]
         .filter((e) => e.offsetParent !== null)
         .map((e) => ({ e, r: e.getBoundingClientRect() }))
         .filter(({ r }) => r.height < 44 || r.width < 44)
         .map(({ e, r }) => `${e.id || e.name || e.textContent.trim()} ${r.width.toFixed(0)}x${r.height.toFixed(0)}`));
-      assert(small.length === 0, `${w}x${h} ${tab}: too small: ${small.join(", ")}`);
+      assert(small.length === 0, `${w}x${h} ${t}: too small: ${small.join(", ")}`);
     }
   }
   await page.setViewportSize({ width: 1280, height: 800 });
@@ -271,6 +586,7 @@ test("touch targets are at least 44 px at both sizes", async () => {
 
 let passed = 0, failed = 0;
 for (const t of tests) {
+  if (ONLY && !ONLY.test(t.name)) continue;
   const errorsBefore = consoleErrors.length;
   try {
     await t.fn();
@@ -281,7 +597,7 @@ for (const t of tests) {
   } catch (e) {
     failed++;
     console.log(`FAIL ${t.name}: ${e.message}`);
-    await page.screenshot({ path: path.join(SHOTS, `failed-${t.name.replace(/\W+/g, "-")}.png`) }).catch(() => {});
+    await page.screenshot({ path: path.join(SHOTS, `failed-${t.name.replace(/\W+/g, "-").slice(0, 60)}.png`) }).catch(() => {});
   }
 }
 await context.close();

@@ -40,6 +40,35 @@ export async function call(method, path, body) {
 
 export const get = (path) => call("GET", path);
 export const post = (path, body) => call("POST", path, body ?? {});
+export const patch = (path, body) => call("PATCH", path, body);
+
+/// The emergency stop: sent with the token when there is one and without it otherwise, so
+/// that it works on every page, logged in or not (docs/api.md, "Emergency stop"). Never
+/// waits for anything else; `keepalive` lets it leave even while the page unloads.
+export async function estop() {
+  const headers = { "Content-Type": "application/json" };
+  if (auth.token) headers.Authorization = `Bearer ${auth.token}`;
+  const res = await fetch(`${base}/device/estop`, { method: "POST", headers, body: "{}", keepalive: true });
+  if (!res.ok) throw new ApiError(res.status, await res.json().catch(() => ({})));
+  return res.json();
+}
+
+/// A text file from the API (the bearer token rules out a plain link).
+export async function fetchText(path) {
+  const res = await fetch(base + path, { headers: { Authorization: `Bearer ${auth.token}` } });
+  if (!res.ok) throw new ApiError(res.status, await res.json().catch(() => ({})));
+  return res.text();
+}
+
+/// Offers `text` as a file named `name`.
+export function saveText(text, name, type = "text/csv") {
+  const url = URL.createObjectURL(new Blob([text], { type }));
+  const a = document.createElement("a");
+  a.href = url;
+  a.download = name;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(url), 1000);
+}
 
 /// A file from the API (the bearer token rules out a plain link): saved under `name`.
 export async function download(path, name) {

@@ -1,69 +1,25 @@
-// The therapist's tablet UI (SPEC §9): log in, choose or create a patient, build a plan with
-// a live preview, run it with the emergency stop always in reach, watch it live, read safety
-// banners and reset, and review the history. Talks to ankled's REST API and WebSocket only.
-import { ApiError, auth, download, get, post } from "./api.js";
-import { LiveChart, makeChart } from "./charts.js";
+// The therapist's tablet UI (SPEC §9, issue 16): log in, choose or create a patient, build a
+// plan in clinical terms, run it with the emergency stop always in reach (logged in or not),
+// watch it live, read alarms that are never false and stay in view, and review the history.
+// The Run tab shows the session the device runs, found again after a reload, a new login or
+// on a second tablet, never what the therapist browses. Talks to ankled's REST API and
+// WebSocket only.
+import { ApiError, auth, estop, get, patch, post } from "./api.js";
+import { LiveChart } from "./charts.js";
+import { initHistory, loadHistory, prepareReport, progressData } from "./history.js";
 import { Live } from "./live.js";
 import { Mechanism } from "./mechanism.js";
+import { applyDefaults, fillForm, initPlan, planTabShown } from "./plan.js";
+import { $, banner, clearBanners, confirmDialog, fillPain, state, tableRow } from "./ui.js";
+import {
+  AXIS, DIRECTIONS, ROM_NAMES, angleWords, cap, clock, dateTime, duration, hazardWords, motorWords, num,
+  outcomeWords, planWords, stateWords,
+} from "./words.js";
 
-const $ = (sel) => document.querySelector(sel);
-const ROM_NAMES = ["plantarflexion", "dorsiflexion", "inversion", "eversion", "adduction", "abduction"];
-const AXIS = { plantarflexion_dorsiflexion: 0, inversion_eversion: 1, adduction_abduction: 2 };
-const ROM_OF = {  // positive and negative direction of each motion
-  plantarflexion_dorsiflexion: ["plantarflexion", "dorsiflexion"],
-  inversion_eversion: ["inversion", "eversion"],
-  adduction_abduction: ["adduction", "abduction"],
-};
-
-const mean = (values) => (values.length ? values.reduce((a, b) => a + b, 0) / values.length : null);
-const meanText = (values) => (values.length ? mean(values).toFixed(2) : "—");
-
-/// A table row of text cells.
-function tableRow(values) {
-  const tr = document.createElement("tr");
-  for (const v of values) {
-    const td = document.createElement("td");
-    td.textContent = v;
-    tr.appendChild(td);
-  }
-  return tr;
-}
-
-function setProgress(cycle, cycles, elapsedS) {
-  $("#progress-text").textContent =
-    `cycle ${cycle} of ${cycles}` + (elapsedS === undefined ? "" : ` · ${elapsedS.toFixed(0)} s`);
-  $("#progress-bar").style.width = `${Math.min(100, (100 * cycle) / Math.max(1, cycles))}%`;
-}
-
-// What happened and what to do next, per hazard (safety/README.md).
-const HAZARD_HELP = {
-  estop: ["Emergency stop pressed on a tablet", "Check the patient. When safe, press Reset & home."],
-  stop_button: ["The stop button on the device was pressed", "Release the button, check the patient, then Reset & home."],
-  strap_opened: ["The foot strap is open", "Close the strap around the foot, then Reset & home."],
-  force_over_limit: ["A leg force went over the limit", "Check the patient for pain or spasm. Lower the amplitude or speed before trying again."],
-  force_fluctuation: ["The leg forces fluctuated strongly", "Check that the foot is strapped firmly and the patient is relaxed."],
-  load_reversal: ["The patient pushed against the motion", "The robot went back to neutral. Ask the patient, then resume or stop."],
-  rom_exceeded: ["The ankle left its allowed range", "Check the patient's range limits and the plan."],
-  stroke_exceeded: ["An actuator reached the end of its stroke", "Call service if this repeats."],
-  speed_exceeded: ["The motion was faster than allowed", "Lower the speed of the plan."],
-  acceleration_exceeded: ["The motion accelerated more than allowed", "Use a longer ramp."],
-  tracking_error: ["An actuator did not follow its command", "Check for an obstruction, then Reset & home."],
-  drive_fault: ["A drive reported a fault", "Reset & home; call service if it repeats."],
-  emcy: ["A drive sent an emergency message", "Reset & home; call service if it repeats."],
-  heartbeat_loss: ["A drive stopped answering", "Check the cables and power of the drives."],
-  node_reboot: ["A drive restarted", "Reset & home."],
-  bus_off: ["The CAN bus failed", "Check the CAN cable and termination."],
-  deadman: ["The controlling tablet went quiet", "Keep this page open while a session runs, then resume."],
-  restart: ["The robot restarted", "Reset & home before the next session."],
-  feedback_timeout: ["The drives' feedback stopped arriving", "Check the CAN connection, then Reset & home."],
-  load_cell_stuck: ["A load cell stopped changing", "Call service: the force sensor may be faulty."],
-  encoder_jump: ["A position reading jumped", "Call service: the encoder may be faulty."],
-};
-
-const state = {
-  patients: [], patient: null, plan: null, sessionId: null, sessionState: null, device: null,
-  cycles: 0, link: "offline", history: [],
-};
+const ACTIVE = new Set(["created", "running", "paused", "stopping"]);
+const MOVING = new Set(["running", "paused", "stopping"]);
+const ENDED = new Set(["completed", "stopped", "aborted", "interrupted"]);
+const isTherapist = () => !!auth.role && auth.role !== "observer";
 
 // ---------------------------------------------------------------- views and tabs
 function showView(name) {
@@ -71,331 +27,525 @@ function showView(name) {
   $("#app-view").hidden = name !== "app";
   $("#logout").hidden = name !== "app";
   $("#who").textContent = name === "app" ? `${auth.user} (${auth.role})` : "";
+  document.body.dataset.view = name;
+}
+
+function currentTab() {
+  return document.querySelector('.tab[aria-selected="true"]')?.dataset.tab;
 }
 
 function showTab(name) {
-  for (const b of document.querySelectorAll(".tab")) b.setAttribute("aria-selected", String(b.dataset.tab === name));
+  for (const b of document.querySelectorAll(".tab[data-tab]")) b.setAttribute("aria-selected", String(b.dataset.tab === name));
   for (const p of document.querySelectorAll(".tab-panel")) p.hidden = p.id !== `tab-${name}`;
-  if (name === "plan") {
-    schedulePreview();
-    loadSavedPlans().catch(() => {});
-  }
+  if (name === "plan") planTabShown();
   if (name === "history") {
-    loadHistory();
+    loadHistory().catch(() => {});
     loadAudit().catch(() => {});
   }
+  if (name === "patients") renderPatients();
+  if (name === "run") renderRun();
 }
 
-function showError(el, err) {
-  el.hidden = !err;
-  el.textContent = err ? (err.field ? `${err.field}: ${err.message}` : err.message) : "";
+const details = () => localStorage.getItem("ankle.details") === "1";
+function applyDetails() {
+  document.body.classList.toggle("details", details());
+  $("#details-toggle").setAttribute("aria-pressed", String(details()));
 }
+$("#details-toggle").addEventListener("click", () => {
+  localStorage.setItem("ankle.details", details() ? "0" : "1");
+  applyDetails();
+});
 
-// ---------------------------------------------------------------- login
+// ---------------------------------------------------------------- login and logout
 $("#login-form").addEventListener("submit", async (ev) => {
   ev.preventDefault();
   try {
     const r = await post("/auth/login", { username: $("#login-user").value, password: $("#login-pass").value });
-    auth.set(r.token, r.role, $("#login-user").value);
-    showError($("#login-error"), null);
+    auth.set(r.token, r.role, r.username || $("#login-user").value);
+    $("#login-error").hidden = true;
+    $("#login-pass").value = "";
     await enterApp();
   } catch (e) {
-    showError($("#login-error"), e.status === 401 ? { message: "Wrong user name or password" } : e);
+    $("#login-error").hidden = false;
+    $("#login-error").textContent = e.status === 401 ? "Wrong user name or password." : e.message;
   }
 });
 
 $("#logout").addEventListener("click", async () => {
+  const run = state.run;
+  if (run && run.state === "running" && isTherapist()) {
+    const ok = await confirmDialog("A session is running",
+      `Logging out pauses session ${run.id} of ${run.patient?.pseudonym ?? "this patient"}: the foot stops smoothly and is held. ` +
+      "You or a colleague can log in again to resume or stop it.", "Pause and log out");
+    if (!ok) return;
+    try { await post(`/sessions/${run.id}/pause`); } catch { /* released control pauses it too */ }
+  }
+  live.release();
   try { await post("/auth/logout"); } catch { /* the token may already be gone */ }
   auth.clear();
   live.stop();
+  state.run = null;
+  state.device = null;
+  clearBanners();
   showView("login");
+  renderDevice();
+});
+
+// ---------------------------------------------------------------- emergency stop
+// Any open page stops the robot, logged in or not: the request carries the token when there
+// is one and goes without it otherwise (docs/api.md, "Emergency stop").
+$("#estop").addEventListener("click", () => {
+  estop().then(() => {
+    $("#estop").dataset.sent = String(Date.now());
+    document.getElementById("banner-alarm-estop-failed")?.remove();
+  }).catch((e) => banner("alarm", "estop-failed", "The emergency stop did not reach the robot",
+    `${e.message}. Use the stop button on the robot, or switch the robot off.`));
 });
 
 // ---------------------------------------------------------------- patients
 async function loadPatients() {
-  state.patients = await get("/patients");
-  const list = $("#patient-list");
-  list.replaceChildren();
-  for (const p of state.patients) {
+  const [patients, sessions] = await Promise.all([get("/patients"), get("/sessions")]);
+  state.patients = patients;
+  state.lastSession = new Map();
+  for (const s of sessions) if (!state.lastSession.has(s.patient_id)) state.lastSession.set(s.patient_id, s);  // newest first
+  if (state.patient) state.patient = patients.find((p) => p.id === state.patient.id) || null;
+  renderPatients();
+}
+
+function renderPatients() {
+  const q = $("#patient-search").value.trim().toLowerCase();
+  const sort = $("#patient-sort").value;
+  const last = (p) => state.lastSession.get(p.id);
+  const list = state.patients
+    .filter((p) => !q || p.pseudonym.toLowerCase().includes(q) || (p.display_name || "").toLowerCase().includes(q))
+    .sort((a, b) => sort === "code" ? a.pseudonym.localeCompare(b.pseudonym)
+      : sort === "name" ? (a.display_name || a.pseudonym).localeCompare(b.display_name || b.pseudonym)
+        : ((last(b)?.started_at ?? last(b)?.created_at ?? 0) - (last(a)?.started_at ?? last(a)?.created_at ?? 0)) || b.id - a.id);
+  const ul = $("#patient-list");
+  ul.replaceChildren();
+  for (const p of list) {
     const li = document.createElement("li");
+    li.className = "patient-row";
     const b = document.createElement("button");
     b.type = "button";
-    b.textContent = p.display_name ? `${p.pseudonym} · ${p.display_name}` : p.pseudonym;
+    b.className = "patient-pick";
     b.classList.toggle("selected", state.patient?.id === p.id);
+    const title = document.createElement("strong");
+    title.textContent = p.display_name ? `${p.pseudonym} · ${p.display_name}` : p.pseudonym;
+    const sub = document.createElement("span");
+    sub.className = "hint";
+    const s = last(p);
+    sub.textContent = s ? `Last session ${dateTime(s.started_at ?? s.created_at)}: ${outcomeWords(s)}` : "No session yet";
+    b.append(title, sub);
     b.addEventListener("click", () => choosePatient(p));
     li.appendChild(b);
-    list.appendChild(li);
+    if (isTherapist()) {
+      const edit = document.createElement("button");
+      edit.type = "button"; edit.className = "btn"; edit.textContent = "Edit limits"; edit.dataset.testid = "edit-patient";
+      edit.addEventListener("click", () => editPatient(p));
+      li.appendChild(edit);
+    }
+    ul.appendChild(li);
   }
+  if (!list.length) {
+    const li = document.createElement("li");
+    li.className = "hint";
+    li.textContent = q ? "No patient matches the search." : "No patient yet: create one.";
+    ul.appendChild(li);
+  }
+}
+$("#patient-search").addEventListener("input", renderPatients);
+$("#patient-sort").addEventListener("change", renderPatients);
+
+function patientLabel(p) {
+  const rom = p.rom_limits_deg;
+  return `Patient ${p.pseudonym}${p.display_name ? ` (${p.display_name})` : ""}: plantarflexion ${num(rom.plantarflexion)}°, ` +
+    `dorsiflexion ${num(rom.dorsiflexion)}°, inversion ${num(rom.inversion)}°, eversion ${num(rom.eversion)}° · force up to ${num(p.force_limit_n, 0)} N`;
 }
 
 function choosePatient(p) {
   state.patient = p;
-  const rom = p.rom_limits_deg;
-  $("#current-patient").textContent =
-    `Patient ${p.pseudonym}: PF ${rom.plantarflexion}° DF ${rom.dorsiflexion}° · force ≤ ${p.force_limit_n} N`;
-  loadPatients();
+  $("#current-patient").textContent = patientLabel(p);
+  applyDefaults();
+  renderPatients();
   showTab("plan");
 }
+
+let editing = null;
+function editPatient(p) {
+  editing = p;
+  const f = $("#patient-form");
+  f.elements.pseudonym.value = p.pseudonym;
+  f.elements.pseudonym.readOnly = true;
+  f.elements.display_name.value = p.display_name || "";
+  for (const n of ROM_NAMES) f.elements[n].value = String(p.rom_limits_deg[n]);
+  f.elements.force_limit_n.value = String(p.force_limit_n);
+  $("#patient-form-title").textContent = `Edit patient ${p.pseudonym}`;
+  $("#patient-submit").textContent = "Save limits";
+  $("#patient-cancel").hidden = false;
+  $("#patient-error").hidden = true;
+  f.scrollIntoView({ block: "nearest" });
+}
+function endEdit() {
+  editing = null;
+  const f = $("#patient-form");
+  f.reset();
+  f.elements.pseudonym.readOnly = false;
+  $("#patient-form-title").textContent = "New patient";
+  $("#patient-submit").textContent = "Create patient";
+  $("#patient-cancel").hidden = true;
+}
+$("#patient-cancel").addEventListener("click", endEdit);
 
 $("#patient-form").addEventListener("submit", async (ev) => {
   ev.preventDefault();
   const f = new FormData(ev.target);
-  const body = { pseudonym: f.get("pseudonym").trim(), display_name: f.get("display_name").trim(), rom_limits_deg: {} };
-  for (const n of ROM_NAMES) if (f.get(n) !== "") body.rom_limits_deg[n] = Number(f.get(n));
-  if (f.get("force_limit_n") !== "") body.force_limit_n = Number(f.get("force_limit_n"));
+  const err = $("#patient-error");
+  const body = { display_name: f.get("display_name").trim(), rom_limits_deg: {} };
+  if (!editing) body.pseudonym = f.get("pseudonym").trim();
+  if (!editing && !body.pseudonym) { err.hidden = false; err.textContent = "Enter a patient code."; return; }
+  const device = state.limits?.rom_limits_deg || {};
+  for (const n of ROM_NAMES) {
+    const raw = String(f.get(n)).trim();
+    if (raw === "") continue;
+    const v = Number(raw);
+    if (!Number.isFinite(v) || v < 0 || (device[n] !== undefined && v > device[n])) {
+      err.hidden = false;
+      err.textContent = `${cap(n)} must be 0 to ${num(device[n])}° (the device's limit).`;
+      return;
+    }
+    body.rom_limits_deg[n] = v;
+  }
+  const force = String(f.get("force_limit_n")).trim();
+  if (force !== "") body.force_limit_n = Number(force);
   try {
-    const p = await post("/patients", body);
-    ev.target.reset();
-    showError($("#patient-error"), null);
+    const p = editing ? await patch(`/patients/${editing.id}`, body) : await post("/patients", body);
+    err.hidden = true;
+    endEdit();
     await loadPatients();
-    choosePatient(p);
+    choosePatient(state.patients.find((x) => x.id === p.id) || p);
   } catch (e) {
-    showError($("#patient-error"), e);
+    err.hidden = false;
+    err.textContent = e.code === "session_active"
+      ? "This patient's session is running: stop it before changing the limits."
+      : e.code === "conflict" ? "This patient code is already taken." : e.message;
   }
 });
 
-// ---------------------------------------------------------------- plan and preview
-function planFromForm() {
-  const f = new FormData($("#plan-form"));
-  const plan = { motion: f.get("motion"), profile: f.get("profile") };
-  for (const k of ["amplitude_deg", "amplitude_neg_deg", "omega_max_deg_s", "ramp_s", "hold_s"]) plan[k] = Number(f.get(k));
-  for (const k of ["cycles", "warmup_cycles"]) plan[k] = Math.round(Number(f.get(k)));
-  return plan;
-}
-
-let previewChart = null, previewLimits = [], previewTimer = null, previewSeq = 0;
-let savedPlans = [];
-async function loadSavedPlans() {
-  const select = $("#saved-plans");
-  select.replaceChildren(new Option("— build a new plan —", ""));
-  savedPlans = state.patient ? await get(`/patients/${state.patient.id}/plans`) : [];
-  savedPlans.forEach((p, i) => {
-    const q = p.plan;
-    const when = new Date(p.created_at * 1000).toISOString().slice(0, 16).replace("T", " ");
-    select.appendChild(new Option(`${when} · ${q.profile} ${q.amplitude_deg}° @ ${q.omega_max_deg_s}°/s × ${q.cycles}`, String(i)));
-  });
-}
-
-$("#saved-plans").addEventListener("change", (ev) => {
-  const saved = savedPlans[Number(ev.target.value)];
-  if (!saved || ev.target.value === "") return;
-  const form = $("#plan-form");
-  for (const [k, v] of Object.entries(saved.plan)) {
-    const field = form.elements.namedItem(k);
-    if (field) field.value = String(v);
+// ---------------------------------------------------------------- sessions
+/// A new session of `plan` for the browsed patient (or, for Run again, the run's patient).
+async function createSession(plan, durationS, onError, patient = state.patient) {
+  if (state.run && MOVING.has(state.run.state)) {
+    onError({ message: `session ${state.run.id} is still running: stop it first` });
+    return;
   }
-  schedulePreview();
-});
-
-$("#save-plan").addEventListener("click", async () => {
-  if (!state.patient) return;
   try {
-    await post(`/patients/${state.patient.id}/plans`, { plan: planFromForm() });
-    await loadSavedPlans();
-    $("#saved-plans").value = "0";  // newest first
-  } catch (e) {
-    renderViolations(e.violations || [], e.violations ? null : e);
-  }
-});
-
-function schedulePreview() {
-  clearTimeout(previewTimer);
-  previewTimer = setTimeout(runPreview, 250);
-}
-$("#plan-form").addEventListener("input", schedulePreview);
-
-async function runPreview() {
-  if ($("#tab-plan").hidden) return;
-  const plan = planFromForm();
-  const seq = ++previewSeq;
-  $("#preview-state").textContent = "updating…";
-  try {
-    const body = { ...plan };
-    if (state.patient) body.patient_id = state.patient.id;
-    const r = await post("/plans/preview", body);
-    if (seq !== previewSeq) return;  // a newer preview is on its way
-    state.plan = plan;
-    renderPreview(r, plan);
-    $("#preview-state").textContent = `${r.duration_s.toFixed(1)} s`;
-  } catch (e) {
-    if (seq !== previewSeq) return;
-    state.plan = null;
-    $("#preview-state").textContent = "";
-    renderViolations([], e);
-  }
-}
-
-function renderPreview(r, plan) {
-  if (!previewChart)
-    previewChart = makeChart($("#preview-chart"), {
-      yLabel: "° and °/s",
-      series: [{ label: "angle (°)" }, { label: "speed (°/s)", color: "#17733a" }],
-      limits: () => previewLimits,
-    });
-  const [pos, neg] = ROM_OF[plan.motion];
-  const rom = state.patient ? state.patient.rom_limits_deg : null;
-  previewLimits = rom ? [
-    { value: rom[pos], label: `${pos} limit ${rom[pos]}°` },
-    { value: -rom[neg], label: `${neg} limit ${rom[neg]}°` },
-  ] : [];
-  previewChart.setData([r.samples.t_s, r.samples.angle_deg, r.samples.omega_deg_s]);
-  const m = r.metrics;
-  const rows = [
-    ["Duration", `${r.duration_s.toFixed(1)} s`],
-    ["Constant-speed fraction", `${(m.constant_speed_fraction * 100).toFixed(1)} %`],
-    ["Peak acceleration", `${m.peak_accel_deg_s2.toFixed(1)} °/s²`],
-    ["Peak jerk", `${m.peak_jerk_deg_s3.toFixed(1)} °/s³`],
-    ["Fluctuations", String(m.fluctuations)],
-    ["SPARC", meanText(m.sparc)],
-    ["Largest actuator stroke", `${Math.max(...r.samples.displacement_mm.flat().map(Math.abs)).toFixed(1)} mm`],
-  ];
-  const dl = $("#preview-metrics");
-  dl.replaceChildren();
-  for (const [k, v] of rows) {
-    const dt = document.createElement("dt"); dt.textContent = k;
-    const dd = document.createElement("dd"); dd.textContent = v;
-    dl.append(dt, dd);
-  }
-  renderViolations(r.violations);
-}
-
-function renderViolations(violations, error) {
-  const ul = $("#preview-violations");
-  ul.replaceChildren();
-  ul.classList.toggle("none", !error && violations.length === 0);
-  if (error) {
-    const li = document.createElement("li");
-    li.textContent = error.field ? `${error.field}: ${error.message}` : error.message;
-    ul.appendChild(li);
-  } else if (violations.length === 0) {
-    const li = document.createElement("li");
-    li.textContent = "Within every limit";
-    ul.appendChild(li);
-  }
-  for (const v of violations) {
-    const li = document.createElement("li");
-    li.textContent = `${v.limit}: ${v.value.toFixed(1)} over the limit ${v.max.toFixed(1)} at ${v.t_s.toFixed(1)} s`;
-    ul.appendChild(li);
-  }
-  $("#create-session").disabled = !!error || violations.length > 0 || !state.patient;
-  $("#save-plan").disabled = $("#create-session").disabled;
-}
-
-$("#create-session").addEventListener("click", async () => {
-  if (!state.patient) return;
-  // What the form says now (the server checks it again), not the last preview's plan.
-  state.plan = planFromForm();
-  try {
-    const s = await post("/sessions", { patient_id: state.patient.id, plan: state.plan });
-    state.sessionId = s.id;
-    state.sessionState = s.state;
-    state.cycles = s.plan.cycles;
-    repsBody.replaceChildren();
+    const s = await post("/sessions", { patient_id: patient.id, plan });
+    adoptRun(s, patient, durationS);
     live.takeControl();  // this tablet's keep-alives now feed the dead-man
     showTab("run");
+  } catch (e) {
+    onError(e);
+  }
+}
+
+/// Makes `s` (a stored session) the Run tab's session.
+function adoptRun(s, patient, durationS, startedLoopT = null) {
+  state.run = {
+    id: s.id, patient, plan: s.plan, state: s.state, durationS, startedLoopT,
+    cycle: s.progress?.cycle ?? 0, planT: 0, startedBy: s.started_by, startedAt: s.started_at,
+    endReason: s.end_reason, stoppedBy: s.stopped_by, notes: s.notes, painBefore: s.pain_before, painAfter: s.pain_after,
+    stoppedAt: null,
+  };
+  resetLive();
+  repsBody.replaceChildren();
+  for (const r of s.repetitions || []) addRepRow(r);
+  fillNotes();
+  renderRun();
+}
+
+/// The device's own session (GET /device, the WebSocket snapshot): found again after a
+/// reload, a new login or on another tablet.
+async function syncDeviceSession(ds) {
+  if (!auth.token) return;
+  if (ds) {
+    if (!state.run || state.run.id !== ds.id) {
+      const [s, patient] = await Promise.all([get(`/sessions/${ds.id}`), get(`/patients/${ds.patient_id}`)]);
+      if (state.run && state.run.id === ds.id) return;  // adopted meanwhile
+      adoptRun({ ...s, state: ds.state }, patient, ds.duration_s, ds.started_t_s);
+      if (isTherapist() && MOVING.has(ds.state))
+        banner("info", "found", `Session ${ds.id} of ${patient.pseudonym} is ${stateWords(ds.state).toLowerCase()}`,
+          `Started by ${ds.started_by || "—"}. It is shown on the Run tab.`);
+      if (currentTab() !== "run") showTab("run");
+      return;
+    }
+    const run = state.run;
+    run.state = ds.state;
+    run.durationS = ds.duration_s;
+    run.cycle = ds.progress.cycle;
+    if (ds.started_t_s !== null && ds.started_t_s !== undefined && run.startedLoopT !== ds.started_t_s) {
+      run.startedLoopT = ds.started_t_s;
+      resetLive();
+    }
+    renderRun();
+  } else if (state.run && ACTIVE.has(state.run.state) && state.run.state !== "created") {
+    await refreshRun();
+  }
+}
+
+/// The run's stored record (its end: state, reason, who stopped it).
+async function refreshRun() {
+  const run = state.run;
+  if (!run) return;
+  try {
+    const s = await get(`/sessions/${run.id}`);
+    if (state.run !== run) return;
+    Object.assign(run, { state: s.state, endReason: s.end_reason, stoppedBy: s.stopped_by, cycle: s.progress.cycle,
+      notes: s.notes, painBefore: s.pain_before, painAfter: s.pain_after, startedBy: s.started_by, startedAt: s.started_at });
+    renderRun();
+  } catch { /* shown by the next action */ }
+}
+
+async function sessionAction(action) {
+  const run = state.run;
+  if (!run) return;
+  try {
+    if (action === "start" || action === "resume") live.takeControl();
+    const s = await post(`/sessions/${run.id}/${action}`);
+    run.state = s.state;
+    if (action === "start") run.startedBy = s.started_by;
     renderRun();
   } catch (e) {
-    renderViolations(e.violations || [], e.violations ? null : e);
+    banner("info", "refused", "The robot did not do that", plainRefusal(e));
   }
-});
-
-// ---------------------------------------------------------------- run
-const repsBody = $("#live-reps tbody");
-async function sessionAction(action) {
-  try {
-    await post(`/sessions/${state.sessionId}/${action}`);
-  } catch (e) {
-    banner("info", "The robot did not do that", e.message);
-  }
+}
+function plainRefusal(e) {
+  if (/latched|reset it/.test(e.message)) return "A safety stop is active: check the patient, then Reset & home.";
+  if (/idle|not homed|while the device is idle/.test(e.message)) return "The motors are off: press Reset & home first.";
+  return e.message;
 }
 $("#btn-start").addEventListener("click", () => sessionAction("start"));
 $("#btn-pause").addEventListener("click", () => sessionAction("pause"));
 $("#btn-resume").addEventListener("click", () => sessionAction("resume"));
 $("#btn-stop").addEventListener("click", () => sessionAction("stop"));
-$("#btn-home").addEventListener("click", async () => {
+$("#btn-again").addEventListener("click", () => {
+  const run = state.run;
+  if (!run) return;
+  createSession(run.plan, run.durationS, (e) => banner("info", "refused", "No new session", e.message), run.patient);
+});
+$("#btn-take").addEventListener("click", async () => {
+  const ok = await live.takeControl();
+  if (!ok) banner("info", "control", "Another tablet controls this session",
+    `It keeps control while it is in use. Once it has been silent for ${num(state.limits?.deadman_s ?? 2)} s (the session then pauses), this tablet takes over.`);
+});
+
+async function resetAndHome() {
+  const d = state.device;
+  const motion = state.run?.plan.motion || "plantarflexion_dorsiflexion";
+  const a = d?.pose_deg?.[AXIS[motion]] ?? 0;
+  const speed = state.limits?.homing_speed_deg_s ?? 10;
+  const secs = Math.max(1, Math.abs(a) / speed + 1);
+  const ok = await confirmDialog("Reset & home moves the foot",
+    `The motors switch on and the foot moves from ${angleWords(motion, a)} to neutral (0°), slowly (at most ${num(speed)} °/s, ` +
+    `about ${duration(secs)}). Check that the foot is strapped in and the patient is ready.`, "Move to neutral");
+  if (!ok) return;
   try {
     if (state.device?.latched) await post("/device/reset");
     await post("/device/home");
-    clearBanners();
   } catch (e) {
-    banner("info", "Not reset", e.message);
+    banner("info", "refused", "Not reset",
+      /hazard is still present/.test(e.message) ? "The cause is still there (see the red message above): remove it first." : e.message);
+  }
+}
+$("#btn-home").addEventListener("click", resetAndHome);
+
+// ---------------------------------------------------------------- notes and pain
+const notesForm = $("#notes-form");
+fillPain(notesForm.elements.pain_before);
+fillPain(notesForm.elements.pain_after);
+function fillNotes() {
+  const run = state.run;
+  notesForm.elements.pain_before.value = run?.painBefore ?? "";
+  notesForm.elements.pain_after.value = run?.painAfter ?? "";
+  notesForm.elements.notes.value = run?.notes || "";
+  $("#notes-saved").textContent = "";
+}
+notesForm.addEventListener("submit", async (ev) => {
+  ev.preventDefault();
+  const run = state.run;
+  if (!run) return;
+  const f = notesForm.elements;
+  try {
+    const s = await patch(`/sessions/${run.id}`, {
+      notes: f.notes.value, pain_before: f.pain_before.value === "" ? null : Number(f.pain_before.value),
+      pain_after: f.pain_after.value === "" ? null : Number(f.pain_after.value),
+    });
+    Object.assign(run, { notes: s.notes, painBefore: s.pain_before, painAfter: s.pain_after });
+    $("#notes-saved").textContent = `Saved ${dateTime(Date.now() / 1000).slice(11)}`;
+  } catch (e) {
+    $("#notes-saved").textContent = `Not saved: ${e.message}`;
   }
 });
-$("#estop").addEventListener("click", () => {
-  // Never waits for anything else; the server latches it in the next control cycle.
-  post("/device/estop").catch((e) => banner("alarm", "The emergency stop did not reach the robot", `${e.message}. Use the stop button on the device.`));
-});
 
-function renderRun() {
-  const s = state.sessionState;
-  const dev = state.device?.state;
-  const therapist = auth.role !== "observer";
-  $("#session-label").textContent = state.sessionId ? `Session ${state.sessionId}: ${s}` : "No session";
-  $("#btn-start").disabled = !therapist || !state.sessionId || s !== "created" || dev !== "ready";
-  $("#btn-pause").disabled = !therapist || s !== "running";
-  $("#btn-resume").disabled = !therapist || s !== "paused";
-  $("#btn-stop").disabled = !therapist || !(s === "running" || s === "paused");
-  $("#btn-home").disabled = !therapist || !(dev === "idle" || dev === "aborted" || dev === "completed" || dev === "stopped");
+// ---------------------------------------------------------------- the Run tab
+const repsBody = $("#live-reps tbody");
+function addRepRow(r) {
+  const tr = tableRow([r.index + 1, `${r.rom_positive_deg.toFixed(1)}°`, `${r.rom_negative_deg.toFixed(1)}°`,
+    `${r.peak_force_n.toFixed(0)} N`, r.sparc.length ? (r.sparc.reduce((a, b) => a + b, 0) / r.sparc.length).toFixed(2) : "—"]);
+  tr.lastChild.classList.add("detail");
+  repsBody.appendChild(tr);
 }
 
-function onSessionEvent(e) {
-  if (e.id !== state.sessionId) return;
-  if (e.event === "state") {
-    state.sessionState = e.state;
-    setProgress(e.progress.cycle, e.progress.cycles, e.progress.elapsed_s);
-  } else if (e.event === "repetition") {
-    const r = e.repetition;
-    repsBody.appendChild(tableRow([r.index + 1, r.rom_positive_deg.toFixed(1), r.rom_negative_deg.toFixed(1),
-      r.peak_force_n.toFixed(0), meanText(r.sparc)]));
-    setProgress(r.index + 1, state.cycles);
+function renderRun() {
+  const run = state.run;
+  const d = state.device;
+  const dev = d?.state;
+  const therapist = isTherapist();
+  const online = state.link !== "offline" && state.link !== "unauthorized";
+  const live_ = state.link === "live";
+  const latched = !!d?.latched;
+  document.body.classList.toggle("link-down", !live_);
+  $("#run-dot").hidden = !(run && MOVING.has(run.state));
+  if (!run) {
+    $("#session-label").textContent = "No session";
+    $("#session-sub").textContent = "Choose a patient and a plan, then “Use this plan”.";
+    $("#session-state").textContent = "";
+    $("#progress-text").textContent = "";
+    $("#progress-bar").style.width = "0%";
+  } else {
+    const [pos, neg] = DIRECTIONS[run.plan.motion || "plantarflexion_dorsiflexion"];
+    for (const th of $("#live-reps").querySelectorAll("th[data-dir]")) th.textContent = `${cap(th.dataset.dir === "pos" ? pos : neg)} reached`;
+    $("#session-label").textContent = `Session ${run.id} · ${run.patient?.pseudonym ?? ""}`;
+    $("#session-sub").textContent = planWords(run.plan) +
+      (run.startedBy ? ` · started by ${run.startedBy}${run.startedAt ? ` at ${dateTime(run.startedAt).slice(11)}` : ""}` : "");
+    const ended = ENDED.has(run.state);
+    $("#session-state").textContent = ended ? outcomeWords({ state: run.state, end_reason: run.endReason, stopped_by: run.stoppedBy })
+      : stateWords(run.state);
+    $("#session-state").dataset.state = run.state;
+    renderProgress();
   }
-  renderRun();
+  const ready = ["ready", "completed", "stopped"].includes(dev) && !latched;
+  $("#btn-start").disabled = !therapist || !live_ || !run || run.state !== "created" || !ready;
+  $("#btn-pause").disabled = !therapist || !online || !run || run.state !== "running";
+  $("#btn-resume").disabled = !therapist || !live_ || !run || run.state !== "paused" || latched;
+  $("#btn-stop").disabled = !therapist || !online || !run || !(run.state === "running" || run.state === "paused");
+  const moving = run && MOVING.has(run.state);
+  $("#btn-home").disabled = !therapist || !live_ || moving || !(dev === "idle" || dev === "aborted" || latched);
+  const canAgain = therapist && run && (ENDED.has(run.state));
+  $("#btn-again").hidden = !canAgain;
+  $("#btn-again").disabled = !live_;
+  const showTake = therapist && run && MOVING.has(run.state) && !state.controlling;
+  $("#btn-take").hidden = !showTake;
+  $("#control-line").textContent = !run || !therapist || ENDED.has(run.state) ? ""
+    : state.controlling ? "This tablet controls the session: keep this page open while it runs."
+      : MOVING.has(run.state) ? "Another tablet controls this session." : "";
+  let hint = "";
+  if (run?.state === "created" && therapist) {
+    if (latched || dev === "idle" || dev === "aborted") hint = "Press Reset & home, then Start.";
+    else if (ready) hint = "Ready: press Start.";
+  }
+  if (hint) $("#control-line").textContent = hint;
+}
+
+function renderProgress() {
+  const run = state.run;
+  const cycles = run.plan.cycles ?? 1;
+  const dur = run.durationS;
+  const t = Math.min(run.planT, dur ?? run.planT);
+  let text;
+  if (run.state === "completed") text = `All ${cycles} repetitions done · ${clock(dur)}`;
+  else if (run.state === "created") text = `${cycles} repetitions · ${dur ? clock(dur) : "—"} in all`;
+  else if (ENDED.has(run.state)) text = `${run.cycle} of ${cycles} repetitions done · ${clock(t)} of ${clock(dur)}`;
+  else text = `Repetition ${Math.min(cycles, run.rep ?? run.cycle + 1)} of ${cycles} · ${clock(t)} done · ${clock(Math.max(0, dur - t))} left` +
+    (run.state === "paused" ? " (paused)" : "");
+  $("#progress-text").textContent = text;
+  const share = run.state === "completed" ? 1 : dur ? t / dur : 0;
+  $("#progress-bar").style.width = `${(100 * Math.max(0, Math.min(1, share))).toFixed(1)}%`;
 }
 
 // ---------------------------------------------------------------- live
-let charts = null, mechanism = null;
+let charts = null, mechanism = null, origin = null;
+function runLimits() {
+  const p = state.run?.patient;
+  if (!p) return [];
+  const [pos, neg] = DIRECTIONS[state.run.plan.motion || "plantarflexion_dorsiflexion"];
+  const rom = p.rom_limits_deg;
+  return [{ value: rom[pos], label: `${pos} ${num(rom[pos])}°` }, { value: -rom[neg], label: `${neg} ${num(rom[neg])}°` }];
+}
 function setupLive() {
-  const axis = () => AXIS[state.plan?.motion ?? "plantarflexion_dorsiflexion"];
-  const romLimits = () => {
-    if (!state.patient) return [];
-    const [pos, neg] = ROM_OF[state.plan?.motion ?? "plantarflexion_dorsiflexion"];
-    const rom = state.patient.rom_limits_deg;
-    return [{ value: rom[pos], label: `${pos} ${rom[pos]}°` }, { value: -rom[neg], label: `${neg} ${rom[neg]}°` }];
-  };
   charts = {
-    angle: new LiveChart($("#chart-angle"), { yLabel: "°", series: [{ label: "planned", dash: [6, 4] }, { label: "measured", color: "#b3001b" }], limits: romLimits }),
+    angle: new LiveChart($("#chart-angle"), { yLabel: "°", series: [{ label: "planned", dash: [6, 4] }, { label: "measured", color: "#b3001b" }], limits: runLimits }),
     speed: new LiveChart($("#chart-speed"), { yLabel: "°/s", series: [{ label: "planned", dash: [6, 4] }, { label: "measured", color: "#b3001b" }] }),
-    disp: new LiveChart($("#chart-disp"), { yLabel: "mm", series: [{ label: "leg 1" }, { label: "leg 2" }, { label: "leg 3" }] }),
+    disp: new LiveChart($("#chart-disp"), { yLabel: "mm", series: [{ label: "actuator 1" }, { label: "actuator 2" }, { label: "actuator 3" }] }),
     force: new LiveChart($("#chart-force"), {
-      yLabel: "N", series: [{ label: "leg 1" }, { label: "leg 2" }, { label: "leg 3" }],
-      limits: () => (state.patient ? [{ value: state.patient.force_limit_n, label: `limit ${state.patient.force_limit_n} N` },
-        { value: -state.patient.force_limit_n, label: "" }] : []),
+      yLabel: "N", series: [{ label: "actuator 1" }, { label: "actuator 2" }, { label: "actuator 3" }],
+      limits: () => {
+        const f = state.run?.patient?.force_limit_n ?? state.limits?.force_limit_n;
+        return f ? [{ value: f, label: `limit ${num(f, 0)} N` }, { value: -f, label: "" }] : [];
+      },
     }),
   };
-  charts.axis = axis;
   mechanism = new Mechanism($("#mechanism"));
+}
+function resetLive() {
+  origin = null;
+  if (charts) for (const k of ["angle", "speed", "disp", "force"]) charts[k].clear();
 }
 
 function onTelemetry(t) {
-  const a = charts.axis();
-  charts.angle.push(t.t_s, [t.planned_pose_deg[a], t.measured_pose_deg[a]]);
-  charts.speed.push(t.t_s, [t.planned_rate_deg_s[a], t.measured_rate_deg_s[a]]);
-  charts.disp.push(t.t_s, t.displacement_mm);
-  charts.force.push(t.t_s, t.force_n);
+  const run = state.run;
+  const ofRun = run && t.session_id === run.id;
+  if (ofRun && run.startedLoopT == null && t.state === "running") {
+    run.startedLoopT = t.t_s - t.plan_t_s;  // refined by GET /device
+    resetLive();
+  }
+  // The session's own time axis: seconds since it started (else since this page's first sample).
+  if (origin === null) origin = ofRun && run.startedLoopT != null ? run.startedLoopT : t.t_s;
+  const x = t.t_s - origin;
+  const motion = run?.plan.motion || "plantarflexion_dorsiflexion";
+  const a = AXIS[motion];
+  charts.angle.push(x, [t.planned_pose_deg[a], t.measured_pose_deg[a]]);
+  charts.speed.push(x, [t.planned_rate_deg_s[a], t.measured_rate_deg_s[a]]);
+  charts.disp.push(x, t.displacement_mm);
+  charts.force.push(x, t.force_n);
   mechanism.update({ angleDeg: t.measured_pose_deg[a], displacementMm: t.displacement_mm, forceN: t.force_n, strapClosed: t.strap_closed });
   $("#mechanism").dataset.frames = String((Number($("#mechanism").dataset.frames) || 0) + 1);
-  const changed = state.device?.state !== t.state || state.device?.latched !== t.latched;
-  state.device = { ...(state.device || {}), state: t.state, latched: t.latched, faults: t.faults, strap_closed: t.strap_closed };
+  $("#angle-now").textContent = angleWords(motion, t.measured_pose_deg[a]);
+  $("#angle-target").textContent = ofRun && t.state === "running" ? `planned now: ${angleWords(motion, t.planned_pose_deg[a])}` : "";
+  if (ofRun && MOVING.has(run.state)) {
+    run.planT = t.plan_t_s;
+    if (t.repetition >= 0) run.rep = t.repetition + 1;
+    renderProgress();
+  }
+  const d = state.device || {};
+  const changed = d.state !== t.state || d.latched !== t.latched || d.strap_closed !== t.strap_closed ||
+    d.io_known !== t.io_known || String(d.faults) !== String(t.faults);
+  state.device = { ...d, state: t.state, latched: t.latched, faults: t.faults, strap_closed: t.strap_closed,
+    io_known: t.io_known, pose_deg: t.measured_pose_deg };
   if (changed) renderDevice();
 }
 
+const lastEvent = {};
 function renderDevice() {
   const d = state.device;
-  if (!d) return;
-  const chip = $("#device-state");
-  chip.textContent = d.latched ? `FAULT: ${d.faults.join(", ") || d.state}` : d.state;
-  chip.classList.toggle("chip-fault", !!d.latched);
-  $("#strap").textContent = d.strap_closed ? "strap closed" : "strap open";
+  const chip = $("#device-state"), strap = $("#strap");
+  const known = d && state.link !== "offline" && state.link !== "unauthorized";
+  if (!known) {
+    chip.textContent = "robot state unknown";
+    chip.className = "chip chip-unknown";
+    strap.textContent = "strap —";
+    strap.className = "chip chip-unknown";
+    renderRun();
+    return;
+  }
+  const faults = (d.faults || []).filter((f) => f !== "restart");
+  const startup = d.latched && faults.length === 0;
+  chip.textContent = faults.length ? "SAFETY STOP" : startup ? "needs Reset & home" : stateWords(d.state);
+  chip.className = `chip ${faults.length ? "chip-fault" : startup ? "chip-notice" : "chip-state"}`;
+  chip.dataset.state = d.state;
+  if (d.io_known === false) { strap.textContent = "strap: not read yet"; strap.className = "chip chip-unknown"; }
+  else if (d.strap_closed) { strap.textContent = "strap closed"; strap.className = "chip chip-ok"; }
+  else { strap.textContent = "strap OPEN"; strap.className = "chip chip-fault"; }
   if (d.drives) {
     const ul = $("#drives");
     ul.replaceChildren();
@@ -404,137 +554,107 @@ function renderDevice() {
       li.textContent = `drive ${dr.node}: ${dr.state.replaceAll("_", " ")}`;
       ul.appendChild(li);
     }
+    const words = d.drives.map((dr) => motorWords(dr.state));
+    $("#motors").textContent = words.every((w) => w === "on") ? "Motors: on"
+      : words.every((w) => w === "off") ? "Motors: off"
+        : `Motors: ${words.map((w, i) => `${i + 1} ${w}`).join(", ")}`;
   }
-  if (!d.latched) clearBanners("alarm");
-  for (const f of d.faults || []) showHazard(f);
+  // Alarms: one per latched hazard, pinned until the latch is cleared; the start-up latch
+  // alone is a calm notice, not a fault.
+  const therapist = isTherapist();
+  const action = therapist ? { label: "Reset & home", onClick: resetAndHome, testid: "banner-reset" } : null;
+  clearBanners("alarm", (key) => faults.includes(key) || key === "estop-failed");
+  for (const f of faults) {
+    const [what, todo] = hazardWords(f);
+    const e = lastEvent[f];
+    const detail = e && Number.isFinite(e.value) && e.unit === "N" ? ` (${e.value.toFixed(0)} N, limit ${e.limit.toFixed(0)} N)` : "";
+    banner("alarm", f, what + detail, todo, action);
+  }
+  if (startup) {
+    banner("notice", "restart", "Robot started",
+      d.io_known === false ? "Waiting for the strap sensor to report…" : "Check the patient, then Reset & home.",
+      d.io_known === false ? null : action);
+  } else {
+    clearBanners("notice", (key) => key !== "restart");
+  }
   renderRun();
 }
 
 function onLink(link) {
   state.link = link;
   const chip = $("#conn");
-  chip.textContent = link === "live" ? "live" : link === "stale" ? "stale data" : link === "unauthorized" ? "logged out" : "offline";
+  chip.textContent = link === "live" ? "live" : link === "stale" ? "data delayed" : link === "unauthorized" ? "logged out" : "offline";
   chip.className = `chip chip-${link === "live" ? "live" : link === "stale" ? "stale" : "offline"}`;
   for (const f of document.querySelectorAll("[data-live]")) {
     f.textContent = link === "live" ? "LIVE" : "NOT LIVE";
     f.className = `live-flag ${link === "live" ? "live" : "stale"}`;
   }
   if (charts) for (const k of ["angle", "speed", "disp", "force"]) charts[k].setStale(link !== "live");
+  $("#angle-now").classList.toggle("stale", link !== "live");
   if (link === "unauthorized") { auth.clear(); showView("login"); }
-  if (link === "live") clearBanners("link");
-  else if (link === "offline" && auth.token) banner("link", "No connection to the robot", "Reconnecting… The plots are not live until it is back.");
+  clearBanners("link");
+  if (link === "offline" && auth.token)
+    banner("link", "offline", "No connection to the robot",
+      "Reconnecting… Until it is back the readings are not live and the controls are off. The emergency stop still tries; the robot's own stop button always works.");
+  else if (link === "stale")
+    banner("link", "stale", "Live data delayed", "The readings are more than a second old: motion controls are off until they are fresh.");
+  renderDevice();
 }
 
 async function onSnapshot(snapshot) {
   state.device = snapshot;
   renderDevice();
-  // After a reconnect (perhaps a daemon restart) the session's state is read again.
-  if (state.sessionId) {
-    try {
-      const s = await get(`/sessions/${state.sessionId}`);
-      state.sessionState = s.state;
-      renderRun();
-    } catch { /* shown by the next action */ }
+  await syncDeviceSession(snapshot.session).catch(() => {});
+  if (state.run && !snapshot.session) await refreshRun();
+}
+
+function onSession(e) {
+  const run = state.run;
+  if (!run || e.id !== run.id) {
+    // Another tablet started a session: the Run tab follows the device.
+    if (e.event === "state" && MOVING.has(e.state)) get("/device").then((d) => syncDeviceSession(d.session)).catch(() => {});
+    return;
   }
-}
-
-// ---------------------------------------------------------------- banners
-function banner(kind, title, text) {
-  const id = `banner-${kind}-${title}`;
-  if (document.getElementById(id)) return;
-  const div = document.createElement("div");
-  div.id = id;
-  div.className = `banner ${kind === "alarm" ? "" : "info"}`;
-  div.dataset.kind = kind;
-  div.dataset.testid = "safety-banner";
-  const body = document.createElement("div");
-  const strong = document.createElement("strong"); strong.textContent = title;
-  const p = document.createElement("span"); p.textContent = text;
-  body.append(strong, p);
-  div.appendChild(body);
-  if (kind === "alarm" && auth.role !== "observer") {
-    const b = document.createElement("button");
-    b.className = "btn btn-primary"; b.textContent = "Reset & home"; b.dataset.testid = "banner-reset";
-    b.addEventListener("click", () => $("#btn-home").click());
-    div.appendChild(b);
-  } else {
-    const b = document.createElement("button");
-    b.className = "btn"; b.textContent = "Dismiss";
-    b.addEventListener("click", () => div.remove());
-    div.appendChild(b);
+  if (e.event === "state") {
+    run.state = e.state;
+    run.cycle = e.progress.cycle;
+    if (e.state === "running") clearBanners("notice", (key) => key !== "paused");
+    if (ENDED.has(e.state)) refreshRun();
+  } else if (e.event === "repetition") {
+    addRepRow(e.repetition);
+    run.cycle = e.repetition.index + 1;
   }
-  $("#banners").appendChild(div);
-}
-
-function clearBanners(kind) {
-  for (const b of [...$("#banners").children]) if (!kind || b.dataset.kind === kind) b.remove();
-}
-
-function showHazard(kind, event) {
-  const [what, todo] = HAZARD_HELP[kind] || [`Safety stop: ${kind.replaceAll("_", " ")}`, "Check the patient, then Reset & home."];
-  let detail = todo;
-  if (event && Number.isFinite(event.value) && event.unit)
-    detail = `${event.value.toFixed(1)} ${event.unit} (limit ${event.limit.toFixed(1)} ${event.unit}). ${todo}`;
-  banner("alarm", what, detail);
+  renderRun();
 }
 
 function onSafety(e) {
   if (e.warning) {  // e.g. the recording could not be saved: control goes on
-    banner("info", "Recording incomplete", e.message || e.kind);
+    banner("info", "storage", "Recording incomplete", e.message || e.kind);
     return;
   }
+  lastEvent[e.kind] = e;
   if (e.action === "pause" || e.action === "reverse_to_neutral") {
-    const [what, todo] = HAZARD_HELP[e.kind] || [e.kind, ""];
-    banner("info", what, todo);
-  } else {
-    showHazard(e.kind, e);
+    const [what, todo] = hazardWords(e.kind);
+    banner("notice", "paused", what, todo);
+  } else if (state.device && e.kind !== "restart") {
+    state.device.faults = [...new Set([...(state.device.faults || []), e.kind])];
+    state.device.latched = true;
+    renderDevice();
   }
 }
 
-// ---------------------------------------------------------------- history
-let progressChart = null;
-async function loadHistory() {
-  if (!state.patient) return;
-  const sessions = await get(`/sessions?patient_id=${state.patient.id}`);
-  const rows = $("#history-rows");
-  rows.replaceChildren();
-  const done = [];
-  for (const s of sessions) {
-    const plan = s.plan;
-    const tr = tableRow([s.id, s.state, `${s.progress.cycle}/${s.progress.cycles}`,
-      `${plan.profile} ${plan.amplitude_deg}° @ ${plan.omega_max_deg_s}°/s`]);
-    tr.dataset.session = s.id;
-    const td = document.createElement("td");
-    const b = document.createElement("button");
-    b.className = "btn"; b.textContent = "CSV";
-    b.addEventListener("click", (ev) => {
-      ev.stopPropagation();
-      download(`/sessions/${s.id}/telemetry.csv`, `session-${s.id}.csv`).catch((e) => banner("info", "No CSV", e.message));
-    });
-    td.appendChild(b);
-    tr.appendChild(td);
-    tr.addEventListener("click", () => showSession(s.id));
-    rows.appendChild(tr);
-    if (s.progress.cycle > 0 && done.length < 30) done.push(s.id);
-  }
-  // The list carries no repetitions: read them for the sessions that have some.
-  const details = await Promise.all(done.map((id) => get(`/sessions/${id}`)));
-  done.length = 0;
-  for (const d of details) if (d.repetitions.length) done.push(d);
-  // Progress over sessions, oldest first: the best ROM and the mean SPARC of each session.
-  done.reverse();
-  const x = done.map((_, i) => i + 1);
-  const rom = done.map((s) => Math.max(...s.repetitions.map((r) => r.rom_positive_deg)));
-  const sparc = done.map((s) => mean(s.repetitions.flatMap((r) => r.sparc)));
-  if (!progressChart)
-    progressChart = makeChart($("#chart-progress"), {
-      xLabel: "session (oldest first)", yLabel: "ROM (°) / SPARC", xIncrs: [1, 2, 5, 10, 20],
-      series: [{ label: "best ROM + (°)", points: true }, { label: "mean SPARC", color: "#6a3d9a", points: true }],
-    });
-  progressChart.setData([x, rom, sparc]);
-  $("#chart-progress").dataset.sessions = String(done.length);
-}
+// Drive states and the device's session are not in the telemetry: read them while the link is up.
+setInterval(async () => {
+  if (!auth.token || state.link === "offline") return;
+  try {
+    const d = await get("/device");
+    state.device = { ...d, faults: d.faults };
+    renderDevice();
+    await syncDeviceSession(d.session);
+  } catch { /* the link state says why */ }
+}, 2000);
 
+// ---------------------------------------------------------------- audit (admins)
 async function loadAudit() {
   const card = $("#audit-card");
   card.hidden = auth.role !== "admin";
@@ -543,51 +663,48 @@ async function loadAudit() {
   const rows = $("#audit-rows");
   rows.replaceChildren();
   for (const e of entries)
-    rows.appendChild(tableRow([new Date(e.at * 1000).toLocaleString(), e.username || "—", e.address,
-      e.action.replace("/api/v1", ""), e.target, e.outcome]));
+    rows.appendChild(tableRow([dateTime(e.at), e.username || "—", e.address, e.action.replace("/api/v1", ""), e.target, e.outcome]));
 }
 $("#btn-audit-csv").addEventListener("click", () =>
-  download("/audit.csv", "audit.csv").catch((e) => banner("info", "No CSV", e.message)));
-
-async function showSession(id) {
-  const s = await get(`/sessions/${id}`);
-  for (const tr of $("#history-rows").children) tr.classList.toggle("selected", tr.dataset.session === String(id));
-  $("#history-detail-title").textContent = `Session ${id}: ${s.state}, ${s.repetitions.length} repetitions`;
-  const body = $("#history-reps");
-  body.replaceChildren();
-  for (const r of s.repetitions)
-    body.appendChild(tableRow([r.index + 1, r.rom_positive_deg.toFixed(1), r.rom_negative_deg.toFixed(1),
-      r.peak_force_n.toFixed(0), `${(r.constant_speed_fraction * 100).toFixed(0)} %`, meanText(r.sparc)]));
-}
-
-// Drive states are not in the telemetry: read them while the link is up.
-setInterval(async () => {
-  if (state.link !== "live" || $("#tab-run").hidden) return;
-  try {
-    state.device = await get("/device");
-    renderDevice();
-  } catch { /* the link state says why */ }
-}, 2000);
-
-// For the browser tests: how many live samples the plots have received.
-window.ankleUi = { livePoints: () => (charts ? charts.angle.points : 0) };
+  import("./api.js").then(({ download }) => download("/audit.csv", "audit.csv")).catch((e) => banner("info", "csv", "No CSV", e.message)));
 
 // ---------------------------------------------------------------- start
 const live = new Live({
-  onTelemetry: (t) => onTelemetry(t), onSession: (e) => onSessionEvent(e), onSafety: (e) => onSafety(e),
-  onSnapshot: (s) => onSnapshot(s), onLink: (l) => onLink(l), wantControl: () => auth.role !== "observer" && !!state.sessionId,
+  onTelemetry, onSession, onSafety, onSnapshot, onLink,
+  onControl: (c) => { state.controlling = c; renderRun(); },
+  wantControl: () => isTherapist() && !!state.run && ACTIVE.has(state.run.state),
 });
+
+// For the browser tests: how many live samples the plots have received, and the report.
+window.ankleUi = {
+  livePoints: () => (charts ? charts.angle.points : 0),
+  firstX: () => charts?.angle.cols[0][0],
+  angleSpread: () => {
+    const m = charts?.angle.cols[2] ?? [];
+    return m.length ? Math.max(...m) - Math.min(...m) : 0;
+  },
+  runInfo: () => ({ patient: state.run?.patient?.pseudonym, motion: state.run?.plan.motion, limits: runLimits().map((l) => l.value) }),
+  prepareReport, progressData, fillForm,
+};
 
 async function enterApp() {
   showView("app");
   if (!charts) setupLive();
+  state.limits = await get("/device/limits");
   await loadPatients();
-  showTab(state.patient ? "plan" : "patients");
+  const d = await get("/device");
+  state.device = d;
+  renderDevice();
+  if (d.session) await syncDeviceSession(d.session);
+  else showTab(state.patient ? "plan" : "patients");
   live.start();
 }
 
-for (const b of document.querySelectorAll(".tab")) b.addEventListener("click", () => showTab(b.dataset.tab));
-renderRun();
+for (const b of document.querySelectorAll(".tab[data-tab]")) b.addEventListener("click", () => showTab(b.dataset.tab));
+initPlan({ onUse: (plan, durationS, onError) => createSession(plan, durationS, onError) });
+initHistory();
+applyDetails();
+renderDevice();
 if (auth.token) {
   enterApp().catch((e) => {
     if (e instanceof ApiError && e.status === 401) { auth.clear(); showView("login"); }

@@ -30,15 +30,21 @@ function limitLines(getLimits) {
   };
 }
 
-export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s", range, xIncrs }) {
+const clockText = (v) => {
+  const s = Math.round(v), m = Math.floor(Math.abs(s) / 60), r = Math.abs(s) % 60;
+  return `${s < 0 ? "−" : ""}${m}:${String(r).padStart(2, "0")}`;
+};
+
+/// xTime: x in seconds shown as m:ss; xDate: x in Unix seconds shown as dates.
+export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s", range, xIncrs, xTime, xDate, height = 220 }) {
   const width = () => Math.max(280, el.clientWidth || 600);
   const opts = {
     width: width(),
-    height: 220,
+    height,
     legend: { show: true },
     cursor: { drag: { x: false, y: false } },
     scales: {
-      x: { time: false },
+      x: { time: !!xDate },
       // The limit lines stay in view: a plot that hides the patient's limits would mislead.
       y: { range: range || ((u, lo, hi) => {
         const values = limits().map((l) => l.value).filter(Number.isFinite);
@@ -47,24 +53,27 @@ export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s",
         return [a - pad, b + pad];
       }) },
     },
-    axes: [xIncrs ? { label: xLabel, incrs: xIncrs } : { label: xLabel }, { label: yLabel }],
-    series: [{ label: "t" }, ...series.map((s, i) => ({
+    axes: [{ label: xLabel, ...(xIncrs ? { incrs: xIncrs } : {}),
+      ...(xTime ? { values: (u, vals) => vals.map(clockText), incrs: [1, 2, 5, 10, 15, 30, 60, 120, 300, 600, 900, 1800, 3600] } : {}) },
+    { label: yLabel }],
+    series: [{ label: xDate ? "date" : "t", ...(xTime ? { value: (u, v) => (v == null ? "--" : clockText(v)) } : {}) }, ...series.map((s, i) => ({
       label: s.label, stroke: s.color || COLORS[i % COLORS.length], width: 2, dash: s.dash,
-      points: { show: !!s.points, size: 9 },
+      points: { show: !!s.points, size: 9 }, spanGaps: !!s.spanGaps,
     }))],
     plugins: [limitLines(limits)],
   };
   const empty = [[], ...series.map(() => [])];
   const chart = new uPlot(opts, empty, el);
-  new ResizeObserver(() => chart.setSize({ width: width(), height: 220 })).observe(el);
+  new ResizeObserver(() => chart.setSize({ width: width(), height })).observe(el);
   return chart;
 }
 
-/// A live chart over the last `windowS` seconds of loop time.
+/// A live chart over the last `windowS` seconds of the session's own time (or, outside a
+/// session, of the time since the page began receiving data).
 export class LiveChart {
-  constructor(el, spec, windowS = 20) {
+  constructor(el, spec, windowS = 30) {
     this.el = el;
-    this.chart = makeChart(el, spec);
+    this.chart = makeChart(el, { xTime: true, xLabel: "time in session (min:s)", ...spec });
     this.windowS = windowS;
     this.cols = [[], ...spec.series.map(() => [])];
     this.dirty = false;
@@ -74,7 +83,7 @@ export class LiveChart {
 
   push(t, values) {
     const last = this.cols[0].length ? this.cols[0][this.cols[0].length - 1] : -Infinity;
-    if (t < last) this.clear();  // the daemon restarted: its loop time began again
+    if (t < last) this.clear();  // a new time origin (a new session, a daemon restart)
     this.cols[0].push(t);
     values.forEach((v, i) => this.cols[i + 1].push(v));
     while (this.cols[0].length && this.cols[0][0] < t - this.windowS)

@@ -7,8 +7,9 @@ import { post } from "./api.js";
 const STALE_AFTER_MS = 1000;
 
 export class Live {
-  constructor({ onTelemetry, onSession, onSafety, onSnapshot, onLink, wantControl }) {
-    Object.assign(this, { onTelemetry, onSession, onSafety, onSnapshot, onLink, wantControl });
+  constructor({ onTelemetry, onSession, onSafety, onSnapshot, onLink, onControl, wantControl }) {
+    Object.assign(this, { onTelemetry, onSession, onSafety, onSnapshot, onLink, onControl, wantControl });
+    this.controlling = false;
     this.ws = null;
     this.nextId = 1;
     this.backoffMs = 500;
@@ -46,11 +47,12 @@ export class Live {
       this.backoffMs = 500;
       this.request("subscribe", { topics: ["telemetry", "session", "safety"], rate_hz: 25 })
         .then((r) => this.onSnapshot(r.snapshot));
-      if (this.wantControl()) this.request("take_control").catch(() => {});
+      if (this.wantControl()) this.takeControl();
     };
     ws.onmessage = (ev) => this.dispatch(JSON.parse(ev.data));
     ws.onclose = () => {
       if (this.ws === ws) this.ws = null;
+      this.setControlling(false);
       this.setLink("offline");
       if (!this.stopped) this.retry();
     };
@@ -89,11 +91,33 @@ export class Live {
       this.onSession(msg.params);
     } else if (msg.method === "safety") {
       this.onSafety(msg.params);
+    } else if (msg.method === "control_lost") {
+      this.setControlling(false);
     }
   }
 
-  takeControl() {
-    if (this.ws && this.ws.readyState === WebSocket.OPEN) this.request("take_control").catch(() => {});
+  setControlling(c) {
+    if (c === this.controlling) return;
+    this.controlling = c;
+    this.onControl(c);
+  }
+
+  /// Resolves true when this tablet now controls the device.
+  async takeControl() {
+    if (!(this.ws && this.ws.readyState === WebSocket.OPEN)) return false;
+    try {
+      const r = await this.request("take_control");
+      this.setControlling(!!r.controlling);
+    } catch {
+      this.setControlling(false);
+    }
+    return this.controlling;
+  }
+
+  /// Lets go of control (the daemon pauses a running session).
+  release() {
+    if (this.ws && this.ws.readyState === WebSocket.OPEN && this.controlling) this.request("release_control").catch(() => {});
+    this.setControlling(false);
   }
 
   keepalive() {
@@ -101,7 +125,10 @@ export class Live {
     // Not (or no longer) in control: ask again. The daemon hands control over once the
     // controlling tablet has been silent for the dead-man time.
     this.request("keepalive")
-      .then((r) => { if (!r.controlling) this.takeControl(); })
+      .then((r) => {
+        this.setControlling(!!r.controlling);
+        if (!r.controlling) this.takeControl();
+      })
       .catch(() => {});
   }
 }

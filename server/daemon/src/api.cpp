@@ -13,6 +13,7 @@
 #include "ankle/control/telemetry_csv.hpp"
 #include "ankle/core/metrics.hpp"
 #include "ankle/core/motion_series.hpp"
+#include "ankle/core/transfer.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/json/json_input.hpp"
@@ -255,6 +256,37 @@ safety::SafetyLimits patient_limits(const json& patient, const safety::SafetyLim
         patient["rom_limits_deg"].value(name, core::rad_to_deg(device.rom.*member)));
   l.force_n = patient.value("force_limit_n", device.force_n);
   return device.narrowed_by(l);
+}
+
+/// A session's clinical record: the therapist's notes, the patient's pain (0-10) before and
+/// after.
+struct SessionNotes {
+  std::string notes;
+  std::optional<int> pain_before, pain_after;
+};
+
+SessionNotes session_notes(const json& session) {
+  SessionNotes n;
+  n.notes = session.value("notes", std::string());
+  if (session.contains("pain_before") && session["pain_before"].is_number_integer())
+    n.pain_before = session["pain_before"].get<int>();
+  if (session.contains("pain_after") && session["pain_after"].is_number_integer())
+    n.pain_after = session["pain_after"].get<int>();
+  return n;
+}
+
+/// Merges the fields `body` names (null clears a rating) into `n`; 400/422 as elsewhere.
+void merge_session_notes(const json& body, SessionNotes& n) {
+  if (body.contains("notes")) n.notes = text(body, "notes", 4000, false);
+  for (const auto& [field, target] :
+       {std::pair{"pain_before", &n.pain_before}, std::pair{"pain_after", &n.pain_after}}) {
+    if (!body.contains(field)) continue;
+    if (body[field].is_null()) {
+      target->reset();
+    } else {
+      *target = integer(body, field, 0, 10, true, 0);
+    }
+  }
 }
 
 json plan_json(const core::PlanSpec& s) {
@@ -704,6 +736,27 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
     method("GET");
     return json_response(200, device_.device_json());
   }
+  if (is({"device", "limits"})) {
+    // What a plan may ask of this device: the UI states these ranges next to its fields.
+    method("GET");
+    const safety::SafetyLimits& l = device_.device_limits();
+    // Degrees as configured (30, not 29.999999999999996 from the radians inside).
+    auto deg = [](double rad) { return std::round(core::rad_to_deg(rad) * 1e6) / 1e6; };
+    json rom = json::object();
+    for (const auto& [name, member] : rom_fields())
+      rom[name] = deg(l.rom.*member);
+    const core::TransferLimits homing;
+    return json_response(200, {{"rom_limits_deg", rom},
+                               {"force_limit_n", l.force_n},
+                               {"angular_speed_deg_s", deg(l.angular_speed_rad_s)},
+                               {"angular_accel_deg_s2", deg(l.angular_accel_rad_s2)},
+                               {"deadman_s", l.deadman_s},
+                               {"plan_margin_deg", options_.plan_margin_deg},
+                               {"max_session_s", options_.max_session_s},
+                               {"max_cycles", 1000},
+                               {"homing_speed_deg_s", deg(homing.rate_rad_s)},
+                               {"homing_accel_deg_s2", deg(homing.accel_rad_s2)}});
+  }
   if (is({"device", "keepalive"})) {
     // For clients without a WebSocket (automation): feeds the dead-man like the tablet's
     // keep-alive. Not audited: it comes twice a second.
@@ -911,7 +964,25 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
     const auto violations =
         plan_violations(plan, device_.kinematics(), limits, options_.plan_margin_deg);
     if (!violations.empty()) return out_of_limits(violations);
-    return json_response(201, store_.add_session(patient_id, plan_json(spec)));
+    SessionNotes notes;
+    merge_session_notes(body, notes);  // checked before anything is stored
+    const json created = store_.add_session(patient_id, plan_json(spec));
+    const std::int64_t id = created["id"].get<std::int64_t>();
+    if (!notes.notes.empty() || notes.pain_before || notes.pain_after)
+      store_.set_session_notes(id, notes.notes, notes.pain_before, notes.pain_after);
+    return json_response(201, *store_.session(id));
+  }
+  if (is({"sessions", "*"}) && m == "PATCH") {
+    // The clinical record of a session, in any state (pain after comes after the end).
+    need(Role::therapist);
+    const std::int64_t id = id_of(p[1], "session");
+    const auto s = store_.session(id);
+    if (!s) fail(404, "not_found", "no such session");
+    const json body = parse_body(r);
+    SessionNotes notes = session_notes(*s);
+    merge_session_notes(body, notes);
+    store_.set_session_notes(id, notes.notes, notes.pain_before, notes.pain_after);
+    return json_response(200, *store_.session(id));
   }
   if (is({"sessions", "*"}) || is({"sessions", "*", "telemetry.csv"})) {
     method("GET");
@@ -957,7 +1028,9 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
           plan_violations(*plan, device_.kinematics(), limits, options_.plan_margin_deg);
       if (!violations.empty()) return out_of_limits(violations);
       const CommandResult res = device_.start_session(
-          id, std::move(plan), limits, (*patient)["pseudonym"].get<std::string>(), user->name);
+          id, std::move(plan), limits,
+          {(*patient)["id"].get<std::int64_t>(), (*patient)["pseudonym"].get<std::string>(),
+           user->name});
       if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
       auto started = *store_.session(id);
       started["state"] = std::string(control::to_string(res.state));
@@ -974,6 +1047,7 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
            "the session is " + store_.session(id)->value("state", std::string("unknown")) +
                ", not active");
     if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+    if (kind == control::CommandKind::stop) store_.set_session_stopped_by(id, user->name);
     auto updated = *store_.session(id);
     updated["state"] = std::string(control::to_string(res.state));
     return json_response(200, updated);

@@ -7,6 +7,7 @@
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/json/control_json.hpp"
+#include "ankle/json/core_json.hpp"
 
 namespace ankle::daemon {
 namespace {
@@ -115,8 +116,7 @@ std::optional<std::int64_t> DeviceService::active_session() const {
 CommandResult DeviceService::start_session(std::int64_t session_id,
                                            std::unique_ptr<core::Plan> plan_in,
                                            const safety::SafetyLimits& patient_limits,
-                                           const std::string& patient_pseudonym,
-                                           const std::string& started_by) {
+                                           const SessionPeople& people) {
   // One start at a time, and no pause/stop in between: the loser of two simultaneous starts
   // finds the winner's session active and is refused before it touches the loop.
   const std::lock_guard serial(session_mutex_);
@@ -151,8 +151,9 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
     const std::lock_guard lock(mutex_);
     ActiveSession a;
     a.id = session_id;
-    a.patient_pseudonym = patient_pseudonym;
-    a.started_by = started_by;
+    a.patient_id = people.patient_id;
+    a.patient_pseudonym = people.patient_pseudonym;
+    a.started_by = people.started_by;
     a.recorder =
         std::make_unique<control::SessionRecorder>(*plan, stack_->kinematics(), stack_->rate_hz());
     a.plan = plan;
@@ -195,7 +196,28 @@ nlohmann::json DeviceService::device_json() const {
       {"latched", s.latched},
       {"t_s", s.t_s},
       {"session_id", active_ ? nlohmann::json(active_->id) : nlohmann::json(nullptr)},
+      {"io_known", s.io_known},
       {"live", has_latest_ && loop_->now_s() - s.t_s < 0.5}};
+  j["session"] = nullptr;
+  if (active_) {
+    const ActiveSession& a = *active_;
+    const bool started = a.started && a.started_t_s >= 0.0;
+    j["session"] = {{"id", a.id},
+                    {"patient_id", a.patient_id},
+                    {"patient_pseudonym", a.patient_pseudonym},
+                    {"started_by", a.started_by},
+                    {"state", std::string(control::to_string(started ? a.state : s.state))},
+                    {"plan", json::plan_spec(a.plan->spec())},
+                    {"duration_s", a.plan->duration_s()},
+                    {"started_t_s", started ? nlohmann::json(a.started_t_s) : nlohmann::json()},
+                    {"progress",
+                     {{"cycle", a.cycle},
+                      {"cycles", a.plan->spec().cycles},
+                      {"elapsed_s", started ? s.t_s - a.started_t_s : 0.0},
+                      {"plan_t_s", s.session_id == static_cast<std::uint64_t>(a.id)
+                                       ? s.plan_t_s
+                                       : 0.0}}}};
+  }
   return j;
 }
 
@@ -250,6 +272,18 @@ void DeviceService::finish_session() {
   store_write("telemetry", [&] { store_.add_telemetry(a.id, a.pending); });
   a.pending.clear();
   const double elapsed = a.started_t_s < 0.0 ? 0.0 : latest_.t_s - a.started_t_s;
+  // Why it ended, for the history: the hazards of an abort (not the start-up latch), a stop.
+  std::string reason;
+  if (a.state == SessionState::aborted) {
+    for (const auto& h : json::hazard_names(latest_.latched_hazards & ~(1U << static_cast<unsigned>(
+                                                                            safety::Hazard::restart))))
+      reason += (reason.empty() ? "" : ",") + h.get<std::string>();
+  } else if (a.state == SessionState::stopped) {
+    reason = "stop";
+  } else if (a.state == SessionState::completed) {
+    reason = "completed";
+  }
+  store_write("session end", [&] { store_.set_session_end_reason(a.id, reason); });
   outbox_.emplace_back(
       "session", json::summary_event(
                      a.id, a.patient_pseudonym,

@@ -24,7 +24,7 @@ double unix_now() {
 }
 
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-constexpr std::array<const char*, 2> kMigrations = {R"sql(
+constexpr std::array<const char*, 3> kMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -91,6 +91,13 @@ CREATE TRIGGER audit_append_only_delete BEFORE DELETE ON audit
 ALTER TABLE sessions ADD COLUMN started_by TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN started_at REAL;
 ALTER TABLE sessions ADD COLUMN ended_at REAL;
+)sql",
+                                                    R"sql(
+ALTER TABLE sessions ADD COLUMN notes TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN pain_before INTEGER;
+ALTER TABLE sessions ADD COLUMN pain_after INTEGER;
+ALTER TABLE sessions ADD COLUMN end_reason TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN stopped_by TEXT NOT NULL DEFAULT '';
 )sql"};
 
 /// One prepared statement; binds by position from 1, steps, finalises.
@@ -163,6 +170,20 @@ std::array<unsigned char, crypto_generichash_BYTES> token_hash(const std::string
 
 nlohmann::json parse_doc(const std::string& text) {
   return nlohmann::json::parse(text);
+}
+
+// What a clinic records with a session (issue 16): the columns notes, pain_before,
+// pain_after, end_reason and stopped_by, selected from `first` on.
+template <typename Query>
+void add_clinical_columns(nlohmann::json& s, const Query& q, int first) {
+  auto optional_int = [&](int col) {
+    return q.is_null(col) ? nlohmann::json() : nlohmann::json(q.integer(col));
+  };
+  s["notes"] = q.text(first);
+  s["pain_before"] = optional_int(first + 1);
+  s["pain_after"] = optional_int(first + 2);
+  s["end_reason"] = q.text(first + 3);
+  s["stopped_by"] = q.text(first + 4);
 }
 
 }  // namespace
@@ -536,7 +557,8 @@ std::optional<nlohmann::json> Store::session(std::int64_t id) {
   {
     Statement q(db_,
                 "SELECT patient_id, plan, state, cycle, elapsed_s, created_at, updated_at, "
-                "started_by, started_at, ended_at FROM sessions WHERE id = ?");
+                "started_by, started_at, ended_at, notes, pain_before, pain_after, end_reason, "
+                "stopped_by FROM sessions WHERE id = ?");
     if (!q.bind(1, id).step()) return std::nullopt;
     const nlohmann::json plan = parse_doc(q.text(1));
     s = {{"id", id},
@@ -550,6 +572,7 @@ std::optional<nlohmann::json> Store::session(std::int64_t id) {
          {"started_by", q.text(7)},
          {"started_at", q.is_null(8) ? nlohmann::json() : nlohmann::json(q.real(8))},
          {"ended_at", q.is_null(9) ? nlohmann::json() : nlohmann::json(q.real(9))}};
+    add_clinical_columns(s, q, 10);
   }
   nlohmann::json reps = nlohmann::json::array();
   {
@@ -573,11 +596,11 @@ std::optional<nlohmann::json> Store::session(std::int64_t id) {
 nlohmann::json Store::sessions(std::optional<std::int64_t> patient_id) {
   const std::lock_guard lock(mutex_);
   Statement q(db_, patient_id ? "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
-                                "started_by, started_at, ended_at "
-                                "FROM sessions WHERE patient_id = ? ORDER BY id DESC"
+                                "started_by, started_at, ended_at, notes, pain_before, "
+                                "pain_after, end_reason, stopped_by FROM sessions WHERE patient_id = ? ORDER BY id DESC"
                               : "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
-                                "started_by, started_at, ended_at "
-                                "FROM sessions ORDER BY id DESC");
+                                "started_by, started_at, ended_at, notes, pain_before, "
+                                "pain_after, end_reason, stopped_by FROM sessions ORDER BY id DESC");
   if (patient_id) q.bind(1, *patient_id);
   nlohmann::json out = nlohmann::json::array();
   while (q.step()) {
@@ -593,8 +616,41 @@ nlohmann::json Store::sessions(std::optional<std::int64_t> patient_id) {
          {"started_by", q.text(7)},
          {"started_at", q.is_null(8) ? nlohmann::json() : nlohmann::json(q.real(8))},
          {"ended_at", q.is_null(9) ? nlohmann::json() : nlohmann::json(q.real(9))}});
+    add_clinical_columns(out.back(), q, 10);
   }
   return out;
+}
+
+void Store::set_session_notes(std::int64_t id, const std::string& notes,
+                              std::optional<int> pain_before, std::optional<int> pain_after) {
+  const std::lock_guard lock(mutex_);
+  Statement up(db_,
+               "UPDATE sessions SET notes = ?, pain_before = ?, pain_after = ?, updated_at = ? "
+               "WHERE id = ?");
+  up.bind(1, notes);
+  if (pain_before) {
+    up.bind(2, static_cast<std::int64_t>(*pain_before));
+  } else {
+    up.bind_null(2);
+  }
+  if (pain_after) {
+    up.bind(3, static_cast<std::int64_t>(*pain_after));
+  } else {
+    up.bind_null(3);
+  }
+  up.bind(4, unix_now()).bind(5, id).run();
+}
+
+void Store::set_session_end_reason(std::int64_t id, const std::string& end_reason) {
+  const std::lock_guard lock(mutex_);
+  Statement up(db_, "UPDATE sessions SET end_reason = ? WHERE id = ?");
+  up.bind(1, end_reason).bind(2, id).run();
+}
+
+void Store::set_session_stopped_by(std::int64_t id, const std::string& user) {
+  const std::lock_guard lock(mutex_);
+  Statement up(db_, "UPDATE sessions SET stopped_by = ? WHERE id = ?");
+  up.bind(1, user).bind(2, id).run();
 }
 
 void Store::set_session_started(std::int64_t id, const std::string& started_by) {

@@ -45,7 +45,8 @@ class DeviceService {
   DeviceService(const DeviceService&) = delete;
   DeviceService& operator=(const DeviceService&) = delete;
 
-  /// GET /device: always answers, from the latest telemetry.
+  /// GET /device: always answers, from the latest telemetry. `session` describes the active
+  /// session (patient, plan, progress), so that a reloaded or second tablet finds it.
   [[nodiscard]] nlohmann::json device_json() const;
   [[nodiscard]] bool simulated() const noexcept { return stack_->simulated(); }
   [[nodiscard]] const core::Kinematics& kinematics() const noexcept { return stack_->kinematics(); }
@@ -59,12 +60,16 @@ class DeviceService {
   CommandResult session_command(std::int64_t session_id, control::CommandKind kind);
   void estop() noexcept { stack_->engine().request_estop(); }
 
-  /// Loads `plan` for stored session `session_id` (with the patient's limits) and starts it,
-  /// recording `started_by` (the user) with the start. The patient appears in notifications
-  /// only by `patient_pseudonym`.
+  /// Who a session is for and who starts it.
+  struct SessionPeople {
+    std::int64_t patient_id = 0;
+    std::string patient_pseudonym;  ///< the patient appears in notifications only by this
+    std::string started_by;         ///< the user, recorded with the start
+  };
+  /// Loads `plan` for stored session `session_id` (with the patient's limits) and starts it.
   CommandResult start_session(std::int64_t session_id, std::unique_ptr<core::Plan> plan,
                               const safety::SafetyLimits& patient_limits,
-                              const std::string& patient_pseudonym, const std::string& started_by);
+                              const SessionPeople& people);
   /// The stored session the loop is running now, if any.
   [[nodiscard]] std::optional<std::int64_t> active_session() const;
 
@@ -114,6 +119,7 @@ class DeviceService {
 
   struct ActiveSession {
     std::int64_t id = 0;
+    std::int64_t patient_id = 0;
     std::string patient_pseudonym;
     std::string started_by;  ///< the user who started it
     std::shared_ptr<const core::Plan> plan;

@@ -104,6 +104,13 @@ class Store {
   void set_session_state(std::int64_t id, const std::string& state, double elapsed_s, int cycle);
   /// Who started the session, and when (now).
   void set_session_started(std::int64_t id, const std::string& started_by);
+  /// The therapist's notes and the patient's pain ratings (0-10, empty: not asked).
+  void set_session_notes(std::int64_t id, const std::string& notes, std::optional<int> pain_before,
+                         std::optional<int> pain_after);
+  /// Why the session ended: the latched hazards of an abort ("estop", ...), "stop", ...
+  void set_session_end_reason(std::int64_t id, const std::string& end_reason);
+  /// The user whose Stop ended the session.
+  void set_session_stopped_by(std::int64_t id, const std::string& user);
   void add_repetition(std::int64_t session_id, int index, const nlohmann::json& report);
   void add_safety_event(std::optional<std::int64_t> session_id, const nlohmann::json& event);
   [[nodiscard]] nlohmann::json safety_events(std::optional<std::int64_t> session_id,

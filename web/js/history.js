@@ -1,0 +1,209 @@
+// The History tab: per session its date, length, therapist, exercise, outcome with the stop
+// reason, pain before and after and notes; progress over dates in both directions of the
+// axis (with the planned angles and the patient's limits), smoothness on its own chart; a
+// CSV per session whose first lines say whose recording it is; a printable report.
+import { fetchText, get, patch, saveText } from "./api.js";
+import { makeChart } from "./charts.js";
+import { $, banner, fillPain, state, tableRow } from "./ui.js";
+import { DIRECTIONS, MOTION_NAME, PROFILE_NAME, cap, dateTime, duration, num, outcomeWords, planWords } from "./words.js";
+
+let sessions = [], details = new Map(), progressChart = null, smoothChart = null, limitLines = [];
+let selected = null, shown = { x: [], pos: [], neg: [] };
+/// What the progress chart shows (for the browser tests).
+export const progressData = () => shown;
+const mean = (v) => (v.length ? v.reduce((a, b) => a + b, 0) / v.length : null);
+const sessionDate = (s) => s.started_at ?? s.created_at;
+const painText = (s) => `${s.pain_before ?? "—"} → ${s.pain_after ?? "—"}`;
+
+/// The session's length: from its start to its end, or what it ran.
+function lengthOf(s) {
+  if (s.started_at && s.ended_at) return s.ended_at - s.started_at;
+  return s.progress?.elapsed_s || null;
+}
+
+export async function loadHistory() {
+  const p = state.patient;
+  $("#history-rows").replaceChildren();
+  $("#history-detail").hidden = true;
+  if (!p) return;
+  sessions = await get(`/sessions?patient_id=${p.id}`);
+  const rows = $("#history-rows");
+  for (const s of sessions) {
+    const csv = document.createElement("button");
+    csv.className = "btn"; csv.textContent = "CSV"; csv.dataset.testid = "csv";
+    csv.addEventListener("click", (ev) => {
+      ev.stopPropagation();
+      downloadCsv(s).catch((e) => banner("info", "csv", "No recording to save", e.message));
+    });
+    const tr = tableRow([dateTime(sessionDate(s)), s.started_at ? duration(lengthOf(s)) : "—", s.started_by || "—",
+      planWords(s.plan), outcomeWords(s), painText(s), s.notes || "", csv]);
+    tr.dataset.session = s.id;
+    tr.addEventListener("click", () => showSession(s.id));
+    rows.appendChild(tr);
+  }
+  // Motions this patient trained, newest first: the chart shows one axis at a time.
+  const select = $("#history-motion");
+  const motions = [...new Set(sessions.map((s) => s.plan.motion || "plantarflexion_dorsiflexion"))];
+  if (!motions.length) motions.push("plantarflexion_dorsiflexion");
+  const keep = motions.includes(select.value) ? select.value : motions[0];
+  select.replaceChildren(...motions.map((m) => new Option(MOTION_NAME[m], m)));
+  select.value = keep;
+  // The list carries no repetitions: read them for the sessions that ran (at most 60).
+  const ran = sessions.filter((s) => s.progress.cycle > 0).slice(0, 60);
+  await Promise.all(ran.filter((s) => !details.has(s.id) || s.state === "running" || s.state === "paused")
+    .map(async (s) => details.set(s.id, await get(`/sessions/${s.id}`))));
+  drawCharts();
+}
+
+function drawCharts() {
+  const motion = $("#history-motion").value || "plantarflexion_dorsiflexion";
+  const [pos, neg] = DIRECTIONS[motion];
+  const done = sessions.filter((s) => (s.plan.motion || "plantarflexion_dorsiflexion") === motion && details.get(s.id)?.repetitions.length)
+    .map((s) => details.get(s.id)).reverse();  // oldest first
+  const x = done.map(sessionDate);
+  const best = (s, key) => Math.max(...s.repetitions.map((r) => r[key]));
+  const rom = state.patient.rom_limits_deg;
+  limitLines = [
+    { value: rom[pos], label: `${pos} limit ${num(rom[pos])}°` },
+    { value: -rom[neg], label: `${neg} limit ${num(rom[neg])}°` },
+  ];
+  if (!progressChart)
+    progressChart = makeChart($("#chart-progress"), {
+      xDate: true, xLabel: "date", yLabel: `° (+ ${pos}, − ${neg})`, limits: () => limitLines,
+      series: [
+        { label: `${pos} reached`, points: true, color: "#0b5cad" },
+        { label: `${neg} reached`, points: true, color: "#a35a00" },
+        { label: "planned", dash: [6, 4], color: "#6a7a8a" },
+        { label: "planned", dash: [6, 4], color: "#6a7a8a" },
+      ],
+    });
+  // Series labels follow the motion shown.
+  progressChart.series[1].label = `${pos} reached`;
+  progressChart.series[2].label = `${neg} reached`;
+  progressChart.setData([x, done.map((s) => best(s, "rom_positive_deg")), done.map((s) => -best(s, "rom_negative_deg")),
+    done.map((s) => s.plan.amplitude_deg), done.map((s) => -(s.plan.amplitude_neg_deg ?? s.plan.amplitude_deg))]);
+  if (!smoothChart)
+    smoothChart = makeChart($("#chart-smooth"), {
+      xDate: true, xLabel: "date", yLabel: "smoothness (higher: smoother)",
+      series: [{ label: "smoothness", points: true, color: "#6a3d9a" }],
+    });
+  smoothChart.setData([x, done.map((s) => mean(s.repetitions.flatMap((r) => r.sparc)))]);
+  shown = { x, pos: done.map((s) => best(s, "rom_positive_deg")), neg: done.map((s) => -best(s, "rom_negative_deg")) };
+  $("#chart-progress").dataset.sessions = String(done.length);
+  $("#chart-smooth").dataset.sessions = String(done.length);
+}
+$("#history-motion").addEventListener("change", drawCharts);
+
+async function showSession(id) {
+  const s = await get(`/sessions/${id}`);
+  details.set(id, s);
+  selected = s;
+  for (const tr of $("#history-rows").children) tr.classList.toggle("selected", tr.dataset.session === String(id));
+  const [pos, neg] = DIRECTIONS[s.plan.motion || "plantarflexion_dorsiflexion"];
+  $("#history-detail").hidden = false;
+  $("#history-detail-title").textContent =
+    `${dateTime(sessionDate(s))} · ${outcomeWords(s)} · ${s.repetitions.length} repetition${s.repetitions.length === 1 ? "" : "s"}`;
+  for (const th of $("#history-detail").querySelectorAll("th[data-dir]"))
+    th.textContent = `${cap(th.dataset.dir === "pos" ? pos : neg)} reached`;
+  const body = $("#history-reps");
+  body.replaceChildren();
+  for (const r of s.repetitions) {
+    const tr = tableRow([r.index + 1, `${r.rom_positive_deg.toFixed(1)}°`, `${r.rom_negative_deg.toFixed(1)}°`,
+      `${r.peak_force_n.toFixed(0)} N`, `${(r.constant_speed_fraction * 100).toFixed(0)} %`, num(mean(r.sparc), 2), String(r.fluctuations)]);
+    tr.lastChild.classList.add("detail");
+    body.appendChild(tr);
+  }
+  const f = $("#history-notes");
+  f.elements.pain_before.value = s.pain_before ?? "";
+  f.elements.pain_after.value = s.pain_after ?? "";
+  f.elements.notes.value = s.notes || "";
+}
+
+$("#history-notes").addEventListener("submit", async (ev) => {
+  ev.preventDefault();
+  if (!selected) return;
+  const f = ev.target.elements;
+  try {
+    await patch(`/sessions/${selected.id}`, {
+      notes: f.notes.value, pain_before: f.pain_before.value === "" ? null : Number(f.pain_before.value),
+      pain_after: f.pain_after.value === "" ? null : Number(f.pain_after.value),
+    });
+    const id = selected.id;
+    await loadHistory();
+    await showSession(id);
+  } catch (e) {
+    banner("info", "notes", "The notes were not saved", e.message);
+  }
+});
+
+/// The recording with a header a clinic can file: patient, session, dates, plan and units.
+async function downloadCsv(s) {
+  const text = await fetchText(`/sessions/${s.id}/telemetry.csv`);
+  const q = (v) => `"${String(v).replaceAll('"', '""')}"`;
+  const [pos, neg] = DIRECTIONS[s.plan.motion || "plantarflexion_dorsiflexion"];
+  const head = [
+    `# patient,${q(state.patient.pseudonym)}`,
+    `# session,${s.id}`,
+    `# started,${q(dateTime(s.started_at))},ended,${q(dateTime(s.ended_at))},therapist,${q(s.started_by || "")}`,
+    `# plan,${q(`${MOTION_NAME[s.plan.motion || "plantarflexion_dorsiflexion"]}; ${planWords(s.plan)}; ${PROFILE_NAME[s.plan.profile] || s.plan.profile}; time to full speed ${s.plan.ramp_s} s; hold ${s.plan.hold_s ?? 0} s`)}`,
+    `# outcome,${q(outcomeWords(s))},pain before,${s.pain_before ?? ""},pain after,${s.pain_after ?? ""}`,
+    `# units,${q(`t_s: seconds since the session started; angle: degrees, + ${pos}, − ${neg}; speed °/s; displacement mm; force N`)}`,
+  ];
+  saveText(`${head.join("\n")}\n${text}`, `session-${s.id}-${state.patient.pseudonym}.csv`);
+}
+
+/// The printable report of the patient (shown by the print stylesheet only).
+export async function prepareReport() {
+  await loadHistory();
+  const p = state.patient;
+  const r = $("#report");
+  r.replaceChildren();
+  const h = (tag, text, cls) => { const e = document.createElement(tag); e.textContent = text; if (cls) e.className = cls; r.appendChild(e); return e; };
+  h("h1", `Therapy report: patient ${p.pseudonym}`);
+  h("p", `Printed ${dateTime(Date.now() / 1000)}${p.display_name ? ` · ${p.display_name}` : ""}`, "hint");
+  const rom = p.rom_limits_deg;
+  h("p", `Allowed range: plantarflexion ${num(rom.plantarflexion)}°, dorsiflexion ${num(rom.dorsiflexion)}°, inversion ${num(rom.inversion)}°, ` +
+    `eversion ${num(rom.eversion)}°, adduction ${num(rom.adduction)}°, abduction ${num(rom.abduction)}° · largest force ${num(p.force_limit_n, 0)} N`);
+  for (const id of ["#chart-progress", "#chart-smooth"]) {
+    const canvas = $(`${id} canvas`);
+    if (!canvas) continue;
+    const fig = document.createElement("figure");
+    const img = document.createElement("img");
+    img.src = canvas.toDataURL("image/png");
+    img.alt = id === "#chart-progress" ? "Range reached over time" : "Smoothness over time";
+    const cap_ = document.createElement("figcaption");
+    cap_.textContent = img.alt;
+    fig.append(img, cap_);
+    r.appendChild(fig);
+  }
+  const table = document.createElement("table");
+  table.className = "table";
+  table.dataset.testid = "report-table";
+  const head = tableRow(["Date", "Length", "Therapist", "Exercise", "Best reached (+ / −)", "Outcome", "Pain before → after", "Notes"]);
+  head.querySelectorAll("td").forEach((td) => { const th = document.createElement("th"); th.textContent = td.textContent; td.replaceWith(th); });
+  const thead = document.createElement("thead"); thead.appendChild(head);
+  const tbody = document.createElement("tbody");
+  for (const s of sessions) {
+    const d = details.get(s.id);
+    const reached = d?.repetitions.length
+      ? `${Math.max(...d.repetitions.map((x) => x.rom_positive_deg)).toFixed(1)}° / ${Math.max(...d.repetitions.map((x) => x.rom_negative_deg)).toFixed(1)}°`
+      : "—";
+    tbody.appendChild(tableRow([dateTime(sessionDate(s)), s.started_at ? duration(lengthOf(s)) : "—", s.started_by || "—",
+      `${MOTION_NAME[s.plan.motion || "plantarflexion_dorsiflexion"]}: ${planWords(s.plan)}`, reached, outcomeWords(s), painText(s), s.notes || ""]));
+  }
+  table.append(thead, tbody);
+  r.appendChild(table);
+  h("p", `${sessions.length} session${sessions.length === 1 ? "" : "s"}. Angles are the largest reached in the session's repetitions.`, "hint");
+  r.hidden = false;
+  r.dataset.ready = "1";
+  return sessions.length;
+}
+
+$("#btn-print").addEventListener("click", async () => {
+  await prepareReport();
+  window.print();
+});
+
+export function initHistory() {
+  for (const sel of ["#history-notes [name=pain_before]", "#history-notes [name=pain_after]"]) fillPain($(sel));
+}

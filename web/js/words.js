@@ -1,0 +1,135 @@
+// What the therapist reads: clinical words for motions, directions, states and hazards, and
+// the formatting of angles, times and dates. Engineering names (SPARC, jerk, drive states)
+// stay in the "Details" view.
+
+export const ROM_NAMES = ["plantarflexion", "dorsiflexion", "inversion", "eversion", "adduction", "abduction"];
+export const AXIS = { plantarflexion_dorsiflexion: 0, inversion_eversion: 1, adduction_abduction: 2 };
+/// The positive and the negative direction of each motion (SPEC §2 signs).
+export const DIRECTIONS = {
+  plantarflexion_dorsiflexion: ["plantarflexion", "dorsiflexion"],
+  inversion_eversion: ["inversion", "eversion"],
+  adduction_abduction: ["adduction", "abduction"],
+};
+export const MOTION_NAME = {
+  plantarflexion_dorsiflexion: "Plantarflexion / dorsiflexion",
+  inversion_eversion: "Inversion / eversion",
+  adduction_abduction: "Adduction / abduction",
+};
+export const PROFILE_NAME = {
+  blended: "Smooth ends (recommended)",
+  trapezoid: "Straight ramps",
+  scurve: "Extra-smooth ramps",
+  minjerk: "Minimum-jerk curve",
+  sine: "Sine wave",
+};
+
+export const cap = (s) => (s ? s[0].toUpperCase() + s.slice(1) : s);
+export const num = (v, digits = 1) => (Number.isFinite(v) ? v.toFixed(digits).replace(/\.0+$/, "") : "—");
+
+/// A signed angle of `motion` in words: "plantarflexion 12.3°", "dorsiflexion 4.0°", "neutral".
+export function angleWords(motion, deg) {
+  const [pos, neg] = DIRECTIONS[motion] || DIRECTIONS.plantarflexion_dorsiflexion;
+  if (!Number.isFinite(deg)) return "—";
+  if (Math.abs(deg) < 0.05) return "neutral 0.0°";
+  return `${deg > 0 ? pos : neg} ${Math.abs(deg).toFixed(1)}°`;
+}
+
+/// A plan in one line: "Plantarflexion 12° / dorsiflexion 8° at 5 °/s, 3 repetitions".
+export function planWords(plan) {
+  const [pos, neg] = DIRECTIONS[plan.motion] || DIRECTIONS.plantarflexion_dorsiflexion;
+  const negDeg = plan.amplitude_neg_deg ?? plan.amplitude_deg;
+  const reps = plan.cycles ?? 1;
+  return `${cap(pos)} ${num(plan.amplitude_deg)}° / ${neg} ${num(negDeg)}° at ${num(plan.omega_max_deg_s)} °/s, ` +
+    `${reps} repetition${reps === 1 ? "" : "s"}`;
+}
+
+/// 75 → "1:15", 3725 → "1:02:05".
+export function clock(seconds) {
+  if (!Number.isFinite(seconds) || seconds < 0) return "—";
+  const s = Math.round(seconds);
+  const h = Math.floor(s / 3600), m = Math.floor((s % 3600) / 60), r = s % 60;
+  const mm = h ? String(m).padStart(2, "0") : String(m);
+  return `${h ? `${h}:` : ""}${mm}:${String(r).padStart(2, "0")}`;
+}
+
+/// 75 → "1 min 15 s", 40 → "40 s".
+export function duration(seconds) {
+  if (!Number.isFinite(seconds) || seconds < 0) return "—";
+  const s = Math.round(seconds);
+  const m = Math.floor(s / 60), r = s % 60;
+  if (m >= 60) return `${Math.floor(m / 60)} h ${m % 60} min`;
+  return m ? `${m} min${r ? ` ${r} s` : ""}` : `${r} s`;
+}
+
+const pad = (n) => String(n).padStart(2, "0");
+/// Unix seconds → "2025-03-14 09:05" in the tablet's time zone.
+export function dateTime(unixS) {
+  if (!Number.isFinite(unixS)) return "—";
+  const d = new Date(unixS * 1000);
+  return `${d.getFullYear()}-${pad(d.getMonth() + 1)}-${pad(d.getDate())} ${pad(d.getHours())}:${pad(d.getMinutes())}`;
+}
+
+/// Session and device states as a therapist says them.
+export const STATE_WORDS = {
+  idle: "Motors off",
+  homing: "Moving to neutral",
+  ready: "Ready",
+  running: "Running",
+  paused: "Paused",
+  stopping: "Returning to neutral",
+  completed: "Finished",
+  stopped: "Stopped",
+  aborted: "Safety stop",
+  created: "Prepared, not started",
+  interrupted: "Interrupted (the robot restarted)",
+};
+export const stateWords = (s) => STATE_WORDS[s] || s || "—";
+
+/// What happened and what to do next, per hazard (safety/README.md).
+export const HAZARD_HELP = {
+  estop: ["Emergency stop pressed", "Check the patient. When it is safe, press Reset & home."],
+  stop_button: ["The patient's stop button was pressed", "Release the button, check the patient, then Reset & home."],
+  strap_opened: ["The foot strap opened", "Close the strap around the foot, then Reset & home."],
+  force_over_limit: ["The force on the foot went over the limit", "Ask about pain or spasm. Lower the angles or the speed before trying again."],
+  force_fluctuation: ["The force on the foot changed abruptly", "Check that the foot is strapped firmly and the patient is relaxed."],
+  load_reversal: ["The patient pushed against the motion", "The robot went back to neutral and paused. Ask the patient, then resume or stop."],
+  rom_exceeded: ["The ankle went beyond its allowed range", "Check the patient's range limits and the plan, then Reset & home."],
+  stroke_exceeded: ["The robot reached the end of its travel", "Reset & home; call service if this repeats."],
+  speed_exceeded: ["The ankle moved faster than allowed", "Lower the speed of the plan, then Reset & home."],
+  acceleration_exceeded: ["The ankle sped up faster than allowed", "Use a longer time to full speed, then Reset & home."],
+  tracking_error: ["The robot could not follow the planned motion", "Check for resistance or an obstruction, then Reset & home."],
+  drive_fault: ["A motor reported a fault", "Reset & home; call service if it repeats."],
+  emcy: ["A motor reported a problem", "Reset & home; call service if it repeats."],
+  heartbeat_loss: ["A part of the robot stopped answering", "Check the robot's cables and power, then Reset & home."],
+  node_reboot: ["A part of the robot restarted", "Check the patient, then Reset & home."],
+  bus_off: ["The robot's internal connection failed", "Check the robot's cables, then Reset & home."],
+  deadman: ["Paused: the controlling tablet lost contact", "Keep this page open while a session runs. Check the patient, then Resume."],
+  restart: ["Robot started", "Check the patient, then Reset & home."],
+  feedback_timeout: ["The motors' position reports stopped arriving", "Check the robot's cables, then Reset & home."],
+  load_cell_stuck: ["A force sensor stopped responding", "Call service: a force sensor may be faulty."],
+  encoder_jump: ["A position reading jumped", "Call service: a position sensor may be faulty."],
+};
+export function hazardWords(kind) {
+  return HAZARD_HELP[kind] || [`Safety stop (${String(kind).replaceAll("_", " ")})`, "Check the patient, then Reset & home."];
+}
+
+/// How a session ended, from its state and stop reason (GET /sessions).
+export function outcomeWords(s) {
+  switch (s.state) {
+    case "completed": return "Completed";
+    case "stopped": return s.stopped_by ? `Stopped by ${s.stopped_by}` : "Stopped early";
+    case "aborted": {
+      const reasons = (s.end_reason || "").split(",").filter(Boolean).map((k) => hazardWords(k)[0]);
+      return `Safety stop${reasons.length ? `: ${reasons.join("; ")}` : ""}`;
+    }
+    case "interrupted": return "Interrupted: the robot restarted during the session";
+    case "created": return "Not started";
+    default: return stateWords(s.state);
+  }
+}
+
+/// Motor state names of the CiA 402 drives, for the Details view.
+export const motorWords = (state) => ({
+  operation_enabled: "on", switch_on_disabled: "off", ready_to_switch_on: "off", switched_on: "off",
+  fault: "FAULT", fault_reaction_active: "FAULT", quick_stop_active: "stopped",
+}[state] || state);
