@@ -173,13 +173,18 @@ async function fillPlan(values, p = page) {
     else await f.fill(String(v));
   }
 }
-const SHORT = { amplitude_deg: 5, amplitude_neg_deg: 5, omega_max_deg_s: 10, ramp_s: 0.3, length: 1 };
+const SHORT = { motion: "plantarflexion_dorsiflexion", amplitude_deg: 5, amplitude_neg_deg: 5, omega_max_deg_s: 10, ramp_s: 0.3, length: 1 };
 async function useShortPlan(values = {}, p = page) {
   await tab("plan", p);
   await fillPlan({ ...SHORT, ...values }, p);
-  await waitText("#preview-violations", /Within every limit/, 30000, p);
+  await previewDone(/Within every limit/, p);
   await p.locator("#create-session").click();
   await waitText("#session-label", /Session \d+/, 10000, p);
+}
+/// The preview of what the form says now is back (not the one before the last edit).
+async function previewDone(re = /Within every limit/, p = page) {
+  await p.waitForFunction((src) => document.querySelector("#preview-state").innerText !== "updating…" &&
+    new RegExp(src).test(document.querySelector("#preview-violations").innerText), re.source, { timeout: 30000 });
 }
 async function homeIfNeeded(p = page) {
   if (await p.locator("#btn-home").isEnabled()) {
@@ -244,7 +249,7 @@ test("patients: create, search, sort, edit limits, the last session in the list"
 
 test("issue 16.6: plan defaults fit the patient; clinical labels; errors in words next to the field", async () => {
   await choose(P2);  // plantarflexion 12°, dorsiflexion 10°
-  await waitText("#preview-violations", /Within every limit/);
+  await previewDone();
   const pos = Number(await page.locator('#plan-form [name="amplitude_deg"]').inputValue());
   const neg = Number(await page.locator('#plan-form [name="amplitude_neg_deg"]').inputValue());
   assert(pos <= 11.5 && neg <= 9.5 && pos > 0 && neg > 0, `defaults break the limits: ${pos}/${neg}`);
@@ -276,12 +281,12 @@ test("issue 16.6: plan defaults fit the patient; clinical labels; errors in word
   // Length in minutes: whole repetitions, said so.
   await fillPlan({ amplitude_neg_deg: 8, length_unit: "minutes", length: 1 });
   await waitText('[data-range-for="length"]', /\d+ repetitions?, .*whole repetitions that fit in 1 min/);
-  await waitText("#preview-violations", /Within every limit/);
+  await previewDone();
   // Another motion relabels the directions and takes defaults that fit them.
   await fillPlan({ motion: "inversion_eversion" });
   await waitText("#label-pos", /Inversion/);
   await waitText("#label-neg", /Eversion/);
-  await waitText("#preview-violations", /Within every limit/);
+  await previewDone();
   await shoot("plan");
 });
 
@@ -359,7 +364,9 @@ test("issue 16.3: a reload, a new login and a second tablet find the running ses
   await page.locator("#app-view").waitFor({ state: "visible" });
   await waitText("#session-label", new RegExp(label.replace(/[.*+?^${}()|[\]\\]/g, "\\$&")));
   await waitText("#session-state", /^Running$/);
-  assert(await page.locator("#btn-pause").isEnabled() && await page.locator("#btn-stop").isEnabled(), "no Pause/Stop after a reload");
+  await waitText("#conn", /live/);
+  await page.locator("#btn-pause:enabled").waitFor({ timeout: 5000 });
+  assert(await page.locator("#btn-stop").isEnabled(), "no Stop after a reload");
   await shoot("run-after-reload");
   // A second tablet, another therapist: finds it, may stop it; the first keeps control.
   const second = watch(await context.newPage());
@@ -370,14 +377,15 @@ test("issue 16.3: a reload, a new login and a second tablet find the running ses
   assert(await second.locator("#btn-stop").isEnabled(), "the second tablet cannot stop");
   await shoot("second-tablet", second);
   // The first tablet goes away: the dead-man pauses, the second takes over and resumes.
-  await page.close();
+  const first = page;
+  page = second;
+  await first.close();
   await waitText("#session-state", /^Paused$/, 15000, second);
   await waitText("#control-line", /This tablet controls/, 15000, second);
   await second.locator("#btn-resume").click();
   await waitText("#session-state", /^Running$/, 10000, second);
   await second.locator("#btn-stop").click();
   await waitText("#session-state", /Stopped by colleague/, 20000, second);
-  page = second;
 });
 
 test("issue 16.2: logging out during motion asks, then pauses; Log out is away from the e-stop", async () => {
@@ -431,7 +439,7 @@ test("issue 16.2: the e-stop on the login screen stops a moving robot (needs the
 });
 
 test("issue 16.5: alarms stay pinned in view and cannot be dismissed; offline greys the state and the controls", async () => {
-  await login();
+  if (!(await page.locator("#app-view").isVisible())) await login();
   await choose(P1);
   await useShortPlan({ length: 20 });
   await homeIfNeeded();
@@ -584,6 +592,17 @@ test("touch targets are at least 44 px at both sizes", async () => {
   await page.setViewportSize({ width: 1280, height: 800 });
 });
 
+/// After a failed test: no session keeps moving into the next one.
+async function settle() {
+  try {
+    const d = await deviceState();
+    if (d.session && ["running", "paused"].includes(d.session.state)) {
+      await rest.post(`/sessions/${d.session.id}/stop`);
+      await waitDevice((x) => !x.session, "the session's end", 20000);
+    }
+  } catch { /* the next test reports what is wrong */ }
+}
+
 let passed = 0, failed = 0;
 for (const t of tests) {
   if (ONLY && !ONLY.test(t.name)) continue;
@@ -597,7 +616,9 @@ for (const t of tests) {
   } catch (e) {
     failed++;
     console.log(`FAIL ${t.name}: ${e.message}`);
+    if (process.env.UI_TEST_TRACE) console.log(e.stack);
     await page.screenshot({ path: path.join(SHOTS, `failed-${t.name.replace(/\W+/g, "-").slice(0, 60)}.png`) }).catch(() => {});
+    await settle();
   }
 }
 await context.close();

@@ -44,6 +44,8 @@ function showTab(name) {
   }
   if (name === "patients") renderPatients();
   if (name === "run") renderRun();
+  // The Run tab names the session's own patient; the browsed one would only confuse there.
+  $("#current-patient").hidden = name === "run";
 }
 
 const details = () => localStorage.getItem("ankle.details") === "1";
@@ -284,8 +286,10 @@ async function syncDeviceSession(ds) {
     run.durationS = ds.duration_s;
     run.cycle = ds.progress.cycle;
     if (ds.started_t_s !== null && ds.started_t_s !== undefined && run.startedLoopT !== ds.started_t_s) {
+      // The estimate from the first sample is within a cycle or two: keep the plot then.
+      const off = run.startedLoopT == null || Math.abs(run.startedLoopT - ds.started_t_s) > 0.5;
       run.startedLoopT = ds.started_t_s;
-      resetLive();
+      if (off) resetLive();
     }
     renderRun();
   } else if (state.run && ACTIVE.has(state.run.state) && state.run.state !== "created") {

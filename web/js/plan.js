@@ -182,6 +182,12 @@ function violationWords(v) {
 }
 
 export function schedulePreview() {
+  // What was previewed is no longer what the form says: nothing may be used until the new
+  // preview is back.
+  current = null;
+  ++previewSeq;  // an answer still on its way is for older input: it is dropped
+  updateButtons();
+  $("#preview-state").textContent = "updating…";
   clearTimeout(previewTimer);
   previewTimer = setTimeout(() => runPreview().catch(() => {}), 250);
 }

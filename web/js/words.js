@@ -30,7 +30,7 @@ export const num = (v, digits = 1) => (Number.isFinite(v) ? v.toFixed(digits).re
 export function angleWords(motion, deg) {
   const [pos, neg] = DIRECTIONS[motion] || DIRECTIONS.plantarflexion_dorsiflexion;
   if (!Number.isFinite(deg)) return "—";
-  if (Math.abs(deg) < 0.05) return "neutral 0.0°";
+  if (Math.abs(deg) < 0.25) return "neutral 0°";
   return `${deg > 0 ? pos : neg} ${Math.abs(deg).toFixed(1)}°`;
 }
 
