@@ -372,7 +372,7 @@ test("issue 16.3: a reload, a new login and a second tablet find the running ses
   const second = watch(await context.newPage());
   await login(second, "colleague");
   await waitText("#session-label", new RegExp(`Session \\d+ · ${P1}`), 15000, second);
-  await waitText("#control-line", /Another tablet controls/, 10000, second);
+  await waitText("#control-line", /does not control/, 10000, second);
   assert(await second.locator("#btn-take").isVisible(), "no Take control on the second tablet");
   assert(await second.locator("#btn-stop").isEnabled(), "the second tablet cannot stop");
   await shoot("second-tablet", second);
@@ -381,9 +381,11 @@ test("issue 16.3: a reload, a new login and a second tablet find the running ses
   page = second;
   await first.close();
   await waitText("#session-state", /^Paused$/, 15000, second);
-  await waitText("#control-line", /This tablet controls/, 15000, second);
+  assert(await second.locator("#btn-resume").isEnabled(), "no Resume for the second tablet");
   await second.locator("#btn-resume").click();
   await waitText("#session-state", /^Running$/, 10000, second);
+  await waitText("#control-line", /This tablet controls/, 5000, second);
+  await shoot("second-tablet-resumed", second);
   await second.locator("#btn-stop").click();
   await waitText("#session-state", /Stopped by colleague/, 20000, second);
 });
@@ -524,7 +526,9 @@ test("issue 16.8: history with dates, length, therapist, outcome and reason, pai
   assert(Number(await page.locator("#chart-smooth").getAttribute("data-sessions")) === n, "no smoothness chart");
   // The last session in the patient list.
   await tab("patients");
-  assert(/Last session \d{4}-\d\d-\d\d \d\d:\d\d: Completed/.test(await text(".patient-row:has-text('UI test')")), await text("#patient-list"));
+  await page.waitForFunction(() => /Last session .*: Completed/.test(document.querySelector("#patient-list").innerText));
+  const row = await page.locator(".patient-row", { hasText: "UI test" }).innerText();
+  assert(/Last session \d{4}-\d\d-\d\d \d\d:\d\d: Completed/.test(row), row);
   await tab("history");
   await page.locator("#history-rows tr", { hasText: "Tolerated well" }).click();
   await waitText("#history-detail-title", /Completed · 1 repetition/);

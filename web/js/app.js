@@ -20,6 +20,11 @@ const ACTIVE = new Set(["created", "running", "paused", "stopping"]);
 const MOVING = new Set(["running", "paused", "stopping"]);
 const ENDED = new Set(["completed", "stopped", "aborted", "interrupted"]);
 const isTherapist = () => !!auth.role && auth.role !== "observer";
+// The session this tab controls (kept over a reload of the tab, gone with the logout): only
+// then do its keep-alives ask for control by themselves. Another tablet takes control of a
+// moving session only when its therapist presses Take control, Resume or Start.
+const claim = (id) => sessionStorage.setItem("ankle.control", String(id));
+const claimed = () => Number(sessionStorage.getItem("ankle.control"));
 
 // ---------------------------------------------------------------- views and tabs
 function showView(name) {
@@ -42,7 +47,10 @@ function showTab(name) {
     loadHistory().catch(() => {});
     loadAudit().catch(() => {});
   }
-  if (name === "patients") renderPatients();
+  if (name === "patients") {
+    renderPatients();
+    loadPatients().catch(() => {});  // the last sessions may have changed
+  }
   if (name === "run") renderRun();
   // The Run tab names the session's own patient; the browsed one would only confuse there.
   $("#current-patient").hidden = name === "run";
@@ -244,6 +252,7 @@ async function createSession(plan, durationS, onError, patient = state.patient) 
   try {
     const s = await post("/sessions", { patient_id: patient.id, plan });
     adoptRun(s, patient, durationS);
+    claim(s.id);
     live.takeControl();  // this tablet's keep-alives now feed the dead-man
     showTab("run");
   } catch (e) {
@@ -314,7 +323,10 @@ async function sessionAction(action) {
   const run = state.run;
   if (!run) return;
   try {
-    if (action === "start" || action === "resume") live.takeControl();
+    if (action === "start" || action === "resume") {
+      claim(run.id);
+      await live.takeControl();
+    }
     const s = await post(`/sessions/${run.id}/${action}`);
     run.state = s.state;
     if (action === "start") run.startedBy = s.started_by;
@@ -338,6 +350,7 @@ $("#btn-again").addEventListener("click", () => {
   createSession(run.plan, run.durationS, (e) => banner("info", "refused", "No new session", e.message), run.patient);
 });
 $("#btn-take").addEventListener("click", async () => {
+  if (state.run) claim(state.run.id);
   const ok = await live.takeControl();
   if (!ok) banner("info", "control", "Another tablet controls this session",
     `It keeps control while it is in use. Once it has been silent for ${num(state.limits?.deadman_s ?? 2)} s (the session then pauses), this tablet takes over.`);
@@ -442,7 +455,7 @@ function renderRun() {
   $("#btn-take").hidden = !showTake;
   $("#control-line").textContent = !run || !therapist || ENDED.has(run.state) ? ""
     : state.controlling ? "This tablet controls the session: keep this page open while it runs."
-      : MOVING.has(run.state) ? "Another tablet controls this session." : "";
+      : MOVING.has(run.state) ? "This tablet does not control the session (another tablet may): press Take control, Resume or Stop." : "";
   let hint = "";
   if (run?.state === "created" && therapist) {
     if (latched || dev === "idle" || dev === "aborted") hint = "Press Reset & home, then Start.";
@@ -676,7 +689,7 @@ $("#btn-audit-csv").addEventListener("click", () =>
 const live = new Live({
   onTelemetry, onSession, onSafety, onSnapshot, onLink,
   onControl: (c) => { state.controlling = c; renderRun(); },
-  wantControl: () => isTherapist() && !!state.run && ACTIVE.has(state.run.state),
+  wantControl: () => isTherapist() && !!state.run && ACTIVE.has(state.run.state) && claimed() === state.run.id,
 });
 
 // For the browser tests: how many live samples the plots have received, and the report.
