@@ -475,6 +475,7 @@ test("issue 16.5: alarms stay pinned in view and cannot be dismissed; offline gr
   await waitText("#conn", /offline/, 10000);
   await waitText("#device-state", /robot state unknown/);
   assert(await page.locator("#btn-pause").isDisabled() && await page.locator("#btn-stop").isDisabled(), "Pause/Stop enabled while offline");
+  await waitText("#session-state", /Not known without a connection/);
   const link = page.locator('#banners [data-kind="link"]');
   await link.waitFor();
   assert(await link.locator('[data-testid="banner-dismiss"]').count() === 0, "the offline banner can be dismissed");

@@ -437,8 +437,8 @@ function renderRun() {
       (run.startedBy ? ` · started by ${run.startedBy}${run.startedAt ? ` at ${dateTime(run.startedAt).slice(11)}` : ""}` : "");
     const ended = ENDED.has(run.state);
     $("#session-state").textContent = ended ? outcomeWords({ state: run.state, end_reason: run.endReason, stopped_by: run.stoppedBy })
-      : stateWords(run.state);
-    $("#session-state").dataset.state = run.state;
+      : online ? stateWords(run.state) : `Not known without a connection (last seen: ${stateWords(run.state).toLowerCase()})`;
+    $("#session-state").dataset.state = online || ended ? run.state : "unknown";
     renderProgress();
   }
   const ready = ["ready", "completed", "stopped"].includes(dev) && !latched;
@@ -451,9 +451,9 @@ function renderRun() {
   const canAgain = therapist && run && (ENDED.has(run.state));
   $("#btn-again").hidden = !canAgain;
   $("#btn-again").disabled = !live_;
-  const showTake = therapist && run && MOVING.has(run.state) && !state.controlling;
+  const showTake = therapist && online && run && MOVING.has(run.state) && !state.controlling;
   $("#btn-take").hidden = !showTake;
-  $("#control-line").textContent = !run || !therapist || ENDED.has(run.state) ? ""
+  $("#control-line").textContent = !run || !therapist || !online || ENDED.has(run.state) ? ""
     : state.controlling ? "This tablet controls the session: keep this page open while it runs."
       : MOVING.has(run.state) ? "This tablet does not control the session (another tablet may): press Take control, Resume or Stop." : "";
   let hint = "";

@@ -69,7 +69,7 @@ function drawCharts() {
   ];
   if (!progressChart)
     progressChart = makeChart($("#chart-progress"), {
-      xDate: true, xLabel: "date", yLabel: `° (+ ${pos}, − ${neg})`, limits: () => limitLines,
+      xDate: true, xLabel: "date", yLabel: "°", limits: () => limitLines,
       series: [
         { label: `${pos} reached`, points: true, color: "#0b5cad" },
         { label: `${neg} reached`, points: true, color: "#a35a00" },
@@ -84,7 +84,7 @@ function drawCharts() {
     done.map((s) => s.plan.amplitude_deg), done.map((s) => -(s.plan.amplitude_neg_deg ?? s.plan.amplitude_deg))]);
   if (!smoothChart)
     smoothChart = makeChart($("#chart-smooth"), {
-      xDate: true, xLabel: "date", yLabel: "smoothness (higher: smoother)",
+      xDate: true, xLabel: "date", yLabel: "smoothness",
       series: [{ label: "smoothness", points: true, color: "#6a3d9a" }],
     });
   smoothChart.setData([x, done.map((s) => mean(s.repetitions.flatMap((r) => r.sparc)))]);
@@ -172,7 +172,10 @@ export async function prepareReport() {
     img.src = canvas.toDataURL("image/png");
     img.alt = id === "#chart-progress" ? "Range reached over time" : "Smoothness over time";
     const cap_ = document.createElement("figcaption");
-    cap_.textContent = img.alt;
+    const [pos, neg] = DIRECTIONS[$("#history-motion").value || "plantarflexion_dorsiflexion"];
+    cap_.textContent = id === "#chart-progress"
+      ? `${img.alt}: blue, ${pos} reached (+); orange, ${neg} reached (−); dashed, the planned angles; red, the patient's limits.`
+      : `${img.alt}: higher is smoother (a steadier speed).`;
     fig.append(img, cap_);
     r.appendChild(fig);
   }
@@ -189,7 +192,7 @@ export async function prepareReport() {
       ? `${Math.max(...d.repetitions.map((x) => x.rom_positive_deg)).toFixed(1)}° / ${Math.max(...d.repetitions.map((x) => x.rom_negative_deg)).toFixed(1)}°`
       : "—";
     tbody.appendChild(tableRow([dateTime(sessionDate(s)), s.started_at ? duration(lengthOf(s)) : "—", s.started_by || "—",
-      `${MOTION_NAME[s.plan.motion || "plantarflexion_dorsiflexion"]}: ${planWords(s.plan)}`, reached, outcomeWords(s), painText(s), s.notes || ""]));
+      planWords(s.plan), reached, outcomeWords(s), painText(s), s.notes || ""]));
   }
   table.append(thead, tbody);
   r.appendChild(table);

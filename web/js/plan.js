@@ -263,7 +263,7 @@ function renderPreview(r, motion) {
   previewChart.setData([r.samples.t_s, r.samples.angle_deg, r.samples.omega_deg_s]);
   const m = r.metrics;
   const rows = [
-    ["Length", `${duration(r.duration_s)} (${r.plan.cycles} repetitions)`],
+    ["Length", `${duration(r.duration_s)} (${r.plan.cycles} repetition${r.plan.cycles === 1 ? "" : "s"})`],
     ["Time at steady speed", `${(m.constant_speed_fraction * 100).toFixed(0)} %`],
     ["Speed changes", m.fluctuations === 0 ? "none beyond the plan's own" : String(m.fluctuations)],
     ["Peak acceleration", `${m.peak_accel_deg_s2.toFixed(1)} °/s²`, true],
