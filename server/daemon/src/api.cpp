@@ -1027,10 +1027,10 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
       const auto violations =
           plan_violations(*plan, device_.kinematics(), limits, options_.plan_margin_deg);
       if (!violations.empty()) return out_of_limits(violations);
-      const CommandResult res = device_.start_session(
-          id, std::move(plan), limits,
-          {(*patient)["id"].get<std::int64_t>(), (*patient)["pseudonym"].get<std::string>(),
-           user->name});
+      const CommandResult res =
+          device_.start_session(id, std::move(plan), limits,
+                                {(*patient)["id"].get<std::int64_t>(),
+                                 (*patient)["pseudonym"].get<std::string>(), user->name});
       if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
       auto started = *store_.session(id);
       started["state"] = std::string(control::to_string(res.state));

@@ -202,21 +202,20 @@ nlohmann::json DeviceService::device_json() const {
   if (active_) {
     const ActiveSession& a = *active_;
     const bool started = a.started && a.started_t_s >= 0.0;
-    j["session"] = {{"id", a.id},
-                    {"patient_id", a.patient_id},
-                    {"patient_pseudonym", a.patient_pseudonym},
-                    {"started_by", a.started_by},
-                    {"state", std::string(control::to_string(started ? a.state : s.state))},
-                    {"plan", json::plan_spec(a.plan->spec())},
-                    {"duration_s", a.plan->duration_s()},
-                    {"started_t_s", started ? nlohmann::json(a.started_t_s) : nlohmann::json()},
-                    {"progress",
-                     {{"cycle", a.cycle},
-                      {"cycles", a.plan->spec().cycles},
-                      {"elapsed_s", started ? s.t_s - a.started_t_s : 0.0},
-                      {"plan_t_s", s.session_id == static_cast<std::uint64_t>(a.id)
-                                       ? s.plan_t_s
-                                       : 0.0}}}};
+    j["session"] = {
+        {"id", a.id},
+        {"patient_id", a.patient_id},
+        {"patient_pseudonym", a.patient_pseudonym},
+        {"started_by", a.started_by},
+        {"state", std::string(control::to_string(started ? a.state : s.state))},
+        {"plan", json::plan_spec(a.plan->spec())},
+        {"duration_s", a.plan->duration_s()},
+        {"started_t_s", started ? nlohmann::json(a.started_t_s) : nlohmann::json()},
+        {"progress",
+         {{"cycle", a.cycle},
+          {"cycles", a.plan->spec().cycles},
+          {"elapsed_s", started ? s.t_s - a.started_t_s : 0.0},
+          {"plan_t_s", s.session_id == static_cast<std::uint64_t>(a.id) ? s.plan_t_s : 0.0}}}};
   }
   return j;
 }
@@ -275,8 +274,8 @@ void DeviceService::finish_session() {
   // Why it ended, for the history: the hazards of an abort (not the start-up latch), a stop.
   std::string reason;
   if (a.state == SessionState::aborted) {
-    for (const auto& h : json::hazard_names(latest_.latched_hazards & ~(1U << static_cast<unsigned>(
-                                                                            safety::Hazard::restart))))
+    for (const auto& h : json::hazard_names(
+             latest_.latched_hazards & ~(1U << static_cast<unsigned>(safety::Hazard::restart))))
       reason += (reason.empty() ? "" : ",") + h.get<std::string>();
   } else if (a.state == SessionState::stopped) {
     reason = "stop";

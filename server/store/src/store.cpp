@@ -595,12 +595,15 @@ std::optional<nlohmann::json> Store::session(std::int64_t id) {
 
 nlohmann::json Store::sessions(std::optional<std::int64_t> patient_id) {
   const std::lock_guard lock(mutex_);
-  Statement q(db_, patient_id ? "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
-                                "started_by, started_at, ended_at, notes, pain_before, "
-                                "pain_after, end_reason, stopped_by FROM sessions WHERE patient_id = ? ORDER BY id DESC"
-                              : "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
-                                "started_by, started_at, ended_at, notes, pain_before, "
-                                "pain_after, end_reason, stopped_by FROM sessions ORDER BY id DESC");
+  Statement q(
+      db_,
+      patient_id
+          ? "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
+            "started_by, started_at, ended_at, notes, pain_before, "
+            "pain_after, end_reason, stopped_by FROM sessions WHERE patient_id = ? ORDER BY id DESC"
+          : "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
+            "started_by, started_at, ended_at, notes, pain_before, "
+            "pain_after, end_reason, stopped_by FROM sessions ORDER BY id DESC");
   if (patient_id) q.bind(1, *patient_id);
   nlohmann::json out = nlohmann::json::array();
   while (q.step()) {
