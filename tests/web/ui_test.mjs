@@ -495,6 +495,34 @@ test("issue 16.5: alarms stay pinned in view and cannot be dismissed; offline gr
   assert(await alarms().count() === 0, `a red alarm after the restart: ${await text("#banners")}`);
 });
 
+test("issue 16.5: a stale link greys the data and disables the motion controls", async () => {
+  await choose(P1);
+  await useShortPlan({ length: 1 });
+  await homeIfNeeded();
+  await page.locator("#btn-start:enabled").waitFor();
+  // ankled frozen (SIGSTOP): the WebSocket stays open, no fresh data arrives.
+  daemon.proc.kill("SIGSTOP");
+  try {
+    await waitText("#conn", /data delayed/, 10000);
+    assert(await page.locator("#btn-start").isDisabled(), "Start enabled on stale data");
+    assert(await page.locator("#btn-home").isDisabled(), "Reset & home enabled on stale data");
+    const link = page.locator('#banners [data-kind="link"]');
+    await link.waitFor();
+    assert(/delayed/.test(await link.innerText()) && await link.locator('[data-testid="banner-dismiss"]').count() === 0, await link.innerText());
+    assert(await page.locator("#chart-angle.stale").count() === 1 && await page.locator("#angle-now.stale").count() === 1, "stale data not greyed");
+    await shoot("stale");
+  } finally {
+    daemon.proc.kill("SIGCONT");
+  }
+  await waitText("#conn", /live/, 20000);
+  // A frozen loop is a silent master: the nodes may have reacted; clear what latched.
+  for (let i = 0; i < 50 && (await deviceState()).latched; i++) {
+    await rest.post("/device/reset");
+    await new Promise((r) => setTimeout(r, 200));
+  }
+  assert(!(await deviceState()).latched, "the fault after the freeze could not be reset");
+});
+
 test("issue 16.8: history with dates, length, therapist, outcome and reason, pain and notes; charts by date; CSV header; printable report", async () => {
   // Notes and pain on the Run tab, for a completed session.
   await choose(P1);

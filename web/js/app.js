@@ -33,6 +33,10 @@ function showView(name) {
   $("#logout").hidden = name !== "app";
   $("#who").textContent = name === "app" ? `${auth.user} (${auth.role})` : "";
   document.body.dataset.view = name;
+  if (name === "login") {  // no link without a login: not an alarm, just not known
+    $("#conn").textContent = "not logged in";
+    $("#conn").className = "chip chip-unknown";
+  }
 }
 
 function currentTab() {
@@ -457,7 +461,9 @@ function renderRun() {
     : state.controlling ? "This tablet controls the session: keep this page open while it runs."
       : MOVING.has(run.state) ? "This tablet does not control the session (another tablet may): press Take control, Resume or Stop." : "";
   let hint = "";
-  if (run?.state === "created" && therapist) {
+  if (run?.state === "created" && therapist && !live_) {
+    hint = "Waiting for live data from the robot…";
+  } else if (run?.state === "created" && therapist) {
     if (latched || dev === "idle" || dev === "aborted") hint = "Press Reset & home, then Start.";
     else if (ready) hint = "Ready: press Start.";
   }
@@ -471,7 +477,7 @@ function renderProgress() {
   const t = Math.min(run.planT, dur ?? run.planT);
   let text;
   if (run.state === "completed") text = `All ${cycles} repetitions done · ${clock(dur)}`;
-  else if (run.state === "created") text = `${cycles} repetitions · ${dur ? clock(dur) : "—"} in all`;
+  else if (run.state === "created") text = `${cycles} repetition${cycles === 1 ? "" : "s"} · ${dur ? clock(dur) : "—"} in all`;
   else if (ENDED.has(run.state)) text = `${run.cycle} of ${cycles} repetitions done · ${clock(t)} of ${clock(dur)}`;
   else text = `Repetition ${Math.min(cycles, run.rep ?? run.cycle + 1)} of ${cycles} · ${clock(t)} done · ${clock(Math.max(0, dur - t))} left` +
     (run.state === "paused" ? " (paused)" : "");
@@ -557,8 +563,9 @@ function renderDevice() {
   }
   const faults = (d.faults || []).filter((f) => f !== "restart");
   const startup = d.latched && faults.length === 0;
-  chip.textContent = faults.length ? "SAFETY STOP" : startup ? "needs Reset & home" : stateWords(d.state);
-  chip.className = `chip ${faults.length ? "chip-fault" : startup ? "chip-notice" : "chip-state"}`;
+  chip.textContent = (faults.length ? "SAFETY STOP" : startup ? "needs Reset & home" : stateWords(d.state)) +
+    (state.link === "stale" ? " (delayed)" : "");
+  chip.className = `chip ${faults.length ? "chip-fault" : startup ? "chip-notice" : "chip-state"}${state.link === "stale" ? " chip-delayed" : ""}`;
   chip.dataset.state = d.state;
   if (d.io_known === false) { strap.textContent = "strap: not read yet"; strap.className = "chip chip-unknown"; }
   else if (d.strap_closed) { strap.textContent = "strap closed"; strap.className = "chip chip-ok"; }
@@ -599,6 +606,11 @@ function renderDevice() {
 
 function onLink(link) {
   state.link = link;
+  if (!auth.token) {
+    showView("login");
+    renderDevice();
+    return;
+  }
   const chip = $("#conn");
   chip.textContent = link === "live" ? "live" : link === "stale" ? "data delayed" : link === "unauthorized" ? "logged out" : "offline";
   chip.className = `chip chip-${link === "live" ? "live" : link === "stale" ? "stale" : "offline"}`;
@@ -708,6 +720,9 @@ async function enterApp() {
   showView("app");
   if (!charts) setupLive();
   state.limits = await get("/device/limits");
+  const pf = $("#patient-form").elements;  // empty means the device's limit: say which
+  for (const n of ROM_NAMES) pf[n].placeholder = `device: ${num(state.limits.rom_limits_deg[n])}`;
+  pf.force_limit_n.placeholder = `device: ${num(state.limits.force_limit_n, 0)}`;
   await loadPatients();
   const d = await get("/device");
   state.device = d;
