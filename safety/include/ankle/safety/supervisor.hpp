@@ -119,6 +119,10 @@ struct Measurements {
   std::array<std::uint8_t, 4> node_ids{1, 2, 3, 10};
   bool stop_pressed = false;
   bool strap_closed = true;
+  /// False until the I/O node's first TPDO: the strap and stop inputs are then unknown, not
+  /// "open" or "released". Unknown inputs raise no hazard, but the start-up latch (restart)
+  /// cannot be reset until they are known, so nothing moves on inputs nobody has read.
+  bool io_known = true;
   bool deadman_armed = false;  ///< a session moves and the dead-man watches it
   double last_keepalive_s = 0.0;
   bool estop = false;  ///< the API's emergency stop was pressed this cycle

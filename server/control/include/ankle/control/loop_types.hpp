@@ -101,6 +101,7 @@ struct TelemetrySample {
   /// Each node's NMT state (drives 1–3, the I/O node) as its heartbeat said: CiA 301 values.
   std::array<std::uint8_t, 4> nmt_state{};
   bool strap_closed = false, stop_pressed = false, buckle_powered = false;
+  bool io_known = false;  ///< the I/O node has reported its inputs (strap, stop button)
   bool latched = false;
   std::uint32_t latched_hazards = 0;  ///< bit i: safety::Hazard(i) latched
 };
