@@ -30,10 +30,17 @@ MASTER_CONSUMER_MS=300
 # gives way.
 AMPLITUDE_DEG=3
 OMEGA_DEG_S=3
-# The emulator gets the host's CPU when it asks for it: on a busy host, a vCPU thread that
-# waits for its turn stalls the whole guest (the other vCPU waits for it too) for tens to
-# hundreds of milliseconds. The guest idles most of the time, so this costs others little.
-QEMU_NICE=-15
+# The emulator gets the host's CPU when it asks for it: on a busy host (other real-time test
+# loops, compilers) a vCPU thread that waits for its turn stalls the guest for hundreds of
+# milliseconds, longer than the nodes wait for the master's heartbeat. So qemu runs
+# SCHED_RR at the lowest real-time priority (the host's real-time throttling still leaves 5 %
+# to the rest); the guest idles most of the time (about half a CPU on average). Without the
+# permission, nice -15.
+if chrt -r 1 true 2>/dev/null; then
+  qemu_priority=(chrt -r 1)
+else
+  qemu_priority=(nice -n -15)
+fi
 
 fail() {
   echo "vcan-test: FAIL: $*" >&2
@@ -162,9 +169,9 @@ say "initramfs $(du -m "$work/initramfs.cpio" | cut -f1) MiB: ${order[*]}"
 out=$work/out
 rm -rf "$out"
 mkdir -p "$out"
-say "booting under qemu (TCG, 2 CPUs), scenarios: $scenarios"
+say "booting under qemu (TCG, 2 CPUs, host priority: ${qemu_priority[*]}), scenarios: $scenarios"
 qemu_rc=0
-timeout --kill-after=5 "$guest_timeout_s" nice -n "$QEMU_NICE" qemu-system-x86_64 \
+timeout --kill-after=5 "$guest_timeout_s" "${qemu_priority[@]}" qemu-system-x86_64 \
   -accel tcg,thread=multi -cpu max -smp 2 -m 1024 \
   -nodefaults -no-user-config -display none -monitor none -no-reboot \
   -serial "file:$out/console.log" \
