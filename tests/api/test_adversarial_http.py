@@ -416,8 +416,9 @@ def test_the_heavy_queue_is_bounded_and_answers_503_with_retry_after(tmp_path):
     s = server_with(tmp_path, "heavy_workers = 1\nheavy_queue = 1\n")
     try:
         observer = s.login("observer")
+        # Four at once: one runs, one waits, two are refused. A shorter hold keeps it quick.
         threads, results, in_flight = run_concurrently(
-            4, lambda: post_long(observer, "/plans/preview", HOLD_PLAN))
+            4, lambda: post_long(observer, "/plans/preview", dict(HOLD_PLAN, hold_s=60.0)))
         for t in threads:
             t.join(timeout=120)
         codes = sorted(r.status_code for r in results)

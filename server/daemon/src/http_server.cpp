@@ -611,6 +611,7 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
       // A reserved slot serves the e-stop (above) and requests with a valid token only.
       const bool allowed = !self->reserve_ || (self->shared_.app.authenticated &&
                                                self->shared_.app.authenticated(request));
+      if (!allowed) ++self->shared_.counters.refused;
       HttpResponse res = allowed ? self->handle(request) : connection_limit_response();
       std::function<void()> after = std::move(res.after);
       net::post(self->stream_.get_executor(), [self, allowed, res = std::move(res)] {
