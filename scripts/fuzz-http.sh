@@ -21,8 +21,9 @@ cmake --build "$out" --target ankle-fuzz-http -j"${FUZZ_JOBS:-2}"
 mkdir -p "$out/corpus"
 cp tests/fuzz/http_seeds/* "$out/corpus/"
 if [ -n "${FUZZ_RUNS:-}" ]; then limit=(-runs="$FUZZ_RUNS"); else limit=(-max_total_time="$seconds"); fi
-# A request that takes longer than -timeout seconds is a finding too (the e-stop must not wait).
-"$out/bin/ankle-fuzz-http" "${limit[@]}" -max_len="$max_len" -timeout=10 \
+# A unit that takes longer than -timeout seconds is a finding too; 30 s, since the unit that
+# (re)builds the world boots the simulated device (6 s here, 13 s on a loaded machine).
+"$out/bin/ankle-fuzz-http" "${limit[@]}" -max_len="$max_len" -timeout=30 \
   -rss_limit_mb=4096 -seed=1 -print_final_stats=1 -dict=tests/fuzz/http.dict \
   -artifact_prefix="$out/" "$out/corpus" 2>&1 | grep -v '^#[0-9]*.*\(NEW\|REDUCE\|pulse\)' |
   grep -v '^    #[0-9]' | tail -n 30
