@@ -166,6 +166,17 @@ def test_login_back_off_is_documented(fresh_server):
     assert set(codes) == {401, 429}
 
 
+def test_device_limits_and_the_sessions_clinical_record(server, therapist, observer):
+    limits = observer.get("/device/limits")
+    assert limits.status_code == 200 and limits.json()["max_session_s"] > 0
+    patient = new_patient(therapist)
+    sid = therapist.post("/sessions", {"patient_id": patient["id"], "plan": SHORT_PLAN}).json()["id"]
+    r = therapist.patch(f"/sessions/{sid}", {"notes": "calm", "pain_before": 3})
+    assert r.status_code == 200 and r.json()["notes"] == "calm" and r.json()["pain_before"] == 3
+    assert therapist.patch(f"/sessions/{sid}", {"pain_after": 11}).status_code == 422
+    assert observer.patch(f"/sessions/{sid}", {"notes": "x"}).status_code == 403
+
+
 def test_users_and_the_audit_log(server, admin, therapist):
     name = f"u{int(time.time() * 1000) % 10**9}"
     r = admin.post("/users", {"username": name, "role": "observer", "password": "long enough"})
