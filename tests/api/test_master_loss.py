@@ -218,7 +218,8 @@ def test_kill_stop_the_nodes_react_and_after_cont_the_daemon_latches_until_reset
         assert c.post("/device/home").status_code == 200
         c.wait_device("ready")
         assert c.post(f"/sessions/{sid2}/start").status_code == 200
-        assert c.wait_session(sid2, {"completed", "aborted", "stopped"}, timeout=60)["state"] == "completed"
+        done = c.wait_session(sid2, {"completed", "aborted", "stopped"}, timeout=60)
+        assert done["state"] == "completed", done["events"]
         assert any("heard again" in x for x in robot.reactions())
     finally:
         s.stop()
@@ -255,6 +256,7 @@ def test_restart_after_kill_finds_the_session_interrupted_and_the_nodes_protecte
         p = new_patient(c)
         sid2 = c.post("/sessions", {"patient_id": p["id"], "plan": SHORT_PLAN}).json()["id"]
         assert c.post(f"/sessions/{sid2}/start").status_code == 200
-        assert c.wait_session(sid2, {"completed", "aborted", "stopped"}, timeout=60)["state"] == "completed"
+        done = c.wait_session(sid2, {"completed", "aborted", "stopped"}, timeout=60)
+        assert done["state"] == "completed", done["events"]
     finally:
         s.stop()

@@ -17,8 +17,9 @@ def test_kill_9_mid_session_leaves_a_consistent_record_and_a_safe_device(fresh_s
     deadline = time.time() + 30
     while time.time() < deadline and len(c.get(f"/sessions/{sid}").json()["repetitions"]) < 2:
         time.sleep(0.1)
-    done = len(c.get(f"/sessions/{sid}").json()["repetitions"])
-    assert done >= 2
+    session = c.get(f"/sessions/{sid}").json()
+    done = len(session["repetitions"])
+    assert done >= 2, (session["state"], session["events"], c.device()["faults"])
     fresh_server.proc.send_signal(signal.SIGKILL)
     fresh_server.proc.wait(timeout=10)
     fresh_server.proc.stdout.close()
