@@ -415,6 +415,8 @@ test("issue 16.2: logging out during motion asks, then pauses; Log out is away f
 test("issue 16.2: the e-stop on the login screen stops a moving robot (needs the token-free e-stop)", async () => {
   // Logged out: a session runs, started and kept alive over REST (another tablet).
   await page.goto(url);
+  await page.waitForFunction(() => !document.querySelector("#login-view").hidden || !document.querySelector("#app-view").hidden);
+  if (await page.locator("#app-view").isVisible()) await page.locator("#logout").click();
   await page.locator("#login-view").waitFor({ state: "visible" });
   const patient = (await rest.get("/patients")).body.find((p) => p.pseudonym === P1);
   const s = (await rest.post("/sessions", { patient_id: patient.id, plan: { profile: "blended", amplitude_deg: 5, omega_max_deg_s: 10, ramp_s: 0.3, cycles: 20 } })).body;
@@ -433,6 +435,7 @@ test("issue 16.2: the e-stop on the login screen stops a moving robot (needs the
     const stopped = await waitDevice((x) => x.state === "aborted" && x.faults.includes("estop"), "an e-stop", 3000);
     assert(Date.now() - t0 < 1500, `the e-stop took ${Date.now() - t0} ms`);
     assert(stopped.faults.includes("estop"), JSON.stringify(stopped));
+    await page.locator('#banners [data-key="estop-sent"]').waitFor({ timeout: 3000 });
     assert(await page.locator("#banners", { hasText: "did not reach" }).count() === 0, "the page reports a failed e-stop");
     await shoot("estop-logged-out");
   } finally {

@@ -112,6 +112,8 @@ $("#estop").addEventListener("click", () => {
   estop().then(() => {
     $("#estop").dataset.sent = String(Date.now());
     document.getElementById("banner-alarm-estop-failed")?.remove();
+    // Logged out there is no live state to show it: say that the stop went out.
+    if (!auth.token) banner("info", "estop-sent", "Emergency stop sent", "The robot stops and holds. Log in to see its state and to reset it.");
   }).catch((e) => banner("alarm", "estop-failed", "The emergency stop did not reach the robot",
     `${e.message}. Use the stop button on the robot, or switch the robot off.`));
 });
