@@ -363,8 +363,14 @@ test("issue 16.3: a reload, a new login and a second tablet find the running ses
   await page.reload();
   await page.locator("#app-view").waitFor({ state: "visible" });
   await waitText("#session-label", new RegExp(label.replace(/[.*+?^${}()|[\]\\]/g, "\\$&")));
-  await waitText("#session-state", /^Running$/);
+  // A reload slower than the dead-man time (2 s) finds it paused, and offers Resume.
+  await waitText("#session-state", /^Running$|^Paused$/);
   await waitText("#conn", /live/);
+  if (/Paused/.test(await text("#session-state"))) {
+    await page.locator("#btn-resume:enabled").waitFor({ timeout: 5000 });
+    await page.locator("#btn-resume").click();
+    await waitText("#session-state", /^Running$/);
+  }
   await page.locator("#btn-pause:enabled").waitFor({ timeout: 5000 });
   assert(await page.locator("#btn-stop").isEnabled(), "no Stop after a reload");
   await shoot("run-after-reload");
