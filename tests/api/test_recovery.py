@@ -18,8 +18,6 @@ def test_kill_9_mid_session_leaves_a_consistent_record_and_a_safe_device(fresh_s
     while time.time() < deadline and len(c.get(f"/sessions/{sid}").json()["repetitions"]) < 2:
         c.keepalive()
         time.sleep(0.1)
-        c.keepalive()
-        time.sleep(0.1)
     session = c.get(f"/sessions/{sid}").json()
     done = len(session["repetitions"])
     assert done >= 2, (session["state"], session["events"], c.device()["faults"])
