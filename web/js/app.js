@@ -95,9 +95,13 @@ $("#logout").addEventListener("click", async () => {
     try { await post(`/sessions/${run.id}/pause`); } catch { /* released control pauses it too */ }
   }
   live.release();
-  try { await post("/auth/logout"); } catch { /* the token may already be gone */ }
+  // Forget the token before revoking it: no poll or keep-alive may use a revoked token.
+  const token = auth.token;
   auth.clear();
   live.stop();
+  try {
+    await fetch("/api/v1/auth/logout", { method: "POST", headers: { Authorization: `Bearer ${token}` } });
+  } catch { /* the token dies with its expiry */ }
   state.run = null;
   state.device = null;
   clearBanners();
