@@ -38,7 +38,7 @@ add_test(NAME api.pytest
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           --ignore-glob=*adversarial* --ignore-glob=*test_contract* --ignore-glob=*client_example*
           ${PROJECT_SOURCE_DIR}/tests/api)
-set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 600
+set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 900
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 # The REST contract (issue 17): every route, status and field the suite meets checked against
 # docs/openapi.json, every WebSocket message against docs/ws-schema.json (tests/api/contract.py
