@@ -36,7 +36,7 @@ export async function loadHistory() {
       downloadCsv(s).catch((e) => banner("info", "csv", "No recording to save", e.message));
     });
     const tr = tableRow([dateTime(sessionDate(s)), s.started_at ? duration(lengthOf(s)) : "—", s.started_by || "—",
-      planWords(s.plan), outcomeWords(s), painText(s), s.notes || "", csv]);
+      planWords(s.plan), outcomeWords(s), painText(s), s.notes || "", s.started_at ? csv : ""]);  // no recording before a start
     tr.dataset.session = s.id;
     tr.addEventListener("click", () => showSession(s.id));
     rows.appendChild(tr);
