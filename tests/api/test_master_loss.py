@@ -85,8 +85,13 @@ class Robot:
 def daemon_on(robot, data_dir=None):
     data_dir = data_dir or tempfile.mkdtemp(prefix="ankled-ml-")
     cfg = os.path.join(data_dir, "ankled.toml")
+    # The feedback time-out is raised from 10 to 50 ms for these tests only: on a loaded
+    # 2-core machine the UDP loopback bus between two processes can hold a frame back for more
+    # than 10 ms, and what is tested here is the nodes' reaction to a silent master, which
+    # no daemon setting takes part in.
     with open(cfg, "w") as f:
-        f.write(f'[device]\ncan = "{robot.uri}"\n[dds]\nenabled = false\n')
+        f.write(f'[device]\ncan = "{robot.uri}"\n[dds]\nenabled = false\n'
+                '[safety]\nfeedback_timeout_ms = 50.0\n')
     return Server(data_dir=data_dir, extra=["--config", cfg])
 
 
@@ -180,11 +185,13 @@ def test_kill_stop_the_nodes_react_and_after_cont_the_daemon_latches_until_reset
         sid = start_moving(c)
         stopped_at = time.time()
         s.proc.send_signal(signal.SIGSTOP)
-        time.sleep(0.6)
-        last_hb, emcy = reaction_on_trace(robot.trace, stopped_at - 1.0)  # read live
-        assert last_hb <= stopped_at + 0.005
-        assert_protected_in_time(last_hb, emcy)
-        s.proc.send_signal(signal.SIGCONT)
+        try:
+            time.sleep(0.6)
+            last_hb, emcy = reaction_on_trace(robot.trace, stopped_at - 1.0)  # read live
+            assert last_hb <= stopped_at + 0.005
+            assert_protected_in_time(last_hb, emcy)
+        finally:
+            s.proc.send_signal(signal.SIGCONT)  # else it could not even be stopped
 
         d = c.wait_device("aborted", timeout=10)
         assert d["latched"] and "master_loss" in d["faults"], d

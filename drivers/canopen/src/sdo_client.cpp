@@ -19,7 +19,8 @@ SdoError::SdoError(std::uint8_t node, ObjectAddress address, const char* operati
 SdoClient::SdoClient(can::Transport& bus, SdoClientOptions options, FrameSink others)
     : bus_(bus), options_(options), others_(std::move(others)) {}
 
-std::error_code SdoClient::await(std::uint8_t node, SdoMessage& response) {
+std::error_code SdoClient::await(std::uint8_t node, SdoMessage& response,
+                                 const ObjectAddress* expect) {
   const auto deadline = Clock::now() + options_.timeout;
   can::Frame frame;
   for (;;) {
@@ -32,6 +33,10 @@ std::error_code SdoClient::await(std::uint8_t node, SdoMessage& response) {
     if (ec) return ec;
     if (frame.id == kSdoResponseBase + node && !frame.extended) {
       response = decode_sdo_response(frame);
+      const bool names_object =
+          response.kind == Kind::download_initiate_ok || response.kind == Kind::upload_expedited ||
+          response.kind == Kind::upload_initiate_ok || response.kind == Kind::abort;
+      if (expect != nullptr && names_object && !(response.address == *expect)) continue;
       if (response.kind == Kind::invalid) return SdoAbort::invalid_command;
       if (response.kind == Kind::abort) return sdo_error(response.value);
       return {};
@@ -68,7 +73,7 @@ std::error_code SdoClient::download_once(std::uint8_t node, ObjectAddress a,
   SdoMessage r;
   if (data.size() <= 4) {
     if (const auto ec = bus_.send(sdo_download_expedited(node, a, data))) return ec;
-    if (const auto ec = await(node, r)) return ec;
+    if (const auto ec = await(node, r, &a)) return ec;
     return r.kind == Kind::download_initiate_ok && r.address == a
                ? std::error_code{}
                : make_error_code(SdoAbort::invalid_command);
@@ -76,7 +81,7 @@ std::error_code SdoClient::download_once(std::uint8_t node, ObjectAddress a,
   if (const auto ec =
           bus_.send(sdo_download_initiate(node, a, static_cast<std::uint32_t>(data.size()))))
     return ec;
-  if (const auto ec = await(node, r)) return ec;
+  if (const auto ec = await(node, r, &a)) return ec;
   if (r.kind != Kind::download_initiate_ok || !(r.address == a)) return SdoAbort::invalid_command;
   bool toggle = false;
   for (std::size_t offset = 0; offset < data.size(); offset += 7) {
@@ -102,7 +107,7 @@ std::error_code SdoClient::upload_once(std::uint8_t node, ObjectAddress a,
   data.clear();
   SdoMessage r;
   if (const auto ec = bus_.send(sdo_upload_initiate(node, a))) return ec;
-  if (const auto ec = await(node, r)) return ec;
+  if (const auto ec = await(node, r, &a)) return ec;
   if (!(r.address == a)) return SdoAbort::invalid_command;
   if (r.kind == Kind::upload_expedited) {
     data.assign(r.data.begin(), r.data.begin() + r.length);

@@ -65,8 +65,11 @@ class SdoClient {
   std::error_code download_once(std::uint8_t node, ObjectAddress a,
                                 std::span<const std::uint8_t> data);
   std::error_code upload_once(std::uint8_t node, ObjectAddress a, std::vector<std::uint8_t>& data);
-  /// Waits for the node's next SDO response; other frames go to the sink.
-  std::error_code await(std::uint8_t node, SdoMessage& response);
+  /// Waits for the node's next SDO response; other frames go to the sink. With `expect`, an
+  /// answer that names another object is a late one to an earlier, timed-out request, and
+  /// is skipped.
+  std::error_code await(std::uint8_t node, SdoMessage& response,
+                        const ObjectAddress* expect = nullptr);
 
   can::Transport& bus_;
   SdoClientOptions options_;
