@@ -186,6 +186,23 @@ TEST(CanopenSdo, SilentNodeTimesOutAfterRetries) {
   EXPECT_GE(Clock::now() - t0, 60ms);  // three attempts of 20 ms
 }
 
+// A request that timed out may still be answered, late, while the client waits for the next
+// one (a starved node on a loaded machine): that answer names its own object and is skipped.
+TEST(CanopenSdo, ALateAnswerToAnEarlierRequestIsSkipped) {
+  const std::string uri = unique_bus("inproc");
+  auto client_bus = can::open_transport(uri);
+  auto node_bus = can::open_transport(uri);
+  ASSERT_FALSE(node_bus->send(canopen::sdo_download_initiate_ok(5, {0x1029, 1})));  // the late one
+  ASSERT_FALSE(node_bus->send(canopen::sdo_download_initiate_ok(5, {0x6007, 0})));
+  canopen::SdoClient sdo(*client_bus, {50ms, 0});
+  const std::uint8_t three[] = {3, 0};
+  EXPECT_EQ(sdo.download(5, {0x6007, 0}, three), std::error_code{});
+  // An abort for another object is skipped too; the one for this object counts.
+  ASSERT_FALSE(node_bus->send(canopen::sdo_abort(0x585, {0x605A, 0}, 0x06090030)));
+  ASSERT_FALSE(node_bus->send(canopen::sdo_abort(0x585, {0x6007, 0}, 0x06020000)));
+  EXPECT_EQ(sdo.download(5, {0x6007, 0}, three), canopen::SdoAbort::no_object);
+}
+
 TEST(CanopenSync, GoesOutAtTheConfiguredRate) {
   Robot robot(unique_bus("inproc"));
   robot.boot();
