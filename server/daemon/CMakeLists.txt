@@ -13,7 +13,9 @@ find_package(OpenSSL REQUIRED)
 
 set(ANKLE_OPENAPI_FILE ${PROJECT_SOURCE_DIR}/docs/openapi.json)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ANKLE_OPENAPI_FILE})
-file(READ ${ANKLE_OPENAPI_FILE} ANKLE_OPENAPI_JSON)
+file(READ ${ANKLE_OPENAPI_FILE} ANKLE_OPENAPI_HEX HEX)
+# Each byte as a char literal ('\x7b'), so that bytes above 0x7f need no narrowing cast.
+string(REGEX REPLACE "([0-9a-f][0-9a-f])" "'\\\\x\\1'," ANKLE_OPENAPI_BYTES "${ANKLE_OPENAPI_HEX}")
 configure_file(src/openapi.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp @ONLY)
 
 # The REST/WebSocket API on plain request values, the device service and the log: what the

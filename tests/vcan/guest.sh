@@ -277,6 +277,15 @@ EOF
     sed -n 's/.*"token":"\([^"]*\)".*/\1/p')
   [ -n "$TOKEN" ] || die "daemon: login failed"
   say "daemon: logged in"
+  # Every running session has a dead-man: feed it as the tablet would (its own files, so that
+  # it does not race api()'s).
+  ( while :; do
+      wget -q -O /dev/null --header "Authorization: Bearer $TOKEN" \
+        --header 'Content-Type: application/json' --post-data '' "$A/device/keepalive" \
+        2>/dev/null
+      sleep 0.25
+    done ) &
+  KEEPER=$!
   api POST /device/reset >"$DIR/reset.json"
   api POST /device/home >"$DIR/home.json"
   for _ in $(seq 300); do
@@ -352,6 +361,7 @@ EOF
   api GET /device >"$DIR/device_up.json"
   say "daemon: link down and up, reset $(cat "$DIR/reset_down.status") then $(cat "$DIR/reset_up.status")"
   kill -0 $DAEMON 2>/dev/null && echo alive >"$DIR/daemon.alive"
+  stop $KEEPER
   stop $DAEMON
   wait $DAEMON 2>/dev/null
   stop $SIM $CANDUMP

@@ -672,7 +672,7 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
   }
   if (is({"openapi.json"})) {
     if (m != "GET") fail(405, "method_not_allowed", "GET only");
-    return {200, "application/json", std::string(kOpenApiJson), {}};
+    return {200, "application/json", std::string(openapi_json()), {}};
   }
   if (is({"ws"})) fail(426, "upgrade_required", "/api/v1/ws takes WebSocket upgrades only");
   if (is({"auth", "login"})) {

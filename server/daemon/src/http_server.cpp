@@ -632,7 +632,7 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
     }
     return error_response(500, "internal", "internal error");
   }
-  void upgrade(std::shared_ptr<http::request<http::string_body>> req, HttpRequest request) {
+  void upgrade(const std::shared_ptr<http::request<http::string_body>>& req, HttpRequest request) {
     const bool queued = shared_.light.try_post(
         [self = shared_from_this(), req, request = std::move(request)]() mutable {
           std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accepted;
@@ -644,19 +644,19 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
           }
           net::post(self->stream_.get_executor(),
                     [self, req, accepted = std::move(accepted)]() mutable {
-                      self->finish_upgrade(*req, std::move(accepted));
+                      self->finish_upgrade(*req, accepted);
                     });
         });
     if (!queued) reply(busy_response(), false);
   }
   void finish_upgrade(const http::request<http::string_body>& req,
-                      std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accepted) {
-    auto& [refusal, handler] = accepted;
+                      const std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>>& accepted) {
+    const auto& [refusal, handler] = accepted;
     if (refusal || !handler)
       return reply(refusal ? *refusal : error_response(404, "not_found", "no such endpoint"),
                    false);
     slot_->registry().set_websocket(slot_->id());
-    std::make_shared<WsSession<Stream>>(std::move(stream_), std::move(handler), shared_,
+    std::make_shared<WsSession<Stream>>(std::move(stream_), handler, shared_,
                                         std::move(slot_))
         ->run(req);
   }
