@@ -45,7 +45,10 @@ add_subdirectory(interop)
 # (SPEC §8).
 add_test(NAME api.pytest
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
-          --ignore-glob=*adversarial* --ignore-glob=*test_contract* --ignore-glob=*client_example*
+          # pytest makes these globs absolute from the working directory: give whole paths.
+          --ignore-glob=${PROJECT_SOURCE_DIR}/tests/api/test_adversarial*
+          --ignore-glob=${PROJECT_SOURCE_DIR}/tests/api/test_contract*
+          --ignore-glob=${PROJECT_SOURCE_DIR}/tests/api/test_client_example*
           ${PROJECT_SOURCE_DIR}/tests/api)
 set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 900
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")

@@ -31,7 +31,8 @@ constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over
                                                                      "estop",
                                                                      "master_loss",
                                                                      "node_not_operational",
-                                                                     "can_error"};
+                                                                     "can_error",
+                                                                     "pose_unknown"};
 
 constexpr std::uint32_t bit(Hazard h) {
   return 1U << static_cast<unsigned>(h);
@@ -101,6 +102,7 @@ Quantity quantity_of(Hazard h) noexcept {
       return Quantity::time_s;
     case Hazard::bus_off:
     case Hazard::can_error:  // the value is the error number, not a quantity
+    case Hazard::pose_unknown:
     case Hazard::stop_button:
     case Hazard::strap_opened:
     case Hazard::restart:
@@ -276,6 +278,10 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     }
   };
   check_geometry(m.measured_pose, m.actual_displacement_m);
+  // Without a measured pose the ROM and speed checks above see the past: stop, as for a ROM
+  // breach (a wrong reading or a broken mechanism; the strap keeps the foot on the stopped
+  // platform). Reset once a pose fits the legs again.
+  if (!m.pose_known) raise(v, m, Hazard::pose_unknown, 1, 0, Action::quick_stop);
   if (m.in_motion) {
     check_geometry(m.commanded_pose, m.commanded_displacement_m);
     const double speed = std::max(m.measured_rate_rad_s.cwiseAbs().maxCoeff(),
@@ -365,6 +371,8 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
       return m.bus_off;
     case Hazard::can_error:
       return m.can_error;
+    case Hazard::pose_unknown:
+      return !m.pose_known;
     case Hazard::master_loss:  // over once every node is operational again
     case Hazard::node_not_operational:
       return std::any_of(m.node_operational.begin(), m.node_operational.end(),

@@ -242,7 +242,7 @@ def install():
 
     requests.Session.send = checked_send
 
-    ws_send, ws_recv = websocket.WebSocket.send, websocket.WebSocket.recv
+    ws_send, ws_recv_data = websocket.WebSocket.send, websocket.WebSocket.recv_data
 
     def checked_ws_send(self, payload, *args, **kwargs):
         try:
@@ -253,12 +253,15 @@ def install():
             pass  # a test sending something that is not JSON (or a nesting bomb) on purpose
         return ws_send(self, payload, *args, **kwargs)
 
-    def checked_ws_recv(self, *args, **kwargs):
-        data = ws_recv(self, *args, **kwargs)
-        if isinstance(data, str):
-            report(check_ws(data, self.__dict__.get("_contract_pending", {})))
-        return data
+    def checked_ws_recv_data(self, *args, **kwargs):
+        # At the frame level: a close frame (recv() then returns '') is not a message, but an
+        # empty text message from the server is one and is checked.
+        opcode, data = ws_recv_data(self, *args, **kwargs)
+        if opcode == websocket.ABNF.OPCODE_TEXT:
+            report(check_ws(data.decode("utf-8", "replace"),
+                            self.__dict__.get("_contract_pending", {})))
+        return opcode, data
 
     websocket.WebSocket.send = checked_ws_send
-    websocket.WebSocket.recv = checked_ws_recv
+    websocket.WebSocket.recv_data = checked_ws_recv_data
 

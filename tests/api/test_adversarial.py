@@ -75,7 +75,6 @@ def test_concurrent_mixes_of_start_stop_pause_and_estop_keep_every_motion_reacha
     p = new_patient(c)
     rng = random.Random(13)
     deadline = time.time() + 240
-    winners = 0
     for round_ in range(50):
         assert time.time() < deadline, f"round {round_}: out of time"
         settle(c)
@@ -91,23 +90,28 @@ def test_concurrent_mixes_of_start_stop_pause_and_estop_keep_every_motion_reacha
         names = rng.sample(sorted(extra), rng.randint(0, 3))
         results = fire(*ops, *[extra[n] for n in names])
         assert fresh_server.proc.poll() is None, f"round {round_}: ankled died ({names})"
-        codes = [r.status_code for r in results[:2]]
+        starts = results[:2] + ([results[2 + names.index("double")]] if "double" in names else [])
+        codes = [r.status_code for r in starts]
         assert all(x in (200, 409) for x in codes), (round_, names, codes)
         assert codes.count(200) <= 1, f"round {round_}: two starts won ({names})"
-        winners += codes.count(200)
+        if "estop" not in names:  # an e-stop may beat every start; nothing else may
+            assert codes.count(200) == 1, f"round {round_}: no start won ({names}, {codes})"
         assert_every_motion_is_reachable(c)
         d = c.device()
         if d["state"] in ("running", "paused"):
             sid = d["session_id"]
             assert sid in (a, b)
             r = c.post(f"/sessions/{sid}/stop")
-            assert r.status_code == 200, r.text
+            if r.status_code == 409:  # the round's e-stop latched between the GET and the stop
+                assert "estop" in names, r.text
+                assert c.device()["latched"], r.text
+            else:
+                assert r.status_code == 200, r.text
             c.wait_session(sid, {"stopped", "aborted", "completed"}, timeout=15)
         for sid in (a, b):
             s = c.get(f"/sessions/{sid}").json()
             assert s["state"] in ("created", "stopped", "aborted", "completed", "running",
                                   "paused", "stopping"), s
-    assert winners >= 25, "the races should mostly have a winner"
     assert fresh_server.proc.poll() is None
 
 

@@ -8,7 +8,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <optional>
@@ -126,6 +128,65 @@ TEST_P(Reaction, QuickStopAndReleaseFollowTheRevealingFrameWithinOneCycle) {
     }
   }
   std::remove(trace_path.c_str());
+}
+
+// Legs whose lengths no pose fits (here: all three retracted by the same ~45 mm, inside the
+// stroke) leave forward kinematics without an answer; the measured pose would stay at the last
+// good one and the ROM and speed checks would watch the past. The guard reports it.
+TEST(DeviceGuard, AFailedForwardKinematicsStopsTheDrives) {
+  test::SimRig rig;
+  canopen::Master& master = rig.master();
+  const core::Kinematics kinematics(core::Geometry::paper_default());
+  safety::SafetyLimits limits;  // as wide as the mechanism: only the pose check is left
+  limits.rom = {1.2, 1.2, 1.2, 1.2, 1.2, 1.2};
+  limits.force_n = limits.fluctuation_std_n = 1e6;  // the simulated foot resists out there
+  limits.force_rate_n_s = 1e9;
+  limits.stuck_motion_m = 1.0;  // its force is flat while the legs move (no load)
+  safety::Supervisor supervisor(limits, kCycle);
+  DeviceGuard guard(kinematics, supervisor);
+  std::array<std::uint16_t, 3> cw{};
+  double target_m = 0.0;
+  auto cycle = [&] {
+    const double t = rig.advance(kCycle);
+    master.poll(t);
+    Commanded c;
+    for (int i = 0; i < 3; ++i) {
+      const auto s = static_cast<std::size_t>(i);
+      cw[s] = canopen::controlword_towards_enabled(
+          canopen::decode_statusword(master.drive(i).statusword), cw[s]);
+      master.set_drive_command(i, cw[s], static_cast<std::int32_t>(std::lround(target_m * 1e6)));
+      c.displacement_m[i] = master.drive(i).position_um * 1e-6;
+    }
+    const safety::Verdict v = guard.step(master, t, c, false, 0.0);
+    master.send_cycle();
+    rig.step_device();
+    return v;
+  };
+  for (int k = 0; k < 20; ++k)
+    (void)cycle();
+  ASSERT_EQ(supervisor.reset(guard.measurements()), safety::ResetResult::ok);
+  bool stopped = false;
+  double stopped_at_m = 0.0;
+  for (int k = 0; k < 5000 && !stopped; ++k) {
+    target_m = std::max(target_m - 10e-6, -0.060);  // 5 mm/s inwards, all three legs
+    const safety::Verdict v = cycle();
+    stopped = v.latched;
+    stopped_at_m = master.drive(0).position_um * 1e-6;
+  }
+  ASSERT_TRUE(stopped) << "the legs reached " << stopped_at_m * 1e3 << " mm unsupervised";
+  EXPECT_FALSE(guard.measurements().pose_known);
+  EXPECT_LT(stopped_at_m, -0.030);  // far out, but inside the ±100 mm stroke
+  safety::SafetyEvent e, pose_event;
+  while (supervisor.pop_event(e))
+    if (e.kind == safety::Hazard::pose_unknown) pose_event = e;
+  EXPECT_EQ(pose_event.kind, safety::Hazard::pose_unknown);
+  EXPECT_EQ(pose_event.action, safety::Action::quick_stop);
+  for (int k = 0; k < 50; ++k)
+    (void)cycle();
+  for (int i = 0; i < 3; ++i)  // the guard's quick stop reached the drives
+    EXPECT_NE(canopen::decode_statusword(master.drive(i).statusword),
+              canopen::PowerState::operation_enabled)
+        << i;
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -19,3 +19,7 @@ ankle_unit_test(test_master_transport
   SOURCES master_transport_test.cpp
   DEPS ankle_canopen ankle_sim
   LABELS integration)
+ankle_tsan_test(test_master_threads_tsan
+  SOURCES master_threads_test.cpp
+  DEPS ankle_canopen ankle_sim
+  LABELS unit)

@@ -227,6 +227,21 @@ TEST_F(SupervisorTest, CanopenHazardsStopReleaseAndLatch) {
   }
 }
 
+// A failed forward kinematics leaves measured_pose at the last good value: the ROM and speed
+// checks would watch the past while the legs go on moving.
+TEST_F(SupervisorTest, AnUnknownPoseStopsAndHoldsUntilAPoseFitsAgain) {
+  Measurements m = calm();
+  m.pose_known = false;
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  const SafetyEvent e = only_event();
+  EXPECT_EQ(e.kind, Hazard::pose_unknown);
+  EXPECT_EQ(e.action, Action::quick_stop);  // the strap stays on the stopped platform
+  EXPECT_EQ(sup_.reset(m), ResetResult::hazard_present);
+  run(calm());
+  EXPECT_TRUE(sup_.is_latched(Hazard::pose_unknown));
+  EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
+}
+
 TEST_F(SupervisorTest, CanErrorNamesTheErrorNumber) {
   Measurements m = calm();
   m.can_error = true;

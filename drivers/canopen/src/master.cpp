@@ -287,6 +287,7 @@ bool Master::pop_event(MasterEvent& e) noexcept {
 void Master::note(std::error_code ec, bool sending) noexcept {
   if (!can::is_link_failure(ec)) return;
   ++(sending ? health_.send_errors : health_.receive_errors);
+  transport_errors_.fetch_add(1, std::memory_order_relaxed);
   health_.last_error = ec;
   cycle_failed_ = true;
 }
@@ -345,7 +346,7 @@ void Master::produce_heartbeat(double now_s) noexcept {
 }
 
 void Master::handle(const can::Frame& f, double now_s) noexcept {
-  ++frames_received_;
+  frames_received_.fetch_add(1, std::memory_order_relaxed);
   MasterEvent e;
   e.t_s = now_s;
   if (f.error) {

@@ -95,6 +95,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   core::FkOptions options;
   options.initial_guess = previous_pose_;
   const core::FkResult fk = kinematics_.forward(actual, options);
+  m.pose_known = fk.ok();  // the supervisor stops on it: a stale pose would hide a motion
   if (fk.ok()) {
     // Measured speed over the last kRateWindow good readings (10 ms at 500 Hz): a single late
     // or doubled feedback frame must not look like a jump in speed; a real jump still does.

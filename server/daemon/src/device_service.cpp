@@ -435,10 +435,9 @@ std::string DeviceService::metrics_text() const {
   gauge("ankled_loop_sched_fifo", "1 when the loop runs SCHED_FIFO.", realtime_.sched_fifo ? 1 : 0);
   counter("ankled_can_frames_received_total", "CAN frames the master received.",
           static_cast<double>(stack_->master().frames_received()));
-  const canopen::TransportHealth& can = stack_->master().transport_health();
   counter("ankled_can_transport_errors_total",
           "CAN sends and receives that failed (interface down, transmit queue full).",
-          static_cast<double>(can.send_errors + can.receive_errors));
+          static_cast<double>(stack_->master().transport_errors()));
   counter("ankled_telemetry_dropped_total", "Telemetry samples the full ring refused.",
           static_cast<double>(stack_->engine().dropped_telemetry()));
   gauge("ankled_bus_load_ratio", "Worst-case CAN bus load of the PDO configuration.",

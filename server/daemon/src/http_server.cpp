@@ -649,15 +649,15 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
         });
     if (!queued) reply(busy_response(), false);
   }
-  void finish_upgrade(const http::request<http::string_body>& req,
-                      const std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>>& accepted) {
+  void finish_upgrade(
+      const http::request<http::string_body>& req,
+      const std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>>& accepted) {
     const auto& [refusal, handler] = accepted;
     if (refusal || !handler)
       return reply(refusal ? *refusal : error_response(404, "not_found", "no such endpoint"),
                    false);
     slot_->registry().set_websocket(slot_->id());
-    std::make_shared<WsSession<Stream>>(std::move(stream_), handler, shared_,
-                                        std::move(slot_))
+    std::make_shared<WsSession<Stream>>(std::move(stream_), handler, shared_, std::move(slot_))
         ->run(req);
   }
   void reply(const HttpResponse& r, bool keep_alive) {

@@ -45,8 +45,12 @@ enum class Hazard : std::uint8_t {
   /// (drive commands, the buckle) until it is started again.
   node_not_operational,
   can_error,  ///< the CAN transport fails (interface down or gone, transmit queue full)
+  /// Forward kinematics of the drives' actual positions failed: no pose fits the legs'
+  /// lengths (a wrong position reading, or a broken mechanism), so the measured angle and
+  /// speed that the ROM and speed checks watch are unknown.
+  pose_unknown,
 };
-inline constexpr std::size_t kHazardCount = 23;
+inline constexpr std::size_t kHazardCount = 24;
 [[nodiscard]] std::string_view to_string(Hazard h) noexcept;
 
 /// What the loop must do; stronger actions include the weaker ones' stop.
@@ -94,6 +98,9 @@ struct Measurements {
   core::Vec3 commanded_displacement_m = core::Vec3::Zero();
   core::Vec3 commanded_leg_velocity_m_s = core::Vec3::Zero();  ///< the direction of motion
   core::Vec3 measured_pose = core::Vec3::Zero();
+  /// False when forward kinematics failed this cycle: measured_pose and measured_rate_rad_s
+  /// are then the last known ones, not the present.
+  bool pose_known = true;
   core::Vec3 commanded_pose = core::Vec3::Zero();
   core::Vec3 measured_rate_rad_s = core::Vec3::Zero();
   core::Vec3 commanded_rate_rad_s = core::Vec3::Zero();

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <optional>
@@ -166,7 +167,15 @@ class Master {
   /// Oldest event first; false when none. Events beyond the ring's capacity are counted.
   bool pop_event(MasterEvent& event) noexcept;
   [[nodiscard]] std::uint64_t dropped_events() const noexcept { return dropped_events_; }
-  [[nodiscard]] std::uint64_t frames_received() const noexcept { return frames_received_; }
+  /// Counters that other threads (metrics) may read while the loop runs the master: the loop
+  /// thread owns everything else here, these alone are atomic.
+  [[nodiscard]] std::uint64_t frames_received() const noexcept {
+    return frames_received_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] std::uint64_t transport_errors() const noexcept {
+    return transport_errors_.load(std::memory_order_relaxed);
+  }
+  /// The loop thread's view of the transport (not for other threads).
   [[nodiscard]] const TransportHealth& transport_health() const noexcept { return health_; }
   /// Index of a node: drives 0..2 in config order, the I/O node 3; −1 for other nodes.
   [[nodiscard]] int slot_of(std::uint8_t node) const noexcept;
@@ -205,7 +214,8 @@ class Master {
   static constexpr std::size_t kEventCapacity = 256;
   std::array<MasterEvent, kEventCapacity> events_{};
   std::size_t event_head_ = 0, event_count_ = 0;
-  std::uint64_t dropped_events_ = 0, frames_received_ = 0;
+  std::uint64_t dropped_events_ = 0;
+  std::atomic<std::uint64_t> frames_received_{0}, transport_errors_{0};
   double bus_load_ = 0.0;
   TransportHealth health_;
   bool cycle_failed_ = false;  ///< a link failure since the last send_cycle()
