@@ -85,7 +85,7 @@ export const STATE_WORDS = {
 };
 export const stateWords = (s) => STATE_WORDS[s] || s || "—";
 
-/// What happened and what to do next, per hazard (safety/README.md).
+/// What happened and what to do next, per hazard (docs/safety.md).
 export const HAZARD_HELP = {
   estop: ["Emergency stop pressed", "Check the patient. When it is safe, press Reset & home."],
   stop_button: ["The patient's stop button was pressed", "Release the button, check the patient, then Reset & home."],
