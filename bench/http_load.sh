@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# HTTP and WebSocket load against a real ankled while a session runs (issue 6 benchmarks),
+# HTTP and WebSocket load against a real ankled while a session runs (bench/README.md),
 # bounded in time, loopback only, inside a private network namespace:
 #   - wrk on GET /api/v1/device for 10 s (2 threads, 32 connections), and the control loop's
 #     overruns before and after;

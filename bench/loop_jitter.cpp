@@ -1,4 +1,4 @@
-// ankle-loop-bench: the control loop's timing under load (issue 5's loop benchmark). Runs
+// ankle-loop-bench: the control loop's timing under load (bench/README.md). Runs
 // the real ControlLoop at the given rate for the given time against the in-process simulated
 // device (stepped after each cycle in the loop's thread, as in ankled), with a session of the
 // paper preset in motion, while busy threads load the other core(s); prints one JSON object:
@@ -46,7 +46,7 @@ int main(int argc, char** argv) {
 
   daemon::DeviceOptions options;
   options.rate_hz = rate_hz;
-  // The in-process bus has no bit rate; on a real 1 Mbit/s bus 1 kHz is refused (SPEC §5).
+  // The in-process bus has no bit rate; on a real 1 Mbit/s bus 1 kHz is refused (docs/can.md).
   options.max_bus_load = 10.0;
   daemon::DeviceStack device(options);
   control::SessionEngine& engine = device.engine();

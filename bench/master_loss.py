@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""Master-loss reaction time (issue 14): `kill -9` of the master mid-motion, N times, measured
-on the simulator's own candump trace. Each run: a fresh `ankle-sim --bus udp:... --can-log`
+"""Master-loss reaction time (docs/can.md, "When the master is gone"): `kill -9` of the
+master mid-motion, N times, measured on the simulator's own candump trace. Each run: a fresh `ankle-sim --bus udp:... --can-log`
 and `ankled run --can udp:...` on a paper-preset session; once the legs move, SIGKILL; then
 from the trace, per drive, the first EMCY 0x8130 (it carries the statusword after the drive's
 reaction: quick stop active) and the I/O node's (its outputs: buckle released).

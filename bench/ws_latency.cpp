@@ -1,7 +1,7 @@
 // ankle-ws-latency: N WebSocket clients subscribed to ankled's telemetry at R Hz for S seconds,
 // each on its own thread; prints the latency from the sample (its wall-clock time,
 // `sample_unix_s`) to its arrival at each client as one JSON line. A C++ client, so that the
-// figure is the server's and not an interpreter's (issue 6 benchmark; bench/README.md).
+// figure is the server's and not an interpreter's (bench/README.md).
 #include <algorithm>
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>

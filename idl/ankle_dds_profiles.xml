@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  Fast DDS profiles of the ankle rehabilitation robot (SPEC §8, docs/dds.md).
+  Fast DDS profiles of the ankle rehabilitation robot (docs/dds.md).
   Participants:
     ankle_loopback  UDPv4 on 127.0.0.1 only, 127.0.0.1 as the initial peer, built-in transports
                     off: nothing leaves the machine. Every test uses it, and ankled uses it by

@@ -2,8 +2,8 @@
 # Builds the HTTP request-path fuzzer (tests/fuzz/fuzz_http.cpp: router, tokens, JSON bodies,
 # store, static files) with clang, libFuzzer and ASan+UBSan in its own build tree, and runs it.
 #   FUZZ_SECONDS (default 30) bounds the run; FUZZ_RUNS, when set, runs that many inputs instead.
-#   FUZZ_MAX_LEN (default 1024) bounds an input: JSON nested deeper than that is issue 13's
-#   finding 2 (a depth limit in the API), not what this run is for.
+#   FUZZ_MAX_LEN (default 1024) bounds an input: JSON nested deeper than that meets the API's
+#   depth limit (tests/json/json_input_test.cpp), not what this run is for.
 # The corpus lives in build/fuzz-http/corpus; crashes are written to build/fuzz-http/.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs a command in a private network namespace that has only loopback (SPEC §8), so no
+# Runs a command in a private network namespace that has only loopback (docs/dds.md), so no
 # server, client or DDS participant of a test can reach beyond this machine.
 #   scripts/netns.sh COMMAND [ARGS...]
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The SocketCAN path on a real Linux CAN stack (SPEC §5, docs/can.md): boots Debian's own
+# The SocketCAN path on a real Linux CAN stack (docs/can.md): boots Debian's own
 # kernel (linux-image-amd64, fetched with apt-get download, unpacked with dpkg -x, never
 # installed) under qemu with TCG, makes vcan0 in a busybox initramfs that carries the
 # host-built ankled and ankle-sim and can-utils, runs the scenarios of tests/vcan/guest.sh,

@@ -42,14 +42,14 @@ add_subdirectory(interop)
 # Black-box tests (pytest, Debian's python3-requests and python3-websocket) of real ankled,
 # ankle-sim and ankle-dds-logger processes: REST, WebSocket, TLS, recovery, configuration, DDS
 # and the nodes' reaction to a lost master, inside a private loopback-only network namespace
-# (SPEC §8).
+# (docs/dds.md).
 add_test(NAME api.pytest
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           --ignore-glob=*adversarial* --ignore-glob=*test_contract* --ignore-glob=*client_example*
           ${PROJECT_SOURCE_DIR}/tests/api)
 set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 900
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
-# The REST contract (issue 17): every route, status and field the suite meets checked against
+# The REST contract (docs/api.md): every route, status and field the suite meets checked against
 # docs/openapi.json, every WebSocket message against docs/ws-schema.json (tests/api/contract.py
 # does it for every response of api.pytest and adversarial.api too; this suite also checks the
 # documents themselves and that each documented operation is met), and the docs/api.md client
@@ -70,16 +70,16 @@ add_test(NAME api.openapi_lint
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(api.openapi_lint PROPERTIES LABELS "api;lint" TIMEOUT 300
   FAIL_REGULAR_EXPRESSION "You have [0-9]+ warning")
-# The adversarial suite (issue 13): races, bombs, limits, dead-man gaps, a full disk (a tmpfs in
-# ankled's own mount namespace), 50 kill -9 at random moments, accounts and the audit log.
+# The adversarial suite (docs/security.md): races, bombs, limits, dead-man gaps, a full disk
+# (a tmpfs in ankled's own mount namespace), 50 kill -9 at random moments, accounts and the audit log.
 add_test(NAME adversarial.api
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial.py)
 set_tests_properties(adversarial.api PROPERTIES LABELS "integration;adversarial" TIMEOUT 900
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 
-# The HTTP layer attacked (issue 13): e-stop latency under slowloris, a flood and heavy work,
-# connection limits and deadlines, log forging, Host headers. Loads bounded in count and time.
+# The HTTP layer attacked (docs/security.md): e-stop latency under slowloris, a flood and
+# heavy work, connection limits and deadlines, log forging, Host headers. Loads bounded in count and time.
 add_test(NAME adversarial.http
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           -s ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial_http.py)

@@ -1,4 +1,4 @@
-# ankle_dds: the DDS edge for hospital systems (SPEC §8). The types are generated from
+# ankle_dds: the DDS edge for hospital systems (docs/dds.md). The types are generated from
 # idl/ankle_rehab.idl by fastddsgen at build time, into the build tree (nothing generated is
 # committed), and compiled in a library of their own without the project's warnings, since
 # the generated code is not ours. Only ankle_dds's sources include Fast DDS headers.

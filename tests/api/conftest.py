@@ -1,6 +1,6 @@
-"""Black-box tests of a real `ankled` on 127.0.0.1 (issue 6). Each server the tests need is
+"""Black-box tests of a real `ankled` on 127.0.0.1 (docs/api.md). Each server the tests need is
 started here, on a free port with its own data directory; run inside a private network
-namespace by scripts/netns.sh (SPEC §8)."""
+namespace by scripts/netns.sh (docs/dds.md)."""
 import os
 import shutil
 import signal

@@ -1,4 +1,4 @@
-"""The REST and WebSocket contract (issue 17), checked on every message the black-box suites
+"""The REST and WebSocket contract (docs/api.md), checked on every message the black-box suites
 receive: each HTTP response from /api/v1 against docs/openapi.json (its route, method, status,
 media type and body schema), each WebSocket message against docs/ws-schema.json (a result
 against the schema of the method its request named). install() hooks requests' Session.send,

@@ -1,7 +1,7 @@
-"""Adversarial tests of a real `ankled` (issue 13): races, bombs, limits, dead-man gaps, a full
-disk, kill -9 at random moments, accounts and the audit log. One regression test per finding
-of the issue that lives above the HTTP layer (findings 3 and 9 and the Host header are in
-test_adversarial_http.py). Every load is bounded in count and time."""
+"""Adversarial tests of a real `ankled` (docs/security.md): races, bombs, limits, dead-man
+gaps, a full disk, kill -9 at random moments, accounts and the audit log. One regression test
+per finding of the adversarial review that lives above the HTTP layer (findings 3 and 9 and
+the Host header are in test_adversarial_http.py). Every load is bounded in count and time."""
 import os
 import random
 import shutil

@@ -1,4 +1,4 @@
-"""Adversarial black-box tests of ankled's HTTP layer (issue 13): the e-stop never waits
+"""Adversarial black-box tests of ankled's HTTP layer (docs/security.md): the e-stop never waits
 (finding 3: e-stop to latched within 50 ms under slowloris, a flood, heavy previews and heavy
 plan checks; connection reserve, per-address limit, header deadline, bounded heavy queue; no
 token needed), no forged log lines and no 500 from static files (finding 9), exactly one Host

@@ -1,5 +1,5 @@
-"""The "write your own client" example of docs/api.md, run as it is written there (issue 17,
-ctest api.client_example), against a real ankled. It runs in this process, so that conftest's
+"""The "write your own client" example of docs/api.md, run as it is written there
+(ctest api.client_example), against a real ankled. It runs in this process, so that conftest's
 contract hooks check every response and WebSocket message the example receives too."""
 import os
 import re

@@ -1,4 +1,4 @@
-"""What the tablet UI of issue 16 needs from the REST API: inputs unknown until the I/O node
+"""What the tablet UI needs from the REST API: inputs unknown until the I/O node
 reports, the start-up latch alone after a start, the device's own session in GET /device (a
 reloaded tablet finds it), the session's clinical record (notes, pain before and after), why
 it ended and who stopped it, and the device's limits for the plan editor."""
@@ -16,7 +16,7 @@ def test_a_fresh_start_latches_only_the_restart_and_reads_the_strap(fresh_server
     while not d["io_known"] and time.time() < deadline:
         d = c.device()
     assert d["io_known"] is True and d["strap_closed"] is True, d
-    assert d["faults"] == ["restart"], "a false strap alarm at start-up (issue 16.1)"
+    assert d["faults"] == ["restart"], "a false strap alarm at start-up"
     assert d["session"] is None
     events = c.get("/audit")  # therapists may not read the audit log
     assert events.status_code == 403

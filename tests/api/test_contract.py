@@ -1,4 +1,4 @@
-"""The REST and WebSocket contract (issue 17, ctest api.contract). conftest's hooks check every
+"""The REST and WebSocket contract (docs/api.md, ctest api.contract). conftest's hooks check every
 response of every test against docs/openapi.json and docs/ws-schema.json (contract.py); this
 suite checks the documents themselves, shows that the checker fails what it must, and drives
 every documented operation and WebSocket method against a real ankled, so that each is met

@@ -1,4 +1,4 @@
-"""DDS (issue 7, SPEC §8): a real ankled and real ankle-dds-logger processes on the loopback
+"""DDS (docs/dds.md): a real ankled and real ankle-dds-logger processes on the loopback
 profile, inside the private network namespace the suite runs in. Each test uses a domain of
 its own, so that no other test's daemon shows up in its logs."""
 import itertools

@@ -1,4 +1,4 @@
-"""The nodes protect themselves when the master is gone (issue 14, SPEC §5), with two real
+"""The nodes protect themselves when the master is gone (docs/can.md, docs/safety.md), with two real
 processes on the UDP bus: `ankle-sim --bus udp:... --can-log` as the robot and `ankled` with
 `[device] can = "udp:..."` as the master. The reaction is measured on ankle-sim's own candump
 trace (the bus as the nodes see it): the last heartbeat of the master (0x77F) against each

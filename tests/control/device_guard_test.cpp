@@ -1,5 +1,5 @@
-// SPEC §6 reaction time on the bus: for each fault that a frame reveals, the CAN trace shows
-// the quick-stop controlwords (and the buckle-release frame where the hazard calls for it)
+// The reaction time on the bus (docs/safety.md): for each fault that a frame reveals, the CAN trace
+// shows the quick-stop controlwords (and the buckle-release frame where the hazard calls for it)
 // within one control cycle of that frame. Runs on simulated time, so it is exact.
 #include "ankle/control/device_guard.hpp"
 
@@ -70,7 +70,7 @@ TEST_P(Reaction, QuickStopAndReleaseFollowTheRevealingFrameWithinOneCycle) {
 
   {
     // Start-up: only the restart latch; the strap is unknown (not open) until the I/O node
-    // first reports it (issue 16: a false "strap open" alarm at every start).
+    // first reports it (the UI once showed a false "strap open" alarm at every start).
     safety::SafetyEvent early;
     while (supervisor.pop_event(early))
       EXPECT_EQ(early.kind, safety::Hazard::restart) << safety::to_string(early.kind);

@@ -139,7 +139,7 @@ class EngineTest : public ::testing::Test {
 TEST_F(EngineTest, NothingMovesUntilAPersonResetsAndHomes) {
   run_for(0.1);
   EXPECT_EQ(last_.state, SessionState::idle);
-  EXPECT_TRUE(last_.latched) << "a restart latches (SPEC §6)";
+  EXPECT_TRUE(last_.latched) << "a restart latches (docs/safety.md)";
   const core::Plan plan(short_plan());
   EXPECT_EQ(send(CommandKind::home), Rejection::latched);
   EXPECT_EQ(send(CommandKind::load, &plan), Rejection::latched);

@@ -1,4 +1,4 @@
-// Drive functions of SPEC §4: continuity, error bounds, the paper's independent stages.
+// Drive functions (docs/planning.md): continuity, error bounds, the paper's independent stages.
 #include "ankle/core/drive_fit.hpp"
 
 #include <gtest/gtest.h>

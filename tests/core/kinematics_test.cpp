@@ -1,4 +1,4 @@
-// Kinematics against SPEC §2: reference displacements, IK/FK round trips, the analytic
+// Kinematics (docs/kinematics.md): reference displacements, IK/FK round trips, the analytic
 // Jacobian, failure modes of FK, and no heap allocation on the hot paths.
 #include "ankle/core/kinematics.hpp"
 
@@ -46,7 +46,7 @@ TEST_F(KinematicsTest, SpecReferencePlantarAndDorsiflexion) {
 }
 
 TEST_F(KinematicsTest, PlantarflexionMovesB1DownAndInversionMovesB2Down) {
-  // SPEC §2 sign conventions (paper Table 3 check).
+  // docs/kinematics.md sign conventions (paper Table 3 check).
   const Mat3 plantar = rotation(Pose(0.2, 0, 0));
   const Mat3 inversion = rotation(Pose(0, 0.2, 0));
   const Geometry& g = kin_.geometry();

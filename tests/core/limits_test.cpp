@@ -1,4 +1,4 @@
-// Reachability: every named limit of SPEC §2 is detected and named.
+// Reachability: every named limit (docs/kinematics.md) is detected and named.
 #include "ankle/core/limits.hpp"
 
 #include <gtest/gtest.h>
@@ -55,7 +55,7 @@ TEST(Limits, ReachableInsideAndAtTheLimits) {
 }
 
 TEST(Limits, CombinedExtremesExceedTheStroke) {
-  // SPEC §2: "combined extremes such as 28°/20°/30° exceed the stroke".
+  // docs/kinematics.md: combined extremes such as 28°/20°/30° exceed the stroke.
   const Violations v = check_deg(28, 20, 30);
   EXPECT_FALSE(v.empty());
   for (const auto& x : v)

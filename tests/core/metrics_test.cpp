@@ -1,4 +1,4 @@
-// Metrics of SPEC §3: SPARC and LDLJ reference values, turning points and fluctuations,
+// Metrics (docs/planning.md): SPARC and LDLJ reference values, turning points and fluctuations,
 // the measured-motion pipeline (zero-phase filter, central differences).
 #include "ankle/core/metrics.hpp"
 

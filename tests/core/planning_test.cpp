@@ -1,4 +1,4 @@
-// Profiles and plans against SPEC §3: closed forms, rest at the ends, the paper preset,
+// Profiles and plans (docs/planning.md): closed forms, rest at the ends, the paper preset,
 // asymmetric amplitudes, holds, warm-up, validation and the limit check.
 #include <gtest/gtest.h>
 
@@ -46,7 +46,7 @@ TEST(Profiles, PeakEqualsAmplitudeAndEndsAtRest) {
   }
 }
 
-// SPEC §3 tables, written out independently of the implementation.
+// The profile formulas of docs/planning.md, written out independently of the implementation.
 double trapezoid_omega(double t, double w, double t1, double te) {
   if (t < t1) return w / t1 * t;
   if (t < te / 2 - t1) return w;
@@ -144,7 +144,7 @@ TEST(Plans, PaperPresetMatchesTheSpec) {
 }
 
 TEST(Plans, ConstantSpeedFractionOfThePaperPreset) {
-  // SPEC §3 note: with b = 0.05 the ideal preset gives blended 0.5106 vs trapezoid 0.4571.
+  // docs/planning.md: with b = 0.05 the ideal preset gives blended 0.5106 vs trapezoid 0.4571.
   const Kinematics kin(Geometry::paper_default());
   const Plan blended(paper_with(ProfileKind::blended));
   const Plan trapezoid(paper_with(ProfileKind::trapezoid));

@@ -1,4 +1,4 @@
-// `ankled run` as a black box (SPEC §6, issue 5): every injectable fault ends the session in
+// `ankled run` as a black box (docs/safety.md): every injectable fault ends the session in
 // the safe state with the right event, and the CAN trace shows the quick-stop controlwords and,
 // where the table says so, the buckle release within one cycle of the revealing frame; the
 // paper's blended-vs-trapezoid comparison on the simulated device; the summary, the telemetry
@@ -293,7 +293,7 @@ TEST(AnkledRun, PaperPresetCompletesWithMetricsPerRepetitionAndATelemetryCsv) {
   for (const json& rep : s["repetitions"]) {
     EXPECT_NEAR(rep["rom_positive_deg"].get<double>(), 25.78, 0.2);
     EXPECT_NEAR(rep["rom_negative_deg"].get<double>(), 25.78, 0.2);
-    EXPECT_LT(rep["peak_force_n"].get<double>(), 150.0) << "SPEC §6: well under 150 N";
+    EXPECT_LT(rep["peak_force_n"].get<double>(), 150.0) << "docs/safety.md: well under 150 N";
     EXPECT_GT(rep["peak_force_n"].get<double>(), 10.0);
     EXPECT_EQ(rep["sparc"].size(), 2u);
     EXPECT_EQ(rep["ldlj"].size(), 2u);
@@ -358,7 +358,7 @@ TEST(AnkledRun, BlendedBeatsTrapezoidOnTheSimulatedDeviceAsInThePaper) {
   const json trapezoid = run("trapezoid");
   const double cs_b = blended["constant_speed_fraction"];
   const double cs_t = trapezoid["constant_speed_fraction"];
-  // SPEC §3: ideal 0.5106 vs 0.4571 (+11.7 %); the compliant device keeps the ordering.
+  // docs/planning.md: ideal 0.5106 vs 0.4571 (+11.7 %); the compliant device keeps the ordering.
   EXPECT_GT(cs_b, cs_t * 1.08);
   EXPECT_NEAR(cs_b, 0.5106, 0.01);
   EXPECT_NEAR(cs_t, 0.4571, 0.01);

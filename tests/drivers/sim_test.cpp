@@ -1,5 +1,5 @@
 // The simulated device's models: servo tracking lag and ringing at its natural frequency,
-// determinism with a seed, and the fault syntax of SPEC §5.
+// determinism with a seed, and the fault syntax (docs/can.md).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -147,7 +147,7 @@ TEST(Faults, BadSpecsNameWhatIsWrong) {
   EXPECT_NE(message("load-spike:1@-1").find("not a time"), std::string::npos);
 }
 
-// ---- the nodes' watch on their master (SPEC §5) ------------------------------------------
+// ---- the nodes' watch on their master (docs/can.md) ------------------------------------------
 
 using canopen::NmtState;
 using canopen::PowerState;
@@ -179,7 +179,7 @@ class Bench {
     return v;
   }
 
-  /// What canopen::Master::boot() writes (SPEC §5), with the drives' RPDO1 mapped so that
+  /// What canopen::Master::boot() writes (docs/can.md), with the drives' RPDO1 mapped so that
   /// this bench can enable and move them; then NMT start.
   void configure(bool watch_master = true) {
     for (std::uint8_t node : {1, 2, 3}) {

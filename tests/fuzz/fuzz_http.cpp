@@ -10,7 +10,7 @@
 // is the JSON error shape, and the I/O-thread lane holds the e-stop only.
 //
 // Bounds, so that a run measures the request path and not the plan sampler: plans longer than
-// kMaxPlanS are skipped (the plan duration bound of issue 13 is the API's; until it answers
+// kMaxPlanS are skipped (the plan duration bound is the API's; until it answers
 // 422 by itself, a 10-hour plan takes seconds to check); no admin token, so POST /users, whose
 // every call hashes a password (argon2, ~0.2 s), stays a 403; max_len is set by the script.
 #include <sys/stat.h>

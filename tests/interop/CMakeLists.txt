@@ -1,4 +1,4 @@
-# Interoperability with another DDS vendor (issue 17, SPEC §8): a subscriber written against
+# Interoperability with another DDS vendor (docs/dds.md): a subscriber written against
 # Eclipse Cyclone DDS (Debian's cyclonedds-dev 0.10), its C types generated from the same
 # idl/ankle_rehab.idl by Cyclone's idlc at build time, against a real ankled (Fast DDS) in a
 # private network namespace. The generated code is Cyclone's, compiled without our warnings.

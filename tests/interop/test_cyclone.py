@@ -1,4 +1,4 @@
-"""Interoperability with another DDS vendor (issue 17, SPEC §8): a subscriber written against
+"""Interoperability with another DDS vendor (docs/dds.md): a subscriber written against
 Eclipse Cyclone DDS (tests/interop/cyclone_subscriber.c, its types from idl/ankle_rehab.idl
 through Cyclone's idlc) against a real ankled, whose Fast DDS side uses the participant profile
 named by ANKLE_DDS_PROFILE (ankle_loopback or ankle_network); the Cyclone side uses the shipped

@@ -1,5 +1,5 @@
-// Untrusted JSON is bounded before parsing (issue 13, finding 2: 100 000 nested arrays in a
-// PATCH body killed the daemon).
+// Untrusted JSON is bounded before parsing (an adversarial test found that 100 000 nested
+// arrays in a PATCH body killed the daemon).
 #include <gtest/gtest.h>
 
 #include <string>

@@ -1,5 +1,5 @@
-// Every row of the SPEC §6 safety table, on the supervisor alone: detection in the cycle that
-// reveals the hazard, the action, latching, reset only with the hazard gone, event contents.
+// Every row of the hazard table of docs/safety.md, on the supervisor alone: detection in the cycle
+// that reveals the hazard, the action, latching, reset only with the hazard gone, event contents.
 #include "ankle/safety/supervisor.hpp"
 
 #include <gtest/gtest.h>

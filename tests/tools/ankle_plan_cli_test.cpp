@@ -129,7 +129,7 @@ TEST(AnklePlanTrajectory, CsvHeaderAndRows) {
   const auto lines = lines_of(r.out);
   ASSERT_EQ(lines[0], "t_s,angle_deg,omega_deg_s,accel_deg_s2,jerk_deg_s3,d1_mm,d2_mm,d3_mm");
   EXPECT_EQ(lines.size(), 1u + 281u);  // 28 s at 10 Hz, both ends
-  // t = 7 s is the plantarflexion peak: 25.783°, d = SPEC reference.
+  // t = 7 s is the plantarflexion peak: 25.783°, d = the reference of docs/kinematics.md.
   const std::string& peak = lines[1 + 70];
   EXPECT_EQ(peak.rfind("7.000000,25.783", 0), 0u) << peak;
   EXPECT_NE(peak.find("-57.669"), std::string::npos) << peak;

@@ -2,7 +2,7 @@
 """Checks what the qemu guest of scripts/vcan-test.sh left in its 9p share.
 
 The evidence is can-utils' `candump -L vcan0` (a recorder nobody here wrote) and the reports of
-the programs under test. The expectations come from SPEC §5 (COB-IDs, the boot's SDO writes,
+the programs under test. The expectations come from docs/can.md (COB-IDs, the boot's SDO writes,
 transmission type 1, heartbeat periods), written out here rather than taken from the code.
 Prints what it measured; exits 1 naming every failed check.
 """
@@ -17,16 +17,16 @@ DRIVES = (1, 2, 3)
 IO_NODE = 10
 NODES = DRIVES + (IO_NODE,)
 SYNC = 0x080
-HEARTBEAT_MS = 100  # 0x1017 of every node (SPEC §5)
+HEARTBEAT_MS = 100  # 0x1017 of every node (docs/can.md)
 CONSUMER_MS = 3 * HEARTBEAT_MS
 ENETDOWN = 100
 MASTER_NODE = 0x7F
 MASTER_HEARTBEAT_MS = 50
-MASTER_CONSUMER_MS = 150  # SPEC §5; the emulated run sets its own (--master-consumer-ms)
+MASTER_CONSUMER_MS = 150  # docs/can.md; the emulated run sets its own (--master-consumer-ms)
 EMCY_HEARTBEAT = 0x8130
 # The emulated node wakes late when the emulator stalls its vCPU (its reaction lines show the
 # decision 0-25 ms after the deadline on a host at load 10, and its frames a few ms later):
-# allowed on top of the SPEC's bound, or the lateness its own heartbeats show, if larger.
+# allowed on top of the design bound, or the lateness its own heartbeats show, if larger.
 EMULATION_LATENESS_MS = 50
 MARK = 0x7F0  # guest.sh marks moments in the trace with a frame on this unused id
 
@@ -75,7 +75,7 @@ def u32(x):
 
 
 def pdo(comm, cob, entries):
-    """The SDO writes that map one PDO (SPEC §5): disable, clear, map, count, type 1, enable."""
+    """The SDO writes that map one PDO (docs/can.md): disable, clear, map, count, type 1, enable."""
     mapping = comm + 0x200
     w = [(comm, 1, u32(cob | 0x80000000)), (mapping, 0, b"\x00")]
     w += [(mapping, i + 1, u32(e)) for i, e in enumerate(entries)]
@@ -164,7 +164,7 @@ def check_boot(frames, rate_hz):
                 got.append((index, sub, bytes(d[4:4 + size])))
         want = expected_sdo(node, rate_hz)
         if got != want:
-            bad.append(f"node {node}: SDO sequence {fmt_sdo(got)} != SPEC {fmt_sdo(want)}")
+            bad.append(f"node {node}: SDO sequence {fmt_sdo(got)} != expected {fmt_sdo(want)}")
         if j >= len(frames):
             bad.append(f"node {node}: no NMT start")
             break
@@ -172,7 +172,7 @@ def check_boot(frames, rate_hz):
         if k is None:
             bad.append(f"node {node}: no operational heartbeat after NMT start")
             break
-        print(f"        node {node}: {len(got)} SDO transfers as SPEC §5, operational at "
+        print(f"        node {node}: {len(got)} SDO transfers as docs/can.md lists, operational at "
               f"{frames[k].t - frames[0].t:.2f} s")
         i = k
     check(not bad, "boot: NMT, boot-up, SDO sequence, start, for nodes 1, 2, 3, 10"
@@ -235,7 +235,7 @@ def check_cyclic(frames, rate_hz, label, loop_cycles=None, cut=False):
             check(ok, f"{label}: node {n} {name} once per SYNC, after it "
                       f"({len(answers)} for {len(t)} SYNCs{detail})")
 
-    # The master's heartbeat, from the loop (SPEC §5: 50 ms); a gap of the consumer time
+    # The master's heartbeat, from the loop (docs/can.md: 50 ms); a gap of the consumer time
     # would have stopped the nodes.
     t0, t1 = frames[first].t, last_t
     beats = [f.t for f in frames if f.std(0x700 + MASTER_NODE) and f.data == b"\x05" and t0 <= f.t <= t1]
@@ -244,7 +244,7 @@ def check_cyclic(frames, rate_hz, label, loop_cycles=None, cut=False):
         med = statistics.median(g) * 1e3
         check(abs(med - MASTER_HEARTBEAT_MS) < 0.15 * MASTER_HEARTBEAT_MS and max(g) * 1e3 < MASTER_CONSUMER_MS,
               f"{label}: master heartbeat every {med:.0f} ms (max {max(g) * 1e3:.0f} ms < {MASTER_CONSUMER_MS} ms)")
-    # Heartbeats of every node while cycling, at the producer period (SPEC §5: 100 ms).
+    # Heartbeats of every node while cycling, at the producer period (docs/can.md: 100 ms).
     for n in NODES:
         beats = [f.t for f in frames if f.std(0x700 + n) and f.data == b"\x05" and t0 <= f.t <= t1]
         if not check(len(beats) >= 3, f"{label}: node {n} heartbeats while cycling ({len(beats)})"):
@@ -318,10 +318,10 @@ def session_run(d, rate_hz, flood=False):
 
 
 def masterloss(d, rate_hz):
-    """kill -9 of ankled mid-motion: within the consumer time (SPEC: 150 ms) plus one SYNC period of
+    """kill -9 of ankled mid-motion: within the consumer time (150 ms) plus one SYNC period of
     the master's last heartbeat, every node reports EMCY 0x8130 (communication in its error
     register) with the drives quick-stopping and the buckle output off, then goes
-    pre-operational (SPEC §5)."""
+    pre-operational (docs/can.md)."""
     print(f"[{d.name}]")
     frames = read_candump(d / "candump.log")
     marks = {f.data[0]: f.t for f in frames if f.std(MARK)}

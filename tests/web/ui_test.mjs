@@ -1,13 +1,13 @@
-// Browser tests of the tablet UI (issues 8 and 16): playwright-core drives Debian's chromium
+// Browser tests of the tablet UI (web/README.md): playwright-core drives Debian's chromium
 // against a real ankled on the simulated device, started here on 127.0.0.1 with a fresh data
 // directory. Run inside a private network namespace by ctest (scripts/netns.sh). Each
-// numbered problem of issue 16 has a test that fails on the behaviour seen there; every test
+// numbered problem of the UI review has a test that fails on the behaviour seen there; every test
 // takes screenshots at both tablet sizes into $SCREENSHOT_DIR. No console error is allowed in
 // any test; the only exception is the browser's own report of refused connections while the
 // reconnect test has the daemon stopped on purpose. Ends with "N passed, N failed".
 //
-// "e-stop while logged out" passes only with an ankled whose POST /device/estop takes no
-// token (branch http); until then it fails on the 401 it gets.
+// "e-stop while logged out" needs an ankled whose POST /device/estop takes no token
+// (docs/api.md, "Emergency stop"); with one that answers 401 it fails.
 import { spawn, spawnSync } from "node:child_process";
 import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import net from "node:net";
@@ -198,7 +198,7 @@ const P1 = `P-UI-${process.pid}`, P2 = `P-NARROW-${process.pid}`;
 const tests = [];
 const test = (name, fn) => tests.push({ name, fn });
 
-test("issue 16.1: a start-up shows no false alarm, only a calm 'Robot started'", async () => {
+test("UI review 1: a start-up shows no false alarm, only a calm 'Robot started'", async () => {
   await page.goto(url);
   await shoot("login");
   await login();
@@ -247,7 +247,7 @@ test("patients: create, search, sort, edit limits, the last session in the list"
   await shoot("patients");
 });
 
-test("issue 16.6: plan defaults fit the patient; clinical labels; errors in words next to the field", async () => {
+test("UI review 6: plan defaults fit the patient; clinical labels; errors in words next to the field", async () => {
   await choose(P2);  // plantarflexion 12°, dorsiflexion 10°
   await previewDone();
   const pos = Number(await page.locator('#plan-form [name="amplitude_deg"]').inputValue());
@@ -290,7 +290,7 @@ test("issue 16.6: plan defaults fit the patient; clinical labels; errors in word
   await shoot("plan");
 });
 
-test("issue 16.7: Reset & home asks first and says how it moves; live angle, time left, the session's time axis; Run again", async () => {
+test("UI review 7: Reset & home asks first and says how it moves; live angle, time left, the session's time axis; Run again", async () => {
   await choose(P1);
   await useShortPlan({ length: 2 });
   await page.locator("#btn-home").click();
@@ -327,7 +327,7 @@ test("issue 16.7: Reset & home asks first and says how it moves; live angle, tim
   await waitText("#session-state", /Stopped by therapist/, 20000);
 });
 
-test("issue 16.4: the Run tab shows the running session, not what the therapist browses", async () => {
+test("UI review 4: the Run tab shows the running session, not what the therapist browses", async () => {
   await choose(P1);
   await useShortPlan({ length: 20 });
   await homeIfNeeded();
@@ -353,7 +353,7 @@ test("issue 16.4: the Run tab shows the running session, not what the therapist 
   await waitText("#session-state", /Stopped/, 20000);
 });
 
-test("issue 16.3: a reload, a new login and a second tablet find the running session", async () => {
+test("UI review 3: a reload, a new login and a second tablet find the running session", async () => {
   await choose(P1);
   await useShortPlan({ length: 20, amplitude_deg: 6 });
   await homeIfNeeded();
@@ -396,7 +396,7 @@ test("issue 16.3: a reload, a new login and a second tablet find the running ses
   await waitText("#session-state", /Stopped by colleague/, 20000, second);
 });
 
-test("issue 16.2: logging out during motion asks, then pauses; Log out is away from the e-stop", async () => {
+test("UI review 2: logging out during motion asks, then pauses; Log out is away from the e-stop", async () => {
   await choose(P1);
   await useShortPlan({ length: 20 });
   await homeIfNeeded();
@@ -418,7 +418,7 @@ test("issue 16.2: logging out during motion asks, then pauses; Log out is away f
   await waitDevice((d) => d.state === "stopped", "stopped");
 });
 
-test("issue 16.2: the e-stop on the login screen stops a moving robot (needs the token-free e-stop)", async () => {
+test("UI review 2: the e-stop on the login screen stops a moving robot (needs the token-free e-stop)", async () => {
   // Logged out: a session runs, started and kept alive over REST (another tablet).
   await page.goto(url);
   await page.waitForFunction(() => !document.querySelector("#login-view").hidden || !document.querySelector("#app-view").hidden);
@@ -449,7 +449,7 @@ test("issue 16.2: the e-stop on the login screen stops a moving robot (needs the
   }
 });
 
-test("issue 16.5: alarms stay pinned in view and cannot be dismissed; offline greys the state and the controls", async () => {
+test("UI review 5: alarms stay pinned in view and cannot be dismissed; offline greys the state and the controls", async () => {
   if (!(await page.locator("#app-view").isVisible())) await login();
   await choose(P1);
   await useShortPlan({ length: 20 });
@@ -504,7 +504,7 @@ test("issue 16.5: alarms stay pinned in view and cannot be dismissed; offline gr
   assert(await alarms().count() === 0, `a red alarm after the restart: ${await text("#banners")}`);
 });
 
-test("issue 16.5: a stale link greys the data and disables the motion controls", async () => {
+test("UI review 5: a stale link greys the data and disables the motion controls", async () => {
   await choose(P1);
   await useShortPlan({ length: 1 });
   await homeIfNeeded();
@@ -532,7 +532,7 @@ test("issue 16.5: a stale link greys the data and disables the motion controls",
   assert(!(await deviceState()).latched, "the fault after the freeze could not be reset");
 });
 
-test("issue 16.8: history with dates, length, therapist, outcome and reason, pain and notes; charts by date; CSV header; printable report", async () => {
+test("UI review 8: history with dates, length, therapist, outcome and reason, pain and notes; charts by date; CSV header; printable report", async () => {
   // Notes and pain on the Run tab, for a completed session.
   await choose(P1);
   await useShortPlan({ length: 1 });
@@ -600,7 +600,7 @@ test("issue 16.8: history with dates, length, therapist, outcome and reason, pai
   await page.emulateMedia({ media: "screen" });
 });
 
-test("issue 16.9: clinical words; engineering detail only behind Details", async () => {
+test("UI review 9: clinical words; engineering detail only behind Details", async () => {
   const jargon = /Pseudonym|\bRamp\b|Constant-speed fraction|Peak jerk|SPARC|Leg force|switch on disabled|went quiet|drive \d:/;
   for (const t of ["patients", "plan", "run", "history"]) {
     await tab(t);

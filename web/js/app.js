@@ -1,4 +1,4 @@
-// The therapist's tablet UI (SPEC §9, issue 16): log in, choose or create a patient, build a
+// The therapist's tablet UI (web/README.md): log in, choose or create a patient, build a
 // plan in clinical terms, run it with the emergency stop always in reach (logged in or not),
 // watch it live, read alarms that are never false and stay in view, and review the history.
 // The Run tab shows the session the device runs, found again after a reload, a new login or

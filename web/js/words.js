@@ -4,7 +4,7 @@
 
 export const ROM_NAMES = ["plantarflexion", "dorsiflexion", "inversion", "eversion", "adduction", "abduction"];
 export const AXIS = { plantarflexion_dorsiflexion: 0, inversion_eversion: 1, adduction_abduction: 2 };
-/// The positive and the negative direction of each motion (SPEC §2 signs).
+/// The positive and the negative direction of each motion (docs/kinematics.md signs).
 export const DIRECTIONS = {
   plantarflexion_dorsiflexion: ["plantarflexion", "dorsiflexion"],
   inversion_eversion: ["inversion", "eversion"],

@@ -192,7 +192,7 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
     sdo.write<std::uint16_t>(node, {kIndexProducerHeartbeat, 0}, config_.heartbeat_producer_ms);
   });
 
-  // 4. PDOs (SPEC §5), transmission type 1 (every SYNC). Disable, map, enable.
+  // 4. PDOs (docs/can.md), transmission type 1 (every SYNC). Disable, map, enable.
   auto map_pdo = [&](const PdoSpec& p) {
     const auto map_index = static_cast<std::uint16_t>(p.comm_index + 0x200);
     sdo.write<std::uint32_t>(node, {p.comm_index, 1}, p.cob_id | kPdoDisabled);
@@ -227,7 +227,7 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
                                static_cast<std::uint32_t>(1e6 / config_.cycle_hz));
     });
   }
-  // 5. The node watches the master and protects itself when it is gone (SPEC §5): the
+  // 5. The node watches the master and protects itself when it is gone (docs/can.md): the
   // master's heartbeat consumed, a communication error takes it to pre-operational, drives
   // quick-stop to switch on disabled, the I/O node releases the buckle.
   if (config_.master_heartbeat_ms > 0) {

@@ -431,7 +431,7 @@ void SimDevice::update_mechanism(double dt_s) {
     const double into_margin =
         std::max(0.0, std::abs(q) - (end - p.rom_margin_rad)) / p.rom_margin_rad;
     // Four times as stiff at the ROM end: the paper preset (2.2° short of the default end)
-    // then loads the legs with well under 150 N (SPEC §6).
+    // then loads the legs with well under 150 N (docs/safety.md).
     const double stiffness = p.stiffness_nm_rad * (1.0 + 3.0 * into_margin * into_margin);
     torque[axis] = -stiffness * q - p.damping_nms_rad * rate[axis];
   }

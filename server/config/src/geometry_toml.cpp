@@ -363,7 +363,7 @@ domain_id = 0
 profile_file = ""             # "": idl/ankle_dds_profiles.xml of this build
 participant_profile = ""      # "": ankle_loopback on the simulated device, else ankle_network
 
-[safety]                      # device limits (SPEC 6); a patient's limits can only lower them
+[safety]                      # device limits (docs/safety.md); a patient's can only lower them
 force_n = 300.0
 fluctuation_std_n = 30.0      # over a 50 ms window
 force_rate_n_s = 3000.0
@@ -380,7 +380,7 @@ max_session_s = 7200.0        # longest plan a session (or a preview) may have
 }
 
 std::string default_geometry_toml() {
-  return R"(# Mechanism geometry (SPEC §2). Millimetres and degrees.
+  return R"(# Mechanism geometry (docs/kinematics.md). Millimetres and degrees.
 [geometry]
 base_radius_mm = 200.0        # R: base joints A_i = R[cos a_i, sin a_i, 0], a_i = (i-1)*120 deg
 platform_radius_mm = 160.0    # r: platform joints B_i = r[cos(a_i+phi), sin(a_i+phi), 0]

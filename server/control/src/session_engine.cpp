@@ -116,7 +116,7 @@ double worst_ramp_accel(double alpha, double omega, double len_s) noexcept {
 
 double SessionEngine::pause_ramp_for(const core::Plan* plan) const noexcept {
   if (plan == nullptr) return config_.min_pause_ramp_s;
-  // Within T_1 where the acceleration limit allows (SPEC §6), longer only where pausing or
+  // Within T_1 where the acceleration limit allows (docs/safety.md), longer only where pausing or
   // resuming would break it: 80 % of the limit, leaving room for the servo's tracking, or
   // hardly more than the plan's own peak for a plan already above that.
   const double budget =

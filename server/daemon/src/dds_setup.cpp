@@ -20,7 +20,7 @@ std::unique_ptr<dds::DdsPublisher> start_dds(const DdsSetup& setup, bool simulat
   dds::DdsOptions o;
   o.domain_id = setup.domain_id;
   o.profile_file = setup.profile_file;
-  // SPEC §8: a simulated device keeps DDS on the machine unless told otherwise.
+  // A simulated device keeps DDS on the machine unless told otherwise (docs/dds.md).
   o.participant_profile = !setup.participant_profile.empty() ? setup.participant_profile
                           : simulated                        ? "ankle_loopback"
                                                              : "ankle_network";

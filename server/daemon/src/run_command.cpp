@@ -333,7 +333,7 @@ int run_session(const RunOptions& o) {
       core::check_plan(*plan, kinematics, d.limits.rom,
                        {d.limits.angular_speed_rad_s, d.limits.angular_accel_rad_s2});
   if (!violations.empty()) {
-    // SPEC §6: a plan out of limits is refused before anything moves.
+    // A plan out of limits is refused before anything moves (docs/safety.md).
     nlohmann::json refused = {{"state", "refused"},
                               {"violations", json::timed_violations(violations)}};
     std::cout << refused.dump(2) << '\n';

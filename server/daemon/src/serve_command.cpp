@@ -163,7 +163,7 @@ int serve(const ServeOptions& o) {
                     (o.data_dir.empty() ? "" : " --data-dir " + o.data_dir)}});
   log::info("drives_disabled", {{"msg",
                                  "drives stay disabled until a therapist resets and "
-                                 "homes (SPEC 6)"}});
+                                 "homes"}});
   std::cout << "ankled: tablet UI at " << url << std::endl;
 
   (void)sd_notify(0, "READY=1");

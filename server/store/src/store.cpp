@@ -172,7 +172,7 @@ nlohmann::json parse_doc(const std::string& text) {
   return nlohmann::json::parse(text);
 }
 
-// What a clinic records with a session (issue 16): the columns notes, pain_before,
+// What a clinic records with a session: the columns notes, pain_before,
 // pain_after, end_reason and stopped_by, selected from `first` on.
 template <typename Query>
 void add_clinical_columns(nlohmann::json& s, const Query& q, int first) {

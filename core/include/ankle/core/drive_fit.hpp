@@ -1,5 +1,5 @@
-// Drive functions (SPEC §4, paper §2.3): each actuator's displacement over a time span fitted
-// by piecewise polynomials, either independently per stage (the paper's way, with jumps at
+// Drive functions (docs/planning.md, paper §2.3): each actuator's displacement over a time span
+// fitted by piecewise polynomials, either independently per stage (the paper's way, with jumps at
 // the borders) or continuous in value and first derivative (C1, the default).
 #pragma once
 

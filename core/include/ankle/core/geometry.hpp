@@ -1,6 +1,6 @@
-// Mechanism geometry of the 3-UPRU/S ankle robot (SPEC §2) as plain data: joint positions,
-// the S-joint centre, the virtual ankle centre and the device limits (stroke, ROM).
-// The defaults are the paper's prototype; a device config may replace any of them.
+// Mechanism geometry of the 3-UPRU/S ankle robot (docs/kinematics.md) as plain data: joint
+// positions, the S-joint centre, the virtual ankle centre and the device limits (stroke, ROM). The
+// defaults are the paper's prototype; a device config may replace any of them.
 #pragma once
 
 #include <Eigen/Core>
@@ -36,7 +36,7 @@ struct StrokeLimits {
   double max_m = 0.100;
 };
 
-/// Everything the kinematics needs, in SI units and the frames of SPEC §2.
+/// Everything the kinematics needs, in SI units and the frames of docs/kinematics.md.
 struct Geometry {
   std::array<Vec3, kLegCount> base_joints_m;      ///< A_i in the base frame O-XYZ
   std::array<Vec3, kLegCount> platform_joints_m;  ///< B_i in the platform frame o-xyz
@@ -50,11 +50,12 @@ struct Geometry {
   static Geometry from_radii(double base_radius_m, double platform_radius_m,
                              double platform_twist_rad, double s_joint_height_m);
 
-  /// The paper's prototype (SPEC §2 table) with the design-target ROM and ±100 mm stroke.
+  /// The paper's prototype (docs/kinematics.md table) with the design-target ROM and ±100 mm
+  /// stroke.
   static Geometry paper_default();
 };
 
-/// Default ROM limits (design targets of SPEC §2).
+/// Default ROM limits (design targets of docs/kinematics.md).
 RomLimits default_rom_limits();
 
 /// Throws std::invalid_argument naming the offending field when the geometry cannot work

@@ -1,4 +1,4 @@
-// Inverse and forward kinematics of the 3-UPRU/S mechanism (SPEC §2, paper Eq. 1–7).
+// Inverse and forward kinematics of the 3-UPRU/S mechanism (docs/kinematics.md, paper Eq. 1–7).
 // Hot paths are noexcept and allocation-free (fixed-size Eigen types), so the control
 // loop may call them every cycle.
 #pragma once

@@ -1,5 +1,5 @@
-// Named device limits and the reachability check of a pose (SPEC §2): every ROM direction
-// and every leg's stroke is checked, and each violation is reported by its name.
+// Named device limits and the reachability check of a pose (docs/kinematics.md): every ROM
+// direction and every leg's stroke is checked, and each violation is reported by its name.
 #pragma once
 
 #include <array>

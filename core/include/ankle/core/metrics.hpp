@@ -1,4 +1,4 @@
-// Training metrics of SPEC §3, on a plan or on measured motion alike: constant-speed
+// Training metrics (docs/planning.md), on a plan or on measured motion alike: constant-speed
 // fraction, peak acceleration and jerk, fluctuation count, SPARC and LDLJ per excursion,
 // ankle misalignment; and the limit check of a whole motion (first violation, its time).
 #pragma once
@@ -51,7 +51,7 @@ struct Metrics {
                                       const Kinematics& kinematics,
                                       const MetricsOptions& options = {});
 
-/// Angular speed and acceleration limits of the device (SPEC §6 defaults).
+/// Angular speed and acceleration limits of the device (docs/safety.md defaults).
 struct MotionLimits {
   double angular_speed_rad_s = deg_to_rad(30.0);
   double angular_accel_rad_s2 = deg_to_rad(60.0);

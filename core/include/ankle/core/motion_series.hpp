@@ -1,5 +1,5 @@
 // Uniformly sampled single-axis motion, from a plan or from measurements, and the signal
-// processing that turns a measured angle into speed and acceleration (SPEC §3: zero-phase
+// processing that turns a measured angle into speed and acceleration (docs/planning.md: zero-phase
 // 2nd-order Butterworth at 10 Hz, then central differences). Not real-time code.
 #pragma once
 

@@ -1,6 +1,6 @@
-// A training plan (SPEC §3): one anatomical axis, repeated cycles of two excursions (out to
-// +θ⁺ and back, out to −θ⁻ and back), with holds at the ends, warm-up widening and
-// asymmetric amplitudes. Built once (validated, may allocate); sampled allocation-free.
+// A training plan (docs/planning.md): one anatomical axis, repeated cycles of two excursions (out
+// to +θ⁺ and back, out to −θ⁻ and back), with holds at the ends, warm-up widening and asymmetric
+// amplitudes. Built once (validated, may allocate); sampled allocation-free.
 #pragma once
 
 #include <cstdint>
@@ -40,8 +40,8 @@ struct PlanSpec {
   double warmup_start_fraction = 0.5;
 };
 
-/// SPEC §3 presets: "paper" (blended, ω_m 0.09 rad/s, T_1 2 s, θ 0.45 rad) and the paper's
-/// Table 1 sine presets "table1-x", "table1-y", "table1-z" (analysis only: x and z exceed
+/// Presets (docs/planning.md): "paper" (blended, ω_m 0.09 rad/s, T_1 2 s, θ 0.45 rad) and the
+/// paper's Table 1 sine presets "table1-x", "table1-y", "table1-z" (analysis only: x and z exceed
 /// the default ROM).
 [[nodiscard]] std::optional<PlanSpec> preset(std::string_view name);
 [[nodiscard]] std::vector<std::string_view> preset_names();

@@ -1,4 +1,4 @@
-// Angular-velocity profiles of one excursion (SPEC §3, paper §2.2): out from 0 to the
+// Angular-velocity profiles of one excursion (docs/planning.md, paper §2.2): out from 0 to the
 // amplitude and back to 0. Every profile is a "rise" over half the excursion, mirrored for
 // the return (ω(τ) = −ω(T_e − τ)), with an optional hold at the peak.
 #pragma once

@@ -1,4 +1,4 @@
-// The independent safety supervisor (SPEC §6). It sees the raw measurements of every control
+// The independent safety supervisor (docs/safety.md). It sees the raw measurements of every control
 // cycle, decides on its own whether a hazard is present, and says what the loop must do in
 // that same cycle: quick stop, release the buckle, reverse to neutral, pause. Faults latch;
 // reset is refused while any latched hazard is still present. Each event records time, kind,
@@ -39,7 +39,7 @@ enum class Hazard : std::uint8_t {
   estop,             ///< the emergency stop of the API (therapist)
   /// A node reports it lost the master's heartbeat (EMCY 0x8130, or still in its error
   /// register and history at start-up): the master died, stalled or was cut off, and the
-  /// node has protected itself (SPEC §5).
+  /// node has protected itself (docs/can.md).
   master_loss,
   /// A node's heartbeat says it left operational by itself: it ignores the master's PDOs
   /// (drive commands, the buckle) until it is started again.
@@ -59,7 +59,7 @@ enum class Action : std::uint8_t {
 };
 [[nodiscard]] std::string_view to_string(Action a) noexcept;
 
-/// Device limits (SPEC §6 defaults). A patient's limits may only lower them: narrowed_by().
+/// Device limits (docs/safety.md defaults). A patient's limits may only lower them: narrowed_by().
 struct SafetyLimits {
   double force_n = 300.0;
   double fluctuation_std_n = 30.0;
@@ -162,7 +162,7 @@ enum class ResetResult : std::uint8_t { ok, hazard_present, nothing_to_reset };
 
 class Supervisor {
  public:
-  /// Starts latched with Hazard::restart (SPEC §6: after a daemon start the drives stay
+  /// Starts latched with Hazard::restart (docs/safety.md: after a daemon start the drives stay
   /// disabled until a person resets and re-homes). `cycle_s` sizes the fluctuation window.
   Supervisor(const SafetyLimits& limits, double cycle_s);
 

@@ -1,4 +1,4 @@
-// Worst-case CAN bus load of a periodic frame set (SPEC §5): bit-stuffed worst-case frame
+// Worst-case CAN bus load of a periodic frame set (docs/can.md): bit-stuffed worst-case frame
 // lengths, so a configuration that fits here fits on the wire. The daemon refuses a
 // configuration above 80 %.
 #pragma once
@@ -29,8 +29,8 @@ struct BusLoad {
 [[nodiscard]] BusLoad worst_case_bus_load(std::span<const PeriodicFrame> frames,
                                           double bitrate_bps);
 
-/// The SPEC §5 PDO set: SYNC, per drive RPDO1 (6 bytes), TPDO1 (6), TPDO2 (6), the I/O node's
-/// RPDO1 and TPDO1 (1 byte each), all every cycle, and every node's heartbeat.
+/// The PDO set of docs/can.md: SYNC, per drive RPDO1 (6 bytes), TPDO1 (6), TPDO2 (6), the I/O
+/// node's RPDO1 and TPDO1 (1 byte each), all every cycle, and every node's heartbeat.
 [[nodiscard]] std::vector<PeriodicFrame> cia402_csp_frame_set(int drives, bool io_node,
                                                               double cycle_hz,
                                                               double heartbeat_hz = 10.0);

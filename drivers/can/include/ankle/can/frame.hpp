@@ -1,4 +1,4 @@
-// Classic CAN frames (SPEC §5) and their SocketCAN `struct can_frame` wire layout, which the
+// Classic CAN frames (docs/can.md) and their SocketCAN `struct can_frame` wire layout, which the
 // loopback transports carry byte for byte so that everything above them is unchanged.
 #pragma once
 

@@ -1,4 +1,4 @@
-// One frame interface for every CAN transport (SPEC §5): SocketCAN on real hardware, and an
+// One frame interface for every CAN transport (docs/can.md): SocketCAN on real hardware, and an
 // in-process bus for the tests and the embedded simulator. Chosen by a URI-like string:
 // `socketcan:can0`, `udp:127.0.0.1:PORT` (between processes), `inproc:NAME`.
 // send/receive are noexcept and report through std::error_code; opening throws with context.

@@ -1,4 +1,4 @@
-// CiA 401 generic I/O objects the strap/stop node uses (SPEC §5): 8-bit digital inputs and
+// CiA 401 generic I/O objects the strap/stop node uses (docs/can.md): 8-bit digital inputs and
 // outputs, and the outputs' error mode and error value, which say what an output does on a
 // communication error (its master gone): keep its value, or take the error value.
 #pragma once

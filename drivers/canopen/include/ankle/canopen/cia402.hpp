@@ -1,4 +1,4 @@
-// CiA 402 power state machine (SPEC §5): statusword decoding and controlword commands for the
+// CiA 402 power state machine (docs/can.md): statusword decoding and controlword commands for the
 // master, and the device-side transitions the simulated drives follow.
 #pragma once
 
@@ -26,7 +26,7 @@ inline constexpr std::uint16_t kIndexQuickStopOption = 0x605A;
 enum class QuickStopOption : std::int16_t {
   disable = 0,               ///< switch on disabled at once
   slow_down_ramp = 1,        ///< ramp, then switch on disabled
-  quick_stop_ramp = 2,       ///< quick stop ramp, then switch on disabled (SPEC §5)
+  quick_stop_ramp = 2,       ///< quick stop ramp, then switch on disabled (docs/can.md)
   slow_down_ramp_hold = 5,   ///< ramp, then stay in quick stop active
   quick_stop_ramp_hold = 6,  ///< quick stop ramp, then stay in quick stop active
 };

@@ -1,4 +1,4 @@
-// CANopen master for the ankle robot (SPEC §5): boots three CiA 402 drives and the CiA 401
+// CANopen master for the ankle robot (docs/can.md): boots three CiA 402 drives and the CiA 401
 // strap/stop I/O node (errors left from before, NMT, identity check, heartbeat producer, PDO
 // mapping, CSP mode, each node's watch on the master's heartbeat and its reaction to losing
 // it, start), then runs the cyclic exchange: RPDOs and SYNC out, TPDOs in, the master's own
@@ -33,7 +33,7 @@ struct MasterConfig {
   SdoClientOptions sdo;
   double bitrate_bps = 1e6;
   double max_bus_load = 0.8;
-  /// The master's own node id and heartbeat period (SPEC §5). It is produced from poll(), so
+  /// The master's own node id and heartbeat period (docs/can.md). It is produced from poll(), so
   /// from the control loop's own thread: a stalled loop is a silent master. 0: none.
   std::uint8_t master_node = 0x7F;
   std::uint16_t master_heartbeat_ms = 50;

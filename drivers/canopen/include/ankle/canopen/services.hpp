@@ -1,4 +1,4 @@
-// CiA 301 NMT, SYNC, heartbeat and EMCY framing (SPEC §5): fixed identifiers and payloads, and
+// CiA 301 NMT, SYNC, heartbeat and EMCY framing (docs/can.md): fixed identifiers and payloads, and
 // the communication objects by which a node watches its master (heartbeat consumer, error
 // behaviour, error register and history).
 #pragma once

@@ -1,5 +1,5 @@
-// Faults the simulated device can inject (SPEC §5), by their SPEC names, written
-// KIND[:NODE]@SECONDS on every command line and API (e.g. `load-spike:2@1.5`).
+// Faults the simulated device can inject (docs/can.md), by the names every command line and the
+// API use, written KIND[:NODE]@SECONDS (e.g. `load-spike:2@1.5`).
 #pragma once
 
 #include <cstdint>

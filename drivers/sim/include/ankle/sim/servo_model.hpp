@@ -1,4 +1,4 @@
-// The simulated actuator's position loop (SPEC §5): second order, natural frequency 3 Hz,
+// The simulated actuator's position loop (docs/can.md): second order, natural frequency 3 Hz,
 // damping 0.15 (the lumped drive, strap and foot compliance), with velocity and acceleration
 // limits. Abrupt changes of the commanded acceleration ring at the natural frequency.
 #pragma once

@@ -1,6 +1,6 @@
-// The simulated ankle robot (SPEC §5–6): three CiA 402 drives with servo models, the CiA 401
-// strap/stop I/O node, the mechanism (FK from the drives' positions), the patient's passive
-// ankle and gravity seen by the load cells through the Jacobian, and injectable faults. It
+// The simulated ankle robot (docs/can.md, docs/safety.md): three CiA 402 drives with servo models,
+// the CiA 401 strap/stop I/O node, the mechanism (FK from the drives' positions), the patient's
+// passive ankle and gravity seen by the load cells through the Jacobian, and injectable faults. It
 // answers on the bus like hardware; time advances only through advance_to() and SYNC, so a
 // run with the same seed and inputs is the same run.
 #pragma once

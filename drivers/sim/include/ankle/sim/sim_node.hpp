@@ -1,7 +1,7 @@
 // A simulated CANopen node: NMT state machine with boot-up, an SDO server (expedited and
 // segmented), the heartbeat producer (0x1017), and PDOs packed and unpacked from its own
 // mapping objects (0x1400/0x1600, 0x1800/0x1A00 ...), so a wrong mapping shows as on hardware.
-// It also watches its master as CiA 301 says (SPEC §5): a heartbeat consumer (0x1016) that
+// It also watches its master as CiA 301 says (docs/can.md): a heartbeat consumer (0x1016) that
 // arms on the master's first heartbeat and, when the consumer time passes without one, raises
 // a communication error: error register bit 4, EMCY 0x8130 in the error history (0x1003), the
 // device's own reaction (a subclass's), and the NMT change 0x1029:01 asks for.
@@ -19,7 +19,7 @@
 
 namespace ankle::sim {
 
-/// One thing a node did on its own (SPEC §5: `ankle-sim` prints one line per reaction).
+/// One thing a node did on its own (docs/can.md: `ankle-sim` prints one line per reaction).
 struct SimReaction {
   double t_s = 0.0;  ///< device time
   std::uint8_t node = 0;

@@ -35,7 +35,7 @@ struct DaemonConfig {
   std::string can;        ///< empty: the built-in simulated device
   double rate_hz = 500.0;
   std::uint64_t sim_seed = 1;
-  /// Every node's heartbeat consumer time for the master (0x1016:01, SPEC §5): how long a
+  /// Every node's heartbeat consumer time for the master (0x1016:01, docs/can.md): how long a
   /// node waits for the master's heartbeat (every 50 ms) before it protects itself.
   int master_heartbeat_consumer_ms = 150;
   // [loop]

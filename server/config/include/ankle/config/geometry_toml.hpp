@@ -1,5 +1,5 @@
 // Reads the mechanism geometry and device limits from TOML (the [geometry] and [limits]
-// tables of the device config; SPEC §2). Millimetres and degrees in the file, SI in the
+// tables of the device config; docs/kinematics.md). Millimetres and degrees in the file, SI in the
 // result. Every error names the key, and unknown keys are refused (a typo must not
 // silently fall back to a default).
 #pragma once

@@ -1,4 +1,4 @@
-// The real-time driver of SessionEngine (SPEC §6): a dedicated thread woken on
+// The real-time driver of SessionEngine (docs/architecture.md): a dedicated thread woken on
 // CLOCK_MONOTONIC with clock_nanosleep(TIMER_ABSTIME) at the configured rate, optionally
 // SCHED_FIFO and mlockall (reported, not fatal, when not permitted), with wake-up jitter,
 // worst cycle time and overrun statistics published to other threads once a second.
@@ -16,7 +16,7 @@
 namespace ankle::control {
 
 struct LoopOptions {
-  double rate_hz = 500.0;  ///< 100–1000 Hz (SPEC §6)
+  double rate_hz = 500.0;  ///< 100–1000 Hz (docs/architecture.md)
   bool try_sched_fifo = true;
   int priority = 80;
   bool lock_memory = false;  ///< mlockall: the daemon turns it on; sanitizer builds cannot

@@ -1,5 +1,5 @@
-// What crosses the real-time boundary of the control loop (SPEC §6): commands in, telemetry
-// samples and events out, all trivially copyable so they travel through the SPSC rings
+// What crosses the real-time boundary of the control loop (docs/architecture.md): commands in,
+// telemetry samples and events out, all trivially copyable so they travel through the SPSC rings
 // without allocation or locks.
 #pragma once
 
@@ -15,7 +15,7 @@ class Plan;
 
 namespace ankle::control {
 
-/// idle → homing → ready → running ⇄ paused → completed | stopped | aborted (SPEC §6).
+/// idle → homing → ready → running ⇄ paused → completed | stopped | aborted (docs/architecture.md).
 /// `stopping` is the return to neutral after a stop; `aborted` is a latched safety fault.
 enum class SessionState : std::uint8_t {
   idle,       ///< drives disabled

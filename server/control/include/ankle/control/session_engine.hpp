@@ -1,5 +1,5 @@
-// The control loop's per-cycle logic (SPEC §6): commands in, master poll, the session state
-// machine (homing, plan with warm-up and holds, pause within T_1, resume, return to neutral),
+// The control loop's per-cycle logic (docs/architecture.md): commands in, master poll, the session
+// state machine (homing, plan with warm-up and holds, pause within T_1, resume, return to neutral),
 // IK, CiA 402 enabling with the target latched to the actual position, the safety check
 // through DeviceGuard, RPDOs and SYNC out, telemetry and events out. cycle() is noexcept and
 // allocation-free; the non-real-time side talks to it only through lock-free rings and atomics.

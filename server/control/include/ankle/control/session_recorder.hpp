@@ -1,4 +1,4 @@
-// Turns a session's telemetry into what a therapist reviews (SPEC §3, §6): per-repetition
+// Turns a session's telemetry into what a therapist reviews (docs/planning.md): per-repetition
 // metrics from the measured motion (achieved ROM each way, peak force, constant-speed
 // fraction, fluctuations, SPARC, LDLJ, tracking error) and the session's worst tracking
 // error. Non-real-time: it runs on the consumer side of the telemetry ring and allocates.

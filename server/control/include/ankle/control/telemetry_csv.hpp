@@ -1,7 +1,8 @@
-// The telemetry CSV of a session (issue 5, SPEC §7): the columns of `ankle-plan trajectory`
+// The telemetry CSV of a session (docs/api.md): the columns of `ankle-plan trajectory`
 // for the measured motion (angle from forward kinematics; speed, acceleration and jerk by the
-// SPEC §3 filter and central differences), then the leg forces and the session state. Written
-// by `ankled run --telemetry-csv` and served as /sessions/{id}/telemetry.csv. Not real-time.
+// filter and central differences of docs/planning.md), then the leg forces and the session state.
+// Written by `ankled run --telemetry-csv` and served as /sessions/{id}/telemetry.csv. Not
+// real-time.
 #pragma once
 
 #include <array>

@@ -1,4 +1,4 @@
-// REST /api/v1 and the WebSocket JSON-RPC endpoint (SPEC §7, docs/api.md): routing, roles,
+// REST /api/v1 and the WebSocket JSON-RPC endpoint (docs/api.md): routing, roles,
 // validation with the field named, login rate limits, single-use WebSocket tickets, static
 // files from web/. Works on plain HttpRequest/HttpResponse values; Beast stays in
 // http_server.cpp.

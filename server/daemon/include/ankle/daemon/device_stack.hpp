@@ -30,7 +30,7 @@ struct DeviceOptions {
   sim::SimConfig sim;
   std::string can_log_path;  ///< candump trace of every frame the master sends and receives
   double rate_hz = 500.0;
-  double max_bus_load = 0.8;  ///< refused above this share of the bus (SPEC §5)
+  double max_bus_load = 0.8;  ///< refused above this share of the bus (docs/can.md)
   /// The nodes' consumer time for the master's heartbeat (0x1016:01), configured at boot.
   int master_heartbeat_consumer_ms = 150;
   core::Geometry geometry = core::Geometry::paper_default();

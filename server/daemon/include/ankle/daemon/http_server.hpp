@@ -1,4 +1,4 @@
-// HTTP/1.1 and WebSocket on one port (Boost.Beast, SPEC §7), after Beast's async server
+// HTTP/1.1 and WebSocket on one port (Boost.Beast, docs/api.md), after Beast's async server
 // examples: a strand per connection, optional TLS (OpenSSL), keep-alive, a body limit (413), a
 // header limit (431), a target limit (414), exactly one Host (400).
 //

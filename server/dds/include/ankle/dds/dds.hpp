@@ -1,4 +1,4 @@
-// DDS for hospital systems (SPEC §8, docs/dds.md): the device's topics published by a
+// DDS for hospital systems (docs/dds.md): the device's topics published by a
 // thread of their own, fed with the same JSON notifications the WebSocket gets, and a
 // subscriber that hands every sample to a callback as JSON (ankle-dds-logger, the tests).
 // No Fast DDS type appears here: only ankle_dds's own sources compile Fast DDS.

@@ -1,5 +1,5 @@
-// Real-time thread helpers for the control loop (SPEC §6): SCHED_FIFO and mlockall that
-// report what they could not do instead of failing, a periodic timer on CLOCK_MONOTONIC with
+// Real-time thread helpers for the control loop (docs/architecture.md): SCHED_FIFO and mlockall
+// that report what they could not do instead of failing, a periodic timer on CLOCK_MONOTONIC with
 // clock_nanosleep(TIMER_ABSTIME), and jitter statistics kept in a fixed histogram.
 #pragma once
 

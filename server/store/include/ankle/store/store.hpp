@@ -1,5 +1,5 @@
-// The daemon's persistence (SPEC §7): one SQLite database in WAL mode with versioned schema
-// migrations: users (argon2id password hashes), API tokens (stored hashed, expiring),
+// The daemon's persistence (docs/architecture.md): one SQLite database in WAL mode with versioned
+// schema migrations: users (argon2id password hashes), API tokens (stored hashed, expiring),
 // patients, saved plans, sessions, per-repetition reports, safety events and telemetry
 // recordings. Documents (plans, limits, reports, events) are stored as the API's JSON.
 // Thread-safe (one connection, serialised); never used from the control loop.
