@@ -4,7 +4,7 @@
 
 export const ROM_NAMES = ["plantarflexion", "dorsiflexion", "inversion", "eversion", "adduction", "abduction"];
 export const AXIS = { plantarflexion_dorsiflexion: 0, inversion_eversion: 1, adduction_abduction: 2 };
-/// The positive and the negative direction of each motion (SPEC §2 signs).
+/// The positive and the negative direction of each motion (docs/kinematics.md signs).
 export const DIRECTIONS = {
   plantarflexion_dorsiflexion: ["plantarflexion", "dorsiflexion"],
   inversion_eversion: ["inversion", "eversion"],
@@ -85,7 +85,7 @@ export const STATE_WORDS = {
 };
 export const stateWords = (s) => STATE_WORDS[s] || s || "—";
 
-/// What happened and what to do next, per hazard (safety/README.md).
+/// What happened and what to do next, per hazard (docs/safety.md).
 export const HAZARD_HELP = {
   estop: ["Emergency stop pressed", "Check the patient. When it is safe, press Reset & home."],
   stop_button: ["The patient's stop button was pressed", "Release the button, check the patient, then Reset & home."],
