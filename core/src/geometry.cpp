@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "ankle/core/limits.hpp"
 #include "ankle/core/units.hpp"
 
 namespace ankle::core {
@@ -85,13 +86,9 @@ void validate(const Geometry& g) {
   if (!g.ankle_center_platform_m.allFinite()) fail("ankle_center", "not a finite point");
   if (!(g.stroke.min_m < 0.0 && g.stroke.max_m > 0.0))
     fail("stroke", "home must lie inside the stroke (min < 0 < max)");
-  const double rom[] = {g.rom.plantarflexion_rad, g.rom.dorsiflexion_rad, g.rom.inversion_rad,
-                        g.rom.eversion_rad,       g.rom.adduction_rad,    g.rom.abduction_rad};
-  const char* names[] = {"plantarflexion", "dorsiflexion", "inversion",
-                         "eversion",       "adduction",    "abduction"};
-  for (int k = 0; k < 6; ++k) {
-    if (!(rom[k] > 0.0 && rom[k] < kPi / 2))
-      fail(std::string("rom.") + names[k], "must be in (0, 90) deg");
+  for (const RomField& f : kRomFields) {
+    if (!(g.rom.*f.member > 0.0 && g.rom.*f.member < kPi / 2))
+      fail("rom." + std::string(to_string(f.limit)), "must be in (0, 90) deg");
   }
 }
 

@@ -128,6 +128,14 @@ std::string_view to_string(Action a) noexcept {
   return "unknown";
 }
 
+SafetyLimits device_limits(const core::Geometry& geometry,
+                           const SafetyLimits& configured) noexcept {
+  SafetyLimits l = configured;
+  l.rom = geometry.rom;
+  l.stroke = geometry.stroke;
+  return l;
+}
+
 SafetyLimits SafetyLimits::narrowed_by(const SafetyLimits& p) const noexcept {
   SafetyLimits r = *this;
   r.force_n = std::min(force_n, p.force_n);
@@ -259,8 +267,8 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     for (const core::Violation& x :
          core::check_pose(limits_.rom, limits_.stroke, m.measured_pose, m.actual_displacement_m)) {
       if (core::unit_of(x.limit) != core::LimitUnit::angle_rad) continue;
-      rom_bound(ratchet, x.limit) =
-          std::min(rom_bound(recovery_rom_, x.limit), x.value + kRecoveryToleranceRad);
+      core::rom_bound(ratchet, x.limit) =
+          std::min(core::rom_bound(recovery_rom_, x.limit), x.value + kRecoveryToleranceRad);
       outside = true;
     }
     recovery_rom_ = ratchet;
@@ -395,23 +403,6 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
   }
 }
 
-double& Supervisor::rom_bound(core::RomLimits& rom, core::Limit l) noexcept {
-  switch (l) {
-    case core::Limit::plantarflexion:
-      return rom.plantarflexion_rad;
-    case core::Limit::dorsiflexion:
-      return rom.dorsiflexion_rad;
-    case core::Limit::inversion:
-      return rom.inversion_rad;
-    case core::Limit::eversion:
-      return rom.eversion_rad;
-    case core::Limit::adduction:
-      return rom.adduction_rad;
-    default:
-      return rom.abduction_rad;
-  }
-}
-
 ResetResult Supervisor::reset(const Measurements& m) noexcept {
   if (latched_mask_ == 0) return ResetResult::nothing_to_reset;
   // A foot resting just beyond a ROM limit (the servo's overshoot at a peak) would otherwise
@@ -435,7 +426,7 @@ ResetResult Supervisor::reset(const Measurements& m) noexcept {
   recovering_ = recoverable;
   recovery_rom_ = limits_.rom;
   for (const core::Violation& x : now)
-    rom_bound(recovery_rom_, x.limit) = x.value + kRecoveryToleranceRad;
+    core::rom_bound(recovery_rom_, x.limit) = x.value + kRecoveryToleranceRad;
   latched_mask_ = 0;
   active_mask_ = previous_mask_ = 0;
   for (ForceWindow& w : windows_)

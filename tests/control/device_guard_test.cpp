@@ -30,6 +30,11 @@ struct Case {
   bool releases_buckle;
 };
 
+// ctest lists the case by its fault, not by its bytes.
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << c.fault;
+}
+
 class Reaction : public ::testing::TestWithParam<Case> {};
 
 TEST_P(Reaction, QuickStopAndReleaseFollowTheRevealingFrameWithinOneCycle) {

@@ -85,7 +85,6 @@ class EngineTest : public ::testing::Test {
     c.kind = kind;
     c.id = ++next_id_;
     c.plan = plan;
-    c.plan_generation = next_id_;
     c.session_id = 7;
     c.patient_limits = patient;
     EXPECT_TRUE(engine_.submit(c));

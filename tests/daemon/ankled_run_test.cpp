@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -71,6 +72,11 @@ struct FaultCase {
   int silent_node = 0;  ///< for time-outs: the drive whose TPDO1s stop
   int unseen_node = 0;  ///< a drive whose final state the trace cannot show (silent, rebooted)
 };
+
+// ctest lists the case by its fault, not by its bytes.
+void PrintTo(const FaultCase& c, std::ostream* os) {
+  *os << c.fault;
+}
 
 class FaultRun : public ::testing::TestWithParam<FaultCase> {};
 
@@ -386,6 +392,25 @@ TEST(AnkledRun, RefusesAPlanOutOfTheDeviceLimitsBeforeAnythingMoves) {
   ASSERT_FALSE(r.summary["violations"].empty());
 }
 
+// A geometry file's ROM is the device's ROM for the plan check (and the supervisor), not only
+// for the kinematics: the paper preset's 28 degrees against a file's 10.
+TEST(AnkledRun, TheGeometryFilesRomRefusesAPlanBeyondIt) {
+  const std::string path =
+      testing::TempDir() + "/run_geometry_" + std::to_string(::getpid()) + ".toml";
+  {
+    std::ofstream out(path);
+    out << "[limits.rom_deg]\nplantarflexion = 10\n";
+  }
+  const RunResult r = ankled_run({"--preset", "paper", "--fast", "--geometry", path});
+  std::remove(path.c_str());
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(r.summary["state"], "refused");
+  bool plantarflexion = false;
+  for (const auto& v : r.summary["violations"])
+    plantarflexion = plantarflexion || v["limit"] == "plantarflexion";
+  EXPECT_TRUE(plantarflexion) << r.summary.dump();
+}
+
 TEST(AnkledRun, BadInputIsAClearErrorWithExitCode2) {
   for (const std::vector<std::string>& args :
        {std::vector<std::string>{"--preset", "paper", "--inject", "meltdown@1"},
@@ -401,6 +426,10 @@ TEST(AnkledRun, BadInputIsAClearErrorWithExitCode2) {
     EXPECT_EQ(r.exit_code, 2) << args[args.size() - 1];
     EXPECT_NE(r.err.find("ankled: error:"), std::string::npos) << r.err;
   }
+  // The option the user typed, not the planner's field name (warmup_start_fraction).
+  const RunResult r = ankled_run({"--preset", "paper", "--warmup-start", "2"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--warmup-start: must be in (0, 1]"), std::string::npos) << r.err;
 }
 
 }  // namespace

@@ -425,6 +425,11 @@ struct ObjectCase {
   const char* reaction;  ///< drive 1's (or the I/O node's) line
 };
 
+// ctest lists the case by its name, not by its bytes.
+void PrintTo(const ObjectCase& c, std::ostream* os) {
+  *os << c.name;
+}
+
 class SimWatchObjects : public ::testing::TestWithParam<ObjectCase> {};
 
 TEST_P(SimWatchObjects, TheReactionIsTheOneTheObjectsSay) {

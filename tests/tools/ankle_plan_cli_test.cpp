@@ -244,6 +244,9 @@ TEST(AnklePlanPlans, BadPlanOptionsExitTwo) {
   expect_usage_error({"metrics", "--preset", "paper", "--cycles", "0"}, "--cycles");
   expect_usage_error({"metrics", "--preset", "paper", "--cycles", "x"}, "--cycles");
   expect_usage_error({"metrics", "--preset", "paper", "--band", "0"}, "--band");
+  // The planner's field is warmup_start_fraction; the user typed --warmup-start.
+  expect_usage_error({"metrics", "--preset", "paper", "--warmup-start", "2"},
+                     "--warmup-start: must be in (0, 1]");
   expect_usage_error({"trajectory", "--preset", "paper", "--format", "xml"}, "--format");
   expect_usage_error({"trajectory", "--preset", "paper", "--rate-hz", "0"}, "--rate-hz");
   expect_usage_error({"trajectory", "--profile", "blended", "--motion", "inversion_eversion",

@@ -76,18 +76,6 @@ int run_fk(const Options& o) {
   return kExitOk;
 }
 
-core::Plan make_plan(const Options& o) {
-  try {
-    return core::Plan(o.plan.spec());
-  } catch (const core::PlanError& e) {
-    // Report the CLI option, not the API field.
-    std::string option = "--" + e.field();
-    for (char& c : option)
-      c = c == '_' ? '-' : c;
-    throw cli::UsageError(option + std::string(e.what()).substr(e.field().size()));
-  }
-}
-
 nlohmann::json warnings_of(const core::Plan& plan) {
   nlohmann::json w = nlohmann::json::array();
   for (const auto& s : plan.warnings())
@@ -97,7 +85,7 @@ nlohmann::json warnings_of(const core::Plan& plan) {
 
 int run_trajectory(const Options& o) {
   const core::Kinematics kinematics(load_geometry(o.geometry_path));
-  const core::Plan plan = make_plan(o);
+  const core::Plan plan = o.plan.plan();
   const double rate = positive(o.rate_hz, "--rate-hz", 100.0);
   if (rate > 10000.0) throw cli::UsageError("--rate-hz: at most 10000");
   const auto violations = core::check_plan(plan, kinematics, kinematics.geometry().rom);
@@ -133,7 +121,7 @@ int run_trajectory(const Options& o) {
 
 int run_metrics(const Options& o) {
   const core::Kinematics kinematics(load_geometry(o.geometry_path));
-  const core::Plan plan = make_plan(o);
+  const core::Plan plan = o.plan.plan();
   core::MetricsOptions mo;
   mo.band = positive(o.band, "--band", 0.05);
   if (mo.band >= 1.0) throw cli::UsageError("--band: must be below 1");
@@ -160,7 +148,7 @@ int run_metrics(const Options& o) {
 
 int run_fit(const Options& o) {
   const core::Kinematics kinematics(load_geometry(o.geometry_path));
-  const core::Plan plan = make_plan(o);
+  const core::Plan plan = o.plan.plan();
   core::FitOptions fo;
   fo.segments = o.segments;
   fo.degree = o.degree;

@@ -5,6 +5,15 @@
 
 namespace ankle::cli {
 
+std::string option_of_plan_field(const std::string& field) {
+  // Where the option is not the field's name with dashes (add_to() below).
+  if (field == "warmup_start_fraction") return "--warmup-start";
+  std::string option = "--" + field;
+  for (char& c : option)
+    c = c == '_' ? '-' : c;
+  return option;
+}
+
 void PlanArgs::add_to(CLI::App& app) {
   std::string presets;
   for (const auto name : core::preset_names())
@@ -67,6 +76,16 @@ core::PlanSpec PlanArgs::spec() const {
   if (!warmup_start_fraction.empty())
     s.warmup_start_fraction = parse_number(warmup_start_fraction, "--warmup-start");
   return s;
+}
+
+core::Plan PlanArgs::plan() const {
+  const core::PlanSpec s = spec();
+  try {
+    return core::Plan(s);
+  } catch (const core::PlanError& e) {
+    throw UsageError(option_of_plan_field(e.field()) +
+                     std::string(e.what()).substr(e.field().size()));
+  }
 }
 
 }  // namespace ankle::cli

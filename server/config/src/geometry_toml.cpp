@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "ankle/core/limits.hpp"
 #include "ankle/core/units.hpp"
 
 namespace ankle::config {
@@ -172,20 +173,10 @@ core::Geometry read(const toml::table& root, std::string_view source) {
   r.number("limits.stroke_max_mm", stroke_max_mm);
   g.stroke = {core::mm_to_m(stroke_min_mm), core::mm_to_m(stroke_max_mm)};
 
-  struct RomKey {
-    const char* name;
-    double core::RomLimits::*field;
-  };
-  const RomKey rom_keys[] = {{"plantarflexion", &core::RomLimits::plantarflexion_rad},
-                             {"dorsiflexion", &core::RomLimits::dorsiflexion_rad},
-                             {"inversion", &core::RomLimits::inversion_rad},
-                             {"eversion", &core::RomLimits::eversion_rad},
-                             {"adduction", &core::RomLimits::adduction_rad},
-                             {"abduction", &core::RomLimits::abduction_rad}};
-  for (const auto& k : rom_keys) {
-    double deg = core::rad_to_deg(g.rom.*k.field);
-    if (r.number(std::string("limits.rom_deg.") + k.name, deg))
-      g.rom.*k.field = core::deg_to_rad(deg);
+  for (const core::RomField& f : core::kRomFields) {
+    double deg = core::rad_to_deg(g.rom.*f.member);
+    if (r.number("limits.rom_deg." + std::string(core::to_string(f.limit)), deg))
+      g.rom.*f.member = core::deg_to_rad(deg);
   }
 
   try {
@@ -310,8 +301,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   if (r.bounded("safety.feedback_timeout_ms", ms, 1.0, 1000.0)) l.feedback_timeout_s = ms * 1e-3;
   r.bounded("safety.plan_margin_deg", c.plan_margin_deg, 0.0, 5.0);
   r.bounded("safety.max_session_s", c.max_session_s, 10.0, 8 * 3600.0);
-  l.rom = c.geometry.rom;
-  l.stroke = c.geometry.stroke;
+  c.limits = safety::device_limits(c.geometry, c.limits);
   return c;
 }
 

@@ -15,10 +15,8 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   m.emcy = false;
   m.node_rebooted = false;
   m.master_lost = false;
-  event_count_ = 0;
   canopen::MasterEvent e;
   while (master.pop_event(e)) {
-    if (event_count_ < kEventsPerCycle) events_[event_count_++] = e;
     const int slot = master.slot_of(e.node);
     switch (e.kind) {
       case EventKind::emcy:

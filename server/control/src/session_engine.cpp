@@ -171,7 +171,6 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
       } else {
         plan_ = c.plan;
         pause_ramp_s_ = pause_ramp_for(plan_);
-        plan_generation_ = c.plan_generation;
         session_id_ = c.session_id;
         plan_fresh_ = plan_ != nullptr;
         tau_s_ = 0.0;
@@ -436,7 +435,6 @@ void SessionEngine::publish(double t_s) noexcept {
   s.t_s = t_s;
   s.plan_t_s = tau_s_;
   s.session_id = session_id_;
-  s.plan_generation = plan_generation_;
   s.state = state_;
   const bool on_plan = state_ == SessionState::running || state_ == SessionState::paused;
   s.repetition = on_plan ? repetition_ : -1;

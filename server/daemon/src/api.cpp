@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "ankle/control/telemetry_csv.hpp"
+#include "ankle/core/limits.hpp"
 #include "ankle/core/metrics.hpp"
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/transfer.hpp"
@@ -170,9 +171,8 @@ std::vector<core::TimedViolation> plan_violations(const core::Plan& plan,
                                                   double margin_deg) {
   core::RomLimits rom = limits.rom;
   const double margin = core::deg_to_rad(margin_deg);
-  for (double* v : {&rom.plantarflexion_rad, &rom.dorsiflexion_rad, &rom.inversion_rad,
-                    &rom.eversion_rad, &rom.adduction_rad, &rom.abduction_rad})
-    *v = std::max(0.0, *v - margin);
+  for (const core::RomField& f : core::kRomFields)
+    rom.*f.member = std::max(0.0, rom.*f.member - margin);
   return core::check_plan(plan, kin, rom,
                           {limits.angular_speed_rad_s, limits.angular_accel_rad_s2});
 }
@@ -184,17 +184,6 @@ HttpResponse out_of_limits(const std::vector<core::TimedViolation>& violations) 
               {"field", "plan"},
               {"violations", ankle::json::timed_violations(violations)}}}};
   return json_response(422, e);
-}
-
-const std::vector<std::pair<const char*, double core::RomLimits::*>>& rom_fields() {
-  static const std::vector<std::pair<const char*, double core::RomLimits::*>> kFields = {
-      {"plantarflexion", &core::RomLimits::plantarflexion_rad},
-      {"dorsiflexion", &core::RomLimits::dorsiflexion_rad},
-      {"inversion", &core::RomLimits::inversion_rad},
-      {"eversion", &core::RomLimits::eversion_rad},
-      {"adduction", &core::RomLimits::adduction_rad},
-      {"abduction", &core::RomLimits::abduction_rad}};
-  return kFields;
 }
 
 /// Validates a patient document against the device limits (a patient may only narrow them)
@@ -212,15 +201,17 @@ json normalise_patient(const json& in, const safety::SafetyLimits& device) {
   if (!given.is_object())
     fail(400, "invalid_type", "rom_limits_deg must be an object", "rom_limits_deg");
   for (auto it = given.begin(); it != given.end(); ++it) {
-    const bool known = std::any_of(rom_fields().begin(), rom_fields().end(),
-                                   [&](const auto& f) { return it.key() == f.first; });
+    const bool known =
+        std::any_of(core::kRomFields.begin(), core::kRomFields.end(),
+                    [&](const core::RomField& f) { return it.key() == core::to_string(f.limit); });
     if (!known)
       fail(422, "unknown_field", "rom_limits_deg." + it.key() + " is not a ROM limit",
            "rom_limits_deg." + it.key());
   }
-  for (const auto& [name, member] : rom_fields()) {
-    const double device_deg = core::rad_to_deg(device.rom.*member);
-    rom[name] = number(given, name, 0.0, device_deg, false, device_deg, "rom_limits_deg.");
+  for (const core::RomField& f : core::kRomFields) {
+    const std::string name(core::to_string(f.limit));
+    const double device_deg = core::rad_to_deg(device.rom.*f.member);
+    rom[name] = number(given, name.c_str(), 0.0, device_deg, false, device_deg, "rom_limits_deg.");
   }
   out["rom_limits_deg"] = rom;
   out["force_limit_n"] = number(in, "force_limit_n", 1.0, device.force_n, false, device.force_n);
@@ -229,9 +220,9 @@ json normalise_patient(const json& in, const safety::SafetyLimits& device) {
 
 safety::SafetyLimits patient_limits(const json& patient, const safety::SafetyLimits& device) {
   safety::SafetyLimits l = device;
-  for (const auto& [name, member] : rom_fields())
-    l.rom.*member = core::deg_to_rad(
-        patient["rom_limits_deg"].value(name, core::rad_to_deg(device.rom.*member)));
+  for (const core::RomField& f : core::kRomFields)
+    l.rom.*f.member = core::deg_to_rad(patient["rom_limits_deg"].value(
+        std::string(core::to_string(f.limit)), core::rad_to_deg(device.rom.*f.member)));
   l.force_n = patient.value("force_limit_n", device.force_n);
   return device.narrowed_by(l);
 }
@@ -548,11 +539,6 @@ std::string Api::estop_user(const HttpRequest& r) {
   return user ? user->name : "?";
 }
 
-struct Api::Auth {
-  store::User user;
-  std::string token;
-};
-
 HttpResponse Api::handle(const HttpRequest& r) {
   const bool api = r.path.rfind("/api/", 0) == 0 || r.path == "/api";
   AuditContext ctx;
@@ -791,8 +777,8 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
     // Degrees as configured (30, not 29.999999999999996 from the radians inside).
     auto deg = [](double rad) { return std::round(core::rad_to_deg(rad) * 1e6) / 1e6; };
     json rom = json::object();
-    for (const auto& [name, member] : rom_fields())
-      rom[name] = deg(l.rom.*member);
+    for (const core::RomField& f : core::kRomFields)
+      rom[std::string(core::to_string(f.limit))] = deg(l.rom.*f.member);
     const core::TransferLimits homing;
     return json_response(200, {{"rom_limits_deg", rom},
                                {"force_limit_n", l.force_n},

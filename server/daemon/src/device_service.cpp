@@ -129,7 +129,6 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
   {
     const std::lock_guard lock(mutex_);
     if (active_) return {false, control::Rejection::wrong_state, false, latest_.state};
-    load.plan_generation = ++plan_generation_;
   }
   const CommandResult loaded = submit_and_wait(load);
   if (loaded.timed_out) {

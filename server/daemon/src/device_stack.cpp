@@ -8,7 +8,7 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
     : simulated_(o.can_uri.empty()),
       rate_hz_(o.rate_hz),
       kinematics_(o.geometry),
-      supervisor_(o.limits, 1.0 / o.rate_hz) {
+      supervisor_(safety::device_limits(o.geometry, o.limits), 1.0 / o.rate_hz) {
   canopen::MasterConfig mc;
   mc.cycle_hz = o.rate_hz;
   mc.max_bus_load = o.max_bus_load;

@@ -248,7 +248,6 @@ bool submit(control::SessionEngine& engine, control::CommandKind kind, const cor
   c.kind = kind;
   c.id = next_id++;
   c.plan = plan;
-  c.plan_generation = 1;
   c.session_id = Collector::kSessionId;
   c.patient_limits = limits;
   return engine.submit(c);
@@ -311,6 +310,7 @@ int run_session(const RunOptions& o) {
   d.can_log_path = o.can_log;
   d.rate_hz = o.rate_hz;
   if (!o.geometry_path.empty()) d.geometry = config::load_geometry_file(o.geometry_path);
+  d.limits = safety::device_limits(d.geometry, d.limits);  // the file's ROM and stroke
   std::vector<sim::FaultSpec> faults;
   for (const auto& text : o.injects) {
     try {
@@ -319,15 +319,7 @@ int run_session(const RunOptions& o) {
       throw cli::UsageError(std::string("--inject: ") + e.what());
     }
   }
-  std::unique_ptr<core::Plan> plan;
-  try {
-    plan = std::make_unique<core::Plan>(o.plan.spec());
-  } catch (const core::PlanError& e) {
-    std::string option = "--" + e.field();
-    for (char& c : option)
-      c = c == '_' ? '-' : c;
-    throw cli::UsageError(option + std::string(e.what()).substr(e.field().size()));
-  }
+  auto plan = std::make_unique<core::Plan>(o.plan.plan());
   const core::Kinematics kinematics(d.geometry);
   const auto violations =
       core::check_plan(*plan, kinematics, d.limits.rom,

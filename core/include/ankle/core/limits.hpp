@@ -32,6 +32,29 @@ inline constexpr std::size_t kLimitCount = 11;
 [[nodiscard]] std::string_view to_string(Limit limit) noexcept;
 [[nodiscard]] std::optional<Limit> limit_from_string(std::string_view name) noexcept;
 
+/// The six ROM directions in Limit order, each with its RomLimits member: the one table that
+/// every walk over a RomLimits uses (config keys, API fields, the planning margin, the
+/// supervisor's recovery bound). Its name is to_string(limit).
+struct RomField {
+  Limit limit;
+  double RomLimits::*member;
+};
+inline constexpr std::array<RomField, 6> kRomFields{{
+    {Limit::plantarflexion, &RomLimits::plantarflexion_rad},
+    {Limit::dorsiflexion, &RomLimits::dorsiflexion_rad},
+    {Limit::inversion, &RomLimits::inversion_rad},
+    {Limit::eversion, &RomLimits::eversion_rad},
+    {Limit::adduction, &RomLimits::adduction_rad},
+    {Limit::abduction, &RomLimits::abduction_rad},
+}};
+/// The bound of one ROM direction; `limit` must be one of the six.
+[[nodiscard]] inline double& rom_bound(RomLimits& rom, Limit limit) noexcept {
+  return rom.*kRomFields[static_cast<std::size_t>(limit)].member;
+}
+[[nodiscard]] inline double rom_bound(const RomLimits& rom, Limit limit) noexcept {
+  return rom.*kRomFields[static_cast<std::size_t>(limit)].member;
+}
+
 /// What a limit is measured in, so the API edge converts SI to mm or degrees.
 enum class LimitUnit : std::uint8_t { angle_rad, length_m, speed_rad_s, accel_rad_s2 };
 [[nodiscard]] LimitUnit unit_of(Limit limit) noexcept;

@@ -87,6 +87,13 @@ struct SafetyLimits {
   [[nodiscard]] SafetyLimits narrowed_by(const SafetyLimits& patient) const noexcept;
 };
 
+/// The device's limits: the ROM and stroke are the mechanism's (`geometry`, from its file or
+/// the default), everything else as configured. Every entry point (`serve`, `run`, the device
+/// stack) builds its limits here, so a geometry file narrows the plan check and the supervisor
+/// alike.
+[[nodiscard]] SafetyLimits device_limits(const core::Geometry& geometry,
+                                         const SafetyLimits& configured) noexcept;
+
 /// Everything the supervisor looks at in one cycle, straight from the drives and the master.
 struct Measurements {
   double t_s = 0.0;
@@ -220,8 +227,6 @@ class Supervisor {
              int leg = -1) noexcept;
   /// Whether the hazard's condition holds in these measurements (for reset).
   [[nodiscard]] bool present(Hazard h, const Measurements& m) const noexcept;
-
-  static double& rom_bound(core::RomLimits& rom, core::Limit l) noexcept;
 
   SafetyLimits device_limits_;
   SafetyLimits limits_;

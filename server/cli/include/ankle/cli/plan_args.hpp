@@ -18,6 +18,12 @@ struct PlanArgs {
   void add_to(CLI::App& app);
   /// The plan spec; throws UsageError naming the missing or bad option.
   [[nodiscard]] core::PlanSpec spec() const;
+  /// The plan; a spec the planner refuses is a UsageError naming the command-line option
+  /// (`--warmup-start`), not the API field (`warmup_start_fraction`).
+  [[nodiscard]] core::Plan plan() const;
 };
+
+/// The command-line option of a plan field as PlanError names it ("ramp_s" → "--ramp-s").
+[[nodiscard]] std::string option_of_plan_field(const std::string& field);
 
 }  // namespace ankle::cli

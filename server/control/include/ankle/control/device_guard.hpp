@@ -37,11 +37,6 @@ class DeviceGuard {
                        bool deadman_armed, double last_keepalive_s) noexcept;
 
   [[nodiscard]] const safety::Measurements& measurements() const noexcept { return m_; }
-  /// The master's events seen in the last step (for the event log), oldest first.
-  [[nodiscard]] std::size_t event_count() const noexcept { return event_count_; }
-  [[nodiscard]] const canopen::MasterEvent& event(std::size_t i) const noexcept {
-    return events_[i];
-  }
   /// True once a hazard asked for the buckle to be released, until reset_buckle().
   [[nodiscard]] bool buckle_released() const noexcept { return buckle_released_; }
   void reset_buckle() noexcept { buckle_released_ = false; }
@@ -62,9 +57,6 @@ class DeviceGuard {
   bool bus_off_ = false;
   bool can_error_ = false;
   int can_errno_ = 0;
-  static constexpr std::size_t kEventsPerCycle = 32;
-  std::array<canopen::MasterEvent, kEventsPerCycle> events_{};
-  std::size_t event_count_ = 0;
   bool buckle_released_ = false;
 };
 

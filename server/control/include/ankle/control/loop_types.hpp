@@ -49,10 +49,9 @@ enum class CommandKind : std::uint8_t {
 struct Command {
   CommandKind kind = CommandKind::pause;
   std::uint64_t id = 0;  ///< echoed in the acknowledgement
-  /// For load: owned by the non-real-time side, which keeps it alive until the loop reports
-  /// a later plan generation in its telemetry.
+  /// For load: owned by the non-real-time side, which keeps it alive until the loop has
+  /// acknowledged a later load (the loop may run it until then).
   const core::Plan* plan = nullptr;
-  std::uint64_t plan_generation = 0;
   std::uint64_t session_id = 0;
   safety::SafetyLimits patient_limits;  ///< for load: narrows the device limits
 };
@@ -88,7 +87,6 @@ struct TelemetrySample {
   double t_s = 0.0;       ///< loop time
   double plan_t_s = 0.0;  ///< time along the plan (stands still while paused)
   std::uint64_t session_id = 0;
-  std::uint64_t plan_generation = 0;
   SessionState state = SessionState::idle;
   int repetition = -1;  ///< the plan cycle being run, -1 outside a plan
   bool warmup = false;

@@ -58,7 +58,6 @@ class SessionEngine {
 
   // --- Loop thread only (or after it stopped).
   [[nodiscard]] SessionState state() const noexcept { return state_; }
-  [[nodiscard]] const DeviceGuard& guard() const noexcept { return guard_; }
   [[nodiscard]] std::uint64_t cycles() const noexcept { return cycle_count_; }
 
   static constexpr std::size_t kTelemetryCapacity = 4096;
@@ -108,7 +107,7 @@ class SessionEngine {
   const core::Plan* plan_ = nullptr;
   double pause_ramp_s_ = 0.0;  ///< pause_ramp_for(plan_)
   bool plan_fresh_ = false;    ///< loaded and not yet run
-  std::uint64_t plan_generation_ = 0, session_id_ = 0;
+  std::uint64_t session_id_ = 0;
   double last_t_s_ = 0.0;
   bool has_last_t_ = false;
   std::uint64_t cycle_count_ = 0;

@@ -49,7 +49,6 @@ class Api {
 
  private:
   class WsHub;
-  struct Auth;
   /// What the audit log records of a request, filled in by the route.
   struct AuditContext {
     std::string username;  ///< the authenticated user, or the name a login tried

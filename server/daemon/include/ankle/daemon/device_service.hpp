@@ -143,7 +143,6 @@ class DeviceService {
   std::shared_ptr<const core::Plan> loaded_plan_;
   /// Plans of loads the loop never answered: it may still take them, so they live on.
   std::vector<std::shared_ptr<const core::Plan>> abandoned_plans_;
-  std::uint64_t plan_generation_ = 0;
   std::uint64_t store_failures_ = 0;
   double last_store_warning_t_s_ = -1e9;
 
