@@ -24,7 +24,7 @@ add_library(ankle_api STATIC
   src/api.cpp src/device_service.cpp src/log.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp)
 target_include_directories(ankle_api PUBLIC include PRIVATE src)
 target_compile_definitions(ankle_api PRIVATE ANKLE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(ankle_api PUBLIC ankle_device ankle_json ankle_store
+target_link_libraries(ankle_api PUBLIC ankle_device ankle_json ankle_session ankle_store
                                 PRIVATE PkgConfig::SODIUM_D ankle_warnings)
 
 add_executable(ankled

@@ -8,6 +8,7 @@
 #include "ankle/daemon/log.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
+#include "ankle/session/ring_reader.hpp"
 
 namespace ankle::daemon {
 namespace {
@@ -274,9 +275,9 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
 }
 
 double DeviceService::unix_at(double loop_t_s) const noexcept {
-  const double unix_now_s =
-      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  return unix_now_s - (loop_->now_s() - loop_t_s);
+  return session::unix_at(
+      loop_t_s, loop_->now_s(),
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
 json::SessionContext DeviceService::session_context() const {
@@ -331,11 +332,9 @@ void DeviceService::on_event(const control::LoopEvent& e) {
     acks_[e.command_id] = e;
     acked_.notify_all();
   } else if (e.kind == control::EventKind::safety) {
-    nlohmann::json ev = json::safety_event(e.safety);
-    // The session the loop had loaded when it happened (0: none).
-    std::optional<std::int64_t> session;
+    const nlohmann::json ev = session::safety_notification(e.safety, e.session_id);
+    std::optional<std::int64_t> session;  // the session the loop had loaded (0: none)
     if (e.session_id != 0) session = static_cast<std::int64_t>(e.session_id);
-    ev["session_id"] = session ? nlohmann::json(*session) : nlohmann::json(nullptr);
     if (active_ && session && active_->id == *session) ++active_->safety_events;
     store_write("safety event", [&] { store_.add_safety_event(session, ev); });
     outbox_.emplace_back("safety", ev);
@@ -382,16 +381,12 @@ void DeviceService::hub() {
     std::vector<std::pair<std::string, nlohmann::json>> outbox;
     {
       std::unique_lock lock(mutex_);
-      // Events first: a cycle pushes its events before its sample, so a fault is logged
-      // before the sample that ends the session.
-      control::LoopEvent e;
-      while (stack_->engine().pop_event(e))
-        on_event(e);
-      control::TelemetrySample s;
-      while (stack_->engine().pop_telemetry(s)) {
-        on_sample(s);
-        newest = s;
-      }
+      session::drain_rings(
+          stack_->engine(), [&](const control::LoopEvent& e) { on_event(e); },
+          [&](const control::TelemetrySample& s) {
+            on_sample(s);
+            newest = s;
+          });
       const double now = loop_->now_s();
       if (active_ && now - last_flush >= 1.0) {
         store_write("telemetry", [&] { store_.add_telemetry(active_->id, active_->pending); });

@@ -22,6 +22,7 @@
 #include "ankle/daemon/device_stack.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
+#include "ankle/session/ring_reader.hpp"
 #include "dds_setup.hpp"
 
 namespace ankle::daemon {
@@ -57,45 +58,19 @@ class Collector {
     session_.started_by = login_name();
   }
 
-  void drain(control::SessionEngine& engine) {
-    control::TelemetrySample s;
-    while (engine.pop_telemetry(s)) {
-      state_ = s.state;
-      if (s.session_id != kSessionId) continue;
-      if (s.state == SessionState::running && !recording_ && start_t_s_ < 0.0) {
-        recording_ = true;
-        start_t_s_ = s.t_s;
-        session_.started_unix_s = unix_now_s();
-      }
-      if (recording_) {
-        if (recorder_.add(s) && notify_)
-          notify_("session", json::repetition_event(
-                                 session_, plan_.spec(),
-                                 json::repetition(recorder_.last_repetition(), unix_now_s())));
-        rows_.push_back({s.t_s, s.measured_pose_rad[axis_], s.actual_displacement_m, s.force_n,
-                         std::string(control::to_string(s.state))});
-      }
-      if (control::is_terminal(s.state)) recording_ = false;
-      if (notify_) publish(s);
-    }
-    control::LoopEvent e;
-    while (engine.pop_event(e)) {
-      if (e.kind == control::EventKind::safety) {
-        safety_.push_back(e.safety);
-        if (notify_) {
-          nlohmann::json ev = json::safety_event(e.safety);
-          ev["session_id"] = e.session_id;
-          notify_("safety", ev);
-        }
-      } else if (e.kind == control::EventKind::command_ack &&
-                 e.rejection != control::Rejection::none) {
-        rejections_.push_back(std::string(control::to_string(e.command)) + ": " +
-                              std::string(control::to_string(e.rejection)));
-      }
-    }
+  /// Reads the rings as the daemon's hub does (session::drain_rings: events, then samples);
+  /// `loop_now_s` is the loop's time now, so that a sample carries its own wall-clock time.
+  void drain(control::SessionEngine& engine, double loop_now_s) {
+    const double wall_now_s = unix_now_s();
+    session::drain_rings(
+        engine, [&](const control::LoopEvent& e) { on_event(e); },
+        [&](const control::TelemetrySample& s) {
+          on_sample(s, session::unix_at(s.t_s, loop_now_s, wall_now_s));
+        });
   }
 
-  /// The safety events from the session's start on (not the start-up latch before it).
+  /// The safety events from the session's start on (not the start-up latch before it).  /// The
+  /// safety events from the session's start on (not the start-up latch before it).
   [[nodiscard]] std::vector<safety::SafetyEvent> session_events() const {
     std::vector<safety::SafetyEvent> out;
     for (const auto& e : safety_)
@@ -122,8 +97,42 @@ class Collector {
   std::vector<std::string> rejections_;
 
  private:
+  void on_sample(const control::TelemetrySample& s, double sample_unix_s) {
+    state_ = s.state;
+    if (s.session_id != kSessionId) return;
+    if (s.state == SessionState::running && !recording_ && start_t_s_ < 0.0) {
+      recording_ = true;
+      start_t_s_ = s.t_s;
+      session_.started_unix_s = sample_unix_s;
+    }
+    if (recording_) {
+      if (recorder_.add(s) && notify_) {
+        const control::RepetitionReport& r = recorder_.last_repetition();
+        // Stamped with its end, as the daemon does.
+        notify_("session",
+                json::repetition_event(
+                    session_, plan_.spec(),
+                    json::repetition(r, session::unix_at(r.t_end_s, s.t_s, sample_unix_s))));
+      }
+      rows_.push_back({s.t_s, s.measured_pose_rad[axis_], s.actual_displacement_m, s.force_n,
+                       std::string(control::to_string(s.state))});
+    }
+    if (control::is_terminal(s.state)) recording_ = false;
+    if (notify_) publish(s, sample_unix_s);
+  }
+  void on_event(const control::LoopEvent& e) {
+    if (e.kind == control::EventKind::safety) {
+      safety_.push_back(e.safety);
+      if (notify_) notify_("safety", session::safety_notification(e.safety, e.session_id));
+    } else if (e.kind == control::EventKind::command_ack &&
+               e.rejection != control::Rejection::none) {
+      rejections_.push_back(std::string(control::to_string(e.command)) + ": " +
+                            std::string(control::to_string(e.rejection)));
+    }
+  }
+
   /// State changes, and telemetry at the daemon's 100 Hz.
-  void publish(const control::TelemetrySample& s) {
+  void publish(const control::TelemetrySample& s, double sample_unix_s) {
     last_t_s_ = s.t_s;
     if (s.state != published_state_ && start_t_s_ >= 0.0) {
       published_state_ = s.state;
@@ -133,7 +142,7 @@ class Collector {
     }
     if (s.t_s - last_telemetry_t_s_ >= 0.01 - 1e-9) {
       last_telemetry_t_s_ = s.t_s;
-      notify_("telemetry", json::telemetry(s, unix_now_s()));
+      notify_("telemetry", json::telemetry(s, sample_unix_s));
     }
   }
 
@@ -189,17 +198,20 @@ class Driver {
         t_s_ += dt;
         device_.engine().cycle(t_s_);
         device_.step_simulation(t_s_);
-        if (k % 64 == 0) collector.drain(device_.engine());
+        if (k % 64 == 0) collector.drain(device_.engine(), now_s());
       }
     } else {
       const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
       while (std::chrono::steady_clock::now() < until) {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        collector.drain(device_.engine());
+        collector.drain(device_.engine(), now_s());
       }
     }
-    collector.drain(device_.engine());
+    collector.drain(device_.engine(), now_s());
   }
+
+  /// The loop's time now (simulated or monotonic).
+  [[nodiscard]] double now_s() const noexcept { return fast_ ? t_s_ : loop_->now_s(); }
 
   [[nodiscard]] nlohmann::json loop_json() const {
     if (fast_) {

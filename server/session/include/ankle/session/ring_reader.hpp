@@ -1,0 +1,50 @@
+// How the non-real-time side reads the control loop's rings (docs/architecture.md, data
+// path). The daemon's hub and `ankled run` both read through here, so that the store, the
+// WebSocket, DDS and the run report see the same samples in the same order with the same
+// times.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+
+#include "ankle/control/loop_types.hpp"
+#include "ankle/json/control_json.hpp"
+
+namespace ankle::session {
+
+/// Drains both rings of `rings` (a SessionEngine, or anything with pop_event/pop_telemetry):
+/// the events first, then the samples. A cycle pushes its events before its sample, so a
+/// fault reaches its consumers before the sample that ends the session. Returns the number of
+/// samples read.
+template <typename Rings, typename OnEvent, typename OnSample>
+std::size_t drain_rings(Rings& rings, OnEvent&& on_event, OnSample&& on_sample) {
+  control::LoopEvent e;
+  while (rings.pop_event(e))
+    on_event(e);
+  control::TelemetrySample s;
+  std::size_t samples = 0;
+  while (rings.pop_telemetry(s)) {
+    on_sample(s);
+    ++samples;
+  }
+  return samples;
+}
+
+/// The wall-clock time of a loop time: `loop_t_s` was `loop_now_s - loop_t_s` ago. A sample
+/// published late carries the time it was measured, not the time it was read.
+[[nodiscard]] inline double unix_at(double loop_t_s, double loop_now_s,
+                                    double unix_now_s) noexcept {
+  return unix_now_s - (loop_now_s - loop_t_s);
+}
+
+/// The notification of a safety event: the event, and the session the loop had loaded when
+/// it happened (null for none: the loop's 0 is no session id).
+[[nodiscard]] inline nlohmann::json safety_notification(const safety::SafetyEvent& event,
+                                                        std::uint64_t loop_session_id) {
+  nlohmann::json n = json::safety_event(event);
+  n["session_id"] = loop_session_id != 0 ? nlohmann::json(loop_session_id) : nlohmann::json();
+  return n;
+}
+
+}  // namespace ankle::session

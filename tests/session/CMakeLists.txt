@@ -1,0 +1,6 @@
+# The non-real-time reading of the loop's rings (server/session). Header-only over the
+# non-sanitised control and JSON libraries, so no ASan twin.
+ankle_unit_test(test_session NO_ASAN
+  SOURCES ring_reader_test.cpp
+  DEPS ankle_session
+  LABELS unit)
