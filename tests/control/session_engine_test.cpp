@@ -1,7 +1,7 @@
 // The session engine on the simulated device, cycle by cycle on simulated time: the state
 // machine and its refusals, homing with the target latched to the actual position, the plan
 // to completion, pause within T_1 and resume, stop with return to neutral, the dead-man, load
-// reversal, the e-stop, reset, and no allocation in any of it.
+// reversal, and no allocation in any of it. Faults and the way back: engine_recovery_test.cpp.
 #include "ankle/control/session_engine.hpp"
 
 #include <gtest/gtest.h>
@@ -9,131 +9,13 @@
 #include <cmath>
 #include <vector>
 
-#include "ankle/canopen/cia402.hpp"
 #include "ankle/control/session_recorder.hpp"
-#include "ankle/core/units.hpp"
-#include "support/alloc_counter.hpp"
-#include "support/sim_rig.hpp"
+#include "control/engine_fixture.hpp"
 
 namespace ankle::control {
 namespace {
 
-constexpr double kCycle = 0.002;
-constexpr double kDeg = core::kPi / 180.0;
-
-core::PlanSpec short_plan(int cycles = 1) {
-  core::PlanSpec s;
-  s.profile = core::ProfileKind::blended;
-  s.amplitude_rad = 10.0 * kDeg;
-  s.omega_max_rad_s = 8.0 * kDeg;
-  s.ramp_s = 1.0;
-  s.cycles = cycles;
-  return s;
-}
-
-class EngineTest : public ::testing::Test {
- protected:
-  explicit EngineTest(safety::SafetyLimits limits = {})
-      : supervisor_(limits, kCycle), engine_(rig_.master(), kinematics_, supervisor_, config()) {}
-
-  static EngineConfig config() {
-    EngineConfig c;
-    c.cycle_s = kCycle;
-    return c;
-  }
-
-  /// Runs n cycles (the engine, then the device answers), keeping every event and the last
-  /// telemetry sample.
-  void run_cycles(int n, bool count_allocations = false) {
-    for (int k = 0; k < n; ++k) {
-      const double t = rig_.advance(kCycle);
-      {
-        test::AllocationScope scope;
-        engine_.cycle(t);
-        if (count_allocations) allocations_ += scope.allocations();
-      }
-      rig_.step_device();
-      drain();
-    }
-  }
-  void run_for(double seconds) { run_cycles(static_cast<int>(std::lround(seconds / kCycle))); }
-  /// Runs until the engine reaches `state` (true) or `timeout_s` passes (false).
-  bool run_until(SessionState state, double timeout_s) {
-    for (double t = 0; t < timeout_s; t += kCycle) {
-      run_cycles(1);
-      if (last_.state == state) return true;
-    }
-    return false;
-  }
-  void drain() {
-    TelemetrySample s;
-    while (engine_.pop_telemetry(s)) {
-      last_ = s;
-      samples_.push_back(s);
-    }
-    LoopEvent e;
-    while (engine_.pop_event(e)) {
-      if (e.kind == EventKind::command_ack) acks_.push_back(e);
-      if (e.kind == EventKind::safety) safety_.push_back(e.safety);
-      if (e.kind == EventKind::state_changed) states_.push_back(e.to);
-    }
-  }
-  /// Submits and runs one cycle; returns the acknowledgement's rejection.
-  Rejection send(CommandKind kind, const core::Plan* plan = nullptr,
-                 const safety::SafetyLimits& patient = {}) {
-    Command c;
-    c.kind = kind;
-    c.id = ++next_id_;
-    c.plan = plan;
-    c.session_id = 7;
-    c.patient_limits = patient;
-    EXPECT_TRUE(engine_.submit(c));
-    run_cycles(1);
-    for (const LoopEvent& a : acks_)
-      if (a.command_id == c.id) return a.rejection;
-    ADD_FAILURE() << "no acknowledgement for " << to_string(kind);
-    return Rejection::wrong_state;
-  }
-  /// Submits and runs until the acknowledgement (a reset may wait for nodes to start).
-  Rejection send_and_wait(CommandKind kind, double timeout_s) {
-    Command c;
-    c.kind = kind;
-    c.id = ++next_id_;
-    EXPECT_TRUE(engine_.submit(c));
-    for (double t = 0; t < timeout_s; t += kCycle) {
-      run_cycles(1);
-      for (const LoopEvent& a : acks_)
-        if (a.command_id == c.id) return a.rejection;
-    }
-    ADD_FAILURE() << "no acknowledgement for " << to_string(kind) << " in " << timeout_s << " s";
-    return Rejection::wrong_state;
-  }
-  /// Reset the start-up latch and home: the engine is then ready at neutral.
-  void make_ready() {
-    run_for(0.1);  // the I/O node reports the strap
-    ASSERT_EQ(send(CommandKind::reset), Rejection::none);
-    ASSERT_EQ(send(CommandKind::home), Rejection::none);
-    ASSERT_TRUE(run_until(SessionState::ready, 10.0));
-  }
-  [[nodiscard]] double axis_angle(const std::array<double, 3>& pose) const { return pose[0]; }
-  [[nodiscard]] bool has_event(safety::Hazard h) const {
-    for (const auto& e : safety_)
-      if (e.kind == h) return true;
-    return false;
-  }
-
-  test::SimRig rig_;
-  core::Kinematics kinematics_{core::Geometry::paper_default()};
-  safety::Supervisor supervisor_;
-  SessionEngine engine_;
-  TelemetrySample last_;
-  std::vector<TelemetrySample> samples_;
-  std::vector<LoopEvent> acks_;
-  std::vector<safety::SafetyEvent> safety_;
-  std::vector<SessionState> states_;
-  std::uint64_t next_id_ = 0;
-  std::size_t allocations_ = 0;
-};
+using namespace test_engine;
 
 TEST_F(EngineTest, NothingMovesUntilAPersonResetsAndHomes) {
   run_for(0.1);
@@ -337,37 +219,6 @@ TEST_F(ReversalTest, ResistanceReversesToNeutralThenPausesAndResumeRejoinsThePla
   EXPECT_GT(safety_.size(), before);
 }
 
-TEST_F(EngineTest, EstopQuickStopsInTheNextCycleAndLatchesUntilReset) {
-  make_ready();
-  const core::Plan plan(short_plan());
-  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
-  ASSERT_EQ(send(CommandKind::start), Rejection::none);
-  run_for(0.5);
-  engine_.request_estop();
-  run_cycles(1);
-  EXPECT_EQ(last_.state, SessionState::aborted);
-  EXPECT_TRUE(supervisor_.is_latched(safety::Hazard::estop));
-  EXPECT_TRUE(last_.buckle_powered) << "the therapist's e-stop keeps the foot strapped";
-  run_for(0.5);
-  for (int i = 0; i < 3; ++i)
-    EXPECT_NE(canopen::decode_statusword(rig_.master().drive(i).statusword),
-              canopen::PowerState::operation_enabled);
-  EXPECT_EQ(send(CommandKind::resume), Rejection::latched);
-  EXPECT_EQ(send(CommandKind::reset), Rejection::none);
-  EXPECT_EQ(last_.state, SessionState::idle);
-  EXPECT_EQ(send(CommandKind::home), Rejection::none);
-  EXPECT_TRUE(run_until(SessionState::ready, 10.0));
-}
-
-TEST_F(EngineTest, ResetIsRefusedWhileTheHazardPersists) {
-  make_ready();
-  rig_.device().inject({sim::FaultKind::strap_open, 0, rig_.device().time_s()});
-  run_for(0.1);
-  EXPECT_EQ(last_.state, SessionState::aborted);
-  EXPECT_EQ(send(CommandKind::reset), Rejection::hazard_present);
-  EXPECT_EQ(last_.state, SessionState::aborted);
-}
-
 TEST_F(EngineTest, PatientLimitsNarrowButNeverWidenTheDeviceLimits) {
   make_ready();
   const core::Plan plan(short_plan());
@@ -398,12 +249,6 @@ TEST_F(EngineTest, CyclesAllocateNothingInAnyState) {
   EXPECT_EQ(last_.state, SessionState::aborted);
   EXPECT_EQ(allocations_, 0u);
 }
-
-}  // namespace
-}  // namespace ankle::control
-
-namespace ankle::control {
-namespace {
 
 // Found by the REST tests: a pause on a plan that accelerates near the limit added the
 // ramp's s'·ω to the plan's own acceleration and tripped acceleration_exceeded.
@@ -467,75 +312,5 @@ TEST_F(EngineTest, PauseAndResumeDuringTheFirstRampStayWithinTheLimits) {
 // 1 s). The nodes protect themselves and say so; the engine latches master_loss, refuses
 // motion, and its reset starts the nodes again (NMT start) once they can hear it, after
 // which homing and a new plan work.
-TEST_F(EngineTest, MasterLossLatchesAndTheResetStartsTheNodesAgain) {
-  make_ready();
-  const core::Plan plan(short_plan(2));
-  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
-  ASSERT_EQ(send(CommandKind::start), Rejection::none);
-  run_for(1.5);
-  const double cut_s = rig_.device().time_s();
-  rig_.device().inject({sim::FaultKind::master_loss, 0, cut_s});
-  ASSERT_TRUE(run_until(SessionState::aborted, 0.1));
-  run_for(0.3);  // the nodes' watch on the master times out and they report it
-  EXPECT_TRUE(has_event(safety::Hazard::master_loss));
-  EXPECT_TRUE(has_event(safety::Hazard::node_not_operational));
-  EXPECT_TRUE(supervisor_.is_latched(safety::Hazard::master_loss));
-  for (int slot = 0; slot < 4; ++slot) {
-    EXPECT_EQ(rig_.device().nmt_state(slot), canopen::NmtState::pre_operational) << slot;
-    EXPECT_EQ(rig_.master().nmt_state(slot), canopen::NmtState::pre_operational) << slot;
-  }
-  for (int i = 0; i < 3; ++i)
-    EXPECT_EQ(rig_.device().drive_state(i), canopen::PowerState::switch_on_disabled) << i;
-  EXPECT_FALSE(rig_.device().buckle_powered());
-  EXPECT_EQ(send(CommandKind::home), Rejection::latched);
-  EXPECT_EQ(send(CommandKind::load, &plan), Rejection::latched);
-
-  // While the nodes cannot hear the master, the reset cannot start them: refused at its
-  // deadline, and nothing changed.
-  EXPECT_EQ(send_and_wait(CommandKind::reset, 1.0), Rejection::hazard_present);
-  EXPECT_TRUE(supervisor_.latched());
-  while (rig_.device().time_s() < cut_s + sim::kMasterLossS + 0.05)
-    run_cycles(1);
-  // The cable is back: the nodes hear the heartbeat again (communication error cleared,
-  // EMCY 0x0000, which is no hazard) but stay pre-operational and disabled until the reset.
-  run_for(0.3);
-  for (int slot = 0; slot < 4; ++slot) {
-    EXPECT_EQ(rig_.device().nmt_state(slot), canopen::NmtState::pre_operational) << slot;
-    EXPECT_EQ(rig_.device().error_register(slot), 0) << slot;
-  }
-  EXPECT_TRUE(rig_.device().watching_master());
-  EXPECT_FALSE(has_event(safety::Hazard::emcy)) << "EMCY 0x8130 and 0x0000 are no other hazard";
-  const std::size_t events_before = safety_.size();
-  EXPECT_EQ(send_and_wait(CommandKind::reset, 1.0), Rejection::none);
-  EXPECT_FALSE(supervisor_.latched());
-  for (int slot = 0; slot < 4; ++slot)
-    EXPECT_EQ(rig_.device().nmt_state(slot), canopen::NmtState::operational) << slot;
-  EXPECT_EQ(last_.state, SessionState::idle);
-  for (int i = 0; i < 3; ++i)
-    EXPECT_EQ(rig_.device().drive_state(i), canopen::PowerState::switch_on_disabled)
-        << "a reset enables nothing";
-  ASSERT_EQ(send(CommandKind::home), Rejection::none);
-  ASSERT_TRUE(run_until(SessionState::ready, 10.0));
-  EXPECT_TRUE(rig_.device().buckle_powered());
-  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
-  ASSERT_EQ(send(CommandKind::start), Rejection::none);
-  ASSERT_TRUE(run_until(SessionState::completed, plan.duration_s() + 1.0));
-  for (std::size_t k = events_before; k < safety_.size(); ++k)
-    ADD_FAILURE() << "after the reset: " << safety::to_string(safety_[k].kind);
-}
-
-// A node that rebooted lost its configuration (its PDOs, its watch on the master): the reset
-// must not start it, only a new boot may.
-TEST_F(EngineTest, AResetDoesNotStartANodeThatRebooted) {
-  make_ready();
-  rig_.device().inject({sim::FaultKind::node_reboot, 2, rig_.device().time_s()});
-  ASSERT_TRUE(run_until(SessionState::aborted, 0.1));
-  run_for(0.3);
-  EXPECT_TRUE(rig_.master().needs_configuration(1));
-  EXPECT_EQ(send(CommandKind::reset), Rejection::hazard_present);
-  EXPECT_EQ(rig_.device().nmt_state(1), canopen::NmtState::pre_operational);
-  EXPECT_TRUE(supervisor_.latched());
-}
-
 }  // namespace
 }  // namespace ankle::control

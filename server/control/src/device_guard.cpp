@@ -124,8 +124,16 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   if (v.action == safety::Action::quick_stop_release_buckle) buckle_released_ = true;
   if (v.latched || v.action == safety::Action::quick_stop ||
       v.action == safety::Action::quick_stop_release_buckle) {
-    for (int i = 0; i < canopen::kDriveCount; ++i)
-      master.set_drive_command(i, canopen::controlword::kQuickStop, master.drive(i).position_um);
+    for (int i = 0; i < canopen::kDriveCount; ++i) {
+      const auto s = static_cast<std::size_t>(i);
+      const bool faulted =
+          canopen::decode_statusword(master.drive(i).statusword) == canopen::PowerState::fault;
+      fault_reset_sent_[s] = clearing_faults_ && faulted && !fault_reset_sent_[s];
+      const std::uint16_t cw = fault_reset_sent_[s] ? canopen::controlword::kQuickStop |
+                                                          canopen::controlword::kFaultReset
+                                                    : canopen::controlword::kQuickStop;
+      master.set_drive_command(i, cw, master.drive(i).position_um);
+    }
   }
   master.set_buckle_powered(!buckle_released_);
   return v;

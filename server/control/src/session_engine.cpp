@@ -249,18 +249,24 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
       // Nodes that left operational by themselves (they lost the master and protected
       // themselves) are started again; one that rebooted lost its configuration, and only a
       // new boot (a daemon restart) may start it.
-      bool started = false;
+      bool wait = false;  // for nodes to start, or drives to leave fault
       for (int slot = 0; slot <= canopen::kDriveCount && r == Rejection::none; ++slot) {
         if (master_.nmt_state(slot) == canopen::NmtState::operational) continue;
         if (master_.needs_configuration(slot)) {
           r = Rejection::hazard_present;
         } else {
           master_.send_nmt(canopen::NmtCommand::start, master_.node_of(slot));
-          started = true;
+          wait = true;
         }
       }
       if (r != Rejection::none) break;
-      if (started) {
+      // A drive in fault leaves it only on a fault-reset edge, which the guard sends while
+      // the reset is under way; the supervisor's reset then finds the fault gone.
+      for (int i = 0; i < canopen::kDriveCount; ++i)
+        wait = wait || canopen::decode_statusword(master_.drive(i).statusword) ==
+                           canopen::PowerState::fault;
+      if (wait) {
+        guard_.clear_drive_faults(true);
         reset_pending_ = true;
         pending_reset_ = c;
         reset_deadline_s_ = t_s + kReestablishS;
@@ -301,9 +307,13 @@ void SessionEngine::continue_reset(double t_s) noexcept {
   for (int i = 0; i < canopen::kDriveCount; ++i)
     ready = ready && master_.drive(i).missed_cycles == 0;
   // The measurements lag a cycle behind the nodes: retry until the deadline.
+  for (int i = 0; i < canopen::kDriveCount; ++i)
+    ready = ready &&
+            canopen::decode_statusword(master_.drive(i).statusword) != canopen::PowerState::fault;
   const Rejection r = ready ? finish_reset(t_s) : Rejection::hazard_present;
   if (r == Rejection::none || t_s >= reset_deadline_s_) {
     reset_pending_ = false;
+    guard_.clear_drive_faults(false);
     ack(pending_reset_, r, t_s);
   }
 }

@@ -40,6 +40,10 @@ class DeviceGuard {
   /// True once a hazard asked for the buckle to be released, until reset_buckle().
   [[nodiscard]] bool buckle_released() const noexcept { return buckle_released_; }
   void reset_buckle() noexcept { buckle_released_ = false; }
+  /// While set (a reset is under way), a drive in fault gets fault-reset edges within its
+  /// quick-stop command: CiA 402 leaves fault only on that edge, to switch-on disabled, so the
+  /// drive is cleared but not enabled.
+  void clear_drive_faults(bool on) noexcept { clearing_faults_ = on; }
 
  private:
   const core::Kinematics& kinematics_;
@@ -58,6 +62,8 @@ class DeviceGuard {
   bool can_error_ = false;
   int can_errno_ = 0;
   bool buckle_released_ = false;
+  bool clearing_faults_ = false;
+  std::array<bool, 3> fault_reset_sent_{};  ///< toggles: every second cycle is a rising edge
 };
 
 }  // namespace ankle::control
