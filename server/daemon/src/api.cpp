@@ -687,17 +687,20 @@ HttpResponse Api::route(const HttpRequest& r, AuditContext& ctx) {
     const auto user = store_.check_password(name, password);
     if (!user) {
       {
+        // The wait counts from the answer, not the request: checking a password takes time
+        // (argon2, longer on a loaded machine), and the next guess comes after the answer.
+        const auto failed_at = std::chrono::steady_clock::now();
         const std::lock_guard lock(mutex_);
         if (login_failures_.size() > 10000) login_failures_.clear();  // bounded memory
         LoginFailures& f = login_failures_[key];
-        if (now - f.last > std::chrono::minutes(15)) f.count = 0;
-        f.last = now;
+        if (failed_at - f.last > std::chrono::minutes(15)) f.count = 0;
+        f.last = failed_at;
         ++f.count;
         const int over = f.count - options_.login_failures_per_minute;
         if (over >= 0)
-          f.blocked_until =
-              now + std::min<std::chrono::seconds>(std::chrono::seconds(1LL << std::min(over, 9)),
-                                                   std::chrono::minutes(5));
+          f.blocked_until = failed_at + std::min<std::chrono::seconds>(
+                                            std::chrono::seconds(1LL << std::min(over, 9)),
+                                            std::chrono::minutes(5));
       }
       log::warn("login_failed", {{"user", name}, {"remote", r.remote}});
       fail(401, "bad_credentials", "wrong user name or password");
