@@ -51,7 +51,9 @@ add_test(NAME api.pytest
           --ignore-glob=${PROJECT_SOURCE_DIR}/tests/api/test_contract*
           --ignore-glob=${PROJECT_SOURCE_DIR}/tests/api/test_client_example*
           ${PROJECT_SOURCE_DIR}/tests/api)
-set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 900
+# Alone on the machine, as the adversarial, web and vcan suites: they measure reaction times
+# (the nodes' 150 ms, the e-stop's 50 ms) that a parallel clang-tidy or fuzzer would distort.
+set_tests_properties(api.pytest PROPERTIES LABELS "integration;api" TIMEOUT 900 RUN_SERIAL TRUE
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
 # The REST contract (docs/api.md): every route, status and field the suite meets checked against
 # docs/openapi.json, every WebSocket message against docs/ws-schema.json (tests/api/contract.py
@@ -80,7 +82,7 @@ add_test(NAME adversarial.api
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial.py)
 set_tests_properties(adversarial.api PROPERTIES LABELS "integration;adversarial" TIMEOUT 900
-  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+  RUN_SERIAL TRUE ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 
 # The HTTP layer attacked (docs/security.md): e-stop latency under slowloris, a flood and
 # heavy work, connection limits and deadlines, log forging, Host headers. Loads bounded in count and time.
@@ -88,14 +90,14 @@ add_test(NAME adversarial.http
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           -s ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial_http.py)
 set_tests_properties(adversarial.http PROPERTIES LABELS "integration;adversarial" TIMEOUT 600
-  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+  RUN_SERIAL TRUE ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 
 # The tablet UI in Debian's chromium, driven by playwright-core (npm, package-lock.json)
 # against a real ankled; screenshots at both tablet sizes land in build/screenshots.
 add_test(NAME web.playwright
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/ui_test.mjs)
 set_tests_properties(web.playwright PROPERTIES LABELS "integration;web" TIMEOUT 600
-  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+  RUN_SERIAL TRUE ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
 # The SocketCAN path on a real Linux CAN stack: Debian's kernel under qemu (TCG), vcan0, the
 # host-built ankled and ankle-sim, can-utils' candump as the recorder (scripts/vcan-test.sh,
