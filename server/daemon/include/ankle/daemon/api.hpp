@@ -1,15 +1,14 @@
-// REST /api/v1 and the WebSocket JSON-RPC endpoint (docs/api.md): routing, roles,
-// validation with the field named, login rate limits, single-use WebSocket tickets, static
-// files from web/. Works on plain HttpRequest/HttpResponse values; Beast stays in
-// http_server.cpp.
+// REST /api/v1 and the WebSocket JSON-RPC endpoint (docs/api.md): the dispatcher, in front of
+// one component per resource (src/api/*_routes.cpp, registered in src/api/router.hpp), the
+// audit log and static files from web/. Works on plain HttpRequest/HttpResponse values; Beast
+// stays in http_server.cpp.
 #pragma once
 
-#include <chrono>
-#include <map>
+#include <functional>
 #include <memory>
-#include <mutex>
-#include <set>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "ankle/daemon/device_service.hpp"
@@ -17,6 +16,10 @@
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon {
+namespace routes {
+struct Services;
+struct AuditContext;
+}  // namespace routes
 
 struct ApiOptions {
   std::string web_dir;
@@ -38,51 +41,20 @@ class Api {
   HttpResponse handle(const HttpRequest& request);
   /// Where the server runs a request (http_server.hpp): the e-stop on the I/O thread, plan
   /// builds and checks, previews, CSV exports and metrics on the heavy pool, the rest on the
-  /// light pool. From the method and path alone; never blocks.
+  /// light pool: the lane each route registered with (src/api/router.hpp), from the method
+  /// and path alone; never blocks.
   [[nodiscard]] static Lane lane(const HttpRequest& request);
   /// Whether the request carries a valid token (it may then use a reserved connection slot).
   [[nodiscard]] bool authenticated(const HttpRequest& request);
   std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websocket(
       const HttpRequest& request);
   /// Joined into GET /metrics.
-  void set_http_metrics(std::function<std::string()> f) { http_metrics_ = std::move(f); }
+  void set_http_metrics(std::function<std::string()> f);
 
  private:
-  class WsHub;
-  /// What the audit log records of a request, filled in by the route.
-  struct AuditContext {
-    std::string username;  ///< the authenticated user, or the name a login tried
-    std::string detail;
-    bool quiet = false;  ///< not audited (keep-alives)
-    /// Audited after the answer, on a worker (the e-stop: it may not wait for the store).
-    bool deferred = false;
-  };
-  HttpResponse route(const HttpRequest& r, AuditContext& ctx);
-  void audit(const HttpRequest& r, const AuditContext& ctx, const HttpResponse& res,
-             const std::string& outcome) noexcept;
-  HttpResponse serve_static(const HttpRequest& r);
-  /// Who sent an e-stop, for the log, without waiting: "-" without a token, "?" when the token
-  /// is not known from memory (invalid, expired, or the store busy).
-  std::string estop_user(const HttpRequest& r);
+  HttpResponse route(const HttpRequest& r, routes::AuditContext& ctx);
 
-  DeviceService& device_;
-  store::Store& store_;
-  ApiOptions options_;
-  std::shared_ptr<WsHub> hub_;
-  std::function<std::string()> http_metrics_;
-
-  std::mutex mutex_;
-  struct Ticket {
-    store::User user;
-    std::string token;  ///< the token it was issued for: it dies with it
-    std::chrono::steady_clock::time_point expires;
-  };
-  std::map<std::string, Ticket> tickets_;
-  struct LoginFailures {
-    int count = 0;
-    std::chrono::steady_clock::time_point last, blocked_until;
-  };
-  std::map<std::string, LoginFailures> login_failures_;  ///< by user name and address
+  std::unique_ptr<routes::Services> services_;
 };
 
 }  // namespace ankle::daemon

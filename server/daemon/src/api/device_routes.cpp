@@ -1,0 +1,111 @@
+// The device and the server: health, the OpenAPI document, metrics, the device's state and
+// limits, the e-stop, keep-alives and the reset/home/disable commands.
+#include <cmath>
+
+#include "ankle/core/transfer.hpp"
+#include "ankle/core/units.hpp"
+#include "ankle/daemon/log.hpp"
+#include "api/routes.hpp"
+#include "openapi.hpp"
+
+namespace ankle::daemon::routes {
+namespace {
+
+constexpr const char* kVersion = ANKLE_VERSION;
+
+HttpResponse health(Call&) {
+  return json_response(200, {{"status", "ok"}, {"version", kVersion}});
+}
+
+HttpResponse openapi(Call&) {
+  return {200, "application/json", std::string(openapi_json()), {}};
+}
+
+/// Who sent an e-stop, for the log, without waiting: "-" without a token, "?" when the token
+/// is not known from memory (invalid, expired, or the store busy).
+std::string estop_user(store::Store& store, const HttpRequest& r) {
+  if (r.authorization.empty()) return "-";
+  const auto user = store.cached_user_for_token(bearer_token(r));
+  return user ? user->name : "?";
+}
+
+// The emergency stop: no token needed (stopping is always safe; an expired tablet must still
+// stop), never queued (an atomic the loop reads at the start of its next cycle). It runs on an
+// I/O thread (Lane::io): nothing here may wait for a lock, so the user is named only when the
+// store answers at once (docs/security.md).
+HttpResponse estop(Call& c) {
+  c.api.device.estop();
+  c.audit.username = estop_user(c.api.store, c.request);
+  c.audit.deferred = true;
+  log::warn("estop", {{"remote", c.request.remote}, {"user", c.audit.username}});
+  return json_response(200, {{"ok", true}});
+}
+
+HttpResponse device(Call& c) {
+  return json_response(200, c.api.device.device_json());
+}
+
+// What a plan may ask of this device: the UI states these ranges next to its fields.
+HttpResponse limits(Call& c) {
+  const safety::SafetyLimits& l = c.api.device.device_limits();
+  // Degrees as configured (30, not 29.999999999999996 from the radians inside).
+  auto deg = [](double rad) { return std::round(core::rad_to_deg(rad) * 1e6) / 1e6; };
+  json rom = json::object();
+  for (const core::RomField& f : core::kRomFields)
+    rom[std::string(core::to_string(f.limit))] = deg(l.rom.*f.member);
+  const core::TransferLimits homing;
+  return json_response(200, {{"rom_limits_deg", rom},
+                             {"force_limit_n", l.force_n},
+                             {"angular_speed_deg_s", deg(l.angular_speed_rad_s)},
+                             {"angular_accel_deg_s2", deg(l.angular_accel_rad_s2)},
+                             {"deadman_s", l.deadman_s},
+                             {"plan_margin_deg", c.api.options.plan_margin_deg},
+                             {"max_session_s", c.api.options.max_session_s},
+                             {"max_cycles", 1000},
+                             {"homing_speed_deg_s", deg(homing.rate_rad_s)},
+                             {"homing_accel_deg_s2", deg(homing.accel_rad_s2)}});
+}
+
+// For clients without a WebSocket (automation): feeds the dead-man like the tablet's
+// keep-alive. Not audited: it comes twice a second.
+HttpResponse keepalive(Call& c) {
+  c.need(Role::therapist);
+  c.audit.quiet = true;
+  c.api.device.keepalive();
+  return json_response(200, {{"ok", true}});
+}
+
+/// reset, home or disable (the path's last segment).
+HttpResponse command(Call& c) {
+  c.need(Role::therapist);
+  const std::string& which = c.path[1];
+  const control::CommandKind kind = which == "reset"  ? control::CommandKind::reset
+                                    : which == "home" ? control::CommandKind::home
+                                                      : control::CommandKind::disable;
+  const CommandResult res = c.api.device.command(kind);
+  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+  return json_response(200, c.api.device.device_json());
+}
+
+HttpResponse metrics(Call& c) {
+  std::string body = c.api.device.metrics_text();
+  if (c.api.http_metrics) body += c.api.http_metrics();
+  return {200, "text/plain; version=0.0.4", body, {}};
+}
+
+}  // namespace
+
+void add_device_routes(Router& router) {
+  router.add("GET", {"health"}, Lane::light, health, Access::open);
+  router.add("GET", {"openapi.json"}, Lane::light, openapi, Access::open);
+  router.add("POST", {"device", "estop"}, Lane::io, estop, Access::open);
+  router.add("GET", {"device"}, Lane::light, device);
+  router.add("GET", {"device", "limits"}, Lane::light, limits);
+  router.add("POST", {"device", "keepalive"}, Lane::light, keepalive);
+  router.add("POST", {"device", "reset"}, Lane::light, command);
+  router.add("POST", {"device", "home"}, Lane::light, command);
+  router.add("POST", {"device", "disable"}, Lane::light, command);
+  router.add("GET", {"metrics"}, Lane::heavy, metrics);
+}
+
+}  // namespace ankle::daemon::routes

@@ -1,0 +1,163 @@
+// What every REST route works with: the services behind the API, the call (request, path
+// segments, user, audit record) and the helpers the resources share. Each resource's file
+// registers its endpoints through one add_*_routes function (router.hpp).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ankle/core/kinematics.hpp"
+#include "ankle/core/limits.hpp"
+#include "ankle/core/metrics.hpp"
+#include "ankle/core/plan.hpp"
+#include "ankle/daemon/api.hpp"
+#include "ankle/daemon/device_service.hpp"
+#include "ankle/daemon/http_server.hpp"
+#include "ankle/json/api_input.hpp"
+#include "ankle/safety/supervisor.hpp"
+#include "ankle/store/store.hpp"
+#include "api/router.hpp"
+
+namespace ankle::daemon::routes {
+
+using ankle::json::ApiError;
+using ankle::json::fail;
+using nlohmann::json;
+using store::Role;
+
+class WsHub;
+
+/// Failed logins per (user, address), with a back-off past the allowance.
+class LoginThrottle {
+ public:
+  /// 429 while `key` is blocked.
+  void check(const std::string& key, std::chrono::steady_clock::time_point now);
+  void failed(const std::string& key, std::chrono::steady_clock::time_point now,
+              int failures_per_minute);
+  void succeeded(const std::string& key);
+
+ private:
+  struct Failures {
+    int count = 0;
+    std::chrono::steady_clock::time_point last, blocked_until;
+  };
+  std::mutex mutex_;
+  std::map<std::string, Failures> failures_;
+};
+
+/// Single-use WebSocket tickets, each tied to the token it was issued for.
+class Tickets {
+ public:
+  /// A new ticket for `user`; 429 when too many are unused.
+  std::string issue(const store::User& user, const std::string& token, double lifetime_s);
+  /// The ticket's user and token, once; nullopt when unknown or expired.
+  std::optional<std::pair<store::User, std::string>> take(const std::string& ticket);
+  /// Every ticket of `token` (logged out).
+  void revoke(const std::string& token);
+
+ private:
+  struct Ticket {
+    store::User user;
+    std::string token;
+    std::chrono::steady_clock::time_point expires;
+  };
+  std::mutex mutex_;
+  std::map<std::string, Ticket> tickets_;
+};
+
+/// Everything the routes work on, owned by the Api.
+struct Services {
+  Services(DeviceService& d, store::Store& s, ApiOptions o);
+  ~Services();
+  Services(const Services&) = delete;
+  Services& operator=(const Services&) = delete;
+
+  DeviceService& device;
+  store::Store& store;
+  ApiOptions options;
+  std::shared_ptr<WsHub> hub;
+  std::function<std::string()> http_metrics;
+  LoginThrottle logins;
+  Tickets tickets;
+};
+
+/// What the audit log records of a request, filled in by the route.
+struct AuditContext {
+  std::string username;  ///< the authenticated user, or the name a login tried
+  std::string detail;
+  bool quiet = false;  ///< not audited (keep-alives)
+  /// Audited after the answer, on a worker (the e-stop: it may not wait for the store).
+  bool deferred = false;
+};
+
+/// One request on its way through a route.
+struct Call {
+  const HttpRequest& request;
+  const std::vector<std::string>& path;  ///< the segments after /api/v1
+  Services& api;
+  AuditContext& audit;
+  const Router::Pattern& pattern;
+  std::optional<store::User> user;  ///< on token routes
+  std::string token;                ///< on token routes
+
+  /// 403 unless the user has `role` (an admin has every role).
+  void need(Role role) const;
+  /// The 405 of the pattern ("POST only").
+  [[noreturn]] void wrong_method() const;
+};
+
+// --- Shared by the resources.
+HttpResponse json_response(unsigned status, const json& body);
+HttpResponse error_response(const ApiError& e);
+/// A path or query id; 404 "no such `what`" unless it is a number.
+std::int64_t id_of(const std::string& text, const char* what);
+/// The token of an `Authorization: Bearer` header; empty without one.
+std::string bearer_token(const HttpRequest& r);
+/// Why the loop refused a command, for a 409.
+std::string state_conflict_message(const CommandResult& r);
+
+/// The plan of `spec`, refused (422) when it is invalid or longer than `max_session_s`: the
+/// length bounds every later sampling, metric and recording.
+core::Plan build_plan(const core::PlanSpec& spec, double max_session_s);
+/// The plan against the limits narrowed by the planning margin: the run-time check has
+/// none, so a plan right at a limit would trip it on the servo's overshoot.
+std::vector<core::TimedViolation> plan_violations(const core::Plan& plan,
+                                                  const core::Kinematics& kin,
+                                                  const safety::SafetyLimits& limits,
+                                                  double margin_deg);
+/// The 422 of a plan that leaves the limits, with its violations.
+HttpResponse out_of_limits(const std::vector<core::TimedViolation>& violations);
+/// The id of the patient /patients/{id}/... names; 404 unless it exists.
+std::int64_t existing_patient_id(Call& c);
+
+// --- Each resource registers its endpoints (auth_routes.cpp, device_routes.cpp, ...).
+void add_auth_routes(Router& router);
+void add_device_routes(Router& router);
+void add_patient_routes(Router& router);
+void add_plan_routes(Router& router);
+void add_session_routes(Router& router);
+void add_user_routes(Router& router);
+void add_audit_routes(Router& router);
+void add_ws_routes(Router& router);
+
+/// Writes the audit entry of an answered request; a failure is logged, never thrown.
+void write_audit(store::Store& store, const HttpRequest& r, const AuditContext& ctx,
+                 const HttpResponse& res, const std::string& outcome) noexcept;
+
+/// The files of web/ (GET and HEAD), confined to it.
+HttpResponse serve_static(const std::string& web_dir, const HttpRequest& r);
+
+/// The upgrade of /api/v1/ws: origin and single-use ticket checked, then the hub's handler.
+std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websocket(
+    Services& api, const HttpRequest& r);
+
+}  // namespace ankle::daemon::routes

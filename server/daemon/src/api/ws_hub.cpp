@@ -1,0 +1,213 @@
+// The WebSocket hub (ws_hub.hpp) and the /api/v1/ws upgrade: origin, single-use ticket.
+#include "api/ws_hub.hpp"
+
+#include <algorithm>
+
+#include "ankle/json/json_input.hpp"
+#include "api/routes.hpp"
+
+namespace ankle::daemon::routes {
+
+void WsHub::attach() {
+  std::weak_ptr<WsHub> weak = shared_from_this();
+  listener_ = device_.subscribe([weak](const std::string& topic, const json& params) {
+    if (auto self = weak.lock()) self->broadcast(topic, params);
+  });
+}
+
+WsHub::~WsHub() {
+  device_.unsubscribe(listener_);
+}
+
+void WsHub::open(const std::shared_ptr<WsConnection>& c, const store::User& user) {
+  const std::lock_guard lock(mutex_);
+  Client client;
+  client.user = user;
+  clients_[c.get()] = {c, client};
+}
+
+void WsHub::pause_active_session() {
+  if (const auto active = device_.active_session())
+    (void)device_.session_command(*active, control::CommandKind::pause);  // refused: not moving
+}
+
+void WsHub::on_close(const std::shared_ptr<WsConnection>& c) {
+  const std::lock_guard lock(mutex_);
+  // The controlling tablet vanishing is what the dead-man is for: the loop keeps expecting
+  // keep-alives and pauses 2 s after the last one. Another tablet may take control.
+  if (controller_ == c.get()) controller_ = nullptr;
+  clients_.erase(c.get());
+}
+
+void WsHub::on_message(const std::shared_ptr<WsConnection>& c, const std::string& text) {
+  json msg;
+  const ankle::json::InputLimits limits{std::size_t{64} * 1024,
+                                        ankle::json::InputLimits{}.max_depth};
+  if (ankle::json::parse_input(text, msg, limits) != ankle::json::InputError::none ||
+      !msg.is_object())
+    return reply_error(c, nullptr, -32700, "parse error");
+  const json id = msg.contains("id") ? msg["id"] : json(nullptr);
+  if (msg.value("jsonrpc", "") != "2.0" || !msg.contains("method") || !msg["method"].is_string())
+    return reply_error(c, id, -32600, "invalid request");
+  const std::string method = msg["method"];
+  const json params = msg.contains("params") ? msg["params"] : json::object();
+  std::unique_lock lock(mutex_);
+  auto it = clients_.find(c.get());
+  if (it == clients_.end()) return;
+  Client& client = it->second.second;
+  if (method == "subscribe") {
+    if (!params.is_object() || !params.contains("topics") || !params["topics"].is_array())
+      return reply_error(c, id, -32602, "params.topics must be an array", lock);
+    std::set<std::string> topics;
+    for (const json& t : params["topics"]) {
+      if (!t.is_string() || (t != "telemetry" && t != "session" && t != "safety"))
+        return reply_error(c, id, -32602, "topics are telemetry, session and safety", lock);
+      topics.insert(t.get<std::string>());
+    }
+    double rate = 10.0;
+    if (params.contains("rate_hz")) {
+      if (!params["rate_hz"].is_number() || !(params["rate_hz"].get<double>() >= 1.0) ||
+          !(params["rate_hz"].get<double>() <= 100.0))
+        return reply_error(c, id, -32602, "rate_hz must lie in 1..100", lock);
+      rate = params["rate_hz"];
+    }
+    client.topics = topics;
+    client.rate_hz = rate;
+    lock.unlock();
+    json result = {{"topics", topics}, {"rate_hz", rate}, {"snapshot", device_.device_json()}};
+    return reply(c, id, result);
+  }
+  if (method == "keepalive") {
+    const bool controlling = controller_ == c.get();
+    if (controlling) controller_keepalive_s_ = device_.now_s();
+    lock.unlock();
+    if (controlling) device_.keepalive();
+    return reply(c, id, {{"controlling", controlling}});
+  }
+  if (method == "take_control") {
+    if (client.user.role == Role::observer)
+      return reply_error(c, id, -32003, "observers cannot control the device", lock);
+    // A controller silent for the dead-man time has lost control (its session paused):
+    // another tablet may take over instead of waiting for it to disconnect.
+    const bool quiet =
+        device_.now_s() - controller_keepalive_s_ > device_.device_limits().deadman_s;
+    if (controller_ != nullptr && controller_ != c.get() && !quiet)
+      return reply_error(c, id, -32004, "another tablet controls the device", lock);
+    std::shared_ptr<WsConnection> previous;
+    if (controller_ != nullptr && controller_ != c.get()) {
+      const auto old = clients_.find(controller_);
+      if (old != clients_.end()) previous = old->second.first;
+    }
+    controller_ = c.get();
+    controller_keepalive_s_ = device_.now_s();
+    lock.unlock();
+    device_.keepalive();
+    if (previous)
+      previous->send(json{{"jsonrpc", "2.0"},
+                          {"method", "control_lost"},
+                          {"params", {{"reason", "another tablet took control"}}}}
+                         .dump(),
+                     false);
+    return reply(c, id, {{"controlling", true}});
+  }
+  if (method == "release_control") {
+    const bool was = controller_ == c.get();
+    if (was) controller_ = nullptr;
+    lock.unlock();
+    // Letting go while the robot moves is not a way to disarm the dead-man: it pauses.
+    if (was) pause_active_session();
+    return reply(c, id, {{"controlling", false}});
+  }
+  if (method == "ping") {
+    lock.unlock();
+    return reply(c, id, "pong");
+  }
+  return reply_error(c, id, -32601, "method not found", lock);
+}
+
+void WsHub::broadcast(const std::string& topic, const json& params) {
+  const std::lock_guard lock(mutex_);
+  const bool telemetry = topic == "telemetry";
+  const double t = telemetry ? params.value("t_s", 0.0) : 0.0;
+  for (auto& [key, entry] : clients_) {
+    Client& client = entry.second;
+    if (client.topics.count(topic) == 0) continue;
+    if (telemetry) {
+      if (t - client.last_telemetry_t_s < 1.0 / client.rate_hz - 1e-4) continue;
+      client.last_telemetry_t_s = t;
+    }
+    json p = params;
+    p["seq"] = ++client.seq;
+    entry.first->send(json{{"jsonrpc", "2.0"}, {"method", topic}, {"params", p}}.dump(), telemetry);
+  }
+}
+
+void WsHub::reply(const std::shared_ptr<WsConnection>& c, const json& id, const json& result) {
+  c->send(json{{"jsonrpc", "2.0"}, {"id", id}, {"result", result}}.dump(), false);
+}
+
+void WsHub::reply_error(const std::shared_ptr<WsConnection>& c, const json& id, int code,
+                        const char* message) {
+  c->send(json{{"jsonrpc", "2.0"}, {"id", id}, {"error", {{"code", code}, {"message", message}}}}
+              .dump(),
+          false);
+}
+
+void WsHub::reply_error(const std::shared_ptr<WsConnection>& c, const json& id, int code,
+                        const char* message, std::unique_lock<std::mutex>& lock) {
+  lock.unlock();
+  reply_error(c, id, code, message);
+}
+
+std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websocket(
+    Services& api, const HttpRequest& r) {
+  if (r.path != "/api/v1/ws")
+    return {error_response({404, "not_found", "no such endpoint", {}}), nullptr};
+  if (!r.origin.empty()) {
+    const bool same = r.origin == "http://" + r.host || r.origin == "https://" + r.host;
+    const bool allowed =
+        std::find(api.options.allowed_origins.begin(), api.options.allowed_origins.end(),
+                  r.origin) != api.options.allowed_origins.end();
+    if (!same && !allowed)
+      return {error_response({403, "bad_origin", "origin not allowed", {}}), nullptr};
+  }
+  const auto it = r.query.find("ticket");
+  if (it == r.query.end())
+    return {error_response({401, "unauthorized", "missing ticket", {}}), nullptr};
+  const auto taken = api.tickets.take(it->second);
+  if (!taken)
+    return {error_response({401, "unauthorized", "invalid or expired ticket", {}}), nullptr};
+  const auto& [user, token] = *taken;
+  // A ticket is worth no more than the token it came from (logged out, expired: refused).
+  if (!api.store.user_for_token(token))
+    return {
+        error_response({401, "unauthorized", "the ticket's token has expired or was revoked", {}}),
+        nullptr};
+  /// One per connection: who it is, for the hub.
+  class Connection final : public WsHandler {
+   public:
+    Connection(std::shared_ptr<WsHub> hub, store::User user)
+        : hub_(std::move(hub)), user_(std::move(user)) {}
+    void on_open(const std::shared_ptr<WsConnection>& c) override { hub_->open(c, user_); }
+    void on_message(const std::shared_ptr<WsConnection>& c, const std::string& t) override {
+      hub_->on_message(c, t);
+    }
+    void on_close(const std::shared_ptr<WsConnection>& c) override { hub_->on_close(c); }
+
+   private:
+    std::shared_ptr<WsHub> hub_;
+    store::User user_;
+  };
+  return {std::nullopt, std::make_shared<Connection>(api.hub, user)};
+}
+
+void add_ws_routes(Router& router) {
+  router.add(
+      kAnyMethod, {"ws"}, Lane::light,
+      [](Call&) -> HttpResponse {
+        fail(426, "upgrade_required", "/api/v1/ws takes WebSocket upgrades only");
+      },
+      Access::open);
+}
+
+}  // namespace ankle::daemon::routes

@@ -1,0 +1,62 @@
+// The WebSocket hub: JSON-RPC 2.0 over each connection (docs/api.md): topic subscriptions
+// with a telemetry rate per client, and which tablet controls the device (its keep-alives
+// feed the dead-man).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+#include "ankle/daemon/device_service.hpp"
+#include "ankle/daemon/http_server.hpp"
+#include "ankle/store/store.hpp"
+
+namespace ankle::daemon::routes {
+
+class WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> {
+ public:
+  explicit WsHub(DeviceService& device) : device_(device) {}
+  /// Subscribes to the device's notifications (after construction: it needs shared_from_this).
+  void attach();
+  ~WsHub() override;
+  WsHub(const WsHub&) = delete;
+  WsHub& operator=(const WsHub&) = delete;
+
+  void on_open(const std::shared_ptr<WsConnection>& c) override { open(c, store::User{}); }
+  void open(const std::shared_ptr<WsConnection>& c, const store::User& user);
+  void on_close(const std::shared_ptr<WsConnection>& c) override;
+  void on_message(const std::shared_ptr<WsConnection>& c, const std::string& text) override;
+
+ private:
+  struct Client {
+    store::User user;
+    std::set<std::string> topics;
+    double rate_hz = 10.0;
+    double last_telemetry_t_s = -1e9;
+    std::uint64_t seq = 0;
+  };
+
+  void pause_active_session();
+  void broadcast(const std::string& topic, const nlohmann::json& params);
+  static void reply(const std::shared_ptr<WsConnection>& c, const nlohmann::json& id,
+                    const nlohmann::json& result);
+  static void reply_error(const std::shared_ptr<WsConnection>& c, const nlohmann::json& id,
+                          int code, const char* message);
+  static void reply_error(const std::shared_ptr<WsConnection>& c, const nlohmann::json& id,
+                          int code, const char* message, std::unique_lock<std::mutex>& lock);
+
+  DeviceService& device_;
+  int listener_ = 0;
+  std::mutex mutex_;
+  std::map<WsConnection*, std::pair<std::shared_ptr<WsConnection>, Client>> clients_;
+  WsConnection* controller_ = nullptr;
+  double controller_keepalive_s_ = -1e9;  ///< loop time of the controller's last keep-alive
+};
+
+}  // namespace ankle::daemon::routes
