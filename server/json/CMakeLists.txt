@@ -1,5 +1,6 @@
 # ankle_json: core and control-loop types to the JSON of the public API (millimetres and
-# degrees), shared by the CLI tools and the server so all speak the same documents.
+# degrees), shared by the CLI tools and the server so all speak the same documents, and the
+# API's JSON input (request bodies, field validation, ApiError).
 ankle_library(ankle_json
   SOURCES src/core_json.cpp src/control_json.cpp src/json_input.cpp src/api_input.cpp
   PUBLIC_DEPS ankle_core ankle_control nlohmann_json::nlohmann_json)

@@ -15,7 +15,7 @@ namespace {
 
 /// Built once, on first use (the Api's constructor: not on an I/O thread).
 const Router& router() {
-  static const Router table = [] {
+  static const Router kTable = [] {
     Router r;
     add_auth_routes(r);
     add_device_routes(r);
@@ -27,7 +27,7 @@ const Router& router() {
     add_ws_routes(r);
     return r;
   }();
-  return table;
+  return kTable;
 }
 
 }  // namespace

@@ -92,7 +92,7 @@ void LoginThrottle::succeeded(const std::string& key) {
 }
 
 std::string Tickets::issue(const store::User& user, const std::string& token, double lifetime_s) {
-  const std::string ticket = random_hex(24);
+  std::string ticket = random_hex(24);
   const std::lock_guard lock(mutex_);
   const auto now = std::chrono::steady_clock::now();
   for (auto it = tickets_.begin(); it != tickets_.end();)

@@ -186,8 +186,8 @@ std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websoc
   /// One per connection: who it is, for the hub.
   class Connection final : public WsHandler {
    public:
-    Connection(std::shared_ptr<WsHub> hub, store::User user)
-        : hub_(std::move(hub)), user_(std::move(user)) {}
+    Connection(std::shared_ptr<WsHub> hub, store::User who)
+        : hub_(std::move(hub)), user_(std::move(who)) {}
     void on_open(const std::shared_ptr<WsConnection>& c) override { hub_->open(c, user_); }
     void on_message(const std::shared_ptr<WsConnection>& c, const std::string& t) override {
       hub_->on_message(c, t);
