@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <regex>
 #include <sstream>
 #include <utility>
 
@@ -124,8 +123,13 @@ core::PlanSpec plan_from_json(const json& p) {
 json normalise_patient(const json& in, const safety::SafetyLimits& device) {
   json out;
   out["pseudonym"] = text(in, "pseudonym", 64, true);
-  static const std::regex kPseudonym("[A-Za-z0-9_.-]{1,64}");
-  if (!std::regex_match(out["pseudonym"].get<std::string>(), kPseudonym))
+  const std::string pseudonym = out["pseudonym"].get<std::string>();
+  const bool valid = !pseudonym.empty() && pseudonym.size() <= 64 &&
+                     std::all_of(pseudonym.begin(), pseudonym.end(), [](char ch) {
+                       return (ch >= 'A' && ch <= 'Z') || (ch >= 'a' && ch <= 'z') ||
+                              (ch >= '0' && ch <= '9') || ch == '_' || ch == '.' || ch == '-';
+                     });
+  if (!valid)
     fail(422, "out_of_range", "pseudonym must be 1-64 letters, digits, '_', '-' or '.'",
          "pseudonym");
   out["display_name"] = text(in, "display_name", 128, false);
