@@ -555,7 +555,10 @@ test("UI review 8: history with dates, length, therapist, outcome and reason, pa
     /Interrupted/.test(rows), `outcomes: ${rows}`);
   assert(/4 → 2/.test(rows) && /Tolerated well/.test(rows), "pain and notes are not in the history");
   assert(/\d+ s|\d+ min/.test(rows), "no session lengths");
-  // Charts by date, both directions.
+  // Charts by date, both directions. They are drawn once each session's details have come
+  // (after the rows): wait for them, bounded, then check.
+  await page.waitForFunction(() => Number(document.querySelector("#chart-progress")?.dataset.sessions || 0) >= 3,
+    null, { timeout: 15000 }).catch(() => {});
   const n = Number(await page.locator("#chart-progress").getAttribute("data-sessions"));
   assert(n >= 3, `progress points: ${n}`);
   const data = await page.evaluate(() => window.ankleUi.progressData());
