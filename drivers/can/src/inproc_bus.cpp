@@ -20,9 +20,12 @@ class InprocTransport final : public Transport {
 
   std::error_code receive(Frame& frame, std::chrono::microseconds timeout) noexcept override {
     std::unique_lock lock(queue_->mutex);
-    if (queue_->size == 0 &&
-        !queue_->ready.wait_for(lock, timeout, [this] { return queue_->size > 0; })) {
-      return TransportError::timeout;
+    if (queue_->size == 0) {
+      // A poll (timeout 0) must not enter the condition variable: libstdc++ makes a futex
+      // system call even for a deadline already past, once per empty poll of every cycle.
+      if (timeout <= std::chrono::microseconds::zero()) return TransportError::timeout;
+      if (!queue_->ready.wait_for(lock, timeout, [this] { return queue_->size > 0; }))
+        return TransportError::timeout;
     }
     frame = queue_->ring[queue_->head];
     queue_->head = (queue_->head + 1) % queue_->ring.size();
