@@ -51,6 +51,7 @@ bool SessionEngine::submit(const Command& command) noexcept {
 
 void SessionEngine::push_event(const LoopEvent& e) noexcept {
   if (!events_.try_push(e)) dropped_events_.fetch_add(1, std::memory_order_relaxed);
+  event_doorbell_.ring();
 }
 
 void SessionEngine::set_state(SessionState s, double t_s) noexcept {

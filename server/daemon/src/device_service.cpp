@@ -1,5 +1,8 @@
 #include "ankle/daemon/device_service.hpp"
 
+#include <pthread.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -9,6 +12,7 @@
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/session/ring_reader.hpp"
+#include "prometheus_text.hpp"
 
 namespace ankle::daemon {
 namespace {
@@ -34,11 +38,15 @@ DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOpt
   realtime_ = loop_->start(std::move(hook));
   if (!realtime_.affinity_error.empty())
     log::warn("loop_not_pinned", {{"error", realtime_.affinity_error}});
-  hub_thread_ = std::thread([this] { hub(); });
+  hub_thread_ = std::thread([this] {
+    (void)pthread_setname_np(pthread_self(), "ankled-hub");
+    hub();
+  });
 }
 
 DeviceService::~DeviceService() {
   running_ = false;
+  stack_->engine().event_doorbell().ring();  // the hub need not wait out its period
   if (hub_thread_.joinable()) hub_thread_.join();
   loop_->stop();
 }
@@ -374,9 +382,10 @@ void DeviceService::store_write(const char* what, Write&& write) noexcept {
 
 void DeviceService::hub() {
   double last_flush = 0.0;
+  rt::Doorbell& doorbell = stack_->engine().event_doorbell();
   while (running_) {
-    // The hub's period bounds how stale a published sample can be (the telemetry latency).
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    // Read before draining: an event the loop pushes after the drain ends the wait at once.
+    const std::uint32_t rung = doorbell.count();
     std::optional<control::TelemetrySample> newest;
     std::vector<std::pair<std::string, nlohmann::json>> outbox;
     {
@@ -404,43 +413,45 @@ void DeviceService::hub() {
       // The sample's time on the wall clock, so a client on this machine can measure latency.
       publish("telemetry", json::telemetry(s, unix_at(s.t_s)));
     }
+    // Events (acknowledgements, state changes, safety) wake the hub at once; telemetry is
+    // collected when the next publication is due, so the published sample is at most one loop
+    // period old and an idle device costs kPublishHz wake-ups a second, not one per cycle.
+    const double since_publish_s = loop_->now_s() - last_telemetry_publish_t_s_;
+    const double wait_s = std::clamp(1.0 / kPublishHz - since_publish_s, 0.0005, 1.0 / kPublishHz);
+    doorbell.wait_for(rung, std::chrono::nanoseconds(static_cast<std::int64_t>(wait_s * 1e9)));
   }
 }
 
 std::string DeviceService::metrics_text() const {
   const control::LoopStats st = loop_->stats();
   std::string out;
-  auto gauge = [&out](const char* name, const char* help, double v) {
-    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " gauge\n" + name +
-           " " + std::to_string(v) + "\n";
-  };
-  auto counter = [&out](const char* name, const char* help, double v) {
-    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " counter\n" + name +
-           " " + std::to_string(v) + "\n";
-  };
-  gauge("ankled_loop_rate_hz", "Control loop rate.", st.rate_hz);
-  counter("ankled_loop_cycles_total", "Control loop cycles run.", static_cast<double>(st.cycles));
-  counter("ankled_loop_overruns_total", "Wake-ups late by a whole period or more.",
+  using prometheus::counter;
+  using prometheus::gauge;
+  gauge(out, "ankled_loop_rate_hz", "Control loop rate.", st.rate_hz);
+  counter(out, "ankled_loop_cycles_total", "Control loop cycles run.",
+          static_cast<double>(st.cycles));
+  counter(out, "ankled_loop_overruns_total", "Wake-ups late by a whole period or more.",
           static_cast<double>(st.overruns));
-  gauge("ankled_loop_jitter_p50_us", "Median wake-up lateness.", st.jitter_p50_us);
-  gauge("ankled_loop_jitter_p99_us", "99th percentile wake-up lateness.", st.jitter_p99_us);
-  gauge("ankled_loop_jitter_max_us", "Worst wake-up lateness.", st.jitter_max_us);
-  gauge("ankled_loop_cycle_max_us", "Longest cycle computation.", st.cycle_max_us);
-  gauge("ankled_loop_sched_fifo", "1 when the loop runs SCHED_FIFO.", realtime_.sched_fifo ? 1 : 0);
-  counter("ankled_can_frames_received_total", "CAN frames the master received.",
+  gauge(out, "ankled_loop_jitter_p50_us", "Median wake-up lateness.", st.jitter_p50_us);
+  gauge(out, "ankled_loop_jitter_p99_us", "99th percentile wake-up lateness.", st.jitter_p99_us);
+  gauge(out, "ankled_loop_jitter_max_us", "Worst wake-up lateness.", st.jitter_max_us);
+  gauge(out, "ankled_loop_cycle_max_us", "Longest cycle computation.", st.cycle_max_us);
+  gauge(out, "ankled_loop_sched_fifo", "1 when the loop runs SCHED_FIFO.",
+        realtime_.sched_fifo ? 1 : 0);
+  counter(out, "ankled_can_frames_received_total", "CAN frames the master received.",
           static_cast<double>(stack_->master().frames_received()));
-  counter("ankled_can_transport_errors_total",
+  counter(out, "ankled_can_transport_errors_total",
           "CAN sends and receives that failed (interface down, transmit queue full).",
           static_cast<double>(stack_->master().transport_errors()));
-  counter("ankled_telemetry_dropped_total", "Telemetry samples the full ring refused.",
+  counter(out, "ankled_telemetry_dropped_total", "Telemetry samples the full ring refused.",
           static_cast<double>(stack_->engine().dropped_telemetry()));
-  gauge("ankled_bus_load_ratio", "Worst-case CAN bus load of the PDO configuration.",
+  gauge(out, "ankled_bus_load_ratio", "Worst-case CAN bus load of the PDO configuration.",
         stack_->bus_load());
   const std::lock_guard lock(mutex_);
-  counter("ankled_sessions_started_total", "Sessions started since the daemon started.",
+  counter(out, "ankled_sessions_started_total", "Sessions started since the daemon started.",
           static_cast<double>(sessions_started_));
-  gauge("ankled_session_active", "1 while a session runs.", active_ ? 1 : 0);
-  counter("ankled_store_failures_total",
+  gauge(out, "ankled_session_active", "1 while a session runs.", active_ ? 1 : 0);
+  counter(out, "ankled_store_failures_total",
           "Store writes that failed (data dropped, control went on).",
           static_cast<double>(store_failures_));
   return out;

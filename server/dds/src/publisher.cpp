@@ -1,3 +1,5 @@
+#include <pthread.h>
+
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
@@ -53,7 +55,10 @@ struct DdsPublisher::Impl {
     identity_sample.can_interface(identity.can_interface);
     identity_sample.started_unix_s(started_unix_s);
     write("ankle_rehab_DeviceIdentity", identity_sample);
-    thread = std::thread([this] { run(); });
+    thread = std::thread([this] {
+      (void)pthread_setname_np(pthread_self(), "ankled-dds");
+      run();
+    });
   }
 
   ~Impl() {

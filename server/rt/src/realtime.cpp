@@ -109,20 +109,23 @@ PeriodicTimer::Tick PeriodicTimer::wait() noexcept {
 }
 
 void JitterStats::add(std::int64_t lateness_ns, bool overrun) noexcept {
+  // Single writer: plain load + store, no read-modify-write needed.
   const auto bin = static_cast<std::size_t>(std::clamp<std::int64_t>(lateness_ns / 1000, 0, kBins));
-  ++bins_[bin];
-  ++count_;
-  if (overrun) ++overruns_;
-  worst_ns_ = std::max(worst_ns_, lateness_ns);
+  constexpr auto relaxed = std::memory_order_relaxed;
+  bins_[bin].store(bins_[bin].load(relaxed) + 1, relaxed);
+  if (overrun) overruns_.store(overruns_.load(relaxed) + 1, relaxed);
+  if (lateness_ns > worst_ns_.load(relaxed)) worst_ns_.store(lateness_ns, relaxed);
+  count_.store(count_.load(relaxed) + 1, std::memory_order_release);
 }
 
 double JitterStats::percentile_us(double p) const noexcept {
-  if (count_ == 0) return 0.0;
+  const std::uint64_t count = count_.load(std::memory_order_acquire);
+  if (count == 0) return 0.0;
   const auto rank =
-      static_cast<std::uint64_t>(std::ceil(std::clamp(p, 0.0, 1.0) * static_cast<double>(count_)));
+      static_cast<std::uint64_t>(std::ceil(std::clamp(p, 0.0, 1.0) * static_cast<double>(count)));
   std::uint64_t seen = 0;
   for (std::size_t b = 0; b <= kBins; ++b) {
-    seen += bins_[b];
+    seen += bins_[b].load(std::memory_order_relaxed);
     if (seen >= std::max<std::uint64_t>(rank, 1))
       return static_cast<double>(b + 1);  // upper edge of the bin
   }

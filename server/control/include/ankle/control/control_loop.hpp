@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <ctime>
 #include <functional>
+#include <memory>
 #include <thread>
 
 #include "ankle/control/session_engine.hpp"
@@ -50,20 +51,20 @@ class ControlLoop {
 
   /// Loop time now (s since start), in the clock the engine's cycles use: for keep-alives.
   [[nodiscard]] double now_s() const noexcept;
-  /// Any thread: refreshed once a second and when the loop stops.
+  /// Any thread, at any time (the percentiles are computed here, by the caller).
   [[nodiscard]] LoopStats stats() const noexcept;
 
  private:
   void run(const AfterCycle& after_cycle);
-  void publish_stats(const rt::JitterStats& jitter) noexcept;
 
   SessionEngine& engine_;
   LoopOptions options_;
   std::atomic<bool> running_{false};
   std::thread thread_;
   timespec epoch_{};
-  std::atomic<std::uint64_t> cycles_{0}, overruns_{0};
-  std::atomic<double> p50_{0}, p99_{0}, p999_{0}, max_{0}, cycle_max_{0};
+  // 40 kB: allocated by the constructor, never in the loop thread.
+  std::unique_ptr<rt::JitterStats> jitter_;
+  std::atomic<double> cycle_max_{0};
 };
 
 }  // namespace ankle::control

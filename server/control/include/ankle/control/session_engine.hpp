@@ -15,6 +15,7 @@
 #include "ankle/core/kinematics.hpp"
 #include "ankle/core/plan.hpp"
 #include "ankle/core/transfer.hpp"
+#include "ankle/rt/doorbell.hpp"
 #include "ankle/rt/spsc_ring.hpp"
 #include "ankle/safety/supervisor.hpp"
 
@@ -49,6 +50,9 @@ class SessionEngine {
   void arm_deadman(bool armed) noexcept { deadman_armed_.store(armed, std::memory_order_release); }
   [[nodiscard]] bool pop_telemetry(TelemetrySample& s) noexcept { return telemetry_.try_pop(s); }
   [[nodiscard]] bool pop_event(LoopEvent& e) noexcept { return events_.try_pop(e); }
+  /// Rung after every event the loop pushes (not per telemetry sample): the consumer of the
+  /// rings waits on it instead of polling for acknowledgements.
+  [[nodiscard]] rt::Doorbell& event_doorbell() noexcept { return event_doorbell_; }
   [[nodiscard]] std::uint64_t dropped_telemetry() const noexcept {
     return dropped_telemetry_.load(std::memory_order_relaxed);
   }
@@ -97,6 +101,7 @@ class SessionEngine {
   rt::SpscRing<Command, kCommandCapacity> commands_;
   rt::SpscRing<TelemetrySample, kTelemetryCapacity> telemetry_;
   rt::SpscRing<LoopEvent, kEventCapacity> events_;
+  rt::Doorbell event_doorbell_;
   std::atomic<bool> estop_requested_{false};
   std::atomic<double> keepalive_s_{0.0};
   std::atomic<bool> deadman_armed_{false};

@@ -1,9 +1,10 @@
 // The daemon's non-real-time side of the control loop: it owns the device stack and the
-// real-time loop, and a hub thread that drains the loop's rings every 2 ms. The hub keeps
-// the latest device snapshot, tracks the running session (state, per-repetition reports,
-// safety events and a 50 Hz telemetry recording into the store), and hands notifications to
-// subscribers (the WebSocket hub). Commands go in through the ring and are acknowledged by
-// the loop; the e-stop bypasses the ring. The loop never waits on anything here.
+// real-time loop, and a hub thread that drains the loop's rings when the loop rings for an
+// event and when telemetry is due (100 Hz). The hub keeps the latest device snapshot, tracks the
+// running session (state, per-repetition reports, safety events and a 50 Hz telemetry recording
+// into the store), and hands notifications to subscribers (the WebSocket hub). Commands go in
+// through the ring and are acknowledged by the loop; the e-stop bypasses the ring. The loop never
+// waits on anything here.
 //
 // This is the one owner of "the active session": starting, pausing, resuming and stopping a
 // session are serialised here, so exactly one start wins, every motion the loop runs belongs

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <ctime>
 #include <string>
@@ -71,20 +72,29 @@ class PeriodicTimer {
 };
 
 /// Period jitter histogram: 1 µs bins up to 10 ms, plus worst value and overrun count.
+/// One writer (the loop thread, add(): a few stores, no sorting, no walking of the bins);
+/// any thread reads, so the percentiles are computed off the real-time thread. A reader racing
+/// the writer sees a histogram at most one sample apart from count().
 class JitterStats {
  public:
   void add(std::int64_t lateness_ns, bool overrun) noexcept;
   /// p in [0, 1]: the lateness below which that share of samples lies (µs, bin resolution).
   [[nodiscard]] double percentile_us(double p) const noexcept;
-  [[nodiscard]] double worst_us() const noexcept { return static_cast<double>(worst_ns_) / 1000.0; }
-  [[nodiscard]] std::uint64_t overruns() const noexcept { return overruns_; }
-  [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
+  [[nodiscard]] double worst_us() const noexcept {
+    return static_cast<double>(worst_ns_.load(std::memory_order_relaxed)) / 1000.0;
+  }
+  [[nodiscard]] std::uint64_t overruns() const noexcept {
+    return overruns_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] std::uint64_t count() const noexcept {
+    return count_.load(std::memory_order_relaxed);
+  }
 
  private:
   static constexpr std::size_t kBins = 10000;
-  std::array<std::uint32_t, kBins + 1> bins_{};  // last bin: ≥ 10 ms
-  std::uint64_t count_ = 0, overruns_ = 0;
-  std::int64_t worst_ns_ = 0;
+  std::array<std::atomic<std::uint32_t>, kBins + 1> bins_{};  // last bin: ≥ 10 ms
+  std::atomic<std::uint64_t> count_{0}, overruns_{0};
+  std::atomic<std::int64_t> worst_ns_{0};
 };
 
 }  // namespace ankle::rt
