@@ -1,5 +1,7 @@
 #include "serve_command.hpp"
 
+#include "prometheus_text.hpp"
+
 #include <systemd/sd-daemon.h>
 
 #include <atomic>
@@ -139,13 +141,11 @@ int serve(const ServeOptions& o) {
     std::string text = server.metrics_text();
     if (dds) {
       const dds::PublisherStats st = dds->stats();
-      text +=
-          "# HELP ankled_dds_samples_written_total DDS samples written.\n"
-          "# TYPE ankled_dds_samples_written_total counter\nankled_dds_samples_written_total " +
-          std::to_string(st.samples_written) +
-          "\n# HELP ankled_dds_dropped_total Telemetry notifications DDS had no room for.\n"
-          "# TYPE ankled_dds_dropped_total counter\nankled_dds_dropped_total " +
-          std::to_string(st.notifications_dropped) + "\n";
+      prometheus::counter(text, "ankled_dds_samples_written_total", "DDS samples written.",
+                          static_cast<double>(st.samples_written));
+      prometheus::counter(text, "ankled_dds_dropped_total",
+                          "Telemetry notifications DDS had no room for.",
+                          static_cast<double>(st.notifications_dropped));
     }
     return text;
   });
