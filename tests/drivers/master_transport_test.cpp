@@ -9,8 +9,11 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <thread>
 
+#include "ankle/can/little_endian.hpp"
 #include "ankle/can/transport.hpp"
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/canopen/master.hpp"
@@ -169,6 +172,36 @@ TEST(MasterTransport, AReceiveErrorIsReportedToo) {
   EXPECT_EQ(events[0].kind, EventKind::transport_error);
   EXPECT_EQ(master.transport_health().receive_errors, 1u);
   EXPECT_EQ(master.transport_health().send_errors, 0u);
+}
+
+// The master takes targets in metres and converts them to the wire's micrometres itself:
+// rounded, saturated, and a non-finite target holds the drive where it last reported.
+TEST(MasterTargets, MetresBecomeTheRpdosMicrometres) {
+  const std::string uri = "inproc:master-targets-" + std::to_string(::getpid());
+  auto spy = can::open_transport(uri);
+  auto bus = can::open_transport(uri);
+  canopen::Master master(*bus, canopen::MasterConfig{});
+  const std::uint16_t cw = canopen::controlword::kEnableOperation;
+  master.set_drive_target(0, cw, 0.0123456);  // 12 345.6 µm
+  master.set_drive_target(1, cw, -1e9);       // far beyond the int32 range of µm
+  master.set_drive_target(2, cw, std::nan(""));
+  master.send_cycle();
+  std::array<std::int32_t, canopen::kDriveCount> target{};
+  std::array<bool, canopen::kDriveCount> seen{};
+  can::Frame f;
+  while (!spy->receive(f, std::chrono::microseconds(0))) {
+    const int node = static_cast<int>(f.id) - static_cast<int>(canopen::kRpdo1Base);
+    if (node < 1 || node > canopen::kDriveCount || f.dlc != 6) continue;
+    const auto s = static_cast<std::size_t>(node - 1);
+    EXPECT_EQ(can::get_le<std::uint16_t>(f.data.data()), cw);
+    target[s] = can::get_le<std::int32_t>(f.data.data() + 2);
+    seen[s] = true;
+  }
+  ASSERT_TRUE(seen[0] && seen[1] && seen[2]);
+  EXPECT_EQ(target[0], 12346);
+  EXPECT_EQ(target[1], std::numeric_limits<std::int32_t>::min() + 1);  // -INT32_MAX
+  EXPECT_EQ(target[2], master.drive(2).position_um);                   // held (no feedback yet: 0)
+  EXPECT_DOUBLE_EQ(master.drive(2).position_m(), 0.0);
 }
 
 }  // namespace

@@ -1,5 +1,8 @@
 #include "ankle/canopen/master.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <thread>
 
 #include "ankle/can/bus_load.hpp"
@@ -435,6 +438,20 @@ void Master::set_drive_command(int drive, std::uint16_t controlword,
   if (drive < 0 || drive >= kDriveCount) return;
   controlwords_[static_cast<std::size_t>(drive)] = controlword;
   targets_[static_cast<std::size_t>(drive)] = target_um;
+}
+
+void Master::set_drive_target(int drive, std::uint16_t controlword, double target_m) noexcept {
+  if (drive < 0 || drive >= kDriveCount) return;
+  // A non-finite target (a failed computation upstream) holds the drive where it is.
+  if (!std::isfinite(target_m)) return hold_drive(drive, controlword);
+  constexpr double max_um = std::numeric_limits<std::int32_t>::max();
+  const double um = std::clamp(target_m * 1e6, -max_um, max_um);
+  set_drive_command(drive, controlword, static_cast<std::int32_t>(std::lround(um)));
+}
+
+void Master::hold_drive(int drive, std::uint16_t controlword) noexcept {
+  if (drive < 0 || drive >= kDriveCount) return;
+  set_drive_command(drive, controlword, drives_[static_cast<std::size_t>(drive)].position_um);
 }
 
 void Master::send_cycle() noexcept {

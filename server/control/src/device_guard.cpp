@@ -81,9 +81,9 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   for (int i = 0; i < canopen::kDriveCount; ++i) {
     const canopen::DriveFeedback& fb = master.drive(i);
     const auto s = static_cast<std::size_t>(i);
-    m.force_n[s] = fb.force_decinewton * 0.1;
+    m.force_n[s] = fb.force_n();
     m.force_valid[s] = fb.tpdo2_count > 0;
-    actual[i] = fb.position_um * 1e-6;
+    actual[i] = fb.position_m();
     m.feedback_missed_cycles[s] = fb.missed_cycles;
     m.drive_fault[s] =
         canopen::decode_statusword(fb.statusword) == canopen::PowerState::fault ||
@@ -132,7 +132,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
       const std::uint16_t cw = fault_reset_sent_[s] ? canopen::controlword::kQuickStop |
                                                           canopen::controlword::kFaultReset
                                                     : canopen::controlword::kQuickStop;
-      master.set_drive_command(i, cw, master.drive(i).position_um);
+      master.hold_drive(i, cw);
     }
   }
   master.set_buckle_powered(!buckle_released_);

@@ -102,11 +102,16 @@ struct TransportHealth {
   bool failing = false;  ///< the last cycle had a failure (cleared by a cycle without one)
 };
 
+/// A drive's feedback as its TPDOs carry it (wire units), with SI accessors: the layers above
+/// the master read metres and newtons only.
 struct DriveFeedback {
   std::uint16_t statusword = 0;
   std::int32_t position_um = 0;
   std::int16_t force_decinewton = 0;  ///< 0.1 N
   std::int32_t velocity_um_s = 0;
+  [[nodiscard]] double position_m() const noexcept { return position_um * 1e-6; }
+  [[nodiscard]] double force_n() const noexcept { return force_decinewton * 0.1; }
+  [[nodiscard]] double velocity_m_s() const noexcept { return velocity_um_s * 1e-6; }
   std::uint64_t tpdo1_count = 0, tpdo2_count = 0;
   double last_tpdo1_s = 0.0;
   /// Consecutive SYNC cycles without a TPDO1 from this drive, counted once it has sent one:
@@ -141,7 +146,12 @@ class Master {
   /// heartbeat when it is due (every master_heartbeat_ms; after a stall, at once).
   void poll(double now_s) noexcept;
   void handle(const can::Frame& frame, double now_s) noexcept;
+  /// The next RPDO1 of `drive`: controlword and target position in wire units (µm).
   void set_drive_command(int drive, std::uint16_t controlword, std::int32_t target_um) noexcept;
+  /// The same with the target in metres (rounded to the wire's micrometre, saturated).
+  void set_drive_target(int drive, std::uint16_t controlword, double target_m) noexcept;
+  /// The same with the target latched to the drive's last reported position, exactly.
+  void hold_drive(int drive, std::uint16_t controlword) noexcept;
   void set_buckle_powered(bool powered) noexcept { buckle_powered_ = powered; }
   /// RPDO1 of every drive and of the I/O node, then SYNC.
   void send_cycle() noexcept;
