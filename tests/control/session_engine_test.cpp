@@ -9,13 +9,15 @@
 #include <cmath>
 #include <vector>
 
-#include "ankle/control/session_recorder.hpp"
+#include "ankle/session/session_recorder.hpp"
 #include "control/engine_fixture.hpp"
 
 namespace ankle::control {
 namespace {
 
 using namespace test_engine;
+using session::RepetitionReport;
+using session::SessionRecorder;
 
 TEST_F(EngineTest, NothingMovesUntilAPersonResetsAndHomes) {
   run_for(0.1);

@@ -6,6 +6,7 @@
 
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/units.hpp"
+#include "pause_ramp.hpp"
 
 namespace ankle::control {
 namespace {
@@ -78,43 +79,6 @@ void SessionEngine::ack(const Command& c, Rejection r, double t_s) noexcept {
   push_event(e);
 }
 
-namespace {
-
-/// s² and s'·L of a cosine ramp from s₀ to 1 (to 0 mirrors it), on a grid of s₀ and of the
-/// ramp's phase φ: s = s₀ + (1 − s₀)(1 − cos φ)/2, s' = (1 − s₀)·π/(2L)·sin φ. Filled once at
-/// start-up, so that sizing a ramp at plan load costs the loop no trigonometry.
-struct RampGrid {
-  static constexpr std::size_t kStarts = 21, kPhases = 41;
-  std::array<double, kStarts * kPhases> s_squared{}, rate_times_len{};
-  RampGrid() noexcept {
-    for (std::size_t i = 0; i < kStarts; ++i) {
-      const double s0 = static_cast<double>(i) / (kStarts - 1.0);
-      for (std::size_t k = 0; k < kPhases; ++k) {
-        const double phi = core::kPi * static_cast<double>(k) / (kPhases - 1.0);
-        const double s = s0 + (1.0 - s0) * (1.0 - std::cos(phi)) / 2.0;
-        const std::size_t n = i * kPhases + k;
-        s_squared[n] = s * s;
-        rate_times_len[n] = (1.0 - s0) * core::kPi / 2.0 * std::sin(phi);
-      }
-    }
-  }
-};
-const RampGrid kRampGrid;
-
-/// The largest |θ''| a pause or resume ramp of length L can command on a plan with peak
-/// speed ω and peak acceleration α: the plan time advances at rate s, so the motion's
-/// acceleration is s²·θ'' + s'·θ'. The worst case over the grid, with θ'' and θ' at their
-/// peaks together (conservative).
-double worst_ramp_accel(double alpha, double omega, double len_s) noexcept {
-  double worst = 0.0;
-  for (std::size_t n = 0; n < kRampGrid.s_squared.size(); ++n)
-    worst = std::max(worst,
-                     kRampGrid.s_squared[n] * alpha + kRampGrid.rate_times_len[n] / len_s * omega);
-  return worst;
-}
-
-}  // namespace
-
 double SessionEngine::pause_ramp_for(const core::Plan* plan) const noexcept {
   if (plan == nullptr) return config_.min_pause_ramp_s;
   // Within T_1 where the acceleration limit allows (docs/safety.md), longer only where pausing or
@@ -122,11 +86,9 @@ double SessionEngine::pause_ramp_for(const core::Plan* plan) const noexcept {
   // hardly more than the plan's own peak for a plan already above that.
   const double budget =
       std::max(0.8 * supervisor_.limits().angular_accel_rad_s2, 1.02 * plan->peak_accel_rad_s2());
-  double len = std::max(config_.min_pause_ramp_s, plan->spec().ramp_s);
-  while (len < kMaxPauseRampS &&
-         worst_ramp_accel(plan->peak_accel_rad_s2(), plan->peak_omega_rad_s(), len) > budget)
-    len *= 1.2;
-  return std::min(len, kMaxPauseRampS);
+  return pause_ramp_length_s(plan->peak_accel_rad_s2(), plan->peak_omega_rad_s(), budget,
+                             std::max(config_.min_pause_ramp_s, plan->spec().ramp_s),
+                             kMaxPauseRampS);
 }
 
 void SessionEngine::begin_ramp(double to, double t_s) noexcept {
@@ -408,10 +370,10 @@ void SessionEngine::drive_outputs(bool enabled_states) noexcept {
     // Until a drive is enabled, and while the setpoint is not yet being followed, the target
     // is latched to the actual position: enabling never makes it jump.
     const bool follow = ps == canopen::PowerState::operation_enabled && phase_ != Phase::enabling;
-    const std::int32_t target =
-        follow ? static_cast<std::int32_t>(std::lround(commanded_.displacement_m[i] * 1e6))
-               : fb.position_um;
-    master_.set_drive_command(i, controlwords_[s], target);
+    if (follow)
+      master_.set_drive_target(i, controlwords_[s], commanded_.displacement_m[i]);
+    else
+      master_.hold_drive(i, controlwords_[s]);
   }
 }
 

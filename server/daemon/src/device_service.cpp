@@ -163,7 +163,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
     a.patient_pseudonym = people.patient_pseudonym;
     a.started_by = people.started_by;
     a.recorder =
-        std::make_unique<control::SessionRecorder>(*plan, stack_->kinematics(), stack_->rate_hz());
+        std::make_unique<session::SessionRecorder>(*plan, stack_->kinematics(), stack_->rate_hz());
     a.plan = plan;
     active_ = std::move(a);
   }
@@ -242,7 +242,7 @@ void DeviceService::on_sample(const control::TelemetrySample& s) {
   // From the start's acknowledgement on (the loop pushes it before that cycle's sample).
   if (!a.started) return;
   if (a.recorder->add(s)) {
-    const control::RepetitionReport& r = a.recorder->last_repetition();
+    const session::RepetitionReport& r = a.recorder->last_repetition();
     a.cycle = r.index + 1;
     const nlohmann::json report = json::repetition(r, unix_at(r.t_end_s));
     store_write("repetition", [&] { store_.add_repetition(a.id, r.index, report); });

@@ -14,8 +14,6 @@
 #include "ankle/cli/args.hpp"
 #include "ankle/config/geometry_toml.hpp"
 #include "ankle/control/control_loop.hpp"
-#include "ankle/control/session_recorder.hpp"
-#include "ankle/control/telemetry_csv.hpp"
 #include "ankle/core/metrics.hpp"
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
@@ -23,6 +21,8 @@
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/session/ring_reader.hpp"
+#include "ankle/session/session_recorder.hpp"
+#include "ankle/session/telemetry_csv.hpp"
 #include "dds_setup.hpp"
 
 namespace ankle::daemon {
@@ -69,8 +69,7 @@ class Collector {
         });
   }
 
-  /// The safety events from the session's start on (not the start-up latch before it).  /// The
-  /// safety events from the session's start on (not the start-up latch before it).
+  /// The safety events from the session's start on (not the start-up latch before it).
   [[nodiscard]] std::vector<safety::SafetyEvent> session_events() const {
     std::vector<safety::SafetyEvent> out;
     for (const auto& e : safety_)
@@ -91,8 +90,8 @@ class Collector {
 
   static constexpr std::uint64_t kSessionId = 1;
   SessionState state_ = SessionState::idle;
-  control::SessionRecorder recorder_;
-  std::vector<control::CsvRow> rows_;
+  session::SessionRecorder recorder_;
+  std::vector<session::CsvRow> rows_;
   std::vector<safety::SafetyEvent> safety_;
   std::vector<std::string> rejections_;
 
@@ -107,7 +106,7 @@ class Collector {
     }
     if (recording_) {
       if (recorder_.add(s) && notify_) {
-        const control::RepetitionReport& r = recorder_.last_repetition();
+        const session::RepetitionReport& r = recorder_.last_repetition();
         // Stamped with its end, as the daemon does.
         notify_("session",
                 json::repetition_event(
@@ -155,11 +154,11 @@ class Collector {
   SessionState published_state_ = SessionState::ready;
 };
 
-void write_telemetry_csv(const std::string& path, const std::vector<control::CsvRow>& rows,
+void write_telemetry_csv(const std::string& path, const std::vector<session::CsvRow>& rows,
                          double rate_hz) {
   std::ofstream out(path);
   if (!out) throw std::runtime_error("--telemetry-csv: cannot write '" + path + "'");
-  out << control::telemetry_csv(rows, rate_hz);
+  out << session::telemetry_csv(rows, rate_hz);
   if (!out) throw std::runtime_error("--telemetry-csv: writing '" + path + "' failed");
 }
 

@@ -40,7 +40,7 @@ nlohmann::json safety_event(const safety::SafetyEvent& e) {
           {"leg", e.leg >= 0 ? nlohmann::json(e.leg + 1) : nlohmann::json(nullptr)}};
 }
 
-nlohmann::json repetition(const control::RepetitionReport& r) {
+nlohmann::json repetition(const session::RepetitionReport& r) {
   return {{"index", r.index},
           {"warmup", r.warmup},
           {"paused", r.paused},
@@ -56,7 +56,7 @@ nlohmann::json repetition(const control::RepetitionReport& r) {
           {"max_tracking_error_mm", r.max_tracking_error_mm}};
 }
 
-nlohmann::json repetition(const control::RepetitionReport& r, double ended_unix_s) {
+nlohmann::json repetition(const session::RepetitionReport& r, double ended_unix_s) {
   nlohmann::json j = repetition(r);
   j["ended_unix_s"] = ended_unix_s;
   return j;
@@ -127,7 +127,7 @@ nlohmann::json summary_event(const SessionContext& session, const nlohmann::json
 }
 
 nlohmann::json session_summary(std::string_view outcome, const core::Plan& planned,
-                               const std::vector<control::RepetitionReport>& repetitions,
+                               const std::vector<session::RepetitionReport>& repetitions,
                                double duration_s, int safety_events, const SessionContext& session,
                                double ended_unix_s) {
   const core::PlanSpec& plan = planned.spec();
@@ -136,7 +136,7 @@ nlohmann::json session_summary(std::string_view outcome, const core::Plan& plann
   int csf_n = 0, sparc_n = 0, fluctuations = 0;
   const bool any_after_warmup =
       std::any_of(repetitions.begin(), repetitions.end(), [](const auto& r) { return !r.warmup; });
-  for (const control::RepetitionReport& r : repetitions) {
+  for (const session::RepetitionReport& r : repetitions) {
     rom_pos = std::max(rom_pos, r.rom_positive_deg);
     rom_neg = std::max(rom_neg, r.rom_negative_deg);
     peak_force = std::max(peak_force, r.peak_force_n);

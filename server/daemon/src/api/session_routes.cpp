@@ -1,9 +1,9 @@
 // /sessions: a session is created with its plan checked against the patient's limits, then
 // started, paused, resumed and stopped through the control loop; its clinical notes and its
 // telemetry as CSV.
-#include "ankle/control/telemetry_csv.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/json/core_json.hpp"
+#include "ankle/session/telemetry_csv.hpp"
 #include "api/routes.hpp"
 
 namespace ankle::daemon::routes {
@@ -69,9 +69,9 @@ HttpResponse get(Call& c) {
 HttpResponse telemetry_csv(Call& c) {
   const std::int64_t id = id_of(c.path[1], "session");
   (void)existing(c, id);
-  std::vector<control::CsvRow> rows;
+  std::vector<session::CsvRow> rows;
   for (const store::TelemetryRow& t : c.api.store.telemetry(id)) {
-    control::CsvRow row;
+    session::CsvRow row;
     row.t_s = t.t_s;
     row.angle_rad = core::deg_to_rad(t.measured_deg);
     for (std::size_t i = 0; i < 3; ++i) {
@@ -81,7 +81,7 @@ HttpResponse telemetry_csv(Call& c) {
     row.state = t.state;
     rows.push_back(std::move(row));
   }
-  HttpResponse res{200, "text/csv; charset=utf-8", control::telemetry_csv(rows, 50.0), {}};
+  HttpResponse res{200, "text/csv; charset=utf-8", session::telemetry_csv(rows, 50.0), {}};
   res.headers.emplace_back("Content-Disposition",
                            "attachment; filename=\"session-" + std::to_string(id) + ".csv\"");
   return res;

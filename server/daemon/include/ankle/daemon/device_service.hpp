@@ -26,9 +26,9 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/control/control_loop.hpp"
-#include "ankle/control/session_recorder.hpp"
 #include "ankle/daemon/device_stack.hpp"
 #include "ankle/json/control_json.hpp"
+#include "ankle/session/session_recorder.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon {
@@ -129,7 +129,7 @@ class DeviceService {
     std::string patient_pseudonym;
     std::string started_by;  ///< the user who started it
     std::shared_ptr<const core::Plan> plan;
-    std::unique_ptr<control::SessionRecorder> recorder;
+    std::unique_ptr<session::SessionRecorder> recorder;
     bool started = false;  ///< the loop acknowledged its start (set by the hub)
     std::vector<store::TelemetryRow> pending;
     double started_t_s = -1.0;

@@ -6,16 +6,16 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/control/control_loop.hpp"
-#include "ankle/control/session_recorder.hpp"
 #include "ankle/core/plan.hpp"
 #include "ankle/safety/supervisor.hpp"
+#include "ankle/session/session_recorder.hpp"
 
 namespace ankle::json {
 
 /// {"t_s","kind","value","limit","unit","action","leg"}: value and limit in the API's units
 /// (N, N/s, mm, deg, deg/s, deg/s², s, or the node id), leg 1..3 or null.
 nlohmann::json safety_event(const safety::SafetyEvent& e);
-nlohmann::json repetition(const control::RepetitionReport& r);
+nlohmann::json repetition(const session::RepetitionReport& r);
 nlohmann::json loop_stats(const control::LoopStats& s);
 
 /// Radians to degrees and metres to millimetres, per element.
@@ -40,7 +40,7 @@ struct SessionContext {
 
 /// A repetition report as REST, the WebSocket and DDS carry it: repetition() and the wall-clock
 /// time it ended.
-nlohmann::json repetition(const control::RepetitionReport& r, double ended_unix_s);
+nlohmann::json repetition(const session::RepetitionReport& r, double ended_unix_s);
 
 /// The "session" notifications (WebSocket and DDS): a state change, a finished repetition
 /// (with the session's context and plan), and the summary when the session ends. The patient
@@ -60,7 +60,7 @@ nlohmann::json summary_event(const SessionContext& session, const nlohmann::json
 ///  "ramp_s","hold_s","warmup_cycles","planned_duration_s"}. Means are over the repetitions
 /// after warm-up (all of them when every one was warm-up); the largest values over all.
 nlohmann::json session_summary(std::string_view outcome, const core::Plan& plan,
-                               const std::vector<control::RepetitionReport>& repetitions,
+                               const std::vector<session::RepetitionReport>& repetitions,
                                double duration_s, int safety_events, const SessionContext& session,
                                double ended_unix_s);
 

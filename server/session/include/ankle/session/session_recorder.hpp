@@ -11,7 +11,7 @@
 #include "ankle/core/kinematics.hpp"
 #include "ankle/core/plan.hpp"
 
-namespace ankle::control {
+namespace ankle::session {
 
 struct RepetitionReport {
   int index = 0;  ///< plan cycle, 0-based
@@ -34,7 +34,7 @@ class SessionRecorder {
 
   /// Feeds one sample of this session, in order. Returns true when it completed a repetition
   /// (then last_repetition() is its report).
-  bool add(const TelemetrySample& s);
+  bool add(const control::TelemetrySample& s);
   [[nodiscard]] const RepetitionReport& last_repetition() const { return repetitions_.back(); }
   [[nodiscard]] const std::vector<RepetitionReport>& repetitions() const { return repetitions_; }
   [[nodiscard]] double max_tracking_error_mm() const noexcept { return max_tracking_error_mm_; }
@@ -53,4 +53,4 @@ class SessionRecorder {
   double max_tracking_error_mm_ = 0.0;
 };
 
-}  // namespace ankle::control
+}  // namespace ankle::session

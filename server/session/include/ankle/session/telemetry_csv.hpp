@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-namespace ankle::control {
+namespace ankle::session {
 
 struct CsvRow {
   double t_s = 0.0;
@@ -25,4 +25,4 @@ inline constexpr const char* kTelemetryCsvHeader =
 /// filter; below that, or with fewer than 8 rows, the derivatives are left at 0).
 [[nodiscard]] std::string telemetry_csv(const std::vector<CsvRow>& rows, double rate_hz);
 
-}  // namespace ankle::control
+}  // namespace ankle::session

@@ -1,11 +1,11 @@
-#include "ankle/control/telemetry_csv.hpp"
+#include "ankle/session/telemetry_csv.hpp"
 
 #include <cstdio>
 
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
 
-namespace ankle::control {
+namespace ankle::session {
 
 std::string telemetry_csv(const std::vector<CsvRow>& rows, double rate_hz) {
   std::string out = std::string(kTelemetryCsvHeader) + "\n";
@@ -31,4 +31,4 @@ std::string telemetry_csv(const std::vector<CsvRow>& rows, double rate_hz) {
   return out;
 }
 
-}  // namespace ankle::control
+}  // namespace ankle::session

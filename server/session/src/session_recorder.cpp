@@ -1,4 +1,4 @@
-#include "ankle/control/session_recorder.hpp"
+#include "ankle/session/session_recorder.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,9 @@
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
 
-namespace ankle::control {
+namespace ankle::session {
+
+using control::SessionState;
 namespace {
 // Below this many samples the 10 Hz filter and the spectral metrics have nothing to say.
 constexpr std::size_t kMinSamples = 16;
@@ -24,7 +26,7 @@ SessionRecorder::SessionRecorder(const core::Plan& plan, const core::Kinematics&
   }
 }
 
-bool SessionRecorder::add(const TelemetrySample& s) {
+bool SessionRecorder::add(const control::TelemetrySample& s) {
   double tracking_m = 0.0;
   for (std::size_t i = 0; i < 3; ++i)
     tracking_m =
@@ -89,4 +91,4 @@ void SessionRecorder::finish_repetition() {
   repetitions_.push_back(std::move(r));
 }
 
-}  // namespace ankle::control
+}  // namespace ankle::session
