@@ -38,6 +38,8 @@ add_subdirectory(tools)
 add_subdirectory(daemon)
 add_subdirectory(json)
 add_subdirectory(session)
+add_subdirectory(store)
+add_subdirectory(dds)
 add_subdirectory(interop)
 
 # Black-box tests (pytest, Debian's python3-requests and python3-websocket) of real ankled,

@@ -1,0 +1,202 @@
+// Accounts: users and their password hashes (Argon2id, libsodium), bearer tokens (stored as
+// hashes, cached in memory by hash) and the append-only audit log.
+#include <sodium.h>
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <limits>
+
+#include "ankle/store/store.hpp"
+#include "store_internal.hpp"
+
+namespace ankle::store {
+namespace {
+
+using detail::Statement;
+using detail::unix_now;
+
+std::array<unsigned char, crypto_generichash_BYTES> token_hash(const std::string& token) {
+  std::array<unsigned char, crypto_generichash_BYTES> h{};
+  crypto_generichash(h.data(), h.size(), reinterpret_cast<const unsigned char*>(token.data()),
+                     token.size(), nullptr, 0);
+  return h;
+}
+
+}  // namespace
+
+bool valid_user_name(std::string_view name) noexcept {
+  if (name.empty() || name.size() > 64) return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '-' || c == '.' ||
+           c == '@';
+  });
+}
+
+User Store::add_user(const std::string& name, Role role, const std::string& password) {
+  if (!valid_user_name(name))
+    throw StoreError("user name must be 1 to 64 letters, digits, '_', '-', '.' or '@'");
+  if (password.size() < 8) throw StoreError("password must have at least 8 characters");
+  char hash[crypto_pwhash_STRBYTES];
+  if (crypto_pwhash_str(hash, password.data(), password.size(), crypto_pwhash_OPSLIMIT_INTERACTIVE,
+                        crypto_pwhash_MEMLIMIT_INTERACTIVE) != 0)
+    throw StoreError("out of memory hashing the password");
+  const std::lock_guard lock(mutex_);
+  {
+    Statement q(db_, "SELECT 1 FROM users WHERE name = ?");
+    if (q.bind(1, name).step()) throw StoreError("user '" + name + "' exists");
+  }
+  Statement ins(db_, "INSERT INTO users(name, role, password_hash, created_at) VALUES(?,?,?,?)");
+  ins.bind(1, name)
+      .bind(2, std::string(to_string(role)))
+      .bind(3, std::string(hash))
+      .bind(4, unix_now());
+  ins.run();
+  return {sqlite3_last_insert_rowid(db_), name, role};
+}
+
+std::int64_t Store::user_count() {
+  const std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT COUNT(*) FROM users");
+  return q.step() ? q.integer(0) : 0;
+}
+
+std::optional<User> Store::check_password(const std::string& name, const std::string& password) {
+  User u;
+  std::string hash;
+  {
+    const std::lock_guard lock(mutex_);
+    Statement q(db_, "SELECT id, role, password_hash FROM users WHERE name = ?");
+    if (q.bind(1, name).step()) {
+      u.id = q.integer(0);
+      u.name = name;
+      u.role = role_from_string(q.text(1)).value_or(Role::observer);
+      hash = q.text(2);
+    }
+  }
+  if (hash.empty()) {
+    // An unknown user costs the same verification as a known one: the answer's timing does
+    // not tell which user names exist.
+    const int never_matches =
+        crypto_pwhash_str_verify(dummy_hash().c_str(), password.data(), password.size());
+    static_cast<void>(never_matches);
+    return std::nullopt;
+  }
+  // Verified outside the lock: argon2id takes tens of milliseconds by design.
+  if (crypto_pwhash_str_verify(hash.c_str(), password.data(), password.size()) != 0)
+    return std::nullopt;
+  return u;
+}
+
+const std::string& Store::dummy_hash() {
+  std::call_once(dummy_once_, [this] {
+    std::array<unsigned char, 16> raw{};
+    randombytes_buf(raw.data(), raw.size());
+    char hash[crypto_pwhash_STRBYTES];
+    if (crypto_pwhash_str(hash, reinterpret_cast<const char*>(raw.data()), raw.size(),
+                          crypto_pwhash_OPSLIMIT_INTERACTIVE,
+                          crypto_pwhash_MEMLIMIT_INTERACTIVE) == 0)
+      dummy_hash_ = hash;
+  });
+  return dummy_hash_;
+}
+
+void Store::add_audit(const AuditEntry& e) {
+  const std::lock_guard lock(mutex_);
+  Statement ins(db_,
+                "INSERT INTO audit(at, username, address, action, target, outcome, detail) "
+                "VALUES(?,?,?,?,?,?,?)");
+  ins.bind(1, e.at > 0.0 ? e.at : unix_now())
+      .bind(2, e.username)
+      .bind(3, e.address)
+      .bind(4, e.action)
+      .bind(5, e.target)
+      .bind(6, e.outcome)
+      .bind(7, e.detail)
+      .run();
+}
+
+std::vector<AuditEntry> Store::audit(int limit, std::int64_t before_id) {
+  const std::lock_guard lock(mutex_);
+  Statement q(db_,
+              "SELECT id, at, username, address, action, target, outcome, detail FROM audit "
+              "WHERE id < ? ORDER BY id DESC LIMIT ?");
+  q.bind(1, before_id > 0 ? before_id : std::numeric_limits<std::int64_t>::max())
+      .bind(2, static_cast<std::int64_t>(limit));
+  std::vector<AuditEntry> out;
+  while (q.step()) {
+    AuditEntry e;
+    e.id = q.integer(0);
+    e.at = q.real(1);
+    e.username = q.text(2);
+    e.address = q.text(3);
+    e.action = q.text(4);
+    e.target = q.text(5);
+    e.outcome = q.text(6);
+    e.detail = q.text(7);
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+IssuedToken Store::issue_token(const User& user, double lifetime_s) {
+  std::array<unsigned char, 32> raw{};
+  randombytes_buf(raw.data(), raw.size());
+  std::array<char, 32 * 2 + 1> hex{};
+  sodium_bin2hex(hex.data(), hex.size(), raw.data(), raw.size());
+  IssuedToken t{std::string(hex.data()), unix_now() + lifetime_s};
+  const auto h = token_hash(t.token);
+  const std::lock_guard lock(mutex_);
+  Statement del(db_, "DELETE FROM tokens WHERE expires_at < ?");
+  del.bind(1, unix_now()).run();
+  Statement ins(db_, "INSERT INTO tokens(hash, user_id, expires_at) VALUES(?,?,?)");
+  ins.bind_blob(1, h.data(), h.size()).bind(2, user.id).bind(3, t.expires_at).run();
+  return t;
+}
+
+std::optional<User> Store::user_for_token(const std::string& token) {
+  if (token.empty() || token.size() > 256) return std::nullopt;
+  const auto h = token_hash(token);
+  const std::string key(reinterpret_cast<const char*>(h.data()), h.size());
+  const double now = unix_now();
+  const std::lock_guard lock(mutex_);
+  // Every API request checks its token: answer from memory (keyed by the hash, never the
+  // token) until it expires or this process revokes it.
+  if (const auto it = token_cache_.find(key); it != token_cache_.end()) {
+    if (it->second.expires_at > now) return it->second.user;
+    token_cache_.erase(it);
+  }
+  Statement q(
+      db_,
+      "SELECT u.id, u.name, u.role, t.expires_at FROM tokens t JOIN users u ON u.id = t.user_id "
+      "WHERE t.hash = ? AND t.expires_at > ?");
+  q.bind_blob(1, h.data(), h.size()).bind(2, now);
+  if (!q.step()) return std::nullopt;
+  const User u{q.integer(0), q.text(1), role_from_string(q.text(2)).value_or(Role::observer)};
+  if (token_cache_.size() > 10000) token_cache_.clear();
+  token_cache_[key] = {u, q.real(3)};
+  return u;
+}
+
+std::optional<User> Store::cached_user_for_token(const std::string& token) {
+  if (token.empty() || token.size() > 256) return std::nullopt;
+  const auto h = token_hash(token);
+  const std::string key(reinterpret_cast<const char*>(h.data()), h.size());
+  const double now = unix_now();
+  const std::unique_lock lock(mutex_, std::try_to_lock);
+  if (!lock.owns_lock()) return std::nullopt;
+  const auto it = token_cache_.find(key);
+  if (it == token_cache_.end() || it->second.expires_at <= now) return std::nullopt;
+  return it->second.user;
+}
+
+void Store::revoke_token(const std::string& token) {
+  const auto h = token_hash(token);
+  const std::lock_guard lock(mutex_);
+  token_cache_.erase(std::string(reinterpret_cast<const char*>(h.data()), h.size()));
+  Statement del(db_, "DELETE FROM tokens WHERE hash = ?");
+  del.bind_blob(1, h.data(), h.size()).run();
+}
+
+}  // namespace ankle::store

@@ -1,0 +1,85 @@
+// The database schema as migrations: each takes the schema from version i to i + 1.
+#include <array>
+
+#include "store_internal.hpp"
+
+namespace ankle::store::detail {
+
+// Each migration takes the schema from version i to i + 1; never edit a released one.
+const std::array<const char*, 3> kMigrations = {R"sql(
+CREATE TABLE users(
+  id INTEGER PRIMARY KEY,
+  name TEXT NOT NULL UNIQUE,
+  role TEXT NOT NULL CHECK(role IN ('observer','therapist','admin')),
+  password_hash TEXT NOT NULL,
+  created_at REAL NOT NULL);
+CREATE TABLE tokens(
+  hash BLOB PRIMARY KEY,
+  user_id INTEGER NOT NULL REFERENCES users(id) ON DELETE CASCADE,
+  expires_at REAL NOT NULL);
+CREATE TABLE patients(
+  id INTEGER PRIMARY KEY,
+  pseudonym TEXT NOT NULL UNIQUE,
+  doc TEXT NOT NULL,
+  created_at REAL NOT NULL);
+CREATE TABLE plans(
+  id INTEGER PRIMARY KEY,
+  patient_id INTEGER NOT NULL REFERENCES patients(id),
+  doc TEXT NOT NULL,
+  created_at REAL NOT NULL);
+CREATE TABLE sessions(
+  id INTEGER PRIMARY KEY,
+  patient_id INTEGER NOT NULL REFERENCES patients(id),
+  plan TEXT NOT NULL,
+  state TEXT NOT NULL,
+  cycle INTEGER NOT NULL DEFAULT 0,
+  elapsed_s REAL NOT NULL DEFAULT 0,
+  created_at REAL NOT NULL,
+  updated_at REAL NOT NULL);
+CREATE INDEX sessions_by_patient ON sessions(patient_id, id);
+CREATE TABLE repetitions(
+  session_id INTEGER NOT NULL REFERENCES sessions(id),
+  idx INTEGER NOT NULL,
+  doc TEXT NOT NULL,
+  PRIMARY KEY(session_id, idx));
+CREATE TABLE safety_events(
+  id INTEGER PRIMARY KEY,
+  session_id INTEGER REFERENCES sessions(id),
+  doc TEXT NOT NULL,
+  at REAL NOT NULL);
+CREATE TABLE telemetry(
+  session_id INTEGER NOT NULL REFERENCES sessions(id),
+  t_s REAL NOT NULL,
+  planned_deg REAL, measured_deg REAL,
+  d1_mm REAL, d2_mm REAL, d3_mm REAL,
+  f1_n REAL, f2_n REAL, f3_n REAL,
+  state TEXT);
+CREATE INDEX telemetry_by_session ON telemetry(session_id, t_s);
+)sql",
+                                                R"sql(
+CREATE TABLE audit(
+  id INTEGER PRIMARY KEY,
+  at REAL NOT NULL,
+  username TEXT NOT NULL,
+  address TEXT NOT NULL,
+  action TEXT NOT NULL,
+  target TEXT NOT NULL,
+  outcome TEXT NOT NULL,
+  detail TEXT NOT NULL DEFAULT '');
+CREATE TRIGGER audit_append_only_update BEFORE UPDATE ON audit
+  BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END;
+CREATE TRIGGER audit_append_only_delete BEFORE DELETE ON audit
+  BEGIN SELECT RAISE(ABORT, 'the audit log is append-only'); END;
+ALTER TABLE sessions ADD COLUMN started_by TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN started_at REAL;
+ALTER TABLE sessions ADD COLUMN ended_at REAL;
+)sql",
+                                                R"sql(
+ALTER TABLE sessions ADD COLUMN notes TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN pain_before INTEGER;
+ALTER TABLE sessions ADD COLUMN pain_after INTEGER;
+ALTER TABLE sessions ADD COLUMN end_reason TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN stopped_by TEXT NOT NULL DEFAULT '';
+)sql"};
+
+}  // namespace ankle::store::detail

@@ -1,0 +1,7 @@
+# The store reads its own file back through SQLite to check what it wrote (hashes, triggers).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SQLITE3_TEST REQUIRED IMPORTED_TARGET sqlite3)
+ankle_unit_test(test_store
+  SOURCES store_test.cpp
+  DEPS ankle_store PkgConfig::SQLITE3_TEST
+  LABELS unit)

@@ -1,0 +1,238 @@
+// The store on its own (no daemon): schema and file modes, accounts (names, passwords, tokens
+// and their expiry and revocation), the append-only audit log, the clinical record and its
+// telemetry, and the start-up after a crash. Each test opens a fresh database file.
+#include <sqlite3.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "ankle/store/store.hpp"
+
+namespace ankle::store {
+namespace {
+
+class StoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("ankle-store-test-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    path_ = (dir_ / "ankled.db").string();
+    store_ = std::make_unique<Store>(path_);
+  }
+  void TearDown() override {
+    store_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+  std::filesystem::path dir_;
+  std::string path_;
+  std::unique_ptr<Store> store_;
+};
+
+TEST_F(StoreTest, AFreshDatabaseIsMigratedSoundAndOwnerOnly) {
+  EXPECT_EQ(store_->schema_version(), 3);
+  EXPECT_TRUE(store_->integrity_ok());
+  struct stat st {};
+  ASSERT_EQ(::stat(path_.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  // Reopening keeps the version and the data.
+  (void)store_->add_user("kim", Role::therapist, "long-enough-1");
+  store_ = std::make_unique<Store>(path_);
+  EXPECT_EQ(store_->schema_version(), 3);
+  EXPECT_EQ(store_->user_count(), 1);
+}
+
+TEST_F(StoreTest, AnUnopenableDatabaseNamesThePath) {
+  try {
+    Store bad((dir_ / "no-such-dir" / "x.db").string());
+    FAIL() << "opened a database in a directory that does not exist";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("no-such-dir"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(StoreTest, UserNamesThatCouldForgeALogLineAreRefused) {
+  EXPECT_TRUE(valid_user_name("kim.lee@ward-3_a"));
+  EXPECT_FALSE(valid_user_name(""));
+  EXPECT_FALSE(valid_user_name(std::string(65, 'a')));
+  EXPECT_FALSE(valid_user_name("kim\nankled: emergency stop"));
+  EXPECT_FALSE(valid_user_name(std::string("kim\0x", 5)));
+  EXPECT_FALSE(valid_user_name("kim lee"));
+  EXPECT_THROW((void)store_->add_user("kim\n", Role::therapist, "long-enough-1"), StoreError);
+}
+
+TEST_F(StoreTest, PasswordsAreCheckedAndNeverStoredPlain) {
+  const User u = store_->add_user("kim", Role::therapist, "correct-horse-1");
+  EXPECT_THROW((void)store_->add_user("kim", Role::admin, "another-pass-2"), StoreError);
+  EXPECT_THROW((void)store_->add_user("lee", Role::admin, "short"), StoreError);
+  const auto ok = store_->check_password("kim", "correct-horse-1");
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->id, u.id);
+  EXPECT_EQ(ok->role, Role::therapist);
+  EXPECT_FALSE(store_->check_password("kim", "correct-horse-2"));
+  EXPECT_FALSE(store_->check_password("nobody", "correct-horse-1"));
+  // The file holds a hash, not the password.
+  store_.reset();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* q = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT password_hash FROM users", -1, &q, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(q), SQLITE_ROW);
+  const std::string hash(reinterpret_cast<const char*>(sqlite3_column_text(q, 0)));
+  sqlite3_finalize(q);
+  sqlite3_close(db);
+  EXPECT_EQ(hash.find("correct-horse-1"), std::string::npos);
+  EXPECT_EQ(hash.rfind("$argon2id$", 0), 0u) << hash;
+}
+
+TEST_F(StoreTest, TokensNameTheirUserUntilRevokedOrExpired) {
+  const User u = store_->add_user("kim", Role::admin, "correct-horse-1");
+  const IssuedToken t = store_->issue_token(u, 3600.0);
+  EXPECT_GE(t.token.size(), 32u);
+  const auto who = store_->user_for_token(t.token);
+  ASSERT_TRUE(who);
+  EXPECT_EQ(who->name, "kim");
+  EXPECT_EQ(who->role, Role::admin);
+  ASSERT_TRUE(store_->cached_user_for_token(t.token));  // looked up once: in memory now
+  EXPECT_FALSE(store_->user_for_token(t.token + "x"));
+  EXPECT_FALSE(store_->user_for_token(""));
+  store_->revoke_token(t.token);
+  EXPECT_FALSE(store_->user_for_token(t.token));
+  EXPECT_FALSE(store_->cached_user_for_token(t.token));
+  const IssuedToken expired = store_->issue_token(u, -1.0);
+  EXPECT_FALSE(store_->user_for_token(expired.token));
+  // Tokens live in the database: another Store on the same file knows them.
+  const IssuedToken kept = store_->issue_token(u, 3600.0);
+  store_ = std::make_unique<Store>(path_);
+  EXPECT_TRUE(store_->user_for_token(kept.token));
+}
+
+TEST_F(StoreTest, TheAuditLogIsNewestFirstPagedAndAppendOnly) {
+  for (int i = 0; i < 5; ++i) {
+    AuditEntry e;
+    e.username = "kim";
+    e.address = "127.0.0.1";
+    e.action = "session.start";
+    e.target = "session/" + std::to_string(i);
+    e.outcome = i == 3 ? "wrong_state" : "ok";
+    store_->add_audit(e);
+  }
+  const auto newest = store_->audit(2);
+  ASSERT_EQ(newest.size(), 2u);
+  EXPECT_EQ(newest[0].target, "session/4");
+  EXPECT_EQ(newest[1].target, "session/3");
+  EXPECT_EQ(newest[1].outcome, "wrong_state");
+  EXPECT_GT(newest[0].at, 0.0);
+  const auto older = store_->audit(10, newest[1].id);
+  ASSERT_EQ(older.size(), 3u);
+  EXPECT_EQ(older[0].target, "session/2");
+  // The schema itself refuses to change history.
+  store_.reset();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  EXPECT_NE(sqlite3_exec(db, "UPDATE audit SET outcome = 'ok'", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  EXPECT_NE(sqlite3_exec(db, "DELETE FROM audit", nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+}
+
+TEST_F(StoreTest, PatientsKeepTheirDocumentAndTheirSessionsTheirRecord) {
+  const nlohmann::json p = store_->add_patient({{"pseudonym", "P-1"}, {"force_limit_n", 40}});
+  const std::int64_t pid = p.at("id").get<std::int64_t>();
+  EXPECT_EQ(store_->patient(pid)->at("pseudonym"), "P-1");
+  EXPECT_FALSE(store_->patient(pid + 100));
+  nlohmann::json changed = *store_->patient(pid);
+  changed["force_limit_n"] = 30;
+  EXPECT_EQ(store_->update_patient(pid, changed)->at("force_limit_n"), 30);
+  EXPECT_FALSE(store_->update_patient(pid + 100, changed));
+  EXPECT_THROW((void)store_->add_patient({{"pseudonym", "P-1"}}), StoreError);
+  const std::int64_t other =
+      store_->add_patient({{"pseudonym", "P-2"}}).at("id").get<std::int64_t>();
+  EXPECT_THROW((void)store_->update_patient(other, changed), StoreError);  // P-1 is taken
+  EXPECT_EQ(store_->patients().size(), 2u);
+
+  const nlohmann::json plan = {{"profile", "blended"}, {"amplitude_deg", 10}};
+  const std::int64_t sid = store_->add_session(pid, plan).at("id").get<std::int64_t>();
+  store_->set_session_started(sid, "kim", 1'700'000'000.0);
+  store_->set_session_state(sid, "running", 1.5, 0);
+  store_->add_repetition(sid, 0, {{"rom_deg", 9.9}});
+  store_->set_session_notes(sid, "tolerated well", 2, std::nullopt);
+  store_->set_session_state(sid, "completed", 30.0, 3, 1'700'000'030.0);
+  const nlohmann::json s = *store_->session(sid);
+  EXPECT_EQ(s.at("state"), "completed");
+  EXPECT_EQ(s.at("started_by"), "kim");
+  EXPECT_EQ(s.at("notes"), "tolerated well");
+  EXPECT_EQ(s.at("pain_before"), 2);
+  EXPECT_TRUE(s.at("pain_after").is_null());
+  EXPECT_EQ(s.at("plan").at("amplitude_deg"), 10);
+  EXPECT_EQ(store_->sessions(pid).size(), 1u);
+  EXPECT_EQ(store_->sessions(pid + 100).size(), 0u);
+  EXPECT_EQ(store_->sessions(std::nullopt).size(), 1u);
+}
+
+TEST_F(StoreTest, TelemetryComesBackAsWritten) {
+  const std::int64_t pid = store_->add_patient({{"pseudonym", "P-1"}}).at("id").get<std::int64_t>();
+  const std::int64_t sid =
+      store_->add_session(pid, {{"profile", "sine"}}).at("id").get<std::int64_t>();
+  std::vector<TelemetryRow> rows(3);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    rows[i].t_s = 0.02 * static_cast<double>(i);
+    rows[i].planned_deg = 1.0 + static_cast<double>(i);
+    rows[i].measured_deg = 0.9 + static_cast<double>(i);
+    rows[i].d_mm[2] = -3.5;
+    rows[i].f_n[0] = 12.25;
+    rows[i].state = "running";
+  }
+  store_->add_telemetry(sid, rows);
+  store_->add_telemetry(sid, {});
+  const auto back = store_->telemetry(sid);
+  ASSERT_EQ(back.size(), 3u);
+  EXPECT_DOUBLE_EQ(back[2].t_s, 0.04);
+  EXPECT_DOUBLE_EQ(back[2].planned_deg, 3.0);
+  EXPECT_DOUBLE_EQ(back[1].measured_deg, 1.9);
+  EXPECT_DOUBLE_EQ(back[0].d_mm[2], -3.5);
+  EXPECT_DOUBLE_EQ(back[0].f_n[0], 12.25);
+  EXPECT_EQ(back[0].state, "running");
+  EXPECT_TRUE(store_->telemetry(sid + 1).empty());
+}
+
+TEST_F(StoreTest, AfterACrashLiveSessionsAreInterruptedAndEndedOnesKept) {
+  const std::int64_t pid = store_->add_patient({{"pseudonym", "P-1"}}).at("id").get<std::int64_t>();
+  std::vector<std::int64_t> ids;
+  for (const char* state : {"created", "running", "paused", "completed", "stopped"}) {
+    const std::int64_t id =
+        store_->add_session(pid, {{"profile", "sine"}}).at("id").get<std::int64_t>();
+    store_->set_session_state(id, state, 0.0, 0);
+    ids.push_back(id);
+  }
+  store_ = std::make_unique<Store>(path_);   // the restart
+  EXPECT_EQ(store_->mark_interrupted(), 2);  // running and paused
+  EXPECT_EQ(store_->session(ids[1])->at("state"), "interrupted");
+  EXPECT_EQ(store_->session(ids[2])->at("state"), "interrupted");
+  EXPECT_EQ(store_->session(ids[3])->at("state"), "completed");
+  EXPECT_EQ(store_->session(ids[4])->at("state"), "stopped");
+  EXPECT_EQ(store_->mark_interrupted(), 0);
+  EXPECT_TRUE(store_->integrity_ok());
+}
+
+TEST_F(StoreTest, SafetyEventsAreKeptPerSessionAndWithout) {
+  const std::int64_t pid = store_->add_patient({{"pseudonym", "P-1"}}).at("id").get<std::int64_t>();
+  const std::int64_t sid =
+      store_->add_session(pid, {{"profile", "sine"}}).at("id").get<std::int64_t>();
+  store_->add_safety_event(sid, {{"kind", "estop"}});
+  store_->add_safety_event(std::nullopt, {{"kind", "strap_opened"}});
+  const nlohmann::json mine = store_->safety_events(sid);
+  ASSERT_EQ(mine.size(), 1u);
+  EXPECT_EQ(mine[0].at("kind"), "estop");
+  EXPECT_EQ(store_->safety_events(std::nullopt).size(), 2u);
+  EXPECT_EQ(store_->safety_events(std::nullopt, 1).size(), 1u);
+}
+
+}  // namespace
+}  // namespace ankle::store
