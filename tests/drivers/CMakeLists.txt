@@ -3,7 +3,8 @@ ankle_unit_test(test_can
   DEPS ankle_can
   LABELS unit)
 ankle_unit_test(test_canopen
-  SOURCES canopen_test.cpp ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp
+  SOURCES canopen_test.cpp canopen_fault_test.cpp
+    ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp
   DEPS ankle_canopen ankle_sim ankle_test_process
   LABELS integration
   DEFINITIONS ANKLE_SIM_BIN="$<TARGET_FILE:ankle-sim>")
@@ -12,7 +13,7 @@ if(TARGET test_canopen_asan)
   add_dependencies(test_canopen_asan ankle-sim)
 endif()
 ankle_unit_test(test_sim
-  SOURCES sim_test.cpp
+  SOURCES sim_test.cpp sim_watch_test.cpp
   DEPS ankle_sim
   LABELS unit)
 ankle_unit_test(test_master_transport
