@@ -25,6 +25,9 @@ export const auth = {
   clear() { sessionStorage.clear(); },
 };
 
+/// Observers watch; therapists and admins may move the robot.
+export const isTherapist = () => !!auth.role && auth.role !== "observer";
+
 export async function call(method, path, body) {
   const headers = {};
   if (auth.token) headers.Authorization = `Bearer ${auth.token}`;

@@ -1,0 +1,142 @@
+// The Patients tab: the list (search, sort, each patient's last session), creating a patient
+// and editing a patient's limits. Choosing a patient fills the plan's defaults from the
+// patient's limits and opens the Plan tab.
+import { get, isTherapist, patch, post } from "./api.js";
+import { applyDefaults } from "./plan.js";
+import { $, state } from "./ui.js";
+import { ROM_NAMES, cap, dateTime, num, outcomeWords } from "./words.js";
+
+let onChosen = () => {};
+
+export async function loadPatients() {
+  const [patients, sessions] = await Promise.all([get("/patients"), get("/sessions")]);
+  state.patients = patients;
+  state.lastSession = new Map();
+  for (const s of sessions) if (!state.lastSession.has(s.patient_id)) state.lastSession.set(s.patient_id, s);  // newest first
+  if (state.patient) state.patient = patients.find((p) => p.id === state.patient.id) || null;
+  renderPatients();
+}
+
+export function renderPatients() {
+  const q = $("#patient-search").value.trim().toLowerCase();
+  const sort = $("#patient-sort").value;
+  const last = (p) => state.lastSession.get(p.id);
+  const list = state.patients
+    .filter((p) => !q || p.pseudonym.toLowerCase().includes(q) || (p.display_name || "").toLowerCase().includes(q))
+    .sort((a, b) => sort === "code" ? a.pseudonym.localeCompare(b.pseudonym)
+      : sort === "name" ? (a.display_name || a.pseudonym).localeCompare(b.display_name || b.pseudonym)
+        : ((last(b)?.started_at ?? last(b)?.created_at ?? 0) - (last(a)?.started_at ?? last(a)?.created_at ?? 0)) || b.id - a.id);
+  const ul = $("#patient-list");
+  ul.replaceChildren();
+  for (const p of list) {
+    const li = document.createElement("li");
+    li.className = "patient-row";
+    const b = document.createElement("button");
+    b.type = "button";
+    b.className = "patient-pick";
+    b.classList.toggle("selected", state.patient?.id === p.id);
+    const title = document.createElement("strong");
+    title.textContent = p.display_name ? `${p.pseudonym} · ${p.display_name}` : p.pseudonym;
+    const sub = document.createElement("span");
+    sub.className = "hint";
+    const s = last(p);
+    sub.textContent = s ? `Last session ${dateTime(s.started_at ?? s.created_at)}: ${outcomeWords(s)}` : "No session yet";
+    b.append(title, sub);
+    b.addEventListener("click", () => choosePatient(p));
+    li.appendChild(b);
+    if (isTherapist()) {
+      const edit = document.createElement("button");
+      edit.type = "button"; edit.className = "btn"; edit.textContent = "Edit limits"; edit.dataset.testid = "edit-patient";
+      edit.addEventListener("click", () => editPatient(p));
+      li.appendChild(edit);
+    }
+    ul.appendChild(li);
+  }
+  if (!list.length) {
+    const li = document.createElement("li");
+    li.className = "hint";
+    li.textContent = q ? "No patient matches the search." : "No patient yet: create one.";
+    ul.appendChild(li);
+  }
+}
+
+function patientLabel(p) {
+  const rom = p.rom_limits_deg;
+  return `Patient ${p.pseudonym}${p.display_name ? ` (${p.display_name})` : ""}: plantarflexion ${num(rom.plantarflexion)}°, ` +
+    `dorsiflexion ${num(rom.dorsiflexion)}°, inversion ${num(rom.inversion)}°, eversion ${num(rom.eversion)}° · force up to ${num(p.force_limit_n, 0)} N`;
+}
+
+function choosePatient(p) {
+  state.patient = p;
+  $("#current-patient").textContent = patientLabel(p);
+  applyDefaults();
+  renderPatients();
+  onChosen();
+}
+
+let editing = null;
+function editPatient(p) {
+  editing = p;
+  const f = $("#patient-form");
+  f.elements.pseudonym.value = p.pseudonym;
+  f.elements.pseudonym.readOnly = true;
+  f.elements.display_name.value = p.display_name || "";
+  for (const n of ROM_NAMES) f.elements[n].value = String(p.rom_limits_deg[n]);
+  f.elements.force_limit_n.value = String(p.force_limit_n);
+  $("#patient-form-title").textContent = `Edit patient ${p.pseudonym}`;
+  $("#patient-submit").textContent = "Save limits";
+  $("#patient-cancel").hidden = false;
+  $("#patient-error").hidden = true;
+  f.scrollIntoView({ block: "nearest" });
+}
+function endEdit() {
+  editing = null;
+  const f = $("#patient-form");
+  f.reset();
+  f.elements.pseudonym.readOnly = false;
+  $("#patient-form-title").textContent = "New patient";
+  $("#patient-submit").textContent = "Create patient";
+  $("#patient-cancel").hidden = true;
+}
+
+/// `chosen`: called once a patient is chosen (the app opens the Plan tab).
+export function initPatients(chosen) {
+  onChosen = chosen;
+  $("#patient-search").addEventListener("input", renderPatients);
+  $("#patient-sort").addEventListener("change", renderPatients);
+  $("#patient-cancel").addEventListener("click", endEdit);
+  $("#patient-form").addEventListener("submit", async (ev) => {
+    ev.preventDefault();
+    const f = new FormData(ev.target);
+    const err = $("#patient-error");
+    const body = { display_name: f.get("display_name").trim(), rom_limits_deg: {} };
+    if (!editing) body.pseudonym = f.get("pseudonym").trim();
+    if (!editing && !body.pseudonym) { err.hidden = false; err.textContent = "Enter a patient code."; return; }
+    const device = state.limits?.rom_limits_deg || {};
+    for (const n of ROM_NAMES) {
+      const raw = String(f.get(n)).trim();
+      if (raw === "") continue;
+      const v = Number(raw);
+      if (!Number.isFinite(v) || v < 0 || (device[n] !== undefined && v > device[n])) {
+        err.hidden = false;
+        err.textContent = `${cap(n)} must be 0 to ${num(device[n])}° (the device's limit).`;
+        return;
+      }
+      body.rom_limits_deg[n] = v;
+    }
+    const force = String(f.get("force_limit_n")).trim();
+    if (force !== "") body.force_limit_n = Number(force);
+    try {
+      const p = editing ? await patch(`/patients/${editing.id}`, body) : await post("/patients", body);
+      err.hidden = true;
+      endEdit();
+      await loadPatients();
+      choosePatient(state.patients.find((x) => x.id === p.id) || p);
+    } catch (e) {
+      err.hidden = false;
+      err.textContent = e.code === "session_active"
+        ? "This patient's session is running: stop it before changing the limits."
+        : e.code === "conflict" ? "This patient code is already taken." : e.message;
+    }
+  });
+}
