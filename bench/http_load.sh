@@ -5,8 +5,11 @@
 #     overruns before and after;
 #   - 10 WebSocket clients subscribed to telemetry at 50 Hz for 10 s: sample-to-client latency
 #     (build/bin/ankle-ws-latency, a C++ client), and the overruns during it;
-#   - first, the overruns in 10 s with no load, as the machine's baseline.
-#   bench/http_load.sh            (after scripts/build.sh; needs wrk)
+#   - first, the overruns in 10 s with no load, as the machine's baseline;
+#   - last, nginx (one worker, same machine, same run) serving a file of the same bytes as
+#     GET /api/v1/device with the same wrk load, and the ratio of the two request rates.
+#   bench/http_load.sh            (after scripts/build.sh; needs wrk and nginx: apt-get install
+#                                  nginx-light, a benchmark-only package)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ "${ANKLE_IN_NETNS:-}" != 1 ]; then
@@ -36,7 +39,7 @@ sleep 10
 after=$(overruns)
 echo "control-loop overruns in 10 s without load (baseline): $before -> $after"
 before=$(overruns)
-wrk -t2 -c32 -d10s --latency -H "$H" $A/device | sed -n '1,20p'
+wrk -t2 -c32 -d10s --latency -H "$H" $A/device | tee "$data/wrk-ankled" | sed -n '1,20p'
 after=$(overruns)
 echo "control-loop overruns during the wrk run: $before -> $after"
 echo "session state: $(curl -sf -H "$H" $A/sessions/1 | /usr/bin/python3 -c 'import sys,json;print(json.load(sys.stdin)["state"])')"
@@ -44,3 +47,29 @@ build/bin/ankle-ws-latency --address 127.0.0.1:18181 --token "$T" --clients 10 -
 before=$after
 after=$(overruns)
 echo "control-loop overruns during the WebSocket run: $before -> $after"
+
+# nginx beside ankled: the same bytes, the same load, the same machine and run.
+if command -v nginx >/dev/null; then
+  mkdir -p "$data/www" "$data/nginx"
+  curl -sf -H "$H" $A/device >"$data/www/device"
+  cat >"$data/nginx.conf" <<CONF
+worker_processes 1;
+pid $data/nginx/nginx.pid;
+error_log $data/nginx/error.log;
+events { worker_connections 1024; }
+http {
+  access_log off;
+  client_body_temp_path $data/nginx; proxy_temp_path $data/nginx; fastcgi_temp_path $data/nginx;
+  uwsgi_temp_path $data/nginx; scgi_temp_path $data/nginx;
+  server { listen 127.0.0.1:18183; root $data/www; default_type application/json; }
+}
+CONF
+  nginx -c "$data/nginx.conf"
+  wrk -t2 -c32 -d10s --latency http://127.0.0.1:18183/device | tee "$data/wrk-nginx" | sed -n '1,12p'
+  kill "$(cat "$data/nginx/nginx.pid")" 2>/dev/null || true
+  rate() { awk '/^Requests\/sec/ {print $2}' "$1"; }
+  echo "GET /api/v1/device: ankled $(rate "$data/wrk-ankled") req/s, nginx $(rate "$data/wrk-nginx") req/s," \
+    "ratio $(awk -v a="$(rate "$data/wrk-ankled")" -v n="$(rate "$data/wrk-nginx")" 'BEGIN {printf "%.2f", a / n}')"
+else
+  echo "nginx not installed (apt-get install nginx-light): no comparison"
+fi
