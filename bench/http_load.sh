@@ -50,8 +50,12 @@ echo "control-loop overruns during the WebSocket run: $before -> $after"
 
 # nginx beside ankled: the same bytes, the same load, the same machine and run.
 if command -v nginx >/dev/null; then
-  mkdir -p "$data/www" "$data/nginx"
-  curl -sf -H "$H" $A/device >"$data/www/device"
+  # nginx's worker runs as www-data: its files in a directory it may read.
+  www=$(mktemp -d)
+  chmod 755 "$www"
+  mkdir -p "$data/nginx"
+  curl -sf -H "$H" $A/device >"$www/device"
+  chmod 644 "$www/device"
   cat >"$data/nginx.conf" <<CONF
 worker_processes 1;
 pid $data/nginx/nginx.pid;
@@ -61,12 +65,14 @@ http {
   access_log off;
   client_body_temp_path $data/nginx; proxy_temp_path $data/nginx; fastcgi_temp_path $data/nginx;
   uwsgi_temp_path $data/nginx; scgi_temp_path $data/nginx;
-  server { listen 127.0.0.1:18183; root $data/www; default_type application/json; }
+  server { listen 127.0.0.1:18183; root $www; default_type application/json; }
 }
 CONF
   nginx -c "$data/nginx.conf"
   wrk -t2 -c32 -d10s --latency http://127.0.0.1:18183/device | tee "$data/wrk-nginx" | sed -n '1,12p'
   kill "$(cat "$data/nginx/nginx.pid")" 2>/dev/null || true
+  rm -rf "$www"
+  if grep -q 'Non-2xx' "$data/wrk-nginx"; then echo "nginx answered errors: no comparison"; exit 1; fi
   rate() { awk '/^Requests\/sec/ {print $2}' "$1"; }
   echo "GET /api/v1/device: ankled $(rate "$data/wrk-ankled") req/s, nginx $(rate "$data/wrk-nginx") req/s," \
     "ratio $(awk -v a="$(rate "$data/wrk-ankled")" -v n="$(rate "$data/wrk-nginx")" 'BEGIN {printf "%.2f", a / n}')"
