@@ -4,17 +4,18 @@
 // The Run tab shows the session the device runs, found again after a reload, a new login or
 // on a second tablet, never what the therapist browses. Talks to ankled's REST API and
 // WebSocket only.
-import { ApiError, auth, estop, get, isTherapist, patch, post } from "./api.js";
-import { LiveChart } from "./charts.js";
-import { initHistory, loadHistory, prepareReport, progressData } from "./history.js";
+import { ApiError, auth, estop, get, isTherapist, post } from "./api.js";
+import { initHistory, loadAudit, loadHistory, prepareReport, progressData } from "./history.js";
+import { renderDeviceChips, renderLinkChips } from "./chips.js";
 import { Live } from "./live.js";
-import { Mechanism } from "./mechanism.js";
+import { fillNotes, initNotes } from "./notes.js";
 import { initPatients, loadPatients, renderPatients } from "./patients.js";
 import { fillForm, initPlan, planTabShown } from "./plan.js";
-import { $, banner, clearBanners, confirmDialog, fillPain, state, tableRow } from "./ui.js";
+import { liveProbe, plotTelemetry, resetLive, setLiveStale, setupLive } from "./runview.js";
+import { $, banner, clearBanners, confirmDialog, initDetailsToggle, state, tableRow } from "./ui.js";
 import {
-  AXIS, DIRECTIONS, ROM_NAMES, angleWords, cap, clock, dateTime, duration, hazardWords, motorWords, num,
-  outcomeWords, planWords, stateWords,
+  AXIS, DIRECTIONS, ROM_NAMES, angleWords, cap, clock, dateTime, duration, hazardWords, num,
+  outcomeWords, plainRefusal, planWords, stateWords,
 } from "./words.js";
 
 const ACTIVE = new Set(["created", "running", "paused", "stopping"]);
@@ -60,15 +61,6 @@ function showTab(name) {
   $("#current-patient").hidden = name === "run";
 }
 
-const details = () => localStorage.getItem("ankle.details") === "1";
-function applyDetails() {
-  document.body.classList.toggle("details", details());
-  $("#details-toggle").setAttribute("aria-pressed", String(details()));
-}
-$("#details-toggle").addEventListener("click", () => {
-  localStorage.setItem("ankle.details", details() ? "0" : "1");
-  applyDetails();
-});
 
 // ---------------------------------------------------------------- login and logout
 $("#login-form").addEventListener("submit", async (ev) => {
@@ -215,11 +207,6 @@ async function sessionAction(action) {
     banner("info", "refused", "The robot did not do that", plainRefusal(e));
   }
 }
-function plainRefusal(e) {
-  if (/latched|reset it/.test(e.message)) return "A safety stop is active: check the patient, then Reset & home.";
-  if (/idle|not homed|while the device is idle/.test(e.message)) return "The motors are off: press Reset & home first.";
-  return e.message;
-}
 $("#btn-start").addEventListener("click", () => sessionAction("start"));
 $("#btn-pause").addEventListener("click", () => sessionAction("pause"));
 $("#btn-resume").addEventListener("click", () => sessionAction("resume"));
@@ -255,34 +242,6 @@ async function resetAndHome() {
   }
 }
 $("#btn-home").addEventListener("click", resetAndHome);
-
-// ---------------------------------------------------------------- notes and pain
-const notesForm = $("#notes-form");
-fillPain(notesForm.elements.pain_before);
-fillPain(notesForm.elements.pain_after);
-function fillNotes() {
-  const run = state.run;
-  notesForm.elements.pain_before.value = run?.painBefore ?? "";
-  notesForm.elements.pain_after.value = run?.painAfter ?? "";
-  notesForm.elements.notes.value = run?.notes || "";
-  $("#notes-saved").textContent = "";
-}
-notesForm.addEventListener("submit", async (ev) => {
-  ev.preventDefault();
-  const run = state.run;
-  if (!run) return;
-  const f = notesForm.elements;
-  try {
-    const s = await patch(`/sessions/${run.id}`, {
-      notes: f.notes.value, pain_before: f.pain_before.value === "" ? null : Number(f.pain_before.value),
-      pain_after: f.pain_after.value === "" ? null : Number(f.pain_after.value),
-    });
-    Object.assign(run, { notes: s.notes, painBefore: s.pain_before, painAfter: s.pain_after });
-    $("#notes-saved").textContent = `Saved ${dateTime(Date.now() / 1000).slice(11)}`;
-  } catch (e) {
-    $("#notes-saved").textContent = `Not saved: ${e.message}`;
-  }
-});
 
 // ---------------------------------------------------------------- the Run tab
 const repsBody = $("#live-reps tbody");
@@ -362,35 +321,6 @@ function renderProgress() {
   $("#progress-bar").style.width = `${(100 * Math.max(0, Math.min(1, share))).toFixed(1)}%`;
 }
 
-// ---------------------------------------------------------------- live
-let charts = null, mechanism = null, origin = null;
-function runLimits() {
-  const p = state.run?.patient;
-  if (!p) return [];
-  const [pos, neg] = DIRECTIONS[state.run.plan.motion || "plantarflexion_dorsiflexion"];
-  const rom = p.rom_limits_deg;
-  return [{ value: rom[pos], label: `${pos} ${num(rom[pos])}°` }, { value: -rom[neg], label: `${neg} ${num(rom[neg])}°` }];
-}
-function setupLive() {
-  charts = {
-    angle: new LiveChart($("#chart-angle"), { yLabel: "°", series: [{ label: "planned", dash: [6, 4] }, { label: "measured", color: "#b3001b" }], limits: runLimits }),
-    speed: new LiveChart($("#chart-speed"), { yLabel: "°/s", series: [{ label: "planned", dash: [6, 4] }, { label: "measured", color: "#b3001b" }] }),
-    disp: new LiveChart($("#chart-disp"), { yLabel: "mm", series: [{ label: "actuator 1" }, { label: "actuator 2" }, { label: "actuator 3" }] }),
-    force: new LiveChart($("#chart-force"), {
-      yLabel: "N", series: [{ label: "actuator 1" }, { label: "actuator 2" }, { label: "actuator 3" }],
-      limits: () => {
-        const f = state.run?.patient?.force_limit_n ?? state.limits?.force_limit_n;
-        return f ? [{ value: f, label: `limit ${num(f, 0)} N` }, { value: -f, label: "" }] : [];
-      },
-    }),
-  };
-  mechanism = new Mechanism($("#mechanism"));
-}
-function resetLive() {
-  origin = null;
-  if (charts) for (const k of ["angle", "speed", "disp", "force"]) charts[k].clear();
-}
-
 function onTelemetry(t) {
   const run = state.run;
   const ofRun = run && t.session_id === run.id;
@@ -398,19 +328,7 @@ function onTelemetry(t) {
     run.startedLoopT = t.t_s - t.plan_t_s;  // refined by GET /device
     resetLive();
   }
-  // The session's own time axis: seconds since it started (else since this page's first sample).
-  if (origin === null) origin = ofRun && run.startedLoopT != null ? run.startedLoopT : t.t_s;
-  const x = t.t_s - origin;
-  const motion = run?.plan.motion || "plantarflexion_dorsiflexion";
-  const a = AXIS[motion];
-  charts.angle.push(x, [t.planned_pose_deg[a], t.measured_pose_deg[a]]);
-  charts.speed.push(x, [t.planned_rate_deg_s[a], t.measured_rate_deg_s[a]]);
-  charts.disp.push(x, t.displacement_mm);
-  charts.force.push(x, t.force_n);
-  mechanism.update({ angleDeg: t.measured_pose_deg[a], displacementMm: t.displacement_mm, forceN: t.force_n, strapClosed: t.strap_closed });
-  $("#mechanism").dataset.frames = String((Number($("#mechanism").dataset.frames) || 0) + 1);
-  $("#angle-now").textContent = angleWords(motion, t.measured_pose_deg[a]);
-  $("#angle-target").textContent = ofRun && t.state === "running" ? `planned now: ${angleWords(motion, t.planned_pose_deg[a])}` : "";
+  plotTelemetry(t, run, ofRun);
   if (ofRun && MOVING.has(run.state)) {
     run.planT = t.plan_t_s;
     if (t.repetition >= 0) run.rep = t.repetition + 1;
@@ -427,38 +345,14 @@ function onTelemetry(t) {
 const lastEvent = {};
 function renderDevice() {
   const d = state.device;
-  const chip = $("#device-state"), strap = $("#strap");
-  const known = d && state.link !== "offline" && state.link !== "unauthorized";
-  if (!known) {
-    chip.textContent = "robot state unknown";
-    chip.className = "chip chip-unknown";
-    strap.textContent = "strap —";
-    strap.className = "chip chip-unknown";
+  if (!d || state.link === "offline" || state.link === "unauthorized") {
+    renderDeviceChips(null, state.link);
     renderRun();
     return;
   }
   const faults = (d.faults || []).filter((f) => f !== "restart");
   const startup = d.latched && faults.length === 0;
-  chip.textContent = (faults.length ? "SAFETY STOP" : startup ? "needs Reset & home" : stateWords(d.state)) +
-    (state.link === "stale" ? " (delayed)" : "");
-  chip.className = `chip ${faults.length ? "chip-fault" : startup ? "chip-notice" : "chip-state"}${state.link === "stale" ? " chip-delayed" : ""}`;
-  chip.dataset.state = d.state;
-  if (d.io_known === false) { strap.textContent = "strap: not read yet"; strap.className = "chip chip-unknown"; }
-  else if (d.strap_closed) { strap.textContent = "strap closed"; strap.className = "chip chip-ok"; }
-  else { strap.textContent = "strap OPEN"; strap.className = "chip chip-fault"; }
-  if (d.drives) {
-    const ul = $("#drives");
-    ul.replaceChildren();
-    for (const dr of d.drives) {
-      const li = document.createElement("li");
-      li.textContent = `drive ${dr.node}: ${dr.state.replaceAll("_", " ")}`;
-      ul.appendChild(li);
-    }
-    const words = d.drives.map((dr) => motorWords(dr.state));
-    $("#motors").textContent = words.every((w) => w === "on") ? "Motors: on"
-      : words.every((w) => w === "off") ? "Motors: off"
-        : `Motors: ${words.map((w, i) => `${i + 1} ${w}`).join(", ")}`;
-  }
+  renderDeviceChips(d, state.link);
   // Alarms: one per latched hazard, pinned until the latch is cleared; the start-up latch
   // alone is a calm notice, not a fault.
   const therapist = isTherapist();
@@ -487,15 +381,8 @@ function onLink(link) {
     renderDevice();
     return;
   }
-  const chip = $("#conn");
-  chip.textContent = link === "live" ? "live" : link === "stale" ? "data delayed" : link === "unauthorized" ? "logged out" : "offline";
-  chip.className = `chip chip-${link === "live" ? "live" : link === "stale" ? "stale" : "offline"}`;
-  for (const f of document.querySelectorAll("[data-live]")) {
-    f.textContent = link === "live" ? "LIVE" : "NOT LIVE";
-    f.className = `live-flag ${link === "live" ? "live" : "stale"}`;
-  }
-  if (charts) for (const k of ["angle", "speed", "disp", "force"]) charts[k].setStale(link !== "live");
-  $("#angle-now").classList.toggle("stale", link !== "live");
+  renderLinkChips(link);
+  setLiveStale(link !== "live");
   if (link === "unauthorized") { auth.clear(); showView("login"); }
   clearBanners("link");
   if (link === "offline" && auth.token)
@@ -559,20 +446,6 @@ setInterval(async () => {
   } catch { /* the link state says why */ }
 }, 2000);
 
-// ---------------------------------------------------------------- audit (admins)
-async function loadAudit() {
-  const card = $("#audit-card");
-  card.hidden = auth.role !== "admin";
-  if (card.hidden) return;
-  const entries = await get("/audit?limit=50");
-  const rows = $("#audit-rows");
-  rows.replaceChildren();
-  for (const e of entries)
-    rows.appendChild(tableRow([dateTime(e.at), e.username || "—", e.address, e.action.replace("/api/v1", ""), e.target, e.outcome]));
-}
-$("#btn-audit-csv").addEventListener("click", () =>
-  import("./api.js").then(({ download }) => download("/audit.csv", "audit.csv")).catch((e) => banner("info", "csv", "No CSV", e.message)));
-
 // ---------------------------------------------------------------- start
 const live = new Live({
   onTelemetry, onSession, onSafety, onSnapshot, onLink,
@@ -582,19 +455,14 @@ const live = new Live({
 
 // For the browser tests: how many live samples the plots have received, and the report.
 window.ankleUi = {
-  livePoints: () => (charts ? charts.angle.points : 0),
-  firstX: () => charts?.angle.cols[0][0],
-  angleSpread: () => {
-    const m = charts?.angle.cols[2] ?? [];
-    return m.length ? Math.max(...m) - Math.min(...m) : 0;
-  },
-  runInfo: () => ({ patient: state.run?.patient?.pseudonym, motion: state.run?.plan.motion, limits: runLimits().map((l) => l.value) }),
+  ...liveProbe,
+  runInfo: () => ({ patient: state.run?.patient?.pseudonym, motion: state.run?.plan.motion, limits: liveProbe.limits() }),
   prepareReport, progressData, fillForm,
 };
 
 async function enterApp() {
   showView("app");
-  if (!charts) setupLive();
+  setupLive();
   state.limits = await get("/device/limits");
   const pf = $("#patient-form").elements;  // empty means the device's limit: say which
   for (const n of ROM_NAMES) pf[n].placeholder = `device: ${num(state.limits.rom_limits_deg[n])}`;
@@ -612,7 +480,8 @@ for (const b of document.querySelectorAll(".tab[data-tab]")) b.addEventListener(
 initPlan({ onUse: (plan, durationS, onError) => createSession(plan, durationS, onError) });
 initHistory();
 initPatients(() => showTab("plan"));
-applyDetails();
+initNotes();
+initDetailsToggle();
 renderDevice();
 if (auth.token) {
   enterApp().catch((e) => {

@@ -2,7 +2,7 @@
 // reason, pain before and after and notes; progress over dates in both directions of the
 // axis (with the planned angles and the patient's limits), smoothness on its own chart; a
 // CSV per session whose first lines say whose recording it is; a printable report.
-import { fetchText, get, patch, saveText } from "./api.js";
+import { auth, download, fetchText, get, patch, saveText } from "./api.js";
 import { makeChart } from "./charts.js";
 import { $, banner, fillPain, state, tableRow } from "./ui.js";
 import { DIRECTIONS, MOTION_NAME, PROFILE_NAME, cap, dateTime, duration, num, outcomeWords, planWords } from "./words.js";
@@ -209,4 +209,18 @@ $("#btn-print").addEventListener("click", async () => {
 
 export function initHistory() {
   for (const sel of ["#history-notes [name=pain_before]", "#history-notes [name=pain_after]"]) fillPain($(sel));
+  $("#btn-audit-csv").addEventListener("click", () =>
+    download("/audit.csv", "audit.csv").catch((e) => banner("info", "csv", "No CSV", e.message)));
+}
+
+/// The audit log, for admins only (the card stays hidden for others).
+export async function loadAudit() {
+  const card = $("#audit-card");
+  card.hidden = auth.role !== "admin";
+  if (card.hidden) return;
+  const entries = await get("/audit?limit=50");
+  const rows = $("#audit-rows");
+  rows.replaceChildren();
+  for (const e of entries)
+    rows.appendChild(tableRow([dateTime(e.at), e.username || "—", e.address, e.action.replace("/api/v1", ""), e.target, e.outcome]));
 }

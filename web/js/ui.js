@@ -90,3 +90,18 @@ export function confirmDialog(title, text, okLabel) {
     d.showModal();
   });
 }
+
+/// The "Details" toggle: engineering detail (drive states, SPARC, jerk) shown or hidden, kept
+/// per browser.
+export function initDetailsToggle() {
+  const on = () => localStorage.getItem("ankle.details") === "1";
+  const apply = () => {
+    document.body.classList.toggle("details", on());
+    $("#details-toggle").setAttribute("aria-pressed", String(on()));
+  };
+  $("#details-toggle").addEventListener("click", () => {
+    localStorage.setItem("ankle.details", on() ? "0" : "1");
+    apply();
+  });
+  apply();
+}

@@ -137,3 +137,10 @@ export const motorWords = (state) => ({
   operation_enabled: "on", switch_on_disabled: "off", ready_to_switch_on: "off", switched_on: "off",
   fault: "FAULT", fault_reaction_active: "FAULT", quick_stop_active: "stopped",
 }[state] || state);
+
+/// A refused motion command in words a therapist acts on.
+export function plainRefusal(e) {
+  if (/latched|reset it/.test(e.message)) return "A safety stop is active: check the patient, then Reset & home.";
+  if (/idle|not homed|while the device is idle/.test(e.message)) return "The motors are off: press Reset & home first.";
+  return e.message;
+}
