@@ -16,6 +16,7 @@
 #include "ankle/control/control_loop.hpp"
 #include "ankle/core/plan.hpp"
 #include "ankle/daemon/device_stack.hpp"
+#include "ankle/daemon/loop_driver.hpp"
 #include "ankle/json/control_json.hpp"
 
 namespace {
@@ -55,12 +56,9 @@ int main(int argc, char** argv) {
   const core::Plan plan(spec);
 
   control::LoopOptions lo;
-  lo.rate_hz = rate_hz;
   lo.lock_memory = true;
-  control::ControlLoop loop(engine, lo);
-  (void)device.use_stepped_simulator();
-  const rt::RealtimeReport report =
-      loop.start([&device](double t_s) { device.step_simulation(t_s); });
+  daemon::LoopDriver driver(device, daemon::LoopDriver::Clock::monotonic, lo);
+  const rt::RealtimeReport& report = driver.realtime();
   std::uint64_t id = 0;
   auto send = [&](control::CommandKind k, const core::Plan* p = nullptr) {
     control::Command c;
@@ -98,9 +96,9 @@ int main(int argc, char** argv) {
   loading = false;
   for (auto& t : load)
     t.join();
-  loop.stop();
+  driver.stop();
   drain(engine, state, events);
-  const control::LoopStats s = loop.stats();
+  const control::LoopStats s = driver.stats();
   nlohmann::json out = json::loop_stats(s);
   out["seconds"] = seconds;
   out["load_threads"] = load_threads;

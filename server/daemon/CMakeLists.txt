@@ -2,7 +2,7 @@
 # shared by ankled and the loop benchmark. ankled: the daemon, its HTTP/WebSocket API and
 # subcommands. Boost.Beast is compiled in http_server.cpp only.
 ankle_library(ankle_device
-  SOURCES src/device_stack.cpp
+  SOURCES src/device_stack.cpp src/loop_driver.cpp
   PUBLIC_DEPS ankle_control ankle_sim)
 
 find_package(Boost 1.74 REQUIRED)

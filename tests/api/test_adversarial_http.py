@@ -59,7 +59,8 @@ def estop_request(token=None):
 
 
 class LatchWatch:
-    """A WebSocket on the safety and telemetry topics: the moment the device reports latched."""
+    """A WebSocket on the safety and telemetry topics: when the device latched (the wall-clock
+    time of the first latched sample, as the daemon stamps it) and when this observer heard."""
 
     def __init__(self, server, client):
         ticket = client.post("/auth/ws-ticket").json()["ticket"]
@@ -69,6 +70,7 @@ class LatchWatch:
                                  "params": {"topics": ["safety", "telemetry"], "rate_hz": 100}}))
         self.cond = threading.Condition()
         self.latched_at = None
+        self.latched_unix = None
         self.latched = False
         self.running = True
         self.thread = threading.Thread(target=self._read, daemon=True)
@@ -87,6 +89,9 @@ class LatchWatch:
             if msg.get("method") == "telemetry":
                 with self.cond:
                     self.latched = p.get("latched") is True
+                    if self.latched and self.latched_unix is None:
+                        self.latched_unix = p["sample_unix_s"]
+                        self.cond.notify_all()
             if latched:
                 with self.cond:
                     if self.latched_at is None:
@@ -96,11 +101,14 @@ class LatchWatch:
     def arm(self):
         with self.cond:
             self.latched_at = None
+            self.latched_unix = None
 
     def wait(self, timeout):
+        """(heard at, monotonic; latched at, wall clock), or None."""
         with self.cond:
-            self.cond.wait_for(lambda: self.latched_at is not None, timeout)
-            return self.latched_at
+            if not self.cond.wait_for(lambda: self.latched_unix is not None, timeout):
+                return None
+            return self.latched_at, self.latched_unix
 
     def close(self):
         self.running = False
@@ -128,30 +136,36 @@ def unlatch(therapist, watch, deadline_s=10):
 
 
 def measure_estops(server, therapist, watch, token, trials=TRIALS, while_=lambda: True):
-    """E-stop on a new connection, `trials` times: [(response_s, latched_s)]. A trial counts
-    when `while_()` (the load is still on) holds as the e-stop is sent; the trials stop when it
-    no longer does."""
+    """E-stop on a new connection, `trials` times: [(response_s, latched_s, heard_s)], each
+    from the moment the request was sent: its response, the device latched (the daemon's
+    time of its first latched sample, at most one 100 Hz telemetry period late), this
+    observer heard of it. A trial counts when `while_()` (the load is still on) holds as the
+    e-stop is sent; the trials stop when it no longer does."""
     out = []
     for _ in range(trials):
         unlatch(therapist, watch)
         watch.arm()
         if not while_():
             break
-        t0 = time.monotonic()
+        t0, w0 = time.monotonic(), time.time()
         status, reply = raw(server.port, estop_request(token))
         t_response = time.monotonic() - t0
         assert status == 200, reply[:300]
-        latched = watch.wait(2.0)
-        assert latched is not None, "the device never reported the e-stop"
-        out.append((t_response, latched - t0))
+        seen = watch.wait(2.0)
+        assert seen is not None, "the device never reported the e-stop"
+        heard, latched_unix = seen
+        out.append((t_response, latched_unix - w0, (heard or time.monotonic()) - t0))
     return out
 
 
 def assert_fast(results, what):
+    """The budget is the device's: request sent to drives latched. How soon a WebSocket
+    observer hears of it on a loaded 2-core machine is printed, not part of it (it waited for
+    at most 2 s above)."""
     assert results, f"{what}: no e-stop was measured under load"
-    worst = max(l for _, l in results)
-    print(f"{what}: e-stop response {[round(r * 1000, 1) for r, _ in results]} ms, "
-          f"latched {[round(l * 1000, 1) for _, l in results]} ms")
+    worst = max(l for _, l, _ in results)
+    ms = lambda i: [round(r[i] * 1000, 1) for r in results]  # noqa: E731
+    print(f"{what}: e-stop response {ms(0)} ms, latched {ms(1)} ms, observer heard {ms(2)} ms")
     assert worst < ESTOP_BUDGET_S, f"{what}: e-stop to latched took {worst * 1000:.1f} ms"
 
 

@@ -21,23 +21,23 @@ using control::SessionState;
 constexpr double kRecordHz = 50.0;
 constexpr double kPublishHz = 100.0;
 
+double unix_now_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
 }  // namespace
 
 DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOptions& loop,
                              store::Store& store)
-    : store_(store), limits_(device.limits), stack_(std::make_unique<DeviceStack>(device)) {
-  loop_ = std::make_unique<control::ControlLoop>(stack_->engine(), loop);
-  control::ControlLoop::AfterCycle hook;
-  if (stack_->simulated()) {
-    (void)stack_->use_stepped_simulator();
-    hook = [this](double t_s) { stack_->step_simulation(t_s); };
-  }
-  stack_->set_trace_clock([this] { return loop_->now_s(); });
+    : store_(store),
+      limits_(device.limits),
+      stack_(std::make_unique<DeviceStack>(device)),
+      monitor_(stack_->kinematics(), stack_->rate_hz(), *this, kPublishHz) {
   // Every session the daemon runs has a dead-man, whether or not a tablet holds control.
   stack_->engine().arm_deadman(true);
-  realtime_ = loop_->start(std::move(hook));
-  if (!realtime_.affinity_error.empty())
-    log::warn("loop_not_pinned", {{"error", realtime_.affinity_error}});
+  driver_ = std::make_unique<LoopDriver>(*stack_, LoopDriver::Clock::monotonic, loop);
+  if (!driver_->realtime().affinity_error.empty())
+    log::warn("loop_not_pinned", {{"error", driver_->realtime().affinity_error}});
   hub_thread_ = std::thread([this] {
     (void)pthread_setname_np(pthread_self(), "ankled-hub");
     hub();
@@ -48,15 +48,15 @@ DeviceService::~DeviceService() {
   running_ = false;
   stack_->engine().event_doorbell().ring();  // the hub need not wait out its period
   if (hub_thread_.joinable()) hub_thread_.join();
-  loop_->stop();
+  driver_->stop();
 }
 
 void DeviceService::keepalive() noexcept {
-  stack_->engine().keepalive(loop_->now_s());
+  stack_->engine().keepalive(driver_->now_s());
 }
 
 double DeviceService::now_s() const noexcept {
-  return loop_->now_s();
+  return driver_->now_s();
 }
 
 int DeviceService::subscribe(Listener listener) {
@@ -88,11 +88,11 @@ CommandResult DeviceService::submit_and_wait(control::Command c) {
   {
     const std::lock_guard submit(submit_mutex_);
     if (!stack_->engine().submit(c))
-      return {false, control::Rejection::wrong_state, true, latest_.state};
+      return {false, control::Rejection::wrong_state, true, latest_state()};
   }
   const bool answered =
       acked_.wait_for(lock, std::chrono::seconds(1), [&] { return acks_.count(c.id) != 0; });
-  if (!answered) return {false, control::Rejection::none, true, latest_.state};
+  if (!answered) return {false, control::Rejection::none, true, latest_state()};
   const control::LoopEvent e = acks_[c.id];
   acks_.erase(c.id);
   return {e.rejection == control::Rejection::none, e.rejection, false, e.to};
@@ -108,8 +108,9 @@ CommandResult DeviceService::session_command(std::int64_t session_id, control::C
   const std::lock_guard serial(session_mutex_);
   {
     const std::lock_guard lock(mutex_);
-    if (!active_ || active_->id != session_id)
-      return {false, control::Rejection::wrong_state, false, latest_.state};
+    const session::MonitoredSession* a = monitor_.active();
+    if (a == nullptr || a->info.id != static_cast<std::uint64_t>(session_id))
+      return {false, control::Rejection::wrong_state, false, latest_state()};
   }
   // A resume is a sign of life from the therapist: the dead-man counts from it.
   if (kind == control::CommandKind::resume) keepalive();
@@ -118,8 +119,14 @@ CommandResult DeviceService::session_command(std::int64_t session_id, control::C
 
 std::optional<std::int64_t> DeviceService::active_session() const {
   const std::lock_guard lock(mutex_);
-  if (!active_) return std::nullopt;
-  return active_->id;
+  const session::MonitoredSession* a = monitor_.active();
+  if (a == nullptr) return std::nullopt;
+  return static_cast<std::int64_t>(a->info.id);
+}
+
+control::SessionState DeviceService::latest_state() const noexcept {
+  const control::TelemetrySample* s = monitor_.latest();
+  return s != nullptr ? s->state : SessionState::idle;
 }
 
 CommandResult DeviceService::start_session(std::int64_t session_id,
@@ -137,7 +144,8 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
   load.patient_limits = patient_limits;
   {
     const std::lock_guard lock(mutex_);
-    if (active_) return {false, control::Rejection::wrong_state, false, latest_.state};
+    if (monitor_.active() != nullptr)
+      return {false, control::Rejection::wrong_state, false, latest_state()};
   }
   const CommandResult loaded = submit_and_wait(load);
   if (loaded.timed_out) {
@@ -157,15 +165,13 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
     return {false, control::Rejection::wrong_state, false, loaded.state};
   {
     const std::lock_guard lock(mutex_);
-    ActiveSession a;
-    a.id = session_id;
-    a.patient_id = people.patient_id;
-    a.patient_pseudonym = people.patient_pseudonym;
-    a.started_by = people.started_by;
-    a.recorder =
-        std::make_unique<session::SessionRecorder>(*plan, stack_->kinematics(), stack_->rate_hz());
-    a.plan = plan;
-    active_ = std::move(a);
+    session::SessionInfo info;
+    info.id = static_cast<std::uint64_t>(session_id);
+    info.patient_id = people.patient_id;
+    info.patient_pseudonym = people.patient_pseudonym;
+    info.started_by = people.started_by;
+    info.plan = plan;
+    monitor_.follow(std::move(info));
   }
   keepalive();  // the dead-man counts from the start
   const CommandResult started = command(control::CommandKind::start);
@@ -173,8 +179,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
     const std::lock_guard lock(mutex_);
     // Refused (an e-stop may have won the race): the session never ran and stays "created".
     // Unanswered, the loop may still start it: it stays active, so that stop reaches it.
-    if (!started.timed_out && active_ && active_->id == session_id && !active_->started)
-      active_.reset();
+    if (!started.timed_out) (void)monitor_.forget(static_cast<std::uint64_t>(session_id));
     return started;
   }
   const std::lock_guard lock(mutex_);
@@ -184,7 +189,9 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
 
 nlohmann::json DeviceService::device_json() const {
   const std::lock_guard lock(mutex_);
-  const control::TelemetrySample& s = latest_;
+  static const control::TelemetrySample kNoSample;
+  const control::TelemetrySample& s = monitor_.latest() != nullptr ? *monitor_.latest() : kNoSample;
+  const session::MonitoredSession* a = monitor_.active();
   nlohmann::json drives = nlohmann::json::array();
   auto nmt = [&s](std::size_t slot) {
     return std::string(canopen::to_string(static_cast<canopen::NmtState>(s.nmt_state[slot])));
@@ -208,145 +215,106 @@ nlohmann::json DeviceService::device_json() const {
       {"faults", json::hazard_names(s.latched_hazards)},
       {"latched", s.latched},
       {"t_s", s.t_s},
-      {"session_id", active_ ? nlohmann::json(active_->id) : nlohmann::json(nullptr)},
+      {"session_id", a != nullptr ? nlohmann::json(a->info.id) : nlohmann::json(nullptr)},
       {"io_known", s.io_known},
-      {"live", has_latest_ && loop_->now_s() - s.t_s < 0.5}};
+      {"live", monitor_.latest() != nullptr && driver_->now_s() - s.t_s < 0.5}};
   j["session"] = nullptr;
-  if (active_) {
-    const ActiveSession& a = *active_;
-    const bool started = a.started && a.started_t_s >= 0.0;
-    j["session"] = {
-        {"id", a.id},
-        {"patient_id", a.patient_id},
-        {"patient_pseudonym", a.patient_pseudonym},
-        {"started_by", a.started_by},
-        {"state", std::string(control::to_string(started ? a.state : s.state))},
-        {"plan", json::plan_spec(a.plan->spec())},
-        {"duration_s", a.plan->duration_s()},
-        {"started_t_s", started ? nlohmann::json(a.started_t_s) : nlohmann::json()},
-        {"progress",
-         {{"cycle", a.cycle},
-          {"cycles", a.plan->spec().cycles},
-          {"elapsed_s", started ? s.t_s - a.started_t_s : 0.0},
-          {"plan_t_s", s.session_id == static_cast<std::uint64_t>(a.id) ? s.plan_t_s : 0.0}}}};
+  if (a != nullptr) {
+    const core::Plan& plan = *a->info.plan;
+    const bool started = a->started && a->started_t_s >= 0.0;
+    j["session"] = {{"id", a->info.id},
+                    {"patient_id", a->info.patient_id},
+                    {"patient_pseudonym", a->info.patient_pseudonym},
+                    {"started_by", a->info.started_by},
+                    {"state", std::string(control::to_string(started ? a->state : s.state))},
+                    {"plan", json::plan_spec(plan.spec())},
+                    {"duration_s", plan.duration_s()},
+                    {"started_t_s", started ? nlohmann::json(a->started_t_s) : nlohmann::json()},
+                    {"progress",
+                     {{"cycle", a->repetitions_done},
+                      {"cycles", plan.spec().cycles},
+                      {"elapsed_s", started ? s.t_s - a->started_t_s : 0.0},
+                      {"plan_t_s", s.session_id == a->info.id ? s.plan_t_s : 0.0}}}};
   }
   return j;
 }
 
-void DeviceService::on_sample(const control::TelemetrySample& s) {
-  // Under mutex_.
-  latest_ = s;
-  has_latest_ = true;
-  if (!active_ || s.session_id != static_cast<std::uint64_t>(active_->id)) return;
-  ActiveSession& a = *active_;
-  // From the start's acknowledgement on (the loop pushes it before that cycle's sample).
-  if (!a.started) return;
-  if (a.recorder->add(s)) {
-    const session::RepetitionReport& r = a.recorder->last_repetition();
-    a.cycle = r.index + 1;
-    const nlohmann::json report = json::repetition(r, unix_at(r.t_end_s));
-    store_write("repetition", [&] { store_.add_repetition(a.id, r.index, report); });
-    store_write("progress", [&] {
-      store_.set_session_state(a.id, std::string(control::to_string(a.state)),
-                               s.t_s - a.started_t_s, a.cycle);
-    });
-    outbox_.emplace_back("session",
-                         json::repetition_event(session_context(), a.plan->spec(), report));
-  }
-  if (a.last_recorded_t_s < 0.0 || s.t_s - a.last_recorded_t_s >= 1.0 / kRecordHz - 1e-6) {
-    a.last_recorded_t_s = s.t_s;
-    store::TelemetryRow row;
-    row.t_s = s.t_s - a.started_t_s;
-    const auto axis = static_cast<std::size_t>(a.plan->axis());
-    row.planned_deg = core::rad_to_deg(s.planned_pose_rad[axis]);
-    row.measured_deg = core::rad_to_deg(s.measured_pose_rad[axis]);
-    for (std::size_t i = 0; i < 3; ++i) {
-      row.d_mm[i] = s.actual_displacement_m[i] * 1e3;
-      row.f_n[i] = s.force_n[i];
-    }
-    row.state = std::string(control::to_string(s.state));
-    a.pending.push_back(std::move(row));
-  }
-  if (s.state != a.state) {
-    a.state = s.state;
-    const double elapsed = s.t_s - a.started_t_s;
-    const double at_unix_s = unix_at(s.t_s);
-    store_write("session state", [&] {
-      store_.set_session_state(a.id, std::string(control::to_string(s.state)), elapsed, a.cycle,
-                               at_unix_s);
-    });
-    outbox_.emplace_back("session",
-                         json::session_state_event(a.id, a.patient_pseudonym, s.state, a.cycle,
-                                                   a.plan->spec().cycles, elapsed));
-    if (control::is_terminal(s.state)) finish_session(at_unix_s);
-  }
+// The monitor's findings, under mutex_ (the hub holds it while it drains).
+
+void DeviceService::notify(const std::string& topic, const nlohmann::json& params) {
+  outbox_.emplace_back(topic, params);
 }
 
-double DeviceService::unix_at(double loop_t_s) const noexcept {
-  return session::unix_at(
-      loop_t_s, loop_->now_s(),
-      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
+void DeviceService::acknowledged(const control::LoopEvent& ack) {
+  acks_[ack.command_id] = ack;
+  acked_.notify_all();
 }
 
-json::SessionContext DeviceService::session_context() const {
-  // Under mutex_, with a session active.
-  json::SessionContext c;
-  c.id = active_->id;
-  c.patient_pseudonym = active_->patient_pseudonym;
-  c.started_by = active_->started_by;
-  c.started_unix_s = active_->started_unix_s;
-  return c;
+void DeviceService::started(const session::MonitoredSession& a) {
+  pending_rows_.clear();
+  last_recorded_t_s_ = -1.0;
+  store_write("session start", [&] {
+    store_.set_session_started(static_cast<std::int64_t>(a.info.id), a.info.started_by,
+                               a.started_unix_s);
+  });
 }
 
-void DeviceService::finish_session(double ended_unix_s) {
-  // Under mutex_.
-  ActiveSession& a = *active_;
-  store_write("telemetry", [&] { store_.add_telemetry(a.id, a.pending); });
-  a.pending.clear();
-  const double elapsed = a.started_t_s < 0.0 ? 0.0 : latest_.t_s - a.started_t_s;
-  const json::SessionContext session = session_context();
-  // Why it ended, for the history: the hazards of an abort (not the start-up latch), a stop.
-  std::string reason;
-  if (a.state == SessionState::aborted) {
-    for (const auto& h : json::hazard_names(
-             latest_.latched_hazards & ~(1U << static_cast<unsigned>(safety::Hazard::restart))))
-      reason += (reason.empty() ? "" : ",") + h.get<std::string>();
-  } else if (a.state == SessionState::stopped) {
-    reason = "stop";
-  } else if (a.state == SessionState::completed) {
-    reason = "completed";
+void DeviceService::recorded(const session::MonitoredSession& a,
+                             const control::TelemetrySample& s) {
+  if (last_recorded_t_s_ >= 0.0 && s.t_s - last_recorded_t_s_ < 1.0 / kRecordHz - 1e-6) return;
+  last_recorded_t_s_ = s.t_s;
+  store::TelemetryRow row;
+  row.t_s = s.t_s - a.started_t_s;
+  const auto axis = static_cast<std::size_t>(a.info.plan->axis());
+  row.planned_deg = core::rad_to_deg(s.planned_pose_rad[axis]);
+  row.measured_deg = core::rad_to_deg(s.measured_pose_rad[axis]);
+  for (std::size_t i = 0; i < 3; ++i) {
+    row.d_mm[i] = s.actual_displacement_m[i] * 1e3;
+    row.f_n[i] = s.force_n[i];
   }
-  store_write("session end", [&] { store_.set_session_end_reason(a.id, reason); });
-  outbox_.emplace_back(
-      "session",
-      json::summary_event(session, json::session_summary(control::to_string(a.state), *a.plan,
-                                                         a.recorder->repetitions(), elapsed,
-                                                         a.safety_events, session, ended_unix_s)));
-  active_.reset();  // loaded_plan_ keeps the plan alive while the loop points at it
+  row.state = std::string(control::to_string(s.state));
+  pending_rows_.push_back(std::move(row));
 }
 
-void DeviceService::on_event(const control::LoopEvent& e) {
-  // Under mutex_.
-  if (e.kind == control::EventKind::command_ack) {
-    if (e.command == control::CommandKind::start && e.rejection == control::Rejection::none &&
-        active_ && e.session_id == static_cast<std::uint64_t>(active_->id)) {
-      active_->started = true;
-      active_->started_t_s = e.t_s;
-      active_->started_unix_s = unix_at(e.t_s);
-      store_write("session start", [&] {
-        store_.set_session_started(active_->id, active_->started_by, active_->started_unix_s);
-      });
-    }
-    acks_[e.command_id] = e;
-    acked_.notify_all();
-  } else if (e.kind == control::EventKind::safety) {
-    const nlohmann::json ev = session::safety_notification(e.safety, e.session_id);
-    std::optional<std::int64_t> session;  // the session the loop had loaded (0: none)
-    if (e.session_id != 0) session = static_cast<std::int64_t>(e.session_id);
-    if (active_ && session && active_->id == *session) ++active_->safety_events;
-    store_write("safety event", [&] { store_.add_safety_event(session, ev); });
-    outbox_.emplace_back("safety", ev);
-  }
+void DeviceService::repetition(const session::MonitoredSession& a,
+                               const session::RepetitionReport& r, const nlohmann::json& report) {
+  const auto id = static_cast<std::int64_t>(a.info.id);
+  store_write("repetition", [&] { store_.add_repetition(id, r.index, report); });
+  const double elapsed_s = r.t_end_s - a.started_t_s;
+  store_write("progress", [&] {
+    store_.set_session_state(id, std::string(control::to_string(a.state)), elapsed_s,
+                             a.repetitions_done);
+  });
+}
+
+void DeviceService::state_changed(const session::MonitoredSession& a, double elapsed_s,
+                                  double unix_s) {
+  store_write("session state", [&] {
+    store_.set_session_state(static_cast<std::int64_t>(a.info.id),
+                             std::string(control::to_string(a.state)), elapsed_s,
+                             a.repetitions_done, unix_s);
+  });
+}
+
+void DeviceService::safety_event(const safety::SafetyEvent& /*e*/,
+                                 std::optional<std::uint64_t> session_id,
+                                 const nlohmann::json& notification) {
+  std::optional<std::int64_t> session;
+  if (session_id) session = static_cast<std::int64_t>(*session_id);
+  store_write("safety event", [&] { store_.add_safety_event(session, notification); });
+}
+
+void DeviceService::finished(const session::MonitoredSession& a, const std::string& reason,
+                             double /*elapsed_s*/, double /*ended_unix_s*/) {
+  const auto id = static_cast<std::int64_t>(a.info.id);
+  flush_telemetry(id);
+  store_write("session end", [&] { store_.set_session_end_reason(id, reason); });
+  // loaded_plan_ keeps the plan alive while the loop points at it.
+}
+
+void DeviceService::flush_telemetry(std::int64_t session_id) {
+  store_write("telemetry", [&] { store_.add_telemetry(session_id, pending_rows_); });
+  pending_rows_.clear();  // dropped on failure: control goes on without the recording
 }
 
 template <typename Write>
@@ -357,22 +325,24 @@ void DeviceService::store_write(const char* what, Write&& write) noexcept {
     write();
   } catch (const std::exception& e) {
     ++store_failures_;
-    const double now = loop_->now_s();
+    const double now = driver_->now_s();
     if (now - last_store_warning_t_s_ < 10.0) return;  // one warning per 10 s, not per sample
     last_store_warning_t_s_ = now;
     log::warn("store_write_failed", {{"what", what}, {"failures", store_failures_}});
     try {
+      const session::MonitoredSession* a = monitor_.active();
       outbox_.emplace_back(
           "safety",
-          nlohmann::json{{"kind", "storage_failed"},
-                         {"action", "none"},
-                         {"warning", true},
-                         {"t_s", now},
-                         {"session_id", active_ ? nlohmann::json(active_->id) : nlohmann::json()},
-                         {"message", std::string("the ") + what +
-                                         " could not be saved: the recording is incomplete "
-                                         "(failed writes: " +
-                                         std::to_string(store_failures_) + ")"}});
+          nlohmann::json{
+              {"kind", "storage_failed"},
+              {"action", "none"},
+              {"warning", true},
+              {"t_s", now},
+              {"session_id", a != nullptr ? nlohmann::json(a->info.id) : nlohmann::json()},
+              {"message", std::string("the ") + what +
+                              " could not be saved: the recording is incomplete "
+                              "(failed writes: " +
+                              std::to_string(store_failures_) + ")"}});
     } catch (...) {  // out of memory while reporting: the count above still tells
     }
   } catch (...) {
@@ -386,44 +356,34 @@ void DeviceService::hub() {
   while (running_) {
     // Read before draining: an event the loop pushes after the drain ends the wait at once.
     const std::uint32_t rung = doorbell.count();
-    std::optional<control::TelemetrySample> newest;
     std::vector<std::pair<std::string, nlohmann::json>> outbox;
+    double last_published_t_s = 0.0;
     {
       std::unique_lock lock(mutex_);
-      session::drain_rings(
-          stack_->engine(), [&](const control::LoopEvent& e) { on_event(e); },
-          [&](const control::TelemetrySample& s) {
-            on_sample(s);
-            newest = s;
-          });
-      const double now = loop_->now_s();
-      if (active_ && now - last_flush >= 1.0) {
-        store_write("telemetry", [&] { store_.add_telemetry(active_->id, active_->pending); });
-        active_->pending.clear();  // dropped on failure: control goes on without the recording
+      (void)monitor_.drain(stack_->engine(), driver_->now_s(), unix_now_s());
+      const double now = driver_->now_s();
+      if (const session::MonitoredSession* a = monitor_.active();
+          a != nullptr && a->started && now - last_flush >= 1.0) {
+        flush_telemetry(static_cast<std::int64_t>(a->info.id));
         last_flush = now;
       }
       outbox.swap(outbox_);
+      last_published_t_s = monitor_.last_published_t_s();
     }
     // Listeners run without the lock: they may call back (device_json()).
     for (const auto& [topic, params] : outbox)
       publish(topic, params);
-    if (newest && newest->t_s - last_telemetry_publish_t_s_ >= 1.0 / kPublishHz - 1e-6) {
-      last_telemetry_publish_t_s_ = newest->t_s;
-      const control::TelemetrySample& s = *newest;
-      // The sample's time on the wall clock, so a client on this machine can measure latency.
-      publish("telemetry", json::telemetry(s, unix_at(s.t_s)));
-    }
     // Events (acknowledgements, state changes, safety) wake the hub at once; telemetry is
     // collected when the next publication is due, so the published sample is at most one loop
     // period old and an idle device costs kPublishHz wake-ups a second, not one per cycle.
-    const double since_publish_s = loop_->now_s() - last_telemetry_publish_t_s_;
+    const double since_publish_s = driver_->now_s() - last_published_t_s;
     const double wait_s = std::clamp(1.0 / kPublishHz - since_publish_s, 0.0005, 1.0 / kPublishHz);
     doorbell.wait_for(rung, std::chrono::nanoseconds(static_cast<std::int64_t>(wait_s * 1e9)));
   }
 }
 
 std::string DeviceService::metrics_text() const {
-  const control::LoopStats st = loop_->stats();
+  const control::LoopStats st = driver_->stats();
   std::string out;
   using prometheus::counter;
   using prometheus::gauge;
@@ -437,7 +397,7 @@ std::string DeviceService::metrics_text() const {
   gauge(out, "ankled_loop_jitter_max_us", "Worst wake-up lateness.", st.jitter_max_us);
   gauge(out, "ankled_loop_cycle_max_us", "Longest cycle computation.", st.cycle_max_us);
   gauge(out, "ankled_loop_sched_fifo", "1 when the loop runs SCHED_FIFO.",
-        realtime_.sched_fifo ? 1 : 0);
+        driver_->realtime().sched_fifo ? 1 : 0);
   counter(out, "ankled_can_frames_received_total", "CAN frames the master received.",
           static_cast<double>(stack_->master().frames_received()));
   counter(out, "ankled_can_transport_errors_total",
@@ -450,7 +410,8 @@ std::string DeviceService::metrics_text() const {
   const std::lock_guard lock(mutex_);
   counter(out, "ankled_sessions_started_total", "Sessions started since the daemon started.",
           static_cast<double>(sessions_started_));
-  gauge(out, "ankled_session_active", "1 while a session runs.", active_ ? 1 : 0);
+  gauge(out, "ankled_session_active", "1 while a session runs.",
+        monitor_.active() != nullptr ? 1 : 0);
   counter(out, "ankled_store_failures_total",
           "Store writes that failed (data dropped, control went on).",
           static_cast<double>(store_failures_));

@@ -95,8 +95,7 @@ int serve(const ServeOptions& o) {
   d.master_heartbeat_consumer_ms = c.master_heartbeat_consumer_ms;
   d.geometry = c.geometry;
   d.limits = c.limits;
-  control::LoopOptions lo;
-  lo.rate_hz = c.rate_hz;
+  control::LoopOptions lo;  // the rate is the device stack's (d.rate_hz)
   lo.try_sched_fifo = c.sched_fifo;
   lo.priority = c.priority;
   lo.lock_memory = c.lock_memory;
@@ -117,6 +116,7 @@ int serve(const ServeOptions& o) {
   dds_setup.profile_file = c.dds_profile_file;
   dds_setup.participant_profile = c.dds_participant_profile;
   dds_setup.device_id = c.device_id;
+  dds_setup.security_dir = c.dds_security_dir;
   // Made before the device and so destroyed after it: the hub feeds it to the end.
   const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, c.can.empty(), c.can);
   DeviceService device(d, lo, db);

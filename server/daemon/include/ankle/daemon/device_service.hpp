@@ -1,10 +1,10 @@
 // The daemon's non-real-time side of the control loop: it owns the device stack and the
-// real-time loop, and a hub thread that drains the loop's rings when the loop rings for an
-// event and when telemetry is due (100 Hz). The hub keeps the latest device snapshot, tracks the
-// running session (state, per-repetition reports, safety events and a 50 Hz telemetry recording
-// into the store), and hands notifications to subscribers (the WebSocket hub). Commands go in
-// through the ring and are acknowledged by the loop; the e-stop bypasses the ring. The loop never
-// waits on anything here.
+// real-time loop (LoopDriver), and a hub thread that drains the loop's rings when the loop rings
+// for an event and when telemetry is due (100 Hz). The hub's SessionMonitor keeps the latest
+// device snapshot and follows the running session; this class is its sink: the store (session
+// states, repetitions, safety events, a 50 Hz telemetry recording) and the subscribers (the
+// WebSocket hub, DDS). Commands go in through the ring and are acknowledged by the loop; the
+// e-stop bypasses the ring. The loop never waits on anything here.
 //
 // This is the one owner of "the active session": starting, pausing, resuming and stopping a
 // session are serialised here, so exactly one start wins, every motion the loop runs belongs
@@ -27,8 +27,8 @@
 
 #include "ankle/control/control_loop.hpp"
 #include "ankle/daemon/device_stack.hpp"
-#include "ankle/json/control_json.hpp"
-#include "ankle/session/session_recorder.hpp"
+#include "ankle/daemon/loop_driver.hpp"
+#include "ankle/session/session_monitor.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon {
@@ -40,10 +40,10 @@ struct CommandResult {
   control::SessionState state = control::SessionState::idle;
 };
 
-class DeviceService {
+class DeviceService : private session::SessionSink {
  public:
   DeviceService(const DeviceOptions& device, const control::LoopOptions& loop, store::Store& store);
-  ~DeviceService();
+  ~DeviceService() override;
   DeviceService(const DeviceService&) = delete;
   DeviceService& operator=(const DeviceService&) = delete;
 
@@ -91,15 +91,23 @@ class DeviceService {
 
  private:
   void hub();
-  void on_sample(const control::TelemetrySample& s);
-  void on_event(const control::LoopEvent& e);
-  void finish_session(double ended_unix_s);
-  /// The wall-clock time of a loop time: how hospitals' logs and REST tell when it happened.
-  [[nodiscard]] double unix_at(double loop_t_s) const noexcept;
-  /// The active session's context for its notifications.
-  [[nodiscard]] json::SessionContext session_context() const;
+  // session::SessionSink, called by the hub under mutex_.
+  void notify(const std::string& topic, const nlohmann::json& params) override;
+  void acknowledged(const control::LoopEvent& ack) override;
+  void started(const session::MonitoredSession& a) override;
+  void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override;
+  void repetition(const session::MonitoredSession& a, const session::RepetitionReport& r,
+                  const nlohmann::json& report) override;
+  void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s) override;
+  void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> session_id,
+                    const nlohmann::json& notification) override;
+  void finished(const session::MonitoredSession& a, const std::string& reason, double elapsed_s,
+                double ended_unix_s) override;
+  void flush_telemetry(std::int64_t session_id);
   void publish(const std::string& topic, const nlohmann::json& params);
   CommandResult submit_and_wait(control::Command c);
+  /// The state the loop reported last (idle before the first sample). Under mutex_.
+  [[nodiscard]] control::SessionState latest_state() const noexcept;
   /// A store write from the hub: a failure is counted and reported, never thrown.
   template <typename Write>
   void store_write(const char* what, Write&& write) noexcept;
@@ -107,8 +115,7 @@ class DeviceService {
   store::Store& store_;
   safety::SafetyLimits limits_;
   std::unique_ptr<DeviceStack> stack_;
-  std::unique_ptr<control::ControlLoop> loop_;
-  rt::RealtimeReport realtime_;
+  std::unique_ptr<LoopDriver> driver_;
 
   std::atomic<bool> running_{true};
   std::thread hub_thread_;
@@ -119,27 +126,12 @@ class DeviceService {
   std::uint64_t next_command_id_ = 1;
   std::mutex submit_mutex_;   // the command ring has one producer
   std::mutex session_mutex_;  // start/pause/resume/stop of sessions, one at a time
-  control::TelemetrySample latest_;
-  bool has_latest_ = false;
+  session::SessionMonitor monitor_;
   nlohmann::json recent_faults_ = nlohmann::json::array();
 
-  struct ActiveSession {
-    std::int64_t id = 0;
-    std::int64_t patient_id = 0;
-    std::string patient_pseudonym;
-    std::string started_by;  ///< the user who started it
-    std::shared_ptr<const core::Plan> plan;
-    std::unique_ptr<session::SessionRecorder> recorder;
-    bool started = false;  ///< the loop acknowledged its start (set by the hub)
-    std::vector<store::TelemetryRow> pending;
-    double started_t_s = -1.0;
-    double started_unix_s = 0.0;  ///< the start's wall-clock time (REST started_at, DDS)
-    double last_recorded_t_s = -1.0;
-    control::SessionState state = control::SessionState::ready;
-    int cycle = 0;
-    int safety_events = 0;
-  };
-  std::optional<ActiveSession> active_;
+  /// The 50 Hz recording of the followed session, written to the store once a second.
+  std::vector<store::TelemetryRow> pending_rows_;
+  double last_recorded_t_s_ = -1.0;
   /// The plan the loop points at: replaced only once a later load has been acknowledged.
   std::shared_ptr<const core::Plan> loaded_plan_;
   /// Plans of loads the loop never answered: it may still take them, so they live on.
@@ -151,7 +143,6 @@ class DeviceService {
   std::vector<std::pair<std::string, nlohmann::json>> outbox_;
   std::map<int, Listener> listeners_;
   int next_listener_ = 1;
-  double last_telemetry_publish_t_s_ = -1.0;
   std::uint64_t sessions_started_ = 0;
 };
 

@@ -1,0 +1,139 @@
+// The one consumer of the control loop's rings (docs/architecture.md, data path). It follows
+// the session the loop runs — its start as the loop acknowledged it, its states, repetitions,
+// safety events and end — and hands what it finds to a sink: the daemon's store and WebSocket
+// hub (and through it DDS) for `ankled serve`, the report and DDS for `ankled run`. Both
+// therefore see the same samples in the same order, stamped with the same times, and publish
+// the same notifications. Non-real-time: it allocates. Not thread-safe: the caller serialises.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "ankle/control/loop_types.hpp"
+#include "ankle/core/kinematics.hpp"
+#include "ankle/core/plan.hpp"
+#include "ankle/json/control_json.hpp"
+#include "ankle/session/ring_reader.hpp"
+#include "ankle/session/session_recorder.hpp"
+
+namespace ankle::session {
+
+/// What the caller knows of a session before the loop starts it.
+struct SessionInfo {
+  std::uint64_t id = 0;  ///< the loop's session id (0 is "no session")
+  std::int64_t patient_id = 0;
+  std::string patient_pseudonym;  ///< the patient appears in notifications only by this
+  std::string started_by;         ///< the user who starts it
+  std::shared_ptr<const core::Plan> plan;
+};
+
+/// The session being followed.
+struct MonitoredSession {
+  SessionInfo info;
+  std::unique_ptr<SessionRecorder> recorder;
+  bool started = false;         ///< the loop acknowledged its start
+  double started_t_s = -1.0;    ///< loop time of that acknowledgement
+  double started_unix_s = 0.0;  ///< and its wall-clock time
+  control::SessionState state = control::SessionState::ready;  ///< as of the latest sample
+  int repetitions_done = 0;
+  int safety_events = 0;  ///< while the loop had it loaded
+
+  /// Who and when, as the notifications carry it.
+  [[nodiscard]] json::SessionContext context() const;
+};
+
+/// Where a monitor's findings go. Every call comes from SessionMonitor::drain(), in the order
+/// the loop produced what it reports.
+class SessionSink {
+ public:
+  virtual ~SessionSink() = default;
+  /// A notification for clients: "telemetry" (the newest sample of a drain, at most
+  /// `publish_hz`), "session" ({"event": "state" | "repetition" | "summary"}) and "safety".
+  virtual void notify(const std::string& /*topic*/, const nlohmann::json& /*params*/) = 0;
+  /// Any command's acknowledgement (accepted or refused).
+  virtual void acknowledged(const control::LoopEvent& /*ack*/) {}
+  /// The followed session started: the loop acknowledged its start.
+  virtual void started(const MonitoredSession& /*session*/) {}
+  /// Each sample of the followed session from its start to its end, both included.
+  virtual void recorded(const MonitoredSession& /*session*/,
+                        const control::TelemetrySample& /*s*/) {}
+  /// A repetition ended; `report` is json::repetition() with its wall-clock end.
+  virtual void repetition(const MonitoredSession& /*session*/, const RepetitionReport& /*r*/,
+                          const nlohmann::json& /*report*/) {}
+  /// The followed session's state changed to `session.state`, `elapsed_s` after its start.
+  virtual void state_changed(const MonitoredSession& /*session*/, double /*elapsed_s*/,
+                             double /*unix_s*/) {}
+  /// A safety event; `session_id` is the session the loop had loaded (none: no session).
+  virtual void safety_event(const safety::SafetyEvent& /*e*/,
+                            std::optional<std::uint64_t> /*session_id*/,
+                            const nlohmann::json& /*notification*/) {}
+  /// The followed session ended (`session.state` is terminal). `reason`: "completed", "stop",
+  /// or the hazards of an abort, comma-separated (not the start-up latch).
+  virtual void finished(const MonitoredSession& /*session*/, const std::string& /*reason*/,
+                        double /*elapsed_s*/, double /*ended_unix_s*/) {}
+};
+
+class SessionMonitor {
+ public:
+  /// `rate_hz`: the loop rate the samples come at. The sink must outlive the monitor.
+  SessionMonitor(const core::Kinematics& kinematics, double rate_hz, SessionSink& sink,
+                 double publish_hz = 100.0);
+
+  /// Follows `info` from now on: it starts when the loop acknowledges a start for its id.
+  /// Replaces a session that never started.
+  void follow(SessionInfo info);
+  /// Stops following session `id` if it has not started (its start was refused). Returns
+  /// whether it did.
+  bool forget(std::uint64_t id);
+
+  /// Reads both rings (events, then samples: ring_reader.hpp) at loop time `loop_now_s`,
+  /// which is `unix_now_s` on the wall clock; then publishes the newest sample if it is due.
+  /// Returns the number of samples read.
+  template <typename Rings>
+  std::size_t drain(Rings& rings, double loop_now_s, double unix_now_s) {
+    loop_now_s_ = loop_now_s;
+    unix_now_s_ = unix_now_s;
+    const std::size_t n = drain_rings(
+        rings, [this](const control::LoopEvent& e) { on_event(e); },
+        [this](const control::TelemetrySample& s) { on_sample(s); });
+    if (n > 0) publish_telemetry();
+    return n;
+  }
+
+  /// The followed session, if any (it is dropped when it ends).
+  [[nodiscard]] const MonitoredSession* active() const noexcept {
+    return active_ ? &*active_ : nullptr;
+  }
+  /// The newest sample read, if any.
+  [[nodiscard]] const control::TelemetrySample* latest() const noexcept {
+    return has_latest_ ? &latest_ : nullptr;
+  }
+  /// Loop time of the last telemetry notification (negative before the first).
+  [[nodiscard]] double last_published_t_s() const noexcept { return last_published_t_s_; }
+  /// The wall-clock time of loop time `loop_t_s`, by the clocks of the current drain.
+  [[nodiscard]] double unix_at(double loop_t_s) const noexcept {
+    return session::unix_at(loop_t_s, loop_now_s_, unix_now_s_);
+  }
+
+ private:
+  void on_event(const control::LoopEvent& e);
+  void on_sample(const control::TelemetrySample& s);
+  void finish();
+  void publish_telemetry();
+
+  const core::Kinematics& kinematics_;
+  double rate_hz_;
+  SessionSink& sink_;
+  double publish_period_s_;
+  std::optional<MonitoredSession> active_;
+  control::TelemetrySample latest_;
+  bool has_latest_ = false;
+  double last_published_t_s_ = -1.0;
+  double loop_now_s_ = 0.0, unix_now_s_ = 0.0;
+};
+
+}  // namespace ankle::session
