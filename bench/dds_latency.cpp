@@ -5,6 +5,9 @@
 // batch is its arrival minus the newest sample's stamp: the publisher thread's hand-over,
 // serialisation, UDP on 127.0.0.1 and delivery. Run it in a private network namespace
 // (bench/README.md): ANKLE_IN_NETNS=1 scripts/netns.sh build/bin/ankle-dds-latency
+// With --security DIR (a directory of scripts/dds-security-init.sh) the publisher joins with
+// DIR/device and the subscriber with DIR/monitor on the secure loopback profile: the same
+// path, authenticated and encrypted.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -61,7 +64,17 @@ int main(int argc, char** argv) {
   app.add_option("--rate-hz", rate_hz, "telemetry notifications a second")
       ->check(CLI::Range(1.0, 1000.0));
   app.add_option("--domain", options.domain_id, "DDS domain id")->check(CLI::Range(0, 232));
+  std::string security;
+  app.add_option("--security", security,
+                 "DDS Security: a directory of scripts/dds-security-init.sh (device publishes, "
+                 "monitor subscribes)");
   CLI11_PARSE(app, argc, argv);
+  ankle::dds::DdsOptions publisher_options = options;
+  if (!security.empty()) {
+    options.participant_profile = publisher_options.participant_profile = "ankle_secure_loopback";
+    options.security_dir = security + "/monitor";
+    publisher_options.security_dir = security + "/device";
+  }
 
   int pipe_fds[2];
   if (pipe(pipe_fds) != 0) return 1;
@@ -80,8 +93,9 @@ int main(int argc, char** argv) {
   {
     ankle::dds::DeviceIdentity id;
     id.device_id = "latency-bench";
-    ankle::dds::DdsPublisher pub(options, id);
-    std::this_thread::sleep_for(std::chrono::seconds(1));  // discovery
+    ankle::dds::DdsPublisher pub(publisher_options, id);
+    // Discovery, and with security the handshake of both participants.
+    std::this_thread::sleep_for(std::chrono::seconds(security.empty() ? 1 : 3));
     const auto period = std::chrono::duration<double>(1.0 / rate_hz);
     auto next = std::chrono::steady_clock::now();
     const auto n = static_cast<long>(seconds * rate_hz);

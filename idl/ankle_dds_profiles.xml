@@ -6,6 +6,11 @@
                     off: nothing leaves the machine. Every test uses it, and ankled uses it by
                     default on the simulated device.
     ankle_network   Fast DDS's default transports and discovery, for a hospital network.
+    ankle_secure_loopback, ankle_secure_network
+                    the same with DDS Security 1.1's builtin plugins (authentication PKI-DH,
+                    access control Access-Permissions, cryptography AES-GCM-GMAC). They need a
+                    role's security directory (scripts/dds-security-init.sh), whose files the
+                    program adds and checks first; without one it refuses to start.
   Endpoints: one data_writer and one data_reader profile per topic, named after the topic.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -40,6 +45,43 @@
 
     <participant profile_name="ankle_network">
       <rtps/>
+    </participant>
+
+    <participant profile_name="ankle_secure_loopback">
+      <rtps>
+        <builtin>
+          <initialPeersList>
+            <locator>
+              <udpv4>
+                <address>127.0.0.1</address>
+              </udpv4>
+            </locator>
+          </initialPeersList>
+        </builtin>
+        <userTransports>
+          <transport_id>ankle_udp_loopback</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <propertiesPolicy>
+          <properties>
+            <property><name>dds.sec.auth.plugin</name><value>builtin.PKI-DH</value></property>
+            <property><name>dds.sec.access.plugin</name><value>builtin.Access-Permissions</value></property>
+            <property><name>dds.sec.crypto.plugin</name><value>builtin.AES-GCM-GMAC</value></property>
+          </properties>
+        </propertiesPolicy>
+      </rtps>
+    </participant>
+
+    <participant profile_name="ankle_secure_network">
+      <rtps>
+        <propertiesPolicy>
+          <properties>
+            <property><name>dds.sec.auth.plugin</name><value>builtin.PKI-DH</value></property>
+            <property><name>dds.sec.access.plugin</name><value>builtin.Access-Permissions</value></property>
+            <property><name>dds.sec.crypto.plugin</name><value>builtin.AES-GCM-GMAC</value></property>
+          </properties>
+        </propertiesPolicy>
+      </rtps>
     </participant>
 
     <!-- State-like topics: late joiners get the current value. -->

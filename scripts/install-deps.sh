@@ -11,6 +11,7 @@ packages=(
   libboost-dev libsqlite3-dev sqlite3 libsodium-dev libssl-dev libsystemd-dev
   libfastrtps-dev libfastcdr-dev fastddsgen
   cyclonedds-dev cyclonedds-tools
+  tshark  # the DDS Security test reads the loopback capture (docs/dds.md)
   chromium
   python3 python3-pytest python3-requests python3-websocket python3-jsonschema jq iproute2 util-linux wrk openssl
   qemu-system-x86 busybox-static can-utils  # the SocketCAN test in a qemu guest (docs/can.md)

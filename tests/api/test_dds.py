@@ -47,10 +47,13 @@ class Logger:
         raise AssertionError(f"the logger never saw {what}; it has {len(self.lines())} lines")
 
     def stop(self, sig=signal.SIGTERM):
+        """Ends the process; `stderr` is then what it wrote there after its first line."""
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
             self.proc.wait(timeout=10)
-        self.proc.stderr.close()
+        if not self.proc.stderr.closed:
+            self.stderr = self.proc.stderr.read()
+            self.proc.stderr.close()
 
 
 @pytest.fixture

@@ -7,3 +7,11 @@ target_include_directories(test_dds_codec PRIVATE ${PROJECT_SOURCE_DIR}/server/d
 # The files of a secured domain (scripts/dds-security-init.sh), checked with OpenSSL.
 add_test(NAME dds.security_init COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_init_test.sh)
 set_tests_properties(dds.security_init PROPERTIES LABELS "cli" TIMEOUT 120)
+# DDS Security end to end (docs/dds.md): a secured ankled, each role's subscribers, strangers,
+# the Cyclone DDS subscriber with DDS Security on, the refusals, and the loopback capture read
+# by tshark; in a private network namespace.
+add_test(NAME dds.security
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/test_dds_security.py)
+set_tests_properties(dds.security PROPERTIES LABELS "integration;interop" TIMEOUT 600
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;CYCLONE_SUBSCRIBER=$<TARGET_FILE:ankle-cyclone-subscriber>")

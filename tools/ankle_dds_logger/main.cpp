@@ -35,6 +35,11 @@ int run(int argc, char** argv) {
   app.add_option("--participant-profile", options.participant_profile,
                  "participant profile in that file: ankle_loopback (default, 127.0.0.1 only) "
                  "or ankle_network");
+  std::string security_dir;
+  app.add_option("--security", security_dir,
+                 "join a secured domain with this role's directory of "
+                 "scripts/dds-security-init.sh (its certificate, key and permissions); the "
+                 "participant profile then defaults to ankle_secure_loopback");
   app.add_option("--topics", topics_csv,
                  "comma-separated topics to log (default: all), e.g. "
                  "ankle_rehab_SessionSummary,ankle_rehab_RepetitionReport");
@@ -43,6 +48,9 @@ int run(int argc, char** argv) {
   app.add_option("--seconds", seconds, "exit after this long (default: run until a signal)")
       ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
+  options.security_dir = security_dir;
+  if (!security_dir.empty() && app.count("--participant-profile") == 0)
+    options.participant_profile = "ankle_secure_loopback";
 
   std::vector<std::string> topics;
   std::stringstream list(topics_csv);
@@ -84,6 +92,9 @@ int run(int argc, char** argv) {
         });
     std::cerr << "ankle-dds-logger: listening on domain " << options.domain_id << " ("
               << options.participant_profile << ")" << std::endl;
+    for (const auto& t : subscriber.refused_topics())
+      std::cerr << "ankle-dds-logger: not permitted to read " << t << " (permissions of "
+                << security_dir << ")\n";
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
     while (!g_stop && (seconds <= 0.0 || std::chrono::steady_clock::now() < until))
       std::this_thread::sleep_for(std::chrono::milliseconds(20));

@@ -228,7 +228,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
           "reserved_connections", "max_connections_per_address", "header_timeout_s",
           "idle_timeout_s", "heavy_workers", "heavy_queue", "tls_cert_file", "tls_key_file"});
   r.only("device", {"id", "can", "rate_hz", "sim_seed", "master_heartbeat_consumer_ms"});
-  r.only("dds", {"enabled", "domain_id", "profile_file", "participant_profile"});
+  r.only("dds", {"enabled", "domain_id", "profile_file", "participant_profile", "security"});
   r.only("loop", {"sched_fifo", "priority", "lock_memory", "cpu", "cpu_wakeup_latency_us"});
   r.only("safety", {"force_n", "fluctuation_std_n", "force_rate_n_s", "reversal_n",
                     "tracking_error_mm", "angular_speed_deg_s", "angular_accel_deg_s2", "deadman_s",
@@ -267,6 +267,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   if (r.bounded("dds.domain_id", domain, 0, 232)) c.dds_domain_id = static_cast<int>(domain);
   r.string("dds.profile_file", c.dds_profile_file);
   r.string("dds.participant_profile", c.dds_participant_profile);
+  r.string("dds.security", c.dds_security_dir);
   r.bounded("device.rate_hz", c.rate_hz, 100.0, 1000.0);
   double consumer_ms = c.master_heartbeat_consumer_ms;
   if (r.bounded("device.master_heartbeat_consumer_ms", consumer_ms, 100, 2000))
@@ -352,6 +353,9 @@ enabled = true
 domain_id = 0
 profile_file = ""             # "": idl/ankle_dds_profiles.xml of this build
 participant_profile = ""      # "": ankle_loopback on the simulated device, else ankle_network
+                              # (with security: ankle_secure_loopback, ankle_secure_network)
+security = ""                 # DDS Security: the device's directory made by
+                              # scripts/dds-security-init.sh (DIR/device); "": plain DDS
 
 [safety]                      # device limits (docs/safety.md); a patient's can only lower them
 force_n = 300.0

@@ -20,10 +20,12 @@ std::unique_ptr<dds::DdsPublisher> start_dds(const DdsSetup& setup, bool simulat
   dds::DdsOptions o;
   o.domain_id = setup.domain_id;
   o.profile_file = setup.profile_file;
+  o.security_dir = setup.security_dir;
   // A simulated device keeps DDS on the machine unless told otherwise (docs/dds.md).
+  const std::string secure = setup.security_dir.empty() ? "" : "secure_";
   o.participant_profile = !setup.participant_profile.empty() ? setup.participant_profile
-                          : simulated                        ? "ankle_loopback"
-                                                             : "ankle_network";
+                          : simulated                        ? "ankle_" + secure + "loopback"
+                                                             : "ankle_" + secure + "network";
   dds::DeviceIdentity id;
   id.device_id = setup.device_id.empty() ? "ankle-" + host_name() : setup.device_id;
   id.software_version = ANKLE_VERSION;
@@ -33,6 +35,7 @@ std::unique_ptr<dds::DdsPublisher> start_dds(const DdsSetup& setup, bool simulat
   log::info("dds", {{"msg", "DDS on domain " + std::to_string(o.domain_id)},
                     {"domain_id", o.domain_id},
                     {"profile", o.participant_profile},
+                    {"secured", !o.security_dir.empty()},
                     {"device_id", id.device_id}});
   return publisher;
 }

@@ -15,6 +15,7 @@ struct DdsSetup {
   int domain_id = 0;
   std::string profile_file, participant_profile;  ///< empty: the defaults (dds_setup.cpp)
   std::string device_id;                          ///< empty: "ankle-" + host name
+  std::string security_dir;  ///< DDS Security: the device's directory; empty: plain DDS
 };
 
 /// nullptr when disabled; throws std::runtime_error with context when DDS cannot start.

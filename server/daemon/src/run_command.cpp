@@ -18,10 +18,10 @@
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/daemon/device_stack.hpp"
+#include "ankle/daemon/loop_driver.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
-#include "ankle/session/ring_reader.hpp"
-#include "ankle/session/session_recorder.hpp"
+#include "ankle/session/session_monitor.hpp"
 #include "ankle/session/telemetry_csv.hpp"
 #include "dds_setup.hpp"
 
@@ -41,33 +41,12 @@ std::string login_name() {
   return "";
 }
 
-/// What the consumer side of the rings keeps of a session: everything `ankled run` reports.
-class Collector {
+/// `ankled run`'s sink: what its report and CSV need, and the notifications for DDS (the same
+/// topics and JSON as the daemon's hub publishes, from the same SessionMonitor).
+class RunReport final : public session::SessionSink {
  public:
-  /// `notify` (may be empty) gets the notifications the daemon's hub would publish: the same
-  /// topics and JSON, so DDS carries the same samples as from the server.
   using Notify = std::function<void(const std::string& topic, const nlohmann::json& params)>;
-  Collector(const core::Plan& plan, const core::Kinematics& kinematics, double rate_hz,
-            std::string patient_pseudonym, Notify notify)
-      : recorder_(plan, kinematics, rate_hz),
-        plan_(plan),
-        axis_(static_cast<std::size_t>(plan.axis())),
-        notify_(std::move(notify)) {
-    session_.id = kSessionId;
-    session_.patient_pseudonym = std::move(patient_pseudonym);
-    session_.started_by = login_name();
-  }
-
-  /// Reads the rings as the daemon's hub does (session::drain_rings: events, then samples);
-  /// `loop_now_s` is the loop's time now, so that a sample carries its own wall-clock time.
-  void drain(control::SessionEngine& engine, double loop_now_s) {
-    const double wall_now_s = unix_now_s();
-    session::drain_rings(
-        engine, [&](const control::LoopEvent& e) { on_event(e); },
-        [&](const control::TelemetrySample& s) {
-          on_sample(s, session::unix_at(s.t_s, loop_now_s, wall_now_s));
-        });
-  }
+  explicit RunReport(Notify notify) : notify_(std::move(notify)) {}
 
   /// The safety events from the session's start on (not the start-up latch before it).
   [[nodiscard]] std::vector<safety::SafetyEvent> session_events() const {
@@ -76,82 +55,44 @@ class Collector {
       if (start_t_s_ >= 0.0 && e.t_s >= start_t_s_) out.push_back(e);
     return out;
   }
+  /// Takes the recorder's results of a session that did not end (timed out).
+  void keep_unfinished(const session::MonitoredSession& a) { keep(a); }
 
-  /// The session's summary notification, once it has ended.
-  void finish() {
-    if (!notify_ || start_t_s_ < 0.0) return;
-    notify_("session",
-            json::summary_event(
-                session_, json::session_summary(control::to_string(state_), plan_,
-                                                recorder_.repetitions(), last_t_s_ - start_t_s_,
-                                                static_cast<int>(session_events().size()), session_,
-                                                unix_now_s())));
-  }
-
-  static constexpr std::uint64_t kSessionId = 1;
-  SessionState state_ = SessionState::idle;
-  session::SessionRecorder recorder_;
   std::vector<session::CsvRow> rows_;
-  std::vector<safety::SafetyEvent> safety_;
   std::vector<std::string> rejections_;
+  std::vector<session::RepetitionReport> repetitions_;
+  double max_tracking_error_mm_ = 0.0;
 
  private:
-  void on_sample(const control::TelemetrySample& s, double sample_unix_s) {
-    state_ = s.state;
-    if (s.session_id != kSessionId) return;
-    if (s.state == SessionState::running && !recording_ && start_t_s_ < 0.0) {
-      recording_ = true;
-      start_t_s_ = s.t_s;
-      session_.started_unix_s = sample_unix_s;
-    }
-    if (recording_) {
-      if (recorder_.add(s) && notify_) {
-        const session::RepetitionReport& r = recorder_.last_repetition();
-        // Stamped with its end, as the daemon does.
-        notify_("session",
-                json::repetition_event(
-                    session_, plan_.spec(),
-                    json::repetition(r, session::unix_at(r.t_end_s, s.t_s, sample_unix_s))));
-      }
-      rows_.push_back({s.t_s, s.measured_pose_rad[axis_], s.actual_displacement_m, s.force_n,
-                       std::string(control::to_string(s.state))});
-    }
-    if (control::is_terminal(s.state)) recording_ = false;
-    if (notify_) publish(s, sample_unix_s);
+  void notify(const std::string& topic, const nlohmann::json& params) override {
+    if (notify_) notify_(topic, params);
   }
-  void on_event(const control::LoopEvent& e) {
-    if (e.kind == control::EventKind::safety) {
-      safety_.push_back(e.safety);
-      if (notify_) notify_("safety", session::safety_notification(e.safety, e.session_id));
-    } else if (e.kind == control::EventKind::command_ack &&
-               e.rejection != control::Rejection::none) {
-      rejections_.push_back(std::string(control::to_string(e.command)) + ": " +
-                            std::string(control::to_string(e.rejection)));
-    }
+  void acknowledged(const control::LoopEvent& ack) override {
+    if (ack.rejection != control::Rejection::none)
+      rejections_.push_back(std::string(control::to_string(ack.command)) + ": " +
+                            std::string(control::to_string(ack.rejection)));
+  }
+  void started(const session::MonitoredSession& a) override { start_t_s_ = a.started_t_s; }
+  void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override {
+    rows_.push_back({s.t_s, s.measured_pose_rad[static_cast<std::size_t>(a.info.plan->axis())],
+                     s.actual_displacement_m, s.force_n, std::string(control::to_string(s.state))});
+  }
+  void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> /*session_id*/,
+                    const nlohmann::json& /*notification*/) override {
+    safety_.push_back(e);
+  }
+  void finished(const session::MonitoredSession& a, const std::string& /*reason*/,
+                double /*elapsed_s*/, double /*ended_unix_s*/) override {
+    keep(a);
+  }
+  void keep(const session::MonitoredSession& a) {
+    repetitions_ = a.recorder->repetitions();
+    max_tracking_error_mm_ = a.recorder->max_tracking_error_mm();
   }
 
-  /// State changes, and telemetry at the daemon's 100 Hz.
-  void publish(const control::TelemetrySample& s, double sample_unix_s) {
-    last_t_s_ = s.t_s;
-    if (s.state != published_state_ && start_t_s_ >= 0.0) {
-      published_state_ = s.state;
-      const int done = static_cast<int>(recorder_.repetitions().size());
-      notify_("session", json::session_state_event(kSessionId, session_.patient_pseudonym, s.state,
-                                                   done, plan_.spec().cycles, s.t_s - start_t_s_));
-    }
-    if (s.t_s - last_telemetry_t_s_ >= 0.01 - 1e-9) {
-      last_telemetry_t_s_ = s.t_s;
-      notify_("telemetry", json::telemetry(s, sample_unix_s));
-    }
-  }
-
-  const core::Plan& plan_;
-  std::size_t axis_;
-  json::SessionContext session_;
   Notify notify_;
-  bool recording_ = false;
-  double start_t_s_ = -1.0, last_t_s_ = 0.0, last_telemetry_t_s_ = -1.0;
-  SessionState published_state_ = SessionState::ready;
+  std::vector<safety::SafetyEvent> safety_;
+  double start_t_s_ = -1.0;
 };
 
 void write_telemetry_csv(const std::string& path, const std::vector<session::CsvRow>& rows,
@@ -162,82 +103,18 @@ void write_telemetry_csv(const std::string& path, const std::vector<session::Csv
   if (!out) throw std::runtime_error("--telemetry-csv: writing '" + path + "' failed");
 }
 
-/// Drives the engine: on simulated time in this thread (`--fast`), or by the real-time loop.
-class Driver {
- public:
-  Driver(DeviceStack& device, bool fast) : device_(device), fast_(fast) {
-    if (fast_) {
-      t_s_ = device_.use_stepped_simulator();
-      device_.set_trace_clock([this] { return t_s_; });
-    } else {
-      control::LoopOptions lo;
-      lo.rate_hz = device.rate_hz();
-      loop_ = std::make_unique<control::ControlLoop>(device.engine(), lo);
-      device_.set_trace_clock([this] { return loop_->now_s(); });
-      control::ControlLoop::AfterCycle hook;
-      if (device_.simulated()) {
-        (void)device_.use_stepped_simulator();
-        hook = [this](double t_s) { device_.step_simulation(t_s); };
-      }
-      report_ = loop_->start(std::move(hook));
-    }
-  }
-  ~Driver() {
-    if (loop_) loop_->stop();
-  }
-  Driver(const Driver&) = delete;
-  Driver& operator=(const Driver&) = delete;
-
-  /// Runs about `seconds` of loop time, draining the rings as it goes.
-  void run_for(double seconds, Collector& collector) {
-    if (fast_) {
-      const double dt = 1.0 / device_.rate_hz();
-      const auto n = static_cast<long>(std::ceil(seconds / dt));
-      for (long k = 0; k < n; ++k) {
-        t_s_ += dt;
-        device_.engine().cycle(t_s_);
-        device_.step_simulation(t_s_);
-        if (k % 64 == 0) collector.drain(device_.engine(), now_s());
-      }
-    } else {
-      const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-      while (std::chrono::steady_clock::now() < until) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        collector.drain(device_.engine(), now_s());
-      }
-    }
-    collector.drain(device_.engine(), now_s());
-  }
-
-  /// The loop's time now (simulated or monotonic).
-  [[nodiscard]] double now_s() const noexcept { return fast_ ? t_s_ : loop_->now_s(); }
-
-  [[nodiscard]] nlohmann::json loop_json() const {
-    if (fast_) {
-      control::LoopStats s;
-      s.rate_hz = device_.rate_hz();
-      s.cycles = device_.engine().cycles();
-      nlohmann::json j = json::loop_stats(s);
-      j["clock"] = "simulated";
-      return j;
-    }
-    nlohmann::json j = json::loop_stats(loop_->stats());
-    j["clock"] = "monotonic";
-    j["sched_fifo"] = report_.sched_fifo;
-    if (!report_.sched_fifo) j["sched_error"] = report_.sched_error;
+/// The loop's counters and clock for the report.
+nlohmann::json loop_json(const LoopDriver& driver) {
+  nlohmann::json j = json::loop_stats(driver.stats());
+  if (driver.clock() == LoopDriver::Clock::simulated) {
+    j["clock"] = "simulated";
     return j;
   }
-  void stop() {
-    if (loop_) loop_->stop();
-  }
-
- private:
-  DeviceStack& device_;
-  bool fast_;
-  double t_s_ = 0.0;
-  std::unique_ptr<control::ControlLoop> loop_;
-  rt::RealtimeReport report_;
-};
+  j["clock"] = "monotonic";
+  j["sched_fifo"] = driver.realtime().sched_fifo;
+  if (!driver.realtime().sched_fifo) j["sched_error"] = driver.realtime().sched_error;
+  return j;
+}
 
 /// What the master's transport did: frames it took in (after the receive filters) and the
 /// link failures it met, with the last one's message.
@@ -252,6 +129,9 @@ nlohmann::json bus_json(DeviceStack& device) {
   return j;
 }
 
+/// The one session `ankled run` runs.
+constexpr std::uint64_t kSessionId = 1;
+
 bool submit(control::SessionEngine& engine, control::CommandKind kind, const core::Plan* plan,
             const safety::SafetyLimits& limits) {
   static std::uint64_t next_id = 1;
@@ -259,7 +139,7 @@ bool submit(control::SessionEngine& engine, control::CommandKind kind, const cor
   c.kind = kind;
   c.id = next_id++;
   c.plan = plan;
-  c.session_id = Collector::kSessionId;
+  c.session_id = kSessionId;
   c.patient_limits = limits;
   return engine.submit(c);
 }
@@ -298,6 +178,9 @@ void RunOptions::add_to(CLI::App& app) {
                  "participant profile (default: ankle_loopback on the simulated device, else "
                  "ankle_network)");
   app.add_option("--device-id", device_id, "the device's DDS id (default: ankle-HOSTNAME)");
+  app.add_option("--dds-security", dds_security_dir,
+                 "DDS Security: the device's directory made by scripts/dds-security-init.sh "
+                 "(default: plain DDS)");
   app.add_option("--timeout-s", timeout_s,
                  "give up after this much loop time (default: plan duration + 30 s)");
 }
@@ -330,7 +213,7 @@ int run_session(const RunOptions& o) {
       throw cli::UsageError(std::string("--inject: ") + e.what());
     }
   }
-  auto plan = std::make_unique<core::Plan>(o.plan.plan());
+  const auto plan = std::make_shared<const core::Plan>(o.plan.plan());
   const core::Kinematics kinematics(d.geometry);
   const auto violations =
       core::check_plan(*plan, kinematics, d.limits.rom,
@@ -349,29 +232,45 @@ int run_session(const RunOptions& o) {
   dds_setup.profile_file = o.dds_profile;
   dds_setup.participant_profile = o.dds_participant_profile;
   dds_setup.device_id = o.device_id;
+  dds_setup.security_dir = o.dds_security_dir;
   const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, o.can_uri.empty(), o.can_uri);
-  Collector::Notify notify;
+  RunReport::Notify notify;
   if (dds)
     notify = [p = dds.get()](const std::string& topic, const nlohmann::json& params) {
       p->notify(topic, params);
     };
 
   DeviceStack device(d);
-  Driver driver(device, o.fast);
+  LoopDriver driver(device, o.fast ? LoopDriver::Clock::simulated : LoopDriver::Clock::monotonic);
   control::SessionEngine& engine = device.engine();
-  Collector collector(*plan, device.kinematics(), o.rate_hz, o.patient, notify);
+  RunReport report(notify);
+  session::SessionMonitor monitor(device.kinematics(), device.rate_hz(), report);
+  // Rings drained every 10 ms of loop time: the daemon's telemetry rate, on either clock.
+  auto run_for = [&](double seconds) {
+    driver.advance(seconds, 0.01,
+                   [&] { (void)monitor.drain(engine, driver.now_s(), unix_now_s()); });
+  };
+  auto state = [&] {
+    return monitor.latest() != nullptr ? monitor.latest()->state : SessionState::idle;
+  };
+  session::SessionInfo info;
+  info.id = kSessionId;
+  info.patient_pseudonym = o.patient;
+  info.started_by = login_name();
+  info.plan = plan;
+  monitor.follow(std::move(info));
   // Running the command is the operator's explicit act: it resets the start-up latch and homes,
   // once the I/O node has reported the strap.
-  driver.run_for(0.1, collector);
+  run_for(0.1);
   (void)submit(engine, control::CommandKind::reset, nullptr, d.limits);
   (void)submit(engine, control::CommandKind::load, plan.get(), d.limits);
   (void)submit(engine, control::CommandKind::home, nullptr, d.limits);
-  for (int k = 0; k < 200 && collector.state_ != SessionState::ready; ++k)
-    driver.run_for(0.05, collector);
-  if (collector.state_ != SessionState::ready) {
+  for (int k = 0; k < 200 && state() != SessionState::ready; ++k)
+    run_for(0.05);
+  if (state() != SessionState::ready) {
     std::cerr << "ankled: error: homing did not reach the neutral pose (state "
-              << control::to_string(collector.state_) << ")\n";
-    for (const auto& r : collector.rejections_)
+              << control::to_string(state()) << ")\n";
+    for (const auto& r : report.rejections_)
       std::cerr << "ankled: rejected " << r << '\n';
     return kExitSafety;
   }
@@ -382,50 +281,50 @@ int run_session(const RunOptions& o) {
   double elapsed = 0.0;
   bool safety_pause = false;
   while (elapsed < limit_s) {
-    driver.run_for(0.1, collector);
+    run_for(0.1);
     elapsed += 0.1;
-    if (control::is_terminal(collector.state_)) break;
+    if (control::is_terminal(state())) break;
     // Headless, nobody can resume a pause the supervisor asked for: end the session there.
-    if (collector.state_ == SessionState::paused && !safety_pause) {
+    if (state() == SessionState::paused && !safety_pause) {
       safety_pause = true;
-      driver.run_for(0.5, collector);
+      run_for(0.5);
       (void)submit(engine, control::CommandKind::stop, nullptr, d.limits);
     }
   }
   // Keep the device in the safe state a moment longer: the reaction reaches the trace, and
   // slower detectors (heartbeat consumer) log their events too.
-  driver.run_for(collector.state_ == SessionState::aborted ? 0.5 : 0.05, collector);
+  run_for(state() == SessionState::aborted ? 0.5 : 0.05);
   driver.stop();
   device.flush_trace();
   if (const auto& h = device.master().transport_health(); h.last_error)
     std::cerr << "ankled: CAN transport " << o.can_uri << ": " << h.send_errors << " send and "
               << h.receive_errors << " receive error(s), the last: " << h.last_error.message()
               << '\n';
-  collector.finish();
+  if (const session::MonitoredSession* a = monitor.active(); a != nullptr && a->started)
+    report.keep_unfinished(*a);
   // Subscribers get the summary before the process goes.
   if (dds) dds->flush(std::chrono::milliseconds(3000));
 
-  const SessionState final_state = collector.state_;
+  const SessionState final_state = state();
   nlohmann::json reps = nlohmann::json::array();
-  for (const auto& r : collector.recorder_.repetitions())
+  for (const auto& r : report.repetitions_)
     reps.push_back(json::repetition(r));
   nlohmann::json events = nlohmann::json::array();
-  for (const auto& e : collector.session_events())
+  for (const auto& e : report.session_events())
     events.push_back(json::safety_event(e));
-  nlohmann::json summary = {
-      {"state", std::string(control::to_string(final_state))},
-      {"cycles_done", static_cast<int>(collector.recorder_.repetitions().size())},
-      {"cycles_planned", plan->spec().cycles},
-      {"repetitions", reps},
-      {"safety_events", events},
-      {"loop", driver.loop_json()},
-      {"max_tracking_error_mm", collector.recorder_.max_tracking_error_mm()},
-      {"plan", json::plan_spec(plan->spec())},
-      {"device", device.simulated() ? "simulated" : "hardware"},
-      {"bus", bus_json(device)}};
-  if (!collector.rejections_.empty()) summary["rejected_commands"] = collector.rejections_;
+  nlohmann::json summary = {{"state", std::string(control::to_string(final_state))},
+                            {"cycles_done", static_cast<int>(report.repetitions_.size())},
+                            {"cycles_planned", plan->spec().cycles},
+                            {"repetitions", reps},
+                            {"safety_events", events},
+                            {"loop", loop_json(driver)},
+                            {"max_tracking_error_mm", report.max_tracking_error_mm_},
+                            {"plan", json::plan_spec(plan->spec())},
+                            {"device", device.simulated() ? "simulated" : "hardware"},
+                            {"bus", bus_json(device)}};
+  if (!report.rejections_.empty()) summary["rejected_commands"] = report.rejections_;
   if (elapsed >= limit_s && !control::is_terminal(final_state)) summary["timed_out"] = true;
-  if (!o.telemetry_csv.empty()) write_telemetry_csv(o.telemetry_csv, collector.rows_, o.rate_hz);
+  if (!o.telemetry_csv.empty()) write_telemetry_csv(o.telemetry_csv, report.rows_, o.rate_hz);
   std::cout << summary.dump(2) << '\n';
   if (final_state == SessionState::completed) return kExitCompleted;
   return kExitSafety;

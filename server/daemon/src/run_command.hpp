@@ -26,7 +26,7 @@ struct RunOptions {
   std::string patient;     ///< pseudonymous id for the DDS reports
   bool no_dds = false;
   int dds_domain = 0;
-  std::string dds_profile, dds_participant_profile, device_id;
+  std::string dds_profile, dds_participant_profile, device_id, dds_security_dir;
 
   void add_to(CLI::App& app);
 };

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "codec.hpp"
+#include "security.hpp"
 
 namespace ankle::dds {
 
@@ -42,6 +43,36 @@ void load_profiles(const std::string& file) {
   loaded.push_back(file);
 }
 
+/// Adds the security directory's files to a secure profile's plugins, after checking them. A
+/// secure profile without a directory, or a directory with a plain profile, is refused: the
+/// domain is never silently unsecured.
+void apply_security(const DdsOptions& options, fdds::DomainParticipantQos& qos) {
+  auto& properties = qos.properties().properties();
+  auto has = [&](const std::string& name) {
+    return std::any_of(properties.begin(), properties.end(),
+                       [&](const auto& p) { return p.name() == name; });
+  };
+  const auto& plugins = security_plugins();
+  const bool secure_profile =
+      std::all_of(plugins.begin(), plugins.end(), [&](const auto& p) { return has(p.first); });
+  if (options.security_dir.empty()) {
+    if (has(plugins.front().first))
+      throw std::runtime_error("DDS participant profile '" + options.participant_profile +
+                               "' is secure: it needs a security directory "
+                               "(scripts/dds-security-init.sh)");
+    return;
+  }
+  if (!secure_profile)
+    throw std::runtime_error("DDS security directory '" + options.security_dir +
+                             "' given with participant profile '" + options.participant_profile +
+                             "', which does not load the security plugins: use "
+                             "ankle_secure_loopback or ankle_secure_network");
+  const SecurityFiles files = security_files(options.security_dir);
+  check_security_files(files, options.domain_id);
+  for (const auto& [name, value] : security_file_properties(files))
+    properties.emplace_back(name, value);
+}
+
 }  // namespace
 
 Participant::Participant(const DdsOptions& options, const std::string& name) {
@@ -58,11 +89,15 @@ Participant::Participant(const DdsOptions& options, const std::string& name) {
   if (options.domain_id < 0 || options.domain_id > 232)
     throw std::runtime_error("DDS domain " + std::to_string(options.domain_id) +
                              " is outside 0..232");
+  apply_security(options, qos);
   participant_ = factory->create_participant(static_cast<fdds::DomainId_t>(options.domain_id), qos);
   if (participant_ == nullptr)
-    throw std::runtime_error("DDS participant on domain " + std::to_string(options.domain_id) +
-                             " with profile '" + options.participant_profile +
-                             "' could not be created");
+    throw std::runtime_error(
+        "DDS participant on domain " + std::to_string(options.domain_id) + " with profile '" +
+        options.participant_profile + "' could not be created" +
+        (options.security_dir.empty() ? std::string()
+                                      : " (the DDS security plugins refused the files of '" +
+                                            options.security_dir + "': see the messages above)"));
   try {
     create_topics();
   } catch (...) {

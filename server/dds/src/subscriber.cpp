@@ -66,11 +66,19 @@ struct DdsSubscriber::Impl {
       auto listener = std::make_unique<JsonListener<T>>(topic, on_sample, mutex);
       fdds::DataReader* r = subscriber->create_datareader_with_profile(
           &participant.topic(topic), topic, listener.get(), fdds::StatusMask::all());
+      if (r == nullptr && !options.security_dir.empty()) {
+        // Access control: this participant's permissions do not grant the topic.
+        refused.emplace_back(topic);
+        return;
+      }
       if (r == nullptr)
         throw std::runtime_error(std::string("DDS data_reader profile '") + topic +
                                  "' is missing from the profile file, or invalid");
       listeners.push_back(std::move(listener));
     });
+    if (listeners.empty())
+      throw std::runtime_error("the DDS permissions of '" + options.security_dir +
+                               "' grant none of the topics asked for");
   }
 
   ~Impl() {
@@ -79,6 +87,7 @@ struct DdsSubscriber::Impl {
   }
 
   OnSample on_sample;
+  std::vector<std::string> refused;
   std::mutex mutex;
   std::vector<std::unique_ptr<fdds::DataReaderListener>> listeners;
   Participant participant;
@@ -88,6 +97,10 @@ struct DdsSubscriber::Impl {
 DdsSubscriber::DdsSubscriber(const DdsOptions& options, const std::vector<std::string>& topics,
                              OnSample on_sample)
     : impl_(std::make_unique<Impl>(options, topics, std::move(on_sample))) {}
+
+const std::vector<std::string>& DdsSubscriber::refused_topics() const noexcept {
+  return impl_->refused;
+}
 
 DdsSubscriber::~DdsSubscriber() = default;
 

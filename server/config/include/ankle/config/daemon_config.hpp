@@ -49,6 +49,8 @@ struct DaemonConfig {
   int dds_domain_id = 0;
   std::string dds_profile_file;         ///< empty: the profile file shipped in idl/
   std::string dds_participant_profile;  ///< empty: ankle_loopback simulated, else ankle_network
+  /// DDS Security: the device's directory of scripts/dds-security-init.sh; empty: plain DDS.
+  std::string dds_security_dir;
   // [safety]: the device limits; a patient's may only lower them.
   safety::SafetyLimits limits;
   /// A plan must stay this far inside every ROM limit (the run-time check has none), so a

@@ -27,8 +27,14 @@ struct DdsOptions {
   /// Fast DDS XML profiles to load; empty: shipped_profile_file(). The file named by
   /// FASTRTPS_DEFAULT_PROFILES_FILE is loaded by Fast DDS itself, before this one.
   std::string profile_file;
-  /// Participant profile in that file: "ankle_loopback" (127.0.0.1 only) or "ankle_network".
+  /// Participant profile in that file: "ankle_loopback" (127.0.0.1 only) or "ankle_network";
+  /// with security, "ankle_secure_loopback" or "ankle_secure_network".
   std::string participant_profile = "ankle_loopback";
+  /// DDS Security: one role's directory of scripts/dds-security-init.sh (identity_ca.pem,
+  /// cert.pem, key.pem, permissions_ca.pem, governance.p7s, permissions.p7s), checked before
+  /// the participant starts; it needs a secure profile, and a secure profile needs it. Empty:
+  /// plain DDS.
+  std::string security_dir;
 };
 
 struct DeviceIdentity {
@@ -82,6 +88,9 @@ class DdsSubscriber {
   ~DdsSubscriber();
   DdsSubscriber(const DdsSubscriber&) = delete;
   DdsSubscriber& operator=(const DdsSubscriber&) = delete;
+  /// With security: the topics asked for that this participant's permissions do not grant
+  /// (no reader was created for them).
+  [[nodiscard]] const std::vector<std::string>& refused_topics() const noexcept;
 
  private:
   struct Impl;
