@@ -30,6 +30,7 @@ double unix_now_s() {
 }
 
 int subscribe(const ankle::dds::DdsOptions& options, double seconds, int write_fd) {
+  // `seconds`: the publisher's discovery wait and publishing time.
   std::mutex mutex;
   std::vector<double> latencies_s;
   latencies_s.reserve(100000);
@@ -70,6 +71,8 @@ int main(int argc, char** argv) {
                  "monitor subscribes)");
   CLI11_PARSE(app, argc, argv);
   ankle::dds::DdsOptions publisher_options = options;
+  // Discovery, and with security the handshake of both participants.
+  const double discovery_s = security.empty() ? 1.0 : 3.0;
   if (!security.empty()) {
     options.participant_profile = publisher_options.participant_profile = "ankle_secure_loopback";
     options.security_dir = security + "/monitor";
@@ -82,7 +85,7 @@ int main(int argc, char** argv) {
   if (child < 0) return 1;
   if (child == 0) {
     close(pipe_fds[0]);
-    _exit(subscribe(options, seconds, pipe_fds[1]));
+    _exit(subscribe(options, discovery_s + seconds, pipe_fds[1]));
   }
   close(pipe_fds[1]);
   char ready = 0;
@@ -94,8 +97,7 @@ int main(int argc, char** argv) {
     ankle::dds::DeviceIdentity id;
     id.device_id = "latency-bench";
     ankle::dds::DdsPublisher pub(publisher_options, id);
-    // Discovery, and with security the handshake of both participants.
-    std::this_thread::sleep_for(std::chrono::seconds(security.empty() ? 1 : 3));
+    std::this_thread::sleep_for(std::chrono::duration<double>(discovery_s));
     const auto period = std::chrono::duration<double>(1.0 / rate_hz);
     auto next = std::chrono::steady_clock::now();
     const auto n = static_cast<long>(seconds * rate_hz);
