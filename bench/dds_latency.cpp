@@ -9,7 +9,9 @@
 // DIR/device and the subscriber with DIR/monitor on the secure loopback profile: the same
 // path, authenticated and encrypted.
 #include <sys/wait.h>
+
 #include <unistd.h>
+#include <csignal>
 
 #include <algorithm>
 #include <chrono>
@@ -93,7 +95,7 @@ int main(int argc, char** argv) {
     std::cerr << "ankle-dds-latency: the subscriber did not start\n";
     return 1;
   }
-  {
+  try {
     ankle::dds::DeviceIdentity id;
     id.device_id = "latency-bench";
     ankle::dds::DdsPublisher pub(publisher_options, id);
@@ -118,6 +120,11 @@ int main(int argc, char** argv) {
       pub.notify("telemetry", sample);
     }
     pub.flush(std::chrono::milliseconds(1000));
+  } catch (const std::exception& e) {
+    std::cerr << "ankle-dds-latency: " << e.what() << '\n';
+    kill(child, SIGTERM);
+    waitpid(child, nullptr, 0);
+    return 1;
   }
   int status = 0;
   waitpid(child, &status, 0);

@@ -26,8 +26,14 @@ class Logger:
         self.path = path
         self.proc = subprocess.Popen([binary, "--domain", str(domain), "--out", str(path), *extra],
                                      stderr=subprocess.PIPE, text=True, env=env)
-        line = self.proc.stderr.readline()
-        assert "listening on domain" in line, line
+        # A participant may report on others (a refused handshake, say) before it says it listens.
+        self.early = []
+        for _ in range(50):
+            line = self.proc.stderr.readline()
+            if "listening on domain" in line or not line:
+                break
+            self.early.append(line)
+        assert "listening on domain" in line, "".join(self.early) + line
 
     def lines(self):
         if not os.path.exists(self.path):
@@ -47,7 +53,7 @@ class Logger:
         raise AssertionError(f"the logger never saw {what}; it has {len(self.lines())} lines")
 
     def stop(self, sig=signal.SIGTERM):
-        """Ends the process; `stderr` is then what it wrote there after its first line."""
+        """Ends the process; `stderr` is then what it wrote there after it said it listens."""
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
             self.proc.wait(timeout=10)

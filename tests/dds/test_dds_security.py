@@ -157,9 +157,13 @@ class Capture:
         return [k for k in kinds if int(k, 16) in (0x02, 0x03)]
 
 
-def session_through(server):
-    """Starts `server` and runs a short session on it; returns (patient, sid)."""
+def session_through(server, joined=()):
+    """Starts `server`, waits for each of `joined` (logger, topic) to have a sample of the
+    topic (the handshake done: a session's first states are not published twice), and runs a
+    short session; returns (patient, sid)."""
     server.start()
+    for logger, topic in joined:
+        logger.wait_for(lambda l, t=topic: l.samples(t), f"a first {topic}", timeout=60)
     therapist = server.login("therapist")
     patient, sid = run_session(therapist, dict(SHORT_PLAN, cycles=2))
     therapist.wait_session(sid, ("completed",), timeout=90)
@@ -169,7 +173,7 @@ def session_through(server):
 def wait_summary(logger, sid, name):
     logger.wait_for(lambda l: any(s["session_id"] == sid
                                   for s in l.samples("ankle_rehab_SessionSummary")),
-                    f"the summary ({name})", timeout=30)
+                    f"the summary ({name})", timeout=60)
 
 
 def test_the_roles_receive_what_they_are_granted_and_strangers_nothing(tmp_path, pki, domain):
@@ -185,7 +189,10 @@ def test_the_roles_receive_what_they_are_granted_and_strangers_nothing(tmp_path,
         "cyclone_other_ca": cyclone(tmp_path, "cyclone_other", domain, pki["other"] / "monitor"),
     }
     try:
-        patient, sid = session_through(server)
+        patient, sid = session_through(
+            server, [(subscribers["monitor"], "ankle_rehab_DeviceIdentity"),
+                     (subscribers["cyclone"], "ankle_rehab_DeviceIdentity"),
+                     (subscribers["logger"], "ankle_rehab_DeviceState")])
         for name in ("monitor", "logger", "cyclone"):
             wait_summary(subscribers[name], sid, name)
         time.sleep(1.0)  # what else would come, has come
@@ -235,7 +242,7 @@ def test_on_the_wire_nothing_of_a_secured_session_is_readable(tmp_path, domain, 
         monitor = Logger(dom, tmp_path / "m.jsonl")
     capture = Capture(tmp_path / "lo.pcapng")
     try:
-        patient, sid = session_through(server)
+        patient, sid = session_through(server, [(monitor, "ankle_rehab_DeviceIdentity")])
         wait_summary(monitor, sid, "monitor")  # the samples did cross the wire
         capture.stop()
         raw = capture.raw()
@@ -264,6 +271,20 @@ def test_a_logger_with_an_expired_certificate_refuses_to_start(tmp_path, pki, do
                         "--seconds", "1"], capture_output=True, text=True, timeout=60)
     assert r.returncode != 0
     assert "cert.pem: expired on Feb  1 00:00:00 2020 GMT" in r.stderr, r.stderr
+
+
+def test_nobody_but_the_device_may_publish(tmp_path, pki, domain):
+    # The publisher of ankle-dds-latency, given the monitor's (then the logger's) files as
+    # its own: its writers are refused.
+    for role in ("monitor", "logger"):
+        d = tmp_path / role
+        shutil.copytree(pki["ours"] / role, d / "device")
+        shutil.copytree(pki["ours"] / "monitor", d / "monitor")
+        r = subprocess.run([os.path.join(os.path.dirname(ANKLED), "ankle-dds-latency"),
+                            "--domain", str(domain), "--seconds", "1", "--security", str(d)],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode != 0, role
+        assert "do not let this participant publish ankle_rehab_" in r.stderr, r.stderr[-2000:]
 
 
 def broken(tmp_path, pki, fault):

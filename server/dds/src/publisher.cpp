@@ -41,6 +41,10 @@ struct DdsPublisher::Impl {
     for (const std::string& name : topic_names()) {
       fdds::DataWriter* w =
           publisher->create_datawriter_with_profile(&participant.topic(name), name);
+      if (w == nullptr && !options.security_dir.empty())
+        throw std::runtime_error("the DDS permissions of '" + options.security_dir +
+                                 "' do not let this participant publish " + name +
+                                 " (is it the device's directory?)");
       if (w == nullptr)
         throw std::runtime_error("DDS data_writer profile '" + name +
                                  "' is missing from the profile file, or invalid");
