@@ -27,8 +27,10 @@ CYCLONE_PLUGINS = "/usr/lib/x86_64-linux-gnu/libddsc0debian"
 _domains = itertools.count(150 + os.getpid() % 40)
 
 SESSION_TOPICS = {"ankle_rehab_SessionState", "ankle_rehab_RepetitionReport",
-                  "ankle_rehab_SessionSummary", "ankle_rehab_DeviceState"}
-EVERY_TOPIC = SESSION_TOPICS | {"ankle_rehab_Telemetry", "ankle_rehab_DeviceIdentity"}
+                  "ankle_rehab_SessionSummary", "ankle_rehab_SafetyEvent",
+                  "ankle_rehab_DeviceState"}
+EVERY_TOPIC = SESSION_TOPICS | {"ankle_rehab_Telemetry", "ankle_rehab_DeviceIdentity",
+                                "ankle_rehab_Heartbeat"}
 
 
 def init(path, *args):
@@ -195,6 +197,12 @@ def test_the_roles_receive_what_they_are_granted_and_strangers_nothing(tmp_path,
                      (subscribers["logger"], "ankle_rehab_DeviceState")])
         for name in ("monitor", "logger", "cyclone"):
             wait_summary(subscribers[name], sid, name)
+        # A safety event reaches both roles too.
+        assert server.login("therapist").post("/device/estop").status_code == 200
+        for name in ("monitor", "logger"):
+            subscribers[name].wait_for(
+                lambda l: any(e["kind"] == "estop" for e in l.samples("ankle_rehab_SafetyEvent")),
+                f"the e-stop ({name})", timeout=30)
         time.sleep(1.0)  # what else would come, has come
 
         assert EVERY_TOPIC <= topics(subscribers["monitor"]), topics(subscribers["monitor"])
