@@ -5,7 +5,9 @@ subscriber of tests/interop with the monitor's files and with another CA's. The 
 traffic is captured (dumpcap) and read with tshark's RTPS dissector. Run by ctest in a private
 network namespace with only loopback (scripts/netns.sh)."""
 import itertools
+import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -295,10 +297,22 @@ def test_nobody_but_the_device_may_publish(tmp_path, pki, domain):
         assert "do not let this participant publish ankle_rehab_" in r.stderr, r.stderr[-2000:]
 
 
+def resign(pki, xml_text, p7s):
+    """`xml_text` signed by the domain's permissions CA, as a hospital's admin would."""
+    src = p7s.with_suffix(".xml")
+    src.write_text(xml_text)
+    subprocess.run(["openssl", "smime", "-sign", "-text", "-md", "sha256", "-in", str(src),
+                    "-out", str(p7s), "-signer", str(pki["ours"] / "permissions_ca.pem"),
+                    "-inkey", str(pki["ours"] / "permissions_ca.key")],
+                   check=True, capture_output=True)
+
+
 def broken(tmp_path, pki, fault):
     """A copy of the device's directory with one fault."""
     d = tmp_path / "device"
     shutil.copytree(pki["ours"] / "device", d)
+    governance = (pki["ours"] / "governance.xml").read_text()
+    permissions = (d / "permissions.xml").read_text()
     if fault == "missing":
         (d / "permissions.p7s").unlink()
     elif fault == "tampered":
@@ -313,6 +327,21 @@ def broken(tmp_path, pki, fault):
         shutil.copy(pki["ours"] / "logger" / "permissions.p7s", d / "permissions.p7s")
     elif fault == "expired":
         d = pki["expired"]
+    elif fault == "rule_in_a_comment":
+        # The only rule for the domain is commented out.
+        ours = re.search(r"<domains>.*?</domains>", governance).group(0)
+        text = governance.replace(ours, "<domains><id>5</id></domains><!-- " + ours + " -->", 1)
+        resign(pki, text, d / "governance.p7s")
+    elif fault == "grant_for_another_domain":
+        ours = re.search(r"<domains>.*?</domains>", permissions).group(0)
+        resign(pki, permissions.replace(ours, "<domains><id>5</id></domains>", 1),
+               d / "permissions.p7s")
+    elif fault == "key_readable_by_others":
+        os.chmod(d / "key.pem", 0o644)
+    elif fault == "not_a_number":
+        ours = re.search(r"<domains>.*?</domains>", governance).group(0)
+        resign(pki, governance.replace(ours, "<domains><id>99999999999999999999</id></domains>", 1),
+               d / "governance.p7s")
     return d
 
 
@@ -324,6 +353,10 @@ REFUSALS = {
     "wrong_permissions": "permissions.p7s: grants nothing to",
     "expired": "cert.pem: expired on",
     "other_domain": "governance.p7s: has no rule for DDS domain",
+    "rule_in_a_comment": "governance.p7s: has no rule for DDS domain",
+    "grant_for_another_domain": "permissions.p7s: grants CN=",
+    "key_readable_by_others": "key.pem: can be read by others than its owner",
+    "not_a_number": "governance.p7s: has a domain id that is not a number",
 }
 
 
@@ -336,6 +369,46 @@ def test_ankled_refuses_to_start_on_a_bad_security_file(tmp_path, pki, domain, f
     assert r.returncode != 0 and r.returncode != 3, r.stdout[-500:]
     assert REFUSALS[fault] in r.stderr, r.stderr
     assert '"state"' not in r.stdout  # it never got as far as the device
+
+
+def test_a_large_signed_permissions_file_is_read(tmp_path, pki, domain):
+    """2 000 topics in the device's grant (64 KB): read in linear time, and the device runs."""
+    d = tmp_path / "device"
+    shutil.copytree(pki["ours"] / "device", d)
+    permissions = (d / "permissions.xml").read_text()
+    many = "".join(f"<topic>ankle_rehab_x{i}</topic>" for i in range(2000))
+    resign(pki, permissions.replace("<topic>ankle_rehab_*</topic>",
+                                    "<topic>ankle_rehab_*</topic>" + many, 1), d / "permissions.p7s")
+    assert (d / "permissions.p7s").stat().st_size > 60_000
+    r = subprocess.run([ANKLED, "run", "--fast", "--preset", "paper", "--dds-domain", str(domain),
+                        "--dds-security", str(d)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.loads(r.stdout)["state"] == "completed"
+
+
+def test_a_profile_cannot_swap_the_checked_files(tmp_path, pki, domain):
+    with open(os.path.join(ROOT, "idl", "ankle_dds_profiles.xml")) as f:
+        profiles = f.read()
+    prop = ("<property><name>dds.sec.access.builtin.Access-Permissions.permissions</name>"
+            f"<value>file://{pki['ours']}/monitor/permissions.p7s</value></property>")
+    marker = "<property><name>dds.sec.crypto.plugin</name>"
+    (tmp_path / "p.xml").write_text(profiles.replace(marker, prop + marker))
+    r = subprocess.run([ANKLED, "run", "--fast", "--preset", "paper", "--dds-domain", str(domain),
+                        "--dds-security", str(pki["ours"] / "device"), "--dds-profile",
+                        str(tmp_path / "p.xml"), "--dds-participant-profile",
+                        "ankle_secure_loopback"], capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0
+    assert "sets dds.sec.access.builtin.Access-Permissions.permissions itself" in r.stderr, r.stderr
+
+
+def test_a_logger_on_stdout_writes_json_lines_only(pki, domain):
+    # Fast DDS's own complaints (here: the topics the role may not read) go to stderr.
+    r = subprocess.run([LOGGER, "--domain", str(domain), "--security", str(pki["ours"] / "logger"),
+                        "--seconds", "2"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    for line in r.stdout.splitlines():
+        json.loads(line)
+    assert "not permitted to read ankle_rehab_Telemetry" in r.stderr
 
 
 def test_the_daemon_never_falls_back_to_plain_dds(tmp_path, pki, domain):

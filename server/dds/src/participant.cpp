@@ -2,6 +2,8 @@
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/log/Log.hpp>
+#include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <filesystem>
 #include <mutex>
@@ -34,6 +36,12 @@ void load_profiles(const std::string& file) {
   static std::mutex mutex;
   static std::vector<std::string> loaded;
   const std::lock_guard lock(mutex);
+  if (loaded.empty()) {
+    // Fast DDS's warnings and errors (a refused handshake, a denied topic) go to stderr: stdout
+    // carries the programs' own output (a JSON report, a logger's JSON lines).
+    fdds::Log::ClearConsumers();
+    fdds::Log::RegisterConsumer(std::make_unique<fdds::StdoutErrConsumer>());
+  }
   if (std::find(loaded.begin(), loaded.end(), file) != loaded.end()) return;
   if (!std::filesystem::exists(file))
     throw std::runtime_error("DDS profile file '" + file + "' does not exist");
@@ -67,6 +75,14 @@ void apply_security(const DdsOptions& options, fdds::DomainParticipantQos& qos) 
                              "' given with participant profile '" + options.participant_profile +
                              "', which does not load the security plugins: use "
                              "ankle_secure_loopback or ankle_secure_network");
+  // The files are the directory's, checked below: a profile naming its own would be loaded
+  // instead of the ones checked.
+  for (const auto& p : properties)
+    if (p.name().rfind("dds.sec.auth.builtin.", 0) == 0 ||
+        p.name().rfind("dds.sec.access.builtin.", 0) == 0)
+      throw std::runtime_error("DDS participant profile '" + options.participant_profile +
+                               "' sets " + p.name() +
+                               " itself: the security files come from the security directory");
   const SecurityFiles files = security_files(options.security_dir);
   check_security_files(files, options.domain_id);
   for (const auto& [name, value] : security_file_properties(files))

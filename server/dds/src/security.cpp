@@ -7,11 +7,14 @@
 #include <openssl/x509.h>
 #include <openssl/x509_vfy.h>
 
+#include <charconv>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <memory>
-#include <regex>
+#include <optional>
 #include <stdexcept>
+#include <vector>
 
 namespace ankle::dds {
 namespace {
@@ -75,10 +78,11 @@ std::string subject_rfc2253(X509* cert) {
 }
 
 void check_valid_now(const std::string& file, X509* cert) {
-  if (X509_cmp_current_time(X509_get0_notBefore(cert)) > 0)
-    fail(file, "is not valid before " + time_text(X509_get0_notBefore(cert)));
-  if (X509_cmp_current_time(X509_get0_notAfter(cert)) < 0)
-    fail(file, "expired on " + time_text(X509_get0_notAfter(cert)));
+  const int from = X509_cmp_current_time(X509_get0_notBefore(cert));
+  const int until = X509_cmp_current_time(X509_get0_notAfter(cert));
+  if (from == 0 || until == 0) fail(file, "has a validity time that cannot be read");
+  if (from > 0) fail(file, "is not valid before " + time_text(X509_get0_notBefore(cert)));
+  if (until < 0) fail(file, "expired on " + time_text(X509_get0_notAfter(cert)));
 }
 
 Store store_of(X509* ca) {
@@ -113,46 +117,162 @@ std::string utc_now_iso() {
   return text;
 }
 
-/// The element's text, or empty.
-std::string element(const std::string& xml, const std::string& name) {
-  const std::regex re("<" + name + ">\\s*([^<]*?)\\s*</" + name + ">");
-  std::smatch m;
-  return std::regex_search(xml, m, re) ? m[1].str() : std::string();
+/// The document without its comments: a rule or a grant in a comment is no rule.
+std::string without_comments(const std::string& xml) {
+  std::string out;
+  out.reserve(xml.size());
+  std::size_t at = 0;
+  while (at < xml.size()) {
+    const std::size_t open = xml.find("<!--", at);
+    if (open == std::string::npos) break;
+    out.append(xml, at, open - at);
+    const std::size_t close = xml.find("-->", open + 4);
+    if (close == std::string::npos) return out;  // an unterminated comment runs to the end
+    at = close + 3;
+  }
+  if (at < xml.size()) out.append(xml, at, std::string::npos);
+  return out;
 }
 
-void check_governance(const std::string& file, const std::string& xml, int domain_id) {
-  // Hospitals' own documents may use ranges: only a plain list of ids is checked here.
-  if (xml.find("<id_range>") != std::string::npos) return;
-  const std::regex id_re("<id>\\s*(\\d+)\\s*</id>");
-  std::string ids;
-  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), id_re); it != std::sregex_iterator();
-       ++it) {
-    if (std::stoi((*it)[1].str()) == domain_id) return;
-    ids += (ids.empty() ? "" : ", ") + (*it)[1].str();
+/// The texts of every <name>...</name> in `xml`, in order (no nesting of the same name).
+/// Plain string search, no regex: a file of any size costs linear time and no recursion.
+std::vector<std::string> elements(const std::string& xml, const std::string& name) {
+  std::vector<std::string> out;
+  const std::string open = "<" + name;
+  const std::string close = "</" + name + ">";
+  std::size_t at = 0;
+  while ((at = xml.find(open, at)) != std::string::npos) {
+    const std::size_t after = at + open.size();
+    if (after >= xml.size() || (xml[after] != '>' && xml[after] != ' ' && xml[after] != '\t' &&
+                                xml[after] != '\n' && xml[after] != '\r')) {
+      at = after;  // <name_more>: another element
+      continue;
+    }
+    const std::size_t body = xml.find('>', after);
+    if (body == std::string::npos) break;
+    const std::size_t end = xml.find(close, body + 1);
+    if (end == std::string::npos) break;
+    out.push_back(xml.substr(body + 1, end - body - 1));
+    at = end + close.size();
   }
+  return out;
+}
+
+std::string trimmed(const std::string& s) {
+  const auto first = s.find_first_not_of(" \t\r\n");
+  if (first == std::string::npos) return "";
+  return s.substr(first, s.find_last_not_of(" \t\r\n") - first + 1);
+}
+
+/// XML's predefined entities decoded, as the plugins' parser decodes them.
+std::string decoded(const std::string& s) {
+  static const std::pair<const char*, char> kEntities[] = {
+      {"&amp;", '&'}, {"&lt;", '<'}, {"&gt;", '>'}, {"&quot;", '"'}, {"&apos;", '\''}};
+  std::string out;
+  for (std::size_t i = 0; i < s.size();) {
+    bool replaced = false;
+    for (const auto& [entity, c] : kEntities)
+      if (s.compare(i, std::strlen(entity), entity) == 0) {
+        out += c;
+        i += std::strlen(entity);
+        replaced = true;
+        break;
+      }
+    if (!replaced) out += s[i++];
+  }
+  return out;
+}
+
+std::optional<long> number(const std::string& text) {
+  const std::string s = trimmed(text);
+  long v = 0;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || end != s.data() + s.size() || s.empty()) return std::nullopt;
+  return v;
+}
+
+/// Whether a <domains> list (ids and ranges) holds `domain_id`; `ids` collects what it holds,
+/// for the message.
+bool covers(const std::string& file, const std::string& domains, int domain_id, std::string& ids) {
+  bool found = false;
+  for (const std::string& id : elements(domains, "id")) {
+    const auto v = number(id);
+    if (!v) fail(file, "has a domain id that is not a number: '" + trimmed(id) + "'");
+    ids += (ids.empty() ? "" : ", ") + std::to_string(*v);
+    found = found || *v == domain_id;
+  }
+  for (const std::string& range : elements(domains, "id_range")) {
+    const auto mins = elements(range, "min"), maxs = elements(range, "max");
+    const auto lo = mins.empty() ? std::optional<long>(0) : number(mins.front());
+    const auto hi = maxs.empty() ? std::optional<long>(232) : number(maxs.front());
+    if (!lo || !hi) fail(file, "has a domain id_range whose bounds are not numbers");
+    ids += (ids.empty() ? "" : ", ") + std::to_string(*lo) + ".." + std::to_string(*hi);
+    found = found || (*lo <= domain_id && domain_id <= *hi);
+  }
+  return found;
+}
+
+void check_governance(const std::string& file, const std::string& signed_text, int domain_id) {
+  const std::string xml = without_comments(signed_text);
+  std::string ids;
+  for (const std::string& rule : elements(xml, "domain_rule"))
+    for (const std::string& domains : elements(rule, "domains"))
+      if (covers(file, domains, domain_id, ids)) return;
   fail(file, "has no rule for DDS domain " + std::to_string(domain_id) +
                  (ids.empty() ? "" : " (it covers " + ids + ")"));
 }
 
-void check_grant(const std::string& file, const std::string& xml, const std::string& subject,
-                 const std::string& cert_file) {
-  const std::regex grant_re("<grant[^>]*>([\\s\\S]*?)</grant>");
-  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), grant_re);
-       it != std::sregex_iterator(); ++it) {
-    const std::string grant = (*it)[1].str();
-    if (element(grant, "subject_name") != subject) continue;
+/// ISO 8601 as the grants write it (YYYY-MM-DDThh:mm:ss), a trailing Z allowed; other time
+/// zones are refused rather than misread.
+std::string grant_time(const std::string& file, const std::string& text) {
+  std::string s = trimmed(text);
+  if (!s.empty() && s.back() == 'Z') s.pop_back();
+  if (s.size() != 19 || s[4] != '-' || s[7] != '-' || s[10] != 'T' || s[13] != ':' || s[16] != ':')
+    fail(file,
+         "has a grant validity '" + trimmed(text) + "' that is not UTC as YYYY-MM-DDThh:mm:ss");
+  return s;
+}
+
+void check_grant(const std::string& file, const std::string& signed_text,
+                 const std::string& subject, const std::string& cert_file, int domain_id) {
+  const std::string xml = without_comments(signed_text);
+  std::string refusal;
+  for (const std::string& grant : elements(xml, "grant")) {
+    const auto names = elements(grant, "subject_name");
+    if (names.empty() || decoded(trimmed(names.front())) != subject) continue;
+    // A subject may have several grants: the first one valid now, for this domain, counts.
     const std::string now = utc_now_iso();
-    std::string not_before = element(grant, "not_before");
-    std::string not_after = element(grant, "not_after");
+    const auto before = elements(grant, "not_before"), after = elements(grant, "not_after");
+    const std::string not_before = before.empty() ? "" : grant_time(file, before.front());
+    const std::string not_after = after.empty() ? "" : grant_time(file, after.front());
+    std::string ids;
+    bool in_domain = false;
+    for (const std::string& domains : elements(grant, "domains"))
+      in_domain = covers(file, domains, domain_id, ids) || in_domain;
     // ISO 8601 in one format compares as text.
-    if (!not_before.empty() && now < not_before)
-      fail(file, "grants " + subject + " only from " + not_before.append(" UTC"));
-    if (!not_after.empty() && now > not_after)
-      fail(file, "the grant of " + subject + " expired on " + not_after.append(" UTC"));
-    return;
+    if (!not_before.empty() && now < not_before) {
+      refusal = "grants " + subject + " only from ";
+      refusal += not_before + " UTC";
+    } else if (!not_after.empty() && now > not_after) {
+      refusal = "the grant of " + subject + " expired on ";
+      refusal += not_after + " UTC";
+    } else if (!in_domain) {
+      refusal = "grants " + subject + " nothing on DDS domain " + std::to_string(domain_id) +
+                (ids.empty() ? "" : " (only " + ids + ")");
+    } else {
+      return;
+    }
   }
+  if (!refusal.empty()) fail(file, refusal);
   fail(file, "grants nothing to '" + subject + "', the subject of " + cert_file +
                  " (certificate and permissions of different participants?)");
+}
+
+void check_key_private(const std::string& file) {
+  const auto perms = std::filesystem::status(file).permissions();
+  using std::filesystem::perms;
+  if ((perms & (perms::group_all | perms::others_all)) != perms::none)
+    fail(file, "can be read by others than its owner: make it private (chmod 600)");
 }
 
 }  // namespace
@@ -173,7 +293,11 @@ SecurityFiles security_files(const std::string& dir) {
 void check_security_files(const SecurityFiles& f, int domain_id) {
   for (const std::string* file : {&f.identity_ca, &f.certificate, &f.private_key, &f.permissions_ca,
                                   &f.governance, &f.permissions})
-    if (!std::filesystem::is_regular_file(*file)) fail(*file, "is missing");
+    if (!std::filesystem::exists(*file))
+      fail(*file, "is missing");
+    else if (!std::filesystem::is_regular_file(*file))
+      fail(*file, "is not a file");
+  check_key_private(f.private_key);
 
   const Cert identity_ca = read_cert(f.identity_ca);
   check_valid_now(f.identity_ca, identity_ca.get());
@@ -202,7 +326,7 @@ void check_security_files(const SecurityFiles& f, int domain_id) {
   check_governance(f.governance,
                    verified_text(f.governance, permissions_ca.get(), f.permissions_ca), domain_id);
   check_grant(f.permissions, verified_text(f.permissions, permissions_ca.get(), f.permissions_ca),
-              subject_rfc2253(cert.get()), f.certificate);
+              subject_rfc2253(cert.get()), f.certificate, domain_id);
 }
 
 std::vector<std::pair<std::string, std::string>> security_file_properties(const SecurityFiles& f) {
