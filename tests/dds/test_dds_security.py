@@ -95,9 +95,9 @@ def secured_server(tmp_path, domain, security_dir, profile=None):
     return s
 
 
-def cyclone(tmp_path, name, domain, role_dir):
-    """The Cyclone DDS subscriber with DDS Security on: the shipped loopback settings plus the
-    builtin plugins and `role_dir`'s files."""
+def cyclone_env(tmp_path, name, role_dir):
+    """CYCLONEDDS_URI for DDS Security: the shipped loopback settings plus the builtin plugins
+    and `role_dir`'s files."""
     with open(os.path.join(ROOT, "idl", "cyclonedds_loopback.xml")) as f:
         base = f.read()
     lib = lambda kind, fn: (f'<Library path="{CYCLONE_PLUGINS}/libdds_security_{kind}.so" '  # noqa: E731
@@ -119,8 +119,13 @@ def cyclone(tmp_path, name, domain, role_dir):
   </Domain>"""
     cfg = tmp_path / f"{name}.xml"
     cfg.write_text(base.replace("</Domain>", security, 1))
-    env = dict(os.environ, CYCLONEDDS_URI="file://" + str(cfg))
-    return Logger(domain, tmp_path / f"{name}.jsonl", binary=CYCLONE, env=env)
+    return dict(os.environ, CYCLONEDDS_URI="file://" + str(cfg))
+
+
+def cyclone(tmp_path, name, domain, role_dir):
+    """The Cyclone DDS subscriber with DDS Security on, with `role_dir`'s files."""
+    return Logger(domain, tmp_path / f"{name}.jsonl", binary=CYCLONE,
+                  env=cyclone_env(tmp_path, name, role_dir))
 
 
 def topics(logger):
@@ -305,6 +310,17 @@ def resign(pki, xml_text, p7s):
                     "-out", str(p7s), "-signer", str(pki["ours"] / "permissions_ca.pem"),
                     "-inkey", str(pki["ours"] / "permissions_ca.key")],
                    check=True, capture_output=True)
+
+
+def test_an_expired_certificate_joins_with_neither_vendor(tmp_path, pki, domain):
+    """Cyclone DDS, too, refuses to create a participant with the expired certificate: it never
+    joins, so it receives nothing."""
+    r = subprocess.run([CYCLONE, "--domain", str(domain), "--seconds", "2", "--out",
+                        str(tmp_path / "x.jsonl")], capture_output=True, text=True, timeout=60,
+                       env=cyclone_env(tmp_path, "expired", pki["expired"]))
+    assert r.returncode != 0, r.stderr
+    assert "certificate has expired" in r.stderr, r.stderr
+    assert not (tmp_path / "x.jsonl").exists() or (tmp_path / "x.jsonl").read_text() == ""
 
 
 def broken(tmp_path, pki, fault):
