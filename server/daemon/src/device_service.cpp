@@ -21,10 +21,6 @@ using control::SessionState;
 constexpr double kRecordHz = 50.0;
 constexpr double kPublishHz = 100.0;
 
-double unix_now_s() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
 }  // namespace
 
 DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOptions& loop,
@@ -360,7 +356,7 @@ void DeviceService::hub() {
     double last_published_t_s = 0.0;
     {
       std::unique_lock lock(mutex_);
-      (void)monitor_.drain(stack_->engine(), driver_->now_s(), unix_now_s());
+      (void)monitor_.drain(stack_->engine(), driver_->now_s(), session::unix_now_s());
       const double now = driver_->now_s();
       if (const session::MonitoredSession* a = monitor_.active();
           a != nullptr && a->started && now - last_flush >= 1.0) {

@@ -30,10 +30,6 @@ namespace {
 
 using control::SessionState;
 
-double unix_now_s() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
 /// The user running the command: who "started" the session in its DDS reports.
 std::string login_name() {
   if (const passwd* pw = getpwuid(geteuid()); pw != nullptr && pw->pw_name != nullptr)
@@ -55,8 +51,11 @@ class RunReport final : public session::SessionSink {
       if (start_t_s_ >= 0.0 && e.t_s >= start_t_s_) out.push_back(e);
     return out;
   }
-  /// Takes the recorder's results of a session that did not end (timed out).
-  void keep_unfinished(const session::MonitoredSession& a) { keep(a); }
+  /// Takes the recorder's results of `a`: at its end, or of a session that did not end.
+  void keep(const session::MonitoredSession& a) {
+    repetitions_ = a.recorder->repetitions();
+    max_tracking_error_mm_ = a.recorder->max_tracking_error_mm();
+  }
 
   std::vector<session::CsvRow> rows_;
   std::vector<std::string> rejections_;
@@ -85,11 +84,6 @@ class RunReport final : public session::SessionSink {
                 double /*elapsed_s*/, double /*ended_unix_s*/) override {
     keep(a);
   }
-  void keep(const session::MonitoredSession& a) {
-    repetitions_ = a.recorder->repetitions();
-    max_tracking_error_mm_ = a.recorder->max_tracking_error_mm();
-  }
-
   Notify notify_;
   std::vector<safety::SafetyEvent> safety_;
   double start_t_s_ = -1.0;
@@ -248,7 +242,7 @@ int run_session(const RunOptions& o) {
   // Rings drained every 10 ms of loop time: the daemon's telemetry rate, on either clock.
   auto run_for = [&](double seconds) {
     driver.advance(seconds, 0.01,
-                   [&] { (void)monitor.drain(engine, driver.now_s(), unix_now_s()); });
+                   [&] { (void)monitor.drain(engine, driver.now_s(), session::unix_now_s()); });
   };
   auto state = [&] {
     return monitor.latest() != nullptr ? monitor.latest()->state : SessionState::idle;
@@ -301,7 +295,7 @@ int run_session(const RunOptions& o) {
               << h.receive_errors << " receive error(s), the last: " << h.last_error.message()
               << '\n';
   if (const session::MonitoredSession* a = monitor.active(); a != nullptr && a->started)
-    report.keep_unfinished(*a);
+    report.keep(*a);
   // Subscribers get the summary before the process goes.
   if (dds) dds->flush(std::chrono::milliseconds(3000));
 

@@ -127,7 +127,6 @@ class DeviceService : private session::SessionSink {
   std::mutex submit_mutex_;   // the command ring has one producer
   std::mutex session_mutex_;  // start/pause/resume/stop of sessions, one at a time
   session::SessionMonitor monitor_;
-  nlohmann::json recent_faults_ = nlohmann::json::array();
 
   /// The 50 Hz recording of the followed session, written to the store once a second.
   std::vector<store::TelemetryRow> pending_rows_;

@@ -4,6 +4,7 @@
 // times.
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <nlohmann/json.hpp>
@@ -29,6 +30,11 @@ std::size_t drain_rings(Rings& rings, OnEvent&& on_event, OnSample&& on_sample) 
     ++samples;
   }
   return samples;
+}
+
+/// The wall clock now (s since the epoch): the pair to a drain's loop time.
+[[nodiscard]] inline double unix_now_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
 /// The wall-clock time of a loop time: `loop_t_s` was `loop_now_s - loop_t_s` ago. A sample
