@@ -2,6 +2,7 @@
 # standard library only, no I/O.
 ankle_library(ankle_core
   SOURCES
+    src/assessment.cpp
     src/drive_fit.cpp
     src/geometry.cpp
     src/kinematics.cpp

@@ -32,7 +32,8 @@ constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over
                                                                      "master_loss",
                                                                      "node_not_operational",
                                                                      "can_error",
-                                                                     "pose_unknown"};
+                                                                     "pose_unknown",
+                                                                     "torque_over_limit"};
 
 constexpr std::uint32_t bit(Hazard h) {
   return 1U << static_cast<unsigned>(h);
@@ -67,6 +68,8 @@ std::string_view unit_of(Quantity q) noexcept {
       return "rad/s^2";
     case Quantity::time_s:
       return "s";
+    case Quantity::torque_nm:
+      return "N*m";
     case Quantity::none:
     case Quantity::node:
       break;
@@ -100,6 +103,8 @@ Quantity quantity_of(Hazard h) noexcept {
     case Hazard::deadman:
     case Hazard::feedback_timeout:
       return Quantity::time_s;
+    case Hazard::torque_over_limit:
+      return Quantity::torque_nm;
     case Hazard::bus_off:
     case Hazard::can_error:  // the value is the error number, not a quantity
     case Hazard::pose_unknown:
@@ -146,6 +151,8 @@ SafetyLimits SafetyLimits::narrowed_by(const SafetyLimits& p) const noexcept {
   r.angular_speed_rad_s = std::min(angular_speed_rad_s, p.angular_speed_rad_s);
   r.angular_accel_rad_s2 = std::min(angular_accel_rad_s2, p.angular_accel_rad_s2);
   r.deadman_s = std::min(deadman_s, p.deadman_s);
+  r.assessment_speed_rad_s = std::min(assessment_speed_rad_s, p.assessment_speed_rad_s);
+  r.assessment_torque_nm = std::min(assessment_torque_nm, p.assessment_torque_nm);
   r.feedback_timeout_s = std::min(feedback_timeout_s, p.feedback_timeout_s);
   r.rom = rom.narrowed_by(p.rom);
   r.stroke = {std::max(stroke.min_m, p.stroke.min_m), std::min(stroke.max_m, p.stroke.max_m)};
@@ -294,10 +301,11 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     check_geometry(m.commanded_pose, m.commanded_displacement_m);
     const double speed = std::max(m.measured_rate_rad_s.cwiseAbs().maxCoeff(),
                                   m.commanded_rate_rad_s.cwiseAbs().maxCoeff());
-    // The way back from beyond a ROM limit is supervised at low speed.
-    const double speed_limit = recovering_
-                                   ? std::min(limits_.angular_speed_rad_s, kRecoverySpeedRadS)
-                                   : limits_.angular_speed_rad_s;
+    // The way back from beyond a ROM limit is supervised at low speed, and so is an
+    // assessment.
+    double speed_limit = limits_.angular_speed_rad_s;
+    if (recovering_) speed_limit = std::min(speed_limit, kRecoverySpeedRadS);
+    if (m.assessing) speed_limit = std::min(speed_limit, limits_.assessment_speed_rad_s);
     if (!(speed <= speed_limit))
       raise(v, m, Hazard::speed_exceeded, speed, speed_limit, Action::quick_stop);
     const double accel = m.commanded_accel_rad_s2.cwiseAbs().maxCoeff();
@@ -309,6 +317,14 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
       if (!(e <= limits_.tracking_error_m))
         raise(v, m, Hazard::tracking_error, e, limits_.tracking_error_m, Action::quick_stop, i);
     }
+  }
+
+  // An assessment stops at its threshold: a torque past its bound means it did not.
+  if (m.assessing) {
+    const double torque = m.torque_nm.cwiseAbs().maxCoeff();
+    if (!(torque <= limits_.assessment_torque_nm))  // NaN fails closed
+      raise(v, m, Hazard::torque_over_limit, torque, limits_.assessment_torque_nm,
+            Action::quick_stop_release_buckle);
   }
 
   // CANopen services and the I/O node.

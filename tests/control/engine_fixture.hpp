@@ -31,8 +31,10 @@ inline core::PlanSpec short_plan(int cycles = 1) {
 
 class EngineTest : public ::testing::Test {
  protected:
-  explicit EngineTest(safety::SafetyLimits limits = {})
-      : supervisor_(limits, kCycle), engine_(rig_.master(), kinematics_, supervisor_, config()) {}
+  explicit EngineTest(safety::SafetyLimits limits = {}, sim::SimConfig sim = {})
+      : rig_({}, std::move(sim)),
+        supervisor_(limits, kCycle),
+        engine_(rig_.master(), kinematics_, supervisor_, config()) {}
 
   static EngineConfig config() {
     EngineConfig c;
@@ -74,15 +76,18 @@ class EngineTest : public ::testing::Test {
       if (e.kind == EventKind::command_ack) acks_.push_back(e);
       if (e.kind == EventKind::safety) safety_.push_back(e.safety);
       if (e.kind == EventKind::state_changed) states_.push_back(e.to);
+      if (e.kind == EventKind::assessment) assessed_.push_back(e.assessment);
     }
   }
   /// Submits and runs one cycle; returns the acknowledgement's rejection.
   Rejection send(CommandKind kind, const core::Plan* plan = nullptr,
-                 const safety::SafetyLimits& patient = {}) {
+                 const safety::SafetyLimits& patient = {},
+                 const core::Assessment* assessment = nullptr) {
     Command c;
     c.kind = kind;
     c.id = ++next_id_;
     c.plan = plan;
+    c.assessment = assessment;
     c.session_id = 7;
     c.patient_limits = patient;
     EXPECT_TRUE(engine_.submit(c));
@@ -129,6 +134,7 @@ class EngineTest : public ::testing::Test {
   std::vector<LoopEvent> acks_;
   std::vector<safety::SafetyEvent> safety_;
   std::vector<SessionState> states_;
+  std::vector<core::DirectionResult> assessed_;
   std::uint64_t next_id_ = 0;
   std::size_t allocations_ = 0;
 };

@@ -188,7 +188,7 @@ class ReversalTest : public EngineTest {
  protected:
   static safety::SafetyLimits low_reversal_limit() {
     safety::SafetyLimits l;
-    l.reversal_n = 8.0;  // the passive stiffness alone exceeds it a few degrees out
+    l.reversal_n = 3.0;  // the passive stiffness alone exceeds it a few degrees out
     return l;
   }
   ReversalTest() : EngineTest(low_reversal_limit()) {}

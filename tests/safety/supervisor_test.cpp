@@ -99,6 +99,48 @@ TEST_F(SupervisorTest, ForceOverLimitStopsAndReleasesInTheSameCycle) {
   EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
 }
 
+TEST_F(SupervisorTest, AnAssessmentsTorqueBoundStopsAndReleasesOnlyWhileAssessing) {
+  sup_.apply_patient_limits([] {
+    SafetyLimits l;
+    l.assessment_torque_nm = 15.0;
+    return l;
+  }());
+  Measurements m = calm();
+  m.in_motion = true;
+  m.torque_nm = {0, -16.0, 0};  // on any axis
+  EXPECT_EQ(run(m).action, Action::none) << "a plan is not an assessment";
+  m.assessing = true;
+  m.torque_nm = {14.9, 0, 0};
+  EXPECT_EQ(run(m).action, Action::none);
+  m.torque_nm = {0, -16.0, 0};
+  const Verdict v = run(m);
+  EXPECT_EQ(v.action, Action::quick_stop_release_buckle);
+  EXPECT_TRUE(v.latched);
+  const SafetyEvent e = only_event();
+  EXPECT_EQ(e.kind, Hazard::torque_over_limit);
+  EXPECT_DOUBLE_EQ(e.value, 16.0);
+  EXPECT_DOUBLE_EQ(e.limit, 15.0);
+  EXPECT_EQ(e.quantity, Quantity::torque_nm);
+  EXPECT_EQ(unit_of(e.quantity), "N*m");
+  m.torque_nm = {std::nan(""), 0, 0};
+  EXPECT_TRUE(sup_.latched());
+  EXPECT_EQ(sup_.reset(calm()), ResetResult::ok);
+  EXPECT_EQ(run(m).action, Action::quick_stop_release_buckle) << "NaN fails closed";
+}
+
+TEST_F(SupervisorTest, AnAssessmentMovesAtMostAtItsOwnSpeedLimit) {
+  Measurements m = calm();
+  m.in_motion = true;
+  m.measured_rate_rad_s = {core::deg_to_rad(6.0), 0, 0};  // fine for a plan
+  EXPECT_EQ(run(m).action, Action::none);
+  m.assessing = true;
+  const Verdict v = run(m);
+  EXPECT_EQ(v.action, Action::quick_stop);
+  const SafetyEvent e = only_event();
+  EXPECT_EQ(e.kind, Hazard::speed_exceeded);
+  EXPECT_NEAR(e.limit, core::deg_to_rad(4.5), 1e-12);
+}
+
 TEST_F(SupervisorTest, ForceFluctuationByWindowStdAndByRate) {
   run(calm(), 30);
   Measurements m = calm();

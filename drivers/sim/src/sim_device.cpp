@@ -10,6 +10,8 @@
 #include <string>
 
 #include "ankle/canopen/cia401.hpp"
+#include "ankle/core/limits.hpp"
+#include "ankle/core/units.hpp"
 #include "ankle/sim/sim_node.hpp"
 #include "sim_drive.hpp"
 #include "sim_io_node.hpp"
@@ -101,6 +103,27 @@ void SimDevice::on_sync(std::vector<can::Frame>& out) {
   io_->handle(sync, out);
 }
 
+core::RomLimits PatientParameters::default_end_of_range(const core::RomLimits& device_rom) {
+  core::RomLimits end = device_rom;
+  for (const core::RomField& f : core::kRomFields)
+    end.*f.member = std::max(core::deg_to_rad(1.0), device_rom.*f.member - core::deg_to_rad(1.0));
+  return end;
+}
+
+double PatientParameters::passive_torque_nm(double q, double positive_end,
+                                            double negative_end) const noexcept {
+  const double end = q >= 0 ? positive_end : negative_end;
+  const double x = (std::abs(q) - end) / end_width_rad;
+  // e^x up to the end and a little past it, then straight on with that slope, so a pose far
+  // beyond the end (a fault) gives a large, finite torque.
+  constexpr double kBend = 2.0;
+  const double rise = x <= kBend ? std::exp(x) : std::exp(kBend) * (1.0 + (x - kBend));
+  const double at_zero = std::exp(-end / end_width_rad);
+  // The rise's height makes the whole resistance end_torque_nm at the end.
+  const double height = std::max(0.0, end_torque_nm - stiffness_nm_rad * end);
+  return -std::copysign(stiffness_nm_rad * std::abs(q) + height * (rise - at_zero), q);
+}
+
 void SimDevice::update_mechanism(double dt_s) {
   core::Vec3 d;
   for (int i = 0; i < 3; ++i)
@@ -115,20 +138,15 @@ void SimDevice::update_mechanism(double dt_s) {
   const core::Pose rate =
       dt_s > 0 ? core::Pose((pose_ - previous_pose_) / dt_s) : core::Pose::Zero();
 
-  // Generalised torques on (α, β, γ) from the patient: stiffness rising near the ROM ends,
-  // damping, gravity of foot and platform at the ankle centre, and a spasm if one is active.
+  // Generalised torques on (α, β, γ) from the patient: stiffness rising towards the ends of
+  // the passive range, damping, gravity of foot and platform at the ankle centre, and a spasm
+  // if one is active.
   const PatientParameters& p = config_.patient;
   core::Vec3 torque;
-  for (int axis = 0; axis < 3; ++axis) {
-    const double q = pose_[axis];
-    const double end = q >= 0 ? p.rom.positive_rad(axis) : p.rom.negative_rad(axis);
-    const double into_margin =
-        std::max(0.0, std::abs(q) - (end - p.rom_margin_rad)) / p.rom_margin_rad;
-    // Four times as stiff at the ROM end: the paper preset (2.2° short of the default end)
-    // then loads the legs with well under 150 N (docs/safety.md).
-    const double stiffness = p.stiffness_nm_rad * (1.0 + 3.0 * into_margin * into_margin);
-    torque[axis] = -stiffness * q - p.damping_nms_rad * rate[axis];
-  }
+  for (int axis = 0; axis < 3; ++axis)
+    torque[axis] = p.passive_torque_nm(pose_[axis], p.end_of_range.positive_rad(axis),
+                                       p.end_of_range.negative_rad(axis)) -
+                   p.damping_nms_rad * rate[axis];
   const double h = 1e-6;
   for (int axis = 0; axis < 3; ++axis) {  // τ = −∂U/∂q, U = m g z_ankle(q)
     core::Pose plus = pose_, minus = pose_;

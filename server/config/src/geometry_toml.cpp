@@ -227,7 +227,10 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
          {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins", "max_connections",
           "reserved_connections", "max_connections_per_address", "header_timeout_s",
           "idle_timeout_s", "heavy_workers", "heavy_queue", "tls_cert_file", "tls_key_file"});
-  r.only("device", {"id", "can", "rate_hz", "sim_seed", "master_heartbeat_consumer_ms"});
+  r.only("device", {"id", "can", "rate_hz", "sim_seed", "sim_patient_end_deg",
+                    "master_heartbeat_consumer_ms"});
+  r.only("device.sim_patient_end_deg",
+         {"plantarflexion", "dorsiflexion", "inversion", "eversion", "adduction", "abduction"});
   r.only("dds", {"enabled", "domain_id", "profile_file", "participant_profile", "security"});
   r.only("loop", {"sched_fifo", "priority", "lock_memory", "cpu", "cpu_wakeup_latency_us"});
   r.only("safety", {"force_n", "fluctuation_std_n", "force_rate_n_s", "reversal_n",
@@ -235,6 +238,12 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
                     "feedback_timeout_ms", "plan_margin_deg", "max_session_s"});
   DaemonConfig c;
   c.geometry = read(root, source);
+  for (const core::RomField& f : core::kRomFields) {
+    double deg = 0.0;
+    if (r.bounded("device.sim_patient_end_deg." + std::string(core::to_string(f.limit)), deg, 1.0,
+                  90.0))
+      c.sim_patient_end.*f.member = core::deg_to_rad(deg);
+  }
   r.string("server.listen", c.listen);
   if (c.listen.rfind(':') == std::string::npos)
     r.fail(r.node("server.listen"), "server.listen", "expected HOST:PORT");
@@ -338,6 +347,8 @@ id = ""                       # "": ankle-<host name>; names the device on DDS
 can = ""                      # "": the built-in simulated device; "socketcan:can0" for hardware
 rate_hz = 500                 # control loop, 100..1000
 sim_seed = 1                  # simulator noise seed
+# [device.sim_patient_end_deg]  # the simulated patient's passive range per direction
+# plantarflexion = 20.0       # (default: 1° inside the device's ROM), 1..90
 master_heartbeat_consumer_ms = 150  # the nodes stop by themselves this long after the master's
                               # last heartbeat (it sends one every 50 ms), 100..2000
 

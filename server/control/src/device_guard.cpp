@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "ankle/canopen/cia402.hpp"
+#include "ankle/core/assessment.hpp"
 
 namespace ankle::control {
 
@@ -102,6 +103,11 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
                                 ? core::Vec3((fk.pose - oldest.pose) / (t_s - oldest.t_s))
                                 : core::Vec3::Zero();
     m.measured_pose = fk.pose;
+    // The torque the legs hold against the patient, at the pose they hold it in.
+    core::Mat3 jacobian;
+    (void)kinematics_.inverse(fk.pose, jacobian);
+    m.torque_nm =
+        core::leg_torque_nm(jacobian, core::Vec3(m.force_n[0], m.force_n[1], m.force_n[2]));
     previous_pose_ = fk.pose;
     readings_[reading_next_] = {fk.pose, t_s};
     reading_next_ = (reading_next_ + 1) % kRateWindow;
@@ -113,6 +119,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   m.commanded_rate_rad_s = c.rate_rad_s;
   m.commanded_accel_rad_s2 = c.accel_rad_s2;
   m.in_motion = c.in_motion;
+  m.assessing = c.assessing;
   m.estop = c.estop;
   m.strap_closed = master.io().strap_closed;
   m.stop_pressed = master.io().stop_pressed;

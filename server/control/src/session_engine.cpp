@@ -91,6 +91,21 @@ double SessionEngine::pause_ramp_for(const core::Plan* plan) const noexcept {
                              kMaxPauseRampS);
 }
 
+double SessionEngine::assessment_pause_ramp_s() const noexcept {
+  // Decelerate from the assessment's speed within its acceleration.
+  return std::max(config_.min_pause_ramp_s, core::kPi * assessment_->spec().speed_rad_s /
+                                                (2.0 * core::kAssessmentAccelRadS2));
+}
+
+core::TransferLimits SessionEngine::transfer_limits() const noexcept {
+  if (assessment_ == nullptr) return config_.transfer;
+  // A foot held at the end of its range goes back as slowly as it came.
+  core::TransferLimits l = config_.transfer;
+  l.rate_rad_s = std::min(l.rate_rad_s, assessment_->spec().speed_rad_s);
+  l.accel_rad_s2 = std::min(l.accel_rad_s2, core::kAssessmentAccelRadS2);
+  return l;
+}
+
 void SessionEngine::begin_ramp(double to, double t_s) noexcept {
   ramp_from_ = scale_;
   ramp_to_ = to;
@@ -99,12 +114,12 @@ void SessionEngine::begin_ramp(double to, double t_s) noexcept {
   // the full ramp's s' on a faster plan time, and so more acceleration (worst_ramp_accel).
   ramp_len_s_ = std::max(config_.cycle_s, pause_ramp_s_);
   ramping_ = true;
-  phase_ = Phase::plan;
+  phase_ = assessment_ != nullptr ? Phase::assess : Phase::plan;
 }
 
 void SessionEngine::begin_transfer(const core::Pose& target, AfterTransfer after,
                                    double t_s) noexcept {
-  transfer_ = core::Transfer::plan(setpoint_, target, config_.transfer);
+  transfer_ = core::Transfer::plan(setpoint_, target, transfer_limits());
   transfer_t0_s_ = t_s;
   after_transfer_ = after;
   phase_ = Phase::transfer;
@@ -118,167 +133,6 @@ bool SessionEngine::all_enabled() const noexcept {
         canopen::PowerState::operation_enabled)
       return false;
   return true;
-}
-
-void SessionEngine::handle(const Command& c, double t_s) noexcept {
-  const bool latched = supervisor_.latched();
-  const bool at_rest_enabled = state_ == SessionState::ready || state_ == SessionState::completed ||
-                               state_ == SessionState::stopped;
-  Rejection r = Rejection::none;
-  switch (c.kind) {
-    case CommandKind::load:
-      if (latched) {
-        r = Rejection::latched;
-      } else if (!(at_rest_enabled || state_ == SessionState::idle)) {
-        r = Rejection::wrong_state;
-      } else {
-        plan_ = c.plan;
-        pause_ramp_s_ = pause_ramp_for(plan_);
-        session_id_ = c.session_id;
-        plan_fresh_ = plan_ != nullptr;
-        tau_s_ = 0.0;
-        repetition_ = -1;
-        supervisor_.apply_patient_limits(c.patient_limits);
-        if (at_rest_enabled) set_state(SessionState::ready, t_s);
-      }
-      break;
-    case CommandKind::home:
-      if (latched) {
-        r = Rejection::latched;
-      } else if (!(at_rest_enabled || state_ == SessionState::idle)) {
-        r = Rejection::wrong_state;
-      } else {
-        phase_ = Phase::enabling;
-        enable_deadline_s_ = t_s + config_.enable_timeout_s;
-        set_state(SessionState::homing, t_s);
-      }
-      break;
-    case CommandKind::start:
-      if (latched) {
-        r = Rejection::latched;
-      } else if (state_ != SessionState::ready) {
-        r = Rejection::wrong_state;
-      } else if (plan_ == nullptr || !plan_fresh_) {
-        r = Rejection::no_plan;
-      } else {
-        plan_fresh_ = false;
-        tau_s_ = 0.0;
-        scale_ = 1.0;  // the plan itself starts and ends at rest
-        scale_rate_ = 0.0;
-        ramping_ = false;
-        off_plan_ = reversing_ = false;
-        phase_ = Phase::plan;
-        repetition_ = plan_->cycle_at(0.0);
-        set_state(SessionState::running, t_s);
-      }
-      break;
-    case CommandKind::pause:
-      if (state_ != SessionState::running) {
-        r = Rejection::wrong_state;
-      } else {
-        if (phase_ == Phase::plan) begin_ramp(0.0, t_s);
-        set_state(SessionState::paused, t_s);
-      }
-      break;
-    case CommandKind::resume:
-      if (latched) {
-        r = Rejection::latched;
-      } else if (state_ != SessionState::paused || reversing_) {
-        r = Rejection::wrong_state;
-      } else if (off_plan_) {
-        begin_transfer(plan_->pose(plan_->sample(tau_s_).angle), AfterTransfer::rejoin_plan, t_s);
-        set_state(SessionState::running, t_s);
-      } else {
-        begin_ramp(1.0, t_s);
-        set_state(SessionState::running, t_s);
-      }
-      break;
-    case CommandKind::stop:
-      if (!(state_ == SessionState::running || state_ == SessionState::paused ||
-            state_ == SessionState::homing)) {
-        r = Rejection::wrong_state;
-      } else if (state_ == SessionState::homing && phase_ == Phase::enabling) {
-        set_state(SessionState::idle, t_s);
-      } else {
-        begin_transfer(core::Pose::Zero(), AfterTransfer::stopped, t_s);
-        set_state(SessionState::stopping, t_s);
-      }
-      break;
-    case CommandKind::reset: {
-      if (reset_pending_ || !latched) {
-        r = Rejection::wrong_state;
-        break;
-      }
-      // Nodes that left operational by themselves (they lost the master and protected
-      // themselves) are started again; one that rebooted lost its configuration, and only a
-      // new boot (a daemon restart) may start it.
-      bool wait = false;  // for nodes to start, or drives to leave fault
-      for (int slot = 0; slot <= canopen::kDriveCount && r == Rejection::none; ++slot) {
-        if (master_.nmt_state(slot) == canopen::NmtState::operational) continue;
-        if (master_.needs_configuration(slot)) {
-          r = Rejection::hazard_present;
-        } else {
-          master_.send_nmt(canopen::NmtCommand::start, master_.node_of(slot));
-          wait = true;
-        }
-      }
-      if (r != Rejection::none) break;
-      // A drive in fault leaves it only on a fault-reset edge, which the guard sends while
-      // the reset is under way; the supervisor's reset then finds the fault gone.
-      for (int i = 0; i < canopen::kDriveCount; ++i)
-        wait = wait || canopen::decode_statusword(master_.drive(i).statusword) ==
-                           canopen::PowerState::fault;
-      if (wait) {
-        guard_.clear_drive_faults(true);
-        reset_pending_ = true;
-        pending_reset_ = c;
-        reset_deadline_s_ = t_s + kReestablishS;
-        return;  // acknowledged by continue_reset()
-      }
-      r = finish_reset(t_s);
-      break;
-    }
-    case CommandKind::disable:
-      if (!(at_rest_enabled || state_ == SessionState::idle)) {
-        r = Rejection::wrong_state;
-      } else {
-        set_state(SessionState::idle, t_s);
-      }
-      break;
-  }
-  ack(c, r, t_s);
-}
-
-Rejection SessionEngine::finish_reset(double t_s) noexcept {
-  switch (supervisor_.reset(guard_.measurements())) {
-    case safety::ResetResult::ok:
-      guard_.reset_buckle();
-      set_state(SessionState::idle, t_s);
-      return Rejection::none;
-    case safety::ResetResult::hazard_present:
-      return Rejection::hazard_present;
-    case safety::ResetResult::nothing_to_reset:
-      break;
-  }
-  return Rejection::wrong_state;
-}
-
-void SessionEngine::continue_reset(double t_s) noexcept {
-  bool ready = true;
-  for (int slot = 0; slot <= canopen::kDriveCount; ++slot)
-    ready = ready && master_.nmt_state(slot) == canopen::NmtState::operational;
-  for (int i = 0; i < canopen::kDriveCount; ++i)
-    ready = ready && master_.drive(i).missed_cycles == 0;
-  // The measurements lag a cycle behind the nodes: retry until the deadline.
-  for (int i = 0; i < canopen::kDriveCount; ++i)
-    ready = ready &&
-            canopen::decode_statusword(master_.drive(i).statusword) != canopen::PowerState::fault;
-  const Rejection r = ready ? finish_reset(t_s) : Rejection::hazard_present;
-  if (r == Rejection::none || t_s >= reset_deadline_s_) {
-    reset_pending_ = false;
-    guard_.clear_drive_faults(false);
-    ack(pending_reset_, r, t_s);
-  }
 }
 
 void SessionEngine::advance(double t_s) noexcept {
@@ -321,23 +175,19 @@ void SessionEngine::advance(double t_s) noexcept {
           case AfterTransfer::rejoin_plan:
             off_plan_ = false;
             scale_ = 0.0;
-            phase_ = Phase::plan;
+            phase_ = assessment_ != nullptr ? Phase::assess : Phase::plan;
             if (state_ == SessionState::running) begin_ramp(1.0, t_s);  // not if paused on the way
             break;
         }
       }
       break;
     }
+    case Phase::assess:
+      update_scale(t_s);
+      advance_assessment(dt, t_s);
+      break;
     case Phase::plan: {
-      if (ramping_) {
-        const double u = std::clamp((t_s - ramp_t0_s_) / ramp_len_s_, 0.0, 1.0);
-        const double d = ramp_to_ - ramp_from_;
-        scale_ = ramp_from_ + d * (1.0 - std::cos(core::kPi * u)) / 2.0;
-        scale_rate_ = u < 1.0 ? d * core::kPi / (2.0 * ramp_len_s_) * std::sin(core::kPi * u) : 0.0;
-        if (u >= 1.0) ramping_ = false;
-      } else {
-        scale_rate_ = 0.0;
-      }
+      update_scale(t_s);
       tau_s_ = std::min(plan_->duration_s(), tau_s_ + scale_ * dt);
       const core::MotionState ms = plan_->sample(tau_s_);
       const int axis = plan_->axis();
@@ -357,6 +207,48 @@ void SessionEngine::advance(double t_s) noexcept {
       }
       break;
     }
+  }
+}
+
+void SessionEngine::update_scale(double t_s) noexcept {
+  if (!ramping_) {
+    scale_rate_ = 0.0;
+    return;
+  }
+  const double u = std::clamp((t_s - ramp_t0_s_) / ramp_len_s_, 0.0, 1.0);
+  const double d = ramp_to_ - ramp_from_;
+  scale_ = ramp_from_ + d * (1.0 - std::cos(core::kPi * u)) / 2.0;
+  scale_rate_ = u < 1.0 ? d * core::kPi / (2.0 * ramp_len_s_) * std::sin(core::kPi * u) : 0.0;
+  if (u >= 1.0) ramping_ = false;
+}
+
+void SessionEngine::advance_assessment(double dt_s, double t_s) noexcept {
+  const safety::Measurements& m = guard_.measurements();
+  const int axis = assessment_->axis();
+  const core::AssessmentMotion::Output out =
+      assessment_motion_.step({scale_ * dt_s, m.measured_pose[axis], m.torque_nm[axis]});
+  tau_s_ += scale_ * dt_s;
+  const core::MotionState& ms = out.setpoint;
+  setpoint_.pose = core::Pose::Zero();
+  setpoint_.pose[axis] = ms.angle;
+  setpoint_.rate_rad_s.setZero();
+  setpoint_.accel_rad_s2.setZero();
+  setpoint_.rate_rad_s[axis] = scale_ * ms.omega;
+  setpoint_.accel_rad_s2[axis] = scale_ * scale_ * ms.accel + scale_rate_ * ms.omega;
+  if (out.direction_ended) {
+    LoopEvent e;
+    e.kind = EventKind::assessment;
+    e.t_s = t_s;
+    e.session_id = session_id_;
+    e.from = e.to = state_;
+    e.assessment = out.result;
+    push_event(e);
+  }
+  if (assessment_motion_.done()) {
+    phase_ = Phase::hold;
+    set_state(SessionState::completed, t_s);
+  } else if (!ramping_ && scale_ == 0.0) {
+    phase_ = Phase::hold;  // paused at rest
   }
 }
 
@@ -388,14 +280,18 @@ void SessionEngine::react(const safety::Verdict& v, double t_s) noexcept {
     setpoint_ = {guard_.measurements().measured_pose, core::Vec3::Zero(), core::Vec3::Zero()};
     return;
   }
-  const bool on_plan =
-      (state_ == SessionState::running || state_ == SessionState::paused) && plan_ != nullptr;
-  if (v.action == safety::Action::reverse_to_neutral && on_plan && !reversing_) {
+  const bool moving_session = state_ == SessionState::running || state_ == SessionState::paused;
+  const bool on_plan = moving_session && plan_ != nullptr;
+  if (v.action == safety::Action::reverse_to_neutral && moving_session && assessment_ != nullptr) {
+    // An assessment met resistance beyond what it measures: it ends, back at neutral.
+    begin_transfer(core::Pose::Zero(), AfterTransfer::stopped, t_s);
+    set_state(SessionState::stopping, t_s);
+  } else if (v.action == safety::Action::reverse_to_neutral && on_plan && !reversing_) {
     reversing_ = true;
     begin_transfer(core::Pose::Zero(), AfterTransfer::paused_off_plan, t_s);
     set_state(SessionState::paused, t_s);
   } else if (v.action == safety::Action::pause && state_ == SessionState::running &&
-             phase_ == Phase::plan && !(ramping_ && ramp_to_ == 0.0)) {
+             (phase_ == Phase::plan || phase_ == Phase::assess) && !(ramping_ && ramp_to_ == 0.0)) {
     begin_ramp(0.0, t_s);
     set_state(SessionState::paused, t_s);
   }
@@ -421,6 +317,11 @@ void SessionEngine::publish(double t_s) noexcept {
   s.commanded_displacement_m = to_array(commanded_.displacement_m);
   s.actual_displacement_m = to_array(m.actual_displacement_m);
   s.force_n = m.force_n;
+  s.torque_nm = to_array(m.torque_nm);
+  if (assessment_ != nullptr && on_plan) {
+    s.assessment_sign = static_cast<std::int8_t>(assessment_motion_.sign());
+    s.resistance_nm = assessment_motion_.resistance_nm();
+  }
   for (int i = 0; i < canopen::kDriveCount; ++i)
     s.statusword[static_cast<std::size_t>(i)] = master_.drive(i).statusword;
   for (int slot = 0; slot <= canopen::kDriveCount; ++slot)
@@ -456,6 +357,9 @@ void SessionEngine::cycle(double t_s) noexcept {
   commanded_.rate_rad_s = setpoint_.rate_rad_s;
   commanded_.accel_rad_s2 = setpoint_.accel_rad_s2;
   commanded_.in_motion = in_motion;
+  commanded_.assessing = assessment_ != nullptr &&
+                         (state_ == SessionState::running || state_ == SessionState::paused ||
+                          state_ == SessionState::stopping);
   commanded_.estop = estop;
   drive_outputs(enabled_states);
 

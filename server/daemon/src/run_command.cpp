@@ -198,6 +198,7 @@ int run_session(const RunOptions& o) {
   d.can_log_path = o.can_log;
   d.rate_hz = o.rate_hz;
   if (!o.geometry_path.empty()) d.geometry = config::load_geometry_file(o.geometry_path);
+  d.sim.patient.end_of_range = sim::PatientParameters::default_end_of_range(d.geometry.rom);
   d.limits = safety::device_limits(d.geometry, d.limits);  // the file's ROM and stroke
   std::vector<sim::FaultSpec> faults;
   for (const auto& text : o.injects) {

@@ -91,6 +91,10 @@ int serve(const ServeOptions& o) {
   DeviceOptions d;
   d.can_uri = c.can;
   d.sim.seed = c.sim_seed;
+  d.sim.patient.end_of_range = sim::PatientParameters::default_end_of_range(c.geometry.rom);
+  for (const core::RomField& f : core::kRomFields)
+    if (c.sim_patient_end.*f.member > 0.0)
+      d.sim.patient.end_of_range.*f.member = c.sim_patient_end.*f.member;
   d.rate_hz = c.rate_hz;
   d.master_heartbeat_consumer_ms = c.master_heartbeat_consumer_ms;
   d.geometry = c.geometry;

@@ -49,8 +49,12 @@ enum class Hazard : std::uint8_t {
   /// lengths (a wrong position reading, or a broken mechanism), so the measured angle and
   /// speed that the ROM and speed checks watch are unknown.
   pose_unknown,
+  /// In a range-of-motion assessment, the torque the legs hold against the patient went past
+  /// the assessment's bound (its threshold plus a margin): the motion did not stop at the
+  /// threshold, or the patient tensed.
+  torque_over_limit,
 };
-inline constexpr std::size_t kHazardCount = 24;
+inline constexpr std::size_t kHazardCount = 25;
 [[nodiscard]] std::string_view to_string(Hazard h) noexcept;
 
 /// What the loop must do; stronger actions include the weaker ones' stop.
@@ -74,6 +78,11 @@ struct SafetyLimits {
   double angular_speed_rad_s = 0.5235987755982988;   ///< 30 °/s
   double angular_accel_rad_s2 = 1.0471975511965976;  ///< 60 °/s²
   double deadman_s = 2.0;
+  /// In an assessment (Measurements::assessing): the fastest the foot may move, and the
+  /// largest torque the legs may hold against the patient on any axis. An assessment narrows
+  /// the torque to its threshold plus a margin.
+  double assessment_speed_rad_s = 0.07853981633974483;  ///< 4.5 °/s: 1.5× the fastest assessment
+  double assessment_torque_nm = 25.0;
   /// Feedback (TPDO1) missing for longer than this is a fault: dropped or delayed frames.
   double feedback_timeout_s = 0.010;
   /// A load cell whose reading does not change at all for this long while its leg moves at
@@ -113,6 +122,10 @@ struct Measurements {
   core::Vec3 commanded_rate_rad_s = core::Vec3::Zero();
   core::Vec3 commanded_accel_rad_s2 = core::Vec3::Zero();
   bool in_motion = false;  ///< a plan is running: motion limits and tracking apply
+  /// A range-of-motion assessment moves the foot: its speed and torque bounds apply.
+  bool assessing = false;
+  /// The torque the legs' forces exert on (α, β, γ) at the measured pose (Jᵀ f), N·m.
+  core::Vec3 torque_nm = core::Vec3::Zero();
   std::array<bool, 3> drive_fault{};
   std::array<bool, 4> heartbeat_lost{};  ///< drives 1–3, I/O node
   /// Consecutive SYNC cycles in which a drive sent no TPDO1 (0 while it answers every SYNC).
@@ -152,6 +165,7 @@ enum class Quantity : std::uint8_t {
   speed_rad_s,
   accel_rad_s2,
   time_s,
+  torque_nm,
   node,  ///< a CANopen node id
 };
 [[nodiscard]] std::string_view unit_of(Quantity q) noexcept;  ///< SI symbol, "" for none/node
@@ -160,7 +174,7 @@ enum class Quantity : std::uint8_t {
 struct SafetyEvent {
   double t_s = 0.0;
   Hazard kind = Hazard::restart;
-  double value = 0.0;  ///< SI: N, N/s, m, rad, rad/s, rad/s², s; the node for CANopen events
+  double value = 0.0;  ///< SI: N, N/s, m, rad, rad/s, rad/s², s, N·m; the node for CANopen events
   double limit = 0.0;
   Action action = Action::none;
   std::int8_t leg = -1;  ///< 0..2 where one leg revealed it

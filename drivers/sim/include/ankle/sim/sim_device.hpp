@@ -20,12 +20,25 @@
 
 namespace ankle::sim {
 
+/// The simulated patient's passive ankle. The resistance grows linearly in mid-range and then
+/// steeply (exponentially) towards a per-direction end of range, as a real ankle's does: an
+/// assessment finds that end where the resistance reaches its threshold.
 struct PatientParameters {
-  double stiffness_nm_rad = 25.0;  ///< passive ankle stiffness near neutral
+  double stiffness_nm_rad = 8.0;  ///< passive stiffness in mid-range
   double damping_nms_rad = 0.5;
-  double mass_kg = 4.0;                  ///< foot and platform, at the virtual ankle centre
-  double rom_margin_rad = 0.0872664626;  ///< stiffness rises steeply within 5° of the ROM ends
-  core::RomLimits rom = core::default_rom_limits();
+  double mass_kg = 4.0;  ///< foot and platform, at the virtual ankle centre
+  /// The end of the passive range per direction: where the resistance reaches end_torque_nm,
+  /// rising over the last few end_width_rad before it (e-fold per width).
+  core::RomLimits end_of_range = default_end_of_range(core::default_rom_limits());
+  double end_torque_nm = 10.0;
+  double end_width_rad = 0.02617993877991494;  ///< 1.5°
+
+  /// A patient whose range ends 1° inside the device's ROM in every direction.
+  static core::RomLimits default_end_of_range(const core::RomLimits& device_rom);
+  /// The passive torque (N·m) the ankle exerts at angle `q` (rad) on a pose axis, whose range
+  /// ends at `positive_end` and `negative_end` (magnitudes): it opposes q.
+  [[nodiscard]] double passive_torque_nm(double q, double positive_end,
+                                         double negative_end) const noexcept;
 };
 
 struct SimConfig {

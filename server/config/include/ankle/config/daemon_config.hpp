@@ -35,6 +35,9 @@ struct DaemonConfig {
   std::string can;        ///< empty: the built-in simulated device
   double rate_hz = 500.0;
   std::uint64_t sim_seed = 1;
+  /// [device.sim_patient_end_deg]: where the simulated patient's passive range ends, per
+  /// direction; 0 (not given): 1° inside the device's ROM.
+  core::RomLimits sim_patient_end{};
   /// Every node's heartbeat consumer time for the master (0x1016:01, docs/can.md): how long a
   /// node waits for the master's heartbeat (every 50 ms) before it protects itself.
   int master_heartbeat_consumer_ms = 150;

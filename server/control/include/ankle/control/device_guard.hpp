@@ -22,7 +22,8 @@ struct Commanded {
   core::Vec3 rate_rad_s = core::Vec3::Zero();
   core::Vec3 accel_rad_s2 = core::Vec3::Zero();
   bool in_motion = false;
-  bool estop = false;  ///< the API's emergency stop arrived this cycle
+  bool assessing = false;  ///< a range-of-motion assessment moves the foot
+  bool estop = false;      ///< the API's emergency stop arrived this cycle
 };
 
 class DeviceGuard {

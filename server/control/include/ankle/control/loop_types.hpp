@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <string_view>
 
+#include "ankle/core/assessment.hpp"
 #include "ankle/safety/supervisor.hpp"
 
 namespace ankle::core {
@@ -35,7 +36,7 @@ enum class SessionState : std::uint8_t {
 }
 
 enum class CommandKind : std::uint8_t {
-  load,     ///< take a plan (and the patient's limits) for the next session
+  load,     ///< take a plan or an assessment (and the limits) for the next session
   home,     ///< enable the drives and move to neutral
   start,    ///< run the loaded plan from the start
   pause,    ///< decelerate within T_1 and hold
@@ -52,6 +53,8 @@ struct Command {
   /// For load: owned by the non-real-time side, which keeps it alive until the loop has
   /// acknowledged a later load (the loop may run it until then).
   const core::Plan* plan = nullptr;
+  /// For load, instead of a plan: a range-of-motion assessment, owned likewise.
+  const core::Assessment* assessment = nullptr;
   std::uint64_t session_id = 0;
   safety::SafetyLimits patient_limits;  ///< for load: narrows the device limits
 };
@@ -61,11 +64,11 @@ enum class Rejection : std::uint8_t {
   wrong_state,     ///< the command does not apply in the current state
   latched,         ///< a safety fault is latched: reset first
   hazard_present,  ///< reset refused while the hazard persists
-  no_plan,         ///< start without a loaded plan
+  no_plan,         ///< start without a loaded plan or assessment
 };
 [[nodiscard]] std::string_view to_string(Rejection r) noexcept;
 
-enum class EventKind : std::uint8_t { command_ack, state_changed, safety };
+enum class EventKind : std::uint8_t { command_ack, state_changed, safety, assessment };
 
 struct LoopEvent {
   EventKind kind = EventKind::state_changed;
@@ -79,6 +82,8 @@ struct LoopEvent {
   SessionState from = SessionState::idle, to = SessionState::idle;
   // safety
   safety::SafetyEvent safety;
+  // assessment: one direction of an assessment ended
+  core::DirectionResult assessment;
 };
 
 /// One control cycle, as measured and commanded. Angles in rad, lengths in m, forces in N.
@@ -95,6 +100,12 @@ struct TelemetrySample {
   std::array<double, 3> measured_pose_rad{}, measured_rate_rad_s{};
   std::array<double, 3> commanded_displacement_m{}, actual_displacement_m{};
   std::array<double, 3> force_n{};
+  /// The torque the legs hold against the patient on (α, β, γ), N·m (Jᵀ f).
+  std::array<double, 3> torque_nm{};
+  /// In an assessment: the direction being assessed (+1, −1; 0 otherwise) and the patient's
+  /// resistance in it (the torque against the motion less its zero at neutral), N·m.
+  std::int8_t assessment_sign = 0;
+  double resistance_nm = 0.0;
   std::array<std::uint16_t, 3> statusword{};
   /// Each node's NMT state (drives 1–3, the I/O node) as its heartbeat said: CiA 301 values.
   std::array<std::uint8_t, 4> nmt_state{};

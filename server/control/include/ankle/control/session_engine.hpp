@@ -1,5 +1,6 @@
 // The control loop's per-cycle logic (docs/architecture.md): commands in, master poll, the session
-// state machine (homing, plan with warm-up and holds, pause within T_1, resume, return to neutral),
+// state machine (homing, plan with warm-up and holds or a range-of-motion assessment, pause within
+// T_1, resume, return to neutral),
 // IK, CiA 402 enabling with the target latched to the actual position, the safety check
 // through DeviceGuard, RPDOs and SYNC out, telemetry and events out. cycle() is noexcept and
 // allocation-free; the non-real-time side talks to it only through lock-free rings and atomics.
@@ -12,6 +13,7 @@
 #include "ankle/canopen/master.hpp"
 #include "ankle/control/device_guard.hpp"
 #include "ankle/control/loop_types.hpp"
+#include "ankle/core/assessment.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/core/plan.hpp"
 #include "ankle/core/transfer.hpp"
@@ -69,7 +71,7 @@ class SessionEngine {
   static constexpr std::size_t kCommandCapacity = 64;
 
  private:
-  enum class Phase : std::uint8_t { hold, enabling, plan, transfer };
+  enum class Phase : std::uint8_t { hold, enabling, plan, assess, transfer };
   enum class AfterTransfer : std::uint8_t { ready, stopped, paused_off_plan, rejoin_plan };
 
   void handle(const Command& c, double t_s) noexcept;
@@ -84,6 +86,13 @@ class SessionEngine {
   void begin_transfer(const core::Pose& target, AfterTransfer after, double t_s) noexcept;
   void begin_ramp(double to, double t_s) noexcept;
   void advance(double t_s) noexcept;
+  /// The speed scale's pause/resume ramp, for a plan and an assessment alike.
+  void update_scale(double t_s) noexcept;
+  /// One cycle of an assessment: its motion, the result of a direction, its end.
+  void advance_assessment(double dt_s, double t_s) noexcept;
+  /// Moves to neutral and back to a plan: at the assessment's pace while one is loaded.
+  [[nodiscard]] core::TransferLimits transfer_limits() const noexcept;
+  [[nodiscard]] double assessment_pause_ramp_s() const noexcept;
   void drive_outputs(bool enabled_states) noexcept;
   void react(const safety::Verdict& v, double t_s) noexcept;
   void publish(double t_s) noexcept;
@@ -110,6 +119,8 @@ class SessionEngine {
   SessionState state_ = SessionState::idle;
   Phase phase_ = Phase::hold;
   const core::Plan* plan_ = nullptr;
+  const core::Assessment* assessment_ = nullptr;  ///< loaded instead of a plan
+  core::AssessmentMotion assessment_motion_;
   double pause_ramp_s_ = 0.0;  ///< pause_ramp_for(plan_)
   bool plan_fresh_ = false;    ///< loaded and not yet run
   std::uint64_t session_id_ = 0;
