@@ -24,6 +24,7 @@ configure_file(src/openapi.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp @ONLY)
 add_library(ankle_api STATIC
   src/api.cpp src/api/router.cpp src/api/auth_routes.cpp src/api/device_routes.cpp
   src/api/patient_routes.cpp src/api/plan_routes.cpp src/api/session_routes.cpp
+  src/api/assessment_routes.cpp
   src/api/user_routes.cpp src/api/audit_routes.cpp src/api/ws_hub.cpp src/api/static_files.cpp
   src/device_service.cpp src/log.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp)
 target_include_directories(ankle_api PUBLIC include PRIVATE src)

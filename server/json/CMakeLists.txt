@@ -3,4 +3,5 @@
 # API's JSON input (request bodies, field validation, ApiError).
 ankle_library(ankle_json
   SOURCES src/core_json.cpp src/control_json.cpp src/json_input.cpp src/api_input.cpp
+    src/assessment_json.cpp
   PUBLIC_DEPS ankle_core ankle_control ankle_recording nlohmann_json::nlohmann_json)

@@ -68,7 +68,7 @@ struct LogSink final : SessionSink {
     calls.push_back("safety " + (session ? std::to_string(*session) : std::string("none")));
   }
   void finished(const MonitoredSession& /*a*/, const std::string& why, double /*elapsed_s*/,
-                double /*ended_unix_s*/) override {
+                double /*ended_unix_s*/, const nlohmann::json& /*assessment*/) override {
     reason = why;
     calls.push_back("finished");
   }

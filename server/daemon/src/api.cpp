@@ -21,6 +21,7 @@ const Router& router() {
     add_device_routes(r);
     add_patient_routes(r);
     add_plan_routes(r);
+    add_assessment_routes(r);  // before /sessions/{id}/{action}
     add_session_routes(r);
     add_user_routes(r);
     add_audit_routes(r);

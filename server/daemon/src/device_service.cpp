@@ -125,19 +125,20 @@ control::SessionState DeviceService::latest_state() const noexcept {
   return s != nullptr ? s->state : SessionState::idle;
 }
 
-CommandResult DeviceService::start_session(std::int64_t session_id,
-                                           std::unique_ptr<core::Plan> plan_in,
-                                           const safety::SafetyLimits& patient_limits,
+CommandResult DeviceService::start_session(std::int64_t session_id, SessionProgram program,
+                                           const safety::SafetyLimits& limits,
                                            const SessionPeople& people) {
   // One start at a time, and no pause/stop in between: the loser of two simultaneous starts
   // finds the winner's session active and is refused before it touches the loop.
   const std::lock_guard serial(session_mutex_);
-  const std::shared_ptr<const core::Plan> plan(std::move(plan_in));
+  const std::shared_ptr<const void> owner =
+      program.plan ? std::shared_ptr<const void>(program.plan) : program.assessment;
   control::Command load;
   load.kind = control::CommandKind::load;
-  load.plan = plan.get();
+  load.plan = program.plan.get();
+  load.assessment = program.plan ? nullptr : program.assessment.get();
   load.session_id = static_cast<std::uint64_t>(session_id);
-  load.patient_limits = patient_limits;
+  load.patient_limits = limits;
   {
     const std::lock_guard lock(mutex_);
     if (monitor_.active() != nullptr)
@@ -145,17 +146,17 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
   }
   const CommandResult loaded = submit_and_wait(load);
   if (loaded.timed_out) {
-    // The loop may take the load later: keep the plan alive for as long as the daemon runs.
+    // The loop may take the load later: keep the program alive for as long as the daemon runs.
     const std::lock_guard lock(mutex_);
-    loaded_plan_ = plan;
-    abandoned_plans_.push_back(plan);
+    loaded_program_ = owner;
+    abandoned_programs_.push_back(owner);
     return loaded;
   }
   if (!loaded.accepted) return loaded;  // refused: the loop still points at its old plan
   {
     const std::lock_guard lock(mutex_);
-    // The loop acknowledged the load, so it no longer points at the previous plan.
-    loaded_plan_ = plan;
+    // The loop acknowledged the load, so it no longer points at the previous program.
+    loaded_program_ = owner;
   }
   if (loaded.state != SessionState::ready)
     return {false, control::Rejection::wrong_state, false, loaded.state};
@@ -166,7 +167,8 @@ CommandResult DeviceService::start_session(std::int64_t session_id,
     info.patient_id = people.patient_id;
     info.patient_pseudonym = people.patient_pseudonym;
     info.started_by = people.started_by;
-    info.plan = plan;
+    info.plan = program.plan;
+    info.assessment = program.plan ? nullptr : program.assessment;
     monitor_.follow(std::move(info));
   }
   keepalive();  // the dead-man counts from the start
@@ -216,21 +218,34 @@ nlohmann::json DeviceService::device_json() const {
       {"live", monitor_.latest() != nullptr && driver_->now_s() - s.t_s < 0.5}};
   j["session"] = nullptr;
   if (a != nullptr) {
-    const core::Plan& plan = *a->info.plan;
     const bool started = a->started && a->started_t_s >= 0.0;
-    j["session"] = {{"id", a->info.id},
-                    {"patient_id", a->info.patient_id},
-                    {"patient_pseudonym", a->info.patient_pseudonym},
-                    {"started_by", a->info.started_by},
-                    {"state", std::string(control::to_string(started ? a->state : s.state))},
-                    {"plan", json::plan_spec(plan.spec())},
-                    {"duration_s", plan.duration_s()},
-                    {"started_t_s", started ? nlohmann::json(a->started_t_s) : nlohmann::json()},
-                    {"progress",
-                     {{"cycle", a->repetitions_done},
-                      {"cycles", plan.spec().cycles},
-                      {"elapsed_s", started ? s.t_s - a->started_t_s : 0.0},
-                      {"plan_t_s", s.session_id == a->info.id ? s.plan_t_s : 0.0}}}};
+    const core::Plan* plan = a->info.plan.get();
+    nlohmann::json session = {
+        {"id", a->info.id},
+        {"patient_id", a->info.patient_id},
+        {"patient_pseudonym", a->info.patient_pseudonym},
+        {"started_by", a->info.started_by},
+        {"kind", plan != nullptr ? "therapy" : "assessment"},
+        {"state", std::string(control::to_string(started ? a->state : s.state))},
+        {"started_t_s", started ? nlohmann::json(a->started_t_s) : nlohmann::json()},
+        {"progress",
+         {{"cycle", a->repetitions_done},
+          {"cycles", plan != nullptr ? plan->spec().cycles : 0},
+          {"elapsed_s", started ? s.t_s - a->started_t_s : 0.0},
+          {"plan_t_s", s.session_id == a->info.id ? s.plan_t_s : 0.0}}}};
+    if (plan != nullptr) {
+      session["plan"] = json::plan_spec(plan->spec());
+      session["duration_s"] = plan->duration_s();
+    } else {
+      const core::Assessment& as = *a->info.assessment;
+      session["assessment"] = json::assessment_spec(as.spec());
+      session["duration_s"] = as.max_duration_s();  // at most: it ends where the patient does
+      nlohmann::json found = nlohmann::json::array();
+      for (const core::DirectionResult& r : a->assessment.results)
+        found.push_back(json::direction_result(r, as.spec().motion));
+      session["assessment_directions"] = std::move(found);
+    }
+    j["session"] = std::move(session);
   }
   return j;
 }
@@ -261,7 +276,7 @@ void DeviceService::recorded(const session::MonitoredSession& a,
   last_recorded_t_s_ = s.t_s;
   store::TelemetryRow row;
   row.t_s = s.t_s - a.started_t_s;
-  const auto axis = static_cast<std::size_t>(a.info.plan->axis());
+  const auto axis = static_cast<std::size_t>(a.info.axis());
   row.planned_deg = core::rad_to_deg(s.planned_pose_rad[axis]);
   row.measured_deg = core::rad_to_deg(s.measured_pose_rad[axis]);
   for (std::size_t i = 0; i < 3; ++i) {
@@ -300,12 +315,20 @@ void DeviceService::safety_event(const safety::SafetyEvent& /*e*/,
   store_write("safety event", [&] { store_.add_safety_event(session, notification); });
 }
 
+void DeviceService::assessed(const session::MonitoredSession& /*a*/,
+                             const core::DirectionResult& /*r*/, const nlohmann::json& /*result*/) {
+  // Kept by the monitor until the session ends, then stored whole (finished()).
+}
+
 void DeviceService::finished(const session::MonitoredSession& a, const std::string& reason,
-                             double /*elapsed_s*/, double /*ended_unix_s*/) {
+                             double /*elapsed_s*/, double /*ended_unix_s*/,
+                             const nlohmann::json& assessment_result) {
   const auto id = static_cast<std::int64_t>(a.info.id);
   flush_telemetry(id);
   store_write("session end", [&] { store_.set_session_end_reason(id, reason); });
-  // loaded_plan_ keeps the plan alive while the loop points at it.
+  if (!assessment_result.is_null())
+    store_write("assessment", [&] { store_.set_assessment_result(id, assessment_result); });
+  // loaded_program_ keeps the plan or assessment alive while the loop points at it.
 }
 
 void DeviceService::flush_telemetry(std::int64_t session_id) {

@@ -81,7 +81,8 @@ class RunReport final : public session::SessionSink {
     safety_.push_back(e);
   }
   void finished(const session::MonitoredSession& a, const std::string& /*reason*/,
-                double /*elapsed_s*/, double /*ended_unix_s*/) override {
+                double /*elapsed_s*/, double /*ended_unix_s*/,
+                const nlohmann::json& /*assessment_result*/) override {
     keep(a);
   }
   Notify notify_;

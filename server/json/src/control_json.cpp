@@ -91,6 +91,11 @@ nlohmann::json telemetry(const control::TelemetrySample& s, double sample_unix_s
           {"commanded_mm", millimetres(s.commanded_displacement_m)},
           {"displacement_mm", millimetres(s.actual_displacement_m)},
           {"force_n", s.force_n},
+          {"torque_nm", s.torque_nm},
+          {"assessment",
+           s.assessment_sign == 0
+               ? nlohmann::json()
+               : nlohmann::json{{"sign", s.assessment_sign}, {"resistance_nm", s.resistance_nm}}},
           {"strap_closed", s.strap_closed},
           {"io_known", s.io_known},
           {"buckle_powered", s.buckle_powered},

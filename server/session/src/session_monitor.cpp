@@ -23,6 +23,18 @@ std::string end_reason(SessionState state, std::uint32_t latched_hazards) {
 
 }  // namespace
 
+void AssessmentRecord::add(const control::TelemetrySample& s, int axis) {
+  if (s.assessment_sign == 0 || s.state != control::SessionState::running) return;
+  const int sign = s.assessment_sign;
+  // A direction's curve ends with its result (the way back is not part of it).
+  for (const core::DirectionResult& r : results)
+    if (r.sign == sign) return;
+  std::vector<json::CurvePoint>& curve = curves[sign > 0 ? 0 : 1];
+  const double angle = sign * s.measured_pose_rad[static_cast<std::size_t>(axis)];
+  if (angle < (curve.empty() ? 0.0 : curve.back().angle_rad + kStepRad)) return;
+  curve.push_back({angle, s.resistance_nm});
+}
+
 json::SessionContext MonitoredSession::context() const {
   json::SessionContext c;
   c.id = static_cast<std::int64_t>(info.id);
@@ -41,7 +53,7 @@ SessionMonitor::SessionMonitor(const core::Kinematics& kinematics, double rate_h
 
 void SessionMonitor::follow(SessionInfo info) {
   MonitoredSession m;
-  m.recorder = std::make_unique<SessionRecorder>(*info.plan, kinematics_, rate_hz_);
+  if (info.plan) m.recorder = std::make_unique<SessionRecorder>(*info.plan, kinematics_, rate_hz_);
   m.info = std::move(info);
   active_ = std::move(m);
 }
@@ -69,6 +81,18 @@ void SessionMonitor::on_event(const control::LoopEvent& e) {
     if (active_ && session == active_->info.id) ++active_->safety_events;
     sink_.safety_event(e.safety, session, n);
     sink_.notify("safety", n);
+  } else if (e.kind == control::EventKind::assessment && active_ && active_->info.assessment &&
+             e.session_id == active_->info.id) {
+    MonitoredSession& a = *active_;
+    a.assessment.results.push_back(e.assessment);
+    const nlohmann::json result =
+        json::direction_result(e.assessment, a.info.assessment->spec().motion);
+    sink_.assessed(a, e.assessment, result);
+    nlohmann::json n = {{"id", a.info.id},
+                        {"patient_pseudonym", a.info.patient_pseudonym},
+                        {"event", "assessment_direction"},
+                        {"result", result}};
+    sink_.notify("session", n);
   }
 }
 
@@ -81,7 +105,8 @@ void SessionMonitor::on_sample(const control::TelemetrySample& s) {
       s.t_s < active_->started_t_s)
     return;
   MonitoredSession& a = *active_;
-  if (a.recorder->add(s)) {
+  if (a.info.assessment) a.assessment.add(s, a.info.assessment->axis());
+  if (a.recorder && a.recorder->add(s)) {
     const RepetitionReport& r = a.recorder->last_repetition();
     a.repetitions_done = r.index + 1;
     const nlohmann::json report = json::repetition(r, unix_at(r.t_end_s));
@@ -93,18 +118,41 @@ void SessionMonitor::on_sample(const control::TelemetrySample& s) {
   a.state = s.state;
   const double elapsed_s = s.t_s - a.started_t_s;
   sink_.state_changed(a, elapsed_s, unix_at(s.t_s));
-  sink_.notify("session", json::session_state_event(
-                              static_cast<std::int64_t>(a.info.id), a.info.patient_pseudonym,
-                              s.state, a.repetitions_done, a.info.plan->spec().cycles, elapsed_s));
+  sink_.notify("session", json::session_state_event(static_cast<std::int64_t>(a.info.id),
+                                                    a.info.patient_pseudonym, s.state,
+                                                    a.repetitions_done, cycles_of(a), elapsed_s));
   if (control::is_terminal(s.state)) finish();
+}
+
+int SessionMonitor::cycles_of(const MonitoredSession& a) const {
+  return a.info.plan ? a.info.plan->spec().cycles : 0;
 }
 
 void SessionMonitor::finish() {
   const MonitoredSession& a = *active_;
   const double elapsed_s = latest_.t_s - a.started_t_s;
   const double ended_unix_s = unix_at(latest_.t_s);
-  sink_.finished(a, end_reason(a.state, latest_.latched_hazards), elapsed_s, ended_unix_s);
+  const std::string reason = end_reason(a.state, latest_.latched_hazards);
   const json::SessionContext context = a.context();
+  if (a.info.assessment) {
+    const nlohmann::json result =
+        json::assessment_result(a.info.assessment->spec(), a.assessment.results,
+                                a.assessment.curves, std::string(control::to_string(a.state)));
+    sink_.finished(a, reason, elapsed_s, ended_unix_s, result);
+    nlohmann::json n = {{"id", context.id},
+                        {"patient_pseudonym", context.patient_pseudonym},
+                        {"started_by", context.started_by},
+                        {"started_unix_s", context.started_unix_s},
+                        {"ended_unix_s", ended_unix_s},
+                        {"elapsed_s", elapsed_s},
+                        {"end_reason", reason},
+                        {"event", "assessment"},
+                        {"assessment", result}};
+    sink_.notify("session", n);
+    active_.reset();
+    return;
+  }
+  sink_.finished(a, reason, elapsed_s, ended_unix_s, nlohmann::json());
   sink_.notify(
       "session",
       json::summary_event(context, json::session_summary(control::to_string(a.state), *a.info.plan,

@@ -117,42 +117,72 @@ nlohmann::json Store::plans(std::int64_t patient_id) {
   return out;
 }
 
-nlohmann::json Store::add_session(std::int64_t patient_id, const nlohmann::json& plan) {
+nlohmann::json Store::add_session(std::int64_t patient_id, const nlohmann::json& program,
+                                  SessionKind kind) {
   const std::lock_guard lock(mutex_);
   const double now = unix_now();
   Statement ins(db_,
-                "INSERT INTO sessions(patient_id, plan, state, created_at, updated_at) "
-                "VALUES(?,?,'created',?,?)");
-  ins.bind(1, patient_id).bind(2, plan.dump()).bind(3, now).bind(4, now).run();
-  return {{"id", sqlite3_last_insert_rowid(db_)},
-          {"patient_id", patient_id},
-          {"plan", plan},
-          {"state", "created"},
-          {"created_at", now}};
+                "INSERT INTO sessions(patient_id, plan, kind, state, created_at, updated_at) "
+                "VALUES(?,?,?,'created',?,?)");
+  ins.bind(1, patient_id)
+      .bind(2, program.dump())
+      .bind(3, std::string(to_string(kind)))
+      .bind(4, now)
+      .bind(5, now)
+      .run();
+  nlohmann::json out = {{"id", sqlite3_last_insert_rowid(db_)},
+                        {"patient_id", patient_id},
+                        {"kind", to_string(kind)},
+                        {"state", "created"},
+                        {"created_at", now}};
+  out[kind == SessionKind::assessment ? "assessment" : "plan"] = program;
+  return out;
 }
+
+namespace {
+
+// The columns of a session row, in session_row()'s order.
+constexpr const char* kSessionColumns =
+    "SELECT s.id, s.patient_id, s.plan, s.state, s.cycle, s.elapsed_s, s.created_at, "
+    "s.updated_at, s.started_by, s.started_at, s.ended_at, s.notes, s.pain_before, "
+    "s.pain_after, s.end_reason, s.stopped_by, s.kind, a.doc FROM sessions s "
+    "LEFT JOIN assessments a ON a.session_id = s.id ";
+
+nlohmann::json session_row(const Statement& q) {
+  const auto optional_real = [&](int col) {
+    return q.is_null(col) ? nlohmann::json() : nlohmann::json(q.real(col));
+  };
+  const nlohmann::json program = parse_doc(q.text(2));
+  const bool assessment = q.text(16) == "assessment";
+  nlohmann::json s = {{"id", q.integer(0)},
+                      {"patient_id", q.integer(1)},
+                      {"kind", q.text(16)},
+                      {"state", q.text(3)},
+                      {"progress",
+                       {{"cycle", q.integer(4)},
+                        {"cycles", assessment ? 0 : program.value("cycles", 1)},
+                        {"elapsed_s", q.real(5)}}},
+                      {"created_at", q.real(6)},
+                      {"updated_at", q.real(7)},
+                      {"started_by", q.text(8)},
+                      {"started_at", optional_real(9)},
+                      {"ended_at", optional_real(10)}};
+  s[assessment ? "assessment" : "plan"] = program;
+  if (assessment) s["assessment_result"] = q.is_null(17) ? nlohmann::json() : parse_doc(q.text(17));
+  add_clinical_columns(s, q, 11);
+  return s;
+}
+
+}  // namespace
 
 std::optional<nlohmann::json> Store::session(std::int64_t id) {
   const std::lock_guard lock(mutex_);
   nlohmann::json s;
   {
-    Statement q(db_,
-                "SELECT patient_id, plan, state, cycle, elapsed_s, created_at, updated_at, "
-                "started_by, started_at, ended_at, notes, pain_before, pain_after, end_reason, "
-                "stopped_by FROM sessions WHERE id = ?");
+    const std::string sql = std::string(kSessionColumns) + "WHERE s.id = ?";
+    Statement q(db_, sql.c_str());
     if (!q.bind(1, id).step()) return std::nullopt;
-    const nlohmann::json plan = parse_doc(q.text(1));
-    s = {{"id", id},
-         {"patient_id", q.integer(0)},
-         {"plan", plan},
-         {"state", q.text(2)},
-         {"progress",
-          {{"cycle", q.integer(3)}, {"cycles", plan.value("cycles", 1)}, {"elapsed_s", q.real(4)}}},
-         {"created_at", q.real(5)},
-         {"updated_at", q.real(6)},
-         {"started_by", q.text(7)},
-         {"started_at", q.is_null(8) ? nlohmann::json() : nlohmann::json(q.real(8))},
-         {"ended_at", q.is_null(9) ? nlohmann::json() : nlohmann::json(q.real(9))}};
-    add_clinical_columns(s, q, 10);
+    s = session_row(q);
   }
   nlohmann::json reps = nlohmann::json::array();
   {
@@ -175,31 +205,37 @@ std::optional<nlohmann::json> Store::session(std::int64_t id) {
 
 nlohmann::json Store::sessions(std::optional<std::int64_t> patient_id) {
   const std::lock_guard lock(mutex_);
-  Statement q(
-      db_,
-      patient_id
-          ? "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
-            "started_by, started_at, ended_at, notes, pain_before, "
-            "pain_after, end_reason, stopped_by FROM sessions WHERE patient_id = ? ORDER BY id DESC"
-          : "SELECT id, patient_id, plan, state, cycle, elapsed_s, created_at, "
-            "started_by, started_at, ended_at, notes, pain_before, "
-            "pain_after, end_reason, stopped_by FROM sessions ORDER BY id DESC");
+  const std::string sql =
+      std::string(kSessionColumns) +
+      (patient_id ? "WHERE s.patient_id = ? ORDER BY s.id DESC" : "ORDER BY s.id DESC");
+  Statement q(db_, sql.c_str());
   if (patient_id) q.bind(1, *patient_id);
   nlohmann::json out = nlohmann::json::array();
   while (q.step()) {
-    const nlohmann::json plan = parse_doc(q.text(2));
-    out.push_back(
-        {{"id", q.integer(0)},
-         {"patient_id", q.integer(1)},
-         {"plan", plan},
-         {"state", q.text(3)},
-         {"progress",
-          {{"cycle", q.integer(4)}, {"cycles", plan.value("cycles", 1)}, {"elapsed_s", q.real(5)}}},
-         {"created_at", q.real(6)},
-         {"started_by", q.text(7)},
-         {"started_at", q.is_null(8) ? nlohmann::json() : nlohmann::json(q.real(8))},
-         {"ended_at", q.is_null(9) ? nlohmann::json() : nlohmann::json(q.real(9))}});
-    add_clinical_columns(out.back(), q, 10);
+    out.push_back(session_row(q));
+    out.back().erase("updated_at");
+  }
+  return out;
+}
+
+void Store::set_assessment_result(std::int64_t session_id, const nlohmann::json& result) {
+  const std::lock_guard lock(mutex_);
+  Statement ins(db_,
+                "INSERT OR REPLACE INTO assessments(session_id, patient_id, doc, at) "
+                "SELECT id, patient_id, ?, ? FROM sessions WHERE id = ?");
+  ins.bind(1, result.dump()).bind(2, unix_now()).bind(3, session_id).run();
+}
+
+nlohmann::json Store::assessments(std::int64_t patient_id) {
+  const std::lock_guard lock(mutex_);
+  const std::string sql = std::string(kSessionColumns) +
+                          "WHERE s.patient_id = ? AND a.doc IS NOT NULL ORDER BY s.id DESC";
+  Statement q(db_, sql.c_str());
+  q.bind(1, patient_id);
+  nlohmann::json out = nlohmann::json::array();
+  while (q.step()) {
+    out.push_back(session_row(q));
+    out.back().erase("updated_at");
   }
   return out;
 }

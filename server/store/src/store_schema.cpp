@@ -6,7 +6,7 @@
 namespace ankle::store::detail {
 
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-const std::array<const char*, 3> kMigrations = {R"sql(
+const std::array<const char*, 4> kMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -80,6 +80,16 @@ ALTER TABLE sessions ADD COLUMN pain_before INTEGER;
 ALTER TABLE sessions ADD COLUMN pain_after INTEGER;
 ALTER TABLE sessions ADD COLUMN end_reason TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN stopped_by TEXT NOT NULL DEFAULT '';
+)sql",
+                                                R"sql(
+ALTER TABLE sessions ADD COLUMN kind TEXT NOT NULL DEFAULT 'therapy'
+  CHECK(kind IN ('therapy','assessment'));
+CREATE TABLE assessments(
+  session_id INTEGER PRIMARY KEY REFERENCES sessions(id),
+  patient_id INTEGER NOT NULL REFERENCES patients(id),
+  doc TEXT NOT NULL,
+  at REAL NOT NULL);
+CREATE INDEX assessments_by_patient ON assessments(patient_id, at);
 )sql"};
 
 }  // namespace ankle::store::detail

@@ -36,6 +36,18 @@ HttpResponse get(Call& c) {
 HttpResponse patch(Call& c) {
   const auto [id, before] = existing(c);
   c.need(Role::therapist);
+  return json_response(200, change_patient(c, id, before, ankle::json::parse_body(c.request.body)));
+}
+
+/// An unknown patient is 404 whatever the method.
+HttpResponse other_method(Call& c) {
+  (void)existing(c);
+  c.wrong_method();
+}
+
+}  // namespace
+
+json change_patient(Call& c, std::int64_t id, const json& before, const json& changes) {
   // The loop took the patient's limits when the session started: a change now would not
   // reach the supervisor, so it waits until the session has ended.
   if (const auto active = c.api.device.active_session()) {
@@ -46,8 +58,7 @@ HttpResponse patch(Call& c) {
                " is running: stop it before changing the limits");
   }
   json merged = before;
-  const json body = ankle::json::parse_body(c.request.body);
-  for (auto it = body.begin(); it != body.end(); ++it) {
+  for (auto it = changes.begin(); it != changes.end(); ++it) {
     if (it.key() == "rom_limits_deg" && it->is_object()) {
       for (auto jt = it->begin(); jt != it->end(); ++jt)
         merged["rom_limits_deg"][jt.key()] = *jt;
@@ -65,16 +76,8 @@ HttpResponse patch(Call& c) {
                        .dump();
   auto updated = c.api.store.update_patient(id, normalised);
   if (!updated) fail(404, "not_found", "no such patient");
-  return json_response(200, *updated);
+  return *updated;
 }
-
-/// An unknown patient is 404 whatever the method.
-HttpResponse other_method(Call& c) {
-  (void)existing(c);
-  c.wrong_method();
-}
-
-}  // namespace
 
 std::int64_t existing_patient_id(Call& c) {
   return existing(c).id;

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ankle/core/assessment.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/core/limits.hpp"
 #include "ankle/core/metrics.hpp"
@@ -138,6 +139,21 @@ std::vector<core::TimedViolation> plan_violations(const core::Plan& plan,
 HttpResponse out_of_limits(const std::vector<core::TimedViolation>& violations);
 /// The id of the patient /patients/{id}/... names; 404 unless it exists.
 std::int64_t existing_patient_id(Call& c);
+/// Merges `changes` into stored patient `id` (was `before`), checks the result against the
+/// device's limits and stores it (audited with the limits before and after); 409 while the
+/// patient's session runs. Returns the stored patient.
+json change_patient(Call& c, std::int64_t id, const json& before, const json& changes);
+
+/// An assessment session's program, refused (422, the field named) when the device cannot
+/// run it.
+core::Assessment build_assessment(const core::AssessmentSpec& spec, const ApiOptions& options,
+                                  const safety::SafetyLimits& device);
+/// The limits an assessment runs under: the patient's, with the ROM of the device (or of the
+/// therapist's range ends) so the assessment can find the patient's own range, and the
+/// torque bound of the assessment.
+safety::SafetyLimits assessment_limits(const core::Assessment& a,
+                                       const safety::SafetyLimits& patient,
+                                       const safety::SafetyLimits& device, double margin_deg);
 
 // --- Each resource registers its endpoints (auth_routes.cpp, device_routes.cpp, ...).
 void add_auth_routes(Router& router);
@@ -145,6 +161,7 @@ void add_device_routes(Router& router);
 void add_patient_routes(Router& router);
 void add_plan_routes(Router& router);
 void add_session_routes(Router& router);
+void add_assessment_routes(Router& router);
 void add_user_routes(Router& router);
 void add_audit_routes(Router& router);
 void add_ws_routes(Router& router);

@@ -2,6 +2,7 @@
 // started, paused, resumed and stopped through the control loop; its clinical notes and its
 // telemetry as CSV.
 #include "ankle/core/units.hpp"
+#include "ankle/json/assessment_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/session/telemetry_csv.hpp"
 #include "api/routes.hpp"
@@ -16,6 +17,25 @@ HttpResponse list(Call& c) {
   return json_response(200, c.api.store.sessions(patient));
 }
 
+/// The notes a session may be created with, checked before anything is stored.
+void store_notes(Call& c, const ankle::json::SessionNotes& notes, std::int64_t id) {
+  if (!notes.notes.empty() || notes.pain_before || notes.pain_after)
+    c.api.store.set_session_notes(id, notes.notes, notes.pain_before, notes.pain_after);
+}
+
+HttpResponse create_assessment(Call& c, const json& body) {
+  const core::AssessmentSpec spec = ankle::json::assessment_from_json(body["assessment"]);
+  (void)build_assessment(spec, c.api.options, c.api.device.device_limits());
+  ankle::json::SessionNotes notes;
+  ankle::json::merge_session_notes(body, notes);
+  const json created =
+      c.api.store.add_session(body["patient_id"].get<std::int64_t>(),
+                              ankle::json::assessment_spec(spec), store::SessionKind::assessment);
+  const std::int64_t id = created["id"].get<std::int64_t>();
+  store_notes(c, notes, id);
+  return json_response(201, *c.api.store.session(id));
+}
+
 HttpResponse create(Call& c) {
   c.need(Role::therapist);
   const json body = ankle::json::parse_body(c.request.body);
@@ -26,7 +46,8 @@ HttpResponse create(Call& c) {
   const std::int64_t patient_id = body["patient_id"];
   const auto patient = c.api.store.patient(patient_id);
   if (!patient) fail(404, "not_found", "no such patient");
-  if (!body.contains("plan")) fail(422, "missing_field", "plan is required", "plan");
+  if (body.contains("assessment") && !body.contains("plan")) return create_assessment(c, body);
+  if (!body.contains("plan")) fail(422, "missing_field", "plan or assessment is required", "plan");
   const core::PlanSpec spec = ankle::json::plan_from_json(body["plan"]);
   const core::Plan plan = build_plan(spec, c.api.options.max_session_s);
   const safety::SafetyLimits limits =
@@ -38,8 +59,7 @@ HttpResponse create(Call& c) {
   ankle::json::merge_session_notes(body, notes);  // checked before anything is stored
   const json created = c.api.store.add_session(patient_id, ankle::json::plan_spec(spec));
   const std::int64_t id = created["id"].get<std::int64_t>();
-  if (!notes.notes.empty() || notes.pain_before || notes.pain_after)
-    c.api.store.set_session_notes(id, notes.notes, notes.pain_before, notes.pain_after);
+  store_notes(c, notes, id);
   return json_response(201, *c.api.store.session(id));
 }
 
@@ -91,18 +111,25 @@ HttpResponse start(Call& c, std::int64_t id, const json& s) {
   if (s["state"] != "created")
     fail(409, "wrong_state",
          "the session is " + s["state"].get<std::string>() + ": create a new one");
-  const core::PlanSpec spec = ankle::json::plan_from_json(s["plan"]);
   const auto patient = c.api.store.patient(s["patient_id"].get<std::int64_t>());
   if (!patient) fail(404, "not_found", "the session's patient is gone");
+  const safety::SafetyLimits& device = c.api.device.device_limits();
   // The patient's limits may have been lowered since the session was created.
-  auto plan = std::make_unique<core::Plan>(build_plan(spec, c.api.options.max_session_s));
-  const safety::SafetyLimits limits =
-      ankle::json::patient_limits(*patient, c.api.device.device_limits());
-  const auto violations =
-      plan_violations(*plan, c.api.device.kinematics(), limits, c.api.options.plan_margin_deg);
-  if (!violations.empty()) return out_of_limits(violations);
+  safety::SafetyLimits limits = ankle::json::patient_limits(*patient, device);
+  DeviceService::SessionProgram program;
+  if (s["kind"] == "assessment") {
+    program.assessment = std::make_shared<const core::Assessment>(build_assessment(
+        ankle::json::assessment_from_json(s["assessment"]), c.api.options, device));
+    limits = assessment_limits(*program.assessment, limits, device, c.api.options.plan_margin_deg);
+  } else {
+    program.plan = std::make_shared<const core::Plan>(
+        build_plan(ankle::json::plan_from_json(s["plan"]), c.api.options.max_session_s));
+    const auto violations = plan_violations(*program.plan, c.api.device.kinematics(), limits,
+                                            c.api.options.plan_margin_deg);
+    if (!violations.empty()) return out_of_limits(violations);
+  }
   const CommandResult res =
-      c.api.device.start_session(id, std::move(plan), limits,
+      c.api.device.start_session(id, std::move(program), limits,
                                  {(*patient)["id"].get<std::int64_t>(),
                                   (*patient)["pseudonym"].get<std::string>(), c.user->name});
   if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));

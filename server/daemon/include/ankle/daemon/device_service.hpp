@@ -68,10 +68,15 @@ class DeviceService : private session::SessionSink {
     std::string patient_pseudonym;  ///< the patient appears in notifications only by this
     std::string started_by;         ///< the user, recorded with the start
   };
-  /// Loads `plan` for stored session `session_id` (with the patient's limits) and starts it.
-  CommandResult start_session(std::int64_t session_id, std::unique_ptr<core::Plan> plan,
-                              const safety::SafetyLimits& patient_limits,
-                              const SessionPeople& people);
+  /// What a session runs: a plan, or a range-of-motion assessment.
+  struct SessionProgram {
+    std::shared_ptr<const core::Plan> plan;
+    std::shared_ptr<const core::Assessment> assessment;
+  };
+  /// Loads `program` for stored session `session_id` (with `limits`: the patient's, or an
+  /// assessment's) and starts it.
+  CommandResult start_session(std::int64_t session_id, SessionProgram program,
+                              const safety::SafetyLimits& limits, const SessionPeople& people);
   /// The stored session the loop is running now, if any.
   [[nodiscard]] std::optional<std::int64_t> active_session() const;
 
@@ -98,11 +103,13 @@ class DeviceService : private session::SessionSink {
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override;
   void repetition(const session::MonitoredSession& a, const session::RepetitionReport& r,
                   const nlohmann::json& report) override;
+  void assessed(const session::MonitoredSession& a, const core::DirectionResult& r,
+                const nlohmann::json& result) override;
   void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s) override;
   void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> session_id,
                     const nlohmann::json& notification) override;
   void finished(const session::MonitoredSession& a, const std::string& reason, double elapsed_s,
-                double ended_unix_s) override;
+                double ended_unix_s, const nlohmann::json& assessment_result) override;
   void flush_telemetry(std::int64_t session_id);
   void publish(const std::string& topic, const nlohmann::json& params);
   CommandResult submit_and_wait(control::Command c);
@@ -131,10 +138,11 @@ class DeviceService : private session::SessionSink {
   /// The 50 Hz recording of the followed session, written to the store once a second.
   std::vector<store::TelemetryRow> pending_rows_;
   double last_recorded_t_s_ = -1.0;
-  /// The plan the loop points at: replaced only once a later load has been acknowledged.
-  std::shared_ptr<const core::Plan> loaded_plan_;
-  /// Plans of loads the loop never answered: it may still take them, so they live on.
-  std::vector<std::shared_ptr<const core::Plan>> abandoned_plans_;
+  /// The plan or assessment the loop points at: replaced only once a later load has been
+  /// acknowledged.
+  std::shared_ptr<const void> loaded_program_;
+  /// Programs of loads the loop never answered: it may still take them, so they live on.
+  std::vector<std::shared_ptr<const void>> abandoned_programs_;
   std::uint64_t store_failures_ = 0;
   double last_store_warning_t_s_ = -1e9;
 

@@ -6,16 +6,20 @@
 // the same notifications. Non-real-time: it allocates. Not thread-safe: the caller serialises.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "ankle/control/loop_types.hpp"
+#include "ankle/core/assessment.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/core/plan.hpp"
+#include "ankle/json/assessment_json.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/session/ring_reader.hpp"
 #include "ankle/session/session_recorder.hpp"
@@ -28,16 +32,31 @@ struct SessionInfo {
   std::int64_t patient_id = 0;
   std::string patient_pseudonym;  ///< the patient appears in notifications only by this
   std::string started_by;         ///< the user who starts it
+  /// What it runs: a plan (a therapy session) or an assessment, never both.
   std::shared_ptr<const core::Plan> plan;
+  std::shared_ptr<const core::Assessment> assessment;
+  /// The pose axis it moves.
+  [[nodiscard]] int axis() const noexcept { return plan ? plan->axis() : assessment->axis(); }
+};
+
+/// What an assessment session found so far: each direction's result, as the loop reported it,
+/// and the torque–angle curve of each direction's way out (one point per 0.1°).
+struct AssessmentRecord {
+  std::vector<core::DirectionResult> results;
+  std::array<std::vector<json::CurvePoint>, 2> curves;  ///< positive, negative direction
+  /// Adds the sample's point when it lies further out than the curve's last one.
+  void add(const control::TelemetrySample& s, int axis);
+  static constexpr double kStepRad = 0.0017453292519943296;  ///< 0.1°
 };
 
 /// The session being followed.
 struct MonitoredSession {
   SessionInfo info;
-  std::unique_ptr<SessionRecorder> recorder;
-  bool started = false;         ///< the loop acknowledged its start
-  double started_t_s = -1.0;    ///< loop time of that acknowledgement
-  double started_unix_s = 0.0;  ///< and its wall-clock time
+  std::unique_ptr<SessionRecorder> recorder;  ///< a therapy session's
+  AssessmentRecord assessment;                ///< an assessment session's
+  bool started = false;                       ///< the loop acknowledged its start
+  double started_t_s = -1.0;                  ///< loop time of that acknowledgement
+  double started_unix_s = 0.0;                ///< and its wall-clock time
   control::SessionState state = control::SessionState::ready;  ///< as of the latest sample
   int repetitions_done = 0;
   int safety_events = 0;  ///< while the loop had it loaded
@@ -61,6 +80,9 @@ class SessionSink {
   /// Each sample of the followed session from its start to its end, both included.
   virtual void recorded(const MonitoredSession& /*session*/,
                         const control::TelemetrySample& /*s*/) {}
+  /// One direction of an assessment ended; `result` is json::direction_result().
+  virtual void assessed(const MonitoredSession& /*session*/, const core::DirectionResult& /*r*/,
+                        const nlohmann::json& /*result*/) {}
   /// A repetition ended; `report` is json::repetition() with its wall-clock end.
   virtual void repetition(const MonitoredSession& /*session*/, const RepetitionReport& /*r*/,
                           const nlohmann::json& /*report*/) {}
@@ -72,9 +94,11 @@ class SessionSink {
                             std::optional<std::uint64_t> /*session_id*/,
                             const nlohmann::json& /*notification*/) {}
   /// The followed session ended (`session.state` is terminal). `reason`: "completed", "stop",
-  /// or the hazards of an abort, comma-separated (not the start-up latch).
+  /// or the hazards of an abort, comma-separated (not the start-up latch). An assessment's
+  /// result is in `session.assessment`; its document is `assessment_result`.
   virtual void finished(const MonitoredSession& /*session*/, const std::string& /*reason*/,
-                        double /*elapsed_s*/, double /*ended_unix_s*/) {}
+                        double /*elapsed_s*/, double /*ended_unix_s*/,
+                        const nlohmann::json& /*assessment_result*/) {}
 };
 
 class SessionMonitor {
@@ -123,6 +147,7 @@ class SessionMonitor {
   void on_event(const control::LoopEvent& e);
   void on_sample(const control::TelemetrySample& s);
   void finish();
+  [[nodiscard]] int cycles_of(const MonitoredSession& a) const;
   void publish_telemetry();
 
   const core::Kinematics& kinematics_;

@@ -28,6 +28,11 @@ enum class Role : std::uint8_t { observer, therapist, admin };
 [[nodiscard]] std::string_view to_string(Role r) noexcept;
 [[nodiscard]] std::optional<Role> role_from_string(std::string_view s) noexcept;
 
+enum class SessionKind : std::uint8_t { therapy, assessment };
+[[nodiscard]] constexpr std::string_view to_string(SessionKind k) noexcept {
+  return k == SessionKind::assessment ? "assessment" : "therapy";
+}
+
 struct User {
   std::int64_t id = 0;
   std::string name;
@@ -99,8 +104,10 @@ class Store {
   nlohmann::json add_plan(std::int64_t patient_id, const nlohmann::json& plan);
   [[nodiscard]] nlohmann::json plans(std::int64_t patient_id);
 
-  // Sessions.
-  nlohmann::json add_session(std::int64_t patient_id, const nlohmann::json& plan);
+  // Sessions: a therapy session runs a plan, an assessment session a range-of-motion
+  // assessment; `program` is the plan's or the assessment's document.
+  nlohmann::json add_session(std::int64_t patient_id, const nlohmann::json& program,
+                             SessionKind kind = SessionKind::therapy);
   [[nodiscard]] std::optional<nlohmann::json> session(std::int64_t id);
   /// Newest first; all patients when patient_id is empty.
   [[nodiscard]] nlohmann::json sessions(std::optional<std::int64_t> patient_id);
@@ -118,6 +125,12 @@ class Store {
   /// The user whose Stop ended the session.
   void set_session_stopped_by(std::int64_t id, const std::string& user);
   void add_repetition(std::int64_t session_id, int index, const nlohmann::json& report);
+  /// An assessment session's result (its directions and torque–angle curves); replaces an
+  /// earlier one of the same session.
+  void set_assessment_result(std::int64_t session_id, const nlohmann::json& result);
+  /// A patient's assessment sessions that have a result, newest first (session documents
+  /// with their `assessment_result`).
+  [[nodiscard]] nlohmann::json assessments(std::int64_t patient_id);
   void add_safety_event(std::optional<std::int64_t> session_id, const nlohmann::json& event);
   [[nodiscard]] nlohmann::json safety_events(std::optional<std::int64_t> session_id,
                                              int limit = 100);
