@@ -8,6 +8,7 @@ import shutil
 import pytest
 
 from conftest import Server, new_patient
+from test_dds import Logger, _domains
 
 ENDS = {"plantarflexion": 7.0, "dorsiflexion": 4.0}
 
@@ -16,11 +17,14 @@ ENDS = {"plantarflexion": 7.0, "dorsiflexion": 4.0}
 def stiff(tmp_path_factory):
     d = tmp_path_factory.mktemp("assess")
     cfg = d / "ankled.toml"
-    cfg.write_text("[device.sim_patient_end_deg]\n"
+    domain = next(_domains)
+    cfg.write_text(f'[device]\nid = "assess-{domain}"\n[dds]\ndomain_id = {domain}\n'
+                   "[device.sim_patient_end_deg]\n"
                    + "".join(f"{k} = {v}\n" for k, v in ENDS.items()))
     s = Server(data_dir=str(d), extra=["--config", str(cfg)])
     s.add_users()
     s.start()
+    s.domain = domain
     yield s
     s.stop()
     shutil.rmtree(s.data_dir, ignore_errors=True)
@@ -42,9 +46,10 @@ def run_assessment(client, patient, **spec):
     return client.wait_session(session["id"], {"completed", "stopped", "aborted"}, timeout=60)
 
 
-def test_an_assessment_finds_each_direction_within_a_degree_and_stores_it(stiff):
+def test_an_assessment_finds_each_direction_within_a_degree_and_stores_it(stiff, tmp_path):
     t = stiff.login("therapist")
     p = new_patient(t, rom_limits_deg={"plantarflexion": 3.0, "dorsiflexion": 2.0})
+    log = Logger(stiff.domain, tmp_path / "dds.jsonl", "--topics", "ankle_rehab_Assessment")
     done = run_assessment(t, p)
     assert done["state"] == "completed", done
     assert done["end_reason"] == "completed"
@@ -65,6 +70,18 @@ def test_an_assessment_finds_each_direction_within_a_degree_and_stores_it(stiff)
         assert angles == sorted(angles), "one point per step outwards"
         assert curve[-1][1] > curve[0][1] + 5, "the resistance rises towards the end"
         assert abs(angles[-1] - d["reached_deg"]) < 0.5
+    # Hospital systems get the same result on DDS (the curves stay in the REST API).
+    log.wait_for(lambda l: any(a["session_id"] == done["id"]
+                               for a in l.samples("ankle_rehab_Assessment")), "the assessment")
+    log.stop()
+    [published] = [a for a in log.samples("ankle_rehab_Assessment") if a["session_id"] == done["id"]]
+    assert published["device_id"] == f"assess-{stiff.domain}"
+    assert published["patient_pseudonym"] == p["pseudonym"]
+    assert published["outcome"] == "completed"
+    assert published["started_by"] == "therapist"
+    assert published["torque_threshold_nm"] == 10.0
+    assert [(d["direction"], d["reached_deg"], d["stop"]) for d in published["directions"]] == \
+        [(d["direction"], d["reached_deg"], d["stop"]) for d in result["directions"]]
     listed = t.get(f"/patients/{p['id']}/assessments").json()
     assert [s["id"] for s in listed] == [done["id"]]
     assert listed[0]["assessment_result"]["directions"] == result["directions"]

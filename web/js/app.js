@@ -11,16 +11,13 @@ import { Live } from "./live.js";
 import { fillNotes, initNotes } from "./notes.js";
 import { initPatients, loadPatients, renderPatients } from "./patients.js";
 import { fillForm, initPlan, planTabShown } from "./plan.js";
+import { assessTabShown, initAssessForm } from "./assessment.js";
+import { adoptAssessment, assessEvent, assessProbe } from "./assessview.js";
 import { liveProbe, plotTelemetry, resetLive, setLiveStale, setupLive } from "./runview.js";
-import { $, banner, clearBanners, confirmDialog, initDetailsToggle, state, tableRow } from "./ui.js";
-import {
-  AXIS, DIRECTIONS, ROM_NAMES, angleWords, cap, clock, dateTime, duration, hazardWords, num,
-  outcomeWords, plainRefusal, planWords, stateWords,
-} from "./words.js";
+import { ACTIVE, ENDED, MOVING, addRepRow, clearReps, renderProgress, renderRun } from "./runtab.js";
+import { $, banner, clearBanners, confirmDialog, initDetailsToggle, state } from "./ui.js";
+import { AXIS, ROM_NAMES, angleWords, duration, hazardWords, num, plainRefusal, stateWords } from "./words.js";
 
-const ACTIVE = new Set(["created", "running", "paused", "stopping"]);
-const MOVING = new Set(["running", "paused", "stopping"]);
-const ENDED = new Set(["completed", "stopped", "aborted", "interrupted"]);
 // The session this tab controls (kept over a reload of the tab, gone with the logout): only
 // then do its keep-alives ask for control by themselves. Another tablet takes control of a
 // moving session only when its therapist presses Take control, Resume or Start.
@@ -48,6 +45,7 @@ function showTab(name) {
   for (const b of document.querySelectorAll(".tab[data-tab]")) b.setAttribute("aria-selected", String(b.dataset.tab === name));
   for (const p of document.querySelectorAll(".tab-panel")) p.hidden = p.id !== `tab-${name}`;
   if (name === "plan") planTabShown();
+  if (name === "assess") assessTabShown();
   if (name === "history") {
     loadHistory().catch(() => {});
     loadAudit().catch(() => {});
@@ -115,14 +113,15 @@ $("#estop").addEventListener("click", () => {
 });
 
 // ---------------------------------------------------------------- sessions
-/// A new session of `plan` for the browsed patient (or, for Run again, the run's patient).
-async function createSession(plan, durationS, onError, patient = state.patient) {
+/// A new session for the browsed patient (or, for Run again, the run's patient): `program` is
+/// {plan} for therapy, {assessment} for a range assessment.
+async function createSession(program, durationS, onError, patient = state.patient) {
   if (state.run && MOVING.has(state.run.state)) {
     onError({ message: `session ${state.run.id} is still running: stop it first` });
     return;
   }
   try {
-    const s = await post("/sessions", { patient_id: patient.id, plan });
+    const s = await post("/sessions", { patient_id: patient.id, ...program });
     adoptRun(s, patient, durationS);
     claim(s.id);
     live.takeControl();  // this tablet's keep-alives now feed the dead-man
@@ -135,14 +134,16 @@ async function createSession(plan, durationS, onError, patient = state.patient) 
 /// Makes `s` (a stored session) the Run tab's session.
 function adoptRun(s, patient, durationS, startedLoopT = null) {
   state.run = {
-    id: s.id, patient, plan: s.plan, state: s.state, durationS, startedLoopT,
+    id: s.id, patient, plan: s.plan, state: s.state, durationS, startedLoopT, kind: s.kind || "therapy",
+    assessment: s.assessment, motion: (s.plan || s.assessment)?.motion || "plantarflexion_dorsiflexion",
     cycle: s.progress?.cycle ?? 0, planT: 0, startedBy: s.started_by, startedAt: s.started_at,
     endReason: s.end_reason, stoppedBy: s.stopped_by, notes: s.notes, painBefore: s.pain_before, painAfter: s.pain_after,
     stoppedAt: null,
   };
   resetLive();
-  repsBody.replaceChildren();
+  clearReps();
   for (const r of s.repetitions || []) addRepRow(r);
+  adoptAssessment(state.run, s);
   fillNotes();
   renderRun();
 }
@@ -166,6 +167,7 @@ async function syncDeviceSession(ds) {
     run.state = ds.state;
     run.durationS = ds.duration_s;
     run.cycle = ds.progress.cycle;
+    if (ds.assessment_directions) run.assessDirections = ds.assessment_directions;
     if (ds.started_t_s !== null && ds.started_t_s !== undefined && run.startedLoopT !== ds.started_t_s) {
       // The estimate from the first sample is within a cycle or two: keep the plot then.
       const off = run.startedLoopT == null || Math.abs(run.startedLoopT - ds.started_t_s) > 0.5;
@@ -187,6 +189,7 @@ async function refreshRun() {
     if (state.run !== run) return;
     Object.assign(run, { state: s.state, endReason: s.end_reason, stoppedBy: s.stopped_by, cycle: s.progress.cycle,
       notes: s.notes, painBefore: s.pain_before, painAfter: s.pain_after, startedBy: s.started_by, startedAt: s.started_at });
+    if (s.assessment_result) run.assessResult = s.assessment_result;
     renderRun();
   } catch { /* shown by the next action */ }
 }
@@ -214,7 +217,8 @@ $("#btn-stop").addEventListener("click", () => sessionAction("stop"));
 $("#btn-again").addEventListener("click", () => {
   const run = state.run;
   if (!run) return;
-  createSession(run.plan, run.durationS, (e) => banner("info", "refused", "No new session", e.message), run.patient);
+  const program = run.kind === "assessment" ? { assessment: run.assessment } : { plan: run.plan };
+  createSession(program, run.durationS, (e) => banner("info", "refused", "No new session", e.message), run.patient);
 });
 $("#btn-take").addEventListener("click", async () => {
   if (state.run) claim(state.run.id);
@@ -225,7 +229,7 @@ $("#btn-take").addEventListener("click", async () => {
 
 async function resetAndHome() {
   const d = state.device;
-  const motion = state.run?.plan.motion || "plantarflexion_dorsiflexion";
+  const motion = state.run?.motion || "plantarflexion_dorsiflexion";
   const a = d?.pose_deg?.[AXIS[motion]] ?? 0;
   const speed = state.limits?.homing_speed_deg_s ?? 10;
   const secs = Math.max(1, Math.abs(a) / speed + 1);
@@ -243,83 +247,6 @@ async function resetAndHome() {
 }
 $("#btn-home").addEventListener("click", resetAndHome);
 
-// ---------------------------------------------------------------- the Run tab
-const repsBody = $("#live-reps tbody");
-function addRepRow(r) {
-  const tr = tableRow([r.index + 1, `${r.rom_positive_deg.toFixed(1)}°`, `${r.rom_negative_deg.toFixed(1)}°`,
-    `${r.peak_force_n.toFixed(0)} N`, r.sparc.length ? (r.sparc.reduce((a, b) => a + b, 0) / r.sparc.length).toFixed(2) : "—"]);
-  tr.lastChild.classList.add("detail");
-  repsBody.appendChild(tr);
-}
-
-function renderRun() {
-  const run = state.run;
-  const d = state.device;
-  const dev = d?.state;
-  const therapist = isTherapist();
-  const online = state.link !== "offline" && state.link !== "unauthorized";
-  const live_ = state.link === "live";
-  const latched = !!d?.latched;
-  document.body.classList.toggle("link-down", !live_);
-  $("#run-dot").hidden = !(run && MOVING.has(run.state));
-  if (!run) {
-    $("#session-label").textContent = "No session";
-    $("#session-sub").textContent = "Choose a patient and a plan, then “Use this plan”.";
-    $("#session-state").textContent = "";
-    $("#progress-text").textContent = "";
-    $("#progress-bar").style.width = "0%";
-  } else {
-    const [pos, neg] = DIRECTIONS[run.plan.motion || "plantarflexion_dorsiflexion"];
-    for (const th of $("#live-reps").querySelectorAll("th[data-dir]")) th.textContent = `${cap(th.dataset.dir === "pos" ? pos : neg)} reached`;
-    $("#session-label").textContent = `Session ${run.id} · ${run.patient?.pseudonym ?? ""}`;
-    $("#session-sub").textContent = planWords(run.plan) +
-      (run.startedBy ? ` · started by ${run.startedBy}${run.startedAt ? ` at ${dateTime(run.startedAt).slice(11)}` : ""}` : "");
-    const ended = ENDED.has(run.state);
-    $("#session-state").textContent = ended ? outcomeWords({ state: run.state, end_reason: run.endReason, stopped_by: run.stoppedBy })
-      : online ? stateWords(run.state) : `Not known without a connection (last seen: ${stateWords(run.state).toLowerCase()})`;
-    $("#session-state").dataset.state = online || ended ? run.state : "unknown";
-    renderProgress();
-  }
-  const ready = ["ready", "completed", "stopped"].includes(dev) && !latched;
-  $("#btn-start").disabled = !therapist || !live_ || !run || run.state !== "created" || !ready;
-  $("#btn-pause").disabled = !therapist || !online || !run || run.state !== "running";
-  $("#btn-resume").disabled = !therapist || !live_ || !run || run.state !== "paused" || latched;
-  $("#btn-stop").disabled = !therapist || !online || !run || !(run.state === "running" || run.state === "paused");
-  const moving = run && MOVING.has(run.state);
-  $("#btn-home").disabled = !therapist || !live_ || moving || !(dev === "idle" || dev === "aborted" || latched);
-  const canAgain = therapist && run && (ENDED.has(run.state));
-  $("#btn-again").hidden = !canAgain;
-  $("#btn-again").disabled = !live_;
-  const showTake = therapist && online && run && MOVING.has(run.state) && !state.controlling;
-  $("#btn-take").hidden = !showTake;
-  $("#control-line").textContent = !run || !therapist || !online || ENDED.has(run.state) ? ""
-    : state.controlling ? "This tablet controls the session: keep this page open while it runs."
-      : MOVING.has(run.state) ? "This tablet does not control the session (another tablet may): press Take control, Resume or Stop." : "";
-  let hint = "";
-  if (run?.state === "created" && therapist && !live_) {
-    hint = "Waiting for live data from the robot…";
-  } else if (run?.state === "created" && therapist) {
-    if (latched || dev === "idle" || dev === "aborted") hint = "Press Reset & home, then Start.";
-    else if (ready) hint = "Ready: press Start.";
-  }
-  if (hint) $("#control-line").textContent = hint;
-}
-
-function renderProgress() {
-  const run = state.run;
-  const cycles = run.plan.cycles ?? 1;
-  const dur = run.durationS;
-  const t = Math.min(run.planT, dur ?? run.planT);
-  let text;
-  if (run.state === "completed") text = `All ${cycles} repetitions done · ${clock(dur)}`;
-  else if (run.state === "created") text = `${cycles} repetition${cycles === 1 ? "" : "s"} · ${dur ? clock(dur) : "—"} in all`;
-  else if (ENDED.has(run.state)) text = `${run.cycle} of ${cycles} repetitions done · ${clock(t)} of ${clock(dur)}`;
-  else text = `Repetition ${Math.min(cycles, run.rep ?? run.cycle + 1)} of ${cycles} · ${clock(t)} done · ${clock(Math.max(0, dur - t))} left` +
-    (run.state === "paused" ? " (paused)" : "");
-  $("#progress-text").textContent = text;
-  const share = run.state === "completed" ? 1 : dur ? t / dur : 0;
-  $("#progress-bar").style.width = `${(100 * Math.max(0, Math.min(1, share))).toFixed(1)}%`;
-}
 
 function onTelemetry(t) {
   const run = state.run;
@@ -415,6 +342,8 @@ function onSession(e) {
   } else if (e.event === "repetition") {
     addRepRow(e.repetition);
     run.cycle = e.repetition.index + 1;
+  } else {
+    assessEvent(run, e);  // a direction's result, the assessment's end
   }
   renderRun();
 }
@@ -456,7 +385,8 @@ const live = new Live({
 // For the browser tests: how many live samples the plots have received, and the report.
 window.ankleUi = {
   ...liveProbe,
-  runInfo: () => ({ patient: state.run?.patient?.pseudonym, motion: state.run?.plan.motion, limits: liveProbe.limits() }),
+  ...assessProbe,
+  runInfo: () => ({ patient: state.run?.patient?.pseudonym, motion: state.run?.motion, limits: liveProbe.limits() }),
   prepareReport, progressData, fillForm,
 };
 
@@ -477,7 +407,8 @@ async function enterApp() {
 }
 
 for (const b of document.querySelectorAll(".tab[data-tab]")) b.addEventListener("click", () => showTab(b.dataset.tab));
-initPlan({ onUse: (plan, durationS, onError) => createSession(plan, durationS, onError) });
+initPlan({ onUse: (plan, durationS, onError) => createSession({ plan }, durationS, onError) });
+initAssessForm({ onUse: (assessment, onError) => createSession({ assessment }, null, onError) });
 initHistory();
 initPatients(() => showTab("plan"));
 initNotes();

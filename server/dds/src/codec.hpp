@@ -131,6 +131,29 @@ void visit(M& m, V&& v) {
   v("planned_duration_s", m.planned_duration_s());
 }
 
+template <Is<ankle_rehab::AssessmentDirection> M, class V>
+void visit(M& m, V&& v) {
+  v("direction", m.direction());
+  v("reached_deg", m.reached_deg());
+  v("resistance_nm", m.resistance_nm());
+  v("stop", m.stop());
+}
+
+template <Is<ankle_rehab::Assessment> M, class V>
+void visit(M& m, V&& v) {
+  v("device_id", m.device_id());
+  v("session_id", m.session_id());
+  v("patient_pseudonym", m.patient_pseudonym());
+  v("outcome", m.outcome());
+  v("motion", m.motion());
+  v("torque_threshold_nm", m.torque_threshold_nm());
+  v("speed_deg_s", m.speed_deg_s());
+  v("directions", m.directions());
+  v("started_unix_s", m.started_unix_s());
+  v("ended_unix_s", m.ended_unix_s());
+  v("started_by", m.started_by());
+}
+
 template <Is<ankle_rehab::SafetyEvent> M, class V>
 void visit(M& m, V&& v) {
   v("device_id", m.device_id());
@@ -169,6 +192,8 @@ void for_each_topic(F&& f) {
       "ankle_rehab_RepetitionReport");
   f.template operator()<ankle_rehab::SessionSummary, ankle_rehab::SessionSummaryPubSubType>(
       "ankle_rehab_SessionSummary");
+  f.template operator()<ankle_rehab::Assessment, ankle_rehab::AssessmentPubSubType>(
+      "ankle_rehab_Assessment");
   f.template operator()<ankle_rehab::SafetyEvent, ankle_rehab::SafetyEventPubSubType>(
       "ankle_rehab_SafetyEvent");
   f.template operator()<ankle_rehab::Heartbeat, ankle_rehab::HeartbeatPubSubType>(

@@ -156,6 +156,16 @@ struct DdsPublisher::Impl {
       s.session_id(session);
       s.patient_pseudonym(pseudonym);
       write("ankle_rehab_SessionSummary", s);
+    } else if (event == "assessment") {
+      ankle_rehab::Assessment a;
+      from_json(j.at("assessment"), a);  // outcome, motion, threshold, speed, directions
+      a.device_id(identity.device_id);
+      a.session_id(session);
+      a.patient_pseudonym(pseudonym);
+      a.started_unix_s(j.value("started_unix_s", 0.0));
+      a.ended_unix_s(j.value("ended_unix_s", 0.0));
+      a.started_by(j.value("started_by", ""));
+      write("ankle_rehab_Assessment", a);
     }
   }
 
@@ -240,6 +250,10 @@ struct DdsPublisher::Impl {
     m.device_id(identity.device_id);
     m.session_id(old);
     (void)writers.at("ankle_rehab_SessionSummary")->unregister_instance(&m, fdds::HANDLE_NIL);
+    ankle_rehab::Assessment as;
+    as.device_id(identity.device_id);
+    as.session_id(old);
+    (void)writers.at("ankle_rehab_Assessment")->unregister_instance(&as, fdds::HANDLE_NIL);
   }
 
   DeviceIdentity identity;
