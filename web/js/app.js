@@ -288,7 +288,8 @@ function renderDevice() {
   for (const f of faults) {
     const [what, todo] = hazardWords(f);
     const e = lastEvent[f];
-    const detail = e && Number.isFinite(e.value) && e.unit === "N" ? ` (${e.value.toFixed(0)} N, limit ${e.limit.toFixed(0)} N)` : "";
+    const detail = e && Number.isFinite(e.value) && e.unit === "N" ? ` (${e.value.toFixed(0)} N, limit ${e.limit.toFixed(0)} N)`
+      : e && Number.isFinite(e.value) && e.unit === "N*m" ? ` (${e.value.toFixed(1)} N·m, limit ${e.limit.toFixed(1)} N·m)` : "";
     banner("alarm", f, what + detail, todo, action);
   }
   if (startup) {

@@ -3,12 +3,35 @@
 // hook, so that they stay visible whatever the data.
 const COLORS = ["#0b5cad", "#b3001b", "#17733a", "#a35a00", "#6a3d9a"];
 
-function limitLines(getLimits) {
+function limitLines(getLimits, getMarks) {
   return {
     hooks: {
       draw: [(u) => {
         const ctx = u.ctx;
         ctx.save();
+        // Marks: vertical lines ({x, label}) and dots ({x, y}), e.g. an assessment's limits and
+        // where the foot is now.
+        for (const { x, y, label, color } of getMarks()) {
+          const px = u.valToPos(x, "x", true);
+          if (!Number.isFinite(px)) continue;
+          ctx.strokeStyle = ctx.fillStyle = color || "#b3001b";
+          if (Number.isFinite(y)) {
+            const py = u.valToPos(y, "y", true);
+            ctx.beginPath();
+            ctx.arc(px, py, 7 * devicePixelRatio, 0, 2 * Math.PI);
+            ctx.fill();
+            continue;
+          }
+          ctx.setLineDash([4, 4]);
+          ctx.lineWidth = 2;
+          ctx.beginPath();
+          ctx.moveTo(px, u.bbox.top);
+          ctx.lineTo(px, u.bbox.top + u.bbox.height);
+          ctx.stroke();
+          ctx.font = `${Math.round(12 * devicePixelRatio)}px system-ui`;
+          ctx.textAlign = x < 0 ? "left" : "right";
+          ctx.fillText(label || "", px + (x < 0 ? 4 : -4) * devicePixelRatio, u.bbox.top + 14 * devicePixelRatio);
+        }
         ctx.setLineDash([8, 6]);
         ctx.lineWidth = 2;
         for (const { value, label, color } of getLimits()) {
@@ -35,8 +58,10 @@ const clockText = (v) => {
   return `${s < 0 ? "−" : ""}${m}:${String(r).padStart(2, "0")}`;
 };
 
-/// xTime: x in seconds shown as m:ss; xDate: x in Unix seconds shown as dates.
-export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s", range, xIncrs, xTime, xDate, height = 220 }) {
+/// xTime: x in seconds shown as m:ss; xDate: x in Unix seconds shown as dates; xValues: the
+/// x ticks' text; xRange: the x scale's range; marks: vertical lines and dots (limitLines).
+export function makeChart(el, { series, yLabel, limits = () => [], marks = () => [], xLabel = "s", range, xIncrs, xTime, xDate,
+  xValues, xRange, xName, height = 220 }) {
   const width = () => Math.max(280, el.clientWidth || 600);
   const opts = {
     width: width(),
@@ -44,7 +69,7 @@ export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s",
     legend: { show: true },
     cursor: { drag: { x: false, y: false } },
     scales: {
-      x: { time: !!xDate },
+      x: { time: !!xDate, ...(xRange ? { range: xRange } : {}) },
       // The limit lines stay in view: a plot that hides the patient's limits would mislead.
       y: { range: range || ((u, lo, hi) => {
         const values = limits().map((l) => l.value).filter(Number.isFinite);
@@ -53,14 +78,17 @@ export function makeChart(el, { series, yLabel, limits = () => [], xLabel = "s",
         return [a - pad, b + pad];
       }) },
     },
-    axes: [{ label: xLabel, ...(xIncrs ? { incrs: xIncrs } : {}),
+    axes: [{ label: xLabel, ...(xIncrs ? { incrs: xIncrs } : {}), ...(xValues ? { values: (u, vals) => vals.map(xValues) } : {}),
       ...(xTime ? { values: (u, vals) => vals.map(clockText), incrs: [1, 2, 5, 10, 15, 30, 60, 120, 300, 600, 900, 1800, 3600] } : {}) },
     { label: yLabel }],
-    series: [{ label: xDate ? "date" : "t", ...(xTime ? { value: (u, v) => (v == null ? "--" : clockText(v)) } : {}) }, ...series.map((s, i) => ({
+    series: [{ label: xName || (xDate ? "date" : "t"), ...(xTime ? { value: (u, v) => (v == null ? "--" : clockText(v)) } : {}),
+      ...(xValues ? { value: (u, v) => (v == null ? "--" : xValues(v)) } : {}) }, ...series.map((s, i) => ({
       label: s.label, stroke: s.color || COLORS[i % COLORS.length], width: 2, dash: s.dash,
-      points: { show: !!s.points, size: 9 }, spanGaps: !!s.spanGaps,
+      // filled: larger filled dots (a distinct marker), without a line when noLine.
+      points: { show: !!s.points, size: s.filled ? 13 : 9, ...(s.filled ? { fill: s.color, width: 2 } : {}) },
+      spanGaps: !!s.spanGaps, ...(s.noLine ? { paths: () => null } : {}),
     }))],
-    plugins: [limitLines(limits)],
+    plugins: [limitLines(limits, marks)],
   };
   const empty = [[], ...series.map(() => [])];
   const chart = new uPlot(opts, empty, el);

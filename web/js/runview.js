@@ -1,6 +1,8 @@
 // The Run tab's live view: the angle, speed, displacement and force plots on the session's own
 // time axis, with the running session's limits, the mechanism drawing and the large angle
-// readout. Fed with each telemetry sample by app.js.
+// readout (and, for a range assessment, assessview.js's resistance plot). Fed with each
+// telemetry sample by app.js.
+import { assessTelemetry } from "./assessview.js";
 import { LiveChart } from "./charts.js";
 import { Mechanism } from "./mechanism.js";
 import { $, state } from "./ui.js";
@@ -10,7 +12,7 @@ let charts = null, mechanism = null, origin = null;
 function runLimits() {
   const p = state.run?.patient;
   if (!p) return [];
-  const [pos, neg] = DIRECTIONS[state.run.plan.motion || "plantarflexion_dorsiflexion"];
+  const [pos, neg] = DIRECTIONS[state.run.motion];
   const rom = p.rom_limits_deg;
   return [{ value: rom[pos], label: `${pos} ${num(rom[pos])}°` }, { value: -rom[neg], label: `${neg} ${num(rom[neg])}°` }];
 }
@@ -45,7 +47,7 @@ export function plotTelemetry(t, run, ofRun) {
   // The session's own time axis: seconds since it started (else since this page's first sample).
   if (origin === null) origin = ofRun && run.startedLoopT != null ? run.startedLoopT : t.t_s;
   const x = t.t_s - origin;
-  const motion = run?.plan.motion || "plantarflexion_dorsiflexion";
+  const motion = run?.motion || "plantarflexion_dorsiflexion";
   const a = AXIS[motion];
   charts.angle.push(x, [t.planned_pose_deg[a], t.measured_pose_deg[a]]);
   charts.speed.push(x, [t.planned_rate_deg_s[a], t.measured_rate_deg_s[a]]);
@@ -55,6 +57,7 @@ export function plotTelemetry(t, run, ofRun) {
   $("#mechanism").dataset.frames = String((Number($("#mechanism").dataset.frames) || 0) + 1);
   $("#angle-now").textContent = angleWords(motion, t.measured_pose_deg[a]);
   $("#angle-target").textContent = ofRun && t.state === "running" ? `planned now: ${angleWords(motion, t.planned_pose_deg[a])}` : "";
+  if (ofRun && run.kind === "assessment") assessTelemetry(t, run, t.measured_pose_deg[a]);
 }
 
 /// For the browser tests (window.ankleUi): what the plots have received.

@@ -43,6 +43,40 @@ export function planWords(plan) {
     `${reps} repetition${reps === 1 ? "" : "s"}`;
 }
 
+/// The motion of a session, therapy or assessment.
+export const motionOf = (s) => (s?.plan || s?.assessment)?.motion || "plantarflexion_dorsiflexion";
+
+/// The directions a range assessment moves in, in its order: [[sign, name], ...].
+export function assessedDirections(spec) {
+  const [pos, neg] = DIRECTIONS[spec.motion] || DIRECTIONS.plantarflexion_dorsiflexion;
+  const all = [[1, pos], [-1, neg]];
+  return spec.directions === "positive" ? all.slice(0, 1) : spec.directions === "negative" ? all.slice(1) : all;
+}
+
+/// An assessment in one line: "Range assessment: plantarflexion, then dorsiflexion, until 10 N·m at 2 °/s".
+export function assessmentWords(spec) {
+  if (!spec) return "Range assessment";
+  const names = assessedDirections(spec).map(([, n]) => n).join(", then ");
+  return `Range assessment: ${names}, until the resistance reaches ${num(spec.torque_threshold_nm)} N·m, at ${num(spec.speed_deg_s)} °/s`;
+}
+
+/// An assessment's result in one line: "Plantarflexion 17.9°, dorsiflexion 9.8°".
+export function assessmentSummary(result) {
+  const found = result?.directions || [];
+  if (!found.length) return "no range found";
+  return cap(found.map((d) => `${d.direction} ${d.reached_deg.toFixed(1)}°`).join(", "));
+}
+
+/// Why a direction of an assessment stopped, in words.
+export function stopWords(d, spec) {
+  if (d.stop === "torque_threshold") return `resistance reached ${num(spec?.torque_threshold_nm ?? d.resistance_nm)} N·m`;
+  if (d.stop === "range_end") {
+    const set = d.sign > 0 ? spec?.max_positive_deg : spec?.max_negative_deg;
+    return Number.isFinite(set) ? `reached the furthest angle set (${num(set)}°)` : "reached the end of the device's range";
+  }
+  return String(d.stop || "—").replaceAll("_", " ");
+}
+
 /// 75 → "1:15", 3725 → "1:02:05".
 export function clock(seconds) {
   if (!Number.isFinite(seconds) || seconds < 0) return "—";
@@ -112,6 +146,8 @@ export const HAZARD_HELP = {
   load_cell_stuck: ["A force sensor stopped responding", "Call service: a force sensor may be faulty."],
   pose_unknown: ["The robot could not work out the foot plate's angle", "Check the patient; call service: a position sensor may be faulty."],
   encoder_jump: ["A position reading jumped", "Call service: a position sensor may be faulty."],
+  torque_over_limit: ["The resistance went over the assessment's safe limit",
+    "The motors stopped and the strap was released. Check the patient's ankle, then Reset & home; use a lower resistance threshold."],
 };
 export function hazardWords(kind) {
   return HAZARD_HELP[kind] || [`Safety stop (${String(kind).replaceAll("_", " ")})`, "Check the patient, then Reset & home."];
