@@ -85,7 +85,7 @@ export function makeChart(el, { series, yLabel, limits = () => [], marks = () =>
       ...(xValues ? { value: (u, v) => (v == null ? "--" : xValues(v)) } : {}) }, ...series.map((s, i) => ({
       label: s.label, stroke: s.color || COLORS[i % COLORS.length], width: 2, dash: s.dash,
       // filled: larger filled dots (a distinct marker), without a line when noLine.
-      points: { show: !!s.points, size: s.filled ? 13 : 9, ...(s.filled ? { fill: s.color, width: 2 } : {}) },
+      points: { show: !!s.points, size: s.filled ? 13 : 9, ...(s.filled ? { fill: s.color, width: 2 } : {}), ...(s.noLine ? { space: 0 } : {}) },
       spanGaps: !!s.spanGaps, ...(s.noLine ? { paths: () => null } : {}),
     }))],
     plugins: [limitLines(limits, marks)],
