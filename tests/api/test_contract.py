@@ -175,6 +175,10 @@ def test_device_limits_and_the_sessions_clinical_record(server, therapist, obser
     assert r.status_code == 200 and r.json()["notes"] == "calm" and r.json()["pain_before"] == 3
     assert therapist.patch(f"/sessions/{sid}", {"pain_after": 11}).status_code == 422
     assert observer.patch(f"/sessions/{sid}", {"notes": "x"}).status_code == 403
+    # Assessments: none yet for this patient; a therapy session's result cannot be applied.
+    assert observer.get(f"/patients/{patient['id']}/assessments").json() == []
+    r = therapist.post(f"/sessions/{sid}/apply-limits", {"margin_deg": 2})
+    assert r.status_code == 409 and r.json()["error"]["code"] == "not_an_assessment"
 
 
 def test_users_and_the_audit_log(server, admin, therapist):

@@ -28,11 +28,13 @@ export function freePort() {
   });
 }
 
+/// A real ankled on the simulated device; `args` go on its command line (e.g. --config FILE),
+/// and may be changed between a stop and the next start.
 export class Daemon {
-  constructor(dataDir, port) { Object.assign(this, { dataDir, port }); }
+  constructor(dataDir, port, args = []) { Object.assign(this, { dataDir, port, args }); }
 
   async start() {
-    this.proc = spawn(ANKLED, ["--data-dir", this.dataDir, "--listen", `127.0.0.1:${this.port}`, "--simulate"],
+    this.proc = spawn(ANKLED, ["--data-dir", this.dataDir, "--listen", `127.0.0.1:${this.port}`, "--simulate", ...this.args],
       { stdio: ["ignore", "pipe", "pipe"] });
     this.proc.stderr.on("data", () => {});
     await new Promise((resolve, reject) => {
@@ -69,6 +71,13 @@ export const daemon = new Daemon(dataDir, await freePort());
 await daemon.start();
 export const url = `http://127.0.0.1:${daemon.port}/`;
 export const API = `http://127.0.0.1:${daemon.port}/api/v1`;
+
+/// A TOML configuration file for ankled, written into the data directory; returns its path.
+export function writeConfig(name, toml) {
+  const file = path.join(dataDir, name);
+  writeFileSync(file, toml);
+  return file;
+}
 
 /// REST from the test itself (set-up and checks), as the therapist.
 export const rest = {
@@ -194,6 +203,23 @@ export const test = (name, fn) => tests.push({ name, fn });
 /// The tests that reassign the page or expect refused connections.
 export function setPage(p) { page = p; }
 export function setExpectRefused(on) { expectRefused = on; }
+
+/// Restarts ankled with `args` (same data directory and port) unless it already runs with them;
+/// the page reconnects by itself. The refused connections meanwhile are expected.
+export async function restartDaemon(args, p = page) {
+  if (daemon.proc && daemon.proc.exitCode === null && JSON.stringify(daemon.args) === JSON.stringify(args)) return false;
+  expectRefused = true;
+  try {
+    await daemon.stop();
+    await waitText("#conn", /offline|not logged in/, 10000, p);
+    daemon.args = args;
+    await daemon.start();
+    await waitText("#conn", /live/, 30000, p);
+  } finally {
+    expectRefused = false;
+  }
+  return true;
+}
 
 /// After a failed test: no session keeps moving into the next one.
 async function settle() {

@@ -1,19 +1,31 @@
 // The History tab: per session its date, length, therapist, exercise, outcome with the stop
 // reason, pain before and after and notes; progress over dates in both directions of the
 // axis (with the planned angles and the patient's limits), smoothness on its own chart; a
-// CSV per session whose first lines say whose recording it is; a printable report.
+// CSV per session whose first lines say whose recording it is; a printable report. Range
+// assessments are listed with their result, marked on the progress chart and open their result
+// view (assessview.js) with "Use as new limits".
 import { auth, download, fetchText, get, patch, saveText } from "./api.js";
+import { renderResult } from "./assessview.js";
 import { makeChart } from "./charts.js";
 import { $, banner, fillPain, state, tableRow } from "./ui.js";
-import { DIRECTIONS, MOTION_NAME, PROFILE_NAME, cap, dateTime, duration, num, outcomeWords, planWords } from "./words.js";
+import {
+  DIRECTIONS, MOTION_NAME, PROFILE_NAME, assessmentSummary, assessmentWords, cap, dateTime, duration, motionOf, num, outcomeWords,
+  planWords,
+} from "./words.js";
 
 let sessions = [], details = new Map(), progressChart = null, smoothChart = null, limitLines = [];
-let selected = null, shown = { x: [], pos: [], neg: [] };
+let selected = null, shown = { x: [], pos: [], neg: [], assessed: { x: [], pos: [], neg: [] } };
 /// What the progress chart shows (for the browser tests).
 export const progressData = () => shown;
 const mean = (v) => (v.length ? v.reduce((a, b) => a + b, 0) / v.length : null);
 const sessionDate = (s) => s.started_at ?? s.created_at;
 const painText = (s) => `${s.pain_before ?? "—"} → ${s.pain_after ?? "—"}`;
+const isAssessment = (s) => s.kind === "assessment";
+/// What a session did, in one line: its plan, or "Range assessment: …" with what it found.
+const exerciseWords = (s) => (isAssessment(s)
+  ? `Range assessment: ${s.assessment_result ? assessmentSummary(s.assessment_result) : "no result yet"}` : planWords(s.plan));
+/// An assessment's angle found in a direction (+1, −1), or null.
+const assessedDeg = (s, sign) => s.assessment_result?.directions.find((d) => d.sign === sign)?.reached_deg ?? null;
 
 /// The session's length: from its start to its end, or what it ran.
 function lengthOf(s) {
@@ -36,14 +48,14 @@ export async function loadHistory() {
       downloadCsv(s).catch((e) => banner("info", "csv", "No recording to save", e.message));
     });
     const tr = tableRow([dateTime(sessionDate(s)), s.started_at ? duration(lengthOf(s)) : "—", s.started_by || "—",
-      planWords(s.plan), outcomeWords(s), painText(s), s.notes || "", s.started_at ? csv : ""]);  // no recording before a start
+      exerciseWords(s), outcomeWords(s), painText(s), s.notes || "", s.started_at ? csv : ""]);  // no recording before a start
     tr.dataset.session = s.id;
     tr.addEventListener("click", () => showSession(s.id));
     rows.appendChild(tr);
   }
   // Motions this patient trained, newest first: the chart shows one axis at a time.
   const select = $("#history-motion");
-  const motions = [...new Set(sessions.map((s) => s.plan.motion || "plantarflexion_dorsiflexion"))];
+  const motions = [...new Set(sessions.map(motionOf))];
   if (!motions.length) motions.push("plantarflexion_dorsiflexion");
   const keep = motions.includes(select.value) ? select.value : motions[0];
   select.replaceChildren(...motions.map((m) => new Option(MOTION_NAME[m], m)));
@@ -58,8 +70,9 @@ export async function loadHistory() {
 function drawCharts() {
   const motion = $("#history-motion").value || "plantarflexion_dorsiflexion";
   const [pos, neg] = DIRECTIONS[motion];
-  const done = sessions.filter((s) => (s.plan.motion || "plantarflexion_dorsiflexion") === motion && details.get(s.id)?.repetitions.length)
+  const done = sessions.filter((s) => !isAssessment(s) && motionOf(s) === motion && details.get(s.id)?.repetitions.length)
     .map((s) => details.get(s.id)).reverse();  // oldest first
+  const assessed = sessions.filter((s) => isAssessment(s) && motionOf(s) === motion && s.assessment_result?.directions.length).reverse();
   const x = done.map(sessionDate);
   const best = (s, key) => Math.max(...s.repetitions.map((r) => r[key]));
   const rom = state.patient.rom_limits_deg;
@@ -75,21 +88,34 @@ function drawCharts() {
         { label: `${neg} reached`, points: true, color: "#a35a00" },
         { label: "planned", dash: [6, 4], color: "#6a7a8a" },
         { label: "planned", dash: [6, 4], color: "#6a7a8a" },
-      ],
+        { label: `${pos} assessed`, points: true, filled: true, noLine: true, color: "#0b5cad" },
+        { label: `${neg} assessed`, points: true, filled: true, noLine: true, color: "#a35a00" },
+      ].map((sr) => ({ ...sr, spanGaps: true })),
     });
   // Series labels follow the motion shown.
   progressChart.series[1].label = `${pos} reached`;
   progressChart.series[2].label = `${neg} reached`;
-  progressChart.setData([x, done.map((s) => best(s, "rom_positive_deg")), done.map((s) => -best(s, "rom_negative_deg")),
-    done.map((s) => s.plan.amplitude_deg), done.map((s) => -(s.plan.amplitude_neg_deg ?? s.plan.amplitude_deg))]);
+  progressChart.series[5].label = `${pos} assessed`;
+  progressChart.series[6].label = `${neg} assessed`;
+  // One date axis for both: therapy sessions and assessments, each a gap in the other's series.
+  const rows = [
+    ...done.map((s) => [sessionDate(s), best(s, "rom_positive_deg"), -best(s, "rom_negative_deg"), s.plan.amplitude_deg,
+      -(s.plan.amplitude_neg_deg ?? s.plan.amplitude_deg), null, null]),
+    ...assessed.map((s) => [sessionDate(s), null, null, null, null, assessedDeg(s, 1), assessedDeg(s, -1) === null ? null : -assessedDeg(s, -1)]),
+  ].sort((a, b) => a[0] - b[0]);
+  progressChart.setData(rows[0] ? rows[0].map((_, i) => rows.map((r) => r[i])) : [[], [], [], [], [], [], []]);
   if (!smoothChart)
     smoothChart = makeChart($("#chart-smooth"), {
       xDate: true, xLabel: "date", yLabel: "smoothness",
       series: [{ label: "smoothness", points: true, color: "#6a3d9a" }],
     });
   smoothChart.setData([x, done.map((s) => mean(s.repetitions.flatMap((r) => r.sparc)))]);
-  shown = { x, pos: done.map((s) => best(s, "rom_positive_deg")), neg: done.map((s) => -best(s, "rom_negative_deg")) };
+  shown = {
+    x, pos: done.map((s) => best(s, "rom_positive_deg")), neg: done.map((s) => -best(s, "rom_negative_deg")),
+    assessed: { x: assessed.map(sessionDate), pos: assessed.map((s) => assessedDeg(s, 1)), neg: assessed.map((s) => (assessedDeg(s, -1) === null ? null : -assessedDeg(s, -1))) },
+  };
   $("#chart-progress").dataset.sessions = String(done.length);
+  $("#chart-progress").dataset.assessments = String(assessed.length);
   $("#chart-smooth").dataset.sessions = String(done.length);
 }
 $("#history-motion").addEventListener("change", drawCharts);
@@ -99,10 +125,13 @@ async function showSession(id) {
   details.set(id, s);
   selected = s;
   for (const tr of $("#history-rows").children) tr.classList.toggle("selected", tr.dataset.session === String(id));
-  const [pos, neg] = DIRECTIONS[s.plan.motion || "plantarflexion_dorsiflexion"];
+  const [pos, neg] = DIRECTIONS[motionOf(s)];
   $("#history-detail").hidden = false;
-  $("#history-detail-title").textContent =
-    `${dateTime(sessionDate(s))} · ${outcomeWords(s)} · ${s.repetitions.length} repetition${s.repetitions.length === 1 ? "" : "s"}`;
+  $("#history-reps-table").hidden = isAssessment(s);
+  $("#history-assessment").hidden = !isAssessment(s);
+  $("#history-detail-title").textContent = isAssessment(s) ? `${dateTime(sessionDate(s))} · Range assessment · ${outcomeWords(s)}`
+    : `${dateTime(sessionDate(s))} · ${outcomeWords(s)} · ${s.repetitions.length} repetition${s.repetitions.length === 1 ? "" : "s"}`;
+  if (isAssessment(s)) renderResult($("#history-assessment"), s, state.patient);
   for (const th of $("#history-detail").querySelectorAll("th[data-dir]"))
     th.textContent = `${cap(th.dataset.dir === "pos" ? pos : neg)} reached`;
   const body = $("#history-reps");
@@ -140,12 +169,15 @@ $("#history-notes").addEventListener("submit", async (ev) => {
 async function downloadCsv(s) {
   const text = await fetchText(`/sessions/${s.id}/telemetry.csv`);
   const q = (v) => `"${String(v).replaceAll('"', '""')}"`;
-  const [pos, neg] = DIRECTIONS[s.plan.motion || "plantarflexion_dorsiflexion"];
+  const [pos, neg] = DIRECTIONS[motionOf(s)];
+  const program = isAssessment(s)
+    ? `# assessment,${q(`${MOTION_NAME[motionOf(s)]}; ${assessmentWords(s.assessment)}; found: ${assessmentSummary(s.assessment_result)}`)}`
+    : `# plan,${q(`${MOTION_NAME[motionOf(s)]}; ${planWords(s.plan)}; ${PROFILE_NAME[s.plan.profile] || s.plan.profile}; time to full speed ${s.plan.ramp_s} s; hold ${s.plan.hold_s ?? 0} s`)}`;
   const head = [
     `# patient,${q(state.patient.pseudonym)}`,
     `# session,${s.id}`,
     `# started,${q(dateTime(s.started_at))},ended,${q(dateTime(s.ended_at))},therapist,${q(s.started_by || "")}`,
-    `# plan,${q(`${MOTION_NAME[s.plan.motion || "plantarflexion_dorsiflexion"]}; ${planWords(s.plan)}; ${PROFILE_NAME[s.plan.profile] || s.plan.profile}; time to full speed ${s.plan.ramp_s} s; hold ${s.plan.hold_s ?? 0} s`)}`,
+    program,
     `# outcome,${q(outcomeWords(s))},pain before,${s.pain_before ?? ""},pain after,${s.pain_after ?? ""}`,
     `# units,${q(`t_s: seconds since the session started; angle: degrees, + ${pos}, − ${neg}; speed °/s; displacement mm; force N`)}`,
   ];
@@ -174,7 +206,7 @@ export async function prepareReport() {
     const cap_ = document.createElement("figcaption");
     const [pos, neg] = DIRECTIONS[$("#history-motion").value || "plantarflexion_dorsiflexion"];
     cap_.textContent = id === "#chart-progress"
-      ? `${img.alt}: blue, ${pos} reached (+); orange, ${neg} reached (−); dashed, the planned angles; red, the patient's limits.`
+      ? `${img.alt}: blue, ${pos} reached (+); orange, ${neg} reached (−); filled dots, range assessments; dashed, the planned angles; red, the patient's limits.`
       : `${img.alt}: higher is smoother (a steadier speed).`;
     fig.append(img, cap_);
     r.appendChild(fig);
@@ -188,15 +220,17 @@ export async function prepareReport() {
   const tbody = document.createElement("tbody");
   for (const s of sessions) {
     const d = details.get(s.id);
-    const reached = d?.repetitions.length
+    const found = (sign) => (assessedDeg(s, sign) === null ? "—" : `${assessedDeg(s, sign).toFixed(1)}°`);
+    const reached = isAssessment(s) ? `${found(1)} / ${found(-1)} (assessed)` : d?.repetitions.length
       ? `${Math.max(...d.repetitions.map((x) => x.rom_positive_deg)).toFixed(1)}° / ${Math.max(...d.repetitions.map((x) => x.rom_negative_deg)).toFixed(1)}°`
       : "—";
     tbody.appendChild(tableRow([dateTime(sessionDate(s)), s.started_at ? duration(lengthOf(s)) : "—", s.started_by || "—",
-      planWords(s.plan), reached, outcomeWords(s), painText(s), s.notes || ""]));
+      exerciseWords(s), reached, outcomeWords(s), painText(s), s.notes || ""]));
   }
   table.append(thead, tbody);
   r.appendChild(table);
-  h("p", `${sessions.length} session${sessions.length === 1 ? "" : "s"}. Angles are the largest reached in the session's repetitions.`, "hint");
+  h("p", `${sessions.length} session${sessions.length === 1 ? "" : "s"}. Angles are the largest reached in the session's repetitions; ` +
+    "for a range assessment, the angle where the resistance reached its threshold (or the range end).", "hint");
   r.hidden = false;
   r.dataset.ready = "1";
   return sessions.length;

@@ -60,7 +60,7 @@ export function renderPatients() {
   }
 }
 
-function patientLabel(p) {
+export function patientLabel(p) {
   const rom = p.rom_limits_deg;
   return `Patient ${p.pseudonym}${p.display_name ? ` (${p.display_name})` : ""}: plantarflexion ${num(rom.plantarflexion)}°, ` +
     `dorsiflexion ${num(rom.dorsiflexion)}°, inversion ${num(rom.inversion)}°, eversion ${num(rom.eversion)}° · force up to ${num(p.force_limit_n, 0)} N`;
@@ -72,6 +72,17 @@ function choosePatient(p) {
   applyDefaults();
   renderPatients();
   onChosen();
+}
+
+/// A patient changed elsewhere (new limits from an assessment): every view takes the new record.
+export function patientUpdated(p) {
+  state.patients = state.patients.map((x) => (x.id === p.id ? p : x));
+  if (state.patient?.id === p.id) {
+    state.patient = p;
+    $("#current-patient").textContent = patientLabel(p);
+  }
+  if (state.run?.patient?.id === p.id) state.run.patient = p;
+  renderPatients();
 }
 
 let editing = null;
