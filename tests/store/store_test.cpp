@@ -36,7 +36,7 @@ class StoreTest : public ::testing::Test {
 };
 
 TEST_F(StoreTest, AFreshDatabaseIsMigratedSoundAndOwnerOnly) {
-  EXPECT_EQ(store_->schema_version(), 3);
+  EXPECT_EQ(store_->schema_version(), 4);
   EXPECT_TRUE(store_->integrity_ok());
   struct stat st {};
   ASSERT_EQ(::stat(path_.c_str(), &st), 0);
@@ -44,7 +44,7 @@ TEST_F(StoreTest, AFreshDatabaseIsMigratedSoundAndOwnerOnly) {
   // Reopening keeps the version and the data.
   (void)store_->add_user("kim", Role::therapist, "long-enough-1");
   store_ = std::make_unique<Store>(path_);
-  EXPECT_EQ(store_->schema_version(), 3);
+  EXPECT_EQ(store_->schema_version(), 4);
   EXPECT_EQ(store_->user_count(), 1);
 }
 
@@ -232,6 +232,45 @@ TEST_F(StoreTest, SafetyEventsAreKeptPerSessionAndWithout) {
   EXPECT_EQ(mine[0].at("kind"), "estop");
   EXPECT_EQ(store_->safety_events(std::nullopt).size(), 2u);
   EXPECT_EQ(store_->safety_events(std::nullopt, 1).size(), 1u);
+}
+
+}  // namespace
+}  // namespace ankle::store
+
+namespace ankle::store {
+namespace {
+
+TEST_F(StoreTest, AnAssessmentSessionKeepsItsKindAndItsResult) {
+  const auto patient = store_->add_patient({{"pseudonym", "A-1"}})["id"].get<std::int64_t>();
+  const auto therapy = store_->add_session(patient, {{"cycles", 2}})["id"].get<std::int64_t>();
+  const nlohmann::json spec = {{"motion", "plantarflexion_dorsiflexion"},
+                               {"torque_threshold_nm", 10}};
+  const nlohmann::json created = store_->add_session(patient, spec, SessionKind::assessment);
+  EXPECT_EQ(created["kind"], "assessment");
+  EXPECT_EQ(created["assessment"], spec);
+  const auto id = created["id"].get<std::int64_t>();
+  EXPECT_TRUE(store_->session(id)->at("assessment_result").is_null());
+  EXPECT_TRUE(store_->assessments(patient).empty()) << "no result yet";
+  const nlohmann::json result = {
+      {"outcome", "completed"},
+      {"directions", {{{"direction", "plantarflexion"}, {"reached_deg", 17.9}}}}};
+  store_->set_assessment_result(id, result);
+  const auto s = *store_->session(id);
+  EXPECT_EQ(s["kind"], "assessment");
+  EXPECT_EQ(s["assessment_result"], result);
+  EXPECT_EQ(s["progress"]["cycles"], 0);
+  EXPECT_FALSE(s.contains("plan"));
+  const auto t = *store_->session(therapy);
+  EXPECT_EQ(t["kind"], "therapy");
+  EXPECT_EQ(t["plan"]["cycles"], 2);
+  EXPECT_FALSE(t.contains("assessment_result"));
+  const auto listed = store_->assessments(patient);
+  ASSERT_EQ(listed.size(), 1U);
+  EXPECT_EQ(listed[0]["id"], id);
+  EXPECT_EQ(store_->sessions(patient).size(), 2U);
+  // Reopened (the migration ran once), the result is still there.
+  store_ = std::make_unique<Store>(path_);
+  EXPECT_EQ(store_->session(id)->at("assessment_result"), result);
 }
 
 }  // namespace

@@ -16,6 +16,7 @@ import {
   previewDone, rest, runAll, setExpectRefused, setPage, shoot, SHOTS, tab, test, text, url, useShortPlan,
   waitDevice, waitText, watch,
 } from "./harness.mjs";
+import { assessmentTests } from "./assessment_tests.mjs";
 
 test("UI review 1: a start-up shows no false alarm, only a calm 'Robot started'", async () => {
   await page.goto(url);
@@ -422,9 +423,12 @@ test("UI review 8: history with dates, length, therapist, outcome and reason, pa
   await page.emulateMedia({ media: "screen" });
 });
 
+// The range assessment (assessment_tests.mjs): from here on with a stiff simulated patient.
+assessmentTests();
+
 test("UI review 9: clinical words; engineering detail only behind Details", async () => {
   const jargon = /Pseudonym|\bRamp\b|Constant-speed fraction|Peak jerk|SPARC|Leg force|switch on disabled|went quiet|drive \d:/;
-  for (const t of ["patients", "plan", "run", "history"]) {
+  for (const t of ["patients", "plan", "assess", "run", "history"]) {
     await tab(t);
     await page.waitForTimeout(400);
     const words = await page.locator("body").innerText();
@@ -443,7 +447,7 @@ test("UI review 9: clinical words; engineering detail only behind Details", asyn
 test("touch targets are at least 44 px at both sizes", async () => {
   for (const [w, h] of [[1280, 800], [800, 1280]]) {
     await page.setViewportSize({ width: w, height: h });
-    for (const t of ["patients", "plan", "run", "history"]) {
+    for (const t of ["patients", "plan", "assess", "run", "history"]) {
       await tab(t);
       const small = await page.evaluate(() => [...document.querySelectorAll("button, input, select, textarea")]
         .filter((e) => e.offsetParent !== null)
