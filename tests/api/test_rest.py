@@ -23,7 +23,8 @@ def test_every_openapi_path_is_served_and_every_served_path_is_documented(server
         "/patients", "/patients/{id}", "/patients/{id}/plans", "/plans/preview", "/sessions",
         "/sessions/{id}", "/sessions/{id}/telemetry.csv", "/sessions/{id}/start",
         "/sessions/{id}/pause", "/sessions/{id}/resume", "/sessions/{id}/stop", "/ws",
-        "/device/keepalive", "/audit", "/audit.csv"}
+        "/device/keepalive", "/audit", "/audit.csv", "/patients/{id}/assessments",
+        "/sessions/{id}/apply-limits"}
     assert set(doc["paths"]) == served
     for path, ops in doc["paths"].items():
         if path in ("/ws", "/device/estop", "/auth/logout"):

@@ -9,8 +9,8 @@ import { readFileSync } from "node:fs";
 import path from "node:path";
 
 import {
-  assert, choose, homeIfNeeded, login, page, rest, restartDaemon, shoot, SHOTS, tab, test, text, useShortPlan, waitText,
-  writeConfig,
+  assert, choose, homeIfNeeded, login, P1, page, previewDone, rest, restartDaemon, shoot, SHOTS, tab, test, text, useShortPlan,
+  waitText, writeConfig,
 } from "./harness.mjs";
 
 const P3 = `P-ASSESS-${process.pid}`;
@@ -46,7 +46,7 @@ export function assessmentTests() {
     assert(await assessField("torque_threshold_nm").inputValue() === "10" && await assessField("speed_deg_s").inputValue() === "2",
       "the defaults are not 10 N·m at 2 °/s");
     await waitText("#assess-explain",
-      /^The foot moves slowly \(2 °\/s\) towards plantarflexion until the resistance reaches 10 N·m \(at most 27\.5°, the device's range end\), returns to neutral, then does the same towards dorsiflexion/);
+      /^The foot moves slowly \(2 °\/s\) towards plantarflexion until the resistance reaches 10 N·m, returns to neutral, then does the same towards dorsiflexion\. It never goes beyond the device's range end \(plantarflexion 27\.5°, dorsiflexion 27\.5°\)\.$/);
     assert(/past .*current limits \(plantarflexion 15°, dorsiflexion 10°\)/.test(await text("#assess-beyond")), await text("#assess-beyond"));
     assert(await page.locator("#assess-create").isEnabled(), "the default assessment cannot be prepared");
     // Another axis: its directions name the fields, the choices and the line.
@@ -69,6 +69,7 @@ export function assessmentTests() {
     await waitText('[data-error-for="torque_threshold_nm"]', /resistance to stop at must be 1 to 15 N·m/);
     await assessField("max_negative_deg").fill("40");
     await waitText('[data-error-for="max_negative_deg"]', /furthest dorsiflexion must be 1 to 27\.5° on this device/);
+    await page.locator("#assess-explain").scrollIntoViewIfNeeded();
     await shoot("assess-form-errors");
     // One direction only: the other's field goes, the line says one direction.
     await assessField("directions").selectOption("positive");
@@ -83,7 +84,9 @@ export function assessmentTests() {
     await assessField("max_positive_deg").fill("");
     await assessField("max_negative_deg").fill("");
     await waitText("#assess-explain", /towards plantarflexion .*towards dorsiflexion/);
+    await page.locator("#assess-create").scrollIntoViewIfNeeded();
     await shoot("assess-form");
+    await page.evaluate(() => window.scrollTo(0, 0));
   });
 
   test("range assessment: at 3 °/s the Run tab shows the angle, the resistance and its curve live, then plantarflexion ≈ 7° and dorsiflexion ≈ 4°", async () => {
@@ -157,7 +160,7 @@ export function assessmentTests() {
     const before = (await rest.get("/patients")).body.find((p) => p.pseudonym === P3).rom_limits_deg;
     assert(before.plantarflexion === 15 && before.dorsiflexion === 10, `applied before the touch: ${JSON.stringify(before)}`);
     // A margin that leaves no range is refused in words, before anything is sent.
-    await page.locator(`${view} [data-testid="margin"]`).fill("9");
+    await page.locator(`${view} [data-testid="margin"]`).fill("3.5");
     await waitText(`${view} [data-testid="new-limits"]`, /Too large a margin: the dorsiflexion found .* leaves less than 1°/);
     assert(await page.locator(`${view} [data-testid="apply-limits"]`).isDisabled(), "a margin leaving no range can be applied");
     // The − and + buttons step by 0.5°: 2 − 0.5 = 1.5.
@@ -168,7 +171,7 @@ export function assessmentTests() {
     await shoot("assess-apply-preview");
     await page.locator(`${view} [data-testid="apply-limits"]`).click();
     await waitText(`${view} [data-testid="apply-message"]`,
-      new RegExp(`^New limits saved for ${esc(P3)}: (plantarflexion ${esc(deg(w.plantarflexion))}°, dorsiflexion ${esc(deg(w.dorsiflexion))}°|dorsiflexion ${esc(deg(w.dorsiflexion))}°, plantarflexion ${esc(deg(w.plantarflexion))}°) \\(1\\.5° inside the range found\\)\\.$`));
+      new RegExp(`^New limits saved for ${esc(P3)}: plantarflexion ${esc(deg(w.plantarflexion))}°, dorsiflexion ${esc(deg(w.dorsiflexion))}° \\(1\\.5° inside the range found\\)\\.$`));
     const after = (await rest.get("/patients")).body.find((p) => p.pseudonym === P3).rom_limits_deg;
     assert(after.plantarflexion === w.plantarflexion && after.dorsiflexion === w.dorsiflexion, `stored: ${JSON.stringify(after)}, want ${JSON.stringify(w)}`);
     assert(after.inversion === 20, `another direction changed: ${JSON.stringify(after)}`);
@@ -208,6 +211,8 @@ export function assessmentTests() {
     assert(data.assessed.x.every((v) => v > 1.6e9) && Math.abs(data.assessed.pos.at(-1) - ENDS.plantarflexion) <= 1 &&
       Math.abs(data.assessed.neg.at(-1) + ENDS.dorsiflexion) <= 1, `assessment markers: ${JSON.stringify(data.assessed)}`);
     assert(data.pos.every((v) => v > 0) && data.neg.every((v) => v < 0), `therapy points: ${JSON.stringify(data)}`);
+    await page.locator("#chart-progress").scrollIntoViewIfNeeded();
+    await shoot("history-progress-assessed");
     // Its result opens in the history, with the limits it set.
     await row.click();
     await waitText("#history-detail-title", /Range assessment · Completed/);
@@ -248,7 +253,7 @@ export function assessmentTests() {
     assert((await resultRow("#assess-result", "dorsiflexion"))[0] === `${assessed.result.directions[1].reached_deg.toFixed(1)}°`, "the Assess tab's result");
   });
 
-  test("range assessment: one direction up to 5°, paused and resumed, stops at the furthest angle set and says so", async () => {
+  test("range assessment: one direction up to 5°, paused, found again after a reload, resumed, stops at the furthest angle set and says so", async () => {
     await stiffPatient();
     await tab("assess");
     await assessField("directions").selectOption("positive");
@@ -264,6 +269,15 @@ export function assessmentTests() {
     await page.locator("#btn-pause").click();
     await waitText("#session-state", /^Paused$/, 10000);
     await waitText("#progress-text", /\(paused\)$/, 5000);
+    // A reload finds the paused assessment as an assessment, not as a plan.
+    await page.reload();
+    await page.locator("#app-view").waitFor({ state: "visible" });
+    await waitText("#session-label", new RegExp(`^Range assessment ${id} · ${esc(P3)}$`), 15000);
+    await waitText("#session-state", /^Paused$/, 10000);
+    await waitText("#progress-text", /^Direction 1 of 1: plantarflexion .*\(paused\)$/, 10000);
+    assert(/^Range assessment: plantarflexion, until the resistance reaches 10 N·m, at 3 °\/s/.test(await text("#session-sub")), await text("#session-sub"));
+    assert(await page.locator("#assess-live").isVisible() && await page.locator("#reps-card").isHidden(), "after a reload the Run tab shows a plan's parts");
+    await waitText("#conn", /live/);
     await page.locator("#btn-resume:enabled").click();
     await waitText("#session-state", /^Running$/, 10000);
     await waitText("#session-state", /^Completed$/, 40000);
@@ -273,10 +287,15 @@ export function assessmentTests() {
     assert(await page.locator('#run-assess-result tr[data-direction="dorsiflexion"]').count() === 0, "a direction not assessed is listed");
     const stored = (await rest.get(`/sessions/${id}`)).body;
     assert(stored.assessment.directions === "positive" && stored.assessment_result.directions[0].stop === "range_end", JSON.stringify(stored.assessment_result.directions));
-    // Assess tab left as it was found for the next test.
+    assert(await page.locator('#banners [data-key="found"]').count() === 0, "the banner still says the assessment is paused");
+    // Left as the tests after it expect: the form as it was, a patient chosen (the reload forgot
+    // it) whose default plan previews.
+    await choose(P3);
     await tab("assess");
     await assessField("directions").selectOption("both");
     await assessField("max_positive_deg").fill("");
+    await choose(P1);
+    await previewDone();
     await tab("run");
   });
 }

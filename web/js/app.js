@@ -158,7 +158,7 @@ async function syncDeviceSession(ds) {
       if (state.run && state.run.id === ds.id) return;  // adopted meanwhile
       adoptRun({ ...s, state: ds.state }, patient, ds.duration_s, ds.started_t_s);
       if (isTherapist() && MOVING.has(ds.state))
-        banner("info", "found", `Session ${ds.id} of ${patient.pseudonym} is ${stateWords(ds.state).toLowerCase()}`,
+        banner("info", "found", `${ds.kind === "assessment" ? "Range assessment" : "Session"} ${ds.id} of ${patient.pseudonym} is ${stateWords(ds.state).toLowerCase()}`,
           `Started by ${ds.started_by || "—"}. It is shown on the Run tab.`);
       if (currentTab() !== "run") showTab("run");
       return;
@@ -190,6 +190,7 @@ async function refreshRun() {
     Object.assign(run, { state: s.state, endReason: s.end_reason, stoppedBy: s.stopped_by, cycle: s.progress.cycle,
       notes: s.notes, painBefore: s.pain_before, painAfter: s.pain_after, startedBy: s.started_by, startedAt: s.started_at });
     if (s.assessment_result) run.assessResult = s.assessment_result;
+    if (ENDED.has(s.state)) clearBanners("info", (key) => key !== "found");
     renderRun();
   } catch { /* shown by the next action */ }
 }
@@ -204,7 +205,7 @@ async function sessionAction(action) {
     }
     const s = await post(`/sessions/${run.id}/${action}`);
     run.state = s.state;
-    if (action === "start") run.startedBy = s.started_by;
+    if (action === "start") Object.assign(run, { startedBy: s.started_by, startedAt: s.started_at });
     renderRun();
   } catch (e) {
     banner("info", "refused", "The robot did not do that", plainRefusal(e));
@@ -339,7 +340,10 @@ function onSession(e) {
     run.state = e.state;
     run.cycle = e.progress.cycle;
     if (e.state === "running") clearBanners("notice", (key) => key !== "paused");
-    if (ENDED.has(e.state)) refreshRun();
+    if (ENDED.has(e.state)) {
+      refreshRun();
+      clearBanners("info", (key) => key !== "found");  // "Session N is paused" is over
+    }
   } else if (e.event === "repetition") {
     addRepRow(e.repetition);
     run.cycle = e.repetition.index + 1;

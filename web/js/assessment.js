@@ -52,7 +52,7 @@ function validate() {
   const spec = { motion, directions, speed_deg_s: speed, torque_threshold_nm: torque };
   for (const [key, dir, used] of [["max_positive_deg", pos, directions !== "negative"], ["max_negative_deg", neg, directions !== "positive"]]) {
     const end = deviceEnd(dir);
-    ranges[key] = `optional: 1 to ${num(end)}°; empty: up to the device's range end (${num(end)}°)`;
+    ranges[key] = `1 to ${num(end)}°; empty: the device's range end`;
     if (!used) continue;
     const v = check(errors, key, readNumber(key, `Furthest ${dir}`, true), 1, end,
       `The furthest ${dir} must be 1 to ${num(end)}° on this device, or empty for the device's range end.`);
@@ -64,13 +64,16 @@ function validate() {
 /// What the foot will do, in one line.
 function explain(spec) {
   const [pos, neg] = DIRECTIONS[spec.motion];
-  const upTo = (dir, key) => `at most ${num(spec[key] ?? deviceEnd(dir))}°${spec[key] ? "" : ", the device's range end"}`;
+  const upTo = (key) => (spec[key] ? ` (at most ${num(spec[key])}°)` : "");
   const until = `until the resistance reaches ${num(spec.torque_threshold_nm)} N·m`;
   const pace = `slowly (${num(spec.speed_deg_s)} °/s)`;
-  if (spec.directions === "positive") return `The foot moves ${pace} towards ${pos} ${until} (${upTo(pos, "max_positive_deg")}), then returns to neutral.`;
-  if (spec.directions === "negative") return `The foot moves ${pace} towards ${neg} ${until} (${upTo(neg, "max_negative_deg")}), then returns to neutral.`;
-  return `The foot moves ${pace} towards ${pos} ${until} (${upTo(pos, "max_positive_deg")}), returns to neutral, ` +
-    `then does the same towards ${neg} (${upTo(neg, "max_negative_deg")}).`;
+  const used = spec.directions === "positive" ? [[pos, "max_positive_deg"]] : spec.directions === "negative" ? [[neg, "max_negative_deg"]]
+    : [[pos, "max_positive_deg"], [neg, "max_negative_deg"]];
+  const line = used.length === 1 ? `The foot moves ${pace} towards ${used[0][0]} ${until}${upTo(used[0][1])}, then returns to neutral.`
+    : `The foot moves ${pace} towards ${pos} ${until}${upTo("max_positive_deg")}, returns to neutral, ` +
+      `then does the same towards ${neg}${upTo("max_negative_deg")}.`;
+  const open = used.filter(([, key]) => !spec[key]);
+  return open.length ? `${line} It never goes beyond the device's range end (${open.map(([d]) => `${d} ${num(deviceEnd(d))}°`).join(", ")}).` : line;
 }
 
 function showMessages(errors, ranges) {

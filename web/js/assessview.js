@@ -17,14 +17,15 @@ const ENDED = new Set(["completed", "stopped", "aborted", "interrupted"]);
 const BLUE = "#0b5cad", ORANGE = "#a35a00", RED = "#b3001b", GREEN = "#17733a";
 
 /// A resistance–angle chart: x the signed angle (the negative direction to the left), y N·m.
-function curveChart(el, motion, { limits, marks }) {
+/// The x range is the data's (`cols()`) with the marks, never what the chart showed before.
+function curveChart(el, motion, { limits, marks, cols }) {
   const [pos, neg] = DIRECTIONS[motion];
   return makeChart(el, {
     xLabel: `← ${neg} · angle (°) · ${pos} →`, xName: "angle (°)", xValues: (v) => `${num(Math.abs(v))}`,
     yLabel: "resistance (N·m)", limits, marks,
-    xRange: (u, lo, hi) => {
-      const xs = marks().map((m) => m.x).filter(Number.isFinite);
-      return [Math.min(lo ?? 0, -1, ...xs) - 1, Math.max(hi ?? 0, 1, ...xs) + 1];
+    xRange: () => {
+      const xs = [...cols()[0], ...marks().map((m) => m.x)].filter(Number.isFinite);
+      return [Math.min(-1, ...xs) - 1, Math.max(1, ...xs) + 1];
     },
     series: [{ label: pos, color: BLUE }, { label: neg, color: ORANGE }],
   });
@@ -42,7 +43,7 @@ function curveCols(posCurve, negCurve) {
 }
 
 // ---------------------------------------------------------------- while it runs
-let liveChart = null, liveDirty = false;
+let liveChart = null, liveMotion = null, liveDirty = false;
 const live = { pos: [], neg: [], reach: { 1: 0, "-1": 0 }, now: null };
 const threshold = () => state.run?.assessment?.torque_threshold_nm;
 
@@ -127,17 +128,20 @@ export function renderAssessRun(run) {
   $("#assess-live").hidden = !assessing || showResult;
   $("#run-assess-result").hidden = !showResult;
   if (!assessing) return;
+  if (liveChart && liveMotion !== run.motion) {  // another axis: its directions name the chart
+    liveChart.destroy();
+    liveChart = null;
+  }
   if (!liveChart && !$("#assess-live").hidden) {
-    liveChart = curveChart($("#chart-assess"), run.motion, {
+    liveMotion = run.motion;
+    const host = document.createElement("div");
+    $("#chart-assess").replaceChildren(host);
+    liveChart = curveChart(host, run.motion, {
+      cols: () => curveCols(live.pos, live.neg),
       limits: () => (threshold() ? [{ value: threshold(), label: `stops at ${num(threshold())} N·m` }] : []),
       marks: () => (live.now ? [{ x: live.now.angle, y: live.now.resistance, color: RED }] : []),
     });
     liveDirty = true;
-  }
-  if (liveChart) {
-    const [pos, neg] = DIRECTIONS[run.motion];
-    liveChart.series[1].label = pos;
-    liveChart.series[2].label = neg;
   }
   $("#assess-of").textContent = `stops at ${num(threshold())} N·m`;
   if (run.state === "created") $("#assess-dir").textContent = "";
@@ -150,7 +154,7 @@ export function renderAssessRun(run) {
   }
   if (showResult) {
     const el = $("#run-assess-result");
-    const key = `${run.id}:${run.state}`;
+    const key = `${run.id}:${run.state}:${run.startedAt}`;
     if (el.dataset.key !== key) {
       el.dataset.key = key;
       renderResult(el, {
@@ -208,24 +212,29 @@ export function renderResult(el, s, patient) {
   const current = () => (state.patients.find((p) => p.id === patient?.id) || patient)?.rom_limits_deg || {};
   let margin = 2;
   const marginOk = () => Number.isFinite(margin) && margin >= 0 && margin <= 10;
+  const usable = (d) => marginOk() && newLimit(d, margin) >= 1;  // the server refuses less than 1°
   const table = foundTable(found, spec, {
     head: ["Limit now", "New limit"],
     cells: (d) => [`${num(current()[d.direction])}°`, ""],
   });
-  el.appendChild(table);
+  const wrap = add("div", "", "table-wrap");
+  wrap.appendChild(table);
   const chartEl = add("div", "", "chart", "assess-curves");
   const curves = result.curves || {};
   const [pos, neg] = DIRECTIONS[spec.motion];
+  const cols = curveCols(curves[pos] || [], curves[neg] || []);
   const chart = curveChart(chartEl, spec.motion, {
+    cols: () => cols,
     limits: () => [{ value: spec.torque_threshold_nm, label: `threshold ${num(spec.torque_threshold_nm)} N·m` }],
     marks: () => found.flatMap((d) => {
       const side = d.sign > 0 ? 1 : -1, now = current()[d.direction];
       const lines = [{ x: side * now, label: `limit now ${num(now)}°`, color: RED }];
-      if (marginOk()) lines.push({ x: side * newLimit(d, margin), label: `new ${num(newLimit(d, margin))}°`, color: GREEN });
+      if (usable(d) && Math.abs(newLimit(d, margin) - now) >= 0.05)
+        lines.push({ x: side * newLimit(d, margin), label: `new ${num(newLimit(d, margin))}°`, color: GREEN, row: 1 });
       return lines;
     }),
   });
-  chart.setData(curveCols(curves[pos] || [], curves[neg] || []));
+  chart.setData(cols);
   resultCharts.set(el, chart);
   add("p", "Blue and orange: the resistance as the foot went out; red dashed: the patient's limits now; green dashed: the new limits.", "hint");
   const limitsNow = add("p", "", "assess-limits-now", "assess-limits-now");
@@ -237,9 +246,9 @@ export function renderResult(el, s, patient) {
     for (const d of found) {
       const cell = table.querySelector(`tr[data-direction="${d.direction}"]`).children;
       cell[4].textContent = `${num(now[d.direction])}°`;
-      cell[5].textContent = marginOk() ? `${num(newLimit(d, margin))}°` : "—";
+      cell[5].textContent = usable(d) ? `${num(newLimit(d, margin))}°` : "—";
     }
-    chart.redraw();
+    chart.setData(cols);  // the marks may widen the range
   };
   update();
   if (!isTherapist()) {
@@ -266,7 +275,7 @@ export function renderResult(el, s, patient) {
   const refresh = () => {
     const raw = input.value.trim();
     margin = raw === "" ? NaN : Number(raw);
-    const tooSmall = marginOk() ? found.find((d) => newLimit(d, margin) < 1) : null;
+    const tooSmall = marginOk() ? found.find((d) => !usable(d)) : null;
     const now = current();
     preview.classList.toggle("error", !marginOk() || !!tooSmall);
     preview.textContent = !marginOk() ? "The margin must be 0 to 10°."
@@ -291,7 +300,7 @@ export function renderResult(el, s, patient) {
       patientUpdated(r.patient);
       patient = r.patient;
       message.classList.remove("error");
-      const set = Object.entries(r.applied.rom_limits_deg).map(([k, v]) => `${k} ${num(v)}°`).join(", ");
+      const set = found.map((d) => `${d.direction} ${num(r.applied.rom_limits_deg[d.direction])}°`).join(", ");
       message.textContent = `New limits saved for ${r.patient.pseudonym}: ${set} (${num(r.applied.margin_deg)}° inside the range found).`;
     } catch (e) {
       message.classList.add("error");

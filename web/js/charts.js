@@ -11,7 +11,7 @@ function limitLines(getLimits, getMarks) {
         ctx.save();
         // Marks: vertical lines ({x, label}) and dots ({x, y}), e.g. an assessment's limits and
         // where the foot is now.
-        for (const { x, y, label, color } of getMarks()) {
+        for (const { x, y, label, color, row = 0 } of getMarks()) {
           const px = u.valToPos(x, "x", true);
           if (!Number.isFinite(px)) continue;
           ctx.strokeStyle = ctx.fillStyle = color || "#b3001b";
@@ -30,7 +30,7 @@ function limitLines(getLimits, getMarks) {
           ctx.stroke();
           ctx.font = `${Math.round(12 * devicePixelRatio)}px system-ui`;
           ctx.textAlign = x < 0 ? "left" : "right";
-          ctx.fillText(label || "", px + (x < 0 ? 4 : -4) * devicePixelRatio, u.bbox.top + 14 * devicePixelRatio);
+          ctx.fillText(label || "", px + (x < 0 ? 4 : -4) * devicePixelRatio, u.bbox.top + (14 + 16 * row) * devicePixelRatio);
         }
         ctx.setLineDash([8, 6]);
         ctx.lineWidth = 2;
@@ -92,7 +92,10 @@ export function makeChart(el, { series, yLabel, limits = () => [], marks = () =>
   };
   const empty = [[], ...series.map(() => [])];
   const chart = new uPlot(opts, empty, el);
-  new ResizeObserver(() => chart.setSize({ width: width(), height })).observe(el);
+  const resize = new ResizeObserver(() => chart.setSize({ width: width(), height }));
+  resize.observe(el);
+  const destroy = chart.destroy.bind(chart);
+  chart.destroy = () => { resize.disconnect(); destroy(); };  // a chart drawn again (a result view)
   return chart;
 }
 

@@ -116,8 +116,8 @@ double PatientParameters::passive_torque_nm(double q, double positive_end,
   const double x = (std::abs(q) - end) / end_width_rad;
   // e^x up to the end and a little past it, then straight on with that slope, so a pose far
   // beyond the end (a fault) gives a large, finite torque.
-  constexpr double kBend = 2.0;
-  const double rise = x <= kBend ? std::exp(x) : std::exp(kBend) * (1.0 + (x - kBend));
+  constexpr double bend = 2.0;
+  const double rise = x <= bend ? std::exp(x) : std::exp(bend) * (1.0 + (x - bend));
   const double at_zero = std::exp(-end / end_width_rad);
   // The rise's height makes the whole resistance end_torque_nm at the end.
   const double height = std::max(0.0, end_torque_nm - stiffness_nm_rad * end);

@@ -125,7 +125,7 @@ control::SessionState DeviceService::latest_state() const noexcept {
   return s != nullptr ? s->state : SessionState::idle;
 }
 
-CommandResult DeviceService::start_session(std::int64_t session_id, SessionProgram program,
+CommandResult DeviceService::start_session(std::int64_t session_id, const SessionProgram& program,
                                            const safety::SafetyLimits& limits,
                                            const SessionPeople& people) {
   // One start at a time, and no pause/stop in between: the loser of two simultaneous starts
@@ -313,11 +313,6 @@ void DeviceService::safety_event(const safety::SafetyEvent& /*e*/,
   std::optional<std::int64_t> session;
   if (session_id) session = static_cast<std::int64_t>(*session_id);
   store_write("safety event", [&] { store_.add_safety_event(session, notification); });
-}
-
-void DeviceService::assessed(const session::MonitoredSession& /*a*/,
-                             const core::DirectionResult& /*r*/, const nlohmann::json& /*result*/) {
-  // Kept by the monitor until the session ends, then stored whole (finished()).
 }
 
 void DeviceService::finished(const session::MonitoredSession& a, const std::string& reason,

@@ -25,7 +25,7 @@ std::string end_reason(SessionState state, std::uint32_t latched_hazards) {
 
 void AssessmentRecord::add(const control::TelemetrySample& s, int axis) {
   if (s.assessment_sign == 0 || s.state != control::SessionState::running) return;
-  const int sign = s.assessment_sign;
+  const int sign = s.assessment_sign > 0 ? 1 : -1;
   // A direction's curve ends with its result (the way back is not part of it).
   for (const core::DirectionResult& r : results)
     if (r.sign == sign) return;

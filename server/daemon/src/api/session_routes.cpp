@@ -129,7 +129,7 @@ HttpResponse start(Call& c, std::int64_t id, const json& s) {
     if (!violations.empty()) return out_of_limits(violations);
   }
   const CommandResult res =
-      c.api.device.start_session(id, std::move(program), limits,
+      c.api.device.start_session(id, program, limits,
                                  {(*patient)["id"].get<std::int64_t>(),
                                   (*patient)["pseudonym"].get<std::string>(), c.user->name});
   if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));

@@ -75,7 +75,7 @@ class DeviceService : private session::SessionSink {
   };
   /// Loads `program` for stored session `session_id` (with `limits`: the patient's, or an
   /// assessment's) and starts it.
-  CommandResult start_session(std::int64_t session_id, SessionProgram program,
+  CommandResult start_session(std::int64_t session_id, const SessionProgram& program,
                               const safety::SafetyLimits& limits, const SessionPeople& people);
   /// The stored session the loop is running now, if any.
   [[nodiscard]] std::optional<std::int64_t> active_session() const;
@@ -103,8 +103,6 @@ class DeviceService : private session::SessionSink {
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override;
   void repetition(const session::MonitoredSession& a, const session::RepetitionReport& r,
                   const nlohmann::json& report) override;
-  void assessed(const session::MonitoredSession& a, const core::DirectionResult& r,
-                const nlohmann::json& result) override;
   void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s) override;
   void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> session_id,
                     const nlohmann::json& notification) override;
