@@ -156,7 +156,7 @@ async function syncDeviceSession(ds) {
     if (!state.run || state.run.id !== ds.id) {
       const [s, patient] = await Promise.all([get(`/sessions/${ds.id}`), get(`/patients/${ds.patient_id}`)]);
       if (state.run && state.run.id === ds.id) return;  // adopted meanwhile
-      adoptRun({ ...s, state: ds.state }, patient, ds.duration_s, ds.started_t_s);
+      adoptRun({ ...s, state: ds.state, assessment_directions: ds.assessment_directions }, patient, ds.duration_s, ds.started_t_s);
       if (isTherapist() && MOVING.has(ds.state))
         banner("info", "found", `${ds.kind === "assessment" ? "Range assessment" : "Session"} ${ds.id} of ${patient.pseudonym} is ${stateWords(ds.state).toLowerCase()}`,
           `Started by ${ds.started_by || "—"}. It is shown on the Run tab.`);

@@ -30,7 +30,9 @@ function limitLines(getLimits, getMarks) {
           ctx.stroke();
           ctx.font = `${Math.round(12 * devicePixelRatio)}px system-ui`;
           ctx.textAlign = x < 0 ? "left" : "right";
-          ctx.fillText(label || "", px + (x < 0 ? 4 : -4) * devicePixelRatio, u.bbox.top + (14 + 16 * row) * devicePixelRatio);
+          // Row 0 at the bottom, row 1 at the top: clear of the horizontal lines' labels.
+          ctx.fillText(label || "", px + (x < 0 ? 4 : -4) * devicePixelRatio,
+            row ? u.bbox.top + 14 * devicePixelRatio : u.bbox.top + u.bbox.height - 6 * devicePixelRatio);
         }
         ctx.setLineDash([8, 6]);
         ctx.lineWidth = 2;

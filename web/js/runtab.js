@@ -30,7 +30,7 @@ export function renderRun() {
   $("#run-dot").hidden = !(run && MOVING.has(run.state));
   if (!run) {
     $("#session-label").textContent = "No session";
-    $("#session-sub").textContent = "Choose a patient and a plan, then “Use this plan” (or “Assess range”).";
+    $("#session-sub").textContent = "Choose a patient, then “Use this plan” on the Plan tab or “Prepare the assessment” on the Assess range tab.";
     $("#session-state").textContent = "";
     $("#progress-text").textContent = "";
     $("#progress-bar").style.width = "0%";
