@@ -179,6 +179,19 @@ def test_device_limits_and_the_sessions_clinical_record(server, therapist, obser
     assert observer.get(f"/patients/{patient['id']}/assessments").json() == []
     r = therapist.post(f"/sessions/{sid}/apply-limits", {"margin_deg": 2})
     assert r.status_code == 409 and r.json()["error"]["code"] == "not_an_assessment"
+    # A short one (range ends of 2°, reached before any resistance) and its result applied.
+    r = therapist.post("/sessions", {"patient_id": patient["id"], "assessment": {
+        "speed_deg_s": 3, "max_positive_deg": 2, "max_negative_deg": 2}})
+    assert r.status_code == 201, r.text
+    aid = r.json()["id"]
+    therapist.make_ready()
+    assert therapist.post(f"/sessions/{aid}/start").status_code == 200
+    done = therapist.wait_session(aid, {"completed", "stopped", "aborted"}, timeout=30)
+    assert [d["stop"] for d in done["assessment_result"]["directions"]] == ["range_end"] * 2
+    assert [s["id"] for s in observer.get(f"/patients/{patient['id']}/assessments").json()] == [aid]
+    r = therapist.post(f"/sessions/{aid}/apply-limits", {"margin_deg": 0.5})
+    assert r.status_code == 200, r.text
+    assert r.json()["applied"]["rom_limits_deg"]["dorsiflexion"] == 1.5
 
 
 def test_users_and_the_audit_log(server, admin, therapist):

@@ -18,6 +18,7 @@
 #include "ankle/json/api_input.hpp"
 #include "ankle/store/store.hpp"
 #include "api/router.hpp"
+#include "api/routes.hpp"
 
 namespace {
 
@@ -454,6 +455,26 @@ TEST(ApiInput, PatientLimitsOnlyNarrowTheDevice) {
         {{"pseudonym", "P"}, {"force_limit_n", device.force_n + 1}}, device);
   });
   EXPECT_EQ(e.field, "force_limit_n");
+}
+
+TEST(AssessmentLimits, OnlyTheAssessedAxisLeavesThePatientsLimits) {
+  const ankle::safety::SafetyLimits device;
+  ankle::safety::SafetyLimits patient = device;
+  patient.rom.plantarflexion_rad = ankle::core::deg_to_rad(5.0);
+  patient.rom.inversion_rad = ankle::core::deg_to_rad(4.0);
+  patient.force_n = 120.0;
+  ankle::core::AssessmentSpec spec;
+  spec.max_negative_rad = ankle::core::deg_to_rad(12.0);
+  const ankle::core::Assessment a(spec, device.rom, ankle::core::deg_to_rad(0.5));
+  const ankle::safety::SafetyLimits l =
+      ankle::daemon::routes::assessment_limits(a, patient, device, 0.5);
+  EXPECT_DOUBLE_EQ(l.rom.plantarflexion_rad, device.rom.plantarflexion_rad) << "the device's";
+  EXPECT_NEAR(l.rom.dorsiflexion_rad, ankle::core::deg_to_rad(12.5), 1e-12)
+      << "the cap and the margin";
+  EXPECT_DOUBLE_EQ(l.rom.inversion_rad, ankle::core::deg_to_rad(4.0))
+      << "an axis that does not move";
+  EXPECT_DOUBLE_EQ(l.force_n, 120.0);
+  EXPECT_DOUBLE_EQ(l.assessment_torque_nm, 15.0) << "10 N·m and half of it";
 }
 
 }  // namespace

@@ -26,10 +26,10 @@ safety::SafetyLimits assessment_limits(const core::Assessment& a,
                                        const safety::SafetyLimits& patient,
                                        const safety::SafetyLimits& device, double margin_deg) {
   safety::SafetyLimits l = patient;
-  // The assessment looks for the patient's own range, which may lie beyond the limits stored
-  // so far: the supervisor watches the device's ROM, or the range ends the therapist set (with
-  // the planning margin the motion keeps inside them).
-  l.rom = device.rom;
+  // The assessment looks for the patient's own range on its axis, which may lie beyond the
+  // limits stored so far: there the supervisor watches the device's ROM, or the range ends the
+  // therapist set (with the planning margin the motion keeps inside them). The other axes do
+  // not move and keep the patient's limits.
   const int axis = a.axis();
   const double margin = core::deg_to_rad(margin_deg);
   for (const int sign : {1, -1}) {

@@ -148,9 +148,9 @@ json change_patient(Call& c, std::int64_t id, const json& before, const json& ch
 /// run it.
 core::Assessment build_assessment(const core::AssessmentSpec& spec, const ApiOptions& options,
                                   const safety::SafetyLimits& device);
-/// The limits an assessment runs under: the patient's, with the ROM of the device (or of the
-/// therapist's range ends) so the assessment can find the patient's own range, and the
-/// torque bound of the assessment.
+/// The limits an assessment runs under: the patient's, with the device's ROM (or the
+/// therapist's range ends) on the assessed axis so the assessment can find the patient's own
+/// range there, and the torque bound of the assessment.
 safety::SafetyLimits assessment_limits(const core::Assessment& a,
                                        const safety::SafetyLimits& patient,
                                        const safety::SafetyLimits& device, double margin_deg);
