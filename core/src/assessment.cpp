@@ -10,7 +10,6 @@
 namespace ankle::core {
 namespace {
 
-constexpr double kMinAssessmentSpeedRadS = deg_to_rad(0.5);
 constexpr double kMinRangeRad = deg_to_rad(1.0);
 
 std::string deg_text(double rad) {

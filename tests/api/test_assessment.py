@@ -51,7 +51,7 @@ def test_an_assessment_finds_each_direction_within_a_degree_and_stores_it(stiff,
     p = new_patient(t, rom_limits_deg={"plantarflexion": 3.0, "dorsiflexion": 2.0})
     log = Logger(stiff.domain, tmp_path / "dds.jsonl", "--topics", "ankle_rehab_Assessment")
     done = run_assessment(t, p)
-    assert done["state"] == "completed", done
+    assert done["state"] == "completed", (done["end_reason"], done["events"])
     assert done["end_reason"] == "completed"
     result = done["assessment_result"]
     assert result["outcome"] == "completed"

@@ -131,14 +131,14 @@ TEST_F(SupervisorTest, AnAssessmentsTorqueBoundStopsAndReleasesOnlyWhileAssessin
 TEST_F(SupervisorTest, AnAssessmentMovesAtMostAtItsOwnSpeedLimit) {
   Measurements m = calm();
   m.in_motion = true;
-  m.measured_rate_rad_s = {core::deg_to_rad(6.0), 0, 0};  // fine for a plan
+  m.measured_rate_rad_s = {core::deg_to_rad(6.5), 0, 0};  // fine for a plan
   EXPECT_EQ(run(m).action, Action::none);
   m.assessing = true;
   const Verdict v = run(m);
   EXPECT_EQ(v.action, Action::quick_stop);
   const SafetyEvent e = only_event();
   EXPECT_EQ(e.kind, Hazard::speed_exceeded);
-  EXPECT_NEAR(e.limit, core::deg_to_rad(4.5), 1e-12);
+  EXPECT_NEAR(e.limit, core::deg_to_rad(6.0), 1e-12);
 }
 
 TEST_F(SupervisorTest, ForceFluctuationByWindowStdAndByRate) {

@@ -110,6 +110,18 @@ test("UI review 6: plan defaults fit the patient; clinical labels; errors in wor
   await shoot("plan");
 });
 
+test("plan defaults for a patient with a small range stay within the device's acceleration", async () => {
+  const small = `P-SMALL-${process.pid}`;
+  const r = await rest.post("/patients", { pseudonym: small, display_name: "Small range", rom_limits_deg: { plantarflexion: 5.6, dorsiflexion: 2.6 } });
+  assert(r.status === 201, `patient not created: ${r.status}`);
+  await choose(small);
+  await previewDone();  // "Within every limit": the device's 60 °/s² included
+  assert(await page.locator("#create-session").isEnabled(), "the default plan for a small range cannot be used");
+  const omega = Number(await page.locator('#plan-form [name="omega_max_deg_s"]').inputValue());
+  const ramp = Number(await page.locator('#plan-form [name="ramp_s"]').inputValue());
+  assert((Math.PI / 2) * omega / ramp <= 45, `defaults accelerate at ${((Math.PI / 2) * omega / ramp).toFixed(1)} °/s²`);
+});
+
 test("UI review 7: Reset & home asks first and says how it moves; live angle, time left, the session's time axis; Run again", async () => {
   await choose(P1);
   await useShortPlan({ length: 2 });

@@ -31,7 +31,8 @@ function directionLimits(motion) {
 }
 
 /// Defaults that fit the chosen patient: 15° each way where the limits allow, else the
-/// largest angle 1° inside the limit; 5 °/s; a time to full speed the angles allow.
+/// largest angle 1° inside the limit; 5 °/s (slower for small angles); a time to full speed
+/// the angles allow.
 export function applyDefaults() {
   const motion = field("motion").value;
   const d = directionLimits(motion);
@@ -39,9 +40,14 @@ export function applyDefaults() {
   const neg = Math.min(15, Math.max(0, floorTo(d.negMax - 0.5, 0.5)));
   field("amplitude_deg").value = String(pos);
   field("amplitude_neg_deg").value = String(neg);
-  field("omega_max_deg_s").value = "5";
+  // 5 °/s, slower where small angles leave a time to full speed so short that the start
+  // would accelerate beyond what the device allows (peak π/2·ω/T_1, kept under 45 °/s²).
   const smallest = Math.min(pos, neg > 0 ? neg : pos);
-  field("ramp_s").value = String(Math.max(0.1, Math.min(2, floorTo(smallest / 5 / 2, 0.1))));
+  const rampFor = (omega) => Math.max(0.1, Math.min(2, floorTo(smallest / omega / 2, 0.1)));
+  let omega = 5;
+  while (omega > 0.5 && (Math.PI / 2) * omega / rampFor(omega) > 45) omega -= 0.5;
+  field("omega_max_deg_s").value = String(omega);
+  field("ramp_s").value = String(rampFor(omega));
   field("length").value = "3";
   field("length_unit").value = "repetitions";
   field("hold_s").value = "0";

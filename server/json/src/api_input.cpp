@@ -1,6 +1,8 @@
 // The REST API's JSON input codecs (api_input.hpp): the checks and the error texts clients see.
 #include "ankle/json/api_input.hpp"
 
+#include "ankle/json/core_json.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -147,7 +149,7 @@ json normalise_patient(const json& in, const safety::SafetyLimits& device) {
   }
   for (const core::RomField& f : core::kRomFields) {
     const std::string name(core::to_string(f.limit));
-    const double device_deg = core::rad_to_deg(device.rom.*f.member);
+    const double device_deg = rounded_degrees(device.rom.*f.member);
     rom[name] = number(given, name.c_str(), 0.0, device_deg, false, device_deg, "rom_limits_deg.");
   }
   out["rom_limits_deg"] = rom;

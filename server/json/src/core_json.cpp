@@ -9,6 +9,11 @@
 #include "ankle/core/units.hpp"
 
 namespace ankle::json {
+
+double rounded_degrees(double rad) noexcept {
+  return std::round(core::rad_to_deg(rad) * 1e6) / 1e6;
+}
+
 namespace {
 constexpr double kDeg = 180.0 / core::kPi;
 }  // namespace

@@ -22,6 +22,8 @@ namespace ankle::core {
 /// The fastest an assessment may move: slow enough that the resistance measured is the
 /// tissue's passive stiffness, not its damping or a stretch reflex.
 inline constexpr double kMaxAssessmentSpeedRadS = deg_to_rad(3.0);
+/// The slowest: an assessment must end in bounded time.
+inline constexpr double kMinAssessmentSpeedRadS = deg_to_rad(0.5);
 /// The acceleration of its starts, of its stop at a range end and of the way back.
 inline constexpr double kAssessmentAccelRadS2 = deg_to_rad(10.0);
 /// The deceleration once the resistance reached the threshold: towards the end of the range

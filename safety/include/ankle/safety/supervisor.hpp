@@ -81,7 +81,10 @@ struct SafetyLimits {
   /// In an assessment (Measurements::assessing): the fastest the foot may move, and the
   /// largest torque the legs may hold against the patient on any axis. An assessment narrows
   /// the torque to its threshold plus a margin.
-  double assessment_speed_rad_s = 0.07853981633974483;  ///< 4.5 °/s: 1.5× the fastest assessment
+  /// 6 °/s: twice the fastest assessment. The measured speed (over 10 ms) of the simulated
+  /// servo rings at its 3 Hz after the stop at a threshold and rises with loop jitter: at
+  /// 1.5× a real-time run on a loaded 2-core machine once tripped it.
+  double assessment_speed_rad_s = 0.10471975511965977;
   double assessment_torque_nm = 25.0;
   /// Feedback (TPDO1) missing for longer than this is a fault: dropped or delayed frames.
   double feedback_timeout_s = 0.010;

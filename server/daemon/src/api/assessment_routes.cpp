@@ -2,6 +2,7 @@
 // kind, created and started through /sessions; here are how it is built and bounded, a patient's
 // assessment results, and taking a result as the patient's new limits.
 #include <cmath>
+#include <sstream>
 
 #include "ankle/core/units.hpp"
 #include "ankle/json/assessment_json.hpp"
@@ -62,6 +63,12 @@ HttpResponse apply_limits(Call& c) {
     fail(409, "no_result", "the assessment found no range yet");
   const json body =
       c.request.body.empty() ? json::object() : ankle::json::parse_body(c.request.body);
+  if (body.contains("margin_deg") && body["margin_deg"].is_number()) {
+    const double m = body["margin_deg"].get<double>();
+    if (!(m >= 0.0 && m <= 10.0))
+      fail(422, "out_of_range", "the margin inside the range found must lie between 0° and 10°",
+           "margin_deg");
+  }
   const double margin_deg = ankle::json::number(body, "margin_deg", 0.0, 10.0, false, 2.0);
   const std::int64_t patient_id = (*s)["patient_id"].get<std::int64_t>();
   const auto patient = c.api.store.patient(patient_id);
@@ -69,12 +76,14 @@ HttpResponse apply_limits(Call& c) {
   json rom = json::object();
   for (const json& d : result["directions"]) {
     const double limit = std::round((d["reached_deg"].get<double>() - margin_deg) * 10.0) / 10.0;
-    if (limit < 1.0)
-      fail(422, "out_of_range",
-           "the " + d["direction"].get<std::string>() + " found (" +
-               std::to_string(d["reached_deg"].get<double>()) +
-               "°) less the margin leaves no range: choose a smaller margin",
-           "margin_deg");
+    if (limit < 1.0) {
+      std::ostringstream m;
+      m.precision(1);
+      m << std::fixed << "the " << d["direction"].get<std::string>() << " found ("
+        << d["reached_deg"].get<double>() << "°) less a margin of " << margin_deg
+        << "° leaves less than 1°: choose a smaller margin";
+      fail(422, "out_of_range", m.str(), "margin_deg");
+    }
     rom[d["direction"].get<std::string>()] = limit;
   }
   const json updated = change_patient(c, patient_id, *patient, {{"rom_limits_deg", rom}});

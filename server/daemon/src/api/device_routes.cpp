@@ -5,6 +5,7 @@
 #include "ankle/core/transfer.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/daemon/log.hpp"
+#include "ankle/json/core_json.hpp"
 #include "api/routes.hpp"
 #include "openapi.hpp"
 
@@ -48,8 +49,7 @@ HttpResponse device(Call& c) {
 // What a plan may ask of this device: the UI states these ranges next to its fields.
 HttpResponse limits(Call& c) {
   const safety::SafetyLimits& l = c.api.device.device_limits();
-  // Degrees as configured (30, not 29.999999999999996 from the radians inside).
-  auto deg = [](double rad) { return std::round(core::rad_to_deg(rad) * 1e6) / 1e6; };
+  const auto deg = ankle::json::rounded_degrees;
   json rom = json::object();
   for (const core::RomField& f : core::kRomFields)
     rom[std::string(core::to_string(f.limit))] = deg(l.rom.*f.member);
@@ -63,7 +63,12 @@ HttpResponse limits(Call& c) {
                              {"max_session_s", c.api.options.max_session_s},
                              {"max_cycles", 1000},
                              {"homing_speed_deg_s", deg(homing.rate_rad_s)},
-                             {"homing_accel_deg_s2", deg(homing.accel_rad_s2)}});
+                             {"homing_accel_deg_s2", deg(homing.accel_rad_s2)},
+                             {"assessment",
+                              {{"min_speed_deg_s", deg(core::kMinAssessmentSpeedRadS)},
+                               {"max_speed_deg_s", deg(core::kMaxAssessmentSpeedRadS)},
+                               {"min_torque_threshold_nm", core::kMinAssessmentTorqueNm},
+                               {"max_torque_threshold_nm", core::kMaxAssessmentTorqueNm}}}});
 }
 
 // For clients without a WebSocket (automation): feeds the dead-man like the tablet's

@@ -13,6 +13,10 @@
 
 namespace ankle::json {
 
+/// An angle in degrees as a person configured it: 30, not the 29.999999999999996 that the
+/// radians inside give back (rounded to 1e-6°).
+[[nodiscard]] double rounded_degrees(double rad) noexcept;
+
 /// Vec3 in SI times `scale` as [x, y, z].
 nlohmann::json vec3(const core::Vec3& v, double scale);
 
