@@ -13,5 +13,8 @@ set_tests_properties(dds.security_init PROPERTIES LABELS "cli" TIMEOUT 120)
 add_test(NAME dds.security
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
           ${CMAKE_CURRENT_SOURCE_DIR}/test_dds_security.py)
+# Not beside the Cyclone interop runs: on 2 cores, three DDS suites at once starved the secure
+# Cyclone participant's handshake once (no DeviceIdentity in 60 s; alone it takes ~1 s).
 set_tests_properties(dds.security PROPERTIES LABELS "integration;interop" TIMEOUT 600
+  RESOURCE_LOCK dds_handshakes
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;CYCLONE_SUBSCRIBER=$<TARGET_FILE:ankle-cyclone-subscriber>")
