@@ -301,13 +301,8 @@ def test_a_quiet_controller_loses_control_and_releasing_pauses(server, therapist
     time.sleep(0.5)
     call(b, "keepalive")
     assert call(b, "release_control")["result"]["controlling"] is False
-    # The loop acknowledged the pause before the reply; /device shows the state of the newest
-    # sample the hub has read, a few ms later (longer on a loaded 2-core machine).
-    deadline = time.time() + 2
-    while therapist.device()["state"] != "paused" and time.time() < deadline:
-        time.sleep(0.02)
-    s = therapist.get(f"/sessions/{sid}").json()
-    assert therapist.device()["state"] == "paused", s
+    # Acknowledged by the loop before the reply; /device has it once the hub read that sample.
+    therapist.wait_device("paused", timeout=2)
     assert therapist.post(f"/sessions/{sid}/stop").status_code == 200
     therapist.wait_session(sid, {"stopped"})
     a.close()
