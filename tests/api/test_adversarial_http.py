@@ -138,7 +138,7 @@ def unlatch(therapist, watch, deadline_s=10):
 def measure_estops(server, therapist, watch, token, trials=TRIALS, while_=lambda: True):
     """E-stop on a new connection, `trials` times: [(response_s, latched_s, heard_s)], each
     from the moment the request was sent: its response, the device latched (the daemon's
-    time of its first latched sample, at most one 100 Hz telemetry period late), this
+    time of its first latched sample, which telemetry sends whatever the rate), this
     observer heard of it. A trial counts when `while_()` (the load is still on) holds as the
     e-stop is sent; the trials stop when it no longer does."""
     out = []

@@ -257,6 +257,34 @@ TEST_F(SessionMonitorTest, TelemetryIsTheNewestSampleOfADrainAtMostAtThePublishR
   EXPECT_DOUBLE_EQ(monitor.latest()->t_s, 0.018);
 }
 
+TEST_F(SessionMonitorTest, TheSampleInWhichAFaultLatchesIsPublishedAtItsOwnTime) {
+  // A drain 60 ms late (the hub starved by a flood of requests) holds 30 samples; the fault
+  // latched in the 4th. Publishing only the newest would date the latch 52 ms late.
+  LogSink sink;
+  SessionMonitor monitor(kinematics_, 500.0, sink, 100.0);
+  FakeRings rings;
+  rings.samples.push_back(sample(0.0, 0.0, 0, SessionState::idle));
+  (void)monitor.drain(rings, 0.0, 50.0);
+  ASSERT_EQ(sink.telemetry.size(), 1u);
+  for (int k = 1; k <= 30; ++k) {
+    control::TelemetrySample s = sample(k * 0.002, 0.0, 0, SessionState::idle);
+    s.latched = k >= 4;
+    rings.samples.push_back(s);
+  }
+  (void)monitor.drain(rings, 0.060, 50.060);
+  ASSERT_EQ(sink.telemetry.size(), 3u);
+  EXPECT_TRUE(sink.telemetry[1]["latched"].get<bool>());
+  EXPECT_DOUBLE_EQ(sink.telemetry[1]["t_s"].get<double>(), 0.008);
+  EXPECT_NEAR(sink.telemetry[1]["sample_unix_s"].get<double>(), 50.008, 1e-9);
+  EXPECT_DOUBLE_EQ(sink.telemetry[2]["t_s"].get<double>(), 0.060);  // and the newest, as due
+  // Cleared: published at once too, even though the last publication was 2 ms ago.
+  control::TelemetrySample clear = sample(0.062, 0.0, 0, SessionState::idle);
+  rings.samples.push_back(clear);
+  (void)monitor.drain(rings, 0.062, 50.062);
+  ASSERT_EQ(sink.telemetry.size(), 4u);
+  EXPECT_FALSE(sink.telemetry[3]["latched"].get<bool>());
+}
+
 TEST_F(SessionMonitorTest, WhatASessionReportsDoesNotDependOnHowOftenTheRingsAreRead) {
   // `ankled serve` drains when the hub wakes, `ankled run` every 10 ms of loop time: the
   // session notifications, repetitions and recording must be the same.

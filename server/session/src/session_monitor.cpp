@@ -97,8 +97,12 @@ void SessionMonitor::on_event(const control::LoopEvent& e) {
 }
 
 void SessionMonitor::on_sample(const control::TelemetrySample& s) {
+  const bool latch_changed = has_latest_ && s.latched != latest_.latched;
   latest_ = s;
   has_latest_ = true;
+  // The sample in which a fault latches (or clears) is published whatever the rate: an
+  // observer sees the latch at the time it happened, not at the next sample a late drain keeps.
+  if (latch_changed) publish_latest();
   // A session's samples count from the start's acknowledgement on: the loop pushes it before
   // that cycle's sample, and a read takes the events first, so older samples may follow it.
   if (!active_ || !active_->started || s.session_id != active_->info.id ||
@@ -163,6 +167,10 @@ void SessionMonitor::finish() {
 
 void SessionMonitor::publish_telemetry() {
   if (latest_.t_s - last_published_t_s_ < publish_period_s_ - 1e-6) return;
+  publish_latest();
+}
+
+void SessionMonitor::publish_latest() {
   last_published_t_s_ = latest_.t_s;
   // Stamped with the time it was measured, so a client on this machine can measure latency.
   sink_.notify("telemetry", json::telemetry(latest_, unix_at(latest_.t_s)));

@@ -129,12 +129,17 @@ void WsHub::broadcast(const std::string& topic, const json& params) {
   const std::lock_guard lock(mutex_);
   const bool telemetry = topic == "telemetry";
   const double t = telemetry ? params.value("t_s", 0.0) : 0.0;
+  const int latched = telemetry && params.value("latched", false) ? 1 : 0;
   for (auto& [key, entry] : clients_) {
     Client& client = entry.second;
     if (client.topics.count(topic) == 0) continue;
     if (telemetry) {
-      if (t - client.last_telemetry_t_s < 1.0 / client.rate_hz - 1e-4) continue;
+      // A client's rate thins the samples, never a latch: the sample that changes `latched`
+      // goes to every subscriber at once.
+      if (latched == client.last_latched && t - client.last_telemetry_t_s < 1.0 / client.rate_hz - 1e-4)
+        continue;
       client.last_telemetry_t_s = t;
+      client.last_latched = latched;
     }
     json p = params;
     p["seq"] = ++client.seq;

@@ -39,6 +39,7 @@ class WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> {
     std::set<std::string> topics;
     double rate_hz = 10.0;
     double last_telemetry_t_s = -1e9;
+    int last_latched = -1;  ///< `latched` of the last telemetry sent: -1 none, 0, 1
     std::uint64_t seq = 0;
   };
 
