@@ -40,3 +40,6 @@ target_compile_definitions(ankled PRIVATE ANKLE_WEB_DIR="${PROJECT_SOURCE_DIR}/w
 target_link_libraries(ankled PRIVATE ankle_api ankle_device ankle_cli ankle_config ankle_json ankle_store
                                      ankle_dds Boost::headers PkgConfig::SYSTEMD PkgConfig::SODIUM_D
                                      OpenSSL::SSL CLI11::CLI11 ankle_warnings)
+# Every symbol bound at start-up (and the GOT read-only after): the loop's first call into
+# libc or libstdc++ does not go through the dynamic loader (rt::lock_loop_memory).
+target_link_options(ankled PRIVATE -Wl,-z,relro,-z,now)

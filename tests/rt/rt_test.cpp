@@ -2,11 +2,19 @@
 // periodic timer's schedule, jitter percentiles, and the SCHED_FIFO/mlockall report.
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <pthread.h>
 #include <sched.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <exception>
+#include <fstream>
+#include <sstream>
+#include <string>
 #include <thread>
 
 #include "ankle/rt/realtime.hpp"
@@ -129,6 +137,95 @@ TEST(Realtime, ReportsInsteadOfFailing) {
   EXPECT_FALSE(r.memory_locked);  // not asked for
   EXPECT_EQ(r.cpu, -1);           // not asked for
 }
+
+#ifndef __SANITIZE_ADDRESS__  // ASan's mlock and mlockall do nothing; the plain build runs this
+/// The kernel's account of the mapping that holds `address` (/proc/self/smaps), in kB.
+/// (smaps' "Locked:" is a proportional share of pages other processes map too; the mapping's
+/// flag says whether it is locked.)
+struct Mapping {
+  std::string name;
+  long size_kb = -1, rss_kb = -1;
+  bool locked = false;
+};
+
+Mapping mapping_of(const void* address) {
+  const auto a = reinterpret_cast<std::uintptr_t>(address);
+  std::ifstream smaps("/proc/self/smaps");
+  std::string line;
+  Mapping m;
+  bool inside = false;
+  while (std::getline(smaps, line)) {
+    unsigned long begin = 0, end = 0;
+    if (std::sscanf(line.c_str(), "%lx-%lx", &begin, &end) == 2) {
+      if (inside) break;
+      inside = a >= begin && a < end;
+      if (inside) {
+        const auto slash = line.find('/');
+        m.name = slash == std::string::npos ? line : line.substr(slash);
+      }
+      continue;
+    }
+    if (!inside) continue;
+    std::istringstream in(line);
+    std::string key;
+    long kb = 0;
+    in >> key >> kb;
+    if (key == "Size:") m.size_kb = kb;
+    if (key == "Rss:") m.rss_kb = kb;
+    if (key == "VmFlags:") m.locked = (line + " ").find(" lo ") != std::string::npos;
+  }
+  return m;
+}
+
+TEST(Realtime, TheLoopsCodeAndStackAreLockedWholeOtherMemoryAsItIsTouched) {
+  // Own process (ctest runs each test alone): the lock lasts until it exits.
+  constexpr std::size_t kBytes = std::size_t{8} << 20;
+  // Allocated before the loop starts, never written (as a reserve()d buffer): made resident.
+  void* earlier = mmap(nullptr, kBytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  ASSERT_NE(earlier, MAP_FAILED);
+  ASSERT_EQ(mapping_of(earlier).rss_kb, 0);
+  LoopMemory m;
+  const void* stack = nullptr;
+  std::thread t([&] {
+    m = lock_loop_memory();
+    int here = 0;
+    stack = &here;
+    const Mapping s = mapping_of(stack);  // while the thread, and so its stack, exists
+    EXPECT_GT(s.size_kb, 0);
+    EXPECT_TRUE(s.locked) << "the loop's stack";
+    EXPECT_EQ(s.rss_kb, s.size_kb) << "the loop's stack";
+  });
+  t.join();
+  ASSERT_TRUE(m.locked) << m.error;
+  EXPECT_GE(m.objects, 4);  // the program, libc, libm, libstdc++ (and the loader, libgcc_s)
+  EXPECT_GT(m.stack_bytes, 0u);
+  // Code the loop runs, never called by this test before: resident and locked, every page.
+  using Libm = double (*)(double);
+  for (const void* code : {reinterpret_cast<const void*>(static_cast<Libm>(&::cbrt)),
+                           reinterpret_cast<const void*>(&::clock_nanosleep),
+                           reinterpret_cast<const void*>(&std::terminate),
+                           reinterpret_cast<const void*>(&mapping_of)}) {
+    const Mapping c = mapping_of(code);
+    EXPECT_GT(c.size_kb, 0) << c.name;
+    EXPECT_TRUE(c.locked) << c.name;
+    EXPECT_EQ(c.rss_kb, c.size_kb) << c.name;
+  }
+  const Mapping e = mapping_of(earlier);
+  EXPECT_TRUE(e.locked);
+  EXPECT_EQ(e.rss_kb, static_cast<long>(kBytes / 1024));
+  EXPECT_GE(m.data_bytes, kBytes);
+  munmap(earlier, kBytes);
+  // New memory is not faulted in (an 8 MiB buffer costs nothing) but locked once touched.
+  void* fresh = mmap(nullptr, kBytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  ASSERT_NE(fresh, MAP_FAILED);
+  EXPECT_EQ(mapping_of(fresh).rss_kb, 0);
+  static_cast<volatile char*>(fresh)[0] = 1;
+  const Mapping touched = mapping_of(fresh);
+  EXPECT_EQ(touched.rss_kb, sysconf(_SC_PAGESIZE) / 1024);
+  EXPECT_TRUE(touched.locked);
+  munmap(fresh, kBytes);
+}
+#endif
 
 TEST(Realtime, WakeupLatencyIsHeldOrSaysWhyNot) {
   const CpuWakeupLatency held(0);

@@ -1,6 +1,7 @@
 #include "ankle/rt/realtime.hpp"
 
 #include <fcntl.h>
+#include <link.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -9,8 +10,10 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
+#include <string_view>
 
 namespace ankle::rt {
 namespace {
@@ -26,7 +29,103 @@ void add_ns(timespec& t, std::int64_t ns) noexcept {
 std::int64_t diff_ns(const timespec& a, const timespec& b) noexcept {
   return (a.tv_sec - b.tv_sec) * kNsPerS + (a.tv_nsec - b.tv_nsec);
 }
+// The objects the loop's code runs in: the program itself and the C and C++ runtimes. Nothing
+// else is called from the loop (docs/architecture.md: the loop links core, safety, control,
+// drivers and rt, and those only the runtimes).
+bool runs_the_loop(std::string_view path) noexcept {
+  if (path.empty()) return true;  // the main program
+  const std::string_view base = path.substr(path.find_last_of('/') + 1);
+  for (const std::string_view lib : {"libc.so", "libm.so", "libstdc++.so", "libgcc_s.so",
+                                     "ld-linux", "linux-vdso"})
+    if (base.substr(0, lib.size()) == lib) return true;
+  return false;
+}
+
+struct LockWalk {
+  LoopMemory* report;
+};
+
+int lock_object(dl_phdr_info* info, std::size_t /*size*/, void* data) {
+  auto& walk = *static_cast<LockWalk*>(data);
+  if (!runs_the_loop(info->dlpi_name != nullptr ? info->dlpi_name : "")) return 0;
+  const auto page = static_cast<std::uintptr_t>(sysconf(_SC_PAGESIZE));
+  bool any = false;
+  for (int i = 0; i < info->dlpi_phnum; ++i) {
+    const ElfW(Phdr)& ph = info->dlpi_phdr[i];
+    if (ph.p_type != PT_LOAD || ph.p_memsz == 0) continue;
+    const std::uintptr_t begin = (info->dlpi_addr + ph.p_vaddr) & ~(page - 1);
+    const std::uintptr_t end = info->dlpi_addr + ph.p_vaddr + ph.p_memsz;
+    // mlock faults the range in (writable private pages copied now, not on the loop's first
+    // write) and keeps it.
+    if (mlock(reinterpret_cast<void*>(begin), end - begin) != 0) {
+      if (walk.report->error.empty())
+        walk.report->error = std::string("mlock of ") +
+                             (info->dlpi_name[0] != '\0' ? info->dlpi_name : "the program") +
+                             " failed: " + std::strerror(errno);
+      continue;
+    }
+    walk.report->code_bytes += end - begin;
+    any = true;
+  }
+  if (any) ++walk.report->objects;
+  return 0;
+}
+// Every private writable mapping that exists now (the heap, the loop's rings and buffers, the
+// libraries' data), faulted in: what the loop allocated before its first cycle is resident
+// whether or not it was written yet. What other threads map later is locked as they touch it.
+void lock_writable_mappings(LoopMemory& r) {
+  std::FILE* maps = std::fopen("/proc/self/maps", "re");
+  if (maps == nullptr) {
+    if (r.error.empty()) r.error = std::string("/proc/self/maps: ") + std::strerror(errno);
+    return;
+  }
+  char line[512];
+  while (std::fgets(line, sizeof line, maps) != nullptr) {
+    unsigned long begin = 0, end = 0;
+    char perms[5] = {};
+    if (std::sscanf(line, "%lx-%lx %4s", &begin, &end, perms) != 3) continue;
+    if (perms[1] != 'w' || perms[3] != 'p') continue;
+    if (mlock(reinterpret_cast<void*>(begin), end - begin) == 0) {
+      r.data_bytes += end - begin;
+    } else if (r.error.empty()) {
+      r.error = std::string("mlock of ") + line + " failed: " + std::strerror(errno);
+    }
+  }
+  (void)std::fclose(maps);
+}
 }  // namespace
+
+LoopMemory lock_loop_memory() noexcept {
+  LoopMemory r;
+  try {
+    // MCL_ONFAULT: a page is locked once touched, not faulted in at once. Locking every page of
+    // every library (Fast DDS, OpenSSL, SQLite) cost 27 MB of RAM that the loop never reads;
+    // what the loop does read is faulted in and locked explicitly below.
+    if (mlockall(MCL_CURRENT | MCL_FUTURE | MCL_ONFAULT) != 0) {
+      r.error = std::string("mlockall failed: ") + std::strerror(errno);
+      return r;
+    }
+    LockWalk walk{&r};
+    (void)dl_iterate_phdr(lock_object, &walk);
+    lock_writable_mappings(r);
+    // The calling thread's whole stack, so that a deep call the loop makes rarely (an
+    // e-stop's) does not fault.
+    pthread_attr_t attr;
+    if (pthread_getattr_np(pthread_self(), &attr) == 0) {
+      void* stack = nullptr;
+      std::size_t stack_size = 0;
+      if (pthread_attr_getstack(&attr, &stack, &stack_size) == 0 && mlock(stack, stack_size) == 0)
+        r.stack_bytes = stack_size;
+      else if (r.error.empty())
+        r.error = std::string("the loop's stack not locked: ") + std::strerror(errno);
+      pthread_attr_destroy(&attr);
+    }
+    r.locked = r.error.empty();
+  } catch (...) {  // out of memory while writing the error: the flag still tells
+    r.locked = false;
+  }
+  return r;
+}
 
 std::string pin_thread_to_cpu(int cpu) {
   if (cpu < 0 || cpu >= CPU_SETSIZE) return "no such CPU: " + std::to_string(cpu);
@@ -63,8 +162,9 @@ RealtimeReport configure_realtime_thread(int priority, bool lock_memory, int cpu
   r.sched_fifo = rc == 0;
   if (rc != 0) r.sched_error = std::string("SCHED_FIFO not set: ") + std::strerror(rc);
   if (lock_memory) {
-    r.memory_locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
-    if (!r.memory_locked) r.lock_error = std::string("mlockall failed: ") + std::strerror(errno);
+    const LoopMemory m = lock_loop_memory();
+    r.memory_locked = m.locked;
+    r.lock_error = m.error;
   }
   return r;
 }

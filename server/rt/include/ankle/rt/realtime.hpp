@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <atomic>
 #include <cstdint>
 #include <ctime>
@@ -21,18 +22,37 @@ struct RealtimeReport {
   std::string affinity_error;
 };
 
+/// What lock_loop_memory() locked.
+struct LoopMemory {
+  bool locked = false;
+  std::string error;            ///< the first thing that could not be locked, and why
+  int objects = 0;              ///< the program and the runtime libraries locked whole
+  std::size_t code_bytes = 0;   ///< their loaded segments
+  std::size_t data_bytes = 0;   ///< the private writable mappings at the time of the call
+  std::size_t stack_bytes = 0;  ///< the calling thread's whole stack
+};
+
+/// Locks what the control loop runs on, so that no path of it, however rarely taken, waits
+/// on the disk or on a page fault: the loaded segments of the program and of the C/C++
+/// runtimes (libc, libm, libstdc++, libgcc_s, the dynamic loader) and every private writable
+/// mapping that exists (the heap with the loop's preallocated memory, the calling thread's
+/// stack), all faulted in now, and every page any thread touches from now on (mlockall with
+/// MCL_ONFAULT). Libraries only other threads use (Fast DDS, OpenSSL, SQLite) stay out of RAM
+/// until they are read. Call from the loop's thread before its first cycle, after the loop's
+/// memory is allocated and written. Never throws; set-up code only.
+[[nodiscard]] LoopMemory lock_loop_memory() noexcept;
+
 /// Pins the calling thread to one CPU. Empty on success, else why not. Set-up code only.
 std::string pin_thread_to_cpu(int cpu);
 
 /// The stack size of every thread created from now on without its own attributes (std::thread,
-/// Asio, Fast DDS). mlockall(MCL_FUTURE) locks and faults in each new thread's whole stack, so
-/// glibc's 8 MiB default costs 8 MiB of RAM per thread; the loop's stack is prefaulted the
-/// same way. Call first thing in main(). Returns an error text, empty on success.
+/// Asio, Fast DDS): small, since the loop's is locked whole (lock_loop_memory) and the others'
+/// pages are locked as they are touched. Call first thing in main(). Returns an error text, empty on success.
 [[nodiscard]] std::string set_default_thread_stack(std::size_t bytes);
 inline constexpr std::size_t kDefaultThreadStackBytes = std::size_t{512} * 1024;
 
-/// Tries SCHED_FIFO at `priority` for the calling thread, when asked mlockall of current and
-/// future pages, and when cpu >= 0 pins the thread to that CPU (keep it off the CPUs that
+/// Tries SCHED_FIFO at `priority` for the calling thread, when asked lock_loop_memory(), and
+/// when cpu >= 0 pins the thread to that CPU (keep it off the CPUs that
 /// serve the network). Never throws; not permitted is a report, not an error. Set-up code only.
 RealtimeReport configure_realtime_thread(int priority, bool lock_memory, int cpu = -1);
 
