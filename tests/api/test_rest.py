@@ -182,6 +182,10 @@ def test_a_session_runs_through_rest_with_pause_resume_and_its_record(server, th
     assert therapist.post(f"/sessions/{sid}/pause").status_code == 409  # not running yet
     r = therapist.post(f"/sessions/{sid}/start")
     assert r.status_code == 200, r.text
+    # Read your own write: GET /device (answered from memory on the I/O thread when current)
+    # shows the session at once, never the body from before the start.
+    d = therapist.device()
+    assert d["session_id"] == sid and d["session"]["id"] == sid, d
     assert therapist.post(f"/sessions/{sid}/start").status_code == 409
     time.sleep(0.8)
     r = therapist.post(f"/sessions/{sid}/pause")

@@ -223,10 +223,10 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   }
   const Reader r(root, source);
   r.only("", {"server", "device", "loop", "dds", "safety", "geometry", "limits"});
-  r.only("server",
-         {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins", "max_connections",
-          "reserved_connections", "max_connections_per_address", "header_timeout_s",
-          "idle_timeout_s", "heavy_workers", "heavy_queue", "tls_cert_file", "tls_key_file"});
+  r.only("server", {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins",
+                    "max_connections", "reserved_connections", "max_connections_per_address",
+                    "header_timeout_s", "idle_timeout_s", "io_threads", "heavy_workers",
+                    "heavy_queue", "tls_cert_file", "tls_key_file"});
   r.only("device", {"id", "can", "rate_hz", "sim_seed", "sim_patient_end_deg",
                     "master_heartbeat_consumer_ms"});
   r.only("device.sim_patient_end_deg",
@@ -253,13 +253,16 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   r.strings("server.allowed_origins", c.allowed_origins);
   const auto whole = [&r](const char* key, int& out, int lo, int hi) {
     double v = out;
-    if (r.bounded(key, v, lo, hi)) out = static_cast<int>(v);
+    if (!r.bounded(key, v, lo, hi)) return;
+    if (v != std::floor(v)) r.fail(r.node(key), key, "expected a whole number");
+    out = static_cast<int>(v);
   };
   whole("server.max_connections", c.max_connections, 1, 10000);
   whole("server.reserved_connections", c.reserved_connections, 0, 1000);
   whole("server.max_connections_per_address", c.max_connections_per_address, 1, 10000);
   whole("server.header_timeout_s", c.header_timeout_s, 1, 60);
   whole("server.idle_timeout_s", c.idle_timeout_s, 1, 3600);
+  whole("server.io_threads", c.io_threads, 1, 16);
   whole("server.heavy_workers", c.heavy_workers, 1, 64);
   whole("server.heavy_queue", c.heavy_queue, 0, 1000);
   r.string("server.tls_cert_file", c.tls_cert_file);
@@ -337,6 +340,9 @@ reserved_connections = 16     # beyond max_connections: only the e-stop and vali
 max_connections_per_address = 32
 header_timeout_s = 5          # accept to the last header byte of the first request
 idle_timeout_s = 30           # between requests on a keep-alive connection
+io_threads = 1                # threads that read, parse and write (the e-stop runs there): one
+                              # serves 50k GET /device a second; two only pay off with many TLS
+                              # clients and cores to spare (on 2 cores they halve it)
 heavy_workers = 2             # threads for previews, plan checks, CSV exports, metrics
 heavy_queue = 4               # heavy requests waiting beyond those; more: 503
 tls_cert_file = ""            # PEM certificate chain; with tls_key_file: HTTPS/WSS only
@@ -355,7 +361,7 @@ master_heartbeat_consumer_ms = 150  # the nodes stop by themselves this long aft
 [loop]
 sched_fifo = true             # try SCHED_FIFO (reported, not fatal, when not permitted)
 priority = 80
-lock_memory = true            # mlockall
+lock_memory = true            # the loop's code, heap and stack locked in RAM
 cpu = -1                      # pin the loop to this CPU (-1: any); keep it off the network's
 cpu_wakeup_latency_us = 0     # PM QoS: no idle state slower to leave (-1: leave it to the OS)
 

@@ -112,6 +112,19 @@ Lane Api::lane(const HttpRequest& r) {
   return m.route != nullptr ? m.route->lane : Lane::light;
 }
 
+std::optional<HttpResponse> Api::answer_at_once(const HttpRequest& r) {
+  // Two hub periods: GET /device is never older than it would be built on a worker by more.
+  constexpr double max_age_s = 0.02;
+  if (r.method != "GET" || r.path != "/api/v1/device" || !r.body.empty()) return std::nullopt;
+  if (r.authorization.rfind("Bearer ", 0) != 0) return std::nullopt;
+  // Any role may read the device; an unknown, expired or not yet cached token goes the long
+  // way, which answers 401 or caches it.
+  if (!services_->store.cached_user_for_token(routes::bearer_token(r))) return std::nullopt;
+  const std::shared_ptr<const std::string> body = services_->device.current_device_body(max_age_s);
+  if (!body) return std::nullopt;
+  return HttpResponse{200, "application/json", *body, {}};
+}
+
 bool Api::authenticated(const HttpRequest& r) {
   const std::string token = routes::bearer_token(r);
   return !token.empty() && services_->store.user_for_token(token).has_value();

@@ -170,6 +170,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
     info.plan = program.plan;
     info.assessment = program.plan ? nullptr : program.assessment;
     monitor_.follow(std::move(info));
+    shown_.fetch_add(1, std::memory_order_release);
   }
   keepalive();  // the dead-man counts from the start
   const CommandResult started = command(control::CommandKind::start);
@@ -177,7 +178,8 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
     const std::lock_guard lock(mutex_);
     // Refused (an e-stop may have won the race): the session never ran and stays "created".
     // Unanswered, the loop may still start it: it stays active, so that stop reaches it.
-    if (!started.timed_out) (void)monitor_.forget(static_cast<std::uint64_t>(session_id));
+    if (!started.timed_out && monitor_.forget(static_cast<std::uint64_t>(session_id)))
+      shown_.fetch_add(1, std::memory_order_release);
     return started;
   }
   const std::lock_guard lock(mutex_);
@@ -185,8 +187,34 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
   return started;
 }
 
+std::shared_ptr<const std::string> DeviceService::current_device_body(
+    double max_age_s) const noexcept {
+  std::shared_ptr<const DeviceBody> b = device_body_.load(std::memory_order_acquire);
+  if (!b || b->shown != shown_.load(std::memory_order_acquire) ||
+      driver_->now_s() - b->built_s > max_age_s)
+    return nullptr;
+  return {b, &b->text};
+}
+
+std::shared_ptr<const std::string> DeviceService::device_body() const {
+  auto b = std::make_shared<DeviceBody>();
+  {
+    const std::lock_guard lock(mutex_);
+    b->shown = shown_.load(std::memory_order_acquire);
+    b->built_s = driver_->now_s();
+    b->text = device_json_locked().dump();
+  }
+  std::shared_ptr<const DeviceBody> built = std::move(b);
+  device_body_.store(built, std::memory_order_release);
+  return {built, &built->text};
+}
+
 nlohmann::json DeviceService::device_json() const {
   const std::lock_guard lock(mutex_);
+  return device_json_locked();
+}
+
+nlohmann::json DeviceService::device_json_locked() const {
   static const control::TelemetrySample kNoSample;
   const control::TelemetrySample& s = monitor_.latest() != nullptr ? *monitor_.latest() : kNoSample;
   const session::MonitoredSession* a = monitor_.active();
@@ -375,6 +403,7 @@ void DeviceService::hub() {
     {
       std::unique_lock lock(mutex_);
       (void)monitor_.drain(stack_->engine(), driver_->now_s(), session::unix_now_s());
+      shown_.fetch_add(1, std::memory_order_release);  // "live" and the time move even when idle
       const double now = driver_->now_s();
       if (const session::MonitoredSession* a = monitor_.active();
           a != nullptr && a->started && now - last_flush >= 1.0) {

@@ -78,6 +78,7 @@ int serve(const ServeOptions& o) {
   so.max_connections_per_address = c.max_connections_per_address;
   so.header_timeout = std::chrono::seconds(c.header_timeout_s);
   so.idle_timeout = std::chrono::seconds(c.idle_timeout_s);
+  so.threads = c.io_threads;
   so.heavy_workers = c.heavy_workers;
   so.heavy_queue = static_cast<std::size_t>(c.heavy_queue);
   so.tls_cert_file = c.tls_cert_file;
@@ -138,6 +139,7 @@ int serve(const ServeOptions& o) {
   HttpApp app;
   app.handle = [&api](const HttpRequest& r) { return api.handle(r); };
   app.lane = &Api::lane;
+  app.answer_at_once = [&api](const HttpRequest& r) { return api.answer_at_once(r); };
   app.authenticated = [&api](const HttpRequest& r) { return api.authenticated(r); };
   app.ws_accept = [&api](const HttpRequest& r) { return api.accept_websocket(r); };
   HttpServer server(so, std::move(app));

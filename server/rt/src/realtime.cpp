@@ -35,8 +35,8 @@ std::int64_t diff_ns(const timespec& a, const timespec& b) noexcept {
 bool runs_the_loop(std::string_view path) noexcept {
   if (path.empty()) return true;  // the main program
   const std::string_view base = path.substr(path.find_last_of('/') + 1);
-  for (const std::string_view lib : {"libc.so", "libm.so", "libstdc++.so", "libgcc_s.so",
-                                     "ld-linux", "linux-vdso"})
+  for (const std::string_view lib :
+       {"libc.so", "libm.so", "libstdc++.so", "libgcc_s.so", "ld-linux", "linux-vdso"})
     if (base.substr(0, lib.size()) == lib) return true;
   return false;
 }

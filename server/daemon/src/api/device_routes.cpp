@@ -43,7 +43,7 @@ HttpResponse estop(Call& c) {
 }
 
 HttpResponse device(Call& c) {
-  return json_response(200, c.api.device.device_json());
+  return {200, "application/json", *c.api.device.device_body(), {}};
 }
 
 // What a plan may ask of this device: the UI states these ranges next to its fields.

@@ -136,7 +136,8 @@ void WsHub::broadcast(const std::string& topic, const json& params) {
     if (telemetry) {
       // A client's rate thins the samples, never a latch: the sample that changes `latched`
       // goes to every subscriber at once.
-      if (latched == client.last_latched && t - client.last_telemetry_t_s < 1.0 / client.rate_hz - 1e-4)
+      if (latched == client.last_latched &&
+          t - client.last_telemetry_t_s < 1.0 / client.rate_hz - 1e-4)
         continue;
       client.last_telemetry_t_s = t;
       client.last_latched = latched;

@@ -121,6 +121,10 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
     if (!request)
       return reply(error_response(400, "bad_request", "malformed request target"), false);
     if (websocket::is_upgrade(*req)) return upgrade(req, std::move(*request));
+    // The hop to a worker and back is two thread wake-ups: what is at hand is answered here.
+    if (shared_.app.answer_at_once)
+      if (std::optional<HttpResponse> res = shared_.app.answer_at_once(*request))
+        return reply(*res, keep_alive_);
     Lane lane = Lane::light;
     if (shared_.app.lane) lane = shared_.app.lane(*request);
     if (lane == Lane::io) {

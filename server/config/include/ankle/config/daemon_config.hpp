@@ -27,6 +27,7 @@ struct DaemonConfig {
   int max_connections_per_address = 32;
   int header_timeout_s = 5;  ///< accept to the first request's last header byte
   int idle_timeout_s = 30;   ///< between requests on a keep-alive connection
+  int io_threads = 1;        ///< HTTP I/O threads (the e-stop and GET /device run there)
   int heavy_workers = 2;     ///< threads for plan builds, previews, CSV exports, metrics
   int heavy_queue = 4;       ///< heavy requests waiting beyond those (503 past it)
   std::string tls_cert_file, tls_key_file;  ///< both set: HTTPS and WSS only

@@ -44,6 +44,10 @@ class Api {
   /// light pool: the lane each route registered with (src/api/router.hpp), from the method
   /// and path alone; never blocks.
   [[nodiscard]] static Lane lane(const HttpRequest& request);
+  /// On an I/O thread, never waiting (http_server.hpp): GET /device with a token the store
+  /// knows from memory, answered from DeviceService::current_device_body; none otherwise (the
+  /// request then takes its lane, and the same answer is built there).
+  [[nodiscard]] std::optional<HttpResponse> answer_at_once(const HttpRequest& request);
   /// Whether the request carries a valid token (it may then use a reserved connection slot).
   [[nodiscard]] bool authenticated(const HttpRequest& request);
   std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websocket(

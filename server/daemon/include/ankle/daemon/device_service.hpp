@@ -50,6 +50,14 @@ class DeviceService : private session::SessionSink {
   /// GET /device: always answers, from the latest telemetry. `session` describes the active
   /// session (patient, plan, progress), so that a reloaded or second tablet finds it.
   [[nodiscard]] nlohmann::json device_json() const;
+  /// device_json() serialised, built at most once per change of what it shows (a drain of the
+  /// loop's rings, a session followed or forgotten). May wait for the hub's lock.
+  [[nodiscard]] std::shared_ptr<const std::string> device_body() const;
+  /// The body device_body() built last, if nothing it shows has changed since and it is at
+  /// most `max_age_s` old ("live" is judged by its age); null otherwise. Never waits: the I/O
+  /// threads answer GET /device with it.
+  [[nodiscard]] std::shared_ptr<const std::string> current_device_body(
+      double max_age_s) const noexcept;
   [[nodiscard]] bool simulated() const noexcept { return stack_->simulated(); }
   [[nodiscard]] const core::Kinematics& kinematics() const noexcept { return stack_->kinematics(); }
   [[nodiscard]] const safety::SafetyLimits& device_limits() const noexcept { return limits_; }
@@ -111,6 +119,7 @@ class DeviceService : private session::SessionSink {
   void flush_telemetry(std::int64_t session_id);
   void publish(const std::string& topic, const nlohmann::json& params);
   CommandResult submit_and_wait(control::Command c);
+  [[nodiscard]] nlohmann::json device_json_locked() const;  ///< under mutex_
   /// The state the loop reported last (idle before the first sample). Under mutex_.
   [[nodiscard]] control::SessionState latest_state() const noexcept;
   /// A store write from the hub: a failure is counted and reported, never thrown.
@@ -124,6 +133,16 @@ class DeviceService : private session::SessionSink {
 
   std::atomic<bool> running_{true};
   std::thread hub_thread_;
+
+  /// GET /device's body and what it showed: `shown` is bumped under mutex_ whenever monitor_
+  /// changes, so a body built under mutex_ with the same count is current.
+  struct DeviceBody {
+    std::uint64_t shown = 0;
+    double built_s = 0.0;
+    std::string text;
+  };
+  std::atomic<std::uint64_t> shown_{1};
+  mutable std::atomic<std::shared_ptr<const DeviceBody>> device_body_;
 
   mutable std::mutex mutex_;  // everything below; never taken by the loop
   std::condition_variable acked_;

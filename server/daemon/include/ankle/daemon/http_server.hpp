@@ -89,7 +89,7 @@ struct ServerOptions {
   /// Beyond max_connections: only for the e-stop and requests with a valid token.
   int reserved_connections = 16;
   int max_connections_per_address = 32;
-  int threads = 2;  ///< I/O threads
+  int threads = 1;  ///< I/O threads (`[server] io_threads`)
   /// The I/O threads' nice value: above every other thread of the machine but the control
   /// loop, so that the e-stop is read at once on a busy machine (needs CAP_SYS_NICE, which
   /// the systemd unit grants; without it they run at 0 and the start-up log says so).
@@ -107,6 +107,10 @@ struct HttpApp {
   std::function<HttpResponse(const HttpRequest&)> handle;
   /// Called on an I/O thread: must not block. Empty: every request is light.
   std::function<Lane(const HttpRequest&)> lane;
+  /// Called on an I/O thread before `lane`: the answer when the application has it at hand
+  /// without waiting for anything (GET /device from memory), else none and the request takes
+  /// its lane. Must not block. Empty: none.
+  std::function<std::optional<HttpResponse>(const HttpRequest&)> answer_at_once;
   /// Whether a request carries a valid token (so it may use a reserved slot); called on a
   /// worker. Empty: none does.
   std::function<bool(const HttpRequest&)> authenticated;

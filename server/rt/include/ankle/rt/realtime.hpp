@@ -4,8 +4,8 @@
 #pragma once
 
 #include <array>
-#include <cstddef>
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
 #include <ctime>
 #include <string>
@@ -47,7 +47,8 @@ std::string pin_thread_to_cpu(int cpu);
 
 /// The stack size of every thread created from now on without its own attributes (std::thread,
 /// Asio, Fast DDS): small, since the loop's is locked whole (lock_loop_memory) and the others'
-/// pages are locked as they are touched. Call first thing in main(). Returns an error text, empty on success.
+/// pages are locked as they are touched. Call first thing in main(). Returns an error text, empty
+/// on success.
 [[nodiscard]] std::string set_default_thread_stack(std::size_t bytes);
 inline constexpr std::size_t kDefaultThreadStackBytes = std::size_t{512} * 1024;
 

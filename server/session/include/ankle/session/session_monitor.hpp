@@ -71,7 +71,8 @@ class SessionSink {
  public:
   virtual ~SessionSink() = default;
   /// A notification for clients: "telemetry" (the newest sample of a drain, at most
-  /// `publish_hz`, and every sample in which `latched` changed), "session" ({"event": "state" | "repetition" | "summary"}) and "safety".
+  /// `publish_hz`, and every sample in which `latched` changed), "session" ({"event": "state" |
+  /// "repetition" | "summary"}) and "safety".
   virtual void notify(const std::string& /*topic*/, const nlohmann::json& /*params*/) = 0;
   /// Any command's acknowledgement (accepted or refused).
   virtual void acknowledged(const control::LoopEvent& /*ack*/) {}
