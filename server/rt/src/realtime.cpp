@@ -56,7 +56,8 @@ int lock_object(dl_phdr_info* info, std::size_t /*size*/, void* data) {
     const std::uintptr_t begin = (info->dlpi_addr + ph.p_vaddr) & ~(page - 1);
     const std::uintptr_t end = info->dlpi_addr + ph.p_vaddr + ph.p_memsz;
     // mlock faults the range in (writable private pages copied now, not on the loop's first
-    // write) and keeps it.
+    // write) and keeps it. The address comes from the ELF headers as an integer.
+    // NOLINTNEXTLINE(performance-no-int-to-ptr)
     if (mlock(reinterpret_cast<void*>(begin), end - begin) != 0) {
       if (walk.report->error.empty())
         walk.report->error = std::string("mlock of ") +
@@ -85,6 +86,8 @@ void lock_writable_mappings(LoopMemory& r) {
     char perms[5] = {};
     if (std::sscanf(line, "%lx-%lx %4s", &begin, &end, perms) != 3) continue;
     if (perms[1] != 'w' || perms[3] != 'p') continue;
+    // The address comes from /proc as an integer.
+    // NOLINTNEXTLINE(performance-no-int-to-ptr)
     if (mlock(reinterpret_cast<void*>(begin), end - begin) == 0) {
       r.data_bytes += end - begin;
     } else if (r.error.empty()) {
