@@ -21,7 +21,7 @@ std::string deg_text(double rad) {
 
 /// The ROM direction (plantarflexion, dorsiflexion, ...) of `sign` on `axis`.
 std::string_view direction_name(int axis, int sign) {
-  return to_string(static_cast<Limit>(2 * axis + (sign > 0 ? 0 : 1)));
+  return to_string(rom_direction(axis, sign));
 }
 
 /// A Transfer's brake from speed `omega` at acceleration `accel`: its duration and distance.

@@ -44,14 +44,13 @@ bool Violations::contains(Limit limit) const noexcept {
 Violations check_pose(const RomLimits& rom, const StrokeLimits& stroke, const Vec3& pose_rad,
                       const Vec3& displacement_m) noexcept {
   Violations out;
-  // Axis k's positive direction is Limit 2k, its negative direction Limit 2k+1.
   for (int axis = 0; axis < 3; ++axis) {
     const double angle = pose_rad[axis];
     // Written so that NaN fails closed: it is reported as a violation, never as reachable.
     if (!(angle <= rom.positive_rad(axis))) {
-      out.add(static_cast<Limit>(2 * axis), angle, rom.positive_rad(axis));
+      out.add(rom_direction(axis, 1), angle, rom.positive_rad(axis));
     } else if (-angle > rom.negative_rad(axis)) {
-      out.add(static_cast<Limit>(2 * axis + 1), -angle, rom.negative_rad(axis));
+      out.add(rom_direction(axis, -1), -angle, rom.negative_rad(axis));
     }
   }
   for (int leg = 0; leg < kLegCount; ++leg) {

@@ -18,8 +18,7 @@ double round_to(double x, double step) {
 }  // namespace
 
 std::string direction_name(core::Motion motion, int sign) {
-  return std::string(
-      core::to_string(static_cast<core::Limit>(2 * core::axis_of(motion) + (sign > 0 ? 0 : 1))));
+  return std::string(core::to_string(core::rom_direction(core::axis_of(motion), sign)));
 }
 
 core::AssessmentSpec assessment_from_json(const json& a) {

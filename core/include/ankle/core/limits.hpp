@@ -47,6 +47,11 @@ inline constexpr std::array<RomField, 6> kRomFields{{
     {Limit::adduction, &RomLimits::adduction_rad},
     {Limit::abduction, &RomLimits::abduction_rad},
 }};
+/// The ROM direction of rotation axis `axis` (0..2, RomLimits' order) on the side of `sign`
+/// (> 0: the positive one, plantarflexion, inversion, adduction).
+[[nodiscard]] constexpr Limit rom_direction(int axis, int sign) noexcept {
+  return static_cast<Limit>(2 * axis + (sign > 0 ? 0 : 1));
+}
 /// The bound of one ROM direction; `limit` must be one of the six.
 [[nodiscard]] inline double& rom_bound(RomLimits& rom, Limit limit) noexcept {
   return rom.*kRomFields[static_cast<std::size_t>(limit)].member;

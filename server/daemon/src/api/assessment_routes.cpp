@@ -34,7 +34,7 @@ safety::SafetyLimits assessment_limits(const core::Assessment& a,
   const int axis = a.axis();
   const double margin = core::deg_to_rad(margin_deg);
   for (const int sign : {1, -1}) {
-    const auto limit = static_cast<core::Limit>(2 * axis + (sign > 0 ? 0 : 1));
+    const core::Limit limit = core::rom_direction(axis, sign);
     core::rom_bound(l.rom, limit) =
         std::min(core::rom_bound(device.rom, limit), a.range_end_rad(sign) + margin);
   }
