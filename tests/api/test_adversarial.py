@@ -16,7 +16,7 @@ import time
 import pytest
 import requests
 
-from conftest import PASSWORDS, SHORT_PLAN, Server, call, connect, new_patient
+from conftest import PASSWORDS, SHORT_PLAN, Client, Server, call, connect, new_patient
 
 LONG_PLAN = dict(SHORT_PLAN, cycles=30)  # runs for as long as a round needs
 
@@ -461,9 +461,12 @@ def test_fifty_kill_9_at_random_moments_leave_a_sound_database(fresh_server):
     s = fresh_server
     rng = random.Random(50)
     deadline = time.time() + 300
+    # One login: its token is in the database, so it outlives every kill (and a password hash
+    # per restart is not what this test is about).
+    token = s.login("therapist").token
     for k in range(50):
         assert time.time() < deadline, f"kill {k}: out of time"
-        c = s.login("therapist")
+        c = Client(s, token)  # a new connection to the new process
         c.make_ready()
         p = new_patient(c)
         sid = c.post("/sessions", {"patient_id": p["id"], "plan": dict(SHORT_PLAN, cycles=3)}).json()["id"]
@@ -477,7 +480,7 @@ def test_fifty_kill_9_at_random_moments_leave_a_sound_database(fresh_server):
         assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
         db.close()
         s.start()
-        c = s.login("therapist")
+        c = Client(s, token)
         state = c.get(f"/sessions/{sid}").json()["state"]
         assert state in (("interrupted", "completed", "aborted") if started else ("created",)), (k, state)
         d = c.device()
