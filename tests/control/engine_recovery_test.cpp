@@ -1,8 +1,14 @@
 // The session engine's faults and the way back from them, on the simulated device: the
 // e-stop, a reset refused while the hazard persists, a drive fault cleared by the reset, a lost
-// master's nodes started again, a rebooted node left alone.
+// master's nodes started again, a rebooted node left alone, a late cycle that does not make
+// the motion jump.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "ankle/core/transfer.hpp"
 #include "control/engine_fixture.hpp"
 
 namespace ankle::control {
@@ -132,6 +138,71 @@ TEST_F(EngineTest, AResetDoesNotStartANodeThatRebooted) {
   EXPECT_EQ(send(CommandKind::reset), Rejection::hazard_present);
   EXPECT_EQ(rig_.device().nmt_state(1), canopen::NmtState::pre_operational);
   EXPECT_TRUE(supervisor_.latched());
+}
+
+class LateCycleTest : public EngineTest {
+ protected:
+  /// One cycle `gap_s` after the last, then the device answers: the sample of that cycle.
+  TelemetrySample cycle_after(double gap_s) {
+    const double t = rig_.advance(gap_s);
+    engine_.cycle(t);
+    rig_.step_device();
+    drain();
+    return last_;
+  }
+  /// The largest change of the planned pose from one cycle to the next over `samples`.
+  static double largest_step_rad(const std::vector<TelemetrySample>& samples, std::size_t from) {
+    double worst = 0.0;
+    for (std::size_t i = from + 1; i < samples.size(); ++i)
+      for (std::size_t a = 0; a < 3; ++a)
+        worst = std::max(
+            worst, std::abs(samples[i].planned_pose_rad[a] - samples[i - 1].planned_pose_rad[a]));
+    return worst;
+  }
+};
+
+TEST_F(LateCycleTest, ALateCycleMovesThePlanOnOnePeriodAndNothingTrips) {
+  make_ready();
+  const core::Plan plan(short_plan(2));
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  run_for(1.6);  // past the ramp, at the plan's full 8 deg/s
+  ASSERT_EQ(last_.state, SessionState::running);
+  const std::size_t before = samples_.size() - 1;
+  const double plan_t = last_.plan_t_s;
+  // Three stalls of 30 ms, two cycles apart: each moves the plan on by one period.
+  for (int k = 0; k < 3; ++k) {
+    const double was = last_.plan_t_s;
+    const TelemetrySample s = cycle_after(0.030);
+    EXPECT_NEAR(s.plan_t_s - was, kCycle, 1e-9) << "stall " << k;
+    run_cycles(2);
+  }
+  EXPECT_NEAR(last_.plan_t_s - plan_t, 9 * kCycle, 1e-9);
+  // At 8 deg/s a period's step is 0.016 deg; the missed periods' motion (0.24 deg) would
+  // have been one step.
+  EXPECT_LT(largest_step_rad(samples_, before), 8.0 * kDeg * kCycle * 1.01);
+  run_for(1.0);
+  EXPECT_TRUE(safety_.size() <= 1) << "only the start-up latch";
+  EXPECT_FALSE(has_event(safety::Hazard::speed_exceeded));
+  EXPECT_EQ(last_.state, SessionState::running);
+}
+
+TEST_F(LateCycleTest, ALateCycleDoesNotMakeAReturnToNeutralJump) {
+  make_ready();
+  const core::Plan plan(short_plan(2));
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  run_for(1.6);
+  ASSERT_EQ(send(CommandKind::stop), Rejection::none);  // the way back to neutral: a transfer
+  run_for(0.3);
+  ASSERT_EQ(last_.state, SessionState::stopping);
+  const std::size_t before = samples_.size() - 1;
+  (void)cycle_after(0.030);
+  (void)cycle_after(0.030);
+  const double homing_rate = core::TransferLimits{}.rate_rad_s;
+  EXPECT_LT(largest_step_rad(samples_, before), homing_rate * kCycle * 1.01);
+  ASSERT_TRUE(run_until(SessionState::stopped, 10.0));
+  EXPECT_FALSE(has_event(safety::Hazard::speed_exceeded));
 }
 
 }  // namespace

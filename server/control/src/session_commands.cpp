@@ -70,7 +70,7 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
       if (state_ != SessionState::running) {
         r = Rejection::wrong_state;
       } else {
-        if (phase_ == Phase::plan || phase_ == Phase::assess) begin_ramp(0.0, t_s);
+        if (phase_ == Phase::plan || phase_ == Phase::assess) begin_ramp(0.0);
         set_state(SessionState::paused, t_s);
       }
       break;
@@ -80,10 +80,10 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
       } else if (state_ != SessionState::paused || reversing_) {
         r = Rejection::wrong_state;
       } else if (off_plan_) {
-        begin_transfer(plan_->pose(plan_->sample(tau_s_).angle), AfterTransfer::rejoin_plan, t_s);
+        begin_transfer(plan_->pose(plan_->sample(tau_s_).angle), AfterTransfer::rejoin_plan);
         set_state(SessionState::running, t_s);
       } else {
-        begin_ramp(1.0, t_s);
+        begin_ramp(1.0);
         set_state(SessionState::running, t_s);
       }
       break;
@@ -94,7 +94,7 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
       } else if (state_ == SessionState::homing && phase_ == Phase::enabling) {
         set_state(SessionState::idle, t_s);
       } else {
-        begin_transfer(core::Pose::Zero(), AfterTransfer::stopped, t_s);
+        begin_transfer(core::Pose::Zero(), AfterTransfer::stopped);
         set_state(SessionState::stopping, t_s);
       }
       break;

@@ -106,10 +106,10 @@ core::TransferLimits SessionEngine::transfer_limits() const noexcept {
   return l;
 }
 
-void SessionEngine::begin_ramp(double to, double t_s) noexcept {
+void SessionEngine::begin_ramp(double to) noexcept {
   ramp_from_ = scale_;
   ramp_to_ = to;
-  ramp_t0_s_ = t_s;
+  ramp_t0_s_ = motion_t_s_;
   // The same length for a partial change as for a full one: a shorter ramp would command
   // the full ramp's s' on a faster plan time, and so more acceleration (worst_ramp_accel).
   ramp_len_s_ = std::max(config_.cycle_s, pause_ramp_s_);
@@ -117,10 +117,9 @@ void SessionEngine::begin_ramp(double to, double t_s) noexcept {
   phase_ = assessment_ != nullptr ? Phase::assess : Phase::plan;
 }
 
-void SessionEngine::begin_transfer(const core::Pose& target, AfterTransfer after,
-                                   double t_s) noexcept {
+void SessionEngine::begin_transfer(const core::Pose& target, AfterTransfer after) noexcept {
   transfer_ = core::Transfer::plan(setpoint_, target, transfer_limits());
-  transfer_t0_s_ = t_s;
+  transfer_t0_s_ = motion_t_s_;
   after_transfer_ = after;
   phase_ = Phase::transfer;
   ramping_ = false;
@@ -136,7 +135,7 @@ bool SessionEngine::all_enabled() const noexcept {
 }
 
 void SessionEngine::advance(double t_s) noexcept {
-  const double dt = has_last_t_ ? std::max(0.0, t_s - last_t_s_) : 0.0;
+  const double dt = motion_step_s_;
   const safety::Measurements& m = guard_.measurements();
   switch (phase_) {
     case Phase::hold:
@@ -147,14 +146,14 @@ void SessionEngine::advance(double t_s) noexcept {
       // Follow the measured pose until every drive is enabled, so the move starts from it.
       setpoint_ = {m.measured_pose, core::Vec3::Zero(), core::Vec3::Zero()};
       if (all_enabled()) {
-        begin_transfer(core::Pose::Zero(), AfterTransfer::ready, t_s);
+        begin_transfer(core::Pose::Zero(), AfterTransfer::ready);
       } else if (t_s > enable_deadline_s_) {
         phase_ = Phase::hold;
         set_state(SessionState::idle, t_s);  // the drives refused: nothing moved
       }
       break;
     case Phase::transfer: {
-      const double u = t_s - transfer_t0_s_;
+      const double u = motion_t_s_ - transfer_t0_s_;
       setpoint_ = transfer_.sample(u);
       if (u >= transfer_.duration_s()) {
         setpoint_.rate_rad_s.setZero();
@@ -176,18 +175,18 @@ void SessionEngine::advance(double t_s) noexcept {
             off_plan_ = false;
             scale_ = 0.0;
             phase_ = assessment_ != nullptr ? Phase::assess : Phase::plan;
-            if (state_ == SessionState::running) begin_ramp(1.0, t_s);  // not if paused on the way
+            if (state_ == SessionState::running) begin_ramp(1.0);  // not if paused on the way
             break;
         }
       }
       break;
     }
     case Phase::assess:
-      update_scale(t_s);
+      update_scale();
       advance_assessment(dt, t_s);
       break;
     case Phase::plan: {
-      update_scale(t_s);
+      update_scale();
       tau_s_ = std::min(plan_->duration_s(), tau_s_ + scale_ * dt);
       const core::MotionState ms = plan_->sample(tau_s_);
       const int axis = plan_->axis();
@@ -210,12 +209,12 @@ void SessionEngine::advance(double t_s) noexcept {
   }
 }
 
-void SessionEngine::update_scale(double t_s) noexcept {
+void SessionEngine::update_scale() noexcept {
   if (!ramping_) {
     scale_rate_ = 0.0;
     return;
   }
-  const double u = std::clamp((t_s - ramp_t0_s_) / ramp_len_s_, 0.0, 1.0);
+  const double u = std::clamp((motion_t_s_ - ramp_t0_s_) / ramp_len_s_, 0.0, 1.0);
   const double d = ramp_to_ - ramp_from_;
   scale_ = ramp_from_ + d * (1.0 - std::cos(core::kPi * u)) / 2.0;
   scale_rate_ = u < 1.0 ? d * core::kPi / (2.0 * ramp_len_s_) * std::sin(core::kPi * u) : 0.0;
@@ -284,15 +283,15 @@ void SessionEngine::react(const safety::Verdict& v, double t_s) noexcept {
   const bool on_plan = moving_session && plan_ != nullptr;
   if (v.action == safety::Action::reverse_to_neutral && moving_session && assessment_ != nullptr) {
     // An assessment met resistance beyond what it measures: it ends, back at neutral.
-    begin_transfer(core::Pose::Zero(), AfterTransfer::stopped, t_s);
+    begin_transfer(core::Pose::Zero(), AfterTransfer::stopped);
     set_state(SessionState::stopping, t_s);
   } else if (v.action == safety::Action::reverse_to_neutral && on_plan && !reversing_) {
     reversing_ = true;
-    begin_transfer(core::Pose::Zero(), AfterTransfer::paused_off_plan, t_s);
+    begin_transfer(core::Pose::Zero(), AfterTransfer::paused_off_plan);
     set_state(SessionState::paused, t_s);
   } else if (v.action == safety::Action::pause && state_ == SessionState::running &&
              (phase_ == Phase::plan || phase_ == Phase::assess) && !(ramping_ && ramp_to_ == 0.0)) {
-    begin_ramp(0.0, t_s);
+    begin_ramp(0.0);
     set_state(SessionState::paused, t_s);
   }
 }
@@ -337,6 +336,13 @@ void SessionEngine::publish(double t_s) noexcept {
 }
 
 void SessionEngine::cycle(double t_s) noexcept {
+  // The motions' own clock: one period a cycle, however late the cycle. After a cycle the
+  // timer skipped missed periods for, the plan, a ramp or a transfer goes on from where it was
+  // instead of jumping by the missed periods' motion, which the drives would chase as a step
+  // (a 30 ms stall of the host made a 10 deg/s plan measure over 30 deg/s). Everything that
+  // watches the clock (the dead-man, time-outs, the measured speed, telemetry) keeps t_s.
+  motion_step_s_ = has_last_t_ ? std::clamp(t_s - last_t_s_, 0.0, config_.cycle_s) : 0.0;
+  motion_t_s_ += motion_step_s_;
   master_.poll(t_s);
   Command c;
   while (commands_.try_pop(c))

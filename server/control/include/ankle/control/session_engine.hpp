@@ -83,11 +83,11 @@ class SessionEngine {
   void ack(const Command& c, Rejection r, double t_s) noexcept;
   void set_state(SessionState s, double t_s) noexcept;
   void push_event(const LoopEvent& e) noexcept;
-  void begin_transfer(const core::Pose& target, AfterTransfer after, double t_s) noexcept;
-  void begin_ramp(double to, double t_s) noexcept;
+  void begin_transfer(const core::Pose& target, AfterTransfer after) noexcept;
+  void begin_ramp(double to) noexcept;
   void advance(double t_s) noexcept;
   /// The speed scale's pause/resume ramp, for a plan and an assessment alike.
-  void update_scale(double t_s) noexcept;
+  void update_scale() noexcept;
   /// One cycle of an assessment: its motion, the result of a direction, its end.
   void advance_assessment(double dt_s, double t_s) noexcept;
   /// Moves to neutral and back to a plan: at the assessment's pace while one is loaded.
@@ -137,6 +137,10 @@ class SessionEngine {
 
   core::Transfer transfer_;
   double transfer_t0_s_ = 0.0;
+  /// The motions' clock (cycle()): ramps and transfers start and run on it, and the plan's
+  /// and the assessment's progress moves by its step.
+  double motion_t_s_ = 0.0;
+  double motion_step_s_ = 0.0;
   AfterTransfer after_transfer_ = AfterTransfer::ready;
   bool off_plan_ = false;  ///< paused away from the plan's pose (after a load reversal)
   bool reversing_ = false;
