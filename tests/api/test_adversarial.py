@@ -461,8 +461,7 @@ def test_fifty_kill_9_at_random_moments_leave_a_sound_database(fresh_server):
     s = fresh_server
     rng = random.Random(50)
     deadline = time.time() + 300
-    # One login: its token is in the database, so it outlives every kill (and a password hash
-    # per restart is not what this test is about).
+    # One login: its token is in the database, so it outlives every kill.
     token = s.login("therapist").token
     for k in range(50):
         assert time.time() < deadline, f"kill {k}: out of time"
