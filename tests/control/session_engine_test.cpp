@@ -310,6 +310,41 @@ TEST_F(EngineTest, PauseAndResumeDuringTheFirstRampStayWithinTheLimits) {
   }
 }
 
+// The simulated load cells read as real ones do: with noise of about an LSB, a moving leg's
+// reading never stays the same for long. A noise-free cell held one 0.1 N value for 0.48 s
+// while its leg moved 1.98 mm on this plan (the supervisor calls 0.25 s and 2 mm stuck: it
+// tripped once, on a slower host).
+TEST_F(EngineTest, ASimulatedLoadCellDoesNotReadTheSameWhileItsLegMoves) {
+  make_ready();
+  core::PlanSpec spec = short_plan(6);
+  spec.amplitude_rad = 6.0 * kDeg;
+  spec.amplitude_neg_rad = 5.0 * kDeg;
+  spec.omega_max_rad_s = 10.0 * kDeg;
+  spec.ramp_s = 0.5;
+  const core::Plan plan(spec);
+  ASSERT_EQ(send(CommandKind::load, &plan), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  const std::size_t first = samples_.size();
+  ASSERT_TRUE(run_until(SessionState::completed, plan.duration_s() + 5.0));
+  double longest_s = 0.0;
+  for (std::size_t leg = 0; leg < 2; ++leg) {
+    std::size_t start = first;
+    for (std::size_t i = first + 1; i <= samples_.size(); ++i) {
+      if (i < samples_.size() && samples_[i].force_n[leg] == samples_[start].force_n[leg]) continue;
+      double lo = 1e9, hi = -1e9;
+      for (std::size_t k = start; k < i; ++k) {
+        lo = std::min(lo, samples_[k].actual_displacement_m[leg]);
+        hi = std::max(hi, samples_[k].actual_displacement_m[leg]);
+      }
+      if (hi - lo >= 0.0005)
+        longest_s = std::max(longest_s, samples_[i - 1].t_s - samples_[start].t_s);
+      start = i;
+    }
+  }
+  EXPECT_LT(longest_s, 0.1);
+  EXPECT_FALSE(has_event(safety::Hazard::load_cell_stuck));
+}
+
 // The master's frames stop reaching the nodes mid-plan (sim fault master-loss: a cut cable for
 // 1 s). The nodes protect themselves and say so; the engine latches master_loss, refuses
 // motion, and its reset starts the nodes again (NMT start) once they can hear it, after

@@ -171,6 +171,7 @@ void SimDevice::update_mechanism(double dt_s) {
     forces_n_[i] = f[static_cast<Eigen::Index>(i)];
     double reported = forces_n_[i];
     if (now_s_ < drive.spike_until_s) reported += 400.0;
+    reported += config_.load_cell_noise_n * unit_noise(rng_);
     if (drive.noise_sigma_n > 0.0) reported += drive.noise_sigma_n * unit_noise(rng_);
     if (drive.stuck) reported = drive.stuck_n;
     drive.set_force(reported);

@@ -49,6 +49,10 @@ struct SimConfig {
   PatientParameters patient;
   std::uint64_t seed = 1;
   double quick_stop_decel_m_s2 = 0.5;
+  /// The load cells' own noise (standard deviation, N), as a real cell has: half of the 0.1 N
+  /// the drives report in. Without it a smooth force can read the same for half a second while
+  /// the leg moves 2 mm, which the supervisor rightly calls a stuck load cell.
+  double load_cell_noise_n = 0.05;
   /// SDO downloads a node refuses (a node without that object), for the boot's refusal path.
   std::vector<RefusedWrite> refused_writes;
 };
