@@ -116,9 +116,8 @@ std::optional<HttpResponse> Api::answer_at_once(const HttpRequest& r) {
   // Two hub periods: GET /device is never older than it would be built on a worker by more.
   constexpr double max_age_s = 0.02;
   if (r.method != "GET" || r.path != "/api/v1/device" || !r.body.empty()) return std::nullopt;
-  if (r.authorization.rfind("Bearer ", 0) != 0) return std::nullopt;
-  // Any role may read the device; an unknown, expired or not yet cached token goes the long
-  // way, which answers 401 or caches it.
+  // Any role may read the device. No "Bearer " prefix gives an empty token, which no cache
+  // holds; an unknown, expired or not yet cached token goes the long way (401, or cached).
   if (!services_->store.cached_user_for_token(routes::bearer_token(r))) return std::nullopt;
   const std::shared_ptr<const std::string> body = services_->device.current_device_body(max_age_s);
   if (!body) return std::nullopt;
