@@ -37,7 +37,7 @@ if(ANKLE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
-if(ANKLE_FUZZ)
+if(ANKLE_FUZZ OR ANKLE_FUZZ_IN_TREE)
   add_subdirectory(tests/fuzz)
 endif()
 

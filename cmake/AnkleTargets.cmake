@@ -11,6 +11,13 @@ add_library(ankle_asan_flags INTERFACE)
 target_compile_options(ankle_asan_flags INTERFACE
   -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -O1)
 target_link_options(ankle_asan_flags INTERFACE -fsanitize=address,undefined)
+# With clang the sanitizer twins also carry libFuzzer's coverage instrumentation, so that the
+# fuzzers (tests/fuzz) link them instead of building the libraries a third time.
+set(ANKLE_FUZZ_IN_TREE OFF)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND ANKLE_SANITIZER_TESTS AND NOT ANKLE_SANITIZE)
+  set(ANKLE_FUZZ_IN_TREE ON)
+  target_compile_options(ankle_asan_flags INTERFACE -fsanitize=fuzzer-no-link)
+endif()
 
 # ThreadSanitizer for the tests of what crosses threads (the loop's counters other threads read).
 # Its library twins are built only when such a test needs them.
@@ -23,6 +30,14 @@ if(ANKLE_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
   set(ANKLE_SANITIZER_TESTS OFF CACHE BOOL "" FORCE)
 endif()
+
+# ctest's slots are half a core: scripts/test.sh runs `ctest --parallel` with twice the cores. A
+# test that keeps a core busy (every GoogleTest case, the fuzzers) takes two slots, a black-box
+# suite that mostly waits on real time takes one, and one that keeps both cores busy (clang-tidy,
+# the HTTP fuzzer's build) takes four; the suites that time reactions run alone (RUN_SERIAL).
+set(ANKLE_SLOTS_ONE_CORE 2)
+set(ANKLE_SLOTS_TWO_CORES 4)
+set(ANKLE_SLOTS_WAITING 1)
 
 # Maps a dependency list to its _asan (or _tsan: SUFFIX _tsan) variants where one exists.
 function(_ankle_asan_deps out)
@@ -89,7 +104,8 @@ function(ankle_unit_test name)
       list(APPEND labels asan)
     endif()
     gtest_discover_tests(${v} TEST_PREFIX "${v}." DISCOVERY_MODE PRE_TEST
-      PROPERTIES LABELS "${labels}" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+      PROPERTIES LABELS "${labels}" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                 PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
   endforeach()
 endfunction()
 
@@ -108,5 +124,6 @@ function(ankle_tsan_test name)
                                         ankle_warnings)
   gtest_discover_tests(${name} TEST_PREFIX "${name}." DISCOVERY_MODE PRE_TEST
     PROPERTIES LABELS "${A_LABELS};tsan" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-               ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1 exitcode=66")
+               ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1 exitcode=66"
+               PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
 endfunction()

@@ -7,5 +7,7 @@ cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh
 cd build
-# ctest's own closing line ("N% tests passed, N tests failed out of M") ends the run.
-ctest --output-on-failure --parallel "$(nproc)" --timeout 600
+# A ctest slot is half a core (cmake/AnkleTargets.cmake): the suites that mostly wait on real time
+# take one, the tests that keep a core busy two. ctest's own closing line ("N% tests passed, N
+# tests failed out of M") ends the run.
+ctest --output-on-failure --parallel "$((2 * $(nproc)))" --timeout 600

@@ -21,16 +21,21 @@ configure_file(src/openapi.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp @ONLY)
 # The REST/WebSocket API on plain request values, the device service and the log: what the
 # daemon serves, without Beast, so that the HTTP fuzzer (tests/fuzz) links it alone. api.cpp
 # dispatches; src/api/ holds the router and one component per resource.
-add_library(ankle_api STATIC
-  src/api.cpp src/api/router.cpp src/api/auth_routes.cpp src/api/device_routes.cpp
-  src/api/patient_routes.cpp src/api/plan_routes.cpp src/api/session_routes.cpp
-  src/api/assessment_routes.cpp
-  src/api/user_routes.cpp src/api/audit_routes.cpp src/api/ws_hub.cpp src/api/static_files.cpp
-  src/device_service.cpp src/log.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp)
-target_include_directories(ankle_api PUBLIC include PRIVATE src)
-target_compile_definitions(ankle_api PRIVATE ANKLE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(ankle_api PUBLIC ankle_device ankle_json ankle_session ankle_store
-                                PRIVATE PkgConfig::SODIUM_D ankle_warnings)
+ankle_library(ankle_api
+  SOURCES
+    src/api.cpp src/api/router.cpp src/api/auth_routes.cpp src/api/device_routes.cpp
+    src/api/patient_routes.cpp src/api/plan_routes.cpp src/api/session_routes.cpp
+    src/api/assessment_routes.cpp
+    src/api/user_routes.cpp src/api/audit_routes.cpp src/api/ws_hub.cpp src/api/static_files.cpp
+    src/device_service.cpp src/log.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp
+  PUBLIC_DEPS ankle_device ankle_json ankle_session ankle_store
+  PRIVATE_DEPS PkgConfig::SODIUM_D)
+foreach(v ankle_api ankle_api_asan ankle_api_tsan)
+  if(TARGET ${v})
+    target_include_directories(${v} PRIVATE src)
+    target_compile_definitions(${v} PRIVATE ANKLE_VERSION="${PROJECT_VERSION}")
+  endif()
+endforeach()
 
 add_executable(ankled
   src/main.cpp src/run_command.cpp src/serve_command.cpp src/http_server.cpp src/dds_setup.cpp)

@@ -1,11 +1,10 @@
 """Adversarial tests of a real `ankled` (docs/security.md): races, bombs, limits, dead-man
-gaps, a full disk, kill -9 at random moments, accounts and the audit log. One regression test
+gaps, a full disk, accounts and the audit log (kill -9 at random moments: test_adversarial_kills.py). One regression test
 per finding of the adversarial review that lives above the HTTP layer (findings 3 and 9 and
 the Host header are in test_adversarial_http.py). Every load is bounded in count and time."""
 import os
 import random
 import shutil
-import signal
 import sqlite3
 import stat
 import subprocess
@@ -16,7 +15,7 @@ import time
 import pytest
 import requests
 
-from conftest import PASSWORDS, SHORT_PLAN, Client, Server, call, connect, new_patient
+from conftest import PASSWORDS, SHORT_PLAN, Server, call, connect, new_patient
 
 LONG_PLAN = dict(SHORT_PLAN, cycles=30)  # runs for as long as a round needs
 
@@ -187,7 +186,6 @@ def test_a_full_disk_mid_session_degrades_and_never_stops_control():
     data = tempfile.mkdtemp(prefix="ankled-full-")
     prep = Server(data_dir=data)
     prep.add_users()
-    users = os.path.join(data, "ankled.db")
     seed = tempfile.mkdtemp(prefix="ankled-seed-")
     for f in os.listdir(data):
         shutil.move(os.path.join(data, f), seed)
@@ -453,37 +451,6 @@ def test_a_start_racing_an_estop_never_leaves_a_session_running_or_lost(fresh_se
         else:
             assert s["state"] in ("created", "aborted"), s
         assert c.device()["session_id"] is None
-
-
-def test_fifty_kill_9_at_random_moments_leave_a_sound_database(fresh_server):
-    """kill -9 of ankled at random moments of a session's life: every restart finds an intact
-    database, the killed session marked interrupted (or finished), nothing half-written."""
-    s = fresh_server
-    rng = random.Random(50)
-    deadline = time.time() + 300
-    # One login: its token is in the database, so it outlives every kill.
-    token = s.login("therapist").token
-    for k in range(50):
-        assert time.time() < deadline, f"kill {k}: out of time"
-        c = Client(s, token)  # a new connection to the new process
-        c.make_ready()
-        p = new_patient(c)
-        sid = c.post("/sessions", {"patient_id": p["id"], "plan": dict(SHORT_PLAN, cycles=3)}).json()["id"]
-        started = c.post(f"/sessions/{sid}/start").status_code == 200
-        time.sleep(rng.uniform(0.0, 1.5))
-        s.proc.send_signal(signal.SIGKILL)
-        s.proc.wait(timeout=10)
-        s.proc.stdout.close()
-        s.proc = None
-        db = sqlite3.connect(os.path.join(s.data_dir, "ankled.db"))
-        assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-        db.close()
-        s.start()
-        c = Client(s, token)
-        state = c.get(f"/sessions/{sid}").json()["state"]
-        assert state in (("interrupted", "completed", "aborted") if started else ("created",)), (k, state)
-        d = c.device()
-        assert d["state"] == "idle" and "restart" in d["faults"], d
 
 
 def test_a_session_records_who_started_it_and_when(server, therapist):

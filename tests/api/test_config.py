@@ -3,7 +3,6 @@ round-trips, bad files are refused naming file, position and key, and the first 
 how to create an admin."""
 import os
 import subprocess
-import tempfile
 import time
 import tomllib
 

@@ -11,7 +11,7 @@ import pytest
 import requests
 
 import contract
-from conftest import SHORT_PLAN, Server, call, connect, new_patient
+from conftest import SHORT_PLAN, call, connect, new_patient
 
 OPS = [(method, path, op) for path, item in contract.OPENAPI["paths"].items()
        for method, op in item.items() if method in contract.HTTP_METHODS]

@@ -5,7 +5,7 @@ import signal
 import sqlite3
 import time
 
-from conftest import SHORT_PLAN, Server, new_patient
+from conftest import SHORT_PLAN, new_patient
 
 
 def test_kill_9_mid_session_leaves_a_consistent_record_and_a_safe_device(fresh_server):

@@ -1,11 +1,9 @@
 """REST /api/v1 against a real ankled: every route, roles, bad input, sessions."""
-import json
-import math
 import time
 
 import requests
 
-from conftest import SHORT_PLAN, Server, new_patient
+from conftest import SHORT_PLAN, new_patient
 
 
 def test_health_needs_no_auth_and_reports_the_version(server):

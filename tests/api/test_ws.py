@@ -71,7 +71,7 @@ def test_one_tablet_controls_and_its_silence_pauses_the_session(server, therapis
     assert therapist.get(f"/sessions/{sid}").json()["state"] == "running"
     a.close()  # the controlling tablet is gone: no more keep-alives
     t_lost = time.time()
-    s = therapist.wait_session(sid, {"paused"}, timeout=5, keepalive=False)
+    therapist.wait_session(sid, {"paused"}, timeout=5, keepalive=False)
     assert 1.5 < time.time() - t_lost < 3.5
     events = []
     deadline = time.time() + 3

@@ -197,7 +197,9 @@ TEST(AllocationCounter, SeesAnAllocation) {
   // The zero above means something only if the counter counts.
   const test::AllocationScope scope;
   std::vector<int> v(100);
-  v[3] = 1;
+  // Seen from outside, so that the compiler may not elide the allocation (clang does otherwise).
+  std::vector<int>* volatile seen = &v;
+  (*seen)[3] = 1;
   EXPECT_GE(scope.allocations(), 1u);
   EXPECT_EQ(v[3], 1);
 }

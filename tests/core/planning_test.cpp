@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "ankle/core/metrics.hpp"
@@ -231,7 +232,7 @@ TEST(Plans, ValidationNamesTheField) {
   EXPECT_EQ(field_of_error(s), "amplitude_neg_deg");
   s = ok, s.omega_max_rad_s = 0.0;
   EXPECT_EQ(field_of_error(s), "omega_max_deg_s");
-  s = ok, s.omega_max_rad_s = INFINITY;
+  s = ok, s.omega_max_rad_s = std::numeric_limits<double>::infinity();
   EXPECT_EQ(field_of_error(s), "omega_max_deg_s");
   s = ok, s.cycles = 0;
   EXPECT_EQ(field_of_error(s), "cycles");

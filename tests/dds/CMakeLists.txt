@@ -6,7 +6,8 @@ ankle_unit_test(test_dds_codec NO_ASAN
 target_include_directories(test_dds_codec PRIVATE ${PROJECT_SOURCE_DIR}/server/dds/src)
 # The files of a secured domain (scripts/dds-security-init.sh), checked with OpenSSL.
 add_test(NAME dds.security_init COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_init_test.sh)
-set_tests_properties(dds.security_init PROPERTIES LABELS "cli" TIMEOUT 120)
+set_tests_properties(dds.security_init PROPERTIES LABELS "cli" TIMEOUT 120
+  PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
 # DDS Security end to end (docs/dds.md): a secured ankled, each role's subscribers, strangers,
 # the Cyclone DDS subscriber with DDS Security on, the refusals, and the loopback capture read
 # by tshark; in a private network namespace.
@@ -16,5 +17,5 @@ add_test(NAME dds.security
 # Not beside the Cyclone interop runs: on 2 cores, three DDS suites at once starved the secure
 # Cyclone participant's handshake once (no DeviceIdentity in 60 s; alone it takes ~1 s).
 set_tests_properties(dds.security PROPERTIES LABELS "integration;interop" TIMEOUT 600
-  RESOURCE_LOCK dds_handshakes
+  RESOURCE_LOCK dds_handshakes PROCESSORS ${ANKLE_SLOTS_ONE_CORE} COST 40
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;CYCLONE_SUBSCRIBER=$<TARGET_FILE:ankle-cyclone-subscriber>")

@@ -20,6 +20,6 @@ foreach(profile loopback network)
     COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
             ${CMAKE_CURRENT_SOURCE_DIR}/test_cyclone.py)
   set_tests_properties(interop.cyclone_${profile} PROPERTIES LABELS "integration;interop"
-    TIMEOUT 300 RESOURCE_LOCK dds_handshakes
+    TIMEOUT 300 RESOURCE_LOCK dds_handshakes PROCESSORS ${ANKLE_SLOTS_ONE_CORE} COST 30
     ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;CYCLONE_SUBSCRIBER=$<TARGET_FILE:ankle-cyclone-subscriber>;ANKLE_DDS_PROFILE=ankle_${profile}")
 endforeach()

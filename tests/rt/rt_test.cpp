@@ -138,7 +138,16 @@ TEST(Realtime, ReportsInsteadOfFailing) {
   EXPECT_EQ(r.cpu, -1);           // not asked for
 }
 
-#ifndef __SANITIZE_ADDRESS__  // ASan's mlock and mlockall do nothing; the plain build runs this
+// ASan's mlock and mlockall do nothing; the plain build runs this (gcc says ASan by a macro,
+// clang by a feature).
+#if defined(__SANITIZE_ADDRESS__)
+#define ANKLE_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define ANKLE_TEST_ASAN 1
+#endif
+#endif
+#ifndef ANKLE_TEST_ASAN
 /// The kernel's account of the mapping that holds `address` (/proc/self/smaps), in kB.
 /// (smaps' "Locked:" is a proportional share of pages other processes map too; the mapping's
 /// flag says whether it is locked.)
