@@ -5,7 +5,7 @@ lint.clang_tidy.
   scripts/tidy.py          the sources changed since the commit in .ci/tidy-clean-at (the last
                            one the whole tree passed at) and every source that includes a changed
                            header, less those whose exact input already passed (the cache below)
-  scripts/tidy.py --all    the whole tree, uncached (about 17 min on 2 cores); on success it
+  scripts/tidy.py --all    the whole tree, uncached (about 7 min on 2 cores); on success it
                            writes HEAD to .ci/tidy-clean-at (commit that to move the baseline)
 
 The cache is keyed by content, as ccache is: clang-tidy's version, .clang-tidy, the source's path
@@ -144,12 +144,13 @@ def main():
     version = subprocess.run(["clang-tidy", "--version"], capture_output=True).stdout
     salt = version + (ROOT / ".clang-tidy").read_bytes()
     keys = {}
-    if not mode_all and files:
+    if files:  # --all checks every source, and records what passed
         CACHE.mkdir(parents=True, exist_ok=True)
         with concurrent.futures.ThreadPoolExecutor(JOBS) as pool:
             for rel, key in zip(files, pool.map(
                     lambda f: cache_key(f, commands[f], salt) if f in commands else None, files)):
                 keys[rel] = key
+    if not mode_all and files:
         cached = [f for f in files if keys[f] and (CACHE / keys[f]).exists()]
         files = [f for f in files if f not in cached]
         if cached:
