@@ -5,7 +5,7 @@ lint.clang_tidy.
   scripts/tidy.py          the sources changed since the commit in .ci/tidy-clean-at (the last
                            one the whole tree passed at) and every source that includes a changed
                            header, less those whose exact input already passed (the cache below)
-  scripts/tidy.py --all    the whole tree, uncached (about 7 min on 2 cores); on success it
+  scripts/tidy.py --all    the whole tree, uncached (about 5 min on 2 cores); on success it
                            writes HEAD to .ci/tidy-clean-at (commit that to move the baseline)
 
 The cache is keyed by content, as ccache is: clang-tidy's version, .clang-tidy, the source's path
