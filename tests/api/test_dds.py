@@ -39,7 +39,8 @@ class Logger:
         if not os.path.exists(self.path):
             return []
         with open(self.path) as f:
-            return [json.loads(line) for line in f if line.strip()]
+            # The subscriber may be writing the last line as we read: only whole lines count.
+            return [json.loads(line) for line in f if line.endswith("\n") and line.strip()]
 
     def samples(self, topic):
         return [d["sample"] for d in self.lines() if d["topic"] == topic and "sample" in d]
