@@ -11,12 +11,7 @@ cd "$(dirname "$0")/.."
 seconds=${FUZZ_SECONDS:-30}
 max_len=${FUZZ_MAX_LEN:-1024}
 out=build/fuzz-http
-fuzzer=build/bin/ankle-fuzz-http  # the main tree's, when clang built it (tests/fuzz/CMakeLists.txt)
-# (Read whole before grep: with pipefail, grep -q's early exit would fail ninja's write.)
-targets=$( [ -f build/build.ninja ] && ninja -C build -t targets all 2>/dev/null || true)
-if grep -q '^bin/ankle-fuzz-http:' <<<"$targets"; then
-  cmake --build build --target ankle-fuzz-http
-else
+if ! fuzzer=$(scripts/main-tree-target.sh ankle-fuzz-http); then
   # A gcc tree cannot link libFuzzer's instrumentation: a clang tree of its own.
   flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
   if [ ! -f "$out/build.ninja" ]; then

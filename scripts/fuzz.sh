@@ -7,12 +7,7 @@ cd "$(dirname "$0")/.."
 seconds=${FUZZ_SECONDS:-30}
 out=build/fuzz
 mkdir -p "$out/corpus"
-fuzzer=build/bin/ankle-fuzz-decoders  # the main tree's, when clang built it (tests/fuzz/CMakeLists.txt)
-# (Read whole before grep: with pipefail, grep -q's early exit would fail ninja's write.)
-targets=$( [ -f build/build.ninja ] && ninja -C build -t targets all 2>/dev/null || true)
-if grep -q '^bin/ankle-fuzz-decoders:' <<<"$targets"; then
-  cmake --build build --target ankle-fuzz-decoders
-else
+if ! fuzzer=$(scripts/main-tree-target.sh ankle-fuzz-decoders); then
   fuzzer="$out/fuzz_decoders"
   clang++ -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
     -I drivers/can/include -I drivers/canopen/include \

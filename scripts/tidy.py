@@ -131,10 +131,10 @@ def main():
     os.chdir(ROOT)
     everything = tree_sources()
     base = BASELINE.read_text().strip() if BASELINE.is_file() else ""
-    if not mode_all and (not base or git("cat-file", "-e", base + "^{commit}").returncode != 0):
-        print("tidy: no usable baseline in .ci/tidy-clean-at: checking the whole tree")
-        files = everything
-    elif mode_all:
+    usable = bool(base) and git("cat-file", "-e", base + "^{commit}").returncode == 0
+    if mode_all or not usable:
+        if not mode_all:
+            print("tidy: no usable baseline in .ci/tidy-clean-at: checking the whole tree")
         files = everything
     else:
         files = changed_sources(base, everything)
