@@ -15,6 +15,7 @@
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/sim/faults.hpp"
+#include "ankle/sim/quirks.hpp"
 #include "ankle/sim/servo_model.hpp"
 #include "ankle/sim/sim_node.hpp"
 
@@ -55,6 +56,8 @@ struct SimConfig {
   double load_cell_noise_n = 0.05;
   /// SDO downloads a node refuses (a node without that object), for the boot's refusal path.
   std::vector<RefusedWrite> refused_writes;
+  /// Nodes that depart from the standard in one way each (quirks.hpp); none by default.
+  std::vector<NodeQuirks> quirks;
 };
 
 class SimDrive;
