@@ -4,6 +4,7 @@ ankle_library(ankle_canopen
   SOURCES
     src/cia402.cpp
     src/master.cpp
+    src/master_boot.cpp
     src/sdo.cpp
     src/sdo_client.cpp
     src/services.cpp

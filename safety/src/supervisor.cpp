@@ -9,32 +9,6 @@
 namespace ankle::safety {
 namespace {
 
-constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over_limit",
-                                                                     "force_fluctuation",
-                                                                     "load_reversal",
-                                                                     "rom_exceeded",
-                                                                     "stroke_exceeded",
-                                                                     "speed_exceeded",
-                                                                     "acceleration_exceeded",
-                                                                     "tracking_error",
-                                                                     "drive_fault",
-                                                                     "emcy",
-                                                                     "heartbeat_loss",
-                                                                     "node_reboot",
-                                                                     "bus_off",
-                                                                     "stop_button",
-                                                                     "strap_opened",
-                                                                     "deadman",
-                                                                     "restart",
-                                                                     "feedback_timeout",
-                                                                     "load_cell_stuck",
-                                                                     "estop",
-                                                                     "master_loss",
-                                                                     "node_not_operational",
-                                                                     "can_error",
-                                                                     "pose_unknown",
-                                                                     "torque_over_limit"};
-
 constexpr std::uint32_t bit(Hazard h) {
   return 1U << static_cast<unsigned>(h);
 }
@@ -43,95 +17,21 @@ bool latches(Action a) {
   return a == Action::quick_stop || a == Action::quick_stop_release_buckle;
 }
 
+// Whether a leg's load-cell reading can be used this cycle.
+bool force_fresh(const Measurements& m, std::size_t leg) noexcept {
+  return m.force_valid[leg] && m.force_missed_cycles[leg] < kForceMissingCycles;
+}
+
+bool any_force_blind(const Measurements& m) noexcept {
+  for (std::size_t leg = 0; leg < 3; ++leg)
+    if (!force_fresh(m, leg)) return true;
+  return false;
+}
+
 // Leg velocities below this are "not moving" for the load-reversal direction test.
 constexpr double kMovingLegSpeedMS = 1e-4;
 
 }  // namespace
-
-std::string_view to_string(Hazard h) noexcept {
-  return kHazardNames[static_cast<std::size_t>(h)];
-}
-
-std::string_view unit_of(Quantity q) noexcept {
-  switch (q) {
-    case Quantity::force_n:
-      return "N";
-    case Quantity::force_rate_n_s:
-      return "N/s";
-    case Quantity::length_m:
-      return "m";
-    case Quantity::angle_rad:
-      return "rad";
-    case Quantity::speed_rad_s:
-      return "rad/s";
-    case Quantity::accel_rad_s2:
-      return "rad/s^2";
-    case Quantity::time_s:
-      return "s";
-    case Quantity::torque_nm:
-      return "N*m";
-    case Quantity::none:
-    case Quantity::node:
-      break;
-  }
-  return "";
-}
-
-Quantity quantity_of(Hazard h) noexcept {
-  switch (h) {
-    case Hazard::force_over_limit:
-    case Hazard::force_fluctuation:  // the window's standard deviation; the rate is N/s
-    case Hazard::load_reversal:
-      return Quantity::force_n;
-    case Hazard::rom_exceeded:
-      return Quantity::angle_rad;
-    case Hazard::stroke_exceeded:
-    case Hazard::tracking_error:
-    case Hazard::load_cell_stuck:
-      return Quantity::length_m;
-    case Hazard::speed_exceeded:
-      return Quantity::speed_rad_s;
-    case Hazard::acceleration_exceeded:
-      return Quantity::accel_rad_s2;
-    case Hazard::drive_fault:
-    case Hazard::emcy:
-    case Hazard::heartbeat_loss:
-    case Hazard::node_reboot:
-    case Hazard::master_loss:
-    case Hazard::node_not_operational:
-      return Quantity::node;
-    case Hazard::deadman:
-    case Hazard::feedback_timeout:
-      return Quantity::time_s;
-    case Hazard::torque_over_limit:
-      return Quantity::torque_nm;
-    case Hazard::bus_off:
-    case Hazard::can_error:  // the value is the error number, not a quantity
-    case Hazard::pose_unknown:
-    case Hazard::stop_button:
-    case Hazard::strap_opened:
-    case Hazard::restart:
-    case Hazard::estop:
-      break;
-  }
-  return Quantity::none;
-}
-
-std::string_view to_string(Action a) noexcept {
-  switch (a) {
-    case Action::none:
-      return "none";
-    case Action::pause:
-      return "pause";
-    case Action::reverse_to_neutral:
-      return "reverse_to_neutral";
-    case Action::quick_stop:
-      return "quick_stop";
-    case Action::quick_stop_release_buckle:
-      return "quick_stop_release_buckle";
-  }
-  return "unknown";
-}
 
 SafetyLimits device_limits(const core::Geometry& geometry,
                            const SafetyLimits& configured) noexcept {
@@ -181,7 +81,7 @@ void Supervisor::apply_patient_limits(const SafetyLimits& patient) noexcept {
 }
 
 void Supervisor::raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit,
-                       Action a, int leg) noexcept {
+                       Action a, int leg, std::uint16_t cob_id) noexcept {
   const std::uint32_t b = bit(h);
   if (latches(a)) latched_mask_ |= b;
   v.action = std::max(v.action, a);
@@ -193,7 +93,7 @@ void Supervisor::raise(Verdict& v, const Measurements& m, Hazard h, double value
                              ? Quantity::force_rate_n_s
                              : quantity_of(h);
       events_[(event_head_ + event_count_) % kEventCapacity] = {
-          m.t_s, h, value, limit, a, static_cast<std::int8_t>(leg), q};
+          m.t_s, h, value, limit, a, static_cast<std::int8_t>(leg), q, cob_id};
       ++event_count_;
     }
   }
@@ -205,11 +105,16 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   previous_mask_ = active_mask_;
   active_mask_ = 0;
 
-  // Forces: limit, fluctuation (window std and rate), load reversal.
+  // Forces: present at all, then limit, fluctuation (window std and rate), load reversal. A
+  // leg whose load cell went quiet is blind, not safe: stop, and refuse to start again until
+  // it reports (present()).
   for (int i = 0; i < 3; ++i) {
     const auto s = static_cast<std::size_t>(i);
     ForceWindow& w = windows_[s];
-    if (!m.force_valid[s]) {
+    if (m.force_missed_cycles[s] >= kForceMissingCycles)
+      raise(v, m, Hazard::force_missing, static_cast<double>(m.force_missed_cycles[s]) * cycle_s_,
+            static_cast<double>(kForceMissingCycles) * cycle_s_, Action::quick_stop, i);
+    if (!force_fresh(m, s)) {
       w = ForceWindow{};
       continue;
     }
@@ -217,8 +122,10 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     if (!(std::abs(f) <= limits_.force_n))  // NaN fails closed
       raise(v, m, Hazard::force_over_limit, std::abs(f), limits_.force_n,
             Action::quick_stop_release_buckle, i);
-    if (w.has_last && m.t_s > w.last_t) {
-      const double rate = std::abs(f - w.last) / (m.t_s - w.last_t);
+    if (w.has_last) {
+      // The load cell is sampled once per SYNC: two readings are at least a period apart in
+      // the drive's time, however close together a late cycle and the next one read them.
+      const double rate = std::abs(f - w.last) / std::max(m.t_s - w.last_t, cycle_s_);
       if (rate > limits_.force_rate_n_s)
         raise(v, m, Hazard::force_fluctuation, rate, limits_.force_rate_n_s,
               Action::quick_stop_release_buckle, i);
@@ -356,6 +263,9 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
       raise(v, m, Hazard::feedback_timeout, missed_s, limits_.feedback_timeout_s,
             Action::quick_stop_release_buckle, i);
   }
+  if (m.pdo_length_fault)
+    raise(v, m, Hazard::pdo_length, m.pdo_received_bytes, m.pdo_expected_bytes, Action::quick_stop,
+          m.pdo_length_leg, m.pdo_length_cob_id);
   if (m.estop) raise(v, m, Hazard::estop, 1, 0, Action::quick_stop);
   if (m.io_known && m.stop_pressed)
     raise(v, m, Hazard::stop_button, 1, 0, Action::quick_stop_release_buckle);
@@ -405,8 +315,11 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
       return !m.io_known || m.stop_pressed;
     case Hazard::strap_opened:
       return !m.io_known || !m.strap_closed;
-    case Hazard::restart:
-      return !m.io_known;  // cleared by reset, once the I/O node has reported its inputs
+    case Hazard::restart:  // cleared by reset, once the I/O node and every load cell reported
+    case Hazard::force_missing:
+      return (h == Hazard::restart && !m.io_known) || any_force_blind(m);
+    case Hazard::pdo_length:
+      return m.pdo_length_fault;
     case Hazard::feedback_timeout:
       return std::any_of(m.feedback_missed_cycles.begin(), m.feedback_missed_cycles.end(),
                          [this](std::uint32_t n) {

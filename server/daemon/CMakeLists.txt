@@ -1,8 +1,8 @@
-# ankle_device: the device stack (bus or simulator, master boot, supervisor, session engine),
-# shared by ankled and the loop benchmark. ankled: the daemon, its HTTP/WebSocket API and
+# ankle_device: the device stack (bus or simulator, master boot, supervisor, session engine)
+# and the log it writes the boot to, shared by ankled and the loop benchmark. ankled: the daemon, its HTTP/WebSocket API and
 # subcommands. Boost.Beast is compiled in http_server.cpp only.
 ankle_library(ankle_device
-  SOURCES src/device_stack.cpp src/loop_driver.cpp
+  SOURCES src/device_stack.cpp src/loop_driver.cpp src/log.cpp
   PUBLIC_DEPS ankle_control ankle_sim)
 
 find_package(Boost 1.74 REQUIRED)
@@ -27,7 +27,7 @@ ankle_library(ankle_api
     src/api/patient_routes.cpp src/api/plan_routes.cpp src/api/session_routes.cpp
     src/api/assessment_routes.cpp
     src/api/user_routes.cpp src/api/audit_routes.cpp src/api/ws_hub.cpp src/api/static_files.cpp
-    src/device_service.cpp src/log.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp
+    src/device_service.cpp src/device_report.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp
   PUBLIC_DEPS ankle_device ankle_json ankle_session ankle_store
   PRIVATE_DEPS PkgConfig::SODIUM_D)
 foreach(v ankle_api ankle_api_asan ankle_api_tsan)

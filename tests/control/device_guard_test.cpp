@@ -125,7 +125,9 @@ TEST_P(Reaction, QuickStopAndReleaseFollowTheRevealingFrameWithinOneCycle) {
   EXPECT_TRUE(supervisor.latched());
   safety::SafetyEvent event;
   while (supervisor.pop_event(event)) {
-    if (event.t_s >= injected) {
+    // A fault that silences a drive also silences its load cell: force_missing follows with
+    // its own action (quick stop); the release is the revealing hazard's.
+    if (event.t_s >= injected && event.kind != safety::Hazard::force_missing) {
       SCOPED_TRACE(std::string(safety::to_string(event.kind)));
       EXPECT_EQ(event.action == safety::Action::quick_stop_release_buckle,
                 GetParam().releases_buckle)

@@ -21,6 +21,7 @@
 #include <sstream>
 
 #include "ankle/can/candump.hpp"
+#include "ankle/safety/supervisor.hpp"
 #include "support/process.hpp"
 
 namespace {
@@ -130,12 +131,19 @@ TEST_P(FaultRun, EndsSafeWithTheEventAndReactsWithinOneCycle) {
     EXPECT_LE(*quick_stop - *revealed, kCycle + 1e-6);
   } else {
     ASSERT_TRUE(last_tpdo.has_value());
-    // Missing for more than the time-out: detected in the cycle after, stopped in that cycle.
-    EXPECT_LE(*quick_stop - *last_tpdo, kFeedbackTimeout + 2 * kCycle + 1e-6);
+    // A silent drive's load cell goes quiet with it: force_missing stops the device after
+    // kForceMissingCycles cycles, before the feedback time-out.
+    EXPECT_LE(*quick_stop - *last_tpdo, (ankle::safety::kForceMissingCycles + 1) * kCycle + 1e-6);
   }
   if (c.releases_buckle) {
     ASSERT_TRUE(released.has_value()) << "no buckle release";
-    EXPECT_LE(*released - *quick_stop, 1e-6) << "released in the same cycle as the stop";
+    if (c.silent_node != 0) {
+      // The release is the silent drive's own hazard's (feedback time-out, heartbeat): missing
+      // for more than the time-out, detected in the cycle after, released in that cycle.
+      EXPECT_LE(*released - *last_tpdo, kFeedbackTimeout + 2 * kCycle + 1e-6);
+    } else {
+      EXPECT_LE(*released - *quick_stop, 1e-6) << "released in the same cycle as the stop";
+    }
   } else {
     EXPECT_FALSE(released.has_value()) << "the buckle stays powered";
   }
@@ -230,7 +238,10 @@ TEST(AnkledRun, MasterLossTheNodesProtectThemselvesAndTheMasterLatchesIt) {
   std::set<std::string> kinds;
   for (const json& e : r.summary["safety_events"])
     kinds.insert(e["kind"].get<std::string>());
-  EXPECT_EQ(r.summary["safety_events"][0]["kind"], "feedback_timeout");
+  // The drives' frames stop with the SYNCs: their load cells go quiet first (force_missing at
+  // 3 cycles), their positions next (feedback_timeout after 10 ms).
+  EXPECT_EQ(r.summary["safety_events"][0]["kind"], "force_missing");
+  EXPECT_TRUE(kinds.count("feedback_timeout")) << r.summary["safety_events"].dump();
   EXPECT_TRUE(kinds.count("master_loss")) << r.summary["safety_events"].dump();
   EXPECT_TRUE(kinds.count("node_not_operational")) << r.summary["safety_events"].dump();
 

@@ -171,7 +171,7 @@ TEST(CanopenBoot, ANodeThatRefusesAnObjectFailsTheBootNamingNodeObjectAndAbortCo
     const char* step;
   };
   for (const Case& c : {Case{2, {0x6007, 0}, 0x06090030, "loss-reaction"},
-                        Case{3, {0x605A, 0}, 0x06020000, "loss-reaction"},
+                        Case{3, {0x605A, 0}, 0x06020000, "quick-stop"},
                         Case{10, {0x6206, 1}, 0x06090011, "error-outputs"},
                         Case{10, {0x6207, 1}, 0x06090030, "error-outputs"},
                         Case{1, {0x1016, 1}, 0x06040047, "master-heartbeat"},

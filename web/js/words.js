@@ -144,6 +144,8 @@ export const HAZARD_HELP = {
   node_not_operational: ["A motor or the strap unit stopped taking commands", "Reset & home; call service if it repeats."],
   can_error: ["The robot's internal connection failed", "The motors stopped on their own. Call service to check the connection."],
   load_cell_stuck: ["A force sensor stopped responding", "Call service: a force sensor may be faulty."],
+  force_missing: ["A force sensor stopped reporting", "Nothing moves without force readings. Check the robot's cables, then Reset & home; call service if it repeats."],
+  pdo_length: ["A part of the robot sent data the controller cannot read", "Call service: a motor's configuration does not match this controller."],
   pose_unknown: ["The robot could not work out the foot plate's angle", "Check the patient; call service: a position sensor may be faulty."],
   encoder_jump: ["A position reading jumped", "Call service: a position sensor may be faulty."],
   torque_over_limit: ["The resistance went over the assessment's safe limit",

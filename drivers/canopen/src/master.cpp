@@ -10,26 +10,14 @@
 #include "ankle/canopen/cia401.hpp"
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/canopen/sdo.hpp"
+#include "pdo_set.hpp"
 
 namespace ankle::canopen {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-constexpr std::uint32_t kDeviceTypeDrive = 0x0192;  // CiA 402 in the low word of 0x1000
-constexpr std::uint32_t kDeviceTypeIo = 0x0191;     // CiA 401
-constexpr std::uint32_t kPdoDisabled = 0x80000000U;
 constexpr double kStatusPollS = 0.1;
-
-std::uint32_t mapping(std::uint16_t index, std::uint8_t sub, std::uint8_t bits) {
-  return static_cast<std::uint32_t>(index) << 16 | static_cast<std::uint32_t>(sub) << 8 | bits;
-}
-
-struct PdoSpec {
-  std::uint16_t comm_index = 0;  // 0x1400 + n (RPDO) or 0x1800 + n (TPDO)
-  std::uint32_t cob_id = 0;
-  std::initializer_list<std::uint32_t> entries;
-};
 
 }  // namespace
 
@@ -44,20 +32,6 @@ std::vector<can::CanFilter> receive_filters(const MasterConfig& config) {
   for (const std::uint32_t base : {kEmcyBase, kTpdo1Base, kSdoResponseBase, kHeartbeatBase})
     add(base + config.io_node);
   return f;
-}
-
-BootError::BootError(std::uint8_t node, std::string step, std::string object,
-                     const std::string& why)
-    : std::runtime_error("node " + std::to_string(node) + ": boot step '" + step + "'" +
-                         (object.empty() ? "" : " (object " + object + ")") + ": " + why),
-      node_(node),
-      step_(std::move(step)),
-      object_(std::move(object)) {}
-
-BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address, std::error_code ec)
-    : BootError(node, std::move(step), to_string(address), ec.message()) {
-  address_ = address;
-  if (ec.category() == sdo_category()) abort_code_ = static_cast<std::uint32_t>(ec.value());
 }
 
 std::string_view to_string(EventKind k) noexcept {
@@ -80,6 +54,8 @@ std::string_view to_string(EventKind k) noexcept {
       return "transport_error";
     case EventKind::transport_restored:
       return "transport_restored";
+    case EventKind::pdo_length:
+      return "pdo_length";
   }
   return "unknown";
 }
@@ -108,166 +84,6 @@ int Master::slot_of(std::uint8_t node) const noexcept {
 std::uint8_t Master::node_of(int slot) const noexcept {
   if (slot >= 0 && slot < kDriveCount) return config_.drive_nodes[static_cast<std::size_t>(slot)];
   return config_.io_node;
-}
-
-void Master::boot() {
-  booting_ = true;
-  struct Reset {
-    bool& flag;
-    ~Reset() { flag = false; }
-  } reset{booting_};
-  rebooted_.fill(false);
-  // First what the nodes still report from before this master (a previous one that died or
-  // stalled left them protecting themselves): resetting them below would erase it.
-  for (const std::uint8_t node : config_.drive_nodes)
-    survey(node);
-  survey(config_.io_node);
-  for (const std::uint8_t node : config_.drive_nodes)
-    boot_node(node, true);
-  boot_node(config_.io_node, false);
-  const double now = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-  last_heartbeat_s_.fill(now);
-}
-
-void Master::survey(std::uint8_t node) {
-  // One attempt each: a node that is not there yet (or at all) is the boot-up step's to find.
-  SdoClientOptions once = config_.sdo;
-  once.retries = 0;
-  SdoClient sdo(bus_, once, [this](const can::Frame& f) {
-    handle(f, std::chrono::duration<double>(Clock::now().time_since_epoch()).count());
-  });
-  std::vector<std::uint8_t> bytes;
-  if (sdo.upload(node, {kIndexErrorRegister, 0}, bytes) || bytes.size() != 1 || bytes[0] == 0)
-    return;
-  MasterEvent e;
-  e.kind = EventKind::logged_error;
-  e.node = node;
-  e.t_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-  e.emcy.error_register = bytes[0];
-  // The newest entry of the error history: the error code in its low 16 bits.
-  if (!sdo.upload(node, {kIndexErrorHistory, 1}, bytes) && bytes.size() == 4)
-    e.emcy.error_code = can::get_le<std::uint16_t>(bytes.data());
-  push(e);
-}
-
-void Master::boot_node(std::uint8_t node, bool is_drive) {
-  const int slot = slot_of(node);
-  booted_[static_cast<std::size_t>(slot)] = false;
-  // Every frame seen while booting still updates the master's view (heartbeats, EMCY).
-  auto now_s = [] {
-    return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-  };
-  SdoClient sdo(bus_, config_.sdo, [this, &now_s](const can::Frame& f) { handle(f, now_s()); });
-
-  // 1. Reset communication and wait for the boot-up message.
-  send_nmt(NmtCommand::reset_communication, node);
-  const auto deadline = Clock::now() + config_.boot_timeout;
-  can::Frame f;
-  while (!booted_[static_cast<std::size_t>(slot)]) {
-    const auto left =
-        std::chrono::duration_cast<std::chrono::microseconds>(deadline - Clock::now());
-    if (left.count() <= 0)
-      throw BootError(
-          node, "boot-up", "",
-          "no boot-up message within " + std::to_string(config_.boot_timeout.count()) + " ms");
-    if (bus_.receive(f, left)) continue;
-    handle(f, now_s());
-  }
-
-  auto step = [&](const char* name, auto&& action) {
-    try {
-      action();
-    } catch (const SdoError& e) {
-      throw BootError(node, name, e.address(), e.code());
-    }
-  };
-  // 2. Identity: the profile in the low word of the device type.
-  step("identify", [&] {
-    const auto type = sdo.read<std::uint32_t>(node, {0x1000, 0});
-    const std::uint32_t expected = is_drive ? kDeviceTypeDrive : kDeviceTypeIo;
-    if ((type & 0xFFFF) != expected)
-      throw BootError(node, "identify", "0x1000:00",
-                      "device type " + std::to_string(type & 0xFFFF) + ", expected CiA " +
-                          std::to_string(expected == kDeviceTypeDrive ? 402 : 401));
-  });
-  // 3. Heartbeat producer.
-  step("heartbeat", [&] {
-    sdo.write<std::uint16_t>(node, {kIndexProducerHeartbeat, 0}, config_.heartbeat_producer_ms);
-  });
-
-  // 4. PDOs (docs/can.md), transmission type 1 (every SYNC). Disable, map, enable.
-  auto map_pdo = [&](const PdoSpec& p) {
-    const auto map_index = static_cast<std::uint16_t>(p.comm_index + 0x200);
-    sdo.write<std::uint32_t>(node, {p.comm_index, 1}, p.cob_id | kPdoDisabled);
-    sdo.write<std::uint8_t>(node, {map_index, 0}, 0);
-    std::uint8_t sub = 1;
-    for (const std::uint32_t entry : p.entries)
-      sdo.write<std::uint32_t>(node, {map_index, sub++}, entry);
-    sdo.write<std::uint8_t>(node, {map_index, 0}, static_cast<std::uint8_t>(p.entries.size()));
-    sdo.write<std::uint8_t>(node, {p.comm_index, 2}, 1);
-    sdo.write<std::uint32_t>(node, {p.comm_index, 1}, p.cob_id);
-  };
-  step("pdo-mapping", [&] {
-    if (is_drive) {
-      map_pdo({0x1400,
-               kRpdo1Base + node,
-               {mapping(kIndexControlword, 0, 16), mapping(kIndexTargetPosition, 0, 32)}});
-      map_pdo({0x1800,
-               kTpdo1Base + node,
-               {mapping(kIndexStatusword, 0, 16), mapping(kIndexPositionActual, 0, 32)}});
-      map_pdo({0x1801,
-               kTpdo2Base + node,
-               {mapping(kIndexLoadCellForce, 0, 16), mapping(kIndexVelocityActual, 0, 32)}});
-    } else {
-      map_pdo({0x1400, kRpdo1Base + node, {mapping(kIndexDigitalOutputs, 1, 8)}});
-      map_pdo({0x1800, kTpdo1Base + node, {mapping(kIndexDigitalInputs, 1, 8)}});
-    }
-  });
-  if (is_drive) {
-    step("mode", [&] {
-      sdo.write<std::int8_t>(node, {kIndexModesOfOperation, 0}, kModeCyclicSynchronousPosition);
-      sdo.write<std::uint32_t>(node, {0x1006, 0},
-                               static_cast<std::uint32_t>(1e6 / config_.cycle_hz));
-    });
-  }
-  // 5. The node watches the master and protects itself when it is gone (docs/can.md): the
-  // master's heartbeat consumed, a communication error takes it to pre-operational, drives
-  // quick-stop to switch on disabled, the I/O node releases the buckle.
-  if (config_.master_heartbeat_ms > 0) {
-    step("master-heartbeat", [&] {
-      sdo.write<std::uint32_t>(
-          node, {kIndexConsumerHeartbeat, 1},
-          consumer_heartbeat_entry(config_.master_node, config_.master_heartbeat_consumer_ms));
-    });
-  }
-  step("error-behaviour", [&] {
-    sdo.write<std::uint8_t>(node, {kIndexErrorBehaviour, 1},
-                            static_cast<std::uint8_t>(ErrorBehaviour::pre_operational));
-  });
-  if (is_drive) {
-    step("loss-reaction", [&] {
-      sdo.write<std::int16_t>(node, {kIndexAbortConnectionOption, 0},
-                              static_cast<std::int16_t>(AbortConnectionOption::quick_stop));
-      sdo.write<std::int16_t>(node, {kIndexQuickStopOption, 0},
-                              static_cast<std::int16_t>(QuickStopOption::quick_stop_ramp));
-    });
-  } else {
-    step("error-outputs", [&] {
-      sdo.write<std::uint8_t>(node, {kIndexErrorModeOutputs, 1}, io_bit::kBuckle);
-      sdo.write<std::uint8_t>(node, {kIndexErrorValueOutputs, 1}, 0);  // buckle released
-    });
-  }
-  // 6. Start and wait for an operational heartbeat.
-  send_nmt(NmtCommand::start, node);
-  const auto started = Clock::now() + config_.boot_timeout;
-  nmt_state_[static_cast<std::size_t>(slot)] = NmtState::pre_operational;
-  while (nmt_state_[static_cast<std::size_t>(slot)] != NmtState::operational) {
-    const auto left = std::chrono::duration_cast<std::chrono::microseconds>(started - Clock::now());
-    if (left.count() <= 0)
-      throw BootError(node, "start", "", "no operational heartbeat after NMT start");
-    if (bus_.receive(f, left)) continue;
-    handle(f, now_s());
-  }
 }
 
 void Master::push(const MasterEvent& e) noexcept {
@@ -401,7 +217,8 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
     }
     return;
   }
-  if (function == kTpdo1Base && f.dlc >= 1 && node == config_.io_node) {
+  if (function == kTpdo1Base && node == config_.io_node) {
+    if (!check_length(f, false, io_.pdo_length, now_s)) return;
     io_.strap_closed = (f.data[0] & io_bit::kStrapClosed) != 0;
     io_.stop_pressed = (f.data[0] & io_bit::kStopPressed) != 0;
     ++io_.count;
@@ -419,18 +236,45 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
     }
     return;
   }
-  if (f.dlc < 6) return;
+  if (function != kTpdo1Base && function != kTpdo2Base) return;
+  // A PDO of another length than mapped is not read at all (docs/can.md): its bytes are not
+  // the objects the master thinks they are. TPDO2 missing then counts as no force.
+  if (!check_length(f, true, fb.pdo_length, now_s)) return;
   if (function == kTpdo1Base) {
     fb.statusword = can::get_le<std::uint16_t>(f.data.data());
     fb.position_um = can::get_le<std::int32_t>(f.data.data() + 2);
     ++fb.tpdo1_count;
     ++fb.tpdo1_since_sync;
     fb.last_tpdo1_s = now_s;
-  } else if (function == kTpdo2Base) {
+  } else {
     fb.force_decinewton = can::get_le<std::int16_t>(f.data.data());
     fb.velocity_um_s = can::get_le<std::int32_t>(f.data.data() + 2);
     ++fb.tpdo2_count;
+    ++fb.tpdo2_since_sync;
   }
+}
+
+bool Master::check_length(const can::Frame& f, bool is_drive, PdoLengthFault& fault,
+                          double now_s) noexcept {
+  const std::uint8_t expected = pdo::expected_bytes(is_drive, f.id & 0x780);
+  if (f.dlc == expected) {
+    // The fault is over once every PDO of the node has its length again; one good frame of
+    // the PDO that was wrong is what shows it.
+    if (fault.active && fault.cob_id == f.id) fault.active = false;
+    return true;
+  }
+  if (!fault.active) {
+    fault = {true, static_cast<std::uint16_t>(f.id), expected, f.dlc};
+    MasterEvent e;
+    e.kind = EventKind::pdo_length;
+    e.node = static_cast<std::uint8_t>(f.id & 0x7F);
+    e.t_s = now_s;
+    e.cob_id = fault.cob_id;
+    e.expected_bytes = expected;
+    e.received_bytes = f.dlc;
+    push(e);
+  }
+  return false;
 }
 
 void Master::set_drive_command(int drive, std::uint16_t controlword,
@@ -458,8 +302,12 @@ void Master::send_cycle() noexcept {
   for (int i = 0; i < kDriveCount; ++i) {
     const auto s = static_cast<std::size_t>(i);
     DriveFeedback& fb = drives_[s];
-    if (fb.tpdo1_count > 0) fb.missed_cycles = fb.tpdo1_since_sync == 0 ? fb.missed_cycles + 1 : 0;
+    if (fb.tpdo1_count > 0) {
+      fb.missed_cycles = fb.tpdo1_since_sync == 0 ? fb.missed_cycles + 1 : 0;
+      fb.force_missed_cycles = fb.tpdo2_since_sync == 0 ? fb.force_missed_cycles + 1 : 0;
+    }
     fb.tpdo1_since_sync = 0;
+    fb.tpdo2_since_sync = 0;
     can::Frame f;
     f.id = kRpdo1Base + config_.drive_nodes[s];
     f.dlc = 6;

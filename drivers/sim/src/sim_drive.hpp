@@ -99,6 +99,9 @@ class SimDrive final : public SimNode {
     od().add_value<std::uint16_t>({canopen::kIndexStatusword, 0}, Access::read_only, 0, true);
     od().add_value<std::int8_t>({canopen::kIndexModesOfOperation, 0}, Access::read_write, 0);
     od().add_value<std::int8_t>({0x6061, 0}, Access::read_only, 0);
+    // Supported drive modes: cyclic synchronous position only (bit 7), the master's mode.
+    od().add_value<std::uint32_t>({canopen::kIndexSupportedDriveModes, 0}, Access::read_only,
+                                  1U << 7);
     od().add_value<std::int32_t>({canopen::kIndexTargetPosition, 0}, Access::read_write, 0, true);
     od().add_value<std::int32_t>({canopen::kIndexPositionActual, 0}, Access::read_only, 0, true);
     od().add_value<std::int32_t>({canopen::kIndexVelocityActual, 0}, Access::read_only, 0, true);
@@ -151,6 +154,13 @@ class SimDrive final : public SimNode {
     move(cycle_s());
     last_motion_s_ = now;
     publish();
+  }
+
+  void on_sdo_download(ObjectAddress a) override {
+    // A mode written by SDO is taken at once (CiA 402: 0x6061 shows it), SYNC or not.
+    if (a == ObjectAddress{canopen::kIndexModesOfOperation, 0})
+      od().set<std::int8_t>({canopen::kIndexModesDisplay, 0},
+                            od().get<std::int8_t>({canopen::kIndexModesOfOperation, 0}));
   }
 
   std::array<std::uint8_t, 5> on_master_lost() override {

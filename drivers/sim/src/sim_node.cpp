@@ -276,7 +276,9 @@ void SimNode::handle_sdo(const can::Frame& f, std::vector<can::Frame>& out) {
       if (entry != 0 && od_.mappable_bits(mapped) != static_cast<int>(entry & 0xFF))
         return SdoAbort::cannot_map;
     }
-    return od_.write(a, data);
+    const std::error_code ec = od_.write(a, data);
+    if (!ec) on_sdo_download(a);
+    return ec;
   };
   switch (m.kind) {
     case SdoMessage::Kind::download_expedited:

@@ -1,5 +1,7 @@
 #include "ankle/control/device_guard.hpp"
 
+#include <Eigen/LU>
+
 #include <algorithm>
 
 #include "ankle/canopen/cia402.hpp"
@@ -65,6 +67,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
         can_error_ = false;
         break;
       case EventKind::nmt_state:
+      case EventKind::pdo_length:  // read from the feedback below, for as long as it lasts
         break;
     }
   }
@@ -79,39 +82,51 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   }
 
   core::Vec3 actual;
+  core::Vec3 leg_velocity;
   for (int i = 0; i < canopen::kDriveCount; ++i) {
     const canopen::DriveFeedback& fb = master.drive(i);
     const auto s = static_cast<std::size_t>(i);
     m.force_n[s] = fb.force_n();
     m.force_valid[s] = fb.tpdo2_count > 0;
+    m.force_missed_cycles[s] = fb.force_missed_cycles;
     actual[i] = fb.position_m();
+    leg_velocity[i] = fb.velocity_m_s();
     m.feedback_missed_cycles[s] = fb.missed_cycles;
     m.drive_fault[s] =
         canopen::decode_statusword(fb.statusword) == canopen::PowerState::fault ||
         canopen::decode_statusword(fb.statusword) == canopen::PowerState::fault_reaction_active;
   }
   m.actual_displacement_m = actual;
+  // A PDO of the wrong length, the first of the nodes in slot order (one at a time is named).
+  m.pdo_length_fault = false;
+  for (int slot = 0; slot <= canopen::kDriveCount && !m.pdo_length_fault; ++slot) {
+    const canopen::PdoLengthFault& f =
+        slot < canopen::kDriveCount ? master.drive(slot).pdo_length : master.io().pdo_length;
+    if (!f.active) continue;
+    m.pdo_length_fault = true;
+    m.pdo_length_cob_id = f.cob_id;
+    m.pdo_expected_bytes = f.expected_bytes;
+    m.pdo_received_bytes = f.received_bytes;
+    m.pdo_length_leg = static_cast<std::int8_t>(slot < canopen::kDriveCount ? slot : -1);
+  }
   core::FkOptions options;
   options.initial_guess = previous_pose_;
   const core::FkResult fk = kinematics_.forward(actual, options);
   m.pose_known = fk.ok();  // the supervisor stops on it: a stale pose would hide a motion
   if (fk.ok()) {
-    // Measured speed over the last kRateWindow good readings (10 ms at 500 Hz): a single late
-    // or doubled feedback frame must not look like a jump in speed; a real jump still does.
-    const Reading& oldest = reading_count_ < kRateWindow ? readings_[0] : readings_[reading_next_];
-    m.measured_rate_rad_s = reading_count_ > 0 && t_s > oldest.t_s
-                                ? core::Vec3((fk.pose - oldest.pose) / (t_s - oldest.t_s))
-                                : core::Vec3::Zero();
     m.measured_pose = fk.pose;
     // The torque the legs hold against the patient, at the pose they hold it in.
     core::Mat3 jacobian;
     (void)kinematics_.inverse(fk.pose, jacobian);
     m.torque_nm =
         core::leg_torque_nm(jacobian, core::Vec3(m.force_n[0], m.force_n[1], m.force_n[2]));
+    // The measured speed from the drives' own velocity (0x606C, in TPDO2) through the
+    // Jacobian: L̇ = J ω, so ω = J⁻¹ L̇. Each drive measures it on its own clock, so no host
+    // timing (a late cycle, an answer that misses its SYNC) can distort it, as positions
+    // differenced over the loop's cycle times did (docs/safety.md). A singular J gives a
+    // non-finite speed, which the supervisor's check fails closed on.
+    m.measured_rate_rad_s = jacobian.inverse() * leg_velocity;
     previous_pose_ = fk.pose;
-    readings_[reading_next_] = {fk.pose, t_s};
-    reading_next_ = (reading_next_ + 1) % kRateWindow;
-    reading_count_ = std::min(reading_count_ + 1, kRateWindow);
   }
   m.commanded_displacement_m = c.displacement_m;
   m.commanded_leg_velocity_m_s = c.leg_velocity_m_s;

@@ -1,5 +1,7 @@
 #include "ankle/daemon/device_service.hpp"
 
+#include "device_report.hpp"
+
 #include <pthread.h>
 
 #include <algorithm>
@@ -31,6 +33,7 @@ DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOpt
       monitor_(stack_->kinematics(), stack_->rate_hz(), *this, kPublishHz) {
   // Every session the daemon runs has a dead-man, whether or not a tablet holds control.
   stack_->engine().arm_deadman(true);
+  nodes_ = node_identities(stack_->master());
   driver_ = std::make_unique<LoopDriver>(*stack_, LoopDriver::Clock::monotonic, loop);
   if (!driver_->realtime().affinity_error.empty())
     log::warn("loop_not_pinned", {{"error", driver_->realtime().affinity_error}});
@@ -238,6 +241,7 @@ nlohmann::json DeviceService::device_json_locked() const {
       {"stop_pressed", s.stop_pressed},
       {"drives", drives},
       {"io_nmt", nmt(3)},
+      {"nodes", nodes_},
       {"faults", json::hazard_names(s.latched_hazards)},
       {"latched", s.latched},
       {"t_s", s.t_s},
@@ -335,9 +339,10 @@ void DeviceService::state_changed(const session::MonitoredSession& a, double ela
   });
 }
 
-void DeviceService::safety_event(const safety::SafetyEvent& /*e*/,
+void DeviceService::safety_event(const safety::SafetyEvent& e,
                                  std::optional<std::uint64_t> session_id,
                                  const nlohmann::json& notification) {
+  log_safety_event(stack_->master(), e, notification);
   std::optional<std::int64_t> session;
   if (session_id) session = static_cast<std::int64_t>(*session_id);
   store_write("safety event", [&] { store_.add_safety_event(session, notification); });

@@ -2,6 +2,10 @@
 
 #include <unistd.h>
 
+#include <chrono>
+
+#include "ankle/daemon/log.hpp"
+
 namespace ankle::daemon {
 
 DeviceStack::DeviceStack(const DeviceOptions& o)
@@ -30,7 +34,22 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
         std::move(bus_), trace_, [this] { return trace_clock_ ? trace_clock_() : 0.0; });
   }
   master_ = std::make_unique<canopen::Master>(*bus_, mc);
+  const auto boot_start = std::chrono::steady_clock::now();
   master_->boot();
+  boot_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - boot_start).count();
+  for (int slot = 0; slot <= canopen::kDriveCount; ++slot) {
+    const canopen::NodeIdentity& id = master_->identity(slot);
+    log::info("node_identified", {{"node", static_cast<int>(id.node)},
+                                  {"device_type", canopen::hex32(id.device_type)},
+                                  {"vendor_id", canopen::hex32(id.vendor_id)},
+                                  {"product_code", canopen::hex32(id.product_code)},
+                                  {"revision", canopen::hex32(id.revision)},
+                                  {"serial_number", canopen::hex32(id.serial_number)},
+                                  {"name", id.device_name},
+                                  {"hardware_version", id.hardware_version},
+                                  {"software_version", id.software_version}});
+  }
+  log::info("device_booted", {{"boot_s", boot_s_}, {"bus_load", master_->bus_load()}});
   control::EngineConfig ec;
   ec.cycle_s = 1.0 / o.rate_hz;
   engine_ = std::make_unique<control::SessionEngine>(*master_, kinematics_, supervisor_, ec);

@@ -31,13 +31,15 @@ nlohmann::json safety_event(const safety::SafetyEvent& e) {
     default:
       break;
   }
-  return {{"t_s", e.t_s},
-          {"kind", std::string(safety::to_string(e.kind))},
-          {"value", e.value * scale},
-          {"limit", e.limit * scale},
-          {"unit", unit},
-          {"action", std::string(safety::to_string(e.action))},
-          {"leg", e.leg >= 0 ? nlohmann::json(e.leg + 1) : nlohmann::json(nullptr)}};
+  nlohmann::json j = {{"t_s", e.t_s},
+                      {"kind", std::string(safety::to_string(e.kind))},
+                      {"value", e.value * scale},
+                      {"limit", e.limit * scale},
+                      {"unit", unit},
+                      {"action", std::string(safety::to_string(e.action))},
+                      {"leg", e.leg >= 0 ? nlohmann::json(e.leg + 1) : nlohmann::json(nullptr)}};
+  if (e.cob_id != 0) j["cob_id"] = e.cob_id;
+  return j;
 }
 
 nlohmann::json repetition(const session::RepetitionReport& r) {

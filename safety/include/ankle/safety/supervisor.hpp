@@ -53,8 +53,18 @@ enum class Hazard : std::uint8_t {
   /// the assessment's bound (its threshold plus a margin): the motion did not stop at the
   /// threshold, or the patient tensed.
   torque_over_limit,
+  /// A leg's load cell stopped reporting, or never did (no TPDO2 of its mapped length for
+  /// kForceMissingCycles cycles since the drive first answered): the force supervision of that
+  /// leg would be blind. Nothing is enabled, or reset, until every leg reports again.
+  force_missing,
+  /// A PDO arrived with another length than its mapping: its data were not used (value: the
+  /// bytes received, limit: the bytes mapped; the event's cob_id names node and PDO).
+  pdo_length,
 };
-inline constexpr std::size_t kHazardCount = 25;
+inline constexpr std::size_t kHazardCount = 27;
+/// force_missing latches once a leg's force is missing this many consecutive cycles (6 ms at
+/// 500 Hz): one or two late answers pass, a load cell that went quiet does not.
+inline constexpr std::uint32_t kForceMissingCycles = 3;
 [[nodiscard]] std::string_view to_string(Hazard h) noexcept;
 
 /// What the loop must do; stronger actions include the weaker ones' stop.
@@ -81,9 +91,9 @@ struct SafetyLimits {
   /// In an assessment (Measurements::assessing): the fastest the foot may move, and the
   /// largest torque the legs may hold against the patient on any axis. An assessment narrows
   /// the torque to its threshold plus a margin.
-  /// 6 °/s: twice the fastest assessment. The measured speed (over 10 ms) of the simulated
-  /// servo rings at its 3 Hz after the stop at a threshold and rises with loop jitter: at
-  /// 1.5× a real-time run on a loaded 2-core machine once tripped it.
+  /// 6 °/s: twice the fastest assessment, room for the servo's ringing at its 3 Hz after the
+  /// stop at a threshold (the measured speed is the drives' own velocity, which host timing
+  /// cannot inflate; docs/safety.md).
   double assessment_speed_rad_s = 0.10471975511965977;
   double assessment_torque_nm = 25.0;
   /// Feedback (TPDO1) missing for longer than this is a fault: dropped or delayed frames.
@@ -110,9 +120,20 @@ struct SafetyLimits {
 struct Measurements {
   double t_s = 0.0;
   std::array<double, 3> force_n{};
-  /// False while a leg has no load-cell reading yet (before its first TPDO2): its force is not
-  /// checked, and its fluctuation window starts with the first real reading.
+  /// False while a leg has no load-cell reading yet (before its first TPDO2): its force checks
+  /// wait, its fluctuation window starts with the first real reading, and the start-up latch
+  /// (restart) cannot be reset.
   std::array<bool, 3> force_valid{true, true, true};
+  /// Consecutive cycles without a fresh reading of each leg's load cell, counted from the
+  /// drive's first answer (DriveFeedback::force_missed_cycles): force_missing at
+  /// kForceMissingCycles.
+  std::array<std::uint32_t, 3> force_missed_cycles{};
+  /// A PDO of the wrong length is present (the master's PdoLengthFault): which frame, how long
+  /// it was and should be, and the leg (−1 for the I/O node).
+  bool pdo_length_fault = false;
+  std::uint16_t pdo_length_cob_id = 0;
+  std::uint8_t pdo_expected_bytes = 0, pdo_received_bytes = 0;
+  std::int8_t pdo_length_leg = -1;
   core::Vec3 actual_displacement_m = core::Vec3::Zero();
   core::Vec3 commanded_displacement_m = core::Vec3::Zero();
   core::Vec3 commanded_leg_velocity_m_s = core::Vec3::Zero();  ///< the direction of motion
@@ -169,7 +190,8 @@ enum class Quantity : std::uint8_t {
   accel_rad_s2,
   time_s,
   torque_nm,
-  node,  ///< a CANopen node id
+  node,   ///< a CANopen node id
+  bytes,  ///< a frame's length
 };
 [[nodiscard]] std::string_view unit_of(Quantity q) noexcept;  ///< SI symbol, "" for none/node
 [[nodiscard]] Quantity quantity_of(Hazard h) noexcept;
@@ -182,6 +204,8 @@ struct SafetyEvent {
   Action action = Action::none;
   std::int8_t leg = -1;  ///< 0..2 where one leg revealed it
   Quantity quantity = Quantity::none;
+  /// The CAN frame a CANopen event is about (pdo_length: node and PDO), 0 for none.
+  std::uint16_t cob_id = 0;
 };
 
 struct Verdict {
@@ -241,7 +265,7 @@ class Supervisor {
     bool stuck = false;  ///< present until the reading changes
   };
   void raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit, Action a,
-             int leg = -1) noexcept;
+             int leg = -1, std::uint16_t cob_id = 0) noexcept;
   /// Whether the hazard's condition holds in these measurements (for reset).
   [[nodiscard]] bool present(Hazard h, const Measurements& m) const noexcept;
 

@@ -1,9 +1,12 @@
 // CANopen master for the ankle robot (docs/can.md): boots three CiA 402 drives and the CiA 401
-// strap/stop I/O node (errors left from before, NMT, identity check, heartbeat producer, PDO
-// mapping, CSP mode, each node's watch on the master's heartbeat and its reaction to losing
-// it, start), then runs the cyclic exchange: RPDOs and SYNC out, TPDOs in, the master's own
-// heartbeat out, heartbeat consumer, EMCY and bus-state events. boot() is configuration code
-// and throws; everything cyclic is noexcept and allocation-free.
+// strap/stop I/O node as CiA 302 does it, every check before any drive may move (errors left
+// from before, NMT, device type and identity, supported drive modes, heartbeat producer, the
+// PDOs it does not use switched off, its own PDOs mapped and read back, CSP mode confirmed,
+// each node's watch on the master's heartbeat and its reaction to losing it, start; the table
+// in docs/can.md, "What the master checks"), then runs the cyclic exchange: RPDOs and SYNC out,
+// TPDOs in (each checked against its mapped length), the master's own heartbeat out, heartbeat
+// consumer, EMCY and bus-state events. boot() is configuration code and throws; everything
+// cyclic is noexcept and allocation-free.
 #pragma once
 
 #include <array>
@@ -13,6 +16,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <system_error>
 #include <vector>
 
@@ -46,13 +50,16 @@ struct MasterConfig {
 /// response and heartbeat of every node, TPDO2 of the drives (error frames come anyway).
 [[nodiscard]] std::vector<can::CanFilter> receive_filters(const MasterConfig& config);
 
-/// Boot failed: which node, which step, which object (empty when no object is involved) and,
-/// when the node refused an SDO transfer (or never answered it), the abort code.
+/// Boot failed: which node, which step, which object (empty when no object is involved), why
+/// and, when the node refused an SDO transfer (or never answered it), the abort code. The
+/// node is refused: nothing on the bus is enabled.
 class BootError : public std::runtime_error {
  public:
   BootError(std::uint8_t node, std::string step, std::string object, const std::string& why);
-  /// An SDO transfer of `address` failed with `ec` (an SDO abort code or a transport error).
-  BootError(std::uint8_t node, std::string step, ObjectAddress address, std::error_code ec);
+  /// An SDO transfer of `address` failed with `ec` (an SDO abort code or a transport error);
+  /// `protects` says what the object is for, so the refusal says what would be missing.
+  BootError(std::uint8_t node, std::string step, ObjectAddress address, std::error_code ec,
+            std::string_view protects = {});
   [[nodiscard]] std::uint8_t node() const noexcept { return node_; }
   [[nodiscard]] const std::string& step() const noexcept { return step_; }
   [[nodiscard]] const std::string& object() const noexcept { return object_; }
@@ -82,6 +89,9 @@ enum class EventKind : std::uint8_t {
   logged_error,
   transport_error,     ///< sending or receiving failed (can::is_link_failure): the onset
   transport_restored,  ///< frames go out again after a transport_error
+  /// A PDO arrived with another length than its mapping (`pdo`): its data were not used. One
+  /// event at the onset; the feedback's PdoLengthFault stays until a frame of the right length.
+  pdo_length,
 };
 [[nodiscard]] std::string_view to_string(EventKind k) noexcept;
 
@@ -93,6 +103,32 @@ struct MasterEvent {
   NmtState nmt = NmtState::operational;             ///< for EventKind::nmt_state
   can::BusState bus = can::BusState::error_active;  ///< for EventKind::bus_state
   std::error_code error;                            ///< for EventKind::transport_error
+  /// For EventKind::pdo_length: the frame's COB-ID, the mapped and the received length.
+  std::uint16_t cob_id = 0;
+  std::uint8_t expected_bytes = 0, received_bytes = 0;
+};
+
+/// A PDO of the wrong length (docs/can.md): present from the first such frame until one of the
+/// mapped length arrives.
+struct PdoLengthFault {
+  bool active = false;
+  std::uint16_t cob_id = 0;
+  std::uint8_t expected_bytes = 0, received_bytes = 0;
+};
+
+/// A 32-bit object value as integrators read it: "0x00000192".
+[[nodiscard]] std::string hex32(std::uint32_t value);
+
+/// What a node said about itself at boot (0x1000, 0x1018, 0x1008–0x100A), for the log and
+/// the API. The strings are empty where the node has no such object.
+struct NodeIdentity {
+  std::uint8_t node = 0;
+  std::uint32_t device_type = 0;
+  std::uint32_t vendor_id = 0, product_code = 0, revision = 0, serial_number = 0;
+  std::string device_name, hardware_version, software_version;
+  /// Drives: 0x6502, the modes it supports (bit 7: cyclic synchronous position).
+  std::uint32_t supported_drive_modes = 0;
+  bool interpolation_period_set = false;  ///< 0x60C2 was there and now holds the cycle
 };
 
 /// How the transport has fared: failed sends and receives (can::is_link_failure) since boot.
@@ -118,6 +154,12 @@ struct DriveFeedback {
   /// dropped or delayed frames (updated by send_cycle()).
   std::uint32_t missed_cycles = 0;
   std::uint32_t tpdo1_since_sync = 0;
+  /// Consecutive SYNC cycles without a TPDO2 (the load cell) of the mapped length, counted
+  /// from the drive's first TPDO1 on, whether or not a TPDO2 ever came: a drive that answers
+  /// but sends no force is counted as missing it from its first answer (docs/safety.md).
+  std::uint32_t force_missed_cycles = 0;
+  std::uint32_t tpdo2_since_sync = 0;
+  PdoLengthFault pdo_length;
   /// Statuswords read by SDO while the drive is not operational (no TPDO then tells it).
   std::uint64_t sdo_status_count = 0;
 };
@@ -126,6 +168,7 @@ struct IoFeedback {
   bool strap_closed = false;
   bool stop_pressed = false;
   std::uint64_t count = 0;
+  PdoLengthFault pdo_length;
 };
 
 class Master {
@@ -172,6 +215,10 @@ class Master {
   }
   /// The node id of a slot (drives 0..2, the I/O node 3).
   [[nodiscard]] std::uint8_t node_of(int slot) const noexcept;
+  /// What the node of a slot reported at boot (valid once boot() returned).
+  [[nodiscard]] const NodeIdentity& identity(int slot) const noexcept {
+    return identities_[static_cast<std::size_t>(slot)];
+  }
   [[nodiscard]] std::uint64_t heartbeats_sent() const noexcept { return heartbeats_sent_; }
   [[nodiscard]] const MasterConfig& config() const noexcept { return config_; }
   /// Oldest event first; false when none. Events beyond the ring's capacity are counted.
@@ -194,6 +241,9 @@ class Master {
 
  private:
   void boot_node(std::uint8_t node, bool is_drive);
+  /// A TPDO's length against its mapping; false (and the fault noted) when it differs.
+  bool check_length(const can::Frame& f, bool is_drive, PdoLengthFault& fault,
+                    double now_s) noexcept;
   /// Reads what a node still reports from before (0x1001, 0x1003:01); logged_error event.
   void survey(std::uint8_t node);
   void produce_heartbeat(double now_s) noexcept;
@@ -217,6 +267,7 @@ class Master {
   std::array<NmtState, kDriveCount + 1> nmt_state_{};
   std::array<bool, kDriveCount + 1> booted_{};
   std::array<bool, kDriveCount + 1> rebooted_{};
+  std::array<NodeIdentity, kDriveCount + 1> identities_{};
   std::array<double, kDriveCount> next_status_poll_s_{};
   bool heartbeat_started_ = false;
   double next_heartbeat_s_ = 0.0;

@@ -70,6 +70,8 @@ class SimNode {
   virtual void on_sync(std::vector<can::Frame>& out) = 0;
   /// After an RPDO was unpacked into the dictionary.
   virtual void on_rpdo(int /*pdo*/) {}
+  /// After an SDO download was written into the dictionary: what takes effect at once.
+  virtual void on_sdo_download(ObjectAddress /*address*/) {}
   /// The master is gone (its heartbeat timed out): the device's own reaction. Returns the
   /// five manufacturer-specific bytes of the EMCY that reports it (what the device did).
   virtual std::array<std::uint8_t, 5> on_master_lost() { return {}; }

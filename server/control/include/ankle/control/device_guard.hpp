@@ -51,13 +51,6 @@ class DeviceGuard {
   safety::Supervisor& supervisor_;
   safety::Measurements m_;
   core::Pose previous_pose_ = core::Pose::Zero();
-  struct Reading {
-    core::Pose pose = core::Pose::Zero();
-    double t_s = 0.0;
-  };
-  static constexpr std::size_t kRateWindow = 5;
-  std::array<Reading, kRateWindow> readings_{};
-  std::size_t reading_next_ = 0, reading_count_ = 0;
   std::array<bool, 4> heartbeat_lost_{};
   bool bus_off_ = false;
   bool can_error_ = false;

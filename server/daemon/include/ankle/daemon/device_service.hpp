@@ -129,6 +129,7 @@ class DeviceService : private session::SessionSink {
   store::Store& store_;
   safety::SafetyLimits limits_;
   std::unique_ptr<DeviceStack> stack_;
+  nlohmann::json nodes_;  ///< what the nodes reported at boot (GET /device `nodes`)
   std::unique_ptr<LoopDriver> driver_;
 
   std::atomic<bool> running_{true};

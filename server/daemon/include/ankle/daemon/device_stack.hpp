@@ -63,10 +63,13 @@ class DeviceStack {
   [[nodiscard]] control::SessionEngine& engine() noexcept { return *engine_; }
   [[nodiscard]] double rate_hz() const noexcept { return rate_hz_; }
   [[nodiscard]] double bus_load() const noexcept { return master_->bus_load(); }
+  /// How long the master's boot took (every check of docs/can.md), s.
+  [[nodiscard]] double boot_s() const noexcept { return boot_s_; }
 
  private:
   bool simulated_;
   double rate_hz_;
+  double boot_s_ = 0.0;
   core::Kinematics kinematics_;
   safety::Supervisor supervisor_;
   std::function<double()> trace_clock_;

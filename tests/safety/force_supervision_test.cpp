@@ -1,0 +1,134 @@
+// No motion without force data (docs/safety.md, `force_missing` and `pdo_length`), on the
+// supervisor alone: the start-up latch waits for every load cell, a load cell that goes quiet
+// latches within kForceMissingCycles, and a PDO of the wrong length is a named, latched fault.
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "ankle/safety/supervisor.hpp"
+
+namespace ankle::safety {
+namespace {
+
+constexpr double kCycle = 0.002;
+
+Measurements calm(double t_s) {
+  Measurements m;
+  m.t_s = t_s;
+  m.force_n = {80, -60, 20};
+  return m;
+}
+
+std::vector<SafetyEvent> drain(Supervisor& s) {
+  std::vector<SafetyEvent> out;
+  SafetyEvent e;
+  while (s.pop_event(e))
+    out.push_back(e);
+  return out;
+}
+
+TEST(ForceSupervision, TheStartUpLatchIsNotResetUntilEveryLoadCellHasReported) {
+  for (std::size_t leg = 0; leg < 3; ++leg) {
+    SCOPED_TRACE(leg);
+    Supervisor s({}, kCycle);
+    Measurements m = calm(0.002);
+    m.force_valid[leg] = false;  // no TPDO2 from this drive yet
+    (void)s.check(m);
+    EXPECT_EQ(s.reset(m), ResetResult::hazard_present);
+    EXPECT_TRUE(s.is_latched(Hazard::restart));
+    m.force_valid[leg] = true;
+    (void)s.check(m);
+    EXPECT_EQ(s.reset(m), ResetResult::ok);
+  }
+}
+
+TEST(ForceSupervision, ALoadCellThatGoesQuietLatchesOnTheThirdMissedCycle) {
+  for (std::size_t leg = 0; leg < 3; ++leg) {
+    SCOPED_TRACE(leg);
+    Supervisor s({}, kCycle);
+    double t = 0.002;
+    ASSERT_EQ(s.reset(calm(t)), ResetResult::ok);
+    (void)drain(s);
+    Measurements m = calm(t);
+    for (std::uint32_t missed = 1; missed < kForceMissingCycles; ++missed) {
+      m.t_s = t += kCycle;
+      m.force_missed_cycles[leg] = missed;  // a late answer or two: still supervised
+      const Verdict v = s.check(m);
+      EXPECT_EQ(v.action, Action::none) << missed;
+      EXPECT_FALSE(v.latched);
+    }
+    m.t_s = t += kCycle;
+    m.force_missed_cycles[leg] = kForceMissingCycles;
+    const Verdict v = s.check(m);
+    EXPECT_EQ(v.action, Action::quick_stop);
+    EXPECT_TRUE(v.latched);
+    EXPECT_TRUE(s.is_latched(Hazard::force_missing));
+    const auto events = drain(s);
+    ASSERT_EQ(events.size(), 1u);
+    EXPECT_EQ(events[0].kind, Hazard::force_missing);
+    EXPECT_EQ(events[0].leg, static_cast<std::int8_t>(leg));
+    EXPECT_DOUBLE_EQ(events[0].value, kForceMissingCycles * kCycle);
+    EXPECT_DOUBLE_EQ(events[0].limit, kForceMissingCycles * kCycle);
+    EXPECT_EQ(events[0].quantity, Quantity::time_s);
+    // Still quiet: the reset is refused; reporting again, it is allowed.
+    EXPECT_EQ(s.reset(m), ResetResult::hazard_present);
+    m.force_missed_cycles[leg] = 0;
+    EXPECT_EQ(s.reset(m), ResetResult::ok);
+  }
+}
+
+TEST(ForceSupervision, AQuietLegsStaleForceIsNotCheckedAsIfItWereCurrent) {
+  // The last reading of a quiet load cell was over the limit: a stale value must not trip
+  // force_over_limit as if it were now, and must not hide force_missing either.
+  Supervisor s({}, kCycle);
+  ASSERT_EQ(s.reset(calm(0.002)), ResetResult::ok);
+  (void)drain(s);
+  Measurements m = calm(0.004);
+  m.force_n[1] = 900.0;
+  m.force_missed_cycles[1] = kForceMissingCycles + 5;
+  (void)s.check(m);
+  EXPECT_TRUE(s.is_latched(Hazard::force_missing));
+  EXPECT_FALSE(s.is_latched(Hazard::force_over_limit));
+}
+
+TEST(ForceSupervision, APdoOfTheWrongLengthIsANamedLatchedFault) {
+  Supervisor s({}, kCycle);
+  ASSERT_EQ(s.reset(calm(0.002)), ResetResult::ok);
+  (void)drain(s);
+  Measurements m = calm(0.004);
+  m.pdo_length_fault = true;
+  m.pdo_length_cob_id = 0x282;
+  m.pdo_expected_bytes = 6;
+  m.pdo_received_bytes = 4;
+  m.pdo_length_leg = 1;
+  const Verdict v = s.check(m);
+  EXPECT_EQ(v.action, Action::quick_stop);
+  EXPECT_TRUE(s.is_latched(Hazard::pdo_length));
+  const auto events = drain(s);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].kind, Hazard::pdo_length);
+  EXPECT_EQ(events[0].cob_id, 0x282);
+  EXPECT_EQ(events[0].value, 4.0);
+  EXPECT_EQ(events[0].limit, 6.0);
+  EXPECT_EQ(events[0].leg, 1);
+  EXPECT_EQ(events[0].quantity, Quantity::bytes);
+  EXPECT_EQ(unit_of(events[0].quantity), "B");
+  // One event per onset, not one per cycle.
+  m.t_s += kCycle;
+  (void)s.check(m);
+  EXPECT_TRUE(drain(s).empty());
+  EXPECT_EQ(s.reset(m), ResetResult::hazard_present);
+  m.pdo_length_fault = false;
+  EXPECT_EQ(s.reset(m), ResetResult::ok);
+}
+
+TEST(ForceSupervision, EveryHazardHasANameAndTheNewOnesAreSpelledAsTheApiDoes) {
+  EXPECT_EQ(to_string(Hazard::force_missing), "force_missing");
+  EXPECT_EQ(to_string(Hazard::pdo_length), "pdo_length");
+  for (std::size_t h = 0; h < kHazardCount; ++h)
+    EXPECT_FALSE(to_string(static_cast<Hazard>(h)).empty()) << h;
+  EXPECT_LE(kHazardCount, 32u) << "the latch mask is 32 bits";
+}
+
+}  // namespace
+}  // namespace ankle::safety
