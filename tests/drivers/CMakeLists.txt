@@ -13,7 +13,7 @@ if(TARGET test_canopen_asan)
   add_dependencies(test_canopen_asan ankle-sim)
 endif()
 ankle_unit_test(test_sim
-  SOURCES sim_test.cpp sim_watch_test.cpp
+  SOURCES sim_test.cpp sim_watch_test.cpp sim_quirks_test.cpp
   DEPS ankle_sim
   LABELS unit)
 ankle_unit_test(test_master_transport
@@ -24,3 +24,12 @@ ankle_tsan_test(test_master_threads_tsan
   SOURCES master_threads_test.cpp
   DEPS ankle_canopen ankle_sim
   LABELS unit)
+ankle_unit_test(test_sim_process
+  SOURCES sim_process_test.cpp
+  DEPS ankle_canopen ankle_test_process
+  LABELS integration
+  DEFINITIONS ANKLE_SIM_BIN="$<TARGET_FILE:ankle-sim>")
+add_dependencies(test_sim_process ankle-sim)
+if(TARGET test_sim_process_asan)
+  add_dependencies(test_sim_process_asan ankle-sim)
+endif()

@@ -1,12 +1,15 @@
 // ankle-sim: the simulated ankle robot as a process on a loopback CAN bus, so a daemon in
 // another process drives it exactly as it would drive the hardware.
 //   ankle-sim --bus udp:127.0.0.1:47000 [--seed S] [--inject KIND[:NODE]@SECONDS]...
-//             [--can-log FILE] [--rt-priority P] [--duration-s T]
+//             [--omit-node N]... [--can-log FILE] [--rt-priority P] [--duration-s T]
+// --omit-node leaves node N (a drive 1..3 or the I/O node 10) out, so another CANopen stack can
+// be that node on the same bus.
 // Every reaction a node makes of its own (the master's heartbeat lost, a quick stop, the
 // buckle released, EMCY, NMT change) is printed on stdout as one line:
 //   ankle-sim: 1700000000.123456 +12.345 s node 1: quick stop (0x6007 = 3): ramping down ...
 // with the wall-clock time the --can-log trace also uses, and the device's time since start.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -32,12 +35,17 @@ int run(int argc, char** argv) {
   std::string bus = "udp:127.0.0.1:47000";
   std::uint64_t seed = 1;
   std::vector<std::string> injects;
+  std::vector<unsigned> omitted;
   double duration_s = 0.0;
   std::string can_log;
   int rt_priority = 70;
   app.add_option("--bus", bus, "udp:127.0.0.1:PORT, socketcan:IFACE (default udp:127.0.0.1:47000)");
   app.add_option("--seed", seed, "random seed (load-cell noise)");
   app.add_option("--inject", injects, "fault KIND[:NODE]@SECONDS after start, repeatable");
+  app.add_option("--omit-node", omitted,
+                 "do not simulate node N (1, 2, 3 or 10): another CANopen stack is that node on "
+                 "the bus; repeatable")
+      ->check(CLI::IsMember({1U, 2U, 3U, 10U}));
   app.add_option("--can-log", can_log,
                  "write every frame the simulator sends and receives as a candump log "
                  "(wall-clock time stamps)");
@@ -58,6 +66,8 @@ int run(int argc, char** argv) {
   std::vector<ankle::sim::FaultSpec> faults;
   ankle::sim::SimConfig config;
   config.seed = seed;
+  for (const unsigned node : omitted)
+    config.absent_nodes.push_back(static_cast<std::uint8_t>(node));
   std::unique_ptr<ankle::can::Transport> transport;
   try {
     for (const auto& text : injects)
@@ -88,8 +98,12 @@ int run(int argc, char** argv) {
                  "scheduling\n";
   for (const auto& f : faults)
     runner.inject(f);
-  std::cerr << "ankle-sim: on " << bus << " (drives 1-3, I/O node 10), seed " << seed << ", "
-            << faults.size() << " fault(s) scheduled\n";
+  std::string simulated;
+  for (const unsigned node : {1U, 2U, 3U, 10U})
+    if (std::find(omitted.begin(), omitted.end(), node) == omitted.end())
+      simulated += (simulated.empty() ? "" : ", ") + std::to_string(node);
+  std::cerr << "ankle-sim: on " << bus << " (nodes " << (simulated.empty() ? "none" : simulated)
+            << "), seed " << seed << ", " << faults.size() << " fault(s) scheduled\n";
   const auto start = std::chrono::steady_clock::now();
   while (!g_stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));

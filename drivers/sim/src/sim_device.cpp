@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
+#include <stdexcept>
 #include <string>
 
 #include "ankle/canopen/cia401.hpp"
@@ -28,8 +29,22 @@ SimDevice::SimDevice(SimConfig config)
     drives_[i] = std::make_unique<SimDrive>(config_.drive_nodes[i], config_.servo,
                                             config_.quick_stop_decel_m_s2);
   io_ = std::make_unique<SimIoNode>(config_.io_node);
+  const auto all = nodes();
+  for (const std::uint8_t absent : config_.absent_nodes) {
+    const auto it = std::find_if(all.begin(), all.end(),
+                                 [absent](const SimNode* n) { return n->id() == absent; });
+    if (it == all.end())
+      throw std::invalid_argument(
+          "absent node " + std::to_string(absent) + " is none of the simulated nodes (drives " +
+          std::to_string(config_.drive_nodes[0]) + ", " + std::to_string(config_.drive_nodes[1]) +
+          ", " + std::to_string(config_.drive_nodes[2]) + ", I/O node " +
+          std::to_string(config_.io_node) + ")");
+    present_[static_cast<std::size_t>(it - all.begin())] = false;
+  }
+  for (std::size_t slot = 0; slot < all.size(); ++slot)
+    if (present_[slot]) simulated_.push_back(all[slot]);
   for (const RefusedWrite& r : config_.refused_writes)
-    for (SimNode* node : nodes())
+    for (SimNode* node : simulated_)
       if (node->id() == r.node) node->refuse_write(r);
 }
 
@@ -39,16 +54,15 @@ std::array<SimNode*, 4> SimDevice::nodes() const noexcept {
 
 void SimDevice::set_reaction_sink(const ReactionSink& sink) {
   sink_ = sink;
-  for (SimNode* node : nodes())
+  for (SimNode* node : simulated_)
     node->set_reaction_sink(sink);
 }
 
 SimDevice::~SimDevice() = default;
 
 void SimDevice::power_on(std::vector<can::Frame>& out) {
-  for (auto& d : drives_)
-    d->power_on(out);
-  io_->power_on(out);
+  for (SimNode* node : simulated_)
+    node->power_on(out);
 }
 
 double SimDevice::leg_displacement_m(int leg) const noexcept {
@@ -66,7 +80,7 @@ void SimDevice::inject(const FaultSpec& fault) {
 }
 
 bool SimDevice::watching_master() const noexcept {
-  for (const SimNode* node : nodes())
+  for (const SimNode* node : simulated_)
     if (!node->watching_master()) return false;
   return true;
 }
@@ -87,9 +101,8 @@ void SimDevice::handle(const can::Frame& frame, std::vector<can::Frame>& out) {
     on_sync(out);
     return;
   }
-  for (auto& d : drives_)
-    d->handle(frame, out);
-  io_->handle(frame, out);
+  for (SimNode* node : simulated_)
+    node->handle(frame, out);
 }
 
 void SimDevice::on_sync(std::vector<can::Frame>& out) {
@@ -98,9 +111,8 @@ void SimDevice::on_sync(std::vector<can::Frame>& out) {
   update_mechanism(dt);
   last_mechanism_s_ = now_s_;
   const can::Frame sync = canopen::sync_frame();
-  for (auto& d : drives_)
-    d->handle(sync, out);
-  io_->handle(sync, out);
+  for (SimNode* node : simulated_)
+    node->handle(sync, out);
 }
 
 core::RomLimits PatientParameters::default_end_of_range(const core::RomLimits& device_rom) {
@@ -180,7 +192,7 @@ void SimDevice::update_mechanism(double dt_s) {
 
 void SimDevice::set_clock(double now_s) noexcept {
   now_s_ = now_s;
-  for (SimNode* node : nodes())
+  for (SimNode* node : simulated_)
     node->set_clock(now_s);
 }
 
@@ -209,11 +221,12 @@ void SimDevice::advance_to(double now_s, std::vector<can::Frame>& out) {
   const bool bus_off = now_s < bus_off_until_s_;
   std::vector<can::Frame>& sent = bus_off ? lost_ : out;
   bool moved = false;
-  for (auto& d : drives_) {
-    d->advance_to(now_s, sent);
-    moved = d->free_run(now_s) || moved;
+  for (std::size_t i = 0; i < drives_.size(); ++i) {
+    if (!present_[i]) continue;
+    drives_[i]->advance_to(now_s, sent);
+    moved = drives_[i]->free_run(now_s) || moved;
   }
-  io_->advance_to(now_s, sent);
+  if (present_[3]) io_->advance_to(now_s, sent);
   if (bus_off) {
     for (const can::Frame& f : lost_)
       if (canopen::decode_emcy(f)) held_.push_back(f);
@@ -226,7 +239,14 @@ void SimDevice::advance_to(double now_s, std::vector<can::Frame>& out) {
 }
 
 void SimDevice::apply(const FaultSpec& f, std::vector<can::Frame>& out) {
-  SimDrive& drive = *drives_[static_cast<std::size_t>(std::clamp<int>(f.node, 1, 3) - 1)];
+  const auto leg = static_cast<std::size_t>(std::clamp<int>(f.node, 1, 3) - 1);
+  if (takes_node(f.kind) && !present_[leg]) {
+    if (sink_)
+      sink_({now_s_, drives_[leg]->id(),
+             std::string(to_string(f.kind)) + " not applied: the node is not simulated"});
+    return;
+  }
+  SimDrive& drive = *drives_[leg];
   switch (f.kind) {
     case FaultKind::drive_fault:
       drive.fault(out, 0x2310);

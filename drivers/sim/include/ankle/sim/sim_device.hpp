@@ -58,6 +58,10 @@ struct SimConfig {
   std::vector<RefusedWrite> refused_writes;
   /// Nodes that depart from the standard in one way each (quirks.hpp); none by default.
   std::vector<NodeQuirks> quirks;
+  /// Nodes (of drive_nodes and io_node) the device does not simulate, so that another CANopen
+  /// stack can be that node on the same bus: they neither answer nor send. An absent drive's
+  /// leg stands still at zero in the mechanism (the simulator cannot know where it is).
+  std::vector<std::uint8_t> absent_nodes;
 };
 
 class SimDrive;
@@ -99,8 +103,12 @@ class SimDevice {
   [[nodiscard]] std::uint64_t sync_count() const noexcept { return syncs_; }
   /// Nodes by slot: drives 0..2, the I/O node 3.
   [[nodiscard]] canopen::NmtState nmt_state(int slot) const noexcept;
+  /// Whether the device simulates the node in `slot` (not one of SimConfig::absent_nodes).
+  [[nodiscard]] bool simulates(int slot) const noexcept {
+    return present_[static_cast<std::size_t>(slot)];
+  }
   [[nodiscard]] std::uint8_t error_register(int slot) const noexcept;
-  /// Whether every node watches the master's heartbeat now (0x1016 set and armed).
+  /// Whether every simulated node watches the master's heartbeat now (0x1016 set and armed).
   [[nodiscard]] bool watching_master() const noexcept;
 
  private:
@@ -113,6 +121,8 @@ class SimDevice {
   core::Kinematics kinematics_;
   std::array<std::unique_ptr<SimDrive>, 3> drives_;
   std::unique_ptr<SimIoNode> io_;
+  std::array<bool, 4> present_{true, true, true, true};  ///< by slot
+  std::vector<SimNode*> simulated_;                      ///< the nodes not absent, in slot order
   std::vector<FaultSpec> pending_;
   std::mt19937_64 rng_;
   double now_s_ = 0.0;
