@@ -50,6 +50,34 @@ class Bench {
     return v;
   }
 
+  /// An upload of any length (expedited or segmented); fails the test on an abort.
+  std::vector<std::uint8_t> read_bytes(std::uint8_t node, ObjectAddress a) {
+    canopen::SdoMessage m = exchange(node, canopen::sdo_upload_initiate(node, a));
+    if (m.kind == canopen::SdoMessage::Kind::upload_expedited)
+      return {m.data.begin(), m.data.begin() + m.length};
+    EXPECT_EQ(m.kind, canopen::SdoMessage::Kind::upload_initiate_ok) << canopen::to_string(a);
+    std::vector<std::uint8_t> bytes;
+    for (bool toggle = false, last = false; !last; toggle = !toggle) {
+      m = exchange(node, canopen::sdo_upload_segment(node, toggle));
+      if (m.kind != canopen::SdoMessage::Kind::upload_segment_data) {
+        ADD_FAILURE() << canopen::to_string(a) << ": no segment";
+        break;
+      }
+      bytes.insert(bytes.end(), m.data.begin(), m.data.begin() + m.length);
+      last = m.last;
+    }
+    return bytes;
+  }
+  /// The abort code an upload gets (0: none).
+  std::uint32_t read_abort(std::uint8_t node, ObjectAddress a) {
+    return abort_code(exchange(node, canopen::sdo_upload_initiate(node, a)));
+  }
+  /// The abort code a download gets (0: none).
+  std::uint32_t write_abort(std::uint8_t node, ObjectAddress a, std::uint32_t value,
+                            std::size_t size) {
+    return abort_code(write(node, a, value, size));
+  }
+
   /// Maps a PDO as CiA 301 says (and the master does): made invalid, mapping cleared,
   /// entries, count, transmission type, valid again with `cob_id`.
   void map_pdo(std::uint8_t node, std::uint16_t comm, std::uint32_t cob_id,
@@ -69,16 +97,19 @@ class Bench {
     expect_ok(write(node, {comm, 1}, read(node, {comm, 1}) | 0x80000000U, 4));
   }
 
-  /// What canopen::Master::boot() writes (docs/can.md), with the drives' RPDO1 mapped so that
-  /// this bench can enable and move them; then NMT start.
+  /// What canopen::Master::boot() writes (docs/can.md): the PDOs (the drive's own RPDO2,
+  /// TPDO3 and TPDO4 left as they ship), the mode, the watch on the master; then NMT start.
   void configure(bool watch_master = true) {
     for (std::uint8_t node : {1, 2, 3}) {
       map_pdo(node, 0x1400, 0x200U + node, {0x60400010, 0x607A0020});
+      map_pdo(node, 0x1800, 0x180U + node, {0x60410010, 0x60640020});
+      map_pdo(node, 0x1801, 0x280U + node, {0x21000010, 0x606C0020});
       expect_ok(write(node, {0x6060, 0}, 8, 1));
       expect_ok(write(node, {0x6007, 0}, 3, 2));
       expect_ok(write(node, {0x605A, 0}, 2, 2));
     }
     map_pdo(10, 0x1400, 0x20A, {0x62000108});
+    map_pdo(10, 0x1800, 0x18A, {0x60000108});
     expect_ok(write(10, {0x6206, 1}, 1, 1));
     expect_ok(write(10, {0x6207, 1}, 0, 1));
     for (std::uint8_t node : {1, 2, 3, 10}) {

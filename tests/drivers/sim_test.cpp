@@ -1,16 +1,6 @@
 // The simulated device's models: servo tracking lag and ringing at its natural frequency,
 // determinism with a seed, and the fault syntax (docs/can.md).
-#include <gtest/gtest.h>
-
-#include <cmath>
-#include <cstring>
-
-#include "ankle/canopen/cia402.hpp"
-#include "ankle/canopen/sdo.hpp"
-#include "ankle/canopen/services.hpp"
-#include "ankle/sim/faults.hpp"
-#include "ankle/sim/servo_model.hpp"
-#include "ankle/sim/sim_device.hpp"
+#include "drivers/sim_bench.hpp"
 
 namespace ankle::sim {
 namespace {
@@ -60,8 +50,7 @@ TEST(ServoModel, AnAccelerationStepRingsAtTheNaturalFrequency) {
   EXPECT_GT(overshoot, 0.5 * v);
 }
 
-// Drives the device directly (no bus, no threads): boot messages ignored, PDO config by SDO is
-// skipped by talking to the objects through frames the master would send.
+// Drives the device directly (no bus, no threads), with the frames a master would send.
 std::vector<double> forces_with_noise(std::uint64_t seed) {
   SimConfig c;
   c.seed = seed;
@@ -84,29 +73,17 @@ TEST(SimDevice, DeterministicWithASeed) {
   auto reported = [](std::uint64_t seed) {
     SimConfig c;
     c.seed = seed;
-    SimDevice d(c);
-    std::vector<can::Frame> out;
-    d.power_on(out);
-    // Map TPDO2 of drive 1 to the force object and start.
-    auto sdo = [&](std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
-      std::uint8_t bytes[4] = {
-          static_cast<std::uint8_t>(value), static_cast<std::uint8_t>(value >> 8),
-          static_cast<std::uint8_t>(value >> 16), static_cast<std::uint8_t>(value >> 24)};
-      d.handle(canopen::sdo_download_expedited(1, {index, sub}, std::span(bytes, size)), out);
-    };
-    sdo(0x1A01, 1, 0x21000010, 4);
-    sdo(0x1A01, 0, 1, 1);
-    sdo(0x1801, 1, 0x281, 4);
-    d.handle(canopen::nmt_frame(canopen::NmtCommand::start, 0), out);
-    d.inject({FaultKind::load_noise, 1, 0.0});
-    std::vector<int> values;
+    Bench b(c);
+    b.map_pdo(1, 0x1801, 0x281, {0x21000010});  // drive 1's TPDO2: the force, every SYNC
+    b.handle(canopen::nmt_frame(canopen::NmtCommand::start, 0));
+    b.d.inject({FaultKind::load_noise, 1, 0.0});
     for (int k = 0; k < 50; ++k) {
-      out.clear();
-      d.advance_to(k * 0.002, out);
-      d.handle(canopen::sync_frame(), out);
-      for (const auto& f : out)
-        if (f.id == 0x281) values.push_back(static_cast<std::int16_t>(f.data[0] | f.data[1] << 8));
+      b.step(0.002);
+      b.handle(canopen::sync_frame());
     }
+    std::vector<int> values;
+    for (const auto& [t, f] : b.sent(0x281))
+      values.push_back(static_cast<std::int16_t>(f.data[0] | f.data[1] << 8));
     return values;
   };
   const auto a = reported(7), b = reported(7), c = reported(8);

@@ -27,7 +27,7 @@ SimDevice::SimDevice(SimConfig config)
     : config_(std::move(config)), kinematics_(config_.geometry), rng_(config_.seed) {
   for (std::size_t i = 0; i < 3; ++i)
     drives_[i] = std::make_unique<SimDrive>(config_.drive_nodes[i], config_.servo,
-                                            config_.quick_stop_decel_m_s2);
+                                            config_.quick_stop_decel_m_s2, config_.geometry.stroke);
   io_ = std::make_unique<SimIoNode>(config_.io_node);
   const auto all = nodes();
   for (const std::uint8_t absent : config_.absent_nodes) {
@@ -46,6 +46,14 @@ SimDevice::SimDevice(SimConfig config)
   for (const RefusedWrite& r : config_.refused_writes)
     for (SimNode* node : simulated_)
       if (node->id() == r.node) node->refuse_write(r);
+  for (const NodeQuirks& q : config_.quirks) {
+    const auto it =
+        std::find_if(all.begin(), all.end(), [&q](const SimNode* n) { return n->id() == q.node; });
+    if (it == all.end())
+      throw std::invalid_argument("quirks for node " + std::to_string(q.node) +
+                                  ", which the device does not have");
+    (*it)->set_quirks(q);
+  }
 }
 
 std::array<SimNode*, 4> SimDevice::nodes() const noexcept {
@@ -68,7 +76,7 @@ void SimDevice::power_on(std::vector<can::Frame>& out) {
 double SimDevice::leg_displacement_m(int leg) const noexcept {
   return drives_[static_cast<std::size_t>(leg)]->position_m();
 }
-PowerState SimDevice::drive_state(int leg) const noexcept {
+canopen::PowerState SimDevice::drive_state(int leg) const noexcept {
   return drives_[static_cast<std::size_t>(leg)]->state;
 }
 bool SimDevice::buckle_powered() const noexcept {
@@ -97,22 +105,21 @@ std::uint8_t SimDevice::error_register(int slot) const noexcept {
 void SimDevice::handle(const can::Frame& frame, std::vector<can::Frame>& out) {
   if (now_s_ < bus_off_until_s_) return;     // the bus is down: nothing gets through
   if (now_s_ < master_cut_until_s_) return;  // master-loss: nothing of the master's arrives
-  if (frame.id == canopen::kSyncId && !frame.extended && !frame.remote && !frame.error) {
-    on_sync(out);
-    return;
-  }
+  // A SYNC (on any node's 0x1005 COB-ID) moves the mechanism to now before the nodes see it.
+  if (std::any_of(simulated_.begin(), simulated_.end(),
+                  [&frame](const SimNode* n) { return n->is_sync(frame); }))
+    on_sync();
   for (SimNode* node : simulated_)
     node->handle(frame, out);
 }
 
-void SimDevice::on_sync(std::vector<can::Frame>& out) {
+void SimDevice::on_sync() {
   ++syncs_;
-  const double dt = drives_[0]->od().get<std::uint32_t>({0x1006, 0}) * 1e-6;
+  double dt = 0.0;
+  for (std::size_t i = 0; i < drives_.size() && dt == 0.0; ++i)
+    if (present_[i]) dt = drives_[i]->cycle_s();
   update_mechanism(dt);
   last_mechanism_s_ = now_s_;
-  const can::Frame sync = canopen::sync_frame();
-  for (SimNode* node : simulated_)
-    node->handle(sync, out);
 }
 
 core::RomLimits PatientParameters::default_end_of_range(const core::RomLimits& device_rom) {

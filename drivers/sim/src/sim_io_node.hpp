@@ -1,25 +1,16 @@
-// The simulated CiA 401 I/O node (private to sim_device.cpp): the strap's buckle output, its
-// sensor and the stop button, with the output dropped on a communication error.
+// The simulated CiA 401 I/O node (private to the simulator): the strap's buckle output, its
+// sensor and the stop button, with the output dropped on a communication error. Its PDOs ship
+// as CiA 401's predefined ones: RPDO1 the outputs, TPDO1 the inputs, event-driven.
 #pragma once
 
-#include <linux/can/error.h>
-
-#include <algorithm>
-#include <cmath>
 #include <cstdint>
-#include <deque>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "ankle/canopen/cia401.hpp"
-#include "ankle/canopen/cia402.hpp"
-#include "ankle/sim/servo_model.hpp"
 #include "ankle/sim/sim_node.hpp"
 
 namespace ankle::sim {
-
-using Access = ObjectDictionary::Access;  // as in sim_drive.hpp (the same alias)
 
 namespace detail {
 constexpr std::uint32_t kDeviceTypeIo = 0x00000191;  // CiA 401
@@ -38,7 +29,11 @@ class SimIoNode final : public SimNode {
 
  protected:
   void add_objects() override {
-    add_pdo_objects(1, 1);
+    using Access = ObjectDictionary::Access;
+    PdoDefaults rpdos{}, tpdos{};
+    rpdos[0] = {true, 0xFF, 0, 0, {0x62000108}};
+    tpdos[0] = {true, 0xFF, 0, 0, {0x60000108}};
+    add_pdo_objects(rpdos, tpdos);
     od().add_value<std::uint8_t>({canopen::kIndexDigitalInputs, 0}, Access::read_only, 1);
     od().add_value<std::uint8_t>({canopen::kIndexDigitalInputs, 1}, Access::read_only, 0, true);
     od().add_value<std::uint8_t>({canopen::kIndexDigitalOutputs, 0}, Access::read_only, 1);
@@ -56,7 +51,8 @@ class SimIoNode final : public SimNode {
         {canopen::kIndexDigitalInputs, 1},
         static_cast<std::uint8_t>((strap_closed ? canopen::io_bit::kStrapClosed : 0) |
                                   (stop ? canopen::io_bit::kStopPressed : 0)));
-    emit_tpdos(out);
+    emit_sync_tpdos(out);
+    take_sync_rpdos(out);  // the outputs the master set for this cycle
   }
   std::array<std::uint8_t, 5> on_master_lost() override {
     const auto mode = od().get<std::uint8_t>({canopen::kIndexErrorModeOutputs, 1});

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <map>
+#include <optional>
 #include <span>
 #include <system_error>
 #include <vector>
@@ -18,6 +19,8 @@ using canopen::ObjectAddress;
 class ObjectDictionary {
  public:
   enum class Access : std::uint8_t { read_only, read_write, write_only };
+  /// Which way a PDO carries an object: a TPDO reads it, an RPDO writes it.
+  enum class Direction : std::uint8_t { transmit, receive };
 
   /// Adds an entry of fixed size (that of `initial`) or, with `variable`, any size.
   void add(ObjectAddress a, Access access, std::vector<std::uint8_t> initial, bool variable = false,
@@ -32,6 +35,9 @@ class ObjectDictionary {
   /// SDO access: abort codes as std::error_code (no object, no subindex, access, length).
   [[nodiscard]] std::error_code read(ObjectAddress a, std::vector<std::uint8_t>& out) const;
   [[nodiscard]] std::error_code write(ObjectAddress a, std::span<const std::uint8_t> data);
+  /// What write() would answer on the object, its access and (when given) the length, without
+  /// writing.
+  [[nodiscard]] std::error_code check_write(ObjectAddress a, std::optional<std::size_t> size) const;
 
   /// Device-internal access, ignoring access rights.
   template <typename T>
@@ -45,9 +51,11 @@ class ObjectDictionary {
   void set(ObjectAddress a, T v) {
     if (auto* e = find(a)) std::memcpy(e->value.data(), &v, std::min(sizeof(T), e->value.size()));
   }
-  /// Size in bits of a mappable entry; 0 when it does not exist or cannot be mapped.
-  [[nodiscard]] int mappable_bits(ObjectAddress a) const;
+  /// Size in bits of a mappable entry; 0 when it does not exist or cannot be mapped that way
+  /// (an RPDO needs write access, a TPDO read access).
+  [[nodiscard]] int mappable_bits(ObjectAddress a, Direction direction) const;
   [[nodiscard]] std::uint8_t* data(ObjectAddress a);
+  [[nodiscard]] const std::uint8_t* data(ObjectAddress a) const;
 
  private:
   struct Entry {
@@ -61,6 +69,8 @@ class ObjectDictionary {
   }
   const Entry* find(ObjectAddress a) const;
   Entry* find(ObjectAddress a);
+  /// no_subindex when the index exists, else no_object.
+  [[nodiscard]] std::error_code absent(ObjectAddress a) const;
   std::map<std::uint32_t, Entry> entries_;
 };
 

@@ -113,7 +113,7 @@ class SimDevice {
 
  private:
   [[nodiscard]] std::array<SimNode*, 4> nodes() const noexcept;
-  void on_sync(std::vector<can::Frame>& out);
+  void on_sync();
   void apply(const FaultSpec& f, std::vector<can::Frame>& out);
   void update_mechanism(double dt_s);
 

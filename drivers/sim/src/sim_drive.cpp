@@ -1,0 +1,412 @@
+// SimDrive (sim_drive.hpp): its objects, their value checks, the power state machine and the
+// drive's own loop.
+#include "sim_drive.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "node_objects.hpp"
+
+namespace ankle::sim {
+
+using canopen::PowerState;
+using canopen::SdoAbort;
+using Access = ObjectDictionary::Access;
+using detail::value_of;
+namespace error_register = canopen::error_register;
+
+namespace {
+constexpr std::uint16_t kIndexErrorCode = 0x603F, kIndexModeDisplay = 0x6061,
+                        kIndexSoftwareLimits = 0x607D, kIndexPolarity = 0x607E,
+                        kIndexProfileDecel = 0x6084, kIndexQuickStopDecel = 0x6085,
+                        kIndexInterpolationPeriod = 0x60C2, kIndexSupportedModes = 0x6502;
+constexpr std::uint16_t kStatusInternalLimit = 0x0800, kStatusFollowsCommand = 0x1000;
+constexpr std::uint8_t kPositionPolarity = 0x80, kVelocityPolarity = 0x40;
+constexpr std::uint32_t kModeBitCsp = 0x80;  ///< 0x6502 bit 7
+
+/// The modes this drive has: none (0) and cyclic synchronous position. Profile position (1)
+/// needs 0x6081/0x6083 and homing (6) the homing objects, which it does not have.
+bool supported_mode(std::int8_t mode) {
+  return mode == 0 || mode == canopen::kModeCyclicSynchronousPosition;
+}
+
+/// 0x60C2 for a period in µs: value × 10^index s with the coarsest exact index.
+std::pair<std::uint8_t, std::int8_t> interpolation_period(std::uint32_t period_us) {
+  std::uint32_t unit_us = 1000000;
+  for (std::int8_t index = 0; index >= -6; --index, unit_us /= 10)
+    if (period_us % unit_us == 0 && period_us / unit_us <= 255)
+      return {static_cast<std::uint8_t>(period_us / unit_us), index};
+  unit_us = 1;
+  for (std::int8_t index = -6; index <= 0; ++index, unit_us *= 10)
+    if ((period_us + unit_us / 2) / unit_us <= 255)
+      return {static_cast<std::uint8_t>((period_us + unit_us / 2) / unit_us), index};
+  return {255, 0};
+}
+}  // namespace
+
+SimDrive::SimDrive(std::uint8_t id, const ServoParameters& servo, double quick_stop_decel_m_s2,
+                   const core::StrokeLimits& stroke)
+    : SimNode(id, detail::kDeviceTypeDrive, "ankle-sim drive " + std::to_string(id)),
+      servo_(servo),
+      default_decel_m_s2_(quick_stop_decel_m_s2),
+      stroke_(stroke) {}
+
+void SimDrive::add_objects() {
+  // The PDOs as a CiA 402 drive ships them (the predefined mapping of CiA 402 part 3):
+  // controlword, + mode; statusword, + mode display, + position, + velocity; event-driven.
+  // The master maps what it uses and must switch off the rest (RPDO2, TPDO3, TPDO4).
+  PdoDefaults rpdos{}, tpdos{};
+  rpdos[0] = {true, 0xFF, 0, 0, {0x60400010}};
+  rpdos[1] = {true, 0xFF, 0, 0, {0x60400010, 0x60600008}};
+  tpdos[0] = {true, 0xFF, 100, 0, {0x60410010}};
+  tpdos[1] = {true, 0xFF, 100, 0, {0x60410010, 0x60610008}};
+  tpdos[2] = {true, 0xFF, 100, 100, {0x60410010, 0x60640020}};
+  tpdos[3] = {true, 0xFF, 100, 100, {0x60410010, 0x606C0020}};
+  add_pdo_objects(rpdos, tpdos);
+  ObjectDictionary& o = od();
+  o.add_value<std::uint16_t>({canopen::kIndexControlword, 0}, Access::read_write, 0, true);
+  o.add_value<std::uint16_t>({canopen::kIndexStatusword, 0}, Access::read_only, 0, true);
+  o.add_value<std::uint16_t>({kIndexErrorCode, 0}, Access::read_only, 0, true);
+  o.add_value<std::int8_t>({canopen::kIndexModesOfOperation, 0}, Access::read_write, 0, true);
+  o.add_value<std::int8_t>({kIndexModeDisplay, 0}, Access::read_only, 0, true);
+  o.add_value<std::uint32_t>({kIndexSupportedModes, 0}, Access::read_only,
+                             quirks().supported_drive_modes.value_or(kModeBitCsp));
+  o.add_value<std::int32_t>({canopen::kIndexTargetPosition, 0}, Access::read_write, 0, true);
+  o.add_value<std::int32_t>({canopen::kIndexPositionActual, 0}, Access::read_only, 0, true);
+  o.add_value<std::int32_t>({canopen::kIndexVelocityActual, 0}, Access::read_only, 0, true);
+  o.add_value<std::int16_t>({canopen::kIndexLoadCellForce, 0}, Access::read_only, 0, true);
+  // The leg's travel as software position limits (µm), polarity off.
+  o.add_value<std::uint8_t>({kIndexSoftwareLimits, 0}, Access::read_only, 2);
+  o.add_value<std::int32_t>({kIndexSoftwareLimits, 1}, Access::read_write,
+                            static_cast<std::int32_t>(std::lround(stroke_.min_m * 1e6)));
+  o.add_value<std::int32_t>({kIndexSoftwareLimits, 2}, Access::read_write,
+                            static_cast<std::int32_t>(std::lround(stroke_.max_m * 1e6)));
+  o.add_value<std::uint8_t>({kIndexPolarity, 0}, Access::read_write, 0);
+  // Decelerations (µm/s²): the slow-down ramp and the quick stop.
+  const auto decel = static_cast<std::uint32_t>(std::lround(default_decel_m_s2_ * 1e6));
+  o.add_value<std::uint32_t>({kIndexProfileDecel, 0}, Access::read_write, decel);
+  o.add_value<std::uint32_t>({kIndexQuickStopDecel, 0}, Access::read_write, decel);
+  // Interpolation time period: :01 value, :02 index (value × 10^index s).
+  o.add_value<std::uint8_t>({kIndexInterpolationPeriod, 0}, Access::read_only, 2);
+  o.add_value<std::uint8_t>({kIndexInterpolationPeriod, 1}, Access::read_write, 0);
+  o.add_value<std::int8_t>({kIndexInterpolationPeriod, 2}, Access::read_write, 0);
+  interpolation_period_set_ = false;
+  derive_interpolation_period();
+  // The factor group, fixed: 1 µm is the position unit (4096 increments per motor turn, 1:1
+  // gear, a 2 mm lead screw).
+  auto pair = [&o](std::uint16_t index, std::uint32_t first, std::uint32_t second) {
+    o.add_value<std::uint8_t>({index, 0}, Access::read_only, 2);
+    o.add_value<std::uint32_t>({index, 1}, Access::read_only, first);
+    o.add_value<std::uint32_t>({index, 2}, Access::read_only, second);
+  };
+  pair(0x608F, 4096, 1);  // position encoder resolution: increments per motor revolution
+  pair(0x6090, 4096, 1);  // velocity encoder resolution
+  pair(0x6091, 1, 1);     // gear ratio: motor per shaft revolutions
+  pair(0x6092, 2000, 1);  // feed constant: µm per shaft revolution
+  // CiA 402 defaults: a lost master is a fault; a quick stop ramps to switch on disabled.
+  o.add_value<std::int16_t>({canopen::kIndexAbortConnectionOption, 0}, Access::read_write,
+                            static_cast<std::int16_t>(canopen::AbortConnectionOption::fault));
+  o.add_value<std::int16_t>({canopen::kIndexQuickStopOption, 0}, Access::read_write,
+                            static_cast<std::int16_t>(canopen::QuickStopOption::quick_stop_ramp));
+  state = PowerState::switch_on_disabled;
+  previous_controlword_ = 0;
+  limited_ = false;
+  publish();
+}
+
+std::error_code SimDrive::check_download(ObjectAddress a, std::span<const std::uint8_t> data) {
+  const bool ok = [&] {
+    switch (a.index) {
+      case canopen::kIndexModesOfOperation:
+        return supported_mode(value_of<std::int8_t>(data));
+      case canopen::kIndexAbortConnectionOption: {  // 0..3; no manufacturer-specific ones
+        const auto v = value_of<std::int16_t>(data);
+        return v >= 0 && v <= 3;
+      }
+      case canopen::kIndexQuickStopOption: {
+        const auto v = value_of<std::int16_t>(data);
+        return v >= 0 && v <= 8;
+      }
+      case kIndexPolarity:
+        return (data[0] & ~(kPositionPolarity | kVelocityPolarity)) == 0;
+      case kIndexProfileDecel:
+      case kIndexQuickStopDecel:  // a stop that never ends is no stop
+        return value_of<std::uint32_t>(data) != 0;
+      case kIndexInterpolationPeriod:
+        if (a.subindex == 1) return data[0] != 0;
+        return value_of<std::int8_t>(data) >= -6 && value_of<std::int8_t>(data) <= 0;
+      default:
+        return true;
+    }
+  }();
+  return ok ? std::error_code{} : SdoAbort::value_range;
+}
+
+void SimDrive::on_written(ObjectAddress a, std::vector<can::Frame>& out) {
+  switch (a.index) {
+    case canopen::kIndexControlword:
+      apply_controlword(out);
+      break;
+    case canopen::kIndexModesOfOperation:
+      apply_mode();
+      break;
+    case 0x1006:
+      derive_interpolation_period();
+      break;
+    case kIndexInterpolationPeriod:
+      interpolation_period_set_ = true;
+      break;
+    case kIndexPolarity:
+      publish();
+      break;
+    default:
+      break;
+  }
+}
+
+void SimDrive::derive_interpolation_period() {
+  if (interpolation_period_set_) return;
+  const auto [value, index] = interpolation_period(od().get<std::uint32_t>({0x1006, 0}));
+  od().set<std::uint8_t>({kIndexInterpolationPeriod, 1}, value);
+  od().set<std::int8_t>({kIndexInterpolationPeriod, 2}, index);
+}
+
+double SimDrive::cycle_s() const {
+  return od().get<std::uint8_t>({kIndexInterpolationPeriod, 1}) *
+         std::pow(10.0, od().get<std::int8_t>({kIndexInterpolationPeriod, 2}));
+}
+
+void SimDrive::apply_mode() {
+  const auto mode = od().get<std::int8_t>({canopen::kIndexModesOfOperation, 0});
+  // A mode it does not have (only an RPDO can bring one) leaves the mode as it was.
+  if (supported_mode(mode) && !quirks().ignores_mode)
+    od().set<std::int8_t>({kIndexModeDisplay, 0}, mode);
+  publish();
+}
+
+void SimDrive::apply_controlword(std::vector<can::Frame>& out) {
+  const auto cw = od().get<std::uint16_t>({canopen::kIndexControlword, 0});
+  const PowerState before = state;
+  if (state != PowerState::fault_reaction_active)  // it ends by itself, at rest
+    state = canopen::next_power_state(state, cw, previous_controlword_);
+  previous_controlword_ = cw;
+  if (before == PowerState::fault && state != PowerState::fault) {
+    clear_error(out, error_register::kGeneric | error_register::kCurrent);
+    od().set<std::uint16_t>({kIndexErrorCode, 0}, 0);
+  }
+  if (before == PowerState::operation_enabled && state == PowerState::quick_stop_active)
+    begin_quick_stop("quick stop commanded");
+  if (state == PowerState::operation_enabled && before != PowerState::operation_enabled) {
+    // Enable latches the target to the actual position: no jump.
+    od().set<std::int32_t>({canopen::kIndexTargetPosition, 0}, actual_um());
+  }
+  publish();
+}
+
+void SimDrive::fault(std::vector<can::Frame>& out, std::uint16_t code) {
+  state = PowerState::fault;
+  od().set<std::uint16_t>({kIndexErrorCode, 0}, code);
+  publish();
+  raise_error(out, code, error_register::kGeneric | error_register::kCurrent, {id(), 0, 0, 0, 0});
+}
+
+void SimDrive::set_force(double n) {
+  force_n = n;
+  od().set<std::int16_t>(
+      {canopen::kIndexLoadCellForce, 0},
+      static_cast<std::int16_t>(std::clamp(std::lround(n * 10), -32768L, 32767L)));
+}
+
+void SimDrive::reboot(std::vector<can::Frame>& out) {
+  const double x = servo_.position_m();
+  power_on(out);
+  servo_.reset(x);  // the mechanism stays where it is
+}
+
+bool SimDrive::free_run(double now) {
+  const double period = cycle_s();
+  if (!(period > 0.0) || now - last_motion_s_ < kFreeRunAfterPeriods * period) return false;
+  const bool moving = state == PowerState::operation_enabled ||
+                      state == PowerState::quick_stop_active ||
+                      state == PowerState::fault_reaction_active || velocity_m_s() != 0.0;
+  if (!moving) {
+    last_motion_s_ = now;
+    return false;
+  }
+  while (now - last_motion_s_ >= period) {
+    move(period);
+    last_motion_s_ += period;
+  }
+  publish();
+  return true;
+}
+
+void SimDrive::on_sync(std::vector<can::Frame>& out) {
+  // Synchronous TPDOs sample the state at SYNC.
+  sync_tpdos_.clear();
+  emit_sync_tpdos(sync_tpdos_);
+  const double now = now_s();
+  if (now < drop_until_s) sync_tpdos_.clear();
+  // Delayed frames keep their order; when the delay ends, whatever waits goes out first.
+  const bool delaying = now < delay_until_s;
+  while (!delayed.empty() && (!delaying || delayed.front().first <= now)) {
+    out.push_back(delayed.front().second);
+    delayed.pop_front();
+  }
+  if (delaying) {
+    for (const can::Frame& f : sync_tpdos_)
+      delayed.emplace_back(now + detail::kFrameDelayS, f);
+  } else {
+    out.insert(out.end(), sync_tpdos_.begin(), sync_tpdos_.end());
+  }
+  // Synchronous RPDO data (controlword, target) takes effect at SYNC.
+  take_sync_rpdos(out);
+  move(cycle_s());
+  last_motion_s_ = now;
+  publish();
+}
+
+std::array<std::uint8_t, 5> SimDrive::on_master_lost() {
+  using canopen::AbortConnectionOption;
+  const auto option = static_cast<AbortConnectionOption>(
+      od().get<std::int16_t>({canopen::kIndexAbortConnectionOption, 0}));
+  const bool enabled = state == PowerState::operation_enabled;
+  const bool powered = state == PowerState::ready_to_switch_on || state == PowerState::switched_on;
+  switch (option) {
+    case AbortConnectionOption::quick_stop:
+      if (enabled) {
+        state = PowerState::quick_stop_active;
+        begin_quick_stop("quick stop (0x6007 = 3)");
+      } else if (powered) {
+        state = PowerState::switch_on_disabled;
+        report("switch on disabled (0x6007 = 3, it was not moving)");
+      }
+      break;
+    case AbortConnectionOption::disable_voltage:
+      if (enabled || powered || state == PowerState::quick_stop_active) {
+        state = PowerState::switch_on_disabled;
+        servo_.hold();
+        report("switch on disabled (0x6007 = 2)");
+      }
+      break;
+    case AbortConnectionOption::fault:
+      od().set<std::uint16_t>({kIndexErrorCode, 0}, canopen::emcy_code::kHeartbeatError);
+      if (enabled || state == PowerState::quick_stop_active) {
+        state = PowerState::fault_reaction_active;
+        quick_stop_since_s_ = now_s();
+        ramping_ = true;
+        slow_down_ = false;
+        report("fault reaction: stops along its ramp, then fault (0x6007 = 1)");
+      } else if (powered) {
+        state = PowerState::fault;
+        report("fault (0x6007 = 1)");
+      }
+      break;
+    default:
+      report("no reaction (0x6007 = 0): keeps following its last target");
+      break;
+  }
+  publish();
+  const auto sw = od().get<std::uint16_t>({canopen::kIndexStatusword, 0});
+  // The EMCY's manufacturer bytes carry the statusword after the reaction: with the master
+  // gone there is no SYNC and so no TPDO to show it.
+  return {static_cast<std::uint8_t>(sw), static_cast<std::uint8_t>(sw >> 8), 0, 0, 0};
+}
+
+bool SimDrive::csp() const {
+  return od().get<std::int8_t>({kIndexModeDisplay, 0}) == canopen::kModeCyclicSynchronousPosition;
+}
+
+std::int16_t SimDrive::quick_stop_option() const {
+  return od().get<std::int16_t>({canopen::kIndexQuickStopOption, 0});
+}
+
+double SimDrive::stop_decel_m_s2(bool slow_down) const {
+  return od().get<std::uint32_t>({slow_down ? kIndexProfileDecel : kIndexQuickStopDecel, 0}) * 1e-6;
+}
+
+std::int32_t SimDrive::actual_um() const noexcept {
+  const double um = (servo_.position_m() + encoder_offset_m) * 1e6;
+  const bool reversed = (od().get<std::uint8_t>({kIndexPolarity, 0}) & kPositionPolarity) != 0;
+  return static_cast<std::int32_t>(std::lround(reversed ? -um : um));
+}
+
+double SimDrive::target_m() {
+  const auto target = od().get<std::int32_t>({canopen::kIndexTargetPosition, 0});
+  const auto low = od().get<std::int32_t>({kIndexSoftwareLimits, 1});
+  const auto high = od().get<std::int32_t>({kIndexSoftwareLimits, 2});
+  const std::int32_t limited = std::clamp(target, std::min(low, high), std::max(low, high));
+  limited_ = limited != target;
+  const bool reversed = (od().get<std::uint8_t>({kIndexPolarity, 0}) & kPositionPolarity) != 0;
+  // The drive closes its loop on its own encoder, so an encoder jump moves the mechanism.
+  return (reversed ? -limited : limited) * 1e-6 - encoder_offset_m;
+}
+
+void SimDrive::begin_quick_stop(const char* why) {
+  quick_stop_since_s_ = now_s();
+  const std::int16_t option = quick_stop_option();
+  if (option == static_cast<std::int16_t>(canopen::QuickStopOption::disable)) {
+    state = PowerState::switch_on_disabled;
+    servo_.hold();
+    report(std::string(why) + ": switch on disabled at once (0x605A = 0)");
+    return;
+  }
+  ramping_ = true;
+  slow_down_ = option == 1 || option == 5;
+  char text[112];
+  std::snprintf(text, sizeof text,
+                ": ramping down at %.2f m/s^2 from %.1f mm/s (0x605A = %d, 0x%04X)",
+                stop_decel_m_s2(slow_down_), std::abs(velocity_m_s()) * 1e3, option,
+                slow_down_ ? kIndexProfileDecel : kIndexQuickStopDecel);
+  report(why + std::string(text));
+}
+
+void SimDrive::move(double dt) {
+  if (state == PowerState::operation_enabled && csp()) {
+    servo_.step(target_m(), dt);
+    return;
+  }
+  limited_ = false;
+  const bool stopping =
+      state == PowerState::quick_stop_active || state == PowerState::fault_reaction_active;
+  if (!stopping || !ramping_) {
+    servo_.hold();
+    return;
+  }
+  if (!servo_.stop(stop_decel_m_s2(slow_down_), dt)) return;
+  ramping_ = false;
+  const std::string after =
+      " after " + std::to_string(std::lround((now_s() - quick_stop_since_s_) * 1e3)) + " ms";
+  if (state == PowerState::fault_reaction_active) {
+    state = PowerState::fault;
+    report("at rest" + after + ": fault");
+  } else if (holds_in_quick_stop()) {
+    report("at rest" + after +
+           ": holds in quick stop active (0x605A = " + std::to_string(quick_stop_option()) + ")");
+  } else {
+    state = PowerState::switch_on_disabled;
+    report("at rest" + after + ": switch on disabled");
+  }
+}
+
+bool SimDrive::holds_in_quick_stop() const {
+  const std::int16_t option = quick_stop_option();
+  return option >= 5 && option <= 8;
+}
+
+void SimDrive::publish() {
+  auto sw = canopen::statusword_of(state);
+  // CSP: bit 12 "drive follows the command value" while enabled; bit 11 while 0x607D limits.
+  if (state == PowerState::operation_enabled && csp()) sw |= kStatusFollowsCommand;
+  if (limited_) sw |= kStatusInternalLimit;
+  od().set<std::uint16_t>({canopen::kIndexStatusword, 0}, sw);
+  od().set<std::int32_t>({canopen::kIndexPositionActual, 0}, actual_um());
+  const double um_s = servo_.velocity_m_s() * 1e6;
+  const bool reversed = (od().get<std::uint8_t>({kIndexPolarity, 0}) & kVelocityPolarity) != 0;
+  od().set<std::int32_t>({canopen::kIndexVelocityActual, 0},
+                         static_cast<std::int32_t>(std::lround(reversed ? -um_s : um_s)));
+  set_force(force_n);
+}
+
+}  // namespace ankle::sim
