@@ -93,6 +93,41 @@ TEST(SimDevice, DeterministicWithASeed) {
   EXPECT_EQ(forces_with_noise(7), forces_with_noise(8));  // the physics itself has no noise
 }
 
+TEST(SimDevice, NmtCommandsAndTheHeartbeatAsCiA301Says) {
+  Bench b;
+  auto heartbeat_state = [&](std::uint8_t node) {
+    const std::size_t before = b.sent(0x700U + node).size();
+    b.step(0.1);
+    const auto beats = b.sent(0x700U + node);
+    EXPECT_GT(beats.size(), before) << "node " << int(node);
+    return beats.empty() ? -1 : beats.back().second.data[0];
+  };
+  for (const std::uint8_t node : {1, 10})
+    EXPECT_EQ(b.write_abort(node, {0x1017, 0}, 100, 2), 0u);
+  EXPECT_EQ(heartbeat_state(1), 0x7F) << "pre-operational";
+  b.handle(canopen::nmt_frame(canopen::NmtCommand::start, 1));
+  EXPECT_EQ(heartbeat_state(1), 0x05);
+  EXPECT_EQ(heartbeat_state(10), 0x7F) << "addressed to node 1 only";
+  b.handle(canopen::nmt_frame(canopen::NmtCommand::stop, 0));
+  EXPECT_EQ(heartbeat_state(1), 0x04);
+  EXPECT_EQ(heartbeat_state(10), 0x04);
+  const std::size_t answers = b.sent(0x581).size();
+  b.handle(canopen::sdo_upload_initiate(1, {0x1000, 0}));
+  EXPECT_EQ(b.sent(0x581).size(), answers) << "no SDO while stopped";
+  b.handle(canopen::nmt_frame(canopen::NmtCommand::enter_pre_operational, 0));
+  EXPECT_EQ(heartbeat_state(1), 0x7F);
+  for (const auto command :
+       {canopen::NmtCommand::reset_node, canopen::NmtCommand::reset_communication}) {
+    const std::size_t boot_ups = b.sent(0x70A).size();
+    b.handle(canopen::nmt_frame(command, 10));
+    ASSERT_EQ(b.sent(0x70A).size(), boot_ups + 1);
+    EXPECT_EQ(b.sent(0x70A).back().second.data[0], 0x00) << "boot-up";
+    EXPECT_EQ(b.read(10, {0x1017, 0}), 0u) << "its defaults back";
+    EXPECT_EQ(b.write_abort(10, {0x1017, 0}, 100, 2), 0u);
+    EXPECT_EQ(heartbeat_state(10), 0x7F) << "the heartbeat producer again";
+  }
+}
+
 TEST(Faults, ParsesTheSpecSyntax) {
   EXPECT_EQ(parse_fault("load-spike:2@1.5"), (FaultSpec{FaultKind::load_spike, 2, 1.5}));
   EXPECT_EQ(parse_fault("drive-fault@3"),
