@@ -71,27 +71,32 @@ TEST(MasterRunTimeChecks, APdoOfAnotherLengthThanMappedIsNotReadAndIsNamedOnce) 
 TEST(MasterRunTimeChecks, TheLoadCellIsCountedMissingFromTheDrivesFirstAnswer) {
   auto bus = can::open_transport("inproc:master-checks-force");
   canopen::Master master(*bus, {});
+  // A cycle as the loop runs it: the SYNC, then the answers, then the next poll counts them.
+  auto cycle = [&master](double t_s) {
+    master.send_cycle();
+    master.poll(t_s);
+  };
   // Before a drive answers at all nothing is counted (boot, or a node not there yet).
-  master.send_cycle();
-  master.send_cycle();
+  cycle(0.0);
+  cycle(0.0);
   EXPECT_EQ(master.drive(0).force_missed_cycles, 0u);
   // Drive 1 answers with TPDO1 only: its force is missing from then on, cycle by cycle.
   for (std::uint32_t k = 1; k <= 4; ++k) {
     master.handle(tpdo(canopen::kTpdo1Base, 1, 6), k * 0.002);
     master.handle(tpdo(canopen::kTpdo1Base, 2, 6), k * 0.002);
     master.handle(tpdo(canopen::kTpdo2Base, 2, 6), k * 0.002);
-    master.send_cycle();
+    cycle(k * 0.002);
     EXPECT_EQ(master.drive(0).force_missed_cycles, k);
     EXPECT_EQ(master.drive(1).force_missed_cycles, 0u);
   }
   // Its first TPDO2 ends the count; a short one does not.
   master.handle(tpdo(canopen::kTpdo1Base, 1, 6), 0.012);
   master.handle(tpdo(canopen::kTpdo2Base, 1, 5), 0.012);
-  master.send_cycle();
+  cycle(0.012);
   EXPECT_EQ(master.drive(0).force_missed_cycles, 5u);
   master.handle(tpdo(canopen::kTpdo1Base, 1, 6), 0.014);
   master.handle(tpdo(canopen::kTpdo2Base, 1, 6), 0.014);
-  master.send_cycle();
+  cycle(0.014);
   EXPECT_EQ(master.drive(0).force_missed_cycles, 0u);
 }
 
@@ -153,6 +158,127 @@ TEST(MasterBoot, AnOptionalObjectTheNodeLacksIsNoRefusal) {
         {node, {0x1006, 0}, static_cast<std::uint32_t>(canopen::SdoAbort::no_object)});
   Robot robot(unique_bus("inproc"), {}, lacking);
   EXPECT_NO_THROW(robot.boot());
+}
+
+sim::SimConfig with_quirk(sim::NodeQuirks q) {
+  sim::SimConfig c;
+  c.quirks.push_back(std::move(q));
+  return c;
+}
+
+TEST(MasterBoot, ANodeWrongInOneWayIsRefusedNamingNodeObjectAndWhy) {
+  struct Case {
+    const char* name;
+    sim::NodeQuirks quirk;
+    const char* step;
+    const char* object;
+    const char* says;  ///< a phrase of the refusal's why
+  };
+  const Case cases[] = {
+      {"a drive that is not a CiA 402 drive",
+       {.node = 2, .device_type = 0x00000191},
+       "identify",
+       "0x1000:00",
+       "is not a CiA 402 drive"},
+      {"an I/O node that is not CiA 401",
+       {.node = 10, .device_type = 0x00020192},
+       "identify",
+       "0x1000:00",
+       "is not a CiA 401"},
+      {"a drive without cyclic synchronous position",
+       {.node = 3, .supported_drive_modes = 0x00000001},
+       "drive-modes",
+       "0x6502:00",
+       "lack cyclic synchronous position"},
+      {"a drive that does not take mode 8",
+       {.node = 1, .ignores_mode = true},
+       "mode",
+       "0x6061:00",
+       "reads 0 after 0x6060 = 8"},
+      {"a TPDO2 mapping that reads back different",
+       {.node = 2, .tpdo2_mapping_reads_back_different = true},
+       "pdo-mapping",
+       "0x1A01:01",
+       "reads back"},
+      {"a drive without the heartbeat consumer",
+       {.node = 2, .missing_objects = {0x1016}},
+       "master-heartbeat",
+       "0x1016:01",
+       "protects against a drive going on"},
+      {"a drive without an abort connection option",
+       {.node = 1, .missing_objects = {0x6007}},
+       "loss-reaction",
+       "0x6007:00",
+       "protects against a drive holding or coasting"},
+      {"an I/O node without error outputs",
+       {.node = 10, .missing_objects = {0x6206}},
+       "error-outputs",
+       "0x6206:01",
+       "buckle"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    Robot robot(unique_bus("inproc"), {}, with_quirk(c.quirk));
+    try {
+      robot.boot();
+      ADD_FAILURE() << "booted";
+    } catch (const canopen::BootError& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(e.node(), c.quirk.node) << what;
+      EXPECT_EQ(e.step(), c.step) << what;
+      EXPECT_EQ(e.object(), c.object) << what;
+      EXPECT_NE(what.find(c.says), std::string::npos) << what;
+    }
+    // Refused before anything could move: no drive left switch on disabled.
+    robot.sim().inspect([](const sim::SimDevice& d) {
+      for (int leg = 0; leg < 3; ++leg)
+        EXPECT_NE(d.drive_state(leg), PowerState::operation_enabled) << leg;
+    });
+  }
+}
+
+TEST(MasterBoot, ADriveWithoutTheOptionalCycleObjectsBoots) {
+  // 0x60C2 and 0x1006 tell a drive the SYNC period; a drive without them takes it from the
+  // SYNCs. Where present the master sets 0x60C2 to the cycle (2 ms = 2 x 10^-3 s at 500 Hz).
+  Robot without(unique_bus("inproc"), {},
+                with_quirk({.node = 1, .missing_objects = {0x60C2, 0x1006}}));
+  EXPECT_NO_THROW(without.boot());
+  EXPECT_FALSE(without.master().identity(0).interpolation_period_set);
+  EXPECT_TRUE(without.master().identity(1).interpolation_period_set);
+  canopen::SdoClient sdo(without.bus());
+  EXPECT_EQ(sdo.read<std::uint8_t>(2, {0x60C2, 1}), 2u);
+  EXPECT_EQ(sdo.read<std::int8_t>(2, {0x60C2, 2}), -3);
+}
+
+TEST(MasterBoot, EveryPdoTheMasterDoesNotUseIsSwitchedOffAndSilentOnTheBus) {
+  // The simulated drives ship RPDO2, TPDO3 and TPDO4 valid, as many real drives do.
+  const std::string uri = unique_bus("inproc");
+  Robot robot(uri);
+  auto listener = can::open_transport(uri);  // sees every frame on the bus
+  robot.boot();
+  canopen::SdoClient sdo(robot.bus());
+  for (const std::uint8_t node : {1, 2, 3}) {
+    SCOPED_TRACE(static_cast<int>(node));
+    for (const std::uint16_t comm : {0x1401, 0x1402, 0x1403, 0x1802, 0x1803})
+      EXPECT_NE(sdo.read<std::uint32_t>(node, {comm, 1}) & 0x80000000U, 0u) << std::hex << comm;
+  }
+  for (const std::uint16_t comm : {0x1401, 0x1402, 0x1403, 0x1801, 0x1802, 0x1803})
+    EXPECT_NE(sdo.read<std::uint32_t>(10, {comm, 1}) & 0x80000000U, 0u) << std::hex << comm;
+  can::Frame f;
+  while (!listener->receive(f, std::chrono::microseconds(0))) {
+  }
+  robot.run(100);  // 0.2 s of SYNCs and RPDOs
+  int used = 0;
+  while (!listener->receive(f, std::chrono::microseconds(0))) {
+    const std::uint32_t function = f.id & 0x780;
+    const std::uint32_t node = f.id & 0x7F;
+    EXPECT_FALSE(node >= 1 && node <= 10 &&
+                 (function == 0x300 || function == 0x380 || function == 0x400 ||
+                  function == 0x480 || function == 0x500 || (function == 0x280 && node == 10)))
+        << "a frame of a PDO the master does not use: 0x" << std::hex << f.id;
+    used += function == canopen::kTpdo2Base ? 1 : 0;
+  }
+  EXPECT_GE(used, 3 * 90) << "the TPDO2s the master uses still come";
 }
 
 }  // namespace

@@ -123,6 +123,13 @@ void Master::poll(double now_s) noexcept {
     }
     handle(f, now_s);
   }
+  // A drive answers a SYNC within its cycle: by the next poll its answers are in. Counting the
+  // drives that missed it here, not at the next SYNC, lets the loop see a quiet load cell in
+  // the same cycle (docs/safety.md, force_missing within 3 cycles).
+  if (sync_sent_) {
+    count_answers();
+    sync_sent_ = false;
+  }
   last_poll_s_ = now_s;
   const double timeout = config_.heartbeat_timeout_factor * config_.heartbeat_producer_ms * 1e-3;
   for (std::size_t slot = 0; slot <= kDriveCount; ++slot) {
@@ -298,16 +305,20 @@ void Master::hold_drive(int drive, std::uint16_t controlword) noexcept {
   set_drive_command(drive, controlword, drives_[static_cast<std::size_t>(drive)].position_um);
 }
 
-void Master::send_cycle() noexcept {
-  for (int i = 0; i < kDriveCount; ++i) {
-    const auto s = static_cast<std::size_t>(i);
-    DriveFeedback& fb = drives_[s];
+void Master::count_answers() noexcept {
+  for (DriveFeedback& fb : drives_) {
     if (fb.tpdo1_count > 0) {
       fb.missed_cycles = fb.tpdo1_since_sync == 0 ? fb.missed_cycles + 1 : 0;
       fb.force_missed_cycles = fb.tpdo2_since_sync == 0 ? fb.force_missed_cycles + 1 : 0;
     }
     fb.tpdo1_since_sync = 0;
     fb.tpdo2_since_sync = 0;
+  }
+}
+
+void Master::send_cycle() noexcept {
+  for (int i = 0; i < kDriveCount; ++i) {
+    const auto s = static_cast<std::size_t>(i);
     can::Frame f;
     f.id = kRpdo1Base + config_.drive_nodes[s];
     f.dlc = 6;
@@ -321,6 +332,7 @@ void Master::send_cycle() noexcept {
   io.data[0] = buckle_powered_ ? io_bit::kBuckle : 0;
   note(bus_.send(io), true);
   note(bus_.send(sync_frame()), true);
+  sync_sent_ = true;
   // One event per change, so a link that stays down is one fault, not one per cycle.
   if (cycle_failed_ != health_.failing) {
     health_.failing = cycle_failed_;

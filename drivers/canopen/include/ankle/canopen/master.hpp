@@ -151,7 +151,7 @@ struct DriveFeedback {
   std::uint64_t tpdo1_count = 0, tpdo2_count = 0;
   double last_tpdo1_s = 0.0;
   /// Consecutive SYNC cycles without a TPDO1 from this drive, counted once it has sent one:
-  /// dropped or delayed frames (updated by send_cycle()).
+  /// dropped or delayed frames (updated by the first poll() after each SYNC).
   std::uint32_t missed_cycles = 0;
   std::uint32_t tpdo1_since_sync = 0;
   /// Consecutive SYNC cycles without a TPDO2 (the load cell) of the mapped length, counted
@@ -247,6 +247,8 @@ class Master {
   /// Reads what a node still reports from before (0x1001, 0x1003:01); logged_error event.
   void survey(std::uint8_t node);
   void produce_heartbeat(double now_s) noexcept;
+  /// Which drives answered the last SYNC (missed_cycles, force_missed_cycles).
+  void count_answers() noexcept;
   /// A drive that is not operational sends no TPDO1: its statusword is read by expedited
   /// SDO instead (SDO works in pre-operational), one request per 100 ms, answered in handle().
   void poll_statusword(int drive, double now_s) noexcept;
@@ -280,6 +282,7 @@ class Master {
   double bus_load_ = 0.0;
   TransportHealth health_;
   bool cycle_failed_ = false;  ///< a link failure since the last send_cycle()
+  bool sync_sent_ = false;     ///< a SYNC went out since the last poll() counted its answers
   double last_poll_s_ = 0.0;
 };
 
