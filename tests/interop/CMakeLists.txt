@@ -23,3 +23,17 @@ foreach(profile loopback network)
     TIMEOUT 300 RESOURCE_LOCK dds_handshakes PROCESSORS ${ANKLE_SLOTS_ONE_CORE} COST 30
     ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;CYCLONE_SUBSCRIBER=$<TARGET_FILE:ankle-cyclone-subscriber>;ANKLE_DDS_PROFILE=ankle_${profile}")
 endforeach()
+
+# Peers nobody here wrote (docs/can.md, "Independent peers"): node-canopen (npm `canopen`,
+# package-lock.json) on the udp: bus through a frame-only adapter (canopen/udp_bus.js), in a
+# private loopback-only network namespace. ankle-udp-bus-peer is this project's own udp:
+# transport as a command-line node, the other end of the adapter's byte-for-byte test.
+add_executable(ankle-udp-bus-peer canopen/udp_peer.cpp)
+set_target_properties(ankle-udp-bus-peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+target_link_libraries(ankle-udp-bus-peer PRIVATE ankle_can ankle_warnings)
+
+add_test(NAME interop.canopen_adapter
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node --test ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_udp_bus.js)
+set_tests_properties(interop.canopen_adapter PROPERTIES LABELS "interop;canopen" TIMEOUT 120
+  PROCESSORS ${ANKLE_SLOTS_ONE_CORE}
+  ENVIRONMENT "UDP_PEER=$<TARGET_FILE:ankle-udp-bus-peer>")
