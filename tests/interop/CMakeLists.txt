@@ -37,3 +37,11 @@ add_test(NAME interop.canopen_adapter
 set_tests_properties(interop.canopen_adapter PROPERTIES LABELS "interop;canopen" TIMEOUT 120
   PROCESSORS ${ANKLE_SLOTS_ONE_CORE}
   ENVIRONMENT "UDP_PEER=$<TARGET_FILE:ankle-udp-bus-peer>")
+# A node-canopen master checks each node ankle-sim simulates against CiA 301/402/401 and
+# ../shared/canopen-expectations.md; passes only when every named check does.
+add_test(NAME interop.canopen_conformance
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_conformance.py)
+set_tests_properties(interop.canopen_conformance PROPERTIES LABELS "interop;canopen" TIMEOUT 600
+  PROCESSORS ${ANKLE_SLOTS_ONE_CORE}
+  ENVIRONMENT "ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")

@@ -1,0 +1,99 @@
+"""Process helpers for the node-canopen tests (docs/can.md, "Independent peers"): a free udp: bus,
+ankle-sim on it, the node-canopen peers (node), ankled with a config on the bus, candump traces.
+Everything runs on 127.0.0.1 inside the private network namespace of scripts/netns.sh."""
+import os
+import random
+import re
+import signal
+import socket
+import subprocess
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.abspath(os.path.join(HERE, "../../.."))
+ANKLE_SIM = os.environ.get("ANKLE_SIM_BIN", os.path.join(ROOT, "build/bin/ankle-sim"))
+ANKLED = os.environ.get("ANKLED_BIN", os.path.join(ROOT, "build/bin/ankled"))
+NODE = os.environ.get("NODE_BIN", "node")
+CANDUMP_LINE = re.compile(r"\((\d+\.\d+)\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#(R|[0-9A-F]*)$")
+
+
+def free_udp_bus():
+    """A base port with the bus's 8 ports free (the udp: bus takes PORT .. PORT+7)."""
+    for _ in range(100):
+        base = random.randrange(20000, 60000, 8)
+        socks = []
+        try:
+            for p in range(base, base + 8):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(s)
+                s.bind(("127.0.0.1", p))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    raise RuntimeError("no free UDP port range")
+
+
+def read_trace(path):
+    """[(t, id, bytes)] of the standard data frames of a candump log."""
+    out = []
+    with open(path) as f:
+        for line in f:
+            m = CANDUMP_LINE.match(line.strip())
+            if m and len(m[3]) == 3 and m[4] != "R":
+                out.append((float(m[1]), int(m[3], 16), bytes.fromhex(m[4])))
+    return out
+
+
+class Proc:
+    """A child process with its output in a file, stopped with SIGTERM (then SIGKILL)."""
+
+    def __init__(self, argv, out_path, env=None):
+        self.out_path = out_path
+        self.out = open(out_path, "w")
+        self.proc = subprocess.Popen(argv, stdout=self.out, stderr=subprocess.STDOUT,
+                                     env=dict(os.environ, **(env or {})))
+
+    def output(self):
+        with open(self.out_path) as f:
+            return f.read()
+
+    def wait_output(self, text, timeout):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if text in self.output():
+                return True
+            if self.proc.poll() is not None:
+                return text in self.output()
+            time.sleep(0.02)
+        return False
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=10)
+        self.out.close()
+
+
+def start_sim(uri, tmp, *extra, can_log=None):
+    argv = [ANKLE_SIM, "--bus", uri, "--rt-priority", "0", *extra]
+    if can_log:
+        argv += ["--can-log", can_log]
+    p = Proc(argv, os.path.join(tmp, "sim.out"))
+    time.sleep(0.2)  # it has bound its slot
+    return p
+
+
+def start_drive(uri, tmp, node, variant="conforming", name=None):
+    """A node-canopen CiA 402 drive (drive/drive.js) as `node`, departing from the profile in the
+    way `variant` names (drive/variants.js)."""
+    p = Proc([NODE, os.path.join(HERE, "drive/drive.js"), "--bus", uri, "--node", str(node),
+              "--variant", variant], os.path.join(tmp, name or f"drive{node}.out"))
+    assert p.wait_output("ready", 10), p.output()
+    return p
