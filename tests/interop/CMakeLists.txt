@@ -45,3 +45,27 @@ add_test(NAME interop.canopen_conformance
 set_tests_properties(interop.canopen_conformance PROPERTIES LABELS "interop;canopen" TIMEOUT 600
   PROCESSORS ${ANKLE_SLOTS_ONE_CORE}
   ENVIRONMENT "ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
+# The same master against the node-canopen drive (canopen/drive), a node written from CiA 402
+# alone: the checks can all pass, and the drive the next test uses conforms.
+add_test(NAME interop.canopen_conformance_drive
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_conformance_drive.py)
+set_tests_properties(interop.canopen_conformance_drive PROPERTIES LABELS "interop;canopen" TIMEOUT 300
+  PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
+# ankled as the master of a node-canopen drive (node 2) beside ankle-sim's other nodes, over
+# REST: a session completes with the conforming drive, its own default PDOs are switched off,
+# and each drive that is wrong in one way is refused by name before anything moves.
+add_test(NAME interop.canopen_drives
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_drives.py)
+set_tests_properties(interop.canopen_drives PROPERTIES LABELS "interop;canopen" TIMEOUT 900
+  PROCESSORS ${ANKLE_SLOTS_WAITING}
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
+# A session's candump trace as pcap (SocketCAN link type) through tshark's CANopen dissector:
+# no malformed frame, no expert warning; one malformed frame added is caught.
+add_test(NAME interop.canopen_tshark
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_tshark.py)
+set_tests_properties(interop.canopen_tshark PROPERTIES LABELS "interop;canopen" TIMEOUT 300
+  PROCESSORS ${ANKLE_SLOTS_WAITING}
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")

@@ -1,0 +1,138 @@
+"""The real daemon (ankled) as the master of a node-canopen CiA 402 drive (drive/drive.js, written
+from the profile) as node 2, with ankle-sim simulating the other nodes (--omit-node 2), all on
+one udp: bus, driven over REST as tests/api does (log in, a patient and a plan, reset, home,
+start). docs/can.md, "Independent peers":
+- the conforming drive: a session completes, and the drive's own default PDOs (RPDO2, TPDO3,
+  TPDO4, on at power-on) are switched off by the master: none of their COB-IDs on the bus;
+- a drive wrong in one way is refused by name before anything moves (no drive enabled, no target
+  changed on the bus): at boot (ankled exits 1 naming node, step, object and why; log
+  `event=boot_refused node=2`) or, when it boots, by a latched fault that a reset cannot clear;
+- a drive whose TPDO2 stops mid-session: the session ends aborted with `force_missing` within
+  3 cycles of its last TPDO2.
+Run by ctest (interop.canopen_drives) in a loopback-only network namespace."""
+import re
+import signal
+import time
+
+import pytest
+
+from rig import DRIVE_NODE, SHORT_PLAN, Rig, nothing_moved, session, wait_for
+from conftest import _contract_checked  # noqa: F401  (every response checked against docs/openapi.json)
+
+NODE = DRIVE_NODE
+BOOT_REFUSAL = re.compile(r"the device did not boot: node (\d+): boot step '([a-z-]+)' \(object (0x[0-9A-F]{4}:[0-9A-F]{2})\): (.+)")
+
+
+@pytest.fixture
+def rig_of(tmp_path):
+    made = []
+
+    def make(variant):
+        (tmp_path / variant).mkdir(parents=True, exist_ok=True)
+        r = Rig(tmp_path / variant, variant)
+        made.append(r)
+        return r
+
+    yield make
+    for r in made:
+        r.stop()
+
+
+def test_the_conforming_node_canopen_drive_completes_a_session_and_its_own_pdos_are_off(tmp_path, rig_of):
+    rig = rig_of("conforming")
+    c = rig.daemon()
+    c.make_ready()
+    sid = session(c)
+    assert c.post(f"/sessions/{sid}/start").status_code == 200
+    done = c.wait_session(sid, {"completed", "aborted", "stopped"}, timeout=90)
+    assert done["state"] == "completed", done["events"]
+    out = rig.drive.output()
+    assert "power state operation_enabled" in out, out
+    # The master switched off what it does not use, by SDO: the drive's own report at NMT start...
+    started = [line for line in out.splitlines() if "PDOs at NMT start" in line]
+    assert started, out
+    assert all(f"{x}=off" in started[-1] for x in ("1401", "1802", "1803")), started[-1]
+    # ...and on the bus: none of those COB-IDs, from this drive or any other.
+    frames = rig.frames()
+    unused = sorted({hex(cob) for _, cob, _ in frames if (cob & 0x780) in (0x300, 0x380, 0x480) and 1 <= cob & 0x7F <= 3})
+    assert not unused, f"frames of PDOs the master does not use: {unused}"
+    # What it does use, from the node-canopen drive: one TPDO1 and one TPDO2 of 6 bytes.
+    assert any(cob == 0x180 + NODE and len(d) == 6 for _, cob, d in frames)
+    assert any(cob == 0x280 + NODE and len(d) == 6 for _, cob, d in frames)
+
+
+# (variant, boot step, object, words the reason must contain)
+BOOT_REFUSALS = [
+    ("wrong-device-type", "identify", "0x1000:00", "401"),
+    ("no-csp", "drive-modes", "0x6502:00", "cyclic synchronous position"),
+    ("mode-not-taken", "mode", "0x6061:00", "8"),
+    ("no-0x1016", "master-heartbeat", "0x1016:01", "heartbeat"),
+    ("no-0x6007", "loss-reaction", "0x6007:00", "0x6007"),
+    ("mapping-reads-back-different", "pdo-mapping", "0x1A01:01", "0x1A01"),
+]
+
+
+@pytest.mark.parametrize("variant,step,obj,why", BOOT_REFUSALS, ids=[v[0] for v in BOOT_REFUSALS])
+def test_a_drive_wrong_in_one_way_is_refused_at_boot_by_name_before_any_motion(tmp_path, rig_of, variant, step, obj, why):
+    rig = rig_of(variant)
+    status, stderr = rig.refused_boot()
+    assert status == 1, f"ankled exited {status}:\n{stderr[-3000:]}"
+    found = [m for m in (BOOT_REFUSAL.search(line) for line in stderr.splitlines()) if m]
+    assert found, f"no boot refusal line:\n{stderr[-3000:]}"
+    node, got_step, got_obj, reason = found[-1].groups()
+    assert (int(node), got_step, got_obj.upper().replace("0X", "0x")) == (NODE, step, obj), found[-1].group(0)
+    assert why.lower() in reason.lower(), f"the reason does not say why: {reason}"
+    assert re.search(rf"event=boot_refused\b.*\bnode={NODE}\b", stderr), "no log line event=boot_refused node=2"
+    if variant == "no-0x1016":
+        # What the object protects against: the drive would not stop by itself without a master.
+        assert re.search(r"master|stop|protect", reason, re.I), reason
+    nothing_moved(rig)
+
+
+# (variant, latched fault)
+RUNTIME_REFUSALS = [("short-tpdo2", "pdo_length"), ("no-tpdo2", "force_missing")]
+
+
+@pytest.mark.parametrize("variant,fault", RUNTIME_REFUSALS, ids=[v[0] for v in RUNTIME_REFUSALS])
+def test_a_drive_without_valid_force_data_boots_but_nothing_moves(tmp_path, rig_of, variant, fault):
+    rig = rig_of(variant)
+    c = rig.daemon()
+    d = wait_for(lambda: (lambda x: x if fault in x["faults"] else None)(c.device()), 10,
+                 f"the latched fault {fault} in GET /device")
+    assert d["latched"], d
+    r = c.post("/device/reset")
+    assert r.status_code == 409, r.text
+    assert c.post("/device/home").status_code == 409
+    time.sleep(0.5)
+    assert fault in c.device()["faults"]
+    if variant == "short-tpdo2":
+        # The safety event names the leg (node 2), the received and the expected length.
+        events = [line for line in rig.log().splitlines() if "pdo_length" in line]
+        assert any(re.search(r"\bleg=2\b", e) and re.search(r"\bvalue=4\b", e) and re.search(r"\blimit=6\b", e)
+                   for e in events), events[:5]
+    nothing_moved(rig)
+
+
+def test_a_drive_whose_tpdo2_stops_mid_session_aborts_it_within_3_cycles(tmp_path, rig_of):
+    rig = rig_of("tpdo2-stops")
+    c = rig.daemon()
+    c.make_ready()
+    sid = session(c, dict(SHORT_PLAN, cycles=20))
+    assert c.post(f"/sessions/{sid}/start").status_code == 200
+    c.wait_device("running")
+    time.sleep(0.7)
+    rig.drive.proc.send_signal(signal.SIGUSR1)
+    done = c.wait_session(sid, {"completed", "aborted", "stopped"}, timeout=20)
+    assert done["state"] == "aborted", done
+    kinds = [e["kind"] for e in done["events"]]
+    assert "force_missing" in kinds, kinds
+    # On the bus: the SYNCs between the drive's last TPDO2 and the master's quick stop (controlword
+    # 0x0002 to a drive, or the buckle released): the one it answered and at most 3 more.
+    time.sleep(0.3)
+    frames = rig.frames()
+    last = max(i for i, (_, cob, _) in enumerate(frames) if cob == 0x280 + NODE)
+    reaction = next((i for i, (_, cob, d) in enumerate(frames) if i > last and (
+        (0x201 <= cob <= 0x203 and len(d) >= 2 and d[0] & 0x87 == 0x02) or (cob == 0x20A and len(d) >= 1 and d[0] & 1 == 0))), None)
+    assert reaction is not None, "no quick stop and no buckle release on the bus after the last TPDO2"
+    syncs = sum(1 for _, cob, _ in frames[last:reaction] if cob == 0x080)
+    assert syncs <= 4, f"{syncs} SYNC between the last TPDO2 and the quick stop"
