@@ -42,7 +42,7 @@ class Rig:
         self.server.start()
         return self.server.login("therapist")
 
-    def refused_boot(self, timeout=60):
+    def refused_boot(self, timeout=30):
         """ankled on the bus when its boot must fail: (exit status, stderr)."""
         r = subprocess.run([ANKLED, "--data-dir", self.data_dir, "--listen", f"127.0.0.1:{free_port()}",
                             "--config", self.config], capture_output=True, text=True, timeout=timeout)

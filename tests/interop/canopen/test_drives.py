@@ -38,7 +38,7 @@ def rig_of(tmp_path):
         r.stop()
 
 
-def test_the_conforming_node_canopen_drive_completes_a_session_and_its_own_pdos_are_off(tmp_path, rig_of):
+def test_the_conforming_node_canopen_drive_completes_a_session(rig_of):
     rig = rig_of("conforming")
     c = rig.daemon()
     c.make_ready()
@@ -46,19 +46,26 @@ def test_the_conforming_node_canopen_drive_completes_a_session_and_its_own_pdos_
     assert c.post(f"/sessions/{sid}/start").status_code == 200
     done = c.wait_session(sid, {"completed", "aborted", "stopped"}, timeout=90)
     assert done["state"] == "completed", done["events"]
+    assert "power state operation_enabled" in rig.drive.output(), rig.drive.output()
+    # What the master uses, from the node-canopen drive: TPDO1 and TPDO2 of 6 bytes each.
+    frames = rig.frames()
+    assert any(cob == 0x180 + NODE and len(d) == 6 for _, cob, d in frames)
+    assert any(cob == 0x280 + NODE and len(d) == 6 for _, cob, d in frames)
+
+
+def test_the_drives_own_default_pdos_are_switched_off_by_the_master(rig_of):
+    rig = rig_of("conforming")
+    c = rig.daemon()
+    wait_for(lambda: all(x["nmt"] == "operational" for x in c.device()["drives"]), 10, "operational drives")
+    time.sleep(1.0)  # a second of SYNCs after the boot
+    # By SDO: the drive's own report of its PDOs when the master started it...
     out = rig.drive.output()
-    assert "power state operation_enabled" in out, out
-    # The master switched off what it does not use, by SDO: the drive's own report at NMT start...
     started = [line for line in out.splitlines() if "PDOs at NMT start" in line]
     assert started, out
     assert all(f"{x}=off" in started[-1] for x in ("1401", "1802", "1803")), started[-1]
-    # ...and on the bus: none of those COB-IDs, from this drive or any other.
-    frames = rig.frames()
-    unused = sorted({hex(cob) for _, cob, _ in frames if (cob & 0x780) in (0x300, 0x380, 0x480) and 1 <= cob & 0x7F <= 3})
+    # ...and on the bus: no RPDO2, TPDO3 or TPDO4 COB-ID of any drive.
+    unused = sorted({hex(cob) for _, cob, _ in rig.frames() if (cob & 0x780) in (0x300, 0x380, 0x480) and 1 <= cob & 0x7F <= 3})
     assert not unused, f"frames of PDOs the master does not use: {unused}"
-    # What it does use, from the node-canopen drive: one TPDO1 and one TPDO2 of 6 bytes.
-    assert any(cob == 0x180 + NODE and len(d) == 6 for _, cob, d in frames)
-    assert any(cob == 0x280 + NODE and len(d) == 6 for _, cob, d in frames)
 
 
 # (variant, boot step, object, words the reason must contain)
