@@ -28,11 +28,13 @@ class Rig:
         self.drive = start_drive(self.uri, self.tmp, node, variant)
         self.data_dir = tempfile.mkdtemp(prefix="ankled-canopen-", dir=self.tmp)
         self.config = os.path.join(self.data_dir, "ankled.toml")
-        # A 50 ms feedback time-out, as tests/api/test_master_loss.py has it for two processes on
-        # the loopback bus of a loaded 2-core machine (a node process in between here).
+        # The feedback time-out raised from 10 to 100 ms for these tests only: three processes
+        # (one of them node's event loop) share the loopback bus of a 2-core machine at load 20,
+        # where 50 ms (tests/api/test_master_loss.py) aborted 1 session in 6; what is tested
+        # here is what the master checks, which no time-out takes part in.
         with open(self.config, "w") as f:
             f.write(f'[device]\ncan = "{self.uri}"\n[dds]\nenabled = false\n'
-                    '[safety]\nfeedback_timeout_ms = 50.0\n')
+                    '[safety]\nfeedback_timeout_ms = 100.0\n')
         self.server = None
 
     def daemon(self):

@@ -43,7 +43,8 @@ def session_trace(tmp_path_factory):
     sim = start_sim(uri, tmp, can_log=trace)
     config = os.path.join(tmp, "ankled.toml")
     with open(config, "w") as f:
-        f.write(f'[device]\ncan = "{uri}"\n[dds]\nenabled = false\n[safety]\nfeedback_timeout_ms = 50.0\n')
+        # 100 ms as in rig.py: the trace, not the loop's timing, is under test here.
+        f.write(f'[device]\ncan = "{uri}"\n[dds]\nenabled = false\n[safety]\nfeedback_timeout_ms = 100.0\n')
     server = Server(data_dir=os.path.join(tmp, "data"), extra=["--config", config])
     os.makedirs(server.data_dir)
     try:
