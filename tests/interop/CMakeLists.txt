@@ -56,7 +56,7 @@ set_tests_properties(interop.canopen_conformance_drive PROPERTIES LABELS "intero
 # REST: a session completes with the conforming drive, its own default PDOs are switched off,
 # and each drive that is wrong in one way is refused by name before anything moves.
 add_test(NAME interop.canopen_drives
-  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -p no:cacheprovider
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
           ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_drives.py)
 set_tests_properties(interop.canopen_drives PROPERTIES LABELS "interop;canopen" TIMEOUT 900
   PROCESSORS ${ANKLE_SLOTS_WAITING}

@@ -16,6 +16,7 @@ import time
 
 import pytest
 
+from bus_figures import figures
 from rig import DRIVE_NODE, SHORT_PLAN, Rig, nothing_moved, session, wait_for
 from conftest import _contract_checked  # noqa: F401  (every response checked against docs/openapi.json)
 
@@ -51,6 +52,9 @@ def test_the_conforming_node_canopen_drive_completes_a_session(rig_of):
     frames = rig.frames()
     assert any(cob == 0x180 + NODE and len(d) == 6 for _, cob, d in frames)
     assert any(cob == 0x280 + NODE and len(d) == 6 for _, cob, d in frames)
+    f = figures(frames)
+    print(f"\nmaster boot {f['boot_s']:.3f} s; bus load {100 * f['load']:.1f} % "
+          f"(busiest second {100 * f['peak_load']:.1f} %) at {f['sync_hz']:.0f} SYNC/s")
 
 
 def test_the_drives_own_default_pdos_are_switched_off_by_the_master(rig_of):
