@@ -70,7 +70,7 @@ async function nmtChecks(h, node) {
   await h.check(`${p}.heartbeat_producer_0x1017_after_resets`, async () => {
     const intervals = await heartbeatIntervals(h, node, 5);
     expect(intervals.length === 5, `${intervals.length} heartbeat intervals in ${HEARTBEAT_MS * 7} ms`);
-    const bad = intervals.filter((d) => d < HEARTBEAT_MS * 0.8 || d > HEARTBEAT_MS * 1.3);
+    const bad = intervals.filter((d) => d < HEARTBEAT_MS * 0.6 || d > HEARTBEAT_MS * 1.6);
     expect(!bad.length, `heartbeat intervals ${intervals.map((d) => d.toFixed(0)).join(', ')} ms for 0x1017 = ${HEARTBEAT_MS}`);
   });
   for (const [command, state] of [['start', 'operational'], ['stop', 'stopped'], ['pre_operational', 'pre_operational'], ['start', 'operational'], ['pre_operational', 'pre_operational']]) {

@@ -106,6 +106,22 @@ function lastTpdo1(h, node) {
   return null;
 }
 
+/** Steps the drive to operation enabled by RPDO1, waiting on TPDO1 after each controlword. */
+async function enableByRpdo(h, node, rpdo, target) {
+  const steps = [[0x0000, 0x004f, 0x0040], [0x0006, MASK, 0x0021], [0x0007, MASK, 0x0023], [0x000f, MASK, 0x0027]];
+  for (const [cw, mask, want] of steps) {
+    rpdo.set(cw, target);
+    const deadline = Date.now() + 500;
+    let t = lastTpdo1(h, node);
+    while (!(t && (t.sw & mask) === want) && Date.now() < deadline) {
+      await sleep(SYNC_MS);
+      t = lastTpdo1(h, node);
+    }
+  }
+  await sleep(3 * SYNC_MS);
+  return lastTpdo1(h, node);
+}
+
 async function cspChecks(h, node) {
   const p = `${node}.csp`;
   const rpdo = await cspSetup(h, node);
@@ -122,6 +138,10 @@ async function cspChecks(h, node) {
   h.nmt('start', node);
   await h.waitHeartbeat(node, NMT_STATE.operational, 3 * HEARTBEAT_MS);
   await sleep(3 * SYNC_MS);
+  await h.check(`${p}.0x6061_8_after_0x6060_8`, async () => {
+    const shown = await h.pollUntil(() => h.readI8(node, 0x6061), (v) => v === 8, 200);
+    expect(shown === 8, `0x6061 = ${shown} in operational with SYNC after 0x6060 = 8`);
+  });
   for (const [name, cobId, bytes] of [['tpdo1', 0x180 + node, 6], ['tpdo2', 0x280 + node, 6]]) {
     await h.check(`${p}.${name}_once_per_sync`, async () => {
       const mark = h.mark();
@@ -133,12 +153,7 @@ async function cspChecks(h, node) {
     });
   }
   await h.check(`${p}.enable_by_rpdo`, async () => {
-    for (const cw of [0x0000, 0x0006, 0x0007, 0x000f]) {
-      rpdo.set(cw, actual);
-      await sleep(5 * SYNC_MS);
-    }
-    await sleep(5 * SYNC_MS);
-    const t = lastTpdo1(h, node);
+    const t = await enableByRpdo(h, node, rpdo, actual);
     expect(t && (t.sw & MASK) === 0x0027, `TPDO1 statusword ${t && hex(t.sw)}; expected operation enabled (0x0027)`);
   });
   await h.check(`${p}.statusword_bit12_follows_command`, async () => {
@@ -190,4 +205,4 @@ async function cspChecks(h, node) {
   await h.waitHeartbeat(node, NMT_STATE.pre_operational, 3 * HEARTBEAT_MS);
 }
 
-module.exports = { powerChecks, cspChecks, cspSetup, lastTpdo1, toSwitchOnDisabled, SYNC_MS, MASK };
+module.exports = { powerChecks, cspChecks, cspSetup, enableByRpdo, lastTpdo1, toSwitchOnDisabled, SYNC_MS, MASK };

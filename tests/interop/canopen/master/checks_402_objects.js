@@ -89,7 +89,7 @@ async function objectChecks(h, node, isDrive) {
 
 async function valueChecks(h, node) {
   const p = `${node}.value`;
-  await h.check(`${p}.0x6060_8_then_0x6061_8`, async () => {
+  await h.check(`${p}.0x6061_8_after_0x6060_8_without_sync`, async () => {
     await h.write(node, 0x6060, 0, i8(8));
     const shown = await h.pollUntil(() => h.readI8(node, 0x6061), (v) => v === 8, 200);
     expect(shown === 8, `0x6061 = ${shown} after 0x6060 = 8`);

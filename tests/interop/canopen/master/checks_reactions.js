@@ -8,7 +8,7 @@
 
 const { expect, hex, u8, u16, u32, i16 } = require('./harness');
 const { NMT_STATE, HEARTBEAT_MS } = require('./checks_301');
-const { cspSetup, lastTpdo1, SYNC_MS, MASK } = require('./checks_402_motion');
+const { cspSetup, enableByRpdo, SYNC_MS, MASK } = require('./checks_402_motion');
 const { sleep } = require('../support');
 
 const MASTER_HEARTBEAT_MS = 50;
@@ -47,12 +47,7 @@ async function enabledUnderMaster(h, node, setup) {
   h.startSync(SYNC_MS);
   h.nmt('start', node);
   expect(await h.waitHeartbeat(node, NMT_STATE.operational, 3 * HEARTBEAT_MS), 'not operational after NMT start');
-  for (const cw of [0x0000, 0x0006, 0x0007, 0x000f]) {
-    rpdo.set(cw, actual);
-    await sleep(5 * SYNC_MS);
-  }
-  await sleep(5 * SYNC_MS);
-  const t = lastTpdo1(h, node);
+  const t = await enableByRpdo(h, node, rpdo, actual);
   expect(t && (t.sw & MASK) === 0x0027, `not operation enabled (TPDO1 statusword ${t && hex(t.sw)})`);
   setup.ok = true;
 }

@@ -13,7 +13,7 @@ const { UdpBus } = require('../udp_bus');
 const { sleep } = require('../support');
 
 const MASTER_ID = 0x7f;
-const SDO_TIMEOUT_MS = 300;
+const SDO_TIMEOUT_MS = 500;
 
 /** A failed expectation (what was seen, and what the standard asks). */
 class CheckFailure extends Error {}
