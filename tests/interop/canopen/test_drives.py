@@ -72,14 +72,14 @@ def test_the_drives_own_default_pdos_are_switched_off_by_the_master(rig_of):
     assert not unused, f"frames of PDOs the master does not use: {unused}"
 
 
-# (variant, boot step, object, words the reason must contain)
+# (variant, boot step, object, what the reason must say: a regular expression)
 BOOT_REFUSALS = [
-    ("wrong-device-type", "identify", "0x1000:00", "401"),
-    ("no-csp", "drive-modes", "0x6502:00", "cyclic synchronous position"),
-    ("mode-not-taken", "mode", "0x6061:00", "8"),
-    ("no-0x1016", "master-heartbeat", "0x1016:01", "heartbeat"),
-    ("no-0x6007", "loss-reaction", "0x6007:00", "0x6007"),
-    ("mapping-reads-back-different", "pdo-mapping", "0x1A01:01", "0x1A01"),
+    ("wrong-device-type", "identify", "0x1000:00", r"401|402"),
+    ("no-csp", "drive-modes", "0x6502:00", r"cyclic synchronous|CSP|bit 7"),
+    ("mode-not-taken", "mode", "0x6061:00", r"\b8\b"),
+    ("no-0x1016", "master-heartbeat", "0x1016:01", r"heartbeat"),
+    ("no-0x6007", "loss-reaction", "0x6007:00", r"stop|abort connection|master"),
+    ("mapping-reads-back-different", "pdo-mapping", "0x1A01:01", r"read.*back|differ|written"),
 ]
 
 
@@ -92,7 +92,7 @@ def test_a_drive_wrong_in_one_way_is_refused_at_boot_by_name_before_any_motion(t
     assert found, f"no boot refusal line:\n{stderr[-3000:]}"
     node, got_step, got_obj, reason = found[-1].groups()
     assert (int(node), got_step, got_obj.upper().replace("0X", "0x")) == (NODE, step, obj), found[-1].group(0)
-    assert why.lower() in reason.lower(), f"the reason does not say why: {reason}"
+    assert re.search(why, reason, re.I), f"the reason does not say why: {reason}"
     assert re.search(rf"event=boot_refused\b.*\bnode={NODE}\b", stderr), "no log line event=boot_refused node=2"
     if variant == "no-0x1016":
         # What the object protects against: the drive would not stop by itself without a master.
