@@ -58,9 +58,8 @@ TEST(SimCia402, ValuesOutsideTheirRangeAreRefused) {
   EXPECT_EQ(b.write_abort(1, {0x6060, 0}, 8, 1), 0u);
   EXPECT_EQ(b.read(1, {0x6061, 0}), 8u) << "at once";
   EXPECT_EQ(b.write_abort(1, {0x6060, 0}, 99, 1), kValueRange) << "no such mode";
-  EXPECT_EQ(b.write_abort(1, {0x6060, 0}, 6, 1), kValueRange) << "homing: no homing objects";
-  for (const std::uint16_t homing : {0x6098, 0x6099, 0x609A, 0x607C})
-    EXPECT_EQ(b.read_abort(1, {homing, 0}), kNoObject) << std::hex << homing;
+  EXPECT_EQ(b.write_abort(1, {0x6098, 0}, 1, 1), kValueRange) << "homing on a switch: none";
+  EXPECT_EQ(b.write_abort(1, {0x6098, 0}, 35, 1), 0u) << "homing on the current position";
   EXPECT_EQ(b.write_abort(1, {0x6060, 0}, 1, 1), kValueRange) << "profile position: none";
   for (const std::uint16_t pp : {0x6081, 0x6083})
     EXPECT_EQ(b.read_abort(1, {pp, 0}), kNoObject) << std::hex << pp;
@@ -101,7 +100,11 @@ TEST(SimCia402, HasTheObjectsOfACspDrive) {
   }
   EXPECT_EQ(b.read(1, {0x1018, 2}), 0x192u) << "product: the profile";
   EXPECT_EQ(b.read(1, {0x603F, 0}), 0u) << "error code";
-  EXPECT_EQ(b.read(1, {0x6502, 0}), 0x80u) << "CSP (bit 7) only";
+  EXPECT_EQ(b.read(1, {0x6502, 0}), 0xA0u) << "CSP (bit 7) and homing (bit 5)";
+  for (const std::uint16_t homing : {0x607C, 0x6098, 0x609A})
+    EXPECT_EQ(b.read_abort(1, {homing, 0}), 0u) << std::hex << homing;
+  EXPECT_EQ(b.read(1, {0x6099, 0}), 2u) << "homing speeds: switch, zero";
+  EXPECT_EQ(b.read(1, {0x6098, 0}), 37u) << "homing on the current position";
   EXPECT_EQ(b.read(1, {0x607D, 0}), 2u);
   EXPECT_EQ(static_cast<std::int32_t>(b.read(1, {0x607D, 1})), -100000) << "the leg's stroke";
   EXPECT_EQ(static_cast<std::int32_t>(b.read(1, {0x607D, 2})), 100000);
@@ -195,4 +198,20 @@ TEST(SimCia402, AFaultShowsItsErrorCodeUntilReset) {
 }
 
 }  // namespace
+TEST(SimCia402, HomingOnTheCurrentPositionMakesItTheHomeOffsetAndMovesNothing) {
+  Bench b;
+  EXPECT_EQ(b.write_abort(1, {0x6060, 0}, 6, 1), 0u);
+  EXPECT_EQ(b.read(1, {0x6061, 0}), 6u);
+  EXPECT_EQ(b.write_abort(1, {0x607C, 0}, 1234, 4), 0u);
+  for (const std::uint32_t cw : {0x06u, 0x07u, 0x0Fu})
+    EXPECT_EQ(b.write_abort(1, {0x6040, 0}, cw, 2), 0u);
+  ASSERT_EQ(b.read(1, {0x6041, 0}) & 0x006F, 0x0027u) << "operation enabled";
+  EXPECT_EQ(b.read(1, {0x6041, 0}) & 0x1000, 0u) << "not homed yet";
+  const double leg_before = b.d.leg_displacement_m(0);
+  EXPECT_EQ(b.write_abort(1, {0x6040, 0}, 0x1F, 2), 0u) << "bit 4: homing start";
+  EXPECT_EQ(b.read(1, {0x6041, 0}) & 0x1400, 0x1400u) << "homing attained, target reached";
+  EXPECT_EQ(static_cast<std::int32_t>(b.read(1, {0x6064, 0})), 1234) << "position = home offset";
+  EXPECT_EQ(b.d.leg_displacement_m(0), leg_before) << "nothing moved";
+}
+
 }  // namespace ankle::sim

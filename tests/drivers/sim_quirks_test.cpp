@@ -147,7 +147,7 @@ TEST(SimQuirks, DeviceTypeAndSupportedDriveModesReadAsGiven) {
   EXPECT_EQ(b.read(1, {0x1000, 0}), 0x00000191u);
   EXPECT_EQ(b.read(2, {0x1000, 0}), 0x00020192u);
   EXPECT_EQ(b.read(2, {0x6502, 0}), 0x00000001u);
-  EXPECT_EQ(b.read(3, {0x6502, 0}), 0x00000080u) << "CSP (bit 7)";
+  EXPECT_EQ(b.read(3, {0x6502, 0}), 0x000000A0u) << "CSP (bit 7), homing (bit 5)";
   // Kept over a reset, as firmware keeps them.
   b.handle(canopen::nmt_frame(canopen::NmtCommand::reset_node, 0));
   EXPECT_EQ(b.read(1, {0x1000, 0}), 0x00000191u);

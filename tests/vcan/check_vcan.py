@@ -88,13 +88,22 @@ def i16(x):
 
 
 def expected_sdo(node, rate_hz):
-    """(index, sub, data or None for an upload) in boot order."""
-    seq = [(0x1000, 0, None), (0x1017, 0, HEARTBEAT_MS.to_bytes(2, "little"))]
+    """The downloads (index, sub, data) in boot order, as docs/can.md's "What the master checks"
+    lists them; the uploads the master makes between them are checked by required_uploads."""
+    seq = [(0x1017, 0, HEARTBEAT_MS.to_bytes(2, "little"))]
     if node in DRIVES:
+        # The PDOs a drive ships on that the master does not use (ankle-sim's: RPDO2, TPDO3,
+        # TPDO4) are switched off, COB-ID kept, bit 31 set.
+        seq += [(0x1401, 1, u32(0x80000300 + node)), (0x1802, 1, u32(0x80000380 + node)),
+                (0x1803, 1, u32(0x80000480 + node))]
         seq += pdo(0x1400, 0x200 + node, [0x60400010, 0x607A0020])
         seq += pdo(0x1800, 0x180 + node, [0x60410010, 0x60640020])
         seq += pdo(0x1801, 0x280 + node, [0x21000010, 0x606C0020])
-        seq += [(0x6060, 0, b"\x08"), (0x1006, 0, u32(round(1e6 / rate_hz)))]
+        period_us = round(1e6 / rate_hz)
+        whole_ms = period_us % 1000 == 0
+        seq += [(0x6060, 0, b"\x08"), (0x1006, 0, u32(period_us)),
+                (0x60C2, 2, bytes([(-3 if whole_ms else -4) & 0xFF])),
+                (0x60C2, 1, bytes([period_us // 1000 if whole_ms else round(period_us / 100)]))]
     else:
         seq += pdo(0x1400, 0x200 + node, [0x62000108])
         seq += pdo(0x1800, 0x180 + node, [0x60000108])
@@ -107,6 +116,18 @@ def expected_sdo(node, rate_hz):
     else:
         seq += [(0x6206, 1, b"\x01"), (0x6207, 1, b"\x00")]
     return seq
+
+
+def required_uploads(node):
+    """What the master must read before it starts a node: the device type and identity, a
+    drive's supported modes and mode display, every mapping and COB-ID it wrote, read back."""
+    up = [(0x1000, 0), (0x1018, 1)]
+    pdos = [(0x1400, 2), (0x1800, 2), (0x1801, 2)] if node in DRIVES else [(0x1400, 1), (0x1800, 1)]
+    if node in DRIVES:
+        up += [(0x6502, 0), (0x6061, 0), (0x1401, 1), (0x1802, 1), (0x1803, 1)]
+    for comm, count in pdos:
+        up += [(comm + 0x200, 0)] + [(comm + 0x200, k) for k in range(1, count + 1)] + [(comm, 1)]
+    return up
 
 
 def check_boot(frames, rate_hz):
@@ -154,17 +175,22 @@ def check_boot(frames, rate_hz):
                     bad.append(f"node {node}: SDO abort {frames[r].data.hex()}")
                 requests.append(f.data)
             j += 1
-        got = []
+        got, uploads = [], set()
         for d in requests:
+            if d[0] & 0xE0 == 0x60:
+                continue  # a segment of a segmented upload (0x1008 and the like): no object
             index, sub = int.from_bytes(d[1:3], "little"), d[3]
             if d[0] == 0x40:
-                got.append((index, sub, None))
+                uploads.add((index, sub))
             else:
                 size = 4 - ((d[0] >> 2) & 3)
                 got.append((index, sub, bytes(d[4:4 + size])))
         want = expected_sdo(node, rate_hz)
         if got != want:
-            bad.append(f"node {node}: SDO sequence {fmt_sdo(got)} != expected {fmt_sdo(want)}")
+            bad.append(f"node {node}: SDO downloads {fmt_sdo(got)} != expected {fmt_sdo(want)}")
+        unread = [f"{i:04X}:{s_}" for i, s_ in required_uploads(node) if (i, s_) not in uploads]
+        if unread:
+            bad.append(f"node {node}: not read before the start: {', '.join(unread)}")
         if j >= len(frames):
             bad.append(f"node {node}: no NMT start")
             break
@@ -172,7 +198,8 @@ def check_boot(frames, rate_hz):
         if k is None:
             bad.append(f"node {node}: no operational heartbeat after NMT start")
             break
-        print(f"        node {node}: {len(got)} SDO transfers as docs/can.md lists, operational at "
+        print(f"        node {node}: {len(got)} SDO downloads and {len(uploads)} uploads as docs/can.md "
+              f"lists, operational at "
               f"{frames[k].t - frames[0].t:.2f} s")
         i = k
     check(not bad, "boot: NMT, boot-up, SDO sequence, start, for nodes 1, 2, 3, 10"

@@ -300,6 +300,13 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
                             " after 0x6060 = 8; the check protects against " +
                             std::string(kWhyMode));
     });
+    // Where the drive stands: the first RPDO1s hold it there (a target of 0 before its first
+    // TPDO1 would be a jump, were anything enabled).
+    step("position", {}, [&] {
+      const auto d = static_cast<std::size_t>(drive_index(node));
+      drives_[d].position_um = sdo.read<std::int32_t>(node, {kIndexPositionActual, 0});
+      targets_[d] = drives_[d].position_um;
+    });
     // The cycle, where the drive has the objects: 0x1006 (communication cycle period, µs) and
     // 0x60C2 (interpolation time period, value × 10^index s), so it interpolates over the
     // master's period. A drive without them takes the period from the SYNCs it sees.

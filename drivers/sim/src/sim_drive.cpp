@@ -23,12 +23,21 @@ constexpr std::uint16_t kIndexErrorCode = 0x603F, kIndexModeDisplay = 0x6061,
                         kIndexInterpolationPeriod = 0x60C2, kIndexSupportedModes = 0x6502;
 constexpr std::uint16_t kStatusInternalLimit = 0x0800, kStatusFollowsCommand = 0x1000;
 constexpr std::uint8_t kPositionPolarity = 0x80, kVelocityPolarity = 0x40;
-constexpr std::uint32_t kModeBitCsp = 0x80;  ///< 0x6502 bit 7
+constexpr std::uint32_t kModeBitCsp = 0x80;     ///< 0x6502 bit 7
+constexpr std::uint32_t kModeBitHoming = 0x20;  ///< 0x6502 bit 5
+constexpr std::int8_t kModeHoming = 6;
+// Homing (CiA 402 §6.4): home offset, method, speeds (switch, zero), acceleration. The drive
+// homes on its current position only (methods 35 and 37): a linear actuator with an absolute
+// encoder needs no search, and the robot's own homing is the master's move to neutral.
+constexpr std::uint16_t kIndexHomeOffset = 0x607C, kIndexHomingMethod = 0x6098,
+                        kIndexHomingSpeeds = 0x6099, kIndexHomingAccel = 0x609A;
+constexpr std::uint16_t kControlHomingStart = 0x0010;
+constexpr std::uint16_t kStatusTargetReached = 0x0400, kStatusHomingAttained = 0x1000;
 
-/// The modes this drive has: none (0) and cyclic synchronous position. Profile position (1)
-/// needs 0x6081/0x6083 and homing (6) the homing objects, which it does not have.
+/// The modes this drive has: none (0), homing on the current position (6) and cyclic
+/// synchronous position (8). Profile position (1) needs 0x6081/0x6083, which it does not have.
 bool supported_mode(std::int8_t mode) {
-  return mode == 0 || mode == canopen::kModeCyclicSynchronousPosition;
+  return mode == 0 || mode == kModeHoming || mode == canopen::kModeCyclicSynchronousPosition;
 }
 
 /// 0x60C2 for a period in µs: value × 10^index s with the coarsest exact index.
@@ -71,7 +80,13 @@ void SimDrive::add_objects() {
   o.add_value<std::int8_t>({canopen::kIndexModesOfOperation, 0}, Access::read_write, 0, true);
   o.add_value<std::int8_t>({kIndexModeDisplay, 0}, Access::read_only, 0, true);
   o.add_value<std::uint32_t>({kIndexSupportedModes, 0}, Access::read_only,
-                             quirks().supported_drive_modes.value_or(kModeBitCsp));
+                             quirks().supported_drive_modes.value_or(kModeBitCsp | kModeBitHoming));
+  o.add_value<std::int32_t>({kIndexHomeOffset, 0}, Access::read_write, 0);
+  o.add_value<std::int8_t>({kIndexHomingMethod, 0}, Access::read_write, 37);
+  o.add_value<std::uint8_t>({kIndexHomingSpeeds, 0}, Access::read_only, 2);
+  o.add_value<std::uint32_t>({kIndexHomingSpeeds, 1}, Access::read_write, 1000);
+  o.add_value<std::uint32_t>({kIndexHomingSpeeds, 2}, Access::read_write, 100);
+  o.add_value<std::uint32_t>({kIndexHomingAccel, 0}, Access::read_write, 10000);
   o.add_value<std::int32_t>({canopen::kIndexTargetPosition, 0}, Access::read_write, 0, true);
   o.add_value<std::int32_t>({canopen::kIndexPositionActual, 0}, Access::read_only, 0, true);
   o.add_value<std::int32_t>({canopen::kIndexVelocityActual, 0}, Access::read_only, 0, true);
@@ -130,6 +145,10 @@ std::error_code SimDrive::check_download(ObjectAddress a, std::span<const std::u
       }
       case kIndexPolarity:
         return (data[0] & ~(kPositionPolarity | kVelocityPolarity)) == 0;
+      case kIndexHomingMethod: {  // on the current position only (see kIndexHomingMethod)
+        const auto v = value_of<std::int8_t>(data);
+        return v == 35 || v == 37;
+      }
       case kIndexProfileDecel:
       case kIndexQuickStopDecel:  // a stop that never ends is no stop
         return value_of<std::uint32_t>(data) != 0;
@@ -200,8 +219,23 @@ void SimDrive::apply_controlword(std::vector<can::Frame>& out) {
   if (state == PowerState::operation_enabled && before != PowerState::operation_enabled) {
     // Enable latches the target to the actual position: no jump.
     od().set<std::int32_t>({canopen::kIndexTargetPosition, 0}, actual_um());
+    homed_ = false;
   }
+  // Homing on the current position: the rising edge of bit 4, enabled in mode 6, makes the
+  // position actual read the home offset from here on; nothing moves.
+  if (state == PowerState::operation_enabled && homing() && (cw & kControlHomingStart) &&
+      !(previous_homing_cw_ & kControlHomingStart)) {
+    const auto offset_um = od().get<std::int32_t>({kIndexHomeOffset, 0});
+    encoder_offset_m = offset_um * 1e-6 - servo_.position_m();
+    od().set<std::int32_t>({canopen::kIndexTargetPosition, 0}, actual_um());
+    homed_ = true;
+  }
+  previous_homing_cw_ = cw;
   publish();
+}
+
+bool SimDrive::homing() const {
+  return od().get<std::int8_t>({kIndexModeDisplay, 0}) == kModeHoming;
 }
 
 void SimDrive::fault(std::vector<can::Frame>& out, std::uint16_t code) {
@@ -399,6 +433,9 @@ void SimDrive::publish() {
   auto sw = canopen::statusword_of(state);
   // CSP: bit 12 "drive follows the command value" while enabled; bit 11 while 0x607D limits.
   if (state == PowerState::operation_enabled && csp()) sw |= kStatusFollowsCommand;
+  // Homing: bit 12 homing attained, bit 10 target reached, once homed in this enable.
+  if (state == PowerState::operation_enabled && homing() && homed_)
+    sw |= kStatusHomingAttained | kStatusTargetReached;
   if (limited_) sw |= kStatusInternalLimit;
   od().set<std::uint16_t>({canopen::kIndexStatusword, 0}, sw);
   od().set<std::int32_t>({canopen::kIndexPositionActual, 0}, actual_um());

@@ -73,6 +73,7 @@ class SimDrive final : public SimNode {
   /// 0x60C2 from 0x1006, until the master sets 0x60C2 itself.
   void derive_interpolation_period();
   [[nodiscard]] bool csp() const;
+  [[nodiscard]] bool homing() const;  ///< mode 6 displayed
   [[nodiscard]] std::int16_t quick_stop_option() const;
   /// The deceleration of a stop (m/s²): 0x6084 for the slow-down ramp, else 0x6085.
   [[nodiscard]] double stop_decel_m_s2(bool slow_down) const;
@@ -90,6 +91,8 @@ class SimDrive final : public SimNode {
   double default_decel_m_s2_;
   core::StrokeLimits stroke_;
   std::uint16_t previous_controlword_ = 0;
+  std::uint16_t previous_homing_cw_ = 0;  ///< for the rising edge of bit 4 (homing start)
+  bool homed_ = false;                    ///< homed since the last enable (statusword bit 12)
   double last_motion_s_ = 0.0;
   double quick_stop_since_s_ = 0.0;
   bool ramping_ = false;                   ///< a quick stop or fault reaction not yet at rest

@@ -41,6 +41,8 @@ def read_trace(path):
     out = []
     with open(path) as f:
         for line in f:
+            if not line.endswith("\n"):
+                break  # the writer is still writing this line: only whole lines count
             m = CANDUMP_LINE.match(line.strip())
             if m and len(m[3]) == 3 and m[4] != "R":
                 out.append((float(m[1]), int(m[3], 16), bytes.fromhex(m[4])))
@@ -82,7 +84,9 @@ class Proc:
 
 
 def start_sim(uri, tmp, *extra, can_log=None):
-    argv = [ANKLE_SIM, "--bus", uri, "--rt-priority", "0", *extra]
+    # SCHED_FIFO 70 (ankle-sim's default), below the loop's 80, as tests/api runs it: a drive
+    # answers each SYNC within its cycle, and the master counts a load cell missing after 3.
+    argv = [ANKLE_SIM, "--bus", uri, *extra]
     if can_log:
         argv += ["--can-log", can_log]
     p = Proc(argv, os.path.join(tmp, "sim.out"))
@@ -93,7 +97,10 @@ def start_sim(uri, tmp, *extra, can_log=None):
 def start_drive(uri, tmp, node, variant="conforming", name=None):
     """A node-canopen CiA 402 drive (drive/drive.js) as `node`, departing from the profile in the
     way `variant` names (drive/variants.js)."""
-    p = Proc([NODE, os.path.join(HERE, "drive/drive.js"), "--bus", uri, "--node", str(node),
+    # SCHED_FIFO 60 like a drive's firmware beside the loop (80) and ankle-sim (70), where the
+    # test may set it (root, as CI): node's event loop otherwise misses SYNCs on a loaded machine.
+    rt = ["chrt", "-f", "60"] if os.geteuid() == 0 else []
+    p = Proc([*rt, NODE, os.path.join(HERE, "drive/drive.js"), "--bus", uri, "--node", str(node),
               "--variant", variant], os.path.join(tmp, name or f"drive{node}.out"))
     assert p.wait_output("ready", 10), p.output()
     return p

@@ -28,12 +28,13 @@ class Rig:
         self.drive = start_drive(self.uri, self.tmp, node, variant)
         self.data_dir = tempfile.mkdtemp(prefix="ankled-canopen-", dir=self.tmp)
         self.config = os.path.join(self.data_dir, "ankled.toml")
-        # The feedback time-out raised from 10 to 100 ms for these tests only: three processes
-        # (one of them node's event loop) share the loopback bus of a 2-core machine at load 20,
-        # where 50 ms (tests/api/test_master_loss.py) aborted 1 session in 6; what is tested
-        # here is what the master checks, which no time-out takes part in.
+        # Three processes (one of them node's event loop) share the loopback bus of a 2-core
+        # machine at load 20: the loop at 100 Hz (the master counts a load cell missing after 3
+        # cycles, 30 ms here) and the feedback time-out raised from 10 to 100 ms, for these
+        # tests only; 50 ms (tests/api/test_master_loss.py) aborted 1 session in 6. What is
+        # tested here is what the master checks, which no time-out takes part in.
         with open(self.config, "w") as f:
-            f.write(f'[device]\ncan = "{self.uri}"\n[dds]\nenabled = false\n'
+            f.write(f'[device]\ncan = "{self.uri}"\nrate_hz = 100\n[dds]\nenabled = false\n'
                     '[safety]\nfeedback_timeout_ms = 100.0\n')
         self.server = None
 
