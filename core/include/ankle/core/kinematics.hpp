@@ -1,8 +1,9 @@
 // Inverse and forward kinematics of the 3-UPRU/S mechanism (docs/kinematics.md, paper Eq. 1–7).
 // Hot paths are noexcept and allocation-free (fixed-size Eigen types), so the control
-// loop may call them every cycle.
+// loop may call them every cycle; what the geometry fixes is computed once, at construction.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string_view>
 
@@ -34,7 +35,13 @@ enum class FkStatus : std::uint8_t {
 
 struct FkOptions {
   double tolerance_m = 1e-12;  ///< max |L_i(pose) − L_i,target|; 1e-9 mm
+  /// The iteration cap: at most this many Newton steps (each one IK with its Jacobian and a
+  /// 3×3 solve), then `not_converged`. In the workspace FK needs ≤ 10 from home and ≤ 3 from
+  /// the last cycle's pose (tests/core/kinematics*_test.cpp), so 40 is only a bound on time.
   int max_iterations = 40;
+  /// Where Newton starts: the control loop passes the last cycle's pose (a warm start, about
+  /// half the cost); exactly zero (home, the default) is a cold start, whose first step comes
+  /// from the Jacobian at home computed at construction.
   Pose initial_guess = Pose::Zero();
   double max_step_rad = 0.3;   ///< Newton steps are clipped to this (robustness far from home)
   double max_angle_rad = 1.2;  ///< beyond this no physical pose exists for this mechanism
@@ -58,6 +65,8 @@ class Kinematics {
   /// L0_i: leg lengths at the home pose (0, 0, 0).
   [[nodiscard]] const Vec3& home_lengths_m() const noexcept { return home_lengths_m_; }
 
+  /// L_i only: the IK's leg-length path, without displacements and ankle centre.
+  [[nodiscard]] Vec3 leg_lengths_m(const Pose& pose) const noexcept;
   [[nodiscard]] IkSolution inverse(const Pose& pose) const noexcept;
   /// IK plus the analytic Jacobian J(i, j) = ∂L_i/∂pose_j (m/rad).
   [[nodiscard]] IkSolution inverse(const Pose& pose, Mat3& jacobian) const noexcept;
@@ -67,7 +76,11 @@ class Kinematics {
 
  private:
   Geometry geometry_;
+  /// P − A_i: leg i is M·B_i + (P − A_i).
+  std::array<Vec3, kLegCount> leg_offsets_m_;
   Vec3 home_lengths_m_;
+  /// diag(L0)·J at home: a cold start's first Newton step needs no trigonometry.
+  Mat3 home_scaled_jacobian_;
 };
 
 }  // namespace ankle::core
