@@ -206,6 +206,10 @@ FkResult Kinematics::forward(const Vec3& displacement_m, const FkOptions& option
   const bool from_home = (result.pose.array() == 0.0).all();
   // diag(L)·J: the step solves diag(L)·J·δ = diag(L)·error, which is J·δ = error.
   Mat3 scaled_jacobian = home_scaled_jacobian_;
+  // Newton goes on to half the tolerance where it can, so that any two results for the same
+  // lengths, whatever their starts, agree within the tolerance (from the loop's warm start one
+  // call in a hundred takes a third step for it).
+  const double goal_m = 0.5 * options.tolerance_m;
   for (int iteration = 0; iteration <= options.max_iterations; ++iteration) {
     result.iterations = iteration;
     Vec3 lengths = home_lengths_m_;
@@ -216,17 +220,21 @@ FkResult Kinematics::forward(const Vec3& displacement_m, const FkOptions& option
       lengths = state.lengths_m();
       result.residual_m = max_abs(lengths - target);
       // The last evaluation needs no Jacobian: only its residual is looked at.
-      if (!(result.residual_m <= options.tolerance_m))
+      if (!(result.residual_m <= goal_m))
         state.length_scaled_jacobian(leg_offsets_m_, scaled_jacobian);
     }
-    if (result.residual_m <= options.tolerance_m) {
+    const bool within_tolerance = result.residual_m <= options.tolerance_m;
+    if (result.residual_m <= goal_m || (within_tolerance && iteration == options.max_iterations)) {
       result.status = FkStatus::converged;
       return result;
     }
     if (iteration == options.max_iterations) break;
+    const Pose before = result.pose;
     const Vec3 scaled_error = (lengths - target).cwiseProduct(lengths);
     if (const auto stop = newton_step(scaled_jacobian, scaled_error, options, result.pose)) {
-      result.status = *stop;
+      // A pose already within the tolerance stands, whatever the step towards half of it met.
+      result.status = within_tolerance ? FkStatus::converged : *stop;
+      if (within_tolerance) result.pose = before;
       return result;
     }
   }
