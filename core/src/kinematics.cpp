@@ -43,7 +43,7 @@ struct Trig {
 };
 
 // M = Rz(γ)·Ry(β)·Rx(α) multiplied out (paper Eq. 4): cheaper than three 3×3 products.
-Mat3 rotation_from(const Trig& t) noexcept {
+[[gnu::always_inline]] inline Mat3 rotation_from(const Trig& t) noexcept {
   Mat3 m;
   m << t.cg * t.cb, t.cg * t.sb * t.sa - t.sg * t.ca, t.cg * t.sb * t.ca + t.sg * t.sa,  //
       t.sg * t.cb, t.sg * t.sb * t.sa + t.cg * t.ca, t.sg * t.sb * t.ca - t.cg * t.sa,   //
@@ -58,9 +58,15 @@ struct Leg {
   double length;
 };
 
+// M·v by columns: an expression that both compilers inline, where g++ 12 calls Eigen's
+// matrix-vector product out of line (and took 1.5× the reference IK for it).
+[[gnu::always_inline]] inline Vec3 rotate(const Mat3& m, const Vec3& v) noexcept {
+  return m.col(0) * v.x() + m.col(1) * v.y() + m.col(2) * v.z();
+}
+
 [[gnu::always_inline]] inline Leg leg_at(const Mat3& m, const Vec3& platform_joint,
                                          const Vec3& leg_offset) noexcept {
-  const Vec3 rotated = m * platform_joint;
+  const Vec3 rotated = rotate(m, platform_joint);
   const Vec3 vector = rotated + leg_offset;
   return {rotated, vector, vector.norm()};
 }
@@ -180,14 +186,14 @@ Vec3 Kinematics::leg_lengths_m(const Pose& pose) const noexcept {
 IkSolution Kinematics::inverse(const Pose& pose) const noexcept {
   const LegState state(pose, geometry_.platform_joints_m, leg_offsets_m_);
   return {state.lengths_m(), state.lengths_m() - home_lengths_m_,
-          state.m * geometry_.ankle_center_platform_m + geometry_.s_joint_center_m};
+          rotate(state.m, geometry_.ankle_center_platform_m) + geometry_.s_joint_center_m};
 }
 
 IkSolution Kinematics::inverse(const Pose& pose, Mat3& jacobian) const noexcept {
   const LegState state(pose, geometry_.platform_joints_m, leg_offsets_m_);
   state.jacobian(leg_offsets_m_, jacobian);
   return {state.lengths_m(), state.lengths_m() - home_lengths_m_,
-          state.m * geometry_.ankle_center_platform_m + geometry_.s_joint_center_m};
+          rotate(state.m, geometry_.ankle_center_platform_m) + geometry_.s_joint_center_m};
 }
 
 FkResult Kinematics::forward(const Vec3& displacement_m, const FkOptions& options) const noexcept {

@@ -15,10 +15,10 @@
 namespace ankle::core {
 namespace {
 
-constexpr double kLengthTolerance_m = 1e-12;  // SPEC: 1e-9 mm
-constexpr double kPoseTolerance_rad = 1e-9;
-constexpr double kLoopCycle_s = 0.002;  // 500 Hz, the default rate
-const double kLoopSpeed_rad_s = deg_to_rad(30.0);
+constexpr double kLengthToleranceM = 1e-12;  // SPEC: 1e-9 mm
+constexpr double kPoseToleranceRad = 1e-9;
+constexpr double kLoopCycleS = 0.002;  // 500 Hz, the default rate
+const double kLoopSpeedRadS = deg_to_rad(30.0);
 
 // The workspace: every pose of a ±40° box (wider than the mechanism's measured range in every
 // direction, paper Table 3: at most 35.41°) whose displacements are within the stroke.
@@ -48,12 +48,12 @@ void expect_same_pose(const Kinematics& kin, const FkResult& a, const FkResult& 
                       const Pose& truth) {
   ASSERT_TRUE(a.ok()) << "pose " << truth.transpose() << ": " << to_string(a.status);
   ASSERT_TRUE(b.ok()) << "pose " << truth.transpose() << ": " << to_string(b.status);
-  ASSERT_LE(a.residual_m, kLengthTolerance_m);
-  ASSERT_LE(b.residual_m, kLengthTolerance_m);
+  ASSERT_LE(a.residual_m, kLengthToleranceM);
+  ASSERT_LE(b.residual_m, kLengthToleranceM);
   const Vec3 la = kin.leg_lengths_m(a.pose), lb = kin.leg_lengths_m(b.pose);
-  ASSERT_LE((la - lb).cwiseAbs().maxCoeff(), kLengthTolerance_m) << truth.transpose();
-  ASSERT_LE((a.pose - b.pose).cwiseAbs().maxCoeff(), kPoseTolerance_rad) << truth.transpose();
-  ASSERT_LE((a.pose - truth).cwiseAbs().maxCoeff(), kPoseTolerance_rad) << truth.transpose();
+  ASSERT_LE((la - lb).cwiseAbs().maxCoeff(), kLengthToleranceM) << truth.transpose();
+  ASSERT_LE((a.pose - b.pose).cwiseAbs().maxCoeff(), kPoseToleranceRad) << truth.transpose();
+  ASSERT_LE((a.pose - truth).cwiseAbs().maxCoeff(), kPoseToleranceRad) << truth.transpose();
 }
 
 class KinematicsFkTest : public ::testing::Test {
@@ -83,7 +83,7 @@ TEST_F(KinematicsFkTest, ColdAndWarmStartsAgreeOverTheWholeWorkspace) {
     const Vec3 d = kin_.inverse(p).displacement_m;
     const FkResult cold = kin_.forward(d);
     FkOptions loop;  // as the control loop starts it
-    loop.initial_guess = previous_cycle_pose(p, kLoopSpeed_rad_s, kLoopCycle_s, rng);
+    loop.initial_guess = previous_cycle_pose(p, kLoopSpeedRadS, kLoopCycleS, rng);
     expect_same_pose(kin_, cold, kin_.forward(d, loop), p);
     FkOptions anywhere;  // a start anywhere else in the workspace
     anywhere.initial_guess = poses[other(rng)];
@@ -96,12 +96,12 @@ TEST_F(KinematicsFkTest, ColdAndWarmStartsAgreeOverTheWholeWorkspace) {
 TEST_F(KinematicsFkTest, TheLoopsWarmStartNeedsAtMostThreeIterations) {
   const auto poses = workspace_poses(kin_, 20000, 99u);
   std::mt19937_64 rng(3u);
-  for (const double cycle_s : {kLoopCycle_s, 0.001}) {  // 500 Hz and 1 kHz
+  for (const double cycle_s : {kLoopCycleS, 0.001}) {  // 500 Hz and 1 kHz
     int worst = 0;
     double total = 0.0;
     for (const Pose& p : poses) {
       FkOptions loop;
-      loop.initial_guess = previous_cycle_pose(p, kLoopSpeed_rad_s, cycle_s, rng);
+      loop.initial_guess = previous_cycle_pose(p, kLoopSpeedRadS, cycle_s, rng);
       const FkResult fk = kin_.forward(kin_.inverse(p).displacement_m, loop);
       ASSERT_TRUE(fk.ok()) << p.transpose();
       worst = std::max(worst, fk.iterations);
@@ -177,7 +177,7 @@ TEST(KinematicsIrregularGeometry, JacobianAndForwardHold) {
       ASSERT_LE((jacobian.col(j) - numeric).cwiseAbs().maxCoeff(), 1e-8) << p.transpose();
     }
     FkOptions loop;
-    loop.initial_guess = previous_cycle_pose(p, kLoopSpeed_rad_s, kLoopCycle_s, rng);
+    loop.initial_guess = previous_cycle_pose(p, kLoopSpeedRadS, kLoopCycleS, rng);
     expect_same_pose(kin, kin.forward(ik.displacement_m), kin.forward(ik.displacement_m, loop), p);
   }
 }
