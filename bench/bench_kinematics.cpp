@@ -1,7 +1,7 @@
 // kinematics/*: the project's IK (lengths only, full, with the analytic Jacobian) and FK (warm as
-// the control loop calls it, and cold from home), each beside the minimal reference IK of
-// bench/reference_ik.hpp on the same poses, so that bench/kinematics_ratios.sh can report
-// ratios taken from one run (bench/README.md).
+// the control loop calls it, cold from home, and capped: no pose), each beside the minimal
+// reference IK of bench/reference_ik.hpp on the same poses, so that bench/kinematics_ratios.sh can
+// report ratios taken from one run (bench/README.md).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -144,5 +144,21 @@ void kinematics_fk_cold(benchmark::State& state) {
   run_fk(state, [](const Pose&) { return Pose(Pose::Zero()); });
 }
 BENCHMARK(kinematics_fk_cold)->Name("kinematics/fk_cold")->Apply(register_min);
+
+// The worst case the iteration cap bounds: lengths within the stroke that no pose has, from
+// home, all FkOptions::max_iterations steps taken (not_converged).
+void kinematics_fk_capped(benchmark::State& state) {
+  const Kinematics kin(Geometry::paper_default());
+  const Vec3 no_pose(-0.1, -0.1, -0.1);
+  int iterations = 0;
+  for (auto _ : state) {
+    const FkResult r = kin.forward(no_pose);
+    iterations += r.iterations;
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["newton_iterations"] =
+      benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(kinematics_fk_capped)->Name("kinematics/fk_capped")->Apply(register_min);
 
 }  // namespace

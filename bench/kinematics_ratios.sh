@@ -26,7 +26,7 @@ jq -rs '
             | from_entries;
   def r2: . * 100 | round / 100;
   (map(mins)) as $runs
-  | ["reference_ik", "ik_lengths", "ik", "ik_jacobian", "fk_warm", "fk_cold"]
+  | ["reference_ik", "ik_lengths", "ik", "ik_jacobian", "fk_warm", "fk_cold", "fk_capped"]
   | map("kinematics/" + .) as $names
   | "| benchmark | min CPU time (ns) | × reference IK, each run | worst | Newton iterations |",
     "|---|---|---|---|---|",
