@@ -34,14 +34,17 @@ enum class FkStatus : std::uint8_t {
 [[nodiscard]] std::string_view to_string(FkStatus status) noexcept;
 
 struct FkOptions {
-  double tolerance_m = 1e-12;  ///< max |L_i(pose) − L_i,target|; 1e-9 mm
+  /// max |L_i(pose) − L_i,target|; 1e-9 mm. Newton goes on to half of it where it can, so that
+  /// two results for the same lengths agree within it whatever their starts.
+  double tolerance_m = 1e-12;
   /// The iteration cap: at most this many Newton steps (each one IK with its Jacobian and a
   /// 3×3 solve), then `not_converged`. In the workspace FK needs ≤ 10 from home and ≤ 3 from
-  /// the last cycle's pose (tests/core/kinematics*_test.cpp), so 40 is only a bound on time.
+  /// the last cycle's pose (tests/core/kinematics*_test.cpp), so 40 is only a bound on time
+  /// (2.4 µs, bench/README.md).
   int max_iterations = 40;
-  /// Where Newton starts: the control loop passes the last cycle's pose (a warm start, about
-  /// half the cost); exactly zero (home, the default) is a cold start, whose first step comes
-  /// from the Jacobian at home computed at construction.
+  /// Where Newton starts: the control loop passes the last cycle's pose (a warm start: 2 steps
+  /// where home takes 3.6 on average); exactly zero (home, the default) is a cold start, whose
+  /// first step comes from the Jacobian at home computed at construction.
   Pose initial_guess = Pose::Zero();
   double max_step_rad = 0.3;   ///< Newton steps are clipped to this (robustness far from home)
   double max_angle_rad = 1.2;  ///< beyond this no physical pose exists for this mechanism
