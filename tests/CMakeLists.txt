@@ -123,6 +123,10 @@ add_test(NAME web.playwright
 set_tests_properties(web.playwright PROPERTIES LABELS "integration;web" TIMEOUT 600
   RUN_SERIAL TRUE COST 100 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
+# The tablet UI's own functions under node, without a browser (node:test).
+add_test(NAME web.csv COMMAND node --test ${PROJECT_SOURCE_DIR}/tests/web/csv_test.mjs)
+set_tests_properties(web.csv PROPERTIES LABELS "unit;web" PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
+
 # The SocketCAN path on a real Linux CAN stack: Debian's kernel under qemu (TCG), vcan0, the
 # host-built ankled and ankle-sim, can-utils' candump as the recorder (scripts/vcan-test.sh,
 # docs/can.md). Fails, never skips, when qemu or the kernel package cannot be had. Alone on the

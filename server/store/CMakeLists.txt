@@ -3,6 +3,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 ankle_library(ankle_store
-  SOURCES src/store.cpp src/store_schema.cpp src/store_accounts.cpp src/store_records.cpp
+  SOURCES src/store.cpp src/store_schema.cpp src/store_accounts.cpp src/store_audit.cpp
+    src/store_records.cpp
   PUBLIC_DEPS nlohmann_json::nlohmann_json
   PRIVATE_DEPS PkgConfig::SQLITE3 PkgConfig::SODIUM)

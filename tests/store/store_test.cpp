@@ -107,6 +107,12 @@ TEST_F(StoreTest, TokensNameTheirUserUntilRevokedOrExpired) {
   EXPECT_FALSE(store_->cached_user_for_token(t.token));
   const IssuedToken expired = store_->issue_token(u, -1.0);
   EXPECT_FALSE(store_->user_for_token(expired.token));
+  EXPECT_FALSE(store_->token_expires_at(expired.token));
+  const IssuedToken live = store_->issue_token(u, 3600.0);
+  ASSERT_TRUE(store_->token_expires_at(live.token));
+  EXPECT_DOUBLE_EQ(*store_->token_expires_at(live.token), live.expires_at);
+  store_->revoke_token(live.token);
+  EXPECT_FALSE(store_->token_expires_at(live.token));
   // Tokens live in the database: another Store on the same file knows them.
   const IssuedToken kept = store_->issue_token(u, 3600.0);
   store_ = std::make_unique<Store>(path_);
@@ -140,6 +146,92 @@ TEST_F(StoreTest, TheAuditLogIsNewestFirstPagedAndAppendOnly) {
             SQLITE_OK);
   EXPECT_NE(sqlite3_exec(db, "DELETE FROM audit", nullptr, nullptr, nullptr), SQLITE_OK);
   sqlite3_close(db);
+}
+
+/// An unverified request's entry (no valid token), as write_audit makes it, at `at_unix_s`.
+AuditEntry stranger(const std::string& address, double at_unix_s) {
+  AuditEntry e;
+  e.at = at_unix_s;
+  e.address = address;
+  e.action = "POST /api/v1/" + std::string(160, 'a');
+  e.outcome = "401 unauthorized";
+  return e;
+}
+
+/// Rows written in full and the requests the aggregate rows count.
+struct AuditTally {
+  std::size_t rows = 0, full = 0;
+  std::int64_t counted = 0;
+};
+AuditTally tally(Store& store) {
+  AuditTally t;
+  for (const AuditEntry& e : store.audit(10000)) {
+    ++t.rows;
+    if (e.action == "aggregate") {
+      t.counted += nlohmann::json::parse(e.detail).at("count").get<std::int64_t>();
+    } else {
+      ++t.full;
+    }
+  }
+  return t;
+}
+
+// The probe's finding: 3 000 token-less POSTs added 3 000 rows to a table that is never pruned.
+TEST_F(StoreTest, AnAddressWithoutALoginAddsAtMostARowAMinuteAndLosesNoCount) {
+  const double t0 = 1.7e9;  // the entries' own clock
+  for (int i = 0; i < 3600 * 4; ++i)
+    store_->add_unverified_audit(stranger("10.0.0.9", t0 + i * 0.25));
+  store_.reset();  // the last minute's count is written on closing
+  store_ = std::make_unique<Store>(path_);
+  const AuditTally t = tally(*store_);
+  EXPECT_LE(t.rows, 61u);  // an hour
+  EXPECT_EQ(t.full, 1u);   // the first, as it was; then one aggregate row a minute
+  EXPECT_EQ(static_cast<std::int64_t>(t.full) + t.counted, 3600 * 4);
+  const auto rows = store_->audit(1);
+  const auto detail = nlohmann::json::parse(rows.at(0).detail);
+  EXPECT_EQ(detail.at("outcomes").at("401 unauthorized"), detail.at("count"));
+  EXPECT_EQ(rows.at(0).address, "10.0.0.9");
+}
+
+TEST_F(StoreTest, AQuietAddressHasEachRequestInFullAndVerifiedOnesAreNeverAggregated) {
+  const double t0 = 1.7e9;
+  for (int i = 0; i < 5; ++i)
+    store_->add_unverified_audit(stranger("10.0.0.9", t0 + i * 90.0));
+  for (int i = 0; i < 100; ++i) {
+    AuditEntry e = stranger("10.0.0.8", t0 + 500.0 + i * 0.01);
+    e.username = "kim";
+    store_->add_audit(e);
+  }
+  const AuditTally t = tally(*store_);
+  EXPECT_EQ(t.rows, 105u);
+  EXPECT_EQ(t.full, 105u);
+}
+
+TEST_F(StoreTest, AggregateRowsNameTheUsersTriedAndStayBoundedOverManyAddresses) {
+  const double t0 = 1.7e9;
+  // Ten failed logins in a minute: the first in full, nine counted with the names tried.
+  for (int i = 0; i < 10; ++i) {
+    AuditEntry e = stranger("10.0.0.7", t0 + i);
+    e.username = i % 2 == 0 ? "therapist" : "name-" + std::to_string(i);
+    store_->add_unverified_audit(e);
+  }
+  // 3 000 addresses at once (a spoofing network): followed up to a bound, the rest together.
+  for (int i = 0; i < 3000; ++i)
+    store_->add_unverified_audit(stranger("10.1." + std::to_string(i), t0 + 10.0));
+  store_.reset();
+  store_ = std::make_unique<Store>(path_);
+  const AuditTally t = tally(*store_);
+  EXPECT_EQ(static_cast<std::int64_t>(t.full) + t.counted, 3010);
+  EXPECT_LE(t.rows, 1024u + 2u + 1u);
+  bool found = false;
+  for (const AuditEntry& e : store_->audit(10000)) {
+    if (e.address != "10.0.0.7" || e.action != "aggregate") continue;
+    const auto users = nlohmann::json::parse(e.detail).at("usernames");
+    EXPECT_EQ(users.at("therapist"), 4);  // 2, 4, 6, 8 (0 was the row in full)
+    EXPECT_LE(users.size(), 9u);          // at most 8 names and "…"
+    found = true;
+  }
+  EXPECT_TRUE(found);
 }
 
 TEST_F(StoreTest, PatientsKeepTheirDocumentAndTheirSessionsTheirRecord) {

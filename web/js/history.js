@@ -6,6 +6,7 @@
 // view (assessview.js) with "Use as new limits".
 import { auth, download, fetchText, get, patch, saveText } from "./api.js";
 import { renderResult } from "./assessview.js";
+import { csvCell as q } from "./csv.js";
 import { makeChart } from "./charts.js";
 import { $, banner, fillPain, state, tableRow } from "./ui.js";
 import {
@@ -168,7 +169,6 @@ $("#history-notes").addEventListener("submit", async (ev) => {
 /// The recording with a header a clinic can file: patient, session, dates, plan and units.
 async function downloadCsv(s) {
   const text = await fetchText(`/sessions/${s.id}/telemetry.csv`);
-  const q = (v) => `"${String(v).replaceAll('"', '""')}"`;
   const [pos, neg] = DIRECTIONS[motionOf(s)];
   const program = isAssessment(s)
     ? `# assessment,${q(`${MOTION_NAME[motionOf(s)]}; ${assessmentWords(s.assessment)}; found: ${assessmentSummary(s.assessment_result)}`)}`

@@ -71,6 +71,7 @@ Store::Store(const std::string& path) : path_(path) {
 }
 
 Store::~Store() {
+  flush_unverified();
   sqlite3_close(db_);
 }
 

@@ -1,12 +1,11 @@
-// Accounts: users and their password hashes (Argon2id, libsodium), bearer tokens (stored as
-// hashes, cached in memory by hash) and the append-only audit log.
+// Accounts: users and their password hashes (Argon2id, libsodium) and bearer tokens (stored as
+// hashes, cached in memory by hash). The audit log: store_audit.cpp.
 #include <sodium.h>
 #include <sqlite3.h>
 
 #include <algorithm>
 #include <array>
 #include <cctype>
-#include <limits>
 
 #include "ankle/store/store.hpp"
 #include "store_internal.hpp"
@@ -102,44 +101,6 @@ const std::string& Store::dummy_hash() {
   return dummy_hash_;
 }
 
-void Store::add_audit(const AuditEntry& e) {
-  const std::lock_guard lock(mutex_);
-  Statement ins(db_,
-                "INSERT INTO audit(at, username, address, action, target, outcome, detail) "
-                "VALUES(?,?,?,?,?,?,?)");
-  ins.bind(1, e.at > 0.0 ? e.at : unix_now())
-      .bind(2, e.username)
-      .bind(3, e.address)
-      .bind(4, e.action)
-      .bind(5, e.target)
-      .bind(6, e.outcome)
-      .bind(7, e.detail)
-      .run();
-}
-
-std::vector<AuditEntry> Store::audit(int limit, std::int64_t before_id) {
-  const std::lock_guard lock(mutex_);
-  Statement q(db_,
-              "SELECT id, at, username, address, action, target, outcome, detail FROM audit "
-              "WHERE id < ? ORDER BY id DESC LIMIT ?");
-  q.bind(1, before_id > 0 ? before_id : std::numeric_limits<std::int64_t>::max())
-      .bind(2, static_cast<std::int64_t>(limit));
-  std::vector<AuditEntry> out;
-  while (q.step()) {
-    AuditEntry e;
-    e.id = q.integer(0);
-    e.at = q.real(1);
-    e.username = q.text(2);
-    e.address = q.text(3);
-    e.action = q.text(4);
-    e.target = q.text(5);
-    e.outcome = q.text(6);
-    e.detail = q.text(7);
-    out.push_back(std::move(e));
-  }
-  return out;
-}
-
 IssuedToken Store::issue_token(const User& user, double lifetime_s) {
   std::array<unsigned char, 32> raw{};
   randombytes_buf(raw.data(), raw.size());
@@ -156,15 +117,28 @@ IssuedToken Store::issue_token(const User& user, double lifetime_s) {
 }
 
 std::optional<User> Store::user_for_token(const std::string& token) {
+  const std::lock_guard lock(mutex_);
+  const auto found = find_token(token);
+  if (!found) return std::nullopt;
+  return found->user;
+}
+
+std::optional<double> Store::token_expires_at(const std::string& token) {
+  const std::lock_guard lock(mutex_);
+  const auto found = find_token(token);
+  if (!found) return std::nullopt;
+  return found->expires_at;
+}
+
+std::optional<Store::CachedToken> Store::find_token(const std::string& token) {
   if (token.empty() || token.size() > 256) return std::nullopt;
   const auto h = token_hash(token);
   const std::string key(reinterpret_cast<const char*>(h.data()), h.size());
   const double now = unix_now();
-  const std::lock_guard lock(mutex_);
   // Every API request checks its token: answer from memory (keyed by the hash, never the
   // token) until it expires or this process revokes it.
   if (const auto it = token_cache_.find(key); it != token_cache_.end()) {
-    if (it->second.expires_at > now) return it->second.user;
+    if (it->second.expires_at > now) return it->second;
     token_cache_.erase(it);
   }
   Statement q(
@@ -173,10 +147,12 @@ std::optional<User> Store::user_for_token(const std::string& token) {
       "WHERE t.hash = ? AND t.expires_at > ?");
   q.bind_blob(1, h.data(), h.size()).bind(2, now);
   if (!q.step()) return std::nullopt;
-  const User u{q.integer(0), q.text(1), role_from_string(q.text(2)).value_or(Role::observer)};
+  const CachedToken found{
+      User{q.integer(0), q.text(1), role_from_string(q.text(2)).value_or(Role::observer)},
+      q.real(3)};
   if (token_cache_.size() > 10000) token_cache_.clear();
-  token_cache_[key] = {u, q.real(3)};
-  return u;
+  token_cache_[key] = found;
+  return found;
 }
 
 std::optional<User> Store::cached_user_for_token(const std::string& token) {

@@ -1,8 +1,10 @@
-// The audit log: the entry each answered request leaves, and GET /audit and /audit.csv
-// (admins only) to read it back.
+// The audit log: the entry each answered request leaves (in full when a token or a login
+// named the user, else aggregated per address and minute by the store), and GET /audit and
+// /audit.csv (admins only) to read it back.
 #include <algorithm>
 #include <cctype>
 #include <sstream>
+#include <string_view>
 
 #include "ankle/daemon/log.hpp"
 #include "api/routes.hpp"
@@ -41,22 +43,29 @@ HttpResponse audit(Call& c) {
   return json_response(200, out);
 }
 
+/// `value` as one quoted CSV cell, defused for spreadsheets.
+std::string csv_cell(std::string_view value) {
+  // A spreadsheet takes a cell that starts with = + - @ for a formula, and one that starts
+  // with a TAB, CR or LF too once it has trimmed it (OWASP, "CSV injection"): such a cell
+  // starts with ' instead. The same rule as web/js/csv.js.
+  static constexpr std::string_view kFormulaStarts = "=+-@\t\r\n";
+  std::string out = "\"";
+  if (!value.empty() && kFormulaStarts.find(value.front()) != std::string_view::npos) out += '\'';
+  for (const char ch : value) {
+    if (ch == '"') out += '"';
+    out += ch;
+  }
+  return out + '"';
+}
+
 HttpResponse audit_csv(Call& c) {
-  auto csv_field = [](const std::string& v) {
-    std::string out = "\"";
-    for (const char ch : v)
-      out += ch == '"' ? std::string("\"\"") : std::string(1, ch);
-    // A leading =, +, - or @ would be a formula to a spreadsheet.
-    if (!v.empty() && std::string("=+-@").find(v[0]) != std::string::npos) out.insert(1, "'");
-    return out + "\"";
-  };
   std::string csv = "id,at_unix_s,username,address,action,target,outcome,detail\n";
   for (const store::AuditEntry& e : entries(c)) {
     std::ostringstream line;
     line.precision(3);
-    line << std::fixed << e.id << ',' << e.at << ',' << csv_field(e.username) << ','
-         << csv_field(e.address) << ',' << csv_field(e.action) << ',' << csv_field(e.target) << ','
-         << csv_field(e.outcome) << ',' << csv_field(e.detail) << '\n';
+    line << std::fixed << e.id << ',' << e.at << ',' << csv_cell(e.username) << ','
+         << csv_cell(e.address) << ',' << csv_cell(e.action) << ',' << csv_cell(e.target) << ','
+         << csv_cell(e.outcome) << ',' << csv_cell(e.detail) << '\n';
     csv += line.str();
   }
   HttpResponse res{200, "text/csv; charset=utf-8", csv, {}};
@@ -84,7 +93,16 @@ void write_audit(store::Store& store, const HttpRequest& r, const AuditContext& 
     e.target = target;
     e.outcome = std::to_string(res.status) + (outcome.empty() ? "" : " " + outcome);
     e.detail = ctx.detail.substr(0, 2000);
-    store.add_audit(e);
+    // Who sent it is known only with a valid token or a login that succeeded: everything else
+    // is aggregated per address and minute, so a stranger cannot fill the table. ("-" and "?"
+    // are the e-stop's: no token, and a token not known, device_routes.cpp.)
+    const bool verified =
+        !ctx.username.empty() && ctx.username != "-" && ctx.username != "?" && !ctx.unverified_name;
+    if (verified) {
+      store.add_audit(e);
+    } else {
+      store.add_unverified_audit(e);
+    }
   } catch (const std::exception& e) {
     // The action has happened either way; a lost audit line is reported, not fatal.
     log::error("audit_write_failed", {{"path", r.path}, {"error", e.what()}});

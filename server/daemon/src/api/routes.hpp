@@ -4,13 +4,16 @@
 #pragma once
 
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -37,27 +40,67 @@ using store::Role;
 
 class WsHub;
 
-/// Failed logins per (user, address), with a back-off past the allowance.
-class LoginThrottle {
+/// The login back-off (docs/security.md, "Accounts"): failed logins count per (user, address)
+/// and per address; past each allowance every further failure doubles a wait (1 s, 2 s, ...
+/// at most 5 min). A pair that has logged in from its address before is not held up by that
+/// address's count, so a stranger behind a ward's NAT gateway cannot lock its tablets out.
+class LoginGuard {
  public:
-  /// 429 while `key` is blocked.
-  void check(const std::string& key, std::chrono::steady_clock::time_point now);
-  void failed(const std::string& key, std::chrono::steady_clock::time_point now,
-              int failures_per_minute);
-  void succeeded(const std::string& key);
+  using Clock = std::chrono::steady_clock;
+  /// Failures from one address, whatever the user names, before the address waits.
+  static constexpr int kAddressAllowance = 30;
+
+  /// 429 while the pair or (unless the pair logged in from there before) the address waits.
+  void check(const std::string& user, const std::string& address, Clock::time_point now);
+  void failed(const std::string& user, const std::string& address, Clock::time_point now,
+              int pair_allowance);
+  void succeeded(const std::string& user, const std::string& address, Clock::time_point now);
 
  private:
   struct Failures {
     int count = 0;
-    std::chrono::steady_clock::time_point last, blocked_until;
+    Clock::time_point last, blocked_until;
   };
+  static void count_failure(std::map<std::string, Failures>& table, const std::string& key,
+                            Clock::time_point now, int allowance);
   std::mutex mutex_;
-  std::map<std::string, Failures> failures_;
+  std::map<std::string, Failures> pairs_;               ///< by user + '\n' + address
+  std::map<std::string, Failures> addresses_;           ///< by address
+  std::map<std::string, Clock::time_point> logged_in_;  ///< pairs, at their last success
 };
 
-/// Single-use WebSocket tickets, each tied to the token it was issued for.
+/// Password checks (argon2id: tens of milliseconds of CPU and 64 MiB each) on a thread of
+/// their own at a low CPU priority, one at a time. A login flood then costs that thread and
+/// the one light worker waiting for it, never the other light workers, which serve the
+/// WebSocket keep-alives and every other request (a flood of 24 threads once put the
+/// controlling tablet's keep-alive past the dead-man).
+class PasswordLane {
+ public:
+  PasswordLane();
+  ~PasswordLane();
+  PasswordLane(const PasswordLane&) = delete;
+  PasswordLane& operator=(const PasswordLane&) = delete;
+
+  /// Runs `job` on the lane's thread and returns once it is done (rethrowing what it threw);
+  /// false at once, without running it, while another job runs.
+  bool run(const std::function<void()>& job);
+
+ private:
+  void work();
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  const std::function<void()>* job_ = nullptr;
+  bool done_ = false, stopping_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;
+};
+
+/// Single-use WebSocket tickets, each tied to the token it was issued for. Unused ones are
+/// capped per token, per user and in all, so that one user cannot take every ticket (an
+/// observer once asked for the 1 000 there were, and no tablet could open its WebSocket).
 class Tickets {
  public:
+  static constexpr std::size_t kPerToken = 4, kPerUser = 16, kInAll = 1000;
   /// A new ticket for `user`; 429 when too many are unused.
   std::string issue(const store::User& user, const std::string& token, double lifetime_s);
   /// The ticket's user and token, once; nullopt when unknown or expired.
@@ -87,13 +130,17 @@ struct Services {
   ApiOptions options;
   std::shared_ptr<WsHub> hub;
   std::function<std::string()> http_metrics;
-  LoginThrottle logins;
+  LoginGuard logins;
+  PasswordLane passwords;
   Tickets tickets;
 };
 
 /// What the audit log records of a request, filled in by the route.
 struct AuditContext {
   std::string username;  ///< the authenticated user, or the name a login tried
+  /// `username` is only what a login tried (it failed, or has not succeeded yet): the entry
+  /// is aggregated like one without a user (write_audit).
+  bool unverified_name = false;
   std::string detail;
   bool quiet = false;  ///< not audited (keep-alives)
   /// Audited after the answer, on a worker (the e-stop: it may not wait for the store).

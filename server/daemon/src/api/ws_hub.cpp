@@ -1,12 +1,30 @@
-// The WebSocket hub (ws_hub.hpp) and the /api/v1/ws upgrade: origin, single-use ticket.
+// The WebSocket hub (ws_hub.hpp) and the /api/v1/ws upgrade: origin, single-use ticket, and the
+// ticket's token, whose logout or expiry closes the connection.
 #include "api/ws_hub.hpp"
 
 #include <algorithm>
+#include <chrono>
 
 #include "ankle/json/json_input.hpp"
 #include "api/routes.hpp"
 
 namespace ankle::daemon::routes {
+namespace {
+
+double unix_now_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+/// A request's id as docs/ws-schema.json has it: an integer, a string or null. Echoed in the
+/// answer, so it is bounded: a 60 KB id in every ping was the probe's way to fill the server's
+/// memory.
+constexpr std::size_t kMaxIdBytes = 128;
+bool acceptable_id(const json& id) {
+  return id.is_null() || id.is_number_integer() ||
+         (id.is_string() && id.get_ref<const std::string&>().size() <= kMaxIdBytes);
+}
+
+}  // namespace
 
 void WsHub::attach() {
   std::weak_ptr<WsHub> weak = shared_from_this();
@@ -19,11 +37,55 @@ WsHub::~WsHub() {
   device_.unsubscribe(listener_);
 }
 
-void WsHub::open(const std::shared_ptr<WsConnection>& c, const store::User& user) {
+void WsHub::open(const std::shared_ptr<WsConnection>& c, const store::User& user,
+                 const std::string& token, double expires_unix_s) {
   const std::lock_guard lock(mutex_);
   Client client;
   client.user = user;
+  client.token = token;
+  client.expires_unix_s = expires_unix_s;
   clients_[c.get()] = {c, client};
+}
+
+template <class Which>
+std::vector<std::shared_ptr<WsConnection>> WsHub::drop_clients(Which which) {
+  std::vector<std::shared_ptr<WsConnection>> dropped;
+  for (auto it = clients_.begin(); it != clients_.end();) {
+    if (!which(it->second.second)) {
+      ++it;
+      continue;
+    }
+    // A controller that goes is what the dead-man is for (on_close, below).
+    if (controller_ == it->first) controller_ = nullptr;
+    dropped.push_back(it->second.first);
+    it = clients_.erase(it);
+  }
+  return dropped;
+}
+
+void WsHub::close_token(const std::string& token) {
+  if (token.empty()) return;
+  std::vector<std::shared_ptr<WsConnection>> dropped;
+  {
+    const std::lock_guard lock(mutex_);
+    dropped = drop_clients([&token](const Client& client) { return client.token == token; });
+  }
+  for (const auto& c : dropped)
+    c->close();
+}
+
+void WsHub::close_expired(double now_unix_s) {
+  std::vector<std::shared_ptr<WsConnection>> dropped;
+  {
+    const std::lock_guard lock(mutex_);
+    if (now_unix_s - expiry_checked_unix_s_ < 1.0) return;
+    expiry_checked_unix_s_ = now_unix_s;
+    dropped = drop_clients([now_unix_s](const Client& client) {
+      return client.expires_unix_s > 0 && now_unix_s >= client.expires_unix_s;
+    });
+  }
+  for (const auto& c : dropped)
+    c->close();
 }
 
 void WsHub::pause_active_session() {
@@ -47,14 +109,25 @@ void WsHub::on_message(const std::shared_ptr<WsConnection>& c, const std::string
       !msg.is_object())
     return reply_error(c, nullptr, -32700, "parse error");
   const json id = msg.contains("id") ? msg["id"] : json(nullptr);
+  if (!acceptable_id(id))
+    return reply_error(c, nullptr, -32600,
+                       "id must be an integer, null or a string of at most 128 bytes");
   if (msg.value("jsonrpc", "") != "2.0" || !msg.contains("method") || !msg["method"].is_string())
     return reply_error(c, id, -32600, "invalid request");
   const std::string method = msg["method"];
   const json params = msg.contains("params") ? msg["params"] : json::object();
   std::unique_lock lock(mutex_);
   auto it = clients_.find(c.get());
-  if (it == clients_.end()) return;
+  if (it == clients_.end()) return;  // closed: logged out, expired, or gone
   Client& client = it->second.second;
+  if (client.expires_unix_s > 0 && unix_now_s() >= client.expires_unix_s) {
+    // Its token expired since the last sweep (close_expired): not obeyed, closed.
+    const auto dropped = drop_clients([&client](const Client& k) { return &k == &client; });
+    lock.unlock();
+    for (const auto& d : dropped)
+      d->close();
+    return;
+  }
   if (method == "subscribe") {
     if (!params.is_object() || !params.contains("topics") || !params["topics"].is_array())
       return reply_error(c, id, -32602, "params.topics must be an array", lock);
@@ -126,6 +199,9 @@ void WsHub::on_message(const std::shared_ptr<WsConnection>& c, const std::string
 }
 
 void WsHub::broadcast(const std::string& topic, const json& params) {
+  // The hub's notifications come at least with every telemetry sample, so an idle listener's
+  // token is found expired within a second too.
+  close_expired(unix_now_s());
   const std::lock_guard lock(mutex_);
   const bool telemetry = topic == "telemetry";
   const double t = telemetry ? params.value("t_s", 0.0) : 0.0;
@@ -185,16 +261,27 @@ std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websoc
     return {error_response({401, "unauthorized", "invalid or expired ticket", {}}), nullptr};
   const auto& [user, token] = *taken;
   // A ticket is worth no more than the token it came from (logged out, expired: refused).
-  if (!api.store.user_for_token(token))
+  const std::optional<double> expires = api.store.token_expires_at(token);
+  if (!expires)
     return {
         error_response({401, "unauthorized", "the ticket's token has expired or was revoked", {}}),
         nullptr};
-  /// One per connection: who it is, for the hub.
+  /// One per connection: who it is and its token, for the hub.
   class Connection final : public WsHandler {
    public:
-    Connection(std::shared_ptr<WsHub> hub, store::User who)
-        : hub_(std::move(hub)), user_(std::move(who)) {}
-    void on_open(const std::shared_ptr<WsConnection>& c) override { hub_->open(c, user_); }
+    Connection(std::shared_ptr<WsHub> hub, store::Store& store, store::User who,
+               std::string opened_with, double expires_unix_s)
+        : hub_(std::move(hub)),
+          store_(store),
+          user_(std::move(who)),
+          token_(std::move(opened_with)),
+          expires_unix_s_(expires_unix_s) {}
+    void on_open(const std::shared_ptr<WsConnection>& c) override {
+      hub_->open(c, user_, token_, expires_unix_s_);
+      // A logout between the upgrade and here found no connection to close: look again. (The
+      // logout revokes the token before it closes its connections, so one of the two sees it.)
+      if (!store_.token_expires_at(token_)) hub_->close_token(token_);
+    }
     void on_message(const std::shared_ptr<WsConnection>& c, const std::string& t) override {
       hub_->on_message(c, t);
     }
@@ -202,9 +289,12 @@ std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websoc
 
    private:
     std::shared_ptr<WsHub> hub_;
+    store::Store& store_;  ///< outlives every connection (it outlives the server)
     store::User user_;
+    std::string token_;
+    double expires_unix_s_;
   };
-  return {std::nullopt, std::make_shared<Connection>(api.hub, user)};
+  return {std::nullopt, std::make_shared<Connection>(api.hub, api.store, user, token, *expires)};
 }
 
 void add_ws_routes(Router& router) {

@@ -87,6 +87,8 @@ class Store {
                                                    const std::string& password);
   IssuedToken issue_token(const User& user, double lifetime_s);
   [[nodiscard]] std::optional<User> user_for_token(const std::string& token);
+  /// When a valid token expires (Unix s); nothing when it is unknown, expired or revoked.
+  [[nodiscard]] std::optional<double> token_expires_at(const std::string& token);
   /// user_for_token from memory only, and only when no other call holds the store: for the
   /// e-stop's log line, which must not wait (docs/security.md). Nothing when the token is
   /// unknown, not cached, or the store is busy.
@@ -139,7 +141,16 @@ class Store {
   [[nodiscard]] std::vector<TelemetryRow> telemetry(std::int64_t session_id);
   // Audit log (append-only: the schema refuses updates and deletes).
   void add_audit(const AuditEntry& entry);
-  /// Newest first, at most `limit`, older than `before_id` when it is positive.
+  /// The entry of a request that proved no identity (no valid token, a failed login): at
+  /// most one row per address a minute, whatever the address sends. The first request of a
+  /// quiet address is written as it is, at once; those after it within the minute are
+  /// counted, and written as one row (action "aggregate", the count, outcomes, actions and
+  /// user names tried in `detail`) once the minute is over: at the next audit call after it,
+  /// or when the store closes. An address that keeps sending gets one such row a minute.
+  /// `entry.at` (0: now) is the clock.
+  void add_unverified_audit(const AuditEntry& entry);
+  /// Newest first, at most `limit`, older than `before_id` when it is positive (the counts
+  /// of minutes that are over written first).
   [[nodiscard]] std::vector<AuditEntry> audit(int limit, std::int64_t before_id = 0);
 
   /// Start-up after a crash: sessions left in a live state are marked "interrupted".
@@ -158,7 +169,28 @@ class Store {
     User user;
     double expires_at = 0.0;
   };
+  /// The token's user and expiry, from the cache or the database; the caller holds mutex_.
+  std::optional<CachedToken> find_token(const std::string& token);
   std::map<std::string, CachedToken> token_cache_;  ///< by token hash
+
+  /// One address's unverified requests (add_unverified_audit).
+  struct UnverifiedWindow {
+    bool open = false;        ///< counting since `start`
+    bool noisy = false;       ///< the last window counted some: the next one counts from its first
+    double start = 0.0;       ///< Unix s
+    double written_at = 0.0;  ///< of the last aggregate row
+    std::int64_t count = 0;   ///< counted, not yet written
+    double first_at = 0.0, last_at = 0.0;
+    std::map<std::string, std::int64_t> outcomes, actions, usernames;
+  };
+  // The caller holds mutex_.
+  void insert_audit(const AuditEntry& entry);
+  void sweep_unverified(double now_unix_s);
+  void close_unverified(const std::string& address, UnverifiedWindow& w, double now_unix_s);
+  /// Writes what the open windows counted (on closing).
+  void flush_unverified() noexcept;
+  std::map<std::string, UnverifiedWindow> unverified_;  ///< by address
+  double unverified_swept_at_ = 0.0;
   sqlite3* db_ = nullptr;
   std::string path_;
 };
