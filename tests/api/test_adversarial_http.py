@@ -316,16 +316,19 @@ def test_estop_latches_within_50_ms_during_two_heavy_session_plan_checks(srv, pe
 
 def test_estop_needs_no_token_and_logs_the_address_and_the_user(srv, people, watch):
     therapist, observer = people["therapist"], people["observer"]
-    for token, user in [(None, "-"), (observer.token, "observer"), ("f" * 64, "?")]:
+    # The invalid token's from an address of its own: an address without a valid token leaves
+    # one audit row a minute, the rest counted (docs/security.md, "Audit log").
+    for token, user, source in [(None, "-", "127.0.0.5"), (observer.token, "observer", "127.0.0.5"),
+                                ("f" * 64, "?", "127.0.0.6")]:
         unlatch(therapist, watch)
         watch.arm()
-        status, reply = raw(srv.port, estop_request(token), source="127.0.0.5")
+        status, reply = raw(srv.port, estop_request(token), source=source)
         assert status == 200, reply
         assert watch.wait(2.0) is not None
         assert therapist.device()["latched"]
         time.sleep(0.05)
         log = open(os.path.join(srv.data_dir, "ankled.log")).read()
-        assert re.search(rf"level=warn event=estop remote=127\.0\.0\.5 user={re.escape(user)}\n",
+        assert re.search(rf"level=warn event=estop remote={re.escape(source)} user={re.escape(user)}\n",
                          log), log[-2000:]
     # Only POST stops.
     r = requests.get(srv.base + "/device/estop", timeout=5)
@@ -334,7 +337,7 @@ def test_estop_needs_no_token_and_logs_the_address_and_the_user(srv, people, wat
     deadline = time.time() + 5
     while True:
         entries = [e for e in people["admin"].get("/audit").json()
-                   if e["action"] == "POST /api/v1/device/estop" and e["address"] == "127.0.0.5"]
+                   if e["action"] == "POST /api/v1/device/estop" and e["address"] in ("127.0.0.5", "127.0.0.6")]
         if len(entries) >= 3 or time.time() > deadline:
             break
         time.sleep(0.1)
