@@ -16,6 +16,12 @@ add_executable(ankle-ws-latency ws_latency.cpp)
 target_link_libraries(ankle-ws-latency PRIVATE Boost::headers nlohmann_json::nlohmann_json
                                                CLI11::CLI11 ankle_warnings)
 
+# ankle-login-flood: the controlling tablet's keep-alive round trip while threads flood the
+# login (a driver, used by bench/login_flood.sh).
+add_executable(ankle-login-flood login_flood.cpp)
+target_link_libraries(ankle-login-flood PRIVATE Boost::headers nlohmann_json::nlohmann_json
+                                                CLI11::CLI11 ankle_warnings)
+
 # ankle-dds-latency: DDS telemetry publish-to-receive latency on the loopback profile (a
 # driver; run in a private network namespace, figures in bench/README.md).
 add_executable(ankle-dds-latency dds_latency.cpp)
