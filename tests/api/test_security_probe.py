@@ -13,6 +13,7 @@ import socket
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 
 import requests
@@ -133,6 +134,18 @@ def test_finding_2_a_login_flood_does_not_delay_the_controlling_tablets_keepaliv
     flood = subprocess.Popen([sys.executable, LOGIN_FLOOD, "--port", str(s.port), "--threads", "24",
                               "--seconds", "9"], stdout=subprocess.PIPE, text=True)
     round_trips = []
+    # Midway, a tablet at another address logs in (503 while a check runs: it retries as asked).
+    tablet_login = {}
+
+    def log_in_tablet():
+        t0 = time.time()
+        r = login_from(s, "127.0.0.2", "observer")
+        while r.status_code == 503 and time.time() - t0 < 20:
+            time.sleep(float(r.headers["Retry-After"]))
+            r = login_from(s, "127.0.0.2", "observer")
+        tablet_login.update(status=r.status_code, s=time.time() - t0, during=flood.poll() is None)
+
+    tablet = threading.Thread(target=log_in_tablet)
     try:
         # The controlling tablet's keep-alives, from the start to the flood's end (5 a second:
         # the UI sends 1; the dead-man waits 2 s). Midway, another request.
@@ -144,13 +157,17 @@ def test_finding_2_a_login_flood_does_not_delay_the_controlling_tablets_keepaliv
             answer = call(ws, "keepalive", id_=n)
             round_trips.append(time.perf_counter() - t0)
             assert answer["result"]["controlling"] is True, answer
+            if n == 10:
+                tablet.start()
             if n == 20:
                 t0 = time.perf_counter()
                 assert c.get("/patients").status_code == 200
                 patients_s = time.perf_counter() - t0
             time.sleep(0.2)
-        state = c.get(f"/sessions/{sid}").json()["state"]
+        session = c.get(f"/sessions/{sid}").json()
+        state = session["state"]
         out, _ = flood.communicate(timeout=60)
+        tablet.join(timeout=30)
     finally:
         if flood.poll() is None:
             flood.kill()
@@ -162,13 +179,19 @@ def test_finding_2_a_login_flood_does_not_delay_the_controlling_tablets_keepaliv
     worst = max(round_trips)
     assert patients_s is not None, "the flood ended before the GET"
     print(f"keep-alive round trip under the flood: max {worst * 1e3:.1f} ms over {len(round_trips)}, "
-          f"GET /patients {patients_s * 1e3:.1f} ms; the flood's answers: {answers}")
+          f"GET /patients {patients_s * 1e3:.1f} ms, a tablet's login {tablet_login}; "
+          f"the flood's answers: {answers}")
     assert worst < KEEPALIVE_BOUND_S, (f"keep-alive round trip up to {worst * 1e3:.0f} ms "
                                        f"(answers to the flood: {answers})")
     assert patients_s < KEEPALIVE_BOUND_S, patients_s
-    assert state == "running", f"the session is {state} after the flood"
+    assert state == "running", (f"the session is {state} after the flood "
+                                f"({session['end_reason']}, {session['events']})")
     assert not summary["violations"], summary["violations"]
     assert sum(answers.values()) > 100, answers  # it was a flood
+    # Each flooding address is refused busy about its allowance (30) and then waits (429 before
+    # any check, 1 s doubling), so the lane is left to others.
+    assert answers.get("429", 0) > 0 and answers.get("503", 0) <= 24 * 40, answers
+    assert tablet_login.get("status") == 200, tablet_login
     # Legitimate logins get through once it is over (503 with Retry-After while the lane still
     # finishes the flood's last check).
     deadline = time.time() + 30

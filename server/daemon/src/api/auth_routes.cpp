@@ -46,8 +46,13 @@ HttpResponse login(Call& c) {
   c.audit.unverified_name = true;
   c.api.logins.check(name, r.remote, std::chrono::steady_clock::now());
   std::optional<store::User> user;
-  if (possible && !c.api.passwords.run([&] { user = c.api.store.check_password(name, password); }))
+  if (possible &&
+      !c.api.passwords.run([&] { user = c.api.store.check_password(name, password); })) {
+    // Counted against the address like a failure: a flood whose logins mostly find the lane
+    // busy waits then too, and leaves the lane to other addresses.
+    c.api.logins.refused(r.remote, std::chrono::steady_clock::now());
     return lane_busy();
+  }
   if (!user) {
     // The wait counts from the answer, not the request: checking a password takes time
     // (argon2, longer on a loaded machine), and the next guess comes after the answer.
@@ -125,6 +130,11 @@ void LoginGuard::failed(const std::string& user, const std::string& address, Clo
                         int pair_allowance) {
   const std::lock_guard lock(mutex_);
   count_failure(pairs_, pair_key(user, address), now, pair_allowance);
+  count_failure(addresses_, address, now, kAddressAllowance);
+}
+
+void LoginGuard::refused(const std::string& address, Clock::time_point now) {
+  const std::lock_guard lock(mutex_);
   count_failure(addresses_, address, now, kAddressAllowance);
 }
 

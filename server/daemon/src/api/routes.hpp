@@ -40,20 +40,23 @@ using store::Role;
 
 class WsHub;
 
-/// The login back-off (docs/security.md, "Accounts"): failed logins count per (user, address)
-/// and per address; past each allowance every further failure doubles a wait (1 s, 2 s, ...
-/// at most 5 min). A pair that has logged in from its address before is not held up by that
-/// address's count, so a stranger behind a ward's NAT gateway cannot lock its tablets out.
+/// The login back-off (docs/security.md, "Accounts"): failed logins count per (user, address),
+/// and per address with the logins refused while another password was checked; past each
+/// allowance every further one doubles a wait (1 s, 2 s, ... at most 5 min). A pair that has
+/// logged in from its address before is not held up by that address's count, so a stranger
+/// behind a ward's NAT gateway cannot lock its tablets out.
 class LoginGuard {
  public:
   using Clock = std::chrono::steady_clock;
-  /// Failures from one address, whatever the user names, before the address waits.
+  /// Failures (and refusals) from one address, whatever the user names, before it waits.
   static constexpr int kAddressAllowance = 30;
 
   /// 429 while the pair or (unless the pair logged in from there before) the address waits.
   void check(const std::string& user, const std::string& address, Clock::time_point now);
   void failed(const std::string& user, const std::string& address, Clock::time_point now,
               int pair_allowance);
+  /// A login from `address` refused because another password was being checked.
+  void refused(const std::string& address, Clock::time_point now);
   void succeeded(const std::string& user, const std::string& address, Clock::time_point now);
 
  private:
