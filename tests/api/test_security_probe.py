@@ -286,6 +286,33 @@ def test_finding_5_logout_closes_the_websockets_of_its_token(fresh_server):
     b.close()
 
 
+def server_side_states(port, client_port):
+    """The TCP states of the server's end of one connection (ss, as root in the namespace)."""
+    out = subprocess.run(["ss", "-tanH", f"( sport = :{port} and dport = :{client_port} )"],
+                         capture_output=True, text=True, timeout=10).stdout
+    return [line.split()[0] for line in out.splitlines() if line.strip()]
+
+
+def test_finding_5_logout_closes_even_a_websocket_that_does_not_read(fresh_server):
+    """The closing handshake waits for the write in flight: a client that reads nothing would
+    have kept its logged-out WebSocket, and its connection slot, open for ever."""
+    s = fresh_server
+    c = s.login("observer")
+    url = f"ws://127.0.0.1:{s.port}/api/v1/ws?ticket={ticket(c)}"
+    ws = websocket.create_connection(url, timeout=5, sockopt=((socket.SOL_SOCKET, socket.SO_RCVBUF, 4096),))
+    client_port = ws.sock.getsockname()[1]
+    ws.send(json.dumps({"jsonrpc": "2.0", "id": 1, "method": "subscribe",
+                        "params": {"topics": ["telemetry"], "rate_hz": 100}}))
+    time.sleep(3)  # telemetry fills the buffers; the server's write waits
+    assert server_side_states(s.port, client_port) == ["ESTAB"]
+    assert c.post("/auth/logout").status_code == 200
+    deadline = time.time() + 15
+    while time.time() < deadline and server_side_states(s.port, client_port) == ["ESTAB"]:
+        time.sleep(0.25)
+    assert server_side_states(s.port, client_port) != ["ESTAB"], "the server kept the socket open"
+    ws.sock.close()
+
+
 def test_finding_5_a_websocket_closes_when_its_token_expires(tmp_path):
     """The WebSocket of an expired token kept working (REST answered 401)."""
     cfg = tmp_path / "short-tokens.toml"

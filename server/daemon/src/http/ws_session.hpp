@@ -3,8 +3,10 @@
 #pragma once
 
 #include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
+#include <chrono>
 #include <deque>
 #include <memory>
 #include <string>
@@ -54,7 +56,16 @@ class WsSession : public WsConnection, public std::enable_shared_from_this<WsSes
     net::post(ws_.get_executor(), [self = shared_from_this()] {
       if (self->closed_) return;
       self->closed_ = true;
-      self->ws_.async_close(websocket::close_code::normal, [self](beast::error_code) {});
+      // The closing handshake waits for the write in flight: a client that does not read would
+      // hold it, and its slot, for ever.
+      self->close_deadline_.expires_after(kCloseTimeout);
+      self->close_deadline_.async_wait([self](beast::error_code ec) {
+        if (ec) return;  // closed in time
+        beast::error_code ignored;
+        beast::get_lowest_layer(self->ws_).socket().close(ignored);
+      });
+      self->ws_.async_close(websocket::close_code::normal,
+                            [self](beast::error_code) { self->close_deadline_.cancel(); });
     });
   }
 
@@ -63,7 +74,8 @@ class WsSession : public WsConnection, public std::enable_shared_from_this<WsSes
   /// queue near empty (telemetry is a few hundred bytes at most 100 times a second).
   static constexpr std::size_t kMaxQueue = 256;
   static constexpr std::size_t kMaxQueueBytes = std::size_t{1} << 20;
-  static constexpr int kSendBufferBytes = 64 * 1024;  ///< SO_SNDBUF (the kernel doubles it)
+  static constexpr int kSendBufferBytes = 64 * 1024;       ///< SO_SNDBUF (the kernel doubles it)
+  static constexpr std::chrono::seconds kCloseTimeout{5};  ///< for close()'s handshake
 
   /// Whether a message of `more` bytes may join the queue (one alone always may: the hub's
   /// messages are small, a request's `id` bounded).
@@ -145,6 +157,7 @@ class WsSession : public WsConnection, public std::enable_shared_from_this<WsSes
   }
 
   websocket::stream<Stream> ws_;
+  net::steady_timer close_deadline_{ws_.get_executor()};
   beast::flat_buffer buffer_;
   std::shared_ptr<WsHandler> handler_;
   Shared& shared_;
