@@ -209,14 +209,16 @@ def test_finding_2_one_address_spraying_names_waits_but_its_known_tablets_do_not
     assert login_from(s, "127.0.0.5", "therapist").status_code == 200  # a tablet of this gateway
     http = session_from("127.0.0.5")
     codes = [http.post(s.base + "/auth/login", json={"username": f"guess{n}", "password": "nope-nope"},
-                       timeout=20).status_code for n in range(31)]
-    assert codes[:30] == [401] * 30, codes
+                       timeout=20).status_code for n in range(30)]
+    assert codes == [401] * 30, codes
+    # The 30th failure makes the address wait 1 s: a new name, and a user who never logged in
+    # from here, wait (answered at once, no password checked),
     r = http.post(s.base + "/auth/login", json={"username": "yet-another", "password": "nope-nope"}, timeout=20)
     assert r.status_code == 429 and "from this address" in r.json()["error"]["message"], r.text
-    # The tablet that logged in from this address before is not held up by the stranger,
-    assert login_from(s, "127.0.0.5", "therapist").status_code == 200
-    # a user who never logged in from here waits, and elsewhere nobody does.
     assert login_from(s, "127.0.0.5", "observer").status_code == 429
+    # the tablet that logged in from this address before is not held up by the stranger,
+    assert login_from(s, "127.0.0.5", "therapist").status_code == 200
+    # and elsewhere nobody waits.
     assert login_from(s, "127.0.0.6", "observer").status_code == 200
 
 
