@@ -3,9 +3,15 @@ that the measuring test process is not slowed by it. Bounded in connections and 
 one JSON summary line at the end.
 
   load_gen.py slowloris --port P --connections 200 --seconds 8 [--source 127.0.0.2 | --spread]
-      Holds `connections` connections that send a request header one line every 0.5 s and
-      never finish it; reopens those the server closes (as slowloris tools do). --spread gives
-      every connection its own loopback source address (127.0.1.x, 127.0.2.x, ...).
+                        [--drip-s 0.5] [--byte]
+      Holds `connections` connections that send a request header one line every `drip-s`
+      seconds (--byte: one byte) and never finish it; reopens those the server closes (as
+      slowloris tools do) at the next drip. --spread gives every connection its own loopback
+      source address (127.0.1.x, 127.0.2.x, ...); --source takes a comma-separated list, the
+      connections spread evenly over it.
+  load_gen.py bodies --port P --connections 155 --source 127.0.0.2,...,127.0.0.6 [--drip-s 1]
+      The same with whole headers of `POST /api/v1/auth/login` announcing a 100 000-byte body,
+      of which one byte goes out at each drip.
   load_gen.py flood --port P --threads 24 --seconds 8
       Unauthenticated requests as fast as they are answered, half on keep-alive connections,
       half on a new connection each: health, device (401), a static file, a preview (401), a
@@ -13,7 +19,8 @@ one JSON summary line at the end.
 """
 import argparse
 import json
-import select
+import resource
+import selectors
 import socket
 import sys
 import threading
@@ -22,12 +29,25 @@ import time
 HOST = "127.0.0.1"
 
 
-def slowloris(args):
+def hold(args, opening, drip):
+    """Holds `args.connections` connections: each sends `opening`, then `drip` every
+    `args.drip_s` seconds; one the server closes is reopened at the next drip."""
     deadline = time.monotonic() + args.seconds
     n = args.connections
-    sources = [f"127.{1 + i // 250}.{1 + i % 250}.1" if args.spread else args.source for i in range(n)]
+    given = args.source.split(",")
+    sources = [f"127.{1 + i // 250}.{1 + i % 250}.1" if args.spread else given[i % len(given)]
+               for i in range(n)]
     socks = [None] * n
+    index = {}  # socket -> its place in socks
+    selector = selectors.DefaultSelector()  # select() stops at descriptor 1024
     stats = {"opened": 0, "closed_by_server": 0, "refused_503": 0, "connect_errors": 0, "max_open": 0}
+
+    def close(i):
+        s = socks[i]
+        selector.unregister(s)
+        del index[s]
+        s.close()
+        socks[i] = None
 
     def open_one(i):
         s = socket.socket()
@@ -35,49 +55,58 @@ def slowloris(args):
         try:
             s.bind((sources[i], 0))
             s.connect((HOST, args.port))
-            s.sendall(b"GET /index.html HTTP/1.1\r\nHost: x\r\n")
+            s.sendall(opening)
             s.setblocking(False)
-            socks[i] = s
-            stats["opened"] += 1
         except OSError:
             stats["connect_errors"] += 1
             s.close()
-            socks[i] = None
+            return
+        socks[i] = s
+        index[s] = i
+        selector.register(s, selectors.EVENT_READ)
+        stats["opened"] += 1
 
     for i in range(n):
         open_one(i)
-    next_drip = time.monotonic() + 0.5
+    next_drip = time.monotonic() + args.drip_s
     while time.monotonic() < deadline:
-        live = [s for s in socks if s is not None]
-        stats["max_open"] = max(stats["max_open"], len(live))
-        readable, _, _ = select.select(live, [], [], 0.05) if live else ([], [], [])
-        for s in readable:
-            i = socks.index(s)
+        stats["max_open"] = max(stats["max_open"], len(index))
+        if not index:
+            time.sleep(0.05)
+        for key, _ in selector.select(0.05) if index else []:
+            i = index[key.fileobj]
             try:
-                data = s.recv(4096)
+                data = key.fileobj.recv(4096)
             except OSError:
                 data = b""
             if data.startswith(b"HTTP/1.1 503"):
                 stats["refused_503"] += 1
             stats["closed_by_server"] += 1
-            s.close()
-            socks[i] = None
+            close(i)
         if time.monotonic() >= next_drip:
-            next_drip = time.monotonic() + 0.5
-            for i, s in enumerate(socks):
-                if s is None:
+            next_drip = time.monotonic() + args.drip_s
+            for i in range(n):
+                if socks[i] is None:
                     open_one(i)
                     continue
                 try:
-                    s.send(b"X-Slow: a\r\n")
+                    socks[i].send(drip)
                 except OSError:
                     stats["closed_by_server"] += 1
-                    s.close()
-                    socks[i] = None
-    for s in socks:
-        if s is not None:
-            s.close()
+                    close(i)
+    for i in range(n):
+        if socks[i] is not None:
+            close(i)
     print(json.dumps(stats), flush=True)
+
+
+def slowloris(args):
+    hold(args, b"GET /index.html HTTP/1.1\r\nHost: x\r\n", b"X" if args.byte else b"X-Slow: a\r\n")
+
+
+def bodies(args):
+    hold(args, b"POST /api/v1/auth/login HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+               b"Content-Length: 100000\r\n\r\n{", b" ")
 
 
 REQUESTS = [
@@ -153,17 +182,25 @@ def flood(args):
 
 def main():
     p = argparse.ArgumentParser()
-    p.add_argument("mode", choices=["slowloris", "flood"])
+    p.add_argument("mode", choices=["slowloris", "bodies", "flood"])
     p.add_argument("--port", type=int, required=True)
     p.add_argument("--seconds", type=float, default=8.0)
     p.add_argument("--connections", type=int, default=200)
     p.add_argument("--source", default="127.0.0.2")
     p.add_argument("--spread", action="store_true")
+    p.add_argument("--drip-s", type=float, default=0.5)
+    p.add_argument("--byte", action="store_true")
     p.add_argument("--threads", type=int, default=24)
     args = p.parse_args()
     args.seconds = min(args.seconds, 60.0)  # bounded whatever the caller asks
     args.connections = min(args.connections, 1000)
-    (slowloris if args.mode == "slowloris" else flood)(args)
+    # A thousand sockets and the few of Python's own exceed the usual soft limit of 1024.
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    wanted = args.connections + 64
+    if soft < wanted:
+        reachable = wanted if hard == resource.RLIM_INFINITY else min(wanted, hard)
+        resource.setrlimit(resource.RLIMIT_NOFILE, (reachable, hard))
+    {"slowloris": slowloris, "bodies": bodies, "flood": flood}[args.mode](args)
     return 0
 
 

@@ -1,7 +1,7 @@
 """Adversarial black-box tests of ankled's HTTP layer (docs/security.md): the e-stop never waits
 (finding 3: e-stop to latched within 50 ms under slowloris, a flood, heavy previews and heavy
-plan checks; connection reserve, per-address limit, header deadline, bounded heavy queue; no
-token needed), no forged log lines and no 500 from static files (finding 9), exactly one Host
+plan checks; slow connections make room, header deadline, bounded heavy queue; no token
+needed; the reserve and the per-address limit: test_estop_lane.py), no forged log lines and no 500 from static files (finding 9), exactly one Host
 (finding 11). Every load is bounded in connections and time; the loads run in their own
 processes (load_gen.py) so that they do not slow the measuring one."""
 import json
@@ -238,12 +238,9 @@ def test_estop_latches_within_50_ms_under_200_slowloris_connections(srv, people,
     assert therapist.get("/device").status_code == 200
     stats = load.result()
     assert stats["opened"] >= 200, stats
-    if spread:
-        # 200 addresses fill every slot: room was made by closing the oldest slow ones.
-        assert metric(observer, "ankled_http_connections_evicted_total") > 0
-    else:
-        # One address gets max_connections_per_address slots; the rest are refused at once.
-        assert stats["refused_503"] > 0, stats
+    # 200 addresses fill every slot, one address its max_connections_per_address: either way
+    # room was made by closing the oldest slow ones (test_estop_lane.py has the rest).
+    assert metric(observer, "ankled_http_connections_evicted_total") > 0
     assert_fast(results, "slowloris " + ("200 addresses" if spread else "one address"))
 
 
@@ -351,51 +348,31 @@ def server_with(tmp_path, text):
     return s.start()
 
 
-def test_reserved_slots_serve_only_the_estop_and_tokens_and_slow_connections_make_room(tmp_path):
+def test_slow_connections_make_room_for_health_tokens_and_the_estop(tmp_path):
+    # What the reserve serves, and the per-address limit: test_estop_lane.py.
     s = server_with(tmp_path, "max_connections = 4\nreserved_connections = 2\n"
                               "max_connections_per_address = 100\n")
     try:
         observer = s.login("observer")
+        observer.s.close()
         # Four idle connections fill the general slots.
         held = [socket.create_connection(("127.0.0.1", s.port), timeout=5) for _ in range(4)]
         time.sleep(0.3)
+        # Each newcomer closes the one that has waited longest for a request header.
         status, reply = raw(s.port, b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n")
-        assert status == 503 and b"too_many_connections" in reply, reply
+        assert status == 200, reply
         status, _ = raw(s.port, f"GET /api/v1/device HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer "
                                 f"{observer.token}\r\nConnection: close\r\n\r\n".encode())
         assert status == 200
         status, _ = raw(s.port, estop_request())
         assert status == 200
-        # Two more idle ones fill the reserve too: a new connection closes the oldest idle one.
-        held += [socket.create_connection(("127.0.0.1", s.port), timeout=5) for _ in range(2)]
-        time.sleep(0.3)
-        status, _ = raw(s.port, estop_request())
-        assert status == 200
         held[0].settimeout(2)
         assert held[0].recv(100) == b"", "the longest-waiting connection was not closed"
+        held[3].settimeout(0.5)
+        with pytest.raises(socket.timeout):
+            held[3].recv(100)  # the newest is kept: at most three needed closing
         for h in held:
             h.close()
-    finally:
-        s.stop()
-
-
-def test_per_address_connection_limit(tmp_path):
-    s = server_with(tmp_path, "max_connections_per_address = 3\n")
-    try:
-        held = []
-        for _ in range(3):
-            c = socket.socket()
-            c.bind(("127.0.0.3", 0))
-            c.connect(("127.0.0.1", s.port))
-            held.append(c)
-        time.sleep(0.2)
-        status, reply = raw(s.port, b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\n\r\n",
-                            source="127.0.0.3")
-        assert status == 503 and b"per_address_limit" in reply, reply
-        status, _ = raw(s.port, b"GET /api/v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
-        assert status == 200  # other addresses are not affected
-        for c in held:
-            c.close()
     finally:
         s.stop()
 

@@ -125,8 +125,8 @@ std::optional<HttpResponse> Api::answer_at_once(const HttpRequest& r) {
 }
 
 bool Api::authenticated(const HttpRequest& r) {
-  const std::string token = routes::bearer_token(r);
-  return !token.empty() && services_->store.user_for_token(token).has_value();
+  // On an I/O thread: the token cache only, and only when the store is free at once.
+  return services_->store.cached_user_for_token(routes::bearer_token(r)).has_value();
 }
 
 HttpResponse Api::handle(const HttpRequest& r) {

@@ -25,6 +25,27 @@ namespace ankle::daemon {
 
 using namespace httpd;  // NOLINT(google-build-using-namespace): this file is httpd's owner
 
+namespace {
+
+/// Every connection is a descriptor, and so is one closed for room until its strand has
+/// closed it. The soft limit (often 1024) is raised towards the hard one when the connection
+/// limits need it, with room for the store, DDS and CAN; the log says when it cannot be (the
+/// systemd unit sets LimitNOFILE).
+void raise_open_file_limit(const ServerOptions& o) {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
+  const auto wanted = static_cast<rlim_t>(2 * (o.max_connections + o.reserved_connections) + 256);
+  if (limit.rlim_cur >= wanted) return;
+  const rlim_t reachable =
+      limit.rlim_max == RLIM_INFINITY ? wanted : std::min(wanted, limit.rlim_max);
+  limit.rlim_cur = reachable;
+  if (setrlimit(RLIMIT_NOFILE, &limit) != 0 || reachable < wanted)
+    log::warn("open_file_limit_low", {{"limit", static_cast<std::uint64_t>(reachable)},
+                                      {"wanted", static_cast<std::uint64_t>(wanted)}});
+}
+
+}  // namespace
+
 struct HttpServer::Impl {
   Impl(const ServerOptions& o, HttpApp a)
       : options(o),
@@ -139,6 +160,7 @@ struct HttpServer::Impl {
 
 HttpServer::HttpServer(const ServerOptions& options, HttpApp app)
     : impl_(std::make_unique<Impl>(options, std::move(app))) {
+  raise_open_file_limit(options);
   impl_->listen();
   impl_->do_accept();
   for (int i = 0; i < std::max(1, options.threads); ++i)

@@ -1,6 +1,10 @@
 // The connection registry (private to http_server.cpp): every open connection (HTTP or
-// WebSocket), per address, and which are only waiting for a request header: those may be
-// closed to make room, so that slow clients cannot hold the slots the e-stop needs.
+// WebSocket), per address, what each is doing, and so which may be closed to make room. The
+// rule it keeps (docs/security.md, "The e-stop gets through"): a slot held by a client that is
+// not known to be trusted is never safe from a newcomer, so that no traffic of others can keep
+// the e-stop out: at the general limit and at the per-address limit alike, a new connection
+// closes the one least worth keeping; and beyond both, a reserve that serves only the e-stop
+// and the health check.
 #pragma once
 
 #include <chrono>
@@ -23,13 +27,26 @@ class Evictable {
   virtual void evict() = 0;
 };
 
+/// What a connection is doing, in the order in which connections are closed to make room
+/// (the first is closed first; of two in the same phase, the one in it longer).
+enum class Phase {
+  first_header,  ///< has never sent a whole request header (slowloris)
+  open_body,     ///< the body of a request without a known token (the small pool)
+  idle,          ///< between requests on a keep-alive connection
+  in_progress,   ///< a request without a known token: handled, or its answer written
+  trusted,       ///< a request with a known token, or the e-stop: never closed for room
+  websocket,     ///< came with a valid ticket: never closed for room
+};
+
 class Registry {
  public:
   explicit Registry(const ServerOptions& o) : options_(o) {}
 
   struct Admission {
     std::uint64_t id = 0;
-    bool reserve = false;              ///< beyond max_connections: e-stop or a valid token only
+    /// Set: the connection has a reserved slot (only the e-stop and health are served there),
+    /// and why it got no general one ("connection_limit", "per_address_limit").
+    const char* reserve = nullptr;
     const char* refused = nullptr;     ///< why not, when not
     std::shared_ptr<Evictable> evict;  ///< to close to make room
   };
@@ -37,69 +54,83 @@ class Registry {
   Admission admit(const std::string& address) {
     const std::lock_guard lock(mutex_);
     Admission a;
-    const auto per = per_address_.find(address);
-    if (per != per_address_.end() && per->second >= options_.max_connections_per_address) {
-      a.refused = "per_address_limit";
-      return a;
-    }
-    if (live_ >= options_.max_connections + options_.reserved_connections) {
-      // Full: close the connection that has waited longest for a request header, one that never
-      // sent a whole header first (slowloris), else an idle keep-alive one.
-      auto best = entries_.end();
-      for (auto it = entries_.begin(); it != entries_.end(); ++it) {
-        const Entry& e = it->second;
-        if (!e.waiting || e.evicting || e.websocket || e.conn.expired()) continue;
-        if (best == entries_.end() || (!e.served && best->second.served) ||
-            (e.served == best->second.served && e.waiting_since < best->second.waiting_since))
-          best = it;
+    const bool address_full = general_of(address) >= options_.max_connections_per_address;
+    Kind kind = Kind::general;
+    if (address_full || general_ >= options_.max_connections) {
+      // At the per-address limit, one of that address's own makes room; at the general one,
+      // anyone's. Failing that, the reserve, where a newcomer may close a waiting one too.
+      auto victim = least_worth(Kind::general, address_full ? &address : nullptr);
+      if (victim == entries_.end()) {
+        kind = Kind::reserve;
+        a.reserve = address_full ? "per_address_limit" : "connection_limit";
+        if (reserve_ >= options_.reserved_connections) {
+          victim = least_worth(Kind::reserve, nullptr);
+          if (victim == entries_.end()) {
+            a.refused = "connection_limit";
+            return a;
+          }
+        }
       }
-      if (best == entries_.end() || !(a.evict = best->second.conn.lock())) {
-        a.refused = "connection_limit";
-        return a;
-      }
-      best->second.evicting = true;
-      --live_;
-      ++evicted_;
+      if (victim != entries_.end()) a.evict = close_for_room(victim->second);
     }
-    a.reserve = live_ >= options_.max_connections;
     a.id = next_id_++;
     Entry& e = entries_[a.id];
     e.address = address;
-    e.waiting_since = Clock::now();
-    ++live_;
-    ++per_address_[address];
+    e.since = Clock::now();
+    count(e, kind);
     return a;
   }
   void attach(std::uint64_t id, std::weak_ptr<Evictable> conn) {
     const std::lock_guard lock(mutex_);
     if (auto it = entries_.find(id); it != entries_.end()) it->second.conn = std::move(conn);
   }
-  /// Whether the connection is waiting for (the rest of) a request header.
-  void set_waiting(std::uint64_t id, bool waiting) {
+  /// The connection enters `phase` (not open_body: see open_body()).
+  void set_phase(std::uint64_t id, Phase phase) {
     const std::lock_guard lock(mutex_);
     const auto it = entries_.find(id);
     if (it == entries_.end()) return;
-    if (!waiting) it->second.served = true;
-    it->second.waiting = waiting;
-    if (waiting) it->second.waiting_since = Clock::now();
+    enter(it->second, phase);
+    if (phase == Phase::websocket) it->second.conn.reset();
   }
-  /// A WebSocket now (it came with a valid ticket): never closed to make room.
-  void set_websocket(std::uint64_t id) {
+  /// The connection reads the body of a request without a known token. The pool of those
+  /// is small (`max_open_bodies`): when it is full, its oldest member is closed (returned,
+  /// to be evicted by the caller), so that slow bodies cannot hold it either.
+  std::shared_ptr<Evictable> open_body(std::uint64_t id) {
     const std::lock_guard lock(mutex_);
-    if (auto it = entries_.find(id); it != entries_.end()) {
-      it->second.websocket = true;
-      it->second.waiting = false;
-      it->second.conn.reset();
+    const auto it = entries_.find(id);
+    if (it == entries_.end() || it->second.evicting) return nullptr;
+    std::shared_ptr<Evictable> victim;
+    if (open_bodies_ >= options_.max_open_bodies) {
+      auto oldest = entries_.end();
+      for (auto o = entries_.begin(); o != entries_.end(); ++o)
+        if (o->second.phase == Phase::open_body && !o->second.evicting && o != it &&
+            !o->second.conn.expired() &&
+            (oldest == entries_.end() || o->second.since < oldest->second.since))
+          oldest = o;
+      if (oldest != entries_.end()) victim = close_for_room(oldest->second);
     }
+    enter(it->second, Phase::open_body);
+    return victim;
+  }
+  /// A connection in the reserve moves to a general slot if one is free (and its address is
+  /// below its limit); whether it did.
+  bool promote(std::uint64_t id) {
+    const std::lock_guard lock(mutex_);
+    const auto it = entries_.find(id);
+    if (it == entries_.end() || it->second.kind != Kind::reserve) return false;
+    if (general_ >= options_.max_connections ||
+        general_of(it->second.address) >= options_.max_connections_per_address)
+      return false;
+    release_slot(it->second);
+    count(it->second, Kind::general);
+    return true;
   }
   void remove(std::uint64_t id) {
     const std::lock_guard lock(mutex_);
     const auto it = entries_.find(id);
     if (it == entries_.end()) return;
-    if (!it->second.evicting) --live_;
-    if (const auto per = per_address_.find(it->second.address);
-        per != per_address_.end() && --per->second <= 0)
-      per_address_.erase(per);
+    if (!it->second.evicting && it->second.phase == Phase::open_body) --open_bodies_;
+    release_slot(it->second);
     entries_.erase(it);
   }
   [[nodiscard]] int open() const {
@@ -112,21 +143,78 @@ class Registry {
   }
 
  private:
+  enum class Kind { none, general, reserve };
   struct Entry {
     std::string address;
     std::weak_ptr<Evictable> conn;
-    bool waiting = true;
-    bool served = false;  ///< has sent a whole request header
+    Phase phase = Phase::first_header;
+    Kind kind = Kind::none;  ///< the slot it counts in; none once it is being closed
     bool evicting = false;
-    bool websocket = false;
-    Clock::time_point waiting_since;
+    Clock::time_point since;  ///< when it entered its phase
   };
+  using Entries = std::map<std::uint64_t, Entry>;
+
+  [[nodiscard]] int general_of(const std::string& address) const {
+    const auto it = per_address_.find(address);
+    return it == per_address_.end() ? 0 : it->second;
+  }
+  void count(Entry& e, Kind kind) {
+    e.kind = kind;
+    if (kind == Kind::reserve) {
+      ++reserve_;
+    } else if (kind == Kind::general) {
+      ++general_;
+      ++per_address_[e.address];
+    }
+  }
+  void release_slot(Entry& e) {
+    if (e.kind == Kind::reserve) {
+      --reserve_;
+    } else if (e.kind == Kind::general) {
+      --general_;
+      if (const auto per = per_address_.find(e.address);
+          per != per_address_.end() && --per->second <= 0)
+        per_address_.erase(per);
+    }
+    e.kind = Kind::none;
+  }
+  /// Marks `e` as closed to make room: its slot is free at once (the close itself runs on
+  /// the connection's strand); returns the connection to evict.
+  std::shared_ptr<Evictable> close_for_room(Entry& e) {
+    if (e.phase == Phase::open_body) --open_bodies_;
+    release_slot(e);
+    e.evicting = true;
+    ++evicted_;
+    return e.conn.lock();
+  }
+  void enter(Entry& e, Phase phase) {
+    if (e.evicting) return;
+    if (e.phase == Phase::open_body) --open_bodies_;
+    if (phase == Phase::open_body) ++open_bodies_;
+    e.phase = phase;
+    e.since = Clock::now();
+  }
+  /// The connection of `kind` (of `address` when given) least worth keeping: the first by
+  /// phase, then the longest in it; end() when every one is trusted or a WebSocket.
+  Entries::iterator least_worth(Kind kind, const std::string* address) {
+    auto best = entries_.end();
+    for (auto it = entries_.begin(); it != entries_.end(); ++it) {
+      const Entry& e = it->second;
+      if (e.kind != kind || e.evicting || e.phase >= Phase::trusted || e.conn.expired()) continue;
+      if (address != nullptr && e.address != *address) continue;
+      if (best == entries_.end() || e.phase < best->second.phase ||
+          (e.phase == best->second.phase && e.since < best->second.since))
+        best = it;
+    }
+    return best;
+  }
+
   const ServerOptions& options_;
   mutable std::mutex mutex_;
-  std::map<std::uint64_t, Entry> entries_;
-  std::map<std::string, int> per_address_;
+  Entries entries_;
+  std::map<std::string, int> per_address_;  ///< general slots per address
   std::uint64_t next_id_ = 1;
-  int live_ = 0;  ///< entries not being closed to make room
+  int general_ = 0, reserve_ = 0, open_bodies_ = 0;
   std::uint64_t evicted_ = 0;
 };
 

@@ -146,10 +146,46 @@ inline HttpResponse busy_response() {
   return r;
 }
 
-inline HttpResponse connection_limit_response() {
-  HttpResponse r = error_response(503, "too_many_connections", "connection limit reached");
+/// A request in a reserved slot that is neither the e-stop nor the health check; `why` is the
+/// limit that put the connection there ("connection_limit", "per_address_limit").
+inline HttpResponse reserve_only_response(std::string_view why) {
+  HttpResponse r = error_response(
+      503, "too_many_connections",
+      why == "per_address_limit"
+          ? "every connection this address may have is in use: only the e-stop and the health "
+            "check are served now"
+          : "every connection slot is in use: only the e-stop and the health check are served now");
   r.headers.emplace_back("Retry-After", "1");
   return r;
+}
+
+/// RFC 9112 §6.1 and §6.3: the one transfer coding a request may carry is chunked, once and
+/// last, and only from HTTP/1.1 on; with any other list the body's end cannot be known the way
+/// every proxy in front would know it (a smuggled request), so such a request is a 400 and the
+/// connection is closed. Beast itself reads `chunked, identity` as a request without a body.
+template <class Fields>
+bool transfer_encoding_ok(const http::header<true, Fields>& h) {
+  int fields = 0, chunked = 0;
+  for (auto [it, end] = h.equal_range(http::field::transfer_encoding); it != end; ++it) {
+    ++fields;
+    std::string_view codings(it->value().data(), it->value().size());
+    while (!codings.empty()) {
+      const auto comma = codings.find(',');
+      std::string_view coding = codings.substr(0, comma);
+      while (!coding.empty() && (coding.front() == ' ' || coding.front() == '\t'))
+        coding.remove_prefix(1);
+      while (!coding.empty() && (coding.back() == ' ' || coding.back() == '\t'))
+        coding.remove_suffix(1);
+      if (!coding.empty()) {
+        if (!beast::iequals(beast::string_view(coding.data(), coding.size()), "chunked"))
+          return false;
+        ++chunked;
+      }
+      if (comma == std::string_view::npos) break;
+      codings.remove_prefix(comma + 1);
+    }
+  }
+  return fields == 0 || (chunked == 1 && h.version() >= 11);
 }
 
 }  // namespace ankle::daemon::httpd

@@ -1,7 +1,10 @@
 // One HTTP connection (private to http_server.cpp): deadlines against slow clients, request
-// limits, lanes (I/O thread, light or heavy pool) and the upgrade to a WebSocket.
+// limits, framing, lanes (I/O thread, light or heavy pool), what a reserved slot serves, the
+// connection's phase in the registry (what may be closed to make room) and the upgrade to a
+// WebSocket.
 #pragma once
 
+#include <algorithm>
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/beast/core.hpp>
@@ -27,7 +30,7 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
  public:
   /// `args` are the socket, and for TLS the SSL context after it.
   template <class... Args>
-  HttpSession(Shared& shared, std::unique_ptr<Slot> slot, bool reserve, std::string remote,
+  HttpSession(Shared& shared, std::unique_ptr<Slot> slot, const char* reserve, std::string remote,
               Args&&... args)
       : stream_(std::forward<Args>(args)...),
         shared_(shared),
@@ -73,7 +76,7 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
     if (first_) {
       beast::get_lowest_layer(stream_).expires_at(header_deadline_);
     } else {
-      slot_->registry().set_waiting(slot_->id(), true);
+      slot_->registry().set_phase(slot_->id(), Phase::idle);
       beast::get_lowest_layer(stream_).expires_after(options().idle_timeout);
     }
     http::async_read_header(stream_, buffer_, *parser_,
@@ -82,7 +85,6 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
   void on_header(beast::error_code ec, std::size_t) {
     if (ec) return on_error(ec);
     first_ = false;
-    slot_->registry().set_waiting(slot_->id(), false);
     const auto& h = parser_->get();
     version_ = h.version();
     if (h.target().size() > options().target_limit_bytes)
@@ -93,9 +95,46 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
     if (host_count > 1 || (host_count == 0 && version_ >= 11))
       return reply(error_response(400, "bad_host", "a request needs exactly one Host header"),
                    false);
-    beast::get_lowest_layer(stream_).expires_after(options().request_timeout);
+    if (!transfer_encoding_ok(h))
+      return reply(error_response(400, "bad_request",
+                                  "Transfer-Encoding other than a single, final chunked"),
+                   false);
+    head_ = to_request(h, remote_);
+    if (!head_) return reply(error_response(400, "bad_request", "malformed request target"), false);
+    lane_ = shared_.app.lane ? shared_.app.lane(*head_) : Lane::light;
+    Registry& registry = slot_->registry();
+    // A reserved slot serves the e-stop and the health check only (docs/security.md): what no
+    // other client can fill. Anything else moves to a general slot if one has come free.
+    if (reserve_ != nullptr && registry.promote(slot_->id())) reserve_ = nullptr;
+    if (reserve_ != nullptr && !vital(*head_)) {
+      ++shared_.counters.refused;
+      return reply(reserve_only_response(reserve_), false);
+    }
+    // A body from a client not known at once (no token, or one not in the token cache) has
+    // a short deadline and a small pool, and may be closed for room; a known client's has
+    // the usual deadline and keeps its slot, as does the e-stop once it is read.
+    trusted_ = shared_.app.authenticated && shared_.app.authenticated(*head_);
+    const bool body = parser_->chunked() || parser_->content_length().value_or(0) > 0;
+    if (body && !trusted_) {
+      if (const std::shared_ptr<Evictable> oldest = registry.open_body(slot_->id()))
+        oldest->evict();
+      beast::get_lowest_layer(stream_).expires_after(options().open_body_timeout);
+    } else {
+      registry.set_phase(slot_->id(), in_progress_phase());
+      beast::get_lowest_layer(stream_).expires_after(options().request_timeout);
+    }
     http::async_read(stream_, buffer_, *parser_,
                      beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
+  }
+  /// What a reserved slot serves besides the e-stop: GET and HEAD of `reserve_paths`.
+  [[nodiscard]] bool vital(const HttpRequest& r) const {
+    if (lane_ == Lane::io) return true;
+    if (r.method != "GET" && r.method != "HEAD") return false;
+    const auto& paths = options().reserve_paths;
+    return std::find(paths.begin(), paths.end(), r.path) != paths.end();
+  }
+  [[nodiscard]] Phase in_progress_phase() const {
+    return trusted_ || lane_ == Lane::io ? Phase::trusted : Phase::in_progress;
   }
   void on_error(beast::error_code ec) {
     if (ec == http::error::body_limit) {
@@ -117,17 +156,16 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
     if (ec) return on_error(ec);
     auto req = std::make_shared<http::request<http::string_body>>(parser_->release());
     keep_alive_ = req->keep_alive();
-    auto request = to_request(*req, remote_);
-    if (!request)
-      return reply(error_response(400, "bad_request", "malformed request target"), false);
+    slot_->registry().set_phase(slot_->id(), in_progress_phase());
+    std::optional<HttpRequest> request = std::move(head_);
+    head_.reset();
+    request->body = std::move(req->body());
     if (websocket::is_upgrade(*req)) return upgrade(req, std::move(*request));
     // The hop to a worker and back is two thread wake-ups: what is at hand is answered here.
     if (shared_.app.answer_at_once)
       if (std::optional<HttpResponse> res = shared_.app.answer_at_once(*request))
         return reply(*res, keep_alive_);
-    Lane lane = Lane::light;
-    if (shared_.app.lane) lane = shared_.app.lane(*request);
-    if (lane == Lane::io) {
+    if (lane_ == Lane::io) {
       HttpResponse res = handle(*request);
       if (res.after && !shared_.light.try_post(std::move(res.after))) {
         ++shared_.counters.followups_dropped;
@@ -135,17 +173,12 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
       }
       return reply(res, keep_alive_);
     }
-    WorkerPool& pool = lane == Lane::heavy ? shared_.heavy : shared_.light;
+    WorkerPool& pool = lane_ == Lane::heavy ? shared_.heavy : shared_.light;
     const bool queued = pool.try_post([self = shared_from_this(), request = std::move(*request)] {
-      // A reserved slot serves the e-stop (above) and requests with a valid token only.
-      const bool allowed = !self->reserve_ || (self->shared_.app.authenticated &&
-                                               self->shared_.app.authenticated(request));
-      if (!allowed) ++self->shared_.counters.refused;
-      HttpResponse res = allowed ? self->handle(request) : connection_limit_response();
+      HttpResponse res = self->handle(request);
       std::function<void()> after = std::move(res.after);
-      net::post(self->stream_.get_executor(), [self, allowed, res = std::move(res)] {
-        self->reply(res, allowed && self->keep_alive_);
-      });
+      net::post(self->stream_.get_executor(),
+                [self, res = std::move(res)] { self->reply(res, self->keep_alive_); });
       if (after) after();
     });
     if (!queued) reply(busy_response(), keep_alive_);
@@ -185,11 +218,13 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
     if (refusal || !handler)
       return reply(refusal ? *refusal : error_response(404, "not_found", "no such endpoint"),
                    false);
-    slot_->registry().set_websocket(slot_->id());
+    slot_->registry().set_phase(slot_->id(), Phase::websocket);
     std::make_shared<WsSession<Stream>>(std::move(stream_), handler, shared_, std::move(slot_))
         ->run(req);
   }
   void reply(const HttpResponse& r, bool keep_alive) {
+    // A reserved slot is given back after each answer: the next e-stop may need it.
+    keep_alive = keep_alive && reserve_ == nullptr;
     const unsigned cls = r.status / 100;
     if (cls >= 1 && cls <= 5) ++shared_.counters.by_class[cls];
     response_ =
@@ -222,9 +257,12 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
   std::unique_ptr<Slot> slot_;  ///< handed to the WebSocket on an upgrade
   std::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<http::response<http::string_body>> response_;
+  std::optional<HttpRequest> head_;  ///< the request being read, from its header
   std::string remote_;
-  bool reserve_;
+  const char* reserve_;  ///< in a reserved slot: why (Registry::Admission::reserve)
   Clock::time_point header_deadline_;
+  Lane lane_ = Lane::light;  ///< of the request being read
+  bool trusted_ = false;     ///< the request being read has a token known at once
   unsigned version_ = 11;
   bool keep_alive_ = false;
   bool first_ = true;

@@ -48,7 +48,9 @@ class Api {
   /// knows from memory, answered from DeviceService::current_device_body; none otherwise (the
   /// request then takes its lane, and the same answer is built there).
   [[nodiscard]] std::optional<HttpResponse> answer_at_once(const HttpRequest& request);
-  /// Whether the request carries a valid token (it may then use a reserved connection slot).
+  /// On an I/O thread, never waiting (http_server.hpp): whether the request carries a token
+  /// the store knows from memory (its body may then take its time, and its connection keeps
+  /// its slot). A valid token not cached, or met while the store is busy, counts as none.
   [[nodiscard]] bool authenticated(const HttpRequest& request);
   std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websocket(
       const HttpRequest& request);

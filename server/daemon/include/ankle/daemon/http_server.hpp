@@ -9,11 +9,13 @@
 // lower CPU priority, for plan builds, previews, CSV and metrics. WebSocket messages go to the
 // light pool too, one at a time per connection.
 //
-// Connections: a general limit, a small reserve beyond it for requests that turn out to be the
-// e-stop or to carry a valid token, a per-address limit, a total header deadline and an idle
-// deadline; at the hard limit the connection that has waited longest for a request header
-// (slowloris) is closed to make room. Requests and WebSocket messages are handed to the
-// application as plain values: no Beast types leave http_server.cpp.
+// Connections: a general limit and a per-address limit, at either of which a new connection
+// closes one that is not known to be trusted (the longest header-less one first: slowloris); a
+// small reserve beyond them that serves only the e-stop and the health check; a total header
+// deadline, an idle deadline, and for a body without a known token a short deadline and a
+// small pool of its own. So nothing other clients do keeps the e-stop out (docs/security.md).
+// Requests and WebSocket messages are handed to the application as plain values: no Beast
+// types leave http_server.cpp.
 #pragma once
 
 #include <chrono>
@@ -83,12 +85,21 @@ struct ServerOptions {
   std::chrono::seconds header_timeout{5};
   /// For a request's body, and for writing its response.
   std::chrono::seconds request_timeout{30};
+  /// For the body of a request whose token is not known at once (a login, or anything from
+  /// a stranger), from its last header byte: such a body is a few hundred bytes.
+  std::chrono::seconds open_body_timeout{5};
+  /// Such bodies read at the same time; beyond, the one read longest is closed.
+  int max_open_bodies = 16;
   /// Between requests on a keep-alive connection, up to the next request's last header byte.
   std::chrono::seconds idle_timeout{30};
   int max_connections = 128;
-  /// Beyond max_connections: only for the e-stop and requests with a valid token.
+  /// Beyond max_connections and the per-address limit, when no connection there may be closed
+  /// for room: they serve only the e-stop and `reserve_paths`; anything else is a 503.
   int reserved_connections = 16;
   int max_connections_per_address = 32;
+  /// Besides the e-stop, what a reserved slot serves (GET and HEAD): the health check, so a
+  /// monitor still sees the daemon alive when every slot is taken.
+  std::vector<std::string> reserve_paths{"/api/v1/health"};
   int threads = 1;  ///< I/O threads (`[server] io_threads`)
   /// The I/O threads' nice value: above every other thread of the machine but the control
   /// loop, so that the e-stop is read at once on a busy machine (needs CAP_SYS_NICE, which
@@ -111,8 +122,9 @@ struct HttpApp {
   /// without waiting for anything (GET /device from memory), else none and the request takes
   /// its lane. Must not block. Empty: none.
   std::function<std::optional<HttpResponse>(const HttpRequest&)> answer_at_once;
-  /// Whether a request carries a valid token (so it may use a reserved slot); called on a
-  /// worker. Empty: none does.
+  /// Whether a request's token is known at once, from its header alone (called on an I/O
+  /// thread: must not block). Its body then has `request_timeout`, and its connection is not
+  /// closed for room while the request is in progress. Empty: none is.
   std::function<bool(const HttpRequest&)> authenticated;
   /// For an upgrade request (on a light worker): a refusal (sent as HTTP), or the handler for
   /// the new connection.
