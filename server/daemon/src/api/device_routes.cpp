@@ -1,11 +1,15 @@
 // The device and the server: health, the OpenAPI document, metrics, the device's state and
 // limits, the e-stop, keep-alives and the reset/home/disable commands.
+#include <chrono>
 #include <cmath>
+#include <map>
+#include <mutex>
 
 #include "ankle/core/transfer.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/daemon/log.hpp"
 #include "ankle/json/core_json.hpp"
+#include "api/origin.hpp"
 #include "api/routes.hpp"
 #include "openapi.hpp"
 
@@ -30,14 +34,55 @@ std::string estop_user(store::Store& store, const HttpRequest& r) {
   return user ? user->name : "?";
 }
 
+/// Which refusals are recorded: one per address and minute, so that a page that sends the
+/// e-stop over and over fills neither the audit table nor the log. Never waits (the e-stop
+/// runs on an I/O thread): when another I/O thread holds it, the refusal goes unrecorded.
+class OncePerMinute {
+ public:
+  bool first(const std::string& address, std::chrono::steady_clock::time_point now) {
+    constexpr std::size_t max_addresses = 4096;
+    const std::unique_lock lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock()) return false;
+    if (last_.size() >= max_addresses && !last_.contains(address)) {
+      std::erase_if(last_, [&](const auto& kv) { return now - kv.second >= kMinute; });
+      if (last_.size() >= max_addresses) last_.clear();
+    }
+    const auto [it, added] = last_.try_emplace(address, now);
+    if (!added && now - it->second < kMinute) return false;
+    it->second = now;
+    return true;
+  }
+
+ private:
+  static constexpr std::chrono::minutes kMinute{1};
+  std::mutex mutex_;
+  std::map<std::string, std::chrono::steady_clock::time_point> last_;
+};
+
 // The emergency stop: no token needed (stopping is always safe; an expired tablet must still
 // stop), never queued (an atomic the loop reads at the start of its next cycle). It runs on an
 // I/O thread (Lane::io): nothing here may wait for a lock, so the user is named only when the
-// store answers at once (docs/security.md).
+// store answers at once (docs/security.md). A page of another site is refused (403): its stop
+// would deny therapy to a patient, while a tablet's own page or a button is never refused
+// (docs/safety.md).
 HttpResponse estop(Call& c) {
-  c.api.device.estop();
+  const bool allowed = origin_allowed(c.api.options, c.request);
+  if (allowed) c.api.device.estop();  // first: what follows only records it
   c.audit.username = estop_user(c.api.store, c.request);
   c.audit.deferred = true;
+  if (!allowed) {
+    static OncePerMinute refusals;
+    c.audit.quiet = !refusals.first(c.request.remote, std::chrono::steady_clock::now());
+    if (!c.audit.quiet) {
+      c.audit.detail = "origin " + c.request.origin.substr(0, 200);
+      log::warn("estop_refused", {{"remote", c.request.remote},
+                                  {"origin", c.request.origin.substr(0, 200)},
+                                  {"user", c.audit.username}});
+    }
+    fail(403, "bad_origin",
+         "an e-stop from another site's page is refused: use the device's own page or a stop "
+         "button");
+  }
   log::warn("estop", {{"remote", c.request.remote}, {"user", c.audit.username}});
   return json_response(200, {{"ok", true}});
 }

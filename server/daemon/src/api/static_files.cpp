@@ -1,5 +1,6 @@
 // The tablet UI's files from web/: read-only, confined to the directory.
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -19,6 +20,24 @@ std::string content_type_of(const std::filesystem::path& p) {
   if (ext == ".png") return "image/png";
   if (ext == ".ico") return "image/x-icon";
   return "application/octet-stream";
+}
+
+/// The page's policy: its own scripts, styles and images only, no plugin, no <base>, no form
+/// that submits anywhere, never inside another site's frame (clickjacking the e-stop or the
+/// controls), and connections only back to the device: REST to the page's own origin, the
+/// WebSocket to the host the browser addressed (CSP's 'self' does not cover ws: in every
+/// browser). A Host that is not a plain name or address gets no WebSocket source at all.
+std::string content_security_policy(const std::string& host) {
+  const bool plain =
+      !host.empty() && host.size() <= 255 && std::all_of(host.begin(), host.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '.' || c == '-' ||
+               c == ':' || c == '[' || c == ']';
+      });
+  std::string connect = "'self'";
+  if (plain) connect += " ws://" + host + " wss://" + host;
+  return "default-src 'self'; connect-src " + connect +
+         "; img-src 'self' data:; object-src 'none'; base-uri 'none'; form-action 'none'; "
+         "frame-ancestors 'none'";
 }
 
 }  // namespace
@@ -51,8 +70,8 @@ HttpResponse serve_static(const std::string& web_dir, const HttpRequest& r) {
   std::ostringstream body;
   body << in.rdbuf();
   HttpResponse res{200, content_type_of(full), body.str(), {}};
-  res.headers.emplace_back("Content-Security-Policy",
-                           "default-src 'self'; connect-src 'self' ws: wss:; img-src 'self' data:");
+  res.headers.emplace_back("Content-Security-Policy", content_security_policy(r.host));
+  res.headers.emplace_back("X-Frame-Options", "DENY");  // for browsers before frame-ancestors
   return res;
 }
 

@@ -1,9 +1,8 @@
 // The WebSocket hub (ws_hub.hpp) and the /api/v1/ws upgrade: origin, single-use ticket.
 #include "api/ws_hub.hpp"
 
-#include <algorithm>
-
 #include "ankle/json/json_input.hpp"
+#include "api/origin.hpp"
 #include "api/routes.hpp"
 
 namespace ankle::daemon::routes {
@@ -169,14 +168,8 @@ std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websoc
     Services& api, const HttpRequest& r) {
   if (r.path != "/api/v1/ws")
     return {error_response({404, "not_found", "no such endpoint", {}}), nullptr};
-  if (!r.origin.empty()) {
-    const bool same = r.origin == "http://" + r.host || r.origin == "https://" + r.host;
-    const bool allowed =
-        std::find(api.options.allowed_origins.begin(), api.options.allowed_origins.end(),
-                  r.origin) != api.options.allowed_origins.end();
-    if (!same && !allowed)
-      return {error_response({403, "bad_origin", "origin not allowed", {}}), nullptr};
-  }
+  if (!origin_allowed(api.options, r))
+    return {error_response({403, "bad_origin", "origin not allowed", {}}), nullptr};
   const auto it = r.query.find("ticket");
   if (it == r.query.end())
     return {error_response({401, "unauthorized", "missing ticket", {}}), nullptr};
