@@ -34,7 +34,8 @@ namespace {
 void raise_open_file_limit(const ServerOptions& o) {
   rlimit limit{};
   if (getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
-  const auto wanted = static_cast<rlim_t>(2 * (o.max_connections + o.reserved_connections) + 256);
+  const rlim_t wanted =
+      2 * static_cast<rlim_t>(std::max(0, o.max_connections + o.reserved_connections)) + 256;
   if (limit.rlim_cur >= wanted) return;
   const rlim_t reachable =
       limit.rlim_max == RLIM_INFINITY ? wanted : std::min(wanted, limit.rlim_max);
