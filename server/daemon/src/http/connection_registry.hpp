@@ -30,12 +30,16 @@ class Evictable {
 /// What a connection is doing, in the order in which connections are closed to make room
 /// (the first is closed first; of two in the same phase, the one in it longer).
 enum class Phase {
-  first_header,  ///< has never sent a whole request header (slowloris)
-  open_body,     ///< the body of a request without a known token (the small pool)
-  idle,          ///< between requests on a keep-alive connection
-  in_progress,   ///< a request without a known token: handled, or its answer written
-  trusted,       ///< a request with a known token, or the e-stop: never closed for room
-  websocket,     ///< came with a valid ticket: never closed for room
+  partial_header,  ///< has begun its first request header and not finished it (slowloris)
+  open_body,       ///< the body of a request without a known token (the small pool)
+  /// Has sent nothing yet (or is in its TLS handshake). After the slow ones: a tablet's
+  /// e-stop, between its connect and its one packet, is here while its address's slow
+  /// clients reconnect in bursts.
+  silent,
+  idle,         ///< between requests on a keep-alive connection
+  in_progress,  ///< a request without a known token: handled, or its answer written
+  trusted,      ///< a request with a known token, or the e-stop: never closed for room
+  websocket,    ///< came with a valid ticket: never closed for room
 };
 
 class Registry {
@@ -147,7 +151,7 @@ class Registry {
   struct Entry {
     std::string address;
     std::weak_ptr<Evictable> conn;
-    Phase phase = Phase::first_header;
+    Phase phase = Phase::silent;
     Kind kind = Kind::none;  ///< the slot it counts in; none once it is being closed
     bool evicting = false;
     Clock::time_point since;  ///< when it entered its phase

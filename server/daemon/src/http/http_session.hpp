@@ -75,12 +75,27 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
     parser_->header_limit(16 * 1024);
     if (first_) {
       beast::get_lowest_layer(stream_).expires_at(header_deadline_);
+      if (!heard_) {
+        // The first bytes alone, to tell the registry that this client has begun to talk
+        // (Phase::partial_header); a whole header in them is parsed at once from the buffer.
+        stream_.async_read_some(
+            buffer_.prepare(kFirstRead),
+            beast::bind_front_handler(&HttpSession::on_first_bytes, shared_from_this()));
+        return;
+      }
     } else {
       slot_->registry().set_phase(slot_->id(), Phase::idle);
       beast::get_lowest_layer(stream_).expires_after(options().idle_timeout);
     }
     http::async_read_header(stream_, buffer_, *parser_,
                             beast::bind_front_handler(&HttpSession::on_header, shared_from_this()));
+  }
+  void on_first_bytes(beast::error_code ec, std::size_t n) {
+    if (ec) return on_error(ec);
+    buffer_.commit(n);
+    heard_ = true;
+    slot_->registry().set_phase(slot_->id(), Phase::partial_header);
+    do_read();
   }
   void on_header(beast::error_code ec, std::size_t) {
     if (ec) return on_error(ec);
@@ -251,6 +266,8 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
     }
   }
 
+  static constexpr std::size_t kFirstRead = 4096;
+
   Stream stream_;
   beast::flat_buffer buffer_;
   Shared& shared_;
@@ -266,6 +283,7 @@ class HttpSession : public Evictable, public std::enable_shared_from_this<HttpSe
   unsigned version_ = 11;
   bool keep_alive_ = false;
   bool first_ = true;
+  bool heard_ = false;  ///< the first bytes have come
 };
 
 }  // namespace ankle::daemon::httpd
