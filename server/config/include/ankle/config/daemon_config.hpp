@@ -23,7 +23,7 @@ struct DaemonConfig {
   double token_lifetime_s = 12 * 3600.0;
   std::vector<std::string> allowed_origins;
   int max_connections = 128;
-  int reserved_connections = 16;  ///< beyond max_connections: the e-stop and valid tokens only
+  int reserved_connections = 16;  ///< beyond the limits: the e-stop and /health only
   int max_connections_per_address = 32;
   int header_timeout_s = 5;  ///< accept to the first request's last header byte
   int idle_timeout_s = 30;   ///< between requests on a keep-alive connection
