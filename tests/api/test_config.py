@@ -60,26 +60,33 @@ def test_first_start_says_how_to_add_an_admin_and_user_add_checks_input(tmp_path
 
 
 def test_the_connection_limit_answers_503_and_recovers(tmp_path):
-    import socket
+    # Waiting sockets are closed for room (test_estop_lane.py); WebSockets are not: with both
+    # general slots held by them, a request in the reserve is a 503 unless it is the e-stop
+    # or /health.
     import requests
+    from conftest import connect
     cfg = tmp_path / "limit.toml"
-    cfg.write_text("[server]\nmax_connections = 4\n")
+    cfg.write_text("[server]\nmax_connections = 2\nreserved_connections = 1\n")
     s = Server(data_dir=str(tmp_path), extra=["--config", str(cfg)])
     s.add_users()
     s.start()
     try:
-        held = [socket.create_connection(("127.0.0.1", s.port), timeout=5) for _ in range(4)]
-        time.sleep(0.3)  # let the server accept all four
-        r = requests.get(s.base + "/health", timeout=5)
-        assert r.status_code == 503
+        admin = s.login("admin")
+        held = [connect(s, admin) for _ in range(2)]
+        admin.s.close()  # its idle keep-alive connection: closed for room anyway
+        time.sleep(0.3)
+        r = requests.get(s.base + "/device", headers={"Authorization": f"Bearer {admin.token}"},
+                         timeout=5)
+        assert r.status_code == 503 and r.headers["Retry-After"] == "1"
         assert r.json()["error"]["code"] == "too_many_connections"
-        for sock in held:
-            sock.close()
+        assert requests.get(s.base + "/health", timeout=5).status_code == 200
+        for ws in held:
+            ws.close()
         deadline = time.time() + 10
-        while requests.get(s.base + "/health", timeout=5).status_code != 200:
+        while admin.get("/device").status_code != 200:
             assert time.time() < deadline, "the server never recovered from the limit"
             time.sleep(0.1)
-        metrics = s.login("admin").get("/metrics").text
+        metrics = admin.get("/metrics").text
         refused = [line for line in metrics.splitlines()
                    if line.startswith("ankled_http_connections_refused_total ")]
         assert refused and int(refused[0].split()[1]) >= 1, refused
