@@ -1,16 +1,6 @@
 // The simulated device's models: servo tracking lag and ringing at its natural frequency,
 // determinism with a seed, and the fault syntax (docs/can.md).
-#include <gtest/gtest.h>
-
-#include <cmath>
-#include <cstring>
-
-#include "ankle/canopen/cia402.hpp"
-#include "ankle/canopen/sdo.hpp"
-#include "ankle/canopen/services.hpp"
-#include "ankle/sim/faults.hpp"
-#include "ankle/sim/servo_model.hpp"
-#include "ankle/sim/sim_device.hpp"
+#include "drivers/sim_bench.hpp"
 
 namespace ankle::sim {
 namespace {
@@ -60,8 +50,7 @@ TEST(ServoModel, AnAccelerationStepRingsAtTheNaturalFrequency) {
   EXPECT_GT(overshoot, 0.5 * v);
 }
 
-// Drives the device directly (no bus, no threads): boot messages ignored, PDO config by SDO is
-// skipped by talking to the objects through frames the master would send.
+// Drives the device directly (no bus, no threads), with the frames a master would send.
 std::vector<double> forces_with_noise(std::uint64_t seed) {
   SimConfig c;
   c.seed = seed;
@@ -84,29 +73,17 @@ TEST(SimDevice, DeterministicWithASeed) {
   auto reported = [](std::uint64_t seed) {
     SimConfig c;
     c.seed = seed;
-    SimDevice d(c);
-    std::vector<can::Frame> out;
-    d.power_on(out);
-    // Map TPDO2 of drive 1 to the force object and start.
-    auto sdo = [&](std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
-      std::uint8_t bytes[4] = {
-          static_cast<std::uint8_t>(value), static_cast<std::uint8_t>(value >> 8),
-          static_cast<std::uint8_t>(value >> 16), static_cast<std::uint8_t>(value >> 24)};
-      d.handle(canopen::sdo_download_expedited(1, {index, sub}, std::span(bytes, size)), out);
-    };
-    sdo(0x1A01, 1, 0x21000010, 4);
-    sdo(0x1A01, 0, 1, 1);
-    sdo(0x1801, 1, 0x281, 4);
-    d.handle(canopen::nmt_frame(canopen::NmtCommand::start, 0), out);
-    d.inject({FaultKind::load_noise, 1, 0.0});
-    std::vector<int> values;
+    Bench b(c);
+    b.map_pdo(1, 0x1801, 0x281, {0x21000010});  // drive 1's TPDO2: the force, every SYNC
+    b.handle(canopen::nmt_frame(canopen::NmtCommand::start, 0));
+    b.d.inject({FaultKind::load_noise, 1, 0.0});
     for (int k = 0; k < 50; ++k) {
-      out.clear();
-      d.advance_to(k * 0.002, out);
-      d.handle(canopen::sync_frame(), out);
-      for (const auto& f : out)
-        if (f.id == 0x281) values.push_back(static_cast<std::int16_t>(f.data[0] | f.data[1] << 8));
+      b.step(0.002);
+      b.handle(canopen::sync_frame());
     }
+    std::vector<int> values;
+    for (const auto& [t, f] : b.sent(0x281))
+      values.push_back(static_cast<std::int16_t>(f.data[0] | f.data[1] << 8));
     return values;
   };
   const auto a = reported(7), b = reported(7), c = reported(8);
@@ -114,6 +91,41 @@ TEST(SimDevice, DeterministicWithASeed) {
   EXPECT_EQ(a, b);
   EXPECT_NE(a, c);
   EXPECT_EQ(forces_with_noise(7), forces_with_noise(8));  // the physics itself has no noise
+}
+
+TEST(SimDevice, NmtCommandsAndTheHeartbeatAsCiA301Says) {
+  Bench b;
+  auto heartbeat_state = [&](std::uint8_t node) {
+    const std::size_t before = b.sent(0x700U + node).size();
+    b.step(0.1);
+    const auto beats = b.sent(0x700U + node);
+    EXPECT_GT(beats.size(), before) << "node " << int(node);
+    return beats.empty() ? -1 : beats.back().second.data[0];
+  };
+  for (const std::uint8_t node : {1, 10})
+    EXPECT_EQ(b.write_abort(node, {0x1017, 0}, 100, 2), 0u);
+  EXPECT_EQ(heartbeat_state(1), 0x7F) << "pre-operational";
+  b.handle(canopen::nmt_frame(canopen::NmtCommand::start, 1));
+  EXPECT_EQ(heartbeat_state(1), 0x05);
+  EXPECT_EQ(heartbeat_state(10), 0x7F) << "addressed to node 1 only";
+  b.handle(canopen::nmt_frame(canopen::NmtCommand::stop, 0));
+  EXPECT_EQ(heartbeat_state(1), 0x04);
+  EXPECT_EQ(heartbeat_state(10), 0x04);
+  const std::size_t answers = b.sent(0x581).size();
+  b.handle(canopen::sdo_upload_initiate(1, {0x1000, 0}));
+  EXPECT_EQ(b.sent(0x581).size(), answers) << "no SDO while stopped";
+  b.handle(canopen::nmt_frame(canopen::NmtCommand::enter_pre_operational, 0));
+  EXPECT_EQ(heartbeat_state(1), 0x7F);
+  for (const auto command :
+       {canopen::NmtCommand::reset_node, canopen::NmtCommand::reset_communication}) {
+    const std::size_t boot_ups = b.sent(0x70A).size();
+    b.handle(canopen::nmt_frame(command, 10));
+    ASSERT_EQ(b.sent(0x70A).size(), boot_ups + 1);
+    EXPECT_EQ(b.sent(0x70A).back().second.data[0], 0x00) << "boot-up";
+    EXPECT_EQ(b.read(10, {0x1017, 0}), 0u) << "its defaults back";
+    EXPECT_EQ(b.write_abort(10, {0x1017, 0}, 100, 2), 0u);
+    EXPECT_EQ(heartbeat_state(10), 0x7F) << "the heartbeat producer again";
+  }
 }
 
 TEST(Faults, ParsesTheSpecSyntax) {

@@ -23,3 +23,49 @@ foreach(profile loopback network)
     TIMEOUT 300 RESOURCE_LOCK dds_handshakes PROCESSORS ${ANKLE_SLOTS_ONE_CORE} COST 30
     ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;CYCLONE_SUBSCRIBER=$<TARGET_FILE:ankle-cyclone-subscriber>;ANKLE_DDS_PROFILE=ankle_${profile}")
 endforeach()
+
+# Peers nobody here wrote (docs/can.md, "Independent peers"): node-canopen (npm `canopen`,
+# package-lock.json) on the udp: bus through a frame-only adapter (canopen/udp_bus.js), in a
+# private loopback-only network namespace. ankle-udp-bus-peer is this project's own udp:
+# transport as a command-line node, the other end of the adapter's byte-for-byte test.
+add_executable(ankle-udp-bus-peer canopen/udp_peer.cpp)
+set_target_properties(ankle-udp-bus-peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+target_link_libraries(ankle-udp-bus-peer PRIVATE ankle_can ankle_warnings)
+
+add_test(NAME interop.canopen_adapter
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node --test ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_udp_bus.js)
+set_tests_properties(interop.canopen_adapter PROPERTIES LABELS "interop;canopen" TIMEOUT 120
+  PROCESSORS ${ANKLE_SLOTS_ONE_CORE}
+  ENVIRONMENT "UDP_PEER=$<TARGET_FILE:ankle-udp-bus-peer>")
+# A node-canopen master checks each node ankle-sim simulates against CiA 301/402/401 and
+# ../shared/canopen-expectations.md; passes only when every named check does.
+add_test(NAME interop.canopen_conformance
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_conformance.py)
+set_tests_properties(interop.canopen_conformance PROPERTIES LABELS "interop;canopen" TIMEOUT 600
+  PROCESSORS ${ANKLE_SLOTS_ONE_CORE}
+  ENVIRONMENT "ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
+# The same master against the node-canopen drive (canopen/drive), a node written from CiA 402
+# alone: the checks can all pass, and the drive the next test uses conforms.
+add_test(NAME interop.canopen_conformance_drive
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_conformance_drive.py)
+set_tests_properties(interop.canopen_conformance_drive PROPERTIES LABELS "interop;canopen" TIMEOUT 300
+  PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
+# ankled as the master of a node-canopen drive (node 2) beside ankle-sim's other nodes, over
+# REST: a session completes with the conforming drive, its own default PDOs are switched off,
+# and each drive that is wrong in one way is refused by name before anything moves.
+add_test(NAME interop.canopen_drives
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_drives.py)
+set_tests_properties(interop.canopen_drives PROPERTIES LABELS "interop;canopen" TIMEOUT 900
+  PROCESSORS ${ANKLE_SLOTS_WAITING}
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
+# A session's candump trace as pcap (SocketCAN link type) through tshark's CANopen dissector:
+# no malformed frame, no expert warning; one malformed frame added is caught.
+add_test(NAME interop.canopen_tshark
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_tshark.py)
+set_tests_properties(interop.canopen_tshark PROPERTIES LABELS "interop;canopen" TIMEOUT 300
+  PROCESSORS ${ANKLE_SLOTS_WAITING}
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
