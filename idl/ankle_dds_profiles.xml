@@ -22,6 +22,11 @@
         <interfaceWhiteList>
           <address>127.0.0.1</address>
         </interfaceWhiteList>
+        <!-- On loopback a participant finds another only by probing its participant id, and
+             ids go up with each participant on the host: with Fast DDS's default of 4, an
+             ankled (re)started after five local subscribers and the fifth of them never meet.
+             Cyclone's side (idl/cyclonedds_loopback.xml) probes as many. -->
+        <maxInitialPeersRange>32</maxInitialPeersRange>
       </transport_descriptor>
     </transport_descriptors>
 

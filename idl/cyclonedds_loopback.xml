@@ -16,6 +16,9 @@
     </General>
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>
+      <!-- As many participant ids as ankled's loopback profile probes (its maxInitialPeersRange):
+           both sides of one host find each other however many participants run there. -->
+      <MaxAutoParticipantIndex>31</MaxAutoParticipantIndex>
       <Peers>
         <Peer address="127.0.0.1"/>
       </Peers>

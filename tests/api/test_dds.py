@@ -15,7 +15,17 @@ import pytest
 from conftest import ANKLED, SHORT_PLAN, Server, new_patient
 
 LOGGER = os.path.join(os.path.dirname(ANKLED), "ankle-dds-logger")
-_domains = itertools.count(40 + os.getpid() % 50)
+# Each ctest test has a network namespace of its own, so domains only need to differ within one
+# pytest run. They stay at or below 100: RTPS ports are 7400 + 250 * domain + ..., and a domain
+# above 101 puts them in the kernel's ephemeral range (32768 and up), where any other socket of
+# the test (an HTTP client, a participant's own send socket) may take the port a participant
+# must listen on and push it outside the ids its peers probe: a participant nobody discovers.
+_domains = itertools.cycle(range(1 + os.getpid() % 40, 101))
+
+
+def next_domain():
+    """A DDS domain id of this run's own whose RTPS ports lie below the ephemeral range."""
+    return next(_domains)
 
 
 class Logger:
@@ -51,7 +61,23 @@ class Logger:
             if predicate(self):
                 return
             time.sleep(0.05)
-        raise AssertionError(f"the logger never saw {what}; it has {len(self.lines())} lines")
+        raise AssertionError(f"the logger never saw {what}; it has {len(self.lines())} lines; "
+                             f"exit status {self.proc.poll()}; stderr: {self.stderr_so_far()!r}")
+
+    def stderr_so_far(self):
+        """What the subscriber wrote on stderr since it said it listens, without waiting."""
+        if self.proc.stderr.closed:
+            return getattr(self, "stderr", "")
+        fd, chunks = self.proc.stderr.fileno(), []
+        os.set_blocking(fd, False)
+        try:
+            while chunk := os.read(fd, 65536):
+                chunks.append(chunk)
+        except BlockingIOError:
+            pass
+        finally:
+            os.set_blocking(fd, True)
+        return b"".join(chunks).decode(errors="replace")[-4000:]
 
     def stop(self, sig=signal.SIGTERM):
         """Ends the process; `stderr` is then what it wrote there after it said it listens."""
@@ -63,17 +89,23 @@ class Logger:
             self.proc.stderr.close()
 
 
-@pytest.fixture
-def dds_server(tmp_path):
-    domain = next(_domains)
+def unstarted_dds_server(tmp_path):
+    """An ankled with users, on a domain of its own (`.domain`, `.device_id`), not started."""
+    domain = next_domain()
     cfg = tmp_path / "dds.toml"
     cfg.write_text(f'[device]\nid = "robot-{domain}"\n[dds]\ndomain_id = {domain}\n')
     s = Server(data_dir=str(tmp_path / "data"), extra=["--config", str(cfg)])
     os.makedirs(s.data_dir, exist_ok=True)
     s.add_users()
-    s.start()
     s.domain = domain
     s.device_id = f"robot-{domain}"
+    return s
+
+
+@pytest.fixture
+def dds_server(tmp_path):
+    s = unstarted_dds_server(tmp_path)
+    s.start()
     yield s
     s.stop()
 
@@ -242,8 +274,27 @@ def test_safety_events_and_the_latched_state_arrive(dds_server, tmp_path):
         log.stop()
 
 
+def test_ankled_started_after_many_local_subscribers_reaches_each_of_them(tmp_path):
+    # Fast DDS gives each participant on a host the next free participant id, and on loopback
+    # a participant finds others only by probing the ids of its initial peer list (4 by
+    # default). Started (or restarted) after five local subscribers, ankled has id 5: the
+    # fifth subscriber (id 4) and ankled would never probe each other.
+    server = unstarted_dds_server(tmp_path)
+    loggers = [Logger(server.domain, tmp_path / f"log{i}.jsonl") for i in range(6)]
+    try:
+        server.start()
+        for i, log in enumerate(loggers):
+            log.wait_for(lambda l: l.samples("ankle_rehab_DeviceIdentity"),
+                         f"the device identity (subscriber {i})", timeout=30)
+            assert log.samples("ankle_rehab_DeviceIdentity")[-1]["device_id"] == server.device_id
+    finally:
+        server.stop()
+        for log in loggers:
+            log.stop()
+
+
 def test_ankled_run_publishes_the_same_topics(tmp_path):
-    domain = next(_domains)
+    domain = next_domain()
     log = Logger(domain, tmp_path / "run.jsonl")
     try:
         r = subprocess.run([ANKLED, "run", "--preset", "paper", "--cycles", "2", "--fast",
@@ -287,7 +338,7 @@ def test_the_logger_refuses_unknown_topics_and_profiles(tmp_path):
 
 
 def test_dds_can_be_turned_off(tmp_path):
-    domain = next(_domains)
+    domain = next_domain()
     cfg = tmp_path / "off.toml"
     cfg.write_text(f"[dds]\nenabled = false\ndomain_id = {domain}\n")
     log = Logger(domain, tmp_path / "off.jsonl")

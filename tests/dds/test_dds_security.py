@@ -4,7 +4,6 @@ files, with none, with another CA's and with an expired certificate, and the Cyc
 subscriber of tests/interop with the monitor's files and with another CA's. The loopback
 traffic is captured (dumpcap) and read with tshark's RTPS dissector. Run by ctest in a private
 network namespace with only loopback (scripts/netns.sh)."""
-import itertools
 import json
 import os
 import re
@@ -20,13 +19,12 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.join(ROOT, "tests", "api"))
 
 from conftest import ANKLED, SHORT_PLAN, Server  # noqa: E402
-from test_dds import LOGGER, Logger, run_session  # noqa: E402
+from test_dds import next_domain, LOGGER, Logger, run_session  # noqa: E402
 
 INIT = os.path.join(ROOT, "scripts", "dds-security-init.sh")
 CYCLONE = os.environ.get("CYCLONE_SUBSCRIBER",
                          os.path.join(os.path.dirname(ANKLED), "ankle-cyclone-subscriber"))
 CYCLONE_PLUGINS = "/usr/lib/x86_64-linux-gnu/libddsc0debian"
-_domains = itertools.count(150 + os.getpid() % 40)
 
 SESSION_TOPICS = {"ankle_rehab_SessionState", "ankle_rehab_RepetitionReport",
                   "ankle_rehab_SessionSummary", "ankle_rehab_SafetyEvent",
@@ -69,7 +67,7 @@ def expired_copy(pki, role, dest):
 
 @pytest.fixture(scope="module")
 def domain():
-    return next(_domains)
+    return next_domain()
 
 
 @pytest.fixture(scope="module")

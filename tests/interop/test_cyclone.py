@@ -4,7 +4,6 @@ through Cyclone's idlc) against a real ankled, whose Fast DDS side uses the part
 named by ANKLE_DDS_PROFILE (ankle_loopback or ankle_network); the Cyclone side uses the shipped
 idl/cyclonedds_*.xml that docs/dds.md tells a hospital to use. Run by ctest in a private
 network namespace with only a multicast-enabled loopback (scripts/netns.sh)."""
-import itertools
 import json
 import os
 import signal
@@ -18,13 +17,12 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, os.path.join(ROOT, "tests", "api"))
 
 from conftest import ANKLED, SHORT_PLAN, Server, connect  # noqa: E402
-from test_dds import Logger, run_session  # noqa: E402
+from test_dds import next_domain, Logger, run_session  # noqa: E402
 
 PROFILE = os.environ.get("ANKLE_DDS_PROFILE", "ankle_loopback")
 CYCLONE = os.environ.get("CYCLONE_SUBSCRIBER",
                          os.path.join(os.path.dirname(ANKLED), "ankle-cyclone-subscriber"))
 CYCLONE_CONFIG = os.path.join(ROOT, "idl", "cyclonedds_" + PROFILE.removeprefix("ankle_") + ".xml")
-_domains = itertools.count(100 + os.getpid() % 50 + (0 if PROFILE == "ankle_loopback" else 50))
 
 # What REST's GET /sessions/{id} and DDS RepetitionReport both carry, under the same names.
 SHARED_REPETITION_FIELDS = ("index", "warmup", "paused", "rom_positive_deg", "rom_negative_deg",
@@ -81,7 +79,7 @@ def check_summary_equals_rest(summary, session, patient, outcome):
 
 
 def test_an_early_cyclone_subscriber_gets_every_topic(tmp_path):
-    domain = next(_domains)
+    domain = next_domain()
     sub = cyclone(domain, tmp_path / "cyclone.jsonl")  # before the device is up
     server = dds_server(tmp_path, domain)
     try:
@@ -161,7 +159,7 @@ def test_an_early_cyclone_subscriber_gets_every_topic(tmp_path):
 
 
 def test_a_late_cyclone_subscriber_gets_the_ended_session(tmp_path):
-    domain = next(_domains)
+    domain = next_domain()
     server = dds_server(tmp_path, domain)
     try:
         therapist = server.login("therapist")
