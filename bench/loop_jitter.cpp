@@ -15,8 +15,8 @@
 
 #include "ankle/control/control_loop.hpp"
 #include "ankle/core/plan.hpp"
-#include "ankle/daemon/device_stack.hpp"
-#include "ankle/daemon/loop_driver.hpp"
+#include "ankle/device/device_stack.hpp"
+#include "ankle/device/loop_driver.hpp"
 #include "ankle/json/control_json.hpp"
 
 namespace {

@@ -9,4 +9,4 @@ add_dependencies(test_ankled_run ankled)
 ankle_unit_test(test_api_routes NO_ASAN
   SOURCES api_routes_test.cpp device_body_test.cpp
   DEPS ankle_api nlohmann_json::nlohmann_json)
-target_include_directories(test_api_routes PRIVATE ${PROJECT_SOURCE_DIR}/server/daemon/src)
+target_include_directories(test_api_routes PRIVATE ${PROJECT_SOURCE_DIR}/server/api/src)

@@ -12,7 +12,7 @@
 #include <string>
 #include <thread>
 
-#include "ankle/daemon/api.hpp"
+#include "ankle/api/api.hpp"
 #include "ankle/daemon/device_service.hpp"
 #include "ankle/store/store.hpp"
 

@@ -14,9 +14,9 @@
 #include <thread>
 
 #include "ankle/json/api_input.hpp"
-#include "api/router.hpp"
-#include "api/routes.hpp"
 #include "api_fixture.hpp"
+#include "router.hpp"
+#include "routes.hpp"
 
 namespace {
 

@@ -26,9 +26,9 @@
 #include <string>
 #include <string_view>
 
+#include "ankle/api/api.hpp"
 #include "ankle/core/plan.hpp"
 #include "ankle/core/units.hpp"
-#include "ankle/daemon/api.hpp"
 #include "ankle/daemon/device_service.hpp"
 #include "ankle/store/store.hpp"
 

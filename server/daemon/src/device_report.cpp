@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "ankle/daemon/log.hpp"
+#include "ankle/device/log.hpp"
 
 namespace ankle::daemon {
 

@@ -10,11 +10,11 @@
 
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/units.hpp"
-#include "ankle/daemon/log.hpp"
+#include "ankle/device/log.hpp"
+#include "ankle/http/prometheus_text.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/session/ring_reader.hpp"
-#include "prometheus_text.hpp"
 
 namespace ankle::daemon {
 namespace {

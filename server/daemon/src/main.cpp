@@ -11,7 +11,7 @@
 #include "ankle/cli/args.hpp"
 #include "ankle/config/daemon_config.hpp"
 #include "ankle/config/geometry_toml.hpp"
-#include "ankle/daemon/log.hpp"
+#include "ankle/device/log.hpp"
 #include "ankle/rt/realtime.hpp"
 #include "ankle/store/store.hpp"
 #include "run_command.hpp"

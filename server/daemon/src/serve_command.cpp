@@ -1,6 +1,6 @@
 #include "serve_command.hpp"
 
-#include "prometheus_text.hpp"
+#include "ankle/http/prometheus_text.hpp"
 
 #include <systemd/sd-daemon.h>
 
@@ -13,11 +13,11 @@
 #include <optional>
 #include <thread>
 
+#include "ankle/api/api.hpp"
 #include "ankle/config/daemon_config.hpp"
-#include "ankle/daemon/api.hpp"
 #include "ankle/daemon/device_service.hpp"
-#include "ankle/daemon/http_server.hpp"
-#include "ankle/daemon/log.hpp"
+#include "ankle/device/log.hpp"
+#include "ankle/http/http_server.hpp"
 #include "ankle/rt/realtime.hpp"
 #include "ankle/store/store.hpp"
 #include "dds_setup.hpp"

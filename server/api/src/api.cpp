@@ -1,0 +1,200 @@
+// The API's dispatcher (api.hpp): the route table every resource registers into, tokens and
+// roles, errors to their JSON body, the audit entry of each answered request.
+#include "ankle/api/api.hpp"
+
+#include <algorithm>
+#include <cctype>
+
+#include "ankle/device/log.hpp"
+#include "routes.hpp"
+#include "ws_hub.hpp"
+
+namespace ankle::daemon {
+namespace routes {
+namespace {
+
+/// Built once, on first use (the Api's constructor: not on an I/O thread).
+const Router& router() {
+  static const Router kTable = [] {
+    Router r;
+    add_auth_routes(r);
+    add_device_routes(r);
+    add_patient_routes(r);
+    add_plan_routes(r);
+    add_assessment_routes(r);  // before /sessions/{id}/{action}
+    add_session_routes(r);
+    add_user_routes(r);
+    add_audit_routes(r);
+    add_ws_routes(r);
+    return r;
+  }();
+  return kTable;
+}
+
+}  // namespace
+
+Services::Services(DeviceService& d, store::Store& s, ApiOptions o)
+    : device(d), store(s), options(std::move(o)), hub(std::make_shared<WsHub>(d)) {
+  hub->attach();
+}
+
+Services::~Services() = default;
+
+void Call::need(Role role) const {
+  const bool ok = role == Role::observer || user->role == Role::admin ||
+                  (role == Role::therapist && user->role == Role::therapist);
+  if (!ok)
+    fail(403, "forbidden",
+         std::string("needs the ") + std::string(store::to_string(role)) + " role");
+}
+
+void Call::wrong_method() const {
+  fail(405, "method_not_allowed", pattern.allowed + " only");
+}
+
+HttpResponse json_response(unsigned status, const json& body) {
+  return {status, "application/json", body.dump(), {}};
+}
+
+HttpResponse error_response(const ApiError& e) {
+  return json_response(e.status, ankle::json::error_body(e));
+}
+
+std::int64_t id_of(const std::string& text, const char* what) {
+  if (text.empty() || text.size() > 18 || !std::all_of(text.begin(), text.end(), ::isdigit))
+    fail(404, "not_found", std::string("no such ") + what);
+  return std::stoll(text);
+}
+
+std::string bearer_token(const HttpRequest& r) {
+  const std::string prefix = "Bearer ";
+  return r.authorization.rfind(prefix, 0) == 0 ? r.authorization.substr(prefix.size())
+                                               : std::string();
+}
+
+std::string state_conflict_message(const CommandResult& r) {
+  if (r.timed_out) return "the control loop did not answer";
+  switch (r.rejection) {
+    case control::Rejection::latched:
+      return "a safety fault is latched: reset it (POST /device/reset), then home";
+    case control::Rejection::hazard_present:
+      return "the hazard is still present: the fault cannot be reset yet";
+    case control::Rejection::no_plan:
+      return "no plan is loaded";
+    default:
+      return std::string("not possible while the device is ") +
+             std::string(control::to_string(r.state));
+  }
+}
+
+}  // namespace routes
+
+using routes::ApiError;
+using routes::fail;
+
+Api::Api(DeviceService& device, store::Store& store, ApiOptions options)
+    : services_(std::make_unique<routes::Services>(device, store, std::move(options))) {
+  (void)routes::router();
+}
+
+Api::~Api() = default;
+
+void Api::set_http_metrics(std::function<std::string()> f) {
+  services_->http_metrics = std::move(f);
+}
+
+Lane Api::lane(const HttpRequest& r) {
+  // The same dispatch as handle() and route(), so that no spelling of a heavy route runs light.
+  if (!routes::is_api_path(r.path)) return Lane::light;
+  const auto segments = routes::v1_segments(r.path);
+  if (!segments) return Lane::light;
+  const routes::Router::Match m = routes::router().find(r.method, *segments);
+  return m.route != nullptr ? m.route->lane : Lane::light;
+}
+
+std::optional<HttpResponse> Api::answer_at_once(const HttpRequest& r) {
+  // Two hub periods: GET /device is never older than it would be built on a worker by more.
+  constexpr double max_age_s = 0.02;
+  if (r.method != "GET" || r.path != "/api/v1/device" || !r.body.empty()) return std::nullopt;
+  // Any role may read the device. No "Bearer " prefix gives an empty token, which no cache
+  // holds; an unknown, expired or not yet cached token goes the long way (401, or cached).
+  if (!services_->store.cached_user_for_token(routes::bearer_token(r))) return std::nullopt;
+  const std::shared_ptr<const std::string> body = services_->device.current_device_body(max_age_s);
+  if (!body) return std::nullopt;
+  return HttpResponse{200, "application/json", *body, {}};
+}
+
+bool Api::authenticated(const HttpRequest& r) {
+  // On an I/O thread: the token cache only, and only when the store is free at once.
+  return services_->store.cached_user_for_token(routes::bearer_token(r)).has_value();
+}
+
+HttpResponse Api::handle(const HttpRequest& r) {
+  const bool api = routes::is_api_path(r.path);
+  routes::AuditContext ctx;
+  HttpResponse res;
+  std::string outcome;
+  try {
+    res = api ? route(r, ctx) : routes::serve_static(services_->options.web_dir, r);
+  } catch (const ApiError& e) {
+    res = routes::error_response(e);
+    outcome = e.code;
+  } catch (const store::StoreError& e) {
+    res = routes::error_response({409, "conflict", e.what(), {}});
+    outcome = "conflict";
+  } catch (const std::bad_alloc&) {
+    res = routes::error_response(
+        {503, "out_of_memory", "the request needed more memory than is available", {}});
+    outcome = "out_of_memory";
+  } catch (const std::exception& e) {
+    log::error("request_failed", {{"method", r.method}, {"path", r.path}, {"error", e.what()}});
+    res = routes::error_response({500, "internal", "the request failed", {}});
+    outcome = "internal";
+  }
+  if (api && r.method != "GET" && r.method != "HEAD" && !ctx.quiet) {
+    store::Store& store = services_->store;
+    if (ctx.deferred) {
+      // The e-stop's entry, written by a light worker once the answer is out (HttpResponse::
+      // after); there the user may be looked up even when the token cache could not say.
+      const HttpResponse status_only{res.status, {}, {}, {}};
+      res.after = [&store, r, ctx, status_only, outcome]() mutable {
+        if (ctx.username == "?")
+          if (const auto user = store.user_for_token(routes::bearer_token(r)))
+            ctx.username = user->name;
+        routes::write_audit(store, r, ctx, status_only, outcome);
+      };
+    } else {
+      routes::write_audit(store, r, ctx, res, outcome);
+    }
+  }
+  return res;
+}
+
+HttpResponse Api::route(const HttpRequest& r, routes::AuditContext& ctx) {
+  const auto segments = routes::v1_segments(r.path);
+  if (!segments) fail(404, "not_found", "no such endpoint");
+  const routes::Router::Match m = routes::router().find(r.method, *segments);
+  const routes::Router::Pattern* pattern = m.pattern;
+  // Open routes (health, login, the e-stop) answer before the token is looked at; everything
+  // else, an unknown path included, needs one.
+  std::optional<store::User> user;
+  std::string token;
+  if (pattern == nullptr || pattern->access != routes::Access::open) {
+    if (r.authorization.rfind("Bearer ", 0) != 0) fail(401, "unauthorized", "missing bearer token");
+    token = routes::bearer_token(r);
+    user = services_->store.user_for_token(token);
+    if (!user) fail(401, "unauthorized", "invalid or expired token");
+    ctx.username = user->name;
+  }
+  if (pattern == nullptr) fail(404, "not_found", "no such endpoint");
+  routes::Call call{r, *segments, *services_, ctx, *pattern, std::move(user), std::move(token)};
+  if (m.route == nullptr) call.wrong_method();
+  return m.route->handler(call);
+}
+
+std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> Api::accept_websocket(
+    const HttpRequest& r) {
+  return routes::accept_websocket(*services_, r);
+}
+
+}  // namespace ankle::daemon

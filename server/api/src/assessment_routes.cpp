@@ -1,0 +1,103 @@
+// Range-of-motion assessments (docs/api.md, "Assessments"): an assessment is a session of its own
+// kind, created and started through /sessions; here are how it is built and bounded, a patient's
+// assessment results, and taking a result as the patient's new limits.
+#include <cmath>
+#include <sstream>
+
+#include "ankle/core/units.hpp"
+#include "ankle/json/assessment_json.hpp"
+#include "routes.hpp"
+
+namespace ankle::daemon::routes {
+
+core::Assessment build_assessment(const core::AssessmentSpec& spec, const ApiOptions& options,
+                                  const safety::SafetyLimits& device) {
+  try {
+    return core::Assessment(spec, device.rom, core::deg_to_rad(options.plan_margin_deg));
+  } catch (const core::PlanError& e) {
+    // The message alone: the field travels in its own member.
+    const std::string what = e.what();
+    const std::string prefix = e.field() + ": ";
+    fail(422, "invalid_assessment", what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what,
+         e.field());
+  }
+}
+
+safety::SafetyLimits assessment_limits(const core::Assessment& a,
+                                       const safety::SafetyLimits& patient,
+                                       const safety::SafetyLimits& device, double margin_deg) {
+  safety::SafetyLimits l = patient;
+  // The assessment looks for the patient's own range on its axis, which may lie beyond the
+  // limits stored so far: there the supervisor watches the device's ROM, or the range ends the
+  // therapist set (with the planning margin the motion keeps inside them). The other axes do
+  // not move and keep the patient's limits.
+  const int axis = a.axis();
+  const double margin = core::deg_to_rad(margin_deg);
+  for (const int sign : {1, -1}) {
+    const core::Limit limit = core::rom_direction(axis, sign);
+    core::rom_bound(l.rom, limit) =
+        std::min(core::rom_bound(device.rom, limit), a.range_end_rad(sign) + margin);
+  }
+  l.assessment_torque_nm = std::min(device.assessment_torque_nm, a.torque_bound_nm());
+  return l;
+}
+
+namespace {
+
+HttpResponse list(Call& c) {
+  const std::int64_t patient = existing_patient_id(c);
+  return json_response(200, c.api.store.assessments(patient));
+}
+
+/// The result of assessment session {id} as the patient's limits in its two directions: the
+/// angle reached less a margin the therapist chooses.
+HttpResponse apply_limits(Call& c) {
+  c.need(Role::therapist);
+  const std::int64_t id = id_of(c.path[1], "session");
+  const auto s = c.api.store.session(id);
+  if (!s) fail(404, "not_found", "no such session");
+  if ((*s)["kind"] != "assessment")
+    fail(409, "not_an_assessment", "session " + std::to_string(id) + " is not an assessment");
+  const json& result = (*s)["assessment_result"];
+  if (result.is_null() || result["directions"].empty())
+    fail(409, "no_result", "the assessment found no range yet");
+  const json body =
+      c.request.body.empty() ? json::object() : ankle::json::parse_body(c.request.body);
+  if (body.contains("margin_deg") && body["margin_deg"].is_number()) {
+    const double m = body["margin_deg"].get<double>();
+    if (!(m >= 0.0 && m <= 10.0))
+      fail(422, "out_of_range", "the margin inside the range found must lie between 0° and 10°",
+           "margin_deg");
+  }
+  const double margin_deg = ankle::json::number(body, "margin_deg", 0.0, 10.0, false, 2.0);
+  const std::int64_t patient_id = (*s)["patient_id"].get<std::int64_t>();
+  const auto patient = c.api.store.patient(patient_id);
+  if (!patient) fail(404, "not_found", "the session's patient is gone");
+  json rom = json::object();
+  for (const json& d : result["directions"]) {
+    const double limit = std::round((d["reached_deg"].get<double>() - margin_deg) * 10.0) / 10.0;
+    if (limit < 1.0) {
+      std::ostringstream m;
+      m.precision(1);
+      m << std::fixed << "the " << d["direction"].get<std::string>() << " found ("
+        << d["reached_deg"].get<double>() << "°) less a margin of " << margin_deg
+        << "° leaves less than 1°: choose a smaller margin";
+      fail(422, "out_of_range", m.str(), "margin_deg");
+    }
+    rom[d["direction"].get<std::string>()] = limit;
+  }
+  const json updated = change_patient(c, patient_id, *patient, {{"rom_limits_deg", rom}});
+  return json_response(
+      200,
+      {{"patient", updated},
+       {"applied", {{"session_id", id}, {"margin_deg", margin_deg}, {"rom_limits_deg", rom}}}});
+}
+
+}  // namespace
+
+void add_assessment_routes(Router& router) {
+  router.add("GET", {"patients", "*", "assessments"}, Lane::light, list);
+  router.add("POST", {"sessions", "*", "apply-limits"}, Lane::light, apply_limits);
+}
+
+}  // namespace ankle::daemon::routes

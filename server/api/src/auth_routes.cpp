@@ -1,0 +1,247 @@
+// POST /auth/login, /auth/logout and /auth/ws-ticket: tokens, the login back-off per (user,
+// address) and per address, the password lane, and the single-use WebSocket tickets with their
+// caps (docs/security.md).
+#include <pthread.h>
+#include <sodium.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <utility>
+
+#include "ankle/device/log.hpp"
+#include "routes.hpp"
+#include "ws_hub.hpp"
+
+namespace ankle::daemon::routes {
+namespace {
+
+std::string random_hex(std::size_t bytes) {
+  std::vector<unsigned char> raw(bytes);
+  randombytes_buf(raw.data(), raw.size());
+  std::string hex(bytes * 2 + 1, '\0');
+  sodium_bin2hex(hex.data(), hex.size(), raw.data(), raw.size());
+  hex.pop_back();
+  return hex;
+}
+
+/// The answer while another password is being checked: no worker waits for the lane.
+HttpResponse lane_busy() {
+  HttpResponse res =
+      error_response({503, "busy", "another login is being checked: try again in a second", {}});
+  res.headers.emplace_back("Retry-After", "1");
+  return res;
+}
+
+HttpResponse login(Call& c) {
+  const HttpRequest& r = c.request;
+  const json body = ankle::json::parse_body(r.body);
+  const std::string name = ankle::json::text(body, "username", 64, true);
+  const std::string password = ankle::json::text(body, "password", 1024, true);
+  // No account has a name outside the rules (store::valid_user_name), so such a name needs no
+  // check; in the audit it is escaped (a control character, a spreadsheet formula).
+  const bool possible = store::valid_user_name(name);
+  // Until the login succeeds the name is only what someone typed: aggregated in the audit.
+  c.audit.username = possible ? name : log::escape(name);
+  c.audit.unverified_name = true;
+  c.api.logins.check(name, r.remote, std::chrono::steady_clock::now());
+  std::optional<store::User> user;
+  if (possible &&
+      !c.api.passwords.run([&] { user = c.api.store.check_password(name, password); })) {
+    // Counted against the address like a failure: a flood whose logins mostly find the lane
+    // busy waits then too, and leaves the lane to other addresses.
+    c.api.logins.refused(r.remote, std::chrono::steady_clock::now());
+    return lane_busy();
+  }
+  if (!user) {
+    // The wait counts from the answer, not the request: checking a password takes time
+    // (argon2, longer on a loaded machine), and the next guess comes after the answer.
+    c.api.logins.failed(name, r.remote, std::chrono::steady_clock::now(),
+                        c.api.options.login_failures_per_minute);
+    log::warn("login_failed", {{"user", name}, {"remote", r.remote}});
+    fail(401, "bad_credentials", "wrong user name or password");
+  }
+  c.api.logins.succeeded(name, r.remote, std::chrono::steady_clock::now());
+  c.audit.unverified_name = false;
+  const store::IssuedToken t = c.api.store.issue_token(*user, c.api.options.token_lifetime_s);
+  return json_response(200, {{"token", t.token},
+                             {"role", std::string(store::to_string(user->role))},
+                             {"username", user->name},
+                             {"expires_at", t.expires_at}});
+}
+
+HttpResponse logout(Call& c) {
+  c.api.store.revoke_token(c.token);
+  c.api.tickets.revoke(c.token);    // its WebSocket tickets die with it,
+  c.api.hub->close_token(c.token);  // and so do the WebSockets opened with them
+  return json_response(200, {{"ok", true}});
+}
+
+HttpResponse ws_ticket(Call& c) {
+  const double lifetime_s = c.api.options.ticket_lifetime_s;
+  const std::string ticket = c.api.tickets.issue(*c.user, c.token, lifetime_s);
+  return json_response(200, {{"ticket", ticket}, {"expires_in_s", lifetime_s}});
+}
+
+/// 429 until `blocked_until`; `whose` failures they were.
+void refuse_while_blocked(const LoginGuard::Clock::time_point blocked_until,
+                          LoginGuard::Clock::time_point now, const char* whose) {
+  if (now >= blocked_until) return;
+  const auto wait_s =
+      std::chrono::duration_cast<std::chrono::seconds>(blocked_until - now).count() + 1;
+  fail(429, "too_many_attempts",
+       std::string("too many failed logins ") + whose + ": wait " + std::to_string(wait_s) + " s");
+}
+
+std::string pair_key(const std::string& user, const std::string& address) {
+  return user + '\n' + address;
+}
+
+}  // namespace
+
+void LoginGuard::check(const std::string& user, const std::string& address, Clock::time_point now) {
+  const std::lock_guard lock(mutex_);
+  const std::string key = pair_key(user, address);
+  if (const auto it = pairs_.find(key); it != pairs_.end())
+    refuse_while_blocked(it->second.blocked_until, now, "for this user from this address");
+  // A pair that logged in from here within a day is not held up by strangers at its address.
+  const auto known = logged_in_.find(key);
+  if (known != logged_in_.end() && now - known->second < std::chrono::hours(24)) return;
+  if (const auto it = addresses_.find(address); it != addresses_.end())
+    refuse_while_blocked(it->second.blocked_until, now, "from this address");
+}
+
+void LoginGuard::count_failure(std::map<std::string, Failures>& table, const std::string& key,
+                               Clock::time_point now, int allowance) {
+  // Past the allowance each further failure doubles the wait (1 s, 2 s, ... up to 5 min).
+  if (table.size() > 10000) table.clear();  // bounded memory
+  Failures& f = table[key];
+  if (now - f.last > std::chrono::minutes(15)) f.count = 0;
+  f.last = now;
+  ++f.count;
+  const int over = f.count - allowance;
+  if (over >= 0)
+    f.blocked_until =
+        now + std::min<std::chrono::seconds>(std::chrono::seconds(1LL << std::min(over, 9)),
+                                             std::chrono::minutes(5));
+}
+
+void LoginGuard::failed(const std::string& user, const std::string& address, Clock::time_point now,
+                        int pair_allowance) {
+  const std::lock_guard lock(mutex_);
+  count_failure(pairs_, pair_key(user, address), now, pair_allowance);
+  count_failure(addresses_, address, now, kAddressAllowance);
+}
+
+void LoginGuard::refused(const std::string& address, Clock::time_point now) {
+  const std::lock_guard lock(mutex_);
+  count_failure(addresses_, address, now, kAddressAllowance);
+}
+
+void LoginGuard::succeeded(const std::string& user, const std::string& address,
+                           Clock::time_point now) {
+  const std::lock_guard lock(mutex_);
+  const std::string key = pair_key(user, address);
+  pairs_.erase(key);
+  if (logged_in_.size() > 10000) logged_in_.clear();  // bounded memory
+  logged_in_[key] = now;
+}
+
+PasswordLane::PasswordLane() : thread_([this] { work(); }) {}
+
+PasswordLane::~PasswordLane() {
+  {
+    const std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+bool PasswordLane::run(const std::function<void()>& job) {
+  std::unique_lock lock(mutex_);
+  if (job_ != nullptr || stopping_) return false;
+  job_ = &job;
+  done_ = false;
+  wake_.notify_all();
+  wake_.wait(lock, [this] { return done_; });
+  job_ = nullptr;
+  const std::exception_ptr error = std::exchange(error_, nullptr);
+  lock.unlock();
+  if (error) std::rethrow_exception(error);
+  return true;
+}
+
+void PasswordLane::work() {
+  (void)pthread_setname_np(pthread_self(), "ankled-passwd");
+  // Below the light workers (nice 0) and the I/O threads (-10), like the heavy pool (Linux: a
+  // thread's nice value is its own).
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    wake_.wait(lock, [this] { return stopping_ || (job_ != nullptr && !done_); });
+    if (job_ == nullptr || done_) return;  // stopping, nothing waits
+    const std::function<void()>* job = job_;
+    lock.unlock();
+    std::exception_ptr error;
+    try {
+      (*job)();
+    } catch (...) {
+      error = std::current_exception();
+    }
+    lock.lock();
+    error_ = error;
+    done_ = true;
+    wake_.notify_all();
+  }
+}
+
+std::string Tickets::issue(const store::User& user, const std::string& token, double lifetime_s) {
+  std::string ticket = random_hex(24);
+  const std::lock_guard lock(mutex_);
+  const auto now = std::chrono::steady_clock::now();
+  std::size_t of_token = 0, of_user = 0;
+  for (auto it = tickets_.begin(); it != tickets_.end();) {
+    if (it->second.expires < now) {
+      it = tickets_.erase(it);
+      continue;
+    }
+    of_token += it->second.token == token ? 1 : 0;
+    of_user += it->second.user.id == user.id ? 1 : 0;
+    ++it;
+  }
+  if (of_token >= kPerToken)
+    fail(429, "too_many_tickets", "too many unused WebSocket tickets for this login");
+  if (of_user >= kPerUser)
+    fail(429, "too_many_tickets", "too many unused WebSocket tickets for this user");
+  if (tickets_.size() >= kInAll) fail(429, "too_many_tickets", "too many unused WebSocket tickets");
+  tickets_[ticket] = {user, token,
+                      now + std::chrono::milliseconds(static_cast<int>(lifetime_s * 1000))};
+  return ticket;
+}
+
+std::optional<std::pair<store::User, std::string>> Tickets::take(const std::string& ticket) {
+  const std::lock_guard lock(mutex_);
+  const auto t = tickets_.find(ticket);
+  if (t == tickets_.end() || t->second.expires < std::chrono::steady_clock::now()) {
+    if (t != tickets_.end()) tickets_.erase(t);
+    return std::nullopt;
+  }
+  std::pair<store::User, std::string> out{t->second.user, t->second.token};
+  tickets_.erase(t);  // single use
+  return out;
+}
+
+void Tickets::revoke(const std::string& token) {
+  const std::lock_guard lock(mutex_);
+  for (auto it = tickets_.begin(); it != tickets_.end();)
+    it = it->second.token == token ? tickets_.erase(it) : std::next(it);
+}
+
+void add_auth_routes(Router& router) {
+  router.add("POST", {"auth", "login"}, Lane::light, login, Access::open);
+  router.add("POST", {"auth", "logout"}, Lane::light, logout);
+  router.add("POST", {"auth", "ws-ticket"}, Lane::light, ws_ticket);
+}
+
+}  // namespace ankle::daemon::routes

@@ -1,0 +1,161 @@
+// The device and the server: health, the OpenAPI document, metrics, the device's state and
+// limits, the e-stop, keep-alives and the reset/home/disable commands.
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <mutex>
+
+#include "ankle/core/transfer.hpp"
+#include "ankle/core/units.hpp"
+#include "ankle/device/log.hpp"
+#include "ankle/json/core_json.hpp"
+#include "openapi.hpp"
+#include "origin.hpp"
+#include "routes.hpp"
+
+namespace ankle::daemon::routes {
+namespace {
+
+constexpr const char* kVersion = ANKLE_VERSION;
+
+HttpResponse health(Call&) {
+  return json_response(200, {{"status", "ok"}, {"version", kVersion}});
+}
+
+HttpResponse openapi(Call&) {
+  return {200, "application/json", std::string(openapi_json()), {}};
+}
+
+/// Who sent an e-stop, for the log, without waiting: "-" without a token, "?" when the token
+/// is not known from memory (invalid, expired, or the store busy).
+std::string estop_user(store::Store& store, const HttpRequest& r) {
+  if (r.authorization.empty()) return "-";
+  const auto user = store.cached_user_for_token(bearer_token(r));
+  return user ? user->name : "?";
+}
+
+/// Which refusals are recorded: one per address and minute, so that a page that sends the
+/// e-stop over and over fills neither the audit table nor the log. Never waits (the e-stop
+/// runs on an I/O thread): when another I/O thread holds it, the refusal goes unrecorded.
+class OncePerMinute {
+ public:
+  bool first(const std::string& address, std::chrono::steady_clock::time_point now) {
+    constexpr std::size_t max_addresses = 4096;
+    const std::unique_lock lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock()) return false;
+    if (last_.size() >= max_addresses && !last_.contains(address)) {
+      std::erase_if(last_, [&](const auto& kv) { return now - kv.second >= kMinute; });
+      if (last_.size() >= max_addresses) last_.clear();
+    }
+    const auto [it, added] = last_.try_emplace(address, now);
+    if (!added && now - it->second < kMinute) return false;
+    it->second = now;
+    return true;
+  }
+
+ private:
+  static constexpr std::chrono::minutes kMinute{1};
+  std::mutex mutex_;
+  std::map<std::string, std::chrono::steady_clock::time_point> last_;
+};
+
+// The emergency stop: no token needed (stopping is always safe; an expired tablet must still
+// stop), never queued (an atomic the loop reads at the start of its next cycle). It runs on an
+// I/O thread (Lane::io): nothing here may wait for a lock, so the user is named only when the
+// store answers at once (docs/security.md). A page of another site is refused (403): its stop
+// would deny therapy to a patient, while a tablet's own page or a button is never refused
+// (docs/safety.md).
+HttpResponse estop(Call& c) {
+  const bool allowed = origin_allowed(c.api.options, c.request);
+  if (allowed) c.api.device.estop();  // first: what follows only records it
+  c.audit.username = estop_user(c.api.store, c.request);
+  c.audit.deferred = true;
+  if (!allowed) {
+    static OncePerMinute refusals;
+    c.audit.quiet = !refusals.first(c.request.remote, std::chrono::steady_clock::now());
+    if (!c.audit.quiet) {
+      c.audit.detail = "origin " + c.request.origin.substr(0, 200);
+      log::warn("estop_refused", {{"remote", c.request.remote},
+                                  {"origin", c.request.origin.substr(0, 200)},
+                                  {"user", c.audit.username}});
+    }
+    fail(403, "bad_origin",
+         "an e-stop from another site's page is refused: use the device's own page or a stop "
+         "button");
+  }
+  log::warn("estop", {{"remote", c.request.remote}, {"user", c.audit.username}});
+  return json_response(200, {{"ok", true}});
+}
+
+HttpResponse device(Call& c) {
+  return {200, "application/json", *c.api.device.device_body(), {}};
+}
+
+// What a plan may ask of this device: the UI states these ranges next to its fields.
+HttpResponse limits(Call& c) {
+  const safety::SafetyLimits& l = c.api.device.device_limits();
+  const auto deg = ankle::json::rounded_degrees;
+  json rom = json::object();
+  for (const core::RomField& f : core::kRomFields)
+    rom[std::string(core::to_string(f.limit))] = deg(l.rom.*f.member);
+  const core::TransferLimits homing;
+  return json_response(200, {{"rom_limits_deg", rom},
+                             {"force_limit_n", l.force_n},
+                             {"angular_speed_deg_s", deg(l.angular_speed_rad_s)},
+                             {"angular_accel_deg_s2", deg(l.angular_accel_rad_s2)},
+                             {"deadman_s", l.deadman_s},
+                             {"plan_margin_deg", c.api.options.plan_margin_deg},
+                             {"max_session_s", c.api.options.max_session_s},
+                             {"max_cycles", 1000},
+                             {"homing_speed_deg_s", deg(homing.rate_rad_s)},
+                             {"homing_accel_deg_s2", deg(homing.accel_rad_s2)},
+                             {"assessment",
+                              {{"min_speed_deg_s", deg(core::kMinAssessmentSpeedRadS)},
+                               {"max_speed_deg_s", deg(core::kMaxAssessmentSpeedRadS)},
+                               {"min_torque_threshold_nm", core::kMinAssessmentTorqueNm},
+                               {"max_torque_threshold_nm", core::kMaxAssessmentTorqueNm}}}});
+}
+
+// For clients without a WebSocket (automation): feeds the dead-man like the tablet's
+// keep-alive. Not audited: it comes twice a second.
+HttpResponse keepalive(Call& c) {
+  c.need(Role::therapist);
+  c.audit.quiet = true;
+  c.api.device.keepalive();
+  return json_response(200, {{"ok", true}});
+}
+
+/// reset, home or disable (the path's last segment).
+HttpResponse command(Call& c) {
+  c.need(Role::therapist);
+  const std::string& which = c.path[1];
+  const control::CommandKind kind = which == "reset"  ? control::CommandKind::reset
+                                    : which == "home" ? control::CommandKind::home
+                                                      : control::CommandKind::disable;
+  const CommandResult res = c.api.device.command(kind);
+  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+  return json_response(200, c.api.device.device_json());
+}
+
+HttpResponse metrics(Call& c) {
+  std::string body = c.api.device.metrics_text();
+  if (c.api.http_metrics) body += c.api.http_metrics();
+  return {200, "text/plain; version=0.0.4", body, {}};
+}
+
+}  // namespace
+
+void add_device_routes(Router& router) {
+  router.add("GET", {"health"}, Lane::light, health, Access::open);
+  router.add("GET", {"openapi.json"}, Lane::light, openapi, Access::open);
+  router.add("POST", {"device", "estop"}, Lane::io, estop, Access::open);
+  router.add("GET", {"device"}, Lane::light, device);
+  router.add("GET", {"device", "limits"}, Lane::light, limits);
+  router.add("POST", {"device", "keepalive"}, Lane::light, keepalive);
+  router.add("POST", {"device", "reset"}, Lane::light, command);
+  router.add("POST", {"device", "home"}, Lane::light, command);
+  router.add("POST", {"device", "disable"}, Lane::light, command);
+  router.add("GET", {"metrics"}, Lane::heavy, metrics);
+}
+
+}  // namespace ankle::daemon::routes

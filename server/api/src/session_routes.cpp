@@ -1,0 +1,177 @@
+// /sessions: a session is created with its plan checked against the patient's limits, then
+// started, paused, resumed and stopped through the control loop; its clinical notes and its
+// telemetry as CSV.
+#include "ankle/core/units.hpp"
+#include "ankle/json/assessment_json.hpp"
+#include "ankle/json/core_json.hpp"
+#include "ankle/session/telemetry_csv.hpp"
+#include "routes.hpp"
+
+namespace ankle::daemon::routes {
+namespace {
+
+HttpResponse list(Call& c) {
+  std::optional<std::int64_t> patient;
+  if (c.request.query.count("patient_id") != 0)
+    patient = id_of(c.request.query.at("patient_id"), "patient");
+  return json_response(200, c.api.store.sessions(patient));
+}
+
+/// The notes a session may be created with, checked before anything is stored.
+void store_notes(Call& c, const ankle::json::SessionNotes& notes, std::int64_t id) {
+  if (!notes.notes.empty() || notes.pain_before || notes.pain_after)
+    c.api.store.set_session_notes(id, notes.notes, notes.pain_before, notes.pain_after);
+}
+
+HttpResponse create_assessment(Call& c, const json& body) {
+  const core::AssessmentSpec spec = ankle::json::assessment_from_json(body["assessment"]);
+  (void)build_assessment(spec, c.api.options, c.api.device.device_limits());
+  ankle::json::SessionNotes notes;
+  ankle::json::merge_session_notes(body, notes);
+  const json created =
+      c.api.store.add_session(body["patient_id"].get<std::int64_t>(),
+                              ankle::json::assessment_spec(spec), store::SessionKind::assessment);
+  const std::int64_t id = created["id"].get<std::int64_t>();
+  store_notes(c, notes, id);
+  return json_response(201, *c.api.store.session(id));
+}
+
+HttpResponse create(Call& c) {
+  c.need(Role::therapist);
+  const json body = ankle::json::parse_body(c.request.body);
+  if (!body.contains("patient_id") || !body["patient_id"].is_number_integer())
+    fail(body.contains("patient_id") ? 400 : 422,
+         body.contains("patient_id") ? "invalid_type" : "missing_field",
+         "patient_id must be an integer", "patient_id");
+  const std::int64_t patient_id = body["patient_id"];
+  const auto patient = c.api.store.patient(patient_id);
+  if (!patient) fail(404, "not_found", "no such patient");
+  if (body.contains("assessment") && !body.contains("plan")) return create_assessment(c, body);
+  if (!body.contains("plan")) fail(422, "missing_field", "plan or assessment is required", "plan");
+  const core::PlanSpec spec = ankle::json::plan_from_json(body["plan"]);
+  const core::Plan plan = build_plan(spec, c.api.options.max_session_s);
+  const safety::SafetyLimits limits =
+      ankle::json::patient_limits(*patient, c.api.device.device_limits());
+  const auto violations =
+      plan_violations(plan, c.api.device.kinematics(), limits, c.api.options.plan_margin_deg);
+  if (!violations.empty()) return out_of_limits(violations);
+  ankle::json::SessionNotes notes;
+  ankle::json::merge_session_notes(body, notes);  // checked before anything is stored
+  const json created = c.api.store.add_session(patient_id, ankle::json::plan_spec(spec));
+  const std::int64_t id = created["id"].get<std::int64_t>();
+  store_notes(c, notes, id);
+  return json_response(201, *c.api.store.session(id));
+}
+
+/// The session the path names, or 404.
+json existing(Call& c, std::int64_t id) {
+  auto s = c.api.store.session(id);
+  if (!s) fail(404, "not_found", "no such session");
+  return *s;
+}
+
+// The clinical record of a session, in any state (pain after comes after the end).
+HttpResponse patch_notes(Call& c) {
+  c.need(Role::therapist);
+  const std::int64_t id = id_of(c.path[1], "session");
+  const json s = existing(c, id);
+  const json body = ankle::json::parse_body(c.request.body);
+  ankle::json::SessionNotes notes = ankle::json::session_notes(s);
+  ankle::json::merge_session_notes(body, notes);
+  c.api.store.set_session_notes(id, notes.notes, notes.pain_before, notes.pain_after);
+  return json_response(200, *c.api.store.session(id));
+}
+
+HttpResponse get(Call& c) {
+  return json_response(200, existing(c, id_of(c.path[1], "session")));
+}
+
+HttpResponse telemetry_csv(Call& c) {
+  const std::int64_t id = id_of(c.path[1], "session");
+  (void)existing(c, id);
+  std::vector<session::CsvRow> rows;
+  for (const store::TelemetryRow& t : c.api.store.telemetry(id)) {
+    session::CsvRow row;
+    row.t_s = t.t_s;
+    row.angle_rad = core::deg_to_rad(t.measured_deg);
+    for (std::size_t i = 0; i < 3; ++i) {
+      row.displacement_m[i] = t.d_mm[i] * 1e-3;
+      row.force_n[i] = t.f_n[i];
+    }
+    row.state = t.state;
+    rows.push_back(std::move(row));
+  }
+  HttpResponse res{200, "text/csv; charset=utf-8", session::telemetry_csv(rows, 50.0), {}};
+  res.headers.emplace_back("Content-Disposition",
+                           "attachment; filename=\"session-" + std::to_string(id) + ".csv\"");
+  return res;
+}
+
+HttpResponse start(Call& c, std::int64_t id, const json& s) {
+  if (s["state"] != "created")
+    fail(409, "wrong_state",
+         "the session is " + s["state"].get<std::string>() + ": create a new one");
+  const auto patient = c.api.store.patient(s["patient_id"].get<std::int64_t>());
+  if (!patient) fail(404, "not_found", "the session's patient is gone");
+  const safety::SafetyLimits& device = c.api.device.device_limits();
+  // The patient's limits may have been lowered since the session was created.
+  safety::SafetyLimits limits = ankle::json::patient_limits(*patient, device);
+  DeviceService::SessionProgram program;
+  if (s["kind"] == "assessment") {
+    program.assessment = std::make_shared<const core::Assessment>(build_assessment(
+        ankle::json::assessment_from_json(s["assessment"]), c.api.options, device));
+    limits = assessment_limits(*program.assessment, limits, device, c.api.options.plan_margin_deg);
+  } else {
+    program.plan = std::make_shared<const core::Plan>(
+        build_plan(ankle::json::plan_from_json(s["plan"]), c.api.options.max_session_s));
+    const auto violations = plan_violations(*program.plan, c.api.device.kinematics(), limits,
+                                            c.api.options.plan_margin_deg);
+    if (!violations.empty()) return out_of_limits(violations);
+  }
+  const CommandResult res =
+      c.api.device.start_session(id, program, limits,
+                                 {(*patient)["id"].get<std::int64_t>(),
+                                  (*patient)["pseudonym"].get<std::string>(), c.user->name});
+  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+  auto started = *c.api.store.session(id);
+  started["state"] = std::string(control::to_string(res.state));
+  return json_response(200, started);
+}
+
+/// start, pause, resume or stop (the path's last segment).
+HttpResponse action(Call& c) {
+  c.need(Role::therapist);
+  const std::int64_t id = id_of(c.path[1], "session");
+  const json s = existing(c, id);
+  const std::string& action = c.path[2];
+  if (action == "start") return start(c, id, s);
+  const control::CommandKind kind = action == "pause"    ? control::CommandKind::pause
+                                    : action == "resume" ? control::CommandKind::resume
+                                    : action == "stop"   ? control::CommandKind::stop
+                                                         : control::CommandKind::load;
+  if (kind == control::CommandKind::load) fail(404, "not_found", "no such action");
+  const CommandResult res = c.api.device.session_command(id, kind);
+  if (!res.accepted && !res.timed_out && c.api.device.active_session() != id)
+    fail(409, "wrong_state",
+         "the session is " + c.api.store.session(id)->value("state", std::string("unknown")) +
+             ", not active");
+  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+  if (kind == control::CommandKind::stop) c.api.store.set_session_stopped_by(id, c.user->name);
+  auto updated = *c.api.store.session(id);
+  updated["state"] = std::string(control::to_string(res.state));
+  return json_response(200, updated);
+}
+
+}  // namespace
+
+void add_session_routes(Router& router) {
+  router.add("GET", {"sessions"}, Lane::light, list);
+  router.add("POST", {"sessions"}, Lane::heavy, create);
+  // PATCH first: a wrong method on a session is "GET only".
+  router.add("PATCH", {"sessions", "*"}, Lane::light, patch_notes);
+  router.add("GET", {"sessions", "*"}, Lane::light, get);
+  router.add("GET", {"sessions", "*", "telemetry.csv"}, Lane::heavy, telemetry_csv);
+  router.add("POST", {"sessions", "*", "*"}, Lane::light, action);
+}
+
+}  // namespace ankle::daemon::routes

@@ -1,0 +1,304 @@
+// The WebSocket hub (ws_hub.hpp) and the /api/v1/ws upgrade: origin, single-use ticket, and the
+// ticket's token, whose logout or expiry closes the connection.
+#include "ws_hub.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+#include "ankle/json/json_input.hpp"
+#include "origin.hpp"
+#include "routes.hpp"
+
+namespace ankle::daemon::routes {
+namespace {
+
+double unix_now_s() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+/// A request's id as docs/ws-schema.json has it: an integer, a string or null. Echoed in the
+/// answer, so it is bounded: a 60 KB id in every ping was the probe's way to fill the server's
+/// memory.
+constexpr std::size_t kMaxIdBytes = 128;
+bool acceptable_id(const json& id) {
+  return id.is_null() || id.is_number_integer() ||
+         (id.is_string() && id.get_ref<const std::string&>().size() <= kMaxIdBytes);
+}
+
+}  // namespace
+
+void WsHub::attach() {
+  std::weak_ptr<WsHub> weak = shared_from_this();
+  listener_ = device_.subscribe([weak](const std::string& topic, const json& params) {
+    if (auto self = weak.lock()) self->broadcast(topic, params);
+  });
+}
+
+WsHub::~WsHub() {
+  device_.unsubscribe(listener_);
+}
+
+void WsHub::open(const std::shared_ptr<WsConnection>& c, const store::User& user,
+                 const std::string& token, double expires_unix_s) {
+  const std::lock_guard lock(mutex_);
+  Client client;
+  client.user = user;
+  client.token = token;
+  client.expires_unix_s = expires_unix_s;
+  clients_[c.get()] = {c, client};
+}
+
+template <class Which>
+std::vector<std::shared_ptr<WsConnection>> WsHub::drop_clients(Which which) {
+  std::vector<std::shared_ptr<WsConnection>> dropped;
+  for (auto it = clients_.begin(); it != clients_.end();) {
+    if (!which(it->second.second)) {
+      ++it;
+      continue;
+    }
+    // A controller that goes is what the dead-man is for (on_close, below).
+    if (controller_ == it->first) controller_ = nullptr;
+    dropped.push_back(it->second.first);
+    it = clients_.erase(it);
+  }
+  return dropped;
+}
+
+void WsHub::close_token(const std::string& token) {
+  if (token.empty()) return;
+  std::vector<std::shared_ptr<WsConnection>> dropped;
+  {
+    const std::lock_guard lock(mutex_);
+    dropped = drop_clients([&token](const Client& client) { return client.token == token; });
+  }
+  for (const auto& c : dropped)
+    c->close();
+}
+
+void WsHub::close_expired(double now_unix_s) {
+  std::vector<std::shared_ptr<WsConnection>> dropped;
+  {
+    const std::lock_guard lock(mutex_);
+    if (now_unix_s - expiry_checked_unix_s_ < 1.0) return;
+    expiry_checked_unix_s_ = now_unix_s;
+    dropped = drop_clients([now_unix_s](const Client& client) {
+      return client.expires_unix_s > 0 && now_unix_s >= client.expires_unix_s;
+    });
+  }
+  for (const auto& c : dropped)
+    c->close();
+}
+
+void WsHub::pause_active_session() {
+  if (const auto active = device_.active_session())
+    (void)device_.session_command(*active, control::CommandKind::pause);  // refused: not moving
+}
+
+void WsHub::on_close(const std::shared_ptr<WsConnection>& c) {
+  const std::lock_guard lock(mutex_);
+  // The controlling tablet vanishing is what the dead-man is for: the loop keeps expecting
+  // keep-alives and pauses 2 s after the last one. Another tablet may take control.
+  if (controller_ == c.get()) controller_ = nullptr;
+  clients_.erase(c.get());
+}
+
+void WsHub::on_message(const std::shared_ptr<WsConnection>& c, const std::string& text) {
+  json msg;
+  const ankle::json::InputLimits limits{std::size_t{64} * 1024,
+                                        ankle::json::InputLimits{}.max_depth};
+  if (ankle::json::parse_input(text, msg, limits) != ankle::json::InputError::none ||
+      !msg.is_object())
+    return reply_error(c, nullptr, -32700, "parse error");
+  const json id = msg.contains("id") ? msg["id"] : json(nullptr);
+  if (!acceptable_id(id))
+    return reply_error(c, nullptr, -32600,
+                       "id must be an integer, null or a string of at most 128 bytes");
+  if (msg.value("jsonrpc", "") != "2.0" || !msg.contains("method") || !msg["method"].is_string())
+    return reply_error(c, id, -32600, "invalid request");
+  const std::string method = msg["method"];
+  const json params = msg.contains("params") ? msg["params"] : json::object();
+  std::unique_lock lock(mutex_);
+  auto it = clients_.find(c.get());
+  if (it == clients_.end()) return;  // closed: logged out, expired, or gone
+  Client& client = it->second.second;
+  if (client.expires_unix_s > 0 && unix_now_s() >= client.expires_unix_s) {
+    // Its token expired since the last sweep (close_expired): not obeyed, closed.
+    const auto dropped = drop_clients([&client](const Client& k) { return &k == &client; });
+    lock.unlock();
+    for (const auto& d : dropped)
+      d->close();
+    return;
+  }
+  if (method == "subscribe") {
+    if (!params.is_object() || !params.contains("topics") || !params["topics"].is_array())
+      return reply_error(c, id, -32602, "params.topics must be an array", lock);
+    std::set<std::string> topics;
+    for (const json& t : params["topics"]) {
+      if (!t.is_string() || (t != "telemetry" && t != "session" && t != "safety"))
+        return reply_error(c, id, -32602, "topics are telemetry, session and safety", lock);
+      topics.insert(t.get<std::string>());
+    }
+    double rate = 10.0;
+    if (params.contains("rate_hz")) {
+      if (!params["rate_hz"].is_number() || !(params["rate_hz"].get<double>() >= 1.0) ||
+          !(params["rate_hz"].get<double>() <= 100.0))
+        return reply_error(c, id, -32602, "rate_hz must lie in 1..100", lock);
+      rate = params["rate_hz"];
+    }
+    client.topics = topics;
+    client.rate_hz = rate;
+    lock.unlock();
+    json result = {{"topics", topics}, {"rate_hz", rate}, {"snapshot", device_.device_json()}};
+    return reply(c, id, result);
+  }
+  if (method == "keepalive") {
+    const bool controlling = controller_ == c.get();
+    if (controlling) controller_keepalive_s_ = device_.now_s();
+    lock.unlock();
+    if (controlling) device_.keepalive();
+    return reply(c, id, {{"controlling", controlling}});
+  }
+  if (method == "take_control") {
+    if (client.user.role == Role::observer)
+      return reply_error(c, id, -32003, "observers cannot control the device", lock);
+    // A controller silent for the dead-man time has lost control (its session paused):
+    // another tablet may take over instead of waiting for it to disconnect.
+    const bool quiet =
+        device_.now_s() - controller_keepalive_s_ > device_.device_limits().deadman_s;
+    if (controller_ != nullptr && controller_ != c.get() && !quiet)
+      return reply_error(c, id, -32004, "another tablet controls the device", lock);
+    std::shared_ptr<WsConnection> previous;
+    if (controller_ != nullptr && controller_ != c.get()) {
+      const auto old = clients_.find(controller_);
+      if (old != clients_.end()) previous = old->second.first;
+    }
+    controller_ = c.get();
+    controller_keepalive_s_ = device_.now_s();
+    lock.unlock();
+    device_.keepalive();
+    if (previous)
+      previous->send(json{{"jsonrpc", "2.0"},
+                          {"method", "control_lost"},
+                          {"params", {{"reason", "another tablet took control"}}}}
+                         .dump(),
+                     false);
+    return reply(c, id, {{"controlling", true}});
+  }
+  if (method == "release_control") {
+    const bool was = controller_ == c.get();
+    if (was) controller_ = nullptr;
+    lock.unlock();
+    // Letting go while the robot moves is not a way to disarm the dead-man: it pauses.
+    if (was) pause_active_session();
+    return reply(c, id, {{"controlling", false}});
+  }
+  if (method == "ping") {
+    lock.unlock();
+    return reply(c, id, "pong");
+  }
+  return reply_error(c, id, -32601, "method not found", lock);
+}
+
+void WsHub::broadcast(const std::string& topic, const json& params) {
+  // The hub's notifications come at least with every telemetry sample, so an idle listener's
+  // token is found expired within a second too.
+  close_expired(unix_now_s());
+  const std::lock_guard lock(mutex_);
+  const bool telemetry = topic == "telemetry";
+  const double t = telemetry ? params.value("t_s", 0.0) : 0.0;
+  const int latched = telemetry && params.value("latched", false) ? 1 : 0;
+  for (auto& [key, entry] : clients_) {
+    Client& client = entry.second;
+    if (client.topics.count(topic) == 0) continue;
+    if (telemetry) {
+      // A client's rate thins the samples, never a latch: the sample that changes `latched`
+      // goes to every subscriber at once.
+      if (latched == client.last_latched &&
+          t - client.last_telemetry_t_s < 1.0 / client.rate_hz - 1e-4)
+        continue;
+      client.last_telemetry_t_s = t;
+      client.last_latched = latched;
+    }
+    json p = params;
+    p["seq"] = ++client.seq;
+    entry.first->send(json{{"jsonrpc", "2.0"}, {"method", topic}, {"params", p}}.dump(), telemetry);
+  }
+}
+
+void WsHub::reply(const std::shared_ptr<WsConnection>& c, const json& id, const json& result) {
+  c->send(json{{"jsonrpc", "2.0"}, {"id", id}, {"result", result}}.dump(), false);
+}
+
+void WsHub::reply_error(const std::shared_ptr<WsConnection>& c, const json& id, int code,
+                        const char* message) {
+  c->send(json{{"jsonrpc", "2.0"}, {"id", id}, {"error", {{"code", code}, {"message", message}}}}
+              .dump(),
+          false);
+}
+
+void WsHub::reply_error(const std::shared_ptr<WsConnection>& c, const json& id, int code,
+                        const char* message, std::unique_lock<std::mutex>& lock) {
+  lock.unlock();
+  reply_error(c, id, code, message);
+}
+
+std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websocket(
+    Services& api, const HttpRequest& r) {
+  if (r.path != "/api/v1/ws")
+    return {error_response({404, "not_found", "no such endpoint", {}}), nullptr};
+  if (!origin_allowed(api.options, r))
+    return {error_response({403, "bad_origin", "origin not allowed", {}}), nullptr};
+  const auto it = r.query.find("ticket");
+  if (it == r.query.end())
+    return {error_response({401, "unauthorized", "missing ticket", {}}), nullptr};
+  const auto taken = api.tickets.take(it->second);
+  if (!taken)
+    return {error_response({401, "unauthorized", "invalid or expired ticket", {}}), nullptr};
+  const auto& [user, token] = *taken;
+  // A ticket is worth no more than the token it came from (logged out, expired: refused).
+  const std::optional<double> expires = api.store.token_expires_at(token);
+  if (!expires)
+    return {
+        error_response({401, "unauthorized", "the ticket's token has expired or was revoked", {}}),
+        nullptr};
+  /// One per connection: who it is and its token, for the hub.
+  class Connection final : public WsHandler {
+   public:
+    Connection(std::shared_ptr<WsHub> hub, store::Store& store, store::User who,
+               std::string opened_with, double expires_unix_s)
+        : hub_(std::move(hub)),
+          store_(store),
+          user_(std::move(who)),
+          token_(std::move(opened_with)),
+          expires_unix_s_(expires_unix_s) {}
+    void on_open(const std::shared_ptr<WsConnection>& c) override {
+      hub_->open(c, user_, token_, expires_unix_s_);
+      // A logout between the upgrade and here found no connection to close: look again. (The
+      // logout revokes the token before it closes its connections, so one of the two sees it.)
+      if (!store_.token_expires_at(token_)) hub_->close_token(token_);
+    }
+    void on_message(const std::shared_ptr<WsConnection>& c, const std::string& t) override {
+      hub_->on_message(c, t);
+    }
+    void on_close(const std::shared_ptr<WsConnection>& c) override { hub_->on_close(c); }
+
+   private:
+    std::shared_ptr<WsHub> hub_;
+    store::Store& store_;  ///< outlives every connection (it outlives the server)
+    store::User user_;
+    std::string token_;
+    double expires_unix_s_;
+  };
+  return {std::nullopt, std::make_shared<Connection>(api.hub, api.store, user, token, *expires)};
+}
+
+void add_ws_routes(Router& router) {
+  router.add(
+      kAnyMethod, {"ws"}, Lane::light,
+      [](Call&) -> HttpResponse {
+        fail(426, "upgrade_required", "/api/v1/ws takes WebSocket upgrades only");
+      },
+      Access::open);
+}
+
+}  // namespace ankle::daemon::routes

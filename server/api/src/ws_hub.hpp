@@ -1,0 +1,80 @@
+// The WebSocket hub: JSON-RPC 2.0 over each connection (docs/api.md): topic subscriptions
+// with a telemetry rate per client, which tablet controls the device (its keep-alives feed the
+// dead-man), and each connection's token: a logout or the token's expiry closes it.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ankle/daemon/device_service.hpp"
+#include "ankle/http/http_server.hpp"
+#include "ankle/store/store.hpp"
+
+namespace ankle::daemon::routes {
+
+class WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> {
+ public:
+  explicit WsHub(DeviceService& device) : device_(device) {}
+  /// Subscribes to the device's notifications (after construction: it needs shared_from_this).
+  void attach();
+  ~WsHub() override;
+  WsHub(const WsHub&) = delete;
+  WsHub& operator=(const WsHub&) = delete;
+
+  /// A connection without a token (tests): it never expires.
+  void on_open(const std::shared_ptr<WsConnection>& c) override { open(c, store::User{}, {}, 0.0); }
+  /// A connection of `user`, opened with a ticket of `token`, which expires at
+  /// `expires_unix_s` (0: never); the connection closes then.
+  void open(const std::shared_ptr<WsConnection>& c, const store::User& user,
+            const std::string& token, double expires_unix_s);
+  /// Closes every connection opened with `token` (logged out); they are forgotten at once,
+  /// so nothing they still send is obeyed.
+  void close_token(const std::string& token);
+  void on_close(const std::shared_ptr<WsConnection>& c) override;
+  void on_message(const std::shared_ptr<WsConnection>& c, const std::string& text) override;
+
+ private:
+  struct Client {
+    store::User user;
+    std::string token;          ///< the token its ticket came from
+    double expires_unix_s = 0;  ///< the token's expiry; 0: never
+    std::set<std::string> topics;
+    double rate_hz = 10.0;
+    double last_telemetry_t_s = -1e9;
+    int last_latched = -1;  ///< `latched` of the last telemetry sent: -1 none, 0, 1
+    std::uint64_t seq = 0;
+  };
+
+  void pause_active_session();
+  /// Forgets the clients `which` picks (under the lock) and returns their connections, for
+  /// the caller to close once the lock is released.
+  template <class Which>
+  std::vector<std::shared_ptr<WsConnection>> drop_clients(Which which);
+  /// Closes the connections whose token has expired, at most once a second.
+  void close_expired(double now_unix_s);
+  void broadcast(const std::string& topic, const nlohmann::json& params);
+  static void reply(const std::shared_ptr<WsConnection>& c, const nlohmann::json& id,
+                    const nlohmann::json& result);
+  static void reply_error(const std::shared_ptr<WsConnection>& c, const nlohmann::json& id,
+                          int code, const char* message);
+  static void reply_error(const std::shared_ptr<WsConnection>& c, const nlohmann::json& id,
+                          int code, const char* message, std::unique_lock<std::mutex>& lock);
+
+  DeviceService& device_;
+  int listener_ = 0;
+  std::mutex mutex_;
+  std::map<WsConnection*, std::pair<std::shared_ptr<WsConnection>, Client>> clients_;
+  WsConnection* controller_ = nullptr;
+  double controller_keepalive_s_ = -1e9;  ///< loop time of the controller's last keep-alive
+  double expiry_checked_unix_s_ = 0;      ///< wall-clock time of the last close_expired
+};
+
+}  // namespace ankle::daemon::routes

@@ -1,0 +1,103 @@
+#include "ankle/device/device_stack.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+
+#include "ankle/device/log.hpp"
+
+namespace ankle::daemon {
+
+DeviceStack::DeviceStack(const DeviceOptions& o)
+    : simulated_(o.can_uri.empty()),
+      rate_hz_(o.rate_hz),
+      kinematics_(o.geometry),
+      supervisor_(safety::device_limits(o.geometry, o.limits), 1.0 / o.rate_hz) {
+  canopen::MasterConfig mc;
+  mc.cycle_hz = o.rate_hz;
+  mc.max_bus_load = o.max_bus_load;
+  mc.master_heartbeat_consumer_ms = static_cast<std::uint16_t>(o.master_heartbeat_consumer_ms);
+  std::string uri = o.can_uri;
+  if (simulated_) {
+    // One bus per process: two daemons on one machine never share a simulated robot.
+    uri = "inproc:ankled-" + std::to_string(::getpid());
+    sim::SimConfig config = o.sim;
+    config.geometry = o.geometry;
+    runner_ = std::make_unique<sim::SimRunner>(std::make_unique<sim::SimDevice>(config),
+                                               can::open_transport(uri));
+  }
+  // Only the frames the master consumes reach it: on SocketCAN the kernel drops the rest.
+  bus_ = can::open_transport(uri, canopen::receive_filters(mc));
+  if (!o.can_log_path.empty()) {
+    trace_ = std::make_shared<can::CandumpWriter>(o.can_log_path);
+    bus_ = std::make_unique<can::TracingTransport>(
+        std::move(bus_), trace_, [this] { return trace_clock_ ? trace_clock_() : 0.0; });
+  }
+  master_ = std::make_unique<canopen::Master>(*bus_, mc);
+  const auto boot_start = std::chrono::steady_clock::now();
+  master_->boot();
+  boot_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - boot_start).count();
+  for (int slot = 0; slot <= canopen::kDriveCount; ++slot) {
+    const canopen::NodeIdentity& id = master_->identity(slot);
+    log::info("node_identified", {{"node", static_cast<int>(id.node)},
+                                  {"device_type", canopen::hex32(id.device_type)},
+                                  {"vendor_id", canopen::hex32(id.vendor_id)},
+                                  {"product_code", canopen::hex32(id.product_code)},
+                                  {"revision", canopen::hex32(id.revision)},
+                                  {"serial_number", canopen::hex32(id.serial_number)},
+                                  {"name", id.device_name},
+                                  {"hardware_version", id.hardware_version},
+                                  {"software_version", id.software_version}});
+  }
+  log::info("device_booted", {{"boot_s", boot_s_}, {"bus_load", master_->bus_load()}});
+  control::EngineConfig ec;
+  ec.cycle_s = 1.0 / o.rate_hz;
+  engine_ = std::make_unique<control::SessionEngine>(*master_, kinematics_, supervisor_, ec);
+}
+
+DeviceStack::~DeviceStack() {
+  if (runner_) runner_->stop();
+  flush_trace();
+}
+
+double DeviceStack::use_stepped_simulator() {
+  if (!simulated_) throw std::logic_error("simulated time needs the simulated device");
+  auto [device, bus] = runner_->release();
+  runner_.reset();
+  stepper_ = std::make_unique<sim::SimStepper>(std::move(device), std::move(bus));
+  const double now = stepper_->device().time_s();
+  master_->restart_heartbeat_watch(now);
+  return now;
+}
+
+void DeviceStack::step_simulation(double t_s) {
+  // The simulator's own lock, shared only with inject_after(); never waited for here: a
+  // cycle that finds it taken leaves the device's answer to the next one.
+  const std::unique_lock lock(sim_mutex_, std::try_to_lock);
+  if (!lock.owns_lock()) return;
+  if (!clock_tied_) {
+    device_minus_loop_s_ = stepper_->device().time_s() - t_s;
+    clock_tied_ = true;
+  }
+  stepper_->step(t_s + device_minus_loop_s_);
+}
+
+void DeviceStack::inject_after(sim::FaultSpec fault, double after_s) {
+  if (!simulated_) throw std::logic_error("faults can only be injected into the simulated device");
+  if (stepper_) {
+    const std::lock_guard lock(sim_mutex_);
+    fault.at_s = stepper_->device().time_s() + after_s;
+    stepper_->device().inject(fault);
+  } else {
+    double now = 0.0;
+    runner_->inspect([&now](const sim::SimDevice& d) { now = d.time_s(); });
+    fault.at_s = now + after_s;
+    runner_->inject(fault);
+  }
+}
+
+void DeviceStack::flush_trace() {
+  if (trace_) trace_->flush();
+}
+
+}  // namespace ankle::daemon
