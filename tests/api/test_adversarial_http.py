@@ -72,6 +72,7 @@ class LatchWatch:
         self.latched_at = None
         self.latched_unix = None
         self.latched = False
+        self.armed_unix = 0.0
         self.running = True
         self.thread = threading.Thread(target=self._read, daemon=True)
         self.thread.start()
@@ -84,12 +85,16 @@ class LatchWatch:
                 return
             now = time.monotonic()
             p = msg.get("params") or {}
+            # A latched sample taken before arm() is the last latch's, still in flight on a
+            # loaded machine: it says nothing of the e-stop about to be sent.
+            fresh_latched_sample = msg.get("method") == "telemetry" and \
+                p.get("latched") is True and p["sample_unix_s"] >= self.armed_unix
             latched = (msg.get("method") == "safety" and p.get("kind") == "estop") or \
-                (msg.get("method") == "telemetry" and p.get("latched") is True)
+                fresh_latched_sample
             if msg.get("method") == "telemetry":
                 with self.cond:
                     self.latched = p.get("latched") is True
-                    if self.latched and self.latched_unix is None:
+                    if fresh_latched_sample and self.latched_unix is None:
                         self.latched_unix = p["sample_unix_s"]
                         self.cond.notify_all()
             if latched:
@@ -102,6 +107,7 @@ class LatchWatch:
         with self.cond:
             self.latched_at = None
             self.latched_unix = None
+            self.armed_unix = time.time()
 
     def wait(self, timeout):
         """(heard at, monotonic; latched at, wall clock), or None."""

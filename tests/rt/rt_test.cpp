@@ -80,19 +80,28 @@ TEST(SpscRing, PushAndPopDoNotAllocate) {
 }
 
 TEST(PeriodicTimer, KeepsAnAbsoluteSchedule) {
-  PeriodicTimer timer(2'000'000);  // 2 ms
+  constexpr std::int64_t period_ns = 2'000'000;  // 2 ms
+  PeriodicTimer timer(period_ns);
   JitterStats stats;
   const auto t0 = std::chrono::steady_clock::now();
   timer.start();
+  std::int64_t previous_deadline_ns = 0;
   for (int k = 0; k < 100; ++k) {
     const auto tick = timer.wait();
     stats.add(tick.lateness_ns, tick.overrun);
+    // Absolute deadlines: each is the previous plus whole periods, whatever the work or the
+    // wake-up latency was (a relative sleep would add each wake-up's lateness). Whole periods
+    // more than one only after an overrun, which a loaded machine may cause.
+    if (k > 0) {
+      const std::int64_t step_ns = tick.deadline_ns - previous_deadline_ns;
+      EXPECT_EQ(step_ns % period_ns, 0) << "tick " << k;
+      EXPECT_GE(step_ns, period_ns) << "tick " << k;
+    }
+    previous_deadline_ns = tick.deadline_ns;
   }
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  // Absolute deadlines: the schedule does not drift by the work or the wake-up latency.
   EXPECT_GE(elapsed, 0.199);
-  EXPECT_LT(elapsed, 0.3);
   EXPECT_EQ(stats.count(), 100u);
 }
 

@@ -83,6 +83,7 @@ class PeriodicTimer {
   struct Tick {
     std::int64_t lateness_ns = 0;  ///< how late this wake-up was
     bool overrun = false;          ///< a whole period or more was missed (the schedule skips ahead)
+    std::int64_t deadline_ns = 0;  ///< the deadline this wake-up was for (CLOCK_MONOTONIC)
   };
   [[nodiscard]] Tick wait() noexcept;
   [[nodiscard]] std::int64_t period_ns() const noexcept { return period_ns_; }
