@@ -3,6 +3,8 @@
 ankle_library(ankle_canopen
   SOURCES
     src/cia402.cpp
+    src/eds.cpp
+    src/eds_values.cpp
     src/master.cpp
     src/master_boot.cpp
     src/sdo.cpp

@@ -33,3 +33,13 @@ add_dependencies(test_sim_process ankle-sim)
 if(TARGET test_sim_process_asan)
   add_dependencies(test_sim_process_asan ankle-sim)
 endif()
+# The shipped EDS files (drivers/sim/eds/) and the CiA 306 reader/writer; the simulator's
+# dictionaries against them; every download of a boot against them, and the boot's DCFs.
+ankle_unit_test(test_eds
+  SOURCES eds_test.cpp eds_sim_test.cpp
+  DEPS ankle_canopen ankle_sim
+  LABELS unit canopen)
+ankle_unit_test(test_eds_boot
+  SOURCES eds_boot_test.cpp
+  DEPS ankle_canopen ankle_sim
+  LABELS integration canopen)

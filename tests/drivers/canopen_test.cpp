@@ -46,8 +46,8 @@ TEST_P(OverBothBuses, SdoSegmentedTransfersAndAborts) {
   robot.boot();
   canopen::SdoClient sdo(robot.bus());
   std::vector<std::uint8_t> name;
-  ASSERT_FALSE(sdo.upload(2, {0x1008, 0}, name));  // 17 bytes: segmented upload
-  EXPECT_EQ(std::string(name.begin(), name.end()), "ankle-sim drive 2");
+  ASSERT_FALSE(sdo.upload(2, {0x1008, 0}, name));  // 15 bytes: segmented upload
+  EXPECT_EQ(std::string(name.begin(), name.end()), "ankle-sim drive");  // ankle-sim-drive.eds
   std::vector<std::uint8_t> blob(23);
   for (std::size_t i = 0; i < blob.size(); ++i)
     blob[i] = static_cast<std::uint8_t>(i * 7);

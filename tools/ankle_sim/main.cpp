@@ -4,6 +4,10 @@
 //             [--omit-node N]... [--can-log FILE] [--rt-priority P] [--duration-s T]
 // --omit-node leaves node N (a drive 1..3 or the I/O node 10) out, so another CANopen stack can
 // be that node on the same bus.
+//   ankle-sim --write-dcf DIR
+// boots the master (its default configuration) against the simulated device on an in-process
+// bus and writes each node's DCF (CiA 306: its shipped EDS with what the boot configured) into
+// DIR as ankle-sim-node-N.dcf, then exits.
 // Every reaction a node makes of its own (the master's heartbeat lost, a quick stop, the
 // buckle released, EMCY, NMT change) is printed on stdout as one line:
 //   ankle-sim: 1700000000.123456 +12.345 s node 1: quick stop (0x6007 = 3): ramping down ...
@@ -14,10 +18,13 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <thread>
 
 #include "ankle/can/candump.hpp"
+#include "ankle/sim/boot_dcf.hpp"
 #include "ankle/sim/sim_runner.hpp"
 
 namespace {
@@ -30,6 +37,26 @@ double wall_s() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
+/// --write-dcf: the boot's DCFs, one file per node.
+int write_dcfs(const ankle::sim::SimConfig& config, const std::filesystem::path& dir,
+               bool other_options) {
+  if (other_options) {
+    std::cerr << "ankle-sim: error: --write-dcf boots every node as shipped: no --omit-node, no "
+                 "--inject\n";
+    return 2;
+  }
+  const ankle::sim::BootRecord record = ankle::sim::record_boot(config, {});
+  std::filesystem::create_directories(dir);
+  for (const ankle::sim::NodeDcf& dcf : record.dcfs) {
+    const std::filesystem::path path = dir / dcf.file_name;
+    std::ofstream out(path, std::ios::binary);
+    out << dcf.text;
+    if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
+    std::cout << path.string() << '\n';
+  }
+  return 0;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"ankle-sim: the simulated ankle robot (3 CiA 402 drives, CiA 401 I/O) on a CAN bus"};
   std::string bus = "udp:127.0.0.1:47000";
@@ -38,6 +65,7 @@ int run(int argc, char** argv) {
   std::vector<unsigned> omitted;
   double duration_s = 0.0;
   std::string can_log;
+  std::string dcf_dir;
   int rt_priority = 70;
   app.add_option("--bus", bus, "udp:127.0.0.1:PORT, socketcan:IFACE (default udp:127.0.0.1:47000)");
   app.add_option("--seed", seed, "random seed (load-cell noise)");
@@ -55,6 +83,9 @@ int run(int argc, char** argv) {
       ->check(CLI::Range(0, 99));
   app.add_option("--duration-s", duration_s,
                  "exit after this many seconds (default: until signalled)");
+  app.add_option("--write-dcf", dcf_dir,
+                 "boot the master (default configuration) against the simulated device on an "
+                 "in-process bus, write each node's DCF into this directory and exit");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -66,6 +97,7 @@ int run(int argc, char** argv) {
   std::vector<ankle::sim::FaultSpec> faults;
   ankle::sim::SimConfig config;
   config.seed = seed;
+  if (!dcf_dir.empty()) return write_dcfs(config, dcf_dir, !omitted.empty() || !injects.empty());
   for (const unsigned node : omitted)
     config.absent_nodes.push_back(static_cast<std::uint8_t>(node));
   std::unique_ptr<ankle::can::Transport> transport;

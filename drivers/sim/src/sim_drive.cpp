@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "ankle/sim/shipped_eds.hpp"
 #include "node_objects.hpp"
 
 namespace ankle::sim {
@@ -23,14 +24,11 @@ constexpr std::uint16_t kIndexErrorCode = 0x603F, kIndexModeDisplay = 0x6061,
                         kIndexInterpolationPeriod = 0x60C2, kIndexSupportedModes = 0x6502;
 constexpr std::uint16_t kStatusInternalLimit = 0x0800, kStatusFollowsCommand = 0x1000;
 constexpr std::uint8_t kPositionPolarity = 0x80, kVelocityPolarity = 0x40;
-constexpr std::uint32_t kModeBitCsp = 0x80;     ///< 0x6502 bit 7
-constexpr std::uint32_t kModeBitHoming = 0x20;  ///< 0x6502 bit 5
 constexpr std::int8_t kModeHoming = 6;
-// Homing (CiA 402 §6.4): home offset, method, speeds (switch, zero), acceleration. The drive
+// Homing (CiA 402 §6.4; the speeds 0x6099 and acceleration 0x609A are the EDS's). The drive
 // homes on its current position only (methods 35 and 37): a linear actuator with an absolute
 // encoder needs no search, and the robot's own homing is the master's move to neutral.
-constexpr std::uint16_t kIndexHomeOffset = 0x607C, kIndexHomingMethod = 0x6098,
-                        kIndexHomingSpeeds = 0x6099, kIndexHomingAccel = 0x609A;
+constexpr std::uint16_t kIndexHomeOffset = 0x607C, kIndexHomingMethod = 0x6098;
 constexpr std::uint16_t kControlHomingStart = 0x0010;
 constexpr std::uint16_t kStatusTargetReached = 0x0400, kStatusHomingAttained = 0x1000;
 
@@ -56,74 +54,27 @@ std::pair<std::uint8_t, std::int8_t> interpolation_period(std::uint32_t period_u
 
 SimDrive::SimDrive(std::uint8_t id, const ServoParameters& servo, double quick_stop_decel_m_s2,
                    const core::StrokeLimits& stroke)
-    : SimNode(id, detail::kDeviceTypeDrive, "ankle-sim drive " + std::to_string(id)),
+    : SimNode(id, drive_eds()),
       servo_(servo),
       default_decel_m_s2_(quick_stop_decel_m_s2),
       stroke_(stroke) {}
 
 void SimDrive::add_objects() {
-  // The PDOs as a CiA 402 drive ships them (the predefined mapping of CiA 402 part 3):
-  // controlword, + mode; statusword, + mode display, + position, + velocity; event-driven.
-  // The master maps what it uses and must switch off the rest (RPDO2, TPDO3, TPDO4).
-  PdoDefaults rpdos{}, tpdos{};
-  rpdos[0] = {true, 0xFF, 0, 0, {0x60400010}};
-  rpdos[1] = {true, 0xFF, 0, 0, {0x60400010, 0x60600008}};
-  tpdos[0] = {true, 0xFF, 100, 0, {0x60410010}};
-  tpdos[1] = {true, 0xFF, 100, 0, {0x60410010, 0x60610008}};
-  tpdos[2] = {true, 0xFF, 100, 100, {0x60410010, 0x60640020}};
-  tpdos[3] = {true, 0xFF, 100, 100, {0x60410010, 0x606C0020}};
-  add_pdo_objects(rpdos, tpdos);
+  // The dictionary is the EDS's (ankle-sim-drive.eds). What the simulator is configured with
+  // replaces its defaults, as a drive's stored parameters would: the leg's travel as software
+  // position limits (µm) and the stop decelerations (µm/s²); and a quirk the modes it reports.
   ObjectDictionary& o = od();
-  o.add_value<std::uint16_t>({canopen::kIndexControlword, 0}, Access::read_write, 0, true);
-  o.add_value<std::uint16_t>({canopen::kIndexStatusword, 0}, Access::read_only, 0, true);
-  o.add_value<std::uint16_t>({kIndexErrorCode, 0}, Access::read_only, 0, true);
-  o.add_value<std::int8_t>({canopen::kIndexModesOfOperation, 0}, Access::read_write, 0, true);
-  o.add_value<std::int8_t>({kIndexModeDisplay, 0}, Access::read_only, 0, true);
-  o.add_value<std::uint32_t>({kIndexSupportedModes, 0}, Access::read_only,
-                             quirks().supported_drive_modes.value_or(kModeBitCsp | kModeBitHoming));
-  o.add_value<std::int32_t>({kIndexHomeOffset, 0}, Access::read_write, 0);
-  o.add_value<std::int8_t>({kIndexHomingMethod, 0}, Access::read_write, 37);
-  o.add_value<std::uint8_t>({kIndexHomingSpeeds, 0}, Access::read_only, 2);
-  o.add_value<std::uint32_t>({kIndexHomingSpeeds, 1}, Access::read_write, 1000);
-  o.add_value<std::uint32_t>({kIndexHomingSpeeds, 2}, Access::read_write, 100);
-  o.add_value<std::uint32_t>({kIndexHomingAccel, 0}, Access::read_write, 10000);
-  o.add_value<std::int32_t>({canopen::kIndexTargetPosition, 0}, Access::read_write, 0, true);
-  o.add_value<std::int32_t>({canopen::kIndexPositionActual, 0}, Access::read_only, 0, true);
-  o.add_value<std::int32_t>({canopen::kIndexVelocityActual, 0}, Access::read_only, 0, true);
-  o.add_value<std::int16_t>({canopen::kIndexLoadCellForce, 0}, Access::read_only, 0, true);
-  // The leg's travel as software position limits (µm), polarity off.
-  o.add_value<std::uint8_t>({kIndexSoftwareLimits, 0}, Access::read_only, 2);
-  o.add_value<std::int32_t>({kIndexSoftwareLimits, 1}, Access::read_write,
-                            static_cast<std::int32_t>(std::lround(stroke_.min_m * 1e6)));
-  o.add_value<std::int32_t>({kIndexSoftwareLimits, 2}, Access::read_write,
-                            static_cast<std::int32_t>(std::lround(stroke_.max_m * 1e6)));
-  o.add_value<std::uint8_t>({kIndexPolarity, 0}, Access::read_write, 0);
-  // Decelerations (µm/s²): the slow-down ramp and the quick stop.
+  if (quirks().supported_drive_modes)
+    o.set<std::uint32_t>({kIndexSupportedModes, 0}, *quirks().supported_drive_modes);
+  o.set<std::int32_t>({kIndexSoftwareLimits, 1},
+                      static_cast<std::int32_t>(std::lround(stroke_.min_m * 1e6)));
+  o.set<std::int32_t>({kIndexSoftwareLimits, 2},
+                      static_cast<std::int32_t>(std::lround(stroke_.max_m * 1e6)));
   const auto decel = static_cast<std::uint32_t>(std::lround(default_decel_m_s2_ * 1e6));
-  o.add_value<std::uint32_t>({kIndexProfileDecel, 0}, Access::read_write, decel);
-  o.add_value<std::uint32_t>({kIndexQuickStopDecel, 0}, Access::read_write, decel);
-  // Interpolation time period: :01 value, :02 index (value × 10^index s).
-  o.add_value<std::uint8_t>({kIndexInterpolationPeriod, 0}, Access::read_only, 2);
-  o.add_value<std::uint8_t>({kIndexInterpolationPeriod, 1}, Access::read_write, 0);
-  o.add_value<std::int8_t>({kIndexInterpolationPeriod, 2}, Access::read_write, 0);
+  o.set<std::uint32_t>({kIndexProfileDecel, 0}, decel);
+  o.set<std::uint32_t>({kIndexQuickStopDecel, 0}, decel);
   interpolation_period_set_ = false;
   derive_interpolation_period();
-  // The factor group, fixed: 1 µm is the position unit (4096 increments per motor turn, 1:1
-  // gear, a 2 mm lead screw).
-  auto pair = [&o](std::uint16_t index, std::uint32_t first, std::uint32_t second) {
-    o.add_value<std::uint8_t>({index, 0}, Access::read_only, 2);
-    o.add_value<std::uint32_t>({index, 1}, Access::read_only, first);
-    o.add_value<std::uint32_t>({index, 2}, Access::read_only, second);
-  };
-  pair(0x608F, 4096, 1);  // position encoder resolution: increments per motor revolution
-  pair(0x6090, 4096, 1);  // velocity encoder resolution
-  pair(0x6091, 1, 1);     // gear ratio: motor per shaft revolutions
-  pair(0x6092, 2000, 1);  // feed constant: µm per shaft revolution
-  // CiA 402 defaults: a lost master is a fault; a quick stop ramps to switch on disabled.
-  o.add_value<std::int16_t>({canopen::kIndexAbortConnectionOption, 0}, Access::read_write,
-                            static_cast<std::int16_t>(canopen::AbortConnectionOption::fault));
-  o.add_value<std::int16_t>({canopen::kIndexQuickStopOption, 0}, Access::read_write,
-                            static_cast<std::int16_t>(canopen::QuickStopOption::quick_stop_ramp));
   state = PowerState::switch_on_disabled;
   previous_controlword_ = 0;
   limited_ = false;
@@ -135,26 +86,12 @@ std::error_code SimDrive::check_download(ObjectAddress a, std::span<const std::u
     switch (a.index) {
       case canopen::kIndexModesOfOperation:
         return supported_mode(value_of<std::int8_t>(data));
-      case canopen::kIndexAbortConnectionOption: {  // 0..3; no manufacturer-specific ones
-        const auto v = value_of<std::int16_t>(data);
-        return v >= 0 && v <= 3;
-      }
-      case canopen::kIndexQuickStopOption: {
-        const auto v = value_of<std::int16_t>(data);
-        return v >= 0 && v <= 8;
-      }
       case kIndexPolarity:
         return (data[0] & ~(kPositionPolarity | kVelocityPolarity)) == 0;
       case kIndexHomingMethod: {  // on the current position only (see kIndexHomingMethod)
         const auto v = value_of<std::int8_t>(data);
         return v == 35 || v == 37;
       }
-      case kIndexProfileDecel:
-      case kIndexQuickStopDecel:  // a stop that never ends is no stop
-        return value_of<std::uint32_t>(data) != 0;
-      case kIndexInterpolationPeriod:
-        if (a.subindex == 1) return data[0] != 0;
-        return value_of<std::int8_t>(data) >= -6 && value_of<std::int8_t>(data) <= 0;
       default:
         return true;
     }

@@ -19,7 +19,6 @@
 namespace ankle::sim {
 
 namespace detail {
-constexpr std::uint32_t kDeviceTypeDrive = 0x00020192;  // CiA 402, servo
 // frame-delay holds a drive's TPDOs back this long (a congested or faulty bus), for 100 ms.
 constexpr double kFrameDelayS = 0.025;
 }  // namespace detail

@@ -1,6 +1,7 @@
 // The simulated CiA 401 I/O node (private to the simulator): the strap's buckle output, its
-// sensor and the stop button, with the output dropped on a communication error. Its PDOs ship
-// as CiA 401's predefined ones: RPDO1 the outputs, TPDO1 the inputs, event-driven.
+// sensor and the stop button, with the output dropped on a communication error. Its dictionary
+// is ankle-sim-io.eds; its PDOs ship as CiA 401's predefined ones: RPDO1 the outputs, TPDO1 the
+// inputs, event-driven.
 #pragma once
 
 #include <cstdint>
@@ -8,18 +9,14 @@
 #include <vector>
 
 #include "ankle/canopen/cia401.hpp"
+#include "ankle/sim/shipped_eds.hpp"
 #include "ankle/sim/sim_node.hpp"
 
 namespace ankle::sim {
 
-namespace detail {
-constexpr std::uint32_t kDeviceTypeIo = 0x00000191;  // CiA 401
-}  // namespace detail
-
 class SimIoNode final : public SimNode {
  public:
-  explicit SimIoNode(std::uint8_t id)
-      : SimNode(id, detail::kDeviceTypeIo, "ankle-sim strap/stop I/O") {}
+  explicit SimIoNode(std::uint8_t id) : SimNode(id, io_eds()) {}
   bool strap_closed = true;
   double stop_until_s = -1.0;
   [[nodiscard]] bool buckle_powered() const {
@@ -28,23 +25,8 @@ class SimIoNode final : public SimNode {
   }
 
  protected:
-  void add_objects() override {
-    using Access = ObjectDictionary::Access;
-    PdoDefaults rpdos{}, tpdos{};
-    rpdos[0] = {true, 0xFF, 0, 0, {0x62000108}};
-    tpdos[0] = {true, 0xFF, 0, 0, {0x60000108}};
-    add_pdo_objects(rpdos, tpdos);
-    od().add_value<std::uint8_t>({canopen::kIndexDigitalInputs, 0}, Access::read_only, 1);
-    od().add_value<std::uint8_t>({canopen::kIndexDigitalInputs, 1}, Access::read_only, 0, true);
-    od().add_value<std::uint8_t>({canopen::kIndexDigitalOutputs, 0}, Access::read_only, 1);
-    od().add_value<std::uint8_t>({canopen::kIndexDigitalOutputs, 1}, Access::read_write, 0, true);
-    // Outputs keep their value on a communication error until the master says otherwise:
-    // left so, the buckle would stay locked on the foot of a patient whose master is gone.
-    od().add_value<std::uint8_t>({canopen::kIndexErrorModeOutputs, 0}, Access::read_only, 1);
-    od().add_value<std::uint8_t>({canopen::kIndexErrorModeOutputs, 1}, Access::read_write, 0);
-    od().add_value<std::uint8_t>({canopen::kIndexErrorValueOutputs, 0}, Access::read_only, 1);
-    od().add_value<std::uint8_t>({canopen::kIndexErrorValueOutputs, 1}, Access::read_write, 0);
-  }
+  // Everything is the EDS's (ankle-sim-io.eds): the I/O node has no parameters of its own.
+  void add_objects() override {}
   void on_sync(std::vector<can::Frame>& out) override {
     const bool stop = now_s() < stop_until_s;
     od().set<std::uint8_t>(

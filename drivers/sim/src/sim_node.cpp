@@ -12,16 +12,11 @@ namespace ankle::sim {
 
 using canopen::NmtState;
 namespace error_register = canopen::error_register;
-using Access = ObjectDictionary::Access;
 
 namespace {
 using detail::kCobInvalid;
 using detail::kIndexEmcyCobId;
 using detail::kIndexSyncCobId;
-
-std::vector<std::uint8_t> text(const std::string& s) {
-  return {s.begin(), s.end()};
-}
 
 /// "0x8130" (digits: how many hex digits)
 std::string hex(unsigned value, int digits) {
@@ -31,40 +26,12 @@ std::string hex(unsigned value, int digits) {
 }
 }  // namespace
 
-SimNode::SimNode(std::uint8_t id, std::uint32_t device_type, std::string name)
-    : id_(id), device_type_(device_type), name_(std::move(name)) {}
+SimNode::SimNode(std::uint8_t id, const canopen::Eds& eds) : id_(id), eds_(eds) {}
 
 void SimNode::power_on(std::vector<can::Frame>& out) {
-  od_ = ObjectDictionary{};
-  od_.add_value<std::uint32_t>({0x1000, 0}, Access::read_only,
-                               quirks_.device_type.value_or(device_type_));
-  od_.add_value<std::uint8_t>({canopen::kIndexErrorRegister, 0}, Access::read_only, 0);
-  // A SYNC consumer on the predefined COB-ID; it does not produce SYNC (bit 30 stays 0).
-  od_.add_value<std::uint32_t>({kIndexSyncCobId, 0}, Access::read_write, canopen::kSyncId);
-  od_.add_value<std::uint32_t>({0x1006, 0}, Access::read_write, 2000);
-  od_.add({0x1008, 0}, Access::read_only, text(name_));
-  od_.add({0x1009, 0}, Access::read_only, text("sim"));          // hardware version
-  od_.add({0x100A, 0}, Access::read_only, text("ankle-sim 1"));  // software version
-  od_.add_value<std::uint32_t>({kIndexEmcyCobId, 0}, Access::read_write, canopen::kEmcyBase + id_);
-  od_.add_value<std::uint16_t>({canopen::kIndexProducerHeartbeat, 0}, Access::read_write, 0);
-  // Identity: vendor, product (the profile), revision 1.0, serial (the node id).
-  od_.add_value<std::uint8_t>({0x1018, 0}, Access::read_only, 4);
-  od_.add_value<std::uint32_t>({0x1018, 1}, Access::read_only, 0x00A4C1E0);
-  od_.add_value<std::uint32_t>({0x1018, 2}, Access::read_only, device_type_ & 0xFFFF);
-  od_.add_value<std::uint32_t>({0x1018, 3}, Access::read_only, 0x00010000);
-  od_.add_value<std::uint32_t>({0x1018, 4}, Access::read_only, id_);
-  od_.add({0x2F00, 0}, Access::read_write, {}, true);  // scratch domain for segmented transfers
-  // Error history: :00 how many (write 0 to clear), :01 the newest.
-  od_.add_value<std::uint8_t>({canopen::kIndexErrorHistory, 0}, Access::read_write, 0);
-  for (std::uint8_t sub = 1; sub <= kHistoryDepth; ++sub)
-    od_.add_value<std::uint32_t>({canopen::kIndexErrorHistory, sub}, Access::read_only, 0);
-  // Heartbeat consumer, one entry: disabled until the master configures it, as on most drives.
-  od_.add_value<std::uint8_t>({canopen::kIndexConsumerHeartbeat, 0}, Access::read_only, 1);
-  od_.add_value<std::uint32_t>({canopen::kIndexConsumerHeartbeat, 1}, Access::read_write, 0);
-  od_.add_value<std::uint8_t>({canopen::kIndexErrorBehaviour, 0}, Access::read_only, 1);
-  od_.add_value<std::uint8_t>(
-      {canopen::kIndexErrorBehaviour, 1}, Access::read_write,
-      static_cast<std::uint8_t>(canopen::ErrorBehaviour::pre_operational));  // CiA 301 default
+  // The defaults are the EDS's; a quirk then departs from them as a wrong firmware would.
+  od_.load(eds_, id_);
+  if (quirks_.device_type) od_.set<std::uint32_t>({0x1000, 0}, *quirks_.device_type);
   tpdo_ = {};
   rpdo_ = {};
   add_objects();

@@ -10,7 +10,6 @@
 namespace ankle::sim {
 
 using canopen::SdoAbort;
-using Access = ObjectDictionary::Access;
 
 namespace {
 using detail::kCobExtended;
@@ -54,32 +53,6 @@ bool same_data(const can::Frame& a, const can::Frame& b) {
   return a.dlc == b.dlc && std::equal(a.data.begin(), a.data.begin() + a.dlc, b.data.begin());
 }
 }  // namespace
-
-void SimNode::add_pdo_objects(const PdoDefaults& rpdos, const PdoDefaults& tpdos) {
-  auto add = [this](bool transmit, int n, const PdoDefault& d) {
-    const Record r{true, transmit, false, n};
-    const std::uint32_t cob =
-        (transmit ? 0x180U : 0x200U) + 0x100U * static_cast<unsigned>(n) + id_;
-    // Sub-index 0: the highest sub-index (TPDOs have the inhibit time 3 and event timer 5).
-    od_.add_value<std::uint8_t>({r.comm(), 0}, Access::read_only, transmit ? 5 : 2);
-    od_.add_value<std::uint32_t>({r.comm(), 1}, Access::read_write,
-                                 d.valid ? cob : cob | kCobInvalid);
-    od_.add_value<std::uint8_t>({r.comm(), 2}, Access::read_write, d.transmission_type);
-    if (transmit) {
-      od_.add_value<std::uint16_t>({r.comm(), 3}, Access::read_write, d.inhibit_100us);
-      od_.add_value<std::uint16_t>({r.comm(), 5}, Access::read_write, d.event_timer_ms);
-    }
-    od_.add_value<std::uint8_t>({r.map(), 0}, Access::read_write,
-                                static_cast<std::uint8_t>(d.mapping.size()));
-    for (std::uint8_t s = 1; s <= kMaxEntries; ++s)
-      od_.add_value<std::uint32_t>({r.map(), s}, Access::read_write,
-                                   s <= d.mapping.size() ? d.mapping[s - 1U] : 0U);
-  };
-  for (int n = 0; n < kPdoCount; ++n) {
-    add(false, n, rpdos[static_cast<std::size_t>(n)]);
-    add(true, n, tpdos[static_cast<std::size_t>(n)]);
-  }
-}
 
 std::error_code SimNode::check_pdo_download(ObjectAddress a,
                                             std::span<const std::uint8_t> data) const {

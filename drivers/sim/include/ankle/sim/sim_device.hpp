@@ -110,6 +110,10 @@ class SimDevice {
   [[nodiscard]] std::uint8_t error_register(int slot) const noexcept;
   /// Whether every simulated node watches the master's heartbeat now (0x1016 set and armed).
   [[nodiscard]] bool watching_master() const noexcept;
+  /// The node in `slot` (drives 0..2, the I/O node 3): its id and dictionary.
+  [[nodiscard]] const SimNode& node(int slot) const noexcept {
+    return *nodes()[static_cast<std::size_t>(slot)];
+  }
 
  private:
   [[nodiscard]] std::array<SimNode*, 4> nodes() const noexcept;

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "ankle/can/frame.hpp"
+#include "ankle/canopen/eds.hpp"
 #include "ankle/canopen/services.hpp"
 #include "ankle/sim/object_dictionary.hpp"
 #include "ankle/sim/quirks.hpp"
@@ -50,20 +51,12 @@ inline constexpr std::uint32_t kTooLong = 0x06040042;  ///< mapping exceeds the 
 inline constexpr std::uint32_t kParameterIncompatible = 0x06040043;
 }  // namespace pdo_abort
 
-/// A PDO as the node ships it: its COB-ID is the predefined connection set's (CiA 301).
-struct PdoDefault {
-  bool valid = false;
-  std::uint8_t transmission_type = 0xFF;  ///< 0..240 synchronous, 254/255 event-driven
-  std::uint16_t inhibit_100us = 0;        ///< TPDOs: sub-index 3
-  std::uint16_t event_timer_ms = 0;       ///< TPDOs: sub-index 5
-  std::vector<std::uint32_t> mapping;     ///< entries 0xIIIISSLL
-};
 inline constexpr int kPdoCount = 4;  ///< RPDOs and TPDOs each
-using PdoDefaults = std::array<PdoDefault, kPdoCount>;
 
 class SimNode {
  public:
-  SimNode(std::uint8_t id, std::uint32_t device_type, std::string name);
+  /// A node whose dictionary is `eds` (which must outlive it) with its defaults on node `id`.
+  SimNode(std::uint8_t id, const canopen::Eds& eds);
   virtual ~SimNode() = default;
 
   [[nodiscard]] std::uint8_t id() const noexcept { return id_; }
@@ -94,7 +87,8 @@ class SimNode {
   bool silent = false;  ///< heartbeat-loss: sends nothing at all
 
  protected:
-  /// Subclasses add their application objects and PDO defaults here (called at power-on).
+  /// Power-on, after the dictionary was loaded from the EDS: the subclass sets what its own
+  /// parameters or quirks change and starts its application.
   virtual void add_objects() = 0;
   /// A SYNC in operational: the subclass sends the synchronous TPDOs (`emit_sync_tpdos`),
   /// takes the synchronous RPDOs (`take_sync_rpdos`) and advances its application.
@@ -112,7 +106,6 @@ class SimNode {
   /// five manufacturer-specific bytes of the EMCY that reports it (what the device did).
   virtual std::array<std::uint8_t, 5> on_master_lost() { return {}; }
 
-  void add_pdo_objects(const PdoDefaults& rpdos, const PdoDefaults& tpdos);
   /// The TPDOs of synchronous transmission types due at this SYNC.
   void emit_sync_tpdos(std::vector<can::Frame>& out);
   /// The synchronous RPDOs received since the last SYNC take effect now.
@@ -152,8 +145,7 @@ class SimNode {
 
   static constexpr std::uint8_t kHistoryDepth = 4;  ///< entries of 0x1003
   std::uint8_t id_;
-  std::uint32_t device_type_;
-  std::string name_;  ///< 0x1008 device name
+  const canopen::Eds& eds_;  ///< the node's dictionary and its defaults
   ObjectDictionary od_;
   canopen::NmtState nmt_ = canopen::NmtState::boot_up;
   double next_heartbeat_s_ = 0.0;
