@@ -45,6 +45,14 @@ add_test(NAME interop.canopen_conformance
 set_tests_properties(interop.canopen_conformance PROPERTIES LABELS "interop;canopen" TIMEOUT 600
   PROCESSORS ${ANKLE_SLOTS_ONE_CORE}
   ENVIRONMENT "ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
+# The same master checks each simulated node against its own shipped EDS (drivers/sim/eds/),
+# read by node-canopen's EDS parser: every entry's existence, type, access and default.
+add_test(NAME interop.canopen_eds
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_eds_conformance.py)
+set_tests_properties(interop.canopen_eds PROPERTIES LABELS "interop;canopen" TIMEOUT 300
+  PROCESSORS ${ANKLE_SLOTS_ONE_CORE}
+  ENVIRONMENT "ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
 # The same master against the node-canopen drive (canopen/drive), a node written from CiA 402
 # alone: the checks can all pass, and the drive the next test uses conforms.
 add_test(NAME interop.canopen_conformance_drive

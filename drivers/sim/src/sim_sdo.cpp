@@ -115,7 +115,8 @@ void SimNode::handle_sdo(const can::Frame& f, std::vector<can::Frame>& out) {
     case SdoMessage::Kind::upload_initiate: {
       std::vector<std::uint8_t> value;
       if (const auto ec = upload(m.address, value)) return abort(m.address, ec);
-      if (value.size() <= 4) {
+      // Expedited carries 1..4 bytes; an empty value (a domain) goes segmented, size 0.
+      if (!value.empty() && value.size() <= 4) {
         out.push_back(canopen::sdo_upload_expedited(id_, m.address, value));
         return;
       }
