@@ -85,36 +85,7 @@ const Key* key_of(const Section& s, std::string_view name) {
   return nullptr;
 }
 
-/// A CiA 306 integer: decimal, 0x hexadecimal or 0-led octal, with an optional minus.
-std::optional<std::int64_t> integer(std::string_view text) {
-  text = trim(text);
-  bool negative = false;
-  if (!text.empty() && text.front() == '-') {
-    negative = true;
-    text.remove_prefix(1);
-  }
-  int base = 10;
-  if (text.size() > 2 && text[0] == '0' && (text[1] == 'x' || text[1] == 'X')) {
-    base = 16;
-    text.remove_prefix(2);
-  } else if (text.size() > 1 && text[0] == '0') {
-    base = 8;
-    text.remove_prefix(1);
-  }
-  if (text.empty()) return std::nullopt;
-  std::uint64_t value = 0;
-  for (const char c : text) {
-    const int digit = std::isdigit(static_cast<unsigned char>(c)) ? c - '0'
-                      : std::isxdigit(static_cast<unsigned char>(c))
-                          ? std::tolower(static_cast<unsigned char>(c)) - 'a' + 10
-                          : 99;
-    if (digit >= base) return std::nullopt;
-    if (value > (std::uint64_t{1} << 62)) return std::nullopt;  // beyond what an EDS holds
-    value = value * static_cast<unsigned>(base) + static_cast<unsigned>(digit);
-  }
-  const auto v = static_cast<std::int64_t>(value);
-  return negative ? -v : v;
-}
+using detail::integer;
 
 struct Lists {
   std::map<std::uint16_t, int> listed;  ///< index → the list line naming it

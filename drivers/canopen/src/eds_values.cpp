@@ -1,7 +1,6 @@
 // EDS values (eds.hpp): what a DefaultValue or ParameterValue stands for in its entry's type,
 // $NODEID included, back to text, and the DCF writer.
 #include <cctype>
-#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -25,27 +24,6 @@ bool is_integer(EdsDataType t) {
          t == EdsDataType::unsigned64;
 }
 
-/// One term: decimal, 0x hexadecimal, 0-led octal (CiA 306 §4.6.3), optionally negative.
-bool term(std::string text, std::int64_t& out) {
-  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.front())))
-    text.erase(0, 1);
-  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back())))
-    text.pop_back();
-  if (text.empty()) return false;
-  const bool negative = text.front() == '-';
-  const std::string digits = negative ? text.substr(1) : text;
-  if (digits.empty() || !std::isdigit(static_cast<unsigned char>(digits.front()))) return false;
-  const int base = digits.size() > 2 && (digits[1] == 'x' || digits[1] == 'X') ? 16
-                   : digits.size() > 1 && digits[0] == '0'                     ? 8
-                                                                               : 10;
-  char* end = nullptr;
-  errno = 0;
-  const unsigned long long v = std::strtoull(digits.c_str(), &end, base);
-  if (errno != 0 || *end != '\0' || v > (1ULL << 63) - 1) return false;
-  out = negative ? -static_cast<std::int64_t>(v) : static_cast<std::int64_t>(v);
-  return true;
-}
-
 /// "$NODEID+0x180", "0x180+$NODEID", "$NODEID", "-3", ...
 bool integer_expression(std::string_view text, std::uint8_t node_id, std::int64_t& out) {
   out = 0;
@@ -61,7 +39,9 @@ bool integer_expression(std::string_view text, std::uint8_t node_id, std::int64_
       c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
     if (key == "$NODEID")
       value = node_id;
-    else if (!term(part, value))
+    else if (const auto v = detail::integer(part))
+      value = *v;
+    else
       return false;
     out += value;
     if (plus == std::string::npos) return true;
@@ -131,6 +111,35 @@ bool writable(EdsAccess access) noexcept {
 }
 
 namespace detail {
+std::optional<std::int64_t> integer(std::string_view text) {
+  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.front())))
+    text.remove_prefix(1);
+  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back())))
+    text.remove_suffix(1);
+  const bool negative = !text.empty() && text.front() == '-';
+  if (negative) text.remove_prefix(1);
+  int base = 10;
+  if (text.size() > 2 && text[0] == '0' && (text[1] == 'x' || text[1] == 'X')) {
+    base = 16;
+    text.remove_prefix(2);
+  } else if (text.size() > 1 && text[0] == '0') {
+    base = 8;
+    text.remove_prefix(1);
+  }
+  if (text.empty()) return std::nullopt;
+  std::uint64_t value = 0;
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    const int digit = std::isdigit(u)    ? c - '0'
+                      : std::isxdigit(u) ? std::tolower(u) - 'a' + 10
+                                         : 99;
+    if (digit >= base || value > (std::uint64_t{1} << 58)) return std::nullopt;
+    value = value * static_cast<unsigned>(base) + static_cast<unsigned>(digit);
+  }
+  const auto v = static_cast<std::int64_t>(value);
+  return negative ? -v : v;
+}
+
 std::optional<std::vector<std::uint8_t>> parse_value(const EdsEntry& entry, std::string_view text,
                                                      std::uint8_t node_id, std::string& why) {
   const EdsDataType t = entry.data_type;
@@ -181,12 +190,12 @@ std::optional<std::vector<std::uint8_t>> parse_value(const EdsEntry& entry, std:
   }
   std::vector<std::uint8_t> bytes;
   for (std::size_t i = 0; i < text.size(); i += 2) {
-    std::int64_t b = 0;
-    if (!term("0x" + std::string(text.substr(i, 2)), b)) {
+    const auto b = detail::integer("0x" + std::string(text.substr(i, 2)));
+    if (!b) {
       why = "not hexadecimal bytes: " + std::string(text);
       return std::nullopt;
     }
-    bytes.push_back(static_cast<std::uint8_t>(b));
+    bytes.push_back(static_cast<std::uint8_t>(*b));
   }
   return bytes;
 }

@@ -1,8 +1,9 @@
 // One simulated CiA 402 servo drive with its load cell (private to the simulator, sim_drive.cpp):
 // the power state machine driven by the controlword whether it comes by SDO or by RPDO, cyclic
 // synchronous position (the only mode it has), quick stop and the reaction to a lost master,
-// the objects a CSP drive has (docs/can.md, "The simulated nodes") with their value checks, the
-// servo model, and the load-cell faults the fault injector sets.
+// the objects a CSP drive has (ankle-sim-drive.eds; docs/can.md, "The simulated nodes") with the
+// value checks the EDS cannot say, the servo model, and the load-cell faults the fault injector
+// sets.
 #pragma once
 
 #include <cstdint>
