@@ -175,11 +175,11 @@ std::optional<EdsAccess> access_of(const std::string& text) {
 /// The keys an object section may have; CompactSubObj is CiA 306 but not read here, so it is
 /// refused rather than silently ignored.
 bool known_object_key(const std::string& key) {
-  static const std::set<std::string> known = {
+  static const std::set<std::string> kKnown = {
       "parametername", "objecttype",     "datatype",   "accesstype",  "defaultvalue",
       "pdomapping",    "lowlimit",       "highlimit",  "subnumber",   "objflags",
       "denotation",    "parametervalue", "uploadfile", "downloadfile"};
-  return known.contains(lower(key));
+  return kKnown.contains(lower(key));
 }
 
 /// One VAR section (an object or a sub-index) as an entry, every key checked.
