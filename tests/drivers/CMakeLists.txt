@@ -38,8 +38,8 @@ endif()
 ankle_unit_test(test_eds
   SOURCES eds_test.cpp eds_sim_test.cpp
   DEPS ankle_canopen ankle_sim
-  LABELS unit canopen)
+  LABELS unit)
 ankle_unit_test(test_eds_boot
   SOURCES eds_boot_test.cpp
   DEPS ankle_canopen ankle_sim
-  LABELS integration canopen)
+  LABELS integration)
