@@ -1,6 +1,8 @@
 // Every injectable fault of the simulated device reaching the master (EMCY, states, PDOs,
 // forces, I/O), the ankle-sim process on a UDP bus, CiA 402 quick stop and CiA 401 buckle, the
 // allocation-free cyclic path, and repeatable simulated-time runs.
+#include <vector>
+
 #include "canopen_robot.hpp"
 
 namespace ankle {
@@ -68,12 +70,25 @@ TEST_F(FaultTest, BusOffAndRestartArriveAsBusStates) {
 }
 
 TEST_F(FaultTest, FrameDropStopsThatDrivesPdos) {
-  robot_->run(1);
-  const auto before = robot_->master().drive(1).tpdo1_count;
-  const auto other = robot_->master().drive(0).tpdo1_count;
-  inject_now("frame-drop:2@0", 30);  // 60 ms of a 100 ms drop
-  EXPECT_LE(robot_->master().drive(1).tpdo1_count - before, 2u);
-  EXPECT_GE(robot_->master().drive(0).tpdo1_count - other, 25u);
+  // The drop lasts 100 ms of the simulator's (real) time. Judged by the time of each cycle, not
+  // by a count of cycles, which a loaded machine stretches: from 10 ms after the injection (a
+  // TPDO already on its way may still arrive) to 90 ms, drive 2 sends nothing, drive 1 goes on.
+  const double t0 = inject_now("frame-drop:2@0", 0);
+  struct Sample {
+    double t_s;
+    std::uint64_t dropped_drive, other_drive;
+  };
+  std::vector<Sample> inside;
+  while (seconds_now() - t0 < 0.09) {
+    robot_->run(1);
+    const double t = seconds_now() - t0;
+    if (t >= 0.01 && t < 0.09)
+      inside.push_back(
+          {t, robot_->master().drive(1).tpdo1_count, robot_->master().drive(0).tpdo1_count});
+  }
+  ASSERT_GE(inside.size(), 5u) << "too few cycles inside the drop to judge it";
+  EXPECT_EQ(inside.back().dropped_drive, inside.front().dropped_drive);
+  EXPECT_GT(inside.back().other_drive, inside.front().other_drive);
 }
 
 TEST_F(FaultTest, FrameDelayMakesPdosLate) {
