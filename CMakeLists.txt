@@ -17,6 +17,7 @@ option(ANKLE_BUILD_TESTS "Build the tests" ON)
 option(ANKLE_BUILD_BENCH "Build ankle-bench (Google Benchmark)" ON)
 option(ANKLE_FUZZ "Build the HTTP fuzzer (clang with -fsanitize=fuzzer-no-link; scripts/fuzz-http.sh)" OFF)
 
+include(GNUInstallDirs)
 include(cmake/AnkleTargets.cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -40,6 +41,8 @@ endif()
 if(ANKLE_FUZZ OR ANKLE_FUZZ_IN_TREE)
   add_subdirectory(tests/fuzz)
 endif()
+
+include(cmake/Packaging.cmake)
 
 if(ANKLE_BUILD_TESTS)
   enable_testing()

@@ -40,8 +40,7 @@ endforeach()
 add_executable(ankled
   src/main.cpp src/run_command.cpp src/serve_command.cpp src/http_server.cpp src/dds_setup.cpp)
 target_include_directories(ankled PRIVATE src include)
-target_compile_definitions(ankled PRIVATE ANKLE_WEB_DIR="${PROJECT_SOURCE_DIR}/web"
-                                          ANKLE_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(ankled PRIVATE ANKLE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ankled PRIVATE ankle_api ankle_device ankle_cli ankle_config ankle_json ankle_store
                                      ankle_dds Boost::headers PkgConfig::SYSTEMD PkgConfig::SODIUM_D
                                      OpenSSL::SSL CLI11::CLI11 ankle_warnings)

@@ -25,9 +25,7 @@ find_package(OpenSSL REQUIRED)
 add_library(ankle_dds STATIC src/participant.cpp src/publisher.cpp src/subscriber.cpp
                              src/security.cpp)
 target_include_directories(ankle_dds PUBLIC include PRIVATE src)
-target_compile_definitions(ankle_dds PRIVATE
-  ANKLE_DDS_PROFILE_FILE="${PROJECT_SOURCE_DIR}/idl/ankle_dds_profiles.xml")
 target_link_libraries(ankle_dds PUBLIC nlohmann_json::nlohmann_json
-                                PRIVATE ankle_dds_types ankle_warnings Threads::Threads
-                                        OpenSSL::Crypto)
+                                PRIVATE ankle_dds_types ankle_config ankle_warnings
+                                        Threads::Threads OpenSSL::Crypto)
 

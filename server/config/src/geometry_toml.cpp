@@ -332,7 +332,7 @@ std::string default_daemon_config_toml() {
 [server]
 listen = "127.0.0.1:8080"     # HOST:PORT of the HTTP/WebSocket endpoint
 data_dir = ""                 # "": $XDG_STATE_HOME/ankled (or ~/.local/state/ankled)
-web_dir = ""                  # "": the tablet UI of this build
+web_dir = ""                  # "": the shipped tablet UI (share/ankled/web when installed)
 token_lifetime_s = 43200      # API tokens expire after 12 h
 allowed_origins = []          # WebSocket and e-stop origins besides the page's own
 max_connections = 128
@@ -368,7 +368,7 @@ cpu_wakeup_latency_us = 0     # PM QoS: no idle state slower to leave (-1: leave
 [dds]                         # topics for hospital systems (docs/dds.md)
 enabled = true
 domain_id = 0
-profile_file = ""             # "": idl/ankle_dds_profiles.xml of this build
+profile_file = ""             # "": the shipped idl/ankle_dds_profiles.xml
 participant_profile = ""      # "": ankle_loopback on the simulated device, else ankle_network
                               # (with security: ankle_secure_loopback, ankle_secure_network)
 security = ""                 # DDS Security: the device's directory made by

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "ankle/config/daemon_config.hpp"
+#include "ankle/config/shipped_files.hpp"
 #include "ankle/daemon/api.hpp"
 #include "ankle/daemon/device_service.hpp"
 #include "ankle/daemon/http_server.hpp"
@@ -61,7 +62,7 @@ int serve(const ServeOptions& o) {
   if (!o.data_dir.empty()) c.data_dir = o.data_dir;
   if (!o.web_dir.empty()) c.web_dir = o.web_dir;
   if (o.simulate) c.can.clear();
-  if (c.web_dir.empty()) c.web_dir = ANKLE_WEB_DIR;
+  if (c.web_dir.empty()) c.web_dir = config::shipped_web_dir().string();
   const auto colon = c.listen.rfind(':');
   if (colon == std::string::npos) throw std::runtime_error("--listen: expected HOST:PORT");
   ServerOptions so;

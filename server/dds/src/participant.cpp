@@ -9,6 +9,7 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "ankle/config/shipped_files.hpp"
 #include "codec.hpp"
 #include "security.hpp"
 
@@ -26,7 +27,7 @@ const std::vector<std::string>& topic_names() {
 }
 
 std::string shipped_profile_file() {
-  return ANKLE_DDS_PROFILE_FILE;
+  return config::shipped_dds_profile_file().string();
 }
 
 namespace {

@@ -19,7 +19,7 @@ struct DaemonConfig {
   // [server]
   std::string listen = "127.0.0.1:8080";
   std::string data_dir;  ///< empty: $XDG_STATE_HOME/ankled or ~/.local/state/ankled
-  std::string web_dir;   ///< empty: the web/ directory this build was made from
+  std::string web_dir;   ///< empty: config::shipped_web_dir() (installed or source tree)
   double token_lifetime_s = 12 * 3600.0;
   std::vector<std::string> allowed_origins;
   int max_connections = 128;

@@ -19,7 +19,8 @@ namespace ankle::dds {
 /// valid for every DDS vendor (the DDS grammar allows letters, digits and "_" only).
 [[nodiscard]] const std::vector<std::string>& topic_names();
 
-/// The profile file shipped in idl/ (its loopback and network participant profiles).
+/// The profile file shipped in idl/ (its loopback and network participant profiles), under the
+/// install prefix or in the source tree (config::shipped_dds_profile_file()).
 [[nodiscard]] std::string shipped_profile_file();
 
 struct DdsOptions {
