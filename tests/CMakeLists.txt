@@ -51,6 +51,7 @@ add_subdirectory(session)
 add_subdirectory(store)
 add_subdirectory(dds)
 add_subdirectory(interop)
+add_subdirectory(package)
 
 # Black-box tests (pytest, Debian's python3-requests and python3-websocket) of real ankled,
 # ankle-sim and ankle-dds-logger processes: REST, WebSocket, TLS, recovery, configuration, DDS

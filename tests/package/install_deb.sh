@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs (or upgrades to) a .deb inside $ANKLE_ROOT the way an administrator would, with apt
+# (its dependencies from Debian's mirror), and checks what the package promises at once: the
+# unit enabled for boot (`systemctl --root`, no systemd runs in the root), the system user, the
+# state directory ankled's only.
+#   tests/package/install_deb.sh FILE.deb
+set -euo pipefail
+root="${ANKLE_ROOT:?run through tests/package/in_root.sh}"
+deb="$1"
+fail() { echo "install_deb: FAIL: $*" >&2; exit 1; }
+cp "$deb" "$root/tmp/"
+name="$(basename "$deb")"
+chroot "$root" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+  "/tmp/$name" >"$root/tmp/apt.log" 2>&1 || { tail -30 "$root/tmp/apt.log" >&2; fail "apt-get install ./$name"; }
+version="$(dpkg-deb -f "$deb" Version)"
+installed="$(chroot "$root" dpkg-query -W -f='${Status} ${Version}' ankled)"
+[ "$installed" = "install ok installed $version" ] || fail "dpkg says '$installed', not version $version installed"
+enabled="$(systemctl --root="$root" is-enabled ankled.service 2>&1 || true)"
+[ "$enabled" = enabled ] || fail "systemctl --root is-enabled ankled says '$enabled'"
+chroot "$root" getent passwd ankled >/dev/null || fail "no user ankled"
+owner="$(chroot "$root" stat -c "%U:%G %a" /var/lib/ankled)"
+[ "$owner" = "ankled:ankled 750" ] || fail "/var/lib/ankled is '$owner', not ankled:ankled 750"
+echo "install_deb: $name installed, ankled.service $enabled, /var/lib/ankled $owner"
