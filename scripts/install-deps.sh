@@ -15,6 +15,7 @@ packages=(
   chromium
   python3 python3-pytest python3-requests python3-websocket python3-jsonschema jq iproute2 util-linux wrk openssl
   qemu-system-x86 busybox-static can-utils  # the SocketCAN test in a qemu guest (docs/can.md)
+  dpkg-dev help2man lintian debootstrap systemd  # the Debian package and its tests (docs/install.md)
 )
 # Node.js may come from elsewhere (e.g. NodeSource, whose nodejs conflicts with
 # Debian's npm): take Debian's only when no npm is on the PATH.

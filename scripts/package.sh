@@ -3,7 +3,7 @@
 #   scripts/package.sh                      build/ankled_<version>-1_amd64.deb
 #   scripts/package.sh --version V --output DIR   the same tree as version V (the upgrade test's
 #                                                 older package), in DIR
-# Prints the .deb's path on its last line.
+# Prints the .deb's path, and nothing else, on stdout (`sudo apt install "$(scripts/package.sh)"`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 version=""
@@ -17,7 +17,7 @@ while [ $# -gt 0 ]; do
 done
 [ -f build/CMakeCache.txt ] || { echo "package.sh: no build tree (run scripts/build.sh)" >&2; exit 1; }
 # What the package holds and nothing else: up to date already after scripts/build.sh.
-cmake --build build --target ankled ankle-plan ankle-dds-logger ankle_package_files >/dev/null
+cmake --build build --target ankled ankle-plan ankle-dds-logger ankle_package_files >&2
 cd build
 staging="$(mktemp -d "$PWD/cpack.XXXXXX")"
 trap 'rm -rf "$staging"' EXIT
