@@ -11,7 +11,7 @@ std::filesystem::path resolve() {
   std::error_code ec;
   const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (!ec) {
-    const std::filesystem::path installed =
+    std::filesystem::path installed =
         (exe.parent_path() / ANKLE_BINDIR_TO_DATADIR).lexically_normal();
     // The web/ directory marks an installed layout; a build tree's bin/ has none beside it.
     if (std::filesystem::is_directory(installed / "web", ec)) return installed;
@@ -22,8 +22,8 @@ std::filesystem::path resolve() {
 }  // namespace
 
 const std::filesystem::path& shipped_files_dir() {
-  static const std::filesystem::path dir = resolve();
-  return dir;
+  static const std::filesystem::path kDir = resolve();
+  return kDir;
 }
 
 std::filesystem::path shipped_web_dir() {
