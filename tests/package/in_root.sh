@@ -32,4 +32,6 @@ mount -t proc proc "$root/proc"
 mount --rbind /dev "$root/dev"
 mount --bind "$base/archives" "$root/var/cache/apt/archives"
 export ANKLE_ROOT="$root"
+# apt locks the download cache, which the roots of tests running at once share: they take turns.
+export ANKLE_APT_LOCK="$base/archives.lock"
 "$@"

@@ -10,7 +10,7 @@ deb="$1"
 fail() { echo "install_deb: FAIL: $*" >&2; exit 1; }
 cp "$deb" "$root/tmp/"
 name="$(basename "$deb")"
-chroot "$root" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
+flock "${ANKLE_APT_LOCK:?}" chroot "$root" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
   "/tmp/$name" >"$root/tmp/apt.log" 2>&1 || { tail -30 "$root/tmp/apt.log" >&2; fail "apt-get install ./$name"; }
 version="$(dpkg-deb -f "$deb" Version)"
 installed="$(chroot "$root" dpkg-query -W -f='${Status} ${Version}' ankled)"
