@@ -9,11 +9,15 @@ calls are tests/api/conftest.py's (and its contract checks of every response).
   installed_ankled.py make-sessions RECORD N    N completed sessions; their ids to RECORD
   installed_ankled.py check-sessions RECORD     every recorded session still there, as it was
 """
+import contextlib
 import json
 import os
 import shlex
+import shutil
+import sqlite3
 import subprocess
 import sys
+import tempfile
 import time
 
 import requests
@@ -133,6 +137,17 @@ def started():
     return server
 
 
+def schema_version():
+    """The database's schema version (store.cpp's migrations), read from a copy (with its WAL),
+    so that no file of root's appears in ankled's directory."""
+    with tempfile.TemporaryDirectory() as tmp:
+        for suffix in ("", "-wal"):
+            if os.path.exists(ROOT + "/var/lib/ankled/ankled.db" + suffix):
+                shutil.copy(ROOT + "/var/lib/ankled/ankled.db" + suffix, tmp)
+        with contextlib.closing(sqlite3.connect(os.path.join(tmp, "ankled.db"))) as db:
+            return db.execute("SELECT version FROM schema_version").fetchone()[0]
+
+
 def check_no_contract_violations():
     assert not contract.violations, "contract violations:\n" + "\n".join(contract.violations[:20])
 
@@ -172,14 +187,16 @@ def cmd_make_sessions(record, count):
     finally:
         server.stop()
     with open(record, "w", encoding="utf-8") as f:
-        json.dump(kept, f)
-    print(f"installed_ankled: {len(kept)} sessions made: {[s['id'] for s in kept]}")
+        json.dump({"schema_version": schema_version(), "sessions": kept}, f)
+    print(f"installed_ankled: {len(kept)} sessions made: {[s['id'] for s in kept]}, "
+          f"schema version {schema_version()}")
     check_no_contract_violations()
 
 
 def cmd_check_sessions(record):
     with open(record, encoding="utf-8") as f:
-        kept = json.load(f)
+        recorded = json.load(f)
+    kept = recorded["sessions"]
     assert kept, "nothing was recorded before the upgrade"
     server = started()
     try:
@@ -192,7 +209,10 @@ def cmd_check_sessions(record):
         assert {s["id"] for s in kept} <= listed, (kept, listed)
     finally:
         server.stop()
-    print(f"installed_ankled: all {len(kept)} sessions there after the upgrade")
+    before, after = recorded["schema_version"], schema_version()
+    assert after >= before, f"schema version {before} before the upgrade, {after} after"
+    print(f"installed_ankled: all {len(kept)} sessions there after the upgrade "
+          f"(schema version {before} before, {after} after)")
     check_no_contract_violations()
 
 
