@@ -20,7 +20,6 @@ namespace ankle::daemon {
 namespace {
 
 using control::SessionState;
-constexpr double kRecordHz = 50.0;
 constexpr double kPublishHz = 100.0;
 
 }  // namespace
@@ -304,19 +303,11 @@ void DeviceService::started(const session::MonitoredSession& a) {
 
 void DeviceService::recorded(const session::MonitoredSession& a,
                              const control::TelemetrySample& s) {
-  if (last_recorded_t_s_ >= 0.0 && s.t_s - last_recorded_t_s_ < 1.0 / kRecordHz - 1e-6) return;
+  if (last_recorded_t_s_ >= 0.0 &&
+      s.t_s - last_recorded_t_s_ < 1.0 / store::kTelemetryRecordHz - 1e-6)
+    return;
   last_recorded_t_s_ = s.t_s;
-  store::TelemetryRow row;
-  row.t_s = s.t_s - a.started_t_s;
-  const auto axis = static_cast<std::size_t>(a.info.axis());
-  row.planned_deg = core::rad_to_deg(s.planned_pose_rad[axis]);
-  row.measured_deg = core::rad_to_deg(s.measured_pose_rad[axis]);
-  for (std::size_t i = 0; i < 3; ++i) {
-    row.d_mm[i] = s.actual_displacement_m[i] * 1e3;
-    row.f_n[i] = s.force_n[i];
-  }
-  row.state = std::string(control::to_string(s.state));
-  pending_rows_.push_back(std::move(row));
+  pending_rows_.push_back(session::recorded_row(s, a.info.axis(), a.started_t_s));
 }
 
 void DeviceService::repetition(const session::MonitoredSession& a,

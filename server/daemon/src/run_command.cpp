@@ -57,7 +57,7 @@ class RunReport final : public session::SessionSink {
     max_tracking_error_mm_ = a.recorder->max_tracking_error_mm();
   }
 
-  std::vector<session::CsvRow> rows_;
+  std::vector<session::TelemetryRow> rows_;
   std::vector<std::string> rejections_;
   std::vector<session::RepetitionReport> repetitions_;
   double max_tracking_error_mm_ = 0.0;
@@ -73,8 +73,7 @@ class RunReport final : public session::SessionSink {
   }
   void started(const session::MonitoredSession& a) override { start_t_s_ = a.started_t_s; }
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override {
-    rows_.push_back({s.t_s, s.measured_pose_rad[static_cast<std::size_t>(a.info.plan->axis())],
-                     s.actual_displacement_m, s.force_n, std::string(control::to_string(s.state))});
+    rows_.push_back(session::recorded_row(s, a.info.axis(), 0.0));
   }
   void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> /*session_id*/,
                     const nlohmann::json& /*notification*/) override {
@@ -90,7 +89,7 @@ class RunReport final : public session::SessionSink {
   double start_t_s_ = -1.0;
 };
 
-void write_telemetry_csv(const std::string& path, const std::vector<session::CsvRow>& rows,
+void write_telemetry_csv(const std::string& path, const std::vector<session::TelemetryRow>& rows,
                          double rate_hz) {
   std::ofstream out(path);
   if (!out) throw std::runtime_error("--telemetry-csv: cannot write '" + path + "'");

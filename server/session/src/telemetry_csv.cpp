@@ -1,3 +1,4 @@
+// The telemetry CSV (telemetry_csv.hpp): the measured angle's derivatives, then one line a row.
 #include "ankle/session/telemetry_csv.hpp"
 
 #include <cstdio>
@@ -7,25 +8,39 @@
 
 namespace ankle::session {
 
-std::string telemetry_csv(const std::vector<CsvRow>& rows, double rate_hz) {
+TelemetryRow recorded_row(const control::TelemetrySample& s, int axis, double t0_s) {
+  TelemetryRow row;
+  row.t_s = s.t_s - t0_s;
+  const auto a = static_cast<std::size_t>(axis);
+  row.planned_deg = core::rad_to_deg(s.planned_pose_rad[a]);
+  row.measured_deg = core::rad_to_deg(s.measured_pose_rad[a]);
+  for (std::size_t i = 0; i < 3; ++i) {
+    row.d_mm[i] = s.actual_displacement_m[i] * 1e3;
+    row.f_n[i] = s.force_n[i];
+  }
+  row.state = std::string(control::to_string(s.state));
+  return row;
+}
+
+std::string telemetry_csv(const std::vector<TelemetryRow>& rows, double rate_hz) {
   std::string out = std::string(kTelemetryCsvHeader) + "\n";
-  std::vector<double> angle;
-  angle.reserve(rows.size());
-  for (const CsvRow& r : rows)
-    angle.push_back(r.angle_rad);
+  std::vector<double> angle_deg;
+  angle_deg.reserve(rows.size());
+  for (const TelemetryRow& r : rows)
+    angle_deg.push_back(r.measured_deg);
+  // The filter and the differences are linear: degrees in, degrees per second (…) out, so the
+  // recorded angle needs no conversion back to radians.
   core::MotionSeries m;
-  if (angle.size() >= 8 && rate_hz > 2.0 * 10.0)
-    m = core::from_measured_angle(angle, rows.front().t_s, rate_hz, 10.0);
-  constexpr double deg = 180.0 / core::kPi;
+  if (angle_deg.size() >= 8 && rate_hz > 2.0 * 10.0)
+    m = core::from_measured_angle(angle_deg, rows.front().t_s, rate_hz, 10.0);
   char line[320];
   for (std::size_t k = 0; k < rows.size(); ++k) {
-    const CsvRow& r = rows[k];
+    const TelemetryRow& r = rows[k];
     const bool has = k < m.size();
     std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g,%.9g,%.6f,%.6f,%.6f,%.3f,%.3f,%.3f,%s\n",
-                  r.t_s, r.angle_rad * deg, has ? m.omega[k] * deg : 0.0,
-                  has ? m.accel[k] * deg : 0.0, has ? m.jerk[k] * deg : 0.0,
-                  r.displacement_m[0] * 1e3, r.displacement_m[1] * 1e3, r.displacement_m[2] * 1e3,
-                  r.force_n[0], r.force_n[1], r.force_n[2], r.state.c_str());
+                  r.t_s, r.measured_deg, has ? m.omega[k] : 0.0, has ? m.accel[k] : 0.0,
+                  has ? m.jerk[k] : 0.0, r.d_mm[0], r.d_mm[1], r.d_mm[2], r.f_n[0], r.f_n[1],
+                  r.f_n[2], r.state.c_str());
     out += line;
   }
   return out;

@@ -89,19 +89,10 @@ HttpResponse get(Call& c) {
 HttpResponse telemetry_csv(Call& c) {
   const std::int64_t id = id_of(c.path[1], "session");
   (void)existing(c, id);
-  std::vector<session::CsvRow> rows;
-  for (const store::TelemetryRow& t : c.api.store.telemetry(id)) {
-    session::CsvRow row;
-    row.t_s = t.t_s;
-    row.angle_rad = core::deg_to_rad(t.measured_deg);
-    for (std::size_t i = 0; i < 3; ++i) {
-      row.displacement_m[i] = t.d_mm[i] * 1e-3;
-      row.force_n[i] = t.f_n[i];
-    }
-    row.state = t.state;
-    rows.push_back(std::move(row));
-  }
-  HttpResponse res{200, "text/csv; charset=utf-8", session::telemetry_csv(rows, 50.0), {}};
+  HttpResponse res{200,
+                   "text/csv; charset=utf-8",
+                   session::telemetry_csv(c.api.store.telemetry(id), store::kTelemetryRecordHz),
+                   {}};
   res.headers.emplace_back("Content-Disposition",
                            "attachment; filename=\"session-" + std::to_string(id) + ".csv\"");
   return res;

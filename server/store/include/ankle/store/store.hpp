@@ -15,6 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ankle/session/telemetry_csv.hpp"
+
 struct sqlite3;
 
 namespace ankle::store {
@@ -44,12 +46,12 @@ struct IssuedToken {
   double expires_at = 0.0;  ///< Unix time (s)
 };
 
-struct TelemetryRow {
-  double t_s = 0.0;
-  double planned_deg = 0.0, measured_deg = 0.0;
-  double d_mm[3]{}, f_n[3]{};
-  std::string state;
-};
+/// A row of a session's recorded telemetry, in the recording's units.
+using TelemetryRow = session::TelemetryRow;
+
+/// The rate the daemon records a session's telemetry at: the stored rows are this far apart,
+/// which the CSV export's derivatives rely on.
+inline constexpr double kTelemetryRecordHz = 50.0;
 
 /// One line of the append-only audit log: who did what, from where, with what outcome.
 struct AuditEntry {
