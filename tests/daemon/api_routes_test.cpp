@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "ankle/json/api_input.hpp"
+#include "ankle/json/record_json.hpp"
 #include "api/router.hpp"
 #include "api/routes.hpp"
 #include "api_fixture.hpp"
@@ -338,8 +339,9 @@ TEST(ApiInput, BodiesNotesAndTheErrorBody) {
             413u);
   EXPECT_EQ(ankle::json::parse_body(R"({"a":1})")["a"], 1);
 
-  ankle::json::SessionNotes n = ankle::json::session_notes({{"notes", "ok"}, {"pain_before", 4}});
-  EXPECT_EQ(n.notes, "ok");
+  ankle::store::SessionNotes n{"ok", 4, std::nullopt};
+  ankle::json::merge_session_notes({{"notes", "fine"}}, n);
+  EXPECT_EQ(n.notes, "fine");
   EXPECT_EQ(n.pain_before, 4);
   ankle::json::merge_session_notes({{"pain_before", nullptr}, {"pain_after", 2}}, n);
   EXPECT_FALSE(n.pain_before.has_value());
@@ -355,9 +357,11 @@ TEST(ApiInput, BodiesNotesAndTheErrorBody) {
 
 TEST(ApiInput, PatientLimitsOnlyNarrowTheDevice) {
   const ankle::safety::SafetyLimits device;
-  const json p =
+  const ankle::store::Patient p =
       ankle::json::normalise_patient({{"pseudonym", "P"}, {"force_limit_n", 10}}, device);
-  EXPECT_EQ(p["rom_limits_deg"].size(), 6u);
+  EXPECT_EQ(p.pseudonym, "P");
+  EXPECT_DOUBLE_EQ(p.rom.eversion_rad, device.rom.eversion_rad);  // unset: the device's
+  EXPECT_EQ(ankle::json::patient(p)["rom_limits_deg"].size(), 6u);
   const ankle::safety::SafetyLimits l = ankle::json::patient_limits(p, device);
   EXPECT_DOUBLE_EQ(l.force_n, 10.0);
   EXPECT_DOUBLE_EQ(l.rom.dorsiflexion_rad, device.rom.dorsiflexion_rad);

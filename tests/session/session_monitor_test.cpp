@@ -56,9 +56,9 @@ struct LogSink final : SessionSink {
   void recorded(const MonitoredSession& /*a*/, const control::TelemetrySample& /*s*/) override {
     ++recorded_samples;
   }
-  void repetition(const MonitoredSession& /*a*/, const RepetitionReport& r,
+  void repetition(const MonitoredSession& /*a*/, const store::Repetition& r,
                   const nlohmann::json& /*report*/) override {
-    calls.push_back("repetition " + std::to_string(r.index));
+    calls.push_back("repetition " + std::to_string(r.report.index));
   }
   void state_changed(const MonitoredSession& a, double /*elapsed_s*/, double /*unix_s*/) override {
     calls.push_back("state " + std::string(control::to_string(a.state)));

@@ -7,9 +7,15 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
+#include "ankle/core/limits.hpp"
+#include "ankle/core/units.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::store {
@@ -234,44 +240,96 @@ TEST_F(StoreTest, AggregateRowsNameTheUsersTriedAndStayBoundedOverManyAddresses)
   EXPECT_TRUE(found);
 }
 
-TEST_F(StoreTest, PatientsKeepTheirDocumentAndTheirSessionsTheirRecord) {
-  const nlohmann::json p = store_->add_patient({{"pseudonym", "P-1"}, {"force_limit_n", 40}});
-  const std::int64_t pid = p.at("id").get<std::int64_t>();
-  EXPECT_EQ(store_->patient(pid)->at("pseudonym"), "P-1");
+/// A patient as the API would have checked it: the given pseudonym, limits of 30° and 40 N.
+Patient a_patient(const std::string& pseudonym, double force_limit_n = 40.0) {
+  Patient p;
+  p.pseudonym = pseudonym;
+  for (const core::RomField& f : core::kRomFields)
+    p.rom.*f.member = core::deg_to_rad(30.0);
+  p.force_limit_n = force_limit_n;
+  return p;
+}
+
+core::PlanSpec a_plan(int cycles = 3) {
+  core::PlanSpec plan;
+  plan.profile = core::ProfileKind::sine;
+  plan.amplitude_rad = core::deg_to_rad(10.0);
+  plan.omega_max_rad_s = core::deg_to_rad(20.0);
+  plan.ramp_s = 1.0;
+  plan.cycles = cycles;
+  return plan;
+}
+
+TEST_F(StoreTest, PatientsKeepTheirRecordAndTheirSessionsTheirClinicalOne) {
+  const Patient p = store_->add_patient(a_patient("P-1"));
+  const std::int64_t pid = p.id;
+  EXPECT_GT(pid, 0);
+  EXPECT_EQ(store_->patient(pid)->pseudonym, "P-1");
+  EXPECT_NEAR(store_->patient(pid)->rom.inversion_rad, core::deg_to_rad(30.0), 1e-12);
   EXPECT_FALSE(store_->patient(pid + 100));
-  nlohmann::json changed = *store_->patient(pid);
-  changed["force_limit_n"] = 30;
-  EXPECT_EQ(store_->update_patient(pid, changed)->at("force_limit_n"), 30);
+  Patient changed = *store_->patient(pid);
+  changed.force_limit_n = 30.0;
+  changed.rom.dorsiflexion_rad = core::deg_to_rad(12.5);
+  const auto updated = store_->update_patient(pid, changed);
+  ASSERT_TRUE(updated);
+  EXPECT_EQ(updated->id, pid);
+  EXPECT_DOUBLE_EQ(store_->patient(pid)->force_limit_n, 30.0);
+  EXPECT_NEAR(store_->patient(pid)->rom.dorsiflexion_rad, core::deg_to_rad(12.5), 1e-12);
   EXPECT_FALSE(store_->update_patient(pid + 100, changed));
-  EXPECT_THROW((void)store_->add_patient({{"pseudonym", "P-1"}}), StoreError);
-  const std::int64_t other =
-      store_->add_patient({{"pseudonym", "P-2"}}).at("id").get<std::int64_t>();
+  EXPECT_THROW((void)store_->add_patient(a_patient("P-1")), StoreError);
+  const std::int64_t other = store_->add_patient(a_patient("P-2")).id;
   EXPECT_THROW((void)store_->update_patient(other, changed), StoreError);  // P-1 is taken
   EXPECT_EQ(store_->patients().size(), 2u);
 
-  const nlohmann::json plan = {{"profile", "blended"}, {"amplitude_deg", 10}};
-  const std::int64_t sid = store_->add_session(pid, plan).at("id").get<std::int64_t>();
+  const std::int64_t sid = store_->add_session(pid, a_plan());
+  EXPECT_EQ(store_->session(sid)->state, SessionState::created);
   store_->set_session_started(sid, "kim", 1'700'000'000.0);
-  store_->set_session_state(sid, "running", 1.5, 0);
-  store_->add_repetition(sid, 0, {{"rom_deg", 9.9}});
-  store_->set_session_notes(sid, "tolerated well", 2, std::nullopt);
-  store_->set_session_state(sid, "completed", 30.0, 3, 1'700'000'030.0);
-  const nlohmann::json s = *store_->session(sid);
-  EXPECT_EQ(s.at("state"), "completed");
-  EXPECT_EQ(s.at("started_by"), "kim");
-  EXPECT_EQ(s.at("notes"), "tolerated well");
-  EXPECT_EQ(s.at("pain_before"), 2);
-  EXPECT_TRUE(s.at("pain_after").is_null());
-  EXPECT_EQ(s.at("plan").at("amplitude_deg"), 10);
+  store_->set_session_state(sid, control::SessionState::running, 1.5, 0);
+  EXPECT_FALSE(store_->session(sid)->ended_at);
+  session::RepetitionReport report;
+  report.index = 0;
+  report.rom_positive_deg = 9.9;
+  report.sparc = {-1.5, std::numeric_limits<double>::quiet_NaN()};
+  store_->add_repetition(sid, {report, 1'700'000'010.0});
+  store_->set_session_notes(sid, {"tolerated well", 2, std::nullopt});
+  store_->set_session_state(sid, control::SessionState::completed, 30.0, 3, 1'700'000'030.0);
+  const Session s = *store_->session(sid);
+  EXPECT_EQ(s.kind, SessionKind::therapy);
+  EXPECT_EQ(s.state, SessionState::completed);
+  EXPECT_EQ(s.started_by, "kim");
+  EXPECT_EQ(s.started_at, 1'700'000'000.0);
+  EXPECT_EQ(s.ended_at, 1'700'000'030.0);
+  EXPECT_EQ(s.cycle, 3);
+  EXPECT_EQ(s.cycles(), 3);
+  EXPECT_EQ(s.notes.notes, "tolerated well");
+  EXPECT_EQ(s.notes.pain_before, 2);
+  EXPECT_FALSE(s.notes.pain_after);
+  ASSERT_TRUE(s.plan);
+  EXPECT_NEAR(s.plan->amplitude_rad, core::deg_to_rad(10.0), 1e-12);
+  EXPECT_EQ(s.plan->profile, core::ProfileKind::sine);
+  EXPECT_FALSE(s.assessment);
+  ASSERT_EQ(s.repetitions.size(), 1u);
+  EXPECT_DOUBLE_EQ(s.repetitions[0].report.rom_positive_deg, 9.9);
+  EXPECT_EQ(s.repetitions[0].ended_unix_s, 1'700'000'010.0);
+  ASSERT_EQ(s.repetitions[0].report.sparc.size(), 2u);
+  EXPECT_DOUBLE_EQ(s.repetitions[0].report.sparc[0], -1.5);
+  EXPECT_TRUE(std::isnan(s.repetitions[0].report.sparc[1]));  // stored as null
   EXPECT_EQ(store_->sessions(pid).size(), 1u);
+  EXPECT_TRUE(store_->sessions(pid).front().repetitions.empty()) << "lists carry no repetitions";
   EXPECT_EQ(store_->sessions(pid + 100).size(), 0u);
   EXPECT_EQ(store_->sessions(std::nullopt).size(), 1u);
+
+  const PlanRecord saved = store_->add_plan(pid, a_plan(5));
+  const auto plans = store_->plans(pid);
+  ASSERT_EQ(plans.size(), 1u);
+  EXPECT_EQ(plans[0].id, saved.id);
+  EXPECT_EQ(plans[0].plan.cycles, 5);
+  EXPECT_DOUBLE_EQ(plans[0].created_at, saved.created_at);
 }
 
 TEST_F(StoreTest, TelemetryComesBackAsWritten) {
-  const std::int64_t pid = store_->add_patient({{"pseudonym", "P-1"}}).at("id").get<std::int64_t>();
-  const std::int64_t sid =
-      store_->add_session(pid, {{"profile", "sine"}}).at("id").get<std::int64_t>();
+  const std::int64_t pid = store_->add_patient(a_patient("P-1")).id;
+  const std::int64_t sid = store_->add_session(pid, a_plan());
   std::vector<TelemetryRow> rows(3);
   for (std::size_t i = 0; i < rows.size(); ++i) {
     rows[i].t_s = 0.02 * static_cast<double>(i);
@@ -295,34 +353,67 @@ TEST_F(StoreTest, TelemetryComesBackAsWritten) {
 }
 
 TEST_F(StoreTest, AfterACrashLiveSessionsAreInterruptedAndEndedOnesKept) {
-  const std::int64_t pid = store_->add_patient({{"pseudonym", "P-1"}}).at("id").get<std::int64_t>();
+  const std::int64_t pid = store_->add_patient(a_patient("P-1")).id;
   std::vector<std::int64_t> ids;
-  for (const char* state : {"created", "running", "paused", "completed", "stopped"}) {
-    const std::int64_t id =
-        store_->add_session(pid, {{"profile", "sine"}}).at("id").get<std::int64_t>();
+  for (const auto state :
+       {control::SessionState::ready, control::SessionState::running, control::SessionState::paused,
+        control::SessionState::completed, control::SessionState::stopped}) {
+    const std::int64_t id = store_->add_session(pid, a_plan());
     store_->set_session_state(id, state, 0.0, 0);
     ids.push_back(id);
   }
+  const std::int64_t never_started = store_->add_session(pid, a_plan());
   store_ = std::make_unique<Store>(path_);   // the restart
-  EXPECT_EQ(store_->mark_interrupted(), 2);  // running and paused
-  EXPECT_EQ(store_->session(ids[1])->at("state"), "interrupted");
-  EXPECT_EQ(store_->session(ids[2])->at("state"), "interrupted");
-  EXPECT_EQ(store_->session(ids[3])->at("state"), "completed");
-  EXPECT_EQ(store_->session(ids[4])->at("state"), "stopped");
+  EXPECT_EQ(store_->mark_interrupted(), 3);  // ready, running and paused
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(store_->session(ids[i])->state, SessionState::interrupted);
+    EXPECT_TRUE(store_->session(ids[i])->ended_at);
+  }
+  EXPECT_EQ(store_->session(ids[3])->state, SessionState::completed);
+  EXPECT_EQ(store_->session(ids[4])->state, SessionState::stopped);
+  EXPECT_EQ(store_->session(never_started)->state, SessionState::created);
   EXPECT_EQ(store_->mark_interrupted(), 0);
   EXPECT_TRUE(store_->integrity_ok());
 }
 
+/// A safety event as the loop's supervisor reports it: a force over its limit on leg 2.
+SafetyEventRecord an_event(std::optional<std::int64_t> session_id) {
+  SafetyEventRecord e;
+  e.t_s = 12.5;
+  e.kind = "force";
+  e.value = 310.0;
+  e.limit = 300.0;
+  e.unit = "N";
+  e.action = "quick_stop";
+  e.leg = 2;
+  e.session_id = session_id;
+  return e;
+}
+
 TEST_F(StoreTest, SafetyEventsAreKeptPerSessionAndWithout) {
-  const std::int64_t pid = store_->add_patient({{"pseudonym", "P-1"}}).at("id").get<std::int64_t>();
-  const std::int64_t sid =
-      store_->add_session(pid, {{"profile", "sine"}}).at("id").get<std::int64_t>();
-  store_->add_safety_event(sid, {{"kind", "estop"}});
-  store_->add_safety_event(std::nullopt, {{"kind", "strap_opened"}});
-  const nlohmann::json mine = store_->safety_events(sid);
+  const std::int64_t pid = store_->add_patient(a_patient("P-1")).id;
+  const std::int64_t sid = store_->add_session(pid, a_plan());
+  store_->add_safety_event(an_event(sid));
+  SafetyEventRecord bus = an_event(std::nullopt);
+  bus.kind = "pdo_length";
+  bus.value = std::numeric_limits<double>::infinity();  // not a finite number: stored as null
+  bus.leg.reset();
+  bus.cob_id = 0x282;
+  store_->add_safety_event(bus);
+  const auto mine = store_->safety_events(sid);
   ASSERT_EQ(mine.size(), 1u);
-  EXPECT_EQ(mine[0].at("kind"), "estop");
-  EXPECT_EQ(store_->safety_events(std::nullopt).size(), 2u);
+  EXPECT_EQ(mine[0].kind, "force");
+  EXPECT_EQ(mine[0].leg, 2);
+  EXPECT_EQ(mine[0].session_id, sid);
+  EXPECT_DOUBLE_EQ(mine[0].value, 310.0);
+  EXPECT_EQ(store_->session(sid)->events.size(), 1u);
+  const auto all = store_->safety_events(std::nullopt);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].kind, "pdo_length");  // newest first
+  EXPECT_EQ(all[0].cob_id, 0x282);
+  EXPECT_FALSE(all[0].leg);
+  EXPECT_FALSE(all[0].session_id);
+  EXPECT_TRUE(std::isnan(all[0].value));
   EXPECT_EQ(store_->safety_events(std::nullopt, 1).size(), 1u);
 }
 
@@ -333,36 +424,119 @@ namespace ankle::store {
 namespace {
 
 TEST_F(StoreTest, AnAssessmentSessionKeepsItsKindAndItsResult) {
-  const auto patient = store_->add_patient({{"pseudonym", "A-1"}})["id"].get<std::int64_t>();
-  const auto therapy = store_->add_session(patient, {{"cycles", 2}})["id"].get<std::int64_t>();
-  const nlohmann::json spec = {{"motion", "plantarflexion_dorsiflexion"},
-                               {"torque_threshold_nm", 10}};
-  const nlohmann::json created = store_->add_session(patient, spec, SessionKind::assessment);
-  EXPECT_EQ(created["kind"], "assessment");
-  EXPECT_EQ(created["assessment"], spec);
-  const auto id = created["id"].get<std::int64_t>();
-  EXPECT_TRUE(store_->session(id)->at("assessment_result").is_null());
+  const std::int64_t patient = store_->add_patient(a_patient("A-1")).id;
+  const std::int64_t therapy = store_->add_session(patient, a_plan(2));
+  core::AssessmentSpec spec;
+  spec.torque_threshold_nm = 10.0;
+  spec.max_positive_rad = core::deg_to_rad(25.0);
+  const std::int64_t id = store_->add_session(patient, spec);
+  const Session created = *store_->session(id);
+  EXPECT_EQ(created.kind, SessionKind::assessment);
+  ASSERT_TRUE(created.assessment);
+  EXPECT_DOUBLE_EQ(created.assessment->torque_threshold_nm, 10.0);
+  EXPECT_NEAR(*created.assessment->max_positive_rad, core::deg_to_rad(25.0), 1e-12);
+  EXPECT_FALSE(created.assessment->max_negative_rad);
+  EXPECT_FALSE(created.plan);
+  EXPECT_FALSE(created.assessment_result);
+  EXPECT_EQ(created.cycles(), 0);
   EXPECT_TRUE(store_->assessments(patient).empty()) << "no result yet";
-  const nlohmann::json result = {
-      {"outcome", "completed"},
-      {"directions", {{{"direction", "plantarflexion"}, {"reached_deg", 17.9}}}}};
+  AssessmentResult result;
+  result.torque_threshold_nm = 10.0;
+  result.speed_deg_s = 2.0;
+  result.outcome = SessionState::stopped;
+  result.directions = {{1, 17.9, 9.87, core::AssessmentStop::torque_threshold},
+                       {-1, 20.0, 3.5, core::AssessmentStop::range_end}};
+  result.curves[0] = {{0.1, 0.2}, {17.9, 9.87}};
   store_->set_assessment_result(id, result);
-  const auto s = *store_->session(id);
-  EXPECT_EQ(s["kind"], "assessment");
-  EXPECT_EQ(s["assessment_result"], result);
-  EXPECT_EQ(s["progress"]["cycles"], 0);
-  EXPECT_FALSE(s.contains("plan"));
-  const auto t = *store_->session(therapy);
-  EXPECT_EQ(t["kind"], "therapy");
-  EXPECT_EQ(t["plan"]["cycles"], 2);
-  EXPECT_FALSE(t.contains("assessment_result"));
+  const auto check = [&](const Session& s) {
+    EXPECT_EQ(s.kind, SessionKind::assessment);
+    ASSERT_TRUE(s.assessment_result);
+    const AssessmentResult& r = *s.assessment_result;
+    EXPECT_EQ(r.outcome, SessionState::stopped);
+    EXPECT_DOUBLE_EQ(r.speed_deg_s, 2.0);
+    ASSERT_EQ(r.directions.size(), 2u);
+    EXPECT_EQ(r.directions[0].sign, 1);
+    EXPECT_DOUBLE_EQ(r.directions[0].reached_deg, 17.9);
+    EXPECT_EQ(r.directions[0].stop, core::AssessmentStop::torque_threshold);
+    EXPECT_EQ(r.directions[1].stop, core::AssessmentStop::range_end);
+    ASSERT_EQ(r.curves[0].size(), 2u);
+    EXPECT_DOUBLE_EQ(r.curves[0][1].resistance_nm, 9.87);
+    EXPECT_TRUE(r.curves[1].empty());
+  };
+  check(*store_->session(id));
+  const Session t = *store_->session(therapy);
+  EXPECT_EQ(t.kind, SessionKind::therapy);
+  EXPECT_EQ(t.cycles(), 2);
+  EXPECT_FALSE(t.assessment_result);
   const auto listed = store_->assessments(patient);
   ASSERT_EQ(listed.size(), 1U);
-  EXPECT_EQ(listed[0]["id"], id);
+  EXPECT_EQ(listed[0].id, id);
   EXPECT_EQ(store_->sessions(patient).size(), 2U);
   // Reopened (the migration ran once), the result is still there.
   store_ = std::make_unique<Store>(path_);
-  EXPECT_EQ(store_->session(id)->at("assessment_result"), result);
+  check(*store_->session(id));
+}
+
+// A database the JSON-era store wrote (documents as the API's JSON, as they are on devices):
+// the typed store reads every record of it.
+TEST_F(StoreTest, DocumentsWrittenBeforeTheTypedRecordsReadBack) {
+  store_.reset();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  const char* rows = R"sql(
+INSERT INTO patients(id, pseudonym, doc, created_at) VALUES(1, 'P-9',
+  '{"display_name":"","force_limit_n":40,"pseudonym":"P-9","rom_limits_deg":{"abduction":15,
+  "adduction":15,"dorsiflexion":12.5,"eversion":15,"inversion":15,"plantarflexion":30}}', 1.0);
+INSERT INTO sessions(id, patient_id, plan, kind, state, created_at, updated_at, started_by,
+  started_at, ended_at, pain_before) VALUES(7, 1,
+  '{"amplitude_deg":10,"amplitude_neg_deg":10,"cycles":2,"hold_s":0,"motion":
+  "plantarflexion_dorsiflexion","omega_max_deg_s":20,"profile":"sine","ramp_s":1,
+  "warmup_cycles":0,"warmup_start_fraction":0.5}', 'therapy', 'aborted', 2.0, 3.0, 'kim', 2.5,
+  3.0, 4);
+INSERT INTO repetitions(session_id, idx, doc) VALUES(7, 0, '{"constant_speed_fraction":0.8,
+  "fluctuations":1,"index":0,"ldlj":[-7.5],"max_tracking_error_mm":0.4,"paused":false,
+  "peak_force_n":55,"rom_negative_deg":9.8,"rom_positive_deg":9.9,"sparc":[null],
+  "t_end_s":6.3,"t_start_s":1.2,"warmup":false}');
+INSERT INTO safety_events(session_id, doc, at) VALUES(7, '{"action":"quick_stop","kind":"estop",
+  "leg":null,"limit":0,"session_id":7,"t_s":7.5,"unit":"","value":1}', 3.0);
+)sql";
+  ASSERT_EQ(sqlite3_exec(db, rows, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  store_ = std::make_unique<Store>(path_);
+  const auto p = store_->patient(1);
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->pseudonym, "P-9");
+  EXPECT_NEAR(p->rom.dorsiflexion_rad, core::deg_to_rad(12.5), 1e-12);
+  const auto s = store_->session(7);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->state, SessionState::aborted);
+  EXPECT_EQ(s->plan->cycles, 2);
+  EXPECT_EQ(s->notes.pain_before, 4);
+  ASSERT_EQ(s->repetitions.size(), 1u);
+  EXPECT_FALSE(s->repetitions[0].ended_unix_s);  // reports before 0.1.0 had none
+  EXPECT_TRUE(std::isnan(s->repetitions[0].report.sparc.at(0)));
+  ASSERT_EQ(s->events.size(), 1u);
+  EXPECT_EQ(s->events[0].kind, "estop");
+  EXPECT_FALSE(s->events[0].leg);
+}
+
+TEST_F(StoreTest, AnUnreadableDocumentIsAStoreErrorNamingIt) {
+  const std::int64_t pid = store_->add_patient(a_patient("P-1")).id;
+  store_.reset();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(
+      sqlite3_exec(db, "UPDATE patients SET doc = '{\"pseudonym\": 3}'", nullptr, nullptr, nullptr),
+      SQLITE_OK);
+  sqlite3_close(db);
+  store_ = std::make_unique<Store>(path_);
+  try {
+    (void)store_->patient(pid);
+    ADD_FAILURE() << "read a damaged document";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("patient " + std::to_string(pid)), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include "ankle/daemon/log.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
+#include "ankle/json/record_json.hpp"
 #include "ankle/session/ring_reader.hpp"
 #include "prometheus_text.hpp"
 
@@ -310,22 +311,19 @@ void DeviceService::recorded(const session::MonitoredSession& a,
   pending_rows_.push_back(session::recorded_row(s, a.info.axis(), a.started_t_s));
 }
 
-void DeviceService::repetition(const session::MonitoredSession& a,
-                               const session::RepetitionReport& r, const nlohmann::json& report) {
+void DeviceService::repetition(const session::MonitoredSession& a, const store::Repetition& r,
+                               const nlohmann::json& /*report*/) {
   const auto id = static_cast<std::int64_t>(a.info.id);
-  store_write("repetition", [&] { store_.add_repetition(id, r.index, report); });
-  const double elapsed_s = r.t_end_s - a.started_t_s;
-  store_write("progress", [&] {
-    store_.set_session_state(id, std::string(control::to_string(a.state)), elapsed_s,
-                             a.repetitions_done);
-  });
+  store_write("repetition", [&] { store_.add_repetition(id, r); });
+  const double elapsed_s = r.report.t_end_s - a.started_t_s;
+  store_write("progress",
+              [&] { store_.set_session_state(id, a.state, elapsed_s, a.repetitions_done); });
 }
 
 void DeviceService::state_changed(const session::MonitoredSession& a, double elapsed_s,
                                   double unix_s) {
   store_write("session state", [&] {
-    store_.set_session_state(static_cast<std::int64_t>(a.info.id),
-                             std::string(control::to_string(a.state)), elapsed_s,
+    store_.set_session_state(static_cast<std::int64_t>(a.info.id), a.state, elapsed_s,
                              a.repetitions_done, unix_s);
   });
 }
@@ -336,17 +334,18 @@ void DeviceService::safety_event(const safety::SafetyEvent& e,
   log_safety_event(stack_->master(), e, notification);
   std::optional<std::int64_t> session;
   if (session_id) session = static_cast<std::int64_t>(*session_id);
-  store_write("safety event", [&] { store_.add_safety_event(session, notification); });
+  store_write("safety event",
+              [&] { store_.add_safety_event(json::safety_event_record(e, session)); });
 }
 
 void DeviceService::finished(const session::MonitoredSession& a, const std::string& reason,
                              double /*elapsed_s*/, double /*ended_unix_s*/,
-                             const nlohmann::json& assessment_result) {
+                             const nlohmann::json& /*assessment_result*/) {
   const auto id = static_cast<std::int64_t>(a.info.id);
   flush_telemetry(id);
   store_write("session end", [&] { store_.set_session_end_reason(id, reason); });
-  if (!assessment_result.is_null())
-    store_write("assessment", [&] { store_.set_assessment_result(id, assessment_result); });
+  if (a.info.assessment)
+    store_write("assessment", [&] { store_.set_assessment_result(id, a.assessment_result()); });
   // loaded_program_ keeps the plan or assessment alive while the loop points at it.
 }
 

@@ -122,10 +122,10 @@ core::PlanSpec plan_from_json(const json& p) {
   return s;
 }
 
-json normalise_patient(const json& in, const safety::SafetyLimits& device) {
-  json out;
-  out["pseudonym"] = text(in, "pseudonym", 64, true);
-  const std::string pseudonym = out["pseudonym"].get<std::string>();
+store::Patient normalise_patient(const json& in, const safety::SafetyLimits& device) {
+  store::Patient out;
+  out.pseudonym = text(in, "pseudonym", 64, true);
+  const std::string& pseudonym = out.pseudonym;
   const bool valid = !pseudonym.empty() && pseudonym.size() <= 64 &&
                      std::all_of(pseudonym.begin(), pseudonym.end(), [](char ch) {
                        return (ch >= 'A' && ch <= 'Z') || (ch >= 'a' && ch <= 'z') ||
@@ -134,8 +134,7 @@ json normalise_patient(const json& in, const safety::SafetyLimits& device) {
   if (!valid)
     fail(422, "out_of_range", "pseudonym must be 1-64 letters, digits, '_', '-' or '.'",
          "pseudonym");
-  out["display_name"] = text(in, "display_name", 128, false);
-  json rom = json::object();
+  out.display_name = text(in, "display_name", 128, false);
   const json given = in.contains("rom_limits_deg") ? in["rom_limits_deg"] : json::object();
   if (!given.is_object())
     fail(400, "invalid_type", "rom_limits_deg must be an object", "rom_limits_deg");
@@ -150,33 +149,22 @@ json normalise_patient(const json& in, const safety::SafetyLimits& device) {
   for (const core::RomField& f : core::kRomFields) {
     const std::string name(core::to_string(f.limit));
     const double device_deg = rounded_degrees(device.rom.*f.member);
-    rom[name] = number(given, name.c_str(), 0.0, device_deg, false, device_deg, "rom_limits_deg.");
+    out.rom.*f.member = core::deg_to_rad(
+        number(given, name.c_str(), 0.0, device_deg, false, device_deg, "rom_limits_deg."));
   }
-  out["rom_limits_deg"] = rom;
-  out["force_limit_n"] = number(in, "force_limit_n", 1.0, device.force_n, false, device.force_n);
+  out.force_limit_n = number(in, "force_limit_n", 1.0, device.force_n, false, device.force_n);
   return out;
 }
 
-safety::SafetyLimits patient_limits(const json& patient, const safety::SafetyLimits& device) {
+safety::SafetyLimits patient_limits(const store::Patient& patient,
+                                    const safety::SafetyLimits& device) {
   safety::SafetyLimits l = device;
-  for (const core::RomField& f : core::kRomFields)
-    l.rom.*f.member = core::deg_to_rad(patient["rom_limits_deg"].value(
-        std::string(core::to_string(f.limit)), core::rad_to_deg(device.rom.*f.member)));
-  l.force_n = patient.value("force_limit_n", device.force_n);
+  l.rom = patient.rom;
+  l.force_n = patient.force_limit_n;
   return device.narrowed_by(l);
 }
 
-SessionNotes session_notes(const json& session) {
-  SessionNotes n;
-  n.notes = session.value("notes", std::string());
-  if (session.contains("pain_before") && session["pain_before"].is_number_integer())
-    n.pain_before = session["pain_before"].get<int>();
-  if (session.contains("pain_after") && session["pain_after"].is_number_integer())
-    n.pain_after = session["pain_after"].get<int>();
-  return n;
-}
-
-void merge_session_notes(const json& body, SessionNotes& n) {
+void merge_session_notes(const json& body, store::SessionNotes& n) {
   if (body.contains("notes")) n.notes = text(body, "notes", 4000, false);
   for (const auto& [field, target] :
        {std::pair{"pain_before", &n.pain_before}, std::pair{"pain_after", &n.pain_after}}) {

@@ -5,40 +5,13 @@
 
 #include "ankle/core/units.hpp"
 #include "ankle/json/core_json.hpp"
+#include "ankle/json/record_json.hpp"
 
 namespace ankle::json {
 
 nlohmann::json safety_event(const safety::SafetyEvent& e) {
-  double scale = 1.0;
-  std::string unit(safety::unit_of(e.quantity));
-  switch (e.quantity) {
-    case safety::Quantity::length_m:
-      scale = 1e3;
-      unit = "mm";
-      break;
-    case safety::Quantity::angle_rad:
-      scale = core::rad_to_deg(1.0);
-      unit = "deg";
-      break;
-    case safety::Quantity::speed_rad_s:
-      scale = core::rad_to_deg(1.0);
-      unit = "deg/s";
-      break;
-    case safety::Quantity::accel_rad_s2:
-      scale = core::rad_to_deg(1.0);
-      unit = "deg/s^2";
-      break;
-    default:
-      break;
-  }
-  nlohmann::json j = {{"t_s", e.t_s},
-                      {"kind", std::string(safety::to_string(e.kind))},
-                      {"value", e.value * scale},
-                      {"limit", e.limit * scale},
-                      {"unit", unit},
-                      {"action", std::string(safety::to_string(e.action))},
-                      {"leg", e.leg >= 0 ? nlohmann::json(e.leg + 1) : nlohmann::json(nullptr)}};
-  if (e.cob_id != 0) j["cob_id"] = e.cob_id;
+  nlohmann::json j = safety_event(safety_event_record(e, std::nullopt));
+  j.erase("session_id");  // no session to name
   return j;
 }
 

@@ -44,6 +44,11 @@ json::SessionContext MonitoredSession::context() const {
   return c;
 }
 
+store::AssessmentResult MonitoredSession::assessment_result() const {
+  return json::assessment_record(info.assessment->spec(), assessment.results, assessment.curves,
+                                 state);
+}
+
 SessionMonitor::SessionMonitor(const core::Kinematics& kinematics, double rate_hz,
                                SessionSink& sink, double publish_hz)
     : kinematics_(kinematics),
@@ -113,8 +118,9 @@ void SessionMonitor::on_sample(const control::TelemetrySample& s) {
   if (a.recorder && a.recorder->add(s)) {
     const RepetitionReport& r = a.recorder->last_repetition();
     a.repetitions_done = r.index + 1;
-    const nlohmann::json report = json::repetition(r, unix_at(r.t_end_s));
-    sink_.repetition(a, r, report);
+    const store::Repetition repetition{r, unix_at(r.t_end_s)};
+    const nlohmann::json report = json::repetition(repetition);
+    sink_.repetition(a, repetition, report);
     sink_.notify("session", json::repetition_event(a.context(), a.info.plan->spec(), report));
   }
   sink_.recorded(a, s);
@@ -139,9 +145,7 @@ void SessionMonitor::finish() {
   const std::string reason = end_reason(a.state, latest_.latched_hazards);
   const json::SessionContext context = a.context();
   if (a.info.assessment) {
-    const nlohmann::json result =
-        json::assessment_result(a.info.assessment->spec(), a.assessment.results,
-                                a.assessment.curves, std::string(control::to_string(a.state)));
+    const nlohmann::json result = json::assessment_result(a.assessment_result());
     sink_.finished(a, reason, elapsed_s, ended_unix_s, result);
     nlohmann::json n = {{"id", context.id},
                         {"patient_pseudonym", context.patient_pseudonym},

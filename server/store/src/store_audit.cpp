@@ -7,6 +7,8 @@
 #include <limits>
 #include <utility>
 
+#include <nlohmann/json.hpp>
+
 #include "ankle/store/store.hpp"
 #include "store_internal.hpp"
 

@@ -1,10 +1,17 @@
 // The clinical record: patients and their limits, plans, sessions with their clinical
-// columns, repetitions, safety events and the recorded telemetry.
+// columns, repetitions, safety events and the recorded telemetry. Documents are stored as the
+// API's JSON (ankle/json/record_json.hpp), read back into records here.
 #include <sqlite3.h>
 
 #include <algorithm>
 #include <limits>
 
+#include <nlohmann/json.hpp>
+
+#include "ankle/json/api_input.hpp"
+#include "ankle/json/assessment_json.hpp"
+#include "ankle/json/core_json.hpp"
+#include "ankle/json/record_json.hpp"
 #include "ankle/store/store.hpp"
 #include "store_internal.hpp"
 
@@ -13,130 +20,146 @@ namespace {
 
 using detail::Statement;
 using detail::unix_now;
+using nlohmann::json;
 
-nlohmann::json parse_doc(const std::string& text) {
-  return nlohmann::json::parse(text);
+/// A stored document read by `read`; a document the server cannot read (a damaged database)
+/// is a StoreError naming it, not a request's error.
+template <typename Read>
+auto read_doc(const std::string& text, const std::string& what, Read&& read) {
+  try {
+    return read(json::parse(text));
+  } catch (const json::exception& e) {
+    throw StoreError(what + ": unreadable document: " + e.what());
+  } catch (const ankle::json::ApiError& e) {
+    throw StoreError(what + ": unreadable document: " + e.message);
+  } catch (const std::invalid_argument& e) {
+    throw StoreError(what + ": unreadable document: " + e.what());
+  }
 }
 
-// What a clinic records with a session: the columns notes, pain_before,
-// pain_after, end_reason and stopped_by, selected from `first` on.
-template <typename Query>
-void add_clinical_columns(nlohmann::json& s, const Query& q, int first) {
-  auto optional_int = [&](int col) {
-    return q.is_null(col) ? nlohmann::json() : nlohmann::json(q.integer(col));
-  };
-  s["notes"] = q.text(first);
-  s["pain_before"] = optional_int(first + 1);
-  s["pain_after"] = optional_int(first + 2);
-  s["end_reason"] = q.text(first + 3);
-  s["stopped_by"] = q.text(first + 4);
+/// A patient's stored document: the API's without "id".
+std::string patient_doc(const Patient& p) {
+  json doc = ankle::json::patient(p);
+  doc.erase("id");
+  return doc.dump();
+}
+
+Patient read_patient(std::int64_t id, const std::string& text) {
+  Patient p = read_doc(text, "patient " + std::to_string(id), ankle::json::patient_from_doc);
+  p.id = id;
+  return p;
+}
+
+void bind_optional(Statement& q, int i, const std::optional<int>& v) {
+  if (v) {
+    q.bind(i, static_cast<std::int64_t>(*v));
+  } else {
+    q.bind_null(i);
+  }
 }
 
 }  // namespace
 
-nlohmann::json Store::add_patient(const nlohmann::json& patient) {
+Patient Store::add_patient(const Patient& patient) {
   const std::lock_guard lock(mutex_);
-  const std::string pseudonym = patient.at("pseudonym").get<std::string>();
   {
     Statement q(db_, "SELECT 1 FROM patients WHERE pseudonym = ?");
-    if (q.bind(1, pseudonym).step())
-      throw StoreError("pseudonym '" + pseudonym + "' is already taken");
+    if (q.bind(1, patient.pseudonym).step())
+      throw StoreError("pseudonym '" + patient.pseudonym + "' is already taken");
   }
   Statement ins(db_, "INSERT INTO patients(pseudonym, doc, created_at) VALUES(?,?,?)");
-  ins.bind(1, pseudonym).bind(2, patient.dump()).bind(3, unix_now()).run();
-  nlohmann::json out = patient;
-  out["id"] = sqlite3_last_insert_rowid(db_);
+  ins.bind(1, patient.pseudonym).bind(2, patient_doc(patient)).bind(3, unix_now()).run();
+  Patient out = patient;
+  out.id = sqlite3_last_insert_rowid(db_);
   return out;
 }
 
-std::optional<nlohmann::json> Store::patient(std::int64_t id) {
+std::optional<Patient> Store::patient(std::int64_t id) {
   const std::lock_guard lock(mutex_);
   Statement q(db_, "SELECT doc FROM patients WHERE id = ?");
   if (!q.bind(1, id).step()) return std::nullopt;
-  nlohmann::json doc = parse_doc(q.text(0));
-  doc["id"] = id;
-  return doc;
+  return read_patient(id, q.text(0));
 }
 
-nlohmann::json Store::patients() {
+std::vector<Patient> Store::patients() {
   const std::lock_guard lock(mutex_);
   Statement q(db_, "SELECT id, doc FROM patients ORDER BY id");
-  nlohmann::json out = nlohmann::json::array();
-  while (q.step()) {
-    nlohmann::json doc = parse_doc(q.text(1));
-    doc["id"] = q.integer(0);
-    out.push_back(std::move(doc));
-  }
+  std::vector<Patient> out;
+  while (q.step())
+    out.push_back(read_patient(q.integer(0), q.text(1)));
   return out;
 }
 
-std::optional<nlohmann::json> Store::update_patient(std::int64_t id,
-                                                    const nlohmann::json& patient) {
+std::optional<Patient> Store::update_patient(std::int64_t id, const Patient& patient) {
   const std::lock_guard lock(mutex_);
-  const std::string pseudonym = patient.at("pseudonym").get<std::string>();
   {
-    // An unknown patient is "nothing", whatever the document says.
+    // An unknown patient is "nothing", whatever the record says.
     Statement known(db_, "SELECT 1 FROM patients WHERE id = ?");
     if (!known.bind(1, id).step()) return std::nullopt;
   }
   {
     Statement q(db_, "SELECT 1 FROM patients WHERE pseudonym = ? AND id <> ?");
-    if (q.bind(1, pseudonym).bind(2, id).step())
-      throw StoreError("pseudonym '" + pseudonym + "' is already taken");
+    if (q.bind(1, patient.pseudonym).bind(2, id).step())
+      throw StoreError("pseudonym '" + patient.pseudonym + "' is already taken");
   }
-  nlohmann::json doc = patient;
-  doc.erase("id");
   Statement up(db_, "UPDATE patients SET pseudonym = ?, doc = ? WHERE id = ?");
-  up.bind(1, pseudonym).bind(2, doc.dump()).bind(3, id).run();
+  up.bind(1, patient.pseudonym).bind(2, patient_doc(patient)).bind(3, id).run();
   if (sqlite3_changes(db_) == 0) return std::nullopt;
-  doc["id"] = id;
-  return doc;
-}
-
-nlohmann::json Store::add_plan(std::int64_t patient_id, const nlohmann::json& plan) {
-  const std::lock_guard lock(mutex_);
-  Statement ins(db_, "INSERT INTO plans(patient_id, doc, created_at) VALUES(?,?,?)");
-  const double now = unix_now();
-  ins.bind(1, patient_id).bind(2, plan.dump()).bind(3, now).run();
-  return {{"id", sqlite3_last_insert_rowid(db_)},
-          {"patient_id", patient_id},
-          {"plan", plan},
-          {"created_at", now}};
-}
-
-nlohmann::json Store::plans(std::int64_t patient_id) {
-  const std::lock_guard lock(mutex_);
-  Statement q(db_, "SELECT id, doc, created_at FROM plans WHERE patient_id = ? ORDER BY id DESC");
-  q.bind(1, patient_id);
-  nlohmann::json out = nlohmann::json::array();
-  while (q.step())
-    out.push_back({{"id", q.integer(0)},
-                   {"patient_id", patient_id},
-                   {"plan", parse_doc(q.text(1))},
-                   {"created_at", q.real(2)}});
+  Patient out = patient;
+  out.id = id;
   return out;
 }
 
-nlohmann::json Store::add_session(std::int64_t patient_id, const nlohmann::json& program,
-                                  SessionKind kind) {
+PlanRecord Store::add_plan(std::int64_t patient_id, const core::PlanSpec& plan) {
   const std::lock_guard lock(mutex_);
+  Statement ins(db_, "INSERT INTO plans(patient_id, doc, created_at) VALUES(?,?,?)");
   const double now = unix_now();
-  Statement ins(db_,
+  ins.bind(1, patient_id).bind(2, ankle::json::plan_spec(plan).dump()).bind(3, now).run();
+  return {sqlite3_last_insert_rowid(db_), patient_id, plan, now};
+}
+
+std::vector<PlanRecord> Store::plans(std::int64_t patient_id) {
+  const std::lock_guard lock(mutex_);
+  Statement q(db_, "SELECT id, doc, created_at FROM plans WHERE patient_id = ? ORDER BY id DESC");
+  q.bind(1, patient_id);
+  std::vector<PlanRecord> out;
+  while (q.step()) {
+    const std::int64_t id = q.integer(0);
+    out.push_back({id, patient_id,
+                   read_doc(q.text(1), "plan " + std::to_string(id), ankle::json::plan_from_json),
+                   q.real(2)});
+  }
+  return out;
+}
+
+namespace {
+
+std::int64_t insert_session(sqlite3* db, std::int64_t patient_id, const std::string& program,
+                            SessionKind kind) {
+  const double now = unix_now();
+  Statement ins(db,
                 "INSERT INTO sessions(patient_id, plan, kind, state, created_at, updated_at) "
                 "VALUES(?,?,?,'created',?,?)");
   ins.bind(1, patient_id)
-      .bind(2, program.dump())
+      .bind(2, program)
       .bind(3, std::string(to_string(kind)))
       .bind(4, now)
       .bind(5, now)
       .run();
-  nlohmann::json out = {{"id", sqlite3_last_insert_rowid(db_)},
-                        {"patient_id", patient_id},
-                        {"kind", to_string(kind)},
-                        {"state", "created"},
-                        {"created_at", now}};
-  out[kind == SessionKind::assessment ? "assessment" : "plan"] = program;
-  return out;
+  return sqlite3_last_insert_rowid(db);
+}
+
+}  // namespace
+
+std::int64_t Store::add_session(std::int64_t patient_id, const core::PlanSpec& plan) {
+  const std::lock_guard lock(mutex_);
+  return insert_session(db_, patient_id, ankle::json::plan_spec(plan).dump(), SessionKind::therapy);
+}
+
+std::int64_t Store::add_session(std::int64_t patient_id, const core::AssessmentSpec& assessment) {
+  const std::lock_guard lock(mutex_);
+  return insert_session(db_, patient_id, ankle::json::assessment_spec(assessment).dump(),
+                        SessionKind::assessment);
 }
 
 namespace {
@@ -148,115 +171,113 @@ constexpr const char* kSessionColumns =
     "s.pain_after, s.end_reason, s.stopped_by, s.kind, a.doc FROM sessions s "
     "LEFT JOIN assessments a ON a.session_id = s.id ";
 
-nlohmann::json session_row(const Statement& q) {
+Session session_row(const Statement& q) {
   const auto optional_real = [&](int col) {
-    return q.is_null(col) ? nlohmann::json() : nlohmann::json(q.real(col));
+    return q.is_null(col) ? std::optional<double>() : std::optional<double>(q.real(col));
   };
-  const nlohmann::json program = parse_doc(q.text(2));
-  const bool assessment = q.text(16) == "assessment";
-  nlohmann::json s = {{"id", q.integer(0)},
-                      {"patient_id", q.integer(1)},
-                      {"kind", q.text(16)},
-                      {"state", q.text(3)},
-                      {"progress",
-                       {{"cycle", q.integer(4)},
-                        {"cycles", assessment ? 0 : program.value("cycles", 1)},
-                        {"elapsed_s", q.real(5)}}},
-                      {"created_at", q.real(6)},
-                      {"updated_at", q.real(7)},
-                      {"started_by", q.text(8)},
-                      {"started_at", optional_real(9)},
-                      {"ended_at", optional_real(10)}};
-  s[assessment ? "assessment" : "plan"] = program;
-  if (assessment) s["assessment_result"] = q.is_null(17) ? nlohmann::json() : parse_doc(q.text(17));
-  add_clinical_columns(s, q, 11);
+  const auto optional_int = [&](int col) {
+    return q.is_null(col) ? std::optional<int>() : std::optional<int>(q.integer(col));
+  };
+  Session s;
+  s.id = q.integer(0);
+  const std::string what = "session " + std::to_string(s.id);
+  const auto kind = session_kind_from_string(q.text(16));
+  const auto state = session_state_from_string(q.text(3));
+  if (!kind || !state) throw StoreError(what + ": unknown kind or state");
+  s.patient_id = q.integer(1);
+  s.kind = *kind;
+  s.state = *state;
+  if (s.kind == SessionKind::assessment) {
+    s.assessment = read_doc(q.text(2), what, ankle::json::assessment_from_json);
+    if (!q.is_null(17))
+      s.assessment_result = read_doc(q.text(17), what, ankle::json::assessment_result_from_doc);
+  } else {
+    s.plan = read_doc(q.text(2), what, ankle::json::plan_from_json);
+  }
+  s.cycle = static_cast<int>(q.integer(4));
+  s.elapsed_s = q.real(5);
+  s.created_at = q.real(6);
+  s.updated_at = q.real(7);
+  s.started_by = q.text(8);
+  s.started_at = optional_real(9);
+  s.ended_at = optional_real(10);
+  s.notes = {q.text(11), optional_int(12), optional_int(13)};
+  s.end_reason = q.text(14);
+  s.stopped_by = q.text(15);
   return s;
 }
 
 }  // namespace
 
-std::optional<nlohmann::json> Store::session(std::int64_t id) {
+std::optional<Session> Store::session(std::int64_t id) {
   const std::lock_guard lock(mutex_);
-  nlohmann::json s;
+  Session s;
   {
     const std::string sql = std::string(kSessionColumns) + "WHERE s.id = ?";
     Statement q(db_, sql.c_str());
     if (!q.bind(1, id).step()) return std::nullopt;
     s = session_row(q);
   }
-  nlohmann::json reps = nlohmann::json::array();
+  const std::string what = "session " + std::to_string(id);
   {
     Statement q(db_, "SELECT doc FROM repetitions WHERE session_id = ? ORDER BY idx");
     q.bind(1, id);
     while (q.step())
-      reps.push_back(parse_doc(q.text(0)));
+      s.repetitions.push_back(read_doc(q.text(0), what, ankle::json::repetition_from_doc));
   }
-  nlohmann::json events = nlohmann::json::array();
   {
     Statement q(db_, "SELECT doc FROM safety_events WHERE session_id = ? ORDER BY id");
     q.bind(1, id);
     while (q.step())
-      events.push_back(parse_doc(q.text(0)));
+      s.events.push_back(read_doc(q.text(0), what, ankle::json::safety_event_from_doc));
   }
-  s["repetitions"] = std::move(reps);
-  s["events"] = std::move(events);
   return s;
 }
 
-nlohmann::json Store::sessions(std::optional<std::int64_t> patient_id) {
+std::vector<Session> Store::sessions(std::optional<std::int64_t> patient_id) {
   const std::lock_guard lock(mutex_);
   const std::string sql =
       std::string(kSessionColumns) +
       (patient_id ? "WHERE s.patient_id = ? ORDER BY s.id DESC" : "ORDER BY s.id DESC");
   Statement q(db_, sql.c_str());
   if (patient_id) q.bind(1, *patient_id);
-  nlohmann::json out = nlohmann::json::array();
-  while (q.step()) {
+  std::vector<Session> out;
+  while (q.step())
     out.push_back(session_row(q));
-    out.back().erase("updated_at");
-  }
   return out;
 }
 
-void Store::set_assessment_result(std::int64_t session_id, const nlohmann::json& result) {
+void Store::set_assessment_result(std::int64_t session_id, const AssessmentResult& result) {
   const std::lock_guard lock(mutex_);
   Statement ins(db_,
                 "INSERT OR REPLACE INTO assessments(session_id, patient_id, doc, at) "
                 "SELECT id, patient_id, ?, ? FROM sessions WHERE id = ?");
-  ins.bind(1, result.dump()).bind(2, unix_now()).bind(3, session_id).run();
+  ins.bind(1, ankle::json::assessment_result(result).dump())
+      .bind(2, unix_now())
+      .bind(3, session_id)
+      .run();
 }
 
-nlohmann::json Store::assessments(std::int64_t patient_id) {
+std::vector<Session> Store::assessments(std::int64_t patient_id) {
   const std::lock_guard lock(mutex_);
   const std::string sql = std::string(kSessionColumns) +
                           "WHERE s.patient_id = ? AND a.doc IS NOT NULL ORDER BY s.id DESC";
   Statement q(db_, sql.c_str());
   q.bind(1, patient_id);
-  nlohmann::json out = nlohmann::json::array();
-  while (q.step()) {
+  std::vector<Session> out;
+  while (q.step())
     out.push_back(session_row(q));
-    out.back().erase("updated_at");
-  }
   return out;
 }
 
-void Store::set_session_notes(std::int64_t id, const std::string& notes,
-                              std::optional<int> pain_before, std::optional<int> pain_after) {
+void Store::set_session_notes(std::int64_t id, const SessionNotes& notes) {
   const std::lock_guard lock(mutex_);
   Statement up(db_,
                "UPDATE sessions SET notes = ?, pain_before = ?, pain_after = ?, updated_at = ? "
                "WHERE id = ?");
-  up.bind(1, notes);
-  if (pain_before) {
-    up.bind(2, static_cast<std::int64_t>(*pain_before));
-  } else {
-    up.bind_null(2);
-  }
-  if (pain_after) {
-    up.bind(3, static_cast<std::int64_t>(*pain_after));
-  } else {
-    up.bind_null(3);
-  }
+  up.bind(1, notes.notes);
+  bind_optional(up, 2, notes.pain_before);
+  bind_optional(up, 3, notes.pain_after);
   up.bind(4, unix_now()).bind(5, id).run();
 }
 
@@ -279,51 +300,58 @@ void Store::set_session_started(std::int64_t id, const std::string& started_by,
   up.bind(1, started_by).bind(2, started_unix_s).bind(3, id).run();
 }
 
-void Store::set_session_state(std::int64_t id, const std::string& state, double elapsed_s,
+void Store::set_session_state(std::int64_t id, control::SessionState state, double elapsed_s,
                               int cycle, std::optional<double> at_unix_s) {
   const std::lock_guard lock(mutex_);
-  const bool ended =
-      state == "completed" || state == "stopped" || state == "aborted" || state == "interrupted";
+  const bool ended = control::is_terminal(state);
   Statement up(db_,
                ended ? "UPDATE sessions SET state = ?, elapsed_s = ?, cycle = ?, updated_at = ?, "
                        "ended_at = ? WHERE id = ?"
                      : "UPDATE sessions SET state = ?, elapsed_s = ?, cycle = ?, updated_at = ? "
                        "WHERE id = ?");
   const double now = at_unix_s.value_or(unix_now());
-  up.bind(1, state).bind(2, elapsed_s).bind(3, static_cast<std::int64_t>(cycle)).bind(4, now);
+  up.bind(1, std::string(to_string(session_state(state))))
+      .bind(2, elapsed_s)
+      .bind(3, static_cast<std::int64_t>(cycle))
+      .bind(4, now);
   if (ended) up.bind(5, now);
   up.bind(ended ? 6 : 5, id).run();
 }
 
-void Store::add_repetition(std::int64_t session_id, int index, const nlohmann::json& report) {
+void Store::add_repetition(std::int64_t session_id, const Repetition& repetition) {
   const std::lock_guard lock(mutex_);
   Statement ins(db_, "INSERT OR REPLACE INTO repetitions(session_id, idx, doc) VALUES(?,?,?)");
-  ins.bind(1, session_id).bind(2, static_cast<std::int64_t>(index)).bind(3, report.dump()).run();
+  ins.bind(1, session_id)
+      .bind(2, static_cast<std::int64_t>(repetition.report.index))
+      .bind(3, ankle::json::repetition(repetition).dump())
+      .run();
 }
 
-void Store::add_safety_event(std::optional<std::int64_t> session_id, const nlohmann::json& event) {
+void Store::add_safety_event(const SafetyEventRecord& event) {
   const std::lock_guard lock(mutex_);
   Statement ins(db_, "INSERT INTO safety_events(session_id, doc, at) VALUES(?,?,?)");
-  if (session_id) {
-    ins.bind(1, *session_id);
+  if (event.session_id) {
+    ins.bind(1, *event.session_id);
   } else {
     ins.bind_null(1);
   }
-  ins.bind(2, event.dump()).bind(3, unix_now()).run();
+  ins.bind(2, ankle::json::safety_event(event).dump()).bind(3, unix_now()).run();
 }
 
-nlohmann::json Store::safety_events(std::optional<std::int64_t> session_id, int limit) {
+std::vector<SafetyEventRecord> Store::safety_events(std::optional<std::int64_t> session_id,
+                                                    int limit) {
   const std::lock_guard lock(mutex_);
-  Statement q(db_,
-              session_id
-                  ? "SELECT doc FROM safety_events WHERE session_id = ? ORDER BY id DESC LIMIT ?"
-                  : "SELECT doc FROM safety_events ORDER BY id DESC LIMIT ?");
+  Statement q(db_, session_id
+                       ? "SELECT id, doc FROM safety_events WHERE session_id = ? ORDER BY id DESC "
+                         "LIMIT ?"
+                       : "SELECT id, doc FROM safety_events ORDER BY id DESC LIMIT ?");
   int i = 1;
   if (session_id) q.bind(i++, *session_id);
   q.bind(i, static_cast<std::int64_t>(limit));
-  nlohmann::json out = nlohmann::json::array();
+  std::vector<SafetyEventRecord> out;
   while (q.step())
-    out.push_back(parse_doc(q.text(0)));
+    out.push_back(read_doc(q.text(1), "safety event " + std::to_string(q.integer(0)),
+                           ankle::json::safety_event_from_doc));
   return out;
 }
 

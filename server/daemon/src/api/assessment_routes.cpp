@@ -6,6 +6,7 @@
 
 #include "ankle/core/units.hpp"
 #include "ankle/json/assessment_json.hpp"
+#include "ankle/json/record_json.hpp"
 #include "api/routes.hpp"
 
 namespace ankle::daemon::routes {
@@ -46,7 +47,7 @@ namespace {
 
 HttpResponse list(Call& c) {
   const std::int64_t patient = existing_patient_id(c);
-  return json_response(200, c.api.store.assessments(patient));
+  return json_response(200, ankle::json::sessions(c.api.store.assessments(patient)));
 }
 
 /// The result of assessment session {id} as the patient's limits in its two directions: the
@@ -56,11 +57,11 @@ HttpResponse apply_limits(Call& c) {
   const std::int64_t id = id_of(c.path[1], "session");
   const auto s = c.api.store.session(id);
   if (!s) fail(404, "not_found", "no such session");
-  if ((*s)["kind"] != "assessment")
+  if (s->kind != store::SessionKind::assessment)
     fail(409, "not_an_assessment", "session " + std::to_string(id) + " is not an assessment");
-  const json& result = (*s)["assessment_result"];
-  if (result.is_null() || result["directions"].empty())
+  if (!s->assessment_result || s->assessment_result->directions.empty())
     fail(409, "no_result", "the assessment found no range yet");
+  const store::AssessmentResult& result = *s->assessment_result;
   const json body =
       c.request.body.empty() ? json::object() : ankle::json::parse_body(c.request.body);
   if (body.contains("margin_deg") && body["margin_deg"].is_number()) {
@@ -70,26 +71,25 @@ HttpResponse apply_limits(Call& c) {
            "margin_deg");
   }
   const double margin_deg = ankle::json::number(body, "margin_deg", 0.0, 10.0, false, 2.0);
-  const std::int64_t patient_id = (*s)["patient_id"].get<std::int64_t>();
-  const auto patient = c.api.store.patient(patient_id);
+  const auto patient = c.api.store.patient(s->patient_id);
   if (!patient) fail(404, "not_found", "the session's patient is gone");
   json rom = json::object();
-  for (const json& d : result["directions"]) {
-    const double limit = std::round((d["reached_deg"].get<double>() - margin_deg) * 10.0) / 10.0;
+  for (const store::AssessmentDirection& d : result.directions) {
+    const std::string direction = ankle::json::direction_name(result.motion, d.sign);
+    const double limit = std::round((d.reached_deg - margin_deg) * 10.0) / 10.0;
     if (limit < 1.0) {
       std::ostringstream m;
       m.precision(1);
-      m << std::fixed << "the " << d["direction"].get<std::string>() << " found ("
-        << d["reached_deg"].get<double>() << "°) less a margin of " << margin_deg
-        << "° leaves less than 1°: choose a smaller margin";
+      m << std::fixed << "the " << direction << " found (" << d.reached_deg
+        << "°) less a margin of " << margin_deg << "° leaves less than 1°: choose a smaller margin";
       fail(422, "out_of_range", m.str(), "margin_deg");
     }
-    rom[d["direction"].get<std::string>()] = limit;
+    rom[direction] = limit;
   }
-  const json updated = change_patient(c, patient_id, *patient, {{"rom_limits_deg", rom}});
+  const store::Patient updated = change_patient(c, *patient, {{"rom_limits_deg", rom}});
   return json_response(
       200,
-      {{"patient", updated},
+      {{"patient", ankle::json::patient(updated)},
        {"applied", {{"session_id", id}, {"margin_deg", margin_deg}, {"rom_limits_deg", rom}}}});
 }
 

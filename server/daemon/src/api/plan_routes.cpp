@@ -8,6 +8,7 @@
 #include "ankle/core/motion_series.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/json/core_json.hpp"
+#include "ankle/json/record_json.hpp"
 #include "api/routes.hpp"
 
 namespace ankle::daemon::routes {
@@ -19,7 +20,10 @@ core::PlanSpec body_plan(const json& body) {
 }
 
 HttpResponse list(Call& c) {
-  return json_response(200, c.api.store.plans(existing_patient_id(c)));
+  json out = json::array();
+  for (const store::PlanRecord& p : c.api.store.plans(existing_patient_id(c)))
+    out.push_back(ankle::json::plan_record(p));
+  return json_response(200, out);
 }
 
 HttpResponse save(Call& c) {
@@ -27,7 +31,7 @@ HttpResponse save(Call& c) {
   c.need(Role::therapist);
   const core::PlanSpec spec = body_plan(ankle::json::parse_body(c.request.body));
   (void)build_plan(spec, c.api.options.max_session_s);
-  return json_response(201, c.api.store.add_plan(id, ankle::json::plan_spec(spec)));
+  return json_response(201, ankle::json::plan_record(c.api.store.add_plan(id, spec)));
 }
 
 /// An unknown patient is 404 whatever the method.

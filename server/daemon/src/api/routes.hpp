@@ -189,10 +189,10 @@ std::vector<core::TimedViolation> plan_violations(const core::Plan& plan,
 HttpResponse out_of_limits(const std::vector<core::TimedViolation>& violations);
 /// The id of the patient /patients/{id}/... names; 404 unless it exists.
 std::int64_t existing_patient_id(Call& c);
-/// Merges `changes` into stored patient `id` (was `before`), checks the result against the
+/// Merges `changes` (a PATCH body) into stored patient `before`, checks the result against the
 /// device's limits and stores it (audited with the limits before and after); 409 while the
 /// patient's session runs. Returns the stored patient.
-json change_patient(Call& c, std::int64_t id, const json& before, const json& changes);
+store::Patient change_patient(Call& c, const store::Patient& before, const json& changes);
 
 /// An assessment session's program, refused (422, the field named) when the device cannot
 /// run it.

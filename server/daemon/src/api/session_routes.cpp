@@ -4,6 +4,7 @@
 #include "ankle/core/units.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/core_json.hpp"
+#include "ankle/json/record_json.hpp"
 #include "ankle/session/telemetry_csv.hpp"
 #include "api/routes.hpp"
 
@@ -14,26 +15,28 @@ HttpResponse list(Call& c) {
   std::optional<std::int64_t> patient;
   if (c.request.query.count("patient_id") != 0)
     patient = id_of(c.request.query.at("patient_id"), "patient");
-  return json_response(200, c.api.store.sessions(patient));
+  return json_response(200, ankle::json::sessions(c.api.store.sessions(patient)));
 }
 
 /// The notes a session may be created with, checked before anything is stored.
-void store_notes(Call& c, const ankle::json::SessionNotes& notes, std::int64_t id) {
+void store_notes(Call& c, const store::SessionNotes& notes, std::int64_t id) {
   if (!notes.notes.empty() || notes.pain_before || notes.pain_after)
-    c.api.store.set_session_notes(id, notes.notes, notes.pain_before, notes.pain_after);
+    c.api.store.set_session_notes(id, notes);
+}
+
+/// The session as the API shows it.
+HttpResponse session_response(Call& c, unsigned status, std::int64_t id) {
+  return json_response(status, ankle::json::session(*c.api.store.session(id)));
 }
 
 HttpResponse create_assessment(Call& c, const json& body) {
   const core::AssessmentSpec spec = ankle::json::assessment_from_json(body["assessment"]);
   (void)build_assessment(spec, c.api.options, c.api.device.device_limits());
-  ankle::json::SessionNotes notes;
+  store::SessionNotes notes;
   ankle::json::merge_session_notes(body, notes);
-  const json created =
-      c.api.store.add_session(body["patient_id"].get<std::int64_t>(),
-                              ankle::json::assessment_spec(spec), store::SessionKind::assessment);
-  const std::int64_t id = created["id"].get<std::int64_t>();
+  const std::int64_t id = c.api.store.add_session(body["patient_id"].get<std::int64_t>(), spec);
   store_notes(c, notes, id);
-  return json_response(201, *c.api.store.session(id));
+  return session_response(c, 201, id);
 }
 
 HttpResponse create(Call& c) {
@@ -55,16 +58,15 @@ HttpResponse create(Call& c) {
   const auto violations =
       plan_violations(plan, c.api.device.kinematics(), limits, c.api.options.plan_margin_deg);
   if (!violations.empty()) return out_of_limits(violations);
-  ankle::json::SessionNotes notes;
+  store::SessionNotes notes;
   ankle::json::merge_session_notes(body, notes);  // checked before anything is stored
-  const json created = c.api.store.add_session(patient_id, ankle::json::plan_spec(spec));
-  const std::int64_t id = created["id"].get<std::int64_t>();
+  const std::int64_t id = c.api.store.add_session(patient_id, spec);
   store_notes(c, notes, id);
-  return json_response(201, *c.api.store.session(id));
+  return session_response(c, 201, id);
 }
 
 /// The session the path names, or 404.
-json existing(Call& c, std::int64_t id) {
+store::Session existing(Call& c, std::int64_t id) {
   auto s = c.api.store.session(id);
   if (!s) fail(404, "not_found", "no such session");
   return *s;
@@ -74,16 +76,14 @@ json existing(Call& c, std::int64_t id) {
 HttpResponse patch_notes(Call& c) {
   c.need(Role::therapist);
   const std::int64_t id = id_of(c.path[1], "session");
-  const json s = existing(c, id);
-  const json body = ankle::json::parse_body(c.request.body);
-  ankle::json::SessionNotes notes = ankle::json::session_notes(s);
-  ankle::json::merge_session_notes(body, notes);
-  c.api.store.set_session_notes(id, notes.notes, notes.pain_before, notes.pain_after);
-  return json_response(200, *c.api.store.session(id));
+  store::SessionNotes notes = existing(c, id).notes;
+  ankle::json::merge_session_notes(ankle::json::parse_body(c.request.body), notes);
+  c.api.store.set_session_notes(id, notes);
+  return session_response(c, 200, id);
 }
 
 HttpResponse get(Call& c) {
-  return json_response(200, existing(c, id_of(c.path[1], "session")));
+  return json_response(200, ankle::json::session(existing(c, id_of(c.path[1], "session"))));
 }
 
 HttpResponse telemetry_csv(Call& c) {
@@ -98,42 +98,45 @@ HttpResponse telemetry_csv(Call& c) {
   return res;
 }
 
-HttpResponse start(Call& c, std::int64_t id, const json& s) {
-  if (s["state"] != "created")
+/// The session with the state the loop acknowledged, which the store may not have yet.
+HttpResponse acknowledged(Call& c, std::int64_t id, control::SessionState state) {
+  store::Session s = *c.api.store.session(id);
+  s.state = store::session_state(state);
+  return json_response(200, ankle::json::session(s));
+}
+
+HttpResponse start(Call& c, std::int64_t id, const store::Session& s) {
+  if (s.state != store::SessionState::created)
     fail(409, "wrong_state",
-         "the session is " + s["state"].get<std::string>() + ": create a new one");
-  const auto patient = c.api.store.patient(s["patient_id"].get<std::int64_t>());
+         "the session is " + std::string(store::to_string(s.state)) + ": create a new one");
+  const auto patient = c.api.store.patient(s.patient_id);
   if (!patient) fail(404, "not_found", "the session's patient is gone");
   const safety::SafetyLimits& device = c.api.device.device_limits();
   // The patient's limits may have been lowered since the session was created.
   safety::SafetyLimits limits = ankle::json::patient_limits(*patient, device);
   DeviceService::SessionProgram program;
-  if (s["kind"] == "assessment") {
-    program.assessment = std::make_shared<const core::Assessment>(build_assessment(
-        ankle::json::assessment_from_json(s["assessment"]), c.api.options, device));
+  if (s.kind == store::SessionKind::assessment) {
+    program.assessment = std::make_shared<const core::Assessment>(
+        build_assessment(*s.assessment, c.api.options, device));
     limits = assessment_limits(*program.assessment, limits, device, c.api.options.plan_margin_deg);
   } else {
-    program.plan = std::make_shared<const core::Plan>(
-        build_plan(ankle::json::plan_from_json(s["plan"]), c.api.options.max_session_s));
+    program.plan =
+        std::make_shared<const core::Plan>(build_plan(*s.plan, c.api.options.max_session_s));
     const auto violations = plan_violations(*program.plan, c.api.device.kinematics(), limits,
                                             c.api.options.plan_margin_deg);
     if (!violations.empty()) return out_of_limits(violations);
   }
-  const CommandResult res =
-      c.api.device.start_session(id, program, limits,
-                                 {(*patient)["id"].get<std::int64_t>(),
-                                  (*patient)["pseudonym"].get<std::string>(), c.user->name});
+  const CommandResult res = c.api.device.start_session(
+      id, program, limits, {patient->id, patient->pseudonym, c.user->name});
   if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
-  auto started = *c.api.store.session(id);
-  started["state"] = std::string(control::to_string(res.state));
-  return json_response(200, started);
+  return acknowledged(c, id, res.state);
 }
 
 /// start, pause, resume or stop (the path's last segment).
 HttpResponse action(Call& c) {
   c.need(Role::therapist);
   const std::int64_t id = id_of(c.path[1], "session");
-  const json s = existing(c, id);
+  const store::Session s = existing(c, id);
   const std::string& action = c.path[2];
   if (action == "start") return start(c, id, s);
   const control::CommandKind kind = action == "pause"    ? control::CommandKind::pause
@@ -144,13 +147,10 @@ HttpResponse action(Call& c) {
   const CommandResult res = c.api.device.session_command(id, kind);
   if (!res.accepted && !res.timed_out && c.api.device.active_session() != id)
     fail(409, "wrong_state",
-         "the session is " + c.api.store.session(id)->value("state", std::string("unknown")) +
-             ", not active");
+         "the session is " + std::string(store::to_string(existing(c, id).state)) + ", not active");
   if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
   if (kind == control::CommandKind::stop) c.api.store.set_session_stopped_by(id, c.user->name);
-  auto updated = *c.api.store.session(id);
-  updated["state"] = std::string(control::to_string(res.state));
-  return json_response(200, updated);
+  return acknowledged(c, id, res.state);
 }
 
 }  // namespace

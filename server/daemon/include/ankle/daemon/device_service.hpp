@@ -109,7 +109,7 @@ class DeviceService : private session::SessionSink {
   void acknowledged(const control::LoopEvent& ack) override;
   void started(const session::MonitoredSession& a) override;
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override;
-  void repetition(const session::MonitoredSession& a, const session::RepetitionReport& r,
+  void repetition(const session::MonitoredSession& a, const store::Repetition& r,
                   const nlohmann::json& report) override;
   void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s) override;
   void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> session_id,

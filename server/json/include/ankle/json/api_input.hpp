@@ -12,6 +12,7 @@
 
 #include "ankle/core/plan.hpp"
 #include "ankle/safety/supervisor.hpp"
+#include "ankle/store/records.hpp"
 
 namespace ankle::json {
 
@@ -44,24 +45,14 @@ std::string text(const nlohmann::json& j, const char* field, std::size_t max_len
 core::PlanSpec plan_from_json(const nlohmann::json& p);
 
 /// Validates a patient document against the device limits (a patient may only narrow them)
-/// and returns it normalised: every ROM limit and the force limit present.
-nlohmann::json normalise_patient(const nlohmann::json& in, const safety::SafetyLimits& device);
+/// and returns the patient with every ROM limit and the force limit set (id 0).
+store::Patient normalise_patient(const nlohmann::json& in, const safety::SafetyLimits& device);
 
-/// The device limits narrowed by a stored (normalised) patient's.
-safety::SafetyLimits patient_limits(const nlohmann::json& patient,
+/// The device limits narrowed by a patient's.
+safety::SafetyLimits patient_limits(const store::Patient& patient,
                                     const safety::SafetyLimits& device);
 
-/// A session's clinical record: the therapist's notes, the patient's pain (0-10) before and
-/// after.
-struct SessionNotes {
-  std::string notes;
-  std::optional<int> pain_before, pain_after;
-};
-
-/// The notes of a stored session document.
-SessionNotes session_notes(const nlohmann::json& session);
-
 /// Merges the fields `body` names (null clears a rating) into `n`; 400/422 as elsewhere.
-void merge_session_notes(const nlohmann::json& body, SessionNotes& n);
+void merge_session_notes(const nlohmann::json& body, store::SessionNotes& n);
 
 }  // namespace ankle::json

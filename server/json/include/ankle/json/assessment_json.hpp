@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/core/assessment.hpp"
+#include "ankle/store/records.hpp"
 
 namespace ankle::json {
 
@@ -30,13 +31,19 @@ struct CurvePoint {
   double resistance_nm = 0.0;
 };
 
+/// The result as recorded: each direction's and the curves in degrees, rounded to 0.01 (the one
+/// conversion); `outcome` is the session's end (completed, stopped or aborted).
+store::AssessmentResult assessment_record(const core::AssessmentSpec& spec,
+                                          const std::vector<core::DirectionResult>& results,
+                                          const std::array<std::vector<CurvePoint>, 2>& curves,
+                                          control::SessionState outcome);
+
 /// The result stored with the patient: {"motion", "torque_threshold_nm", "speed_deg_s",
-/// "outcome" (the session's end: "completed", "stopped", "aborted"), "directions": [result ...],
-/// "curves": {"<direction>": [[angle_deg, resistance_nm], ...]}}.
-nlohmann::json assessment_result(const core::AssessmentSpec& spec,
-                                 const std::vector<core::DirectionResult>& results,
-                                 const std::array<std::vector<CurvePoint>, 2>& curves,
-                                 const std::string& outcome);
+/// "outcome", "directions": [result ...], "curves": {"<direction>": [[angle_deg, resistance_nm],
+/// ...]}}.
+nlohmann::json assessment_result(const store::AssessmentResult& r);
+/// A stored result document.
+store::AssessmentResult assessment_result_from_doc(const nlohmann::json& doc);
 
 /// The name of direction `sign` of `motion` ("plantarflexion" for +1 of
 /// plantarflexion_dorsiflexion).

@@ -11,6 +11,7 @@
 
 #include "ankle/control/loop_types.hpp"
 #include "ankle/json/control_json.hpp"
+#include "ankle/json/record_json.hpp"
 
 namespace ankle::session {
 
@@ -48,9 +49,9 @@ std::size_t drain_rings(Rings& rings, OnEvent&& on_event, OnSample&& on_sample) 
 /// it happened (null for none: the loop's 0 is no session id).
 [[nodiscard]] inline nlohmann::json safety_notification(const safety::SafetyEvent& event,
                                                         std::uint64_t loop_session_id) {
-  nlohmann::json n = json::safety_event(event);
-  n["session_id"] = loop_session_id != 0 ? nlohmann::json(loop_session_id) : nlohmann::json();
-  return n;
+  std::optional<std::int64_t> session;
+  if (loop_session_id != 0) session = static_cast<std::int64_t>(loop_session_id);
+  return json::safety_event(json::safety_event_record(event, session));
 }
 
 }  // namespace ankle::session

@@ -23,6 +23,7 @@
 #include "ankle/json/control_json.hpp"
 #include "ankle/session/ring_reader.hpp"
 #include "ankle/session/session_recorder.hpp"
+#include "ankle/store/records.hpp"
 
 namespace ankle::session {
 
@@ -63,6 +64,8 @@ struct MonitoredSession {
 
   /// Who and when, as the notifications carry it.
   [[nodiscard]] json::SessionContext context() const;
+  /// An assessment session's result so far, with the state it is in as its outcome.
+  [[nodiscard]] store::AssessmentResult assessment_result() const;
 };
 
 /// Where a monitor's findings go. Every call comes from SessionMonitor::drain(), in the order
@@ -84,8 +87,8 @@ class SessionSink {
   /// One direction of an assessment ended; `result` is json::direction_result().
   virtual void assessed(const MonitoredSession& /*session*/, const core::DirectionResult& /*r*/,
                         const nlohmann::json& /*result*/) {}
-  /// A repetition ended; `report` is json::repetition() with its wall-clock end.
-  virtual void repetition(const MonitoredSession& /*session*/, const RepetitionReport& /*r*/,
+  /// A repetition ended, at `r.ended_unix_s`; `report` is its json::repetition().
+  virtual void repetition(const MonitoredSession& /*session*/, const store::Repetition& /*r*/,
                           const nlohmann::json& /*report*/) {}
   /// The followed session's state changed to `session.state`, `elapsed_s` after its start.
   virtual void state_changed(const MonitoredSession& /*session*/, double /*elapsed_s*/,
@@ -96,7 +99,7 @@ class SessionSink {
                             const nlohmann::json& /*notification*/) {}
   /// The followed session ended (`session.state` is terminal). `reason`: "completed", "stop",
   /// or the hazards of an abort, comma-separated (not the start-up latch). An assessment's
-  /// result is in `session.assessment`; its document is `assessment_result`.
+  /// result is `session.assessment_result()`; its document is `assessment_result`.
   virtual void finished(const MonitoredSession& /*session*/, const std::string& /*reason*/,
                         double /*elapsed_s*/, double /*ended_unix_s*/,
                         const nlohmann::json& /*assessment_result*/) {}

@@ -1,8 +1,9 @@
 // The daemon's persistence (docs/architecture.md): one SQLite database in WAL mode with versioned
 // schema migrations: users (argon2id password hashes), API tokens (stored hashed, expiring),
 // patients, saved plans, sessions, per-repetition reports, safety events and telemetry
-// recordings. Documents (plans, limits, reports, events) are stored as the API's JSON.
-// Thread-safe (one connection, serialised); never used from the control loop.
+// recordings. It takes and returns typed records (records.hpp); documents (plans, limits,
+// reports, events) are stored as the API's JSON (ankle/json/record_json.hpp), which only its
+// sources see. Thread-safe (one connection, serialised); never used from the control loop.
 #pragma once
 
 #include <cstdint>
@@ -13,9 +14,8 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "ankle/session/telemetry_csv.hpp"
+#include "ankle/store/records.hpp"
 
 struct sqlite3;
 
@@ -29,11 +29,6 @@ class StoreError : public std::runtime_error {
 enum class Role : std::uint8_t { observer, therapist, admin };
 [[nodiscard]] std::string_view to_string(Role r) noexcept;
 [[nodiscard]] std::optional<Role> role_from_string(std::string_view s) noexcept;
-
-enum class SessionKind : std::uint8_t { therapy, assessment };
-[[nodiscard]] constexpr std::string_view to_string(SessionKind k) noexcept {
-  return k == SessionKind::assessment ? "assessment" : "therapy";
-}
 
 struct User {
   std::int64_t id = 0;
@@ -97,47 +92,49 @@ class Store {
   [[nodiscard]] std::optional<User> cached_user_for_token(const std::string& token);
   void revoke_token(const std::string& token);
 
-  // Patients: the API's JSON document, with "id" assigned here.
-  nlohmann::json add_patient(const nlohmann::json& patient);
-  [[nodiscard]] std::optional<nlohmann::json> patient(std::int64_t id);
-  [[nodiscard]] nlohmann::json patients();
-  /// Replaces the stored document (the caller merges); nothing when the id is unknown.
-  std::optional<nlohmann::json> update_patient(std::int64_t id, const nlohmann::json& patient);
+  // Patients; the id is assigned here. Throws StoreError when the pseudonym is taken.
+  Patient add_patient(const Patient& patient);
+  [[nodiscard]] std::optional<Patient> patient(std::int64_t id);
+  [[nodiscard]] std::vector<Patient> patients();
+  /// Replaces the stored patient `id` (the caller merges); nothing when the id is unknown.
+  std::optional<Patient> update_patient(std::int64_t id, const Patient& patient);
 
-  // Saved plans per patient.
-  nlohmann::json add_plan(std::int64_t patient_id, const nlohmann::json& plan);
-  [[nodiscard]] nlohmann::json plans(std::int64_t patient_id);
+  // Saved plans per patient, newest first.
+  PlanRecord add_plan(std::int64_t patient_id, const core::PlanSpec& plan);
+  [[nodiscard]] std::vector<PlanRecord> plans(std::int64_t patient_id);
 
   // Sessions: a therapy session runs a plan, an assessment session a range-of-motion
-  // assessment; `program` is the plan's or the assessment's document.
-  nlohmann::json add_session(std::int64_t patient_id, const nlohmann::json& program,
-                             SessionKind kind = SessionKind::therapy);
-  [[nodiscard]] std::optional<nlohmann::json> session(std::int64_t id);
-  /// Newest first; all patients when patient_id is empty.
-  [[nodiscard]] nlohmann::json sessions(std::optional<std::int64_t> patient_id);
-  /// A terminal state ("completed", "stopped", "aborted", "interrupted") also sets ended_at:
+  // assessment. Created in state `created`; returns the id.
+  std::int64_t add_session(std::int64_t patient_id, const core::PlanSpec& plan);
+  std::int64_t add_session(std::int64_t patient_id, const core::AssessmentSpec& assessment);
+  /// With its repetitions and safety events.
+  [[nodiscard]] std::optional<Session> session(std::int64_t id);
+  /// Newest first, without repetitions and events; all patients when patient_id is empty.
+  [[nodiscard]] std::vector<Session> sessions(std::optional<std::int64_t> patient_id);
+  /// The loop's state: a terminal one (completed, stopped, aborted) also sets ended_at:
   /// `at_unix_s` when given (the time the loop changed state), else now.
-  void set_session_state(std::int64_t id, const std::string& state, double elapsed_s, int cycle,
+  void set_session_state(std::int64_t id, control::SessionState state, double elapsed_s, int cycle,
                          std::optional<double> at_unix_s = std::nullopt);
   /// Who started the session, and when (Unix s).
   void set_session_started(std::int64_t id, const std::string& started_by, double started_unix_s);
-  /// The therapist's notes and the patient's pain ratings (0-10, empty: not asked).
-  void set_session_notes(std::int64_t id, const std::string& notes, std::optional<int> pain_before,
-                         std::optional<int> pain_after);
+  /// The therapist's notes and the patient's pain ratings.
+  void set_session_notes(std::int64_t id, const SessionNotes& notes);
   /// Why the session ended: the latched hazards of an abort ("estop", ...), "stop", ...
   void set_session_end_reason(std::int64_t id, const std::string& end_reason);
   /// The user whose Stop ended the session.
   void set_session_stopped_by(std::int64_t id, const std::string& user);
-  void add_repetition(std::int64_t session_id, int index, const nlohmann::json& report);
-  /// An assessment session's result (its directions and torque–angle curves); replaces an
-  /// earlier one of the same session.
-  void set_assessment_result(std::int64_t session_id, const nlohmann::json& result);
-  /// A patient's assessment sessions that have a result, newest first (session documents
-  /// with their `assessment_result`).
-  [[nodiscard]] nlohmann::json assessments(std::int64_t patient_id);
-  void add_safety_event(std::optional<std::int64_t> session_id, const nlohmann::json& event);
-  [[nodiscard]] nlohmann::json safety_events(std::optional<std::int64_t> session_id,
-                                             int limit = 100);
+  /// Replaces an earlier report of the same repetition.
+  void add_repetition(std::int64_t session_id, const Repetition& repetition);
+  /// An assessment session's result; replaces an earlier one of the same session.
+  void set_assessment_result(std::int64_t session_id, const AssessmentResult& result);
+  /// A patient's assessment sessions that have a result, newest first (without repetitions
+  /// and events).
+  [[nodiscard]] std::vector<Session> assessments(std::int64_t patient_id);
+  /// Kept with the session it names (event.session_id), if any.
+  void add_safety_event(const SafetyEventRecord& event);
+  /// Newest first, at most `limit`; all sessions' and none's when session_id is empty.
+  [[nodiscard]] std::vector<SafetyEventRecord> safety_events(std::optional<std::int64_t> session_id,
+                                                             int limit = 100);
   /// One transaction per batch.
   void add_telemetry(std::int64_t session_id, const std::vector<TelemetryRow>& rows);
   [[nodiscard]] std::vector<TelemetryRow> telemetry(std::int64_t session_id);

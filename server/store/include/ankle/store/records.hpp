@@ -1,0 +1,189 @@
+// The clinical records the store keeps, as types: patients, saved plans, sessions (therapy or
+// assessment) with their clinical notes, repetitions, safety events and assessment results.
+// The store takes and returns these; their JSON (the API's documents, which are also the
+// database's document columns) is one module's job (ankle/json/record_json.hpp). Header-only.
+// What a session specifies (plans, assessments, a patient's limits) is in SI; what it measured
+// (repetitions, safety events, assessment results) in the units it was recorded in, converted
+// once when it was recorded and never back.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "ankle/control/loop_types.hpp"
+#include "ankle/core/assessment.hpp"
+#include "ankle/core/geometry.hpp"
+#include "ankle/core/plan.hpp"
+#include "ankle/session/session_recorder.hpp"
+
+namespace ankle::store {
+
+/// What a session runs: a plan (therapy) or a range-of-motion assessment. A new kind is a new
+/// enumerator here, its name in kSessionKindNames, and the schema's CHECK on sessions.kind.
+enum class SessionKind : std::uint8_t { therapy, assessment };
+inline constexpr std::array<std::string_view, 2> kSessionKindNames{"therapy", "assessment"};
+[[nodiscard]] constexpr std::string_view to_string(SessionKind k) noexcept {
+  return kSessionKindNames[static_cast<std::size_t>(k)];
+}
+[[nodiscard]] constexpr std::optional<SessionKind> session_kind_from_string(
+    std::string_view name) noexcept {
+  for (std::size_t i = 0; i < kSessionKindNames.size(); ++i)
+    if (kSessionKindNames[i] == name) return static_cast<SessionKind>(i);
+  return std::nullopt;
+}
+
+/// A stored session's state: `created` until it starts, then the control loop's states
+/// (control::SessionState, the same names), and `interrupted` when the daemon died during it.
+enum class SessionState : std::uint8_t {
+  created,
+  idle,
+  homing,
+  ready,
+  running,
+  paused,
+  stopping,
+  completed,
+  stopped,
+  aborted,
+  interrupted,
+};
+inline constexpr std::array<std::string_view, 11> kSessionStateNames{
+    "created",  "idle",      "homing",  "ready",   "running",    "paused",
+    "stopping", "completed", "stopped", "aborted", "interrupted"};
+[[nodiscard]] constexpr std::string_view to_string(SessionState s) noexcept {
+  return kSessionStateNames[static_cast<std::size_t>(s)];
+}
+[[nodiscard]] constexpr std::optional<SessionState> session_state_from_string(
+    std::string_view name) noexcept {
+  for (std::size_t i = 0; i < kSessionStateNames.size(); ++i)
+    if (kSessionStateNames[i] == name) return static_cast<SessionState>(i);
+  return std::nullopt;
+}
+/// The stored state of a loop state.
+[[nodiscard]] constexpr SessionState session_state(control::SessionState s) noexcept {
+  switch (s) {
+    case control::SessionState::idle:
+      return SessionState::idle;
+    case control::SessionState::homing:
+      return SessionState::homing;
+    case control::SessionState::ready:
+      return SessionState::ready;
+    case control::SessionState::running:
+      return SessionState::running;
+    case control::SessionState::paused:
+      return SessionState::paused;
+    case control::SessionState::stopping:
+      return SessionState::stopping;
+    case control::SessionState::completed:
+      return SessionState::completed;
+    case control::SessionState::stopped:
+      return SessionState::stopped;
+    case control::SessionState::aborted:
+      return SessionState::aborted;
+  }
+  return SessionState::idle;
+}
+/// Ended: the session will not move again.
+[[nodiscard]] constexpr bool is_ended(SessionState s) noexcept {
+  return s == SessionState::completed || s == SessionState::stopped || s == SessionState::aborted ||
+         s == SessionState::interrupted;
+}
+
+/// A pseudonymised patient and the limits they narrow the device's to.
+struct Patient {
+  std::int64_t id = 0;    ///< assigned by the store
+  std::string pseudonym;  ///< unique; the only name notifications and DDS carry
+  std::string display_name;
+  core::RomLimits rom;  ///< every direction set (the device's where the therapist set none)
+  double force_limit_n = 0.0;
+};
+
+/// A plan saved for a patient.
+struct PlanRecord {
+  std::int64_t id = 0;
+  std::int64_t patient_id = 0;
+  core::PlanSpec plan;
+  double created_at = 0.0;  ///< Unix s
+};
+
+/// A session's clinical record: the therapist's notes, the patient's pain (0-10) before and
+/// after (empty: not asked).
+struct SessionNotes {
+  std::string notes;
+  std::optional<int> pain_before, pain_after;
+};
+
+/// One finished repetition of a therapy session.
+struct Repetition {
+  session::RepetitionReport report;
+  std::optional<double> ended_unix_s;  ///< absent in reports recorded before 0.1.0 had it
+};
+
+/// A safety event as stored: what the supervisor saw, in the API's units (the unit named), and
+/// what it did.
+struct SafetyEventRecord {
+  double t_s = 0.0;                 ///< loop time
+  std::string kind;                 ///< the hazard's name (safety::to_string(Hazard))
+  double value = 0.0, limit = 0.0;  ///< NaN where not a finite number
+  std::string unit;                 ///< of value and limit
+  std::string action;               ///< safety::to_string(Action)
+  std::optional<int> leg;           ///< 1..3; none: no single leg
+  std::optional<int> cob_id;        ///< the CAN frame a CANopen event is about
+  std::optional<std::int64_t> session_id;
+};
+
+/// One direction's result of an assessment, as recorded (rounded to 0.01).
+struct AssessmentDirection {
+  int sign = 1;              ///< +1 the axis's positive direction, −1 its negative
+  double reached_deg = 0.0;  ///< the angle reached, a magnitude
+  double resistance_nm = 0.0;
+  core::AssessmentStop stop = core::AssessmentStop::range_end;
+};
+
+/// A point of a torque–angle curve, as recorded (rounded to 0.01).
+struct CurvePointDeg {
+  double angle_deg = 0.0;  ///< a magnitude
+  double resistance_nm = 0.0;
+};
+
+/// An assessment session's result: each direction's, and the torque–angle curve of each
+/// direction's way out.
+struct AssessmentResult {
+  core::Motion motion = core::Motion::plantarflexion_dorsiflexion;
+  double torque_threshold_nm = 0.0;
+  double speed_deg_s = 0.0;
+  SessionState outcome = SessionState::completed;  ///< completed, stopped or aborted
+  std::vector<AssessmentDirection> directions;
+  std::array<std::vector<CurvePointDeg>, 2> curves;  ///< positive, negative direction
+};
+
+/// A session: what it runs (its kind's program), where it is, and its clinical record.
+struct Session {
+  std::int64_t id = 0;
+  std::int64_t patient_id = 0;
+  SessionKind kind = SessionKind::therapy;
+  SessionState state = SessionState::created;
+  std::optional<core::PlanSpec> plan;              ///< a therapy session's
+  std::optional<core::AssessmentSpec> assessment;  ///< an assessment session's
+  int cycle = 0;                                   ///< repetitions finished
+  double elapsed_s = 0.0;
+  double created_at = 0.0, updated_at = 0.0;   ///< Unix s
+  std::string started_by;                      ///< "" before the start
+  std::optional<double> started_at, ended_at;  ///< Unix s
+  SessionNotes notes;
+  std::string end_reason;  ///< "completed", "stop", or the hazards of an abort
+  std::string stopped_by;  ///< the user whose Stop ended it
+  std::optional<AssessmentResult> assessment_result;
+  // Only in Store::session(id), not in the lists.
+  std::vector<Repetition> repetitions;
+  std::vector<SafetyEventRecord> events;
+
+  /// Repetitions planned: the plan's cycles, 0 for an assessment.
+  [[nodiscard]] int cycles() const noexcept { return plan ? plan->cycles : 0; }
+};
+
+}  // namespace ankle::store
