@@ -15,9 +15,9 @@
 
 #include "ankle/json/api_input.hpp"
 #include "ankle/json/record_json.hpp"
-#include "api/router.hpp"
-#include "api/routes.hpp"
 #include "api_fixture.hpp"
+#include "router.hpp"
+#include "routes.hpp"
 
 namespace {
 
