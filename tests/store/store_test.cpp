@@ -260,6 +260,19 @@ core::PlanSpec a_plan(int cycles = 3) {
   return plan;
 }
 
+// The stored state of a loop state has its name, which is what the database has always held.
+TEST(SessionStates, TheLoopsStatesKeepTheirNamesAndEveryNameReadsBack) {
+  for (int i = 0; i <= static_cast<int>(control::SessionState::aborted); ++i) {
+    const auto loop = static_cast<control::SessionState>(i);
+    EXPECT_EQ(to_string(session_state(loop)), control::to_string(loop));
+  }
+  for (const std::string_view name : kSessionStateNames)
+    EXPECT_EQ(to_string(*session_state_from_string(name)), name);
+  EXPECT_FALSE(session_state_from_string("runnning"));
+  EXPECT_EQ(session_kind_from_string("assessment"), SessionKind::assessment);
+  EXPECT_FALSE(session_kind_from_string("Therapy"));
+}
+
 TEST_F(StoreTest, PatientsKeepTheirRecordAndTheirSessionsTheirClinicalOne) {
   const Patient p = store_->add_patient(a_patient("P-1"));
   const std::int64_t pid = p.id;

@@ -1,7 +1,6 @@
 // /sessions: a session is created with its plan checked against the patient's limits, then
 // started, paused, resumed and stopped through the control loop; its clinical notes and its
 // telemetry as CSV.
-#include "ankle/core/units.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/json/record_json.hpp"

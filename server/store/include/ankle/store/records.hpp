@@ -22,6 +22,17 @@
 
 namespace ankle::store {
 
+namespace detail {
+/// The enumerator whose name is names[enumerator], if any.
+template <typename Enum, std::size_t N>
+[[nodiscard]] constexpr std::optional<Enum> from_name(const std::array<std::string_view, N>& names,
+                                                      std::string_view name) noexcept {
+  for (std::size_t i = 0; i < N; ++i)
+    if (names[i] == name) return static_cast<Enum>(i);
+  return std::nullopt;
+}
+}  // namespace detail
+
 /// What a session runs: a plan (therapy) or a range-of-motion assessment. A new kind is a new
 /// enumerator here, its name in kSessionKindNames, and the schema's CHECK on sessions.kind.
 enum class SessionKind : std::uint8_t { therapy, assessment };
@@ -31,9 +42,7 @@ inline constexpr std::array<std::string_view, 2> kSessionKindNames{"therapy", "a
 }
 [[nodiscard]] constexpr std::optional<SessionKind> session_kind_from_string(
     std::string_view name) noexcept {
-  for (std::size_t i = 0; i < kSessionKindNames.size(); ++i)
-    if (kSessionKindNames[i] == name) return static_cast<SessionKind>(i);
-  return std::nullopt;
+  return detail::from_name<SessionKind>(kSessionKindNames, name);
 }
 
 /// A stored session's state: `created` until it starts, then the control loop's states
@@ -59,9 +68,7 @@ inline constexpr std::array<std::string_view, 11> kSessionStateNames{
 }
 [[nodiscard]] constexpr std::optional<SessionState> session_state_from_string(
     std::string_view name) noexcept {
-  for (std::size_t i = 0; i < kSessionStateNames.size(); ++i)
-    if (kSessionStateNames[i] == name) return static_cast<SessionState>(i);
-  return std::nullopt;
+  return detail::from_name<SessionState>(kSessionStateNames, name);
 }
 /// The stored state of a loop state.
 [[nodiscard]] constexpr SessionState session_state(control::SessionState s) noexcept {
@@ -87,12 +94,6 @@ inline constexpr std::array<std::string_view, 11> kSessionStateNames{
   }
   return SessionState::idle;
 }
-/// Ended: the session will not move again.
-[[nodiscard]] constexpr bool is_ended(SessionState s) noexcept {
-  return s == SessionState::completed || s == SessionState::stopped || s == SessionState::aborted ||
-         s == SessionState::interrupted;
-}
-
 /// A pseudonymised patient and the limits they narrow the device's to.
 struct Patient {
   std::int64_t id = 0;    ///< assigned by the store
