@@ -59,11 +59,17 @@ void run_client(const std::string& host, const std::string& port, const std::str
                 double rate_hz, double seconds, ClientResult& out) {
   try {
     net::io_context ioc;
-    const std::string ticket = ws_ticket(ioc, host, port, token);
     tcp::resolver resolver(ioc);
     websocket::stream<beast::tcp_stream> ws(ioc);
-    beast::get_lowest_layer(ws).connect(resolver.resolve(host, port));
-    ws.handshake(host, "/api/v1/ws?ticket=" + ticket);
+    {
+      // One unused ticket at a time: the server allows a token only a few (docs/security.md),
+      // and every client here shares one token.
+      static std::mutex one_ticket_at_a_time;
+      const std::lock_guard lock(one_ticket_at_a_time);
+      const std::string ticket = ws_ticket(ioc, host, port, token);
+      beast::get_lowest_layer(ws).connect(resolver.resolve(host, port));
+      ws.handshake(host, "/api/v1/ws?ticket=" + ticket);
+    }
     ws.write(
         net::buffer(nlohmann::json{{"jsonrpc", "2.0"},
                                    {"id", 1},

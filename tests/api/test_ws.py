@@ -1,12 +1,14 @@
 """WebSocket /api/v1/ws (JSON-RPC 2.0): tickets, origin, subscription with snapshot and
 sequence numbers, several tablets, one controlling, the dead-man pause."""
 import json
+import os
+import subprocess
 import time
 
 import pytest
 import websocket
 
-from conftest import SHORT_PLAN, call, connect, new_patient, ticket
+from conftest import ANKLED, SHORT_PLAN, call, connect, new_patient, ticket
 
 
 def test_tickets_are_single_use_and_origins_checked(server, observer):
@@ -104,3 +106,15 @@ def test_ten_tablets_at_once(server, observer):
             if json.loads(ws.recv()).get("method") == "telemetry":
                 got += 1
         ws.close()
+
+
+def test_the_benchmark_client_runs_ten_clients_on_one_token(server, observer):
+    # bench/http_load.sh's WebSocket step: ten clients of one login. The server keeps a token to
+    # a few unused tickets at a time (docs/security.md), so the client takes them one by one.
+    bench = os.path.join(os.path.dirname(ANKLED), "ankle-ws-latency")
+    r = subprocess.run([bench, "--address", f"127.0.0.1:{server.port}", "--token", observer.token,
+                        "--clients", "10", "--rate-hz", "50", "--seconds", "1"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["clients"] == 10 and summary["samples_per_client_min"] > 0, summary
