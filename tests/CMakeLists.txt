@@ -17,6 +17,12 @@ add_test(NAME lint.clang_tidy COMMAND ${PROJECT_SOURCE_DIR}/scripts/tidy.py
 set_tests_properties(lint.clang_tidy PROPERTIES LABELS "lint" TIMEOUT 1200
   PROCESSORS ${ANKLE_SLOTS_TWO_CORES} COST 300)
 
+# The README's and docs/architecture.md's layout true to the tree: every file, folder, library
+# and route they name exists (tests/docs/check_docs_truth.py).
+add_test(NAME lint.docs_truth COMMAND ${PROJECT_SOURCE_DIR}/tests/docs/check_docs_truth.py
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(lint.docs_truth PROPERTIES LABELS "lint" PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
+
 # Fuzzing the bus and trace decoders (clang's libFuzzer), bounded to 30 s.
 find_program(ANKLE_CLANGXX clang++)
 if(ANKLE_CLANGXX)
