@@ -52,7 +52,9 @@ class Server:
                                capture_output=True, text=True, timeout=30)
             assert r.returncode == 0, r.stderr
 
-    def start(self):
+    def start(self, health=200):
+        """Starts ankled and waits until /health answers `health` (503: a device refused at
+        boot, which ankled goes on serving)."""
         self.port = free_port()
         self.log = open(os.path.join(self.data_dir, "ankled.log"), "a")
         self.proc = subprocess.Popen([*self.prefix, ANKLED, "--data-dir", self.data_dir, "--listen",
@@ -63,7 +65,7 @@ class Server:
         deadline = time.time() + 20
         while time.time() < deadline:
             try:
-                if requests.get(self.base + "/health", timeout=1, verify=self.verify).status_code == 200:
+                if requests.get(self.base + "/health", timeout=1, verify=self.verify).status_code == health:
                     return self
             except (requests.ConnectionError, requests.Timeout):  # still starting, or a busy machine
                 time.sleep(0.05)

@@ -30,11 +30,16 @@ export function freePort() {
 
 /// A real ankled on the simulated device; `args` go on its command line (e.g. --config FILE),
 /// and may be changed between a stop and the next start.
+/// `simulate`: false for a device on the bus of `args`' configuration; `health`: the status
+/// /health answers once it serves (503 for a device refused at boot).
 export class Daemon {
-  constructor(dataDir, port, args = []) { Object.assign(this, { dataDir, port, args }); }
+  constructor(dataDir, port, args = [], { simulate = true, health = 200 } = {}) {
+    Object.assign(this, { dataDir, port, args, simulate, health });
+  }
 
   async start() {
-    this.proc = spawn(ANKLED, ["--data-dir", this.dataDir, "--listen", `127.0.0.1:${this.port}`, "--simulate", ...this.args],
+    this.proc = spawn(ANKLED, ["--data-dir", this.dataDir, "--listen", `127.0.0.1:${this.port}`,
+      ...(this.simulate ? ["--simulate"] : []), ...this.args],
       { stdio: ["ignore", "pipe", "pipe"] });
     this.proc.stderr.on("data", () => {});
     await new Promise((resolve, reject) => {
@@ -46,7 +51,7 @@ export class Daemon {
     });
     for (let i = 0; i < 100; i++) {
       try {
-        if ((await fetch(`http://127.0.0.1:${this.port}/api/v1/health`)).ok) return;
+        if ((await fetch(`http://127.0.0.1:${this.port}/api/v1/health`)).status === this.health) return;
       } catch { /* not yet */ }
       await new Promise((r) => setTimeout(r, 50));
     }
@@ -61,12 +66,16 @@ export class Daemon {
   }
 }
 
-export const dataDir = mkdtempSync(path.join(os.tmpdir(), "ankle-ui-"));
-for (const user of ["therapist", "colleague"]) {
-  const add = spawnSync(ANKLED, ["user", "add", user, "--role", "therapist", "--password-stdin", "--data-dir", dataDir],
-    { input: `${PASSWORD}\n` });
-  if (add.status !== 0) throw new Error(`user add failed: ${add.stderr}`);
+/// Adds therapist accounts (PASSWORD) to the database in `dir`.
+export function addUsers(dir, users = ["therapist"]) {
+  for (const user of users) {
+    const add = spawnSync(ANKLED, ["user", "add", user, "--role", "therapist", "--password-stdin", "--data-dir", dir],
+      { input: `${PASSWORD}\n` });
+    if (add.status !== 0) throw new Error(`user add failed: ${add.stderr}`);
+  }
 }
+export const dataDir = mkdtempSync(path.join(os.tmpdir(), "ankle-ui-"));
+addUsers(dataDir, ["therapist", "colleague"]);
 export const daemon = new Daemon(dataDir, await freePort());
 await daemon.start();
 export const url = `http://127.0.0.1:${daemon.port}/`;

@@ -285,7 +285,14 @@ function renderDevice() {
   // alone is a calm notice, not a fault.
   const therapist = isTherapist();
   const action = therapist ? { label: "Reset & home", onClick: resetAndHome, testid: "banner-reset" } : null;
-  clearBanners("alarm", (key) => faults.includes(key) || key === "estop-failed");
+  clearBanners("alarm", (key) => faults.includes(key) || key === "estop-failed" || (key === "refused" && d.refusal));
+  // A device refused at boot: nothing can move until a technician fixes it and restarts the server.
+  if (d.refusal) {
+    const r = d.refusal;
+    banner("alarm", "refused", `The robot did not start: node ${r.node} was refused`,
+      `${r.object ? `Object ${r.object}` : `Step ${r.step}`}: ${r.why}${r.abort_code ? ` (SDO abort ${r.abort_code})` : ""}. ` +
+      "Nothing can move. Call the technician: fix the drive, then restart the server.");
+  }
   for (const f of faults) {
     const [what, todo] = hazardWords(f);
     const e = lastEvent[f];
@@ -317,7 +324,7 @@ function onLink(link) {
   if (link === "offline" && auth.token)
     banner("link", "offline", "No connection to the robot",
       "Reconnecting… Until it is back the readings are not live and the controls are off. The emergency stop still tries; the robot's own stop button always works.");
-  else if (link === "stale")
+  else if (link === "stale" && !state.device?.refusal)  // a refused device sends no telemetry
     banner("link", "stale", "Live data delayed", "The readings are more than a second old: motion controls are off until they are fresh.");
   renderDevice();
 }

@@ -16,8 +16,8 @@ export function renderDeviceChips(d, link) {
   const faults = (d.faults || []).filter((f) => f !== "restart");
   const startup = d.latched && faults.length === 0;
   chip.textContent = (faults.length ? "SAFETY STOP" : startup ? "needs Reset & home" : stateWords(d.state)) +
-    (link === "stale" ? " (delayed)" : "");
-  chip.className = `chip ${faults.length ? "chip-fault" : startup ? "chip-notice" : "chip-state"}${link === "stale" ? " chip-delayed" : ""}`;
+    (link === "stale" && !d.refusal ? " (delayed)" : "");
+  chip.className = `chip ${faults.length || d.refusal ? "chip-fault" : startup ? "chip-notice" : "chip-state"}${link === "stale" ? " chip-delayed" : ""}`;
   chip.dataset.state = d.state;
   if (d.io_known === false) { strap.textContent = "strap: not read yet"; strap.className = "chip chip-unknown"; }
   else if (d.strap_closed) { strap.textContent = "strap closed"; strap.className = "chip chip-ok"; }

@@ -106,6 +106,7 @@ export function dateTime(unixS) {
 /// Session and device states as a therapist says them.
 export const STATE_WORDS = {
   idle: "Motors off",
+  refused: "ROBOT REFUSED",
   homing: "Moving to neutral",
   ready: "Ready",
   running: "Running",

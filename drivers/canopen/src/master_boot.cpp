@@ -84,7 +84,8 @@ BootError::BootError(std::uint8_t node, std::string step, std::string object,
                          (object.empty() ? "" : " (object " + object + ")") + ": " + why),
       node_(node),
       step_(std::move(step)),
-      object_(std::move(object)) {}
+      object_(std::move(object)),
+      reason_(why) {}
 
 BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address, std::error_code ec,
                      std::string_view protects)
@@ -93,6 +94,7 @@ BootError::BootError(std::uint8_t node, std::string step, ObjectAddress address,
           ec.message() +
               (protects.empty() ? "" : "; this object protects against " + std::string(protects))) {
   address_ = address;
+  protects_ = protects;
   if (ec.category() == sdo_category()) abort_code_ = static_cast<std::uint32_t>(ec.value());
 }
 
@@ -108,9 +110,16 @@ void Master::boot() {
   for (const std::uint8_t node : config_.drive_nodes)
     survey(node);
   survey(config_.io_node);
-  for (const std::uint8_t node : config_.drive_nodes)
-    boot_node(node, true);
-  boot_node(config_.io_node, false);
+  try {
+    for (const std::uint8_t node : config_.drive_nodes)
+      boot_node(node, true);
+    boot_node(config_.io_node, false);
+  } catch (const BootError&) {
+    // A mandatory node is refused (CiA 302-2: "NMT stop all"): the nodes booted before it
+    // leave operational, so no PDO of a half-booted robot is processed or sent.
+    send_nmt(NmtCommand::stop, 0);
+    throw;
+  }
   last_heartbeat_s_.fill(now_s());
 }
 

@@ -8,6 +8,7 @@
 #include "ankle/daemon/log.hpp"
 #include "api/routes.hpp"
 #include "api/ws_hub.hpp"
+#include "boot_refusal.hpp"
 
 namespace ankle::daemon {
 namespace routes {
@@ -85,6 +86,16 @@ std::string state_conflict_message(const CommandResult& r) {
       return std::string("not possible while the device is ") +
              std::string(control::to_string(r.state));
   }
+}
+
+void require_accepted(const DeviceService& device, const CommandResult& r) {
+  if (r.accepted) return;
+  if (const BootRefusal* refusal = device.refusal(); r.device_refused && refusal != nullptr)
+    fail(503, "device_refused",
+         "the device was refused at boot, nothing can move until it is fixed and ankled "
+         "restarted: " +
+             refusal->message);
+  fail(409, "wrong_state", state_conflict_message(r));
 }
 
 }  // namespace routes

@@ -1,5 +1,6 @@
 #include "ankle/daemon/device_service.hpp"
 
+#include "boot_refusal.hpp"
 #include "device_report.hpp"
 
 #include <pthread.h>
@@ -29,8 +30,21 @@ DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOpt
                              store::Store& store)
     : store_(store),
       limits_(device.limits),
-      stack_(std::make_unique<DeviceStack>(device)),
-      monitor_(stack_->kinematics(), stack_->rate_hz(), *this, kPublishHz) {
+      simulated_(device.can_uri.empty()),
+      kinematics_(device.geometry) {
+  try {
+    stack_ = std::make_unique<DeviceStack>(device);
+  } catch (const canopen::BootError& e) {
+    // Refused: the stack is gone with its bus (nothing more goes out), and nothing will run.
+    refusal_ = std::make_unique<const BootRefusal>(refusal_of(e));
+    log_boot_refusal(*refusal_);
+    auto body = std::make_shared<DeviceBody>();
+    body->text = refused_device_json(*refusal_, simulated_).dump();
+    device_body_.store(std::move(body));
+    return;
+  }
+  monitor_.emplace(kinematics_, stack_->rate_hz(), static_cast<session::SessionSink&>(*this),
+                   kPublishHz);
   // Every session the daemon runs has a dead-man, whether or not a tablet holds control.
   stack_->engine().arm_deadman(true);
   nodes_ = node_identities(stack_->master());
@@ -44,6 +58,7 @@ DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOpt
 }
 
 DeviceService::~DeviceService() {
+  if (!stack_) return;  // refused: nothing runs
   running_ = false;
   stack_->engine().event_doorbell().ring();  // the hub need not wait out its period
   if (hub_thread_.joinable()) hub_thread_.join();
@@ -51,10 +66,12 @@ DeviceService::~DeviceService() {
 }
 
 void DeviceService::keepalive() noexcept {
-  stack_->engine().keepalive(driver_->now_s());
+  if (stack_) stack_->engine().keepalive(driver_->now_s());
 }
 
 double DeviceService::now_s() const noexcept {
+  if (!driver_)
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - created_).count();
   return driver_->now_s();
 }
 
@@ -82,6 +99,7 @@ void DeviceService::publish(const std::string& topic, const nlohmann::json& para
 }
 
 CommandResult DeviceService::submit_and_wait(control::Command c) {
+  if (!stack_) return refused_result();
   std::unique_lock lock(mutex_);
   c.id = next_command_id_++;
   {
@@ -97,6 +115,12 @@ CommandResult DeviceService::submit_and_wait(control::Command c) {
   return {e.rejection == control::Rejection::none, e.rejection, false, e.to};
 }
 
+CommandResult DeviceService::refused_result() const noexcept {
+  CommandResult r;
+  r.device_refused = true;
+  return r;
+}
+
 CommandResult DeviceService::command(control::CommandKind kind) {
   control::Command c;
   c.kind = kind;
@@ -104,10 +128,11 @@ CommandResult DeviceService::command(control::CommandKind kind) {
 }
 
 CommandResult DeviceService::session_command(std::int64_t session_id, control::CommandKind kind) {
+  if (!stack_) return refused_result();
   const std::lock_guard serial(session_mutex_);
   {
     const std::lock_guard lock(mutex_);
-    const session::MonitoredSession* a = monitor_.active();
+    const session::MonitoredSession* a = monitor_->active();
     if (a == nullptr || a->info.id != static_cast<std::uint64_t>(session_id))
       return {false, control::Rejection::wrong_state, false, latest_state()};
   }
@@ -117,14 +142,15 @@ CommandResult DeviceService::session_command(std::int64_t session_id, control::C
 }
 
 std::optional<std::int64_t> DeviceService::active_session() const {
+  if (!monitor_) return std::nullopt;
   const std::lock_guard lock(mutex_);
-  const session::MonitoredSession* a = monitor_.active();
+  const session::MonitoredSession* a = monitor_->active();
   if (a == nullptr) return std::nullopt;
   return static_cast<std::int64_t>(a->info.id);
 }
 
 control::SessionState DeviceService::latest_state() const noexcept {
-  const control::TelemetrySample* s = monitor_.latest();
+  const control::TelemetrySample* s = monitor_ ? monitor_->latest() : nullptr;
   return s != nullptr ? s->state : SessionState::idle;
 }
 
@@ -133,6 +159,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
                                            const SessionPeople& people) {
   // One start at a time, and no pause/stop in between: the loser of two simultaneous starts
   // finds the winner's session active and is refused before it touches the loop.
+  if (!stack_) return refused_result();
   const std::lock_guard serial(session_mutex_);
   const std::shared_ptr<const void> owner =
       program.plan ? std::shared_ptr<const void>(program.plan) : program.assessment;
@@ -144,7 +171,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
   load.patient_limits = limits;
   {
     const std::lock_guard lock(mutex_);
-    if (monitor_.active() != nullptr)
+    if (monitor_->active() != nullptr)
       return {false, control::Rejection::wrong_state, false, latest_state()};
   }
   const CommandResult loaded = submit_and_wait(load);
@@ -172,7 +199,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
     info.started_by = people.started_by;
     info.plan = program.plan;
     info.assessment = program.plan ? nullptr : program.assessment;
-    monitor_.follow(std::move(info));
+    monitor_->follow(std::move(info));
     shown_.fetch_add(1, std::memory_order_release);
   }
   keepalive();  // the dead-man counts from the start
@@ -181,7 +208,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
     const std::lock_guard lock(mutex_);
     // Refused (an e-stop may have won the race): the session never ran and stays "created".
     // Unanswered, the loop may still start it: it stays active, so that stop reaches it.
-    if (!started.timed_out && monitor_.forget(static_cast<std::uint64_t>(session_id)))
+    if (!started.timed_out && monitor_->forget(static_cast<std::uint64_t>(session_id)))
       shown_.fetch_add(1, std::memory_order_release);
     return started;
   }
@@ -193,6 +220,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
 std::shared_ptr<const std::string> DeviceService::current_device_body(
     double max_age_s) const noexcept {
   std::shared_ptr<const DeviceBody> b = device_body_.load(std::memory_order_acquire);
+  if (refusal_) return {b, &b->text};  // never changes
   if (!b || b->shown != shown_.load(std::memory_order_acquire) ||
       driver_->now_s() - b->built_s > max_age_s)
     return nullptr;
@@ -200,6 +228,7 @@ std::shared_ptr<const std::string> DeviceService::current_device_body(
 }
 
 std::shared_ptr<const std::string> DeviceService::device_body() const {
+  if (refusal_) return current_device_body(0.0);
   auto b = std::make_shared<DeviceBody>();
   {
     const std::lock_guard lock(mutex_);
@@ -213,14 +242,16 @@ std::shared_ptr<const std::string> DeviceService::device_body() const {
 }
 
 nlohmann::json DeviceService::device_json() const {
+  if (refusal_) return refused_device_json(*refusal_, simulated_);
   const std::lock_guard lock(mutex_);
   return device_json_locked();
 }
 
 nlohmann::json DeviceService::device_json_locked() const {
   static const control::TelemetrySample kNoSample;
-  const control::TelemetrySample& s = monitor_.latest() != nullptr ? *monitor_.latest() : kNoSample;
-  const session::MonitoredSession* a = monitor_.active();
+  const control::TelemetrySample& s =
+      monitor_->latest() != nullptr ? *monitor_->latest() : kNoSample;
+  const session::MonitoredSession* a = monitor_->active();
   nlohmann::json drives = nlohmann::json::array();
   auto nmt = [&s](std::size_t slot) {
     return std::string(canopen::to_string(static_cast<canopen::NmtState>(s.nmt_state[slot])));
@@ -247,7 +278,8 @@ nlohmann::json DeviceService::device_json_locked() const {
       {"t_s", s.t_s},
       {"session_id", a != nullptr ? nlohmann::json(a->info.id) : nlohmann::json(nullptr)},
       {"io_known", s.io_known},
-      {"live", monitor_.latest() != nullptr && driver_->now_s() - s.t_s < 0.5}};
+      {"live", monitor_->latest() != nullptr && driver_->now_s() - s.t_s < 0.5},
+      {"refusal", nullptr}};
   j["session"] = nullptr;
   if (a != nullptr) {
     const bool started = a->started && a->started_t_s >= 0.0;
@@ -377,7 +409,7 @@ void DeviceService::store_write(const char* what, Write&& write) noexcept {
     last_store_warning_t_s_ = now;
     log::warn("store_write_failed", {{"what", what}, {"failures", store_failures_}});
     try {
-      const session::MonitoredSession* a = monitor_.active();
+      const session::MonitoredSession* a = monitor_->active();
       outbox_.emplace_back(
           "safety",
           nlohmann::json{
@@ -407,16 +439,16 @@ void DeviceService::hub() {
     double last_published_t_s = 0.0;
     {
       std::unique_lock lock(mutex_);
-      (void)monitor_.drain(stack_->engine(), driver_->now_s(), session::unix_now_s());
+      (void)monitor_->drain(stack_->engine(), driver_->now_s(), session::unix_now_s());
       shown_.fetch_add(1, std::memory_order_release);  // "live" and the time move even when idle
       const double now = driver_->now_s();
-      if (const session::MonitoredSession* a = monitor_.active();
+      if (const session::MonitoredSession* a = monitor_->active();
           a != nullptr && a->started && now - last_flush >= 1.0) {
         flush_telemetry(static_cast<std::int64_t>(a->info.id));
         last_flush = now;
       }
       outbox.swap(outbox_);
-      last_published_t_s = monitor_.last_published_t_s();
+      last_published_t_s = monitor_->last_published_t_s();
     }
     // Listeners run without the lock: they may call back (device_json()).
     for (const auto& [topic, params] : outbox)
@@ -431,10 +463,17 @@ void DeviceService::hub() {
 }
 
 std::string DeviceService::metrics_text() const {
+  if (!stack_) {
+    std::string out;
+    prometheus::gauge(out, "ankled_device_refused", "1 when the master refused the device at boot.",
+                      1);
+    return out;
+  }
   const control::LoopStats st = driver_->stats();
   std::string out;
   using prometheus::counter;
   using prometheus::gauge;
+  gauge(out, "ankled_device_refused", "1 when the master refused the device at boot.", 0);
   gauge(out, "ankled_loop_rate_hz", "Control loop rate.", st.rate_hz);
   counter(out, "ankled_loop_cycles_total", "Control loop cycles run.",
           static_cast<double>(st.cycles));
@@ -459,7 +498,7 @@ std::string DeviceService::metrics_text() const {
   counter(out, "ankled_sessions_started_total", "Sessions started since the daemon started.",
           static_cast<double>(sessions_started_));
   gauge(out, "ankled_session_active", "1 while a session runs.",
-        monitor_.active() != nullptr ? 1 : 0);
+        monitor_->active() != nullptr ? 1 : 0);
   counter(out, "ankled_store_failures_total",
           "Store writes that failed (data dropped, control went on).",
           static_cast<double>(store_failures_));

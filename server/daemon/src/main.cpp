@@ -4,7 +4,6 @@
 //   ankled run ...                   one headless session (commissioning, automated checks)
 //   ankled user add NAME --role R --password-stdin
 #include <CLI/CLI.hpp>
-#include <cstdio>
 #include <iostream>
 
 #include "ankle/canopen/master.hpp"
@@ -14,6 +13,7 @@
 #include "ankle/daemon/log.hpp"
 #include "ankle/rt/realtime.hpp"
 #include "ankle/store/store.hpp"
+#include "boot_refusal.hpp"
 #include "run_command.hpp"
 #include "serve_command.hpp"
 
@@ -79,15 +79,10 @@ int main(int argc, char** argv) {
     std::cerr << "ankled: error: " << e.what() << '\n';
     return ankle::daemon::kExitUsage;
   } catch (const ankle::canopen::BootError& e) {
-    // The node is refused: nothing was enabled. The log line is for the journal and the
-    // integrator's tools, the sentence for the person at the terminal.
-    char abort_code[12];
-    std::snprintf(abort_code, sizeof abort_code, "0x%08X", e.abort_code());
-    ankle::daemon::log::error("boot_refused", {{"node", static_cast<int>(e.node())},
-                                               {"step", e.step()},
-                                               {"object", e.object()},
-                                               {"abort_code", abort_code},
-                                               {"why", e.what()}});
+    // `ankled run`: the node is refused and nothing was enabled (`ankled` itself serves on with
+    // the refusal, DeviceService). The log line is for the journal and the integrator's tools,
+    // the sentence for the person at the terminal.
+    ankle::daemon::log_boot_refusal(ankle::daemon::refusal_of(e));
     std::cerr << "ankled: error: the device did not boot: " << e.what() << '\n';
     return 1;
   } catch (const ankle::store::StoreError& e) {

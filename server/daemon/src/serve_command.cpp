@@ -20,6 +20,7 @@
 #include "ankle/daemon/log.hpp"
 #include "ankle/rt/realtime.hpp"
 #include "ankle/store/store.hpp"
+#include "boot_refusal.hpp"
 #include "dds_setup.hpp"
 
 namespace ankle::daemon {
@@ -167,21 +168,34 @@ int serve(const ServeOptions& o) {
                 "no users yet: create the first admin with: echo 'PASSWORD' | ankled user "
                 "add NAME --role admin --password-stdin" +
                     (o.data_dir.empty() ? "" : " --data-dir " + o.data_dir)}});
-  log::info("drives_disabled", {{"msg",
-                                 "drives stay disabled until a therapist resets and "
-                                 "homes"}});
+  const BootRefusal* refusal = device.refusal();
+  if (refusal == nullptr)
+    log::info("drives_disabled", {{"msg",
+                                   "drives stay disabled until a therapist resets and "
+                                   "homes"}});
   std::cout << "ankled: tablet UI at " << url << std::endl;
+  if (refusal != nullptr)
+    std::cerr << "ankled: error: the device did not boot: " << refusal->message
+              << "\nankled: serving the refusal (GET /api/v1/device); nothing can move until it "
+                 "is fixed and ankled restarted"
+              << std::endl;
 
-  (void)sd_notify(0, "READY=1");
+  // Ready either way: a refused device is a stable state the API reports, not a start-up
+  // failure for systemd to retry (each retry would reset the nodes again to the same refusal).
+  const std::string status = refusal != nullptr ? "STATUS=device refused: " + refusal->message
+                                                : std::string("STATUS=serving");
+  (void)sd_notify(0, ("READY=1\n" + status).c_str());
   std::uint64_t watchdog_usec = 0;
   const bool watchdog = sd_watchdog_enabled(0, &watchdog_usec) > 0;
   auto last_ping = std::chrono::steady_clock::now();
   while (!g_stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    // The watchdog is fed only while the control loop answers (its telemetry is live).
+    // The watchdog is fed only while the control loop answers (its telemetry is live), or,
+    // with no loop at all, while this process serves the refusal.
     if (watchdog && std::chrono::steady_clock::now() - last_ping >
                         std::chrono::microseconds(watchdog_usec / 2)) {
-      if (device.device_json().value("live", false)) (void)sd_notify(0, "WATCHDOG=1");
+      if (refusal != nullptr || device.device_json().value("live", false))
+        (void)sd_notify(0, "WATCHDOG=1");
       last_ping = std::chrono::steady_clock::now();
     }
   }

@@ -11,7 +11,7 @@ import time
 from peers import ANKLED, ROOT, free_udp_bus, read_trace, start_drive, start_sim
 
 sys.path.insert(0, os.path.join(ROOT, "tests/api"))
-from conftest import SHORT_PLAN, Server, free_port, new_patient  # noqa: E402  (tests/api/conftest.py)
+from conftest import SHORT_PLAN, Server, new_patient  # noqa: E402  (tests/api/conftest.py)
 
 DRIVE_NODE = 2
 ENABLE = 0x0F          # controlword "enable operation" under mask 0x8F
@@ -38,17 +38,19 @@ class Rig:
                     '[safety]\nfeedback_timeout_ms = 100.0\n')
         self.server = None
 
-    def daemon(self):
-        """ankled on the bus, serving REST; its log in data_dir/ankled.log."""
+    def daemon(self, health=200):
+        """ankled on the bus, serving REST; its log in data_dir/ankled.log. `health`: the status
+        /health must answer (503 when the master refuses the device at boot)."""
         self.server = Server(data_dir=self.data_dir, extra=["--config", self.config])
         self.server.add_users()
-        self.server.start()
+        self.server.start(health=health)
         return self.server.login("therapist")
 
-    def refused_boot(self, timeout=30):
-        """ankled on the bus when its boot must fail: (exit status, stderr)."""
-        r = subprocess.run([ANKLED, "--data-dir", self.data_dir, "--listen", f"127.0.0.1:{free_port()}",
-                            "--config", self.config], capture_output=True, text=True, timeout=timeout)
+    def refused_run(self, timeout=60):
+        """`ankled run` (the headless CLI) on the bus when its boot must fail: (exit status,
+        stderr)."""
+        r = subprocess.run([ANKLED, "run", "--preset", "paper", "--cycles", "1", "--can", self.uri, "--rate-hz", "100", "--feedback-timeout-ms", "100",
+                            "--no-dds", "--timeout-s", "10"], capture_output=True, text=True, timeout=timeout)
         return r.returncode, r.stderr
 
     def log(self):

@@ -5,8 +5,10 @@ start). docs/can.md, "Independent peers":
 - the conforming drive: a session completes, and the drive's own default PDOs (RPDO2, TPDO3,
   TPDO4, on at power-on) are switched off by the master: none of their COB-IDs on the bus;
 - a drive wrong in one way is refused by name before anything moves (no drive enabled, no target
-  changed on the bus): at boot (ankled exits 1 naming node, step, object and why; log
-  `event=boot_refused node=2`) or, when it boots, by a latched fault that a reset cannot clear;
+  changed on the bus): at boot (ankled serves on with the device refused: GET /device and
+  /health name node, step, object and why, every command and session start is 503
+  `device_refused`, the log has `event=boot_refused node=2`; `ankled run` exits 1 naming them)
+  or, when it boots, by a latched fault that a reset cannot clear;
 - a drive whose TPDO2 stops mid-session: the session ends aborted with `force_missing` within
   3 cycles of its last TPDO2.
 Run by ctest (interop.canopen_drives) in a loopback-only network namespace."""
@@ -15,6 +17,7 @@ import signal
 import time
 
 import pytest
+import requests
 
 from bus_figures import figures
 from rig import DRIVE_NODE, SHORT_PLAN, Rig, nothing_moved, session, wait_for
@@ -86,17 +89,52 @@ BOOT_REFUSALS = [
 @pytest.mark.parametrize("variant,step,obj,why", BOOT_REFUSALS, ids=[v[0] for v in BOOT_REFUSALS])
 def test_a_drive_wrong_in_one_way_is_refused_at_boot_by_name_before_any_motion(tmp_path, rig_of, variant, step, obj, why):
     rig = rig_of(variant)
-    status, stderr = rig.refused_boot()
-    assert status == 1, f"ankled exited {status}:\n{stderr[-3000:]}"
-    found = [m for m in (BOOT_REFUSAL.search(line) for line in stderr.splitlines()) if m]
-    assert found, f"no boot refusal line:\n{stderr[-3000:]}"
-    node, got_step, got_obj, reason = found[-1].groups()
-    assert (int(node), got_step, got_obj.upper().replace("0X", "0x")) == (NODE, step, obj), found[-1].group(0)
-    assert re.search(why, reason, re.I), f"the reason does not say why: {reason}"
-    assert re.search(rf"event=boot_refused\b.*\bnode={NODE}\b", stderr), "no log line event=boot_refused node=2"
+    c = rig.daemon(health=503)  # ankled serves on with the refusal
+    # GET /device: refused, and by whom, which object and why.
+    d = c.device()
+    assert d["state"] == "refused" and not d["live"], d
+    r = d["refusal"]
+    assert (r["node"], r["step"], r["object"]) == (NODE, step, obj), r
+    assert re.search(why, r["why"], re.I), f"the reason does not say why: {r}"
     if variant == "no-0x1016":
         # What the object protects against: the drive would not stop by itself without a master.
-        assert re.search(r"master|stop|protect", reason, re.I), reason
+        assert r["abort_code"] == "0x06020000", r
+        assert re.search(r"master|stop", r["protects"] or "", re.I), r
+    # /health: 503 for a monitoring system, with the same refusal.
+    h = requests.get(rig.server.base + "/health", timeout=10)
+    assert h.status_code == 503 and h.json()["status"] == "device_refused", h.text
+    assert h.json()["refusal"] == r
+    # Every command and a session start: refused by name, never run.
+    for command in ("reset", "home", "disable"):
+        res = c.post(f"/device/{command}")
+        assert res.status_code == 503 and res.json()["error"]["code"] == "device_refused", res.text
+        assert f"node {NODE}" in res.json()["error"]["message"], res.text
+    sid = session(c)
+    res = c.post(f"/sessions/{sid}/start")
+    assert res.status_code == 503 and res.json()["error"]["code"] == "device_refused", res.text
+    assert c.get(f"/sessions/{sid}").json()["state"] == "created"
+    # The log: the event line and the sentence, both naming node, step, object and why.
+    log = rig.log()
+    assert re.search(rf"event=boot_refused\b.*\bnode={NODE}\b.*\bstep={step}\b", log), "no log line event=boot_refused node=2"
+    found = [m for m in (BOOT_REFUSAL.search(line) for line in log.splitlines()) if m]
+    assert found, f"no boot refusal line:\n{log[-3000:]}"
+    node, got_step, got_obj, reason = found[-1].groups()
+    assert (int(node), got_step, got_obj.upper().replace("0X", "0x")) == (NODE, step, obj), found[-1].group(0)
+    time.sleep(0.5)  # nothing goes out after the refusal, not even SYNCs
+    nothing_moved(rig)
+    frames = rig.frames()
+    assert not any(cob == 0x080 for _, cob, _ in frames), "SYNC after a refused boot"
+    nmt = [d for _, cob, d in frames if cob == 0x000]
+    assert nmt and nmt[-1] == b"\x02\x00", f"no NMT stop to all nodes after the refusal: {nmt[-3:]}"
+
+
+def test_ankled_run_exits_non_zero_naming_the_refusal(rig_of):
+    rig = rig_of("no-0x1016")
+    status, stderr = rig.refused_run()
+    assert status == 1, f"ankled run exited {status}:\n{stderr[-3000:]}"
+    found = [m for m in (BOOT_REFUSAL.search(line) for line in stderr.splitlines()) if m]
+    assert found and found[-1].group(1, 2, 3) == (str(NODE), "master-heartbeat", "0x1016:01"), stderr[-3000:]
+    assert re.search(rf"event=boot_refused\b.*\bnode={NODE}\b", stderr), stderr[-3000:]
     nothing_moved(rig)
 
 

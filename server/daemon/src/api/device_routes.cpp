@@ -11,6 +11,7 @@
 #include "ankle/json/core_json.hpp"
 #include "api/origin.hpp"
 #include "api/routes.hpp"
+#include "device_report.hpp"
 #include "openapi.hpp"
 
 namespace ankle::daemon::routes {
@@ -18,7 +19,13 @@ namespace {
 
 constexpr const char* kVersion = ANKLE_VERSION;
 
-HttpResponse health(Call&) {
+// 503 for a refused device: a monitoring system's HTTP check alarms on it (the server answers,
+// the device cannot be used), and the body says which node refused and why.
+HttpResponse health(Call& c) {
+  if (const BootRefusal* refusal = c.api.device.refusal())
+    return json_response(
+        503,
+        {{"status", "device_refused"}, {"version", kVersion}, {"refusal", refusal_json(*refusal)}});
   return json_response(200, {{"status", "ok"}, {"version", kVersion}});
 }
 
@@ -132,8 +139,7 @@ HttpResponse command(Call& c) {
   const control::CommandKind kind = which == "reset"  ? control::CommandKind::reset
                                     : which == "home" ? control::CommandKind::home
                                                       : control::CommandKind::disable;
-  const CommandResult res = c.api.device.command(kind);
-  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+  require_accepted(c.api.device, c.api.device.command(kind));
   return json_response(200, c.api.device.device_json());
 }
 

@@ -175,6 +175,10 @@ std::int64_t id_of(const std::string& text, const char* what);
 std::string bearer_token(const HttpRequest& r);
 /// Why the loop refused a command, for a 409.
 std::string state_conflict_message(const CommandResult& r);
+/// Returns when `r` was accepted; else fails: 503 `device_refused` when the master refused the
+/// device at boot (nothing can run until it is fixed and ankled restarted), 409 `wrong_state`
+/// with state_conflict_message() otherwise.
+void require_accepted(const DeviceService& device, const CommandResult& r);
 
 /// The plan of `spec`, refused (422) when it is invalid or longer than `max_session_s`: the
 /// length bounds every later sampling, metric and recording.

@@ -132,7 +132,7 @@ HttpResponse start(Call& c, std::int64_t id, const json& s) {
       c.api.device.start_session(id, program, limits,
                                  {(*patient)["id"].get<std::int64_t>(),
                                   (*patient)["pseudonym"].get<std::string>(), c.user->name});
-  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+  require_accepted(c.api.device, res);
   auto started = *c.api.store.session(id);
   started["state"] = std::string(control::to_string(res.state));
   return json_response(200, started);
@@ -151,11 +151,11 @@ HttpResponse action(Call& c) {
                                                          : control::CommandKind::load;
   if (kind == control::CommandKind::load) fail(404, "not_found", "no such action");
   const CommandResult res = c.api.device.session_command(id, kind);
-  if (!res.accepted && !res.timed_out && c.api.device.active_session() != id)
+  if (!res.accepted && !res.timed_out && !res.device_refused && c.api.device.active_session() != id)
     fail(409, "wrong_state",
          "the session is " + c.api.store.session(id)->value("state", std::string("unknown")) +
              ", not active");
-  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+  require_accepted(c.api.device, res);
   if (kind == control::CommandKind::stop) c.api.store.set_session_stopped_by(id, c.user->name);
   auto updated = *c.api.store.session(id);
   updated["state"] = std::string(control::to_string(res.state));

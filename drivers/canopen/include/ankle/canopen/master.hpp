@@ -68,10 +68,14 @@ class BootError : public std::runtime_error {
   /// The CiA 301 abort code of a refused transfer (the node's, or the client's 0x05040000 on
   /// a time-out); 0 when the failure was not an SDO abort.
   [[nodiscard]] std::uint32_t abort_code() const noexcept { return abort_code_; }
+  /// Why the node is refused: what() without the node, step and object it begins with.
+  [[nodiscard]] const std::string& reason() const noexcept { return reason_; }
+  /// What the missing or refused object protects against; empty where the step gave none.
+  [[nodiscard]] const std::string& protects() const noexcept { return protects_; }
 
  private:
   std::uint8_t node_;
-  std::string step_, object_;
+  std::string step_, object_, reason_, protects_;
   std::optional<ObjectAddress> address_;
   std::uint32_t abort_code_ = 0;
 };
@@ -176,7 +180,8 @@ class Master {
   /// Throws can::BusLoadError when the PDO set's worst-case load exceeds max_bus_load.
   Master(can::Transport& bus, MasterConfig config);
 
-  /// Boots every node from power-on to NMT operational; throws BootError. The heartbeat
+  /// Boots every node from power-on to NMT operational; throws BootError after sending NMT
+  /// stop to all nodes (those booted before the refused one leave operational). The heartbeat
   /// consumer then counts from the steady clock's now (see restart_heartbeat_watch). The
   /// nodes watch the master's heartbeat from its first one on, i.e. from the first poll().
   void boot();

@@ -6,6 +6,10 @@
 // WebSocket hub, DDS). Commands go in through the ring and are acknowledged by the loop; the
 // e-stop bypasses the ring. The loop never waits on anything here.
 //
+// A device the master refuses at boot (canopen::BootError) is kept as refused: no loop, no hub,
+// nothing on the bus after the refusal, every command and session start refused; GET /device
+// and /health say so and why until ankled is restarted (docs/can.md, "What the master checks").
+//
 // This is the one owner of "the active session": starting, pausing, resuming and stopping a
 // session are serialised here, so exactly one start wins, every motion the loop runs belongs
 // to the session that stop reaches, and the plan the loop points at lives until a later load
@@ -14,6 +18,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <functional>
 #include <map>
@@ -33,11 +38,14 @@
 
 namespace ankle::daemon {
 
+struct BootRefusal;
+
 struct CommandResult {
   bool accepted = false;
   control::Rejection rejection = control::Rejection::none;
   bool timed_out = false;  ///< the loop did not answer in time (should never happen)
   control::SessionState state = control::SessionState::idle;
+  bool device_refused = false;  ///< the device was refused at boot: nothing runs
 };
 
 class DeviceService : private session::SessionSink {
@@ -58,8 +66,10 @@ class DeviceService : private session::SessionSink {
   /// threads answer GET /device with it.
   [[nodiscard]] std::shared_ptr<const std::string> current_device_body(
       double max_age_s) const noexcept;
-  [[nodiscard]] bool simulated() const noexcept { return stack_->simulated(); }
-  [[nodiscard]] const core::Kinematics& kinematics() const noexcept { return stack_->kinematics(); }
+  [[nodiscard]] bool simulated() const noexcept { return simulated_; }
+  /// The boot's refusal; null when the device booted.
+  [[nodiscard]] const BootRefusal* refusal() const noexcept { return refusal_.get(); }
+  [[nodiscard]] const core::Kinematics& kinematics() const noexcept { return kinematics_; }
   [[nodiscard]] const safety::SafetyLimits& device_limits() const noexcept { return limits_; }
 
   /// Sends a device command (home, reset, disable) and waits (≤ 1 s) for the loop's
@@ -68,7 +78,9 @@ class DeviceService : private session::SessionSink {
   /// Pause, resume or stop of stored session `session_id`: wrong_state unless it is the
   /// active session. Serialised with start_session().
   CommandResult session_command(std::int64_t session_id, control::CommandKind kind);
-  void estop() noexcept { stack_->engine().request_estop(); }
+  void estop() noexcept {
+    if (stack_) stack_->engine().request_estop();
+  }
 
   /// Who a session is for and who starts it.
   struct SessionPeople {
@@ -119,6 +131,7 @@ class DeviceService : private session::SessionSink {
   void flush_telemetry(std::int64_t session_id);
   void publish(const std::string& topic, const nlohmann::json& params);
   CommandResult submit_and_wait(control::Command c);
+  [[nodiscard]] CommandResult refused_result() const noexcept;
   [[nodiscard]] nlohmann::json device_json_locked() const;  ///< under mutex_
   /// The state the loop reported last (idle before the first sample). Under mutex_.
   [[nodiscard]] control::SessionState latest_state() const noexcept;
@@ -128,8 +141,12 @@ class DeviceService : private session::SessionSink {
 
   store::Store& store_;
   safety::SafetyLimits limits_;
-  std::unique_ptr<DeviceStack> stack_;
-  nlohmann::json nodes_;  ///< what the nodes reported at boot (GET /device `nodes`)
+  bool simulated_;
+  core::Kinematics kinematics_;  ///< the API's plan checks need it, booted or refused
+  std::chrono::steady_clock::time_point created_ = std::chrono::steady_clock::now();
+  std::unique_ptr<const BootRefusal> refusal_;
+  std::unique_ptr<DeviceStack> stack_;  ///< null when refused
+  nlohmann::json nodes_;                ///< what the nodes reported at boot (GET /device `nodes`)
   std::unique_ptr<LoopDriver> driver_;
 
   std::atomic<bool> running_{true};
@@ -151,7 +168,7 @@ class DeviceService : private session::SessionSink {
   std::uint64_t next_command_id_ = 1;
   std::mutex submit_mutex_;   // the command ring has one producer
   std::mutex session_mutex_;  // start/pause/resume/stop of sessions, one at a time
-  session::SessionMonitor monitor_;
+  std::optional<session::SessionMonitor> monitor_;  ///< none when refused
 
   /// The 50 Hz recording of the followed session, written to the store once a second.
   std::vector<store::TelemetryRow> pending_rows_;
