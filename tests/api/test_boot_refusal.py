@@ -40,8 +40,8 @@ def test_a_robot_with_a_drive_missing_is_served_refused_and_nothing_moves(tmp_pa
 
         h = requests.get(server.base + "/health", timeout=10)
         assert h.status_code == 503, h.text
-        assert h.json()["status"] == "device_refused"
-        refusal = h.json()["refusal"]
+        assert h.json()["error"]["code"] == "device_refused"
+        refusal = h.json()["error"]["refusal"]
         assert refusal["node"] == MISSING and refusal["step"] == "boot-up", refusal
         assert refusal["object"] is None and refusal["abort_code"] is None, refusal
         assert re.search(r"no boot-up", refusal["why"]), refusal

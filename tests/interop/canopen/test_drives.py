@@ -102,8 +102,8 @@ def test_a_drive_wrong_in_one_way_is_refused_at_boot_by_name_before_any_motion(t
         assert re.search(r"master|stop", r["protects"] or "", re.I), r
     # /health: 503 for a monitoring system, with the same refusal.
     h = requests.get(rig.server.base + "/health", timeout=10)
-    assert h.status_code == 503 and h.json()["status"] == "device_refused", h.text
-    assert h.json()["refusal"] == r
+    assert h.status_code == 503 and h.json()["error"]["code"] == "device_refused", h.text
+    assert h.json()["error"]["refusal"] == r
     # Every command and a session start: refused by name, never run.
     for command in ("reset", "home", "disable"):
         res = c.post(f"/device/{command}")

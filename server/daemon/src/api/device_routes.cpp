@@ -23,9 +23,10 @@ constexpr const char* kVersion = ANKLE_VERSION;
 // the device cannot be used), and the body says which node refused and why.
 HttpResponse health(Call& c) {
   if (const BootRefusal* refusal = c.api.device.refusal())
-    return json_response(
-        503,
-        {{"status", "device_refused"}, {"version", kVersion}, {"refusal", refusal_json(*refusal)}});
+    return json_response(503, {{"error",
+                                {{"code", "device_refused"},
+                                 {"message", "the device was refused at boot: " + refusal->message},
+                                 {"refusal", refusal_json(*refusal)}}}});
   return json_response(200, {{"status", "ok"}, {"version", kVersion}});
 }
 
