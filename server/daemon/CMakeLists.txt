@@ -27,7 +27,9 @@ ankle_library(ankle_api
     src/api/patient_routes.cpp src/api/plan_routes.cpp src/api/session_routes.cpp
     src/api/assessment_routes.cpp
     src/api/user_routes.cpp src/api/audit_routes.cpp src/api/ws_hub.cpp src/api/static_files.cpp
-    src/device_service.cpp src/device_report.cpp src/boot_refusal.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp
+    src/api/device_json.cpp src/api/device_body.cpp
+    src/device_service.cpp src/store_sink.cpp src/notifier.cpp src/device_report.cpp
+    src/boot_refusal.cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp
   PUBLIC_DEPS ankle_device ankle_json ankle_session ankle_store
   PRIVATE_DEPS PkgConfig::SODIUM_D)
 foreach(v ankle_api ankle_api_asan ankle_api_tsan)

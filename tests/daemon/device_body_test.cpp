@@ -9,6 +9,7 @@
 #include <string>
 #include <thread>
 
+#include "api/device_body.hpp"
 #include "api_fixture.hpp"
 
 namespace {
@@ -48,9 +49,10 @@ TEST_F(ApiRoutes, WhatTheIoThreadCannotAnswerTakesItsLane) {
     EXPECT_FALSE(api_->answer_at_once(r)) << r.method << " " << r.path;
   }
   // A body older than two hub periods is never served, even if the hub has stopped.
-  ASSERT_EQ(api_->handle(request("GET", "/api/v1/device", observer_)).status, 200u);
+  const ankle::daemon::routes::DeviceBodyCache cache(*device_);
+  ASSERT_TRUE(cache.build());
   std::this_thread::sleep_for(std::chrono::milliseconds(40));
-  EXPECT_FALSE(device_->current_device_body(0.02));
+  EXPECT_FALSE(cache.current(0.02));
 }
 
 }  // namespace

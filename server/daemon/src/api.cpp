@@ -35,7 +35,7 @@ const Router& router() {
 }  // namespace
 
 Services::Services(DeviceService& d, store::Store& s, ApiOptions o)
-    : device(d), store(s), options(std::move(o)), hub(std::make_shared<WsHub>(d)) {
+    : device(d), device_body(d), store(s), options(std::move(o)), hub(std::make_shared<WsHub>(d)) {
   hub->attach();
 }
 
@@ -130,7 +130,7 @@ std::optional<HttpResponse> Api::answer_at_once(const HttpRequest& r) {
   // Any role may read the device. No "Bearer " prefix gives an empty token, which no cache
   // holds; an unknown, expired or not yet cached token goes the long way (401, or cached).
   if (!services_->store.cached_user_for_token(routes::bearer_token(r))) return std::nullopt;
-  const std::shared_ptr<const std::string> body = services_->device.current_device_body(max_age_s);
+  const std::shared_ptr<const std::string> body = services_->device_body.current(max_age_s);
   if (!body) return std::nullopt;
   return HttpResponse{200, "application/json", *body, {}};
 }

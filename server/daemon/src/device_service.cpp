@@ -1,53 +1,48 @@
 #include "ankle/daemon/device_service.hpp"
 
-#include "boot_refusal.hpp"
-#include "device_report.hpp"
-
 #include <pthread.h>
 
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 
-#include "ankle/canopen/cia402.hpp"
-#include "ankle/core/units.hpp"
 #include "ankle/daemon/log.hpp"
-#include "ankle/json/control_json.hpp"
-#include "ankle/json/core_json.hpp"
 #include "ankle/session/ring_reader.hpp"
-#include "prometheus_text.hpp"
+#include "boot_refusal.hpp"
+#include "device_report.hpp"
+#include "notifier.hpp"
+#include "store_sink.hpp"
 
 namespace ankle::daemon {
 namespace {
 
 using control::SessionState;
-constexpr double kRecordHz = 50.0;
 constexpr double kPublishHz = 100.0;
 
 }  // namespace
 
 DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOptions& loop,
                              store::Store& store)
-    : store_(store),
-      limits_(device.limits),
+    : limits_(device.limits),
       simulated_(device.can_uri.empty()),
-      kinematics_(device.geometry) {
+      kinematics_(device.geometry),
+      notifier_(std::make_unique<Notifier>()),
+      store_sink_(std::make_unique<StoreSink>(store, *notifier_, [this] { return now_s(); })) {
   try {
     stack_ = std::make_unique<DeviceStack>(device);
   } catch (const canopen::BootError& e) {
     // Refused: the stack is gone with its bus (nothing more goes out), and nothing will run.
     refusal_ = std::make_unique<const BootRefusal>(refusal_of(e));
     log_boot_refusal(*refusal_);
-    auto body = std::make_shared<DeviceBody>();
-    body->text = refused_device_json(*refusal_, simulated_).dump();
-    device_body_.store(std::move(body));
     return;
   }
   monitor_.emplace(kinematics_, stack_->rate_hz(), static_cast<session::SessionSink&>(*this),
                    kPublishHz);
   // Every session the daemon runs has a dead-man, whether or not a tablet holds control.
   stack_->engine().arm_deadman(true);
-  nodes_ = node_identities(stack_->master());
+  auto nodes = std::make_shared<std::vector<canopen::NodeIdentity>>();
+  for (int slot = 0; slot <= canopen::kDriveCount; ++slot)
+    nodes->push_back(stack_->master().identity(slot));
+  nodes_ = std::move(nodes);
   driver_ = std::make_unique<LoopDriver>(*stack_, LoopDriver::Clock::monotonic, loop);
   if (!driver_->realtime().affinity_error.empty())
     log::warn("loop_not_pinned", {{"error", driver_->realtime().affinity_error}});
@@ -76,27 +71,14 @@ double DeviceService::now_s() const noexcept {
 }
 
 int DeviceService::subscribe(Listener listener) {
-  const std::lock_guard lock(mutex_);
-  const int id = next_listener_++;
-  listeners_[id] = std::move(listener);
-  return id;
+  return notifier_->subscribe(std::move(listener));
 }
 
 void DeviceService::unsubscribe(int id) {
-  const std::lock_guard lock(mutex_);
-  listeners_.erase(id);
+  notifier_->unsubscribe(id);
 }
 
-void DeviceService::publish(const std::string& topic, const nlohmann::json& params) {
-  std::vector<Listener> targets;
-  {
-    const std::lock_guard lock(mutex_);
-    for (const auto& [id, l] : listeners_)
-      targets.push_back(l);
-  }
-  for (const auto& l : targets)
-    l(topic, params);
-}
+// --- Commands and sessions.
 
 CommandResult DeviceService::submit_and_wait(control::Command c) {
   if (!stack_) return refused_result();
@@ -200,7 +182,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
     info.plan = program.plan;
     info.assessment = program.plan ? nullptr : program.assessment;
     monitor_->follow(std::move(info));
-    shown_.fetch_add(1, std::memory_order_release);
+    changed();
   }
   keepalive();  // the dead-man counts from the start
   const CommandResult started = command(control::CommandKind::start);
@@ -208,8 +190,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
     const std::lock_guard lock(mutex_);
     // Refused (an e-stop may have won the race): the session never ran and stays "created".
     // Unanswered, the loop may still start it: it stays active, so that stop reaches it.
-    if (!started.timed_out && monitor_->forget(static_cast<std::uint64_t>(session_id)))
-      shown_.fetch_add(1, std::memory_order_release);
+    if (!started.timed_out && monitor_->forget(static_cast<std::uint64_t>(session_id))) changed();
     return started;
   }
   const std::lock_guard lock(mutex_);
@@ -217,107 +198,56 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
   return started;
 }
 
-std::shared_ptr<const std::string> DeviceService::current_device_body(
-    double max_age_s) const noexcept {
-  std::shared_ptr<const DeviceBody> b = device_body_.load(std::memory_order_acquire);
-  if (refusal_) return {b, &b->text};  // never changes
-  if (!b || b->shown != shown_.load(std::memory_order_acquire) ||
-      driver_->now_s() - b->built_s > max_age_s)
-    return nullptr;
-  return {b, &b->text};
-}
+// --- What the service reports.
 
-std::shared_ptr<const std::string> DeviceService::device_body() const {
-  if (refusal_) return current_device_body(0.0);
-  auto b = std::make_shared<DeviceBody>();
-  {
-    const std::lock_guard lock(mutex_);
-    b->shown = shown_.load(std::memory_order_acquire);
-    b->built_s = driver_->now_s();
-    b->text = device_json_locked().dump();
-  }
-  std::shared_ptr<const DeviceBody> built = std::move(b);
-  device_body_.store(built, std::memory_order_release);
-  return {built, &built->text};
-}
-
-nlohmann::json DeviceService::device_json() const {
-  if (refusal_) return refused_device_json(*refusal_, simulated_);
+DeviceStatus DeviceService::status() const {
+  DeviceStatus st;
+  st.simulated = simulated_;
+  st.refusal = refusal_.get();
+  if (refusal_) return st;  // never changes
   const std::lock_guard lock(mutex_);
-  return device_json_locked();
-}
-
-nlohmann::json DeviceService::device_json_locked() const {
-  static const control::TelemetrySample kNoSample;
-  const control::TelemetrySample& s =
-      monitor_->latest() != nullptr ? *monitor_->latest() : kNoSample;
-  const session::MonitoredSession* a = monitor_->active();
-  nlohmann::json drives = nlohmann::json::array();
-  auto nmt = [&s](std::size_t slot) {
-    return std::string(canopen::to_string(static_cast<canopen::NmtState>(s.nmt_state[slot])));
-  };
-  for (int i = 0; i < 3; ++i)
-    drives.push_back({{"node", i + 1},
-                      {"state", std::string(canopen::to_string(canopen::decode_statusword(
-                                    s.statusword[static_cast<std::size_t>(i)])))},
-                      {"nmt", nmt(static_cast<std::size_t>(i))}});
-  nlohmann::json j = {
-      {"state", std::string(control::to_string(s.state))},
-      {"mode", stack_->simulated() ? "simulated" : "hardware"},
-      {"pose_deg", json::degrees(s.measured_pose_rad)},
-      {"displacement_mm", json::millimetres(s.actual_displacement_m)},
-      {"force_n", s.force_n},
-      {"strap_closed", s.strap_closed},
-      {"buckle_powered", s.buckle_powered},
-      {"stop_pressed", s.stop_pressed},
-      {"drives", drives},
-      {"io_nmt", nmt(3)},
-      {"nodes", nodes_},
-      {"faults", json::hazard_names(s.latched_hazards)},
-      {"latched", s.latched},
-      {"t_s", s.t_s},
-      {"session_id", a != nullptr ? nlohmann::json(a->info.id) : nlohmann::json(nullptr)},
-      {"io_known", s.io_known},
-      {"live", monitor_->latest() != nullptr && driver_->now_s() - s.t_s < 0.5},
-      {"refusal", nullptr}};
-  j["session"] = nullptr;
-  if (a != nullptr) {
-    const bool started = a->started && a->started_t_s >= 0.0;
-    const core::Plan* plan = a->info.plan.get();
-    nlohmann::json session = {
-        {"id", a->info.id},
-        {"patient_id", a->info.patient_id},
-        {"patient_pseudonym", a->info.patient_pseudonym},
-        {"started_by", a->info.started_by},
-        {"kind", plan != nullptr ? "therapy" : "assessment"},
-        {"state", std::string(control::to_string(started ? a->state : s.state))},
-        {"started_t_s", started ? nlohmann::json(a->started_t_s) : nlohmann::json()},
-        {"progress",
-         {{"cycle", a->repetitions_done},
-          {"cycles", plan != nullptr ? plan->spec().cycles : 0},
-          {"elapsed_s", started ? s.t_s - a->started_t_s : 0.0},
-          {"plan_t_s", s.session_id == a->info.id ? s.plan_t_s : 0.0}}}};
-    if (plan != nullptr) {
-      session["plan"] = json::plan_spec(plan->spec());
-      session["duration_s"] = plan->duration_s();
-    } else {
-      const core::Assessment& as = *a->info.assessment;
-      session["assessment"] = json::assessment_spec(as.spec());
-      session["duration_s"] = as.max_duration_s();  // at most: it ends where the patient does
-      nlohmann::json found = nlohmann::json::array();
-      for (const core::DirectionResult& r : a->assessment.results)
-        found.push_back(json::direction_result(r, as.spec().motion));
-      session["assessment_directions"] = std::move(found);
-    }
-    j["session"] = std::move(session);
+  st.version = version_.load(std::memory_order_acquire);
+  st.built_s = driver_->now_s();
+  st.nodes = nodes_;
+  if (const control::TelemetrySample* s = monitor_->latest()) {
+    st.sample = *s;
+    st.live = st.built_s - s->t_s < 0.5;
   }
-  return j;
+  if (const session::MonitoredSession* a = monitor_->active()) {
+    ActiveSession& as = st.session.emplace();
+    as.info = a->info;
+    as.started = a->started;
+    as.started_t_s = a->started_t_s;
+    as.state = a->state;
+    as.repetitions_done = a->repetitions_done;
+    as.assessment_results = a->assessment.results;
+  }
+  return st;
 }
 
-// The monitor's findings, under mutex_ (the hub holds it while it drains).
+DeviceMetrics DeviceService::metrics() const {
+  DeviceMetrics m;
+  if (!stack_) {
+    m.refused = true;
+    return m;
+  }
+  m.loop = driver_->stats();
+  m.sched_fifo = driver_->realtime().sched_fifo;
+  m.can_frames_received = stack_->master().frames_received();
+  m.can_transport_errors = stack_->master().transport_errors();
+  m.telemetry_dropped = stack_->engine().dropped_telemetry();
+  m.bus_load = stack_->bus_load();
+  const std::lock_guard lock(mutex_);
+  m.sessions_started = sessions_started_;
+  m.session_active = monitor_->active() != nullptr;
+  m.store_failures = store_sink_->failures();
+  return m;
+}
+
+// --- The monitor's findings, under mutex_ (the hub holds it while it drains).
 
 void DeviceService::notify(const std::string& topic, const nlohmann::json& params) {
-  outbox_.emplace_back(topic, params);
+  notifier_->post(topic, params);
 }
 
 void DeviceService::acknowledged(const control::LoopEvent& ack) {
@@ -326,108 +256,40 @@ void DeviceService::acknowledged(const control::LoopEvent& ack) {
 }
 
 void DeviceService::started(const session::MonitoredSession& a) {
-  pending_rows_.clear();
-  last_recorded_t_s_ = -1.0;
-  store_write("session start", [&] {
-    store_.set_session_started(static_cast<std::int64_t>(a.info.id), a.info.started_by,
-                               a.started_unix_s);
-  });
+  store_sink_->started(a);
 }
 
 void DeviceService::recorded(const session::MonitoredSession& a,
                              const control::TelemetrySample& s) {
-  if (last_recorded_t_s_ >= 0.0 && s.t_s - last_recorded_t_s_ < 1.0 / kRecordHz - 1e-6) return;
-  last_recorded_t_s_ = s.t_s;
-  store::TelemetryRow row;
-  row.t_s = s.t_s - a.started_t_s;
-  const auto axis = static_cast<std::size_t>(a.info.axis());
-  row.planned_deg = core::rad_to_deg(s.planned_pose_rad[axis]);
-  row.measured_deg = core::rad_to_deg(s.measured_pose_rad[axis]);
-  for (std::size_t i = 0; i < 3; ++i) {
-    row.d_mm[i] = s.actual_displacement_m[i] * 1e3;
-    row.f_n[i] = s.force_n[i];
-  }
-  row.state = std::string(control::to_string(s.state));
-  pending_rows_.push_back(std::move(row));
+  store_sink_->recorded(a, s);
 }
 
 void DeviceService::repetition(const session::MonitoredSession& a,
                                const session::RepetitionReport& r, const nlohmann::json& report) {
-  const auto id = static_cast<std::int64_t>(a.info.id);
-  store_write("repetition", [&] { store_.add_repetition(id, r.index, report); });
-  const double elapsed_s = r.t_end_s - a.started_t_s;
-  store_write("progress", [&] {
-    store_.set_session_state(id, std::string(control::to_string(a.state)), elapsed_s,
-                             a.repetitions_done);
-  });
+  store_sink_->repetition(a, r, report);
 }
 
 void DeviceService::state_changed(const session::MonitoredSession& a, double elapsed_s,
                                   double unix_s) {
-  store_write("session state", [&] {
-    store_.set_session_state(static_cast<std::int64_t>(a.info.id),
-                             std::string(control::to_string(a.state)), elapsed_s,
-                             a.repetitions_done, unix_s);
-  });
+  store_sink_->state_changed(a, elapsed_s, unix_s);
 }
 
 void DeviceService::safety_event(const safety::SafetyEvent& e,
                                  std::optional<std::uint64_t> session_id,
                                  const nlohmann::json& notification) {
   log_safety_event(stack_->master(), e, notification);
-  std::optional<std::int64_t> session;
-  if (session_id) session = static_cast<std::int64_t>(*session_id);
-  store_write("safety event", [&] { store_.add_safety_event(session, notification); });
+  store_sink_->safety_event(session_id, notification);
 }
 
 void DeviceService::finished(const session::MonitoredSession& a, const std::string& reason,
                              double /*elapsed_s*/, double /*ended_unix_s*/,
                              const nlohmann::json& assessment_result) {
-  const auto id = static_cast<std::int64_t>(a.info.id);
-  flush_telemetry(id);
-  store_write("session end", [&] { store_.set_session_end_reason(id, reason); });
-  if (!assessment_result.is_null())
-    store_write("assessment", [&] { store_.set_assessment_result(id, assessment_result); });
+  store_sink_->finished(a, reason, assessment_result);
   // loaded_program_ keeps the plan or assessment alive while the loop points at it.
 }
 
-void DeviceService::flush_telemetry(std::int64_t session_id) {
-  store_write("telemetry", [&] { store_.add_telemetry(session_id, pending_rows_); });
-  pending_rows_.clear();  // dropped on failure: control goes on without the recording
-}
-
-template <typename Write>
-void DeviceService::store_write(const char* what, Write&& write) noexcept {
-  // Under mutex_. Storage is not safety: a full disk or a broken database must not stop the
-  // control loop or the session. The write is lost, counted, and the therapist warned.
-  try {
-    write();
-  } catch (const std::exception& e) {
-    ++store_failures_;
-    const double now = driver_->now_s();
-    if (now - last_store_warning_t_s_ < 10.0) return;  // one warning per 10 s, not per sample
-    last_store_warning_t_s_ = now;
-    log::warn("store_write_failed", {{"what", what}, {"failures", store_failures_}});
-    try {
-      const session::MonitoredSession* a = monitor_->active();
-      outbox_.emplace_back(
-          "safety",
-          nlohmann::json{
-              {"kind", "storage_failed"},
-              {"action", "none"},
-              {"warning", true},
-              {"t_s", now},
-              {"session_id", a != nullptr ? nlohmann::json(a->info.id) : nlohmann::json()},
-              {"message", std::string("the ") + what +
-                              " could not be saved: the recording is incomplete "
-                              "(failed writes: " +
-                              std::to_string(store_failures_) + ")"}});
-    } catch (...) {  // out of memory while reporting: the count above still tells
-    }
-  } catch (...) {
-    ++store_failures_;
-  }
-}
+// --- The hub thread: drain the loop's rings, record, publish, sleep until the next event or
+// publication.
 
 void DeviceService::hub() {
   double last_flush = 0.0;
@@ -435,24 +297,23 @@ void DeviceService::hub() {
   while (running_) {
     // Read before draining: an event the loop pushes after the drain ends the wait at once.
     const std::uint32_t rung = doorbell.count();
-    std::vector<std::pair<std::string, nlohmann::json>> outbox;
+    std::vector<Notifier::Notification> notifications;
     double last_published_t_s = 0.0;
     {
-      std::unique_lock lock(mutex_);
+      const std::lock_guard lock(mutex_);
       (void)monitor_->drain(stack_->engine(), driver_->now_s(), session::unix_now_s());
-      shown_.fetch_add(1, std::memory_order_release);  // "live" and the time move even when idle
+      changed();  // "live" and the time move even when idle
       const double now = driver_->now_s();
       if (const session::MonitoredSession* a = monitor_->active();
           a != nullptr && a->started && now - last_flush >= 1.0) {
-        flush_telemetry(static_cast<std::int64_t>(a->info.id));
+        store_sink_->flush_telemetry(a->info.id);
         last_flush = now;
       }
-      outbox.swap(outbox_);
+      notifications = notifier_->take();
       last_published_t_s = monitor_->last_published_t_s();
     }
-    // Listeners run without the lock: they may call back (device_json()).
-    for (const auto& [topic, params] : outbox)
-      publish(topic, params);
+    // Subscribers run without the lock: they may call back (status()).
+    notifier_->publish(notifications);
     // Events (acknowledgements, state changes, safety) wake the hub at once; telemetry is
     // collected when the next publication is due, so the published sample is at most one loop
     // period old and an idle device costs kPublishHz wake-ups a second, not one per cycle.
@@ -460,49 +321,6 @@ void DeviceService::hub() {
     const double wait_s = std::clamp(1.0 / kPublishHz - since_publish_s, 0.0005, 1.0 / kPublishHz);
     doorbell.wait_for(rung, std::chrono::nanoseconds(static_cast<std::int64_t>(wait_s * 1e9)));
   }
-}
-
-std::string DeviceService::metrics_text() const {
-  if (!stack_) {
-    std::string out;
-    prometheus::gauge(out, "ankled_device_refused", "1 when the master refused the device at boot.",
-                      1);
-    return out;
-  }
-  const control::LoopStats st = driver_->stats();
-  std::string out;
-  using prometheus::counter;
-  using prometheus::gauge;
-  gauge(out, "ankled_device_refused", "1 when the master refused the device at boot.", 0);
-  gauge(out, "ankled_loop_rate_hz", "Control loop rate.", st.rate_hz);
-  counter(out, "ankled_loop_cycles_total", "Control loop cycles run.",
-          static_cast<double>(st.cycles));
-  counter(out, "ankled_loop_overruns_total", "Wake-ups late by a whole period or more.",
-          static_cast<double>(st.overruns));
-  gauge(out, "ankled_loop_jitter_p50_us", "Median wake-up lateness.", st.jitter_p50_us);
-  gauge(out, "ankled_loop_jitter_p99_us", "99th percentile wake-up lateness.", st.jitter_p99_us);
-  gauge(out, "ankled_loop_jitter_max_us", "Worst wake-up lateness.", st.jitter_max_us);
-  gauge(out, "ankled_loop_cycle_max_us", "Longest cycle computation.", st.cycle_max_us);
-  gauge(out, "ankled_loop_sched_fifo", "1 when the loop runs SCHED_FIFO.",
-        driver_->realtime().sched_fifo ? 1 : 0);
-  counter(out, "ankled_can_frames_received_total", "CAN frames the master received.",
-          static_cast<double>(stack_->master().frames_received()));
-  counter(out, "ankled_can_transport_errors_total",
-          "CAN sends and receives that failed (interface down, transmit queue full).",
-          static_cast<double>(stack_->master().transport_errors()));
-  counter(out, "ankled_telemetry_dropped_total", "Telemetry samples the full ring refused.",
-          static_cast<double>(stack_->engine().dropped_telemetry()));
-  gauge(out, "ankled_bus_load_ratio", "Worst-case CAN bus load of the PDO configuration.",
-        stack_->bus_load());
-  const std::lock_guard lock(mutex_);
-  counter(out, "ankled_sessions_started_total", "Sessions started since the daemon started.",
-          static_cast<double>(sessions_started_));
-  gauge(out, "ankled_session_active", "1 while a session runs.",
-        monitor_->active() != nullptr ? 1 : 0);
-  counter(out, "ankled_store_failures_total",
-          "Store writes that failed (data dropped, control went on).",
-          static_cast<double>(store_failures_));
-  return out;
 }
 
 }  // namespace ankle::daemon

@@ -194,8 +194,7 @@ int serve(const ServeOptions& o) {
     // with no loop at all, while this process serves the refusal.
     if (watchdog && std::chrono::steady_clock::now() - last_ping >
                         std::chrono::microseconds(watchdog_usec / 2)) {
-      if (refusal != nullptr || device.device_json().value("live", false))
-        (void)sd_notify(0, "WATCHDOG=1");
+      if (refusal != nullptr || device.status().live) (void)sd_notify(0, "WATCHDOG=1");
       last_ping = std::chrono::steady_clock::now();
     }
   }

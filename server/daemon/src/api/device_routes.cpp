@@ -9,10 +9,11 @@
 #include "ankle/core/units.hpp"
 #include "ankle/daemon/log.hpp"
 #include "ankle/json/core_json.hpp"
+#include "api/device_json.hpp"
 #include "api/origin.hpp"
 #include "api/routes.hpp"
-#include "device_report.hpp"
 #include "openapi.hpp"
+#include "prometheus_text.hpp"
 
 namespace ankle::daemon::routes {
 namespace {
@@ -96,7 +97,7 @@ HttpResponse estop(Call& c) {
 }
 
 HttpResponse device(Call& c) {
-  return {200, "application/json", *c.api.device.device_body(), {}};
+  return {200, "application/json", *c.api.device_body.build(), {}};
 }
 
 // What a plan may ask of this device: the UI states these ranges next to its fields.
@@ -141,11 +142,47 @@ HttpResponse command(Call& c) {
                                     : which == "home" ? control::CommandKind::home
                                                       : control::CommandKind::disable;
   require_accepted(c.api.device, c.api.device.command(kind));
-  return json_response(200, c.api.device.device_json());
+  return json_response(200, device_json(c.api.device.status()));
+}
+
+std::string device_metrics_text(const DeviceMetrics& m) {
+  std::string out;
+  using prometheus::counter;
+  using prometheus::gauge;
+  gauge(out, "ankled_device_refused", "1 when the master refused the device at boot.",
+        m.refused ? 1 : 0);
+  if (m.refused) return out;  // nothing runs: no loop, no bus
+  const control::LoopStats& st = m.loop;
+  gauge(out, "ankled_loop_rate_hz", "Control loop rate.", st.rate_hz);
+  counter(out, "ankled_loop_cycles_total", "Control loop cycles run.",
+          static_cast<double>(st.cycles));
+  counter(out, "ankled_loop_overruns_total", "Wake-ups late by a whole period or more.",
+          static_cast<double>(st.overruns));
+  gauge(out, "ankled_loop_jitter_p50_us", "Median wake-up lateness.", st.jitter_p50_us);
+  gauge(out, "ankled_loop_jitter_p99_us", "99th percentile wake-up lateness.", st.jitter_p99_us);
+  gauge(out, "ankled_loop_jitter_max_us", "Worst wake-up lateness.", st.jitter_max_us);
+  gauge(out, "ankled_loop_cycle_max_us", "Longest cycle computation.", st.cycle_max_us);
+  gauge(out, "ankled_loop_sched_fifo", "1 when the loop runs SCHED_FIFO.", m.sched_fifo ? 1 : 0);
+  counter(out, "ankled_can_frames_received_total", "CAN frames the master received.",
+          static_cast<double>(m.can_frames_received));
+  counter(out, "ankled_can_transport_errors_total",
+          "CAN sends and receives that failed (interface down, transmit queue full).",
+          static_cast<double>(m.can_transport_errors));
+  counter(out, "ankled_telemetry_dropped_total", "Telemetry samples the full ring refused.",
+          static_cast<double>(m.telemetry_dropped));
+  gauge(out, "ankled_bus_load_ratio", "Worst-case CAN bus load of the PDO configuration.",
+        m.bus_load);
+  counter(out, "ankled_sessions_started_total", "Sessions started since the daemon started.",
+          static_cast<double>(m.sessions_started));
+  gauge(out, "ankled_session_active", "1 while a session runs.", m.session_active ? 1 : 0);
+  counter(out, "ankled_store_failures_total",
+          "Store writes that failed (data dropped, control went on).",
+          static_cast<double>(m.store_failures));
+  return out;
 }
 
 HttpResponse metrics(Call& c) {
-  std::string body = c.api.device.metrics_text();
+  std::string body = device_metrics_text(c.api.device.metrics());
   if (c.api.http_metrics) body += c.api.http_metrics();
   return {200, "text/plain; version=0.0.4", body, {}};
 }

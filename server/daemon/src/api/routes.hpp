@@ -29,6 +29,7 @@
 #include "ankle/json/api_input.hpp"
 #include "ankle/safety/supervisor.hpp"
 #include "ankle/store/store.hpp"
+#include "api/device_body.hpp"
 #include "api/router.hpp"
 
 namespace ankle::daemon::routes {
@@ -129,6 +130,7 @@ struct Services {
   Services& operator=(const Services&) = delete;
 
   DeviceService& device;
+  DeviceBodyCache device_body;
   store::Store& store;
   ApiOptions options;
   std::shared_ptr<WsHub> hub;

@@ -6,6 +6,7 @@
 #include <chrono>
 
 #include "ankle/json/json_input.hpp"
+#include "api/device_json.hpp"
 #include "api/origin.hpp"
 #include "api/routes.hpp"
 
@@ -148,7 +149,8 @@ void WsHub::on_message(const std::shared_ptr<WsConnection>& c, const std::string
     client.topics = topics;
     client.rate_hz = rate;
     lock.unlock();
-    json result = {{"topics", topics}, {"rate_hz", rate}, {"snapshot", device_.device_json()}};
+    json result = {
+        {"topics", topics}, {"rate_hz", rate}, {"snapshot", device_json(device_.status())}};
     return reply(c, id, result);
   }
   if (method == "keepalive") {

@@ -1,14 +1,14 @@
 // The daemon's non-real-time side of the control loop: it owns the device stack and the
 // real-time loop (LoopDriver), and a hub thread that drains the loop's rings when the loop rings
 // for an event and when telemetry is due (100 Hz). The hub's SessionMonitor keeps the latest
-// device snapshot and follows the running session; this class is its sink: the store (session
-// states, repetitions, safety events, a 50 Hz telemetry recording) and the subscribers (the
-// WebSocket hub, DDS). Commands go in through the ring and are acknowledged by the loop; the
-// e-stop bypasses the ring. The loop never waits on anything here.
+// device snapshot and follows the running session; its findings go to the store (StoreSink)
+// and to the subscribers (Notifier: the WebSocket hub, DDS). Commands go in through the ring
+// and are acknowledged by the loop; the e-stop bypasses the ring. The loop never waits on
+// anything here. What it reports are values (device_status.hpp): the API makes the JSON.
 //
 // A device the master refuses at boot (canopen::BootError) is kept as refused: no loop, no hub,
 // nothing on the bus after the refusal, every command and session start refused; GET /device
-// and /health say so and why until ankled is restarted (docs/can.md, "What the master checks").
+// and /health say so and why until ankled is restarted (docs/can.md, "A refused device").
 //
 // This is the one owner of "the active session": starting, pausing, resuming and stopping a
 // session are serialised here, so exactly one start wins, every motion the loop runs belongs
@@ -32,6 +32,7 @@
 
 #include "ankle/control/control_loop.hpp"
 #include "ankle/daemon/device_stack.hpp"
+#include "ankle/daemon/device_status.hpp"
 #include "ankle/daemon/loop_driver.hpp"
 #include "ankle/session/session_monitor.hpp"
 #include "ankle/store/store.hpp"
@@ -39,6 +40,8 @@
 namespace ankle::daemon {
 
 struct BootRefusal;
+class Notifier;
+class StoreSink;
 
 struct CommandResult {
   bool accepted = false;
@@ -55,17 +58,14 @@ class DeviceService : private session::SessionSink {
   DeviceService(const DeviceService&) = delete;
   DeviceService& operator=(const DeviceService&) = delete;
 
-  /// GET /device: always answers, from the latest telemetry. `session` describes the active
-  /// session (patient, plan, progress), so that a reloaded or second tablet finds it.
-  [[nodiscard]] nlohmann::json device_json() const;
-  /// device_json() serialised, built at most once per change of what it shows (a drain of the
-  /// loop's rings, a session followed or forgotten). May wait for the hub's lock.
-  [[nodiscard]] std::shared_ptr<const std::string> device_body() const;
-  /// The body device_body() built last, if nothing it shows has changed since and it is at
-  /// most `max_age_s` old ("live" is judged by its age); null otherwise. Never waits: the I/O
-  /// threads answer GET /device with it.
-  [[nodiscard]] std::shared_ptr<const std::string> current_device_body(
-      double max_age_s) const noexcept;
+  /// What GET /device shows, from the latest telemetry: always answers. May wait for the hub's
+  /// lock.
+  [[nodiscard]] DeviceStatus status() const;
+  /// The version status() would carry now; never waits (the I/O threads check a cached body
+  /// against it).
+  [[nodiscard]] std::uint64_t status_version() const noexcept {
+    return version_.load(std::memory_order_acquire);
+  }
   [[nodiscard]] bool simulated() const noexcept { return simulated_; }
   /// The boot's refusal; null when the device booted.
   [[nodiscard]] const BootRefusal* refusal() const noexcept { return refusal_.get(); }
@@ -111,8 +111,8 @@ class DeviceService : private session::SessionSink {
   int subscribe(Listener listener);
   void unsubscribe(int id);
 
-  /// Prometheus text for the loop and the device.
-  [[nodiscard]] std::string metrics_text() const;
+  /// The loop's, the bus's and the service's counters (/metrics).
+  [[nodiscard]] DeviceMetrics metrics() const;
 
  private:
   void hub();
@@ -128,41 +128,29 @@ class DeviceService : private session::SessionSink {
                     const nlohmann::json& notification) override;
   void finished(const session::MonitoredSession& a, const std::string& reason, double elapsed_s,
                 double ended_unix_s, const nlohmann::json& assessment_result) override;
-  void flush_telemetry(std::int64_t session_id);
-  void publish(const std::string& topic, const nlohmann::json& params);
   CommandResult submit_and_wait(control::Command c);
   [[nodiscard]] CommandResult refused_result() const noexcept;
-  [[nodiscard]] nlohmann::json device_json_locked() const;  ///< under mutex_
   /// The state the loop reported last (idle before the first sample). Under mutex_.
   [[nodiscard]] control::SessionState latest_state() const noexcept;
-  /// A store write from the hub: a failure is counted and reported, never thrown.
-  template <typename Write>
-  void store_write(const char* what, Write&& write) noexcept;
+  void changed() noexcept { version_.fetch_add(1, std::memory_order_release); }
 
-  store::Store& store_;
   safety::SafetyLimits limits_;
   bool simulated_;
   core::Kinematics kinematics_;  ///< the API's plan checks need it, booted or refused
   std::chrono::steady_clock::time_point created_ = std::chrono::steady_clock::now();
   std::unique_ptr<const BootRefusal> refusal_;
-  std::unique_ptr<DeviceStack> stack_;  ///< null when refused
-  nlohmann::json nodes_;                ///< what the nodes reported at boot (GET /device `nodes`)
+  std::unique_ptr<DeviceStack> stack_;                               ///< null when refused
+  std::shared_ptr<const std::vector<canopen::NodeIdentity>> nodes_;  ///< as they booted
   std::unique_ptr<LoopDriver> driver_;
+  std::unique_ptr<Notifier> notifier_;
+  std::unique_ptr<StoreSink> store_sink_;
 
   std::atomic<bool> running_{true};
   std::thread hub_thread_;
+  /// Bumped under mutex_ whenever monitor_ changes (status_version()).
+  std::atomic<std::uint64_t> version_{1};
 
-  /// GET /device's body and what it showed: `shown` is bumped under mutex_ whenever monitor_
-  /// changes, so a body built under mutex_ with the same count is current.
-  struct DeviceBody {
-    std::uint64_t shown = 0;
-    double built_s = 0.0;
-    std::string text;
-  };
-  std::atomic<std::uint64_t> shown_{1};
-  mutable std::atomic<std::shared_ptr<const DeviceBody>> device_body_;
-
-  mutable std::mutex mutex_;  // everything below; never taken by the loop
+  mutable std::mutex mutex_;  // everything below, and the store sink; never taken by the loop
   std::condition_variable acked_;
   std::map<std::uint64_t, control::LoopEvent> acks_;
   std::uint64_t next_command_id_ = 1;
@@ -170,21 +158,11 @@ class DeviceService : private session::SessionSink {
   std::mutex session_mutex_;  // start/pause/resume/stop of sessions, one at a time
   std::optional<session::SessionMonitor> monitor_;  ///< none when refused
 
-  /// The 50 Hz recording of the followed session, written to the store once a second.
-  std::vector<store::TelemetryRow> pending_rows_;
-  double last_recorded_t_s_ = -1.0;
   /// The plan or assessment the loop points at: replaced only once a later load has been
   /// acknowledged.
   std::shared_ptr<const void> loaded_program_;
   /// Programs of loads the loop never answered: it may still take them, so they live on.
   std::vector<std::shared_ptr<const void>> abandoned_programs_;
-  std::uint64_t store_failures_ = 0;
-  double last_store_warning_t_s_ = -1e9;
-
-  /// Notifications made under the lock, published by the hub after it lets go.
-  std::vector<std::pair<std::string, nlohmann::json>> outbox_;
-  std::map<int, Listener> listeners_;
-  int next_listener_ = 1;
   std::uint64_t sessions_started_ = 0;
 };
 

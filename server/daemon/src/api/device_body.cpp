@@ -1,0 +1,27 @@
+#include "api/device_body.hpp"
+
+#include "api/device_json.hpp"
+
+namespace ankle::daemon::routes {
+
+std::shared_ptr<const std::string> DeviceBodyCache::current(double max_age_s) const noexcept {
+  std::shared_ptr<const Body> b = body_.load(std::memory_order_acquire);
+  if (!b) return nullptr;
+  if (device_.refusal() == nullptr &&
+      (b->version != device_.status_version() || device_.now_s() - b->built_s > max_age_s))
+    return nullptr;
+  return {b, &b->text};
+}
+
+std::shared_ptr<const std::string> DeviceBodyCache::build() const {
+  const DeviceStatus status = device_.status();
+  auto b = std::make_shared<Body>();
+  b->version = status.version;
+  b->built_s = status.built_s;
+  b->text = device_json(status).dump();
+  std::shared_ptr<const Body> built = std::move(b);
+  body_.store(built, std::memory_order_release);
+  return {built, &built->text};
+}
+
+}  // namespace ankle::daemon::routes

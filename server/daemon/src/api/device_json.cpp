@@ -1,0 +1,139 @@
+#include "api/device_json.hpp"
+
+#include <string>
+
+#include "ankle/canopen/cia402.hpp"
+#include "ankle/json/assessment_json.hpp"
+#include "ankle/json/control_json.hpp"
+#include "ankle/json/core_json.hpp"
+
+namespace ankle::daemon::routes {
+namespace {
+
+using Json = nlohmann::json;
+
+Json node_json(const canopen::NodeIdentity& id, bool drive) {
+  return {{"node", id.node},
+          {"role", drive ? "drive" : "io"},
+          {"device_type", canopen::hex32(id.device_type)},
+          {"vendor_id", canopen::hex32(id.vendor_id)},
+          {"product_code", canopen::hex32(id.product_code)},
+          {"revision", canopen::hex32(id.revision)},
+          {"serial_number", canopen::hex32(id.serial_number)},
+          {"name", id.device_name},
+          {"hardware_version", id.hardware_version},
+          {"software_version", id.software_version}};
+}
+
+Json text_or_null(const std::string& t) {
+  return t.empty() ? Json() : Json(t);
+}
+
+/// A refused device: nothing measured (nulls), no nodes, no session, nothing live.
+Json refused_device_json(const DeviceStatus& st) {
+  const Json unknown = {nullptr, nullptr, nullptr};
+  Json drives = Json::array();
+  for (int node = 1; node <= canopen::kDriveCount; ++node)
+    drives.push_back({{"node", node}, {"state", "unknown"}, {"nmt", "unknown"}});
+  return {{"state", "refused"},
+          {"mode", st.simulated ? "simulated" : "hardware"},
+          {"pose_deg", unknown},
+          {"displacement_mm", unknown},
+          {"force_n", unknown},
+          {"strap_closed", false},
+          {"buckle_powered", false},
+          {"stop_pressed", false},
+          {"drives", std::move(drives)},
+          {"io_nmt", "unknown"},
+          {"nodes", Json::array()},
+          {"faults", Json::array()},
+          {"latched", false},
+          {"t_s", 0.0},
+          {"session_id", nullptr},
+          {"io_known", false},
+          {"live", false},
+          {"session", nullptr},
+          {"refusal", refusal_json(*st.refusal)}};
+}
+
+Json session_json(const ActiveSession& a, const control::TelemetrySample& s) {
+  const bool started = a.started && a.started_t_s >= 0.0;
+  const core::Plan* plan = a.info.plan.get();
+  Json session = {{"id", a.info.id},
+                  {"patient_id", a.info.patient_id},
+                  {"patient_pseudonym", a.info.patient_pseudonym},
+                  {"started_by", a.info.started_by},
+                  {"kind", plan != nullptr ? "therapy" : "assessment"},
+                  {"state", std::string(control::to_string(started ? a.state : s.state))},
+                  {"started_t_s", started ? Json(a.started_t_s) : Json()},
+                  {"progress",
+                   {{"cycle", a.repetitions_done},
+                    {"cycles", plan != nullptr ? plan->spec().cycles : 0},
+                    {"elapsed_s", started ? s.t_s - a.started_t_s : 0.0},
+                    {"plan_t_s", s.session_id == a.info.id ? s.plan_t_s : 0.0}}}};
+  if (plan != nullptr) {
+    session["plan"] = ankle::json::plan_spec(plan->spec());
+    session["duration_s"] = plan->duration_s();
+  } else {
+    const core::Assessment& as = *a.info.assessment;
+    session["assessment"] = ankle::json::assessment_spec(as.spec());
+    session["duration_s"] = as.max_duration_s();  // at most: it ends where the patient does
+    Json found = Json::array();
+    for (const core::DirectionResult& r : a.assessment_results)
+      found.push_back(ankle::json::direction_result(r, as.spec().motion));
+    session["assessment_directions"] = std::move(found);
+  }
+  return session;
+}
+
+}  // namespace
+
+nlohmann::json refusal_json(const BootRefusal& r) {
+  return {{"node", r.node},
+          {"step", r.step},
+          {"object", text_or_null(r.object)},
+          {"abort_code", text_or_null(abort_code_text(r.abort_code))},
+          {"why", r.reason},
+          {"protects", text_or_null(r.protects)},
+          {"message", r.message}};
+}
+
+nlohmann::json device_json(const DeviceStatus& st) {
+  if (st.refusal != nullptr) return refused_device_json(st);
+  static const control::TelemetrySample kNoSample;
+  const control::TelemetrySample& s = st.sample ? *st.sample : kNoSample;
+  Json drives = Json::array();
+  auto nmt = [&s](std::size_t slot) {
+    return std::string(canopen::to_string(static_cast<canopen::NmtState>(s.nmt_state[slot])));
+  };
+  for (int i = 0; i < 3; ++i)
+    drives.push_back({{"node", i + 1},
+                      {"state", std::string(canopen::to_string(canopen::decode_statusword(
+                                    s.statusword[static_cast<std::size_t>(i)])))},
+                      {"nmt", nmt(static_cast<std::size_t>(i))}});
+  Json nodes = Json::array();
+  if (st.nodes)
+    for (std::size_t slot = 0; slot < st.nodes->size(); ++slot)
+      nodes.push_back(node_json((*st.nodes)[slot], slot < canopen::kDriveCount));
+  return {{"state", std::string(control::to_string(s.state))},
+          {"mode", st.simulated ? "simulated" : "hardware"},
+          {"pose_deg", ankle::json::degrees(s.measured_pose_rad)},
+          {"displacement_mm", ankle::json::millimetres(s.actual_displacement_m)},
+          {"force_n", s.force_n},
+          {"strap_closed", s.strap_closed},
+          {"buckle_powered", s.buckle_powered},
+          {"stop_pressed", s.stop_pressed},
+          {"drives", std::move(drives)},
+          {"io_nmt", nmt(3)},
+          {"nodes", std::move(nodes)},
+          {"faults", ankle::json::hazard_names(s.latched_hazards)},
+          {"latched", s.latched},
+          {"t_s", s.t_s},
+          {"session_id", st.session ? Json(st.session->info.id) : Json(nullptr)},
+          {"io_known", s.io_known},
+          {"live", st.live},
+          {"session", st.session ? session_json(*st.session, s) : Json(nullptr)},
+          {"refusal", nullptr}};
+}
+
+}  // namespace ankle::daemon::routes

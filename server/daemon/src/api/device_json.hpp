@@ -1,0 +1,15 @@
+// The device's status as the API gives it: GET /device, the WebSocket's snapshot and, for a
+// device refused at boot, /health's refusal (docs/openapi.json `Device`, `BootRefusal`).
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "ankle/daemon/device_status.hpp"
+#include "boot_refusal.hpp"
+
+namespace ankle::daemon::routes {
+
+[[nodiscard]] nlohmann::json device_json(const DeviceStatus& status);
+[[nodiscard]] nlohmann::json refusal_json(const BootRefusal& refusal);
+
+}  // namespace ankle::daemon::routes
