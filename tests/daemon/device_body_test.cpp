@@ -9,8 +9,8 @@
 #include <string>
 #include <thread>
 
-#include "api/device_body.hpp"
 #include "api_fixture.hpp"
+#include "device_body.hpp"
 
 namespace {
 

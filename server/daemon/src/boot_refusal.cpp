@@ -1,8 +1,8 @@
-#include "boot_refusal.hpp"
+#include "ankle/daemon/boot_refusal.hpp"
 
 #include <cstdio>
 
-#include "ankle/daemon/log.hpp"
+#include "ankle/device/log.hpp"
 
 namespace ankle::daemon {
 

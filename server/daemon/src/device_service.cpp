@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <chrono>
 
-#include "ankle/daemon/log.hpp"
+#include "ankle/daemon/boot_refusal.hpp"
+#include "ankle/device/log.hpp"
 #include "ankle/session/ring_reader.hpp"
-#include "boot_refusal.hpp"
 #include "device_report.hpp"
 #include "notifier.hpp"
 #include "store_sink.hpp"

@@ -10,10 +10,10 @@
 #include "ankle/cli/args.hpp"
 #include "ankle/config/daemon_config.hpp"
 #include "ankle/config/geometry_toml.hpp"
-#include "ankle/daemon/log.hpp"
+#include "ankle/daemon/boot_refusal.hpp"
+#include "ankle/device/log.hpp"
 #include "ankle/rt/realtime.hpp"
 #include "ankle/store/store.hpp"
-#include "boot_refusal.hpp"
 #include "run_command.hpp"
 #include "serve_command.hpp"
 

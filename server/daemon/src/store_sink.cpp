@@ -1,7 +1,7 @@
 #include "store_sink.hpp"
 
 #include "ankle/core/units.hpp"
-#include "ankle/daemon/log.hpp"
+#include "ankle/device/log.hpp"
 
 namespace ankle::daemon {
 namespace {
