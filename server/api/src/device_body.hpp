@@ -8,13 +8,15 @@
 #include <memory>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "ankle/daemon/device_service.hpp"
 
 namespace ankle::daemon::routes {
 
 class DeviceBodyCache {
  public:
-  explicit DeviceBodyCache(const DeviceService& device) : device_(device) {}
+  explicit DeviceBodyCache(const DeviceService& device);
 
   /// The body of the device's status now, built (may wait for the hub's lock) and kept.
   [[nodiscard]] std::shared_ptr<const std::string> build() const;
@@ -30,6 +32,7 @@ class DeviceBodyCache {
     std::string text;
   };
   const DeviceService& device_;
+  const nlohmann::json nodes_;  ///< what the nodes reported at boot: made once
   mutable std::atomic<std::shared_ptr<const Body>> body_;
 };
 

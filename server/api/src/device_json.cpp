@@ -98,7 +98,15 @@ nlohmann::json refusal_json(const BootRefusal& r) {
           {"message", r.message}};
 }
 
-nlohmann::json device_json(const DeviceStatus& st) {
+nlohmann::json nodes_json(const DeviceStatus& st) {
+  Json nodes = Json::array();
+  if (st.nodes)
+    for (std::size_t slot = 0; slot < st.nodes->size(); ++slot)
+      nodes.push_back(node_json((*st.nodes)[slot], slot < canopen::kDriveCount));
+  return nodes;
+}
+
+nlohmann::json device_json(const DeviceStatus& st, const nlohmann::json* nodes) {
   if (st.refusal != nullptr) return refused_device_json(st);
   static const control::TelemetrySample kNoSample;
   const control::TelemetrySample& s = st.sample ? *st.sample : kNoSample;
@@ -111,10 +119,6 @@ nlohmann::json device_json(const DeviceStatus& st) {
                       {"state", std::string(canopen::to_string(canopen::decode_statusword(
                                     s.statusword[static_cast<std::size_t>(i)])))},
                       {"nmt", nmt(static_cast<std::size_t>(i))}});
-  Json nodes = Json::array();
-  if (st.nodes)
-    for (std::size_t slot = 0; slot < st.nodes->size(); ++slot)
-      nodes.push_back(node_json((*st.nodes)[slot], slot < canopen::kDriveCount));
   return {{"state", std::string(control::to_string(s.state))},
           {"mode", st.simulated ? "simulated" : "hardware"},
           {"pose_deg", ankle::json::degrees(s.measured_pose_rad)},
@@ -125,7 +129,7 @@ nlohmann::json device_json(const DeviceStatus& st) {
           {"stop_pressed", s.stop_pressed},
           {"drives", std::move(drives)},
           {"io_nmt", nmt(3)},
-          {"nodes", std::move(nodes)},
+          {"nodes", nodes != nullptr ? *nodes : nodes_json(st)},
           {"faults", ankle::json::hazard_names(s.latched_hazards)},
           {"latched", s.latched},
           {"t_s", s.t_s},

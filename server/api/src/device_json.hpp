@@ -9,7 +9,12 @@
 
 namespace ankle::daemon::routes {
 
-[[nodiscard]] nlohmann::json device_json(const DeviceStatus& status);
+/// `nodes`: the status's nodes as nodes_json() made them, when the caller keeps them (they
+/// never change after the boot); null: made here.
+[[nodiscard]] nlohmann::json device_json(const DeviceStatus& status,
+                                         const nlohmann::json* nodes = nullptr);
+/// GET /device's `nodes`: what each node reported at boot.
+[[nodiscard]] nlohmann::json nodes_json(const DeviceStatus& status);
 [[nodiscard]] nlohmann::json refusal_json(const BootRefusal& refusal);
 
 }  // namespace ankle::daemon::routes
