@@ -264,9 +264,9 @@ void DeviceService::recorded(const session::MonitoredSession& a,
   store_sink_->recorded(a, s);
 }
 
-void DeviceService::repetition(const session::MonitoredSession& a,
-                               const session::RepetitionReport& r, const nlohmann::json& report) {
-  store_sink_->repetition(a, r, report);
+void DeviceService::repetition(const session::MonitoredSession& a, const store::Repetition& r,
+                               const nlohmann::json& /*report*/) {
+  store_sink_->repetition(a, r);
 }
 
 void DeviceService::state_changed(const session::MonitoredSession& a, double elapsed_s,
@@ -278,13 +278,13 @@ void DeviceService::safety_event(const safety::SafetyEvent& e,
                                  std::optional<std::uint64_t> session_id,
                                  const nlohmann::json& notification) {
   log_safety_event(stack_->master(), e, notification);
-  store_sink_->safety_event(session_id, notification);
+  store_sink_->safety_event(e, session_id);
 }
 
 void DeviceService::finished(const session::MonitoredSession& a, const std::string& reason,
                              double /*elapsed_s*/, double /*ended_unix_s*/,
-                             const nlohmann::json& assessment_result) {
-  store_sink_->finished(a, reason, assessment_result);
+                             const nlohmann::json& /*assessment_result*/) {
+  store_sink_->finished(a, reason);
   // loaded_program_ keeps the plan or assessment alive while the loop points at it.
 }
 

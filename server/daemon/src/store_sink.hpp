@@ -27,12 +27,10 @@ class StoreSink {
 
   void started(const session::MonitoredSession& a);
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s);
-  void repetition(const session::MonitoredSession& a, const session::RepetitionReport& r,
-                  const nlohmann::json& report);
+  void repetition(const session::MonitoredSession& a, const store::Repetition& r);
   void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s);
-  void safety_event(std::optional<std::uint64_t> session_id, const nlohmann::json& notification);
-  void finished(const session::MonitoredSession& a, const std::string& reason,
-                const nlohmann::json& assessment_result);
+  void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> session_id);
+  void finished(const session::MonitoredSession& a, const std::string& reason);
   /// Writes the recording gathered so far (the hub calls it once a second).
   void flush_telemetry(std::uint64_t session_id);
 
