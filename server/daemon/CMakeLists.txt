@@ -7,7 +7,8 @@ pkg_check_modules(SODIUM_D REQUIRED IMPORTED_TARGET libsodium)
 find_package(OpenSSL REQUIRED)
 
 ankle_library(ankle_service
-  SOURCES src/device_service.cpp src/device_report.cpp
+  SOURCES src/device_service.cpp src/store_sink.cpp src/notifier.cpp src/device_report.cpp
+    src/boot_refusal.cpp
   PUBLIC_DEPS ankle_device ankle_http ankle_json ankle_session ankle_store)
 foreach(v ankle_service ankle_service_asan ankle_service_tsan)
   if(TARGET ${v})

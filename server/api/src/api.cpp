@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 
+#include "ankle/daemon/boot_refusal.hpp"
 #include "ankle/device/log.hpp"
 #include "routes.hpp"
 #include "ws_hub.hpp"
@@ -34,7 +35,7 @@ const Router& router() {
 }  // namespace
 
 Services::Services(DeviceService& d, store::Store& s, ApiOptions o)
-    : device(d), store(s), options(std::move(o)), hub(std::make_shared<WsHub>(d)) {
+    : device(d), device_body(d), store(s), options(std::move(o)), hub(std::make_shared<WsHub>(d)) {
   hub->attach();
 }
 
@@ -87,6 +88,16 @@ std::string state_conflict_message(const CommandResult& r) {
   }
 }
 
+void require_accepted(const DeviceService& device, const CommandResult& r) {
+  if (r.accepted) return;
+  if (const BootRefusal* refusal = device.refusal(); r.device_refused && refusal != nullptr)
+    fail(503, "device_refused",
+         "the device was refused at boot, nothing can move until it is fixed and ankled "
+         "restarted: " +
+             refusal->message);
+  fail(409, "wrong_state", state_conflict_message(r));
+}
+
 }  // namespace routes
 
 using routes::ApiError;
@@ -119,7 +130,7 @@ std::optional<HttpResponse> Api::answer_at_once(const HttpRequest& r) {
   // Any role may read the device. No "Bearer " prefix gives an empty token, which no cache
   // holds; an unknown, expired or not yet cached token goes the long way (401, or cached).
   if (!services_->store.cached_user_for_token(routes::bearer_token(r))) return std::nullopt;
-  const std::shared_ptr<const std::string> body = services_->device.current_device_body(max_age_s);
+  const std::shared_ptr<const std::string> body = services_->device_body.current(max_age_s);
   if (!body) return std::nullopt;
   return HttpResponse{200, "application/json", *body, {}};
 }

@@ -8,7 +8,9 @@
 #include "ankle/core/transfer.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/device/log.hpp"
+#include "ankle/http/prometheus_text.hpp"
 #include "ankle/json/core_json.hpp"
+#include "device_json.hpp"
 #include "openapi.hpp"
 #include "origin.hpp"
 #include "routes.hpp"
@@ -18,7 +20,14 @@ namespace {
 
 constexpr const char* kVersion = ANKLE_VERSION;
 
-HttpResponse health(Call&) {
+// 503 for a refused device: a monitoring system's HTTP check alarms on it (the server answers,
+// the device cannot be used), and the body says which node refused and why.
+HttpResponse health(Call& c) {
+  if (const BootRefusal* refusal = c.api.device.refusal())
+    return json_response(503, {{"error",
+                                {{"code", "device_refused"},
+                                 {"message", "the device was refused at boot: " + refusal->message},
+                                 {"refusal", refusal_json(*refusal)}}}});
   return json_response(200, {{"status", "ok"}, {"version", kVersion}});
 }
 
@@ -88,7 +97,7 @@ HttpResponse estop(Call& c) {
 }
 
 HttpResponse device(Call& c) {
-  return {200, "application/json", *c.api.device.device_body(), {}};
+  return {200, "application/json", *c.api.device_body.build(), {}};
 }
 
 // What a plan may ask of this device: the UI states these ranges next to its fields.
@@ -132,13 +141,48 @@ HttpResponse command(Call& c) {
   const control::CommandKind kind = which == "reset"  ? control::CommandKind::reset
                                     : which == "home" ? control::CommandKind::home
                                                       : control::CommandKind::disable;
-  const CommandResult res = c.api.device.command(kind);
-  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
-  return json_response(200, c.api.device.device_json());
+  require_accepted(c.api.device, c.api.device.command(kind));
+  return json_response(200, device_json(c.api.device.status()));
+}
+
+std::string device_metrics_text(const DeviceMetrics& m) {
+  std::string out;
+  using prometheus::counter;
+  using prometheus::gauge;
+  gauge(out, "ankled_device_refused", "1 when the master refused the device at boot.",
+        m.refused ? 1 : 0);
+  if (m.refused) return out;  // nothing runs: no loop, no bus
+  const control::LoopStats& st = m.loop;
+  gauge(out, "ankled_loop_rate_hz", "Control loop rate.", st.rate_hz);
+  counter(out, "ankled_loop_cycles_total", "Control loop cycles run.",
+          static_cast<double>(st.cycles));
+  counter(out, "ankled_loop_overruns_total", "Wake-ups late by a whole period or more.",
+          static_cast<double>(st.overruns));
+  gauge(out, "ankled_loop_jitter_p50_us", "Median wake-up lateness.", st.jitter_p50_us);
+  gauge(out, "ankled_loop_jitter_p99_us", "99th percentile wake-up lateness.", st.jitter_p99_us);
+  gauge(out, "ankled_loop_jitter_max_us", "Worst wake-up lateness.", st.jitter_max_us);
+  gauge(out, "ankled_loop_cycle_max_us", "Longest cycle computation.", st.cycle_max_us);
+  gauge(out, "ankled_loop_sched_fifo", "1 when the loop runs SCHED_FIFO.", m.sched_fifo ? 1 : 0);
+  counter(out, "ankled_can_frames_received_total", "CAN frames the master received.",
+          static_cast<double>(m.can_frames_received));
+  counter(out, "ankled_can_transport_errors_total",
+          "CAN sends and receives that failed (interface down, transmit queue full).",
+          static_cast<double>(m.can_transport_errors));
+  counter(out, "ankled_telemetry_dropped_total", "Telemetry samples the full ring refused.",
+          static_cast<double>(m.telemetry_dropped));
+  gauge(out, "ankled_bus_load_ratio", "Worst-case CAN bus load of the PDO configuration.",
+        m.bus_load);
+  counter(out, "ankled_sessions_started_total", "Sessions started since the daemon started.",
+          static_cast<double>(m.sessions_started));
+  gauge(out, "ankled_session_active", "1 while a session runs.", m.session_active ? 1 : 0);
+  counter(out, "ankled_store_failures_total",
+          "Store writes that failed (data dropped, control went on).",
+          static_cast<double>(m.store_failures));
+  return out;
 }
 
 HttpResponse metrics(Call& c) {
-  std::string body = c.api.device.metrics_text();
+  std::string body = device_metrics_text(c.api.device.metrics());
   if (c.api.http_metrics) body += c.api.http_metrics();
   return {200, "text/plain; version=0.0.4", body, {}};
 }

@@ -29,6 +29,7 @@
 #include "ankle/json/api_input.hpp"
 #include "ankle/safety/supervisor.hpp"
 #include "ankle/store/store.hpp"
+#include "device_body.hpp"
 #include "router.hpp"
 
 namespace ankle::daemon::routes {
@@ -129,6 +130,7 @@ struct Services {
   Services& operator=(const Services&) = delete;
 
   DeviceService& device;
+  DeviceBodyCache device_body;
   store::Store& store;
   ApiOptions options;
   std::shared_ptr<WsHub> hub;
@@ -175,6 +177,10 @@ std::int64_t id_of(const std::string& text, const char* what);
 std::string bearer_token(const HttpRequest& r);
 /// Why the loop refused a command, for a 409.
 std::string state_conflict_message(const CommandResult& r);
+/// Returns when `r` was accepted; else fails: 503 `device_refused` when the master refused the
+/// device at boot (nothing can run until it is fixed and ankled restarted), 409 `wrong_state`
+/// with state_conflict_message() otherwise.
+void require_accepted(const DeviceService& device, const CommandResult& r);
 
 /// The plan of `spec`, refused (422) when it is invalid or longer than `max_session_s`: the
 /// length bounds every later sampling, metric and recording.

@@ -6,24 +6,6 @@
 
 namespace ankle::daemon {
 
-nlohmann::json node_identities(const canopen::Master& master) {
-  nlohmann::json nodes = nlohmann::json::array();
-  for (int slot = 0; slot <= canopen::kDriveCount; ++slot) {
-    const canopen::NodeIdentity& id = master.identity(slot);
-    nodes.push_back({{"node", id.node},
-                     {"role", slot < canopen::kDriveCount ? "drive" : "io"},
-                     {"device_type", canopen::hex32(id.device_type)},
-                     {"vendor_id", canopen::hex32(id.vendor_id)},
-                     {"product_code", canopen::hex32(id.product_code)},
-                     {"revision", canopen::hex32(id.revision)},
-                     {"serial_number", canopen::hex32(id.serial_number)},
-                     {"name", id.device_name},
-                     {"hardware_version", id.hardware_version},
-                     {"software_version", id.software_version}});
-  }
-  return nodes;
-}
-
 void log_safety_event(const canopen::Master& master, const safety::SafetyEvent& e,
                       const nlohmann::json& notification) {
   const auto text = [&notification](const char* key) {
