@@ -500,6 +500,8 @@ test("a robot refused at boot: a red alarm names the node and why, the state say
     await waitText("#device-state", /ROBOT REFUSED/, 10000, p);
     await p.waitForTimeout(1500);  // past the link's staleness: no telemetry comes from a refused device
     assert(await p.locator('#banners [data-key="stale"]').count() === 0, "a refused device reported as delayed data");
+    const conn = await p.locator("#conn").textContent();
+    assert(conn === "no readings", `the link chip of a refused device says "${conn}"`);
     await shoot("refused", p);
   } finally {
     await p.close();

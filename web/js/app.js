@@ -317,7 +317,7 @@ function onLink(link) {
     renderDevice();
     return;
   }
-  renderLinkChips(link);
+  renderLinkChips(link, Boolean(state.device?.refusal));
   setLiveStale(link !== "live");
   if (link === "unauthorized") { auth.clear(); showView("login"); }
   clearBanners("link");

@@ -17,7 +17,8 @@ export function renderDeviceChips(d, link) {
   const startup = d.latched && faults.length === 0;
   chip.textContent = (faults.length ? "SAFETY STOP" : startup ? "needs Reset & home" : stateWords(d.state)) +
     (link === "stale" && !d.refusal ? " (delayed)" : "");
-  chip.className = `chip ${faults.length || d.refusal ? "chip-fault" : startup ? "chip-notice" : "chip-state"}${link === "stale" ? " chip-delayed" : ""}`;
+  // A refused device sends no telemetry: its state is not "delayed", it is final until a restart.
+  chip.className = `chip ${faults.length || d.refusal ? "chip-fault" : startup ? "chip-notice" : "chip-state"}${link === "stale" && !d.refusal ? " chip-delayed" : ""}`;
   chip.dataset.state = d.state;
   if (d.io_known === false) { strap.textContent = "strap: not read yet"; strap.className = "chip chip-unknown"; }
   else if (d.strap_closed) { strap.textContent = "strap closed"; strap.className = "chip chip-ok"; }
@@ -37,11 +38,18 @@ export function renderDeviceChips(d, link) {
   }
 }
 
-/// The link chip, the LIVE flags and the large angle readout's staleness.
-export function renderLinkChips(link) {
+/// The link chip, the LIVE flags and the large angle readout's staleness. `refused`: the device
+/// was refused at boot, so the server answers but no readings will ever come ("delayed" would
+/// promise them).
+export function renderLinkChips(link, refused = false) {
   const chip = $("#conn");
-  chip.textContent = link === "live" ? "live" : link === "stale" ? "data delayed" : link === "unauthorized" ? "logged out" : "offline";
-  chip.className = `chip chip-${link === "live" ? "live" : link === "stale" ? "stale" : "offline"}`;
+  if (link === "stale" && refused) {
+    chip.textContent = "no readings";
+    chip.className = "chip chip-unknown";
+  } else {
+    chip.textContent = link === "live" ? "live" : link === "stale" ? "data delayed" : link === "unauthorized" ? "logged out" : "offline";
+    chip.className = `chip chip-${link === "live" ? "live" : link === "stale" ? "stale" : "offline"}`;
+  }
   for (const f of document.querySelectorAll("[data-live]")) {
     f.textContent = link === "live" ? "LIVE" : "NOT LIVE";
     f.className = `live-flag ${link === "live" ? "live" : "stale"}`;
