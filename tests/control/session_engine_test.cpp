@@ -9,7 +9,7 @@
 #include <cmath>
 #include <vector>
 
-#include "ankle/session/session_recorder.hpp"
+#include "ankle/recording/session_recorder.hpp"
 #include "control/engine_fixture.hpp"
 
 namespace ankle::control {

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 
-#include "ankle/api/api.hpp"
-#include "ankle/http/http_server.hpp"
+#include "ankle/api/api_options.hpp"
+#include "ankle/http/http_values.hpp"
 
 namespace ankle::daemon::routes {
 

@@ -9,7 +9,7 @@
 #include <string_view>
 #include <vector>
 
-#include "ankle/http/http_server.hpp"
+#include "ankle/http/http_values.hpp"
 
 namespace ankle::daemon::routes {
 

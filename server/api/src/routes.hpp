@@ -18,14 +18,14 @@
 
 #include <nlohmann/json.hpp>
 
-#include "ankle/api/api.hpp"
+#include "ankle/api/api_options.hpp"
 #include "ankle/core/assessment.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/core/limits.hpp"
 #include "ankle/core/metrics.hpp"
 #include "ankle/core/plan.hpp"
 #include "ankle/daemon/device_service.hpp"
-#include "ankle/http/http_server.hpp"
+#include "ankle/http/http_values.hpp"
 #include "ankle/json/api_input.hpp"
 #include "ankle/safety/supervisor.hpp"
 #include "ankle/store/store.hpp"

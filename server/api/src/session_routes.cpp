@@ -4,7 +4,7 @@
 #include "ankle/core/units.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/core_json.hpp"
-#include "ankle/session/telemetry_csv.hpp"
+#include "ankle/recording/telemetry_csv.hpp"
 #include "routes.hpp"
 
 namespace ankle::daemon::routes {

@@ -15,7 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/daemon/device_service.hpp"
-#include "ankle/http/http_server.hpp"
+#include "ankle/http/http_values.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon::routes {

@@ -21,8 +21,8 @@
 #include "ankle/device/loop_driver.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
+#include "ankle/recording/telemetry_csv.hpp"
 #include "ankle/session/session_monitor.hpp"
-#include "ankle/session/telemetry_csv.hpp"
 #include "dds_setup.hpp"
 
 namespace ankle::daemon {

@@ -14,7 +14,7 @@
 #include <mutex>
 #include <string>
 
-#include "ankle/http/http_server.hpp"
+#include "ankle/http/server_options.hpp"
 
 namespace ankle::daemon::httpd {
 

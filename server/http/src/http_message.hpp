@@ -16,7 +16,8 @@
 #include <type_traits>
 
 #include "ankle/device/log.hpp"
-#include "ankle/http/http_server.hpp"
+#include "ankle/http/http_values.hpp"
+#include "ankle/http/server_options.hpp"
 #include "connection_registry.hpp"
 #include "worker_pool.hpp"
 

@@ -11,8 +11,9 @@
 #include <utility>
 #include <vector>
 
+#include "ankle/api/api_options.hpp"
 #include "ankle/daemon/device_service.hpp"
-#include "ankle/http/http_server.hpp"
+#include "ankle/http/http_values.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon {
@@ -20,16 +21,6 @@ namespace routes {
 struct Services;
 struct AuditContext;
 }  // namespace routes
-
-struct ApiOptions {
-  std::string web_dir;
-  double token_lifetime_s = 12 * 3600.0;
-  double ticket_lifetime_s = 30.0;
-  std::vector<std::string> allowed_origins;  ///< besides the page's own origin
-  int login_failures_per_minute = 5;         ///< per (user, address), then back-off doubles
-  double plan_margin_deg = 0.5;              ///< plans stay this far inside every ROM limit
-  double max_session_s = 2 * 3600.0;         ///< longest plan a session or a preview may have
-};
 
 class Api {
  public:

@@ -7,8 +7,8 @@
 
 #include "ankle/control/control_loop.hpp"
 #include "ankle/core/plan.hpp"
+#include "ankle/recording/session_recorder.hpp"
 #include "ankle/safety/supervisor.hpp"
-#include "ankle/session/session_recorder.hpp"
 
 namespace ankle::json {
 

@@ -21,8 +21,8 @@
 #include "ankle/core/plan.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/control_json.hpp"
+#include "ankle/recording/session_recorder.hpp"
 #include "ankle/session/ring_reader.hpp"
-#include "ankle/session/session_recorder.hpp"
 
 namespace ankle::session {
 

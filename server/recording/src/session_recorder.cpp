@@ -1,4 +1,4 @@
-#include "ankle/session/session_recorder.hpp"
+#include "ankle/recording/session_recorder.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "ankle/session/telemetry_csv.hpp"
+#include "ankle/recording/telemetry_csv.hpp"
 
 #include <cstdio>
 
