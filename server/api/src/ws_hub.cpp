@@ -27,6 +27,14 @@ bool acceptable_id(const json& id) {
 
 }  // namespace
 
+const std::array<WsHub::MethodEntry, 5> WsHub::kMethods{{
+    {"subscribe", &WsHub::rpc_subscribe},
+    {"keepalive", &WsHub::rpc_keepalive},
+    {"take_control", &WsHub::rpc_take_control},
+    {"release_control", &WsHub::rpc_release_control},
+    {"ping", &WsHub::rpc_ping},
+}};
+
 void WsHub::attach() {
   std::weak_ptr<WsHub> weak = shared_from_this();
   listener_ = device_.subscribe([weak](const std::string& topic, const json& params) {
@@ -115,7 +123,7 @@ void WsHub::on_message(const std::shared_ptr<WsConnection>& c, const std::string
                        "id must be an integer, null or a string of at most 128 bytes");
   if (msg.value("jsonrpc", "") != "2.0" || !msg.contains("method") || !msg["method"].is_string())
     return reply_error(c, id, -32600, "invalid request");
-  const std::string method = msg["method"];
+  const std::string& name = msg["method"].get_ref<const std::string&>();
   const json params = msg.contains("params") ? msg["params"] : json::object();
   std::unique_lock lock(mutex_);
   auto it = clients_.find(c.get());
@@ -129,74 +137,87 @@ void WsHub::on_message(const std::shared_ptr<WsConnection>& c, const std::string
       d->close();
     return;
   }
-  if (method == "subscribe") {
-    if (!params.is_object() || !params.contains("topics") || !params["topics"].is_array())
-      return reply_error(c, id, -32602, "params.topics must be an array", lock);
-    std::set<std::string> topics;
-    for (const json& t : params["topics"]) {
-      if (!t.is_string() || (t != "telemetry" && t != "session" && t != "safety"))
-        return reply_error(c, id, -32602, "topics are telemetry, session and safety", lock);
-      topics.insert(t.get<std::string>());
-    }
-    double rate = 10.0;
-    if (params.contains("rate_hz")) {
-      if (!params["rate_hz"].is_number() || !(params["rate_hz"].get<double>() >= 1.0) ||
-          !(params["rate_hz"].get<double>() <= 100.0))
-        return reply_error(c, id, -32602, "rate_hz must lie in 1..100", lock);
-      rate = params["rate_hz"];
-    }
-    client.topics = topics;
-    client.rate_hz = rate;
-    lock.unlock();
-    json result = {{"topics", topics}, {"rate_hz", rate}, {"snapshot", device_.device_json()}};
-    return reply(c, id, result);
+  const auto method = std::find_if(kMethods.begin(), kMethods.end(),
+                                   [&name](const MethodEntry& m) { return m.name == name; });
+  if (method == kMethods.end()) return reply_error(c, id, -32601, "method not found", lock);
+  Rpc rpc{c, id, params, client, lock};
+  (this->*method->run)(rpc);
+}
+
+void WsHub::rpc_subscribe(Rpc& rpc) {
+  const json& params = rpc.params;
+  if (!params.is_object() || !params.contains("topics") || !params["topics"].is_array())
+    return reply_error(rpc.connection, rpc.id, -32602, "params.topics must be an array", rpc.lock);
+  std::set<std::string> topics;
+  for (const json& t : params["topics"]) {
+    if (!t.is_string() || (t != "telemetry" && t != "session" && t != "safety"))
+      return reply_error(rpc.connection, rpc.id, -32602, "topics are telemetry, session and safety",
+                         rpc.lock);
+    topics.insert(t.get<std::string>());
   }
-  if (method == "keepalive") {
-    const bool controlling = controller_ == c.get();
-    if (controlling) controller_keepalive_s_ = device_.now_s();
-    lock.unlock();
-    if (controlling) device_.keepalive();
-    return reply(c, id, {{"controlling", controlling}});
+  double rate = 10.0;
+  if (params.contains("rate_hz")) {
+    if (!params["rate_hz"].is_number() || !(params["rate_hz"].get<double>() >= 1.0) ||
+        !(params["rate_hz"].get<double>() <= 100.0))
+      return reply_error(rpc.connection, rpc.id, -32602, "rate_hz must lie in 1..100", rpc.lock);
+    rate = params["rate_hz"];
   }
-  if (method == "take_control") {
-    if (client.user.role == Role::observer)
-      return reply_error(c, id, -32003, "observers cannot control the device", lock);
-    // A controller silent for the dead-man time has lost control (its session paused):
-    // another tablet may take over instead of waiting for it to disconnect.
-    const bool quiet =
-        device_.now_s() - controller_keepalive_s_ > device_.device_limits().deadman_s;
-    if (controller_ != nullptr && controller_ != c.get() && !quiet)
-      return reply_error(c, id, -32004, "another tablet controls the device", lock);
-    std::shared_ptr<WsConnection> previous;
-    if (controller_ != nullptr && controller_ != c.get()) {
-      const auto old = clients_.find(controller_);
-      if (old != clients_.end()) previous = old->second.first;
-    }
-    controller_ = c.get();
-    controller_keepalive_s_ = device_.now_s();
-    lock.unlock();
-    device_.keepalive();
-    if (previous)
-      previous->send(json{{"jsonrpc", "2.0"},
-                          {"method", "control_lost"},
-                          {"params", {{"reason", "another tablet took control"}}}}
-                         .dump(),
-                     false);
-    return reply(c, id, {{"controlling", true}});
+  rpc.client.topics = topics;
+  rpc.client.rate_hz = rate;
+  rpc.lock.unlock();
+  const json result = {{"topics", topics}, {"rate_hz", rate}, {"snapshot", device_.device_json()}};
+  reply(rpc.connection, rpc.id, result);
+}
+
+void WsHub::rpc_keepalive(Rpc& rpc) {
+  const bool controlling = controller_ == rpc.connection.get();
+  if (controlling) controller_keepalive_s_ = device_.now_s();
+  rpc.lock.unlock();
+  if (controlling) device_.keepalive();
+  reply(rpc.connection, rpc.id, {{"controlling", controlling}});
+}
+
+void WsHub::rpc_take_control(Rpc& rpc) {
+  WsConnection* const self = rpc.connection.get();
+  if (rpc.client.user.role == Role::observer)
+    return reply_error(rpc.connection, rpc.id, -32003, "observers cannot control the device",
+                       rpc.lock);
+  // A controller silent for the dead-man time has lost control (its session paused):
+  // another tablet may take over instead of waiting for it to disconnect.
+  const bool quiet = device_.now_s() - controller_keepalive_s_ > device_.device_limits().deadman_s;
+  if (controller_ != nullptr && controller_ != self && !quiet)
+    return reply_error(rpc.connection, rpc.id, -32004, "another tablet controls the device",
+                       rpc.lock);
+  std::shared_ptr<WsConnection> previous;
+  if (controller_ != nullptr && controller_ != self) {
+    const auto old = clients_.find(controller_);
+    if (old != clients_.end()) previous = old->second.first;
   }
-  if (method == "release_control") {
-    const bool was = controller_ == c.get();
-    if (was) controller_ = nullptr;
-    lock.unlock();
-    // Letting go while the robot moves is not a way to disarm the dead-man: it pauses.
-    if (was) pause_active_session();
-    return reply(c, id, {{"controlling", false}});
-  }
-  if (method == "ping") {
-    lock.unlock();
-    return reply(c, id, "pong");
-  }
-  return reply_error(c, id, -32601, "method not found", lock);
+  controller_ = self;
+  controller_keepalive_s_ = device_.now_s();
+  rpc.lock.unlock();
+  device_.keepalive();
+  if (previous)
+    previous->send(json{{"jsonrpc", "2.0"},
+                        {"method", "control_lost"},
+                        {"params", {{"reason", "another tablet took control"}}}}
+                       .dump(),
+                   false);
+  reply(rpc.connection, rpc.id, {{"controlling", true}});
+}
+
+void WsHub::rpc_release_control(Rpc& rpc) {
+  const bool was = controller_ == rpc.connection.get();
+  if (was) controller_ = nullptr;
+  rpc.lock.unlock();
+  // Letting go while the robot moves is not a way to disarm the dead-man: it pauses.
+  if (was) pause_active_session();
+  reply(rpc.connection, rpc.id, {{"controlling", false}});
+}
+
+void WsHub::rpc_ping(Rpc& rpc) {
+  rpc.lock.unlock();
+  reply(rpc.connection, rpc.id, "pong");
 }
 
 void WsHub::broadcast(const std::string& topic, const json& params) {

@@ -3,12 +3,14 @@
 // dead-man), and each connection's token: a logout or the token's expiry closes it.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <set>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -52,6 +54,28 @@ class WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> {
     int last_latched = -1;  ///< `latched` of the last telemetry sent: -1 none, 0, 1
     std::uint64_t seq = 0;
   };
+
+  /// One JSON-RPC call as its method sees it. Methods run with the hub's lock held and
+  /// release it before they reply or call into the device.
+  struct Rpc {
+    const std::shared_ptr<WsConnection>& connection;
+    const nlohmann::json& id;
+    const nlohmann::json& params;
+    Client& client;
+    std::unique_lock<std::mutex>& lock;
+  };
+  struct MethodEntry {
+    std::string_view name;
+    void (WsHub::*run)(Rpc& rpc);
+  };
+  void rpc_subscribe(Rpc& rpc);
+  void rpc_keepalive(Rpc& rpc);
+  void rpc_take_control(Rpc& rpc);
+  void rpc_release_control(Rpc& rpc);
+  void rpc_ping(Rpc& rpc);
+  /// The JSON-RPC methods a client may call (docs/api.md), by name: on_message looks the
+  /// method up here, so a new one is a function and a line.
+  static const std::array<MethodEntry, 5> kMethods;
 
   void pause_active_session();
   /// Forgets the clients `which` picks (under the lock) and returns their connections, for
