@@ -86,8 +86,8 @@ TEST_F(ApiRoutes, WrongMethodsAndUnknownIds) {
   EXPECT_EQ(error_of(call("GET", "/device/estop", {}), 405)["message"], "POST only");
   // Token patterns: the token first.
   EXPECT_EQ(call("DELETE", "/patients", {}).status, 401u);
-  EXPECT_EQ(error_of(call("DELETE", "/patients", observer_), 405)["message"], "POST only");
-  EXPECT_EQ(error_of(call("PUT", "/sessions/1", observer_), 405)["message"], "GET only");
+  EXPECT_EQ(error_of(call("DELETE", "/patients", observer_), 405)["message"], "GET or POST only");
+  EXPECT_EQ(error_of(call("PUT", "/sessions/1", observer_), 405)["message"], "GET or PATCH only");
   EXPECT_EQ(error_of(call("POST", "/sessions/1/telemetry.csv", therapist_), 405)["message"],
             "GET only");
   EXPECT_EQ(error_of(call("GET", "/sessions/1/start", therapist_), 405)["message"], "POST only");
@@ -98,13 +98,17 @@ TEST_F(ApiRoutes, WrongMethodsAndUnknownIds) {
   EXPECT_EQ(error_of(call("DELETE", "/patients/abc/plans", therapist_), 404)["message"],
             "no such patient");
   const std::string p = std::to_string(add_patient());
-  EXPECT_EQ(error_of(call("DELETE", "/patients/" + p, therapist_), 405)["message"], "PATCH only");
+  EXPECT_EQ(error_of(call("DELETE", "/patients/" + p, therapist_), 405)["message"],
+            "GET or PATCH only");
   EXPECT_EQ(error_of(call("PUT", "/patients/" + p + "/plans", therapist_), 405)["message"],
-            "POST only");
+            "GET or POST only");
   // Only an admin learns that GET /users is no route.
   EXPECT_EQ(error_of(call("GET", "/users", observer_), 403)["code"], "forbidden");
   EXPECT_EQ(error_of(call("GET", "/users", admin_), 405)["message"], "POST only");
+  // Each session command is a route of its own: an unknown one is no endpoint.
   EXPECT_EQ(error_of(call("POST", "/sessions/1/jump", therapist_), 404)["message"],
+            "no such endpoint");
+  EXPECT_EQ(error_of(call("POST", "/sessions/999/pause", therapist_), 404)["message"],
             "no such session");
   EXPECT_EQ(error_of(call("GET", "/device/frobnicate", observer_), 404)["message"],
             "no such endpoint");
@@ -265,7 +269,14 @@ TEST(Router, MostSpecificPatternThenMethodThenAny) {
   EXPECT_EQ(m.route->handler, &tag_a);
   EXPECT_EQ(r.find("DELETE", {"y"}).route->handler, &tag_a);
   EXPECT_EQ(r.find("GET", {"x", "1"}).pattern, nullptr);
-  EXPECT_EQ(r.find("PUT", {"z"}).pattern->allowed, "GET");  // the last one registered
+  // Every method of the pattern, whatever the order the resources registered them in.
+  EXPECT_EQ(r.find("PUT", {"z"}).pattern->allowed, "GET or PATCH");
+  routes::Router reversed;
+  reversed.add("GET", {"z"}, Lane::light, tag_b);
+  reversed.add(routes::kAnyMethod, {"z"}, Lane::light, tag_a);
+  reversed.add("PATCH", {"z"}, Lane::light, tag_a);
+  reversed.add("DELETE", {"z"}, Lane::light, tag_a);
+  EXPECT_EQ(reversed.find("PUT", {"z"}).pattern->allowed, "DELETE, GET or PATCH");
 }
 
 TEST(Router, RefusesAmbiguousRegistrations) {

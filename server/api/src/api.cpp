@@ -13,7 +13,9 @@ namespace ankle::daemon {
 namespace routes {
 namespace {
 
-/// Built once, on first use (the Api's constructor: not on an I/O thread).
+/// Built once, on first use (the Api's constructor: not on an I/O thread). Each resource adds
+/// its own endpoints; the order is of no account (the most specific pattern wins, a 405 names
+/// every method of its pattern).
 const Router& router() {
   static const Router kTable = [] {
     Router r;
@@ -21,7 +23,7 @@ const Router& router() {
     add_device_routes(r);
     add_patient_routes(r);
     add_plan_routes(r);
-    add_assessment_routes(r);  // before /sessions/{id}/{action}
+    add_assessment_routes(r);
     add_session_routes(r);
     add_user_routes(r);
     add_audit_routes(r);

@@ -43,7 +43,13 @@ void Router::add(std::string_view method, std::initializer_list<std::string_view
                   [&](const Route& r) { return r.method == method; }))
     throw std::logic_error("route " + where + " registered twice");
   it->routes.push_back({std::string(method), lane, handler});
-  if (method != kAnyMethod) it->allowed = std::string(method);
+  std::vector<std::string> methods;
+  for (const Route& r : it->routes)
+    if (r.method != kAnyMethod) methods.push_back(r.method);
+  std::sort(methods.begin(), methods.end());
+  it->allowed.clear();
+  for (std::size_t i = 0; i < methods.size(); ++i)
+    it->allowed += (i == 0 ? "" : i + 1 == methods.size() ? " or " : ", ") + methods[i];
 }
 
 Router::Match Router::find(std::string_view method,

@@ -36,7 +36,8 @@ class Router {
     std::vector<std::string> segments;
     Access access = Access::token;
     std::vector<Route> routes;
-    /// The method a 405 names ("POST only"): the last one registered.
+    /// The methods a 405 names, in alphabetical order whatever the order of registration
+    /// ("GET or PATCH only").
     std::string allowed;
   };
   struct Match {

@@ -107,7 +107,12 @@ HttpResponse telemetry_csv(Call& c) {
   return res;
 }
 
-HttpResponse start(Call& c, std::int64_t id, const json& s) {
+/// POST /sessions/{id}/start: the session's plan or assessment checked against the patient's
+/// limits as they are now, then started on the device.
+HttpResponse start(Call& c) {
+  c.need(Role::therapist);
+  const std::int64_t id = id_of(c.path[1], "session");
+  const json s = existing(c, id);
   if (s["state"] != "created")
     fail(409, "wrong_state",
          "the session is " + s["state"].get<std::string>() + ": create a new one");
@@ -138,25 +143,20 @@ HttpResponse start(Call& c, std::int64_t id, const json& s) {
   return json_response(200, started);
 }
 
-/// start, pause, resume or stop (the path's last segment).
-HttpResponse action(Call& c) {
+/// POST /sessions/{id}/pause, /resume and /stop: `Kind` for the device's active session.
+template <control::CommandKind Kind>
+HttpResponse command(Call& c) {
   c.need(Role::therapist);
   const std::int64_t id = id_of(c.path[1], "session");
-  const json s = existing(c, id);
-  const std::string& action = c.path[2];
-  if (action == "start") return start(c, id, s);
-  const control::CommandKind kind = action == "pause"    ? control::CommandKind::pause
-                                    : action == "resume" ? control::CommandKind::resume
-                                    : action == "stop"   ? control::CommandKind::stop
-                                                         : control::CommandKind::load;
-  if (kind == control::CommandKind::load) fail(404, "not_found", "no such action");
-  const CommandResult res = c.api.device.session_command(id, kind);
+  (void)existing(c, id);
+  const CommandResult res = c.api.device.session_command(id, Kind);
   if (!res.accepted && !res.timed_out && c.api.device.active_session() != id)
     fail(409, "wrong_state",
          "the session is " + c.api.store.session(id)->value("state", std::string("unknown")) +
              ", not active");
   if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
-  if (kind == control::CommandKind::stop) c.api.store.set_session_stopped_by(id, c.user->name);
+  if constexpr (Kind == control::CommandKind::stop)
+    c.api.store.set_session_stopped_by(id, c.user->name);
   auto updated = *c.api.store.session(id);
   updated["state"] = std::string(control::to_string(res.state));
   return json_response(200, updated);
@@ -167,11 +167,14 @@ HttpResponse action(Call& c) {
 void add_session_routes(Router& router) {
   router.add("GET", {"sessions"}, Lane::light, list);
   router.add("POST", {"sessions"}, Lane::heavy, create);
-  // PATCH first: a wrong method on a session is "GET only".
   router.add("PATCH", {"sessions", "*"}, Lane::light, patch_notes);
   router.add("GET", {"sessions", "*"}, Lane::light, get);
   router.add("GET", {"sessions", "*", "telemetry.csv"}, Lane::heavy, telemetry_csv);
-  router.add("POST", {"sessions", "*", "*"}, Lane::light, action);
+  router.add("POST", {"sessions", "*", "start"}, Lane::light, start);
+  router.add("POST", {"sessions", "*", "pause"}, Lane::light, command<control::CommandKind::pause>);
+  router.add("POST", {"sessions", "*", "resume"}, Lane::light,
+             command<control::CommandKind::resume>);
+  router.add("POST", {"sessions", "*", "stop"}, Lane::light, command<control::CommandKind::stop>);
 }
 
 }  // namespace ankle::daemon::routes

@@ -1,0 +1,89 @@
+// What a REST route works with: the services behind the API (Services), one request on its
+// way through a route (Call) with what the audit log records of it, and the answers every
+// resource writes the same way.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ankle/api/api_options.hpp"
+#include "ankle/daemon/device_service.hpp"
+#include "ankle/http/http_values.hpp"
+#include "ankle/json/api_input.hpp"
+#include "ankle/store/store.hpp"
+#include "login_throttle.hpp"
+#include "router.hpp"
+#include "tickets.hpp"
+
+namespace ankle::daemon::routes {
+
+using ankle::json::ApiError;
+using ankle::json::fail;
+using nlohmann::json;
+using store::Role;
+
+class WsHub;
+
+/// Everything the routes work on, owned by the Api.
+struct Services {
+  Services(DeviceService& d, store::Store& s, ApiOptions o);
+  ~Services();
+  Services(const Services&) = delete;
+  Services& operator=(const Services&) = delete;
+
+  DeviceService& device;
+  store::Store& store;
+  ApiOptions options;
+  std::shared_ptr<WsHub> hub;
+  std::function<std::string()> http_metrics;
+  LoginGuard logins;
+  PasswordLane passwords;
+  Tickets tickets;
+};
+
+/// What the audit log records of a request, filled in by the route.
+struct AuditContext {
+  std::string username;  ///< the authenticated user, or the name a login tried
+  /// `username` is only what a login tried (it failed, or has not succeeded yet): the entry
+  /// is aggregated like one without a user (write_audit).
+  bool unverified_name = false;
+  std::string detail;
+  bool quiet = false;  ///< not audited (keep-alives)
+  /// Audited after the answer, on a worker (the e-stop: it may not wait for the store).
+  bool deferred = false;
+};
+
+/// One request on its way through a route.
+struct Call {
+  const HttpRequest& request;
+  const std::vector<std::string>& path;  ///< the segments after /api/v1
+  Services& api;
+  AuditContext& audit;
+  const Router::Pattern& pattern;
+  std::optional<store::User> user;  ///< on token routes
+  std::string token;                ///< on token routes
+
+  /// 403 unless the user has `role` (an admin has every role).
+  void need(Role role) const;
+  /// The 405 of the pattern ("POST only").
+  [[noreturn]] void wrong_method() const;
+};
+
+HttpResponse json_response(unsigned status, const json& body);
+HttpResponse error_response(const ApiError& e);
+/// A path or query id; 404 "no such `what`" unless it is a number.
+std::int64_t id_of(const std::string& text, const char* what);
+/// The token of an `Authorization: Bearer` header; empty without one.
+std::string bearer_token(const HttpRequest& r);
+
+/// Writes the audit entry of an answered request; a failure is logged, never thrown.
+void write_audit(store::Store& store, const HttpRequest& r, const AuditContext& ctx,
+                 const HttpResponse& res, const std::string& outcome) noexcept;
+
+}  // namespace ankle::daemon::routes

@@ -1,0 +1,53 @@
+// The device's rules the resources share: a plan is bounded and must stay inside the
+// margin-narrowed limits (plans, sessions), a patient's limits only narrow the device's
+// (patients, assessments), an assessment's program and the limits it runs under, and how a
+// refused command reads in a 409.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ankle/core/assessment.hpp"
+#include "ankle/core/kinematics.hpp"
+#include "ankle/core/limits.hpp"
+#include "ankle/core/metrics.hpp"
+#include "ankle/core/plan.hpp"
+#include "ankle/safety/supervisor.hpp"
+#include "call.hpp"
+
+namespace ankle::daemon::routes {
+
+/// Why the loop refused a command, for a 409.
+std::string state_conflict_message(const CommandResult& r);
+
+/// The plan of `spec`, refused (422) when it is invalid or longer than `max_session_s`: the
+/// length bounds every later sampling, metric and recording.
+core::Plan build_plan(const core::PlanSpec& spec, double max_session_s);
+/// The plan against the limits narrowed by the planning margin: the run-time check has
+/// none, so a plan right at a limit would trip it on the servo's overshoot.
+std::vector<core::TimedViolation> plan_violations(const core::Plan& plan,
+                                                  const core::Kinematics& kin,
+                                                  const safety::SafetyLimits& limits,
+                                                  double margin_deg);
+/// The 422 of a plan that leaves the limits, with its violations.
+HttpResponse out_of_limits(const std::vector<core::TimedViolation>& violations);
+/// The id of the patient /patients/{id}/... names; 404 unless it exists.
+std::int64_t existing_patient_id(Call& c);
+/// Merges `changes` into stored patient `id` (was `before`), checks the result against the
+/// device's limits and stores it (audited with the limits before and after); 409 while the
+/// patient's session runs. Returns the stored patient.
+json change_patient(Call& c, std::int64_t id, const json& before, const json& changes);
+
+/// An assessment session's program, refused (422, the field named) when the device cannot
+/// run it.
+core::Assessment build_assessment(const core::AssessmentSpec& spec, const ApiOptions& options,
+                                  const safety::SafetyLimits& device);
+/// The limits an assessment runs under: the patient's, with the device's ROM (or the
+/// therapist's range ends) on the assessed axis so the assessment can find the patient's own
+/// range there, and the torque bound of the assessment.
+safety::SafetyLimits assessment_limits(const core::Assessment& a,
+                                       const safety::SafetyLimits& patient,
+                                       const safety::SafetyLimits& device, double margin_deg);
+
+}  // namespace ankle::daemon::routes
