@@ -38,9 +38,10 @@ void drain(ankle::control::SessionEngine& engine, ankle::control::SessionState& 
 int main(int argc, char** argv) {
   using namespace ankle;
   CLI::App app{"ankle-loop-bench: control-loop jitter against the simulated device under load"};
-  double rate_hz = 500.0, seconds = 60.0;
+  double rate_hz = daemon::kDefaultLoopRateHz, seconds = 60.0;
   int load_threads = 1;
-  app.add_option("--rate-hz", rate_hz, "loop rate, 100..1000 Hz (default 500)");
+  app.add_option("--rate-hz", rate_hz, "loop rate, " + daemon::loop_rate_range() + " Hz")
+      ->capture_default_str();
   app.add_option("--seconds", seconds, "how long to measure (default 60)");
   app.add_option("--load-threads", load_threads, "busy threads loading the CPU (default 1)");
   CLI11_PARSE(app, argc, argv);

@@ -6,7 +6,6 @@
 # library that links it, for the sanitizer twins); ankled, defined there, links ankle_api by
 # name.
 add_subdirectory(cli)
-add_subdirectory(config)
 add_subdirectory(rt)
 add_subdirectory(control)
 add_subdirectory(recording)
@@ -15,6 +14,7 @@ add_subdirectory(session)
 add_subdirectory(store)
 add_subdirectory(dds)
 add_subdirectory(device)
+add_subdirectory(config)
 add_subdirectory(http)
 add_subdirectory(daemon)
 add_subdirectory(api)

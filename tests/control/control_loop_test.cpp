@@ -16,6 +16,8 @@
 namespace ankle::control {
 namespace {
 
+constexpr double kCycleS = 0.002;  // 500 Hz
+
 class LoopTest : public ::testing::Test {
  protected:
   LoopTest()
@@ -23,8 +25,8 @@ class LoopTest : public ::testing::Test {
         runner_(std::make_unique<sim::SimDevice>(), can::open_transport(uri_)),
         bus_(can::open_transport(uri_)),
         master_(*bus_, {}),
-        supervisor_({}, 0.002),
-        engine_(master_, kinematics_, supervisor_, {}) {
+        supervisor_({}, kCycleS),
+        engine_(master_, kinematics_, supervisor_, kCycleS) {
     master_.boot();
   }
   std::string uri_;
@@ -36,18 +38,14 @@ class LoopTest : public ::testing::Test {
   SessionEngine engine_;
 };
 
-TEST_F(LoopTest, RefusesARateOutsideTheSpecRange) {
-  LoopOptions o;
-  o.rate_hz = 50.0;
-  EXPECT_THROW(ControlLoop(engine_, o), std::invalid_argument);
-  o.rate_hz = 2000.0;
-  EXPECT_THROW(ControlLoop(engine_, o), std::invalid_argument);
+TEST_F(LoopTest, RunsAtItsEnginesCycleAndRefusesNone) {
+  EXPECT_EQ(ControlLoop(engine_, {}).stats().rate_hz, 500.0);
+  SessionEngine without_cycle(master_, kinematics_, supervisor_, 0.0);
+  EXPECT_THROW(ControlLoop(without_cycle, {}), std::invalid_argument);
 }
 
 TEST_F(LoopTest, KeepsItsRateAllocatesNothingAndCarriesASessionThroughTheRings) {
-  LoopOptions o;
-  o.rate_hz = 500.0;
-  ControlLoop loop(engine_, o);
+  ControlLoop loop(engine_, {});
   std::size_t baseline = 0, cycles = 0, allocations = 0;
   const rt::RealtimeReport report = loop.start([&](double) {
     // Runs in the loop thread: from the 10th cycle on, nothing may allocate there.

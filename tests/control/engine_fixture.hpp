@@ -34,13 +34,7 @@ class EngineTest : public ::testing::Test {
   explicit EngineTest(safety::SafetyLimits limits = {}, sim::SimConfig sim = {})
       : rig_({}, std::move(sim)),
         supervisor_(limits, kCycle),
-        engine_(rig_.master(), kinematics_, supervisor_, config()) {}
-
-  static EngineConfig config() {
-    EngineConfig c;
-    c.cycle_s = kCycle;
-    return c;
-  }
+        engine_(rig_.master(), kinematics_, supervisor_, kCycle) {}
 
   /// Runs n cycles (the engine, then the device answers), keeping every event and the last
   /// telemetry sample.

@@ -280,7 +280,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   r.string("dds.profile_file", c.dds_profile_file);
   r.string("dds.participant_profile", c.dds_participant_profile);
   r.string("dds.security", c.dds_security_dir);
-  r.bounded("device.rate_hz", c.rate_hz, 100.0, 1000.0);
+  r.bounded("device.rate_hz", c.rate_hz, daemon::kMinLoopRateHz, daemon::kMaxLoopRateHz);
   double consumer_ms = c.master_heartbeat_consumer_ms;
   if (r.bounded("device.master_heartbeat_consumer_ms", consumer_ms, 100, 2000))
     c.master_heartbeat_consumer_ms = static_cast<int>(consumer_ms);
@@ -326,6 +326,18 @@ DaemonConfig load_daemon_config(const std::filesystem::path& path) {
   return parse_daemon_config(text.str(), path.string());
 }
 
+namespace {
+
+/// The [device] rate_hz line of the default configuration, from the loop rate's one
+/// definition (loop_rate.hpp).
+std::string loop_rate_line() {
+  std::string line = "rate_hz = " + std::to_string(static_cast<int>(daemon::kDefaultLoopRateHz));
+  line.resize(30, ' ');
+  return line + "# control loop, " + daemon::loop_rate_range() + "\n";
+}
+
+}  // namespace
+
 std::string default_daemon_config_toml() {
   return R"(# ankled configuration. Units are in the key names.
 
@@ -351,8 +363,8 @@ tls_key_file = ""             # PEM private key (keep it readable by ankled only
 [device]
 id = ""                       # "": ankle-<host name>; names the device on DDS
 can = ""                      # "": the built-in simulated device; "socketcan:can0" for hardware
-rate_hz = 500                 # control loop, 100..1000
-sim_seed = 1                  # simulator noise seed
+)" + loop_rate_line() +
+         R"(sim_seed = 1                  # simulator noise seed
 # [device.sim_patient_end_deg]  # the simulated patient's passive range per direction
 # plantarflexion = 20.0       # (default: 1° inside the device's ROM), 1..90
 master_heartbeat_consumer_ms = 150  # the nodes stop by themselves this long after the master's

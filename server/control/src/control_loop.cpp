@@ -2,6 +2,7 @@
 
 #include <pthread.h>
 
+#include <cmath>
 #include <future>
 #include <memory>
 #include <stdexcept>
@@ -21,9 +22,9 @@ std::int64_t now_ns() noexcept {
 
 ControlLoop::ControlLoop(SessionEngine& engine, const LoopOptions& options)
     : engine_(engine), options_(options), jitter_(std::make_unique<rt::JitterStats>()) {
-  if (!(options.rate_hz >= 100.0 && options.rate_hz <= 1000.0))
-    throw std::invalid_argument("loop rate_hz must lie in 100..1000, got " +
-                                std::to_string(options.rate_hz));
+  if (!(engine.cycle_s() > 0.0 && std::isfinite(engine.cycle_s())))
+    throw std::invalid_argument("control loop: the engine's cycle must be a positive period, got " +
+                                std::to_string(engine.cycle_s()) + " s");
 }
 
 ControlLoop::~ControlLoop() {
@@ -60,7 +61,7 @@ double ControlLoop::now_s() const noexcept {
 
 LoopStats ControlLoop::stats() const noexcept {
   LoopStats s;
-  s.rate_hz = options_.rate_hz;
+  s.rate_hz = 1.0 / engine_.cycle_s();
   s.cycles = jitter_->count();
   s.overruns = jitter_->overruns();
   s.jitter_p50_us = jitter_->percentile_us(0.5);
@@ -72,7 +73,7 @@ LoopStats ControlLoop::stats() const noexcept {
 }
 
 void ControlLoop::run(const AfterCycle& after_cycle) {
-  const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 / options_.rate_hz));
+  const auto period_ns = static_cast<std::int64_t>(std::llround(1e9 * engine_.cycle_s()));
   rt::PeriodicTimer timer(period_ns);
   timer.start();
   const std::int64_t t0 = to_ns(epoch_);

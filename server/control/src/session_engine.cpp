@@ -39,10 +39,12 @@ std::string_view to_string(Rejection r) noexcept {
 }
 
 SessionEngine::SessionEngine(canopen::Master& master, const core::Kinematics& kinematics,
-                             safety::Supervisor& supervisor, const EngineConfig& config) noexcept
+                             safety::Supervisor& supervisor, double cycle_s,
+                             const EngineConfig& config) noexcept
     : master_(master),
       kinematics_(kinematics),
       supervisor_(supervisor),
+      cycle_s_(cycle_s),
       config_(config),
       guard_(kinematics, supervisor) {}
 
@@ -112,7 +114,7 @@ void SessionEngine::begin_ramp(double to) noexcept {
   ramp_t0_s_ = motion_t_s_;
   // The same length for a partial change as for a full one: a shorter ramp would command
   // the full ramp's s' on a faster plan time, and so more acceleration (worst_ramp_accel).
-  ramp_len_s_ = std::max(config_.cycle_s, pause_ramp_s_);
+  ramp_len_s_ = std::max(cycle_s_, pause_ramp_s_);
   ramping_ = true;
   phase_ = assessment_ != nullptr ? Phase::assess : Phase::plan;
 }
@@ -341,7 +343,7 @@ void SessionEngine::cycle(double t_s) noexcept {
   // instead of jumping by the missed periods' motion, which the drives would chase as a step
   // (a 30 ms stall of the host made a 10 deg/s plan measure over 30 deg/s). Everything that
   // watches the clock (the dead-man, time-outs, the measured speed, telemetry) keeps t_s.
-  motion_step_s_ = has_last_t_ ? std::clamp(t_s - last_t_s_, 0.0, config_.cycle_s) : 0.0;
+  motion_step_s_ = has_last_t_ ? std::clamp(t_s - last_t_s_, 0.0, cycle_s_) : 0.0;
   motion_t_s_ += motion_step_s_;
   master_.poll(t_s);
   Command c;

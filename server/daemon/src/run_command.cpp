@@ -155,7 +155,8 @@ void RunOptions::add_to(CLI::App& app) {
   app.add_option("--can-log", can_log, "write the bus traffic as a candump log");
   app.add_option("--telemetry-csv", telemetry_csv, "write the measured motion as CSV");
   app.add_option("--geometry", geometry_path, "geometry TOML (default: the paper's prototype)");
-  app.add_option("--rate-hz", rate_hz, "control loop rate, 100..1000 Hz (default 500)");
+  app.add_option("--rate-hz", rate_hz, "control loop rate, " + loop_rate_range() + " Hz")
+      ->capture_default_str();
   app.add_option("--feedback-timeout-ms", feedback_timeout_ms,
                  "a drive's feedback may be missing this long before the session stops, "
                  "1..1000 ms (default 10, as [safety] feedback_timeout_ms)");
@@ -184,8 +185,8 @@ int run_session(const RunOptions& o) {
   if (!o.can_uri.empty() && o.sim) throw cli::UsageError("--sim and --can exclude each other");
   if (!o.can_uri.empty() && (o.fast || !o.injects.empty()))
     throw cli::UsageError("--fast and --inject need the simulated device");
-  if (!(o.rate_hz >= 100.0 && o.rate_hz <= 1000.0))
-    throw cli::UsageError("--rate-hz: must lie in 100..1000");
+  if (!loop_rate_allowed(o.rate_hz))
+    throw cli::UsageError("--rate-hz: must lie in " + loop_rate_range());
   if (o.feedback_timeout_ms != 0.0 &&
       !(o.feedback_timeout_ms >= 1.0 && o.feedback_timeout_ms <= 1000.0))
     throw cli::UsageError("--feedback-timeout-ms: must lie in 1..1000");

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "ankle/cli/plan_args.hpp"
+#include "ankle/device/loop_rate.hpp"
 
 namespace ankle::daemon {
 
@@ -19,7 +20,7 @@ struct RunOptions {
   bool fast = false;
   std::vector<std::string> injects;
   std::string can_log, telemetry_csv, geometry_path;
-  double rate_hz = 500.0;
+  double rate_hz = kDefaultLoopRateHz;
   double feedback_timeout_ms = 0.0;  ///< 0: the device default (SafetyLimits)
   int master_heartbeat_consumer_ms = 150;
   double timeout_s = 0.0;  ///< 0: the plan's duration plus margins

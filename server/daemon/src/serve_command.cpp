@@ -100,7 +100,7 @@ int serve(const ServeOptions& o) {
   d.master_heartbeat_consumer_ms = c.master_heartbeat_consumer_ms;
   d.geometry = c.geometry;
   d.limits = c.limits;
-  control::LoopOptions lo;  // the rate is the device stack's (d.rate_hz)
+  control::LoopOptions lo;
   lo.try_sched_fifo = c.sched_fifo;
   lo.priority = c.priority;
   lo.lock_memory = c.lock_memory;

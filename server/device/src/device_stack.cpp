@@ -3,18 +3,30 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <stdexcept>
+#include <string>
 
 #include "ankle/device/log.hpp"
 
 namespace ankle::daemon {
+namespace {
+
+double checked_rate_hz(double rate_hz) {
+  if (!loop_rate_allowed(rate_hz))
+    throw std::invalid_argument("device rate_hz must lie in " + loop_rate_range() + " Hz, got " +
+                                std::to_string(rate_hz));
+  return rate_hz;
+}
+
+}  // namespace
 
 DeviceStack::DeviceStack(const DeviceOptions& o)
     : simulated_(o.can_uri.empty()),
-      rate_hz_(o.rate_hz),
+      rate_hz_(checked_rate_hz(o.rate_hz)),
       kinematics_(o.geometry),
-      supervisor_(safety::device_limits(o.geometry, o.limits), 1.0 / o.rate_hz) {
+      supervisor_(safety::device_limits(o.geometry, o.limits), 1.0 / rate_hz_) {
   canopen::MasterConfig mc;
-  mc.cycle_hz = o.rate_hz;
+  mc.cycle_hz = rate_hz_;
   mc.max_bus_load = o.max_bus_load;
   mc.master_heartbeat_consumer_ms = static_cast<std::uint16_t>(o.master_heartbeat_consumer_ms);
   std::string uri = o.can_uri;
@@ -50,9 +62,8 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
                                   {"software_version", id.software_version}});
   }
   log::info("device_booted", {{"boot_s", boot_s_}, {"bus_load", master_->bus_load()}});
-  control::EngineConfig ec;
-  ec.cycle_s = 1.0 / o.rate_hz;
-  engine_ = std::make_unique<control::SessionEngine>(*master_, kinematics_, supervisor_, ec);
+  engine_ =
+      std::make_unique<control::SessionEngine>(*master_, kinematics_, supervisor_, 1.0 / rate_hz_);
 }
 
 DeviceStack::~DeviceStack() {

@@ -6,14 +6,13 @@
 
 namespace ankle::daemon {
 
-LoopDriver::LoopDriver(DeviceStack& device, Clock clock, control::LoopOptions options)
+LoopDriver::LoopDriver(DeviceStack& device, Clock clock, const control::LoopOptions& options)
     : device_(device), clock_(clock) {
   if (clock_ == Clock::simulated) {
     t_s_ = device_.use_stepped_simulator();
     device_.set_trace_clock([this] { return t_s_; });
     return;
   }
-  options.rate_hz = device_.rate_hz();
   loop_ = std::make_unique<control::ControlLoop>(device_.engine(), options);
   device_.set_trace_clock([this] { return loop_->now_s(); });
   control::ControlLoop::AfterCycle after_cycle;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "ankle/core/geometry.hpp"
+#include "ankle/device/loop_rate.hpp"
 #include "ankle/safety/supervisor.hpp"
 
 namespace ankle::config {
@@ -32,9 +33,9 @@ struct DaemonConfig {
   int heavy_queue = 4;       ///< heavy requests waiting beyond those (503 past it)
   std::string tls_cert_file, tls_key_file;  ///< both set: HTTPS and WSS only
   // [device]
-  std::string device_id;  ///< empty: "ankle-" + the host name
-  std::string can;        ///< empty: the built-in simulated device
-  double rate_hz = 500.0;
+  std::string device_id;                        ///< empty: "ankle-" + the host name
+  std::string can;                              ///< empty: the built-in simulated device
+  double rate_hz = daemon::kDefaultLoopRateHz;  ///< DeviceOptions::rate_hz (loop_rate.hpp)
   std::uint64_t sim_seed = 1;
   /// [device.sim_patient_end_deg]: where the simulated patient's passive range ends, per
   /// direction; 0 (not given): 1° inside the device's ROM.

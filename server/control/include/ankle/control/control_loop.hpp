@@ -1,5 +1,5 @@
 // The real-time driver of SessionEngine (docs/architecture.md): a dedicated thread woken on
-// CLOCK_MONOTONIC with clock_nanosleep(TIMER_ABSTIME) at the configured rate, optionally
+// CLOCK_MONOTONIC with clock_nanosleep(TIMER_ABSTIME) at the engine's cycle, optionally
 // SCHED_FIFO and mlockall (reported, not fatal, when not permitted), with wake-up jitter,
 // worst cycle time and overrun statistics published to other threads once a second.
 #pragma once
@@ -16,8 +16,8 @@
 
 namespace ankle::control {
 
+/// How the loop's thread runs; its period is the engine's (SessionEngine::cycle_s).
 struct LoopOptions {
-  double rate_hz = 500.0;  ///< 100–1000 Hz (docs/architecture.md)
   bool try_sched_fifo = true;
   int priority = 80;
   bool lock_memory = false;  ///< mlockall: the daemon turns it on; sanitizer builds cannot
@@ -34,7 +34,8 @@ struct LoopStats {
 
 class ControlLoop {
  public:
-  /// Throws std::invalid_argument for a rate outside 100–1000 Hz.
+  /// Runs `engine` at its cycle. Throws std::invalid_argument when that is not a positive
+  /// period (the rate's range is the device stack's, loop_rate.hpp).
   ControlLoop(SessionEngine& engine, const LoopOptions& options);
   ~ControlLoop();
   ControlLoop(const ControlLoop&) = delete;

@@ -24,7 +24,6 @@
 namespace ankle::control {
 
 struct EngineConfig {
-  double cycle_s = 0.002;
   core::TransferLimits transfer;  ///< homing, return to neutral, rejoining a plan
   double enable_timeout_s = 1.0;  ///< homing gives up when the drives do not enable
   double min_pause_ramp_s = 0.2;  ///< pause/resume ramp: T_1, but never shorter than this
@@ -32,8 +31,12 @@ struct EngineConfig {
 
 class SessionEngine {
  public:
+  /// `cycle_s`: the period the engine is cycled at (the device stack's loop rate; the
+  /// real-time loop runs at it, ControlLoop).
   SessionEngine(canopen::Master& master, const core::Kinematics& kinematics,
-                safety::Supervisor& supervisor, const EngineConfig& config) noexcept;
+                safety::Supervisor& supervisor, double cycle_s,
+                const EngineConfig& config = {}) noexcept;
+  [[nodiscard]] double cycle_s() const noexcept { return cycle_s_; }
 
   /// One control cycle at loop time t (s, increasing). Real-time safe.
   void cycle(double t_s) noexcept;
@@ -104,6 +107,7 @@ class SessionEngine {
   canopen::Master& master_;
   const core::Kinematics& kinematics_;
   safety::Supervisor& supervisor_;
+  double cycle_s_;
   EngineConfig config_;
   DeviceGuard guard_;
 

@@ -19,6 +19,7 @@
 #include "ankle/canopen/master.hpp"
 #include "ankle/control/session_engine.hpp"
 #include "ankle/core/kinematics.hpp"
+#include "ankle/device/loop_rate.hpp"
 #include "ankle/safety/supervisor.hpp"
 #include "ankle/sim/faults.hpp"
 #include "ankle/sim/sim_runner.hpp"
@@ -29,7 +30,9 @@ struct DeviceOptions {
   std::string can_uri;  ///< empty: the simulated device on an in-process bus
   sim::SimConfig sim;
   std::string can_log_path;  ///< candump trace of every frame the master sends and receives
-  double rate_hz = 500.0;
+  /// The control loop's rate, loop_rate.hpp's range: the one field the master's SYNC, the
+  /// engine's cycle, the supervisor's windows and the real-time loop's period derive from.
+  double rate_hz = kDefaultLoopRateHz;
   double max_bus_load = 0.8;  ///< refused above this share of the bus (docs/can.md)
   /// The nodes' consumer time for the master's heartbeat (0x1016:01), configured at boot.
   int master_heartbeat_consumer_ms = 150;
@@ -39,6 +42,7 @@ struct DeviceOptions {
 
 class DeviceStack {
  public:
+  /// Throws std::invalid_argument for a rate outside loop_rate.hpp's range.
   explicit DeviceStack(const DeviceOptions& options);
   ~DeviceStack();
   DeviceStack(const DeviceStack&) = delete;

@@ -2,7 +2,7 @@
 // (`ankled serve`, `ankled run`), or the caller's thread on simulated time (`ankled run --fast`,
 // as fast as the CPU allows). Either way the simulated device is stepped right after each
 // cycle and the candump trace stamps frames with the loop's clock, so both commands drive the
-// device the same way. The loop rate is the device stack's.
+// device the same way. The loop runs at the device stack's rate (its engine's cycle).
 #pragma once
 
 #include <functional>
@@ -18,9 +18,9 @@ class LoopDriver {
  public:
   enum class Clock { monotonic, simulated };
 
-  /// Starts driving `device` (which must outlive the driver). `options.rate_hz` is ignored:
-  /// the rate is device.rate_hz(). Simulated time needs the simulated device (logic_error).
-  LoopDriver(DeviceStack& device, Clock clock, control::LoopOptions options = {});
+  /// Starts driving `device` (which must outlive the driver) at its rate. Simulated time needs
+  /// the simulated device (logic_error).
+  LoopDriver(DeviceStack& device, Clock clock, const control::LoopOptions& options = {});
   ~LoopDriver();
   LoopDriver(const LoopDriver&) = delete;
   LoopDriver& operator=(const LoopDriver&) = delete;
