@@ -17,6 +17,7 @@
 #include "ankle/http/http_values.hpp"
 #include "ankle/json/api_input.hpp"
 #include "ankle/store/store.hpp"
+#include "device_body.hpp"
 #include "login_throttle.hpp"
 #include "router.hpp"
 #include "tickets.hpp"
@@ -38,6 +39,7 @@ struct Services {
   Services& operator=(const Services&) = delete;
 
   DeviceService& device;
+  DeviceBodyCache device_body;
   store::Store& store;
   ApiOptions options;
   std::shared_ptr<WsHub> hub;

@@ -132,7 +132,7 @@ HttpResponse start(Call& c) {
   }
   const CommandResult res = c.api.device.start_session(
       id, program, limits, {patient->id, patient->pseudonym, c.user->name});
-  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+  require_accepted(c.api.device, res);
   return acknowledged(c, id, res.state);
 }
 
@@ -143,10 +143,10 @@ HttpResponse command(Call& c) {
   const std::int64_t id = id_of(c.path[1], "session");
   (void)existing(c, id);
   const CommandResult res = c.api.device.session_command(id, Kind);
-  if (!res.accepted && !res.timed_out && c.api.device.active_session() != id)
+  if (!res.accepted && !res.timed_out && !res.device_refused && c.api.device.active_session() != id)
     fail(409, "wrong_state",
          "the session is " + std::string(store::to_string(existing(c, id).state)) + ", not active");
-  if (!res.accepted) fail(409, "wrong_state", state_conflict_message(res));
+  require_accepted(c.api.device, res);
   if constexpr (Kind == control::CommandKind::stop)
     c.api.store.set_session_stopped_by(id, c.user->name);
   return acknowledged(c, id, res.state);

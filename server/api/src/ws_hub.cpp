@@ -6,6 +6,7 @@
 #include <chrono>
 
 #include "ankle/json/json_input.hpp"
+#include "device_json.hpp"
 #include "origin.hpp"
 #include "routes.hpp"
 
@@ -165,7 +166,8 @@ void WsHub::rpc_subscribe(Rpc& rpc) {
   rpc.client.topics = topics;
   rpc.client.rate_hz = rate;
   rpc.lock.unlock();
-  const json result = {{"topics", topics}, {"rate_hz", rate}, {"snapshot", device_.device_json()}};
+  const json result = {
+      {"topics", topics}, {"rate_hz", rate}, {"snapshot", device_json(device_.status())}};
   reply(rpc.connection, rpc.id, result);
 }
 
