@@ -1,8 +1,10 @@
-# ankle_config: the device configuration file (TOML) to core types, with errors that
-# name the file, position and key; and where the shipped files (web/, idl/) are found.
+# ankle_config: the device configuration file (TOML) to core types and the rooms' options,
+# with errors that name the file, position and key; and where the shipped files (web/, idl/)
+# are found. It links ankle_device for the loop rate's default and range (loop_rate.hpp),
+# written there only.
 ankle_library(ankle_config
   SOURCES src/geometry_toml.cpp src/shipped_files.cpp
-  PUBLIC_DEPS ankle_core ankle_safety
+  PUBLIC_DEPS ankle_core ankle_safety ankle_device
   PRIVATE_DEPS tomlplusplus::tomlplusplus)
 # The installed layout relative to the installed executable (GNUInstallDirs, set at the top).
 file(RELATIVE_PATH ankle_bindir_to_datadir ${CMAKE_INSTALL_FULL_BINDIR}

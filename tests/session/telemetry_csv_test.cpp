@@ -1,7 +1,7 @@
 // The telemetry CSV of a recorded session: rows written in the recording's units as they are,
 // the measured angle's derivatives in degrees per second (…), and the loop sample's one
 // conversion into a row.
-#include "ankle/session/telemetry_csv.hpp"
+#include "ankle/recording/telemetry_csv.hpp"
 
 #include <gtest/gtest.h>
 

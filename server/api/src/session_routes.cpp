@@ -4,7 +4,7 @@
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/json/record_json.hpp"
-#include "ankle/session/telemetry_csv.hpp"
+#include "ankle/recording/telemetry_csv.hpp"
 #include "routes.hpp"
 
 namespace ankle::daemon::routes {
@@ -104,7 +104,12 @@ HttpResponse acknowledged(Call& c, std::int64_t id, control::SessionState state)
   return json_response(200, ankle::json::session(s));
 }
 
-HttpResponse start(Call& c, std::int64_t id, const store::Session& s) {
+/// POST /sessions/{id}/start: the session's plan or assessment checked against the patient's
+/// limits as they are now, then started on the device.
+HttpResponse start(Call& c) {
+  c.need(Role::therapist);
+  const std::int64_t id = id_of(c.path[1], "session");
+  const store::Session s = existing(c, id);
   if (s.state != store::SessionState::created)
     fail(409, "wrong_state",
          "the session is " + std::string(store::to_string(s.state)) + ": create a new one");
@@ -131,24 +136,19 @@ HttpResponse start(Call& c, std::int64_t id, const store::Session& s) {
   return acknowledged(c, id, res.state);
 }
 
-/// start, pause, resume or stop (the path's last segment).
-HttpResponse action(Call& c) {
+/// POST /sessions/{id}/pause, /resume and /stop: `Kind` for the device's active session.
+template <control::CommandKind Kind>
+HttpResponse command(Call& c) {
   c.need(Role::therapist);
   const std::int64_t id = id_of(c.path[1], "session");
-  const store::Session s = existing(c, id);
-  const std::string& action = c.path[2];
-  if (action == "start") return start(c, id, s);
-  const control::CommandKind kind = action == "pause"    ? control::CommandKind::pause
-                                    : action == "resume" ? control::CommandKind::resume
-                                    : action == "stop"   ? control::CommandKind::stop
-                                                         : control::CommandKind::load;
-  if (kind == control::CommandKind::load) fail(404, "not_found", "no such action");
-  const CommandResult res = c.api.device.session_command(id, kind);
+  (void)existing(c, id);
+  const CommandResult res = c.api.device.session_command(id, Kind);
   if (!res.accepted && !res.timed_out && !res.device_refused && c.api.device.active_session() != id)
     fail(409, "wrong_state",
          "the session is " + std::string(store::to_string(existing(c, id).state)) + ", not active");
   require_accepted(c.api.device, res);
-  if (kind == control::CommandKind::stop) c.api.store.set_session_stopped_by(id, c.user->name);
+  if constexpr (Kind == control::CommandKind::stop)
+    c.api.store.set_session_stopped_by(id, c.user->name);
   return acknowledged(c, id, res.state);
 }
 
@@ -157,11 +157,14 @@ HttpResponse action(Call& c) {
 void add_session_routes(Router& router) {
   router.add("GET", {"sessions"}, Lane::light, list);
   router.add("POST", {"sessions"}, Lane::heavy, create);
-  // PATCH first: a wrong method on a session is "GET only".
   router.add("PATCH", {"sessions", "*"}, Lane::light, patch_notes);
   router.add("GET", {"sessions", "*"}, Lane::light, get);
   router.add("GET", {"sessions", "*", "telemetry.csv"}, Lane::heavy, telemetry_csv);
-  router.add("POST", {"sessions", "*", "*"}, Lane::light, action);
+  router.add("POST", {"sessions", "*", "start"}, Lane::light, start);
+  router.add("POST", {"sessions", "*", "pause"}, Lane::light, command<control::CommandKind::pause>);
+  router.add("POST", {"sessions", "*", "resume"}, Lane::light,
+             command<control::CommandKind::resume>);
+  router.add("POST", {"sessions", "*", "stop"}, Lane::light, command<control::CommandKind::stop>);
 }
 
 }  // namespace ankle::daemon::routes

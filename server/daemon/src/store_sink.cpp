@@ -2,7 +2,7 @@
 
 #include "ankle/device/log.hpp"
 #include "ankle/json/record_json.hpp"
-#include "ankle/session/telemetry_csv.hpp"
+#include "ankle/recording/telemetry_csv.hpp"
 
 namespace ankle::daemon {
 StoreSink::StoreSink(store::Store& store, Notifier& notifier, std::function<double()> now_s)

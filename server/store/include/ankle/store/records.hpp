@@ -18,7 +18,7 @@
 #include "ankle/core/assessment.hpp"
 #include "ankle/core/geometry.hpp"
 #include "ankle/core/plan.hpp"
-#include "ankle/session/session_recorder.hpp"
+#include "ankle/recording/session_recorder.hpp"
 
 namespace ankle::store {
 

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "ankle/session/telemetry_csv.hpp"
+#include "ankle/recording/telemetry_csv.hpp"
 #include "ankle/store/records.hpp"
 
 struct sqlite3;

@@ -1,5 +1,5 @@
 // The telemetry CSV (telemetry_csv.hpp): the measured angle's derivatives, then one line a row.
-#include "ankle/session/telemetry_csv.hpp"
+#include "ankle/recording/telemetry_csv.hpp"
 
 #include <cstdio>
 
