@@ -67,7 +67,7 @@ add_test(NAME interop.canopen_drives
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
           ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_drives.py)
 set_tests_properties(interop.canopen_drives PROPERTIES LABELS "interop;canopen" TIMEOUT 900
-  PROCESSORS ${ANKLE_SLOTS_WAITING}
+  PROCESSORS ${ANKLE_SLOTS_WAITING} RESOURCE_LOCK bus_trace_timing
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
 # A session's candump trace as pcap (SocketCAN link type) through tshark's CANopen dissector:
 # no malformed frame, no expert warning; one malformed frame added is caught.
@@ -75,5 +75,5 @@ add_test(NAME interop.canopen_tshark
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
           ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_tshark.py)
 set_tests_properties(interop.canopen_tshark PROPERTIES LABELS "interop;canopen" TIMEOUT 300
-  PROCESSORS ${ANKLE_SLOTS_WAITING}
+  PROCESSORS ${ANKLE_SLOTS_WAITING} RESOURCE_LOCK bus_trace_timing
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")

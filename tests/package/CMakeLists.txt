@@ -31,8 +31,10 @@ add_test(NAME package.upgrade
   COMMAND ${here}/in_root.sh ${CMAKE_BINARY_DIR} ${here}/upgrade_test.sh ${ankle_deb_older}
           ${ankle_deb})
 # They mostly wait: on apt, on the simulated sessions' real time.
+# Not beside the CAN rigs that trace the bus from the simulator's thread (bus_trace_timing:
+# tests/interop): dpkg's writes stall that thread's trace writes.
 set_tests_properties(package.install package.upgrade PROPERTIES FIXTURES_REQUIRED ankle_deb
-  TIMEOUT 600 PROCESSORS ${ANKLE_SLOTS_WAITING})
+  TIMEOUT 600 PROCESSORS ${ANKLE_SLOTS_WAITING} RESOURCE_LOCK bus_trace_timing)
 
 set_tests_properties(package.deb package.lintian package.unit_security package.install
   package.upgrade PROPERTIES LABELS package)

@@ -10,6 +10,11 @@ deb="$1"
 fail() { echo "install_deb: FAIL: $*" >&2; exit 1; }
 cp "$deb" "$root/tmp/"
 name="$(basename "$deb")"
+# dpkg without fsync in this throw-away root: its fsync storm stalls every other writer on the
+# disk (ext4's journal) for tens of milliseconds, and the suite's CAN rigs beside this test write
+# their bus traces in the simulator's own thread (3 missed readings are a quick stop).
+mkdir -p "$root/etc/dpkg/dpkg.cfg.d"
+echo force-unsafe-io >"$root/etc/dpkg/dpkg.cfg.d/ankle-test-unsafe-io"
 flock "${ANKLE_APT_LOCK:?}" chroot "$root" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
   "/tmp/$name" >"$root/tmp/apt.log" 2>&1 || { tail -30 "$root/tmp/apt.log" >&2; fail "apt-get install ./$name"; }
 version="$(dpkg-deb -f "$deb" Version)"
