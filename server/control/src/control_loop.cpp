@@ -9,10 +9,7 @@
 
 namespace ankle::control {
 namespace {
-constexpr std::int64_t kNsPerS = 1'000'000'000;
-std::int64_t to_ns(const timespec& t) noexcept {
-  return static_cast<std::int64_t>(t.tv_sec) * kNsPerS + t.tv_nsec;
-}
+using rt::to_ns;
 std::int64_t now_ns() noexcept {
   timespec t{};
   clock_gettime(CLOCK_MONOTONIC, &t);

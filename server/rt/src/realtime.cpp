@@ -201,7 +201,7 @@ PeriodicTimer::Tick PeriodicTimer::wait() noexcept {
   timespec now{};
   clock_gettime(CLOCK_MONOTONIC, &now);
   Tick tick;
-  tick.deadline_ns = std::int64_t{next_.tv_sec} * 1'000'000'000 + next_.tv_nsec;
+  tick.deadline_ns = to_ns(next_);
   tick.lateness_ns = std::max<std::int64_t>(0, diff_ns(now, next_));
   if (tick.lateness_ns >= period_ns_) {
     // Missed whole periods: skip them rather than firing a burst of catch-up cycles.

@@ -74,6 +74,11 @@ class CpuWakeupLatency {
   std::string error_;
 };
 
+/// A timespec as nanoseconds (CLOCK_MONOTONIC times fit in 64 bits for centuries).
+[[nodiscard]] inline std::int64_t to_ns(const timespec& t) noexcept {
+  return std::int64_t{t.tv_sec} * 1'000'000'000 + t.tv_nsec;
+}
+
 /// Wakes at t0 + k·period on CLOCK_MONOTONIC. wait() is noexcept and allocation-free.
 class PeriodicTimer {
  public:
