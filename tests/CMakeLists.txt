@@ -130,6 +130,13 @@ add_test(NAME web.playwright
 set_tests_properties(web.playwright PROPERTIES LABELS "integration;web" TIMEOUT 600
   RUN_SERIAL TRUE COST 100 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
+# Issue 28's browser tests (tests/web/clinic_test.mjs: the truth about the robot, limits and
+# their history), on an ankled and a browser of their own, so that neither suite nears its timeout.
+add_test(NAME web.clinic
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/clinic_test.mjs)
+set_tests_properties(web.clinic PROPERTIES LABELS "integration;web" TIMEOUT 600
+  RUN_SERIAL TRUE COST 90 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+
 # The tablet UI's own functions under node, without a browser (node:test).
 add_test(NAME web.csv COMMAND node --test ${PROJECT_SOURCE_DIR}/tests/web/csv_test.mjs)
 set_tests_properties(web.csv PROPERTIES LABELS "unit;web" PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
