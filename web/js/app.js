@@ -6,7 +6,7 @@
 // WebSocket only.
 import { ApiError, auth, estop, get, isTherapist, post } from "./api.js";
 import { initHistory, loadAudit, loadHistory, prepareReport, progressData } from "./history.js";
-import { renderDeviceChips, renderLinkChips } from "./chips.js";
+import { renderCoarseChips, renderDeviceChips, renderLinkChips } from "./chips.js";
 import { Live } from "./live.js";
 import { fillNotes, initNotes } from "./notes.js";
 import { initPatients, loadPatients, renderPatients } from "./patients.js";
@@ -16,7 +16,9 @@ import { adoptAssessment, assessEvent, assessProbe } from "./assessview.js";
 import { liveProbe, plotTelemetry, resetLive, setLiveStale, setupLive } from "./runview.js";
 import { ACTIVE, ENDED, MOVING, addRepRow, clearReps, renderProgress, renderRun } from "./runtab.js";
 import { $, banner, clearBanners, confirmDialog, initDetailsToggle, state } from "./ui.js";
-import { AXIS, ROM_NAMES, angleWords, duration, hazardWords, num, plainRefusal, stateWords } from "./words.js";
+import { estopSentLoggedOut, leaveLoggedOut, poll as pollLoggedOut, startLoggedOutPoll } from "./loggedout.js";
+import { checkRunFit } from "./runfit.js";
+import { AXIS, ROM_NAMES, angleWords, duration, footMoving, hazardWords, motorsAfterStopWords, motorsOf, num, plainRefusal, stateWords } from "./words.js";
 
 // The session this tab controls (kept over a reload of the tab, gone with the logout): only
 // then do its keep-alives ask for control by themselves. Another tablet takes control of a
@@ -54,7 +56,10 @@ function showTab(name) {
     renderPatients();
     loadPatients().catch(() => {});  // the last sessions may have changed
   }
-  if (name === "run") renderRun();
+  if (name === "run") {
+    renderRun();
+    checkRunFit(renderRun);
+  }
   // The Run tab names the session's own patient; the browsed one would only confuse there.
   $("#current-patient").hidden = name === "run";
 }
@@ -97,6 +102,7 @@ $("#logout").addEventListener("click", async () => {
   clearBanners();
   showView("login");
   renderDevice();
+  pollLoggedOut();
 });
 
 // ---------------------------------------------------------------- emergency stop
@@ -106,8 +112,8 @@ $("#estop").addEventListener("click", () => {
   estop().then(() => {
     $("#estop").dataset.sent = String(Date.now());
     document.getElementById("banner-alarm-estop-failed")?.remove();
-    // Logged out there is no live state to show it: say that the stop went out.
-    if (!auth.token) banner("info", "estop-sent", "Emergency stop sent", "The robot stops and holds. Log in to see its state and to reset it.");
+    // Logged out there is no live state: say that the stop went out, and what the server says.
+    if (!auth.token) estopSentLoggedOut();
   }).catch((e) => banner("alarm", "estop-failed", "The emergency stop did not reach the robot",
     `${e.message}. Use the stop button on the robot, or switch the robot off.`));
 });
@@ -145,7 +151,9 @@ function adoptRun(s, patient, durationS, startedLoopT = null) {
   for (const r of s.repetitions || []) addRepRow(r);
   adoptAssessment(state.run, s);
   fillNotes();
+  clearBanners("info", (key) => key !== "refused");  // a refusal was about the session before
   renderRun();
+  checkRunFit(renderRun);
 }
 
 /// The device's own session (GET /device, the WebSocket snapshot): found again after a
@@ -195,9 +203,16 @@ async function refreshRun() {
   } catch { /* shown by the next action */ }
 }
 
+// A second tap on a command already on its way is not a second command: it is dropped while
+// the first is answered, and a refusal that only says the session is already where the
+// command leads (a Start that lost the race with its twin) is no error to show.
+const pendingActions = new Set();
+const ARRIVED = { start: ["running", "paused", "stopping", ...ENDED], pause: ["paused", "stopping", ...ENDED],
+  resume: ["running", "stopping", ...ENDED], stop: ["stopping", ...ENDED] };
 async function sessionAction(action) {
   const run = state.run;
-  if (!run) return;
+  if (!run || pendingActions.has(action)) return;
+  pendingActions.add(action);
   try {
     if (action === "start" || action === "resume") {
       claim(run.id);
@@ -208,7 +223,10 @@ async function sessionAction(action) {
     if (action === "start") Object.assign(run, { startedBy: s.started_by, startedAt: s.started_at });
     renderRun();
   } catch (e) {
+    if (e.status === 409 && state.run === run && ARRIVED[action].includes(run.state)) return;
     banner("info", "refused", "The robot did not do that", plainRefusal(e));
+  } finally {
+    pendingActions.delete(action);
   }
 }
 $("#btn-start").addEventListener("click", () => sessionAction("start"));
@@ -263,16 +281,22 @@ function onTelemetry(t) {
     renderProgress();
   }
   const d = state.device || {};
+  const next = { ...d, state: t.state, latched: t.latched, faults: t.faults, strap_closed: t.strap_closed,
+    io_known: t.io_known, pose_deg: t.measured_pose_deg, rate_deg_s: t.measured_rate_deg_s };
   const changed = d.state !== t.state || d.latched !== t.latched || d.strap_closed !== t.strap_closed ||
-    d.io_known !== t.io_known || String(d.faults) !== String(t.faults);
-  state.device = { ...d, state: t.state, latched: t.latched, faults: t.faults, strap_closed: t.strap_closed,
-    io_known: t.io_known, pose_deg: t.measured_pose_deg };
+    d.io_known !== t.io_known || String(d.faults) !== String(t.faults) || footMoving(d) !== footMoving(next);
+  state.device = next;
   if (changed) renderDevice();
 }
 
 const lastEvent = {};
 function renderDevice() {
   const d = state.device;
+  if (!auth.token) {  // logged out: the coarse state loggedout.js reads
+    renderCoarseChips(state.coarse);
+    renderRun();
+    return;
+  }
   if (!d || state.link === "offline" || state.link === "unauthorized") {
     renderDeviceChips(null, state.link);
     renderRun();
@@ -298,7 +322,8 @@ function renderDevice() {
     const e = lastEvent[f];
     const detail = e && Number.isFinite(e.value) && e.unit === "N" ? ` (${e.value.toFixed(0)} N, limit ${e.limit.toFixed(0)} N)`
       : e && Number.isFinite(e.value) && e.unit === "N*m" ? ` (${e.value.toFixed(1)} N·m, limit ${e.limit.toFixed(1)} N·m)` : "";
-    banner("alarm", f, what + detail, todo, action);
+    // What the robot does now (its motors after the stop), then what to do.
+    banner("alarm", f, what + detail, `${motorsAfterStopWords(motorsOf(d.drives))} ${todo}`, action);
   }
   if (startup) {
     banner("notice", "restart", "Robot started",
@@ -384,6 +409,7 @@ setInterval(async () => {
     state.device = { ...d, faults: d.faults };
     renderDevice();
     await syncDeviceSession(d.session);
+    await checkRunFit(renderRun);  // another tablet may have lowered the limits
   } catch { /* the link state says why */ }
 }, 2000);
 
@@ -403,6 +429,7 @@ window.ankleUi = {
 };
 
 async function enterApp() {
+  leaveLoggedOut();
   showView("app");
   setupLive();
   state.limits = await get("/device/limits");
@@ -425,6 +452,8 @@ initHistory();
 initPatients(() => showTab("plan"));
 initNotes();
 initDetailsToggle();
+document.addEventListener("ankle:patient-changed", () => checkRunFit(renderRun));
+startLoggedOutPoll();
 renderDevice();
 if (auth.token) {
   enterApp().catch((e) => {

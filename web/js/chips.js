@@ -1,7 +1,7 @@
 // The status chips of the header and the Run tab: the robot's state (with a safety stop or the
 // start-up latch in words), the strap, the motors and drives, and the link to the robot.
-import { $ } from "./ui.js";
-import { motorWords, stateWords } from "./words.js";
+import { $, state } from "./ui.js";
+import { deviceStateWords, motorWords, stateWords } from "./words.js";
 
 /// `d`: the device snapshot, or null when its state is not known (no link, logged out).
 export function renderDeviceChips(d, link) {
@@ -15,7 +15,7 @@ export function renderDeviceChips(d, link) {
   }
   const faults = (d.faults || []).filter((f) => f !== "restart");
   const startup = d.latched && faults.length === 0;
-  chip.textContent = (faults.length ? "SAFETY STOP" : startup ? "needs Reset & home" : stateWords(d.state)) +
+  chip.textContent = (faults.length ? "SAFETY STOP" : startup ? "needs Reset & home" : deviceStateWords(d, state.run)) +
     (link === "stale" && !d.refusal ? " (delayed)" : "");
   // A refused device sends no telemetry: its state is not "delayed", it is final until a restart.
   chip.className = `chip ${faults.length || d.refusal ? "chip-fault" : startup ? "chip-notice" : "chip-state"}${link === "stale" && !d.refusal ? " chip-delayed" : ""}`;
@@ -36,6 +36,23 @@ export function renderDeviceChips(d, link) {
       : words.every((w) => w === "off") ? "Motors: off"
         : `Motors: ${words.map((w, i) => `${i + 1} ${w}`).join(", ")}`;
   }
+}
+
+/// Logged out: the coarse state GET /health gives without a token (null: not known).
+export function renderCoarseChips(c) {
+  const chip = $("#device-state"), strap = $("#strap");
+  if (!c) {
+    chip.textContent = "robot state not known (no connection)";
+    chip.className = "chip chip-unknown";
+    return;
+  }
+  const stop = c.state === "aborted" || (c.latched && c.state !== "idle");
+  chip.textContent = c.state === "refused" ? "ROBOT REFUSED" : stop ? "SAFETY STOP" : c.latched ? "needs Reset & home" : stateWords(c.state);
+  chip.className = `chip ${stop || c.state === "refused" ? "chip-fault" : c.latched ? "chip-notice" : "chip-state"}`;
+  chip.dataset.state = c.state;
+  if (c.strap_closed === undefined) { strap.textContent = "strap —"; strap.className = "chip chip-unknown"; }
+  else if (c.strap_closed) { strap.textContent = "strap closed"; strap.className = "chip chip-ok"; }
+  else { strap.textContent = "strap OPEN"; strap.className = "chip chip-fault"; }
 }
 
 /// The link chip, the LIVE flags and the large angle readout's staleness. `refused`: the device

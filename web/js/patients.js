@@ -83,6 +83,7 @@ export function patientUpdated(p) {
   }
   if (state.run?.patient?.id === p.id) state.run.patient = p;
   renderPatients();
+  document.dispatchEvent(new CustomEvent("ankle:patient-changed", { detail: p }));  // the Run tab re-checks its plan
 }
 
 let editing = null;
@@ -143,6 +144,7 @@ export function initPatients(chosen) {
       endEdit();
       await loadPatients();
       choosePatient(state.patients.find((x) => x.id === p.id) || p);
+      patientUpdated(state.patients.find((x) => x.id === p.id) || p);
     } catch (e) {
       err.hidden = false;
       err.textContent = e.code === "session_active"

@@ -6,7 +6,7 @@
 import { get, post } from "./api.js";
 import { makeChart } from "./charts.js";
 import { $, state } from "./ui.js";
-import { DIRECTIONS, cap, clock, dateTime, duration, num, planWords } from "./words.js";
+import { DIRECTIONS, cap, clock, dateTime, duration, num, planViolationWords, planWords } from "./words.js";
 
 const form = $("#plan-form");
 const field = (name) => form.elements.namedItem(name);
@@ -174,19 +174,6 @@ function serverError(e) {
   return errors;
 }
 
-/// Violations of a plan in words: what would happen, against which limit.
-function violationWords(v) {
-  const d = directionLimits(field("motion").value);
-  const at = ` (first at ${clock(v.t_s)})`;
-  if (v.limit === d.pos || v.limit === d.neg || ["plantarflexion", "dorsiflexion", "inversion", "eversion", "adduction", "abduction"].includes(v.limit))
-    return `${cap(v.limit)} would reach ${num(v.value)}°: a plan may go up to ${num(v.max)}° for this patient${at}.`;
-  if (v.limit === "angular_speed") return `The speed would reach ${num(v.value)} °/s, over the device's ${num(v.max)} °/s${at}.`;
-  if (v.limit === "angular_acceleration")
-    return `The foot would speed up at ${num(v.value)} °/s², over the device's ${num(v.max)} °/s²: use a longer time to full speed${at}.`;
-  if (v.limit.startsWith("stroke")) return `The robot would reach the end of its travel (${v.limit.replace("stroke_", "")})${at}: use smaller angles.`;
-  return `${v.limit}: ${num(v.value)} over ${num(v.max)}${at}.`;
-}
-
 export function schedulePreview() {
   // What was previewed is no longer what the form says: nothing may be used until the new
   // preview is back.
@@ -295,7 +282,7 @@ function renderPreview(r, motion) {
   }
   for (const v of r.violations) {
     const li = document.createElement("li");
-    li.textContent = violationWords(v);
+    li.textContent = planViolationWords(v);
     ul.appendChild(li);
   }
   for (const w of r.warnings || []) {

@@ -3,8 +3,9 @@
 // and result views of a range assessment (assessview.js). Rendered by app.js on every change.
 import { isTherapist } from "./api.js";
 import { assessProgress, renderAssessRun } from "./assessview.js";
+import { renderRunFit } from "./runfit.js";
 import { $, state, tableRow } from "./ui.js";
-import { DIRECTIONS, assessmentWords, cap, clock, dateTime, outcomeWords, planWords, stateWords } from "./words.js";
+import { DIRECTIONS, assessmentWords, cap, clock, dateTime, outcomeWords, planWords, runStateWords } from "./words.js";
 
 export const ACTIVE = new Set(["created", "running", "paused", "stopping"]);
 export const MOVING = new Set(["running", "paused", "stopping"]);
@@ -43,12 +44,12 @@ export function renderRun() {
       (run.startedBy ? ` · started by ${run.startedBy}${run.startedAt ? ` at ${dateTime(run.startedAt).slice(11)}` : ""}` : "");
     const ended = ENDED.has(run.state);
     $("#session-state").textContent = ended ? outcomeWords({ state: run.state, end_reason: run.endReason, stopped_by: run.stoppedBy })
-      : online ? stateWords(run.state) : `Not known without a connection (last seen: ${stateWords(run.state).toLowerCase()})`;
+      : online ? runStateWords(run.state, d) : `Not known without a connection (last seen: ${runStateWords(run.state, d).toLowerCase()})`;
     $("#session-state").dataset.state = online || ended ? run.state : "unknown";
     renderProgress();
   }
   const ready = ["ready", "completed", "stopped"].includes(dev) && !latched;
-  $("#btn-start").disabled = !therapist || !live_ || !run || run.state !== "created" || !ready;
+  $("#btn-start").disabled = !therapist || !live_ || !run || run.state !== "created" || !ready || !!run.misfit;
   $("#btn-pause").disabled = !therapist || !online || !run || run.state !== "running";
   $("#btn-resume").disabled = !therapist || !live_ || !run || run.state !== "paused" || latched;
   $("#btn-stop").disabled = !therapist || !online || !run || !(run.state === "running" || run.state === "paused");
@@ -63,13 +64,16 @@ export function renderRun() {
     : state.controlling ? "This tablet controls the session: keep this page open while it runs."
       : MOVING.has(run.state) ? "This tablet does not control the session (another tablet may): press Take control, Resume or Stop." : "";
   let hint = "";
-  if (run?.state === "created" && therapist && !live_) {
+  if (run?.state === "created" && run.misfit) {
+    hint = "";
+  } else if (run?.state === "created" && therapist && !live_) {
     hint = "Waiting for live data from the robot…";
   } else if (run?.state === "created" && therapist) {
     if (latched || dev === "idle" || dev === "aborted") hint = "Press Reset & home, then Start.";
     else if (ready) hint = "Ready: press Start.";
   }
-  if (hint) $("#control-line").textContent = hint;
+  if (hint || run?.misfit) $("#control-line").textContent = hint;
+  renderRunFit();
   $("#reps-card").hidden = run?.kind === "assessment";
   renderAssessRun(run);
 }

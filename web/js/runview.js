@@ -4,7 +4,7 @@
 // telemetry sample by app.js.
 import { assessTelemetry } from "./assessview.js";
 import { LiveChart } from "./charts.js";
-import { Mechanism } from "./mechanism.js";
+import { Mechanism, mechanismGeometry } from "./mechanism.js";
 import { $, state } from "./ui.js";
 import { AXIS, DIRECTIONS, angleWords, num } from "./words.js";
 
@@ -53,7 +53,8 @@ export function plotTelemetry(t, run, ofRun) {
   charts.speed.push(x, [t.planned_rate_deg_s[a], t.measured_rate_deg_s[a]]);
   charts.disp.push(x, t.displacement_mm);
   charts.force.push(x, t.force_n);
-  mechanism.update({ angleDeg: t.measured_pose_deg[a], displacementMm: t.displacement_mm, forceN: t.force_n, strapClosed: t.strap_closed });
+  mechanism.update({ poseDeg: t.measured_pose_deg, rateDegS: t.measured_rate_deg_s, displacementMm: t.displacement_mm,
+    forceN: t.force_n, strapClosed: t.strap_closed });
   $("#mechanism").dataset.frames = String((Number($("#mechanism").dataset.frames) || 0) + 1);
   $("#angle-now").textContent = angleWords(motion, t.measured_pose_deg[a]);
   $("#angle-target").textContent = ofRun && t.state === "running" ? `planned now: ${angleWords(motion, t.planned_pose_deg[a])}` : "";
@@ -69,4 +70,7 @@ export const liveProbe = {
     return m.length ? Math.max(...m) - Math.min(...m) : 0;
   },
   limits: () => runLimits().map((l) => l.value),
+  /// The drawing's last sample and each view's drawn points; the same for any pose.
+  mechanism: () => mechanism?.last ?? null,
+  mechanismAt: (poseDeg) => ({ views: mechanismGeometry(poseDeg) }),
 };

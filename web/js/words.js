@@ -77,6 +77,18 @@ export function stopWords(d, spec) {
   return String(d.stop || "—").replaceAll("_", " ");
 }
 
+/// A plan's violation (POST /plans/preview) in words: what would happen, against which limit.
+export function planViolationWords(v) {
+  const at = ` (first at ${clock(v.t_s)})`;
+  if (ROM_NAMES.includes(v.limit))
+    return `${cap(v.limit)} would reach ${num(v.value)}°: a plan may go up to ${num(v.max)}° for this patient${at}.`;
+  if (v.limit === "angular_speed") return `The speed would reach ${num(v.value)} °/s, over the device's ${num(v.max)} °/s${at}.`;
+  if (v.limit === "angular_acceleration")
+    return `The foot would speed up at ${num(v.value)} °/s², over the device's ${num(v.max)} °/s²: use a longer time to full speed${at}.`;
+  if (v.limit.startsWith("stroke")) return `The robot would reach the end of its travel (${v.limit.replace("stroke_", "")})${at}: use smaller angles.`;
+  return `${v.limit}: ${num(v.value)} over ${num(v.max)}${at}.`;
+}
+
 /// 75 → "1:15", 3725 → "1:02:05".
 export function clock(seconds) {
   if (!Number.isFinite(seconds) || seconds < 0) return "—";
@@ -119,6 +131,39 @@ export const STATE_WORDS = {
   interrupted: "Interrupted (the robot restarted)",
 };
 export const stateWords = (s) => STATE_WORDS[s] || s || "—";
+
+/// The foot still moves (the telemetry's measured rates, °/s): a pause is not yet at rest.
+export const footMoving = (d) => (d?.rate_deg_s || []).some((v) => Math.abs(v) > 0.3);
+
+/// The device's state in the header, true to what the robot does: "Pausing…" until the foot is
+/// at rest, "Ready" (not the last session's end) once a new session is prepared.
+export function deviceStateWords(d, run) {
+  if (d.state === "paused" && footMoving(d)) return "Pausing…";
+  if (run?.state === "created" && (d.state === "completed" || d.state === "stopped")) return "Ready";
+  return stateWords(d.state);
+}
+
+/// A session's state on the Run tab: "Pausing…" until the foot is at rest.
+export const runStateWords = (s, d) => (s === "paused" && d?.state === "paused" && footMoving(d) ? "Pausing…" : stateWords(s));
+
+/// Where a stop left the motors, from the drives' states (GET /device, or /health's coarse
+/// `motors` without a token).
+export function motorsAfterStopWords(motors) {
+  if (motors === "off") return "The robot has stopped; its motors are off.";
+  if (motors === "stopping") return "The robot is stopping…";
+  if (motors === "on") return "The robot has stopped and holds the foot; its motors are on.";
+  if (motors === "fault") return "The robot has stopped; a motor reports a fault.";
+  return "The robot is stopping; the motors' state is not known yet.";
+}
+
+/// The drives' states (GET /device) in one word: on, off, stopping, fault or mixed.
+export function motorsOf(drives) {
+  const words = (drives || []).map((dr) => motorWords(dr.state));
+  if (!words.length) return "unknown";
+  if (words.includes("FAULT")) return "fault";
+  if (words.includes("stopped")) return "stopping";
+  return words.every((w) => w === "off") ? "off" : words.every((w) => w === "on") ? "on" : "mixed";
+}
 
 /// What happened and what to do next, per hazard (docs/safety.md).
 export const HAZARD_HELP = {
