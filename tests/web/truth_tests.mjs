@@ -84,6 +84,7 @@ export function truthTests() {
     }
     const inside = await footInside();
     assert(inside.parts >= 3 && inside.outside === 0, `foot parts ${inside.parts}, cut off: ${inside.outside}`);
+    await page.locator(".mech-card").scrollIntoViewIfNeeded();
     await shoot("truth-mechanism-plantar");
     await stopRun();
     // Inversion lowers B_2's side: the front view.
@@ -94,6 +95,7 @@ export function truthTests() {
       const b2Lower = m.views.front.b2[1] > m.views.front.b3[1];
       assert(b2Lower === b > 0, `front view: B_2's side ${b2Lower ? "lower" : "higher"} than B_3's at β = ${b.toFixed(1)}°`);
     }
+    await page.locator(".mech-card").scrollIntoViewIfNeeded();
     await shoot("truth-mechanism-inversion");
     await stopRun();
     // Adduction turns the toe towards +x (Rz(γ) of a toe at −y): the top view, +x to the right.

@@ -152,7 +152,7 @@ function adoptRun(s, patient, durationS, startedLoopT = null) {
   adoptAssessment(state.run, s);
   fillNotes();
   clearBanners("info", (key) => key !== "refused");  // a refusal was about the session before
-  renderRun();
+  renderDevice();  // the header's words depend on the run too (a prepared session is "Ready")
   checkRunFit(renderRun);
 }
 

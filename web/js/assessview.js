@@ -147,10 +147,16 @@ export function renderAssessRun(run) {
   if (run.state === "created") $("#assess-dir").textContent = "";
   const found = run.assessDirections || [];
   const box = $("#assess-found");
-  if (box.dataset.count !== `${run.id}:${found.length}`) {
-    box.dataset.count = `${run.id}:${found.length}`;
+  const key = `${run.id}:${found.length}:${run.state === "created"}`;
+  if (box.dataset.count !== key) {
+    box.dataset.count = key;
+    const first = assessedDirections(run.assessment)[0][1];
     box.replaceChildren(found.length ? foundTable(found, run.assessment)
-      : Object.assign(document.createElement("p"), { className: "hint", textContent: "Nothing found yet: the first direction is being assessed." }));
+      : Object.assign(document.createElement("p"), {
+        className: "hint",
+        textContent: run.state === "created" ? `Not started: after Start, ${first} is assessed first.`
+          : `Nothing found yet: ${first} is being assessed.`,
+      }));
   }
   if (showResult) {
     const el = $("#run-assess-result");

@@ -5,6 +5,7 @@
 #include <map>
 #include <mutex>
 
+#include "ankle/canopen/cia402.hpp"
 #include "ankle/core/transfer.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/device/log.hpp"
@@ -20,6 +21,32 @@ namespace {
 
 constexpr const char* kVersion = ANKLE_VERSION;
 
+/// The drives' power states in one word: "on" (all enabled), "off" (none), "stopping" (a quick
+/// stop under way), "fault", else "mixed".
+std::string motors_word(const control::TelemetrySample& s) {
+  int on = 0;
+  for (const std::uint16_t word : s.statusword) {
+    const canopen::PowerState ps = canopen::decode_statusword(word);
+    if (ps == canopen::PowerState::fault || ps == canopen::PowerState::fault_reaction_active)
+      return "fault";
+    if (ps == canopen::PowerState::quick_stop_active) return "stopping";
+    if (ps == canopen::PowerState::operation_enabled) ++on;
+  }
+  return on == 0 ? "off" : on == static_cast<int>(s.statusword.size()) ? "on" : "mixed";
+}
+
+/// What anyone may know without a token (the login screen's header with a patient strapped in):
+/// the device's state, whether a safety stop is latched, the motors and the strap. No patient,
+/// no session, no numbers.
+json coarse_device(const DeviceStatus& st) {
+  if (!st.sample) return {{"state", "unknown"}, {"latched", false}, {"motors", "unknown"}};
+  const control::TelemetrySample& s = *st.sample;
+  return {{"state", std::string(control::to_string(s.state))},
+          {"latched", s.latched},
+          {"motors", motors_word(s)},
+          {"strap_closed", s.strap_closed}};
+}
+
 // 503 for a refused device: a monitoring system's HTTP check alarms on it (the server answers,
 // the device cannot be used), and the body says which node refused and why.
 HttpResponse health(Call& c) {
@@ -28,7 +55,9 @@ HttpResponse health(Call& c) {
                                 {{"code", "device_refused"},
                                  {"message", "the device was refused at boot: " + refusal->message},
                                  {"refusal", refusal_json(*refusal)}}}});
-  return json_response(200, {{"status", "ok"}, {"version", kVersion}});
+  return json_response(200, {{"status", "ok"},
+                             {"version", kVersion},
+                             {"device", coarse_device(c.api.device.status())}});
 }
 
 HttpResponse openapi(Call&) {
