@@ -55,9 +55,9 @@ HttpResponse health(Call& c) {
                                 {{"code", "device_refused"},
                                  {"message", "the device was refused at boot: " + refusal->message},
                                  {"refusal", refusal_json(*refusal)}}}});
-  return json_response(200, {{"status", "ok"},
-                             {"version", kVersion},
-                             {"device", coarse_device(c.api.device.status())}});
+  return json_response(
+      200,
+      {{"status", "ok"}, {"version", kVersion}, {"device", coarse_device(c.api.device.status())}});
 }
 
 HttpResponse openapi(Call&) {
