@@ -33,8 +33,11 @@ export function limitsTests() {
       `furthest angles: ${await field("max_positive_deg").inputValue()} / ${await field("max_negative_deg").inputValue()}`);
     await waitText("#assess-explain", /at most 5°.*at most 3°/);
     await field("motion").selectOption("inversion_eversion");
+    // This patient's inversion is the device's: within the device's range less the margin.
     const lim = (await rest.get("/patients")).body.find((p) => p.pseudonym === PL).rom_limits_deg;
-    assert(await field("max_positive_deg").inputValue() === String(lim.inversion), `inversion: ${await field("max_positive_deg").inputValue()}`);
+    const device = (await rest.get("/device/limits")).body;
+    const inversion = Math.min(lim.inversion, device.rom_limits_deg.inversion - device.plan_margin_deg);
+    assert(Number(await field("max_positive_deg").inputValue()) === inversion, `inversion: ${await field("max_positive_deg").inputValue()}, not ${inversion}`);
     await field("motion").selectOption("plantarflexion_dorsiflexion");
     await shoot("limits-assess-defaults");
   });
@@ -46,6 +49,7 @@ export function limitsTests() {
     await choose(PL);
     await tab("assess");
     // Beyond the limits on purpose: the therapist looks for the patient's own range.
+    await field("motion").selectOption("plantarflexion_dorsiflexion");
     await field("speed_deg_s").fill("3");
     await field("max_positive_deg").fill("12");
     await field("max_negative_deg").fill("8");

@@ -52,7 +52,7 @@ function validate() {
   const spec = { motion, directions, speed_deg_s: speed, torque_threshold_nm: torque };
   for (const [key, dir, used] of [["max_positive_deg", pos, directions !== "negative"], ["max_negative_deg", neg, directions !== "positive"]]) {
     const end = deviceEnd(dir);
-    ranges[key] = `1 to ${num(end)}°; empty: the device's range end`;
+    ranges[key] = `1 to ${num(end)}°; the patient's limit to start with; empty: the device's range end`;
     if (!used) continue;
     const v = check(errors, key, readNumber(key, `Furthest ${dir}`, true), 1, end,
       `The furthest ${dir} must be 1 to ${num(end)}° on this device, or empty for the device's range end.`);
@@ -107,9 +107,13 @@ function render() {
   const p = state.patient;
   if (p) {
     const [pos, neg] = DIRECTIONS[spec.motion];
-    $("#assess-beyond").textContent = `It may go past ${p.pseudonym}'s current limits (${pos} ${num(p.rom_limits_deg[pos])}°, ` +
-      `${neg} ${num(p.rom_limits_deg[neg])}°): it looks for the patient's own range. Ask the patient to relax. ` +
-      "Pause, Stop and the emergency stop work as in a session.";
+    const limits = `${pos} ${num(p.rom_limits_deg[pos])}°, ${neg} ${num(p.rom_limits_deg[neg])}°`;
+    const beyond = [["max_positive_deg", pos], ["max_negative_deg", neg]]
+      .some(([key, dir]) => !Number.isFinite(spec[key]) || spec[key] > p.rom_limits_deg[dir]);
+    $("#assess-beyond").textContent = (beyond
+      ? `It may go past ${p.pseudonym}'s current limits (${limits}): it looks for the patient's own range there. `
+      : `It stops at ${p.pseudonym}'s current limits (${limits}) at the latest; set a furthest angle beyond them to look further. `) +
+      "Ask the patient to relax. Pause, Stop and the emergency stop work as in a session.";
   } else {
     $("#assess-beyond").textContent = "Choose a patient on the Patients tab first.";
   }
@@ -160,7 +164,22 @@ async function loadEarlier() {
   }
 }
 
+/// The furthest angles start at the patient's limits (within the device's range), once per
+/// patient and axis: going beyond them is the therapist's explicit choice.
+let filledFor = null;
+function fillFurthest() {
+  const p = state.patient, motion = field("motion").value;
+  const key = `${p?.id ?? ""}:${motion}`;
+  if (key === filledFor) return;
+  filledFor = key;
+  const [pos, neg] = DIRECTIONS[motion];
+  const start = (dir) => (p ? String(Math.min(p.rom_limits_deg[dir], Math.floor(deviceEnd(dir) * 10) / 10)) : "");
+  field("max_positive_deg").value = start(pos);
+  field("max_negative_deg").value = start(neg);
+}
+
 export function assessTabShown() {
+  fillFurthest();
   render();
   loadEarlier().catch(() => {});
 }
@@ -172,9 +191,7 @@ export function initAssessForm(handlers) {
   field("speed_deg_s").value = "2";
   form.addEventListener("input", render);
   field("motion").addEventListener("change", () => {
-    // Other directions: their furthest angles start empty.
-    field("max_positive_deg").value = "";
-    field("max_negative_deg").value = "";
+    fillFurthest();  // other directions: their furthest angles start at the patient's limits
     render();
   });
   $("#assess-create").addEventListener("click", async () => {

@@ -8,9 +8,10 @@
 import { isTherapist, post } from "./api.js";
 import { makeChart } from "./charts.js";
 import { patientUpdated } from "./patients.js";
-import { $, state, tableRow } from "./ui.js";
+import { $, confirmDialog, state, tableRow } from "./ui.js";
 import {
-  DIRECTIONS, assessedDirections, assessmentSummary, assessmentWords, cap, clock, dateTime, num, outcomeWords, stopWords,
+  DIRECTIONS, assessedDirections, assessmentSummary, assessmentWords, cap, clock, dateTime, limitChanges, num, outcomeWords,
+  raiseQuestion, stopWords,
 } from "./words.js";
 
 const ENDED = new Set(["completed", "stopped", "aborted", "interrupted"]);
@@ -300,9 +301,18 @@ export function renderResult(el, s, patient) {
   minus.addEventListener("click", () => step(-0.5));
   plus.addEventListener("click", () => step(0.5));
   apply.addEventListener("click", async () => {
+    // A limit raised above its value now is confirmed by name; lowering needs no question.
+    const now = { rom_limits_deg: current() };
+    const next = { rom_limits_deg: { ...current(), ...Object.fromEntries(found.map((d) => [d.direction, newLimit(d, margin)])) } };
+    const { changes, raises } = limitChanges(now, next);
+    if (raises.length) {
+      const pseudonym = (state.patients.find((p) => p.id === patient?.id) || patient)?.pseudonym ?? "this patient";
+      const [title, text, ok] = raiseQuestion(pseudonym, raises, changes.filter((c) => !raises.includes(c)));
+      if (!(await confirmDialog(title, text, ok))) return;
+    }
     apply.disabled = true;
     try {
-      const r = await post(`/sessions/${s.id}/apply-limits`, { margin_deg: margin });
+      const r = await post(`/sessions/${s.id}/apply-limits`, { margin_deg: margin, confirm_raise: raises.length > 0 });
       patientUpdated(r.patient);
       patient = r.patient;
       message.classList.remove("error");
@@ -312,7 +322,8 @@ export function renderResult(el, s, patient) {
       message.classList.add("error");
       message.textContent = e.code === "no_result" ? "Not saved: this assessment found no range."
         : e.status === 409 ? "Not saved: this patient's session is running; try again once it has ended."
-          : `Not saved: ${e.message}.`;
+          : e.code === "raise_unconfirmed" ? "Not saved: the limits changed meanwhile; check them and try again."
+            : `Not saved: ${e.message}.`;
     }
     refresh();
   });

@@ -2,9 +2,10 @@
 // and editing a patient's limits. Choosing a patient fills the plan's defaults from the
 // patient's limits and opens the Plan tab.
 import { get, isTherapist, patch, post } from "./api.js";
+import { initLimitHistory, showLimitHistory } from "./limithistory.js";
 import { applyDefaults } from "./plan.js";
-import { $, state } from "./ui.js";
-import { ROM_NAMES, cap, dateTime, num, outcomeWords } from "./words.js";
+import { $, confirmDialog, state } from "./ui.js";
+import { ROM_NAMES, cap, dateTime, limitChanges, num, outcomeWords, raiseQuestion } from "./words.js";
 
 let onChosen = () => {};
 
@@ -50,6 +51,13 @@ export function renderPatients() {
       edit.addEventListener("click", () => editPatient(p));
       li.appendChild(edit);
     }
+    const history = document.createElement("button");
+    history.type = "button"; history.className = "btn"; history.textContent = "Limit history"; history.dataset.testid = "limit-history";
+    history.addEventListener("click", () => showLimitHistory(p).catch((e) => {
+      $("#limit-history-error").hidden = false;
+      $("#limit-history-error").textContent = `The history could not be read: ${e.message}.`;
+    }));
+    li.appendChild(history);
     ul.appendChild(li);
   }
   if (!list.length) {
@@ -114,6 +122,7 @@ function endEdit() {
 /// `chosen`: called once a patient is chosen (the app opens the Plan tab).
 export function initPatients(chosen) {
   onChosen = chosen;
+  initLimitHistory((p) => patientUpdated(p));
   $("#patient-search").addEventListener("input", renderPatients);
   $("#patient-sort").addEventListener("change", renderPatients);
   $("#patient-cancel").addEventListener("click", endEdit);
@@ -138,6 +147,14 @@ export function initPatients(chosen) {
     }
     const force = String(f.get("force_limit_n")).trim();
     if (force !== "") body.force_limit_n = Number(force);
+    if (editing) {  // a raise above the limits before is confirmed by name
+      const { changes, raises } = limitChanges(editing, body);
+      if (raises.length) {
+        const [title, text, ok] = raiseQuestion(editing.pseudonym, raises, changes.filter((c) => !raises.includes(c)));
+        if (!(await confirmDialog(title, text, ok))) return;
+        body.confirm_raise = true;
+      }
+    }
     try {
       const p = editing ? await patch(`/patients/${editing.id}`, body) : await post("/patients", body);
       err.hidden = true;

@@ -89,6 +89,34 @@ export function planViolationWords(v) {
   return `${v.limit}: ${num(v.value)} over ${num(v.max)}${at}.`;
 }
 
+const LIMIT_NAMES = [...ROM_NAMES, "force_limit_n"];
+const limitOf = (p, n) => (n === "force_limit_n" ? p?.force_limit_n : p?.rom_limits_deg?.[n]);
+const limitText = (n, v) => (n === "force_limit_n" ? `${num(v, 0)} N` : `${num(v)}°`);
+const limitName = (n) => (n === "force_limit_n" ? "force" : n);
+
+/// What a change of limits does, from `before` to `after` ({rom_limits_deg, force_limit_n}, any
+/// limit missing in `after` unchanged): every change and the raises among them, in words
+/// ("plantarflexion 5° → 6.5°").
+export function limitChanges(before, after) {
+  const changes = [], raises = [];
+  for (const n of LIMIT_NAMES) {
+    const was = limitOf(before, n), now = limitOf(after, n);
+    if (!Number.isFinite(now) || !Number.isFinite(was) || Math.abs(now - was) < 0.05) continue;
+    const words = `${limitName(n)} ${limitText(n, was)} → ${limitText(n, now)}`;
+    changes.push(words);
+    if (now > was) raises.push(words);
+  }
+  return { changes, raises };
+}
+
+/// The question before a raise of limits: [title, text, OK label].
+export function raiseQuestion(pseudonym, raises, others = []) {
+  return ["Raise this patient's limits?",
+    `This raises ${pseudonym}'s ${raises.join(", ")}${others.length ? ` (and changes ${others.join(", ")})` : ""}. ` +
+    "Raise a limit only when you have checked the patient can go that far. The change is recorded with your name.",
+    "Raise the limits"];
+}
+
 /// 75 → "1:15", 3725 → "1:02:05".
 export function clock(seconds) {
   if (!Number.isFinite(seconds) || seconds < 0) return "—";

@@ -86,7 +86,10 @@ HttpResponse apply_limits(Call& c) {
     }
     rom[direction] = limit;
   }
-  const store::Patient updated = change_patient(c, *patient, {{"rom_limits_deg", rom}});
+  if (body.contains("confirm_raise") && !body["confirm_raise"].is_boolean())
+    fail(400, "invalid_type", "confirm_raise must be true or false", "confirm_raise");
+  const LimitRequest request{"assessment", id, std::nullopt, body.value("confirm_raise", false)};
+  const store::Patient updated = change_patient(c, *patient, {{"rom_limits_deg", rom}}, request);
   return json_response(
       200,
       {{"patient", ankle::json::patient(updated)},

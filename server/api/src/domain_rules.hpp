@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,10 +39,21 @@ std::vector<core::TimedViolation> plan_violations(const core::Plan& plan,
 HttpResponse out_of_limits(const std::vector<core::TimedViolation>& violations);
 /// The id of the patient /patients/{id}/... names; 404 unless it exists.
 std::int64_t existing_patient_id(Call& c);
+/// How a change of a patient's limits came about (its entry in the limit history) and whether
+/// the therapist confirmed raising limits above their values before.
+struct LimitRequest {
+  std::string source = "edited";  ///< store::LimitOrigin::source
+  std::optional<std::int64_t> session_id;
+  std::optional<std::int64_t> restored_from;
+  bool confirm_raise = false;
+};
 /// Merges `changes` (a PATCH body) into stored patient `before`, checks the result against the
-/// device's limits and stores it (audited with the limits before and after); 409 while the
-/// patient's session runs. Returns the stored patient.
-store::Patient change_patient(Call& c, const store::Patient& before, const json& changes);
+/// device's limits and stores it (audited with the limits before and after, and the raises),
+/// a change of the limits joining the patient's limit history; 409 while the patient's session
+/// runs, and 409 `raise_unconfirmed` (naming each raise) when it raises a limit without
+/// `request.confirm_raise`. Returns the stored patient.
+store::Patient change_patient(Call& c, const store::Patient& before, const json& changes,
+                              const LimitRequest& request = {});
 
 /// An assessment session's program, refused (422, the field named) when the device cannot
 /// run it.

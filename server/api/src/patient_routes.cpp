@@ -1,5 +1,7 @@
 // /patients and /patients/{id}: pseudonymised patients and their limits, which may only
 // narrow the device's (ankle/json/api_input.hpp normalise_patient).
+#include <sstream>
+
 #include "ankle/json/record_json.hpp"
 #include "routes.hpp"
 
@@ -15,9 +17,12 @@ HttpResponse list(Call& c) {
 
 HttpResponse create(Call& c) {
   c.need(Role::therapist);
-  return json_response(
-      201, ankle::json::patient(c.api.store.add_patient(ankle::json::normalise_patient(
-               ankle::json::parse_body(c.request.body), c.api.device.device_limits()))));
+  const store::LimitOrigin created{c.user ? c.user->name : std::string(), "created", {}, {}, {}};
+  return json_response(201,
+                       ankle::json::patient(c.api.store.add_patient(
+                           ankle::json::normalise_patient(ankle::json::parse_body(c.request.body),
+                                                          c.api.device.device_limits()),
+                           created)));
 }
 
 /// The patient the path names, or 404.
@@ -31,11 +36,68 @@ HttpResponse get(Call& c) {
   return json_response(200, ankle::json::patient(existing(c)));
 }
 
+/// `confirm_raise` of a body: the therapist confirmed raising limits (400 unless a boolean).
+bool confirmed_raise(const json& body) {
+  if (!body.contains("confirm_raise")) return false;
+  if (!body["confirm_raise"].is_boolean())
+    fail(400, "invalid_type", "confirm_raise must be true or false", "confirm_raise");
+  return body["confirm_raise"].get<bool>();
+}
+
 HttpResponse patch(Call& c) {
   const store::Patient before = existing(c);
   c.need(Role::therapist);
-  return json_response(200, ankle::json::patient(change_patient(
-                                c, before, ankle::json::parse_body(c.request.body))));
+  json body = ankle::json::parse_body(c.request.body);
+  LimitRequest request;
+  request.confirm_raise = confirmed_raise(body);
+  body.erase("confirm_raise");
+  return json_response(200, ankle::json::patient(change_patient(c, before, body, request)));
+}
+
+json limit_change_json(const store::LimitChange& ch) {
+  store::Patient limits;
+  limits.rom = ch.rom;
+  limits.force_limit_n = ch.force_limit_n;
+  const json p = ankle::json::patient(limits);
+  return {{"id", ch.id},
+          {"patient_id", ch.patient_id},
+          {"at", ch.at},
+          {"username", ch.origin.username},
+          {"source", ch.origin.source},
+          {"session_id", ch.origin.session_id ? json(*ch.origin.session_id) : json()},
+          {"restored_from", ch.origin.restored_from ? json(*ch.origin.restored_from) : json()},
+          {"rom_limits_deg", p["rom_limits_deg"]},
+          {"force_limit_n", p["force_limit_n"]},
+          {"raised", ch.origin.raised}};
+}
+
+HttpResponse limit_history(Call& c) {
+  json out = json::array();
+  for (const store::LimitChange& ch : c.api.store.limit_changes(existing(c).id))
+    out.push_back(limit_change_json(ch));
+  return json_response(200, out);
+}
+
+/// Goes back to entry {change} of the patient's history: its limits become the patient's again
+/// (a new entry, "restored"); a raise needs `confirm_raise` as any other.
+HttpResponse restore_limits(Call& c) {
+  const store::Patient before = existing(c);
+  c.need(Role::therapist);
+  const auto change = c.api.store.limit_change(id_of(c.path[3], "limit change"));
+  if (!change || change->patient_id != before.id)
+    fail(404, "not_found", "no such limit change of this patient");
+  const json body =
+      c.request.body.empty() ? json::object() : ankle::json::parse_body(c.request.body);
+  store::Patient limits;
+  limits.rom = change->rom;
+  limits.force_limit_n = change->force_limit_n;
+  const json p = ankle::json::patient(limits);
+  LimitRequest request{"restored", std::nullopt, change->id, confirmed_raise(body)};
+  return json_response(
+      200, ankle::json::patient(change_patient(
+               c, before,
+               {{"rom_limits_deg", p["rom_limits_deg"]}, {"force_limit_n", p["force_limit_n"]}},
+               request)));
 }
 
 /// An unknown patient is 404 whatever the method.
@@ -46,7 +108,8 @@ HttpResponse other_method(Call& c) {
 
 }  // namespace
 
-store::Patient change_patient(Call& c, const store::Patient& before, const json& changes) {
+store::Patient change_patient(Call& c, const store::Patient& before, const json& changes,
+                              const LimitRequest& request) {
   const std::int64_t id = before.id;
   // The loop took the patient's limits when the session started: a change now would not
   // reach the supervisor, so it waits until the session has ended.
@@ -70,14 +133,44 @@ store::Patient change_patient(Call& c, const store::Patient& before, const json&
   const store::Patient normalised =
       ankle::json::normalise_patient(merged, c.api.device.device_limits());
   const json after_doc = ankle::json::patient(normalised);
-  c.audit.detail = json{{"before",
-                         {{"rom_limits_deg", before_doc["rom_limits_deg"]},
-                          {"force_limit_n", before_doc["force_limit_n"]}}},
-                        {"after",
-                         {{"rom_limits_deg", after_doc["rom_limits_deg"]},
-                          {"force_limit_n", after_doc["force_limit_n"]}}}}
-                       .dump();
-  auto updated = c.api.store.update_patient(id, normalised);
+  // Each limit raised above its value before (in the degrees and newtons the API shows).
+  std::vector<std::string> raised;
+  std::string raises;
+  bool limits_changed = false;
+  auto compare = [&](const std::string& name, const json& was, const json& now, const char* unit) {
+    if (now != was) limits_changed = true;
+    if (now.get<double>() <= was.get<double>()) return;
+    raised.push_back(name);
+    std::ostringstream m;
+    m << (raises.empty() ? "" : ", ") << name << " " << was.get<double>() << unit << " → "
+      << now.get<double>() << unit;
+    raises += m.str();
+  };
+  for (const core::RomField& f : core::kRomFields) {
+    const std::string name(core::to_string(f.limit));
+    compare(name, before_doc["rom_limits_deg"][name], after_doc["rom_limits_deg"][name], "°");
+  }
+  compare("force_limit_n", before_doc["force_limit_n"], after_doc["force_limit_n"], " N");
+  if (!raised.empty() && !request.confirm_raise)
+    fail(409, "raise_unconfirmed",
+         "raising " + raises + " needs the therapist's confirmation: send confirm_raise: true",
+         "confirm_raise");
+  json detail = {{"before",
+                  {{"rom_limits_deg", before_doc["rom_limits_deg"]},
+                   {"force_limit_n", before_doc["force_limit_n"]}}},
+                 {"after",
+                  {{"rom_limits_deg", after_doc["rom_limits_deg"]},
+                   {"force_limit_n", after_doc["force_limit_n"]}}}};
+  if (!raised.empty()) {
+    detail["raise_confirmed"] = raised;  // the clinic's records look for this event
+    detail["raises"] = raises;
+  }
+  c.audit.detail = detail.dump();
+  std::optional<store::LimitOrigin> origin;
+  if (limits_changed)
+    origin = store::LimitOrigin{c.user ? c.user->name : std::string(), request.source,
+                                request.session_id, request.restored_from, raised};
+  auto updated = c.api.store.update_patient(id, normalised, origin);
   if (!updated) fail(404, "not_found", "no such patient");
   return *updated;
 }
@@ -91,6 +184,9 @@ void add_patient_routes(Router& router) {
   router.add("POST", {"patients"}, Lane::light, create);
   router.add("GET", {"patients", "*"}, Lane::light, get);
   router.add("PATCH", {"patients", "*"}, Lane::light, patch);
+  router.add("GET", {"patients", "*", "limit-history"}, Lane::light, limit_history);
+  router.add("POST", {"patients", "*", "limit-history", "*", "restore"}, Lane::light,
+             restore_limits);
   router.add(kAnyMethod, {"patients", "*"}, Lane::light, other_method);
 }
 

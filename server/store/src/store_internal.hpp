@@ -79,6 +79,12 @@ class Statement {
 };
 
 /// The schema, one step per version (store_schema.cpp).
-extern const std::array<const char*, 4> kMigrations;
+extern const std::array<const char*, 5> kMigrations;
+
+/// A patient's stored document (the API's without "id"), and one read back (store_records.cpp).
+std::string patient_doc(const Patient& p);
+Patient read_patient(std::int64_t id, const std::string& text);
+/// Adds the limits of `p` to its history; the caller holds the store's lock (store_limits.cpp).
+void insert_limit_change(sqlite3* db, const Patient& p, const LimitOrigin& origin);
 
 }  // namespace ankle::store::detail

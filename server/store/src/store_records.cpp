@@ -37,7 +37,18 @@ auto read_doc(const std::string& text, const std::string& what, Read&& read) {
   }
 }
 
-/// A patient's stored document: the API's without "id".
+void bind_optional(Statement& q, int i, const std::optional<int>& v) {
+  if (v) {
+    q.bind(i, static_cast<std::int64_t>(*v));
+  } else {
+    q.bind_null(i);
+  }
+}
+
+}  // namespace
+
+namespace detail {
+
 std::string patient_doc(const Patient& p) {
   json doc = ankle::json::patient(p);
   doc.erase("id");
@@ -50,28 +61,31 @@ Patient read_patient(std::int64_t id, const std::string& text) {
   return p;
 }
 
-void bind_optional(Statement& q, int i, const std::optional<int>& v) {
-  if (v) {
-    q.bind(i, static_cast<std::int64_t>(*v));
-  } else {
-    q.bind_null(i);
-  }
-}
+}  // namespace detail
 
-}  // namespace
+using detail::patient_doc;
+using detail::read_patient;
 
-Patient Store::add_patient(const Patient& patient) {
+Patient Store::add_patient(const Patient& patient, const LimitOrigin& origin) {
   const std::lock_guard lock(mutex_);
   {
     Statement q(db_, "SELECT 1 FROM patients WHERE pseudonym = ?");
     if (q.bind(1, patient.pseudonym).step())
       throw StoreError("pseudonym '" + patient.pseudonym + "' is already taken");
   }
-  Statement ins(db_, "INSERT INTO patients(pseudonym, doc, created_at) VALUES(?,?,?)");
-  ins.bind(1, patient.pseudonym).bind(2, patient_doc(patient)).bind(3, unix_now()).run();
-  Patient out = patient;
-  out.id = sqlite3_last_insert_rowid(db_);
-  return out;
+  exec("BEGIN");
+  try {
+    Statement ins(db_, "INSERT INTO patients(pseudonym, doc, created_at) VALUES(?,?,?)");
+    ins.bind(1, patient.pseudonym).bind(2, patient_doc(patient)).bind(3, unix_now()).run();
+    Patient out = patient;
+    out.id = sqlite3_last_insert_rowid(db_);
+    detail::insert_limit_change(db_, out, origin);
+    exec("COMMIT");
+    return out;
+  } catch (...) {
+    rollback();
+    throw;
+  }
 }
 
 std::optional<Patient> Store::patient(std::int64_t id) {
@@ -90,7 +104,8 @@ std::vector<Patient> Store::patients() {
   return out;
 }
 
-std::optional<Patient> Store::update_patient(std::int64_t id, const Patient& patient) {
+std::optional<Patient> Store::update_patient(std::int64_t id, const Patient& patient,
+                                             const std::optional<LimitOrigin>& limits_changed) {
   const std::lock_guard lock(mutex_);
   {
     // An unknown patient is "nothing", whatever the record says.
@@ -102,12 +117,19 @@ std::optional<Patient> Store::update_patient(std::int64_t id, const Patient& pat
     if (q.bind(1, patient.pseudonym).bind(2, id).step())
       throw StoreError("pseudonym '" + patient.pseudonym + "' is already taken");
   }
-  Statement up(db_, "UPDATE patients SET pseudonym = ?, doc = ? WHERE id = ?");
-  up.bind(1, patient.pseudonym).bind(2, patient_doc(patient)).bind(3, id).run();
-  if (sqlite3_changes(db_) == 0) return std::nullopt;
-  Patient out = patient;
-  out.id = id;
-  return out;
+  exec("BEGIN");
+  try {
+    Statement up(db_, "UPDATE patients SET pseudonym = ?, doc = ? WHERE id = ?");
+    up.bind(1, patient.pseudonym).bind(2, patient_doc(patient)).bind(3, id).run();
+    Patient out = patient;
+    out.id = id;
+    if (limits_changed) detail::insert_limit_change(db_, out, *limits_changed);
+    exec("COMMIT");
+    return out;
+  } catch (...) {
+    rollback();
+    throw;
+  }
 }
 
 PlanRecord Store::add_plan(std::int64_t patient_id, const core::PlanSpec& plan) {

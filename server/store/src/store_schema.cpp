@@ -6,7 +6,7 @@
 namespace ankle::store::detail {
 
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-const std::array<const char*, 4> kMigrations = {R"sql(
+const std::array<const char*, 5> kMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -90,6 +90,22 @@ CREATE TABLE assessments(
   doc TEXT NOT NULL,
   at REAL NOT NULL);
 CREATE INDEX assessments_by_patient ON assessments(patient_id, at);
+)sql",
+                                                R"sql(
+CREATE TABLE limit_changes(
+  id INTEGER PRIMARY KEY,
+  patient_id INTEGER NOT NULL REFERENCES patients(id),
+  at REAL NOT NULL,
+  username TEXT NOT NULL,
+  source TEXT NOT NULL
+    CHECK(source IN ('created','edited','assessment','restored','migrated')),
+  session_id INTEGER REFERENCES sessions(id),
+  restored_from INTEGER REFERENCES limit_changes(id),
+  doc TEXT NOT NULL,
+  raised TEXT NOT NULL DEFAULT '');
+CREATE INDEX limit_changes_by_patient ON limit_changes(patient_id, id);
+INSERT INTO limit_changes(patient_id, at, username, source, doc)
+  SELECT id, created_at, '', 'migrated', doc FROM patients;
 )sql"};
 
 }  // namespace ankle::store::detail

@@ -103,6 +103,28 @@ struct Patient {
   double force_limit_n = 0.0;
 };
 
+/// Who changed a patient's limits, and how: kept with the limits after the change.
+struct LimitOrigin {
+  std::string username;  ///< who changed them ("" for a record migrated from before the history)
+  /// "created", "edited" (PATCH), "assessment" (an assessment's result), "restored" (an earlier
+  /// change gone back to), "migrated" (the limits the upgrade found)
+  std::string source = "edited";
+  std::optional<std::int64_t> session_id;     ///< the assessment the limits came from
+  std::optional<std::int64_t> restored_from;  ///< the change gone back to
+  /// The limits raised above their value before: each raise was confirmed by `username`.
+  std::vector<std::string> raised;
+};
+
+/// One entry of a patient's limit history: the limits after the change, and its origin.
+struct LimitChange {
+  std::int64_t id = 0;
+  std::int64_t patient_id = 0;
+  double at = 0.0;  ///< Unix seconds
+  LimitOrigin origin;
+  core::RomLimits rom;
+  double force_limit_n = 0.0;
+};
+
 /// A plan saved for a patient.
 struct PlanRecord {
   std::int64_t id = 0;

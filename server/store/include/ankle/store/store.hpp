@@ -92,12 +92,19 @@ class Store {
   [[nodiscard]] std::optional<User> cached_user_for_token(const std::string& token);
   void revoke_token(const std::string& token);
 
-  // Patients; the id is assigned here. Throws StoreError when the pseudonym is taken.
-  Patient add_patient(const Patient& patient);
+  // Patients; the id is assigned here. Throws StoreError when the pseudonym is taken. Their
+  // limits' first entry in the history is the creation's (`origin.source` "created").
+  Patient add_patient(const Patient& patient,
+                      const LimitOrigin& origin = {"", "created", {}, {}, {}});
   [[nodiscard]] std::optional<Patient> patient(std::int64_t id);
   [[nodiscard]] std::vector<Patient> patients();
   /// Replaces the stored patient `id` (the caller merges); nothing when the id is unknown.
-  std::optional<Patient> update_patient(std::int64_t id, const Patient& patient);
+  /// With `limits_changed`, the new limits join the patient's history in the same transaction.
+  std::optional<Patient> update_patient(std::int64_t id, const Patient& patient,
+                                        const std::optional<LimitOrigin>& limits_changed = {});
+  /// A patient's limit history, newest first; one entry by its id.
+  [[nodiscard]] std::vector<LimitChange> limit_changes(std::int64_t patient_id);
+  [[nodiscard]] std::optional<LimitChange> limit_change(std::int64_t id);
 
   // Saved plans per patient, newest first.
   PlanRecord add_plan(std::int64_t patient_id, const core::PlanSpec& plan);
