@@ -85,8 +85,14 @@ def test_an_assessment_finds_each_direction_within_a_degree_and_stores_it(stiff,
     listed = t.get(f"/patients/{p['id']}/assessments").json()
     assert [s["id"] for s in listed] == [done["id"]]
     assert listed[0]["assessment_result"]["directions"] == result["directions"]
-    # One touch: the result less a 1.5° margin becomes the patient's limits in its two directions.
+    # The result less a 1.5° margin becomes the patient's limits in its two directions; where
+    # that raises a limit, only once the therapist confirmed it (issue 28).
+    raises = [d for d in ENDS if round(found[d]["reached_deg"] - 1.5, 1) > p["rom_limits_deg"][d]]
+    assert raises, "this patient's range lies beyond its limits: the result raises them"
     r = t.post(f"/sessions/{done['id']}/apply-limits", {"margin_deg": 1.5})
+    assert r.status_code == 409 and r.json()["error"]["code"] == "raise_unconfirmed", r.text
+    assert all(d in r.json()["error"]["message"] for d in raises), r.text
+    r = t.post(f"/sessions/{done['id']}/apply-limits", {"margin_deg": 1.5, "confirm_raise": True})
     assert r.status_code == 200, r.text
     rom = r.json()["patient"]["rom_limits_deg"]
     for direction in ENDS:

@@ -72,8 +72,8 @@ def problems_of(method, path, status, body, ctype="application/json"):
 
 
 def test_the_checker_refuses_undocumented_statuses_members_and_media_types():
-    assert problems_of("GET", "/health", 200, {"status": "ok", "version": "1"}) == []
-    extra = problems_of("GET", "/health", 200, {"status": "ok", "version": "1", "uptime_s": 3})
+    assert problems_of("GET", "/health", 200, {"status": "ok", "version": "1", "device": {"state": "ready", "latched": False, "motors": "on"}}) == []
+    extra = problems_of("GET", "/health", 200, {"status": "ok", "version": "1", "device": {"state": "ready", "latched": False, "motors": "on"}, "uptime_s": 3})
     assert extra and "uptime_s" in extra[0]
     assert "not documented" in problems_of("GET", "/device", 418, {"error": {"code": "x", "message": ""}})[0]
     assert "media type" in problems_of("GET", "/health", 200, b"<html></html>", "text/html")[0]
@@ -222,6 +222,16 @@ def test_patients_plans_and_preview(server, therapist, observer):
     assert observer.get("/patients/999999").status_code == 404
     r = therapist.patch(f"/patients/{p['id']}", {"rom_limits_deg": {"dorsiflexion": 10}})
     assert r.status_code == 200 and r.json()["rom_limits_deg"]["dorsiflexion"] == 10
+    # A raise needs its confirmation; the history has every change and goes back.
+    assert therapist.patch(f"/patients/{p['id']}", {"rom_limits_deg": {"dorsiflexion": 12}}).status_code == 409
+    assert therapist.patch(f"/patients/{p['id']}", {"rom_limits_deg": {"dorsiflexion": 12}, "confirm_raise": True}).status_code == 200
+    history = observer.get(f"/patients/{p['id']}/limit-history")
+    assert history.status_code == 200 and [e["source"] for e in history.json()] == ["edited", "edited", "created"]
+    first = history.json()[-1]["id"]
+    assert observer.post(f"/patients/{p['id']}/limit-history/{first}/restore", {}).status_code == 403
+    assert therapist.post(f"/patients/{p['id']}/limit-history/999999/restore", {}).status_code == 404
+    r = therapist.post(f"/patients/{p['id']}/limit-history/{first}/restore", {"confirm_raise": True})
+    assert r.status_code == 200 and r.json()["rom_limits_deg"]["dorsiflexion"] == p["rom_limits_deg"]["dorsiflexion"]
     assert therapist.patch(f"/patients/{p['id']}", {"rom_limits_deg": {"sideways": 1}}).status_code == 422
     assert observer.patch(f"/patients/{p['id']}", {"display_name": "x"}).status_code == 403
     r = therapist.post(f"/patients/{p['id']}/plans", {"plan": SHORT_PLAN})

@@ -22,7 +22,8 @@ def test_every_openapi_path_is_served_and_every_served_path_is_documented(server
         "/sessions/{id}", "/sessions/{id}/telemetry.csv", "/sessions/{id}/start",
         "/sessions/{id}/pause", "/sessions/{id}/resume", "/sessions/{id}/stop", "/ws",
         "/device/keepalive", "/audit", "/audit.csv", "/patients/{id}/assessments",
-        "/sessions/{id}/apply-limits"}
+        "/sessions/{id}/apply-limits", "/patients/{id}/limit-history",
+        "/patients/{id}/limit-history/{change}/restore"}
     assert set(doc["paths"]) == served
     for path, ops in doc["paths"].items():
         if path in ("/ws", "/device/estop", "/auth/logout"):

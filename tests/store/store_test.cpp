@@ -273,6 +273,27 @@ TEST(SessionStates, TheLoopsStatesKeepTheirNamesAndEveryNameReadsBack) {
   EXPECT_FALSE(session_kind_from_string("Therapy"));
 }
 
+TEST_F(StoreTest, EveryLimitChangeIsKeptWithItsOriginNewestFirst) {
+  const Patient p = store_->add_patient(a_patient("P-H"), {"kim", "created", {}, {}, {}});
+  Patient raised = p;
+  raised.rom.plantarflexion_rad = p.rom.plantarflexion_rad + core::deg_to_rad(2.0);
+  ASSERT_TRUE(store_->update_patient(p.id, raised, LimitOrigin{"kim", "edited", {}, {}, {"plantarflexion"}}));
+  Patient renamed = raised;
+  renamed.display_name = "no limit changed";
+  ASSERT_TRUE(store_->update_patient(p.id, renamed));  // no origin: no entry
+  const std::vector<LimitChange> history = store_->limit_changes(p.id);
+  ASSERT_EQ(history.size(), 2u);
+  EXPECT_EQ(history[0].origin.source, "edited");
+  EXPECT_EQ(history[0].origin.raised, std::vector<std::string>{"plantarflexion"});
+  EXPECT_NEAR(history[0].rom.plantarflexion_rad, raised.rom.plantarflexion_rad, 1e-9);
+  EXPECT_EQ(history[1].origin.source, "created");
+  EXPECT_EQ(history[1].origin.username, "kim");
+  EXPECT_NEAR(history[1].rom.plantarflexion_rad, p.rom.plantarflexion_rad, 1e-9);
+  EXPECT_EQ(store_->limit_change(history[1].id)->patient_id, p.id);
+  EXPECT_FALSE(store_->limit_change(history[0].id + 100));
+  EXPECT_TRUE(store_->limit_changes(p.id + 100).empty());
+}
+
 TEST_F(StoreTest, PatientsKeepTheirRecordAndTheirSessionsTheirClinicalOne) {
   const Patient p = store_->add_patient(a_patient("P-1"));
   const std::int64_t pid = p.id;
