@@ -277,7 +277,8 @@ TEST_F(StoreTest, EveryLimitChangeIsKeptWithItsOriginNewestFirst) {
   const Patient p = store_->add_patient(a_patient("P-H"), {"kim", "created", {}, {}, {}});
   Patient raised = p;
   raised.rom.plantarflexion_rad = p.rom.plantarflexion_rad + core::deg_to_rad(2.0);
-  ASSERT_TRUE(store_->update_patient(p.id, raised, LimitOrigin{"kim", "edited", {}, {}, {"plantarflexion"}}));
+  ASSERT_TRUE(store_->update_patient(p.id, raised,
+                                     LimitOrigin{"kim", "edited", {}, {}, {"plantarflexion"}}));
   Patient renamed = raised;
   renamed.display_name = "no limit changed";
   ASSERT_TRUE(store_->update_patient(p.id, renamed));  // no origin: no entry
