@@ -45,8 +45,13 @@ export function assessmentTests() {
     await tab("assess");
     assert(await assessField("torque_threshold_nm").inputValue() === "10" && await assessField("speed_deg_s").inputValue() === "2",
       "the defaults are not 10 N·m at 2 °/s");
+    // The furthest angles start at the patient's limits (issue 28): going past them is a choice.
     await waitText("#assess-explain",
-      /^The foot moves slowly \(2 °\/s\) towards plantarflexion until the resistance reaches 10 N·m, returns to neutral, then does the same towards dorsiflexion\. It never goes beyond the device's range end \(plantarflexion 27\.5°, dorsiflexion 27\.5°\)\.$/);
+      /^The foot moves slowly \(2 °\/s\) towards plantarflexion until the resistance reaches 10 N·m \(at most 15°\), returns to neutral, then does the same towards dorsiflexion \(at most 10°\)\.$/);
+    assert(/stops at .*current limits \(plantarflexion 15°, dorsiflexion 10°\)/.test(await text("#assess-beyond")), await text("#assess-beyond"));
+    await assessField("max_positive_deg").fill("");
+    await assessField("max_negative_deg").fill("");
+    await waitText("#assess-explain", /It never goes beyond the device's range end \(plantarflexion 27\.5°, dorsiflexion 27\.5°\)\.$/);
     assert(/past .*current limits \(plantarflexion 15°, dorsiflexion 10°\)/.test(await text("#assess-beyond")), await text("#assess-beyond"));
     assert(await page.locator("#assess-create").isEnabled(), "the default assessment cannot be prepared");
     // Another axis: its directions name the fields, the choices and the line.

@@ -8,17 +8,16 @@
 //
 // "e-stop while logged out" needs an ankled whose POST /device/estop takes no token
 // (docs/api.md, "Emergency stop"); with one that answers 401 it fails.
-import { spawn } from "node:child_process";
-import { mkdtempSync, readFileSync, writeFileSync } from "node:fs";
-import os from "node:os";
+import { readFileSync, writeFileSync } from "node:fs";
 import path from "node:path";
 
 import {
-  addUsers, alarms, assert, choose, confirm, context, daemon, Daemon, deviceState, freePort, PASSWORD, root, fillPlan, homeIfNeeded, login, P1, P2, page,
+  alarms, assert, choose, confirm, context, daemon, deviceState, fillPlan, homeIfNeeded, login, P1, P2, page,
   previewDone, rest, runAll, setExpectRefused, setPage, shoot, SHOTS, tab, test, text, url, useShortPlan,
   waitDevice, waitText, watch,
 } from "./harness.mjs";
 import { assessmentTests } from "./assessment_tests.mjs";
+import { refusedTests } from "./refused_tests.mjs";
 
 test("UI review 1: a start-up shows no false alarm, only a calm 'Robot started'", async () => {
   await page.goto(url);
@@ -62,6 +61,7 @@ test("patients: create, search, sort, edit limits, the last session in the list"
   await waitText("#patient-form-title", /Edit patient/);
   await form.locator('[name="dorsiflexion"]').fill("10");
   await form.locator("button[type=submit]").click();
+  assert(/raises .*dorsiflexion 6° → 10°/.test(await confirm()), "a raise is not confirmed by name");  // issue 28
   await waitText("#current-patient", new RegExp(`${P2}.*dorsiflexion 10°`));
   assert((await rest.get("/patients")).body.find((p) => p.pseudonym === P2).rom_limits_deg.dorsiflexion === 10, "PATCH did not store");
   await tab("patients");
@@ -474,40 +474,6 @@ test("touch targets are at least 44 px at both sizes", async () => {
   await page.setViewportSize({ width: 1280, height: 800 });
 });
 
-test("a robot refused at boot: a red alarm names the node and why, the state says refused, no false delay", async () => {
-  // ankle-sim with drive 2 missing, on a UDP bus of its own; an ankled of its own on it.
-  const base = 20000 + 8 * Math.floor(Math.random() * 5000);
-  const uri = `udp:127.0.0.1:${base}`;
-  const dir = mkdtempSync(path.join(os.tmpdir(), "ankle-ui-refused-"));
-  addUsers(dir);
-  const cfg = path.join(dir, "ankled.toml");
-  writeFileSync(cfg, `[device]\ncan = "${uri}"\n[dds]\nenabled = false\n`);
-  const sim = spawn(path.join(root, "build/bin/ankle-sim"), ["--bus", uri, "--omit-node", "2"], { stdio: "ignore" });
-  const refused = new Daemon(dir, await freePort(), ["--config", cfg], { simulate: false, health: 503 });
-  const p = watch(await context.newPage());
-  try {
-    await new Promise((r) => setTimeout(r, 200));  // the simulator binds its slot
-    await refused.start();
-    await p.goto(`http://127.0.0.1:${refused.port}/`);
-    await p.locator("#login-user").fill("therapist");
-    await p.locator("#login-pass").fill(PASSWORD);
-    await p.locator("#login-form button[type=submit]").click();
-    await p.locator("#app-view").waitFor({ state: "visible" });
-    const alarm = p.locator('#banners [data-key="refused"]');
-    await alarm.waitFor();
-    const words = await alarm.innerText();
-    assert(/did not start: node 2 was refused/.test(words) && /no boot-up/.test(words) && /Nothing can move/.test(words), words);
-    await waitText("#device-state", /ROBOT REFUSED/, 10000, p);
-    await p.waitForTimeout(1500);  // past the link's staleness: no telemetry comes from a refused device
-    assert(await p.locator('#banners [data-key="stale"]').count() === 0, "a refused device reported as delayed data");
-    const conn = await p.locator("#conn").textContent();
-    assert(conn === "no readings", `the link chip of a refused device says "${conn}"`);
-    await shoot("refused", p);
-  } finally {
-    await p.close();
-    await refused.stop();
-    sim.kill("SIGTERM");
-  }
-});
+refusedTests();
 
 await runAll();
