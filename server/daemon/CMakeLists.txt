@@ -1,22 +1,11 @@
-# server/daemon: `ankled` (main, `serve`, `run`, the DDS wiring) and, until it is split into
-# the rooms, DeviceService (ankle_service: the loop's non-real-time side, which the API uses).
+# server/daemon: `ankled` (main, `serve`, `run`, the DDS wiring). DeviceService lives in
+# server/service (ankle_service), which ankle_api links.
 find_package(Boost 1.74 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(SODIUM_D REQUIRED IMPORTED_TARGET libsodium)
 find_package(OpenSSL REQUIRED)
 
-ankle_library(ankle_service
-  SOURCES src/device_service.cpp src/store_sink.cpp src/notifier.cpp src/device_report.cpp
-    src/boot_refusal.cpp
-  PUBLIC_DEPS ankle_device ankle_http ankle_json ankle_session ankle_store)
-foreach(v ankle_service ankle_service_asan ankle_service_tsan)
-  if(TARGET ${v})
-    target_include_directories(${v} PRIVATE src)
-  endif()
-endforeach()
-
-# ankled links ankle_api, defined after this directory (server/CMakeLists.txt says why).
 add_executable(ankled
   src/main.cpp src/run_command.cpp src/serve_command.cpp src/dds_setup.cpp)
 target_include_directories(ankled PRIVATE src)

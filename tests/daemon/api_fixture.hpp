@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "ankle/api/api.hpp"
-#include "ankle/daemon/device_service.hpp"
+#include "ankle/service/device_service.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon::test_support {

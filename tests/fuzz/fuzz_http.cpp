@@ -29,7 +29,7 @@
 #include "ankle/api/api.hpp"
 #include "ankle/core/plan.hpp"
 #include "ankle/core/units.hpp"
-#include "ankle/daemon/device_service.hpp"
+#include "ankle/service/device_service.hpp"
 #include "ankle/store/store.hpp"
 
 namespace {

@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cctype>
 
-#include "ankle/daemon/boot_refusal.hpp"
 #include "ankle/device/log.hpp"
+#include "ankle/service/boot_refusal.hpp"
 #include "routes.hpp"
 #include "ws_hub.hpp"
 

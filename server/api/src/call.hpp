@@ -13,9 +13,9 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/api/api_options.hpp"
-#include "ankle/daemon/device_service.hpp"
 #include "ankle/http/http_values.hpp"
 #include "ankle/json/api_input.hpp"
+#include "ankle/service/device_service.hpp"
 #include "ankle/store/store.hpp"
 #include "device_body.hpp"
 #include "login_throttle.hpp"

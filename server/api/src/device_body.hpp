@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "ankle/daemon/device_service.hpp"
+#include "ankle/service/device_service.hpp"
 
 namespace ankle::daemon::routes {
 

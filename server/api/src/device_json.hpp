@@ -4,8 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "ankle/daemon/boot_refusal.hpp"
-#include "ankle/daemon/device_status.hpp"
+#include "ankle/service/boot_refusal.hpp"
+#include "ankle/service/device_status.hpp"
 
 namespace ankle::daemon::routes {
 

@@ -16,8 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "ankle/daemon/device_service.hpp"
 #include "ankle/http/http_values.hpp"
+#include "ankle/service/device_service.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon::routes {

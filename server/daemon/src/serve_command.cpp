@@ -16,11 +16,11 @@
 #include "ankle/api/api.hpp"
 #include "ankle/config/daemon_config.hpp"
 #include "ankle/config/shipped_files.hpp"
-#include "ankle/daemon/boot_refusal.hpp"
-#include "ankle/daemon/device_service.hpp"
 #include "ankle/device/log.hpp"
 #include "ankle/http/http_server.hpp"
 #include "ankle/rt/realtime.hpp"
+#include "ankle/service/boot_refusal.hpp"
+#include "ankle/service/device_service.hpp"
 #include "ankle/store/store.hpp"
 #include "dds_setup.hpp"
 

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "ankle/api/api_options.hpp"
-#include "ankle/daemon/device_service.hpp"
 #include "ankle/http/http_values.hpp"
+#include "ankle/service/device_service.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon {

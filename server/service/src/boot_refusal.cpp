@@ -1,4 +1,4 @@
-#include "ankle/daemon/boot_refusal.hpp"
+#include "ankle/service/boot_refusal.hpp"
 
 #include <cstdio>
 

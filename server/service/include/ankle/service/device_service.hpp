@@ -31,9 +31,9 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/control/control_loop.hpp"
-#include "ankle/daemon/device_status.hpp"
 #include "ankle/device/device_stack.hpp"
 #include "ankle/device/loop_driver.hpp"
+#include "ankle/service/device_status.hpp"
 #include "ankle/session/session_monitor.hpp"
 #include "ankle/store/store.hpp"
 

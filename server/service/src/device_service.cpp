@@ -1,12 +1,12 @@
-#include "ankle/daemon/device_service.hpp"
+#include "ankle/service/device_service.hpp"
 
 #include <pthread.h>
 
 #include <algorithm>
 #include <chrono>
 
-#include "ankle/daemon/boot_refusal.hpp"
 #include "ankle/device/log.hpp"
+#include "ankle/service/boot_refusal.hpp"
 #include "ankle/session/ring_reader.hpp"
 #include "device_report.hpp"
 #include "notifier.hpp"
