@@ -28,8 +28,8 @@ export const auth = {
 /// Observers watch; therapists and admins may move the robot.
 export const isTherapist = () => !!auth.role && auth.role !== "observer";
 
-export async function call(method, path, body) {
-  const headers = {};
+export async function call(method, path, body, extraHeaders = {}) {
+  const headers = { ...extraHeaders };
   if (auth.token) headers.Authorization = `Bearer ${auth.token}`;
   if (body !== undefined) headers["Content-Type"] = "application/json";
   const res = await fetch(base + path, {
@@ -42,7 +42,7 @@ export async function call(method, path, body) {
 }
 
 export const get = (path) => call("GET", path);
-export const post = (path, body) => call("POST", path, body ?? {});
+export const post = (path, body, headers) => call("POST", path, body ?? {}, headers);
 export const patch = (path, body) => call("PATCH", path, body);
 
 /// The emergency stop: sent with the token when there is one and without it otherwise, so

@@ -9,7 +9,7 @@ import { initHistory, loadAudit, loadHistory, prepareReport, progressData } from
 import { renderCoarseChips, renderDeviceChips, renderLinkChips } from "./chips.js";
 import { Live } from "./live.js";
 import { fillNotes, initNotes } from "./notes.js";
-import { initPatients, loadPatients, renderPatients } from "./patients.js";
+import { forgetChosenPatient, initPatients, loadPatients, renderPatients, restoreChosenPatient } from "./patients.js";
 import { fillForm, initPlan, planTabShown } from "./plan.js";
 import { assessTabShown, initAssessForm } from "./assessment.js";
 import { adoptAssessment, assessEvent, assessProbe } from "./assessview.js";
@@ -59,6 +59,7 @@ function showTab(name) {
   if (name === "run") {
     renderRun();
     checkRunFit(renderRun);
+    window.scrollTo({ top: 0 });  // the session card and Start in view, not where the last tab was scrolled
   }
   // The Run tab names the session's own patient; the browsed one would only confuse there.
   $("#current-patient").hidden = name === "run";
@@ -99,6 +100,7 @@ $("#logout").addEventListener("click", async () => {
   } catch { /* the token dies with its expiry */ }
   state.run = null;
   state.device = null;
+  forgetChosenPatient();  // the next user starts without it (this user's is kept for its next login)
   clearBanners();
   showView("login");
   renderDevice();
@@ -121,19 +123,35 @@ $("#estop").addEventListener("click", () => {
 // ---------------------------------------------------------------- sessions
 /// A new session for the browsed patient (or, for Run again, the run's patient): `program` is
 /// {plan} for therapy, {assessment} for a range assessment.
+// A double tap makes one session: a second tap while the first is on its way is dropped, and
+// the same request repeated within a few seconds carries the same Idempotency-Key, so that the
+// server answers it with the first session (docs/api.md).
+let creating = false, lastCreate = { body: "", key: "", at: 0 };
+function idempotencyKey(body) {
+  const text = JSON.stringify(body);
+  if (text !== lastCreate.body || Date.now() - lastCreate.at > 5000)
+    // getRandomValues, not randomUUID: the tablet may reach the robot over plain HTTP.
+    lastCreate = { body: text, key: [...crypto.getRandomValues(new Uint8Array(16))].map((b) => b.toString(16).padStart(2, "0")).join(""), at: Date.now() };
+  return lastCreate.key;
+}
 async function createSession(program, durationS, onError, patient = state.patient) {
   if (state.run && MOVING.has(state.run.state)) {
     onError({ message: `session ${state.run.id} is still running: stop it first` });
     return;
   }
+  if (creating) return;
+  creating = true;
   try {
-    const s = await post("/sessions", { patient_id: patient.id, ...program });
+    const body = { patient_id: patient.id, ...program };
+    const s = await post("/sessions", body, { "Idempotency-Key": idempotencyKey(body) });
     adoptRun(s, patient, durationS);
     claim(s.id);
     live.takeControl();  // this tablet's keep-alives now feed the dead-man
     showTab("run");
   } catch (e) {
     onError(e);
+  } finally {
+    creating = false;
   }
 }
 
@@ -437,6 +455,7 @@ async function enterApp() {
   for (const n of ROM_NAMES) pf[n].placeholder = `device: ${num(state.limits.rom_limits_deg[n])}`;
   pf.force_limit_n.placeholder = `device: ${num(state.limits.force_limit_n, 0)}`;
   await loadPatients();
+  if (!state.patient) restoreChosenPatient();
   const d = await get("/device");
   state.device = d;
   renderDevice();

@@ -38,6 +38,7 @@ export async function loadHistory() {
   const p = state.patient;
   $("#history-rows").replaceChildren();
   $("#history-detail").hidden = true;
+  $("#history-message").textContent = p ? "" : "Choose a patient on the Patients tab to see their sessions and print their report.";
   if (!p) return;
   sessions = await get(`/sessions?patient_id=${p.id}`);
   const rows = $("#history-rows");
@@ -237,6 +238,10 @@ export async function prepareReport() {
 }
 
 $("#btn-print").addEventListener("click", async () => {
+  if (!state.patient) {  // a report is one patient's
+    $("#history-message").textContent = "Choose a patient on the Patients tab first: the report is of one patient.";
+    return;
+  }
   await prepareReport();
   window.print();
 });

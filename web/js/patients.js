@@ -1,7 +1,7 @@
 // The Patients tab: the list (search, sort, each patient's last session), creating a patient
 // and editing a patient's limits. Choosing a patient fills the plan's defaults from the
 // patient's limits and opens the Plan tab.
-import { get, isTherapist, patch, post } from "./api.js";
+import { auth, get, isTherapist, patch, post } from "./api.js";
 import { initLimitHistory, showLimitHistory } from "./limithistory.js";
 import { applyDefaults } from "./plan.js";
 import { $, confirmDialog, state } from "./ui.js";
@@ -74,8 +74,24 @@ export function patientLabel(p) {
     `dorsiflexion ${num(rom.dorsiflexion)}°, inversion ${num(rom.inversion)}°, eversion ${num(rom.eversion)}° · force up to ${num(p.force_limit_n, 0)} N`;
 }
 
+/// The patient a user chose last, kept per user on this tablet: a reload or the same user's
+/// next login finds it again; another user starts without it.
+const rememberKey = () => `ankle.patient.${auth.user}`;
+export function restoreChosenPatient() {
+  const id = Number(localStorage.getItem(rememberKey()));
+  const p = id ? state.patients.find((x) => x.id === id) : null;
+  state.patient = p || null;
+  $("#current-patient").textContent = p ? patientLabel(p) : "";
+  if (p) applyDefaults();
+}
+export function forgetChosenPatient() {
+  state.patient = null;
+  $("#current-patient").textContent = "";
+}
+
 function choosePatient(p) {
   state.patient = p;
+  if (auth.user) localStorage.setItem(rememberKey(), String(p.id));
   $("#current-patient").textContent = patientLabel(p);
   applyDefaults();
   renderPatients();

@@ -1,6 +1,9 @@
 // /sessions: a session is created with its plan checked against the patient's limits, then
 // started, paused, resumed and stopped through the control loop; its clinical notes and its
 // telemetry as CSV.
+#include <algorithm>
+#include <mutex>
+
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/json/record_json.hpp"
@@ -62,6 +65,42 @@ HttpResponse create(Call& c) {
   const std::int64_t id = c.api.store.add_session(patient_id, spec);
   store_notes(c, notes, id);
   return session_response(c, 201, id);
+}
+
+/// POST /sessions with an Idempotency-Key: the first answer (status and body) is kept per user
+/// for a day and given again to a repeat with the same body (a double tap, a client's retry);
+/// the same key with another body is 422 `idempotency_key_reused`. Keyed creations run one at a
+/// time, so that a double tap's two requests cannot both create. A 5xx is not kept: the repeat
+/// tries again.
+HttpResponse create_idempotent(Call& c) {
+  const std::string& key = c.request.idempotency_key;
+  if (key.empty()) return create(c);
+  c.need(Role::therapist);
+  if (key.size() > 255 || std::any_of(key.begin(), key.end(), [](char ch) {
+        return static_cast<unsigned char>(ch) < 0x21 || static_cast<unsigned char>(ch) > 0x7e;
+      }))
+    fail(400, "bad_request", "Idempotency-Key must be 1 to 255 visible ASCII characters",
+         "Idempotency-Key");
+  const std::string request = ankle::json::parse_body(c.request.body).dump();
+  static std::mutex creating;
+  const std::lock_guard lock(creating);
+  const std::int64_t user = c.user->id;
+  if (const auto kept = c.api.store.idempotent_response(user, key)) {
+    if (kept->request != request)
+      fail(422, "idempotency_key_reused",
+           "this Idempotency-Key came with another request: use a new key for a new session",
+           "Idempotency-Key");
+    return {kept->status, "application/json", kept->body, {{"Idempotent-Replayed", "true"}}};
+  }
+  HttpResponse r;
+  try {
+    r = create(c);
+  } catch (const ankle::json::ApiError& e) {
+    if (e.status >= 500) throw;
+    r = error_response(e);  // a refusal is an answer too: its repeat gets it again
+  }
+  c.api.store.keep_idempotent_response(user, key, {request, r.status, r.body});
+  return r;
 }
 
 /// The session the path names, or 404.
@@ -156,7 +195,7 @@ HttpResponse command(Call& c) {
 
 void add_session_routes(Router& router) {
   router.add("GET", {"sessions"}, Lane::light, list);
-  router.add("POST", {"sessions"}, Lane::heavy, create);
+  router.add("POST", {"sessions"}, Lane::heavy, create_idempotent);
   router.add("PATCH", {"sessions", "*"}, Lane::light, patch_notes);
   router.add("GET", {"sessions", "*"}, Lane::light, get);
   router.add("GET", {"sessions", "*", "telemetry.csv"}, Lane::heavy, telemetry_csv);

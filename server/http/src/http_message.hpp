@@ -113,6 +113,7 @@ inline std::optional<HttpRequest> to_request(const http::request<http::string_bo
   r.authorization = std::string(req[http::field::authorization]);
   r.origin = std::string(req[http::field::origin]);
   r.host = std::string(req[http::field::host]);
+  r.idempotency_key = std::string(req["Idempotency-Key"]);
   r.body = req.body();
   r.remote = remote;
   return r;

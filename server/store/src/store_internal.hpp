@@ -79,7 +79,7 @@ class Statement {
 };
 
 /// The schema, one step per version (store_schema.cpp).
-extern const std::array<const char*, 5> kMigrations;
+extern const std::array<const char*, 6> kMigrations;
 
 /// A patient's stored document (the API's without "id"), and one read back (store_records.cpp).
 std::string patient_doc(const Patient& p);

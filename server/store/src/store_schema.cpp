@@ -6,7 +6,7 @@
 namespace ankle::store::detail {
 
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-const std::array<const char*, 5> kMigrations = {R"sql(
+const std::array<const char*, 6> kMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -106,6 +106,17 @@ CREATE TABLE limit_changes(
 CREATE INDEX limit_changes_by_patient ON limit_changes(patient_id, id);
 INSERT INTO limit_changes(patient_id, at, username, source, doc)
   SELECT id, created_at, '', 'migrated', doc FROM patients;
+)sql",
+                                                R"sql(
+CREATE TABLE idempotency_keys(
+  user_id INTEGER NOT NULL REFERENCES users(id) ON DELETE CASCADE,
+  key TEXT NOT NULL,
+  request TEXT NOT NULL,
+  status INTEGER NOT NULL,
+  body TEXT NOT NULL,
+  created_at REAL NOT NULL,
+  PRIMARY KEY(user_id, key));
+CREATE INDEX idempotency_keys_by_age ON idempotency_keys(created_at);
 )sql"};
 
 }  // namespace ankle::store::detail

@@ -19,6 +19,7 @@ struct HttpRequest {
   std::string path;    ///< decoded path without the query
   std::map<std::string, std::string> query;
   std::string authorization, origin, host;
+  std::string idempotency_key;  ///< the Idempotency-Key header (POST /sessions), empty without one
   std::string body;
   std::string remote;  ///< peer address, for rate limits and the log
 };

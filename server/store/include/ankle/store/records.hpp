@@ -125,6 +125,13 @@ struct LimitChange {
   double force_limit_n = 0.0;
 };
 
+/// The first answer to a request with an Idempotency-Key, kept to answer its repeats.
+struct StoredResponse {
+  std::string request;  ///< what the first request asked: its body as canonical JSON
+  unsigned status = 0;
+  std::string body;
+};
+
 /// A plan saved for a patient.
 struct PlanRecord {
   std::int64_t id = 0;

@@ -102,6 +102,14 @@ class Store {
   /// With `limits_changed`, the new limits join the patient's history in the same transaction.
   std::optional<Patient> update_patient(std::int64_t id, const Patient& patient,
                                         const std::optional<LimitOrigin>& limits_changed = {});
+  /// The answer kept for user `user_id`'s Idempotency-Key `key` (POST /sessions), if any.
+  [[nodiscard]] std::optional<StoredResponse> idempotent_response(std::int64_t user_id,
+                                                                  const std::string& key);
+  /// Keeps the first answer to `key` of `user_id` for at least kIdempotencyKeepS; older keys
+  /// go as new ones come.
+  void keep_idempotent_response(std::int64_t user_id, const std::string& key,
+                                const StoredResponse& response);
+  static constexpr double kIdempotencyKeepS = 24.0 * 3600.0;
   /// A patient's limit history, newest first; one entry by its id.
   [[nodiscard]] std::vector<LimitChange> limit_changes(std::int64_t patient_id);
   [[nodiscard]] std::optional<LimitChange> limit_change(std::int64_t id);
