@@ -72,8 +72,8 @@ def problems_of(method, path, status, body, ctype="application/json"):
 
 
 def test_the_checker_refuses_undocumented_statuses_members_and_media_types():
-    assert problems_of("GET", "/health", 200, {"status": "ok", "version": "1", "device": {"state": "ready", "latched": False, "motors": "on"}}) == []
-    extra = problems_of("GET", "/health", 200, {"status": "ok", "version": "1", "device": {"state": "ready", "latched": False, "motors": "on"}, "uptime_s": 3})
+    assert problems_of("GET", "/health", 200, {"status": "ok", "version": "1"}) == []
+    extra = problems_of("GET", "/health", 200, {"status": "ok", "version": "1", "uptime_s": 3})
     assert extra and "uptime_s" in extra[0]
     assert "not documented" in problems_of("GET", "/device", 418, {"error": {"code": "x", "message": ""}})[0]
     assert "media type" in problems_of("GET", "/health", 200, b"<html></html>", "text/html")[0]
@@ -303,6 +303,8 @@ def test_a_session_end_to_end_with_the_websocket(server, therapist, observer):
 
 def test_device_routes_and_the_e_stop(server, therapist, observer):
     assert observer.get("/device").status_code == 200
+    coarse = requests.get(server.base + "/device/summary", timeout=10)  # no token
+    assert coarse.status_code == 200 and coarse.json()["state"] == therapist.device()["state"]
     assert observer.post("/device/reset").status_code == 403
     assert observer.post("/device/estop").status_code == 200
     deadline = time.time() + 5

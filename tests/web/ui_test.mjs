@@ -198,9 +198,10 @@ test("UI review 3: a reload, a new login and a second tablet find the running se
   await page.locator("#app-view").waitFor({ state: "visible" });
   await waitText("#session-label", new RegExp(label.replace(/[.*+?^${}()|[\]\\]/g, "\\$&")));
   // A reload slower than the dead-man time (2 s) finds it paused, and offers Resume.
-  await waitText("#session-state", /^Running$|^Paused$/);
   await waitText("#conn", /live/);
-  if (/Paused/.test(await text("#session-state"))) {
+  // Running, or paused by the dead-man meanwhile (a loaded machine's reload may take longer).
+  await page.locator("#btn-pause:enabled, #btn-resume:enabled").first().waitFor({ timeout: 5000 });
+  if (await page.locator("#btn-resume").isEnabled()) {
     await page.locator("#btn-resume:enabled").waitFor({ timeout: 5000 });
     await page.locator("#btn-resume").click();
     await waitText("#session-state", /^Running$/);

@@ -1,5 +1,5 @@
 // The login screen's view of the robot: without a token the server gives only a coarse state
-// (GET /health's `device`: the state, the latch, the motors and the strap), read every two
+// (GET /device/summary: the state, the latch, the motors and the strap), read every two
 // seconds while logged out, so that the header never says "unknown" while the server knows, and
 // the e-stop's words there follow what the robot really does. Logged in, app.js's live state
 // takes over and this one's banner goes.
@@ -14,9 +14,9 @@ let sentAt = 0;
 export async function poll() {
   if (auth.token) return;
   try {
-    state.coarse = (await get("/health")).device ?? null;
-  } catch (e) {
-    state.coarse = e.status === 503 ? { state: "refused" } : null;  // refused at boot, or no server
+    state.coarse = await get("/device/summary");
+  } catch {
+    state.coarse = null;  // no server: not known
   }
   if (auth.token) return;
   renderCoarseChips(state.coarse);

@@ -174,8 +174,8 @@ export function deviceStateWords(d, run) {
 /// A session's state on the Run tab: "Pausing…" until the foot is at rest.
 export const runStateWords = (s, d) => (s === "paused" && d?.state === "paused" && footMoving(d) ? "Pausing…" : stateWords(s));
 
-/// Where a stop left the motors, from the drives' states (GET /device, or /health's coarse
-/// `motors` without a token).
+/// Where a stop left the motors, from the drives' states (GET /device, or the coarse `motors`
+/// of GET /device/summary without a token).
 export function motorsAfterStopWords(motors) {
   if (motors === "off") return "The robot has stopped; its motors are off.";
   if (motors === "stopping") return "The robot is stopping…";

@@ -39,6 +39,7 @@ std::string motors_word(const control::TelemetrySample& s) {
 /// the device's state, whether a safety stop is latched, the motors and the strap. No patient,
 /// no session, no numbers.
 json coarse_device(const DeviceStatus& st) {
+  if (st.refusal != nullptr) return {{"state", "refused"}, {"latched", false}, {"motors", "off"}};
   if (!st.sample) return {{"state", "unknown"}, {"latched", false}, {"motors", "unknown"}};
   const control::TelemetrySample& s = *st.sample;
   return {{"state", std::string(control::to_string(s.state))},
@@ -55,9 +56,14 @@ HttpResponse health(Call& c) {
                                 {{"code", "device_refused"},
                                  {"message", "the device was refused at boot: " + refusal->message},
                                  {"refusal", refusal_json(*refusal)}}}});
-  return json_response(
-      200,
-      {{"status", "ok"}, {"version", kVersion}, {"device", coarse_device(c.api.device.status())}});
+  return json_response(200, {{"status", "ok"}, {"version", kVersion}});
+}
+
+// GET /device/summary: the coarse state without a token, always 200 (the login screen polls
+// it; a refused device says "refused" here, /health's 503 is for monitoring).
+HttpResponse summary(Call& c) {
+  c.audit.quiet = true;  // polled every two seconds by each logged-out tablet
+  return json_response(200, coarse_device(c.api.device.status()));
 }
 
 HttpResponse openapi(Call&) {
@@ -223,6 +229,7 @@ void add_device_routes(Router& router) {
   router.add("GET", {"openapi.json"}, Lane::light, openapi, Access::open);
   router.add("POST", {"device", "estop"}, Lane::io, estop, Access::open);
   router.add("GET", {"device"}, Lane::light, device);
+  router.add("GET", {"device", "summary"}, Lane::light, summary, Access::open);
   router.add("GET", {"device", "limits"}, Lane::light, limits);
   router.add("POST", {"device", "keepalive"}, Lane::light, keepalive);
   router.add("POST", {"device", "reset"}, Lane::light, command);
