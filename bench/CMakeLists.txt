@@ -25,4 +25,5 @@ target_link_libraries(ankle-login-flood PRIVATE Boost::headers nlohmann_json::nl
 # ankle-dds-latency: DDS telemetry publish-to-receive latency on the loopback profile (a
 # driver; run in a private network namespace, figures in bench/README.md).
 add_executable(ankle-dds-latency dds_latency.cpp)
-target_link_libraries(ankle-dds-latency PRIVATE ankle_dds CLI11::CLI11 ankle_warnings)
+target_link_libraries(ankle-dds-latency PRIVATE ankle_dds nlohmann_json::nlohmann_json CLI11::CLI11
+                                                ankle_warnings)

@@ -1,8 +1,8 @@
 // ankle-dds-latency: telemetry publish-to-receive latency over DDS on the loopback profile.
 // A child process subscribes to ankle_rehab_Telemetry; the parent feeds the real publisher
-// (ankle::dds::DdsPublisher) with telemetry notifications at the daemon's 100 Hz, each stamped
-// with the wall clock. A batch is written when its newest sample arrives, so the latency of a
-// batch is its arrival minus the newest sample's stamp: the publisher thread's hand-over,
+// (ankle::dds::DdsPublisher) with typed telemetry notifications at the daemon's 100 Hz, each
+// stamped with the wall clock. A batch is written when its newest sample arrives, so the latency of
+// a batch is its arrival minus the newest sample's stamp: the publisher thread's hand-over,
 // serialisation, UDP on 127.0.0.1 and delivery. Run it in a private network namespace
 // (bench/README.md): ANKLE_IN_NETNS=1 scripts/netns.sh build/bin/ankle-dds-latency
 // With --security DIR (a directory of scripts/dds-security-init.sh) the publisher joins with
@@ -38,8 +38,9 @@ int subscribe(const ankle::dds::DdsOptions& options, double seconds, int write_f
   latencies_s.reserve(100000);
   {
     const ankle::dds::DdsSubscriber sub(
-        options, {"ankle_rehab_Telemetry"}, [&](const std::string&, const nlohmann::json& batch) {
+        options, {"ankle_rehab_Telemetry"}, [&](const std::string&, const std::string& text) {
           const double arrived = unix_now_s();
+          const nlohmann::json batch = nlohmann::json::parse(text);
           const auto& samples = batch.at("samples");
           if (samples.empty()) return;
           const std::lock_guard lock(mutex);
@@ -103,21 +104,15 @@ int main(int argc, char** argv) {
     const auto period = std::chrono::duration<double>(1.0 / rate_hz);
     auto next = std::chrono::steady_clock::now();
     const auto n = static_cast<long>(seconds * rate_hz);
-    nlohmann::json sample = {{"t_s", 0.0},
-                             {"state", "running"},
-                             {"session_id", 1},
-                             {"planned_pose_deg", {0.0, 0.0, 0.0}},
-                             {"measured_pose_deg", {0.0, 0.0, 0.0}},
-                             {"planned_rate_deg_s", {0.0, 0.0, 0.0}},
-                             {"measured_rate_deg_s", {0.0, 0.0, 0.0}},
-                             {"displacement_mm", {0.0, 0.0, 0.0}},
-                             {"force_n", {0.0, 0.0, 0.0}}};
+    ankle::session::TelemetryNotice notice;
+    notice.sample.state = ankle::control::SessionState::running;
+    notice.sample.session_id = 1;
     for (long k = 0; k < n; ++k) {
       next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
       std::this_thread::sleep_until(next);
-      sample["t_s"] = static_cast<double>(k) / rate_hz;
-      sample["sample_unix_s"] = unix_now_s();
-      pub.notify("telemetry", sample);
+      notice.sample.t_s = static_cast<double>(k) / rate_hz;
+      notice.sample_unix_s = unix_now_s();
+      pub.notify(notice);
     }
     pub.flush(std::chrono::milliseconds(1000));
   } catch (const std::exception& e) {

@@ -22,10 +22,14 @@ target_include_directories(ankle_dds_types SYSTEM PUBLIC ${gen})
 target_link_libraries(ankle_dds_types PUBLIC fastrtps fastcdr)
 
 find_package(OpenSSL REQUIRED)
-add_library(ankle_dds STATIC src/participant.cpp src/publisher.cpp src/subscriber.cpp
-                             src/security.cpp)
+# The publisher takes the typed notifications (ankle_session's notification.hpp) and maps them
+# to the IDL types itself (src/idl_mapping.cpp); JSON is left only in the subscriber's output
+# (src/codec.hpp, for ankle-dds-logger's lines).
+add_library(ankle_dds STATIC src/participant.cpp src/publisher.cpp src/idl_mapping.cpp
+                             src/subscriber.cpp src/security.cpp)
 target_include_directories(ankle_dds PUBLIC include PRIVATE src)
-target_link_libraries(ankle_dds PUBLIC nlohmann_json::nlohmann_json
+target_link_libraries(ankle_dds PUBLIC ankle_session
                                 PRIVATE ankle_dds_types ankle_config ankle_warnings
-                                        Threads::Threads OpenSSL::Crypto)
+                                        nlohmann_json::nlohmann_json Threads::Threads
+                                        OpenSSL::Crypto)
 

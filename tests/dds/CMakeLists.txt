@@ -4,6 +4,12 @@ ankle_unit_test(test_dds_codec NO_ASAN
   DEPS ankle_dds_types nlohmann_json::nlohmann_json
   LABELS unit)
 target_include_directories(test_dds_codec PRIVATE ${PROJECT_SOURCE_DIR}/server/dds/src)
+# The typed notifications to the IDL samples (server/dds/src/idl_mapping.cpp), every field.
+ankle_unit_test(test_dds_mapping NO_ASAN
+  SOURCES idl_mapping_test.cpp
+  DEPS ankle_dds ankle_dds_types nlohmann_json::nlohmann_json
+  LABELS unit)
+target_include_directories(test_dds_mapping PRIVATE ${PROJECT_SOURCE_DIR}/server/dds/src)
 # The files of a secured domain (scripts/dds-security-init.sh), checked with OpenSSL.
 add_test(NAME dds.security_init COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_init_test.sh)
 set_tests_properties(dds.security_init PROPERTIES LABELS "cli" TIMEOUT 120

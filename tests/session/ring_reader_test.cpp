@@ -64,12 +64,11 @@ TEST(RingReader, ASafetyEventOutsideASessionNamesNoSession) {
   safety::SafetyEvent e;
   e.kind = safety::Hazard::estop;
   e.action = safety::Action::quick_stop;
-  const nlohmann::json none = safety_notification(e, 0);
-  ASSERT_TRUE(none.contains("session_id"));
-  EXPECT_TRUE(none["session_id"].is_null()) << none.dump();
-  EXPECT_EQ(none["kind"], "estop");
-  const nlohmann::json in_session = safety_notification(e, 7);
-  EXPECT_EQ(in_session["session_id"], 7);
+  const store::SafetyEventRecord none = safety_record(e, 0);
+  EXPECT_FALSE(none.session_id.has_value());
+  EXPECT_EQ(none.kind, "estop");
+  const store::SafetyEventRecord in_session = safety_record(e, 7);
+  EXPECT_EQ(in_session.session_id, std::optional<std::int64_t>(7));
 }
 
 }  // namespace

@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <deque>
+#include <sstream>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "ankle/core/units.hpp"
@@ -35,17 +37,39 @@ struct FakeRings {
   }
 };
 
+/// A session notification in one line: its kind and what it says, for comparing two runs.
+std::string describe(const Notification& n) {
+  std::ostringstream out;
+  out.precision(17);
+  if (const auto* s = std::get_if<SessionStateNotice>(&n))
+    out << "state " << s->session_id << ' ' << s->patient_pseudonym << ' '
+        << control::to_string(s->state) << ' ' << s->cycle << '/' << s->cycles << ' '
+        << s->elapsed_s;
+  if (const auto* r = std::get_if<RepetitionNotice>(&n))
+    out << "repetition " << r->session.id << ' ' << r->repetition.report.index << ' '
+        << r->repetition.report.t_end_s << ' ' << r->repetition.ended_unix_s.value_or(-1.0) << ' '
+        << r->repetition.report.rom_positive_deg << ' ' << r->session.started_unix_s;
+  if (const auto* m = std::get_if<SummaryNotice>(&n))
+    out << "summary " << m->session.id << ' ' << control::to_string(m->summary.outcome) << ' '
+        << m->summary.repetitions << ' ' << m->summary.duration_s << ' '
+        << m->summary.rom_positive_deg << ' ' << m->summary.safety_events << ' ' << m->ended_unix_s;
+  return out.str();
+}
+
 /// Writes down every call, one line each.
 struct LogSink final : SessionSink {
   std::vector<std::string> calls;
-  std::vector<nlohmann::json> session_notes, safety_notes, telemetry;
+  std::vector<Notification> session_notes;
+  std::vector<SafetyNotice> safety_notes;
+  std::vector<TelemetryNotice> telemetry;
   std::string reason;
   int recorded_samples = 0;
-  void notify(const std::string& topic, const nlohmann::json& params) override {
-    if (topic == "session") session_notes.push_back(params);
-    if (topic == "safety") safety_notes.push_back(params);
-    if (topic == "telemetry") telemetry.push_back(params);
-    if (topic != "telemetry") calls.push_back("notify " + topic);
+  void notify(Notification n) override {
+    const Topic topic = topic_of(n);
+    if (topic != Topic::telemetry) calls.push_back("notify " + std::string(to_string(topic)));
+    if (auto* t = std::get_if<TelemetryNotice>(&n)) telemetry.push_back(*t);
+    if (auto* e = std::get_if<SafetyNotice>(&n)) safety_notes.push_back(*e);
+    if (topic == Topic::session) session_notes.push_back(std::move(n));
   }
   void acknowledged(const control::LoopEvent& e) override {
     calls.push_back("ack " + std::string(control::to_string(e.command)));
@@ -56,19 +80,19 @@ struct LogSink final : SessionSink {
   void recorded(const MonitoredSession& /*a*/, const control::TelemetrySample& /*s*/) override {
     ++recorded_samples;
   }
-  void repetition(const MonitoredSession& /*a*/, const store::Repetition& r,
-                  const nlohmann::json& /*report*/) override {
+  void repetition(const MonitoredSession& /*a*/, const store::Repetition& r) override {
     calls.push_back("repetition " + std::to_string(r.report.index));
   }
   void state_changed(const MonitoredSession& a, double /*elapsed_s*/, double /*unix_s*/) override {
     calls.push_back("state " + std::string(control::to_string(a.state)));
   }
-  void safety_event(const safety::SafetyEvent& /*e*/, std::optional<std::uint64_t> session,
-                    const nlohmann::json& /*n*/) override {
-    calls.push_back("safety " + (session ? std::to_string(*session) : std::string("none")));
+  void safety_event(const safety::SafetyEvent& /*e*/,
+                    const store::SafetyEventRecord& record) override {
+    calls.push_back("safety " +
+                    (record.session_id ? std::to_string(*record.session_id) : std::string("none")));
   }
   void finished(const MonitoredSession& /*a*/, const std::string& why, double /*elapsed_s*/,
-                double /*ended_unix_s*/, const nlohmann::json& /*assessment*/) override {
+                double /*ended_unix_s*/) override {
     reason = why;
     calls.push_back("finished");
   }
@@ -167,7 +191,10 @@ TEST_F(SessionMonitorTest, ASessionStartsAtTheLoopsAcknowledgementOfItsStart) {
                                              "started 7",     "ack start", "state running",
                                              "notify session"};
   EXPECT_EQ(sink.calls, expected);
-  EXPECT_EQ(sink.session_notes.back()["state"], "running");
+  ASSERT_TRUE(std::holds_alternative<SessionStateNotice>(sink.session_notes.back()));
+  const auto& running = std::get<SessionStateNotice>(sink.session_notes.back());
+  EXPECT_EQ(running.state, SessionState::running);
+  EXPECT_EQ(running.session_id, 7);
 }
 
 TEST_F(SessionMonitorTest, AWholeSessionReportsEachRepetitionThenItsSummaryAndIsDropped) {
@@ -185,12 +212,12 @@ TEST_F(SessionMonitorTest, AWholeSessionReportsEachRepetitionThenItsSummaryAndIs
                                              "repetition 1", "state completed", "finished"};
   EXPECT_EQ(milestones, expected);
   ASSERT_FALSE(sink.session_notes.empty());
-  const nlohmann::json& summary = sink.session_notes.back();
-  EXPECT_EQ(summary["event"], "summary") << summary.dump();
-  EXPECT_EQ(summary["id"], 7) << summary.dump();
-  EXPECT_EQ(summary["summary"]["repetitions"], 2) << summary.dump();
-  EXPECT_EQ(summary["summary"]["outcome"], "completed") << summary.dump();
-  EXPECT_EQ(summary["patient_pseudonym"], "P-1") << summary.dump();
+  ASSERT_TRUE(std::holds_alternative<SummaryNotice>(sink.session_notes.back()));
+  const auto& summary = std::get<SummaryNotice>(sink.session_notes.back());
+  EXPECT_EQ(summary.session.id, 7);
+  EXPECT_EQ(summary.summary.repetitions, 2);
+  EXPECT_EQ(summary.summary.outcome, SessionState::completed);
+  EXPECT_EQ(summary.session.patient_pseudonym, "P-1");
 }
 
 TEST_F(SessionMonitorTest, AnAbortNamesItsHazardsButNotTheStartUpLatch) {
@@ -212,13 +239,14 @@ TEST_F(SessionMonitorTest, AnAbortNamesItsHazardsButNotTheStartUpLatch) {
   (void)monitor.drain(rings, 1.02, 5.0);
   EXPECT_EQ(sink.reason, "estop");
   ASSERT_EQ(sink.safety_notes.size(), 1u);
-  EXPECT_EQ(sink.safety_notes[0]["session_id"], 7);
+  EXPECT_EQ(sink.safety_notes[0].event.session_id, std::optional<std::int64_t>(7));
+  EXPECT_EQ(sink.safety_notes[0].event.kind, "estop");
   // The fault reached the sinks before the sample that ended the session.
   EXPECT_EQ(sink.calls[2], "safety 7");
-  EXPECT_EQ(sink.session_notes.back()["event"], "summary");
-  EXPECT_EQ(sink.session_notes.back()["summary"]["outcome"], "aborted")
-      << sink.session_notes.back().dump();
-  EXPECT_EQ(sink.session_notes.back()["summary"]["safety_events"], 1);
+  ASSERT_TRUE(std::holds_alternative<SummaryNotice>(sink.session_notes.back()));
+  const auto& aborted = std::get<SummaryNotice>(sink.session_notes.back());
+  EXPECT_EQ(aborted.summary.outcome, SessionState::aborted);
+  EXPECT_EQ(aborted.summary.safety_events, 1);
 }
 
 TEST_F(SessionMonitorTest, ASessionWhoseStartWasRefusedCanBeForgottenAStartedOneCannot) {
@@ -244,7 +272,7 @@ TEST_F(SessionMonitorTest, TelemetryIsTheNewestSampleOfADrainAtMostAtThePublishR
     rings.samples.push_back(sample(k * 0.002, 0.0, 0, SessionState::idle));
   (void)monitor.drain(rings, 0.010, 50.0);
   ASSERT_EQ(sink.telemetry.size(), 1u);
-  EXPECT_DOUBLE_EQ(sink.telemetry[0]["t_s"].get<double>(), 0.008);
+  EXPECT_DOUBLE_EQ(sink.telemetry[0].sample.t_s, 0.008);
   // 4 ms later: not due yet.
   rings.samples.push_back(sample(0.012, 0.0, 0, SessionState::idle));
   (void)monitor.drain(rings, 0.012, 50.002);
@@ -273,16 +301,16 @@ TEST_F(SessionMonitorTest, TheSampleInWhichAFaultLatchesIsPublishedAtItsOwnTime)
   }
   (void)monitor.drain(rings, 0.060, 50.060);
   ASSERT_EQ(sink.telemetry.size(), 3u);
-  EXPECT_TRUE(sink.telemetry[1]["latched"].get<bool>());
-  EXPECT_DOUBLE_EQ(sink.telemetry[1]["t_s"].get<double>(), 0.008);
-  EXPECT_NEAR(sink.telemetry[1]["sample_unix_s"].get<double>(), 50.008, 1e-9);
-  EXPECT_DOUBLE_EQ(sink.telemetry[2]["t_s"].get<double>(), 0.060);  // and the newest, as due
+  EXPECT_TRUE(sink.telemetry[1].sample.latched);
+  EXPECT_DOUBLE_EQ(sink.telemetry[1].sample.t_s, 0.008);
+  EXPECT_NEAR(sink.telemetry[1].sample_unix_s, 50.008, 1e-9);
+  EXPECT_DOUBLE_EQ(sink.telemetry[2].sample.t_s, 0.060);  // and the newest, as due
   // Cleared: published at once too, even though the last publication was 2 ms ago.
   control::TelemetrySample clear = sample(0.062, 0.0, 0, SessionState::idle);
   rings.samples.push_back(clear);
   (void)monitor.drain(rings, 0.062, 50.062);
   ASSERT_EQ(sink.telemetry.size(), 4u);
-  EXPECT_FALSE(sink.telemetry[3]["latched"].get<bool>());
+  EXPECT_FALSE(sink.telemetry[3].sample.latched);
 }
 
 TEST_F(SessionMonitorTest, WhatASessionReportsDoesNotDependOnHowOftenTheRingsAreRead) {
@@ -314,7 +342,7 @@ TEST_F(SessionMonitorTest, WhatASessionReportsDoesNotDependOnHowOftenTheRingsAre
   EXPECT_EQ(one.recorded_samples, many.recorded_samples);
   ASSERT_EQ(one.session_notes.size(), many.session_notes.size());
   for (std::size_t i = 0; i < one.session_notes.size(); ++i)
-    EXPECT_EQ(one.session_notes[i], many.session_notes[i]) << i;
+    EXPECT_EQ(describe(one.session_notes[i]), describe(many.session_notes[i])) << i;
 }
 
 }  // namespace

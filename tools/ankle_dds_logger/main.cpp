@@ -80,7 +80,8 @@ int run(int argc, char** argv) {
   std::atomic<std::uint64_t> lines{0};
   try {
     const ankle::dds::DdsSubscriber subscriber(
-        options, topics, [&](const std::string& topic, const nlohmann::json& sample) {
+        options, topics, [&](const std::string& topic, const std::string& sample_json) {
+          const nlohmann::json sample = nlohmann::json::parse(sample_json);
           nlohmann::json line = {{"topic", topic}};
           if (sample.contains("liveliness") && sample.size() == 1) {
             line["liveliness"] = sample["liveliness"];

@@ -4,9 +4,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
+#include <variant>
 
 #include "ankle/json/json_input.hpp"
 #include "device_json.hpp"
+#include "notification_json.hpp"
 #include "origin.hpp"
 #include "routes.hpp"
 
@@ -38,8 +41,8 @@ const std::array<WsHub::MethodEntry, 5> WsHub::kMethods{{
 
 void WsHub::attach() {
   std::weak_ptr<WsHub> weak = shared_from_this();
-  listener_ = device_.subscribe([weak](const std::string& topic, const json& params) {
-    if (auto self = weak.lock()) self->broadcast(topic, params);
+  listener_ = device_.subscribe([weak](const session::Notification& notification) {
+    if (auto self = weak.lock()) self->broadcast(notification);
   });
 }
 
@@ -222,14 +225,17 @@ void WsHub::rpc_ping(Rpc& rpc) {
   reply(rpc.connection, rpc.id, "pong");
 }
 
-void WsHub::broadcast(const std::string& topic, const json& params) {
+void WsHub::broadcast(const session::Notification& notification) {
   // The hub's notifications come at least with every telemetry sample, so an idle listener's
   // token is found expired within a second too.
   close_expired(unix_now_s());
   const std::lock_guard lock(mutex_);
-  const bool telemetry = topic == "telemetry";
-  const double t = telemetry ? params.value("t_s", 0.0) : 0.0;
-  const int latched = telemetry && params.value("latched", false) ? 1 : 0;
+  const std::string topic(session::to_string(session::topic_of(notification)));
+  const auto* sample = std::get_if<session::TelemetryNotice>(&notification);
+  const bool telemetry = sample != nullptr;
+  const double t = telemetry ? sample->sample.t_s : 0.0;
+  const int latched = telemetry && sample->sample.latched ? 1 : 0;
+  std::optional<json> params;  // made for the first client that takes it
   for (auto& [key, entry] : clients_) {
     Client& client = entry.second;
     if (client.topics.count(topic) == 0) continue;
@@ -242,7 +248,8 @@ void WsHub::broadcast(const std::string& topic, const json& params) {
       client.last_telemetry_t_s = t;
       client.last_latched = latched;
     }
-    json p = params;
+    if (!params) params = notification_params(notification);
+    json p = *params;
     p["seq"] = ++client.seq;
     entry.first->send(json{{"jsonrpc", "2.0"}, {"method", topic}, {"params", p}}.dump(), telemetry);
   }

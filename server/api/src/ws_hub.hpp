@@ -18,6 +18,7 @@
 
 #include "ankle/daemon/device_service.hpp"
 #include "ankle/http/http_values.hpp"
+#include "ankle/session/notification.hpp"
 #include "ankle/store/store.hpp"
 
 namespace ankle::daemon::routes {
@@ -84,7 +85,9 @@ class WsHub : public WsHandler, public std::enable_shared_from_this<WsHub> {
   std::vector<std::shared_ptr<WsConnection>> drop_clients(Which which);
   /// Closes the connections whose token has expired, at most once a second.
   void close_expired(double now_unix_s);
-  void broadcast(const std::string& topic, const nlohmann::json& params);
+  /// Sends `notification` to the clients subscribed to its topic (as JSON made once, and only
+  /// when a client takes it), a client's telemetry thinned to its rate.
+  void broadcast(const session::Notification& notification);
   static void reply(const std::shared_ptr<WsConnection>& c, const nlohmann::json& id,
                     const nlohmann::json& result);
   static void reply_error(const std::shared_ptr<WsConnection>& c, const nlohmann::json& id,

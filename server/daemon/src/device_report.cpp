@@ -1,5 +1,6 @@
 #include "device_report.hpp"
 
+#include <cmath>
 #include <string>
 
 #include "ankle/device/log.hpp"
@@ -7,10 +8,11 @@
 namespace ankle::daemon {
 
 void log_safety_event(const canopen::Master& master, const safety::SafetyEvent& e,
-                      const nlohmann::json& notification) {
-  const auto text = [&notification](const char* key) {
-    const nlohmann::json& v = notification.contains(key) ? notification[key] : nlohmann::json();
-    return v.is_null() ? std::string() : v.is_string() ? v.get<std::string>() : v.dump();
+                      const store::SafetyEventRecord& record) {
+  // In the API's units, as the log writes numbers; a NaN (the API's null) and no single leg
+  // are left empty.
+  const auto number = [](std::string_view key, double v) {
+    return std::isfinite(v) ? log::Field(key, v) : log::Field(key, "");
   };
   // The node a CANopen event is about: its frame's, else its leg's drive.
   int node = 0;
@@ -20,11 +22,11 @@ void log_safety_event(const canopen::Master& master, const safety::SafetyEvent& 
     node = master.node_of(e.leg);
   log::warn("safety", {{"kind", std::string(safety::to_string(e.kind))},
                        {"action", std::string(safety::to_string(e.action))},
-                       {"leg", text("leg")},
+                       {"leg", record.leg ? std::to_string(*record.leg) : std::string()},
                        {"node", node},
-                       {"value", text("value")},
-                       {"limit", text("limit")},
-                       {"unit", text("unit")},
+                       number("value", record.value),
+                       number("limit", record.limit),
+                       {"unit", record.unit},
                        {"cob_id", e.cob_id != 0 ? canopen::hex32(e.cob_id) : std::string()}});
 }
 

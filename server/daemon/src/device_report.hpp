@@ -2,16 +2,15 @@
 // values as the API does.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include "ankle/canopen/master.hpp"
 #include "ankle/safety/supervisor.hpp"
+#include "ankle/store/records.hpp"
 
 namespace ankle::daemon {
 
 /// `event=safety kind=… action=… leg=… node=… value=… limit=… unit=… cob_id=…`; the values
-/// as the event's API notification gives them (mm, deg, N).
+/// as the event's API notification gives them (`record`: mm, deg, N).
 void log_safety_event(const canopen::Master& master, const safety::SafetyEvent& event,
-                      const nlohmann::json& notification);
+                      const store::SafetyEventRecord& record);
 
 }  // namespace ankle::daemon

@@ -246,8 +246,8 @@ DeviceMetrics DeviceService::metrics() const {
 
 // --- The monitor's findings, under mutex_ (the hub holds it while it drains).
 
-void DeviceService::notify(const std::string& topic, const nlohmann::json& params) {
-  notifier_->post(topic, params);
+void DeviceService::notify(session::Notification notification) {
+  notifier_->post(std::move(notification));
 }
 
 void DeviceService::acknowledged(const control::LoopEvent& ack) {
@@ -264,8 +264,7 @@ void DeviceService::recorded(const session::MonitoredSession& a,
   store_sink_->recorded(a, s);
 }
 
-void DeviceService::repetition(const session::MonitoredSession& a, const store::Repetition& r,
-                               const nlohmann::json& /*report*/) {
+void DeviceService::repetition(const session::MonitoredSession& a, const store::Repetition& r) {
   store_sink_->repetition(a, r);
 }
 
@@ -275,15 +274,13 @@ void DeviceService::state_changed(const session::MonitoredSession& a, double ela
 }
 
 void DeviceService::safety_event(const safety::SafetyEvent& e,
-                                 std::optional<std::uint64_t> session_id,
-                                 const nlohmann::json& notification) {
-  log_safety_event(stack_->master(), e, notification);
-  store_sink_->safety_event(e, session_id);
+                                 const store::SafetyEventRecord& record) {
+  log_safety_event(stack_->master(), e, record);
+  store_sink_->safety_event(record);
 }
 
 void DeviceService::finished(const session::MonitoredSession& a, const std::string& reason,
-                             double /*elapsed_s*/, double /*ended_unix_s*/,
-                             const nlohmann::json& /*assessment_result*/) {
+                             double /*elapsed_s*/, double /*ended_unix_s*/) {
   store_sink_->finished(a, reason);
   // loaded_program_ keeps the plan or assessment alive while the loop points at it.
 }

@@ -23,9 +23,9 @@ void Notifier::publish(const std::vector<Notification>& notifications) {
     for (const auto& [id, l] : listeners_)
       targets.push_back(l);
   }
-  for (const auto& [topic, params] : notifications)
+  for (const Notification& n : notifications)
     for (const auto& l : targets)
-      l(topic, params);
+      l(n);
 }
 
 }  // namespace ankle::daemon

@@ -38,10 +38,10 @@ std::string login_name() {
 }
 
 /// `ankled run`'s sink: what its report and CSV need, and the notifications for DDS (the same
-/// topics and JSON as the daemon's hub publishes, from the same SessionMonitor).
+/// typed notifications as the daemon's hub publishes, from the same SessionMonitor).
 class RunReport final : public session::SessionSink {
  public:
-  using Notify = std::function<void(const std::string& topic, const nlohmann::json& params)>;
+  using Notify = std::function<void(const session::Notification& notification)>;
   explicit RunReport(Notify notify) : notify_(std::move(notify)) {}
 
   /// The safety events from the session's start on (not the start-up latch before it).
@@ -63,8 +63,8 @@ class RunReport final : public session::SessionSink {
   double max_tracking_error_mm_ = 0.0;
 
  private:
-  void notify(const std::string& topic, const nlohmann::json& params) override {
-    if (notify_) notify_(topic, params);
+  void notify(session::Notification notification) override {
+    if (notify_) notify_(notification);
   }
   void acknowledged(const control::LoopEvent& ack) override {
     if (ack.rejection != control::Rejection::none)
@@ -75,13 +75,12 @@ class RunReport final : public session::SessionSink {
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override {
     rows_.push_back(session::recorded_row(s, a.info.axis(), 0.0));
   }
-  void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> /*session_id*/,
-                    const nlohmann::json& /*notification*/) override {
+  void safety_event(const safety::SafetyEvent& e,
+                    const store::SafetyEventRecord& /*record*/) override {
     safety_.push_back(e);
   }
   void finished(const session::MonitoredSession& a, const std::string& /*reason*/,
-                double /*elapsed_s*/, double /*ended_unix_s*/,
-                const nlohmann::json& /*assessment_result*/) override {
+                double /*elapsed_s*/, double /*ended_unix_s*/) override {
     keep(a);
   }
   Notify notify_;
@@ -231,10 +230,7 @@ int run_session(const RunOptions& o) {
   dds_setup.security_dir = o.dds_security_dir;
   const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, o.can_uri.empty(), o.can_uri);
   RunReport::Notify notify;
-  if (dds)
-    notify = [p = dds.get()](const std::string& topic, const nlohmann::json& params) {
-      p->notify(topic, params);
-    };
+  if (dds) notify = [p = dds.get()](const session::Notification& n) { p->notify(n); };
 
   DeviceStack device(d);
   LoopDriver driver(device, o.fast ? LoopDriver::Clock::simulated : LoopDriver::Clock::monotonic);

@@ -128,9 +128,7 @@ int serve(const ServeOptions& o) {
   const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, c.can.empty(), c.can);
   DeviceService device(d, lo, db);
   if (dds)
-    (void)device.subscribe([p = dds.get()](const std::string& topic, const nlohmann::json& params) {
-      p->notify(topic, params);
-    });
+    (void)device.subscribe([p = dds.get()](const session::Notification& n) { p->notify(n); });
   ApiOptions ao;
   ao.web_dir = c.web_dir;
   ao.token_lifetime_s = c.token_lifetime_s;

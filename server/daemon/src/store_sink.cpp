@@ -1,7 +1,6 @@
 #include "store_sink.hpp"
 
 #include "ankle/device/log.hpp"
-#include "ankle/json/record_json.hpp"
 #include "ankle/recording/telemetry_csv.hpp"
 
 namespace ankle::daemon {
@@ -40,12 +39,10 @@ void StoreSink::state_changed(const session::MonitoredSession& a, double elapsed
   });
 }
 
-void StoreSink::safety_event(const safety::SafetyEvent& e,
-                             std::optional<std::uint64_t> session_id) {
-  std::optional<std::int64_t> session;
-  if (session_id) session = static_cast<std::int64_t>(*session_id);
-  write("safety event", session_id,
-        [&] { store_.add_safety_event(json::safety_event_record(e, session)); });
+void StoreSink::safety_event(const store::SafetyEventRecord& record) {
+  std::optional<std::uint64_t> session_id;
+  if (record.session_id) session_id = static_cast<std::uint64_t>(*record.session_id);
+  write("safety event", session_id, [&] { store_.add_safety_event(record); });
 }
 
 void StoreSink::finished(const session::MonitoredSession& a, const std::string& reason) {
@@ -75,17 +72,13 @@ void StoreSink::write(const char* what, std::optional<std::uint64_t> session_id,
     last_warning_t_s_ = now;
     log::warn("store_write_failed", {{"what", what}, {"failures", failures_}});
     try {
-      notifier_.post(
-          "safety", nlohmann::json{
-                        {"kind", "storage_failed"},
-                        {"action", "none"},
-                        {"warning", true},
-                        {"t_s", now},
-                        {"session_id", session_id ? nlohmann::json(*session_id) : nlohmann::json()},
-                        {"message", std::string("the ") + what +
-                                        " could not be saved: the recording is incomplete "
-                                        "(failed writes: " +
-                                        std::to_string(failures_) + ")"}});
+      session::StorageWarning warning;
+      warning.t_s = now;
+      if (session_id) warning.session_id = static_cast<std::int64_t>(*session_id);
+      warning.message = std::string("the ") + what +
+                        " could not be saved: the recording is incomplete (failed writes: " +
+                        std::to_string(failures_) + ")";
+      notifier_.post(std::move(warning));
     } catch (...) {  // out of memory while reporting: the count above still tells
     }
   } catch (...) {

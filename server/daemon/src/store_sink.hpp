@@ -12,8 +12,6 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "ankle/session/session_monitor.hpp"
 #include "ankle/store/store.hpp"
 #include "notifier.hpp"
@@ -29,7 +27,7 @@ class StoreSink {
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s);
   void repetition(const session::MonitoredSession& a, const store::Repetition& r);
   void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s);
-  void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> session_id);
+  void safety_event(const store::SafetyEventRecord& record);
   void finished(const session::MonitoredSession& a, const std::string& reason);
   /// Writes the recording gathered so far (the hub calls it once a second).
   void flush_telemetry(std::uint64_t session_id);

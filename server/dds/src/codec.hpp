@@ -1,10 +1,10 @@
-// JSON <-> generated IDL types. Each type's fields are listed once (visit()), and that list
-// serves both directions, so the logger's output and the publisher's input cannot drift from
-// each other or from the IDL. Also the single list of topics (for_each_topic).
+// The generated IDL types' fields, listed once (visit()), and the single list of topics
+// (for_each_topic). The field list makes a sample's JSON (to_json) for the subscriber's
+// callback, i.e. ankle-dds-logger's JSON lines, its only JSON; the publisher maps the typed
+// notifications to these types without JSON (idl_mapping.hpp), and the tests walk every field
+// of a mapped sample with it.
 #pragma once
 
-#include <array>
-#include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <type_traits>
@@ -239,42 +239,6 @@ nlohmann::json to_json(const T& m) {
   nlohmann::json j = nlohmann::json::object();
   visit(m, [&j](const char* key, const auto& value) { j[key] = encode(value); });
   return j;
-}
-
-/// Fields absent from `j` keep their defaults; a field of the wrong type throws
-/// nlohmann::json::exception naming it.
-template <detail::Visitable T>
-void from_json(const nlohmann::json& j, T& m);
-
-template <class T>
-void decode(const nlohmann::json& j, T& value) {
-  if constexpr (detail::Visitable<T>) {
-    from_json(j, value);
-  } else if constexpr (detail::VisitableSequence<T>) {
-    value.clear();
-    for (const auto& e : j) {
-      value.emplace_back();
-      from_json(e, value.back());
-    }
-  } else if constexpr (std::is_same_v<T, std::array<double, 3>>) {
-    // null (a JSON encoding of NaN) stays NaN rather than failing the whole sample.
-    for (std::size_t i = 0; i < 3 && i < j.size(); ++i)
-      value[i] = j[i].is_null() ? std::nan("") : j[i].get<double>();
-  } else if constexpr (std::is_floating_point_v<T>) {
-    value = j.is_null() ? std::nan("") : j.get<T>();
-  } else if constexpr (std::is_arithmetic_v<T>) {
-    value = j.is_null() ? T{} : j.get<T>();  // e.g. a safety event with no single leg: 0
-  } else {
-    value = j.get<T>();
-  }
-}
-
-template <detail::Visitable T>
-void from_json(const nlohmann::json& j, T& m) {
-  visit(m, [&j](const char* key, auto& value) {
-    const auto it = j.find(key);
-    if (it != j.end()) decode(*it, value);
-  });
 }
 
 }  // namespace ankle::dds

@@ -10,9 +10,11 @@
 #include <map>
 #include <mutex>
 #include <thread>
+#include <variant>
 
 #include "ankle/dds/dds.hpp"
-#include "codec.hpp"
+#include "ankle_rehab.h"
+#include "idl_mapping.hpp"
 #include "participant.hpp"
 
 namespace ankle::dds {
@@ -84,7 +86,7 @@ struct DdsPublisher::Impl {
   }
 
   void run() {
-    std::deque<std::pair<std::string, nlohmann::json>> work;
+    std::deque<session::Notification> work;
     double last_heartbeat = 0.0;
     for (;;) {
       {
@@ -94,11 +96,11 @@ struct DdsPublisher::Impl {
         if (stopping && queue.empty()) break;
         work.swap(queue);
       }
-      for (const auto& [topic, params] : work) {
+      for (const session::Notification& n : work) {
         try {
-          handle(topic, params);
+          handle(n);
         } catch (const std::exception&) {
-          ++errors;  // a malformed notification is counted, never fatal
+          ++errors;  // a sample DDS refuses (e.g. a batch over its bound) is counted, never fatal
         }
       }
       const double now = unix_now_s();
@@ -117,89 +119,59 @@ struct DdsPublisher::Impl {
     if (!batch.samples().empty()) write_batch();
   }
 
-  void handle(const std::string& topic, const nlohmann::json& j) {
-    if (topic == "telemetry") return on_telemetry(j);
-    if (topic == "safety") return on_safety(j);
-    if (topic != "session") return;
-    const std::string event = j.value("event", "");
-    const std::int64_t session = j.at("id").get<std::int64_t>();
-    track_session(session);
-    const std::string pseudonym = j.value("patient_pseudonym", "");
-    if (event == "state") {
-      ankle_rehab::SessionState s;
-      s.device_id(identity.device_id);
-      s.session_id(session);
-      s.patient_pseudonym(pseudonym);
-      s.stamp_unix_s(unix_now_s());
-      s.state(j.at("state").get<std::string>());
-      const auto& progress = j.at("progress");
-      s.cycle(progress.value("cycle", 0));
-      s.cycles(progress.value("cycles", 0));
-      s.elapsed_s(progress.value("elapsed_s", 0.0));
-      write("ankle_rehab_SessionState", s);
-    } else if (event == "repetition") {
-      ankle_rehab::RepetitionReport r;
-      const auto& rep = j.at("repetition");
-      from_json(rep, r);
-      from_json(j.at("plan"), r);  // profile, motion, amplitudes, top speed
-      r.device_id(identity.device_id);
-      r.session_id(session);
-      r.patient_pseudonym(pseudonym);
-      r.started_by(j.value("started_by", ""));
-      r.session_started_unix_s(j.value("started_unix_s", 0.0));
-      r.duration_s(rep.value("t_end_s", 0.0) - rep.value("t_start_s", 0.0));
-      write("ankle_rehab_RepetitionReport", r);
-    } else if (event == "summary") {
-      ankle_rehab::SessionSummary s;
-      from_json(j.at("summary"), s);
-      s.device_id(identity.device_id);
-      s.session_id(session);
-      s.patient_pseudonym(pseudonym);
-      write("ankle_rehab_SessionSummary", s);
-    } else if (event == "assessment") {
-      ankle_rehab::Assessment a;
-      from_json(j.at("assessment"), a);  // outcome, motion, threshold, speed, directions
-      a.device_id(identity.device_id);
-      a.session_id(session);
-      a.patient_pseudonym(pseudonym);
-      a.started_unix_s(j.value("started_unix_s", 0.0));
-      a.ended_unix_s(j.value("ended_unix_s", 0.0));
-      a.started_by(j.value("started_by", ""));
-      write("ankle_rehab_Assessment", a);
+  /// Maps one notification to its topics' samples (idl_mapping.hpp) and writes them; an
+  /// assessment's single direction is not a DDS topic (its Assessment comes at the end).
+  void handle(const session::Notification& n) {
+    const double now = unix_now_s();
+    const std::string& device = identity.device_id;
+    if (const auto* t = std::get_if<session::TelemetryNotice>(&n)) return on_telemetry(*t, now);
+    if (const auto* e = std::get_if<session::SafetyNotice>(&n)) {
+      auto sample = safety_event(*e, device, now);
+      return write("ankle_rehab_SafetyEvent", sample);
+    }
+    if (const auto* w = std::get_if<session::StorageWarning>(&n)) {
+      auto sample = safety_event(*w, device, now);
+      return write("ankle_rehab_SafetyEvent", sample);
+    }
+    if (const auto* s = std::get_if<session::SessionStateNotice>(&n)) {
+      track_session(s->session_id);
+      auto sample = session_state(*s, device, now);
+      return write("ankle_rehab_SessionState", sample);
+    }
+    if (const auto* r = std::get_if<session::RepetitionNotice>(&n)) {
+      track_session(r->session.id);
+      auto sample = repetition_report(*r, device);
+      return write("ankle_rehab_RepetitionReport", sample);
+    }
+    if (const auto* m = std::get_if<session::SummaryNotice>(&n)) {
+      track_session(m->session.id);
+      auto sample = session_summary(*m, device);
+      return write("ankle_rehab_SessionSummary", sample);
+    }
+    if (const auto* a = std::get_if<session::AssessmentNotice>(&n)) {
+      track_session(a->session.id);
+      auto sample = assessment(*a, device);
+      return write("ankle_rehab_Assessment", sample);
     }
   }
 
-  void on_telemetry(const nlohmann::json& j) {
-    const std::int64_t session = j.value("session_id", std::int64_t{0});
-    const std::string state = j.value("state", "");
+  void on_telemetry(const session::TelemetryNotice& t, double now) {
+    const auto session = static_cast<std::int64_t>(t.sample.session_id);
+    const std::string state(control::to_string(t.sample.state));
     if (!batch.samples().empty() && (session != batch.session_id() || state != batch.state()))
       write_batch();
     if (batch.samples().empty()) {
       batch.session_id(session);
       batch.state(state);
-      batch_started_unix_s = unix_now_s();
+      batch_started_unix_s = now;
     }
-    batch.samples().emplace_back();
-    from_json(j, batch.samples().back());
-    last_telemetry_unix_s = unix_now_s();
+    batch.samples().push_back(telemetry_sample(t));
+    last_telemetry_unix_s = now;
     if (batch.samples().size() >= kBatchSamples) write_batch();
 
-    ankle_rehab::DeviceState d;
-    d.device_id(identity.device_id);
-    d.state(state);
-    d.latched(j.value("latched", false));
-    d.faults(j.value("faults", std::vector<std::string>{}));
-    d.strap_closed(j.value("strap_closed", false));
-    d.buckle_powered(j.value("buckle_powered", false));
-    decode(j.at("measured_pose_deg"), d.pose_deg());
-    const bool changed = !have_device_state || d.state() != device_state.state() ||
-                         d.latched() != device_state.latched() ||
-                         d.faults() != device_state.faults() ||
-                         d.strap_closed() != device_state.strap_closed() ||
-                         d.buckle_powered() != device_state.buckle_powered();
-    if (changed) {
-      d.stamp_unix_s(unix_now_s());
-      device_state = d;
+    ankle_rehab::DeviceState d = device_state(t, identity.device_id, now);
+    if (!have_device_state || device_state_changed(d, last_device_state)) {
+      last_device_state = d;
       have_device_state = true;
       write("ankle_rehab_DeviceState", d);
     }
@@ -212,20 +184,12 @@ struct DdsPublisher::Impl {
     batch.samples().clear();
   }
 
-  void on_safety(const nlohmann::json& j) {
-    ankle_rehab::SafetyEvent e;
-    from_json(j, e);
-    e.device_id(identity.device_id);
-    e.stamp_unix_s(unix_now_s());
-    write("ankle_rehab_SafetyEvent", e);
-  }
-
   void heartbeat(double now) {
     ankle_rehab::Heartbeat h;
     h.device_id(identity.device_id);
     h.seq(++heartbeat_seq);
     h.uptime_s(now - started_unix_s);
-    h.state(have_device_state ? device_state.state() : std::string("starting"));
+    h.state(have_device_state ? last_device_state.state() : std::string("starting"));
     h.loop_live(last_telemetry_unix_s > 0.0 && now - last_telemetry_unix_s < 0.5);
     write("ankle_rehab_Heartbeat", h);
   }
@@ -264,7 +228,7 @@ struct DdsPublisher::Impl {
 
   std::mutex mutex;  // queue, counters, stopping
   std::condition_variable wake, drained;
-  std::deque<std::pair<std::string, nlohmann::json>> queue;
+  std::deque<session::Notification> queue;
   std::uint64_t enqueued = 0, processed = 0, dropped = 0;
   bool stopping = false;
   std::thread thread;
@@ -273,7 +237,7 @@ struct DdsPublisher::Impl {
   ankle_rehab::Telemetry batch;
   double batch_started_unix_s = 0.0, last_telemetry_unix_s = 0.0;
   std::uint64_t batch_seq = 0, heartbeat_seq = 0;
-  ankle_rehab::DeviceState device_state;
+  ankle_rehab::DeviceState last_device_state;  ///< the last one written
   bool have_device_state = false;
   std::deque<std::int64_t> sessions;
   std::atomic<std::uint64_t> written{0}, errors{0};
@@ -284,24 +248,26 @@ DdsPublisher::DdsPublisher(const DdsOptions& options, DeviceIdentity identity)
 
 DdsPublisher::~DdsPublisher() = default;
 
-void DdsPublisher::notify(const std::string& topic, const nlohmann::json& params) {
+void DdsPublisher::notify(const session::Notification& notification) {
+  const auto is_telemetry = [](const session::Notification& n) {
+    return std::holds_alternative<session::TelemetryNotice>(n);
+  };
   {
     const std::lock_guard lock(impl_->mutex);
     if (impl_->queue.size() >= kQueueLimit) {
       // Full: telemetry goes first; session and safety notifications are never dropped.
-      if (topic == "telemetry") {
+      if (is_telemetry(notification)) {
         ++impl_->dropped;
         return;
       }
-      const auto it = std::find_if(impl_->queue.begin(), impl_->queue.end(),
-                                   [](const auto& q) { return q.first == "telemetry"; });
+      const auto it = std::find_if(impl_->queue.begin(), impl_->queue.end(), is_telemetry);
       if (it != impl_->queue.end()) {
         impl_->queue.erase(it);
         ++impl_->dropped;
         ++impl_->processed;  // it will never be processed; keep flush()'s count right
       }
     }
-    impl_->queue.emplace_back(topic, params);
+    impl_->queue.push_back(notification);
     ++impl_->enqueued;
   }
   impl_->wake.notify_one();

@@ -18,7 +18,8 @@ namespace fdds = eprosima::fastdds::dds;
 
 namespace {
 
-/// Takes every sample of one topic and hands it on as JSON, one call at a time across topics.
+/// Takes every sample of one topic and hands it on as JSON text, one call at a time across
+/// topics.
 template <class T>
 class JsonListener final : public fdds::DataReaderListener {
  public:
@@ -30,9 +31,9 @@ class JsonListener final : public fdds::DataReaderListener {
     fdds::SampleInfo info;
     while (reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;  // an instance disposed or unregistered
-      const nlohmann::json j = to_json(sample);
+      const std::string text = to_json(sample).dump();
       const std::lock_guard lock(mutex_);
-      on_sample_(topic_, j);
+      on_sample_(topic_, text);
     }
   }
 
@@ -41,8 +42,9 @@ class JsonListener final : public fdds::DataReaderListener {
     const nlohmann::json j = {
         {"liveliness",
          {{"alive_count", status.alive_count}, {"not_alive_count", status.not_alive_count}}}};
+    const std::string text = j.dump();
     const std::lock_guard lock(mutex_);
-    on_sample_(topic_, j);
+    on_sample_(topic_, text);
   }
 
  private:

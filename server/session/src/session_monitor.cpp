@@ -1,5 +1,7 @@
 #include "ankle/session/session_monitor.hpp"
 
+#include "ankle/json/control_json.hpp"
+
 namespace ankle::session {
 namespace {
 
@@ -35,8 +37,8 @@ void AssessmentRecord::add(const control::TelemetrySample& s, int axis) {
   curve.push_back({angle, s.resistance_nm});
 }
 
-json::SessionContext MonitoredSession::context() const {
-  json::SessionContext c;
+SessionContext MonitoredSession::context() const {
+  SessionContext c;
   c.id = static_cast<std::int64_t>(info.id);
   c.patient_pseudonym = info.patient_pseudonym;
   c.started_by = info.started_by;
@@ -80,24 +82,18 @@ void SessionMonitor::on_event(const control::LoopEvent& e) {
     }
     sink_.acknowledged(e);
   } else if (e.kind == control::EventKind::safety) {
-    const nlohmann::json n = safety_notification(e.safety, e.session_id);
-    std::optional<std::uint64_t> session;
-    if (e.session_id != 0) session = e.session_id;
-    if (active_ && session == active_->info.id) ++active_->safety_events;
-    sink_.safety_event(e.safety, session, n);
-    sink_.notify("safety", n);
+    SafetyNotice n{safety_record(e.safety, e.session_id)};
+    if (active_ && e.session_id != 0 && e.session_id == active_->info.id) ++active_->safety_events;
+    sink_.safety_event(e.safety, n.event);
+    sink_.notify(std::move(n));
   } else if (e.kind == control::EventKind::assessment && active_ && active_->info.assessment &&
              e.session_id == active_->info.id) {
     MonitoredSession& a = *active_;
     a.assessment.results.push_back(e.assessment);
-    const nlohmann::json result =
-        json::direction_result(e.assessment, a.info.assessment->spec().motion);
-    sink_.assessed(a, e.assessment, result);
-    nlohmann::json n = {{"id", a.info.id},
-                        {"patient_pseudonym", a.info.patient_pseudonym},
-                        {"event", "assessment_direction"},
-                        {"result", result}};
-    sink_.notify("session", n);
+    sink_.assessed(a, e.assessment);
+    sink_.notify(AssessmentDirectionNotice{static_cast<std::int64_t>(a.info.id),
+                                           a.info.patient_pseudonym,
+                                           a.info.assessment->spec().motion, e.assessment});
   }
 }
 
@@ -119,18 +115,16 @@ void SessionMonitor::on_sample(const control::TelemetrySample& s) {
     const RepetitionReport& r = a.recorder->last_repetition();
     a.repetitions_done = r.index + 1;
     const store::Repetition repetition{r, unix_at(r.t_end_s)};
-    const nlohmann::json report = json::repetition(repetition);
-    sink_.repetition(a, repetition, report);
-    sink_.notify("session", json::repetition_event(a.context(), a.info.plan->spec(), report));
+    sink_.repetition(a, repetition);
+    sink_.notify(RepetitionNotice{a.context(), a.info.plan->spec(), repetition});
   }
   sink_.recorded(a, s);
   if (s.state == a.state) return;
   a.state = s.state;
   const double elapsed_s = s.t_s - a.started_t_s;
   sink_.state_changed(a, elapsed_s, unix_at(s.t_s));
-  sink_.notify("session", json::session_state_event(static_cast<std::int64_t>(a.info.id),
-                                                    a.info.patient_pseudonym, s.state,
-                                                    a.repetitions_done, cycles_of(a), elapsed_s));
+  sink_.notify(SessionStateNotice{static_cast<std::int64_t>(a.info.id), a.info.patient_pseudonym,
+                                  s.state, a.repetitions_done, cycles_of(a), elapsed_s});
   if (control::is_terminal(s.state)) finish();
 }
 
@@ -143,29 +137,16 @@ void SessionMonitor::finish() {
   const double elapsed_s = latest_.t_s - a.started_t_s;
   const double ended_unix_s = unix_at(latest_.t_s);
   const std::string reason = end_reason(a.state, latest_.latched_hazards);
-  const json::SessionContext context = a.context();
+  sink_.finished(a, reason, elapsed_s, ended_unix_s);
   if (a.info.assessment) {
-    const nlohmann::json result = json::assessment_result(a.assessment_result());
-    sink_.finished(a, reason, elapsed_s, ended_unix_s, result);
-    nlohmann::json n = {{"id", context.id},
-                        {"patient_pseudonym", context.patient_pseudonym},
-                        {"started_by", context.started_by},
-                        {"started_unix_s", context.started_unix_s},
-                        {"ended_unix_s", ended_unix_s},
-                        {"elapsed_s", elapsed_s},
-                        {"end_reason", reason},
-                        {"event", "assessment"},
-                        {"assessment", result}};
-    sink_.notify("session", n);
-    active_.reset();
-    return;
+    sink_.notify(
+        AssessmentNotice{a.context(), ended_unix_s, elapsed_s, reason, a.assessment_result()});
+  } else {
+    sink_.notify(SummaryNotice{
+        a.context(),
+        summarize(a.state, *a.info.plan, a.recorder->repetitions(), elapsed_s, a.safety_events),
+        ended_unix_s});
   }
-  sink_.finished(a, reason, elapsed_s, ended_unix_s, nlohmann::json());
-  sink_.notify(
-      "session",
-      json::summary_event(context, json::session_summary(control::to_string(a.state), *a.info.plan,
-                                                         a.recorder->repetitions(), elapsed_s,
-                                                         a.safety_events, context, ended_unix_s)));
   active_.reset();
 }
 
@@ -177,7 +158,7 @@ void SessionMonitor::publish_telemetry() {
 void SessionMonitor::publish_latest() {
   last_published_t_s_ = latest_.t_s;
   // Stamped with the time it was measured, so a client on this machine can measure latency.
-  sink_.notify("telemetry", json::telemetry(latest_, unix_at(latest_.t_s)));
+  sink_.notify(TelemetryNotice{latest_, unix_at(latest_.t_s)});
 }
 
 }  // namespace ankle::session

@@ -28,8 +28,6 @@
 #include <string>
 #include <thread>
 
-#include <nlohmann/json.hpp>
-
 #include "ankle/control/control_loop.hpp"
 #include "ankle/daemon/device_status.hpp"
 #include "ankle/device/device_stack.hpp"
@@ -105,9 +103,10 @@ class DeviceService : private session::SessionSink {
   /// Loop time (s), for callers that measure the dead-man time themselves.
   [[nodiscard]] double now_s() const noexcept;
 
-  using Listener = std::function<void(const std::string& topic, const nlohmann::json& params)>;
-  /// Topics: "telemetry" (≤ 100 Hz), "session" ({"event":"state"|"repetition"|"summary"}),
-  /// "safety". Called from the hub thread; a listener must not block (queue instead).
+  using Listener = std::function<void(const session::Notification& notification)>;
+  /// The typed notifications (ankle/session/notification.hpp): telemetry (≤ 100 Hz), the
+  /// session's events, safety events and storage warnings. Called from the hub thread; a
+  /// listener must not block (queue instead).
   int subscribe(Listener listener);
   void unsubscribe(int id);
 
@@ -117,17 +116,15 @@ class DeviceService : private session::SessionSink {
  private:
   void hub();
   // session::SessionSink, called by the hub under mutex_.
-  void notify(const std::string& topic, const nlohmann::json& params) override;
+  void notify(session::Notification notification) override;
   void acknowledged(const control::LoopEvent& ack) override;
   void started(const session::MonitoredSession& a) override;
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override;
-  void repetition(const session::MonitoredSession& a, const store::Repetition& r,
-                  const nlohmann::json& report) override;
+  void repetition(const session::MonitoredSession& a, const store::Repetition& r) override;
   void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s) override;
-  void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> session_id,
-                    const nlohmann::json& notification) override;
+  void safety_event(const safety::SafetyEvent& e, const store::SafetyEventRecord& record) override;
   void finished(const session::MonitoredSession& a, const std::string& reason, double elapsed_s,
-                double ended_unix_s, const nlohmann::json& assessment_result) override;
+                double ended_unix_s) override;
   CommandResult submit_and_wait(control::Command c);
   [[nodiscard]] CommandResult refused_result() const noexcept;
   /// The state the loop reported last (idle before the first sample). Under mutex_.

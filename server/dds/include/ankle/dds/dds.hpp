@@ -1,7 +1,8 @@
-// DDS for hospital systems (docs/dds.md): the device's topics published by a
-// thread of their own, fed with the same JSON notifications the WebSocket gets, and a
-// subscriber that hands every sample to a callback as JSON (ankle-dds-logger, the tests).
-// No Fast DDS type appears here: only ankle_dds's own sources compile Fast DDS.
+// DDS for hospital systems (docs/dds.md): the device's topics published by a thread of their
+// own, fed with the same typed notifications the WebSocket gets (ankle/session/
+// notification.hpp, mapped to the IDL types field by field, no JSON in between), and a
+// subscriber that hands every sample to a callback as a JSON text (ankle-dds-logger's lines,
+// the tests). No Fast DDS type appears here: only ankle_dds's own sources compile Fast DDS.
 #pragma once
 
 #include <chrono>
@@ -11,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json_fwd.hpp>
+#include "ankle/session/notification.hpp"
 
 namespace ankle::dds {
 
@@ -50,10 +51,10 @@ struct PublisherStats {
   std::uint64_t write_errors = 0;
 };
 
-/// Publishes DeviceIdentity once, then what notify() is given: "telemetry" (batched into
-/// Telemetry, and DeviceState on every change of state, faults, strap or buckle), "session"
-/// ({"event":"state"|"repetition"|"summary",...}: SessionState, RepetitionReport,
-/// SessionSummary) and "safety" (SafetyEvent), plus a Heartbeat twice a second.
+/// Publishes DeviceIdentity once, then what notify() is given: telemetry (batched into
+/// Telemetry, and DeviceState on every change of state, faults, strap or buckle), a session's
+/// state, repetitions and end (SessionState, RepetitionReport, SessionSummary, Assessment) and
+/// safety events and storage warnings (SafetyEvent), plus a Heartbeat twice a second.
 /// notify() only queues: a slow or absent subscriber never holds up the caller.
 class DdsPublisher {
  public:
@@ -65,7 +66,7 @@ class DdsPublisher {
   DdsPublisher& operator=(const DdsPublisher&) = delete;
 
   /// Thread-safe, never blocks on DDS. Telemetry is dropped first when the queue is full.
-  void notify(const std::string& topic, const nlohmann::json& params);
+  void notify(const session::Notification& notification);
   /// Waits (bounded) until everything queued is written and reliable readers acknowledged it:
   /// before a short-lived process exits.
   void flush(std::chrono::milliseconds timeout);
@@ -76,12 +77,13 @@ class DdsPublisher {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Subscribes to topics of a domain; every valid sample goes to on_sample as JSON, from Fast
-/// DDS's threads (one call at a time). A Heartbeat writer's liveliness changes go to
-/// on_sample too, as {"liveliness":{"alive_count":..,"not_alive_count":..}} on that topic.
+/// Subscribes to topics of a domain; every valid sample goes to on_sample as the text of one
+/// JSON object (every field of its IDL type by its IDL name; NaN as null), from Fast DDS's
+/// threads (one call at a time). A Heartbeat writer's liveliness changes go to on_sample too,
+/// as {"liveliness":{"alive_count":..,"not_alive_count":..}} on that topic.
 class DdsSubscriber {
  public:
-  using OnSample = std::function<void(const std::string& topic, const nlohmann::json& sample)>;
+  using OnSample = std::function<void(const std::string& topic, const std::string& sample_json)>;
   /// `topics` empty: all. Throws std::invalid_argument for an unknown topic name and
   /// std::runtime_error when DDS cannot start.
   DdsSubscriber(const DdsOptions& options, const std::vector<std::string>& topics,

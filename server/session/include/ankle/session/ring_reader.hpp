@@ -7,10 +7,8 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
-#include <nlohmann/json.hpp>
 
 #include "ankle/control/loop_types.hpp"
-#include "ankle/json/control_json.hpp"
 #include "ankle/json/record_json.hpp"
 
 namespace ankle::session {
@@ -45,13 +43,13 @@ std::size_t drain_rings(Rings& rings, OnEvent&& on_event, OnSample&& on_sample) 
   return unix_now_s - (loop_now_s - loop_t_s);
 }
 
-/// The notification of a safety event: the event, and the session the loop had loaded when
-/// it happened (null for none: the loop's 0 is no session id).
-[[nodiscard]] inline nlohmann::json safety_notification(const safety::SafetyEvent& event,
-                                                        std::uint64_t loop_session_id) {
+/// A safety event as stored and notified: the event in the API's units, and the session the
+/// loop had loaded when it happened (none: the loop's 0 is no session id).
+[[nodiscard]] inline store::SafetyEventRecord safety_record(const safety::SafetyEvent& event,
+                                                            std::uint64_t loop_session_id) {
   std::optional<std::int64_t> session;
   if (loop_session_id != 0) session = static_cast<std::int64_t>(loop_session_id);
-  return json::safety_event(json::safety_event_record(event, session));
+  return json::safety_event_record(event, session);
 }
 
 }  // namespace ankle::session

@@ -3,7 +3,8 @@
 // safety events and end — and hands what it finds to a sink: the daemon's store and WebSocket
 // hub (and through it DDS) for `ankled serve`, the report and DDS for `ankled run`. Both
 // therefore see the same samples in the same order, stamped with the same times, and publish
-// the same notifications. Non-real-time: it allocates. Not thread-safe: the caller serialises.
+// the same notifications, as typed values (notification.hpp): their JSON is the WebSocket's,
+// their IDL samples DDS's. Non-real-time: it allocates. Not thread-safe: the caller serialises.
 #pragma once
 
 #include <array>
@@ -13,15 +14,13 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "ankle/control/loop_types.hpp"
 #include "ankle/core/assessment.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/core/plan.hpp"
 #include "ankle/json/assessment_json.hpp"
-#include "ankle/json/control_json.hpp"
 #include "ankle/recording/session_recorder.hpp"
+#include "ankle/session/notification.hpp"
 #include "ankle/session/ring_reader.hpp"
 #include "ankle/store/records.hpp"
 
@@ -63,7 +62,7 @@ struct MonitoredSession {
   int safety_events = 0;  ///< while the loop had it loaded
 
   /// Who and when, as the notifications carry it.
-  [[nodiscard]] json::SessionContext context() const;
+  [[nodiscard]] SessionContext context() const;
   /// An assessment session's result so far, with the state it is in as its outcome.
   [[nodiscard]] store::AssessmentResult assessment_result() const;
 };
@@ -73,10 +72,10 @@ struct MonitoredSession {
 class SessionSink {
  public:
   virtual ~SessionSink() = default;
-  /// A notification for clients: "telemetry" (the newest sample of a drain, at most
-  /// `publish_hz`, and every sample in which `latched` changed), "session" ({"event": "state" |
-  /// "repetition" | "summary"}) and "safety".
-  virtual void notify(const std::string& /*topic*/, const nlohmann::json& /*params*/) = 0;
+  /// A notification for clients (notification.hpp): telemetry (the newest sample of a drain,
+  /// at most `publish_hz`, and every sample in which `latched` changed), the session's state,
+  /// repetitions, assessment directions and end, and safety events.
+  virtual void notify(Notification notification) = 0;
   /// Any command's acknowledgement (accepted or refused).
   virtual void acknowledged(const control::LoopEvent& /*ack*/) {}
   /// The followed session started: the loop acknowledged its start.
@@ -84,25 +83,22 @@ class SessionSink {
   /// Each sample of the followed session from its start to its end, both included.
   virtual void recorded(const MonitoredSession& /*session*/,
                         const control::TelemetrySample& /*s*/) {}
-  /// One direction of an assessment ended; `result` is json::direction_result().
-  virtual void assessed(const MonitoredSession& /*session*/, const core::DirectionResult& /*r*/,
-                        const nlohmann::json& /*result*/) {}
-  /// A repetition ended, at `r.ended_unix_s`; `report` is its json::repetition().
-  virtual void repetition(const MonitoredSession& /*session*/, const store::Repetition& /*r*/,
-                          const nlohmann::json& /*report*/) {}
+  /// One direction of an assessment ended.
+  virtual void assessed(const MonitoredSession& /*session*/, const core::DirectionResult& /*r*/) {}
+  /// A repetition ended, at `r.ended_unix_s`.
+  virtual void repetition(const MonitoredSession& /*session*/, const store::Repetition& /*r*/) {}
   /// The followed session's state changed to `session.state`, `elapsed_s` after its start.
   virtual void state_changed(const MonitoredSession& /*session*/, double /*elapsed_s*/,
                              double /*unix_s*/) {}
-  /// A safety event; `session_id` is the session the loop had loaded (none: no session).
+  /// A safety event; `record` is it in the API's units, with the session the loop had loaded
+  /// (none: no session).
   virtual void safety_event(const safety::SafetyEvent& /*e*/,
-                            std::optional<std::uint64_t> /*session_id*/,
-                            const nlohmann::json& /*notification*/) {}
+                            const store::SafetyEventRecord& /*record*/) {}
   /// The followed session ended (`session.state` is terminal). `reason`: "completed", "stop",
   /// or the hazards of an abort, comma-separated (not the start-up latch). An assessment's
-  /// result is `session.assessment_result()`; its document is `assessment_result`.
+  /// result is `session.assessment_result()`.
   virtual void finished(const MonitoredSession& /*session*/, const std::string& /*reason*/,
-                        double /*elapsed_s*/, double /*ended_unix_s*/,
-                        const nlohmann::json& /*assessment_result*/) {}
+                        double /*elapsed_s*/, double /*ended_unix_s*/) {}
 };
 
 class SessionMonitor {

@@ -1,0 +1,204 @@
+// The typed notifications as IDL samples (idl_mapping.hpp).
+#include "idl_mapping.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "ankle/core/limits.hpp"
+#include "ankle/core/units.hpp"
+#include "ankle/safety/supervisor.hpp"
+
+namespace ankle::dds {
+namespace {
+
+using namespace ankle::session;
+
+std::array<double, 3> degrees(const std::array<double, 3>& rad) {
+  return {core::rad_to_deg(rad[0]), core::rad_to_deg(rad[1]), core::rad_to_deg(rad[2])};
+}
+
+std::array<double, 3> millimetres(const std::array<double, 3>& m) {
+  return {m[0] * 1e3, m[1] * 1e3, m[2] * 1e3};
+}
+
+std::vector<std::string> hazard_names(std::uint32_t mask) {
+  std::vector<std::string> names;
+  for (std::size_t h = 0; h < safety::kHazardCount; ++h)
+    if ((mask >> h) & 1U) names.emplace_back(safety::to_string(static_cast<safety::Hazard>(h)));
+  return names;
+}
+
+/// An IDL double has no "absent": NaN stands for a mean with nothing to average.
+double or_nan(const std::optional<double>& v) {
+  return v.value_or(std::numeric_limits<double>::quiet_NaN());
+}
+
+}  // namespace
+
+ankle_rehab::TelemetrySample telemetry_sample(const TelemetryNotice& n) {
+  const control::TelemetrySample& s = n.sample;
+  ankle_rehab::TelemetrySample t;
+  t.t_s(s.t_s);
+  t.sample_unix_s(n.sample_unix_s);
+  t.planned_pose_deg(degrees(s.planned_pose_rad));
+  t.measured_pose_deg(degrees(s.measured_pose_rad));
+  t.planned_rate_deg_s(degrees(s.planned_rate_rad_s));
+  t.measured_rate_deg_s(degrees(s.measured_rate_rad_s));
+  t.displacement_mm(millimetres(s.actual_displacement_m));
+  t.force_n(s.force_n);
+  return t;
+}
+
+ankle_rehab::DeviceState device_state(const TelemetryNotice& n, const std::string& device_id,
+                                      double stamp_unix_s) {
+  const control::TelemetrySample& s = n.sample;
+  ankle_rehab::DeviceState d;
+  d.device_id(device_id);
+  d.stamp_unix_s(stamp_unix_s);
+  d.state(std::string(control::to_string(s.state)));
+  d.latched(s.latched);
+  d.faults(hazard_names(s.latched_hazards));
+  d.strap_closed(s.strap_closed);
+  d.buckle_powered(s.buckle_powered);
+  d.pose_deg(degrees(s.measured_pose_rad));
+  return d;
+}
+
+bool device_state_changed(const ankle_rehab::DeviceState& a, const ankle_rehab::DeviceState& b) {
+  return a.state() != b.state() || a.latched() != b.latched() || a.faults() != b.faults() ||
+         a.strap_closed() != b.strap_closed() || a.buckle_powered() != b.buckle_powered();
+}
+
+ankle_rehab::SessionState session_state(const SessionStateNotice& n, const std::string& device_id,
+                                        double stamp_unix_s) {
+  ankle_rehab::SessionState s;
+  s.device_id(device_id);
+  s.session_id(n.session_id);
+  s.patient_pseudonym(n.patient_pseudonym);
+  s.stamp_unix_s(stamp_unix_s);
+  s.state(std::string(control::to_string(n.state)));
+  s.cycle(n.cycle);
+  s.cycles(n.cycles);
+  s.elapsed_s(n.elapsed_s);
+  return s;
+}
+
+ankle_rehab::RepetitionReport repetition_report(const RepetitionNotice& n,
+                                                const std::string& device_id) {
+  const RepetitionReport& rep = n.repetition.report;
+  ankle_rehab::RepetitionReport r;
+  r.device_id(device_id);
+  r.session_id(n.session.id);
+  r.patient_pseudonym(n.session.patient_pseudonym);
+  r.index(rep.index);
+  r.warmup(rep.warmup);
+  r.paused(rep.paused);
+  r.rom_positive_deg(rep.rom_positive_deg);
+  r.rom_negative_deg(rep.rom_negative_deg);
+  r.peak_force_n(rep.peak_force_n);
+  r.constant_speed_fraction(rep.constant_speed_fraction);
+  r.fluctuations(rep.fluctuations);
+  r.sparc(rep.sparc);
+  r.ldlj(rep.ldlj);
+  r.max_tracking_error_mm(rep.max_tracking_error_mm);
+  r.duration_s(rep.t_end_s - rep.t_start_s);
+  r.ended_unix_s(n.repetition.ended_unix_s.value_or(0.0));
+  r.session_started_unix_s(n.session.started_unix_s);
+  r.started_by(n.session.started_by);
+  r.profile(std::string(core::to_string(n.plan.profile)));
+  r.motion(std::string(core::to_string(n.plan.motion)));
+  r.amplitude_deg(core::rad_to_deg(n.plan.amplitude_rad));
+  r.amplitude_neg_deg(core::rad_to_deg(n.plan.amplitude_neg_rad.value_or(n.plan.amplitude_rad)));
+  r.omega_max_deg_s(core::rad_to_deg(n.plan.omega_max_rad_s));
+  return r;
+}
+
+ankle_rehab::SessionSummary session_summary(const SummaryNotice& n, const std::string& device_id) {
+  const SessionSummary& s = n.summary;
+  const core::PlanSpec& plan = s.plan;
+  ankle_rehab::SessionSummary m;
+  m.device_id(device_id);
+  m.session_id(n.session.id);
+  m.patient_pseudonym(n.session.patient_pseudonym);
+  m.outcome(std::string(control::to_string(s.outcome)));
+  m.profile(std::string(core::to_string(plan.profile)));
+  m.motion(std::string(core::to_string(plan.motion)));
+  m.amplitude_deg(core::rad_to_deg(plan.amplitude_rad));
+  m.amplitude_neg_deg(core::rad_to_deg(plan.amplitude_neg_rad.value_or(plan.amplitude_rad)));
+  m.omega_max_deg_s(core::rad_to_deg(plan.omega_max_rad_s));
+  m.cycles_planned(plan.cycles);
+  m.repetitions(s.repetitions);
+  m.duration_s(s.duration_s);
+  m.rom_positive_deg(s.rom_positive_deg);
+  m.rom_negative_deg(s.rom_negative_deg);
+  m.peak_force_n(s.peak_force_n);
+  m.mean_constant_speed_fraction(or_nan(s.mean_constant_speed_fraction));
+  m.mean_sparc(or_nan(s.mean_sparc));
+  m.fluctuations(s.fluctuations);
+  m.max_tracking_error_mm(s.max_tracking_error_mm);
+  m.safety_events(s.safety_events);
+  m.started_unix_s(n.session.started_unix_s);
+  m.ended_unix_s(n.ended_unix_s);
+  m.started_by(n.session.started_by);
+  m.ramp_s(plan.ramp_s);
+  m.hold_s(plan.hold_s);
+  m.warmup_cycles(plan.warmup_cycles);
+  m.planned_duration_s(s.planned_duration_s);
+  return m;
+}
+
+ankle_rehab::Assessment assessment(const AssessmentNotice& n, const std::string& device_id) {
+  const store::AssessmentResult& result = n.result;
+  ankle_rehab::Assessment a;
+  a.device_id(device_id);
+  a.session_id(n.session.id);
+  a.patient_pseudonym(n.session.patient_pseudonym);
+  a.outcome(std::string(store::to_string(result.outcome)));
+  a.motion(std::string(core::to_string(result.motion)));
+  a.torque_threshold_nm(result.torque_threshold_nm);
+  a.speed_deg_s(result.speed_deg_s);
+  for (const store::AssessmentDirection& d : result.directions) {
+    ankle_rehab::AssessmentDirection direction;
+    direction.direction(
+        std::string(core::to_string(core::rom_direction(core::axis_of(result.motion), d.sign))));
+    direction.reached_deg(d.reached_deg);
+    direction.resistance_nm(d.resistance_nm);
+    direction.stop(std::string(core::to_string(d.stop)));
+    a.directions().push_back(std::move(direction));
+  }
+  a.started_unix_s(n.session.started_unix_s);
+  a.ended_unix_s(n.ended_unix_s);
+  a.started_by(n.session.started_by);
+  return a;
+}
+
+ankle_rehab::SafetyEvent safety_event(const SafetyNotice& n, const std::string& device_id,
+                                      double stamp_unix_s) {
+  const store::SafetyEventRecord& e = n.event;
+  ankle_rehab::SafetyEvent m;
+  m.device_id(device_id);
+  m.session_id(e.session_id.value_or(0));
+  m.stamp_unix_s(stamp_unix_s);
+  m.t_s(e.t_s);
+  m.kind(e.kind);
+  m.action(e.action);
+  m.leg(e.leg.value_or(0));
+  m.value(e.value);
+  m.limit(e.limit);
+  m.unit(e.unit);
+  return m;
+}
+
+ankle_rehab::SafetyEvent safety_event(const StorageWarning& n, const std::string& device_id,
+                                      double stamp_unix_s) {
+  ankle_rehab::SafetyEvent m;
+  m.device_id(device_id);
+  m.session_id(n.session_id.value_or(0));
+  m.stamp_unix_s(stamp_unix_s);
+  m.t_s(n.t_s);
+  m.kind("storage_failed");
+  m.action("none");
+  return m;
+}
+
+}  // namespace ankle::dds
