@@ -195,7 +195,7 @@ def test_a_session_runs_through_rest_with_pause_resume_and_its_record(server, th
         d1 = therapist.device()
         time.sleep(0.3)
         d2 = therapist.device()
-        held = abs(d1["pose_deg"][0] - d2["pose_deg"][0]) < 0.05
+        held = abs(d1["measured_pose_deg"][0] - d2["measured_pose_deg"][0]) < 0.05
     assert held, "not held while paused"
     assert therapist.post(f"/sessions/{sid}/resume").status_code == 200
     s = therapist.wait_session(sid, {"completed"}, timeout=30)

@@ -231,7 +231,7 @@ $("#btn-take").addEventListener("click", async () => {
 async function resetAndHome() {
   const d = state.device;
   const motion = state.run?.motion || "plantarflexion_dorsiflexion";
-  const a = d?.pose_deg?.[AXIS[motion]] ?? 0;
+  const a = d?.measured_pose_deg?.[AXIS[motion]] ?? 0;
   const speed = state.limits?.homing_speed_deg_s ?? 10;
   const secs = Math.max(1, Math.abs(a) / speed + 1);
   const ok = await confirmDialog("Reset & home moves the foot",
@@ -266,7 +266,7 @@ function onTelemetry(t) {
   const changed = d.state !== t.state || d.latched !== t.latched || d.strap_closed !== t.strap_closed ||
     d.io_known !== t.io_known || String(d.faults) !== String(t.faults);
   state.device = { ...d, state: t.state, latched: t.latched, faults: t.faults, strap_closed: t.strap_closed,
-    io_known: t.io_known, pose_deg: t.measured_pose_deg };
+    io_known: t.io_known, measured_pose_deg: t.measured_pose_deg };
   if (changed) renderDevice();
 }
 

@@ -37,7 +37,7 @@ Json refused_device_json(const DeviceStatus& st) {
     drives.push_back({{"node", node}, {"state", "unknown"}, {"nmt", "unknown"}});
   return {{"state", "refused"},
           {"mode", st.simulated ? "simulated" : "hardware"},
-          {"pose_deg", unknown},
+          {"measured_pose_deg", unknown},
           {"displacement_mm", unknown},
           {"force_n", unknown},
           {"strap_closed", false},
@@ -119,25 +119,18 @@ nlohmann::json device_json(const DeviceStatus& st, const nlohmann::json* nodes) 
                       {"state", std::string(canopen::to_string(canopen::decode_statusword(
                                     s.statusword[static_cast<std::size_t>(i)])))},
                       {"nmt", nmt(static_cast<std::size_t>(i))}});
-  return {{"state", std::string(control::to_string(s.state))},
-          {"mode", st.simulated ? "simulated" : "hardware"},
-          {"pose_deg", ankle::json::degrees(s.measured_pose_rad)},
-          {"displacement_mm", ankle::json::millimetres(s.actual_displacement_m)},
-          {"force_n", s.force_n},
-          {"strap_closed", s.strap_closed},
-          {"buckle_powered", s.buckle_powered},
-          {"stop_pressed", s.stop_pressed},
-          {"drives", std::move(drives)},
-          {"io_nmt", nmt(3)},
-          {"nodes", nodes != nullptr ? *nodes : nodes_json(st)},
-          {"faults", ankle::json::hazard_names(s.latched_hazards)},
-          {"latched", s.latched},
-          {"t_s", s.t_s},
-          {"session_id", st.session ? Json(st.session->info.id) : Json(nullptr)},
-          {"io_known", s.io_known},
-          {"live", st.live},
-          {"session", st.session ? session_json(*st.session, s) : Json(nullptr)},
-          {"refusal", nullptr}};
+  // The measured fields as the telemetry notification names them (one encoder of both).
+  Json device = ankle::json::measured_state(s);
+  device.update({{"mode", st.simulated ? "simulated" : "hardware"},
+                 {"stop_pressed", s.stop_pressed},
+                 {"drives", std::move(drives)},
+                 {"io_nmt", nmt(3)},
+                 {"nodes", nodes != nullptr ? *nodes : nodes_json(st)},
+                 {"session_id", st.session ? Json(st.session->info.id) : Json(nullptr)},
+                 {"live", st.live},
+                 {"session", st.session ? session_json(*st.session, s) : Json(nullptr)},
+                 {"refusal", nullptr}});
+  return device;
 }
 
 }  // namespace ankle::daemon::routes

@@ -48,30 +48,35 @@ nlohmann::json hazard_names(std::uint32_t mask) {
   return out;
 }
 
-nlohmann::json telemetry(const control::TelemetrySample& s, double sample_unix_s) {
+nlohmann::json measured_state(const control::TelemetrySample& s) {
   return {{"t_s", s.t_s},
-          {"sample_unix_s", sample_unix_s},
           {"state", std::string(control::to_string(s.state))},
-          {"session_id", s.session_id},
-          {"plan_t_s", s.plan_t_s},
-          {"repetition", s.repetition},
-          {"planned_pose_deg", degrees(s.planned_pose_rad)},
           {"measured_pose_deg", degrees(s.measured_pose_rad)},
-          {"planned_rate_deg_s", degrees(s.planned_rate_rad_s)},
-          {"measured_rate_deg_s", degrees(s.measured_rate_rad_s)},
-          {"commanded_mm", millimetres(s.commanded_displacement_m)},
           {"displacement_mm", millimetres(s.actual_displacement_m)},
           {"force_n", s.force_n},
-          {"torque_nm", s.torque_nm},
-          {"assessment",
-           s.assessment_sign == 0
-               ? nlohmann::json()
-               : nlohmann::json{{"sign", s.assessment_sign}, {"resistance_nm", s.resistance_nm}}},
           {"strap_closed", s.strap_closed},
           {"io_known", s.io_known},
           {"buckle_powered", s.buckle_powered},
           {"latched", s.latched},
           {"faults", hazard_names(s.latched_hazards)}};
+}
+
+nlohmann::json telemetry(const control::TelemetrySample& s, double sample_unix_s) {
+  nlohmann::json j = measured_state(s);
+  j.update({{"sample_unix_s", sample_unix_s},
+            {"session_id", s.session_id},
+            {"plan_t_s", s.plan_t_s},
+            {"repetition", s.repetition},
+            {"planned_pose_deg", degrees(s.planned_pose_rad)},
+            {"planned_rate_deg_s", degrees(s.planned_rate_rad_s)},
+            {"measured_rate_deg_s", degrees(s.measured_rate_rad_s)},
+            {"commanded_mm", millimetres(s.commanded_displacement_m)},
+            {"torque_nm", s.torque_nm},
+            {"assessment", s.assessment_sign == 0
+                               ? nlohmann::json()
+                               : nlohmann::json{{"sign", s.assessment_sign},
+                                                {"resistance_nm", s.resistance_nm}}}});
+  return j;
 }
 
 nlohmann::json loop_stats(const control::LoopStats& s) {

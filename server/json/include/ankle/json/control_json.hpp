@@ -25,8 +25,15 @@ nlohmann::json millimetres(const std::array<double, 3>& m);
 /// The names of the hazards set in a latched mask.
 nlohmann::json hazard_names(std::uint32_t mask);
 
-/// A telemetry sample as the WebSocket "telemetry" notification carries it: degrees,
-/// millimetres, newtons; `sample_unix_s` is the sample's time on the wall clock.
+/// What a sample says the device is in and measured: {"t_s","state","measured_pose_deg",
+/// "displacement_mm","force_n","strap_closed","io_known","buckle_powered","latched","faults"}.
+/// The one encoder of these fields: GET /device (and the WebSocket's snapshot) and the
+/// telemetry notification both carry them from here, under these names.
+nlohmann::json measured_state(const control::TelemetrySample& s);
+
+/// A telemetry sample as the WebSocket "telemetry" notification carries it: measured_state()
+/// and the plan's side (planned pose and rates, commanded displacement, torque, assessment),
+/// in degrees, millimetres, newtons; `sample_unix_s` is the sample's time on the wall clock.
 nlohmann::json telemetry(const control::TelemetrySample& s, double sample_unix_s);
 
 /// A repetition report as REST, the WebSocket and DDS carry it: repetition() and the wall-clock
