@@ -2,6 +2,7 @@
 # machine and the master that boots and cycles the robot's nodes.
 ankle_library(ankle_canopen
   SOURCES
+    src/bus_description.cpp
     src/cia402.cpp
     src/eds.cpp
     src/eds_values.cpp

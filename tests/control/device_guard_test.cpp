@@ -55,11 +55,12 @@ TEST_P(Reaction, QuickStopAndReleaseFollowTheRevealingFrameWithinOneCycle) {
       const auto s = canopen::decode_statusword(master.drive(i).statusword);
       cw[static_cast<std::size_t>(i)] =
           canopen::controlword_towards_enabled(s, cw[static_cast<std::size_t>(i)]);
-      master.set_drive_command(i, cw[static_cast<std::size_t>(i)], master.drive(i).position_um);
+      master.set_drive_command(i, cw[static_cast<std::size_t>(i)],
+                               master.drive(i).position_increments);
     }
     Commanded c;
     for (int i = 0; i < 3; ++i)
-      c.displacement_m[i] = master.drive(i).position_um * 1e-6;
+      c.displacement_m[i] = master.drive(i).position_increments * 1e-6;
     const safety::Verdict v = guard.step(master, t, c, false, 0.0);
     master.send_cycle();
     rig.step_device();
@@ -162,7 +163,7 @@ TEST(DeviceGuard, AFailedForwardKinematicsStopsTheDrives) {
       cw[s] = canopen::controlword_towards_enabled(
           canopen::decode_statusword(master.drive(i).statusword), cw[s]);
       master.set_drive_command(i, cw[s], static_cast<std::int32_t>(std::lround(target_m * 1e6)));
-      c.displacement_m[i] = master.drive(i).position_um * 1e-6;
+      c.displacement_m[i] = master.drive(i).position_increments * 1e-6;
     }
     const safety::Verdict v = guard.step(master, t, c, false, 0.0);
     master.send_cycle();
@@ -178,7 +179,7 @@ TEST(DeviceGuard, AFailedForwardKinematicsStopsTheDrives) {
     target_m = std::max(target_m - 10e-6, -0.060);  // 5 mm/s inwards, all three legs
     const safety::Verdict v = cycle();
     stopped = v.latched;
-    stopped_at_m = master.drive(0).position_um * 1e-6;
+    stopped_at_m = master.drive(0).position_increments * 1e-6;
   }
   ASSERT_TRUE(stopped) << "the legs reached " << stopped_at_m * 1e3 << " mm unsupervised";
   EXPECT_FALSE(guard.measurements().pose_known);

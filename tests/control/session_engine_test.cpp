@@ -50,7 +50,7 @@ TEST_F(EngineTest, HomingFromAnOffsetPoseLatchesTheTargetAndMovesSmoothlyToNeutr
   // The mechanism rests away from neutral (drives disabled, nothing holds it).
   rig_.device().inject({sim::FaultKind::encoder_jump, 1, rig_.device().time_s()});
   run_for(0.1);
-  const double d_before = rig_.master().drive(0).position_um * 1e-6;
+  const double d_before = rig_.master().drive(0).position_increments * 1e-6;
   ASSERT_GT(d_before, 0.004);
   ASSERT_EQ(send(CommandKind::reset), Rejection::none);
   ASSERT_EQ(send(CommandKind::home), Rejection::none);

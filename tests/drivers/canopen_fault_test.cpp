@@ -109,21 +109,21 @@ TEST_F(FaultTest, FrameDelayMakesPdosLate) {
 }
 
 TEST_F(FaultTest, LoadCellFaultsShowInTheForces) {
-  const int before = robot_->master().drive(0).force_decinewton;
+  const int before = robot_->master().drive(0).force_units;
   double device_now = 0.0;
   robot_->sim().inspect([&](const sim::SimDevice& d) { device_now = d.time_s(); });
   robot_->sim().inject({sim::FaultKind::load_spike, 1, device_now});
   int peak = 0;
   for (int k = 0; k < 20; ++k) {
     robot_->run(1);
-    peak = std::max(peak, robot_->master().drive(0).force_decinewton - before);
+    peak = std::max(peak, robot_->master().drive(0).force_units - before);
   }
   EXPECT_GT(peak, 3000);  // +400 N
   robot_->sim().inject({sim::FaultKind::load_noise, 2, device_now});
   double sum = 0, sum_sq = 0;
   for (int k = 0; k < 200; ++k) {
     robot_->run(1);
-    const double f = robot_->master().drive(1).force_decinewton / 10.0;
+    const double f = robot_->master().drive(1).force_units / 10.0;
     sum += f;
     sum_sq += f * f;
   }
@@ -131,24 +131,24 @@ TEST_F(FaultTest, LoadCellFaultsShowInTheForces) {
   EXPECT_GT(sd, 25.0);
   robot_->sim().inject({sim::FaultKind::load_stuck, 3, device_now});
   robot_->run(5);
-  const int stuck = robot_->master().drive(2).force_decinewton;
+  const int stuck = robot_->master().drive(2).force_units;
   robot_->run(100, [](int i, int k) { return i == 2 ? k * 20 : 0; });  // move leg 3
-  EXPECT_EQ(robot_->master().drive(2).force_decinewton, stuck);
+  EXPECT_EQ(robot_->master().drive(2).force_units, stuck);
 }
 
 TEST_F(FaultTest, EncoderJumpShowsInThePosition) {
-  const auto before = robot_->master().drive(1).position_um;
+  const auto before = robot_->master().drive(1).position_increments;
   inject_now("encoder-jump:2@0", 10);
   // +5 mm, less what the drive's own loop pulls back in the cycle before the master's
   // target follows the jumped reading.
-  EXPECT_NEAR(robot_->master().drive(1).position_um - before, 5000, 300);
+  EXPECT_NEAR(robot_->master().drive(1).position_increments - before, 5000, 300);
 }
 
 TEST_F(FaultTest, SpasmRampsTheForces) {
   const auto force = [this] {
     double m = 0;
     for (int i = 0; i < 3; ++i)
-      m = std::max(m, std::abs(robot_->master().drive(i).force_decinewton / 10.0));
+      m = std::max(m, std::abs(robot_->master().drive(i).force_units / 10.0));
     return m;
   };
   const double before = force();
@@ -191,7 +191,8 @@ TEST(AnkleSimProcess, JoinsAUdpBusAsTheWholeDevice) {
       enabled = enabled && s == PowerState::operation_enabled;
       cw[static_cast<std::size_t>(i)] =
           canopen::controlword_towards_enabled(s, cw[static_cast<std::size_t>(i)]);
-      master.set_drive_command(i, cw[static_cast<std::size_t>(i)], master.drive(i).position_um);
+      master.set_drive_command(i, cw[static_cast<std::size_t>(i)],
+                               master.drive(i).position_increments);
     }
     stop_seen = stop_seen || master.io().stop_pressed;
     master.send_cycle();
@@ -216,7 +217,7 @@ TEST(Cia402Drive, QuickStopBringsTheDriveToRestAndDisablesIt) {
   for (int k = 0; k < 200; ++k) {
     m.poll(seconds_now());
     for (int i = 0; i < 3; ++i)
-      m.set_drive_command(i, canopen::controlword::kQuickStop, m.drive(i).position_um);
+      m.set_drive_command(i, canopen::controlword::kQuickStop, m.drive(i).position_increments);
     saw_quick_stop = saw_quick_stop || canopen::decode_statusword(m.drive(0).statusword) ==
                                            PowerState::quick_stop_active;
     m.send_cycle();
@@ -227,7 +228,7 @@ TEST(Cia402Drive, QuickStopBringsTheDriveToRestAndDisablesIt) {
   for (int i = 0; i < 3; ++i) {
     EXPECT_EQ(canopen::decode_statusword(m.drive(i).statusword), PowerState::switch_on_disabled)
         << i;
-    EXPECT_EQ(m.drive(i).velocity_um_s, 0) << i;
+    EXPECT_EQ(m.drive(i).velocity_increments_s, 0) << i;
   }
 }
 
@@ -255,7 +256,8 @@ TEST(CanopenMaster, CyclicPathDoesNotAllocate) {
     while (m.pop_event(e)) {
     }
     for (int i = 0; i < 3; ++i)
-      m.set_drive_command(i, canopen::controlword::kEnableOperation, m.drive(i).position_um);
+      m.set_drive_command(i, canopen::controlword::kEnableOperation,
+                          m.drive(i).position_increments);
     m.send_cycle();
     std::this_thread::sleep_for(1ms);
   }
@@ -295,13 +297,13 @@ std::vector<std::int32_t> fast_run(std::uint64_t seed) {
           canopen::controlword_towards_enabled(s, cw[static_cast<std::size_t>(i)]);
       const std::int32_t target = s == PowerState::operation_enabled
                                       ? static_cast<std::int32_t>(5000 * std::sin(k * 0.004))
-                                      : master.drive(i).position_um;
+                                      : master.drive(i).position_increments;
       master.set_drive_command(i, cw[static_cast<std::size_t>(i)], target);
     }
     master.send_cycle();
     stepper.step(t);
-    trace.push_back(master.drive(0).position_um);
-    trace.push_back(master.drive(0).force_decinewton);
+    trace.push_back(master.drive(0).position_increments);
+    trace.push_back(master.drive(0).force_units);
   }
   MasterEvent e;
   while (master.pop_event(e))

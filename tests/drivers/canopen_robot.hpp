@@ -73,7 +73,7 @@ class Robot {
         controlword_[i] = canopen::controlword_towards_enabled(s, controlword_[i]);
         // Until enabled the target follows the actual position: no jump on enable.
         const std::int32_t t =
-            s == PowerState::operation_enabled ? target_um(i, k) : fb.position_um;
+            s == PowerState::operation_enabled ? target_um(i, k) : fb.position_increments;
         master_.set_drive_command(i, controlword_[i], t);
       }
       master_.send_cycle();
@@ -82,7 +82,7 @@ class Robot {
     }
   }
   void run(int cycles) {
-    run(cycles, [this](int i, int) { return master_.drive(i).position_um; });
+    run(cycles, [this](int i, int) { return master_.drive(i).position_increments; });
   }
 
   bool all_enabled() const {

@@ -15,7 +15,7 @@ TEST_P(OverBothBuses, BootsAllFourNodesToOperationEnabled) {
   robot.run(100);
   EXPECT_TRUE(robot.all_enabled());
   for (int i = 0; i < 3; ++i)
-    EXPECT_GT(robot.master().drive(i).tpdo2_count, 50u) << i;
+    EXPECT_GT(robot.master().drive(i).force_count, 50u) << i;
   EXPECT_GT(robot.master().io().count, 50u);
   EXPECT_TRUE(robot.master().io().strap_closed);
   EXPECT_FALSE(robot.master().io().stop_pressed);
@@ -30,15 +30,15 @@ TEST_P(OverBothBuses, PdoRoundTripMovesTheDriveAndReportsIt) {
   ASSERT_TRUE(robot.all_enabled());
   // Ramp leg 1 to +10 mm over 0.5 s, then hold 1 s; the servo settles on the target.
   robot.run(750, [](int i, int k) { return i == 0 ? std::min(k, 250) * 40 : 0; });
-  EXPECT_NEAR(robot.master().drive(0).position_um, 10000, 100);
-  EXPECT_NEAR(robot.master().drive(1).position_um, 0, 100);
+  EXPECT_NEAR(robot.master().drive(0).position_increments, 10000, 100);
+  EXPECT_NEAR(robot.master().drive(1).position_increments, 0, 100);
   robot.sim().inspect([](const sim::SimDevice& d) {
     EXPECT_NEAR(d.leg_displacement_m(0), 0.010, 1e-4);
     EXPECT_GT(std::abs(d.pose().norm()), 0.01);  // the platform turned
   });
   // The load cells see the patient: a displaced pose gives a force, within typical values.
-  EXPECT_GT(std::abs(robot.master().drive(0).force_decinewton), 10);
-  EXPECT_LT(std::abs(robot.master().drive(0).force_decinewton), 1500);
+  EXPECT_GT(std::abs(robot.master().drive(0).force_units), 10);
+  EXPECT_LT(std::abs(robot.master().drive(0).force_units), 1500);
 }
 
 TEST_P(OverBothBuses, SdoSegmentedTransfersAndAborts) {
@@ -120,7 +120,7 @@ TEST(CanopenSync, GoesOutAtTheConfiguredRate) {
 
 TEST(CanopenBoot, NamesTheNodeAndStepThatFailed) {
   canopen::MasterConfig missing;
-  missing.drive_nodes = {1, 2, 4};  // there is no node 4
+  missing.bus.legs[2].node = 4;  // there is no node 4
   missing.boot_timeout = 300ms;
   Robot robot(unique_bus("inproc"), missing);
   try {
@@ -131,8 +131,8 @@ TEST(CanopenBoot, NamesTheNodeAndStepThatFailed) {
     EXPECT_EQ(e.step(), "boot-up");
   }
   canopen::MasterConfig swapped;
-  swapped.drive_nodes = {1, 2, 10};  // the I/O node is not a CiA 402 drive
-  swapped.io_node = 3;
+  swapped.bus.legs[2].node = 10;  // the I/O node is not a CiA 402 drive
+  swapped.bus.strap_io.node = 3;
   Robot wrong(unique_bus("inproc"), swapped);
   try {
     wrong.boot();

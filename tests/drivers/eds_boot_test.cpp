@@ -15,7 +15,7 @@ class Boot : public ::testing::Test {
   static void SetUpTestSuite() { record = new sim::BootRecord(sim::record_boot({}, {})); }
   static void TearDownTestSuite() { delete record; }
   static const canopen::Eds& eds_of(std::uint8_t node) {
-    return node == canopen::MasterConfig{}.io_node ? sim::io_eds() : sim::drive_eds();
+    return node == canopen::MasterConfig{}.bus.strap_io.node ? sim::io_eds() : sim::drive_eds();
   }
   static sim::BootRecord* record;
 };
@@ -57,7 +57,7 @@ TEST_F(Boot, EachNodesDcfReadsBackWithWhatTheBootConfigured) {
         << dcf.file_name;
     // TPDO1 is on the predefined COB-ID, valid.
     EXPECT_EQ(u32(configured({0x1800, 1})), 0x180U + dcf.node) << dcf.file_name;
-    if (dcf.node != master.io_node) {
+    if (dcf.node != master.bus.strap_io.node) {
       EXPECT_EQ(configured({0x6060, 0}), (std::vector<std::uint8_t>{8})) << dcf.file_name;
       EXPECT_NE(u32(configured({0x1A01, 1})) >> 16, 0U) << "TPDO2 mapped";
     }

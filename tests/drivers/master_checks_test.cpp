@@ -37,8 +37,8 @@ TEST(MasterRunTimeChecks, APdoOfAnotherLengthThanMappedIsNotReadAndIsNamedOnce) 
   for (int k = 0; k < 3; ++k)
     master.handle(tpdo(canopen::kTpdo2Base, 2, 4), 1.0 + k * 0.002);  // 4 bytes, 6 mapped
   const canopen::DriveFeedback& fb = master.drive(1);
-  EXPECT_EQ(fb.tpdo2_count, 0u) << "a short TPDO2 is not a force reading";
-  EXPECT_EQ(fb.force_decinewton, 0);
+  EXPECT_EQ(fb.force_count, 0u) << "a short TPDO2 is not a force reading";
+  EXPECT_EQ(fb.force_units, 0);
   ASSERT_TRUE(fb.pdo_length.active);
   EXPECT_EQ(fb.pdo_length.cob_id, 0x282);
   EXPECT_EQ(fb.pdo_length.expected_bytes, 6);
@@ -64,8 +64,8 @@ TEST(MasterRunTimeChecks, APdoOfAnotherLengthThanMappedIsNotReadAndIsNamedOnce) 
   // A frame of the mapped length is read and ends the fault of that PDO.
   master.handle(tpdo(canopen::kTpdo2Base, 2, 6), 1.02);
   EXPECT_FALSE(master.drive(1).pdo_length.active);
-  EXPECT_EQ(master.drive(1).tpdo2_count, 1u);
-  EXPECT_EQ(master.drive(1).force_decinewton, 0x1234);
+  EXPECT_EQ(master.drive(1).force_count, 1u);
+  EXPECT_EQ(master.drive(1).force_units, 0x1234);
 }
 
 TEST(MasterRunTimeChecks, TheLoadCellIsCountedMissingFromTheDrivesFirstAnswer) {

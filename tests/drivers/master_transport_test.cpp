@@ -63,7 +63,7 @@ TEST_P(FilteredBoot, FiltersPassEveryFrameTheDeviceSendsAndTheMasterRunsBehindTh
       const auto s = static_cast<std::size_t>(i);
       controlword[s] = canopen::controlword_towards_enabled(
           canopen::decode_statusword(fb.statusword), controlword[s]);
-      master.set_drive_command(i, controlword[s], fb.position_um);
+      master.set_drive_command(i, controlword[s], fb.position_increments);
     }
     master.send_cycle();
     next += 2ms;
@@ -73,7 +73,7 @@ TEST_P(FilteredBoot, FiltersPassEveryFrameTheDeviceSendsAndTheMasterRunsBehindTh
     EXPECT_EQ(canopen::decode_statusword(master.drive(i).statusword),
               canopen::PowerState::operation_enabled)
         << i;
-    EXPECT_GT(master.drive(i).tpdo2_count, 200u) << i;
+    EXPECT_GT(master.drive(i).force_count, 200u) << i;
   }
   EXPECT_GT(master.io().count, 200u);
   EXPECT_FALSE(master.transport_health().failing);
@@ -200,7 +200,7 @@ TEST(MasterTargets, MetresBecomeTheRpdosMicrometres) {
   ASSERT_TRUE(seen[0] && seen[1] && seen[2]);
   EXPECT_EQ(target[0], 12346);
   EXPECT_EQ(target[1], std::numeric_limits<std::int32_t>::min() + 1);  // -INT32_MAX
-  EXPECT_EQ(target[2], master.drive(2).position_um);                   // held (no feedback yet: 0)
+  EXPECT_EQ(target[2], master.drive(2).position_increments);           // held (no feedback yet: 0)
   EXPECT_DOUBLE_EQ(master.drive(2).position_m(), 0.0);
 }
 

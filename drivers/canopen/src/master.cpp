@@ -22,15 +22,16 @@ constexpr double kStatusPollS = 0.1;
 }  // namespace
 
 std::vector<can::CanFilter> receive_filters(const MasterConfig& config) {
+  validate(config.bus);
+  const pdo::Plan plan = pdo::make_plan(config.bus);
   std::vector<can::CanFilter> f;
   auto add = [&f](std::uint32_t id) { f.push_back({id, can::kStandardIdMask}); };
-  for (const std::uint8_t node : config.drive_nodes) {
-    for (const std::uint32_t base :
-         {kEmcyBase, kTpdo1Base, kTpdo2Base, kSdoResponseBase, kHeartbeatBase})
-      add(base + node);
+  for (const pdo::NodePlan& n : plan.used()) {
+    for (const std::uint32_t base : {kEmcyBase, kSdoResponseBase, kHeartbeatBase})
+      add(base + n.node);
+    for (const pdo::Spec& s : n.used())
+      if (s.transmit()) add(s.cob_id);
   }
-  for (const std::uint32_t base : {kEmcyBase, kTpdo1Base, kSdoResponseBase, kHeartbeatBase})
-    add(base + config.io_node);
   return f;
 }
 
@@ -60,30 +61,66 @@ std::string_view to_string(EventKind k) noexcept {
   return "unknown";
 }
 
-Master::Master(can::Transport& bus, MasterConfig config) : bus_(bus), config_(config) {
-  auto frames = can::cia402_csp_frame_set(kDriveCount, true, config_.cycle_hz,
-                                          1000.0 / config_.heartbeat_producer_ms);
-  if (config_.master_heartbeat_ms > 0)
-    frames.push_back({"heartbeat master", 1, 1000.0 / config_.master_heartbeat_ms});
+namespace {
+
+WireScale scale_of(const DriveDescription& d) {
+  const double sign = d.units.inverted ? -1.0 : 1.0;
+  return {sign / d.units.increments_per_m, sign / d.units.velocity_increments_per_m_s,
+          d.force.newton_per_unit};
+}
+
+/// Every frame the plan sends or receives each cycle, and the heartbeats: the bus-load budget.
+std::vector<can::PeriodicFrame> frame_set(const pdo::Plan& plan, const MasterConfig& c) {
+  std::vector<can::PeriodicFrame> frames;
+  frames.push_back({"SYNC", 0, c.cycle_hz});
+  for (const pdo::NodePlan& n : plan.used()) {
+    const std::string node = " node " + std::to_string(n.node);
+    for (const pdo::Spec& s : n.used())
+      frames.push_back({(s.transmit() ? "TPDO" : "RPDO") + std::to_string(s.number()) + node,
+                        s.bytes(), c.cycle_hz});
+    frames.push_back({"heartbeat" + node, 1, 1000.0 / c.heartbeat_producer_ms});
+  }
+  if (c.master_heartbeat_ms > 0)
+    frames.push_back({"heartbeat master", 1, 1000.0 / c.master_heartbeat_ms});
+  return frames;
+}
+
+}  // namespace
+
+Master::Master(can::Transport& bus, MasterConfig config) : bus_(bus), config_(std::move(config)) {
+  validate(config_.bus);
+  plan_ = std::make_unique<const pdo::Plan>(pdo::make_plan(config_.bus));
+  slot_count_ = plan_->node_count;
+  const auto frames = frame_set(*plan_, config_);
   can::require_bus_load_within(frames, config_.bitrate_bps, config_.max_bus_load);
   bus_load_ = can::worst_case_bus_load(frames, config_.bitrate_bps).fraction;
   nmt_state_.fill(NmtState::pre_operational);
+  for (int i = 0; i < kDriveCount; ++i)
+    drives_[static_cast<std::size_t>(i)].scale =
+        scale_of(config_.bus.legs[static_cast<std::size_t>(i)]);
+  for (const pdo::NodePlan& n : plan_->used()) {
+    for (std::size_t p = 0; p < n.pdo_count; ++p)
+      if (n.pdos[p].transmit()) rx_[rx_count_++] = {n.pdos[p].cob_id, n.slot, static_cast<int>(p)};
+  }
 }
+
+Master::~Master() = default;
 
 int Master::drive_index(std::uint8_t node) const noexcept {
   for (int i = 0; i < kDriveCount; ++i)
-    if (config_.drive_nodes[static_cast<std::size_t>(i)] == node) return i;
+    if (config_.bus.legs[static_cast<std::size_t>(i)].node == node) return i;
   return -1;
 }
 
 int Master::slot_of(std::uint8_t node) const noexcept {
-  if (node == config_.io_node) return kDriveCount;
-  return drive_index(node);
+  for (const pdo::NodePlan& n : plan_->used())
+    if (n.node == node) return n.slot;
+  return -1;
 }
 
 std::uint8_t Master::node_of(int slot) const noexcept {
-  if (slot >= 0 && slot < kDriveCount) return config_.drive_nodes[static_cast<std::size_t>(slot)];
-  return config_.io_node;
+  const pdo::NodePlan* n = plan_->slot(slot);
+  return n != nullptr ? n->node : config_.bus.strap_io.node;
 }
 
 void Master::push(const MasterEvent& e) noexcept {
@@ -132,12 +169,13 @@ void Master::poll(double now_s) noexcept {
   }
   last_poll_s_ = now_s;
   const double timeout = config_.heartbeat_timeout_factor * config_.heartbeat_producer_ms * 1e-3;
-  for (std::size_t slot = 0; slot <= kDriveCount; ++slot) {
+  for (const pdo::NodePlan& n : plan_->used()) {
+    const auto slot = static_cast<std::size_t>(n.slot);
     if (heartbeat_lost_[slot] || now_s - last_heartbeat_s_[slot] <= timeout) continue;
     heartbeat_lost_[slot] = true;
     MasterEvent e;
     e.kind = EventKind::heartbeat_lost;
-    e.node = node_of(static_cast<int>(slot));
+    e.node = n.node;
     e.t_s = now_s;
     push(e);
   }
@@ -153,7 +191,7 @@ void Master::poll_statusword(int drive, double now_s) noexcept {
       heartbeat_lost_[s] || now_s < next_status_poll_s_[s])
     return;
   next_status_poll_s_[s] = now_s + kStatusPollS;
-  (void)bus_.send(sdo_upload_initiate(config_.drive_nodes[s], {kIndexStatusword, 0}));
+  (void)bus_.send(sdo_upload_initiate(config_.bus.legs[s].node, {kIndexStatusword, 0}));
 }
 
 void Master::produce_heartbeat(double now_s) noexcept {
@@ -224,17 +262,9 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
     }
     return;
   }
-  if (function == kTpdo1Base && node == config_.io_node) {
-    if (!check_length(f, false, io_.pdo_length, now_s)) return;
-    io_.strap_closed = (f.data[0] & io_bit::kStrapClosed) != 0;
-    io_.stop_pressed = (f.data[0] & io_bit::kStopPressed) != 0;
-    ++io_.count;
-    return;
-  }
   const int d = drive_index(node);
-  if (d < 0) return;
-  DriveFeedback& fb = drives_[static_cast<std::size_t>(d)];
-  if (f.id == kSdoResponseBase + node) {  // the answer to poll_statusword()
+  if (d >= 0 && f.id == kSdoResponseBase + node) {  // the answer to poll_statusword()
+    DriveFeedback& fb = drives_[static_cast<std::size_t>(d)];
     const SdoMessage m = decode_sdo_response(f);
     if (m.kind == SdoMessage::Kind::upload_expedited &&
         m.address == ObjectAddress{kIndexStatusword, 0} && m.length >= 2) {
@@ -243,27 +273,79 @@ void Master::handle(const can::Frame& f, double now_s) noexcept {
     }
     return;
   }
-  if (function != kTpdo1Base && function != kTpdo2Base) return;
+  for (std::size_t i = 0; i < rx_count_; ++i)
+    if (rx_[i].cob_id == f.id) return decode(f, rx_[i].slot, rx_[i].pdo, now_s);
+}
+
+void Master::decode(const can::Frame& f, int slot, int pdo_index, double now_s) noexcept {
+  const pdo::NodePlan& n = *plan_->slot(slot);
+  const pdo::Spec& spec = n.pdos[static_cast<std::size_t>(pdo_index)];
   // A PDO of another length than mapped is not read at all (docs/can.md): its bytes are not
-  // the objects the master thinks they are. TPDO2 missing then counts as no force.
-  if (!check_length(f, true, fb.pdo_length, now_s)) return;
-  if (function == kTpdo1Base) {
-    fb.statusword = can::get_le<std::uint16_t>(f.data.data());
-    fb.position_um = can::get_le<std::int32_t>(f.data.data() + 2);
+  // the objects the master thinks they are. A force missing then counts as no force.
+  PdoLengthFault* fault = n.kind == pdo::NodeKind::io ? &io_.pdo_length : nullptr;
+  if (n.kind == pdo::NodeKind::drive) fault = &drives_[static_cast<std::size_t>(slot)].pdo_length;
+  if (n.kind == pdo::NodeKind::force) {
+    // The measuring node's fault is every leg's whose force it carries.
+    bool ok = true;
+    for (std::size_t i = 0; i < spec.count; ++i)
+      ok = check_length(f, spec.bytes(), drives_[spec.mapped[i].leg].pdo_length, now_s) && ok;
+    if (!ok) return;
+  } else if (!check_length(f, spec.bytes(), *fault, now_s)) {
+    return;
+  }
+  const std::uint8_t* data = f.data.data();
+  bool position = false;
+  for (std::size_t i = 0; i < spec.count; ++i) {
+    const pdo::Mapped& m = spec.mapped[i];
+    DriveFeedback& fb = drives_[m.leg];
+    std::int32_t value = 0;
+    switch (m.bits()) {
+      case 8:
+        value = *data;
+        break;
+      case 16:
+        value = m.is_signed ? can::get_le<std::int16_t>(data) : can::get_le<std::uint16_t>(data);
+        break;
+      default:
+        value = can::get_le<std::int32_t>(data);
+        break;
+    }
+    data += m.bits() / 8;
+    switch (m.field) {
+      case pdo::Field::statusword:
+        fb.statusword = static_cast<std::uint16_t>(value);
+        break;
+      case pdo::Field::position:
+        fb.position_increments = value;
+        position = true;
+        break;
+      case pdo::Field::velocity:
+        fb.velocity_increments_s = value;
+        break;
+      case pdo::Field::force:
+        fb.force_units = value;
+        ++fb.force_count;
+        ++fb.force_since_sync;
+        break;
+      case pdo::Field::inputs:
+        io_.strap_closed = (value & io_bit::kStrapClosed) != 0;
+        io_.stop_pressed = (value & io_bit::kStopPressed) != 0;
+        ++io_.count;
+        break;
+      default:
+        break;
+    }
+  }
+  if (position) {
+    DriveFeedback& fb = drives_[static_cast<std::size_t>(slot)];
     ++fb.tpdo1_count;
     ++fb.tpdo1_since_sync;
     fb.last_tpdo1_s = now_s;
-  } else {
-    fb.force_decinewton = can::get_le<std::int16_t>(f.data.data());
-    fb.velocity_um_s = can::get_le<std::int32_t>(f.data.data() + 2);
-    ++fb.tpdo2_count;
-    ++fb.tpdo2_since_sync;
   }
 }
 
-bool Master::check_length(const can::Frame& f, bool is_drive, PdoLengthFault& fault,
+bool Master::check_length(const can::Frame& f, std::uint8_t expected, PdoLengthFault& fault,
                           double now_s) noexcept {
-  const std::uint8_t expected = pdo::expected_bytes(is_drive, f.id & 0x780);
   if (f.dlc == expected) {
     // The fault is over once every PDO of the node has its length again; one good frame of
     // the PDO that was wrong is what shows it.
@@ -285,52 +367,68 @@ bool Master::check_length(const can::Frame& f, bool is_drive, PdoLengthFault& fa
 }
 
 void Master::set_drive_command(int drive, std::uint16_t controlword,
-                               std::int32_t target_um) noexcept {
+                               std::int32_t target_increments) noexcept {
   if (drive < 0 || drive >= kDriveCount) return;
   controlwords_[static_cast<std::size_t>(drive)] = controlword;
-  targets_[static_cast<std::size_t>(drive)] = target_um;
+  targets_[static_cast<std::size_t>(drive)] = target_increments;
 }
 
 void Master::set_drive_target(int drive, std::uint16_t controlword, double target_m) noexcept {
   if (drive < 0 || drive >= kDriveCount) return;
   // A non-finite target (a failed computation upstream) holds the drive where it is.
   if (!std::isfinite(target_m)) return hold_drive(drive, controlword);
-  constexpr double max_um = std::numeric_limits<std::int32_t>::max();
-  const double um = std::clamp(target_m * 1e6, -max_um, max_um);
-  set_drive_command(drive, controlword, static_cast<std::int32_t>(std::lround(um)));
+  constexpr double max_increments = std::numeric_limits<std::int32_t>::max();
+  const double increments =
+      std::clamp(target_m / drives_[static_cast<std::size_t>(drive)].scale.m_per_increment,
+                 -max_increments, max_increments);
+  set_drive_command(drive, controlword, static_cast<std::int32_t>(std::lround(increments)));
 }
 
 void Master::hold_drive(int drive, std::uint16_t controlword) noexcept {
   if (drive < 0 || drive >= kDriveCount) return;
-  set_drive_command(drive, controlword, drives_[static_cast<std::size_t>(drive)].position_um);
+  set_drive_command(drive, controlword,
+                    drives_[static_cast<std::size_t>(drive)].position_increments);
 }
 
 void Master::count_answers() noexcept {
   for (DriveFeedback& fb : drives_) {
     if (fb.tpdo1_count > 0) {
       fb.missed_cycles = fb.tpdo1_since_sync == 0 ? fb.missed_cycles + 1 : 0;
-      fb.force_missed_cycles = fb.tpdo2_since_sync == 0 ? fb.force_missed_cycles + 1 : 0;
+      fb.force_missed_cycles = fb.force_since_sync == 0 ? fb.force_missed_cycles + 1 : 0;
     }
     fb.tpdo1_since_sync = 0;
-    fb.tpdo2_since_sync = 0;
+    fb.force_since_sync = 0;
   }
 }
 
 void Master::send_cycle() noexcept {
-  for (int i = 0; i < kDriveCount; ++i) {
-    const auto s = static_cast<std::size_t>(i);
-    can::Frame f;
-    f.id = kRpdo1Base + config_.drive_nodes[s];
-    f.dlc = 6;
-    can::put_le(f.data.data(), controlwords_[s]);
-    can::put_le(f.data.data() + 2, targets_[s]);
-    note(bus_.send(f), true);
+  for (const pdo::NodePlan& n : plan_->used()) {
+    for (const pdo::Spec& spec : n.used()) {
+      if (spec.transmit()) continue;
+      can::Frame f;
+      f.id = spec.cob_id;
+      f.dlc = spec.bytes();
+      std::uint8_t* data = f.data.data();
+      for (std::size_t i = 0; i < spec.count; ++i) {
+        const pdo::Mapped& m = spec.mapped[i];
+        switch (m.field) {
+          case pdo::Field::controlword:
+            can::put_le(data, controlwords_[m.leg]);
+            break;
+          case pdo::Field::target:
+            can::put_le(data, targets_[m.leg]);
+            break;
+          case pdo::Field::outputs:
+            *data = buckle_powered_ ? io_bit::kBuckle : 0;
+            break;
+          default:
+            break;
+        }
+        data += m.bits() / 8;
+      }
+      note(bus_.send(f), true);
+    }
   }
-  can::Frame io;
-  io.id = kRpdo1Base + config_.io_node;
-  io.dlc = 1;
-  io.data[0] = buckle_powered_ ? io_bit::kBuckle : 0;
-  note(bus_.send(io), true);
   note(bus_.send(sync_frame()), true);
   sync_sent_ = true;
   // One event per change, so a link that stays down is one fault, not one per cycle.

@@ -19,9 +19,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-constexpr std::uint32_t kDeviceTypeDrive = 0x0192;  // CiA 402 in the low word of 0x1000
-constexpr std::uint32_t kDeviceTypeIo = 0x0191;     // CiA 401
-constexpr std::uint32_t kModeCspBit = 1U << 7;      // 0x6502: cyclic synchronous position
+constexpr std::uint32_t kModeCspBit = 1U << 7;  // 0x6502: cyclic synchronous position
 /// A drive may take a moment to change its mode (CiA 402 §6.2.2): 0x6061 is read until then.
 constexpr auto kModeChangeTime = std::chrono::milliseconds(100);
 
@@ -107,13 +105,11 @@ void Master::boot() {
   rebooted_.fill(false);
   // First what the nodes still report from before this master (a previous one that died or
   // stalled left them protecting themselves): resetting them below would erase it.
-  for (const std::uint8_t node : config_.drive_nodes)
-    survey(node);
-  survey(config_.io_node);
+  for (const pdo::NodePlan& n : plan_->used())
+    survey(n.node);
   try {
-    for (const std::uint8_t node : config_.drive_nodes)
-      boot_node(node, true);
-    boot_node(config_.io_node, false);
+    for (const pdo::NodePlan& n : plan_->used())
+      boot_node(n.slot);
   } catch (const BootError&) {
     // A mandatory node is refused (CiA 302-2: "NMT stop all"): the nodes booted before it
     // leave operational, so no PDO of a half-booted robot is processed or sent.
@@ -142,8 +138,10 @@ void Master::survey(std::uint8_t node) {
   push(e);
 }
 
-void Master::boot_node(std::uint8_t node, bool is_drive) {
-  const int slot = slot_of(node);
+void Master::boot_node(int slot) {
+  const pdo::NodePlan& plan = *plan_->slot(slot);
+  const std::uint8_t node = plan.node;
+  const bool is_drive = plan.kind == pdo::NodeKind::drive;
   const auto s = static_cast<std::size_t>(slot);
   booted_[s] = false;
   identities_[s] = NodeIdentity{};
@@ -187,12 +185,14 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
   // 2. Identity: the profile in the low word of the device type, then who made the node.
   step("identify", {}, [&] {
     id.device_type = sdo.read<std::uint32_t>(node, {0x1000, 0});
-    const std::uint32_t expected = is_drive ? kDeviceTypeDrive : kDeviceTypeIo;
+    const std::uint32_t expected = plan.device_profile;
+    const char* kind = plan.kind == pdo::NodeKind::drive ? "402 drive"
+                       : plan.kind == pdo::NodeKind::io  ? "401 I/O module"
+                                                         : "404 measuring device";
     if ((id.device_type & 0xFFFF) != expected)
       throw BootError(node, "identify", "0x1000:00",
-                      "device type " + hex(id.device_type, 8) + " is not a CiA " +
-                          (is_drive ? "402 drive" : "401 I/O module") + " (expected the low word " +
-                          hex(expected, 4) +
+                      "device type " + hex(id.device_type, 8) + " is not a CiA " + kind +
+                          " (expected the low word " + hex(expected, 4) +
                           "): a node of another kind would not understand what the master sends");
   });
   step("identity", {}, [&] {
@@ -208,6 +208,25 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
     if (optional_read({0x1008, 0}, bytes)) id.device_name = text_of(bytes);
     if (optional_read({0x1009, 0}, bytes)) id.hardware_version = text_of(bytes);
     if (optional_read({0x100A, 0}, bytes)) id.software_version = text_of(bytes);
+  });
+  // The description names the node it was written for: another product behind this id
+  // (a replaced drive, a wrong node id) is refused before it is configured.
+  step("identity", {}, [&] {
+    const ExpectedIdentity& want = plan.identity;
+    const auto refuse = [&](const char* object, const char* what, std::uint32_t got,
+                            const std::string& expected) {
+      throw BootError(node, "identity", object,
+                      std::string(what) + " " + hex(got, 8) + " is not the bus description's " +
+                          expected + ": the description (units, force, homing) was written for " +
+                          "another device");
+    };
+    if (want.vendor_id && id.vendor_id != *want.vendor_id)
+      refuse("0x1018:01", "vendor id", id.vendor_id, hex(*want.vendor_id, 8));
+    if (want.product_code && id.product_code != *want.product_code)
+      refuse("0x1018:02", "product code", id.product_code, hex(*want.product_code, 8));
+    if (id.revision < want.revision_min || id.revision > want.revision_max)
+      refuse("0x1018:03", "revision", id.revision,
+             hex(want.revision_min, 8) + ".." + hex(want.revision_max, 8));
   });
   if (is_drive) {
     step("drive-modes", kWhyMode, [&] {
@@ -226,7 +245,7 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
 
   // 4. PDOs (docs/can.md): every record the master does not use switched off, then its own
   // mapped (disable, map, read back, enable) with transmission type 1 (every SYNC).
-  const auto used = pdo::for_node(is_drive);
+  const auto used = plan.used();
   step("pdo-disable", kWhyDisable, [&] {
     for (const std::uint16_t base : {pdo::kRpdoComm, pdo::kTpdoComm}) {
       for (std::uint16_t n = 0; n < pdo::kRecordsPerKind; ++n) {
@@ -255,13 +274,13 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
   });
   step("pdo-mapping", kWhyMapping, [&] {
     for (const pdo::Spec& p : used) {
-      const std::uint32_t cob = p.cob_base + node;
+      const std::uint32_t cob = p.cob_id;
       const auto map_index = static_cast<std::uint16_t>(p.comm_index + pdo::kMappingOffset);
       sdo.write<std::uint32_t>(node, {p.comm_index, 1}, cob | pdo::kInvalid);
       sdo.write<std::uint8_t>(node, {map_index, 0}, 0);
       std::uint8_t sub = 1;
-      for (const std::uint32_t entry : p.mapped())
-        sdo.write<std::uint32_t>(node, {map_index, sub++}, entry);
+      for (std::size_t i = 0; i < p.count; ++i)
+        sdo.write<std::uint32_t>(node, {map_index, sub++}, p.mapped[i].entry);
       sdo.write<std::uint8_t>(node, {map_index, 0}, p.count);
       // Read back what the node will really send or take: a mapping it changed or refused in
       // silence would put other data where the master reads a force or a position.
@@ -274,7 +293,8 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
                             "against " +
                             std::string(kWhyMapping));
       sub = 1;
-      for (const std::uint32_t entry : p.mapped()) {
+      for (std::size_t i = 0; i < p.count; ++i) {
+        const std::uint32_t entry = p.mapped[i].entry;
         const ObjectAddress a{map_index, sub++};
         const auto got = sdo.read<std::uint32_t>(node, a);
         if (got != entry)
@@ -312,9 +332,8 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
     // Where the drive stands: the first RPDO1s hold it there (a target of 0 before its first
     // TPDO1 would be a jump, were anything enabled).
     step("position", {}, [&] {
-      const auto d = static_cast<std::size_t>(drive_index(node));
-      drives_[d].position_um = sdo.read<std::int32_t>(node, {kIndexPositionActual, 0});
-      targets_[d] = drives_[d].position_um;
+      drives_[s].position_increments = sdo.read<std::int32_t>(node, {kIndexPositionActual, 0});
+      targets_[s] = drives_[s].position_increments;
     });
     // The cycle, where the drive has the objects: 0x1006 (communication cycle period, µs) and
     // 0x60C2 (interpolation time period, value × 10^index s), so it interpolates over the
@@ -360,7 +379,7 @@ void Master::boot_node(std::uint8_t node, bool is_drive) {
       sdo.write<std::int16_t>(node, {kIndexQuickStopOption, 0},
                               static_cast<std::int16_t>(QuickStopOption::quick_stop_ramp));
     });
-  } else {
+  } else if (plan.kind == pdo::NodeKind::io) {
     step("error-outputs", kWhyErrorOutputs, [&] {
       sdo.write<std::uint8_t>(node, {kIndexErrorModeOutputs, 1}, io_bit::kBuckle);
       sdo.write<std::uint8_t>(node, {kIndexErrorValueOutputs, 1}, 0);  // buckle released

@@ -1,6 +1,8 @@
-// The PDOs the master uses (docs/can.md, "PDOs"): one table that the boot maps, reads back and
-// enables, and that the cyclic path checks every received PDO's length against. The PDOs of a
-// node that are not in it are switched off at boot.
+// The PDOs the master uses (docs/can.md, "PDOs"), made once from the bus description: one plan
+// that the boot maps, reads back and enables, that send_cycle() fills and that the cyclic path
+// decodes every received PDO by (its length checked against the mapped one). The PDOs of a node
+// that are not in it are switched off at boot. Built at construction (it throws); the cyclic
+// path only reads it.
 #pragma once
 
 #include <array>
@@ -8,9 +10,7 @@
 #include <cstdint>
 #include <span>
 
-#include "ankle/canopen/cia401.hpp"
-#include "ankle/canopen/cia402.hpp"
-#include "ankle/canopen/services.hpp"
+#include "ankle/canopen/bus_description.hpp"
 
 namespace ankle::canopen::pdo {
 
@@ -26,20 +26,38 @@ inline constexpr std::uint32_t kInvalid = 0x80000000U;
 /// TPDO1–4 at 0x1800–0x1803 (their mappings 0x200 above).
 inline constexpr std::uint16_t kRpdoComm = 0x1400, kTpdoComm = 0x1800, kRecordsPerKind = 4;
 inline constexpr std::uint16_t kMappingOffset = 0x200;
+inline constexpr std::size_t kMaxEntries = 8;
+
+/// What a mapped object is to the master.
+enum class Field : std::uint8_t {
+  controlword,
+  target,
+  statusword,
+  position,
+  velocity,
+  force,
+  outputs,
+  inputs
+};
+
+struct Mapped {
+  std::uint32_t entry = 0;
+  Field field = Field::statusword;
+  std::uint8_t leg = 0;  ///< the drive (0..2) the value belongs to
+  bool is_signed = true;
+  [[nodiscard]] constexpr std::uint8_t bits() const noexcept { return entry & 0xFF; }
+};
 
 struct Spec {
   std::uint16_t comm_index = 0;  ///< 0x1400 + n (RPDO n+1) or 0x1800 + n (TPDO n+1)
-  std::uint32_t cob_base = 0;    ///< + node id
-  std::array<std::uint32_t, 2> entries{};
+  std::uint32_t cob_id = 0;      ///< CiA 301's predefined connection set for the node
+  std::array<Mapped, kMaxEntries> mapped{};
   std::uint8_t count = 0;
-  [[nodiscard]] constexpr std::span<const std::uint32_t> mapped() const noexcept {
-    return {entries.data(), count};
-  }
   /// The frame's length: the mapped bits in bytes.
   [[nodiscard]] constexpr std::uint8_t bytes() const noexcept {
     unsigned bits = 0;
     for (std::size_t i = 0; i < count; ++i)
-      bits += entries[i] & 0xFF;
+      bits += mapped[i].bits();
     return static_cast<std::uint8_t>((bits + 7) / 8);
   }
   [[nodiscard]] constexpr bool transmit() const noexcept { return comm_index >= kTpdoComm; }
@@ -47,36 +65,39 @@ struct Spec {
   [[nodiscard]] constexpr int number() const noexcept { return (comm_index & 0x1FF) + 1; }
 };
 
-inline constexpr std::array<Spec, 3> kDrive = {{
-    {kRpdoComm,
-     kRpdo1Base,
-     {entry(kIndexControlword, 0, 16), entry(kIndexTargetPosition, 0, 32)},
-     2},
-    {kTpdoComm,
-     kTpdo1Base,
-     {entry(kIndexStatusword, 0, 16), entry(kIndexPositionActual, 0, 32)},
-     2},
-    {kTpdoComm + 1,
-     kTpdo2Base,
-     {entry(kIndexLoadCellForce, 0, 16), entry(kIndexVelocityActual, 0, 32)},
-     2},
-}};
-inline constexpr std::array<Spec, 2> kIo = {{
-    {kRpdoComm, kRpdo1Base, {entry(kIndexDigitalOutputs, 1, 8)}, 1},
-    {kTpdoComm, kTpdo1Base, {entry(kIndexDigitalInputs, 1, 8)}, 1},
-}};
+enum class NodeKind : std::uint8_t { drive, io, force };
 
-[[nodiscard]] constexpr std::span<const Spec> for_node(bool is_drive) noexcept {
-  return is_drive ? std::span<const Spec>(kDrive) : std::span<const Spec>(kIo);
-}
+/// One node as the master boots and cycles it. Slots: the legs' drives 0..2, the I/O node 3,
+/// the measuring node 4.
+struct NodePlan {
+  std::uint8_t node = 0;
+  NodeKind kind = NodeKind::drive;
+  int slot = 0;
+  ExpectedIdentity identity;
+  std::uint16_t device_profile = 0;  ///< the low word of 0x1000
+  std::array<Spec, 2 * kRecordsPerKind> pdos{};
+  std::uint8_t pdo_count = 0;
+  [[nodiscard]] std::span<const Spec> used() const noexcept { return {pdos.data(), pdo_count}; }
+};
 
-/// The length the master expects of a TPDO with this function code (0x180, 0x280 …) from a
-/// drive or the I/O node; 0 when the master does not use that TPDO.
-[[nodiscard]] constexpr std::uint8_t expected_bytes(bool is_drive,
-                                                    std::uint32_t cob_base) noexcept {
-  for (const Spec& s : for_node(is_drive))
-    if (s.transmit() && s.cob_base == cob_base) return s.bytes();
-  return 0;
-}
+inline constexpr int kSlotCount = kLegCount + 2;
+
+struct Plan {
+  std::array<NodePlan, kSlotCount> nodes{};
+  std::uint8_t node_count = 0;
+  [[nodiscard]] std::span<const NodePlan> used() const noexcept {
+    return {nodes.data(), node_count};
+  }
+  /// The node plan of a slot; nullptr for a slot the description has not (the measuring node).
+  [[nodiscard]] const NodePlan* slot(int s) const noexcept {
+    for (const NodePlan& n : used())
+      if (n.slot == s) return &n;
+    return nullptr;
+  }
+};
+
+/// The plan of a description (validate() first): throws BusDescriptionError for a PDO that
+/// does not fit in 8 bytes.
+[[nodiscard]] Plan make_plan(const BusDescription& description);
 
 }  // namespace ankle::canopen::pdo

@@ -87,7 +87,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
     const canopen::DriveFeedback& fb = master.drive(i);
     const auto s = static_cast<std::size_t>(i);
     m.force_n[s] = fb.force_n();
-    m.force_valid[s] = fb.tpdo2_count > 0;
+    m.force_valid[s] = fb.force_count > 0;
     m.force_missed_cycles[s] = fb.force_missed_cycles;
     actual[i] = fb.position_m();
     leg_velocity[i] = fb.velocity_m_s();

@@ -13,6 +13,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -21,16 +22,22 @@
 #include <vector>
 
 #include "ankle/can/transport.hpp"
+#include "ankle/canopen/bus_description.hpp"
 #include "ankle/canopen/sdo_client.hpp"
 #include "ankle/canopen/services.hpp"
 
 namespace ankle::canopen {
 
-inline constexpr int kDriveCount = 3;
+inline constexpr int kDriveCount = kLegCount;
+
+namespace pdo {
+struct Plan;
+}
 
 struct MasterConfig {
-  std::array<std::uint8_t, kDriveCount> drive_nodes{1, 2, 3};
-  std::uint8_t io_node = 10;
+  /// The nodes, their units, force inputs and PDOs (bus_description.hpp); validated by the
+  /// Master's constructor.
+  BusDescription bus = BusDescription::simulated();
   double cycle_hz = 500.0;
   std::uint16_t heartbeat_producer_ms = 100;
   double heartbeat_timeout_factor = 3.0;  ///< consumer time = factor × producer time
@@ -46,8 +53,8 @@ struct MasterConfig {
   std::uint16_t master_heartbeat_consumer_ms = 150;
 };
 
-/// The frames the master consumes, as receive filters for its transport: EMCY, TPDO1, SDO
-/// response and heartbeat of every node, TPDO2 of the drives (error frames come anyway).
+/// The frames the master consumes, as receive filters for its transport: EMCY, SDO response
+/// and heartbeat of every node, and every TPDO it maps (error frames come anyway).
 [[nodiscard]] std::vector<can::CanFilter> receive_filters(const MasterConfig& config);
 
 /// Boot failed: which node, which step, which object (empty when no object is involved), why
@@ -142,17 +149,31 @@ struct TransportHealth {
   bool failing = false;  ///< the last cycle had a failure (cleared by a cycle without one)
 };
 
-/// A drive's feedback as its TPDOs carry it (wire units), with SI accessors: the layers above
-/// the master read metres and newtons only.
+/// SI per wire unit of one drive, precomputed from its description (DriveUnits, ForceInput):
+/// the sign carries the polarity, so the cyclic path multiplies only.
+struct WireScale {
+  double m_per_increment = 1e-6;
+  double m_s_per_increment = 1e-6;
+  double newton_per_unit = 0.1;
+};
+
+/// A drive's feedback as its TPDOs carry it (the description's wire units), with SI accessors:
+/// the layers above the master read metres and newtons only.
 struct DriveFeedback {
   std::uint16_t statusword = 0;
-  std::int32_t position_um = 0;
-  std::int16_t force_decinewton = 0;  ///< 0.1 N
-  std::int32_t velocity_um_s = 0;
-  [[nodiscard]] double position_m() const noexcept { return position_um * 1e-6; }
-  [[nodiscard]] double force_n() const noexcept { return force_decinewton * 0.1; }
-  [[nodiscard]] double velocity_m_s() const noexcept { return velocity_um_s * 1e-6; }
-  std::uint64_t tpdo1_count = 0, tpdo2_count = 0;
+  std::int32_t position_increments = 0;
+  std::int32_t force_units = 0;  ///< the force object's value (WireScale::newton_per_unit)
+  std::int32_t velocity_increments_s = 0;
+  WireScale scale;
+  [[nodiscard]] double position_m() const noexcept {
+    return position_increments * scale.m_per_increment;
+  }
+  [[nodiscard]] double force_n() const noexcept { return force_units * scale.newton_per_unit; }
+  [[nodiscard]] double velocity_m_s() const noexcept {
+    return velocity_increments_s * scale.m_s_per_increment;
+  }
+  /// PDOs received with the position (statusword, position actual) and with the force.
+  std::uint64_t tpdo1_count = 0, force_count = 0;
   double last_tpdo1_s = 0.0;
   /// Consecutive SYNC cycles without a TPDO1 from this drive, counted once it has sent one:
   /// dropped or delayed frames (updated by the first poll() after each SYNC).
@@ -162,7 +183,7 @@ struct DriveFeedback {
   /// from the drive's first TPDO1 on, whether or not a TPDO2 ever came: a drive that answers
   /// but sends no force is counted as missing it from its first answer (docs/safety.md).
   std::uint32_t force_missed_cycles = 0;
-  std::uint32_t tpdo2_since_sync = 0;
+  std::uint32_t force_since_sync = 0;
   PdoLengthFault pdo_length;
   /// Statuswords read by SDO while the drive is not operational (no TPDO then tells it).
   std::uint64_t sdo_status_count = 0;
@@ -177,8 +198,12 @@ struct IoFeedback {
 
 class Master {
  public:
-  /// Throws can::BusLoadError when the PDO set's worst-case load exceeds max_bus_load.
+  /// Throws BusDescriptionError for a description validate() refuses, can::BusLoadError when
+  /// the PDO set's worst-case load exceeds max_bus_load.
   Master(can::Transport& bus, MasterConfig config);
+  ~Master();
+  Master(const Master&) = delete;
+  Master& operator=(const Master&) = delete;
 
   /// Boots every node from power-on to NMT operational; throws BootError after sending NMT
   /// stop to all nodes (those booted before the refused one leave operational). The heartbeat
@@ -194,14 +219,15 @@ class Master {
   /// heartbeat when it is due (every master_heartbeat_ms; after a stall, at once).
   void poll(double now_s) noexcept;
   void handle(const can::Frame& frame, double now_s) noexcept;
-  /// The next RPDO1 of `drive`: controlword and target position in wire units (µm).
-  void set_drive_command(int drive, std::uint16_t controlword, std::int32_t target_um) noexcept;
-  /// The same with the target in metres (rounded to the wire's micrometre, saturated).
+  /// The next RPDO of `drive`: controlword and target position in its wire units.
+  void set_drive_command(int drive, std::uint16_t controlword,
+                         std::int32_t target_increments) noexcept;
+  /// The same with the target in metres (rounded to the drive's increment, saturated).
   void set_drive_target(int drive, std::uint16_t controlword, double target_m) noexcept;
   /// The same with the target latched to the drive's last reported position, exactly.
   void hold_drive(int drive, std::uint16_t controlword) noexcept;
   void set_buckle_powered(bool powered) noexcept { buckle_powered_ = powered; }
-  /// RPDO1 of every drive and of the I/O node, then SYNC.
+  /// The RPDO of every drive and of the I/O node, then SYNC.
   void send_cycle() noexcept;
   void send_nmt(NmtCommand command, std::uint8_t node) noexcept;
 
@@ -209,6 +235,9 @@ class Master {
     return drives_[static_cast<std::size_t>(i)];
   }
   [[nodiscard]] const IoFeedback& io() const noexcept { return io_; }
+  /// Slots: the drives 0..2, the I/O node 3, the measuring node 4 (when the description has
+  /// one; slot_count() says).
+  [[nodiscard]] int slot_count() const noexcept { return slot_count_; }
   /// A node's NMT state as its last heartbeat reported it (slot as in slot_of).
   [[nodiscard]] NmtState nmt_state(int slot) const noexcept {
     return nmt_state_[static_cast<std::size_t>(slot)];
@@ -218,7 +247,7 @@ class Master {
   [[nodiscard]] bool needs_configuration(int slot) const noexcept {
     return rebooted_[static_cast<std::size_t>(slot)];
   }
-  /// The node id of a slot (drives 0..2, the I/O node 3).
+  /// The node id of a slot (drives 0..2, the I/O node 3, the measuring node 4).
   [[nodiscard]] std::uint8_t node_of(int slot) const noexcept;
   /// What the node of a slot reported at boot (valid once boot() returned).
   [[nodiscard]] const NodeIdentity& identity(int slot) const noexcept {
@@ -239,16 +268,19 @@ class Master {
   }
   /// The loop thread's view of the transport (not for other threads).
   [[nodiscard]] const TransportHealth& transport_health() const noexcept { return health_; }
-  /// Index of a node: drives 0..2 in config order, the I/O node 3; −1 for other nodes.
+  /// Index of a node: drives 0..2 in leg order, the I/O node 3, the measuring node 4; −1 for
+  /// other nodes.
   [[nodiscard]] int slot_of(std::uint8_t node) const noexcept;
   /// Worst-case share of the bus the configured PDO set takes (checked at construction).
   [[nodiscard]] double bus_load() const noexcept { return bus_load_; }
 
  private:
-  void boot_node(std::uint8_t node, bool is_drive);
+  void boot_node(int slot);
   /// A TPDO's length against its mapping; false (and the fault noted) when it differs.
-  bool check_length(const can::Frame& f, bool is_drive, PdoLengthFault& fault,
+  bool check_length(const can::Frame& f, std::uint8_t expected, PdoLengthFault& fault,
                     double now_s) noexcept;
+  /// A received PDO of the plan: its values into the feedback.
+  void decode(const can::Frame& f, int slot, int pdo, double now_s) noexcept;
   /// Reads what a node still reports from before (0x1001, 0x1003:01); logged_error event.
   void survey(std::uint8_t node);
   void produce_heartbeat(double now_s) noexcept;
@@ -263,18 +295,28 @@ class Master {
 
   can::Transport& bus_;
   MasterConfig config_;
+  std::unique_ptr<const pdo::Plan> plan_;
+  int slot_count_ = 0;
+  /// The TPDOs the master decodes: COB-ID, slot and index into that slot's PDOs.
+  struct Rx {
+    std::uint32_t cob_id = 0;
+    int slot = 0, pdo = 0;
+  };
+  std::array<Rx, 16> rx_{};
+  std::size_t rx_count_ = 0;
   bool booting_ = false;
   std::array<DriveFeedback, kDriveCount> drives_{};
   std::array<std::uint16_t, kDriveCount> controlwords_{};
   std::array<std::int32_t, kDriveCount> targets_{};
+  static constexpr std::size_t kSlots = kDriveCount + 2;
   IoFeedback io_;
   bool buckle_powered_ = true;
-  std::array<double, kDriveCount + 1> last_heartbeat_s_{};
-  std::array<bool, kDriveCount + 1> heartbeat_lost_{};
-  std::array<NmtState, kDriveCount + 1> nmt_state_{};
-  std::array<bool, kDriveCount + 1> booted_{};
-  std::array<bool, kDriveCount + 1> rebooted_{};
-  std::array<NodeIdentity, kDriveCount + 1> identities_{};
+  std::array<double, kSlots> last_heartbeat_s_{};
+  std::array<bool, kSlots> heartbeat_lost_{};
+  std::array<NmtState, kSlots> nmt_state_{};
+  std::array<bool, kSlots> booted_{};
+  std::array<bool, kSlots> rebooted_{};
+  std::array<NodeIdentity, kSlots> identities_{};
   std::array<double, kDriveCount> next_status_poll_s_{};
   bool heartbeat_started_ = false;
   double next_heartbeat_s_ = 0.0;
