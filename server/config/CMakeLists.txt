@@ -3,7 +3,7 @@
 # are found. It links ankle_device for the loop rate's default and range (loop_rate.hpp),
 # written there only.
 ankle_library(ankle_config
-  SOURCES src/geometry_toml.cpp src/shipped_files.cpp
+  SOURCES src/bus_toml.cpp src/geometry_toml.cpp src/shipped_files.cpp
   PUBLIC_DEPS ankle_core ankle_safety ankle_device
   PRIVATE_DEPS tomlplusplus::tomlplusplus)
 # The installed layout relative to the installed executable (GNUInstallDirs, set at the top).

@@ -3,7 +3,7 @@ ankle_unit_test(test_can
   DEPS ankle_can
   LABELS unit)
 ankle_unit_test(test_canopen
-  SOURCES canopen_test.cpp canopen_fault_test.cpp master_checks_test.cpp
+  SOURCES canopen_test.cpp canopen_fault_test.cpp master_checks_test.cpp bus_description_test.cpp
     ${PROJECT_SOURCE_DIR}/tests/support/alloc_counter.cpp
   DEPS ankle_canopen ankle_sim ankle_test_process
   LABELS integration

@@ -2,8 +2,10 @@
 // another process drives it exactly as it would drive the hardware.
 //   ankle-sim --bus udp:127.0.0.1:47000 [--seed S] [--inject KIND[:NODE]@SECONDS]...
 //             [--omit-node N]... [--can-log FILE] [--rt-priority P] [--duration-s T]
+//             [--config FILE]
 // --omit-node leaves node N (a drive 1..3 or the I/O node 10) out, so another CANopen stack can
-// be that node on the same bus.
+// be that node on the same bus. --config reads an ankled configuration file and simulates the
+// device its [[bus.node]] tables and [geometry] describe (node ids, units, polarity).
 //   ankle-sim --write-dcf DIR
 // boots the master (its default configuration) against the simulated device on an in-process
 // bus and writes each node's DCF (CiA 306: its shipped EDS with what the boot configured) into
@@ -24,6 +26,7 @@
 #include <thread>
 
 #include "ankle/can/candump.hpp"
+#include "ankle/config/daemon_config.hpp"
 #include "ankle/sim/boot_dcf.hpp"
 #include "ankle/sim/sim_runner.hpp"
 
@@ -67,13 +70,17 @@ int run(int argc, char** argv) {
   std::string can_log;
   std::string dcf_dir;
   int rt_priority = 70;
+  std::string config_file;
+  app.add_option("--config", config_file,
+                 "an ankled configuration file: simulate the device its [[bus.node]] tables and "
+                 "[geometry] describe (default: the built-in description)");
   app.add_option("--bus", bus, "udp:127.0.0.1:PORT, socketcan:IFACE (default udp:127.0.0.1:47000)");
   app.add_option("--seed", seed, "random seed (load-cell noise)");
   app.add_option("--inject", injects, "fault KIND[:NODE]@SECONDS after start, repeatable");
   app.add_option("--omit-node", omitted,
-                 "do not simulate node N (1, 2, 3 or 10): another CANopen stack is that node on "
-                 "the bus; repeatable")
-      ->check(CLI::IsMember({1U, 2U, 3U, 10U}));
+                 "do not simulate node N (by default 1, 2, 3 or 10): another CANopen stack is "
+                 "that node on the bus; repeatable")
+      ->check(CLI::Range(1U, 127U));
   app.add_option("--can-log", can_log,
                  "write every frame the simulator sends and receives as a candump log "
                  "(wall-clock time stamps)");
@@ -97,6 +104,16 @@ int run(int argc, char** argv) {
   std::vector<ankle::sim::FaultSpec> faults;
   ankle::sim::SimConfig config;
   config.seed = seed;
+  if (!config_file.empty()) {
+    try {
+      const ankle::config::DaemonConfig file = ankle::config::load_daemon_config(config_file);
+      config.geometry = file.geometry;
+      ankle::sim::describe(config, file.bus);
+    } catch (const std::exception& e) {
+      std::cerr << "ankle-sim: error: " << e.what() << '\n';
+      return 2;
+    }
+  }
   if (!dcf_dir.empty()) return write_dcfs(config, dcf_dir, !omitted.empty() || !injects.empty());
   for (const unsigned node : omitted)
     config.absent_nodes.push_back(static_cast<std::uint8_t>(node));

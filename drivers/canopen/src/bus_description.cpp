@@ -106,7 +106,19 @@ void validate_drive(NodeRole role, const DriveDescription& d) {
   validate_identity(role, d.identity);
 }
 
-void add(pdo::Spec& spec, std::uint32_t entry, pdo::Field field, int leg, bool is_signed) {
+/// Maps one more object into `spec`; one that no longer fits a CAN frame names the key that put
+/// it there.
+void add(pdo::Spec& spec, std::uint32_t entry, pdo::Field field, int leg, bool is_signed,
+         NodeRole role, const char* key) {
+  unsigned bits = entry & 0xFF;
+  for (std::size_t i = 0; i < spec.count; ++i)
+    bits += spec.mapped[i].bits();
+  if (spec.count == pdo::kMaxEntries || bits > 64)
+    throw BusDescriptionError(role, key,
+                              std::string(spec.transmit() ? "TPDO" : "RPDO") +
+                                  std::to_string(spec.number()) + " would carry " +
+                                  std::to_string(bits) +
+                                  " bits; a CAN frame has 64 (give its objects other PDOs)");
   spec.mapped[spec.count++] = {entry, field, static_cast<std::uint8_t>(leg), is_signed};
 }
 
@@ -144,7 +156,8 @@ std::string_view to_string(NodeRole role) noexcept {
 BusDescriptionError::BusDescriptionError(NodeRole role, std::string key, const std::string& why)
     : std::invalid_argument(std::string(to_string(role)) + ": " + key + ": " + why),
       role_(role),
-      key_(std::move(key)) {}
+      key_(std::move(key)),
+      why_(why) {}
 
 BusDescription BusDescription::simulated() {
   BusDescription d;
@@ -217,12 +230,15 @@ Plan make_plan(const BusDescription& d) {
     n.slot = leg;
     n.identity = drive.identity;
     n.device_profile = 0x0192;
+    const NodeRole role = leg_role(leg);
     Spec& rx = spec_of(n, false, drive.rpdo);
-    add(rx, entry(kIndexControlword, 0, 16), Field::controlword, leg, false);
-    add(rx, entry(kIndexTargetPosition, 0, 32), Field::target, leg, true);
+    add(rx, entry(kIndexControlword, 0, 16), Field::controlword, leg, false, role, "pdo.rpdo");
+    add(rx, entry(kIndexTargetPosition, 0, 32), Field::target, leg, true, role, "pdo.rpdo");
     Spec& position = spec_of(n, true, drive.tpdo_position);
-    add(position, entry(kIndexStatusword, 0, 16), Field::statusword, leg, false);
-    add(position, entry(kIndexPositionActual, 0, 32), Field::position, leg, true);
+    add(position, entry(kIndexStatusword, 0, 16), Field::statusword, leg, false, role,
+        "pdo.tpdo_position");
+    add(position, entry(kIndexPositionActual, 0, 32), Field::position, leg, true, role,
+        "pdo.tpdo_position");
   }
   {
     NodePlan& n = plan.nodes[plan.node_count++];
@@ -232,9 +248,9 @@ Plan make_plan(const BusDescription& d) {
     n.identity = d.strap_io.identity;
     n.device_profile = 0x0191;
     add(spec_of(n, false, d.strap_io.rpdo), entry(kIndexDigitalOutputs, 1, 8), Field::outputs, 0,
-        false);
+        false, NodeRole::strap_io, "pdo.rpdo");
     add(spec_of(n, true, d.strap_io.tpdo), entry(kIndexDigitalInputs, 1, 8), Field::inputs, 0,
-        false);
+        false, NodeRole::strap_io, "pdo.tpdo");
   }
   NodePlan* force_node = nullptr;
   if (d.force_node) {
@@ -251,33 +267,14 @@ Plan make_plan(const BusDescription& d) {
     const ForceInput& f = drive.force;
     const bool own = f.node == 0 || f.node == drive.node;
     NodePlan& n = own ? plan.nodes[static_cast<std::size_t>(leg)] : *force_node;
-    Spec& s = spec_of(n, true, f.tpdo);
-    if (s.count == kMaxEntries)
-      throw BusDescriptionError(static_cast<NodeRole>(leg), "force.tpdo", "TPDO has 8 entries");
-    add(s, entry(f.object.index, f.object.subindex, bits_of(f.type)), Field::force, leg, true);
+    add(spec_of(n, true, f.tpdo), entry(f.object.index, f.object.subindex, bits_of(f.type)),
+        Field::force, leg, true, leg_role(leg), "force.tpdo");
   }
   for (int leg = 0; leg < kLegCount; ++leg) {
     const DriveDescription& drive = d.legs[static_cast<std::size_t>(leg)];
-    Spec& s = spec_of(plan.nodes[static_cast<std::size_t>(leg)], true, drive.tpdo_velocity);
-    if (s.count == kMaxEntries)
-      throw BusDescriptionError(static_cast<NodeRole>(leg), "pdo.tpdo_velocity",
-                                "TPDO has 8 entries");
-    add(s, entry(kIndexVelocityActual, 0, 32), Field::velocity, leg, true);
-  }
-  for (const NodePlan& n : plan.used()) {
-    for (const Spec& s : n.used()) {
-      unsigned bits = 0;
-      for (std::size_t i = 0; i < s.count; ++i)
-        bits += s.mapped[i].bits();
-      if (bits <= 64) continue;
-      const bool leg = n.kind == NodeKind::drive;
-      const auto role = leg ? static_cast<NodeRole>(n.slot) : NodeRole::force;
-      throw BusDescriptionError(role, s.transmit() ? "pdo.tpdo_position" : "pdo.rpdo",
-                                std::string(s.transmit() ? "TPDO" : "RPDO") +
-                                    std::to_string(s.number()) + " would carry " +
-                                    std::to_string(bits) +
-                                    " bits; a CAN frame has 64 (give its objects other PDOs)");
-    }
+    add(spec_of(plan.nodes[static_cast<std::size_t>(leg)], true, drive.tpdo_velocity),
+        entry(kIndexVelocityActual, 0, 32), Field::velocity, leg, true, leg_role(leg),
+        "pdo.tpdo_velocity");
   }
   return plan;
 }

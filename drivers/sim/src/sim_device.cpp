@@ -23,11 +23,23 @@ namespace {
 constexpr double kGravity = 9.81;
 }  // namespace
 
+void describe(SimConfig& config, const canopen::BusDescription& bus) {
+  canopen::validate(bus);
+  if (bus.force_node)
+    throw std::invalid_argument("the simulator has no separate force node (role \"force\")");
+  for (std::size_t i = 0; i < 3; ++i) {
+    config.drive_nodes[i] = bus.legs[i].node;
+    config.drive_units[i] = bus.legs[i].units;
+  }
+  config.io_node = bus.strap_io.node;
+}
+
 SimDevice::SimDevice(SimConfig config)
     : config_(std::move(config)), kinematics_(config_.geometry), rng_(config_.seed) {
   for (std::size_t i = 0; i < 3; ++i)
     drives_[i] = std::make_unique<SimDrive>(config_.drive_nodes[i], config_.servo,
-                                            config_.quick_stop_decel_m_s2, config_.geometry.stroke);
+                                            config_.quick_stop_decel_m_s2, config_.geometry.stroke,
+                                            config_.drive_units[i]);
   io_ = std::make_unique<SimIoNode>(config_.io_node);
   const auto all = nodes();
   for (const std::uint8_t absent : config_.absent_nodes) {

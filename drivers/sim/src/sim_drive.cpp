@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "ankle/sim/shipped_eds.hpp"
 #include "node_objects.hpp"
@@ -53,24 +54,37 @@ std::pair<std::uint8_t, std::int8_t> interpolation_period(std::uint32_t period_u
 }  // namespace
 
 SimDrive::SimDrive(std::uint8_t id, const ServoParameters& servo, double quick_stop_decel_m_s2,
-                   const core::StrokeLimits& stroke)
+                   const core::StrokeLimits& stroke, const canopen::DriveUnits& units)
     : SimNode(id, drive_eds()),
       servo_(servo),
       default_decel_m_s2_(quick_stop_decel_m_s2),
-      stroke_(stroke) {}
+      stroke_(stroke),
+      units_(units),
+      mounting_(units.inverted ? -1.0 : 1.0) {}
+
+std::int32_t SimDrive::increments(double m) const noexcept {
+  constexpr double max = std::numeric_limits<std::int32_t>::max();
+  return static_cast<std::int32_t>(
+      std::lround(std::clamp(m * units_.increments_per_m * mounting_, -max, max)));
+}
+
+double SimDrive::metres(double increments) const noexcept {
+  return increments / units_.increments_per_m * mounting_;
+}
 
 void SimDrive::add_objects() {
   // The dictionary is the EDS's (ankle-sim-drive.eds). What the simulator is configured with
   // replaces its defaults, as a drive's stored parameters would: the leg's travel as software
-  // position limits (µm) and the stop decelerations (µm/s²); and a quirk the modes it reports.
+  // position limits and the stop decelerations, in its increments (a drive mounted the other way
+  // round has its travel the other way round too); and a quirk the modes it reports.
   ObjectDictionary& o = od();
   if (quirks().supported_drive_modes)
     o.set<std::uint32_t>({kIndexSupportedModes, 0}, *quirks().supported_drive_modes);
-  o.set<std::int32_t>({kIndexSoftwareLimits, 1},
-                      static_cast<std::int32_t>(std::lround(stroke_.min_m * 1e6)));
-  o.set<std::int32_t>({kIndexSoftwareLimits, 2},
-                      static_cast<std::int32_t>(std::lround(stroke_.max_m * 1e6)));
-  const auto decel = static_cast<std::uint32_t>(std::lround(default_decel_m_s2_ * 1e6));
+  const std::int32_t a = increments(stroke_.min_m), b = increments(stroke_.max_m);
+  o.set<std::int32_t>({kIndexSoftwareLimits, 1}, std::min(a, b));
+  o.set<std::int32_t>({kIndexSoftwareLimits, 2}, std::max(a, b));
+  const auto decel =
+      static_cast<std::uint32_t>(std::lround(default_decel_m_s2_ * units_.increments_per_m));
   o.set<std::uint32_t>({kIndexProfileDecel, 0}, decel);
   o.set<std::uint32_t>({kIndexQuickStopDecel, 0}, decel);
   interpolation_period_set_ = false;
@@ -155,16 +169,16 @@ void SimDrive::apply_controlword(std::vector<can::Frame>& out) {
     begin_quick_stop("quick stop commanded");
   if (state == PowerState::operation_enabled && before != PowerState::operation_enabled) {
     // Enable latches the target to the actual position: no jump.
-    od().set<std::int32_t>({canopen::kIndexTargetPosition, 0}, actual_um());
+    od().set<std::int32_t>({canopen::kIndexTargetPosition, 0}, actual_increments());
     homed_ = false;
   }
   // Homing on the current position: the rising edge of bit 4, enabled in mode 6, makes the
   // position actual read the home offset from here on; nothing moves.
   if (state == PowerState::operation_enabled && homing() && (cw & kControlHomingStart) &&
       !(previous_homing_cw_ & kControlHomingStart)) {
-    const auto offset_um = od().get<std::int32_t>({kIndexHomeOffset, 0});
-    encoder_offset_m = offset_um * 1e-6 - servo_.position_m();
-    od().set<std::int32_t>({canopen::kIndexTargetPosition, 0}, actual_um());
+    const auto offset = od().get<std::int32_t>({kIndexHomeOffset, 0});
+    encoder_offset_m = metres(offset) - servo_.position_m();
+    od().set<std::int32_t>({canopen::kIndexTargetPosition, 0}, actual_increments());
     homed_ = true;
   }
   previous_homing_cw_ = cw;
@@ -294,13 +308,14 @@ std::int16_t SimDrive::quick_stop_option() const {
 }
 
 double SimDrive::stop_decel_m_s2(bool slow_down) const {
-  return od().get<std::uint32_t>({slow_down ? kIndexProfileDecel : kIndexQuickStopDecel, 0}) * 1e-6;
+  return od().get<std::uint32_t>({slow_down ? kIndexProfileDecel : kIndexQuickStopDecel, 0}) /
+         units_.increments_per_m;
 }
 
-std::int32_t SimDrive::actual_um() const noexcept {
-  const double um = (servo_.position_m() + encoder_offset_m) * 1e6;
+std::int32_t SimDrive::actual_increments() const noexcept {
+  const std::int32_t n = increments(servo_.position_m() + encoder_offset_m);
   const bool reversed = (od().get<std::uint8_t>({kIndexPolarity, 0}) & kPositionPolarity) != 0;
-  return static_cast<std::int32_t>(std::lround(reversed ? -um : um));
+  return reversed ? -n : n;
 }
 
 double SimDrive::target_m() {
@@ -311,7 +326,7 @@ double SimDrive::target_m() {
   limited_ = limited != target;
   const bool reversed = (od().get<std::uint8_t>({kIndexPolarity, 0}) & kPositionPolarity) != 0;
   // The drive closes its loop on its own encoder, so an encoder jump moves the mechanism.
-  return (reversed ? -limited : limited) * 1e-6 - encoder_offset_m;
+  return metres(reversed ? -limited : limited) - encoder_offset_m;
 }
 
 void SimDrive::begin_quick_stop(const char* why) {
@@ -375,11 +390,11 @@ void SimDrive::publish() {
     sw |= kStatusHomingAttained | kStatusTargetReached;
   if (limited_) sw |= kStatusInternalLimit;
   od().set<std::uint16_t>({canopen::kIndexStatusword, 0}, sw);
-  od().set<std::int32_t>({canopen::kIndexPositionActual, 0}, actual_um());
-  const double um_s = servo_.velocity_m_s() * 1e6;
+  od().set<std::int32_t>({canopen::kIndexPositionActual, 0}, actual_increments());
+  const double per_s = servo_.velocity_m_s() * units_.velocity_increments_per_m_s * mounting_;
   const bool reversed = (od().get<std::uint8_t>({kIndexPolarity, 0}) & kVelocityPolarity) != 0;
   od().set<std::int32_t>({canopen::kIndexVelocityActual, 0},
-                         static_cast<std::int32_t>(std::lround(reversed ? -um_s : um_s)));
+                         static_cast<std::int32_t>(std::lround(reversed ? -per_s : per_s)));
   set_force(force_n);
 }
 

@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "ankle/canopen/bus_description.hpp"
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/geometry.hpp"
 #include "ankle/sim/servo_model.hpp"
@@ -26,8 +27,10 @@ constexpr double kFrameDelayS = 0.025;
 
 class SimDrive final : public SimNode {
  public:
+  /// `units`: the drive's increments per metre and per m/s, and which way they count
+  /// (every position, velocity and acceleration object is in them).
   SimDrive(std::uint8_t id, const ServoParameters& servo, double quick_stop_decel_m_s2,
-           const core::StrokeLimits& stroke);
+           const core::StrokeLimits& stroke, const canopen::DriveUnits& units = {});
 
   canopen::PowerState state = canopen::PowerState::not_ready_to_switch_on;
   double force_n = 0.0;  ///< what the load cell reports
@@ -77,7 +80,10 @@ class SimDrive final : public SimNode {
   [[nodiscard]] std::int16_t quick_stop_option() const;
   /// The deceleration of a stop (m/s²): 0x6084 for the slow-down ramp, else 0x6085.
   [[nodiscard]] double stop_decel_m_s2(bool slow_down) const;
-  [[nodiscard]] std::int32_t actual_um() const noexcept;
+  [[nodiscard]] std::int32_t actual_increments() const noexcept;
+  /// Metres (or m/s, m/s²) to the drive's increments, and back; `mounting_` carries the sign.
+  [[nodiscard]] std::int32_t increments(double m) const noexcept;
+  [[nodiscard]] double metres(double increments) const noexcept;
   /// The target the servo follows (m), within the software position limits (0x607D).
   [[nodiscard]] double target_m();
   void begin_quick_stop(const char* why);
@@ -90,6 +96,8 @@ class SimDrive final : public SimNode {
   ServoModel servo_;
   double default_decel_m_s2_;
   core::StrokeLimits stroke_;
+  canopen::DriveUnits units_;
+  double mounting_ = 1.0;  ///< −1: a positive increment shortens the leg
   std::uint16_t previous_controlword_ = 0;
   std::uint16_t previous_homing_cw_ = 0;  ///< for the rising edge of bit 4 (homing start)
   bool homed_ = false;                    ///< homed since the last enable (statusword bit 12)

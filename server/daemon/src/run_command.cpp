@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "ankle/cli/args.hpp"
+#include "ankle/config/daemon_config.hpp"
 #include "ankle/config/geometry_toml.hpp"
 #include "ankle/control/control_loop.hpp"
 #include "ankle/core/metrics.hpp"
@@ -154,6 +155,9 @@ void RunOptions::add_to(CLI::App& app) {
   app.add_option("--can-log", can_log, "write the bus traffic as a candump log");
   app.add_option("--telemetry-csv", telemetry_csv, "write the measured motion as CSV");
   app.add_option("--geometry", geometry_path, "geometry TOML (default: the paper's prototype)");
+  app.add_option("--bus-config", bus_config,
+                 "an ankled configuration file whose [[bus.node]] tables describe the bus "
+                 "(default: the built-in description of the simulated device)");
   app.add_option("--rate-hz", rate_hz, "control loop rate, " + loop_rate_range() + " Hz")
       ->capture_default_str();
   app.add_option("--feedback-timeout-ms", feedback_timeout_ms,
@@ -199,6 +203,7 @@ int run_session(const RunOptions& o) {
   d.can_log_path = o.can_log;
   d.rate_hz = o.rate_hz;
   if (!o.geometry_path.empty()) d.geometry = config::load_geometry_file(o.geometry_path);
+  if (!o.bus_config.empty()) d.bus = config::load_bus_description(o.bus_config);
   d.sim.patient.end_of_range = sim::PatientParameters::default_end_of_range(d.geometry.rom);
   d.limits = safety::device_limits(d.geometry, d.limits);  // the file's ROM and stroke
   std::vector<sim::FaultSpec> faults;

@@ -20,6 +20,7 @@ struct RunOptions {
   bool fast = false;
   std::vector<std::string> injects;
   std::string can_log, telemetry_csv, geometry_path;
+  std::string bus_config;  ///< a configuration file whose [[bus.node]] tables describe the bus
   double rate_hz = kDefaultLoopRateHz;
   double feedback_timeout_ms = 0.0;  ///< 0: the device default (SafetyLimits)
   int master_heartbeat_consumer_ms = 150;

@@ -101,6 +101,7 @@ int serve(const ServeOptions& o) {
   d.rate_hz = c.rate_hz;
   d.master_heartbeat_consumer_ms = c.master_heartbeat_consumer_ms;
   d.geometry = c.geometry;
+  d.bus = c.bus;
   d.limits = c.limits;
   control::LoopOptions lo;
   lo.try_sched_fifo = c.sched_fifo;

@@ -26,6 +26,7 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
       kinematics_(o.geometry),
       supervisor_(safety::device_limits(o.geometry, o.limits), 1.0 / rate_hz_) {
   canopen::MasterConfig mc;
+  mc.bus = o.bus;
   mc.cycle_hz = rate_hz_;
   mc.max_bus_load = o.max_bus_load;
   mc.master_heartbeat_consumer_ms = static_cast<std::uint16_t>(o.master_heartbeat_consumer_ms);
@@ -35,6 +36,7 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
     uri = "inproc:ankled-" + std::to_string(::getpid());
     sim::SimConfig config = o.sim;
     config.geometry = o.geometry;
+    sim::describe(config, o.bus);
     runner_ = std::make_unique<sim::SimRunner>(std::make_unique<sim::SimDevice>(config),
                                                can::open_transport(uri));
   }
@@ -49,7 +51,7 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
   const auto boot_start = std::chrono::steady_clock::now();
   master_->boot();
   boot_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - boot_start).count();
-  for (int slot = 0; slot <= canopen::kDriveCount; ++slot) {
+  for (int slot = 0; slot < master_->slot_count(); ++slot) {
     const canopen::NodeIdentity& id = master_->identity(slot);
     log::info("node_identified", {{"node", static_cast<int>(id.node)},
                                   {"device_type", canopen::hex32(id.device_type)},

@@ -117,10 +117,12 @@ class BusDescriptionError : public std::invalid_argument {
   BusDescriptionError(NodeRole role, std::string key, const std::string& why);
   [[nodiscard]] NodeRole role() const noexcept { return role_; }
   [[nodiscard]] const std::string& key() const noexcept { return key_; }
+  /// what() without the role and key it begins with.
+  [[nodiscard]] const std::string& why() const noexcept { return why_; }
 
  private:
   NodeRole role_;
-  std::string key_;
+  std::string key_, why_;
 };
 
 /// Throws BusDescriptionError for the first problem: a node id outside 1..127 or used twice, a

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "ankle/can/frame.hpp"
+#include "ankle/canopen/bus_description.hpp"
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/sim/faults.hpp"
@@ -46,6 +47,9 @@ struct SimConfig {
   core::Geometry geometry = core::Geometry::paper_default();
   std::array<std::uint8_t, 3> drive_nodes{1, 2, 3};
   std::uint8_t io_node = 10;
+  /// Each drive's increments per metre and per m/s and which way it counts (default: 1 µm,
+  /// 1 µm/s, positive = longer).
+  std::array<canopen::DriveUnits, 3> drive_units{};
   ServoParameters servo;
   PatientParameters patient;
   std::uint64_t seed = 1;
@@ -63,6 +67,11 @@ struct SimConfig {
   /// leg stands still at zero in the mechanism (the simulator cannot know where it is).
   std::vector<std::uint8_t> absent_nodes;
 };
+
+/// Makes the simulated device the one a bus description describes: its node ids and each
+/// drive's units and polarity (describe(config, canopen::BusDescription::simulated()) changes
+/// nothing). Throws std::invalid_argument for what the simulator cannot be (a force node).
+void describe(SimConfig& config, const canopen::BusDescription& bus);
 
 class SimDrive;
 class SimIoNode;

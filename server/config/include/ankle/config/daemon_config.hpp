@@ -1,5 +1,6 @@
 // The daemon's configuration file (TOML): [server], [device], [loop], [dds] and [safety], plus the
-// mechanism's [geometry] and [limits] (geometry_toml.hpp). Units in the key names; every
+// mechanism's [geometry] and [limits] (geometry_toml.hpp) and the bus description's
+// [[bus.node]] tables (docs/can.md). Units in the key names; every
 // error names file:line:col and the key; unknown keys are refused.
 #pragma once
 
@@ -9,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "ankle/canopen/bus_description.hpp"
 #include "ankle/core/geometry.hpp"
 #include "ankle/device/loop_rate.hpp"
 #include "ankle/safety/supervisor.hpp"
@@ -62,11 +64,16 @@ struct DaemonConfig {
   /// plan at the limit does not trip it on the servo's overshoot.
   double plan_margin_deg = 0.5;
   double max_session_s = 2 * 3600.0;  ///< longest plan a session or a preview may have
+  // [[bus.node]]: the nodes the master boots; none given: the simulated device.
+  canopen::BusDescription bus = canopen::BusDescription::simulated();
 };
 
 [[nodiscard]] DaemonConfig parse_daemon_config(std::string_view toml_text,
                                                std::string_view source = "<string>");
 [[nodiscard]] DaemonConfig load_daemon_config(const std::filesystem::path& path);
+/// The bus description of a configuration file (the whole file is checked, as ankled checks
+/// it), for the programs that share the daemon's description: ankle-sim, ankled run.
+[[nodiscard]] canopen::BusDescription load_bus_description(const std::filesystem::path& path);
 /// The whole default configuration, commented (`ankled --print-default-config`).
 [[nodiscard]] std::string default_daemon_config_toml();
 

@@ -28,6 +28,9 @@ namespace ankle::daemon {
 
 struct DeviceOptions {
   std::string can_uri;  ///< empty: the simulated device on an in-process bus
+  /// The nodes the master boots (the configuration's [[bus.node]]); the simulated device is
+  /// made to match it (sim::SimConfig::from).
+  canopen::BusDescription bus = canopen::BusDescription::simulated();
   sim::SimConfig sim;
   std::string can_log_path;  ///< candump trace of every frame the master sends and receives
   /// The control loop's rate, loop_rate.hpp's range: the one field the master's SYNC, the
