@@ -27,11 +27,18 @@ void describe(SimConfig& config, const canopen::BusDescription& bus) {
   canopen::validate(bus);
   if (bus.force_node)
     throw std::invalid_argument("the simulator has no separate force node (role \"force\")");
+  const auto identify = [&config](std::uint8_t node, const canopen::ExpectedIdentity& id) {
+    if (id.vendor_id && id.product_code)
+      config.identities.push_back({node, *id.vendor_id, *id.product_code, id.revision_min});
+  };
+  config.identities.clear();
   for (std::size_t i = 0; i < 3; ++i) {
     config.drive_nodes[i] = bus.legs[i].node;
     config.drive_units[i] = bus.legs[i].units;
+    identify(bus.legs[i].node, bus.legs[i].identity);
   }
   config.io_node = bus.strap_io.node;
+  identify(bus.strap_io.node, bus.strap_io.identity);
 }
 
 SimDevice::SimDevice(SimConfig config)
@@ -65,6 +72,14 @@ SimDevice::SimDevice(SimConfig config)
       throw std::invalid_argument("quirks for node " + std::to_string(q.node) +
                                   ", which the device does not have");
     (*it)->set_quirks(q);
+  }
+  for (const SimIdentity& id : config_.identities) {
+    const auto it = std::find_if(all.begin(), all.end(),
+                                 [&id](const SimNode* n) { return n->id() == id.node; });
+    if (it == all.end())
+      throw std::invalid_argument("identity for node " + std::to_string(id.node) +
+                                  ", which the device does not have");
+    (*it)->set_identity(id);
   }
 }
 

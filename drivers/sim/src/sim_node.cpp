@@ -32,6 +32,11 @@ void SimNode::power_on(std::vector<can::Frame>& out) {
   // The defaults are the EDS's; a quirk then departs from them as a wrong firmware would.
   od_.load(eds_, id_);
   if (quirks_.device_type) od_.set<std::uint32_t>({0x1000, 0}, *quirks_.device_type);
+  if (identity_) {
+    od_.set<std::uint32_t>({0x1018, 1}, identity_->vendor_id);
+    od_.set<std::uint32_t>({0x1018, 2}, identity_->product_code);
+    od_.set<std::uint32_t>({0x1018, 3}, identity_->revision);
+  }
   tpdo_ = {};
   rpdo_ = {};
   add_objects();

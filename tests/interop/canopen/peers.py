@@ -36,6 +36,27 @@ def free_udp_bus():
     raise RuntimeError("no free UDP port range")
 
 
+# The identity each kind of peer reports in 0x1018 (drive/dictionary.js; ankle-sim's EDS files),
+# as the bus description must name it: the master refuses a node whose identity is not its own.
+SIM_DRIVE_IDENTITY = (0x00A4C1E0, 0x00000192, 0x00010000, 0x0001FFFF)
+SIM_IO_IDENTITY = (0x00A4C1E0, 0x00000191, 0x00010000, 0x0001FFFF)
+NODE_CANOPEN_DRIVE_IDENTITY = (0x00000000, 0x0402C5B0, 0x00060201, 0x00060201)
+
+
+def bus_description(node_canopen=()):
+    """[[bus.node]] tables (docs/can.md) of the default device with the drives in `node_canopen`
+    (node ids 1..3) the node-canopen drive: its identity, everything else as ankle-sim's."""
+    def identity(t):
+        return ("identity = { vendor_id = 0x%08X, product_code = 0x%08X, revision_min = 0x%08X, "
+                "revision_max = 0x%08X }\n" % t)
+    text = ""
+    for leg in (1, 2, 3):
+        text += (f'[[bus.node]]\nrole = "leg{leg}"\nnode_id = {leg}\n'
+                 + identity(NODE_CANOPEN_DRIVE_IDENTITY if leg in node_canopen else SIM_DRIVE_IDENTITY))
+    text += '[[bus.node]]\nrole = "strap_io"\nnode_id = 10\n' + identity(SIM_IO_IDENTITY)
+    return text
+
+
 def read_trace(path):
     """[(t, id, bytes)] of the standard data frames of a candump log."""
     out = []

@@ -8,7 +8,7 @@ import sys
 import tempfile
 import time
 
-from peers import ANKLED, ROOT, free_udp_bus, read_trace, start_drive, start_sim
+from peers import ANKLED, ROOT, bus_description, free_udp_bus, read_trace, start_drive, start_sim
 
 sys.path.insert(0, os.path.join(ROOT, "tests/api"))
 from conftest import SHORT_PLAN, Server, new_patient  # noqa: E402  (tests/api/conftest.py)
@@ -35,7 +35,7 @@ class Rig:
         # tested here is what the master checks, which no time-out takes part in.
         with open(self.config, "w") as f:
             f.write(f'[device]\ncan = "{self.uri}"\nrate_hz = 100\n[dds]\nenabled = false\n'
-                    '[safety]\nfeedback_timeout_ms = 100.0\n')
+                    '[safety]\nfeedback_timeout_ms = 100.0\n' + bus_description(node_canopen=(node,)))
         self.server = None
 
     def daemon(self, health=200):
@@ -49,7 +49,7 @@ class Rig:
     def refused_run(self, timeout=60):
         """`ankled run` (the headless CLI) on the bus when its boot must fail: (exit status,
         stderr)."""
-        r = subprocess.run([ANKLED, "run", "--preset", "paper", "--cycles", "1", "--can", self.uri, "--rate-hz", "100", "--feedback-timeout-ms", "100",
+        r = subprocess.run([ANKLED, "run", "--preset", "paper", "--cycles", "1", "--can", self.uri, "--bus-config", self.config, "--rate-hz", "100", "--feedback-timeout-ms", "100",
                             "--no-dds", "--timeout-s", "10"], capture_output=True, text=True, timeout=timeout)
         return r.returncode, r.stderr
 

@@ -31,4 +31,11 @@ struct NodeQuirks {
   std::vector<std::uint16_t> missing_objects;
 };
 
+/// The identity a simulated node reports (0x1018:01–03) when it is to be another product than
+/// its EDS says (sim::describe, from a bus description).
+struct SimIdentity {
+  std::uint8_t node = 0;
+  std::uint32_t vendor_id = 0, product_code = 0, revision = 0;
+};
+
 }  // namespace ankle::sim

@@ -62,14 +62,17 @@ struct SimConfig {
   std::vector<RefusedWrite> refused_writes;
   /// Nodes that depart from the standard in one way each (quirks.hpp); none by default.
   std::vector<NodeQuirks> quirks;
+  /// Nodes that report another identity than their EDS's (quirks.hpp); none by default.
+  std::vector<SimIdentity> identities;
   /// Nodes (of drive_nodes and io_node) the device does not simulate, so that another CANopen
   /// stack can be that node on the same bus: they neither answer nor send. An absent drive's
   /// leg stands still at zero in the mechanism (the simulator cannot know where it is).
   std::vector<std::uint8_t> absent_nodes;
 };
 
-/// Makes the simulated device the one a bus description describes: its node ids and each
-/// drive's units and polarity (describe(config, canopen::BusDescription::simulated()) changes
+/// Makes the simulated device the one a bus description describes: its node ids, the identity
+/// each node reports (where the description names vendor and product), and each drive's units
+/// and polarity (describe(config, canopen::BusDescription::simulated()) changes
 /// nothing). Throws std::invalid_argument for what the simulator cannot be (a force node).
 void describe(SimConfig& config, const canopen::BusDescription& bus);
 

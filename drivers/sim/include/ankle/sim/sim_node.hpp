@@ -14,6 +14,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <span>
 #include <string>
 #include <system_error>
@@ -80,6 +81,9 @@ class SimNode {
   void refuse_write(const RefusedWrite& r) { refused_.push_back(r); }
   /// How this node departs from the standard (none by default); applies from the next power-on.
   void set_quirks(const NodeQuirks& quirks) { quirks_ = quirks; }
+  /// The identity 0x1018:01–03 reports instead of its EDS's (another product simulated, as a
+  /// bus description names it); applies from the next power-on.
+  void set_identity(const SimIdentity& identity) { identity_ = identity; }
   /// True while the master's heartbeat is watched (armed by its first one after 0x1016 was
   /// set, disarmed by a time-out until the next one).
   [[nodiscard]] bool watching_master() const noexcept { return watching_; }
@@ -155,6 +159,7 @@ class SimNode {
   ReactionSink sink_;
   std::vector<RefusedWrite> refused_;
   NodeQuirks quirks_;
+  std::optional<SimIdentity> identity_;
   // Transmission state of each TPDO, reset when its communication record is written.
   struct Tpdo {
     int syncs = 0;              ///< SYNCs since it last went out (synchronous types)
