@@ -69,6 +69,14 @@ add_test(NAME interop.canopen_drives
 set_tests_properties(interop.canopen_drives PROPERTIES LABELS "interop;canopen" TIMEOUT 900
   PROCESSORS ${ANKLE_SLOTS_WAITING} RESOURCE_LOCK bus_trace_timing
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
+# A second device from its bus description alone (docs/examples/second-device.toml): ankled run
+# completes a session on the simulator the same file configures, in process and over udp:.
+add_test(NAME interop.bus_description
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3 -m pytest -q -s -p no:cacheprovider
+          ${CMAKE_CURRENT_SOURCE_DIR}/canopen/test_description.py)
+set_tests_properties(interop.bus_description PROPERTIES LABELS "interop;canopen" TIMEOUT 600
+  PROCESSORS ${ANKLE_SLOTS_WAITING} RESOURCE_LOCK bus_trace_timing
+  ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
 # A session's candump trace as pcap (SocketCAN link type) through tshark's CANopen dissector:
 # no malformed frame, no expert warning; one malformed frame added is caught.
 add_test(NAME interop.canopen_tshark
