@@ -5,9 +5,11 @@
 set(ANKLE_SIM_EDS_DIR ${CMAKE_CURRENT_SOURCE_DIR}/eds CACHE INTERNAL "the shipped EDS files")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${ANKLE_SIM_EDS_DIR}/ankle-sim-drive.eds ${ANKLE_SIM_EDS_DIR}/ankle-sim-io.eds
+  ${ANKLE_SIM_EDS_DIR}/ankle-sim-force.eds
   ${CMAKE_CURRENT_SOURCE_DIR}/src/shipped_eds.cpp.in)
 file(READ ${ANKLE_SIM_EDS_DIR}/ankle-sim-drive.eds ANKLE_DRIVE_EDS)
 file(READ ${ANKLE_SIM_EDS_DIR}/ankle-sim-io.eds ANKLE_IO_EDS)
+file(READ ${ANKLE_SIM_EDS_DIR}/ankle-sim-force.eds ANKLE_FORCE_EDS)
 configure_file(src/shipped_eds.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/shipped_eds.cpp @ONLY)
 
 ankle_library(ankle_sim

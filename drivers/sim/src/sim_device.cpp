@@ -15,6 +15,7 @@
 #include "ankle/core/units.hpp"
 #include "ankle/sim/sim_node.hpp"
 #include "sim_drive.hpp"
+#include "sim_force_node.hpp"
 #include "sim_io_node.hpp"
 
 namespace ankle::sim {
@@ -25,13 +26,26 @@ constexpr double kGravity = 9.81;
 
 void describe(SimConfig& config, const canopen::BusDescription& bus) {
   canopen::validate(bus);
-  if (bus.force_node)
-    throw std::invalid_argument("the simulator has no separate force node (role \"force\")");
+  config.identities.clear();
+  // The forces are where the simulator has them: the drive's 0x2100 or the load-cell node's
+  // 0x7130:01–03, i16 in 0.1 N.
+  for (int leg = 0; leg < 3; ++leg) {
+    const canopen::DriveDescription& d = bus.legs[static_cast<std::size_t>(leg)];
+    const bool own = d.force.node == 0 || d.force.node == d.node;
+    const canopen::ObjectAddress where =
+        own ? canopen::ObjectAddress{canopen::kIndexLoadCellForce, 0}
+            : canopen::ObjectAddress{SimForceNode::kIndexForces,
+                                     static_cast<std::uint8_t>(leg + 1)};
+    if (d.force.object != where || d.force.type != canopen::WireType::i16 ||
+        d.force.newton_per_unit != 0.1)
+      throw std::invalid_argument("leg" + std::to_string(leg + 1) +
+                                  ": the simulator reads this leg's force as i16 in 0.1 N at " +
+                                  canopen::to_string(where) + ", not as the description says");
+  }
   const auto identify = [&config](std::uint8_t node, const canopen::ExpectedIdentity& id) {
     if (id.vendor_id && id.product_code)
       config.identities.push_back({node, *id.vendor_id, *id.product_code, id.revision_min});
   };
-  config.identities.clear();
   for (std::size_t i = 0; i < 3; ++i) {
     config.drive_nodes[i] = bus.legs[i].node;
     config.drive_units[i] = bus.legs[i].units;
@@ -39,6 +53,8 @@ void describe(SimConfig& config, const canopen::BusDescription& bus) {
   }
   config.io_node = bus.strap_io.node;
   identify(bus.strap_io.node, bus.strap_io.identity);
+  config.force_node = bus.force_node ? bus.force_node->node : 0;
+  if (bus.force_node) identify(bus.force_node->node, bus.force_node->identity);
 }
 
 SimDevice::SimDevice(SimConfig config)
@@ -48,6 +64,7 @@ SimDevice::SimDevice(SimConfig config)
                                             config_.quick_stop_decel_m_s2, config_.geometry.stroke,
                                             config_.drive_units[i]);
   io_ = std::make_unique<SimIoNode>(config_.io_node);
+  if (config_.force_node != 0) force_ = std::make_unique<SimForceNode>(config_.force_node);
   const auto all = nodes();
   for (const std::uint8_t absent : config_.absent_nodes) {
     const auto it = std::find_if(all.begin(), all.end(),
@@ -62,6 +79,7 @@ SimDevice::SimDevice(SimConfig config)
   }
   for (std::size_t slot = 0; slot < all.size(); ++slot)
     if (present_[slot]) simulated_.push_back(all[slot]);
+  if (force_) simulated_.push_back(force_.get());
   for (const RefusedWrite& r : config_.refused_writes)
     for (SimNode* node : simulated_)
       if (node->id() == r.node) node->refuse_write(r);
@@ -76,10 +94,13 @@ SimDevice::SimDevice(SimConfig config)
   for (const SimIdentity& id : config_.identities) {
     const auto it = std::find_if(all.begin(), all.end(),
                                  [&id](const SimNode* n) { return n->id() == id.node; });
-    if (it == all.end())
+    SimNode* node = it != all.end()                     ? *it
+                    : force_ && force_->id() == id.node ? force_.get()
+                                                        : nullptr;
+    if (node == nullptr)
       throw std::invalid_argument("identity for node " + std::to_string(id.node) +
                                   ", which the device does not have");
-    (*it)->set_identity(id);
+    node->set_identity(id);
   }
 }
 
@@ -221,6 +242,7 @@ void SimDevice::update_mechanism(double dt_s) {
     if (drive.noise_sigma_n > 0.0) reported += drive.noise_sigma_n * unit_noise(rng_);
     if (drive.stuck) reported = drive.stuck_n;
     drive.set_force(reported);
+    if (force_) force_->set_force(static_cast<int>(i), reported);
   }
 }
 
@@ -261,6 +283,7 @@ void SimDevice::advance_to(double now_s, std::vector<can::Frame>& out) {
     moved = drives_[i]->free_run(now_s) || moved;
   }
   if (present_[3]) io_->advance_to(now_s, sent);
+  if (force_) force_->advance_to(now_s, sent);
   if (bus_off) {
     for (const can::Frame& f : lost_)
       if (canopen::decode_emcy(f)) held_.push_back(f);

@@ -1,6 +1,7 @@
 """A second device from its bus description alone (docs/can.md, "Bringing up a drive from its
 EDS"): docs/examples/second-device.toml differs from the default in node ids, identity, units
-(4096 increments per 5 mm), polarity (inverted), PDO numbers and homing method. `ankled run
+(4096 increments per 5 mm), polarity (inverted), PDO numbers, homing method and where the
+forces come from (a separate CiA 404-like measuring node). `ankled run
 --bus-config` runs a session on the simulator configured by the same file (in process, on
 simulated time, and as `ankle-sim --config` over the udp: bus) with the pose error of the
 default description within 0.01 deg; on the bus every PDO is the described one and none of the
@@ -61,9 +62,11 @@ def test_second_device_over_the_udp_bus(tmp_path):
             continue
         ids = {cob for _, cob, _ in read_trace(trace)}
         for node in (21, 22, 23):
-            # RPDO2 out; TPDO2 (position), TPDO3 (velocity), TPDO4 (force) back.
-            for cob in (0x300 + node, 0x280 + node, 0x380 + node, 0x480 + node):
+            # RPDO2 out; TPDO2 (position), TPDO3 (velocity) back; no TPDO4 (switched off).
+            for cob in (0x300 + node, 0x280 + node, 0x380 + node):
                 assert cob in ids, f"no frame 0x{cob:03X} on the bus"
+            assert 0x480 + node not in ids, f"node {node}'s TPDO4 is on"
+        assert 0x1A8 in ids, "the measuring node 40's TPDO1 (the three forces)"
         for cob in (0x201, 0x202, 0x203, 0x181, 0x182, 0x183, 0x20A, 0x18A):
             assert cob not in ids, f"the default's 0x{cob:03X} is on the bus"
         assert 0x21E in ids and 0x19E in ids, "the I/O node 30's RPDO1 and TPDO1"

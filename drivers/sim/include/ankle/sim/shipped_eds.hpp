@@ -14,8 +14,12 @@ namespace ankle::sim {
 [[nodiscard]] const canopen::Eds& drive_eds();
 /// ankle-sim-io.eds: the CiA 401 strap/stop I/O node.
 [[nodiscard]] const canopen::Eds& io_eds();
+/// ankle-sim-force.eds: a load-cell node measuring the three legs' forces apart from the
+/// drives (CiA 404-like: 0x7130:01–03, i16, 0.1 N), simulated when a bus description has one.
+[[nodiscard]] const canopen::Eds& force_eds();
 /// The files' text as compiled in.
 [[nodiscard]] std::string_view drive_eds_text() noexcept;
 [[nodiscard]] std::string_view io_eds_text() noexcept;
+[[nodiscard]] std::string_view force_eds_text() noexcept;
 
 }  // namespace ankle::sim

@@ -47,6 +47,9 @@ struct SimConfig {
   core::Geometry geometry = core::Geometry::paper_default();
   std::array<std::uint8_t, 3> drive_nodes{1, 2, 3};
   std::uint8_t io_node = 10;
+  /// A separate load-cell node (ankle-sim-force.eds) with this id; 0: none, the drives' own
+  /// load cells (0x2100) only. The drives' cells read on either way.
+  std::uint8_t force_node = 0;
   /// Each drive's increments per metre and per m/s and which way it counts (default: 1 µm,
   /// 1 µm/s, positive = longer).
   std::array<canopen::DriveUnits, 3> drive_units{};
@@ -72,12 +75,15 @@ struct SimConfig {
 
 /// Makes the simulated device the one a bus description describes: its node ids, the identity
 /// each node reports (where the description names vendor and product), and each drive's units
-/// and polarity (describe(config, canopen::BusDescription::simulated()) changes
-/// nothing). Throws std::invalid_argument for what the simulator cannot be (a force node).
+/// and polarity, and the separate load-cell node when it has one (its forces at 0x7130:01–03,
+/// i16, 0.1 N, as the simulator has them); describe(config,
+/// canopen::BusDescription::simulated()) changes nothing. Throws std::invalid_argument for a
+/// force input the simulator cannot give (another object, type or scale).
 void describe(SimConfig& config, const canopen::BusDescription& bus);
 
 class SimDrive;
 class SimIoNode;
+class SimForceNode;
 
 /// How long `master-loss` keeps the master's frames from reaching the nodes.
 inline constexpr double kMasterLossS = 1.0;
@@ -137,6 +143,7 @@ class SimDevice {
   core::Kinematics kinematics_;
   std::array<std::unique_ptr<SimDrive>, 3> drives_;
   std::unique_ptr<SimIoNode> io_;
+  std::unique_ptr<SimForceNode> force_;
   std::array<bool, 4> present_{true, true, true, true};  ///< by slot
   std::vector<SimNode*> simulated_;                      ///< the nodes not absent, in slot order
   std::vector<FaultSpec> pending_;
