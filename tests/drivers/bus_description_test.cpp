@@ -161,3 +161,40 @@ TEST(BusDescriptionUnits, ADriveInIncrementsMountedTheOtherWayRoundIsReadAndDriv
 
 }  // namespace
 }  // namespace ankle
+
+namespace ankle {
+namespace {
+
+TEST(BusDescriptionForce, TheLegsForcesAreReadFromASeparateMeasuringNode) {
+  canopen::MasterConfig config;
+  config.bus.force_node.emplace().node = 40;
+  for (int leg = 0; leg < 3; ++leg) {
+    canopen::ForceInput& f = config.bus.legs[static_cast<std::size_t>(leg)].force;
+    f.node = 40;
+    f.tpdo = 1;
+    f.object = {0x7130, static_cast<std::uint8_t>(leg + 1)};
+  }
+  sim::SimConfig sim_config;
+  sim::describe(sim_config, config.bus);
+  Robot robot(unique_bus("inproc"), config, sim_config);
+  robot.boot();
+  EXPECT_EQ(robot.master().slot_count(), 5);
+  EXPECT_EQ(robot.master().node_of(4), 40);
+  robot.run(100);
+  double truth_n[3] = {};
+  robot.sim().inspect([&](const sim::SimDevice& d) {
+    for (int i = 0; i < 3; ++i)
+      truth_n[i] = d.leg_force_n(i);
+  });
+  for (int i = 0; i < 3; ++i) {
+    const canopen::DriveFeedback& fb = robot.master().drive(i);
+    EXPECT_GE(fb.force_count, 90u) << "leg " << i + 1;
+    EXPECT_EQ(fb.force_missed_cycles, 0u) << "leg " << i + 1;
+    EXPECT_NEAR(fb.force_n(), truth_n[i], 1.0) << "leg " << i + 1;
+  }
+  // The drives' own TPDO2 now carries only the velocity: 4 bytes.
+  EXPECT_EQ(robot.find(EventKind::pdo_length), nullptr);
+}
+
+}  // namespace
+}  // namespace ankle
