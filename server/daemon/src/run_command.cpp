@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "ankle/cli/args.hpp"
+#include "ankle/config/daemon_config.hpp"
 #include "ankle/config/geometry_toml.hpp"
 #include "ankle/control/control_loop.hpp"
 #include "ankle/core/metrics.hpp"
@@ -38,10 +39,10 @@ std::string login_name() {
 }
 
 /// `ankled run`'s sink: what its report and CSV need, and the notifications for DDS (the same
-/// topics and JSON as the daemon's hub publishes, from the same SessionMonitor).
+/// typed notifications as the daemon's hub publishes, from the same SessionMonitor).
 class RunReport final : public session::SessionSink {
  public:
-  using Notify = std::function<void(const std::string& topic, const nlohmann::json& params)>;
+  using Notify = std::function<void(const session::Notification& notification)>;
   explicit RunReport(Notify notify) : notify_(std::move(notify)) {}
 
   /// The safety events from the session's start on (not the start-up latch before it).
@@ -63,8 +64,8 @@ class RunReport final : public session::SessionSink {
   double max_tracking_error_mm_ = 0.0;
 
  private:
-  void notify(const std::string& topic, const nlohmann::json& params) override {
-    if (notify_) notify_(topic, params);
+  void notify(session::Notification notification) override {
+    if (notify_) notify_(notification);
   }
   void acknowledged(const control::LoopEvent& ack) override {
     if (ack.rejection != control::Rejection::none)
@@ -75,13 +76,12 @@ class RunReport final : public session::SessionSink {
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override {
     rows_.push_back(session::recorded_row(s, a.info.axis(), 0.0));
   }
-  void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> /*session_id*/,
-                    const nlohmann::json& /*notification*/) override {
+  void safety_event(const safety::SafetyEvent& e,
+                    const store::SafetyEventRecord& /*record*/) override {
     safety_.push_back(e);
   }
   void finished(const session::MonitoredSession& a, const std::string& /*reason*/,
-                double /*elapsed_s*/, double /*ended_unix_s*/,
-                const nlohmann::json& /*assessment_result*/) override {
+                double /*elapsed_s*/, double /*ended_unix_s*/) override {
     keep(a);
   }
   Notify notify_;
@@ -154,6 +154,9 @@ void RunOptions::add_to(CLI::App& app) {
   app.add_option("--can-log", can_log, "write the bus traffic as a candump log");
   app.add_option("--telemetry-csv", telemetry_csv, "write the measured motion as CSV");
   app.add_option("--geometry", geometry_path, "geometry TOML (default: the paper's prototype)");
+  app.add_option("--bus-config", bus_config,
+                 "an ankled configuration file whose [[bus.node]] tables describe the bus "
+                 "(default: the built-in description of the simulated device)");
   app.add_option("--rate-hz", rate_hz, "control loop rate, " + loop_rate_range() + " Hz")
       ->capture_default_str();
   app.add_option("--feedback-timeout-ms", feedback_timeout_ms,
@@ -199,6 +202,7 @@ int run_session(const RunOptions& o) {
   d.can_log_path = o.can_log;
   d.rate_hz = o.rate_hz;
   if (!o.geometry_path.empty()) d.geometry = config::load_geometry_file(o.geometry_path);
+  if (!o.bus_config.empty()) d.bus = config::load_bus_description(o.bus_config);
   d.sim.patient.end_of_range = sim::PatientParameters::default_end_of_range(d.geometry.rom);
   d.limits = safety::device_limits(d.geometry, d.limits);  // the file's ROM and stroke
   std::vector<sim::FaultSpec> faults;
@@ -231,10 +235,7 @@ int run_session(const RunOptions& o) {
   dds_setup.security_dir = o.dds_security_dir;
   const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, o.can_uri.empty(), o.can_uri);
   RunReport::Notify notify;
-  if (dds)
-    notify = [p = dds.get()](const std::string& topic, const nlohmann::json& params) {
-      p->notify(topic, params);
-    };
+  if (dds) notify = [p = dds.get()](const session::Notification& n) { p->notify(n); };
 
   DeviceStack device(d);
   LoopDriver driver(device, o.fast ? LoopDriver::Clock::simulated : LoopDriver::Clock::monotonic);

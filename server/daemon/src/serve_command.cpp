@@ -101,6 +101,7 @@ int serve(const ServeOptions& o) {
   d.rate_hz = c.rate_hz;
   d.master_heartbeat_consumer_ms = c.master_heartbeat_consumer_ms;
   d.geometry = c.geometry;
+  d.bus = c.bus;
   d.limits = c.limits;
   control::LoopOptions lo;
   lo.try_sched_fifo = c.sched_fifo;
@@ -128,9 +129,7 @@ int serve(const ServeOptions& o) {
   const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, c.can.empty(), c.can);
   DeviceService device(d, lo, db);
   if (dds)
-    (void)device.subscribe([p = dds.get()](const std::string& topic, const nlohmann::json& params) {
-      p->notify(topic, params);
-    });
+    (void)device.subscribe([p = dds.get()](const session::Notification& n) { p->notify(n); });
   ApiOptions ao;
   ao.web_dir = c.web_dir;
   ao.token_lifetime_s = c.token_lifetime_s;
