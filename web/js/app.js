@@ -124,16 +124,11 @@ $("#estop").addEventListener("click", () => {
 /// A new session for the browsed patient (or, for Run again, the run's patient): `program` is
 /// {plan} for therapy, {assessment} for a range assessment.
 // A double tap makes one session: a second tap while the first is on its way is dropped, and
-// the same request repeated within a few seconds carries the same Idempotency-Key, so that the
-// server answers it with the first session (docs/api.md).
-let creating = false, lastCreate = { body: "", key: "", at: 0 };
-function idempotencyKey(body) {
-  const text = JSON.stringify(body);
-  if (text !== lastCreate.body || Date.now() - lastCreate.at > 5000)
-    // getRandomValues, not randomUUID: the tablet may reach the robot over plain HTTP.
-    lastCreate = { body: text, key: [...crypto.getRandomValues(new Uint8Array(16))].map((b) => b.toString(16).padStart(2, "0")).join(""), at: Date.now() };
-  return lastCreate.key;
-}
+// the request carries an Idempotency-Key of its own, so that a repeat of it (a resend after a
+// lost answer) gets the first session back from the server (docs/api.md).
+let creating = false;
+// getRandomValues, not randomUUID: the tablet may reach the robot over plain HTTP.
+const newIdempotencyKey = () => [...crypto.getRandomValues(new Uint8Array(16))].map((b) => b.toString(16).padStart(2, "0")).join("");
 async function createSession(program, durationS, onError, patient = state.patient) {
   if (state.run && MOVING.has(state.run.state)) {
     onError({ message: `session ${state.run.id} is still running: stop it first` });
@@ -143,7 +138,7 @@ async function createSession(program, durationS, onError, patient = state.patien
   creating = true;
   try {
     const body = { patient_id: patient.id, ...program };
-    const s = await post("/sessions", body, { "Idempotency-Key": idempotencyKey(body) });
+    const s = await post("/sessions", body, { "Idempotency-Key": newIdempotencyKey() });
     adoptRun(s, patient, durationS);
     claim(s.id);
     live.takeControl();  // this tablet's keep-alives now feed the dead-man
