@@ -42,6 +42,7 @@ export function workflowTests() {
   });
 
   test("issue 28 finding 9: 'Use this plan' opens Run with Start in view; a double tap creates one session", async () => {
+    if (!(await page.locator("#app-view").isVisible())) await login();
     const p = await patient(PW, { plantarflexion: 15, dorsiflexion: 10 });
     for (const [w, h] of [[800, 1280], [1280, 800]]) {
       await page.setViewportSize({ width: w, height: h });
