@@ -215,12 +215,12 @@ TEST_F(ApiRoutes, EstopNeedsNoTokenAndIsAuditedAfterTheAnswer) {
   EXPECT_EQ(audit[0]["username"], "-");
 }
 
-TEST(ApiLane, FromTheRouteRegistration) {
-  auto lane = [](const char* method, const char* path) {
+TEST_F(ApiRoutes, LaneFromTheRouteRegistration) {
+  auto lane = [this](const char* method, const char* path) {
     HttpRequest r;
     r.method = method;
     r.path = path;
-    return ankle::daemon::Api::lane(r);
+    return api_->lane(r);
   };
   EXPECT_EQ(lane("POST", "/api/v1/device/estop"), Lane::io);
   EXPECT_EQ(lane("POST", "/api//v1/device/estop/"), Lane::io);
@@ -249,6 +249,12 @@ HttpResponse tag_a(routes::Call&) {
 HttpResponse tag_b(routes::Call&) {
   return {200, "text/plain", "b", {}};
 }
+/// Whether a route's handler is the function `f`.
+bool handled_by(const routes::Router::Route* route, HttpResponse (*f)(routes::Call&)) {
+  using Function = HttpResponse (*)(routes::Call&);
+  const Function* held = route != nullptr ? route->handler.target<Function>() : nullptr;
+  return held != nullptr && *held == f;
+}
 
 TEST(Router, MostSpecificPatternThenMethodThenAny) {
   routes::Router r;
@@ -267,8 +273,8 @@ TEST(Router, MostSpecificPatternThenMethodThenAny) {
   EXPECT_EQ(m.pattern->allowed, "GET");
   m = r.find("POST", {"x", "1", "other"});
   ASSERT_NE(m.route, nullptr);
-  EXPECT_EQ(m.route->handler, &tag_a);
-  EXPECT_EQ(r.find("DELETE", {"y"}).route->handler, &tag_a);
+  EXPECT_TRUE(handled_by(m.route, tag_a));
+  EXPECT_TRUE(handled_by(r.find("DELETE", {"y"}).route, tag_a));
   EXPECT_EQ(r.find("GET", {"x", "1"}).pattern, nullptr);
   // Every method of the pattern, whatever the order the resources registered them in.
   EXPECT_EQ(r.find("PUT", {"z"}).pattern->allowed, "GET or PATCH");

@@ -183,7 +183,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   r.remote = "127.0.0.1";
   if (too_long_plan(r.body)) return -1;
 
-  const Lane lane = ankle::daemon::Api::lane(r);
+  const Lane lane = g_world->api->lane(r);
   HttpResponse res;
   try {
     res = g_world->api->handle(r);

@@ -1,47 +1,45 @@
-// The API's dispatcher (api.hpp): the route table every resource registers into, tokens and
-// roles, errors to their JSON body, the audit entry of each answered request.
+// The API's dispatcher (api.hpp): the components (components.hpp), each registering its own
+// routes into the route table, tokens and roles, errors to their JSON body, the audit entry of
+// each answered request.
 #include "ankle/api/api.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 
 #include "ankle/device/log.hpp"
 #include "ankle/service/boot_refusal.hpp"
+#include "components.hpp"
 #include "routes.hpp"
-#include "ws_hub.hpp"
 
 namespace ankle::daemon {
 namespace routes {
-namespace {
+/// What the Api owns: the context the components share, the components, and the route table
+/// they registered into (each its own routes; the order is of no account: the most specific
+/// pattern wins, a 405 names every method of its pattern).
+struct Parts {
+  Parts(DeviceService& device_service, store::Store& store, ApiOptions options)
+      : context{device_service, store, std::move(options)},
+        ws(context),
+        auth([this](const std::string& token) { ws.logged_out(token); }),
+        device(context) {
+    const std::array<Component*, 3> own{&ws, &auth, &device};
+    for (Component* c : own)
+      c->add_routes(router);
+    for (RoutesOnly& c : resources)
+      c.add_routes(router);
+  }
 
-/// Built once, on first use (the Api's constructor: not on an I/O thread). Each resource adds
-/// its own endpoints; the order is of no account (the most specific pattern wins, a 405 names
-/// every method of its pattern).
-const Router& router() {
-  static const Router kTable = [] {
-    Router r;
-    add_auth_routes(r);
-    add_device_routes(r);
-    add_patient_routes(r);
-    add_plan_routes(r);
-    add_assessment_routes(r);
-    add_session_routes(r);
-    add_user_routes(r);
-    add_audit_routes(r);
-    add_ws_routes(r);
-    return r;
-  }();
-  return kTable;
-}
-
-}  // namespace
-
-Services::Services(DeviceService& d, store::Store& s, ApiOptions o)
-    : device(d), device_body(d), store(s), options(std::move(o)), hub(std::make_shared<WsHub>(d)) {
-  hub->attach();
-}
-
-Services::~Services() = default;
+  Context context;
+  WsComponent ws;
+  AuthComponent auth;
+  DeviceComponent device;
+  std::array<RoutesOnly, 6> resources{
+      RoutesOnly(add_patient_routes),    RoutesOnly(add_plan_routes),
+      RoutesOnly(add_assessment_routes), RoutesOnly(add_session_routes),
+      RoutesOnly(add_user_routes),       RoutesOnly(add_audit_routes)};
+  Router router;  ///< last: destroyed first, before the components its handlers call
+};
 
 void Call::need(Role role) const {
   const bool ok = role == Role::observer || user->role == Role::admin ||
@@ -106,40 +104,30 @@ using routes::ApiError;
 using routes::fail;
 
 Api::Api(DeviceService& device, store::Store& store, ApiOptions options)
-    : services_(std::make_unique<routes::Services>(device, store, std::move(options))) {
-  (void)routes::router();
-}
+    : parts_(std::make_unique<routes::Parts>(device, store, std::move(options))) {}
 
 Api::~Api() = default;
 
 void Api::set_http_metrics(std::function<std::string()> f) {
-  services_->http_metrics = std::move(f);
+  parts_->device.set_http_metrics(std::move(f));
 }
 
-Lane Api::lane(const HttpRequest& r) {
+Lane Api::lane(const HttpRequest& r) const {
   // The same dispatch as handle() and route(), so that no spelling of a heavy route runs light.
   if (!routes::is_api_path(r.path)) return Lane::light;
   const auto segments = routes::v1_segments(r.path);
   if (!segments) return Lane::light;
-  const routes::Router::Match m = routes::router().find(r.method, *segments);
+  const routes::Router::Match m = parts_->router.find(r.method, *segments);
   return m.route != nullptr ? m.route->lane : Lane::light;
 }
 
 std::optional<HttpResponse> Api::answer_at_once(const HttpRequest& r) {
-  // Two hub periods: GET /device is never older than it would be built on a worker by more.
-  constexpr double max_age_s = 0.02;
-  if (r.method != "GET" || r.path != "/api/v1/device" || !r.body.empty()) return std::nullopt;
-  // Any role may read the device. No "Bearer " prefix gives an empty token, which no cache
-  // holds; an unknown, expired or not yet cached token goes the long way (401, or cached).
-  if (!services_->store.cached_user_for_token(routes::bearer_token(r))) return std::nullopt;
-  const std::shared_ptr<const std::string> body = services_->device_body.current(max_age_s);
-  if (!body) return std::nullopt;
-  return HttpResponse{200, "application/json", *body, {}};
+  return parts_->device.answer_at_once(r);
 }
 
 bool Api::authenticated(const HttpRequest& r) {
   // On an I/O thread: the token cache only, and only when the store is free at once.
-  return services_->store.cached_user_for_token(routes::bearer_token(r)).has_value();
+  return parts_->context.store.cached_user_for_token(routes::bearer_token(r)).has_value();
 }
 
 HttpResponse Api::handle(const HttpRequest& r) {
@@ -148,7 +136,7 @@ HttpResponse Api::handle(const HttpRequest& r) {
   HttpResponse res;
   std::string outcome;
   try {
-    res = api ? route(r, ctx) : routes::serve_static(services_->options.web_dir, r);
+    res = api ? route(r, ctx) : routes::serve_static(parts_->context.options.web_dir, r);
   } catch (const ApiError& e) {
     res = routes::error_response(e);
     outcome = e.code;
@@ -165,7 +153,7 @@ HttpResponse Api::handle(const HttpRequest& r) {
     outcome = "internal";
   }
   if (api && r.method != "GET" && r.method != "HEAD" && !ctx.quiet) {
-    store::Store& store = services_->store;
+    store::Store& store = parts_->context.store;
     if (ctx.deferred) {
       // The e-stop's entry, written by a light worker once the answer is out (HttpResponse::
       // after); there the user may be looked up even when the token cache could not say.
@@ -186,7 +174,7 @@ HttpResponse Api::handle(const HttpRequest& r) {
 HttpResponse Api::route(const HttpRequest& r, routes::AuditContext& ctx) {
   const auto segments = routes::v1_segments(r.path);
   if (!segments) fail(404, "not_found", "no such endpoint");
-  const routes::Router::Match m = routes::router().find(r.method, *segments);
+  const routes::Router::Match m = parts_->router.find(r.method, *segments);
   const routes::Router::Pattern* pattern = m.pattern;
   // Open routes (health, login, the e-stop) answer before the token is looked at; everything
   // else, an unknown path included, needs one.
@@ -195,19 +183,20 @@ HttpResponse Api::route(const HttpRequest& r, routes::AuditContext& ctx) {
   if (pattern == nullptr || pattern->access != routes::Access::open) {
     if (r.authorization.rfind("Bearer ", 0) != 0) fail(401, "unauthorized", "missing bearer token");
     token = routes::bearer_token(r);
-    user = services_->store.user_for_token(token);
+    user = parts_->context.store.user_for_token(token);
     if (!user) fail(401, "unauthorized", "invalid or expired token");
     ctx.username = user->name;
   }
   if (pattern == nullptr) fail(404, "not_found", "no such endpoint");
-  routes::Call call{r, *segments, *services_, ctx, *pattern, std::move(user), std::move(token)};
+  routes::Call call{r,        *segments,       parts_->context, ctx,
+                    *pattern, std::move(user), std::move(token)};
   if (m.route == nullptr) call.wrong_method();
   return m.route->handler(call);
 }
 
 std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> Api::accept_websocket(
     const HttpRequest& r) {
-  return routes::accept_websocket(*services_, r);
+  return parts_->ws.accept(r);
 }
 
 }  // namespace ankle::daemon

@@ -1,8 +1,7 @@
-// POST /auth/login, /auth/logout and /auth/ws-ticket: tokens, the login back-off per (user,
-// address) and per address, the password lane, and the single-use WebSocket tickets with their
-// caps (docs/security.md).
+// The auth component: POST /auth/login and /auth/logout, tokens, the login back-off per (user,
+// address) and per address, and the password lane (docs/security.md). The WebSocket tickets
+// are the WebSocket component's (ws_routes.cpp).
 #include <pthread.h>
-#include <sodium.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -10,20 +9,11 @@
 #include <utility>
 
 #include "ankle/device/log.hpp"
+#include "components.hpp"
 #include "routes.hpp"
-#include "ws_hub.hpp"
 
 namespace ankle::daemon::routes {
 namespace {
-
-std::string random_hex(std::size_t bytes) {
-  std::vector<unsigned char> raw(bytes);
-  randombytes_buf(raw.data(), raw.size());
-  std::string hex(bytes * 2 + 1, '\0');
-  sodium_bin2hex(hex.data(), hex.size(), raw.data(), raw.size());
-  hex.pop_back();
-  return hex;
-}
 
 /// The answer while another password is being checked: no worker waits for the lane.
 HttpResponse lane_busy() {
@@ -31,56 +21,6 @@ HttpResponse lane_busy() {
       error_response({503, "busy", "another login is being checked: try again in a second", {}});
   res.headers.emplace_back("Retry-After", "1");
   return res;
-}
-
-HttpResponse login(Call& c) {
-  const HttpRequest& r = c.request;
-  const json body = ankle::json::parse_body(r.body);
-  const std::string name = ankle::json::text(body, "username", 64, true);
-  const std::string password = ankle::json::text(body, "password", 1024, true);
-  // No account has a name outside the rules (store::valid_user_name), so such a name needs no
-  // check; in the audit it is escaped (a control character, a spreadsheet formula).
-  const bool possible = store::valid_user_name(name);
-  // Until the login succeeds the name is only what someone typed: aggregated in the audit.
-  c.audit.username = possible ? name : log::escape(name);
-  c.audit.unverified_name = true;
-  c.api.logins.check(name, r.remote, std::chrono::steady_clock::now());
-  std::optional<store::User> user;
-  if (possible &&
-      !c.api.passwords.run([&] { user = c.api.store.check_password(name, password); })) {
-    // Counted against the address like a failure: a flood whose logins mostly find the lane
-    // busy waits then too, and leaves the lane to other addresses.
-    c.api.logins.refused(r.remote, std::chrono::steady_clock::now());
-    return lane_busy();
-  }
-  if (!user) {
-    // The wait counts from the answer, not the request: checking a password takes time
-    // (argon2, longer on a loaded machine), and the next guess comes after the answer.
-    c.api.logins.failed(name, r.remote, std::chrono::steady_clock::now(),
-                        c.api.options.login_failures_per_minute);
-    log::warn("login_failed", {{"user", name}, {"remote", r.remote}});
-    fail(401, "bad_credentials", "wrong user name or password");
-  }
-  c.api.logins.succeeded(name, r.remote, std::chrono::steady_clock::now());
-  c.audit.unverified_name = false;
-  const store::IssuedToken t = c.api.store.issue_token(*user, c.api.options.token_lifetime_s);
-  return json_response(200, {{"token", t.token},
-                             {"role", std::string(store::to_string(user->role))},
-                             {"username", user->name},
-                             {"expires_at", t.expires_at}});
-}
-
-HttpResponse logout(Call& c) {
-  c.api.store.revoke_token(c.token);
-  c.api.tickets.revoke(c.token);    // its WebSocket tickets die with it,
-  c.api.hub->close_token(c.token);  // and so do the WebSockets opened with them
-  return json_response(200, {{"ok", true}});
-}
-
-HttpResponse ws_ticket(Call& c) {
-  const double lifetime_s = c.api.options.ticket_lifetime_s;
-  const std::string ticket = c.api.tickets.issue(*c.user, c.token, lifetime_s);
-  return json_response(200, {{"ticket", ticket}, {"expires_in_s", lifetime_s}});
 }
 
 /// 429 until `blocked_until`; `whose` failures they were.
@@ -196,52 +136,52 @@ void PasswordLane::work() {
   }
 }
 
-std::string Tickets::issue(const store::User& user, const std::string& token, double lifetime_s) {
-  std::string ticket = random_hex(24);
-  const std::lock_guard lock(mutex_);
-  const auto now = std::chrono::steady_clock::now();
-  std::size_t of_token = 0, of_user = 0;
-  for (auto it = tickets_.begin(); it != tickets_.end();) {
-    if (it->second.expires < now) {
-      it = tickets_.erase(it);
-      continue;
-    }
-    of_token += it->second.token == token ? 1 : 0;
-    of_user += it->second.user.id == user.id ? 1 : 0;
-    ++it;
+HttpResponse AuthComponent::login(Call& c) {
+  const HttpRequest& r = c.request;
+  const json body = ankle::json::parse_body(r.body);
+  const std::string name = ankle::json::text(body, "username", 64, true);
+  const std::string password = ankle::json::text(body, "password", 1024, true);
+  // No account has a name outside the rules (store::valid_user_name), so such a name needs no
+  // check; in the audit it is escaped (a control character, a spreadsheet formula).
+  const bool possible = store::valid_user_name(name);
+  // Until the login succeeds the name is only what someone typed: aggregated in the audit.
+  c.audit.username = possible ? name : log::escape(name);
+  c.audit.unverified_name = true;
+  logins_.check(name, r.remote, std::chrono::steady_clock::now());
+  std::optional<store::User> user;
+  if (possible && !passwords_.run([&] { user = c.api.store.check_password(name, password); })) {
+    // Counted against the address like a failure: a flood whose logins mostly find the lane
+    // busy waits then too, and leaves the lane to other addresses.
+    logins_.refused(r.remote, std::chrono::steady_clock::now());
+    return lane_busy();
   }
-  if (of_token >= kPerToken)
-    fail(429, "too_many_tickets", "too many unused WebSocket tickets for this login");
-  if (of_user >= kPerUser)
-    fail(429, "too_many_tickets", "too many unused WebSocket tickets for this user");
-  if (tickets_.size() >= kInAll) fail(429, "too_many_tickets", "too many unused WebSocket tickets");
-  tickets_[ticket] = {user, token,
-                      now + std::chrono::milliseconds(static_cast<int>(lifetime_s * 1000))};
-  return ticket;
-}
-
-std::optional<std::pair<store::User, std::string>> Tickets::take(const std::string& ticket) {
-  const std::lock_guard lock(mutex_);
-  const auto t = tickets_.find(ticket);
-  if (t == tickets_.end() || t->second.expires < std::chrono::steady_clock::now()) {
-    if (t != tickets_.end()) tickets_.erase(t);
-    return std::nullopt;
+  if (!user) {
+    // The wait counts from the answer, not the request: checking a password takes time
+    // (argon2, longer on a loaded machine), and the next guess comes after the answer.
+    logins_.failed(name, r.remote, std::chrono::steady_clock::now(),
+                   c.api.options.login_failures_per_minute);
+    log::warn("login_failed", {{"user", name}, {"remote", r.remote}});
+    fail(401, "bad_credentials", "wrong user name or password");
   }
-  std::pair<store::User, std::string> out{t->second.user, t->second.token};
-  tickets_.erase(t);  // single use
-  return out;
+  logins_.succeeded(name, r.remote, std::chrono::steady_clock::now());
+  c.audit.unverified_name = false;
+  const store::IssuedToken t = c.api.store.issue_token(*user, c.api.options.token_lifetime_s);
+  return json_response(200, {{"token", t.token},
+                             {"role", std::string(store::to_string(user->role))},
+                             {"username", user->name},
+                             {"expires_at", t.expires_at}});
 }
 
-void Tickets::revoke(const std::string& token) {
-  const std::lock_guard lock(mutex_);
-  for (auto it = tickets_.begin(); it != tickets_.end();)
-    it = it->second.token == token ? tickets_.erase(it) : std::next(it);
+HttpResponse AuthComponent::logout(Call& c) {
+  c.api.store.revoke_token(c.token);
+  logged_out_(c.token);  // its WebSocket tickets and WebSockets die with it
+  return json_response(200, {{"ok", true}});
 }
 
-void add_auth_routes(Router& router) {
-  router.add("POST", {"auth", "login"}, Lane::light, login, Access::open);
-  router.add("POST", {"auth", "logout"}, Lane::light, logout);
-  router.add("POST", {"auth", "ws-ticket"}, Lane::light, ws_ticket);
+void AuthComponent::add_routes(Router& router) {
+  router.add(
+      "POST", {"auth", "login"}, Lane::light, [this](Call& c) { return login(c); }, Access::open);
+  router.add("POST", {"auth", "logout"}, Lane::light, [this](Call& c) { return logout(c); });
 }
 
 }  // namespace ankle::daemon::routes

@@ -1,11 +1,10 @@
-// What a REST route works with: the services behind the API (Services), one request on its
-// way through a route (Call) with what the audit log records of it, and the answers every
-// resource writes the same way.
+// What a REST route works with: what every component shares (Context: the device, the store,
+// the options; the state of one feature belongs to its component, components.hpp), one request
+// on its way through a route (Call) with what the audit log records of it, and the answers
+// every resource writes the same way.
 #pragma once
 
 #include <cstdint>
-#include <functional>
-#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -17,10 +16,7 @@
 #include "ankle/json/api_input.hpp"
 #include "ankle/service/device_service.hpp"
 #include "ankle/store/store.hpp"
-#include "device_body.hpp"
-#include "login_throttle.hpp"
 #include "router.hpp"
-#include "tickets.hpp"
 
 namespace ankle::daemon::routes {
 
@@ -29,24 +25,11 @@ using ankle::json::fail;
 using nlohmann::json;
 using store::Role;
 
-class WsHub;
-
-/// Everything the routes work on, owned by the Api.
-struct Services {
-  Services(DeviceService& d, store::Store& s, ApiOptions o);
-  ~Services();
-  Services(const Services&) = delete;
-  Services& operator=(const Services&) = delete;
-
+/// What the components share, owned by the Api: no feature's state (that is its component's).
+struct Context {
   DeviceService& device;
-  DeviceBodyCache device_body;
   store::Store& store;
   ApiOptions options;
-  std::shared_ptr<WsHub> hub;
-  std::function<std::string()> http_metrics;
-  LoginGuard logins;
-  PasswordLane passwords;
-  Tickets tickets;
 };
 
 /// What the audit log records of a request, filled in by the route.
@@ -65,7 +48,7 @@ struct AuditContext {
 struct Call {
   const HttpRequest& request;
   const std::vector<std::string>& path;  ///< the segments after /api/v1
-  Services& api;
+  Context& api;
   AuditContext& audit;
   const Router::Pattern& pattern;
   std::optional<store::User> user;  ///< on token routes

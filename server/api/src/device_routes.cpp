@@ -1,15 +1,15 @@
-// The device and the server: health, the OpenAPI document, metrics, the device's state and
-// limits, the e-stop, keep-alives and the reset/home/disable commands.
+// The device component: health, the OpenAPI document, metrics, the device's state and limits,
+// the e-stop, keep-alives and the reset/home/disable commands; GET /device's body cache and
+// the e-stop's once-per-minute audit of refusals are its state.
 #include <chrono>
 #include <cmath>
-#include <map>
-#include <mutex>
 
 #include "ankle/core/transfer.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/device/log.hpp"
 #include "ankle/http/prometheus_text.hpp"
 #include "ankle/json/core_json.hpp"
+#include "components.hpp"
 #include "device_json.hpp"
 #include "openapi.hpp"
 #include "origin.hpp"
@@ -41,63 +41,6 @@ std::string estop_user(store::Store& store, const HttpRequest& r) {
   if (r.authorization.empty()) return "-";
   const auto user = store.cached_user_for_token(bearer_token(r));
   return user ? user->name : "?";
-}
-
-/// Which refusals are recorded: one per address and minute, so that a page that sends the
-/// e-stop over and over fills neither the audit table nor the log. Never waits (the e-stop
-/// runs on an I/O thread): when another I/O thread holds it, the refusal goes unrecorded.
-class OncePerMinute {
- public:
-  bool first(const std::string& address, std::chrono::steady_clock::time_point now) {
-    constexpr std::size_t max_addresses = 4096;
-    const std::unique_lock lock(mutex_, std::try_to_lock);
-    if (!lock.owns_lock()) return false;
-    if (last_.size() >= max_addresses && !last_.contains(address)) {
-      std::erase_if(last_, [&](const auto& kv) { return now - kv.second >= kMinute; });
-      if (last_.size() >= max_addresses) last_.clear();
-    }
-    const auto [it, added] = last_.try_emplace(address, now);
-    if (!added && now - it->second < kMinute) return false;
-    it->second = now;
-    return true;
-  }
-
- private:
-  static constexpr std::chrono::minutes kMinute{1};
-  std::mutex mutex_;
-  std::map<std::string, std::chrono::steady_clock::time_point> last_;
-};
-
-// The emergency stop: no token needed (stopping is always safe; an expired tablet must still
-// stop), never queued (an atomic the loop reads at the start of its next cycle). It runs on an
-// I/O thread (Lane::io): nothing here may wait for a lock, so the user is named only when the
-// store answers at once (docs/security.md). A page of another site is refused (403): its stop
-// would deny therapy to a patient, while a tablet's own page or a button is never refused
-// (docs/safety.md).
-HttpResponse estop(Call& c) {
-  const bool allowed = origin_allowed(c.api.options, c.request);
-  if (allowed) c.api.device.estop();  // first: what follows only records it
-  c.audit.username = estop_user(c.api.store, c.request);
-  c.audit.deferred = true;
-  if (!allowed) {
-    static OncePerMinute refusals;
-    c.audit.quiet = !refusals.first(c.request.remote, std::chrono::steady_clock::now());
-    if (!c.audit.quiet) {
-      c.audit.detail = "origin " + c.request.origin.substr(0, 200);
-      log::warn("estop_refused", {{"remote", c.request.remote},
-                                  {"origin", c.request.origin.substr(0, 200)},
-                                  {"user", c.audit.username}});
-    }
-    fail(403, "bad_origin",
-         "an e-stop from another site's page is refused: use the device's own page or a stop "
-         "button");
-  }
-  log::warn("estop", {{"remote", c.request.remote}, {"user", c.audit.username}});
-  return json_response(200, {{"ok", true}});
-}
-
-HttpResponse device(Call& c) {
-  return {200, "application/json", *c.api.device_body.build(), {}};
 }
 
 // What a plan may ask of this device: the UI states these ranges next to its fields.
@@ -181,25 +124,69 @@ std::string device_metrics_text(const DeviceMetrics& m) {
   return out;
 }
 
-HttpResponse metrics(Call& c) {
+}  // namespace
+
+// The emergency stop: no token needed (stopping is always safe; an expired tablet must still
+// stop), never queued (an atomic the loop reads at the start of its next cycle). It runs on an
+// I/O thread (Lane::io): nothing here may wait for a lock, so the user is named only when the
+// store answers at once (docs/security.md). A page of another site is refused (403): its stop
+// would deny therapy to a patient, while a tablet's own page or a button is never refused
+// (docs/safety.md).
+HttpResponse DeviceComponent::estop(Call& c) {
+  const bool allowed = origin_allowed(c.api.options, c.request);
+  if (allowed) c.api.device.estop();  // first: what follows only records it
+  c.audit.username = estop_user(c.api.store, c.request);
+  c.audit.deferred = true;
+  if (!allowed) {
+    c.audit.quiet = !estop_refusals_.first(c.request.remote, std::chrono::steady_clock::now());
+    if (!c.audit.quiet) {
+      c.audit.detail = "origin " + c.request.origin.substr(0, 200);
+      log::warn("estop_refused", {{"remote", c.request.remote},
+                                  {"origin", c.request.origin.substr(0, 200)},
+                                  {"user", c.audit.username}});
+    }
+    fail(403, "bad_origin",
+         "an e-stop from another site's page is refused: use the device's own page or a stop "
+         "button");
+  }
+  log::warn("estop", {{"remote", c.request.remote}, {"user", c.audit.username}});
+  return json_response(200, {{"ok", true}});
+}
+
+HttpResponse DeviceComponent::device(Call&) {
+  return {200, "application/json", *body_.build(), {}};
+}
+
+HttpResponse DeviceComponent::metrics(Call& c) {
   std::string body = device_metrics_text(c.api.device.metrics());
-  if (c.api.http_metrics) body += c.api.http_metrics();
+  if (http_metrics_) body += http_metrics_();
   return {200, "text/plain; version=0.0.4", body, {}};
 }
 
-}  // namespace
+std::optional<HttpResponse> DeviceComponent::answer_at_once(const HttpRequest& r) const {
+  // Two hub periods: GET /device is never older than it would be built on a worker by more.
+  constexpr double max_age_s = 0.02;
+  if (r.method != "GET" || r.path != "/api/v1/device" || !r.body.empty()) return std::nullopt;
+  // Any role may read the device. No "Bearer " prefix gives an empty token, which no cache
+  // holds; an unknown, expired or not yet cached token goes the long way (401, or cached).
+  if (!context_.store.cached_user_for_token(bearer_token(r))) return std::nullopt;
+  const std::shared_ptr<const std::string> body = body_.current(max_age_s);
+  if (!body) return std::nullopt;
+  return HttpResponse{200, "application/json", *body, {}};
+}
 
-void add_device_routes(Router& router) {
+void DeviceComponent::add_routes(Router& router) {
   router.add("GET", {"health"}, Lane::light, health, Access::open);
   router.add("GET", {"openapi.json"}, Lane::light, openapi, Access::open);
-  router.add("POST", {"device", "estop"}, Lane::io, estop, Access::open);
-  router.add("GET", {"device"}, Lane::light, device);
+  router.add(
+      "POST", {"device", "estop"}, Lane::io, [this](Call& c) { return estop(c); }, Access::open);
+  router.add("GET", {"device"}, Lane::light, [this](Call& c) { return device(c); });
   router.add("GET", {"device", "limits"}, Lane::light, limits);
   router.add("POST", {"device", "keepalive"}, Lane::light, keepalive);
   router.add("POST", {"device", "reset"}, Lane::light, command);
   router.add("POST", {"device", "home"}, Lane::light, command);
   router.add("POST", {"device", "disable"}, Lane::light, command);
-  router.add("GET", {"metrics"}, Lane::heavy, metrics);
+  router.add("GET", {"metrics"}, Lane::heavy, [this](Call& c) { return metrics(c); });
 }
 
 }  // namespace ankle::daemon::routes

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <utility>
 
 namespace ankle::daemon::routes {
 namespace {
@@ -42,7 +43,7 @@ void Router::add(std::string_view method, std::initializer_list<std::string_view
   if (std::any_of(it->routes.begin(), it->routes.end(),
                   [&](const Route& r) { return r.method == method; }))
     throw std::logic_error("route " + where + " registered twice");
-  it->routes.push_back({std::string(method), lane, handler});
+  it->routes.push_back({std::string(method), lane, std::move(handler)});
   std::vector<std::string> methods;
   for (const Route& r : it->routes)
     if (r.method != kAnyMethod) methods.push_back(r.method);

@@ -1,8 +1,10 @@
-// The REST dispatcher: each resource's component (auth, device, patients, plans, sessions,
-// users, audit, WebSocket) registers its endpoints here, once, with the lane the server runs
-// them on, so that Api::route and Api::lane read the same table (docs/architecture.md).
+// The REST dispatcher: each component (components.hpp: auth, device, patients, plans,
+// sessions, users, audit, WebSocket) registers its endpoints here, once, with the lane the
+// server runs them on, so that Api::route and Api::lane read the same table
+// (docs/architecture.md).
 #pragma once
 
+#include <functional>
 #include <initializer_list>
 #include <optional>
 #include <string>
@@ -14,7 +16,9 @@
 namespace ankle::daemon::routes {
 
 struct Call;
-using Handler = HttpResponse (*)(Call& call);
+/// A route's handler: a function, or a component's member bound to it (which outlives the
+/// router: both belong to the Api).
+using Handler = std::function<HttpResponse(Call& call)>;
 
 /// Whether a route needs a bearer token. Open routes are answered before the token is looked
 /// at (health, the OpenAPI document, login, the e-stop); a token route without one is 401.
@@ -29,7 +33,7 @@ class Router {
   struct Route {
     std::string method;
     Lane lane = Lane::light;
-    Handler handler = nullptr;
+    Handler handler;
   };
   /// The routes of one path pattern: the segments after /api/v1, "*" standing for any one.
   struct Pattern {

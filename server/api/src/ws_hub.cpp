@@ -1,5 +1,5 @@
-// The WebSocket hub (ws_hub.hpp) and the /api/v1/ws upgrade: origin, single-use ticket, and the
-// ticket's token, whose logout or expiry closes the connection.
+// The WebSocket hub (ws_hub.hpp): each connection's subscriptions, the controlling tablet and
+// the token whose logout or expiry closes the connection (the upgrade: ws_routes.cpp).
 #include "ws_hub.hpp"
 
 #include <algorithm>
@@ -7,7 +7,6 @@
 
 #include "ankle/json/json_input.hpp"
 #include "device_json.hpp"
-#include "origin.hpp"
 #include "routes.hpp"
 
 namespace ankle::daemon::routes {
@@ -263,65 +262,6 @@ void WsHub::reply_error(const std::shared_ptr<WsConnection>& c, const json& id, 
                         const char* message, std::unique_lock<std::mutex>& lock) {
   lock.unlock();
   reply_error(c, id, code, message);
-}
-
-std::pair<std::optional<HttpResponse>, std::shared_ptr<WsHandler>> accept_websocket(
-    Services& api, const HttpRequest& r) {
-  if (r.path != "/api/v1/ws")
-    return {error_response({404, "not_found", "no such endpoint", {}}), nullptr};
-  if (!origin_allowed(api.options, r))
-    return {error_response({403, "bad_origin", "origin not allowed", {}}), nullptr};
-  const auto it = r.query.find("ticket");
-  if (it == r.query.end())
-    return {error_response({401, "unauthorized", "missing ticket", {}}), nullptr};
-  const auto taken = api.tickets.take(it->second);
-  if (!taken)
-    return {error_response({401, "unauthorized", "invalid or expired ticket", {}}), nullptr};
-  const auto& [user, token] = *taken;
-  // A ticket is worth no more than the token it came from (logged out, expired: refused).
-  const std::optional<double> expires = api.store.token_expires_at(token);
-  if (!expires)
-    return {
-        error_response({401, "unauthorized", "the ticket's token has expired or was revoked", {}}),
-        nullptr};
-  /// One per connection: who it is and its token, for the hub.
-  class Connection final : public WsHandler {
-   public:
-    Connection(std::shared_ptr<WsHub> hub, store::Store& store, store::User who,
-               std::string opened_with, double expires_unix_s)
-        : hub_(std::move(hub)),
-          store_(store),
-          user_(std::move(who)),
-          token_(std::move(opened_with)),
-          expires_unix_s_(expires_unix_s) {}
-    void on_open(const std::shared_ptr<WsConnection>& c) override {
-      hub_->open(c, user_, token_, expires_unix_s_);
-      // A logout between the upgrade and here found no connection to close: look again. (The
-      // logout revokes the token before it closes its connections, so one of the two sees it.)
-      if (!store_.token_expires_at(token_)) hub_->close_token(token_);
-    }
-    void on_message(const std::shared_ptr<WsConnection>& c, const std::string& t) override {
-      hub_->on_message(c, t);
-    }
-    void on_close(const std::shared_ptr<WsConnection>& c) override { hub_->on_close(c); }
-
-   private:
-    std::shared_ptr<WsHub> hub_;
-    store::Store& store_;  ///< outlives every connection (it outlives the server)
-    store::User user_;
-    std::string token_;
-    double expires_unix_s_;
-  };
-  return {std::nullopt, std::make_shared<Connection>(api.hub, api.store, user, token, *expires)};
-}
-
-void add_ws_routes(Router& router) {
-  router.add(
-      kAnyMethod, {"ws"}, Lane::light,
-      [](Call&) -> HttpResponse {
-        fail(426, "upgrade_required", "/api/v1/ws takes WebSocket upgrades only");
-      },
-      Access::open);
 }
 
 }  // namespace ankle::daemon::routes

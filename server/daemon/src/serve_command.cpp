@@ -140,7 +140,7 @@ int serve(const ServeOptions& o) {
   Api api(device, db, ao);
   HttpApp app;
   app.handle = [&api](const HttpRequest& r) { return api.handle(r); };
-  app.lane = &Api::lane;
+  app.lane = [&api](const HttpRequest& r) { return api.lane(r); };
   app.answer_at_once = [&api](const HttpRequest& r) { return api.answer_at_once(r); };
   app.authenticated = [&api](const HttpRequest& r) { return api.authenticated(r); };
   app.ws_accept = [&api](const HttpRequest& r) { return api.accept_websocket(r); };

@@ -1,7 +1,7 @@
 // REST /api/v1 and the WebSocket JSON-RPC endpoint (docs/api.md): the dispatcher, in front of
-// one component per resource (src/api/*_routes.cpp, registered in src/api/router.hpp), the
-// audit log and static files from web/. Works on plain HttpRequest/HttpResponse values; Beast
-// stays in http_server.cpp.
+// one component per resource (src/components.hpp, src/*_routes.cpp; each registers its own
+// routes with src/router.hpp), the audit log and static files from web/. Works on plain
+// HttpRequest/HttpResponse values; Beast stays in http_server.cpp.
 #pragma once
 
 #include <functional>
@@ -18,7 +18,7 @@
 
 namespace ankle::daemon {
 namespace routes {
-struct Services;
+struct Parts;
 struct AuditContext;
 }  // namespace routes
 
@@ -32,9 +32,9 @@ class Api {
   HttpResponse handle(const HttpRequest& request);
   /// Where the server runs a request (http_server.hpp): the e-stop on the I/O thread, plan
   /// builds and checks, previews, CSV exports and metrics on the heavy pool, the rest on the
-  /// light pool: the lane each route registered with (src/api/router.hpp), from the method
-  /// and path alone; never blocks.
-  [[nodiscard]] static Lane lane(const HttpRequest& request);
+  /// light pool: the lane each route registered with (src/router.hpp), from the method and
+  /// path alone; never blocks.
+  [[nodiscard]] Lane lane(const HttpRequest& request) const;
   /// On an I/O thread, never waiting (http_server.hpp): GET /device with a token the store
   /// knows from memory, answered from DeviceService::current_device_body; none otherwise (the
   /// request then takes its lane, and the same answer is built there).
@@ -51,7 +51,7 @@ class Api {
  private:
   HttpResponse route(const HttpRequest& r, routes::AuditContext& ctx);
 
-  std::unique_ptr<routes::Services> services_;
+  std::unique_ptr<routes::Parts> parts_;
 };
 
 }  // namespace ankle::daemon
