@@ -3,6 +3,7 @@
 #include <string>
 
 #include "ankle/canopen/cia402.hpp"
+#include "ankle/device/node_fields.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
@@ -13,16 +14,10 @@ namespace {
 using Json = nlohmann::json;
 
 Json node_json(const canopen::NodeIdentity& id, bool drive) {
-  return {{"node", id.node},
-          {"role", drive ? "drive" : "io"},
-          {"device_type", canopen::hex32(id.device_type)},
-          {"vendor_id", canopen::hex32(id.vendor_id)},
-          {"product_code", canopen::hex32(id.product_code)},
-          {"revision", canopen::hex32(id.revision)},
-          {"serial_number", canopen::hex32(id.serial_number)},
-          {"name", id.device_name},
-          {"hardware_version", id.hardware_version},
-          {"software_version", id.software_version}};
+  Json out = {{"node", id.node}, {"role", drive ? "drive" : "io"}};
+  for (const log::Field& f : identity_fields(id))
+    out[std::string(f.key)] = f.value;
+  return out;
 }
 
 Json text_or_null(const std::string& t) {

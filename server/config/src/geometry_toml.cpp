@@ -187,40 +187,40 @@ core::Geometry read(const toml::table& root, std::string_view source) {
   return g;
 }
 
-}  // namespace
-
-core::Geometry parse_geometry(std::string_view toml_text, std::string_view source) {
-  toml::table root;
+/// The file's TOML; a syntax error names file:line:col.
+toml::table parse_toml(std::string_view toml_text, std::string_view source) {
   try {
-    root = toml::parse(toml_text, source);
+    return toml::parse(toml_text, source);
   } catch (const toml::parse_error& e) {
     std::ostringstream out;
     out << source << ':' << e.source().begin.line << ':' << e.source().begin.column << ": "
         << e.description();
     throw ConfigError(out.str());
   }
+}
+
+std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path.string() + ": cannot open file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+}  // namespace
+
+core::Geometry parse_geometry(std::string_view toml_text, std::string_view source) {
+  const toml::table root = parse_toml(toml_text, source);
   Reader(root, source).only("", {"geometry", "limits"});
   return read(root, source);
 }
 
 core::Geometry load_geometry_file(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path.string() + ": cannot open file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_geometry(text.str(), path.string());
+  return parse_geometry(read_file(path), path.string());
 }
 
 DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view source) {
-  toml::table root;
-  try {
-    root = toml::parse(toml_text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream out;
-    out << source << ':' << e.source().begin.line << ':' << e.source().begin.column << ": "
-        << e.description();
-    throw ConfigError(out.str());
-  }
+  const toml::table root = parse_toml(toml_text, source);
   const Reader r(root, source);
   r.only("", {"server", "device", "loop", "dds", "safety", "geometry", "limits"});
   r.only("server", {"listen", "data_dir", "web_dir", "token_lifetime_s", "allowed_origins",
@@ -272,14 +272,14 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
     const char* given = c.tls_cert_file.empty() ? "server.tls_key_file" : "server.tls_cert_file";
     r.fail(r.node(given), missing, "TLS needs both a certificate and a key file");
   }
-  r.string("device.id", c.device_id);
+  r.string("device.id", c.dds.device_id);
   r.string("device.can", c.can);
-  r.boolean("dds.enabled", c.dds_enabled);
-  double domain = c.dds_domain_id;
-  if (r.bounded("dds.domain_id", domain, 0, 232)) c.dds_domain_id = static_cast<int>(domain);
-  r.string("dds.profile_file", c.dds_profile_file);
-  r.string("dds.participant_profile", c.dds_participant_profile);
-  r.string("dds.security", c.dds_security_dir);
+  r.boolean("dds.enabled", c.dds.enabled);
+  double domain = c.dds.domain_id;
+  if (r.bounded("dds.domain_id", domain, 0, 232)) c.dds.domain_id = static_cast<int>(domain);
+  r.string("dds.profile_file", c.dds.profile_file);
+  r.string("dds.participant_profile", c.dds.participant_profile);
+  r.string("dds.security", c.dds.security_dir);
   r.bounded("device.rate_hz", c.rate_hz, daemon::kMinLoopRateHz, daemon::kMaxLoopRateHz);
   double consumer_ms = c.master_heartbeat_consumer_ms;
   if (r.bounded("device.master_heartbeat_consumer_ms", consumer_ms, 100, 2000))
@@ -319,11 +319,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
 }
 
 DaemonConfig load_daemon_config(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path.string() + ": cannot open file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_daemon_config(text.str(), path.string());
+  return parse_daemon_config(read_file(path), path.string());
 }
 
 namespace {

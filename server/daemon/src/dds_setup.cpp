@@ -14,7 +14,7 @@ std::string host_name() {
 }
 }  // namespace
 
-std::unique_ptr<dds::DdsPublisher> start_dds(const DdsSetup& setup, bool simulated,
+std::unique_ptr<dds::DdsPublisher> start_dds(const config::DdsSettings& setup, bool simulated,
                                              const std::string& can_uri) {
   if (!setup.enabled) return nullptr;
   dds::DdsOptions o;

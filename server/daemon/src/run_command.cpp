@@ -164,16 +164,17 @@ void RunOptions::add_to(CLI::App& app) {
                  "100..2000 ms (default 150, as [device] master_heartbeat_consumer_ms)");
   app.add_option("--patient", patient,
                  "the patient's pseudonymous id, for the DDS reports (default: none)");
-  app.add_flag("--no-dds", no_dds, "publish nothing on DDS");
-  app.add_option("--dds-domain", dds_domain, "DDS domain id (default 0)")
+  app.add_flag_callback(
+      "--no-dds", [this] { dds.enabled = false; }, "publish nothing on DDS");
+  app.add_option("--dds-domain", dds.domain_id, "DDS domain id (default 0)")
       ->check(CLI::Range(0, 232));
-  app.add_option("--dds-profile", dds_profile,
+  app.add_option("--dds-profile", dds.profile_file,
                  "Fast DDS XML profile file (default: the one shipped in idl/)");
-  app.add_option("--dds-participant-profile", dds_participant_profile,
+  app.add_option("--dds-participant-profile", dds.participant_profile,
                  "participant profile (default: ankle_loopback on the simulated device, else "
                  "ankle_network)");
-  app.add_option("--device-id", device_id, "the device's DDS id (default: ankle-HOSTNAME)");
-  app.add_option("--dds-security", dds_security_dir,
+  app.add_option("--device-id", dds.device_id, "the device's DDS id (default: ankle-HOSTNAME)");
+  app.add_option("--dds-security", dds.security_dir,
                  "DDS Security: the device's directory made by scripts/dds-security-init.sh "
                  "(default: plain DDS)");
   app.add_option("--timeout-s", timeout_s,
@@ -222,14 +223,7 @@ int run_session(const RunOptions& o) {
     return kExitUsage;
   }
 
-  DdsSetup dds_setup;
-  dds_setup.enabled = !o.no_dds;
-  dds_setup.domain_id = o.dds_domain;
-  dds_setup.profile_file = o.dds_profile;
-  dds_setup.participant_profile = o.dds_participant_profile;
-  dds_setup.device_id = o.device_id;
-  dds_setup.security_dir = o.dds_security_dir;
-  const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, o.can_uri.empty(), o.can_uri);
+  const std::unique_ptr<dds::DdsPublisher> dds = start_dds(o.dds, o.can_uri.empty(), o.can_uri);
   RunReport::Notify notify;
   if (dds)
     notify = [p = dds.get()](const std::string& topic, const nlohmann::json& params) {

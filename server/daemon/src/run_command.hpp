@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "ankle/cli/plan_args.hpp"
+#include "ankle/config/daemon_config.hpp"
 #include "ankle/device/loop_rate.hpp"
 
 namespace ankle::daemon {
@@ -23,11 +24,9 @@ struct RunOptions {
   double rate_hz = kDefaultLoopRateHz;
   double feedback_timeout_ms = 0.0;  ///< 0: the device default (SafetyLimits)
   int master_heartbeat_consumer_ms = 150;
-  double timeout_s = 0.0;  ///< 0: the plan's duration plus margins
-  std::string patient;     ///< pseudonymous id for the DDS reports
-  bool no_dds = false;
-  int dds_domain = 0;
-  std::string dds_profile, dds_participant_profile, device_id, dds_security_dir;
+  double timeout_s = 0.0;   ///< 0: the plan's duration plus margins
+  std::string patient;      ///< pseudonymous id for the DDS reports
+  config::DdsSettings dds;  ///< --no-dds, --dds-*, --device-id
 
   void add_to(CLI::App& app);
 };

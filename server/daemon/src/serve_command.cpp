@@ -117,15 +117,8 @@ int serve(const ServeOptions& o) {
     if (!wakeup_latency->held())
       log::warn("cpu_wakeup_latency_not_limited", {{"error", wakeup_latency->error()}});
   }
-  DdsSetup dds_setup;
-  dds_setup.enabled = c.dds_enabled;
-  dds_setup.domain_id = c.dds_domain_id;
-  dds_setup.profile_file = c.dds_profile_file;
-  dds_setup.participant_profile = c.dds_participant_profile;
-  dds_setup.device_id = c.device_id;
-  dds_setup.security_dir = c.dds_security_dir;
   // Made before the device and so destroyed after it: the hub feeds it to the end.
-  const std::unique_ptr<dds::DdsPublisher> dds = start_dds(dds_setup, c.can.empty(), c.can);
+  const std::unique_ptr<dds::DdsPublisher> dds = start_dds(c.dds, c.can.empty(), c.can);
   DeviceService device(d, lo, db);
   if (dds)
     (void)device.subscribe([p = dds.get()](const std::string& topic, const nlohmann::json& params) {

@@ -2,11 +2,14 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <chrono>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "ankle/device/log.hpp"
+#include "ankle/device/node_fields.hpp"
 
 namespace ankle::daemon {
 namespace {
@@ -51,15 +54,10 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
   boot_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - boot_start).count();
   for (int slot = 0; slot <= canopen::kDriveCount; ++slot) {
     const canopen::NodeIdentity& id = master_->identity(slot);
-    log::info("node_identified", {{"node", static_cast<int>(id.node)},
-                                  {"device_type", canopen::hex32(id.device_type)},
-                                  {"vendor_id", canopen::hex32(id.vendor_id)},
-                                  {"product_code", canopen::hex32(id.product_code)},
-                                  {"revision", canopen::hex32(id.revision)},
-                                  {"serial_number", canopen::hex32(id.serial_number)},
-                                  {"name", id.device_name},
-                                  {"hardware_version", id.hardware_version},
-                                  {"software_version", id.software_version}});
+    const std::array<log::Field, 8> identity = identity_fields(id);
+    std::vector<log::Field> line{log::Field("node", static_cast<int>(id.node))};
+    line.insert(line.end(), identity.begin(), identity.end());
+    log::write(log::Level::info, "node_identified", line);
   }
   log::info("device_booted", {{"boot_s", boot_s_}, {"bus_load", master_->bus_load()}});
   engine_ =

@@ -91,7 +91,7 @@ std::string escape(std::string_view value) {
   return out;
 }
 
-std::string format(Level level, std::string_view event, std::initializer_list<Field> fields) {
+std::string format(Level level, std::string_view event, std::span<const Field> fields) {
   std::string line = "level=";
   line += level_name(level);
   line += " event=";
@@ -105,7 +105,7 @@ std::string format(Level level, std::string_view event, std::initializer_list<Fi
   return line;
 }
 
-void write(Level level, std::string_view event, std::initializer_list<Field> fields) {
+void write(Level level, std::string_view event, std::span<const Field> fields) {
   const std::string line = "ts=" + timestamp() + " " + format(level, event, fields) + "\n";
   std::size_t done = 0;
   while (done < line.size()) {

@@ -92,6 +92,17 @@ std::string text(const json& j, const char* field, std::size_t max_len, bool req
   return s;
 }
 
+core::Motion motion_field(const json& j) {
+  const std::string motion =
+      j.contains("motion") ? text(j, "motion", 64, false) : "plantarflexion_dorsiflexion";
+  const auto m = core::motion_from_string(motion);
+  if (!m)
+    fail(422, "out_of_range",
+         "motion must be plantarflexion_dorsiflexion, inversion_eversion or adduction_abduction",
+         "motion");
+  return *m;
+}
+
 core::PlanSpec plan_from_json(const json& p) {
   if (!p.is_object()) fail(400, "invalid_type", "plan must be an object", "plan");
   core::PlanSpec s;
@@ -101,14 +112,7 @@ core::PlanSpec plan_from_json(const json& p) {
     fail(422, "out_of_range", "profile must be trapezoid, blended, sine, scurve or minjerk",
          "profile");
   s.profile = *kind;
-  const std::string motion =
-      p.contains("motion") ? text(p, "motion", 64, false) : "plantarflexion_dorsiflexion";
-  const auto m = core::motion_from_string(motion);
-  if (!m)
-    fail(422, "out_of_range",
-         "motion must be plantarflexion_dorsiflexion, inversion_eversion or adduction_abduction",
-         "motion");
-  s.motion = *m;
+  s.motion = motion_field(p);
   s.amplitude_rad = core::deg_to_rad(number(p, "amplitude_deg", 0.0, 90.0, true));
   if (p.contains("amplitude_neg_deg") && !p["amplitude_neg_deg"].is_null())
     s.amplitude_neg_rad = core::deg_to_rad(number(p, "amplitude_neg_deg", 0.0, 90.0, true));

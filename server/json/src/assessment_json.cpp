@@ -25,14 +25,7 @@ std::string direction_name(core::Motion motion, int sign) {
 core::AssessmentSpec assessment_from_json(const json& a) {
   if (!a.is_object()) fail(400, "invalid_type", "assessment must be an object", "assessment");
   core::AssessmentSpec s;
-  const std::string motion =
-      a.contains("motion") ? text(a, "motion", 64, false) : "plantarflexion_dorsiflexion";
-  const auto m = core::motion_from_string(motion);
-  if (!m)
-    fail(422, "out_of_range",
-         "motion must be plantarflexion_dorsiflexion, inversion_eversion or adduction_abduction",
-         "motion");
-  s.motion = *m;
+  s.motion = motion_field(a);
   // Wide bounds here (a number at all); core::Assessment says the device's range in words.
   s.speed_rad_s = core::deg_to_rad(
       number(a, "speed_deg_s", 0.0, 1000.0, false, core::rad_to_deg(s.speed_rad_s)));

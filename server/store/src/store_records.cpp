@@ -207,6 +207,18 @@ Session session_row(const Statement& q) {
   return s;
 }
 
+/// The sessions `tail` (WHERE and ORDER BY) selects, its one parameter `patient_id` if any.
+std::vector<Session> sessions_where(sqlite3* db, const char* tail,
+                                    std::optional<std::int64_t> patient_id) {
+  const std::string sql = std::string(kSessionColumns) + tail;
+  Statement q(db, sql.c_str());
+  if (patient_id) q.bind(1, *patient_id);
+  std::vector<Session> out;
+  while (q.step())
+    out.push_back(session_row(q));
+  return out;
+}
+
 }  // namespace
 
 std::optional<Session> Store::session(std::int64_t id) {
@@ -236,15 +248,15 @@ std::optional<Session> Store::session(std::int64_t id) {
 
 std::vector<Session> Store::sessions(std::optional<std::int64_t> patient_id) {
   const std::lock_guard lock(mutex_);
-  const std::string sql =
-      std::string(kSessionColumns) +
-      (patient_id ? "WHERE s.patient_id = ? ORDER BY s.id DESC" : "ORDER BY s.id DESC");
-  Statement q(db_, sql.c_str());
-  if (patient_id) q.bind(1, *patient_id);
-  std::vector<Session> out;
-  while (q.step())
-    out.push_back(session_row(q));
-  return out;
+  return sessions_where(
+      db_, patient_id ? "WHERE s.patient_id = ? ORDER BY s.id DESC" : "ORDER BY s.id DESC",
+      patient_id);
+}
+
+std::vector<Session> Store::assessments(std::int64_t patient_id) {
+  const std::lock_guard lock(mutex_);
+  return sessions_where(db_, "WHERE s.patient_id = ? AND a.doc IS NOT NULL ORDER BY s.id DESC",
+                        patient_id);
 }
 
 void Store::set_assessment_result(std::int64_t session_id, const AssessmentResult& result) {
@@ -256,18 +268,6 @@ void Store::set_assessment_result(std::int64_t session_id, const AssessmentResul
       .bind(2, unix_now())
       .bind(3, session_id)
       .run();
-}
-
-std::vector<Session> Store::assessments(std::int64_t patient_id) {
-  const std::lock_guard lock(mutex_);
-  const std::string sql = std::string(kSessionColumns) +
-                          "WHERE s.patient_id = ? AND a.doc IS NOT NULL ORDER BY s.id DESC";
-  Statement q(db_, sql.c_str());
-  q.bind(1, patient_id);
-  std::vector<Session> out;
-  while (q.step())
-    out.push_back(session_row(q));
-  return out;
 }
 
 void Store::set_session_notes(std::int64_t id, const SessionNotes& notes) {

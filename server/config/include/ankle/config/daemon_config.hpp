@@ -15,6 +15,18 @@
 
 namespace ankle::config {
 
+/// How `ankled` ([dds], [device] id) and `ankled run` (its --dds-* options) start DDS
+/// (server/daemon's start_dds).
+struct DdsSettings {
+  bool enabled = true;
+  int domain_id = 0;
+  std::string profile_file;         ///< empty: the profile file shipped in idl/
+  std::string participant_profile;  ///< empty: ankle_loopback simulated, else ankle_network
+  std::string device_id;            ///< empty: "ankle-" + the host name
+  /// DDS Security: the device's directory of scripts/dds-security-init.sh; empty: plain DDS.
+  std::string security_dir;
+};
+
 struct DaemonConfig {
   core::Geometry geometry = core::Geometry::paper_default();
   // [server]
@@ -33,7 +45,6 @@ struct DaemonConfig {
   int heavy_queue = 4;       ///< heavy requests waiting beyond those (503 past it)
   std::string tls_cert_file, tls_key_file;  ///< both set: HTTPS and WSS only
   // [device]
-  std::string device_id;                        ///< empty: "ankle-" + the host name
   std::string can;                              ///< empty: the built-in simulated device
   double rate_hz = daemon::kDefaultLoopRateHz;  ///< DeviceOptions::rate_hz (loop_rate.hpp)
   std::uint64_t sim_seed = 1;
@@ -49,13 +60,8 @@ struct DaemonConfig {
   bool lock_memory = true;
   int cpu = -1;                   ///< pin the loop thread to this CPU (-1: not pinned)
   int cpu_wakeup_latency_us = 0;  ///< PM QoS limit on idle-state exit latency (-1: none asked)
-  // [dds]
-  bool dds_enabled = true;
-  int dds_domain_id = 0;
-  std::string dds_profile_file;         ///< empty: the profile file shipped in idl/
-  std::string dds_participant_profile;  ///< empty: ankle_loopback simulated, else ankle_network
-  /// DDS Security: the device's directory of scripts/dds-security-init.sh; empty: plain DDS.
-  std::string dds_security_dir;
+  // [dds], and [device] id
+  DdsSettings dds;
   // [safety]: the device limits; a patient's may only lower them.
   safety::SafetyLimits limits;
   /// A plan must stay this far inside every ROM limit (the run-time check has none), so a

@@ -8,6 +8,7 @@
 #include <concepts>
 #include <cstdint>
 #include <initializer_list>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -34,10 +35,17 @@ struct Field {
 [[nodiscard]] std::string escape(std::string_view value);
 /// The line without its time stamp and newline: "level=... event=... k=v ...".
 [[nodiscard]] std::string format(Level level, std::string_view event,
-                                 std::initializer_list<Field> fields);
+                                 std::span<const Field> fields);
+[[nodiscard]] inline std::string format(Level level, std::string_view event,
+                                        std::initializer_list<Field> fields) {
+  return format(level, event, std::span<const Field>(fields.begin(), fields.size()));
+}
 /// Writes "ts=... " + format(...) + "\n" to stderr in one write (lines of concurrent threads
 /// never interleave).
-void write(Level level, std::string_view event, std::initializer_list<Field> fields = {});
+void write(Level level, std::string_view event, std::span<const Field> fields);
+inline void write(Level level, std::string_view event, std::initializer_list<Field> fields = {}) {
+  write(level, event, std::span<const Field>(fields.begin(), fields.size()));
+}
 
 inline void info(std::string_view event, std::initializer_list<Field> fields = {}) {
   write(Level::info, event, fields);

@@ -11,8 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/core/plan.hpp"
+#include "ankle/records/records.hpp"
 #include "ankle/safety/supervisor.hpp"
-#include "ankle/store/records.hpp"
 
 namespace ankle::json {
 
@@ -40,6 +40,8 @@ double number(const nlohmann::json& j, const char* field, double lo, double hi, 
 int integer(const nlohmann::json& j, const char* field, int lo, int hi, bool required,
             int fallback);
 std::string text(const nlohmann::json& j, const char* field, std::size_t max_len, bool required);
+/// The optional "motion" field of a plan or an assessment (default plantarflexion_dorsiflexion).
+core::Motion motion_field(const nlohmann::json& j);
 
 /// A plan document (core_json.hpp plan_spec() names its fields) as a spec, not yet built.
 core::PlanSpec plan_from_json(const nlohmann::json& p);

@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/core/assessment.hpp"
-#include "ankle/store/records.hpp"
+#include "ankle/records/records.hpp"
 
 namespace ankle::json {
 

@@ -1,4 +1,4 @@
-// The store's records (ankle/store/records.hpp) as the API's JSON documents, and back: the REST
+// The store's records (ankle/records/records.hpp) as the API's JSON documents, and back: the REST
 // responses, and the store's document columns, which hold the same documents (without "id").
 // One owner for each document's shape. The readers take documents the server wrote (stored, so
 // once checked); the request parsers with their field errors are api_input.hpp.
@@ -6,8 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ankle/records/records.hpp"
 #include "ankle/safety/supervisor.hpp"
-#include "ankle/store/records.hpp"
 
 namespace ankle::json {
 

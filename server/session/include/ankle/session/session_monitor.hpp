@@ -22,8 +22,8 @@
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/recording/session_recorder.hpp"
+#include "ankle/records/records.hpp"
 #include "ankle/session/ring_reader.hpp"
-#include "ankle/store/records.hpp"
 
 namespace ankle::session {
 

@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "ankle/recording/telemetry_csv.hpp"
-#include "ankle/store/records.hpp"
+#include "ankle/records/records.hpp"
 
 struct sqlite3;
 
