@@ -7,6 +7,18 @@
 # logger (the hospital link's check). ankle-sim, the benchmarks and the test peers are
 # development tools, not shipped.
 install(TARGETS ankled ankle-plan ankle-dds-logger RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The upgrade test's older package (scripts/package.sh --previous-schema): the same tree with
+# the store's schema one version older, ankled-previous-schema installed as ankled.
+install(CODE "
+  if(DEFINED ENV{ANKLE_PACKAGE_PREVIOUS_SCHEMA})
+    set(installed \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}/ankled\")
+    file(COPY_FILE \"$<TARGET_FILE:ankled-previous-schema>\" \"\${installed}\")
+    file(CHMOD \"\${installed}\" FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE
+         GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+    if(CMAKE_INSTALL_DO_STRIP)
+      execute_process(COMMAND \"${CMAKE_STRIP}\" \"\${installed}\")
+    endif()
+  endif()")
 
 set(ankle_datadir ${CMAKE_INSTALL_DATADIR}/ankled)  # config::shipped_files_dir() finds it
 install(DIRECTORY web/ DESTINATION ${ankle_datadir}/web PATTERN README.md EXCLUDE)

@@ -1,7 +1,8 @@
 # The Debian package (label package; docs/install.md): made from this build tree (package.deb,
 # the fixture of the others: the current version and the same tree as an older one), lintian
 # clean, the unit's sandbox scored, installed into a fresh Debian root and run there as its
-# unit would run it, and upgraded from the older version with sessions in the database. The
+# unit would run it, and upgraded from the older version (its store's schema one version older:
+# a real migration) with sessions in the database. The
 # root is debootstrap's, made before ctest by scripts/test.sh (scripts/package-root.sh).
 execute_process(COMMAND dpkg --print-architecture OUTPUT_VARIABLE ankle_deb_arch
                 OUTPUT_STRIP_TRAILING_WHITESPACE)
@@ -13,7 +14,7 @@ set(ankle_deb_older ${ankle_deb_older_dir}/ankled_${ankle_deb_older_version}-1_$
 set(here ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_test(NAME package.deb
-  COMMAND sh -c "scripts/package.sh && scripts/package.sh --version ${ankle_deb_older_version} --output ${ankle_deb_older_dir}"
+  COMMAND sh -c "scripts/package.sh && scripts/package.sh --version ${ankle_deb_older_version} --previous-schema --output ${ankle_deb_older_dir}"
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(package.deb PROPERTIES FIXTURES_SETUP ankle_deb TIMEOUT 300
   PROCESSORS ${ANKLE_SLOTS_ONE_CORE})

@@ -137,15 +137,25 @@ def started():
     return server
 
 
-def schema_version():
-    """The database's schema version (store.cpp's migrations), read from a copy (with its WAL),
-    so that no file of root's appears in ankled's directory."""
+def read_db(query):
+    """The first row of `query` on the database, read from a copy (with its WAL), so that no
+    file of root's appears in ankled's directory."""
     with tempfile.TemporaryDirectory() as tmp:
         for suffix in ("", "-wal"):
             if os.path.exists(ROOT + "/var/lib/ankled/ankled.db" + suffix):
                 shutil.copy(ROOT + "/var/lib/ankled/ankled.db" + suffix, tmp)
         with contextlib.closing(sqlite3.connect(os.path.join(tmp, "ankled.db"))) as db:
-            return db.execute("SELECT version FROM schema_version").fetchone()[0]
+            return db.execute(query).fetchone()
+
+
+def has_index(name):
+    return read_db(f"SELECT name FROM sqlite_master WHERE type = 'index' AND name = '{name}'") \
+        is not None
+
+
+def schema_version():
+    """The database's schema version (store.cpp's migrations)."""
+    return read_db("SELECT version FROM schema_version")[0]
 
 
 def check_no_contract_violations():
@@ -187,7 +197,8 @@ def cmd_make_sessions(record, count):
     finally:
         server.stop()
     with open(record, "w", encoding="utf-8") as f:
-        json.dump({"schema_version": schema_version(), "sessions": kept}, f)
+        json.dump({"schema_version": schema_version(), "sessions": kept,
+                   "had_index": has_index("safety_events_by_session")}, f)
     print(f"installed_ankled: {len(kept)} sessions made: {[s['id'] for s in kept]}, "
           f"schema version {schema_version()}")
     check_no_contract_violations()
@@ -210,7 +221,11 @@ def cmd_check_sessions(record):
     finally:
         server.stop()
     before, after = recorded["schema_version"], schema_version()
-    assert after >= before, f"schema version {before} before the upgrade, {after} after"
+    # The older package is this tree with the store's schema one version older
+    # (ankled-previous-schema): the upgrade crosses the last migration.
+    assert after == before + 1, f"schema version {before} before the upgrade, {after} after"
+    assert not recorded.get("had_index"), "the older package's schema had the last index already"
+    assert has_index("safety_events_by_session"), "the last migration's index is not there"
     print(f"installed_ankled: all {len(kept)} sessions there after the upgrade "
           f"(schema version {before} before, {after} after)")
     check_no_contract_violations()

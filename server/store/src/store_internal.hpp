@@ -7,6 +7,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <span>
 #include <string>
 
 #include "ankle/store/store.hpp"
@@ -78,7 +79,8 @@ class Statement {
   sqlite3_stmt* stmt_ = nullptr;
 };
 
-/// The schema, one step per version (store_schema.cpp).
-extern const std::array<const char*, 4> kMigrations;
+/// The schema, one step per version (store_schema.cpp): all of them, or all but the last in
+/// the upgrade test's older build (ANKLE_STORE_PREVIOUS_SCHEMA).
+extern const std::span<const char* const> kMigrations;
 
 }  // namespace ankle::store::detail

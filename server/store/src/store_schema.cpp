@@ -1,12 +1,17 @@
-// The database schema as migrations: each takes the schema from version i to i + 1.
+// The database schema as migrations: each takes the schema from version i to i + 1. Compiled
+// a second time with ANKLE_STORE_PREVIOUS_SCHEMA for `ankled-previous-schema` (all but the last
+// migration: the upgrade test's older package, tests/package).
 #include <array>
+#include <span>
 
 #include "store_internal.hpp"
 
 namespace ankle::store::detail {
 
+namespace {
+
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-const std::array<const char*, 4> kMigrations = {R"sql(
+constexpr std::array<const char*, 5> kAllMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -56,7 +61,7 @@ CREATE TABLE telemetry(
   state TEXT);
 CREATE INDEX telemetry_by_session ON telemetry(session_id, t_s);
 )sql",
-                                                R"sql(
+                                                       R"sql(
 CREATE TABLE audit(
   id INTEGER PRIMARY KEY,
   at REAL NOT NULL,
@@ -74,14 +79,14 @@ ALTER TABLE sessions ADD COLUMN started_by TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN started_at REAL;
 ALTER TABLE sessions ADD COLUMN ended_at REAL;
 )sql",
-                                                R"sql(
+                                                       R"sql(
 ALTER TABLE sessions ADD COLUMN notes TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN pain_before INTEGER;
 ALTER TABLE sessions ADD COLUMN pain_after INTEGER;
 ALTER TABLE sessions ADD COLUMN end_reason TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN stopped_by TEXT NOT NULL DEFAULT '';
 )sql",
-                                                R"sql(
+                                                       R"sql(
 ALTER TABLE sessions ADD COLUMN kind TEXT NOT NULL DEFAULT 'therapy'
   CHECK(kind IN ('therapy','assessment'));
 CREATE TABLE assessments(
@@ -90,6 +95,19 @@ CREATE TABLE assessments(
   doc TEXT NOT NULL,
   at REAL NOT NULL);
 CREATE INDEX assessments_by_patient ON assessments(patient_id, at);
+)sql",
+                                                       R"sql(
+-- GET /sessions/{id} reads its safety events by session: without an index each read scanned
+-- every session's events.
+CREATE INDEX safety_events_by_session ON safety_events(session_id, id);
 )sql"};
+
+}  // namespace
+
+#ifdef ANKLE_STORE_PREVIOUS_SCHEMA
+const std::span<const char* const> kMigrations(kAllMigrations.data(), kAllMigrations.size() - 1);
+#else
+const std::span<const char* const> kMigrations(kAllMigrations);
+#endif
 
 }  // namespace ankle::store::detail
