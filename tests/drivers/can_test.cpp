@@ -3,11 +3,16 @@
 
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
+#include <future>
+#include <sstream>
 #include <thread>
 
 #include "ankle/can/bus_load.hpp"
@@ -346,6 +351,86 @@ TEST(Trace, TracingTransportWritesACandumpLogThatReadsBack) {
   std::string first;
   std::getline(in, first);
   EXPECT_EQ(first, "(1700000000.000000) can0 080#");
+  std::remove(path.c_str());
+}
+
+TEST(Trace, AWriterStuckOnItsFileNeverHoldsUpTheBusAndCountsTheFramesItDrops) {
+  // A FIFO that is open for reading but never read: the writer fills the pipe (64 KiB) and
+  // then blocks in write(2), a disk that has stopped. The thread driving the bus goes on.
+  const std::string path = testing::TempDir() + "/trace_stalled.fifo";
+  std::remove(path.c_str());
+  ASSERT_EQ(mkfifo(path.c_str(), 0600), 0) << std::strerror(errno);
+  const int reader = open(path.c_str(), O_RDONLY | O_NONBLOCK);
+  ASSERT_GE(reader, 0) << std::strerror(errno);
+  auto writer = std::make_unique<CandumpWriter>(path);
+  constexpr int kFrames = 200000;  // far more than the ring and the pipe hold
+  const Frame tpdo = data_frame(0x181, {0x27, 0x00, 0xE8, 0x03, 0x00, 0x00});
+  auto produced = std::async(std::launch::async, [&] {
+    for (int k = 0; k < kFrames; ++k)
+      writer->write(1700000000.0 + k * 1e-6, tpdo);
+  });
+  // Bounded only so that a regression fails here rather than hanging the suite: the old
+  // writer wrote in write() itself, so the producer stopped with the pipe full.
+  const bool finished = produced.wait_for(60s) == std::future_status::ready;
+  EXPECT_TRUE(finished) << "write() waited on the stalled file";
+  const std::uint64_t dropped = writer->dropped();
+  EXPECT_GT(dropped, 0u);
+  EXPECT_LE(dropped, static_cast<std::uint64_t>(kFrames - CandumpWriter::kRingFrames));
+
+  // The disk comes back: what was kept reaches the file, in order, then the drops' line.
+  std::string text;
+  std::thread drain([&] {
+    (void)fcntl(reader, F_SETFL, 0);
+    char buf[65536];
+    for (ssize_t n; (n = read(reader, buf, sizeof buf)) > 0;)
+      text.append(buf, static_cast<std::size_t>(n));
+  });
+  produced.wait();
+  writer.reset();  // writes the rest and closes: the drain sees the end of the file
+  drain.join();
+  close(reader);
+  std::remove(path.c_str());
+
+  std::istringstream in(text);
+  std::string line, last;
+  std::uint64_t kept = 0;
+  double previous = 0.0;
+  while (std::getline(in, line)) {
+    last = line;
+    const auto r = parse_candump(line);
+    if (!r) continue;
+    ++kept;
+    EXPECT_EQ(r->frame, tpdo);
+    EXPECT_GT(r->timestamp_s, previous);
+    previous = r->timestamp_s;
+  }
+  EXPECT_EQ(kept + dropped, static_cast<std::uint64_t>(kFrames));
+  EXPECT_EQ(last.rfind("# ankle: " + std::to_string(dropped) + " frame(s) dropped", 0), 0u) << last;
+}
+
+TEST(Trace, QueuingAFrameForTheTraceAllocatesNothing) {
+  const std::string path = testing::TempDir() + "/trace_alloc.log";
+  CandumpWriter writer(path);
+  const Frame sync = make_frame(0x080, {});
+  {
+    // On the producer's thread only (the writer thread formats and allocates, off the bus);
+    // more frames than the ring holds, so a drop is counted without allocating too.
+    const test::AllocationScope scope;
+    for (int k = 0; k < 3 * static_cast<int>(CandumpWriter::kRingFrames); ++k)
+      writer.write(k * 1e-6, sync);
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  writer.flush();
+  std::remove(path.c_str());
+}
+
+TEST(Trace, CommentLinesAreSkipped) {
+  const std::string path = testing::TempDir() + "/trace_comment.log";
+  {
+    std::ofstream out(path);
+    out << "(1.000000) can0 080#\n# ankle: 3 frame(s) dropped from this trace\n";
+  }
+  EXPECT_EQ(read_candump_file(path).size(), 1u);
   std::remove(path.c_str());
 }
 

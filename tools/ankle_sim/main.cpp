@@ -101,16 +101,18 @@ int run(int argc, char** argv) {
   for (const unsigned node : omitted)
     config.absent_nodes.push_back(static_cast<std::uint8_t>(node));
   std::unique_ptr<ankle::can::Transport> transport;
+  std::shared_ptr<ankle::can::CandumpWriter> trace;
   try {
     for (const auto& text : injects)
       faults.push_back(ankle::sim::parse_fault(text));
     transport = ankle::can::open_transport(bus);
     if (!can_log.empty()) {
       // The bus as the simulator sees it, flushed every 50 ms so it can be followed live.
-      auto writer = std::make_shared<ankle::can::CandumpWriter>(can_log);
-      writer->set_flush_period(0.05);
-      transport = std::make_unique<ankle::can::TracingTransport>(std::move(transport),
-                                                                 std::move(writer), wall_s);
+      // Written by the trace's own thread: a slow disk never holds up the simulator's cycle.
+      trace = std::make_shared<ankle::can::CandumpWriter>(can_log);
+      trace->set_flush_period(0.05);
+      transport =
+          std::make_unique<ankle::can::TracingTransport>(std::move(transport), trace, wall_s);
     }
   } catch (const std::exception& e) {
     std::cerr << "ankle-sim: error: " << e.what() << '\n';
@@ -144,6 +146,10 @@ int run(int argc, char** argv) {
       break;
   }
   runner.stop();
+  if (trace && trace->dropped() > 0)
+    std::cerr << "ankle-sim: the --can-log trace is incomplete: " << trace->dropped()
+              << " frame(s) dropped (its writer fell behind the bus; the trace's last line says "
+                 "so too)\n";
   return 0;
 }
 }  // namespace

@@ -1,7 +1,9 @@
 #include "ankle/can/candump.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -97,24 +99,74 @@ CandumpWriter::CandumpWriter(const std::filesystem::path& path, std::string inte
   if (file_ == nullptr)
     throw std::runtime_error(path.string() +
                              ": cannot write the CAN trace: " + std::strerror(errno));
+  thread_ = std::thread([this] { run(); });
 }
 
 CandumpWriter::~CandumpWriter() {
+  {
+    const std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  wake_.notify_one();
+  thread_.join();  // it writes what the ring holds first
+  if (const std::uint64_t n = dropped(); n > 0)
+    std::fprintf(file_,
+                 "# ankle: %llu frame(s) dropped from this trace: its writer fell behind the bus "
+                 "(a ring of %zu frames was full)\n",
+                 static_cast<unsigned long long>(n), kRingFrames);
   std::fclose(file_);
 }
 
-void CandumpWriter::write(double timestamp_s, const Frame& frame) {
-  const std::string line = format_candump(timestamp_s, interface_, frame);
-  std::fputs(line.c_str(), file_);
-  std::fputc('\n', file_);
-  if (flush_period_s_ > 0.0 && timestamp_s - flushed_at_s_ >= flush_period_s_) {
-    std::fflush(file_);
-    flushed_at_s_ = timestamp_s;
+void CandumpWriter::write(double timestamp_s, const Frame& frame) noexcept {
+  if (ring_.try_push({timestamp_s, frame})) {
+    queued_.fetch_add(1, std::memory_order_release);
+  } else {
+    dropped_.fetch_add(1, std::memory_order_relaxed);
   }
 }
 
 void CandumpWriter::flush() {
+  const std::uint64_t target = queued_.load(std::memory_order_acquire);
+  std::unique_lock lock(mutex_);
+  flush_wanted_ = std::max(flush_wanted_, target);
+  wake_.notify_one();
+  flushed_.wait(lock, [&] { return flushed_up_to_ >= target; });
+}
+
+void CandumpWriter::run() {
+  // Polled: the producer never signals (a notify is a system call on the bus's thread), so an
+  // idle trace costs a wake-up every 2 ms and a frame waits at most that long for the disk.
+  constexpr auto kPoll = std::chrono::milliseconds(2);
+  Record r{};
+  for (;;) {
+    std::uint64_t popped = 0;
+    while (ring_.try_pop(r)) {
+      write_line(r);
+      ++popped;
+    }
+    std::unique_lock lock(mutex_);
+    written_ += popped;
+    if (flush_wanted_ > flushed_up_to_ && written_ >= flush_wanted_) {
+      std::fflush(file_);
+      flushed_up_to_ = written_;
+      flushed_.notify_all();
+    }
+    if (stopping_ && ring_.size() == 0) break;
+    if (popped == 0)
+      wake_.wait_for(lock, kPoll, [this] { return stopping_ || flush_wanted_ > flushed_up_to_; });
+  }
   std::fflush(file_);
+}
+
+void CandumpWriter::write_line(const Record& r) {
+  const std::string line = format_candump(r.timestamp_s, interface_, r.frame);
+  std::fputs(line.c_str(), file_);
+  std::fputc('\n', file_);
+  const double period_s = flush_period_s_.load(std::memory_order_relaxed);
+  if (period_s > 0.0 && r.timestamp_s - flushed_at_s_ >= period_s) {
+    std::fflush(file_);
+    flushed_at_s_ = r.timestamp_s;
+  }
 }
 
 std::vector<CandumpRecord> read_candump_file(const std::filesystem::path& path) {
@@ -123,7 +175,7 @@ std::vector<CandumpRecord> read_candump_file(const std::filesystem::path& path) 
   std::vector<CandumpRecord> records;
   std::string line;
   for (int number = 1; std::getline(in, line); ++number) {
-    if (line.empty()) continue;
+    if (line.empty() || line.front() == '#') continue;
     auto r = parse_candump(line);
     if (!r)
       throw std::runtime_error(path.string() + ":" + std::to_string(number) +
@@ -140,24 +192,14 @@ TracingTransport::TracingTransport(std::unique_ptr<Transport> inner,
 
 std::error_code TracingTransport::send(const Frame& frame) noexcept {
   const std::error_code ec = inner_->send(frame);
-  if (!ec || ec == TransportError::queue_full) {
-    try {
-      writer_->write(clock_(), frame);
-    } catch (...) {  // a full disk must not stop the bus
-    }
-  }
+  if (!ec || ec == TransportError::queue_full) writer_->write(clock_(), frame);
   return ec;
 }
 
 std::error_code TracingTransport::receive(Frame& frame,
                                           std::chrono::microseconds timeout) noexcept {
   const std::error_code ec = inner_->receive(frame, timeout);
-  if (!ec) {
-    try {
-      writer_->write(clock_(), frame);
-    } catch (...) {
-    }
-  }
+  if (!ec) writer_->write(clock_(), frame);
   return ec;
 }
 

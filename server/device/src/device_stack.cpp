@@ -42,6 +42,7 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
   bus_ = can::open_transport(uri, canopen::receive_filters(mc));
   if (!o.can_log_path.empty()) {
     trace_ = std::make_shared<can::CandumpWriter>(o.can_log_path);
+    trace_path_ = o.can_log_path;
     bus_ = std::make_unique<can::TracingTransport>(
         std::move(bus_), trace_, [this] { return trace_clock_ ? trace_clock_() : 0.0; });
   }
@@ -69,6 +70,12 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
 DeviceStack::~DeviceStack() {
   if (runner_) runner_->stop();
   flush_trace();
+  // The trace's own last line says so too (CandumpWriter); the journal should not need it.
+  if (trace_ && trace_->dropped() > 0)
+    log::warn("can_trace_incomplete",
+              {{"msg", "the CAN trace's writer fell behind the bus: frames were dropped from it"},
+               {"dropped_frames", trace_->dropped()},
+               {"path", trace_path_}});
 }
 
 double DeviceStack::use_stepped_simulator() {

@@ -80,7 +80,8 @@ class DeviceStack {
   std::mutex sim_mutex_;
   bool clock_tied_ = false;
   double device_minus_loop_s_ = 0.0;
-  std::shared_ptr<can::CandumpWriter> trace_;
+  std::shared_ptr<can::CandumpWriter> trace_;  ///< its own thread writes the file
+  std::string trace_path_;
   std::unique_ptr<sim::SimRunner> runner_;
   std::unique_ptr<sim::SimStepper> stepper_;
   std::unique_ptr<can::Transport> bus_;
