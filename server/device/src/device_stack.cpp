@@ -72,7 +72,8 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
 DeviceStack::~DeviceStack() {
   if (runner_) runner_->stop();
   flush_trace();
-  // The trace's own last line says so too (CandumpWriter); the journal should not need it.
+  // Said in the journal too, not only in the trace's last line (CandumpWriter): nobody reads
+  // the trace to find out it is incomplete.
   if (trace_ && trace_->dropped() > 0)
     log::warn("can_trace_incomplete",
               {{"msg", "the CAN trace's writer fell behind the bus: frames were dropped from it"},
