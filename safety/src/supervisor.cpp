@@ -239,7 +239,7 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     if (m.drive_fault[static_cast<std::size_t>(i)])
       raise(v, m, Hazard::drive_fault, i + 1, 0, Action::quick_stop_release_buckle, i);
   if (m.emcy) raise(v, m, Hazard::emcy, m.emcy_node, 0, Action::quick_stop_release_buckle);
-  for (std::size_t i = 0; i < 4; ++i)
+  for (std::size_t i = 0; i < kNodeSlots; ++i)
     if (m.heartbeat_lost[i])
       raise(v, m, Hazard::heartbeat_loss, static_cast<double>(i + 1), 0,
             Action::quick_stop_release_buckle, i < 3 ? static_cast<int>(i) : -1);
@@ -252,7 +252,7 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     raise(v, m, Hazard::can_error, m.can_errno, 0, Action::quick_stop_release_buckle);
   if (m.master_lost)
     raise(v, m, Hazard::master_loss, m.master_lost_node, 0, Action::quick_stop_release_buckle);
-  for (std::size_t i = 0; i < 4; ++i)
+  for (std::size_t i = 0; i < kNodeSlots; ++i)
     if (!m.node_operational[i])
       raise(v, m, Hazard::node_not_operational, m.node_ids[i], 0, Action::quick_stop_release_buckle,
             i < 3 ? static_cast<int>(i) : -1);

@@ -251,6 +251,9 @@ TEST_F(SupervisorTest, CanopenHazardsStopReleaseAndLatch) {
       {Hazard::master_loss, [](Measurements& m) { m.master_lost = true, m.master_lost_node = 3; },
        false},
       {Hazard::node_not_operational, [](Measurements& m) { m.node_operational[3] = false; }, true},
+      // A bus description's separate measuring node (slot 4) is watched like the others.
+      {Hazard::heartbeat_loss, [](Measurements& m) { m.heartbeat_lost[4] = true; }, true},
+      {Hazard::node_not_operational, [](Measurements& m) { m.node_operational[4] = false; }, true},
   };
   for (const Case& c : cases) {
     Measurements m = calm();
@@ -303,8 +306,8 @@ TEST_F(SupervisorTest, MasterLossNamesTheNodeAndHoldsUntilEveryNodeIsOperational
   Measurements m = calm();
   m.master_lost = true;
   m.master_lost_node = 10;
-  m.node_operational = {true, false, true, false};
-  m.node_ids = {1, 2, 3, 10};
+  m.node_operational = {true, false, true, false, true};
+  m.node_ids = {1, 2, 3, 10, 0};
   EXPECT_EQ(run(m).action, Action::quick_stop_release_buckle);
   SafetyEvent e;
   std::vector<SafetyEvent> events;
@@ -320,7 +323,7 @@ TEST_F(SupervisorTest, MasterLossNamesTheNodeAndHoldsUntilEveryNodeIsOperational
   m.master_lost = false;  // the EMCY was a one-off; the nodes' state is not
   run(m);
   EXPECT_EQ(sup_.reset(m), ResetResult::hazard_present);
-  m.node_operational = {true, true, true, true};
+  m.node_operational = {true, true, true, true, true};
   run(m);
   EXPECT_EQ(sup_.reset(m), ResetResult::ok);
   EXPECT_EQ(to_string(Hazard::master_loss), "master_loss");

@@ -75,7 +75,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   m.bus_off = bus_off_;
   m.can_error = can_error_;
   m.can_errno = can_errno_;
-  for (int slot = 0; slot <= canopen::kDriveCount; ++slot) {
+  for (int slot = 0; slot < master.slot_count(); ++slot) {
     const auto s = static_cast<std::size_t>(slot);
     m.node_operational[s] = master.nmt_state(slot) == canopen::NmtState::operational;
     m.node_ids[s] = master.node_of(slot);

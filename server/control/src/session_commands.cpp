@@ -107,7 +107,7 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
       // themselves) are started again; one that rebooted lost its configuration, and only a
       // new boot (a daemon restart) may start it.
       bool wait = false;  // for nodes to start, or drives to leave fault
-      for (int slot = 0; slot <= canopen::kDriveCount && r == Rejection::none; ++slot) {
+      for (int slot = 0; slot < master_.slot_count() && r == Rejection::none; ++slot) {
         if (master_.nmt_state(slot) == canopen::NmtState::operational) continue;
         if (master_.needs_configuration(slot)) {
           r = Rejection::hazard_present;
@@ -159,7 +159,7 @@ Rejection SessionEngine::finish_reset(double t_s) noexcept {
 
 void SessionEngine::continue_reset(double t_s) noexcept {
   bool ready = true;
-  for (int slot = 0; slot <= canopen::kDriveCount; ++slot)
+  for (int slot = 0; slot < master_.slot_count(); ++slot)
     ready = ready && master_.nmt_state(slot) == canopen::NmtState::operational;
   for (int i = 0; i < canopen::kDriveCount; ++i)
     ready = ready && master_.drive(i).missed_cycles == 0;

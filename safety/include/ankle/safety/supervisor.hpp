@@ -116,6 +116,10 @@ struct SafetyLimits {
 [[nodiscard]] SafetyLimits device_limits(const core::Geometry& geometry,
                                          const SafetyLimits& configured) noexcept;
 
+/// The CANopen nodes the supervisor watches by slot: the three drives, the I/O node and the
+/// separate measuring node a bus description may have (canopen::Master's slots).
+inline constexpr std::size_t kNodeSlots = 5;
+
 /// Everything the supervisor looks at in one cycle, straight from the drives and the master.
 struct Measurements {
   double t_s = 0.0;
@@ -151,7 +155,7 @@ struct Measurements {
   /// The torque the legs' forces exert on (α, β, γ) at the measured pose (Jᵀ f), N·m.
   core::Vec3 torque_nm = core::Vec3::Zero();
   std::array<bool, 3> drive_fault{};
-  std::array<bool, 4> heartbeat_lost{};  ///< drives 1–3, I/O node
+  std::array<bool, kNodeSlots> heartbeat_lost{};  ///< drives 1–3, I/O node, measuring node
   /// Consecutive SYNC cycles in which a drive sent no TPDO1 (0 while it answers every SYNC).
   std::array<std::uint32_t, 3> feedback_missed_cycles{};
   bool emcy = false;  ///< an EMCY arrived this cycle
@@ -165,9 +169,10 @@ struct Measurements {
   /// found so at start-up.
   bool master_lost = false;
   std::uint8_t master_lost_node = 0;
-  /// Per node (drives 1–3, I/O node), whether its last heartbeat said operational.
-  std::array<bool, 4> node_operational{true, true, true, true};
-  std::array<std::uint8_t, 4> node_ids{1, 2, 3, 10};
+  /// Per node (drives 1–3, I/O node, the measuring node a bus description may have), whether
+  /// its last heartbeat said operational; a slot the description has not stays true.
+  std::array<bool, kNodeSlots> node_operational{true, true, true, true, true};
+  std::array<std::uint8_t, kNodeSlots> node_ids{1, 2, 3, 10, 0};
   bool stop_pressed = false;
   bool strap_closed = true;
   /// False until the I/O node's first TPDO: the strap and stop inputs are then unknown, not

@@ -51,7 +51,7 @@ class DeviceGuard {
   safety::Supervisor& supervisor_;
   safety::Measurements m_;
   core::Pose previous_pose_ = core::Pose::Zero();
-  std::array<bool, 4> heartbeat_lost_{};
+  std::array<bool, safety::kNodeSlots> heartbeat_lost_{};
   bool bus_off_ = false;
   bool can_error_ = false;
   int can_errno_ = 0;
