@@ -2,11 +2,14 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <chrono>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "ankle/device/log.hpp"
+#include "ankle/device/node_fields.hpp"
 
 namespace ankle::daemon {
 namespace {
@@ -44,6 +47,7 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
   bus_ = can::open_transport(uri, canopen::receive_filters(mc));
   if (!o.can_log_path.empty()) {
     trace_ = std::make_shared<can::CandumpWriter>(o.can_log_path);
+    trace_path_ = o.can_log_path;
     bus_ = std::make_unique<can::TracingTransport>(
         std::move(bus_), trace_, [this] { return trace_clock_ ? trace_clock_() : 0.0; });
   }
@@ -53,15 +57,10 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
   boot_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - boot_start).count();
   for (int slot = 0; slot < master_->slot_count(); ++slot) {
     const canopen::NodeIdentity& id = master_->identity(slot);
-    log::info("node_identified", {{"node", static_cast<int>(id.node)},
-                                  {"device_type", canopen::hex32(id.device_type)},
-                                  {"vendor_id", canopen::hex32(id.vendor_id)},
-                                  {"product_code", canopen::hex32(id.product_code)},
-                                  {"revision", canopen::hex32(id.revision)},
-                                  {"serial_number", canopen::hex32(id.serial_number)},
-                                  {"name", id.device_name},
-                                  {"hardware_version", id.hardware_version},
-                                  {"software_version", id.software_version}});
+    const std::array<log::Field, 8> identity = identity_fields(id);
+    std::vector<log::Field> line{log::Field("node", static_cast<int>(id.node))};
+    line.insert(line.end(), identity.begin(), identity.end());
+    log::write(log::Level::info, "node_identified", line);
   }
   log::info("device_booted", {{"boot_s", boot_s_}, {"bus_load", master_->bus_load()}});
   engine_ =
@@ -71,6 +70,13 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
 DeviceStack::~DeviceStack() {
   if (runner_) runner_->stop();
   flush_trace();
+  // Said in the journal too, not only in the trace's last line (CandumpWriter): nobody reads
+  // the trace to find out it is incomplete.
+  if (trace_ && trace_->dropped() > 0)
+    log::warn("can_trace_incomplete",
+              {{"msg", "the CAN trace's writer fell behind the bus: frames were dropped from it"},
+               {"dropped_frames", trace_->dropped()},
+               {"path", trace_path_}});
 }
 
 double DeviceStack::use_stepped_simulator() {

@@ -3,8 +3,8 @@
 #pragma once
 
 #include "ankle/canopen/master.hpp"
+#include "ankle/records/records.hpp"
 #include "ankle/safety/supervisor.hpp"
-#include "ankle/store/records.hpp"
 
 namespace ankle::daemon {
 

@@ -7,6 +7,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <span>
 #include <string>
 
 #include "ankle/store/store.hpp"
@@ -78,8 +79,9 @@ class Statement {
   sqlite3_stmt* stmt_ = nullptr;
 };
 
-/// The schema, one step per version (store_schema.cpp).
-extern const std::array<const char*, 6> kMigrations;
+/// The schema, one step per version (store_schema.cpp): all of them, or all but the last in
+/// the upgrade test's older build (ANKLE_STORE_PREVIOUS_SCHEMA).
+extern const std::span<const char* const> kMigrations;
 
 /// A patient's stored document (the API's without "id"), and one read back (store_records.cpp).
 std::string patient_doc(const Patient& p);

@@ -1,12 +1,17 @@
-// The database schema as migrations: each takes the schema from version i to i + 1.
+// The database schema as migrations: each takes the schema from version i to i + 1. Compiled
+// a second time with ANKLE_STORE_PREVIOUS_SCHEMA for `ankled-previous-schema` (all but the last
+// migration: the upgrade test's older package, tests/package).
 #include <array>
+#include <span>
 
 #include "store_internal.hpp"
 
 namespace ankle::store::detail {
 
+namespace {
+
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-const std::array<const char*, 6> kMigrations = {R"sql(
+constexpr std::array<const char*, 7> kAllMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -56,7 +61,7 @@ CREATE TABLE telemetry(
   state TEXT);
 CREATE INDEX telemetry_by_session ON telemetry(session_id, t_s);
 )sql",
-                                                R"sql(
+                                                       R"sql(
 CREATE TABLE audit(
   id INTEGER PRIMARY KEY,
   at REAL NOT NULL,
@@ -74,14 +79,14 @@ ALTER TABLE sessions ADD COLUMN started_by TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN started_at REAL;
 ALTER TABLE sessions ADD COLUMN ended_at REAL;
 )sql",
-                                                R"sql(
+                                                       R"sql(
 ALTER TABLE sessions ADD COLUMN notes TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN pain_before INTEGER;
 ALTER TABLE sessions ADD COLUMN pain_after INTEGER;
 ALTER TABLE sessions ADD COLUMN end_reason TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN stopped_by TEXT NOT NULL DEFAULT '';
 )sql",
-                                                R"sql(
+                                                       R"sql(
 ALTER TABLE sessions ADD COLUMN kind TEXT NOT NULL DEFAULT 'therapy'
   CHECK(kind IN ('therapy','assessment'));
 CREATE TABLE assessments(
@@ -91,7 +96,12 @@ CREATE TABLE assessments(
   at REAL NOT NULL);
 CREATE INDEX assessments_by_patient ON assessments(patient_id, at);
 )sql",
-                                                R"sql(
+                                                       R"sql(
+-- GET /sessions/{id} reads its safety events by session: without an index each read scanned
+-- every session's events.
+CREATE INDEX safety_events_by_session ON safety_events(session_id, id);
+)sql",
+                                                       R"sql(
 CREATE TABLE limit_changes(
   id INTEGER PRIMARY KEY,
   patient_id INTEGER NOT NULL REFERENCES patients(id),
@@ -107,7 +117,7 @@ CREATE INDEX limit_changes_by_patient ON limit_changes(patient_id, id);
 INSERT INTO limit_changes(patient_id, at, username, source, doc)
   SELECT id, created_at, '', 'migrated', doc FROM patients;
 )sql",
-                                                R"sql(
+                                                       R"sql(
 CREATE TABLE idempotency_keys(
   user_id INTEGER NOT NULL REFERENCES users(id) ON DELETE CASCADE,
   key TEXT NOT NULL,
@@ -118,5 +128,13 @@ CREATE TABLE idempotency_keys(
   PRIMARY KEY(user_id, key));
 CREATE INDEX idempotency_keys_by_age ON idempotency_keys(created_at);
 )sql"};
+
+}  // namespace
+
+#ifdef ANKLE_STORE_PREVIOUS_SCHEMA
+const std::span<const char* const> kMigrations(kAllMigrations.data(), kAllMigrations.size() - 1);
+#else
+const std::span<const char* const> kMigrations(kAllMigrations);
+#endif
 
 }  // namespace ankle::store::detail

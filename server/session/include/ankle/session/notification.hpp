@@ -15,8 +15,8 @@
 #include "ankle/control/loop_types.hpp"
 #include "ankle/core/assessment.hpp"
 #include "ankle/core/plan.hpp"
+#include "ankle/records/records.hpp"
 #include "ankle/session/session_summary.hpp"
-#include "ankle/store/records.hpp"
 
 namespace ankle::session {
 

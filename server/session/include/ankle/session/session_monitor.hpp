@@ -20,9 +20,9 @@
 #include "ankle/core/plan.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/recording/session_recorder.hpp"
+#include "ankle/records/records.hpp"
 #include "ankle/session/notification.hpp"
 #include "ankle/session/ring_reader.hpp"
-#include "ankle/store/records.hpp"
 
 namespace ankle::session {
 
