@@ -1,0 +1,135 @@
+// Active training and strength tests on the load cells (docs/training-modes.md): what a therapist
+// asks for (isometric: hold an angle while the patient pushes; isokinetic: move one axis at a set
+// speed whatever the patient does), validated once against the patient's limits (throws
+// PlanError naming the field), and what each contraction or repetition measured. The motion
+// that runs it cycle by cycle is active_motion.hpp.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "ankle/core/assessment.hpp"
+#include "ankle/core/patient_torque.hpp"
+#include "ankle/core/plan.hpp"
+#include "ankle/core/units.hpp"
+
+namespace ankle::core {
+
+enum class ActiveKind : std::uint8_t { isometric, isokinetic };
+[[nodiscard]] std::string_view to_string(ActiveKind k) noexcept;
+[[nodiscard]] std::optional<ActiveKind> active_kind_from_string(std::string_view name) noexcept;
+
+/// Isokinetic: whether the patient pushes along the motion (concentric: the muscle shortens) or
+/// against it (eccentric: it lengthens under load).
+enum class Contraction : std::uint8_t { concentric, eccentric };
+[[nodiscard]] std::string_view to_string(Contraction c) noexcept;
+[[nodiscard]] std::optional<Contraction> contraction_from_string(std::string_view name) noexcept;
+
+/// The side tested, as the clinic's records keep it.
+enum class Side : std::uint8_t { unknown, left, right };
+[[nodiscard]] std::string_view to_string(Side s) noexcept;
+[[nodiscard]] std::optional<Side> side_from_string(std::string_view name) noexcept;
+
+/// The fastest an active mode moves: the device's 30 °/s (SafetyLimits::angular_speed_rad_s).
+inline constexpr double kMaxActiveSpeedRadS = deg_to_rad(30.0);
+inline constexpr double kMinIsokineticSpeedRadS = deg_to_rad(2.0);
+/// The isokinetic ramps' acceleration: 45 °/s², 75 % of the device's 60 °/s² (room for the
+/// servo's tracking, as a plan's pause ramp keeps 80 %).
+inline constexpr double kIsokineticAccelRadS2 = deg_to_rad(45.0);
+/// At least this much of every isokinetic stroke is at the set speed.
+inline constexpr double kMinConstantSpeedRangeRad = deg_to_rad(2.0);
+/// The largest torque a therapist may allow a patient on any axis; the device's own torque
+/// limit at the pose (its legs' force limit through the Jacobian) bounds it further.
+inline constexpr double kMaxActiveTorqueNm = 150.0;
+inline constexpr double kMinActiveTorqueNm = 5.0;
+/// A contraction or repetition is "at the device's limit" when a leg's force reached this share
+/// of the force limit in it: what the patient gave beyond it the device did not hold, so the
+/// peak is the device's, not the patient's.
+inline constexpr double kDeviceLimitShare = 0.9;
+
+struct IsometricSpec {
+  double angle_rad = 0.0;  ///< the angle held on the mode's axis (the others at neutral)
+  int contractions_per_direction = 3;
+  double contraction_s = 5.0;
+  double rest_s = 10.0;
+  AssessmentDirections directions = AssessmentDirections::both;
+};
+
+struct IsokineticSpec {
+  double speed_rad_s = deg_to_rad(15.0);
+  /// The range: from negative_rad on the negative side to positive_rad on the positive side
+  /// (magnitudes), inside the patient's ROM less the margin.
+  double positive_rad = deg_to_rad(15.0);
+  double negative_rad = deg_to_rad(10.0);
+  int repetitions = 3;  ///< each: one stroke towards positive, one back towards negative
+  Contraction positive_stroke = Contraction::concentric;
+  Contraction negative_stroke = Contraction::concentric;
+  double rest_s = 1.0;  ///< at the negative end before each repetition
+};
+
+struct ActiveSpec {
+  ActiveKind kind = ActiveKind::isometric;
+  Motion motion = Motion::plantarflexion_dorsiflexion;
+  Side side = Side::unknown;
+  IsometricSpec isometric;
+  IsokineticSpec isokinetic;
+  /// The patient's torque bound on every axis (the supervisor's, e.g. their measured peak
+  /// plus 30 %), never above the device's torque limit at the pose.
+  double torque_limit_nm = 60.0;
+  TorqueEstimateSettings torque;
+};
+
+/// A validated active program for one patient.
+class ActiveProgram {
+ public:
+  /// Validates `spec` against the patient's ROM less `margin_rad`, `sample_hz` the loop rate
+  /// (the torque filter's cut-off must suit it); throws PlanError naming the field.
+  /// `passive`: the relaxed ankle's curve from the patient's last assessment (or none).
+  ActiveProgram(const ActiveSpec& spec, const RomLimits& rom, double margin_rad, double sample_hz,
+                const PassiveTorqueCurve& passive = {});
+
+  [[nodiscard]] const ActiveSpec& spec() const noexcept { return spec_; }
+  [[nodiscard]] ActiveKind kind() const noexcept { return spec_.kind; }
+  [[nodiscard]] int axis() const noexcept { return axis_of(spec_.motion); }
+  [[nodiscard]] double sample_hz() const noexcept { return sample_hz_; }
+  /// The torque estimate each run starts from (built and checked here, copied by the run).
+  [[nodiscard]] const PatientTorqueEstimator& estimator() const noexcept { return estimator_; }
+  /// The directions pushed in, in order (isometric), and how many.
+  [[nodiscard]] int direction_count() const noexcept { return direction_count_; }
+  [[nodiscard]] int direction_sign(int index) const noexcept { return signs_[index]; }
+  /// The isokinetic ramps' length (each end of a stroke), s.
+  [[nodiscard]] double ramp_s() const noexcept;
+  /// How long the program takes at most (positioning, tare, the protocol, the way back).
+  [[nodiscard]] double max_duration_s() const noexcept;
+  /// The fastest the program commands on its axis (the supervisor's mode speed limit).
+  [[nodiscard]] double speed_limit_rad_s() const noexcept;
+
+ private:
+  ActiveSpec spec_;
+  double sample_hz_ = 500.0;
+  PatientTorqueEstimator estimator_;
+  std::array<int, 2> signs_{1, -1};
+  int direction_count_ = 2;
+};
+
+/// What one isometric contraction or one isokinetic stroke measured. Torques are the
+/// patient's, in the direction they were asked to push (positive: that way).
+struct ActiveResult {
+  ActiveKind kind = ActiveKind::isometric;
+  int index = 0;  ///< 0-based: contraction of its direction, or repetition
+  int sign = 1;   ///< isometric: the direction pushed; isokinetic: the direction moved
+  Contraction contraction = Contraction::concentric;  ///< isokinetic
+  double peak_nm = 0.0;
+  double mean_nm = 0.0;
+  double time_to_peak_s = 0.0;    ///< isometric: from the contraction's start
+  double angle_rad = 0.0;         ///< isometric: the mean angle held; isokinetic: at the peak
+  double angle_error_rad = 0.0;   ///< isometric: the largest departure from the set angle
+  double work_j = 0.0;            ///< isokinetic: the patient's work in the stroke (≥ 0)
+  double mean_power_w = 0.0;      ///< isokinetic: work over the stroke's time
+  double mean_speed_rad_s = 0.0;  ///< isokinetic: measured, outside the ramps
+  double duration_s = 0.0;
+  bool at_device_limit = false;  ///< a leg reached kDeviceLimitShare of its force limit
+};
+
+}  // namespace ankle::core

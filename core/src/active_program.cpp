@@ -1,0 +1,169 @@
+// Active programs' names and validation (active_program.hpp).
+#include "ankle/core/active_program.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "ankle/core/limits.hpp"
+#include "ankle/core/low_pass.hpp"
+
+namespace ankle::core {
+namespace {
+
+constexpr std::array<std::string_view, 2> kKindNames{"isometric", "isokinetic"};
+constexpr std::array<std::string_view, 2> kContractionNames{"concentric", "eccentric"};
+constexpr std::array<std::string_view, 3> kSideNames{"unknown", "left", "right"};
+
+template <typename Enum, std::size_t N>
+std::optional<Enum> from_name(const std::array<std::string_view, N>& names,
+                              std::string_view name) noexcept {
+  for (std::size_t i = 0; i < N; ++i)
+    if (names[i] == name) return static_cast<Enum>(i);
+  return std::nullopt;
+}
+
+std::string range_text(double lo, double hi, const char* unit, double scale = 1.0) {
+  std::ostringstream s;
+  s.precision(4);
+  s << "must lie between " << lo * scale << " and " << hi * scale << unit;
+  return s.str();
+}
+
+void require(bool ok, const char* field, const std::string& what) {
+  if (!ok) throw PlanError(field, what);
+}
+
+/// A point-to-point transfer's duration at TransferLimits' defaults, generously (min-jerk:
+/// 1.875·h/v or √(5.77·h/a), whichever is longer, plus its brake and rounding).
+double transfer_bound_s(double distance_rad) {
+  const TransferLimits l;
+  return std::max(1.875 * distance_rad / l.rate_rad_s,
+                  std::sqrt(5.78 * distance_rad / l.accel_rad_s2)) +
+         0.5;
+}
+
+}  // namespace
+
+std::string_view to_string(ActiveKind k) noexcept {
+  return kKindNames[static_cast<std::size_t>(k)];
+}
+std::optional<ActiveKind> active_kind_from_string(std::string_view name) noexcept {
+  return from_name<ActiveKind>(kKindNames, name);
+}
+std::string_view to_string(Contraction c) noexcept {
+  return kContractionNames[static_cast<std::size_t>(c)];
+}
+std::optional<Contraction> contraction_from_string(std::string_view name) noexcept {
+  return from_name<Contraction>(kContractionNames, name);
+}
+std::string_view to_string(Side s) noexcept {
+  return kSideNames[static_cast<std::size_t>(s)];
+}
+std::optional<Side> side_from_string(std::string_view name) noexcept {
+  return from_name<Side>(kSideNames, name);
+}
+
+ActiveProgram::ActiveProgram(const ActiveSpec& spec, const RomLimits& rom, double margin_rad,
+                             double sample_hz, const PassiveTorqueCurve& passive)
+    : spec_(spec), sample_hz_(sample_hz) {
+  const int ax = axis();
+  const double pos_end = rom.positive_rad(ax) - margin_rad;
+  const double neg_end = rom.negative_rad(ax) - margin_rad;
+  const std::string pos_name(to_string(rom_direction(ax, 1)));
+  const std::string neg_name(to_string(rom_direction(ax, -1)));
+  require(spec.torque_limit_nm >= kMinActiveTorqueNm && spec.torque_limit_nm <= kMaxActiveTorqueNm,
+          "torque_limit_nm", range_text(kMinActiveTorqueNm, kMaxActiveTorqueNm, " N·m"));
+  try {
+    (void)LowPass2(spec.torque.cutoff_hz, sample_hz);
+  } catch (const std::invalid_argument&) {
+    throw PlanError("torque_cutoff_hz",
+                    range_text(kMinCutoffShare * sample_hz, kMaxCutoffShare * sample_hz,
+                               " Hz at this loop rate"));
+  }
+  require(spec.torque.tare_s >= 0.1 && spec.torque.tare_s <= 5.0, "tare_s",
+          range_text(0.1, 5.0, " s"));
+  if (!passive.empty() && passive.axis() != ax)
+    throw PlanError("passive", "the passive curve is of another axis than the program's");
+  estimator_ = PatientTorqueEstimator(spec.torque, sample_hz, passive);
+  if (spec.kind == ActiveKind::isometric) {
+    const IsometricSpec& s = spec.isometric;
+    require(s.angle_rad <= pos_end + 1e-9 && -s.angle_rad <= neg_end + 1e-9, "angle_deg",
+            "the angle held must lie within the patient's range less the margin: " +
+                range_text(-neg_end, pos_end, "°", 180.0 / kPi) + " (" + neg_name + " to " +
+                pos_name + ")");
+    require(s.contractions_per_direction >= 1 && s.contractions_per_direction <= 10,
+            "contractions_per_direction", range_text(1, 10, ""));
+    require(s.contraction_s >= 1.0 && s.contraction_s <= 15.0, "contraction_s",
+            range_text(1, 15, " s"));
+    require(s.rest_s >= 1.0 && s.rest_s <= 120.0, "rest_s", range_text(1, 120, " s"));
+    switch (s.directions) {
+      case AssessmentDirections::both:
+        signs_ = {1, -1};
+        direction_count_ = 2;
+        break;
+      case AssessmentDirections::positive:
+        signs_ = {1, 1};
+        direction_count_ = 1;
+        break;
+      case AssessmentDirections::negative:
+        signs_ = {-1, -1};
+        direction_count_ = 1;
+        break;
+    }
+    return;
+  }
+  const IsokineticSpec& s = spec.isokinetic;
+  require(s.speed_rad_s >= kMinIsokineticSpeedRadS && s.speed_rad_s <= kMaxActiveSpeedRadS + 1e-12,
+          "speed_deg_s",
+          range_text(kMinIsokineticSpeedRadS, kMaxActiveSpeedRadS, " °/s", 180.0 / kPi));
+  require(s.positive_rad >= 0.0 && s.positive_rad <= pos_end + 1e-9, "positive_deg",
+          "the furthest " + pos_name + " " + range_text(0.0, pos_end, "°", 180.0 / kPi) +
+              " (the patient's range less the margin)");
+  require(s.negative_rad >= 0.0 && s.negative_rad <= neg_end + 1e-9, "negative_deg",
+          "the furthest " + neg_name + " " + range_text(0.0, neg_end, "°", 180.0 / kPi) +
+              " (the patient's range less the margin)");
+  const double ramps = s.speed_rad_s * ramp_s();  // both ramps of a stroke together
+  if (!(s.positive_rad + s.negative_rad >= ramps + kMinConstantSpeedRangeRad)) {
+    std::ostringstream m;
+    m.precision(3);
+    m << "the range (" << rad_to_deg(s.positive_rad + s.negative_rad) << "°) is too short for "
+      << rad_to_deg(s.speed_rad_s) << " °/s: its ramps need " << rad_to_deg(ramps)
+      << "° and at least " << rad_to_deg(kMinConstantSpeedRangeRad)
+      << "° must be at the set speed; widen the range or lower the speed";
+    throw PlanError("speed_deg_s", m.str());
+  }
+  require(s.repetitions >= 1 && s.repetitions <= 20, "repetitions", range_text(1, 20, ""));
+  require(s.rest_s >= 0.0 && s.rest_s <= 60.0, "rest_s", range_text(0, 60, " s"));
+}
+
+double ActiveProgram::ramp_s() const noexcept {
+  // A cosine ramp to v peaks at π·v/(2·t_r) in acceleration.
+  return kPi * spec_.isokinetic.speed_rad_s / (2.0 * kIsokineticAccelRadS2);
+}
+
+double ActiveProgram::speed_limit_rad_s() const noexcept {
+  const TransferLimits transfer;
+  return spec_.kind == ActiveKind::isokinetic
+             ? std::max(spec_.isokinetic.speed_rad_s, transfer.rate_rad_s)
+             : transfer.rate_rad_s;
+}
+
+double ActiveProgram::max_duration_s() const noexcept {
+  const double tare = spec_.torque.tare_s;
+  if (spec_.kind == ActiveKind::isometric) {
+    const IsometricSpec& s = spec_.isometric;
+    const double distance = std::abs(s.angle_rad);
+    return 2.0 * transfer_bound_s(distance) + tare +
+           direction_count_ * s.contractions_per_direction * (s.contraction_s + s.rest_s);
+  }
+  const IsokineticSpec& s = spec_.isokinetic;
+  const double stroke = (s.positive_rad + s.negative_rad) / s.speed_rad_s + ramp_s();
+  return tare + transfer_bound_s(s.negative_rad) + s.repetitions * (s.rest_s + 2.0 * stroke) +
+         transfer_bound_s(s.negative_rad);
+}
+
+}  // namespace ankle::core
