@@ -15,6 +15,7 @@ ankle_library(ankle_sim
     src/boot_dcf.cpp
     src/faults.cpp
     src/object_dictionary.cpp
+    src/patient_effort.cpp
     src/sim_device.cpp
     src/sim_drive.cpp
     src/sim_node.cpp

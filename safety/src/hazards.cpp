@@ -33,7 +33,10 @@ constexpr std::array<std::string_view, kHazardCount> kHazardNames = {"force_over
                                                                      "pose_unknown",
                                                                      "torque_over_limit",
                                                                      "force_missing",
-                                                                     "pdo_length"};
+                                                                     "pdo_length",
+                                                                     "runaway",
+                                                                     "spasm",
+                                                                     "virtual_wall"};
 
 }  // namespace
 
@@ -57,6 +60,8 @@ std::string_view unit_of(Quantity q) noexcept {
       return "rad/s^2";
     case Quantity::time_s:
       return "s";
+    case Quantity::torque_rate_nm_s:
+      return "N*m/s";
     case Quantity::torque_nm:
       return "N*m";
     case Quantity::bytes:
@@ -75,7 +80,12 @@ Quantity quantity_of(Hazard h) noexcept {
     case Hazard::load_reversal:
       return Quantity::force_n;
     case Hazard::rom_exceeded:
+    case Hazard::virtual_wall:
       return Quantity::angle_rad;
+    case Hazard::runaway:
+      return Quantity::accel_rad_s2;
+    case Hazard::spasm:
+      return Quantity::torque_rate_nm_s;
     case Hazard::stroke_exceeded:
     case Hazard::tracking_error:
     case Hazard::load_cell_stuck:

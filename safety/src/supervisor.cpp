@@ -122,7 +122,9 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     if (!(std::abs(f) <= limits_.force_n))  // NaN fails closed
       raise(v, m, Hazard::force_over_limit, std::abs(f), limits_.force_n,
             Action::quick_stop_release_buckle, i);
-    if (w.has_last) {
+    // In an active program the patient's effort changes the force by design: the spasm
+    // check on the torque's rise rate replaces the force-rate limit (check_active).
+    if (w.has_last && !m.active) {
       // The load cell is sampled once per SYNC: two readings are at least a period apart in
       // the drive's time, however close together a late cycle and the next one read them.
       const double rate = std::abs(f - w.last) / std::max(m.t_s - w.last_t, cycle_s_);
@@ -165,7 +167,9 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
       }
     }
     const double leg_speed = m.commanded_leg_velocity_m_s[i];
-    if (m.in_motion && std::abs(leg_speed) > kMovingLegSpeedMS) {
+    // A patient pushing against the motion is what an active program asks for: its torque
+    // bound replaces the load reversal.
+    if (m.in_motion && !m.active && std::abs(leg_speed) > kMovingLegSpeedMS) {
       const double against = std::copysign(1.0, leg_speed) * f;
       if (against > limits_.reversal_n)
         raise(v, m, Hazard::load_reversal, against, limits_.reversal_n, Action::reverse_to_neutral,
@@ -233,6 +237,11 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
       raise(v, m, Hazard::torque_over_limit, torque, limits_.assessment_torque_nm,
             Action::quick_stop_release_buckle);
   }
+
+  if (m.active)
+    check_active(v, m);
+  else
+    active_watch_ = ActiveWatch{};  // a program's first cycle has no last one
 
   // CANopen services and the I/O node.
   for (int i = 0; i < 3; ++i)
@@ -362,6 +371,7 @@ ResetResult Supervisor::reset(const Measurements& m) noexcept {
     w = ForceWindow{};
   for (StuckWatch& w : stuck_)
     w = StuckWatch{};
+  active_watch_ = ActiveWatch{};
   return ResetResult::ok;
 }
 

@@ -31,10 +31,11 @@ inline core::PlanSpec short_plan(int cycles = 1) {
 
 class EngineTest : public ::testing::Test {
  protected:
-  explicit EngineTest(safety::SafetyLimits limits = {}, sim::SimConfig sim = {})
+  explicit EngineTest(safety::SafetyLimits limits = {}, sim::SimConfig sim = {},
+                      const EngineConfig& config = {})
       : rig_({}, std::move(sim)),
         supervisor_(limits, kCycle),
-        engine_(rig_.master(), kinematics_, supervisor_, kCycle) {}
+        engine_(rig_.master(), kinematics_, supervisor_, kCycle, config) {}
 
   /// Runs n cycles (the engine, then the device answers), keeping every event and the last
   /// telemetry sample.

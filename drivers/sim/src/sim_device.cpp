@@ -21,13 +21,37 @@ namespace ankle::sim {
 
 namespace {
 constexpr double kGravity = 9.81;
+
+/// The largest s in [0, 1] with |f_passive + s·f_effort| ≤ max_n on every leg (0 where the
+/// passive load alone is beyond it: the effort then adds nothing).
+double deliverable_share(const core::Vec3& f_passive, const core::Vec3& f_effort,
+                         double max_n) noexcept {
+  double s = 1.0;
+  for (int i = 0; i < 3; ++i) {
+    if (f_effort[i] == 0.0) continue;
+    const double bound = std::copysign(max_n, f_effort[i]);
+    s = std::min(s, (bound - f_passive[i]) / f_effort[i]);
+  }
+  return std::clamp(s, 0.0, 1.0);
+}
+
 }  // namespace
 
 SimDevice::SimDevice(SimConfig config)
-    : config_(std::move(config)), kinematics_(config_.geometry), rng_(config_.seed) {
-  for (std::size_t i = 0; i < 3; ++i)
+    : config_(std::move(config)),
+      kinematics_(config_.geometry),
+      rng_(config_.seed),
+      effort_(config_.patient.effort) {
+  stiffness_n_per_mm_ = sim::drive_stiffness_n_per_mm(config_);
+  if (!(stiffness_n_per_mm_ >= 0.0))
+    throw std::invalid_argument("drive_stiffness_n_mm: must not be negative");
+  if (!(config_.max_leg_force_n > 0.0))
+    throw std::invalid_argument("max_leg_force_n: must be positive");
+  for (std::size_t i = 0; i < 3; ++i) {
     drives_[i] = std::make_unique<SimDrive>(config_.drive_nodes[i], config_.servo,
                                             config_.quick_stop_decel_m_s2, config_.geometry.stroke);
+    drives_[i]->stiffness_n_per_m = stiffness_n_per_mm_ * 1e3;
+  }
   io_ = std::make_unique<SimIoNode>(config_.io_node);
   const auto all = nodes();
   for (const std::uint8_t absent : config_.absent_nodes) {
@@ -54,6 +78,11 @@ SimDevice::SimDevice(SimConfig config)
                                   ", which the device does not have");
     (*it)->set_quirks(q);
   }
+}
+
+double drive_stiffness_n_per_mm(const SimConfig& config) {
+  return config.drive_stiffness_n_per_mm.value_or(
+      PatientEffort(config.patient.effort).any() ? kDefaultDriveStiffnessNPerMm : 0.0);
 }
 
 std::array<SimNode*, 4> SimDevice::nodes() const noexcept {
@@ -180,10 +209,21 @@ void SimDevice::update_mechanism(double dt_s) {
     // A spasm pushes against the motion with a torque that ramps up (60 N·m/s, up to 60 N·m).
     torque[spasm_axis_] += spasm_direction_ * std::min(60.0, 60.0 * (now_s_ - spasm_since_s_));
   }
-  // Static equilibrium of the platform: Jᵀ f + τ = 0 → f = −J⁻ᵀ τ.
+  // Static equilibrium of the platform: Jᵀ f + τ = 0 → f = −J⁻ᵀ τ, the voluntary effort's
+  // share scaled down where the legs could not hold it all.
   core::Mat3 jacobian;
   (void)kinematics_.inverse(pose_, jacobian);
-  const core::Vec3 f = -jacobian.transpose().partialPivLu().solve(torque);
+  const auto lu = jacobian.transpose().partialPivLu();
+  const core::Vec3 f_passive = -lu.solve(torque);
+  core::Vec3 asked = core::Vec3::Zero();
+  if (effort_.any()) {
+    const std::array<double, 3> e = effort_.torque_nm(now_s_);
+    asked = core::Vec3(e[0], e[1], e[2]);
+  }
+  const core::Vec3 f_effort = -lu.solve(asked);
+  const double share = deliverable_share(f_passive, f_effort, config_.max_leg_force_n);
+  effort_nm_ = share * asked;
+  const core::Vec3 f = f_passive + share * f_effort;
   std::normal_distribution<double> unit_noise(0.0, 1.0);
   for (std::size_t i = 0; i < 3; ++i) {
     SimDrive& drive = *drives_[i];
@@ -194,6 +234,7 @@ void SimDevice::update_mechanism(double dt_s) {
     if (drive.noise_sigma_n > 0.0) reported += drive.noise_sigma_n * unit_noise(rng_);
     if (drive.stuck) reported = drive.stuck_n;
     drive.set_force(reported);
+    drive.load_n = forces_n_[i];
   }
 }
 

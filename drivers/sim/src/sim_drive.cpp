@@ -335,7 +335,9 @@ void SimDrive::begin_quick_stop(const char* why) {
 
 void SimDrive::move(double dt) {
   if (state == PowerState::operation_enabled && csp()) {
-    servo_.step(target_m(), dt);
+    // A leg pushing out with load_n is compressed by it: f = k·(target − x).
+    const double deflection_m = stiffness_n_per_m > 0.0 ? load_n / stiffness_n_per_m : 0.0;
+    servo_.step(target_m() - deflection_m, dt);
     return;
   }
   limited_ = false;

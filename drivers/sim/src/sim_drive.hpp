@@ -32,6 +32,11 @@ class SimDrive final : public SimNode {
   canopen::PowerState state = canopen::PowerState::not_ready_to_switch_on;
   double force_n = 0.0;  ///< what the load cell reports
   double encoder_offset_m = 0.0;
+  /// The axial force the leg holds (true, without the cell's noise and faults), N, and its
+  /// position loop's stiffness, N/m (0: rigid): the servo settles load_n/stiffness short of
+  /// its target.
+  double load_n = 0.0;
+  double stiffness_n_per_m = 0.0;
   // Load-cell faults.
   double spike_until_s = -1.0;
   bool stuck = false;

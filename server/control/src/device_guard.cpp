@@ -126,6 +126,7 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
     // differenced over the loop's cycle times did (docs/safety.md). A singular J gives a
     // non-finite speed, which the supervisor's check fails closed on.
     m.measured_rate_rad_s = jacobian.inverse() * leg_velocity;
+    m.jacobian = jacobian;
     previous_pose_ = fk.pose;
   }
   m.commanded_displacement_m = c.displacement_m;
@@ -135,6 +136,8 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
   m.commanded_accel_rad_s2 = c.accel_rad_s2;
   m.in_motion = c.in_motion;
   m.assessing = c.assessing;
+  m.active = c.active;
+  m.active_bounds = c.active_bounds;
   m.estop = c.estop;
   m.strap_closed = master.io().strap_closed;
   m.stop_pressed = master.io().stop_pressed;

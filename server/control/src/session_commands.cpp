@@ -21,9 +21,12 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
       } else {
         plan_ = c.plan;
         assessment_ = c.plan == nullptr ? c.assessment : nullptr;
-        pause_ramp_s_ = assessment_ != nullptr ? assessment_pause_ramp_s() : pause_ramp_for(plan_);
+        active_ = c.plan == nullptr && c.assessment == nullptr ? c.active : nullptr;
+        pause_ramp_s_ = assessment_ != nullptr ? assessment_pause_ramp_s()
+                        : active_ != nullptr   ? active_pause_ramp_s()
+                                               : pause_ramp_for(plan_);
         session_id_ = c.session_id;
-        plan_fresh_ = plan_ != nullptr || assessment_ != nullptr;
+        plan_fresh_ = plan_ != nullptr || assessment_ != nullptr || active_ != nullptr;
         tau_s_ = 0.0;
         repetition_ = -1;
         supervisor_.apply_patient_limits(c.patient_limits);
@@ -59,6 +62,10 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
           assessment_motion_ = core::AssessmentMotion(*assessment_);
           phase_ = Phase::assess;
           repetition_ = -1;
+        } else if (active_ != nullptr) {
+          active_motion_ = core::ActiveMotion(*active_);
+          phase_ = Phase::active;
+          repetition_ = -1;
         } else {
           phase_ = Phase::plan;
           repetition_ = plan_->cycle_at(0.0);
@@ -70,7 +77,8 @@ void SessionEngine::handle(const Command& c, double t_s) noexcept {
       if (state_ != SessionState::running) {
         r = Rejection::wrong_state;
       } else {
-        if (phase_ == Phase::plan || phase_ == Phase::assess) begin_ramp(0.0);
+        if (phase_ == Phase::plan || phase_ == Phase::assess || phase_ == Phase::active)
+          begin_ramp(0.0);
         set_state(SessionState::paused, t_s);
       }
       break;

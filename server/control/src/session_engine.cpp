@@ -116,7 +116,7 @@ void SessionEngine::begin_ramp(double to) noexcept {
   // the full ramp's s' on a faster plan time, and so more acceleration (worst_ramp_accel).
   ramp_len_s_ = std::max(cycle_s_, pause_ramp_s_);
   ramping_ = true;
-  phase_ = assessment_ != nullptr ? Phase::assess : Phase::plan;
+  phase_ = program_phase();
 }
 
 void SessionEngine::begin_transfer(const core::Pose& target, AfterTransfer after) noexcept {
@@ -176,7 +176,7 @@ void SessionEngine::advance(double t_s) noexcept {
           case AfterTransfer::rejoin_plan:
             off_plan_ = false;
             scale_ = 0.0;
-            phase_ = assessment_ != nullptr ? Phase::assess : Phase::plan;
+            phase_ = program_phase();
             if (state_ == SessionState::running) begin_ramp(1.0);  // not if paused on the way
             break;
         }
@@ -186,6 +186,10 @@ void SessionEngine::advance(double t_s) noexcept {
     case Phase::assess:
       update_scale();
       advance_assessment(dt, t_s);
+      break;
+    case Phase::active:
+      update_scale();
+      advance_active(dt, t_s);
       break;
     case Phase::plan: {
       update_scale();
@@ -291,8 +295,14 @@ void SessionEngine::react(const safety::Verdict& v, double t_s) noexcept {
     reversing_ = true;
     begin_transfer(core::Pose::Zero(), AfterTransfer::paused_off_plan);
     set_state(SessionState::paused, t_s);
+  } else if (v.action == safety::Action::reverse_to_neutral && moving_session &&
+             active_ != nullptr) {
+    // Not raised in an active program (its bounds replace it); should it come, end it.
+    begin_transfer(core::Pose::Zero(), AfterTransfer::stopped);
+    set_state(SessionState::stopping, t_s);
   } else if (v.action == safety::Action::pause && state_ == SessionState::running &&
-             (phase_ == Phase::plan || phase_ == Phase::assess) && !(ramping_ && ramp_to_ == 0.0)) {
+             (phase_ == Phase::plan || phase_ == Phase::assess || phase_ == Phase::active) &&
+             !(ramping_ && ramp_to_ == 0.0)) {
     begin_ramp(0.0);
     set_state(SessionState::paused, t_s);
   }
@@ -323,6 +333,7 @@ void SessionEngine::publish(double t_s) noexcept {
     s.assessment_sign = static_cast<std::int8_t>(assessment_motion_.sign());
     s.resistance_nm = assessment_motion_.resistance_nm();
   }
+  if (active_ != nullptr && on_plan) publish_active(s);
   for (int i = 0; i < canopen::kDriveCount; ++i)
     s.statusword[static_cast<std::size_t>(i)] = master_.drive(i).statusword;
   for (int slot = 0; slot <= canopen::kDriveCount; ++slot)
@@ -360,6 +371,9 @@ void SessionEngine::cycle(double t_s) noexcept {
   core::Mat3 jacobian;
   const core::IkSolution ik = kinematics_.inverse(setpoint_.pose, jacobian);
   commanded_.displacement_m = ik.displacement_m;
+  if (active_ != nullptr && config_.drive_stiffness_n_per_m > 0.0 &&
+      (state_ == SessionState::running || state_ == SessionState::paused))
+    commanded_.displacement_m += deflection_m();
   commanded_.leg_velocity_m_s = jacobian * setpoint_.rate_rad_s;
   commanded_.pose = setpoint_.pose;
   commanded_.rate_rad_s = setpoint_.rate_rad_s;
@@ -368,6 +382,10 @@ void SessionEngine::cycle(double t_s) noexcept {
   commanded_.assessing = assessment_ != nullptr &&
                          (state_ == SessionState::running || state_ == SessionState::paused ||
                           state_ == SessionState::stopping);
+  commanded_.active =
+      active_ != nullptr && (state_ == SessionState::running || state_ == SessionState::paused ||
+                             state_ == SessionState::stopping);
+  if (commanded_.active) commanded_.active_bounds = active_bounds();
   commanded_.estop = estop;
   drive_outputs(enabled_states);
 

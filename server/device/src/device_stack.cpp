@@ -62,8 +62,13 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
                                   {"software_version", id.software_version}});
   }
   log::info("device_booted", {{"boot_s", boot_s_}, {"bus_load", master_->bus_load()}});
-  engine_ =
-      std::make_unique<control::SessionEngine>(*master_, kinematics_, supervisor_, 1.0 / rate_hz_);
+  control::EngineConfig engine_config;
+  // The simulated drives' stiffness is known; hardware's drives hold their position (their
+  // loops integrate), so nothing is compensated there.
+  if (simulated_)
+    engine_config.drive_stiffness_n_per_m = sim::drive_stiffness_n_per_mm(o.sim) * 1e3;
+  engine_ = std::make_unique<control::SessionEngine>(*master_, kinematics_, supervisor_,
+                                                     1.0 / rate_hz_, engine_config);
 }
 
 DeviceStack::~DeviceStack() {

@@ -60,8 +60,17 @@ enum class Hazard : std::uint8_t {
   /// A PDO arrived with another length than its mapping: its data were not used (value: the
   /// bytes received, limit: the bytes mapped; the event's cob_id names node and PDO).
   pdo_length,
+  /// In an active program: the foot accelerates beyond what the program commands (through the
+  /// runaway filter, for kRunawayCycles cycles): a drive or the patient moves it, not the plan.
+  runaway,
+  /// In an active program: the torque on an axis rose faster than ActiveBounds::spasm_rate_nm_s
+  /// (a spasm or a jerk, not a voluntary push).
+  spasm,
+  /// In an active program: the foot went past the program's virtual walls (its range plus
+  /// ActiveBounds::wall_margin_rad, inside the patient's limits).
+  virtual_wall,
 };
-inline constexpr std::size_t kHazardCount = 27;
+inline constexpr std::size_t kHazardCount = 30;
 /// force_missing latches once a leg's force is missing this many consecutive cycles (6 ms at
 /// 500 Hz): one or two late answers pass, a load cell that went quiet does not.
 inline constexpr std::uint32_t kForceMissingCycles = 3;
@@ -76,6 +85,43 @@ enum class Action : std::uint8_t {
   quick_stop_release_buckle,  ///< and the buckle released; latched fault
 };
 [[nodiscard]] std::string_view to_string(Action a) noexcept;
+
+/// What the supervisor bounds in an active program (docs/safety.md, "Active programs"), set by
+/// the engine from the program loaded. They replace the passive reactions that a patient's
+/// effort triggers by design (load reversal, the force-rate limit).
+struct ActiveBounds {
+  int axis = 0;  ///< the program's axis
+  /// The program's fastest plus a margin for the servo's tracking (kActiveSpeedMargin),
+  /// never above the device's speed limit.
+  double speed_rad_s = 0.0;
+  /// The patient's torque bound on every axis; the device's own at the pose (its legs' force
+  /// limit through the Jacobian, device_torque_limit_nm) bounds it further.
+  double torque_nm = 0.0;
+  /// The program's range on its axis (the furthest it commands each way, magnitudes); the
+  /// walls are this plus wall_margin_rad, and never beyond the patient's limits.
+  double positive_rad = 0.0, negative_rad = 0.0;
+  double wall_margin_rad = 0.03490658503988659;  ///< 2°
+  /// The fastest rise of the torque on an axis that is not a spasm: 300 N·m/s (a voluntary
+  /// maximal contraction rises at 100–250 N·m/s at the ankle).
+  double spasm_rate_nm_s = 300.0;
+};
+
+/// The speed margin of ActiveBounds::speed_rad_s over the program's fastest: 1.5 ×.
+inline constexpr double kActiveSpeedMargin = 1.5;
+/// Runaway: the measured acceleration (the drives' velocity differenced, through a first-order
+/// low-pass of kRunawayFilterHz) beyond the commanded by more than kRunawayAccelRadS2 for
+/// kRunawayCycles consecutive cycles.
+inline constexpr double kRunawayFilterHz = 10.0;
+inline constexpr double kRunawayAccelRadS2 = 1.5707963267948966;  ///< 90 °/s²
+inline constexpr int kRunawayCycles = 5;
+/// The torque's rise rate for the spasm check, through a first-order low-pass of this cut-off
+/// (the load cells' noise differenced is large).
+inline constexpr double kSpasmFilterHz = 20.0;
+
+/// The largest torque on pose axis `axis` the legs can hold at the Jacobian `jacobian` with no
+/// leg above `force_limit_n`: F / max_i |(J⁻ᵀ e_axis)_i|. The device's torque limit per axis.
+[[nodiscard]] double device_torque_limit_nm(const core::Mat3& jacobian, int axis,
+                                            double force_limit_n) noexcept;
 
 /// Device limits (docs/safety.md defaults). A patient's limits may only lower them: narrowed_by().
 struct SafetyLimits {
@@ -148,6 +194,12 @@ struct Measurements {
   bool in_motion = false;  ///< a plan is running: motion limits and tracking apply
   /// A range-of-motion assessment moves the foot: its speed and torque bounds apply.
   bool assessing = false;
+  /// An active program runs: `active_bounds` apply instead of the load reversal and force-rate
+  /// reactions.
+  bool active = false;
+  ActiveBounds active_bounds;
+  /// The Jacobian at the measured pose (for the device's torque limit there).
+  core::Mat3 jacobian = core::Mat3::Identity();
   /// The torque the legs' forces exert on (α, β, γ) at the measured pose (Jᵀ f), N·m.
   core::Vec3 torque_nm = core::Vec3::Zero();
   std::array<bool, 3> drive_fault{};
@@ -190,6 +242,7 @@ enum class Quantity : std::uint8_t {
   accel_rad_s2,
   time_s,
   torque_nm,
+  torque_rate_nm_s,
   node,   ///< a CANopen node id
   bytes,  ///< a frame's length
 };
@@ -266,6 +319,8 @@ class Supervisor {
   };
   void raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit, Action a,
              int leg = -1, std::uint16_t cob_id = 0) noexcept;
+  /// The active programs' checks (active_checks.cpp).
+  void check_active(Verdict& v, const Measurements& m) noexcept;
   /// Whether the hazard's condition holds in these measurements (for reset).
   [[nodiscard]] bool present(Hazard h, const Measurements& m) const noexcept;
 
@@ -277,6 +332,15 @@ class Supervisor {
   double cycle_s_;
   std::array<ForceWindow, 3> windows_{};
   std::array<StuckWatch, 3> stuck_{};
+  struct ActiveWatch {
+    bool has_last = false;
+    double last_t = 0.0;
+    double rate_rad_s = 0.0;                    ///< the measured speed on the axis, last cycle
+    double accel_rad_s2 = 0.0;                  ///< its derivative, filtered
+    core::Vec3 torque_nm = core::Vec3::Zero();  ///< filtered
+    int runaway_cycles = 0;
+  };
+  ActiveWatch active_watch_;
   std::uint32_t latched_mask_ = 0;
   std::uint32_t active_mask_ = 0;    ///< hazards present this cycle
   std::uint32_t previous_mask_ = 0;  ///< and last cycle: an event is logged at onset only

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "ankle/canopen/cia402.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/sim/faults.hpp"
+#include "ankle/sim/patient_effort.hpp"
 #include "ankle/sim/quirks.hpp"
 #include "ankle/sim/servo_model.hpp"
 #include "ankle/sim/sim_node.hpp"
@@ -33,6 +35,8 @@ struct PatientParameters {
   core::RomLimits end_of_range = default_end_of_range(core::default_rom_limits());
   double end_torque_nm = 10.0;
   double end_width_rad = 0.02617993877991494;  ///< 1.5°
+  /// The voluntary effort per pose axis (patient_effort.hpp); none by default.
+  std::array<EffortScript, 3> effort{};
 
   /// A patient whose range ends 1° inside the device's ROM in every direction.
   static core::RomLimits default_end_of_range(const core::RomLimits& device_rom);
@@ -54,6 +58,15 @@ struct SimConfig {
   /// the drives report in. Without it a smooth force can read the same for half a second while
   /// the leg moves 2 mm, which the supervisor rightly calls a stuck load cell.
   double load_cell_noise_n = 0.05;
+  /// The largest axial force a leg holds against the patient's voluntary effort: what the
+  /// patient asks for beyond it is not delivered (a patient stronger than the device), so the
+  /// legs stay below the supervisor's 300 N force limit. The passive ankle and gravity are
+  /// always delivered.
+  double max_leg_force_n = 280.0;
+  /// The drives' position-loop stiffness, N/mm: a leg holding force f sits f/k short of its
+  /// target, so a push deflects the foot plate as on a real device. Unset: rigid (as before
+  /// patients had effort) when no effort is scripted, kDefaultDriveStiffnessNPerMm otherwise.
+  std::optional<double> drive_stiffness_n_per_mm;
   /// SDO downloads a node refuses (a node without that object), for the boot's refusal path.
   std::vector<RefusedWrite> refused_writes;
   /// Nodes that depart from the standard in one way each (quirks.hpp); none by default.
@@ -63,6 +76,12 @@ struct SimConfig {
   /// leg stands still at zero in the mechanism (the simulator cannot know where it is).
   std::vector<std::uint8_t> absent_nodes;
 };
+
+/// A CSP drive with a ball screw and its load cell: 0.5 mm at 200 N.
+inline constexpr double kDefaultDriveStiffnessNPerMm = 400.0;
+
+/// The stiffness a device of `config` has (SimConfig::drive_stiffness_n_per_mm resolved), N/mm.
+[[nodiscard]] double drive_stiffness_n_per_mm(const SimConfig& config);
 
 class SimDrive;
 class SimIoNode;
@@ -87,6 +106,12 @@ class SimDevice {
   void set_clock(double now_s) noexcept;
   /// Schedules a fault at its time (device seconds since power-on).
   void inject(const FaultSpec& fault);
+  /// Replaces the patient's effort scripts from now on (a test's patient who starts to push
+  /// once the session is under way); validated (throws std::invalid_argument naming the field).
+  /// The drives' stiffness stays as constructed.
+  void set_patient_effort(const std::array<EffortScript, 3>& scripts) {
+    effort_ = PatientEffort(scripts);
+  }
   /// Gets every reaction of a node of its own (the master's heartbeat lost, a quick stop, the
   /// buckle released ...), in the device's thread.
   void set_reaction_sink(const ReactionSink& sink);
@@ -98,6 +123,11 @@ class SimDevice {
     return forces_n_[static_cast<std::size_t>(leg)];
   }
   [[nodiscard]] const core::Pose& pose() const noexcept { return pose_; }
+  /// The patient's voluntary torque delivered at the last mechanism update (what was asked
+  /// for, within what the legs hold), N·m per pose axis.
+  [[nodiscard]] const core::Vec3& patient_effort_nm() const noexcept { return effort_nm_; }
+  /// The position-loop stiffness in force, N/mm (0: rigid).
+  [[nodiscard]] double drive_stiffness_n_per_mm() const noexcept { return stiffness_n_per_mm_; }
   [[nodiscard]] canopen::PowerState drive_state(int leg) const noexcept;
   [[nodiscard]] bool buckle_powered() const noexcept;
   [[nodiscard]] std::uint64_t sync_count() const noexcept { return syncs_; }
@@ -134,6 +164,9 @@ class SimDevice {
   core::Pose pose_ = core::Pose::Zero();
   core::Pose previous_pose_ = core::Pose::Zero();
   std::array<double, 3> forces_n_{};
+  PatientEffort effort_;
+  core::Vec3 effort_nm_ = core::Vec3::Zero();
+  double stiffness_n_per_mm_ = 0.0;
   // Fault effects.
   double bus_off_until_s_ = -1.0;
   double master_cut_until_s_ = -1.0;

@@ -23,7 +23,11 @@ struct Commanded {
   core::Vec3 accel_rad_s2 = core::Vec3::Zero();
   bool in_motion = false;
   bool assessing = false;  ///< a range-of-motion assessment moves the foot
-  bool estop = false;      ///< the API's emergency stop arrived this cycle
+  /// An active program runs (isometric, isokinetic): its bounds replace the passive
+  /// reactions to the patient's effort (safety::ActiveBounds).
+  bool active = false;
+  safety::ActiveBounds active_bounds;
+  bool estop = false;  ///< the API's emergency stop arrived this cycle
 };
 
 class DeviceGuard {

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <string_view>
 
+#include "ankle/core/active_motion.hpp"
 #include "ankle/core/assessment.hpp"
 #include "ankle/safety/supervisor.hpp"
 
@@ -36,7 +37,7 @@ enum class SessionState : std::uint8_t {
 }
 
 enum class CommandKind : std::uint8_t {
-  load,     ///< take a plan or an assessment (and the limits) for the next session
+  load,     ///< take a plan, an assessment or an active program (and the limits)
   home,     ///< enable the drives and move to neutral
   start,    ///< run the loaded plan from the start
   pause,    ///< decelerate within T_1 and hold
@@ -55,6 +56,9 @@ struct Command {
   const core::Plan* plan = nullptr;
   /// For load, instead of a plan: a range-of-motion assessment, owned likewise.
   const core::Assessment* assessment = nullptr;
+  /// For load, instead of a plan or an assessment: an active program (isometric,
+  /// isokinetic), owned likewise.
+  const core::ActiveProgram* active = nullptr;
   std::uint64_t session_id = 0;
   safety::SafetyLimits patient_limits;  ///< for load: narrows the device limits
 };
@@ -68,7 +72,7 @@ enum class Rejection : std::uint8_t {
 };
 [[nodiscard]] std::string_view to_string(Rejection r) noexcept;
 
-enum class EventKind : std::uint8_t { command_ack, state_changed, safety, assessment };
+enum class EventKind : std::uint8_t { command_ack, state_changed, safety, assessment, active };
 
 struct LoopEvent {
   EventKind kind = EventKind::state_changed;
@@ -84,6 +88,8 @@ struct LoopEvent {
   safety::SafetyEvent safety;
   // assessment: one direction of an assessment ended
   core::DirectionResult assessment;
+  // active: one contraction or stroke of an active program ended
+  core::ActiveResult active;
 };
 
 /// One control cycle, as measured and commanded. Angles in rad, lengths in m, forces in N.
@@ -106,6 +112,16 @@ struct TelemetrySample {
   /// resistance in it (the torque against the motion less its zero at neutral), N·m.
   std::int8_t assessment_sign = 0;
   double resistance_nm = 0.0;
+  /// In an active program: its phase, the direction the patient is asked to push (+1, −1; 0
+  /// resting or moving), the contraction or repetition under way, the patient's filtered
+  /// torque on the program's axis (N·m, their sign) and the target (isometric: the angle
+  /// held, rad; isokinetic: the set speed, rad/s).
+  bool active = false;
+  core::ActivePhase active_phase = core::ActivePhase::done;
+  std::int8_t push_sign = 0;
+  int active_index = 0;
+  double patient_torque_nm = 0.0;
+  double active_target = 0.0;
   std::array<std::uint16_t, 3> statusword{};
   /// Each node's NMT state (drives 1–3, the I/O node) as its heartbeat said: CiA 301 values.
   std::array<std::uint8_t, 4> nmt_state{};

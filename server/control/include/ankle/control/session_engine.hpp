@@ -13,6 +13,7 @@
 #include "ankle/canopen/master.hpp"
 #include "ankle/control/device_guard.hpp"
 #include "ankle/control/loop_types.hpp"
+#include "ankle/core/active_motion.hpp"
 #include "ankle/core/assessment.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/core/plan.hpp"
@@ -27,6 +28,11 @@ struct EngineConfig {
   core::TransferLimits transfer;  ///< homing, return to neutral, rejoining a plan
   double enable_timeout_s = 1.0;  ///< homing gives up when the drives do not enable
   double min_pause_ramp_s = 0.2;  ///< pause/resume ramp: T_1, but never shorter than this
+  /// The drives' position-loop stiffness (N/m; 0: rigid, nothing to compensate). In an active
+  /// program each leg's target is lengthened by its measured force over it, so that the
+  /// patient's push does not deflect the foot plate off the angle held or the set speed
+  /// (docs/training-modes.md). Passive sessions are not compensated.
+  double drive_stiffness_n_per_m = 0.0;
 };
 
 class SessionEngine {
@@ -74,7 +80,7 @@ class SessionEngine {
   static constexpr std::size_t kCommandCapacity = 64;
 
  private:
-  enum class Phase : std::uint8_t { hold, enabling, plan, assess, transfer };
+  enum class Phase : std::uint8_t { hold, enabling, plan, assess, active, transfer };
   enum class AfterTransfer : std::uint8_t { ready, stopped, paused_off_plan, rejoin_plan };
 
   void handle(const Command& c, double t_s) noexcept;
@@ -96,6 +102,18 @@ class SessionEngine {
   /// Moves to neutral and back to a plan: at the assessment's pace while one is loaded.
   [[nodiscard]] core::TransferLimits transfer_limits() const noexcept;
   [[nodiscard]] double assessment_pause_ramp_s() const noexcept;
+  /// One cycle of an active program (active_session.cpp): its motion, each contraction's or
+  /// stroke's result, its end.
+  void advance_active(double dt_s, double t_s) noexcept;
+  [[nodiscard]] double active_pause_ramp_s() const noexcept;
+  /// The phase a program runs in: plan, assess or active.
+  [[nodiscard]] Phase program_phase() const noexcept;
+  /// The supervisor's bounds for the active program loaded (active_session.cpp).
+  [[nodiscard]] safety::ActiveBounds active_bounds() const noexcept;
+  /// The legs' deflection under their measured forces (EngineConfig::drive_stiffness_n_per_m).
+  [[nodiscard]] core::Vec3 deflection_m() const noexcept;
+  /// The active program's part of a telemetry sample.
+  void publish_active(TelemetrySample& s) const noexcept;
   void drive_outputs(bool enabled_states) noexcept;
   void react(const safety::Verdict& v, double t_s) noexcept;
   void publish(double t_s) noexcept;
@@ -125,6 +143,8 @@ class SessionEngine {
   const core::Plan* plan_ = nullptr;
   const core::Assessment* assessment_ = nullptr;  ///< loaded instead of a plan
   core::AssessmentMotion assessment_motion_;
+  const core::ActiveProgram* active_ = nullptr;  ///< loaded instead of a plan or assessment
+  core::ActiveMotion active_motion_;
   double pause_ramp_s_ = 0.0;  ///< pause_ramp_for(plan_)
   bool plan_fresh_ = false;    ///< loaded and not yet run
   std::uint64_t session_id_ = 0;

@@ -1,0 +1,88 @@
+// The supervisor's checks of an active program (supervisor.hpp ActiveBounds, docs/safety.md
+// "Active programs"): the mode's speed, the torque per axis within the patient's bound and the
+// device's at the pose, the virtual walls, a runaway (measured acceleration beyond the
+// commanded) and a spasm (the torque's rise rate). Each on the raw measurements, independent of
+// the engine's own torque estimate. Real-time: noexcept, allocation-free.
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+
+#include "ankle/core/units.hpp"
+#include "ankle/safety/supervisor.hpp"
+
+namespace ankle::safety {
+namespace {
+
+/// A first-order low-pass's smoothing factor for one step of dt at cut-off fc.
+double smoothing(double dt_s, double cutoff_hz) noexcept {
+  const double rc = 1.0 / (2.0 * core::kPi * cutoff_hz);
+  return dt_s / (rc + dt_s);
+}
+
+}  // namespace
+
+double device_torque_limit_nm(const core::Mat3& jacobian, int axis, double force_limit_n) noexcept {
+  // The leg forces of a unit torque on `axis`: Jᵀ f = e → f = J⁻ᵀ e.
+  core::Vec3 unit = core::Vec3::Zero();
+  unit[axis] = 1.0;
+  const core::Vec3 f = jacobian.transpose().partialPivLu().solve(unit);
+  const double worst = f.cwiseAbs().maxCoeff();
+  return worst > 0.0 && std::isfinite(worst) ? force_limit_n / worst : 0.0;
+}
+
+void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
+  const ActiveBounds& b = m.active_bounds;
+  const int axis = std::clamp(b.axis, 0, 2);
+  // Speed: the mode's limit, never above the device's.
+  const double speed_limit =
+      std::min(limits_.angular_speed_rad_s, kActiveSpeedMargin * b.speed_rad_s);
+  const double speed = m.measured_rate_rad_s.cwiseAbs().maxCoeff();
+  if (!(speed <= speed_limit))
+    raise(v, m, Hazard::speed_exceeded, speed, speed_limit, Action::quick_stop);
+
+  // Torque on every axis: the patient's bound, within the device's at this pose.
+  for (int a = 0; a < 3; ++a) {
+    const double device = device_torque_limit_nm(m.jacobian, a, limits_.force_n);
+    const double bound = std::min(b.torque_nm, device);
+    const double torque = std::abs(m.torque_nm[a]);
+    if (!(torque <= bound))
+      raise(v, m, Hazard::torque_over_limit, torque, bound, Action::quick_stop_release_buckle);
+  }
+
+  // Virtual walls: the program's range plus a margin, inside the patient's limits (the ROM
+  // check above keeps the patient's own).
+  const double q = m.measured_pose[axis];
+  const double wall_pos =
+      std::min(b.positive_rad + b.wall_margin_rad, limits_.rom.positive_rad(axis));
+  const double wall_neg =
+      std::min(b.negative_rad + b.wall_margin_rad, limits_.rom.negative_rad(axis));
+  if (q > wall_pos) raise(v, m, Hazard::virtual_wall, q, wall_pos, Action::quick_stop);
+  if (-q > wall_neg) raise(v, m, Hazard::virtual_wall, -q, wall_neg, Action::quick_stop);
+
+  // Runaway and spasm need the last cycle.
+  ActiveWatch& w = active_watch_;
+  const double rate = m.measured_rate_rad_s[axis];
+  if (w.has_last) {
+    const double dt = std::max(m.t_s - w.last_t, cycle_s_);
+    const double accel = (rate - w.rate_rad_s) / dt;
+    w.accel_rad_s2 += smoothing(dt, kRunawayFilterHz) * (accel - w.accel_rad_s2);
+    const double beyond = std::abs(w.accel_rad_s2 - m.commanded_accel_rad_s2[axis]);
+    w.runaway_cycles = beyond > kRunawayAccelRadS2 ? w.runaway_cycles + 1 : 0;
+    if (w.runaway_cycles >= kRunawayCycles)
+      raise(v, m, Hazard::runaway, beyond, kRunawayAccelRadS2, Action::quick_stop);
+    const core::Vec3 previous = w.torque_nm;
+    w.torque_nm += smoothing(dt, kSpasmFilterHz) * (m.torque_nm - w.torque_nm);
+    for (int a = 0; a < 3; ++a) {
+      const double rise = std::abs(w.torque_nm[a] - previous[a]) / dt;
+      if (!(rise <= b.spasm_rate_nm_s))
+        raise(v, m, Hazard::spasm, rise, b.spasm_rate_nm_s, Action::quick_stop_release_buckle);
+    }
+  } else {
+    w.torque_nm = m.torque_nm;
+  }
+  w.rate_rad_s = rate;
+  w.last_t = m.t_s;
+  w.has_last = true;
+}
+
+}  // namespace ankle::safety

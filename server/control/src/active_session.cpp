@@ -1,0 +1,95 @@
+// SessionEngine's active programs (session_engine.hpp, docs/training-modes.md): the motion of an
+// isometric or isokinetic program each cycle, its results out as events, its pause ramp, the
+// supervisor's bounds for it and its telemetry. Real-time code.
+#include <algorithm>
+#include <cmath>
+
+#include "ankle/control/session_engine.hpp"
+
+namespace ankle::control {
+
+SessionEngine::Phase SessionEngine::program_phase() const noexcept {
+  if (assessment_ != nullptr) return Phase::assess;
+  if (active_ != nullptr) return Phase::active;
+  return Phase::plan;
+}
+
+double SessionEngine::active_pause_ramp_s() const noexcept {
+  // Decelerate from the program's fastest within its ramps' acceleration.
+  return std::max(config_.min_pause_ramp_s,
+                  core::kPi * active_->speed_limit_rad_s() / (2.0 * core::kIsokineticAccelRadS2));
+}
+
+safety::ActiveBounds SessionEngine::active_bounds() const noexcept {
+  safety::ActiveBounds b;
+  b.speed_rad_s = active_->speed_limit_rad_s();
+  b.torque_nm = active_->spec().torque_limit_nm;
+  b.axis = active_->axis();
+  if (active_->kind() == core::ActiveKind::isometric) {
+    const double angle = active_->spec().isometric.angle_rad;
+    b.positive_rad = std::max(angle, 0.0);
+    b.negative_rad = std::max(-angle, 0.0);
+  } else {
+    b.positive_rad = active_->spec().isokinetic.positive_rad;
+    b.negative_rad = active_->spec().isokinetic.negative_rad;
+  }
+  return b;
+}
+
+core::Vec3 SessionEngine::deflection_m() const noexcept {
+  // A leg pushing out with f sits f/k short of its target (f = k·(target − x)).
+  const safety::Measurements& m = guard_.measurements();
+  core::Vec3 d;
+  for (int i = 0; i < 3; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    d[i] = m.force_valid[s] ? m.force_n[s] / config_.drive_stiffness_n_per_m : 0.0;
+  }
+  return d;
+}
+
+void SessionEngine::advance_active(double dt_s, double t_s) noexcept {
+  const safety::Measurements& m = guard_.measurements();
+  const int axis = active_->axis();
+  double force_share = 0.0;
+  for (const double f : m.force_n)
+    force_share = std::max(force_share, std::abs(f) / supervisor_.limits().force_n);
+  const core::ActiveMotion::Output out = active_motion_.step(
+      {scale_ * dt_s, m.measured_pose, m.torque_nm, m.measured_rate_rad_s[axis], force_share});
+  tau_s_ += scale_ * dt_s;
+  const core::MotionState& ms = out.setpoint;
+  setpoint_.pose = core::Pose::Zero();
+  setpoint_.pose[axis] = ms.angle;
+  setpoint_.rate_rad_s.setZero();
+  setpoint_.accel_rad_s2.setZero();
+  setpoint_.rate_rad_s[axis] = scale_ * ms.omega;
+  setpoint_.accel_rad_s2[axis] = scale_ * scale_ * ms.accel + scale_rate_ * ms.omega;
+  repetition_ = active_motion_.index();
+  if (out.result_ready) {
+    LoopEvent e;
+    e.kind = EventKind::active;
+    e.t_s = t_s;
+    e.session_id = session_id_;
+    e.from = e.to = state_;
+    e.active = out.result;
+    push_event(e);
+  }
+  if (active_motion_.done()) {
+    phase_ = Phase::hold;
+    set_state(SessionState::completed, t_s);
+  } else if (!ramping_ && scale_ == 0.0) {
+    phase_ = Phase::hold;  // paused at rest
+  }
+}
+
+void SessionEngine::publish_active(TelemetrySample& s) const noexcept {
+  s.active = true;
+  s.active_phase = active_motion_.phase();
+  s.push_sign = static_cast<std::int8_t>(active_motion_.push_sign());
+  s.active_index = active_motion_.index();
+  s.patient_torque_nm = active_motion_.patient_torque_nm();
+  s.active_target = active_->kind() == core::ActiveKind::isometric
+                        ? active_->spec().isometric.angle_rad
+                        : active_->spec().isokinetic.speed_rad_s;
+}
+
+}  // namespace ankle::control
