@@ -84,6 +84,8 @@ ActiveProgram::ActiveProgram(const ActiveSpec& spec, const RomLimits& rom, doubl
                     range_text(kMinCutoffShare * sample_hz, kMaxCutoffShare * sample_hz,
                                " Hz at this loop rate"));
   }
+  require(spec.spasm_rate_nm_s >= kMinSpasmRateNmS && spec.spasm_rate_nm_s <= kMaxSpasmRateNmS,
+          "spasm_rate_nm_s", range_text(kMinSpasmRateNmS, kMaxSpasmRateNmS, " N·m/s"));
   require(spec.torque.tare_s >= 0.1 && spec.torque.tare_s <= 5.0, "tare_s",
           range_text(0.1, 5.0, " s"));
   if (!passive.empty() && passive.axis() != ax)

@@ -25,6 +25,7 @@ safety::ActiveBounds SessionEngine::active_bounds() const noexcept {
   b.speed_rad_s = active_->speed_limit_rad_s();
   b.torque_nm = active_->spec().torque_limit_nm;
   b.axis = active_->axis();
+  b.spasm_rate_nm_s = active_->spec().spasm_rate_nm_s;
   if (active_->kind() == core::ActiveKind::isometric) {
     const double angle = active_->spec().isometric.angle_rad;
     b.positive_rad = std::max(angle, 0.0);

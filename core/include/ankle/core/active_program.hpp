@@ -47,6 +47,12 @@ inline constexpr double kMinActiveTorqueNm = 5.0;
 /// of the force limit in it: what the patient gave beyond it the device did not hold, so the
 /// peak is the device's, not the patient's.
 inline constexpr double kDeviceLimitShare = 0.9;
+/// The spasm check's rise rate: a healthy maximal voluntary contraction of the plantar flexors
+/// rises at up to about 250 N·m/s; a patient's setting may be lower (a weak patient whose
+/// spasms are slow), never below kMinSpasmRateNmS.
+inline constexpr double kDefaultSpasmRateNmS = 300.0;
+inline constexpr double kMinSpasmRateNmS = 20.0;
+inline constexpr double kMaxSpasmRateNmS = 1000.0;
 
 struct IsometricSpec {
   double angle_rad = 0.0;  ///< the angle held on the mode's axis (the others at neutral)
@@ -77,6 +83,8 @@ struct ActiveSpec {
   /// The patient's torque bound on every axis (the supervisor's, e.g. their measured peak
   /// plus 30 %), never above the device's torque limit at the pose.
   double torque_limit_nm = 60.0;
+  /// The fastest rise of the torque that is not a spasm (the supervisor's spasm check).
+  double spasm_rate_nm_s = kDefaultSpasmRateNmS;
   TorqueEstimateSettings torque;
 };
 
