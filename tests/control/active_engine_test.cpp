@@ -263,5 +263,80 @@ TEST_F(ActiveResults, APushDeflectsTheLegsByTheirStiffnessAndTheEngineCompensate
   EXPECT_NEAR(last_.measured_pose_rad[0], 0.0, 0.05 * kDeg) << "compensated: the angle held";
 }
 
+/// The first telemetry sample's index at which `pred` holds, or −1.
+template <typename Pred>
+int first_sample(const std::vector<TelemetrySample>& samples, Pred pred) {
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    if (pred(samples[i])) return static_cast<int>(i);
+  return -1;
+}
+
+TEST_F(ActiveResults, TorquePastThePatientsBoundStopsAndReleasesInTheCycleItIsMeasured) {
+  core::ActiveSpec spec = isometric_spec(0.0);
+  spec.torque_limit_nm = 15.0;
+  const core::ActiveProgram program(spec, core::default_rom_limits(), 0.5 * kDeg, 1.0 / kCycle);
+  start(program);
+  for (int k = 0; k < 20000 && first(core::ActivePhase::contraction) < 0; ++k)
+    run_program(kCycle);
+  push_ramp(25.0, first(core::ActivePhase::contraction), 2.0);  // 20 N·m/s: no spasm
+  run_program(5.0);
+  ASSERT_EQ(last_.state, SessionState::aborted);
+  const int over = first_sample(
+      samples_, [](const TelemetrySample& s) { return std::abs(s.torque_nm[0]) > 15.0; });
+  ASSERT_GE(over, 0);
+  // The sample of the cycle that measured it is already aborted, the buckle released.
+  EXPECT_EQ(samples_[static_cast<std::size_t>(over)].state, SessionState::aborted);
+  EXPECT_FALSE(samples_[static_cast<std::size_t>(over)].buckle_powered);
+  EXPECT_TRUE(has_event(safety::Hazard::torque_over_limit));
+  EXPECT_FALSE(has_event(safety::Hazard::spasm));
+}
+
+TEST_F(ActiveResults, ASpasmStopsWithin10CyclesOfItsOnset) {
+  core::ActiveSpec spec = isometric_spec(0.0);
+  spec.spasm_rate_nm_s = 40.0;  // a patient whose spasms rise slowly: the sim's at 60 N·m/s
+  const core::ActiveProgram program(spec, core::default_rom_limits(), 0.5 * kDeg, 1.0 / kCycle);
+  start(program);
+  for (int k = 0; k < 20000 && first(core::ActivePhase::contraction) < 0; ++k)
+    run_program(kCycle);
+  const double onset = rig_.now_s() + 0.5;
+  rig_.device().inject({sim::FaultKind::spasm, 1, onset});
+  run_program(2.0);
+  ASSERT_EQ(last_.state, SessionState::aborted);
+  ASSERT_TRUE(has_event(safety::Hazard::spasm));
+  double stopped_s = -1.0;
+  for (const safety::SafetyEvent& e : safety_)
+    if (e.kind == safety::Hazard::spasm) stopped_s = e.t_s;
+  EXPECT_GT(stopped_s, onset);
+  EXPECT_LE(stopped_s - onset, 10 * kCycle + 1e-9) << "stated: within 10 cycles (20 ms)";
+}
+
+TEST_F(ActiveResults, ALoadCellStuckInAStrokeStopsAsInAPassiveSession) {
+  const core::ActiveProgram program(isokinetic_spec(20.0), core::default_rom_limits(), 0.5 * kDeg,
+                                    1.0 / kCycle);
+  start(program);
+  for (int k = 0; k < 20000 && first(core::ActivePhase::stroke) < 0; ++k)
+    run_program(kCycle);
+  const double at = rig_.now_s() + 0.1;
+  rig_.device().inject({sim::FaultKind::load_stuck, 2, at});
+  run_program(3.0);
+  ASSERT_EQ(last_.state, SessionState::aborted);
+  ASSERT_TRUE(has_event(safety::Hazard::load_cell_stuck));
+  for (const safety::SafetyEvent& e : safety_)
+    if (e.kind == safety::Hazard::load_cell_stuck)  // its 0.25 s window, while moving 2 mm
+      EXPECT_LE(e.t_s - at, 0.25 + 0.3) << "within its window once the leg moved 2 mm";
+}
+
+TEST_F(ActiveResults, EStopInAnActiveProgramStopsInTheNextCycle) {
+  const core::ActiveProgram program(isokinetic_spec(20.0), core::default_rom_limits(), 0.5 * kDeg,
+                                    1.0 / kCycle);
+  start(program);
+  for (int k = 0; k < 20000 && first(core::ActivePhase::stroke) < 0; ++k)
+    run_program(kCycle);
+  engine_.request_estop();
+  run_program(2 * kCycle);
+  EXPECT_EQ(last_.state, SessionState::aborted);
+  EXPECT_TRUE(has_event(safety::Hazard::estop));
+}
+
 }  // namespace
 }  // namespace ankle::control::test_engine
