@@ -1,8 +1,10 @@
 // Range-of-motion assessments (docs/api.md, "Assessments"): an assessment is a session of its own
 // kind, created and started through /sessions; here are how it is built and bounded, a patient's
 // assessment results, and taking a result as the patient's new limits.
+#include <array>
 #include <cmath>
 #include <sstream>
+#include <vector>
 
 #include "ankle/core/units.hpp"
 #include "ankle/json/assessment_json.hpp"
@@ -22,6 +24,37 @@ core::Assessment build_assessment(const core::AssessmentSpec& spec, const ApiOpt
     fail(422, "invalid_assessment", what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what,
          e.field());
   }
+}
+
+core::ActiveProgram build_active(const core::ActiveSpec& spec, const ApiOptions& options,
+                                 const safety::SafetyLimits& patient,
+                                 const core::PassiveTorqueCurve& passive) {
+  try {
+    return core::ActiveProgram(spec, patient.rom, core::deg_to_rad(options.plan_margin_deg),
+                               options.loop_rate_hz, passive);
+  } catch (const core::PlanError& e) {
+    const std::string what = e.what();
+    const std::string prefix = e.field() + ": ";
+    fail(422, "invalid_active", what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what,
+         e.field());
+  }
+}
+
+core::PassiveTorqueCurve last_passive_curve(store::Store& store, std::int64_t patient_id,
+                                            core::Motion motion) {
+  for (const store::Session& s : store.assessments(patient_id)) {  // newest first
+    if (!s.assessment_result || s.assessment_result->motion != motion) continue;
+    std::array<std::vector<core::PassivePoint>, 2> curves;
+    for (std::size_t d = 0; d < 2; ++d)
+      for (const store::CurvePointDeg& p : s.assessment_result->curves[d]) {
+        const double angle = core::deg_to_rad(p.angle_deg);
+        if (curves[d].empty() || angle > curves[d].back().angle_rad)
+          curves[d].push_back({angle, p.resistance_nm});
+      }
+    if (curves[0].empty() && curves[1].empty()) continue;
+    return core::PassiveTorqueCurve(core::axis_of(motion), curves[0], curves[1]);
+  }
+  return {};
 }
 
 safety::SafetyLimits assessment_limits(const core::Assessment& a,

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "ankle/canopen/cia402.hpp"
+#include "ankle/json/active_json.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
@@ -63,7 +64,10 @@ Json session_json(const ActiveSession& a, const control::TelemetrySample& s) {
                   {"patient_id", a.info.patient_id},
                   {"patient_pseudonym", a.info.patient_pseudonym},
                   {"started_by", a.info.started_by},
-                  {"kind", plan != nullptr ? "therapy" : "assessment"},
+                  {"kind", plan != nullptr            ? "therapy"
+                           : a.info.assessment != nullptr ? "assessment"
+                                                          : std::string(core::to_string(
+                                                                a.info.active->kind()))},
                   {"state", std::string(control::to_string(started ? a.state : s.state))},
                   {"started_t_s", started ? Json(a.started_t_s) : Json()},
                   {"progress",
@@ -74,6 +78,9 @@ Json session_json(const ActiveSession& a, const control::TelemetrySample& s) {
   if (plan != nullptr) {
     session["plan"] = ankle::json::plan_spec(plan->spec());
     session["duration_s"] = plan->duration_s();
+  } else if (a.info.active != nullptr) {
+    session["active"] = ankle::json::active_spec(a.info.active->spec());
+    session["duration_s"] = a.info.active->max_duration_s();
   } else {
     const core::Assessment& as = *a.info.assessment;
     session["assessment"] = ankle::json::assessment_spec(as.spec());

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "ankle/core/active_program.hpp"
 #include "ankle/core/assessment.hpp"
 #include "ankle/core/kinematics.hpp"
 #include "ankle/core/limits.hpp"
@@ -47,6 +48,15 @@ store::Patient change_patient(Call& c, const store::Patient& before, const json&
 /// run it.
 core::Assessment build_assessment(const core::AssessmentSpec& spec, const ApiOptions& options,
                                   const safety::SafetyLimits& device);
+/// An active session's program for `patient`'s ROM, refused (422 invalid_active, the field
+/// named) when it does not fit it.
+core::ActiveProgram build_active(const core::ActiveSpec& spec, const ApiOptions& options,
+                                 const safety::SafetyLimits& patient,
+                                 const core::PassiveTorqueCurve& passive = {});
+/// The relaxed ankle's curve on `motion` from the patient's latest assessment of it that has
+/// one (docs/training-modes.md), or none.
+core::PassiveTorqueCurve last_passive_curve(store::Store& store, std::int64_t patient_id,
+                                            core::Motion motion);
 /// The limits an assessment runs under: the patient's, with the device's ROM (or the
 /// therapist's range ends) on the assessed axis so the assessment can find the patient's own
 /// range there, and the torque bound of the assessment.

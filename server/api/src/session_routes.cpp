@@ -1,6 +1,7 @@
 // /sessions: a session is created with its plan checked against the patient's limits, then
 // started, paused, resumed and stopped through the control loop; its clinical notes and its
 // telemetry as CSV.
+#include "ankle/json/active_json.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/json/record_json.hpp"
@@ -38,6 +39,17 @@ HttpResponse create_assessment(Call& c, const json& body) {
   return session_response(c, 201, id);
 }
 
+HttpResponse create_active(Call& c, const json& body, const store::Patient& patient) {
+  const core::ActiveSpec spec = ankle::json::active_from_json(body["active"]);
+  (void)build_active(spec, c.api.options,
+                     ankle::json::patient_limits(patient, c.api.device.device_limits()));
+  store::SessionNotes notes;
+  ankle::json::merge_session_notes(body, notes);
+  const std::int64_t id = c.api.store.add_session(patient.id, spec);
+  store_notes(c, notes, id);
+  return session_response(c, 201, id);
+}
+
 HttpResponse create(Call& c) {
   c.need(Role::therapist);
   const json body = ankle::json::parse_body(c.request.body);
@@ -49,7 +61,9 @@ HttpResponse create(Call& c) {
   const auto patient = c.api.store.patient(patient_id);
   if (!patient) fail(404, "not_found", "no such patient");
   if (body.contains("assessment") && !body.contains("plan")) return create_assessment(c, body);
-  if (!body.contains("plan")) fail(422, "missing_field", "plan or assessment is required", "plan");
+  if (body.contains("active") && !body.contains("plan")) return create_active(c, body, *patient);
+  if (!body.contains("plan"))
+    fail(422, "missing_field", "plan, assessment or active is required", "plan");
   const core::PlanSpec spec = ankle::json::plan_from_json(body["plan"]);
   const core::Plan plan = build_plan(spec, c.api.options.max_session_s);
   const safety::SafetyLimits limits =
@@ -123,6 +137,11 @@ HttpResponse start(Call& c) {
     program.assessment = std::make_shared<const core::Assessment>(
         build_assessment(*s.assessment, c.api.options, device));
     limits = assessment_limits(*program.assessment, limits, device, c.api.options.plan_margin_deg);
+  } else if (store::is_active(s.kind)) {
+    // Checked against the patient's limits as they are now.
+    program.active = std::make_shared<const core::ActiveProgram>(
+        build_active(*s.active, c.api.options, limits,
+                     last_passive_curve(c.api.store, s.patient_id, s.active->motion)));
   } else {
     program.plan =
         std::make_shared<const core::Plan>(build_plan(*s.plan, c.api.options.max_session_s));

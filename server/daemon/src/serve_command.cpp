@@ -136,6 +136,7 @@ int serve(const ServeOptions& o) {
   ao.token_lifetime_s = c.token_lifetime_s;
   ao.allowed_origins = c.allowed_origins;
   ao.plan_margin_deg = c.plan_margin_deg;
+  ao.loop_rate_hz = c.rate_hz;
   ao.max_session_s = c.max_session_s;
   Api api(device, db, ao);
   HttpApp app;

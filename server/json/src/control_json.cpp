@@ -71,6 +71,12 @@ nlohmann::json telemetry(const control::TelemetrySample& s, double sample_unix_s
            s.assessment_sign == 0
                ? nlohmann::json()
                : nlohmann::json{{"sign", s.assessment_sign}, {"resistance_nm", s.resistance_nm}}},
+          {"active", !s.active ? nlohmann::json()
+                               : nlohmann::json{{"phase", core::to_string(s.active_phase)},
+                                                {"push_sign", s.push_sign},
+                                                {"index", s.active_index},
+                                                {"patient_torque_nm", s.patient_torque_nm},
+                                                {"target", core::rad_to_deg(s.active_target)}}},
           {"strap_closed", s.strap_closed},
           {"io_known", s.io_known},
           {"buckle_powered", s.buckle_powered},

@@ -8,6 +8,7 @@
 #include "ankle/core/limits.hpp"
 #include "ankle/core/units.hpp"
 #include "ankle/json/api_input.hpp"
+#include "ankle/json/active_json.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
@@ -58,6 +59,7 @@ json session_fields(const store::Session& s) {
             {"stopped_by", s.stopped_by}};
   if (s.plan) j["plan"] = plan_spec(*s.plan);
   if (s.assessment) j["assessment"] = assessment_spec(*s.assessment);
+  if (s.active) j["active"] = active_spec(*s.active);
   if (s.kind == store::SessionKind::assessment)
     j["assessment_result"] = s.assessment_result ? assessment_result(*s.assessment_result) : json();
   return j;
@@ -102,6 +104,12 @@ json session(const store::Session& s) {
     reps.push_back(repetition(r));
   j["repetitions"] = std::move(reps);
   j["events"] = safety_events(s.events);
+  if (s.active) {
+    json results = json::array();
+    for (const core::ActiveResult& r : s.active_results)
+      results.push_back(active_result(r));
+    j["active_results"] = std::move(results);
+  }
   return j;
 }
 

@@ -144,11 +144,14 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
   if (!stack_) return refused_result();
   const std::lock_guard serial(session_mutex_);
   const std::shared_ptr<const void> owner =
-      program.plan ? std::shared_ptr<const void>(program.plan) : program.assessment;
+      program.plan         ? std::shared_ptr<const void>(program.plan)
+      : program.assessment ? std::shared_ptr<const void>(program.assessment)
+                           : std::shared_ptr<const void>(program.active);
   control::Command load;
   load.kind = control::CommandKind::load;
   load.plan = program.plan.get();
   load.assessment = program.plan ? nullptr : program.assessment.get();
+  load.active = program.plan || program.assessment ? nullptr : program.active.get();
   load.session_id = static_cast<std::uint64_t>(session_id);
   load.patient_limits = limits;
   {
@@ -181,6 +184,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
     info.started_by = people.started_by;
     info.plan = program.plan;
     info.assessment = program.plan ? nullptr : program.assessment;
+    info.active = program.plan || program.assessment ? nullptr : program.active;
     monitor_->follow(std::move(info));
     changed();
   }
@@ -267,6 +271,11 @@ void DeviceService::recorded(const session::MonitoredSession& a,
 void DeviceService::repetition(const session::MonitoredSession& a, const store::Repetition& r,
                                const nlohmann::json& /*report*/) {
   store_sink_->repetition(a, r);
+}
+
+void DeviceService::active_result(const session::MonitoredSession& a, const core::ActiveResult& r,
+                                  const nlohmann::json& /*result*/) {
+  store_sink_->active_result(a, r);
 }
 
 void DeviceService::state_changed(const session::MonitoredSession& a, double elapsed_s,

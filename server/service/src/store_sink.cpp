@@ -33,6 +33,11 @@ void StoreSink::repetition(const session::MonitoredSession& a, const store::Repe
         [&] { store_.set_session_state(id, a.state, elapsed_s, a.repetitions_done); });
 }
 
+void StoreSink::active_result(const session::MonitoredSession& a, const core::ActiveResult& r) {
+  write("active result", a.info.id,
+        [&] { store_.add_active_result(static_cast<std::int64_t>(a.info.id), r); });
+}
+
 void StoreSink::state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s) {
   write("session state", a.info.id, [&] {
     store_.set_session_state(static_cast<std::int64_t>(a.info.id), a.state, elapsed_s,

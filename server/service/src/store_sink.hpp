@@ -28,6 +28,7 @@ class StoreSink {
   void started(const session::MonitoredSession& a);
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s);
   void repetition(const session::MonitoredSession& a, const store::Repetition& r);
+  void active_result(const session::MonitoredSession& a, const core::ActiveResult& r);
   void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s);
   void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> session_id);
   void finished(const session::MonitoredSession& a, const std::string& reason);

@@ -1,5 +1,7 @@
 #include "ankle/session/session_monitor.hpp"
 
+#include "ankle/json/active_json.hpp"
+
 namespace ankle::session {
 namespace {
 
@@ -98,6 +100,17 @@ void SessionMonitor::on_event(const control::LoopEvent& e) {
                         {"event", "assessment_direction"},
                         {"result", result}};
     sink_.notify("session", n);
+  } else if (e.kind == control::EventKind::active && active_ && active_->info.active &&
+             e.session_id == active_->info.id) {
+    MonitoredSession& a = *active_;
+    a.active_results.push_back(e.active);
+    a.repetitions_done = static_cast<int>(a.active_results.size());
+    const nlohmann::json result = json::active_result(e.active);
+    sink_.active_result(a, e.active, result);
+    sink_.notify("session", {{"id", a.info.id},
+                             {"patient_pseudonym", a.info.patient_pseudonym},
+                             {"event", "active_result"},
+                             {"result", result}});
   }
 }
 
@@ -157,6 +170,25 @@ void SessionMonitor::finish() {
                         {"event", "assessment"},
                         {"assessment", result}};
     sink_.notify("session", n);
+    active_.reset();
+    return;
+  }
+  if (a.info.active) {
+    nlohmann::json results = nlohmann::json::array();
+    for (const core::ActiveResult& r : a.active_results)
+      results.push_back(json::active_result(r));
+    sink_.finished(a, reason, elapsed_s, ended_unix_s, nlohmann::json());
+    sink_.notify("session", {{"id", context.id},
+                             {"patient_pseudonym", context.patient_pseudonym},
+                             {"started_by", context.started_by},
+                             {"started_unix_s", context.started_unix_s},
+                             {"ended_unix_s", ended_unix_s},
+                             {"elapsed_s", elapsed_s},
+                             {"end_reason", reason},
+                             {"event", "active"},
+                             {"mode", core::to_string(a.info.active->kind())},
+                             {"side", core::to_string(a.info.active->spec().side)},
+                             {"results", std::move(results)}});
     active_.reset();
     return;
   }

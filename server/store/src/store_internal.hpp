@@ -79,6 +79,6 @@ class Statement {
 };
 
 /// The schema, one step per version (store_schema.cpp).
-extern const std::array<const char*, 4> kMigrations;
+extern const std::array<const char*, 5> kMigrations;
 
 }  // namespace ankle::store::detail

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/json/api_input.hpp"
+#include "ankle/json/active_json.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/json/record_json.hpp"
@@ -138,13 +139,17 @@ std::int64_t insert_session(sqlite3* db, std::int64_t patient_id, const std::str
                             SessionKind kind) {
   const double now = unix_now();
   Statement ins(db,
-                "INSERT INTO sessions(patient_id, plan, kind, state, created_at, updated_at) "
-                "VALUES(?,?,?,'created',?,?)");
+                "INSERT INTO sessions(patient_id, plan, kind, program_kind, state, created_at, "
+                "updated_at) VALUES(?,?,?,?,'created',?,?)");
+  // sessions.kind (schema 4) holds therapy or assessment only: an active session is
+  // "therapy" there, its kind in program_kind.
+  const SessionKind legacy = kind == SessionKind::assessment ? kind : SessionKind::therapy;
   ins.bind(1, patient_id)
       .bind(2, program)
-      .bind(3, std::string(to_string(kind)))
-      .bind(4, now)
+      .bind(3, std::string(to_string(legacy)))
+      .bind(4, std::string(to_string(kind)))
       .bind(5, now)
+      .bind(6, now)
       .run();
   return sqlite3_last_insert_rowid(db);
 }
@@ -154,6 +159,13 @@ std::int64_t insert_session(sqlite3* db, std::int64_t patient_id, const std::str
 std::int64_t Store::add_session(std::int64_t patient_id, const core::PlanSpec& plan) {
   const std::lock_guard lock(mutex_);
   return insert_session(db_, patient_id, ankle::json::plan_spec(plan).dump(), SessionKind::therapy);
+}
+
+std::int64_t Store::add_session(std::int64_t patient_id, const core::ActiveSpec& active) {
+  const std::lock_guard lock(mutex_);
+  return insert_session(
+      db_, patient_id, ankle::json::active_spec(active).dump(),
+      active.kind == core::ActiveKind::isometric ? SessionKind::isometric : SessionKind::isokinetic);
 }
 
 std::int64_t Store::add_session(std::int64_t patient_id, const core::AssessmentSpec& assessment) {
@@ -168,7 +180,7 @@ namespace {
 constexpr const char* kSessionColumns =
     "SELECT s.id, s.patient_id, s.plan, s.state, s.cycle, s.elapsed_s, s.created_at, "
     "s.updated_at, s.started_by, s.started_at, s.ended_at, s.notes, s.pain_before, "
-    "s.pain_after, s.end_reason, s.stopped_by, s.kind, a.doc FROM sessions s "
+    "s.pain_after, s.end_reason, s.stopped_by, s.program_kind, a.doc FROM sessions s "
     "LEFT JOIN assessments a ON a.session_id = s.id ";
 
 Session session_row(const Statement& q) {
@@ -191,6 +203,8 @@ Session session_row(const Statement& q) {
     s.assessment = read_doc(q.text(2), what, ankle::json::assessment_from_json);
     if (!q.is_null(17))
       s.assessment_result = read_doc(q.text(17), what, ankle::json::assessment_result_from_doc);
+  } else if (is_active(s.kind)) {
+    s.active = read_doc(q.text(2), what, ankle::json::active_from_json);
   } else {
     s.plan = read_doc(q.text(2), what, ankle::json::plan_from_json);
   }
@@ -231,6 +245,12 @@ std::optional<Session> Store::session(std::int64_t id) {
     while (q.step())
       s.events.push_back(read_doc(q.text(0), what, ankle::json::safety_event_from_doc));
   }
+  {
+    Statement q(db_, "SELECT doc FROM active_results WHERE session_id = ? ORDER BY idx");
+    q.bind(1, id);
+    while (q.step())
+      s.active_results.push_back(read_doc(q.text(0), what, ankle::json::active_result_from_doc));
+  }
   return s;
 }
 
@@ -245,6 +265,17 @@ std::vector<Session> Store::sessions(std::optional<std::int64_t> patient_id) {
   while (q.step())
     out.push_back(session_row(q));
   return out;
+}
+
+void Store::add_active_result(std::int64_t session_id, const core::ActiveResult& result) {
+  const std::lock_guard lock(mutex_);
+  Statement ins(db_,
+                "INSERT INTO active_results(session_id, idx, doc) SELECT ?, COUNT(*), ? "
+                "FROM active_results WHERE session_id = ?");
+  ins.bind(1, session_id)
+      .bind(2, ankle::json::active_result(result).dump())
+      .bind(3, session_id)
+      .run();
 }
 
 void Store::set_assessment_result(std::int64_t session_id, const AssessmentResult& result) {

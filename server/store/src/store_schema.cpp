@@ -6,7 +6,7 @@
 namespace ankle::store::detail {
 
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-const std::array<const char*, 4> kMigrations = {R"sql(
+const std::array<const char*, 5> kMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -90,6 +90,16 @@ CREATE TABLE assessments(
   doc TEXT NOT NULL,
   at REAL NOT NULL);
 CREATE INDEX assessments_by_patient ON assessments(patient_id, at);
+)sql",
+                                                R"sql(
+ALTER TABLE sessions ADD COLUMN program_kind TEXT NOT NULL DEFAULT 'therapy'
+  CHECK(program_kind IN ('therapy','assessment','isometric','isokinetic'));
+UPDATE sessions SET program_kind = kind;
+CREATE TABLE active_results(
+  session_id INTEGER NOT NULL REFERENCES sessions(id),
+  idx INTEGER NOT NULL,
+  doc TEXT NOT NULL,
+  PRIMARY KEY(session_id, idx));
 )sql"};
 
 }  // namespace ankle::store::detail

@@ -92,6 +92,7 @@ class DeviceService : private session::SessionSink {
   struct SessionProgram {
     std::shared_ptr<const core::Plan> plan;
     std::shared_ptr<const core::Assessment> assessment;
+    std::shared_ptr<const core::ActiveProgram> active;  ///< or an active program
   };
   /// Loads `program` for stored session `session_id` (with `limits`: the patient's, or an
   /// assessment's) and starts it.
@@ -123,6 +124,8 @@ class DeviceService : private session::SessionSink {
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override;
   void repetition(const session::MonitoredSession& a, const store::Repetition& r,
                   const nlohmann::json& report) override;
+  void active_result(const session::MonitoredSession& a, const core::ActiveResult& r,
+                     const nlohmann::json& result) override;
   void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s) override;
   void safety_event(const safety::SafetyEvent& e, std::optional<std::uint64_t> session_id,
                     const nlohmann::json& notification) override;

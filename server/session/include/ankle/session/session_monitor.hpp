@@ -36,8 +36,12 @@ struct SessionInfo {
   /// What it runs: a plan (a therapy session) or an assessment, never both.
   std::shared_ptr<const core::Plan> plan;
   std::shared_ptr<const core::Assessment> assessment;
+  /// Or an active program (isometric, isokinetic).
+  std::shared_ptr<const core::ActiveProgram> active;
   /// The pose axis it moves.
-  [[nodiscard]] int axis() const noexcept { return plan ? plan->axis() : assessment->axis(); }
+  [[nodiscard]] int axis() const noexcept {
+    return plan ? plan->axis() : assessment ? assessment->axis() : active->axis();
+  }
 };
 
 /// What an assessment session found so far: each direction's result, as the loop reported it,
@@ -55,6 +59,7 @@ struct MonitoredSession {
   SessionInfo info;
   std::unique_ptr<SessionRecorder> recorder;  ///< a therapy session's
   AssessmentRecord assessment;                ///< an assessment session's
+  std::vector<core::ActiveResult> active_results;  ///< an active session's, as they ended
   bool started = false;                       ///< the loop acknowledged its start
   double started_t_s = -1.0;                  ///< loop time of that acknowledgement
   double started_unix_s = 0.0;                ///< and its wall-clock time
@@ -87,6 +92,9 @@ class SessionSink {
   /// One direction of an assessment ended; `result` is json::direction_result().
   virtual void assessed(const MonitoredSession& /*session*/, const core::DirectionResult& /*r*/,
                         const nlohmann::json& /*result*/) {}
+  /// A contraction or stroke of an active program ended; `result` is json::active_result().
+  virtual void active_result(const MonitoredSession& /*session*/, const core::ActiveResult& /*r*/,
+                             const nlohmann::json& /*result*/) {}
   /// A repetition ended, at `r.ended_unix_s`; `report` is its json::repetition().
   virtual void repetition(const MonitoredSession& /*session*/, const store::Repetition& /*r*/,
                           const nlohmann::json& /*report*/) {}

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "ankle/control/loop_types.hpp"
+#include "ankle/core/active_program.hpp"
 #include "ankle/core/assessment.hpp"
 #include "ankle/core/geometry.hpp"
 #include "ankle/core/plan.hpp"
@@ -33,10 +34,17 @@ template <typename Enum, std::size_t N>
 }
 }  // namespace detail
 
-/// What a session runs: a plan (therapy) or a range-of-motion assessment. A new kind is a new
-/// enumerator here, its name in kSessionKindNames, and the schema's CHECK on sessions.kind.
-enum class SessionKind : std::uint8_t { therapy, assessment };
-inline constexpr std::array<std::string_view, 2> kSessionKindNames{"therapy", "assessment"};
+/// What a session runs: a plan (therapy), a range-of-motion assessment, or an active program
+/// (isometric, isokinetic; docs/training-modes.md). A new kind is a new enumerator here, its
+/// name in kSessionKindNames, and the schema's CHECK on sessions.program_kind (schema 5; the
+/// older sessions.kind column holds only the first two).
+enum class SessionKind : std::uint8_t { therapy, assessment, isometric, isokinetic };
+inline constexpr std::array<std::string_view, 4> kSessionKindNames{"therapy", "assessment",
+                                                                   "isometric", "isokinetic"};
+/// Whether a session of this kind runs an active program.
+[[nodiscard]] constexpr bool is_active(SessionKind k) noexcept {
+  return k == SessionKind::isometric || k == SessionKind::isokinetic;
+}
 [[nodiscard]] constexpr std::string_view to_string(SessionKind k) noexcept {
   return kSessionKindNames[static_cast<std::size_t>(k)];
 }
@@ -170,6 +178,7 @@ struct Session {
   SessionState state = SessionState::created;
   std::optional<core::PlanSpec> plan;              ///< a therapy session's
   std::optional<core::AssessmentSpec> assessment;  ///< an assessment session's
+  std::optional<core::ActiveSpec> active;          ///< an active session's (isometric, ...)
   int cycle = 0;                                   ///< repetitions finished
   double elapsed_s = 0.0;
   double created_at = 0.0, updated_at = 0.0;   ///< Unix s
@@ -182,6 +191,9 @@ struct Session {
   // Only in Store::session(id), not in the lists.
   std::vector<Repetition> repetitions;
   std::vector<SafetyEventRecord> events;
+  /// An active session's contractions or strokes, in the order they ended (rounded as
+  /// recorded: json::active_result).
+  std::vector<core::ActiveResult> active_results;
 
   /// Repetitions planned: the plan's cycles, 0 for an assessment.
   [[nodiscard]] int cycles() const noexcept { return plan ? plan->cycles : 0; }

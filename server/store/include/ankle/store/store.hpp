@@ -107,6 +107,10 @@ class Store {
   // assessment. Created in state `created`; returns the id.
   std::int64_t add_session(std::int64_t patient_id, const core::PlanSpec& plan);
   std::int64_t add_session(std::int64_t patient_id, const core::AssessmentSpec& assessment);
+  /// An active session (isometric or isokinetic, by the spec's kind).
+  std::int64_t add_session(std::int64_t patient_id, const core::ActiveSpec& active);
+  /// One more contraction's or stroke's result of an active session.
+  void add_active_result(std::int64_t session_id, const core::ActiveResult& result);
   /// With its repetitions and safety events.
   [[nodiscard]] std::optional<Session> session(std::int64_t id);
   /// Newest first, without repetitions and events; all patients when patient_id is empty.

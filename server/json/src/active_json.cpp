@@ -1,0 +1,144 @@
+// Active programs as JSON (active_json.hpp).
+#include "ankle/json/active_json.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "ankle/core/units.hpp"
+#include "ankle/json/api_input.hpp"
+
+namespace ankle::json {
+namespace {
+
+using nlohmann::json;
+
+double round2(double x) {
+  return std::round(x * 100.0) / 100.0;
+}
+
+/// An enumerated text field, its names listed in the error.
+template <typename Enum, typename Parse>
+Enum choice(const json& a, const char* field, Enum fallback, Parse parse, const char* names) {
+  if (!a.contains(field) || a[field].is_null()) return fallback;
+  const auto v = parse(text(a, field, 64, true));
+  if (!v) fail(422, "out_of_range", std::string(field) + " must be " + names, field);
+  return *v;
+}
+
+double degrees(const json& a, const char* field, double fallback_rad) {
+  // Wide bounds here (a number at all); core::ActiveProgram says the patient's range in words.
+  return core::deg_to_rad(number(a, field, -1000.0, 1000.0, false, core::rad_to_deg(fallback_rad)));
+}
+
+}  // namespace
+
+core::ActiveSpec active_from_json(const json& a) {
+  if (!a.is_object()) fail(400, "invalid_type", "active must be an object", "active");
+  core::ActiveSpec s;
+  if (!a.contains("mode")) fail(422, "missing_field", "mode is required", "mode");
+  s.kind = choice(a, "mode", s.kind, core::active_kind_from_string, "isometric or isokinetic");
+  s.motion = choice(a, "motion", s.motion, core::motion_from_string,
+                    "plantarflexion_dorsiflexion, inversion_eversion or adduction_abduction");
+  s.side = choice(a, "side", s.side, core::side_from_string, "left, right or unknown");
+  s.torque_limit_nm = number(a, "torque_limit_nm", -1e6, 1e6, false, s.torque_limit_nm);
+  s.spasm_rate_nm_s = number(a, "spasm_rate_nm_s", -1e6, 1e6, false, s.spasm_rate_nm_s);
+  s.torque.cutoff_hz = number(a, "torque_cutoff_hz", -1e6, 1e6, false, s.torque.cutoff_hz);
+  if (s.kind == core::ActiveKind::isometric) {
+    core::IsometricSpec& i = s.isometric;
+    i.angle_rad = degrees(a, "angle_deg", i.angle_rad);
+    i.contractions_per_direction =
+        integer(a, "contractions_per_direction", -1000, 1000, false, i.contractions_per_direction);
+    i.contraction_s = number(a, "contraction_s", -1e6, 1e6, false, i.contraction_s);
+    i.rest_s = number(a, "rest_s", -1e6, 1e6, false, i.rest_s);
+    i.directions = choice(a, "directions", i.directions, core::assessment_directions_from_string,
+                          "both, positive or negative");
+  } else {
+    core::IsokineticSpec& k = s.isokinetic;
+    k.speed_rad_s = degrees(a, "speed_deg_s", k.speed_rad_s);
+    k.positive_rad = degrees(a, "positive_deg", k.positive_rad);
+    k.negative_rad = degrees(a, "negative_deg", k.negative_rad);
+    k.repetitions = integer(a, "repetitions", -1000, 1000, false, k.repetitions);
+    k.rest_s = number(a, "rest_s", -1e6, 1e6, false, k.rest_s);
+    k.positive_stroke = choice(a, "positive_stroke", k.positive_stroke,
+                               core::contraction_from_string, "concentric or eccentric");
+    k.negative_stroke = choice(a, "negative_stroke", k.negative_stroke,
+                               core::contraction_from_string, "concentric or eccentric");
+  }
+  return s;
+}
+
+json active_spec(const core::ActiveSpec& s) {
+  json j = {{"mode", core::to_string(s.kind)},
+            {"motion", core::to_string(s.motion)},
+            {"side", core::to_string(s.side)},
+            {"torque_limit_nm", s.torque_limit_nm},
+            {"spasm_rate_nm_s", s.spasm_rate_nm_s},
+            {"torque_cutoff_hz", s.torque.cutoff_hz}};
+  if (s.kind == core::ActiveKind::isometric) {
+    const core::IsometricSpec& i = s.isometric;
+    j["angle_deg"] = core::rad_to_deg(i.angle_rad);
+    j["contractions_per_direction"] = i.contractions_per_direction;
+    j["contraction_s"] = i.contraction_s;
+    j["rest_s"] = i.rest_s;
+    j["directions"] = core::to_string(i.directions);
+  } else {
+    const core::IsokineticSpec& k = s.isokinetic;
+    j["speed_deg_s"] = core::rad_to_deg(k.speed_rad_s);
+    j["positive_deg"] = core::rad_to_deg(k.positive_rad);
+    j["negative_deg"] = core::rad_to_deg(k.negative_rad);
+    j["repetitions"] = k.repetitions;
+    j["rest_s"] = k.rest_s;
+    j["positive_stroke"] = core::to_string(k.positive_stroke);
+    j["negative_stroke"] = core::to_string(k.negative_stroke);
+  }
+  return j;
+}
+
+json active_result(const core::ActiveResult& r) {
+  json j = {{"mode", core::to_string(r.kind)},
+            {"index", r.index},
+            {"sign", r.sign},
+            {"peak_nm", round2(r.peak_nm)},
+            {"mean_nm", round2(r.mean_nm)},
+            {"duration_s", round2(r.duration_s)},
+            {"at_device_limit", r.at_device_limit}};
+  if (r.kind == core::ActiveKind::isometric) {
+    j["time_to_peak_s"] = round2(r.time_to_peak_s);
+    j["angle_deg"] = round2(core::rad_to_deg(r.angle_rad));
+    j["angle_error_deg"] = round2(core::rad_to_deg(r.angle_error_rad));
+  } else {
+    j["contraction"] = core::to_string(r.contraction);
+    j["peak_angle_deg"] = round2(core::rad_to_deg(r.angle_rad));
+    j["work_j"] = round2(r.work_j);
+    j["mean_power_w"] = round2(r.mean_power_w);
+    j["mean_speed_deg_s"] = round2(core::rad_to_deg(r.mean_speed_rad_s));
+  }
+  return j;
+}
+
+core::ActiveResult active_result_from_doc(const json& d) {
+  core::ActiveResult r;
+  r.kind = core::active_kind_from_string(d.at("mode").get<std::string>())
+               .value_or(core::ActiveKind::isometric);
+  r.index = d.at("index").get<int>();
+  r.sign = d.at("sign").get<int>();
+  r.peak_nm = d.at("peak_nm").get<double>();
+  r.mean_nm = d.at("mean_nm").get<double>();
+  r.duration_s = d.at("duration_s").get<double>();
+  r.at_device_limit = d.at("at_device_limit").get<bool>();
+  if (r.kind == core::ActiveKind::isometric) {
+    r.time_to_peak_s = d.at("time_to_peak_s").get<double>();
+    r.angle_rad = core::deg_to_rad(d.at("angle_deg").get<double>());
+    r.angle_error_rad = core::deg_to_rad(d.at("angle_error_deg").get<double>());
+  } else {
+    r.contraction = core::contraction_from_string(d.at("contraction").get<std::string>())
+                        .value_or(core::Contraction::concentric);
+    r.angle_rad = core::deg_to_rad(d.at("peak_angle_deg").get<double>());
+    r.work_j = d.at("work_j").get<double>();
+    r.mean_power_w = d.at("mean_power_w").get<double>();
+    r.mean_speed_rad_s = core::deg_to_rad(d.at("mean_speed_deg_s").get<double>());
+  }
+  return r;
+}
+
+}  // namespace ankle::json
