@@ -36,3 +36,38 @@ TEST(DaemonConfig, IoThreadsAreReadAndBounded) {
 
 }  // namespace
 }  // namespace ankle::config
+
+namespace ankle::config {
+namespace {
+
+TEST(DaemonConfig, TheSimulatedPatientsEffortAndTheDrivesStiffnessAreRead) {
+  const DaemonConfig c = parse_daemon_config(
+      "[device.sim_patient]\ndrive_stiffness_n_mm = 250\nmax_leg_force_n = 200\n"
+      "[device.sim_patient.inversion_eversion]\nkind = \"contractions\"\ntorque_nm = -12.5\n"
+      "on_s = 2\noff_s = 3\nper_direction = 2\n");
+  EXPECT_EQ(c.sim_drive_stiffness_n_mm, 250.0);
+  EXPECT_EQ(c.sim_max_leg_force_n, 200.0);
+  EXPECT_EQ(c.sim_effort[0].kind, sim::EffortKind::none);
+  EXPECT_EQ(c.sim_effort[1].kind, sim::EffortKind::contractions);
+  EXPECT_EQ(c.sim_effort[1].torque_nm, -12.5);
+  EXPECT_EQ(c.sim_effort[1].per_direction, 2);
+  EXPECT_FALSE(parse_daemon_config("").sim_drive_stiffness_n_mm.has_value());
+  auto refused = [](const std::string& text) -> std::string {
+    try {
+      (void)parse_daemon_config(text, "ankled.toml");
+      return "accepted";
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+  };
+  const std::string kind = refused("[device.sim_patient.adduction_abduction]\nkind = \"shove\"\n");
+  EXPECT_NE(kind.find("device.sim_patient.adduction_abduction.kind"), std::string::npos) << kind;
+  const std::string torque =
+      refused("[device.sim_patient.plantarflexion_dorsiflexion]\ntorque_nm = 400\n");
+  EXPECT_NE(torque.find("torque_nm"), std::string::npos) << torque;
+  const std::string unknown = refused("[device.sim_patient]\nstiffness = 3\n");
+  EXPECT_NE(unknown.find("stiffness"), std::string::npos) << unknown;
+}
+
+}  // namespace
+}  // namespace ankle::config

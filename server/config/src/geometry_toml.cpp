@@ -2,6 +2,7 @@
 #include "ankle/config/daemon_config.hpp"
 
 #include <toml++/toml.h>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -211,6 +212,49 @@ core::Geometry load_geometry_file(const std::filesystem::path& path) {
   return parse_geometry(text.str(), path.string());
 }
 
+namespace {
+
+/// [device.sim_patient] and its per-axis effort tables (docs/training-modes.md).
+void read_sim_patient(const Reader& r, DaemonConfig& c) {
+  constexpr std::array<const char*, 3> kAxes = {"plantarflexion_dorsiflexion", "inversion_eversion",
+                                                "adduction_abduction"};
+  const std::string base = "device.sim_patient";
+  r.only(base, {"drive_stiffness_n_mm", "max_leg_force_n", kAxes[0], kAxes[1], kAxes[2]});
+  double stiffness = 0.0;
+  if (r.bounded(base + ".drive_stiffness_n_mm", stiffness, 0.0, 1e6))
+    c.sim_drive_stiffness_n_mm = stiffness;
+  r.bounded(base + ".max_leg_force_n", c.sim_max_leg_force_n, 1.0, 5000.0);
+  for (std::size_t axis = 0; axis < kAxes.size(); ++axis) {
+    const std::string t = base + "." + kAxes[axis];
+    r.only(t, {"kind", "torque_nm", "start_s", "rise_s", "fatigue_per_s", "frequency_hz", "on_s",
+               "off_s", "per_direction", "bursts_per_s", "seed"});
+    sim::EffortScript& e = c.sim_effort[axis];
+    std::string kind;
+    if (r.string(t + ".kind", kind)) {
+      const auto k = sim::effort_kind_from_string(kind);
+      if (!k)
+        r.fail(r.node(t + ".kind"), t + ".kind",
+               "expected none, constant, ramp, sinusoid, contractions or bursts");
+      e.kind = *k;
+    }
+    r.bounded(t + ".torque_nm", e.torque_nm, -sim::kMaxScriptedEffortNm, sim::kMaxScriptedEffortNm);
+    r.bounded(t + ".start_s", e.start_s, 0.0, 1e6);
+    r.bounded(t + ".rise_s", e.rise_s, 0.01, 60.0);
+    r.bounded(t + ".fatigue_per_s", e.fatigue_per_s, 0.0, 1.0);
+    r.bounded(t + ".frequency_hz", e.frequency_hz, 0.001, 5.0);
+    r.bounded(t + ".on_s", e.on_s, 0.05, 60.0);
+    r.bounded(t + ".off_s", e.off_s, 0.0, 60.0);
+    double per_direction = e.per_direction;
+    if (r.bounded(t + ".per_direction", per_direction, 0, 1000))
+      e.per_direction = static_cast<int>(per_direction);
+    r.bounded(t + ".bursts_per_s", e.bursts_per_s, 0.001, 10.0);
+    double seed = 1;
+    if (r.bounded(t + ".seed", seed, 0, 4294967295.0)) e.seed = static_cast<std::uint64_t>(seed);
+  }
+}
+
+}  // namespace
+
 DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view source) {
   toml::table root;
   try {
@@ -227,7 +271,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
                     "max_connections", "reserved_connections", "max_connections_per_address",
                     "header_timeout_s", "idle_timeout_s", "io_threads", "heavy_workers",
                     "heavy_queue", "tls_cert_file", "tls_key_file"});
-  r.only("device", {"id", "can", "rate_hz", "sim_seed", "sim_patient_end_deg",
+  r.only("device", {"id", "can", "rate_hz", "sim_seed", "sim_patient_end_deg", "sim_patient",
                     "master_heartbeat_consumer_ms"});
   r.only("device.sim_patient_end_deg",
          {"plantarflexion", "dorsiflexion", "inversion", "eversion", "adduction", "abduction"});
@@ -238,6 +282,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
                     "feedback_timeout_ms", "plan_margin_deg", "max_session_s"});
   DaemonConfig c;
   c.geometry = read(root, source);
+  read_sim_patient(r, c);
   for (const core::RomField& f : core::kRomFields) {
     double deg = 0.0;
     if (r.bounded("device.sim_patient_end_deg." + std::string(core::to_string(f.limit)), deg, 1.0,
@@ -367,6 +412,13 @@ can = ""                      # "": the built-in simulated device; "socketcan:ca
          R"(sim_seed = 1                  # simulator noise seed
 # [device.sim_patient_end_deg]  # the simulated patient's passive range per direction
 # plantarflexion = 20.0       # (default: 1° inside the device's ROM), 1..90
+# [device.sim_patient]        # the simulated patient's effort (docs/training-modes.md)
+# drive_stiffness_n_mm = 400  # the drives' position loop (default: 400 with an effort, else rigid)
+# max_leg_force_n = 280       # the effort is delivered up to this leg force
+# [device.sim_patient.plantarflexion_dorsiflexion]  # or inversion_eversion, adduction_abduction
+# kind = "contractions"       # none, constant, ramp, sinusoid, contractions, bursts
+# torque_nm = 20.0            # -150..150 N·m; on_s, off_s, rise_s, per_direction, start_s,
+                              # fatigue_per_s, frequency_hz, bursts_per_s, seed as the kinds need
 master_heartbeat_consumer_ms = 150  # the nodes stop by themselves this long after the master's
                               # last heartbeat (it sends one every 50 ms), 100..2000
 

@@ -98,6 +98,9 @@ int serve(const ServeOptions& o) {
   for (const core::RomField& f : core::kRomFields)
     if (c.sim_patient_end.*f.member > 0.0)
       d.sim.patient.end_of_range.*f.member = c.sim_patient_end.*f.member;
+  d.sim.patient.effort = c.sim_effort;
+  d.sim.drive_stiffness_n_per_mm = c.sim_drive_stiffness_n_mm;
+  d.sim.max_leg_force_n = c.sim_max_leg_force_n;
   d.rate_hz = c.rate_hz;
   d.master_heartbeat_consumer_ms = c.master_heartbeat_consumer_ms;
   d.geometry = c.geometry;

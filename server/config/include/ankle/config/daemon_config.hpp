@@ -3,8 +3,10 @@
 // error names file:line:col and the key; unknown keys are refused.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -12,6 +14,7 @@
 #include "ankle/core/geometry.hpp"
 #include "ankle/device/loop_rate.hpp"
 #include "ankle/safety/supervisor.hpp"
+#include "ankle/sim/patient_effort.hpp"
 
 namespace ankle::config {
 
@@ -40,6 +43,13 @@ struct DaemonConfig {
   /// [device.sim_patient_end_deg]: where the simulated patient's passive range ends, per
   /// direction; 0 (not given): 1° inside the device's ROM.
   core::RomLimits sim_patient_end{};
+  /// [device.sim_patient]: the simulated patient's voluntary effort per pose axis (tables
+  /// plantarflexion_dorsiflexion, inversion_eversion, adduction_abduction), the drives'
+  /// position-loop stiffness (unset: sim::SimConfig's rule) and the largest leg force the
+  /// effort is delivered up to (docs/training-modes.md).
+  std::array<sim::EffortScript, 3> sim_effort{};
+  std::optional<double> sim_drive_stiffness_n_mm;
+  double sim_max_leg_force_n = 280.0;
   /// Every node's heartbeat consumer time for the master (0x1016:01, docs/can.md): how long a
   /// node waits for the master's heartbeat (every 50 ms) before it protects itself.
   int master_heartbeat_consumer_ms = 150;
