@@ -64,10 +64,10 @@ Json session_json(const ActiveSession& a, const control::TelemetrySample& s) {
                   {"patient_id", a.info.patient_id},
                   {"patient_pseudonym", a.info.patient_pseudonym},
                   {"started_by", a.info.started_by},
-                  {"kind", plan != nullptr            ? "therapy"
-                           : a.info.assessment != nullptr ? "assessment"
-                                                          : std::string(core::to_string(
-                                                                a.info.active->kind()))},
+                  {"kind", plan != nullptr ? "therapy"
+                           : a.info.assessment != nullptr
+                               ? "assessment"
+                               : std::string(core::to_string(a.info.active->kind()))},
                   {"state", std::string(control::to_string(started ? a.state : s.state))},
                   {"started_t_s", started ? Json(a.started_t_s) : Json()},
                   {"progress",

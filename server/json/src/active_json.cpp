@@ -68,12 +68,9 @@ core::ActiveSpec active_from_json(const json& a) {
 }
 
 json active_spec(const core::ActiveSpec& s) {
-  json j = {{"mode", core::to_string(s.kind)},
-            {"motion", core::to_string(s.motion)},
-            {"side", core::to_string(s.side)},
-            {"torque_limit_nm", s.torque_limit_nm},
-            {"spasm_rate_nm_s", s.spasm_rate_nm_s},
-            {"torque_cutoff_hz", s.torque.cutoff_hz}};
+  json j = {{"mode", core::to_string(s.kind)},      {"motion", core::to_string(s.motion)},
+            {"side", core::to_string(s.side)},      {"torque_limit_nm", s.torque_limit_nm},
+            {"spasm_rate_nm_s", s.spasm_rate_nm_s}, {"torque_cutoff_hz", s.torque.cutoff_hz}};
   if (s.kind == core::ActiveKind::isometric) {
     const core::IsometricSpec& i = s.isometric;
     j["angle_deg"] = core::rad_to_deg(i.angle_rad);

@@ -72,10 +72,10 @@ nlohmann::json telemetry(const control::TelemetrySample& s, double sample_unix_s
             {"measured_rate_deg_s", degrees(s.measured_rate_rad_s)},
             {"commanded_mm", millimetres(s.commanded_displacement_m)},
             {"torque_nm", s.torque_nm},
-            {"assessment", s.assessment_sign == 0
-                               ? nlohmann::json()
-                               : nlohmann::json{{"sign", s.assessment_sign},
-                                                {"resistance_nm", s.resistance_nm}}},
+            {"assessment",
+             s.assessment_sign == 0
+                 ? nlohmann::json()
+                 : nlohmann::json{{"sign", s.assessment_sign}, {"resistance_nm", s.resistance_nm}}},
             {"active", !s.active ? nlohmann::json()
                                  : nlohmann::json{{"phase", core::to_string(s.active_phase)},
                                                   {"push_sign", s.push_sign},

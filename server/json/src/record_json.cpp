@@ -7,8 +7,8 @@
 
 #include "ankle/core/limits.hpp"
 #include "ankle/core/units.hpp"
-#include "ankle/json/api_input.hpp"
 #include "ankle/json/active_json.hpp"
+#include "ankle/json/api_input.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"

@@ -143,10 +143,10 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
   // finds the winner's session active and is refused before it touches the loop.
   if (!stack_) return refused_result();
   const std::lock_guard serial(session_mutex_);
-  const std::shared_ptr<const void> owner =
-      program.plan         ? std::shared_ptr<const void>(program.plan)
-      : program.assessment ? std::shared_ptr<const void>(program.assessment)
-                           : std::shared_ptr<const void>(program.active);
+  const std::shared_ptr<const void> owner = program.plan ? std::shared_ptr<const void>(program.plan)
+                                            : program.assessment
+                                                ? std::shared_ptr<const void>(program.assessment)
+                                                : std::shared_ptr<const void>(program.active);
   control::Command load;
   load.kind = control::CommandKind::load;
   load.plan = program.plan.get();
@@ -272,8 +272,7 @@ void DeviceService::repetition(const session::MonitoredSession& a, const store::
   store_sink_->repetition(a, r);
 }
 
-void DeviceService::active_result(const session::MonitoredSession& a,
-                                  const core::ActiveResult& r) {
+void DeviceService::active_result(const session::MonitoredSession& a, const core::ActiveResult& r) {
   store_sink_->active_result(a, r);
 }
 

@@ -8,8 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "ankle/json/api_input.hpp"
 #include "ankle/json/active_json.hpp"
+#include "ankle/json/api_input.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/core_json.hpp"
 #include "ankle/json/record_json.hpp"
@@ -163,9 +163,9 @@ std::int64_t Store::add_session(std::int64_t patient_id, const core::PlanSpec& p
 
 std::int64_t Store::add_session(std::int64_t patient_id, const core::ActiveSpec& active) {
   const std::lock_guard lock(mutex_);
-  return insert_session(
-      db_, patient_id, ankle::json::active_spec(active).dump(),
-      active.kind == core::ActiveKind::isometric ? SessionKind::isometric : SessionKind::isokinetic);
+  return insert_session(db_, patient_id, ankle::json::active_spec(active).dump(),
+                        active.kind == core::ActiveKind::isometric ? SessionKind::isometric
+                                                                   : SessionKind::isokinetic);
 }
 
 std::int64_t Store::add_session(std::int64_t patient_id, const core::AssessmentSpec& assessment) {

@@ -110,10 +110,9 @@ struct StorageWarning {
   std::string message;
 };
 
-using Notification =
-    std::variant<TelemetryNotice, SessionStateNotice, RepetitionNotice, SummaryNotice,
-                 AssessmentDirectionNotice, AssessmentNotice, ActiveResultNotice, ActiveNotice,
-                 SafetyNotice, StorageWarning>;
+using Notification = std::variant<TelemetryNotice, SessionStateNotice, RepetitionNotice,
+                                  SummaryNotice, AssessmentDirectionNotice, AssessmentNotice,
+                                  ActiveResultNotice, ActiveNotice, SafetyNotice, StorageWarning>;
 
 /// The topics a client subscribes to (docs/api.md): each notification belongs to one.
 enum class Topic : std::uint8_t { telemetry, session, safety };

@@ -56,12 +56,12 @@ struct AssessmentRecord {
 /// The session being followed.
 struct MonitoredSession {
   SessionInfo info;
-  std::unique_ptr<SessionRecorder> recorder;  ///< a therapy session's
-  AssessmentRecord assessment;                ///< an assessment session's
+  std::unique_ptr<SessionRecorder> recorder;       ///< a therapy session's
+  AssessmentRecord assessment;                     ///< an assessment session's
   std::vector<core::ActiveResult> active_results;  ///< an active session's, as they ended
-  bool started = false;                       ///< the loop acknowledged its start
-  double started_t_s = -1.0;                  ///< loop time of that acknowledgement
-  double started_unix_s = 0.0;                ///< and its wall-clock time
+  bool started = false;                            ///< the loop acknowledged its start
+  double started_t_s = -1.0;                       ///< loop time of that acknowledgement
+  double started_unix_s = 0.0;                     ///< and its wall-clock time
   control::SessionState state = control::SessionState::ready;  ///< as of the latest sample
   int repetitions_done = 0;
   int safety_events = 0;  ///< while the loop had it loaded
