@@ -42,7 +42,7 @@ class StoreTest : public ::testing::Test {
 };
 
 TEST_F(StoreTest, AFreshDatabaseIsMigratedSoundAndOwnerOnly) {
-  EXPECT_EQ(store_->schema_version(), 4);
+  EXPECT_EQ(store_->schema_version(), 5);
   EXPECT_TRUE(store_->integrity_ok());
   struct stat st {};
   ASSERT_EQ(::stat(path_.c_str(), &st), 0);
@@ -50,7 +50,7 @@ TEST_F(StoreTest, AFreshDatabaseIsMigratedSoundAndOwnerOnly) {
   // Reopening keeps the version and the data.
   (void)store_->add_user("kim", Role::therapist, "long-enough-1");
   store_ = std::make_unique<Store>(path_);
-  EXPECT_EQ(store_->schema_version(), 4);
+  EXPECT_EQ(store_->schema_version(), 5);
   EXPECT_EQ(store_->user_count(), 1);
 }
 
@@ -435,6 +435,38 @@ TEST_F(StoreTest, SafetyEventsAreKeptPerSessionAndWithout) {
 
 namespace ankle::store {
 namespace {
+
+TEST_F(StoreTest, AnActiveSessionKeepsItsKindItsProgramAndEachResult) {
+  const std::int64_t patient = store_->add_patient(a_patient("A-2")).id;
+  core::ActiveSpec spec;
+  spec.kind = core::ActiveKind::isokinetic;
+  spec.side = core::Side::right;
+  spec.isokinetic.speed_rad_s = core::deg_to_rad(20.0);
+  spec.isokinetic.negative_stroke = core::Contraction::eccentric;
+  const std::int64_t id = store_->add_session(patient, spec);
+  core::ActiveResult r;
+  r.kind = core::ActiveKind::isokinetic;
+  r.sign = -1;
+  r.contraction = core::Contraction::eccentric;
+  r.peak_nm = 21.234;
+  r.work_j = 7.5;
+  r.mean_speed_rad_s = core::deg_to_rad(19.9);
+  store_->add_active_result(id, r);
+  r.index = 1;
+  store_->add_active_result(id, r);
+  const Session s = *store_->session(id);
+  EXPECT_EQ(s.kind, SessionKind::isokinetic);
+  ASSERT_TRUE(s.active);
+  EXPECT_EQ(s.active->side, core::Side::right);
+  EXPECT_EQ(s.active->isokinetic.negative_stroke, core::Contraction::eccentric);
+  EXPECT_NEAR(s.active->isokinetic.speed_rad_s, core::deg_to_rad(20.0), 1e-12);
+  EXPECT_FALSE(s.plan);
+  ASSERT_EQ(s.active_results.size(), 2U);
+  EXPECT_EQ(s.active_results[1].index, 1);
+  EXPECT_EQ(s.active_results[0].contraction, core::Contraction::eccentric);
+  EXPECT_DOUBLE_EQ(s.active_results[0].peak_nm, 21.23);  // recorded to 0.01
+  EXPECT_EQ(store_->sessions(patient).front().kind, SessionKind::isokinetic);
+}
 
 TEST_F(StoreTest, AnAssessmentSessionKeepsItsKindAndItsResult) {
   const std::int64_t patient = store_->add_patient(a_patient("A-1")).id;
