@@ -2,6 +2,7 @@
 #include "notification_json.hpp"
 
 #include "ankle/core/units.hpp"
+#include "ankle/json/active_json.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"
@@ -90,6 +91,30 @@ Json params(const AssessmentNotice& n) {
           {"end_reason", n.end_reason},
           {"event", "assessment"},
           {"assessment", ankle::json::assessment_result(n.result)}};
+}
+
+Json params(const ActiveResultNotice& n) {
+  return {{"id", n.session_id},
+          {"patient_pseudonym", n.patient_pseudonym},
+          {"event", "active_result"},
+          {"result", ankle::json::active_result(n.result)}};
+}
+
+Json params(const ActiveNotice& n) {
+  Json results = Json::array();
+  for (const core::ActiveResult& r : n.results)
+    results.push_back(ankle::json::active_result(r));
+  return {{"id", n.session.id},
+          {"patient_pseudonym", n.session.patient_pseudonym},
+          {"started_by", n.session.started_by},
+          {"started_unix_s", n.session.started_unix_s},
+          {"ended_unix_s", n.ended_unix_s},
+          {"elapsed_s", n.elapsed_s},
+          {"end_reason", n.end_reason},
+          {"event", "active"},
+          {"mode", core::to_string(n.mode)},
+          {"side", core::to_string(n.side)},
+          {"results", std::move(results)}};
 }
 
 Json params(const SafetyNotice& n) {

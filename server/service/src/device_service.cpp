@@ -143,12 +143,15 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
   // finds the winner's session active and is refused before it touches the loop.
   if (!stack_) return refused_result();
   const std::lock_guard serial(session_mutex_);
-  const std::shared_ptr<const void> owner =
-      program.plan ? std::shared_ptr<const void>(program.plan) : program.assessment;
+  const std::shared_ptr<const void> owner = program.plan ? std::shared_ptr<const void>(program.plan)
+                                            : program.assessment
+                                                ? std::shared_ptr<const void>(program.assessment)
+                                                : std::shared_ptr<const void>(program.active);
   control::Command load;
   load.kind = control::CommandKind::load;
   load.plan = program.plan.get();
   load.assessment = program.plan ? nullptr : program.assessment.get();
+  load.active = program.plan || program.assessment ? nullptr : program.active.get();
   load.session_id = static_cast<std::uint64_t>(session_id);
   load.patient_limits = limits;
   {
@@ -181,6 +184,7 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
     info.started_by = people.started_by;
     info.plan = program.plan;
     info.assessment = program.plan ? nullptr : program.assessment;
+    info.active = program.plan || program.assessment ? nullptr : program.active;
     monitor_->follow(std::move(info));
     changed();
   }
@@ -266,6 +270,10 @@ void DeviceService::recorded(const session::MonitoredSession& a,
 
 void DeviceService::repetition(const session::MonitoredSession& a, const store::Repetition& r) {
   store_sink_->repetition(a, r);
+}
+
+void DeviceService::active_result(const session::MonitoredSession& a, const core::ActiveResult& r) {
+  store_sink_->active_result(a, r);
 }
 
 void DeviceService::state_changed(const session::MonitoredSession& a, double elapsed_s,

@@ -94,6 +94,14 @@ void SessionMonitor::on_event(const control::LoopEvent& e) {
     sink_.notify(AssessmentDirectionNotice{static_cast<std::int64_t>(a.info.id),
                                            a.info.patient_pseudonym,
                                            a.info.assessment->spec().motion, e.assessment});
+  } else if (e.kind == control::EventKind::active && active_ && active_->info.active &&
+             e.session_id == active_->info.id) {
+    MonitoredSession& a = *active_;
+    a.active_results.push_back(e.active);
+    a.repetitions_done = static_cast<int>(a.active_results.size());
+    sink_.active_result(a, e.active);
+    sink_.notify(ActiveResultNotice{static_cast<std::int64_t>(a.info.id), a.info.patient_pseudonym,
+                                    e.active});
   }
 }
 
@@ -141,6 +149,9 @@ void SessionMonitor::finish() {
   if (a.info.assessment) {
     sink_.notify(
         AssessmentNotice{a.context(), ended_unix_s, elapsed_s, reason, a.assessment_result()});
+  } else if (a.info.active) {
+    sink_.notify(ActiveNotice{a.context(), ended_unix_s, elapsed_s, reason, a.info.active->kind(),
+                              a.info.active->spec().side, a.active_results});
   } else {
     sink_.notify(SummaryNotice{
         a.context(),

@@ -11,7 +11,7 @@ namespace ankle::store::detail {
 namespace {
 
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-constexpr std::array<const char*, 7> kAllMigrations = {R"sql(
+constexpr std::array<const char*, 8> kAllMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -127,6 +127,16 @@ CREATE TABLE idempotency_keys(
   created_at REAL NOT NULL,
   PRIMARY KEY(user_id, key));
 CREATE INDEX idempotency_keys_by_age ON idempotency_keys(created_at);
+)sql",
+                                                R"sql(
+ALTER TABLE sessions ADD COLUMN program_kind TEXT NOT NULL DEFAULT 'therapy'
+  CHECK(program_kind IN ('therapy','assessment','isometric','isokinetic'));
+UPDATE sessions SET program_kind = kind;
+CREATE TABLE active_results(
+  session_id INTEGER NOT NULL REFERENCES sessions(id),
+  idx INTEGER NOT NULL,
+  doc TEXT NOT NULL,
+  PRIMARY KEY(session_id, idx));
 )sql"};
 
 }  // namespace

@@ -90,6 +90,7 @@ class DeviceService : private session::SessionSink {
   struct SessionProgram {
     std::shared_ptr<const core::Plan> plan;
     std::shared_ptr<const core::Assessment> assessment;
+    std::shared_ptr<const core::ActiveProgram> active;  ///< or an active program
   };
   /// Loads `program` for stored session `session_id` (with `limits`: the patient's, or an
   /// assessment's) and starts it.
@@ -121,6 +122,7 @@ class DeviceService : private session::SessionSink {
   void started(const session::MonitoredSession& a) override;
   void recorded(const session::MonitoredSession& a, const control::TelemetrySample& s) override;
   void repetition(const session::MonitoredSession& a, const store::Repetition& r) override;
+  void active_result(const session::MonitoredSession& a, const core::ActiveResult& r) override;
   void state_changed(const session::MonitoredSession& a, double elapsed_s, double unix_s) override;
   void safety_event(const safety::SafetyEvent& e, const store::SafetyEventRecord& record) override;
   void finished(const session::MonitoredSession& a, const std::string& reason, double elapsed_s,

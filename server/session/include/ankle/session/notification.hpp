@@ -11,8 +11,10 @@
 #include <string>
 #include <string_view>
 #include <variant>
+#include <vector>
 
 #include "ankle/control/loop_types.hpp"
+#include "ankle/core/active_program.hpp"
 #include "ankle/core/assessment.hpp"
 #include "ankle/core/plan.hpp"
 #include "ankle/records/records.hpp"
@@ -77,6 +79,24 @@ struct AssessmentNotice {
   store::AssessmentResult result;
 };
 
+/// A contraction (isometric) or stroke (isokinetic) of an active program ended.
+struct ActiveResultNotice {
+  std::int64_t session_id = 0;
+  std::string patient_pseudonym;
+  core::ActiveResult result;
+};
+
+/// An active session ended, with every contraction's or stroke's result.
+struct ActiveNotice {
+  SessionContext session;
+  double ended_unix_s = 0.0;
+  double elapsed_s = 0.0;
+  std::string end_reason;  ///< "completed", "stop", or the hazards of an abort
+  core::ActiveKind mode = core::ActiveKind::isometric;
+  core::Side side = core::Side::unknown;
+  std::vector<core::ActiveResult> results;
+};
+
 /// A safety event, in the API's units, with the session the loop had loaded.
 struct SafetyNotice {
   store::SafetyEventRecord event;
@@ -90,9 +110,9 @@ struct StorageWarning {
   std::string message;
 };
 
-using Notification =
-    std::variant<TelemetryNotice, SessionStateNotice, RepetitionNotice, SummaryNotice,
-                 AssessmentDirectionNotice, AssessmentNotice, SafetyNotice, StorageWarning>;
+using Notification = std::variant<TelemetryNotice, SessionStateNotice, RepetitionNotice,
+                                  SummaryNotice, AssessmentDirectionNotice, AssessmentNotice,
+                                  ActiveResultNotice, ActiveNotice, SafetyNotice, StorageWarning>;
 
 /// The topics a client subscribes to (docs/api.md): each notification belongs to one.
 enum class Topic : std::uint8_t { telemetry, session, safety };

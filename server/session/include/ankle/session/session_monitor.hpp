@@ -35,8 +35,12 @@ struct SessionInfo {
   /// What it runs: a plan (a therapy session) or an assessment, never both.
   std::shared_ptr<const core::Plan> plan;
   std::shared_ptr<const core::Assessment> assessment;
+  /// Or an active program (isometric, isokinetic).
+  std::shared_ptr<const core::ActiveProgram> active;
   /// The pose axis it moves.
-  [[nodiscard]] int axis() const noexcept { return plan ? plan->axis() : assessment->axis(); }
+  [[nodiscard]] int axis() const noexcept {
+    return plan ? plan->axis() : assessment ? assessment->axis() : active->axis();
+  }
 };
 
 /// What an assessment session found so far: each direction's result, as the loop reported it,
@@ -52,11 +56,12 @@ struct AssessmentRecord {
 /// The session being followed.
 struct MonitoredSession {
   SessionInfo info;
-  std::unique_ptr<SessionRecorder> recorder;  ///< a therapy session's
-  AssessmentRecord assessment;                ///< an assessment session's
-  bool started = false;                       ///< the loop acknowledged its start
-  double started_t_s = -1.0;                  ///< loop time of that acknowledgement
-  double started_unix_s = 0.0;                ///< and its wall-clock time
+  std::unique_ptr<SessionRecorder> recorder;       ///< a therapy session's
+  AssessmentRecord assessment;                     ///< an assessment session's
+  std::vector<core::ActiveResult> active_results;  ///< an active session's, as they ended
+  bool started = false;                            ///< the loop acknowledged its start
+  double started_t_s = -1.0;                       ///< loop time of that acknowledgement
+  double started_unix_s = 0.0;                     ///< and its wall-clock time
   control::SessionState state = control::SessionState::ready;  ///< as of the latest sample
   int repetitions_done = 0;
   int safety_events = 0;  ///< while the loop had it loaded
@@ -87,6 +92,9 @@ class SessionSink {
   virtual void assessed(const MonitoredSession& /*session*/, const core::DirectionResult& /*r*/) {}
   /// A repetition ended, at `r.ended_unix_s`.
   virtual void repetition(const MonitoredSession& /*session*/, const store::Repetition& /*r*/) {}
+  /// A contraction or stroke of an active program ended.
+  virtual void active_result(const MonitoredSession& /*session*/, const core::ActiveResult& /*r*/) {
+  }
   /// The followed session's state changed to `session.state`, `elapsed_s` after its start.
   virtual void state_changed(const MonitoredSession& /*session*/, double /*elapsed_s*/,
                              double /*unix_s*/) {}
