@@ -136,7 +136,7 @@ void CandumpWriter::flush() {
 void CandumpWriter::run() {
   // Polled: the producer never signals (a notify is a system call on the bus's thread), so an
   // idle trace costs a wake-up every 2 ms and a frame waits at most that long for the disk.
-  constexpr auto kPoll = std::chrono::milliseconds(2);
+  static constexpr auto kPoll = std::chrono::milliseconds(2);
   Record r{};
   for (;;) {
     std::uint64_t popped = 0;

@@ -75,7 +75,7 @@ struct NodePlan {
   int slot = 0;
   ExpectedIdentity identity;
   std::uint16_t device_profile = 0;  ///< the low word of 0x1000
-  std::array<Spec, 2 * kRecordsPerKind> pdos{};
+  std::array<Spec, std::size_t{2} * kRecordsPerKind> pdos{};
   std::uint8_t pdo_count = 0;
   [[nodiscard]] std::span<const Spec> used() const noexcept { return {pdos.data(), pdo_count}; }
 };

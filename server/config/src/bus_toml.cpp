@@ -202,15 +202,13 @@ std::string default_bus_toml() {
 )";
   for (int leg = 1; leg <= 3; ++leg) {
     const std::string n = std::to_string(leg);
-    text += R"(
-[[bus.node]]
-role = "leg)" +
-            n + R"("
-node_id = )" +
-            n + R"(
-eds = "ankle-sim-drive.eds"
-dcf = "ankle-sim-node-)" +
-            n + R"(.dcf"
+    text += "\n[[bus.node]]\nrole = \"leg";
+    text += n;
+    text += "\"\nnode_id = ";
+    text += n;
+    text += "\neds = \"ankle-sim-drive.eds\"\ndcf = \"ankle-sim-node-";
+    text += n;
+    text += R"(.dcf"
 encoder = "absolute"
 identity = { vendor_id = 0x00A4C1E0, product_code = 0x00000192, revision_min = 0x00010000, revision_max = 0x0001FFFF }
 units = { increments_per_mm = 1000.0, velocity_increments_per_mm_s = 1000.0, inverted = false }

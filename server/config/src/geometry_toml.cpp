@@ -106,8 +106,8 @@ namespace {
 
 /// [device.sim_patient] and its per-axis effort tables (docs/training-modes.md).
 void read_sim_patient(const Reader& r, DaemonConfig& c) {
-  constexpr std::array<const char*, 3> kAxes = {"plantarflexion_dorsiflexion", "inversion_eversion",
-                                                "adduction_abduction"};
+  static constexpr std::array<const char*, 3> kAxes = {"plantarflexion_dorsiflexion",
+                                                       "inversion_eversion", "adduction_abduction"};
   const std::string base = "device.sim_patient";
   r.only(base, {"drive_stiffness_n_mm", "max_leg_force_n", kAxes[0], kAxes[1], kAxes[2]});
   double stiffness = 0.0;

@@ -287,19 +287,16 @@ void SessionEngine::react(const safety::Verdict& v, double t_s) noexcept {
   }
   const bool moving_session = state_ == SessionState::running || state_ == SessionState::paused;
   const bool on_plan = moving_session && plan_ != nullptr;
-  if (v.action == safety::Action::reverse_to_neutral && moving_session && assessment_ != nullptr) {
-    // An assessment met resistance beyond what it measures: it ends, back at neutral.
+  if (v.action == safety::Action::reverse_to_neutral && moving_session &&
+      (assessment_ != nullptr || active_ != nullptr)) {
+    // An assessment met resistance beyond what it measures: it ends, back at neutral. An active
+    // program never raises it (its own bounds replace it); should it come, it ends the same way.
     begin_transfer(core::Pose::Zero(), AfterTransfer::stopped);
     set_state(SessionState::stopping, t_s);
   } else if (v.action == safety::Action::reverse_to_neutral && on_plan && !reversing_) {
     reversing_ = true;
     begin_transfer(core::Pose::Zero(), AfterTransfer::paused_off_plan);
     set_state(SessionState::paused, t_s);
-  } else if (v.action == safety::Action::reverse_to_neutral && moving_session &&
-             active_ != nullptr) {
-    // Not raised in an active program (its bounds replace it); should it come, end it.
-    begin_transfer(core::Pose::Zero(), AfterTransfer::stopped);
-    set_state(SessionState::stopping, t_s);
   } else if (v.action == safety::Action::pause && state_ == SessionState::running &&
              (phase_ == Phase::plan || phase_ == Phase::assess || phase_ == Phase::active) &&
              !(ramping_ && ramp_to_ == 0.0)) {
