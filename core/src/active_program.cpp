@@ -102,20 +102,9 @@ ActiveProgram::ActiveProgram(const ActiveSpec& spec, const RomLimits& rom, doubl
     require(s.contraction_s >= 1.0 && s.contraction_s <= 15.0, "contraction_s",
             range_text(1, 15, " s"));
     require(s.rest_s >= 1.0 && s.rest_s <= 120.0, "rest_s", range_text(1, 120, " s"));
-    switch (s.directions) {
-      case AssessmentDirections::both:
-        signs_ = {1, -1};
-        direction_count_ = 2;
-        break;
-      case AssessmentDirections::positive:
-        signs_ = {1, 1};
-        direction_count_ = 1;
-        break;
-      case AssessmentDirections::negative:
-        signs_ = {-1, -1};
-        direction_count_ = 1;
-        break;
-    }
+    const DirectionOrder order = direction_order(s.directions);
+    signs_ = order.signs;
+    direction_count_ = order.count;
     return;
   }
   const IsokineticSpec& s = spec.isokinetic;

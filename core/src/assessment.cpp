@@ -52,6 +52,18 @@ std::optional<AssessmentDirections> assessment_directions_from_string(
   return std::nullopt;
 }
 
+DirectionOrder direction_order(AssessmentDirections d) noexcept {
+  switch (d) {
+    case AssessmentDirections::positive:
+      return {{1, 1}, 1};
+    case AssessmentDirections::negative:
+      return {{-1, -1}, 1};
+    case AssessmentDirections::both:
+      break;
+  }
+  return {{1, -1}, 2};
+}
+
 std::string_view to_string(AssessmentStop s) noexcept {
   return s == AssessmentStop::torque_threshold ? "torque_threshold" : "range_end";
 }
@@ -100,20 +112,9 @@ Assessment::Assessment(const AssessmentSpec& spec, const RomLimits& device_rom, 
     }
     range_end_rad_[sign > 0 ? 0 : 1] = end;
   }
-  switch (spec.directions) {
-    case AssessmentDirections::both:
-      signs_ = {1, -1};
-      direction_count_ = 2;
-      break;
-    case AssessmentDirections::positive:
-      signs_ = {1, 1};
-      direction_count_ = 1;
-      break;
-    case AssessmentDirections::negative:
-      signs_ = {-1, -1};
-      direction_count_ = 1;
-      break;
-  }
+  const DirectionOrder order = direction_order(spec.directions);
+  signs_ = order.signs;
+  direction_count_ = order.count;
 }
 
 double Assessment::max_duration_s() const noexcept {

@@ -58,12 +58,7 @@ void SessionEngine::advance_active(double dt_s, double t_s) noexcept {
       {scale_ * dt_s, m.measured_pose, m.torque_nm, m.measured_rate_rad_s[axis], force_share});
   tau_s_ += scale_ * dt_s;
   const core::MotionState& ms = out.setpoint;
-  setpoint_.pose = core::Pose::Zero();
-  setpoint_.pose[axis] = ms.angle;
-  setpoint_.rate_rad_s.setZero();
-  setpoint_.accel_rad_s2.setZero();
-  setpoint_.rate_rad_s[axis] = scale_ * ms.omega;
-  setpoint_.accel_rad_s2[axis] = scale_ * scale_ * ms.accel + scale_rate_ * ms.omega;
+  set_one_axis_setpoint(axis, ms);
   repetition_ = active_motion_.index();
   if (out.result_ready) {
     LoopEvent e;
@@ -74,12 +69,7 @@ void SessionEngine::advance_active(double dt_s, double t_s) noexcept {
     e.active = out.result;
     push_event(e);
   }
-  if (active_motion_.done()) {
-    phase_ = Phase::hold;
-    set_state(SessionState::completed, t_s);
-  } else if (!ramping_ && scale_ == 0.0) {
-    phase_ = Phase::hold;  // paused at rest
-  }
+  finish_one_axis_step(active_motion_.done(), t_s);
 }
 
 void SessionEngine::publish_active(TelemetrySample& s) const noexcept {

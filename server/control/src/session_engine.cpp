@@ -234,12 +234,7 @@ void SessionEngine::advance_assessment(double dt_s, double t_s) noexcept {
       assessment_motion_.step({scale_ * dt_s, m.measured_pose[axis], m.torque_nm[axis]});
   tau_s_ += scale_ * dt_s;
   const core::MotionState& ms = out.setpoint;
-  setpoint_.pose = core::Pose::Zero();
-  setpoint_.pose[axis] = ms.angle;
-  setpoint_.rate_rad_s.setZero();
-  setpoint_.accel_rad_s2.setZero();
-  setpoint_.rate_rad_s[axis] = scale_ * ms.omega;
-  setpoint_.accel_rad_s2[axis] = scale_ * scale_ * ms.accel + scale_rate_ * ms.omega;
+  set_one_axis_setpoint(axis, ms);
   if (out.direction_ended) {
     LoopEvent e;
     e.kind = EventKind::assessment;
@@ -249,7 +244,20 @@ void SessionEngine::advance_assessment(double dt_s, double t_s) noexcept {
     e.assessment = out.result;
     push_event(e);
   }
-  if (assessment_motion_.done()) {
+  finish_one_axis_step(assessment_motion_.done(), t_s);
+}
+
+void SessionEngine::set_one_axis_setpoint(int axis, const core::MotionState& ms) noexcept {
+  setpoint_.pose = core::Pose::Zero();
+  setpoint_.pose[axis] = ms.angle;
+  setpoint_.rate_rad_s.setZero();
+  setpoint_.accel_rad_s2.setZero();
+  setpoint_.rate_rad_s[axis] = scale_ * ms.omega;
+  setpoint_.accel_rad_s2[axis] = scale_ * scale_ * ms.accel + scale_rate_ * ms.omega;
+}
+
+void SessionEngine::finish_one_axis_step(bool done, double t_s) noexcept {
+  if (done) {
     phase_ = Phase::hold;
     set_state(SessionState::completed, t_s);
   } else if (!ramping_ && scale_ == 0.0) {

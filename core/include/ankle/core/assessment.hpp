@@ -48,6 +48,13 @@ enum class AssessmentDirections : std::uint8_t { both, positive, negative };
 [[nodiscard]] std::string_view to_string(AssessmentDirections d) noexcept;
 [[nodiscard]] std::optional<AssessmentDirections> assessment_directions_from_string(
     std::string_view name) noexcept;
+/// The order in which a program takes the directions it is asked for: the sign of each (first,
+/// second) and how many there are (1 or 2). Shared by the assessment and the active programs.
+struct DirectionOrder {
+  std::array<int, 2> signs{1, -1};
+  int count = 2;
+};
+[[nodiscard]] DirectionOrder direction_order(AssessmentDirections d) noexcept;
 
 /// What a therapist asks for, in SI units.
 struct AssessmentSpec {

@@ -99,6 +99,11 @@ class SessionEngine {
   void update_scale() noexcept;
   /// One cycle of an assessment: its motion, the result of a direction, its end.
   void advance_assessment(double dt_s, double t_s) noexcept;
+  /// A one-axis program's setpoint (the assessment's, an active program's), scaled by the
+  /// pause/resume ramp; the other axes held at neutral.
+  void set_one_axis_setpoint(int axis, const core::MotionState& ms) noexcept;
+  /// The end of a one-axis program's cycle: completed when it is done, held when paused at rest.
+  void finish_one_axis_step(bool done, double t_s) noexcept;
   /// Moves to neutral and back to a plan: at the assessment's pace while one is loaded.
   [[nodiscard]] core::TransferLimits transfer_limits() const noexcept;
   [[nodiscard]] double assessment_pause_ramp_s() const noexcept;
