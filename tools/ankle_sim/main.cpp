@@ -137,8 +137,15 @@ int run(int argc, char** argv) {
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  ankle::sim::SimRunner runner(std::make_unique<ankle::sim::SimDevice>(config),
-                               std::move(transport));
+  std::unique_ptr<ankle::sim::SimDevice> device;
+  try {
+    device = std::make_unique<ankle::sim::SimDevice>(config);
+  } catch (const std::invalid_argument& e) {
+    // The device refuses what the options asked of it (an --omit-node it does not have).
+    std::cerr << "ankle-sim: error: --omit-node: " << e.what() << '\n';
+    return 2;
+  }
+  ankle::sim::SimRunner runner(std::move(device), std::move(transport));
   runner.set_reaction_sink([](const ankle::sim::SimReaction& r) {
     // In the simulator's thread, at the moment of the reaction.
     std::printf("ankle-sim: %.6f +%.3f s node %u: %s\n", wall_s(), r.t_s, r.node, r.what.c_str());

@@ -3,8 +3,8 @@
 #include <string>
 
 #include "ankle/canopen/cia402.hpp"
-#include "ankle/json/active_json.hpp"
 #include "ankle/device/node_fields.hpp"
+#include "ankle/json/active_json.hpp"
 #include "ankle/json/assessment_json.hpp"
 #include "ankle/json/control_json.hpp"
 #include "ankle/json/core_json.hpp"

@@ -97,11 +97,6 @@ CREATE TABLE assessments(
 CREATE INDEX assessments_by_patient ON assessments(patient_id, at);
 )sql",
                                                        R"sql(
--- GET /sessions/{id} reads its safety events by session: without an index each read scanned
--- every session's events.
-CREATE INDEX safety_events_by_session ON safety_events(session_id, id);
-)sql",
-                                                       R"sql(
 CREATE TABLE limit_changes(
   id INTEGER PRIMARY KEY,
   patient_id INTEGER NOT NULL REFERENCES patients(id),
@@ -128,7 +123,7 @@ CREATE TABLE idempotency_keys(
   PRIMARY KEY(user_id, key));
 CREATE INDEX idempotency_keys_by_age ON idempotency_keys(created_at);
 )sql",
-                                                R"sql(
+                                                       R"sql(
 ALTER TABLE sessions ADD COLUMN program_kind TEXT NOT NULL DEFAULT 'therapy'
   CHECK(program_kind IN ('therapy','assessment','isometric','isokinetic'));
 UPDATE sessions SET program_kind = kind;
@@ -137,10 +132,18 @@ CREATE TABLE active_results(
   idx INTEGER NOT NULL,
   doc TEXT NOT NULL,
   PRIMARY KEY(session_id, idx));
+)sql",
+                                                       R"sql(
+-- GET /sessions/{id} reads its safety events by session: without an index each read scanned
+-- every session's events.
+CREATE INDEX safety_events_by_session ON safety_events(session_id, id);
 )sql"};
 
 }  // namespace
 
+// The upgrade test's older package runs this code on all but the last migration, so the last
+// one must be one the code works without (an index): a migration a new feature needs goes
+// before it. A real N-1 build from the previous release would lift that rule.
 #ifdef ANKLE_STORE_PREVIOUS_SCHEMA
 const std::span<const char* const> kMigrations(kAllMigrations.data(), kAllMigrations.size() - 1);
 #else
