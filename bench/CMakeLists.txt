@@ -27,3 +27,10 @@ target_link_libraries(ankle-login-flood PRIVATE Boost::headers nlohmann_json::nl
 add_executable(ankle-dds-latency dds_latency.cpp)
 target_link_libraries(ankle-dds-latency PRIVATE ankle_dds nlohmann_json::nlohmann_json CLI11::CLI11
                                                 ankle_warnings)
+
+# ankle-records-load: robots (the real DDS publisher, one participant each, an outbox in
+# memory) for the records service's scale benchmark (a driver, run by bench/records_scale.py;
+# figures in bench/README.md).
+add_executable(ankle-records-load records_load.cpp)
+target_link_libraries(ankle-records-load PRIVATE ankle_dds nlohmann_json::nlohmann_json
+                                                 CLI11::CLI11 ankle_warnings)

@@ -1,7 +1,9 @@
 // The admittance modes' cost per control cycle (bench/README.md, "Active modes"): one
-// ActiveMotion step in the interactive phase — the patient's torque estimate (Jᵀf less the
-// passive curve and the offset, filtered), the admittance, its passivity observer and the
-// scoring — for isotonic and assist-as-needed. Target ≤ 20 µs per cycle (issue 27).
+// ActiveMotion step in the interactive phase — the patient's torque estimate (the legs' torque on
+// the foot, Jᵀf, comes in computed, as the engine computes it every cycle for every session; less
+// the passive curve and the offset, filtered), the admittance, its passivity observer and the
+// scoring — for isotonic and assist-as-needed. Target ≤ 20 µs per cycle (issue 27); the whole
+// cycle with these modes in the loop: ankle-loop-bench --mode.
 #include <benchmark/benchmark.h>
 
 #include <cmath>

@@ -32,12 +32,38 @@ if(ANKLE_SANITIZE)
 endif()
 
 # ctest's slots are half a core: scripts/test.sh runs `ctest --parallel` with twice the cores. A
-# test that keeps a core busy (every GoogleTest case, the fuzzers) takes two slots, a black-box
+# test that keeps a core busy (the fuzzers, the package build) takes two slots, a black-box
 # suite that mostly waits on real time takes one, and one that keeps both cores busy (clang-tidy,
 # the HTTP fuzzer's build) takes four; the suites that time reactions run alone (RUN_SERIAL).
+# Each GoogleTest case takes one: most take well under a second, and the runs in bench/README.md
+# ("The test suite's own time") gave them one (gtest_discover_tests drops what follows its own
+# WORKING_DIRECTORY keyword in PROPERTIES, so their PROCESSORS never applied).
+# A browser suite (chromium and an ankled of its own) mostly waits too: web.clinic used 44 s of
+# CPU in 215 s (bench/README.md), a fifth of a core, so it takes one slot and the lock `browser`
+# (one at a time). With three slots ctest started it only once three were free, so the browser
+# suites, 430 s one after another, ran at the end of the run beside little else.
+set(ANKLE_SLOTS_BROWSER 1)
 set(ANKLE_SLOTS_ONE_CORE 2)
 set(ANKLE_SLOTS_TWO_CORES 4)
 set(ANKLE_SLOTS_WAITING 1)
+
+# ankle_test_costs(NAME:SECONDS ...): ctest's COST of the tests of the calling directory. On a
+# new machine (no Testing/Temporary/CTestCostData.txt yet) ctest starts the tests in COST order,
+# highest first, and a test that does not fit the free slots gives way to the next that does. A
+# long test, or the first of a chain that a RESOURCE_LOCK or a fixture runs one after another,
+# gets the seconds until that chain's end, so it starts at once instead of ending the run alone
+# (bench/ctest_schedule.py replays a run's timings under these rules). A name not defined here
+# (a suite left out of this build) is passed over.
+function(ankle_test_costs)
+  foreach(pair IN LISTS ARGN)
+    string(REPLACE ":" ";" pair ${pair})
+    list(GET pair 0 name)
+    list(GET pair 1 seconds)
+    if(TEST ${name})
+      set_tests_properties(${name} PROPERTIES COST ${seconds})
+    endif()
+  endforeach()
+endfunction()
 
 # Maps a dependency list to its _asan (or _tsan: SUFFIX _tsan) variants where one exists.
 function(_ankle_asan_deps out)
@@ -105,8 +131,7 @@ function(ankle_unit_test name)
       list(APPEND labels asan)
     endif()
     gtest_discover_tests(${v} TEST_PREFIX "${v}." DISCOVERY_MODE PRE_TEST
-      PROPERTIES LABELS "${labels}" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                 PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
+      PROPERTIES LABELS "${labels}" WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   endforeach()
 endfunction()
 

@@ -4,9 +4,11 @@
 # docs/install.md says what goes where and why.
 
 # The programs a device runs: the daemon, the planner (commissioning, plan checks) and the DDS
-# logger (the hospital link's check). ankle-sim, the benchmarks and the test peers are
-# development tools, not shipped.
-install(TARGETS ankled ankle-plan ankle-dds-logger RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# logger (the hospital link's check); and the clinic's records service (docs/clinic.md), whose
+# unit is installed but enabled only on the records host. ankle-sim, the benchmarks and the
+# test peers are development tools, not shipped.
+install(TARGETS ankled ankle-plan ankle-dds-logger ankle-records
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The upgrade test's older package (scripts/package.sh --previous-schema): the same tree with
 # the store's schema one version older, ankled-previous-schema installed as ankled.
 install(CODE "
@@ -43,7 +45,7 @@ add_custom_command(
 # Manual pages from each program's --help (lintian wants one per program in /usr/bin).
 find_program(HELP2MAN help2man)
 set(ankle_man_pages)
-foreach(prog ankled ankle-plan ankle-dds-logger)
+foreach(prog ankled ankle-plan ankle-dds-logger ankle-records)
   if(HELP2MAN)
     add_custom_command(
       OUTPUT ${ankle_pkg}/${prog}.1.gz
@@ -77,6 +79,8 @@ install(FILES packaging/lintian-overrides DESTINATION ${CMAKE_INSTALL_DATAROOTDI
 # systemd looks for a package's units.
 install(FILES ${ankle_pkg}/ankled.toml DESTINATION /etc/ankled)
 install(FILES tools/ankled.service DESTINATION /lib/systemd/system)
+install(FILES packaging/ankle-records.toml DESTINATION /etc/ankle-records)
+install(FILES server/clinic/ankle-records.service DESTINATION /lib/systemd/system)
 
 # The .deb. Its version is Debian's: the project's, revision 1 (a non-native package, so the
 # changelog is changelog.Debian.gz). scripts/package.sh can give another (the upgrade test's
@@ -93,7 +97,9 @@ linear actuators with load cells on CAN) through its real-time control loop\n\
 and independent safety supervisor. It serves the therapist's tablet UI and a\n\
 REST and WebSocket API, keeps patients and sessions in SQLite, and publishes\n\
 DDS topics for hospital systems. Without a CAN bus configured it runs a\n\
-built-in simulated device.")
+built-in simulated device. ankle-records, the clinic records service, writes\n\
+every robot's records from DDS into PostgreSQL (its unit is not enabled).")
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS postgresql)
 set(CPACK_PACKAGE_DIRECTORY ${CMAKE_BINARY_DIR})
 # A Debian package lives in /usr, whatever this tree's CMAKE_INSTALL_PREFIX (/usr/local by
 # default, for `cmake --install`); DESTDIR staging, since the conffile and the unit are absolute.

@@ -8,6 +8,7 @@ ankle_library(ankle_core
     src/assessment.cpp
     src/drive_fit.cpp
     src/geometry.cpp
+    src/hlc.cpp
     src/interactive_motion.cpp
     src/kinematics.cpp
     src/limits.cpp

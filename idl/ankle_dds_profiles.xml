@@ -12,6 +12,13 @@
                     role's security directory (scripts/dds-security-init.sh), whose files the
                     program adds and checks first; without one it refuses to start.
   Endpoints: one data_writer and one data_reader profile per topic, named after the topic.
+  Instances: Fast DDS keeps at most 10 instances (keys) per endpoint unless told otherwise. The
+  readers of a topic keyed by the robot alone that a clinic's records service reads from every
+  robot (DeviceIdentity2, DeviceState, Heartbeat, OutboxRecord), and both ends of OutboxAck
+  (the service writes one instance per robot, each robot hears all of them), keep as many as
+  there are robots (max_instances 0: no bound, and so max_samples, which Fast DDS then asks; the
+  history depth bounds each instance). With the default, an eleventh robot's samples
+  were refused: measured, bench/README.md ("records").
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -113,7 +120,9 @@
       </qos>
     </data_writer>
     <data_reader profile_name="ankle_rehab_DeviceIdentity2">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>0</max_samples><max_instances>0</max_instances></resourceLimitsQos>
+      </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
@@ -128,7 +137,9 @@
       </qos>
     </data_writer>
     <data_reader profile_name="ankle_rehab_DeviceState">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>0</max_samples><max_instances>0</max_instances></resourceLimitsQos>
+      </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
@@ -256,7 +267,9 @@
       </qos>
     </data_writer>
     <data_reader profile_name="ankle_rehab_Heartbeat">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos><max_samples>0</max_samples><max_instances>0</max_instances></resourceLimitsQos>
+      </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
@@ -276,24 +289,57 @@
       </qos>
     </data_writer>
     <data_reader profile_name="ankle_rehab_OutboxRecord">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
+        <resourceLimitsQos><max_samples>0</max_samples><max_instances>0</max_instances></resourceLimitsQos>
+      </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_reader>
     <data_writer profile_name="ankle_rehab_OutboxAck">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos>
+        <resourceLimitsQos><max_samples>0</max_samples><max_instances>0</max_instances></resourceLimitsQos>
+      </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
     </data_writer>
     <data_reader profile_name="ankle_rehab_OutboxAck">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>32</depth></historyQos>
+        <resourceLimitsQos><max_samples>0</max_samples><max_instances>0</max_instances></resourceLimitsQos>
+      </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
+    <!-- One sample per clinic patient, every patient kept for a robot that joins later. -->
+    <data_writer profile_name="ankle_rehab_ClinicPatient">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>100000</max_samples><max_instances>100000</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="ankle_rehab_ClinicPatient">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>100000</max_samples><max_instances>100000</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_reader>
   </profiles>

@@ -8,10 +8,10 @@
 #   <role>/permissions.xml / .p7s what it may publish and read, signed by the permissions CA
 #   <role>/identity_ca.pem, permissions_ca.pem, governance.p7s: copies, so that each role's
 #                                 directory is all that participant needs (no CA key in it)
-# for the roles device (publishes the ankle_rehab_* topics but OutboxAck, reads only OutboxAck),
-# logger (reads the session topics, not Telemetry), records (the clinic records service,
-# ankle-records: reads the session topics, Heartbeat, DeviceIdentity2 and OutboxRecord, and alone
-# publishes OutboxAck, docs/clinic.md) and monitor (reads every topic).
+# for the roles device (publishes the ankle_rehab_* topics but OutboxAck and ClinicPatient, reads
+# only those two), logger (reads the session topics, not Telemetry), records (the clinic records
+# service, ankle-records: reads the session topics, Heartbeat, DeviceIdentity2 and OutboxRecord,
+# and alone publishes OutboxAck and ClinicPatient, docs/clinic.md) and monitor (reads every topic).
 # A hospital with its own CAs replaces the two CA files and signs with its own keys.
 #   scripts/dds-security-init.sh DIR [--domain N] [--days N] [--device-id ID] [--force]
 set -euo pipefail
@@ -152,16 +152,17 @@ XML
   sign "$work/$role/permissions.xml"
   cp "$work/identity_ca.pem" "$work/permissions_ca.pem" "$work/governance.p7s" "$work/$role/"
 }
-# The device's one subscription is the records service's acknowledgement of its outbox
-# (docs/clinic.md); it may publish every topic but that one (the first rule that names a topic
-# decides), so no robot can acknowledge another's records.
-ack="<topics><topic>ankle_rehab_OutboxAck</topic></topics>"
+# The device's subscriptions are the records service's: the acknowledgement of its outbox and
+# the clinic's patients (docs/clinic.md); it may publish every topic but those two (the first
+# rule that names a topic decides), so no robot can acknowledge another's records nor make a
+# clinic patient.
+ack="<topics><topic>ankle_rehab_OutboxAck</topic><topic>ankle_rehab_ClinicPatient</topic></topics>"
 participant device "$device_id" \
   "<publish><topics><topic>ankle_rehab_*</topic></topics></publish><subscribe>$ack</subscribe>" \
   "<publish>$ack</publish>"
 participant logger "hospital logger" "<subscribe><topics>$session_topics</topics></subscribe>"
 # The records service meets each robot by its identity and shows whether it is live; it reads
-# the robots' outbox records and alone acknowledges them.
+# the robots' outbox records and alone acknowledges them and publishes the clinic's patients.
 records_topics="$session_topics<topic>ankle_rehab_Heartbeat</topic><topic>ankle_rehab_DeviceIdentity2</topic><topic>ankle_rehab_OutboxRecord</topic>"
 participant records "clinic records" "<publish>$ack</publish><subscribe><topics>$records_topics</topics></subscribe>"
 participant monitor "monitor" "<subscribe><topics><topic>ankle_rehab_*</topic></topics></subscribe>"

@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 version=""
 output="$PWD/build"
-targets=(ankled ankle-plan ankle-dds-logger ankle_package_files)
+targets=(ankled ankle-plan ankle-dds-logger ankle-records ankle_package_files)
 while [ $# -gt 0 ]; do
   case "$1" in
     --version) version="$2"; shift 2 ;;

@@ -6,9 +6,17 @@
 # and checks can-utils' candump traces and the programs' reports on the host
 # (tests/vcan/check_vcan.py). Fails, never skips, when something it needs is missing.
 #   scripts/vcan-test.sh [BUILD_DIR]        (default: build)
+#   scripts/vcan-test.sh --kernel-only [BUILD_DIR]: only fetch and unpack the kernel into the
+#     cache (scripts/test.sh does it beside the build, so the serial test does not wait on the mirror)
 # Environment: VCAN_SCENARIOS (default "session flood masterloss linkdown daemon"), VCAN_TIMEOUT_S (160).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
+kernel_only=false
+if [ "${1:-}" = --kernel-only ]; then
+  kernel_only=true
+  shift
+fi
+mkdir -p "${1:-$repo/build}"
 build=$(cd "${1:-$repo/build}" && pwd)
 work=$build/vcan
 scenarios=${VCAN_SCENARIOS:-session flood masterloss linkdown daemon}
@@ -53,23 +61,9 @@ started=$(date +%s.%N)
 need() {
   command -v "$1" >/dev/null 2>&1 || fail "$1 is missing: $2 (scripts/install-deps.sh installs it)"
 }
-need qemu-system-x86_64 "package qemu-system-x86"
-need candump "package can-utils"
-need cangen "package can-utils"
-need cansend "package can-utils"
-need chrt "package util-linux"
 need apt-get "Debian's apt"
 need dpkg-deb "Debian's dpkg"
 need xz "package xz-utils"
-need python3 "package python3"
-busybox=/bin/busybox
-[ -x $busybox ] || fail "$busybox is missing: package busybox-static"
-if ldd $busybox >/dev/null 2>&1; then
-  fail "$busybox is dynamically linked: the guest needs package busybox-static"
-fi
-for b in ankled ankle-sim; do
-  [ -x "$build/bin/$b" ] || fail "$build/bin/$b is missing: cmake --build $build --target ankled ankle-sim"
-done
 
 # --- Debian's kernel, cached under build/vcan/kernel -----------------------------------------
 kernel=$work/kernel
@@ -100,6 +94,25 @@ if [ ! -f "$kernel/ready" ]; then
     basename "$deb" >ready
   ) || exit 1
 fi
+if $kernel_only; then
+  say "kernel $(cat "$kernel/ready") cached in $kernel"
+  exit 0
+fi
+need qemu-system-x86_64 "package qemu-system-x86"
+need candump "package can-utils"
+need cangen "package can-utils"
+need cansend "package can-utils"
+need chrt "package util-linux"
+need python3 "package python3"
+busybox=/bin/busybox
+[ -x $busybox ] || fail "$busybox is missing: package busybox-static"
+if ldd $busybox >/dev/null 2>&1; then
+  fail "$busybox is dynamically linked: the guest needs package busybox-static"
+fi
+for b in ankled ankle-sim; do
+  [ -x "$build/bin/$b" ] || fail "$build/bin/$b is missing: cmake --build $build --target ankled ankle-sim"
+done
+
 release=$(ls "$kernel/root/lib/modules")
 moddir=$kernel/root/lib/modules/$release/kernel
 say "kernel $(cat "$kernel/ready") ($release)"

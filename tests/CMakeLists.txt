@@ -67,6 +67,7 @@ add_subdirectory(json)
 add_subdirectory(session)
 add_subdirectory(store)
 add_subdirectory(dds)
+add_subdirectory(clinic)
 add_subdirectory(interop)
 add_subdirectory(package)
 
@@ -86,18 +87,6 @@ foreach(suite IN LISTS ANKLE_API_SUITES)
   set_tests_properties(api.${name} PROPERTIES LABELS "integration;api" TIMEOUT 600
     PROCESSORS ${ANKLE_SLOTS_WAITING}
     ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
-endforeach()
-# A new machine has no timings of an earlier run (Testing/Temporary/CTestCostData.txt), so ctest
-# would start the api suites in name order and a long one (api.security_probe, a minute and a half
-# of restarts) could start last and end the run alone. The longest ones' seconds (from a run, see
-# bench/README.md, "The test suite's own time") start them first, beside the rest.
-foreach(pair security_probe:106 http_probe_minute:62 estop_lane:51 dds:47)
-  string(REPLACE ":" ";" pair ${pair})
-  list(GET pair 0 name)
-  list(GET pair 1 seconds)
-  if(TEST api.${name})
-    set_tests_properties(api.${name} PROPERTIES COST ${seconds})
-  endif()
 endforeach()
 # The clinic records service (docs/clinic.md): real ankle-records, ankled and PostgreSQL
 # processes (each module its own cluster, tests/clinic/pg.py), in a private loopback-only
@@ -147,7 +136,7 @@ add_test(NAME adversarial.kills
           ${PROJECT_SOURCE_DIR}/tests/api/test_adversarial_kills.py)
 # Like the api suites, they mostly wait (restarts, dead-man gaps, back-offs) and overlap.
 set_tests_properties(adversarial.api adversarial.kills PROPERTIES LABELS "integration;adversarial"
-  TIMEOUT 600 PROCESSORS ${ANKLE_SLOTS_WAITING} COST 90 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
+  TIMEOUT 600 PROCESSORS ${ANKLE_SLOTS_WAITING} ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>")
 
 # The HTTP layer attacked (docs/security.md): e-stop latency under slowloris, a flood and
 # heavy work, connection limits and deadlines, log forging, Host headers. Loads bounded in count and time.
@@ -164,28 +153,28 @@ set_tests_properties(adversarial.http PROPERTIES LABELS "integration;adversarial
 add_test(NAME web.playwright
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/ui_test.mjs)
 set_tests_properties(web.playwright PROPERTIES LABELS "integration;web" TIMEOUT 600
-  RUN_SERIAL TRUE COST 100 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+  PROCESSORS ${ANKLE_SLOTS_BROWSER} RESOURCE_LOCK browser ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
 # Issue 28's browser tests (tests/web/clinic_test.mjs: the truth about the robot, limits and
 # their history), on an ankled and a browser of their own, so that neither suite nears its timeout.
 add_test(NAME web.clinic
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/clinic_test.mjs)
 set_tests_properties(web.clinic PROPERTIES LABELS "integration;web" TIMEOUT 600
-  RUN_SERIAL TRUE COST 90 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+  PROCESSORS ${ANKLE_SLOTS_BROWSER} RESOURCE_LOCK browser ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
 # Issue 28's records (tests/web/records_test.mjs: sides, the left/right comparison, the FHIR
 # export button, the printed report), on an ankled and a browser of their own.
 add_test(NAME web.records
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/records_test.mjs)
 set_tests_properties(web.records PROPERTIES LABELS "integration;web" TIMEOUT 600
-  RUN_SERIAL TRUE COST 60 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+  PROCESSORS ${ANKLE_SLOTS_BROWSER} RESOURCE_LOCK browser ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
 # Active training on the tablet (tests/web/active_test.mjs: the mode picker, the live screens,
 # the tracking game, the results, left/right and progress), on an ankled and a browser of their own.
 add_test(NAME web.active
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/active_test.mjs)
 set_tests_properties(web.active PROPERTIES LABELS "integration;web" TIMEOUT 600
-  RUN_SERIAL TRUE COST 60 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+  PROCESSORS ${ANKLE_SLOTS_BROWSER} RESOURCE_LOCK browser ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
 # The modes in which the patient moves the foot (tests/web/active_modes_test.mjs: push against
 # resistance, guided with help as needed, active range: forms, live screens, results, History
@@ -193,7 +182,7 @@ set_tests_properties(web.active PROPERTIES LABELS "integration;web" TIMEOUT 600
 add_test(NAME web.active_modes
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/active_modes_test.mjs)
 set_tests_properties(web.active_modes PROPERTIES LABELS "integration;web" TIMEOUT 600
-  RUN_SERIAL TRUE COST 60 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+  PROCESSORS ${ANKLE_SLOTS_BROWSER} RESOURCE_LOCK browser ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
 # Reset & home when the legs must find their home first (tests/web/homing_test.mjs: the dialog's
 # words on the default device and on docs/examples/incremental-device.toml, GET /device's
@@ -201,10 +190,21 @@ set_tests_properties(web.active_modes PROPERTIES LABELS "integration;web" TIMEOU
 add_test(NAME web.homing
   COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/homing_test.mjs)
 set_tests_properties(web.homing PROPERTIES LABELS "integration;web" TIMEOUT 300
-  RUN_SERIAL TRUE COST 30 ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+  PROCESSORS ${ANKLE_SLOTS_BROWSER} RESOURCE_LOCK browser ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
+
+# The clinic view's page on the records host (tests/web/clinic_view_test.mjs): PostgreSQL, two
+# robots and ankle-records with the view (tests/web/clinic_stack.py), a browser logging in, a
+# session seen live and in the day's list and the progress chart, a robot killed and shown
+# offline since; robot B's tablet showing robot A's session in the patient's History and on its
+# progress chart. Bounded at 150 s by the test itself.
+add_test(NAME web.clinic_view
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh node ${PROJECT_SOURCE_DIR}/tests/web/clinic_view_test.mjs)
+set_tests_properties(web.clinic_view PROPERTIES LABELS "integration;web;clinic" TIMEOUT 200
+  PROCESSORS ${ANKLE_SLOTS_BROWSER} RESOURCE_LOCK browser ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_RECORDS_BIN=$<TARGET_FILE:ankle-records>;SCREENSHOT_DIR=${CMAKE_BINARY_DIR}/screenshots")
 
 # The tablet UI's own functions under node, without a browser (node:test).
-add_test(NAME web.csv COMMAND node --test ${PROJECT_SOURCE_DIR}/tests/web/csv_test.mjs)
+add_test(NAME web.csv COMMAND node --test ${PROJECT_SOURCE_DIR}/tests/web/csv_test.mjs
+  ${PROJECT_SOURCE_DIR}/tests/web/words_num_test.mjs ${PROJECT_SOURCE_DIR}/tests/web/game_test.mjs)
 set_tests_properties(web.csv PROPERTIES LABELS "unit;web" PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
 
 # The SocketCAN path on a real Linux CAN stack: Debian's kernel under qemu (TCG), vcan0, the
@@ -230,3 +230,33 @@ if(TARGET ankle-loop-bench)
   add_test(NAME bench.loop_smoke COMMAND ankle-loop-bench --seconds 1)
   set_tests_properties(bench.loop_smoke PROPERTIES LABELS "bench" PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
 endif()
+# Issue 27's numbers per mode (bench/active_figures.py): the control tests that assert them, their
+# measured figures tabulated against the targets; fails on a figure missing or missed.
+if(TARGET ankle-bench AND TARGET test_control)
+  add_test(NAME bench.active_figures
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/active_figures.py --test-control $<TARGET_FILE:test_control>
+            --bench $<TARGET_FILE:ankle-bench> --min-time 0.01 --smoke)
+  set_tests_properties(bench.active_figures PROPERTIES LABELS "bench" PROCESSORS ${ANKLE_SLOTS_ONE_CORE})
+endif()
+# The records service's scale driver, small (bench/records_scale.py): 5 robots for 20 s at a
+# repetition a second against ankle-records and its own PostgreSQL; it fails on any record lost,
+# duplicated or left unacknowledged (the lag is reported, not asserted).
+if(TARGET ankle-records-load AND TARGET ankle-records)
+  add_test(NAME bench.records_smoke
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns.sh /usr/bin/python3
+            ${PROJECT_SOURCE_DIR}/bench/records_scale.py --robots 5 --seconds 20 --per-minute 60
+            --repetitions 5 --check)
+  set_tests_properties(bench.records_smoke PROPERTIES LABELS "bench;clinic" TIMEOUT 300
+    PROCESSORS ${ANKLE_SLOTS_WAITING}
+    ENVIRONMENT "ANKLE_BIN_DIR=$<TARGET_FILE_DIR:ankle-records>")
+endif()
+
+# The order a new machine starts this directory's long tests in (ankle_test_costs,
+# cmake/AnkleTargets.cmake), from a run's seconds (bench/README.md, "The test suite's own time").
+# The browser suites run one after another (the lock `browser`), 430 s together, the run's
+# longest chain: each has the chain's seconds, so the chain starts first and runs beside the rest.
+ankle_test_costs(
+  web.clinic:430 web.playwright:430 web.records:430 web.active_modes:430 web.active:430
+  web.clinic_view:430 web.homing:430
+  clinic.outbox:167 api.active_adversarial:138 api.security_probe:106 adversarial.api:91
+  adversarial.kills:84 clinic.records:77 api.http_probe_minute:65 api.dds:52 api.estop_lane:51)

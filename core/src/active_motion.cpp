@@ -50,16 +50,40 @@ int ActiveMotion::push_sign() const noexcept {
 }
 
 void ActiveMotion::begin_transfer(double to_rad, ActivePhase next) noexcept {
+  phase_ = next == ActivePhase::done ? ActivePhase::returning : ActivePhase::positioning;
+  after_transfer_ = next;
+  transfer_to_rad_ = to_rad;
+  phase_t_s_ = 0.0;
+  // A foot the patient still moves (an admittance's attempt or plan ending mid-motion) brakes
+  // first, within the admittance's acceleration bound: its walls are made for that braking, so
+  // it stops inside them. A transfer from that speed within its own 20 °/s² ran the foot on
+  // past the wall and the patient's limit (16 °/s at 16°: 6.4° more).
+  braking_ = state_.omega != 0.0;
+  if (!braking_) plan_transfer();
+}
+
+void ActiveMotion::plan_transfer() noexcept {
   const int axis = program_->axis();
   TransferState start;
   start.pose[axis] = state_.angle;
   start.rate_rad_s[axis] = state_.omega;
   Pose target = Pose::Zero();
-  target[axis] = to_rad;
+  target[axis] = transfer_to_rad_;
   transfer_ = Transfer::plan(start, target, TransferLimits{});
-  phase_ = next == ActivePhase::done ? ActivePhase::returning : ActivePhase::positioning;
-  after_transfer_ = next;
   phase_t_s_ = 0.0;
+}
+
+void ActiveMotion::brake(double dt_s) noexcept {
+  const double dv = program_->admittance().accel_limit_rad_s2 * dt_s;
+  if (std::abs(state_.omega) <= dv) {
+    state_.omega = state_.accel = 0.0;
+    braking_ = false;
+    plan_transfer();
+    return;
+  }
+  state_.accel = -std::copysign(program_->admittance().accel_limit_rad_s2, state_.omega);
+  state_.omega += state_.accel * dt_s;
+  state_.angle += state_.omega * dt_s;
 }
 
 void ActiveMotion::begin_rest() noexcept {
@@ -123,6 +147,10 @@ MotionState ActiveMotion::stroke_state(double t) const noexcept {
 }
 
 void ActiveMotion::accumulate(const Input& in, double torque) noexcept {
+  acc_.at_device_limit = acc_.at_device_limit || in.force_share >= kDeviceLimitShare;
+  // Paused mid-stroke, the held foot's samples (the patient pushing on) counted at 0 °/s: the
+  // stroke's mean speed read a third of the set one.
+  if (!in.full_pace) return;
   const int axis = program_->axis();
   const double push = static_cast<double>(push_sign()) * torque;
   const double angle = in.measured_pose[axis];
@@ -133,7 +161,6 @@ void ActiveMotion::accumulate(const Input& in, double torque) noexcept {
   }
   torque_sum_ += push;
   ++samples_;
-  acc_.at_device_limit = acc_.at_device_limit || in.force_share >= kDeviceLimitShare;
   if (acc_.kind == ActiveKind::isometric) {
     angle_sum_ += angle;
     acc_.angle_error_rad =
@@ -200,6 +227,10 @@ ActiveMotion::Output ActiveMotion::step(const Input& in) noexcept {
   switch (phase_) {
     case ActivePhase::positioning:
     case ActivePhase::returning: {
+      if (braking_) {
+        brake(in.dtau_s);
+        break;
+      }
       const TransferState ts = transfer_.sample(phase_t_s_);
       state_ = {ts.pose[axis], ts.rate_rad_s[axis], ts.accel_rad_s2[axis], 0.0};
       if (phase_t_s_ >= transfer_.duration_s()) {
@@ -219,7 +250,10 @@ ActiveMotion::Output ActiveMotion::step(const Input& in) noexcept {
     }
     case ActivePhase::tare:
       // The estimator tares on its own samples; the motion waits for it (and a pause waits).
-      if (estimator_.tared()) {
+      if (estimator_.tare_failed()) {
+        not_at_rest_ = true;
+        begin_transfer(0.0, ActivePhase::done);
+      } else if (estimator_.tared()) {
         if (is_admittance(program_->kind())) {
           interactive_.begin(*program_, state_.angle);
           phase_ = ActivePhase::interactive;
@@ -263,9 +297,9 @@ ActiveMotion::Output ActiveMotion::step(const Input& in) noexcept {
       // The device's torque on the foot: what the legs hold less the offset, i.e. the relaxed
       // ankle's resistance less the patient's torque (patient_torque.hpp).
       const double robot = estimator_.passive().held_nm(in.measured_pose)[axis] - torque;
-      const InteractiveMotion::Output o =
-          interactive_.step({in.dtau_s, torque, estimator_.raw_nm()[axis], robot,
-                             in.measured_pose[axis], in.measured_rate_rad_s, in.force_share});
+      const InteractiveMotion::Output o = interactive_.step(
+          {in.dtau_s, torque, estimator_.raw_nm()[axis], robot, in.measured_pose[axis],
+           in.measured_rate_rad_s, in.force_share, in.full_pace});
       state_ = o.setpoint;
       if (o.result_ready) {
         out.result_ready = true;

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "ankle/core/bound_words.hpp"
 #include "ankle/core/limits.hpp"
 #include "ankle/core/low_pass.hpp"
 
@@ -27,10 +28,9 @@ std::optional<Enum> from_name(const std::array<std::string_view, N>& names,
   return std::nullopt;
 }
 
-std::string range_text(double lo, double hi, const char* unit, double scale = 1.0) {
+std::string degrees_words(double angle_rad) {
   std::ostringstream s;
-  s.precision(4);
-  s << "must lie between " << lo * scale << " and " << hi * scale << unit;
+  s << rad_to_deg(angle_rad);
   return s.str();
 }
 
@@ -42,7 +42,7 @@ void require(bool ok, const char* field, const std::string& what) {
 void require_furthest(double angle_rad, double end_rad, const char* field,
                       const std::string& direction) {
   require(angle_rad >= 0.0 && angle_rad <= end_rad + 1e-9, field,
-          "the furthest " + direction + " " + range_text(0.0, end_rad, "°", 180.0 / kPi) +
+          "the furthest " + direction + " " + between_words(0.0, end_rad, "°", 180.0 / kPi) +
               " (the patient's range less the margin)");
 }
 
@@ -85,18 +85,18 @@ ActiveProgram::ActiveProgram(const ActiveSpec& spec, const RomLimits& rom, doubl
   const std::string pos_name(to_string(rom_direction(ax, 1)));
   const std::string neg_name(to_string(rom_direction(ax, -1)));
   require(spec.torque_limit_nm >= kMinActiveTorqueNm && spec.torque_limit_nm <= kMaxActiveTorqueNm,
-          "torque_limit_nm", range_text(kMinActiveTorqueNm, kMaxActiveTorqueNm, " N·m"));
+          "torque_limit_nm", between_words(kMinActiveTorqueNm, kMaxActiveTorqueNm, " N·m"));
   try {
     (void)LowPass2(spec.torque.cutoff_hz, sample_hz);
   } catch (const std::invalid_argument&) {
     throw PlanError("torque_cutoff_hz",
-                    range_text(kMinCutoffShare * sample_hz, kMaxCutoffShare * sample_hz,
-                               " Hz at this loop rate"));
+                    between_words(kMinCutoffShare * sample_hz, kMaxCutoffShare * sample_hz,
+                                  " Hz at this loop rate"));
   }
   require(spec.spasm_rate_nm_s >= kMinSpasmRateNmS && spec.spasm_rate_nm_s <= kMaxSpasmRateNmS,
-          "spasm_rate_nm_s", range_text(kMinSpasmRateNmS, kMaxSpasmRateNmS, " N·m/s"));
+          "spasm_rate_nm_s", between_words(kMinSpasmRateNmS, kMaxSpasmRateNmS, " N·m/s"));
   require(spec.torque.tare_s >= 0.1 && spec.torque.tare_s <= 5.0, "tare_s",
-          range_text(0.1, 5.0, " s"));
+          between_words(0.1, 5.0, " s"));
   if (!passive.empty() && passive.axis() != ax)
     throw PlanError("passive", "the passive curve is of another axis than the program's");
   estimator_ = PatientTorqueEstimator(spec.torque, sample_hz, passive);
@@ -110,22 +110,23 @@ ActiveProgram::ActiveProgram(const ActiveSpec& spec, const RomLimits& rom, doubl
     const IsometricSpec& s = spec.isometric;
     require(s.angle_rad <= pos_end + 1e-9 && -s.angle_rad <= neg_end + 1e-9, "angle_deg",
             "the angle held must lie within the patient's range less the margin: " +
-                range_text(-neg_end, pos_end, "°", 180.0 / kPi) + " (" + neg_name + " to " +
+                between_words(-neg_end, pos_end, "°", 180.0 / kPi) + " (" + neg_name + " to " +
                 pos_name + ")");
     require(s.contractions_per_direction >= 1 && s.contractions_per_direction <= 10,
-            "contractions_per_direction", range_text(1, 10, ""));
+            "contractions_per_direction", between_words(1, 10, ""));
     require(s.contraction_s >= 1.0 && s.contraction_s <= 15.0, "contraction_s",
-            range_text(1, 15, " s"));
-    require(s.rest_s >= 1.0 && s.rest_s <= 120.0, "rest_s", range_text(1, 120, " s"));
+            between_words(1, 15, " s"));
+    require(s.rest_s >= 1.0 && s.rest_s <= 120.0, "rest_s", between_words(1, 120, " s"));
     const DirectionOrder order = direction_order(s.directions);
     signs_ = order.signs;
     direction_count_ = order.count;
     return;
   }
   const IsokineticSpec& s = spec.isokinetic;
-  require(s.speed_rad_s >= kMinIsokineticSpeedRadS && s.speed_rad_s <= kMaxActiveSpeedRadS + 1e-12,
-          "speed_deg_s",
-          range_text(kMinIsokineticSpeedRadS, kMaxActiveSpeedRadS, " °/s", 180.0 / kPi));
+  require(
+      s.speed_rad_s >= kMinIsokineticSpeedRadS && s.speed_rad_s <= kMaxIsokineticSpeedRadS + 1e-12,
+      "speed_deg_s",
+      between_words(kMinIsokineticSpeedRadS, kMaxIsokineticSpeedRadS, " °/s", 180.0 / kPi));
   require_furthest(s.positive_rad, pos_end, "positive_deg", pos_name);
   require_furthest(s.negative_rad, neg_end, "negative_deg", neg_name);
   const double ramps = s.speed_rad_s * ramp_s();  // both ramps of a stroke together
@@ -138,8 +139,8 @@ ActiveProgram::ActiveProgram(const ActiveSpec& spec, const RomLimits& rom, doubl
       << "° must be at the set speed; widen the range or lower the speed";
     throw PlanError("speed_deg_s", m.str());
   }
-  require(s.repetitions >= 1 && s.repetitions <= 20, "repetitions", range_text(1, 20, ""));
-  require(s.rest_s >= 0.0 && s.rest_s <= 60.0, "rest_s", range_text(0, 60, " s"));
+  require(s.repetitions >= 1 && s.repetitions <= 20, "repetitions", between_words(1, 20, ""));
+  require(s.rest_s >= 0.0 && s.rest_s <= 60.0, "rest_s", between_words(0, 60, " s"));
 }
 
 void ActiveProgram::validate_admittance(const RomLimits& rom, double margin_rad) {
@@ -159,10 +160,11 @@ void ActiveProgram::validate_admittance(const RomLimits& rom, double margin_rad)
     require_furthest(s.positive_rad, pos_end, "positive_deg", pos_name);
     require_furthest(s.negative_rad, neg_end, "negative_deg", neg_name);
     require(s.positive_rad + s.negative_rad >= 2.0 * kMinStrokeRad, "positive_deg",
-            "the range must be at least " + std::to_string(2 * rad_to_deg(kMinStrokeRad)) +
-                "° wide (a stroke counts from 3°)");
-    require(s.repetitions >= 1 && s.repetitions <= 50, "repetitions", range_text(1, 50, ""));
-    require(s.duration_s >= 5.0 && s.duration_s <= 600.0, "duration_s", range_text(5, 600, " s"));
+            "the range must be at least " + degrees_words(2 * kMinStrokeRad) +
+                "° wide (a stroke counts from " + degrees_words(kMinStrokeRad) + "°)");
+    require(s.repetitions >= 1 && s.repetitions <= 50, "repetitions", between_words(1, 50, ""));
+    require(s.duration_s >= 5.0 && s.duration_s <= 600.0, "duration_s",
+            between_words(5, 600, " s"));
     a.wall_positive_rad = s.positive_rad;
     a.wall_negative_rad = -s.negative_rad;
     a.resist_nm = s.resist_nm;
@@ -184,7 +186,7 @@ void ActiveProgram::validate_admittance(const RomLimits& rom, double margin_rad)
     }
     require(hi <= pos_end + 1e-9 && -lo <= neg_end + 1e-9, "amplitude_rad",
             "the plan must lie within the patient's range less the margin: " +
-                range_text(-neg_end, pos_end, "°", 180.0 / kPi) + " (" + neg_name + " to " +
+                between_words(-neg_end, pos_end, "°", 180.0 / kPi) + " (" + neg_name + " to " +
                 pos_name + ")");
     // The walls a little beyond the plan (the patient may lead it), inside their range.
     a.wall_positive_rad = std::min(pos_end, hi + deg_to_rad(2.0));
@@ -193,13 +195,13 @@ void ActiveProgram::validate_admittance(const RomLimits& rom, double margin_rad)
             "min_stiffness_nm_rad", "must lie between 0 and max_stiffness_nm_rad");
     const double k_max = limits_.max_stiffness_nm_rad(dynamics.inertia_kg_m2);
     require(s.max_stiffness_nm_rad > 0.0 && s.max_stiffness_nm_rad <= k_max, "max_stiffness_nm_rad",
-            range_text(0.0, k_max,
-                       " N·m/rad at this inertia and loop rate (the virtual spring's "
-                       "mode must stay below a tenth of the loop rate)"));
+            between_words(0.0, k_max,
+                          " N·m/rad at this inertia and loop rate (the virtual spring's "
+                          "mode must stay below a tenth of the loop rate)"));
     require(s.adapt_per_s >= 0.05 && s.adapt_per_s <= 10.0, "adapt_per_s",
-            range_text(0.05, 10, " per second"));
+            between_words(0.05, 10, " per second"));
     require(s.behind_rad >= deg_to_rad(0.1) && s.behind_rad <= deg_to_rad(5.0), "behind_deg",
-            range_text(0.1, 5, "°"));
+            between_words(0.1, 5, "°"));
     a.stiffness_nm_rad = s.max_stiffness_nm_rad;
   } else {
     const ActiveRomSpec& s = spec_.rom;
@@ -208,7 +210,7 @@ void ActiveProgram::validate_admittance(const RomLimits& rom, double margin_rad)
     // it by the servo's give (0.5° at 6 N·m tripped rom_exceeded at the patient's limit).
     a.wall_positive_rad = std::max(0.0, pos_end - deg_to_rad(1.0));
     a.wall_negative_rad = -std::max(0.0, neg_end - deg_to_rad(1.0));
-    require(s.attempt_s >= 2.0 && s.attempt_s <= 30.0, "attempt_s", range_text(2, 30, " s"));
+    require(s.attempt_s >= 2.0 && s.attempt_s <= 30.0, "attempt_s", between_words(2, 30, " s"));
     const DirectionOrder order = direction_order(s.directions);
     signs_ = order.signs;
     direction_count_ = order.count;
@@ -233,7 +235,8 @@ double ActiveProgram::speed_limit_rad_s() const noexcept {
 }
 
 double ActiveProgram::max_duration_s() const noexcept {
-  const double tare = spec_.torque.tare_s;
+  // The zero may be retaken up to its attempts before the program goes on.
+  const double tare = spec_.torque.tare_s * spec_.torque.tare_attempts;
   const double back =
       transfer_bound_s(std::max(admittance_.wall_positive_rad, -admittance_.wall_negative_rad));
   switch (spec_.kind) {

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <string>
 
+#include "ankle/core/bound_words.hpp"
 #include "ankle/core/plan.hpp"
 
 namespace ankle::core {
@@ -20,14 +21,7 @@ constexpr double kMaxResistNm = 60.0;
 std::string at_least(double bound, const char* unit, const char* why) {
   std::ostringstream s;
   s.precision(3);
-  s << "must be at least " << bound << unit << " (" << why << ")";
-  return s.str();
-}
-
-std::string within(double lo, double hi, const char* unit) {
-  std::ostringstream s;
-  s.precision(4);
-  s << "must lie between " << lo << " and " << hi << unit;
+  s << "must be at least " << shown_bound(bound, true, 3) << unit << " (" << why << ")";
   return s.str();
 }
 
@@ -75,7 +69,8 @@ void check_admittance(const AdmittanceParameters& p, const AdmittanceLimits& lim
                              "lighter, the coupling with a stiff ankle through the torque filter "
                              "and the loop's lag oscillates"));
   if (!(p.inertia_kg_m2 <= kMaxInertiaKgM2))
-    throw PlanError("inertia_kg_m2", within(limits.min_inertia_kg_m2, kMaxInertiaKgM2, " kg·m²"));
+    throw PlanError("inertia_kg_m2",
+                    between_words(limits.min_inertia_kg_m2, kMaxInertiaKgM2, " kg·m²"));
   const double b_min = limits.damping_bound_nm_s_rad(p.inertia_kg_m2);
   if (!(p.damping_nm_s_rad >= b_min))
     throw PlanError("damping_nm_s_rad",
@@ -83,15 +78,15 @@ void check_admittance(const AdmittanceParameters& p, const AdmittanceLimits& lim
                              "less, a stiff ankle's lagged stiffness undamps the coupling or its "
                              "ringing outlasts 2 s"));
   if (!(p.damping_nm_s_rad <= kMaxDampingNmSRad))
-    throw PlanError("damping_nm_s_rad", within(b_min, kMaxDampingNmSRad, " N·m·s/rad"));
+    throw PlanError("damping_nm_s_rad", between_words(b_min, kMaxDampingNmSRad, " N·m·s/rad"));
   const double k_max = limits.max_stiffness_nm_rad(p.inertia_kg_m2);
   if (!(p.stiffness_nm_rad >= 0.0 && p.stiffness_nm_rad <= k_max))
     throw PlanError("stiffness_nm_rad",
-                    within(0.0, k_max,
-                           " N·m/rad at this inertia and loop rate (its mode must "
-                           "stay below a tenth of the loop rate)"));
+                    between_words(0.0, k_max,
+                                  " N·m/rad at this inertia and loop rate (its mode must "
+                                  "stay below a tenth of the loop rate)"));
   if (!(p.resist_nm >= 0.0 && p.resist_nm <= kMaxResistNm))
-    throw PlanError("resist_nm", within(0.0, kMaxResistNm, " N·m"));
+    throw PlanError("resist_nm", between_words(0.0, kMaxResistNm, " N·m"));
   if (!(p.wall_negative_rad <= 0.0 && p.wall_positive_rad >= 0.0))
     throw PlanError("walls", "the virtual walls must lie either side of neutral");
 }

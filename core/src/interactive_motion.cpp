@@ -47,6 +47,8 @@ void InteractiveMotion::start_result(int sign) noexcept {
 }
 
 void InteractiveMotion::accumulate(const Input& in) noexcept {
+  acc_.at_device_limit = acc_.at_device_limit || in.force_share >= kDeviceLimitShare;
+  if (!in.full_pace) return;  // as ActiveMotion's: a pause's held foot is not the stroke's
   const double s = static_cast<double>(acc_.sign);
   const double push = s * in.torque_nm;
   if (push > acc_.peak_nm) {
@@ -55,7 +57,6 @@ void InteractiveMotion::accumulate(const Input& in) noexcept {
   }
   torque_sum_ += push;
   ++samples_;
-  acc_.at_device_limit = acc_.at_device_limit || in.force_share >= kDeviceLimitShare;
   const MotionState& v = admittance_.state();
   switch (program_->kind()) {
     case ActiveKind::isotonic: {

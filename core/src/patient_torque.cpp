@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -67,13 +68,35 @@ PatientTorqueEstimator::PatientTorqueEstimator(const TorqueEstimateSettings& set
     f = LowPass2(settings.cutoff_hz, sample_hz);
   if (!(settings.tare_s * sample_hz >= 1.0))
     throw std::invalid_argument("tare_s: the torque's offset needs at least one cycle at rest");
+  if (!(settings.rest_spread_nm > 0.0))
+    throw std::invalid_argument("rest_spread_nm: the rest bound on the torque must be above 0");
+  if (!(settings.rest_motion_rad > 0.0))
+    throw std::invalid_argument("rest_motion_rad: the rest bound on the motion must be above 0");
+  if (settings.tare_attempts < 1)
+    throw std::invalid_argument("tare_attempts: the zero needs at least one attempt");
   tare_samples_ = static_cast<int>(std::lround(settings.tare_s * sample_hz));
   restart();
 }
 
-void PatientTorqueEstimator::restart() noexcept {
+void PatientTorqueEstimator::begin_window() noexcept {
+  ++attempt_;
   tare_count_ = 0;
   tare_sum_nm_.setZero();
+  tare_min_nm_.setConstant(std::numeric_limits<double>::infinity());
+  tare_max_nm_.setConstant(-std::numeric_limits<double>::infinity());
+  pose_min_.setConstant(std::numeric_limits<double>::infinity());
+  pose_max_.setConstant(-std::numeric_limits<double>::infinity());
+}
+
+bool PatientTorqueEstimator::window_at_rest() const noexcept {
+  return (tare_max_nm_ - tare_min_nm_).maxCoeff() <= settings_.rest_spread_nm &&
+         (pose_max_ - pose_min_).maxCoeff() <= settings_.rest_motion_rad;
+}
+
+void PatientTorqueEstimator::restart() noexcept {
+  attempt_ = 0;
+  tared_ = failed_ = false;
+  begin_window();
   offset_nm_.setZero();
   raw_nm_.setZero();
   filtered_nm_.setZero();
@@ -83,11 +106,25 @@ void PatientTorqueEstimator::restart() noexcept {
 
 const Vec3& PatientTorqueEstimator::step(const Vec3& measured_pose,
                                          const Vec3& held_torque_nm) noexcept {
-  if (!tared()) {
+  if (failed_) return filtered_nm_;
+  if (!tared_) {
     // The relaxed ankle's share is taken out of the offset too, so that a session starting
     // away from neutral does not count its resistance twice.
-    tare_sum_nm_ += held_torque_nm - passive_.held_nm(measured_pose);
-    if (++tare_count_ == tare_samples_) offset_nm_ = tare_sum_nm_ / tare_samples_;
+    const Vec3 rest_nm = held_torque_nm - passive_.held_nm(measured_pose);
+    tare_sum_nm_ += rest_nm;
+    tare_min_nm_ = tare_min_nm_.cwiseMin(rest_nm);
+    tare_max_nm_ = tare_max_nm_.cwiseMax(rest_nm);
+    pose_min_ = pose_min_.cwiseMin(measured_pose);
+    pose_max_ = pose_max_.cwiseMax(measured_pose);
+    if (++tare_count_ < tare_samples_) return filtered_nm_;
+    if (window_at_rest()) {
+      offset_nm_ = tare_sum_nm_ / tare_samples_;
+      tared_ = true;
+    } else if (attempt_ >= settings_.tare_attempts) {
+      failed_ = true;
+    } else {
+      begin_window();  // the patient pushed or the foot moved: the next window
+    }
     return filtered_nm_;
   }
   raw_nm_ = -(held_torque_nm - passive_.held_nm(measured_pose) - offset_nm_);

@@ -64,28 +64,39 @@ void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
   const core::Vec3& rate = m.measured_rate_rad_s;
   if (w.has_last) {
     const double dt = std::max(m.t_s - w.last_t, cycle_s_);
-    const double k = smoothing(dt, kRunawayFilterHz);
-    w.accel_rad_s2 += k * ((rate - w.rate_rad_s) / dt - w.accel_rad_s2);
+    // A cycle's measurement was sampled at the previous cycle's SYNC: two of them lie that
+    // cycle's interval apart (sample_dt), under the command sent with the SYNC before it. On
+    // the loop's own dt a stall was compared one cycle early: the model braked for the gap while
+    // the foot's samples had not seen it yet, and then the other way round.
+    const double sample_dt = w.sample_dt_s > 0.0 ? w.sample_dt_s : dt;
+    const double k = smoothing(sample_dt, kRunawayFilterHz);
+    w.accel_rad_s2 += k * ((rate - w.rate_rad_s) / sample_dt - w.accel_rad_s2);
     // The commanded speed through the servo's own response (second order, semi-implicit Euler
-    // in steps of at most a period: ωn·h ≪ 2). The drives held their last target beyond one
-    // period of a late cycle: the commanded speed was zero then. The expected acceleration is
-    // the expected speed's change over dt, as the measured, then through the same low-pass.
+    // in steps of at most a period: ωn·h ≪ 2). The expected acceleration is the expected
+    // speed's change over the samples' interval, as the measured, then through the same low-pass.
     const double wn = 2.0 * core::kPi * kRunawayServoHz;
     const core::Vec3 expected_before = w.expected_rate_rad_s;
-    const double held_s = dt - cycle_s_;
-    for (double done = 0.0; done < dt - 1e-12;) {
-      const double h = std::min(cycle_s_, dt - done);
-      const core::Vec3 commanded =
-          done + 1e-12 < held_s ? core::Vec3::Zero() : core::Vec3(m.commanded_rate_rad_s);
+    // A period under the command, then the drives hold their last target for the rest of a late
+    // interval (a CSP drive, and the simulated ones: docs/can.md); steps end on the boundary
+    // between the two (a step across it once held the drives for a whole period on a clock's
+    // ordinary jitter, and the model fell behind the foot until it stopped as a runaway).
+    const double moving_s = std::min(sample_dt, cycle_s_);
+    for (double done = 0.0; done < sample_dt - 1e-12;) {
+      const bool holding = done + 1e-12 >= moving_s;
+      const double h = std::min(cycle_s_, (holding ? sample_dt : moving_s) - done);
+      const core::Vec3 commanded = holding ? core::Vec3::Zero() : w.sample_command_rad_s;
       w.expected_accel_rad_s2 += h * (wn * wn * (commanded - w.expected_rate_rad_s) -
                                       2.0 * kRunawayServoDamping * wn * w.expected_accel_rad_s2);
       w.expected_rate_rad_s += h * w.expected_accel_rad_s2;
       done += h;
     }
     w.commanded_accel_rad_s2 +=
-        k * ((w.expected_rate_rad_s - expected_before) / dt - w.commanded_accel_rad_s2);
+        k * ((w.expected_rate_rad_s - expected_before) / sample_dt - w.commanded_accel_rad_s2);
+    w.sample_dt_s = dt;
     // All three axes: one leg running away turns the foot about each of them.
     const double beyond = (w.accel_rad_s2 - w.commanded_accel_rad_s2).norm();
+    inputs_.measured_accel_rad_s2 = w.accel_rad_s2[axis];
+    inputs_.expected_accel_rad_s2 = w.commanded_accel_rad_s2[axis];
     w.runaway_cycles = beyond > kRunawayAccelRadS2 ? w.runaway_cycles + 1 : 0;
     if (w.runaway_cycles >= kRunawayCycles)
       raise(v, m, Hazard::runaway, beyond, kRunawayAccelRadS2, Action::quick_stop);
@@ -102,6 +113,7 @@ void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
     w.expected_rate_rad_s = m.commanded_rate_rad_s;
   }
   w.rate_rad_s = rate;
+  w.sample_command_rad_s = m.commanded_rate_rad_s;
   w.last_t = m.t_s;
   w.has_last = true;
 }

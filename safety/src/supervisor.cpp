@@ -72,7 +72,7 @@ Supervisor::Supervisor(const SafetyLimits& limits, double cycle_s)
       cycle_s_(cycle_s) {
   force_missing_cycles_ = compute_force_missing_cycles();
   latched_mask_ = bit(Hazard::restart);
-  events_[0] = {0.0, Hazard::restart, 0.0, 0.0, Action::quick_stop, -1};
+  events_[0] = {0.0, Hazard::restart, 0.0, 0.0, Action::quick_stop, -1, Quantity::none, 0, {}};
   event_count_ = 1;
 }
 
@@ -82,7 +82,7 @@ void Supervisor::apply_patient_limits(const SafetyLimits& patient) noexcept {
 }
 
 void Supervisor::raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit,
-                       Action a, int leg, std::uint16_t cob_id) noexcept {
+                       Action a, int leg, std::uint16_t cob_id, Quantity q) noexcept {
   const std::uint64_t b = bit(h);
   if (latches(a)) latched_mask_ |= b;
   v.action = std::max(v.action, a);
@@ -90,11 +90,11 @@ void Supervisor::raise(Verdict& v, const Measurements& m, Hazard h, double value
     if (event_count_ == kEventCapacity) {
       ++dropped_;
     } else {
-      const Quantity q = h == Hazard::force_fluctuation && limit == limits_.force_rate_n_s
-                             ? Quantity::force_rate_n_s
-                             : quantity_of(h);
+      if (h == Hazard::force_fluctuation && limit == limits_.force_rate_n_s)
+        q = Quantity::force_rate_n_s;
+      if (q == Quantity::none) q = quantity_of(h);
       events_[(event_head_ + event_count_) % kEventCapacity] = {
-          m.t_s, h, value, limit, a, static_cast<std::int8_t>(leg), q, cob_id};
+          m.t_s, h, value, limit, a, static_cast<std::int8_t>(leg), q, cob_id, inputs_};
       ++event_count_;
     }
   }
@@ -105,6 +105,13 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   Verdict v;
   previous_mask_ = active_mask_;
   active_mask_ = 0;
+  inputs_ = TripInputs{};
+  inputs_.cycle_s = m.t_s - last_check_t_s_;
+  last_check_t_s_ = m.t_s;
+  inputs_.measured_rate_rad_s = m.measured_rate_rad_s.cwiseAbs().maxCoeff();
+  inputs_.commanded_rate_rad_s = m.commanded_rate_rad_s.cwiseAbs().maxCoeff();
+  inputs_.force_n =
+      std::max({std::abs(m.force_n[0]), std::abs(m.force_n[1]), std::abs(m.force_n[2])});
 
   // Forces: present at all, then limit, fluctuation (window std and rate), load reversal. A
   // leg whose load cell went quiet is blind, not safe: stop, and refuse to start again until
@@ -153,20 +160,7 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
         raise(v, m, Hazard::force_fluctuation, sd, limits_.fluctuation_std_n,
               Action::quick_stop_release_buckle, i);
     }
-    StuckWatch& st = stuck_[s];
-    const double x = m.actual_displacement_m[i];
-    if (!st.has_value || f != st.value) {
-      st = {f, m.t_s, x, x, true, false};
-    } else {
-      st.min_m = std::min(st.min_m, x);
-      st.max_m = std::max(st.max_m, x);
-      if (m.t_s - st.since_t >= limits_.stuck_window_s &&
-          st.max_m - st.min_m >= limits_.stuck_motion_m) {
-        st.stuck = true;
-        raise(v, m, Hazard::load_cell_stuck, st.max_m - st.min_m, limits_.stuck_motion_m,
-              Action::quick_stop, i);
-      }
-    }
+    check_stuck(v, m, i, f);
     const double leg_speed = m.commanded_leg_velocity_m_s[i];
     // A patient pushing against the motion is what an active program asks for: its torque
     // bound replaces the load reversal.

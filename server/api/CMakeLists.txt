@@ -14,8 +14,8 @@ configure_file(src/openapi.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp @ONLY)
 ankle_library(ankle_api
   SOURCES
     src/api.cpp src/router.cpp src/auth_routes.cpp src/device_routes.cpp
-    src/patient_routes.cpp src/plan_routes.cpp src/session_routes.cpp src/assessment_routes.cpp
-    src/user_routes.cpp src/audit_routes.cpp src/fhir_routes.cpp src/goal_routes.cpp src/library_routes.cpp src/ws_routes.cpp src/ws_hub.cpp src/static_files.cpp
+    src/patient_routes.cpp src/patient_clinic_routes.cpp src/plan_routes.cpp src/session_routes.cpp src/assessment_routes.cpp
+    src/user_routes.cpp src/audit_routes.cpp src/fhir_routes.cpp src/clinic_history_routes.cpp src/goal_routes.cpp src/library_routes.cpp src/ws_routes.cpp src/ws_hub.cpp src/static_files.cpp
     src/device_json.cpp src/device_body.cpp src/notification_json.cpp
     ${CMAKE_CURRENT_BINARY_DIR}/openapi.cpp
   PUBLIC_DEPS ankle_service ankle_http ankle_json ankle_session ankle_store

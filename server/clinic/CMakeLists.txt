@@ -13,10 +13,14 @@ if(_pqxx_includes)
 endif()
 
 add_library(ankle_clinic STATIC src/schema.cpp src/records_writer.cpp src/records_config.cpp
-                                src/records_service.cpp)
+                                src/records_service.cpp src/live_states.cpp
+                                src/clinic_view.cpp src/patient_merge.cpp src/clinic_patients.cpp
+                                src/same_person.cpp src/session_notes.cpp
+                                src/clinic_history.cpp src/clinic_fhir.cpp)
 target_include_directories(ankle_clinic PUBLIC include PRIVATE src)
 target_link_libraries(ankle_clinic PUBLIC ankle_dds PkgConfig::PQXX nlohmann_json::nlohmann_json
-                                   PRIVATE tomlplusplus::tomlplusplus Threads::Threads
+                                   PRIVATE ankle_api ankle_config ankle_http ankle_store ankle_json
+                                           tomlplusplus::tomlplusplus Threads::Threads
                                            ankle_warnings)
 
 add_executable(ankle-records src/main.cpp)

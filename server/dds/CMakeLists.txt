@@ -26,7 +26,9 @@ find_package(OpenSSL REQUIRED)
 # to the IDL types itself (src/idl_mapping.cpp); JSON is left only in the subscriber's output
 # (src/codec.hpp, for ankle-dds-logger's lines).
 add_library(ankle_dds STATIC src/participant.cpp src/publisher.cpp src/idl_mapping.cpp src/sample_json.cpp
-                             src/subscriber.cpp src/security.cpp src/outbox_link.cpp)
+                             src/subscriber.cpp src/security.cpp src/outbox_link.cpp
+                             src/clinic_link.cpp
+                             src/clinic_record.cpp)
 target_include_directories(ankle_dds PUBLIC include PRIVATE src)
 target_link_libraries(ankle_dds PUBLIC ankle_session
                                 PRIVATE ankle_dds_types ankle_config ankle_warnings

@@ -119,6 +119,11 @@ class Server:
         if self.proc and self.proc.stdout:
             self.proc.stdout.close()
         self.proc = None
+        keep = os.environ.get("ANKLE_TEST_KEEP_LOGS")
+        if keep:  # ANKLE_TEST_KEEP_LOGS=DIR keeps each daemon log (a trip's inputs) after the test
+            os.makedirs(keep, exist_ok=True)
+            shutil.copy2(os.path.join(self.data_dir, "ankled.log"),
+                         os.path.join(keep, f"ankled-{os.getpid()}-{self.port}.log"))
 
     def login(self, role):
         r = requests.post(self.base + "/auth/login",

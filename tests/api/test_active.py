@@ -199,6 +199,19 @@ def test_an_isotonic_session_holds_a_relaxed_foot_in_its_dead_band(server, thera
     assert "interactive" in {a["phase"] for a in live}
     assert all(abs(a["target"]) < 0.5 for a in live if a["phase"] == "interactive")
     assert all(a["energy_j"] > -0.05 for a in live)
+    # The session's CSV: every row of the exercise has the set resistance beside the patient's
+    # torque (the push that must exceed it), those outside it neither.
+    r = therapist.get(f"/sessions/{final['id']}/telemetry.csv")
+    assert r.status_code == 200, r.text
+    lines = r.text.strip().split("\n")
+    header = lines[0].split(",")
+    rows = [dict(zip(header, line.split(","))) for line in lines[1:]]
+    pushing = [row for row in rows if row["phase"] == "interactive"]
+    assert len(pushing) >= 0.9 * 5.0 * 50, len(pushing)  # 5 s at 50 Hz
+    for row in pushing:
+        assert float(row["resistance_nm"]) == 5.0, row
+        assert abs(float(row["patient_torque_nm"])) < 1.0, row  # relaxed: inside the dead band
+    assert all(row["resistance_nm"] == "" for row in rows if row["phase"] == ""), "outside"
 
 
 def test_an_assist_as_needed_session_completes_its_plan_with_a_relaxed_patient(server, therapist):
@@ -223,3 +236,28 @@ def test_an_active_rom_session_reports_each_direction_beside_the_passive_rom(ser
     assert [r["passive_rom_deg"] for r in results] == [20.0, 15.0]
     for r in results:
         assert r["active_rom_deg"] < 1.0, "a relaxed patient does not move the foot"
+
+
+def test_a_double_tap_of_start_runs_one_active_session_and_refuses_the_second_in_words(
+        server, therapist):
+    """Adversarial (issue 27): Start tapped twice at once on an isometric session starts it once,
+    the second tap refused in words; the one session runs and stops."""
+    from test_adversarial import fire
+    p = new_patient(therapist)
+    r = create(therapist, p, mode="isometric", angle_deg=5.0, contractions_per_direction=1,
+               contraction_s=1.0, rest_s=10.0, directions="positive")
+    assert r.status_code == 201, r.text
+    sid = r.json()["id"]
+    therapist.make_ready()
+    first, second = fire(lambda: therapist.post(f"/sessions/{sid}/start"),
+                         lambda: therapist.post(f"/sessions/{sid}/start"))
+    codes = sorted([first.status_code, second.status_code])
+    assert codes == [200, 409], (first.text, second.text)
+    refused = first if first.status_code == 409 else second
+    assert refused.json()["error"]["code"] == "wrong_state", refused.text
+    assert refused.json()["error"]["message"], "said in words"
+    assert therapist.device()["session"]["id"] == sid, "one session"
+    r = therapist.post(f"/sessions/{sid}/stop")
+    assert r.status_code == 200, r.text
+    final = therapist.wait_session(sid, {"completed", "stopped", "aborted"}, timeout=30)
+    assert final["state"] == "stopped" and final["end_reason"] == "stop", final["end_reason"]

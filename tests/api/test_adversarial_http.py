@@ -433,7 +433,7 @@ def test_the_heavy_queue_is_bounded_and_answers_503_with_retry_after(tmp_path):
 
 # --- Finding 9: no forged log lines, no 500 from static files ----------------------------
 
-STRUCTURED = re.compile(r'^ts=\S+ level=(info|warn|error) event=[a-z_]+( [a-z_]+=("([^"\\]|\\.)*"|[^ "=\\]+))*$')
+STRUCTURED = re.compile(r'^ts=\S+ level=(info|warn|error) event=[a-z_]+( [a-z_][a-z0-9_]*=("([^"\\]|\\.)*"|[^ "=\\]+))*$')
 
 
 def test_a_path_cannot_forge_a_log_line_nor_cause_a_500(srv):

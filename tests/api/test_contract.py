@@ -4,6 +4,8 @@ suite checks the documents themselves, shows that the checker fails what it must
 every documented operation and WebSocket method against a real ankled, so that each is met
 at least once (the last test counts them)."""
 import json
+import os
+import sqlite3
 import time
 
 import jsonschema
@@ -242,6 +244,52 @@ def test_patients_plans_and_preview(server, therapist, observer):
     r = therapist.post(f"/patients/{p['id']}/limit-history/{first}/restore", {"confirm_raise": True})
     assert r.status_code == 200 and r.json()["rom_limits_deg"]["dorsiflexion"] == p["rom_limits_deg"]["dorsiflexion"]
     assert therapist.patch(f"/patients/{p['id']}", {"rom_limits_deg": {"sideways": 1}}).status_code == 422
+    # A raise from the clinic (tests/clinic/test_patients.py brings a real one from another
+    # robot): none held is 404; one held (as the clinic's import leaves it) is shown, an observer
+    # may not confirm it, the therapist does.
+    assert observer.get(f"/patients/{p['id']}/clinic-raise").status_code == 404
+    assert therapist.post(f"/patients/{p['id']}/clinic-raise/confirm").status_code == 404
+    held = dict(observer.get(f"/patients/{p['id']}").json()["rom_limits_deg"], dorsiflexion=14)
+    db = sqlite3.connect(os.path.join(server.data_dir, "ankled.db"), timeout=10)
+    with db:
+        db.execute("INSERT INTO clinic_pending_raises(patient_id, doc, raised, limits_hlc, received_at) "
+                   "VALUES(?,?,?,?,?)", (p["id"], json.dumps({"rom_limits_deg": held, "force_limit_n": 150}),
+                                         '["dorsiflexion"]', json.dumps({"physical_ms": 1, "counter": 0,
+                                                                          "instance": "x"}), time.time()))
+    db.close()
+    r = observer.get(f"/patients/{p['id']}/clinic-raise")
+    assert r.status_code == 200 and r.json()["raised"] == ["dorsiflexion"], r.text
+    assert observer.post(f"/patients/{p['id']}/clinic-raise/confirm").status_code == 403
+    r = therapist.post(f"/patients/{p['id']}/clinic-raise/confirm")
+    assert r.status_code == 200 and r.json()["rom_limits_deg"]["dorsiflexion"] == 14, r.text
+    # A possible duplicate from the clinic (tests/clinic/test_same_person.py brings a real one):
+    # none is 409; one flagged (as the clinic's import leaves it) is shown, an observer may not
+    # confirm it, the therapist does.
+    assert observer.get(f"/patients/{p['id']}").json()["clinic"] == {
+        "from_robot": None, "clamped": [], "raise_held": False, "possible_duplicates": [],
+        "same_person_confirmed": None}
+    other = {"origin_instance": "0b0e5b6c-0000-4000-8000-000000000007", "local_id": 7}
+    confirm = f"/patients/{p['id']}/clinic-duplicate/confirm"
+    assert therapist.post(confirm, {"other": other}).status_code == 409
+    db = sqlite3.connect(os.path.join(server.data_dir, "ankled.db"), timeout=10)
+    with db:
+        db.execute("UPDATE patients SET clinic_state = json_set(coalesce(clinic_state, '{}'), "
+                   "'$.possible_duplicates', json(?)) WHERE id = ?",
+                   (json.dumps([dict(other, robot="ward-z")]), p["id"]))
+    db.close()
+    assert next(q for q in observer.get("/patients").json() if q["id"] == p["id"])["clinic"][
+        "possible_duplicates"] == [
+        {"clinic_id": other, "robot": "ward-z"}]
+    assert observer.post(confirm, {"other": other}).status_code == 403
+    assert therapist.post(confirm, {"other": 7}).status_code == 400
+    r = therapist.post(confirm, {"other": other})
+    assert r.status_code == 200 and r.json()["clinic"]["same_person_confirmed"] == {
+        "clinic_id": other, "robot": "ward-z"}, r.text
+    # Sessions on the clinic's other robots (tests/clinic/test_history.py brings real ones): none
+    # without a records service.
+    r = observer.get(f"/patients/{p['id']}/clinic-sessions")
+    assert r.status_code == 200 and r.json() == [], r.text
+    assert observer.get("/patients/999999/clinic-sessions").status_code == 404
     assert observer.patch(f"/patients/{p['id']}", {"display_name": "x"}).status_code == 403
     # The FHIR export (its Bundle's own contract is HL7's schema: tests/api/test_records.py).
     r = therapist.get(f"/patients/{p['id']}/fhir")

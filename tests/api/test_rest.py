@@ -25,7 +25,10 @@ def test_every_openapi_path_is_served_and_every_served_path_is_documented(server
         "/sessions/{id}/apply-limits", "/patients/{id}/limit-history",
         "/patients/{id}/limit-history/{change}/restore", "/device/summary", "/users/{name}",
         "/clinic", "/normal-ranges", "/patients/{id}/fhir", "/patients/{id}/goals",
-        "/patients/{id}/goals/{goal}", "/plan-library", "/plan-library/{id}", "/plan-library/{id}/today"}
+        "/patients/{id}/goals/{goal}", "/plan-library", "/plan-library/{id}", "/plan-library/{id}/today",
+        "/patients/{id}/clinic-raise", "/patients/{id}/clinic-raise/confirm",
+        "/patients/{id}/clinic-duplicate/confirm",
+        "/patients/{id}/clinic-sessions"}
     assert set(doc["paths"]) == served
     for path, ops in doc["paths"].items():
         if path in ("/ws", "/device/estop", "/auth/logout"):

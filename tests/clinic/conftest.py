@@ -1,5 +1,5 @@
 """Fixtures of the clinic records suites (docs/clinic.md): a PostgreSQL cluster per test module,
-a fresh database per test, and `ankle-records` processes on it."""
+a fresh database per test, `ankle-records` processes on it, and a test's clinic of robots."""
 import os
 import re
 import signal
@@ -9,6 +9,7 @@ import time
 import pytest
 
 import pg
+from robots import Robot, next_domain
 
 BIN_DIR = os.path.dirname(os.environ.get(
     "ANKLED_BIN", os.path.join(os.path.dirname(__file__), "../../build/bin/ankled")))
@@ -53,9 +54,13 @@ class Records:
         self.proc = subprocess.Popen([RECORDS, "--database", db.conninfo, "--dds-domain",
                                       str(domain), *extra], stderr=subprocess.PIPE, text=True)
         self.lines = []
+        self.view_port = None
         for _ in range(50):
             line = self.proc.stderr.readline()
             self.lines.append(line)
+            m = re.search(r"clinic view at http://127\.0\.0\.1:(\d+)/", line)
+            if m:
+                self.view_port = int(m.group(1))
             if "listening on domain" in line or not line:
                 break
         assert "listening on domain" in line, "".join(self.lines)
@@ -78,6 +83,31 @@ class Records:
 
     def stderr(self):
         return "".join(self.lines)
+
+
+def stop_all(records, robots):
+    """Stops the service, then the robots (a killed one too: its Server.stop only tidies up);
+    the service's stop line's counts."""
+    stats = records.stop()
+    for robot in robots:
+        robot.stop()
+    return stats
+
+
+@pytest.fixture
+def clinic(tmp_path, db):
+    """The test's domain, its records service (clinic["records"], replaceable) and robots."""
+    c = {"domain": next_domain(), "robots": [], "tmp_path": tmp_path}
+    c["records"] = Records(db, c["domain"])
+    yield c
+    stop_all(c["records"], c["robots"])
+
+
+def robot(clinic, name, **kw):
+    """A robot of the test's clinic (stopped with it), its device id named after `name`."""
+    r = Robot(clinic["tmp_path"], f"{name}-{clinic['domain']}", clinic["domain"], **kw)
+    clinic["robots"].append(r)
+    return r
 
 
 def wait_until(predicate, what, timeout=60):

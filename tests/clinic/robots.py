@@ -24,12 +24,14 @@ def next_domain():
 
 
 class Robot:
-    def __init__(self, tmp_path, device_id, domain, security_dir=None, pseudonym=None):
+    def __init__(self, tmp_path, device_id, domain, security_dir=None, pseudonym=None,
+                 config=""):
+        """`config`: more of the robot's configuration file (after its [dds] table)."""
         self.device_id = device_id
         self.pseudonym = pseudonym
         cfg = tmp_path / f"{device_id}.toml"
         cfg.write_text(f'[device]\nid = "{device_id}"\n[dds]\ndomain_id = {domain}\n' +
-                       (f'security = "{security_dir}"\n' if security_dir else ""))
+                       (f'security = "{security_dir}"\n' if security_dir else "") + config)
         self.server = api.Server(data_dir=str(tmp_path / device_id),
                                  extra=["--config", str(cfg)])
         self._boot(fresh=True)
@@ -40,9 +42,19 @@ class Robot:
             self.server.add_users()
         self.server.start()
         self.therapist = self.server.login("therapist")
-        if fresh:
-            extra = {"pseudonym": self.pseudonym} if self.pseudonym else {}
-            self.patient = api.new_patient(self.therapist, **extra)
+        if fresh and self.pseudonym:
+            # The clinic may have brought the patient from another robot already (docs/clinic.md,
+            # "Patients across robots"): that one is the patient here too.
+            r = self.therapist.post("/patients", {"pseudonym": self.pseudonym,
+                                                  "display_name": "Test"})
+            if r.status_code == 409:
+                r = self.therapist.get("/patients")
+                self.patient = next(p for p in r.json() if p["pseudonym"] == self.pseudonym)
+            else:
+                assert r.status_code == 201, r.text
+                self.patient = r.json()
+        elif fresh:
+            self.patient = api.new_patient(self.therapist)
 
     def restart(self):
         """The same robot started again: the same database."""

@@ -1,21 +1,30 @@
 """Nothing lost beyond the DDS history (docs/clinic.md, "The outbox"): each robot keeps its
 records in its SQLite outbox until the records service acknowledges them.
 - The service away while three robots run 20 sessions each (the robots' DDS histories keep
-  8 sessions), then started: every session, report and safety event in PostgreSQL exactly once,
-  and one robot restarted mid-backfill changes nothing of that.
+  8 sessions), then started: every session, report and safety event in PostgreSQL exactly once;
+  the service killed with SIGKILL mid-backfill and started again, and one robot restarted
+  mid-backfill, change nothing of that (one run of sessions for both: the suite's time).
 - PostgreSQL killed with SIGKILL while records are written, and started again: the same.
-- The service killed with SIGKILL mid-backfill, and started again: the same."""
+- A robot stopped dead right after its store committed a session's end (the fault-injection
+  point ANKLED_FAULT_EXIT_AFTER_WRITE), and started again: the clinic has the session's
+  summary, once (the record and its outbox row are one SQLite transaction)."""
 import os
 import signal
 import sqlite3
 import threading
 import time
 
+import requests
+
 from conftest import Records, wait_until
 from robots import Robot, next_domain
 
 SESSIONS = 20
 ESTOP_AT = 7  # the session of each robot stopped by an e-stop (a safety event, an abort)
+# A robot's resend page: each robot's backfill (20 sessions, 3 to 4 records a session) takes
+# two passes 250 ms apart, so that the service is killed, and a robot restarted, mid-backfill
+# (the service commits and acknowledges what it has in one batch: a single page is gone at once).
+PAGE = 50
 
 
 def robot_truth(robot):
@@ -83,7 +92,7 @@ def run_on_all(robots, count):
 
 def mid_backfill(db, robot, full, timeout=60):
     """Returns once the robot's backfill has begun (some of it acknowledged, or some of it in
-    PostgreSQL) and is not over. It sends a page of 50 every 250 ms, so the outbox is read
+    PostgreSQL) and is not over. It sends a page of PAGE every 250 ms, so the outbox is read
     without a pause in between."""
     device = f"(SELECT id FROM devices WHERE device_id = '{robot.device_id}')"
     deadline = time.time() + timeout
@@ -104,7 +113,7 @@ def outboxes_empty(robots):
     return all(r.outbox_size() == 0 for r in robots)
 
 
-def test_a_service_away_for_60_sessions_records_each_once_a_robot_restarted_mid_backfill(
+def test_a_service_away_for_60_sessions_killed_mid_backfill_records_each_once_a_robot_restarted(
         tmp_path, db):
     domain = next_domain()
     robots = [Robot(tmp_path, f"ward-{n}-{domain}", domain) for n in "efg"]
@@ -121,9 +130,16 @@ def test_a_service_away_for_60_sessions_records_each_once_a_robot_restarted_mid_
         assert db.count("session_summaries") == 0
 
         records = Records(db, domain)
-        restarted = robots[2]
-        # Restarted once its backfill has begun, and before it is done.
-        mid_backfill(db, restarted, pending[2])
+        # Killed once the backfill has begun, before it is done: what it wrote and did not
+        # acknowledge yet comes again, and is found there.
+        mid_backfill(db, robots[0], pending[0])
+        records.stop(signal.SIGKILL)
+        waiting = [r.outbox_size() for r in robots]
+        assert any(waiting), waiting
+        records = Records(db, domain)
+        # A robot restarted once the new service's backfill has begun, and before it is done.
+        restarted = max(robots, key=lambda r: r.outbox_size())
+        mid_backfill(db, restarted, restarted.outbox_size())
         restarted.restart()
         wait_until(lambda: outboxes_empty(robots), "every outbox acknowledged", timeout=90)
         check_exactly_once(db, robots)
@@ -135,7 +151,7 @@ def test_a_service_away_for_60_sessions_records_each_once_a_robot_restarted_mid_
             assert estops == [[str(ESTOP_AT)]], estops
         stats = records.stop()
         assert stats["rejected"] == 0 and stats["conflicts"] == 0, records.stderr()
-        assert stats["acknowledged"] >= sum(pending)
+        assert stats["acknowledged"] >= sum(waiting)
     finally:
         if records:
             records.stop()
@@ -186,31 +202,36 @@ def test_postgres_killed_mid_write_loses_and_doubles_nothing(tmp_path, db, clust
             r.stop()
 
 
-def test_a_service_killed_mid_backfill_loses_and_doubles_nothing(tmp_path, db):
+FAULT_EXIT = 75  # server/service/src/store_sink.hpp's kFaultExitCode
+
+
+def test_a_robot_dead_right_after_committing_a_session_end_sends_it_once_restarted(
+        tmp_path, db, monkeypatch):
     domain = next_domain()
-    robots = [Robot(tmp_path, f"ward-{n}-{domain}", domain) for n in "jk"]
-    records = None
+    records = Records(db, domain)
+    monkeypatch.setenv("ANKLED_FAULT_EXIT_AFTER_WRITE", "session end")
+    robot = Robot(tmp_path, f"ward-l-{domain}", domain)
+    monkeypatch.delenv("ANKLED_FAULT_EXIT_AFTER_WRITE")  # the restart below runs as usual
     try:
-        records = Records(db, domain)
-        wait_until(lambda: db.count("devices") == 2, "the robots met")
-        records.stop()
-        run_on_all(robots, 10)
-        pending = [r.outbox_size() for r in robots]
-        records = Records(db, domain)
-        # Killed once the backfill has begun, before it is done: what it wrote and did not
-        # acknowledge yet comes again, and is found there.
-        mid_backfill(db, robots[0], pending[0])
-        records.stop(signal.SIGKILL)
-        assert not outboxes_empty(robots)
-        records = Records(db, domain)
-        wait_until(lambda: outboxes_empty(robots), "every outbox acknowledged", timeout=90)
-        check_exactly_once(db, robots)
-        for r in robots:
-            assert records_of(db, r)["sessions"] == list(range(1, 11))
+        wait_until(lambda: db.count("devices") == 1, "the robot met")
+        robot.start_session(1)
+        # Dead the instant its store committed the session's end, before anything else of it
+        # (kept alive until then: the dead-man pauses a session nobody watches).
+        deadline = time.time() + 60
+        while robot.server.proc.poll() is None and time.time() < deadline:
+            try:
+                robot.therapist.keepalive()
+            except requests.ConnectionError:
+                pass
+            time.sleep(0.05)
+        assert robot.server.proc.wait(timeout=5) == FAULT_EXIT, robot.server.proc.returncode
+        assert robot_truth(robot)["sessions"] == [1]
+        robot.restart()
+        wait_until(lambda: db.count("session_summaries") == 1 and robot.outbox_size() == 0,
+                   "the session's summary recorded and acknowledged", timeout=30)
+        check_exactly_once(db, [robot])
         stats = records.stop()
         assert stats["rejected"] == 0 and stats["conflicts"] == 0, records.stderr()
     finally:
-        if records:
-            records.stop()
-        for r in robots:
-            r.stop()
+        records.stop()
+        robot.stop()

@@ -9,8 +9,7 @@ import time
 
 import pytest
 
-from conftest import Records, wait_until
-from robots import Robot, next_domain
+from conftest import Records, robot, wait_until
 
 RECORD_TABLES = {
     "devices": "SELECT store_instance, device_id, model, mode FROM devices",
@@ -107,23 +106,6 @@ def check_analyst_queries(db, pseudonym, sessions):
             sum(r["rom_positive_deg"] for r in rs) / len(rs), abs=0.006)
         assert float(row[4]) == pytest.approx(
             sum(r["rom_negative_deg"] for r in rs) / len(rs), abs=0.006)
-
-
-@pytest.fixture
-def clinic(tmp_path, db):
-    """The test's domain, its records service (clinic["records"], replaceable) and robots."""
-    c = {"domain": next_domain(), "robots": [], "tmp_path": tmp_path}
-    c["records"] = Records(db, c["domain"])
-    yield c
-    c["records"].stop()
-    for r in c["robots"]:
-        r.stop()
-
-
-def robot(clinic, name, **kw):
-    r = Robot(clinic["tmp_path"], f"{name}-{clinic['domain']}", clinic["domain"], **kw)
-    clinic["robots"].append(r)
-    return r
 
 
 def test_two_robots_each_session_report_summary_and_event_once(clinic, db):

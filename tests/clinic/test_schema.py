@@ -84,3 +84,12 @@ def test_the_configuration_file_is_read_and_unknown_keys_refused(db, tmp_path):
     r = subprocess.run([RECORDS, "--config", str(cfg), "--migrate-only"], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2 and f"{cfg}:2:10: dds.domain: unknown key" in r.stderr, r.stderr
+    cfg.write_text(f'[database]\nconnection = "{db.conninfo}"\n[service]\noffline_after_s = 2.5\n')
+    r = subprocess.run([RECORDS, "--config", str(cfg), "--migrate-only"], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    cfg.write_text('[service]\noffline_after_s = 0.5\n')
+    r = subprocess.run([RECORDS, "--config", str(cfg), "--migrate-only"], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and \
+        f"{cfg}:2:19: service.offline_after_s: must lie in 1..3600" in r.stderr, r.stderr

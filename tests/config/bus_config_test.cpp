@@ -53,6 +53,11 @@ TEST(BusConfig, ThePrintedDefaultIsTheSimulatedDevice) {
     EXPECT_EQ(a.force.object, b.force.object);
     EXPECT_EQ(a.force.type, b.force.type);
     EXPECT_DOUBLE_EQ(a.force.newton_per_unit, b.force.newton_per_unit);
+    ASSERT_TRUE(a.effort.has_value());
+    ASSERT_TRUE(b.effort.has_value());
+    EXPECT_EQ(a.effort->object, b.effort->object);
+    EXPECT_EQ(a.effort->type, b.effort->type);
+    EXPECT_DOUBLE_EQ(a.effort->newton_per_unit, b.effort->newton_per_unit);
     EXPECT_EQ(a.homing.method, b.homing.method);
     EXPECT_DOUBLE_EQ(a.homing.switch_speed_m_s, b.homing.switch_speed_m_s);
     EXPECT_DOUBLE_EQ(a.homing.zero_speed_m_s, b.homing.zero_speed_m_s);

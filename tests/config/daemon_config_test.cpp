@@ -55,11 +55,13 @@ namespace {
 
 TEST(DaemonConfig, TheSimulatedPatientsEffortAndTheDrivesStiffnessAreRead) {
   const DaemonConfig c = parse_daemon_config(
-      "[device.sim_patient]\ndrive_stiffness_n_mm = 250\nmax_leg_force_n = 200\n"
+      "[device.sim_patient]\ndrive_stiffness_n_mm = 250\nmax_leg_force_n = 200\nrest_s = 2.5\n"
       "[device.sim_patient.inversion_eversion]\nkind = \"contractions\"\ntorque_nm = -12.5\n"
       "on_s = 2\noff_s = 3\nper_direction = 2\n");
   EXPECT_EQ(c.sim_drive_stiffness_n_mm, 250.0);
   EXPECT_EQ(c.sim_max_leg_force_n, 200.0);
+  EXPECT_EQ(c.sim_effort_rest_s, 2.5);
+  EXPECT_EQ(parse_daemon_config("").sim_effort_rest_s, 0.0);
   EXPECT_EQ(c.sim_effort[0].kind, sim::EffortKind::none);
   EXPECT_EQ(c.sim_effort[1].kind, sim::EffortKind::contractions);
   EXPECT_EQ(c.sim_effort[1].torque_nm, -12.5);
@@ -78,6 +80,8 @@ TEST(DaemonConfig, TheSimulatedPatientsEffortAndTheDrivesStiffnessAreRead) {
   const std::string torque =
       refused("[device.sim_patient.plantarflexion_dorsiflexion]\ntorque_nm = 400\n");
   EXPECT_NE(torque.find("torque_nm"), std::string::npos) << torque;
+  const std::string rest = refused("[device.sim_patient]\nrest_s = 61\n");
+  EXPECT_NE(rest.find("device.sim_patient.rest_s"), std::string::npos) << rest;
   const std::string unknown = refused("[device.sim_patient]\nstiffness = 3\n");
   EXPECT_NE(unknown.find("stiffness"), std::string::npos) << unknown;
 }

@@ -12,6 +12,7 @@
 
 #include "active_fixture.hpp"
 #include "ankle/core/active_program.hpp"
+#include "figures.hpp"
 
 namespace ankle::control::test_engine {
 namespace {
@@ -53,8 +54,10 @@ TEST_F(ActiveResults, IsometricHoldsTheAngleAtA20NmPushAndMeasuresThePeakWithin5
   run_program(program.max_duration_s());
   ASSERT_EQ(last_.state, SessionState::completed) << "no stop on a push within the bounds";
   ASSERT_EQ(results_.size(), 4U);
+  double worst_angle_rad = 0.0, worst_peak_share = 0.0;
   for (std::size_t i = 0; i < results_.size(); ++i) {
     const core::ActiveResult& r = results_[i];
+    worst_angle_rad = std::max(worst_angle_rad, r.angle_error_rad);
     EXPECT_EQ(r.sign, i < 2 ? 1 : -1);
     EXPECT_LE(r.angle_error_rad, 0.3 * kDeg) << "contraction " << i;
     EXPECT_NEAR(r.angle_rad, 10.0 * kDeg, 0.3 * kDeg);
@@ -66,8 +69,12 @@ TEST_F(ActiveResults, IsometricHoldsTheAngleAtA20NmPushAndMeasuresThePeakWithin5
     const double simulated = delivered_peak(start_s, start_s + 3.0, results_[i].sign);
     EXPECT_NEAR(simulated, 20.0, 0.01) << "the patient pushed 20 N·m";
     EXPECT_NEAR(results_[i].peak_nm, simulated, 0.05 * simulated) << "contraction " << i;
+    worst_peak_share =
+        std::max(worst_peak_share, std::abs(results_[i].peak_nm - simulated) / simulated);
   }
   EXPECT_GT(rig_.device().drive_stiffness_n_per_mm(), 0.0);
+  record_figure("isometric_worst_angle_error_deg", worst_angle_rad / kDeg);
+  record_figure("isometric_worst_peak_error_percent", 100.0 * worst_peak_share);
 }
 
 TEST_F(ActiveResults, IsokineticKeepsTheSetSpeedWithin5PercentWhateverThePatientDoes) {
@@ -88,8 +95,11 @@ TEST_F(ActiveResults, IsokineticKeepsTheSetSpeedWithin5PercentWhateverThePatient
   ASSERT_EQ(last_.state, SessionState::completed);
   ASSERT_EQ(results_.size(), 4U);
   const double v = 20.0 * kDeg;
-  for (const core::ActiveResult& r : results_)
+  double worst_mean = 0.0, worst_cycle = 0.0;
+  for (const core::ActiveResult& r : results_) {
     EXPECT_NEAR(r.mean_speed_rad_s, v, 0.05 * v) << "stroke " << r.index << " sign " << r.sign;
+    worst_mean = std::max(worst_mean, std::abs(r.mean_speed_rad_s - v) / v);
+  }
   // Every cycle of the strokes outside the ramps, not only their mean.
   const double tr = program.ramp_s();
   double stroke_t0 = -1.0;
@@ -107,9 +117,12 @@ TEST_F(ActiveResults, IsokineticKeepsTheSetSpeedWithin5PercentWhateverThePatient
     const double stroke_s = 35.0 * kDeg / v + tr;
     if (u < tr + 0.1 || u > stroke_s - tr) continue;  // the servo's lag after the ramp
     ASSERT_NEAR(std::abs(s.measured_rate_rad_s[0]), v, 0.05 * v) << "at " << u << " s";
+    worst_cycle = std::max(worst_cycle, std::abs(std::abs(s.measured_rate_rad_s[0]) - v) / v);
     ++checked;
   }
   EXPECT_GT(checked, 1000);
+  record_figure("isokinetic_worst_stroke_speed_error_percent", 100.0 * worst_mean);
+  record_figure("isokinetic_worst_cycle_speed_error_percent", 100.0 * worst_cycle);
 }
 
 TEST_F(ActiveResults, APatientStrongerThanTheDeviceIsReportedAtTheDevicesLimit) {

@@ -39,6 +39,17 @@ inline double sim_relaxed_held_nm(const core::Kinematics& kinematics, double q) 
   return held(q) - held(0.0);
 }
 
+/// The patient pushes a sinusoid of `torque_nm` at `frequency_hz` on axis 0, all the time once
+/// relaxed for the zero.
+inline void push_sinusoid(sim::SimDevice& device, double torque_nm, double frequency_hz) {
+  std::array<sim::EffortScript, 3> e{};
+  e[0].kind = sim::EffortKind::sinusoid;
+  e[0].torque_nm = torque_nm;
+  e[0].frequency_hz = frequency_hz;
+  // Relaxed for the program's zero at each start (3 s: a move to 5° and the 1 s zero at rest).
+  device.set_patient_effort(e, 3.0);
+}
+
 inline sim::SimConfig stiff_drives() {
   sim::SimConfig c;
   c.drive_stiffness_n_per_mm = sim::kDefaultDriveStiffnessNPerMm;
@@ -66,6 +77,7 @@ class ActiveEngineTest : public EngineTest {
     ASSERT_TRUE(engine_.submit(c));
     run_cycles(1);
     ASSERT_EQ(acks_.back().rejection, Rejection::none);
+    rig_.device().relax_patient();  // as the daemon does at a start (a lead-in, if scripted)
     ASSERT_EQ(send(CommandKind::start), Rejection::none);
   }
   /// The patient pushes `torque_nm` on axis 0 in the direction asked, rising over 0.3 s, in
@@ -99,29 +111,41 @@ class ActiveEngineTest : public EngineTest {
   }
 };
 
-/// The engine's active results, from its event ring (EngineTest::drain keeps other kinds).
+/// An active program run cycle by cycle, with the patient's delivered effort.
 class ActiveResults : public ActiveEngineTest {
  protected:
   void run_program(double timeout_s) {
     for (double t = 0; t < timeout_s; t += kCycle) {
-      const double now = rig_.advance(kCycle);
-      engine_.cycle(now);
-      rig_.step_device();
-      TelemetrySample s;
-      while (engine_.pop_telemetry(s)) {
-        last_ = s;
-        samples_.push_back(s);
-      }
-      LoopEvent e;
-      while (engine_.pop_event(e)) {
-        if (e.kind == EventKind::active) results_.push_back(e.active);
-        if (e.kind == EventKind::safety) safety_.push_back(e.safety);
-        if (e.kind == EventKind::state_changed) states_.push_back(e.to);
-      }
-      effort_.push_back(rig_.device().patient_effort_nm()[0]);
-      effort_t_.push_back(now);
+      one_cycle(true);
       if (is_terminal(last_.state)) break;
     }
+  }
+  /// One loop cycle; with `device_answers` false the simulated device is not stepped (it
+  /// answers late, as its thread does on a loaded machine: all at once in its next step).
+  void one_cycle(bool device_answers) {
+    const double now = rig_.advance(kCycle);
+    engine_.cycle(now);
+    if (device_answers) rig_.step_device();
+    drain();
+    effort_.push_back(rig_.device().patient_effort_nm()[0]);
+    effort_t_.push_back(now);
+  }
+  /// Starts `program` and runs it until the patient moves the foot; that time (device clock),
+  /// or −1 if it never came.
+  double until_interactive(const core::ActiveProgram& program) {
+    start(program);
+    for (int k = 0; k < 20000 && first(core::ActivePhase::interactive) < 0; ++k)
+      run_program(kCycle);
+    return first(core::ActivePhase::interactive);
+  }
+  /// The first stop of a drive running away: a runaway, or the speed or tracking bound the
+  /// drift passes first (its time, or −1).
+  [[nodiscard]] double first_runaway_stop_s() const {
+    for (const safety::SafetyEvent& e : safety_)
+      if (e.kind == safety::Hazard::runaway || e.kind == safety::Hazard::speed_exceeded ||
+          e.kind == safety::Hazard::tracking_error)
+        return e.t_s;
+    return -1.0;
   }
   /// The largest effort the simulated patient delivered in [t0, t1] in direction `sign`.
   [[nodiscard]] double delivered_peak(double t0, double t1, int sign) const {
@@ -134,11 +158,46 @@ class ActiveResults : public ActiveEngineTest {
   void TearDown() override {
     for (const safety::SafetyEvent& e : safety_)
       if (e.kind != safety::Hazard::restart)
-        std::printf("safety event %s value %g limit %g at %g s leg %d\n",
-                    std::string(safety::to_string(e.kind)).c_str(), e.value, e.limit, e.t_s, e.leg);
+        std::printf(
+            "safety event %s value %g limit %g at %g s leg %d (cycle %g ms, speed %g, commanded "
+            "%g, accel %g, expected %g, force %g)\n",
+            std::string(safety::to_string(e.kind)).c_str(), e.value, e.limit, e.t_s, e.leg,
+            e.inputs.cycle_s * 1e3, e.inputs.measured_rate_rad_s, e.inputs.commanded_rate_rad_s,
+            e.inputs.measured_accel_rad_s2, e.inputs.expected_accel_rad_s2, e.inputs.force_n);
   }
-  std::vector<core::ActiveResult> results_;
   std::vector<double> effort_, effort_t_;
 };
+
+/// Each admittance mode's settings for the safety tests: a 3 N·m resistance for 8 s, a plan of
+/// three short cycles, attempts of 4 s.
+inline core::ActiveSpec admittance_spec(core::ActiveKind kind) {
+  core::ActiveSpec s;
+  s.kind = kind;
+  s.torque_limit_nm = 60.0;
+  s.isotonic.resist_nm = 3.0;
+  s.isotonic.duration_s = 8.0;
+  s.assist.plan = short_plan(3);
+  s.rom.attempt_s = 4.0;
+  return s;
+}
+
+/// Active range towards plantarflexion only, `attempt_s` long, within the default limits.
+inline core::ActiveSpec active_rom_one_way(double attempt_s) {
+  core::ActiveSpec s;
+  s.kind = core::ActiveKind::active_rom;
+  s.torque_limit_nm = 60.0;
+  s.rom.attempt_s = attempt_s;
+  s.rom.directions = core::AssessmentDirections::positive;
+  return s;
+}
+
+/// The admittance modes, for a test suite parameterised on them, and their names.
+inline auto admittance_kinds() {
+  return ::testing::Values(core::ActiveKind::isotonic, core::ActiveKind::assist_as_needed,
+                           core::ActiveKind::active_rom);
+}
+inline std::string kind_name(const ::testing::TestParamInfo<core::ActiveKind>& info) {
+  return std::string(core::to_string(info.param));
+}
 
 }  // namespace ankle::control::test_engine

@@ -1,10 +1,11 @@
 // Isometric and isokinetic programs against a simulated patient who pushes all the time (a
 // 0.25 Hz sinusoid of 12 N·m, as web.active's [device.sim_patient]; issue 27's adversarial
-// pass): an isokinetic session at 10 °/s completes at its set speed, and a drive that runs away
-// (sim wrong-setpoint, on each leg) is still stopped as a runaway within 150 ms. The runaway
-// watched the program's axis alone before, so a leg running away was stopped only by the speed
-// or tracking bound, 150-220 ms later (docs/safety.md, "Active programs"); a 30 ms stall of the
-// host mid-stroke is no runaway.
+// pass) once relaxed for the program's zero (tests/control/active_rest_test.cpp has the patient
+// who does not relax): an isokinetic session at 10 °/s completes at its set speed, and a drive that
+// runs away (sim wrong-setpoint, on each leg) is still stopped as a runaway within 150 ms. The
+// runaway watched the program's axis alone before, so a leg running away was stopped only by the
+// speed or tracking bound, 150-220 ms later (docs/safety.md, "Active programs"); a 30 ms stall of
+// the host mid-stroke is no runaway.
 #include <array>
 #include <cmath>
 #include <string>
@@ -15,14 +16,6 @@
 
 namespace ankle::control::test_engine {
 namespace {
-
-void push_sinusoid(sim::SimDevice& device, double torque_nm, double frequency_hz) {
-  std::array<sim::EffortScript, 3> e{};
-  e[0].kind = sim::EffortKind::sinusoid;
-  e[0].torque_nm = torque_nm;
-  e[0].frequency_hz = frequency_hz;
-  device.set_patient_effort(e);
-}
 
 core::ActiveSpec isokinetic_at_10(core::Contraction negative) {
   core::ActiveSpec s;

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "active_fixture.hpp"
+#include "figures.hpp"
 
 namespace ankle::control::test_engine {
 namespace {
@@ -64,7 +65,9 @@ TEST_F(AdmittanceEngine, IsotonicMovesAtTheVirtualDynamicsSpeedForThePushWithin1
   ASSERT_GE(results_.size(), 4U);
   // The prediction for the simulated push: B·ω = τ − τ_resist.
   const double predicted = (10.0 - 4.0) / 20.0;
+  double worst = 0.0;
   for (const core::ActiveResult& r : results_) {
+    worst = std::max(worst, std::abs(r.mean_speed_rad_s - predicted) / predicted);
     EXPECT_EQ(r.kind, core::ActiveKind::isotonic);
     EXPECT_NEAR(r.mean_speed_rad_s, predicted, 0.1 * predicted)
         << "stroke " << r.index << " sign " << r.sign;
@@ -73,6 +76,7 @@ TEST_F(AdmittanceEngine, IsotonicMovesAtTheVirtualDynamicsSpeedForThePushWithin1
     EXPECT_FALSE(r.passivity_stop);
   }
   EXPECT_NEAR(results_[0].angle_rad, 20.0 * kDeg, 0.5 * kDeg) << "the wall reached";
+  record_figure("isotonic_worst_speed_error_percent", 100.0 * worst);
 }
 
 TEST_F(AdmittanceEngine, IsotonicHoldsTheFootStillWithinTheDeadBand) {
@@ -109,9 +113,10 @@ TEST_F(AdmittanceEngine, AssistAsNeededWithNoEffortCompletesThePlanTrackingWithi
   run_program(program.max_duration_s());
   ASSERT_EQ(last_.state, SessionState::completed);
   ASSERT_EQ(results_.size(), 2U);
-  double took = 0.0;
+  double took = 0.0, worst_error_rad = 0.0;
   for (const core::ActiveResult& r : results_) {
     EXPECT_LE(r.angle_error_rad, 1.0 * kDeg) << "cycle " << r.index;
+    worst_error_rad = std::max(worst_error_rad, r.angle_error_rad);
     std::printf("no effort, cycle %d: patient's work %.3f J, the device's %.3f J\n", r.index,
                 r.work_j, r.robot_work_j);
     EXPECT_GT(r.stiffness_max_nm_rad, 0.0);
@@ -120,6 +125,8 @@ TEST_F(AdmittanceEngine, AssistAsNeededWithNoEffortCompletesThePlanTrackingWithi
     took += r.duration_s;
   }
   EXPECT_LE(took, 1.1 * program.plan()->duration_s());
+  record_figure("assist_no_effort_duration_over_plan", took / program.plan()->duration_s());
+  record_figure("assist_no_effort_worst_tracking_error_deg", worst_error_rad / kDeg);
 }
 
 TEST_F(AdmittanceEngine, AssistAsNeededReportsThePatientsShareWithin10PercentOfTheSimulated) {
@@ -158,6 +165,9 @@ TEST_F(AdmittanceEngine, AssistAsNeededReportsThePatientsShareWithin10PercentOfT
   std::printf("patient's share: measured %.3f, simulated %.3f\n", measured, simulated);
   EXPECT_GT(simulated, 0.2);
   EXPECT_NEAR(measured, simulated, 0.1 * simulated);
+  record_figure("assist_share_measured", measured);
+  record_figure("assist_share_simulated", simulated);
+  record_figure("assist_share_error_percent", 100.0 * std::abs(measured - simulated) / simulated);
 }
 
 TEST_F(AdmittanceEngine, ActiveRomReportsHowFarThePatientGotEachWayBesideThePassiveRom) {

@@ -11,28 +11,13 @@
 namespace ankle::control::test_engine {
 namespace {
 
-core::ActiveSpec spec_of(core::ActiveKind kind) {
-  core::ActiveSpec s;
-  s.kind = kind;
-  s.torque_limit_nm = 60.0;
-  s.isotonic.resist_nm = 3.0;
-  s.isotonic.duration_s = 8.0;
-  s.assist.plan = short_plan(3);
-  s.rom.attempt_s = 4.0;
-  return s;
-}
-
 class AdmittanceSafety : public ActiveResults,
                          public ::testing::WithParamInterface<core::ActiveKind> {
  protected:
   AdmittanceSafety()
-      : program_(spec_of(GetParam()), core::default_rom_limits(), 0.5 * kDeg, 1.0 / kCycle) {}
-  double until_interactive() {
-    start(program_);
-    for (int k = 0; k < 20000 && first(core::ActivePhase::interactive) < 0; ++k)
-      run_program(kCycle);
-    return first(core::ActivePhase::interactive);
-  }
+      : program_(admittance_spec(GetParam()), core::default_rom_limits(), 0.5 * kDeg,
+                 1.0 / kCycle) {}
+  double until_interactive() { return ActiveResults::until_interactive(program_); }
   [[nodiscard]] double first_event_s(safety::Hazard h) const {
     for (const safety::SafetyEvent& e : safety_)
       if (e.kind == h) return e.t_s;
@@ -54,12 +39,7 @@ TEST_P(AdmittanceSafety, ADriveFollowingAWrongSetpointQuickStopsWithin200Ms) {
   // admittance modes the drift's leg forces move the admittance along with it, which hides
   // part of it from the runaway check: measured 166 ms in isotonic, 3 ms faster elsewhere
   // (docs/safety.md).
-  double stopped = -1.0;
-  for (const safety::SafetyEvent& e : safety_)
-    if (stopped < 0.0 &&
-        (e.kind == safety::Hazard::runaway || e.kind == safety::Hazard::speed_exceeded ||
-         e.kind == safety::Hazard::tracking_error))
-      stopped = e.t_s;
+  const double stopped = first_runaway_stop_s();
   ASSERT_GT(stopped, 0.0) << "stopped as a runaway, too fast or off track";
   EXPECT_LE(stopped - at, 0.200);
   for (const safety::SafetyEvent& e : safety_)
@@ -125,11 +105,7 @@ TEST_P(AdmittanceSafety, APatientWhoPushesHardThenLetsGoIsHeldAtTheWallsWithoutA
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, AdmittanceSafety,
-                         ::testing::Values(core::ActiveKind::isotonic,
-                                           core::ActiveKind::assist_as_needed,
-                                           core::ActiveKind::active_rom),
-                         [](const auto& info) { return std::string(core::to_string(info.param)); });
+INSTANTIATE_TEST_SUITE_P(Modes, AdmittanceSafety, admittance_kinds(), kind_name);
 
 }  // namespace
 }  // namespace ankle::control::test_engine

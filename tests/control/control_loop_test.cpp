@@ -109,6 +109,9 @@ TEST_F(LoopTest, KeepsItsRateAllocatesNothingAndCarriesASessionThroughTheRings) 
   EXPECT_GE(st.jitter_max_us, st.jitter_p99_us);
   EXPECT_GE(st.jitter_p99_us, st.jitter_p50_us);
   EXPECT_GT(st.cycle_max_us, 0.0);
+  EXPECT_GE(st.cycle_max_us + 1.0, st.cycle_p99_us) << "1 µs bins";
+  EXPECT_GE(st.cycle_p99_us, st.cycle_p50_us);
+  EXPECT_GT(st.cycle_p99_us, 0.0);
   EXPECT_EQ(allocations, 0u);
 }
 

@@ -150,6 +150,8 @@ TEST(DeviceGuard, AFailedForwardKinematicsStopsTheDrives) {
   limits.force_n = limits.fluctuation_std_n = 1e6;  // the simulated foot resists out there
   limits.force_rate_n_s = 1e9;
   limits.stuck_motion_m = 1.0;  // its force is flat while the legs move (no load)
+  // and out there the cell saturates (i16 of 0.1 N) while the drive's effort goes on rising
+  limits.stuck_effort_n = 1e6;
   safety::Supervisor supervisor(limits, kCycle);
   DeviceGuard guard(kinematics, supervisor);
   std::array<std::uint16_t, 3> cw{};

@@ -74,6 +74,7 @@ class EngineTest : public ::testing::Test {
       if (e.kind == EventKind::safety) safety_.push_back(e.safety);
       if (e.kind == EventKind::state_changed) states_.push_back(e.to);
       if (e.kind == EventKind::assessment) assessed_.push_back(e.assessment);
+      if (e.kind == EventKind::active) results_.push_back(e.active);
     }
   }
   /// Submits and runs one cycle; returns the acknowledgement's rejection.
@@ -132,6 +133,7 @@ class EngineTest : public ::testing::Test {
   std::vector<safety::SafetyEvent> safety_;
   std::vector<SessionState> states_;
   std::vector<core::DirectionResult> assessed_;
+  std::vector<core::ActiveResult> results_;  ///< an active program's, as each ends
   std::uint64_t next_id_ = 0;
   std::size_t allocations_ = 0;
 };

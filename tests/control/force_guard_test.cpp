@@ -37,7 +37,7 @@ TEST_F(ShortTpdo2, IsANamedFaultAndNothingIsEverEnabled) {
   EXPECT_EQ(length->cob_id, 0x282);
   EXPECT_EQ(length->leg, 1);
   EXPECT_EQ(length->value, 4.0);
-  EXPECT_EQ(length->limit, 6.0);
+  EXPECT_EQ(length->limit, 8.0);  // force, velocity, torque actual
   const safety::SafetyEvent* missing = find(safety_, safety::Hazard::force_missing);
   ASSERT_NE(missing, nullptr);
   EXPECT_EQ(missing->leg, 1);

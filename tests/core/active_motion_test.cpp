@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -47,7 +48,7 @@ TEST(ActiveProgram, RefusesSettingsOutOfBoundsNamingTheField) {
   EXPECT_EQ(refused(s), "accepted");
   s.isokinetic.speed_rad_s = 45 * kDeg;
   EXPECT_NE(refused(s).find("speed_deg_s"), std::string::npos);
-  s.isokinetic.speed_rad_s = 30 * kDeg;
+  s.isokinetic.speed_rad_s = 25 * kDeg;
   s.isokinetic.positive_rad = 5 * kDeg;
   s.isokinetic.negative_rad = 5 * kDeg;
   const std::string short_range = refused(s);
@@ -66,6 +67,7 @@ struct ProgramRun {
   std::vector<ActiveResult> results;
   std::vector<MotionState> setpoints;
   std::vector<ActivePhase> phases;
+  bool not_at_rest = false;
 };
 
 template <typename Effort>
@@ -94,6 +96,7 @@ ProgramRun run_program(const ActiveProgram& program, Effort effort, bool count =
     t += kDt;
   }
   if (allocations != nullptr) *allocations = before;
+  r.not_at_rest = m.not_at_rest();
   return r;
 }
 
@@ -163,9 +166,31 @@ TEST(ActiveMotion, StepDoesNotAllocate) {
   const ActiveProgram p(s, default_rom_limits(), 0.5 * kDeg, 500.0);
   std::size_t allocations = 1;
   const ProgramRun r = run_program(
-      p, [](double t, const ActiveMotion&) { return 10 * std::sin(t); }, true, &allocations);
+      p,
+      // Relaxed for the zero (its first window), then pushing.
+      [](double t, const ActiveMotion&) { return t < 1.5 ? 0.0 : 10 * std::sin(t - 1.5); }, true,
+      &allocations);
   EXPECT_EQ(allocations, 0U);
   EXPECT_EQ(r.results.size(), 2U);
+  EXPECT_FALSE(r.not_at_rest);
+}
+
+TEST(ActiveMotion, APatientPushingThroughTheZeroStopsTheProgramAtNeutral) {
+  // Isometric: the zero at the angle held; the patient pushes (issue 27's 12 N·m at 0.25 Hz)
+  // from the start: every window is retaken, then the program goes back without a contraction.
+  ActiveSpec s;
+  s.isometric.angle_rad = 10 * kDeg;
+  const ActiveProgram p(s, default_rom_limits(), 0.5 * kDeg, 500.0);
+  const ProgramRun r = run_program(
+      p, [](double t, const ActiveMotion&) { return 12.0 * std::sin(2 * kPi * 0.25 * t); });
+  EXPECT_TRUE(r.results.empty());
+  for (const ActivePhase ph : r.phases)
+    ASSERT_NE(ph, ActivePhase::contraction);
+  EXPECT_NEAR(r.setpoints.back().angle, 0.0, 1e-12) << "back at neutral";
+  // The zero was tried over its windows, no longer: positioning, kTareAttempts windows, back.
+  const auto tare_cycles = std::count(r.phases.begin(), r.phases.end(), ActivePhase::tare);
+  EXPECT_NEAR(static_cast<double>(tare_cycles) * kDt, kTareAttempts * kTorqueTareS, 2 * kDt);
+  EXPECT_TRUE(r.not_at_rest);
 }
 
 }  // namespace

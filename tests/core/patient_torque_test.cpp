@@ -189,7 +189,8 @@ TEST(PatientTorque, StepDoesNotAllocate) {
   test::AllocationScope scope;
   double sum = 0.0;
   for (int k = 0; k < 2000; ++k) {
-    const Pose pose(0.2 * std::sin(k * 1e-3), 0, 0);
+    // Still for the zero (two windows of 0.1 s), then moving through the curve.
+    const Pose pose(k < 100 ? 0.0 : 0.2 * std::sin((k - 100) * 1e-3), 0, 0);
     Mat3 jacobian;
     (void)kin.inverse(pose, jacobian);
     sum += est.step(pose, leg_torque_nm(jacobian, Vec3(50.0, -20.0, 10.0)))[0];

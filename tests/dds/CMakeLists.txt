@@ -1,7 +1,7 @@
 # The DDS codec is a private header of server/dds over the generated types.
 ankle_unit_test(test_dds_codec NO_ASAN
   SOURCES dds_codec_test.cpp ${PROJECT_SOURCE_DIR}/server/dds/src/sample_json.cpp
-  DEPS ankle_dds_types nlohmann_json::nlohmann_json
+  DEPS ankle_dds_types ankle_records nlohmann_json::nlohmann_json
   LABELS unit)
 target_include_directories(test_dds_codec PRIVATE ${PROJECT_SOURCE_DIR}/server/dds/src)
 # The typed notifications to the IDL samples (server/dds/src/idl_mapping.cpp), every field.
@@ -25,3 +25,8 @@ add_test(NAME dds.security
 set_tests_properties(dds.security PROPERTIES LABELS "integration;interop" TIMEOUT 600
   RESOURCE_LOCK dds_handshakes PROCESSORS ${ANKLE_SLOTS_ONE_CORE} COST 40
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;CYCLONE_SUBSCRIBER=$<TARGET_FILE:ankle-cyclone-subscriber>")
+# The robot's resend schedule of its outbox records (server/dds/src/resend_schedule.hpp).
+ankle_unit_test(test_resend_schedule NO_ASAN
+  SOURCES resend_schedule_test.cpp
+  LABELS unit)
+target_include_directories(test_resend_schedule PRIVATE ${PROJECT_SOURCE_DIR}/server/dds/src)

@@ -29,7 +29,7 @@ TEST(DdsCodec, TopicNamesAreValidForEveryVendorAndUnique) {
     P type;
     EXPECT_EQ(std::string(type.getName()).rfind("ankle_rehab::", 0), 0u) << type.getName();
   });
-  EXPECT_EQ(names.size(), 13u);  // every topic of codec.hpp's for_each_topic
+  EXPECT_EQ(names.size(), 14u);  // every topic of codec.hpp's for_each_topic
 }
 
 TEST(DdsCodec, AnOutboxRecordCarriesItsSampleAndAnAcknowledgementItsSequences) {
@@ -51,6 +51,20 @@ TEST(DdsCodec, AnOutboxRecordCarriesItsSampleAndAnAcknowledgementItsSequences) {
   ack.device_id("ankle-1");
   ack.seqs({4, 5, 17});
   EXPECT_EQ(nlohmann::json::parse(sample_json(ack))["seqs"], nlohmann::json::array({4, 5, 17}));
+}
+
+TEST(DdsCodec, AClinicPatientIsKeyedByItsClinicIdAndCarriesItsRecord) {
+  ankle_rehab::ClinicPatient p;
+  p.origin_instance("0b9e2c8e-8d8f-4b8a-9a55-0e2f3c1d4b5a");
+  p.local_id(12);
+  p.pseudonym("P-12");
+  p.record_json(R"({"fields":{"pseudonym":"P-12"},"clocks":{}})");
+  const nlohmann::json j = nlohmann::json::parse(sample_json(p));
+  EXPECT_EQ(j["origin_instance"], "0b9e2c8e-8d8f-4b8a-9a55-0e2f3c1d4b5a");
+  EXPECT_EQ(j["local_id"], 12);
+  EXPECT_EQ(j["pseudonym"], "P-12");
+  EXPECT_EQ(nlohmann::json::parse(j["record_json"].get<std::string>())["fields"]["pseudonym"],
+            "P-12");
 }
 
 TEST(DdsCodec, ASampleBecomesJsonWithEveryFieldByItsIdlName) {

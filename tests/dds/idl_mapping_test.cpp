@@ -263,6 +263,23 @@ TEST(IdlMapping, AnAssessmentWithItsDirections) {
   EXPECT_TRUE(fields_left_default(a).empty()) << ::testing::PrintToString(fields_left_default(a));
 }
 
+TEST(IdlMapping, AnAssessmentsOutboxRecordCarriesItsCurvesByDirection) {
+  session::AssessmentNotice n;
+  n.session = context();
+  n.result.motion = core::Motion::inversion_eversion;
+  n.result.directions = {{1, 9.0, 4.6, core::AssessmentStop::torque_threshold}};
+  n.result.curves[0] = {{1.0, 0.5}, {9.0, 4.6}};
+  const auto a = assessment(n, "ankle-1");
+  const auto record = nlohmann::json::parse(assessment_record_json(a, n.result));
+  // The sample's every field as its own topic's JSON, and the curves the topic leaves out, named
+  // as the sample names the directions (a direction without a curve has none).
+  auto without = record;
+  without.erase("curves");
+  EXPECT_EQ(without, nlohmann::json::parse(sample_json(a)));
+  EXPECT_EQ(record["curves"], nlohmann::json::parse(R"({"inversion": [[1.0, 0.5], [9.0, 4.6]]})"));
+  EXPECT_EQ(record["directions"][0]["direction"], "inversion");
+}
+
 core::ActiveResult stroke(int sign, core::Contraction c, double peak_nm) {
   core::ActiveResult r;
   r.kind = core::ActiveKind::isokinetic;

@@ -85,8 +85,10 @@ def grant(role):
     assert not any(r.findall("subscribe") for r in deny)
     return pub, sub, denied
 
-# The device publishes all but the acknowledgement of its outbox, which is all it reads.
-assert grant("device") == (["ankle_rehab_*"], ["ankle_rehab_OutboxAck"], ["ankle_rehab_OutboxAck"])
+# The device publishes all but the records service's two topics (the acknowledgement of its
+# outbox and the clinic's patients), which are all it reads.
+records_own = ["ankle_rehab_OutboxAck", "ankle_rehab_ClinicPatient"]
+assert grant("device") == (["ankle_rehab_*"], records_own, records_own)
 pub, sub, denied = grant("logger")
 assert pub == [] and denied == [] and sorted(sub) == sorted(["ankle_rehab_SessionState", "ankle_rehab_RepetitionReport",
     "ankle_rehab_SessionSummary", "ankle_rehab_Assessment", "ankle_rehab_StrengthReport",
@@ -95,7 +97,7 @@ assert pub == [] and denied == [] and sorted(sub) == sorted(["ankle_rehab_Sessio
 assert "ankle_rehab_Telemetry" not in sub and not any("*" in t for t in sub)
 assert grant("monitor") == ([], ["ankle_rehab_*"], [])
 pub, records_sub, denied = grant("records")
-assert pub == ["ankle_rehab_OutboxAck"] and denied == []
+assert pub == records_own and denied == []
 assert sorted(records_sub) == sorted(sub + ["ankle_rehab_Heartbeat",
     "ankle_rehab_DeviceIdentity2", "ankle_rehab_OutboxRecord"]), records_sub
 PY

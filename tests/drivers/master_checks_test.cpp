@@ -21,6 +21,7 @@ can::Frame tpdo(std::uint32_t base, std::uint8_t node, std::uint8_t dlc) {
   f.dlc = dlc;
   can::put_le(f.data.data(), static_cast<std::uint16_t>(0x1234));
   can::put_le(f.data.data() + 2, static_cast<std::int32_t>(-5000));
+  can::put_le(f.data.data() + 6, static_cast<std::int16_t>(-321));  // TPDO2: torque actual
   return f;
 }
 
@@ -36,20 +37,20 @@ TEST(MasterRunTimeChecks, APdoOfAnotherLengthThanMappedIsNotReadAndIsNamedOnce) 
   auto bus = can::open_transport("inproc:master-checks-length");
   canopen::Master master(*bus, test::master_config());
   for (int k = 0; k < 3; ++k)
-    master.handle(tpdo(canopen::kTpdo2Base, 2, 4), 1.0 + k * 0.002);  // 4 bytes, 6 mapped
+    master.handle(tpdo(canopen::kTpdo2Base, 2, 4), 1.0 + k * 0.002);  // 4 bytes, 8 mapped
   const canopen::DriveFeedback& fb = master.drive(1);
   EXPECT_EQ(fb.force_count, 0u) << "a short TPDO2 is not a force reading";
   EXPECT_EQ(fb.force_units, 0);
   ASSERT_TRUE(fb.pdo_length.active);
   EXPECT_EQ(fb.pdo_length.cob_id, 0x282);
-  EXPECT_EQ(fb.pdo_length.expected_bytes, 6);
+  EXPECT_EQ(fb.pdo_length.expected_bytes, 8);
   EXPECT_EQ(fb.pdo_length.received_bytes, 4);
   const auto events = events_of(master);
   ASSERT_EQ(events.size(), 1u) << "one event at the onset, not one per frame";
   EXPECT_EQ(events[0].kind, EventKind::pdo_length);
   EXPECT_EQ(events[0].node, 2);
   EXPECT_EQ(events[0].cob_id, 0x282);
-  EXPECT_EQ(events[0].expected_bytes, 6);
+  EXPECT_EQ(events[0].expected_bytes, 8);
   EXPECT_EQ(events[0].received_bytes, 4);
   EXPECT_EQ(canopen::to_string(EventKind::pdo_length), "pdo_length");
 
@@ -63,10 +64,14 @@ TEST(MasterRunTimeChecks, APdoOfAnotherLengthThanMappedIsNotReadAndIsNamedOnce) 
   EXPECT_EQ(master.io().pdo_length.cob_id, 0x18A);
 
   // A frame of the mapped length is read and ends the fault of that PDO.
-  master.handle(tpdo(canopen::kTpdo2Base, 2, 6), 1.02);
+  EXPECT_EQ(master.drive(1).effort_count, 0u) << "nor its torque actual";
+  master.handle(tpdo(canopen::kTpdo2Base, 2, 8), 1.02);
   EXPECT_FALSE(master.drive(1).pdo_length.active);
   EXPECT_EQ(master.drive(1).force_count, 1u);
   EXPECT_EQ(master.drive(1).force_units, 0x1234);
+  // Force, velocity, then the drive's own effort (0x6077, 1 N of leg force per ‰).
+  EXPECT_EQ(master.drive(1).effort_count, 1u);
+  EXPECT_DOUBLE_EQ(master.drive(1).effort_n(), -321.0);
 }
 
 TEST(MasterRunTimeChecks, TheLoadCellIsCountedMissingFromTheDrivesFirstAnswer) {
@@ -85,18 +90,18 @@ TEST(MasterRunTimeChecks, TheLoadCellIsCountedMissingFromTheDrivesFirstAnswer) {
   for (std::uint32_t k = 1; k <= 4; ++k) {
     master.handle(tpdo(canopen::kTpdo1Base, 1, 6), k * 0.002);
     master.handle(tpdo(canopen::kTpdo1Base, 2, 6), k * 0.002);
-    master.handle(tpdo(canopen::kTpdo2Base, 2, 6), k * 0.002);
+    master.handle(tpdo(canopen::kTpdo2Base, 2, 8), k * 0.002);
     cycle(k * 0.002);
     EXPECT_EQ(master.drive(0).force_missed_cycles, k);
     EXPECT_EQ(master.drive(1).force_missed_cycles, 0u);
   }
   // Its first TPDO2 ends the count; a short one does not.
   master.handle(tpdo(canopen::kTpdo1Base, 1, 6), 0.012);
-  master.handle(tpdo(canopen::kTpdo2Base, 1, 5), 0.012);
+  master.handle(tpdo(canopen::kTpdo2Base, 1, 7), 0.012);
   cycle(0.012);
   EXPECT_EQ(master.drive(0).force_missed_cycles, 5u);
   master.handle(tpdo(canopen::kTpdo1Base, 1, 6), 0.014);
-  master.handle(tpdo(canopen::kTpdo2Base, 1, 6), 0.014);
+  master.handle(tpdo(canopen::kTpdo2Base, 1, 8), 0.014);
   cycle(0.014);
   EXPECT_EQ(master.drive(0).force_missed_cycles, 0u);
 }

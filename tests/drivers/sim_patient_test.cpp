@@ -3,6 +3,7 @@
 // same bursts, and no effort leaving the drives rigid as before.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -105,6 +106,45 @@ TEST(SimPatient, ScriptsOutOfBoundsAreRefusedNamingTheField) {
   EXPECT_NE(refused(s).find("on_s"), std::string::npos);
   EXPECT_EQ(effort_kind_from_string("bursts"), EffortKind::bursts);
   EXPECT_FALSE(effort_kind_from_string("push").has_value());
+}
+
+TEST(SimPatient, ALeadInRelaxesThePatientAtEachStartThenTheScriptBeginsAnew) {
+  EffortScript s;
+  s.kind = EffortKind::sinusoid;
+  s.torque_nm = 12.0;
+  s.frequency_hz = 0.25;
+  PatientEffort e(on_alpha(s), 2.0);
+  EXPECT_EQ(e.rest_s(), 2.0);
+  EXPECT_EQ(e.torque_nm(1.9)[0], 0.0) << "relaxed from power-on";
+  EXPECT_NEAR(e.torque_nm(3.0)[0], 12.0, 1e-9) << "then the sinusoid from its start";
+  const double pushing = e.torque_nm(10.5)[0];
+  ASSERT_GT(std::abs(pushing), 1.0);
+  e.relax_from(10.5);  // a session starts: the patient lets go smoothly, then rests
+  EXPECT_NEAR(e.torque_nm(10.5)[0], pushing, 1e-12) << "no step at the start";
+  double t_prev = 10.5, prev = pushing, fastest = 0.0;
+  for (double t = 10.501; t < 10.5 + PatientEffort::kLetGoS; t += 0.001) {
+    fastest = std::max(fastest, std::abs(e.torque_nm(t)[0] - prev) / (t - t_prev));
+    prev = e.torque_nm(t)[0];
+    t_prev = t;
+  }
+  EXPECT_LT(fastest, 60.0) << "no spasm (the supervisor's 300 N·m/s by default)";
+  for (const double t : {10.5 + PatientEffort::kLetGoS, 11.5, 12.49})
+    EXPECT_EQ(e.torque_nm(t)[0], 0.0) << t;
+  EXPECT_NEAR(e.torque_nm(13.0)[0], 12.0 * std::sin(2.0 * 3.141592653589793 * 0.25 * 0.5), 1e-9);
+  // Without a lead-in a start changes nothing (the scripts keep the device's clock).
+  PatientEffort always(on_alpha(s));
+  const double before = always.torque_nm(11.0)[0];
+  always.relax_from(10.0);
+  EXPECT_EQ(always.torque_nm(11.0)[0], before);
+  EXPECT_NE(before, 0.0);
+  // Its bounds, named.
+  try {
+    PatientEffort(on_alpha(s), 61.0);
+    ADD_FAILURE() << "accepted";
+  } catch (const std::invalid_argument& x) {
+    EXPECT_NE(std::string(x.what()).find("rest_s"), std::string::npos) << x.what();
+  }
+  // SimDevice::relax_patient() at a start: tests/control/active_pushing_test.cpp's patients.
 }
 
 TEST(SimPatient, NoEffortKeepsTheDrivesRigidAndEffortGivesThemTheirStatedStiffness) {

@@ -123,3 +123,9 @@ add_test(NAME interop.bus_description_refused
 set_tests_properties(interop.bus_description_refused PROPERTIES LABELS "interop;canopen" TIMEOUT 300
   PROCESSORS ${ANKLE_SLOTS_ONE_CORE}
   ENVIRONMENT "ANKLED_BIN=$<TARGET_FILE:ankled>;ANKLE_SIM_BIN=$<TARGET_FILE:ankle-sim>")
+
+# The CAN rigs that trace the bus run one after another with the package's install and upgrade
+# (the lock bus_trace_timing), about 185 s together: the chain's seconds as each one's COST
+# (ankle_test_costs, cmake/AnkleTargets.cmake), so a new machine starts the chain first.
+ankle_test_costs(interop.canopen_peers:185 interop.canopen_drives:185 interop.bus_description:185
+  interop.canopen_tshark:185)

@@ -26,6 +26,10 @@ set_tests_properties(package.lintian PROPERTIES FIXTURES_REQUIRED ankle_deb TIME
 add_test(NAME package.unit_security
   COMMAND ${here}/unit_security.sh ${PROJECT_SOURCE_DIR}/tools/ankled.service)
 
+# The clinic records service's unit (server/clinic/ankle-records.service), by the same measure.
+add_test(NAME package.records_unit_security
+  COMMAND ${here}/unit_security.sh ${PROJECT_SOURCE_DIR}/server/clinic/ankle-records.service)
+
 add_test(NAME package.install
   COMMAND ${here}/in_root.sh ${CMAKE_BINARY_DIR} ${here}/install_test.sh ${ankle_deb})
 add_test(NAME package.upgrade
@@ -37,5 +41,11 @@ add_test(NAME package.upgrade
 set_tests_properties(package.install package.upgrade PROPERTIES FIXTURES_REQUIRED ankle_deb
   TIMEOUT 600 PROCESSORS ${ANKLE_SLOTS_WAITING} RESOURCE_LOCK bus_trace_timing)
 
-set_tests_properties(package.deb package.lintian package.unit_security package.install
+set_tests_properties(package.deb package.lintian package.unit_security
+  package.records_unit_security package.install
   package.upgrade PROPERTIES LABELS package)
+
+# package.install and package.upgrade wait for package.deb and then join the CAN rigs' chain
+# (bus_trace_timing, about 185 s: tests/interop/CMakeLists.txt): package.deb first, then them
+# (ankle_test_costs, cmake/AnkleTargets.cmake).
+ankle_test_costs(package.deb:215 package.install:185 package.upgrade:185)

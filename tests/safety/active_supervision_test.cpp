@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "ankle/core/units.hpp"
@@ -152,6 +154,36 @@ TEST_F(ActiveSupervision, ARunawayStopsWithinItsStatedCyclesAndTheCommandedAccel
   // kRunawayCycles confirmations.
   EXPECT_LE(cycles + 1, kRunawayCycles + 2);
   EXPECT_TRUE(raised(Hazard::runaway));
+}
+
+TEST_F(ActiveSupervision, AClocksOrdinaryJitterIsNoRunaway) {
+  // An admittance's strokes, at 45 °/s² to 25 °/s and straight back to rest (a pause's ramp
+  // mid-stroke), and a foot that follows them as the servo model expects. The loop's clock
+  // stamps half the cycles a fraction of a microsecond over the period, as a real clock does.
+  // Each of those was modelled as a whole period in which the drives held their target: the
+  // model fell behind the foot by half its speed and stopped a correct stroke as a runaway
+  // (api.active_adversarial's paused isotonic stroke, CI of stop 34).
+  std::mt19937 random(27);
+  std::uniform_real_distribution<double> jitter_s(-3e-7, 3e-7);
+  Measurements m = calm();
+  m.active_bounds.speed_rad_s = 25 * kDeg;
+  const double wn = 2.0 * core::kPi * kRunawayServoHz;
+  double rate = 0.0, accel = 0.0, commanded = 0.0, direction = 1.0;
+  for (int k = 0; k < 5000; ++k) {
+    const double previous = commanded;
+    commanded = std::clamp(commanded + direction * 45 * kDeg * kCycle, -25 * kDeg, 25 * kDeg);
+    if (std::abs(commanded) >= 25 * kDeg) direction = -direction;
+    m.commanded_accel_rad_s2 = {(commanded - previous) / kCycle, 0, 0};
+    m.commanded_rate_rad_s = {commanded, 0, 0};
+    for (int i = 0; i < 20; ++i) {  // the foot: the servo's response, finer than the model's
+      accel += kCycle / 20 * (wn * wn * (commanded - rate) - 2 * kRunawayServoDamping * wn * accel);
+      rate += kCycle / 20 * accel;
+    }
+    m.measured_rate_rad_s[0] = rate;
+    t_ += jitter_s(random);
+    ASSERT_EQ(run(m).action, Action::none) << "cycle " << k;
+  }
+  EXPECT_FALSE(raised(Hazard::runaway));
 }
 
 TEST_F(ActiveSupervision, ARunawayAboutAnotherAxisThanTheProgramsStopsToo) {

@@ -201,6 +201,26 @@ TEST(TelemetryCsv, AnActiveSessionHasItsPlannedAndMeasuredColumns) {
   EXPECT_NEAR(std::stod(in[18]), 15.0, 1e-6);  // planned_speed_deg_s
 }
 
+TEST(TelemetryCsv, AnIsotonicRowHasTheSetResistanceBesideThePatientsTorque) {
+  control::TelemetrySample s = sample(1.0, ActivePhase::interactive, 0, 1, 2.0, 2.0, 7.5);
+  s.resisting = true;
+  s.resistance_nm = 5.0;
+  control::TelemetrySample other = s;  // isometric, isokinetic: no resistance is set
+  other.resisting = false;
+  std::stringstream csv(
+      telemetry_csv({recorded_row(s, 0, 0.0), recorded_row(other, 0, 0.0)}, 50.0));
+  std::string line;
+  std::getline(csv, line);
+  std::getline(csv, line);
+  const std::vector<std::string> in = fields(line);
+  ASSERT_EQ(in.size(), 19u);
+  EXPECT_NEAR(std::stod(in[13]), 5.0, 1e-9);  // resistance_nm: the set resistance
+  EXPECT_NEAR(std::stod(in[14]), 7.5, 1e-9);  // patient_torque_nm
+  EXPECT_EQ(in[16], "interactive");
+  std::getline(csv, line);
+  EXPECT_EQ(fields(line)[13], "") << "no resistance outside an isotonic program";
+}
+
 TEST(TelemetryCsv, APassiveSessionKeepsItsColumns) {
   control::TelemetrySample s;
   std::stringstream csv(telemetry_csv({recorded_row(s, 0, 0.0)}, 50.0));

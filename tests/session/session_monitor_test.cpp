@@ -249,6 +249,24 @@ TEST_F(SessionMonitorTest, AnAbortNamesItsHazardsButNotTheStartUpLatch) {
   EXPECT_EQ(aborted.summary.safety_events, 1);
 }
 
+TEST_F(SessionMonitorTest, AProgramWhoseZeroFoundNoRestSaysSoAndAStopSaysStop) {
+  // The loop marks the end's sample (an active program that stopped because the patient pushed
+  // through its zero, docs/training-modes.md); a therapist's stop stays "stop".
+  for (const bool not_at_rest : {true, false}) {
+    LogSink sink;
+    SessionMonitor monitor(kinematics_, kRateHz, sink);
+    monitor.follow(info());
+    FakeRings rings;
+    rings.events.push_back(ack(control::CommandKind::start, 1.0, 7));
+    rings.samples.push_back(sample(1.0, 0.0, 7, SessionState::running));
+    control::TelemetrySample end = sample(1.01, 0.01, 7, SessionState::stopped);
+    end.not_at_rest = not_at_rest;
+    rings.samples.push_back(end);
+    (void)monitor.drain(rings, 1.02, 5.0);
+    EXPECT_EQ(sink.reason, not_at_rest ? "not_at_rest" : "stop");
+  }
+}
+
 TEST_F(SessionMonitorTest, ASessionWhoseStartWasRefusedCanBeForgottenAStartedOneCannot) {
   LogSink sink;
   SessionMonitor monitor(kinematics_, kRateHz, sink);

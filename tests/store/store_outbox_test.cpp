@@ -1,5 +1,6 @@
 // The clinic's outbox in the store (docs/clinic.md): sequence numbers that only grow, across
-// acknowledgements and a reopened database, and entries kept until they are acknowledged.
+// acknowledgements and a reopened database, entries kept until they are acknowledged, and a
+// record of the robot's own written with its outbox row in one transaction (both or neither).
 #include <gtest/gtest.h>
 
 #include <string>
@@ -41,6 +42,68 @@ TEST_F(StoreTest, OutboxPendingPagesInOrderAndAcknowledgementsAreIdempotent) {
   EXPECT_EQ(store_->outbox_acknowledge({first[0].seq, 9999}), 0);
   EXPECT_EQ(store_->outbox_size(), 3);
   EXPECT_EQ(store_->outbox_pending(0, 10).front().sample, "2");
+}
+
+/// A safety event outside any session: a record of the robot's own that needs no session row.
+SafetyEventRecord estop_event() {
+  SafetyEventRecord e;
+  e.kind = "estop";
+  e.action = "estop";
+  e.t_s = 1.0;
+  return e;
+}
+
+TEST_F(StoreTest, ARecordAndItsOutboxRowAreWrittenTogether) {
+  const std::int64_t before = store_->outbox_append("ankle_rehab_SessionState", "{}");
+  const std::int64_t seq =
+      store_->write_with_outbox({"ankle_rehab_SafetyEvent", R"({"kind":"estop"})"},
+                                [&] { store_->add_safety_event(estop_event()); });
+  EXPECT_GT(seq, before);
+  EXPECT_EQ(store_->outbox_newest(), seq);
+  ASSERT_EQ(store_->safety_events(std::nullopt).size(), 1u);
+  const auto pending = store_->outbox_pending(before, 10);
+  ASSERT_EQ(pending.size(), 1u);
+  EXPECT_EQ(pending[0].seq, seq);
+  EXPECT_EQ(pending[0].topic, "ankle_rehab_SafetyEvent");
+  EXPECT_EQ(pending[0].sample, R"({"kind":"estop"})");
+  // Reopened (a restart): both were committed.
+  store_ = std::make_unique<Store>(path_);
+  EXPECT_EQ(store_->safety_events(std::nullopt).size(), 1u);
+  EXPECT_EQ(store_->outbox_size(), 2);
+}
+
+TEST_F(StoreTest, ARecordRefusedByAConstraintLeavesNoOutboxRow) {
+  Repetition r;
+  r.report.index = 0;
+  // Session 42 does not exist: the repetition's foreign key refuses it, after the safety event
+  // of the same record was written.
+  EXPECT_THROW((void)store_->write_with_outbox({"ankle_rehab_RepetitionReport", "{}"},
+                                               [&] {
+                                                 store_->add_safety_event(estop_event());
+                                                 store_->add_repetition(42, r);
+                                               }),
+               StoreError);
+  EXPECT_EQ(store_->outbox_size(), 0);
+  EXPECT_TRUE(store_->safety_events(std::nullopt).empty());
+  EXPECT_EQ(store_->outbox_newest(), 0);
+}
+
+TEST_F(StoreTest, AnOutboxRowTheDatabaseRefusesTakesItsRecordBackToo) {
+  // The outbox's insert fails as a full disk would fail it, after the record was written.
+  exec_beside(
+      "CREATE TRIGGER outbox_full BEFORE INSERT ON outbox "
+      "BEGIN SELECT RAISE(ABORT, 'database or disk is full'); END");
+  EXPECT_THROW((void)store_->write_with_outbox({"ankle_rehab_SafetyEvent", "{}"},
+                                               [&] { store_->add_safety_event(estop_event()); }),
+               StoreError);
+  EXPECT_TRUE(store_->safety_events(std::nullopt).empty());
+  EXPECT_EQ(store_->outbox_size(), 0);
+  // The store goes on: once the disk has room, the next record and its row are kept.
+  exec_beside("DROP TRIGGER outbox_full");
+  (void)store_->write_with_outbox({"ankle_rehab_SafetyEvent", "{}"},
+                                  [&] { store_->add_safety_event(estop_event()); });
+  EXPECT_EQ(store_->safety_events(std::nullopt).size(), 1u);
+  EXPECT_EQ(store_->outbox_size(), 1);
 }
 
 }  // namespace

@@ -21,14 +21,7 @@ class StoreSidesTest : public StoreTest {
   /// Runs `sql` on the closed store's file, as an older ankled's database would hold it.
   void rewrite(const char* sql) {
     store_.reset();
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-    char* error = nullptr;
-    const int rc = sqlite3_exec(db, sql, nullptr, nullptr, &error);
-    const std::string why = error != nullptr ? error : "";
-    sqlite3_free(error);
-    sqlite3_close(db);
-    ASSERT_EQ(rc, SQLITE_OK) << why;
+    exec_beside(sql);
   }
   static Patient a_patient(const std::string& pseudonym, core::Side side) {
     Patient p;
@@ -78,6 +71,12 @@ TEST_F(StoreSidesTest, RecordsFromBeforeSidesMigrateAsUnknownAndActiveSessionsKe
       "UPDATE patients SET doc = json_remove(doc, '$.affected_side');"
       "DROP INDEX safety_events_by_session;"
       "DROP TABLE outbox;"
+      "DROP TABLE clinic_clock;"
+      "DROP TABLE clinic_history;"
+      "DROP TABLE clinic_pending_raises;"
+      "ALTER TABLE patients DROP COLUMN clinic_origin;"
+      "ALTER TABLE patients DROP COLUMN clinic_local_id;"
+      "ALTER TABLE patients DROP COLUMN clinic_state;"
       "DROP TABLE goals;"
       "DROP TABLE normal_ranges;"
       "DROP TABLE clinic;"
@@ -100,7 +99,7 @@ TEST_F(StoreSidesTest, RecordsFromBeforeSidesMigrateAsUnknownAndActiveSessionsKe
       "ALTER TABLE sessions DROP COLUMN protocol;"
       "UPDATE schema_version SET version = 7;");
   store_ = std::make_unique<Store>(path_);
-  EXPECT_EQ(store_->schema_version(), 17);
+  EXPECT_EQ(store_->schema_version(), 19);
   EXPECT_EQ(store_->patient(p.id)->affected_side, core::Side::unknown);
   EXPECT_EQ(store_->session(therapy)->side, core::Side::unknown);
   EXPECT_EQ(store_->session(isometric)->side, core::Side::right);

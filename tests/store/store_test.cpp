@@ -23,7 +23,7 @@ namespace ankle::store {
 namespace {
 
 TEST_F(StoreTest, AFreshDatabaseIsMigratedSoundAndOwnerOnly) {
-  EXPECT_EQ(store_->schema_version(), 17);
+  EXPECT_EQ(store_->schema_version(), 19);
   EXPECT_TRUE(store_->integrity_ok());
   struct stat st {};
   ASSERT_EQ(::stat(path_.c_str(), &st), 0);
@@ -31,7 +31,7 @@ TEST_F(StoreTest, AFreshDatabaseIsMigratedSoundAndOwnerOnly) {
   // Reopening keeps the version and the data.
   (void)store_->add_user("kim", Role::therapist, "long-enough-1");
   store_ = std::make_unique<Store>(path_);
-  EXPECT_EQ(store_->schema_version(), 17);
+  EXPECT_EQ(store_->schema_version(), 19);
   EXPECT_EQ(store_->user_count(), 1);
 }
 
@@ -68,6 +68,10 @@ TEST_F(StoreTest, ADatabaseMadeBeforeTheStoreInstanceGetsOneAtUpgrade) {
   exec_raw(path_,
            "DROP TRIGGER store_instance_kept; DROP TRIGGER store_instance_not_deleted; "
            "DROP TABLE store_instance; DROP INDEX safety_events_by_session; DROP TABLE outbox; "
+           "DROP TABLE clinic_clock; DROP TABLE clinic_pending_raises; DROP TABLE clinic_history; "
+           "ALTER TABLE patients DROP COLUMN clinic_origin; "
+           "ALTER TABLE patients DROP COLUMN clinic_local_id; "
+           "ALTER TABLE patients DROP COLUMN clinic_state; "
            "ALTER TABLE users DROP COLUMN disabled_at; DROP INDEX sessions_by_continued; "
            "ALTER TABLE sessions DROP COLUMN continues_session_id; "
            "DROP INDEX plan_library_names_in_use; DROP TABLE plan_library; "
@@ -75,7 +79,7 @@ TEST_F(StoreTest, ADatabaseMadeBeforeTheStoreInstanceGetsOneAtUpgrade) {
            "protocol; "
            "UPDATE schema_version SET version = 10");
   store_ = std::make_unique<Store>(path_);
-  EXPECT_EQ(store_->schema_version(), 17);
+  EXPECT_EQ(store_->schema_version(), 19);
   EXPECT_TRUE(is_uuid4(store_->instance_uuid())) << store_->instance_uuid();
 }
 

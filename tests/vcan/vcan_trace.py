@@ -93,7 +93,7 @@ def expected_sdo(node, rate_hz):
                 (0x1803, 1, u32(0x80000480 + node))]
         seq += pdo(0x1400, 0x200 + node, [0x60400010, 0x607A0020])
         seq += pdo(0x1800, 0x180 + node, [0x60410010, 0x60640020])
-        seq += pdo(0x1801, 0x280 + node, [0x21000010, 0x606C0020])
+        seq += pdo(0x1801, 0x280 + node, [0x21000010, 0x606C0020, 0x60770010])
         period_us = round(1e6 / rate_hz)
         whole_ms = period_us % 1000 == 0
         seq += [(0x6060, 0, b"\x08")]

@@ -18,8 +18,9 @@ const PATIENT = `P-MODES-${process.pid}`;
 // 3 N·m: with 12 and with 6 the active range's push carried the foot past the patient's limit now
 // and then on a loaded machine (a safety stop, after which the foot stayed there and homing
 // failed: the control's and the simulator's to look at, not the screen's).
+// Relaxed for 3 s at each start (the zero at rest, docs/training-modes.md), then pushing.
 const config = writeConfig("active_modes.toml",
-  "[device.sim_patient.plantarflexion_dorsiflexion]\nkind = \"sinusoid\"\ntorque_nm = 3.0\nfrequency_hz = 0.25\n");
+  "[device.sim_patient]\nrest_s = 3.0\n[device.sim_patient.plantarflexion_dorsiflexion]\nkind = \"sinusoid\"\ntorque_nm = 3.0\nfrequency_hz = 0.25\n");
 const sessionIds = [];
 
 /// The live card at the top of the screen (under the sticky header) for its screenshot.
@@ -134,12 +135,15 @@ test("guided with help as needed: the plan's angle, the help and the patient's s
   const g = await gameFollows(-8, 8);
   assert(Math.abs(Math.abs(g.target) - 5) < 0.01, `the targets are the plan's ends: ${g.target}`);
   assert(Number.isFinite(await page.evaluate(() => window.ankleUi.game().guide)), "the plan's angle is the game's guide line");
-  await waitText('[data-testid="assist-share"]', /repetition 1: \d+ %/, 30000);
+  // This patient has no assessment: the relaxed ankle would count as their work (about half),
+  // so the screen says the share cannot be measured rather than show that number.
+  await waitText('[data-testid="assist-share"]', /^Patient's share of the work: not measurable without an assessment of this motion$/, 10000);
   await showLive();
   await shoot("modes-assist-live");
   const rows = await finished();
-  assert(rows.length === 2 && rows.every((r) => /^\d\t\d+ %\t[\d.]+ J\t[\d.]+ J\t[\d.]+° \/ [\d.]+°\t\d+ – \d+ N·m\/rad$/.test(r)), rows.join(" | "));
-  assert(/^Patient's share of the work over the session: \d+ %/.test(await text('#run-active-result [data-testid="active-ratio"]')), await text('#run-active-result [data-testid="active-ratio"]'));
+  assert(rows.length === 2 && rows.every((r) => /^\d\tnot measurable\t[\d.]+ J\t[\d.]+ J\t[\d.]+° \/ [\d.]+°\t\d+ – \d+ N·m\/rad$/.test(r)), rows.join(" | "));
+  assert(/^Patient's share of the work over the session: not measurable without an assessment of this motion \(assess the ankle first\)/
+    .test(await text('#run-active-result [data-testid="active-ratio"]')), await text('#run-active-result [data-testid="active-ratio"]'));
   await shoot("modes-assist-result");
 });
 
@@ -177,7 +181,10 @@ test("push against resistance: the push against the resistance live, the game on
 test("active range: the furthest reached each way beside the passive range, live and in the result", async () => {
   // A thicker motion than the default (B 20 N·m·s/rad, "Advanced"): the foot below the speed
   // bound, where a loaded machine's loop saw a runaway now and then (a safety stop).
-  await prepare("active_rom", { side: "left", attempt_s: 2.5, directions: "both", damping_nm_s_rad: 20 });
+  // Attempts of 6 s: the simulated patient rests for 3 s after Start (the torque zero's lead-in)
+  // and then pushes a 4 s sinusoid from its start, so each way's attempt holds a half-wave
+  // towards it (plantarflexion from 3 s, dorsiflexion from 5 s and 9 s).
+  await prepare("active_rom", { side: "left", attempt_s: 6, directions: "both", damping_nm_s_rad: 20 });
   await startInteractive();
   const rom = (await rest.get(`/sessions/${sessionIds[sessionIds.length - 1]}`)).body;
   assert(rom.kind === "active_rom", JSON.stringify(rom.kind));

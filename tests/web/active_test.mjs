@@ -4,15 +4,20 @@
 // clinical words, a hold-and-push session with its gauge and target band, a constant-speed
 // session with its torque–angle curve drawn as it goes and the tracking game counting hits
 // from the ankle's angle, the results with the agonist/antagonist ratio, and the patient's
-// left/right comparison and progress. Screenshots at 1280×800 and 800×1280 in
+// left/right comparison and progress. The game under telemetry that comes in bursts and after a
+// gap (ws_tap.mjs holds the page's messages): it scores as a game fed smoothly, shows the
+// patient that it waits, counts nothing of a gap beyond the dead-man's window and says so. Screenshots at 1280×800 and 800×1280 in
 // build/screenshots. Ends with "N passed, N failed"; UI_TEST_ONLY=REGEX runs some.
+import { installWsTap } from "./ws_tap.mjs";
 import {
   assert, choose, consoleErrors, homeIfNeeded, login, page, rest, restartDaemon, runAll, shoot, tab, test, text, waitText, writeConfig,
 } from "./harness.mjs";
 
 const PATIENT = `P-ACTIVE-${process.pid}`;
+await installWsTap(page);  // before the first test loads the page
+// Relaxed for 3 s at each start (the zero at rest, docs/training-modes.md), then pushing.
 const config = writeConfig("active.toml",
-  "[device.sim_patient.plantarflexion_dorsiflexion]\nkind = \"sinusoid\"\ntorque_nm = 12.0\nfrequency_hz = 0.25\n");
+  "[device.sim_patient]\nrest_s = 3.0\n[device.sim_patient.plantarflexion_dorsiflexion]\nkind = \"sinusoid\"\ntorque_nm = 12.0\nfrequency_hz = 0.25\n");
 
 async function prepare(mode, fields) {
   const before = await text("#session-label");
@@ -62,7 +67,7 @@ async function prepareRefused() {
   await page.locator('[data-testid="mode-isokinetic"]').click();
   await page.locator('#active-form [name="speed_deg_s"]').fill("45");
   await page.locator('[data-testid="active-use"]').click();
-  await waitText("#active-error", /^Speed \(°\/s\): .*30/, 10000);
+  await waitText("#active-error", /^Speed \(°\/s\): .*25 °\/s/, 10000);
   // The browser logs the refused request itself: that 422 is this test's, expected.
   for (let i = consoleErrors.length - 1; i >= 0; i--) if (/status of 422/.test(consoleErrors[i])) consoleErrors.splice(i, 1);
   assert(await page.locator('#active-form [name="speed_deg_s"]').evaluate((e) => e.classList.contains("invalid")), "the field is marked");
@@ -90,28 +95,107 @@ test("constant speed: the torque–angle curve drawn as it goes and the tracking
   // A relaxed patient: with the pushing one the supervisor stops the stroke (runaway and
   // force-rate), which is the control's to look at, not the screen's.
   await restartDaemon([]);
-  await prepare("isokinetic", { side: "left", speed_deg_s: 10, positive_deg: 8, negative_deg: 8, repetitions: 3, kin_rest_s: 0.5,
+  await prepare("isokinetic", { side: "left", speed_deg_s: 10, positive_deg: 8, negative_deg: 8, repetitions: REPETITIONS, kin_rest_s: 0.5,
     positive_stroke: "concentric", negative_stroke: "concentric" });
   assert(!(await page.locator("#active-curve-box").isHidden()), "the curve is shown");
   await startAndWait(() => window.ankleUi.activePhase() === "stroke", "a stroke");
-  await page.locator('[data-testid="game-toggle"]').click();
-  const g0 = await page.evaluate(() => window.ankleUi.game());
+  const g0 = await playInBursts();
   // (A hit may already count when the first target lies where the foot is: no check of 0 here.)
   assert(g0.playing, JSON.stringify(g0));
   assert(g0.target > -8 && g0.target < 8, `a target inside the stroke's range: ${g0.target}`);
+  try {
+    await burstsScoreAsSmooth();
+    await gapNotCounted();
+  } finally {  // whatever failed, the page gets its messages again
+    await page.evaluate(() => { const tap = window.__wsTap; clearInterval(tap.bursts); tap.onMessage = null; tap.release(); });
+  }
   // The foot sweeps the range at 10 °/s: it crosses each target, and stays on it 0.4 s.
   await page.waitForFunction(() => window.ankleUi.game().hits >= 2, null, { timeout: 60000 });
   await page.waitForFunction(() => window.ankleUi.strokesDrawn() >= 2, null, { timeout: 30000 });
   const g = await page.evaluate(() => window.ankleUi.game());
   assert(g.onTargetS > 0.15 * g.hits, JSON.stringify(g));
-  assert(Number(await text("#game-hits")) >= 2, await text("#game-hits"));
+  // The counter is redrawn on the next frame after the hit: wait for it, then read it.
+  await waitText("#game-hits", /^([2-9]|\d{2,})$/, 5000);
   await shoot("active-isokinetic-live");
   await waitText("#session-state", /Finished|Completed/i, 120000);
-  await page.locator('[data-testid="active-results"] tbody tr').nth(5).waitFor({ timeout: 15000 });
+  await page.locator('[data-testid="active-results"] tbody tr').nth(2 * REPETITIONS - 1).waitFor({ timeout: 15000 });
   assert(/plantarflexion : dorsiflexion|Plantarflexion : dorsiflexion/.test(await text('[data-testid="active-ratio"]')),
     await text('[data-testid="active-ratio"]'));
   await shoot("active-isokinetic-result");
 });
+
+const REPETITIONS = 3;  // about 14 s of strokes: the game's bursts, its gap and the samples after fit in
+
+/// Play pressed while the telemetry comes in bursts (held, then released every 300 ms), and a
+/// reference game of the same seed, from the same loop time, fed each sample as it arrives.
+function playInBursts() {
+  return page.evaluate(async () => {
+    const { TrackingGame } = await import("/js/active_game.js");
+    const tap = window.__wsTap;
+    tap.holding = true;
+    document.querySelector('[data-testid="game-toggle"]').click();
+    const g = window.ankleUi.game();
+    const reference = new TrackingGame(document.createElement("canvas"));
+    reference.reset({ minDeg: g.minDeg, maxDeg: g.maxDeg, seed: g.seed });
+    Object.assign(reference, { playing: true, playFromT: g.playFromT });
+    tap.reference = reference;
+    tap.onMessage = (m, arrivalS) => {
+      const t = m.method === "telemetry" ? m.params : null;
+      if (t?.session_id != null) reference.step(t.measured_pose_deg[0], t.t_s, { arrivalS, running: t.state === "running" });
+    };
+    tap.bursts = setInterval(() => { tap.release(); tap.holding = true; }, 300);
+    return g;
+  });
+}
+
+/// After 2 s of bursts, and once the foot has been on a target, the game has the reference's
+/// score, and shows it.
+async function burstsScoreAsSmooth() {
+  await page.waitForFunction(() => window.__wsTap.releases >= 7 && window.__wsTap.reference.onTargetS > 0, null, { timeout: 10000 })
+    .catch(() => { throw new Error("the foot never crossed a target in bursts"); });
+  const { live, reference, timeText } = await page.evaluate(async () => {
+    const { num } = await import("/js/words.js");
+    const tap = window.__wsTap;
+    clearInterval(tap.bursts);
+    tap.release();
+    const g = window.ankleUi.game();
+    tap.holding = true;  // the gap begins: nothing reaches the page until gapNotCounted() ends it
+    tap.atGap = { hits: g.hits, onTargetS: g.onTargetS, target: g.target };
+    tap.gapFromS = performance.now() / 1000;
+    return { live: tap.atGap, reference: { hits: tap.reference.hits, onTargetS: tap.reference.onTargetS, target: tap.reference.target },
+      timeText: `${num(g.onTargetS)} s` };
+  });
+  assert(JSON.stringify(live) === JSON.stringify(reference), `in bursts ${JSON.stringify(live)}, smoothly ${JSON.stringify(reference)}`);
+  await waitText("#game-hits", new RegExp(`^${live.hits}$`), 2000);  // the screen frozen in the gap
+  await page.waitForFunction((t) => document.querySelector("#game-time").innerText === t, timeText, { timeout: 2000 })
+    .catch(async () => { throw new Error(`on target ${await text("#game-time")}, not ${timeText}`); });
+}
+
+/// A gap beyond the 2 s dead-man's window (about 3 s): the patient sees the game wait, nothing of
+/// the gap counts when its samples arrive at last, the therapist reads the time not counted, and
+/// the samples after count again.
+async function gapNotCounted() {
+  await waitText("#game-wait", /^No readings from the robot for \d(\.\d)? s: the game waits$/, 2000);
+  assert((await page.evaluate(() => window.ankleUi.game().waitingS)) > 0, "the game does not wait");
+  await waitText("#game-wait", /^No readings from the robot for \d(\.\d)? s: the game waits and will not count this time$/, 4000);
+  await shoot("active-game-gap", page, "#game-box");
+  const { atGap, afterGap } = await page.evaluate(() => {
+    const tap = window.__wsTap;
+    tap.release();  // the gap's samples, all at once
+    tap.onMessage = null;
+    return { atGap: tap.atGap, afterGap: { ...window.ankleUi.game(), reference: tap.reference.onTargetS, gapS: performance.now() / 1000 - tap.gapFromS } };
+  });
+  assert(afterGap.hits === atGap.hits && afterGap.onTargetS === atGap.onTargetS,
+    `the gap's samples counted: ${JSON.stringify(atGap)} before, ${JSON.stringify(afterGap)} after`);
+  // Counting them would have changed the score: the foot crossed a target during the gap.
+  assert(afterGap.reference > atGap.onTargetS, `nothing to count in the gap: ${JSON.stringify(afterGap)}`);
+  const { gapS } = afterGap;
+  assert(gapS > 2 && Math.abs(afterGap.notCountedS - gapS) < 0.2, `time not counted: ${afterGap.notCountedS} s of a ${gapS} s gap`);
+  await waitText("#game-note", /^Not counted: \d(\.\d)? s without readings from the robot$/, 2000);
+  assert(await page.locator("#game-wait").isHidden(), "still waiting once the readings are back");
+  await page.waitForFunction((s) => window.ankleUi.game().onTargetS > s, atGap.onTargetS, { timeout: 20000 })
+    .catch(() => { throw new Error("the samples after the gap never counted"); });
+}
 
 test("the patient's strength: left beside right where both were tested, and the progress", async () => {
   await restartDaemon(["--config", config]);
@@ -129,6 +213,8 @@ test("the patient's strength: left beside right where both were tested, and the 
   assert(hold.length === 2 && hold.every((r) => (r.match(/N·m/g) || []).length === 2), sides.join(" | "));
   const progress = await page.locator('[data-testid="strength-progress"] tbody tr').allInnerTexts();
   assert(progress.length === 3, progress.join(" | "));
+  // A push only the other way is 0 N·m this way, never a negative peak.
+  assert(!progress.some((r) => /[-−]\d[\d.]* N·m/.test(r)), progress.join(" | "));
   await shoot("active-strength");
   // The History tab lists the active sessions in words (it read a plan of every session before).
   await tab("history");

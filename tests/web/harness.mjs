@@ -3,23 +3,20 @@
 // playwright-core with a fresh profile, the helpers the tests share, and the runner, whose
 // last line is "N passed, N failed".
 import { spawn, spawnSync } from "node:child_process";
-import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
+import { mkdtempSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import net from "node:net";
 import os from "node:os";
 import path from "node:path";
-import { fileURLToPath } from "node:url";
-import { chromium } from "playwright-core";
 
-export const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
+import { CHROMIUM, SHOTS, launchContext, root } from "./browser.mjs";
+
+export { CHROMIUM, SHOTS, root };
 export const ANKLED = process.env.ANKLED_BIN || path.join(root, "build/bin/ankled");
-export const SHOTS = process.env.SCREENSHOT_DIR || path.join(root, "build/screenshots");
-export const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
 export const PASSWORD = "therapist-pass-1";
 /// A date and time as the tablet shows them in the tests' locale (en-GB, Intl's medium date and
 /// short time): "24 Dec 2026, 16:16".
 export const DATE_RE = /\d{1,2} [A-Z][a-z]{2,3} \d{4}, \d\d:\d\d/;
 export const ONLY = process.env.UI_TEST_ONLY ? new RegExp(process.env.UI_TEST_ONLY) : null;
-mkdirSync(SHOTS, { recursive: true });
 
 export function freePort() {
   return new Promise((resolve) => {
@@ -109,18 +106,9 @@ export const rest = {
 };
 await rest.login();
 
-// A fresh profile per run; launchPersistentContext is how Playwright takes --user-data-dir.
+// A fresh profile per run.
 export const profileDir = mkdtempSync(path.join(os.tmpdir(), "ankle-chromium-"));
-export const context = await chromium.launchPersistentContext(profileDir, {
-  executablePath: CHROMIUM,
-  headless: true,
-  args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-    "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic"],
-  viewport: { width: 1280, height: 800 },
-  // A fixed locale, so that the tests know the tablet's date format (DATE_RE).
-  locale: "en-GB",
-  acceptDownloads: true,
-});
+export const context = await launchContext(profileDir);
 export const consoleErrors = [];
 export let expectRefused = false;  // set only while the reconnect test has stopped the daemon
 export function watch(p) {
@@ -150,9 +138,11 @@ export async function waitText(sel, re, timeout = 30000, p = page) {
 /// Resolves once the page has laid out and painted what it had to (two animation frames: the
 /// charts' ResizeObserver redraws in the first), instead of a fixed sleep.
 export const settled = (p = page) => p.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
-export async function shoot(name, p = page) {
+/// Screenshots at both tablet sizes; `focus`: a selector scrolled into view in each.
+export async function shoot(name, p = page, focus = null) {
   for (const [w, h] of [[1280, 800], [800, 1280]]) {
     await p.setViewportSize({ width: w, height: h });
+    if (focus) await p.locator(focus).evaluate((e) => e.scrollIntoView({ block: "center" }));
     await settled(p);
     await p.screenshot({ path: path.join(SHOTS, `${name}-${w}x${h}.png`), fullPage: false });
   }
@@ -262,15 +252,17 @@ export async function runAll() {
   for (const t of tests) {
     if (ONLY && !ONLY.test(t.name)) continue;
     const errorsBefore = consoleErrors.length;
+    const t0 = Date.now();
+    const took = () => `(${((Date.now() - t0) / 1000).toFixed(1)} s)`;
     try {
       await t.fn();
       const errors = consoleErrors.slice(errorsBefore);
       if (errors.length) throw new Error(`console errors: ${errors.join(" | ")}`);
       passed++;
-      console.log(`ok   ${t.name}`);
+      console.log(`ok   ${t.name} ${took()}`);
     } catch (e) {
       failed++;
-      console.log(`FAIL ${t.name}: ${e.message}`);
+      console.log(`FAIL ${t.name} ${took()}: ${e.message}`);
       if (process.env.UI_TEST_TRACE) console.log(e.stack);
       await page.screenshot({ path: path.join(SHOTS, `failed-${t.name.replace(/\W+/g, "-").slice(0, 60)}.png`) }).catch(() => {});
       await settle();

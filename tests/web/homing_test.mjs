@@ -5,7 +5,7 @@
 // (docs/examples/incremental-device.toml) it says that the legs search their reference switches
 // and the device must be empty (strap open, foot out), and a home refused with the strap closed
 // is said in words; the live angle then says it is not known (the pose is made up until the legs
-// are homed) instead of showing a made-up one. Screenshots at 1280×800 and 800×1280 in build/screenshots. Ends with
+// are homed) instead of showing a made-up one, and the drawing and plots show none. Screenshots at 1280×800 and 800×1280 in build/screenshots. Ends with
 // "N passed, N failed"; UI_TEST_ONLY=REGEX runs some.
 import path from "node:path";
 
@@ -53,6 +53,18 @@ test("incremental legs: Reset & home says they search their switches, strap open
   await tab("run");
   await waitText("#angle-now", /^unknown$/, 10000);
   await waitText("#angle-target", /^not known until the legs are homed$/, 1000);
+  // The drawing and the plots show no made-up pose: greyed, said in words, a gap where the angle was.
+  await page.waitForFunction(() => window.ankleUi.mechanism()?.poseKnown === false, null, { timeout: 5000 });
+  const drawn = await page.evaluate(() => ({
+    cls: document.querySelector("#mechanism").classList.contains("pose-unknown"),
+    words: document.querySelector("#mechanism").textContent,
+    measured: window.ankleUi.measuredAngles().slice(-5),
+  }));
+  assert(drawn.cls && /Pose not known until the legs are homed/.test(drawn.words), `drawing: ${JSON.stringify(drawn)}`);
+  assert(!/ mm /.test(drawn.words), `lengths shown for an unknown pose: ${drawn.words}`);
+  assert(drawn.measured.length > 0 && drawn.measured.every((v) => v === null),
+    `the angle plot drew a made-up measured angle: ${JSON.stringify(drawn.measured)}`);
+  await shoot("reset-home-pose-unknown");
   const words = await openResetAndHome();
   assert(/legs find their home first/.test(words), words);
   assert(/searches its reference switch/.test(words), words);

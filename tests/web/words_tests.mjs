@@ -62,6 +62,21 @@ export function wordsTests() {
     assert(!bad.length, `${bad.length} in engineering words, e.g. ${JSON.stringify(bad.slice(0, 3))}`);
   });
 
+  test("a session's end in words: an active program refused because the patient pushed through its zero says so", async () => {
+    if (!(await page.locator("#app-view").isVisible())) await login();
+    const ends = await page.evaluate(async () => {
+      const { END_REASON_WORDS, outcomeWords } = await import("/js/words.js");
+      return { reasons: Object.values(END_REASON_WORDS),
+        notAtRest: outcomeWords({ state: "stopped", end_reason: "not_at_rest" }),
+        byTherapist: outcomeWords({ state: "stopped", end_reason: "stop", stopped_by: "therapist" }),
+        early: outcomeWords({ state: "stopped", end_reason: "stop" }) };
+    });
+    assert(/pushing while the zero was taken/.test(ends.notAtRest) && /relax/.test(ends.notAtRest), ends.notAtRest);
+    assert(ends.byTherapist === "Stopped by therapist" && ends.early === "Stopped early", JSON.stringify(ends));
+    const bad = ends.reasons.filter((w) => engineeringIn(w).length);
+    assert(!bad.length, `in engineering words: ${bad.join(" | ")}`);
+  });
+
   test("issue 28 finding 10: real refusals provoked through the API, in clinical words", async () => {
     const login401 = await fetch(`${API}/auth/login`, { method: "POST", body: JSON.stringify({ username: "therapist", password: "wrong-one-1" }) });
     const refusals = [

@@ -12,9 +12,14 @@ import { drawCurves, drawGauge } from "./active_canvas.js";
 import { TrackingGame } from "./active_game.js";
 import { targetBand } from "./active_setup.js";
 import { renderActiveResult } from "./active_results.js";
+import { shareMeasurable } from "./active_share.js";
 import { atRangeEnd, drawModePanel, gameRange, modeTelemetry, reachedProbe, resetModeLive } from "./active_modes_live.js";
 
+// The tablet's clock for the game's arrivals (seconds): the telemetry's own time is loop time.
+const nowS = () => performance.now() / 1000;
 const ENDED = new Set(["completed", "stopped", "aborted", "interrupted"]);
+/// How long the game has waited for the run's telemetry, shown (0: none missing or not running).
+const waitingS = (run) => (game && run && ["running", "paused"].includes(run.state) ? game.waitingS(nowS()) : 0);
 let game = null, dirty = false, last = null;
 const strokes = [];  // the isokinetic strokes so far: {key, points: [[angle, torque]...]}
 
@@ -29,6 +34,12 @@ export function adoptActive(run, s) {
   run.motion = s.active?.motion || run.motion;
   run.activeResults = s.active_results || [];
   run.activeSummary = s.active_summary;
+  if (run.shareMeasurable === undefined) {
+    shareMeasurable(s).then((known) => {
+      run.shareMeasurable = known;
+      dirty = true;
+    });
+  }
   if (adoptedId === run.id && game) return;  // the same session found again: keep its screen
   adoptedId = run.id;
   strokes.length = 0;
@@ -38,11 +49,10 @@ export function adoptActive(run, s) {
     game = new TrackingGame($("#game-canvas"));
     $("#game-toggle").addEventListener("click", () => {
       game.reset(gameRange(state.run));
-      game.playing = true;
+      game.play(nowS());
       dirty = true;
     });
   }
-  game.playing = false;
   game.reset(gameRange(run));
   dirty = true;
 }
@@ -52,7 +62,8 @@ export function activeTelemetry(t, run, ofRun) {
   const angle = t.measured_pose_deg[axisOf(run.motion)];
   last = { ...t.active, angle };
   if (isAdmittanceKind(run.kind)) modeTelemetry(run, t.active, angle, game);
-  game.step(angle, t.t_s);
+  game.deadmanS = state.limits?.deadman_s ?? 2;
+  game.step(angle, t.t_s, { arrivalS: nowS(), running: t.state === "running" });
   if (t.active && t.active.phase === "stroke") {
     const key = `${t.active.index}:${Math.sign(t.planned_rate_deg_s[axisOf(run.motion)]) || "0"}`;
     let s = strokes[strokes.length - 1];
@@ -69,7 +80,8 @@ export function activeEvent(run, e) {
   if (e.event === "active") run.activeSummary = e.summary;
 }
 
-setInterval(() => { if (dirty && state.run) { dirty = false; draw(state.run); } }, 50);
+// While no telemetry arrives the game's waiting is redrawn (its seconds count on).
+setInterval(() => { if ((dirty || waitingS(state.run)) && state.run) { dirty = false; draw(state.run); } }, 50);
 
 function draw(run) {
   if (!isActive(run) || $("#active-live").hidden) return;
@@ -95,9 +107,15 @@ function draw(run) {
   } else {
     drawModePanel(run, last);
   }
-  game.draw(`← ${neg}`, `${pos} →`);
+  const waiting = waitingS(run);
+  game.draw(`← ${neg}`, `${pos} →`, waiting > 0);
   $("#game-hits").textContent = String(game.hits);
   $("#game-time").textContent = `${num(game.onTargetS)} s`;
+  $("#game-wait").hidden = !waiting;
+  $("#game-wait").textContent = waiting ? `No readings from the robot for ${num(waiting)} s: the game waits${
+    waiting > game.deadmanS ? " and will not count this time" : ""}` : "";
+  $("#game-note").hidden = !(game.playing && game.notCountedS >= 0.05);
+  $("#game-note").textContent = `Not counted: ${num(game.notCountedS)} s without readings from the robot`;
   $("#game-toggle").textContent = game.playing ? "Restart the game" : "Play the tracking game";
 }
 
@@ -122,7 +140,9 @@ export function renderActiveRun(run) {
 
 /// For the browser tests (window.ankleUi).
 export const activeProbe = {
-  game: () => (game ? { hits: game.hits, onTargetS: game.onTargetS, target: game.target, cursor: game.cursor, playing: game.playing, guide: game.guide } : null),
+  game: () => (game ? { hits: game.hits, onTargetS: game.onTargetS, target: game.target, cursor: game.cursor, playing: game.playing, guide: game.guide,
+    seed: game.seed, playFromT: game.playFromT, notCountedS: game.notCountedS, waitingS: waitingS(state.run), minDeg: game.minDeg,
+    maxDeg: game.maxDeg } : null),
   strokesDrawn: () => strokes.length,
   activePhase: () => last?.phase ?? null,
   activeLast: () => last,

@@ -9,6 +9,7 @@ import { $, state } from "./ui.js";
 import { DIRECTIONS, angleWords, cap, num } from "./words.js";
 import { pushWords } from "./active_words.js";
 import { drawRangeBars, drawResistance } from "./active_canvas.js";
+import { SHARE_NOT_MEASURABLE } from "./active_share.js";
 
 const reached = { pos: 0, neg: 0 };  // active range: the furthest so far each way, while asked (°)
 
@@ -106,9 +107,12 @@ export function drawModePanel(run, last) {
     const k = last?.stiffness_nm_rad;
     lines.push(line("assist-help", Number.isFinite(k) && last?.phase === "interactive"
       ? `Help from the robot now: ${num((100 * k) / kMax, 0)} % of the most (${num(k, 0)} N·m/rad)` : "Help from the robot: full until the patient leads", "hint"));
-    lines.push(line("assist-share", results.length
-      ? `Patient's share of the work: ${results.map((r) => `repetition ${r.index + 1}: ${num(100 * r.patient_share, 0)} %`).join(" · ")}`
-      : "Patient's share of the work: after the first repetition"));
+    // Without an assessment of the motion the share counts the relaxed ankle as the patient's
+    // work (about half for a relaxed patient): said so, no number.
+    lines.push(line("assist-share", run.shareMeasurable === false ? `Patient's share of the work: ${SHARE_NOT_MEASURABLE}`
+      : results.length
+        ? `Patient's share of the work: ${results.map((r) => `repetition ${r.index + 1}: ${num(100 * r.patient_share, 0)} %`).join(" · ")}`
+        : "Patient's share of the work: after the first repetition"));
   } else if (mode === "active_rom") {
     const rom = run.patient?.rom_limits_deg || {};
     const best = (sign, live) => Math.max(live, ...results.filter((r) => r.sign === sign).map((r) => r.active_rom_deg));

@@ -5,6 +5,7 @@
 import { tableRow } from "./ui.js";
 import { DIRECTIONS, angleWords, cap, num } from "./words.js";
 import { peakWords, pushWords, ratioWords } from "./active_words.js";
+import { SHARE_NOT_MEASURABLE } from "./active_share.js";
 
 const pct = (share) => (Number.isFinite(share) ? `${num(100 * share, 0)} %` : "—");
 const sum = (rows, key) => rows.reduce((a, r) => a + (r[key] || 0), 0);
@@ -32,7 +33,7 @@ const COLUMNS = {
   },
   assist_as_needed: {
     head: ["Repetition", "Patient's share", "Patient's work", "Robot's work", "Off the plan (typical / most)", "Help: spring least – most"],
-    row: (r) => [String(r.index + 1), pct(r.patient_share), `${num(r.patient_work_j, 2)} J`, `${num(r.robot_work_j, 2)} J`,
+    row: (r, m, s) => [String(r.index + 1), s.share_measurable === false ? "not measurable" : pct(r.patient_share), `${num(r.patient_work_j, 2)} J`, `${num(r.robot_work_j, 2)} J`,
       `${num(r.tracking_rms_deg)}° / ${num(r.tracking_max_deg)}°`, `${num(r.stiffness_min_nm_rad, 0)} – ${num(r.stiffness_max_nm_rad, 0)} N·m/rad`],
   },
   active_rom: {
@@ -58,7 +59,7 @@ export function resultTable(s) {
   head.append(...cols.head.map(th));
   table.createTHead().appendChild(head);
   const body = table.createTBody();
-  for (const r of s.active_results) body.appendChild(tableRow(cols.row(r, s.active.motion)));
+  for (const r of s.active_results) body.appendChild(tableRow(cols.row(r, s.active.motion, s)));
   if (!s.active_results.length) {
     const tr = tableRow(["No result: the session ended before the first was complete."]);
     tr.firstChild.colSpan = cols.head.length;
@@ -82,8 +83,9 @@ export function summaryWords(s) {
     }
     case "assist_as_needed": {
       const patient = sum(rs, "patient_work_j"), robot = sum(rs, "robot_work_j");
-      return `Patient's share of the work over the session: ${patient + robot > 0 ? pct(patient / (patient + robot)) : "—"} ` +
-        `(${num(patient, 2)} J of ${num(patient + robot, 2)} J) · furthest off the plan ${num(Math.max(0, ...rs.map((r) => r.tracking_max_deg)))}°`;
+      const share = s.share_measurable === false ? `${SHARE_NOT_MEASURABLE} (assess the ankle first)`
+        : `${patient + robot > 0 ? pct(patient / (patient + robot)) : "—"} (${num(patient, 2)} J of ${num(patient + robot, 2)} J)`;
+      return `Patient's share of the work over the session: ${share} · furthest off the plan ${num(Math.max(0, ...rs.map((r) => r.tracking_max_deg)))}°`;
     }
     case "active_rom": {
       const one = (sign, name) => {

@@ -8,6 +8,7 @@ import { DIRECTIONS, outcomeWords } from "./words.js";
 import { MODE_NAME, activeWords } from "./active_words.js";
 import { drawCurves, drawOnResize, drawRangeBars } from "./active_canvas.js";
 import { passivityWords, resultTable, summaryWords } from "./active_result_tables.js";
+import { shareMeasurable } from "./active_share.js";
 
 export function el(tag, text, cls) {
   const e = document.createElement(tag);
@@ -21,6 +22,7 @@ export function el(tag, text, cls) {
 /// (the History detail has its own).
 export async function renderActiveResult(box, id, { heading = true, session = null } = {}) {
   const s = session ?? await get(`/sessions/${id}`);
+  await shareMeasurable(s);
   const a = s.active;
   const motion = a.motion;
   const [pos, neg] = DIRECTIONS[motion];

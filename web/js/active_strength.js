@@ -12,6 +12,9 @@ import { el } from "./active_results.js";
 const STRENGTH = new Set(["isometric", "isokinetic", "isotonic"]);
 const WORK = new Set(["isokinetic", "isotonic", "assist_as_needed"]);
 const when = (s) => dateTime(s.started_at ?? s.created_at);
+/// A direction's best peak as shown: a patient who pushed only the other way (a negative peak,
+/// the signed torque towards the way asked) pushed 0 N·m this way, as the results table says.
+const bestPeak = (d) => Math.max(0, d.best_peak_nm);
 
 /// The patient's active sessions with their results, newest first (at most `n`).
 async function activeSessions(patient, n = 16) {
@@ -48,7 +51,7 @@ function sidesTable(sessions) {
     const [mode, motion] = key.split("|");
     const rom = mode === "active_rom";
     for (const [d, sign, name] of [["positive", 1, DIRECTIONS[motion][0]], ["negative", -1, DIRECTIONS[motion][1]]]) {
-      const value = (s) => (!s ? null : rom ? (romOf(s, sign)?.active ?? null) : s.active_summary[d].count ? s.active_summary[d].best_peak_nm : null);
+      const value = (s) => (!s ? null : rom ? (romOf(s, sign)?.active ?? null) : s.active_summary[d].count ? bestPeak(s.active_summary[d]) : null);
       const unit = rom ? "°" : " N·m";
       const l = value(g.left), r = value(g.right);
       if (l === null && r === null) continue;  // not this way on either side (e.g. strokes one way only)
@@ -87,14 +90,14 @@ function progress(box, sessions) {
   for (const s of ordered) {
     const m = s.active_summary, [pos, neg] = DIRECTIONS[s.active.motion];
     body.appendChild(tableRow([when(s), MODE_NAME[s.active.mode], s.active.side,
-      m.positive.count ? `${num(m.positive.best_peak_nm)} N·m ${pos}` : "—", m.negative.count ? `${num(m.negative.best_peak_nm)} N·m ${neg}` : "—",
+      m.positive.count ? `${num(bestPeak(m.positive))} N·m ${pos}` : "—", m.negative.count ? `${num(bestPeak(m.negative))} N·m ${neg}` : "—",
       WORK.has(s.active.mode) ? `${num(m.positive.work_j + m.negative.work_j)} J` : "—"]));
   }
   box.append(el("h3", "Progress: best peak per session"));
   const same = comparable(ordered), latest = same[same.length - 1].active;
   if (same.length >= 2) {  // one session is no progress yet: its numbers only
     const [pos, neg] = DIRECTIONS[latest.motion];
-    const pts = (d) => same.map((s, i) => [i + 1, s.active_summary[d].count ? s.active_summary[d].best_peak_nm : 0]);
+    const pts = (d) => same.map((s, i) => [i + 1, s.active_summary[d].count ? bestPeak(s.active_summary[d]) : 0]);
     sessionChart(box, "strength-progress-chart", `${MODE_NAME[latest.mode]}, ${footWords(latest.side)} (N·m): blue ${pos}, orange ${neg}`,
       [{ points: pts("negative"), color: "#a35a00" }, { points: pts("positive"), color: "#0b5cad" }], "N·m");
   }

@@ -111,8 +111,9 @@ export function makeChart(el, { series, yLabel, limits = () => [], marks = () =>
       ...(xDate ? { value: (u, v) => (v == null ? "--" : dateTime(v)) } : {}),
       ...(xValues ? { value: (u, v) => (v == null ? "--" : xValues(v)) } : {}) }, ...series.map((s, i) => ({
       label: s.label, stroke: s.color || COLORS[i % COLORS.length], width: 2, dash: s.dash,
-      // filled: larger filled dots (a distinct marker), without a line when noLine.
-      points: { show: !!s.points, size: s.filled ? 13 : 9, ...(s.filled ? { fill: s.color, width: 2 } : {}), ...(s.noLine ? { space: 0 } : {}) },
+      // filled: larger filled dots (a distinct marker); ring: larger rings; without a line when noLine.
+      points: { show: !!s.points, size: s.filled ? 13 : s.ring ? 17 : 9, ...(s.filled ? { fill: s.color, width: 2 } : {}),
+        ...(s.ring ? { fill: "#ffffff", width: 3 } : {}), ...(s.noLine ? { space: 0 } : {}) },
       spanGaps: !!s.spanGaps, ...(s.noLine ? { paths: () => null } : {}),
     }))],
     plugins: [limitLines(limits, marks)],

@@ -11,23 +11,23 @@ import { renderActiveResult } from "./active_results.js";
 import { csvCell as q } from "./csv.js";
 import { makeChart } from "./charts.js";
 import { initFhirExport, showFhirExport } from "./fhir.js";
+import { otherRobotRow, otherRobotsProgress, otherRobotsSessions } from "./history_robots.js";
 import { initGoals, loadGoals, loadNormalRanges, normalLines, normalRanges } from "./goals.js";
 import { baselineTable, chartSvg, goalsList, progressSvg, reportHead, signatureBlock } from "./report.js";
 import { comparisonTable, sideComparison, sideShort, sideWords } from "./sides.js";
 import { $, banner, fillPain, state, tableRow } from "./ui.js";
 import {
   DIRECTIONS, MOTION_NAME, PROFILE_NAME, assessmentSummary, assessmentWords, cap, dateTime, duration, isoDateTime, motionOf, num, outcomeWords,
-  planWords,
+  painText, planWords,
 } from "./words.js";
 import { errorWords } from "./errors.js";
 
-let sessions = [], details = new Map(), progressChart = null, smoothChart = null, limitLines = [];
+let sessions = [], others = [], details = new Map(), progressChart = null, smoothChart = null, limitLines = [];
 let selected = null, shown = { x: [], pos: [], neg: [], assessed: { x: [], pos: [], neg: [] } };
 /// What the progress chart shows (for the browser tests).
 export const progressData = () => shown;
 const mean = (v) => (v.length ? v.reduce((a, b) => a + b, 0) / v.length : null);
 const sessionDate = (s) => s.started_at ?? s.created_at;
-const painText = (s) => `${s.pain_before ?? "—"} → ${s.pain_after ?? "—"}`;
 const isAssessment = (s) => s.kind === "assessment";
 /// What a session did, in one line: its plan, or "Range assessment: …" with what it found.
 const exerciseWords = (s) => (isAssessment(s)
@@ -49,9 +49,12 @@ export async function loadHistory() {
   $("#history-detail").hidden = true;
   $("#history-message").textContent = p ? "" : "Choose a patient on the Patients tab to see their sessions and print their report.";
   if (!p) return;
-  sessions = await get(`/sessions?patient_id=${p.id}`);
+  [sessions, others] = await Promise.all([get(`/sessions?patient_id=${p.id}`), otherRobotsSessions(p.id)]);
   const rows = $("#history-rows");
+  let other = 0;
   for (const s of sessions) {
+    // The other robots' sessions in date order among this robot's.
+    while (other < others.length && (others[other].at ?? 0) > (sessionDate(s) ?? 0)) rows.appendChild(otherRobotRow(others[other++]));
     const csv = document.createElement("button");
     csv.className = "btn"; csv.textContent = "CSV"; csv.dataset.testid = "csv";
     csv.addEventListener("click", (ev) => {
@@ -64,9 +67,10 @@ export async function loadHistory() {
     tr.addEventListener("click", () => showSession(s.id));
     rows.appendChild(tr);
   }
-  // Motions this patient trained, newest first: the chart shows one axis at a time.
+  for (const o of others.slice(other)) rows.appendChild(otherRobotRow(o));
+  // Motions this patient trained here and on the other robots, newest first: the chart shows one axis at a time.
   const select = $("#history-motion");
-  const motions = [...new Set(sessions.map(motionOf))];
+  const motions = [...new Set([...sessions.map(motionOf), ...others.filter((o) => o.plotted).map((o) => o.motion)])].filter((m) => MOTION_NAME[m]);
   if (!motions.length) motions.push("plantarflexion_dorsiflexion");
   const keep = motions.includes(select.value) ? select.value : motions[0];
   select.replaceChildren(...motions.map((m) => new Option(MOTION_NAME[m], m)));
@@ -115,7 +119,7 @@ function drawCharts() {
   $("#progress-beyond").hidden = !normals.notes.length;
   if (!progressChart)
     progressChart = makeChart($("#chart-progress"), {
-      xDate: true, xLabel: "date", yLabel: "°", limits: () => limitLines,
+      xDate: true, xLabel: "date", yLabel: "°", limits: () => limitLines, xRange: dayAround,
       series: [
         { label: `${pos} reached`, points: true, color: "#0b5cad" },
         { label: `${neg} reached`, points: true, color: "#a35a00" },
@@ -125,6 +129,9 @@ function drawCharts() {
         { label: `${neg} assessed`, points: true, filled: true, noLine: true, color: "#a35a00" },
         { label: "ended by a safety stop", points: true, filled: true, noLine: true, color: "#b3001b" },
         { label: "ended by a safety stop", points: true, filled: true, noLine: true, color: "#b3001b" },
+        // Another robot's sessions and assessments: large rings, not joined into this robot's line.
+        { label: `${pos} on another robot`, points: true, ring: true, noLine: true, color: "#0b5cad" },
+        { label: `${neg} on another robot`, points: true, ring: true, noLine: true, color: "#a35a00" },
       ].map((sr) => ({ ...sr, spanGaps: true })),
     });
   // Series labels follow the motion shown.
@@ -132,23 +139,28 @@ function drawCharts() {
   progressChart.series[2].label = `${neg} reached`;
   progressChart.series[5].label = `${pos} assessed`;
   progressChart.series[6].label = `${neg} assessed`;
-  // One date axis for all: therapy sessions, those a safety stop ended, assessments, each a gap
-  // in the others' series.
+  progressChart.series[9].label = `${pos} on another robot`;
+  progressChart.series[10].label = `${neg} on another robot`;
+  const elsewhere = otherRobotsProgress(others, motion);
+  // One date axis for all: therapy sessions, those a safety stop ended, assessments, the other
+  // robots' ranges, each a gap in the others' series.
   const rows = [
     ...done.map((s) => [sessionDate(s), best(s, "rom_positive_deg"), -best(s, "rom_negative_deg"), s.plan.amplitude_deg,
-      -(s.plan.amplitude_neg_deg ?? s.plan.amplitude_deg), null, null, null, null]),
-    ...stopped.map((s) => [sessionDate(s), null, null, null, null, null, null, best(s, "rom_positive_deg"), -best(s, "rom_negative_deg")]),
+      -(s.plan.amplitude_neg_deg ?? s.plan.amplitude_deg), null, null, null, null, null, null]),
+    ...stopped.map((s) => [sessionDate(s), null, null, null, null, null, null, best(s, "rom_positive_deg"), -best(s, "rom_negative_deg"), null, null]),
     ...assessed.map((s) => [sessionDate(s), null, null, null, null, assessedDeg(s, 1), assessedDeg(s, -1) === null ? null : -assessedDeg(s, -1),
-      null, null]),
+      null, null, null, null]),
+    ...elsewhere.x.map((x, i) => [x, null, null, null, null, null, null, null, null, elsewhere.pos[i], elsewhere.neg[i]]),
   ].sort((a, b) => a[0] - b[0]);
-  progressChart.setData(rows[0] ? rows[0].map((_, i) => rows.map((r) => r[i])) : [[], [], [], [], [], [], [], [], []]);
+  progressChart.setData(rows[0] ? rows[0].map((_, i) => rows.map((r) => r[i])) : Array.from({ length: 11 }, () => []));
   $("#progress-note").textContent = [
     stopped.length ? `Red dots: ${stopped.length} session${stopped.length === 1 ? "" : "s"} ended by a safety stop (the emergency stop or a fault), not joined into the line.` : "",
     warmupOnly ? `${warmupOnly} session${warmupOnly === 1 ? "" : "s"} ended during the warm-up: not plotted.` : "",
+    elsewhere.x.length ? `Rings: ${otherWords(elsewhere)} on ${elsewhere.robots.length === 1 ? `robot ${elsewhere.robots[0]}` : `robots ${elsewhere.robots.join(", ")}`}, not joined into this robot's line.` : "",
   ].filter(Boolean).join(" ");
   if (!smoothChart)
     smoothChart = makeChart($("#chart-smooth"), {
-      xDate: true, xLabel: "date", yLabel: "smoothness",
+      xDate: true, xLabel: "date", yLabel: "smoothness", xRange: dayAround,
       series: [{ label: "smoothness", points: true, color: "#6a3d9a" }],
     });
   smoothChart.setData([plotted.map(sessionDate), plotted.map((s) => mean(comparable(s).flatMap((r) => r.sparc)))]);
@@ -158,12 +170,26 @@ function drawCharts() {
     warmupOnly,
     smooth: done.map((s) => mean(comparable(s).flatMap((r) => r.sparc))),
     assessed: { x: assessed.map(sessionDate), pos: assessed.map((s) => assessedDeg(s, 1)), neg: assessed.map((s) => (assessedDeg(s, -1) === null ? null : -assessedDeg(s, -1))) },
+    otherRobots: elsewhere,
   };
+  $("#chart-progress").dataset.otherRobots = String(elsewhere.x.length);
   $("#chart-progress").dataset.sessions = String(plotted.length);
   $("#chart-progress").dataset.assessments = String(assessed.length);
   $("#chart-smooth").dataset.sessions = String(plotted.length);
 }
 $("#history-motion").addEventListener("change", drawCharts);
+/// The date axis: three days around a single date, ticked by day (uPlot spans years around one
+/// point; a day's range put a time's tick on the edge, clipped); else the dates'.
+function dayAround(u, min, max) {
+  const xs = u.data[0].filter(Number.isFinite);
+  if (!xs.length) return [min, max];
+  const lo = Math.min(...xs), hi = Math.max(...xs);
+  return hi - lo < 60 ? [lo - 1.5 * 86400, hi + 1.5 * 86400] : [lo, hi];
+}
+const plural = (n, one) => `${n} ${one}${n === 1 ? "" : "s"}`;
+/// "2 sessions and 1 assessment" of the other robots on the chart.
+const otherWords = (o) => [o.sessions ? plural(o.sessions, "session") : "", o.assessments ? plural(o.assessments, "assessment") : ""]
+  .filter(Boolean).join(" and ");
 
 async function showSession(id) {
   const s = await get(`/sessions/${id}`);
@@ -264,7 +290,7 @@ export async function prepareReport() {
   const fig = document.createElement("figure");
   const caption = document.createElement("figcaption");
   caption.textContent = `Range reached over time: blue, ${pos} reached (+); orange, ${neg} reached (−); filled dots, range assessments; ` +
-    "red dashed, the patient's limits; green dashed, the normal ranges.";
+    `${shown.otherRobots?.x.length ? "large rings, sessions and assessments on another robot; " : ""}red dashed, the patient's limits; green dashed, the normal ranges.`;
   fig.append(progressSvg(shown, limitLines, [pos, neg]), caption);
   h("h2", "Range reached over time");
   r.appendChild(fig);

@@ -94,8 +94,13 @@ export class Mechanism {
     this.update({ poseDeg: [0, 0, 0], rateDegS: [0, 0, 0], displacementMm: [0, 0, 0], forceN: [0, 0, 0], strapClosed: false });
   }
 
-  update({ poseDeg, rateDegS, displacementMm, forceN, strapClosed }) {
+  /// `poseKnown` false (legs not homed since power-on): the drawing is greyed and says so, and the
+  /// lengths are not shown, for a pose made up from unhomed encoders is not the foot's.
+  update({ poseDeg, rateDegS, displacementMm, forceN, strapClosed, poseKnown = true }) {
     const geo = mechanismGeometry(poseDeg);
+    this.svg.classList.toggle("pose-unknown", !poseKnown);
+    this.svg.setAttribute("aria-label", poseKnown ? "The robot in its current pose: side, front and top view"
+      : "The robot's pose is not known until the legs are homed");
     for (const [view, p] of Object.entries(this.parts)) {
       const v = geo[view];
       p.legs.forEach((line, i) => {
@@ -114,7 +119,10 @@ export class Mechanism {
     const [sx, sy] = geo.side.foot[3];
     this.strap.setAttribute("x", sx - 7); this.strap.setAttribute("y", sy - 4);
     this.strap.setAttribute("fill", strapClosed ? "#17733a" : "#b3001b");
-    this.readout.textContent = (displacementMm || []).map((d, i) => `${i + 1}: ${(d ?? 0).toFixed(1)} mm · ${(forceN?.[i] ?? 0).toFixed(0)} N`).join("   ");
-    this.last = { sample: { pose_deg: [...poseDeg], rate_deg_s: [...(rateDegS || [0, 0, 0])], displacement_mm: [...(displacementMm || [])] }, views: geo };
+    const force = (i) => `${(forceN?.[i] ?? 0).toFixed(0)} N`;
+    this.readout.textContent = poseKnown
+      ? (displacementMm || []).map((d, i) => `${i + 1}: ${(d ?? 0).toFixed(1)} mm · ${force(i)}`).join("   ")
+      : `Pose not known until the legs are homed · ${[0, 1, 2].map((i) => `${i + 1}: ${force(i)}`).join("   ")}`;
+    this.last = { poseKnown, sample: { pose_deg: [...poseDeg], rate_deg_s: [...(rateDegS || [0, 0, 0])], displacement_mm: [...(displacementMm || [])] }, views: geo };
   }
 }

@@ -9,6 +9,7 @@ import { defaultSides, sideWords } from "./sides.js";
 import { $, confirmDialog, state } from "./ui.js";
 import { ROM_NAMES, cap, dateTime, limitChanges, num, outcomeWords, raiseQuestion } from "./words.js";
 import { errorWords } from "./errors.js";
+import { clinicNotes, fromRobotTag } from "./clinic_patients.js";
 
 let onChosen = () => {};
 
@@ -37,12 +38,15 @@ export function renderPatients() {
   for (const p of list) {
     const li = document.createElement("li");
     li.className = "patient-row";
+    li.dataset.pseudonym = p.pseudonym;
     const b = document.createElement("button");
     b.type = "button";
     b.className = "patient-pick";
     b.classList.toggle("selected", state.patient?.id === p.id);
     const title = document.createElement("strong");
     title.textContent = p.display_name ? `${p.pseudonym} · ${p.display_name}` : p.pseudonym;
+    const from = fromRobotTag(p);
+    if (from) title.append(" ", from);
     const sub = document.createElement("span");
     sub.className = "hint";
     const s = last(p);
@@ -63,6 +67,8 @@ export function renderPatients() {
       $("#limit-history-error").textContent = `The history could not be read: ${errorWords(e)}`;
     }));
     li.appendChild(history);
+    li.append(...clinicNotes(p, (changed) => loadPatients().then(() => patientUpdated(
+      state.patients.find((x) => x.id === changed.id) || changed))));
     ul.appendChild(li);
   }
   if (!list.length) {

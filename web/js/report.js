@@ -86,7 +86,7 @@ export function goalsList(goals, sessions, details) {
   return ul;
 }
 
-/// A chart as SVG: `series` [{x, y, color, filled}] (filled: dots only), `lines` horizontal
+/// A chart as SVG: `series` [{x, y, color, filled, ring}] (filled, ring: dots or rings only), `lines` horizontal
 /// lines ({value, label, color}), dates along x (Unix s), `unit` after the y ticks.
 export function chartSvg({ series, lines = [], unit = "", title, testid }) {
   const W = 680, H = 240, L = 48, R = 12, T = 12, B = 34;
@@ -121,10 +121,10 @@ export function chartSvg({ series, lines = [], unit = "", title, testid }) {
     add("line", { x1: L, x2: W - R, y1: py(value), y2: py(value), stroke: color || "#b3001b", "stroke-dasharray": "8 6", "stroke-width": 1.5 });
     add("text", { x: W - R - 4, y: py(value) - 4, "text-anchor": "end", "font-size": 10, fill: color || "#b3001b" }, label);
   }
-  for (const { x, y, color, filled } of series) {
+  for (const { x, y, color, filled, ring } of series) {
     const pts = x.map((t, i) => [t, y[i]]).filter(([, v]) => Number.isFinite(v));
-    if (!filled && pts.length > 1) add("polyline", { points: pts.map(([t, v]) => `${px(t)},${py(v)}`).join(" "), fill: "none", stroke: color, "stroke-width": 2 });
-    for (const [t, v] of pts) add("circle", { cx: px(t), cy: py(v), r: filled ? 5 : 3.5, fill: filled ? color : "#fff", stroke: color, "stroke-width": 2 });
+    if (!filled && !ring && pts.length > 1) add("polyline", { points: pts.map(([t, v]) => `${px(t)},${py(v)}`).join(" "), fill: "none", stroke: color, "stroke-width": 2 });
+    for (const [t, v] of pts) add("circle", { cx: px(t), cy: py(v), r: filled ? 5 : ring ? 6.5 : 3.5, fill: filled ? color : "#fff", stroke: color, "stroke-width": ring ? 2.5 : 2 });
   }
   if (xs.length) {
     add("text", { x: L, y: H - 14, "font-size": 10 }, dateOnly(x0));
@@ -140,7 +140,10 @@ export function progressSvg(shown, lines, [pos, neg]) {
     title: `Range reached over time: ${pos} (+) and ${neg} (−)`, unit: "°", lines, testid: "report-chart",
     series: [{ x: shown.x, y: shown.pos, color: "#0b5cad" }, { x: shown.x, y: shown.neg, color: "#a35a00" },
       { x: shown.assessed.x, y: shown.assessed.pos, color: "#0b5cad", filled: true },
-      { x: shown.assessed.x, y: shown.assessed.neg, color: "#a35a00", filled: true }],
+      { x: shown.assessed.x, y: shown.assessed.neg, color: "#a35a00", filled: true },
+      // Another robot's ranges: rings, not joined (history_robots.js).
+      ...(shown.otherRobots ? [{ x: shown.otherRobots.x, y: shown.otherRobots.pos, color: "#0b5cad", ring: true },
+        { x: shown.otherRobots.x, y: shown.otherRobots.neg, color: "#a35a00", ring: true }] : [])],
   });
 }
 

@@ -49,15 +49,17 @@ export function plotTelemetry(t, run, ofRun) {
   const x = t.t_s - origin;
   const motion = run?.motion || "plantarflexion_dorsiflexion";
   const a = AXIS[motion];
-  charts.angle.push(x, [t.planned_pose_deg[a], t.measured_pose_deg[a]]);
-  charts.speed.push(x, [t.planned_rate_deg_s[a], t.measured_rate_deg_s[a]]);
-  charts.disp.push(x, t.displacement_mm);
+  // Legs not homed yet (incremental encoders since power-on): the pose and the lengths are made
+  // up, not the foot's, so the plots leave a gap and the drawing says so; forces are measured.
+  const unknown = state.device?.homing_needed === true;
+  const known = (v) => (unknown ? null : v);
+  charts.angle.push(x, [known(t.planned_pose_deg[a]), known(t.measured_pose_deg[a])]);
+  charts.speed.push(x, [known(t.planned_rate_deg_s[a]), known(t.measured_rate_deg_s[a])]);
+  charts.disp.push(x, t.displacement_mm.map(known));
   charts.force.push(x, t.force_n);
   mechanism.update({ poseDeg: t.measured_pose_deg, rateDegS: t.measured_rate_deg_s, displacementMm: t.displacement_mm,
-    forceN: t.force_n, strapClosed: t.strap_closed });
+    forceN: t.force_n, strapClosed: t.strap_closed, poseKnown: !unknown });
   $("#mechanism").dataset.frames = String((Number($("#mechanism").dataset.frames) || 0) + 1);
-  // Legs not homed yet (incremental encoders since power-on): the pose is made up, not the foot's.
-  const unknown = state.device?.homing_needed === true;
   $("#angle-now").textContent = unknown ? "unknown" : angleWords(motion, t.measured_pose_deg[a]);
   $("#angle-target").textContent = unknown ? "not known until the legs are homed"
     : ofRun && t.state === "running" ? `planned now: ${angleWords(motion, t.planned_pose_deg[a])}` : "";
@@ -68,6 +70,8 @@ export function plotTelemetry(t, run, ofRun) {
 export const liveProbe = {
   livePoints: () => (charts ? charts.angle.points : 0),
   firstX: () => charts?.angle.cols[0][0],
+  /// The angle plot's measured values since the page opened (null where the pose was unknown).
+  measuredAngles: () => [...(charts?.angle.cols[2] ?? [])],
   angleSpread: () => {
     const m = charts?.angle.cols[2] ?? [];
     return m.length ? Math.max(...m) - Math.min(...m) : 0;

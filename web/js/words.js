@@ -24,7 +24,16 @@ export const PROFILE_NAME = {
 };
 
 export const cap = (s) => (s ? s[0].toUpperCase() + s.slice(1) : s);
-export const num = (v, digits = 1) => (Number.isFinite(v) ? v.toFixed(digits).replace(/\.0+$/, "") : "—");
+/// A session's pain (0-10) before and after, "—" where not asked.
+export const painText = (s) => `${s.pain_before ?? "—"} → ${s.pain_after ?? "—"}`;
+
+/// A number as shown: `digits` decimals, trailing zeros dropped; a value that rounds to zero is
+/// "0", never "-0" (a stroke's −0.01 J of work is none).
+export const num = (v, digits = 1) => {
+  if (!Number.isFinite(v)) return "—";
+  const text = v.toFixed(digits).replace(/\.0+$/, "");
+  return text === "-0" ? "0" : text;
+};
 
 /// A signed angle of `motion` in words: "plantarflexion 12.3°", "dorsiflexion 4.0°", "neutral".
 export function angleWords(motion, deg) {
@@ -247,11 +256,19 @@ export function hazardWords(kind) {
   return HAZARD_HELP[kind] || [`Safety stop (${String(kind).replaceAll("_", " ")})`, "Check the patient, then Reset & home."];
 }
 
+/// Why a session ended (GET /sessions `end_reason`, the WebSocket's session end) where it is not
+/// a safety stop's hazards or the therapist's Stop: what the therapist can do about it.
+export const END_REASON_WORDS = {
+  not_at_rest: "Not started: the patient was pushing while the zero was taken. Ask them to relax, then start again.",
+};
+
 /// How a session ended, from its state and stop reason (GET /sessions).
 export function outcomeWords(s) {
   switch (s.state) {
     case "completed": return "Completed";
-    case "stopped": return s.stopped_by ? `Stopped by ${s.stopped_by}` : "Stopped early";
+    case "stopped":
+      if (s.stopped_by) return `Stopped by ${s.stopped_by}`;
+      return END_REASON_WORDS[s.end_reason] || "Stopped early";
     case "aborted": {
       const reasons = (s.end_reason || "").split(",").filter(Boolean).map((k) => hazardWords(k)[0]);
       return `Safety stop${reasons.length ? `: ${reasons.join("; ")}` : ""}`;

@@ -72,6 +72,14 @@ void validate_drive(NodeRole role, const DriveDescription& d) {
                                   "target, position, velocity, the I/O node's bits)");
   if (!std::isfinite(f.newton_per_unit) || f.newton_per_unit == 0.0)
     throw BusDescriptionError(role, "force.newton_per_unit", "must be finite and not 0");
+  if (d.effort) {
+    if (master_object(d.effort->object) || d.effort->object == f.object)
+      throw BusDescriptionError(
+          role, "effort.index",
+          to_string(d.effort->object) + " is an object the master maps for something else");
+    if (!std::isfinite(d.effort->newton_per_unit) || d.effort->newton_per_unit == 0.0)
+      throw BusDescriptionError(role, "effort.newton_per_unit", "must be finite and not 0");
+  }
   const HomingDescription& h = d.homing;
   switch (h.method) {
     case 35:
@@ -167,12 +175,21 @@ BusDescription BusDescription::simulated() {
     drive.eds_file = "ankle-sim-drive.eds";
     drive.dcf_file = "ankle-sim-node-" + std::to_string(leg + 1) + ".dcf";
     drive.identity = {kSimVendor, 0x192, kSimRevisionMin, kSimRevisionMax};
+    drive.effort = EffortInput{};
   }
   d.strap_io.node = 10;
   d.strap_io.eds_file = "ankle-sim-io.eds";
   d.strap_io.dcf_file = "ankle-sim-node-10.dcf";
   d.strap_io.identity = {kSimVendor, 0x191, kSimRevisionMin, kSimRevisionMax};
   return d;
+}
+
+std::string legs_without_effort(const BusDescription& d) {
+  std::string legs;
+  for (int leg = 0; leg < kLegCount; ++leg)
+    if (!d.legs[static_cast<std::size_t>(leg)].effort)
+      legs += (legs.empty() ? "" : ",") + std::string(to_string(leg_role(leg)));
+  return legs;
 }
 
 void validate(const BusDescription& d) {
@@ -261,7 +278,7 @@ Plan make_plan(const BusDescription& d) {
     force_node->identity = d.force_node->identity;
     force_node->device_profile = d.force_node->device_profile;
   }
-  // The force, then the velocity: the simulated drive's TPDO2 (force, velocity) as before.
+  // The force, then the velocity and the effort: the simulated drive's TPDO2.
   for (int leg = 0; leg < kLegCount; ++leg) {
     const DriveDescription& drive = d.legs[static_cast<std::size_t>(leg)];
     const ForceInput& f = drive.force;
@@ -275,6 +292,11 @@ Plan make_plan(const BusDescription& d) {
     add(spec_of(plan.nodes[static_cast<std::size_t>(leg)], true, drive.tpdo_velocity),
         entry(kIndexVelocityActual, 0, 32), Field::velocity, leg, true, leg_role(leg),
         "pdo.tpdo_velocity");
+    if (drive.effort)
+      add(spec_of(plan.nodes[static_cast<std::size_t>(leg)], true, drive.tpdo_velocity),
+          entry(drive.effort->object.index, drive.effort->object.subindex,
+                bits_of(drive.effort->type)),
+          Field::effort, leg, true, leg_role(leg), "effort");
   }
   return plan;
 }

@@ -1,6 +1,7 @@
 #include "ankle/canopen/master.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <thread>
@@ -36,29 +37,11 @@ std::vector<can::CanFilter> receive_filters(const MasterConfig& config) {
 }
 
 std::string_view to_string(EventKind k) noexcept {
-  switch (k) {
-    case EventKind::boot_up:
-      return "boot_up";
-    case EventKind::heartbeat_lost:
-      return "heartbeat_lost";
-    case EventKind::heartbeat_restored:
-      return "heartbeat_restored";
-    case EventKind::nmt_state:
-      return "nmt_state";
-    case EventKind::emcy:
-      return "emcy";
-    case EventKind::bus_state:
-      return "bus_state";
-    case EventKind::logged_error:
-      return "logged_error";
-    case EventKind::transport_error:
-      return "transport_error";
-    case EventKind::transport_restored:
-      return "transport_restored";
-    case EventKind::pdo_length:
-      return "pdo_length";
-  }
-  return "unknown";
+  constexpr std::array<std::string_view, 10> names = {
+      "boot_up",   "heartbeat_lost", "heartbeat_restored", "nmt_state",          "emcy",
+      "bus_state", "logged_error",   "transport_error",    "transport_restored", "pdo_length"};
+  const auto i = static_cast<std::size_t>(k);
+  return i < names.size() ? names[i] : "unknown";
 }
 
 namespace {
@@ -66,7 +49,7 @@ namespace {
 WireScale scale_of(const DriveDescription& d) {
   const double sign = d.units.inverted ? -1.0 : 1.0;
   return {sign / d.units.increments_per_m, sign / d.units.velocity_increments_per_m_s,
-          d.force.newton_per_unit};
+          d.force.newton_per_unit, d.effort ? sign * d.effort->newton_per_unit : 0.0};
 }
 
 /// Every frame the plan sends or receives each cycle, and the heartbeats: the bus-load budget.
@@ -370,6 +353,10 @@ void Master::decode(const can::Frame& f, int slot, int pdo_index, double now_s) 
         break;
       case pdo::Field::velocity:
         fb.velocity_increments_s = value;
+        break;
+      case pdo::Field::effort:
+        fb.effort_units = value;
+        ++fb.effort_count;
         break;
       case pdo::Field::force:
         fb.force_units = value;

@@ -70,9 +70,11 @@ void EffortScript::validate() const {
           "must lie above 0 and at most 10 per second");
 }
 
-PatientEffort::PatientEffort(const std::array<EffortScript, 3>& scripts) : scripts_(scripts) {
+PatientEffort::PatientEffort(const std::array<EffortScript, 3>& scripts, double rest_s)
+    : scripts_(scripts), rest_s_(rest_s) {
   for (const EffortScript& s : scripts_)
     s.validate();
+  require(rest_s >= 0.0 && rest_s <= 60.0, "rest_s", "must lie between 0 and 60 s");
 }
 
 bool PatientEffort::any() const noexcept {
@@ -82,8 +84,17 @@ bool PatientEffort::any() const noexcept {
 }
 
 std::array<double, 3> PatientEffort::torque_nm(double t_s) const noexcept {
-  return {axis_torque_nm(scripts_[0], t_s), axis_torque_nm(scripts_[1], t_s),
-          axis_torque_nm(scripts_[2], t_s)};
+  double t = t_s - origin_s_ - rest_s_;
+  double share = 1.0;
+  if (t < 0.0) {
+    // Letting go of the script under way before the start, then relaxed.
+    const double since_start = t_s - origin_s_;
+    share = since_start < 0.0 ? 1.0 : 1.0 - smooth_rise(since_start, kLetGoS);
+    t = t_s - previous_origin_s_ - rest_s_;
+    if (!letting_go_ || share <= 0.0 || t < 0.0) return {0.0, 0.0, 0.0};
+  }
+  return {share * axis_torque_nm(scripts_[0], t), share * axis_torque_nm(scripts_[1], t),
+          share * axis_torque_nm(scripts_[2], t)};
 }
 
 double PatientEffort::axis_torque_nm(const EffortScript& s, double t_s) noexcept {

@@ -58,6 +58,11 @@ void describe(SimConfig& config, const canopen::BusDescription& bus) {
       throw std::invalid_argument("leg" + std::to_string(leg + 1) +
                                   ": the simulator reads this leg's force as i16 in 0.1 N at " +
                                   canopen::to_string(where) + ", not as the description says");
+    if (d.effort && (d.effort->object != canopen::ObjectAddress{canopen::kIndexTorqueActual, 0} ||
+                     d.effort->type != canopen::WireType::i16 ||
+                     d.effort->newton_per_unit != SimDrive::kEffortNewtonPerUnit))
+      throw std::invalid_argument("leg" + std::to_string(leg + 1) +
+                                  ": the simulated drive's effort is 0x6077, i16, 1 N a unit");
   }
   const auto identify = [&config](std::uint8_t node, const canopen::ExpectedIdentity& id) {
     if (id.vendor_id && id.product_code)
@@ -80,7 +85,7 @@ SimDevice::SimDevice(SimConfig config)
       kinematics_(config_.geometry),
       rng_(config_.seed),
       encoder_rng_(config_.seed ^ 0x656E636F64657273ULL),
-      effort_(config_.patient.effort) {
+      effort_(config_.patient.effort, config_.patient.effort_rest_s) {
   stiffness_n_per_mm_ = sim::drive_stiffness_n_per_mm(config_);
   if (!(stiffness_n_per_mm_ >= 0.0))
     throw std::invalid_argument("drive_stiffness_n_mm: must not be negative");
@@ -228,12 +233,20 @@ std::uint8_t SimDevice::error_register(int slot) const noexcept {
 void SimDevice::handle(const can::Frame& frame, std::vector<can::Frame>& out) {
   if (now_s_ < bus_off_until_s_) return;     // the bus is down: nothing gets through
   if (now_s_ < master_cut_until_s_) return;  // master-loss: nothing of the master's arrives
-  // A SYNC (on any node's 0x1005 COB-ID) moves the mechanism to now before the nodes see it.
-  if (std::any_of(simulated_.begin(), simulated_.end(),
-                  [&frame](const SimNode* n) { return n->is_sync(frame); }))
-    on_sync();
+  // A SYNC moves the mechanism to now before the nodes see it.
+  if (is_sync(frame)) on_sync();
   for (SimNode* node : simulated_)
     node->handle(frame, out);
+}
+
+bool SimDevice::is_sync(const can::Frame& frame) const noexcept {
+  return std::any_of(simulated_.begin(), simulated_.end(),
+                     [&frame](const SimNode* n) { return n->is_sync(frame); });
+}
+
+void SimDevice::set_lone_sync(bool lone) noexcept {
+  for (const auto& drive : drives_)
+    if (drive) drive->set_lone_sync(lone);
 }
 
 void SimDevice::on_sync() {
@@ -339,6 +352,7 @@ void SimDevice::update_mechanism(double dt_s) {
     if (drive.noise_sigma_n > 0.0) reported += drive.noise_sigma_n * unit_noise(rng_);
     if (drive.stuck) reported = drive.stuck_n;
     drive.set_force(reported);
+    drive.set_effort(forces_n_[i]);
     drive.load_n = forces_n_[i];
     if (force_) force_->set_force(static_cast<int>(i), reported);
   }

@@ -209,15 +209,44 @@ void SimDrive::set_force(double n) {
       static_cast<std::int16_t>(std::clamp(std::lround(n * 10), -32768L, 32767L)));
 }
 
+void SimDrive::set_effort(double leg_load_n) {
+  constexpr double sliding_m_s = 0.0005;
+  const double v = servo_.velocity_m_s();
+  effort_n = std::abs(v) > sliding_m_s
+                 ? leg_load_n + std::copysign(kFrictionN, v)
+                 : std::clamp(effort_n, leg_load_n - kFrictionN, leg_load_n + kFrictionN);
+  od().set<std::int16_t>(
+      {canopen::kIndexTorqueActual, 0},
+      static_cast<std::int16_t>(
+          std::clamp(std::lround(effort_n / kEffortNewtonPerUnit * mounting_), -32768L, 32767L)));
+}
+
 void SimDrive::reboot(std::vector<can::Frame>& out) {
   const double x = servo_.position_m();
   power_on(out);
   servo_.reset(x);  // the mechanism stays where it is
 }
 
+bool SimDrive::hold_through_late_sync(double now, double period) {
+  const bool awake =
+      last_step_s_ >= 0.0 && now - last_step_s_ <= 1.1 * std::max(kAwakeGapS, period);
+  const double seen_until = awake ? now : last_step_s_;
+  last_step_s_ = now;
+  if (motion_until_s_ < 0.0 || seen_until - motion_until_s_ <= 0.5 * period) return false;
+  move(seen_until - motion_until_s_);
+  motion_until_s_ = seen_until;
+  last_motion_s_ = seen_until;
+  publish();
+  return true;
+}
+
 bool SimDrive::free_run(double now) {
   const double period = cycle_s();
-  if (!(period > 0.0) || now - last_motion_s_ < kFreeRunAfterPeriods * period) return false;
+  if (!(period > 0.0)) return false;
+  if (state == PowerState::operation_enabled && csp()) return hold_through_late_sync(now, period);
+  last_step_s_ = now;
+  motion_until_s_ = -1.0;  // the drive's time starts again at the next SYNC in CSP
+  if (now - last_motion_s_ < kFreeRunAfterPeriods * period) return false;
   const bool moving = state == PowerState::operation_enabled ||
                       state == PowerState::quick_stop_active ||
                       state == PowerState::fault_reaction_active || velocity_m_s() != 0.0;
@@ -234,6 +263,15 @@ bool SimDrive::free_run(double now) {
 }
 
 void SimDrive::on_sync(std::vector<can::Frame>& out) {
+  const double gap_s = now_s() - motion_until_s_;
+  if (lone_sync_ && state == PowerState::operation_enabled && csp() && motion_until_s_ >= 0.0 &&
+      gap_s > 0.5 * cycle_s() && gap_s < kMaxHeldGapS) {
+    // Overdue, and nothing else waited: the master was late as well (set_lone_sync), and the
+    // drive held its last target through the gap before this SYNC samples it.
+    move(gap_s);
+    motion_until_s_ = last_motion_s_ = now_s();
+    publish();  // the objects the TPDOs below map
+  }
   // Synchronous TPDOs sample the state at SYNC.
   sync_tpdos_.clear();
   emit_sync_tpdos(sync_tpdos_);
@@ -253,7 +291,11 @@ void SimDrive::on_sync(std::vector<can::Frame>& out) {
   }
   // Synchronous RPDO data (controlword, target) takes effect at SYNC.
   take_sync_rpdos(out);
-  move(cycle_s());
+  const double period = cycle_s();
+  // The drive's time: one period a SYNC, from the first (or the first after a long gap).
+  if (motion_until_s_ < now - kFreeRunAfterPeriods * period) motion_until_s_ = now;
+  move(period);
+  motion_until_s_ += period;
   last_motion_s_ = now;
   publish();
 }

@@ -73,11 +73,28 @@ class SimDrive final : public SimNode {
   void fault(std::vector<can::Frame>& out, std::uint16_t code);
   /// The load cell's reading at this SYNC, as the TPDO that follows will carry it.
   void set_force(double n);
+  /// The drive's own effort at this SYNC (torque actual 0x6077, kEffortNewtonPerUnit a ‰): the
+  /// leg's load `leg_load_n` through the screw's friction, kFrictionN, static (a play: standing,
+  /// the screw does not turn until the load changed by more) or sliding (against the motion).
+  void set_effort(double leg_load_n);
+  static constexpr double kFrictionN = 5.0;
+  static constexpr double kEffortNewtonPerUnit = 1.0;
+  double effort_n = 0.0;
   void reboot(std::vector<can::Frame>& out);
   /// The drive's own loop runs on its own clock: when no SYNC has come for a while (its
   /// master is gone or stalled), it keeps following its last target, or goes on with its
-  /// quick stop ramp, by itself. Returns whether it moved.
+  /// quick stop ramp, by itself. In CSP a SYNC overdue by more than half a period is a late
+  /// cycle of the master: the drive holds its last target through it in real time, as a real
+  /// drive's position loop does (and the supervisor's runaway model expects: docs/safety.md),
+  /// for as long as the simulator was awake to see no SYNC come (its own thread kept off the
+  /// CPU is no late master: the SYNCs that waited move one period each). Returns whether it
+  /// moved.
   bool free_run(double now);
+  /// Whether the SYNC handled next is the only one its batch of waiting frames holds
+  /// (SimRunner): one that comes overdue after the simulator's own thread stood still was
+  /// not waiting for it, so the master was late too (the whole machine stopped), and the
+  /// drive held its target through the gap in real time, as a real drive does.
+  void set_lone_sync(bool lone) noexcept { lone_sync_ = lone; }
 
  protected:
   void add_objects() override;
@@ -89,6 +106,16 @@ class SimDrive final : public SimNode {
 
  private:
   static constexpr double kFreeRunAfterPeriods = 10.0;
+  /// The simulator counts as awake between two of its steps this far apart at most (its
+  /// thread waits 1 ms for a frame): an overdue SYNC it saw not come.
+  static constexpr double kAwakeGapS = 0.0015;
+  /// A lone overdue SYNC is held through up to this (beyond it the master's own watch and the
+  /// nodes' heartbeat consumer have long reacted; the drive's time starts again).
+  static constexpr double kMaxHeldGapS = 0.5;
+
+  /// In CSP: holds the last target from motion_until_s_ until the simulator last saw no SYNC
+  /// come (free_run). True if it moved.
+  bool hold_through_late_sync(double now, double period);
 
   /// The power state machine takes the controlword in 0x6040 (CiA 402 §6).
   void apply_controlword(std::vector<can::Frame>& out);
@@ -132,6 +159,11 @@ class SimDrive final : public SimNode {
   bool absolute_encoder_ = true;
   HomingSearch search_;
   double last_motion_s_ = 0.0;
+  /// In CSP, the drive's own time: the motion has been simulated up to here (one period a
+  /// SYNC, and the holds through late ones); < 0 until the first SYNC.
+  double motion_until_s_ = -1.0;
+  double last_step_s_ = -1.0;  ///< the simulator's previous step (free_run), for kAwakeGapS
+  bool lone_sync_ = false;     ///< set_lone_sync()
   double quick_stop_since_s_ = 0.0;
   bool ramping_ = false;                   ///< a quick stop or fault reaction not yet at rest
   bool slow_down_ = false;                 ///< the stop under way uses 0x6084

@@ -1,7 +1,9 @@
 #include "ankle/sim/sim_runner.hpp"
 
 #include <pthread.h>
+
 #include <sched.h>
+#include <algorithm>
 
 #include <chrono>
 #include <vector>
@@ -33,8 +35,12 @@ SimStepper::SimStepper(std::unique_ptr<SimDevice> device, std::unique_ptr<can::T
 void SimStepper::step(double now_s) {
   can::Frame frame;
   device_->advance_to(now_s, out_);
+  // Stepped from its master's own thread after each cycle: no SYNC ever waits for it, so one
+  // that comes overdue comes late from its master, and the drives held through the gap.
+  device_->set_lone_sync(true);
   while (!bus_->receive(frame, std::chrono::microseconds(0)))
     device_->handle(frame, out_);
+  device_->set_lone_sync(false);
   for (const can::Frame& f : out_)
     (void)bus_->send(f);
   out_.clear();
@@ -61,11 +67,18 @@ void SimRunner::inspect(const std::function<void(const SimDevice&)>& f) {
   f(*device_);
 }
 
+void SimRunner::modify(const std::function<void(SimDevice&)>& f) {
+  const std::lock_guard lock(mutex_);
+  f(*device_);
+}
+
 void SimRunner::run() {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   std::vector<can::Frame> out;
   out.reserve(64);
+  std::vector<can::Frame> batch;  // the frames that waited, taken in together
+  batch.reserve(64);
   auto flush = [&] {
     for (const can::Frame& f : out)
       (void)bus_->send(f);
@@ -84,10 +97,18 @@ void SimRunner::run() {
     // Everything that waited is taken in first, as received now: a thread kept off the CPU
     // for a while must not see its master's heartbeat as missing while it sits in the queue.
     device_->set_clock(now);
+    batch.clear();
     while (!ec) {
-      device_->handle(frame, out);
+      batch.push_back(frame);
       ec = bus_->receive(frame, std::chrono::microseconds(0));
     }
+    // A lone SYNC was sent about now; several were sent while this thread was kept waiting.
+    device_->set_lone_sync(std::count_if(batch.begin(), batch.end(), [this](const can::Frame& f) {
+                             return device_->is_sync(f);
+                           }) == 1);
+    for (const can::Frame& f : batch)
+      device_->handle(f, out);
+    device_->set_lone_sync(false);
     device_->advance_to(now, out);
     flush();
   }

@@ -38,11 +38,12 @@ struct Parts {
   AuthComponent auth;
   UsersComponent users;
   DeviceComponent device;
-  std::array<RoutesOnly, 8> resources{
-      RoutesOnly(add_patient_routes),    RoutesOnly(add_plan_routes),
-      RoutesOnly(add_assessment_routes), RoutesOnly(add_session_routes),
-      RoutesOnly(add_audit_routes),      RoutesOnly(add_fhir_routes),
-      RoutesOnly(add_goal_routes),       RoutesOnly(add_library_routes)};
+  std::array<RoutesOnly, 9> resources{
+      RoutesOnly(add_patient_routes),       RoutesOnly(add_plan_routes),
+      RoutesOnly(add_assessment_routes),    RoutesOnly(add_session_routes),
+      RoutesOnly(add_audit_routes),         RoutesOnly(add_fhir_routes),
+      RoutesOnly(add_goal_routes),          RoutesOnly(add_library_routes),
+      RoutesOnly(add_clinic_history_routes)};
   Router router;  ///< last: destroyed first, before the components its handlers call
 };
 

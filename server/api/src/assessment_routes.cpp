@@ -1,8 +1,10 @@
 // Range-of-motion assessments (docs/api.md, "Assessments"): an assessment is a session of its own
 // kind, created and started through /sessions; here are how it is built and bounded, a patient's
 // assessment results, and taking a result as the patient's new limits.
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <iterator>
 #include <sstream>
 #include <vector>
 
@@ -40,9 +42,21 @@ core::ActiveProgram build_active(const core::ActiveSpec& spec, const ApiOptions&
   }
 }
 
+std::vector<store::Session> patient_assessments(store::Store& store, std::int64_t patient_id) {
+  std::vector<store::Session> list = store.assessments(patient_id);
+  std::vector<store::Session> others = store.clinic_assessments(patient_id);
+  list.insert(list.end(), std::make_move_iterator(others.begin()),
+              std::make_move_iterator(others.end()));
+  // Newest first, whichever robot made it; one never started sorts last.
+  std::stable_sort(list.begin(), list.end(), [](const store::Session& a, const store::Session& b) {
+    return a.started_at.value_or(a.created_at) > b.started_at.value_or(b.created_at);
+  });
+  return list;
+}
+
 core::PassiveTorqueCurve last_passive_curve(store::Store& store, std::int64_t patient_id,
                                             core::Motion motion) {
-  for (const store::Session& s : store.assessments(patient_id)) {  // newest first
+  for (const store::Session& s : patient_assessments(store, patient_id)) {  // newest first
     if (!s.assessment_result || s.assessment_result->motion != motion) continue;
     std::array<std::vector<core::PassivePoint>, 2> curves;
     for (std::size_t d = 0; d < 2; ++d)
@@ -80,7 +94,7 @@ namespace {
 
 HttpResponse list(Call& c) {
   const std::int64_t patient = existing_patient_id(c);
-  return json_response(200, ankle::json::sessions(c.api.store.assessments(patient)));
+  return json_response(200, ankle::json::sessions(patient_assessments(c.api.store, patient)));
 }
 
 /// The result of assessment session {id} as the patient's limits in its two directions: the

@@ -13,15 +13,15 @@
 #include "routes.hpp"
 
 namespace ankle::daemon::routes {
-namespace {
 
-/// The answer while another password is being checked: no worker waits for the lane.
-HttpResponse lane_busy() {
+HttpResponse login_busy() {
   HttpResponse res =
       error_response({503, "busy", "another login is being checked: try again in a second", {}});
   res.headers.emplace_back("Retry-After", "1");
   return res;
 }
+
+namespace {
 
 /// 429 until `blocked_until`; `whose` failures they were.
 void refuse_while_blocked(const LoginGuard::Clock::time_point blocked_until,
@@ -141,37 +141,50 @@ HttpResponse AuthComponent::login(Call& c) {
   const json body = ankle::json::parse_body(r.body);
   const std::string name = ankle::json::text(body, "username", 64, true);
   const std::string password = ankle::json::text(body, "password", 1024, true);
-  // No account has a name outside the rules (store::valid_user_name), so such a name needs no
-  // check; in the audit it is escaped (a control character, a spreadsheet formula).
-  const bool possible = store::valid_user_name(name);
-  // Until the login succeeds the name is only what someone typed: aggregated in the audit.
-  c.audit.username = possible ? name : log::escape(name);
+  // Until the login succeeds the name is only what someone typed: aggregated in the audit, and
+  // escaped there when it breaks the rules no account name breaks (a control character, a
+  // spreadsheet formula).
+  c.audit.username = store::valid_user_name(name) ? name : log::escape(name);
   c.audit.unverified_name = true;
-  logins_.check(name, r.remote, std::chrono::steady_clock::now());
+  const auto user =
+      logins_.check(c.api.store, name, password, r.remote, c.api.options.login_failures_per_minute);
+  if (!user) return login_busy();
+  c.audit.unverified_name = false;
+  return issue_login(c.api.store, *user, c.api.options.token_lifetime_s);
+}
+
+std::optional<store::User> LoginDesk::check(store::Store& accounts, const std::string& name,
+                                            const std::string& password, const std::string& remote,
+                                            int failures_per_minute) {
+  guard_.check(name, remote, LoginGuard::Clock::now());
   std::optional<store::User> user;
-  if (possible && !passwords_.run([&] { user = c.api.store.check_password(name, password); })) {
+  // No account has a name outside the rules (store::valid_user_name): no password to check.
+  if (store::valid_user_name(name) &&
+      !passwords_.run([&] { user = accounts.check_password(name, password); })) {
     // Counted against the address like a failure: a flood whose logins mostly find the lane
     // busy waits then too, and leaves the lane to other addresses.
-    logins_.refused(r.remote, std::chrono::steady_clock::now());
-    return lane_busy();
+    guard_.refused(remote, LoginGuard::Clock::now());
+    return std::nullopt;
   }
   if (!user) {
     // The wait counts from the answer, not the request: checking a password takes time
     // (argon2, longer on a loaded machine), and the next guess comes after the answer.
-    logins_.failed(name, r.remote, std::chrono::steady_clock::now(),
-                   c.api.options.login_failures_per_minute);
-    log::warn("login_failed", {{"user", name}, {"remote", r.remote}});
+    guard_.failed(name, remote, LoginGuard::Clock::now(), failures_per_minute);
+    log::warn("login_failed", {{"user", name}, {"remote", remote}});
     fail(401, "bad_credentials", "wrong user name or password");
   }
-  logins_.succeeded(name, r.remote, std::chrono::steady_clock::now());
-  c.audit.unverified_name = false;
+  guard_.succeeded(name, remote, LoginGuard::Clock::now());
+  return user;
+}
+
+HttpResponse issue_login(store::Store& accounts, const store::User& user, double lifetime_s) {
   // Said only to whoever knows the password: the name alone does not tell that it is disabled.
-  if (user->disabled)
+  if (user.disabled)
     fail(403, "account_disabled", "this account is disabled: an admin can enable it again");
-  const store::IssuedToken t = c.api.store.issue_token(*user, c.api.options.token_lifetime_s);
+  const store::IssuedToken t = accounts.issue_token(user, lifetime_s);
   return json_response(200, {{"token", t.token},
-                             {"role", std::string(store::to_string(user->role))},
-                             {"username", user->name},
+                             {"role", std::string(store::to_string(user.role))},
+                             {"username", user.name},
                              {"expires_at", t.expires_at}});
 }
 

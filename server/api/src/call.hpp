@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ankle/api/api_options.hpp"
+#include "ankle/api/login.hpp"
 #include "ankle/http/http_values.hpp"
 #include "ankle/json/api_input.hpp"
 #include "ankle/service/device_service.hpp"
@@ -61,11 +62,8 @@ struct Call {
 };
 
 HttpResponse json_response(unsigned status, const json& body);
-HttpResponse error_response(const ApiError& e);
 /// A path or query id; 404 "no such `what`" unless it is a number.
 std::int64_t id_of(const std::string& text, const char* what);
-/// The token of an `Authorization: Bearer` header; empty without one.
-std::string bearer_token(const HttpRequest& r);
 
 /// Writes the audit entry of an answered request; a failure is logged, never thrown.
 void write_audit(store::Store& store, const HttpRequest& r, const AuditContext& ctx,

@@ -13,10 +13,10 @@
 #include <string>
 #include <utility>
 
+#include "ankle/api/login.hpp"
 #include "ankle/http/http_values.hpp"
 #include "call.hpp"
 #include "device_body.hpp"
-#include "login_throttle.hpp"
 #include "once_per_minute.hpp"
 #include "router.hpp"
 #include "tickets.hpp"
@@ -49,8 +49,7 @@ class AuthComponent final : public Component {
   HttpResponse logout(Call& c);
 
   LoggedOut logged_out_;
-  LoginGuard logins_;
-  PasswordLane passwords_;
+  LoginDesk logins_;
 };
 
 /// POST /auth/ws-ticket, the upgrade of /api/v1/ws and the hub behind it (ws_routes.cpp).

@@ -65,8 +65,11 @@ core::Assessment build_assessment(const core::AssessmentSpec& spec, const ApiOpt
 core::ActiveProgram build_active(const core::ActiveSpec& spec, const ApiOptions& options,
                                  double loop_rate_hz, const safety::SafetyLimits& patient,
                                  const core::PassiveTorqueCurve& passive = {});
+/// The patient's assessments with a result, newest first: this robot's and those of the
+/// clinic's other robots (docs/clinic.md, "History from every robot"; `robot` set).
+std::vector<store::Session> patient_assessments(store::Store& store, std::int64_t patient_id);
 /// The relaxed ankle's curve on `motion` from the patient's latest assessment of it that has
-/// one (docs/training-modes.md), or none.
+/// one (docs/training-modes.md), on whichever robot of the clinic it was made, or none.
 core::PassiveTorqueCurve last_passive_curve(store::Store& store, std::int64_t patient_id,
                                             core::Motion motion);
 /// The limits an assessment runs under: the patient's, with the device's ROM (or the

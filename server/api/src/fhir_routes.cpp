@@ -23,7 +23,7 @@ HttpResponse export_fhir(Call& c) {
   for (auto it = list.rbegin(); it != list.rend(); ++it)
     if (auto full = c.api.store.session(it->id)) e.sessions.push_back(std::move(*full));
   e.device_id = c.api.options.device_id;
-  e.software_version = kVersion;
+  e.devices = {{e.device_id, kVersion}};
   e.exported_at =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   HttpResponse res{200, "application/fhir+json", ankle::json::fhir_bundle(e).dump(), {}};

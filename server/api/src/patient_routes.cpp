@@ -11,7 +11,7 @@ namespace {
 HttpResponse list(Call& c) {
   json out = json::array();
   for (const store::Patient& p : c.api.store.patients())
-    out.push_back(ankle::json::patient(p));
+    out.push_back(patient_with_clinic(c, p));
   return json_response(200, out);
 }
 
@@ -33,7 +33,7 @@ store::Patient existing(Call& c) {
 }
 
 HttpResponse get(Call& c) {
-  return json_response(200, ankle::json::patient(existing(c)));
+  return json_response(200, patient_with_clinic(c, existing(c)));
 }
 
 /// `confirm_raise` of a body: the therapist confirmed raising limits (400 unless a boolean).
@@ -54,11 +54,18 @@ HttpResponse patch(Call& c) {
   return json_response(200, ankle::json::patient(change_patient(c, before, body, request)));
 }
 
-json limit_change_json(const store::LimitChange& ch) {
+/// Limits as the API shows them: {"rom_limits_deg", "force_limit_n"}.
+json limits_json(const core::RomLimits& rom, double force_limit_n) {
   store::Patient limits;
-  limits.rom = ch.rom;
-  limits.force_limit_n = ch.force_limit_n;
-  const json p = ankle::json::patient(limits);
+  limits.rom = rom;
+  limits.force_limit_n = force_limit_n;
+  json p = ankle::json::patient(limits);
+  return {{"rom_limits_deg", std::move(p["rom_limits_deg"])},
+          {"force_limit_n", std::move(p["force_limit_n"])}};
+}
+
+json limit_change_json(const store::LimitChange& ch) {
+  const json p = limits_json(ch.rom, ch.force_limit_n);
   return {{"id", ch.id},
           {"patient_id", ch.patient_id},
           {"at", ch.at},
@@ -88,10 +95,7 @@ HttpResponse restore_limits(Call& c) {
     fail(404, "not_found", "no such limit change of this patient");
   const json body =
       c.request.body.empty() ? json::object() : ankle::json::parse_body(c.request.body);
-  store::Patient limits;
-  limits.rom = change->rom;
-  limits.force_limit_n = change->force_limit_n;
-  const json p = ankle::json::patient(limits);
+  const json p = limits_json(change->rom, change->force_limit_n);
   LimitRequest request{"restored", std::nullopt, change->id, confirmed_raise(body)};
   return json_response(
       200, ankle::json::patient(change_patient(
@@ -108,18 +112,57 @@ HttpResponse other_method(Call& c) {
 
 }  // namespace
 
-store::Patient change_patient(Call& c, const store::Patient& before, const json& changes,
-                              const LimitRequest& request) {
-  const std::int64_t id = before.id;
-  // The loop took the patient's limits when the session started: a change now would not
-  // reach the supervisor, so it waits until the session has ended.
+namespace {
+
+/// The loop took the patient's limits when the session started: a change now would not reach
+/// the supervisor, so it waits until the session has ended.
+void refuse_while_running(Call& c, std::int64_t patient_id) {
   if (const auto active = c.api.device.active_session()) {
     const auto running = c.api.store.session(*active);
-    if (running && running->patient_id == id)
+    if (running && running->patient_id == patient_id)
       fail(409, "session_active",
            "the patient's session " + std::to_string(*active) +
                " is running: stop it before changing the limits");
   }
+}
+
+json clinic_raise_json(const store::ClinicRaise& r) {
+  const json p = limits_json(r.rom, r.force_limit_n);
+  return {{"raised", r.raised},
+          {"rom_limits_deg", p["rom_limits_deg"]},
+          {"force_limit_n", p["force_limit_n"]},
+          {"received_at", r.received_at}};
+}
+
+/// The raise of the patient's limits that came from the clinic (another robot), held for a
+/// therapist here (docs/clinic.md, "Patients across robots"); 404 when none is held.
+HttpResponse clinic_raise(Call& c) {
+  const auto raise = c.api.store.clinic_raise(existing(c).id);
+  if (!raise) fail(404, "not_found", "no raise of this patient's limits from the clinic is held");
+  return json_response(200, clinic_raise_json(*raise));
+}
+
+/// The therapist confirms it: the clinic's limits become the patient's (audited, a limit history
+/// entry "clinic" by the therapist).
+HttpResponse confirm_clinic_raise(Call& c) {
+  const store::Patient before = existing(c);
+  c.need(Role::therapist);
+  refuse_while_running(c, before.id);
+  const auto raise = c.api.store.clinic_raise(before.id);
+  if (!raise) fail(404, "not_found", "no raise of this patient's limits from the clinic is held");
+  c.audit.detail = json{{"clinic_raise_confirmed", clinic_raise_json(*raise)}}.dump();
+  const auto updated =
+      c.api.store.confirm_clinic_raise(before.id, c.user ? c.user->name : std::string());
+  if (!updated) fail(404, "not_found", "no raise of this patient's limits from the clinic is held");
+  return json_response(200, ankle::json::patient(*updated));
+}
+
+}  // namespace
+
+store::Patient change_patient(Call& c, const store::Patient& before, const json& changes,
+                              const LimitRequest& request) {
+  const std::int64_t id = before.id;
+  refuse_while_running(c, id);
   const json before_doc = ankle::json::patient(before);
   json merged = before_doc;
   for (auto it = changes.begin(); it != changes.end(); ++it) {
@@ -187,6 +230,10 @@ void add_patient_routes(Router& router) {
   router.add("GET", {"patients", "*", "limit-history"}, Lane::light, limit_history);
   router.add("POST", {"patients", "*", "limit-history", "*", "restore"}, Lane::light,
              restore_limits);
+  router.add("GET", {"patients", "*", "clinic-raise"}, Lane::light, clinic_raise);
+  router.add("POST", {"patients", "*", "clinic-raise", "confirm"}, Lane::light,
+             confirm_clinic_raise);
+  add_patient_clinic_routes(router);
   router.add(kAnyMethod, {"patients", "*"}, Lane::light, other_method);
 }
 

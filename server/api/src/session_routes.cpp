@@ -65,6 +65,14 @@ HttpResponse create_active(Call& c, const json& body, const store::Patient& pati
       session_side(body, patient) != spec.side)
     fail(422, "out_of_range", "side and active.side name different ankles", "side");
   if (!program_named) spec.side = session_side(body, patient);
+  // Held still, a leg's frozen load cell is seen only by its drive's own effort (docs/safety.md).
+  const std::string& no_effort = c.api.device.legs_without_effort();
+  if (!no_effort.empty())
+    fail(409, "wrong_state",
+         "active programs need every drive's own effort (torque actual 0x6077) to see a load "
+         "cell frozen while the foot is held; the bus description has none for " +
+             no_effort,
+         "active");
   (void)build_active(spec, c.api.options, c.api.device.loop_rate_hz(),
                      ankle::json::patient_limits(patient, c.api.device.device_limits()));
   store::SessionNotes notes;

@@ -62,6 +62,32 @@ void RecordsConfig::apply_defaults() {
     dds.participant_profile = dds.security_dir.empty() ? "ankle_loopback" : "ankle_secure_loopback";
 }
 
+ClinicViewOptions RecordsConfig::view_options() const {
+  const auto colon = view_listen.rfind(':');
+  int port = -1;
+  if (colon != std::string::npos && colon > 0) {
+    try {
+      std::size_t used = 0;
+      port = std::stoi(view_listen.substr(colon + 1), &used);
+      if (used != view_listen.size() - colon - 1) port = -1;
+    } catch (const std::exception&) {
+      port = -1;
+    }
+  }
+  if (port < 0 || port > 65535)
+    throw RecordsConfigError("view listen '" + view_listen + "': expected HOST:PORT");
+  if (view_accounts.empty())
+    throw RecordsConfigError(
+        "the clinic view needs its accounts file ([view] accounts, "
+        "--accounts)");
+  ClinicViewOptions o;
+  o.host = view_listen.substr(0, colon);
+  o.port = static_cast<std::uint16_t>(port);
+  o.accounts_file = view_accounts;
+  o.database = database;
+  return o;
+}
+
 void load_records_config(const std::filesystem::path& file, RecordsConfig& config) {
   toml::table root;
   try {
@@ -72,7 +98,7 @@ void load_records_config(const std::filesystem::path& file, RecordsConfig& confi
         << e.description();
     throw RecordsConfigError(out.str());
   }
-  only(file, root, "", {"database", "dds", "service"});
+  only(file, root, "", {"database", "dds", "service", "view"});
   const toml::table* database = section(file, root, "database");
   if (database != nullptr) only(file, *database, "database.", {"connection"});
   read_string(file, database, "database.", "connection", config.database);
@@ -87,11 +113,25 @@ void load_records_config(const std::filesystem::path& file, RecordsConfig& confi
   read_string(file, dds, "dds.", "participant_profile", config.dds.participant_profile);
   read_string(file, dds, "dds.", "security", config.dds.security_dir);
 
+  const toml::table* view = section(file, root, "view");
+  if (view != nullptr) only(file, *view, "view.", {"listen", "accounts"});
+  read_string(file, view, "view.", "listen", config.view_listen);
+  read_string(file, view, "view.", "accounts", config.view_accounts);
+
   const toml::table* service = section(file, root, "service");
-  if (service != nullptr) only(file, *service, "service.", {"queue_capacity"});
+  if (service != nullptr) only(file, *service, "service.", {"queue_capacity", "offline_after_s"});
   auto capacity = static_cast<std::int64_t>(config.queue_capacity);
   read_integer(file, service, "service.", "queue_capacity", 16, 16'777'216, capacity);
   config.queue_capacity = static_cast<std::size_t>(capacity);
+  const toml::node* offline = service == nullptr ? nullptr : service->get("offline_after_s");
+  if (offline != nullptr) {
+    const auto seconds = offline->value<double>();
+    if (!seconds || !(offline->is_integer() || offline->is_floating_point()))
+      fail(file, offline, "service.offline_after_s", "expected a number of seconds");
+    if (*seconds < 1.0 || *seconds > 3600.0)
+      fail(file, offline, "service.offline_after_s", "must lie in 1..3600");
+    config.offline_after_ms = static_cast<std::int64_t>(*seconds * 1000.0);
+  }
 }
 
 }  // namespace ankle::clinic

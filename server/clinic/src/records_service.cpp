@@ -1,6 +1,6 @@
 // The records service's threads (records_service.hpp): DDS's listener queues, the writer
-// thread writes, and a lost database is reconnected with the sample in hand written again
-// (RecordsWriter's writes are idempotent).
+// thread writes what is queued a batch per transaction (record_batch.hpp), and a lost database
+// is reconnected with the batch in hand written again (RecordsWriter's writes are idempotent).
 #include "ankle/clinic/records_service.hpp"
 
 #include <algorithm>
@@ -14,18 +14,27 @@
 
 #include "ankle/clinic/records_writer.hpp"
 #include "ankle/clinic/schema.hpp"
+#include "clinic_history.hpp"
+#include "clinic_patients.hpp"
+#include "live_states.hpp"
+#include "record_batch.hpp"
+#include "same_person.hpp"
 #include "sample_queue.hpp"
+#include "transaction_times.hpp"
 
 namespace ankle::clinic {
 namespace {
 
 /// A robot's samples held until its identity arrives; beyond this many the oldest go.
 constexpr std::size_t kHeldPerDevice = 4096;
-/// A device's liveliness is written at most this often (heartbeats come twice a second).
-constexpr auto kHeartbeatWriteInterval = std::chrono::seconds(5);
+/// How often the writer looks for robots gone silent.
+constexpr auto kSilenceCheckInterval = std::chrono::milliseconds(250);
 /// Acknowledgements are sent at the latest once this many wait (an OutboxAck holds 256).
 constexpr std::size_t kAckBatch = 256;
 constexpr auto kAckDelay = std::chrono::milliseconds(100);
+/// At most this many samples in one transaction (all that is queued, up to it): bounded so
+/// that a batch the database refuses, written again a sample at a time, stays short.
+constexpr std::size_t kBatchLimit = 200;
 
 void log_line(const std::string& text) {
   std::cerr << "ankle-records: " << text << std::endl;
@@ -35,11 +44,16 @@ void log_line(const std::string& text) {
 
 struct RecordsService::Impl {
   explicit Impl(const RecordsConfig& c)
-      : config(c), queue(c.queue_capacity), connection(connect()), writer(*connection) {
-    const int was = migrate(*connection);
-    if (was != schema_version())
-      log_line("records database migrated from schema " + std::to_string(was) + " to " +
-               std::to_string(schema_version()));
+      : config(c),
+        queue(c.queue_capacity),
+        connection(connect()),
+        writer((migrate_logged(*connection), *connection)),
+        live(std::chrono::milliseconds(c.offline_after_ms)) {
+    // A robot the database says is online and that never beats again (it died while no
+    // service ran) is offline since its last heartbeat, once the timeout has passed.
+    const auto now = std::chrono::system_clock::now();
+    for (const auto& [device, last_heartbeat] : writer.online_devices())
+      live.seed(device, last_heartbeat, now);
     subscriber = std::make_unique<dds::DdsSubscriber>(
         config.dds, recorded_topics(),
         [this](const std::string& topic, const std::string& json) { on_sample(topic, json); });
@@ -53,10 +67,73 @@ struct RecordsService::Impl {
       log_line(std::string("not permitted to publish ankle_rehab_OutboxAck (") + e.what() +
                "): the robots keep their records and send them again");
     }
+    try {
+      patients_publisher = std::make_unique<dds::ClinicPatientPublisher>(*subscriber);
+      publish_clinic_patients("", 0);
+    } catch (const std::exception& e) {
+      log_line(std::string("the clinic's patients are not published (") + e.what() + ")");
+    }
     writer_thread = std::thread([this] { run_writer(); });
   }
 
+  /// The clinic patients named (all when origin_instance is empty) to every robot; the writer's
+  /// connection, so on its thread (or before it starts).
+  void publish_clinic_patients(const std::string& origin_instance, std::int64_t local_id) {
+    if (!patients_publisher) return;
+    for (const ClinicPatientRecord& p :
+         read_clinic_patients(*connection, origin_instance, local_id)) {
+      std::string record = p.record_json;
+      try {
+        record = with_history(*connection, p.pseudonym, p.record_json);
+      } catch (const pqxx::broken_connection&) {
+        throw;
+      } catch (const std::exception& e) {
+        // The patient goes without: each robot keeps the history it had.
+        log_line("the history of clinic patient " + p.pseudonym + " not read: " + e.what());
+      }
+      if (!patients_publisher->publish(p.origin_instance, p.local_id, p.pseudonym, record))
+        log_line("clinic patient " + p.pseudonym + " not published");
+    }
+  }
+
+  /// After a patient change was merged: the merged patient to every robot.
+  void publish_merged(const nlohmann::json& record) {
+    try {
+      const nlohmann::json change =
+          nlohmann::json::parse(record.at("sample_json").get<std::string>());
+      const nlohmann::json& id = change.at("clinic_id");
+      publish_clinic_patients(id.at("origin_instance").get<std::string>(),
+                              id.at("local_id").get<std::int64_t>());
+    } catch (const std::exception& e) {
+      // The next change of that patient, or the service's next start, publishes it.
+      log_line(std::string("a merged clinic patient not published: ") + e.what());
+    }
+  }
+
+  /// After a session's summary or an assessment was recorded: its patient, with the history
+  /// it adds to, to every robot (docs/clinic.md, "History from every robot").
+  void publish_history(const nlohmann::json& record) {
+    if (!patients_publisher) return;
+    try {
+      const std::string pseudonym = history_pseudonym(record.value("topic", std::string()),
+                                                      record.value("sample_json", std::string()));
+      if (pseudonym.empty()) return;
+      for (const auto& [origin, local_id] : clinic_ids_of(*connection, pseudonym))
+        publish_clinic_patients(origin, local_id);
+    } catch (const std::exception& e) {
+      // The patient's next session or change, or the service's next start, publishes it.
+      log_line(std::string("a clinic patient's history not published: ") + e.what());
+    }
+  }
+
   ~Impl() { stop_writer(); }
+
+  static void migrate_logged(pqxx::connection& c) {
+    const int was = migrate(c);
+    if (was != schema_version())
+      log_line("records database migrated from schema " + std::to_string(was) + " to " +
+               std::to_string(schema_version()));
+  }
 
   std::unique_ptr<pqxx::connection> connect() const {
     return std::make_unique<pqxx::connection>(config.database);
@@ -78,8 +155,12 @@ struct RecordsService::Impl {
 
   void run_writer() {
     while (!stopping || queue.size() > 0) {
-      auto sample = queue.pop(std::chrono::milliseconds(100));
-      if (sample && !(stopping && drain_deadline_passed())) write(*sample);
+      for (QueuedSample& sample : queue.pop_some(kBatchLimit, std::chrono::milliseconds(100))) {
+        if (stopping && drain_deadline_passed()) break;
+        take(std::move(sample));
+      }
+      commit_batch();
+      mark_silent_robots();
       // A batch of acknowledgements per robot, once the queue is drained, the batch is big or
       // the oldest has waited kAckDelay (a queue that never drains still acknowledges).
       if (queue.size() == 0 || pending_acks >= kAckBatch ||
@@ -88,6 +169,20 @@ struct RecordsService::Impl {
       if (stopping && drain_deadline_passed()) break;
     }
     acknowledge();
+    write_last_heartbeats();
+  }
+
+  /// On the way out: each online robot's last heartbeat as it arrived (written at most every
+  /// kWriteInterval), so that the next service times a robot that dies meanwhile from it.
+  void write_last_heartbeats() {
+    if (drain_deadline_passed()) return;
+    for (const LiveStates::LastHeartbeat& r : live.unwritten())
+      try {
+        writer.write_last_heartbeat(r.device, r.last_heartbeat);
+      } catch (const std::exception& e) {
+        log_line(std::string("the robots' last heartbeats not written: ") + e.what());
+        return;
+      }
   }
 
   /// Publishes the acknowledgements of what is committed (or was already there).
@@ -111,7 +206,8 @@ struct RecordsService::Impl {
     return std::chrono::steady_clock::now() >= drain_deadline.load();
   }
 
-  void write(const QueuedSample& sample) {
+  /// Into the batch, or (a sample that RecordsWriter::writes_alone) written at once after it.
+  void take(QueuedSample sample) {
     nlohmann::json parsed;
     try {
       parsed = nlohmann::json::parse(sample.json);
@@ -120,8 +216,63 @@ struct RecordsService::Impl {
       log_line("unreadable sample on " + sample.topic + ": " + e.what());
       return;
     }
-    if (sample.topic == "ankle_rehab_Heartbeat" && !heartbeat_due(parsed)) return;
-    const WriteResult result = write_retrying(sample.topic, parsed);
+    if (sample.topic == "ankle_rehab_Heartbeat") {
+      take_heartbeat(std::move(sample), std::move(parsed));
+    } else if (RecordsWriter::writes_alone(sample.topic, parsed)) {
+      commit_batch();
+      const auto began = std::chrono::steady_clock::now();
+      const WriteResult result = write_retrying(sample.topic, parsed);
+      if (result != WriteResult::unknown_device && result != WriteResult::ignored)
+        transaction_times.add(std::chrono::steady_clock::now() - began, 1);
+      written(sample, parsed, result);
+      return;
+    } else {
+      batch.add(std::move(sample), std::move(parsed),
+                [this](pqxx::work& w, const RecordBatch::Item& item) {
+                  return writer.write(w, item.sample.topic, item.parsed);
+                });
+    }
+    if (batch.size() >= kBatchLimit) commit_batch();
+  }
+
+  /// The batch in one transaction, then what its results ask for (acknowledgements above all).
+  /// A batch the database refuses is written again a sample at a time: only the refused
+  /// sample is lost (and not acknowledged: its robot sends it again).
+  void commit_batch() {
+    if (batch.empty()) return;
+    bool together = true;
+    const auto began = std::chrono::steady_clock::now();
+    // `updated` once committed or refused; `ignored` when the service stopped first.
+    const WriteResult outcome = retrying("a batch", nlohmann::json{{"samples", batch.size()}}, [&] {
+      try {
+        batch.write_together(*connection);
+      } catch (const pqxx::broken_connection&) {
+        throw;
+      } catch (const pqxx::in_doubt_error&) {
+        throw;
+      } catch (const std::exception& e) {
+        log_line("a batch of " + std::to_string(batch.size()) + " samples refused (" + e.what() +
+                 "): written one at a time");
+        together = false;
+      }
+      return WriteResult::updated;
+    });
+    if (together && outcome == WriteResult::updated)
+      transaction_times.add(std::chrono::steady_clock::now() - began, batch.size());
+    std::vector<RecordBatch::Item> items = batch.take();
+    for (RecordBatch::Item& item : items) {
+      if (!together) {
+        const auto alone = std::chrono::steady_clock::now();
+        item.result = retrying(item.sample.topic, item.parsed,
+                               [&] { return RecordBatch::write_alone(*connection, item); });
+        transaction_times.add(std::chrono::steady_clock::now() - alone, 1);
+      }
+      written(item.sample, item.parsed, item.result);
+    }
+  }
+
+  /// After a sample's write: counted, acknowledged, held or releasing those held.
+  void written(const QueuedSample& sample, const nlohmann::json& parsed, WriteResult result) {
     count(result);
     if (sample.topic == "ankle_rehab_OutboxRecord" &&
         (result == WriteResult::inserted || result == WriteResult::duplicate ||
@@ -130,19 +281,58 @@ struct RecordsService::Impl {
           .push_back(parsed["seq"].get<std::int64_t>());
       ++pending_acks;
     }
-    // A heartbeat is worth nothing later: the next one says the same, now.
-    if (result == WriteResult::unknown_device && sample.topic != "ankle_rehab_Heartbeat")
-      hold(sample, parsed);
+    if (sample.topic == "ankle_rehab_OutboxRecord" && result == WriteResult::inserted &&
+        (parsed.value("topic", std::string()) == kPatientChangeTopic ||
+         parsed.value("topic", std::string()) == kSamePersonTopic))
+      publish_merged(parsed);
+    if (sample.topic == "ankle_rehab_OutboxRecord" && result == WriteResult::inserted)
+      publish_history(parsed);
+    if (result == WriteResult::unknown_device) hold(sample, parsed);
     if (sample.topic == "ankle_rehab_DeviceIdentity2" && result == WriteResult::updated)
       release_held(parsed.value("device_id", std::string()));
   }
 
+  /// A heartbeat of a robot not yet known is worth nothing later (the next one says the same,
+  /// now): it is not held. Whether it is written is decided here, once: its write in the
+  /// batch only writes.
+  void take_heartbeat(QueuedSample sample, nlohmann::json parsed) {
+    if (!parsed.is_object() || !parsed.contains("device_id")) return;  // a liveliness change
+    const auto device = writer.devices().find(parsed.value("device_id", std::string()));
+    if (device == writer.devices().end()) return;
+    const std::int64_t row = device->second;
+    if (!live.heartbeat(row, sample.received_at)) return;
+    batch.add(std::move(sample), std::move(parsed),
+              [this, row](pqxx::work& w, const RecordBatch::Item& item) {
+                return writer.write_heartbeat(w, row, item.parsed.value("state", std::string()),
+                                              item.sample.received_at);
+              });
+  }
+
+  void mark_silent_robots() {
+    const auto now = std::chrono::system_clock::now();
+    if (now - last_silence_check < kSilenceCheckInterval) return;
+    last_silence_check = now;
+    for (const LiveStates::LastHeartbeat& s : live.gone_silent(now)) {
+      retrying("offline", nlohmann::json{{"device", s.device}}, [&] {
+        writer.mark_offline(s.device, s.last_heartbeat);
+        return WriteResult::updated;
+      });
+      log_line("device row " + std::to_string(s.device) + " offline: no heartbeat for " +
+               std::to_string(config.offline_after_ms) + " ms");
+    }
+  }
+
   /// Writes until it is written or refused: a lost connection is made again.
   WriteResult write_retrying(const std::string& topic, const nlohmann::json& sample) {
+    return retrying(topic, sample, [&] { return writer.write(topic, sample); });
+  }
+
+  template <typename Write>
+  WriteResult retrying(const std::string& topic, const nlohmann::json& sample, Write&& write_it) {
     auto backoff = std::chrono::milliseconds(100);
     for (;;) {
       try {
-        return writer.write(topic, sample);
+        return write_it();
       } catch (const pqxx::broken_connection& e) {
         log_line(std::string("database connection lost (") + e.what() + "): reconnecting");
       } catch (const pqxx::in_doubt_error& e) {
@@ -180,17 +370,6 @@ struct RecordsService::Impl {
     }
   }
 
-  bool heartbeat_due(const nlohmann::json& sample) {
-    const auto now = std::chrono::steady_clock::now();
-    const std::string id = sample.value("device_id", std::string());
-    if (id.empty()) return false;  // a liveliness change, which names no device
-    const auto it = last_heartbeat_write.find(id);
-    if (it != last_heartbeat_write.end() && now - it->second < kHeartbeatWriteInterval)
-      return false;
-    last_heartbeat_write[id] = now;
-    return true;
-  }
-
   void hold(const QueuedSample& sample, const nlohmann::json& parsed) {
     auto& list = held[parsed["device_id"].get<std::string>()];
     if (list.size() >= kHeldPerDevice) {
@@ -209,8 +388,8 @@ struct RecordsService::Impl {
     std::vector<QueuedSample> samples = std::move(it->second);
     held.erase(it);
     held_count -= samples.size();
-    for (const QueuedSample& s : samples)
-      write(s);
+    for (QueuedSample& s : samples)
+      take(std::move(s));
   }
 
   void count(WriteResult r) {
@@ -248,9 +427,12 @@ struct RecordsService::Impl {
   std::unique_ptr<pqxx::connection> connection;
   RecordsWriter writer;
   std::map<std::string, std::vector<QueuedSample>> held;
-  std::map<std::string, std::chrono::steady_clock::time_point> last_heartbeat_write;
+  LiveStates live;
+  std::chrono::system_clock::time_point last_silence_check{};
   std::map<std::pair<std::string, std::string>, std::vector<std::int64_t>> acks;
   std::size_t pending_acks = 0;
+  RecordBatch batch;  ///< the writer thread's, committed before anything else is written
+  TransactionTimes transaction_times;
   std::chrono::steady_clock::time_point last_acknowledged = std::chrono::steady_clock::now();
   std::atomic<bool> accepting{true};
   std::atomic<bool> full_since_said{false};
@@ -260,6 +442,7 @@ struct RecordsService::Impl {
       updated{0}, rejected{0}, reconnects{0}, held_count{0}, acknowledged{0};
   std::unique_ptr<dds::DdsSubscriber> subscriber;
   std::unique_ptr<dds::OutboxAcknowledger> acknowledger;
+  std::unique_ptr<dds::ClinicPatientPublisher> patients_publisher;
   std::thread writer_thread;
 };
 
@@ -280,6 +463,10 @@ ServiceStats RecordsService::stats() const {
   const Impl& i = *impl_;
   return {i.received, i.refused,  i.inserted,   i.duplicates, i.conflicts,
           i.updated,  i.rejected, i.reconnects, i.held_count, i.acknowledged};
+}
+
+std::string RecordsService::transaction_summary() const {
+  return impl_->transaction_times.summary();
 }
 
 }  // namespace ankle::clinic

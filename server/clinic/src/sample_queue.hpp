@@ -7,14 +7,16 @@
 #include <cstddef>
 #include <deque>
 #include <mutex>
-#include <optional>
 #include <string>
+#include <vector>
 
 namespace ankle::clinic {
 
 struct QueuedSample {
   std::string topic;
   std::string json;
+  /// When DDS delivered it: a heartbeat's arrival, however long it waited for the database.
+  std::chrono::system_clock::time_point received_at = std::chrono::system_clock::now();
 };
 
 class SampleQueue {
@@ -32,13 +34,18 @@ class SampleQueue {
     return true;
   }
 
-  /// The oldest sample, waiting at most `timeout` for one.
-  [[nodiscard]] std::optional<QueuedSample> pop(std::chrono::milliseconds timeout) {
+  /// The oldest samples, at most `limit` (all there are up to it, without waiting for more),
+  /// waiting at most `timeout` for the first: a batch for one transaction.
+  [[nodiscard]] std::vector<QueuedSample> pop_some(std::size_t limit,
+                                                   std::chrono::milliseconds timeout) {
+    std::vector<QueuedSample> out;
     std::unique_lock lock(mutex_);
-    if (!ready_.wait_for(lock, timeout, [this] { return !items_.empty(); })) return std::nullopt;
-    QueuedSample s = std::move(items_.front());
-    items_.pop_front();
-    return s;
+    if (!ready_.wait_for(lock, timeout, [this] { return !items_.empty(); })) return out;
+    while (!items_.empty() && out.size() < limit) {
+      out.push_back(std::move(items_.front()));
+      items_.pop_front();
+    }
+    return out;
   }
 
   [[nodiscard]] std::size_t size() const {

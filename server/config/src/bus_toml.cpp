@@ -70,9 +70,17 @@ void read_identity(const NodeReader& n, canopen::ExpectedIdentity& id) {
   n.integer("identity.revision_max", id.revision_max, 0, 0xFFFFFFFF);
 }
 
+/// A PDO-mapped value's type, "i16" or "i32".
+void read_wire_type(const NodeReader& n, const std::string& k, canopen::WireType& out) {
+  std::string type = "i16";
+  if (!n.string(k, type)) return;
+  if (type != "i16" && type != "i32") n.fail(k, "expected \"i16\" or \"i32\"");
+  out = type == "i16" ? canopen::WireType::i16 : canopen::WireType::i32;
+}
+
 void read_drive(const NodeReader& n, canopen::DriveDescription& d) {
-  n.only("", {"role", "node_id", "eds", "dcf", "identity", "encoder", "units", "force", "homing",
-              "pdo"});
+  n.only("", {"role", "node_id", "eds", "dcf", "identity", "encoder", "units", "force", "effort",
+              "homing", "pdo"});
   n.string("eds", d.eds_file);
   n.string("dcf", d.dcf_file);
   read_identity(n, d.identity);
@@ -95,12 +103,16 @@ void read_drive(const NodeReader& n, canopen::DriveDescription& d) {
   n.integer("force.tpdo", f.tpdo, 0, 255);
   n.integer("force.index", f.object.index, 0x1000, 0xFFFF);
   n.integer("force.subindex", f.object.subindex, 0, 255);
-  std::string type = "i16";
-  if (n.string("force.type", type)) {
-    if (type != "i16" && type != "i32") n.fail("force.type", "expected \"i16\" or \"i32\"");
-    f.type = type == "i16" ? canopen::WireType::i16 : canopen::WireType::i32;
-  }
+  read_wire_type(n, "force.type", f.type);
   n.number("force.newton_per_unit", f.newton_per_unit);
+  if (n.node("effort") != nullptr) {  // none: the drive's EDS has no effort (docs/can.md)
+    n.only("effort", {"index", "subindex", "type", "newton_per_unit"});
+    canopen::EffortInput& e = d.effort.emplace();
+    n.integer("effort.index", e.object.index, 0x1000, 0xFFFF);
+    n.integer("effort.subindex", e.object.subindex, 0, 255);
+    read_wire_type(n, "effort.type", e.type);
+    n.number("effort.newton_per_unit", e.newton_per_unit);
+  }
   n.only("homing", {"method", "switch_speed_mm_s", "zero_speed_mm_s", "acceleration_mm_s2",
                     "offset_mm", "timeout_s"});
   canopen::HomingDescription& h = d.homing;
@@ -197,7 +209,9 @@ std::string default_bus_toml() {
 #   to be checked). units: increments per mm and per mm/s; inverted = true when a positive
 #   increment shortens the leg. encoder: "absolute" or "incremental" (homing 35/37 needs the
 #   former). force: the leg's force object (index, subindex, type i16/i32, newton_per_unit) in
-#   TPDO number tpdo of this drive, or of the node node_id (role force). homing: CiA 402 method
+#   TPDO number tpdo of this drive, or of the node node_id (role force). effort: the drive's own
+#   torque actual (0x6077, ‰) and the leg force a unit is, mapped after the velocity; leave it
+#   out for a drive that has none (then active programs are refused). homing: CiA 402 method
 #   (35/37 current position, 17/18 limit switch, 1/2 limit switch and index pulse). pdo: numbers.
 )";
   for (int leg = 1; leg <= 3; ++leg) {
@@ -213,6 +227,7 @@ encoder = "absolute"
 identity = { vendor_id = 0x00A4C1E0, product_code = 0x00000192, revision_min = 0x00010000, revision_max = 0x0001FFFF }
 units = { increments_per_mm = 1000.0, velocity_increments_per_mm_s = 1000.0, inverted = false }
 force = { tpdo = 2, index = 0x2100, subindex = 0, type = "i16", newton_per_unit = 0.1 }
+effort = { index = 0x6077, subindex = 0, type = "i16", newton_per_unit = 1.0 }
 homing = { method = 37, switch_speed_mm_s = 5.0, zero_speed_mm_s = 1.0, acceleration_mm_s2 = 50.0, offset_mm = 0.0, timeout_s = 30.0 }
 pdo = { rpdo = 1, tpdo_position = 1, tpdo_velocity = 2 }
 )";

@@ -112,11 +112,12 @@ void read_sim_patient(const Reader& r, DaemonConfig& c) {
   static constexpr std::array<const char*, 3> kAxes = {"plantarflexion_dorsiflexion",
                                                        "inversion_eversion", "adduction_abduction"};
   const std::string base = "device.sim_patient";
-  r.only(base, {"drive_stiffness_n_mm", "max_leg_force_n", kAxes[0], kAxes[1], kAxes[2]});
+  r.only(base, {"drive_stiffness_n_mm", "max_leg_force_n", "rest_s", kAxes[0], kAxes[1], kAxes[2]});
   double stiffness = 0.0;
   if (r.bounded(base + ".drive_stiffness_n_mm", stiffness, 0.0, 1e6))
     c.sim_drive_stiffness_n_mm = stiffness;
   r.bounded(base + ".max_leg_force_n", c.sim_max_leg_force_n, 1.0, 5000.0);
+  r.bounded(base + ".rest_s", c.sim_effort_rest_s, 0.0, 60.0);
   for (std::size_t axis = 0; axis < kAxes.size(); ++axis) {
     const std::string t = base + "." + kAxes[axis];
     r.only(t, {"kind", "torque_nm", "start_s", "rise_s", "fatigue_per_s", "frequency_hz", "on_s",
@@ -302,6 +303,7 @@ can = ""                      # "": the built-in simulated device; "socketcan:ca
 # [device.sim_patient]        # the simulated patient's effort (docs/training-modes.md)
 # drive_stiffness_n_mm = 400  # the drives' position loop (default: 400 with an effort, else rigid)
 # max_leg_force_n = 280       # the effort is delivered up to this leg force
+# rest_s = 0.0                # relaxed this long at each session's start (its zero), 0..60 s
 # [device.sim_patient.plantarflexion_dorsiflexion]  # or inversion_eversion, adduction_abduction
 # kind = "contractions"       # none, constant, ramp, sinusoid, contractions, bursts
 # torque_nm = 20.0            # -150..150 N·m; on_s, off_s, rise_s, per_direction, start_s,

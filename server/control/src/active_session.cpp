@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "ankle/control/session_engine.hpp"
+#include "pause_ramp.hpp"
 
 namespace ankle::control {
 
@@ -15,9 +16,17 @@ SessionEngine::Phase SessionEngine::program_phase() const noexcept {
 }
 
 double SessionEngine::active_pause_ramp_s() const noexcept {
-  // Decelerate from the program's fastest within its ramps' acceleration.
-  return std::max(config_.min_pause_ramp_s,
-                  core::kPi * active_->speed_limit_rad_s() / (2.0 * core::kIsokineticAccelRadS2));
+  // Decelerate from the program's fastest, the ramp's own s'·ω on top of the program's s²·θ''
+  // (pause_ramp.hpp) at its acceleration bound (the isokinetic ramps' and the admittance's,
+  // 45 °/s²). Sized for the speed alone (π·v/(2·a), 0.87 s at 25 °/s) an isotonic stroke paused
+  // while its admittance braked commanded more than the device's 60 °/s² and was stopped as
+  // acceleration_exceeded. Within 95 % of that limit: the commanded acceleration is what the
+  // supervisor checks, and a plan's 80 % would leave the program's own 45 °/s² no room.
+  const double alpha = std::max(core::kIsokineticAccelRadS2, core::kAdmittanceAccelRadS2);
+  const double omega = active_->speed_limit_rad_s();
+  return pause_ramp_length_s(alpha, omega, 0.95 * supervisor_.limits().angular_accel_rad_s2,
+                             std::max(config_.min_pause_ramp_s, core::kPi * omega / (2.0 * alpha)),
+                             kMaxPauseRampS);
 }
 
 safety::ActiveBounds SessionEngine::active_bounds() const noexcept {
@@ -58,8 +67,9 @@ void SessionEngine::advance_active(double dt_s, double t_s) noexcept {
   double force_share = 0.0;
   for (const double f : m.force_n)
     force_share = std::max(force_share, std::abs(f) / supervisor_.limits().force_n);
-  const core::ActiveMotion::Output out = active_motion_.step(
-      {scale_ * dt_s, m.measured_pose, m.torque_nm, m.measured_rate_rad_s[axis], force_share});
+  const core::ActiveMotion::Output out =
+      active_motion_.step({scale_ * dt_s, m.measured_pose, m.torque_nm, m.measured_rate_rad_s[axis],
+                           force_share, !ramping_ && scale_ >= 1.0 - 1e-9});
   tau_s_ += scale_ * dt_s;
   const core::MotionState& ms = out.setpoint;
   set_one_axis_setpoint(axis, ms);
@@ -69,7 +79,9 @@ void SessionEngine::advance_active(double dt_s, double t_s) noexcept {
     e.active = out.result;
     push_event(e);
   }
-  finish_one_axis_step(active_motion_.done(), t_s);
+  finish_one_axis_step(
+      active_motion_.done(), t_s,
+      active_motion_.not_at_rest() ? SessionState::stopped : SessionState::completed);
 }
 
 void SessionEngine::publish_active(TelemetrySample& s) const noexcept {
@@ -84,6 +96,10 @@ void SessionEngine::publish_active(TelemetrySample& s) const noexcept {
     s.active_stiffness_nm_rad = im.stiffness_nm_rad();
     s.active_energy_j = im.energy_j();
     s.passivity_damping = im.passivity_damping();
+    if (active_->kind() == core::ActiveKind::isotonic) {
+      s.resisting = true;
+      s.resistance_nm = active_->spec().isotonic.resist_nm;
+    }
   } else {
     s.active_target = active_->kind() == core::ActiveKind::isometric
                           ? active_->spec().isometric.angle_rad

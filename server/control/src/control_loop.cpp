@@ -18,7 +18,10 @@ std::int64_t now_ns() noexcept {
 }  // namespace
 
 ControlLoop::ControlLoop(SessionEngine& engine, const LoopOptions& options)
-    : engine_(engine), options_(options), jitter_(std::make_unique<rt::JitterStats>()) {
+    : engine_(engine),
+      options_(options),
+      jitter_(std::make_unique<rt::JitterStats>()),
+      cycle_(std::make_unique<rt::JitterStats>()) {
   if (!(engine.cycle_s() > 0.0 && std::isfinite(engine.cycle_s())))
     throw std::invalid_argument("control loop: the engine's cycle must be a positive period, got " +
                                 std::to_string(engine.cycle_s()) + " s");
@@ -66,6 +69,8 @@ LoopStats ControlLoop::stats() const noexcept {
   s.jitter_p999_us = jitter_->percentile_us(0.999);
   s.jitter_max_us = jitter_->worst_us();
   s.cycle_max_us = cycle_max_.load(std::memory_order_relaxed);
+  s.cycle_p50_us = cycle_->percentile_us(0.5);
+  s.cycle_p99_us = cycle_->percentile_us(0.99);
   return s;
 }
 
@@ -83,6 +88,7 @@ void ControlLoop::run(const AfterCycle& after_cycle) {
     const double t_s = static_cast<double>(begin - tick.lateness_ns - t0) * 1e-9;
     engine_.cycle(t_s);
     const std::int64_t took = now_ns() - begin;  // the loop's own work, not the hook's
+    cycle_->add(took, false);
     if (after_cycle) after_cycle(t_s);
     if (took > worst_cycle_ns) {
       worst_cycle_ns = took;

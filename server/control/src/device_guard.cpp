@@ -89,6 +89,10 @@ safety::Verdict DeviceGuard::step(canopen::Master& master, double t_s, const Com
     m.force_n[s] = fb.force_n();
     m.force_valid[s] = fb.force_count > 0;
     m.force_missed_cycles[s] = fb.force_missed_cycles;
+    m.drive_effort_n[s] = fb.effort_n();
+    // A drive that is not enabled reports no effort, whatever its leg holds (docs/safety.md).
+    m.effort_known[s] = fb.effort_count > 0 && canopen::decode_statusword(fb.statusword) ==
+                                                   canopen::PowerState::operation_enabled;
     actual[i] = fb.position_m();
     leg_velocity[i] = fb.velocity_m_s();
     m.feedback_missed_cycles[s] = fb.missed_cycles;

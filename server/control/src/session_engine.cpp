@@ -264,10 +264,10 @@ void SessionEngine::set_one_axis_setpoint(int axis, const core::MotionState& ms)
   setpoint_.accel_rad_s2[axis] = scale_ * scale_ * ms.accel + scale_rate_ * ms.omega;
 }
 
-void SessionEngine::finish_one_axis_step(bool done, double t_s) noexcept {
+void SessionEngine::finish_one_axis_step(bool done, double t_s, SessionState end) noexcept {
   if (done) {
     phase_ = Phase::hold;
-    set_state(SessionState::completed, t_s);
+    set_state(end, t_s);
   } else if (!ramping_ && scale_ == 0.0) {
     phase_ = Phase::hold;  // paused at rest
   }
@@ -349,6 +349,8 @@ void SessionEngine::publish(double t_s) noexcept {
     s.resistance_nm = assessment_motion_.resistance_nm();
   }
   if (active_ != nullptr && on_plan) publish_active(s);
+  // Kept past the end, so the session's record can say why it stopped.
+  s.not_at_rest = active_ != nullptr && active_motion_.not_at_rest();
   for (int i = 0; i < canopen::kDriveCount; ++i)
     s.statusword[static_cast<std::size_t>(i)] = master_.drive(i).statusword;
   for (int slot = 0; slot <= canopen::kDriveCount; ++slot)

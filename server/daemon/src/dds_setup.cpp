@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <chrono>
+
 #include "ankle/device/log.hpp"
 
 namespace ankle::daemon {
@@ -18,8 +20,8 @@ std::string device_id(const config::DdsSettings& setup) {
   return setup.device_id.empty() ? "ankle-" + host_name() : setup.device_id;
 }
 
-std::int64_t StoreOutbox::append(const std::string& topic, const std::string& sample_json) {
-  return store_.outbox_append(topic, sample_json);
+std::int64_t StoreOutbox::newest() {
+  return store_.outbox_newest();
 }
 
 std::vector<dds::Outbox::Entry> StoreOutbox::pending(std::int64_t after, int limit) {
@@ -31,6 +33,28 @@ std::vector<dds::Outbox::Entry> StoreOutbox::pending(std::int64_t after, int lim
 
 void StoreOutbox::acknowledge(const std::vector<std::int64_t>& seqs) {
   (void)store_.outbox_acknowledge(seqs);
+}
+
+void StoreOutbox::import_clinic_patient(const std::string& origin_instance, std::int64_t local_id,
+                                        const std::string& record_json) {
+  if (store_.import_clinic_patient(origin_instance, local_id, record_json, ceiling_) ==
+      store::Store::ClinicImport::pseudonym_taken)
+    log::info("dds", {{"msg",
+                       "a clinic patient's pseudonym is taken here by another patient: "
+                       "not imported"},
+                      {"origin_instance", origin_instance},
+                      {"local_id", local_id}});
+  store_.import_clinic_history(origin_instance, local_id, record_json);
+}
+
+DeviceService::ClinicRecords clinic_records(const std::string& device_id) {
+  return [device_id](const session::Notification& n) -> std::optional<store::OutboxRecord> {
+    const double now_unix_s =
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    std::optional<dds::ClinicRecord> record = dds::clinic_record(n, device_id, now_unix_s);
+    if (!record) return std::nullopt;
+    return store::OutboxRecord{std::move(record->topic), std::move(record->sample_json)};
+  };
 }
 
 std::unique_ptr<dds::DdsPublisher> start_dds(const config::DdsSettings& setup, bool simulated,

@@ -99,6 +99,7 @@ int serve(const ServeOptions& o) {
     if (c.sim_patient_end.*f.member > 0.0)
       d.sim.patient.end_of_range.*f.member = c.sim_patient_end.*f.member;
   d.sim.patient.effort = c.sim_effort;
+  d.sim.patient.effort_rest_s = c.sim_effort_rest_s;
   d.sim.drive_stiffness_n_per_mm = c.sim_drive_stiffness_n_mm;
   d.sim.max_leg_force_n = c.sim_max_leg_force_n;
   d.rate_hz = c.rate_hz;
@@ -122,12 +123,18 @@ int serve(const ServeOptions& o) {
       log::warn("cpu_wakeup_latency_not_limited", {{"error", wakeup_latency->error()}});
   }
   // Made before the device and so destroyed after it: the hub feeds it to the end.
-  StoreOutbox outbox(db);
+  StoreOutbox outbox(db, {d.limits.rom, d.limits.force_n});
   const std::unique_ptr<dds::DdsPublisher> dds =
       start_dds(c.dds, c.can.empty(), c.can, db.instance_uuid(), &outbox);
-  DeviceService device(d, lo, db);
-  if (dds)
-    (void)device.subscribe([p = dds.get()](const session::Notification& n) { p->notify(n); });
+  // DDS listens from the first notification, and each record the store keeps (the boot's
+  // restart event too) goes into the clinic's outbox in the record's own transaction.
+  std::vector<DeviceService::Listener> listeners;
+  DeviceService::ClinicRecords records;
+  if (dds) {
+    listeners.emplace_back([p = dds.get()](const session::Notification& n) { p->notify(n); });
+    records = clinic_records(device_id(c.dds));
+  }
+  DeviceService device(d, lo, db, std::move(listeners), std::move(records));
   ApiOptions ao;
   ao.web_dir = c.web_dir;
   ao.token_lifetime_s = c.token_lifetime_s;

@@ -242,6 +242,14 @@ void visit(M& m, V&& v) {
   v("seqs", m.seqs());
 }
 
+template <Is<ankle_rehab::ClinicPatient> M, class V>
+void visit(M& m, V&& v) {
+  v("origin_instance", m.origin_instance());
+  v("local_id", m.local_id());
+  v("pseudonym", m.pseudonym());
+  v("record_json", m.record_json());
+}
+
 /// Calls f.template operator()<Type, PubSubType>(topic_name) for every topic.
 template <class F>
 void for_each_topic(F&& f) {
@@ -271,6 +279,8 @@ void for_each_topic(F&& f) {
       "ankle_rehab_OutboxRecord");
   f.template operator()<ankle_rehab::OutboxAck, ankle_rehab::OutboxAckPubSubType>(
       "ankle_rehab_OutboxAck");
+  f.template operator()<ankle_rehab::ClinicPatient, ankle_rehab::ClinicPatientPubSubType>(
+      "ankle_rehab_ClinicPatient");
 }
 
 }  // namespace ankle::dds

@@ -33,6 +33,11 @@ class OutboxLink::AckListener final : public fdds::DataReaderListener {
           ack.store_instance() != link_.identity_.store_instance)
         continue;
       const std::vector<std::int64_t> seqs(ack.seqs().begin(), ack.seqs().end());
+      const auto now = std::chrono::steady_clock::now().time_since_epoch().count();
+      const auto before = link_.last_ack_at_.exchange(now);
+      if (before == 0 ||
+          std::chrono::steady_clock::duration(now - before) > ResendSchedule::kFirstInterval)
+        link_.acks_resumed_ = true;
       try {
         link_.outbox_.acknowledge(seqs);
         link_.acknowledged += seqs.size();
@@ -63,6 +68,9 @@ OutboxLink::OutboxLink(Participant& participant, fdds::DataWriter& record_writer
         "its security files again with scripts/dds-security-init.sh (docs/clinic.md)");
   if (reader == nullptr)
     throw std::runtime_error("DDS data_reader profile 'ankle_rehab_OutboxAck' is missing");
+  // What the outbox kept before this start is the resend pass's (resend_due): due at once, and
+  // sent once a records service matches.
+  published_up_to_ = outbox_.newest();
 }
 
 OutboxLink::~OutboxLink() {
@@ -73,15 +81,21 @@ OutboxLink::~OutboxLink() {
   }
 }
 
-void OutboxLink::record(const std::string& topic, const std::string& sample_json) {
-  std::int64_t seq = 0;
-  try {
-    seq = outbox_.append(topic, sample_json);
-  } catch (const std::exception&) {
-    ++errors;  // the robot's own record has it; the clinic's copy cannot be promised
-    return;
+void OutboxLink::publish_new() {
+  // Not bounded by a page: each comes from a notification just handled, a few at a time.
+  for (;;) {
+    std::vector<Outbox::Entry> fresh;
+    try {
+      fresh = outbox_.pending(published_up_to_, kPage);
+    } catch (const std::exception&) {
+      ++errors;  // kept: the resend pass sends it
+      return;
+    }
+    for (const Outbox::Entry& e : fresh)
+      publish(e.seq, e.topic, e.sample_json);
+    if (!fresh.empty()) published_up_to_ = fresh.back().seq;
+    if (static_cast<int>(fresh.size()) < kPage) return;
   }
-  publish(seq, topic, sample_json);
 }
 
 void OutboxLink::publish(std::int64_t seq, const std::string& topic,
@@ -93,20 +107,25 @@ void OutboxLink::publish(std::int64_t seq, const std::string& topic,
   r.topic(topic);
   r.sample_json(sample_json);
   (void)writer_.write(&r);
-  sent_[seq] = std::chrono::steady_clock::now();
+  schedule_.sent(seq, std::chrono::steady_clock::now());
 }
 
 void OutboxLink::resend_due() {
   const auto now = std::chrono::steady_clock::now();
   if (now - last_pass_ < kPeriod) return;
   last_pass_ = now;
-  // Forget send times old enough to be due again: the map holds at most a few pages.
-  std::erase_if(sent_, [&](const auto& e) { return now - e.second >= kResendAfter; });
+  if (acks_resumed_.exchange(false)) schedule_.restart_intervals();
   // Nobody to hear it (the service is away): nothing is sent, nothing read from the store.
   fdds::PublicationMatchedStatus matched;
   if (writer_.get_publication_matched_status(matched) != ReturnCode_t::RETCODE_OK ||
       matched.current_count == 0)
     return;
+  // A records service matched since the last pass (started again after a kill, perhaps while
+  // the old one's match lingered): it has heard nothing of what waits.
+  if (static_cast<std::uint32_t>(matched.total_count) != matches_seen_) {
+    matches_seen_ = static_cast<std::uint32_t>(matched.total_count);
+    schedule_.restart_intervals();
+  }
   std::vector<Outbox::Entry> page;
   try {
     page = outbox_.pending(cursor_, kPage);
@@ -114,13 +133,25 @@ void OutboxLink::resend_due() {
     ++errors;
     return;
   }
+  // A round starts at the oldest unacknowledged record: the schedule forgets those before it.
+  if (cursor_ == 0) {
+    if (page.empty())
+      schedule_.forget_all();
+    else
+      schedule_.forget_before(page.front().seq);
+  }
   // Round the whole outbox, a page per pass: a record the service never takes (it refuses it)
   // does not hold back those after it.
   cursor_ = static_cast<int>(page.size()) < kPage ? 0 : page.back().seq;
   for (const Outbox::Entry& e : page) {
-    if (sent_.contains(e.seq)) continue;
+    if (!schedule_.due(e.seq, now)) continue;
     publish(e.seq, e.topic, e.sample_json);
     ++resent;
+    try {
+      outbox_.resent(e.seq);
+    } catch (const std::exception&) {
+      ++errors;
+    }
   }
 }
 

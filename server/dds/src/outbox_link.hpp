@@ -1,8 +1,10 @@
-// The robot's side of the clinic's outbox (docs/clinic.md, issue 29): each record goes into the
-// robot's store (Outbox) and out as an OutboxRecord with its sequence number; the records
+// The robot's side of the clinic's outbox (docs/clinic.md, issue 29): each record the robot's
+// store (Outbox) gains, in the record's own transaction, goes out as an OutboxRecord with its
+// sequence number; the records
 // service's OutboxAcks (the robot's one subscription, from the `records` role only on a secured
 // domain) make the store forget them; what stays unacknowledged is published again from the
-// store, a bounded page at a time, from the publisher's thread (never the control loop's).
+// store, a bounded page at a time, from the publisher's thread (never the control loop's), each
+// record when its resend interval has passed (resend_schedule.hpp: 3 s, doubling to 60 s).
 #pragma once
 
 #include <atomic>
@@ -11,12 +13,12 @@
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
-#include <map>
 #include <memory>
 #include <string>
 
 #include "ankle/dds/dds.hpp"
 #include "participant.hpp"
+#include "resend_schedule.hpp"
 
 namespace ankle::dds {
 
@@ -30,15 +32,14 @@ class OutboxLink {
   OutboxLink(const OutboxLink&) = delete;
   OutboxLink& operator=(const OutboxLink&) = delete;
 
-  /// Keeps the record (its topic and sample JSON) and publishes it; the publisher's thread.
-  void record(const std::string& topic, const std::string& sample_json);
-  /// Publishes again the next page of unacknowledged records not sent for kResendAfter; the
-  /// publisher's thread, called at least every kPeriod.
+  /// Publishes the records the outbox gained since the last call (or since the link was made);
+  /// the publisher's thread.
+  void publish_new();
+  /// Publishes again those of the next page of unacknowledged records that are due
+  /// (ResendSchedule); the publisher's thread, called at least every kPeriod.
   void resend_due();
 
   static constexpr auto kPeriod = std::chrono::milliseconds(250);
-  /// A record unacknowledged this long after it was last sent is sent again.
-  static constexpr auto kResendAfter = std::chrono::seconds(3);
 
   std::atomic<std::uint64_t> resent{0}, acknowledged{0}, errors{0};
 
@@ -53,9 +54,15 @@ class OutboxLink {
   std::unique_ptr<AckListener> listener_;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   // The publisher's thread's own.
-  std::map<std::int64_t, std::chrono::steady_clock::time_point> sent_;
+  ResendSchedule schedule_;
+  std::uint32_t matches_seen_ = 0;  ///< OutboxRecord readers matched so far (a new one: reset)
   std::int64_t cursor_ = 0;
+  std::int64_t published_up_to_ = 0;  ///< the newest record publish_new() has seen
   std::chrono::steady_clock::time_point last_pass_{};
+  // From the acknowledgements' thread: when the last arrived, and whether one came after a
+  // silence longer than the first interval (the service back: the intervals start again).
+  std::atomic<std::chrono::steady_clock::rep> last_ack_at_{0};
+  std::atomic<bool> acks_resumed_{false};
 };
 
 }  // namespace ankle::dds

@@ -10,14 +10,16 @@
 #include <map>
 #include <mutex>
 #include <thread>
+#include <type_traits>
 #include <variant>
 
 #include "ankle/dds/dds.hpp"
 #include "ankle_rehab.h"
+#include "clinic_link.hpp"
 #include "idl_mapping.hpp"
 #include "outbox_link.hpp"
 #include "participant.hpp"
-#include "sample_json.hpp"
+#include "record_samples.hpp"
 
 namespace ankle::dds {
 
@@ -43,7 +45,8 @@ struct DdsPublisher::Impl {
     publisher = participant.get().create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
     if (publisher == nullptr) throw std::runtime_error("DDS publisher could not be created");
     for (const std::string& name : topic_names()) {
-      if (name == "ankle_rehab_OutboxAck") continue;  // the records service's: the robot reads it
+      // The records service's: the robot reads them.
+      if (name == "ankle_rehab_OutboxAck" || name == "ankle_rehab_ClinicPatient") continue;
       fdds::DataWriter* w =
           publisher->create_datawriter_with_profile(&participant.topic(name), name);
       if (w == nullptr && !options.security_dir.empty())
@@ -55,10 +58,13 @@ struct DdsPublisher::Impl {
                                  "' is missing from the profile file, or invalid");
       writers[name] = w;
     }
-    if (outbox != nullptr && !identity.store_instance.empty())
+    if (outbox != nullptr && !identity.store_instance.empty()) {
       outbox_link =
           std::make_unique<OutboxLink>(participant, *writers.at("ankle_rehab_OutboxRecord"),
                                        *outbox, identity, !options.security_dir.empty());
+      clinic_link =
+          std::make_unique<ClinicLink>(participant, *outbox, !options.security_dir.empty());
+    }
     started_unix_s = unix_now_s();
     // DeviceIdentity2 is DeviceIdentity and the store instance, beside it while subscribers
     // built from the older IDL remain (docs/dds.md, "How the types evolve").
@@ -101,15 +107,6 @@ struct DdsPublisher::Impl {
     }
   }
 
-  /// A record of the clinic's (docs/clinic.md): on its own topic, and into the outbox, whose
-  /// OutboxRecord carries it until the records service acknowledges it. The StrengthReport is
-  /// not one yet: the records service keeps no table of them.
-  template <class T>
-  void write_record(const std::string& topic, T& sample) {
-    write(topic, sample);
-    if (outbox_link) outbox_link->record(topic, sample_json(sample));
-  }
-
   void run() {
     std::deque<session::Notification> work;
     double last_heartbeat = 0.0;
@@ -134,7 +131,12 @@ struct DdsPublisher::Impl {
         last_heartbeat = now;
         heartbeat(now);
       }
-      if (outbox_link) outbox_link->resend_due();
+      if (outbox_link) {
+        // The records of what was just handled are in the outbox already (the hub keeps each
+        // with the record itself, before it notifies): they go out now, after their topics.
+        outbox_link->publish_new();
+        outbox_link->resend_due();
+      }
       {
         const std::lock_guard lock(mutex);
         processed += work.size();
@@ -150,41 +152,13 @@ struct DdsPublisher::Impl {
   /// (their Assessment and StrengthReport come at the end).
   void handle(const session::Notification& n) {
     const double now = unix_now_s();
-    const std::string& device = identity.device_id;
     if (const auto* t = std::get_if<session::TelemetryNotice>(&n)) return on_telemetry(*t, now);
-    if (const auto* e = std::get_if<session::SafetyNotice>(&n)) {
-      auto sample = safety_event(*e, device, now);
-      return write_record("ankle_rehab_SafetyEvent", sample);
-    }
-    if (const auto* w = std::get_if<session::StorageWarning>(&n)) {
-      auto sample = safety_event(*w, device, now);
-      return write_record("ankle_rehab_SafetyEvent", sample);
-    }
-    if (const auto* s = std::get_if<session::SessionStateNotice>(&n)) {
-      track_session(s->session_id);
-      auto sample = session_state(*s, device, now);
-      return write_record("ankle_rehab_SessionState", sample);
-    }
-    if (const auto* r = std::get_if<session::RepetitionNotice>(&n)) {
-      track_session(r->session.id);
-      auto sample = repetition_report(*r, device);
-      return write_record("ankle_rehab_RepetitionReport", sample);
-    }
-    if (const auto* m = std::get_if<session::SummaryNotice>(&n)) {
-      track_session(m->session.id);
-      auto sample = session_summary(*m, device);
-      return write_record("ankle_rehab_SessionSummary", sample);
-    }
-    if (const auto* a = std::get_if<session::AssessmentNotice>(&n)) {
-      track_session(a->session.id);
-      auto sample = assessment(*a, device);
-      return write_record("ankle_rehab_Assessment", sample);
-    }
-    if (const auto* a = std::get_if<session::ActiveNotice>(&n)) {
-      track_session(a->session.id);
-      auto sample = strength_report(*a, device);
-      return write("ankle_rehab_StrengthReport", sample);
-    }
+    (void)for_record(n, identity.device_id, now, [this](const char* topic, auto& sample) {
+      if constexpr (!std::is_same_v<std::remove_cvref_t<decltype(sample)>,
+                                    ankle_rehab::SafetyEvent>)
+        track_session(sample.session_id());
+      write(topic, sample);
+    });
   }
 
   void on_telemetry(const session::TelemetryNotice& t, double now) {
@@ -269,6 +243,7 @@ struct DdsPublisher::Impl {
   std::deque<std::int64_t> sessions;
   std::atomic<std::uint64_t> written{0}, errors{0};
   std::unique_ptr<OutboxLink> outbox_link;  ///< with a store only; its reader goes first
+  std::unique_ptr<ClinicLink> clinic_link;  ///< with a store only
 };
 
 DdsPublisher::DdsPublisher(const DdsOptions& options, DeviceIdentity identity, Outbox* outbox)

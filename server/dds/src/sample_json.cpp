@@ -4,6 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ankle/core/limits.hpp"
+#include "ankle/core/plan.hpp"
 #include "codec.hpp"
 
 namespace ankle::dds {
@@ -57,6 +59,24 @@ std::string sample_json(const T& sample) {
   return to_json(sample).dump();
 }
 
+std::string assessment_record_json(const ankle_rehab::Assessment& sample,
+                                   const store::AssessmentResult& result) {
+  nlohmann::json j = to_json(sample);
+  nlohmann::json curves = nlohmann::json::object();
+  for (std::size_t i = 0; i < 2; ++i) {
+    if (result.curves[i].empty()) continue;
+    nlohmann::json points = nlohmann::json::array();
+    for (const store::CurvePointDeg& p : result.curves[i])
+      points.push_back({p.angle_deg, p.resistance_nm});
+    // Named as the sample's directions are (idl_mapping.cpp).
+    const core::Limit direction =
+        core::rom_direction(core::axis_of(result.motion), i == 0 ? 1 : -1);
+    curves[std::string(core::to_string(direction))] = std::move(points);
+  }
+  j["curves"] = std::move(curves);
+  return j.dump();
+}
+
 template std::string sample_json(const ankle_rehab::DeviceIdentity&);
 template std::string sample_json(const ankle_rehab::DeviceIdentity2&);
 template std::string sample_json(const ankle_rehab::DeviceState&);
@@ -73,5 +93,6 @@ template std::string sample_json(const ankle_rehab::SafetyEvent&);
 template std::string sample_json(const ankle_rehab::Heartbeat&);
 template std::string sample_json(const ankle_rehab::OutboxRecord&);
 template std::string sample_json(const ankle_rehab::OutboxAck&);
+template std::string sample_json(const ankle_rehab::ClinicPatient&);
 
 }  // namespace ankle::dds

@@ -111,27 +111,40 @@ const std::vector<std::string>& DdsSubscriber::refused_topics() const noexcept {
 
 DdsSubscriber::~DdsSubscriber() = default;
 
-struct OutboxAcknowledger::Impl {
-  explicit Impl(DdsSubscriber::Impl& s) : participant(s.participant) {
+namespace {
+
+/// A writer of one of the records service's own topics on a subscriber's participant; throws
+/// with `refused` when the permissions do not grant publishing it.
+struct RecordsTopicWriter {
+  RecordsTopicWriter(Participant& p, const char* topic, const char* refused) : participant(p) {
     publisher = participant.get().create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
     if (publisher == nullptr) throw std::runtime_error("DDS publisher could not be created");
-    writer = publisher->create_datawriter_with_profile(&participant.topic(kTopic), kTopic);
+    writer = publisher->create_datawriter_with_profile(&participant.topic(topic), topic);
     if (writer == nullptr) {
       (void)participant.get().delete_publisher(publisher);
-      throw std::runtime_error(
-          "no DDS writer of ankle_rehab_OutboxAck: the permissions do not let this participant "
-          "acknowledge the robots' records (is it the records role's directory?)");
+      throw std::runtime_error(refused);
     }
   }
-  ~Impl() {
+  ~RecordsTopicWriter() {
     (void)publisher->delete_contained_entities();
     (void)participant.get().delete_publisher(publisher);
   }
-  static constexpr const char* kTopic = "ankle_rehab_OutboxAck";
-  static constexpr std::size_t kBound = 256;  // the IDL's sequence bound
+  RecordsTopicWriter(const RecordsTopicWriter&) = delete;
+  RecordsTopicWriter& operator=(const RecordsTopicWriter&) = delete;
   Participant& participant;
   fdds::Publisher* publisher = nullptr;
   fdds::DataWriter* writer = nullptr;
+};
+
+}  // namespace
+
+struct OutboxAcknowledger::Impl {
+  explicit Impl(DdsSubscriber::Impl& s)
+      : out(s.participant, "ankle_rehab_OutboxAck",
+            "no DDS writer of ankle_rehab_OutboxAck: the permissions do not let this participant "
+            "acknowledge the robots' records (is it the records role's directory?)") {}
+  static constexpr std::size_t kBound = 256;  // the IDL's sequence bound
+  RecordsTopicWriter out;
 };
 
 OutboxAcknowledger::OutboxAcknowledger(DdsSubscriber& subscriber)
@@ -150,9 +163,32 @@ bool OutboxAcknowledger::acknowledge(const std::string& device_id,
     const std::size_t end = std::min(seqs.size(), i + Impl::kBound);
     for (std::size_t j = i; j < end; ++j)
       ack.seqs().push_back(static_cast<std::uint64_t>(seqs[j]));
-    all = impl_->writer->write(&ack) && all;
+    all = impl_->out.writer->write(&ack) && all;
   }
   return all;
+}
+
+struct ClinicPatientPublisher::Impl {
+  explicit Impl(DdsSubscriber::Impl& s)
+      : out(s.participant, "ankle_rehab_ClinicPatient",
+            "no DDS writer of ankle_rehab_ClinicPatient: the permissions do not let this "
+            "participant publish the clinic's patients (is it the records role's directory?)") {}
+  RecordsTopicWriter out;
+};
+
+ClinicPatientPublisher::ClinicPatientPublisher(DdsSubscriber& subscriber)
+    : impl_(std::make_unique<Impl>(*subscriber.impl_)) {}
+
+ClinicPatientPublisher::~ClinicPatientPublisher() = default;
+
+bool ClinicPatientPublisher::publish(const std::string& origin_instance, std::int64_t local_id,
+                                     const std::string& pseudonym, const std::string& record_json) {
+  ankle_rehab::ClinicPatient p;
+  p.origin_instance(origin_instance);
+  p.local_id(local_id);
+  p.pseudonym(pseudonym);
+  p.record_json(record_json);
+  return impl_->out.writer->write(&p);
 }
 
 }  // namespace ankle::dds

@@ -63,7 +63,12 @@ DeviceStack::DeviceStack(const DeviceOptions& o)
     line.insert(line.end(), identity.begin(), identity.end());
     log::write(log::Level::info, "node_identified", line);
   }
-  log::info("device_booted", {{"boot_s", boot_s_}, {"bus_load", master_->bus_load()}});
+  // A drive without its own effort leaves a frozen load cell unseen while its leg stands
+  // still: said here, and active programs are refused (docs/safety.md).
+  const std::string no_effort = canopen::legs_without_effort(o.bus);
+  log::info("device_booted", {{"boot_s", boot_s_},
+                              {"bus_load", master_->bus_load()},
+                              {"effort", no_effort.empty() ? "all" : "missing:" + no_effort}});
   control::EngineConfig engine_config;
   // The simulated drives' stiffness is known; hardware's drives hold their position (their
   // loops integrate), so nothing is compensated there.
@@ -118,6 +123,16 @@ void DeviceStack::inject_after(sim::FaultSpec fault, double after_s) {
     runner_->inspect([&now](const sim::SimDevice& d) { now = d.time_s(); });
     fault.at_s = now + after_s;
     runner_->inject(fault);
+  }
+}
+
+void DeviceStack::relax_sim_patient() {
+  if (!simulated_) return;
+  if (stepper_) {
+    const std::lock_guard lock(sim_mutex_);
+    stepper_->device().relax_patient();
+  } else {
+    runner_->modify([](sim::SimDevice& d) { d.relax_patient(); });
   }
 }
 

@@ -26,6 +26,12 @@ Enum choice(const json& a, const char* field, Enum fallback, Parse parse, const 
   return *v;
 }
 
+// A setting given in degrees, as given: the radians it is kept in gave 30 °/s back as
+// 29.999999999999996.
+double setting_deg(double rad) {
+  return std::round(core::rad_to_deg(rad) * 1e9) / 1e9;
+}
+
 double degrees(const json& a, const char* field, double fallback_rad) {
   // Wide bounds here (a number at all); core::ActiveProgram says the patient's range in words.
   return core::deg_to_rad(number(a, field, -1000.0, 1000.0, false, core::rad_to_deg(fallback_rad)));
@@ -70,8 +76,8 @@ void admittance_from_json(const json& a, core::ActiveSpec& s) {
 
 // The range of an isotonic or isokinetic program, with the same names in both.
 json range_fields(double positive_rad, double negative_rad, int repetitions) {
-  return {{"positive_deg", core::rad_to_deg(positive_rad)},
-          {"negative_deg", core::rad_to_deg(negative_rad)},
+  return {{"positive_deg", setting_deg(positive_rad)},
+          {"negative_deg", setting_deg(negative_rad)},
           {"repetitions", repetitions}};
 }
 
@@ -90,7 +96,7 @@ json admittance_spec(const core::ActiveSpec& s) {
     const core::AssistSpec& i = s.assist;
     j = dynamics(i.dynamics);
     j.update({{"plan", plan_spec(i.plan)},
-              {"behind_deg", core::rad_to_deg(i.behind_rad)},
+              {"behind_deg", setting_deg(i.behind_rad)},
               {"min_stiffness_nm_rad", i.min_stiffness_nm_rad},
               {"max_stiffness_nm_rad", i.max_stiffness_nm_rad},
               {"adapt_per_s", i.adapt_per_s}});
@@ -150,7 +156,7 @@ json active_spec(const core::ActiveSpec& s) {
     j.update(admittance_spec(s));
   } else if (s.kind == core::ActiveKind::isometric) {
     const core::IsometricSpec& i = s.isometric;
-    j.update({{"angle_deg", core::rad_to_deg(i.angle_rad)},
+    j.update({{"angle_deg", setting_deg(i.angle_rad)},
               {"contractions_per_direction", i.contractions_per_direction},
               {"contraction_s", i.contraction_s},
               {"rest_s", i.rest_s},
@@ -158,7 +164,7 @@ json active_spec(const core::ActiveSpec& s) {
   } else {
     const core::IsokineticSpec& k = s.isokinetic;
     j.update(range_fields(k.positive_rad, k.negative_rad, k.repetitions));
-    j.update({{"speed_deg_s", core::rad_to_deg(k.speed_rad_s)},
+    j.update({{"speed_deg_s", setting_deg(k.speed_rad_s)},
               {"rest_s", k.rest_s},
               {"positive_stroke", core::to_string(k.positive_stroke)},
               {"negative_stroke", core::to_string(k.negative_stroke)}});

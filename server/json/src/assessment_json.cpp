@@ -143,4 +143,25 @@ store::AssessmentResult assessment_result_from_doc(const json& doc) {
   return r;
 }
 
+store::AssessmentResult assessment_result_from_sample(const json& sample) {
+  const auto motion = core::motion_from_string(sample.at("motion").get<std::string>());
+  if (!motion) throw std::invalid_argument("unknown motion in an assessment sample");
+  json directions = json::array();
+  for (const json& d : sample.at("directions")) {
+    // The sample names each direction (server/dds's idl_mapping.cpp), the document signs it.
+    const std::string name = d.at("direction").get<std::string>();
+    const int sign = name == direction_name(*motion, 1) ? 1 : -1;
+    directions.push_back({{"sign", sign},
+                          {"reached_deg", d.at("reached_deg")},
+                          {"resistance_nm", d.at("resistance_nm")},
+                          {"stop", d.at("stop")}});
+  }
+  return assessment_result_from_doc({{"motion", sample.at("motion")},
+                                     {"torque_threshold_nm", sample.at("torque_threshold_nm")},
+                                     {"speed_deg_s", sample.at("speed_deg_s")},
+                                     {"outcome", sample.at("outcome")},
+                                     {"directions", std::move(directions)},
+                                     {"curves", sample.value("curves", json::object())}});
+}
+
 }  // namespace ankle::json

@@ -96,7 +96,9 @@ nlohmann::json loop_stats(const control::LoopStats& s) {
           {"jitter_p99_us", s.jitter_p99_us},
           {"jitter_p999_us", s.jitter_p999_us},
           {"jitter_max_us", s.jitter_max_us},
-          {"cycle_max_us", s.cycle_max_us}};
+          {"cycle_max_us", s.cycle_max_us},
+          {"cycle_p50_us", s.cycle_p50_us},
+          {"cycle_p99_us", s.cycle_p99_us}};
 }
 
 }  // namespace ankle::json

@@ -210,15 +210,32 @@ std::vector<json> active_observations(const ObservationContext& c) {
   return out;
 }
 
+// A switch, so that a new session kind without its words fails to compile (-Wswitch) instead
+// of failing the patient's whole export (isotonic, assist-as-needed and active range once did).
+std::string_view procedure_text(store::SessionKind kind) {
+  switch (kind) {
+    case store::SessionKind::therapy:
+      return "Passive range of motion training on the ankle robot";
+    case store::SessionKind::assessment:
+      return "Passive range of motion assessment on the ankle robot";
+    case store::SessionKind::isometric:
+      return "Isometric strength training on the ankle robot";
+    case store::SessionKind::isokinetic:
+      return "Isokinetic strength training on the ankle robot";
+    case store::SessionKind::isotonic:
+      return "Isotonic (active-resistive) training on the ankle robot";
+    case store::SessionKind::assist_as_needed:
+      return "Assist-as-needed training on the ankle robot";
+    case store::SessionKind::active_rom:
+      return "Active range of motion test on the ankle robot";
+  }
+  return "Training on the ankle robot";
+}
+
 json procedure(const ObservationContext& c, const std::string& device_id) {
   const store::Session& s = c.session;
   const std::string kind(store::to_string(s.kind));
-  static constexpr std::array<std::string_view, 4> kProcedureText{
-      "Passive range of motion training on the ankle robot",
-      "Passive range of motion assessment on the ankle robot",
-      "Isometric strength training on the ankle robot",
-      "Isokinetic strength training on the ankle robot"};
-  const std::string text(kProcedureText.at(static_cast<std::size_t>(s.kind)));
+  const std::string text(procedure_text(s.kind));
   json p = {{"resourceType", "Procedure"},
             {"identifier", json::array({{{"system", "urn:ankle-rehab:" + device_id + ":session"},
                                          {"value", std::to_string(s.id)}}})},
@@ -269,7 +286,6 @@ std::string fhir_instant(double unix_s) {
 json fhir_bundle(const FhirExport& e) {
   const std::string patient_key = "patient/" + std::to_string(e.patient.id);
   const std::string patient_urn = urn_uuid(e.device_id, patient_key);
-  const std::string device_urn = urn_uuid(e.device_id, "device");
   json entries = json::array();
   const auto add = [&](const std::string& urn, json resource) {
     entries.push_back({{"fullUrl", urn}, {"resource", std::move(resource)}});
@@ -280,25 +296,28 @@ json fhir_bundle(const FhirExport& e) {
        {"identifier", json::array({{{"system", "urn:ankle-rehab:" + e.device_id + ":pseudonym"},
                                     {"value", e.patient.pseudonym}}})},
        {"active", true}});
-  add(device_urn,
-      {{"resourceType", "Device"},
-       {"identifier",
-        json::array({{{"system", "urn:ankle-rehab:device-id"}, {"value", e.device_id}}})},
-       {"status", "active"},
-       {"deviceName", json::array({{{"name", "3-UPRU/S parallel ankle rehabilitation robot"},
-                                    {"type", "user-friendly-name"}}})},
-       {"version", json::array({{{"value", "ankled " + e.software_version}}})}});
+  // Each robot's records by its own identifiers: a session has the same uuid in the clinic's
+  // export as in its robot's.
+  for (const FhirDevice& d : e.devices)
+    add(urn_uuid(d.device_id, "device"),
+        {{"resourceType", "Device"},
+         {"identifier",
+          json::array({{{"system", "urn:ankle-rehab:device-id"}, {"value", d.device_id}}})},
+         {"status", "active"},
+         {"deviceName", json::array({{{"name", "3-UPRU/S parallel ankle rehabilitation robot"},
+                                      {"type", "user-friendly-name"}}})},
+         {"version", json::array({{{"value", "ankled " + d.software_version}}})}});
   for (const store::Session& s : e.sessions) {
+    const std::string& robot = s.robot.empty() ? e.device_id : s.robot;
     const std::string key = "session/" + std::to_string(s.id);
-    const ObservationContext c{s, patient_urn, urn_uuid(e.device_id, key), device_urn};
-    add(c.procedure_urn, procedure(c, e.device_id));
+    const ObservationContext c{s, patient_urn, urn_uuid(robot, key), urn_uuid(robot, "device")};
+    add(c.procedure_urn, procedure(c, robot));
     std::vector<json> observations = s.kind == store::SessionKind::assessment
                                          ? assessment_observations(c)
                                      : store::is_active(s.kind) ? active_observations(c)
                                                                 : therapy_observations(c);
     for (std::size_t i = 0; i < observations.size(); ++i)
-      add(urn_uuid(e.device_id, key + "/observation/" + std::to_string(i)),
-          std::move(observations[i]));
+      add(urn_uuid(robot, key + "/observation/" + std::to_string(i)), std::move(observations[i]));
   }
   return {{"resourceType", "Bundle"},
           {"identifier",

@@ -63,6 +63,7 @@ json session_fields(const store::Session& s) {
             {"stopped_by", s.stopped_by},
             {"continues_session_id", optional_id(s.continues_session_id)},
             {"continued_by_session_id", optional_id(s.continued_by_session_id)}};
+  if (!s.robot.empty()) j["robot"] = s.robot;
   if (s.plan) j["plan"] = plan_spec(*s.plan);
   if (s.assessment) j["assessment"] = assessment_spec(*s.assessment);
   if (s.active) j["active"] = active_spec(*s.active);
@@ -105,6 +106,18 @@ json plan_record(const store::PlanRecord& p) {
           {"patient_id", p.patient_id},
           {"plan", plan_spec(p.plan)},
           {"created_at", p.created_at}};
+}
+
+void clinical_details_from_sample(const json& details, store::Session& s) {
+  if (!details.is_object()) return;
+  if (details.contains("side") && details["side"].is_string())
+    s.side = core::side_from_string(details["side"].get<std::string>()).value_or(s.side);
+  if (details.contains("notes") && details["notes"].is_string())
+    s.notes.notes = details["notes"].get<std::string>();
+  for (const auto& [field, target] : {std::pair{"pain_before", &s.notes.pain_before},
+                                      std::pair{"pain_after", &s.notes.pain_after}})
+    if (details.contains(field) && details[field].is_number_integer())
+      *target = details[field].get<int>();
 }
 
 json session(const store::Session& s) {

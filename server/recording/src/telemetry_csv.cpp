@@ -23,7 +23,8 @@ TelemetryRow recorded_row(const control::TelemetrySample& s, int axis, double t0
   }
   row.torque_nm = s.torque_nm[a];
   static constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
-  row.resistance_nm = s.assessment_sign != 0 ? s.resistance_nm : kNone;
+  // An assessment's measured resistance, or the resistance an isotonic program is set to.
+  row.resistance_nm = s.assessment_sign != 0 || s.resisting ? s.resistance_nm : kNone;
   row.patient_torque_nm = s.active ? s.patient_torque_nm : kNone;
   row.state = std::string(control::to_string(s.state));
   if (s.active) {

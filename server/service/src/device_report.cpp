@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "ankle/core/units.hpp"
 #include "ankle/device/log.hpp"
 
 namespace ankle::daemon {
@@ -20,14 +21,22 @@ void log_safety_event(const canopen::Master& master, const safety::SafetyEvent& 
     node = e.cob_id & 0x7F;
   else if (e.leg >= 0)
     node = master.node_of(e.leg);
-  log::warn("safety", {{"kind", std::string(safety::to_string(e.kind))},
-                       {"action", std::string(safety::to_string(e.action))},
-                       {"leg", record.leg ? std::to_string(*record.leg) : std::string()},
-                       {"node", node},
-                       number("value", record.value),
-                       number("limit", record.limit),
-                       {"unit", record.unit},
-                       {"cob_id", e.cob_id != 0 ? canopen::hex32(e.cob_id) : std::string()}});
+  log::warn("safety",
+            {{"kind", std::string(safety::to_string(e.kind))},
+             {"action", std::string(safety::to_string(e.action))},
+             {"leg", record.leg ? std::to_string(*record.leg) : std::string()},
+             {"node", node},
+             number("value", record.value),
+             number("limit", record.limit),
+             {"unit", record.unit},
+             {"cob_id", e.cob_id != 0 ? canopen::hex32(e.cob_id) : std::string()},
+             // What the check read at the trip, to explain it (docs/safety.md).
+             number("cycle_ms", e.inputs.cycle_s * 1e3),
+             number("measured_deg_s", core::rad_to_deg(e.inputs.measured_rate_rad_s)),
+             number("commanded_deg_s", core::rad_to_deg(e.inputs.commanded_rate_rad_s)),
+             number("measured_accel_deg_s2", core::rad_to_deg(e.inputs.measured_accel_rad_s2)),
+             number("expected_accel_deg_s2", core::rad_to_deg(e.inputs.expected_accel_rad_s2)),
+             number("force_n", e.inputs.force_n)});
 }
 
 }  // namespace ankle::daemon

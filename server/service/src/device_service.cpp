@@ -21,13 +21,18 @@ constexpr double kPublishHz = 100.0;
 }  // namespace
 
 DeviceService::DeviceService(const DeviceOptions& device, const control::LoopOptions& loop,
-                             store::Store& store)
+                             store::Store& store, std::vector<Listener> listeners,
+                             ClinicRecords clinic_records)
     : limits_(device.limits),
       loop_rate_hz_(device.rate_hz),
+      legs_without_effort_(canopen::legs_without_effort(device.bus)),
       simulated_(device.can_uri.empty()),
       kinematics_(device.geometry),
       notifier_(std::make_unique<Notifier>()),
-      store_sink_(std::make_unique<StoreSink>(store, *notifier_, [this] { return now_s(); })) {
+      store_sink_(std::make_unique<StoreSink>(
+          store, *notifier_, [this] { return now_s(); }, std::move(clinic_records))) {
+  for (Listener& l : listeners)
+    (void)notifier_->subscribe(std::move(l));
   try {
     stack_ = std::make_unique<DeviceStack>(device);
   } catch (const canopen::BootError& e) {
@@ -190,6 +195,8 @@ CommandResult DeviceService::start_session(std::int64_t session_id, const Sessio
     changed();
   }
   keepalive();  // the dead-man counts from the start
+  if (stack_)
+    stack_->relax_sim_patient();  // a simulated patient relaxes for the zero, as they are asked to
   const CommandResult started = command(control::CommandKind::start);
   if (!started.accepted) {
     const std::lock_guard lock(mutex_);
@@ -252,6 +259,9 @@ DeviceMetrics DeviceService::metrics() const {
 // --- The monitor's findings, under mutex_ (the hub holds it while it drains).
 
 void DeviceService::notify(session::Notification notification) {
+  // A record's notification follows the sink call that reported it (SessionSink): the store
+  // keeps the record's writes and its outbox row in one transaction before anyone hears of it.
+  store_sink_->record(notification);
   notifier_->post(std::move(notification));
 }
 

@@ -8,14 +8,17 @@ namespace {
 using control::SessionState;
 
 /// Why a session ended, for the history: the hazards of an abort (not the start-up latch,
-/// which was there before it started), a stop, or its completion.
-std::string end_reason(SessionState state, std::uint64_t latched_hazards) {
+/// which was there before it started), an active program's zero that found no rest, a stop, or
+/// its completion.
+std::string end_reason(SessionState state, std::uint64_t latched_hazards, bool not_at_rest) {
   std::string reason;
   if (state == SessionState::aborted) {
     const std::uint64_t restart = std::uint64_t{1}
                                   << static_cast<unsigned>(safety::Hazard::restart);
     for (const auto& h : json::hazard_names(latched_hazards & ~restart))
       reason += (reason.empty() ? "" : ",") + h.get<std::string>();
+  } else if (state == SessionState::stopped && not_at_rest) {
+    reason = "not_at_rest";
   } else if (state == SessionState::stopped) {
     reason = "stop";
   } else if (state == SessionState::completed) {
@@ -163,7 +166,7 @@ void SessionMonitor::finish() {
   const MonitoredSession& a = *active_;
   const double elapsed_s = latest_.t_s - a.started_t_s;
   const double ended_unix_s = unix_at(latest_.t_s);
-  const std::string reason = end_reason(a.state, latest_.latched_hazards);
+  const std::string reason = end_reason(a.state, latest_.latched_hazards, latest_.not_at_rest);
   sink_.finished(a, reason, elapsed_s, ended_unix_s);
   const SessionEnd end{a.context(), ended_unix_s, elapsed_s, reason};
   if (a.info.assessment) {

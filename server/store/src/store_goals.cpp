@@ -75,11 +75,19 @@ Goal Store::add_goal(const Goal& goal) {
                 "due_date, note, created_by, created_at) VALUES(?,?,?,?,?,?,?,?,?)");
   Goal out = goal;
   out.created_at = goal.created_at > 0.0 ? goal.created_at : unix_now();
-  ins.bind_all(goal.patient_id, std::string(core::to_string(goal.direction)),
-               std::string(core::to_string(goal.side)), goal.target_deg, goal.target_torque_nm,
-               goal.due_date, goal.note, goal.created_by, out.created_at)
-      .run();
-  out.id = sqlite3_last_insert_rowid(db_);
+  exec("BEGIN");
+  try {
+    ins.bind_all(goal.patient_id, std::string(core::to_string(goal.direction)),
+                 std::string(core::to_string(goal.side)), goal.target_deg, goal.target_torque_nm,
+                 goal.due_date, goal.note, goal.created_by, out.created_at)
+        .run();
+    out.id = sqlite3_last_insert_rowid(db_);
+    detail::record_patient_change(db_, goal.patient_id, goal.created_by);
+    exec("COMMIT");
+  } catch (...) {
+    rollback();
+    throw;
+  }
   return out;
 }
 
@@ -106,8 +114,17 @@ std::vector<Goal> Store::goals(std::int64_t patient_id) {
 bool Store::delete_goal(std::int64_t patient_id, std::int64_t goal_id) {
   const std::lock_guard lock(mutex_);
   Statement del(db_, "DELETE FROM goals WHERE id = ? AND patient_id = ?");
-  del.bind_all(goal_id, patient_id).run();
-  return sqlite3_changes(db_) > 0;
+  exec("BEGIN");
+  try {
+    del.bind_all(goal_id, patient_id).run();
+    const bool deleted = sqlite3_changes(db_) > 0;
+    if (deleted) detail::record_patient_change(db_, patient_id, "");
+    exec("COMMIT");
+    return deleted;
+  } catch (...) {
+    rollback();
+    throw;
+  }
 }
 
 }  // namespace ankle::store

@@ -159,4 +159,38 @@ Patient read_patient(std::int64_t id, const std::string& text);
 /// Adds the limits of `p` to its history; the caller holds the store's lock (store_limits.cpp).
 void insert_limit_change(sqlite3* db, const Patient& p, const LimitOrigin& origin);
 
+/// Appends a record to the clinic's outbox; its sequence number. The caller holds the store's
+/// lock, in the record's transaction where it has one (store_outbox.cpp).
+std::int64_t insert_outbox(sqlite3* db, const std::string& topic, const std::string& sample);
+
+/// The outbox topic of a patient's clinic record (docs/clinic.md): outbox-only, no DDS topic.
+inline constexpr const char* kPatientChangeTopic = "clinic_patient_change";
+/// Puts the patient's clinic record into the outbox when a field the clinic keeps changed since
+/// the record sent before (store_clinic.cpp); the caller holds the store's lock, in the
+/// change's transaction.
+void record_patient_change(sqlite3* db, std::int64_t patient_id, const std::string& changed_by);
+/// The outbox topic of a therapist's confirmation that a patient here and one of the same
+/// pseudonym from another robot are one person (store_clinic_same.cpp).
+inline constexpr const char* kSamePersonTopic = "clinic_patient_same_person";
+/// Puts a therapist's confirmation that the patient and the clinic patient `other` are one
+/// person into the outbox, stamped by this store's clinic clock (store_clinic.cpp); the caller
+/// holds the store's lock, in its transaction.
+void record_same_person(sqlite3* db, std::int64_t patient_id, const ClinicPatientRef& other,
+                        const std::string& changed_by);
+
+/// The outbox topic of a session's side, notes and pain (docs/clinic.md): outbox-only.
+inline constexpr const char* kSessionNotesTopic = "session_notes";
+/// Puts the session's side, notes and pain into the outbox (store_session_notes.cpp); the
+/// caller holds the store's lock, in the change's transaction.
+void record_session_notes(sqlite3* db, std::int64_t session_id);
+
+/// This store's instance (its uuid); the caller holds the store's mutex.
+std::string store_instance(sqlite3* db);
+/// The patient here of the clinic id (origin_instance, local_id) (docs/clinic.md): one of
+/// this store's own (`instance`) by its id, else the one imported with that id; none when there
+/// is none (store_clinic_history.cpp).
+std::optional<std::int64_t> clinic_patient_here(sqlite3* db, const std::string& instance,
+                                                const std::string& origin_instance,
+                                                std::int64_t local_id);
+
 }  // namespace ankle::store::detail

@@ -80,6 +80,7 @@ Patient Store::add_patient(const Patient& patient, const LimitOrigin& origin) {
     Patient out = patient;
     out.id = sqlite3_last_insert_rowid(db_);
     detail::insert_limit_change(db_, out, origin);
+    detail::record_patient_change(db_, out.id, origin.username);
     exec("COMMIT");
     return out;
   } catch (...) {
@@ -124,6 +125,7 @@ std::optional<Patient> Store::update_patient(std::int64_t id, const Patient& pat
     Patient out = patient;
     out.id = id;
     if (limits_changed) detail::insert_limit_change(db_, out, *limits_changed);
+    detail::record_patient_change(db_, id, limits_changed ? limits_changed->username : "");
     exec("COMMIT");
     return out;
   } catch (...) {
@@ -169,10 +171,21 @@ std::int64_t detail::insert_session(sqlite3* db, std::int64_t patient_id,
   // sessions.kind (schema 4) holds therapy or assessment only: an active session is
   // "therapy" there, its kind in program_kind.
   const SessionKind legacy = kind == SessionKind::assessment ? kind : SessionKind::therapy;
-  ins.bind_all(patient_id, program, std::string(to_string(legacy)), std::string(to_string(kind)),
-               now, now, std::string(core::to_string(side)))
-      .run();
-  return sqlite3_last_insert_rowid(db);
+  // A savepoint: the session and its outbox record in one transaction, the caller's if any.
+  Statement(db, "SAVEPOINT insert_session").run();
+  try {
+    ins.bind_all(patient_id, program, std::string(to_string(legacy)), std::string(to_string(kind)),
+                 now, now, std::string(core::to_string(side)))
+        .run();
+    const std::int64_t id = sqlite3_last_insert_rowid(db);
+    record_session_notes(db, id);
+    Statement(db, "RELEASE insert_session").run();
+    return id;
+  } catch (...) {
+    sqlite3_exec(db, "ROLLBACK TO insert_session; RELEASE insert_session", nullptr, nullptr,
+                 nullptr);
+    throw;
+  }
 }
 
 using detail::insert_session;
@@ -331,16 +344,22 @@ void Store::set_assessment_result(std::int64_t session_id, const AssessmentResul
 
 void Store::set_session_notes(std::int64_t id, const SessionNotes& notes) {
   const std::lock_guard lock(mutex_);
-  Statement up(db_,
-               "UPDATE sessions SET notes = ?, pain_before = ?, pain_after = ?, updated_at = ? "
-               "WHERE id = ?");
-  up.bind_all(notes.notes, notes.pain_before, notes.pain_after, unix_now(), id).run();
+  in_transaction([&] {
+    Statement up(db_,
+                 "UPDATE sessions SET notes = ?, pain_before = ?, pain_after = ?, updated_at = ? "
+                 "WHERE id = ?");
+    up.bind_all(notes.notes, notes.pain_before, notes.pain_after, unix_now(), id).run();
+    detail::record_session_notes(db_, id);
+  });
 }
 
 void Store::set_session_side(std::int64_t id, core::Side side) {
   const std::lock_guard lock(mutex_);
-  Statement up(db_, "UPDATE sessions SET side = ?, updated_at = ? WHERE id = ?");
-  up.bind_all(std::string(core::to_string(side)), unix_now(), id).run();
+  in_transaction([&] {
+    Statement up(db_, "UPDATE sessions SET side = ?, updated_at = ? WHERE id = ?");
+    up.bind_all(std::string(core::to_string(side)), unix_now(), id).run();
+    detail::record_session_notes(db_, id);
+  });
 }
 
 void Store::set_session_end_reason(std::int64_t id, const std::string& end_reason) {

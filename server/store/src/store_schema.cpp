@@ -11,7 +11,7 @@ namespace ankle::store::detail {
 namespace {
 
 // Each migration takes the schema from version i to i + 1; never edit a released one.
-constexpr std::array<const char*, 17> kAllMigrations = {R"sql(
+constexpr std::array<const char*, 19> kAllMigrations = {R"sql(
 CREATE TABLE users(
   id INTEGER PRIMARY KEY,
   name TEXT NOT NULL UNIQUE,
@@ -269,6 +269,52 @@ CREATE TABLE outbox(
   topic TEXT NOT NULL,
   sample TEXT NOT NULL,
   created_at REAL NOT NULL);
+)sql",
+                                                        R"sql(
+-- Patients across the clinic's robots (docs/clinic.md, issue 29): the clinic's hybrid logical
+-- clock (its state: physical ms and counter; the instance is the store's), each patient's
+-- clinic id (the store instance that registered them and their id there; NULL: this store,
+-- by its own id) and the clinic record last sent of them (JSON: the fields the next change is
+-- compared with and the stamp of the limits, which the next change of them names as seen).
+CREATE TABLE clinic_clock(
+  id INTEGER PRIMARY KEY CHECK(id = 1),
+  physical_ms INTEGER NOT NULL,
+  counter INTEGER NOT NULL);
+INSERT INTO clinic_clock(id, physical_ms, counter) VALUES(1, 0, 0);
+ALTER TABLE patients ADD COLUMN clinic_origin TEXT;
+ALTER TABLE patients ADD COLUMN clinic_local_id INTEGER;
+ALTER TABLE patients ADD COLUMN clinic_state TEXT;
+-- A raise of a patient's limits from the clinic, held until a therapist here confirms it.
+CREATE TABLE clinic_pending_raises(
+  patient_id INTEGER PRIMARY KEY REFERENCES patients(id),
+  doc TEXT NOT NULL,
+  raised TEXT NOT NULL,
+  limits_hlc TEXT NOT NULL,
+  received_at REAL NOT NULL);
+-- Limits the clinic brought (a lowering at once, a raise once confirmed): source "clinic".
+-- SQLite cannot change a CHECK: the column is copied aside, as sessions.program_kind was.
+ALTER TABLE limit_changes ADD COLUMN source_copy TEXT;
+UPDATE limit_changes SET source_copy = source;
+ALTER TABLE limit_changes DROP COLUMN source;
+ALTER TABLE limit_changes ADD COLUMN source TEXT NOT NULL DEFAULT 'edited'
+  CHECK(source IN ('created','edited','assessment','restored','migrated','clinic'));
+UPDATE limit_changes SET source = source_copy;
+ALTER TABLE limit_changes DROP COLUMN source_copy;
+)sql",
+                                                        R"sql(
+-- A patient's history from the clinic's other robots (docs/clinic.md, "History from every
+-- robot"): their session summaries and assessments as the records service sent them
+-- (ClinicPatient's `history`), read-only, replaced at each import; `doc` is the robot's DDS
+-- sample's JSON (an assessment's with its curves).
+CREATE TABLE clinic_history(
+  patient_id INTEGER NOT NULL REFERENCES patients(id) ON DELETE CASCADE,
+  kind TEXT NOT NULL CHECK(kind IN ('session','assessment')),
+  store_instance TEXT NOT NULL,
+  device_id TEXT NOT NULL,
+  session_id INTEGER NOT NULL,
+  started_at REAL,
+  doc TEXT NOT NULL,
+  PRIMARY KEY(patient_id, kind, store_instance, session_id));
 )sql",
                                                         R"sql(
 -- GET /sessions/{id} reads its safety events by session: without an index each read scanned

@@ -40,6 +40,9 @@ class ActiveMotion {
     double measured_rate_rad_s = 0.0;    ///< on the program's axis
     /// The largest leg force this cycle as a share of the force limit in force.
     double force_share = 0.0;
+    /// At the program's own pace: not paused, nor in a pause's or a resume's ramp. What the
+    /// patient does while the foot is slowed or held is not the stroke's (nor the contraction's).
+    bool full_pace = true;
   };
   struct Output {
     MotionState setpoint;  ///< on the program's axis
@@ -50,6 +53,9 @@ class ActiveMotion {
 
   [[nodiscard]] ActivePhase phase() const noexcept { return phase_; }
   [[nodiscard]] bool done() const noexcept { return phase_ == ActivePhase::done; }
+  /// The zero could not be taken at rest (the patient pushed through every window): the run
+  /// went back to neutral without an exercise, and is not complete.
+  [[nodiscard]] bool not_at_rest() const noexcept { return not_at_rest_; }
   /// The patient's filtered torque on the program's axis (0 until tared).
   [[nodiscard]] double patient_torque_nm() const noexcept;
   [[nodiscard]] const PatientTorqueEstimator& estimator() const noexcept { return estimator_; }
@@ -64,6 +70,8 @@ class ActiveMotion {
 
  private:
   void begin_transfer(double to_rad, ActivePhase next) noexcept;
+  void plan_transfer() noexcept;
+  void brake(double dt_s) noexcept;
   void begin_stroke(int sign) noexcept;
   void begin_rest() noexcept;
   void begin_contraction() noexcept;
@@ -78,10 +86,13 @@ class ActiveMotion {
   ActivePhase phase_ = ActivePhase::done;
   ActivePhase after_transfer_ = ActivePhase::done;
   Transfer transfer_;
+  double transfer_to_rad_ = 0.0;
+  bool braking_ = false;  ///< stopping the foot before the transfer (begin_transfer)
   InteractiveMotion interactive_;
   MotionState state_;
   double phase_t_s_ = 0.0;
   double tare_left_s_ = 0.0;
+  bool not_at_rest_ = false;
   int direction_ = 0;  ///< isometric: index into the program's directions
   int index_ = 0;
   int sign_ = 1;  ///< isometric: push direction; isokinetic: stroke direction

@@ -45,8 +45,10 @@ enum class Side : std::uint8_t { unknown, left, right };
 [[nodiscard]] std::string_view to_string(Side s) noexcept;
 [[nodiscard]] std::optional<Side> side_from_string(std::string_view name) noexcept;
 
-/// The fastest an active mode moves: the device's 30 °/s (SafetyLimits::angular_speed_rad_s).
-inline constexpr double kMaxActiveSpeedRadS = deg_to_rad(30.0);
+/// The fastest isokinetic speed: the admittance's 25 °/s, the device's 30 °/s
+/// (SafetyLimits::angular_speed_rad_s, the supervisor's cap) less the servo's overshoot. At
+/// 30 °/s a relaxed patient's stroke overshot the cap and was stopped as speed_exceeded.
+inline constexpr double kMaxIsokineticSpeedRadS = kAdmittanceSpeedRadS;
 inline constexpr double kMinIsokineticSpeedRadS = deg_to_rad(2.0);
 /// The isokinetic ramps' acceleration: 45 °/s², 75 % of the device's 60 °/s² (room for the
 /// servo's tracking, as a plan's pause ramp keeps 80 %).

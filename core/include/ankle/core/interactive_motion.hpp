@@ -25,6 +25,9 @@ class InteractiveMotion {
     double angle_rad = 0.0;        ///< measured, on the axis
     double rate_rad_s = 0.0;       ///< measured, on the axis
     double force_share = 0.0;      ///< the largest leg force as a share of the limit
+    /// At the program's own pace: not paused, nor in a pause's or a resume's ramp. What the
+    /// patient does while the foot is slowed or held is not the stroke's (nor the contraction's).
+    bool full_pace = true;
   };
   struct Output {
     MotionState setpoint;

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string_view>
 
 #include "ankle/core/geometry.hpp"
@@ -87,6 +88,9 @@ inline constexpr std::size_t kHazardCount = 35;
 /// least (6 ms at 500 Hz, 30 ms at 100 Hz): one or two late answers pass, a load cell that went
 /// quiet does not. SafetyLimits::force_missing_s can only lengthen it.
 inline constexpr std::uint32_t kForceMissingCycles = 3;
+/// load_cell_stuck by the drive's effort: consecutive cycles beyond SafetyLimits::stuck_effort_n
+/// (a single spike of the drive's current measurement is none).
+inline constexpr int kStuckEffortCycles = 5;
 [[nodiscard]] std::string_view to_string(Hazard h) noexcept;
 
 /// What the loop must do; stronger actions include the weaker ones' stop.
@@ -196,6 +200,11 @@ struct SafetyLimits {
   /// least stuck_motion_m is stuck: the force supervision would be blind.
   double stuck_window_s = 0.25;
   double stuck_motion_m = 0.002;
+  /// Standing still (an isometric hold) the leg does not move: a reading that has not changed
+  /// at all while its drive's own effort (Measurements::drive_effort_n) has moved further than
+  /// this from its value at the reading's last change, for kStuckEffortCycles cycles, is stuck
+  /// too. Above twice an actuator's static friction plus the effort's noise (docs/safety.md).
+  double stuck_effort_n = 30.0;
   /// While homing (no patient on the device): the force on a leg, lower than force_n, so that
   /// a leg that meets an obstacle stops before it pushes hard.
   double homing_force_n = 100.0;
@@ -226,6 +235,11 @@ struct Measurements {
   /// drive's first answer (DriveFeedback::force_missed_cycles): force_missing once they span
   /// SafetyLimits::force_missing_s.
   std::array<std::uint32_t, 3> force_missed_cycles{};
+  /// Each leg's axial force as its drive measures it on its own (torque actual 0x6077 through
+  /// the bus description's N per ‰), N, positive = pushed; effort_known false where the drive
+  /// has none mapped or sent none yet. The load cells' plausibility check (load_cell_stuck).
+  std::array<double, 3> drive_effort_n{};
+  std::array<bool, 3> effort_known{};
   /// A PDO of the wrong length is present (the master's PdoLengthFault): which frame, how long
   /// it was and should be, and the leg (−1 for the I/O node).
   bool pdo_length_fault = false;
@@ -323,6 +337,22 @@ enum class Quantity : std::uint8_t {
 [[nodiscard]] std::string_view unit_of(Quantity q) noexcept;  ///< SI symbol, "" for none/node
 [[nodiscard]] Quantity quantity_of(Hazard h) noexcept;
 
+/// What a check read at its trip besides its value and limit, so that a stop can be explained
+/// (the daemon logs it with the event; docs/safety.md, "Why a stop happened"). NaN where the
+/// check has none: the accelerations are the active programs' runaway check's only.
+struct TripInputs {
+  double cycle_s = std::numeric_limits<double>::quiet_NaN();  ///< since the cycle before
+  /// The fastest measured and commanded speed over the pose axes, rad/s.
+  double measured_rate_rad_s = std::numeric_limits<double>::quiet_NaN();
+  double commanded_rate_rad_s = std::numeric_limits<double>::quiet_NaN();
+  /// On the program's axis, through the runaway filter: the measured acceleration and the one
+  /// the servo model expects for the commanded speed, rad/s².
+  double measured_accel_rad_s2 = std::numeric_limits<double>::quiet_NaN();
+  double expected_accel_rad_s2 = std::numeric_limits<double>::quiet_NaN();
+  /// The largest leg force, N (the load that deflects the drives).
+  double force_n = std::numeric_limits<double>::quiet_NaN();
+};
+
 struct SafetyEvent {
   double t_s = 0.0;
   Hazard kind = Hazard::restart;
@@ -333,6 +363,7 @@ struct SafetyEvent {
   Quantity quantity = Quantity::none;
   /// The CAN frame a CANopen event is about (pdo_length: node and PDO), 0 for none.
   std::uint16_t cob_id = 0;
+  TripInputs inputs;
 };
 
 struct Verdict {
@@ -388,11 +419,17 @@ class Supervisor {
   };
   struct StuckWatch {
     double value = 0.0, since_t = 0.0, min_m = 0.0, max_m = 0.0;
-    bool has_value = false;
+    double effort_n = 0.0;  ///< the drive's effort when the reading last changed
+    int effort_away_cycles = 0;
+    bool has_value = false, has_effort = false;
     bool stuck = false;  ///< present until the reading changes
   };
+  /// The load cell of `leg` stuck (load_cell_checks.cpp): its reading `f` unchanged while the
+  /// leg moves, or while its drive's effort changes.
+  void check_stuck(Verdict& v, const Measurements& m, int leg, double f) noexcept;
+  /// `q`: what value and limit measure, where not quantity_of(h).
   void raise(Verdict& v, const Measurements& m, Hazard h, double value, double limit, Action a,
-             int leg = -1, std::uint16_t cob_id = 0) noexcept;
+             int leg = -1, std::uint16_t cob_id = 0, Quantity q = Quantity::none) noexcept;
   /// The active programs' checks (active_checks.cpp).
   void check_active(Verdict& v, const Measurements& m) noexcept;
   /// Homing's rules (homing_checks.cpp).
@@ -428,8 +465,15 @@ class Supervisor {
     core::Vec3 commanded_accel_rad_s2 = core::Vec3::Zero();
     core::Vec3 torque_nm = core::Vec3::Zero();  ///< filtered
     int runaway_cycles = 0;
+    /// The interval the next measurement's samples lie apart (this cycle's dt; 0: unknown) and
+    /// the command the drives followed over it (this cycle's).
+    double sample_dt_s = 0.0;
+    core::Vec3 sample_command_rad_s = core::Vec3::Zero();
   };
   ActiveWatch active_watch_;
+  /// What this cycle's checks read, for the events they raise (SafetyEvent::inputs).
+  TripInputs inputs_;
+  double last_check_t_s_ = std::numeric_limits<double>::quiet_NaN();
   struct HomingWatch {
     bool on = false;
     double started_s = 0.0, last_t = 0.0;

@@ -57,6 +57,18 @@ struct ForceInput {
   double newton_per_unit = 0.1;
 };
 
+/// The drive's own measure of its effort (CiA 402 torque actual 0x6077, i16 in ‰ of the rated
+/// torque 0x6076, or current actual 0x6078), which its current loop measures whatever the load
+/// cell says: the supervisor's witness that a standing leg's load changed (docs/safety.md,
+/// load_cell_stuck). Mapped after the velocity in the velocity TPDO. `newton_per_unit` is the
+/// leg's axial force per unit through the screw (rated torque × 2π / lead × efficiency / 1000 for
+/// 0x6077), positive = the leg pushed; the drive's polarity (DriveUnits::inverted) applies.
+struct EffortInput {
+  ObjectAddress object{0x6077, 0};  // kIndexTorqueActual
+  WireType type = WireType::i16;
+  double newton_per_unit = 1.0;
+};
+
 /// CiA 402 homing (0x6098 method, 0x6099 speeds, 0x609A acceleration, 0x607C offset).
 struct HomingDescription {
   std::int8_t method = 37;  ///< 35/37 current position, 17/18 limit switch, 1/2 + index pulse
@@ -76,6 +88,9 @@ struct DriveDescription {
   /// current position (methods 35/37).
   bool absolute_encoder = true;
   ForceInput force;
+  /// None: the drive's EDS has no effort to map; the boot says so and active programs, whose
+  /// standing legs only the effort can vouch for, are refused (docs/safety.md).
+  std::optional<EffortInput> effort;
   HomingDescription homing;
   /// PDO numbers (1..4): the RPDO with controlword and target, the TPDO with statusword and
   /// position actual, the TPDO with velocity actual.
@@ -106,9 +121,15 @@ struct BusDescription {
 
   /// The simulated device (ankle-sim, the daemon's built-in device) as it is: nodes 1, 2, 3
   /// and 10, 1 µm and 1 µm/s, positive = longer, the load cell 0x2100 (i16, 0.1 N) in TPDO2,
+  /// with velocity actual and torque actual 0x6077 (i16, 1 N of leg force per ‰),
   /// identity vendor 0x00A4C1E0, product 0x192/0x191, revision 1.x, homing method 37.
   [[nodiscard]] static BusDescription simulated();
 };
+
+/// The legs whose drive reports no effort of its own (no EffortInput), "leg2,leg3", or "" when
+/// every drive does: the supervisor cannot see a load cell frozen while such a leg stands still
+/// (docs/safety.md), so active programs are refused on it and the boot says so.
+[[nodiscard]] std::string legs_without_effort(const BusDescription& description);
 
 /// A description that cannot be used: `role` and `key` name what is wrong ("leg2",
 /// "force.index"), what() says why.

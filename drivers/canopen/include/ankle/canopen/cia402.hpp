@@ -11,6 +11,8 @@ inline constexpr std::uint16_t kIndexControlword = 0x6040, kIndexStatusword = 0x
                                kIndexModesOfOperation = 0x6060, kIndexTargetPosition = 0x607A,
                                kIndexPositionActual = 0x6064, kIndexVelocityActual = 0x606C,
                                kIndexLoadCellForce = 0x2100;
+/// 0x6077 torque actual value (i16, ‰ of the rated torque 0x6076): the drive's own effort.
+inline constexpr std::uint16_t kIndexTorqueActual = 0x6077;
 /// 0x6061 modes of operation display (i8), 0x6502 supported drive modes (u32, bit 7: CSP),
 /// 0x60C2 interpolation time period (:01 u8 value, :02 i8 index: value × 10^index s).
 inline constexpr std::uint16_t kIndexModesDisplay = 0x6061, kIndexSupportedDriveModes = 0x6502,

@@ -157,6 +157,7 @@ struct WireScale {
   double m_per_increment = 1e-6;
   double m_s_per_increment = 1e-6;
   double newton_per_unit = 0.1;
+  double newton_per_effort_unit = 0.0;  ///< 0: the drive has no effort mapped
 };
 
 /// A drive's feedback as its TPDOs carry it (the description's wire units), with SI accessors:
@@ -171,6 +172,12 @@ struct DriveFeedback {
     return position_increments * scale.m_per_increment;
   }
   [[nodiscard]] double force_n() const noexcept { return force_units * scale.newton_per_unit; }
+  /// The drive's own effort (EffortInput) as a leg force, N; known once a PDO carried it.
+  std::int32_t effort_units = 0;
+  std::uint64_t effort_count = 0;
+  [[nodiscard]] double effort_n() const noexcept {
+    return effort_units * scale.newton_per_effort_unit;
+  }
   [[nodiscard]] double velocity_m_s() const noexcept {
     return velocity_increments_s * scale.m_s_per_increment;
   }

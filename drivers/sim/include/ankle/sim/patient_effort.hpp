@@ -1,9 +1,11 @@
 // The simulated patient's voluntary effort (docs/training-modes.md, "The simulated patient"): a
 // scripted torque per pose axis that the patient's muscles add to the passive ankle: none, a
 // constant push, a ramp to a maximum with fatigue, a sinusoid, contractions with rests (a patient
-// following a therapist's count), or random bursts (seeded). The device bounds what it delivers
-// to what the legs' force limit allows at the pose (SimDevice, SimConfig::max_leg_force_n).
-// Deterministic: the same script and seed give the same effort at the same time.
+// following a therapist's count), or random bursts (seeded), after an optional relaxed lead-in
+// at each session's start (the zero at rest, docs/training-modes.md). The device bounds what it
+// delivers to what the legs' force limit allows at the pose (SimDevice,
+// SimConfig::max_leg_force_n). Deterministic: the same script and seed give the same effort at the
+// same time.
 #pragma once
 
 #include <array>
@@ -50,7 +52,25 @@ struct EffortScript {
 class PatientEffort {
  public:
   PatientEffort() = default;
-  explicit PatientEffort(const std::array<EffortScript, 3>& scripts);
+  /// `rest_s`: the patient's relaxed lead-in (0 to 60 s; throws std::invalid_argument naming
+  /// rest_s beyond): nothing for rest_s from power-on and from each relax_from(), then the
+  /// scripts, their times counted from the lead-in's end.
+  explicit PatientEffort(const std::array<EffortScript, 3>& scripts, double rest_s = 0.0);
+
+  /// A session starts at `t_s` (device seconds): a patient with a lead-in lets go of what they
+  /// were doing over kLetGoS, relaxes until rest_s after `t_s` (while the program takes its
+  /// zero at rest), then begins their script anew, as one does at the therapist's "relax ...
+  /// now push". Without a lead-in nothing changes.
+  void relax_from(double t_s) noexcept {
+    if (rest_s_ <= 0.0) return;
+    previous_origin_s_ = origin_s_;
+    letting_go_ = true;
+    origin_s_ = t_s;
+  }
+  /// How long a patient takes to let go at a start: smoothly, as a muscle relaxes, so that the
+  /// let-go is no spasm (its fastest fall of 12 N·m is 38 N·m/s).
+  static constexpr double kLetGoS = 0.5;
+  [[nodiscard]] double rest_s() const noexcept { return rest_s_; }
 
   [[nodiscard]] bool any() const noexcept;
   /// The voluntary torque asked for on each axis at `t_s`, N·m.
@@ -60,6 +80,10 @@ class PatientEffort {
  private:
   [[nodiscard]] static double axis_torque_nm(const EffortScript& s, double t_s) noexcept;
   std::array<EffortScript, 3> scripts_{};
+  double rest_s_ = 0.0;
+  double origin_s_ = 0.0;           ///< power-on, or the last relax_from()
+  double previous_origin_s_ = 0.0;  ///< the script let go of at origin_s_ (letting_go_)
+  bool letting_go_ = false;
 };
 
 }  // namespace ankle::sim

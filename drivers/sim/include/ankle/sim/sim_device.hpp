@@ -39,6 +39,8 @@ struct PatientParameters {
   double end_width_rad = 0.02617993877991494;  ///< 1.5°
   /// The voluntary effort per pose axis (patient_effort.hpp); none by default.
   std::array<EffortScript, 3> effort{};
+  /// The relaxed lead-in at power-on and at each session's start, s (PatientEffort).
+  double effort_rest_s = 0.0;
 
   /// A patient whose range ends 1° inside the device's ROM in every direction.
   static core::RomLimits default_end_of_range(const core::RomLimits& device_rom);
@@ -130,6 +132,11 @@ class SimDevice {
   void power_on(std::vector<can::Frame>& out);
   /// One frame from the bus.
   void handle(const can::Frame& frame, std::vector<can::Frame>& out);
+  /// Whether `frame` is a SYNC (on any node's 0x1005 COB-ID).
+  [[nodiscard]] bool is_sync(const can::Frame& frame) const noexcept;
+  /// Tells the drives whether the SYNC handled next is its batch's only one
+  /// (SimDrive::set_lone_sync; SimRunner hands frames over in batches).
+  void set_lone_sync(bool lone) noexcept;
   /// Advances device time: heartbeats, faults and time-outs due by then.
   void advance_to(double now_s, std::vector<can::Frame>& out);
   /// Sets the device's clock without running its timers, so frames handled next count as
@@ -141,9 +148,11 @@ class SimDevice {
   /// Replaces the patient's effort scripts from now on (a test's patient who starts to push
   /// once the session is under way); validated (throws std::invalid_argument naming the field).
   /// The drives' stiffness stays as constructed.
-  void set_patient_effort(const std::array<EffortScript, 3>& scripts) {
-    effort_ = PatientEffort(scripts);
+  void set_patient_effort(const std::array<EffortScript, 3>& scripts, double rest_s = 0.0) {
+    effort_ = PatientEffort(scripts, rest_s);
   }
+  /// A session starts now: the patient's relaxed lead-in, if they have one (PatientEffort).
+  void relax_patient() noexcept { effort_.relax_from(now_s_); }
   /// Gets every reaction of a node of its own (the master's heartbeat lost, a quick stop, the
   /// buckle released ...), in the device's thread.
   void set_reaction_sink(const ReactionSink& sink);

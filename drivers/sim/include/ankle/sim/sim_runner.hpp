@@ -26,6 +26,8 @@ class SimRunner {
   void inject(const FaultSpec& fault);
   /// Runs `f` on the device while the runner is paused (thread-safe).
   void inspect(const std::function<void(const SimDevice&)>& f);
+  /// Runs `f` on the device while the runner is paused, which may change it (thread-safe).
+  void modify(const std::function<void(SimDevice&)>& f);
   /// The nodes' reactions of their own, called in the runner's thread (thread-safe to set).
   void set_reaction_sink(const ReactionSink& sink);
   void stop();

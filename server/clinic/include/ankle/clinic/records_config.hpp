@@ -3,10 +3,12 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
 
+#include "ankle/clinic/clinic_view.hpp"
 #include "ankle/dds/dds.hpp"
 
 namespace ankle::clinic {
@@ -25,6 +27,16 @@ struct RecordsConfig {
   /// Samples taken from DDS and not yet written; when it is full, samples are refused (said on
   /// stderr and counted), so that DDS's threads never wait for the database.
   std::size_t queue_capacity = 65536;
+  /// A robot without a heartbeat for this long is offline since its last one (heartbeats come
+  /// twice a second).
+  std::int64_t offline_after_ms = 10'000;
+
+  /// The clinic view (clinic_view.hpp): "HOST:PORT" ("": none), and the accounts' file.
+  std::string view_listen;
+  std::string view_accounts;
+  /// view_listen and view_accounts as the view's options (throws RecordsConfigError on a
+  /// listen address that is not HOST:PORT, or a view without an accounts file).
+  [[nodiscard]] ClinicViewOptions view_options() const;
 
   /// ankle_loopback (ankle_secure_loopback with a security directory) where none was named.
   void apply_defaults();

@@ -1,6 +1,7 @@
 // The records service (docs/clinic.md): a DDS subscriber to every robot's recorded topics
 // whose listener only queues each sample (bounded), and a writer thread that writes them into
-// PostgreSQL one transaction each (RecordsWriter), reconnecting when the database goes away.
+// PostgreSQL a batch per transaction (RecordsWriter, record_batch.hpp), reconnecting when the
+// database goes away.
 // A robot is known from its DeviceIdentity2 (device id and store instance): its other samples
 // wait until that arrives. A robot's records come in its OutboxRecords; each is acknowledged
 // (OutboxAck) once it is committed, or found already there, so that the robot forgets it.
@@ -8,6 +9,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "ankle/clinic/records_config.hpp"
 
@@ -38,6 +40,9 @@ class RecordsService {
   /// Leaves the domain and writes what is queued (for at most `drain_s`).
   void stop(double drain_s);
   [[nodiscard]] ServiceStats stats() const;
+  /// The writer's transactions so far: "N (S samples, at most M in one), ms p50 A / p99 B /
+  /// max C", each timed from its first statement to its commit's return.
+  [[nodiscard]] std::string transaction_summary() const;
 
  private:
   struct Impl;

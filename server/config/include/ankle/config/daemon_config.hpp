@@ -59,8 +59,10 @@ struct DaemonConfig {
   /// [device.sim_patient]: the simulated patient's voluntary effort per pose axis (tables
   /// plantarflexion_dorsiflexion, inversion_eversion, adduction_abduction), the drives'
   /// position-loop stiffness (unset: sim::SimConfig's rule) and the largest leg force the
-  /// effort is delivered up to (docs/training-modes.md).
+  /// effort is delivered up to, and the patient's relaxed lead-in at each session's start
+  /// (rest_s, docs/training-modes.md).
   std::array<sim::EffortScript, 3> sim_effort{};
+  double sim_effort_rest_s = 0.0;
   std::optional<double> sim_drive_stiffness_n_mm;
   double sim_max_leg_force_n = 280.0;
   /// Every node's heartbeat consumer time for the master (0x1016:01, docs/can.md): how long a

@@ -30,6 +30,9 @@ struct LoopStats {
   std::uint64_t overruns = 0;
   double jitter_p50_us = 0.0, jitter_p99_us = 0.0, jitter_p999_us = 0.0, jitter_max_us = 0.0;
   double cycle_max_us = 0.0;  ///< the longest time one cycle took to compute
+  /// The time a cycle took to compute (the engine's cycle, not the after-cycle hook): its median
+  /// and 99th percentile, 1 µs bins (what a mode's control law costs in the loop, bench/README.md).
+  double cycle_p50_us = 0.0, cycle_p99_us = 0.0;
 };
 
 class ControlLoop {
@@ -63,8 +66,9 @@ class ControlLoop {
   std::atomic<bool> running_{false};
   std::thread thread_;
   timespec epoch_{};
-  // 40 kB: allocated by the constructor, never in the loop thread.
-  std::unique_ptr<rt::JitterStats> jitter_;
+  // 40 kB each: allocated by the constructor, never in the loop thread. The second histogram
+  // holds each cycle's own computing time instead of the wake-up's lateness.
+  std::unique_ptr<rt::JitterStats> jitter_, cycle_;
   std::atomic<double> cycle_max_{0};
 };
 

@@ -114,7 +114,8 @@ struct TelemetrySample {
   /// The torque the legs hold against the patient on (α, β, γ), N·m (Jᵀ f).
   std::array<double, 3> torque_nm{};
   /// In an assessment: the direction being assessed (+1, −1; 0 otherwise) and the patient's
-  /// resistance in it (the torque against the motion less its zero at neutral), N·m.
+  /// resistance in it (the torque against the motion less its zero at neutral), N·m; in an
+  /// isotonic program (`resisting`) the set resistance.
   std::int8_t assessment_sign = 0;
   double resistance_nm = 0.0;
   /// In an active program: its phase, the direction the patient is asked to push (+1, −1; 0
@@ -133,6 +134,12 @@ struct TelemetrySample {
   double active_stiffness_nm_rad = 0.0;
   double active_energy_j = 0.0;
   bool passivity_damping = false;
+  /// An active program's zero found the patient pushing (or the foot moving) in every window it
+  /// tried: it stopped without an exercise (docs/training-modes.md, "The zero at rest").
+  bool not_at_rest = false;
+  /// Isotonic (push against resistance): resistance_nm is the set resistance τ_resist, N·m,
+  /// the torque the patient's push must exceed before the foot moves.
+  bool resisting = false;
   std::array<std::uint16_t, 3> statusword{};
   /// Each node's NMT state (drives 1–3, the I/O node) as its heartbeat said: CiA 301 values.
   std::array<std::uint8_t, 4> nmt_state{};

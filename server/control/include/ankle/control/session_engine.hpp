@@ -109,8 +109,10 @@ class SessionEngine {
   /// A one-axis program's setpoint (the assessment's, an active program's), scaled by the
   /// pause/resume ramp; the other axes held at neutral.
   void set_one_axis_setpoint(int axis, const core::MotionState& ms) noexcept;
-  /// The end of a one-axis program's cycle: completed when it is done, held when paused at rest.
-  void finish_one_axis_step(bool done, double t_s) noexcept;
+  /// The end of a one-axis program's cycle: `end` (completed, or stopped for an active program
+  /// whose zero found no rest) when it is done, held when paused at rest.
+  void finish_one_axis_step(bool done, double t_s,
+                            SessionState end = SessionState::completed) noexcept;
   /// Moves to neutral and back to a plan: at the assessment's pace while one is loaded.
   [[nodiscard]] core::TransferLimits transfer_limits() const noexcept;
   [[nodiscard]] double assessment_pause_ramp_s() const noexcept;

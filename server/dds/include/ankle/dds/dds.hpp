@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -54,13 +55,30 @@ struct PublisherStats {
   std::uint64_t write_errors = 0;
   std::uint64_t outbox_resent = 0;        ///< OutboxRecords published again, unacknowledged
   std::uint64_t outbox_acknowledged = 0;  ///< outbox entries the records service acknowledged
-  std::uint64_t outbox_errors = 0;        ///< records the outbox could not keep (a store error)
+  std::uint64_t outbox_errors = 0;        ///< outbox reads or deletions that failed (a store error)
 };
 
+/// A record for the clinic's records service (docs/clinic.md, "The outbox"): what the robot's
+/// outbox keeps and its OutboxRecord carries.
+struct ClinicRecord {
+  std::string topic;        ///< the record's DDS topic ("ankle_rehab_SessionSummary")
+  std::string sample_json;  ///< its sample as JSON (every field by its IDL name)
+};
+
+/// The clinic record `n` makes: a session's state, repetition, summary, assessment (with its
+/// torque-angle curves), strength report, a safety event or a storage warning; none for the
+/// others. `device_id` keys it, `stamp_unix_s` stamps a type with a time of publication. The
+/// robot's hub makes it beside the record's store writes, which keep it in the outbox in their
+/// transaction (a transactional outbox: no crash keeps one without the other).
+[[nodiscard]] std::optional<ClinicRecord> clinic_record(const session::Notification& n,
+                                                        const std::string& device_id,
+                                                        double stamp_unix_s);
+
 /// The robot's outbox for the clinic's records service (docs/clinic.md), kept in its store
-/// (the daemon adapts store::Store): the publisher's thread appends each record and pages
-/// through what is unacknowledged to publish it again; acknowledgements arrive on Fast DDS's
-/// threads. Thread-safe; each call may throw (a store error), which the publisher counts.
+/// (the daemon adapts store::Store), which the hub fills in the records' own transactions
+/// (clinic_record()): the publisher's thread publishes what comes new and pages through what is
+/// unacknowledged to publish it again; acknowledgements arrive on Fast DDS's threads.
+/// Thread-safe; each call may throw (a store error), which the publisher counts.
 class Outbox {
  public:
   struct Entry {
@@ -68,12 +86,19 @@ class Outbox {
     std::string topic, sample_json;
   };
   virtual ~Outbox() = default;
-  /// Keeps a record; returns its sequence number, larger than every one before.
-  virtual std::int64_t append(const std::string& topic, const std::string& sample_json) = 0;
+  /// The newest sequence number kept (0: none); what comes later is new.
+  [[nodiscard]] virtual std::int64_t newest() = 0;
   /// Unacknowledged entries with seq > `after`, oldest first, at most `limit`.
   [[nodiscard]] virtual std::vector<Entry> pending(std::int64_t after, int limit) = 0;
   /// Forgets acknowledged entries; an unknown seq is no error.
   virtual void acknowledge(const std::vector<std::int64_t>& seqs) = 0;
+  /// The entry `seq` was published again, unacknowledged: a load generator (bench/) tells its
+  /// resent records from those sent once; a store has nothing to do.
+  virtual void resent(std::int64_t /*seq*/) {}
+  /// A clinic patient as the records service merged it (ClinicPatient: clinic id and its
+  /// record's JSON), to import into the robot's store; from Fast DDS's threads.
+  virtual void import_clinic_patient(const std::string& origin_instance, std::int64_t local_id,
+                                     const std::string& record_json) = 0;
 };
 
 /// Publishes DeviceIdentity and DeviceIdentity2 once, then what notify() is given: telemetry
@@ -81,11 +106,11 @@ class Outbox {
 /// session's state, repetitions and end (SessionState, RepetitionReport, SessionSummary,
 /// Assessment) and safety events and storage warnings (SafetyEvent), plus a Heartbeat twice a
 /// second. notify() only queues: a slow or absent subscriber never holds up the caller.
-/// With an outbox (a robot with a store), each SessionState, RepetitionReport, SessionSummary,
-/// Assessment and SafetyEvent is also kept in it and published as an OutboxRecord with its
-/// sequence number; what the records service has not acknowledged (OutboxAck, the robot's one
-/// subscription) is published again from the outbox, at most kOutboxResendPerS a second, and
-/// only while an OutboxRecord reader is matched.
+/// With an outbox (a robot with a store), each record the outbox gains (clinic_record(), kept
+/// by the hub with the record itself) is published as an OutboxRecord with its sequence number
+/// once the notification that made it is handled; what the records service has not
+/// acknowledged (OutboxAck, the robot's one subscription) is published again from the outbox,
+/// at most kOutboxResendPerS a second, and only while an OutboxRecord reader is matched.
 class DdsPublisher {
  public:
   static constexpr int kOutboxResendPerS = 200;
@@ -128,6 +153,27 @@ class DdsSubscriber {
 
  private:
   friend class OutboxAcknowledger;
+  friend class ClinicPatientPublisher;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The records service's clinic patients (ClinicPatient, docs/clinic.md), published on a
+/// subscriber's participant after each merge, TRANSIENT_LOCAL: every robot, joining whenever,
+/// imports them. On a secured domain only the `records` role may publish them.
+class ClinicPatientPublisher {
+ public:
+  /// Throws std::runtime_error when the writer cannot be made (the permissions do not grant
+  /// publishing ClinicPatient). `subscriber` outlives it.
+  explicit ClinicPatientPublisher(DdsSubscriber& subscriber);
+  ~ClinicPatientPublisher();
+  ClinicPatientPublisher(const ClinicPatientPublisher&) = delete;
+  ClinicPatientPublisher& operator=(const ClinicPatientPublisher&) = delete;
+  /// False when DDS refused it.
+  bool publish(const std::string& origin_instance, std::int64_t local_id,
+               const std::string& pseudonym, const std::string& record_json);
+
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

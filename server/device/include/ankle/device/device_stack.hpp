@@ -60,6 +60,9 @@ class DeviceStack {
   void step_simulation(double t_s);
   /// Schedules a simulated fault `after_s` from now (real or simulated time alike).
   void inject_after(sim::FaultSpec fault, double after_s);
+  /// A session starts: the simulated patient's relaxed lead-in (sim::PatientEffort::relax_from).
+  /// Nothing on a real device.
+  void relax_sim_patient();
   /// The time the candump trace stamps frames with: the loop's clock (set before it starts).
   void set_trace_clock(std::function<double()> clock) { trace_clock_ = std::move(clock); }
   void flush_trace();

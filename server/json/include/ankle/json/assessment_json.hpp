@@ -45,6 +45,12 @@ nlohmann::json assessment_result(const store::AssessmentResult& r);
 /// A stored result document.
 store::AssessmentResult assessment_result_from_doc(const nlohmann::json& doc);
 
+/// The result an `Assessment` DDS sample's JSON carries (its outbox record's, with `curves`:
+/// docs/clinic.md "History from every robot"; each direction by its name), for another robot of
+/// the clinic and the clinic's records. Throws std::invalid_argument (or nlohmann's) when it
+/// is not one.
+store::AssessmentResult assessment_result_from_sample(const nlohmann::json& sample);
+
 /// The name of direction `sign` of `motion` ("plantarflexion" for +1 of
 /// plantarflexion_dorsiflexion).
 [[nodiscard]] std::string direction_name(core::Motion motion, int sign);

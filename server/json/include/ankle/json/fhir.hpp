@@ -19,15 +19,30 @@ namespace ankle::json {
 /// for (each listed in docs/api.md).
 inline constexpr const char* kFhirCodeSystem = "urn:ankle-rehab:fhir:CodeSystem:ankle-measures";
 
+/// A robot the sessions of an export ran on: a Device of the Bundle.
+struct FhirDevice {
+  std::string device_id;         ///< its id (DDS), the Device's identifier
+  std::string software_version;  ///< its ankled's
+};
+
 /// What one export covers.
 struct FhirExport {
   store::Patient patient;
-  /// The patient's sessions, each with its repetitions and active results (Store::session).
+  /// The patient's sessions, each with its repetitions and active results (Store::session). A
+  /// session whose `robot` is set ran on that robot (one of `devices`), else on `device_id`.
   std::vector<store::Session> sessions;
-  std::string device_id;         ///< the device's id (DDS), its Device's identifier
-  std::string software_version;  ///< ankled's
-  double exported_at = 0.0;      ///< Unix s: the Bundle's timestamp
+  /// Who exports: the robot's device id (a robot's own export), or the clinic's records
+  /// (kFhirClinicExporter), naming the patient's identifier and the Bundle's.
+  std::string device_id;
+  /// The robots the sessions ran on (a robot's own export: itself), each a Device.
+  std::vector<FhirDevice> devices;
+  double exported_at = 0.0;  ///< Unix s: the Bundle's timestamp
 };
+
+/// The exporter of the clinic's records (ankle-records, docs/clinic.md): the patient by the
+/// clinic's pseudonym, each session by its robot's identifiers, as that robot's own export has
+/// them.
+inline constexpr const char* kFhirClinicExporter = "clinic";
 
 /// The Bundle (type "collection"), every reference inside it by urn:uuid (stable: the same
 /// record gets the same uuid in every export of the same device).

@@ -24,6 +24,10 @@ nlohmann::json session(const store::Session& s);
 /// A session as the lists answer: without "updated_at", repetitions and events.
 nlohmann::json session_list_item(const store::Session& s);
 nlohmann::json sessions(const std::vector<store::Session>& list);
+/// A session's side, notes and pain as another robot's `session_notes` record names them
+/// (docs/clinic.md: "side", "notes", "pain_before", "pain_after") into `s`; a field absent, or
+/// not of its type, leaves `s`'s as it was.
+void clinical_details_from_sample(const nlohmann::json& details, store::Session& s);
 
 /// {"index",…,"max_tracking_error_mm"[,"ended_unix_s"]} (control_json.hpp repetition()).
 nlohmann::json repetition(const store::Repetition& r);

@@ -268,6 +268,9 @@ struct Session {
   /// The stopped session whose remaining repetitions this one does, and the session that did
   /// this one's (the newest, if several).
   std::optional<std::int64_t> continues_session_id, continued_by_session_id;
+  /// Another robot of the clinic whose session this is (its device id; read-only here,
+  /// Store::clinic_assessments); "" for this robot's own.
+  std::string robot;
   // Only in Store::session(id), not in the lists.
   std::vector<Repetition> repetitions;
   std::vector<SafetyEventRecord> events;

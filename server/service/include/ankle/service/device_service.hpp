@@ -27,6 +27,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "ankle/control/control_loop.hpp"
 #include "ankle/device/device_stack.hpp"
@@ -51,7 +52,18 @@ struct CommandResult {
 
 class DeviceService : private session::SessionSink {
  public:
-  DeviceService(const DeviceOptions& device, const control::LoopOptions& loop, store::Store& store);
+  using Listener = std::function<void(const session::Notification& notification)>;
+  /// The clinic's outbox row of a notification that is a clinic record (none for the others):
+  /// the store keeps it in the transaction of the record itself (docs/clinic.md, "The outbox").
+  /// Called on the hub's thread; it must not call back into the service.
+  using ClinicRecords =
+      std::function<std::optional<store::OutboxRecord>(const session::Notification& notification)>;
+  /// `listeners` are subscribed before the hub starts, so that they see every notification from
+  /// the first (the boot's `restart` safety event among them). subscribe() later sees only what
+  /// follows it. `clinic_records` (empty: no clinic outbox, no DDS) makes each record's outbox
+  /// row, from the first record on.
+  DeviceService(const DeviceOptions& device, const control::LoopOptions& loop, store::Store& store,
+                std::vector<Listener> listeners = {}, ClinicRecords clinic_records = {});
   ~DeviceService() override;
   DeviceService(const DeviceService&) = delete;
   DeviceService& operator=(const DeviceService&) = delete;
@@ -71,6 +83,10 @@ class DeviceService : private session::SessionSink {
   [[nodiscard]] const safety::SafetyLimits& device_limits() const noexcept { return limits_; }
   /// The control loop's rate (DeviceOptions::rate_hz), booted or refused.
   [[nodiscard]] double loop_rate_hz() const noexcept { return loop_rate_hz_; }
+  /// canopen::legs_without_effort of the device's bus: "" when every drive reports its effort.
+  [[nodiscard]] const std::string& legs_without_effort() const noexcept {
+    return legs_without_effort_;
+  }
 
   /// Sends a device command (home, reset, disable) and waits (≤ 1 s) for the loop's
   /// acknowledgement.
@@ -106,7 +122,6 @@ class DeviceService : private session::SessionSink {
   /// Loop time (s), for callers that measure the dead-man time themselves.
   [[nodiscard]] double now_s() const noexcept;
 
-  using Listener = std::function<void(const session::Notification& notification)>;
   /// The typed notifications (ankle/session/notification.hpp): telemetry (≤ 100 Hz), the
   /// session's events, safety events and storage warnings. Called from the hub thread; a
   /// listener must not block (queue instead).
@@ -139,6 +154,7 @@ class DeviceService : private session::SessionSink {
 
   safety::SafetyLimits limits_;
   double loop_rate_hz_;
+  std::string legs_without_effort_;
   bool simulated_;
   core::Kinematics kinematics_;  ///< the API's plan checks need it, booted or refused
   std::chrono::steady_clock::time_point created_ = std::chrono::steady_clock::now();

@@ -75,7 +75,10 @@ struct MonitoredSession {
 };
 
 /// Where a monitor's findings go. Every call comes from SessionMonitor::drain(), in the order
-/// the loop produced what it reports.
+/// the loop produced what it reports. A call that reports a record (safety_event, repetition,
+/// state_changed, finished) is followed at once by the notification that tells it, so that a
+/// sink may keep the record's writes until then (the daemon's store writes them with their
+/// clinic outbox row in one transaction).
 class SessionSink {
  public:
   virtual ~SessionSink() = default;

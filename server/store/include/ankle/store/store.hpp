@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -70,6 +71,13 @@ struct IssuedToken {
   double expires_at = 0.0;  ///< Unix time (s)
 };
 
+/// A session of the patient on another robot of the clinic (Store::clinic_sessions).
+struct ClinicSession {
+  std::string robot;            ///< that robot's device id
+  std::int64_t session_id = 0;  ///< its id there
+  std::string summary_json;     ///< that robot's SessionSummary sample (its IDL field names)
+};
+
 /// A row of a session's recorded telemetry, in the recording's units.
 using TelemetryRow = session::TelemetryRow;
 
@@ -87,6 +95,61 @@ struct AuditEntry {
   std::string target;   ///< e.g. "session/12"
   std::string outcome;  ///< "ok" or the error code
   std::string detail;
+};
+
+/// A raise of a patient's limits that came from the clinic (another robot), held until a
+/// therapist here confirms it; the limits lowered with it already apply.
+struct ClinicRaise {
+  core::RomLimits rom;  ///< the clinic's limits (every direction)
+  double force_limit_n = 0.0;
+  std::vector<std::string>
+      raised;                ///< the limits above this robot's ("plantarflexion", "force_limit_n")
+  double received_at = 0.0;  ///< Unix s
+};
+
+/// A patient of the clinic named by clinic id (docs/clinic.md): the store instance that
+/// registered them and their id there, and that robot's device id as the clinic last saw it.
+struct ClinicPatientRef {
+  std::string origin_instance;
+  std::int64_t local_id = 0;
+  std::string robot;
+};
+
+/// The most a patient's limits may be on this device: its hard ROM limits and its force limit.
+/// Limits from the clinic (another robot, maybe another model with wider ones) are clamped to
+/// them when imported (docs/clinic.md, "Patients across robots").
+struct LimitCeiling {
+  core::RomLimits rom;  ///< rad
+  double force_limit_n = 0.0;
+};
+
+/// A clinic limit this device could not take: above its ceiling, so the ceiling applies.
+struct ClampedLimit {
+  std::string limit;    ///< "plantarflexion", ..., "force_limit_n"
+  double clinic = 0.0;  ///< the clinic's value (deg, N)
+  double device = 0.0;  ///< this device's ceiling, which applies (deg, N)
+};
+
+/// A patient's place in the clinic (docs/clinic.md, "The same pseudonym on two robots").
+struct ClinicLink {
+  /// The robot that registered them, when another one did ("" when this one did).
+  std::string from_robot;
+  /// Patients of the same pseudonym on other robots, maybe the same person: until a therapist
+  /// confirms it, two patients.
+  std::vector<ClinicPatientRef> possible_duplicates;
+  /// The one a therapist here confirmed as the same person, until the clinic merged them.
+  std::optional<ClinicPatientRef> same_person_confirmed;
+  /// The clinic's limits this device clamped at the last import that brought limits.
+  std::vector<ClampedLimit> clamped;
+  /// A raise of the limits from the clinic is held for a therapist here (clinic_raise()).
+  bool raise_held = false;
+};
+
+/// A record for the clinic's records service (docs/clinic.md, "The outbox"), as the outbox
+/// keeps it.
+struct OutboxRecord {
+  std::string topic;   ///< the DDS topic of its type ("ankle_rehab_SessionSummary")
+  std::string sample;  ///< its DDS sample as JSON (every field by its IDL name)
 };
 
 /// A record kept in the outbox until the clinic's records service acknowledges it.
@@ -264,6 +327,15 @@ class Store {
   /// Appends a record (its DDS topic and its sample's JSON); returns its sequence number,
   /// larger than every one before (never reused).
   std::int64_t outbox_append(const std::string& topic, const std::string& sample);
+  /// Writes a record of the robot's own and its outbox row in one SQLite transaction, so that
+  /// after any crash both are kept or neither: `write` makes this store's writes of the record
+  /// (calls of this store on this thread, none of which begins a transaction of its own), then
+  /// `record` is appended. Throws, keeping neither, when either fails; returns the row's
+  /// sequence number (as outbox_append()).
+  std::int64_t write_with_outbox(const OutboxRecord& record, const std::function<void()>& write);
+  /// The newest sequence number the outbox holds (0: none): what a publisher starting has not
+  /// published yet lies beyond it.
+  [[nodiscard]] std::int64_t outbox_newest();
   /// Unacknowledged entries with seq > `after`, oldest first, at most `limit`.
   [[nodiscard]] std::vector<OutboxEntry> outbox_pending(std::int64_t after, int limit);
   /// Forgets the entries acknowledged (an unknown or already forgotten seq is no error);
@@ -272,6 +344,40 @@ class Store {
   /// How many entries await an acknowledgement.
   [[nodiscard]] std::int64_t outbox_size();
 
+  // The clinic's patients (store_clinic_import.cpp, docs/clinic.md "Patients across robots"):
+  // a patient as the records service merged them (ClinicPatient, its record's JSON), imported
+  // on the DDS listener's thread. A patient of another robot is made here by pseudonym (no
+  // name); a lowering of limits applies at once, a raise is held for a therapist to confirm;
+  // each change is in the audit (action "patient.clinic_import", user "clinic").
+  enum class ClinicImport { created, updated, unchanged, pseudonym_taken };
+  // The clinic's limits are clamped to `ceiling` first (what was clamped is in the audit and
+  // clinic_link()).
+  ClinicImport import_clinic_patient(const std::string& origin_instance, std::int64_t local_id,
+                                     const std::string& record_json, const LimitCeiling& ceiling);
+  /// The patient's history from the clinic's other robots (store_clinic_history.cpp, docs/
+  /// clinic.md "History from every robot"): the `history` of the same ClinicPatient record,
+  /// after import_clinic_patient; replaces what was kept, this robot's own sessions left out.
+  void import_clinic_history(const std::string& origin_instance, std::int64_t local_id,
+                             const std::string& record_json);
+  /// The patient's sessions on the clinic's other robots, newest first (read-only here).
+  [[nodiscard]] std::vector<ClinicSession> clinic_sessions(std::int64_t patient_id);
+  /// The patient's assessments with a result on the clinic's other robots, newest first, as
+  /// sessions of this patient (`robot` set, the id the other robot's; no repetitions).
+  [[nodiscard]] std::vector<Session> clinic_assessments(std::int64_t patient_id);
+  /// The clinic's raise of the patient's limits held for a therapist, if any.
+  [[nodiscard]] std::optional<ClinicRaise> clinic_raise(std::int64_t patient_id);
+  /// Applies the held raise (a limit history entry "clinic" by `username`, audited by the
+  /// caller); nothing when none is held.
+  std::optional<Patient> confirm_clinic_raise(std::int64_t patient_id, const std::string& username);
+  /// The patient's place in the clinic (store_clinic_same.cpp); nullopt for no such patient.
+  [[nodiscard]] std::optional<ClinicLink> clinic_link(std::int64_t patient_id);
+  /// A therapist confirms that the patient and `other` (one of their possible duplicates) are
+  /// one person: the confirmation leaves in the outbox for the records service, which merges
+  /// them and sends the merged patient back. false (nothing done) when `other` is not one of
+  /// the patient's possible duplicates.
+  bool confirm_same_person(std::int64_t patient_id, const ClinicPatientRef& other,
+                           const std::string& username);
+
   /// Start-up after a crash: sessions left in a live state are marked "interrupted".
   /// Returns how many.
   int mark_interrupted();
@@ -279,11 +385,25 @@ class Store {
  private:
   void exec(const char* sql);
   void rollback() noexcept;
+  /// Runs `change` in a transaction of its own, rolled back when it throws; the caller holds
+  /// mutex_.
+  template <class Change>
+  void in_transaction(Change&& change) {
+    exec("BEGIN");
+    try {
+      change();
+      exec("COMMIT");
+    } catch (...) {
+      rollback();
+      throw;
+    }
+  }
   const std::string& dummy_hash();
   std::once_flag dummy_once_;
   std::string dummy_hash_;
   void migrate();
-  std::mutex mutex_;
+  /// Recursive: write_with_outbox() holds it across the record's own writes.
+  std::recursive_mutex mutex_;
   struct CachedToken {
     User user;
     double expires_at = 0.0;

@@ -1,5 +1,7 @@
-// Login throttling (docs/security.md, "Accounts"), the state of the auth component
-// (auth_routes.cpp): the back-off of failed logins, and the lane the password checks run on.
+// The login's rules (docs/security.md, "Accounts"): the back-off of failed logins, the lane the
+// password checks run on, and the login itself on them (LoginDesk). One owner for the tablet's
+// POST /auth/login (auth_routes.cpp) and the records host's clinic view (server/clinic), so that
+// both hosts hold a guesser off the same way.
 #pragma once
 
 #include <chrono>
@@ -8,8 +10,13 @@
 #include <functional>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
+
+#include "ankle/http/http_values.hpp"
+#include "ankle/json/api_input.hpp"
+#include "ankle/store/store.hpp"
 
 namespace ankle::daemon::routes {
 
@@ -70,5 +77,31 @@ class PasswordLane {
   std::exception_ptr error_;
   std::thread thread_;
 };
+
+/// A login checked under the rules above, for any host that keeps its accounts in a store.
+class LoginDesk {
+ public:
+  /// The account `name` whose password this is. Throws ApiError 429 while the back-off holds
+  /// and 401 for a wrong name or password (logged, counted); nullopt, counted against the
+  /// address, while the lane checks another (answer login_busy()). A disabled account is
+  /// returned: issue_login says so, only to whoever knows its password.
+  std::optional<store::User> check(store::Store& accounts, const std::string& name,
+                                   const std::string& password, const std::string& remote,
+                                   int failures_per_minute);
+
+ private:
+  LoginGuard guard_;
+  PasswordLane passwords_;
+};
+
+/// The answer while another password is being checked: 503 with Retry-After, no worker waits.
+HttpResponse login_busy();
+/// A checked account's token: 200 {"token","role","username","expires_at"}; 403 (thrown) for a
+/// disabled account.
+HttpResponse issue_login(store::Store& accounts, const store::User& user, double lifetime_s);
+/// The JSON error body of `e` with its status.
+HttpResponse error_response(const ankle::json::ApiError& e);
+/// The token of an `Authorization: Bearer` header; empty without one.
+std::string bearer_token(const HttpRequest& r);
 
 }  // namespace ankle::daemon::routes
