@@ -63,12 +63,11 @@ void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
   ActiveWatch& w = active_watch_;
   const core::Vec3& rate = m.measured_rate_rad_s;
   if (w.has_last) {
-    const double dt = std::max(m.t_s - w.last_t, cycle_s_);
-    // A cycle's measurement was sampled at the previous cycle's SYNC: two of them lie that
-    // cycle's interval apart (sample_dt), under the command sent with the SYNC before it. On
-    // the loop's own dt a stall was compared one cycle early: the model braked for the gap while
-    // the foot's samples had not seen it yet, and then the other way round.
-    const double sample_dt = w.sample_dt_s > 0.0 ? w.sample_dt_s : dt;
+    // Two measurements lie sample_dt_s_ apart in the drives' time, under the command sent with
+    // the SYNC before the later one's: on the loop's own dt a stall was compared one cycle
+    // early (the model braked for the gap while the foot's samples had not seen it yet, and
+    // then the other way round), and a late cycle's torque rose over a period it did not span.
+    const double sample_dt = sample_dt_s_;
     const double k = smoothing(sample_dt, kRunawayFilterHz);
     w.accel_rad_s2 += k * ((rate - w.rate_rad_s) / sample_dt - w.accel_rad_s2);
     // The commanded speed through the servo's own response (second order, semi-implicit Euler
@@ -92,7 +91,6 @@ void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
     }
     w.commanded_accel_rad_s2 +=
         k * ((w.expected_rate_rad_s - expected_before) / sample_dt - w.commanded_accel_rad_s2);
-    w.sample_dt_s = dt;
     // All three axes: one leg running away turns the foot about each of them.
     const double beyond = (w.accel_rad_s2 - w.commanded_accel_rad_s2).norm();
     inputs_.measured_accel_rad_s2 = w.accel_rad_s2[axis];
@@ -101,9 +99,9 @@ void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
     if (w.runaway_cycles >= kRunawayCycles)
       raise(v, m, Hazard::runaway, beyond, kRunawayAccelRadS2, Action::quick_stop);
     const core::Vec3 previous = w.torque_nm;
-    w.torque_nm += smoothing(dt, kSpasmFilterHz) * (m.torque_nm - w.torque_nm);
+    w.torque_nm += smoothing(sample_dt, kSpasmFilterHz) * (m.torque_nm - w.torque_nm);
     for (int a = 0; a < 3; ++a) {
-      const double rise = std::abs(w.torque_nm[a] - previous[a]) / dt;
+      const double rise = std::abs(w.torque_nm[a] - previous[a]) / sample_dt;
       if (!(rise <= b.spasm_rate_nm_s))
         raise(v, m, Hazard::spasm, rise, b.spasm_rate_nm_s, Action::quick_stop_release_buckle);
     }
@@ -114,7 +112,6 @@ void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
   }
   w.rate_rad_s = rate;
   w.sample_command_rad_s = m.commanded_rate_rad_s;
-  w.last_t = m.t_s;
   w.has_last = true;
 }
 

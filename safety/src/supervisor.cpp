@@ -108,6 +108,8 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   inputs_ = TripInputs{};
   inputs_.cycle_s = m.t_s - last_check_t_s_;
   last_check_t_s_ = m.t_s;
+  sample_dt_s_ = std::isfinite(last_cycle_s_) ? std::max(last_cycle_s_, cycle_s_) : cycle_s_;
+  last_cycle_s_ = inputs_.cycle_s;
   inputs_.measured_rate_rad_s = m.measured_rate_rad_s.cwiseAbs().maxCoeff();
   inputs_.commanded_rate_rad_s = m.commanded_rate_rad_s.cwiseAbs().maxCoeff();
   inputs_.force_n =
@@ -133,15 +135,14 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     // In an active program the patient's effort changes the force by design: the spasm
     // check on the torque's rise rate replaces the force-rate limit (check_active).
     if (w.has_last && !m.active) {
-      // The load cell is sampled once per SYNC: two readings are at least a period apart in
-      // the drive's time, however close together a late cycle and the next one read them.
-      const double rate = std::abs(f - w.last) / std::max(m.t_s - w.last_t, cycle_s_);
+      // Over the drives' time between the two readings (sample_dt_s_): a late cycle and the
+      // next one read them close together, and a stall's hold shows a cycle after it.
+      const double rate = std::abs(f - w.last) / sample_dt_s_;
       if (rate > limits_.force_rate_n_s)
         raise(v, m, Hazard::force_fluctuation, rate, limits_.force_rate_n_s,
               Action::quick_stop_release_buckle, i);
     }
     w.last = f;
-    w.last_t = m.t_s;
     w.has_last = true;
     if (w.count == window_samples_) {
       const double old = w.samples[w.head];

@@ -33,6 +33,7 @@ def test_bad_config_files_name_file_line_and_key(tmp_path):
         "[device]\nmaster_heartbeat_consumer_ms = 50\n": "device.master_heartbeat_consumer_ms: must lie in 100..2000",
         "[safety]\nfeedback_timeout_ms = 0\n": "safety.feedback_timeout_ms: must lie in 1..1000",
         "[safety]\nforce_missing_ms = 2000\n": "safety.force_missing_ms: must lie in 0..1000",
+        "[safety]\nstuck_effort_n = 2\n": "safety.stuck_effort_n: must lie in 5..1000",
         "[safety]\nforce_n = \"heavy\"\n": "safety.force_n: expected a number",
         "[server\n": "",
     }

@@ -21,6 +21,25 @@ TEST(DaemonConfig, ThePrintedDefaultParsesToTheBuiltInDefaults) {
   EXPECT_EQ(printed.max_connections, built_in.max_connections);
   EXPECT_EQ(printed.lock_memory, built_in.lock_memory);
   EXPECT_EQ(printed.listen, built_in.listen);
+  EXPECT_DOUBLE_EQ(printed.limits.stuck_effort_n, built_in.limits.stuck_effort_n);
+}
+
+TEST(DaemonConfig, TheStuckLoadCellsEffortIsADeviceSettingAPatientLeavesAsItIs) {
+  // A drive whose effort reading is noisier than the built-in 30 N needs a wider bound, and a
+  // patient's limits (which can only lower the others) leave it as the device's.
+  const DaemonConfig c = parse_daemon_config("[safety]\nstuck_effort_n = 45\n");
+  EXPECT_DOUBLE_EQ(c.limits.stuck_effort_n, 45.0);
+  safety::SafetyLimits patient;
+  patient.stuck_effort_n = 10.0;
+  EXPECT_DOUBLE_EQ(c.limits.narrowed_by(patient).stuck_effort_n, 45.0);
+  for (const char* bad : {"0", "1", "5000", "\"wide\""}) {
+    try {
+      (void)parse_daemon_config(std::string("[safety]\nstuck_effort_n = ") + bad + "\n");
+      ADD_FAILURE() << "stuck_effort_n = " << bad << " was accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("safety.stuck_effort_n"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(DaemonConfig, TheLimitsTablesRomAndStrokeAreTheDeviceLimits) {

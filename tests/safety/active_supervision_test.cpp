@@ -220,5 +220,31 @@ TEST_F(ActiveSupervision, ASpasmStopsWhenTheTorqueRisesTooFast) {
   EXPECT_TRUE(raised(Hazard::spasm));
 }
 
+TEST_F(ActiveSupervision, AStallOfTheLoopIsNoSpasmAndASpasmAfterItStillIs) {
+  // A push at 80 N·m/s, within the patient's 100. The loop stalls 80 ms: the late cycle reads
+  // the torque sampled before the stall, the next one 6.4 N·m more, built up over the 80 ms (on
+  // the loop's 2 ms it was a 640 N·m/s spasm, and the strap was released: api.active_pushing's
+  // daemon stopped mid-stroke). A real spasm right after the stall still stops within 5 cycles.
+  Measurements m = calm();
+  const auto cycle = [&](double dt_s) {
+    m.torque_nm[0] = 80.0 * t_;  // sampled at the last cycle's SYNC
+    t_ += dt_s - kCycle;         // run() adds the period
+    return run(m).action;
+  };
+  for (int k = 0; k < 50; ++k)
+    ASSERT_EQ(cycle(kCycle), Action::none) << k;
+  ASSERT_EQ(cycle(0.080), Action::none);
+  for (int k = 0; k < 20; ++k)
+    ASSERT_EQ(cycle(kCycle), Action::none) << k;
+  EXPECT_FALSE(raised(Hazard::spasm));
+  int cycles = 0;
+  for (; cycles < 100; ++cycles) {
+    m.torque_nm[0] += 200.0 * kCycle;  // twice the setting
+    if (run(m).action == Action::quick_stop_release_buckle) break;
+  }
+  EXPECT_LE(cycles + 1, 5);
+  EXPECT_TRUE(raised(Hazard::spasm));
+}
+
 }  // namespace
 }  // namespace ankle::safety

@@ -132,6 +132,56 @@ TEST(ForceSupervision, AQuietLegsStaleForceIsNotCheckedAsIfItWereCurrent) {
   EXPECT_FALSE(s.is_latched(Hazard::force_over_limit));
 }
 
+TEST(ForceSupervision, ARateIsOverTheDrivesTimeBetweenTheReadingsNotTheLoopsCycle) {
+  // Each cycle reads what the drives sampled at the previous cycle's SYNC. After an 80 ms stall
+  // the late cycle still reads the sample from before it; the next cycle, 2 ms later, reads what
+  // the drives did through the stall: 6.2 N in 80 ms is 78 N/s, not 3100 N/s (the session the
+  // outside probe's login flood stalled was aborted so). The same change between two readings a
+  // period apart is still a fluctuation, before the stall and after it.
+  const double jump_n = 6.2;  // over 2 ms: 3100 N/s, beyond the default 3000 N/s
+  for (const bool real_jump : {false, true}) {
+    SCOPED_TRACE(real_jump);
+    Supervisor s({}, kCycle);
+    double t = 0.002;
+    ASSERT_EQ(s.reset(calm(t)), ResetResult::ok);
+    (void)drain(s);
+    Measurements m = calm(t);
+    for (int k = 0; k < 10; ++k) {
+      m.t_s = t += kCycle;
+      ASSERT_EQ(s.check(m).action, Action::none);
+    }
+    m.t_s = t += 0.080;  // the stall's late cycle: the reading sampled before it
+    if (real_jump) m.force_n[1] += jump_n;
+    const Verdict late = s.check(m);
+    m.t_s = t += kCycle;  // the hold through the stall, read now
+    if (!real_jump) m.force_n[1] += jump_n;
+    const Verdict after = s.check(m);
+    const auto events = drain(s);
+    if (!real_jump) {
+      EXPECT_EQ(late.action, Action::none);
+      EXPECT_EQ(after.action, Action::none);
+      EXPECT_TRUE(events.empty());
+    } else {
+      EXPECT_EQ(late.action, Action::quick_stop_release_buckle);
+      ASSERT_EQ(events.size(), 1u);
+      EXPECT_EQ(events[0].kind, Hazard::force_fluctuation);
+      EXPECT_EQ(events[0].leg, 1);
+      EXPECT_NEAR(events[0].value, jump_n / kCycle, 1e-6);
+    }
+  }
+  // Two ordinary cycles: the same change a period apart.
+  Supervisor s({}, kCycle);
+  ASSERT_EQ(s.reset(calm(0.002)), ResetResult::ok);
+  (void)drain(s);
+  Measurements m = calm(0.004);
+  EXPECT_EQ(s.check(m).action, Action::none);
+  m.t_s = 0.006;
+  EXPECT_EQ(s.check(m).action, Action::none);
+  m.t_s = 0.008;
+  m.force_n[2] -= jump_n;
+  EXPECT_EQ(s.check(m).action, Action::quick_stop_release_buckle);
+}
+
 TEST(ForceSupervision, APdoOfTheWrongLengthIsANamedLatchedFault) {
   Supervisor s({}, kCycle);
   ASSERT_EQ(s.reset(calm(0.002)), ResetResult::ok);

@@ -163,9 +163,10 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
          {"plantarflexion", "dorsiflexion", "inversion", "eversion", "adduction", "abduction"});
   r.only("dds", {"enabled", "domain_id", "profile_file", "participant_profile", "security"});
   r.only("loop", {"sched_fifo", "priority", "lock_memory", "cpu", "cpu_wakeup_latency_us"});
-  r.only("safety", {"force_n", "fluctuation_std_n", "force_rate_n_s", "reversal_n",
-                    "tracking_error_mm", "angular_speed_deg_s", "angular_accel_deg_s2", "deadman_s",
-                    "feedback_timeout_ms", "force_missing_ms", "plan_margin_deg", "max_session_s"});
+  r.only("safety",
+         {"force_n", "fluctuation_std_n", "force_rate_n_s", "reversal_n", "tracking_error_mm",
+          "angular_speed_deg_s", "angular_accel_deg_s2", "deadman_s", "feedback_timeout_ms",
+          "force_missing_ms", "stuck_effort_n", "plan_margin_deg", "max_session_s"});
   DaemonConfig c;
   read(root, source, c.geometry, c.limits);
   read_sim_patient(r, c);
@@ -246,6 +247,7 @@ DaemonConfig parse_daemon_config(std::string_view toml_text, std::string_view so
   if (r.bounded("safety.feedback_timeout_ms", ms, 1.0, 1000.0)) l.feedback_timeout_s = ms * 1e-3;
   ms = l.force_missing_s * 1e3;
   if (r.bounded("safety.force_missing_ms", ms, 0.0, 1000.0)) l.force_missing_s = ms * 1e-3;
+  r.bounded("safety.stuck_effort_n", l.stuck_effort_n, 5.0, 1000.0);
   r.bounded("safety.plan_margin_deg", c.plan_margin_deg, 0.0, 5.0);
   r.bounded("safety.max_session_s", c.max_session_s, 10.0, 8 * 3600.0);
   return c;
@@ -338,6 +340,7 @@ angular_accel_deg_s2 = 60.0
 deadman_s = 2.0
 feedback_timeout_ms = 10.0
 force_missing_ms = 0.0        # a load cell silent 3 cycles (6 ms at 500 Hz) and this long stops the device
+stuck_effort_n = 30.0         # a load cell unchanged while its drive's effort moves this far is stuck
 plan_margin_deg = 0.5         # a plan must stay this far inside every ROM limit
 max_session_s = 7200.0        # longest plan a session (or a preview) may have
 

@@ -10,7 +10,7 @@ import tempfile
 import time
 import tomllib
 
-from peers import HERE, NODE, ROOT, Proc, free_udp_bus, read_trace, start_sim
+from peers import HERE, LOADED_BUS_SETTINGS, NODE, ROOT, Proc, free_udp_bus, read_trace, start_sim
 
 import sys
 sys.path.insert(0, os.path.join(ROOT, "tests/api"))
@@ -116,10 +116,8 @@ class PeerRig:
         self.data_dir = tempfile.mkdtemp(prefix="ankled-peers-", dir=self.tmp)
         self.config = os.path.join(self.data_dir, "ankled.toml")
         on_bus = peers_nodes or nodes
-        # The loop at 100 Hz and the feedback time-out at 100 ms, as rig.py says why.
-        with open(self.config, "w") as f:
-            f.write(f'[device]\ncan = "{self.uri}"\nrate_hz = 100\n[dds]\nenabled = false\n'
-                    '[safety]\nfeedback_timeout_ms = 100.0\n' + to_toml(nodes))
+        with open(self.config, "w") as f:  # peers.LOADED_BUS_SETTINGS says why
+            f.write(f'[device]\ncan = "{self.uri}"\n' + LOADED_BUS_SETTINGS + to_toml(nodes))
         sim_config = os.path.join(self.data_dir, "sim.toml")
         with open(sim_config, "w") as f:
             f.write(to_toml(sim_nodes(on_bus)))

@@ -8,7 +8,7 @@ import sys
 import tempfile
 import time
 
-from peers import ANKLED, ROOT, bus_description, free_udp_bus, read_trace, start_drive, start_sim
+from peers import ANKLED, LOADED_BUS_SETTINGS, ROOT, bus_description, free_udp_bus, read_trace, start_drive, start_sim
 
 sys.path.insert(0, os.path.join(ROOT, "tests/api"))
 from conftest import SHORT_PLAN, Server, new_patient  # noqa: E402  (tests/api/conftest.py)
@@ -28,14 +28,9 @@ class Rig:
         self.drive = start_drive(self.uri, self.tmp, node, variant)
         self.data_dir = tempfile.mkdtemp(prefix="ankled-canopen-", dir=self.tmp)
         self.config = os.path.join(self.data_dir, "ankled.toml")
-        # Three processes (one of them node's event loop) share the loopback bus of a 2-core
-        # machine at load 20: the loop at 100 Hz (the master counts a load cell missing after 3
-        # cycles, 30 ms here) and the feedback time-out raised from 10 to 100 ms, for these
-        # tests only; 50 ms (tests/api/test_master_loss.py) aborted 1 session in 6. What is
-        # tested here is what the master checks, which no time-out takes part in.
-        with open(self.config, "w") as f:
-            f.write(f'[device]\ncan = "{self.uri}"\nrate_hz = 100\n[dds]\nenabled = false\n'
-                    '[safety]\nfeedback_timeout_ms = 100.0\n' + bus_description(node_canopen=(node,)))
+        with open(self.config, "w") as f:  # peers.LOADED_BUS_SETTINGS says why
+            f.write(f'[device]\ncan = "{self.uri}"\n' + LOADED_BUS_SETTINGS
+                    + bus_description(node_canopen=(node,)))
         self.server = None
 
     def daemon(self, health=200):

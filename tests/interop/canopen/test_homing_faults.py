@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from peers import ROOT, free_udp_bus, read_trace, start_sim
+from peers import LOADED_BUS_SETTINGS, ROOT, free_udp_bus, read_trace, start_sim
 
 import sys
 sys.path.insert(0, os.path.join(ROOT, "tests/api"))
@@ -35,10 +35,8 @@ class Robot:
         config = os.path.join(self.data_dir, "ankled.toml")
         with open(INCREMENTAL) as f:
             description = f.read()
-        # The loop at 100 Hz and the feedback time-out at 100 ms, as rig.py says why.
-        with open(config, "w") as f:
-            f.write(f'[device]\ncan = "{self.uri}"\nrate_hz = 100\n[dds]\nenabled = false\n'
-                    '[safety]\nfeedback_timeout_ms = 100.0\n' + description)
+        with open(config, "w") as f:  # peers.LOADED_BUS_SETTINGS says why
+            f.write(f'[device]\ncan = "{self.uri}"\n' + LOADED_BUS_SETTINGS + description)
         self.server = Server(data_dir=self.data_dir, extra=["--config", config])
         self.server.add_users()
         self.server.start()

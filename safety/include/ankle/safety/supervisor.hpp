@@ -413,8 +413,8 @@ class Supervisor {
     std::array<double, kWindowCapacity> samples{};
     std::size_t head = 0, count = 0;
     double sum = 0.0, sum_sq = 0.0;
-    double last = 0.0, last_t = 0.0;
-    bool has_last = false;
+    double last = 0.0;
+    bool has_last = false;  ///< a reading last cycle (a missed one empties the window)
     [[nodiscard]] double std_n() const noexcept;
   };
   struct StuckWatch {
@@ -454,7 +454,6 @@ class Supervisor {
   std::array<StuckWatch, 3> stuck_{};
   struct ActiveWatch {
     bool has_last = false;
-    double last_t = 0.0;
     /// Per pose axis: the measured speed last cycle and its derivative filtered; the speed
     /// and acceleration the servo's response to the commanded speed expects (expected_*), and
     /// the expected acceleration through the same filter.
@@ -465,15 +464,20 @@ class Supervisor {
     core::Vec3 commanded_accel_rad_s2 = core::Vec3::Zero();
     core::Vec3 torque_nm = core::Vec3::Zero();  ///< filtered
     int runaway_cycles = 0;
-    /// The interval the next measurement's samples lie apart (this cycle's dt; 0: unknown) and
-    /// the command the drives followed over it (this cycle's).
-    double sample_dt_s = 0.0;
+    /// The command the drives follow until the next cycle's samples (this cycle's).
     core::Vec3 sample_command_rad_s = core::Vec3::Zero();
   };
   ActiveWatch active_watch_;
   /// What this cycle's checks read, for the events they raise (SafetyEvent::inputs).
   TripInputs inputs_;
   double last_check_t_s_ = std::numeric_limits<double>::quiet_NaN();
+  double last_cycle_s_ = std::numeric_limits<double>::quiet_NaN();
+  /// How far apart this cycle's readings and the last cycle's were sampled, at least a period.
+  /// Each cycle reads what the drives sampled at the previous cycle's SYNC (docs/can.md), so
+  /// this is the last cycle's interval, not this one's: a stall's late cycle still reads what
+  /// was sampled before it, and the next one what the drives did through the whole stall.
+  /// Every rate of the readings (force, torque, acceleration) is taken over it.
+  double sample_dt_s_ = 0.0;
   struct HomingWatch {
     bool on = false;
     double started_s = 0.0, last_t = 0.0;
