@@ -109,6 +109,53 @@ TEST_P(SpeedMeasurementTest, UnderTheSameTimingTheMeasuredSpeedIsTheFootsOwn) {
   EXPECT_LT(max_measured_speed(), 1.25 * 8.0 * kDeg);
 }
 
+class HostStalls : public EngineTest {
+ protected:
+  HostStalls() : EngineTest({}, stiff_patient()) {}
+};
+
+TEST_F(HostStalls, AStalledHostRestartsThePlanFromRestInsteadOfStepping) {
+  // The whole host stalls for 60-100 ms now and then (a loaded 2-core VM stalls even a SCHED_FIFO
+  // thread up to 99 ms): the simulator, stepped from the loop's thread, stops with it and its
+  // drives hold their last target through the gap, as a CSP drive does. Going on at the plan's
+  // speed after it was a step of speed the position loop overshot by 60 %: an 8 deg/s plan
+  // measured 13 deg/s, past a patient's 11. After each stall the plan starts again from rest
+  // along its pause ramp: no hazard, the foot never much faster than the plan, and it ends.
+  make_ready();
+  safety::SafetyLimits patient;
+  patient.angular_speed_rad_s = 11.0 * kDeg;
+  const core::Plan plan(short_plan(4));
+  ASSERT_EQ(send(CommandKind::load, &plan, patient), Rejection::none);
+  ASSERT_EQ(send(CommandKind::start), Rejection::none);
+  samples_.clear();
+  const double started_s = rig_.now_s();
+  double max_speed = 0.0;
+  int stalls = 0;
+  for (double until = rig_.now_s() + 120.0; rig_.now_s() < until;) {
+    const bool stall = std::fmod(rig_.now_s(), 2.5) < kCycle;
+    const double dt = stall ? 0.060 + 0.010 * (stalls++ % 5) : kCycle;
+    const double now = rig_.advance(dt);
+    engine_.cycle(now);
+    rig_.step_device();
+    drain();
+    for (const TelemetrySample& s : samples_) {
+      for (const double r : s.measured_rate_rad_s)
+        max_speed = std::max(max_speed, std::abs(r));
+    }
+    samples_.clear();
+    if (is_terminal(last_.state)) break;
+  }
+  EXPECT_EQ(last_.state, SessionState::completed);
+  EXPECT_GE(stalls, 5);
+  EXPECT_LT(last_.t_s - started_s, plan.duration_s() + stalls * 1.5)
+      << "the restarts took too long";
+  for (const safety::SafetyEvent& e : safety_)
+    EXPECT_EQ(e.kind, safety::Hazard::restart)
+        << safety::to_string(e.kind) << " at " << e.t_s << ": " << e.value << " of " << e.limit
+        << " (cycle " << e.inputs.cycle_s << " s, leg " << int{e.leg} << ")";
+  EXPECT_LT(max_speed, 1.25 * 8.0 * kDeg) << max_speed / kDeg << " deg/s";
+}
+
 INSTANTIATE_TEST_SUITE_P(Seeds, SpeedMeasurementTest, ::testing::Values(1u, 2u, 3u, 4u));
 
 }  // namespace

@@ -126,6 +126,36 @@ void SessionEngine::begin_ramp(double to) noexcept {
   phase_ = program_phase();
 }
 
+void SessionEngine::restart_after_stall() noexcept {
+  // Through a stall the drives held their last target (a CSP drive does; docs/can.md), so the
+  // foot stopped under a moving setpoint. Going on at the setpoint's speed is a step of speed
+  // that the position loop overshoots (1.6 times at the simulated ζ 0.15: a 10 °/s approach
+  // measured 15.2 °/s, past its mode's bound, with no fault). The motion starts from rest
+  // instead: a transfer is planned again from the held pose, a plan, an assessment or an active
+  // program resumes along its pause ramp (a pause under way is at rest already).
+  switch (phase_) {
+    case Phase::transfer:
+      setpoint_.rate_rad_s.setZero();
+      setpoint_.accel_rad_s2.setZero();
+      begin_transfer(transfer_.target(), after_transfer_);
+      break;
+    case Phase::plan:
+    case Phase::assess:
+    case Phase::active:
+      if (scale_ == 0.0 && !ramping_) break;
+      if (ramping_ && ramp_to_ == 0.0) {
+        scale_ = scale_rate_ = 0.0;  // pausing: at rest now
+        ramping_ = false;
+        break;
+      }
+      scale_ = scale_rate_ = 0.0;
+      begin_ramp(1.0);
+      break;
+    default:
+      break;
+  }
+}
+
 void SessionEngine::begin_transfer(const core::Pose& target, AfterTransfer after) noexcept {
   transfer_ = core::Transfer::plan(setpoint_, target, transfer_limits());
   transfer_t0_s_ = motion_t_s_;
@@ -374,6 +404,7 @@ void SessionEngine::cycle(double t_s) noexcept {
   // watches the clock (the dead-man, time-outs, the measured speed, telemetry) keeps t_s.
   motion_step_s_ = has_last_t_ ? std::clamp(t_s - last_t_s_, 0.0, cycle_s_) : 0.0;
   motion_t_s_ += motion_step_s_;
+  if (has_last_t_ && t_s - last_t_s_ > cycle_s_ + kStallRestartS) restart_after_stall();
   master_.poll(t_s);
   Command c;
   while (commands_.try_pop(c))

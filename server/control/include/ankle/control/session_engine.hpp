@@ -25,6 +25,10 @@
 
 namespace ankle::control {
 
+/// A cycle this much later than its period is a stall the motion restarts from rest after
+/// (SessionEngine::restart_after_stall): the drives held their last target through it.
+inline constexpr double kStallRestartS = 0.010;
+
 struct EngineConfig {
   core::TransferLimits transfer;  ///< the move to neutral, return to neutral, rejoining a plan
   double enable_timeout_s = 1.0;  ///< the move to neutral gives up when the drives do not enable
@@ -101,6 +105,8 @@ class SessionEngine {
   [[nodiscard]] LoopEvent event(EventKind kind, double t_s) const noexcept;
   void begin_transfer(const core::Pose& target, AfterTransfer after) noexcept;
   void begin_ramp(double to) noexcept;
+  /// After a cycle late by more than kStallRestartS: the motion starts again from rest.
+  void restart_after_stall() noexcept;
   void advance(double t_s) noexcept;
   /// The speed scale's pause/resume ramp, for a plan and an assessment alike.
   void update_scale() noexcept;
