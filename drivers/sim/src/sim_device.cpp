@@ -251,22 +251,11 @@ void SimDevice::set_lone_sync(bool lone) noexcept {
 
 void SimDevice::on_sync() {
   ++syncs_;
-  move_mechanism();
-}
-
-void SimDevice::move_mechanism() {
-  // Over the drives' own time since the last update, not a period a SYNC nor the host's: a
-  // drive that held through a late SYNC moved a whole gap in one, and that gap's motion over
-  // one period was a foot 36 times as fast, whose damping took a leg's load to zero for a
-  // cycle (a false force_fluctuation after every host stall).
-  double t = last_mechanism_s_;
-  for (std::size_t i = 0; i < drives_.size(); ++i)
-    if (present_[i]) {
-      t = drives_[i]->position_time_s();
-      break;
-    }
-  update_mechanism(t - last_mechanism_s_);
-  last_mechanism_s_ = std::max(t, last_mechanism_s_);
+  double dt = 0.0;
+  for (std::size_t i = 0; i < drives_.size() && dt == 0.0; ++i)
+    if (present_[i]) dt = drives_[i]->cycle_s();
+  update_mechanism(dt);
+  last_mechanism_s_ = now_s_;
 }
 
 core::RomLimits PatientParameters::default_end_of_range(const core::RomLimits& device_rom) {
@@ -302,10 +291,17 @@ void SimDevice::update_mechanism(double dt_s) {
     previous_pose_ = pose_;
     pose_ = fk.pose;
   }
-  // No time of the drives' since the last update: they did not move, and the foot's rate is
-  // what it was (zero would drop the damping's load for a cycle).
-  if (dt_s > 0) rate_ = (pose_ - previous_pose_) / dt_s;
-  const core::Pose& rate = rate_;
+  // The foot's rate from the legs' own velocities (ḋ = J q̇), not the pose differenced over a
+  // step: a drive that held through a late SYNC moved a whole gap in one step of a period, a
+  // foot 36 times as fast whose damping took a leg's load to zero for a cycle (a false
+  // force_fluctuation after every host stall).
+  core::Mat3 jacobian;
+  (void)kinematics_.inverse(pose_, jacobian);
+  core::Vec3 leg_rate;
+  for (int i = 0; i < 3; ++i)
+    leg_rate[i] = drives_[static_cast<std::size_t>(i)]->velocity_m_s();
+  core::Pose rate = jacobian.partialPivLu().solve(leg_rate);
+  if (!rate.allFinite()) rate.setZero();
 
   // Generalised torques on (α, β, γ) from the patient: stiffness rising towards the ends of
   // the passive range, damping, gravity of foot and platform at the ankle centre, and a spasm
@@ -315,7 +311,7 @@ void SimDevice::update_mechanism(double dt_s) {
   const PatientParameters& p = config_.patient;
   const double foot_target = io_->strap_closed ? 1.0 : 0.0;
   if (foot_share_ < 0.0) foot_share_ = foot_target;
-  const double fade = dt_s > 0 ? dt_s / kFootRemovalS : 0.0;
+  const double fade = dt_s > 0 ? dt_s / kFootRemovalS : 1.0;
   foot_share_ += std::clamp(foot_target - foot_share_, -fade, fade);
   const bool foot_in = foot_share_ > 0.0;
   core::Vec3 torque = core::Vec3::Zero();
@@ -341,8 +337,6 @@ void SimDevice::update_mechanism(double dt_s) {
   }
   // Static equilibrium of the platform: Jᵀ f + τ = 0 → f = −J⁻ᵀ τ, the voluntary effort's
   // share scaled down where the legs could not hold it all.
-  core::Mat3 jacobian;
-  (void)kinematics_.inverse(pose_, jacobian);
   const auto lu = jacobian.transpose().partialPivLu();
   const core::Vec3 f_passive = -lu.solve(torque);
   core::Vec3 asked = core::Vec3::Zero();
@@ -414,7 +408,10 @@ void SimDevice::advance_to(double now_s, std::vector<can::Frame>& out) {
       if (canopen::decode_emcy(f)) held_.push_back(f);
     lost_.clear();
   }
-  if (moved) move_mechanism();
+  if (moved) {
+    update_mechanism(now_s - last_mechanism_s_);
+    last_mechanism_s_ = now_s;
+  }
 }
 
 void SimDevice::apply(const FaultSpec& f, std::vector<can::Frame>& out) {

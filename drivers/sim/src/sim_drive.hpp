@@ -66,10 +66,6 @@ class SimDrive final : public SimNode {
 
   [[nodiscard]] double position_m() const noexcept { return servo_.position_m(); }
   [[nodiscard]] double velocity_m_s() const noexcept { return servo_.velocity_m_s(); }
-  /// The drive's time its position stands for: CSP's own time, else the last free-run step.
-  [[nodiscard]] double position_time_s() const noexcept {
-    return motion_until_s_ >= 0.0 ? motion_until_s_ : last_motion_s_;
-  }
   /// The drive's interpolation period (0x60C2): the time one SYNC's target takes.
   [[nodiscard]] double cycle_s() const;
 

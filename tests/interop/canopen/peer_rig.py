@@ -10,7 +10,7 @@ import tempfile
 import time
 import tomllib
 
-from peers import HERE, LOADED_BUS_SETTINGS, NODE, ROOT, Proc, free_udp_bus, read_trace, start_sim
+from peers import HERE, loaded_bus_settings, NODE, ROOT, Proc, free_udp_bus, read_trace, start_sim
 
 import sys
 sys.path.insert(0, os.path.join(ROOT, "tests/api"))
@@ -116,8 +116,9 @@ class PeerRig:
         self.data_dir = tempfile.mkdtemp(prefix="ankled-peers-", dir=self.tmp)
         self.config = os.path.join(self.data_dir, "ankled.toml")
         on_bus = peers_nodes or nodes
-        with open(self.config, "w") as f:  # peers.LOADED_BUS_SETTINGS says why
-            f.write(f'[device]\ncan = "{self.uri}"\n' + LOADED_BUS_SETTINGS + to_toml(nodes))
+        with open(self.config, "w") as f:  # peers.loaded_bus_settings says why
+            f.write(f'[device]\ncan = "{self.uri}"\n' + loaded_bus_settings(force_missing_ms=100)
+                    + to_toml(nodes))
         sim_config = os.path.join(self.data_dir, "sim.toml")
         with open(sim_config, "w") as f:
             f.write(to_toml(sim_nodes(on_bus)))

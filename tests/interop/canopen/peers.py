@@ -14,15 +14,20 @@ ROOT = os.path.abspath(os.path.join(HERE, "../../.."))
 ANKLE_SIM = os.environ.get("ANKLE_SIM_BIN", os.path.join(ROOT, "build/bin/ankle-sim"))
 ANKLED = os.environ.get("ANKLED_BIN", os.path.join(ROOT, "build/bin/ankled"))
 NODE = os.environ.get("NODE_BIN", "node")
-# ankled's [device] and [safety] settings for a bus shared by several processes (one of them
-# node's event loop) on a loaded 2-core machine: the loop at 100 Hz and the time-outs of the
-# drives' feedback and their load cells raised from 10 ms and 3 cycles to 100 ms, for these tests
-# only. 50 ms (tests/api/test_master_loss.py) aborted 1 session in 6; with the feedback's raised
-# alone, a starved ankle-sim's load cells were `force_missing` at 30 ms instead of the homing
-# error interop.homing_faults looks for. What is tested here is what the master checks, which no
-# time-out takes part in.
-LOADED_BUS_SETTINGS = ('rate_hz = 100\n[dds]\nenabled = false\n'
-                       '[safety]\nfeedback_timeout_ms = 100.0\nforce_missing_ms = 100.0\n')
+def loaded_bus_settings(force_missing_ms=None):
+    """ankled's [device] and [safety] settings for a bus shared by several processes (one of them
+    node's event loop) on a loaded 2-core machine: the loop at 100 Hz and the drives' feedback
+    time-out raised from 10 to 100 ms, for these tests only; 50 ms (tests/api/test_master_loss.py)
+    aborted 1 session in 6. `force_missing_ms` lengthens the load cells' 3 cycles (30 ms here) as
+    well, where no test looks at them: with the feedback's raised alone, a starved ankle-sim's load
+    cells were `force_missing` instead of the homing error interop.homing_faults looks for; rig.py
+    keeps the 3 cycles, which test_drives.py checks. What is tested here is what the master
+    checks, which no time-out takes part in."""
+    missing = f"force_missing_ms = {force_missing_ms}\n" if force_missing_ms else ""
+    return ("rate_hz = 100\n[dds]\nenabled = false\n[safety]\nfeedback_timeout_ms = 100.0\n"
+            + missing)
+
+
 CANDUMP_LINE = re.compile(r"\((\d+\.\d+)\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#(R|[0-9A-F]*)$")
 
 

@@ -8,7 +8,7 @@ import sys
 import tempfile
 import time
 
-from peers import ANKLED, LOADED_BUS_SETTINGS, ROOT, bus_description, free_udp_bus, read_trace, start_drive, start_sim
+from peers import ANKLED, loaded_bus_settings, ROOT, bus_description, free_udp_bus, read_trace, start_drive, start_sim
 
 sys.path.insert(0, os.path.join(ROOT, "tests/api"))
 from conftest import SHORT_PLAN, Server, new_patient  # noqa: E402  (tests/api/conftest.py)
@@ -28,8 +28,8 @@ class Rig:
         self.drive = start_drive(self.uri, self.tmp, node, variant)
         self.data_dir = tempfile.mkdtemp(prefix="ankled-canopen-", dir=self.tmp)
         self.config = os.path.join(self.data_dir, "ankled.toml")
-        with open(self.config, "w") as f:  # peers.LOADED_BUS_SETTINGS says why
-            f.write(f'[device]\ncan = "{self.uri}"\n' + LOADED_BUS_SETTINGS
+        with open(self.config, "w") as f:  # peers.loaded_bus_settings says why
+            f.write(f'[device]\ncan = "{self.uri}"\n' + loaded_bus_settings()
                     + bus_description(node_canopen=(node,)))
         self.server = None
 

@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from peers import LOADED_BUS_SETTINGS, ROOT, free_udp_bus, read_trace, start_sim
+from peers import loaded_bus_settings, ROOT, free_udp_bus, read_trace, start_sim
 
 import sys
 sys.path.insert(0, os.path.join(ROOT, "tests/api"))
@@ -35,8 +35,9 @@ class Robot:
         config = os.path.join(self.data_dir, "ankled.toml")
         with open(INCREMENTAL) as f:
             description = f.read()
-        with open(config, "w") as f:  # peers.LOADED_BUS_SETTINGS says why
-            f.write(f'[device]\ncan = "{self.uri}"\n' + LOADED_BUS_SETTINGS + description)
+        with open(config, "w") as f:  # peers.loaded_bus_settings says why
+            f.write(f'[device]\ncan = "{self.uri}"\n' + loaded_bus_settings(force_missing_ms=100)
+                    + description)
         self.server = Server(data_dir=self.data_dir, extra=["--config", config])
         self.server.add_users()
         self.server.start()

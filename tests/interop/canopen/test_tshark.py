@@ -43,7 +43,7 @@ def session_trace(tmp_path_factory):
     sim = start_sim(uri, tmp, can_log=trace)
     config = os.path.join(tmp, "ankled.toml")
     with open(config, "w") as f:
-        # The trace, not the loop's timing, is under test here: 100 Hz and 100 ms as in peers.LOADED_BUS_SETTINGS, so
+        # The trace, not the loop's timing, is under test here: 100 Hz and 100 ms as in peers.loaded_bus_settings, so
         # that a loaded machine's pause of the simulator process (3 missed force readings make a
         # quick stop: 6 ms at 500 Hz) does not end the session. bench/README's 500 Hz bus load
         # is this test with ANKLE_TSHARK_RATE_HZ=500.

@@ -206,8 +206,6 @@ class SimDevice {
   void on_sync();
   void apply(const FaultSpec& f, std::vector<can::Frame>& out);
   void update_mechanism(double dt_s);
-  /// update_mechanism over the drives' time since its last update.
-  void move_mechanism();
   /// An incremental encoder's random reading at power-on (drawn from the seed), reported.
   void draw_encoder_offset(std::size_t leg);
 
@@ -233,10 +231,7 @@ class SimDevice {
   double bus_off_until_s_ = -1.0;
   double master_cut_until_s_ = -1.0;
   std::vector<can::Frame> lost_, held_;  ///< sent while the bus was off; EMCYs kept for after
-  /// The drives' time (SimDrive::position_time_s) at the mechanism's last update, and the
-  /// foot's rate then.
   double last_mechanism_s_ = 0.0;
-  core::Pose rate_ = core::Pose::Zero();
   ReactionSink sink_;
   std::array<double, 3> obstacle_n_{};
   std::array<double, 3> obstacle_since_s_{};
