@@ -170,17 +170,23 @@ TEST_F(LateCycleTest, ALateCycleMovesThePlanOnOnePeriodAndNothingTrips) {
   ASSERT_EQ(last_.state, SessionState::running);
   const std::size_t before = samples_.size() - 1;
   const double plan_t = last_.plan_t_s;
-  // Three stalls of 30 ms, two cycles apart: each moves the plan on by one period.
+  // Three stalls of 30 ms, two cycles apart: the drives held their target through each, so the
+  // plan does not move on at the stall and starts again from rest along its pause ramp
+  // (restart_after_stall), less than a period a cycle.
   for (int k = 0; k < 3; ++k) {
     const double was = last_.plan_t_s;
     const TelemetrySample s = cycle_after(0.030);
-    EXPECT_NEAR(s.plan_t_s - was, kCycle, 1e-9) << "stall " << k;
+    EXPECT_NEAR(s.plan_t_s - was, 0.0, 1e-9) << "stall " << k;
     run_cycles(2);
   }
-  EXPECT_NEAR(last_.plan_t_s - plan_t, 9 * kCycle, 1e-9);
+  EXPECT_LT(last_.plan_t_s - plan_t, 6 * kCycle);
   // At 8 deg/s a period's step is 0.016 deg; the missed periods' motion (0.24 deg) would
   // have been one step.
   EXPECT_LT(largest_step_rad(samples_, before), 8.0 * kDeg * kCycle * 1.01);
+  // Back at full speed, a cycle late by less than kStallRestartS moves the plan on one period.
+  run_for(1.6);
+  const double was = last_.plan_t_s;
+  EXPECT_NEAR(cycle_after(kCycle + 0.008).plan_t_s - was, kCycle, 1e-9);
   run_for(1.0);
   EXPECT_TRUE(safety_.size() <= 1) << "only the start-up latch";
   EXPECT_FALSE(has_event(safety::Hazard::speed_exceeded));

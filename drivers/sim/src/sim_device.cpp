@@ -291,10 +291,8 @@ void SimDevice::update_mechanism(double dt_s) {
     previous_pose_ = pose_;
     pose_ = fk.pose;
   }
-  // The foot's rate from the legs' own velocities (ḋ = J q̇), not the pose differenced over a
-  // step: a drive that held through a late SYNC moved a whole gap in one step of a period, a
-  // foot 36 times as fast whose damping took a leg's load to zero for a cycle (a false
-  // force_fluctuation after every host stall).
+  // The foot's rate from the legs' velocities (ḋ = J q̇): differenced over a SYNC's period, a
+  // gap held through a late SYNC was a foot 36 times as fast (docs/can.md).
   core::Mat3 jacobian;
   (void)kinematics_.inverse(pose_, jacobian);
   core::Vec3 leg_rate;
