@@ -109,6 +109,20 @@ def mid_backfill(db, robot, full, timeout=60):
     raise AssertionError(f"never a backfill: {seen[-5:]}")
 
 
+def settled_outboxes(robots, quiet_s=1.0, timeout=15):
+    """The robots' outbox sizes once they stop changing: a service killed with SIGKILL may have
+    sent acknowledgements that the robots apply after its death (207 acknowledged by the next
+    service against 256 counted at once after the kill, on a loaded CI machine)."""
+    sizes, since = [r.outbox_size() for r in robots], time.time()
+    deadline = time.time() + timeout
+    while time.time() - since < quiet_s and time.time() < deadline:
+        time.sleep(0.1)
+        now = [r.outbox_size() for r in robots]
+        if now != sizes:
+            sizes, since = now, time.time()
+    return sizes
+
+
 def outboxes_empty(robots):
     return all(r.outbox_size() == 0 for r in robots)
 
@@ -134,7 +148,7 @@ def test_a_service_away_for_60_sessions_killed_mid_backfill_records_each_once_a_
         # acknowledge yet comes again, and is found there.
         mid_backfill(db, robots[0], pending[0])
         records.stop(signal.SIGKILL)
-        waiting = [r.outbox_size() for r in robots]
+        waiting = settled_outboxes(robots)
         assert any(waiting), waiting
         records = Records(db, domain)
         # A robot restarted once the new service's backfill has begun, and before it is done.
