@@ -85,14 +85,14 @@ class Robot:
 def daemon_on(robot, data_dir=None):
     data_dir = data_dir or tempfile.mkdtemp(prefix="ankled-ml-")
     cfg = os.path.join(data_dir, "ankled.toml")
-    # The feedback and load-cell time-outs are raised from 10 and 6 ms to 50 ms for these tests
-    # only: on a loaded 2-core machine the UDP loopback bus between two processes can hold a
-    # frame back for more than 10 ms (CI saw the move to neutral after the reset stopped by
-    # force_missing), and what is tested here is the nodes' reaction to a silent master, which
-    # no daemon setting takes part in.
+    # The feedback and load-cell time-outs are raised from 10 and 6 ms to 250 ms for these tests
+    # only: on a loaded 2-core VM the host takes a vCPU away for up to ~110 ms now and then, so
+    # ankle-sim's answers can be that late (docs/can.md, "Timing on a loaded host"; CI saw the
+    # move to neutral after the reset stopped by force_missing at 6 ms), and what is tested here
+    # is the nodes' reaction to a silent master, which no daemon setting takes part in.
     with open(cfg, "w") as f:
         f.write(f'[device]\ncan = "{robot.uri}"\n[dds]\nenabled = false\n'
-                '[safety]\nfeedback_timeout_ms = 50.0\nforce_missing_ms = 50.0\n')
+                '[safety]\nfeedback_timeout_ms = 250.0\nforce_missing_ms = 250.0\n')
     return Server(data_dir=data_dir, extra=["--config", cfg])
 
 

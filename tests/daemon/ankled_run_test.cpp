@@ -285,6 +285,27 @@ TEST(AnkledRun, MasterLossTheNodesProtectThemselvesAndTheMasterLatchesIt) {
   std::remove(trace.c_str());
 }
 
+// For 100 ms drive 2's TPDOs come 25 ms late: its load cell is silent for more than 3 cycles at
+// 500 Hz, a force_missing stop by default; --force-missing-ms lengthens that window as
+// [safety] force_missing_ms does, and the same run completes (the feedback time-out raised
+// beyond the gap in both, so that it is the load cells' window alone that decides).
+TEST(AnkledRun, ForceMissingMsLengthensTheLoadCellsWindowAsTheSafetySettingDoes) {
+  const std::vector<std::string> base = {"--preset", "paper", "--cycles", "1", "--fast",
+                                         "--inject", "frame-delay:2@1", "--feedback-timeout-ms",
+                                         "200"};
+  const RunResult stopped = ankled_run(base);
+  ASSERT_EQ(stopped.exit_code, 3) << stopped.err;
+  ASSERT_FALSE(stopped.summary["safety_events"].empty());
+  EXPECT_EQ(stopped.summary["safety_events"][0]["kind"], "force_missing");
+  std::vector<std::string> lengthened = base;
+  lengthened.insert(lengthened.end(), {"--force-missing-ms", "200"});
+  const RunResult completed = ankled_run(lengthened);
+  EXPECT_EQ(completed.exit_code, 0) << completed.err;
+  EXPECT_EQ(completed.summary["state"], "completed");
+  EXPECT_TRUE(completed.summary["safety_events"].empty())
+      << completed.summary["safety_events"].dump();
+}
+
 TEST(AnkledRun, SpasmReversesToNeutralAndTheSessionEndsSafe) {
   const RunResult r = ankled_run({"--preset", "paper", "--fast", "--inject", "spasm@3"});
   ASSERT_EQ(r.exit_code, 3) << r.err;
@@ -432,6 +453,8 @@ TEST(AnkledRun, BadInputIsAClearErrorWithExitCode2) {
         std::vector<std::string>{"--preset", "paper", "--rate-hz", "5000"},
         std::vector<std::string>{"--preset", "paper", "--feedback-timeout-ms", "0.5"},
         std::vector<std::string>{"--preset", "paper", "--feedback-timeout-ms", "5000"},
+        std::vector<std::string>{"--preset", "paper", "--force-missing-ms", "-1"},
+        std::vector<std::string>{"--preset", "paper", "--force-missing-ms", "2000"},
         std::vector<std::string>{"--preset", "paper", "--master-heartbeat-consumer-ms", "60"},
         std::vector<std::string>{"--preset", "paper", "--can", "udp:127.0.0.1:1", "--fast"}}) {
     const RunResult r = ankled_run(args);

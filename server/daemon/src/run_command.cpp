@@ -162,6 +162,9 @@ void RunOptions::add_to(CLI::App& app) {
   app.add_option("--feedback-timeout-ms", feedback_timeout_ms,
                  "a drive's feedback may be missing this long before the session stops, "
                  "1..1000 ms (default 10, as [safety] feedback_timeout_ms)");
+  app.add_option("--force-missing-ms", force_missing_ms,
+                 "a load cell may be silent 3 cycles and this long before the session stops, "
+                 "0..1000 ms (default 0, as [safety] force_missing_ms)");
   app.add_option("--master-heartbeat-consumer-ms", master_heartbeat_consumer_ms,
                  "the nodes stop by themselves this long after the master's last heartbeat, "
                  "100..2000 ms (default 150, as [device] master_heartbeat_consumer_ms)");
@@ -193,6 +196,8 @@ int run_session(const RunOptions& o) {
   if (o.feedback_timeout_ms != 0.0 &&
       !(o.feedback_timeout_ms >= 1.0 && o.feedback_timeout_ms <= 1000.0))
     throw cli::UsageError("--feedback-timeout-ms: must lie in 1..1000");
+  if (!(o.force_missing_ms >= 0.0 && o.force_missing_ms <= 1000.0))
+    throw cli::UsageError("--force-missing-ms: must lie in 0..1000");
   if (o.master_heartbeat_consumer_ms < 100 || o.master_heartbeat_consumer_ms > 2000)
     throw cli::UsageError("--master-heartbeat-consumer-ms: must lie in 100..2000");
   DeviceOptions d;
@@ -203,6 +208,7 @@ int run_session(const RunOptions& o) {
   }
   d.master_heartbeat_consumer_ms = o.master_heartbeat_consumer_ms;
   if (o.feedback_timeout_ms != 0.0) d.limits.feedback_timeout_s = o.feedback_timeout_ms * 1e-3;
+  d.limits.force_missing_s = o.force_missing_ms * 1e-3;
   d.can_uri = o.can_uri;
   d.sim.seed = o.seed;
   d.can_log_path = o.can_log;

@@ -24,6 +24,7 @@ struct RunOptions {
   std::string bus_config;  ///< a configuration file whose [[bus.node]] tables describe the bus
   double rate_hz = kDefaultLoopRateHz;
   double feedback_timeout_ms = 0.0;  ///< 0: the device default (SafetyLimits)
+  double force_missing_ms = 0.0;     ///< 0: the load cells' 3 cycles alone (SafetyLimits)
   int master_heartbeat_consumer_ms = 150;
   double timeout_s = 0.0;   ///< 0: the plan's duration plus margins
   std::string patient;      ///< pseudonymous id for the DDS reports

@@ -117,7 +117,7 @@ class PeerRig:
         self.config = os.path.join(self.data_dir, "ankled.toml")
         on_bus = peers_nodes or nodes
         with open(self.config, "w") as f:  # peers.loaded_bus_settings says why
-            f.write(f'[device]\ncan = "{self.uri}"\n' + loaded_bus_settings(force_missing_ms=100)
+            f.write(f'[device]\ncan = "{self.uri}"\n' + loaded_bus_settings()
                     + to_toml(nodes))
         sim_config = os.path.join(self.data_dir, "sim.toml")
         with open(sim_config, "w") as f:

@@ -14,18 +14,24 @@ ROOT = os.path.abspath(os.path.join(HERE, "../../.."))
 ANKLE_SIM = os.environ.get("ANKLE_SIM_BIN", os.path.join(ROOT, "build/bin/ankle-sim"))
 ANKLED = os.environ.get("ANKLED_BIN", os.path.join(ROOT, "build/bin/ankled"))
 NODE = os.environ.get("NODE_BIN", "node")
-def loaded_bus_settings(force_missing_ms=None):
+# On these 2-core VMs a loaded guest loses a vCPU to its host for up to ~110 ms now and then:
+# measured, a SCHED_FIFO 70 thread beside two busy loops woke 100 ms late 19 times in 30 s, and
+# ankle-sim's own trace held 10 SYNCs in a row unanswered while ankled and the node-canopen drive
+# ran on (docs/can.md, "Independent peers"). 250 ms is beyond that, with margin.
+LOADED_BUS_TIMEOUT_MS = 250
+
+
+def loaded_bus_settings(force_missing_ms=LOADED_BUS_TIMEOUT_MS, rate_hz=100):
     """ankled's [device] and [safety] settings for a bus shared by several processes (one of them
-    node's event loop) on a loaded 2-core machine: the loop at 100 Hz and the drives' feedback
-    time-out raised from 10 to 100 ms, for these tests only; 50 ms (tests/api/test_master_loss.py)
-    aborted 1 session in 6. `force_missing_ms` lengthens the load cells' 3 cycles (30 ms here) as
-    well, where no test looks at them: with the feedback's raised alone, a starved ankle-sim's load
-    cells were `force_missing` instead of the homing error interop.homing_faults looks for; rig.py
-    keeps the 3 cycles, which test_drives.py checks. What is tested here is what the master
-    checks, which no time-out takes part in."""
+    node's event loop) on a loaded 2-core machine, for these tests only: the loop at 100 Hz, and
+    the drives' feedback time-out and the load cells' window (3 cycles, 30 ms here) both raised to
+    LOADED_BUS_TIMEOUT_MS, so that a host's stall of one process is not a safety stop. What is
+    tested with them is what the master checks at boot and in homing, which no time-out takes
+    part in. `force_missing_ms=None` keeps the 3 cycles, for the test that measures them
+    (test_drives.py, whose rig is tried again only when the trace shows the stop was right)."""
     missing = f"force_missing_ms = {force_missing_ms}\n" if force_missing_ms else ""
-    return ("rate_hz = 100\n[dds]\nenabled = false\n[safety]\nfeedback_timeout_ms = 100.0\n"
-            + missing)
+    return (f"rate_hz = {rate_hz}\n[dds]\nenabled = false\n[safety]\n"
+            f"feedback_timeout_ms = {LOADED_BUS_TIMEOUT_MS}.0\n" + missing)
 
 
 CANDUMP_LINE = re.compile(r"\((\d+\.\d+)\) (\S+) ([0-9A-F]{3}|[0-9A-F]{8})#(R|[0-9A-F]*)$")

@@ -8,7 +8,7 @@ import sys
 import tempfile
 import time
 
-from peers import ANKLED, loaded_bus_settings, ROOT, bus_description, free_udp_bus, read_trace, start_drive, start_sim
+from peers import ANKLED, LOADED_BUS_TIMEOUT_MS, loaded_bus_settings, ROOT, bus_description, free_udp_bus, read_trace, start_drive, start_sim
 
 sys.path.insert(0, os.path.join(ROOT, "tests/api"))
 from conftest import SHORT_PLAN, Server, new_patient  # noqa: E402  (tests/api/conftest.py)
@@ -19,7 +19,7 @@ OPERATION_ENABLED = 0x27  # statusword under mask 0x6F
 
 
 class Rig:
-    def __init__(self, tmp, variant="conforming", node=DRIVE_NODE):
+    def __init__(self, tmp, variant="conforming", node=DRIVE_NODE, force_missing_ms=LOADED_BUS_TIMEOUT_MS):
         self.tmp = str(tmp)
         self.uri = f"udp:127.0.0.1:{free_udp_bus()}"
         self.trace = os.path.join(self.tmp, "bus.log")
@@ -29,7 +29,7 @@ class Rig:
         self.data_dir = tempfile.mkdtemp(prefix="ankled-canopen-", dir=self.tmp)
         self.config = os.path.join(self.data_dir, "ankled.toml")
         with open(self.config, "w") as f:  # peers.loaded_bus_settings says why
-            f.write(f'[device]\ncan = "{self.uri}"\n' + loaded_bus_settings()
+            f.write(f'[device]\ncan = "{self.uri}"\n' + loaded_bus_settings(force_missing_ms)
                     + bus_description(node_canopen=(node,)))
         self.server = None
 
@@ -44,7 +44,8 @@ class Rig:
     def refused_run(self, timeout=60):
         """`ankled run` (the headless CLI) on the bus when its boot must fail: (exit status,
         stderr)."""
-        r = subprocess.run([ANKLED, "run", "--preset", "paper", "--cycles", "1", "--can", self.uri, "--bus-config", self.config, "--rate-hz", "100", "--feedback-timeout-ms", "100",
+        r = subprocess.run([ANKLED, "run", "--preset", "paper", "--cycles", "1", "--can", self.uri, "--bus-config", self.config, "--rate-hz", "100",
+                            "--feedback-timeout-ms", str(LOADED_BUS_TIMEOUT_MS), "--force-missing-ms", str(LOADED_BUS_TIMEOUT_MS),
                             "--no-dds", "--timeout-s", "10"], capture_output=True, text=True, timeout=timeout)
         return r.returncode, r.stderr
 

@@ -11,7 +11,7 @@ import json
 import os
 import subprocess
 
-from peers import ANKLE_SIM, ANKLED, ROOT, free_udp_bus, read_trace, start_sim
+from peers import ANKLE_SIM, ANKLED, LOADED_BUS_TIMEOUT_MS, ROOT, free_udp_bus, read_trace, start_sim
 
 SECOND = os.path.join(ROOT, "docs/examples/second-device.toml")
 SHORT = ["--profile", "blended", "--motion", "plantarflexion_dorsiflexion", "--amplitude-deg", "4",
@@ -53,7 +53,9 @@ def test_second_device_over_the_udp_bus(tmp_path):
         sim_args = ["--config", config] if config else []
         sim = start_sim(uri, str(tmp_path), *sim_args, can_log=trace)
         try:
-            args = ["--can", uri, "--rate-hz", "100", *SHORT]
+            # The pose, not the loop's timing, is under test: peers.loaded_bus_settings's time-outs.
+            ms = str(LOADED_BUS_TIMEOUT_MS)
+            args = ["--can", uri, "--rate-hz", "100", "--feedback-timeout-ms", ms, "--force-missing-ms", ms, *SHORT]
             if config:
                 args += ["--bus-config", config]
             errors[name] = pose_error_deg(run(*args))

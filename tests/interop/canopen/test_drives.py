@@ -10,7 +10,8 @@ start). docs/can.md, "Independent peers":
   `device_refused`, the log has `event=boot_refused node=2`; `ankled run` exits 1 naming them)
   or, when it boots, by a latched fault that a reset cannot clear;
 - a drive whose TPDO2 stops mid-session: the session ends aborted with `force_missing` within
-  3 cycles of its last TPDO2.
+  3 cycles of its last TPDO2 (this rig alone keeps the 3 cycles; the others raise the load cells'
+  window as peers.loaded_bus_settings says).
 Run by ctest (interop.canopen_drives) in a loopback-only network namespace."""
 import re
 import signal
@@ -31,9 +32,9 @@ BOOT_REFUSAL = re.compile(r"the device did not boot: node (\d+): boot step '([a-
 def rig_of(tmp_path):
     made = []
 
-    def make(variant):
-        (tmp_path / variant).mkdir(parents=True, exist_ok=True)
-        r = Rig(tmp_path / variant, variant)
+    def make(variant, name=None, **settings):
+        (tmp_path / (name or variant)).mkdir(parents=True, exist_ok=True)
+        r = Rig(tmp_path / (name or variant), variant, **settings)
         made.append(r)
         return r
 
@@ -162,16 +163,67 @@ def test_a_drive_without_valid_force_data_boots_but_nothing_moves(tmp_path, rig_
     nothing_moved(rig)
 
 
-def test_a_drive_whose_tpdo2_stops_mid_session_aborts_it_within_3_cycles(tmp_path, rig_of):
-    rig = rig_of("tpdo2-stops")
+def longest_silence(frames, nodes, until=float("inf")):
+    """The most SYNCs in a row that one of the drives `nodes` left without its TPDO2, in the
+    frames before `until` (time.time()'s clock, as the trace's): what the master counts for
+    force_missing. The trace is ankle-sim's, stamped as it reads: the SYNCs of a stall of its own
+    come after the stall, before its answers to them."""
+    silent, worst = dict.fromkeys(nodes, 0), 0
+    for t, cob, _ in frames:
+        if t > until:
+            break
+        if cob == 0x080:
+            for n in silent:
+                silent[n] += 1
+                worst = max(worst, silent[n])
+        elif cob - 0x280 in silent:
+            silent[cob - 0x280] = 0
+    return worst
+
+
+def stop_tpdo2_mid_session(rig):
+    """One try: the session started, the drive's TPDO2 stopped 0.7 s into it; the session when it
+    has ended. None when the master stopped for another drive's load cell (before the TPDO2 stopped
+    or after), and rightly: the trace shows a drive silent for 3 SYNCs in a row (a host's stall of
+    one process, docs/can.md), the stopped drive only before its signal; such a stop with no such
+    silence fails here as a false stop."""
     c = rig.daemon()
-    c.make_ready()
-    sid = session(c, dict(SHORT_PLAN, cycles=20))
-    assert c.post(f"/sessions/{sid}/start").status_code == 200
-    c.wait_device("running")
-    time.sleep(0.7)
-    rig.drive.proc.send_signal(signal.SIGUSR1)
-    done = c.wait_session(sid, {"completed", "aborted", "stopped"}, timeout=20)
+    signalled = float("inf")
+    try:
+        c.make_ready()
+        sid = session(c, dict(SHORT_PLAN, cycles=20))
+        assert c.post(f"/sessions/{sid}/start").status_code == 200, "the session did not start"
+        c.wait_device("running")
+        time.sleep(0.7)
+        before = c.get(f"/sessions/{sid}").json()
+        assert before["state"] == "running", before
+        signalled = time.time()
+        rig.drive.proc.send_signal(signal.SIGUSR1)
+        done = c.wait_session(sid, {"completed", "aborted", "stopped"}, timeout=20)
+        first = done["events"][0] if done["events"] else {}
+        assert (first.get("kind"), first.get("leg")) == ("force_missing", NODE), done
+        return done
+    except AssertionError as e:
+        time.sleep(0.5)  # a stalled ankle-sim has caught up, and its trace's writer flushed
+        frames = rig.frames()
+        others = [n for n in (1, 2, 3) if n != NODE]
+        silence = max(longest_silence(frames, others), longest_silence(frames, (NODE,), signalled))
+        assert silence >= 3 and "kind=force_missing" in rig.log(), (
+            f"a stop other than the TPDO2's, with no drive silent 3 SYNCs on the bus (at most "
+            f"{silence}): {e}")
+        print(f"\na drive was silent for {silence} SYNCs; the master stopped rightly for it; "
+              "tried again")
+        return None
+
+
+def test_a_drive_whose_tpdo2_stops_mid_session_aborts_it_within_3_cycles(tmp_path, rig_of):
+    for attempt in range(3):
+        rig = rig_of("tpdo2-stops", name=f"tpdo2-stops-{attempt}", force_missing_ms=None)
+        done = stop_tpdo2_mid_session(rig)
+        if done is not None:
+            break
+        rig.stop()
+    assert done is not None, "the host stalled a process for 3 SYNCs in each of 3 tries"
     assert done["state"] == "aborted", done
     kinds = [e["kind"] for e in done["events"]]
     assert "force_missing" in kinds, kinds

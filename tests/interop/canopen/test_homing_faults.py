@@ -36,7 +36,7 @@ class Robot:
         with open(INCREMENTAL) as f:
             description = f.read()
         with open(config, "w") as f:  # peers.loaded_bus_settings says why
-            f.write(f'[device]\ncan = "{self.uri}"\n' + loaded_bus_settings(force_missing_ms=100)
+            f.write(f'[device]\ncan = "{self.uri}"\n' + loaded_bus_settings()
                     + description)
         self.server = Server(data_dir=self.data_dir, extra=["--config", config])
         self.server.add_users()

@@ -13,7 +13,7 @@ import pytest
 
 from bus_figures import figures
 from candump_to_pcap import convert
-from peers import free_udp_bus, read_trace, start_sim
+from peers import free_udp_bus, loaded_bus_settings, read_trace, start_sim
 from rig import Server, session
 from conftest import _contract_checked  # noqa: F401  (every response checked against docs/openapi.json)
 
@@ -43,13 +43,13 @@ def session_trace(tmp_path_factory):
     sim = start_sim(uri, tmp, can_log=trace)
     config = os.path.join(tmp, "ankled.toml")
     with open(config, "w") as f:
-        # The trace, not the loop's timing, is under test here: 100 Hz and 100 ms as in peers.loaded_bus_settings, so
+        # The trace, not the loop's timing, is under test here: peers.loaded_bus_settings, so
         # that a loaded machine's pause of the simulator process (3 missed force readings make a
-        # quick stop: 6 ms at 500 Hz) does not end the session. bench/README's 500 Hz bus load
-        # is this test with ANKLE_TSHARK_RATE_HZ=500.
+        # quick stop) does not end the session. bench/README's 500 Hz bus load is this test with
+        # ANKLE_TSHARK_RATE_HZ=500.
         rate_hz = int(os.environ.get("ANKLE_TSHARK_RATE_HZ", "100"))
-        f.write(f'[device]\ncan = "{uri}"\nrate_hz = {rate_hz}\n[dds]\nenabled = false\n'
-                '[safety]\nfeedback_timeout_ms = 100.0\nforce_missing_ms = 100.0\n')
+        f.write(f'[device]\ncan = "{uri}"\n'
+                + loaded_bus_settings(rate_hz=rate_hz))
     server = Server(data_dir=os.path.join(tmp, "data"), extra=["--config", config])
     os.makedirs(server.data_dir)
     try:
