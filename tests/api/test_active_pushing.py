@@ -3,7 +3,8 @@
 pass), through REST on the daemon's simulated device, through CAN: relaxed for the program's
 zero (rest_s, 3 s from each start), an isokinetic session at 10 °/s completes at its set speed,
 stroke by stroke, with no safety event (the supervisor's active bounds replace the passive
-reactions that effort triggers; docs/safety.md); with no lead-in the patient pushes through the
+reactions that effort triggers; docs/safety.md), and so do the modes the push moves the foot in
+(isotonic, assist-as-needed, active ROM), their results showing the push; with no lead-in the patient pushes through the
 zero, and the session is refused: it stops without a stroke, end_reason not_at_rest, through
 REST and the WebSocket (docs/training-modes.md, "The zero at rest")."""
 import os
@@ -60,6 +61,46 @@ def test_isokinetic_at_10_deg_s_completes_while_the_patient_pushes(pushing_serve
     for r in results:
         assert abs(r["mean_speed_deg_s"] - 10.0) <= 0.05 * 10.0, r
     assert max(abs(r["peak_nm"]) for r in results) > 5.0, "the patient pushed"
+
+
+# The admittance modes, where the push moves the foot: (settings, what the results must show).
+ADMITTANCE = {
+    # 12 N·m of push against 5 N·m of resistance moves the foot both ways, stroke by stroke.
+    "isotonic": dict(resist_nm=5.0, positive_deg=8.0, negative_deg=8.0, repetitions=2,
+                     duration_s=30.0),
+    "assist_as_needed": dict(plan=PLAN),
+    "active_rom": dict(attempt_s=3.0),
+}
+
+
+@pytest.mark.parametrize("mode", list(ADMITTANCE))
+def test_admittance_modes_complete_while_the_patient_pushes(pushing_server, mode):
+    """Each mode in which the patient moves the foot ends as planned with the push on all the
+    time, with no safety event (the admittance's bounds replace the passive reactions), and its
+    results show the push: strokes each way, the patient's share of the work, an active range."""
+    therapist = pushing_server.login("therapist")
+    p = new_patient(therapist, rom_limits_deg={"plantarflexion": 20.0, "dorsiflexion": 15.0})
+    final, _ = run(pushing_server, therapist, p, mode=mode, side="right", **ADMITTANCE[mode])
+    assert final["state"] == "completed", (final["end_reason"], final["events"])
+    assert [e["kind"] for e in final["events"]] == [], final["events"]
+    results = final["active_results"]
+    assert results and all(r["mode"] == mode for r in results), results
+    if mode == "isotonic":
+        assert {r["sign"] for r in results} == {1, -1}, results
+        for r in results:
+            assert r["work_j"] > 0 and abs(r["furthest_deg"]) >= 3.0, r
+            assert abs(r["furthest_deg"]) <= 8.0 + 0.3, "within its range's ends"
+    elif mode == "assist_as_needed":
+        [cycle] = results
+        assert 0.0 < cycle["patient_share"] <= 1.0, cycle
+        assert cycle["patient_work_j"] > 0, cycle
+        # The patient led: K went down from its maximum (400 N·m/rad, fully assisted).
+        assert cycle["stiffness_min_nm_rad"] < cycle["stiffness_max_nm_rad"] <= 400.0, cycle
+    else:
+        assert [r["sign"] for r in results] == [1, -1]
+        assert max(r["active_rom_deg"] for r in results) > 1.0, "the push moved the foot"
+        for r in results:
+            assert r["active_rom_deg"] <= r["passive_rom_deg"], r
 
 
 def test_a_patient_pushing_through_the_zero_is_refused_in_words(restless_server):
