@@ -153,6 +153,31 @@ TEST(SimCia402, StatuswordBit12WhileTheDriveFollowsTheTargetInCsp) {
   EXPECT_EQ(b.read(1, {0x6041, 0}) & 0x106F, 0x0023u);
 }
 
+// The drive's torque actual (0x6077, 1 N of leg force per ‰) is what its motor carries: the leg's
+// load within the screw's friction while powered, 0 switched off (the brake holds the leg).
+TEST(SimCia402, OnlyAPoweredDriveReportsAnEffort) {
+  SimConfig pushing;  // a patient who pushes on α: legs 1 and 2 carry ±48 N
+  pushing.patient.effort[0].kind = EffortKind::constant;
+  pushing.patient.effort[0].torque_nm = 10.0;
+  Bench b(pushing);
+  b.configure();
+  for (int k = 0; k < 20; ++k)
+    b.cycle(0x06, {0, 0, 0});  // ready to switch on: no current
+  for (std::uint8_t node : {1, 2}) {
+    EXPECT_GT(std::abs(b.d.leg_force_n(node - 1)), 20.0) << "the leg carries a load";
+    EXPECT_EQ(b.read(node, {0x6077, 0}), 0u) << "node " << int(node);
+  }
+  enable_and_hold(b, 0, 20);
+  for (std::uint8_t node : {1, 2}) {
+    const auto effort = static_cast<std::int16_t>(b.read(node, {0x6077, 0}));
+    EXPECT_NEAR(effort, b.d.leg_force_n(node - 1), 5.0 + 1.0)  // the friction, 5 N
+        << "node " << int(node);
+  }
+  b.cycle(0x07, {0, 0, 0});  // disable operation: switched on, the motor off
+  b.cycle(0x07, {0, 0, 0});
+  EXPECT_EQ(b.read(1, {0x6077, 0}), 0u);
+}
+
 TEST(SimCia402, TheTargetStaysWithinTheSoftwarePositionLimits) {
   Bench b;
   EXPECT_EQ(b.write_abort(1, {0x607D, 2}, 2000, 4), 0u);

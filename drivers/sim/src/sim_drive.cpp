@@ -212,9 +212,17 @@ void SimDrive::set_force(double n) {
 void SimDrive::set_effort(double leg_load_n) {
   constexpr double sliding_m_s = 0.0005;
   const double v = servo_.velocity_m_s();
-  effort_n = std::abs(v) > sliding_m_s
-                 ? leg_load_n + std::copysign(kFrictionN, v)
-                 : std::clamp(effort_n, leg_load_n - kFrictionN, leg_load_n + kFrictionN);
+  // Only a powered motor holds the load: a drive switched off carries no current (its brake
+  // holds the leg), and its torque actual is 0.
+  const bool powered = state == PowerState::operation_enabled ||
+                       state == PowerState::quick_stop_active ||
+                       state == PowerState::fault_reaction_active;
+  if (!powered)
+    effort_n = 0.0;
+  else
+    effort_n = std::abs(v) > sliding_m_s
+                   ? leg_load_n + std::copysign(kFrictionN, v)
+                   : std::clamp(effort_n, leg_load_n - kFrictionN, leg_load_n + kFrictionN);
   od().set<std::int16_t>(
       {canopen::kIndexTorqueActual, 0},
       static_cast<std::int16_t>(

@@ -75,7 +75,8 @@ class SimDrive final : public SimNode {
   void set_force(double n);
   /// The drive's own effort at this SYNC (torque actual 0x6077, kEffortNewtonPerUnit a ‰): the
   /// leg's load `leg_load_n` through the screw's friction, kFrictionN, static (a play: standing,
-  /// the screw does not turn until the load changed by more) or sliding (against the motion).
+  /// the screw does not turn until the load changed by more) or sliding (against the motion);
+  /// 0 while the motor is not powered (not enabled, quick-stopping or reacting to a fault).
   void set_effort(double leg_load_n);
   static constexpr double kFrictionN = 5.0;
   static constexpr double kEffortNewtonPerUnit = 1.0;
