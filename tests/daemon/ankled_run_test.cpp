@@ -290,9 +290,10 @@ TEST(AnkledRun, MasterLossTheNodesProtectThemselvesAndTheMasterLatchesIt) {
 // [safety] force_missing_ms does, and the same run completes (the feedback time-out raised
 // beyond the gap in both, so that it is the load cells' window alone that decides).
 TEST(AnkledRun, ForceMissingMsLengthensTheLoadCellsWindowAsTheSafetySettingDoes) {
-  const std::vector<std::string> base = {"--preset", "paper", "--cycles", "1", "--fast",
-                                         "--inject", "frame-delay:2@1", "--feedback-timeout-ms",
-                                         "200"};
+  const std::vector<std::string> base = {
+      "--preset", "paper",    "--cycles",        "1",
+      "--fast",   "--inject", "frame-delay:2@1", "--feedback-timeout-ms",
+      "200"};
   const RunResult stopped = ankled_run(base);
   ASSERT_EQ(stopped.exit_code, 3) << stopped.err;
   ASSERT_FALSE(stopped.summary["safety_events"].empty());

@@ -152,7 +152,20 @@ TEST_F(FaultTest, SpasmRampsTheForces) {
     return m;
   };
   const double before = force();
-  inject_now("spasm@0", 500);
+  inject_now("spasm@0", 0);
+  // 60 N·m/s for 1 s of the device's own time, however long a loaded host (ASan, CI's other
+  // tests) takes to give the simulator's thread that second: 500 cycles of the master's were
+  // 0.2 s of it once.
+  const auto device_time = [this] {
+    double t = 0.0;
+    robot_->sim().inspect([&](const sim::SimDevice& d) { t = d.time_s(); });
+    return t;
+  };
+  const double from = device_time();
+  for (int k = 0; k < 100 && device_time() - from < 1.0; ++k)
+    robot_->run(50);
+  robot_->run(5);  // the forces of that second on the bus
+  ASSERT_GE(device_time() - from, 1.0);
   EXPECT_GT(force(), before + 150.0);
 }
 

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -23,7 +25,7 @@ constexpr double kRateHz = 500.0;
 control::TelemetrySample sample(double t_s, ActivePhase phase, int index, int push_sign,
                                 double angle_deg, double rate_deg_s, double torque_nm) {
   control::TelemetrySample s;
-  s.t_s = t_s;
+  s.t_s = s.plan_t_s = t_s;  // at the program's own pace
   s.active = true;
   s.active_phase = phase;
   s.active_index = index;
@@ -119,6 +121,38 @@ TEST(ActiveCurveRecorder, GivesEachIsometricContractionItsTorqueTimeCurve) {
     // Positive: pushing as asked, whichever way that is.
     EXPECT_NEAR(c.curve[10].torque_nm, (c.sign > 0 ? 30.0 : 10.0) * 0.5, 1e-9);
   }
+}
+
+// A curve's times are on the program's clock, as its result's duration_s: a contraction paused
+// for 1 s half-way (the loop's time runs on, the program's stands still) is a 1 s curve with no
+// point while held, so that its last point is never past the result's duration.
+TEST(ActiveCurveRecorder, TimesACurveOnTheProgramsClockNotTheLoops) {
+  core::ActiveSpec spec;  // isometric
+  ActiveCurveRecorder rec(spec);
+  double loop_t = 0.0, program_t = 0.0;
+  std::optional<FinishedCurve> ended;
+  const auto feed = [&](ActivePhase phase, double program_dt, double torque_nm) {
+    control::TelemetrySample s = sample(loop_t, phase, 0, 1, 5.0, 0.0, torque_nm);
+    s.plan_t_s = program_t;
+    if (auto c = rec.add(s)) ended = c;
+    loop_t += 1.0 / kRateHz;
+    program_t += program_dt;
+  };
+  for (int k = 0; k < 250; ++k)
+    feed(ActivePhase::contraction, 1.0 / kRateHz, 10.0);
+  for (int k = 0; k < 500; ++k)
+    feed(ActivePhase::contraction, 0.0, 30.0);  // paused: held for 1 s, pushing on
+  for (int k = 0; k < 250; ++k)
+    feed(ActivePhase::contraction, 1.0 / kRateHz, 10.0);
+  feed(ActivePhase::rest, 0.0, 0.0);
+  ASSERT_TRUE(ended);
+  EXPECT_EQ(ended->curve.size(), 20u);  // 1 s of the program's time, a point each 50 ms
+  EXPECT_NEAR(ended->curve.back().t_s, 0.95, 1e-6);
+  // The held second is one instant of the program's: one point at most (the first held sample,
+  // at the time the pause began).
+  EXPECT_LE(std::count_if(ended->curve.begin(), ended->curve.end(),
+                          [](const ActiveCurvePoint& p) { return p.torque_nm == 30.0; }),
+            1);
 }
 
 TEST(ActiveCurveRecorder, HandsOverTheCurveASessionEndCutShort) {

@@ -45,10 +45,10 @@ std::optional<FinishedCurve> ActiveCurveRecorder::add(const control::TelemetrySa
   if (!open_) {
     open_ = true;
     building_ = FinishedCurve{now->index, now->sign, {}};
-    start_t_s_ = s.t_s;
+    start_t_s_ = s.plan_t_s;
   }
   const double push = static_cast<double>(s.push_sign) * s.patient_torque_nm;
-  const ActiveCurvePoint p{s.t_s - start_t_s_, core::rad_to_deg(s.measured_pose_rad[a]), push};
+  const ActiveCurvePoint p{s.plan_t_s - start_t_s_, core::rad_to_deg(s.measured_pose_rad[a]), push};
   ActiveCurve& c = building_.curve;
   const bool isokinetic = s.active_phase == core::ActivePhase::stroke;
   const bool due = c.empty() || (isokinetic ? building_.sign * (p.angle_deg - c.back().angle_deg) >=

@@ -15,7 +15,9 @@
 namespace ankle::session {
 
 /// One point of a contraction's or stroke's curve, in the recording's units: the time since
-/// its start, the measured angle on the program's axis and the patient's torque in the
+/// its start on the program's clock (TelemetrySample::plan_t_s, the clock of the result's
+/// duration_s: it stands still while paused and runs slow in a pause's ramp or a restart after
+/// a stalled host), the measured angle on the program's axis and the patient's torque in the
 /// direction asked (positive: pushing as asked, as the result's peak).
 struct ActiveCurvePoint {
   double t_s = 0.0;
