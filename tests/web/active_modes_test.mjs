@@ -5,7 +5,8 @@
 // guided with help as needed and active range, each prepared from its form in clinical words,
 // started, its live screen seen updating (the push against the resistance, the plan's angle and
 // the patient's share, the furthest reached beside the passive range, the tracking game's cursor
-// on the ankle's angle with its targets inside the range), and its results; a setting the server
+// on the ankle's angle with its targets inside the range), and its results; guided again with the
+// patient pushing (the plan completes, the help dropping while they lead); a setting the server
 // refuses said beside its field; the History detail of an active session; active range in the
 // strength tab's progress. Screenshots at 1280×800 and 800×1280 in build/screenshots. Ends with
 // "N passed, N failed"; UI_TEST_ONLY=REGEX runs some.
@@ -210,6 +211,29 @@ test("active range: the furthest reached each way beside the passive range, live
     assert(r && Math.abs(r.active_rom_deg - live[key]) <= 1, `live ${key} ${live[key]}° against the result's ${r?.active_rom_deg}°`);
   }
   await shoot("modes-rom-result");
+});
+
+test("guided with help as needed, a patient who pushes: the plan completes and the help drops while they lead", async () => {
+  // The daemon with the pushing patient (since the resistance test): the help (K) goes down from
+  // the most while the patient is ahead of the plan, and the two repetitions complete.
+  await prepare("assist_as_needed", { side: "right", amplitude_deg: 6, amplitude_neg_deg: 6, omega_max_deg_s: 10, ramp_s: 0.5, cycles: 2 });
+  await startInteractive();
+  const helps = [];
+  for (const until = Date.now() + 30000; Date.now() < until;) {
+    const m = /^Help from the robot now: (\d+) % of the most/.exec(await text('[data-testid="assist-help"]'));
+    if (m) helps.push(Number(m[1]));
+    if (m && Number(m[1]) < 100 && helps.filter((h) => h < 100).length === 1) {
+      await showLive();
+      await shoot("modes-assist-pushing");  // the live screen as the help drops
+    }
+    if (/Finished|Completed|Safety stop/i.test(await text("#session-state"))) break;
+    await page.waitForTimeout(150);
+  }
+  assert(helps.length > 10, `the help was shown ${helps.length} times`);
+  assert(Math.min(...helps) < 100, `the help never dropped below the most: ${helps.join(" ")}`);
+  const rows = await finished();
+  assert(/Finished|Completed/i.test(await text("#session-state")), await text("#session-state"));
+  assert(rows.length === 2 && rows.every((r) => /^\d\tnot measurable\t[\d.]+ J\t[\d.]+ J\t[\d.]+° \/ [\d.]+°\t\d+ – \d+ N·m\/rad$/.test(r)), rows.join(" | "));
 });
 
 test("the History detail of an active session shows its results; the strength tab shows the active range over sessions", async () => {
