@@ -267,16 +267,19 @@ def test_patients_plans_and_preview(server, therapist, observer):
     # confirm it, the therapist does.
     assert observer.get(f"/patients/{p['id']}").json()["clinic"] == {
         "from_robot": None, "clamped": [], "raise_held": False, "possible_duplicates": [],
-        "same_person_confirmed": None}
+        "same_person_confirmed": None, "pseudonym_taken": None}
     other = {"origin_instance": "0b0e5b6c-0000-4000-8000-000000000007", "local_id": 7}
     confirm = f"/patients/{p['id']}/clinic-duplicate/confirm"
     assert therapist.post(confirm, {"other": other}).status_code == 409
     db = sqlite3.connect(os.path.join(server.data_dir, "ankled.db"), timeout=10)
     with db:
         db.execute("UPDATE patients SET clinic_state = json_set(coalesce(clinic_state, '{}'), "
-                   "'$.possible_duplicates', json(?)) WHERE id = ?",
-                   (json.dumps([dict(other, robot="ward-z")]), p["id"]))
+                   "'$.possible_duplicates', json(?), '$.pseudonym_taken', ?) WHERE id = ?",
+                   (json.dumps([dict(other, robot="ward-z")]), "P-TAKEN", p["id"]))
     db.close()
+    # A rename by the clinic to a pseudonym another patient here has (the store's import leaves
+    # it so: tests/store/store_clinic_import_test.cpp): the clinic's name, beside the one kept.
+    assert observer.get(f"/patients/{p['id']}").json()["clinic"]["pseudonym_taken"] == "P-TAKEN"
     assert next(q for q in observer.get("/patients").json() if q["id"] == p["id"])["clinic"][
         "possible_duplicates"] == [
         {"clinic_id": other, "robot": "ward-z"}]

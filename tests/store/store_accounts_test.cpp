@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <optional>
 #include <string>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -46,6 +48,24 @@ TEST_F(StoreTest, PasswordsAreCheckedAndNeverStoredPlain) {
   sqlite3_close(db);
   EXPECT_EQ(hash.find("correct-horse-1"), std::string::npos);
   EXPECT_EQ(hash.rfind("$argon2id$", 0), 0u) << hash;
+}
+
+// The I/O threads' lookup (a body's deadline, the e-stop's log line) never waits, and a database
+// write of another thread does not make a known token unknown to it: the token cache has a lock
+// of its own. Before, a telemetry or outbox write in progress turned a therapist's slow body into
+// a stranger's, closed after the short deadline (api.estop_lane, on CI).
+TEST_F(StoreTest, ACachedTokenIsKnownWhileAnotherThreadWritesTheDatabase) {
+  const User u = store_->add_user("kim", Role::therapist, "correct-horse-1");
+  const IssuedToken t = store_->issue_token(u, 3600.0);
+  ASSERT_TRUE(store_->user_for_token(t.token));  // in the cache now
+  std::optional<User> seen;
+  (void)store_->write_with_outbox({"ankle_rehab_Test", "{}"}, [&] {
+    // The store is held here, in a transaction: another thread looks the token up.
+    std::thread io([&] { seen = store_->cached_user_for_token(t.token); });
+    io.join();
+  });
+  ASSERT_TRUE(seen);
+  EXPECT_EQ(seen->name, "kim");
 }
 
 TEST_F(StoreTest, TokensNameTheirUserUntilRevokedOrExpired) {

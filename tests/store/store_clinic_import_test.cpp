@@ -190,5 +190,39 @@ TEST_F(StoreTest, APossibleDuplicateIsFlaggedConfirmedAndOnceMergedTheRecordIsTh
   EXPECT_EQ(store_->patients().size(), 1u);
 }
 
+// The clinic renames a patient from another robot to a pseudonym a patient of this robot has:
+// the imported one keeps its pseudonym here, said so in its clinic link and the audit, and takes
+// the clinic's once this robot's own patient has been renamed.
+TEST_F(StoreTest, ARenameToAPseudonymTakenHereKeepsTheOldOneAndSaysSo) {
+  ASSERT_EQ(store_->import_clinic_patient(kOther, 4, record(20.0, 250.0, 1000).dump(), ceiling()),
+            Store::ClinicImport::created);
+  const std::int64_t imported = store_->patients().at(0).id;
+  Patient mine;
+  mine.pseudonym = "P-HERE";
+  mine.rom = ceiling().rom;
+  mine.force_limit_n = 200.0;
+  const Patient here = store_->add_patient(mine);
+  json renamed = record(20.0, 250.0, 1000);
+  renamed["fields"]["pseudonym"] = "P-HERE";
+  renamed["clocks"]["pseudonym"] = stamp(2000, kOther);
+  EXPECT_EQ(store_->import_clinic_patient(kOther, 4, renamed.dump(), ceiling()),
+            Store::ClinicImport::updated);
+  EXPECT_EQ(store_->patient(imported)->pseudonym, "P-WIDE");
+  EXPECT_EQ(store_->patient(here.id)->pseudonym, "P-HERE");
+  EXPECT_EQ(store_->clinic_link(imported)->pseudonym_taken, "P-HERE");
+  EXPECT_EQ(json::parse(imports(*store_).back().detail).value("pseudonym_taken", ""), "P-HERE");
+  // The same record again: nothing new to say.
+  EXPECT_EQ(store_->import_clinic_patient(kOther, 4, renamed.dump(), ceiling()),
+            Store::ClinicImport::unchanged);
+  // This robot's patient renamed: the clinic's next record of the other one takes its name.
+  Patient moved = *store_->patient(here.id);
+  moved.pseudonym = "P-HERE-2";
+  ASSERT_TRUE(store_->update_patient(here.id, moved));
+  EXPECT_EQ(store_->import_clinic_patient(kOther, 4, renamed.dump(), ceiling()),
+            Store::ClinicImport::updated);
+  EXPECT_EQ(store_->patient(imported)->pseudonym, "P-HERE");
+  EXPECT_EQ(store_->clinic_link(imported)->pseudonym_taken, "");
+}
+
 }  // namespace
 }  // namespace ankle::store

@@ -115,6 +115,9 @@ function duplicateNote(p, d, changed) {
 export function clinicNotes(p, changed) {
   const notes = [];
   if (p.clinic?.raise_held) notes.push(raiseNote(p, changed));
+  if (p.clinic?.pseudonym_taken) {
+    notes.push(note("renamed", `The clinic renamed this patient ${p.clinic.pseudonym_taken}, the pseudonym of another patient on this robot: they stay ${p.pseudonym} here until that patient is renamed.`));
+  }
   const confirmed = p.clinic?.same_person_confirmed;
   if (confirmed) {
     notes.push(note("duplicate", `Confirmed as the same person as on robot ${confirmed.robot}: the clinic merges them when it is reached.`));

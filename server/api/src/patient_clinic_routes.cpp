@@ -25,6 +25,7 @@ json link_json(const store::ClinicLink& link) {
   return {{"from_robot", link.from_robot.empty() ? json() : json(link.from_robot)},
           {"clamped", std::move(clamped)},
           {"raise_held", link.raise_held},
+          {"pseudonym_taken", link.pseudonym_taken.empty() ? json() : json(link.pseudonym_taken)},
           {"possible_duplicates", std::move(duplicates)},
           {"same_person_confirmed",
            link.same_person_confirmed ? ref_json(*link.same_person_confirmed) : json()}};

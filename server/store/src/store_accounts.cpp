@@ -148,9 +148,12 @@ std::optional<Store::CachedToken> Store::find_token(const std::string& token) {
   const double now = unix_now();
   // Every API request checks its token: answer from memory (keyed by the hash, never the
   // token) until it expires or this process revokes it.
-  if (const auto it = token_cache_.find(key); it != token_cache_.end()) {
-    if (it->second.expires_at > now) return it->second;
-    token_cache_.erase(it);
+  {
+    const std::lock_guard cache(token_cache_mutex_);
+    if (const auto it = token_cache_.find(key); it != token_cache_.end()) {
+      if (it->second.expires_at > now) return it->second;
+      token_cache_.erase(it);
+    }
   }
   Statement q(
       db_,
@@ -161,6 +164,7 @@ std::optional<Store::CachedToken> Store::find_token(const std::string& token) {
   const CachedToken found{
       User{q.integer(0), q.text(1), role_from_string(q.text(2)).value_or(Role::observer)},
       q.real(3)};
+  const std::lock_guard cache(token_cache_mutex_);
   if (token_cache_.size() > 10000) token_cache_.clear();
   token_cache_[key] = found;
   return found;
@@ -171,7 +175,10 @@ std::optional<User> Store::cached_user_for_token(const std::string& token) {
   const auto h = token_hash(token);
   const std::string key(reinterpret_cast<const char*>(h.data()), h.size());
   const double now = unix_now();
-  const std::unique_lock lock(mutex_, std::try_to_lock);
+  // The cache's own lock, never the store's: a database write of another thread (telemetry,
+  // the outbox) made a known client's token unknown here, and its slow body got the short
+  // deadline of a stranger's (api.estop_lane, on CI).
+  const std::unique_lock lock(token_cache_mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return std::nullopt;
   const auto it = token_cache_.find(key);
   if (it == token_cache_.end() || it->second.expires_at <= now) return std::nullopt;
@@ -181,7 +188,10 @@ std::optional<User> Store::cached_user_for_token(const std::string& token) {
 void Store::revoke_token(const std::string& token) {
   const auto h = token_hash(token);
   const std::lock_guard lock(mutex_);
-  token_cache_.erase(std::string(reinterpret_cast<const char*>(h.data()), h.size()));
+  {
+    const std::lock_guard cache(token_cache_mutex_);
+    token_cache_.erase(std::string(reinterpret_cast<const char*>(h.data()), h.size()));
+  }
   Statement del(db_, "DELETE FROM tokens WHERE hash = ?");
   del.bind_blob(1, h.data(), h.size()).run();
 }
@@ -244,9 +254,12 @@ AccountChangeResult Store::change_account(const std::string& name, const Account
 
 void Store::end_tokens(std::int64_t user_id, const std::string& keep_token) {
   const std::string keep = keep_token.empty() ? std::string() : cache_key(keep_token);
-  for (auto it = token_cache_.begin(); it != token_cache_.end();)
-    it =
-        it->second.user.id == user_id && it->first != keep ? token_cache_.erase(it) : std::next(it);
+  {
+    const std::lock_guard cache(token_cache_mutex_);
+    for (auto it = token_cache_.begin(); it != token_cache_.end();)
+      it = it->second.user.id == user_id && it->first != keep ? token_cache_.erase(it)
+                                                              : std::next(it);
+  }
   Statement del(db_, "DELETE FROM tokens WHERE user_id = ? AND hash IS NOT ?");
   del.bind(1, user_id);
   if (keep.empty())

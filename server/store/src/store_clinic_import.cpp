@@ -248,11 +248,17 @@ Store::ClinicImport Store::import_clinic_patient(const std::string& origin_insta
       json local_clocks = state.value("clocks", json::object());
       json ours = state.contains("fields") ? state["fields"] : json::object();
       json taken = json::array();
+      // The clinic's newer pseudonym when another patient of this robot has it: kept as it was
+      // here, and said so (ClinicLink::pseudonym_taken), until that one is renamed.
+      std::string name_taken;
       for (const char* field : {"pseudonym", "affected_side", "goals"}) {
         if (!clocks.contains(field)) continue;
         if (local_clocks.contains(field) && hlc_of(clocks[field]) <= hlc_of(local_clocks[field]))
           continue;
-        if (std::string(field) == "pseudonym" && pseudonym_taken(*id)) continue;
+        if (std::string(field) == "pseudonym" && pseudonym_taken(*id)) {
+          name_taken = pseudonym;
+          continue;
+        }
         ours[field] = fields.at(field);
         local_clocks[field] = clocks[field];
         taken.push_back(field);
@@ -310,6 +316,11 @@ Store::ClinicImport Store::import_clinic_patient(const std::string& origin_insta
       state["limits_hlc"] = limits_hlc;
       if (!origin_device.empty() && origin_instance != instance)
         state["origin_device"] = origin_device;
+      const bool name_changed = state.value("pseudonym_taken", std::string()) != name_taken;
+      if (name_taken.empty())
+        state.erase("pseudonym_taken");
+      else
+        state["pseudonym_taken"] = name_taken;
       const bool flag_changed = state.value("possible_duplicates", json::array()) != duplicates;
       if (duplicates.empty()) {
         state.erase("possible_duplicates");
@@ -322,9 +333,10 @@ Store::ClinicImport Store::import_clinic_patient(const std::string& origin_insta
       up.bind_all(state.dump(), *id).run();
       json detail = {{"fields", taken}, {"lowered", lowered}, {"raise_pending", raised}};
       if (flag_changed) detail["possible_duplicates"] = duplicates;
+      if (name_changed && !name_taken.empty()) detail["pseudonym_taken"] = name_taken;
       if (!clamped.empty()) detail["clamped"] = clamped;
       audit.detail = detail.dump();
-      if (!raised.empty() || flag_changed) result = ClinicImport::updated;
+      if (!raised.empty() || flag_changed || name_changed) result = ClinicImport::updated;
     }
     receive_stamps(db_, clocks, instance);
     if (result != ClinicImport::unchanged) {

@@ -39,6 +39,7 @@ std::optional<ClinicLink> Store::clinic_link(std::int64_t patient_id) {
       link.from_robot = state.value("origin_device", std::string());
     for (const json& d : state.value("possible_duplicates", json::array()))
       link.possible_duplicates.push_back(ref_of(d));
+    link.pseudonym_taken = state.value("pseudonym_taken", std::string());
     if (state.contains("same_person_confirmed"))
       link.same_person_confirmed = ref_of(state["same_person_confirmed"]);
     for (const json& c : state.value("clamped", json::array()))

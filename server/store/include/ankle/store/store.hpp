@@ -143,6 +143,9 @@ struct ClinicLink {
   std::vector<ClampedLimit> clamped;
   /// A raise of the limits from the clinic is held for a therapist here (clinic_raise()).
   bool raise_held = false;
+  /// The clinic renamed them to a pseudonym another patient of this robot has: they keep the
+  /// one they had here until that one is renamed ("" otherwise).
+  std::string pseudonym_taken;
 };
 
 /// A record for the clinic's records service (docs/clinic.md, "The outbox"), as the outbox
@@ -188,9 +191,10 @@ class Store {
   [[nodiscard]] std::optional<User> user_for_token(const std::string& token);
   /// When a valid token expires (Unix s); nothing when it is unknown, expired or revoked.
   [[nodiscard]] std::optional<double> token_expires_at(const std::string& token);
-  /// user_for_token from memory only, and only when no other call holds the store: for the
-  /// e-stop's log line, which must not wait (docs/security.md). Nothing when the token is
-  /// unknown, not cached, or the store is busy.
+  /// user_for_token from memory only, and only when no other thread is changing the token
+  /// cache at that moment (it has a lock of its own, never held across a database call): for
+  /// the I/O threads (the e-stop's log line, a body's deadline), which must not wait
+  /// (docs/security.md). Nothing when the token is unknown, not cached, or the cache is busy.
   [[nodiscard]] std::optional<User> cached_user_for_token(const std::string& token);
   void revoke_token(const std::string& token);
   /// Every account, by name.
@@ -412,7 +416,10 @@ class Store {
   std::optional<CachedToken> find_token(const std::string& token);
   /// Ends every token of `user_id` but `keep_token` (none when empty); the caller holds mutex_.
   void end_tokens(std::int64_t user_id, const std::string& keep_token);
-  std::map<std::string, CachedToken> token_cache_;  ///< by token hash
+  std::map<std::string, CachedToken> token_cache_;  ///< by token hash, under token_cache_mutex_
+  /// token_cache_'s alone, taken inside mutex_ (never the other way round) and held for a map
+  /// operation only, so that cached_user_for_token() never waits on the database.
+  std::mutex token_cache_mutex_;
 
   /// One address's unverified requests (add_unverified_audit).
   struct UnverifiedWindow {
