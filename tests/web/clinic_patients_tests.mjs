@@ -1,7 +1,8 @@
 // Browser tests of issue 29's patients across robots on the tablet, registered by
 // clinic_test.mjs: a patient from another robot shows "from robot R" beside the pseudonym; a
 // raise the clinic holds shows the clinic's limits against the current ones with "Confirm the
-// raise"; a patient of the same pseudonym on another robot shows "Same pseudonym on robot R —
+// raise"; a clinic's rename to a pseudonym another patient here has is said beside the name kept;
+// a patient of the same pseudonym on another robot shows "Same pseudonym on robot R —
 // confirm they are the same person" with its confirm button. Both confirmations are a
 // therapist's: an observer sees them disabled, with why. The clinic's state is written into the
 // robot's store as its import leaves it (tests/clinic/test_patients.py and test_same_person.py
@@ -15,6 +16,7 @@ import { patient } from "./truth_tests.mjs";
 const PF = `P-FROM-${process.pid}`;
 const PD = `P-TWIN-${process.pid}`;
 const VIEWER = `viewer-${process.pid}`;
+const TAKEN = `P-GONE-${process.pid}`;  // the clinic's new name for PF, another patient's here
 const TWIN = { origin_instance: "0b0e5b6c-0000-4000-8000-0000000000a2", local_id: 9 };
 
 /// SQL on the robot's store, beside the running ankled (WAL: it waits for the writer).
@@ -27,11 +29,12 @@ const quoted = (s) => `'${s.replaceAll("'", "''")}'`;
 const row = (code) => page.locator(`.patient-row[data-pseudonym="${code}"]`);
 
 /// The two patients as the clinic's import leaves them: one from robot ward-far with a raise of
-/// plantarflexion held, one flagged as maybe the same person as a patient of robot ward-twin.
+/// plantarflexion held and renamed by the clinic to a pseudonym taken here, one flagged as maybe
+/// the same person as a patient of robot ward-twin.
 async function clinicPatients() {
   const from = await patient(PF, { plantarflexion: 10, dorsiflexion: 8 });
   const twin = await patient(PD, { plantarflexion: 12, dorsiflexion: 9 });
-  sql(`UPDATE patients SET clinic_state = json_set(coalesce(clinic_state, '{}'), '$.origin_device', 'ward-far') WHERE id = ${from.id};` +
+  sql(`UPDATE patients SET clinic_state = json_set(coalesce(clinic_state, '{}'), '$.origin_device', 'ward-far', '$.pseudonym_taken', ${quoted(TAKEN)}) WHERE id = ${from.id};` +
     `DELETE FROM clinic_pending_raises WHERE patient_id = ${from.id};` +
     "INSERT INTO clinic_pending_raises(patient_id, doc, raised, limits_hlc, received_at) VALUES(" +
     `${from.id}, ${quoted(JSON.stringify({ rom_limits_deg: { ...from.rom_limits_deg, plantarflexion: 14 }, force_limit_n: from.force_limit_n }))}, ` +
@@ -51,6 +54,8 @@ export function clinicPatientsTests() {
     await tab("patients");
     await waitText(`.patient-row[data-pseudonym="${PF}"] [data-testid="from-robot"]`, /^from robot ward-far$/);
     await waitText(`.patient-row[data-pseudonym="${PF}"] [data-testid="clinic-raise"]`, /plantarflexion 10° now → 14° from the clinic/);
+    await waitText(`.patient-row[data-pseudonym="${PF}"] [data-testid="clinic-renamed"]`,
+      new RegExp(`^The clinic renamed this patient ${TAKEN}, the pseudonym of another patient on this robot: they stay ${PF} here until that patient is renamed\\.$`));
     const raise = row(PF).locator('[data-testid="confirm-clinic-raise"]');
     assert(await raise.isDisabled(), "an observer may press Confirm the raise");
     assert(/Only a therapist/.test(await text(`.patient-row[data-pseudonym="${PF}"] [data-testid="confirm-clinic-raise-why"]`)), "no why beside the disabled raise");
