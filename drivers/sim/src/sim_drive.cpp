@@ -212,12 +212,9 @@ void SimDrive::set_force(double n) {
 void SimDrive::set_effort(double leg_load_n) {
   constexpr double sliding_m_s = 0.0005;
   const double v = servo_.velocity_m_s();
-  // Only a powered motor holds the load: a drive switched off carries no current (its brake
+  // Only an energised motor holds the load: a drive switched off carries no current (its brake
   // holds the leg), and its torque actual is 0.
-  const bool powered = state == PowerState::operation_enabled ||
-                       state == PowerState::quick_stop_active ||
-                       state == PowerState::fault_reaction_active;
-  if (!powered)
+  if (!energised())
     effort_n = 0.0;
   else
     effort_n = std::abs(v) > sliding_m_s
@@ -255,9 +252,7 @@ bool SimDrive::free_run(double now) {
   last_step_s_ = now;
   motion_until_s_ = -1.0;  // the drive's time starts again at the next SYNC in CSP
   if (now - last_motion_s_ < kFreeRunAfterPeriods * period) return false;
-  const bool moving = state == PowerState::operation_enabled ||
-                      state == PowerState::quick_stop_active ||
-                      state == PowerState::fault_reaction_active || velocity_m_s() != 0.0;
+  const bool moving = energised() || velocity_m_s() != 0.0;
   if (!moving) {
     last_motion_s_ = now;
     return false;

@@ -125,6 +125,12 @@ class SimDrive final : public SimNode {
   /// 0x60C2 from 0x1006, until the master sets 0x60C2 itself.
   void derive_interpolation_period();
   [[nodiscard]] bool csp() const;
+  /// The motor carries current: enabled, quick-stopping or reacting to a fault.
+  [[nodiscard]] bool energised() const noexcept {
+    return state == canopen::PowerState::operation_enabled ||
+           state == canopen::PowerState::quick_stop_active ||
+           state == canopen::PowerState::fault_reaction_active;
+  }
   [[nodiscard]] bool homing() const;  ///< mode 6 displayed
   /// Bit 4's rising edge in mode 6: homes on the current position (35/37) or starts the
   /// search of 17/18 and 1/2 (sim_homing.hpp) at 0x6099's speeds and 0x609A's acceleration.
