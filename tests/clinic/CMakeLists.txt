@@ -10,3 +10,9 @@ ankle_unit_test(test_patient_merge NO_ASAN
   SOURCES patient_merge_test.cpp
   DEPS ankle_clinic
   LABELS unit)
+# A clinic patient's history cut to what fits one DDS sample (server/clinic/src/clinic_history).
+ankle_unit_test(test_clinic_history NO_ASAN
+  SOURCES clinic_history_test.cpp
+  DEPS ankle_clinic
+  LABELS unit)
+target_include_directories(test_clinic_history PRIVATE ${PROJECT_SOURCE_DIR}/server/clinic/src)

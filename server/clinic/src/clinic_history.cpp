@@ -3,6 +3,8 @@
 
 #include "session_notes.hpp"
 
+#include "ankle/dds/dds.hpp"
+
 #include <nlohmann/json.hpp>
 #include <pqxx/result>
 #include <pqxx/transaction>
@@ -43,8 +45,46 @@ std::string with_history(pqxx::connection& connection, const std::string& pseudo
   pqxx::read_transaction t(connection);
   const pqxx::result rows =
       t.exec_params(kHistorySql, pseudonym, kHistorySessions, kHistoryAssessments);
-  nlohmann::json record = nlohmann::json::parse(record_json);
-  record["history"] = nlohmann::json::parse(rows[0][0].c_str());
+  return fit_history(nlohmann::json::parse(record_json), nlohmann::json::parse(rows[0][0].c_str()),
+                     dds::kMaxSampleTextBytes);
+}
+
+std::string fit_history(nlohmann::json record, nlohmann::json history, std::size_t max_bytes) {
+  nlohmann::json sessions = history.value("sessions", nlohmann::json::array());
+  nlohmann::json assessments = history.value("assessments", nlohmann::json::array());
+  const std::size_t total_sessions = sessions.size(), total_assessments = assessments.size();
+  // The record with an empty history whose counts are as long as they can be: each entry kept
+  // then adds its own text and a comma.
+  record["history"] = {
+      {"sessions", nlohmann::json::array()},
+      {"assessments", nlohmann::json::array()},
+      {"omitted", {{"sessions", total_sessions}, {"assessments", total_assessments}}}};
+  std::size_t size = record.dump().size();
+  const auto started = [](const nlohmann::json& e) {
+    const nlohmann::json& s = e.value("sample", nlohmann::json::object());
+    const auto t = s.find("started_unix_s");
+    return t != s.end() && t->is_number() ? t->get<double>() : 0.0;
+  };
+  std::size_t kept_sessions = 0, kept_assessments = 0;
+  while (kept_sessions < total_sessions || kept_assessments < total_assessments) {
+    const bool session =
+        kept_assessments == total_assessments ||
+        (kept_sessions < total_sessions &&
+         started(sessions[kept_sessions]) >= started(assessments[kept_assessments]));
+    const nlohmann::json& next = session ? sessions[kept_sessions] : assessments[kept_assessments];
+    const std::size_t grows = next.dump().size() + 1;
+    if (size + grows > max_bytes) break;
+    size += grows;
+    ++(session ? kept_sessions : kept_assessments);
+  }
+  sessions.erase(sessions.begin() + static_cast<std::ptrdiff_t>(kept_sessions), sessions.end());
+  assessments.erase(assessments.begin() + static_cast<std::ptrdiff_t>(kept_assessments),
+                    assessments.end());
+  record["history"] = {{"sessions", std::move(sessions)},
+                       {"assessments", std::move(assessments)},
+                       {"omitted",
+                        {{"sessions", total_sessions - kept_sessions},
+                         {"assessments", total_assessments - kept_assessments}}}};
   return record.dump();
 }
 

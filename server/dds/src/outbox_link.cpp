@@ -100,6 +100,12 @@ void OutboxLink::publish_new() {
 
 void OutboxLink::publish(std::int64_t seq, const std::string& topic,
                          const std::string& sample_json) {
+  schedule_.sent(seq, std::chrono::steady_clock::now());
+  if (sample_json.size() > kMaxSampleTextBytes) {
+    // Not sent (it would arrive in fragments, dds.hpp): kept, counted, tried at its resends.
+    ++errors;
+    return;
+  }
   ankle_rehab::OutboxRecord r;
   r.device_id(identity_.device_id);
   r.store_instance(identity_.store_instance);
@@ -107,7 +113,6 @@ void OutboxLink::publish(std::int64_t seq, const std::string& topic,
   r.topic(topic);
   r.sample_json(sample_json);
   (void)writer_.write(&r);
-  schedule_.sent(seq, std::chrono::steady_clock::now());
 }
 
 void OutboxLink::resend_due() {

@@ -183,6 +183,7 @@ ClinicPatientPublisher::~ClinicPatientPublisher() = default;
 
 bool ClinicPatientPublisher::publish(const std::string& origin_instance, std::int64_t local_id,
                                      const std::string& pseudonym, const std::string& record_json) {
+  if (record_json.size() > kMaxSampleTextBytes) return false;
   ankle_rehab::ClinicPatient p;
   p.origin_instance(origin_instance);
   p.local_id(local_id);

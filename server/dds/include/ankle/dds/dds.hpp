@@ -6,6 +6,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -16,6 +17,14 @@
 #include "ankle/session/notification.hpp"
 
 namespace ankle::dds {
+
+/// The most text a sample we write may carry (a ClinicPatient's record, an OutboxRecord's
+/// sample): every sample then fits one UDP datagram (64 kB, less the RTPS and DDS Security
+/// headers), never sent in fragments. Fast DDS 2.9's reader (Debian 12's) aborts the process on
+/// a keyed sample that arrives in fragments (an assertion in DataReaderHistory's
+/// update_instance_nts; fixed upstream in 2.10 by eProsima/Fast-DDS#4261): a 1 MB ClinicPatient
+/// stopped every robot that read it. A writer refuses a longer text (docs/dds.md).
+inline constexpr std::size_t kMaxSampleTextBytes = 60000;
 
 /// The topic names: the qualified IDL type names with "::" as "_" ("ankle_rehab_DeviceState"),
 /// valid for every DDS vendor (the DDS grammar allows letters, digits and "_" only).
@@ -169,7 +178,8 @@ class ClinicPatientPublisher {
   ~ClinicPatientPublisher();
   ClinicPatientPublisher(const ClinicPatientPublisher&) = delete;
   ClinicPatientPublisher& operator=(const ClinicPatientPublisher&) = delete;
-  /// False when DDS refused it.
+  /// False when DDS refused it, or when `record_json` is longer than kMaxSampleTextBytes (not
+  /// sent: it would arrive in fragments).
   bool publish(const std::string& origin_instance, std::int64_t local_id,
                const std::string& pseudonym, const std::string& record_json);
 
