@@ -126,3 +126,44 @@ INSTANTIATE_TEST_SUITE_P(Legs, RunawayWhilePushing,
 
 }  // namespace
 }  // namespace ankle::control::test_engine
+
+namespace ankle::control::test_engine {
+namespace {
+
+/// Isokinetic at its maximum speed (25 °/s, the admittance's bound: docs/training-modes.md) with a
+/// patient who pushes, the host stalling the loop for `GetParam()` ms every 0.4 s (the drives hold
+/// their last target meanwhile, the motion restarts from rest after each): the strokes complete
+/// with no safety event up to 80 ms. Longer, the nodes' heartbeat consumer (150 ms, from the
+/// master's last heartbeat) stops the drives as `master_loss`, as real drives would.
+class StallAtTheMaximumSpeed : public ActiveResults, public ::testing::WithParamInterface<int> {};
+
+TEST_P(StallAtTheMaximumSpeed, IsNoHazard) {
+  core::ActiveSpec s;
+  s.kind = core::ActiveKind::isokinetic;
+  s.isokinetic.speed_rad_s = 25.0 * kDeg;
+  s.isokinetic.positive_rad = 18.0 * kDeg;
+  s.isokinetic.negative_rad = 12.0 * kDeg;
+  s.isokinetic.rest_s = 0.5;
+  s.isokinetic.repetitions = 2;
+  const core::ActiveProgram program(s, core::default_rom_limits(), 0.5 * kDeg, 1.0 / kCycle);
+  push_sinusoid(rig_.device(), 12.0, 0.25);
+  start(program);
+  for (int k = 0; k < 20000 && first(core::ActivePhase::stroke) < 0; ++k)
+    run_program(kCycle);
+  ASSERT_GT(first(core::ActivePhase::stroke), 0.0);
+  for (int i = 0; i < 12 && !is_terminal(last_.state); ++i) {
+    run_program(0.4);
+    rig_.advance(GetParam() * 1e-3);
+    rig_.step_device();
+  }
+  run_program(20.0);
+  EXPECT_EQ(last_.state, SessionState::completed);
+  for (const safety::SafetyEvent& e : safety_)
+    EXPECT_EQ(e.kind, safety::Hazard::restart)
+        << safety::to_string(e.kind) << ": " << e.value << " against " << e.limit;
+}
+
+INSTANTIATE_TEST_SUITE_P(StallMs, StallAtTheMaximumSpeed, ::testing::Values(10, 24, 50, 80));
+
+}  // namespace
+}  // namespace ankle::control::test_engine
