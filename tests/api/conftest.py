@@ -3,6 +3,7 @@ started here, on a free port with its own data directory; run inside a private n
 namespace by scripts/netns.sh (docs/dds.md)."""
 import atexit
 import os
+import re
 import shutil
 import signal
 import socket
@@ -59,14 +60,54 @@ def new_store_instance(db_path):
     con.close()
 
 
+# On a loaded 2-core VM the host takes a vCPU away for ~100 ms now and then (docs/can.md, "Timing
+# on a loaded host"). Stalled that long as a whole, ankled and its in-process simulator end a
+# session as `master_loss`: the nodes' heartbeat consumer (150 ms) finds the master silent, as
+# real drives would. Tests that are not about that time-out run with it at STALL_CONSUMER_MS (a
+# whole-daemon stall of 200 ms then leaves a session running; 300 ms ends it as heartbeat_loss,
+# the master's own consumer of the nodes); a configuration that sets it keeps its own
+# (test_master_loss.py).
+STALL_CONSUMER_MS = 500
+_CONSUMER_KEY = "master_heartbeat_consumer_ms"
+
+
+def stall_tolerant(args, data_dir):
+    """ankled's `args` with the nodes' consumer time at STALL_CONSUMER_MS: their --config file's
+    copy with it under [device] (or a file of its own), unless the file sets it."""
+    args = list(args)
+    line = f"{_CONSUMER_KEY} = {STALL_CONSUMER_MS}  # tests/api/conftest.py: stall_tolerant\n"
+    if "--config" in args:
+        at = args.index("--config") + 1
+        with open(args[at]) as f:
+            text = f.read()
+        if re.search(rf"^\s*{_CONSUMER_KEY}\s*=", text, re.M):
+            return args
+        if re.search(r"^\[device\][ \t]*$", text, re.M):
+            text = re.sub(r"^\[device\][ \t]*\n", lambda m: m.group(0) + line, text, count=1,
+                          flags=re.M)
+        else:
+            text += "\n[device]\n" + line
+        path = os.path.join(data_dir, "stall-tolerant-" + os.path.basename(args[at]))
+        args[at] = path
+    else:
+        text = "[device]\n" + line
+        path = os.path.join(data_dir, "stall-tolerant.toml")
+        args += ["--config", path]
+    with open(path, "w") as f:
+        f.write(text)
+    return args
+
+
 # The data directory with PASSWORDS' accounts that Server.add_users copies (one per run).
 _users_template = []
 atexit.register(lambda: [shutil.rmtree(d, ignore_errors=True) for d in _users_template])
 
 
 class Server:
-    def __init__(self, data_dir=None, extra=(), scheme="http", verify=True, prefix=()):
+    def __init__(self, data_dir=None, extra=(), scheme="http", verify=True, prefix=(),
+                 tolerate_stalls=True):
         self.prefix = list(prefix)  # e.g. a private mount namespace around ankled
+        self.tolerate_stalls = tolerate_stalls  # stall_tolerant(); False: ankled's own default
         self.data_dir = data_dir or tempfile.mkdtemp(prefix="ankled-test-")
         self.port = None
         self.proc = None
@@ -98,8 +139,9 @@ class Server:
         boot, which ankled goes on serving)."""
         self.port = free_port()
         self.log = open(os.path.join(self.data_dir, "ankled.log"), "a")
+        extra = stall_tolerant(self.extra, self.data_dir) if self.tolerate_stalls else self.extra
         self.proc = subprocess.Popen([*self.prefix, ANKLED, "--data-dir", self.data_dir, "--listen",
-                                      f"127.0.0.1:{self.port}", *self.extra],
+                                      f"127.0.0.1:{self.port}", *extra],
                                      stdout=subprocess.PIPE, stderr=self.log, text=True)
         line = self.proc.stdout.readline()
         assert f"tablet UI at {self.scheme}://127.0.0.1:" in line, line

@@ -90,8 +90,11 @@ def daemon_on(robot, data_dir=None):
     # ankle-sim's answers can be that late (docs/can.md, "Timing on a loaded host"; CI saw the
     # move to neutral after the reset stopped by force_missing at 6 ms), and what is tested here
     # is the nodes' reaction to a silent master, which no daemon setting takes part in.
+    # The nodes' consumer time is what these tests measure: ankled's own 150 ms, not the
+    # harness's stall-tolerant one (conftest.stall_tolerant).
     with open(cfg, "w") as f:
-        f.write(f'[device]\ncan = "{robot.uri}"\n[dds]\nenabled = false\n'
+        f.write(f'[device]\ncan = "{robot.uri}"\nmaster_heartbeat_consumer_ms = 150\n'
+                '[dds]\nenabled = false\n'
                 '[safety]\nfeedback_timeout_ms = 250.0\nforce_missing_ms = 250.0\n')
     return Server(data_dir=data_dir, extra=["--config", cfg])
 

@@ -28,6 +28,31 @@ export function freePort() {
   });
 }
 
+/// ankled's `args` with the nodes' heartbeat consumer at 500 ms unless their --config sets it,
+/// as tests/api/conftest.py's stall_tolerant (why: there): a copy of that file in `dataDir` with
+/// the key under [device], or a file of its own.
+export function stallTolerant(args, dataDir) {
+  const key = "master_heartbeat_consumer_ms";
+  const line = `${key} = 500  # tests/web/harness.mjs: stallTolerant\n`;
+  const out = [...args];
+  const at = out.indexOf("--config") + 1;
+  let text = "[device]\n" + line;
+  let file = path.join(dataDir, "stall-tolerant.toml");
+  if (at > 0) {
+    text = readFileSync(out[at], "utf8");
+    if (new RegExp(`^\\s*${key}\\s*=`, "m").test(text)) return out;
+    text = /^\[device\][ \t]*$/m.test(text)
+      ? text.replace(/^\[device\][ \t]*\n/m, (m) => m + line)
+      : text + "\n[device]\n" + line;
+    file = path.join(dataDir, "stall-tolerant-" + path.basename(out[at]));
+    out[at] = file;
+  } else {
+    out.push("--config", file);
+  }
+  writeFileSync(file, text);
+  return out;
+}
+
 /// A real ankled on the simulated device; `args` go on its command line (e.g. --config FILE),
 /// and may be changed between a stop and the next start.
 /// `simulate`: false for a device on the bus of `args`' configuration; `health`: the status
@@ -39,7 +64,7 @@ export class Daemon {
 
   async start() {
     this.proc = spawn(ANKLED, ["--data-dir", this.dataDir, "--listen", `127.0.0.1:${this.port}`,
-      ...(this.simulate ? ["--simulate"] : []), ...this.args],
+      ...(this.simulate ? ["--simulate"] : []), ...stallTolerant(this.args, this.dataDir)],
       { stdio: ["ignore", "pipe", "pipe"] });
     this.proc.stderr.on("data", () => {});
     await new Promise((resolve, reject) => {
