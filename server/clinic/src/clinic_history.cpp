@@ -49,7 +49,8 @@ std::string with_history(pqxx::connection& connection, const std::string& pseudo
                      dds::kMaxSampleTextBytes);
 }
 
-std::string fit_history(nlohmann::json record, nlohmann::json history, std::size_t max_bytes) {
+std::string fit_history(nlohmann::json record, const nlohmann::json& history,
+                        std::size_t max_bytes) {
   nlohmann::json sessions = history.value("sessions", nlohmann::json::array());
   nlohmann::json assessments = history.value("assessments", nlohmann::json::array());
   const std::size_t total_sessions = sessions.size(), total_assessments = assessments.size();

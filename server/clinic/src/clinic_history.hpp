@@ -33,7 +33,7 @@ inline constexpr int kHistoryAssessments = 10;
 /// (a sample's `started_unix_s`); the first that does not fit and every older one are left out
 /// and counted in `history.omitted`. A record too long even without a history gets none.
 /// Returns the record's JSON text, at most `max_bytes` long unless the record alone is longer.
-[[nodiscard]] std::string fit_history(nlohmann::json record, nlohmann::json history,
+[[nodiscard]] std::string fit_history(nlohmann::json record, const nlohmann::json& history,
                                       std::size_t max_bytes);
 
 /// The clinic ids (origin instance, local id) of the clinic patients called `pseudonym`.
