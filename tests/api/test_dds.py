@@ -302,6 +302,7 @@ def test_killing_the_subscriber_mid_session_does_not_disturb_it(dds_server, tmp_
               if line and not line.startswith("#")}
     assert values["ankled_dds_dropped_total"] == 0
     assert values["ankled_dds_samples_written_total"] > 0
+    assert values["ankled_dds_outbox_errors_total"] == 0
 
 
 def test_safety_events_and_the_latched_state_arrive(dds_server, tmp_path):

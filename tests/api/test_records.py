@@ -277,6 +277,27 @@ def test_goals_are_checked_kept_per_patient_and_say_when_they_lie_beyond_the_dev
     assert t.get("/patients/999999/goals").status_code == 404
 
 
+def test_a_goal_that_would_make_the_clinic_record_too_long_is_refused_in_words(stiff):
+    """Each goal travels in the patient's clinic record, one DDS sample of at most 60 000 bytes
+    (docs/dds.md, "No sample in fragments"). The goal that would make it longer is a 422 in words
+    and is not kept; the patient's limits can still be lowered (the change leaves as before)."""
+    t = stiff.login("therapist")
+    p = new_patient(t)
+    goal = {"direction": "dorsiflexion", "target_deg": 15, "due_date": "2027-02-01",
+            "note": "\u0001" * 500}  # the note's bound; 3000 bytes once escaped in JSON
+    for added in range(100):
+        r = t.post(f"/patients/{p['id']}/goals", goal)
+        if r.status_code != 201:
+            break
+    assert r.status_code == 422, r.text
+    err = r.json()["error"]
+    assert err["code"] == "too_long" and "60000" in err["message"], err
+    assert "remove goals or shorten their notes" in err["message"], err
+    assert 10 < added < 100 and len(t.get(f"/patients/{p['id']}/goals").json()) == added
+    r = t.patch(f"/patients/{p['id']}", {"rom_limits_deg": {"plantarflexion": 20}})
+    assert r.status_code == 200, r.text
+
+
 def test_the_clinic_is_named_by_an_admin_and_the_device_id_is_the_configured_one(stiff):
     t = stiff.login("therapist")
     a = stiff.login("admin")

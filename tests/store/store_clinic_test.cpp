@@ -93,6 +93,42 @@ TEST_F(StoreTest, EachClinicChangeOfAPatientLeavesInTheOutboxWithoutTheName) {
   }
 }
 
+// A record the DDS side could not send (longer than one sample carries) would stay in the
+// outbox for ever and hold back every later change of the patient: the goal that would make it
+// so is refused in its transaction, nothing of it kept, and a lowered limit still leaves.
+TEST_F(StoreTest, AGoalThatWouldMakeThePatientsClinicRecordTooLongIsRefusedAndNothingKept) {
+  Patient p = store_->add_patient(a_patient(), by_therapist("created"));
+  Goal g;
+  g.patient_id = p.id;
+  g.direction = core::Limit::dorsiflexion;
+  g.target_deg = 18.0;
+  g.created_by = "thera";
+  g.note = std::string(500, '\x01');  // the API's bound; 3000 bytes once escaped in JSON
+  std::size_t added = 0;
+  for (; added < 100; ++added) {
+    try {
+      (void)store_->add_goal(g);
+    } catch (const RecordTooLong& e) {
+      EXPECT_NE(std::string(e.what()).find("remove goals or shorten their notes"),
+                std::string::npos)
+          << e.what();
+      break;
+    }
+  }
+  ASSERT_LT(added, 100u) << "no goal was refused";
+  EXPECT_GT(added, 10u);
+  EXPECT_EQ(store_->goals(p.id).size(), added);
+  std::vector<json> changes = patient_changes(*store_);
+  ASSERT_EQ(changes.size(), added + 1);
+  for (const OutboxEntry& e : store_->outbox_pending(0, 1000))
+    EXPECT_LE(e.sample.size(), kMaxOutboxSampleBytes);
+  p.rom.plantarflexion_rad = core::deg_to_rad(20.0);
+  (void)store_->update_patient(p.id, p, by_therapist("edited"));
+  changes = patient_changes(*store_);
+  EXPECT_EQ(changes.back()["changed"], json({"limits"}));
+  EXPECT_EQ(changes.back()["rom_limits_deg"]["plantarflexion"], 20.0);
+}
+
 TEST_F(StoreTest, TheClinicClockKeepsGrowingAfterTheDatabaseIsReopened) {
   Patient p = store_->add_patient(a_patient(), by_therapist("created"));
   const json first = patient_changes(*store_).at(0)["hlc"];

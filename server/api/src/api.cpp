@@ -149,6 +149,9 @@ HttpResponse Api::handle(const HttpRequest& r) {
   } catch (const ApiError& e) {
     res = routes::error_response(e);
     outcome = e.code;
+  } catch (const store::RecordTooLong& e) {
+    res = routes::error_response({422, "too_long", e.what(), {}});
+    outcome = "too_long";
   } catch (const store::StoreError& e) {
     res = routes::error_response({409, "conflict", e.what(), {}});
     outcome = "conflict";

@@ -20,6 +20,9 @@ std::string device_id(const config::DdsSettings& setup) {
   return setup.device_id.empty() ? "ankle-" + host_name() : setup.device_id;
 }
 
+// The store refuses a change whose record the DDS side could not send (store.hpp).
+static_assert(store::kMaxOutboxSampleBytes == dds::kMaxSampleTextBytes);
+
 std::int64_t StoreOutbox::newest() {
   return store_.outbox_newest();
 }

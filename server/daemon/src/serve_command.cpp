@@ -159,6 +159,10 @@ int serve(const ServeOptions& o) {
       prometheus::counter(text, "ankled_dds_dropped_total",
                           "Telemetry notifications DDS had no room for.",
                           static_cast<double>(st.notifications_dropped));
+      prometheus::counter(text, "ankled_dds_outbox_errors_total",
+                          "Clinic outbox records not read, deleted or sent (one too long for a "
+                          "DDS sample stays, counted at each resend).",
+                          static_cast<double>(st.outbox_errors));
     }
     return text;
   });

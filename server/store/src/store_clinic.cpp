@@ -117,7 +117,15 @@ void record_patient_change(sqlite3* db, std::int64_t patient_id, const std::stri
   record["limits_base_hlc"] = limits_base;
   record["changed"] = changed;
   record["changed_by"] = changed_by;
-  (void)insert_outbox(db, kPatientChangeTopic, record.dump());
+  // Refused here, in the change's transaction, rather than sent never: a record the DDS side
+  // may not send would hold back every later change of the patient, a lowered limit too.
+  std::string text = record.dump();
+  if (text.size() > kMaxOutboxSampleBytes)
+    throw RecordTooLong("the patient's record for the clinic would be " +
+                        std::to_string(text.size()) + " bytes, more than the " +
+                        std::to_string(kMaxOutboxSampleBytes) +
+                        " one DDS sample carries: remove goals or shorten their notes");
+  (void)insert_outbox(db, kPatientChangeTopic, text);
 
   // The state kept beside (each field's stamp, where the patient came from) stays.
   json new_state = state.is_null() ? json::object() : state;

@@ -12,6 +12,7 @@
 #include <mutex>
 #include <optional>
 #include <stdexcept>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,17 @@ namespace ankle::store {
 class StoreError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+/// The most an outbox record's sample may carry: each goes to the clinic as one DDS sample, which
+/// must fit one datagram (dds::kMaxSampleTextBytes, and why, in ankle/dds/dds.hpp).
+inline constexpr std::size_t kMaxOutboxSampleBytes = 60000;
+
+/// A change refused because its record for the clinic would be longer than
+/// kMaxOutboxSampleBytes (a patient with many goals with long notes): nothing of it is kept.
+class RecordTooLong : public StoreError {
+ public:
+  using StoreError::StoreError;
 };
 
 enum class Role : std::uint8_t { observer, therapist, admin };
