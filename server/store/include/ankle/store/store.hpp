@@ -6,13 +6,13 @@
 // sources see. Thread-safe (one connection, serialised); never used from the control loop.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
-#include <cstddef>
 #include <string>
 #include <vector>
 
