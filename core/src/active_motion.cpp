@@ -33,6 +33,10 @@ ActiveMotion::ActiveMotion(const ActiveProgram& program) noexcept
   }
 }
 
+double ActiveMotion::held_angle_rad() const noexcept {
+  return program_ == nullptr ? 0.0 : program_->spec().isometric.angle(angle_index_);
+}
+
 double ActiveMotion::patient_torque_nm() const noexcept {
   return program_ == nullptr ? 0.0 : estimator_.filtered_nm()[program_->axis()];
 }
@@ -163,8 +167,7 @@ void ActiveMotion::accumulate(const Input& in, double torque) noexcept {
   ++samples_;
   if (acc_.kind == ActiveKind::isometric) {
     angle_sum_ += angle;
-    acc_.angle_error_rad =
-        std::max(acc_.angle_error_rad, std::abs(angle - program_->spec().isometric.angle_rad));
+    acc_.angle_error_rad = std::max(acc_.angle_error_rad, std::abs(angle - held_angle_rad()));
   } else {
     // The patient's work on the foot in the direction asked: ∫ push·|ω| dt.
     acc_.work_j += push * std::abs(in.measured_rate_rad_s) * in.dtau_s;
@@ -198,10 +201,15 @@ void ActiveMotion::next_after_contraction() noexcept {
     index_ = 0;
     ++direction_;
   }
-  if (direction_ >= program_->direction_count()) {
-    begin_transfer(0.0, ActivePhase::done);
-  } else {
+  if (direction_ < program_->direction_count()) {
     begin_rest();
+  } else if (angle_index_ + 1 < s.angle_count()) {
+    // The next angle: the zero there again, the patient relaxed, then its contractions.
+    direction_ = 0;
+    ++angle_index_;
+    begin_transfer(s.angle(angle_index_), ActivePhase::tare);
+  } else {
+    begin_transfer(0.0, ActivePhase::done);
   }
 }
 

@@ -108,10 +108,14 @@ ActiveProgram::ActiveProgram(const ActiveSpec& spec, const RomLimits& rom, doubl
   }
   if (spec.kind == ActiveKind::isometric) {
     const IsometricSpec& s = spec.isometric;
-    require(s.angle_rad <= pos_end + 1e-9 && -s.angle_rad <= neg_end + 1e-9, "angle_deg",
-            "the angle held must lie within the patient's range less the margin: " +
-                between_words(-neg_end, pos_end, "°", 180.0 / kPi) + " (" + neg_name + " to " +
-                pos_name + ")");
+    require(s.then_angle_count >= 0 && s.then_angle_count < kMaxIsometricAngles, "angles_deg",
+            "at most " + std::to_string(kMaxIsometricAngles) + " angles");
+    for (int k = 0; k < s.angle_count(); ++k)
+      require(s.angle(k) <= pos_end + 1e-9 && -s.angle(k) <= neg_end + 1e-9,
+              s.then_angle_count == 0 ? "angle_deg" : "angles_deg",
+              "the angle held must lie within the patient's range less the margin: " +
+                  between_words(-neg_end, pos_end, "°", 180.0 / kPi) + " (" + neg_name + " to " +
+                  pos_name + ")");
     require(s.contractions_per_direction >= 1 && s.contractions_per_direction <= 10,
             "contractions_per_direction", between_words(1, 10, ""));
     require(s.contraction_s >= 1.0 && s.contraction_s <= 15.0, "contraction_s",
@@ -251,9 +255,14 @@ double ActiveProgram::max_duration_s() const noexcept {
   }
   if (spec_.kind == ActiveKind::isometric) {
     const IsometricSpec& s = spec_.isometric;
-    const double distance = std::abs(s.angle_rad);
-    return 2.0 * transfer_bound_s(distance) + tare +
-           direction_count_ * s.contractions_per_direction * (s.contraction_s + s.rest_s);
+    // To the first angle, from each to the next, back to neutral; a zero and every contraction
+    // at each.
+    double moving = transfer_bound_s(std::abs(s.angle(0))) +
+                    transfer_bound_s(std::abs(s.angle(s.angle_count() - 1)));
+    for (int k = 1; k < s.angle_count(); ++k)
+      moving += transfer_bound_s(std::abs(s.angle(k) - s.angle(k - 1)));
+    return moving + s.angle_count() * (tare + direction_count_ * s.contractions_per_direction *
+                                                  (s.contraction_s + s.rest_s));
   }
   const IsokineticSpec& s = spec_.isokinetic;
   const double stroke = (s.positive_rad + s.negative_rad) / s.speed_rad_s + ramp_s();

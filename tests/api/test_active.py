@@ -117,6 +117,38 @@ def test_an_isometric_session_runs_end_to_end_and_stores_each_contraction(server
     assert summary["agonist_antagonist_ratio"] is None, "no ratio of a relaxed patient's noise"
 
 
+def test_an_isometric_session_at_several_angles_contracts_at_each_in_turn(server, therapist):
+    """Issue 27's "at one or more angles": `angles_deg` holds each in turn, the zero taken again
+    at each; every contraction is stored with the angle it was held at."""
+    p = new_patient(therapist, rom_limits_deg={"plantarflexion": 20.0, "dorsiflexion": 15.0})
+    for bad, status, words in (({"angle_deg": 4.0, "angles_deg": [5.0]}, 422, "the first of"),
+                               ({"angles_deg": [1, 2, 3, 4, 5, 6]}, 422, "1 to 5 angles"),
+                               ({"angles_deg": []}, 422, "1 to 5 angles"),
+                               ({"angles_deg": [5, "x"]}, 400, "array of numbers"),
+                               ({"angles_deg": 5}, 400, "array of numbers"),
+                               ({"angles_deg": [5, 30]}, 422, "patient's range")):
+        r = create(therapist, p, mode="isometric", **bad)
+        assert r.status_code == status, (bad, r.text)
+        err = r.json()["error"]
+        assert err["field"] == "angles_deg" and words in err["message"], (bad, err)
+    final, seen = run(server, therapist, p, mode="isometric", angles_deg=[5.0, -4.0, 8.0],
+                      contractions_per_direction=1, contraction_s=1.0, rest_s=1.0)
+    assert final["state"] == "completed", (final["end_reason"], final["events"])
+    assert final["active"]["angles_deg"] == [5.0, -4.0, 8.0]
+    assert final["active"]["angle_deg"] == 5.0
+    results = final["active_results"]
+    assert [r["sign"] for r in results] == [1, -1] * 3
+    for r, want in zip(results, (5.0, 5.0, -4.0, -4.0, 8.0, 8.0)):
+        assert abs(r["angle_deg"] - want) < 0.3, (r["angle_deg"], want)
+        assert r["angle_error_deg"] < 0.3
+        assert all(abs(q["angle_deg"] - want) < 0.3 for q in r["curve"]), (want, [q["angle_deg"] for q in r["curve"]], [x["angle_deg"] for x in results])
+    live = [m["params"]["active"] for m in seen
+            if m.get("method") == "telemetry" and m["params"].get("active")]
+    targets = [a["target"] for a in live if a["phase"] == "contraction"]
+    assert [t for i, t in enumerate(targets) if i == 0 or t != targets[i - 1]] == [5.0, -4.0, 8.0]
+    assert final["active_summary"]["positive"]["count"] == 3
+
+
 def test_an_isokinetic_session_moves_at_its_set_speed_and_stores_each_stroke(server, therapist):
     p = new_patient(therapist)
     final, _ = run(server, therapist, p, mode="isokinetic", side="right", speed_deg_s=15.0,

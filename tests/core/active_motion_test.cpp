@@ -126,6 +126,51 @@ TEST(ActiveMotion, IsometricContractionsScoreThePushInEachDirection) {
   EXPECT_NEAR(r.setpoints.back().angle, 0.0, 1e-12) << "back at neutral";
 }
 
+// Isometric "at one or more angles" (issue 27): every contraction of every direction at each
+// angle in turn, the zero taken again at each with the patient relaxed there, each result at the
+// angle it was held at, within the program's duration bound.
+TEST(ActiveMotion, IsometricAtSeveralAnglesContractsAtEachInTurn) {
+  ActiveSpec s;
+  s.isometric.angle_rad = 10 * kDeg;
+  s.isometric.then_angles_rad = {-5 * kDeg, 15 * kDeg};
+  s.isometric.then_angle_count = 2;
+  s.isometric.contractions_per_direction = 1;
+  s.isometric.contraction_s = 2.0;
+  s.isometric.rest_s = 1.0;
+  const ActiveProgram p(s, default_rom_limits(), 0.5 * kDeg, 500.0);
+  const ProgramRun r = run_program(p, [](double, const ActiveMotion& m) {
+    return m.phase() == ActivePhase::contraction ? 20.0 * m.push_sign() : 0.0;
+  });
+  ASSERT_EQ(r.results.size(), 6U);
+  const double angles[] = {10, 10, -5, -5, 15, 15};
+  for (std::size_t i = 0; i < 6; ++i) {
+    const ActiveResult& c = r.results[i];
+    EXPECT_NEAR(c.angle_rad, angles[i] * kDeg, 1e-9) << i;
+    EXPECT_EQ(c.sign, i % 2 == 0 ? 1 : -1) << i;
+    EXPECT_EQ(c.index, 0) << i;
+    EXPECT_NEAR(c.peak_nm, 20.0, 20.0 * 0.05) << i;
+    EXPECT_NEAR(c.angle_error_rad, 0.0, 1e-9) << i;
+  }
+  int tares = 0;
+  for (std::size_t k = 1; k < r.phases.size(); ++k)
+    tares += r.phases[k] == ActivePhase::tare && r.phases[k - 1] != ActivePhase::tare;
+  EXPECT_EQ(tares + (r.phases.front() == ActivePhase::tare), 3) << "a zero at each angle";
+  EXPECT_LT(static_cast<double>(r.phases.size()) * kDt, p.max_duration_s());
+  EXPECT_NEAR(r.setpoints.back().angle, 0.0, 1e-12) << "back at neutral";
+}
+
+TEST(ActiveProgram, IsometricAnglesAreEachCheckedAndAtMostFive) {
+  ActiveSpec s;
+  s.isometric.then_angles_rad = {5 * kDeg, 80 * kDeg};
+  s.isometric.then_angle_count = 2;
+  EXPECT_NE(refused(s).find("angles_deg"), std::string::npos) << refused(s);
+  s.isometric.then_angles_rad = {5 * kDeg, 6 * kDeg, 7 * kDeg, 8 * kDeg};
+  s.isometric.then_angle_count = 4;
+  EXPECT_EQ(refused(s), "accepted");
+  s.isometric.then_angle_count = 5;
+  EXPECT_NE(refused(s).find("at most 5 angles"), std::string::npos) << refused(s);
+}
+
 TEST(ActiveMotion, IsokineticStrokesRunAtTheSetSpeedWhateverThePatientDoes) {
   ActiveSpec s;
   s.kind = ActiveKind::isokinetic;

@@ -72,6 +72,20 @@ async function prepareRefused() {
   for (let i = consoleErrors.length - 1; i >= 0; i--) if (/status of 422/.test(consoleErrors[i])) consoleErrors.splice(i, 1);
   assert(await page.locator('#active-form [name="speed_deg_s"]').evaluate((e) => e.classList.contains("invalid")), "the field is marked");
   await page.locator('#active-form [name="speed_deg_s"]').fill("15");
+  // Hold and push at several angles: the summary names each, and one out of the patient's range
+  // is said beside the "Then at" field.
+  await page.locator('[data-testid="mode-isometric"]').click();
+  await page.locator('#active-form [name="angle_deg"]').fill("0");
+  await page.locator('[data-testid="then-angles"]').fill("3, -2");
+  const summary = await text("#active-summary");
+  assert(/Hold and push at neutral, then \S+ 3°, then \S+ 2°/.test(summary), summary);
+  await shoot("active-iso-angles");
+  await page.locator('[data-testid="then-angles"]').fill("3, 80");
+  await page.locator('[data-testid="active-use"]').click();
+  await waitText("#active-error", /^Then at .*patient's range/, 10000);
+  for (let i = consoleErrors.length - 1; i >= 0; i--) if (/status of 422/.test(consoleErrors[i])) consoleErrors.splice(i, 1);
+  assert(await page.locator('[data-testid="then-angles"]').evaluate((e) => e.classList.contains("invalid")), "the angles field is marked");
+  await page.locator('[data-testid="then-angles"]').fill("");
 }
 
 test("hold and push: the gauge with the target band while the patient pushes, then each push's result", async () => {

@@ -36,6 +36,12 @@ export function activeBody() {
   } else if (mode === "isometric") {
     Object.assign(a, { angle_deg: numberOf("angle_deg"), contractions_per_direction: numberOf("contractions_per_direction"),
       contraction_s: numberOf("contraction_s"), rest_s: numberOf("iso_rest_s"), directions: f.directions.value });
+    // More angles after the first: the server checks each (and says which is out of range).
+    const then = f.then_angles_deg.value.split(/[\s,;]+/).filter((x) => x !== "").map(Number);
+    if (then.length) {
+      a.angles_deg = [a.angle_deg ?? 0, ...then];
+      delete a.angle_deg;
+    }
   } else {
     Object.assign(a, { speed_deg_s: numberOf("speed_deg_s"), positive_deg: numberOf("positive_deg"),
       negative_deg: numberOf("negative_deg"), repetitions: numberOf("repetitions"), rest_s: numberOf("kin_rest_s"),
@@ -114,7 +120,7 @@ function showError(message, field) {
   const el = $("#active-error");
   el.hidden = false;
   const input = mode !== "isometric" && mode !== "isokinetic" ? modeInput(form(), mode, field)
-    : field && form().querySelector(`[name="${field === "rest_s" ? (mode === "isometric" ? "iso_rest_s" : "kin_rest_s") : field}"]`);
+    : field && form().querySelector(`[name="${{ rest_s: mode === "isometric" ? "iso_rest_s" : "kin_rest_s", angles_deg: "then_angles_deg" }[field] ?? field}"]`);
   // The field as the form names it, then the server's words: "Speed (°/s): must lie between …".
   const label = input && [...input.closest("label").childNodes].filter((n) => n !== input && n.tagName !== "SELECT")
     .map((n) => n.textContent).join("").trim();

@@ -5,7 +5,7 @@ import { DIRECTIONS, cap, num } from "./words.js";
 /// The mode picker's entries: the server's mode, what the therapist reads, what it does.
 export const MODES = [
   { mode: "passive", name: "Passive", what: "The robot moves the foot through a plan; the patient relaxes." },
-  { mode: "isometric", name: "Hold and push", what: "The foot is held still at one angle; the patient pushes against it, each way in turn." },
+  { mode: "isometric", name: "Hold and push", what: "The foot is held still at an angle (or a few in turn); the patient pushes against it, each way in turn." },
   { mode: "isokinetic", name: "Constant speed", what: "The foot moves at one set speed whatever the patient does; the patient pushes with it (or against it)." },
   { mode: "isotonic", name: "Push against resistance", what: "The foot stays still until the patient pushes harder than the resistance set; then it moves with the push." },
   { mode: "assist_as_needed", name: "Guided, with help as needed", what: "The foot follows a plan; the robot helps only as much as the patient needs to keep up." },
@@ -42,7 +42,8 @@ export function activeWords(a) {
   }
   if (a.mode === "active_rom") return `Active range: as far as the patient can, ${waysWords(a.directions, pos, neg)}, ${num(a.attempt_s)} s each${side}`;
   if (a.mode === "isometric") {
-    const at = Math.abs(a.angle_deg) < 0.25 ? "neutral" : `${a.angle_deg > 0 ? pos : neg} ${num(Math.abs(a.angle_deg))}°`;
+    const one = (d) => (Math.abs(d) < 0.25 ? "neutral" : `${d > 0 ? pos : neg} ${num(Math.abs(d))}°`);
+    const at = (a.angles_deg?.length > 1 ? a.angles_deg : [a.angle_deg ?? 0]).map(one).join(", then ");
     const ways = waysWords(a.directions, pos, neg);
     return `Hold and push at ${at}: ${a.contractions_per_direction} × ${num(a.contraction_s)} s ${ways}, ${num(a.rest_s)} s rest${side}`;
   }

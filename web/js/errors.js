@@ -18,7 +18,7 @@ export const FIELD_WORDS = {
   motion: "the movement", profile: "the movement's shape", speed_deg_s: "the speed", margin_deg: "the margin",
   max_positive_deg: "the furthest angle in the first direction", max_negative_deg: "the furthest angle in the second direction",
   directions: "the directions", torque_threshold_nm: "the resistance that ends a direction", mode: "the exercise",
-  angle_deg: "the angle", contraction_s: "the contraction time", rest_s: "the rest time", repetitions: "the repetitions",
+  angle_deg: "the angle", angles_deg: "the angles", contraction_s: "the contraction time", rest_s: "the rest time", repetitions: "the repetitions",
   contractions_per_direction: "the contractions per direction", torque_limit_nm: "the largest torque",
   positive_deg: "the first direction's angle", negative_deg: "the second direction's angle", side: "the side",
   positive_stroke: "the first direction's stroke", negative_stroke: "the second direction's stroke",

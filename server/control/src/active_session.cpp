@@ -40,9 +40,12 @@ safety::ActiveBounds SessionEngine::active_bounds() const noexcept {
     b.positive_rad = active_->admittance().wall_positive_rad;
     b.negative_rad = -active_->admittance().wall_negative_rad;
   } else if (active_->kind() == core::ActiveKind::isometric) {
-    const double angle = active_->spec().isometric.angle_rad;
-    b.positive_rad = std::max(angle, 0.0);
-    b.negative_rad = std::max(-angle, 0.0);
+    const core::IsometricSpec& i = active_->spec().isometric;
+    b.positive_rad = b.negative_rad = 0.0;
+    for (int k = 0; k < i.angle_count(); ++k) {
+      b.positive_rad = std::max(b.positive_rad, i.angle(k));
+      b.negative_rad = std::max(b.negative_rad, -i.angle(k));
+    }
   } else {
     b.positive_rad = active_->spec().isokinetic.positive_rad;
     b.negative_rad = active_->spec().isokinetic.negative_rad;
@@ -102,7 +105,7 @@ void SessionEngine::publish_active(TelemetrySample& s) const noexcept {
     }
   } else {
     s.active_target = active_->kind() == core::ActiveKind::isometric
-                          ? active_->spec().isometric.angle_rad
+                          ? active_motion_.held_angle_rad()
                           : active_->spec().isokinetic.speed_rad_s;
   }
 }

@@ -37,6 +37,34 @@ double degrees(const json& a, const char* field, double fallback_rad) {
   return core::deg_to_rad(number(a, field, -1000.0, 1000.0, false, core::rad_to_deg(fallback_rad)));
 }
 
+/// `angles_deg`: the isometric angles held in turn, 1 to core::kMaxIsometricAngles of them (the
+/// patient's range is core::ActiveProgram's to check, in words). `angle_deg` beside it (as a
+/// stored spec has it) must be its first.
+void angles_from_json(const json& a, core::IsometricSpec& i) {
+  const json& v = a.at("angles_deg");
+  if (!v.is_array())
+    fail(400, "invalid_type", "angles_deg must be an array of numbers", "angles_deg");
+  if (v.empty() || v.size() > static_cast<std::size_t>(core::kMaxIsometricAngles))
+    fail(422, "out_of_range",
+         "angles_deg must hold 1 to " + std::to_string(core::kMaxIsometricAngles) + " angles",
+         "angles_deg");
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    if (!v[k].is_number() || !std::isfinite(v[k].get<double>()) ||
+        std::abs(v[k].get<double>()) > 1000.0)
+      fail(400, "invalid_type", "angles_deg must be an array of numbers", "angles_deg");
+    const double rad = core::deg_to_rad(v[k].get<double>());
+    if (k == 0)
+      i.angle_rad = rad;
+    else
+      i.then_angles_rad[k - 1] = rad;
+  }
+  i.then_angle_count = static_cast<int>(v.size()) - 1;
+  if (a.contains("angle_deg") &&
+      std::abs(core::rad_to_deg(degrees(a, "angle_deg", 0.0)) - v[0].get<double>()) > 1e-9)
+    fail(422, "out_of_range",
+         "angle_deg is the first of angles_deg: give one of them, or the same angle", "angles_deg");
+}
+
 void dynamics_from_json(const json& a, core::VirtualDynamics& d) {
   // Wide bounds here; core::check_admittance gives the stability bounds in words.
   d.inertia_kg_m2 = number(a, "inertia_kg_m2", -1e6, 1e6, false, d.inertia_kg_m2);
@@ -126,7 +154,10 @@ core::ActiveSpec active_from_json(const json& a) {
     admittance_from_json(a, s);
   } else if (s.kind == core::ActiveKind::isometric) {
     core::IsometricSpec& i = s.isometric;
-    i.angle_rad = degrees(a, "angle_deg", i.angle_rad);
+    if (a.contains("angles_deg"))
+      angles_from_json(a, i);
+    else
+      i.angle_rad = degrees(a, "angle_deg", i.angle_rad);
     i.contractions_per_direction =
         integer(a, "contractions_per_direction", -1000, 1000, false, i.contractions_per_direction);
     i.contraction_s = number(a, "contraction_s", -1e6, 1e6, false, i.contraction_s);
@@ -156,7 +187,11 @@ json active_spec(const core::ActiveSpec& s) {
     j.update(admittance_spec(s));
   } else if (s.kind == core::ActiveKind::isometric) {
     const core::IsometricSpec& i = s.isometric;
+    json angles = json::array();
+    for (int k = 0; k < i.angle_count(); ++k)
+      angles.push_back(setting_deg(i.angle(k)));
     j.update({{"angle_deg", setting_deg(i.angle_rad)},
+              {"angles_deg", std::move(angles)},
               {"contractions_per_direction", i.contractions_per_direction},
               {"contraction_s", i.contraction_s},
               {"rest_s", i.rest_s},

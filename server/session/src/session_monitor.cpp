@@ -151,7 +151,10 @@ int SessionMonitor::cycles_of(const MonitoredSession& a) const {
 void SessionMonitor::place_curve(const std::optional<FinishedCurve>& curve) {
   if (!curve) return;
   const MonitoredSession& a = *active_;
-  for (std::size_t i = 0; i < a.active_results.size(); ++i) {
+  // The newest result of its index and sign: the curve ends after its result is in, and an
+  // isometric session at several angles repeats each index and sign at each angle (the first
+  // match put every angle's curve on the first angle's contractions).
+  for (std::size_t i = a.active_results.size(); i-- > 0;) {
     const core::ActiveResult& r = a.active_results[i];
     if (r.index == curve->index && r.sign == curve->sign) {
       sink_.active_curve(a, static_cast<int>(i), curve->curve);

@@ -65,6 +65,8 @@ class ActiveMotion {
   [[nodiscard]] int index() const noexcept {
     return phase_ == ActivePhase::interactive ? interactive_.index() : index_;
   }
+  /// Isometric: the angle held now, or next (the program's first until the first is done).
+  [[nodiscard]] double held_angle_rad() const noexcept;
   /// The admittance modes' part (stiffness, target, the observer's energy).
   [[nodiscard]] const InteractiveMotion& interactive() const noexcept { return interactive_; }
 
@@ -93,7 +95,8 @@ class ActiveMotion {
   double phase_t_s_ = 0.0;
   double tare_left_s_ = 0.0;
   bool not_at_rest_ = false;
-  int direction_ = 0;  ///< isometric: index into the program's directions
+  int angle_index_ = 0;  ///< isometric: the angle held now (IsometricSpec::angle)
+  int direction_ = 0;    ///< isometric: index into the program's directions
   int index_ = 0;
   int sign_ = 1;  ///< isometric: push direction; isokinetic: stroke direction
   double stroke_from_rad_ = 0.0, stroke_length_rad_ = 0.0, stroke_s_ = 0.0;

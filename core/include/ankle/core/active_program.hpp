@@ -7,6 +7,8 @@
 // admittance modes).
 #pragma once
 
+#include <array>
+
 #include <cstdint>
 #include <optional>
 #include <string_view>
@@ -70,12 +72,25 @@ inline constexpr double kDefaultSpasmRateNmS = 300.0;
 inline constexpr double kMinSpasmRateNmS = 20.0;
 inline constexpr double kMaxSpasmRateNmS = 1000.0;
 
+/// The most angles one isometric session holds in turn.
+inline constexpr int kMaxIsometricAngles = 5;
+
 struct IsometricSpec {
-  double angle_rad = 0.0;  ///< the angle held on the mode's axis (the others at neutral)
+  double angle_rad = 0.0;  ///< the (first) angle held on the mode's axis (the others at neutral)
+  /// The angles held after the first, in order (then_angle_count of them): at each the zero is
+  /// taken again, the patient relaxed there, and every contraction of every direction is made.
+  std::array<double, kMaxIsometricAngles - 1> then_angles_rad{};
+  int then_angle_count = 0;
   int contractions_per_direction = 3;
   double contraction_s = 5.0;
   double rest_s = 10.0;
   AssessmentDirections directions = AssessmentDirections::both;
+
+  [[nodiscard]] int angle_count() const noexcept { return 1 + then_angle_count; }
+  /// The k-th angle held (0: angle_rad).
+  [[nodiscard]] double angle(int k) const noexcept {
+    return k <= 0 ? angle_rad : then_angles_rad[static_cast<std::size_t>(k - 1)];
+  }
 };
 
 struct IsokineticSpec {
