@@ -9,6 +9,7 @@
 
 #include "ankle/core/units.hpp"
 #include "ankle/safety/supervisor.hpp"
+#include "magnitude.hpp"
 
 namespace ankle::safety {
 namespace {
@@ -26,7 +27,7 @@ double device_torque_limit_nm(const core::Mat3& jacobian, int axis, double force
   core::Vec3 unit = core::Vec3::Zero();
   unit[axis] = 1.0;
   const core::Vec3 f = jacobian.transpose().partialPivLu().solve(unit);
-  const double worst = f.cwiseAbs().maxCoeff();
+  const double worst = largest_magnitude(f);
   return worst > 0.0 && std::isfinite(worst) ? force_limit_n / worst : 0.0;
 }
 
@@ -36,7 +37,7 @@ void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
   // Speed: the mode's limit, never above the device's.
   const double speed_limit =
       std::min(limits_.angular_speed_rad_s, kActiveSpeedMargin * b.speed_rad_s);
-  const double speed = m.measured_rate_rad_s.cwiseAbs().maxCoeff();
+  const double speed = largest_magnitude(m.measured_rate_rad_s);
   if (!(speed <= speed_limit))
     raise(v, m, Hazard::speed_exceeded, speed, speed_limit, Action::quick_stop);
 
@@ -56,8 +57,9 @@ void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
       std::min(b.positive_rad + b.wall_margin_rad, limits_.rom.positive_rad(axis));
   const double wall_neg =
       std::min(b.negative_rad + b.wall_margin_rad, limits_.rom.negative_rad(axis));
-  if (q > wall_pos) raise(v, m, Hazard::virtual_wall, q, wall_pos, Action::quick_stop);
-  if (-q > wall_neg) raise(v, m, Hazard::virtual_wall, -q, wall_neg, Action::quick_stop);
+  // `!(x <= bound)`: a NaN angle fails closed (it passed `q > wall_pos`).
+  if (!(q <= wall_pos)) raise(v, m, Hazard::virtual_wall, q, wall_pos, Action::quick_stop);
+  if (!(-q <= wall_neg)) raise(v, m, Hazard::virtual_wall, -q, wall_neg, Action::quick_stop);
 
   // Runaway and spasm need the last cycle.
   ActiveWatch& w = active_watch_;
@@ -95,7 +97,7 @@ void Supervisor::check_active(Verdict& v, const Measurements& m) noexcept {
     const double beyond = (w.accel_rad_s2 - w.commanded_accel_rad_s2).norm();
     inputs_.measured_accel_rad_s2 = w.accel_rad_s2[axis];
     inputs_.expected_accel_rad_s2 = w.commanded_accel_rad_s2[axis];
-    w.runaway_cycles = beyond > kRunawayAccelRadS2 ? w.runaway_cycles + 1 : 0;
+    w.runaway_cycles = !(beyond <= kRunawayAccelRadS2) ? w.runaway_cycles + 1 : 0;  // NaN counts
     if (w.runaway_cycles >= kRunawayCycles)
       raise(v, m, Hazard::runaway, beyond, kRunawayAccelRadS2, Action::quick_stop);
     const core::Vec3 previous = w.torque_nm;

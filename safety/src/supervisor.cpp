@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "ankle/core/limits.hpp"
+#include "magnitude.hpp"
 
 namespace ankle::safety {
 namespace {
@@ -110,8 +111,8 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
   last_check_t_s_ = m.t_s;
   sample_dt_s_ = std::isfinite(last_cycle_s_) ? std::max(last_cycle_s_, cycle_s_) : cycle_s_;
   last_cycle_s_ = inputs_.cycle_s;
-  inputs_.measured_rate_rad_s = m.measured_rate_rad_s.cwiseAbs().maxCoeff();
-  inputs_.commanded_rate_rad_s = m.commanded_rate_rad_s.cwiseAbs().maxCoeff();
+  inputs_.measured_rate_rad_s = largest_magnitude(m.measured_rate_rad_s);
+  inputs_.commanded_rate_rad_s = largest_magnitude(m.commanded_rate_rad_s);
   inputs_.force_n =
       std::max({std::abs(m.force_n[0]), std::abs(m.force_n[1]), std::abs(m.force_n[2])});
 
@@ -213,8 +214,8 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     homing_watch_ = HomingWatch{};
   if (m.in_motion) {
     check_geometry(m.commanded_pose, m.commanded_displacement_m);
-    const double speed = std::max(m.measured_rate_rad_s.cwiseAbs().maxCoeff(),
-                                  m.commanded_rate_rad_s.cwiseAbs().maxCoeff());
+    const double speed =
+        larger(largest_magnitude(m.measured_rate_rad_s), largest_magnitude(m.commanded_rate_rad_s));
     // The way back from beyond a ROM limit is supervised at low speed, and so is an
     // assessment.
     double speed_limit = limits_.angular_speed_rad_s;
@@ -222,7 +223,7 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
     if (m.assessing) speed_limit = std::min(speed_limit, limits_.assessment_speed_rad_s);
     if (!(speed <= speed_limit))
       raise(v, m, Hazard::speed_exceeded, speed, speed_limit, Action::quick_stop);
-    const double accel = m.commanded_accel_rad_s2.cwiseAbs().maxCoeff();
+    const double accel = largest_magnitude(m.commanded_accel_rad_s2);
     if (!(accel <= limits_.angular_accel_rad_s2))
       raise(v, m, Hazard::acceleration_exceeded, accel, limits_.angular_accel_rad_s2,
             Action::quick_stop);
@@ -235,7 +236,7 @@ Verdict Supervisor::check(const Measurements& m) noexcept {
 
   // An assessment stops at its threshold: a torque past its bound means it did not.
   if (m.assessing) {
-    const double torque = m.torque_nm.cwiseAbs().maxCoeff();
+    const double torque = largest_magnitude(m.torque_nm);
     if (!(torque <= limits_.assessment_torque_nm))  // NaN fails closed
       raise(v, m, Hazard::torque_over_limit, torque, limits_.assessment_torque_nm,
             Action::quick_stop_release_buckle);
@@ -307,7 +308,7 @@ bool Supervisor::present(Hazard h, const Measurements& m) const noexcept {
                                                  m.actual_displacement_m)
                                     .empty();
     case Hazard::speed_exceeded:
-      return !(m.measured_rate_rad_s.cwiseAbs().maxCoeff() <= limits_.angular_speed_rad_s);
+      return !(largest_magnitude(m.measured_rate_rad_s) <= limits_.angular_speed_rad_s);
     case Hazard::drive_fault:
     case Hazard::emcy:
       return std::any_of(m.drive_fault.begin(), m.drive_fault.end(), [](bool b) { return b; });

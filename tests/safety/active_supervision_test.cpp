@@ -120,6 +120,24 @@ TEST_F(ActiveSupervision, SpeedBeyondTheModesLimitStops) {
   EXPECT_TRUE(raised(Hazard::speed_exceeded));
 }
 
+// docs/safety.md's admittance row "the foot accelerates too fast": the commanded acceleration is
+// bounded in active programs as in passive ones, whatever the mode's own (45 °/s²) allows.
+TEST_F(ActiveSupervision, ACommandedAccelerationBeyondTheDevicesStopsInTheCycle) {
+  Measurements m = calm();
+  m.commanded_rate_rad_s = {5 * kDeg, 0, 0};
+  m.commanded_accel_rad_s2 = {59.5 * kDeg, 0, 0};
+  EXPECT_EQ(run(m).action, Action::none);
+  m.commanded_accel_rad_s2 = {0, 0, -60.5 * kDeg};  // about another axis than the program's
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_TRUE(raised(Hazard::acceleration_exceeded));
+  for (int axis = 0; axis < 3; ++axis) {  // a NaN on any axis fails closed
+    ASSERT_EQ(sup_.reset(calm()), ResetResult::ok);
+    m.commanded_accel_rad_s2 = core::Vec3::Zero();
+    m.commanded_accel_rad_s2[axis] = std::nan("");
+    EXPECT_EQ(run(m).action, Action::quick_stop) << "NaN about axis " << axis;
+  }
+}
+
 TEST_F(ActiveSupervision, TheVirtualWallsStopInTheCycle) {
   Measurements m = calm();
   m.measured_pose = {11.9 * kDeg, 0, 0};  // the 10° range + the 2° margin
@@ -130,6 +148,26 @@ TEST_F(ActiveSupervision, TheVirtualWallsStopInTheCycle) {
   ASSERT_EQ(sup_.reset(calm()), ResetResult::ok);
   m.measured_pose = {-12.1 * kDeg, 0, 0};
   EXPECT_EQ(run(m).action, Action::quick_stop);
+  ASSERT_EQ(sup_.reset(calm()), ResetResult::ok);
+  m.measured_pose = {std::nan(""), 0, 0};  // an angle that is no number fails closed
+  EXPECT_EQ(run(m).action, Action::quick_stop);
+  EXPECT_TRUE(raised(Hazard::virtual_wall));
+}
+
+// Eigen's maxCoeff keeps a NaN only in the first coefficient: the speed bound read a NaN rate
+// about the second or third axis as a small one. Every axis now fails closed, measured or
+// commanded.
+TEST_F(ActiveSupervision, ARateThatIsNoNumberOnAnyAxisStops) {
+  for (const bool commanded : {false, true}) {
+    for (int axis = 0; axis < 3; ++axis) {
+      fresh();
+      Measurements m = calm();
+      (commanded ? m.commanded_rate_rad_s : m.measured_rate_rad_s)[axis] = std::nan("");
+      EXPECT_EQ(run(m).action, Action::quick_stop)
+          << (commanded ? "commanded" : "measured") << " rate, axis " << axis;
+      EXPECT_TRUE(raised(Hazard::speed_exceeded));
+    }
+  }
 }
 
 TEST_F(ActiveSupervision, ARunawayStopsWithinItsStatedCyclesAndTheCommandedAccelerationDoesNot) {
