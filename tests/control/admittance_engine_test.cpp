@@ -161,6 +161,23 @@ TEST_F(AdmittanceEngine, AssistAsNeededReportsThePatientsShareWithin10PercentOfT
     measured_device += r.robot_work_j;
     EXPECT_LE(r.stiffness_min_nm_rad, r.stiffness_max_nm_rad);
   }
+  // K over time: lowered while the patient leads (towards plantarflexion, with the push), and
+  // raised again while they fall behind (back towards dorsiflexion, against it).
+  double lowest = 1e9, highest_after = 0.0;
+  for (std::size_t i = from; i < samples_.size(); ++i) {
+    const TelemetrySample& s = samples_[i];
+    if (!(s.active && s.active_phase == core::ActivePhase::interactive)) continue;
+    if (s.active_stiffness_nm_rad < lowest) {
+      lowest = s.active_stiffness_nm_rad;
+      highest_after = lowest;
+    }
+    highest_after = std::max(highest_after, s.active_stiffness_nm_rad);
+  }
+  const core::AssistSpec& a = program.spec().assist;
+  std::printf("stiffness: lowest %.0f, highest after it %.0f N·m/rad\n", lowest, highest_after);
+  EXPECT_LT(lowest, 0.5 * a.max_stiffness_nm_rad) << "K lowered while the patient leads";
+  EXPECT_GT(highest_after, lowest + 0.25 * (a.max_stiffness_nm_rad - a.min_stiffness_nm_rad))
+      << "K raised again while the patient falls behind";
   const double measured = measured_theirs / (measured_theirs + measured_device);
   std::printf("patient's share: measured %.3f, simulated %.3f\n", measured, simulated);
   EXPECT_GT(simulated, 0.2);
