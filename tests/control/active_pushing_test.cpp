@@ -17,15 +17,21 @@
 namespace ankle::control::test_engine {
 namespace {
 
-core::ActiveSpec isokinetic_at_10(core::Contraction negative) {
+/// Isokinetic at `speed_deg_s` from −`negative_deg` to `positive_deg`, 0.5 s rest.
+core::ActiveSpec isokinetic_between(double speed_deg_s, double positive_deg, double negative_deg,
+                                    core::Contraction negative = core::Contraction::concentric) {
   core::ActiveSpec s;
   s.kind = core::ActiveKind::isokinetic;
-  s.isokinetic.speed_rad_s = 10.0 * kDeg;
-  s.isokinetic.positive_rad = 8.0 * kDeg;
-  s.isokinetic.negative_rad = 8.0 * kDeg;
+  s.isokinetic.speed_rad_s = speed_deg_s * kDeg;
+  s.isokinetic.positive_rad = positive_deg * kDeg;
+  s.isokinetic.negative_rad = negative_deg * kDeg;
   s.isokinetic.rest_s = 0.5;
   s.isokinetic.negative_stroke = negative;
   return s;
+}
+
+core::ActiveSpec isokinetic_at_10(core::Contraction negative) {
+  return isokinetic_between(10.0, 8.0, 8.0, negative);
 }
 
 core::ActiveSpec isometric_at_5() {
@@ -138,12 +144,7 @@ namespace {
 class StallAtTheMaximumSpeed : public ActiveResults, public ::testing::WithParamInterface<int> {};
 
 TEST_P(StallAtTheMaximumSpeed, IsNoHazard) {
-  core::ActiveSpec s;
-  s.kind = core::ActiveKind::isokinetic;
-  s.isokinetic.speed_rad_s = 25.0 * kDeg;
-  s.isokinetic.positive_rad = 18.0 * kDeg;
-  s.isokinetic.negative_rad = 12.0 * kDeg;
-  s.isokinetic.rest_s = 0.5;
+  core::ActiveSpec s = isokinetic_between(25.0, 18.0, 12.0);
   s.isokinetic.repetitions = 2;
   const core::ActiveProgram program(s, core::default_rom_limits(), 0.5 * kDeg, 1.0 / kCycle);
   push_sinusoid(rig_.device(), 12.0, 0.25);
