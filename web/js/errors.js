@@ -122,6 +122,7 @@ const CODE_WORDS = {
   device_refused: () => "The robot was refused at start-up (see the red message above): nothing can move until the technician fixes it.",
   raise_unconfirmed: () => "Raising a limit needs your confirmation.",
   not_a_possible_duplicate: () => "The clinic no longer names that patient as possibly the same person: reload the patients.",
+  too_long: () => "The patient's record would be too long to reach the clinic's other robots: remove a goal or shorten the goals' notes. Nothing was changed.",
   idempotency_key_reused: () => "The tablet sent two different plans for one tap: press Use this plan again.",
   nothing_to_continue: () => "This session has no repetitions left to continue: only a stopped session's remaining ones can be.",
   already_continued: () => "This session's remaining repetitions are already a session of their own: see History.",
