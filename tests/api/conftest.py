@@ -71,9 +71,17 @@ STALL_CONSUMER_MS = 500
 _CONSUMER_KEY = "master_heartbeat_consumer_ms"
 
 
-def stall_tolerant(args, data_dir):
+_stall_config_dir = []
+atexit.register(lambda: [shutil.rmtree(d, ignore_errors=True) for d in _stall_config_dir])
+
+
+def stall_tolerant(args):
     """ankled's `args` with the nodes' consumer time at STALL_CONSUMER_MS: their --config file's
-    copy with it under [device] (or a file of its own), unless the file sets it."""
+    copy with it under [device] (or a file of its own), unless the file sets it. The copies live
+    in a directory of their own, not the data directory (a test may mount over that one)."""
+    if not _stall_config_dir:
+        _stall_config_dir.append(tempfile.mkdtemp(prefix="ankled-stall-config-"))
+    config_dir = tempfile.mkdtemp(dir=_stall_config_dir[0])
     args = list(args)
     line = f"{_CONSUMER_KEY} = {STALL_CONSUMER_MS}  # tests/api/conftest.py: stall_tolerant\n"
     if "--config" in args:
@@ -87,11 +95,11 @@ def stall_tolerant(args, data_dir):
                           flags=re.M)
         else:
             text += "\n[device]\n" + line
-        path = os.path.join(data_dir, "stall-tolerant-" + os.path.basename(args[at]))
+        path = os.path.join(config_dir, "stall-tolerant-" + os.path.basename(args[at]))
         args[at] = path
     else:
         text = "[device]\n" + line
-        path = os.path.join(data_dir, "stall-tolerant.toml")
+        path = os.path.join(config_dir, "stall-tolerant.toml")
         args += ["--config", path]
     with open(path, "w") as f:
         f.write(text)
@@ -139,7 +147,7 @@ class Server:
         boot, which ankled goes on serving)."""
         self.port = free_port()
         self.log = open(os.path.join(self.data_dir, "ankled.log"), "a")
-        extra = stall_tolerant(self.extra, self.data_dir) if self.tolerate_stalls else self.extra
+        extra = stall_tolerant(self.extra) if self.tolerate_stalls else self.extra
         self.proc = subprocess.Popen([*self.prefix, ANKLED, "--data-dir", self.data_dir, "--listen",
                                       f"127.0.0.1:{self.port}", *extra],
                                      stdout=subprocess.PIPE, stderr=self.log, text=True)

@@ -29,22 +29,24 @@ export function freePort() {
 }
 
 /// ankled's `args` with the nodes' heartbeat consumer at 500 ms unless their --config sets it,
-/// as tests/api/conftest.py's stall_tolerant (why: there): a copy of that file in `dataDir` with
-/// the key under [device], or a file of its own.
-export function stallTolerant(args, dataDir) {
+/// as tests/api/conftest.py's stall_tolerant (why: there): a copy of that file with the key
+/// under [device], or a file of its own, in a directory of their own (not the data directory).
+const stallConfigDir = mkdtempSync(path.join(os.tmpdir(), "ankled-stall-config-"));
+export function stallTolerant(args) {
+  const dir = stallConfigDir;
   const key = "master_heartbeat_consumer_ms";
   const line = `${key} = 500  # tests/web/harness.mjs: stallTolerant\n`;
   const out = [...args];
   const at = out.indexOf("--config") + 1;
   let text = "[device]\n" + line;
-  let file = path.join(dataDir, "stall-tolerant.toml");
+  let file = path.join(dir, "stall-tolerant.toml");
   if (at > 0) {
     text = readFileSync(out[at], "utf8");
     if (new RegExp(`^\\s*${key}\\s*=`, "m").test(text)) return out;
     text = /^\[device\][ \t]*$/m.test(text)
       ? text.replace(/^\[device\][ \t]*\n/m, (m) => m + line)
       : text + "\n[device]\n" + line;
-    file = path.join(dataDir, "stall-tolerant-" + path.basename(out[at]));
+    file = path.join(dir, "stall-tolerant-" + path.basename(out[at]));
     out[at] = file;
   } else {
     out.push("--config", file);
@@ -64,7 +66,7 @@ export class Daemon {
 
   async start() {
     this.proc = spawn(ANKLED, ["--data-dir", this.dataDir, "--listen", `127.0.0.1:${this.port}`,
-      ...(this.simulate ? ["--simulate"] : []), ...stallTolerant(this.args, this.dataDir)],
+      ...(this.simulate ? ["--simulate"] : []), ...stallTolerant(this.args)],
       { stdio: ["ignore", "pipe", "pipe"] });
     this.proc.stderr.on("data", () => {});
     await new Promise((resolve, reject) => {
@@ -296,6 +298,7 @@ export async function runAll() {
   await context.close();
   await daemon.stop();
   rmSync(dataDir, { recursive: true, force: true });
+  rmSync(stallConfigDir, { recursive: true, force: true });
   rmSync(profileDir, { recursive: true, force: true });
   console.log(`${passed} passed, ${failed} failed`);
   process.exit(failed ? 1 : 0);
