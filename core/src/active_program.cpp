@@ -110,12 +110,13 @@ ActiveProgram::ActiveProgram(const ActiveSpec& spec, const RomLimits& rom, doubl
     const IsometricSpec& s = spec.isometric;
     require(s.then_angle_count >= 0 && s.then_angle_count < kMaxIsometricAngles, "angles_deg",
             "at most " + std::to_string(kMaxIsometricAngles) + " angles");
+    std::string out_of_range =
+        "the angle held must lie within the patient's range less the margin: ";
+    out_of_range += between_words(-neg_end, pos_end, "°", 180.0 / kPi);
+    out_of_range += " (" + neg_name + " to " + pos_name + ")";
     for (int k = 0; k < s.angle_count(); ++k)
       require(s.angle(k) <= pos_end + 1e-9 && -s.angle(k) <= neg_end + 1e-9,
-              s.then_angle_count == 0 ? "angle_deg" : "angles_deg",
-              "the angle held must lie within the patient's range less the margin: " +
-                  between_words(-neg_end, pos_end, "°", 180.0 / kPi) + " (" + neg_name + " to " +
-                  pos_name + ")");
+              s.then_angle_count == 0 ? "angle_deg" : "angles_deg", out_of_range);
     require(s.contractions_per_direction >= 1 && s.contractions_per_direction <= 10,
             "contractions_per_direction", between_words(1, 10, ""));
     require(s.contraction_s >= 1.0 && s.contraction_s <= 15.0, "contraction_s",
